@@ -1,0 +1,21 @@
+#pragma once
+/// Subcommands of the `mvcap` command. Each file cmd_<name>.cc defines one Register function that
+/// adds its subcommand to the app; apps/mvcap.cc calls them all.
+
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace mvcap {
+
+/// Thrown by a subcommand to end the program with "mvcap: error: <message>" and exit status 1.
+struct CommandError {
+  std::string message;
+};
+
+void RegisterDemoCommand(CLI::App& app);
+void RegisterFixturesCommand(CLI::App& app);
+
+}  // namespace mvcap

@@ -1,0 +1,160 @@
+#include "calibration/rig.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <stdexcept>
+
+namespace mvcap {
+namespace {
+
+bool ReadMat(const cv::FileNode& node, const char* key, int rows, int cols, cv::Mat* out,
+             std::string* what) {
+  const cv::FileNode n = node[key];
+  if (n.empty()) {
+    *what = std::string("missing key '") + key + "'";
+    return false;
+  }
+  cv::Mat m;
+  try {
+    n >> m;
+  } catch (const cv::Exception&) {
+    *what = std::string("'") + key + "' is not an opencv-matrix";
+    return false;
+  }
+  if (m.empty() || (rows > 0 && m.rows != rows) || (cols > 0 && m.cols != cols)) {
+    *what = std::string("'") + key + "' has the wrong size (" + std::to_string(m.rows) + "x" +
+            std::to_string(m.cols) + ")";
+    return false;
+  }
+  m.convertTo(*out, CV_64F);
+  return true;
+}
+
+}  // namespace
+
+int Rig::Find(const std::string& name) const {
+  for (size_t i = 0; i < cameras.size(); ++i)
+    if (cameras[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
+  rig->cameras.clear();
+  if (!std::filesystem::exists(path)) {
+    *error = path + ": rig file does not exist";
+    return false;
+  }
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) {
+      *error = path + ": cannot open rig file";
+      return false;
+    }
+  } catch (const cv::Exception& e) {
+    *error = path + ": not a valid OpenCV YAML file";
+    return false;
+  }
+  const cv::FileNode cams = fs["cameras"];
+  if (cams.empty() || !cams.isSeq()) {
+    *error = path + ": missing 'cameras' sequence";
+    return false;
+  }
+  int index = 0;
+  for (const cv::FileNode& node : cams) {
+    Camera cam;
+    std::string what;
+    cam.name = node["name"].empty() ? std::string() : static_cast<std::string>(node["name"]);
+    const std::string label =
+        cam.name.empty() ? ("camera #" + std::to_string(index)) : ("camera '" + cam.name + "'");
+    if (cam.name.empty()) {
+      *error = path + ": " + label + ": missing key 'name'";
+      return false;
+    }
+    if (node["image_width"].empty() || node["image_height"].empty()) {
+      *error = path + ": " + label + ": missing key 'image_width' or 'image_height'";
+      return false;
+    }
+    cam.image_width = static_cast<int>(node["image_width"]);
+    cam.image_height = static_cast<int>(node["image_height"]);
+    cv::Mat K, dist, R, t;
+    if (!ReadMat(node, "K", 3, 3, &K, &what) || !ReadMat(node, "dist", 0, 0, &dist, &what) ||
+        !ReadMat(node, "R", 3, 3, &R, &what) || !ReadMat(node, "t", 0, 0, &t, &what)) {
+      *error = path + ": " + label + ": " + what;
+      return false;
+    }
+    if (t.total() != 3) {
+      *error = path + ": " + label + ": 't' must have 3 elements";
+      return false;
+    }
+    if (dist.rows != 1 && dist.cols != 1) {
+      *error = path + ": " + label + ": 'dist' must be 1xN";
+      return false;
+    }
+    cv::cv2eigen(K, cam.K);
+    cam.dist.assign(dist.begin<double>(), dist.end<double>());
+    Eigen::Matrix3d R_e;
+    cv::cv2eigen(R, R_e);
+    if ((R_e * R_e.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+        R_e.determinant() < 0) {
+      *error = path + ": " + label + ": 'R' is not a rotation matrix";
+      return false;
+    }
+    cam.cam_from_world = Rigid3d(R_e, Eigen::Vector3d(t.at<double>(0), t.at<double>(1),
+                                                       t.at<double>(2)));
+    try {
+      cam.Check();
+    } catch (const std::invalid_argument& e) {
+      *error = path + ": " + e.what();
+      return false;
+    }
+    rig->cameras.push_back(std::move(cam));
+    ++index;
+  }
+  if (rig->cameras.empty()) {
+    *error = path + ": 'cameras' is empty";
+    return false;
+  }
+  return true;
+}
+
+bool WriteRig(const std::string& path, const Rig& rig, std::string* error) {
+  for (const Camera& cam : rig.cameras) cam.Check();
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  try {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) {
+      *error = path + ": cannot write rig file";
+      return false;
+    }
+    fs << "cameras" << "[";
+    for (const Camera& cam : rig.cameras) {
+      cv::Mat K, R, t;
+      cv::eigen2cv(cam.K, K);
+      cv::eigen2cv(Eigen::Matrix3d(cam.cam_from_world.rotation.toRotationMatrix()), R);
+      cv::eigen2cv(cam.cam_from_world.translation, t);
+      cv::Mat dist(1, static_cast<int>(cam.dist.size()), CV_64F);
+      for (size_t i = 0; i < cam.dist.size(); ++i) dist.at<double>(0, static_cast<int>(i)) = cam.dist[i];
+      fs << "{" << "name" << cam.name << "image_width" << cam.image_width << "image_height"
+         << cam.image_height << "K" << K << "dist" << dist << "R" << R << "t" << t << "}";
+    }
+    fs << "]";
+    fs.release();
+  } catch (const cv::Exception& e) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot write rig file (" + e.msg + ")";
+    return false;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot rename into place: " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace mvcap

@@ -1,0 +1,4 @@
+mvcap_add_library(NAME deform
+  SRCS skeleton.cc mesh_io.cc
+  PUBLIC_LINK Eigen3::Eigen
+  PRIVATE_LINK OpenMeshCore)

@@ -1,0 +1,103 @@
+#include "deform/mesh_io.h"
+
+#include <unistd.h>
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
+#include <cmath>
+#include <filesystem>
+
+namespace mvcap {
+namespace {
+
+struct DoubleTraits : public OpenMesh::DefaultTraits {
+  typedef OpenMesh::Vec3d Point;
+  typedef OpenMesh::Vec3d Normal;
+};
+using PolyMesh = OpenMesh::PolyMesh_ArrayKernelT<DoubleTraits>;
+
+std::string Extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+}  // namespace
+
+bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error) {
+  if (!std::filesystem::exists(path)) {
+    *error = path + ": no such mesh file";
+    return false;
+  }
+  PolyMesh pm;
+  OpenMesh::IO::Options opt;
+  if (!OpenMesh::IO::read_mesh(pm, path, opt)) {
+    *error = path + ": cannot read mesh (unsupported or corrupt file)";
+    return false;
+  }
+  if (pm.n_faces() == 0) {
+    *error = path + ": mesh has no faces";
+    return false;
+  }
+  mesh->V.resize(static_cast<Eigen::Index>(pm.n_vertices()), 3);
+  for (const auto vh : pm.vertices()) {
+    const auto& p = pm.point(vh);
+    for (int k = 0; k < 3; ++k) {
+      if (!std::isfinite(p[k])) {
+        *error = path + ": vertex " + std::to_string(vh.idx()) + " has a non-finite coordinate";
+        return false;
+      }
+      mesh->V(vh.idx(), k) = p[k];
+    }
+  }
+  std::vector<Eigen::Vector3i> tris;
+  tris.reserve(pm.n_faces() * 2);
+  for (const auto fh : pm.faces()) {
+    std::vector<int> idx;
+    for (const auto vh : pm.fv_range(fh)) idx.push_back(vh.idx());
+    for (size_t k = 1; k + 1 < idx.size(); ++k) tris.emplace_back(idx[0], idx[k], idx[k + 1]);
+  }
+  mesh->F.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (size_t i = 0; i < tris.size(); ++i)
+    mesh->F.row(static_cast<Eigen::Index>(i)) = tris[i].transpose();
+  return true;
+}
+
+bool WriteMesh(const std::string& path, const TriMesh& mesh, std::string* error) {
+  PolyMesh pm;
+  std::vector<PolyMesh::VertexHandle> vh(mesh.V.rows());
+  for (Eigen::Index i = 0; i < mesh.V.rows(); ++i)
+    vh[i] = pm.add_vertex(PolyMesh::Point(mesh.V(i, 0), mesh.V(i, 1), mesh.V(i, 2)));
+  int skipped = 0;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k)
+      if (mesh.F(f, k) < 0 || mesh.F(f, k) >= mesh.V.rows())
+        throw std::invalid_argument("WriteMesh: face index out of range");
+    const auto fh = pm.add_face(vh[mesh.F(f, 0)], vh[mesh.F(f, 1)], vh[mesh.F(f, 2)]);
+    if (!fh.is_valid()) ++skipped;
+  }
+  if (skipped > 0) {
+    // OpenMesh refuses non-manifold faces; a PLY written without them would silently differ.
+    *error = path + ": " + std::to_string(skipped) + " non-manifold faces cannot be written";
+    return false;
+  }
+  const std::string ext = Extension(path);
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + ext;
+  OpenMesh::IO::Options opt;
+  if (ext == ".ply") opt += OpenMesh::IO::Options::Binary;
+  if (!OpenMesh::IO::write_mesh(pm, tmp, opt, 10)) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot write mesh";
+    return false;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot rename into place: " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace mvcap

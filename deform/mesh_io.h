@@ -1,0 +1,25 @@
+#pragma once
+/// Triangle meshes as Eigen matrices, read and written through OpenMesh (PLY, OBJ, OFF, STL).
+
+#include <Eigen/Core>
+#include <string>
+
+namespace mvcap {
+
+/// A triangle mesh: V is #V x 3 vertex positions (world metres unless said), F is #F x 3 vertex
+/// indices, counter-clockwise seen from outside (outward normals).
+struct TriMesh {
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+};
+
+/// Reads a mesh by extension (.ply .obj .off .stl). Polygons are fan-triangulated. Vertex order is
+/// kept as in the file. Returns false with a one-line message naming the file on failure
+/// (missing, unreadable, no faces, NaN coordinates).
+bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error);
+
+/// Writes a mesh by extension (.ply is binary little-endian) through a temporary file renamed
+/// into place. Returns false with a message on failure; an existing file is left as it was.
+bool WriteMesh(const std::string& path, const TriMesh& mesh, std::string* error);
+
+}  // namespace mvcap

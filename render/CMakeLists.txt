@@ -1,0 +1,1 @@
+# render module: sources arrive with their issue.

@@ -1,0 +1,1 @@
+# studio module: sources arrive with their issue.

@@ -1,0 +1,177 @@
+#include "capture/take.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "capture/take_reader.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kWidth = 160, kHeight = 120, kFrames = 12;
+
+// A frame whose content encodes camera and frame index, so reads can be checked.
+cv::Mat Frame(int camera, int frame) {
+  cv::Mat img(kHeight, kWidth, CV_8UC3, cv::Scalar(40 * camera, 20, 200 - 10 * frame));
+  cv::rectangle(img, cv::Rect(10 * frame % (kWidth - 20), 30, 20, 20), cv::Scalar(255, 255, 255),
+                cv::FILLED);
+  return img;
+}
+
+void WriteVideo(const fs::path& path, int camera, int frames) {
+  cv::VideoWriter w(path.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                    25.0, cv::Size(kWidth, kHeight));
+  ASSERT_TRUE(w.isOpened());
+  for (int f = 0; f < frames; ++f) w.write(Frame(camera, f));
+}
+
+// A valid 3-camera take in a fresh folder.
+Take MakeTake(const std::string& name, int cameras = 3) {
+  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  Take take;
+  take.dir = dir.string();
+  take.source = "synthetic-studio";
+  take.frame_count = kFrames;
+  for (int c = 0; c < cameras; ++c) {
+    TakeCamera cam;
+    cam.name = "cam0" + std::to_string(c);
+    cam.width = kWidth;
+    cam.height = kHeight;
+    cam.fps = 25;
+    cam.video = cam.name + ".avi";
+    cam.frames = kFrames;
+    for (int f = 0; f < kFrames; ++f) cam.timestamps_ns.push_back(f * 40'000'000LL + c * 1000);
+    WriteVideo(dir / cam.video, c, kFrames);
+    take.cameras.push_back(cam);
+  }
+  std::string error;
+  EXPECT_TRUE(WriteTakeMetadata(take, &error)) << error;
+  return take;
+}
+
+TEST(Take, ReadsWhatWasWritten) {
+  const Take written = MakeTake("ok");
+  Take take;
+  std::string error;
+  ASSERT_TRUE(ReadTake(written.dir, ReadTakeOptions(), &take, &error)) << error;
+  ASSERT_EQ(take.cameras.size(), 3u);
+  EXPECT_EQ(take.frame_count, kFrames);
+  for (size_t c = 0; c < 3; ++c) {
+    EXPECT_EQ(take.cameras[c].width, kWidth);
+    EXPECT_EQ(take.cameras[c].height, kHeight);
+    EXPECT_EQ(take.cameras[c].timestamps_ns, written.cameras[c].timestamps_ns);
+  }
+  auto reader = TakeReader::Open(take, &error);
+  ASSERT_NE(reader, nullptr) << error;
+  std::vector<cv::Mat> images;
+  int frames = 0;
+  while (reader->Read(&images, &error)) {
+    ASSERT_EQ(images.size(), 3u);
+    for (int c = 0; c < 3; ++c) {
+      // MJPEG is lossy: compare means within a few grey levels.
+      const cv::Scalar got = cv::mean(images[c]);
+      const cv::Scalar want = cv::mean(Frame(c, frames));
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(got[k], want[k], 3.0) << "cam " << c;
+    }
+    ++frames;
+  }
+  EXPECT_TRUE(error.empty()) << error;
+  EXPECT_EQ(frames, kFrames);
+  ASSERT_TRUE(reader->Seek(5, &error)) << error;
+  ASSERT_TRUE(reader->Read(&images, &error));
+  EXPECT_NEAR(cv::mean(images[1])[2], cv::mean(Frame(1, 5))[2], 3.0);
+}
+
+TEST(Take, MissingVideoNamesTheCamera) {
+  const Take t = MakeTake("missing");
+  fs::remove(fs::path(t.dir) / "cam01.avi");
+  Take take;
+  std::string error;
+  EXPECT_FALSE(ReadTake(t.dir, ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("cam01"), std::string::npos) << error;
+  EXPECT_NE(error.find("missing"), std::string::npos) << error;
+}
+
+TEST(Take, TruncatedVideoIsDetected) {
+  const Take t = MakeTake("truncated");
+  const fs::path video = fs::path(t.dir) / "cam02.avi";
+  fs::resize_file(video, fs::file_size(video) / 2);
+  Take take;
+  std::string error;
+  EXPECT_FALSE(ReadTake(t.dir, ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("cam02"), std::string::npos) << error;
+}
+
+TEST(Take, MismatchedFrameCountsAreRefused) {
+  Take t = MakeTake("mismatch");
+  // take.json claims more frames than one camera holds and nothing was counted as dropped.
+  t.cameras[1].frames = kFrames - 2;
+  t.cameras[1].timestamps_ns.resize(kFrames - 2);
+  WriteVideo(fs::path(t.dir) / "cam01.avi", 1, kFrames - 2);
+  std::string error;
+  ASSERT_TRUE(WriteTakeMetadata(t, &error));
+  Take take;
+  EXPECT_FALSE(ReadTake(t.dir, ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("cam01"), std::string::npos) << error;
+  EXPECT_NE(error.find("mismatched"), std::string::npos) << error;
+  // The same take is consistent when the missing frames were counted as dropped.
+  t.cameras[1].dropped = 2;
+  ASSERT_TRUE(WriteTakeMetadata(t, &error));
+  EXPECT_TRUE(ReadTake(t.dir, ReadTakeOptions(), &take, &error)) << error;
+}
+
+TEST(Take, BrokenJsonIsRefused) {
+  const Take t = MakeTake("broken_json");
+  std::ofstream(fs::path(t.dir) / "take.json") << "{\"cameras\": [ {\"name\": ";
+  Take take;
+  std::string error;
+  EXPECT_FALSE(ReadTake(t.dir, ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("take.json"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+TEST(Take, WrongTimestampCountIsRefused) {
+  Take t = MakeTake("timestamps");
+  t.cameras[0].timestamps_ns.pop_back();
+  std::string error;
+  ASSERT_TRUE(WriteTakeMetadata(t, &error));
+  Take take;
+  EXPECT_FALSE(ReadTake(t.dir, ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("cam00"), std::string::npos) << error;
+}
+
+TEST(Take, BareVideoFolderLoadsWithFrameIndexTime) {
+  const fs::path dir = fs::temp_directory_path() / "mvcap_take_test_bare";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int c = 0; c < 2; ++c) WriteVideo(dir / ("cam0" + std::to_string(c) + ".avi"), c, kFrames);
+  Take take;
+  std::string error;
+  ASSERT_TRUE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error)) << error;
+  ASSERT_EQ(take.cameras.size(), 2u);
+  EXPECT_EQ(take.cameras[0].name, "cam00");
+  EXPECT_EQ(take.frame_count, kFrames);
+  EXPECT_EQ(take.clock, "frame-index");
+  EXPECT_EQ(take.cameras[1].timestamps_ns[3], 3 * 40'000'000LL);
+  // Mismatched counts in a bare folder are refused too.
+  WriteVideo(dir / "cam01.avi", 1, kFrames - 3);
+  EXPECT_FALSE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("cam01"), std::string::npos) << error;
+}
+
+TEST(Take, MetadataRewriteLeavesNoTemporaryFiles) {
+  const Take t = MakeTake("tmpfiles", 2);
+  for (const auto& e : fs::recursive_directory_iterator(t.dir))
+    EXPECT_EQ(e.path().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+}  // namespace
+}  // namespace mvcap

@@ -1,0 +1,1 @@
+# tracking module: sources arrive with their issue.
