@@ -17,5 +17,13 @@ struct CommandError {
 
 void RegisterDemoCommand(CLI::App& app);
 void RegisterFixturesCommand(CLI::App& app);
+void RegisterCaptureCommand(CLI::App& app);
+void RegisterCamerasCommand(CLI::App& app);
+void RegisterBoardCommand(CLI::App& app);
+void RegisterCalibrateCommand(CLI::App& app);
+void RegisterRigCommand(CLI::App& app);
+void RegisterAnimateCommand(CLI::App& app);
+void RegisterTrackCommand(CLI::App& app);
+void RegisterSilhouettesCommand(CLI::App& app);
 
 }  // namespace mvcap

@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "mvcap 0.1.0");
   app.add_flag_callback("-v,--verbose", [] { mvcap::SetVerbose(true); }, "Debug log lines");
   mvcap::RegisterDemoCommand(app);
-  // (fixtures command registered below once the studio is built)
+  mvcap::RegisterFixturesCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

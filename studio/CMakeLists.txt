@@ -1,1 +1,5 @@
-# studio module: sources arrive with their issue.
+# The synthetic studio.
+mvcap_add_library(NAME studio
+  SRCS body_generator.cc motion.cc ring_rig.cc board_path.cc take_writer.cc fixtures.cc
+  PUBLIC_LINK mvcap::deform mvcap::calibration mvcap::capture mvcap::render Eigen3::Eigen opencv_core
+  PRIVATE_LINK OpenMeshTools OpenMeshCore opencv_imgcodecs opencv_videoio nlohmann_json::nlohmann_json Threads::Threads)

@@ -1,1 +1,15 @@
 # Tests of studio/.
+mvcap_add_test(NAME studio/body SRCS body_test.cc LINK mvcap::studio)
+mvcap_add_test(NAME studio/motion SRCS motion_test.cc LINK mvcap::studio)
+# The committed fixtures against their manifest (quick), and a full regeneration compared
+# bit-for-bit (slow: it renders both takes).
+mvcap_add_test(NAME studio/fixtures SRCS fixtures_test.cc)
+if(MVCAP_BUILD_TESTS)
+  target_compile_definitions(studio_fixtures PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>")
+  add_dependencies(studio_fixtures mvcap)
+  set_tests_properties(studio/fixtures PROPERTIES
+    ENVIRONMENT "GTEST_FILTER=Fixtures.MatchTheirManifest")
+  add_test(NAME studio/fixtures_regenerate
+    COMMAND studio_fixtures --gtest_filter=Fixtures.RegenerateBitForBit)
+  set_tests_properties(studio/fixtures_regenerate PROPERTIES LABELS "slow" TIMEOUT 1800)
+endif()

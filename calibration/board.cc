@@ -1,0 +1,228 @@
+#include "calibration/board.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <opencv2/aruco/dictionary.hpp>
+#include <opencv2/core.hpp>
+#include <stdexcept>
+#include <utility>
+
+namespace mvcap {
+namespace {
+
+struct DictName {
+  const char* name;
+  int id;
+};
+
+const DictName kDictionaries[] = {
+    {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+    {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+    {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+    {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+    {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+    {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+    {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+    {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+    {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+    {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+    {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+    {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+    {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+    {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+    {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+    {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+    {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
+    {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
+    {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
+    {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
+    {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
+};
+
+}  // namespace
+
+int Board::DictionaryId(const std::string& name) {
+  for (const DictName& d : kDictionaries)
+    if (name == d.name) return d.id;
+  return -1;
+}
+
+void Board::Check() const {
+  if (!(square_size > 0)) throw std::invalid_argument("board: square_size must be positive");
+  if (type == "charuco") {
+    if (squares_x < 2 || squares_y < 2)
+      throw std::invalid_argument("board: a ChArUco board needs at least 2 x 2 squares");
+    if (!(marker_size > 0) || !(marker_size < square_size))
+      throw std::invalid_argument("board: marker_size must be positive and smaller than square_size");
+    const int id = DictionaryId(dictionary);
+    if (id < 0) throw std::invalid_argument("board: unknown dictionary '" + dictionary + "'");
+    const int markers = (squares_x * squares_y) / 2 + 1;
+    const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(id);
+    if (markers > dict->bytesList.rows)
+      throw std::invalid_argument("board: " + std::to_string(markers) +
+                                  " markers do not fit in dictionary " + dictionary);
+  } else if (type == "chessboard") {
+    if (inner_corners_x < 2 || inner_corners_y < 2)
+      throw std::invalid_argument("board: a chessboard needs at least 2 x 2 inner corners");
+  } else {
+    throw std::invalid_argument("board: type must be 'charuco' or 'chessboard', not '" + type + "'");
+  }
+}
+
+Eigen::Vector2i Board::Squares() const {
+  if (IsCharuco()) return {squares_x, squares_y};
+  return {inner_corners_x + 1, inner_corners_y + 1};
+}
+
+Eigen::Vector2d Board::SizeM() const { return Squares().cast<double>() * square_size; }
+
+int Board::NumCorners() const {
+  const Eigen::Vector2i s = Squares();
+  return (s.x() - 1) * (s.y() - 1);
+}
+
+Eigen::MatrixX3d Board::CornersInBoard() const {
+  const Eigen::Vector2i s = Squares();
+  const int nx = s.x() - 1, ny = s.y() - 1;
+  Eigen::MatrixX3d corners(nx * ny, 3);
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      corners.row(j * nx + i) << (i + 1) * square_size, (j + 1) * square_size, 0.0;
+  return corners;
+}
+
+bool Board::SquareHasMarker(int i, int j) const {
+  if (!IsCharuco()) return false;
+  const bool swap = legacy_pattern && squares_y % 2 == 0;
+  const bool black = ((i + j) % 2 == 0) != swap;
+  return !black;
+}
+
+Eigen::MatrixX3d Board::MarkerCornersInBoard() const {
+  if (!IsCharuco()) return Eigen::MatrixX3d(0, 3);
+  std::vector<Eigen::Vector3d> rows;
+  const double off = (square_size - marker_size) / 2;
+  for (int j = 0; j < squares_y; ++j) {
+    for (int i = 0; i < squares_x; ++i) {
+      if (!SquareHasMarker(i, j)) continue;
+      const double x0 = i * square_size + off, y0 = j * square_size + off;
+      rows.emplace_back(x0, y0, 0);
+      rows.emplace_back(x0 + marker_size, y0, 0);
+      rows.emplace_back(x0 + marker_size, y0 + marker_size, 0);
+      rows.emplace_back(x0, y0 + marker_size, 0);
+    }
+  }
+  Eigen::MatrixX3d out(rows.size(), 3);
+  for (size_t r = 0; r < rows.size(); ++r) out.row(r) = rows[r].transpose();
+  return out;
+}
+
+bool ReadBoard(const std::string& path, Board* board, std::string* error) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) {
+      *error = path + ": cannot open board file";
+      return false;
+    }
+  } catch (const cv::Exception&) {
+    *error = path + ": not a valid OpenCV YAML file";
+    return false;
+  }
+  Board b;
+  std::string missing;
+  auto get_int = [&](const char* key, int* v) {
+    const cv::FileNode n = fs[key];
+    if (n.empty() || !n.isInt()) {
+      if (missing.empty()) missing = key;
+      return;
+    }
+    *v = static_cast<int>(n);
+  };
+  auto get_real = [&](const char* key, double* v) {
+    const cv::FileNode n = fs[key];
+    if (n.empty() || !(n.isReal() || n.isInt())) {
+      if (missing.empty()) missing = key;
+      return;
+    }
+    *v = static_cast<double>(n);
+  };
+  auto get_string = [&](const char* key, std::string* v) {
+    const cv::FileNode n = fs[key];
+    if (n.empty() || !n.isString()) {
+      if (missing.empty()) missing = key;
+      return;
+    }
+    *v = static_cast<std::string>(n);
+  };
+  get_string("type", &b.type);
+  if (!missing.empty()) {
+    *error = path + ": missing key 'type' (charuco or chessboard)";
+    return false;
+  }
+  get_real("square_size", &b.square_size);
+  if (b.type == "charuco") {
+    int legacy = 0, inverted = 0;
+    get_int("squares_x", &b.squares_x);
+    get_int("squares_y", &b.squares_y);
+    get_real("marker_size", &b.marker_size);
+    get_string("dictionary", &b.dictionary);
+    // legacy_pattern and inverted default to 0 when absent.
+    if (!fs["legacy_pattern"].empty()) get_int("legacy_pattern", &legacy);
+    if (!fs["inverted"].empty()) get_int("inverted", &inverted);
+    b.legacy_pattern = legacy != 0;
+    b.inverted = inverted != 0;
+  } else if (b.type == "chessboard") {
+    get_int("inner_corners_x", &b.inner_corners_x);
+    get_int("inner_corners_y", &b.inner_corners_y);
+  }
+  if (!missing.empty()) {
+    *error = path + ": missing or malformed key '" + missing + "'";
+    return false;
+  }
+  try {
+    b.Check();
+  } catch (const std::invalid_argument& e) {
+    *error = path + ": " + e.what();
+    return false;
+  }
+  *board = b;
+  return true;
+}
+
+bool WriteBoard(const std::string& path, const Board& board, std::string* error) {
+  board.Check();
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  try {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) {
+      *error = path + ": cannot write board file";
+      return false;
+    }
+    fs << "type" << board.type;
+    if (board.IsCharuco()) {
+      fs << "squares_x" << board.squares_x << "squares_y" << board.squares_y << "square_size"
+         << board.square_size << "marker_size" << board.marker_size << "dictionary"
+         << board.dictionary << "legacy_pattern" << (board.legacy_pattern ? 1 : 0) << "inverted"
+         << (board.inverted ? 1 : 0);
+    } else {
+      fs << "inner_corners_x" << board.inner_corners_x << "inner_corners_y"
+         << board.inner_corners_y << "square_size" << board.square_size;
+    }
+    fs.release();
+  } catch (const cv::Exception& e) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot write board file (" + e.msg + ")";
+    return false;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot rename into place: " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+}  // namespace mvcap

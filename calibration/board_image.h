@@ -1,0 +1,26 @@
+#pragma once
+/// Pictures of calibration boards: the exact texture (for the synthetic studio) and a printable page.
+
+#include <opencv2/core/mat.hpp>
+
+#include "calibration/board.h"
+
+namespace mvcap {
+
+/// Renders the board's pattern exactly covering Board::SizeM(), margin-free: an 8-bit grey image
+/// of Squares().x() * pixels_per_square columns and Squares().y() * pixels_per_square rows.
+/// Texture pixel (c, r) (centre at (c, r), top-left pixel centre (0, 0)) covers the board-frame
+/// square [c, c+1] x [r, r+1] * square_size / pixels_per_square at z = 0 (board.h's frame: x to
+/// the right, y down), so the squares are aligned to the pixel grid and inner corner (i, j) of the
+/// board lies on the pixel boundary at column/row (i+1) * pixels_per_square - 0.5 in the image
+/// convention. Marker bits are sampled at pixel centres (exact when the marker side in pixels is a
+/// multiple of the marker's bit count). Black is 0, white 255; `inverted` boards come out inverted.
+/// Throws std::invalid_argument when the board fails Check() or pixels_per_square < 2.
+cv::Mat RenderBoardImage(const Board& board, int pixels_per_square);
+
+/// A printable page: the pattern at `dpi` dots per inch (square_size converted to pixels and
+/// rounded) with a white margin of `margin_m` metres on every side (black for inverted boards, so
+/// the outer squares keep their contrast).
+cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m = 0.01);
+
+}  // namespace mvcap

@@ -1,0 +1,10 @@
+%YAML:1.0
+---
+type: charuco
+squares_x: 5
+squares_y: 7
+square_size: 1.4000000000000001e-01
+marker_size: 1.0500000000000000e-01
+dictionary: DICT_4X4_50
+legacy_pattern: 0
+inverted: 0
