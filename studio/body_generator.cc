@@ -770,22 +770,28 @@ SkinnedMesh GenerateBody(const BodyParams& params, BodyReport* report) {
       return d[a] < d[b];  // ties keep the joint order
     });
     out.labels[i] = order[0];
-    // Subtracting the 5th weight keeps the weights continuous where the top 4 change.
+    // Subtracting the 5th weight keeps the weights continuous where the top 4 change; weights
+    // under kMinWeight (relative) are dropped, a jump of at most 1e-4 in a weight.
+    constexpr double kMinWeight = 1e-4;
     const double e5 = e[order[kMaxSkinInfluences]];
+    double top = 0.0;
+    for (int k = 0; k < kMaxSkinInfluences; ++k) top += e[order[k]] - e5;
     double sum = 0.0;
-    for (int k = 0; k < kMaxSkinInfluences; ++k) sum += e[order[k]] - e5;
-    if (!(sum > 0.0)) {
+    int kept = 0;
+    for (int k = 0; k < kMaxSkinInfluences; ++k) {
+      const double w = e[order[k]] - e5;
+      if (!(w > kMinWeight * top)) break;  // sorted: the rest are smaller
+      sum += w;
+      ++kept;
+    }
+    if (kept == 0 || !(sum > 0.0)) {
       out.weight_joints(i, 0) = order[0];
       out.weights(i, 0) = 1.0;
       continue;
     }
-    int slot = 0;
-    for (int k = 0; k < kMaxSkinInfluences; ++k) {
-      const double w = (e[order[k]] - e5) / sum;
-      if (w <= 0.0) continue;
-      out.weight_joints(i, slot) = order[k];
-      out.weights(i, slot) = w;
-      ++slot;
+    for (int k = 0; k < kept; ++k) {
+      out.weight_joints(i, k) = order[k];
+      out.weights(i, k) = (e[order[k]] - e5) / sum;
     }
   }
   const auto t4 = Clock::now();

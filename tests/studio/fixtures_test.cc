@@ -26,7 +26,7 @@ std::map<std::string, std::string> ReadManifest(const fs::path& path) {
   return out;
 }
 
-std::string Run(const std::string& cmd, int* status) {
+std::string RunShell(const std::string& cmd, int* status) {
   std::string out;
   FILE* p = popen(cmd.c_str(), "r");
   char buf[4096];
@@ -52,7 +52,7 @@ TEST(Fixtures, MatchTheirManifest) {
   EXPECT_EQ(files, manifest.size());
   int status = 0;
   const std::string out =
-      Run("cd '" + dir.string() + "' && sha256sum --quiet -c MANIFEST.sha256 2>&1", &status);
+      RunShell("cd '" + dir.string() + "' && sha256sum --quiet -c MANIFEST.sha256 2>&1", &status);
   EXPECT_EQ(status, 0) << out;
   uintmax_t bytes = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir))
@@ -66,7 +66,7 @@ TEST(Fixtures, RegenerateBitForBit) {
   fs::remove_all(out);
   int status = 0;
   const std::string log =
-      Run(std::string("'") + MVCAP_BINARY + "' fixtures --out '" + out.string() + "' 2>&1",
+      RunShell(std::string("'") + MVCAP_BINARY + "' fixtures --out '" + out.string() + "' 2>&1",
           &status);
   ASSERT_EQ(status, 0) << log;
   const auto committed = ReadManifest(fs::path(MVCAP_TESTDATA_DIR) / "MANIFEST.sha256");
@@ -78,7 +78,7 @@ TEST(Fixtures, RegenerateBitForBit) {
     EXPECT_EQ(it->second, hash) << path << " differs from the committed fixture";
   }
   const std::string check =
-      Run("cd '" + out.string() + "' && sha256sum --quiet -c MANIFEST.sha256 2>&1", &status);
+      RunShell("cd '" + out.string() + "' && sha256sum --quiet -c MANIFEST.sha256 2>&1", &status);
   EXPECT_EQ(status, 0) << check;
   fs::remove_all(out);
 }
