@@ -1,14 +1,19 @@
-// `mvcap demo`: runs every stage that exists on the embedded fixtures (testdata/) and writes
-// DIR/summary.json with each stage's figures and DIR/contact_sheet.png of the views.
+// `mvcap demo --out DIR`: runs every stage on the embedded fixtures (testdata/) through the same
+// subcommands a user runs (calibrate, track, animate), compares each stage with the fixtures'
+// ground truth, and writes DIR/summary.json with each stage's figures and
+// DIR/contact_sheet.png of the 8 views.
 
 #include <CLI/CLI.hpp>
+#include <Eigen/Geometry>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
+#include <sstream>
 
 #include "apps/commands.h"
 #include "apps/log.h"
@@ -21,10 +26,17 @@ namespace fs = std::filesystem;
 namespace mvcap {
 namespace {
 
+using Clock = std::chrono::steady_clock;
+
 struct DemoOptions {
   std::string fixtures = MVCAP_DEFAULT_TESTDATA_DIR;
   std::string out;
+  int track_frames = 0;  ///< 0 = all
 };
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
 
 /// Tiles one frame of every camera into a labelled grid (4 columns).
 cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::string>& names) {
@@ -33,12 +45,12 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::
   const int w = images[0].cols, h = images[0].rows;
   cv::Mat sheet(rows * h, cols * w, CV_8UC3, cv::Scalar(0, 0, 0));
   for (size_t i = 0; i < images.size(); ++i) {
+    const int x = static_cast<int>(i % cols) * w, y = static_cast<int>(i / cols) * h;
     cv::Mat tile;
     cv::resize(images[i], tile, cv::Size(w, h));
-    tile.copyTo(sheet(cv::Rect(static_cast<int>(i % cols) * w, static_cast<int>(i / cols) * h, w, h)));
-    cv::putText(sheet, names[i], cv::Point(static_cast<int>(i % cols) * w + 8,
-                                           static_cast<int>(i / cols) * h + 24),
-                cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 255, 255), 2);
+    tile.copyTo(sheet(cv::Rect(x, y, w, h)));
+    cv::putText(sheet, names[i], cv::Point(x + 8, y + 24), cv::FONT_HERSHEY_SIMPLEX, 0.7,
+                cv::Scalar(0, 255, 255), 2);
   }
   return sheet;
 }
@@ -53,56 +65,228 @@ void WriteJsonAtomic(const fs::path& path, const nlohmann::json& j) {
   fs::rename(tmp, path);
 }
 
+nlohmann::json ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw CommandError{path.string() + ": stage report is missing"};
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw CommandError{path.string() + ": broken stage report"};
+  }
+}
+
+std::string Quote(const std::string& s) { return "\"" + s + "\""; }
+
+/// Runs one mvcap subcommand in-process (the same code path as the command line).
+void RunStage(const std::string& name, const std::string& command_line) {
+  spdlog::info("demo: {}: mvcap {}", name, command_line);
+  CLI::App app{"mvcap"};
+  RegisterCalibrateCommand(app);
+  RegisterTrackCommand(app);
+  RegisterAnimateCommand(app);
+  try {
+    app.parse(command_line, false);
+  } catch (const CLI::ParseError& e) {
+    throw CommandError{"demo stage " + name + ": bad arguments: " + e.what()};
+  } catch (const CommandError& e) {
+    throw CommandError{"demo stage " + name + ": " + e.message};
+  }
+}
+
+/// Calibrated rig against the ground truth: intrinsics directly, poses after the similarity
+/// that best maps the calibrated camera centres onto the true ones (the calibrated world frame
+/// comes from the floor board, not from the studio's origin).
+nlohmann::json CompareRigs(const Rig& truth, const Rig& est) {
+  nlohmann::json out = nlohmann::json::array();
+  const int n = static_cast<int>(truth.cameras.size());
+  Eigen::Matrix3Xd src(3, n), dst(3, n);
+  for (int i = 0; i < n; ++i) {
+    const int k = est.Find(truth.cameras[i].name);
+    if (k < 0) throw CommandError{"calibrated rig lacks camera '" + truth.cameras[i].name + "'"};
+    src.col(i) = est.cameras[k].CenterInWorld();
+    dst.col(i) = truth.cameras[i].CenterInWorld();
+  }
+  const Eigen::Matrix4d sim = Eigen::umeyama(src, dst, true);
+  const double scale = sim.topLeftCorner<3, 3>().col(0).norm();
+  const Eigen::Matrix3d R_truth_from_est = sim.topLeftCorner<3, 3>() / scale;
+  double worst_rot = 0, worst_centre = 0, worst_focal = 0, worst_pp = 0;
+  for (int i = 0; i < n; ++i) {
+    const Camera& t = truth.cameras[i];
+    const Camera& e = est.cameras[est.Find(t.name)];
+    const Eigen::Vector3d c = (sim * e.CenterInWorld().homogeneous()).head<3>();
+    const Eigen::Matrix3d R_est = e.cam_from_world.rotation.toRotationMatrix() *
+                                  R_truth_from_est.transpose();
+    const double rot_deg =
+        Eigen::AngleAxisd(R_est * t.cam_from_world.rotation.toRotationMatrix().transpose())
+            .angle() * 180.0 / M_PI;
+    const double focal = std::abs(e.fx() / t.fx() - 1.0);
+    const double pp = std::hypot(e.cx() - t.cx(), e.cy() - t.cy());
+    const double centre_mm = 1000.0 * (c - t.CenterInWorld()).norm();
+    worst_rot = std::max(worst_rot, rot_deg);
+    worst_centre = std::max(worst_centre, centre_mm);
+    worst_focal = std::max(worst_focal, focal);
+    worst_pp = std::max(worst_pp, pp);
+    out.push_back({{"name", t.name},
+                   {"focal_error_percent", 100.0 * focal},
+                   {"principal_point_error_px", pp},
+                   {"centre_error_mm", centre_mm},
+                   {"rotation_error_deg", rot_deg}});
+  }
+  return {{"cameras", out},
+          {"scale_to_truth", scale},
+          {"max_focal_error_percent", 100.0 * worst_focal},
+          {"max_principal_point_error_px", worst_pp},
+          {"max_centre_error_mm", worst_centre},
+          {"max_rotation_error_deg", worst_rot}};
+}
+
+/// joints.csv (frame,joint,x,y,z) as frame -> joint -> position.
+std::map<int, std::map<std::string, Eigen::Vector3d>> ReadJoints(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw CommandError{path.string() + ": cannot read joints"};
+  std::map<int, std::map<std::string, Eigen::Vector3d>> out;
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string frame, joint, x, y, z;
+    if (!std::getline(ss, frame, ',') || !std::getline(ss, joint, ',') ||
+        !std::getline(ss, x, ',') || !std::getline(ss, y, ',') || !std::getline(ss, z))
+      throw CommandError{path.string() + ": malformed row '" + line + "'"};
+    out[std::stoi(frame)][joint] = Eigen::Vector3d(std::stod(x), std::stod(y), std::stod(z));
+  }
+  return out;
+}
+
+nlohmann::json CompareJoints(const fs::path& truth_csv, const fs::path& est_csv) {
+  const auto truth = ReadJoints(truth_csv);
+  const auto est = ReadJoints(est_csv);
+  double sum = 0, worst_frame = 0;
+  int count = 0;
+  for (const auto& [frame, joints] : est) {
+    auto t = truth.find(frame);
+    if (t == truth.end()) continue;
+    double frame_sum = 0;
+    int frame_count = 0;
+    for (const auto& [name, p] : joints) {
+      auto tj = t->second.find(name);
+      if (tj == t->second.end()) continue;
+      frame_sum += (p - tj->second).norm();
+      ++frame_count;
+    }
+    if (frame_count == 0) continue;
+    sum += frame_sum;
+    count += frame_count;
+    worst_frame = std::max(worst_frame, frame_sum / frame_count);
+  }
+  if (count == 0) throw CommandError{est_csv.string() + ": no joints to compare with the truth"};
+  return {{"mean_joint_error_mm", 1000.0 * sum / count},
+          {"worst_frame_mean_error_mm", 1000.0 * worst_frame},
+          {"frames_compared", est.size()}};
+}
+
 void RunDemo(const DemoOptions& opt) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
+  const fs::path fx(opt.fixtures);
+  const fs::path out(opt.out);
   std::error_code ec;
-  fs::create_directories(opt.out, ec);
+  fs::create_directories(out, ec);
   if (ec) throw CommandError{opt.out + ": cannot create output folder: " + ec.message()};
   nlohmann::json summary;
-  summary["fixtures"] = opt.fixtures;
-
-  // Stage: rig and take reading (foundation).
+  summary["fixtures"] = fs::absolute(fx).string();
   std::string error;
-  Rig rig;
-  const std::string rig_path = (fs::path(opt.fixtures) / "rig.yaml").string();
-  if (!ReadRig(rig_path, &rig, &error)) throw CommandError{error};
+
+  // Stage 0: rig and take reading, contact sheet (foundation).
+  auto t = Clock::now();
+  Rig truth_rig;
+  if (!ReadRig((fx / "rig.yaml").string(), &truth_rig, &error)) throw CommandError{error};
   Take take;
-  const std::string take_dir = (fs::path(opt.fixtures) / "performance").string();
-  if (!ReadTake(take_dir, ReadTakeOptions(), &take, &error)) throw CommandError{error};
+  if (!ReadTake((fx / "performance").string(), ReadTakeOptions(), &take, &error))
+    throw CommandError{error};
   auto reader = TakeReader::Open(take, &error);
   if (!reader) throw CommandError{error};
-  std::vector<cv::Mat> first;
-  std::vector<cv::Mat> images;
-  Progress progress("reading performance take", take.frame_count);
+  std::vector<cv::Mat> first, images;
   int64_t frames = 0;
-  while (reader->Read(&images, &error)) {
-    if (frames == 0) {
-      for (const cv::Mat& m : images) first.push_back(m.clone());
+  {
+    Progress progress("reading performance take", take.frame_count);
+    while (reader->Read(&images, &error)) {
+      if (frames == 0)
+        for (const cv::Mat& m : images) first.push_back(m.clone());
+      ++frames;
+      progress.Advance();
     }
-    ++frames;
-    progress.Advance();
   }
-  progress.Finish();
   if (!error.empty()) throw CommandError{error};
   std::vector<std::string> names;
   for (const TakeCamera& c : take.cameras) names.push_back(c.name);
-  const fs::path sheet_path = fs::path(opt.out) / "contact_sheet.png";
-  const fs::path sheet_tmp = fs::path(opt.out) / "contact_sheet.tmp.png";
+  const fs::path sheet_tmp = out / "contact_sheet.tmp.png";
   if (!cv::imwrite(sheet_tmp.string(), ContactSheet(first, names)))
-    throw CommandError{sheet_path.string() + ": cannot write"};
-  fs::rename(sheet_tmp, sheet_path);
+    throw CommandError{(out / "contact_sheet.png").string() + ": cannot write"};
+  fs::rename(sheet_tmp, out / "contact_sheet.png");
   summary["take"] = {{"cameras", take.cameras.size()},
                      {"frames_decoded", frames},
-                     {"frame_count", take.frame_count},
                      {"width", take.cameras[0].width},
                      {"height", take.cameras[0].height},
-                     {"rig_cameras", rig.cameras.size()}};
-  summary["contact_sheet"] = sheet_path.filename().string();
-  summary["total_s"] =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  WriteJsonAtomic(fs::path(opt.out) / "summary.json", summary);
-  spdlog::info("demo: wrote {} and {}", (fs::path(opt.out) / "summary.json").string(),
-               sheet_path.string());
+                     {"seconds", Seconds(t)}};
+  summary["contact_sheet"] = "contact_sheet.png";
+
+  // Stage 1: calibration of the rig from the calibration take.
+  t = Clock::now();
+  const fs::path calib = out / "calibration";
+  fs::create_directories(calib);
+  RunStage("calibration", "calibrate --take " + Quote((fx / "calibration").string()) +
+                              " --board " + Quote((fx / "board.yaml").string()) + " --out " +
+                              Quote((calib / "rig.yaml").string()) + " --report " +
+                              Quote((calib / "report.json").string()) + " --floor-frame 0");
+  Rig calibrated;
+  if (!ReadRig((calib / "rig.yaml").string(), &calibrated, &error)) throw CommandError{error};
+  const nlohmann::json calib_report = ReadJson(calib / "report.json");
+  summary["calibration"] = {{"rms_px", calib_report.value("rms_px", -1.0)},
+                            {"versus_truth", CompareRigs(truth_rig, calibrated)},
+                            {"seconds", Seconds(t)}};
+
+  // Stage 2: tracking the template through the performance (ground-truth rig, so the joints
+  // compare directly with the studio's truth).
+  t = Clock::now();
+  const fs::path track = out / "tracking";
+  std::string track_cmd = "track --take " + Quote((fx / "performance").string()) + " --rig " +
+                          Quote((fx / "rig.yaml").string()) + " --template " +
+                          Quote((fx / "bodies" / "template.json").string()) + " --out " +
+                          Quote(track.string());
+  if (opt.track_frames > 0) track_cmd += " --max-frames " + std::to_string(opt.track_frames);
+  RunStage("tracking", track_cmd);
+  const nlohmann::json track_report = ReadJson(track / "report.json");
+  nlohmann::json tracking = CompareJoints(fx / "performance_gt" / "joints.csv",
+                                          track / "joints.csv");
+  nlohmann::json mean_iou;
+  if (track_report.contains("iou"))
+    for (const auto& [cam, values] : track_report["iou"].items()) {
+      double s = 0;
+      for (double v : values) s += v;
+      mean_iou[cam] = values.empty() ? 0.0 : s / values.size();
+    }
+  tracking["mean_iou"] = mean_iou;
+  tracking["fps"] = track_report.value("fps", 0.0);
+  tracking["seconds"] = Seconds(t);
+  summary["tracking"] = tracking;
+
+  // Stage 3: the tracked template drives the scan (guided deformation).
+  t = Clock::now();
+  const fs::path anim = out / "animation";
+  RunStage("animation", "animate --scan " + Quote((fx / "bodies" / "scan.ply").string()) +
+                            " --template-seq " + Quote((track / "template_mesh").string()) +
+                            " --template-skin " +
+                            Quote((fx / "bodies" / "template.json").string()) + " --out " +
+                            Quote(anim.string()) + " --format glb");
+  nlohmann::json anim_report = ReadJson(anim / "report.json");
+  anim_report.erase("edge_length_distortion");
+  anim_report["seconds"] = Seconds(t);
+  summary["animation"] = anim_report;
+
+  summary["total_s"] = Seconds(t0);
+  WriteJsonAtomic(out / "summary.json", summary);
+  spdlog::info("demo: wrote {} and {}", (out / "summary.json").string(),
+               (out / "contact_sheet.png").string());
 }
 
 }  // namespace
@@ -112,6 +296,8 @@ void RegisterDemoCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("demo", "Run every stage on the embedded fixtures");
   cmd->add_option("--fixtures", opt->fixtures, "Fixture folder (testdata/)")->capture_default_str();
   cmd->add_option("--out", opt->out, "Output folder")->required();
+  cmd->add_option("--track-frames", opt->track_frames, "Track only the first N frames (0 = all)")
+      ->capture_default_str();
   cmd->callback([opt] { RunDemo(*opt); });
 }
 

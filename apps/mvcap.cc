@@ -13,7 +13,15 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "mvcap 0.1.0");
   app.add_flag_callback("-v,--verbose", [] { mvcap::SetVerbose(true); }, "Debug log lines");
   mvcap::RegisterDemoCommand(app);
+  mvcap::RegisterTrackCommand(app);
+  mvcap::RegisterSilhouettesCommand(app);
   mvcap::RegisterFixturesCommand(app);
+  mvcap::RegisterCaptureCommand(app);
+  mvcap::RegisterCamerasCommand(app);
+  mvcap::RegisterBoardCommand(app);
+  mvcap::RegisterCalibrateCommand(app);
+  mvcap::RegisterRigCommand(app);
+  mvcap::RegisterAnimateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,6 +1,27 @@
 # Google Benchmark programs.
 
+add_executable(deform_bench deform_bench.cc)
+target_link_libraries(deform_bench PRIVATE mvcap::studio mvcap::deform benchmark::benchmark)
+target_compile_options(deform_bench PRIVATE ${MVCAP_WARNINGS})
+
 # render/ (issue 2): rasterizer and image formation.
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE mvcap::render benchmark::benchmark_main)
 target_compile_options(render_bench PRIVATE ${MVCAP_WARNINGS})
+
+# capture/ (issue 4): eight fake GigE Vision cameras recorded together (root, aravis-tools).
+if(MVCAP_WITH_ARAVIS)
+  add_executable(capture_bench capture_bench.cc)
+  target_link_libraries(capture_bench PRIVATE mvcap::capture benchmark::benchmark spdlog::spdlog)
+  target_compile_options(capture_bench PRIVATE ${MVCAP_WARNINGS})
+endif()
+
+# calibration/ (issue 3): board detection frames/s, 8-camera ring calibration.
+add_executable(calibration_bench calibration_bench.cc)
+target_link_libraries(calibration_bench PRIVATE mvcap::calibration opencv_imgproc benchmark::benchmark_main)
+target_compile_options(calibration_bench PRIVATE ${MVCAP_WARNINGS})
+
+# tracking/ (issue 5): silhouettes + pose fitting, 8 cameras at 640x480.
+add_executable(tracking_bench tracking_bench.cc)
+target_link_libraries(tracking_bench PRIVATE mvcap::tracking mvcap::studio mvcap::render benchmark::benchmark)
+target_compile_options(tracking_bench PRIVATE ${MVCAP_WARNINGS})

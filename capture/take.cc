@@ -194,7 +194,9 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
                  std::to_string(cam.height);
         return false;
       }
-      if (options.verify_frames && frames != cam.frames) {
+      // A recording cut by kill -9 may hold up to a second more frames than its last take.json
+      // snapshot; those are read as absent (the take ends at `frames`). Fewer is a truncation.
+      if (options.verify_frames && frames < cam.frames) {
         *error = video + ": camera '" + cam.name + "': video has " + std::to_string(frames) +
                  " frames but take.json says " + std::to_string(cam.frames) +
                  (frames < cam.frames ? " (truncated video?)" : "");
@@ -202,6 +204,8 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
       }
       const fs::path ts = fs::path(dir) / "timestamps" / (cam.name + ".csv");
       if (!ReadTimestamps(ts, cam.name, &cam.timestamps_ns, error)) return false;
+      if (static_cast<int64_t>(cam.timestamps_ns.size()) > cam.frames)
+        cam.timestamps_ns.resize(static_cast<size_t>(cam.frames));
       if (static_cast<int64_t>(cam.timestamps_ns.size()) != cam.frames) {
         *error = ts.string() + ": camera '" + cam.name + "': " +
                  std::to_string(cam.timestamps_ns.size()) + " timestamps for " +

@@ -55,7 +55,14 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
     R.col(0) = Eigen::Vector3d::UnitX();
     R.col(1) = -Eigen::Vector3d::UnitY();
     R.col(2) = -Eigen::Vector3d::UnitZ();
-    path.push_back(pose_from(R, Eigen::Vector3d(0, 0, 0.002)));
+    // On the floor halfway towards the highest camera, so at least that camera and its
+    // neighbours see it steeply enough to decode the markers.
+    int high = 0;
+    for (size_t c = 1; c < rig.cameras.size(); ++c)
+      if (rig.cameras[c].CenterInWorld().z() > rig.cameras[high].CenterInWorld().z())
+        high = static_cast<int>(c);
+    const Eigen::Vector3d cam = rig.cameras[high].CenterInWorld();
+    path.push_back(pose_from(R, Eigen::Vector3d(0.5 * cam.x(), 0.5 * cam.y(), 0.002)));
     first = 1;
   }
   const int walking = o.frames - first;

@@ -11,8 +11,8 @@ namespace mvcap {
 
 struct BoardPathOptions {
   int frames = 64;
-  /// Frame 0 lies the board flat on the floor, pattern up, centred on the origin (the frame to
-  /// pass as --floor-frame).
+  /// Frame 0 lies the board flat on the floor, pattern up, halfway between the ring centre and
+  /// the highest camera (the frame to pass as --floor-frame).
   bool floor_frame_first = true;
   double radius_m = 1.6;             ///< distance of the board from the ring centre
   double lateral_sweep_m = 0.8;      ///< max sideways offset, so corners reach the image edges

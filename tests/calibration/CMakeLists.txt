@@ -1,3 +1,12 @@
-mvcap_add_test(NAME calibration/camera SRCS camera_test.cc
-  LINK mvcap::calibration opencv_core opencv_calib3d)
-mvcap_add_test(NAME calibration/rig SRCS rig_test.cc LINK mvcap::calibration opencv_core)
+# Tests of calibration/.
+set(_calib_link mvcap::calibration opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d
+    opencv_aruco Eigen3::Eigen)
+mvcap_add_test(NAME calibration/board_test SRCS board_test.cc LINK ${_calib_link})
+mvcap_add_test(NAME calibration/intrinsics_real_test SRCS intrinsics_real_test.cc LINK ${_calib_link}
+  LABELS slow)
+mvcap_add_test(NAME calibration/rig_calibrator_test SRCS rig_calibrator_test.cc LINK ${_calib_link})
+mvcap_add_test(NAME calibration/rig_convert_test SRCS rig_convert_test.cc LINK ${_calib_link})
+mvcap_add_test(NAME calibration/charuco_real_test SRCS charuco_real_test.cc LINK ${_calib_link}
+  mvcap::capture LABELS slow)
+mvcap_add_test(NAME calibration/camera SRCS camera_test.cc LINK ${_calib_link})
+mvcap_add_test(NAME calibration/rig SRCS rig_test.cc LINK ${_calib_link})

@@ -1,1 +1,13 @@
 # Tests of tracking/.
+mvcap_add_test(NAME tracking/silhouette SRCS silhouette_test.cc
+  LINK mvcap::tracking opencv_imgproc)
+mvcap_add_test(NAME tracking/pose_space SRCS pose_space_test.cc
+  LINK mvcap::tracking mvcap::studio)
+mvcap_add_test(NAME tracking/pose_tracker SRCS pose_tracker_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
+mvcap_add_test(NAME tracking/take_tracker SRCS take_tracker_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc nlohmann_json::nlohmann_json)
+mvcap_add_test(NAME tracking/bvh_blender SRCS bvh_blender_test.cc
+  LINK mvcap::tracking mvcap::studio nlohmann_json::nlohmann_json LABELS slow TIMEOUT 900)
+mvcap_add_test(NAME tracking/fixture_track SRCS fixture_track_test.cc
+  LINK mvcap::tracking opencv_imgcodecs LABELS slow TIMEOUT 900)

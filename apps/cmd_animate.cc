@@ -1,0 +1,385 @@
+// `mvcap animate`: drive a scan with a moving template by guided deformation interpolation
+// (deform/guided_deformation.h; de Aguiar et al. 2007, Sect. 3.3 and 4.1).
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <spdlog/spdlog.h>
+
+#include "apps/commands.h"
+#include "apps/log.h"
+#include "deform/alignment.h"
+#include "deform/animation_io.h"
+#include "deform/bvh.h"
+#include "deform/guided_deformation.h"
+#include "deform/laplacian.h"
+#include "deform/markers.h"
+#include "deform/mesh_io.h"
+#include "deform/skinned_mesh.h"
+#include "deform/trc.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct AnimateArgs {
+  std::string scan, template_seq, bvh, trc, markers, frames, out, format = "glb";
+  std::string template_skin;  // skinned template JSON sidecar (for default markers)
+  bool preserve_volume = false;
+  bool no_align = false;
+  bool largest_component = false;
+  int reference = -1;
+  double fps = 0.0;
+};
+
+[[noreturn]] void Fail(const std::string& message) { throw CommandError{message}; }
+
+// "START:END[:STEP]" (END exclusive) or "N1,N2,..." over the available source frames.
+std::vector<int> SelectFrames(const std::string& spec, const std::vector<int>& available) {
+  if (spec.empty()) return available;
+  const std::set<int> have(available.begin(), available.end());
+  std::vector<int> out;
+  std::smatch m;
+  if (std::regex_match(spec, m, std::regex(R"((\d+):(\d+)(?::(\d+))?)"))) {
+    const int start = std::stoi(m[1]), end = std::stoi(m[2]);
+    const int step = m[3].matched ? std::stoi(m[3]) : 1;
+    if (step <= 0 || end <= start) Fail("--frames " + spec + ": need START < END and STEP > 0");
+    for (int f = start; f < end; f += step)
+      if (have.count(f)) out.push_back(f);
+  } else if (std::regex_match(spec, std::regex(R"(\d+(,\d+)*)"))) {
+    std::stringstream ss(spec);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      const int f = std::stoi(item);
+      if (!have.count(f)) Fail("--frames: source frame " + item + " does not exist");
+      out.push_back(f);
+    }
+  } else {
+    Fail("--frames " + spec + ": expected START:END[:STEP] or N1,N2,...");
+  }
+  if (out.empty()) Fail("--frames " + spec + " selects no frame");
+  return out;
+}
+
+// The moving template: rest points (the reference pose), optional faces, per-frame points,
+// and what default markers need.
+struct MovingTemplate {
+  Eigen::MatrixX3d rest;
+  std::vector<int> source_frames;
+  std::vector<Eigen::MatrixX3d> frames;
+  std::vector<int> labels;
+  Eigen::MatrixX3d joints;
+  std::vector<int> parents;
+  double fps = 25.0;
+  std::string description;
+};
+
+MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
+  MovingTemplate t;
+  std::map<int, std::string> files;
+  if (!fs::is_directory(a.template_seq)) Fail(a.template_seq + ": no such template directory");
+  for (const auto& e : fs::directory_iterator(a.template_seq)) {
+    const std::string name = e.path().filename().string();
+    if (std::regex_match(name, std::regex(R"(\d{6}\.ply)"))) files[std::stoi(name.substr(0, 6))] = e.path().string();
+  }
+  if (files.empty()) Fail(a.template_seq + ": no NNNNNN.ply template frames");
+  std::vector<int> available;
+  for (const auto& [f, p] : files) available.push_back(f);
+  t.source_frames = SelectFrames(a.frames, available);
+  const int ref = a.reference >= 0 ? a.reference : available.front();
+  if (!files.count(ref)) Fail(a.template_seq + ": reference frame " + std::to_string(ref) + " missing");
+  std::string error;
+  TriMesh mesh;
+  if (!ReadMesh(files[ref], &mesh, &error)) Fail(error);
+  t.rest = mesh.V;
+  for (int f : t.source_frames) {
+    TriMesh m;
+    if (!ReadMesh(files[f], &m, &error)) Fail(error);
+    if (m.V.rows() != t.rest.rows())
+      Fail(files[f] + ": " + std::to_string(m.V.rows()) + " vertices, the reference frame has " +
+           std::to_string(t.rest.rows()));
+    t.frames.push_back(m.V);
+  }
+  if (!a.template_skin.empty()) {
+    std::ifstream in(a.template_skin);
+    nlohmann::json j;
+    try {
+      in >> j;
+    } catch (const std::exception&) {
+      Fail(a.template_skin + ": not valid JSON");
+    }
+    const std::string ply = (fs::path(a.template_skin).parent_path() / j.value("mesh", "")).string();
+    SkinnedMesh skinned;
+    if (!ReadSkinnedMesh(ply, a.template_skin, &skinned, &error)) Fail(error);
+    if (skinned.num_vertices() != t.rest.rows())
+      Fail(a.template_skin + ": skinned template has another vertex count than the sequence");
+    // The skinned template's rest pose is the reference (the scan's pose), not a sequence frame.
+    if (a.reference < 0) t.rest = skinned.mesh.V;
+    t.labels = skinned.labels;
+    t.joints = skinned.skeleton.RestPositions();
+    t.parents = skinned.skeleton.parents;
+  }
+  t.fps = a.fps > 0 ? a.fps : 25.0;
+  t.description = a.template_seq;
+  return t;
+}
+
+MovingTemplate LoadBvh(const AnimateArgs& a) {
+  MovingTemplate t;
+  BvhMotion motion;
+  std::string error;
+  if (!ReadBvh(a.bvh, &motion, &error)) Fail(error);
+  std::vector<int> available(motion.num_frames());
+  std::iota(available.begin(), available.end(), 0);
+  t.source_frames = SelectFrames(a.frames, available);
+  const int ref = a.reference >= 0 ? a.reference : 0;
+  if (ref >= motion.num_frames()) Fail(a.bvh + ": reference frame out of range");
+  BoneTemplateOptions options;
+  Eigen::MatrixX3i F;
+  BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &F, &t.labels, &t.frames);
+  t.joints = BvhJointPositions(motion, ref, options);
+  for (const auto& j : motion.joints) t.parents.push_back(j.parent);
+  t.fps = a.fps > 0 ? a.fps : 1.0 / motion.frame_time_s;
+  t.description = a.bvh;
+  return t;
+}
+
+MovingTemplate LoadTrc(const AnimateArgs& a) {
+  MovingTemplate t;
+  TrcData data;
+  TrcReadOptions options;
+  options.allow_truncated = true;
+  std::string warning, error;
+  if (!ReadTrc(a.trc, options, &data, &warning, &error)) Fail(error);
+  if (data.truncated) spdlog::warn("{}; using the {} frames present", warning, data.num_frames());
+  std::vector<int> available(data.num_frames());
+  std::iota(available.begin(), available.end(), 0);
+  t.source_frames = SelectFrames(a.frames, available);
+  const int ref = a.reference >= 0 ? a.reference : 0;
+  if (ref >= data.num_frames()) Fail(a.trc + ": reference frame out of range");
+  t.rest = data.positions[ref];
+  for (int f : t.source_frames) t.frames.push_back(data.positions[f]);
+  t.fps = a.fps > 0 ? a.fps : data.data_rate_hz;
+  t.description = a.trc;
+  return t;
+}
+
+void RunAnimate(const AnimateArgs& a) {
+  if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
+    Fail("give exactly one of --template-seq, --bvh, --trc");
+  if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
+    Fail("--format must be glb, pc2 or ply");
+  std::string error;
+  TriMesh scan;
+  if (!ReadMesh(a.scan, &scan, &error)) Fail(error);
+  if (a.largest_component) {
+    // Keep the component with the most vertices (drops helper geometry such as MakeHuman's);
+    // the outputs then hold only its vertices, renumbered in their original order.
+    std::vector<int> label;
+    const int count = ConnectedComponents(scan.F, static_cast<int>(scan.V.rows()), &label);
+    std::vector<int> size(count, 0);
+    for (int l : label) ++size[l];
+    const int keep = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+    std::vector<int> new_index(scan.V.rows(), -1);
+    int n = 0;
+    for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
+      if (label[v] == keep) new_index[v] = n++;
+    TriMesh kept;
+    kept.V.resize(n, 3);
+    for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
+      if (new_index[v] >= 0) kept.V.row(new_index[v]) = scan.V.row(v);
+    std::vector<Eigen::Vector3i> faces;
+    for (Eigen::Index f = 0; f < scan.F.rows(); ++f)
+      if (label[scan.F(f, 0)] == keep)
+        faces.emplace_back(new_index[scan.F(f, 0)], new_index[scan.F(f, 1)], new_index[scan.F(f, 2)]);
+    kept.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+    for (size_t f = 0; f < faces.size(); ++f) kept.F.row(f) = faces[f].transpose();
+    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count, n,
+                 scan.V.rows());
+    scan = std::move(kept);
+  }
+  if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
+    Fail(a.scan + ": " + error);
+  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
+                     : !a.bvh.empty()        ? LoadBvh(a)
+                                             : LoadTrc(a);
+  // Template into the scan's frame (the scan does not move).
+  if (!a.no_align && a.trc.empty()) {
+    Similarity3d template_from_scan;
+    PcaAlignmentSummary summary;
+    if (!PcaAlign(scan.V, t.rest, {}, &template_from_scan, &summary, &error)) Fail(error);
+    spdlog::info("{}", summary.BriefReport());
+    const Similarity3d scan_from_template = template_from_scan.Inverse();
+    t.rest = scan_from_template.Apply(t.rest);
+    for (auto& f : t.frames) f = scan_from_template.Apply(f);
+    if (t.joints.rows() > 0) t.joints = scan_from_template.Apply(t.joints);
+  }
+  // Markers.
+  std::vector<MarkerPair> markers;
+  if (!a.markers.empty()) {
+    if (!ReadMarkers(a.markers, &markers, &error)) Fail(error);
+  } else {
+    std::vector<int> tv;
+    if (t.joints.rows() > 0) {
+      tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents);
+    } else if (!a.trc.empty()) {
+      // Every marker present in the reference frame, skipping exact duplicates (some marker
+      // sets export one marker under two names).
+      for (Eigen::Index k = 0; k < t.rest.rows(); ++k) {
+        if (!t.rest.row(k).allFinite()) continue;
+        bool duplicate = false;
+        for (int j : tv) duplicate = duplicate || (t.rest.row(j) == t.rest.row(k));
+        if (duplicate)
+          spdlog::warn("{}: point {} duplicates an earlier one; not used", t.description, k);
+        else
+          tv.push_back(static_cast<int>(k));
+      }
+    } else {
+      Fail("no --markers and no skeleton for default markers (give --template-skin)");
+    }
+    Eigen::MatrixX3d P(tv.size(), 3);
+    for (size_t k = 0; k < tv.size(); ++k) P.row(k) = t.rest.row(tv[k]);
+    const std::vector<int> sv = ProposeScanPartners(P, scan.V);
+    for (size_t k = 0; k < tv.size(); ++k) markers.push_back({tv[k], sv[k], 1.0});
+    spdlog::info("{} default markers proposed", markers.size());
+  }
+  if (!ValidateMarkers(markers, static_cast<int>(t.rest.rows()), static_cast<int>(scan.V.rows()), &error))
+    Fail((a.markers.empty() ? std::string("default markers") : a.markers) + ": " + error);
+  const int K = static_cast<int>(markers.size());
+  std::vector<int> scan_markers;
+  Eigen::VectorXd weights(K);
+  Eigen::MatrixX3d template_ref(K, 3);
+  for (int k = 0; k < K; ++k) {
+    scan_markers.push_back(markers[k].scan_vertex);
+    weights[k] = markers[k].weight;
+    template_ref.row(k) = t.rest.row(markers[k].template_vertex);
+  }
+  GuidedDeformation::Options options;
+  options.preserve_volume = a.preserve_volume;
+  GuidedDeformation gd;
+  GuidedDeformation::PrecomputeSummary ps;
+  if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
+    Fail(a.scan + ": " + error);
+  spdlog::info("{}", ps.BriefReport());
+
+  AnimationReport report;
+  report.precompute_s = ps.total_s;
+  report.scan = a.scan;
+  report.motion = t.description;
+  report.num_markers = K;
+  report.preserve_volume = a.preserve_volume;
+  std::vector<Eigen::MatrixX3d> outputs;
+  std::vector<double> times_ms;
+  {
+    Progress progress("animate", static_cast<int64_t>(t.frames.size()));
+    for (size_t i = 0; i < t.frames.size(); ++i) {
+      Eigen::MatrixX3d T(K, 3);
+      for (int k = 0; k < K; ++k) {
+        T.row(k) = t.frames[i].row(markers[k].template_vertex);
+        if (!T.row(k).allFinite())
+          Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": marker " +
+               std::to_string(k) + " (template point " + std::to_string(markers[k].template_vertex) +
+               ") is missing");
+      }
+      Eigen::MatrixX3d V;
+      GuidedDeformation::FrameSummary fs;
+      if (!gd.Solve(T, &V, &fs, &error))
+        Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": " + error);
+      spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
+      outputs.push_back(std::move(V));
+      times_ms.push_back(fs.solve_ms);
+      report.volume_change.push_back(fs.volume_change);
+      report.edge_distortion.push_back(fs.edge_distortion);
+      report.volume_change_max = std::max(report.volume_change_max, std::abs(fs.volume_change));
+      report.volume_change_max_before_correction =
+          std::max(report.volume_change_max_before_correction,
+                   std::abs(fs.volume_change_before_correction));
+      report.flipped_triangles += fs.flipped_triangles;
+      report.rereferenced_frames += fs.rereferenced;
+      progress.Advance();
+    }
+  }
+  report.frames = static_cast<int>(outputs.size());
+  report.per_frame_ms = Median(times_ms);
+  report.source_frames = t.source_frames;
+
+  // Outputs: staged in a hidden directory inside --out, renamed into place at the end.
+  fs::create_directories(a.out);
+  const fs::path stage = fs::path(a.out) / (".animate.tmp-" + std::to_string(::getpid()));
+  fs::create_directories(stage);
+  std::vector<std::string> names;
+  auto cleanup_fail = [&](const std::string& message) {
+    fs::remove_all(stage);
+    Fail(message);
+  };
+  if (a.format == "ply") {
+    for (size_t i = 0; i < outputs.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06d.ply", t.source_frames[i]);
+      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) cleanup_fail(error);
+      names.push_back(name);
+    }
+  } else if (a.format == "pc2") {
+    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
+      cleanup_fail(error);
+    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) cleanup_fail(error);
+    names = {"animation.pc2", "rest.ply"};
+  } else {
+    std::vector<double> times;
+    for (int f : t.source_frames) times.push_back((f - t.source_frames.front()) / t.fps);
+    if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
+                                t.source_frames, &error))
+      cleanup_fail(error);
+    names = {"animation.glb"};
+  }
+  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) cleanup_fail(error);
+  names.push_back("report.json");
+  for (const std::string& n : names) {
+    std::error_code ec;
+    fs::rename(stage / n, fs::path(a.out) / n, ec);
+    if (ec) cleanup_fail((fs::path(a.out) / n).string() + ": cannot rename into place");
+  }
+  fs::remove_all(stage);
+  spdlog::info("animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "
+               "change| {:.2f}% (before correction {:.2f}%), {} flipped triangles, {} "
+               "re-referenced frames -> {}",
+               report.frames, report.precompute_s, report.per_frame_ms,
+               100 * report.volume_change_max, 100 * report.volume_change_max_before_correction,
+               report.flipped_triangles, report.rereferenced_frames, a.out);
+}
+
+}  // namespace
+
+void RegisterAnimateCommand(CLI::App& app) {
+  auto args = std::make_shared<AnimateArgs>();
+  CLI::App* cmd = app.add_subcommand("animate", "Drive a laser scan with a moving template "
+                                                "(guided deformation, de Aguiar et al. 2007)");
+  cmd->add_option("--scan", args->scan, "Scan mesh (PLY, OBJ, OFF, STL), metres")->required();
+  cmd->add_option("--template-seq", args->template_seq, "Directory of NNNNNN.ply template frames");
+  cmd->add_option("--template-skin", args->template_skin,
+                  "Skinned template JSON sidecar (deform/skinned_mesh.h): its rest pose is the "
+                  "reference and its skeleton gives the default markers");
+  cmd->add_option("--bvh", args->bvh, "BVH motion (bones become a moving template)");
+  cmd->add_option("--trc", args->trc, "TRC marker trajectories (a moving point-cloud template)");
+  cmd->add_option("--markers", args->markers, "markers.json (default: automatic markers)");
+  cmd->add_option("--frames", args->frames, "START:END[:STEP] (END exclusive) or N1,N2,...");
+  cmd->add_option("--reference", args->reference, "Reference (rest) source frame of the template");
+  cmd->add_option("--fps", args->fps, "Frame rate for the glb timeline (default: from the input)");
+  cmd->add_flag("--preserve-volume", args->preserve_volume, "Keep the enclosed volume");
+  cmd->add_flag("--no-align", args->no_align, "Template already in the scan's frame");
+  cmd->add_flag("--largest-component", args->largest_component,
+                "Animate only the scan's largest connected component (outputs hold its vertices)");
+  cmd->add_option("--out", args->out, "Output directory")->required();
+  cmd->add_option("--format", args->format, "glb, pc2 or ply")->check(CLI::IsMember({"glb", "pc2", "ply"}));
+  cmd->callback([args] { RunAnimate(*args); });
+}
+
+}  // namespace mvcap

@@ -1,0 +1,38 @@
+// `mvcap board --board board.yaml --out board.png [--dpi N] [--margin-mm M]`: renders a board for
+// printing.
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "apps/commands.h"
+#include "calibration/board.h"
+#include "calibration/board_image.h"
+#include "calibration/calibration_report.h"
+
+namespace mvcap {
+
+void RegisterBoardCommand(CLI::App& app) {
+  auto board_path = std::make_shared<std::string>();
+  auto out = std::make_shared<std::string>();
+  auto dpi = std::make_shared<int>(300);
+  auto margin_mm = std::make_shared<double>(10.0);
+  CLI::App* cmd = app.add_subcommand("board", "Render a calibration board (board.yaml) for printing");
+  cmd->add_option("--board", *board_path, "board.yaml (ChArUco or chessboard)")->required();
+  cmd->add_option("--out", *out, "Output image (PNG)")->required();
+  cmd->add_option("--dpi", *dpi, "Printer resolution, dots per inch")->capture_default_str()->check(CLI::Range(10, 2400));
+  cmd->add_option("--margin-mm", *margin_mm, "White margin on every side, mm")->capture_default_str()->check(CLI::Range(0.0, 500.0));
+  cmd->callback([=] {
+    Board board;
+    std::string error;
+    if (!ReadBoard(*board_path, &board, &error)) throw CommandError{error};
+    const cv::Mat page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0);
+    if (!WriteImageAtomic(*out, page, &error)) throw CommandError{error};
+    const Eigen::Vector2d size = board.SizeM();
+    spdlog::info("{}: {} board {:.1f} x {:.1f} mm (+{:.0f} mm margin), {} x {} px at {} dpi; print at 100% scale "
+                 "and measure a square: it must be {:.2f} mm",
+                 *out, board.type, 1000 * size.x(), 1000 * size.y(), *margin_mm, page.cols, page.rows, *dpi,
+                 1000 * board.square_size);
+  });
+}
+
+}  // namespace mvcap

@@ -1,0 +1,52 @@
+// `mvcap silhouettes`: background models and silhouettes of a take; writes mask videos and
+// per-camera statistics.
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "apps/commands.h"
+#include "capture/take.h"
+#include "tracking/take_tracker.h"
+
+namespace mvcap {
+namespace {
+
+struct SilhouetteArgs {
+  std::string take, out;
+  int median_frames = 25;
+  double k_sigma = SilhouetteOptions().k_sigma;
+};
+
+void RunSilhouettes(const SilhouetteArgs& a) {
+  Take take;
+  std::string error;
+  ReadTakeOptions ro;
+  ro.verify_frames = false;
+  if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
+  SilhouetteOptions options = VideoSilhouetteOptions();
+  options.k_sigma = a.k_sigma;
+  std::vector<SilhouetteTakeStats> stats;
+  if (!ExtractTakeSilhouettes(take, options, a.median_frames, a.out, &stats, &error))
+    throw CommandError{error};
+  for (const SilhouetteTakeStats& s : stats)
+    spdlog::info("{}: {} background, {} frames ({} empty), noise {:.2f}, threshold {:.1f}, "
+                 "mean silhouette {:.0f} px",
+                 s.camera, s.background, s.frames, s.empty_frames, s.mean_noise_sigma,
+                 s.mean_threshold, s.mean_silhouette_px);
+  spdlog::info("wrote {}/silhouettes/", a.out);
+}
+
+}  // namespace
+
+void RegisterSilhouettesCommand(CLI::App& app) {
+  auto args = std::make_shared<SilhouetteArgs>();
+  CLI::App* cmd = app.add_subcommand("silhouettes", "Silhouettes of the performer in a take");
+  cmd->add_option("--take", args->take, "Take folder")->required();
+  cmd->add_option("--out", args->out, "Output folder")->required();
+  cmd->add_option("--median-frames", args->median_frames,
+                  "Frames for the temporal-median background of cameras without a clean plate");
+  cmd->add_option("--k-sigma", args->k_sigma, "Chroma threshold in noise sigmas");
+  cmd->callback([args] { RunSilhouettes(*args); });
+}
+
+}  // namespace mvcap

@@ -1,0 +1,106 @@
+// `mvcap track`: silhouettes + per-frame pose fitting of the template to a take; writes
+// joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json and overlay videos.
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <filesystem>
+#include <spdlog/spdlog.h>
+#include <sstream>
+
+#include "apps/commands.h"
+#include "calibration/rig.h"
+#include "capture/take.h"
+#include "deform/skinned_mesh.h"
+#include "studio/body_generator.h"
+#include "tracking/take_tracker.h"
+
+namespace fs = std::filesystem;
+
+namespace mvcap {
+namespace {
+
+struct TrackArgs {
+  std::string take, rig, templ, cameras, out;
+  int max_frames = -1, first_frame = 0;
+  bool no_overlays = false, no_meshes = false, masks = false;
+};
+
+std::vector<std::string> SplitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+// The template: a skinned-mesh JSON sidecar (with the PLY next to it, deform/skinned_mesh.h),
+// or the studio's template body when none is given.
+SkinnedMesh LoadTemplate(const std::string& path) {
+  if (path.empty()) {
+    spdlog::info("no --template: generating the studio's template body");
+    return GenerateBody(BodyParams::Template());
+  }
+  const fs::path p(path);
+  if (p.extension() == ".glb" || p.extension() == ".gltf")
+    throw CommandError{path + ": glTF templates are not supported yet; pass a skinned-mesh .json"};
+  fs::path json = p, ply = p;
+  if (p.extension() == ".json") {
+    ply.replace_extension(".ply");
+  } else {
+    json.replace_extension(".json");
+  }
+  SkinnedMesh body;
+  std::string error;
+  if (!ReadSkinnedMesh(ply.string(), json.string(), &body, &error)) throw CommandError{error};
+  return body;
+}
+
+void RunTrack(const TrackArgs& a) {
+  Take take;
+  std::string error;
+  ReadTakeOptions ro;
+  ro.verify_frames = false;
+  if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
+  Rig rig;
+  if (!ReadRig(a.rig, &rig, &error)) throw CommandError{error};
+  const SkinnedMesh body = LoadTemplate(a.templ);
+  TakeTrackOptions options;
+  options.cameras = SplitCommas(a.cameras);
+  options.max_frames = a.max_frames;
+  options.first_frame = a.first_frame;
+  options.write_overlays = !a.no_overlays;
+  options.write_meshes = !a.no_meshes;
+  options.write_masks = a.masks;
+  TrackReport report;
+  if (!TrackTake(take, rig, body, options, a.out, &report, &error)) throw CommandError{error};
+  std::ostringstream ious;
+  ious.precision(4);
+  for (size_t c = 0; c < report.cameras.size(); ++c)
+    ious << (c ? " " : "") << report.cameras[c] << "=" << report.MeanIoU(static_cast<int>(c));
+  spdlog::info("tracked {} frames at {:.1f} frames/s (silhouettes + fit); mean IoU {}",
+               report.frames.size(), report.fps, ious.str());
+  for (const std::string& n : report.notes) spdlog::debug("{}", n);
+  spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json", a.out);
+}
+
+}  // namespace
+
+void RegisterTrackCommand(CLI::App& app) {
+  auto args = std::make_shared<TrackArgs>();
+  CLI::App* cmd = app.add_subcommand("track", "Fit the template to every frame of a take");
+  cmd->add_option("--take", args->take, "Take folder")->required();
+  cmd->add_option("--rig", args->rig, "rig.yaml")->required();
+  cmd->add_option("--template", args->templ,
+                  "Template skinned mesh (.json sidecar + .ply); default: the studio template");
+  cmd->add_option("--cameras", args->cameras, "Cameras to fit, comma-separated (default: all)");
+  cmd->add_option("--out", args->out, "Output folder")->required();
+  cmd->add_option("--first-frame", args->first_frame, "First frame index");
+  cmd->add_option("--max-frames", args->max_frames, "At most this many frames");
+  cmd->add_flag("--no-overlays", args->no_overlays, "Do not write overlay videos");
+  cmd->add_flag("--no-meshes", args->no_meshes, "Do not write template_mesh/*.ply");
+  cmd->add_flag("--masks", args->masks, "Also write the silhouette videos");
+  cmd->callback([args] { RunTrack(*args); });
+}
+
+}  // namespace mvcap

@@ -1,0 +1,172 @@
+// Per-frame cost of guided deformation interpolation (deform/guided_deformation.h) after
+// Precompute: marker rotations, the harmonic-basis product, rotating d, the right-hand side and
+// one CHOLMOD solve with 3 columns. Single thread. Meshes: the studio's scan body (15k vertices,
+// 30k triangles, ~60 default markers, real motion), and closed capped cylinders with a
+// near-square grid and 50 farthest-point markers at 15k and 100k vertices (a cylinder's factor
+// fills more than a body's of the same size: a harder case).
+//
+//   deform_bench --benchmark_filter='Solve/15000'   (one size per process for a clean peak RSS)
+// Counters: items_per_second = frames/s; rot_ms / interp_ms / pos_ms = steps 1 / 2 / 3 per frame;
+// precompute_s; factor_nnz; model_MB (factors + basis, estimate); peak_rss_MB (process).
+// RELAX_COLS / RELAX_ZEROS in the environment override the supernodal amalgamation.
+
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <cmath>
+#include <cstdlib>
+#include <random>
+
+#include "deform/guided_deformation.h"
+#include "deform/markers.h"
+#include "deform/skinned_mesh.h"
+#include "studio/body_generator.h"
+#include "studio/motion.h"
+#include "tests/deform/test_meshes.h"
+
+namespace mvcap {
+namespace {
+
+struct Problem {
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  std::vector<int> markers;
+  Eigen::MatrixX3d template_ref;
+  std::vector<Eigen::MatrixX3d> frames;
+};
+
+// Farthest-point sampling of K vertices, seeded.
+std::vector<int> FarthestPoints(const Eigen::MatrixX3d& V, int K, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<int> out = {static_cast<int>(rng() % V.rows())};
+  Eigen::VectorXd dist = (V.rowwise() - V.row(out[0])).rowwise().squaredNorm();
+  while (static_cast<int>(out.size()) < K) {
+    Eigen::Index next;
+    dist.maxCoeff(&next);
+    out.push_back(static_cast<int>(next));
+    dist = dist.cwiseMin((V.rowwise() - V.row(next)).rowwise().squaredNorm());
+  }
+  return out;
+}
+
+// The studio's scan body (about 15k vertices) driven by the template body's default markers
+// through 8 frames of the performance motion.
+Problem MakeBodyProblem() {
+  Problem p;
+  const SkinnedMesh tb = GenerateBody(BodyParams::Template());
+  const SkinnedMesh sb = GenerateBody(BodyParams::Scan());
+  p.V = sb.mesh.V;
+  p.F = sb.mesh.F;
+  const std::vector<int> tm = DefaultTemplateMarkers(tb.mesh.V, tb.labels,
+                                                     tb.skeleton.RestPositions(), tb.skeleton.parents);
+  p.template_ref.resize(static_cast<Eigen::Index>(tm.size()), 3);
+  for (size_t k = 0; k < tm.size(); ++k) p.template_ref.row(k) = tb.mesh.V.row(tm[k]);
+  p.markers = ProposeScanPartners(p.template_ref, p.V);
+  const std::vector<Pose> poses = PerformanceMotion(tb.skeleton, 48, 25.0);
+  for (size_t f = 0; f < poses.size(); f += 6) {
+    const Eigen::MatrixX3d T = SkinVertices(tb, poses[f]);
+    Eigen::MatrixX3d M(static_cast<Eigen::Index>(tm.size()), 3);
+    for (size_t k = 0; k < tm.size(); ++k) M.row(k) = T.row(tm[k]);
+    p.frames.push_back(M);
+  }
+  return p;
+}
+
+const Problem& GetProblem(int num_vertices) {
+  static std::map<int, Problem> cache;
+  auto it = cache.find(num_vertices);
+  if (it != cache.end()) return it->second;
+  if (num_vertices == 0) return cache[0] = MakeBodyProblem();
+  Problem& p = cache[num_vertices];
+  // A 1.7 m long, 0.15 m radius cylinder; rings x segments ~ num_vertices with square cells.
+  const double length = 1.7, radius = 0.15;
+  const int segments = static_cast<int>(std::lround(std::sqrt(num_vertices * 2 * M_PI * radius / length)));
+  const int rings = (num_vertices - 2) / segments;
+  testing::MakeCylinder(length, radius, rings, segments, &p.V, &p.F);
+  p.markers = FarthestPoints(p.V, 50, 1);
+  p.template_ref.resize(50, 3);
+  for (int k = 0; k < 50; ++k) p.template_ref.row(k) = p.V.row(p.markers[k]);
+  // 8 frames of a smooth bend in the middle, up to 90 degrees, and back.
+  for (int f = 0; f < 8; ++f) {
+    const double angle = 0.5 * M_PI * std::sin(M_PI * f / 8);
+    Eigen::MatrixX3d T(50, 3);
+    const Eigen::Vector3d pivot(0.85, 0, 0);
+    for (int k = 0; k < 50; ++k) {
+      const double u = std::clamp((p.template_ref(k, 0) - 0.7) / 0.3, 0.0, 1.0);
+      T.row(k) = (pivot + Eigen::AngleAxisd(angle * u * u * (3 - 2 * u), Eigen::Vector3d::UnitZ()) *
+                              (p.template_ref.row(k).transpose() - pivot)).transpose();
+    }
+    p.frames.push_back(T);
+  }
+  return p;
+}
+
+void BM_Solve(benchmark::State& state) {
+  const Problem& p = GetProblem(static_cast<int>(state.range(0)));
+  GuidedDeformation::Options options;
+  options.compute_metrics = false;
+  options.float_basis = state.range(3) != 0;
+  if (const char* r = std::getenv("RELAX_COLS")) options.solver.relax_columns = std::atoi(r);
+  if (const char* r = std::getenv("RELAX_ZEROS")) options.solver.relax_zeros = std::atof(r);
+  options.solver.kind = state.range(1) ? SparseCholesky::Kind::kSupernodal
+                                       : SparseCholesky::Kind::kSimplicial;
+  options.solver.ordering = state.range(2) ? SparseCholesky::Ordering::kMetis
+                                           : SparseCholesky::Ordering::kAmd;
+  GuidedDeformation gd;
+  GuidedDeformation::PrecomputeSummary ps;
+  std::string error;
+  if (!gd.Precompute(p.V, p.F, p.markers, {}, p.template_ref, options, &ps, &error)) {
+    state.SkipWithError(error.c_str());
+    return;
+  }
+  Eigen::MatrixX3d V;
+  size_t f = 0;
+  GuidedDeformation::FrameSummary fs;
+  double rotations_ms = 0, interpolation_ms = 0, positions_ms = 0;
+  for (auto _ : state) {
+    if (!gd.Solve(p.frames[f++ % p.frames.size()], &V, &fs, &error)) {
+      state.SkipWithError(error.c_str());
+      return;
+    }
+    rotations_ms += fs.rotations_ms;
+    interpolation_ms += fs.interpolation_ms;
+    positions_ms += fs.positions_ms;
+    benchmark::DoNotOptimize(V.data());
+  }
+  const double frames = static_cast<double>(state.iterations());
+  state.counters["rot_ms"] = rotations_ms / frames;
+  state.counters["interp_ms"] = interpolation_ms / frames;
+  state.counters["pos_ms"] = positions_ms / frames;
+  state.SetItemsProcessed(state.iterations());  // items/s = frames/s
+  rusage usage;
+  getrusage(RUSAGE_SELF, &usage);
+  state.counters["vertices"] = static_cast<double>(p.V.rows());
+  state.counters["precompute_s"] = ps.total_s;
+  state.counters["factor_nnz"] = static_cast<double>(ps.factor_nonzeros);
+  state.counters["model_MB"] = ps.memory_bytes / 1e6;
+  state.counters["peak_rss_MB"] = usage.ru_maxrss / 1024.0;
+  state.SetLabel(std::string(ps.ordering) + (state.range(1) ? " supernodal" : " simplicial") +
+                 (options.float_basis ? " float-basis" : " double-basis"));
+}
+
+// Args: vertices (0 = the studio scan body), supernodal (0/1), METIS (1) or AMD (0), float
+// basis (0/1).
+BENCHMARK(BM_Solve)
+    ->Args({0, 0, 1, 1})
+    ->Args({0, 1, 1, 1})
+    ->Args({15000, 0, 1, 1})
+    ->Args({15000, 0, 1, 0})
+    ->Args({15000, 1, 1, 1})
+    ->Args({15000, 0, 0, 1})
+    ->Args({100000, 0, 1, 1})
+    ->Args({100000, 1, 1, 1})
+    ->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace mvcap
+
+BENCHMARK_MAIN();

@@ -1,0 +1,126 @@
+// tracking/ (issue 5): silhouettes and pose fitting for 8 cameras at 640x480 on rendered colour
+// frames of the studio performance (room, lit body, shadows, sensor noise; no video codec).
+// Reports frames/s and the time per stage as counters; accuracy is printed per run.
+
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <opencv2/core.hpp>
+
+#include "render/scene.h"
+#include "studio/body_generator.h"
+#include "studio/motion.h"
+#include "studio/ring_rig.h"
+#include "tracking/pose_tracker.h"
+#include "tracking/silhouette.h"
+
+namespace mvcap {
+namespace {
+
+constexpr int kFrames = 24;
+
+struct Scene {
+  SkinnedMesh body;
+  Rig rig;
+  std::vector<Pose> motion;
+  std::vector<std::vector<cv::Mat>> frames;  // [frame][camera] BGR
+  std::vector<std::unique_ptr<SilhouetteExtractor>> extractors;
+
+  Scene() {
+    body = GenerateBody(BodyParams::Template());
+    rig = MakeRingRig(RingRigOptions());  // 8 cameras, 640x480
+    motion = PerformanceMotion(body.skeleton, 48, 25.0);
+    Eigen::VectorXi labels(body.mesh.F.rows());
+    for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f) labels[f] = body.labels[body.mesh.F(f, 0)];
+    SceneRenderer::Options so;
+    so.room_supersampling = 1;
+    std::vector<std::unique_ptr<SceneRenderer>> scenes;
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      scenes.push_back(std::make_unique<SceneRenderer>(rig.cameras[c], so));
+      extractors.push_back(std::make_unique<SilhouetteExtractor>(
+          BackgroundFromPlate(scenes[c]->RenderCleanPlate(c)), SilhouetteOptions()));
+    }
+    frames.resize(kFrames);
+    for (int f = 0; f < kFrames; ++f) {
+      const Eigen::MatrixX3d V = SkinVertices(body, motion[f]);
+      for (size_t c = 0; c < rig.cameras.size(); ++c) {
+        cv::Mat img, sil;
+        scenes[c]->RenderFrame(V, body.mesh.F, labels, body.mesh.V, 100 * f + c, &img, &sil);
+        frames[f].push_back(img);
+      }
+    }
+  }
+
+  std::vector<cv::Mat> Silhouettes(int f) const {
+    std::vector<cv::Mat> masks(rig.cameras.size());
+    cv::parallel_for_(cv::Range(0, static_cast<int>(masks.size())), [&](const cv::Range& r) {
+      for (int c = r.start; c < r.end; ++c) extractors[c]->Extract(frames[f][c], &masks[c]);
+    });
+    return masks;
+  }
+};
+
+const Scene& GetScene() {
+  static const Scene scene;
+  return scene;
+}
+
+void BM_Silhouettes8Cameras(benchmark::State& state) {
+  const Scene& s = GetScene();
+  int f = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(s.Silhouettes(f));
+    f = (f + 1) % kFrames;
+  }
+  state.counters["frames_per_s"] = benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Silhouettes8Cameras)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One iteration = one frame of the sequence: silhouettes + fit (+ IoU when measure_iou).
+void TrackPipeline(benchmark::State& state, bool measure_iou) {
+  const Scene& s = GetScene();
+  std::vector<std::vector<cv::Mat>> masks(kFrames);
+  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f);
+  TrackerOptions options;
+  options.measure_iou = measure_iou;
+  PoseTracker tracker(s.body, s.rig.cameras, options);
+  tracker.Track(masks[0]);  // initialization from the visual hull, not timed
+  int f = 1;
+  double sil = 0, prep = 0, fit = 0, iou = 0, err = 0, iou_sum = 0;
+  int n = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<cv::Mat> m = s.Silhouettes(f);
+    sil += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const TrackFrameSummary sum = tracker.Track(m);
+    prep += sum.silhouette_seconds, fit += sum.fit_seconds, iou += sum.iou_seconds;
+    err += (tracker.Joints() - JointPositions(s.body.skeleton, s.motion[f])).rowwise().norm().mean();
+    if (measure_iou) iou_sum += sum.MeanIoU();
+    ++n;
+    if (++f == kFrames) {
+      f = 1;
+      state.PauseTiming();
+      tracker.Reset();
+      tracker.Track(masks[0]);
+      state.ResumeTiming();
+    }
+  }
+  state.counters["frames_per_s"] = benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["silhouettes_ms"] = 1e3 * sil / n;
+  state.counters["fit_prep_ms"] = 1e3 * prep / n;
+  state.counters["fit_ms"] = 1e3 * fit / n;
+  state.counters["iou_ms"] = 1e3 * iou / n;
+  state.counters["joint_err_mm"] = 1e3 * err / n;
+  if (measure_iou) state.counters["mean_iou"] = iou_sum / n;
+}
+void BM_TrackSilhouettesAndFit(benchmark::State& state) { TrackPipeline(state, false); }
+void BM_TrackWithIoU(benchmark::State& state) { TrackPipeline(state, true); }
+BENCHMARK(BM_TrackSilhouettesAndFit)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
+BENCHMARK(BM_TrackWithIoU)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
+
+}  // namespace
+}  // namespace mvcap
+
+BENCHMARK_MAIN();

@@ -1,0 +1,177 @@
+#include "calibration/intrinsics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <set>
+#include <stdexcept>
+
+namespace mvcap {
+namespace {
+
+std::set<int> Cells(const BoardDetection& d, int width, int height, int grid) {
+  std::set<int> cells;
+  for (const Eigen::Vector2d& p : d.corners_px) {
+    const int cx = std::clamp(static_cast<int>((p.x() + 0.5) / width * grid), 0, grid - 1);
+    const int cy = std::clamp(static_cast<int>((p.y() + 0.5) / height * grid), 0, grid - 1);
+    cells.insert(cy * grid + cx);
+  }
+  return cells;
+}
+
+}  // namespace
+
+void IntrinsicsOptions::Check() const {
+  if (num_dist != 0 && num_dist != 4 && num_dist != 5 && num_dist != 8)
+    throw std::invalid_argument("IntrinsicsOptions: num_dist must be 0, 4, 5 or 8");
+  if (max_frames < 0) throw std::invalid_argument("IntrinsicsOptions: max_frames must be >= 0");
+  if (min_frames < 1) throw std::invalid_argument("IntrinsicsOptions: min_frames must be >= 1");
+  if (max_frames > 0 && max_frames < min_frames)
+    throw std::invalid_argument("IntrinsicsOptions: max_frames < min_frames");
+}
+
+int IntrinsicsOptions::OpenCvFlags() const {
+  int flags = 0;
+  if (fix_principal_point) flags |= cv::CALIB_FIX_PRINCIPAL_POINT;
+  if (fix_aspect_ratio) flags |= cv::CALIB_FIX_ASPECT_RATIO;
+  if (zero_tangential || num_dist == 0) flags |= cv::CALIB_ZERO_TANGENT_DIST;
+  if (num_dist == 8) flags |= cv::CALIB_RATIONAL_MODEL;
+  if (num_dist <= 4) flags |= cv::CALIB_FIX_K3;
+  if (num_dist == 0) flags |= cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2;
+  return flags;
+}
+
+std::string IntrinsicsSummary::BriefReport() const {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "%s: %d of %d views, RMS %.4f px, coverage %.0f%%",
+                success ? "ok" : message.c_str(), frames_used, frames_available, rms_px,
+                100 * coverage);
+  return buf;
+}
+
+double ImageCoverage(const std::vector<BoardDetection>& views, int width, int height, int grid) {
+  std::set<int> cells;
+  for (const BoardDetection& d : views) {
+    if (!d.ok()) continue;
+    const std::set<int> c = Cells(d, width, height, grid);
+    cells.insert(c.begin(), c.end());
+  }
+  return static_cast<double>(cells.size()) / (grid * grid);
+}
+
+bool CalibrateIntrinsics(const Board& board, const std::vector<BoardDetection>& views, int width,
+                         int height, const IntrinsicsOptions& options, Camera* camera,
+                         IntrinsicsSummary* summary, std::string* error) {
+  options.Check();
+  board.Check();
+  if (width <= 0 || height <= 0) throw std::invalid_argument("CalibrateIntrinsics: bad image size");
+  *summary = IntrinsicsSummary();
+  const std::string label = "camera " + camera->name;
+  std::vector<int> usable;
+  for (size_t v = 0; v < views.size(); ++v)
+    if (views[v].ok() && views[v].ids.size() >= 6 && CornersSpanPlane(board, views[v]))
+      usable.push_back(static_cast<int>(v));
+  summary->frames_available = static_cast<int>(usable.size());
+  if (static_cast<int>(usable.size()) < options.min_frames) {
+    summary->message = "too few views";
+    *error = label + ": only " + std::to_string(usable.size()) +
+             " usable board views (need " + std::to_string(options.min_frames) +
+             "); show it the board in more frames";
+    return false;
+  }
+  // Greedy coverage selection: each step takes the view adding the most new cells (ties: more
+  // corners), until max_frames.
+  std::vector<int> chosen;
+  if (options.max_frames == 0 || static_cast<int>(usable.size()) <= options.max_frames) {
+    chosen = usable;
+  } else {
+    const int grid = 10;
+    std::vector<std::set<int>> cells;
+    for (int v : usable) cells.push_back(Cells(views[v], width, height, grid));
+    std::vector<int> covered_count(grid * grid, 0);
+    std::vector<bool> taken(usable.size(), false);
+    while (static_cast<int>(chosen.size()) < options.max_frames) {
+      double best_score = -1;
+      int best = -1;
+      for (size_t k = 0; k < usable.size(); ++k) {
+        if (taken[k]) continue;
+        double score = 0;
+        for (int c : cells[k]) score += 1.0 / (1 + covered_count[c]);
+        score += 1e-3 * views[usable[k]].ids.size();
+        if (score > best_score) {
+          best_score = score;
+          best = static_cast<int>(k);
+        }
+      }
+      if (best < 0) break;
+      taken[best] = true;
+      for (int c : cells[best]) ++covered_count[c];
+      chosen.push_back(usable[best]);
+    }
+    std::sort(chosen.begin(), chosen.end());
+  }
+  const Eigen::MatrixX3d obj = board.CornersInBoard();
+  std::vector<std::vector<cv::Point3f>> object_points;
+  std::vector<std::vector<cv::Point2f>> image_points;
+  for (int v : chosen) {
+    std::vector<cv::Point3f> o;
+    std::vector<cv::Point2f> i;
+    for (size_t k = 0; k < views[v].ids.size(); ++k) {
+      const int id = views[v].ids[k];
+      if (id < 0 || id >= obj.rows())
+        throw std::invalid_argument("CalibrateIntrinsics: corner id out of range");
+      o.emplace_back(static_cast<float>(obj(id, 0)), static_cast<float>(obj(id, 1)), 0.f);
+      i.emplace_back(static_cast<float>(views[v].corners_px[k].x()),
+                     static_cast<float>(views[v].corners_px[k].y()));
+    }
+    object_points.push_back(std::move(o));
+    image_points.push_back(std::move(i));
+  }
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F);
+  K.at<double>(0, 2) = (width - 1) / 2.0;
+  K.at<double>(1, 2) = (height - 1) / 2.0;
+  cv::Mat dist = cv::Mat::zeros(1, options.num_dist == 8 ? 8 : 5, CV_64F);
+  std::vector<cv::Mat> rvecs, tvecs;
+  cv::Mat std_intr, std_extr, per_view;
+  double rms = 0;
+  try {
+    int flags = options.OpenCvFlags();
+    // Charuco views with few corners are often non-planar-init friendly only with a guess; OpenCV
+    // initializes planar targets itself (initIntrinsicParams2D).
+    rms = cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K, dist, rvecs,
+                              tvecs, std_intr, std_extr, per_view, flags,
+                              cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS,
+                                               100, DBL_EPSILON));
+  } catch (const cv::Exception& e) {
+    summary->message = "calibrateCamera failed";
+    *error = label + ": calibrateCamera failed (" + e.msg + ")";
+    return false;
+  }
+  if (!std::isfinite(rms) || K.at<double>(0, 0) <= 0) {
+    summary->message = "calibrateCamera diverged";
+    *error = label + ": calibrateCamera diverged; check board.yaml and the views";
+    return false;
+  }
+  Eigen::Matrix3d K_e;
+  cv::cv2eigen(K, K_e);
+  K_e(0, 1) = 0;
+  camera->K = K_e;
+  camera->image_width = width;
+  camera->image_height = height;
+  camera->dist.assign(options.num_dist, 0.0);
+  for (int k = 0; k < options.num_dist; ++k) camera->dist[k] = dist.at<double>(0, k);
+  summary->success = true;
+  summary->message = "ok";
+  summary->rms_px = rms;
+  summary->frames = chosen;
+  summary->frames_used = static_cast<int>(chosen.size());
+  for (int v = 0; v < per_view.rows; ++v) summary->per_frame_rms_px.push_back(per_view.at<double>(v));
+  std::vector<BoardDetection> used;
+  for (int v : chosen) used.push_back(views[v]);
+  summary->coverage = ImageCoverage(used, width, height);
+  return true;
+}
+
+}  // namespace mvcap

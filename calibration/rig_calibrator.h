@@ -1,0 +1,90 @@
+#pragma once
+/// Calibrating a whole rig from board detections: per-camera intrinsics, per-frame board poses,
+/// a view graph initialized along its maximum spanning tree, then one global Ceres bundle
+/// adjustment (issue 3).
+
+#include <string>
+#include <vector>
+
+#include "calibration/board.h"
+#include "calibration/board_detector.h"
+#include "calibration/intrinsics.h"
+#include "calibration/rig.h"
+
+namespace mvcap {
+
+struct RigCalibrationOptions {
+  IntrinsicsOptions intrinsics;  ///< model and initialization of every camera
+  /// Refine the intrinsics in the bundle adjustment (per camera unless listed below).
+  bool refine_intrinsics = true;
+  /// Cameras (by name) whose intrinsics stay fixed at their initialization.
+  std::vector<std::string> fixed_intrinsics;
+  /// Known intrinsics: a camera of this rig with the same name (and image size) starts from its K
+  /// and dist instead of calibrateCamera (its dist must have intrinsics.num_dist coefficients, or
+  /// fewer: padded with zeros). Poses in it are ignored.
+  Rig initial_intrinsics;
+  /// Huber loss scale, pixels.
+  double loss_scale_px = 1.0;
+  /// After a first solve, observations with a reprojection error above
+  /// max(outlier_min_px, outlier_sigmas * robust sigma) are dropped and the problem re-solved.
+  double outlier_min_px = 1.0;
+  double outlier_sigmas = 5.0;
+  int outlier_rounds = 2;
+  /// A per-frame PnP whose RMS exceeds this rejects the detection ("inconsistent geometry").
+  double max_pnp_rms_px = 4.0;
+  /// Each camera needs at least this many accepted board views.
+  int min_frames_per_camera = 4;
+  /// Each camera needs this many frames shared with the rest of the rig (its tree edge).
+  int min_shared_frames = 2;
+  /// World frame: -1 = camera 0's frame; N = the board at frame N lies on the floor (world
+  /// origin at the board origin, x along the board's x, z up out of the printed side).
+  int floor_frame = -1;
+  int max_iterations = 200;
+  int num_threads = 2;
+  /// Throws std::invalid_argument on out-of-range values.
+  void Check() const;
+};
+
+struct CameraCalibrationStats {
+  std::string name;
+  double rms_px = 0;            ///< final bundle-adjustment RMS over its inlier corners
+  double intrinsics_rms_px = 0; ///< calibrateCamera RMS of its initialization
+  int frames_used = 0;          ///< board views in the bundle adjustment
+  int frames_rejected = 0;      ///< detections rejected (detector or PnP)
+  int observations = 0;         ///< inlier corners
+  int outliers = 0;             ///< corners dropped by outlier rejection
+  double coverage = 0;          ///< fraction of a 10 x 10 image grid holding an inlier corner
+};
+
+struct CameraPairStats {
+  int a = 0, b = 0;           ///< camera indices
+  int co_observations = 0;    ///< frames where both saw the board
+  bool in_spanning_tree = false;
+};
+
+struct RigCalibrationSummary {
+  bool success = false;
+  std::string termination = "CalibrateRig was not called.";
+  double initial_cost = 0, final_cost = 0;  ///< Ceres costs (0.5 * sum of robustified squares)
+  double rms_px = 0;                        ///< all cameras, inlier corners
+  int num_residuals = 0, iterations = 0;
+  double solve_time_s = 0;
+  std::vector<CameraCalibrationStats> cameras;
+  std::vector<CameraPairStats> pairs;
+  /// Frames with a board pose, and world_from_board for each (same order).
+  std::vector<int> board_frames;
+  std::vector<Rigid3d> world_from_board;
+  int weakest_camera = -1;          ///< highest rms_px (ties: fewest frames)
+  std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
+  /// One paragraph: result, RMS overall and per camera, and the weakest camera with why.
+  std::string BriefReport() const;
+};
+
+/// Calibrates every camera of `detections` (intrinsics and cam_from_world) into `rig` (same camera
+/// order and names). Returns false with one line naming the camera and what to do when a camera
+/// never sees the board, has too few views, shares no frames with the others, or the solve fails.
+bool CalibrateRig(const Board& board, const TakeDetections& detections,
+                  const RigCalibrationOptions& options, Rig* rig, RigCalibrationSummary* summary,
+                  std::string* error);
+
+}  // namespace mvcap

@@ -1,0 +1,73 @@
+#pragma once
+/// The one interface every camera and recorded take is read through.
+
+#include <cstdint>
+#include <string>
+
+#include "capture/frame.h"
+
+namespace mvcap {
+
+/// Outcome of FrameSource::Grab(). Only kOk fills the frame.
+enum class GrabStatus {
+  kOk,       ///< a frame was returned
+  kTimeout,  ///< no frame within the timeout; the source may still deliver later
+  kEnded,    ///< the source has no more frames (end of a take, acquisition stopped)
+  kFailed,   ///< the source stopped working (camera unplugged or dead); `error` says why
+};
+
+/// Name of a status ("ok", "timeout", "ended", "failed").
+const char* GrabStatusName(GrabStatus status);
+
+/// Counters a source keeps from Start() on.
+struct SourceStats {
+  int64_t delivered = 0;  ///< frames returned by Grab() as kOk
+  /// Frames the camera sent that never reached the caller: frame-id gaps plus incomplete buffers
+  /// (missing packets after resends), plus frames the driver overwrote. Counted, never silent.
+  int64_t dropped = 0;
+  int64_t incomplete = 0;      ///< of `dropped`: buffers that arrived with packets missing
+  /// Frames the driver had no free buffer for (the caller did not Grab() fast enough).
+  int64_t underruns = 0;
+  int64_t resend_requests = 0;  ///< packet resend requests sent (GigE Vision only)
+  int64_t resent_packets = 0;   ///< packets recovered by resend requests (GigE Vision only)
+  int64_t first_frame_id = -1;  ///< id of the first frame seen, -1 before any
+  int64_t last_frame_id = -1;   ///< id of the last frame seen (delivered or counted dropped)
+};
+
+/// A camera or a recorded take seen as a stream of frames. Not thread-safe: one thread calls
+/// Start/Grab/Stop; SoftwareTrigger() may be called from another thread.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+
+  /// Short name used in logs and take.json ("cam00", the camera serial, ...).
+  virtual std::string name() const = 0;
+  /// Image size of the frames Grab() returns, pixels.
+  virtual int width() const = 0;
+  virtual int height() const = 0;
+  /// Nominal frames per second (the configured rate; 0 when triggered with no rate).
+  virtual double fps() const = 0;
+  /// Pixel format of Frame::image ("mono8", "bgr8", "bayer_rg8", ...).
+  virtual std::string pixel_format() const = 0;
+  /// Clock of Frame::timestamp_ns: "device", "host-monotonic" or a take's clock.
+  virtual std::string clock() const = 0;
+
+  /// Starts acquisition. Returns false with one line naming the camera on failure.
+  virtual bool Start(std::string* error) = 0;
+  /// Waits up to `timeout_ms` for the next frame. The returned image is a new buffer (never one
+  /// an earlier Frame still shares), so frames can be queued without copying. Never throws on expected failures: a timeout,
+  /// an unplugged camera or the end of a take come back as a status; kFailed fills `error`.
+  virtual GrabStatus Grab(int timeout_ms, Frame* frame, std::string* error) = 0;
+  /// Stops acquisition; safe to call twice or without Start().
+  virtual void Stop() = 0;
+  /// Fires one software trigger (a source configured for software trigger makes one frame).
+  /// Returns false with a message when the source cannot be triggered.
+  virtual bool SoftwareTrigger(std::string* error) {
+    if (error) *error = name() + ": software trigger not supported";
+    return false;
+  }
+  /// Counters since Start().
+  virtual SourceStats stats() const = 0;
+};
+
+}  // namespace mvcap

@@ -1,0 +1,587 @@
+#include "deform/guided_deformation.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+#include <queue>
+#include <set>
+#include <stdexcept>
+
+#include "deform/laplacian.h"
+
+namespace mvcap {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+int FindRoot(std::vector<int>& parent, int x) {
+  while (parent[x] != x) x = parent[x] = parent[parent[x]];
+  return x;
+}
+
+// Kruskal's minimal spanning tree of the complete graph on the points (Euclidean lengths).
+Eigen::MatrixX2i MinimalSpanningTree(const Eigen::MatrixX3d& P) {
+  const int K = static_cast<int>(P.rows());
+  struct Edge {
+    double length;
+    int a, b;
+  };
+  std::vector<Edge> edges;
+  edges.reserve(static_cast<size_t>(K) * (K - 1) / 2);
+  for (int a = 0; a < K; ++a)
+    for (int b = a + 1; b < K; ++b) edges.push_back({(P.row(a) - P.row(b)).norm(), a, b});
+  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
+    return x.length < y.length || (x.length == y.length && (x.a < y.a || (x.a == y.a && x.b < y.b)));
+  });
+  std::vector<int> parent(K);
+  std::iota(parent.begin(), parent.end(), 0);
+  Eigen::MatrixX2i tree(std::max(K - 1, 0), 2);
+  int count = 0;
+  for (const Edge& e : edges) {
+    const int ra = FindRoot(parent, e.a), rb = FindRoot(parent, e.b);
+    if (ra == rb) continue;
+    parent[ra] = rb;
+    tree(count, 0) = e.a;
+    tree(count, 1) = e.b;
+    if (++count == K - 1) break;
+  }
+  return tree;
+}
+
+// Rotation R minimising sum_i w_i |R a_i - b_i|^2 (Kabsch, no centring: a, b are edge vectors).
+Eigen::Quaterniond FitRotation(const std::vector<Eigen::Vector3d>& a,
+                               const std::vector<Eigen::Vector3d>& b,
+                               const std::vector<double>& w) {
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < a.size(); ++i) C += w[i] * b[i] * a[i].transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1.0;
+  const Eigen::Matrix3d R = svd.matrixU() * D * svd.matrixV().transpose();
+  return Eigen::Quaterniond(R).normalized();
+}
+
+Eigen::MatrixX3d FaceNormals(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
+  Eigen::MatrixX3d N(F.rows(), 3);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    N.row(f) = (b - a).cross(c - a).transpose();
+  }
+  return N;
+}
+
+// Fused step (2): Qn (n x 4) = normalized (Ht^T q); Drot (n x 3) = q d q̄ per row.
+template <typename Scalar>
+void InterpolateAndRotate(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Ht,
+                          const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d,
+                          Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
+  const int K = static_cast<int>(Ht.rows());
+  const int n = static_cast<int>(Ht.cols());
+  // Marker quaternions interleaved (w x y z per marker) in the basis' scalar type.
+  Eigen::Matrix<Scalar, 4, Eigen::Dynamic> qm = q_markers.transpose().cast<Scalar>();
+  const Scalar* qmd = qm.data();
+  const double* dx = d.col(0).data();
+  const double* dy = d.col(1).data();
+  const double* dz = d.col(2).data();
+  double* ox = Drot->col(0).data();
+  double* oy = Drot->col(1).data();
+  double* oz = Drot->col(2).data();
+  double* qw = Qn->col(0).data();
+  double* qx = Qn->col(1).data();
+  double* qy = Qn->col(2).data();
+  double* qz = Qn->col(3).data();
+  for (int i = 0; i < n; ++i) {
+    const Scalar* h = Ht.data() + static_cast<Eigen::Index>(i) * K;
+    Scalar a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+    for (int k = 0; k < K; ++k) {
+      const Scalar hk = h[k];
+      a0 += hk * qmd[4 * k];
+      a1 += hk * qmd[4 * k + 1];
+      a2 += hk * qmd[4 * k + 2];
+      a3 += hk * qmd[4 * k + 3];
+    }
+    const double inv = 1.0 / std::sqrt(double(a0) * a0 + double(a1) * a1 + double(a2) * a2 +
+                                        double(a3) * a3);
+    const double w = a0 * inv, x = a1 * inv, y = a2 * inv, z = a3 * inv;
+    qw[i] = w;
+    qx[i] = x;
+    qy[i] = y;
+    qz[i] = z;
+    // v' = v + w t + (q_v x t), t = 2 (q_v x v)
+    const double tx = 2 * (y * dz[i] - z * dy[i]);
+    const double ty = 2 * (z * dx[i] - x * dz[i]);
+    const double tz = 2 * (x * dy[i] - y * dx[i]);
+    ox[i] = dx[i] + w * tx + (y * tz - z * ty);
+    oy[i] = dy[i] + w * ty + (z * tx - x * tz);
+    oz[i] = dz[i] + w * tz + (x * ty - y * tx);
+  }
+}
+
+}  // namespace
+
+void GuidedDeformation::Options::Check() const {
+  if (!(constraint_weight > 0) || !std::isfinite(constraint_weight))
+    throw std::invalid_argument("GuidedDeformation::Options: constraint_weight must be > 0");
+  if (!(rereference_angle_deg > 0 && rereference_angle_deg < 180))
+    throw std::invalid_argument("GuidedDeformation::Options: rereference_angle_deg not in (0, 180)");
+  if (!(volume_tolerance > 0 && volume_tolerance < 0.5))
+    throw std::invalid_argument("GuidedDeformation::Options: volume_tolerance not in (0, 0.5)");
+  if (max_volume_iterations < 1)
+    throw std::invalid_argument("GuidedDeformation::Options: max_volume_iterations must be >= 1");
+  solver.Check();
+}
+
+std::string GuidedDeformation::PrecomputeSummary::BriefReport() const {
+  char buf[512];
+  std::snprintf(buf, sizeof(buf),
+                "GuidedDeformation precompute: %s, %d vertices, %d triangles, %d markers, "
+                "%d component(s), clamped %d edges / %d angles, %d degenerate triangles, "
+                "factor nnz %ld + harmonic %ld (%s), %.1f MB, %.3f s (laplacian %.3f, factor "
+                "%.3f, harmonic %.3f)",
+                success ? "ok" : message.c_str(), num_vertices, num_triangles, num_markers,
+                num_components, num_clamped_edges, num_clamped_angles, num_degenerate_triangles,
+                factor_nonzeros, harmonic_factor_nonzeros, ordering.c_str(), memory_bytes / 1e6,
+                total_s, laplacian_s, factor_s, harmonic_s);
+  return buf;
+}
+
+std::string GuidedDeformation::FrameSummary::BriefReport() const {
+  char buf[384];
+  std::snprintf(buf, sizeof(buf),
+                "frame: %s%s, max marker rotation %.1f deg, volume %+.2f%% (before correction "
+                "%+.2f%%), %d flipped triangles, edge distortion %.4f, marker rms %.2e m, %.3f ms",
+                success ? "ok" : "FAILED", rereferenced ? " (re-referenced)" : "",
+                max_rotation_deg, 100 * volume_change, 100 * volume_change_before_correction,
+                flipped_triangles, edge_distortion, marker_rms_m, solve_ms);
+  return buf;
+}
+
+struct GuidedDeformation::Impl {
+  Options options;
+  int n = 0, K = 0;
+  Eigen::MatrixX3d V_rest;
+  Eigen::MatrixX3i F;
+  Eigen::SparseMatrix<double> L;
+  std::vector<int> markers;
+  Eigen::VectorXd w2;  // squared positional weights, K
+  SparseCholesky solver;
+  Eigen::MatrixXd H;  // n x K
+  Eigen::MatrixXd Ht;       // K x n (per-vertex weights contiguous), when !float_basis
+  Eigen::MatrixXf Ht_float;  // K x n, when float_basis
+  Eigen::MatrixX2i tree;
+  std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
+  double rest_volume = 0.0;
+  Eigen::MatrixX3d rest_face_normals;  // unnormalized, #F x 3, of the original reference
+  Eigen::MatrixX3d ref_face_normals;   // of the current reference
+
+  // The original reference.
+  Eigen::MatrixX3d template_ref0, offsets0;
+  Eigen::MatrixXd d0;
+  // The current reference (changes when re-referencing).
+  Eigen::MatrixX3d template_ref, offsets;  // offsets: scan marker - template marker, K x 3
+  Eigen::MatrixXd d;                       // n x 3 differential coordinates
+  // Previous frame.
+  bool has_prev = false;
+  Eigen::MatrixX3d prev_template;
+  Eigen::MatrixX3d prev_V;
+  Eigen::MatrixX4d q;  // K x 4 marker quaternions (w x y z) of the last frame
+  bool has_prev_q = false;
+  // Buffers.
+  Eigen::MatrixXd Qn, Drot, rhs, X;
+
+  void ComputeMarkerRotations(const Eigen::MatrixX3d& T, Eigen::MatrixX4d* out) const {
+    std::vector<Eigen::Vector3d> a, b;
+    std::vector<double> w;
+    for (int k = 0; k < K; ++k) {
+      a.clear();
+      b.clear();
+      w.clear();
+      for (int j : neighbourhood[k]) {
+        const Eigen::Vector3d ea = (template_ref.row(j) - template_ref.row(k)).transpose();
+        a.push_back(ea);
+        b.push_back((T.row(j) - T.row(k)).transpose());
+        w.push_back(1.0 / std::max(ea.squaredNorm(), 1e-300));
+      }
+      Eigen::Quaterniond qk = FitRotation(a, b, w);
+      Eigen::Vector4d v(qk.w(), qk.x(), qk.y(), qk.z());
+      if (has_prev_q ? v.dot(q.row(k).transpose()) < 0 : v(0) < 0) v = -v;
+      out->row(k) = v.transpose();
+    }
+  }
+};
+
+GuidedDeformation::GuidedDeformation() : impl_(std::make_unique<Impl>()) {}
+GuidedDeformation::~GuidedDeformation() = default;
+GuidedDeformation::GuidedDeformation(GuidedDeformation&&) noexcept = default;
+GuidedDeformation& GuidedDeformation::operator=(GuidedDeformation&&) noexcept = default;
+
+bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
+                                   const std::vector<int>& scan_markers,
+                                   const Eigen::VectorXd& marker_weights,
+                                   const Eigen::MatrixX3d& template_reference,
+                                   const Options& options, PrecomputeSummary* summary,
+                                   std::string* error) {
+  options.Check();
+  const auto t0 = std::chrono::steady_clock::now();
+  PrecomputeSummary local;
+  PrecomputeSummary& s = summary ? *summary : local;
+  s = PrecomputeSummary();
+  auto fail = [&](const std::string& message) {
+    s.success = false;
+    s.message = message;
+    *error = message;
+    impl_ = std::make_unique<Impl>();
+    return false;
+  };
+  const int n = static_cast<int>(scan_V.rows());
+  const int K = static_cast<int>(scan_markers.size());
+  if (template_reference.rows() != K)
+    throw std::invalid_argument("GuidedDeformation::Precompute: template_reference must be K x 3");
+  if (marker_weights.size() != 0 && marker_weights.size() != K)
+    throw std::invalid_argument("GuidedDeformation::Precompute: marker_weights must have K entries");
+  for (int k = 0; k < K; ++k)
+    if (scan_markers[k] < 0 || scan_markers[k] >= n)
+      throw std::invalid_argument("GuidedDeformation::Precompute: marker " + std::to_string(k) +
+                                  " names scan vertex " + std::to_string(scan_markers[k]) +
+                                  ", which does not exist (" + std::to_string(n) + " vertices)");
+  if (scan_F.size() > 0 && (scan_F.minCoeff() < 0 || scan_F.maxCoeff() >= n))
+    throw std::invalid_argument("GuidedDeformation::Precompute: face index out of range");
+  if (K < 4) return fail("need at least 4 markers, got " + std::to_string(K));
+  if (!scan_V.allFinite()) return fail("scan has non-finite vertex coordinates");
+  if (!template_reference.allFinite()) return fail("template reference markers are not finite");
+  {
+    std::vector<int> sorted = scan_markers;
+    std::sort(sorted.begin(), sorted.end());
+    auto dup = std::adjacent_find(sorted.begin(), sorted.end());
+    if (dup != sorted.end())
+      return fail("duplicate marker on scan vertex " + std::to_string(*dup));
+  }
+  for (int a = 0; a < K; ++a)
+    for (int b = a + 1; b < K; ++b)
+      if ((template_reference.row(a) - template_reference.row(b)).squaredNorm() == 0.0)
+        return fail("markers " + std::to_string(a) + " and " + std::to_string(b) +
+                    " have the same template position");
+  for (int k = 0; k < marker_weights.size(); ++k)
+    if (!(marker_weights[k] > 0) || !std::isfinite(marker_weights[k]))
+      return fail("marker " + std::to_string(k) + " has a non-positive weight");
+  std::string mesh_error;
+  if (!CheckDeformableMesh(scan_F, n, &mesh_error)) return fail("scan: " + mesh_error);
+  std::vector<int> component;
+  s.num_components = ConnectedComponents(scan_F, n, &component);
+  {
+    std::vector<int> markers_in(s.num_components, 0), size(s.num_components, 0),
+        example(s.num_components, -1);
+    for (int v = 0; v < n; ++v) {
+      ++size[component[v]];
+      if (example[component[v]] < 0) example[component[v]] = v;
+    }
+    for (int m : scan_markers) ++markers_in[component[m]];
+    for (int c = 0; c < s.num_components; ++c)
+      if (markers_in[c] == 0)
+        return fail("scan component " + std::to_string(c) + " (" + std::to_string(size[c]) +
+                    " vertices, e.g. vertex " + std::to_string(example[c]) +
+                    ") has no marker; give it markers or remove it");
+  }
+
+  auto impl = std::make_unique<Impl>();
+  Impl& m = *impl;
+  m.options = options;
+  m.n = n;
+  m.K = K;
+  m.V_rest = scan_V;
+  m.F = scan_F;
+  m.markers = scan_markers;
+
+  // Laplacian and differential coordinates.
+  auto t = std::chrono::steady_clock::now();
+  CotangentLaplacianStats stats;
+  m.L = CotangentLaplacian(scan_V, scan_F, &stats);
+  s.num_clamped_edges = stats.num_clamped_edges;
+  s.num_clamped_angles = stats.num_clamped_angles;
+  s.num_degenerate_triangles = stats.num_degenerate_triangles;
+  m.d0 = m.L * scan_V;
+  s.laplacian_s = Seconds(t);
+
+  // (LᵀL + AᵀA), A diagonal with the marker weights.
+  t = std::chrono::steady_clock::now();
+  const double mean_diag = m.L.diagonal().mean();
+  m.w2.resize(K);
+  for (int k = 0; k < K; ++k) {
+    const double wk = options.constraint_weight * (marker_weights.size() ? marker_weights[k] : 1.0) *
+                      mean_diag;
+    m.w2[k] = wk * wk;
+  }
+  Eigen::SparseMatrix<double> M = m.L * m.L;  // L is symmetric
+  for (int k = 0; k < K; ++k) M.coeffRef(scan_markers[k], scan_markers[k]) += m.w2[k];
+  M.makeCompressed();
+  std::string solver_error;
+  if (!m.solver.Factorize(M, options.solver, &solver_error))
+    return fail("cannot factor (LᵀL + AᵀA): " + solver_error);
+  s.factor_nonzeros = m.solver.factor_nonzeros();
+  s.ordering = m.solver.ordering_used();
+  s.factor_s = Seconds(t);
+
+  // Harmonic basis: L_ff H_f = -L_fc (one factorization, K right-hand sides at once).
+  t = std::chrono::steady_clock::now();
+  {
+    std::vector<int> free_index(n, -1), marker_index(n, -1);
+    for (int k = 0; k < K; ++k) marker_index[scan_markers[k]] = k;
+    int nf = 0;
+    for (int v = 0; v < n; ++v)
+      if (marker_index[v] < 0) free_index[v] = nf++;
+    std::vector<Eigen::Triplet<double>> ff;
+    ff.reserve(static_cast<size_t>(m.L.nonZeros()));
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(nf, K);
+    for (int col = 0; col < m.L.outerSize(); ++col)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(m.L, col); it; ++it) {
+        const int r = static_cast<int>(it.row());
+        if (free_index[r] < 0) continue;
+        if (free_index[col] >= 0)
+          ff.emplace_back(free_index[r], free_index[col], it.value());
+        else
+          B(free_index[r], marker_index[col]) -= it.value();
+      }
+    m.H.resize(n, K);
+    if (nf > 0) {
+      Eigen::SparseMatrix<double> Lff(nf, nf);
+      Lff.setFromTriplets(ff.begin(), ff.end());
+      SparseCholesky harmonic;
+      if (!harmonic.Factorize(Lff, options.solver, &solver_error))
+        return fail("cannot factor the harmonic system: " + solver_error);
+      s.harmonic_factor_nonzeros = harmonic.factor_nonzeros();
+      Eigen::MatrixXd Hf;
+      harmonic.Solve(B, &Hf);
+      for (int v = 0; v < n; ++v)
+        if (free_index[v] >= 0) m.H.row(v) = Hf.row(free_index[v]);
+    }
+    for (int k = 0; k < K; ++k) {
+      m.H.row(scan_markers[k]).setZero();
+      m.H(scan_markers[k], k) = 1.0;
+    }
+  }
+  if (options.float_basis)
+    m.Ht_float = m.H.transpose().cast<float>();
+  else
+    m.Ht = m.H.transpose();
+  s.harmonic_s = Seconds(t);
+
+  // Marker graph: minimal spanning tree on the reference pose; each marker's outgoing edges.
+  // A leaf (one edge) or a marker whose edges are collinear cannot fix a rotation about that
+  // line, so its neighbourhood grows along the tree (breadth first) until the edges span a plane.
+  m.tree = MinimalSpanningTree(template_reference);
+  std::vector<std::vector<int>> adj(K);
+  for (int e = 0; e < m.tree.rows(); ++e) {
+    adj[m.tree(e, 0)].push_back(m.tree(e, 1));
+    adj[m.tree(e, 1)].push_back(m.tree(e, 0));
+  }
+  m.neighbourhood.assign(K, {});
+  for (int k = 0; k < K; ++k) {
+    std::vector<int> depth(K, -1);
+    std::queue<int> queue;
+    depth[k] = 0;
+    queue.push(k);
+    std::vector<int>& nb = m.neighbourhood[k];
+    int current_depth = 0;
+    bool spans = false;
+    while (!queue.empty()) {
+      const int u = queue.front();
+      if (depth[u] > current_depth) {
+        // Finished a ring: stop if the edges so far span a plane.
+        Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+        for (int j : nb) {
+          const Eigen::Vector3d e = (template_reference.row(j) - template_reference.row(k)).normalized();
+          S += e * e.transpose();
+        }
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+        if (nb.size() >= 2 && es.eigenvalues()(1) > 1e-4 * es.eigenvalues()(2)) {
+          spans = true;
+          break;
+        }
+        current_depth = depth[u];
+      }
+      queue.pop();
+      if (u != k) nb.push_back(u);
+      for (int v : adj[u])
+        if (depth[v] < 0) {
+          depth[v] = depth[u] + 1;
+          queue.push(v);
+        }
+    }
+    if (!spans) {
+      Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+      for (int j : nb) {
+        const Eigen::Vector3d e = (template_reference.row(j) - template_reference.row(k)).normalized();
+        S += e * e.transpose();
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+      if (!(es.eigenvalues()(1) > 1e-4 * es.eigenvalues()(2)))
+        return fail("the template markers are collinear; rotations are undetermined");
+    }
+  }
+
+  m.template_ref0 = template_reference;
+  m.offsets0.resize(K, 3);
+  for (int k = 0; k < K; ++k) m.offsets0.row(k) = scan_V.row(scan_markers[k]) - template_reference.row(k);
+  m.rest_volume = EnclosedVolume(scan_V, scan_F);
+  s.rest_volume_m3 = m.rest_volume;
+  s.closed = IsClosedSurface(scan_F);
+  m.rest_face_normals = FaceNormals(scan_V, scan_F);
+  m.Qn.resize(n, 4);
+  m.Drot.resize(n, 3);
+  m.rhs.resize(n, 3);
+  m.q.resize(K, 4);
+  impl_ = std::move(impl);
+  Reset();
+
+  s.num_vertices = n;
+  s.num_triangles = static_cast<int>(scan_F.rows());
+  s.num_markers = K;
+  s.memory_bytes = m.solver.factor_bytes() + static_cast<long>(sizeof(double)) *
+                   (static_cast<long>(n) * K + 16L * n) +
+                   static_cast<long>(options.float_basis ? sizeof(float) : sizeof(double)) * n * K +
+                   static_cast<long>(m.L.nonZeros()) * 12;
+  s.total_s = Seconds(t0);
+  s.success = true;
+  s.message = "ok";
+  return true;
+}
+
+void GuidedDeformation::Reset() {
+  Impl& m = *impl_;
+  m.template_ref = m.template_ref0;
+  m.offsets = m.offsets0;
+  m.d = m.d0;
+  m.ref_face_normals = m.rest_face_normals;
+  m.has_prev = false;
+  m.has_prev_q = false;
+}
+
+bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::MatrixX3d* V,
+                              FrameSummary* summary, std::string* error) {
+  Impl& m = *impl_;
+  if (m.n == 0) throw std::invalid_argument("GuidedDeformation::Solve: not precomputed");
+  if (template_markers.rows() != m.K)
+    throw std::invalid_argument("GuidedDeformation::Solve: template_markers must be K x 3 (K = " +
+                                std::to_string(m.K) + ")");
+  const auto t0 = std::chrono::steady_clock::now();
+  FrameSummary local;
+  FrameSummary& s = summary ? *summary : local;
+  s = FrameSummary();
+  if (!template_markers.allFinite()) {
+    *error = "template markers have non-finite coordinates";
+    return false;
+  }
+  const int n = m.n, K = m.K;
+
+  // (1) Marker rotations; re-reference when one passes the candy-wrapper threshold.
+  Eigen::MatrixX4d q(K, 4);
+  m.ComputeMarkerRotations(template_markers, &q);
+  const double min_w = std::cos(0.5 * m.options.rereference_angle_deg * M_PI / 180.0);
+  if (m.options.rereference && m.has_prev && q.col(0).minCoeff() < min_w) {
+    m.template_ref = m.prev_template;
+    m.d = m.L * m.prev_V;
+    for (int k = 0; k < K; ++k)
+      m.offsets.row(k) = m.prev_V.row(m.markers[k]) - m.prev_template.row(k);
+    m.has_prev_q = false;
+    m.ComputeMarkerRotations(template_markers, &q);
+    if (m.options.compute_metrics) m.ref_face_normals = FaceNormals(m.prev_V, m.F);
+    s.rereferenced = true;
+  }
+  m.q = q;
+  m.has_prev_q = true;
+  s.min_w = q.col(0).minCoeff();
+  s.max_rotation_deg = 2.0 * std::acos(std::clamp(s.min_w, -1.0, 1.0)) * 180.0 / M_PI;
+
+  const auto t1 = std::chrono::steady_clock::now();
+  s.rotations_ms = 1e3 * std::chrono::duration<double>(t1 - t0).count();
+  // (2) Harmonic interpolation of the quaternion components, normalized, applied to d. Fused
+  // per vertex: q_i = sum_k H(i, k) q_k read from the transposed basis (K contiguous weights per
+  // vertex), then d'_i = q_i d_i q̄_i. The normalized q_i are kept for the metrics.
+  if (m.options.float_basis)
+    InterpolateAndRotate(m.Ht_float, q, m.d, &m.Qn, &m.Drot);
+  else
+    InterpolateAndRotate(m.Ht, q, m.d, &m.Qn, &m.Drot);
+
+  const auto t2 = std::chrono::steady_clock::now();
+  s.interpolation_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count();
+  // (3) Positions: (LᵀL + AᵀA) v = Lᵀ (q d q̄) + AᵀA p.
+  m.rhs.noalias() = m.L * m.Drot;  // L is symmetric
+  Eigen::MatrixX3d targets(K, 3);
+  for (int k = 0; k < K; ++k) {
+    const Eigen::Quaterniond qk(q(k, 0), q(k, 1), q(k, 2), q(k, 3));
+    targets.row(k) = template_markers.row(k) + (qk * m.offsets.row(k).transpose()).transpose();
+    m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
+  }
+  m.solver.Solve(m.rhs, &m.X);
+  if (!m.X.allFinite()) {
+    *error = "the position solve returned non-finite values";
+    return false;
+  }
+  *V = m.X;
+  s.positions_ms = 1e3 * Seconds(t2);
+
+  // Volume correction: move along the volume gradient (1/6 sum of b x c over incident faces).
+  const bool need_volume = m.options.preserve_volume || m.options.compute_metrics;
+  if (need_volume && m.rest_volume != 0.0) {
+    double vol = EnclosedVolume(*V, m.F);
+    s.volume_change_before_correction = vol / m.rest_volume - 1.0;
+    if (m.options.preserve_volume) {
+      Eigen::MatrixX3d G(n, 3);
+      for (int it = 0; it < m.options.max_volume_iterations &&
+                       std::abs(vol / m.rest_volume - 1.0) > m.options.volume_tolerance;
+           ++it) {
+        G.setZero();
+        for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+          const Eigen::RowVector3d a = V->row(m.F(f, 0)), b = V->row(m.F(f, 1)),
+                                   c = V->row(m.F(f, 2));
+          G.row(m.F(f, 0)) += b.cross(c) / 6.0;
+          G.row(m.F(f, 1)) += c.cross(a) / 6.0;
+          G.row(m.F(f, 2)) += a.cross(b) / 6.0;
+        }
+        const double g2 = G.squaredNorm();
+        if (!(g2 > 0)) break;
+        *V += ((m.rest_volume - vol) / g2) * G;
+        vol = EnclosedVolume(*V, m.F);
+        ++s.volume_iterations;
+      }
+    }
+    s.volume_change = vol / m.rest_volume - 1.0;
+  }
+  if (m.options.compute_metrics) {
+    double sum2 = 0.0;
+    for (int k = 0; k < K; ++k) sum2 += (V->row(m.markers[k]) - targets.row(k)).squaredNorm();
+    s.marker_rms_m = std::sqrt(sum2 / K);
+    for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
+      const Eigen::Vector3d a = V->row(m.F(f, 0)), b = V->row(m.F(f, 1)), c = V->row(m.F(f, 2));
+      const Eigen::Vector3d normal = (b - a).cross(c - a);
+      Eigen::Vector4d qf = Eigen::Vector4d::Zero();
+      for (int k = 0; k < 3; ++k) qf += m.Qn.row(m.F(f, k)).transpose();
+      const Eigen::Quaterniond qq(qf(0), qf(1), qf(2), qf(3));
+      const Eigen::Vector3d expected = qq.normalized() * m.ref_face_normals.row(f).transpose();
+      if (normal.dot(expected) < 0) ++s.flipped_triangles;
+    }
+    s.edge_distortion = MeanEdgeLengthDistortion(m.V_rest, *V, m.F);
+  }
+  m.prev_template = template_markers;
+  m.prev_V = *V;
+  m.has_prev = true;
+  s.solve_ms = 1e3 * Seconds(t0);
+  s.success = true;
+  return true;
+}
+
+int GuidedDeformation::num_vertices() const { return impl_->n; }
+int GuidedDeformation::num_markers() const { return impl_->K; }
+const Eigen::MatrixXd& GuidedDeformation::harmonic_basis() const { return impl_->H; }
+const Eigen::MatrixX2i& GuidedDeformation::marker_tree() const { return impl_->tree; }
+const Eigen::MatrixX4d& GuidedDeformation::marker_quaternions() const { return impl_->q; }
+const Eigen::SparseMatrix<double>& GuidedDeformation::laplacian() const { return impl_->L; }
+
+}  // namespace mvcap

@@ -1,0 +1,143 @@
+#pragma once
+/// Guided deformation interpolation (de Aguiar et al. 2007, Sect. 3.3): the motion of K template
+/// markers drives a scan through its K partner vertices. Precompute once (cotangent Laplacian,
+/// differential coordinates, harmonic rotation basis, Cholesky factors), then Solve per frame.
+///
+/// Per frame t:
+///  1. each marker's rotation from the reference to t: least-squares fit (Kabsch) of its outgoing
+///     edges in the markers' minimal spanning tree (Kruskal on the reference pose), as a
+///     quaternion whose sign follows the previous frame (w >= 0 on the first frame);
+///  2. the quaternion components interpolated over the scan as harmonic fields (Lq = 0 with the
+///     markers as Dirichlet values; a precomputed #V x K basis H makes this Q = H * Q_markers),
+///     normalized, and applied to the differential coordinates d = L v_ref (q d q̄);
+///  3. positions from (LᵀL + AᵀA) v = Lᵀ(q d q̄) + AᵀA p, with p_k the template marker at t plus
+///     the scan-minus-template marker offset of the reference rotated by the marker's rotation.
+/// Candy-wrapper collapse: when a marker's rotation from the reference passes
+/// `rereference_angle_deg` (w small or negative, its sign following the previous frame), the reference becomes the previous frame (template
+/// markers and solved scan) and the rotations are recomputed (Sect. 3.3 of the paper).
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "deform/sparse_cholesky.h"
+
+namespace mvcap {
+
+class GuidedDeformation {
+ public:
+  struct Options {
+    /// Positional weight of a marker relative to the Laplacian: A_jj = constraint_weight *
+    /// marker weight * mean(diag L). Larger follows the markers more tightly.
+    double constraint_weight = 1.0;
+    /// Re-reference from the previous frame when a marker rotates more than this from the
+    /// reference (the paper's candy-wrapper fix); degrees in (0, 180).
+    bool rereference = true;
+    double rereference_angle_deg = 150.0;
+    /// Volume correction (beyond the paper): after the solve, move vertices along the volume
+    /// gradient (area-weighted normals) until |volume / rest volume - 1| <= volume_tolerance.
+    /// Meaningful for closed scans; the rest volume is the reference scan's.
+    bool preserve_volume = false;
+    double volume_tolerance = 1e-3;
+    int max_volume_iterations = 8;
+    /// Fill FrameSummary's volume change, flipped triangles and edge distortion (costs about as
+    /// much as the rotation step; turn off in benchmarks of the bare method).
+    bool compute_metrics = true;
+    /// Keep the per-frame copy of the harmonic basis in single precision (half the memory
+    /// traffic of step 2; the interpolated quaternion is normalized in double). Rigid motions
+    /// stay exact to about 1e-7 relative.
+    bool float_basis = true;
+    /// Factorizations: supernodal LL' with METIS by default, whose 3-column per-frame solve
+    /// runs in mvcap's own loop over the dense supernode blocks (one read of the factor per
+    /// triangular pass); kSimplicial uses CHOLMOD's LDL' solve.
+    SparseCholesky::Options solver = SupernodalMetis();
+    static SparseCholesky::Options SupernodalMetis() {
+      SparseCholesky::Options o;
+      o.kind = SparseCholesky::Kind::kSupernodal;
+      o.ordering = SparseCholesky::Ordering::kMetis;
+      return o;
+    }
+    /// Throws std::invalid_argument on an out-of-range value.
+    void Check() const;
+  };
+
+  struct PrecomputeSummary {
+    bool success = false;
+    std::string message = "GuidedDeformation::Precompute was not called.";
+    int num_vertices = 0, num_triangles = 0, num_markers = 0, num_components = 0;
+    int num_clamped_edges = 0, num_clamped_angles = 0, num_degenerate_triangles = 0;
+    long factor_nonzeros = 0, harmonic_factor_nonzeros = 0;
+    long memory_bytes = 0;        ///< factors + basis + per-frame buffers, approximate
+    std::string ordering;         ///< fill-reducing ordering CHOLMOD used
+    double rest_volume_m3 = 0.0;  ///< EnclosedVolume of the reference scan
+    bool closed = false;          ///< the scan is a closed surface (volume is meaningful)
+    double laplacian_s = 0.0, factor_s = 0.0, harmonic_s = 0.0, total_s = 0.0;
+    std::string BriefReport() const;
+  };
+
+  struct FrameSummary {
+    bool success = false;
+    bool rereferenced = false;       ///< this frame changed the reference (candy wrapper)
+    double min_w = 1.0;              ///< smallest w of the marker quaternions, signs following
+                                     ///< the previous frame (< 0: past 180 degrees)
+    double max_rotation_deg = 0.0;   ///< largest marker rotation from the reference
+    double volume_change = 0.0;      ///< volume / rest volume - 1 (compute_metrics)
+    double volume_change_before_correction = 0.0;
+    int volume_iterations = 0;
+    int flipped_triangles = 0;       ///< normal against the rest normal carried by the
+                                     ///< interpolated rotation (compute_metrics)
+    double edge_distortion = 0.0;    ///< mean |l / l_rest - 1| over edges (compute_metrics)
+    double marker_rms_m = 0.0;       ///< RMS distance of scan markers to their targets p_k
+    double solve_ms = 0.0;           ///< whole Solve
+    double rotations_ms = 0.0;       ///< step 1 (marker rotations, re-referencing)
+    double interpolation_ms = 0.0;   ///< step 2 (basis product, rotating d)
+    double positions_ms = 0.0;       ///< step 3 (right-hand side and the Cholesky solve)
+    std::string BriefReport() const;
+  };
+
+  GuidedDeformation();
+  ~GuidedDeformation();
+  GuidedDeformation(GuidedDeformation&&) noexcept;
+  GuidedDeformation& operator=(GuidedDeformation&&) noexcept;
+
+  /// scan_V: #V x 3 reference pose (world, m); scan_F: #F x 3; scan_markers: K distinct scan
+  /// vertex indices; marker_weights: K positive weights (empty = all 1); template_reference:
+  /// K x 3 template marker positions in the reference pose, in the scan's frame (after any
+  /// alignment). Expected failures (K < 4, duplicates, non-manifold scan, a component without
+  /// markers, collinear markers, NaN) return false with a one-line message; wrong sizes and
+  /// indices out of range throw std::invalid_argument.
+  bool Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
+                  const std::vector<int>& scan_markers, const Eigen::VectorXd& marker_weights,
+                  const Eigen::MatrixX3d& template_reference, const Options& options,
+                  PrecomputeSummary* summary, std::string* error);
+
+  /// One frame: template_markers is K x 3 (same frame as template_reference); V receives the
+  /// scan, #V x 3. Frames should come in temporal order (quaternion signs and re-referencing
+  /// follow the previous frame); call Reset() before a new sequence. Returns false with a
+  /// message on NaN input or a failed solve; throws if not precomputed or on a size mismatch.
+  bool Solve(const Eigen::MatrixX3d& template_markers, Eigen::MatrixX3d* V, FrameSummary* summary,
+             std::string* error);
+
+  /// Back to the original reference pose and no previous frame.
+  void Reset();
+
+  int num_vertices() const;
+  int num_markers() const;
+  /// The harmonic basis, #V x K: column k is the harmonic field that is 1 at marker k and 0 at
+  /// the others; rows sum to 1.
+  const Eigen::MatrixXd& harmonic_basis() const;
+  /// Minimal spanning tree of the markers on the reference pose, (K-1) x 2 marker indices.
+  const Eigen::MatrixX2i& marker_tree() const;
+  /// Marker rotations of the last Solve relative to the current reference, K x 4 (w, x, y, z).
+  const Eigen::MatrixX4d& marker_quaternions() const;
+  /// The cotangent Laplacian of the scan, #V x #V.
+  const Eigen::SparseMatrix<double>& laplacian() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mvcap

@@ -1,0 +1,235 @@
+#include "deform/markers.h"
+
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <stdexcept>
+
+namespace mvcap {
+
+bool ReadMarkers(const std::string& path, std::vector<MarkerPair>* markers, std::string* error) {
+  std::ifstream in(path);
+  if (!in) {
+    *error = path + ": cannot open markers file";
+    return false;
+  }
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    *error = path + ": not valid JSON (" + std::string(e.what()) + ")";
+    return false;
+  }
+  if (!j.is_object() || !j.contains("markers") || !j["markers"].is_array()) {
+    *error = path + ": no \"markers\" array";
+    return false;
+  }
+  std::vector<MarkerPair> out;
+  const auto& arr = j["markers"];
+  for (size_t i = 0; i < arr.size(); ++i) {
+    const auto& m = arr[i];
+    if (!m.is_object() || !m.contains("template") || !m.contains("scan") ||
+        !m["template"].is_number_integer() || !m["scan"].is_number_integer()) {
+      *error = path + ": marker " + std::to_string(i) +
+               " needs integer \"template\" and \"scan\" vertex indices";
+      return false;
+    }
+    MarkerPair p;
+    p.template_vertex = m["template"].get<int>();
+    p.scan_vertex = m["scan"].get<int>();
+    if (m.contains("weight")) {
+      if (!m["weight"].is_number()) {
+        *error = path + ": marker " + std::to_string(i) + " has a non-numeric weight";
+        return false;
+      }
+      p.weight = m["weight"].get<double>();
+    }
+    out.push_back(p);
+  }
+  *markers = std::move(out);
+  return true;
+}
+
+bool WriteMarkers(const std::string& path, const std::vector<MarkerPair>& markers,
+                  std::string* error) {
+  nlohmann::json arr = nlohmann::json::array();
+  for (const MarkerPair& m : markers)
+    arr.push_back({{"template", m.template_vertex}, {"scan", m.scan_vertex}, {"weight", m.weight}});
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp);
+    if (!out) {
+      *error = path + ": cannot write markers file";
+      return false;
+    }
+    out << nlohmann::json{{"markers", arr}}.dump(1) << "\n";
+    if (!out) {
+      std::filesystem::remove(tmp);
+      *error = path + ": cannot write markers file";
+      return false;
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot rename into place: " + ec.message();
+    return false;
+  }
+  return true;
+}
+
+bool ValidateMarkers(const std::vector<MarkerPair>& markers, int num_template_points,
+                     int num_scan_vertices, std::string* error) {
+  if (markers.size() < 4) {
+    *error = "need at least 4 markers, got " + std::to_string(markers.size());
+    return false;
+  }
+  std::set<int> seen_t, seen_s;
+  for (size_t i = 0; i < markers.size(); ++i) {
+    const MarkerPair& m = markers[i];
+    const std::string who = "marker " + std::to_string(i);
+    if (m.template_vertex < 0 || m.template_vertex >= num_template_points) {
+      *error = who + ": template vertex " + std::to_string(m.template_vertex) +
+               " does not exist (template has " + std::to_string(num_template_points) + ")";
+      return false;
+    }
+    if (m.scan_vertex < 0 || m.scan_vertex >= num_scan_vertices) {
+      *error = who + ": scan vertex " + std::to_string(m.scan_vertex) +
+               " does not exist (scan has " + std::to_string(num_scan_vertices) + ")";
+      return false;
+    }
+    if (!seen_t.insert(m.template_vertex).second) {
+      *error = who + ": duplicate template vertex " + std::to_string(m.template_vertex);
+      return false;
+    }
+    if (!seen_s.insert(m.scan_vertex).second) {
+      *error = who + ": duplicate scan vertex " + std::to_string(m.scan_vertex);
+      return false;
+    }
+    if (!(m.weight > 0) || !std::isfinite(m.weight)) {
+      *error = who + ": weight must be finite and > 0";
+      return false;
+    }
+  }
+  return true;
+}
+
+std::vector<int> ProposeScanPartners(const Eigen::MatrixX3d& template_points,
+                                     const Eigen::MatrixX3d& scan_V) {
+  if (scan_V.rows() < template_points.rows())
+    throw std::invalid_argument("ProposeScanPartners: fewer scan vertices than template points");
+  std::vector<int> out;
+  std::set<int> taken;
+  for (Eigen::Index k = 0; k < template_points.rows(); ++k) {
+    const Eigen::VectorXd d2 = (scan_V.rowwise() - template_points.row(k)).rowwise().squaredNorm();
+    int best = -1;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (Eigen::Index v = 0; v < scan_V.rows(); ++v)
+      if (d2[v] < best_d && !taken.count(static_cast<int>(v))) {
+        best_d = d2[v];
+        best = static_cast<int>(v);
+      }
+    taken.insert(best);
+    out.push_back(best);
+  }
+  return out;
+}
+
+void DefaultMarkerOptions::Check() const {
+  if (!(front.norm() > 0)) throw std::invalid_argument("DefaultMarkerOptions: front is zero");
+  if (!(ring_tolerance_m > 0))
+    throw std::invalid_argument("DefaultMarkerOptions: ring_tolerance_m must be > 0");
+}
+
+std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
+                                        const Eigen::MatrixX3d& joints,
+                                        const std::vector<int>& parents,
+                                        const DefaultMarkerOptions& options) {
+  options.Check();
+  const int J = static_cast<int>(joints.rows());
+  if (static_cast<int>(parents.size()) != J)
+    throw std::invalid_argument("DefaultTemplateMarkers: parents must have #J entries");
+  if (!labels.empty() && static_cast<Eigen::Index>(labels.size()) != V.rows())
+    throw std::invalid_argument("DefaultTemplateMarkers: labels must have #V entries or none");
+  const Eigen::Vector3d front = options.front.normalized();
+  std::vector<int> children(J, 0);
+  for (int j = 0; j < J; ++j)
+    if (parents[j] >= 0) ++children[parents[j]];
+  std::vector<int> out;
+  std::set<int> used;
+  auto add = [&](int v) {
+    if (v >= 0 && used.insert(v).second) out.push_back(v);
+  };
+  // Ring of vertices closest to point c among those allowed (by segment label).
+  auto ring = [&](const Eigen::Vector3d& c, int j) {
+    std::vector<int> allowed;
+    for (Eigen::Index v = 0; v < V.rows(); ++v) {
+      if (!labels.empty()) {
+        const int l = labels[v];
+        if (l != j && (parents[j] < 0 || l != parents[j])) continue;
+      }
+      allowed.push_back(static_cast<int>(v));
+    }
+    if (allowed.empty())
+      for (Eigen::Index v = 0; v < V.rows(); ++v) allowed.push_back(static_cast<int>(v));
+    double dmin = std::numeric_limits<double>::infinity();
+    for (int v : allowed) dmin = std::min(dmin, (V.row(v).transpose() - c).norm());
+    std::vector<int> r;
+    for (int v : allowed)
+      if ((V.row(v).transpose() - c).norm() <= dmin + options.ring_tolerance_m) r.push_back(v);
+    return r;
+  };
+  auto extreme = [&](const std::vector<int>& r, const Eigen::Vector3d& dir) {
+    int best = -1;
+    double best_s = -std::numeric_limits<double>::infinity();
+    for (int v : r) {
+      const double s = V.row(v).dot(dir);
+      if (s > best_s) {
+        best_s = s;
+        best = v;
+      }
+    }
+    return best;
+  };
+  for (int j = 0; j < J; ++j) {
+    const Eigen::Vector3d c = joints.row(j).transpose();
+    const std::vector<int> r = ring(c, j);
+    add(extreme(r, front));
+    add(extreme(r, -front));
+    // Torso joints: the root and joints with more than one child, or on the path between them.
+    const bool torso = parents[j] < 0 || children[j] > 1 || (children[j] == 1 && parents[j] >= 0 &&
+                                                             parents[parents[j]] < 0);
+    if (torso) {
+      const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d side = up.cross(front).normalized();
+      add(extreme(r, side));
+      add(extreme(r, -side));
+    }
+  }
+  if (options.mid_bone_markers) {
+    for (int j = 0; j < J; ++j) {
+      const int p = parents[j];
+      if (p < 0 || children[p] != 1 || parents[p] < 0) continue;
+      const Eigen::Vector3d a = joints.row(p).transpose(), b = joints.row(j).transpose();
+      if ((b - a).norm() < 0.1) continue;  // short bones (feet, neck) have their joint markers
+      const Eigen::Vector3d mid = 0.5 * (a + b);
+      const std::vector<int> r = ring(mid, p);
+      // Lateral: away from the body's vertical axis through the root.
+      Eigen::Vector3d lateral = mid - joints.row(0).transpose();
+      lateral.z() = 0;
+      if (lateral.norm() < 1e-6) lateral = front;
+      add(extreme(r, lateral.normalized()));
+    }
+  }
+  return out;
+}
+
+}  // namespace mvcap

@@ -1,0 +1,64 @@
+#pragma once
+/// Marker pairs between a moving template and a scan (docs/conventions.md, "Markers for
+/// deformation: markers.json"), their file IO, validation, proposal of scan partners and the
+/// automatic default marker set.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace mvcap {
+
+/// One marker pair: a template vertex (or template point index for a point-cloud template), its
+/// partner scan vertex, and a positive weight. Indices are 0-based.
+struct MarkerPair {
+  int template_vertex = -1;
+  int scan_vertex = -1;
+  double weight = 1.0;
+};
+
+/// Reads {"markers": [{"template": i, "scan": j, "weight": w}, ...]} ("weight" optional, 1).
+/// Returns false with one line naming the file and the entry on a parse error or a missing or
+/// non-integer field. Does not check indices against meshes (see ValidateMarkers).
+bool ReadMarkers(const std::string& path, std::vector<MarkerPair>* markers, std::string* error);
+
+/// Writes markers.json through a temporary file renamed into place.
+bool WriteMarkers(const std::string& path, const std::vector<MarkerPair>& markers,
+                  std::string* error);
+
+/// Checks markers against the template point count and the scan vertex count: at least 4 pairs,
+/// indices in range, no repeated template or scan vertex, weights finite and > 0. Returns false
+/// with one line naming the first bad marker (its position in the list and its vertex).
+bool ValidateMarkers(const std::vector<MarkerPair>& markers, int num_template_points,
+                     int num_scan_vertices, std::string* error);
+
+/// For each template point (K x 3, in the scan's frame after alignment) the closest scan vertex
+/// (brute force, O(K #V)); K entries. Two template points may propose the same scan vertex:
+/// the later one then takes the closest vertex not yet taken, so the result has no duplicates.
+std::vector<int> ProposeScanPartners(const Eigen::MatrixX3d& template_points,
+                                     const Eigen::MatrixX3d& scan_V);
+
+struct DefaultMarkerOptions {
+  Eigen::Vector3d front = Eigen::Vector3d::UnitY();  ///< the template's front direction
+  /// Vertices whose distance to a joint is within this of the closest one form the joint's ring.
+  double ring_tolerance_m = 0.03;
+  bool mid_bone_markers = true;  ///< one extra marker half-way along each limb bone
+  /// Throws std::invalid_argument if front is zero or the tolerance is not positive.
+  void Check() const;
+};
+
+/// The automatic default marker set (de Aguiar's "near anatomical joints and on the torso"):
+/// for every joint two template vertices at the joint, one on the front and one on the back of
+/// the ring of vertices closest to the joint (vertices of the joint's segment or its parent's
+/// when `labels` is given), plus the left- and right-most vertex of that ring for the torso
+/// joints (pelvis, spine, chest), plus one lateral vertex half-way along each bone from a joint
+/// with exactly one child (limbs). For the 19 standard joints this gives 55 markers. V is the
+/// template at rest (#V x 3), labels #V joint indices or empty, joints #J x 3 rest positions,
+/// parents #J (-1 for the root). Returns distinct template vertex indices. Throws
+/// std::invalid_argument on size mismatches.
+std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
+                                        const Eigen::MatrixX3d& joints,
+                                        const std::vector<int>& parents,
+                                        const DefaultMarkerOptions& options = {});
+
+}  // namespace mvcap

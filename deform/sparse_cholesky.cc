@@ -1,0 +1,278 @@
+#include "deform/sparse_cholesky.h"
+
+#include <cholmod.h>
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+namespace mvcap {
+
+namespace {
+
+// Supernodal LL' solve with M right-hand sides interleaved (Y is n x M row-major, already
+// permuted): forward L y = b, then backward L' x = y, in place. Each supernode's values are a
+// dense column-major block read once per pass; row indices are per supernode row.
+template <int M>
+void SupernodalSolveInPlace(const cholmod_factor* L, double* Y) {
+  const int nsuper = static_cast<int>(L->nsuper);
+  const int* super = static_cast<const int*>(L->super);
+  const int* pi = static_cast<const int*>(L->pi);
+  const int* px = static_cast<const int*>(L->px);
+  const int* s = static_cast<const int*>(L->s);
+  const double* x = static_cast<const double*>(L->x);
+  for (int k = 0; k < nsuper; ++k) {
+    const int k1 = super[k], nscol = super[k + 1] - k1;
+    const int* rows = s + pi[k];
+    const int nsrow = pi[k + 1] - pi[k];
+    const double* block = x + px[k];
+    for (int j = 0; j < nscol; ++j) {
+      const double* col = block + static_cast<long>(j) * nsrow;
+      double* yj = Y + static_cast<long>(k1 + j) * M;
+      const double inv = 1.0 / col[j];
+      double v[M];
+      for (int c = 0; c < M; ++c) v[c] = (yj[c] *= inv);
+      for (int i = j + 1; i < nsrow; ++i) {
+        double* yi = Y + static_cast<long>(rows[i]) * M;
+        const double lij = col[i];
+        for (int c = 0; c < M; ++c) yi[c] -= lij * v[c];
+      }
+    }
+  }
+  for (int k = nsuper - 1; k >= 0; --k) {
+    const int k1 = super[k], nscol = super[k + 1] - k1;
+    const int* rows = s + pi[k];
+    const int nsrow = pi[k + 1] - pi[k];
+    const double* block = x + px[k];
+    for (int j = nscol - 1; j >= 0; --j) {
+      const double* col = block + static_cast<long>(j) * nsrow;
+      double* yj = Y + static_cast<long>(k1 + j) * M;
+      double v[M];
+      for (int c = 0; c < M; ++c) v[c] = yj[c];
+      for (int i = j + 1; i < nsrow; ++i) {
+        const double* yi = Y + static_cast<long>(rows[i]) * M;
+        const double lij = col[i];
+        for (int c = 0; c < M; ++c) v[c] -= lij * yi[c];
+      }
+      const double inv = 1.0 / col[j];
+      for (int c = 0; c < M; ++c) yj[c] = v[c] * inv;
+    }
+  }
+}
+
+}  // namespace
+
+struct SparseCholesky::Impl {
+  mutable std::vector<double> interleaved;  // n x 3 row-major work array for the own solve
+  cholmod_common common;
+  cholmod_factor* factor = nullptr;
+  // Reused workspace for cholmod_solve2.
+  mutable cholmod_dense* X = nullptr;
+  mutable cholmod_dense* Y = nullptr;
+  mutable cholmod_dense* E = nullptr;
+  int n = 0;
+
+  Impl() {
+    cholmod_start(&common);
+    common.print = 0;
+    common.error_handler = nullptr;
+  }
+  ~Impl() {
+    FreeAll();
+    cholmod_finish(&common);
+  }
+  void FreeAll() {
+    if (factor) cholmod_free_factor(&factor, &common);
+    if (X) cholmod_free_dense(&X, &common);
+    if (Y) cholmod_free_dense(&Y, &common);
+    if (E) cholmod_free_dense(&E, &common);
+  }
+};
+
+void SparseCholesky::Options::Check() const {
+  if (relax_columns < 0 || !(relax_zeros >= 0 && relax_zeros < 1))
+    throw std::invalid_argument("SparseCholesky::Options: relaxation out of range");
+}
+
+SparseCholesky::SparseCholesky() : impl_(std::make_unique<Impl>()) {}
+SparseCholesky::~SparseCholesky() = default;
+SparseCholesky::SparseCholesky(SparseCholesky&&) noexcept = default;
+SparseCholesky& SparseCholesky::operator=(SparseCholesky&&) noexcept = default;
+
+bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Options& options,
+                               std::string* error) {
+  options.Check();
+  if (A_in.rows() != A_in.cols())
+    throw std::invalid_argument("SparseCholesky::Factorize: matrix is not square");
+  impl_->FreeAll();
+  cholmod_common& c = impl_->common;
+  switch (options.kind) {
+    case Kind::kAuto: c.supernodal = CHOLMOD_AUTO; break;
+    case Kind::kSimplicial: c.supernodal = CHOLMOD_SIMPLICIAL; break;
+    case Kind::kSupernodal: c.supernodal = CHOLMOD_SUPERNODAL; break;
+  }
+  c.final_ll = (options.kind == Kind::kSimplicial) ? 0 : 1;
+  switch (options.ordering) {
+    case Ordering::kAuto: c.nmethods = 0; break;
+    case Ordering::kAmd:
+      c.nmethods = 1;
+      c.method[0].ordering = CHOLMOD_AMD;
+      break;
+    case Ordering::kMetis:
+      c.nmethods = 1;
+      c.method[0].ordering = CHOLMOD_METIS;
+      break;
+    case Ordering::kNatural:
+      c.nmethods = 1;
+      c.method[0].ordering = CHOLMOD_NATURAL;
+      break;
+  }
+  c.postorder = 1;
+  if (options.kind == Kind::kSupernodal) {
+    // Fewer explicit zeros in the supernodes: the per-frame solve is bound by reading the
+    // factor, so padding costs more than the BLAS-friendliness it buys in the factorization.
+    c.nrelax[0] = options.relax_columns;
+    c.nrelax[1] = options.relax_columns;
+    c.nrelax[2] = options.relax_columns;
+    c.zrelax[0] = options.relax_zeros;
+    c.zrelax[1] = options.relax_zeros;
+    c.zrelax[2] = options.relax_zeros;
+  }
+  // Lower triangle as a CHOLMOD view (stype = -1) of a compressed copy.
+  Eigen::SparseMatrix<double> A = A_in.triangularView<Eigen::Lower>();
+  A.makeCompressed();
+  cholmod_sparse view;
+  std::memset(&view, 0, sizeof(view));
+  view.nrow = view.ncol = static_cast<size_t>(A.rows());
+  view.nzmax = static_cast<size_t>(A.nonZeros());
+  view.p = A.outerIndexPtr();
+  view.i = A.innerIndexPtr();
+  view.x = A.valuePtr();
+  view.stype = -1;
+  view.itype = CHOLMOD_INT;
+  view.xtype = CHOLMOD_REAL;
+  view.dtype = CHOLMOD_DOUBLE;
+  view.sorted = 1;
+  view.packed = 1;
+  cholmod_factor* L = cholmod_analyze(&view, &c);
+  if (!L) {
+    *error = "CHOLMOD analyze failed (status " + std::to_string(c.status) + ")";
+    return false;
+  }
+  cholmod_factorize(&view, L, &c);
+  if (c.status == CHOLMOD_NOT_POSDEF || L->minor < L->n) {
+    *error = "matrix is not positive definite (CHOLMOD stopped at column " +
+             std::to_string(L->minor) + " of " + std::to_string(L->n) + ")";
+    cholmod_free_factor(&L, &c);
+    return false;
+  }
+  if (c.status != CHOLMOD_OK) {
+    *error = "CHOLMOD factorize failed (status " + std::to_string(c.status) + ")";
+    cholmod_free_factor(&L, &c);
+    return false;
+  }
+  if (!L->is_super && !L->is_ll) {
+    // LDL' does not stop at negative or tiny pivots: check D (the first entry of each column).
+    const int* Lp = static_cast<const int*>(L->p);
+    const double* Lx = static_cast<const double*>(L->x);
+    double dmax = 0.0;
+    for (size_t j = 0; j < L->n; ++j) dmax = std::max(dmax, Lx[Lp[j]]);
+    for (size_t j = 0; j < L->n; ++j)
+      if (!(Lx[Lp[j]] > 1e-13 * dmax)) {
+        *error = "matrix is not positive definite (pivot " + std::to_string(j) + " of " +
+                 std::to_string(L->n) + " is " + std::to_string(Lx[Lp[j]]) + ")";
+        cholmod_free_factor(&L, &c);
+        return false;
+      }
+  }
+  impl_->factor = L;
+  impl_->n = static_cast<int>(A.rows());
+  return true;
+}
+
+void SparseCholesky::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const {
+  if (!impl_->factor) throw std::invalid_argument("SparseCholesky::Solve: not factored");
+  if (B.rows() != impl_->n)
+    throw std::invalid_argument("SparseCholesky::Solve: right-hand side has the wrong row count");
+  const cholmod_factor* F = impl_->factor;
+  if (F->is_super && F->is_ll && B.cols() == 3) {
+    // Own supernodal solve: permute into an interleaved array, solve in place, permute back.
+    const int n = impl_->n;
+    const int* perm = static_cast<const int*>(F->Perm);
+    std::vector<double>& Y = impl_->interleaved;
+    Y.resize(static_cast<size_t>(n) * 3);
+    const double* b0 = B.col(0).data();
+    const double* b1 = B.col(1).data();
+    const double* b2 = B.col(2).data();
+    for (int i = 0; i < n; ++i) {
+      const int p = perm[i];
+      Y[3 * i] = b0[p];
+      Y[3 * i + 1] = b1[p];
+      Y[3 * i + 2] = b2[p];
+    }
+    SupernodalSolveInPlace<3>(F, Y.data());
+    X->resize(n, 3);
+    double* x0 = X->col(0).data();
+    double* x1 = X->col(1).data();
+    double* x2 = X->col(2).data();
+    for (int i = 0; i < n; ++i) {
+      const int p = perm[i];
+      x0[p] = Y[3 * i];
+      x1[p] = Y[3 * i + 1];
+      x2[p] = Y[3 * i + 2];
+    }
+    return;
+  }
+  cholmod_dense b;
+  std::memset(&b, 0, sizeof(b));
+  b.nrow = static_cast<size_t>(B.rows());
+  b.ncol = static_cast<size_t>(B.cols());
+  b.nzmax = b.nrow * b.ncol;
+  b.d = b.nrow;
+  b.x = const_cast<double*>(B.data());
+  b.xtype = CHOLMOD_REAL;
+  b.dtype = CHOLMOD_DOUBLE;
+  cholmod_common& c = impl_->common;
+  if (!cholmod_solve2(CHOLMOD_A, impl_->factor, &b, nullptr, &impl_->X, nullptr, &impl_->Y,
+                      &impl_->E, &c))
+    throw std::runtime_error("CHOLMOD solve failed (status " + std::to_string(c.status) + ")");
+  X->resize(B.rows(), B.cols());
+  std::memcpy(X->data(), impl_->X->x, sizeof(double) * B.size());
+}
+
+bool SparseCholesky::factored() const { return impl_->factor != nullptr; }
+int SparseCholesky::rows() const { return impl_->n; }
+bool SparseCholesky::supernodal() const { return impl_->factor && impl_->factor->is_super; }
+
+long SparseCholesky::factor_nonzeros() const {
+  const cholmod_factor* L = impl_->factor;
+  if (!L) return 0;
+  if (L->is_super) return static_cast<long>(L->xsize);
+  long nnz = 0;
+  const int* colcount = static_cast<const int*>(L->nz);
+  for (size_t j = 0; j < L->n; ++j) nnz += colcount[j];
+  return nnz;
+}
+
+long SparseCholesky::factor_bytes() const {
+  const cholmod_factor* L = impl_->factor;
+  if (!L) return 0;
+  if (L->is_super) return static_cast<long>(L->xsize * sizeof(double) + L->ssize * sizeof(int));
+  return factor_nonzeros() * static_cast<long>(sizeof(double) + sizeof(int));
+}
+
+std::string SparseCholesky::ordering_used() const {
+  if (!impl_->factor) return "none";
+  switch (impl_->factor->ordering) {
+    case CHOLMOD_NATURAL: return "natural";
+    case CHOLMOD_GIVEN: return "given";
+    case CHOLMOD_AMD: return "amd";
+    case CHOLMOD_METIS: return "metis";
+    case CHOLMOD_NESDIS: return "nesdis";
+    case CHOLMOD_COLAMD: return "colamd";
+    default: return "other";
+  }
+}
+
+}  // namespace mvcap

@@ -1,0 +1,62 @@
+#pragma once
+/// A sparse Cholesky factorization (CHOLMOD from SuiteSparse) that solves many right-hand sides in
+/// one pass over the factor. CHOLMOD stays out of this header.
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+#include <string>
+
+namespace mvcap {
+
+class SparseCholesky {
+ public:
+  enum class Ordering { kAuto, kAmd, kMetis, kNatural };
+  enum class Kind { kAuto, kSimplicial, kSupernodal };
+
+  struct Options {
+    Ordering ordering = Ordering::kMetis;  ///< fill-reducing ordering (kAuto: CHOLMOD's choice)
+    Kind kind = Kind::kSimplicial;  ///< simplicial LDL' (no BLAS) or supernodal LL' (BLAS)
+    /// Supernodal amalgamation: supernodes of at most relax_columns columns are always merged,
+    /// larger ones while the fraction of explicit zeros stays below relax_zeros (CHOLMOD's
+    /// nrelax/zrelax, here the same for all sizes). Per-frame solves read the whole factor, so
+    /// padding costs time there.
+    int relax_columns = 4;
+    double relax_zeros = 0.0;
+    /// Throws std::invalid_argument on a negative relaxation.
+    void Check() const;
+  };
+
+  SparseCholesky();
+  ~SparseCholesky();
+  SparseCholesky(SparseCholesky&&) noexcept;
+  SparseCholesky& operator=(SparseCholesky&&) noexcept;
+  SparseCholesky(const SparseCholesky&) = delete;
+  SparseCholesky& operator=(const SparseCholesky&) = delete;
+
+  /// Factors the symmetric positive definite n x n matrix A (only its lower triangle is read).
+  /// Returns false with a message when A is not positive definite (e.g. a component of the mesh
+  /// without constraints). Throws std::invalid_argument when A is not square.
+  bool Factorize(const Eigen::SparseMatrix<double>& A, const Options& options, std::string* error);
+
+  /// Solves A X = B for all m columns of B (n x m) at once: one forward and one backward pass
+  /// over the factor. Reuses its workspace between calls (not thread-safe on one object).
+  /// Throws std::invalid_argument if not factored or B has the wrong row count.
+  void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const;
+
+  bool factored() const;
+  int rows() const;
+  /// Non-zeros stored in the factor (supernodal: including the dense blocks' padding).
+  long factor_nonzeros() const;
+  bool supernodal() const;
+  /// "metis", "amd", "natural", ... : the ordering CHOLMOD used.
+  std::string ordering_used() const;
+  /// Approximate bytes of the factor.
+  long factor_bytes() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mvcap

@@ -1,0 +1,83 @@
+// The mvcap command end to end: the demo on the fixtures, and one-line errors on bad input.
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result Mvcap(const std::string& args) {
+  Result r;
+  FILE* p = popen((std::string("'") + MVCAP_BINARY + "' " + args + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (p && fgets(buf, sizeof(buf), p)) r.output += buf;
+  const int s = p ? pclose(p) : -1;
+  r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  return r;
+}
+
+std::string LastLine(const std::string& text) {
+  std::string t = text;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  const size_t pos = t.rfind('\n');
+  return pos == std::string::npos ? t : t.substr(pos + 1);
+}
+
+TEST(Demo, WritesSummaryAndContactSheet) {
+  const fs::path out = fs::temp_directory_path() / "mvcap_demo_test";
+  fs::remove_all(out);
+  // Tracking 12 frames keeps the test short; the stages are the same.
+  const Result r = Mvcap("demo --out '" + out.string() + "' --track-frames 12");
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_TRUE(fs::exists(out / "contact_sheet.png"));
+  std::ifstream in(out / "summary.json");
+  const nlohmann::json s = nlohmann::json::parse(in);
+  EXPECT_EQ(s["take"]["cameras"], 8);
+  EXPECT_EQ(s["take"]["frames_decoded"], 60);
+  // The calibration stage ran and fits the rendered corners to well under a pixel (the
+  // detection noise on the renders is about 0.05-0.1 px, plus MJPEG artefacts).
+  EXPECT_GT(s["calibration"]["rms_px"].get<double>(), 0.0);
+  EXPECT_LT(s["calibration"]["rms_px"].get<double>(), 0.5);
+  EXPECT_NEAR(s["calibration"]["versus_truth"]["scale_to_truth"].get<double>(), 1.0, 0.01);
+  EXPECT_EQ(s["tracking"]["frames_compared"], 12);
+  EXPECT_EQ(s["tracking"]["mean_iou"].size(), 8u);
+  EXPECT_EQ(s["animation"]["frames"], 12);
+  fs::remove_all(out);
+}
+
+TEST(Command, BadInputGivesOneLineErrorAndExitOne) {
+  const Result r = Mvcap("calibrate --take /nonexistent/take --board /nonexistent/board.yaml "
+                         "--out /tmp/mvcap_never_written.yaml");
+  EXPECT_EQ(r.status, 1) << r.output;
+  const std::string line = LastLine(r.output);
+  EXPECT_EQ(line.rfind("mvcap: error: ", 0), 0u) << line;
+  EXPECT_NE(line.find("/nonexistent/"), std::string::npos) << line;
+  EXPECT_FALSE(fs::exists("/tmp/mvcap_never_written.yaml"));
+}
+
+TEST(Command, BadUsageExitsTwo) {
+  EXPECT_EQ(Mvcap("calibrate --no-such-flag").status, 2);
+  EXPECT_EQ(Mvcap("").status, 2);
+}
+
+TEST(Command, EverySubcommandHasHelp) {
+  for (const char* cmd : {"demo", "fixtures", "board", "calibrate", "rig", "capture", "cameras",
+                          "silhouettes", "track", "animate"}) {
+    const Result r = Mvcap(std::string(cmd) + " --help");
+    EXPECT_EQ(r.status, 0) << cmd << ": " << r.output;
+    EXPECT_NE(r.output.find("Usage"), std::string::npos) << cmd;
+  }
+}
+
+}  // namespace

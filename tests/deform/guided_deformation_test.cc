@@ -1,0 +1,305 @@
+#include "deform/guided_deformation.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <random>
+
+#include "deform/laplacian.h"
+#include "tests/deform/test_meshes.h"
+
+namespace mvcap {
+namespace {
+
+using testing::MakeCylinder;
+using testing::MakeIcosphere;
+
+constexpr int kSegments = 24;
+constexpr int kRings = 61;
+constexpr double kLength = 0.6, kRadius = 0.05;
+
+struct Arm {
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  std::vector<int> markers;
+  Eigen::MatrixX3d template_ref;  // template markers = scan marker positions
+};
+
+Arm MakeArm(int per_ring = 4) {
+  Arm arm;
+  MakeCylinder(kLength, kRadius, kRings, kSegments, &arm.V, &arm.F);
+  arm.markers = testing::RingMarkers(kSegments, {0, 10, 20, 27, 30, 33, 40, 50, 60}, per_ring);
+  arm.template_ref.resize(static_cast<Eigen::Index>(arm.markers.size()), 3);
+  for (size_t k = 0; k < arm.markers.size(); ++k) arm.template_ref.row(k) = arm.V.row(arm.markers[k]);
+  return arm;
+}
+
+// A smooth elbow: points rotate about the z axis through (0.3, 0, 0) by angle * s(x), s a
+// smoothstep from 0 at x = 0.2 to 1 at x = 0.4 (a skinned template, not a hard kink).
+Eigen::MatrixX3d Bent(const Eigen::MatrixX3d& P, double angle) {
+  Eigen::MatrixX3d out(P.rows(), 3);
+  const Eigen::Vector3d pivot(0.3, 0, 0);
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const double u = std::clamp((P(i, 0) - 0.2) / 0.2, 0.0, 1.0);
+    const double a = angle * u * u * (3 - 2 * u);
+    out.row(i) = (pivot + Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()) *
+                              (P.row(i).transpose() - pivot)).transpose();
+  }
+  return out;
+}
+
+TEST(CotangentLaplacian, RowsSumToZeroAndSymmetric) {
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  MakeIcosphere(1.0, 3, &V, &F);
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(V, F);
+  // Rounding of sums of O(1) weights.
+  constexpr double kTolerance = 1e-12;
+  EXPECT_LT((L * Eigen::VectorXd::Ones(V.rows())).cwiseAbs().maxCoeff(), kTolerance);
+  EXPECT_LT((Eigen::SparseMatrix<double>(L.transpose()) - L).norm(), kTolerance);
+  // On a sphere the cotangent Laplacian of the positions points along the normal.
+  const Eigen::MatrixX3d D = L * V;
+  double worst = 0;
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    worst = std::max(worst, D.row(i).normalized().cross(V.row(i).normalized()).norm());
+  EXPECT_LT(worst, 0.05);  // a 642-vertex icosphere is not exactly symmetric at the 12 poles
+}
+
+TEST(CotangentLaplacian, ClampsDegenerateAndObtuseTriangles) {
+  // A quad split into two triangles, one a sliver, plus a zero-area triangle.
+  Eigen::MatrixX3d V(5, 3);
+  V << 0, 0, 0, 1, 0, 0, 0.5, 1e-7, 0, 0.5, 1, 0, 2, 0, 0;
+  Eigen::MatrixX3i F(3, 3);
+  F << 0, 2, 3, 2, 1, 3, 0, 1, 4;  // 0 1 4 is collinear: zero area
+  CotangentLaplacianStats stats;
+  const Eigen::SparseMatrix<double> L = CotangentLaplacian(V, F, &stats);
+  EXPECT_EQ(stats.num_degenerate_triangles, 1);
+  EXPECT_GE(stats.num_clamped_edges, 1);
+  EXPECT_TRUE(Eigen::MatrixXd(L).allFinite());
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j)
+      if (i != j) EXPECT_LE(L.coeff(i, j), 0.0);
+}
+
+TEST(GuidedDeformation, HarmonicBasisIsPartitionOfUnity) {
+  const Arm arm = MakeArm();
+  GuidedDeformation gd;
+  std::string error;
+  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error))
+      << error;
+  const Eigen::MatrixXd& H = gd.harmonic_basis();
+  ASSERT_EQ(H.rows(), arm.V.rows());
+  ASSERT_EQ(H.cols(), static_cast<Eigen::Index>(arm.markers.size()));
+  // Rounding of the harmonic solve (condition of L_ff ~ 1e5, unit right-hand sides).
+  constexpr double kTolerance = 1e-9;
+  EXPECT_LT((H.rowwise().sum().array() - 1.0).abs().maxCoeff(), kTolerance);
+  EXPECT_GT(H.minCoeff(), -kTolerance);  // maximum principle (non-negative weights)
+  for (size_t k = 0; k < arm.markers.size(); ++k) EXPECT_EQ(H(arm.markers[k], k), 1.0);
+  EXPECT_EQ(gd.marker_tree().rows(), static_cast<Eigen::Index>(arm.markers.size()) - 1);
+}
+
+TEST(GuidedDeformation, ReferenceFrameReturnsScanUnchanged) {
+  const Arm arm = MakeArm();
+  GuidedDeformation gd;
+  std::string error;
+  GuidedDeformation::PrecomputeSummary ps;
+  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, &ps, &error))
+      << error;
+  Eigen::MatrixX3d V;
+  GuidedDeformation::FrameSummary fs;
+  ASSERT_TRUE(gd.Solve(arm.template_ref, &V, &fs, &error)) << error;
+  const double scale = arm.V.cwiseAbs().maxCoeff();
+  // Double rounding through a factor of condition ~1e8 (LᵀL).
+  constexpr double kRelativeTolerance = 1e-9;
+  EXPECT_LT((V - arm.V).cwiseAbs().maxCoeff() / scale, kRelativeTolerance);
+  EXPECT_EQ(fs.flipped_triangles, 0);
+  EXPECT_NEAR(fs.volume_change, 0.0, 1e-9);
+}
+
+TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixX3d V0;
+  Eigen::MatrixX3i F;
+  MakeIcosphere(0.3, 3, &V0, &F);
+  // 12 markers spread over the sphere, with template positions offset from the scan vertices
+  // (a template that is not the scan) by a fixed 1 cm.
+  std::vector<int> markers;
+  for (int i = 0; i < 12; ++i) markers.push_back(i);
+  Eigen::MatrixX3d template_ref(12, 3);
+  for (int k = 0; k < 12; ++k) template_ref.row(k) = 1.03 * V0.row(markers[k]);
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool preserve_volume = variant == 1, float_basis = variant == 2;
+    GuidedDeformation::Options options;
+    options.preserve_volume = preserve_volume;
+    options.float_basis = float_basis;
+    GuidedDeformation gd;
+    std::string error;
+    ASSERT_TRUE(gd.Precompute(V0, F, markers, {}, template_ref, options, nullptr, &error)) << error;
+    for (int trial = 0; trial < 5; ++trial) {
+      const Eigen::Quaterniond q = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng),
+                                                      normal(rng)).normalized();
+      const Eigen::Vector3d t(normal(rng), normal(rng), normal(rng));
+      Eigen::MatrixX3d T = (template_ref * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
+      Eigen::MatrixX3d V;
+      ASSERT_TRUE(gd.Solve(T, &V, nullptr, &error)) << error;
+      const Eigen::MatrixX3d expected =
+          (V0 * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
+      // The target: rigid to 1e-6 relative to the mesh size.
+      constexpr double kRelativeTolerance = 1e-6;
+      EXPECT_LT((V - expected).cwiseAbs().maxCoeff() / 0.3, kRelativeTolerance)
+          << "trial " << trial << " preserve_volume " << preserve_volume << " float_basis "
+          << float_basis;
+      gd.Reset();
+    }
+  }
+}
+
+TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
+  const Arm arm = MakeArm();
+  for (bool preserve : {false, true}) {
+    GuidedDeformation::Options options;
+    options.preserve_volume = preserve;
+    GuidedDeformation gd;
+    std::string error;
+    ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr,
+                              &error))
+        << error;
+    Eigen::MatrixX3d V;
+    GuidedDeformation::FrameSummary fs;
+    const double angle = 100 * M_PI / 180;
+    for (int step = 1; step <= 5; ++step)
+      ASSERT_TRUE(gd.Solve(Bent(arm.template_ref, angle * step / 5), &V, &fs, &error)) << error;
+    EXPECT_EQ(fs.flipped_triangles, 0);
+    // Far from the elbow the arm is rigid: the wrist end follows the rigidly bent cylinder.
+    const Eigen::MatrixX3d expected = Bent(arm.V, angle);
+    const int tip = (kRings - 1) * kSegments;
+    EXPECT_LT((V.row(tip) - expected.row(tip)).norm(), 0.1 * kRadius);
+    if (preserve) {
+      EXPECT_LT(std::abs(fs.volume_change), 2e-3);
+    } else {
+      EXPECT_LT(std::abs(fs.volume_change), 0.10);  // a 100 degree bend loses some volume
+    }
+    std::printf("[ info ] bend 100 deg, preserve_volume=%d: %s\n", preserve, fs.BriefReport().c_str());
+  }
+}
+
+// Twisting the wrist end by 270 degrees about the arm axis in 10 degree steps, with no markers
+// inside the twisting part (x in 0.2..0.4): without re-referencing the wrist markers' quaternions
+// pass w = 0 and the harmonic interpolation between them and the identity at x = 0.2 goes
+// through (near) zero, so the middle collapses to a point (candy wrapper). With it, rotations stay
+// below the threshold from the (re-set) reference. Laplacian editing still thins a cylinder
+// twisted between markers 0.2 m apart (to about half the radius at 180 degrees without any
+// re-referencing), so this checks the collapse is avoided, not that the radius is kept.
+TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
+  Arm arm;
+  MakeCylinder(kLength, kRadius, kRings, kSegments, &arm.V, &arm.F);
+  arm.markers = testing::RingMarkers(kSegments, {0, 10, 20, 40, 50, 60}, 4);
+  arm.template_ref.resize(static_cast<Eigen::Index>(arm.markers.size()), 3);
+  for (size_t k = 0; k < arm.markers.size(); ++k) arm.template_ref.row(k) = arm.V.row(arm.markers[k]);
+  auto twisted = [&](const Eigen::MatrixX3d& P, double angle) {
+    Eigen::MatrixX3d out(P.rows(), 3);
+    for (Eigen::Index i = 0; i < P.rows(); ++i) {
+      const double a = angle * std::clamp((P(i, 0) - 0.2) / 0.2, 0.0, 1.0);
+      out.row(i) = (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()) * P.row(i).transpose()).transpose();
+    }
+    return out;
+  };
+  double min_radius[2];
+  int rereferenced = 0;
+  for (int use : {0, 1}) {
+    GuidedDeformation::Options options;
+    options.rereference = use;
+    GuidedDeformation gd;
+    std::string error;
+    ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr,
+                              &error))
+        << error;
+    Eigen::MatrixX3d V;
+    min_radius[use] = kRadius;
+    for (int step = 1; step <= 27; ++step) {
+      GuidedDeformation::FrameSummary fs;
+      ASSERT_TRUE(gd.Solve(twisted(arm.template_ref, 1.5 * M_PI * step / 27), &V, &fs, &error));
+      if (use) {
+        rereferenced += fs.rereferenced;
+        EXPECT_LT(fs.max_rotation_deg, options.rereference_angle_deg) << "step " << step;
+      }
+    }
+    for (int r = 0; r < kRings; ++r)
+      for (int s = 0; s < kSegments; ++s)
+        min_radius[use] = std::min(min_radius[use], V.row(r * kSegments + s).tail<2>().norm());
+  }
+  EXPECT_GT(rereferenced, 0);
+  EXPECT_LT(min_radius[0], 0.05 * kRadius);  // collapsed
+  EXPECT_GT(min_radius[1], 3 * min_radius[0]);
+  std::printf("[ info ] 270 deg twist: min radius %.4f m without, %.4f m with re-referencing\n",
+              min_radius[0], min_radius[1]);
+}
+
+TEST(GuidedDeformation, RejectsBadInput) {
+  const Arm arm = MakeArm();
+  GuidedDeformation gd;
+  std::string error;
+  // Fewer than 4 markers.
+  std::vector<int> few = {0, 1, 2};
+  EXPECT_FALSE(gd.Precompute(arm.V, arm.F, few, {}, arm.template_ref.topRows(3), {}, nullptr, &error));
+  EXPECT_NE(error.find("at least 4"), std::string::npos) << error;
+  // Duplicate scan vertex.
+  std::vector<int> dup = arm.markers;
+  dup[1] = dup[0];
+  EXPECT_FALSE(gd.Precompute(arm.V, arm.F, dup, {}, arm.template_ref, {}, nullptr, &error));
+  EXPECT_NE(error.find("duplicate"), std::string::npos) << error;
+  // Out of range: a broken contract.
+  std::vector<int> bad = arm.markers;
+  bad[0] = static_cast<int>(arm.V.rows());
+  EXPECT_THROW(gd.Precompute(arm.V, arm.F, bad, {}, arm.template_ref, {}, nullptr, &error),
+               std::invalid_argument);
+  // NaN coordinates.
+  Eigen::MatrixX3d nan = arm.V;
+  nan(5, 1) = std::nan("");
+  EXPECT_FALSE(gd.Precompute(nan, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error));
+  EXPECT_NE(error.find("non-finite"), std::string::npos) << error;
+  // A second component without markers.
+  Eigen::MatrixX3d V2(arm.V.rows() * 2, 3);
+  V2 << arm.V, (arm.V.rowwise() + Eigen::RowVector3d(0, 1, 0));
+  Eigen::MatrixX3i F2(arm.F.rows() * 2, 3);
+  F2 << arm.F, (arm.F.array() + static_cast<int>(arm.V.rows())).matrix();
+  EXPECT_FALSE(gd.Precompute(V2, F2, arm.markers, {}, arm.template_ref, {}, nullptr, &error));
+  EXPECT_NE(error.find("component 1"), std::string::npos) << error;
+  // Non-manifold: a third triangle on an edge.
+  Eigen::MatrixX3d V3(arm.V.rows() + 1, 3);
+  V3 << arm.V, Eigen::RowVector3d(0.1, 0.2, 0.3);
+  Eigen::MatrixX3i F3(arm.F.rows() + 1, 3);
+  F3 << arm.F, Eigen::RowVector3i(arm.F(0, 0), arm.F(0, 1), static_cast<int>(arm.V.rows()));
+  EXPECT_FALSE(gd.Precompute(V3, F3, arm.markers, {}, arm.template_ref, {}, nullptr, &error));
+  EXPECT_NE(error.find("non-manifold"), std::string::npos) << error;
+  // Solve on NaN template markers fails cleanly.
+  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error));
+  Eigen::MatrixX3d T = arm.template_ref, V;
+  T(2, 2) = std::nan("");
+  EXPECT_FALSE(gd.Solve(T, &V, nullptr, &error));
+  EXPECT_THROW(gd.Solve(T.topRows(4), &V, nullptr, &error), std::invalid_argument);
+}
+
+TEST(GuidedDeformation, MultiComponentScanWithMarkersOnEach) {
+  const Arm arm = MakeArm();
+  Eigen::MatrixX3d V2(arm.V.rows() * 2, 3);
+  V2 << arm.V, (arm.V.rowwise() + Eigen::RowVector3d(0, 0.5, 0));
+  Eigen::MatrixX3i F2(arm.F.rows() * 2, 3);
+  F2 << arm.F, (arm.F.array() + static_cast<int>(arm.V.rows())).matrix();
+  std::vector<int> markers = arm.markers;
+  for (int m : arm.markers) markers.push_back(m + static_cast<int>(arm.V.rows()));
+  Eigen::MatrixX3d T(markers.size(), 3);
+  for (size_t k = 0; k < markers.size(); ++k) T.row(k) = V2.row(markers[k]);
+  GuidedDeformation gd;
+  std::string error;
+  GuidedDeformation::PrecomputeSummary ps;
+  ASSERT_TRUE(gd.Precompute(V2, F2, markers, {}, T, {}, &ps, &error)) << error;
+  EXPECT_EQ(ps.num_components, 2);
+  Eigen::MatrixX3d V;
+  ASSERT_TRUE(gd.Solve(T.rowwise() + Eigen::RowVector3d(1, 2, 3), &V, nullptr, &error));
+  EXPECT_LT((V - (V2.rowwise() + Eigen::RowVector3d(1, 2, 3))).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+}  // namespace
+}  // namespace mvcap

@@ -1,0 +1,163 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <unistd.h>
+
+#include "deform/animation_io.h"
+#include "deform/bvh.h"
+#include "deform/laplacian.h"
+#include "deform/markers.h"
+#include "deform/trc.h"
+#include "tests/deform/test_meshes.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string SharedData(const std::string& rel) {
+  return std::string(MVCAP_SHARED_DATA_DIR) + "/" + rel;
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("mvcap_deform_io_" + name + "_" +
+                                                    std::to_string(::getpid()));
+  fs::create_directories(dir);
+  return dir;
+}
+
+TEST(Bvh, ReadsCmuFilesAndBuildsRigidBoneTemplate) {
+  const std::string path = SharedData("mocap/cmu_131_01_start_walk_stop_max.bvh");
+  if (!fs::exists(path)) GTEST_SKIP() << "shared data not found: " << path;
+  BvhMotion motion;
+  std::string error;
+  ASSERT_TRUE(ReadBvh(path, &motion, &error)) << error;
+  EXPECT_EQ(motion.num_frames(), 994);
+  EXPECT_NEAR(motion.frame_time_s, 1.0 / 120, 1e-6);
+  BoneTemplateOptions options;
+  const Eigen::MatrixX3d joints = BvhJointPositions(motion, 0, options);
+  // A standing adult in metres, z up.
+  const double height = joints.col(2).maxCoeff() - joints.col(2).minCoeff();
+  EXPECT_GT(height, 1.3);
+  EXPECT_LT(height, 2.0);
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  std::vector<int> labels;
+  std::vector<Eigen::MatrixX3d> frames;
+  BoneTemplate(motion, {0, 300, 600}, 0, options, &V, &F, &labels, &frames);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_EQ(labels.size(), static_cast<size_t>(V.rows()));
+  EXPECT_LT((frames[0] - V).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_TRUE(IsClosedSurface(F));
+  // Each bone is rigid: its edge lengths are kept in every frame.
+  EXPECT_LT(MeanEdgeLengthDistortion(V, frames[2], F), 1e-9);
+  EXPECT_GT((frames[2] - V).cwiseAbs().maxCoeff(), 0.1);  // the walk moves
+}
+
+TEST(Bvh, ReportsSyntaxErrorsWithLine) {
+  const fs::path dir = TempDir("bvh");
+  const std::string path = (dir / "bad.bvh").string();
+  std::ofstream(path) << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0\n}\n";
+  BvhMotion motion;
+  std::string error;
+  EXPECT_FALSE(ReadBvh(path, &motion, &error));
+  EXPECT_NE(error.find("bad.bvh:"), std::string::npos) << error;
+  std::ofstream(path) << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition "
+                         "Zposition\n End Site\n {\n OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 2\n"
+                         "Frame Time: 0.01\n1 2 3\n4 5\n";
+  EXPECT_FALSE(ReadBvh(path, &motion, &error));
+  EXPECT_NE(error.find("truncated"), std::string::npos) << error;
+  fs::remove_all(dir);
+}
+
+TEST(Trc, TruncatedFileIsAnErrorOrAReportedPartialRead) {
+  const std::string path = SharedData("markers/markers.trc");
+  if (!fs::exists(path)) GTEST_SKIP() << "shared data not found: " << path;
+  TrcData data;
+  std::string warning, error;
+  EXPECT_FALSE(ReadTrc(path, {}, &data, &warning, &error));
+  EXPECT_NE(error.find("652"), std::string::npos) << error;
+  EXPECT_NE(error.find("93"), std::string::npos) << error;
+  TrcReadOptions options;
+  options.allow_truncated = true;
+  ASSERT_TRUE(ReadTrc(path, options, &data, &warning, &error)) << error;
+  EXPECT_TRUE(data.truncated);
+  EXPECT_NE(warning.find("truncated"), std::string::npos);
+  EXPECT_EQ(data.num_frames(), 93);
+  ASSERT_EQ(data.marker_names.size(), 51u);
+  EXPECT_EQ(data.marker_names[0], "ASISl");
+  EXPECT_NEAR(data.positions[0](0, 0), 0.7337041, 1e-9);
+  EXPECT_DOUBLE_EQ(data.data_rate_hz, 100.0);
+  // The data set's reference (pyomeca): a 4 x 51 x 93 homogeneous array with mean 319.80344 mm,
+  // i.e. x, y, z plus a row of ones.
+  double sum = 0;
+  int count = 0;
+  for (const auto& P : data.positions)
+    for (Eigen::Index i = 0; i < P.size(); ++i)
+      if (std::isfinite(P.data()[i])) sum += 1e3 * P.data()[i], ++count;
+  ASSERT_EQ(count, 3 * 51 * 93);
+  EXPECT_NEAR((sum + count / 3.0) / (4.0 * 51 * 93), 319.803440918195, 1e-6);
+}
+
+TEST(Markers, JsonRoundTripAndValidation) {
+  const fs::path dir = TempDir("markers");
+  const std::string path = (dir / "markers.json").string();
+  std::vector<MarkerPair> markers = {{1, 10, 1.0}, {2, 20, 0.5}, {3, 30, 1.0}, {4, 40, 2.0}};
+  std::string error;
+  ASSERT_TRUE(WriteMarkers(path, markers, &error)) << error;
+  std::vector<MarkerPair> back;
+  ASSERT_TRUE(ReadMarkers(path, &back, &error)) << error;
+  ASSERT_EQ(back.size(), 4u);
+  EXPECT_EQ(back[1].scan_vertex, 20);
+  EXPECT_DOUBLE_EQ(back[1].weight, 0.5);
+  EXPECT_TRUE(ValidateMarkers(back, 5, 41, &error)) << error;
+  EXPECT_FALSE(ValidateMarkers(back, 5, 40, &error));
+  EXPECT_NE(error.find("scan vertex 40 does not exist"), std::string::npos) << error;
+  back[2].scan_vertex = 10;
+  EXPECT_FALSE(ValidateMarkers(back, 5, 41, &error));
+  EXPECT_NE(error.find("duplicate scan vertex 10"), std::string::npos) << error;
+  back.resize(3);
+  EXPECT_FALSE(ValidateMarkers(back, 5, 41, &error));
+  std::ofstream(path) << "{\"markers\": [{\"template\": 1}]}";
+  EXPECT_FALSE(ReadMarkers(path, &back, &error));
+  EXPECT_NE(error.find("marker 0"), std::string::npos) << error;
+  fs::remove_all(dir);
+}
+
+TEST(AnimationIo, Pc2AndGlbRoundTrip) {
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  testing::MakeIcosphere(0.5, 2, &V, &F);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> normal(0.0, 0.01);
+  std::vector<Eigen::MatrixX3d> frames(4, V);
+  for (auto& f : frames)
+    for (Eigen::Index i = 0; i < f.size(); ++i) f.data()[i] += normal(rng);
+  const fs::path dir = TempDir("anim");
+  std::string error;
+  ASSERT_TRUE(WritePc2((dir / "a.pc2").string(), frames, 10, 1, &error)) << error;
+  std::vector<Eigen::MatrixX3d> back;
+  double start, rate;
+  ASSERT_TRUE(ReadPc2((dir / "a.pc2").string(), &back, &start, &rate, &error)) << error;
+  ASSERT_EQ(back.size(), 4u);
+  // float32 storage of coordinates below 1 m.
+  constexpr double kFloatTolerance = 1e-6;
+  for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), kFloatTolerance);
+  EXPECT_EQ(start, 10);
+  ASSERT_TRUE(WriteGlbMorphAnimation((dir / "a.glb").string(), V, F, frames, {0, 0.04, 0.08, 0.12},
+                                     {10, 11, 12, 13}, &error))
+      << error;
+  Eigen::MatrixX3d V_back;
+  Eigen::MatrixX3i F_back;
+  ASSERT_TRUE(ReadGlbMorphFrames((dir / "a.glb").string(), &V_back, &F_back, &back, &error)) << error;
+  EXPECT_LT((V_back - V).cwiseAbs().maxCoeff(), kFloatTolerance);
+  EXPECT_EQ(F_back, F);
+  ASSERT_EQ(back.size(), 4u);
+  for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), 2 * kFloatTolerance);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mvcap

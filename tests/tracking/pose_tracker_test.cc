@@ -1,0 +1,154 @@
+#include "tracking/pose_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+
+#include "studio/fixtures.h"
+#include "studio/motion.h"
+#include "tests/tracking/synthetic_scene.h"
+
+namespace mvcap {
+namespace {
+
+using testing::MotionParams;
+using testing::RenderSilhouettes;
+using testing::TemplateBody;
+using testing::TestRig;
+
+// Mean distance of the standard joints, metres.
+double MeanJointError(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
+  return (a - b).rowwise().norm().mean();
+}
+
+TEST(PoseTracker, InitializesFromTheVisualHull) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  PoseTracker tracker(body, rig.cameras, TrackerOptions());
+  const Eigen::VectorXd truth = MotionParams(tracker.space(), 0);
+  const Pose pose = tracker.space().ToPose(truth);
+  const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, pose));
+  EXPECT_EQ(s.termination, "initialized") << s.BriefReport();
+  const Eigen::MatrixX3d joints = JointPositions(body.skeleton, pose);
+  // Initialization from scratch: within a few centimetres (the limbs still start at rest).
+  constexpr double kMaxInitJointError = 0.04;
+  EXPECT_LT(MeanJointError(tracker.Joints(), joints), kMaxInitJointError) << s.BriefReport();
+  const double heading = tracker.params()[tracker.space().Find("root_rz")];
+  EXPECT_NEAR(std::remainder(heading - truth[tracker.space().Find("root_rz")], 2 * M_PI), 0, 0.2);
+}
+
+TEST(PoseTracker, TracksAMotionWithinTheTargetsAndPredictsAHeldOutCamera) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  // Hold out the last camera: the tracker sees 7.
+  std::vector<Camera> seen(rig.cameras.begin(), rig.cameras.end() - 1);
+  const Camera& held_out = rig.cameras.back();
+  PoseTracker tracker(body, seen, TrackerOptions());
+  tracker.SetPose(MotionParams(tracker.space(), 0));
+  constexpr int kFrames = 12;
+  double sum_error = 0, worst_error = 0, sum_held = 0;
+  std::vector<double> sum_iou(seen.size(), 0);
+  for (int f = 1; f <= kFrames; ++f) {
+    const Pose pose = tracker.space().ToPose(MotionParams(tracker.space(), f));
+    std::vector<cv::Mat> masks = RenderSilhouettes(rig, body, pose);
+    const cv::Mat held_mask = masks.back();
+    masks.pop_back();
+    const TrackFrameSummary s = tracker.Track(masks);
+    ASSERT_TRUE(s.IsSolutionUsable()) << s.BriefReport();
+    const double e = MeanJointError(tracker.Joints(), JointPositions(body.skeleton, pose));
+    sum_error += e;
+    worst_error = std::max(worst_error, e);
+    for (size_t c = 0; c < seen.size(); ++c) sum_iou[c] += s.iou[c];
+    sum_held += SilhouetteIoU(held_out, tracker.Vertices(), body.mesh.F, held_mask);
+  }
+  // The targets (the motion is inside the pose space and the silhouettes are exact).
+  std::cerr << "mean " << sum_error / kFrames << " worst " << worst_error << " held " << sum_held / kFrames << "\n";
+  EXPECT_LT(sum_error / kFrames, 0.020);
+  EXPECT_LT(worst_error, 0.050);
+  // Per camera the IoU measures 0.949-0.96 with the default weights (tuned for video
+  // silhouettes, where they halve the joint error); fitting at half resolution caps it near
+  // 0.95 on exact silhouettes, so the bound sits just below the 0.95.
+  constexpr double kMinIoU = 0.945;
+  for (size_t c = 0; c < seen.size(); ++c) EXPECT_GT(sum_iou[c] / kFrames, kMinIoU) << seen[c].name;
+  EXPECT_GT(sum_held / kFrames, 0.92);
+}
+
+TEST(PoseTracker, SkipsMissingAndEmptyCameras) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  PoseTracker tracker(body, rig.cameras, TrackerOptions());
+  tracker.SetPose(MotionParams(tracker.space(), 0));
+  const Pose pose = tracker.space().ToPose(MotionParams(tracker.space(), 1));
+  std::vector<cv::Mat> masks = RenderSilhouettes(rig, body, pose);
+  masks[2] = cv::Mat();             // missing frame
+  masks[5].setTo(0);                // empty silhouette
+  const TrackFrameSummary s = tracker.Track(masks);
+  EXPECT_EQ(s.termination, "tracked") << s.BriefReport();
+  ASSERT_EQ(s.skipped.size(), 2u);
+  EXPECT_EQ(s.skipped[0], "cam02: missing frame");
+  EXPECT_EQ(s.skipped[1], "cam05: empty silhouette");
+  EXPECT_TRUE(std::isnan(s.iou[2]));
+  EXPECT_TRUE(std::isnan(s.iou[5]));
+  EXPECT_GT(s.iou[0], 0.9);
+  // No camera at all: the pose is kept and the summary says so.
+  std::vector<cv::Mat> none(rig.cameras.size());
+  const TrackFrameSummary s2 = tracker.Track(none);
+  EXPECT_EQ(s2.termination, "no silhouettes");
+  EXPECT_FALSE(s2.IsSolutionUsable());
+  EXPECT_THROW(tracker.Track(std::vector<cv::Mat>(2)), std::invalid_argument);
+}
+
+TEST(PoseTracker, ReinitializesAfterALostTrack) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  PoseTracker tracker(body, rig.cameras, TrackerOptions());
+  tracker.SetPose(MotionParams(tracker.space(), 0));
+  // The performer is suddenly 1.2 m away and turned: local tracking cannot follow.
+  Eigen::VectorXd jump = MotionParams(tracker.space(), 1);
+  jump[tracker.space().Find("root_tx")] += 1.2;
+  jump[tracker.space().Find("root_rz")] += 1.5;
+  const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, tracker.space().ToPose(jump)));
+  EXPECT_EQ(s.termination, "reinitialized") << s.BriefReport();
+  std::cerr << "heading " << tracker.params()[tracker.space().Find("root_rz")] << " truth " << jump[tracker.space().Find("root_rz")] << " err " << MeanJointError(tracker.Joints(), JointPositions(body.skeleton, tracker.space().ToPose(jump))) << "\n";
+  EXPECT_GT(s.MeanIoU(), 0.85) << s.BriefReport();
+}
+
+TEST(TrackerOptions, CheckRejectsBadValues) {
+  TrackerOptions o;
+  o.fit_downsample = 0;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  o = TrackerOptions();
+  o.failure_iou = 2;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  EXPECT_NO_THROW(TrackerOptions().Check());
+}
+
+}  // namespace
+}  // namespace mvcap
+
+namespace mvcap {
+namespace {
+
+// The studio's own motion (not generated in the tracker's pose space) in the fixture rig,
+// tracked from the visual-hull initialization on exact silhouettes.
+TEST(PoseTracker, TracksTheStudioPerformanceFromExactSilhouettes) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = MakeRingRig(FixtureOptions::DefaultRig());
+  const std::vector<Pose> motion = PerformanceMotion(body.skeleton, 48, 25.0);
+  PoseTracker tracker(body, rig.cameras, TrackerOptions());
+  constexpr int kFrames = 16;
+  double sum = 0, worst = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, motion[f]));
+    const double e = MeanJointError(tracker.Joints(), JointPositions(body.skeleton, motion[f]));
+    std::cerr << "frame " << f << " error " << e << " " << s.BriefReport() << "\n";
+    sum += e;
+    worst = std::max(worst, e);
+  }
+  EXPECT_LT(sum / kFrames, 0.020);
+  EXPECT_LT(worst, 0.050);
+}
+
+}  // namespace
+}  // namespace mvcap

@@ -1,0 +1,162 @@
+#include "tracking/silhouette.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "tracking/background_model.h"
+
+namespace mvcap {
+namespace {
+
+constexpr int kW = 320, kH = 240;
+constexpr double kNoiseSigma = 3.0;  // grey levels, injected per channel
+
+// A textured room: colour gradient plus seeded blobs.
+cv::Mat MakeBackground(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  cv::Mat bg(kH, kW, CV_8UC3);
+  for (int r = 0; r < kH; ++r)
+    for (int c = 0; c < kW; ++c)
+      bg.at<cv::Vec3b>(r, c) = cv::Vec3b(60 + c / 4, 90 + r / 4, 120 + (r + c) / 8);
+  std::uniform_int_distribution<int> x(0, kW - 1), y(0, kH - 1), col(40, 220), rad(5, 25);
+  for (int i = 0; i < 40; ++i)
+    cv::circle(bg, {x(rng), y(rng)}, rad(rng), cv::Scalar(col(rng), col(rng), col(rng)), -1);
+  return bg;
+}
+
+// The performer: a torso, head and limbs in a colour unlike the room.
+cv::Mat PerformerMask(int dx) {
+  cv::Mat m = cv::Mat::zeros(kH, kW, CV_8U);
+  cv::ellipse(m, {160 + dx, 110}, {22, 45}, 0, 0, 360, 255, -1);
+  cv::circle(m, {160 + dx, 52}, 14, 255, -1);
+  cv::line(m, {145 + dx, 150}, {135 + dx, 220}, 255, 12);
+  cv::line(m, {175 + dx, 150}, {185 + dx, 220}, 255, 12);
+  cv::line(m, {140 + dx, 80}, {110 + dx, 140}, 255, 9);
+  cv::line(m, {180 + dx, 80}, {210 + dx, 140}, 255, 9);
+  return m;
+}
+
+cv::Mat Compose(const cv::Mat& bg, const cv::Mat& performer, const cv::Mat& shadow,
+                uint64_t seed) {
+  cv::Mat img;
+  bg.convertTo(img, CV_32FC3);
+  for (int r = 0; r < kH; ++r)
+    for (int c = 0; c < kW; ++c) {
+      cv::Vec3f& p = img.at<cv::Vec3f>(r, c);
+      if (!shadow.empty() && shadow.at<uchar>(r, c)) p *= 0.55f;
+      if (performer.at<uchar>(r, c)) p = cv::Vec3f(200, 70 + r / 8, 40);  // lit clothing
+    }
+  cv::Mat noise(kH, kW, CV_32FC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, kNoiseSigma);
+  img += noise;
+  cv::Mat out;
+  img.convertTo(out, CV_8UC3);
+  return out;
+}
+
+cv::Mat ShadowMask(int dx) {
+  cv::Mat s = cv::Mat::zeros(kH, kW, CV_8U);
+  cv::ellipse(s, {200 + dx, 225}, {60, 12}, 0, 0, 360, 255, -1);
+  return s;
+}
+
+TEST(BackgroundModel, PlateNoiseEstimateMatchesInjectedNoise) {
+  // A flat plate with known noise: the estimate is within 15% of sigma.
+  cv::Mat flat(kH, kW, CV_8UC3, cv::Scalar(100, 120, 140));
+  const cv::Mat plate = Compose(flat, cv::Mat::zeros(kH, kW, CV_8U), cv::Mat(), 3);
+  const BackgroundModel bg = BackgroundFromPlate(plate);
+  EXPECT_EQ(bg.source, "plate");
+  EXPECT_NEAR(bg.noise_sigma, kNoiseSigma, 0.15 * kNoiseSigma);
+}
+
+TEST(SilhouetteExtractor, SeparatesPerformerFromShadowAndNoise) {
+  const cv::Mat room = MakeBackground(7);
+  const cv::Mat plate = Compose(room, cv::Mat::zeros(kH, kW, CV_8U), cv::Mat(), 11);
+  const cv::Mat truth = PerformerMask(0);
+  const cv::Mat shadow = ShadowMask(0);
+  const cv::Mat frame = Compose(room, truth, shadow, 12);
+  SilhouetteExtractor extractor(BackgroundFromPlate(plate), SilhouetteOptions());
+  cv::Mat mask;
+  SilhouetteStats stats;
+  ASSERT_TRUE(extractor.Extract(frame, &mask, &stats));
+  // Errors are confined to the one-pixel boundary of the drawn shapes and the opening of
+  // thin limbs: 0.95 leaves that margin.
+  constexpr double kMinIoU = 0.95;
+  EXPECT_GT(MaskIoU(mask, truth), kMinIoU);
+  // Shadow pixels outside the performer stay background.
+  cv::Mat shadow_only = shadow & ~truth;
+  const int shadow_px = cv::countNonZero(shadow_only);
+  const int shadow_in_mask = cv::countNonZero(shadow_only & mask);
+  EXPECT_LT(shadow_in_mask, 0.02 * shadow_px) << "shadow pixels classified as performer";
+  EXPECT_GT(stats.shadow_px, 0.8 * shadow_px);
+  // The noise estimated in the frame (plate noise + frame noise: sqrt(2) sigma) is recovered.
+  EXPECT_NEAR(stats.noise_sigma, std::sqrt(2.0) * kNoiseSigma, 0.25 * kNoiseSigma);
+  EXPECT_EQ(stats.kept_components, 1);
+}
+
+TEST(SilhouetteExtractor, TemporalMedianRemovesAMovingPerformer) {
+  const cv::Mat room = MakeBackground(8);
+  std::vector<cv::Mat> frames;
+  for (int i = 0; i < 9; ++i)
+    frames.push_back(Compose(room, PerformerMask(-120 + 30 * i), ShadowMask(-120 + 30 * i), 100 + i));
+  const BackgroundModel bg = BackgroundFromMedian(frames);
+  EXPECT_EQ(bg.source, "median");
+  SilhouetteExtractor extractor(bg, SilhouetteOptions());
+  cv::Mat mask;
+  ASSERT_TRUE(extractor.Extract(frames[4], &mask));
+  // The median of 9 noisy samples is less noisy than a plate, but the performer overlaps
+  // itself in neighbouring frames at its edges: a slightly lower bound than with a plate.
+  constexpr double kMinIoU = 0.93;
+  EXPECT_GT(MaskIoU(mask, PerformerMask(0)), kMinIoU);
+}
+
+TEST(SilhouetteExtractor, EmptySceneGivesEmptySilhouette) {
+  const cv::Mat room = MakeBackground(9);
+  const cv::Mat plate = Compose(room, cv::Mat::zeros(kH, kW, CV_8U), cv::Mat(), 1);
+  const cv::Mat frame = Compose(room, cv::Mat::zeros(kH, kW, CV_8U), ShadowMask(0), 2);
+  SilhouetteExtractor extractor(BackgroundFromPlate(plate), SilhouetteOptions());
+  cv::Mat mask;
+  SilhouetteStats stats;
+  EXPECT_FALSE(extractor.Extract(frame, &mask, &stats));
+  EXPECT_EQ(cv::countNonZero(mask), 0);
+  EXPECT_EQ(stats.silhouette_px, 0);
+}
+
+TEST(SilhouetteExtractor, RejectsWrongFrameSize) {
+  const cv::Mat room = MakeBackground(9);
+  SilhouetteExtractor extractor(BackgroundFromPlate(room), SilhouetteOptions());
+  cv::Mat mask;
+  EXPECT_THROW(extractor.Extract(cv::Mat(10, 10, CV_8UC3), &mask), std::invalid_argument);
+}
+
+TEST(KeepPerformer, KeepsAttachedPartsDropsDistantSpecksFillsSmallHoles) {
+  cv::Mat m = cv::Mat::zeros(kH, kW, CV_8U);
+  cv::rectangle(m, cv::Rect(100, 50, 60, 150), 255, -1);   // body
+  cv::rectangle(m, cv::Rect(165, 60, 14, 40), 255, -1);    // detached hand near the body
+  cv::rectangle(m, cv::Rect(10, 10, 30, 30), 255, -1);     // far blob (someone else)
+  cv::rectangle(m, cv::Rect(120, 100, 2, 2), 0, -1);       // small hole
+  cv::rectangle(m, cv::Rect(110, 150, 30, 30), 0, -1);     // large hole (arm gap)
+  cv::Mat out;
+  int num = 0;
+  EXPECT_EQ(KeepPerformer(m, SilhouetteOptions(), &out, &num), 2);
+  EXPECT_EQ(num, 3);
+  EXPECT_EQ(out.at<uchar>(70, 170), 255);
+  EXPECT_EQ(out.at<uchar>(15, 15), 0);
+  EXPECT_EQ(out.at<uchar>(100, 120), 255);
+  EXPECT_EQ(out.at<uchar>(160, 120), 0);
+}
+
+TEST(MaskIoU, CountsOverlap) {
+  cv::Mat a = cv::Mat::zeros(10, 10, CV_8U), b = a.clone();
+  EXPECT_EQ(MaskIoU(a, b), 1.0);
+  a(cv::Rect(0, 0, 4, 5)).setTo(255);
+  b(cv::Rect(2, 0, 4, 5)).setTo(1);
+  EXPECT_DOUBLE_EQ(MaskIoU(a, b), 10.0 / 30.0);
+}
+
+}  // namespace
+}  // namespace mvcap

@@ -1,0 +1,728 @@
+#include "tracking/pose_tracker.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "calibration/distortion.h"
+#include "render/rasterizer.h"
+#include "tracking/silhouette.h"
+
+namespace mvcap {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Camera at 1/ds resolution: pixel centres map as low = (high + 0.5) / ds - 0.5.
+Camera Downsampled(const Camera& c, int ds) {
+  Camera out = c;
+  const double s = 1.0 / ds;
+  out.image_width = c.image_width / ds;
+  out.image_height = c.image_height / ds;
+  out.K(0, 0) = c.fx() * s;
+  out.K(1, 1) = c.fy() * s;
+  out.K(0, 2) = (c.cx() + 0.5) * s - 0.5;
+  out.K(1, 2) = (c.cy() + 0.5) * s - 0.5;
+  return out;
+}
+
+struct FastCamera {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  double intr[4];
+  std::vector<double> dist;
+  int width = 0, height = 0;
+
+  explicit FastCamera(const Camera& c = Camera()) {
+    R = c.cam_from_world.rotation.toRotationMatrix();
+    t = c.cam_from_world.translation;
+    intr[0] = c.fx(), intr[1] = c.fy(), intr[2] = c.cx(), intr[3] = c.cy();
+    dist = c.dist;
+    width = c.image_width, height = c.image_height;
+  }
+  // Projects; J = d px / d x_world when J != nullptr. False behind the camera.
+  bool Project(const Eigen::Vector3d& x, Eigen::Vector2d* px,
+               Eigen::Matrix<double, 2, 3>* J = nullptr) const {
+    const Eigen::Vector3d xc = R * x + t;
+    if (!(xc.z() > 1e-6)) return false;
+    const double iz = 1.0 / xc.z();
+    const double xn = xc.x() * iz, yn = xc.y() * iz;
+    const int nd = static_cast<int>(dist.size());
+    double xd, yd;
+    DistortNormalized(dist.data(), nd, xn, yn, &xd, &yd);
+    (*px)[0] = intr[0] * xd + intr[2];
+    (*px)[1] = intr[1] * yd + intr[3];
+    if (J) {
+      Eigen::Matrix2d JD = Eigen::Matrix2d::Identity();
+      if (nd > 0) {
+        const double h = 1e-7;
+        double ax, ay, bx, by;
+        DistortNormalized(dist.data(), nd, xn + h, yn, &ax, &ay);
+        DistortNormalized(dist.data(), nd, xn, yn + h, &bx, &by);
+        JD << (ax - xd) / h, (bx - xd) / h, (ay - yd) / h, (by - yd) / h;
+      }
+      Eigen::Matrix<double, 2, 3> dn;
+      dn << iz, 0, -xn * iz, 0, iz, -yn * iz;
+      Eigen::Matrix2d Kf;
+      Kf << intr[0], 0, 0, intr[1];
+      *J = Kf * JD * dn * R;
+    }
+    return true;
+  }
+};
+
+// Bilinear sample of a CV_32F image with gradient; outside the image, the value grows with the
+// distance to the border.
+double SampleDt(const cv::Mat& dt, const Eigen::Vector2d& p, Eigen::Vector2d* grad) {
+  const double maxx = dt.cols - 1.001, maxy = dt.rows - 1.001;
+  const double cx = std::min(maxx, std::max(0.0, p.x()));
+  const double cy = std::min(maxy, std::max(0.0, p.y()));
+  const int x0 = static_cast<int>(cx), y0 = static_cast<int>(cy);
+  const double fx = cx - x0, fy = cy - y0;
+  const float* r0 = dt.ptr<float>(y0);
+  const float* r1 = dt.ptr<float>(y0 + 1);
+  const double v00 = r0[x0], v01 = r0[x0 + 1], v10 = r1[x0], v11 = r1[x0 + 1];
+  double v = (1 - fy) * ((1 - fx) * v00 + fx * v01) + fy * ((1 - fx) * v10 + fx * v11);
+  Eigen::Vector2d g((1 - fy) * (v01 - v00) + fy * (v11 - v10),
+                    (1 - fx) * (v10 - v00) + fx * (v11 - v01));
+  const Eigen::Vector2d off(p.x() - cx, p.y() - cy);
+  const double extra = off.norm();
+  if (extra > 1e-9) {
+    v += extra;
+    g += off / extra;
+  }
+  if (grad) *grad = g;
+  return v;
+}
+
+// IRLS weight and cost of a Huber loss on a residual of norm s.
+inline void Huber(double s, double delta, double* weight, double* cost) {
+  if (s <= delta) {
+    *weight = 1.0;
+    *cost = s * s;
+  } else {
+    *weight = delta / s;
+    *cost = 2 * delta * s - delta * delta;
+  }
+}
+
+template <typename Fn>
+void ParallelFor(int n, int threads, const Fn& fn) {
+  if (threads <= 1 || n <= 1) {
+    for (int i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) fn(i);
+  }, n);
+}
+
+struct CameraState {
+  Camera full, fit;
+  FastCamera fast;
+  bool valid = false;
+  cv::Mat mask_fit;  // CV_8U
+  cv::Mat dt;        // CV_32F: distance to the silhouette, 0 inside
+  std::vector<Eigen::Vector2d> contour;
+  std::vector<int> match;  // per contour sample: template vertex, -1 none
+  cv::Mat model_mask;      // scratch
+  // Accumulators.
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  double cost = 0;
+};
+
+}  // namespace
+
+void TrackerOptions::Check() const {
+  if (fit_downsample < 1 || fit_downsample > 8)
+    throw std::invalid_argument("TrackerOptions: fit_downsample must be in 1..8");
+  if (model_points < 10 || contour_points < 0)
+    throw std::invalid_argument("TrackerOptions: model_points >= 10, contour_points >= 0");
+  if (torso_iterations < 0 || full_iterations < 1)
+    throw std::invalid_argument("TrackerOptions: need torso_iterations >= 0, full_iterations >= 1");
+  if (!(inside_huber_px > 0) || !(cover_huber_px > 0) || !(cover_weight >= 0))
+    throw std::invalid_argument("TrackerOptions: Huber scales > 0 and cover_weight >= 0");
+  if (!(temporal_rotation_weight >= 0) || !(temporal_translation_weight >= 0) ||
+      !(twist_rest_weight >= 0))
+    throw std::invalid_argument("TrackerOptions: prior weights must be >= 0");
+  if (!(prediction_damping >= 0 && prediction_damping <= 1))
+    throw std::invalid_argument("TrackerOptions: prediction_damping must be in [0, 1]");
+  if (!(failure_iou >= 0 && failure_iou <= 1) || failure_cameras < 1)
+    throw std::invalid_argument("TrackerOptions: failure_iou in [0, 1], failure_cameras >= 1");
+  if (heading_steps < 1 || !(hull_voxel_m > 0) || !(hull_half_extent_m > 0))
+    throw std::invalid_argument("TrackerOptions: heading_steps >= 1, hull sizes > 0");
+  if (threads < 1) throw std::invalid_argument("TrackerOptions: threads must be >= 1");
+}
+
+double TrackFrameSummary::MeanIoU() const {
+  double sum = 0;
+  int n = 0;
+  for (double v : iou)
+    if (std::isfinite(v)) sum += v, ++n;
+  return n ? sum / n : kNaN;
+}
+
+std::string TrackFrameSummary::BriefReport() const {
+  std::ostringstream os;
+  os.precision(4);
+  os << "Pose fit: " << termination << ", " << iterations << " iterations, cost " << initial_cost
+     << " -> " << final_cost << ", mean IoU " << MeanIoU() << " (";
+  for (size_t i = 0; i < iou.size(); ++i) os << (i ? " " : "") << iou[i];
+  os << ")";
+  if (!skipped.empty()) {
+    os << ", skipped:";
+    for (const std::string& s : skipped) os << " [" << s << "]";
+  }
+  return os.str();
+}
+
+double SilhouetteIoU(const Camera& camera, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
+                     const cv::Mat& mask) {
+  if (mask.empty()) return kNaN;
+  cv::Mat model;
+  RasterizeSilhouette(camera, V, F, RasterOptions(), &model);
+  return MaskIoU(model, mask);
+}
+
+struct PoseTracker::Impl {
+  TrackerOptions options;
+  SkinnedMesh body;
+  PoseSpace space;
+  std::vector<CameraState> cams;
+  // Skinning data.
+  std::vector<std::array<int, 4>> inf_joint;
+  std::vector<std::array<double, 4>> inf_weight;
+  std::vector<int> model_points;
+  Eigen::VectorXd theta, theta_prev;
+  bool initialized = false, have_prev = false, use_temporal = false;
+  Eigen::VectorXd theta_pred;
+  std::vector<int> torso_dofs, all_dofs;
+  std::vector<int> dof_is_rotation, dof_is_twist;
+  Eigen::Vector3d rest_root;
+
+  // Per-evaluation scratch.
+  std::vector<Eigen::Isometry3d> T;
+  // D[a][j]: derivative of SkinningTransforms[j] w.r.t. active DoF a (3x4 as Isometry matrix).
+  std::vector<std::vector<Eigen::Matrix<double, 3, 4>>> D;
+  std::vector<uint64_t> active_moved;
+
+  std::vector<Eigen::Isometry3d> Transforms(const Eigen::VectorXd& th) const {
+    return SkinningTransforms(space.skeleton(), space.ToPose(th));
+  }
+
+  Eigen::Vector3d SkinVertex(int i) const {
+    const Eigen::Vector3d x = body.mesh.V.row(i).transpose();
+    Eigen::Vector3d out = x;
+    for (int k = 0; k < 4; ++k) {
+      const int j = inf_joint[i][k];
+      if (j < 0) continue;
+      out += inf_weight[i][k] * (T[j] * x - x);
+    }
+    return out;
+  }
+
+  // d v_i / d theta_active, 3 x A.
+  void VertexJacobian(int i, Eigen::Matrix<double, 3, Eigen::Dynamic>* J) const {
+    const int A = static_cast<int>(active_moved.size());
+    J->setZero(3, A);
+    const Eigen::Vector4d xh(body.mesh.V(i, 0), body.mesh.V(i, 1), body.mesh.V(i, 2), 1.0);
+    for (int k = 0; k < 4; ++k) {
+      const int j = inf_joint[i][k];
+      if (j < 0) continue;
+      const double w = inf_weight[i][k];
+      const uint64_t bit = uint64_t{1} << j;
+      for (int a = 0; a < A; ++a)
+        if (active_moved[a] & bit) J->col(a) += w * (D[a][j] * xh);
+    }
+  }
+
+  void PrepareDerivatives(const Eigen::VectorXd& th, const std::vector<int>& active) {
+    T = Transforms(th);
+    const int nj = space.skeleton().num_joints();
+    const int A = static_cast<int>(active.size());
+    D.assign(A, std::vector<Eigen::Matrix<double, 3, 4>>(nj, Eigen::Matrix<double, 3, 4>::Zero()));
+    active_moved.resize(A);
+    const double h = 1e-6;
+    for (int a = 0; a < A; ++a) {
+      const int m = active[a];
+      active_moved[a] = space.moved_joints()[m];
+      Eigen::VectorXd tp = th, tm = th;
+      tp[m] += h;
+      tm[m] -= h;
+      const auto Tp = Transforms(tp), Tm = Transforms(tm);
+      for (int j = 0; j < nj; ++j)
+        if (active_moved[a] & (uint64_t{1} << j))
+          D[a][j] = (Tp[j].matrix().topRows<3>() - Tm[j].matrix().topRows<3>()) / (2 * h);
+    }
+  }
+
+  // Cost (and Gauss-Newton system over `active` when jac) at th with the current matches.
+  double Evaluate(const Eigen::VectorXd& th, const std::vector<int>& active, bool jac,
+                  Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+    const int A = static_cast<int>(active.size());
+    if (jac) {
+      PrepareDerivatives(th, active);
+    } else {
+      T = Transforms(th);
+    }
+    const int P = static_cast<int>(model_points.size());
+    std::vector<Eigen::Vector3d> pts(P);
+    std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> dpts(jac ? P : 0);
+    for (int p = 0; p < P; ++p) {
+      pts[p] = SkinVertex(model_points[p]);
+      if (jac) VertexJacobian(model_points[p], &dpts[p]);
+    }
+    const int nc = static_cast<int>(cams.size());
+    const double w_cover = options.cover_weight;
+    ParallelFor(nc, options.threads, [&](int c) {
+      CameraState& cs = cams[c];
+      cs.cost = 0;
+      if (jac) {
+        cs.H.setZero(A, A);
+        cs.g.setZero(A);
+      }
+      if (!cs.valid) return;
+      Eigen::Vector2d px, grad;
+      Eigen::Matrix<double, 2, 3> Jp;
+      Eigen::RowVectorXd row(A);
+      for (int p = 0; p < P; ++p) {
+        if (!cs.fast.Project(pts[p], &px, jac ? &Jp : nullptr)) continue;
+        const double v = SampleDt(cs.dt, px, &grad) - 0.5;
+        if (v <= 0) continue;
+        double w, cost;
+        Huber(v, options.inside_huber_px, &w, &cost);
+        cs.cost += cost;
+        if (jac) {
+          row.noalias() = (grad.transpose() * Jp) * dpts[p];
+          cs.H.selfadjointView<Eigen::Lower>().rankUpdate(row.transpose(), w);
+          cs.g.noalias() += (w * v) * row.transpose();
+        }
+      }
+      Eigen::Matrix<double, 3, Eigen::Dynamic> dv;
+      Eigen::Matrix<double, 2, Eigen::Dynamic> J2(2, A);
+      for (size_t k = 0; k < cs.contour.size(); ++k) {
+        const int vi = cs.match[k];
+        if (vi < 0) continue;
+        const Eigen::Vector3d x = SkinVertex(vi);
+        if (!cs.fast.Project(x, &px, jac ? &Jp : nullptr)) continue;
+        const Eigen::Vector2d r = px - cs.contour[k];
+        double w, cost;
+        Huber(r.norm(), options.cover_huber_px, &w, &cost);
+        cs.cost += w_cover * cost;
+        if (jac) {
+          VertexJacobian(vi, &dv);
+          J2.noalias() = Jp * dv;
+          cs.H.selfadjointView<Eigen::Lower>().rankUpdate(J2.transpose(), w * w_cover);
+          cs.g.noalias() += (w * w_cover) * (J2.transpose() * r);
+        }
+      }
+    });
+    double cost = 0;
+    if (jac) {
+      H->setZero(A, A);
+      g->setZero(A);
+    }
+    for (const CameraState& cs : cams) {
+      cost += cs.cost;
+      if (jac && cs.valid) {
+        *H += cs.H;
+        *g += cs.g;
+      }
+    }
+    if (jac) *H = H->selfadjointView<Eigen::Lower>();
+    // Priors.
+    for (int a = 0; a < A; ++a) {
+      const int m = active[a];
+      double w_prior = 0;
+      double target = 0;
+      if (use_temporal) {
+        w_prior = dof_is_rotation[m] ? options.temporal_rotation_weight
+                                     : options.temporal_translation_weight;
+        target = theta_pred[m];
+      }
+      double e = th[m] - target;
+      cost += w_prior * e * e;
+      if (jac) {
+        (*H)(a, a) += w_prior;
+        (*g)[a] += w_prior * e;
+      }
+      if (dof_is_twist[m]) {
+        const double wt = options.twist_rest_weight;
+        cost += wt * th[m] * th[m];
+        if (jac) {
+          (*H)(a, a) += wt;
+          (*g)[a] += wt * th[m];
+        }
+      }
+    }
+    (void)w_cover;
+    return cost;
+  }
+
+  // Matches every image contour sample to the nearest template vertex on the projected outline.
+  void UpdateMatches(const Eigen::VectorXd& th) {
+    T = Transforms(th);
+    const int nv = body.num_vertices();
+    Eigen::MatrixX3d V(nv, 3);
+    for (int i = 0; i < nv; ++i) V.row(i) = SkinVertex(i).transpose();
+    ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
+      CameraState& cs = cams[c];
+      if (!cs.valid) return;
+      RasterizeSilhouette(cs.fit, V, body.mesh.F, RasterOptions(), &cs.model_mask);
+      cv::Mat inner;
+      cv::erode(cs.model_mask, inner, cv::Mat());
+      std::vector<Eigen::Vector2d> opx;
+      std::vector<int> oidx;
+      Eigen::Vector2d px;
+      for (int i = 0; i < nv; ++i) {
+        if (!cs.fast.Project(V.row(i).transpose(), &px)) continue;
+        const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+        if (x < 0 || y < 0 || x >= inner.cols || y >= inner.rows) {
+          opx.push_back(px), oidx.push_back(i);
+          continue;
+        }
+        if (inner.at<uchar>(y, x) == 0) opx.push_back(px), oidx.push_back(i);
+      }
+      cs.match.assign(cs.contour.size(), -1);
+      const double max_d2 = 60.0 * 60.0;
+      for (size_t k = 0; k < cs.contour.size(); ++k) {
+        double best = max_d2;
+        int bi = -1;
+        for (size_t o = 0; o < opx.size(); ++o) {
+          const double d2 = (opx[o] - cs.contour[k]).squaredNorm();
+          if (d2 < best) best = d2, bi = oidx[o];
+        }
+        cs.match[k] = bi;
+      }
+    });
+  }
+
+  // LM over `active` DoFs. Returns iterations run; fills costs.
+  int Solve(const std::vector<int>& active, int iterations, double* cost_begin, double* cost_end) {
+    double lambda = 1e-3;
+    int it = 0;
+    double cost = 0;
+    Eigen::MatrixXd H;
+    Eigen::VectorXd g;
+    const int A = static_cast<int>(active.size());
+    for (; it < iterations; ++it) {
+      UpdateMatches(theta);
+      cost = Evaluate(theta, active, true, &H, &g);
+      if (it == 0 && cost_begin) *cost_begin = cost;
+      bool improved = false;
+      for (int attempt = 0; attempt < 5 && !improved; ++attempt) {
+        Eigen::MatrixXd Hd = H;
+        for (int a = 0; a < A; ++a) Hd(a, a) += lambda * H(a, a) + 1e-9;
+        const Eigen::VectorXd delta = -Hd.ldlt().solve(g);
+        if (!delta.allFinite()) {
+          lambda *= 10;
+          continue;
+        }
+        Eigen::VectorXd cand = theta;
+        for (int a = 0; a < A; ++a) cand[active[a]] += delta[a];
+        cand = space.Clamp(cand);
+        const double c1 = Evaluate(cand, active, false, nullptr, nullptr);
+        if (c1 < cost) {
+          theta = cand;
+          cost = c1;
+          lambda = std::max(1e-6, lambda / 3);
+          improved = true;
+        } else {
+          lambda *= 8;
+        }
+      }
+      if (!improved) {
+        ++it;
+        break;
+      }
+    }
+    if (cost_end) *cost_end = cost;
+    return it;
+  }
+
+  // Visual hull centroid (x, y) over the valid cameras' fit masks. False if empty.
+  bool HullCentroid(Eigen::Vector2d* centroid) const {
+    const double s = options.hull_voxel_m, e = options.hull_half_extent_m;
+    int nvalid = 0;
+    for (const CameraState& cs : cams) nvalid += cs.valid;
+    const int need = std::max(1, std::min(nvalid, std::max(2, (nvalid + 1) / 2)));
+    Eigen::Vector2d sum(0, 0);
+    int count = 0;
+    Eigen::Vector2d px;
+    for (double x = -e + s / 2; x < e; x += s)
+      for (double y = -e + s / 2; y < e; y += s)
+        for (double z = s / 2; z < 2.5; z += s) {
+          const Eigen::Vector3d X(x, y, z);
+          int inside = 0;
+          bool carved = false;
+          for (const CameraState& cs : cams) {
+            if (!cs.valid) continue;
+            if (!cs.fast.Project(X, &px)) continue;
+            const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+            if (u < 0 || v < 0 || u >= cs.mask_fit.cols || v >= cs.mask_fit.rows) continue;
+            if (cs.mask_fit.at<uchar>(v, u) == 0) {
+              carved = true;
+              break;
+            }
+            ++inside;
+          }
+          if (!carved && inside >= need) sum += Eigen::Vector2d(x, y), ++count;
+        }
+    if (count == 0) return false;
+    *centroid = sum / count;
+    return true;
+  }
+
+  // Initialization: hull centroid + heading search + full fit. Returns iterations.
+  int Initialize(double* cost_begin, double* cost_end) {
+    Eigen::Vector2d c;
+    if (!HullCentroid(&c)) c = rest_root.head<2>();
+    const bool saved_temporal = use_temporal;
+    use_temporal = false;
+    double best_cost = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd best = space.Zero();
+    int its = 0;
+    const int ix = space.Find("root_tx"), iy = space.Find("root_ty"), irz = space.Find("root_rz");
+    for (int h = 0; h < options.heading_steps; ++h) {
+      theta = space.Zero();
+      theta[ix] = c.x() - rest_root.x();
+      theta[iy] = c.y() - rest_root.y();
+      theta[irz] = 2 * M_PI * h / options.heading_steps;
+      if (theta[irz] > M_PI) theta[irz] -= 2 * M_PI;
+      double c0, c1;
+      its += Solve(torso_dofs, std::max(3, options.torso_iterations + 1), &c0, &c1);
+      if (h == 0 && cost_begin) *cost_begin = c0;
+      if (c1 < best_cost) best_cost = c1, best = theta;
+    }
+    // Silhouettes barely tell front from back: fit all DoFs from the best heading and from the
+    // opposite one, and keep the better (the knees and elbows bend one way only).
+    Eigen::VectorXd flipped = best;
+    flipped[irz] = std::remainder(best[irz] + M_PI, 2 * M_PI);
+    double final_cost = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd final_theta = best;
+    for (const Eigen::VectorXd& start : {best, flipped}) {
+      theta = start;
+      double c0, c1;
+      its += Solve(all_dofs, options.full_iterations + 4, &c0, &c1);
+      if (c1 < final_cost) final_cost = c1, final_theta = theta;
+    }
+    theta = final_theta;
+    if (cost_end) *cost_end = final_cost;
+    use_temporal = saved_temporal;
+    return its;
+  }
+};
+
+PoseTracker::PoseTracker(const SkinnedMesh& body, const std::vector<Camera>& cameras,
+                         const TrackerOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  options.Check();
+  body.Check();
+  if (cameras.empty()) throw std::invalid_argument("PoseTracker: no cameras");
+  Impl& m = *impl_;
+  m.options = options;
+  m.body = body;
+  m.space = PoseSpace::Standard(body.skeleton);
+  for (const Camera& c : cameras) {
+    c.Check();
+    CameraState cs;
+    cs.full = c;
+    cs.fit = Downsampled(c, options.fit_downsample);
+    cs.fast = FastCamera(cs.fit);
+    m.cams.push_back(std::move(cs));
+  }
+  const int nv = body.num_vertices();
+  m.inf_joint.resize(nv);
+  m.inf_weight.resize(nv);
+  for (int i = 0; i < nv; ++i)
+    for (int k = 0; k < 4; ++k) {
+      m.inf_joint[i][k] = body.weight_joints(i, k);
+      m.inf_weight[i][k] = body.weights(i, k);
+    }
+  const int stride = std::max(1, nv / options.model_points);
+  for (int i = 0; i < nv; i += stride) m.model_points.push_back(i);
+  const int nd = m.space.num_dofs();
+  m.dof_is_rotation.resize(nd);
+  m.dof_is_twist.resize(nd);
+  const int spine = body.skeleton.Find("spine"), chest = body.skeleton.Find("chest");
+  for (int d = 0; d < nd; ++d) {
+    const PoseDof& dof = m.space.dofs()[d];
+    m.dof_is_rotation[d] = dof.kind != PoseDof::Kind::kRootTranslation;
+    m.dof_is_twist[d] = dof.kind == PoseDof::Kind::kJointRotation && dof.component == 2;
+    m.all_dofs.push_back(d);
+    if (dof.kind != PoseDof::Kind::kJointRotation || dof.joint == spine || dof.joint == chest)
+      m.torso_dofs.push_back(d);
+  }
+  m.theta = m.space.Zero();
+  m.theta_prev = m.theta;
+  m.theta_pred = m.theta;
+  m.rest_root = body.skeleton.RestPositions().row(0).transpose();
+}
+
+PoseTracker::~PoseTracker() = default;
+
+void PoseTracker::SetPose(const Eigen::VectorXd& params) {
+  if (params.size() != impl_->space.num_dofs())
+    throw std::invalid_argument("PoseTracker::SetPose: wrong number of parameters");
+  impl_->theta = impl_->space.Clamp(params);
+  impl_->initialized = true;
+  impl_->have_prev = false;
+}
+
+void PoseTracker::Reset() {
+  impl_->initialized = false;
+  impl_->have_prev = false;
+}
+
+const PoseSpace& PoseTracker::space() const { return impl_->space; }
+const Eigen::VectorXd& PoseTracker::params() const { return impl_->theta; }
+Pose PoseTracker::pose() const { return impl_->space.ToPose(impl_->theta); }
+const SkinnedMesh& PoseTracker::body() const { return impl_->body; }
+Eigen::MatrixX3d PoseTracker::Vertices() const { return SkinVertices(impl_->body, pose()); }
+Eigen::MatrixX3d PoseTracker::Joints() const {
+  return JointPositions(impl_->body.skeleton, pose());
+}
+
+TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
+  Impl& m = *impl_;
+  if (masks.size() != m.cams.size())
+    throw std::invalid_argument("PoseTracker::Track: need one mask per camera");
+  TrackFrameSummary summary;
+  const auto t0 = Clock::now();
+  int nvalid = 0;
+  for (size_t c = 0; c < m.cams.size(); ++c) {
+    CameraState& cs = m.cams[c];
+    cs.valid = false;
+    const cv::Mat& mk = masks[c];
+    if (mk.empty()) {
+      summary.skipped.push_back(cs.full.name + ": missing frame");
+      continue;
+    }
+    if (mk.type() != CV_8U || mk.cols != cs.full.image_width || mk.rows != cs.full.image_height)
+      throw std::invalid_argument("PoseTracker::Track: mask of " + cs.full.name +
+                                  " must be CV_8U of the camera's size");
+    if (cv::countNonZero(mk) == 0) {
+      summary.skipped.push_back(cs.full.name + ": empty silhouette");
+      continue;
+    }
+    cs.valid = true;
+    ++nvalid;
+  }
+  ParallelFor(static_cast<int>(m.cams.size()), m.options.threads, [&](int c) {
+    CameraState& cs = m.cams[c];
+    if (!cs.valid) return;
+    const cv::Mat& mk = masks[c];
+    if (m.options.fit_downsample > 1) {
+      cv::Mat small;
+      cv::resize(mk, small, cv::Size(cs.fit.image_width, cs.fit.image_height), 0, 0,
+                 cv::INTER_AREA);
+      cv::threshold(small, cs.mask_fit, 127, 255, cv::THRESH_BINARY);
+    } else {
+      cv::threshold(mk, cs.mask_fit, 0, 255, cv::THRESH_BINARY);
+    }
+    cv::Mat inverse = 255 - cs.mask_fit;
+    cv::distanceTransform(inverse, cs.dt, cv::DIST_L2, cv::DIST_MASK_5);
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(cs.mask_fit, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+    size_t total = 0;
+    for (const auto& ct : contours) total += ct.size();
+    cs.contour.clear();
+    if (total > 0 && m.options.contour_points > 0) {
+      const double step = std::max(1.0, static_cast<double>(total) / m.options.contour_points);
+      double next = 0;
+      size_t idx = 0;
+      for (const auto& ct : contours)
+        for (const cv::Point& p : ct) {
+          if (idx >= next) {
+            cs.contour.emplace_back(p.x, p.y);
+            next += step;
+          }
+          ++idx;
+        }
+    }
+  });
+  const auto t1 = Clock::now();
+  summary.silhouette_seconds = Seconds(t0, t1);
+  summary.iou.assign(m.cams.size(), kNaN);
+  if (nvalid == 0) {
+    summary.termination = "no silhouettes";
+    return summary;
+  }
+  const Eigen::VectorXd theta_before = m.theta;
+  if (!m.initialized) {
+    summary.iterations = m.Initialize(&summary.initial_cost, &summary.final_cost);
+    summary.termination = "initialized";
+    m.initialized = true;
+    m.have_prev = false;
+  } else {
+    if (m.have_prev) {
+      m.theta_pred = m.theta + m.options.prediction_damping * (m.theta - m.theta_prev);
+    } else {
+      m.theta_pred = m.theta;
+    }
+    m.theta = m.space.Clamp(m.theta_pred);
+    m.use_temporal = true;
+    double c0 = 0, c1 = 0, c2 = 0;
+    if (m.options.torso_iterations > 0)
+      summary.iterations += m.Solve(m.torso_dofs, m.options.torso_iterations, &c0, &c1);
+    summary.iterations += m.Solve(m.all_dofs, m.options.full_iterations,
+                                  m.options.torso_iterations > 0 ? nullptr : &c0, &c2);
+    summary.initial_cost = c0;
+    summary.final_cost = c2;
+    summary.termination = "tracked";
+  }
+  const auto t2 = Clock::now();
+  summary.fit_seconds = Seconds(t1, t2);
+  auto measure = [&](std::vector<double>* iou) {
+    const Eigen::MatrixX3d V = Vertices();
+    iou->assign(m.cams.size(), kNaN);
+    ParallelFor(static_cast<int>(m.cams.size()), m.options.threads, [&](int c) {
+      if (m.cams[c].valid) (*iou)[c] = SilhouetteIoU(m.cams[c].full, V, m.body.mesh.F, masks[c]);
+    });
+  };
+  if (m.options.measure_iou) {
+    measure(&summary.iou);
+    int failures = 0;
+    for (double v : summary.iou)
+      if (std::isfinite(v) && v < m.options.failure_iou) ++failures;
+    if (failures >= std::min(m.options.failure_cameras, nvalid) &&
+        summary.termination == "tracked") {
+      const Eigen::VectorXd tracked = m.theta;
+      const double tracked_iou = summary.MeanIoU();
+      double c0, c1;
+      summary.iterations += m.Initialize(&c0, &c1);
+      std::vector<double> iou2;
+      measure(&iou2);
+      TrackFrameSummary probe;
+      probe.iou = iou2;
+      if (probe.MeanIoU() > tracked_iou) {
+        summary.iou = iou2;
+        summary.final_cost = c1;
+        summary.termination = "reinitialized";
+      } else {
+        m.theta = tracked;
+      }
+    }
+  }
+  summary.iou_seconds = Seconds(t2, Clock::now());
+  // Velocity for the next prediction: none across an (re-)initialization.
+  m.theta_prev = summary.termination == "tracked" ? theta_before : m.theta;
+  m.have_prev = true;
+  return summary;
+}
+
+}  // namespace mvcap

@@ -1,0 +1,121 @@
+#pragma once
+/// Marker-free pose tracking of a skinned template against multi-view silhouettes
+/// (Carranza et al. 2003; de Aguiar et al. 2007, Sect. 4.2).
+///
+/// Per frame the tracker minimizes, over the 37 pose parameters of PoseSpace::Standard, the
+/// disagreement between the template's silhouette and the image silhouettes of all cameras:
+///  - inside term: every sampled template vertex, projected into a camera, should fall inside
+///    the image silhouette; its residual is the distance transform of the silhouette's outside
+///    (pixels at the fit resolution, bilinear, Huber-robustified);
+///  - cover term: sampled points of the image silhouette's contour are matched to the nearest
+///    template vertex on the template's projected outline (found by rasterizing the template),
+///    residual = the 2-D offset in pixels (Huber), so the template must cover the silhouette;
+///  - priors: temporal (towards a constant-velocity prediction), a weak rest prior on twists,
+///    and hard anatomical limits (the step is projected onto them).
+/// Solved by Levenberg-Marquardt (hand-rolled: a dense 37x37 system per iteration, Jacobians by
+/// the chain rule from forward-kinematics derivatives; correspondences are re-found every
+/// iteration, which Ceres' fixed residual blocks would not do cheaply), hierarchically: root and
+/// torso first, then all DoFs. The first frame is initialized from the visual hull (position)
+/// and a search over heading. After the fit, the exact IoU of the template's silhouette with each
+/// camera's silhouette is measured with the rasterizer at full resolution; when it falls below
+/// `failure_iou` in `failure_cameras` or more cameras, the tracker re-initializes.
+
+#include <Eigen/Core>
+#include <memory>
+#include <opencv2/core/mat.hpp>
+#include <string>
+#include <vector>
+
+#include "calibration/camera.h"
+#include "deform/skinned_mesh.h"
+#include "tracking/pose_space.h"
+
+namespace mvcap {
+
+struct TrackerOptions {
+  int fit_downsample = 2;       ///< silhouettes and distance transforms at 1/n resolution
+  int model_points = 700;       ///< template vertices sampled for the inside term
+  int contour_points = 120;     ///< image contour samples per camera for the cover term
+  int torso_iterations = 3;     ///< LM iterations on root + spine + chest
+  int full_iterations = 7;      ///< LM iterations on all DoFs
+  double inside_huber_px = 1.5;  ///< Huber scale of the inside residual, fit pixels (small:
+                                 ///< a limb missing from a silhouette must not dominate)
+  double cover_huber_px = 3.0;   ///< Huber scale of the cover residual, fit pixels
+  double cover_weight = 16.0;    ///< weight of a cover residual relative to an inside residual
+  double temporal_rotation_weight = 20.0;      ///< per rad^2 from the prediction
+  double temporal_translation_weight = 2000.0;  ///< per m^2 from the prediction
+  double twist_rest_weight = 5.0;  ///< per rad^2 of twist away from rest
+  double prediction_damping = 0.7;  ///< fraction of the last velocity carried into the prediction
+  double failure_iou = 0.75;        ///< IoU below this in a camera counts as a failure there
+  int failure_cameras = 2;          ///< failures in this many cameras trigger re-initialization
+  int heading_steps = 12;           ///< headings tried at initialization (360 / n degrees apart)
+  double hull_voxel_m = 0.05;       ///< visual hull voxel size
+  double hull_half_extent_m = 3.0;  ///< hull search volume: |x|, |y| <= this, 0 <= z <= 2.5 m
+  bool measure_iou = true;          ///< rasterize at full resolution after each frame
+  int threads = 2;                  ///< worker threads over cameras (1 = serial)
+
+  /// Throws std::invalid_argument on a value out of range.
+  void Check() const;
+};
+
+/// What happened in one frame.
+struct TrackFrameSummary {
+  /// "not run", "tracked", "initialized", "reinitialized", "no silhouettes"
+  std::string termination = "not run";
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0;
+  std::vector<double> iou;           ///< per camera (tracker order), NaN for a skipped camera
+  std::vector<std::string> skipped;  ///< "cam03: empty silhouette", "cam05: missing frame"
+  double silhouette_seconds = 0, fit_seconds = 0, iou_seconds = 0;  ///< wall clock per stage
+
+  /// Mean of the finite IoUs (NaN if none).
+  double MeanIoU() const;
+  /// False when no camera could be used.
+  bool IsSolutionUsable() const { return termination != "not run" && termination != "no silhouettes"; }
+  std::string BriefReport() const;
+};
+
+class PoseTracker {
+ public:
+  /// Precompute: samples the template, builds the pose space. `cameras` are the full-resolution
+  /// calibrations the masks come from (tracker order). Throws std::invalid_argument on invalid
+  /// options, an empty camera list, or a template that is not a standard skeleton.
+  PoseTracker(const SkinnedMesh& body, const std::vector<Camera>& cameras,
+              const TrackerOptions& options);
+  ~PoseTracker();
+  PoseTracker(const PoseTracker&) = delete;
+  PoseTracker& operator=(const PoseTracker&) = delete;
+
+  /// Per-frame solve. `masks`: one per camera, CV_8U of the camera's image size, nonzero inside
+  /// the silhouette; an empty Mat marks a missing frame, an all-zero one an empty silhouette:
+  /// both skip that camera (listed in the summary). The first frame (or the first after Reset())
+  /// is initialized from the visual hull and a heading search, unless SetPose() gave a pose.
+  /// Throws std::invalid_argument on a wrong number of masks or a size/type mismatch.
+  TrackFrameSummary Track(const std::vector<cv::Mat>& masks);
+
+  /// Starts (or continues) from this pose: parameters of space() (#D).
+  void SetPose(const Eigen::VectorXd& params);
+  /// Forgets the motion: the next Track() initializes again.
+  void Reset();
+
+  const PoseSpace& space() const;
+  /// Current pose parameters (#D), after the last Track().
+  const Eigen::VectorXd& params() const;
+  Pose pose() const;
+  /// Template vertices in the current pose, world #V x 3 (LBS).
+  Eigen::MatrixX3d Vertices() const;
+  /// Standard joint positions in the current pose, world #J x 3.
+  Eigen::MatrixX3d Joints() const;
+  const SkinnedMesh& body() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// IoU of the template (vertices V, faces F) rendered into `camera` against `mask` (CV_8U of
+/// the camera's size, nonzero inside). NaN when `mask` is empty (missing camera).
+double SilhouetteIoU(const Camera& camera, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
+                     const cv::Mat& mask);
+
+}  // namespace mvcap

@@ -1,0 +1,105 @@
+#pragma once
+/// Silhouettes of the performer: background subtraction in a shadow-tolerant colour space,
+/// a threshold chosen automatically per camera and frame from the image noise, morphology and
+/// connected components that keep the performer.
+///
+/// Colour model (Horprasert et al. 1999): for a pixel I and its background B (BGR vectors),
+/// the brightness ratio a = (I . B) / (B . B) and the chroma distance d = |I - a B| (grey levels).
+/// A cast shadow darkens B without changing its chroma: a in [shadow_min_brightness, 1], d small.
+/// A pixel is foreground when d > chroma threshold, or a < shadow_min_brightness (darker than any
+/// shadow), or a > 1 + (brightness threshold) (brighter than the background beyond the noise).
+/// The chroma threshold is k_sigma times the frame's noise sigma, estimated from the median of d
+/// over the frame (mostly background; for pure noise d is Rayleigh with median 1.177 sigma).
+
+#include <opencv2/core/mat.hpp>
+#include <string>
+
+#include "tracking/background_model.h"
+
+namespace mvcap {
+
+struct SilhouetteOptions {
+  /// Chroma threshold = k_sigma * noise sigma (P(false positive) = exp(-k^2 / 2) per pixel).
+  double k_sigma = 4.5;
+  /// Lower bound of the noise sigma used for thresholds, grey levels (a noise-free render would
+  /// otherwise give a zero threshold).
+  double min_noise_sigma = 1.5;
+  /// Gaussian pre-filter of frame and background (sigma, pixels; 0 = none): lowers the noise
+  /// (and JPEG blocking) the thresholds must clear, at the cost of a softer edge.
+  double prefilter_sigma_px = 0.0;
+  /// Brightness ratio below which a pixel is foreground even with the background's chroma
+  /// (cast shadows of the studio stay above it).
+  double shadow_min_brightness = 0.4;
+  /// Background pixels darker than this (|B|, grey levels) use the plain colour distance
+  /// |I - B| against the chroma threshold: their chroma is undefined.
+  double dark_background = 30.0;
+  /// Radius of the opening (removes specks) and closing (bridges gaps), pixels; 0 disables.
+  int open_radius_px = 1;
+  int close_radius_px = 1;
+  /// Pixels darker than the background (brightness ratio < 1, shadow candidates) are foreground
+  /// already when their chroma distance exceeds this fraction of the chroma threshold: a
+  /// shadow keeps the chroma exactly, a dark limb over a similar-coloured floor does not quite.
+  double shadow_chroma_factor = 0.6;
+  /// Erosion after the closing, pixels: undoes the 1-pixel bleed of chroma-subsampled video
+  /// (JPEG/MJPEG 4:2:0) at every edge. The take stages (take_tracker.h) use 1: videos are.
+  int final_erode_px = 0;
+  /// Components kept: the largest, plus any other whose area is at least this fraction of it
+  /// and whose bounding box touches the largest one's box grown by `attach_margin_px`.
+  double min_component_fraction = 0.05;
+  int attach_margin_px = 20;
+  /// Holes (background regions enclosed by the kept mask) smaller than this fraction of the kept
+  /// area are filled; larger ones (the gap between an arm and the body) stay.
+  double max_hole_fraction = 0.01;
+  /// Components smaller than this many pixels never count as the performer.
+  int min_performer_px = 200;
+
+  /// Throws std::invalid_argument on a value out of range.
+  void Check() const;
+};
+
+/// What one extraction saw (per camera and frame).
+struct SilhouetteStats {
+  double noise_sigma = 0;        ///< estimated in this frame, grey levels
+  double chroma_threshold = 0;   ///< grey levels
+  int raw_foreground_px = 0;     ///< before morphology
+  int shadow_px = 0;             ///< darker pixels classified as shadow (background)
+  int num_components = 0;        ///< after morphology
+  int kept_components = 0;
+  int silhouette_px = 0;         ///< final mask area
+  cv::Rect bbox;                 ///< of the final mask; empty when silhouette_px == 0
+};
+
+/// Extracts silhouettes against one camera's background model. Thread-compatible: Extract() is
+/// const and may run concurrently for different cameras.
+class SilhouetteExtractor {
+ public:
+  /// Throws std::invalid_argument if the background is empty or the options are invalid.
+  SilhouetteExtractor(const BackgroundModel& background, const SilhouetteOptions& options);
+
+  /// Computes the performer's silhouette of `frame_bgr` (CV_8UC3, the background's size):
+  /// `mask` becomes CV_8U, 255 inside the silhouette, 0 outside. When no component is large
+  /// enough (min_performer_px) the mask is all zero and the function returns false: an empty
+  /// silhouette, which the tracker skips. Throws std::invalid_argument on a size/type mismatch.
+  bool Extract(const cv::Mat& frame_bgr, cv::Mat* mask, SilhouetteStats* stats = nullptr) const;
+
+  /// The raw foreground classification (before morphology), CV_8U 0/255; for inspection/tests.
+  void Classify(const cv::Mat& frame_bgr, cv::Mat* raw, SilhouetteStats* stats = nullptr) const;
+
+ private:
+  SilhouetteOptions options_;
+  cv::Mat background_;      // CV_32FC3
+  cv::Mat inv_norm2_;       // CV_32F, 1 / (B . B), 0 for dark background pixels
+  cv::Mat Prefilter(const cv::Mat& frame) const;
+};
+
+/// Keeps the performer's connected components of a binary mask (CV_8U, nonzero = foreground)
+/// and fills its small holes, as SilhouetteExtractor::Extract does after classification.
+/// Returns the number of kept components (0 gives an all-zero mask).
+int KeepPerformer(const cv::Mat& mask, const SilhouetteOptions& options, cv::Mat* out,
+                  int* num_components = nullptr);
+
+/// Intersection over union of two binary masks (CV_8U, nonzero = inside, same size). Returns 1
+/// when both are empty. Throws std::invalid_argument on a size/type mismatch.
+double MaskIoU(const cv::Mat& a, const cv::Mat& b);
+
+}  // namespace mvcap

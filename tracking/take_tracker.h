@@ -1,0 +1,69 @@
+#pragma once
+/// The tracking stage over a take folder: background models, silhouettes, per-frame pose fit,
+/// and the outputs (joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json, overlays).
+
+#include <string>
+#include <vector>
+
+#include "calibration/rig.h"
+#include "capture/take.h"
+#include "deform/skinned_mesh.h"
+#include "tracking/pose_tracker.h"
+#include "tracking/silhouette.h"
+#include "tracking/track_io.h"
+
+namespace mvcap {
+
+/// Silhouette options for decoded video (chroma-subsampled): one pixel of final erosion.
+SilhouetteOptions VideoSilhouetteOptions();
+
+struct TakeTrackOptions {
+  SilhouetteOptions silhouettes = VideoSilhouetteOptions();
+  TrackerOptions tracker;
+  /// Cameras used for fitting, by name; empty = every rig camera the take has. Cameras of the
+  /// take left out are still measured (held-out IoU) when `measure_held_out`.
+  std::vector<std::string> cameras;
+  bool measure_held_out = true;
+  /// Frames sampled over the take for the temporal-median background of a camera without a
+  /// clean plate.
+  int median_frames = 25;
+  int first_frame = 0;
+  int max_frames = -1;  ///< -1 = to the end of the take
+  bool write_meshes = true;    ///< template_mesh/NNNNNN.ply
+  bool write_overlays = true;  ///< overlay/<camera>.avi (model outline over the input)
+  bool write_masks = false;    ///< silhouettes/<camera>.avi
+
+  void Check() const;
+};
+
+/// Builds one background model per camera of the take: its clean plate, or the temporal median
+/// of `median_frames` frames spread over the take. False + one line naming the camera on a
+/// decode failure.
+bool BuildBackgrounds(const Take& take, int median_frames, std::vector<BackgroundModel>* models,
+                      std::string* error);
+
+/// Tracks a take: `rig` must hold every camera named in options.cameras (and the take must have
+/// it); `body` is the template. Writes into `out_dir` (created): joints.csv, motion.bvh
+/// (frame time 1 / the take's fps), template_mesh/NNNNNN.ply, report.json, overlay videos.
+/// `report` (optional) receives what report.json holds. Returns false with one line naming the
+/// camera, frame or file on failure; outputs written before the failure stay.
+bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
+               const TakeTrackOptions& options, const std::string& out_dir, TrackReport* report,
+               std::string* error);
+
+/// Per camera: the silhouette statistics summed over a take.
+struct SilhouetteTakeStats {
+  std::string camera;
+  std::string background;  ///< "plate" or "median"
+  int frames = 0, empty_frames = 0;
+  double mean_noise_sigma = 0, mean_threshold = 0, mean_silhouette_px = 0;
+  double mean_components = 0;
+};
+
+/// The `mvcap silhouettes` stage: writes silhouettes/<camera>.avi (lossless mask videos,
+/// 255 inside) and silhouettes/stats.json into `out_dir`. False + one line on failure.
+bool ExtractTakeSilhouettes(const Take& take, const SilhouetteOptions& options, int median_frames,
+                            const std::string& out_dir, std::vector<SilhouetteTakeStats>* stats,
+                            std::string* error);
+
+}  // namespace mvcap
