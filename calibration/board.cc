@@ -1,4 +1,5 @@
 #include "calibration/board.h"
+#include "capture/atomic_file.h"
 
 #include <unistd.h>
 
@@ -215,14 +216,7 @@ bool WriteBoard(const std::string& path, const Board& board, std::string* error)
     *error = path + ": cannot write board file (" + e.msg + ")";
     return false;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 }  // namespace mvcap

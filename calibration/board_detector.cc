@@ -1,4 +1,5 @@
 #include "calibration/board_detector.h"
+#include "capture/atomic_file.h"
 
 #include <unistd.h>
 
@@ -418,14 +419,7 @@ bool WriteDetections(const std::string& path, const Board& board, const TakeDete
       return false;
     }
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 bool ReadDetections(const std::string& path, const Board& board, TakeDetections* d,

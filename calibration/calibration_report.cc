@@ -1,4 +1,5 @@
 #include "calibration/calibration_report.h"
+#include "capture/atomic_file.h"
 
 #include <unistd.h>
 
@@ -63,14 +64,7 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
       return false;
     }
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 cv::Mat CoverageHeatMap(const TakeDetections& d, int camera) {
@@ -168,14 +162,7 @@ bool WriteImageAtomic(const std::string& path, const cv::Mat& image, std::string
     *error = path + ": cannot write image";
     return false;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 }  // namespace mvcap

@@ -1,4 +1,5 @@
 #include "calibration/rig.h"
+#include "capture/atomic_file.h"
 
 #include <unistd.h>
 
@@ -147,14 +148,7 @@ bool WriteRig(const std::string& path, const Rig& rig, std::string* error) {
     *error = path + ": cannot write rig file (" + e.msg + ")";
     return false;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 }  // namespace mvcap

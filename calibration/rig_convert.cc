@@ -1,4 +1,5 @@
 #include "calibration/rig_convert.h"
+#include "capture/atomic_file.h"
 
 #include <unistd.h>
 
@@ -22,19 +23,6 @@ namespace {
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
-
-bool RenameInto(const std::string& tmp, const std::string& path, std::string* error) {
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
-}
-
-std::string TmpName(const std::string& path) { return path + ".tmp-" + std::to_string(::getpid()); }
 
 Eigen::Matrix3d Rodrigues(const Eigen::Vector3d& r) {
   const double a = r.norm();
@@ -167,7 +155,7 @@ bool WriteEasyMocap(const std::string& path, const Rig& rig, std::string* error)
   fs::create_directories(path, ec);
   const std::string intri = (fs::path(path) / "intri.yml").string();
   const std::string extri = (fs::path(path) / "extri.yml").string();
-  const std::string ti = TmpName(intri), te = TmpName(extri);
+  const std::string ti = TemporaryPathFor(intri), te = TemporaryPathFor(extri);
   try {
     cv::FileStorage fi(ti, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     cv::FileStorage fe(te, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
@@ -201,7 +189,7 @@ bool WriteEasyMocap(const std::string& path, const Rig& rig, std::string* error)
     *error = path + ": cannot write EasyMocap files (" + e.msg + ")";
     return false;
   }
-  return RenameInto(ti, intri, error) && RenameInto(te, extri, error);
+  return RenameIntoPlace(ti, intri, error) && RenameIntoPlace(te, extri, error);
 }
 
 // ---------------- TOML (anipose / caliscope) ----------------
@@ -325,7 +313,7 @@ bool WriteToml(const std::string& path, const Rig& rig, std::string* error) {
     os << "fisheye = false\n\n";
   }
   os << "[metadata]\nadjusted = false\nerror = 0.0\n";
-  const std::string tmp = TmpName(path);
+  const std::string tmp = TemporaryPathFor(path);
   {
     std::ofstream f(tmp);
     f << os.str();
@@ -335,7 +323,7 @@ bool WriteToml(const std::string& path, const Rig& rig, std::string* error) {
       return false;
     }
   }
-  return RenameInto(tmp, path, error);
+  return RenameIntoPlace(tmp, path, error);
 }
 
 // ---------------- Qualisys ----------------

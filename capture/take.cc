@@ -1,5 +1,7 @@
 #include "capture/take.h"
 
+#include "capture/atomic_file.h"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -261,13 +263,7 @@ bool WriteTakeMetadata(const Take& take, std::string* error) {
   }
   const std::string suffix = ".tmp-" + std::to_string(::getpid());
   auto commit = [&](const fs::path& tmp, const fs::path& final_path) {
-    fs::rename(tmp, final_path, ec);
-    if (ec) {
-      *error = final_path.string() + ": cannot rename into place: " + ec.message();
-      fs::remove(tmp, ec);
-      return false;
-    }
-    return true;
+    return RenameIntoPlace(tmp.string(), final_path.string(), error);
   };
   nlohmann::json j;
   j["format"] = "mvcap-take";

@@ -1,4 +1,5 @@
 #include "deform/animation_io.h"
+#include "deform/atomic_file.h"
 
 #include <unistd.h>
 
@@ -12,22 +13,9 @@
 #include <tiny_gltf.h>
 
 namespace mvcap {
+using deform_io::RenameIntoPlace;
+using deform_io::TemporaryPathFor;
 namespace {
-
-std::string TempName(const std::string& path) {
-  return path + ".tmp-" + std::to_string(::getpid());
-}
-
-bool RenameInto(const std::string& tmp, const std::string& path, std::string* error) {
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
-}
 
 void CheckFrames(const std::vector<Eigen::MatrixX3d>& frames, Eigen::Index n, const char* who) {
   if (frames.empty()) throw std::invalid_argument(std::string(who) + ": no frames");
@@ -65,7 +53,7 @@ bool WritePc2(const std::string& path, const std::vector<Eigen::MatrixX3d>& fram
   for (const auto& f : frames)
     for (Eigen::Index i = 0; i < f.rows(); ++i)
       for (int c = 0; c < 3; ++c) Append<float>(&buf, static_cast<float>(f(i, c)));
-  const std::string tmp = TempName(path);
+  const std::string tmp = TemporaryPathFor(path);
   std::ofstream out(tmp, std::ios::binary);
   out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
   out.close();
@@ -74,7 +62,7 @@ bool WritePc2(const std::string& path, const std::vector<Eigen::MatrixX3d>& fram
     *error = path + ": cannot write PC2 file";
     return false;
   }
-  return RenameInto(tmp, path, error);
+  return RenameIntoPlace(tmp, path, error);
 }
 
 bool ReadPc2(const std::string& path, std::vector<Eigen::MatrixX3d>* frames, double* start_frame,
@@ -239,14 +227,14 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
   model.asset.version = "2.0";
   model.asset.generator = "mvcap";
 
-  const std::string tmp = TempName(path);
+  const std::string tmp = TemporaryPathFor(path);
   tinygltf::TinyGLTF writer;
   if (!writer.WriteGltfSceneToFile(&model, tmp, true, true, false, true)) {
     std::filesystem::remove(tmp);
     *error = path + ": cannot write glb";
     return false;
   }
-  return RenameInto(tmp, path, error);
+  return RenameIntoPlace(tmp, path, error);
 }
 
 bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen::MatrixX3i* F,
@@ -303,7 +291,7 @@ bool WriteAnimationReport(const std::string& path, const AnimationReport& r, std
   j["per_frame"] = {{"source_frame", r.source_frames},
                     {"edge_distortion", r.edge_distortion},
                     {"volume_change", r.volume_change}};
-  const std::string tmp = TempName(path);
+  const std::string tmp = TemporaryPathFor(path);
   {
     std::ofstream out(tmp);
     out << j.dump(1) << "\n";
@@ -313,7 +301,7 @@ bool WriteAnimationReport(const std::string& path, const AnimationReport& r, std
       return false;
     }
   }
-  return RenameInto(tmp, path, error);
+  return RenameIntoPlace(tmp, path, error);
 }
 
 }  // namespace mvcap

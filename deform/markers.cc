@@ -1,4 +1,5 @@
 #include "deform/markers.h"
+#include "deform/atomic_file.h"
 
 #include <unistd.h>
 
@@ -13,6 +14,8 @@
 #include <stdexcept>
 
 namespace mvcap {
+using deform_io::RenameIntoPlace;
+using deform_io::TemporaryPathFor;
 
 bool ReadMarkers(const std::string& path, std::vector<MarkerPair>* markers, std::string* error) {
   std::ifstream in(path);
@@ -76,14 +79,7 @@ bool WriteMarkers(const std::string& path, const std::vector<MarkerPair>& marker
       return false;
     }
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 bool ValidateMarkers(const std::vector<MarkerPair>& markers, int num_template_points,

@@ -1,4 +1,5 @@
 #include "deform/mesh_io.h"
+#include "deform/atomic_file.h"
 
 #include <unistd.h>
 
@@ -8,6 +9,8 @@
 #include <filesystem>
 
 namespace mvcap {
+using deform_io::RenameIntoPlace;
+using deform_io::TemporaryPathFor;
 namespace {
 
 struct DoubleTraits : public OpenMesh::DefaultTraits {
@@ -90,14 +93,7 @@ bool WriteMesh(const std::string& path, const TriMesh& mesh, std::string* error)
     *error = path + ": cannot write mesh";
     return false;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
+  return RenameIntoPlace(tmp, path, error);
 }
 
 }  // namespace mvcap

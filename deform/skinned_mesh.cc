@@ -1,4 +1,5 @@
 #include "deform/skinned_mesh.h"
+#include "deform/atomic_file.h"
 
 #include <unistd.h>
 
@@ -10,23 +11,12 @@
 #include <stdexcept>
 
 namespace mvcap {
+using deform_io::RenameIntoPlace;
+using deform_io::TemporaryPathFor;
 namespace {
 
 constexpr double kWeightSumTolerance = 1e-9;      // for in-memory contracts
 constexpr double kFileWeightSumTolerance = 1e-6;  // for files (may come from other tools)
-
-std::string TmpName(const std::string& path) { return path + ".tmp-" + std::to_string(::getpid()); }
-
-bool RenameInto(const std::string& tmp, const std::string& path, std::string* error) {
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    *error = path + ": cannot rename into place: " + ec.message();
-    return false;
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -127,7 +117,7 @@ bool WriteSkinnedMesh(const std::string& ply_path, const std::string& json_path,
   doc["weights"] = weights;
 
   // JSON first to a temporary; the PLY is renamed into place by WriteMesh, then the JSON.
-  const std::string tmp = TmpName(json_path);
+  const std::string tmp = TemporaryPathFor(json_path);
   {
     std::ofstream out(tmp, std::ios::binary);
     if (!out) {
@@ -148,7 +138,7 @@ bool WriteSkinnedMesh(const std::string& ply_path, const std::string& json_path,
     std::filesystem::remove(tmp, ec);
     return false;
   }
-  return RenameInto(tmp, json_path, error);
+  return RenameIntoPlace(tmp, json_path, error);
 }
 
 bool ReadSkinnedMesh(const std::string& ply_path, const std::string& json_path,
