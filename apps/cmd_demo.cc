@@ -277,7 +277,7 @@ void RunDemo(const DemoOptions& opt) {
                             " --template-seq " + Quote((track / "template_mesh").string()) +
                             " --template-skin " +
                             Quote((fx / "bodies" / "template.json").string()) + " --out " +
-                            Quote(anim.string()) + " --format glb");
+                            Quote(anim.string()) + " --format glb --preserve-volume");
   nlohmann::json anim_report = ReadJson(anim / "report.json");
   anim_report.erase("edge_length_distortion");
   anim_report["seconds"] = Seconds(t);
