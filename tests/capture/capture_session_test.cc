@@ -76,8 +76,13 @@ TEST(RunCapture, ReplayedTakeIsRecordedFrameExact) {
   std::vector<std::unique_ptr<FrameSource>> sources;
   std::vector<FrameSource*> raw;
   std::vector<RecorderCamera> cameras;
+  // Paced at the recorded 25 frames/s, as cameras deliver: unpaced, one replay thread can run
+  // more than SynchronizerOptions::max_latency_ns (1 s) ahead of the other on a loaded machine,
+  // and the synchronizer then rightly emits incomplete framesets.
+  TakeSourceOptions paced;
+  paced.pace = true;
   for (int c = 0; c < 2; ++c) {
-    sources.push_back(TakeSource::Open(take, c, TakeSourceOptions{}, &error));
+    sources.push_back(TakeSource::Open(take, c, paced, &error));
     ASSERT_TRUE(sources.back()) << error;
     raw.push_back(sources.back().get());
     cameras.push_back({take.cameras[c].name, kWidth, kHeight, 25.0, "mono8"});
