@@ -114,6 +114,40 @@ std::string NowIso8601Utc() {
   return buf;
 }
 
+bool ReadTakeJson(const std::string& json_path, Take* take, std::string* error) {
+  *take = Take();
+  take->dir = fs::path(json_path).parent_path().string();
+  try {
+    std::ifstream in(json_path);
+    if (!in) {
+      *error = json_path + ": missing take.json";
+      return false;
+    }
+    const nlohmann::json j = nlohmann::json::parse(in);
+    take->source = j.value("source", "unknown");
+    take->created = j.value("created", "");
+    take->clock = j.value("clock", "unknown");
+    take->frame_count = j.value("frame_count", int64_t{-1});
+    for (const auto& c : j.at("cameras")) {
+      TakeCamera cam;
+      cam.name = c.at("name").get<std::string>();
+      cam.width = c.at("width").get<int>();
+      cam.height = c.at("height").get<int>();
+      cam.fps = c.at("fps").get<double>();
+      cam.pixel_format = c.value("pixel_format", "bgr8");
+      cam.video = c.at("video").get<std::string>();
+      cam.frames = c.value("frames", std::max<int64_t>(take->frame_count, 0));
+      cam.dropped = c.value("dropped", int64_t{0});
+      cam.stopped = c.value("stopped", false);
+      take->cameras.push_back(cam);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    *error = json_path + ": broken take.json (" + e.what() + ")";
+    return false;
+  }
+  return true;
+}
+
 bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take,
               std::string* error) {
   *take = Take();
@@ -125,29 +159,10 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
   const fs::path json_path = fs::path(dir) / "take.json";
   const bool has_json = fs::exists(json_path);
   if (has_json) {
-    nlohmann::json j;
-    try {
-      std::ifstream in(json_path);
-      j = nlohmann::json::parse(in);
-      take->source = j.value("source", "unknown");
-      take->created = j.value("created", "");
-      take->clock = j.value("clock", "unknown");
-      take->frame_count = j.at("frame_count").get<int64_t>();
-      for (const auto& c : j.at("cameras")) {
-        TakeCamera cam;
-        cam.name = c.at("name").get<std::string>();
-        cam.width = c.at("width").get<int>();
-        cam.height = c.at("height").get<int>();
-        cam.fps = c.at("fps").get<double>();
-        cam.pixel_format = c.value("pixel_format", "bgr8");
-        cam.video = c.at("video").get<std::string>();
-        cam.frames = c.value("frames", take->frame_count);
-        cam.dropped = c.value("dropped", int64_t{0});
-        cam.stopped = c.value("stopped", false);
-        take->cameras.push_back(cam);
-      }
-    } catch (const nlohmann::json::exception& e) {
-      *error = json_path.string() + ": broken take.json (" + e.what() + ")";
+    if (!ReadTakeJson(json_path.string(), take, error)) return false;
+    take->dir = dir;
+    if (take->frame_count < 0) {
+      *error = json_path.string() + ": broken take.json (no frame_count)";
       return false;
     }
     if (take->cameras.empty()) {

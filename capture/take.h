@@ -51,6 +51,13 @@ struct ReadTakeOptions {
 bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take,
               std::string* error);
 
+/// Parses take.json alone (no video, timestamp or consistency checks: those are ReadTake's),
+/// for tools that must read a take that does not yet pass them, such as RepairTake. Fills the
+/// take's metadata and cameras (timestamps left empty); frame_count is -1 when the file has none,
+/// and a camera without `frames` gets frame_count. Returns false with a one-line message naming
+/// the file when it is missing or malformed.
+bool ReadTakeJson(const std::string& json_path, Take* take, std::string* error);
+
 /// Writes take.json (through a temporary file renamed into place) and timestamps/<camera>.csv
 /// for every camera. The videos are the caller's. Returns false with a message on I/O failure.
 bool WriteTakeMetadata(const Take& take, std::string* error);

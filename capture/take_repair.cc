@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "capture/video_writer.h"
@@ -48,41 +47,13 @@ bool RepairTake(const std::string& dir, RepairSummary* summary, std::string* err
   RepairSummary& s = summary ? *summary : local;
   s = RepairSummary();
   const fs::path json_path = fs::path(dir) / "take.json";
-  nlohmann::json j;
-  try {
-    std::ifstream in(json_path);
-    if (!in) {
-      if (error) *error = json_path.string() + ": missing take.json";
-      return false;
-    }
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    if (error) *error = json_path.string() + ": broken take.json (" + e.what() + ")";
-    return false;
-  }
   Take take;
-  take.dir = dir;
-  try {
-    take.source = j.value("source", "unknown");
-    take.created = j.value("created", "");
-    take.clock = j.value("clock", "unknown");
-    for (const auto& c : j.at("cameras")) {
-      TakeCamera cam;
-      cam.name = c.at("name").get<std::string>();
-      cam.width = c.at("width").get<int>();
-      cam.height = c.at("height").get<int>();
-      cam.fps = c.at("fps").get<double>();
-      cam.pixel_format = c.value("pixel_format", "bgr8");
-      cam.video = c.at("video").get<std::string>();
-      cam.frames = c.value("frames", int64_t{0});
-      cam.dropped = c.value("dropped", int64_t{0});
-      cam.stopped = c.value("stopped", false);
-      take.cameras.push_back(cam);
-    }
-  } catch (const nlohmann::json::exception& e) {
-    if (error) *error = json_path.string() + ": broken take.json (" + e.what() + ")";
+  std::string parse_error;
+  if (!ReadTakeJson(json_path.string(), &take, &parse_error)) {
+    if (error) *error = parse_error;
     return false;
   }
+  take.dir = dir;
   bool changed = false;
   int64_t span = 0;
   for (TakeCamera& cam : take.cameras) {
@@ -125,8 +96,8 @@ bool RepairTake(const std::string& dir, RepairSummary* summary, std::string* err
       changed = true;
     }
   }
+  if (take.frame_count != span) changed = true;
   take.frame_count = span;
-  if (j.value("frame_count", int64_t{-1}) != span) changed = true;
   if (!changed) return true;
   return WriteTakeMetadata(take, error);
 }
