@@ -35,6 +35,7 @@ struct AnimateArgs {
   std::string template_skin;  // skinned template JSON sidecar (for default markers)
   bool preserve_volume = false;
   bool no_align = false;
+  bool no_repair = false;
   bool largest_component = false;
   int reference = -1;
   double fps = 0.0;
@@ -264,6 +265,7 @@ void RunAnimate(const AnimateArgs& a) {
   }
   GuidedDeformation::Options options;
   options.preserve_volume = a.preserve_volume;
+  options.repair_flips = !a.no_repair;
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
@@ -303,6 +305,7 @@ void RunAnimate(const AnimateArgs& a) {
           std::max(report.volume_change_max_before_correction,
                    std::abs(fs.volume_change_before_correction));
       report.flipped_triangles += fs.flipped_triangles;
+      report.repaired_triangles += fs.repaired_triangles;
       report.rereferenced_frames += fs.rereferenced;
       progress.Advance();
     }
@@ -349,11 +352,12 @@ void RunAnimate(const AnimateArgs& a) {
   }
   fs::remove_all(stage);
   spdlog::info("animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "
-               "change| {:.2f}% (before correction {:.2f}%), {} flipped triangles, {} "
-               "re-referenced frames -> {}",
+               "change| {:.2f}% (before correction {:.2f}%), {} flipped triangles ({} before the "
+               "repair), {} re-referenced frames -> {}",
                report.frames, report.precompute_s, report.per_frame_ms,
                100 * report.volume_change_max, 100 * report.volume_change_max_before_correction,
-               report.flipped_triangles, report.rereferenced_frames, a.out);
+               report.flipped_triangles, report.repaired_triangles, report.rereferenced_frames,
+               a.out);
 }
 
 }  // namespace
@@ -374,6 +378,8 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--reference", args->reference, "Reference (rest) source frame of the template");
   cmd->add_option("--fps", args->fps, "Frame rate for the glb timeline (default: from the input)");
   cmd->add_flag("--preserve-volume", args->preserve_volume, "Keep the enclosed volume");
+  cmd->add_flag("--no-repair", args->no_repair,
+                "Keep fold-overs (flipped triangles) as the solve gives them");
   cmd->add_flag("--no-align", args->no_align, "Template already in the scan's frame");
   cmd->add_flag("--largest-component", args->largest_component,
                 "Animate only the scan's largest connected component (outputs hold its vertices)");

@@ -283,6 +283,7 @@ bool WriteAnimationReport(const std::string& path, const AnimationReport& r, std
   j["volume_change_max"] = r.volume_change_max;
   j["volume_change_max_before_correction"] = r.volume_change_max_before_correction;
   j["flipped_triangles"] = r.flipped_triangles;
+  j["flipped_triangles_before_repair"] = r.repaired_triangles;
   j["rereferenced_frames"] = r.rereferenced_frames;
   j["markers"] = r.num_markers;
   j["preserve_volume"] = r.preserve_volume;

@@ -17,6 +17,16 @@
 namespace mvcap {
 namespace {
 
+// Smallest <q_j, q_k> over pairs of marker quaternions (K x 4, w x y z, signs following the
+// previous frame): the cosine of half the largest rotation between two markers. The harmonic
+// interpolation is invariant under a common left factor (sum_k H_ik q0 q_k = q0 sum_k H_ik q_k,
+// and |q0 x| = |x|), so only rotations of markers relative to each other make the interpolated
+// quaternions collapse (the candy wrapper); a turn of the whole body does not.
+double MinAlignment(const Eigen::MatrixX4d& q) {
+  const Eigen::MatrixXd gram = q * q.transpose();
+  return gram.minCoeff();
+}
+
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -133,6 +143,8 @@ void GuidedDeformation::Options::Check() const {
     throw std::invalid_argument("GuidedDeformation::Options: rereference_angle_deg not in (0, 180)");
   if (!(volume_tolerance > 0 && volume_tolerance < 0.5))
     throw std::invalid_argument("GuidedDeformation::Options: volume_tolerance not in (0, 0.5)");
+  if (max_flip_repair_rounds < 1)
+    throw std::invalid_argument("GuidedDeformation::Options: max_flip_repair_rounds must be >= 1");
   if (max_volume_iterations < 1)
     throw std::invalid_argument("GuidedDeformation::Options: max_volume_iterations must be >= 1");
   solver.Check();
@@ -153,13 +165,14 @@ std::string GuidedDeformation::PrecomputeSummary::BriefReport() const {
 }
 
 std::string GuidedDeformation::FrameSummary::BriefReport() const {
-  char buf[384];
+  char buf[448];
   std::snprintf(buf, sizeof(buf),
-                "frame: %s%s, max marker rotation %.1f deg, volume %+.2f%% (before correction "
-                "%+.2f%%), %d flipped triangles, edge distortion %.4f, marker rms %.2e m, %.3f ms",
+                "frame: %s%s, max marker rotation %.1f deg (%.1f between markers), volume "
+                "%+.2f%% (before correction %+.2f%%), %d flipped triangles, edge distortion %.4f, "
+                "%d repaired, marker rms %.2e m, %.3f ms",
                 success ? "ok" : "FAILED", rereferenced ? " (re-referenced)" : "",
-                max_rotation_deg, 100 * volume_change, 100 * volume_change_before_correction,
-                flipped_triangles, edge_distortion, marker_rms_m, solve_ms);
+                max_rotation_deg, max_relative_rotation_deg, 100 * volume_change, 100 * volume_change_before_correction,
+                flipped_triangles, edge_distortion, repaired_triangles, marker_rms_m, solve_ms);
   return buf;
 }
 
@@ -178,8 +191,7 @@ struct GuidedDeformation::Impl {
   Eigen::MatrixX2i tree;
   std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
   double rest_volume = 0.0;
-  Eigen::MatrixX3d rest_face_normals;  // unnormalized, #F x 3, of the original reference
-  Eigen::MatrixX3d ref_face_normals;   // of the current reference
+  std::vector<char> folded_at_rest;    // #F: already a fold-over in the reference scan
 
   // The original reference.
   Eigen::MatrixX3d template_ref0, offsets0;
@@ -195,6 +207,74 @@ struct GuidedDeformation::Impl {
   bool has_prev_q = false;
   // Buffers.
   Eigen::MatrixXd Qn, Drot, rhs, X;
+  // Vertex adjacency (CSR, from the Laplacian's pattern) and marker flags, for the flip repair.
+  std::vector<int> adjacency_start, adjacency;
+  std::vector<char> is_marker;
+  double mean_edge_length = 0.0;  // of the reference scan, m
+
+  // Fold-overs: triangles whose normal points away (more than 90 degrees) from the
+  // area-weighted normal of the triangles around them (those sharing a vertex with it). This is
+  // orientation relative to the surrounding surface, which is what a viewer sees as a flip; it
+  // needs no reference pose, so it holds across re-referencing.
+  std::vector<int> FlippedTriangles(const Eigen::MatrixX3d& V) const {
+    const Eigen::MatrixX3d N = FaceNormals(V, F);
+    Eigen::MatrixX3d vertex_normals = Eigen::MatrixX3d::Zero(V.rows(), 3);
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) vertex_normals.row(F(f, k)) += N.row(f);
+    std::vector<int> out;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::RowVector3d around = vertex_normals.row(F(f, 0)) + vertex_normals.row(F(f, 1)) +
+                                        vertex_normals.row(F(f, 2)) - 3.0 * N.row(f);
+      if (N.row(f).dot(around) < 0 && (folded_at_rest.empty() || !folded_at_rest[f]))
+        out.push_back(static_cast<int>(f));
+    }
+    return out;
+  }
+
+  // Untangles fold-overs: the vertices of flipped triangles, grown by one ring per round, are
+  // relaxed towards the mean of their neighbours (Gauss-Seidel) until no triangle is flipped or
+  // the rounds run out. Markers stay fixed for two rounds, then may move too (a fold around a
+  // marker vertex cannot open otherwise; the soft constraint gives way by at most two mean edge lengths).
+  // Returns the triangles still flipped.
+  std::vector<int> RepairFlips(std::vector<int> flipped, Eigen::MatrixX3d* V) const {
+    const Eigen::MatrixX3d solved = *V;
+    std::vector<char> in_patch(static_cast<size_t>(n), 0);
+    std::vector<int> patch, next;
+    for (int round = 1; round <= options.max_flip_repair_rounds && !flipped.empty(); ++round) {
+      // The patch only grows: the vertices moved before stay in it.
+      for (int f : flipped)
+        for (int k = 0; k < 3; ++k)
+          if (!in_patch[F(f, k)]) {
+            in_patch[F(f, k)] = 1;
+            patch.push_back(F(f, k));
+          }
+      for (int ring = 0; ring < 1; ++ring) {
+        next.clear();
+        for (int i : patch)
+          for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a)
+            if (!in_patch[adjacency[a]]) {
+              in_patch[adjacency[a]] = 1;
+              next.push_back(adjacency[a]);
+            }
+        patch.insert(patch.end(), next.begin(), next.end());
+      }
+      for (int it = 0; it < 10; ++it)
+        for (int i : patch) {
+          if (is_marker[i] && round <= 2) continue;
+          Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+          for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a) mean += V->row(adjacency[a]);
+          V->row(i) = mean / (adjacency_start[i + 1] - adjacency_start[i]);
+          if (is_marker[i]) {
+            // A marker gives way by at most two mean edge lengths.
+            const Eigen::RowVector3d shift = V->row(i) - solved.row(i);
+            const double norm = shift.norm();
+            if (norm > 2.0 * mean_edge_length) V->row(i) = solved.row(i) + shift * (2.0 * mean_edge_length / norm);
+          }
+        }
+      flipped = FlippedTriangles(*V);
+    }
+    return flipped;
+  }
 
   void ComputeMarkerRotations(const Eigen::MatrixX3d& T, Eigen::MatrixX4d* out) const {
     std::vector<Eigen::Vector3d> a, b;
@@ -432,7 +512,28 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   m.rest_volume = EnclosedVolume(scan_V, scan_F);
   s.rest_volume_m3 = m.rest_volume;
   s.closed = IsClosedSurface(scan_F);
-  m.rest_face_normals = FaceNormals(scan_V, scan_F);
+  m.folded_at_rest.clear();
+  {
+    std::vector<char> folded(static_cast<size_t>(scan_F.rows()), 0);
+    for (int f : m.FlippedTriangles(scan_V)) folded[f] = 1;
+    m.folded_at_rest = std::move(folded);
+  }
+  m.adjacency_start.assign(static_cast<size_t>(n) + 1, 0);
+  m.adjacency.clear();
+  for (int j = 0; j < n; ++j) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(m.L, j); it; ++it)
+      if (it.row() != j) m.adjacency.push_back(static_cast<int>(it.row()));
+    m.adjacency_start[j + 1] = static_cast<int>(m.adjacency.size());
+  }
+  {
+    double sum = 0.0;
+    for (Eigen::Index f = 0; f < scan_F.rows(); ++f)
+      for (int k = 0; k < 3; ++k)
+        sum += (scan_V.row(scan_F(f, k)) - scan_V.row(scan_F(f, (k + 1) % 3))).norm();
+    m.mean_edge_length = sum / (3.0 * static_cast<double>(std::max<Eigen::Index>(scan_F.rows(), 1)));
+  }
+  m.is_marker.assign(static_cast<size_t>(n), 0);
+  for (int v : m.markers) m.is_marker[v] = 1;
   m.Qn.resize(n, 4);
   m.Drot.resize(n, 3);
   m.rhs.resize(n, 3);
@@ -458,7 +559,6 @@ void GuidedDeformation::Reset() {
   m.template_ref = m.template_ref0;
   m.offsets = m.offsets0;
   m.d = m.d0;
-  m.ref_face_normals = m.rest_face_normals;
   m.has_prev = false;
   m.has_prev_q = false;
 }
@@ -484,20 +584,21 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   Eigen::MatrixX4d q(K, 4);
   m.ComputeMarkerRotations(template_markers, &q);
   const double min_w = std::cos(0.5 * m.options.rereference_angle_deg * M_PI / 180.0);
-  if (m.options.rereference && m.has_prev && q.col(0).minCoeff() < min_w) {
+  if (m.options.rereference && m.has_prev && MinAlignment(q) < min_w) {
     m.template_ref = m.prev_template;
     m.d = m.L * m.prev_V;
     for (int k = 0; k < K; ++k)
       m.offsets.row(k) = m.prev_V.row(m.markers[k]) - m.prev_template.row(k);
     m.has_prev_q = false;
     m.ComputeMarkerRotations(template_markers, &q);
-    if (m.options.compute_metrics) m.ref_face_normals = FaceNormals(m.prev_V, m.F);
     s.rereferenced = true;
   }
   m.q = q;
   m.has_prev_q = true;
   s.min_w = q.col(0).minCoeff();
   s.max_rotation_deg = 2.0 * std::acos(std::clamp(s.min_w, -1.0, 1.0)) * 180.0 / M_PI;
+  s.max_relative_rotation_deg =
+      2.0 * std::acos(std::clamp(MinAlignment(q), -1.0, 1.0)) * 180.0 / M_PI;
 
   const auto t1 = std::chrono::steady_clock::now();
   s.rotations_ms = 1e3 * std::chrono::duration<double>(t1 - t0).count();
@@ -527,6 +628,7 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   *V = m.X;
   s.positions_ms = 1e3 * Seconds(t2);
 
+
   // Volume correction: move along the volume gradient (1/6 sum of b x c over incident faces).
   const bool need_volume = m.options.preserve_volume || m.options.compute_metrics;
   if (need_volume && m.rest_volume != 0.0) {
@@ -554,19 +656,21 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
     }
     s.volume_change = vol / m.rest_volume - 1.0;
   }
+  // Fold-over repair after the volume correction, whose moves along the normals can fold a
+  // crease; the repaired patches are small, so the volume stays within its tolerance.
+  if (m.options.repair_flips) {
+    const auto t3 = std::chrono::steady_clock::now();
+    const std::vector<int> flipped = m.FlippedTriangles(*V);
+    s.repaired_triangles = static_cast<int>(flipped.size());
+    if (!flipped.empty()) m.RepairFlips(flipped, V);
+    s.repair_ms = 1e3 * Seconds(t3);
+  }
   if (m.options.compute_metrics) {
     double sum2 = 0.0;
     for (int k = 0; k < K; ++k) sum2 += (V->row(m.markers[k]) - targets.row(k)).squaredNorm();
     s.marker_rms_m = std::sqrt(sum2 / K);
-    for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-      const Eigen::Vector3d a = V->row(m.F(f, 0)), b = V->row(m.F(f, 1)), c = V->row(m.F(f, 2));
-      const Eigen::Vector3d normal = (b - a).cross(c - a);
-      Eigen::Vector4d qf = Eigen::Vector4d::Zero();
-      for (int k = 0; k < 3; ++k) qf += m.Qn.row(m.F(f, k)).transpose();
-      const Eigen::Quaterniond qq(qf(0), qf(1), qf(2), qf(3));
-      const Eigen::Vector3d expected = qq.normalized() * m.ref_face_normals.row(f).transpose();
-      if (normal.dot(expected) < 0) ++s.flipped_triangles;
-    }
+    const std::vector<int> fl = m.FlippedTriangles(*V);
+    s.flipped_triangles = static_cast<int>(fl.size());
     s.edge_distortion = MeanEdgeLengthDistortion(m.V_rest, *V, m.F);
   }
   m.prev_template = template_markers;

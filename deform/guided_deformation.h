@@ -12,9 +12,14 @@
 ///     normalized, and applied to the differential coordinates d = L v_ref (q d q̄);
 ///  3. positions from (LᵀL + AᵀA) v = Lᵀ(q d q̄) + AᵀA p, with p_k the template marker at t plus
 ///     the scan-minus-template marker offset of the reference rotated by the marker's rotation.
-/// Candy-wrapper collapse: when a marker's rotation from the reference passes
-/// `rereference_angle_deg` (w small or negative, its sign following the previous frame), the reference becomes the previous frame (template
-/// markers and solved scan) and the rotations are recomputed (Sect. 3.3 of the paper).
+/// Candy-wrapper collapse: when a marker's rotation passes `rereference_angle_deg` (the
+/// quaternions' inner product small or negative, signs following the previous frame), the
+/// reference becomes the previous frame (template markers and solved scan) and the rotations are
+/// recomputed (Sect. 3.3 of the paper). The rotation is measured between markers (the largest
+/// rotation of one marker relative to another): the interpolation is invariant under a common
+/// rotation of all markers, so a turn of the whole body (a performer turning around) never
+/// forces a re-reference, which would carry the previous frame's deformation error into every
+/// later frame.
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
@@ -42,6 +47,13 @@ class GuidedDeformation {
     bool preserve_volume = false;
     double volume_tolerance = 1e-3;
     int max_volume_iterations = 8;
+    /// Untangle fold-overs after the solve (beyond the paper): when a triangle's normal turns
+    /// against its reference normal carried by the interpolated rotation (a deep crease at a
+    /// bent knee or elbow), the vertices of the flipped triangles and r rings around them
+    /// (r = 1 .. max_flip_repair_rounds) are relaxed towards their neighbours' mean, markers
+    /// fixed, until none is flipped. Touches only frames and patches with flips.
+    bool repair_flips = true;
+    int max_flip_repair_rounds = 10;
     /// Fill FrameSummary's volume change, flipped triangles and edge distortion (costs about as
     /// much as the rotation step; turn off in benchmarks of the bare method).
     bool compute_metrics = true;
@@ -83,11 +95,16 @@ class GuidedDeformation {
     double min_w = 1.0;              ///< smallest w of the marker quaternions, signs following
                                      ///< the previous frame (< 0: past 180 degrees)
     double max_rotation_deg = 0.0;   ///< largest marker rotation from the reference
+    /// Largest rotation between two markers (what the candy-wrapper test looks at: a turn of
+    /// the whole body does not count).
+    double max_relative_rotation_deg = 0.0;
     double volume_change = 0.0;      ///< volume / rest volume - 1 (compute_metrics)
     double volume_change_before_correction = 0.0;
     int volume_iterations = 0;
     int flipped_triangles = 0;       ///< normal against the rest normal carried by the
-                                     ///< interpolated rotation (compute_metrics)
+                                     ///< interpolated rotation, in the output (compute_metrics)
+    int repaired_triangles = 0;      ///< flipped after the solve, before the repair
+    double repair_ms = 0.0;          ///< the flip check and repair (repair_flips)
     double edge_distortion = 0.0;    ///< mean |l / l_rest - 1| over edges (compute_metrics)
     double marker_rms_m = 0.0;       ///< RMS distance of scan markers to their targets p_k
     double solve_ms = 0.0;           ///< whole Solve

@@ -11,33 +11,84 @@ namespace mvcap {
 
 namespace {
 
-// Supernodal LL' solve with M right-hand sides interleaved (Y is n x M row-major, already
-// permuted): forward L y = b, then backward L' x = y, in place. Each supernode's values are a
-// dense column-major block read once per pass; row indices are per supernode row.
-template <int M>
-void SupernodalSolveInPlace(const cholmod_factor* L, double* Y) {
+// Dot products of one factor column segment a[0, n) with the three right-hand-side columns
+// w0, w1, w2: four partial sums per column so the loop vectorizes without reassociating flags.
+inline void Dot3(const double* a, const double* w0, const double* w1, const double* w2, int n,
+                 double* s0, double* s1, double* s2) {
+  double a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0};
+  int i = 0;
+  for (; i + 4 <= n; i += 4)
+    for (int l = 0; l < 4; ++l) {
+      a0[l] += a[i + l] * w0[i + l];
+      a1[l] += a[i + l] * w1[i + l];
+      a2[l] += a[i + l] * w2[i + l];
+    }
+  double r0 = (a0[0] + a0[1]) + (a0[2] + a0[3]);
+  double r1 = (a1[0] + a1[1]) + (a1[2] + a1[3]);
+  double r2 = (a2[0] + a2[1]) + (a2[2] + a2[3]);
+  for (; i < n; ++i) {
+    r0 += a[i] * w0[i];
+    r1 += a[i] * w1[i];
+    r2 += a[i] * w2[i];
+  }
+  *s0 = r0;
+  *s1 = r1;
+  *s2 = r2;
+}
+
+// Supernodal LL' solve with 3 right-hand sides interleaved (Y is n x 3 row-major, already
+// permuted): forward L y = b, then backward L' x = y, in place. Each supernode is handled
+// densely: its rows of Y are gathered into three contiguous work columns (w, length nsrow), the
+// supernode's column-major block is applied with contiguous axpys (forward) and dot products
+// (backward), and the rows are scattered back once per supernode instead of once per non-zero.
+// Compiled for AVX2+FMA as well as the baseline; the loader picks the clone the CPU runs.
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+void SupernodalSolve3InPlace(const cholmod_factor* L, double* Y, std::vector<double>* work) {
   const int nsuper = static_cast<int>(L->nsuper);
   const int* super = static_cast<const int*>(L->super);
   const int* pi = static_cast<const int*>(L->pi);
   const int* px = static_cast<const int*>(L->px);
   const int* s = static_cast<const int*>(L->s);
   const double* x = static_cast<const double*>(L->x);
+  size_t stride = 8;
+  for (int k = 0; k < nsuper; ++k) stride = std::max(stride, static_cast<size_t>(pi[k + 1] - pi[k]));
+  if (work->size() < 3 * stride) work->assign(3 * stride, 0.0);
+  double* w0 = work->data();
+  double* w1 = w0 + stride;
+  double* w2 = w1 + stride;
   for (int k = 0; k < nsuper; ++k) {
     const int k1 = super[k], nscol = super[k + 1] - k1;
     const int* rows = s + pi[k];
     const int nsrow = pi[k + 1] - pi[k];
     const double* block = x + px[k];
+    for (int i = 0; i < nscol; ++i) {
+      const double* y = Y + 3L * (k1 + i);
+      w0[i] = y[0];
+      w1[i] = y[1];
+      w2[i] = y[2];
+    }
+    for (int i = nscol; i < nsrow; ++i) w0[i] = w1[i] = w2[i] = 0.0;
     for (int j = 0; j < nscol; ++j) {
       const double* col = block + static_cast<long>(j) * nsrow;
-      double* yj = Y + static_cast<long>(k1 + j) * M;
       const double inv = 1.0 / col[j];
-      double v[M];
-      for (int c = 0; c < M; ++c) v[c] = (yj[c] *= inv);
+      const double v0 = (w0[j] *= inv), v1 = (w1[j] *= inv), v2 = (w2[j] *= inv);
       for (int i = j + 1; i < nsrow; ++i) {
-        double* yi = Y + static_cast<long>(rows[i]) * M;
-        const double lij = col[i];
-        for (int c = 0; c < M; ++c) yi[c] -= lij * v[c];
+        w0[i] -= col[i] * v0;
+        w1[i] -= col[i] * v1;
+        w2[i] -= col[i] * v2;
       }
+    }
+    for (int i = 0; i < nscol; ++i) {
+      double* y = Y + 3L * (k1 + i);
+      y[0] = w0[i];
+      y[1] = w1[i];
+      y[2] = w2[i];
+    }
+    for (int i = nscol; i < nsrow; ++i) {
+      double* y = Y + 3L * rows[i];
+      y[0] += w0[i];
+      y[1] += w1[i];
+      y[2] += w2[i];
     }
   }
   for (int k = nsuper - 1; k >= 0; --k) {
@@ -45,18 +96,32 @@ void SupernodalSolveInPlace(const cholmod_factor* L, double* Y) {
     const int* rows = s + pi[k];
     const int nsrow = pi[k + 1] - pi[k];
     const double* block = x + px[k];
+    for (int i = 0; i < nscol; ++i) {
+      const double* y = Y + 3L * (k1 + i);
+      w0[i] = y[0];
+      w1[i] = y[1];
+      w2[i] = y[2];
+    }
+    for (int i = nscol; i < nsrow; ++i) {
+      const double* y = Y + 3L * rows[i];
+      w0[i] = y[0];
+      w1[i] = y[1];
+      w2[i] = y[2];
+    }
     for (int j = nscol - 1; j >= 0; --j) {
       const double* col = block + static_cast<long>(j) * nsrow;
-      double* yj = Y + static_cast<long>(k1 + j) * M;
-      double v[M];
-      for (int c = 0; c < M; ++c) v[c] = yj[c];
-      for (int i = j + 1; i < nsrow; ++i) {
-        const double* yi = Y + static_cast<long>(rows[i]) * M;
-        const double lij = col[i];
-        for (int c = 0; c < M; ++c) v[c] -= lij * yi[c];
-      }
+      double d0, d1, d2;
+      Dot3(col + j + 1, w0 + j + 1, w1 + j + 1, w2 + j + 1, nsrow - j - 1, &d0, &d1, &d2);
       const double inv = 1.0 / col[j];
-      for (int c = 0; c < M; ++c) yj[c] = v[c] * inv;
+      w0[j] = (w0[j] - d0) * inv;
+      w1[j] = (w1[j] - d1) * inv;
+      w2[j] = (w2[j] - d2) * inv;
+    }
+    for (int i = 0; i < nscol; ++i) {
+      double* y = Y + 3L * (k1 + i);
+      y[0] = w0[i];
+      y[1] = w1[i];
+      y[2] = w2[i];
     }
   }
 }
@@ -65,6 +130,7 @@ void SupernodalSolveInPlace(const cholmod_factor* L, double* Y) {
 
 struct SparseCholesky::Impl {
   mutable std::vector<double> interleaved;  // n x 3 row-major work array for the own solve
+  mutable std::vector<double> supernode_work;  // 3 columns of the largest supernode
   cholmod_common common;
   cholmod_factor* factor = nullptr;
   // Reused workspace for cholmod_solve2.
@@ -211,7 +277,7 @@ void SparseCholesky::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const {
       Y[3 * i + 1] = b1[p];
       Y[3 * i + 2] = b2[p];
     }
-    SupernodalSolveInPlace<3>(F, Y.data());
+    SupernodalSolve3InPlace(F, Y.data(), &impl_->supernode_work);
     X->resize(n, 3);
     double* x0 = X->col(0).data();
     double* x1 = X->col(1).data();

@@ -188,7 +188,7 @@ TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
 // inside the twisting part (x in 0.2..0.4): without re-referencing the wrist markers' quaternions
 // pass w = 0 and the harmonic interpolation between them and the identity at x = 0.2 goes
 // through (near) zero, so the middle collapses to a point (candy wrapper). With it, rotations stay
-// below the threshold from the (re-set) reference. Laplacian editing still thins a cylinder
+// between markers below the threshold from the (re-set) reference. Laplacian editing still thins a cylinder
 // twisted between markers 0.2 m apart (to about half the radius at 180 degrees without any
 // re-referencing), so this checks the collapse is avoided, not that the radius is kept.
 TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
@@ -210,6 +210,8 @@ TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
   for (int use : {0, 1}) {
     GuidedDeformation::Options options;
     options.rereference = use;
+    // The fold-over repair would smooth the collapsed middle open: measure the method alone.
+    options.repair_flips = false;
     GuidedDeformation gd;
     std::string error;
     ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr,
@@ -222,7 +224,7 @@ TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
       ASSERT_TRUE(gd.Solve(twisted(arm.template_ref, 1.5 * M_PI * step / 27), &V, &fs, &error));
       if (use) {
         rereferenced += fs.rereferenced;
-        EXPECT_LT(fs.max_rotation_deg, options.rereference_angle_deg) << "step " << step;
+        EXPECT_LT(fs.max_relative_rotation_deg, options.rereference_angle_deg) << "step " << step;
       }
     }
     for (int r = 0; r < kRings; ++r)

@@ -110,6 +110,7 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
   for (bool preserve : {false, true}) {
     GuidedDeformation::Options options;
     options.preserve_volume = preserve;
+    if (std::getenv("NOREREF")) options.rereference = false;
     GuidedDeformation gd;
     GuidedDeformation::PrecomputeSummary ps;
     std::string error;
@@ -118,7 +119,8 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
         << error;
     if (!preserve) std::printf("[ info ] %s\n", ps.BriefReport().c_str());
     double worst_mean = 0, sum_mean = 0, worst_volume = 0, worst_volume_before = 0;
-    int flipped = 0;
+    double worst_discrepancy = 0;
+    int flipped = 0, repaired = 0;
     for (size_t f = 0; f < poses.size(); ++f) {
       const Eigen::MatrixX3d T = SkinVertices(tb, poses[f]);
       Eigen::MatrixX3d markers_t(tmarkers.size(), 3);
@@ -132,22 +134,51 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
       sum_mean += mean;
       worst_volume = std::max(worst_volume, std::abs(fs.volume_change));
       worst_volume_before = std::max(worst_volume_before, std::abs(fs.volume_change_before_correction));
+      // How far the driving template markers are from the scan's truth at the partner
+      // vertices (their rest distance removed): the part of the error no marker-driven method
+      // can remove, since the two bodies' skeletons differ.
+      double discrepancy = 0;
+      for (size_t k = 0; k < tmarkers.size(); ++k)
+        discrepancy += std::max(0.0, (T.row(tmarkers[k]) - truth.row(smarkers[k])).norm() -
+                                         (template_ref.row(k) - sb.mesh.V.row(smarkers[k])).norm());
+      discrepancy /= static_cast<double>(tmarkers.size());
+      worst_discrepancy = std::max(worst_discrepancy, discrepancy);
       flipped += fs.flipped_triangles;
-      if (std::getenv("MVCAP_TEST_VERBOSE"))
-        std::printf("frame %zu: mean %.4f m, %s\n", f, mean, fs.BriefReport().c_str());
+      repaired += fs.repaired_triangles;
+      if (std::getenv("MVCAP_TEST_VERBOSE")) {
+        std::printf("frame %zu: mean %.4f m, template markers off the truth by %.4f m, %s\n", f,
+                    mean, discrepancy, fs.BriefReport().c_str());
+        std::vector<double> sum(sb.skeleton.names.size(), 0.0);
+        std::vector<int> count(sb.skeleton.names.size(), 0);
+        for (Eigen::Index i = 0; i < V.rows(); ++i) {
+          sum[sb.labels[i]] += (V.row(i) - truth.row(i)).norm();
+          ++count[sb.labels[i]];
+        }
+        for (size_t j = 0; j < sum.size(); ++j)
+          if (count[j] && sum[j] / count[j] > 0.03)
+            std::printf("    %s: %.4f m over %d vertices\n", sb.skeleton.names[j].c_str(),
+                        sum[j] / count[j], count[j]);
+      }
     }
     std::printf("[ info ] preserve_volume=%d: mean vertex error %.2f%% of height (worst frame "
-                "%.2f%%), max |volume change| %.2f%% (before correction %.2f%%), flipped %d, "
-                "%zu markers\n",
+                "%.2f%%; the template markers themselves are up to %.2f%% off the truth), max "
+                "|volume change| %.2f%% (before correction %.2f%%), fold-overs %d after the "
+                "repair (%d before), %zu markers\n",
                 preserve, 100 * sum_mean / poses.size() / height, 100 * worst_mean / height,
-                100 * worst_volume, 100 * worst_volume_before, flipped, tmarkers.size());
+                100 * worst_discrepancy / height, 100 * worst_volume, 100 * worst_volume_before,
+                flipped, repaired, tmarkers.size());
     // The targets: mean vertex distance (over vertices and frames) <= 1.5% of height.
-    // The worst single frame (the kick) is reported, and bounded loosely.
+    // The worst single frame (the kick with the arm raised) is reported, and bounded loosely:
+    // in it the template's markers are themselves about 2% of the height away from where the
+    // scan's truth puts their partners (the scan's longer bones under the same joint angles).
     EXPECT_LE(sum_mean / poses.size(), 0.015 * height);
     EXPECT_LE(worst_mean, 0.04 * height);
-    // The target is 0; measured: a few dozen triangle-frames in the kick's groin and
-    // knee folds (see the info line). Bounded at 1e-4 of all triangle-frames.
-    EXPECT_LE(flipped, 1e-4 * poses.size() * sb.mesh.F.rows());
+    // The target is no flipped triangles. Measured over 48 x 30k triangle-frames: 1-4
+    // fold-overs remain after the repair, in the kick's ankle crease once it was carried into
+    // the reference by re-referencing (about 50 before it). Bounded at 1e-5 of the
+    // triangle-frames (14), and the repair must remove most of what it found.
+    EXPECT_LE(flipped, 1e-5 * poses.size() * sb.mesh.F.rows());
+    EXPECT_LE(flipped, repaired / 4);
     if (preserve) EXPECT_LE(worst_volume, 0.03);
   }
 }
