@@ -88,10 +88,12 @@ Eigen::MatrixX3d FaceNormals(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& 
 }
 
 // Fused step (2): Qn (n x 4) = normalized (Ht^T q); Drot (n x 3) = q d q̄ per row.
+// Inlined into the two entry points below, each compiled for AVX2+FMA and the baseline.
 template <typename Scalar>
-void InterpolateAndRotate(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Ht,
-                          const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d,
-                          Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
+__attribute__((always_inline)) inline void InterpolateAndRotateImpl(
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Ht,
+    const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn,
+    Eigen::MatrixXd* Drot) {
   const int K = static_cast<int>(Ht.rows());
   const int n = static_cast<int>(Ht.cols());
   // Marker quaternions interleaved (w x y z per marker) in the basis' scalar type.
@@ -109,14 +111,19 @@ void InterpolateAndRotate(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dyn
   double* qz = Qn->col(3).data();
   for (int i = 0; i < n; ++i) {
     const Scalar* h = Ht.data() + static_cast<Eigen::Index>(i) * K;
-    Scalar a0 = 0, a1 = 0, a2 = 0, a3 = 0;
-    for (int k = 0; k < K; ++k) {
-      const Scalar hk = h[k];
-      a0 += hk * qmd[4 * k];
-      a1 += hk * qmd[4 * k + 1];
-      a2 += hk * qmd[4 * k + 2];
-      a3 += hk * qmd[4 * k + 3];
-    }
+    // Four independent partial sums (markers k mod 4), so the multiply-adds do not wait on
+    // each other; each is a 4-wide (w x y z) vector operation.
+    Scalar acc[4][4] = {};
+    int k = 0;
+    for (; k + 4 <= K; k += 4)
+      for (int u = 0; u < 4; ++u)
+        for (int c = 0; c < 4; ++c) acc[u][c] += h[k + u] * qmd[4 * (k + u) + c];
+    for (; k < K; ++k)
+      for (int c = 0; c < 4; ++c) acc[0][c] += h[k] * qmd[4 * k + c];
+    const Scalar a0 = (acc[0][0] + acc[1][0]) + (acc[2][0] + acc[3][0]);
+    const Scalar a1 = (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1]);
+    const Scalar a2 = (acc[0][2] + acc[1][2]) + (acc[2][2] + acc[3][2]);
+    const Scalar a3 = (acc[0][3] + acc[1][3]) + (acc[2][3] + acc[3][3]);
     const double inv = 1.0 / std::sqrt(double(a0) * a0 + double(a1) * a1 + double(a2) * a2 +
                                         double(a3) * a3);
     const double w = a0 * inv, x = a1 * inv, y = a2 * inv, z = a3 * inv;
@@ -132,6 +139,18 @@ void InterpolateAndRotate(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dyn
     oy[i] = dy[i] + w * ty + (z * tx - x * tz);
     oz[i] = dz[i] + w * tz + (x * ty - y * tx);
   }
+}
+
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+void InterpolateAndRotate(const Eigen::MatrixXf& Ht, const Eigen::MatrixX4d& q_markers,
+                          const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
+  InterpolateAndRotateImpl(Ht, q_markers, d, Qn, Drot);
+}
+
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+void InterpolateAndRotate(const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_markers,
+                          const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
+  InterpolateAndRotateImpl(Ht, q_markers, d, Qn, Drot);
 }
 
 }  // namespace
