@@ -158,8 +158,8 @@ void InterpolateAndRotate(const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_m
 void GuidedDeformation::Options::Check() const {
   if (!(constraint_weight > 0) || !std::isfinite(constraint_weight))
     throw std::invalid_argument("GuidedDeformation::Options: constraint_weight must be > 0");
-  if (!(rereference_angle_deg > 0 && rereference_angle_deg < 180))
-    throw std::invalid_argument("GuidedDeformation::Options: rereference_angle_deg not in (0, 180)");
+  if (!(rereference_angle_deg > 0 && rereference_angle_deg < 360))
+    throw std::invalid_argument("GuidedDeformation::Options: rereference_angle_deg not in (0, 360)");
   if (!(volume_tolerance > 0 && volume_tolerance < 0.5))
     throw std::invalid_argument("GuidedDeformation::Options: volume_tolerance not in (0, 0.5)");
   if (max_flip_repair_rounds < 1)
@@ -654,7 +654,7 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
     double vol = EnclosedVolume(*V, m.F);
     s.volume_change_before_correction = vol / m.rest_volume - 1.0;
     if (m.options.preserve_volume) {
-      Eigen::MatrixX3d G(n, 3);
+      Eigen::MatrixX3d G(n, 3), D(n, 3), E(n, 3);
       for (int it = 0; it < m.options.max_volume_iterations &&
                        std::abs(vol / m.rest_volume - 1.0) > m.options.volume_tolerance;
            ++it) {
@@ -666,9 +666,23 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
           G.row(m.F(f, 1)) += c.cross(a) / 6.0;
           G.row(m.F(f, 2)) += a.cross(b) / 6.0;
         }
-        const double g2 = G.squaredNorm();
-        if (!(g2 > 0)) break;
-        *V += ((m.rest_volume - vol) / g2) * G;
+        // Move along a smoothed gradient D (two averaging passes over the 1-rings): to first
+        // order the volume changes by <G, D>, and a smooth D does not push the vertices of a
+        // crease apart in erratic directions (the raw gradient folds them over).
+        E = G;
+        for (int pass = 0; pass < 2; ++pass) {
+          D = E;
+          for (int i = 0; i < n; ++i) {
+            for (int a = m.adjacency_start[i]; a < m.adjacency_start[i + 1]; ++a)
+              D.row(i) += E.row(m.adjacency[a]);
+            D.row(i) /= 1.0 + (m.adjacency_start[i + 1] - m.adjacency_start[i]);
+          }
+          E.swap(D);
+        }
+        D.swap(E);
+        const double gd = (G.array() * D.array()).sum();
+        if (!(gd > 0)) break;
+        *V += ((m.rest_volume - vol) / gd) * D;
         vol = EnclosedVolume(*V, m.F);
         ++s.volume_iterations;
       }

@@ -37,10 +37,15 @@ class GuidedDeformation {
     /// Positional weight of a marker relative to the Laplacian: A_jj = constraint_weight *
     /// marker weight * mean(diag L). Larger follows the markers more tightly.
     double constraint_weight = 1.0;
-    /// Re-reference from the previous frame when a marker rotates more than this from the
-    /// reference (the paper's candy-wrapper fix); degrees in (0, 180).
+    /// Re-reference from the previous frame when two markers' rotations from the reference
+    /// differ by more than this (the paper's candy-wrapper fix); degrees in (0, 360). The
+    /// quaternion signs follow the previous frame, so two markers 240 degrees apart are 120
+    /// degrees apart on the unit sphere and their harmonic blend keeps at least half its norm;
+    /// the collapse comes at 360. The paper re-references at about 180 because it fixes w >= 0,
+    /// which makes the sign jump there. Every re-reference carries the previous frame's
+    /// deformation error (and any crease it has) into the frames after it, so fewer are better.
     bool rereference = true;
-    double rereference_angle_deg = 150.0;
+    double rereference_angle_deg = 240.0;
     /// Volume correction (beyond the paper): after the solve, move vertices along the volume
     /// gradient (area-weighted normals) until |volume / rest volume - 1| <= volume_tolerance.
     /// Meaningful for closed scans; the rest volume is the reference scan's.

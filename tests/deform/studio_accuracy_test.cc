@@ -173,10 +173,11 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
     // scan's truth puts their partners (the scan's longer bones under the same joint angles).
     EXPECT_LE(sum_mean / poses.size(), 0.015 * height);
     EXPECT_LE(worst_mean, 0.04 * height);
-    // The target is no flipped triangles. Measured over 48 x 30k triangle-frames: 1-4
-    // fold-overs remain after the repair, in the kick's ankle crease once it was carried into
-    // the reference by re-referencing (about 50 before it). Bounded at 1e-5 of the
-    // triangle-frames (14), and the repair must remove most of what it found.
+    // The target is no flipped triangles. Measured over 48 x 30k triangle-frames: 0
+    // fold-overs after the repair, 26-27 found before it (knee, ankle and elbow creases). The
+    // count is sensitive to re-referencing (a crease carried into the reference comes back in
+    // every later frame: 1-4 were left with a 150-200 degree threshold), so it is bounded at
+    // 1e-5 of the triangle-frames (14), and the repair must remove most of what it found.
     EXPECT_LE(flipped, 1e-5 * poses.size() * sb.mesh.F.rows());
     EXPECT_LE(flipped, repaired / 4);
     if (preserve) EXPECT_LE(worst_volume, 0.03);
