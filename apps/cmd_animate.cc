@@ -300,6 +300,7 @@ void RunAnimate(const AnimateArgs& a) {
       times_ms.push_back(fs.solve_ms);
       report.volume_change.push_back(fs.volume_change);
       report.edge_distortion.push_back(fs.edge_distortion);
+      report.flipped_per_frame.push_back(fs.flipped_triangles);
       report.volume_change_max = std::max(report.volume_change_max, std::abs(fs.volume_change));
       report.volume_change_max_before_correction =
           std::max(report.volume_change_max_before_correction,

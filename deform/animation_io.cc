@@ -291,7 +291,8 @@ bool WriteAnimationReport(const std::string& path, const AnimationReport& r, std
   j["motion"] = r.motion;
   j["per_frame"] = {{"source_frame", r.source_frames},
                     {"edge_distortion", r.edge_distortion},
-                    {"volume_change", r.volume_change}};
+                    {"volume_change", r.volume_change},
+                    {"flipped_triangles", r.flipped_per_frame}};
   const std::string tmp = TemporaryPathFor(path);
   {
     std::ofstream out(tmp);

@@ -48,6 +48,7 @@ struct AnimationReport {
   std::vector<int> source_frames;
   std::vector<double> edge_distortion;  ///< per frame, mean |l / l_rest - 1|
   std::vector<double> volume_change;    ///< per frame
+  std::vector<int> flipped_per_frame;   ///< per frame, after the repair
   std::string scan, motion;             ///< input descriptions
   int num_markers = 0;
   bool preserve_volume = false;

@@ -253,9 +253,13 @@ struct GuidedDeformation::Impl {
   // Untangles fold-overs: the vertices of flipped triangles, grown by one ring per round, are
   // relaxed towards the mean of their neighbours (Gauss-Seidel) until no triangle is flipped or
   // the rounds run out. Markers stay fixed for two rounds, then may move too (a fold around a
-  // marker vertex cannot open otherwise; the soft constraint gives way by at most two mean edge lengths).
+  // marker vertex cannot open otherwise; the soft constraint gives way by at most five mean edge lengths).
   // Returns the triangles still flipped.
   std::vector<int> RepairFlips(std::vector<int> flipped, Eigen::MatrixX3d* V) const {
+    // How far a marker vertex may give way, in mean edge lengths: enough to flatten the spike
+    // a marker with an inconsistent target raises (measured: 2 left folds in the demo's
+    // tracked motion, 5 opens them all), little enough that it stays near its target.
+    constexpr double kMarkerGive = 5.0;
     const Eigen::MatrixX3d solved = *V;
     std::vector<char> in_patch(static_cast<size_t>(n), 0);
     std::vector<int> patch, next;
@@ -284,10 +288,10 @@ struct GuidedDeformation::Impl {
           for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a) mean += V->row(adjacency[a]);
           V->row(i) = mean / (adjacency_start[i + 1] - adjacency_start[i]);
           if (is_marker[i]) {
-            // A marker gives way by at most two mean edge lengths.
+            // A marker gives way by at most kMarkerGive mean edge lengths.
             const Eigen::RowVector3d shift = V->row(i) - solved.row(i);
             const double norm = shift.norm();
-            if (norm > 2.0 * mean_edge_length) V->row(i) = solved.row(i) + shift * (2.0 * mean_edge_length / norm);
+            if (norm > kMarkerGive * mean_edge_length) V->row(i) = solved.row(i) + shift * (kMarkerGive * mean_edge_length / norm);
           }
         }
       flipped = FlippedTriangles(*V);
