@@ -352,13 +352,13 @@ void RunAnimate(const AnimateArgs& a) {
     if (ec) cleanup_fail((fs::path(a.out) / n).string() + ": cannot rename into place");
   }
   fs::remove_all(stage);
-  spdlog::info("animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "
-               "change| {:.2f}% (before correction {:.2f}%), {} flipped triangles ({} before the "
-               "repair), {} re-referenced frames -> {}",
-               report.frames, report.precompute_s, report.per_frame_ms,
-               100 * report.volume_change_max, 100 * report.volume_change_max_before_correction,
-               report.flipped_triangles, report.repaired_triangles, report.rereferenced_frames,
-               a.out);
+  spdlog::info(
+      "animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "
+      "change| {:.2f}% (before correction {:.2f}%), {} flipped triangles ({} before the "
+      "repair), {} re-referenced frames -> {}",
+      report.frames, report.precompute_s, report.per_frame_ms, 100 * report.volume_change_max,
+      100 * report.volume_change_max_before_correction, report.flipped_triangles,
+      report.repaired_triangles, report.rereferenced_frames, a.out);
 }
 
 }  // namespace

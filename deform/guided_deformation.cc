@@ -141,15 +141,15 @@ __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
   }
 }
 
-__attribute__((target_clones("arch=x86-64-v3", "default")))
-void InterpolateAndRotate(const Eigen::MatrixXf& Ht, const Eigen::MatrixX4d& q_markers,
-                          const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndRotate(
+    const Eigen::MatrixXf& Ht, const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d,
+    Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
   InterpolateAndRotateImpl(Ht, q_markers, d, Qn, Drot);
 }
 
-__attribute__((target_clones("arch=x86-64-v3", "default")))
-void InterpolateAndRotate(const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_markers,
-                          const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndRotate(
+    const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d,
+    Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
   InterpolateAndRotateImpl(Ht, q_markers, d, Qn, Drot);
 }
 
@@ -159,7 +159,8 @@ void GuidedDeformation::Options::Check() const {
   if (!(constraint_weight > 0) || !std::isfinite(constraint_weight))
     throw std::invalid_argument("GuidedDeformation::Options: constraint_weight must be > 0");
   if (!(rereference_angle_deg > 0 && rereference_angle_deg < 360))
-    throw std::invalid_argument("GuidedDeformation::Options: rereference_angle_deg not in (0, 360)");
+    throw std::invalid_argument(
+        "GuidedDeformation::Options: rereference_angle_deg not in (0, 360)");
   if (!(volume_tolerance > 0 && volume_tolerance < 0.5))
     throw std::invalid_argument("GuidedDeformation::Options: volume_tolerance not in (0, 0.5)");
   if (max_flip_repair_rounds < 1)
@@ -189,9 +190,10 @@ std::string GuidedDeformation::FrameSummary::BriefReport() const {
                 "frame: %s%s, max marker rotation %.1f deg (%.1f between markers), volume "
                 "%+.2f%% (before correction %+.2f%%), %d flipped triangles, edge distortion %.4f, "
                 "%d repaired, marker rms %.2e m, %.3f ms",
-                success ? "ok" : "FAILED", rereferenced ? " (re-referenced)" : "",
-                max_rotation_deg, max_relative_rotation_deg, 100 * volume_change, 100 * volume_change_before_correction,
-                flipped_triangles, edge_distortion, repaired_triangles, marker_rms_m, solve_ms);
+                success ? "ok" : "FAILED", rereferenced ? " (re-referenced)" : "", max_rotation_deg,
+                max_relative_rotation_deg, 100 * volume_change,
+                100 * volume_change_before_correction, flipped_triangles, edge_distortion,
+                repaired_triangles, marker_rms_m, solve_ms);
   return buf;
 }
 
@@ -210,7 +212,7 @@ struct GuidedDeformation::Impl {
   Eigen::MatrixX2i tree;
   std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
   double rest_volume = 0.0;
-  std::vector<char> folded_at_rest;    // #F: already a fold-over in the reference scan
+  std::vector<char> folded_at_rest;  // #F: already a fold-over in the reference scan
 
   // The original reference.
   Eigen::MatrixX3d template_ref0, offsets0;
@@ -253,8 +255,8 @@ struct GuidedDeformation::Impl {
   // Untangles fold-overs: the vertices of flipped triangles, grown by one ring per round, are
   // relaxed towards the mean of their neighbours (Gauss-Seidel) until no triangle is flipped or
   // the rounds run out. Markers stay fixed for two rounds, then may move too (a fold around a
-  // marker vertex cannot open otherwise; the soft constraint gives way by at most five mean edge lengths).
-  // Returns the triangles still flipped.
+  // marker vertex cannot open otherwise; the soft constraint gives way by at most five mean edge
+  // lengths). Returns the triangles still flipped.
   std::vector<int> RepairFlips(std::vector<int> flipped, Eigen::MatrixX3d* V) const {
     // How far a marker vertex may give way, in mean edge lengths: enough to flatten the spike
     // a marker with an inconsistent target raises (measured: 2 left folds in the demo's
@@ -285,13 +287,15 @@ struct GuidedDeformation::Impl {
         for (int i : patch) {
           if (is_marker[i] && round <= 2) continue;
           Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
-          for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a) mean += V->row(adjacency[a]);
+          for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a)
+            mean += V->row(adjacency[a]);
           V->row(i) = mean / (adjacency_start[i + 1] - adjacency_start[i]);
           if (is_marker[i]) {
             // A marker gives way by at most kMarkerGive mean edge lengths.
             const Eigen::RowVector3d shift = V->row(i) - solved.row(i);
             const double norm = shift.norm();
-            if (norm > kMarkerGive * mean_edge_length) V->row(i) = solved.row(i) + shift * (kMarkerGive * mean_edge_length / norm);
+            if (norm > kMarkerGive * mean_edge_length)
+              V->row(i) = solved.row(i) + shift * (kMarkerGive * mean_edge_length / norm);
           }
         }
       flipped = FlippedTriangles(*V);
@@ -553,7 +557,8 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
     for (Eigen::Index f = 0; f < scan_F.rows(); ++f)
       for (int k = 0; k < 3; ++k)
         sum += (scan_V.row(scan_F(f, k)) - scan_V.row(scan_F(f, (k + 1) % 3))).norm();
-    m.mean_edge_length = sum / (3.0 * static_cast<double>(std::max<Eigen::Index>(scan_F.rows(), 1)));
+    m.mean_edge_length =
+        sum / (3.0 * static_cast<double>(std::max<Eigen::Index>(scan_F.rows(), 1)));
   }
   m.is_marker.assign(static_cast<size_t>(n), 0);
   for (int v : m.markers) m.is_marker[v] = 1;
@@ -650,7 +655,6 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   }
   *V = m.X;
   s.positions_ms = 1e3 * Seconds(t2);
-
 
   // Volume correction: move along the volume gradient (1/6 sum of b x c over incident faces).
   const bool need_volume = m.options.preserve_volume || m.options.compute_metrics;

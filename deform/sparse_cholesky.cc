@@ -42,8 +42,8 @@ inline void Dot3(const double* a, const double* w0, const double* w1, const doub
 // supernode's column-major block is applied with contiguous axpys (forward) and dot products
 // (backward), and the rows are scattered back once per supernode instead of once per non-zero.
 // Compiled for AVX2+FMA as well as the baseline; the loader picks the clone the CPU runs.
-__attribute__((target_clones("arch=x86-64-v3", "default")))
-void SupernodalSolve3InPlace(const cholmod_factor* L, double* Y, std::vector<double>* work) {
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve3InPlace(
+    const cholmod_factor* L, double* Y, std::vector<double>* work) {
   const int nsuper = static_cast<int>(L->nsuper);
   const int* super = static_cast<const int*>(L->super);
   const int* pi = static_cast<const int*>(L->pi);
@@ -51,7 +51,8 @@ void SupernodalSolve3InPlace(const cholmod_factor* L, double* Y, std::vector<dou
   const int* s = static_cast<const int*>(L->s);
   const double* x = static_cast<const double*>(L->x);
   size_t stride = 8;
-  for (int k = 0; k < nsuper; ++k) stride = std::max(stride, static_cast<size_t>(pi[k + 1] - pi[k]));
+  for (int k = 0; k < nsuper; ++k)
+    stride = std::max(stride, static_cast<size_t>(pi[k + 1] - pi[k]));
   if (work->size() < 3 * stride) work->assign(3 * stride, 0.0);
   double* w0 = work->data();
   double* w1 = w0 + stride;

@@ -188,8 +188,8 @@ TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
 // inside the twisting part (x in 0.2..0.4): without re-referencing the wrist markers' quaternions
 // pass w = 0 and the harmonic interpolation between them and the identity at x = 0.2 goes
 // through (near) zero, so the middle collapses to a point (candy wrapper). With it, rotations stay
-// between markers below the threshold from the (re-set) reference. Laplacian editing still thins a cylinder
-// twisted between markers 0.2 m apart (to about half the radius at 180 degrees without any
+// between markers below the threshold from the (re-set) reference. Laplacian editing still thins a
+// cylinder twisted between markers 0.2 m apart (to about half the radius at 180 degrees without any
 // re-referencing), so this checks the collapse is avoided, not that the radius is kept.
 TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
   Arm arm;

@@ -160,13 +160,14 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
                         sum[j] / count[j], count[j]);
       }
     }
-    std::printf("[ info ] preserve_volume=%d: mean vertex error %.2f%% of height (worst frame "
-                "%.2f%%; the template markers themselves are up to %.2f%% off the truth), max "
-                "|volume change| %.2f%% (before correction %.2f%%), fold-overs %d after the "
-                "repair (%d before), %zu markers\n",
-                preserve, 100 * sum_mean / poses.size() / height, 100 * worst_mean / height,
-                100 * worst_discrepancy / height, 100 * worst_volume, 100 * worst_volume_before,
-                flipped, repaired, tmarkers.size());
+    std::printf(
+        "[ info ] preserve_volume=%d: mean vertex error %.2f%% of height (worst frame "
+        "%.2f%%; the template markers themselves are up to %.2f%% off the truth), max "
+        "|volume change| %.2f%% (before correction %.2f%%), fold-overs %d after the "
+        "repair (%d before), %zu markers\n",
+        preserve, 100 * sum_mean / poses.size() / height, 100 * worst_mean / height,
+        100 * worst_discrepancy / height, 100 * worst_volume, 100 * worst_volume_before, flipped,
+        repaired, tmarkers.size());
     // The targets: mean vertex distance (over vertices and frames) <= 1.5% of height.
     // The worst single frame (the kick with the arm raised) is reported, and bounded loosely:
     // in it the template's markers are themselves about 2% of the height away from where the
