@@ -12,6 +12,7 @@
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
 #include "studio/body_generator.h"
+#include "tracking/gltf_template.h"
 #include "tracking/take_tracker.h"
 
 namespace fs = std::filesystem;
@@ -34,16 +35,26 @@ std::vector<std::string> SplitCommas(const std::string& s) {
   return out;
 }
 
-// The template: a skinned-mesh JSON sidecar (with the PLY next to it, deform/skinned_mesh.h),
-// or the studio's template body when none is given.
+// The template, chosen by extension: a glTF 2.0 skinned mesh (.glb / .gltf, bones mapped to the
+// standard joints, tracking/gltf_template.h), a skinned-mesh JSON sidecar with the PLY next to it
+// (.json or .ply, deform/skinned_mesh.h), or the studio's template body when none is given.
 SkinnedMesh LoadTemplate(const std::string& path) {
   if (path.empty()) {
     spdlog::info("no --template: generating the studio's template body");
     return GenerateBody(BodyParams::Template());
   }
   const fs::path p(path);
-  if (p.extension() == ".glb" || p.extension() == ".gltf")
-    throw CommandError{path + ": glTF templates are not supported yet; pass a skinned-mesh .json"};
+  if (p.extension() == ".glb" || p.extension() == ".gltf") {
+    SkinnedMesh body;
+    std::string error;
+    GltfTemplateReport report;
+    if (!ReadGltfTemplate(path, GltfTemplateOptions{}, &body, &error, &report))
+      throw CommandError{error};
+    spdlog::info("{}", report.BriefReport());
+    for (size_t b = 0; b < report.bone_names.size(); ++b)
+      spdlog::debug("bone {} -> {}", report.bone_names[b], report.mapped_to[b]);
+    return body;
+  }
   fs::path json = p, ply = p;
   if (p.extension() == ".json") {
     ply.replace_extension(".ply");
@@ -92,7 +103,8 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_option("--take", args->take, "Take folder")->required();
   cmd->add_option("--rig", args->rig, "rig.yaml")->required();
   cmd->add_option("--template", args->templ,
-                  "Template skinned mesh (.json sidecar + .ply); default: the studio template");
+                  "Template: skinned .glb/.gltf, or a skinned-mesh .json sidecar + .ply; "
+                  "default: the studio template");
   cmd->add_option("--cameras", args->cameras, "Cameras to fit, comma-separated (default: all)");
   cmd->add_option("--out", args->out, "Output folder")->required();
   cmd->add_option("--first-frame", args->first_frame, "First frame index");

@@ -25,3 +25,11 @@ target_compile_options(calibration_bench PRIVATE ${MVCAP_WARNINGS})
 add_executable(tracking_bench tracking_bench.cc)
 target_link_libraries(tracking_bench PRIVATE mvcap::tracking mvcap::studio mvcap::render benchmark::benchmark)
 target_compile_options(tracking_bench PRIVATE ${MVCAP_WARNINGS})
+
+# tracking/ (issue 5): the real-video measurement on ../shared/data/video/pose2sim_single (prints
+# figures; skips when the data are absent). Not a Google Benchmark: one long run.
+add_executable(pose2sim_real pose2sim_real.cc)
+target_link_libraries(pose2sim_real PRIVATE mvcap::tracking mvcap::studio opencv_imgproc opencv_videoio)
+target_compile_options(pose2sim_real PRIVATE ${MVCAP_WARNINGS})
+target_compile_definitions(pose2sim_real PRIVATE
+  MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

@@ -11,3 +11,12 @@ mvcap_add_test(NAME tracking/bvh_blender SRCS bvh_blender_test.cc
   LINK mvcap::tracking mvcap::studio nlohmann_json::nlohmann_json LABELS slow TIMEOUT 900)
 mvcap_add_test(NAME tracking/fixture_track SRCS fixture_track_test.cc
   LINK mvcap::tracking opencv_imgcodecs LABELS slow TIMEOUT 900)
+mvcap_add_test(NAME tracking/gltf_template SRCS gltf_template_test.cc
+  LINK mvcap::tracking mvcap::studio TinyGLTF::TinyGLTF)
+if(MVCAP_BUILD_TESTS)
+  # The quick test leaves out the Blender re-export, which runs from the same binary as a slow test.
+  set_property(TEST tracking/gltf_template PROPERTY ENVIRONMENT "GTEST_FILTER=-*Blender*")
+  add_test(NAME tracking/gltf_blender
+    COMMAND tracking_gltf_template --gtest_filter=GltfTemplate.BlenderReExportReadsBack)
+  set_tests_properties(tracking/gltf_blender PROPERTIES LABELS slow TIMEOUT 900)
+endif()
