@@ -29,7 +29,7 @@ target_compile_options(tracking_bench PRIVATE ${MVCAP_WARNINGS})
 # tracking/ (issue 5): the real-video measurement on ../shared/data/video/pose2sim_single (prints
 # figures; skips when the data are absent). Not a Google Benchmark: one long run.
 add_executable(pose2sim_real pose2sim_real.cc)
-target_link_libraries(pose2sim_real PRIVATE mvcap::tracking mvcap::studio opencv_imgproc opencv_videoio)
+target_link_libraries(pose2sim_real PRIVATE mvcap::tracking mvcap::studio opencv_imgproc opencv_imgcodecs opencv_videoio)
 target_compile_options(pose2sim_real PRIVATE ${MVCAP_WARNINGS})
 target_compile_definitions(pose2sim_real PRIVATE
   MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

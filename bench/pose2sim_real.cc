@@ -29,10 +29,12 @@
 //    under that and the identity mapping and reports both.
 
 #include <Eigen/Core>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <string>
@@ -42,6 +44,9 @@
 #include "capture/take.h"
 #include "deform/trc.h"
 #include "studio/body_generator.h"
+#include "tracking/background_model.h"
+#include "tracking/pose_tracker.h"
+#include "tracking/silhouette.h"
 #include "tracking/take_tracker.h"
 #include "tracking/track_io.h"
 
@@ -85,6 +90,252 @@ const std::vector<std::pair<std::string, std::string>>& KeypointMap() {
 Eigen::Vector3d WorldFromTrc(const Eigen::Vector3d& p, bool pose2sim_axes) {
   // (X, Y, Z)_trc = (y, z, x)_world  =>  world = (Z, X, Y)_trc.
   return pose2sim_axes ? Eigen::Vector3d(p.z(), p.x(), p.y()) : p;
+}
+
+// A background for a take whose performer never leaves the scene, better than the per-pixel
+// median where the performer covers a pixel in more than half of the frames (the median keeps
+// the performer there: a "ghost" in every frame where they are elsewhere). Every `step`-th frame
+// is decoded; for each pixel, among all runs of `window` consecutive samples, the run with the
+// smallest colour variance gives the background (its mean): the static background is constant
+// while it is visible, the moving performer is not. Where the performer stood still for a whole
+// run, they stay in the background (as with the median).
+cv::Mat StableBackground(const std::string& video, int step, int window, std::string* error) {
+  cv::VideoCapture cap(video);
+  if (!cap.isOpened()) {
+    *error = video + ": cannot open";
+    return {};
+  }
+  std::vector<cv::Mat> samples;
+  cv::Mat f;
+  for (int i = 0; cap.read(f); ++i)
+    if (i % step == 0) {
+      cv::Mat g;
+      f.convertTo(g, CV_32FC3);
+      samples.push_back(g);
+    }
+  if (static_cast<int>(samples.size()) < window) {
+    *error = video + ": fewer than " + std::to_string(window * step) + " frames";
+    return {};
+  }
+  const cv::Size size = samples[0].size();
+  cv::Mat sum = cv::Mat::zeros(size, CV_32FC3), sq = cv::Mat::zeros(size, CV_32FC3);
+  cv::Mat best_var(size, CV_32F, cv::Scalar(1e30)), best_mean(size, CV_32FC3, cv::Scalar::all(0));
+  for (size_t i = 0; i < samples.size(); ++i) {
+    sum += samples[i];
+    sq += samples[i].mul(samples[i]);
+    if (i + 1 > static_cast<size_t>(window)) {
+      sum -= samples[i - window];
+      sq -= samples[i - window].mul(samples[i - window]);
+    }
+    if (i + 1 < static_cast<size_t>(window)) continue;
+    const cv::Mat mean = sum / window;
+    cv::Mat var3 = sq / window - mean.mul(mean);
+    std::vector<cv::Mat> ch;
+    cv::split(var3, ch);
+    const cv::Mat var = ch[0] + ch[1] + ch[2];
+    const cv::Mat better = var < best_var;
+    var.copyTo(best_var, better);
+    mean.copyTo(best_mean, better);
+  }
+  cv::Mat out;
+  best_mean.convertTo(out, CV_8UC3);
+  return out;
+}
+
+// Multi-view consistency of silhouettes (issue: "keep the performer's component, the one
+// consistent with the other views"). Voxels of a box (fixed over the take) are precomputed as
+// pixel indices in every camera's mask at 1/`scale` resolution; a voxel is occupied when it
+// falls inside the silhouette in at least `min_views` cameras (so a hole in one view does not
+// carve the body); each camera's mask is then cut to the dilated projection of the occupied
+// voxels: reflections in the glossy platform and background ghosts that no other view confirms
+// go away.
+class HullConsistency {
+ public:
+  HullConsistency(const std::vector<Camera>& cams, const Eigen::Vector3d& lo,
+                  const Eigen::Vector3d& hi, double voxel_m, int scale)
+      : cams_(cams), scale_(scale), voxel_m_(voxel_m) {
+    const Eigen::Vector3d n = ((hi - lo) / voxel_m).array().ceil();
+    for (int i = 0; i < n.x(); ++i)
+      for (int j = 0; j < n.y(); ++j)
+        for (int k = 0; k < n.z(); ++k)
+          centres_.push_back(lo + voxel_m * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5));
+    pixels_.resize(cams.size());
+    for (size_t c = 0; c < cams.size(); ++c) {
+      const int w = cams[c].image_width / scale, h = cams[c].image_height / scale;
+      pixels_[c].resize(centres_.size(), -1);
+      for (size_t v = 0; v < centres_.size(); ++v) {
+        const auto px = cams[c].Project(centres_[v]);
+        if (!px) continue;
+        const int u = static_cast<int>(std::lround((px->x() + 0.5) / scale - 0.5));
+        const int r = static_cast<int>(std::lround((px->y() + 0.5) / scale - 0.5));
+        if (u >= 0 && r >= 0 && u < w && r < h) pixels_[c][v] = r * w + u;
+      }
+    }
+  }
+  size_t num_voxels() const { return centres_.size(); }
+  /// Closing radius (full-resolution pixels) applied to each mask before the cut; 0 = none.
+  void set_close_px(int r) { close_px_ = r; }
+
+  /// Occupied voxel centres for these masks (full resolution, CV_8U).
+  std::vector<int> Occupied(const std::vector<cv::Mat>& masks, int min_views) const {
+    std::vector<cv::Mat> small(masks.size());
+    for (size_t c = 0; c < masks.size(); ++c)
+      cv::resize(masks[c], small[c], cv::Size(cams_[c].image_width / scale_, cams_[c].image_height / scale_), 0, 0, cv::INTER_AREA);
+    std::vector<int> occ;
+    for (size_t v = 0; v < centres_.size(); ++v) {
+      int votes = 0;
+      for (size_t c = 0; c < masks.size(); ++c) {
+        const int p = pixels_[c][v];
+        if (p >= 0 && small[c].data[p] > 64) ++votes;
+      }
+      if (votes >= min_views) occ.push_back(static_cast<int>(v));
+    }
+    return occ;
+  }
+  Eigen::Vector3d centre(int v) const { return centres_[static_cast<size_t>(v)]; }
+
+  /// Cuts every mask to the dilated projection of the occupied voxels; returns the fraction of
+  /// silhouette pixels removed per camera.
+  std::vector<double> Apply(std::vector<cv::Mat>* masks, int min_views) const {
+    const std::vector<int> occ = Occupied(*masks, min_views);
+    std::vector<double> removed(masks->size(), 0.0);
+    for (size_t c = 0; c < masks->size(); ++c) {
+      const int w = cams_[c].image_width / scale_, h = cams_[c].image_height / scale_;
+      cv::Mat proj = cv::Mat::zeros(h, w, CV_8U);
+      for (int v : occ)
+        if (pixels_[c][static_cast<size_t>(v)] >= 0) proj.data[pixels_[c][static_cast<size_t>(v)]] = 255;
+      // A voxel covers about voxel * f / depth pixels; dilate by that (at 1/scale) plus one.
+      const double depth = (cams_[c].cam_from_world * centres_[centres_.size() / 2]).z();
+      const int r = 1 + static_cast<int>(std::ceil(voxel_m_ * cams_[c].fx() / scale_ / std::max(1.0, depth)));
+      cv::dilate(proj, proj, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+      cv::Mat full;
+      cv::resize(proj, full, (*masks)[c].size(), 0, 0, cv::INTER_NEAREST);
+      const int before = cv::countNonZero((*masks)[c]);
+      if (close_px_ > 0) {
+        // Holes and gaps narrower than 2 close_px (the performer's torso kept in the background
+        // where they stood still) are closed; the hull keeps the closing from reaching outside.
+        cv::morphologyEx((*masks)[c], (*masks)[c], cv::MORPH_CLOSE,
+                         cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                                   cv::Size(2 * close_px_ + 1, 2 * close_px_ + 1)));
+      }
+      cv::bitwise_and((*masks)[c], full, (*masks)[c]);
+      removed[c] = before ? 1.0 - static_cast<double>(cv::countNonZero((*masks)[c])) / before : 0.0;
+    }
+    return removed;
+  }
+
+ private:
+  std::vector<Camera> cams_;
+  int scale_;
+  double voxel_m_;
+  int close_px_ = 0;
+  std::vector<Eigen::Vector3d> centres_;
+  std::vector<std::vector<int>> pixels_;  // [camera][voxel] -> pixel index at 1/scale, -1 outside
+};
+
+// Own tracking loop (instead of TrackTake) so the masks can be made multi-view consistent
+// before the fit: stable-background silhouettes -> HullConsistency -> PoseTracker::Track.
+// Fills `joints` (frame -> #J x 3), `iou` [camera][frame], writes OUT/silhouettes/<cam>.avi and a
+// few overlay PNGs. Returns false with a message on a decode failure.
+bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
+                     const std::vector<cv::Mat>& backgrounds, const TrackerOptions& topts,
+                     const SilhouetteOptions& sopts, int max_frames, const fs::path& out,
+                     std::map<int, Eigen::MatrixX3d>* joints, std::vector<std::vector<double>>* iou,
+                     std::vector<std::string>* cam_names, int* reinit, std::string* error) {
+  std::vector<Camera> cams;
+  std::vector<cv::VideoCapture> caps;
+  std::vector<SilhouetteExtractor> extractors;
+  std::vector<cv::VideoWriter> writers;
+  fs::create_directories(out / "silhouettes");
+  for (size_t t = 0; t < take.cameras.size(); ++t) {
+    const int r = rig.Find(take.cameras[t].name);
+    if (r < 0) continue;
+    cams.push_back(rig.cameras[r]);
+    cam_names->push_back(take.cameras[t].name);
+    caps.emplace_back(take.VideoPath(static_cast<int>(t)));
+    if (!caps.back().isOpened()) {
+      *error = take.VideoPath(static_cast<int>(t)) + ": cannot open";
+      return false;
+    }
+    extractors.emplace_back(BackgroundFromPlate(backgrounds[t]), sopts);
+    writers.emplace_back((out / "silhouettes" / (take.cameras[t].name + ".avi")).string(),
+                         cv::VideoWriter::fourcc('F', 'F', 'V', '1'), take.cameras[t].fps,
+                         cv::Size(cams.back().image_width, cams.back().image_height), false);
+  }
+  // The box: a coarse hull of frame 0 over the whole floor (every view agreeing), grown.
+  std::vector<cv::Mat> frames(cams.size()), masks(cams.size());
+  auto read = [&]() {
+    for (size_t c = 0; c < cams.size(); ++c) {
+      if (!caps[c].read(frames[c])) return false;
+      extractors[c].Extract(frames[c], &masks[c]);
+    }
+    return true;
+  };
+  if (!read()) {
+    *error = "cannot decode frame 0";
+    return false;
+  }
+  HullConsistency coarse(cams, Eigen::Vector3d(-3, -3, 0), Eigen::Vector3d(3, 3, 2.4), 0.06, 4);
+  const std::vector<int> occ0 = coarse.Occupied(masks, static_cast<int>(cams.size()));
+  if (occ0.empty()) {
+    *error = "frame 0: the silhouettes of all views share no voxel";
+    return false;
+  }
+  // The performer's box: median of the occupied voxels +- 1.1 m horizontally, floor to 2.3 m.
+  std::vector<double> xs, ys;
+  for (int v : occ0) {
+    xs.push_back(coarse.centre(v).x());
+    ys.push_back(coarse.centre(v).y());
+  }
+  std::nth_element(xs.begin(), xs.begin() + xs.size() / 2, xs.end());
+  std::nth_element(ys.begin(), ys.begin() + ys.size() / 2, ys.end());
+  const Eigen::Vector3d mid(xs[xs.size() / 2], ys[ys.size() / 2], 0);
+  std::printf("hull: frame 0 performer near (%.2f, %.2f) m (%zu coarse voxels)\n", mid.x(), mid.y(),
+              occ0.size());
+  HullConsistency hull(cams, mid + Eigen::Vector3d(-1.1, -1.1, 0), mid + Eigen::Vector3d(1.1, 1.1, 2.3), 0.03, 4);
+  const int min_views = std::max(2, static_cast<int>(cams.size()) - 1);
+  hull.set_close_px(std::getenv("MVCAP_CLOSE_PX") ? std::atoi(std::getenv("MVCAP_CLOSE_PX")) : 20);
+  PoseTracker tracker(body, cams, topts);
+  iou->assign(cams.size(), {});
+  std::vector<double> removed_sum(cams.size(), 0.0);
+  int n = 0;
+  for (int f = 0; max_frames < 0 || f < max_frames; ++f) {
+    if (f > 0 && !read()) break;
+    const std::vector<double> removed = hull.Apply(&masks, min_views);
+    for (size_t c = 0; c < cams.size(); ++c) {
+      removed_sum[c] += removed[c];
+      writers[c].write(masks[c]);
+    }
+    const TrackFrameSummary s = tracker.Track(masks);
+    if (s.termination == "reinitialized") ++*reinit;
+    for (size_t c = 0; c < cams.size(); ++c) (*iou)[c].push_back(s.iou[c]);
+    (*joints)[f] = tracker.Joints();
+    if (f % 33 == 0) {
+      // Overlay PNGs for checking by eye: silhouette (cyan) and model (red) outlines.
+      const Eigen::MatrixX3d V = tracker.Vertices();
+      for (size_t c = 0; c < cams.size(); ++c) {
+        cv::Mat model = cv::Mat::zeros(masks[c].size(), CV_8U);
+        for (Eigen::Index i = 0; i < body.mesh.F.rows(); ++i) {
+          std::vector<cv::Point> tri;
+          for (int k = 0; k < 3; ++k) {
+            const auto px = cams[c].Project(V.row(body.mesh.F(i, k)).transpose());
+            if (px) tri.emplace_back(static_cast<int>(px->x()), static_cast<int>(px->y()));
+          }
+          if (tri.size() == 3) cv::fillConvexPoly(model, tri, 255);
+        }
+        cv::Mat img = DrawOutline(frames[c], masks[c], cv::Scalar(255, 255, 0));
+        img = DrawOutline(img, model, cv::Scalar(0, 0, 255));
+        char name[64];
+        std::snprintf(name, sizeof name, "overlay_%s_%03d.png", cam_names->at(c).c_str(), f);
+        cv::imwrite((out / name).string(), img);
+      }
+    }
+    ++n;
+  }
+  for (size_t c = 0; c < cams.size(); ++c)
+    std::printf("hull: %s: %.1f%% of silhouette pixels removed as inconsistent with the other views\n",
+                cam_names->at(c).c_str(), 100.0 * removed_sum[c] / std::max(1, n));
+  return true;
 }
 
 bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames) {
@@ -145,23 +396,84 @@ int main(int argc, char** argv) {
   BodyParams bp = BodyParams::Template();
   bp.height_m = template_height_m;
   const SkinnedMesh body = GenerateBody(bp);
+  fs::create_directories(out / "background");
+  const bool stable = !std::getenv("MVCAP_MEDIAN_BACKGROUND");
+  for (TakeCamera& tc : take.cameras) {
+    if (!stable) break;
+    const fs::path png = out / "background" / (tc.name + ".png");
+    if (std::getenv("MVCAP_REUSE_BACKGROUND") && fs::exists(png)) {
+      tc.background = png.string();
+      continue;
+    }
+    const cv::Mat bg = StableBackground((data / "videos" / tc.video).string(), 2, 8, &error);
+    if (bg.empty()) {
+      std::fprintf(stderr, "error: %s\n", error.c_str());
+      return 1;
+    }
+    cv::imwrite(png.string(), bg);
+    tc.background = png.string();  // absolute: Take::BackgroundPath uses it as it is
+  }
+  std::printf("background: %s\n", stable ? "most stable run of 8 of every 2nd frame (written to "
+                                            "OUT/background/, used as plates)"
+                                          : "temporal median (TrackTake's own)");
   TakeTrackOptions options;
   options.write_masks = true;
-  options.write_overlays = true;
+  options.write_overlays = std::getenv("MVCAP_OVERLAYS") != nullptr;
+  if (std::getenv("MVCAP_FAILURE_IOU")) options.tracker.failure_iou = std::atof(std::getenv("MVCAP_FAILURE_IOU"));
   options.write_meshes = false;
   if (std::getenv("MVCAP_MAX_FRAMES")) options.max_frames = std::atoi(std::getenv("MVCAP_MAX_FRAMES"));
   TrackReport report;
   fs::create_directories(out);
-  std::printf("tracking with the studio template (%.2f m) into %s ...\n", template_height_m,
-              out.string().c_str());
-  if (!TrackTake(take, rig, body, options, out.string(), &report, &error)) {
-    std::fprintf(stderr, "error: %s\n", error.c_str());
-    return 1;
+  const bool hull_mode = !(std::getenv("MVCAP_MODE") && std::string(std::getenv("MVCAP_MODE")) == "take");
+  std::printf("tracking with the studio template (%.2f m) into %s (%s) ...\n", template_height_m,
+              out.string().c_str(),
+              hull_mode ? "own loop: silhouettes cut to the 3-of-4-view hull, PoseTracker"
+                        : "TrackTake");
+  if (!hull_mode) {
+    if (!TrackTake(take, rig, body, options, out.string(), &report, &error)) {
+      std::fprintf(stderr, "error: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf("tracked %zu frames at %.2f frames/s\n", report.frames.size(), report.fps);
+    for (const auto& [k, v] : report.extra) std::printf("  %s: %g\n", k.c_str(), v);
+    for (const auto& [k, v] : report.timings_s) std::printf("  time %s: %.2f s\n", k.c_str(), v);
+    for (const std::string& n : report.notes) std::printf("  note: %s\n", n.c_str());
+  } else {
+    if (!stable) {
+      std::fprintf(stderr, "error: the hull mode needs the stable background\n");
+      return 1;
+    }
+    std::vector<cv::Mat> plates;
+    for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t)
+      plates.push_back(cv::imread(take.BackgroundPath(t), cv::IMREAD_COLOR));
+    SilhouetteOptions sopts = VideoSilhouetteOptions();
+    if (std::getenv("MVCAP_HOLE_FRACTION")) sopts.max_hole_fraction = std::atof(std::getenv("MVCAP_HOLE_FRACTION"));
+    std::map<int, Eigen::MatrixX3d> joints;
+    int reinit = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!TrackConsistent(take, rig, body, plates, options.tracker, sopts, options.max_frames, out,
+                         &joints, &report.iou, &report.cameras, &reinit, &error)) {
+      std::fprintf(stderr, "error: %s\n", error.c_str());
+      return 1;
+    }
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<int> frames;
+    std::vector<Eigen::MatrixX3d> jv;
+    for (const auto& [f, J] : joints) {
+      frames.push_back(f);
+      jv.push_back(J);
+    }
+    report.frames = frames;
+    std::vector<std::string> names;
+    for (int j = 0; j < kNumStandardJoints; ++j) names.push_back(StandardJointName(j));
+    if (!WriteJointsCsv((out / "joints.csv").string(), frames, jv, names, &error)) {
+      std::fprintf(stderr, "error: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf("tracked %zu frames in %.1f s (%.2f frames/s incl. decode, silhouettes, hull, fit, "
+                "IoU), %d re-initializations\n",
+                frames.size(), secs, frames.size() / secs, reinit);
   }
-  std::printf("tracked %zu frames at %.2f frames/s\n", report.frames.size(), report.fps);
-  for (const auto& [k, v] : report.extra) std::printf("  %s: %g\n", k.c_str(), v);
-  for (const auto& [k, v] : report.timings_s) std::printf("  time %s: %.2f s\n", k.c_str(), v);
-  for (const std::string& n : report.notes) std::printf("  note: %s\n", n.c_str());
 
   // Silhouettes (as TrackTake wrote them) and the TRC.
   std::map<std::string, std::vector<cv::Mat>> masks;
