@@ -175,6 +175,8 @@ class HullConsistency {
   size_t num_voxels() const { return centres_.size(); }
   /// Closing radius (full-resolution pixels) applied to each mask before the cut; 0 = none.
   void set_close_px(int r) { close_px_ = r; }
+  /// After the cut, holes smaller than this fraction of the mask's area are filled; 0 = none.
+  void set_hole_fraction(double f) { hole_fraction_ = f; }
 
   /// Occupied voxel centres for these masks (full resolution, CV_8U).
   std::vector<int> Occupied(const std::vector<cv::Mat>& masks, int min_views) const {
@@ -219,6 +221,15 @@ class HullConsistency {
                                                    cv::Size(2 * close_px_ + 1, 2 * close_px_ + 1)));
       }
       cv::bitwise_and((*masks)[c], full, (*masks)[c]);
+      if (hole_fraction_ > 0) {
+        // Then the performer's components again, with holes up to hole_fraction of the area
+        // filled (the belly the background kept where the performer stood still).
+        SilhouetteOptions keep = VideoSilhouetteOptions();
+        keep.max_hole_fraction = hole_fraction_;
+        cv::Mat kept;
+        KeepPerformer((*masks)[c], keep, &kept);
+        (*masks)[c] = kept;
+      }
       removed[c] = before ? 1.0 - static_cast<double>(cv::countNonZero((*masks)[c])) / before : 0.0;
     }
     return removed;
@@ -229,6 +240,7 @@ class HullConsistency {
   int scale_;
   double voxel_m_;
   int close_px_ = 0;
+  double hole_fraction_ = 0;
   std::vector<Eigen::Vector3d> centres_;
   std::vector<std::vector<int>> pixels_;  // [camera][voxel] -> pixel index at 1/scale, -1 outside
 };
@@ -241,7 +253,8 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
                      const std::vector<cv::Mat>& backgrounds, const TrackerOptions& topts,
                      const SilhouetteOptions& sopts, int max_frames, const fs::path& out,
                      std::map<int, Eigen::MatrixX3d>* joints, std::vector<std::vector<double>>* iou,
-                     std::vector<std::string>* cam_names, int* reinit, std::string* error) {
+                     std::vector<std::string>* cam_names, int* reinit, int* usable,
+                     std::string* error) {
   std::vector<Camera> cams;
   std::vector<cv::VideoCapture> caps;
   std::vector<SilhouetteExtractor> extractors;
@@ -290,11 +303,14 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
   std::nth_element(xs.begin(), xs.begin() + xs.size() / 2, xs.end());
   std::nth_element(ys.begin(), ys.begin() + ys.size() / 2, ys.end());
   const Eigen::Vector3d mid(xs[xs.size() / 2], ys[ys.size() / 2], 0);
-  std::printf("hull: frame 0 performer near (%.2f, %.2f) m (%zu coarse voxels)\n", mid.x(), mid.y(),
-              occ0.size());
+  double top = 0;
+  for (int v : occ0) top = std::max(top, coarse.centre(v).z() + 0.03);
+  std::printf("hull: frame 0 performer near (%.2f, %.2f) m (%zu coarse voxels), top of the 4-view "
+              "hull at %.2f m (6 cm voxels)\n", mid.x(), mid.y(), occ0.size(), top);
   HullConsistency hull(cams, mid + Eigen::Vector3d(-1.1, -1.1, 0), mid + Eigen::Vector3d(1.1, 1.1, 2.3), 0.03, 4);
   const int min_views = std::max(2, static_cast<int>(cams.size()) - 1);
   hull.set_close_px(std::getenv("MVCAP_CLOSE_PX") ? std::atoi(std::getenv("MVCAP_CLOSE_PX")) : 20);
+  hull.set_hole_fraction(std::getenv("MVCAP_HULL_HOLES") ? std::atof(std::getenv("MVCAP_HULL_HOLES")) : 0.1);
   PoseTracker tracker(body, cams, topts);
   iou->assign(cams.size(), {});
   std::vector<double> removed_sum(cams.size(), 0.0);
@@ -308,6 +324,7 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
     }
     const TrackFrameSummary s = tracker.Track(masks);
     if (s.termination == "reinitialized") ++*reinit;
+    if (s.IsSolutionUsable()) ++*usable;
     for (size_t c = 0; c < cams.size(); ++c) (*iou)[c].push_back(s.iou[c]);
     (*joints)[f] = tracker.Joints();
     if (f % 33 == 0) {
@@ -333,8 +350,9 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
     ++n;
   }
   for (size_t c = 0; c < cams.size(); ++c)
-    std::printf("hull: %s: %.1f%% of silhouette pixels removed as inconsistent with the other views\n",
-                cam_names->at(c).c_str(), 100.0 * removed_sum[c] / std::max(1, n));
+    std::printf("hull: %s: silhouette area changed by %+.1f%% on average (closing and hole filling "
+                "add, the cut to the other views' hull removes)\n",
+                cam_names->at(c).c_str(), -100.0 * removed_sum[c] / std::max(1, n));
   return true;
 }
 
@@ -419,6 +437,9 @@ int main(int argc, char** argv) {
   TakeTrackOptions options;
   options.write_masks = true;
   options.write_overlays = std::getenv("MVCAP_OVERLAYS") != nullptr;
+  // These silhouettes never reach the default 0.75 IoU in 2 of 4 views, so the tracker would
+  // re-initialize on every frame and lose the motion prior: 0.3 (override: MVCAP_FAILURE_IOU).
+  options.tracker.failure_iou = 0.3;
   if (std::getenv("MVCAP_FAILURE_IOU")) options.tracker.failure_iou = std::atof(std::getenv("MVCAP_FAILURE_IOU"));
   options.write_meshes = false;
   if (std::getenv("MVCAP_MAX_FRAMES")) options.max_frames = std::atoi(std::getenv("MVCAP_MAX_FRAMES"));
@@ -449,10 +470,10 @@ int main(int argc, char** argv) {
     SilhouetteOptions sopts = VideoSilhouetteOptions();
     if (std::getenv("MVCAP_HOLE_FRACTION")) sopts.max_hole_fraction = std::atof(std::getenv("MVCAP_HOLE_FRACTION"));
     std::map<int, Eigen::MatrixX3d> joints;
-    int reinit = 0;
+    int reinit = 0, usable = 0;
     const auto t0 = std::chrono::steady_clock::now();
     if (!TrackConsistent(take, rig, body, plates, options.tracker, sopts, options.max_frames, out,
-                         &joints, &report.iou, &report.cameras, &reinit, &error)) {
+                         &joints, &report.iou, &report.cameras, &reinit, &usable, &error)) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       return 1;
     }
@@ -470,9 +491,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       return 1;
     }
-    std::printf("tracked %zu frames in %.1f s (%.2f frames/s incl. decode, silhouettes, hull, fit, "
-                "IoU), %d re-initializations\n",
-                frames.size(), secs, frames.size() / secs, reinit);
+    std::printf("tracked %zu frames (%d with a usable fit) in %.1f s (%.2f frames/s incl. decode, "
+                "silhouettes, hull, fit, IoU), %d re-initializations\n",
+                frames.size(), usable, secs, frames.size() / secs, reinit);
   }
 
   // Silhouettes (as TrackTake wrote them) and the TRC.
@@ -530,7 +551,7 @@ int main(int argc, char** argv) {
   std::printf("\nper joint: distance of our joint to the TRC keypoint, m (%zu frames)\n",
               joints.size());
   std::printf("  %-10s %-15s %7s %7s %7s\n", "keypoint", "joint", "mean", "median", "max");
-  std::vector<double> all;
+  std::vector<double> all, same_point;
   for (const auto& [kp, jn] : KeypointMap()) {
     int k = -1;
     for (size_t i = 0; i < trc.marker_names.size(); ++i)
@@ -550,11 +571,18 @@ int main(int argc, char** argv) {
     double mean = 0;
     for (double v : d) mean += v / d.size();
     all.insert(all.end(), d.begin(), d.end());
+    if (kp != "Head" && kp != "RBigToe" && kp != "LBigToe")
+      same_point.insert(same_point.end(), d.begin(), d.end());
     std::printf("  %-10s %-15s %7.3f %7.3f %7.3f\n", kp.c_str(), jn.c_str(), mean, s[s.size() / 2],
                 s.back());
   }
-  double mean = 0;
+  double mean = 0, mean_same = 0;
   for (double v : all) mean += v / std::max<size_t>(1, all.size());
+  for (double v : same_point) mean_same += v / std::max<size_t>(1, same_point.size());
   std::printf("  %-26s %7.3f  (over %zu joint-frames)\n", "all mapped joints", mean, all.size());
+  // Pose2Sim's Head is the top of the head (our head joint is its base, ~19 cm lower on the
+  // template) and BigToe the toe tip (our toe joint is the ball of the foot): not the same points.
+  std::printf("  %-26s %7.3f  (over %zu joint-frames)\n", "without Head and BigToes", mean_same,
+              same_point.size());
   return 0;
 }

@@ -56,7 +56,8 @@ int StandardJointForBoneName(const std::string& bone_name, bool rigify, int* pri
 /// Reads the first skinned mesh node (scene order, then node order) of a glTF 2.0 file: every
 /// triangle primitive's POSITION, indices, JOINTS_n/WEIGHTS_n, the skin's joints and
 /// inverseBindMatrices, and the node hierarchy with its transforms. The mesh is skinned to the
-/// pose the file's node transforms describe (its bind pose for an unanimated export), converted
+/// pose the file's node transforms describe (its bind pose for an unanimated export; the mesh
+/// node's own transform is ignored, as the glTF spec says for skinned meshes), converted
 /// to mvcap's frame (see the file comment), and welded (options). Bones map to standard joints
 /// by name (StandardJointForBoneName); an unmapped bone's weights go to its nearest mapped
 /// ancestor (pelvis if it has none: a root bone above the hips). Every standard joint's nearest
