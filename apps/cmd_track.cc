@@ -13,6 +13,7 @@
 #include "deform/skinned_mesh.h"
 #include "studio/body_generator.h"
 #include "tracking/gltf_template.h"
+#include "tracking/rig_video_fit.h"
 #include "tracking/take_tracker.h"
 
 namespace fs = std::filesystem;
@@ -23,7 +24,7 @@ namespace {
 struct TrackArgs {
   std::string take, rig, templ, cameras, out;
   int max_frames = -1, first_frame = 0;
-  bool no_overlays = false, no_meshes = false, masks = false;
+  bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
 };
 
 std::vector<std::string> SplitCommas(const std::string& s) {
@@ -75,6 +76,12 @@ void RunTrack(const TrackArgs& a) {
   if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
   Rig rig;
   if (!ReadRig(a.rig, &rig, &error)) throw CommandError{error};
+  if (a.fit_rig) {
+    std::vector<std::string> notes;
+    if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &notes, &error))
+      throw CommandError{a.rig + ": " + error};
+    for (const std::string& n : notes) spdlog::info("rig fitted to the video: {}", n);
+  }
   const SkinnedMesh body = LoadTemplate(a.templ);
   TakeTrackOptions options;
   options.cameras = SplitCommas(a.cameras);
@@ -112,6 +119,9 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_flag("--no-overlays", args->no_overlays, "Do not write overlay videos");
   cmd->add_flag("--no-meshes", args->no_meshes, "Do not write template_mesh/*.ply");
   cmd->add_flag("--masks", args->masks, "Also write the silhouette videos");
+  cmd->add_flag("--fit-rig-to-videos", args->fit_rig,
+                "Scale the intrinsics of a camera whose video was resampled (size within 2% of the "
+                "rig's, e.g. 1080 vs 1088 px wide) to the video's size");
   cmd->callback([args] { RunTrack(*args); });
 }
 

@@ -19,7 +19,7 @@
 //    registering the first video frame against the 1088-wide extrinsic photo shows a horizontal
 //    shift growing linearly from 0 px at the left edge to 7 px at the right: the videos were
 //    scaled to 1080, not cropped. So a camera whose decoded width differs (same height, < 2%)
-//    gets fx and cx scaled by width_video / width_calibration (pixel centres kept:
+//    gets fx and cx scaled by width_video / width_calibration (tracking/rig_video_fit.h; pixel centres kept:
 //    cx' = (cx + 0.5) s - 0.5); distortion is in normalized coordinates and stays.
 //  - Take: the videos/ folder loads as a take as it is (docs/conventions.md: a folder holding
 //    only one video per camera; frame index as time at the container's 60 fps).
@@ -46,6 +46,7 @@
 #include "studio/body_generator.h"
 #include "tracking/background_model.h"
 #include "tracking/pose_tracker.h"
+#include "tracking/rig_video_fit.h"
 #include "tracking/silhouette.h"
 #include "tracking/take_tracker.h"
 #include "tracking/track_io.h"
@@ -54,25 +55,6 @@ namespace fs = std::filesystem;
 using namespace mvcap;
 
 namespace {
-
-// Rescales a camera's intrinsics to a decoded video of another width (same height): the video
-// is the calibrated image resampled horizontally. Returns a note, "" when nothing changed.
-std::string FitCameraToVideo(Camera* cam, int video_width, int video_height) {
-  if (cam->image_width == video_width && cam->image_height == video_height) return "";
-  if (cam->image_height != video_height ||
-      std::abs(video_width - cam->image_width) > 0.02 * cam->image_width)
-    return "";  // TrackTake reports the mismatch
-  const double s = static_cast<double>(video_width) / cam->image_width;
-  char note[256];
-  std::snprintf(note, sizeof note,
-                "%s: calibration %dx%d, video %dx%d: fx %.2f -> %.2f, cx %.2f -> %.2f (x scale %.5f)",
-                cam->name.c_str(), cam->image_width, cam->image_height, video_width, video_height,
-                cam->K(0, 0), cam->K(0, 0) * s, cam->K(0, 2), (cam->K(0, 2) + 0.5) * s - 0.5, s);
-  cam->K(0, 0) *= s;
-  cam->K(0, 2) = (cam->K(0, 2) + 0.5) * s - 0.5;
-  cam->image_width = video_width;
-  return note;
-}
 
 // Pose2Sim keypoint -> our standard joint (only where they denote the same anatomical point
 // closely enough to compare: hip, knee and ankle centres, shoulders, elbows, wrists, neck, head).
@@ -381,6 +363,7 @@ int main(int argc, char** argv) {
                 data.string().c_str());
     return 0;
   }
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress lines as they come
   std::string error;
   Rig rig;
   if (!ReadRigAs(qca.string(), RigFormat::kQualisysQca, RigConvertOptions{}, &rig, &error)) {
@@ -396,12 +379,12 @@ int main(int argc, char** argv) {
   }
   std::printf("take: %zu cameras, %d frames at %.1f fps\n", take.cameras.size(), static_cast<int>(take.frame_count),
               take.cameras.empty() ? 0.0 : take.cameras[0].fps);
-  for (const TakeCamera& tc : take.cameras) {
-    const int r = rig.Find(tc.name);
-    if (r < 0) continue;
-    const std::string note = FitCameraToVideo(&rig.cameras[r], tc.width, tc.height);
-    if (!note.empty()) std::printf("rig: %s\n", note.c_str());
+  std::vector<std::string> fit_notes;
+  if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &fit_notes, &error)) {
+    std::fprintf(stderr, "error: %s\n", error.c_str());
+    return 1;
   }
+  for (const std::string& n : fit_notes) std::printf("rig: %s\n", n.c_str());
   for (const Camera& c : rig.cameras) {
     const Eigen::Vector3d C = c.CenterInWorld();
     std::printf("rig: %s %dx%d fx %.1f centre (%.2f, %.2f, %.2f) m\n", c.name.c_str(),
