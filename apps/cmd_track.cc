@@ -12,6 +12,8 @@
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
 #include "studio/body_generator.h"
+#include "tracking/gltf_template.h"
+#include "tracking/rig_video_fit.h"
 #include "tracking/take_tracker.h"
 
 namespace fs = std::filesystem;
@@ -22,7 +24,7 @@ namespace {
 struct TrackArgs {
   std::string take, rig, templ, cameras, out;
   int max_frames = -1, first_frame = 0;
-  bool no_overlays = false, no_meshes = false, masks = false;
+  bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
 };
 
 std::vector<std::string> SplitCommas(const std::string& s) {
@@ -34,16 +36,26 @@ std::vector<std::string> SplitCommas(const std::string& s) {
   return out;
 }
 
-// The template: a skinned-mesh JSON sidecar (with the PLY next to it, deform/skinned_mesh.h),
-// or the studio's template body when none is given.
+// The template, chosen by extension: a glTF 2.0 skinned mesh (.glb / .gltf, bones mapped to the
+// standard joints, tracking/gltf_template.h), a skinned-mesh JSON sidecar with the PLY next to it
+// (.json or .ply, deform/skinned_mesh.h), or the studio's template body when none is given.
 SkinnedMesh LoadTemplate(const std::string& path) {
   if (path.empty()) {
     spdlog::info("no --template: generating the studio's template body");
     return GenerateBody(BodyParams::Template());
   }
   const fs::path p(path);
-  if (p.extension() == ".glb" || p.extension() == ".gltf")
-    throw CommandError{path + ": glTF templates are not supported yet; pass a skinned-mesh .json"};
+  if (p.extension() == ".glb" || p.extension() == ".gltf") {
+    SkinnedMesh body;
+    std::string error;
+    GltfTemplateReport report;
+    if (!ReadGltfTemplate(path, GltfTemplateOptions{}, &body, &error, &report))
+      throw CommandError{error};
+    spdlog::info("{}", report.BriefReport());
+    for (size_t b = 0; b < report.bone_names.size(); ++b)
+      spdlog::debug("bone {} -> {}", report.bone_names[b], report.mapped_to[b]);
+    return body;
+  }
   fs::path json = p, ply = p;
   if (p.extension() == ".json") {
     ply.replace_extension(".ply");
@@ -64,6 +76,12 @@ void RunTrack(const TrackArgs& a) {
   if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
   Rig rig;
   if (!ReadRig(a.rig, &rig, &error)) throw CommandError{error};
+  if (a.fit_rig) {
+    std::vector<std::string> notes;
+    if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &notes, &error))
+      throw CommandError{a.rig + ": " + error};
+    for (const std::string& n : notes) spdlog::info("rig fitted to the video: {}", n);
+  }
   const SkinnedMesh body = LoadTemplate(a.templ);
   TakeTrackOptions options;
   options.cameras = SplitCommas(a.cameras);
@@ -92,7 +110,8 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_option("--take", args->take, "Take folder")->required();
   cmd->add_option("--rig", args->rig, "rig.yaml")->required();
   cmd->add_option("--template", args->templ,
-                  "Template skinned mesh (.json sidecar + .ply); default: the studio template");
+                  "Template: skinned .glb/.gltf, or a skinned-mesh .json sidecar + .ply; "
+                  "default: the studio template");
   cmd->add_option("--cameras", args->cameras, "Cameras to fit, comma-separated (default: all)");
   cmd->add_option("--out", args->out, "Output folder")->required();
   cmd->add_option("--first-frame", args->first_frame, "First frame index");
@@ -100,6 +119,9 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_flag("--no-overlays", args->no_overlays, "Do not write overlay videos");
   cmd->add_flag("--no-meshes", args->no_meshes, "Do not write template_mesh/*.ply");
   cmd->add_flag("--masks", args->masks, "Also write the silhouette videos");
+  cmd->add_flag("--fit-rig-to-videos", args->fit_rig,
+                "Scale the intrinsics of a camera whose video was resampled (size within 2% of the "
+                "rig's, e.g. 1080 vs 1088 px wide) to the video's size");
   cmd->callback([args] { RunTrack(*args); });
 }
 
