@@ -143,6 +143,7 @@ void DefaultMarkerOptions::Check() const {
   if (!(front.norm() > 0)) throw std::invalid_argument("DefaultMarkerOptions: front is zero");
   if (!(ring_tolerance_m > 0))
     throw std::invalid_argument("DefaultMarkerOptions: ring_tolerance_m must be > 0");
+  if (max_markers < 4) throw std::invalid_argument("DefaultMarkerOptions: max_markers must be >= 4");
 }
 
 std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
@@ -224,6 +225,21 @@ std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::ve
       if (lateral.norm() < 1e-6) lateral = front;
       add(extreme(r, lateral.normalized()));
     }
+  }
+  if (static_cast<int>(out.size()) > options.max_markers) {
+    // Farthest-point subset, in the order picked.
+    std::vector<int> kept = {out[0]};
+    std::vector<double> dist(out.size(), std::numeric_limits<double>::infinity());
+    while (static_cast<int>(kept.size()) < options.max_markers) {
+      const Eigen::RowVector3d last = V.row(kept.back());
+      size_t best = 0;
+      for (size_t i = 0; i < out.size(); ++i) {
+        dist[i] = std::min(dist[i], (V.row(out[i]) - last).squaredNorm());
+        if (dist[i] > dist[best]) best = i;
+      }
+      kept.push_back(out[best]);
+    }
+    out = std::move(kept);
   }
   return out;
 }

@@ -43,7 +43,11 @@ struct DefaultMarkerOptions {
   /// Vertices whose distance to a joint is within this of the closest one form the joint's ring.
   double ring_tolerance_m = 0.03;
   bool mid_bone_markers = true;  ///< one extra marker half-way along each limb bone
-  /// Throws std::invalid_argument if front is zero or the tolerance is not positive.
+  /// At most this many markers (the paper's 35-65): a skeleton with many joints (a CMU BVH has
+  /// 31) keeps the farthest-point subset of its markers, started from the root's first marker.
+  int max_markers = 65;
+  /// Throws std::invalid_argument if front is zero, the tolerance is not positive or
+  /// max_markers < 4.
   void Check() const;
 };
 

@@ -54,6 +54,21 @@ TEST(Bvh, ReadsCmuFilesAndBuildsRigidBoneTemplate) {
   // Each bone is rigid: its edge lengths are kept in every frame.
   EXPECT_LT(MeanEdgeLengthDistortion(V, frames[2], F), 1e-9);
   EXPECT_GT((frames[2] - V).cwiseAbs().maxCoeff(), 0.1);  // the walk moves
+  // The default marker set of the 31-joint CMU skeleton stays within the paper's 35-65, spread
+  // over the body (farthest-point subset): every marker has another within 0.5 m but none
+  // closer than 1 cm.
+  std::vector<int> parents;
+  for (const BvhMotion::Joint& j : motion.joints) parents.push_back(j.parent);
+  const std::vector<int> markers = DefaultTemplateMarkers(V, labels, joints, parents);
+  EXPECT_GE(markers.size(), 35u);
+  EXPECT_LE(markers.size(), 65u);
+  for (int a : markers) {
+    double nearest = 1e9;
+    for (int b : markers)
+      if (a != b) nearest = std::min(nearest, (V.row(a) - V.row(b)).norm());
+    EXPECT_GT(nearest, 0.01);
+    EXPECT_LT(nearest, 0.5);
+  }
 }
 
 TEST(Bvh, ReportsSyntaxErrorsWithLine) {
