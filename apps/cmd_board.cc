@@ -1,7 +1,8 @@
 // `mvcap board --board board.yaml --out board.png [--dpi N] [--margin-mm M]`: renders a board for
-// printing.
+// printing. A double-sided board also writes its back next to it (board_back.png for board.png).
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <spdlog/spdlog.h>
 
 #include "apps/commands.h"
@@ -27,6 +28,16 @@ void RegisterBoardCommand(CLI::App& app) {
     if (!ReadBoard(*board_path, &board, &error)) throw CommandError{error};
     const cv::Mat page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0);
     if (!WriteImageAtomic(*out, page, &error)) throw CommandError{error};
+    if (board.IsDoubleSided()) {
+      const std::filesystem::path front(*out);
+      const std::string back =
+          (front.parent_path() / (front.stem().string() + "_back" + front.extension().string())).string();
+      const cv::Mat back_page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0, 1);
+      if (!WriteImageAtomic(back, back_page, &error)) throw CommandError{error};
+      spdlog::info("{}: back side (marker ids from {}); glue it behind {} turned about the vertical "
+                   "axis, its top-left corner behind the front's top-right corner, {:.1f} mm apart",
+                   back, board.back_first_marker_id, *out, 1000 * board.thickness);
+    }
     const Eigen::Vector2d size = board.SizeM();
     spdlog::info("{}: {} board {:.1f} x {:.1f} mm (+{:.0f} mm margin), {} x {} px at {} dpi; print at 100% scale "
                  "and measure a square: it must be {:.2f} mm",

@@ -18,6 +18,7 @@
 #include "apps/commands.h"
 #include "apps/log.h"
 #include "calibration/rig.h"
+#include "calibration/rig_comparison.h"
 #include "capture/take.h"
 #include "capture/take_reader.h"
 
@@ -93,51 +94,37 @@ void RunStage(const std::string& name, const std::string& command_line) {
   }
 }
 
-/// Calibrated rig against the ground truth: intrinsics directly, poses after the similarity
-/// that best maps the calibrated camera centres onto the true ones (the calibrated world frame
-/// comes from the floor board, not from the studio's origin).
-nlohmann::json CompareRigs(const Rig& truth, const Rig& est) {
-  nlohmann::json out = nlohmann::json::array();
-  const int n = static_cast<int>(truth.cameras.size());
-  Eigen::Matrix3Xd src(3, n), dst(3, n);
-  for (int i = 0; i < n; ++i) {
-    const int k = est.Find(truth.cameras[i].name);
-    if (k < 0) throw CommandError{"calibrated rig lacks camera '" + truth.cameras[i].name + "'"};
-    src.col(i) = est.cameras[k].CenterInWorld();
-    dst.col(i) = truth.cameras[i].CenterInWorld();
+/// Calibrated rig against the ground truth (calibration/rig_comparison.h) as JSON, with issue 3's
+/// targets and whether each is met.
+nlohmann::json CompareRigsJson(const Rig& truth, const Rig& est) {
+  RigComparison cmp;
+  try {
+    cmp = CompareRigs(truth, est);
+  } catch (const std::invalid_argument& e) {
+    throw CommandError{e.what()};
   }
-  const Eigen::Matrix4d sim = Eigen::umeyama(src, dst, true);
-  const double scale = sim.topLeftCorner<3, 3>().col(0).norm();
-  const Eigen::Matrix3d R_truth_from_est = sim.topLeftCorner<3, 3>() / scale;
-  double worst_rot = 0, worst_centre = 0, worst_focal = 0, worst_pp = 0;
-  for (int i = 0; i < n; ++i) {
-    const Camera& t = truth.cameras[i];
-    const Camera& e = est.cameras[est.Find(t.name)];
-    const Eigen::Vector3d c = (sim * e.CenterInWorld().homogeneous()).head<3>();
-    const Eigen::Matrix3d R_est = e.cam_from_world.rotation.toRotationMatrix() *
-                                  R_truth_from_est.transpose();
-    const double rot_deg =
-        Eigen::AngleAxisd(R_est * t.cam_from_world.rotation.toRotationMatrix().transpose())
-            .angle() * 180.0 / M_PI;
-    const double focal = std::abs(e.fx() / t.fx() - 1.0);
-    const double pp = std::hypot(e.cx() - t.cx(), e.cy() - t.cy());
-    const double centre_mm = 1000.0 * (c - t.CenterInWorld()).norm();
-    worst_rot = std::max(worst_rot, rot_deg);
-    worst_centre = std::max(worst_centre, centre_mm);
-    worst_focal = std::max(worst_focal, focal);
-    worst_pp = std::max(worst_pp, pp);
-    out.push_back({{"name", t.name},
-                   {"focal_error_percent", 100.0 * focal},
-                   {"principal_point_error_px", pp},
-                   {"centre_error_mm", centre_mm},
-                   {"rotation_error_deg", rot_deg}});
-  }
-  return {{"cameras", out},
-          {"scale_to_truth", scale},
-          {"max_focal_error_percent", 100.0 * worst_focal},
-          {"max_principal_point_error_px", worst_pp},
-          {"max_centre_error_mm", worst_centre},
-          {"max_rotation_error_deg", worst_rot}};
+  nlohmann::json cams = nlohmann::json::array();
+  for (const CameraComparison& c : cmp.cameras)
+    cams.push_back({{"name", c.name},
+                    {"focal_error_percent", c.focal_error_percent},
+                    {"principal_point_error_px", c.principal_point_error_px},
+                    {"centre_error_mm", c.centre_error_mm},
+                    {"rotation_error_deg", c.rotation_error_deg}});
+  // Issue 3's targets on the synthetic fixture.
+  constexpr double kFocalPercent = 0.2, kPrincipalPx = 1.0, kCentreMm = 3.0, kRotationDeg = 0.05;
+  const nlohmann::json targets = {
+      {"focal_error_percent", {{"target", kFocalPercent}, {"met", cmp.max_focal_error_percent <= kFocalPercent}}},
+      {"principal_point_error_px", {{"target", kPrincipalPx}, {"met", cmp.max_principal_point_error_px <= kPrincipalPx}}},
+      {"centre_error_mm", {{"target", kCentreMm}, {"met", cmp.max_centre_error_mm <= kCentreMm}}},
+      {"rotation_error_deg", {{"target", kRotationDeg}, {"met", cmp.max_rotation_error_deg <= kRotationDeg}}},
+      {"all_met", cmp.Within(kFocalPercent, kPrincipalPx, kCentreMm, kRotationDeg)}};
+  return {{"cameras", cams},
+          {"scale_to_truth", cmp.scale_to_truth},
+          {"max_focal_error_percent", cmp.max_focal_error_percent},
+          {"max_principal_point_error_px", cmp.max_principal_point_error_px},
+          {"max_centre_error_mm", cmp.max_centre_error_mm},
+          {"max_rotation_error_deg", cmp.max_rotation_error_deg},
+          {"targets", targets}};
 }
 
 /// joints.csv (frame,joint,x,y,z) as frame -> joint -> position.
@@ -242,8 +229,17 @@ void RunDemo(const DemoOptions& opt) {
   if (!ReadRig((calib / "rig.yaml").string(), &calibrated, &error)) throw CommandError{error};
   const nlohmann::json calib_report = ReadJson(calib / "report.json");
   summary["calibration"] = {{"rms_px", calib_report.value("rms_px", -1.0)},
-                            {"versus_truth", CompareRigs(truth_rig, calibrated)},
+                            {"versus_truth", CompareRigsJson(truth_rig, calibrated)},
                             {"seconds", Seconds(t)}};
+  {
+    const nlohmann::json& v = summary["calibration"]["versus_truth"];
+    spdlog::info("demo: calibration vs truth: focal {:.3f}% (target 0.2), principal point {:.2f} px "
+                 "(1), centre {:.2f} mm (3), rotation {:.3f} deg (0.05): {}",
+                 v["max_focal_error_percent"].get<double>(),
+                 v["max_principal_point_error_px"].get<double>(),
+                 v["max_centre_error_mm"].get<double>(), v["max_rotation_error_deg"].get<double>(),
+                 v["targets"]["all_met"].get<bool>() ? "all targets met" : "NOT all targets met");
+  }
 
   // Stage 2: tracking the template through the performance (ground-truth rig, so the joints
   // compare directly with the studio's truth).

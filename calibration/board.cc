@@ -58,11 +58,22 @@ void Board::Check() const {
       throw std::invalid_argument("board: marker_size must be positive and smaller than square_size");
     const int id = DictionaryId(dictionary);
     if (id < 0) throw std::invalid_argument("board: unknown dictionary '" + dictionary + "'");
-    const int markers = (squares_x * squares_y) / 2 + 1;
+    const int markers = NumMarkersPerSide();
     const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(id);
     if (markers > dict->bytesList.rows)
       throw std::invalid_argument("board: " + std::to_string(markers) +
                                   " markers do not fit in dictionary " + dictionary);
+    if (back_first_marker_id < -1)
+      throw std::invalid_argument("board: back_first_marker_id must be -1 (single-sided) or >= 0");
+    if (back_first_marker_id >= 0 && back_first_marker_id < markers)
+      throw std::invalid_argument("board: back_first_marker_id " +
+                                  std::to_string(back_first_marker_id) +
+                                  " overlaps the front's marker ids 0.." + std::to_string(markers - 1));
+    if (back_first_marker_id >= 0 && back_first_marker_id + markers > dict->bytesList.rows)
+      throw std::invalid_argument("board: the back's marker ids " + std::to_string(back_first_marker_id) +
+                                  ".." + std::to_string(back_first_marker_id + markers - 1) +
+                                  " do not fit in dictionary " + dictionary);
+    if (!(thickness >= 0)) throw std::invalid_argument("board: thickness must be >= 0");
   } else if (type == "chessboard") {
     if (inner_corners_x < 2 || inner_corners_y < 2)
       throw std::invalid_argument("board: a chessboard needs at least 2 x 2 inner corners");
@@ -78,12 +89,42 @@ Eigen::Vector2i Board::Squares() const {
 
 Eigen::Vector2d Board::SizeM() const { return Squares().cast<double>() * square_size; }
 
-int Board::NumCorners() const {
+int Board::NumMarkersPerSide() const {
+  if (!IsCharuco()) return 0;
+  int n = 0;
+  for (int j = 0; j < squares_y; ++j)
+    for (int i = 0; i < squares_x; ++i) n += SquareHasMarker(i, j);
+  return n;
+}
+
+int Board::NumCornersPerSide() const {
   const Eigen::Vector2i s = Squares();
   return (s.x() - 1) * (s.y() - 1);
 }
 
+int Board::NumCorners() const { return NumSides() * NumCornersPerSide(); }
+
+Rigid3d Board::BoardFromSide(int side) const {
+  if (side == 0) return Rigid3d();
+  if (side != 1 || !IsDoubleSided())
+    throw std::invalid_argument("Board::BoardFromSide: side must be 0, or 1 on a double-sided board");
+  // Half a turn about y: x -> -x, z -> -z, then the back's origin to (width, 0, thickness).
+  return Rigid3d(Eigen::Quaterniond(0, 0, 1, 0), Eigen::Vector3d(SizeM().x(), 0, thickness));
+}
+
 Eigen::MatrixX3d Board::CornersInBoard() const {
+  const Eigen::MatrixX3d side = CornersInSide();
+  if (!IsDoubleSided()) return side;
+  const int n = static_cast<int>(side.rows());
+  Eigen::MatrixX3d corners(2 * n, 3);
+  corners.topRows(n) = side;
+  const Rigid3d board_from_back = BoardFromSide(1);
+  for (int k = 0; k < n; ++k)
+    corners.row(n + k) = (board_from_back * Eigen::Vector3d(side.row(k).transpose())).transpose();
+  return corners;
+}
+
+Eigen::MatrixX3d Board::CornersInSide() const {
   const Eigen::Vector2i s = Squares();
   const int nx = s.x() - 1, ny = s.y() - 1;
   Eigen::MatrixX3d corners(nx * ny, 3);
@@ -173,6 +214,9 @@ bool ReadBoard(const std::string& path, Board* board, std::string* error) {
     if (!fs["inverted"].empty()) get_int("inverted", &inverted);
     b.legacy_pattern = legacy != 0;
     b.inverted = inverted != 0;
+    // Double-sided boards only: absent means single-sided.
+    if (!fs["back_first_marker_id"].empty()) get_int("back_first_marker_id", &b.back_first_marker_id);
+    if (!fs["thickness"].empty()) get_real("thickness", &b.thickness);
   } else if (b.type == "chessboard") {
     get_int("inner_corners_x", &b.inner_corners_x);
     get_int("inner_corners_y", &b.inner_corners_y);
@@ -206,6 +250,8 @@ bool WriteBoard(const std::string& path, const Board& board, std::string* error)
          << board.square_size << "marker_size" << board.marker_size << "dictionary"
          << board.dictionary << "legacy_pattern" << (board.legacy_pattern ? 1 : 0) << "inverted"
          << (board.inverted ? 1 : 0);
+      if (board.IsDoubleSided())
+        fs << "back_first_marker_id" << board.back_first_marker_id << "thickness" << board.thickness;
     } else {
       fs << "inner_corners_x" << board.inner_corners_x << "inner_corners_y"
          << board.inner_corners_y << "square_size" << board.square_size;

@@ -119,16 +119,30 @@ void DetectCharuco(const Board& board, const cv::Mat& grey_in, const BoardDetect
   for (int j = 0; j < board.squares_y; ++j)
     for (int i = 0; i < board.squares_x; ++i)
       if (board.SquareHasMarker(i, j)) square_marker[j * board.squares_x + i] = next++;
+  // Markers of each side by the side's own marker index; a camera sees one side, so the side
+  // with more markers is kept (a double-sided board's ids tell which one it is).
   std::map<int, std::vector<cv::Point2f>> found;
-  for (size_t m = 0; m < mids.size(); ++m)
-    if (mids[m] >= 0 && mids[m] < num_markers) {
-      if (found.count(mids[m])) {  // the same id twice: neither can be trusted
-        found[mids[m]].clear();
+  int side = 0;
+  for (int s = 0; s < board.NumSides(); ++s) {
+    const int first = board.FirstMarkerId(s);
+    std::map<int, std::vector<cv::Point2f>> side_found;
+    for (size_t m = 0; m < mids.size(); ++m) {
+      const int local = mids[m] - first;
+      if (local < 0 || local >= num_markers) continue;
+      if (side_found.count(local)) {  // the same id twice: neither can be trusted
+        side_found[local].clear();
       } else {
-        found[mids[m]] = mcorners[m];
+        side_found[local] = mcorners[m];
       }
     }
-  for (auto it = found.begin(); it != found.end();) it = it->second.empty() ? found.erase(it) : ++it;
+    for (auto it = side_found.begin(); it != side_found.end();)
+      it = it->second.empty() ? side_found.erase(it) : ++it;
+    if (side_found.size() > found.size()) {
+      found = std::move(side_found);
+      side = s;
+    }
+  }
+  const int id_offset = side * board.NumCornersPerSide();
   det->num_markers = static_cast<int>(found.size());
   if (found.empty()) {
     det->rejected = "board not found";
@@ -139,7 +153,7 @@ void DetectCharuco(const Board& board, const cv::Mat& grey_in, const BoardDetect
   const double s = board.square_size;
   std::vector<cv::Point2f> predicted;
   std::vector<int> ids;
-  std::vector<double> square_px;
+  std::vector<double> square_px, gaps_px;
   for (int cj = 0; cj < ny; ++cj) {
     for (int ci = 0; ci < nx; ++ci) {
       std::vector<cv::Point2f> src, dst;
@@ -167,17 +181,24 @@ void DetectCharuco(const Board& board, const cv::Mat& grey_in, const BoardDetect
                                out;
       cv::perspectiveTransform(in, out, H);
       const double sq = 0.5 * (cv::norm(out[1] - out[0]) + cv::norm(out[2] - out[0]));
+      const double gap_px = 0.5 * (1.0 - board.marker_size / board.square_size) *
+                            std::min(cv::norm(out[1] - out[0]), cv::norm(out[2] - out[0]));
+      if (gap_px < options.min_marker_gap_px) continue;
       if (out[0].x < 0 || out[0].y < 0 || out[0].x > grey.cols - 1 || out[0].y > grey.rows - 1)
         continue;
       predicted.push_back(out[0]);
       ids.push_back(cj * nx + ci);
       square_px.push_back(sq);
+      gaps_px.push_back(gap_px);
     }
   }
   // cornerSubPix, one call per corner since the window follows the local square size.
   for (size_t k = 0; k < predicted.size(); ++k) {
     int hw = options.subpix_half_window_px;
-    if (hw <= 0) hw = std::clamp(static_cast<int>(0.1 * square_px[k]), 2, 8);
+    // The window stays clear of the markers (half a pixel inside the gap).
+    if (hw <= 0)
+      hw = std::clamp(std::min(static_cast<int>(0.1 * square_px[k]),
+                               static_cast<int>(gaps_px[k] - 0.5)), 2, 8);
     const cv::Point2f p = predicted[k];
     if (p.x < hw + 1 || p.y < hw + 1 || p.x > grey.cols - hw - 2 || p.y > grey.rows - hw - 2)
       continue;
@@ -185,7 +206,7 @@ void DetectCharuco(const Board& board, const cv::Mat& grey_in, const BoardDetect
     cv::cornerSubPix(grey, one, cv::Size(hw, hw), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 40, 0.001));
     if (cv::norm(one[0] - p) > options.max_subpix_shift_squares * square_px[k]) continue;
-    det->ids.push_back(ids[k]);
+    det->ids.push_back(ids[k] + id_offset);
     det->corners_px.emplace_back(one[0].x, one[0].y);
     square_px_out->push_back(square_px[k]);
   }
@@ -246,6 +267,8 @@ void BoardDetectorOptions::Check() const {
     throw std::invalid_argument("BoardDetectorOptions: min_sharpness must be in [0, 1]");
   if (subpix_half_window_px < 0)
     throw std::invalid_argument("BoardDetectorOptions: subpix_half_window_px must be >= 0");
+  if (min_marker_gap_px < 0)
+    throw std::invalid_argument("BoardDetectorOptions: min_marker_gap_px must be >= 0");
   if (!(max_subpix_shift_squares > 0) || !(max_homography_error_px > 0))
     throw std::invalid_argument("BoardDetectorOptions: thresholds must be positive");
   if (chessboard_method != "sb" && chessboard_method != "classic")
@@ -371,6 +394,10 @@ nlohmann::json BoardJson(const Board& b) {
     j["dictionary"] = b.dictionary;
     j["legacy_pattern"] = b.legacy_pattern ? 1 : 0;
     j["inverted"] = b.inverted ? 1 : 0;
+    if (b.IsDoubleSided()) {
+      j["back_first_marker_id"] = b.back_first_marker_id;
+      j["thickness"] = b.thickness;
+    }
   } else {
     j["inner_corners_x"] = b.inner_corners_x;
     j["inner_corners_y"] = b.inner_corners_y;

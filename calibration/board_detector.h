@@ -34,8 +34,15 @@ struct BoardDetectorOptions {
   /// a Gaussian blur of sigma ~3.2 px (sharpness ~ 0.8 / sigma). 0: off.
   double min_sharpness = 0.25;
   /// Half window of the cornerSubPix refinement, pixels; 0 picks it from the local square size
-  /// (0.1 of a square, clamped to [2, 8]) so the window never reaches a marker.
+  /// (0.1 of a square, at most the marker gap less half a pixel, clamped to [2, 8]) so the window
+  /// never reaches a marker.
   int subpix_half_window_px = 0;
+  /// ChArUco: a corner is dropped when, in the image, the gap between it and the adjacent
+  /// markers' borders ((square - marker) / 2 along the shorter projected square side) is below
+  /// this, pixels: cornerSubPix then sees the marker edges and is pulled off by up to the gap
+  /// (measured on the rendered fixture: corners of squares under 20 px with markers of 0.75 of the
+  /// square, a 2.5 px gap, had 0.45-0.7 px RMS error and 2-4 px outliers; above, 0.09 px). 0: off.
+  double min_marker_gap_px = 2.5;
   /// A corner whose refinement moves it farther than this from the marker-based prediction
   /// (in squares) is dropped.
   double max_subpix_shift_squares = 0.25;
@@ -54,7 +61,9 @@ struct BoardDetectorOptions {
 /// Detects `board` in an 8-bit grey or BGR image. Never throws on image content: a board that is
 /// not there gives a detection with `rejected` set. ChArUco: ArUco markers (inverted boards are
 /// detected on the inverted image), each inner corner predicted from the homography of its
-/// adjacent markers, then refined with cornerSubPix. Chessboards: findChessboardCornersSB.
+/// adjacent markers, then refined with cornerSubPix; on a double-sided board the side with more
+/// markers found gives the corners (back corner ids offset by NumCornersPerSide()). Chessboards:
+/// findChessboardCornersSB.
 /// Throws std::invalid_argument on an empty image or a board that fails Check().
 BoardDetection DetectBoard(const Board& board, const cv::Mat& image,
                            const BoardDetectorOptions& options = {});

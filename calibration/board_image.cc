@@ -7,8 +7,10 @@
 
 namespace mvcap {
 
-cv::Mat RenderBoardImage(const Board& board, int pixels_per_square) {
+cv::Mat RenderBoardImage(const Board& board, int pixels_per_square, int side) {
   board.Check();
+  if (side < 0 || side >= board.NumSides())
+    throw std::invalid_argument("RenderBoardImage: side must be 0, or 1 on a double-sided board");
   if (pixels_per_square < 2)
     throw std::invalid_argument("RenderBoardImage: pixels_per_square must be at least 2");
   const Eigen::Vector2i squares = board.Squares();
@@ -18,7 +20,7 @@ cv::Mat RenderBoardImage(const Board& board, int pixels_per_square) {
   if (board.IsCharuco()) dict = cv::aruco::getPredefinedDictionary(Board::DictionaryId(board.dictionary));
   const double marker_px = board.marker_size / board.square_size * pps;
   const double offset_px = (pps - marker_px) / 2;
-  int marker_id = 0;
+  int marker_id = board.FirstMarkerId(side);
   for (int j = 0; j < squares.y(); ++j) {
     for (int i = 0; i < squares.x(); ++i) {
       const cv::Rect square(i * pps, j * pps, pps, pps);
@@ -55,12 +57,12 @@ cv::Mat RenderBoardImage(const Board& board, int pixels_per_square) {
   return img;
 }
 
-cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m) {
+cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m, int side) {
   board.Check();
   if (dpi < 10) throw std::invalid_argument("RenderBoardForPrint: dpi must be at least 10");
   if (margin_m < 0) throw std::invalid_argument("RenderBoardForPrint: margin must be >= 0");
   const int pps = std::max(2, static_cast<int>(std::lround(board.square_size / 0.0254 * dpi)));
-  const cv::Mat pattern = RenderBoardImage(board, pps);
+  const cv::Mat pattern = RenderBoardImage(board, pps, side);
   const int margin = static_cast<int>(std::lround(margin_m / 0.0254 * dpi));
   cv::Mat page(pattern.rows + 2 * margin, pattern.cols + 2 * margin, CV_8UC1,
                cv::Scalar(board.inverted ? 0 : 255));

@@ -15,12 +15,17 @@ namespace mvcap {
 /// board lies on the pixel boundary at column/row (i+1) * pixels_per_square - 0.5 in the image
 /// convention. Marker bits are sampled at pixel centres (exact when the marker side in pixels is a
 /// multiple of the marker's bit count). Black is 0, white 255; `inverted` boards come out inverted.
-/// Throws std::invalid_argument when the board fails Check() or pixels_per_square < 2.
-cv::Mat RenderBoardImage(const Board& board, int pixels_per_square);
+/// `side` 1 renders the back of a double-sided board in its own frame (same layout, marker ids
+/// from back_first_marker_id; see Board::BoardFromSide for where it lies on the board).
+/// Throws std::invalid_argument when the board fails Check(), pixels_per_square < 2, or `side` is
+/// not 0 (or 1 on a double-sided board).
+cv::Mat RenderBoardImage(const Board& board, int pixels_per_square, int side = 0);
 
 /// A printable page: the pattern at `dpi` dots per inch (square_size converted to pixels and
 /// rounded) with a white margin of `margin_m` metres on every side (black for inverted boards, so
-/// the outer squares keep their contrast).
-cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m = 0.01);
+/// the outer squares keep their contrast). `side` as RenderBoardImage: print side 1 on the back
+/// of side 0, turned about the vertical axis (the back's top-left corner behind the front's
+/// top-right corner).
+cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m = 0.01, int side = 0);
 
 }  // namespace mvcap

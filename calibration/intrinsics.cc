@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <set>
@@ -112,16 +113,19 @@ bool CalibrateIntrinsics(const Board& board, const std::vector<BoardDetection>& 
     }
     std::sort(chosen.begin(), chosen.end());
   }
-  const Eigen::MatrixX3d obj = board.CornersInBoard();
+  // Each view sees one side: its corners in that side's own frame (z = 0, as calibrateCamera's
+  // planar initialization wants).
+  const Eigen::MatrixX3d obj = board.CornersInSide();
+  const int per_side = board.NumCornersPerSide();
   std::vector<std::vector<cv::Point3f>> object_points;
   std::vector<std::vector<cv::Point2f>> image_points;
   for (int v : chosen) {
     std::vector<cv::Point3f> o;
     std::vector<cv::Point2f> i;
     for (size_t k = 0; k < views[v].ids.size(); ++k) {
-      const int id = views[v].ids[k];
-      if (id < 0 || id >= obj.rows())
+      if (views[v].ids[k] < 0 || views[v].ids[k] >= board.NumCorners())
         throw std::invalid_argument("CalibrateIntrinsics: corner id out of range");
+      const int id = views[v].ids[k] % per_side;
       o.emplace_back(static_cast<float>(obj(id, 0)), static_cast<float>(obj(id, 1)), 0.f);
       i.emplace_back(static_cast<float>(views[v].corners_px[k].x()),
                      static_cast<float>(views[v].corners_px[k].y()));
@@ -137,13 +141,47 @@ bool CalibrateIntrinsics(const Board& board, const std::vector<BoardDetection>& 
   cv::Mat std_intr, std_extr, per_view;
   double rms = 0;
   try {
-    int flags = options.OpenCvFlags();
-    // Charuco views with few corners are often non-planar-init friendly only with a guess; OpenCV
-    // initializes planar targets itself (initIntrinsicParams2D).
-    rms = cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K, dist, rvecs,
-                              tvecs, std_intr, std_extr, per_view, flags,
-                              cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS,
-                                               100, DBL_EPSILON));
+    const int flags = options.OpenCvFlags();
+    const cv::TermCriteria term(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, DBL_EPSILON);
+    // OpenCV initializes planar targets itself (initIntrinsicParams2D), then refines every
+    // parameter at once; with strong distortion and partial views that can end in a wrong
+    // minimum (measured on the rendered fixture: one camera of eight at 4.4 px RMS, focal length
+    // off by half, on exact corners). So first a model with k1 only, then the full model from it
+    // (CALIB_USE_INTRINSIC_GUESS), keeping the better of that and the direct fit.
+    cv::Mat K1 = K.clone(), dist1 = cv::Mat::zeros(1, 5, CV_64F);
+    double staged = std::numeric_limits<double>::infinity();
+    try {
+      const int simple = flags | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3 | cv::CALIB_ZERO_TANGENT_DIST;
+      cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K1, dist1, rvecs,
+                          tvecs, simple & ~cv::CALIB_RATIONAL_MODEL, term);
+      if (options.num_dist == 8) {
+        cv::Mat d8 = cv::Mat::zeros(1, 8, CV_64F);
+        for (int k = 0; k < 5; ++k) d8.at<double>(0, k) = dist1.at<double>(0, k);
+        dist1 = d8;
+      }
+      staged = cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K1,
+                                   dist1, rvecs, tvecs, std_intr, std_extr, per_view,
+                                   flags | cv::CALIB_USE_INTRINSIC_GUESS, term);
+    } catch (const cv::Exception&) {
+      staged = std::numeric_limits<double>::infinity();  // the direct fit decides
+    }
+    cv::Mat std_intr2, std_extr2, per_view2;
+    std::vector<cv::Mat> rvecs2, tvecs2;
+    double direct = std::numeric_limits<double>::infinity();
+    try {
+      direct = cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K, dist,
+                                   rvecs2, tvecs2, std_intr2, std_extr2, per_view2, flags, term);
+    } catch (const cv::Exception&) {
+      if (!std::isfinite(staged)) throw;
+    }
+    if (std::isfinite(staged) && !(direct < staged)) {
+      rms = staged;
+      K = K1;
+      dist = dist1;
+    } else {
+      rms = direct;
+      per_view = per_view2;
+    }
   } catch (const cv::Exception& e) {
     summary->message = "calibrateCamera failed";
     *error = label + ": calibrateCamera failed (" + e.msg + ")";

@@ -196,6 +196,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     return false;
   };
   const Eigen::MatrixX3d corners = board.CornersInBoard();
+  const Eigen::MatrixX3d corners_in_side = board.CornersInSide();
+  const int per_side = board.NumCornersPerSide();
   const int nd = options.intrinsics.num_dist;
   summary->cameras.resize(nc);
 
@@ -271,12 +273,17 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
         ++summary->cameras[c].frames_rejected;
         continue;
       }
+      // PnP in the frame of the side the camera sees (z = 0 there; a detection holds one side).
       std::vector<cv::Point3d> obj;
       std::vector<cv::Point2d> img;
+      const int side = board.SideOfCorner(d.ids[0]);
       for (size_t k = 0; k < d.ids.size(); ++k) {
         if (d.ids[k] < 0 || d.ids[k] >= corners.rows())
           throw std::invalid_argument("CalibrateRig: corner id out of range");
-        obj.emplace_back(corners(d.ids[k], 0), corners(d.ids[k], 1), 0.0);
+        if (board.SideOfCorner(d.ids[k]) != side)
+          throw std::invalid_argument("CalibrateRig: a detection mixes both sides of the board");
+        const int id = d.ids[k] % per_side;
+        obj.emplace_back(corners_in_side(id, 0), corners_in_side(id, 1), 0.0);
         img.emplace_back(d.corners_px[k].x(), d.corners_px[k].y());
       }
       cv::Mat rvec, tvec;
@@ -334,10 +341,12 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       View v;
       v.cam = c;
       v.frame = static_cast<int>(f);
-      v.cam_from_board = FromRvecTvec(rvec, tvec);
-      // The camera must be on the printed (-z) side of the board and the board in front of it.
-      const Eigen::Vector3d centre_in_board = v.cam_from_board.Inverse().translation;
-      if (rms > options.max_pnp_rms_px || centre_in_board.z() >= 0 || tvec.at<double>(2) <= 0) {
+      const Rigid3d cam_from_side = FromRvecTvec(rvec, tvec);
+      v.cam_from_board = cam_from_side * board.BoardFromSide(side).Inverse();
+      // The camera must be on the printed (-z) side of the pattern it sees and the board in
+      // front of it.
+      const Eigen::Vector3d centre_in_side = cam_from_side.Inverse().translation;
+      if (rms > options.max_pnp_rms_px || centre_in_side.z() >= 0 || tvec.at<double>(2) <= 0) {
         ++st.frames_rejected;
         continue;
       }

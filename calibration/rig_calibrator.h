@@ -27,7 +27,10 @@ struct RigCalibrationOptions {
   double loss_scale_px = 1.0;
   /// After a first solve, observations with a reprojection error above
   /// max(outlier_min_px, outlier_sigmas * robust sigma) are dropped and the problem re-solved.
-  double outlier_min_px = 1.0;
+  /// 0.5 px: on the rendered fixture the detections' median error is 0.08 px and the 1% above
+  /// 0.5 px are corners pulled by nearby marker edges (with 1.0 px they stayed in and moved the
+  /// principal points by up to 0.3 px more).
+  double outlier_min_px = 0.5;
   double outlier_sigmas = 5.0;
   int outlier_rounds = 2;
   /// A per-frame PnP whose RMS exceeds this rejects the detection ("inconsistent geometry").

@@ -1,5 +1,6 @@
 #include "studio/board_path.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 #include <stdexcept>
@@ -25,10 +26,12 @@ Eigen::Matrix3d FacingRotation(const Eigen::Vector3d& towards) {
 
 void BoardPathOptions::Check() const {
   if (frames < 2) throw std::invalid_argument("BoardPathOptions: need at least 2 frames");
-  if (!(radius_m > 0) || !(max_height_m > min_height_m) || min_height_m < 0)
-    throw std::invalid_argument("BoardPathOptions: radius or heights out of range");
-  if (max_tilt_deg < 0 || max_tilt_deg > 70)
-    throw std::invalid_argument("BoardPathOptions: max_tilt_deg out of range");
+  if (!(floor_fraction >= 0) || floor_fraction > 1)
+    throw std::invalid_argument("BoardPathOptions: floor_fraction must be in [0, 1]");
+  if (!(volume_radius_m >= 0) || !(max_height_m >= min_height_m) || min_height_m < 0)
+    throw std::invalid_argument("BoardPathOptions: volume radius or heights out of range");
+  if (max_elevation_deg < 0 || max_elevation_deg > 70 || max_roll_deg < 0 || max_roll_deg > 180)
+    throw std::invalid_argument("BoardPathOptions: elevation or roll out of range");
 }
 
 std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
@@ -41,7 +44,7 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
     return lo + (hi - lo) * (static_cast<double>(rng() >> 11) * 0x1.0p-53);
   };
   const Eigen::Vector2d size = board.SizeM();
-  // board_from_centred: the pattern centre is the rotation's pivot.
+  // The pattern centre is the rotation's pivot.
   const Eigen::Vector3d centre_in_board(0.5 * size.x(), 0.5 * size.y(), 0.0);
   auto pose_from = [&](const Eigen::Matrix3d& world_from_board_R, const Eigen::Vector3d& centre) {
     return Rigid3d(world_from_board_R, centre - world_from_board_R * centre_in_board);
@@ -55,36 +58,32 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
     R.col(0) = Eigen::Vector3d::UnitX();
     R.col(1) = -Eigen::Vector3d::UnitY();
     R.col(2) = -Eigen::Vector3d::UnitZ();
-    // On the floor halfway towards the highest camera, so at least that camera and its
-    // neighbours see it steeply enough to decode the markers.
+    // On the floor towards the highest camera, so that camera and its neighbours see it steeply
+    // enough to decode the markers.
     int high = 0;
     for (size_t c = 1; c < rig.cameras.size(); ++c)
       if (rig.cameras[c].CenterInWorld().z() > rig.cameras[high].CenterInWorld().z())
         high = static_cast<int>(c);
     const Eigen::Vector3d cam = rig.cameras[high].CenterInWorld();
-    path.push_back(pose_from(R, Eigen::Vector3d(0.5 * cam.x(), 0.5 * cam.y(), 0.002)));
+    path.push_back(pose_from(
+        R, Eigen::Vector3d(o.floor_fraction * cam.x(), o.floor_fraction * cam.y(), 0.002)));
     first = 1;
   }
-  const int walking = o.frames - first;
-  const int num_cams = static_cast<int>(rig.cameras.size());
-  for (int f = 0; f < walking; ++f) {
-    const double s = (f + 0.5) / walking;  // 0..1 once around the ring
-    const int cam = std::min(num_cams - 1, static_cast<int>(s * num_cams));
-    const double local = s * num_cams - cam;  // 0..1 within this camera's share
-    const Eigen::Vector3d cam_centre = rig.cameras[cam].CenterInWorld();
-    Eigen::Vector3d radial(cam_centre.x(), cam_centre.y(), 0.0);
-    radial.normalize();
-    const Eigen::Vector3d tangent = Eigen::Vector3d::UnitZ().cross(radial);
-    const double lateral = o.lateral_sweep_m * std::sin(2 * M_PI * local + uniform(-0.3, 0.3));
-    const double height = o.min_height_m + (o.max_height_m - o.min_height_m) *
-                                               (0.5 + 0.5 * std::cos(3 * M_PI * local + uniform(-0.4, 0.4)));
-    const Eigen::Vector3d centre = o.radius_m * radial + lateral * tangent +
-                                   Eigen::Vector3d(0, 0, height);
-    Eigen::Matrix3d R = FacingRotation(cam_centre - centre);
-    const double tilt = o.max_tilt_deg * M_PI / 180.0;
-    R = R * Eigen::AngleAxisd(uniform(-tilt, tilt), Eigen::Vector3d::UnitX()).matrix() *
-        Eigen::AngleAxisd(uniform(-tilt, tilt), Eigen::Vector3d::UnitY()).matrix() *
-        Eigen::AngleAxisd(uniform(-0.35, 0.35), Eigen::Vector3d::UnitZ()).matrix();
+  const double golden = 0.5 * (3.0 - std::sqrt(5.0));  // fraction of a turn
+  const double deg = M_PI / 180.0;
+  for (int f = 0; f < o.frames - first; ++f) {
+    const double heading = 2 * M_PI * std::fmod(f * golden, 1.0) + uniform(-0.2, 0.2);
+    const double elevation = uniform(-o.max_elevation_deg, o.max_elevation_deg) * deg;
+    const Eigen::Vector3d facing(std::cos(heading) * std::cos(elevation),
+                                 std::sin(heading) * std::cos(elevation), std::sin(elevation));
+    const double r = o.volume_radius_m * std::sqrt(uniform(0, 1));
+    const double a = uniform(-M_PI, M_PI);
+    const Eigen::Vector3d centre(r * std::cos(a), r * std::sin(a),
+                                 uniform(o.min_height_m, o.max_height_m));
+    const Eigen::Matrix3d R =
+        FacingRotation(facing) *
+        Eigen::AngleAxisd(uniform(-o.max_roll_deg, o.max_roll_deg) * deg, Eigen::Vector3d::UnitZ())
+            .toRotationMatrix();
     path.push_back(pose_from(R, centre));
   }
   return path;

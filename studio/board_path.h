@@ -11,24 +11,30 @@ namespace mvcap {
 
 struct BoardPathOptions {
   int frames = 64;
-  /// Frame 0 lies the board flat on the floor, pattern up, halfway between the ring centre and
-  /// the highest camera (the frame to pass as --floor-frame).
+  /// Frame 0 lies the board flat on the floor, pattern up, part of the way from the ring centre
+  /// to the highest camera (the frame to pass as --floor-frame).
   bool floor_frame_first = true;
-  double radius_m = 1.6;             ///< distance of the board from the ring centre
-  double lateral_sweep_m = 0.8;      ///< max sideways offset, so corners reach the image edges
-  double min_height_m = 0.45;        ///< board centre heights
-  double max_height_m = 1.75;
-  double max_tilt_deg = 30.0;        ///< random tilts about the board's own x and y axes
+  double floor_fraction = 0.45;  ///< of the horizontal way from the ring centre to that camera
+  /// The board centre is drawn uniformly in a disc of this radius (m) about the ring's axis...
+  double volume_radius_m = 1.4;
+  /// ...at a height uniform in [min_height_m, max_height_m].
+  double min_height_m = 0.5;
+  double max_height_m = 1.9;
+  /// The printed side faces a horizontal heading that turns by the golden angle every frame (so
+  /// every camera is faced in turn), tilted up or down by up to max_elevation_deg and rolled
+  /// about its normal by up to max_roll_deg.
+  double max_elevation_deg = 35.0;
+  double max_roll_deg = 30.0;
   uint64_t seed = 7;
 
   void Check() const;
 };
 
 /// world_from_board for every frame (board frame as in calibration/board.h: pattern in z = 0,
-/// seen from the board's -z side). After the floor frame, the board walks once around the ring,
-/// facing each camera in turn (frames split evenly over the cameras in rig order), swept sideways
-/// and up and down so its corners cover each camera's image, with seeded tilts. Cameras on the
-/// far side of the ring see its back.
+/// seen from the board's -z side). After the floor frame, the operator waves the board through
+/// the middle of the ring, turning it so that the cameras on one side see its front and those on
+/// the other side its back (a double-sided board is seen by both; a single-sided one only by the
+/// first). Seeded and deterministic.
 std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
                                    const BoardPathOptions& options);
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -113,7 +114,10 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
     throw std::runtime_error(error);
   const std::vector<Rigid3d> path = MakeBoardPath(rig, o.board, o.board_path);
   constexpr int kPixelsPerSquare = 60;
-  const cv::Mat texture = RenderBoardImage(o.board, kPixelsPerSquare);
+  // One texture per printed side; a double-sided board's back lies at BoardFromSide(1).
+  std::vector<cv::Mat> textures;
+  for (int side = 0; side < o.board.NumSides(); ++side)
+    textures.push_back(RenderBoardImage(o.board, kPixelsPerSquare, side));
   const Eigen::Vector2d size = o.board.SizeM();
 
   SyntheticTakeOptions take_options;
@@ -135,13 +139,25 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
     const Eigen::Vector3d pattern_normal = world_from_board.rotation * -Eigen::Vector3d::UnitZ();
     ForEachCamera(n, o.threads, [&](int c) {
       const SceneRenderer& scene = *scenes[c];
-      PlanarTextureOptions pt;
-      pt.gain = scene.options().lighting.Irradiance(pattern_normal) *
-                scene.options().lighting.exposure / 255.0;
       cv::Mat radiance = scene.RoomRadiance().clone();
-      const cv::Mat coverage = RenderPlanarTexture(rig.cameras[c], world_from_board, texture,
-                                                   size.x(), size.y(), pt, &radiance);
-      covered[c] = cv::countNonZero(coverage);
+      // Both sides through one depth buffer: the side facing the camera is the nearer one.
+      cv::Mat depth(rig.cameras[c].image_height, rig.cameras[c].image_width, CV_32F,
+                    cv::Scalar(std::numeric_limits<float>::infinity()));
+        covered[c] = 0;
+      for (int side = 0; side < o.board.NumSides(); ++side) {
+        const Rigid3d world_from_side = world_from_board * o.board.BoardFromSide(side);
+        const Eigen::Vector3d normal = world_from_side.rotation * -Eigen::Vector3d::UnitZ();
+        PlanarTextureOptions pt;
+        pt.gain = scene.options().lighting.Irradiance(normal) *
+                  scene.options().lighting.exposure / 255.0;
+        const cv::Mat coverage =
+            o.board.NumSides() == 1
+                ? RenderPlanarTexture(rig.cameras[c], world_from_side, textures[side], size.x(),
+                                      size.y(), pt, &radiance)
+                : RenderPlanarTexture(rig.cameras[c], world_from_side, textures[side], size.x(),
+                                      size.y(), pt, &radiance, &depth);
+        covered[c] = std::max(covered[c], cv::countNonZero(coverage));
+      }
       images[c] = scene.Expose(radiance, MixSeed(o.seed, 1, c, f));
     });
     writer->Add(images);
@@ -154,6 +170,15 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
       if (covered[c] > 0 && to_cam.dot(pattern_normal) > 0) front.push_back(rig.cameras[c].name);
     }
     frame["pattern_visible_in"] = front;
+    if (o.board.IsDoubleSided()) {
+      nlohmann::json back = nlohmann::json::array();
+      for (int c = 0; c < n; ++c) {
+        const Eigen::Vector3d to_cam =
+            rig.cameras[c].CenterInWorld() - world_from_board.translation;
+        if (covered[c] > 0 && to_cam.dot(pattern_normal) < 0) back.push_back(rig.cameras[c].name);
+      }
+      frame["back_visible_in"] = back;
+    }
     gt["frames"].push_back(frame);
   }
   for (int c = 0; c < n; ++c)
@@ -284,9 +309,14 @@ Board FixtureOptions::DefaultBoard() {
   b.type = "charuco";
   b.squares_x = 5;
   b.squares_y = 7;
-  b.square_size = 0.14;
-  b.marker_size = 0.105;
+  b.square_size = 0.2;
+  b.marker_size = 0.14;
   b.dictionary = "DICT_4X4_50";
+  // Squares of 0.2 m: 21 px in a camera across the ring (3.6 m), where 0.14 m squares (15 px,
+  // a 1.9 px gap to the markers) left cornerSubPix too close to the marker edges. Double-sided
+  // (back markers 17..33), 5 mm thick: cameras facing each other see one side or the other.
+  b.back_first_marker_id = b.NumMarkersPerSide();
+  b.thickness = 0.005;
   return b;
 }
 

@@ -24,7 +24,8 @@ struct FixtureOptions {
   void Check() const;
   /// 8 cameras, 480x360, radius 3.6 m, focal about 400 px.
   static RingRigOptions DefaultRig();
-  /// ChArUco 5 x 7 squares of 0.14 m, markers 0.105 m, DICT_4X4_50.
+  /// ChArUco 5 x 7 squares of 0.2 m, markers 0.14 m, DICT_4X4_50, double-sided (back marker
+  /// ids 17..33), 5 mm thick.
   static Board DefaultBoard();
 };
 

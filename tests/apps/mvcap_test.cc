@@ -50,6 +50,13 @@ TEST(Demo, WritesSummaryAndContactSheet) {
   EXPECT_GT(s["calibration"]["rms_px"].get<double>(), 0.0);
   EXPECT_LT(s["calibration"]["rms_px"].get<double>(), 0.5);
   EXPECT_NEAR(s["calibration"]["versus_truth"]["scale_to_truth"].get<double>(), 1.0, 0.01);
+  // Issue 3's targets, as the summary judges them (calibration/fixture_calibration checks the
+  // figures themselves). The rotation target (0.05 deg) is not met yet: reported, not required.
+  const nlohmann::json& targets = s["calibration"]["versus_truth"]["targets"];
+  EXPECT_TRUE(targets["focal_error_percent"]["met"].get<bool>()) << targets.dump();
+  EXPECT_TRUE(targets["principal_point_error_px"]["met"].get<bool>()) << targets.dump();
+  EXPECT_TRUE(targets["centre_error_mm"]["met"].get<bool>()) << targets.dump();
+  EXPECT_TRUE(targets["rotation_error_deg"].contains("met")) << targets.dump();
   EXPECT_EQ(s["tracking"]["frames_compared"], 12);
   EXPECT_EQ(s["tracking"]["mean_iou"].size(), 8u);
   EXPECT_EQ(s["animation"]["frames"], 12);

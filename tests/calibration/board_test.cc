@@ -114,6 +114,68 @@ TEST(Board, YamlRoundTripsWithTheIssueKeys) {
   std::filesystem::remove(path);
 }
 
+Board DoubleSided() {
+  Board b = Charuco(5, 7);
+  b.dictionary = "DICT_4X4_50";
+  b.back_first_marker_id = 17;
+  b.thickness = 0.005;
+  return b;
+}
+
+TEST(Board, DoubleSidedYamlKeepsTheIssueKeysAndAddsTheBack) {
+  std::string error;
+  // A single-sided board file carries exactly the issue's keys.
+  const std::string single = TempPath("single.yaml");
+  ASSERT_TRUE(WriteBoard(single, Charuco(5, 7), &error)) << error;
+  {
+    cv::FileStorage fs(single, cv::FileStorage::READ);
+    EXPECT_TRUE(fs["back_first_marker_id"].empty());
+    EXPECT_TRUE(fs["thickness"].empty());
+  }
+  Board r;
+  ASSERT_TRUE(ReadBoard(single, &r, &error)) << error;
+  EXPECT_FALSE(r.IsDoubleSided());
+  EXPECT_EQ(r.NumSides(), 1);
+  const std::string path = TempPath("double.yaml");
+  ASSERT_TRUE(WriteBoard(path, DoubleSided(), &error)) << error;
+  ASSERT_TRUE(ReadBoard(path, &r, &error)) << error;
+  EXPECT_TRUE(r.IsDoubleSided());
+  EXPECT_EQ(r.back_first_marker_id, 17);
+  EXPECT_DOUBLE_EQ(r.thickness, 0.005);
+  std::filesystem::remove(single);
+  std::filesystem::remove(path);
+}
+
+TEST(Board, BackCornersAreTheFrontTurnedAboutY) {
+  const Board b = DoubleSided();
+  const int C = b.NumCornersPerSide();
+  ASSERT_EQ(C, 24);
+  EXPECT_EQ(b.NumMarkersPerSide(), 17);
+  ASSERT_EQ(b.NumCorners(), 2 * C);
+  const Eigen::MatrixX3d all = b.CornersInBoard();
+  const Eigen::MatrixX3d side = b.CornersInSide();
+  for (int k = 0; k < C; ++k) {
+    EXPECT_EQ(b.SideOfCorner(k), 0);
+    EXPECT_EQ(b.SideOfCorner(C + k), 1);
+    EXPECT_NEAR((all.row(k) - side.row(k)).norm(), 0, 1e-12);
+    // Back corner k, seen from behind, sits at (width - x_k, y_k, thickness).
+    EXPECT_NEAR(all(C + k, 0), b.SizeM().x() - side(k, 0), 1e-12);
+    EXPECT_NEAR(all(C + k, 1), side(k, 1), 1e-12);
+    EXPECT_NEAR(all(C + k, 2), b.thickness, 1e-12);
+  }
+  // The back's own -z (its printed side) is the board's +z.
+  EXPECT_NEAR((b.BoardFromSide(1).rotation * Eigen::Vector3d::UnitZ() + Eigen::Vector3d::UnitZ()).norm(),
+              0, 1e-12);
+  Board bad = b;
+  bad.back_first_marker_id = 10;  // overlaps the front's 0..16
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad.back_first_marker_id = 40;  // 40..56 do not fit in DICT_4X4_50
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+  bad.back_first_marker_id = 17;
+  bad.thickness = -0.001;
+  EXPECT_THROW(bad.Check(), std::invalid_argument);
+}
+
 TEST(Board, ReadNamesFileAndMissingKey) {
   const std::string path = TempPath("bad_board.yaml");
   {
@@ -154,8 +216,8 @@ TEST(BoardImage, CoversTheBoardExactlyWithSquaresOnThePixelGrid) {
 
 // Renders the board with homography H (board metres -> image px) by 4x supersampling.
 cv::Mat RenderWarped(const Board& b, const cv::Mat& H, cv::Size size, int pps, double noise_sigma,
-                     uint64_t seed) {
-  const cv::Mat tex = RenderBoardImage(b, pps);
+                     uint64_t seed, int side = 0) {
+  const cv::Mat tex = RenderBoardImage(b, pps, side);
   const int k = 4;
   // texture pixel coordinates t = A * board, hi-res image coordinates = S * low-res coordinates.
   cv::Mat A = (cv::Mat_<double>(3, 3) << pps / b.square_size, 0, -0.5, 0, pps / b.square_size, -0.5, 0, 0, 1);
@@ -208,6 +270,30 @@ TEST(BoardDetector, CharucoCornersAccurateOnRenderedBoards) {
   // Issue 3: cornerSubPix refinement brings the median to about 0.1 px.
   EXPECT_LT(median, 0.15);
   EXPECT_LT(p95, 0.5);
+}
+
+TEST(BoardDetector, EachSideOfADoubleSidedBoardIsDetectedWithItsIds) {
+  const Board b = DoubleSided();
+  const int C = b.NumCornersPerSide();
+  const cv::Mat H = (cv::Mat_<double>(3, 3) << 1500, 100, 150, -80, 1450, 40, 0.1, 0.2, 1);
+  for (int side = 0; side < 2; ++side) {
+    const cv::Mat img = RenderWarped(b, H, cv::Size(640, 480), 60, 1.0, 5 + side, side);
+    const BoardDetection d = DetectBoard(b, img);
+    ASSERT_TRUE(d.ok()) << "side " << side << ": " << d.rejected;
+    EXPECT_EQ(d.ids.size(), static_cast<size_t>(C)) << "side " << side;
+    const Eigen::MatrixX3d own = b.CornersInSide();
+    for (size_t k = 0; k < d.ids.size(); ++k) {
+      EXPECT_EQ(b.SideOfCorner(d.ids[k]), side);
+      // H maps the side's own frame to the image.
+      std::vector<cv::Point2d> in = {{own(d.ids[k] % C, 0), own(d.ids[k] % C, 1)}}, out;
+      cv::perspectiveTransform(in, out, H);
+      EXPECT_LT(std::hypot(out[0].x - d.corners_px[k].x(), out[0].y - d.corners_px[k].y()), 0.5);
+    }
+  }
+  // The single-sided definition of the same board does not mistake the back for the front.
+  Board single = b;
+  single.back_first_marker_id = -1;
+  EXPECT_FALSE(DetectBoard(single, RenderWarped(b, H, cv::Size(640, 480), 60, 1.0, 9, 1)).ok());
 }
 
 TEST(BoardDetector, InvertedBoardIsDetected) {
