@@ -44,7 +44,8 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
     j["pairs"].push_back({{"a", s.cameras[p.a].name},
                           {"b", s.cameras[p.b].name},
                           {"co_observations", p.co_observations},
-                          {"in_spanning_tree", p.in_spanning_tree}});
+                          {"in_spanning_tree", p.in_spanning_tree},
+                          {"rms_px", p.rms_px}});
   j["bundle_adjustment"] = {{"termination", s.termination},
                             {"initial_cost", s.initial_cost},
                             {"final_cost", s.final_cost},

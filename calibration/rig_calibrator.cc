@@ -579,6 +579,26 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
         total_n += st.observations;
       }
       summary->rms_px = total_n ? std::sqrt(total / total_n) : 0;
+      // Per pair: both cameras' inlier corners at the frames they share.
+      for (CameraPairStats& pair : summary->pairs) {
+        double pair_sq = 0;
+        int pair_n = 0;
+        for (const auto& [f, vs] : frame_views) {
+          int ia = -1, ib = -1;
+          for (int i : vs) {
+            if (views[i].cam == pair.a) ia = i;
+            if (views[i].cam == pair.b) ib = i;
+          }
+          if (ia < 0 || ib < 0) continue;
+          for (int i : {ia, ib})
+            for (double e : view_err[i])
+              if (e <= thr) {
+                pair_sq += e * e;
+                ++pair_n;
+              }
+        }
+        pair.rms_px = pair_n ? std::sqrt(pair_sq / pair_n) : 0;
+      }
       break;
     }
   }

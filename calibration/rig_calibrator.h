@@ -63,6 +63,9 @@ struct CameraPairStats {
   int a = 0, b = 0;           ///< camera indices
   int co_observations = 0;    ///< frames where both saw the board
   bool in_spanning_tree = false;
+  /// Final reprojection RMS over the inlier corners of both cameras at their shared frames, px
+  /// (a pair well above its cameras' own RMS points at a bad relative pose or shared frame).
+  double rms_px = 0;
 };
 
 struct RigCalibrationSummary {

@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 
 #include "calibration/board_detector.h"
 #include "calibration/rig_calibrator.h"
@@ -95,6 +98,74 @@ TEST(CharucoReal, CaliscopeFourCamerasCalibrate) {
   std::printf("caliscope intrinsics fixed: %s\n", summary.BriefReport().c_str());
   // With the same intrinsics two calibrations of the same rig agree closely.
   CompareWithCaliscope(rig, 1.5, 0.03);
+}
+
+// Per synchronised frame, the spread of the four cameras' capture times (timestamps.csv:
+// sync_index,cam_id,frame_index,frame_time in seconds; video frame k is the k-th sync_index).
+std::vector<double> FrameTimeSpreadS() {
+  std::ifstream in(kDir + "/calibration/extrinsic/timestamps.csv");
+  std::string line;
+  std::getline(in, line);
+  std::map<int, std::pair<double, double>> range;  // sync_index -> (min, max) time
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string sync, cam, frame, time;
+    std::getline(ss, sync, ',');
+    std::getline(ss, cam, ',');
+    std::getline(ss, frame, ',');
+    std::getline(ss, time);
+    const double t = std::stod(time);
+    auto it = range.find(std::stoi(sync));
+    if (it == range.end()) range[std::stoi(sync)] = {t, t};
+    else it->second = {std::min(it->second.first, t), std::max(it->second.second, t)};
+  }
+  std::vector<double> spread;
+  for (const auto& [sync, r] : range) spread.push_back(r.second - r.first);
+  return spread;
+}
+
+// Diagnosis of the bundle-adjusted RMS (0.66-1.36 px with caliscope's intrinsics fixed, against
+// single-camera intrinsics of 0.13-0.41 px). Suspect: the cameras are not exactly synchronised
+// (capture times of one frame spread by 3 ms at the median, up to 43 ms) while the board moves.
+// Measured: dropping the frames spread by more than 8 or 4 ms changes the worst camera's RMS by
+// under 10% (1.36 -> 1.26 / 1.30 px), so the logged desynchronisation is NOT the cause; this
+// test keeps that finding (it fails if the RMS ever does follow the spread).
+TEST(CharucoReal, BundleRmsDoesNotFollowTheCaptureTimeSpread) {
+  if (!std::filesystem::exists(kDir)) GTEST_SKIP() << "no shared data at " << kDir;
+  TakeDetections det;
+  std::string error;
+  ASSERT_TRUE(DetectCaliscope(&det, &error)) << error;
+  const std::vector<double> spread = FrameTimeSpreadS();
+  ASSERT_EQ(static_cast<int64_t>(spread.size()), det.num_frames);
+  RigCalibrationOptions options;
+  ASSERT_TRUE(ReadRigAs(kDir + "/camera_array.toml", RigFormat::kCameraArrayToml, {},
+                        &options.initial_intrinsics, &error)) << error;
+  options.refine_intrinsics = false;
+  std::vector<double> worst;
+  for (double max_spread_ms : {1e9, 8.0, 4.0}) {
+    TakeDetections kept = det;
+    int dropped = 0;
+    for (auto& cam : kept.per_camera)
+      for (size_t f = 0; f < cam.size(); ++f)
+        if (1000 * spread[f] > max_spread_ms && cam[f].ok()) {
+          cam[f].rejected = "capture times spread";
+          ++dropped;
+        }
+    Rig rig;
+    RigCalibrationSummary summary;
+    ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), kept, options, &rig, &summary, &error)) << error;
+    double w = 0;
+    std::printf("frames with spread <= %.0f ms (%d views dropped):", max_spread_ms, dropped);
+    for (const CameraCalibrationStats& c : summary.cameras) {
+      std::printf(" %s %.3f px (%d views)", c.name.c_str(), c.rms_px, c.frames_used);
+      w = std::max(w, c.rms_px);
+    }
+    std::printf("\n");
+    worst.push_back(w);
+  }
+  // Within 15% with a third of the views gone.
+  EXPECT_GT(worst.back(), 0.85 * worst.front());
+  EXPECT_GT(worst[1], 0.85 * worst.front());
 }
 
 }  // namespace

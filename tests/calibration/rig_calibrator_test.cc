@@ -150,6 +150,13 @@ TEST(RigCalibrator, RecoversEightCameraRingFacingEachOther) {
   EXPECT_NEAR(summary.rms_px, kNoisePx * std::sqrt(2.0), 0.1 * kNoisePx * std::sqrt(2.0));
   EXPECT_GE(summary.weakest_camera, 0);
   EXPECT_NE(summary.BriefReport().find("Weakest camera"), std::string::npos);
+  // Per-pair RMS: every pair's shared corners fit like the rest (same noise), within 25%.
+  ASSERT_FALSE(summary.pairs.empty());
+  for (const CameraPairStats& p : summary.pairs) {
+    if (p.co_observations < 5) continue;  // too few corners for a stable RMS
+    EXPECT_NEAR(p.rms_px, summary.rms_px, 0.25 * summary.rms_px)
+        << summary.cameras[p.a].name << "-" << summary.cameras[p.b].name;
+  }
 }
 
 TEST(RigCalibrator, RejectsOutlierCorners) {
