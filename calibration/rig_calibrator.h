@@ -27,7 +27,10 @@ struct RigCalibrationOptions {
   double loss_scale_px = 1.0;
   /// After a first solve, observations with a reprojection error above
   /// max(outlier_min_px, outlier_sigmas * robust sigma) are dropped and the problem re-solved.
-  double outlier_min_px = 1.0;
+  /// 0.5 px: on the rendered fixture the detections' median error is 0.08 px and the 1% above
+  /// 0.5 px are corners pulled by nearby marker edges (with 1.0 px they stayed in and moved the
+  /// principal points by up to 0.3 px more).
+  double outlier_min_px = 0.5;
   double outlier_sigmas = 5.0;
   int outlier_rounds = 2;
   /// A per-frame PnP whose RMS exceeds this rejects the detection ("inconsistent geometry").
@@ -60,6 +63,9 @@ struct CameraPairStats {
   int a = 0, b = 0;           ///< camera indices
   int co_observations = 0;    ///< frames where both saw the board
   bool in_spanning_tree = false;
+  /// Final reprojection RMS over the inlier corners of both cameras at their shared frames, px
+  /// (a pair well above its cameras' own RMS points at a bad relative pose or shared frame).
+  double rms_px = 0;
 };
 
 struct RigCalibrationSummary {
