@@ -1,5 +1,6 @@
 // The mvcap command end to end: the demo on the fixtures, and one-line errors on bad input.
 
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -35,7 +36,7 @@ std::string LastLine(const std::string& text) {
 }
 
 TEST(Demo, WritesSummaryAndContactSheet) {
-  const fs::path out = fs::temp_directory_path() / "mvcap_demo_test";
+  const fs::path out = fs::temp_directory_path() / ("mvcap_demo_test_" + std::to_string(::getpid()));
   fs::remove_all(out);
   // Tracking 12 frames keeps the test short; the stages are the same.
   const Result r = Mvcap("demo --out '" + out.string() + "' --track-frames 12");

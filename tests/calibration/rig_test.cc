@@ -1,3 +1,4 @@
+#include <unistd.h>
 #include "calibration/rig.h"
 
 #include <gtest/gtest.h>
@@ -12,7 +13,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_rig_test_" + name);
+  const fs::path dir = fs::temp_directory_path() / ("mvcap_rig_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

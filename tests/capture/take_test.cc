@@ -1,3 +1,4 @@
+#include <unistd.h>
 #include "capture/take.h"
 
 #include <gtest/gtest.h>
@@ -33,7 +34,7 @@ void WriteVideo(const fs::path& path, int camera, int frames) {
 
 // A valid 3-camera take in a fresh folder.
 Take MakeTake(const std::string& name, int cameras = 3) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_test_" + name);
+  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   Take take;
@@ -149,7 +150,7 @@ TEST(Take, WrongTimestampCountIsRefused) {
 }
 
 TEST(Take, BareVideoFolderLoadsWithFrameIndexTime) {
-  const fs::path dir = fs::temp_directory_path() / "mvcap_take_test_bare";
+  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_test_bare_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   for (int c = 0; c < 2; ++c) WriteVideo(dir / ("cam0" + std::to_string(c) + ".avi"), c, kFrames);

@@ -1,6 +1,7 @@
 // The committed fixtures in testdata/ match their sha256 manifest, and `mvcap fixtures`
 // regenerates them bit-for-bit (the latter is labelled slow).
 
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -62,7 +63,7 @@ TEST(Fixtures, MatchTheirManifest) {
 }
 
 TEST(Fixtures, RegenerateBitForBit) {
-  const fs::path out = fs::temp_directory_path() / "mvcap_fixtures_regen";
+  const fs::path out = fs::temp_directory_path() / ("mvcap_fixtures_regen_" + std::to_string(::getpid()));
   fs::remove_all(out);
   int status = 0;
   const std::string log =
