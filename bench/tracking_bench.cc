@@ -21,12 +21,29 @@ namespace {
 
 constexpr int kFrames = 24;
 
+// The defaults before the texture test, the boundary refinement, point-to-line cover residuals
+// and the full-resolution iteration, to compare speed on a machine whose load varies.
+SilhouetteOptions PreviousSilhouetteOptions() {
+  SilhouetteOptions o;
+  o.shadow_texture_radius_px = 0;
+  o.refine_band_px = 0;
+  return o;
+}
+TrackerOptions PreviousTrackerOptions() {
+  TrackerOptions o;
+  o.full_iterations = 7;
+  o.refine_iterations = 0;
+  o.cover_point_to_line = false;
+  return o;
+}
+
 struct Scene {
   SkinnedMesh body;
   Rig rig;
   std::vector<Pose> motion;
   std::vector<std::vector<cv::Mat>> frames;  // [frame][camera] BGR
   std::vector<std::unique_ptr<SilhouetteExtractor>> extractors;
+  std::vector<std::unique_ptr<SilhouetteExtractor>> previous_extractors;  // for comparison
 
   Scene() {
     body = GenerateBody(BodyParams::Template());
@@ -39,8 +56,10 @@ struct Scene {
     std::vector<std::unique_ptr<SceneRenderer>> scenes;
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
       scenes.push_back(std::make_unique<SceneRenderer>(rig.cameras[c], so));
-      extractors.push_back(std::make_unique<SilhouetteExtractor>(
-          BackgroundFromPlate(scenes[c]->RenderCleanPlate(c)), SilhouetteOptions()));
+      const BackgroundModel plate = BackgroundFromPlate(scenes[c]->RenderCleanPlate(c));
+      extractors.push_back(std::make_unique<SilhouetteExtractor>(plate, SilhouetteOptions()));
+      previous_extractors.push_back(
+          std::make_unique<SilhouetteExtractor>(plate, PreviousSilhouetteOptions()));
     }
     frames.resize(kFrames);
     for (int f = 0; f < kFrames; ++f) {
@@ -53,10 +72,11 @@ struct Scene {
     }
   }
 
-  std::vector<cv::Mat> Silhouettes(int f) const {
+  std::vector<cv::Mat> Silhouettes(int f, bool previous = false) const {
     std::vector<cv::Mat> masks(rig.cameras.size());
+    const auto& ex = previous ? previous_extractors : extractors;
     cv::parallel_for_(cv::Range(0, static_cast<int>(masks.size())), [&](const cv::Range& r) {
-      for (int c = r.start; c < r.end; ++c) extractors[c]->Extract(frames[f][c], &masks[c]);
+      for (int c = r.start; c < r.end; ++c) ex[c]->Extract(frames[f][c], &masks[c]);
     });
     return masks;
   }
@@ -79,11 +99,11 @@ void BM_Silhouettes8Cameras(benchmark::State& state) {
 BENCHMARK(BM_Silhouettes8Cameras)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // One iteration = one frame of the sequence: silhouettes + fit (+ IoU when measure_iou).
-void TrackPipeline(benchmark::State& state, bool measure_iou) {
+void TrackPipeline(benchmark::State& state, bool measure_iou, bool previous = false) {
   const Scene& s = GetScene();
   std::vector<std::vector<cv::Mat>> masks(kFrames);
-  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f);
-  TrackerOptions options;
+  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f, previous);
+  TrackerOptions options = previous ? PreviousTrackerOptions() : TrackerOptions();
   options.measure_iou = measure_iou;
   PoseTracker tracker(s.body, s.rig.cameras, options);
   tracker.Track(masks[0]);  // initialization from the visual hull, not timed
@@ -92,7 +112,7 @@ void TrackPipeline(benchmark::State& state, bool measure_iou) {
   int n = 0;
   for (auto _ : state) {
     const auto t0 = std::chrono::steady_clock::now();
-    const std::vector<cv::Mat> m = s.Silhouettes(f);
+    const std::vector<cv::Mat> m = s.Silhouettes(f, previous);
     sil += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const TrackFrameSummary sum = tracker.Track(m);
     prep += sum.silhouette_seconds, fit += sum.fit_seconds, iou += sum.iou_seconds;
@@ -119,6 +139,8 @@ void BM_TrackSilhouettesAndFit(benchmark::State& state) { TrackPipeline(state, f
 void BM_TrackWithIoU(benchmark::State& state) { TrackPipeline(state, true); }
 BENCHMARK(BM_TrackSilhouettesAndFit)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
 BENCHMARK(BM_TrackWithIoU)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
+void BM_TrackPreviousDefaults(benchmark::State& state) { TrackPipeline(state, true, true); }
+BENCHMARK(BM_TrackPreviousDefaults)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
 
 }  // namespace
 }  // namespace mvcap

@@ -136,7 +136,9 @@ struct CameraState {
   bool valid = false;
   cv::Mat mask_fit;  // CV_8U
   cv::Mat dt;        // CV_32F: distance to the silhouette, 0 inside
+  Eigen::Vector2d dt_origin = Eigen::Vector2d::Zero();  // image pixel of dt's pixel (0, 0)
   std::vector<Eigen::Vector2d> contour;
+  std::vector<Eigen::Vector2d> normal;  // per contour sample: unit normal of the image contour
   std::vector<int> match;  // per contour sample: template vertex, -1 none
   cv::Mat model_mask;      // scratch
   // Accumulators.
@@ -152,8 +154,9 @@ void TrackerOptions::Check() const {
     throw std::invalid_argument("TrackerOptions: fit_downsample must be in 1..8");
   if (model_points < 10 || contour_points < 0)
     throw std::invalid_argument("TrackerOptions: model_points >= 10, contour_points >= 0");
-  if (torso_iterations < 0 || full_iterations < 1)
-    throw std::invalid_argument("TrackerOptions: need torso_iterations >= 0, full_iterations >= 1");
+  if (torso_iterations < 0 || full_iterations < 1 || refine_iterations < 0)
+    throw std::invalid_argument(
+        "TrackerOptions: need torso_iterations >= 0, full_iterations >= 1, refine_iterations >= 0");
   if (!(inside_huber_px > 0) || !(cover_huber_px > 0) || !(cover_weight >= 0))
     throw std::invalid_argument("TrackerOptions: Huber scales > 0 and cover_weight >= 0");
   if (!(temporal_rotation_weight >= 0) || !(temporal_translation_weight >= 0) ||
@@ -213,6 +216,10 @@ struct PoseTracker::Impl {
   std::vector<int> torso_dofs, all_dofs;
   std::vector<int> dof_is_rotation, dof_is_twist;
   Eigen::Vector3d rest_root;
+  // Pixels of the current level per pixel of the fit level (fit_downsample / current downsample):
+  // residuals are in current pixels; costs are divided by its square and Huber scales multiplied
+  // by it, so a level change keeps the balance of image terms and priors.
+  double level_scale = 1.0;
 
   // Per-evaluation scratch.
   std::vector<Eigen::Isometry3d> T;
@@ -287,7 +294,8 @@ struct PoseTracker::Impl {
       if (jac) VertexJacobian(model_points[p], &dpts[p]);
     }
     const int nc = static_cast<int>(cams.size());
-    const double w_cover = options.cover_weight;
+    const double inv_s2 = 1.0 / (level_scale * level_scale);
+    const double w_cover = options.cover_weight * inv_s2;
     ParallelFor(nc, options.threads, [&](int c) {
       CameraState& cs = cams[c];
       cs.cost = 0;
@@ -301,15 +309,15 @@ struct PoseTracker::Impl {
       Eigen::RowVectorXd row(A);
       for (int p = 0; p < P; ++p) {
         if (!cs.fast.Project(pts[p], &px, jac ? &Jp : nullptr)) continue;
-        const double v = SampleDt(cs.dt, px, &grad) - 0.5;
+        const double v = SampleDt(cs.dt, px - cs.dt_origin, &grad) - 0.5;
         if (v <= 0) continue;
         double w, cost;
-        Huber(v, options.inside_huber_px, &w, &cost);
-        cs.cost += cost;
+        Huber(v, options.inside_huber_px * level_scale, &w, &cost);
+        cs.cost += cost * inv_s2;
         if (jac) {
           row.noalias() = (grad.transpose() * Jp) * dpts[p];
-          cs.H.selfadjointView<Eigen::Lower>().rankUpdate(row.transpose(), w);
-          cs.g.noalias() += (w * v) * row.transpose();
+          cs.H.selfadjointView<Eigen::Lower>().rankUpdate(row.transpose(), w * inv_s2);
+          cs.g.noalias() += (w * v * inv_s2) * row.transpose();
         }
       }
       Eigen::Matrix<double, 3, Eigen::Dynamic> dv;
@@ -319,13 +327,18 @@ struct PoseTracker::Impl {
         if (vi < 0) continue;
         const Eigen::Vector3d x = SkinVertex(vi);
         if (!cs.fast.Project(x, &px, jac ? &Jp : nullptr)) continue;
-        const Eigen::Vector2d r = px - cs.contour[k];
+        Eigen::Vector2d r = px - cs.contour[k];
+        const bool to_line = options.cover_point_to_line && cs.normal[k].squaredNorm() > 0;
+        // Point to line: only the offset across the image contour counts (the template's
+        // outline vertices are several pixels apart along it).
+        if (to_line) r = cs.normal[k] * cs.normal[k].dot(r);
         double w, cost;
-        Huber(r.norm(), options.cover_huber_px, &w, &cost);
+        Huber(r.norm(), options.cover_huber_px * level_scale, &w, &cost);
         cs.cost += w_cover * cost;
         if (jac) {
           VertexJacobian(vi, &dv);
           J2.noalias() = Jp * dv;
+          if (to_line) J2 = cs.normal[k] * (cs.normal[k].transpose() * J2);
           cs.H.selfadjointView<Eigen::Lower>().rankUpdate(J2.transpose(), w * w_cover);
           cs.g.noalias() += (w * w_cover) * (J2.transpose() * r);
         }
@@ -398,7 +411,7 @@ struct PoseTracker::Impl {
         if (inner.at<uchar>(y, x) == 0) opx.push_back(px), oidx.push_back(i);
       }
       cs.match.assign(cs.contour.size(), -1);
-      const double max_d2 = 60.0 * 60.0;
+      const double max_d2 = std::pow(60.0 * level_scale, 2);
       for (size_t k = 0; k < cs.contour.size(); ++k) {
         double best = max_d2;
         int bi = -1;
@@ -452,6 +465,67 @@ struct PoseTracker::Impl {
     }
     if (cost_end) *cost_end = cost;
     return it;
+  }
+
+  // Silhouettes, distance transforms and contour samples of the valid cameras at 1/ds
+  // resolution; switches the cameras' fit models and level_scale to that level.
+  void PrepareLevel(const std::vector<cv::Mat>& masks, int ds) {
+    level_scale = static_cast<double>(options.fit_downsample) / ds;
+    const int contour_points =
+        static_cast<int>(std::lround(options.contour_points * level_scale));
+    ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
+      CameraState& cs = cams[c];
+      cs.fit = Downsampled(cs.full, ds);
+      cs.fast = FastCamera(cs.fit);
+      if (!cs.valid) return;
+      const cv::Mat& mk = masks[c];
+      if (ds > 1) {
+        cv::Mat small;
+        cv::resize(mk, small, cv::Size(cs.fit.image_width, cs.fit.image_height), 0, 0,
+                   cv::INTER_AREA);
+        cv::threshold(small, cs.mask_fit, 127, 255, cv::THRESH_BINARY);
+      } else {
+        cv::threshold(mk, cs.mask_fit, 0, 255, cv::THRESH_BINARY);
+      }
+      // Distance transform and contours: over the whole image at the fit level; at a finer
+      // level only around the silhouette (the coarse fit has brought the template there;
+      // SampleDt extends the distance beyond the window's border).
+      cv::Rect roi(0, 0, cs.mask_fit.cols, cs.mask_fit.rows);
+      if (ds != options.fit_downsample) {
+        const cv::Rect box = cv::boundingRect(cs.mask_fit);
+        const int m = 8 * options.fit_downsample / ds + 8;
+        roi &= cv::Rect(box.x - m, box.y - m, box.width + 2 * m, box.height + 2 * m);
+      }
+      cs.dt_origin = Eigen::Vector2d(roi.x, roi.y);
+      cv::Mat inverse = 255 - cs.mask_fit(roi);
+      cv::distanceTransform(inverse, cs.dt, cv::DIST_L2, cv::DIST_MASK_5);
+      std::vector<std::vector<cv::Point>> contours;
+      cv::findContours(cs.mask_fit(roi), contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE,
+                       roi.tl());
+      size_t total = 0;
+      for (const auto& ct : contours) total += ct.size();
+      cs.contour.clear();
+      cs.normal.clear();
+      if (total > 0 && contour_points > 0) {
+        const double step = std::max(1.0, static_cast<double>(total) / contour_points);
+        double next = 0;
+        size_t idx = 0;
+        for (const auto& ct : contours) {
+          const int n = static_cast<int>(ct.size());
+          for (int i = 0; i < n; ++i, ++idx) {
+            if (idx < next) continue;
+            next += step;
+            cs.contour.emplace_back(ct[i].x, ct[i].y);
+            // Normal from the chord over +-2 contour pixels (any sign: residuals use it twice).
+            const cv::Point& a = ct[(i + n - 2) % n];
+            const cv::Point& b = ct[(i + 2) % n];
+            Eigen::Vector2d nrm(-(b.y - a.y), b.x - a.x);
+            cs.normal.push_back(nrm.norm() > 0 ? Eigen::Vector2d(nrm.normalized())
+                                               : Eigen::Vector2d::Zero());
+          }
+        }
+      }
+    });
   }
 
   // Visual hull centroid (x, y) over the valid cameras' fit masks. False if empty.
@@ -622,39 +696,7 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
     cs.valid = true;
     ++nvalid;
   }
-  ParallelFor(static_cast<int>(m.cams.size()), m.options.threads, [&](int c) {
-    CameraState& cs = m.cams[c];
-    if (!cs.valid) return;
-    const cv::Mat& mk = masks[c];
-    if (m.options.fit_downsample > 1) {
-      cv::Mat small;
-      cv::resize(mk, small, cv::Size(cs.fit.image_width, cs.fit.image_height), 0, 0,
-                 cv::INTER_AREA);
-      cv::threshold(small, cs.mask_fit, 127, 255, cv::THRESH_BINARY);
-    } else {
-      cv::threshold(mk, cs.mask_fit, 0, 255, cv::THRESH_BINARY);
-    }
-    cv::Mat inverse = 255 - cs.mask_fit;
-    cv::distanceTransform(inverse, cs.dt, cv::DIST_L2, cv::DIST_MASK_5);
-    std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(cs.mask_fit, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
-    size_t total = 0;
-    for (const auto& ct : contours) total += ct.size();
-    cs.contour.clear();
-    if (total > 0 && m.options.contour_points > 0) {
-      const double step = std::max(1.0, static_cast<double>(total) / m.options.contour_points);
-      double next = 0;
-      size_t idx = 0;
-      for (const auto& ct : contours)
-        for (const cv::Point& p : ct) {
-          if (idx >= next) {
-            cs.contour.emplace_back(p.x, p.y);
-            next += step;
-          }
-          ++idx;
-        }
-    }
-  });
+  m.PrepareLevel(masks, m.options.fit_downsample);
   const auto t1 = Clock::now();
   summary.silhouette_seconds = Seconds(t0, t1);
   summary.iou.assign(m.cams.size(), kNaN);
@@ -663,6 +705,7 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
     return summary;
   }
   const Eigen::VectorXd theta_before = m.theta;
+  bool refined = false;  // the cameras are at full resolution (PrepareLevel(masks, 1))
   if (!m.initialized) {
     summary.iterations = m.Initialize(&summary.initial_cost, &summary.final_cost);
     summary.termination = "initialized";
@@ -681,6 +724,13 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
       summary.iterations += m.Solve(m.torso_dofs, m.options.torso_iterations, &c0, &c1);
     summary.iterations += m.Solve(m.all_dofs, m.options.full_iterations,
                                   m.options.torso_iterations > 0 ? nullptr : &c0, &c2);
+    if (m.options.refine_iterations > 0 && m.options.fit_downsample > 1) {
+      // Final iterations at full resolution: the half-resolution masks quantize the boundary
+      // to two pixels, which costs IoU along the whole outline.
+      m.PrepareLevel(masks, 1);
+      summary.iterations += m.Solve(m.all_dofs, m.options.refine_iterations, nullptr, &c2);
+      refined = true;
+    }
     summary.initial_cost = c0;
     summary.final_cost = c2;
     summary.termination = "tracked";
@@ -703,6 +753,7 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
         summary.termination == "tracked") {
       const Eigen::VectorXd tracked = m.theta;
       const double tracked_iou = summary.MeanIoU();
+      if (refined) m.PrepareLevel(masks, m.options.fit_downsample);
       double c0, c1;
       summary.iterations += m.Initialize(&c0, &c1);
       std::vector<double> iou2;

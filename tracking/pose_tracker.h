@@ -37,11 +37,17 @@ struct TrackerOptions {
   int model_points = 700;       ///< template vertices sampled for the inside term
   int contour_points = 120;     ///< image contour samples per camera for the cover term
   int torso_iterations = 3;     ///< LM iterations on root + spine + chest
-  int full_iterations = 7;      ///< LM iterations on all DoFs
+  int full_iterations = 5;      ///< LM iterations on all DoFs at 1/fit_downsample
+  /// LM iterations on all DoFs at full resolution after the 1/fit_downsample fit (0 = none;
+  /// only when fit_downsample > 1). Costs and Huber scales stay in fit pixels.
+  int refine_iterations = 1;
   double inside_huber_px = 1.5;  ///< Huber scale of the inside residual, fit pixels (small:
                                  ///< a limb missing from a silhouette must not dominate)
   double cover_huber_px = 3.0;   ///< Huber scale of the cover residual, fit pixels
   double cover_weight = 16.0;    ///< weight of a cover residual relative to an inside residual
+  /// Cover residual = the offset along the image contour's normal (point to line) instead of
+  /// the 2-D offset to the matched outline vertex.
+  bool cover_point_to_line = true;
   double temporal_rotation_weight = 20.0;      ///< per rad^2 from the prediction
   double temporal_translation_weight = 2000.0;  ///< per m^2 from the prediction
   double twist_rest_weight = 5.0;  ///< per rad^2 of twist away from rest

@@ -12,6 +12,26 @@ namespace {
 
 constexpr double kRayleighMedian = 1.17741;  // median of a unit-sigma 2-D Rayleigh variable
 
+// Luminance (Rec. 601) of a BGR image (CV_8UC3 or CV_32FC3), CV_32F.
+cv::Mat Luma(const cv::Mat& bgr) {
+  cv::Mat f, y;
+  bgr.convertTo(f, CV_32FC3);
+  cv::transform(f, y, cv::Matx13f(0.114f, 0.587f, 0.299f));
+  return y;
+}
+
+// Per-thread work images, reused from frame to frame: allocating them anew for every frame
+// costs more (page faults) than the arithmetic on them.
+struct Scratch {
+  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, fg, blocks;                // Classify
+  cv::Mat inner, outer, inv_inner, f32, w32, w3, fw, fs, wsum, dist, label_in, label_out, out;  // Refine
+  std::vector<int> where_in, where_out;
+};
+Scratch& GetScratch() {
+  thread_local Scratch scratch;
+  return scratch;
+}
+
 cv::Mat Disk(int radius) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
 }
@@ -30,6 +50,13 @@ void SilhouetteOptions::Check() const {
     throw std::invalid_argument("SilhouetteOptions: dark_background must be >= 0");
   if (!(shadow_chroma_factor > 0 && shadow_chroma_factor <= 1))
     throw std::invalid_argument("SilhouetteOptions: shadow_chroma_factor must be in (0, 1]");
+  if (shadow_texture_radius_px < 0 || !(shadow_texture_factor > 0))
+    throw std::invalid_argument(
+        "SilhouetteOptions: shadow_texture_radius_px must be >= 0, shadow_texture_factor > 0");
+  if (refine_band_px < 0 || !(refine_chroma_weight >= 0) || !(refine_min_contrast_sigma >= 0))
+    throw std::invalid_argument(
+        "SilhouetteOptions: refine_band_px, refine_chroma_weight, refine_min_contrast_sigma must "
+        "be >= 0");
   if (final_erode_px < 0) throw std::invalid_argument("SilhouetteOptions: final_erode_px must be >= 0");
   if (open_radius_px < 0 || close_radius_px < 0 || attach_margin_px < 0 || min_performer_px < 0)
     throw std::invalid_argument("SilhouetteOptions: radii, margins and sizes must be >= 0");
@@ -58,6 +85,7 @@ SilhouetteExtractor::SilhouetteExtractor(const BackgroundModel& background,
       inv[c] = n2 > dark2 && n2 > 0 ? 1.0f / n2 : 0.0f;
     }
   }
+  luma_ = Luma(background_);
 }
 
 cv::Mat SilhouetteExtractor::Prefilter(const cv::Mat& frame) const {
@@ -69,12 +97,22 @@ cv::Mat SilhouetteExtractor::Prefilter(const cv::Mat& frame) const {
 
 void SilhouetteExtractor::Classify(const cv::Mat& frame_in, cv::Mat* raw,
                                    SilhouetteStats* stats) const {
+  cv::Mat ratio;
+  ClassifyImpl(frame_in, raw, &ratio, stats);
+}
+
+void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv::Mat* ratio,
+                                       SilhouetteStats* stats) const {
   if (frame_in.type() != CV_8UC3 || frame_in.size() != background_.size())
     throw std::invalid_argument("SilhouetteExtractor: frame must be CV_8UC3 of the background's size");
   const cv::Mat frame = Prefilter(frame_in);
   const int rows = frame.rows, cols = frame.cols;
   // Pass 1: chroma distance d and brightness ratio a per pixel; histogram of d for the noise.
-  cv::Mat d_img(rows, cols, CV_32F), a_img(rows, cols, CV_32F);
+  Scratch& sc = GetScratch();
+  sc.d.create(rows, cols, CV_32F);
+  sc.a.create(rows, cols, CV_32F);
+  cv::Mat& d_img = sc.d;
+  cv::Mat& a_img = sc.a;
   constexpr int kBins = 512;
   constexpr float kBinWidth = 0.125f;
   std::vector<int> hist(kBins + 1, 0);
@@ -110,7 +148,7 @@ void SilhouetteExtractor::Classify(const cv::Mat& frame_in, cv::Mat* raw,
   const float thr = static_cast<float>(options_.k_sigma * sigma);
   const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
   const float thr_dark = static_cast<float>(options_.shadow_chroma_factor) * thr;
-  // Pass 2: classify.
+  // Pass 2: classify by colour alone; shadow candidates are marked 128 for the texture test.
   raw->create(rows, cols, CV_8U);
   int fg_count = 0, shadow_count = 0;
   for (int r = 0; r < rows; ++r) {
@@ -119,19 +157,123 @@ void SilhouetteExtractor::Classify(const cv::Mat& frame_in, cv::Mat* raw,
     const float* inv = inv_norm2_.ptr<float>(r);
     uchar* out = raw->ptr<uchar>(r);
     for (int c = 0; c < cols; ++c) {
-      bool fg;
+      uchar v = 0;
       if (inv[c] > 0) {
         const float brightness_thr = thr * std::sqrt(inv[c]);  // noise in ratio units
-        fg = d[c] > (a[c] < 1.0f ? thr_dark : thr) || a[c] < shadow_min ||
-             a[c] > 1.0f + brightness_thr;
-        if (!fg && a[c] < 1.0f - brightness_thr) ++shadow_count;
+        const bool fg = d[c] > (a[c] < 1.0f ? thr_dark : thr) || a[c] < shadow_min ||
+                        a[c] > 1.0f + brightness_thr;
+        v = fg ? 255 : a[c] < 1.0f - brightness_thr ? 128 : 0;
       } else {
-        fg = d[c] > thr;
+        v = d[c] > thr ? 255 : 0;
       }
-      out[c] = fg ? 255 : 0;
-      fg_count += fg;
+      out[c] = v;
     }
   }
+  // Pass 3: texture test of the shadow candidates. A cast shadow multiplies the background by
+  // a smooth factor, so the luminance ratio q = Y / Y_background is smooth in a shadow; over a
+  // foreground that copies the background's chroma it carries the background's texture.
+  // The test measures the local variance of q's high-pass against the ratio noise
+  // (sigma / Y_background)^2. Pixels already foreground are left out of the filters, so the
+  // performer's own pixels do not make their neighbours fail the test.
+  const int tr = options_.shadow_texture_radius_px;
+  // Only near the performer: the bounding box of the 8x8 blocks that are mostly foreground
+  // (noise specks are not), grown by half its size for limbs the colour test missed (arms
+  // stretched out span about the body height).
+  cv::Rect roi;
+  if (tr > 0) {
+    cv::compare(*raw, 255, sc.fg, cv::CMP_EQ);
+    cv::resize(sc.fg, sc.blocks, cv::Size(std::max(1, cols / 8), std::max(1, rows / 8)), 0, 0,
+               cv::INTER_AREA);
+    cv::threshold(sc.blocks, sc.blocks, 127, 255, cv::THRESH_BINARY);
+    const cv::Rect b = cv::boundingRect(sc.blocks);
+    if (b.area() > 0) {
+      const double sx = static_cast<double>(cols) / sc.blocks.cols;
+      const double sy = static_cast<double>(rows) / sc.blocks.rows;
+      const int m = static_cast<int>(0.5 * std::max(b.width * sx, b.height * sy)) + 8;
+      roi = cv::Rect(static_cast<int>(b.x * sx) - m, static_cast<int>(b.y * sy) - m,
+                     static_cast<int>(b.width * sx) + 2 * m, static_cast<int>(b.height * sy) + 2 * m) &
+            cv::Rect(0, 0, cols, rows);
+    }
+  }
+  if (tr > 0 && roi.area() > 0) {
+    cv::Mat rawv = (*raw)(roi);
+    const cv::Mat framev = frame(roi), lumav = luma_(roi),
+                  invv = inv_norm2_(roi), av = a_img(roi);
+    const int rr = roi.height, cc = roi.width;
+    sc.w.create(rr, cc, CV_32F);
+    sc.q.create(rr, cc, CV_32F);
+    cv::Mat &w = sc.w, &q = sc.q;
+    for (int r = 0; r < rr; ++r) {
+      const uchar* out = rawv.ptr<uchar>(r);
+      const uchar* I = framev.ptr<uchar>(r);
+      const float *yb = lumav.ptr<float>(r), *inv = invv.ptr<float>(r);
+      float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r);
+      for (int c = 0; c < cc; ++c) {
+        const bool use = out[c] != 255 && inv[c] > 0;
+        const float yi = 0.114f * I[3 * c] + 0.587f * I[3 * c + 1] + 0.299f * I[3 * c + 2];
+        pw[c] = use ? 1.0f : 0.0f;
+        pq[c] = use ? yi / std::max(1.0f, yb[c]) : 0.0f;
+      }
+    }
+    // Two smoothings of the ratio: a Gaussian over the candidate pixels (normalized
+    // convolution: foreground pixels left out), and the 5x5 median of the ratio with the
+    // foreground filled by that Gaussian. A texture survives both high-passes; a shadow's hard
+    // edge survives only the Gaussian's (a median keeps steps and monotone ramps), so the
+    // residual is the smaller of the two.
+    cv::Mat &ws = sc.ws, &qs = sc.qs;
+    const double smooth_sigma = 0.5 * (2 * tr + 1) / 2.0;
+    cv::GaussianBlur(w, ws, cv::Size(0, 0), smooth_sigma);
+    cv::GaussianBlur(q, qs, cv::Size(0, 0), smooth_sigma);  // q is already multiplied by w
+    for (int r = 0; r < rr; ++r) {
+      const float* pw = w.ptr<float>(r);
+      const float* pws = ws.ptr<float>(r);
+      float* pqs = qs.ptr<float>(r);
+      float* pq = q.ptr<float>(r);
+      for (int c = 0; c < cc; ++c) {
+        pqs[c] = pws[c] > 1e-3f ? pqs[c] / pws[c] : 1.0f;
+        if (pw[c] == 0) pq[c] = pqs[c];
+      }
+    }
+    cv::medianBlur(q, sc.qm, 5);
+    sc.h.create(rr, cc, CV_32F);
+    cv::Mat& h = sc.h;
+    for (int r = 0; r < rr; ++r) {
+      const float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r), *pqs = qs.ptr<float>(r),
+                  *pqm = sc.qm.ptr<float>(r);
+      float* ph = h.ptr<float>(r);
+      for (int c = 0; c < cc; ++c) {
+        const float eg = pq[c] - pqs[c], em = pq[c] - pqm[c];
+        ph[c] = pw[c] * std::min(eg * eg, em * em);
+      }
+    }
+    const cv::Size win(2 * tr + 1, 2 * tr + 1);
+    cv::Mat &sh = sc.sh, &sw = sc.sw;
+    cv::boxFilter(h, sh, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+    cv::boxFilter(w, sw, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+    const float factor = static_cast<float>(options_.shadow_texture_factor * sigma * sigma);
+    const float min_count = 0.5f * win.area();
+    for (int r = 0; r < rr; ++r) {
+      uchar* out = rawv.ptr<uchar>(r);
+      const float *n = sw.ptr<float>(r), *v = sh.ptr<float>(r), *yb = lumav.ptr<float>(r);
+      const float* a = av.ptr<float>(r);
+      for (int c = 0; c < cc; ++c) {
+        // Candidates: every pixel darker than the background that passed the colour test
+        // (skin a little darker than the floor is not beyond the noise in brightness).
+        const bool cand = out[c] == 128 || (out[c] == 0 && a[c] < 1.0f);
+        if (!cand || n[c] < min_count) continue;
+        // Variance of the ratio's high-pass in grey levels of the background's luminance.
+        if (v[c] / n[c] * yb[c] * yb[c] > factor) out[c] = 255;
+      }
+    }
+  }
+  for (int r = 0; r < rows; ++r) {
+    uchar* out = raw->ptr<uchar>(r);
+    for (int c = 0; c < cols; ++c) {
+      if (out[c] == 128) ++shadow_count, out[c] = 0;
+      fg_count += out[c] != 0;
+    }
+  }
+  if (ratio) *ratio = a_img;
   if (stats) {
     stats->noise_sigma = sigma;
     stats->chroma_threshold = thr;
@@ -211,17 +353,108 @@ bool SilhouetteExtractor::Extract(const cv::Mat& frame, cv::Mat* mask,
   SilhouetteStats local;
   SilhouetteStats* s = stats ? stats : &local;
   *s = SilhouetteStats();
-  cv::Mat raw;
-  Classify(frame, &raw, s);
+  Scratch& sc = GetScratch();
+  cv::Mat& raw = sc.raw;
+  cv::Mat& ratio = sc.ratio;
+  ClassifyImpl(frame, &raw, &ratio, s);
   if (options_.open_radius_px > 0)
     cv::morphologyEx(raw, raw, cv::MORPH_OPEN, Disk(options_.open_radius_px));
   if (options_.close_radius_px > 0)
     cv::morphologyEx(raw, raw, cv::MORPH_CLOSE, Disk(options_.close_radius_px));
   if (options_.final_erode_px > 0) cv::erode(raw, raw, Disk(options_.final_erode_px));
   s->kept_components = KeepPerformer(raw, options_, mask, &s->num_components);
+  if (s->kept_components > 0 && options_.refine_band_px > 0)
+    RefineBoundary(Prefilter(frame), ratio, s->noise_sigma, mask);
   s->silhouette_px = cv::countNonZero(*mask);
   if (s->silhouette_px > 0) s->bbox = cv::boundingRect(*mask);
   return s->kept_components > 0;
+}
+
+void SilhouetteExtractor::RefineBoundary(const cv::Mat& frame_full, const cv::Mat& ratio_full,
+                                         double sigma, cv::Mat* mask_full) const {
+  const int band = options_.refine_band_px;
+  // Work inside the mask's bounding box grown by the band, the smoothing and a margin.
+  const int margin = 2 * band + 4;
+  const cv::Rect box = cv::boundingRect(*mask_full);
+  const cv::Rect roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin,
+                                box.height + 2 * margin) &
+                       cv::Rect(0, 0, mask_full->cols, mask_full->rows);
+  if (roi.area() == 0) return;
+  const cv::Mat frame = frame_full(roi), ratio = ratio_full(roi), bg = background_(roi);
+  cv::Mat mask = (*mask_full)(roi);
+  Scratch& sc = GetScratch();
+  cv::erode(mask, sc.inner, Disk(band));
+  cv::dilate(mask, sc.outer, Disk(band));
+  const cv::Mat &inner = sc.inner, &outer = sc.outer;
+  // Local foreground colour: the frame smoothed over the inner mask only.
+  frame.convertTo(sc.f32, CV_32FC3);
+  inner.convertTo(sc.w32, CV_32F, 1.0 / 255);
+  cv::merge(std::vector<cv::Mat>{sc.w32, sc.w32, sc.w32}, sc.w3);
+  cv::multiply(sc.f32, sc.w3, sc.fw);
+  cv::GaussianBlur(sc.fw, sc.fs, cv::Size(0, 0), 1.0);
+  cv::GaussianBlur(sc.w32, sc.wsum, cv::Size(0, 0), 1.0);
+  // Nearest inner pixel and nearest outer-background pixel of every pixel (labels of zeros).
+  cv::bitwise_not(inner, sc.inv_inner);
+  cv::distanceTransform(sc.inv_inner, sc.dist, sc.label_in, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_PIXEL);
+  cv::distanceTransform(outer, sc.dist, sc.label_out, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_PIXEL);
+  const int rows = mask.rows, cols = mask.cols;
+  std::vector<int>& where_in = sc.where_in;
+  std::vector<int>& where_out = sc.where_out;
+  where_in.assign(rows * cols + 1, -1);
+  where_out.assign(rows * cols + 1, -1);
+  int n_in = 0, n_out = 0;
+  for (int r = 0; r < rows; ++r) {
+    const uchar* pi = inner.ptr<uchar>(r);
+    const uchar* po = outer.ptr<uchar>(r);
+    const int* li = sc.label_in.ptr<int>(r);
+    const int* lo = sc.label_out.ptr<int>(r);
+    for (int c = 0; c < cols; ++c) {
+      if (pi[c] && li[c] >= 0 && li[c] <= rows * cols) where_in[li[c]] = r * cols + c, ++n_in;
+      if (!po[c] && lo[c] >= 0 && lo[c] <= rows * cols) where_out[lo[c]] = r * cols + c, ++n_out;
+    }
+  }
+  if (n_in == 0 || n_out == 0) return;
+  const float wc = static_cast<float>(options_.refine_chroma_weight);
+  const float min_contrast2 =
+      static_cast<float>(std::pow(options_.refine_min_contrast_sigma * sigma, 2));
+  const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
+  // Weighted luma/chroma coordinates of a BGR difference.
+  auto to_ycc = [wc](float b, float g, float r, float* y) {
+    const float l = 0.114f * b + 0.587f * g + 0.299f * r;
+    y[0] = l, y[1] = wc * (b - l), y[2] = wc * (r - l);
+  };
+  mask.copyTo(sc.out);
+  for (int r = 0; r < rows; ++r) {
+    const uchar* pi = inner.ptr<uchar>(r);
+    const uchar* po = outer.ptr<uchar>(r);
+    const int* li = sc.label_in.ptr<int>(r);
+    const int* lo = sc.label_out.ptr<int>(r);
+    const float* I = sc.f32.ptr<float>(r);
+    const float* B = bg.ptr<float>(r);
+    uchar* o = sc.out.ptr<uchar>(r);
+    for (int c = 0; c < cols; ++c) {
+      if (pi[c] || !po[c]) continue;  // not in the band
+      const int ki = li[c] >= 0 && li[c] <= rows * cols ? where_in[li[c]] : -1;
+      const int ko = lo[c] >= 0 && lo[c] <= rows * cols ? where_out[lo[c]] : -1;
+      if (ki < 0 || ko < 0) continue;
+      const int ri = ki / cols, ci = ki % cols;
+      const float wsum = sc.wsum.at<float>(ri, ci);
+      if (!(wsum > 1e-3f)) continue;
+      const cv::Vec3f F = sc.fs.at<cv::Vec3f>(ri, ci) / wsum;
+      const float a = std::min(1.0f, std::max(shadow_min, ratio.at<float>(ko / cols, ko % cols)));
+      float fb[3], ib[3];
+      to_ycc(F[0] - a * B[3 * c], F[1] - a * B[3 * c + 1], F[2] - a * B[3 * c + 2], fb);
+      to_ycc(I[3 * c] - a * B[3 * c], I[3 * c + 1] - a * B[3 * c + 1],
+             I[3 * c + 2] - a * B[3 * c + 2], ib);
+      const float contrast2 = fb[0] * fb[0] + fb[1] * fb[1] + fb[2] * fb[2];
+      if (contrast2 < min_contrast2) continue;
+      const float alpha = (ib[0] * fb[0] + ib[1] * fb[1] + ib[2] * fb[2]) / contrast2;
+      o[c] = alpha > 0.5f ? 255 : 0;
+    }
+  }
+  sc.out.copyTo(mask);  // writes through into *mask_full
 }
 
 double MaskIoU(const cv::Mat& a, const cv::Mat& b) {

@@ -40,9 +40,31 @@ struct SilhouetteOptions {
   /// already when their chroma distance exceeds this fraction of the chroma threshold: a
   /// shadow keeps the chroma exactly, a dark limb over a similar-coloured floor does not quite.
   double shadow_chroma_factor = 0.6;
-  /// Erosion after the closing, pixels: undoes the 1-pixel bleed of chroma-subsampled video
-  /// (JPEG/MJPEG 4:2:0) at every edge. The take stages (take_tracker.h) use 1: videos are.
+  /// Texture test of shadow candidates (pixels darker than the background that passed the
+  /// colour test): a cast shadow scales the background by a smooth factor, texture and all, so
+  /// the luminance ratio q = Y / Y_background is smooth there; skin over a wooden floor has the
+  /// floor's chroma but not its grain, and q carries the grain. A candidate is foreground when
+  /// the mean of (q - smoothed q)^2 over a (2 r + 1)^2 window, times Y_background^2, exceeds
+  /// `shadow_texture_factor` * sigma^2 (sigma the frame's noise). Pixels already foreground are
+  /// left out of the filters. Over a flat background the test cannot fire. 0 = off.
+  /// Default measured on the fixture (tests/tracking/fixture_error_sources_test.cc): factor 3
+  /// lets MJPEG noise on the strong floor grain through (false positives), 6 misses more skin.
+  int shadow_texture_radius_px = 2;
+  double shadow_texture_factor = 4.0;
+  /// Erosion after the closing, pixels: a crude fix for the bleed of chroma-subsampled video
+  /// (JPEG/MJPEG 4:2:0) at every edge; `refine_band_px` replaces it.
   int final_erode_px = 0;
+  /// Boundary refinement after the components are kept: every pixel within this many pixels of
+  /// the mask's boundary is re-decided by a two-colour model, I = alpha F + (1 - alpha) B', with
+  /// F the local foreground colour (of the nearest pixel well inside the mask, smoothed) and B'
+  /// the background scaled by the shadow ratio of the nearest pixel well outside it; the pixel
+  /// is foreground when alpha > 0.5. The colour distances weigh chroma by
+  /// `refine_chroma_weight` against luminance: subsampled video (4:2:0) smears chroma over
+  /// two pixels at edges while luminance stays sharp. Pixels where |F - B'| (weighted) is below
+  /// `refine_min_contrast_sigma` noise sigmas keep the first decision. 0 = off.
+  int refine_band_px = 2;
+  double refine_chroma_weight = 0.25;
+  double refine_min_contrast_sigma = 4.0;
   /// Components kept: the largest, plus any other whose area is at least this fraction of it
   /// and whose bounding box touches the largest one's box grown by `attach_margin_px`.
   double min_component_fraction = 0.05;
@@ -89,7 +111,12 @@ class SilhouetteExtractor {
   SilhouetteOptions options_;
   cv::Mat background_;      // CV_32FC3
   cv::Mat inv_norm2_;       // CV_32F, 1 / (B . B), 0 for dark background pixels
+  cv::Mat luma_;            // CV_32F, background luminance
   cv::Mat Prefilter(const cv::Mat& frame) const;
+  // Classify() with the per-pixel brightness ratio (CV_32F) for the refinement.
+  void ClassifyImpl(const cv::Mat& frame, cv::Mat* raw, cv::Mat* ratio, SilhouetteStats* stats) const;
+  // Re-decides the pixels near the boundary of `mask` (see refine_band_px).
+  void RefineBoundary(const cv::Mat& frame, const cv::Mat& ratio, double sigma, cv::Mat* mask) const;
 };
 
 /// Keeps the performer's connected components of a binary mask (CV_8U, nonzero = foreground)

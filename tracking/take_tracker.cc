@@ -51,9 +51,9 @@ void ForCameras(int n, const Fn& fn) {
 }  // namespace
 
 SilhouetteOptions VideoSilhouetteOptions() {
-  SilhouetteOptions o;
-  o.final_erode_px = 1;
-  return o;
+  // The boundary refinement (refine_band_px, on by default) decides edges by luminance, which
+  // 4:2:0 video keeps at full resolution: no extra erosion for the chroma bleed.
+  return SilhouetteOptions();
 }
 
 void TakeTrackOptions::Check() const {

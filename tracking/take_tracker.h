@@ -14,7 +14,8 @@
 
 namespace mvcap {
 
-/// Silhouette options for decoded video (chroma-subsampled): one pixel of final erosion.
+/// Silhouette options for decoded video (chroma-subsampled): the defaults, whose boundary
+/// refinement weighs luminance above the smeared chroma (no final erosion).
 SilhouetteOptions VideoSilhouetteOptions();
 
 struct TakeTrackOptions {

@@ -11,3 +11,5 @@ mvcap_add_test(NAME tracking/bvh_blender SRCS bvh_blender_test.cc
   LINK mvcap::tracking mvcap::studio nlohmann_json::nlohmann_json LABELS slow TIMEOUT 900)
 mvcap_add_test(NAME tracking/fixture_track SRCS fixture_track_test.cc
   LINK mvcap::tracking opencv_imgcodecs LABELS slow TIMEOUT 900)
+mvcap_add_test(NAME tracking/fixture_error_sources SRCS fixture_error_sources_test.cc
+  LINK mvcap::tracking opencv_imgcodecs LABELS slow TIMEOUT 900)

@@ -1,7 +1,8 @@
 // The tracking stage on the embedded performance fixture (testdata/performance): 8 cameras,
 // 480x360, MJPEG, clean plates. Measures joint error against performance_gt/joints.csv and the
 // IoU of the tracked template against the exact silhouettes, with all cameras and with cam07
-// held out. Labelled `slow`.
+// held out. Labelled `slow`. Prints the figures (fixture_error_sources_test separates the
+// silhouettes' share of the error from the fit's).
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -43,9 +44,6 @@ Figures RunFixture(const std::vector<std::string>& cameras, const std::string& o
   TakeTrackOptions options;
   options.cameras = cameras;
   options.write_overlays = false;
-  if (const char* v = std::getenv("MVCAP_DS")) options.tracker.fit_downsample = std::atoi(v);
-  if (const char* v = std::getenv("MVCAP_CW")) options.tracker.cover_weight = std::atof(v);
-  if (const char* v = std::getenv("MVCAP_IH")) options.tracker.inside_huber_px = std::atof(v);
   TrackReport report;
   EXPECT_TRUE(TrackTake(take, rig, body, options, out, &report, &error)) << error;
   std::map<int, Eigen::MatrixX3d> truth, ours;
@@ -91,13 +89,21 @@ TEST(FixtureTrack, AllCamerasAndHeldOutCamera) {
   const Figures all = RunFixture({}, (out / "all").string());
   const Figures held = RunFixture({"cam00", "cam01", "cam02", "cam03", "cam04", "cam05", "cam06"},
                                   (out / "held").string());
-  // Measured with the defaults: mean 13-14 mm, worst frame 25-29 mm, IoU against the exact
-  // silhouettes 0.93 in every camera; bounds leave a margin for platform differences.
-  EXPECT_LT(all.mean_error, 0.020);
-  EXPECT_LT(all.worst_error, 0.050);
-  for (double v : all.iou_exact) EXPECT_GT(v, 0.90);
-  EXPECT_LT(held.mean_error, 0.025);
-  EXPECT_GT(held.iou_exact.back(), 0.88);
+  // Issue 5's targets, asserted as they stand. Measured with the defaults (8 cameras): joint
+  // error mean 4.7 mm, worst frame 17 mm; IoU against the exact silhouettes 0.967-0.973 per
+  // camera; cam07 held out: 0.966, joints 5.1 / 33 mm. The run is deterministic on one
+  // platform; the margins to the targets (>= 0.017 IoU, >= 2.5x on the joint error) absorb a
+  // different MJPEG decoder or floating-point order, which move the extracted silhouettes by
+  // single edge pixels (0.001-0.003 IoU in fixture_error_sources_test).
+  constexpr double kMaxMeanJointError = 0.020, kMaxWorstFrameJointError = 0.050;  // m
+  constexpr double kMinMeanIoU = 0.95, kMinHeldOutIoU = 0.92;
+  EXPECT_LT(all.mean_error, kMaxMeanJointError);
+  EXPECT_LT(all.worst_error, kMaxWorstFrameJointError);
+  for (size_t c = 0; c < all.iou_exact.size(); ++c)
+    EXPECT_GE(all.iou_exact[c], kMinMeanIoU) << "camera " << c;
+  EXPECT_LT(held.mean_error, kMaxMeanJointError);
+  EXPECT_LT(held.worst_error, kMaxWorstFrameJointError);
+  EXPECT_GE(held.iou_exact.back(), kMinHeldOutIoU) << "held-out cam07";
   std::error_code ec;
   fs::remove_all(out, ec);
 }

@@ -126,6 +126,113 @@ TEST(SilhouetteExtractor, EmptySceneGivesEmptySilhouette) {
   EXPECT_EQ(stats.silhouette_px, 0);
 }
 
+// A wooden floor: the base colour with a fine, strong grain (rows of random tone, 1-2 px).
+cv::Mat GrainFloor(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> tone(0.8f, 1.2f);
+  cv::Mat bg(kH, kW, CV_8UC3);
+  for (int r = 0; r < kH; ++r) {
+    const float row_tone = tone(rng);
+    for (int c = 0; c < kW; ++c) {
+      const float g = row_tone * tone(rng);
+      bg.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uchar>(70 * g),
+                                         cv::saturate_cast<uchar>(105 * g),
+                                         cv::saturate_cast<uchar>(145 * g));
+    }
+  }
+  return bg;
+}
+
+// Frame over the floor: `skin` pixels take a smooth colour with the floor's chroma at 0.8 of
+// its mean brightness (a shadow by colour alone), `shadow` (0..1, soft) darkens the floor.
+cv::Mat SkinOverFloor(const cv::Mat& floor, const cv::Mat& skin, const cv::Mat& shadow01,
+                      uint64_t seed) {
+  cv::Mat img;
+  floor.convertTo(img, CV_32FC3);
+  for (int r = 0; r < kH; ++r)
+    for (int c = 0; c < kW; ++c) {
+      cv::Vec3f& p = img.at<cv::Vec3f>(r, c);
+      if (!shadow01.empty()) p *= 1.0f - 0.45f * shadow01.at<float>(r, c);
+      if (skin.at<uchar>(r, c)) p = cv::Vec3f(0.8f * 70, 0.8f * 105, 0.8f * 145);
+    }
+  cv::Mat noise(kH, kW, CV_32FC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, kNoiseSigma);
+  img += noise;
+  cv::Mat out;
+  img.convertTo(out, CV_8UC3);
+  return out;
+}
+
+TEST(SilhouetteExtractor, TextureTestFindsForegroundWithTheBackgroundsChroma) {
+  const cv::Mat floor = GrainFloor(21);
+  const cv::Mat plate = SkinOverFloor(floor, cv::Mat::zeros(kH, kW, CV_8U), cv::Mat(), 22);
+  // The performer: a torso in a colour unlike the floor, and an arm in the floor's chroma.
+  cv::Mat clothing = cv::Mat::zeros(kH, kW, CV_8U), arm = clothing.clone();
+  cv::ellipse(clothing, {160, 120}, {25, 60}, 0, 0, 360, 255, -1);
+  cv::line(arm, {185, 100}, {250, 150}, 255, 9);
+  arm &= ~clothing;
+  // A soft shadow (Gaussian penumbra of 4 px) away from the performer.
+  cv::Mat shadow = cv::Mat::zeros(kH, kW, CV_32F);
+  cv::ellipse(shadow, {90, 200}, {45, 15}, 0, 0, 360, 1.0, -1);
+  cv::GaussianBlur(shadow, shadow, cv::Size(0, 0), 4.0);
+  cv::Mat frame = SkinOverFloor(floor, arm, shadow, 23);
+  frame.setTo(cv::Scalar(200, 80, 40), clothing);
+  const cv::Mat truth = clothing | arm;
+
+  SilhouetteOptions colour_only;
+  colour_only.shadow_texture_radius_px = 0;
+  cv::Mat without, with;
+  ASSERT_TRUE(SilhouetteExtractor(BackgroundFromPlate(plate), colour_only).Extract(frame, &without));
+  ASSERT_TRUE(SilhouetteExtractor(BackgroundFromPlate(plate), SilhouetteOptions()).Extract(frame, &with));
+  const int arm_px = cv::countNonZero(arm);
+  // By colour alone the arm is a shadow (its chroma is the floor's, it is darker): most of it
+  // is lost. The texture test finds it: the floor's grain is in the ratio to the plate.
+  EXPECT_LT(cv::countNonZero(without & arm), 0.5 * arm_px);
+  EXPECT_GT(cv::countNonZero(with & arm), 0.85 * arm_px);  // less its ends and noise specks
+  // The soft shadow stays background (its ratio is smooth): at most its few noise pixels.
+  const cv::Mat in_shadow = (shadow > 0.2f) & ~truth;
+  EXPECT_LT(cv::countNonZero(with & in_shadow), 0.01 * cv::countNonZero(in_shadow));
+  constexpr double kMinIoU = 0.95;  // the edges of the arm line and the noise, as above
+  EXPECT_GT(MaskIoU(with, truth), kMinIoU);
+}
+
+// 4:2:0 chroma subsampling as in JPEG/MJPEG: chroma averaged over 2x2 blocks, upsampled back.
+cv::Mat SubsampleChroma(const cv::Mat& bgr) {
+  cv::Mat ycc, small, up;
+  cv::cvtColor(bgr, ycc, cv::COLOR_BGR2YCrCb);
+  std::vector<cv::Mat> ch;
+  cv::split(ycc, ch);
+  for (int k = 1; k < 3; ++k) {
+    cv::resize(ch[k], small, cv::Size(kW / 2, kH / 2), 0, 0, cv::INTER_AREA);
+    cv::resize(small, ch[k], cv::Size(kW, kH), 0, 0, cv::INTER_LINEAR);
+  }
+  cv::merge(ch, ycc);
+  cv::Mat out;
+  cv::cvtColor(ycc, out, cv::COLOR_YCrCb2BGR);
+  return out;
+}
+
+TEST(SilhouetteExtractor, BoundaryRefinementUndoesChromaSmear) {
+  const cv::Mat room = MakeBackground(31);
+  const cv::Mat plate = Compose(room, cv::Mat::zeros(kH, kW, CV_8U), cv::Mat(), 32);
+  const cv::Mat truth = PerformerMask(0);
+  const cv::Mat frame = SubsampleChroma(Compose(room, truth, cv::Mat(), 33));
+  SilhouetteOptions plain;
+  plain.refine_band_px = 0;
+  cv::Mat coarse, refined;
+  ASSERT_TRUE(SilhouetteExtractor(BackgroundFromPlate(plate), plain).Extract(frame, &coarse));
+  ASSERT_TRUE(
+      SilhouetteExtractor(BackgroundFromPlate(plate), SilhouetteOptions()).Extract(frame, &refined));
+  const double iou_coarse = MaskIoU(coarse, truth), iou_refined = MaskIoU(refined, truth);
+  // The smear widens the chroma difference by about a pixel all round; the refinement decides
+  // the boundary by luminance, which is not subsampled. Remaining errors: the noise at edges
+  // of low luminance contrast and the opening of the thin limbs.
+  EXPECT_GT(iou_refined, iou_coarse + 0.01);
+  constexpr double kMinRefinedIoU = 0.96;
+  EXPECT_GT(iou_refined, kMinRefinedIoU);
+}
+
 TEST(SilhouetteExtractor, RejectsWrongFrameSize) {
   const cv::Mat room = MakeBackground(9);
   SilhouetteExtractor extractor(BackgroundFromPlate(room), SilhouetteOptions());
