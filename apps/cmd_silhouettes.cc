@@ -15,6 +15,8 @@ struct SilhouetteArgs {
   std::string take, out;
   int median_frames = 25;
   double k_sigma = SilhouetteOptions().k_sigma;
+  double texture_factor = SilhouetteOptions().shadow_texture_factor;
+  int refine_band_px = SilhouetteOptions().refine_band_px;
 };
 
 void RunSilhouettes(const SilhouetteArgs& a) {
@@ -25,6 +27,8 @@ void RunSilhouettes(const SilhouetteArgs& a) {
   if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
   SilhouetteOptions options = VideoSilhouetteOptions();
   options.k_sigma = a.k_sigma;
+  options.shadow_texture_factor = a.texture_factor;
+  options.refine_band_px = a.refine_band_px;
   std::vector<SilhouetteTakeStats> stats;
   if (!ExtractTakeSilhouettes(take, options, a.median_frames, a.out, &stats, &error))
     throw CommandError{error};
@@ -46,6 +50,10 @@ void RegisterSilhouettesCommand(CLI::App& app) {
   cmd->add_option("--median-frames", args->median_frames,
                   "Frames for the temporal-median background of cameras without a clean plate");
   cmd->add_option("--k-sigma", args->k_sigma, "Chroma threshold in noise sigmas");
+  cmd->add_option("--texture-factor", args->texture_factor,
+                  "Shadow texture test: residual threshold in noise variances");
+  cmd->add_option("--refine-band", args->refine_band_px,
+                  "Boundary refinement band, pixels (0 = off)");
   cmd->callback([args] { RunSilhouettes(*args); });
 }
 

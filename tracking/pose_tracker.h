@@ -9,13 +9,16 @@
 ///    (pixels at the fit resolution, bilinear, Huber-robustified);
 ///  - cover term: sampled points of the image silhouette's contour are matched to the nearest
 ///    template vertex on the template's projected outline (found by rasterizing the template),
-///    residual = the 2-D offset in pixels (Huber), so the template must cover the silhouette;
+///    residual = the offset along the image contour's normal in pixels (point to line, Huber;
+///    the outline vertices are several pixels apart along the contour), so the template must
+///    cover the silhouette;
 ///  - priors: temporal (towards a constant-velocity prediction), a weak rest prior on twists,
 ///    and hard anatomical limits (the step is projected onto them).
 /// Solved by Levenberg-Marquardt (hand-rolled: a dense 37x37 system per iteration, Jacobians by
 /// the chain rule from forward-kinematics derivatives; correspondences are re-found every
 /// iteration, which Ceres' fixed residual blocks would not do cheaply), hierarchically: root and
-/// torso first, then all DoFs. The first frame is initialized from the visual hull (position)
+/// torso first, then all DoFs, at 1/fit_downsample resolution, then `refine_iterations` on all
+/// DoFs at full resolution (distance transform and contour in a window around the silhouette). The first frame is initialized from the visual hull (position)
 /// and a search over heading. After the fit, the exact IoU of the template's silhouette with each
 /// camera's silhouette is measured with the rasterizer at full resolution; when it falls below
 /// `failure_iou` in `failure_cameras` or more cameras, the tracker re-initializes.
