@@ -86,6 +86,8 @@ SilhouetteExtractor::SilhouetteExtractor(const BackgroundModel& background,
     }
   }
   luma_ = Luma(background_);
+  inv_luma_ = 1.0 / cv::max(luma_, 1.0);
+  luma2_ = luma_.mul(luma_);
 }
 
 cv::Mat SilhouetteExtractor::Prefilter(const cv::Mat& frame) const {
@@ -197,22 +199,23 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
   }
   if (tr > 0 && roi.area() > 0) {
     cv::Mat rawv = (*raw)(roi);
-    const cv::Mat framev = frame(roi), lumav = luma_(roi),
+    const cv::Mat framev = frame(roi),
                   invv = inv_norm2_(roi), av = a_img(roi);
     const int rr = roi.height, cc = roi.width;
     sc.w.create(rr, cc, CV_32F);
     sc.q.create(rr, cc, CV_32F);
     cv::Mat &w = sc.w, &q = sc.q;
+    const cv::Mat inv_lumav = inv_luma_(roi), luma2v = luma2_(roi);
     for (int r = 0; r < rr; ++r) {
       const uchar* out = rawv.ptr<uchar>(r);
       const uchar* I = framev.ptr<uchar>(r);
-      const float *yb = lumav.ptr<float>(r), *inv = invv.ptr<float>(r);
+      const float *iyb = inv_lumav.ptr<float>(r), *inv = invv.ptr<float>(r);
       float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r);
       for (int c = 0; c < cc; ++c) {
-        const bool use = out[c] != 255 && inv[c] > 0;
+        const float use = out[c] != 255 && inv[c] > 0 ? 1.0f : 0.0f;
         const float yi = 0.114f * I[3 * c] + 0.587f * I[3 * c + 1] + 0.299f * I[3 * c + 2];
-        pw[c] = use ? 1.0f : 0.0f;
-        pq[c] = use ? yi / std::max(1.0f, yb[c]) : 0.0f;
+        pw[c] = use;
+        pq[c] = use * yi * iyb[c];
       }
     }
     // Two smoothings of the ratio: a Gaussian over the candidate pixels (normalized
@@ -230,8 +233,9 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
       float* pqs = qs.ptr<float>(r);
       float* pq = q.ptr<float>(r);
       for (int c = 0; c < cc; ++c) {
-        pqs[c] = pws[c] > 1e-3f ? pqs[c] / pws[c] : 1.0f;
-        if (pw[c] == 0) pq[c] = pqs[c];
+        const float smooth = pws[c] > 1e-3f ? pqs[c] / std::max(pws[c], 1e-3f) : 1.0f;
+        pqs[c] = smooth;
+        pq[c] = pw[c] > 0 ? pq[c] : smooth;
       }
     }
     cv::medianBlur(q, sc.qm, 5);
@@ -254,25 +258,22 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
     const float min_count = 0.5f * win.area();
     for (int r = 0; r < rr; ++r) {
       uchar* out = rawv.ptr<uchar>(r);
-      const float *n = sw.ptr<float>(r), *v = sh.ptr<float>(r), *yb = lumav.ptr<float>(r);
+      const float *n = sw.ptr<float>(r), *v = sh.ptr<float>(r), *yb2 = luma2v.ptr<float>(r);
       const float* a = av.ptr<float>(r);
       for (int c = 0; c < cc; ++c) {
         // Candidates: every pixel darker than the background that passed the colour test
         // (skin a little darker than the floor is not beyond the noise in brightness).
         const bool cand = out[c] == 128 || (out[c] == 0 && a[c] < 1.0f);
-        if (!cand || n[c] < min_count) continue;
         // Variance of the ratio's high-pass in grey levels of the background's luminance.
-        if (v[c] / n[c] * yb[c] * yb[c] > factor) out[c] = 255;
+        const bool texture = n[c] >= min_count && v[c] * yb2[c] > factor * n[c];
+        out[c] = cand && texture ? 255 : out[c];
       }
     }
   }
-  for (int r = 0; r < rows; ++r) {
-    uchar* out = raw->ptr<uchar>(r);
-    for (int c = 0; c < cols; ++c) {
-      if (out[c] == 128) ++shadow_count, out[c] = 0;
-      fg_count += out[c] != 0;
-    }
-  }
+  cv::compare(*raw, 128, sc.fg, cv::CMP_EQ);
+  shadow_count = cv::countNonZero(sc.fg);
+  cv::threshold(*raw, *raw, 200, 255, cv::THRESH_BINARY);  // 0, 128 (shadow) -> 0; 255 stays
+  fg_count = cv::countNonZero(*raw);
   if (ratio) *ratio = a_img;
   if (stats) {
     stats->noise_sigma = sigma;

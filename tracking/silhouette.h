@@ -112,6 +112,8 @@ class SilhouetteExtractor {
   cv::Mat background_;      // CV_32FC3
   cv::Mat inv_norm2_;       // CV_32F, 1 / (B . B), 0 for dark background pixels
   cv::Mat luma_;            // CV_32F, background luminance
+  cv::Mat inv_luma_;        // CV_32F, 1 / max(1, luminance)
+  cv::Mat luma2_;           // CV_32F, luminance^2
   cv::Mat Prefilter(const cv::Mat& frame) const;
   // Classify() with the per-pixel brightness ratio (CV_32F) for the refinement.
   void ClassifyImpl(const cv::Mat& frame, cv::Mat* raw, cv::Mat* ratio, SilhouetteStats* stats) const;
