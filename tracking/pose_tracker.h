@@ -9,13 +9,16 @@
 ///    (pixels at the fit resolution, bilinear, Huber-robustified);
 ///  - cover term: sampled points of the image silhouette's contour are matched to the nearest
 ///    template vertex on the template's projected outline (found by rasterizing the template),
-///    residual = the 2-D offset in pixels (Huber), so the template must cover the silhouette;
+///    residual = the offset along the image contour's normal in pixels (point to line, Huber;
+///    the outline vertices are several pixels apart along the contour), so the template must
+///    cover the silhouette;
 ///  - priors: temporal (towards a constant-velocity prediction), a weak rest prior on twists,
 ///    and hard anatomical limits (the step is projected onto them).
 /// Solved by Levenberg-Marquardt (hand-rolled: a dense 37x37 system per iteration, Jacobians by
 /// the chain rule from forward-kinematics derivatives; correspondences are re-found every
 /// iteration, which Ceres' fixed residual blocks would not do cheaply), hierarchically: root and
-/// torso first, then all DoFs. The first frame is initialized from the visual hull (position)
+/// torso first, then all DoFs, at 1/fit_downsample resolution, then `refine_iterations` on all
+/// DoFs at full resolution (distance transform and contour in a window around the silhouette). The first frame is initialized from the visual hull (position)
 /// and a search over heading. After the fit, the exact IoU of the template's silhouette with each
 /// camera's silhouette is measured with the rasterizer at full resolution; when it falls below
 /// `failure_iou` in `failure_cameras` or more cameras, the tracker re-initializes.
@@ -37,11 +40,17 @@ struct TrackerOptions {
   int model_points = 700;       ///< template vertices sampled for the inside term
   int contour_points = 120;     ///< image contour samples per camera for the cover term
   int torso_iterations = 3;     ///< LM iterations on root + spine + chest
-  int full_iterations = 7;      ///< LM iterations on all DoFs
+  int full_iterations = 5;      ///< LM iterations on all DoFs at 1/fit_downsample
+  /// LM iterations on all DoFs at full resolution after the 1/fit_downsample fit (0 = none;
+  /// only when fit_downsample > 1). Costs and Huber scales stay in fit pixels.
+  int refine_iterations = 1;
   double inside_huber_px = 1.5;  ///< Huber scale of the inside residual, fit pixels (small:
                                  ///< a limb missing from a silhouette must not dominate)
   double cover_huber_px = 3.0;   ///< Huber scale of the cover residual, fit pixels
   double cover_weight = 16.0;    ///< weight of a cover residual relative to an inside residual
+  /// Cover residual = the offset along the image contour's normal (point to line) instead of
+  /// the 2-D offset to the matched outline vertex.
+  bool cover_point_to_line = true;
   double temporal_rotation_weight = 20.0;      ///< per rad^2 from the prediction
   double temporal_translation_weight = 2000.0;  ///< per m^2 from the prediction
   double twist_rest_weight = 5.0;  ///< per rad^2 of twist away from rest

@@ -21,3 +21,5 @@ if(MVCAP_BUILD_TESTS)
   set_tests_properties(tracking/gltf_blender PROPERTIES LABELS slow TIMEOUT 900)
 endif()
 mvcap_add_test(NAME tracking/rig_video_fit SRCS rig_video_fit_test.cc LINK mvcap::tracking)
+mvcap_add_test(NAME tracking/fixture_error_sources SRCS fixture_error_sources_test.cc
+  LINK mvcap::tracking opencv_imgcodecs LABELS slow TIMEOUT 900)
