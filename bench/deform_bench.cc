@@ -126,8 +126,11 @@ void BM_Solve(benchmark::State& state) {
   Eigen::MatrixX3d V;
   size_t f = 0;
   GuidedDeformation::FrameSummary fs;
-  double rotations_ms = 0, interpolation_ms = 0, positions_ms = 0;
+  double rotations_ms = 0, interpolation_ms = 0, positions_ms = 0, repair_ms = 0;
   for (auto _ : state) {
+    // The frames are a sequence: start it again from the reference instead of jumping from the
+    // last pose back to the first (a jump no take has, which re-references and folds).
+    if (f > 0 && f % p.frames.size() == 0) gd.Reset();
     if (!gd.Solve(p.frames[f++ % p.frames.size()], &V, &fs, &error)) {
       state.SkipWithError(error.c_str());
       return;
@@ -135,12 +138,14 @@ void BM_Solve(benchmark::State& state) {
     rotations_ms += fs.rotations_ms;
     interpolation_ms += fs.interpolation_ms;
     positions_ms += fs.positions_ms;
+    repair_ms += fs.repair_ms;
     benchmark::DoNotOptimize(V.data());
   }
   const double frames = static_cast<double>(state.iterations());
   state.counters["rot_ms"] = rotations_ms / frames;
   state.counters["interp_ms"] = interpolation_ms / frames;
   state.counters["pos_ms"] = positions_ms / frames;
+  state.counters["repair_ms"] = repair_ms / frames;
   state.SetItemsProcessed(state.iterations());  // items/s = frames/s
   rusage usage;
   getrusage(RUSAGE_SELF, &usage);

@@ -213,6 +213,7 @@ struct GuidedDeformation::Impl {
   std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
   double rest_volume = 0.0;
   std::vector<char> folded_at_rest;  // #F: already a fold-over in the reference scan
+  mutable std::vector<double> face_normals, vertex_normals;  // work buffers of FlippedTriangles
 
   // The original reference.
   Eigen::MatrixX3d template_ref0, offsets0;
@@ -238,15 +239,33 @@ struct GuidedDeformation::Impl {
   // orientation relative to the surrounding surface, which is what a viewer sees as a flip; it
   // needs no reference pose, so it holds across re-referencing.
   std::vector<int> FlippedTriangles(const Eigen::MatrixX3d& V) const {
-    const Eigen::MatrixX3d N = FaceNormals(V, F);
-    Eigen::MatrixX3d vertex_normals = Eigen::MatrixX3d::Zero(V.rows(), 3);
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) vertex_normals.row(F(f, k)) += N.row(f);
+    const Eigen::Index nf = F.rows(), nv = V.rows();
+    face_normals.resize(static_cast<size_t>(3 * nf));
+    vertex_normals.assign(static_cast<size_t>(3 * nv), 0.0);
+    const double* x = V.col(0).data();
+    const double* y = V.col(1).data();
+    const double* z = V.col(2).data();
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      const int i = F(f, 0), j = F(f, 1), k = F(f, 2);
+      const double ux = x[j] - x[i], uy = y[j] - y[i], uz = z[j] - z[i];
+      const double vx = x[k] - x[i], vy = y[k] - y[i], vz = z[k] - z[i];
+      double* n = &face_normals[3 * f];
+      n[0] = uy * vz - uz * vy;
+      n[1] = uz * vx - ux * vz;
+      n[2] = ux * vy - uy * vx;
+      for (int v : {i, j, k})
+        for (int c = 0; c < 3; ++c) vertex_normals[3 * v + c] += n[c];
+    }
     std::vector<int> out;
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-      const Eigen::RowVector3d around = vertex_normals.row(F(f, 0)) + vertex_normals.row(F(f, 1)) +
-                                        vertex_normals.row(F(f, 2)) - 3.0 * N.row(f);
-      if (N.row(f).dot(around) < 0 && (folded_at_rest.empty() || !folded_at_rest[f]))
+    for (Eigen::Index f = 0; f < nf; ++f) {
+      const double* n = &face_normals[3 * f];
+      double dot = 0.0;
+      for (int c = 0; c < 3; ++c) {
+        const double around = vertex_normals[3 * F(f, 0) + c] + vertex_normals[3 * F(f, 1) + c] +
+                              vertex_normals[3 * F(f, 2) + c] - 3.0 * n[c];
+        dot += n[c] * around;
+      }
+      if (dot < 0 && (folded_at_rest.empty() || !folded_at_rest[f]))
         out.push_back(static_cast<int>(f));
     }
     return out;
