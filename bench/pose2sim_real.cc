@@ -23,7 +23,9 @@
 //    cx' = (cx + 0.5) s - 0.5); distortion is in normalized coordinates and stays.
 //  - Take: the videos/ folder loads as a take as it is (docs/conventions.md: a folder holding
 //    only one video per camera; frame index as time at the container's 60 fps).
-//  - Background: the temporal median of the take (no plate), as TrackTake does.
+//  - Background: the most stable run of 8 of every 2nd frame (tracking/stable_background.h), not
+//    TrackTake's temporal median, which keeps the performer where they stand still; then every
+//    silhouette is cut to the 3-of-4-view hull (tracking/hull_consistency.h).
 //  - TRC: Pose2Sim writes Y-up TRCs from its Z-up calibration world by (X, Y, Z)_trc =
 //    (y, z, x)_world; the program checks this by projecting the keypoints into the silhouettes
 //    under that and the identity mapping and reports both.
@@ -45,9 +47,11 @@
 #include "deform/trc.h"
 #include "studio/body_generator.h"
 #include "tracking/background_model.h"
+#include "tracking/hull_consistency.h"
 #include "tracking/pose_tracker.h"
 #include "tracking/rig_video_fit.h"
 #include "tracking/silhouette.h"
+#include "tracking/stable_background.h"
 #include "tracking/take_tracker.h"
 #include "tracking/track_io.h"
 
@@ -73,159 +77,6 @@ Eigen::Vector3d WorldFromTrc(const Eigen::Vector3d& p, bool pose2sim_axes) {
   // (X, Y, Z)_trc = (y, z, x)_world  =>  world = (Z, X, Y)_trc.
   return pose2sim_axes ? Eigen::Vector3d(p.z(), p.x(), p.y()) : p;
 }
-
-// A background for a take whose performer never leaves the scene, better than the per-pixel
-// median where the performer covers a pixel in more than half of the frames (the median keeps
-// the performer there: a "ghost" in every frame where they are elsewhere). Every `step`-th frame
-// is decoded; for each pixel, among all runs of `window` consecutive samples, the run with the
-// smallest colour variance gives the background (its mean): the static background is constant
-// while it is visible, the moving performer is not. Where the performer stood still for a whole
-// run, they stay in the background (as with the median).
-cv::Mat StableBackground(const std::string& video, int step, int window, std::string* error) {
-  cv::VideoCapture cap(video);
-  if (!cap.isOpened()) {
-    *error = video + ": cannot open";
-    return {};
-  }
-  std::vector<cv::Mat> samples;
-  cv::Mat f;
-  for (int i = 0; cap.read(f); ++i)
-    if (i % step == 0) {
-      cv::Mat g;
-      f.convertTo(g, CV_32FC3);
-      samples.push_back(g);
-    }
-  if (static_cast<int>(samples.size()) < window) {
-    *error = video + ": fewer than " + std::to_string(window * step) + " frames";
-    return {};
-  }
-  const cv::Size size = samples[0].size();
-  cv::Mat sum = cv::Mat::zeros(size, CV_32FC3), sq = cv::Mat::zeros(size, CV_32FC3);
-  cv::Mat best_var(size, CV_32F, cv::Scalar(1e30)), best_mean(size, CV_32FC3, cv::Scalar::all(0));
-  for (size_t i = 0; i < samples.size(); ++i) {
-    sum += samples[i];
-    sq += samples[i].mul(samples[i]);
-    if (i + 1 > static_cast<size_t>(window)) {
-      sum -= samples[i - window];
-      sq -= samples[i - window].mul(samples[i - window]);
-    }
-    if (i + 1 < static_cast<size_t>(window)) continue;
-    const cv::Mat mean = sum / window;
-    cv::Mat var3 = sq / window - mean.mul(mean);
-    std::vector<cv::Mat> ch;
-    cv::split(var3, ch);
-    const cv::Mat var = ch[0] + ch[1] + ch[2];
-    const cv::Mat better = var < best_var;
-    var.copyTo(best_var, better);
-    mean.copyTo(best_mean, better);
-  }
-  cv::Mat out;
-  best_mean.convertTo(out, CV_8UC3);
-  return out;
-}
-
-// Multi-view consistency of silhouettes (issue: "keep the performer's component, the one
-// consistent with the other views"). Voxels of a box (fixed over the take) are precomputed as
-// pixel indices in every camera's mask at 1/`scale` resolution; a voxel is occupied when it
-// falls inside the silhouette in at least `min_views` cameras (so a hole in one view does not
-// carve the body); each camera's mask is then cut to the dilated projection of the occupied
-// voxels: reflections in the glossy platform and background ghosts that no other view confirms
-// go away.
-class HullConsistency {
- public:
-  HullConsistency(const std::vector<Camera>& cams, const Eigen::Vector3d& lo,
-                  const Eigen::Vector3d& hi, double voxel_m, int scale)
-      : cams_(cams), scale_(scale), voxel_m_(voxel_m) {
-    const Eigen::Vector3d n = ((hi - lo) / voxel_m).array().ceil();
-    for (int i = 0; i < n.x(); ++i)
-      for (int j = 0; j < n.y(); ++j)
-        for (int k = 0; k < n.z(); ++k)
-          centres_.push_back(lo + voxel_m * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5));
-    pixels_.resize(cams.size());
-    for (size_t c = 0; c < cams.size(); ++c) {
-      const int w = cams[c].image_width / scale, h = cams[c].image_height / scale;
-      pixels_[c].resize(centres_.size(), -1);
-      for (size_t v = 0; v < centres_.size(); ++v) {
-        const auto px = cams[c].Project(centres_[v]);
-        if (!px) continue;
-        const int u = static_cast<int>(std::lround((px->x() + 0.5) / scale - 0.5));
-        const int r = static_cast<int>(std::lround((px->y() + 0.5) / scale - 0.5));
-        if (u >= 0 && r >= 0 && u < w && r < h) pixels_[c][v] = r * w + u;
-      }
-    }
-  }
-  size_t num_voxels() const { return centres_.size(); }
-  /// Closing radius (full-resolution pixels) applied to each mask before the cut; 0 = none.
-  void set_close_px(int r) { close_px_ = r; }
-  /// After the cut, holes smaller than this fraction of the mask's area are filled; 0 = none.
-  void set_hole_fraction(double f) { hole_fraction_ = f; }
-
-  /// Occupied voxel centres for these masks (full resolution, CV_8U).
-  std::vector<int> Occupied(const std::vector<cv::Mat>& masks, int min_views) const {
-    std::vector<cv::Mat> small(masks.size());
-    for (size_t c = 0; c < masks.size(); ++c)
-      cv::resize(masks[c], small[c], cv::Size(cams_[c].image_width / scale_, cams_[c].image_height / scale_), 0, 0, cv::INTER_AREA);
-    std::vector<int> occ;
-    for (size_t v = 0; v < centres_.size(); ++v) {
-      int votes = 0;
-      for (size_t c = 0; c < masks.size(); ++c) {
-        const int p = pixels_[c][v];
-        if (p >= 0 && small[c].data[p] > 64) ++votes;
-      }
-      if (votes >= min_views) occ.push_back(static_cast<int>(v));
-    }
-    return occ;
-  }
-  Eigen::Vector3d centre(int v) const { return centres_[static_cast<size_t>(v)]; }
-
-  /// Cuts every mask to the dilated projection of the occupied voxels; returns the fraction of
-  /// silhouette pixels removed per camera.
-  std::vector<double> Apply(std::vector<cv::Mat>* masks, int min_views) const {
-    const std::vector<int> occ = Occupied(*masks, min_views);
-    std::vector<double> removed(masks->size(), 0.0);
-    for (size_t c = 0; c < masks->size(); ++c) {
-      const int w = cams_[c].image_width / scale_, h = cams_[c].image_height / scale_;
-      cv::Mat proj = cv::Mat::zeros(h, w, CV_8U);
-      for (int v : occ)
-        if (pixels_[c][static_cast<size_t>(v)] >= 0) proj.data[pixels_[c][static_cast<size_t>(v)]] = 255;
-      // A voxel covers about voxel * f / depth pixels; dilate by that (at 1/scale) plus one.
-      const double depth = (cams_[c].cam_from_world * centres_[centres_.size() / 2]).z();
-      const int r = 1 + static_cast<int>(std::ceil(voxel_m_ * cams_[c].fx() / scale_ / std::max(1.0, depth)));
-      cv::dilate(proj, proj, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
-      cv::Mat full;
-      cv::resize(proj, full, (*masks)[c].size(), 0, 0, cv::INTER_NEAREST);
-      const int before = cv::countNonZero((*masks)[c]);
-      if (close_px_ > 0) {
-        // Holes and gaps narrower than 2 close_px (the performer's torso kept in the background
-        // where they stood still) are closed; the hull keeps the closing from reaching outside.
-        cv::morphologyEx((*masks)[c], (*masks)[c], cv::MORPH_CLOSE,
-                         cv::getStructuringElement(cv::MORPH_ELLIPSE,
-                                                   cv::Size(2 * close_px_ + 1, 2 * close_px_ + 1)));
-      }
-      cv::bitwise_and((*masks)[c], full, (*masks)[c]);
-      if (hole_fraction_ > 0) {
-        // Then the performer's components again, with holes up to hole_fraction of the area
-        // filled (the belly the background kept where the performer stood still).
-        SilhouetteOptions keep = VideoSilhouetteOptions();
-        keep.max_hole_fraction = hole_fraction_;
-        cv::Mat kept;
-        KeepPerformer((*masks)[c], keep, &kept);
-        (*masks)[c] = kept;
-      }
-      removed[c] = before ? 1.0 - static_cast<double>(cv::countNonZero((*masks)[c])) / before : 0.0;
-    }
-    return removed;
-  }
-
- private:
-  std::vector<Camera> cams_;
-  int scale_;
-  double voxel_m_;
-  int close_px_ = 0;
-  double hole_fraction_ = 0;
-  std::vector<Eigen::Vector3d> centres_;
-  std::vector<std::vector<int>> pixels_;  // [camera][voxel] -> pixel index at 1/scale, -1 outside
-};
 
 // Own tracking loop (instead of TrackTake) so the masks can be made multi-view consistent
 // before the fit: stable-background silhouettes -> HullConsistency -> PoseTracker::Track.
@@ -257,7 +108,6 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
                          cv::VideoWriter::fourcc('F', 'F', 'V', '1'), take.cameras[t].fps,
                          cv::Size(cams.back().image_width, cams.back().image_height), false);
   }
-  // The box: a coarse hull of frame 0 over the whole floor (every view agreeing), grown.
   std::vector<cv::Mat> frames(cams.size()), masks(cams.size());
   auto read = [&]() {
     for (size_t c = 0; c < cams.size(); ++c) {
@@ -266,40 +116,30 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
     }
     return true;
   };
+  // The box: a coarse hull of frame 0 over the whole floor (every view agreeing), grown
+  // (tracking/hull_consistency.h, HullBoxOptions' defaults: +-1.1 m around the median, floor to
+  // 2.3 m).
   if (!read()) {
     *error = "cannot decode frame 0";
     return false;
   }
-  HullConsistency coarse(cams, Eigen::Vector3d(-3, -3, 0), Eigen::Vector3d(3, 3, 2.4), 0.06, 4);
-  const std::vector<int> occ0 = coarse.Occupied(masks, static_cast<int>(cams.size()));
-  if (occ0.empty()) {
-    *error = "frame 0: the silhouettes of all views share no voxel";
-    return false;
-  }
-  // The performer's box: median of the occupied voxels +- 1.1 m horizontally, floor to 2.3 m.
-  std::vector<double> xs, ys;
-  for (int v : occ0) {
-    xs.push_back(coarse.centre(v).x());
-    ys.push_back(coarse.centre(v).y());
-  }
-  std::nth_element(xs.begin(), xs.begin() + xs.size() / 2, xs.end());
-  std::nth_element(ys.begin(), ys.begin() + ys.size() / 2, ys.end());
-  const Eigen::Vector3d mid(xs[xs.size() / 2], ys[ys.size() / 2], 0);
-  double top = 0;
-  for (int v : occ0) top = std::max(top, coarse.centre(v).z() + 0.03);
-  std::printf("hull: frame 0 performer near (%.2f, %.2f) m (%zu coarse voxels), top of the 4-view "
-              "hull at %.2f m (6 cm voxels)\n", mid.x(), mid.y(), occ0.size(), top);
-  HullConsistency hull(cams, mid + Eigen::Vector3d(-1.1, -1.1, 0), mid + Eigen::Vector3d(1.1, 1.1, 2.3), 0.03, 4);
-  const int min_views = std::max(2, static_cast<int>(cams.size()) - 1);
-  hull.set_close_px(std::getenv("MVCAP_CLOSE_PX") ? std::atoi(std::getenv("MVCAP_CLOSE_PX")) : 20);
-  hull.set_hole_fraction(std::getenv("MVCAP_HULL_HOLES") ? std::atof(std::getenv("MVCAP_HULL_HOLES")) : 0.1);
+  HullBox box;
+  if (!FindHullBox(cams, masks, HullBoxOptions{}, 0, &box, error)) return false;
+  std::printf("hull: frame 0 performer near (%.2f, %.2f) m (%d coarse voxels), top of the 4-view "
+              "hull at %.2f m (6 cm voxels)\n", box.centre_xy_m.x(), box.centre_xy_m.y(),
+              box.coarse_voxels, box.top_m);
+  HullConsistencyOptions hopts;  // 3 cm voxels, masks at 1/4, max(2, N - 1) views
+  hopts.keep = VideoSilhouetteOptions();
+  hopts.close_px = std::getenv("MVCAP_CLOSE_PX") ? std::atoi(std::getenv("MVCAP_CLOSE_PX")) : 20;
+  hopts.hole_fraction = std::getenv("MVCAP_HULL_HOLES") ? std::atof(std::getenv("MVCAP_HULL_HOLES")) : 0.1;
+  const HullConsistency hull(cams, box.box, hopts);
   PoseTracker tracker(body, cams, topts);
   iou->assign(cams.size(), {});
   std::vector<double> removed_sum(cams.size(), 0.0);
   int n = 0;
   for (int f = 0; max_frames < 0 || f < max_frames; ++f) {
     if (f > 0 && !read()) break;
-    const std::vector<double> removed = hull.Apply(&masks, min_views);
+    const std::vector<double> removed = hull.Apply(&masks);
     for (size_t c = 0; c < cams.size(); ++c) {
       removed_sum[c] += removed[c];
       writers[c].write(masks[c]);
@@ -406,8 +246,9 @@ int main(int argc, char** argv) {
       tc.background = png.string();
       continue;
     }
-    const cv::Mat bg = StableBackground((data / "videos" / tc.video).string(), 2, 8, &error);
-    if (bg.empty()) {
+    cv::Mat bg;  // every 2nd frame, runs of 8 (StableBackgroundOptions' defaults)
+    if (!StableBackgroundFromVideo((data / "videos" / tc.video).string(), StableBackgroundOptions{},
+                                   &bg, &error)) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       return 1;
     }

@@ -21,3 +21,7 @@ if(MVCAP_BUILD_TESTS)
   set_tests_properties(tracking/gltf_blender PROPERTIES LABELS slow TIMEOUT 900)
 endif()
 mvcap_add_test(NAME tracking/rig_video_fit SRCS rig_video_fit_test.cc LINK mvcap::tracking)
+mvcap_add_test(NAME tracking/stable_background SRCS stable_background_test.cc
+  LINK mvcap::tracking opencv_videoio)
+mvcap_add_test(NAME tracking/hull_consistency SRCS hull_consistency_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
