@@ -2,8 +2,11 @@
 // joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json and overlay videos.
 
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 #include <sstream>
 
@@ -14,6 +17,7 @@
 #include "studio/body_generator.h"
 #include "tracking/gltf_template.h"
 #include "tracking/rig_video_fit.h"
+#include "tracking/stable_background.h"
 #include "tracking/take_tracker.h"
 
 namespace fs = std::filesystem;
@@ -25,7 +29,34 @@ struct TrackArgs {
   std::string take, rig, templ, cameras, out;
   int max_frames = -1, first_frame = 0;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
+  bool stable_background = false;
 };
+
+// --stable-background: every camera of the take without a clean plate gets one from the most
+// stable run of samples (tracking/stable_background.h, default options), written to
+// OUT/background/<camera>.png (through a temporary name) and set as the take's plate, so TrackTake
+// uses it instead of its temporal median.
+void MakeStablePlates(const std::string& out_dir, Take* take) {
+  const fs::path dir = fs::path(out_dir) / "background";
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw CommandError{dir.string() + ": cannot create the folder"};
+  for (int c = 0; c < static_cast<int>(take->cameras.size()); ++c) {
+    TakeCamera& tc = take->cameras[c];
+    if (!tc.background.empty() && fs::exists(take->BackgroundPath(c))) continue;
+    cv::Mat plate;
+    std::string error;
+    if (!StableBackgroundFromVideo(take->VideoPath(c), StableBackgroundOptions{}, &plate, &error))
+      throw CommandError{error};
+    const fs::path png = dir / (tc.name + ".png");
+    const fs::path tmp = dir / (tc.name + ".tmp-" + std::to_string(::getpid()) + ".png");
+    if (!cv::imwrite(tmp.string(), plate)) throw CommandError{tmp.string() + ": cannot write"};
+    fs::rename(tmp, png, ec);
+    if (ec) throw CommandError{png.string() + ": cannot rename " + tmp.string() + " to it"};
+    tc.background = fs::absolute(png).string();  // absolute: Take::BackgroundPath keeps it
+    spdlog::info("{}: stable background written to {}", tc.name, png.string());
+  }
+}
 
 std::vector<std::string> SplitCommas(const std::string& s) {
   std::vector<std::string> out;
@@ -83,6 +114,7 @@ void RunTrack(const TrackArgs& a) {
     for (const std::string& n : notes) spdlog::info("rig fitted to the video: {}", n);
   }
   const SkinnedMesh body = LoadTemplate(a.templ);
+  if (a.stable_background) MakeStablePlates(a.out, &take);
   TakeTrackOptions options;
   options.cameras = SplitCommas(a.cameras);
   options.max_frames = a.max_frames;
@@ -122,6 +154,10 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_flag("--fit-rig-to-videos", args->fit_rig,
                 "Scale the intrinsics of a camera whose video was resampled (size within 2% of the "
                 "rig's, e.g. 1080 vs 1088 px wide) to the video's size");
+  cmd->add_flag("--stable-background", args->stable_background,
+                "Cameras without a clean plate: background from the most stable run of 8 of every "
+                "2nd frame (written to OUT/background/) instead of the temporal median, which keeps "
+                "a performer who stands still");
   cmd->callback([args] { RunTrack(*args); });
 }
 

@@ -69,8 +69,8 @@ void HullConsistency::CheckMasks(const std::vector<cv::Mat>& masks) const {
     throw std::invalid_argument("HullConsistency: " + std::to_string(masks.size()) +
                                 " masks for " + std::to_string(cameras_.size()) + " cameras");
   for (size_t c = 0; c < masks.size(); ++c)
-    if (masks[c].type() != CV_8U || masks[c].cols != cameras_[c].image_width ||
-        masks[c].rows != cameras_[c].image_height)
+    if (!masks[c].empty() && (masks[c].type() != CV_8U || masks[c].cols != cameras_[c].image_width ||
+        masks[c].rows != cameras_[c].image_height))
       throw std::invalid_argument("HullConsistency: the mask of camera " + cameras_[c].name +
                                   " is not CV_8U of the camera's size");
 }
@@ -81,7 +81,8 @@ std::vector<int> HullConsistency::Occupied(const std::vector<cv::Mat>& masks,
   const int scale = options_.mask_scale;
   std::vector<cv::Mat> small(masks.size());
   for (size_t c = 0; c < masks.size(); ++c)
-    cv::resize(masks[c], small[c],
+    if (!masks[c].empty())
+      cv::resize(masks[c], small[c],
                cv::Size(cameras_[c].image_width / scale, cameras_[c].image_height / scale), 0, 0,
                cv::INTER_AREA);
   std::vector<int> occ;
@@ -89,7 +90,7 @@ std::vector<int> HullConsistency::Occupied(const std::vector<cv::Mat>& masks,
     int votes = 0;
     for (size_t c = 0; c < masks.size(); ++c) {
       const int p = pixels_[c][v];
-      if (p >= 0 && small[c].data[p] > 64) ++votes;
+      if (p >= 0 && !small[c].empty() && small[c].data[p] > 64) ++votes;
     }
     if (votes >= min_views) occ.push_back(static_cast<int>(v));
   }
@@ -103,6 +104,7 @@ std::vector<double> HullConsistency::Apply(std::vector<cv::Mat>* masks) const {
   std::vector<double> removed(masks->size(), 0.0);
   for (size_t c = 0; c < masks->size(); ++c) {
     cv::Mat& mask = (*masks)[c];
+    if (mask.empty()) continue;  // no frame from this camera: nothing to cut
     const int w = cameras_[c].image_width / scale, h = cameras_[c].image_height / scale;
     cv::Mat proj = cv::Mat::zeros(h, w, CV_8U);
     for (int v : occ) {

@@ -12,7 +12,8 @@
 ///     no other view confirms go away, and the closing cannot reach outside the hull,
 ///  3. reduced to the performer's components with enclosed holes up to `hole_fraction` of the
 ///     area filled (KeepPerformer, silhouette.h).
-/// A voxel that projects behind a camera or outside its image gets no vote from it.
+/// A voxel that projects behind a camera or outside its image gets no vote from it; nor does a
+/// camera whose mask is empty (no data: a missing frame), whose mask is left empty.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -70,7 +71,7 @@ struct HullBox {
 };
 
 /// The performer's box from one frame's masks: the coarse hull on which *every* view agrees
-/// (masks[c] CV_8U, nonzero inside, cameras[c]'s size). Returns false with "frame <frame>: ..."
+/// (masks[c] CV_8U, nonzero inside, cameras[c]'s size; an empty one leaves the hull empty). Returns false with "frame <frame>: ..."
 /// in `error` when that hull is empty (no performer, or views that disagree). Throws
 /// std::invalid_argument on a count/size/type mismatch.
 bool FindHullBox(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& masks,
@@ -92,7 +93,7 @@ class HullConsistency {
   int min_views() const { return min_views_; }
 
   /// Indices of the voxels inside the silhouettes of at least `min_views` cameras (masks[c]
-  /// CV_8U, nonzero inside, cameras[c]'s size). Throws std::invalid_argument on a
+  /// CV_8U, nonzero inside, cameras[c]'s size, or empty: no vote). Throws std::invalid_argument on a
   /// count/size/type mismatch.
   std::vector<int> Occupied(const std::vector<cv::Mat>& masks, int min_views) const;
 

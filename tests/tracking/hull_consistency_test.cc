@@ -109,6 +109,21 @@ TEST(HullConsistency, AGapInOneViewIsClosedNotCarved) {
   EXPECT_LT(hull.Occupied(strict, all).size(), hull.Occupied(truth, all).size());
 }
 
+TEST(HullConsistency, AMissingViewGetsNoVoteAndStaysEmpty) {
+  const Rig rig = testing::TestRig();
+  const std::vector<cv::Mat> truth = BoxMasks(rig);
+  std::vector<cv::Mat> masks = truth;
+  for (auto& m : masks) m = m.clone();
+  masks[2] = cv::Mat();  // no frame from cam02
+  const HullConsistency hull(rig.cameras, kHullBox, HullConsistencyOptions{});
+  // 7 of 8 views required and 7 left: the hull is the 7-view hull, so the others keep the box.
+  const std::vector<double> removed = hull.Apply(&masks);
+  EXPECT_TRUE(masks[2].empty());
+  EXPECT_EQ(removed[2], 0.0);
+  for (size_t c = 0; c < truth.size(); ++c)
+    if (c != 2) EXPECT_GE(Recall(masks[c], truth[c]), kMinRecall) << rig.cameras[c].name;
+}
+
 TEST(HullConsistency, FindHullBoxLocatesTheBox) {
   const Rig rig = testing::TestRig();
   const std::vector<cv::Mat> masks = BoxMasks(rig);
