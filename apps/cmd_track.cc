@@ -2,13 +2,12 @@
 // joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json and overlay videos.
 
 #include <CLI/CLI.hpp>
-#include <unistd.h>
-
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 #include <sstream>
+#include <unistd.h>
 
 #include "apps/commands.h"
 #include "calibration/rig.h"

@@ -9,7 +9,8 @@ namespace mvcap {
 
 void HullConsistencyOptions::Check() const {
   if (!(voxel_m > 0)) throw std::invalid_argument("HullConsistencyOptions: voxel_m must be > 0");
-  if (mask_scale < 1) throw std::invalid_argument("HullConsistencyOptions: mask_scale must be >= 1");
+  if (mask_scale < 1)
+    throw std::invalid_argument("HullConsistencyOptions: mask_scale must be >= 1");
   if (min_views < 0) throw std::invalid_argument("HullConsistencyOptions: min_views must be >= 0");
   if (close_px < 0) throw std::invalid_argument("HullConsistencyOptions: close_px must be >= 0");
   if (!(hole_fraction >= 0 && hole_fraction <= 1))
@@ -18,7 +19,8 @@ void HullConsistencyOptions::Check() const {
 }
 
 void HullBoxOptions::Check() const {
-  if (!(coarse_voxel_m > 0)) throw std::invalid_argument("HullBoxOptions: coarse_voxel_m must be > 0");
+  if (!(coarse_voxel_m > 0))
+    throw std::invalid_argument("HullBoxOptions: coarse_voxel_m must be > 0");
   if (mask_scale < 1) throw std::invalid_argument("HullBoxOptions: mask_scale must be >= 1");
   if (!(search_max_m.array() > search_min_m.array()).all())
     throw std::invalid_argument("HullBoxOptions: the search box is empty");
@@ -26,8 +28,7 @@ void HullBoxOptions::Check() const {
     throw std::invalid_argument("HullBoxOptions: half_width_m and height_m must be > 0");
 }
 
-HullConsistency::HullConsistency(const std::vector<Camera>& cameras,
-                                 const Eigen::AlignedBox3d& box,
+HullConsistency::HullConsistency(const std::vector<Camera>& cameras, const Eigen::AlignedBox3d& box,
                                  const HullConsistencyOptions& options)
     : cameras_(cameras), options_(options) {
   options.Check();
@@ -66,25 +67,25 @@ Eigen::Vector3d HullConsistency::VoxelCentre(int v) const {
 
 void HullConsistency::CheckMasks(const std::vector<cv::Mat>& masks) const {
   if (masks.size() != cameras_.size())
-    throw std::invalid_argument("HullConsistency: " + std::to_string(masks.size()) +
-                                " masks for " + std::to_string(cameras_.size()) + " cameras");
+    throw std::invalid_argument("HullConsistency: " + std::to_string(masks.size()) + " masks for " +
+                                std::to_string(cameras_.size()) + " cameras");
   for (size_t c = 0; c < masks.size(); ++c)
-    if (!masks[c].empty() && (masks[c].type() != CV_8U || masks[c].cols != cameras_[c].image_width ||
-        masks[c].rows != cameras_[c].image_height))
+    if (!masks[c].empty() &&
+        (masks[c].type() != CV_8U || masks[c].cols != cameras_[c].image_width ||
+         masks[c].rows != cameras_[c].image_height))
       throw std::invalid_argument("HullConsistency: the mask of camera " + cameras_[c].name +
                                   " is not CV_8U of the camera's size");
 }
 
-std::vector<int> HullConsistency::Occupied(const std::vector<cv::Mat>& masks,
-                                           int min_views) const {
+std::vector<int> HullConsistency::Occupied(const std::vector<cv::Mat>& masks, int min_views) const {
   CheckMasks(masks);
   const int scale = options_.mask_scale;
   std::vector<cv::Mat> small(masks.size());
   for (size_t c = 0; c < masks.size(); ++c)
     if (!masks[c].empty())
       cv::resize(masks[c], small[c],
-               cv::Size(cameras_[c].image_width / scale, cameras_[c].image_height / scale), 0, 0,
-               cv::INTER_AREA);
+                 cv::Size(cameras_[c].image_width / scale, cameras_[c].image_height / scale), 0, 0,
+                 cv::INTER_AREA);
   std::vector<int> occ;
   for (size_t v = 0; v < centres_.size(); ++v) {
     int votes = 0;
@@ -146,9 +147,8 @@ bool FindHullBox(const std::vector<Camera>& cameras, const std::vector<cv::Mat>&
   HullConsistencyOptions coarse_options;
   coarse_options.voxel_m = options.coarse_voxel_m;
   coarse_options.mask_scale = options.mask_scale;
-  const HullConsistency coarse(cameras,
-                               Eigen::AlignedBox3d(options.search_min_m, options.search_max_m),
-                               coarse_options);
+  const HullConsistency coarse(
+      cameras, Eigen::AlignedBox3d(options.search_min_m, options.search_max_m), coarse_options);
   const std::vector<int> occ = coarse.Occupied(masks, static_cast<int>(cameras.size()));
   if (occ.empty()) {
     *error = "frame " + std::to_string(frame) + ": the silhouettes of all " +

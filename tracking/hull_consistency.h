@@ -64,16 +64,16 @@ struct HullBoxOptions {
 
 /// What FindHullBox found.
 struct HullBox {
-  Eigen::AlignedBox3d box;          ///< world, m
+  Eigen::AlignedBox3d box;            ///< world, m
   Eigen::Vector2d centre_xy_m{0, 0};  ///< median x, y of the coarse hull's voxels
-  int coarse_voxels = 0;            ///< voxels inside the silhouettes of every view
-  double top_m = 0;                 ///< highest coarse voxel's centre + half a voxel, m
+  int coarse_voxels = 0;              ///< voxels inside the silhouettes of every view
+  double top_m = 0;                   ///< highest coarse voxel's centre + half a voxel, m
 };
 
 /// The performer's box from one frame's masks: the coarse hull on which *every* view agrees
-/// (masks[c] CV_8U, nonzero inside, cameras[c]'s size; an empty one leaves the hull empty). Returns false with "frame <frame>: ..."
-/// in `error` when that hull is empty (no performer, or views that disagree). Throws
-/// std::invalid_argument on a count/size/type mismatch.
+/// (masks[c] CV_8U, nonzero inside, cameras[c]'s size; an empty one leaves the hull empty). Returns
+/// false with "frame <frame>: ..." in `error` when that hull is empty (no performer, or views that
+/// disagree). Throws std::invalid_argument on a count/size/type mismatch.
 bool FindHullBox(const std::vector<Camera>& cameras, const std::vector<cv::Mat>& masks,
                  const HullBoxOptions& options, int frame, HullBox* box, std::string* error);
 
@@ -93,8 +93,8 @@ class HullConsistency {
   int min_views() const { return min_views_; }
 
   /// Indices of the voxels inside the silhouettes of at least `min_views` cameras (masks[c]
-  /// CV_8U, nonzero inside, cameras[c]'s size, or empty: no vote). Throws std::invalid_argument on a
-  /// count/size/type mismatch.
+  /// CV_8U, nonzero inside, cameras[c]'s size, or empty: no vote). Throws std::invalid_argument on
+  /// a count/size/type mismatch.
   std::vector<int> Occupied(const std::vector<cv::Mat>& masks, int min_views) const;
 
   /// Closes, cuts and cleans every mask in place (see the file comment); returns per camera the

@@ -16,7 +16,8 @@ namespace {
 const Eigen::Vector3d kBoxSize(0.5, 0.4, 1.2);
 const Eigen::Vector3d kBoxCentre(0.2, -0.1, 0.6);
 // The hull's box around it (a margin of 0.25 m: fast, and wide enough to never clip the box).
-const Eigen::AlignedBox3d kHullBox(Eigen::Vector3d(-0.3, -0.55, 0.0), Eigen::Vector3d(0.7, 0.35, 1.45));
+const Eigen::AlignedBox3d kHullBox(Eigen::Vector3d(-0.3, -0.55, 0.0),
+                                   Eigen::Vector3d(0.7, 0.35, 1.45));
 
 std::vector<cv::Mat> BoxMasks(const Rig& rig) {
   TriMesh box = MakeBoxMesh(kBoxSize, 4);
@@ -37,9 +38,9 @@ double Recall(const cv::Mat& mask, const cv::Mat& truth) {
 // Pixels of `mask` farther than `margin_px` from `truth`.
 int PixelsFartherThan(const cv::Mat& mask, const cv::Mat& truth, int margin_px) {
   cv::Mat grown, outside;
-  cv::dilate(truth, grown,
-             cv::getStructuringElement(cv::MORPH_ELLIPSE,
-                                       cv::Size(2 * margin_px + 1, 2 * margin_px + 1)));
+  cv::dilate(
+      truth, grown,
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * margin_px + 1, 2 * margin_px + 1)));
   cv::bitwise_and(mask, ~grown, outside);
   return cv::countNonZero(outside);
 }
@@ -120,8 +121,10 @@ TEST(HullConsistency, AMissingViewGetsNoVoteAndStaysEmpty) {
   const std::vector<double> removed = hull.Apply(&masks);
   EXPECT_TRUE(masks[2].empty());
   EXPECT_EQ(removed[2], 0.0);
-  for (size_t c = 0; c < truth.size(); ++c)
-    if (c != 2) EXPECT_GE(Recall(masks[c], truth[c]), kMinRecall) << rig.cameras[c].name;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    if (c == 2) continue;
+    EXPECT_GE(Recall(masks[c], truth[c]), kMinRecall) << rig.cameras[c].name;
+  }
 }
 
 TEST(HullConsistency, FindHullBoxLocatesTheBox) {
@@ -142,7 +145,8 @@ TEST(HullConsistency, FindHullBoxLocatesTheBox) {
   EXPECT_TRUE(box.box.contains(kBoxCentre - 0.5 * kBoxSize));
 
   std::vector<cv::Mat> empty;
-  for (const Camera& c : rig.cameras) empty.push_back(cv::Mat::zeros(c.image_height, c.image_width, CV_8U));
+  for (const Camera& c : rig.cameras)
+    empty.push_back(cv::Mat::zeros(c.image_height, c.image_width, CV_8U));
   EXPECT_FALSE(FindHullBox(rig.cameras, empty, HullBoxOptions{}, 5, &box, &error));
   EXPECT_EQ(error.rfind("frame 5:", 0), 0u) << error;
 }
