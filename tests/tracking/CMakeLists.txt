@@ -23,3 +23,7 @@ endif()
 mvcap_add_test(NAME tracking/rig_video_fit SRCS rig_video_fit_test.cc LINK mvcap::tracking)
 mvcap_add_test(NAME tracking/fixture_error_sources SRCS fixture_error_sources_test.cc
   LINK mvcap::tracking opencv_imgcodecs LABELS slow TIMEOUT 900)
+mvcap_add_test(NAME tracking/stable_background SRCS stable_background_test.cc
+  LINK mvcap::tracking opencv_videoio)
+mvcap_add_test(NAME tracking/hull_consistency SRCS hull_consistency_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
