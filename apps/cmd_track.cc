@@ -28,7 +28,8 @@ struct TrackArgs {
   std::string take, rig, templ, cameras, out;
   int max_frames = -1, first_frame = 0;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
-  bool stable_background = false;
+  bool stable_background = false, hull_cut = false;
+  double failure_iou = -1;  ///< < 0: the tracker's default
 };
 
 // --stable-background: every camera of the take without a clean plate gets one from the most
@@ -121,6 +122,8 @@ void RunTrack(const TrackArgs& a) {
   options.write_overlays = !a.no_overlays;
   options.write_meshes = !a.no_meshes;
   options.write_masks = a.masks;
+  options.hull_cut = a.hull_cut;
+  if (a.failure_iou >= 0) options.tracker.failure_iou = a.failure_iou;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, a.out, &report, &error)) throw CommandError{error};
   std::ostringstream ious;
@@ -157,6 +160,13 @@ void RegisterTrackCommand(CLI::App& app) {
                 "Cameras without a clean plate: background from the most stable run of 8 of every "
                 "2nd frame (written to OUT/background/) instead of the temporal median, which keeps "
                 "a performer who stands still");
+  cmd->add_flag("--hull-cut", args->hull_cut,
+                "Cut each fitted camera's silhouette to the visual hull of the other views "
+                "(removes reflections, background people and ghosts; tracking/hull_consistency.h)");
+  cmd->add_option("--failure-iou", args->failure_iou,
+                  "Re-initialize when the IoU falls below this in several cameras (default 0.75; "
+                  "lower for noisy real silhouettes)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->callback([args] { RunTrack(*args); });
 }
 

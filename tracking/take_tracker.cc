@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -59,6 +60,9 @@ SilhouetteOptions VideoSilhouetteOptions() {
 void TakeTrackOptions::Check() const {
   silhouettes.Check();
   tracker.Check();
+  stable.Check();
+  hull.Check();
+  hull_box.Check();
   if (median_frames < 1) throw std::invalid_argument("TakeTrackOptions: median_frames must be >= 1");
   if (first_frame < 0) throw std::invalid_argument("TakeTrackOptions: first_frame must be >= 0");
 }
@@ -152,7 +156,18 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
   }
   std::vector<BackgroundModel> backgrounds;
   const auto t_bg0 = Clock::now();
-  if (!BuildBackgrounds(take, options.median_frames, &backgrounds, error)) return false;
+  if (options.background == TakeTrackOptions::Background::kStable) {
+    backgrounds.assign(take.cameras.size(), BackgroundModel());
+    for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t) {
+      cv::Mat plate = ReadBackground(take, t);
+      if (plate.empty() &&
+          !StableBackgroundFromVideo(take.VideoPath(t), options.stable, &plate, error))
+        return false;
+      backgrounds[t] = BackgroundFromPlate(plate);
+    }
+  } else if (!BuildBackgrounds(take, options.median_frames, &backgrounds, error)) {
+    return false;
+  }
   const double background_s = Seconds(t_bg0, Clock::now());
   std::vector<int> all_take = fit_take;
   all_take.insert(all_take.end(), held_take.begin(), held_take.end());
@@ -163,6 +178,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
   std::vector<Camera> fit_cams;
   for (int r : fit_rig) fit_cams.push_back(rig.cameras[r]);
   PoseTracker tracker(body, fit_cams, options.tracker);
+  std::optional<HullConsistency> hull;  // built on the first frame whose views agree
 
   auto reader = TakeReader::Open(take, error);
   if (!reader) return false;
@@ -202,6 +218,21 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
     const auto c = Clock::now();
     std::vector<cv::Mat> fit_masks;
     for (int t : fit_take) fit_masks.push_back(masks[t]);
+    if (options.hull_cut) {
+      HullBox box;
+      std::string why;
+      if (!hull && FindHullBox(fit_cams, fit_masks, options.hull_box, frame, &box, &why)) {
+        HullConsistencyOptions h = options.hull;
+        h.keep = options.silhouettes;
+        hull.emplace(fit_cams, box.box, h);
+      }
+      if (hull) {
+        hull->Apply(&fit_masks);
+        for (size_t i = 0; i < fit_take.size(); ++i) masks[fit_take[i]] = fit_masks[i];
+      } else {
+        report.notes.push_back(why + " (silhouettes not cut)");
+      }
+    }
     const TrackFrameSummary s = tracker.Track(fit_masks);
     const auto d = Clock::now();
     if (s.termination == "reinitialized") ++reinit;

@@ -8,8 +8,10 @@
 #include "calibration/rig.h"
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
+#include "tracking/hull_consistency.h"
 #include "tracking/pose_tracker.h"
 #include "tracking/silhouette.h"
+#include "tracking/stable_background.h"
 #include "tracking/track_io.h"
 
 namespace mvcap {
@@ -28,6 +30,17 @@ struct TakeTrackOptions {
   /// Frames sampled over the take for the temporal-median background of a camera without a
   /// clean plate.
   int median_frames = 25;
+  /// Background of a camera without a clean plate: the temporal median (median_frames), or the
+  /// most stable run of samples (tracking/stable_background.h), which a performer standing still
+  /// does not stay in.
+  enum class Background { kMedian, kStable };
+  Background background = Background::kMedian;
+  StableBackgroundOptions stable;
+  /// Cut the fitted cameras' silhouettes to the hull of the other views before the fit
+  /// (tracking/hull_consistency.h); the box from the first frame whose views agree (hull_box).
+  bool hull_cut = false;
+  HullConsistencyOptions hull;  ///< hull.keep is replaced by `silhouettes`
+  HullBoxOptions hull_box;
   int first_frame = 0;
   int max_frames = -1;  ///< -1 = to the end of the take
   bool write_meshes = true;    ///< template_mesh/NNNNNN.ply
