@@ -27,3 +27,5 @@ mvcap_add_test(NAME tracking/stable_background SRCS stable_background_test.cc
   LINK mvcap::tracking opencv_videoio)
 mvcap_add_test(NAME tracking/hull_consistency SRCS hull_consistency_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
+mvcap_add_test(NAME tracking/shape_adaptation SRCS shape_adaptation_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
