@@ -29,6 +29,7 @@ struct TrackArgs {
   int max_frames = -1, first_frame = 0;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
   bool stable_background = false;
+  bool adapt_shape = false;
 };
 
 // --stable-background: every camera of the take without a clean plate gets one from the most
@@ -121,6 +122,7 @@ void RunTrack(const TrackArgs& a) {
   options.write_overlays = !a.no_overlays;
   options.write_meshes = !a.no_meshes;
   options.write_masks = a.masks;
+  options.adapt_shape = a.adapt_shape;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, a.out, &report, &error)) throw CommandError{error};
   std::ostringstream ious;
@@ -129,8 +131,10 @@ void RunTrack(const TrackArgs& a) {
     ious << (c ? " " : "") << report.cameras[c] << "=" << report.MeanIoU(static_cast<int>(c));
   spdlog::info("tracked {} frames at {:.1f} frames/s (silhouettes + fit); mean IoU {}",
                report.frames.size(), report.fps, ious.str());
+  if (a.adapt_shape && !report.notes.empty()) spdlog::info("{}", report.notes.front());
   for (const std::string& n : report.notes) spdlog::debug("{}", n);
-  spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json", a.out);
+  spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json{}", a.out,
+               a.adapt_shape ? ", template_adapted.ply/.json" : "");
 }
 
 }  // namespace
@@ -157,6 +161,9 @@ void RegisterTrackCommand(CLI::App& app) {
                 "Cameras without a clean plate: background from the most stable run of 8 of every "
                 "2nd frame (written to OUT/background/) instead of the temporal median, which keeps "
                 "a performer who stands still");
+  cmd->add_flag("--adapt-shape", args->adapt_shape,
+                "Adapt the template's segment lengths and girths to the performer on the first 6 "
+                "frames (every 2nd) before tracking; writes OUT/template_adapted.ply/.json");
   cmd->callback([args] { RunTrack(*args); });
 }
 

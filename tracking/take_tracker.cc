@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -59,6 +60,12 @@ SilhouetteOptions VideoSilhouetteOptions() {
 void TakeTrackOptions::Check() const {
   silhouettes.Check();
   tracker.Check();
+  if (adapt_shape) {
+    if (shape_frames < 1) throw std::invalid_argument("TakeTrackOptions: shape_frames must be >= 1");
+    if (shape_frame_step < 1)
+      throw std::invalid_argument("TakeTrackOptions: shape_frame_step must be >= 1");
+    shape.Check();
+  }
   if (median_frames < 1) throw std::invalid_argument("TakeTrackOptions: median_frames must be >= 1");
   if (first_frame < 0) throw std::invalid_argument("TakeTrackOptions: first_frame must be >= 0");
 }
@@ -107,7 +114,7 @@ bool BuildBackgrounds(const Take& take, int median_frames, std::vector<Backgroun
   return true;
 }
 
-bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
+bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_body,
                const TakeTrackOptions& options, const std::string& out_dir, TrackReport* report_out,
                std::string* error) {
   options.Check();
@@ -162,17 +169,69 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
 
   std::vector<Camera> fit_cams;
   for (int r : fit_rig) fit_cams.push_back(rig.cameras[r]);
-  PoseTracker tracker(body, fit_cams, options.tracker);
 
   auto reader = TakeReader::Open(take, error);
   if (!reader) return false;
   if (options.first_frame > 0 && !reader->Seek(options.first_frame, error)) return false;
+
+  // Shape adaptation on the first frames (the reader is rewound afterwards).
+  SkinnedMesh adapted_body;
+  std::vector<std::string> shape_notes;
+  double shape_s = 0;
+  if (options.adapt_shape) {
+    const auto t_shape0 = Clock::now();
+    PoseTracker first(template_body, fit_cams, options.tracker);
+    std::vector<std::vector<cv::Mat>> shape_masks;
+    std::vector<Eigen::VectorXd> shape_poses;
+    std::vector<cv::Mat> images;
+    const int last = options.max_frames >= 0 ? options.first_frame + options.max_frames
+                                             : std::numeric_limits<int>::max();
+    for (int frame = options.first_frame;
+         frame < last && static_cast<int>(shape_masks.size()) < options.shape_frames; ++frame) {
+      std::string err;
+      if (!reader->Read(&images, &err)) {
+        if (!err.empty()) {
+          if (error) *error = err;
+          return false;
+        }
+        break;
+      }
+      std::vector<cv::Mat> masks(fit_take.size());
+      ForCameras(static_cast<int>(fit_take.size()), [&](int i) {
+        const int t = fit_take[i];
+        if (!images[t].empty()) extractors[t]->Extract(images[t], &masks[i]);
+      });
+      const TrackFrameSummary s = first.Track(masks);  // every frame, so the track holds
+      if ((frame - options.first_frame) % options.shape_frame_step != 0) continue;
+      if (!s.IsSolutionUsable()) continue;
+      shape_masks.push_back(masks);
+      shape_poses.push_back(first.params());
+    }
+    ShapeAdaptSummary summary;
+    if (shape_masks.empty() || !AdaptShape(template_body, fit_cams, shape_masks, &shape_poses,
+                                           options.shape, &summary, error)) {
+      if (error && shape_masks.empty())
+        *error = take.dir + ": shape adaptation: no usable frame at the start of the take";
+      return false;
+    }
+    adapted_body = ApplyShape(template_body, summary.shape);
+    shape_notes.push_back(summary.BriefReport());
+    if (!WriteSkinnedMesh((fs::path(out_dir) / "template_adapted.ply").string(),
+                          (fs::path(out_dir) / "template_adapted.json").string(), adapted_body,
+                          error))
+      return false;
+    if (!reader->Seek(options.first_frame, error)) return false;
+    shape_s = Seconds(t_shape0, Clock::now());
+  }
+  const SkinnedMesh& body = options.adapt_shape ? adapted_body : template_body;
+  PoseTracker tracker(body, fit_cams, options.tracker);
   const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
   std::vector<cv::VideoWriter> overlays(all_take.size()), mask_writers(all_take.size());
   if (options.write_overlays) fs::create_directories(fs::path(out_dir) / "overlay", ec);
   if (options.write_masks) fs::create_directories(fs::path(out_dir) / "silhouettes", ec);
 
   TrackReport report;
+  report.notes = shape_notes;
   for (int t : all_take) report.cameras.push_back(take.cameras[t].name);
   report.iou.assign(all_take.size(), {});
   std::vector<Eigen::MatrixX3d> joints;
@@ -279,6 +338,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
     return false;
   const double n = static_cast<double>(report.frames.size());
   report.timings_s["background"] = background_s;
+  if (options.adapt_shape) report.timings_s["shape"] = shape_s;
   report.timings_s["decode"] = t_decode;
   report.timings_s["silhouettes"] = t_sil;
   report.timings_s["fit"] = t_fit;

@@ -9,6 +9,7 @@
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
 #include "tracking/pose_tracker.h"
+#include "tracking/shape_adaptation.h"
 #include "tracking/silhouette.h"
 #include "tracking/track_io.h"
 
@@ -33,6 +34,14 @@ struct TakeTrackOptions {
   bool write_meshes = true;    ///< template_mesh/NNNNNN.ply
   bool write_overlays = true;  ///< overlay/<camera>.avi (model outline over the input)
   bool write_masks = false;    ///< silhouettes/<camera>.avi
+  /// Adapt the template's per-segment shape to the performer before tracking: the first
+  /// `shape_frames` frames, `shape_frame_step` apart from first_frame, are tracked with the
+  /// template, AdaptShape fits the shape (and re-fits those poses), the adapted body is written
+  /// as template_adapted.ply / template_adapted.json and the whole take is then tracked with it.
+  bool adapt_shape = false;
+  int shape_frames = 6;
+  int shape_frame_step = 2;
+  ShapeAdaptOptions shape;
 
   void Check() const;
 };
@@ -46,9 +55,11 @@ bool BuildBackgrounds(const Take& take, int median_frames, std::vector<Backgroun
 /// Tracks a take: `rig` must hold every camera named in options.cameras (and the take must have
 /// it); `body` is the template. Writes into `out_dir` (created): joints.csv, motion.bvh
 /// (frame time 1 / the take's fps), template_mesh/NNNNNN.ply, report.json, overlay videos.
-/// `report` (optional) receives what report.json holds. Returns false with one line naming the
+/// With options.adapt_shape also template_adapted.ply/.json, the body every output then uses
+/// (the first report note carries the shape). `report` (optional) receives what report.json
+/// holds. Returns false with one line naming the
 /// camera, frame or file on failure; outputs written before the failure stay.
-bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& body,
+bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_body,
                const TakeTrackOptions& options, const std::string& out_dir, TrackReport* report,
                std::string* error);
 

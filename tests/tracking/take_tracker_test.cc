@@ -220,6 +220,50 @@ TEST_F(RenderedTake, TracksFromColourVideoAndWritesConsistentOutputs) {
   EXPECT_TRUE(j["timings_s"].contains("silhouettes"));
 }
 
+// The take shows the template itself, so the adapted shape must stay near identity and the
+// track must keep the regression bounds of the unadapted run above.
+TEST_F(RenderedTake, AdaptsTheShapeFirstAndWritesTheAdaptedTemplate) {
+  Take take;
+  std::string error;
+  ASSERT_TRUE(ReadTake((*dir_ / "take").string(), ReadTakeOptions(), &take, &error)) << error;
+  const SkinnedMesh& body = testing::TemplateBody();
+  TakeTrackOptions options;
+  options.adapt_shape = true;
+  options.shape_frames = 4;
+  options.write_overlays = false;
+  options.write_meshes = false;
+  const std::string out = (*dir_ / "out_shape").string();
+  TrackReport report;
+  ASSERT_TRUE(TrackTake(take, *rig_, body, options, out, &report, &error)) << error;
+  ASSERT_EQ(static_cast<int>(report.frames.size()), kFrames);
+  ASSERT_FALSE(report.notes.empty());
+  std::cerr << report.notes.front() << "\n";
+  EXPECT_EQ(report.notes.front().rfind("shape ", 0), 0u);
+  SkinnedMesh adapted;
+  ASSERT_TRUE(ReadSkinnedMesh(out + "/template_adapted.ply", out + "/template_adapted.json",
+                              &adapted, &error))
+      << error;
+  ASSERT_EQ(adapted.num_vertices(), body.num_vertices());
+  // Same body: every joint within 5% of a 0.5 m segment (25 mm) of the template's.
+  const double joint_shift = (adapted.skeleton.RestPositions() - body.skeleton.RestPositions())
+                                 .rowwise()
+                                 .norm()
+                                 .maxCoeff();
+  std::cerr << "largest rest joint shift " << joint_shift << " m\n";
+  EXPECT_LT(joint_shift, 0.025);
+  std::map<int, Eigen::MatrixX3d> joints;
+  ASSERT_TRUE(ReadJointsCsv(out + "/joints.csv", body.skeleton.names, &joints, &error)) << error;
+  double sum = 0;
+  for (int f = 0; f < kFrames; ++f)
+    sum += (joints[f] - JointPositions(body.skeleton, (*poses_)[f])).rowwise().norm().mean();
+  std::cerr << "joint error mean " << sum / kFrames << " m\n";
+  for (size_t c = 0; c < report.cameras.size(); ++c)
+    std::cerr << report.cameras[c] << " mean IoU " << report.MeanIoU(static_cast<int>(c)) << "\n";
+  EXPECT_LT(sum / kFrames, 0.060);  // the unadapted run's bound (TracksFromColourVideo...)
+  for (size_t c = 0; c < report.cameras.size(); ++c)
+    EXPECT_GT(report.MeanIoU(static_cast<int>(c)), 0.75) << report.cameras[c];
+}
+
 TEST_F(RenderedTake, SilhouettesCommandStageWritesMasksAndStats) {
   Take take;
   std::string error;
