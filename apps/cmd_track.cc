@@ -29,6 +29,7 @@ struct TrackArgs {
   int max_frames = -1, first_frame = 0;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
   bool stable_background = false, hull_cut = false;
+  bool adapt_shape = false;
   double failure_iou = -1;  ///< < 0: the tracker's default
 };
 
@@ -124,6 +125,7 @@ void RunTrack(const TrackArgs& a) {
   options.write_masks = a.masks;
   options.hull_cut = a.hull_cut;
   if (a.failure_iou >= 0) options.tracker.failure_iou = a.failure_iou;
+  options.adapt_shape = a.adapt_shape;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, a.out, &report, &error)) throw CommandError{error};
   std::ostringstream ious;
@@ -132,8 +134,10 @@ void RunTrack(const TrackArgs& a) {
     ious << (c ? " " : "") << report.cameras[c] << "=" << report.MeanIoU(static_cast<int>(c));
   spdlog::info("tracked {} frames at {:.1f} frames/s (silhouettes + fit); mean IoU {}",
                report.frames.size(), report.fps, ious.str());
+  if (a.adapt_shape && !report.notes.empty()) spdlog::info("{}", report.notes.front());
   for (const std::string& n : report.notes) spdlog::debug("{}", n);
-  spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json", a.out);
+  spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json{}", a.out,
+               a.adapt_shape ? ", template_adapted.ply/.json" : "");
 }
 
 }  // namespace
@@ -167,6 +171,9 @@ void RegisterTrackCommand(CLI::App& app) {
                   "Re-initialize when the IoU falls below this in several cameras (default 0.75; "
                   "lower for noisy real silhouettes)")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_flag("--adapt-shape", args->adapt_shape,
+                "Adapt the template's segment lengths and girths to the performer on the first 6 "
+                "frames (every 2nd) before tracking; writes OUT/template_adapted.ply/.json");
   cmd->callback([args] { RunTrack(*args); });
 }
 
