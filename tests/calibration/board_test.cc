@@ -296,6 +296,22 @@ TEST(BoardDetector, EachSideOfADoubleSidedBoardIsDetectedWithItsIds) {
   EXPECT_FALSE(DetectBoard(single, RenderWarped(b, H, cv::Size(640, 480), 60, 1.0, 9, 1)).ok());
 }
 
+// What `mvcap board` prints for a double-sided board: the front page and the back page, each
+// detected as its own side with its own ids (the back page is what a camera behind the board
+// sees once it is glued on as the command says).
+TEST(BoardImage, PrintedPagesOfADoubleSidedBoardAreDetectedAsTheirSides) {
+  const Board b = DoubleSided();
+  for (int side = 0; side < 2; ++side) {
+    cv::Mat page = RenderBoardForPrint(b, 50, 0.02, side);
+    ASSERT_FALSE(page.empty());
+    cv::resize(page, page, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+    const BoardDetection d = DetectBoard(b, page);
+    ASSERT_TRUE(d.ok()) << "side " << side << ": " << d.rejected;
+    EXPECT_EQ(d.ids.size(), static_cast<size_t>(b.NumCornersPerSide())) << "side " << side;
+    for (int id : d.ids) EXPECT_EQ(b.SideOfCorner(id), side);
+  }
+}
+
 TEST(BoardDetector, InvertedBoardIsDetected) {
   Board b = Charuco(4, 5);
   b.inverted = true;
