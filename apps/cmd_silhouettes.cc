@@ -48,12 +48,15 @@ void RegisterSilhouettesCommand(CLI::App& app) {
   cmd->add_option("--take", args->take, "Take folder")->required();
   cmd->add_option("--out", args->out, "Output folder")->required();
   cmd->add_option("--median-frames", args->median_frames,
-                  "Frames for the temporal-median background of cameras without a clean plate");
+                  "Frames for the temporal-median background of cameras without a clean plate")
+      ->check(CLI::Range(1, 100000));
   cmd->add_option("--k-sigma", args->k_sigma, "Chroma threshold in noise sigmas");
   cmd->add_option("--texture-factor", args->texture_factor,
-                  "Shadow texture test: residual threshold in noise variances");
+                  "Shadow texture test: residual threshold in noise variances")
+      ->check(CLI::Range(1e-3, 1e6));
   cmd->add_option("--refine-band", args->refine_band_px,
-                  "Boundary refinement band, pixels (0 = off)");
+                  "Boundary refinement band, pixels (0 = off)")
+      ->check(CLI::Range(0, 1000));
   cmd->callback([args] { RunSilhouettes(*args); });
 }
 
