@@ -8,7 +8,8 @@
 //   deform_bench --benchmark_filter='Solve/15000'   (one size per process for a clean peak RSS)
 // Counters: items_per_second = frames/s; rot_ms / interp_ms / pos_ms = steps 1 / 2 / 3 per frame;
 // precompute_s; factor_nnz; model_MB (factors + basis, estimate); peak_rss_MB (process).
-// RELAX_COLS / RELAX_ZEROS in the environment override the supernodal amalgamation.
+// RELAX_COLS / RELAX_ZEROS in the environment override the supernodal amalgamation (and turn
+// off its autotuning).
 
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
@@ -55,10 +56,15 @@ std::vector<int> FarthestPoints(const Eigen::MatrixX3d& V, int K, unsigned seed)
 
 // The studio's scan body (about 15k vertices) driven by the template body's default markers
 // through 8 frames of the performance motion.
-Problem MakeBodyProblem() {
+Problem MakeBodyProblem(int scan_triangles) {
   Problem p;
   const SkinnedMesh tb = GenerateBody(BodyParams::Template());
-  const SkinnedMesh sb = GenerateBody(BodyParams::Scan());
+  BodyParams scan = BodyParams::Scan();
+  if (scan_triangles > 0) {
+    scan.target_triangles = scan_triangles;
+    scan.grid_spacing_m = 0.015 * std::sqrt(30000.0 / scan_triangles);  // same lattice ratio
+  }
+  const SkinnedMesh sb = GenerateBody(scan);
   p.V = sb.mesh.V;
   p.F = sb.mesh.F;
   const std::vector<int> tm = DefaultTemplateMarkers(tb.mesh.V, tb.labels,
@@ -80,7 +86,9 @@ const Problem& GetProblem(int num_vertices) {
   static std::map<int, Problem> cache;
   auto it = cache.find(num_vertices);
   if (it != cache.end()) return it->second;
-  if (num_vertices == 0) return cache[0] = MakeBodyProblem();
+  if (num_vertices == 0) return cache[0] = MakeBodyProblem(0);
+  // Negative: the studio scan body generated with about -num_vertices vertices.
+  if (num_vertices < 0) return cache[num_vertices] = MakeBodyProblem(-2 * num_vertices);
   Problem& p = cache[num_vertices];
   // A 1.7 m long, 0.15 m radius cylinder; rings x segments ~ num_vertices with square cells.
   const double length = 1.7, radius = 0.15;
@@ -110,8 +118,14 @@ void BM_Solve(benchmark::State& state) {
   GuidedDeformation::Options options;
   options.compute_metrics = false;
   options.float_basis = state.range(3) != 0;
-  if (const char* r = std::getenv("RELAX_COLS")) options.solver.relax_columns = std::atoi(r);
-  if (const char* r = std::getenv("RELAX_ZEROS")) options.solver.relax_zeros = std::atof(r);
+  if (const char* r = std::getenv("RELAX_COLS")) {
+    options.solver.relax_columns = std::atoi(r);
+    options.solver.autotune_relaxation = false;
+  }
+  if (const char* r = std::getenv("RELAX_ZEROS")) {
+    options.solver.relax_zeros = std::atof(r);
+    options.solver.autotune_relaxation = false;
+  }
   options.solver.kind = state.range(1) ? SparseCholesky::Kind::kSupernodal
                                        : SparseCholesky::Kind::kSimplicial;
   options.solver.ordering = state.range(2) ? SparseCholesky::Ordering::kMetis
@@ -163,6 +177,7 @@ void BM_Solve(benchmark::State& state) {
 BENCHMARK(BM_Solve)
     ->Args({0, 0, 1, 1})
     ->Args({0, 1, 1, 1})
+    ->Args({-100000, 1, 1, 1})
     ->Args({15000, 0, 1, 1})
     ->Args({15000, 0, 1, 0})
     ->Args({15000, 1, 1, 1})

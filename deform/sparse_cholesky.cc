@@ -3,6 +3,9 @@
 #include <cholmod.h>
 
 #include <algorithm>
+#include <chrono>
+#include <limits>
+#include <random>
 #include <cstring>
 #include <stdexcept>
 #include <vector>
@@ -53,7 +56,8 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
   size_t stride = 8;
   for (int k = 0; k < nsuper; ++k)
     stride = std::max(stride, static_cast<size_t>(pi[k + 1] - pi[k]));
-  if (work->size() < 3 * stride) work->assign(3 * stride, 0.0);
+  // Three work columns of the largest supernode's rows, then 3 dot products per column.
+  if (work->size() < 6 * stride) work->assign(6 * stride, 0.0);
   double* w0 = work->data();
   double* w1 = w0 + stride;
   double* w2 = w1 + stride;
@@ -69,11 +73,37 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
       w2[i] = y[2];
     }
     for (int i = nscol; i < nsrow; ++i) w0[i] = w1[i] = w2[i] = 0.0;
+    // Forward: the triangular diagonal block column by column, then the rows below it in
+    // blocks of four columns (each work entry is loaded and stored once per four columns).
     for (int j = 0; j < nscol; ++j) {
       const double* col = block + static_cast<long>(j) * nsrow;
       const double inv = 1.0 / col[j];
       const double v0 = (w0[j] *= inv), v1 = (w1[j] *= inv), v2 = (w2[j] *= inv);
-      for (int i = j + 1; i < nsrow; ++i) {
+      for (int i = j + 1; i < nscol; ++i) {
+        w0[i] -= col[i] * v0;
+        w1[i] -= col[i] * v1;
+        w2[i] -= col[i] * v2;
+      }
+    }
+    int j = 0;
+    for (; j + 4 <= nscol; j += 4) {
+      const double* c0 = block + static_cast<long>(j) * nsrow;
+      const double* c1 = c0 + nsrow;
+      const double* c2 = c1 + nsrow;
+      const double* c3 = c2 + nsrow;
+      const double a0 = w0[j], a1 = w0[j + 1], a2 = w0[j + 2], a3 = w0[j + 3];
+      const double b0 = w1[j], b1 = w1[j + 1], b2 = w1[j + 2], b3 = w1[j + 3];
+      const double d0 = w2[j], d1 = w2[j + 1], d2 = w2[j + 2], d3 = w2[j + 3];
+      for (int i = nscol; i < nsrow; ++i) {
+        w0[i] -= c0[i] * a0 + c1[i] * a1 + c2[i] * a2 + c3[i] * a3;
+        w1[i] -= c0[i] * b0 + c1[i] * b1 + c2[i] * b2 + c3[i] * b3;
+        w2[i] -= c0[i] * d0 + c1[i] * d1 + c2[i] * d2 + c3[i] * d3;
+      }
+    }
+    for (; j < nscol; ++j) {
+      const double* col = block + static_cast<long>(j) * nsrow;
+      const double v0 = w0[j], v1 = w1[j], v2 = w2[j];
+      for (int i = nscol; i < nsrow; ++i) {
         w0[i] -= col[i] * v0;
         w1[i] -= col[i] * v1;
         w2[i] -= col[i] * v2;
@@ -92,6 +122,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
       y[2] += w2[i];
     }
   }
+  double* s0 = w2 + stride;  // 3 dot products per supernode column
   for (int k = nsuper - 1; k >= 0; --k) {
     const int k1 = super[k], nscol = super[k + 1] - k1;
     const int* rows = s + pi[k];
@@ -109,14 +140,53 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
       w1[i] = y[1];
       w2[i] = y[2];
     }
-    for (int j = nscol - 1; j >= 0; --j) {
-      const double* col = block + static_cast<long>(j) * nsrow;
-      double d0, d1, d2;
-      Dot3(col + j + 1, w0 + j + 1, w1 + j + 1, w2 + j + 1, nsrow - j - 1, &d0, &d1, &d2);
-      const double inv = 1.0 / col[j];
-      w0[j] = (w0[j] - d0) * inv;
-      w1[j] = (w1[j] - d1) * inv;
-      w2[j] = (w2[j] - d2) * inv;
+    // Backward: the rows below the diagonal block first, as dot products in blocks of four
+    // columns, then the triangular diagonal block from its last column up.
+    const int off = nsrow - nscol;
+    const double* u0 = w0 + nscol;
+    const double* u1 = w1 + nscol;
+    const double* u2 = w2 + nscol;
+    int j = 0;
+    for (; j + 4 <= nscol; j += 4) {
+      const double* c0 = block + static_cast<long>(j) * nsrow + nscol;
+      const double* c1 = c0 + nsrow;
+      const double* c2 = c1 + nsrow;
+      const double* c3 = c2 + nsrow;
+      double acc[4][3] = {};
+      for (int i = 0; i < off; ++i) {
+        const double e0 = u0[i], e1 = u1[i], e2 = u2[i];
+        acc[0][0] += c0[i] * e0;
+        acc[0][1] += c0[i] * e1;
+        acc[0][2] += c0[i] * e2;
+        acc[1][0] += c1[i] * e0;
+        acc[1][1] += c1[i] * e1;
+        acc[1][2] += c1[i] * e2;
+        acc[2][0] += c2[i] * e0;
+        acc[2][1] += c2[i] * e1;
+        acc[2][2] += c2[i] * e2;
+        acc[3][0] += c3[i] * e0;
+        acc[3][1] += c3[i] * e1;
+        acc[3][2] += c3[i] * e2;
+      }
+      for (int l = 0; l < 4; ++l)
+        for (int c = 0; c < 3; ++c) s0[3 * (j + l) + c] = acc[l][c];
+    }
+    for (; j < nscol; ++j) {
+      const double* col = block + static_cast<long>(j) * nsrow + nscol;
+      Dot3(col, u0, u1, u2, off, &s0[3 * j], &s0[3 * j + 1], &s0[3 * j + 2]);
+    }
+    for (int jj = nscol - 1; jj >= 0; --jj) {
+      const double* col = block + static_cast<long>(jj) * nsrow;
+      double d0 = s0[3 * jj], d1 = s0[3 * jj + 1], d2 = s0[3 * jj + 2];
+      for (int i = jj + 1; i < nscol; ++i) {
+        d0 += col[i] * w0[i];
+        d1 += col[i] * w1[i];
+        d2 += col[i] * w2[i];
+      }
+      const double inv = 1.0 / col[jj];
+      w0[jj] = (w0[jj] - d0) * inv;
+      w1[jj] = (w1[jj] - d1) * inv;
+      w2[jj] = (w2[jj] - d2) * inv;
     }
     for (int i = 0; i < nscol; ++i) {
       double* y = Y + 3L * (k1 + i);
@@ -125,6 +195,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
       y[2] = w2[i];
     }
   }
+
 }
 
 }  // namespace
@@ -167,9 +238,46 @@ SparseCholesky::~SparseCholesky() = default;
 SparseCholesky::SparseCholesky(SparseCholesky&&) noexcept = default;
 SparseCholesky& SparseCholesky::operator=(SparseCholesky&&) noexcept = default;
 
+namespace {
+
+// Shortest 3-column solve of a seeded right-hand side by each factor, seconds, timed
+// alternately (a, b, a, b, ...) so that a slow phase of the machine affects both alike.
+void TimeThreeColumnSolves(const SparseCholesky& a, const SparseCholesky& b, double* a_s,
+                           double* b_s) {
+  Eigen::MatrixXd B(a.rows(), 3), X;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  for (Eigen::Index i = 0; i < B.size(); ++i) B.data()[i] = uniform(rng);
+  *a_s = *b_s = std::numeric_limits<double>::infinity();
+  for (int r = 0; r < 6; ++r)
+    for (int which = 0; which < 2; ++which) {
+      const auto t0 = std::chrono::steady_clock::now();
+      (which ? b : a).Solve(B, &X);
+      double& best = which ? *b_s : *a_s;
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+}
+
+}  // namespace
+
 bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Options& options,
                                std::string* error) {
   options.Check();
+  if (options.autotune_relaxation && options.kind == Kind::kSupernodal) {
+    Options fine = options;
+    fine.autotune_relaxation = false;
+    if (!Factorize(A_in, fine, error)) return false;
+    Options coarse = fine;
+    coarse.relax_columns = 32;
+    coarse.relax_zeros = 0.1;
+    SparseCholesky other;
+    std::string other_error;
+    if (!other.Factorize(A_in, coarse, &other_error)) return true;
+    double fine_s = 0, coarse_s = 0;
+    TimeThreeColumnSolves(*this, other, &fine_s, &coarse_s);
+    if (coarse_s < fine_s) *this = std::move(other);
+    return true;
+  }
   if (A_in.rows() != A_in.cols())
     throw std::invalid_argument("SparseCholesky::Factorize: matrix is not square");
   impl_->FreeAll();

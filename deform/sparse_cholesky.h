@@ -23,6 +23,11 @@ class SparseCholesky {
     /// padding costs time there.
     int relax_columns = 4;
     double relax_zeros = 0.0;
+    /// Supernodal only: also factor with coarse amalgamation (32 columns, 10% zeros), time
+    /// 3-column solves of each (alternately, the shortest of six), and keep the faster. Fine supernodes suit meshes whose factor has
+    /// large fundamental supernodes; irregular meshes (a 100k-vertex body) solve faster with
+    /// coarse ones despite the padding. Costs one more factorization and a few solves.
+    bool autotune_relaxation = true;
     /// Throws std::invalid_argument on a negative relaxation.
     void Check() const;
   };
