@@ -78,15 +78,6 @@ Eigen::Quaterniond FitRotation(const std::vector<Eigen::Vector3d>& a,
   return Eigen::Quaterniond(R).normalized();
 }
 
-Eigen::MatrixX3d FaceNormals(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
-  Eigen::MatrixX3d N(F.rows(), 3);
-  for (Eigen::Index f = 0; f < F.rows(); ++f) {
-    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
-    N.row(f) = (b - a).cross(c - a).transpose();
-  }
-  return N;
-}
-
 // Fused step (2): Qn (n x 4) = normalized (Ht^T q); Drot (n x 3) = q d q̄ per row.
 // Inlined into the two entry points below, each compiled for AVX2+FMA and the baseline.
 template <typename Scalar>
@@ -292,16 +283,15 @@ struct GuidedDeformation::Impl {
             in_patch[F(f, k)] = 1;
             patch.push_back(F(f, k));
           }
-      for (int ring = 0; ring < 1; ++ring) {
-        next.clear();
-        for (int i : patch)
-          for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a)
-            if (!in_patch[adjacency[a]]) {
-              in_patch[adjacency[a]] = 1;
-              next.push_back(adjacency[a]);
-            }
-        patch.insert(patch.end(), next.begin(), next.end());
-      }
+      // One more ring around the patch.
+      next.clear();
+      for (int i : patch)
+        for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a)
+          if (!in_patch[adjacency[a]]) {
+            in_patch[adjacency[a]] = 1;
+            next.push_back(adjacency[a]);
+          }
+      patch.insert(patch.end(), next.begin(), next.end());
       for (int it = 0; it < 10; ++it)
         for (int i : patch) {
           if (is_marker[i] && round <= 2) continue;
