@@ -24,6 +24,18 @@
 namespace mvcap {
 namespace {
 
+enum class FrameRead { kFrame, kEnd, kError };
+
+// The next frame of every camera into *images: kFrame, kEnd when the take is over, or kError
+// with the reader's message in *error (when given).
+FrameRead ReadNextFrame(TakeReader* reader, std::vector<cv::Mat>* images, std::string* error) {
+  std::string err;
+  if (reader->Read(images, &err)) return FrameRead::kFrame;
+  if (err.empty()) return FrameRead::kEnd;
+  if (error) *error = err;
+  return FrameRead::kError;
+}
+
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) {
@@ -95,14 +107,9 @@ bool BuildBackgrounds(const Take& take, int median_frames, std::vector<Backgroun
   std::vector<std::vector<cv::Mat>> samples(nc);
   std::vector<cv::Mat> images;
   for (int64_t f = 0; f < n; ++f) {
-    std::string err;
-    if (!reader->Read(&images, &err)) {
-      if (!err.empty()) {
-        if (error) *error = err;
-        return false;
-      }
-      break;
-    }
+    const FrameRead read = ReadNextFrame(reader.get(), &images, error);
+    if (read == FrameRead::kError) return false;
+    if (read == FrameRead::kEnd) break;
     if (f % step != 0) continue;
     for (int c = 0; c < nc; ++c)
       if ((*models)[c].empty() && !images[c].empty()) samples[c].push_back(images[c].clone());
@@ -204,14 +211,9 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
                                              : std::numeric_limits<int>::max();
     for (int frame = options.first_frame;
          frame < last && static_cast<int>(shape_masks.size()) < options.shape_frames; ++frame) {
-      std::string err;
-      if (!reader->Read(&images, &err)) {
-        if (!err.empty()) {
-          if (error) *error = err;
-          return false;
-        }
-        break;
-      }
+      const FrameRead read = ReadNextFrame(reader.get(), &images, error);
+      if (read == FrameRead::kError) return false;
+      if (read == FrameRead::kEnd) break;
       std::vector<cv::Mat> masks(fit_take.size());
       ForCameras(static_cast<int>(fit_take.size()), [&](int i) {
         const int t = fit_take[i];
@@ -259,14 +261,9 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   for (;; ++frame) {
     if (options.max_frames >= 0 && frame - options.first_frame >= options.max_frames) break;
     const auto a = Clock::now();
-    std::string err;
-    if (!reader->Read(&images, &err)) {
-      if (!err.empty()) {
-        if (error) *error = err;
-        return false;
-      }
-      break;
-    }
+    const FrameRead read = ReadNextFrame(reader.get(), &images, error);
+    if (read == FrameRead::kError) return false;
+    if (read == FrameRead::kEnd) break;
     const auto b = Clock::now();
     std::vector<cv::Mat> masks(take.cameras.size());
     ForCameras(static_cast<int>(all_take.size()), [&](int i) {
@@ -413,14 +410,9 @@ bool ExtractTakeSilhouettes(const Take& take, const SilhouetteOptions& options, 
   std::vector<cv::VideoWriter> writers(nc);
   std::vector<cv::Mat> images;
   for (;;) {
-    std::string err;
-    if (!reader->Read(&images, &err)) {
-      if (!err.empty()) {
-        if (error) *error = err;
-        return false;
-      }
-      break;
-    }
+    const FrameRead read = ReadNextFrame(reader.get(), &images, error);
+    if (read == FrameRead::kError) return false;
+    if (read == FrameRead::kEnd) break;
     std::vector<cv::Mat> masks(nc);
     std::vector<SilhouetteStats> fs_stats(nc);
     std::vector<int> ok(nc, 0);
