@@ -22,7 +22,7 @@ struct CalibrateArgs {
   int floor_frame = -1;
   int num_dist = 5;
   bool fix_principal_point = false, fix_aspect_ratio = false, zero_tangential = false;
-  bool fix_intrinsics = false, redetect = false;
+  bool fix_intrinsics = false, redetect = false, time_offsets = false;
   int frame_step = 1;
   int threads = 2;
   int max_frames = 40;
@@ -41,6 +41,13 @@ bool LoadOrDetect(const CalibrateArgs& a, const Take& take, const Board& board,
                det->image_heights[c] == take.cameras[c].height;
       if (same) {
         spdlog::info("using cached detections {}", a.detections);
+        // The take's timestamps are authoritative (older caches carry none).
+        det->timestamps_ns.clear();
+        for (const TakeCamera& cam : take.cameras)
+          det->timestamps_ns.emplace_back(
+              cam.timestamps_ns.begin(),
+              cam.timestamps_ns.begin() +
+                  std::min<int64_t>(take.frame_count, cam.timestamps_ns.size()));
         return true;
       }
       spdlog::info("{}: made for another take; detecting again", a.detections);
@@ -83,6 +90,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   options.intrinsics.zero_tangential = a.zero_tangential;
   options.intrinsics.max_frames = a.max_frames;
   options.refine_intrinsics = !a.fix_intrinsics;
+  options.estimate_time_offsets = a.time_offsets;
   options.floor_frame = a.floor_frame;
   options.num_threads = a.threads;
   options.loss_scale_px = a.loss_scale_px;
@@ -151,6 +159,9 @@ void RegisterCalibrateCommand(CLI::App& app) {
   cmd->add_flag("--fix-aspect-ratio", a->fix_aspect_ratio, "Keep fy = fx");
   cmd->add_flag("--zero-tangential", a->zero_tangential, "p1 = p2 = 0");
   cmd->add_flag("--fix-intrinsics", a->fix_intrinsics, "Bundle-adjust the poses only");
+  cmd->add_flag(
+      "--estimate-time-offsets", a->time_offsets,
+      "Estimate each camera's offset from its timestamps (unsynchronised cameras, moving board)");
   cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")->capture_default_str();
   cmd->add_option("--frame-step", a->frame_step, "Detect in every N-th frame")->capture_default_str();
   cmd->add_option("--loss-scale-px", a->loss_scale_px, "Huber loss scale, px")->capture_default_str();

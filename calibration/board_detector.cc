@@ -350,6 +350,10 @@ bool DetectBoardInTake(const Take& take, const Board& board, const TakeDetection
     BoardDetection skipped;
     skipped.rejected = "not processed";
     out.per_camera.emplace_back(static_cast<size_t>(take.frame_count), skipped);
+    std::vector<int64_t> ts(
+        cam.timestamps_ns.begin(),
+        cam.timestamps_ns.begin() + std::min<int64_t>(take.frame_count, cam.timestamps_ns.size()));
+    out.timestamps_ns.push_back(std::move(ts));
   }
   std::vector<cv::Mat> images;
   for (int64_t f = 0; f < take.frame_count; ++f) {
@@ -430,6 +434,7 @@ bool WriteDetections(const std::string& path, const Board& board, const TakeDete
                         {"sharpness", det.sharpness}});
     }
     cam["frames"] = frames;
+    if (c < d.timestamps_ns.size()) cam["timestamps_ns"] = d.timestamps_ns[c];
     j["cameras"].push_back(cam);
   }
   const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
@@ -492,6 +497,15 @@ bool ReadDetections(const std::string& path, const Board& board, TakeDetections*
         return false;
       }
       out.per_camera.push_back(std::move(frames));
+      // Written since time-offset estimation; older caches have none.
+      out.timestamps_ns.push_back(cam.contains("timestamps_ns")
+                                      ? cam.at("timestamps_ns").get<std::vector<int64_t>>()
+                                      : std::vector<int64_t>());
+      if (!out.timestamps_ns.back().empty() &&
+          static_cast<int64_t>(out.timestamps_ns.back().size()) != out.num_frames) {
+        *error = path + ": camera " + out.camera_names.back() + ": wrong number of timestamps";
+        return false;
+      }
     }
     *d = std::move(out);
   } catch (const nlohmann::json::exception& e) {

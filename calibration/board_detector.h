@@ -79,6 +79,9 @@ struct TakeDetections {
   int64_t num_frames = 0;
   /// per_camera[c][f]: camera c at frame f (frames that were skipped are rejected "not processed").
   std::vector<std::vector<BoardDetection>> per_camera;
+  /// timestamps_ns[c][f]: capture time of camera c's frame f (the take's clock, ns); empty when
+  /// unknown (the rig calibrator then cannot estimate time offsets).
+  std::vector<std::vector<int64_t>> timestamps_ns;
 
   /// Number of accepted detections of camera c.
   int NumAccepted(int camera) const;

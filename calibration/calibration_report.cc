@@ -28,6 +28,7 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"observations", st.observations},
                           {"outliers", st.outliers},
                           {"intrinsics_rms_px", st.intrinsics_rms_px}};
+    if (s.time_offsets_estimated) cam["time_offset_ms"] = st.time_offset_ms;
     if (c < rig.cameras.size()) {
       const Camera& k = rig.cameras[c];
       const Eigen::Vector3d centre = k.CenterInWorld();

@@ -28,18 +28,32 @@ struct View {
   std::vector<Eigen::Vector2d> px;
   std::vector<bool> inlier;
   Rigid3d cam_from_board;
+  // Time-offset model (zero when off): per corner its image velocity, px/s, and acceleration,
+  // px/s^2, and the frameset's reference time minus this camera's logged capture time, s.
+  std::vector<Eigen::Vector2d> velocity_px_s, acceleration_px_s2;
+  double dt_s = 0;
 };
 
 // Reprojection of one board corner: board -> world -> camera -> pixels.
 template <int kDistBlock>
 struct CornerCost {
   CornerCost(const Eigen::Vector3d& x_in_board, const Eigen::Vector2d& observed, int num_dist,
-             double fixed_aspect)
-      : x_in_board(x_in_board), observed(observed), num_dist(num_dist), fixed_aspect(fixed_aspect) {}
+             double fixed_aspect, const Eigen::Vector2d& velocity_px_s,
+             const Eigen::Vector2d& acceleration_px_s2, double dt_s)
+      : x_in_board(x_in_board),
+        observed(observed),
+        num_dist(num_dist),
+        fixed_aspect(fixed_aspect),
+        velocity_px_s(velocity_px_s),
+        acceleration_px_s2(acceleration_px_s2),
+        dt_s(dt_s) {}
 
+  // The board pose is the one at the frameset's reference time; the corner was seen at the
+  // camera's logged time plus its offset, so it is compared with the observation moved along its
+  // image trajectory (velocity and acceleration) by s = reference - logged - offset.
   template <typename T>
   bool operator()(const T* intr, const T* dist, const T* q_cam, const T* t_cam, const T* q_board,
-                  const T* t_board, T* residual) const {
+                  const T* t_board, const T* time_offset_s, T* residual) const {
     const T x[3] = {T(x_in_board.x()), T(x_in_board.y()), T(x_in_board.z())};
     T x_in_world[3], x_in_cam[3];
     ceres::UnitQuaternionRotatePoint(q_board, x, x_in_world);
@@ -49,8 +63,12 @@ struct CornerCost {
     const T in[4] = {intr[0], fixed_aspect > 0 ? intr[0] * T(fixed_aspect) : intr[1], intr[2], intr[3]};
     T px[2];
     ProjectInCam(in, dist, num_dist, x_in_cam, px);
-    residual[0] = px[0] - T(observed.x());
-    residual[1] = px[1] - T(observed.y());
+    const T shift_s = T(dt_s) - time_offset_s[0];
+    const T half_s2 = T(0.5) * shift_s * shift_s;
+    residual[0] = px[0] - (T(observed.x()) + T(velocity_px_s.x()) * shift_s +
+                           T(acceleration_px_s2.x()) * half_s2);
+    residual[1] = px[1] - (T(observed.y()) + T(velocity_px_s.y()) * shift_s +
+                           T(acceleration_px_s2.y()) * half_s2);
     return true;
   }
 
@@ -58,24 +76,31 @@ struct CornerCost {
   Eigen::Vector2d observed;
   int num_dist;
   double fixed_aspect;
+  Eigen::Vector2d velocity_px_s, acceleration_px_s2;
+  double dt_s;
 };
 
 ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X, const Eigen::Vector2d& obs,
-                              double fixed_aspect) {
+                              double fixed_aspect, const Eigen::Vector2d& velocity_px_s,
+                              const Eigen::Vector2d& acceleration_px_s2, double dt_s) {
   switch (num_dist) {
     case 0:
     case 1:
-      return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3>(
-          new CornerCost<1>(X, obs, num_dist, fixed_aspect));
+      return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3, 1>(
+          new CornerCost<1>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
+                            dt_s));
     case 4:
-      return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3>(
-          new CornerCost<4>(X, obs, num_dist, fixed_aspect));
+      return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3, 1>(
+          new CornerCost<4>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
+                            dt_s));
     case 5:
-      return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3>(
-          new CornerCost<5>(X, obs, num_dist, fixed_aspect));
+      return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3, 1>(
+          new CornerCost<5>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
+                            dt_s));
     case 8:
-      return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3>(
-          new CornerCost<8>(X, obs, num_dist, fixed_aspect));
+      return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3, 1>(
+          new CornerCost<8>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
+                            dt_s));
   }
   throw std::invalid_argument("CalibrateRig: num_dist must be 0, 4, 5 or 8");
 }
@@ -105,6 +130,7 @@ struct CamParams {
   double dist[8] = {0, 0, 0, 0, 0, 0, 0, 0};
   double aspect = -1;  // > 0 when fy = aspect * fx is kept fixed
   PoseParams pose;
+  double time_offset_s = 0;
 };
 
 Rigid3d FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
@@ -150,6 +176,9 @@ void RigCalibrationOptions::Check() const {
   if (min_frames_per_camera < 1 || min_shared_frames < 1)
     throw std::invalid_argument("RigCalibrationOptions: frame minimums must be >= 1");
   if (floor_frame < -1) throw std::invalid_argument("RigCalibrationOptions: floor_frame must be >= -1");
+  if (!(max_time_offset_s > 0) || !(max_velocity_gap_s > 0))
+    throw std::invalid_argument(
+        "RigCalibrationOptions: max_time_offset_s and max_velocity_gap_s must be > 0");
   if (max_iterations < 1 || num_threads < 1)
     throw std::invalid_argument("RigCalibrationOptions: max_iterations and num_threads must be >= 1");
 }
@@ -169,6 +198,13 @@ std::string RigCalibrationSummary::BriefReport() const {
   for (size_t c = 0; c < cameras.size(); ++c)
     os << (c ? ", " : "") << cameras[c].name << " " << Fmt("%.3f", cameras[c].rms_px);
   os << ").";
+  if (time_offsets_estimated) {
+    os << " Time offsets (ms, from " << cameras[0].name << "):";
+    for (size_t c = 1; c < cameras.size(); ++c)
+      os << (c > 1 ? "," : "") << " " << cameras[c].name << " "
+         << Fmt("%+.1f", cameras[c].time_offset_ms);
+    os << ".";
+  }
   if (weakest_camera >= 0) {
     const CameraCalibrationStats& w = cameras[weakest_camera];
     os << " Weakest camera: " << w.name << " (RMS " << Fmt("%.3f", w.rms_px) << " px, "
@@ -449,6 +485,68 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     cp[c].pose.Set(cam_from_world[c]);
   }
 
+  // 5b. Time-offset model: image velocities from the same camera's neighbouring frames.
+  const bool time_model = options.estimate_time_offsets;
+  if (time_model) {
+    if (detections.timestamps_ns.size() != static_cast<size_t>(nc))
+      return fail("time offsets: the detections carry no capture timestamps (re-run detection)");
+    for (int c = 0; c < nc; ++c)
+      if (static_cast<int64_t>(detections.timestamps_ns[c].size()) != detections.num_frames)
+        return fail("camera " + detections.camera_names[c] +
+                    ": time offsets need a capture timestamp for every frame");
+    const auto t_s = [&](int c, int f) { return 1e-9 * detections.timestamps_ns[c][f]; };
+    for (View& v : views) {
+      double ref = 0;
+      for (int c = 0; c < nc; ++c) ref += t_s(c, v.frame);
+      v.dt_s = ref / nc - t_s(v.cam, v.frame);
+      // The nearest processed frame before (step -1) or after (+1) the view, within the gap
+      // (with --frame-step the neighbours are frame_step apart); -1 if none.
+      const auto neighbour = [&](int step) {
+        for (int g = v.frame + step; g >= 0 && g < detections.num_frames; g += step) {
+          if (std::abs(t_s(v.cam, g) - t_s(v.cam, v.frame)) > options.max_velocity_gap_s) break;
+          if (detections.per_camera[v.cam][g].rejected != "not processed") return g;
+        }
+        return -1;
+      };
+      // Position of corner `id` at frame g, when seen there.
+      const auto seen_at = [&](int g, int id, Eigen::Vector2d* x) {
+        if (g < 0) return false;
+        const BoardDetection& d = detections.per_camera[v.cam][g];
+        if (!d.ok()) return false;
+        const auto it = std::lower_bound(d.ids.begin(), d.ids.end(), id);
+        if (it == d.ids.end() || *it != id) return false;
+        *x = d.corners_px[it - d.ids.begin()];
+        return true;
+      };
+      const int fb = neighbour(-1), fa = neighbour(+1);
+      v.velocity_px_s.assign(v.ids.size(), Eigen::Vector2d::Zero());
+      v.acceleration_px_s2.assign(v.ids.size(), Eigen::Vector2d::Zero());
+      for (size_t k = 0; k < v.ids.size(); ++k) {
+        Eigen::Vector2d before, after;
+        const bool b = seen_at(fb, v.ids[k], &before);
+        const bool a = seen_at(fa, v.ids[k], &after);
+        const double t = t_s(v.cam, v.frame);
+        Eigen::Vector2d vel = Eigen::Vector2d::Zero(), acc = Eigen::Vector2d::Zero();
+        if (a && b) {
+          // The parabola through the three samples (unequal spacing): its slope and curvature
+          // at the view's own time.
+          const double h0 = t - t_s(v.cam, fb), h1 = t_s(v.cam, fa) - t;
+          const Eigen::Vector2d s0 = (v.px[k] - before) / h0, s1 = (after - v.px[k]) / h1;
+          vel = (h1 * s0 + h0 * s1) / (h0 + h1);
+          acc = 2.0 * (s1 - s0) / (h0 + h1);
+        } else if (a) {
+          vel = (after - v.px[k]) / (t_s(v.cam, fa) - t);
+        } else if (b) {
+          vel = (v.px[k] - before) / (t - t_s(v.cam, fb));
+        }
+        if (vel.allFinite() && acc.allFinite()) {
+          v.velocity_px_s[k] = vel;
+          v.acceleration_px_s2[k] = acc;
+        }
+      }
+    }
+  }
+
   // 6. Bundle adjustment with outlier rounds.
   const auto t0 = std::chrono::steady_clock::now();
   ceres::Solver::Summary ceres_summary;
@@ -467,8 +565,12 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       PoseParams& b = board_pose[v.frame];
       for (size_t k = 0; k < v.ids.size(); ++k) {
         if (!v.inlier[k]) continue;
-        problem.AddResidualBlock(MakeCost(nd, corners.row(v.ids[k]).transpose(), v.px[k], c.aspect),
-                                 &loss, c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t);
+        problem.AddResidualBlock(
+            MakeCost(nd, corners.row(v.ids[k]).transpose(), v.px[k], c.aspect,
+                     v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.velocity_px_s[k],
+                     v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.acceleration_px_s2[k],
+                     v.dt_s),
+            &loss, c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s);
       }
     }
     for (int c = 0; c < nc; ++c) {
@@ -499,9 +601,19 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
         }
       }
     }
-    // Gauge: camera 0 is the world frame during the solve; the board fixes the scale.
+    // Gauge: camera 0 is the world frame during the solve; the board fixes the scale. A common
+    // time offset of all cameras is absorbed by the board poses, so camera 0's stays 0.
     problem.SetParameterBlockConstant(cp[0].pose.q);
     problem.SetParameterBlockConstant(cp[0].pose.t);
+    for (int c = 0; c < nc; ++c) {
+      if (!problem.HasParameterBlock(&cp[c].time_offset_s)) continue;
+      if (!time_model || c == 0) {
+        problem.SetParameterBlockConstant(&cp[c].time_offset_s);
+      } else {
+        problem.SetParameterLowerBound(&cp[c].time_offset_s, 0, -options.max_time_offset_s);
+        problem.SetParameterUpperBound(&cp[c].time_offset_s, 0, options.max_time_offset_s);
+      }
+    }
     for (auto& [f, b] : board_pose)
       if (problem.HasParameterBlock(b.q)) problem.SetManifold(b.q, &quat);
 
@@ -529,9 +641,12 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       const CamParams& c = cp[v.cam];
       const PoseParams& b = board_pose[v.frame];
       for (size_t k = 0; k < v.ids.size(); ++k) {
-        CornerCost<8> cost(corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect);
+        CornerCost<8> cost(
+            corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect,
+            v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.velocity_px_s[k],
+            v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.acceleration_px_s2[k], v.dt_s);
         double r[2];
-        cost(c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, r);
+        cost(c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s, r);
         const double e = std::hypot(r[0], r[1]);
         view_err[i].push_back(e);
         if (v.inlier[k]) errs.push_back(e);
@@ -579,6 +694,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
         total_n += st.observations;
       }
       summary->rms_px = total_n ? std::sqrt(total / total_n) : 0;
+      summary->time_offsets_estimated = time_model;
+      for (int c = 0; c < nc; ++c) summary->cameras[c].time_offset_ms = 1e3 * cp[c].time_offset_s;
       // Per pair: both cameras' inlier corners at the frames they share.
       for (CameraPairStats& pair : summary->pairs) {
         double pair_sq = 0;

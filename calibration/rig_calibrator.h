@@ -42,6 +42,16 @@ struct RigCalibrationOptions {
   /// World frame: -1 = camera 0's frame; N = the board at frame N lies on the floor (world
   /// origin at the board origin, x along the board's x, z up out of the printed side).
   int floor_frame = -1;
+  /// Cameras that are not exactly synchronised (webcams, host timestamps) see a moving board at
+  /// slightly different instants, which no rigid rig explains. When set, every camera but the
+  /// first gets a constant offset (s) added to its timestamps, estimated in the bundle adjustment:
+  /// each corner is moved along its image velocity (from the same camera's neighbouring frames) to
+  /// the frameset's mean capture time. Needs detections.timestamps_ns and a board that moves
+  /// smoothly between frames (a take sampled from continuous motion, not scattered stills).
+  bool estimate_time_offsets = false;
+  double max_time_offset_s = 0.2;  ///< bound on every estimated |offset|
+  /// A neighbouring frame further than this from the view (s) gives no image velocity.
+  double max_velocity_gap_s = 0.4;
   int max_iterations = 200;
   int num_threads = 2;
   /// Throws std::invalid_argument on out-of-range values.
@@ -57,6 +67,9 @@ struct CameraCalibrationStats {
   int observations = 0;         ///< inlier corners
   int outliers = 0;             ///< corners dropped by outlier rejection
   double coverage = 0;          ///< fraction of a 10 x 10 image grid holding an inlier corner
+  /// Estimated offset added to this camera's timestamps (estimate_time_offsets; the first
+  /// camera's is 0 by definition), ms.
+  double time_offset_ms = 0;
 };
 
 struct CameraPairStats {
@@ -80,6 +93,7 @@ struct RigCalibrationSummary {
   /// Frames with a board pose, and world_from_board for each (same order).
   std::vector<int> board_frames;
   std::vector<Rigid3d> world_from_board;
+  bool time_offsets_estimated = false;
   int weakest_camera = -1;          ///< highest rms_px (ties: fewest frames)
   std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
   /// One paragraph: result, RMS overall and per camera, and the weakest camera with why.

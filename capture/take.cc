@@ -1,17 +1,19 @@
 #include "capture/take.h"
 
-#include "capture/atomic_file.h"
-
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
+
+#include "capture/atomic_file.h"
 
 namespace fs = std::filesystem;
 
@@ -59,6 +61,54 @@ bool ReadTimestamps(const fs::path& path, const std::string& camera,
     }
     out->push_back(t);
     ++expected;
+  }
+  return true;
+}
+
+// caliscope's recordings keep the capture times of all cameras in one timestamps.csv next to the
+// videos: "sync_index,cam_id,frame_index,frame_time" (seconds); video frame k of cam_<id> is that
+// camera's k-th row in sync_index order. Fills timestamps_ns of the cameras named cam_<id>.
+// Returns true without change (found = false) when there is no such file; false on a malformed
+// file or one with fewer rows than a camera's video has frames.
+bool ReadCaliscopeTimestamps(const fs::path& path, std::vector<TakeCamera>* cameras, bool* found,
+                             std::string* error) {
+  *found = false;
+  std::ifstream in(path);
+  if (!in) return true;
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind("sync_index,cam_id", 0) != 0) return true;       // some other timestamps.csv
+  std::map<int, std::vector<std::pair<long long, double>>> rows;  // cam_id -> (sync, time)
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    long long sync = 0, frame = 0;
+    int cam = 0;
+    double t = 0;
+    char c1 = 0, c2 = 0, c3 = 0;
+    std::istringstream ss(line);
+    if (!(ss >> sync >> c1 >> cam >> c2 >> frame >> c3 >> t) || c1 != ',' || c2 != ',' ||
+        c3 != ',') {
+      *error = path.string() + ":" + std::to_string(line_no) + ": malformed row '" + line + "'";
+      return false;
+    }
+    rows[cam].emplace_back(sync, t);
+  }
+  for (auto& [cam, r] : rows) {
+    std::sort(r.begin(), r.end());
+    for (TakeCamera& tc : *cameras) {
+      if (tc.name != "cam_" + std::to_string(cam)) continue;
+      if (static_cast<int64_t>(r.size()) < tc.frames) {
+        *error = path.string() + ": camera '" + tc.name + "': " + std::to_string(r.size()) +
+                 " timestamps for " + std::to_string(tc.frames) + " frames";
+        return false;
+      }
+      tc.timestamps_ns.clear();
+      *found = true;
+      for (int64_t f = 0; f < tc.frames; ++f)
+        tc.timestamps_ns.push_back(static_cast<int64_t>(std::llround(r[f].second * 1e9)));
+    }
   }
   return true;
 }
@@ -241,6 +291,12 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
     if (fs::exists(bg)) cam.background = (fs::path("background") / (cam.name + ".png")).string();
     if (common_frames < 0) common_frames = cam.frames;
     common_frames = std::min(common_frames, cam.frames);
+  }
+  if (!has_json) {
+    bool found = false;
+    if (!ReadCaliscopeTimestamps(fs::path(dir) / "timestamps.csv", &take->cameras, &found, error))
+      return false;
+    if (found) take->clock = "host-monotonic";
   }
   if (has_json) {
     // Every frame index of the take is either on disk or counted as dropped, unless the camera

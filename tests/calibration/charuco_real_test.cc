@@ -90,6 +90,16 @@ TEST(CharucoReal, CaliscopeFourCamerasCalibrate) {
   // the image), so the self-calibrated poses are only loosely comparable.
   CompareWithCaliscope(rig, 20.0, 0.15);
 
+  // (a') The same with the cameras' time offsets estimated. These webcams are not synchronised:
+  // without the model the moving board leaves 0.62-1.19 px (measured); with it every camera's
+  // bundle-adjustment RMS meets the 0.6 px (measured 0.40-0.55 px).
+  options.estimate_time_offsets = true;
+  ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), det, options, &rig, &summary, &error)) << error;
+  std::printf("self-calibrated, time offsets estimated: %s\n", summary.BriefReport().c_str());
+  for (const CameraCalibrationStats& c : summary.cameras) EXPECT_LE(c.rms_px, kMaxRmsPx) << c.name;
+  CompareWithCaliscope(rig, 20.0, 0.15);
+  options.estimate_time_offsets = false;
+
   // (b) Caliscope's intrinsics held fixed: the extrinsics alone.
   ASSERT_TRUE(ReadRigAs(kDir + "/camera_array.toml", RigFormat::kCameraArrayToml, {},
                         &options.initial_intrinsics, &error)) << error;
@@ -97,6 +107,18 @@ TEST(CharucoReal, CaliscopeFourCamerasCalibrate) {
   ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), det, options, &rig, &summary, &error)) << error;
   std::printf("caliscope intrinsics fixed: %s\n", summary.BriefReport().c_str());
   // With the same intrinsics two calibrations of the same rig agree closely.
+  CompareWithCaliscope(rig, 1.5, 0.03);
+
+  // (b') And with the time offsets estimated (measured 0.41-0.50 px).
+  options.estimate_time_offsets = true;
+  ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), det, options, &rig, &summary, &error)) << error;
+  std::printf("caliscope intrinsics fixed, time offsets estimated: %s\n",
+              summary.BriefReport().c_str());
+  for (const CameraCalibrationStats& c : summary.cameras) EXPECT_LE(c.rms_px, kMaxRmsPx) << c.name;
+  // The offsets do not depend on whose intrinsics are used: cam_1 runs ~120 ms early against its
+  // timestamps, cam_2 and cam_3 ~27 ms late (measured -120.5/+25.7/+27.3 and, self-calibrated,
+  // -119.5/+30.3/+28.2 ms).
+  EXPECT_NEAR(summary.cameras[1].time_offset_ms, -120, 10);
   CompareWithCaliscope(rig, 1.5, 0.03);
 }
 
@@ -124,12 +146,15 @@ std::vector<double> FrameTimeSpreadS() {
   return spread;
 }
 
-// Diagnosis of the bundle-adjusted RMS (0.66-1.36 px with caliscope's intrinsics fixed, against
-// single-camera intrinsics of 0.13-0.41 px). Suspect: the cameras are not exactly synchronised
-// (capture times of one frame spread by 3 ms at the median, up to 43 ms) while the board moves.
-// Measured: dropping the frames spread by more than 8 or 4 ms changes the worst camera's RMS by
-// under 10% (1.36 -> 1.26 / 1.30 px), so the logged desynchronisation is NOT the cause; this
-// test keeps that finding (it fails if the RMS ever does follow the spread).
+// Diagnosis of the bundle-adjusted RMS without the time-offset model (0.66-1.36 px with
+// caliscope's intrinsics fixed, against single-camera intrinsics of 0.13-0.41 px). The logged
+// capture times of one frame spread by 3 ms at the median, up to 43 ms; dropping the frames
+// spread by more than 8 or 4 ms changes the worst camera's RMS by under 10% (1.36 -> 1.26 /
+// 1.30 px), so the LOGGED desynchronisation is not the cause. The cause is a constant offset
+// between each camera's timestamps and its real capture time (cam_1 ~120 ms), which the logs do
+// not show: views of a still board fit (keeping views whose board moved at most 10 px from the
+// neighbouring frames: 0.41-0.66 px), and estimate_time_offsets removes it (see above). This
+// test keeps the first finding (it fails if the RMS ever does follow the logged spread).
 TEST(CharucoReal, BundleRmsDoesNotFollowTheCaptureTimeSpread) {
   if (!std::filesystem::exists(kDir)) GTEST_SKIP() << "no shared data at " << kDir;
   TakeDetections det;

@@ -54,11 +54,36 @@ std::vector<Camera> RingCameras(std::mt19937* rng) {
   return cams;
 }
 
+// The corners of the board at world_from_board that camera `cam` sees, with seeded noise of
+// kNoisePx per axis; "board not found" from behind or edge-on, "too few corners" under 6.
+BoardDetection ObserveBoard(const Board& board, const Camera& cam, const Rigid3d& wfb,
+                            std::mt19937* rng) {
+  std::normal_distribution<double> noise(0, kNoisePx);
+  BoardDetection d;
+  const Eigen::Vector3d centre_cam = (cam.cam_from_world * wfb).Inverse().translation;
+  if (centre_cam.z() > -0.3) {
+    d.rejected = "board not found";
+    return d;
+  }
+  const Eigen::MatrixX3d corners = board.CornersInBoard();
+  for (int k = 0; k < corners.rows(); ++k) {
+    const auto px = cam.Project(wfb * Eigen::Vector3d(corners.row(k).transpose()));
+    if (!px || !cam.InImage(*px)) continue;
+    d.ids.push_back(k);
+    d.corners_px.push_back(*px + Eigen::Vector2d(noise(*rng), noise(*rng)));
+  }
+  if (d.ids.size() < 6) {
+    d.ids.clear();
+    d.corners_px.clear();
+    d.rejected = "too few corners";
+  }
+  return d;
+}
+
 // Board poses waved through the middle of the ring, facing random horizontal directions.
 TakeDetections Observe(const Board& board, const std::vector<Camera>& cams, int frames,
                        std::mt19937* rng, std::vector<Rigid3d>* world_from_board) {
   std::uniform_real_distribution<double> u(-1, 1);
-  std::normal_distribution<double> noise(0, kNoisePx);
   TakeDetections det;
   det.num_frames = frames;
   for (const Camera& c : cams) {
@@ -67,7 +92,6 @@ TakeDetections Observe(const Board& board, const std::vector<Camera>& cams, int 
     det.image_heights.push_back(c.image_height);
     det.per_camera.emplace_back(frames);
   }
-  const Eigen::MatrixX3d corners = board.CornersInBoard();
   const Eigen::Vector3d centre_in_board(board.SizeM().x() / 2, board.SizeM().y() / 2, 0);
   for (int f = 0; f < frames; ++f) {
     // Board normal (its -z, the printed side) horizontal-ish towards a random heading.
@@ -88,23 +112,7 @@ TakeDetections Observe(const Board& board, const std::vector<Camera>& cams, int 
     const Rigid3d wfb(R, pos - R * centre_in_board);
     world_from_board->push_back(wfb);
     for (size_t c = 0; c < cams.size(); ++c) {
-      BoardDetection& d = det.per_camera[c][f];
-      const Eigen::Vector3d centre_cam = (cams[c].cam_from_world * wfb).Inverse().translation;
-      if (centre_cam.z() > -0.3) {  // seen from behind or edge-on: no detection
-        d.rejected = "board not found";
-        continue;
-      }
-      for (int k = 0; k < corners.rows(); ++k) {
-        const auto px = cams[c].Project(wfb * Eigen::Vector3d(corners.row(k).transpose()));
-        if (!px || !cams[c].InImage(*px)) continue;
-        d.ids.push_back(k);
-        d.corners_px.push_back(*px + Eigen::Vector2d(noise(*rng), noise(*rng)));
-      }
-      if (d.ids.size() < 6) {
-        d.ids.clear();
-        d.corners_px.clear();
-        d.rejected = "too few corners";
-      }
+      det.per_camera[c][f] = ObserveBoard(board, cams[c], wfb, rng);
     }
   }
   return det;
@@ -257,6 +265,104 @@ TEST(RigCalibrator, NamesCameraWithNoSharedFrames) {
   EXPECT_FALSE(CalibrateRig(board, det, RigCalibrationOptions(), &rig, &summary, &error));
   EXPECT_NE(error.find("camera cam05"), std::string::npos) << error;
   EXPECT_NE(error.find("shares no frames"), std::string::npos) << error;
+}
+
+// A board carried smoothly through the ring (position and heading continuous in time) and seen
+// by cameras whose capture times are off their logged times by offset_s[c]: frame f of camera c
+// is logged at f / fps but shows the board at f / fps + offset_s[c].
+TakeDetections ObserveMoving(const Board& board, const std::vector<Camera>& cams, int frames,
+                             double fps, const std::vector<double>& offset_s, std::mt19937* rng) {
+  TakeDetections det;
+  det.num_frames = frames;
+  for (const Camera& c : cams) {
+    det.camera_names.push_back(c.name);
+    det.image_widths.push_back(c.image_width);
+    det.image_heights.push_back(c.image_height);
+    det.per_camera.emplace_back(frames);
+    det.timestamps_ns.emplace_back();
+    for (int f = 0; f < frames; ++f)
+      det.timestamps_ns.back().push_back(std::llround(1e9 * f / fps));
+  }
+  const Eigen::Vector3d centre_in_board(board.SizeM().x() / 2, board.SizeM().y() / 2, 0);
+  // Up to about 0.7 m/s along a Lissajous curve, turning a full circle in 16 s while swinging
+  // +-34 degrees, nodding and rolling: a board carried at walking pace and turned by hand.
+  const auto world_from_board = [&](double t) {
+    const double heading = 2 * M_PI * t / 16.0 + 0.6 * std::sin(2 * M_PI * t / 4.6);
+    const double tilt = 0.3 * std::sin(2 * M_PI * t / 6.2);
+    const Eigen::Vector3d facing(std::cos(heading) * std::cos(tilt),
+                                 std::sin(heading) * std::cos(tilt), std::sin(tilt));
+    const Eigen::Vector3d bz = -facing;
+    Eigen::Vector3d bx = Eigen::Vector3d::UnitZ().cross(bz).normalized();
+    bx = Eigen::AngleAxisd(0.4 * std::sin(2 * M_PI * t / 8.6), bz) * bx;
+    Eigen::Matrix3d R;
+    R.col(0) = bx;
+    R.col(1) = bz.cross(bx);
+    R.col(2) = bz;
+    const Eigen::Vector3d pos(1.0 * std::sin(2 * M_PI * t / 10.0),
+                              0.8 * std::sin(2 * M_PI * t / 7.4),
+                              1.1 + 0.4 * std::sin(2 * M_PI * t / 12.2));
+    return Rigid3d(R, pos - R * centre_in_board);
+  };
+  for (int f = 0; f < frames; ++f)
+    for (size_t c = 0; c < cams.size(); ++c) {
+      const Rigid3d wfb = world_from_board(f / fps + offset_s[c]);
+      det.per_camera[c][f] = ObserveBoard(board, cams[c], wfb, rng);
+    }
+  return det;
+}
+
+// Unsynchronised cameras: a moving board seen up to 40 ms apart does not fit a rigid rig; the
+// time-offset model recovers each camera's offset and brings the RMS back to the noise.
+TEST(RigCalibrator, EstimatesTimeOffsetsOfUnsynchronisedCameras) {
+  std::mt19937 rng(5);
+  const Board board = RingBoard();
+  const std::vector<Camera> truth = RingCameras(&rng);
+  const std::vector<double> offset_s = {0.0, 0.025, -0.040, 0.010, -0.015, 0.035, 0.0, -0.030};
+  const double kFps = 15.0;
+  const TakeDetections det = ObserveMoving(board, truth, 240, kFps, offset_s, &rng);
+  RigCalibrationOptions options;
+  options.max_iterations = 20;  // enough to show the misfit
+  options.outlier_rounds = 0;
+  Rig rig;
+  RigCalibrationSummary plain, timed;
+  std::string error;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &plain, &error)) << error;
+  options.max_iterations = 200;
+  options.outlier_rounds = RigCalibrationOptions().outlier_rounds;
+  options.estimate_time_offsets = true;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &timed, &error)) << error;
+  std::printf("without offsets: %s\nwith offsets: %s\n", plain.BriefReport().c_str(),
+              timed.BriefReport().c_str());
+  ASSERT_TRUE(timed.time_offsets_estimated);
+  // Without the model the moving board leaves residuals far above the noise.
+  EXPECT_GT(plain.rms_px, 3 * kNoisePx * std::sqrt(2.0));
+  // With it, the noise plus the three-sample trajectory's error: at 15 frames/s and offsets of at
+  // most 40 ms (0.6 of the frame interval) the parabola's error stays near 0.01 px (measured).
+  EXPECT_NEAR(timed.rms_px, kNoisePx * std::sqrt(2.0), 0.2 * kNoisePx * std::sqrt(2.0));
+  // Offsets to 1 ms (the corners move ~100-300 px/s, so 1 ms is ~0.1-0.3 px, several times the
+  // noise over ~100 views).
+  const double kOffsetToleranceMs = 1.0;
+  for (size_t c = 0; c < truth.size(); ++c)
+    EXPECT_NEAR(timed.cameras[c].time_offset_ms, 1e3 * (offset_s[c] - offset_s[0]),
+                kOffsetToleranceMs)
+        << truth[c].name;
+  // The poses meet issue 3's centre target; rotations within 0.1 deg: this one smooth pass
+  // constrains the principal points less than scattered poses do (the same path seen by
+  // synchronised cameras gave 3.6 mm and 0.051 deg, measured), and rotation follows them.
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const Rigid3d t_pose = CamFromCam0(truth, static_cast<int>(c));
+    const double centre_m = (rig.cameras[c].CenterInWorld() - t_pose.Inverse().translation).norm();
+    const double rotation_deg = RotationDifferenceDeg(rig.cameras[c].cam_from_world, t_pose);
+    std::printf("%s: centre %.2f mm, rotation %.3f deg\n", truth[c].name.c_str(), 1e3 * centre_m,
+                rotation_deg);
+    EXPECT_LT(centre_m, 0.003) << truth[c].name;
+    EXPECT_LT(rotation_deg, 0.1) << truth[c].name;
+  }
+  // Detections without timestamps cannot use the model: a clear error, no crash.
+  TakeDetections untimed = det;
+  untimed.timestamps_ns.clear();
+  EXPECT_FALSE(CalibrateRig(board, untimed, options, &rig, &timed, &error));
+  EXPECT_NE(error.find("timestamps"), std::string::npos) << error;
 }
 
 }  // namespace

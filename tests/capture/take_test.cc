@@ -168,6 +168,40 @@ TEST(Take, BareVideoFolderLoadsWithFrameIndexTime) {
   EXPECT_NE(error.find("cam01"), std::string::npos) << error;
 }
 
+// caliscope's recordings: cam_<id>.mp4 plus one timestamps.csv of all cameras, rows
+// "sync_index,cam_id,frame_index,frame_time" (seconds) in any order.
+TEST(Take, BareFolderReadsCaliscopeTimestamps) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_take_test_caliscope_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int c = 0; c < 2; ++c) WriteVideo(dir / ("cam_" + std::to_string(c) + ".avi"), c, kFrames);
+  {
+    std::ofstream ts(dir / "timestamps.csv");
+    ts << "sync_index,cam_id,frame_index,frame_time\n";
+    for (int f = kFrames - 1; f >= 0; --f)
+      for (int c = 0; c < 2; ++c)
+        ts << 26 + f << "," << c << "," << 26 + f << "," << 100.0 + 0.1 * f + 0.003 * c << "\n";
+  }
+  Take take;
+  std::string error;
+  ASSERT_TRUE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error)) << error;
+  EXPECT_EQ(take.clock, "host-monotonic");
+  ASSERT_EQ(take.cameras.size(), 2u);
+  EXPECT_EQ(take.cameras[1].name, "cam_1");
+  EXPECT_EQ(take.cameras[0].timestamps_ns[2], 100'200'000'000LL);
+  EXPECT_EQ(take.cameras[1].timestamps_ns[2], 100'203'000'000LL);
+  // Too few rows for a camera's video: refused, naming the file and camera.
+  {
+    std::ofstream ts(dir / "timestamps.csv");
+    ts << "sync_index,cam_id,frame_index,frame_time\n0,0,0,1.0\n0,1,0,1.0\n";
+  }
+  EXPECT_FALSE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("timestamps.csv"), std::string::npos) << error;
+  EXPECT_NE(error.find("cam_0"), std::string::npos) << error;
+  fs::remove_all(dir);
+}
+
 TEST(Take, MetadataRewriteLeavesNoTemporaryFiles) {
   const Take t = MakeTake("tmpfiles", 2);
   for (const auto& e : fs::recursive_directory_iterator(t.dir))
