@@ -30,6 +30,10 @@ void BoardPathOptions::Check() const {
     throw std::invalid_argument("BoardPathOptions: floor_fraction must be in [0, 1]");
   if (!(volume_radius_m >= 0) || !(max_height_m >= min_height_m) || min_height_m < 0)
     throw std::invalid_argument("BoardPathOptions: volume radius or heights out of range");
+  if (close_ups_per_camera < 0 || !(close_up_min_m > 0) || close_up_max_m < close_up_min_m ||
+      !(close_up_view_fraction >= 0) || close_up_view_fraction > 1 || close_up_min_tilt_deg < 0 ||
+      close_up_max_tilt_deg < close_up_min_tilt_deg || close_up_max_tilt_deg > 70)
+    throw std::invalid_argument("BoardPathOptions: close-up options out of range");
   if (max_elevation_deg < 0 || max_elevation_deg > 70 || max_roll_deg < 0 || max_roll_deg > 180)
     throw std::invalid_argument("BoardPathOptions: elevation or roll out of range");
 }
@@ -71,7 +75,10 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
   }
   const double golden = 0.5 * (3.0 - std::sqrt(5.0));  // fraction of a turn
   const double deg = M_PI / 180.0;
-  for (int f = 0; f < o.frames - first; ++f) {
+  const int num_close_ups = o.close_ups_per_camera * static_cast<int>(rig.cameras.size());
+  if (o.frames - first - num_close_ups < 1)
+    throw std::invalid_argument("MakeBoardPath: frames leave no room for the wave after the close-ups");
+  for (int f = 0; f < o.frames - first - num_close_ups; ++f) {
     const double heading = 2 * M_PI * std::fmod(f * golden, 1.0) + uniform(-0.2, 0.2);
     const double elevation = uniform(-o.max_elevation_deg, o.max_elevation_deg) * deg;
     const Eigen::Vector3d facing(std::cos(heading) * std::cos(elevation),
@@ -86,6 +93,27 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
             .toRotationMatrix();
     path.push_back(pose_from(R, centre));
   }
+  for (int j = 0; j < o.close_ups_per_camera; ++j)
+    for (const Camera& cam : rig.cameras) {
+      const double half_w = 0.5 * o.close_up_view_fraction * cam.image_width;
+      const double half_h = 0.5 * o.close_up_view_fraction * cam.image_height;
+      const Eigen::Vector2d px(cam.cx() + uniform(-half_w, half_w),
+                               cam.cy() + uniform(-half_h, half_h));
+      const Eigen::Vector3d ray = cam.RayInWorld(px);
+      const Eigen::Vector3d centre =
+          cam.CenterInWorld() + uniform(o.close_up_min_m, o.close_up_max_m) * ray;
+      // Facing the camera, rolled, then tilted about a random axis in the board plane.
+      const double axis_angle = uniform(-M_PI, M_PI);
+      const double tilt = uniform(o.close_up_min_tilt_deg, o.close_up_max_tilt_deg) * deg;
+      const Eigen::Matrix3d facing = FacingRotation(-ray);
+      const Eigen::Vector3d axis =
+          facing * Eigen::Vector3d(std::cos(axis_angle), std::sin(axis_angle), 0);
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * facing *
+          Eigen::AngleAxisd(uniform(-o.max_roll_deg, o.max_roll_deg) * deg, Eigen::Vector3d::UnitZ())
+              .toRotationMatrix();
+      path.push_back(pose_from(R, centre));
+    }
   return path;
 }
 

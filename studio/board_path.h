@@ -10,7 +10,7 @@
 namespace mvcap {
 
 struct BoardPathOptions {
-  int frames = 64;
+  int frames = 80;
   /// Frame 0 lies the board flat on the floor, pattern up, part of the way from the ring centre
   /// to the highest camera (the frame to pass as --floor-frame).
   bool floor_frame_first = true;
@@ -25,6 +25,19 @@ struct BoardPathOptions {
   /// about its normal by up to max_roll_deg.
   double max_elevation_deg = 35.0;
   double max_roll_deg = 30.0;
+  /// After the wave, the operator holds the board up close to each camera in turn, tilted, at
+  /// spread positions in its view (as for a per-camera intrinsic calibration): this many frames
+  /// per camera (counted in `frames`), the board centre close_up_min_m..close_up_max_m from the
+  /// camera on a ray through a random point of the central close_up_view_fraction of the image,
+  /// tilted away from facing the camera by close_up_min_tilt_deg..close_up_max_tilt_deg about a
+  /// random axis in its plane. Tilted close views separate the principal point from the
+  /// camera's rotation, which views from across the ring barely do.
+  int close_ups_per_camera = 6;
+  double close_up_min_m = 1.4;
+  double close_up_max_m = 2.2;
+  double close_up_view_fraction = 0.7;
+  double close_up_min_tilt_deg = 25.0;
+  double close_up_max_tilt_deg = 50.0;
   uint64_t seed = 7;
 
   void Check() const;

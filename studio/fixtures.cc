@@ -43,7 +43,7 @@ and `ctest -R studio/fixtures` checks the files against MANIFEST.sha256.
 |---|---|
 | rig.yaml | ground-truth rig: 8 cameras on a ring, 480x360, 5 distortion coefficients each |
 | board.yaml | the double-sided ChArUco board waved in the calibration take: 5 x 7 squares of 0.2 m, DICT_4X4_50, front markers 0-16, back markers from back_first_marker_id (17), 5 mm thick (docs/conventions.md, board.yaml) |
-| calibration/ | calibration take (take.json, cam00..cam07.avi MJPEG, timestamps/, background/) |
+| calibration/ | calibration take (take.json, cam00..cam07.avi MJPEG, timestamps/, background/): frame 0 on the floor, frames 1-31 waved through the ring, 32-79 tilted close-ups of each camera in turn |
 | calibration_gt/board_poses.json | world_from_board of the front side per frame (q_wxyz, t in metres), with the cameras that see the front (pattern_visible_in) and the back (back_visible_in); frame 0 lies on the floor |
 | performance/ | performance take with clean plates in background/ |
 | performance_gt/joints.csv | ground-truth standard joints of the template, world metres |

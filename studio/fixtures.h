@@ -14,7 +14,7 @@ namespace mvcap {
 struct FixtureOptions {
   RingRigOptions rig = DefaultRig();
   Board board = DefaultBoard();
-  BoardPathOptions board_path;  ///< 64 frames, frame 0 on the floor
+  BoardPathOptions board_path;  ///< 80 frames: frame 0 on the floor, the wave, 6 close-ups per camera
   int performance_frames = 60;
   double fps = 25.0;
   double noise_sigma = 2.0;  ///< sensor noise, 8-bit grey levels

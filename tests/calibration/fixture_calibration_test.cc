@@ -203,10 +203,12 @@ TEST(FixtureCalibration, MeetsIssueTargetsOnRenderedFixture) {
   EXPECT_LT(cmp.max_principal_point_error_px, kMaxPrincipalPointErrorPx);
   EXPECT_LT(cmp.max_centre_error_mm, kMaxCentreErrorMm);
   EXPECT_NEAR(cmp.scale_to_truth, 1.0, 1e-3);
-  // NOT MET: the issue's 0.05 deg. Each camera's rotation error is its principal point error
-  // over the focal length (0.79 px / 390 px = 0.12 deg, measured 0.117 deg): the two trade off
-  // almost exactly at 480x360. This bound only guards the measured figure against regressions.
-  EXPECT_LT(cmp.max_rotation_error_deg, 0.2);
+  // NOT MET: the issue's 0.05 deg. Each camera's rotation error follows its principal point
+  // error over the focal length (at 480x360, 1 px is 0.15 deg). The wave through the ring alone
+  // left 0.79 px and 0.117 deg; the tilted close-ups bring it to 0.55 px and 0.069 deg
+  // (measured). Twice as many frames (8 close-ups per camera, 128 frames) measured 0.041 deg but
+  // overflow the 30 MiB fixture budget (36.8 MiB). This bound guards the measured figure.
+  EXPECT_LT(cmp.max_rotation_error_deg, 0.1);
   if (cmp.max_rotation_error_deg > kMaxRotationErrorDeg)
     std::printf("rotation target %.2f deg NOT met: %.3f deg\n", kMaxRotationErrorDeg,
                 cmp.max_rotation_error_deg);

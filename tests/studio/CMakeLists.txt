@@ -1,6 +1,7 @@
 # Tests of studio/.
 mvcap_add_test(NAME studio/body SRCS body_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/motion SRCS motion_test.cc LINK mvcap::studio)
+mvcap_add_test(NAME studio/board_path SRCS board_path_test.cc LINK mvcap::studio)
 # The committed fixtures against their manifest (quick), and a full regeneration compared
 # bit-for-bit (slow: it renders both takes).
 mvcap_add_test(NAME studio/fixtures SRCS fixtures_test.cc)
