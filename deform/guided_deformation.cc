@@ -78,6 +78,21 @@ Eigen::Quaterniond FitRotation(const std::vector<Eigen::Vector3d>& a,
   return Eigen::Quaterniond(R).normalized();
 }
 
+// The rigid transform (R, t) minimising sum_k w_k |R a_k + t - b_k|^2 (Kabsch about the
+// weighted centroids, no scale): b_from_a. a, b: K x 3.
+void FitRigid(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b, const Eigen::VectorXd& w,
+              Eigen::Matrix3d* R, Eigen::Vector3d* t) {
+  const double wsum = w.sum();
+  const Eigen::RowVector3d ca = (w.asDiagonal() * a).colwise().sum() / wsum;
+  const Eigen::RowVector3d cb = (w.asDiagonal() * b).colwise().sum() / wsum;
+  const Eigen::Matrix3d C = (b.rowwise() - cb).transpose() * w.asDiagonal() * (a.rowwise() - ca);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1.0;
+  *R = svd.matrixU() * D * svd.matrixV().transpose();
+  *t = cb.transpose() - *R * ca.transpose();
+}
+
 // Fused step (2): Qn (n x 4) = normalized (Ht^T q); Drot (n x 3) = q d q̄ per row.
 // Inlined into the two entry points below, each compiled for AVX2+FMA and the baseline.
 template <typename Scalar>
@@ -158,6 +173,8 @@ void GuidedDeformation::Options::Check() const {
     throw std::invalid_argument("GuidedDeformation::Options: max_flip_repair_rounds must be >= 1");
   if (max_volume_iterations < 1)
     throw std::invalid_argument("GuidedDeformation::Options: max_volume_iterations must be >= 1");
+  if (refinement_steps < 0)
+    throw std::invalid_argument("GuidedDeformation::Options: refinement_steps must be >= 0");
   solver.Check();
 }
 
@@ -220,6 +237,13 @@ struct GuidedDeformation::Impl {
   bool has_prev_q = false;
   // Buffers.
   Eigen::MatrixXd Qn, Drot, rhs, X;
+  // Mixed precision (options.mixed_precision with a float factor): the system matrix in double
+  // for the residuals, and whether X holds the previous Solve's positions (the predictor's
+  // base; otherwise V_rest).
+  bool mixed = false;
+  Eigen::SparseMatrix<double> M;
+  bool has_prev_X = false;
+  Eigen::MatrixXd X_pred, residual, delta;
   // Vertex adjacency (CSR, from the Laplacian's pattern) and marker flags, for the flip repair.
   std::vector<int> adjacency_start, adjacency;
   std::vector<char> is_marker;
@@ -438,8 +462,13 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   for (int k = 0; k < K; ++k) M.coeffRef(scan_markers[k], scan_markers[k]) += m.w2[k];
   M.makeCompressed();
   std::string solver_error;
-  if (!m.solver.Factorize(M, options.solver, &solver_error))
+  SparseCholesky::Options position_solver = options.solver;
+  position_solver.single_precision_solve |= options.mixed_precision;
+  if (!m.solver.Factorize(M, position_solver, &solver_error))
     return fail("cannot factor (LᵀL + AᵀA): " + solver_error);
+  m.mixed = options.mixed_precision && m.solver.single_precision();
+  if (m.mixed) m.M = std::move(M);
+  s.mixed_precision = m.mixed;
   s.factor_nonzeros = m.solver.factor_nonzeros();
   s.ordering = m.solver.ordering_used();
   s.factor_s = Seconds(t);
@@ -469,7 +498,9 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
       Eigen::SparseMatrix<double> Lff(nf, nf);
       Lff.setFromTriplets(ff.begin(), ff.end());
       SparseCholesky harmonic;
-      if (!harmonic.Factorize(Lff, options.solver, &solver_error))
+      SparseCholesky::Options harmonic_solver = options.solver;
+      harmonic_solver.single_precision_solve = false;
+      if (!harmonic.Factorize(Lff, harmonic_solver, &solver_error))
         return fail("cannot factor the harmonic system: " + solver_error);
       s.harmonic_factor_nonzeros = harmonic.factor_nonzeros();
       Eigen::MatrixXd Hf;
@@ -581,10 +612,11 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   s.num_vertices = n;
   s.num_triangles = static_cast<int>(scan_F.rows());
   s.num_markers = K;
-  s.memory_bytes = m.solver.factor_bytes() + static_cast<long>(sizeof(double)) *
-                   (static_cast<long>(n) * K + 16L * n) +
+  s.memory_bytes = m.solver.factor_bytes() +
+                   static_cast<long>(sizeof(double)) * (static_cast<long>(n) * K + 16L * n) +
                    static_cast<long>(options.float_basis ? sizeof(float) : sizeof(double)) * n * K +
-                   static_cast<long>(m.L.nonZeros()) * 12;
+                   static_cast<long>(m.L.nonZeros() + m.M.nonZeros()) * 12 +
+                   (m.mixed ? static_cast<long>(sizeof(double)) * 9L * n : 0L);
   s.total_s = Seconds(t0);
   s.success = true;
   s.message = "ok";
@@ -598,6 +630,7 @@ void GuidedDeformation::Reset() {
   m.d = m.d0;
   m.has_prev = false;
   m.has_prev_q = false;
+  m.has_prev_X = false;
 }
 
 bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::MatrixX3d* V,
@@ -657,11 +690,42 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
     targets.row(k) = template_markers.row(k) + (qk * m.offsets.row(k).transpose()).transpose();
     m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
   }
-  m.solver.Solve(m.rhs, &m.X);
+  if (m.mixed) {
+    // Predictor: the previous positions (or the rest scan) moved rigidly onto the targets.
+    const bool prev = m.has_prev_X;
+    Eigen::MatrixX3d base_markers(K, 3);
+    for (int k = 0; k < K; ++k) {
+      if (prev)
+        base_markers.row(k) = m.X.row(m.markers[k]);
+      else
+        base_markers.row(k) = m.V_rest.row(m.markers[k]);
+    }
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    FitRigid(base_markers, targets, m.w2, &R, &t);
+    if (prev)
+      m.X_pred.noalias() = m.X * R.transpose();
+    else
+      m.X_pred.noalias() = m.V_rest * R.transpose();
+    m.X_pred.rowwise() += t.transpose();
+    // Corrections: residual in double, solved with the float factor.
+    for (int round = 0; round <= m.options.refinement_steps; ++round) {
+      m.residual = m.rhs;
+      m.residual.noalias() -= m.M * m.X_pred;
+      m.solver.Solve(m.residual, &m.delta);
+      m.X_pred += m.delta;
+      s.correction_max_m = std::max(s.correction_max_m, m.delta.rowwise().norm().maxCoeff());
+    }
+    m.has_prev_X = false;
+    m.X.swap(m.X_pred);
+  } else {
+    m.solver.Solve(m.rhs, &m.X);
+  }
   if (!m.X.allFinite()) {
     *error = "the position solve returned non-finite values";
     return false;
   }
+  m.has_prev_X = true;
   *V = m.X;
   s.positions_ms = 1e3 * Seconds(t2);
 

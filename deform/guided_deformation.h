@@ -66,6 +66,22 @@ class GuidedDeformation {
     /// traffic of step 2; the interpolated quaternion is normalized in double). Rigid motions
     /// stay exact to about 1e-7 relative.
     bool float_basis = true;
+    /// Mixed-precision position solve (step 3; needs the supernodal LL' solver): the 3-column
+    /// solve reads a float copy of the factor (half the memory traffic of the double solve,
+    /// which is what bounds the per-frame cost of large scans) and corrects a predictor in
+    /// double instead of solving for the positions. The predictor is the previous Solve's
+    /// positions (the reference scan on the first Solve after Precompute or Reset) moved by the
+    /// least-squares rigid transform of their marker vertices onto this frame's targets p; the
+    /// residual R = rhs - (LᵀL + AᵀA) X_pred is formed in double and X = X_pred + Δ with Δ the
+    /// float solve of R. Only Δ carries the float factor's error (about cond * 6e-8 * |Δ|), so
+    /// a rigid motion of all markers and the reference frame stay exact to double rounding.
+    /// Any frame order is correct; frames far from the previous one (a jump) make Δ larger and
+    /// hence less accurate. Costs a copy of (LᵀL + AᵀA) (12 bytes per non-zero) and the float
+    /// factor (4 bytes per factor non-zero). Off: the double factor solves for X directly.
+    bool mixed_precision = true;
+    /// Extra rounds of residual (in double) and float solve after the first correction; each
+    /// shrinks the float part's error by about the same factor as the first. 0 = one solve.
+    int refinement_steps = 0;
     /// Factorizations: supernodal LL' with METIS by default, whose 3-column per-frame solve
     /// runs in mvcap's own loop over the dense supernode blocks (one read of the factor per
     /// triangular pass); kSimplicial uses CHOLMOD's LDL' solve.
@@ -87,6 +103,7 @@ class GuidedDeformation {
     int num_clamped_edges = 0, num_clamped_angles = 0, num_degenerate_triangles = 0;
     long factor_nonzeros = 0, harmonic_factor_nonzeros = 0;
     long memory_bytes = 0;        ///< factors + basis + per-frame buffers, approximate
+    bool mixed_precision = false;  ///< the position solve runs in mixed precision
     std::string ordering;         ///< fill-reducing ordering CHOLMOD used
     double rest_volume_m3 = 0.0;  ///< EnclosedVolume of the reference scan
     bool closed = false;          ///< the scan is a closed surface (volume is meaningful)
@@ -116,6 +133,9 @@ class GuidedDeformation {
     double rotations_ms = 0.0;       ///< step 1 (marker rotations, re-referencing)
     double interpolation_ms = 0.0;   ///< step 2 (basis product, rotating d)
     double positions_ms = 0.0;       ///< step 3 (right-hand side and the Cholesky solve)
+    /// mixed_precision: largest vertex move of the float-solved corrections Δ (over all rounds),
+    /// m; their float error is a small fraction of this. 0 otherwise.
+    double correction_max_m = 0.0;
     std::string BriefReport() const;
   };
 

@@ -16,8 +16,11 @@ namespace {
 
 // Dot products of one factor column segment a[0, n) with the three right-hand-side columns
 // w0, w1, w2: four partial sums per column so the loop vectorizes without reassociating flags.
-inline void Dot3(const double* a, const double* w0, const double* w1, const double* w2, int n,
-                 double* s0, double* s1, double* s2) {
+// The factor's entries (T: double or float) are widened to double.
+template <typename T>
+__attribute__((always_inline)) inline void Dot3(const T* a, const double* w0, const double* w1,
+                                                const double* w2, int n, double* s0, double* s1,
+                                                double* s2) {
   double a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0};
   int i = 0;
   for (; i + 4 <= n; i += 4)
@@ -44,15 +47,17 @@ inline void Dot3(const double* a, const double* w0, const double* w1, const doub
 // densely: its rows of Y are gathered into three contiguous work columns (w, length nsrow), the
 // supernode's column-major block is applied with contiguous axpys (forward) and dot products
 // (backward), and the rows are scattered back once per supernode instead of once per non-zero.
-// Compiled for AVX2+FMA as well as the baseline; the loader picks the clone the CPU runs.
-__attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve3InPlace(
-    const cholmod_factor* L, double* Y, std::vector<double>* work) {
+// x is the factor's values (L->x, or a single-precision copy of them: T = float loads half the
+// bytes, and every product and sum is still formed in double).
+template <typename T>
+__attribute__((always_inline)) inline void SupernodalSolve3InPlaceImpl(const cholmod_factor* L,
+                                                                       const T* x, double* Y,
+                                                                       std::vector<double>* work) {
   const int nsuper = static_cast<int>(L->nsuper);
   const int* super = static_cast<const int*>(L->super);
   const int* pi = static_cast<const int*>(L->pi);
   const int* px = static_cast<const int*>(L->px);
   const int* s = static_cast<const int*>(L->s);
-  const double* x = static_cast<const double*>(L->x);
   size_t stride = 8;
   for (int k = 0; k < nsuper; ++k)
     stride = std::max(stride, static_cast<size_t>(pi[k + 1] - pi[k]));
@@ -65,7 +70,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
     const int k1 = super[k], nscol = super[k + 1] - k1;
     const int* rows = s + pi[k];
     const int nsrow = pi[k + 1] - pi[k];
-    const double* block = x + px[k];
+    const T* block = x + px[k];
     for (int i = 0; i < nscol; ++i) {
       const double* y = Y + 3L * (k1 + i);
       w0[i] = y[0];
@@ -76,7 +81,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
     // Forward: the triangular diagonal block column by column, then the rows below it in
     // blocks of four columns (each work entry is loaded and stored once per four columns).
     for (int j = 0; j < nscol; ++j) {
-      const double* col = block + static_cast<long>(j) * nsrow;
+      const T* col = block + static_cast<long>(j) * nsrow;
       const double inv = 1.0 / col[j];
       const double v0 = (w0[j] *= inv), v1 = (w1[j] *= inv), v2 = (w2[j] *= inv);
       for (int i = j + 1; i < nscol; ++i) {
@@ -87,10 +92,10 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
     }
     int j = 0;
     for (; j + 4 <= nscol; j += 4) {
-      const double* c0 = block + static_cast<long>(j) * nsrow;
-      const double* c1 = c0 + nsrow;
-      const double* c2 = c1 + nsrow;
-      const double* c3 = c2 + nsrow;
+      const T* c0 = block + static_cast<long>(j) * nsrow;
+      const T* c1 = c0 + nsrow;
+      const T* c2 = c1 + nsrow;
+      const T* c3 = c2 + nsrow;
       const double a0 = w0[j], a1 = w0[j + 1], a2 = w0[j + 2], a3 = w0[j + 3];
       const double b0 = w1[j], b1 = w1[j + 1], b2 = w1[j + 2], b3 = w1[j + 3];
       const double d0 = w2[j], d1 = w2[j + 1], d2 = w2[j + 2], d3 = w2[j + 3];
@@ -101,7 +106,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
       }
     }
     for (; j < nscol; ++j) {
-      const double* col = block + static_cast<long>(j) * nsrow;
+      const T* col = block + static_cast<long>(j) * nsrow;
       const double v0 = w0[j], v1 = w1[j], v2 = w2[j];
       for (int i = nscol; i < nsrow; ++i) {
         w0[i] -= col[i] * v0;
@@ -127,7 +132,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
     const int k1 = super[k], nscol = super[k + 1] - k1;
     const int* rows = s + pi[k];
     const int nsrow = pi[k + 1] - pi[k];
-    const double* block = x + px[k];
+    const T* block = x + px[k];
     for (int i = 0; i < nscol; ++i) {
       const double* y = Y + 3L * (k1 + i);
       w0[i] = y[0];
@@ -148,10 +153,10 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
     const double* u2 = w2 + nscol;
     int j = 0;
     for (; j + 4 <= nscol; j += 4) {
-      const double* c0 = block + static_cast<long>(j) * nsrow + nscol;
-      const double* c1 = c0 + nsrow;
-      const double* c2 = c1 + nsrow;
-      const double* c3 = c2 + nsrow;
+      const T* c0 = block + static_cast<long>(j) * nsrow + nscol;
+      const T* c1 = c0 + nsrow;
+      const T* c2 = c1 + nsrow;
+      const T* c3 = c2 + nsrow;
       double acc[4][3] = {};
       for (int i = 0; i < off; ++i) {
         const double e0 = u0[i], e1 = u1[i], e2 = u2[i];
@@ -172,11 +177,11 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
         for (int c = 0; c < 3; ++c) s0[3 * (j + l) + c] = acc[l][c];
     }
     for (; j < nscol; ++j) {
-      const double* col = block + static_cast<long>(j) * nsrow + nscol;
+      const T* col = block + static_cast<long>(j) * nsrow + nscol;
       Dot3(col, u0, u1, u2, off, &s0[3 * j], &s0[3 * j + 1], &s0[3 * j + 2]);
     }
     for (int jj = nscol - 1; jj >= 0; --jj) {
-      const double* col = block + static_cast<long>(jj) * nsrow;
+      const T* col = block + static_cast<long>(jj) * nsrow;
       double d0 = s0[3 * jj], d1 = s0[3 * jj + 1], d2 = s0[3 * jj + 2];
       for (int i = jj + 1; i < nscol; ++i) {
         d0 += col[i] * w0[i];
@@ -195,7 +200,17 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
       y[2] = w2[i];
     }
   }
+}
 
+// Compiled for AVX2+FMA as well as the baseline; the loader picks the clone the CPU runs.
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve3InPlace(
+    const cholmod_factor* L, const double* x, double* Y, std::vector<double>* work) {
+  SupernodalSolve3InPlaceImpl(L, x, Y, work);
+}
+
+__attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve3InPlace(
+    const cholmod_factor* L, const float* x, double* Y, std::vector<double>* work) {
+  SupernodalSolve3InPlaceImpl(L, x, Y, work);
 }
 
 }  // namespace
@@ -203,6 +218,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
 struct SparseCholesky::Impl {
   mutable std::vector<double> interleaved;  // n x 3 row-major work array for the own solve
   mutable std::vector<double> supernode_work;  // 3 columns of the largest supernode
+  std::vector<float> x_float;  // single_precision_solve: L->x rounded to float, else empty
   cholmod_common common;
   cholmod_factor* factor = nullptr;
   // Reused workspace for cholmod_solve2.
@@ -221,6 +237,8 @@ struct SparseCholesky::Impl {
     cholmod_finish(&common);
   }
   void FreeAll() {
+    x_float.clear();
+    x_float.shrink_to_fit();
     if (factor) cholmod_free_factor(&factor, &common);
     if (X) cholmod_free_dense(&X, &common);
     if (Y) cholmod_free_dense(&Y, &common);
@@ -363,6 +381,10 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
   }
   impl_->factor = L;
   impl_->n = static_cast<int>(A.rows());
+  if (options.single_precision_solve && L->is_super && L->is_ll) {
+    const double* x = static_cast<const double*>(L->x);
+    impl_->x_float.assign(x, x + L->xsize);
+  }
   return true;
 }
 
@@ -386,7 +408,11 @@ void SparseCholesky::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const {
       Y[3 * i + 1] = b1[p];
       Y[3 * i + 2] = b2[p];
     }
-    SupernodalSolve3InPlace(F, Y.data(), &impl_->supernode_work);
+    if (!impl_->x_float.empty())
+      SupernodalSolve3InPlace(F, impl_->x_float.data(), Y.data(), &impl_->supernode_work);
+    else
+      SupernodalSolve3InPlace(F, static_cast<const double*>(F->x), Y.data(),
+                              &impl_->supernode_work);
     X->resize(n, 3);
     double* x0 = X->col(0).data();
     double* x1 = X->col(1).data();
@@ -419,6 +445,7 @@ void SparseCholesky::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const {
 bool SparseCholesky::factored() const { return impl_->factor != nullptr; }
 int SparseCholesky::rows() const { return impl_->n; }
 bool SparseCholesky::supernodal() const { return impl_->factor && impl_->factor->is_super; }
+bool SparseCholesky::single_precision() const { return !impl_->x_float.empty(); }
 
 long SparseCholesky::factor_nonzeros() const {
   const cholmod_factor* L = impl_->factor;
@@ -433,7 +460,9 @@ long SparseCholesky::factor_nonzeros() const {
 long SparseCholesky::factor_bytes() const {
   const cholmod_factor* L = impl_->factor;
   if (!L) return 0;
-  if (L->is_super) return static_cast<long>(L->xsize * sizeof(double) + L->ssize * sizeof(int));
+  if (L->is_super)
+    return static_cast<long>(L->xsize * sizeof(double) + L->ssize * sizeof(int) +
+                             impl_->x_float.size() * sizeof(float));
   return factor_nonzeros() * static_cast<long>(sizeof(double) + sizeof(int));
 }
 

@@ -28,6 +28,14 @@ class SparseCholesky {
     /// large fundamental supernodes; irregular meshes (a 100k-vertex body) solve faster with
     /// coarse ones despite the padding. Costs one more factorization and a few solves.
     bool autotune_relaxation = true;
+    /// Supernodal LL' only (ignored otherwise): also keep the factor's values rounded to float
+    /// (4 bytes per factor non-zero on top of the double factor) and read those in the 3-column
+    /// Solve, which halves its memory traffic; products and sums stay in double. The forward
+    /// error grows to about cond(A) * 6e-8 * |X| (double: cond(A) * 1e-16 * |X|), so use it to
+    /// solve for a correction (a residual of a good predictor, see GuidedDeformation's
+    /// mixed_precision), not for X itself. Solves with other column counts use the double
+    /// factor. The relaxation autotuning times the float solve when this is set.
+    bool single_precision_solve = false;
     /// Throws std::invalid_argument on a negative relaxation.
     void Check() const;
   };
@@ -45,8 +53,9 @@ class SparseCholesky {
   bool Factorize(const Eigen::SparseMatrix<double>& A, const Options& options, std::string* error);
 
   /// Solves A X = B for all m columns of B (n x m) at once: one forward and one backward pass
-  /// over the factor. Reuses its workspace between calls (not thread-safe on one object).
-  /// Throws std::invalid_argument if not factored or B has the wrong row count.
+  /// over the factor (for m = 3 with single_precision_solve: over its float copy). Reuses its
+  /// workspace between calls (not thread-safe on one object). Throws std::invalid_argument if not
+  /// factored or B has the wrong row count.
   void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const;
 
   bool factored() const;
@@ -54,9 +63,12 @@ class SparseCholesky {
   /// Non-zeros stored in the factor (supernodal: including the dense blocks' padding).
   long factor_nonzeros() const;
   bool supernodal() const;
+  /// The 3-column Solve reads a single-precision copy of the factor (single_precision_solve on
+  /// a supernodal LL' factor).
+  bool single_precision() const;
   /// "metis", "amd", "natural", ... : the ordering CHOLMOD used.
   std::string ordering_used() const;
-  /// Approximate bytes of the factor.
+  /// Approximate bytes of the factor (with its float copy, if any).
   long factor_bytes() const;
 
  private:

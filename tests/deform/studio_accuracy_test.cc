@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <numeric>
 
 #include "deform/alignment.h"
 #include "deform/guided_deformation.h"
@@ -182,6 +183,99 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
     EXPECT_LE(flipped, 1e-5 * poses.size() * sb.mesh.F.rows());
     EXPECT_LE(flipped, repaired / 4);
     if (preserve) EXPECT_LE(worst_volume, 0.03);
+  }
+}
+
+// The studio performance (48 frames) solved by one configuration, frames in `order`.
+std::vector<Eigen::MatrixX3d> SolveStudioSequence(const GuidedDeformation::Options& options,
+                                                  const std::vector<int>& order,
+                                                  double* max_correction_m = nullptr) {
+  const Bodies& b = GetBodies();
+  const SkinnedMesh& tb = b.template_body;
+  const SkinnedMesh& sb = b.scan_body;
+  const std::vector<int> tmarkers = TemplateMarkers(tb);
+  Eigen::MatrixX3d template_ref(tmarkers.size(), 3);
+  for (size_t k = 0; k < tmarkers.size(); ++k) template_ref.row(k) = tb.mesh.V.row(tmarkers[k]);
+  const std::vector<int> smarkers = ProposeScanPartners(template_ref, sb.mesh.V);
+  const std::vector<Pose> poses = PerformanceMotion(tb.skeleton, 48, 25.0);
+  GuidedDeformation gd;
+  std::string error;
+  std::vector<Eigen::MatrixX3d> out;
+  if (!gd.Precompute(sb.mesh.V, sb.mesh.F, smarkers, {}, template_ref, options, nullptr, &error)) {
+    ADD_FAILURE() << error;
+    return out;
+  }
+  if (max_correction_m) *max_correction_m = 0;
+  for (int f : order) {
+    const Eigen::MatrixX3d T = SkinVertices(tb, poses[f]);
+    Eigen::MatrixX3d markers_t(tmarkers.size(), 3);
+    for (size_t k = 0; k < tmarkers.size(); ++k) markers_t.row(k) = T.row(tmarkers[k]);
+    Eigen::MatrixX3d V;
+    GuidedDeformation::FrameSummary fs;
+    if (!gd.Solve(markers_t, &V, &fs, &error)) {
+      ADD_FAILURE() << error;
+      return out;
+    }
+    if (max_correction_m) *max_correction_m = std::max(*max_correction_m, fs.correction_max_m);
+    out.push_back(V);
+  }
+  return out;
+}
+
+// Largest and RMS vertex distance between two solved sequences, m.
+void Difference(const std::vector<Eigen::MatrixX3d>& a, const std::vector<Eigen::MatrixX3d>& b,
+                double* max_m, double* rms_m) {
+  double worst = 0, sum2 = 0;
+  long count = 0;
+  for (size_t f = 0; f < a.size() && f < b.size(); ++f) {
+    const Eigen::VectorXd d = (a[f] - b[f]).rowwise().norm();
+    worst = std::max(worst, d.maxCoeff());
+    sum2 += d.squaredNorm();
+    count += d.size();
+  }
+  *max_m = worst;
+  *rms_m = std::sqrt(sum2 / std::max(count, 1L));
+}
+
+// Mixed precision (a float factor correcting a rigidly moved predictor) against the double
+// solve on the studio performance, with frames in order and shuffled (a predictor from an
+// unrelated frame). The flip repair is off: it is a threshold on triangle orientation, where a
+// rounding difference can decide whether a borderline triangle is repaired, and this compares
+// the solve.
+TEST(GuidedDeformation, MixedPrecisionMatchesDouble) {
+  std::vector<int> in_order(48), shuffled(48);
+  std::iota(in_order.begin(), in_order.end(), 0);
+  for (int i = 0; i < 48; ++i) shuffled[i] = (i * 29) % 48;  // 29 is prime to 48: a permutation
+  GuidedDeformation::Options base;
+  base.repair_flips = false;
+  base.compute_metrics = false;
+  GuidedDeformation::Options dbl = base, mixed = base, refined = base, plain = base;
+  dbl.mixed_precision = false;
+  refined.refinement_steps = 1;
+  plain.mixed_precision = false;
+  plain.solver.single_precision_solve = true;  // the float factor solving for X itself
+  // The tolerance: 10 um, 1% of the 1 mm scan noise the method is meant for; the float part's
+  // error is a fraction of the correction (cond * 6e-8), measured well below this.
+  constexpr double kTolerance = 10e-6;
+  for (const std::vector<int>* order : {&in_order, &shuffled}) {
+    const char* name = order == &in_order ? "in order" : "shuffled";
+    const std::vector<Eigen::MatrixX3d> ref = SolveStudioSequence(dbl, *order);
+    double correction = 0, refined_correction = 0;
+    const std::vector<Eigen::MatrixX3d> mix = SolveStudioSequence(mixed, *order, &correction);
+    const std::vector<Eigen::MatrixX3d> ref1 =
+        SolveStudioSequence(refined, *order, &refined_correction);
+    const std::vector<Eigen::MatrixX3d> flt = SolveStudioSequence(plain, *order);
+    ASSERT_EQ(mix.size(), order->size());
+    double max_m, rms_m, refined_max_m, refined_rms_m, plain_max_m, plain_rms_m;
+    Difference(mix, ref, &max_m, &rms_m);
+    Difference(ref1, ref, &refined_max_m, &refined_rms_m);
+    Difference(flt, ref, &plain_max_m, &plain_rms_m);
+    std::printf(
+        "[ info ] %s: mixed - double max %.3g m, rms %.3g m (largest correction %.3g m); one "
+        "refinement step: max %.3g m, rms %.3g m; plain float factor: max %.3g m, rms %.3g m\n",
+        name, max_m, rms_m, correction, refined_max_m, refined_rms_m, plain_max_m, plain_rms_m);
+    EXPECT_LT(max_m, kTolerance) << name;
+    EXPECT_LT(refined_max_m, kTolerance) << name;
   }
 }
 
