@@ -7,9 +7,11 @@
 //
 //   deform_bench --benchmark_filter='Solve/15000'   (one size per process for a clean peak RSS)
 // Counters: items_per_second = frames/s; rot_ms / interp_ms / pos_ms = steps 1 / 2 / 3 per frame;
-// precompute_s; factor_nnz; model_MB (factors + basis, estimate); peak_rss_MB (process).
+// precompute_s; factor_nnz; model_MB (factors + basis, estimate); peak_rss_MB (process);
+// mixed precision: float_solves per frame, correction_mm (largest first correction).
 // RELAX_COLS / RELAX_ZEROS in the environment override the supernodal amalgamation (and turn
-// off its autotuning).
+// off its autotuning); REFINE_ABOVE_M sets refine_above_m, RIGID_PREDICTOR turns off the
+// harmonic part of the mixed-precision predictor.
 
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
@@ -118,6 +120,7 @@ void BM_Solve(benchmark::State& state) {
   GuidedDeformation::Options options;
   options.compute_metrics = false;
   options.float_basis = state.range(3) != 0;
+  options.mixed_precision = state.range(4) != 0;
   if (const char* r = std::getenv("RELAX_COLS")) {
     options.solver.relax_columns = std::atoi(r);
     options.solver.autotune_relaxation = false;
@@ -126,6 +129,8 @@ void BM_Solve(benchmark::State& state) {
     options.solver.relax_zeros = std::atof(r);
     options.solver.autotune_relaxation = false;
   }
+  if (const char* r = std::getenv("REFINE_ABOVE_M")) options.refine_above_m = std::atof(r);
+  if (std::getenv("RIGID_PREDICTOR")) options.harmonic_predictor = false;
   options.solver.kind = state.range(1) ? SparseCholesky::Kind::kSupernodal
                                        : SparseCholesky::Kind::kSimplicial;
   options.solver.ordering = state.range(2) ? SparseCholesky::Ordering::kMetis
@@ -141,6 +146,7 @@ void BM_Solve(benchmark::State& state) {
   size_t f = 0;
   GuidedDeformation::FrameSummary fs;
   double rotations_ms = 0, interpolation_ms = 0, positions_ms = 0, repair_ms = 0;
+  double float_solves = 0, correction_max_m = 0;
   for (auto _ : state) {
     // The frames are a sequence: start it again from the reference instead of jumping from the
     // last pose back to the first (a jump no take has, which re-references and folds).
@@ -153,6 +159,8 @@ void BM_Solve(benchmark::State& state) {
     interpolation_ms += fs.interpolation_ms;
     positions_ms += fs.positions_ms;
     repair_ms += fs.repair_ms;
+    float_solves += fs.float_solves;
+    correction_max_m = std::max(correction_max_m, fs.correction_max_m);
     benchmark::DoNotOptimize(V.data());
   }
   const double frames = static_cast<double>(state.iterations());
@@ -160,6 +168,10 @@ void BM_Solve(benchmark::State& state) {
   state.counters["interp_ms"] = interpolation_ms / frames;
   state.counters["pos_ms"] = positions_ms / frames;
   state.counters["repair_ms"] = repair_ms / frames;
+  if (ps.mixed_precision) {
+    state.counters["float_solves"] = float_solves / frames;    // per frame
+    state.counters["correction_mm"] = 1e3 * correction_max_m;  // largest first correction
+  }
   state.SetItemsProcessed(state.iterations());  // items/s = frames/s
   rusage usage;
   getrusage(RUSAGE_SELF, &usage);
@@ -169,21 +181,28 @@ void BM_Solve(benchmark::State& state) {
   state.counters["model_MB"] = ps.memory_bytes / 1e6;
   state.counters["peak_rss_MB"] = usage.ru_maxrss / 1024.0;
   state.SetLabel(std::string(ps.ordering) + (state.range(1) ? " supernodal" : " simplicial") +
-                 (options.float_basis ? " float-basis" : " double-basis"));
+                 (options.float_basis ? " float-basis" : " double-basis") +
+                 (ps.mixed_precision ? " mixed" : " double"));
 }
 
 // Args: vertices (0 = the studio scan body), supernodal (0/1), METIS (1) or AMD (0), float
-// basis (0/1).
+// basis (0/1), mixed-precision position solve (0/1; supernodal only: the float factor).
+// Compare the precisions in one process with --benchmark_enable_random_interleaving=true and
+// --benchmark_repetitions (the machine's load then affects both alike).
 BENCHMARK(BM_Solve)
-    ->Args({0, 0, 1, 1})
-    ->Args({0, 1, 1, 1})
-    ->Args({-100000, 1, 1, 1})
-    ->Args({15000, 0, 1, 1})
-    ->Args({15000, 0, 1, 0})
-    ->Args({15000, 1, 1, 1})
-    ->Args({15000, 0, 0, 1})
-    ->Args({100000, 0, 1, 1})
-    ->Args({100000, 1, 1, 1})
+    ->Args({0, 0, 1, 1, 0})
+    ->Args({0, 1, 1, 1, 0})
+    ->Args({0, 1, 1, 1, 1})
+    ->Args({-100000, 1, 1, 1, 0})
+    ->Args({-100000, 1, 1, 1, 1})
+    ->Args({15000, 0, 1, 1, 0})
+    ->Args({15000, 0, 1, 0, 0})
+    ->Args({15000, 1, 1, 1, 0})
+    ->Args({15000, 1, 1, 1, 1})
+    ->Args({15000, 0, 0, 1, 0})
+    ->Args({100000, 0, 1, 1, 0})
+    ->Args({100000, 1, 1, 1, 0})
+    ->Args({100000, 1, 1, 1, 1})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -93,18 +93,30 @@ void FitRigid(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b, const Eigen:
   *t = cb.transpose() - *R * ca.transpose();
 }
 
-// Fused step (2): Qn (n x 4) = normalized (Ht^T q); Drot (n x 3) = q d q̄ per row.
-// Inlined into the two entry points below, each compiled for AVX2+FMA and the baseline.
-template <typename Scalar>
+// Fused step (2): Qn (n x 4) = normalized (Ht^T q); Drot (n x 3) = q d q̄ per row; with
+// kDisp also Disp (n x 3) = Ht^T disp_markers (the harmonic blend of K x 3 marker
+// displacements, for the mixed-precision predictor) from the same read of the basis.
+// Inlined into the entry points below, each compiled for AVX2+FMA and the baseline.
+template <typename Scalar, bool kDisp>
 __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
     const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Ht,
-    const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn,
-    Eigen::MatrixXd* Drot) {
+    const Eigen::MatrixX4d& q_markers, const Eigen::MatrixX3d* disp_markers,
+    const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot, Eigen::MatrixXd* Disp) {
   const int K = static_cast<int>(Ht.rows());
   const int n = static_cast<int>(Ht.cols());
   // Marker quaternions interleaved (w x y z per marker) in the basis' scalar type.
   Eigen::Matrix<Scalar, 4, Eigen::Dynamic> qm = q_markers.transpose().cast<Scalar>();
   const Scalar* qmd = qm.data();
+  // Marker displacements, one contiguous column per coordinate (three dot products of length
+  // K per vertex, 8 wide).
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 3> dm;
+  if constexpr (kDisp) dm = disp_markers->template cast<Scalar>();
+  const Scalar* dmx = kDisp ? dm.col(0).data() : nullptr;
+  const Scalar* dmy = kDisp ? dm.col(1).data() : nullptr;
+  const Scalar* dmz = kDisp ? dm.col(2).data() : nullptr;
+  double* px = kDisp ? Disp->col(0).data() : nullptr;
+  double* py = kDisp ? Disp->col(1).data() : nullptr;
+  double* pz = kDisp ? Disp->col(2).data() : nullptr;
   const double* dx = d.col(0).data();
   const double* dy = d.col(1).data();
   const double* dz = d.col(2).data();
@@ -126,6 +138,31 @@ __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
         for (int c = 0; c < 4; ++c) acc[u][c] += h[k + u] * qmd[4 * (k + u) + c];
     for (; k < K; ++k)
       for (int c = 0; c < 4; ++c) acc[0][c] += h[k] * qmd[4 * k + c];
+    if constexpr (kDisp) {
+      // A separate loop (h is in L1 now), so the quaternions round as without it.
+      Scalar sx[8] = {}, sy[8] = {}, sz[8] = {};
+      int kd = 0;
+      for (; kd + 8 <= K; kd += 8)
+        for (int l = 0; l < 8; ++l) {
+          sx[l] += h[kd + l] * dmx[kd + l];
+          sy[l] += h[kd + l] * dmy[kd + l];
+          sz[l] += h[kd + l] * dmz[kd + l];
+        }
+      for (; kd < K; ++kd) {
+        sx[0] += h[kd] * dmx[kd];
+        sy[0] += h[kd] * dmy[kd];
+        sz[0] += h[kd] * dmz[kd];
+      }
+      Scalar tx = 0, ty = 0, tz = 0;
+      for (int l = 0; l < 8; ++l) {
+        tx += sx[l];
+        ty += sy[l];
+        tz += sz[l];
+      }
+      px[i] = tx;
+      py[i] = ty;
+      pz[i] = tz;
+    }
     const Scalar a0 = (acc[0][0] + acc[1][0]) + (acc[2][0] + acc[3][0]);
     const Scalar a1 = (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1]);
     const Scalar a2 = (acc[0][2] + acc[1][2]) + (acc[2][2] + acc[3][2]);
@@ -147,16 +184,25 @@ __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
   }
 }
 
+// disp_markers == nullptr: no displacement blend (Disp untouched).
 __attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndRotate(
-    const Eigen::MatrixXf& Ht, const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d,
-    Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
-  InterpolateAndRotateImpl(Ht, q_markers, d, Qn, Drot);
+    const Eigen::MatrixXf& Ht, const Eigen::MatrixX4d& q_markers,
+    const Eigen::MatrixX3d* disp_markers, const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn,
+    Eigen::MatrixXd* Drot, Eigen::MatrixXd* Disp) {
+  if (disp_markers)
+    InterpolateAndRotateImpl<float, true>(Ht, q_markers, disp_markers, d, Qn, Drot, Disp);
+  else
+    InterpolateAndRotateImpl<float, false>(Ht, q_markers, nullptr, d, Qn, Drot, nullptr);
 }
 
 __attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndRotate(
-    const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_markers, const Eigen::MatrixXd& d,
-    Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot) {
-  InterpolateAndRotateImpl(Ht, q_markers, d, Qn, Drot);
+    const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_markers,
+    const Eigen::MatrixX3d* disp_markers, const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn,
+    Eigen::MatrixXd* Drot, Eigen::MatrixXd* Disp) {
+  if (disp_markers)
+    InterpolateAndRotateImpl<double, true>(Ht, q_markers, disp_markers, d, Qn, Drot, Disp);
+  else
+    InterpolateAndRotateImpl<double, false>(Ht, q_markers, nullptr, d, Qn, Drot, nullptr);
 }
 
 }  // namespace
@@ -175,6 +221,8 @@ void GuidedDeformation::Options::Check() const {
     throw std::invalid_argument("GuidedDeformation::Options: max_volume_iterations must be >= 1");
   if (refinement_steps < 0)
     throw std::invalid_argument("GuidedDeformation::Options: refinement_steps must be >= 0");
+  if (!(refine_above_m > 0))
+    throw std::invalid_argument("GuidedDeformation::Options: refine_above_m must be > 0");
   solver.Check();
 }
 
@@ -243,7 +291,7 @@ struct GuidedDeformation::Impl {
   bool mixed = false;
   Eigen::SparseMatrix<double> M;
   bool has_prev_X = false;
-  Eigen::MatrixXd X_pred, residual, delta;
+  Eigen::MatrixXd X_pred, residual, delta, Disp;  // Disp: harmonic_predictor
   // Vertex adjacency (CSR, from the Laplacian's pattern) and marker flags, for the flip repair.
   std::vector<int> adjacency_start, adjacency;
   std::vector<char> is_marker;
@@ -605,6 +653,7 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   m.Qn.resize(n, 4);
   m.Drot.resize(n, 3);
   m.rhs.resize(n, 3);
+  if (m.mixed && options.harmonic_predictor) m.Disp.resize(n, 3);
   m.q.resize(K, 4);
   impl_ = std::move(impl);
   Reset();
@@ -612,11 +661,13 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   s.num_vertices = n;
   s.num_triangles = static_cast<int>(scan_F.rows());
   s.num_markers = K;
-  s.memory_bytes = m.solver.factor_bytes() +
-                   static_cast<long>(sizeof(double)) * (static_cast<long>(n) * K + 16L * n) +
-                   static_cast<long>(options.float_basis ? sizeof(float) : sizeof(double)) * n * K +
-                   static_cast<long>(m.L.nonZeros() + m.M.nonZeros()) * 12 +
-                   (m.mixed ? static_cast<long>(sizeof(double)) * 9L * n : 0L);
+  s.memory_bytes =
+      m.solver.factor_bytes() +
+      static_cast<long>(sizeof(double)) * (static_cast<long>(n) * K + 16L * n) +
+      static_cast<long>(options.float_basis ? sizeof(float) : sizeof(double)) * n * K +
+      static_cast<long>(m.L.nonZeros() + m.M.nonZeros()) * 12 +
+      (m.mixed ? static_cast<long>(sizeof(double)) * (options.harmonic_predictor ? 12L : 9L) * n
+               : 0L);
   s.total_s = Seconds(t0);
   s.success = true;
   s.message = "ok";
@@ -670,29 +721,20 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   s.max_relative_rotation_deg =
       2.0 * std::acos(std::clamp(MinAlignment(q), -1.0, 1.0)) * 180.0 / M_PI;
 
-  const auto t1 = std::chrono::steady_clock::now();
-  s.rotations_ms = 1e3 * std::chrono::duration<double>(t1 - t0).count();
-  // (2) Harmonic interpolation of the quaternion components, normalized, applied to d. Fused
-  // per vertex: q_i = sum_k H(i, k) q_k read from the transposed basis (K contiguous weights per
-  // vertex), then d'_i = q_i d_i q̄_i. The normalized q_i are kept for the metrics.
-  if (m.options.float_basis)
-    InterpolateAndRotate(m.Ht_float, q, m.d, &m.Qn, &m.Drot);
-  else
-    InterpolateAndRotate(m.Ht, q, m.d, &m.Qn, &m.Drot);
-
-  const auto t2 = std::chrono::steady_clock::now();
-  s.interpolation_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count();
-  // (3) Positions: (LᵀL + AᵀA) v = Lᵀ (q d q̄) + AᵀA p.
-  m.rhs.noalias() = m.L * m.Drot;  // L is symmetric
+  // The constraint positions p.
   Eigen::MatrixX3d targets(K, 3);
   for (int k = 0; k < K; ++k) {
     const Eigen::Quaterniond qk(q(k, 0), q(k, 1), q(k, 2), q(k, 3));
     targets.row(k) = template_markers.row(k) + (qk * m.offsets.row(k).transpose()).transpose();
-    m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
   }
+  // Mixed precision: the predictor's rigid part (the previous positions, or the rest scan,
+  // moved by the least-squares rigid transform of their marker vertices onto p) and what is
+  // left at the markers, which step 2 blends harmonically.
+  const bool prev = m.has_prev_X;
+  Eigen::Matrix3d pred_R;
+  Eigen::Vector3d pred_t;
+  Eigen::MatrixX3d marker_disp;
   if (m.mixed) {
-    // Predictor: the previous positions (or the rest scan) moved rigidly onto the targets.
-    const bool prev = m.has_prev_X;
     Eigen::MatrixX3d base_markers(K, 3);
     for (int k = 0; k < K; ++k) {
       if (prev)
@@ -700,23 +742,52 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
       else
         base_markers.row(k) = m.V_rest.row(m.markers[k]);
     }
-    Eigen::Matrix3d R;
-    Eigen::Vector3d t;
-    FitRigid(base_markers, targets, m.w2, &R, &t);
+    FitRigid(base_markers, targets, m.w2, &pred_R, &pred_t);
+    marker_disp = targets - ((base_markers * pred_R.transpose()).rowwise() + pred_t.transpose());
+  }
+
+  const auto t1 = std::chrono::steady_clock::now();
+  s.rotations_ms = 1e3 * std::chrono::duration<double>(t1 - t0).count();
+  // (2) Harmonic interpolation of the quaternion components, normalized, applied to d. Fused
+  // per vertex: q_i = sum_k H(i, k) q_k read from the transposed basis (K contiguous weights per
+  // vertex), then d'_i = q_i d_i q̄_i. The normalized q_i are kept for the metrics. Mixed
+  // precision: the marker displacements blended by the same read of the basis (m.Disp).
+  const bool blend = m.mixed && m.options.harmonic_predictor;
+  const Eigen::MatrixX3d* disp = blend ? &marker_disp : nullptr;
+  if (m.options.float_basis)
+    InterpolateAndRotate(m.Ht_float, q, disp, m.d, &m.Qn, &m.Drot, &m.Disp);
+  else
+    InterpolateAndRotate(m.Ht, q, disp, m.d, &m.Qn, &m.Drot, &m.Disp);
+
+  const auto t2 = std::chrono::steady_clock::now();
+  s.interpolation_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count();
+  // (3) Positions: (LᵀL + AᵀA) v = Lᵀ (q d q̄) + AᵀA p.
+  m.rhs.noalias() = m.L * m.Drot;  // L is symmetric
+  for (int k = 0; k < K; ++k) m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
+  m.has_prev_X = false;  // until this Solve succeeds
+  if (m.mixed) {
+    // Predictor: rigid part plus the harmonic blend of the marker displacements. For a rigid
+    // motion of all markers (and the reference frame) it is the solution to rounding.
     if (prev)
-      m.X_pred.noalias() = m.X * R.transpose();
+      m.X_pred.noalias() = m.X * pred_R.transpose();
     else
-      m.X_pred.noalias() = m.V_rest * R.transpose();
-    m.X_pred.rowwise() += t.transpose();
-    // Corrections: residual in double, solved with the float factor.
-    for (int round = 0; round <= m.options.refinement_steps; ++round) {
+      m.X_pred.noalias() = m.V_rest * pred_R.transpose();
+    m.X_pred.rowwise() += pred_t.transpose();
+    if (blend) m.X_pred += m.Disp;
+    // Corrections: residual in double, solved with the float factor; one more round when the
+    // last one moved a vertex by more than refine_above_m (a poor predictor).
+    for (int round = 0;; ++round) {
       m.residual = m.rhs;
       m.residual.noalias() -= m.M * m.X_pred;
       m.solver.Solve(m.residual, &m.delta);
       m.X_pred += m.delta;
-      s.correction_max_m = std::max(s.correction_max_m, m.delta.rowwise().norm().maxCoeff());
+      ++s.float_solves;
+      const double moved = m.delta.rowwise().norm().maxCoeff();
+      if (round == 0) s.correction_max_m = moved;
+      if (round >= m.options.refinement_steps &&
+          !(round == m.options.refinement_steps && moved > m.options.refine_above_m))
+        break;
     }
-    m.has_prev_X = false;
     m.X.swap(m.X_pred);
   } else {
     m.solver.Solve(m.rhs, &m.X);

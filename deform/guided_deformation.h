@@ -71,17 +71,30 @@ class GuidedDeformation {
     /// which is what bounds the per-frame cost of large scans) and corrects a predictor in
     /// double instead of solving for the positions. The predictor is the previous Solve's
     /// positions (the reference scan on the first Solve after Precompute or Reset) moved by the
-    /// least-squares rigid transform of their marker vertices onto this frame's targets p; the
+    /// least-squares rigid transform of their marker vertices onto this frame's targets p. The
     /// residual R = rhs - (LᵀL + AᵀA) X_pred is formed in double and X = X_pred + Δ with Δ the
-    /// float solve of R. Only Δ carries the float factor's error (about cond * 6e-8 * |Δ|), so
-    /// a rigid motion of all markers and the reference frame stay exact to double rounding.
-    /// Any frame order is correct; frames far from the previous one (a jump) make Δ larger and
-    /// hence less accurate. Costs a copy of (LᵀL + AᵀA) (12 bytes per non-zero) and the float
-    /// factor (4 bytes per factor non-zero). Off: the double factor solves for X directly.
+    /// float solve of R. Only Δ carries the float factor's error, so a rigid motion of all
+    /// markers and the reference frame stay exact to double rounding. Measured against the
+    /// double solve on the studio performance (25 frames/s): at most 0.1 um at 15k vertices
+    /// and 0.5 um at 100k; the float error reaches about 3e-5 |Δ| at 100k vertices on frames
+    /// far from the predictor, which refine_above_m bounds. Any frame order is correct; only
+    /// this accuracy depends on the predictor. Costs a copy of (LᵀL + AᵀA) (12 bytes per
+    /// non-zero), the float factor (4 bytes per factor non-zero) and 9 doubles per vertex.
+    /// Off: the double factor solves for X.
     bool mixed_precision = true;
+    /// Mixed precision: also add the harmonic blend (the basis of step 2, in the same pass) of
+    /// what the rigid predictor leaves at the markers: about 3x smaller corrections on the
+    /// studio performance, but measured to cost 1 ms (15k vertices) to 3-5 ms (100k) in step 2.
+    bool harmonic_predictor = false;
     /// Extra rounds of residual (in double) and float solve after the first correction; each
     /// shrinks the float part's error by about the same factor as the first. 0 = one solve.
     int refinement_steps = 0;
+    /// One round more than refinement_steps when the last correction moved a vertex by more
+    /// than this, m (a predictor far off: fast limbs, a jump in the take, frames out of
+    /// order), which keeps the float part's error below about 3e-5 * this (6 um). The studio
+    /// performance at 25 frames/s needs up to 0.26 m (the first frame from the reference) with
+    /// the rigid predictor, 0.08 m with the harmonic one.
+    double refine_above_m = 0.2;
     /// Factorizations: supernodal LL' with METIS by default, whose 3-column per-frame solve
     /// runs in mvcap's own loop over the dense supernode blocks (one read of the factor per
     /// triangular pass); kSimplicial uses CHOLMOD's LDL' solve.
@@ -133,9 +146,10 @@ class GuidedDeformation {
     double rotations_ms = 0.0;       ///< step 1 (marker rotations, re-referencing)
     double interpolation_ms = 0.0;   ///< step 2 (basis product, rotating d)
     double positions_ms = 0.0;       ///< step 3 (right-hand side and the Cholesky solve)
-    /// mixed_precision: largest vertex move of the float-solved corrections Δ (over all rounds),
-    /// m; their float error is a small fraction of this. 0 otherwise.
+    /// mixed_precision: largest vertex move of the first float-solved correction Δ (how far
+    /// off the predictor was), m; the float error is a small fraction of this. 0 otherwise.
     double correction_max_m = 0.0;
+    int float_solves = 0;  ///< mixed_precision: residual + float solve rounds this frame
     std::string BriefReport() const;
   };
 

@@ -128,11 +128,13 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
   for (int i = 0; i < 12; ++i) markers.push_back(i);
   Eigen::MatrixX3d template_ref(12, 3);
   for (int k = 0; k < 12; ++k) template_ref.row(k) = 1.03 * V0.row(markers[k]);
-  for (int variant = 0; variant < 3; ++variant) {
+  for (int variant = 0; variant < 4; ++variant) {
     const bool preserve_volume = variant == 1, float_basis = variant == 2;
+    const bool mixed_precision = variant != 3;
     GuidedDeformation::Options options;
     options.preserve_volume = preserve_volume;
     options.float_basis = float_basis;
+    options.mixed_precision = mixed_precision;
     GuidedDeformation gd;
     std::string error;
     ASSERT_TRUE(gd.Precompute(V0, F, markers, {}, template_ref, options, nullptr, &error)) << error;
@@ -142,14 +144,18 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
       const Eigen::Vector3d t(normal(rng), normal(rng), normal(rng));
       Eigen::MatrixX3d T = (template_ref * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
       Eigen::MatrixX3d V;
-      ASSERT_TRUE(gd.Solve(T, &V, nullptr, &error)) << error;
+      GuidedDeformation::FrameSummary fs;
+      ASSERT_TRUE(gd.Solve(T, &V, &fs, &error)) << error;
+      // Mixed precision: the rigidly moved predictor is the solution and the correction is
+      // double rounding through the condition (~1e8) of LᵀL, relative to the ~1 m offsets.
+      if (mixed_precision) EXPECT_LT(fs.correction_max_m, 1e-8) << "variant " << variant;
       const Eigen::MatrixX3d expected =
           (V0 * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
       // The target: rigid to 1e-6 relative to the mesh size.
       constexpr double kRelativeTolerance = 1e-6;
       EXPECT_LT((V - expected).cwiseAbs().maxCoeff() / 0.3, kRelativeTolerance)
           << "trial " << trial << " preserve_volume " << preserve_volume << " float_basis "
-          << float_basis;
+          << float_basis << " mixed_precision " << mixed_precision;
       gd.Reset();
     }
   }

@@ -250,8 +250,12 @@ TEST(GuidedDeformation, MixedPrecisionMatchesDouble) {
   base.repair_flips = false;
   base.compute_metrics = false;
   GuidedDeformation::Options dbl = base, mixed = base, refined = base, plain = base;
+  GuidedDeformation::Options single = base;  // never more than one float solve per frame
   dbl.mixed_precision = false;
   refined.refinement_steps = 1;
+  single.refine_above_m = 1e9;
+  GuidedDeformation::Options harmonic = single;  // the harmonic predictor, one float solve
+  harmonic.harmonic_predictor = true;
   plain.mixed_precision = false;
   plain.solver.single_precision_solve = true;  // the float factor solving for X itself
   // The tolerance: 10 um, 1% of the 1 mm scan noise the method is meant for; the float part's
@@ -264,18 +268,30 @@ TEST(GuidedDeformation, MixedPrecisionMatchesDouble) {
     const std::vector<Eigen::MatrixX3d> mix = SolveStudioSequence(mixed, *order, &correction);
     const std::vector<Eigen::MatrixX3d> ref1 =
         SolveStudioSequence(refined, *order, &refined_correction);
+    const std::vector<Eigen::MatrixX3d> one = SolveStudioSequence(single, *order);
+    double harmonic_correction = 0;
+    const std::vector<Eigen::MatrixX3d> hp =
+        SolveStudioSequence(harmonic, *order, &harmonic_correction);
     const std::vector<Eigen::MatrixX3d> flt = SolveStudioSequence(plain, *order);
     ASSERT_EQ(mix.size(), order->size());
-    double max_m, rms_m, refined_max_m, refined_rms_m, plain_max_m, plain_rms_m;
+    double max_m, rms_m, refined_max_m, refined_rms_m, one_max_m, one_rms_m, plain_max_m,
+        plain_rms_m, hp_max_m, hp_rms_m;
+    Difference(hp, ref, &hp_max_m, &hp_rms_m);
     Difference(mix, ref, &max_m, &rms_m);
     Difference(ref1, ref, &refined_max_m, &refined_rms_m);
+    Difference(one, ref, &one_max_m, &one_rms_m);
     Difference(flt, ref, &plain_max_m, &plain_rms_m);
     std::printf(
         "[ info ] %s: mixed - double max %.3g m, rms %.3g m (largest correction %.3g m); one "
-        "refinement step: max %.3g m, rms %.3g m; plain float factor: max %.3g m, rms %.3g m\n",
-        name, max_m, rms_m, correction, refined_max_m, refined_rms_m, plain_max_m, plain_rms_m);
+        "float solve per frame: max %.3g m, rms %.3g m; one refinement step: max %.3g m, rms "
+        "%.3g m; harmonic predictor, one float solve: max %.3g m, rms %.3g m (largest correction "
+        "%.3g m); plain float factor: max %.3g m, rms %.3g m\n",
+        name, max_m, rms_m, correction, one_max_m, one_rms_m, refined_max_m, refined_rms_m,
+        hp_max_m, hp_rms_m, harmonic_correction, plain_max_m, plain_rms_m);
     EXPECT_LT(max_m, kTolerance) << name;
+    EXPECT_LT(one_max_m, kTolerance) << name;
     EXPECT_LT(refined_max_m, kTolerance) << name;
+    EXPECT_LT(hp_max_m, kTolerance) << name;
   }
 }
 
