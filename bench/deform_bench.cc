@@ -19,10 +19,11 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
-#include <map>
 #include <cmath>
 #include <cstdlib>
+#include <map>
 #include <random>
+#include <utility>
 
 #include "deform/guided_deformation.h"
 #include "deform/markers.h"
@@ -58,7 +59,7 @@ std::vector<int> FarthestPoints(const Eigen::MatrixX3d& V, int K, unsigned seed)
 
 // The studio's scan body (about 15k vertices) driven by the template body's default markers
 // through 8 frames of the performance motion.
-Problem MakeBodyProblem(int scan_triangles) {
+Problem MakeBodyProblem(int scan_triangles, int frame_stride) {
   Problem p;
   const SkinnedMesh tb = GenerateBody(BodyParams::Template());
   BodyParams scan = BodyParams::Scan();
@@ -75,7 +76,7 @@ Problem MakeBodyProblem(int scan_triangles) {
   for (size_t k = 0; k < tm.size(); ++k) p.template_ref.row(k) = tb.mesh.V.row(tm[k]);
   p.markers = ProposeScanPartners(p.template_ref, p.V);
   const std::vector<Pose> poses = PerformanceMotion(tb.skeleton, 48, 25.0);
-  for (size_t f = 0; f < poses.size(); f += 6) {
+  for (size_t f = 0; f < poses.size(); f += frame_stride) {
     const Eigen::MatrixX3d T = SkinVertices(tb, poses[f]);
     Eigen::MatrixX3d M(static_cast<Eigen::Index>(tm.size()), 3);
     for (size_t k = 0; k < tm.size(); ++k) M.row(k) = T.row(tm[k]);
@@ -84,14 +85,16 @@ Problem MakeBodyProblem(int scan_triangles) {
   return p;
 }
 
-const Problem& GetProblem(int num_vertices) {
-  static std::map<int, Problem> cache;
-  auto it = cache.find(num_vertices);
+// frame_stride: bodies only, every frame_stride-th frame of the 25 frames/s performance.
+const Problem& GetProblem(int num_vertices, int frame_stride = 6) {
+  static std::map<std::pair<int, int>, Problem> cache;
+  const std::pair<int, int> key(num_vertices, num_vertices <= 0 ? frame_stride : 0);
+  auto it = cache.find(key);
   if (it != cache.end()) return it->second;
-  if (num_vertices == 0) return cache[0] = MakeBodyProblem(0);
+  if (num_vertices == 0) return cache[key] = MakeBodyProblem(0, frame_stride);
   // Negative: the studio scan body generated with about -num_vertices vertices.
-  if (num_vertices < 0) return cache[num_vertices] = MakeBodyProblem(-2 * num_vertices);
-  Problem& p = cache[num_vertices];
+  if (num_vertices < 0) return cache[key] = MakeBodyProblem(-2 * num_vertices, frame_stride);
+  Problem& p = cache[key];
   // A 1.7 m long, 0.15 m radius cylinder; rings x segments ~ num_vertices with square cells.
   const double length = 1.7, radius = 0.15;
   const int segments = static_cast<int>(std::lround(std::sqrt(num_vertices * 2 * M_PI * radius / length)));
@@ -115,8 +118,8 @@ const Problem& GetProblem(int num_vertices) {
   return p;
 }
 
-void BM_Solve(benchmark::State& state) {
-  const Problem& p = GetProblem(static_cast<int>(state.range(0)));
+void RunSolve(benchmark::State& state, int frame_stride) {
+  const Problem& p = GetProblem(static_cast<int>(state.range(0)), frame_stride);
   GuidedDeformation::Options options;
   options.compute_metrics = false;
   options.float_basis = state.range(3) != 0;
@@ -185,6 +188,12 @@ void BM_Solve(benchmark::State& state) {
                  (ps.mixed_precision ? " mixed" : " double"));
 }
 
+// Body frames 240 ms apart (every 6th of the 25 frames/s performance, 8 frames), cylinder
+// bends in 8 steps: large steps between frames.
+void BM_Solve(benchmark::State& state) { RunSolve(state, 6); }
+// The body at 25 frames/s (all 48 frames): what a take gives the mixed-precision predictor.
+void BM_SolveBody25fps(benchmark::State& state) { RunSolve(state, 1); }
+
 // Args: vertices (0 = the studio scan body), supernodal (0/1), METIS (1) or AMD (0), float
 // basis (0/1), mixed-precision position solve (0/1; supernodal only: the float factor).
 // Compare the precisions in one process with --benchmark_enable_random_interleaving=true and
@@ -203,6 +212,12 @@ BENCHMARK(BM_Solve)
     ->Args({100000, 0, 1, 1, 0})
     ->Args({100000, 1, 1, 1, 0})
     ->Args({100000, 1, 1, 1, 1})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SolveBody25fps)
+    ->Args({0, 1, 1, 1, 0})
+    ->Args({0, 1, 1, 1, 1})
+    ->Args({-100000, 1, 1, 1, 0})
+    ->Args({-100000, 1, 1, 1, 1})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -231,12 +231,13 @@ std::string GuidedDeformation::PrecomputeSummary::BriefReport() const {
   std::snprintf(buf, sizeof(buf),
                 "GuidedDeformation precompute: %s, %d vertices, %d triangles, %d markers, "
                 "%d component(s), clamped %d edges / %d angles, %d degenerate triangles, "
-                "factor nnz %ld + harmonic %ld (%s), %.1f MB, %.3f s (laplacian %.3f, factor "
-                "%.3f, harmonic %.3f)",
+                "factor nnz %ld + harmonic %ld (%s, %s solve), %.1f MB, %.3f s (laplacian "
+                "%.3f, factor %.3f, harmonic %.3f)",
                 success ? "ok" : message.c_str(), num_vertices, num_triangles, num_markers,
                 num_components, num_clamped_edges, num_clamped_angles, num_degenerate_triangles,
-                factor_nonzeros, harmonic_factor_nonzeros, ordering.c_str(), memory_bytes / 1e6,
-                total_s, laplacian_s, factor_s, harmonic_s);
+                factor_nonzeros, harmonic_factor_nonzeros, ordering.c_str(),
+                mixed_precision ? "mixed-precision" : "double", memory_bytes / 1e6, total_s,
+                laplacian_s, factor_s, harmonic_s);
   return buf;
 }
 
@@ -729,7 +730,7 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   }
   // Mixed precision: the predictor's rigid part (the previous positions, or the rest scan,
   // moved by the least-squares rigid transform of their marker vertices onto p) and what is
-  // left at the markers, which step 2 blends harmonically.
+  // left at the markers, which step 2 blends harmonically (harmonic_predictor).
   const bool prev = m.has_prev_X;
   Eigen::Matrix3d pred_R;
   Eigen::Vector3d pred_t;
@@ -750,8 +751,8 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   s.rotations_ms = 1e3 * std::chrono::duration<double>(t1 - t0).count();
   // (2) Harmonic interpolation of the quaternion components, normalized, applied to d. Fused
   // per vertex: q_i = sum_k H(i, k) q_k read from the transposed basis (K contiguous weights per
-  // vertex), then d'_i = q_i d_i q̄_i. The normalized q_i are kept for the metrics. Mixed
-  // precision: the marker displacements blended by the same read of the basis (m.Disp).
+  // vertex), then d'_i = q_i d_i q̄_i. The normalized q_i are kept for the metrics.
+  // harmonic_predictor: the marker displacements blended by the same read of the basis.
   const bool blend = m.mixed && m.options.harmonic_predictor;
   const Eigen::MatrixX3d* disp = blend ? &marker_disp : nullptr;
   if (m.options.float_basis)
@@ -766,8 +767,8 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   for (int k = 0; k < K; ++k) m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
   m.has_prev_X = false;  // until this Solve succeeds
   if (m.mixed) {
-    // Predictor: rigid part plus the harmonic blend of the marker displacements. For a rigid
-    // motion of all markers (and the reference frame) it is the solution to rounding.
+    // Predictor: the rigid part (plus the harmonic blend of the marker displacements). For a
+    // rigid motion of all markers (and the reference frame) it is the solution to rounding.
     if (prev)
       m.X_pred.noalias() = m.X * pred_R.transpose();
     else

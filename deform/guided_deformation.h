@@ -80,8 +80,13 @@ class GuidedDeformation {
     /// far from the predictor, which refine_above_m bounds. Any frame order is correct; only
     /// this accuracy depends on the predictor. Costs a copy of (LᵀL + AᵀA) (12 bytes per
     /// non-zero), the float factor (4 bytes per factor non-zero) and 9 doubles per vertex.
-    /// Off: the double factor solves for X.
-    bool mixed_precision = true;
+    /// Off (the default): the double factor solves for X. Off by default because the speed-up
+    /// is small and not yet robust: on the shared 2-core test machine the float solve of a
+    /// 13.7M-non-zero factor took 25 ms against 36 ms in double, the residual's product 4 ms
+    /// more, and frames 240 ms apart (the benchmark's body) need the extra round of
+    /// refine_above_m in most frames; per-frame medians were within the machine's noise
+    /// (30%) at 25 frames/s and slower with the large steps.
+    bool mixed_precision = false;
     /// Mixed precision: also add the harmonic blend (the basis of step 2, in the same pass) of
     /// what the rigid predictor leaves at the markers: about 3x smaller corrections on the
     /// studio performance, but measured to cost 1 ms (15k vertices) to 3-5 ms (100k) in step 2.

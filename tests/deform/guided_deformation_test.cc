@@ -100,20 +100,27 @@ TEST(GuidedDeformation, HarmonicBasisIsPartitionOfUnity) {
 
 TEST(GuidedDeformation, ReferenceFrameReturnsScanUnchanged) {
   const Arm arm = MakeArm();
-  GuidedDeformation gd;
-  std::string error;
-  GuidedDeformation::PrecomputeSummary ps;
-  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, &ps, &error))
-      << error;
-  Eigen::MatrixX3d V;
-  GuidedDeformation::FrameSummary fs;
-  ASSERT_TRUE(gd.Solve(arm.template_ref, &V, &fs, &error)) << error;
-  const double scale = arm.V.cwiseAbs().maxCoeff();
-  // Double rounding through a factor of condition ~1e8 (LᵀL).
-  constexpr double kRelativeTolerance = 1e-9;
-  EXPECT_LT((V - arm.V).cwiseAbs().maxCoeff() / scale, kRelativeTolerance);
-  EXPECT_EQ(fs.flipped_triangles, 0);
-  EXPECT_NEAR(fs.volume_change, 0.0, 1e-9);
+  for (bool mixed_precision : {false, true}) {
+    GuidedDeformation::Options options;
+    options.mixed_precision = mixed_precision;
+    GuidedDeformation gd;
+    std::string error;
+    GuidedDeformation::PrecomputeSummary ps;
+    ASSERT_TRUE(
+        gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, &ps, &error))
+        << error;
+    EXPECT_EQ(ps.mixed_precision, mixed_precision);
+    Eigen::MatrixX3d V;
+    GuidedDeformation::FrameSummary fs;
+    ASSERT_TRUE(gd.Solve(arm.template_ref, &V, &fs, &error)) << error;
+    const double scale = arm.V.cwiseAbs().maxCoeff();
+    // Double rounding through a factor of condition ~1e8 (LᵀL).
+    constexpr double kRelativeTolerance = 1e-9;
+    EXPECT_LT((V - arm.V).cwiseAbs().maxCoeff() / scale, kRelativeTolerance)
+        << "mixed_precision " << mixed_precision;
+    EXPECT_EQ(fs.flipped_triangles, 0);
+    EXPECT_NEAR(fs.volume_change, 0.0, 1e-9);
+  }
 }
 
 TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {

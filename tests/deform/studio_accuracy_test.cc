@@ -249,6 +249,7 @@ TEST(GuidedDeformation, MixedPrecisionMatchesDouble) {
   GuidedDeformation::Options base;
   base.repair_flips = false;
   base.compute_metrics = false;
+  base.mixed_precision = true;
   GuidedDeformation::Options dbl = base, mixed = base, refined = base, plain = base;
   GuidedDeformation::Options single = base;  // never more than one float solve per frame
   dbl.mixed_precision = false;
