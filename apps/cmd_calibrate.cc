@@ -107,6 +107,18 @@ void RunCalibrate(const CalibrateArgs& a) {
   Rig rig;
   RigCalibrationSummary summary;
   if (!CalibrateRig(board, det, options, &rig, &summary, &error)) throw CommandError{error};
+  // A camera that fits alone but not in the rig usually saw the moving board at another instant
+  // than the others (caliscope's webcams: 1.19 px in the rig against 0.2 px alone).
+  const CameraCalibrationStats* misfit = nullptr;
+  for (const CameraCalibrationStats& c : summary.cameras)
+    if (c.intrinsics_rms_px > 0 && c.rms_px > 0.5 && c.rms_px > 2.5 * c.intrinsics_rms_px &&
+        (!misfit || c.rms_px / c.intrinsics_rms_px > misfit->rms_px / misfit->intrinsics_rms_px))
+      misfit = &c;
+  if (misfit && !a.time_offsets)
+    spdlog::warn(
+        "camera {}: {:.2f} px in the rig against {:.2f} px on its own; if the cameras are "
+        "not hardware-synchronised, try --estimate-time-offsets",
+        misfit->name, misfit->rms_px, misfit->intrinsics_rms_px);
   // Reports and pictures first, rig.yaml last: a failure anywhere leaves an existing rig.yaml.
   auto parent_dir = [](const std::string& p) {
     const std::filesystem::path dir = std::filesystem::path(p).parent_path();
