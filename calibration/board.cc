@@ -1,7 +1,6 @@
 #include "calibration/board.h"
 #include "capture/atomic_file.h"
 
-#include <unistd.h>
 
 #include <filesystem>
 #include <opencv2/aruco/dictionary.hpp>
@@ -237,7 +236,7 @@ bool ReadBoard(const std::string& path, Board* board, std::string* error) {
 
 bool WriteBoard(const std::string& path, const Board& board, std::string* error) {
   board.Check();
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  const std::string tmp = TemporaryPathFor(path);
   try {
     cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) {

@@ -1,7 +1,6 @@
 #include "calibration/board_detector.h"
 #include "capture/atomic_file.h"
 
-#include <unistd.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -437,7 +436,7 @@ bool WriteDetections(const std::string& path, const Board& board, const TakeDete
     if (c < d.timestamps_ns.size()) cam["timestamps_ns"] = d.timestamps_ns[c];
     j["cameras"].push_back(cam);
   }
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  const std::string tmp = TemporaryPathFor(path);
   {
     std::ofstream os(tmp);
     if (!os) {

@@ -56,7 +56,7 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                             {"ceres", s.ceres_brief_report}};
   j["weakest_camera"] = s.weakest_camera >= 0 ? s.cameras[s.weakest_camera].name : "";
   j["brief_report"] = s.BriefReport();
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  const std::string tmp = TemporaryPathFor(path);
   {
     std::ofstream os(tmp);
     os << j.dump(2) << "\n";

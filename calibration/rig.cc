@@ -1,7 +1,6 @@
 #include "calibration/rig.h"
 #include "capture/atomic_file.h"
 
-#include <unistd.h>
 
 #include <filesystem>
 #include <opencv2/core.hpp>
@@ -123,7 +122,7 @@ bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
 
 bool WriteRig(const std::string& path, const Rig& rig, std::string* error) {
   for (const Camera& cam : rig.cameras) cam.Check();
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  const std::string tmp = TemporaryPathFor(path);
   try {
     cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
     if (!fs.isOpened()) {
