@@ -42,12 +42,7 @@ bool LoadOrDetect(const CalibrateArgs& a, const Take& take, const Board& board,
       if (same) {
         spdlog::info("using cached detections {}", a.detections);
         // The take's timestamps are authoritative (older caches carry none).
-        det->timestamps_ns.clear();
-        for (const TakeCamera& cam : take.cameras)
-          det->timestamps_ns.emplace_back(
-              cam.timestamps_ns.begin(),
-              cam.timestamps_ns.begin() +
-                  std::min<int64_t>(take.frame_count, cam.timestamps_ns.size()));
+        det->timestamps_ns = TakeTimestampsNs(take);
         return true;
       }
       spdlog::info("{}: made for another take; detecting again", a.detections);

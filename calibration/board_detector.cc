@@ -349,11 +349,8 @@ bool DetectBoardInTake(const Take& take, const Board& board, const TakeDetection
     BoardDetection skipped;
     skipped.rejected = "not processed";
     out.per_camera.emplace_back(static_cast<size_t>(take.frame_count), skipped);
-    std::vector<int64_t> ts(
-        cam.timestamps_ns.begin(),
-        cam.timestamps_ns.begin() + std::min<int64_t>(take.frame_count, cam.timestamps_ns.size()));
-    out.timestamps_ns.push_back(std::move(ts));
   }
+  out.timestamps_ns = TakeTimestampsNs(take);
   std::vector<cv::Mat> images;
   for (int64_t f = 0; f < take.frame_count; ++f) {
     std::string read_error;
@@ -409,6 +406,15 @@ nlohmann::json BoardJson(const Board& b) {
 }
 
 }  // namespace
+
+std::vector<std::vector<int64_t>> TakeTimestampsNs(const Take& take) {
+  std::vector<std::vector<int64_t>> out;
+  for (const TakeCamera& cam : take.cameras)
+    out.emplace_back(
+        cam.timestamps_ns.begin(),
+        cam.timestamps_ns.begin() + std::min<int64_t>(take.frame_count, cam.timestamps_ns.size()));
+  return out;
+}
 
 bool WriteDetections(const std::string& path, const Board& board, const TakeDetections& d,
                      std::string* error) {

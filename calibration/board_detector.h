@@ -100,6 +100,10 @@ struct TakeDetectionOptions {
 bool DetectBoardInTake(const Take& take, const Board& board, const TakeDetectionOptions& options,
                        TakeDetections* detections, std::string* error);
 
+/// The take's capture timestamps in TakeDetections::timestamps_ns layout: per camera, its first
+/// take.frame_count timestamps (fewer when the camera has fewer).
+std::vector<std::vector<int64_t>> TakeTimestampsNs(const Take& take);
+
 /// Caches detections as JSON, together with the board they were made with (temporary file renamed
 /// into place).
 bool WriteDetections(const std::string& path, const Board& board, const TakeDetections& detections,

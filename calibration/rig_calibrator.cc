@@ -28,7 +28,7 @@ struct View {
   std::vector<Eigen::Vector2d> px;
   std::vector<bool> inlier;
   Rigid3d cam_from_board;
-  // Time-offset model (zero when off): per corner its image velocity, px/s, and acceleration,
+  // Time-offset model (zeros when off): per corner its image velocity, px/s, and acceleration,
   // px/s^2, and the frameset's reference time minus this camera's logged capture time, s.
   std::vector<Eigen::Vector2d> velocity_px_s, acceleration_px_s2;
   double dt_s = 0;
@@ -389,6 +389,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       v.ids = d.ids;
       v.px = d.corners_px;
       v.inlier = inlier;
+      v.velocity_px_s.assign(v.ids.size(), Eigen::Vector2d::Zero());
+      v.acceleration_px_s2.assign(v.ids.size(), Eigen::Vector2d::Zero());
       views.push_back(std::move(v));
     }
   }
@@ -519,10 +521,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
         return true;
       };
       const int fb = neighbour(-1), fa = neighbour(+1);
-      v.velocity_px_s.assign(v.ids.size(), Eigen::Vector2d::Zero());
-      v.acceleration_px_s2.assign(v.ids.size(), Eigen::Vector2d::Zero());
       for (size_t k = 0; k < v.ids.size(); ++k) {
-        Eigen::Vector2d before, after;
+        Eigen::Vector2d before = Eigen::Vector2d::Zero(), after = Eigen::Vector2d::Zero();
         const bool b = seen_at(fb, v.ids[k], &before);
         const bool a = seen_at(fa, v.ids[k], &after);
         const double t = t_s(v.cam, v.frame);
@@ -565,12 +565,10 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       PoseParams& b = board_pose[v.frame];
       for (size_t k = 0; k < v.ids.size(); ++k) {
         if (!v.inlier[k]) continue;
-        problem.AddResidualBlock(
-            MakeCost(nd, corners.row(v.ids[k]).transpose(), v.px[k], c.aspect,
-                     v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.velocity_px_s[k],
-                     v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.acceleration_px_s2[k],
-                     v.dt_s),
-            &loss, c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s);
+        problem.AddResidualBlock(MakeCost(nd, corners.row(v.ids[k]).transpose(), v.px[k], c.aspect,
+                                          v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s),
+                                 &loss, c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t,
+                                 &c.time_offset_s);
       }
     }
     for (int c = 0; c < nc; ++c) {
@@ -641,10 +639,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       const CamParams& c = cp[v.cam];
       const PoseParams& b = board_pose[v.frame];
       for (size_t k = 0; k < v.ids.size(); ++k) {
-        CornerCost<8> cost(
-            corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect,
-            v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.velocity_px_s[k],
-            v.velocity_px_s.empty() ? Eigen::Vector2d::Zero() : v.acceleration_px_s2[k], v.dt_s);
+        CornerCost<8> cost(corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect,
+                           v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s);
         double r[2];
         cost(c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s, r);
         const double e = std::hypot(r[0], r[1]);

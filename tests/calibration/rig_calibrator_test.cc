@@ -54,6 +54,20 @@ std::vector<Camera> RingCameras(std::mt19937* rng) {
   return cams;
 }
 
+// Detections of `frames` empty frames for these cameras (no timestamps yet).
+TakeDetections NoDetections(const std::vector<Camera>& cams, int frames) {
+  TakeDetections det;
+  det.num_frames = frames;
+  for (const Camera& c : cams) {
+    det.camera_names.push_back(c.name);
+    det.image_widths.push_back(c.image_width);
+    det.image_heights.push_back(c.image_height);
+    det.per_camera.emplace_back(frames);
+    det.timestamps_ns.emplace_back();
+  }
+  return det;
+}
+
 // The corners of the board at world_from_board that camera `cam` sees, with seeded noise of
 // kNoisePx per axis; "board not found" from behind or edge-on, "too few corners" under 6.
 BoardDetection ObserveBoard(const Board& board, const Camera& cam, const Rigid3d& wfb,
@@ -84,14 +98,7 @@ BoardDetection ObserveBoard(const Board& board, const Camera& cam, const Rigid3d
 TakeDetections Observe(const Board& board, const std::vector<Camera>& cams, int frames,
                        std::mt19937* rng, std::vector<Rigid3d>* world_from_board) {
   std::uniform_real_distribution<double> u(-1, 1);
-  TakeDetections det;
-  det.num_frames = frames;
-  for (const Camera& c : cams) {
-    det.camera_names.push_back(c.name);
-    det.image_widths.push_back(c.image_width);
-    det.image_heights.push_back(c.image_height);
-    det.per_camera.emplace_back(frames);
-  }
+  TakeDetections det = NoDetections(cams, frames);
   const Eigen::Vector3d centre_in_board(board.SizeM().x() / 2, board.SizeM().y() / 2, 0);
   for (int f = 0; f < frames; ++f) {
     // Board normal (its -z, the printed side) horizontal-ish towards a random heading.
@@ -272,17 +279,9 @@ TEST(RigCalibrator, NamesCameraWithNoSharedFrames) {
 // is logged at f / fps but shows the board at f / fps + offset_s[c].
 TakeDetections ObserveMoving(const Board& board, const std::vector<Camera>& cams, int frames,
                              double fps, const std::vector<double>& offset_s, std::mt19937* rng) {
-  TakeDetections det;
-  det.num_frames = frames;
-  for (const Camera& c : cams) {
-    det.camera_names.push_back(c.name);
-    det.image_widths.push_back(c.image_width);
-    det.image_heights.push_back(c.image_height);
-    det.per_camera.emplace_back(frames);
-    det.timestamps_ns.emplace_back();
-    for (int f = 0; f < frames; ++f)
-      det.timestamps_ns.back().push_back(std::llround(1e9 * f / fps));
-  }
+  TakeDetections det = NoDetections(cams, frames);
+  for (std::vector<int64_t>& ts : det.timestamps_ns)
+    for (int f = 0; f < frames; ++f) ts.push_back(std::llround(1e9 * f / fps));
   const Eigen::Vector3d centre_in_board(board.SizeM().x() / 2, board.SizeM().y() / 2, 0);
   // Up to about 0.7 m/s along a Lissajous curve, turning a full circle in 16 s while swinging
   // +-34 degrees, nodding and rolling: a board carried at walking pace and turned by hand.

@@ -98,15 +98,36 @@ TEST(StudioBodies, PcaAlignmentUndoesARotationOfTheScan) {
   EXPECT_LT(summary.rms_after_m, summary.rms_second_best_m);
 }
 
+// What drives the scan in these tests: the template's default markers, their proposed scan
+// partners, the markers in the template's rest pose (K x 3) and the 48-frame performance.
+struct StudioDrive {
+  std::vector<int> tmarkers, smarkers;
+  Eigen::MatrixX3d template_ref;
+  std::vector<Pose> poses;
+};
+
+const StudioDrive& GetStudioDrive() {
+  static const StudioDrive drive = [] {
+    const Bodies& b = GetBodies();
+    StudioDrive d;
+    d.tmarkers = TemplateMarkers(b.template_body);
+    d.template_ref = b.template_body.mesh.V(d.tmarkers, Eigen::all);
+    d.smarkers = ProposeScanPartners(d.template_ref, b.scan_body.mesh.V);
+    d.poses = PerformanceMotion(b.template_body.skeleton, 48, 25.0);
+    return d;
+  }();
+  return drive;
+}
+
 TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
   const Bodies& b = GetBodies();
   const SkinnedMesh& tb = b.template_body;
   const SkinnedMesh& sb = b.scan_body;
-  const std::vector<int> tmarkers = TemplateMarkers(tb);
-  Eigen::MatrixX3d template_ref(tmarkers.size(), 3);
-  for (size_t k = 0; k < tmarkers.size(); ++k) template_ref.row(k) = tb.mesh.V.row(tmarkers[k]);
-  const std::vector<int> smarkers = ProposeScanPartners(template_ref, sb.mesh.V);
-  const std::vector<Pose> poses = PerformanceMotion(tb.skeleton, 48, 25.0);
+  const StudioDrive& drive = GetStudioDrive();
+  const std::vector<int>& tmarkers = drive.tmarkers;
+  const std::vector<int>& smarkers = drive.smarkers;
+  const Eigen::MatrixX3d& template_ref = drive.template_ref;
+  const std::vector<Pose>& poses = drive.poses;
   const double height = sb.mesh.V.col(2).maxCoeff() - sb.mesh.V.col(2).minCoeff();
   for (bool preserve : {false, true}) {
     GuidedDeformation::Options options;
@@ -124,8 +145,7 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
     int flipped = 0, repaired = 0;
     for (size_t f = 0; f < poses.size(); ++f) {
       const Eigen::MatrixX3d T = SkinVertices(tb, poses[f]);
-      Eigen::MatrixX3d markers_t(tmarkers.size(), 3);
-      for (size_t k = 0; k < tmarkers.size(); ++k) markers_t.row(k) = T.row(tmarkers[k]);
+      const Eigen::MatrixX3d markers_t = T(tmarkers, Eigen::all);
       Eigen::MatrixX3d V;
       GuidedDeformation::FrameSummary fs;
       ASSERT_TRUE(gd.Solve(markers_t, &V, &fs, &error)) << error;
@@ -193,11 +213,11 @@ std::vector<Eigen::MatrixX3d> SolveStudioSequence(const GuidedDeformation::Optio
   const Bodies& b = GetBodies();
   const SkinnedMesh& tb = b.template_body;
   const SkinnedMesh& sb = b.scan_body;
-  const std::vector<int> tmarkers = TemplateMarkers(tb);
-  Eigen::MatrixX3d template_ref(tmarkers.size(), 3);
-  for (size_t k = 0; k < tmarkers.size(); ++k) template_ref.row(k) = tb.mesh.V.row(tmarkers[k]);
-  const std::vector<int> smarkers = ProposeScanPartners(template_ref, sb.mesh.V);
-  const std::vector<Pose> poses = PerformanceMotion(tb.skeleton, 48, 25.0);
+  const StudioDrive& drive = GetStudioDrive();
+  const std::vector<int>& tmarkers = drive.tmarkers;
+  const std::vector<int>& smarkers = drive.smarkers;
+  const Eigen::MatrixX3d& template_ref = drive.template_ref;
+  const std::vector<Pose>& poses = drive.poses;
   GuidedDeformation gd;
   std::string error;
   std::vector<Eigen::MatrixX3d> out;
@@ -208,8 +228,7 @@ std::vector<Eigen::MatrixX3d> SolveStudioSequence(const GuidedDeformation::Optio
   if (max_correction_m) *max_correction_m = 0;
   for (int f : order) {
     const Eigen::MatrixX3d T = SkinVertices(tb, poses[f]);
-    Eigen::MatrixX3d markers_t(tmarkers.size(), 3);
-    for (size_t k = 0; k < tmarkers.size(); ++k) markers_t.row(k) = T.row(tmarkers[k]);
+    const Eigen::MatrixX3d markers_t = T(tmarkers, Eigen::all);
     Eigen::MatrixX3d V;
     GuidedDeformation::FrameSummary fs;
     if (!gd.Solve(markers_t, &V, &fs, &error)) {
