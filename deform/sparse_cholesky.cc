@@ -2,11 +2,12 @@
 
 #include <cholmod.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <limits>
 #include <random>
-#include <cstring>
 #include <stdexcept>
 #include <vector>
 
@@ -14,41 +15,39 @@ namespace mvcap {
 
 namespace {
 
-// Dot products of one factor column segment a[0, n) with the three right-hand-side columns
-// w0, w1, w2: four partial sums per column so the loop vectorizes without reassociating flags.
-// The factor's entries (T: double or float) are widened to double.
-template <typename T>
-__attribute__((always_inline)) inline void Dot3(const T* a, const double* w0, const double* w1,
-                                                const double* w2, int n, double* s0, double* s1,
-                                                double* s2) {
-  double a0[4] = {0, 0, 0, 0}, a1[4] = {0, 0, 0, 0}, a2[4] = {0, 0, 0, 0};
-  int i = 0;
-  for (; i + 4 <= n; i += 4)
-    for (int l = 0; l < 4; ++l) {
-      a0[l] += a[i + l] * w0[i + l];
-      a1[l] += a[i + l] * w1[i + l];
-      a2[l] += a[i + l] * w2[i + l];
-    }
-  double r0 = (a0[0] + a0[1]) + (a0[2] + a0[3]);
-  double r1 = (a1[0] + a1[1]) + (a1[2] + a1[3]);
-  double r2 = (a2[0] + a2[1]) + (a2[2] + a2[3]);
-  for (; i < n; ++i) {
-    r0 += a[i] * w0[i];
-    r1 += a[i] * w1[i];
-    r2 += a[i] * w2[i];
-  }
-  *s0 = r0;
-  *s1 = r1;
-  *s2 = r2;
-}
+// Four doubles in a vector register (GCC/Clang vector extensions: AVX2 with the x86-64-v3
+// clone, two SSE2 halves otherwise), and unaligned loads of four factor entries widened to
+// double. Explicit vectors, because the products' sums may not be reassociated by the compiler.
+// The helpers below are always inlined into the clones, so passing vectors by value changes no
+// ABI (GCC warns that it would without AVX).
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double V4 __attribute__((vector_size(32)));
+typedef double V4Unaligned __attribute__((vector_size(32), __may_alias__, __aligned__(1)));
+typedef float F4Unaligned __attribute__((vector_size(16), __may_alias__, __aligned__(1)));
 
-// Supernodal LL' solve with 3 right-hand sides interleaved (Y is n x 3 row-major, already
-// permuted): forward L y = b, then backward L' x = y, in place. Each supernode is handled
-// densely: its rows of Y are gathered into three contiguous work columns (w, length nsrow), the
-// supernode's column-major block is applied with contiguous axpys (forward) and dot products
-// (backward), and the rows are scattered back once per supernode instead of once per non-zero.
-// x is the factor's values (L->x, or a single-precision copy of them: T = float loads half the
-// bytes, and every product and sum is still formed in double).
+__attribute__((always_inline)) inline V4 Load4(const double* p) {
+  return *reinterpret_cast<const V4Unaligned*>(p);
+}
+__attribute__((always_inline)) inline V4 Load4(const float* p) {
+  return __builtin_convertvector(*reinterpret_cast<const F4Unaligned*>(p), V4);
+}
+__attribute__((always_inline)) inline void Store4(double* p, V4 v) {
+  *reinterpret_cast<V4Unaligned*>(p) = v;
+}
+__attribute__((always_inline)) inline double Sum(V4 v) { return (v[0] + v[1]) + (v[2] + v[3]); }
+
+// Supernodal solve with 3 right-hand sides interleaved (Y is n x 3 row-major, already permuted):
+// forward L y = b, then backward L' x = y, in place. Each supernode's block (nsrow x nscol,
+// column-major) holds, after InvertDiagonalBlocks, [D⁻¹; G] with D the supernode's lower
+// triangular diagonal block and G = L_below D⁻¹ instead of L's [D; L_below]. Then
+//   forward:   y_d <- D⁻¹ y_d,  y_below <- y_below - G y_d(old)      (one product with the block)
+//   backward:  x_d <- D⁻ᵀ y_d - Gᵀ x_below                            (one product with its
+//   transpose)
+// so both passes are dense matrix-vector products with no triangular recurrence and no
+// division: they vectorize whatever the supernode's width. The supernode's rows of Y are
+// gathered into contiguous work columns and scattered back once per supernode.
+// x is the transformed factor (double, or its float copy: T = float loads half the bytes; every
+// product and sum is formed in double).
 template <typename T>
 __attribute__((always_inline)) inline void SupernodalSolve3InPlaceImpl(const cholmod_factor* L,
                                                                        const T* x, double* Y,
@@ -61,35 +60,28 @@ __attribute__((always_inline)) inline void SupernodalSolve3InPlaceImpl(const cho
   size_t stride = 8;
   for (int k = 0; k < nsuper; ++k)
     stride = std::max(stride, static_cast<size_t>(pi[k + 1] - pi[k]));
-  // Three work columns of the largest supernode's rows, then 3 dot products per column.
   if (work->size() < 6 * stride) work->assign(6 * stride, 0.0);
-  double* w0 = work->data();
-  double* w1 = w0 + stride;
-  double* w2 = w1 + stride;
+  double* __restrict w0 = work->data();  // inputs: the supernode's rows of the 3 columns
+  double* __restrict w1 = w0 + stride;
+  double* __restrict w2 = w1 + stride;
+  double* __restrict o0 = w2 + stride;  // forward: the block times w
+  double* __restrict o1 = o0 + stride;
+  double* __restrict o2 = o1 + stride;
   for (int k = 0; k < nsuper; ++k) {
     const int k1 = super[k], nscol = super[k + 1] - k1;
     const int* rows = s + pi[k];
     const int nsrow = pi[k + 1] - pi[k];
-    const T* block = x + px[k];
+    const T* __restrict block = x + px[k];
     for (int i = 0; i < nscol; ++i) {
       const double* y = Y + 3L * (k1 + i);
       w0[i] = y[0];
       w1[i] = y[1];
       w2[i] = y[2];
     }
-    for (int i = nscol; i < nsrow; ++i) w0[i] = w1[i] = w2[i] = 0.0;
-    // Forward: the triangular diagonal block column by column, then the rows below it in
-    // blocks of four columns (each work entry is loaded and stored once per four columns).
-    for (int j = 0; j < nscol; ++j) {
-      const T* col = block + static_cast<long>(j) * nsrow;
-      const double inv = 1.0 / col[j];
-      const double v0 = (w0[j] *= inv), v1 = (w1[j] *= inv), v2 = (w2[j] *= inv);
-      for (int i = j + 1; i < nscol; ++i) {
-        w0[i] -= col[i] * v0;
-        w1[i] -= col[i] * v1;
-        w2[i] -= col[i] * v2;
-      }
-    }
+    std::fill(o0, o0 + nsrow, 0.0);
+    std::fill(o1, o1 + nsrow, 0.0);
+    std::fill(o2, o2 + nsrow, 0.0);
+    // o = block * w, four columns at a time; column j is zero above row j.
     int j = 0;
     for (; j + 4 <= nscol; j += 4) {
       const T* c0 = block + static_cast<long>(j) * nsrow;
@@ -99,40 +91,48 @@ __attribute__((always_inline)) inline void SupernodalSolve3InPlaceImpl(const cho
       const double a0 = w0[j], a1 = w0[j + 1], a2 = w0[j + 2], a3 = w0[j + 3];
       const double b0 = w1[j], b1 = w1[j + 1], b2 = w1[j + 2], b3 = w1[j + 3];
       const double d0 = w2[j], d1 = w2[j + 1], d2 = w2[j + 2], d3 = w2[j + 3];
-      for (int i = nscol; i < nsrow; ++i) {
-        w0[i] -= c0[i] * a0 + c1[i] * a1 + c2[i] * a2 + c3[i] * a3;
-        w1[i] -= c0[i] * b0 + c1[i] * b1 + c2[i] * b2 + c3[i] * b3;
-        w2[i] -= c0[i] * d0 + c1[i] * d1 + c2[i] * d2 + c3[i] * d3;
+      int i = j;
+      for (; i + 4 <= nsrow; i += 4) {
+        const V4 x0 = Load4(c0 + i), x1 = Load4(c1 + i), x2 = Load4(c2 + i), x3 = Load4(c3 + i);
+        Store4(o0 + i, Load4(o0 + i) + (x0 * a0 + x1 * a1) + (x2 * a2 + x3 * a3));
+        Store4(o1 + i, Load4(o1 + i) + (x0 * b0 + x1 * b1) + (x2 * b2 + x3 * b3));
+        Store4(o2 + i, Load4(o2 + i) + (x0 * d0 + x1 * d1) + (x2 * d2 + x3 * d3));
+      }
+      for (; i < nsrow; ++i) {
+        const double x0 = c0[i], x1 = c1[i], x2 = c2[i], x3 = c3[i];
+        o0[i] += (x0 * a0 + x1 * a1) + (x2 * a2 + x3 * a3);
+        o1[i] += (x0 * b0 + x1 * b1) + (x2 * b2 + x3 * b3);
+        o2[i] += (x0 * d0 + x1 * d1) + (x2 * d2 + x3 * d3);
       }
     }
     for (; j < nscol; ++j) {
-      const T* col = block + static_cast<long>(j) * nsrow;
-      const double v0 = w0[j], v1 = w1[j], v2 = w2[j];
-      for (int i = nscol; i < nsrow; ++i) {
-        w0[i] -= col[i] * v0;
-        w1[i] -= col[i] * v1;
-        w2[i] -= col[i] * v2;
+      const T* c0 = block + static_cast<long>(j) * nsrow;
+      const double a0 = w0[j], b0 = w1[j], d0 = w2[j];
+      for (int i = j; i < nsrow; ++i) {
+        o0[i] += c0[i] * a0;
+        o1[i] += c0[i] * b0;
+        o2[i] += c0[i] * d0;
       }
     }
     for (int i = 0; i < nscol; ++i) {
       double* y = Y + 3L * (k1 + i);
-      y[0] = w0[i];
-      y[1] = w1[i];
-      y[2] = w2[i];
+      y[0] = o0[i];
+      y[1] = o1[i];
+      y[2] = o2[i];
     }
     for (int i = nscol; i < nsrow; ++i) {
       double* y = Y + 3L * rows[i];
-      y[0] += w0[i];
-      y[1] += w1[i];
-      y[2] += w2[i];
+      y[0] -= o0[i];
+      y[1] -= o1[i];
+      y[2] -= o2[i];
     }
   }
-  double* s0 = w2 + stride;  // 3 dot products per supernode column
   for (int k = nsuper - 1; k >= 0; --k) {
     const int k1 = super[k], nscol = super[k + 1] - k1;
     const int* rows = s + pi[k];
     const int nsrow = pi[k + 1] - pi[k];
-    const T* block = x + px[k];
+    const T* __restrict block = x + px[k];
+    // w = [y_d; -x_below]
     for (int i = 0; i < nscol; ++i) {
       const double* y = Y + 3L * (k1 + i);
       w0[i] = y[0];
@@ -141,64 +141,86 @@ __attribute__((always_inline)) inline void SupernodalSolve3InPlaceImpl(const cho
     }
     for (int i = nscol; i < nsrow; ++i) {
       const double* y = Y + 3L * rows[i];
-      w0[i] = y[0];
-      w1[i] = y[1];
-      w2[i] = y[2];
+      w0[i] = -y[0];
+      w1[i] = -y[1];
+      w2[i] = -y[2];
     }
-    // Backward: the rows below the diagonal block first, as dot products in blocks of four
-    // columns, then the triangular diagonal block from its last column up.
-    const int off = nsrow - nscol;
-    const double* u0 = w0 + nscol;
-    const double* u1 = w1 + nscol;
-    const double* u2 = w2 + nscol;
+    // x_d = blockᵀ w, two columns at a time (six vector accumulators).
     int j = 0;
-    for (; j + 4 <= nscol; j += 4) {
-      const T* c0 = block + static_cast<long>(j) * nsrow + nscol;
+    for (; j + 2 <= nscol; j += 2) {
+      const T* c0 = block + static_cast<long>(j) * nsrow;
       const T* c1 = c0 + nsrow;
-      const T* c2 = c1 + nsrow;
-      const T* c3 = c2 + nsrow;
-      double acc[4][3] = {};
-      for (int i = 0; i < off; ++i) {
-        const double e0 = u0[i], e1 = u1[i], e2 = u2[i];
-        acc[0][0] += c0[i] * e0;
-        acc[0][1] += c0[i] * e1;
-        acc[0][2] += c0[i] * e2;
-        acc[1][0] += c1[i] * e0;
-        acc[1][1] += c1[i] * e1;
-        acc[1][2] += c1[i] * e2;
-        acc[2][0] += c2[i] * e0;
-        acc[2][1] += c2[i] * e1;
-        acc[2][2] += c2[i] * e2;
-        acc[3][0] += c3[i] * e0;
-        acc[3][1] += c3[i] * e1;
-        acc[3][2] += c3[i] * e2;
+      V4 s00 = {0, 0, 0, 0}, s01 = s00, s02 = s00, s10 = s00, s11 = s00, s12 = s00;
+      int i = j;
+      for (; i + 4 <= nsrow; i += 4) {
+        const V4 x0 = Load4(c0 + i), x1 = Load4(c1 + i);
+        const V4 e0 = Load4(w0 + i), e1 = Load4(w1 + i), e2 = Load4(w2 + i);
+        s00 += x0 * e0;
+        s01 += x0 * e1;
+        s02 += x0 * e2;
+        s10 += x1 * e0;
+        s11 += x1 * e1;
+        s12 += x1 * e2;
       }
-      for (int l = 0; l < 4; ++l)
-        for (int c = 0; c < 3; ++c) s0[3 * (j + l) + c] = acc[l][c];
-    }
-    for (; j < nscol; ++j) {
-      const T* col = block + static_cast<long>(j) * nsrow + nscol;
-      Dot3(col, u0, u1, u2, off, &s0[3 * j], &s0[3 * j + 1], &s0[3 * j + 2]);
-    }
-    for (int jj = nscol - 1; jj >= 0; --jj) {
-      const T* col = block + static_cast<long>(jj) * nsrow;
-      double d0 = s0[3 * jj], d1 = s0[3 * jj + 1], d2 = s0[3 * jj + 2];
-      for (int i = jj + 1; i < nscol; ++i) {
-        d0 += col[i] * w0[i];
-        d1 += col[i] * w1[i];
-        d2 += col[i] * w2[i];
+      double r00 = Sum(s00), r01 = Sum(s01), r02 = Sum(s02);
+      double r10 = Sum(s10), r11 = Sum(s11), r12 = Sum(s12);
+      for (; i < nsrow; ++i) {
+        r00 += c0[i] * w0[i];
+        r01 += c0[i] * w1[i];
+        r02 += c0[i] * w2[i];
+        r10 += c1[i] * w0[i];
+        r11 += c1[i] * w1[i];
+        r12 += c1[i] * w2[i];
       }
-      const double inv = 1.0 / col[jj];
-      w0[jj] = (w0[jj] - d0) * inv;
-      w1[jj] = (w1[jj] - d1) * inv;
-      w2[jj] = (w2[jj] - d2) * inv;
+      double* y = Y + 3L * (k1 + j);
+      y[0] = r00;
+      y[1] = r01;
+      y[2] = r02;
+      y[3] = r10;
+      y[4] = r11;
+      y[5] = r12;
     }
-    for (int i = 0; i < nscol; ++i) {
-      double* y = Y + 3L * (k1 + i);
-      y[0] = w0[i];
-      y[1] = w1[i];
-      y[2] = w2[i];
+    if (j < nscol) {
+      const T* c0 = block + static_cast<long>(j) * nsrow;
+      V4 s00 = {0, 0, 0, 0}, s01 = s00, s02 = s00;
+      int i = j;
+      for (; i + 4 <= nsrow; i += 4) {
+        const V4 x0 = Load4(c0 + i);
+        s00 += x0 * Load4(w0 + i);
+        s01 += x0 * Load4(w1 + i);
+        s02 += x0 * Load4(w2 + i);
+      }
+      double r00 = Sum(s00), r01 = Sum(s01), r02 = Sum(s02);
+      for (; i < nsrow; ++i) {
+        r00 += c0[i] * w0[i];
+        r01 += c0[i] * w1[i];
+        r02 += c0[i] * w2[i];
+      }
+      double* y = Y + 3L * (k1 + j);
+      y[0] = r00;
+      y[1] = r01;
+      y[2] = r02;
     }
+  }
+}
+
+// Replaces every supernode's block [D; L_below] of a supernodal LL' factor by [D⁻¹; L_below D⁻¹]
+// (D⁻¹ lower triangular, zeros above its diagonal), the form SupernodalSolve3InPlace reads.
+// The factor is then only valid for that solve, not for CHOLMOD's.
+void InvertDiagonalBlocks(cholmod_factor* L) {
+  const int* super = static_cast<const int*>(L->super);
+  const int* pi = static_cast<const int*>(L->pi);
+  const int* px = static_cast<const int*>(L->px);
+  double* x = static_cast<double*>(L->x);
+  for (size_t k = 0; k < L->nsuper; ++k) {
+    const int nscol = super[k + 1] - super[k], nsrow = pi[k + 1] - pi[k];
+    Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> block(x + px[k], nsrow, nscol,
+                                                               Eigen::OuterStride<>(nsrow));
+    const auto D = block.topRows(nscol).triangularView<Eigen::Lower>();
+    if (nsrow > nscol) D.solveInPlace<Eigen::OnTheRight>(block.bottomRows(nsrow - nscol));
+    Eigen::MatrixXd inverse = Eigen::MatrixXd::Identity(nscol, nscol);
+    D.solveInPlace(inverse);
+    block.topRows(nscol) = inverse.triangularView<Eigen::Lower>();
   }
 }
 
@@ -381,6 +403,7 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
   }
   impl_->factor = L;
   impl_->n = static_cast<int>(A.rows());
+  if (L->is_super && L->is_ll) InvertDiagonalBlocks(L);
   if (options.single_precision_solve && L->is_super && L->is_ll) {
     const double* x = static_cast<const double*>(L->x);
     impl_->x_float.assign(x, x + L->xsize);
@@ -393,35 +416,34 @@ void SparseCholesky::Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const {
   if (B.rows() != impl_->n)
     throw std::invalid_argument("SparseCholesky::Solve: right-hand side has the wrong row count");
   const cholmod_factor* F = impl_->factor;
-  if (F->is_super && F->is_ll && B.cols() == 3) {
-    // Own supernodal solve: permute into an interleaved array, solve in place, permute back.
+  if (F->is_super && F->is_ll) {
+    // Own supernodal solve (the factor's blocks are inverted, CHOLMOD cannot solve with it):
+    // three columns at a time, permuted into an interleaved array, solved in place, permuted
+    // back; a last group of one or two columns is padded with zeros.
     const int n = impl_->n;
     const int* perm = static_cast<const int*>(F->Perm);
     std::vector<double>& Y = impl_->interleaved;
     Y.resize(static_cast<size_t>(n) * 3);
-    const double* b0 = B.col(0).data();
-    const double* b1 = B.col(1).data();
-    const double* b2 = B.col(2).data();
-    for (int i = 0; i < n; ++i) {
-      const int p = perm[i];
-      Y[3 * i] = b0[p];
-      Y[3 * i + 1] = b1[p];
-      Y[3 * i + 2] = b2[p];
-    }
-    if (!impl_->x_float.empty())
-      SupernodalSolve3InPlace(F, impl_->x_float.data(), Y.data(), &impl_->supernode_work);
-    else
-      SupernodalSolve3InPlace(F, static_cast<const double*>(F->x), Y.data(),
-                              &impl_->supernode_work);
-    X->resize(n, 3);
-    double* x0 = X->col(0).data();
-    double* x1 = X->col(1).data();
-    double* x2 = X->col(2).data();
-    for (int i = 0; i < n; ++i) {
-      const int p = perm[i];
-      x0[p] = Y[3 * i];
-      x1[p] = Y[3 * i + 1];
-      x2[p] = Y[3 * i + 2];
+    X->resize(n, B.cols());
+    for (Eigen::Index c0 = 0; c0 < B.cols(); c0 += 3) {
+      const int m = static_cast<int>(std::min<Eigen::Index>(3, B.cols() - c0));
+      for (int c = 0; c < 3; ++c) {
+        if (c >= m) {
+          for (int i = 0; i < n; ++i) Y[3 * i + c] = 0.0;
+          continue;
+        }
+        const double* b = B.col(c0 + c).data();
+        for (int i = 0; i < n; ++i) Y[3 * i + c] = b[perm[i]];
+      }
+      if (!impl_->x_float.empty() && B.cols() == 3)
+        SupernodalSolve3InPlace(F, impl_->x_float.data(), Y.data(), &impl_->supernode_work);
+      else
+        SupernodalSolve3InPlace(F, static_cast<const double*>(F->x), Y.data(),
+                                &impl_->supernode_work);
+      for (int c = 0; c < m; ++c) {
+        double* out = X->col(c0 + c).data();
+        for (int i = 0; i < n; ++i) out[perm[i]] = Y[3 * i + c];
+      }
     }
     return;
   }

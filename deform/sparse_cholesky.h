@@ -16,7 +16,7 @@ class SparseCholesky {
 
   struct Options {
     Ordering ordering = Ordering::kMetis;  ///< fill-reducing ordering (kAuto: CHOLMOD's choice)
-    Kind kind = Kind::kSimplicial;  ///< simplicial LDL' (no BLAS) or supernodal LL' (BLAS)
+    Kind kind = Kind::kSimplicial;         ///< simplicial LDL' or supernodal LL' (BLAS to factor)
     /// Supernodal amalgamation: supernodes of at most relax_columns columns are always merged,
     /// larger ones while the fraction of explicit zeros stays below relax_zeros (CHOLMOD's
     /// nrelax/zrelax, here the same for all sizes). Per-frame solves read the whole factor, so
@@ -52,10 +52,12 @@ class SparseCholesky {
   /// without constraints). Throws std::invalid_argument when A is not square.
   bool Factorize(const Eigen::SparseMatrix<double>& A, const Options& options, std::string* error);
 
-  /// Solves A X = B for all m columns of B (n x m) at once: one forward and one backward pass
-  /// over the factor (for m = 3 with single_precision_solve: over its float copy). Reuses its
-  /// workspace between calls (not thread-safe on one object). Throws std::invalid_argument if not
-  /// factored or B has the wrong row count.
+  /// Solves A X = B for all m columns of B (n x m). Simplicial: CHOLMOD, one forward and one
+  /// backward pass over the factor for all columns. Supernodal LL': the factor's diagonal blocks
+  /// are stored inverted (see sparse_cholesky.cc), and each group of 3 columns takes one forward
+  /// and one backward pass of dense block products (for m = 3 with single_precision_solve: over
+  /// the float copy). Reuses its workspace between calls (not thread-safe on one object). Throws
+  /// std::invalid_argument if not factored or B has the wrong row count.
   void Solve(const Eigen::MatrixXd& B, Eigen::MatrixXd* X) const;
 
   bool factored() const;

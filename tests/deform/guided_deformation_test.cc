@@ -78,7 +78,9 @@ TEST(CotangentLaplacian, ClampsDegenerateAndObtuseTriangles) {
   EXPECT_TRUE(Eigen::MatrixXd(L).allFinite());
   for (int i = 0; i < 5; ++i)
     for (int j = 0; j < 5; ++j)
-      if (i != j) EXPECT_LE(L.coeff(i, j), 0.0);
+      if (i != j) {
+        EXPECT_LE(L.coeff(i, j), 0.0);
+      }
 }
 
 TEST(GuidedDeformation, HarmonicBasisIsPartitionOfUnity) {
@@ -155,7 +157,9 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
       ASSERT_TRUE(gd.Solve(T, &V, &fs, &error)) << error;
       // Mixed precision: the rigidly moved predictor is the solution and the correction is
       // double rounding through the condition (~1e8) of LᵀL, relative to the ~1 m offsets.
-      if (mixed_precision) EXPECT_LT(fs.correction_max_m, 1e-8) << "variant " << variant;
+      if (mixed_precision) {
+        EXPECT_LT(fs.correction_max_m, 1e-8) << "variant " << variant;
+      }
       const Eigen::MatrixX3d expected =
           (V0 * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
       // The target: rigid to 1e-6 relative to the mesh size.

@@ -202,7 +202,9 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
     // 1e-5 of the triangle-frames (14), and the repair must remove most of what it found.
     EXPECT_LE(flipped, 1e-5 * poses.size() * sb.mesh.F.rows());
     EXPECT_LE(flipped, repaired / 4);
-    if (preserve) EXPECT_LE(worst_volume, 0.03);
+    if (preserve) {
+      EXPECT_LE(worst_volume, 0.03);
+    }
   }
 }
 
