@@ -1,7 +1,7 @@
 #include "deform/guided_deformation.h"
 
-#include <Eigen/Geometry>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "deform/laplacian.h"
+#include "deform/streamed_array.h"
 
 namespace mvcap {
 namespace {
@@ -99,7 +100,7 @@ void FitRigid(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b, const Eigen:
 // Inlined into the entry points below, each compiled for AVX2+FMA and the baseline.
 template <typename Scalar, bool kDisp>
 __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
-    const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& Ht,
+    Eigen::Map<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>> Ht,
     const Eigen::MatrixX4d& q_markers, const Eigen::MatrixX3d* disp_markers,
     const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn, Eigen::MatrixXd* Drot, Eigen::MatrixXd* Disp) {
   const int K = static_cast<int>(Ht.rows());
@@ -186,7 +187,7 @@ __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
 
 // disp_markers == nullptr: no displacement blend (Disp untouched).
 __attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndRotate(
-    const Eigen::MatrixXf& Ht, const Eigen::MatrixX4d& q_markers,
+    Eigen::Map<const Eigen::MatrixXf> Ht, const Eigen::MatrixX4d& q_markers,
     const Eigen::MatrixX3d* disp_markers, const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn,
     Eigen::MatrixXd* Drot, Eigen::MatrixXd* Disp) {
   if (disp_markers)
@@ -196,7 +197,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndR
 }
 
 __attribute__((target_clones("arch=x86-64-v3", "default"))) void InterpolateAndRotate(
-    const Eigen::MatrixXd& Ht, const Eigen::MatrixX4d& q_markers,
+    Eigen::Map<const Eigen::MatrixXd> Ht, const Eigen::MatrixX4d& q_markers,
     const Eigen::MatrixX3d* disp_markers, const Eigen::MatrixXd& d, Eigen::MatrixXd* Qn,
     Eigen::MatrixXd* Drot, Eigen::MatrixXd* Disp) {
   if (disp_markers)
@@ -264,8 +265,10 @@ struct GuidedDeformation::Impl {
   Eigen::VectorXd w2;  // squared positional weights, K
   SparseCholesky solver;
   Eigen::MatrixXd H;  // n x K
-  Eigen::MatrixXd Ht;       // K x n (per-vertex weights contiguous), when !float_basis
-  Eigen::MatrixXf Ht_float;  // K x n, when float_basis
+  // The basis transposed, K x n column-major (per-vertex weights contiguous), in streamed memory:
+  // double when !float_basis, else float.
+  StreamedArray<double> Ht;
+  StreamedArray<float> Ht_float;
   Eigen::MatrixX2i tree;
   std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
   double rest_volume = 0.0;
@@ -562,10 +565,13 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
       m.H(scan_markers[k], k) = 1.0;
     }
   }
-  if (options.float_basis)
-    m.Ht_float = m.H.transpose().cast<float>();
-  else
-    m.Ht = m.H.transpose();
+  if (options.float_basis) {
+    m.Ht_float = StreamedArray<float>(static_cast<size_t>(K) * n);
+    Eigen::Map<Eigen::MatrixXf>(m.Ht_float.data(), K, n) = m.H.transpose().cast<float>();
+  } else {
+    m.Ht = StreamedArray<double>(static_cast<size_t>(K) * n);
+    Eigen::Map<Eigen::MatrixXd>(m.Ht.data(), K, n) = m.H.transpose();
+  }
   s.harmonic_s = Seconds(t);
 
   // Marker graph: minimal spanning tree on the reference pose; each marker's outgoing edges.
@@ -756,9 +762,11 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
   const bool blend = m.mixed && m.options.harmonic_predictor;
   const Eigen::MatrixX3d* disp = blend ? &marker_disp : nullptr;
   if (m.options.float_basis)
-    InterpolateAndRotate(m.Ht_float, q, disp, m.d, &m.Qn, &m.Drot, &m.Disp);
+    InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXf>(m.Ht_float.data(), K, n), q, disp, m.d,
+                         &m.Qn, &m.Drot, &m.Disp);
   else
-    InterpolateAndRotate(m.Ht, q, disp, m.d, &m.Qn, &m.Drot, &m.Disp);
+    InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXd>(m.Ht.data(), K, n), q, disp, m.d, &m.Qn,
+                         &m.Drot, &m.Disp);
 
   const auto t2 = std::chrono::steady_clock::now();
   s.interpolation_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count();

@@ -11,6 +11,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "deform/streamed_array.h"
+
 namespace mvcap {
 
 namespace {
@@ -240,7 +242,7 @@ __attribute__((target_clones("arch=x86-64-v3", "default"))) void SupernodalSolve
 struct SparseCholesky::Impl {
   mutable std::vector<double> interleaved;  // n x 3 row-major work array for the own solve
   mutable std::vector<double> supernode_work;  // 3 columns of the largest supernode
-  std::vector<float> x_float;  // single_precision_solve: L->x rounded to float, else empty
+  StreamedArray<float> x_float;  // single_precision_solve: L->x rounded to float, else empty
   cholmod_common common;
   cholmod_factor* factor = nullptr;
   // Reused workspace for cholmod_solve2.
@@ -259,8 +261,7 @@ struct SparseCholesky::Impl {
     cholmod_finish(&common);
   }
   void FreeAll() {
-    x_float.clear();
-    x_float.shrink_to_fit();
+    x_float = StreamedArray<float>();
     if (factor) cholmod_free_factor(&factor, &common);
     if (X) cholmod_free_dense(&X, &common);
     if (Y) cholmod_free_dense(&Y, &common);
@@ -403,10 +404,19 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
   }
   impl_->factor = L;
   impl_->n = static_cast<int>(A.rows());
-  if (L->is_super && L->is_ll) InvertDiagonalBlocks(L);
+  if (L->is_super && L->is_ll) {
+    InvertDiagonalBlocks(L);
+    // Into streamed memory (deform/streamed_array.h); CHOLMOD frees L->x with std::free
+    // (SuiteSparse's default free_func).
+    void* values = AllocateStreamed(L->xsize * sizeof(double));
+    std::memcpy(values, L->x, L->xsize * sizeof(double));
+    cholmod_free(L->xsize, sizeof(double), L->x, &c);
+    L->x = values;
+  }
   if (options.single_precision_solve && L->is_super && L->is_ll) {
     const double* x = static_cast<const double*>(L->x);
-    impl_->x_float.assign(x, x + L->xsize);
+    impl_->x_float = StreamedArray<float>(L->xsize);
+    for (size_t i = 0; i < L->xsize; ++i) impl_->x_float[i] = static_cast<float>(x[i]);
   }
   return true;
 }
