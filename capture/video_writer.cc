@@ -140,6 +140,7 @@ std::unique_ptr<VideoWriter> VideoWriter::Open(const std::string& path, int widt
   };
   int ret = avformat_alloc_output_context2(&d.format, nullptr, "matroska", path.c_str());
   if (ret < 0 || !d.format) return fail("cannot create Matroska muxer", ret);
+  if (options.bit_exact) d.format->flags |= AVFMT_FLAG_BITEXACT;
 
   AVCodecID codec_id = AV_CODEC_ID_FFV1;
   AVPixelFormat pix_fmt = d.gray ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_BGR0;
@@ -163,6 +164,7 @@ std::unique_ptr<VideoWriter> VideoWriter::Open(const std::string& path, int widt
   d.codec->framerate = AVRational{fps_milli, 1000};
   d.codec->gop_size = 1;  // intra only: every frame decodes on its own
   d.codec->thread_count = 1;
+  if (options.bit_exact) d.codec->flags |= AV_CODEC_FLAG_BITEXACT;
   if (options.codec == VideoCodec::kFfv1) {
     av_opt_set_int(d.codec->priv_data, "slicecrc", 1, 0);  // per-slice CRC: damage is detected
     d.codec->level = 3;

@@ -20,6 +20,10 @@ struct VideoWriterOptions {
   /// Flush the muxer and the file after every frame (one Matroska cluster per frame). Turning it
   /// off saves a little space and a syscall per frame and loses up to a few seconds on a crash.
   bool flush_every_frame = true;
+  /// Bit-exact output (FFmpeg's AVFMT_FLAG_BITEXACT and AV_CODEC_FLAG_BITEXACT): no random
+  /// Matroska segment or track ids and no library version strings, so the same frames give the
+  /// same bytes on every run (the generated fixtures, which a test regenerates bit-for-bit).
+  bool bit_exact = false;
 
   /// Throws std::invalid_argument naming the field when out of range.
   void Check() const;

@@ -109,6 +109,33 @@ TEST(VideoWriter, FailsWithMessageOnUnwritablePath) {
   EXPECT_NE(error.find("/nonexistent-dir/x.mkv"), std::string::npos) << error;
 }
 
+// bit_exact: the same frames give the same bytes (the generated fixtures rely on it).
+TEST(VideoWriter, BitExactOutputIsReproducible) {
+  TempDir dir("vw_bitexact");
+  auto write = [&](const std::string& name, VideoCodec codec) {
+    VideoWriterOptions options;
+    options.codec = codec;
+    options.mjpeg_quality = 90;
+    options.bit_exact = true;
+    std::string error;
+    auto writer = VideoWriter::Open(dir / name, kWidth, kHeight, "mono8", options, &error);
+    EXPECT_TRUE(writer) << error;
+    if (!writer) return std::string();
+    for (int i = 0; i < 5; ++i)
+      EXPECT_TRUE(writer->Write(SyntheticImage(0, i, kWidth, kHeight, false), i * 40000000LL,
+                                &error))
+          << error;
+    EXPECT_TRUE(writer->Close(&error)) << error;
+    std::ifstream in(dir / name, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  for (VideoCodec codec : {VideoCodec::kMjpeg, VideoCodec::kFfv1}) {
+    const std::string a = write("a.mkv", codec), b = write("b.mkv", codec);
+    EXPECT_FALSE(a.empty());
+    EXPECT_TRUE(a == b) << VideoCodecName(codec) << ": two bit-exact writes differ";
+  }
+}
+
 TEST(VideoCodec, ParsesNames) {
   for (VideoCodec c : {VideoCodec::kFfv1, VideoCodec::kMjpeg, VideoCodec::kRaw})
     EXPECT_EQ(ParseVideoCodec(VideoCodecName(c)), c);
