@@ -120,7 +120,7 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
     textures.push_back(RenderBoardImage(o.board, kPixelsPerSquare, side));
   const Eigen::Vector2d size = o.board.SizeM();
 
-  SyntheticTakeOptions take_options;
+  SyntheticTakeOptions take_options = o.calibration_take;
   take_options.fps = o.fps;
   auto writer = SyntheticTakeWriter::Open(dir.string(), rig, take_options, &error);
   if (!writer) throw std::runtime_error(error);
@@ -181,9 +181,11 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
     }
     gt["frames"].push_back(frame);
   }
-  for (int c = 0; c < n; ++c)
-    if (!writer->SetBackground(c, scenes[c]->RenderCleanPlate(MixSeed(o.seed, 2, c, 0)), &error))
-      throw std::runtime_error(error);
+  if (o.calibration_backgrounds)
+    for (int c = 0; c < n; ++c)
+      if (!writer->SetBackground(c, scenes[c]->RenderCleanPlate(MixSeed(o.seed, 2, c, 0)),
+                                 &error))
+        throw std::runtime_error(error);
   if (!writer->Finish(&error)) throw std::runtime_error(error);
   fs::create_directories(root / "calibration_gt");
   WriteText(root / "calibration_gt" / "board_poses.json", gt.dump(1) + "\n");
@@ -288,6 +290,7 @@ void FixtureOptions::Check() const {
   rig.Check();
   board.Check();
   board_path.Check();
+  calibration_take.Check();
   if (performance_frames < 2) throw std::invalid_argument("FixtureOptions: performance_frames < 2");
   if (!(fps > 0) || noise_sigma < 0 || threads < 1)
     throw std::invalid_argument("FixtureOptions: fps, noise_sigma or threads out of range");

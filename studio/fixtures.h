@@ -8,6 +8,7 @@
 #include "calibration/board.h"
 #include "studio/board_path.h"
 #include "studio/ring_rig.h"
+#include "studio/take_writer.h"
 
 namespace mvcap {
 
@@ -17,6 +18,10 @@ struct FixtureOptions {
   BoardPathOptions board_path;  ///< 80 frames: frame 0 on the floor, the wave, 6 close-ups per camera
   int performance_frames = 60;
   double fps = 25.0;
+  /// How the calibration take's videos are encoded (its fps is `fps`).
+  SyntheticTakeOptions calibration_take;
+  /// Write the calibration take's clean plates (background/).
+  bool calibration_backgrounds = true;
   double noise_sigma = 2.0;  ///< sensor noise, 8-bit grey levels
   int threads = 2;           ///< rendering threads (the output does not depend on it)
   uint64_t seed = 2026;

@@ -2,6 +2,7 @@
 mvcap_add_test(NAME studio/body SRCS body_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/motion SRCS motion_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/board_path SRCS board_path_test.cc LINK mvcap::studio)
+mvcap_add_test(NAME studio/take_writer SRCS take_writer_test.cc LINK mvcap::studio opencv_imgproc)
 # The committed fixtures against their manifest (quick), and a full regeneration compared
 # bit-for-bit (slow: it renders both takes).
 mvcap_add_test(NAME studio/fixtures SRCS fixtures_test.cc)
