@@ -43,9 +43,9 @@ and `ctest -R studio/fixtures` checks the files against MANIFEST.sha256.
 |---|---|
 | rig.yaml | ground-truth rig: 8 cameras on a ring, 480x360, 5 distortion coefficients each |
 | board.yaml | the double-sided ChArUco board waved in the calibration take: 5 x 7 squares of 0.2 m, DICT_4X4_50, front markers 0-16, back markers from back_first_marker_id (17), 5 mm thick (docs/conventions.md, board.yaml) |
-| calibration/ | calibration take (take.json, cam00..cam07.avi MJPEG, timestamps/, background/): frame 0 on the floor, frames 1-31 waved through the ring, 32-79 tilted close-ups of each camera in turn |
+| calibration/ | calibration take (take.json, cam00..cam07.mkv grey MJPEG, timestamps/; no clean plates): frame 0 on the floor, frames 1-63 waved through the ring, 64-119 tilted close-ups of each camera in turn (7 each) |
 | calibration_gt/board_poses.json | world_from_board of the front side per frame (q_wxyz, t in metres), with the cameras that see the front (pattern_visible_in) and the back (back_visible_in); frame 0 lies on the floor |
-| performance/ | performance take with clean plates in background/ |
+| performance/ | performance take (cam00..cam07.avi colour MJPEG) with clean plates in background/ |
 | performance_gt/joints.csv | ground-truth standard joints of the template, world metres |
 | performance_gt/scan_joints.csv | the same pose applied to the scan's skeleton |
 | performance_gt/poses.json | per frame: root translation and local joint rotations (w, x, y, z) |
@@ -305,6 +305,22 @@ RingRigOptions FixtureOptions::DefaultRig() {
   r.focal_px = 390.0;
   r.principal_offset_px = 8.0;
   return r;
+}
+
+BoardPathOptions FixtureOptions::DefaultBoardPath() {
+  BoardPathOptions p;
+  p.frames = 120;
+  p.close_ups_per_camera = 7;
+  return p;
+}
+
+SyntheticTakeOptions FixtureOptions::DefaultCalibrationTake() {
+  SyntheticTakeOptions t;
+  t.pixel_format = "mono8";
+  t.container = SyntheticVideo::kMkv;
+  t.video.codec = VideoCodec::kMjpeg;
+  t.video.mjpeg_quality = 90;
+  return t;
 }
 
 Board FixtureOptions::DefaultBoard() {
