@@ -316,7 +316,7 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
     if (!other.Factorize(A_in, coarse, &other_error)) return true;
     double fine_s = 0, coarse_s = 0;
     TimeThreeColumnSolves(*this, other, &fine_s, &coarse_s);
-    if (coarse_s < fine_s) *this = std::move(other);
+    if (coarse_s < 0.9 * fine_s) *this = std::move(other);
     return true;
   }
   if (A_in.rows() != A_in.cols())

@@ -24,9 +24,10 @@ class SparseCholesky {
     int relax_columns = 4;
     double relax_zeros = 0.0;
     /// Supernodal only: also factor with coarse amalgamation (32 columns, 10% zeros), time
-    /// 3-column solves of each (alternately, the shortest of six), and keep the faster. Fine supernodes suit meshes whose factor has
-    /// large fundamental supernodes; irregular meshes (a 100k-vertex body) solve faster with
-    /// coarse ones despite the padding. Costs one more factorization and a few solves.
+    /// 3-column solves of each (alternately, the shortest of six), and keep the coarse factor
+    /// only when it solves at least 10% faster: it is larger (its padding), and on a busy
+    /// machine the timings of two factors of the same speed differ by that much. Costs one more
+    /// factorization and a few solves.
     bool autotune_relaxation = true;
     /// Supernodal LL' only (ignored otherwise): also keep the factor's values rounded to float
     /// (4 bytes per factor non-zero on top of the double factor) and read those in the 3-column
