@@ -194,10 +194,8 @@ void DetectCharuco(const Board& board, const cv::Mat& grey_in, const BoardDetect
   // cornerSubPix, one call per corner since the window follows the local square size.
   for (size_t k = 0; k < predicted.size(); ++k) {
     int hw = options.subpix_half_window_px;
-    // The window stays clear of the markers (half a pixel inside the gap).
-    if (hw <= 0)
-      hw = std::clamp(std::min(static_cast<int>(0.1 * square_px[k]),
-                               static_cast<int>(gaps_px[k] - 0.5)), 2, 8);
+    // As large as the board allows: half a pixel inside the marker gap (see the option).
+    if (hw <= 0) hw = std::clamp(static_cast<int>(gaps_px[k] - 0.5), 2, 8);
     const cv::Point2f p = predicted[k];
     if (p.x < hw + 1 || p.y < hw + 1 || p.x > grey.cols - hw - 2 || p.y > grey.rows - hw - 2)
       continue;

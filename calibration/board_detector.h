@@ -33,9 +33,11 @@ struct BoardDetectorOptions {
   /// Median corner sharpness (1 / edge width, 1/px) below which a detection is "blurred"; 0.25 is
   /// a Gaussian blur of sigma ~3.2 px (sharpness ~ 0.8 / sigma). 0: off.
   double min_sharpness = 0.25;
-  /// Half window of the cornerSubPix refinement, pixels; 0 picks it from the local square size
-  /// (0.1 of a square, at most the marker gap less half a pixel, clamped to [2, 8]) so the window
-  /// never reaches a marker.
+  /// Half window of the cornerSubPix refinement, pixels; 0 picks it per corner as large as the
+  /// board allows: the local marker gap less half a pixel (ChArUco; a chessboard's corners use
+  /// 5), clamped to [2, 8], so the window sees the two crossing edges and never a marker. On the
+  /// rendered fixture this measured a median corner error of 0.070 px, against 0.075 px with the
+  /// earlier cap of 0.1 square.
   int subpix_half_window_px = 0;
   /// ChArUco: a corner is dropped when, in the image, the gap between it and the adjacent
   /// markers' borders ((square - marker) / 2 along the shorter projected square side) is below

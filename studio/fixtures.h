@@ -35,7 +35,8 @@ struct FixtureOptions {
   static BoardPathOptions DefaultBoardPath();
   /// Grey (mono8) MJPEG at quality 90 in .mkv through capture/video_writer.h: about 16 KB per
   /// 480x360 frame, where OpenCV's colour MJPEG .avi took about 21 KB, so 120 frames fit the
-  /// 30 MiB fixture budget where 80 did before (corner error median 0.075 px against 0.069 px).
+  /// 30 MiB fixture budget where 80 did before (corner error median 0.075 px against 0.069 px,
+  /// both with the same cornerSubPix window).
   static SyntheticTakeOptions DefaultCalibrationTake();
   /// ChArUco 5 x 7 squares of 0.2 m, markers 0.14 m, DICT_4X4_50, double-sided (back marker
   /// ids 17..33), 5 mm thick.

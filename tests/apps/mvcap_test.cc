@@ -52,8 +52,9 @@ TEST(Demo, WritesSummaryAndContactSheet) {
   EXPECT_LT(s["calibration"]["rms_px"].get<double>(), 0.5);
   EXPECT_NEAR(s["calibration"]["versus_truth"]["scale_to_truth"].get<double>(), 1.0, 0.01);
   // Issue 3's targets, as the summary judges them (calibration/fixture_calibration checks the
-  // figures themselves). The rotation target (0.05 deg) is met only narrowly (0.045 deg by
-  // calibration/fixture_calibration, other noise seeds up to 0.066): reported, not required.
+  // figures themselves). The rotation target (0.05 deg) is met on this fixture (0.040 deg by
+  // calibration/fixture_calibration) but not on every noise draw (up to 0.057 deg): reported here,
+  // required there.
   const nlohmann::json& targets = s["calibration"]["versus_truth"]["targets"];
   EXPECT_TRUE(targets["focal_error_percent"]["met"].get<bool>()) << targets.dump();
   EXPECT_TRUE(targets["principal_point_error_px"]["met"].get<bool>()) << targets.dump();

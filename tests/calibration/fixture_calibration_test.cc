@@ -177,7 +177,8 @@ TEST(FixtureCalibration, DetectionErrorOnRendersIsSubpixel) {
   std::printf("all: %d corners, RMS %.3f px, median %.3f px, max %.3f px, %.1f%% above 0.5 px\n",
               all.corners, all.rms_px, all.median_px, all.max_px, 100 * all.above_half_px);
   // Issue 3: cornerSubPix brings the median error to about 0.1 px on rendered boards (measured
-  // 0.075 px on the grey MJPEG at quality 90; 0.069 px on OpenCV's colour MJPEG); the tail above
+  // 0.070 px on the grey MJPEG at quality 90 with the gap-wide window, 0.075 px with a window of
+  // 0.1 square; 0.069 px on OpenCV's colour MJPEG with the narrower one); the tail above
   // 0.5 px (measured 1.0%) is what the bundle adjustment drops.
   EXPECT_LT(all.median_px, 0.1);
   EXPECT_LT(all.above_half_px, 0.02);
@@ -208,9 +209,10 @@ TEST(FixtureCalibration, MeetsIssueTargetsOnRenderedFixture) {
   // 480x360, 1 px is 0.15 deg). The wave through the ring alone left 0.79 px and 0.117 deg; 80
   // frames with 6 tilted close-ups per camera 0.55 px and 0.069 deg (colour MJPEG .avi). Grey
   // MJPEG (quality 90) fits 120 frames (63 waved, 7 close-ups per camera) in the 30 MiB budget:
-  // measured 0.37 px and 0.045 deg on this fixture. Met, but narrowly and for this noise draw:
-  // the same path with the sensor noise seeded 1 or 2 (FixtureOptions::seed) measured 0.066 and
-  // 0.048 deg, and 128 frames with 8 close-ups 0.040 (seed 2026) and 0.068 deg (seed 1).
+  // measured 0.32 px and 0.040 deg on this fixture (0.045 deg with a cornerSubPix window of 0.1
+  // square instead of the whole marker gap). Met on this noise draw; the same path with the
+  // sensor noise seeded 1 or 2 (FixtureOptions::seed) measured 0.057 and 0.033 deg (0.066 and
+  // 0.048 with the narrower window), so another draw can miss it.
   EXPECT_LT(cmp.max_rotation_error_deg, kMaxRotationErrorDeg);
   // Final RMS consistent with the detection noise: the RMS of the inlier detection errors
   // (those under the 0.5 px outlier threshold), within 25% (the fit absorbs a few degrees of
