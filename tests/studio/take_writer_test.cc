@@ -40,12 +40,11 @@ Rig SmallRig() {
   return MakeRingRig(o);
 }
 
+// The calibration fixture's encoding: grey MJPEG in .mkv.
 SyntheticTakeOptions Mono8Mkv() {
-  SyntheticTakeOptions o;
-  o.pixel_format = "mono8";
-  o.container = SyntheticVideo::kMkv;
-  o.video.codec = VideoCodec::kMjpeg;
-  o.video.mjpeg_quality = 90;
+  SyntheticTakeOptions o = FixtureOptions::DefaultCalibrationTake();
+  EXPECT_EQ(o.pixel_format, "mono8");
+  EXPECT_EQ(o.container, SyntheticVideo::kMkv);
   return o;
 }
 
