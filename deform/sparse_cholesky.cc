@@ -38,6 +38,40 @@ __attribute__((always_inline)) inline void Store4(double* p, V4 v) {
 }
 __attribute__((always_inline)) inline double Sum(V4 v) { return (v[0] + v[1]) + (v[2] + v[3]); }
 
+// The backward pass's product for C consecutive columns of a supernode's block (c: the first,
+// column-major with nsrow rows; zero above row j, its first column's index): for each column l,
+// the dot products of rows j..nsrow with the three work columns w, stored as y[3 l + 0..2].
+template <int C, typename T>
+__attribute__((always_inline)) inline void TransposedColumnsTimes(const T* c, int nsrow, int j,
+                                                                  const double* w0,
+                                                                  const double* w1,
+                                                                  const double* w2, double* y) {
+  V4 acc[C][3];
+  for (int l = 0; l < C; ++l) acc[l][0] = acc[l][1] = acc[l][2] = V4{0, 0, 0, 0};
+  int i = j;
+  for (; i + 4 <= nsrow; i += 4) {
+    const V4 e0 = Load4(w0 + i), e1 = Load4(w1 + i), e2 = Load4(w2 + i);
+    for (int l = 0; l < C; ++l) {
+      const V4 xl = Load4(c + static_cast<long>(l) * nsrow + i);
+      acc[l][0] += xl * e0;
+      acc[l][1] += xl * e1;
+      acc[l][2] += xl * e2;
+    }
+  }
+  double r[C][3];
+  for (int l = 0; l < C; ++l)
+    for (int k = 0; k < 3; ++k) r[l][k] = Sum(acc[l][k]);
+  for (; i < nsrow; ++i)
+    for (int l = 0; l < C; ++l) {
+      const double xl = c[static_cast<long>(l) * nsrow + i];
+      r[l][0] += xl * w0[i];
+      r[l][1] += xl * w1[i];
+      r[l][2] += xl * w2[i];
+    }
+  for (int l = 0; l < C; ++l)
+    for (int k = 0; k < 3; ++k) y[3 * l + k] = r[l][k];
+}
+
 // Supernodal solve with 3 right-hand sides interleaved (Y is n x 3 row-major, already permuted):
 // forward L y = b, then backward L' x = y, in place. Each supernode's block (nsrow x nscol,
 // column-major) holds, after InvertDiagonalBlocks, [D⁻¹; G] with D the supernode's lower
@@ -149,60 +183,12 @@ __attribute__((always_inline)) inline void SupernodalSolve3InPlaceImpl(const cho
     }
     // x_d = blockᵀ w, two columns at a time (six vector accumulators).
     int j = 0;
-    for (; j + 2 <= nscol; j += 2) {
-      const T* c0 = block + static_cast<long>(j) * nsrow;
-      const T* c1 = c0 + nsrow;
-      V4 s00 = {0, 0, 0, 0}, s01 = s00, s02 = s00, s10 = s00, s11 = s00, s12 = s00;
-      int i = j;
-      for (; i + 4 <= nsrow; i += 4) {
-        const V4 x0 = Load4(c0 + i), x1 = Load4(c1 + i);
-        const V4 e0 = Load4(w0 + i), e1 = Load4(w1 + i), e2 = Load4(w2 + i);
-        s00 += x0 * e0;
-        s01 += x0 * e1;
-        s02 += x0 * e2;
-        s10 += x1 * e0;
-        s11 += x1 * e1;
-        s12 += x1 * e2;
-      }
-      double r00 = Sum(s00), r01 = Sum(s01), r02 = Sum(s02);
-      double r10 = Sum(s10), r11 = Sum(s11), r12 = Sum(s12);
-      for (; i < nsrow; ++i) {
-        r00 += c0[i] * w0[i];
-        r01 += c0[i] * w1[i];
-        r02 += c0[i] * w2[i];
-        r10 += c1[i] * w0[i];
-        r11 += c1[i] * w1[i];
-        r12 += c1[i] * w2[i];
-      }
-      double* y = Y + 3L * (k1 + j);
-      y[0] = r00;
-      y[1] = r01;
-      y[2] = r02;
-      y[3] = r10;
-      y[4] = r11;
-      y[5] = r12;
-    }
-    if (j < nscol) {
-      const T* c0 = block + static_cast<long>(j) * nsrow;
-      V4 s00 = {0, 0, 0, 0}, s01 = s00, s02 = s00;
-      int i = j;
-      for (; i + 4 <= nsrow; i += 4) {
-        const V4 x0 = Load4(c0 + i);
-        s00 += x0 * Load4(w0 + i);
-        s01 += x0 * Load4(w1 + i);
-        s02 += x0 * Load4(w2 + i);
-      }
-      double r00 = Sum(s00), r01 = Sum(s01), r02 = Sum(s02);
-      for (; i < nsrow; ++i) {
-        r00 += c0[i] * w0[i];
-        r01 += c0[i] * w1[i];
-        r02 += c0[i] * w2[i];
-      }
-      double* y = Y + 3L * (k1 + j);
-      y[0] = r00;
-      y[1] = r01;
-      y[2] = r02;
-    }
+    for (; j + 2 <= nscol; j += 2)
+      TransposedColumnsTimes<2>(block + static_cast<long>(j) * nsrow, nsrow, j, w0, w1, w2,
+                                Y + 3L * (k1 + j));
+    if (j < nscol)
+      TransposedColumnsTimes<1>(block + static_cast<long>(j) * nsrow, nsrow, j, w0, w1, w2,
+                                Y + 3L * (k1 + j));
   }
 }
 
