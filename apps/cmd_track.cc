@@ -29,7 +29,8 @@ struct TrackArgs {
   int max_frames = -1, first_frame = 0;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
   bool stable_background = false, hull_cut = false;
-  bool adapt_shape = false;
+  bool adapt_shape = true;
+  bool backward_pass = true, recovery = true;
   double failure_iou = -1;  ///< < 0: the tracker's default
 };
 
@@ -126,6 +127,8 @@ void RunTrack(const TrackArgs& a) {
   options.hull_cut = a.hull_cut;
   if (a.failure_iou >= 0) options.tracker.failure_iou = a.failure_iou;
   options.adapt_shape = a.adapt_shape;
+  options.backward_pass = a.backward_pass;
+  options.tracker.recovery_hypotheses = a.recovery;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, a.out, &report, &error)) throw CommandError{error};
   std::ostringstream ious;
@@ -134,6 +137,9 @@ void RunTrack(const TrackArgs& a) {
     ious << (c ? " " : "") << report.cameras[c] << "=" << report.MeanIoU(static_cast<int>(c));
   spdlog::info("tracked {} frames at {:.1f} frames/s (silhouettes + fit); mean IoU {}",
                report.frames.size(), report.fps, ious.str());
+  const auto extra = [&](const char* key) { return report.extra.count(key) ? report.extra.at(key) : 0.0; };
+  spdlog::info("{:g} re-initializations, {:g} recoveries, {:g} frames replaced by the backward pass",
+               extra("reinitializations"), extra("recoveries"), extra("backward_frames"));
   if (a.adapt_shape && !report.notes.empty()) spdlog::info("{}", report.notes.front());
   for (const std::string& n : report.notes) spdlog::debug("{}", n);
   spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json{}", a.out,
@@ -171,9 +177,15 @@ void RegisterTrackCommand(CLI::App& app) {
                   "Re-initialize when the IoU falls below this in several cameras (default 0.75; "
                   "lower for noisy real silhouettes)")
       ->check(CLI::Range(0.0, 1.0));
-  cmd->add_flag("--adapt-shape", args->adapt_shape,
+  cmd->add_flag("--adapt-shape,!--no-adapt-shape", args->adapt_shape,
                 "Adapt the template's segment lengths and girths to the performer on the first 6 "
-                "frames (every 2nd) before tracking; writes OUT/template_adapted.ply/.json");
+                "frames (every 2nd) before tracking; writes OUT/template_adapted.ply/.json "
+                "(default on)");
+  cmd->add_flag("!--no-backward-pass", args->backward_pass,
+                "Do not re-track spans of suspect frames backwards from the good frame after them");
+  cmd->add_flag("!--no-recovery", args->recovery,
+                "On a failed frame, re-initialize from the visual hull only (no fits from the "
+                "previous pose or with the limbs swapped)");
   cmd->callback([args] { RunTrack(*args); });
 }
 

@@ -33,3 +33,13 @@ target_link_libraries(pose2sim_real PRIVATE mvcap::tracking mvcap::studio opencv
 target_compile_options(pose2sim_real PRIVATE ${MVCAP_WARNINGS})
 target_compile_definitions(pose2sim_real PRIVATE
   MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+# tracking/: the development suite (Blender-rendered takes in ../shared/data/video/blender_dev):
+# limb-joint error, IoU per camera and held out, silhouette IoU against the exact masks. Prints
+# figures; skips when the data are absent.
+add_executable(tracking_suite tracking_suite.cc)
+target_link_libraries(tracking_suite PRIVATE mvcap::tracking mvcap::studio opencv_imgproc opencv_imgcodecs opencv_videoio)
+target_compile_options(tracking_suite PRIVATE ${MVCAP_WARNINGS})
+target_compile_definitions(tracking_suite PRIVATE
+  MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")

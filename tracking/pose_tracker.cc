@@ -6,6 +6,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -166,6 +167,8 @@ void TrackerOptions::Check() const {
     throw std::invalid_argument("TrackerOptions: prediction_damping must be in [0, 1]");
   if (!(failure_iou >= 0 && failure_iou <= 1) || failure_cameras < 1)
     throw std::invalid_argument("TrackerOptions: failure_iou in [0, 1], failure_cameras >= 1");
+  if (!(failure_iou_drop >= 0 && failure_iou_drop <= 1) || failure_window < 1)
+    throw std::invalid_argument("TrackerOptions: failure_iou_drop in [0, 1], failure_window >= 1");
   if (heading_steps < 1 || !(hull_voxel_m > 0) || !(hull_half_extent_m > 0))
     throw std::invalid_argument("TrackerOptions: heading_steps >= 1, hull sizes > 0");
   if (threads < 1) throw std::invalid_argument("TrackerOptions: threads must be >= 1");
@@ -220,6 +223,7 @@ struct PoseTracker::Impl {
   // residuals are in current pixels; costs are divided by its square and Huber scales multiplied
   // by it, so a level change keeps the balance of image terms and priors.
   double level_scale = 1.0;
+  std::vector<std::deque<double>> iou_history;  // per camera, the last frames' IoUs
 
   // Per-evaluation scratch.
   std::vector<Eigen::Isometry3d> T;
@@ -561,6 +565,128 @@ struct PoseTracker::Impl {
     return true;
   }
 
+  // The pose mirrored limb by limb: the left and right arms (shoulders, elbows) and/or legs
+  // (hips, knees, ankles) exchange their rotations, each mirrored across the body's sagittal
+  // plane (x = 0 of the world-aligned rest frame: R' = M R M with M = diag(-1, 1, 1), i.e. the
+  // rotation vector v' = -M v), expressed in the partner's basis; the torso stays.
+  Eigen::VectorXd SwapSides(const Eigen::VectorXd& th, bool arms, bool legs) const {
+    static const char* kArm[] = {"shoulder", "elbow", "wrist"};
+    static const char* kLeg[] = {"hip", "knee", "ankle", "toe"};
+    Eigen::VectorXd out = th;
+    const Skeleton& sk = space.skeleton();
+    const Eigen::Matrix3d minus_m = Eigen::Vector3d(1, -1, -1).asDiagonal();
+    auto swap_joint = [&](const std::string& part) {
+      const int l = sk.Find("left_" + part), r = sk.Find("right_" + part);
+      if (l < 0 || r < 0) return;
+      const Eigen::Vector3d vl = JointVector(th, l), vr = JointVector(th, r);
+      SetJointVector(space.basis(r).transpose() * (minus_m * (space.basis(l) * vl)), r, &out);
+      SetJointVector(space.basis(l).transpose() * (minus_m * (space.basis(r) * vr)), l, &out);
+    };
+    if (arms)
+      for (const char* p : kArm) swap_joint(p);
+    if (legs)
+      for (const char* p : kLeg) swap_joint(p);
+    return space.Clamp(out);
+  }
+  // A joint's rotation components (flex, swing, twist; 0 where disabled) and their inverse.
+  Eigen::Vector3d JointVector(const Eigen::VectorXd& th, int joint) const {
+    Eigen::Vector3d v = Eigen::Vector3d::Zero();
+    for (int d = 0; d < space.num_dofs(); ++d) {
+      const PoseDof& dof = space.dofs()[d];
+      if (dof.kind == PoseDof::Kind::kJointRotation && dof.joint == joint) v[dof.component] = th[d];
+    }
+    return v;
+  }
+  void SetJointVector(const Eigen::Vector3d& v, int joint, Eigen::VectorXd* th) const {
+    for (int d = 0; d < space.num_dofs(); ++d) {
+      const PoseDof& dof = space.dofs()[d];
+      if (dof.kind == PoseDof::Kind::kJointRotation && dof.joint == joint) (*th)[d] = v[dof.component];
+    }
+  }
+
+  // Fits all DoFs from `start` without the temporal prior at the fit level; returns iterations.
+  int FitFrom(const Eigen::VectorXd& start) {
+    const bool saved_temporal = use_temporal;
+    use_temporal = false;
+    theta = start;
+    const int its = Solve(all_dofs, options.full_iterations + 2, nullptr, nullptr);
+    use_temporal = saved_temporal;
+    return its;
+  }
+
+  // Counts the cameras that fail with these IoUs (TrackerOptions::failure_iou).
+  int Failures(const std::vector<double>& iou) const {
+    int failures = 0;
+    for (size_t c = 0; c < iou.size(); ++c) {
+      if (!std::isfinite(iou[c]) || iou[c] >= options.failure_iou) continue;
+      if (c < iou_history.size() &&
+          static_cast<int>(iou_history[c].size()) >= options.failure_window) {
+        const std::deque<double>& h = iou_history[c];
+        std::vector<double> sorted(h.begin(), h.end());
+        std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+        if (iou[c] >= sorted[sorted.size() / 2] - options.failure_iou_drop) continue;
+      }
+      ++failures;
+    }
+    return failures;
+  }
+  // Appends a frame's IoUs to the per-camera histories (the last failure_window kept).
+  void RecordIoU(const std::vector<double>& iou) {
+    iou_history.resize(iou.size());
+    for (size_t c = 0; c < iou.size(); ++c) {
+      if (!std::isfinite(iou[c])) continue;
+      iou_history[c].push_back(iou[c]);
+      while (static_cast<int>(iou_history[c].size()) > options.failure_window)
+        iou_history[c].pop_front();
+    }
+  }
+
+  // After a failed frame (the tracked pose in theta): fits from the other starts in turn (the
+  // previous frame's pose, the limbs swapped, the visual hull), stopping at the first whose fit
+  // fails in fewer than `need` cameras, and keeps the best mean IoU. `measure` fills per-camera
+  // IoUs of theta.
+  template <typename Measure>
+  void Recover(const std::vector<cv::Mat>& masks, const Eigen::VectorXd& previous, bool refined,
+               int need, const Measure& measure, TrackFrameSummary* summary) {
+    if (refined) PrepareLevel(masks, options.fit_downsample);
+    const Eigen::VectorXd tracked = theta;
+    Eigen::VectorXd best = tracked;
+    std::vector<double> best_iou = summary->iou;
+    double best_mean = summary->MeanIoU();
+    std::string best_name = "tracked";
+    auto consider = [&](const std::string& name) {
+      std::vector<double> iou;
+      measure(&iou);
+      TrackFrameSummary probe;
+      probe.iou = iou;
+      const double mean = probe.MeanIoU();
+      if (mean > best_mean) best = theta, best_iou = iou, best_mean = mean, best_name = name;
+      return Failures(best_iou) < need;
+    };
+    bool done = false;
+    if (options.recovery_hypotheses) {
+      const std::pair<const char*, Eigen::VectorXd> starts[] = {
+          {"previous pose", previous},
+          {"swap arms", SwapSides(tracked, true, false)},
+          {"swap legs", SwapSides(tracked, false, true)},
+          {"swap arms and legs", SwapSides(tracked, true, true)}};
+      for (const auto& [name, start] : starts) {
+        summary->iterations += FitFrom(start);
+        if ((done = consider(name))) break;
+      }
+    }
+    if (!done) {
+      double c0, c1;
+      summary->iterations += Initialize(&c0, &c1);
+      consider("visual hull");
+    }
+    theta = best;
+    summary->recovery = best_name;
+    if (best_name == "tracked") return;
+    summary->iou = best_iou;
+    summary->termination = best_name == "visual hull" ? "reinitialized" : "recovered";
+  }
+
   // Initialization: hull centroid + heading search + full fit. Returns iterations.
   int Initialize(double* cost_begin, double* cost_end) {
     Eigen::Vector2d c;
@@ -660,6 +786,7 @@ void PoseTracker::SetPose(const Eigen::VectorXd& params) {
 void PoseTracker::Reset() {
   impl_->initialized = false;
   impl_->have_prev = false;
+  impl_->iou_history.clear();
 }
 
 const PoseSpace& PoseTracker::space() const { return impl_->space; }
@@ -746,28 +873,13 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
   };
   if (m.options.measure_iou) {
     measure(&summary.iou);
-    int failures = 0;
-    for (double v : summary.iou)
-      if (std::isfinite(v) && v < m.options.failure_iou) ++failures;
-    if (failures >= std::min(m.options.failure_cameras, nvalid) &&
-        summary.termination == "tracked") {
-      const Eigen::VectorXd tracked = m.theta;
-      const double tracked_iou = summary.MeanIoU();
-      if (refined) m.PrepareLevel(masks, m.options.fit_downsample);
-      double c0, c1;
-      summary.iterations += m.Initialize(&c0, &c1);
-      std::vector<double> iou2;
-      measure(&iou2);
-      TrackFrameSummary probe;
-      probe.iou = iou2;
-      if (probe.MeanIoU() > tracked_iou) {
-        summary.iou = iou2;
-        summary.final_cost = c1;
-        summary.termination = "reinitialized";
-      } else {
-        m.theta = tracked;
-      }
+    const int need = std::min(m.options.failure_cameras, nvalid);
+    if (m.Failures(summary.iou) >= need && summary.termination == "tracked") {
+      const auto tr0 = Clock::now();
+      m.Recover(masks, theta_before, refined, need, measure, &summary);
+      summary.recovery_seconds = Seconds(tr0, Clock::now());
     }
+    m.RecordIoU(summary.iou);
   }
   summary.iou_seconds = Seconds(t2, Clock::now());
   // Velocity for the next prediction: none across an (re-)initialization.

@@ -55,8 +55,20 @@ struct TrackerOptions {
   double temporal_translation_weight = 2000.0;  ///< per m^2 from the prediction
   double twist_rest_weight = 5.0;  ///< per rad^2 of twist away from rest
   double prediction_damping = 0.7;  ///< fraction of the last velocity carried into the prediction
-  double failure_iou = 0.75;        ///< IoU below this in a camera counts as a failure there
+  /// A camera fails in a frame when its IoU is below `failure_iou` and, once the camera has
+  /// `failure_window` frames of history, also more than `failure_iou_drop` below the median of
+  /// its last `failure_window` IoUs: footage whose silhouettes never reach failure_iou (a
+  /// different body, soft shadows) is judged against its own level, not re-initialized on
+  /// every frame.
+  double failure_iou = 0.75;
+  double failure_iou_drop = 0.1;
+  int failure_window = 10;
   int failure_cameras = 2;          ///< failures in this many cameras trigger re-initialization
+  /// Recovery after a failure: besides the re-initialization from the visual hull, fit from
+  /// the previous frame's pose (no velocity) and from the tracked pose with the left and right
+  /// arms, legs or both swapped, and keep the start whose fit has the best mean IoU
+  /// (false: the re-initialization alone).
+  bool recovery_hypotheses = true;
   int heading_steps = 12;           ///< headings tried at initialization (360 / n degrees apart)
   double hull_voxel_m = 0.05;       ///< visual hull voxel size
   double hull_half_extent_m = 3.0;  ///< hull search volume: |x|, |y| <= this, 0 <= z <= 2.5 m
@@ -69,8 +81,13 @@ struct TrackerOptions {
 
 /// What happened in one frame.
 struct TrackFrameSummary {
-  /// "not run", "tracked", "initialized", "reinitialized", "no silhouettes"
+  /// "not run", "tracked", "initialized", "reinitialized" (from the visual hull), "recovered"
+  /// (a failure fixed by another start: `recovery`), "no silhouettes"
   std::string termination = "not run";
+  /// After a failure: the start kept ("tracked" when none was better, "previous pose",
+  /// "swap arms", "swap legs", "swap arms and legs", "visual hull"); empty otherwise.
+  std::string recovery;
+  double recovery_seconds = 0;  ///< wall clock spent on the failure's hypotheses
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
   std::vector<double> iou;           ///< per camera (tracker order), NaN for a skipped camera

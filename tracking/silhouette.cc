@@ -10,6 +10,43 @@
 namespace mvcap {
 namespace {
 
+// Per pixel of `frame_bgr` (CV_8UC3): the normalized cross-correlation of its luminance with
+// `background_luma` (CV_32F, same size) over a `win` window; 0 where either is flat.
+void FrameBackgroundNcc(const cv::Mat& frame_bgr, const cv::Mat& background_luma, cv::Size win,
+                        cv::Mat* ncc) {
+  cv::Mat y;
+  cv::Mat f32;
+  frame_bgr.convertTo(f32, CV_32FC3);
+  cv::transform(f32, y, cv::Matx13f(0.114f, 0.587f, 0.299f));
+  const cv::Mat& b = background_luma;
+  cv::Mat my, mb, myy, mbb, myb;
+  const auto box = [&](const cv::Mat& in, cv::Mat* out) {
+    cv::boxFilter(in, *out, CV_32F, win, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+  };
+  box(y, &my), box(b, &mb), box(y.mul(y), &myy), box(b.mul(b), &mbb), box(y.mul(b), &myb);
+  ncc->create(y.size(), CV_32F);
+  for (int r = 0; r < y.rows; ++r) {
+    const float *a = my.ptr<float>(r), *c = mb.ptr<float>(r), *aa = myy.ptr<float>(r),
+                *cc = mbb.ptr<float>(r), *ac = myb.ptr<float>(r);
+    float* out = ncc->ptr<float>(r);
+    for (int x = 0; x < y.cols; ++x) {
+      const float vy = aa[x] - a[x] * a[x], vb = cc[x] - c[x] * c[x], cov = ac[x] - a[x] * c[x];
+      out[x] = vy > 1e-3f && vb > 1e-3f ? cov / std::sqrt(vy * vb) : 0.0f;
+    }
+  }
+}
+
+// Per pixel: the variance of `luma` over a (2 r + 1)^2 window, grey levels^2 (zeros when
+// r == 0).
+cv::Mat LocalVariance(const cv::Mat& luma, int r) {
+  if (r <= 0) return cv::Mat::zeros(luma.size(), CV_32F);
+  const cv::Size win(2 * r + 1, 2 * r + 1);
+  cv::Mat mean, mean2;
+  cv::boxFilter(luma, mean, CV_32F, win, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+  cv::boxFilter(luma.mul(luma), mean2, CV_32F, win, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+  return cv::max(mean2 - mean.mul(mean), 0.0);
+}
+
 constexpr double kRayleighMedian = 1.17741;  // median of a unit-sigma 2-D Rayleigh variable
 
 // Luminance (Rec. 601) of a BGR image (CV_8UC3 or CV_32FC3), CV_32F.
@@ -23,7 +60,7 @@ cv::Mat Luma(const cv::Mat& bgr) {
 // Per-thread work images, reused from frame to frame: allocating them anew for every frame
 // costs more (page faults) than the arithmetic on them.
 struct Scratch {
-  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, fg, blocks;                // Classify
+  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, fg, blocks, ncc;           // Classify
   cv::Mat inner, outer, inv_inner, f32, w32, w3, fw, fs, wsum, dist, label_in, label_out, out;  // Refine
   std::vector<int> where_in, where_out;
 };
@@ -50,6 +87,13 @@ void SilhouetteOptions::Check() const {
     throw std::invalid_argument("SilhouetteOptions: dark_background must be >= 0");
   if (!(shadow_chroma_factor > 0 && shadow_chroma_factor <= 1))
     throw std::invalid_argument("SilhouetteOptions: shadow_chroma_factor must be in (0, 1]");
+  if (!(shadow_ncc_min >= -1 && shadow_ncc_min <= 1) ||
+      !(shadow_ncc_covered >= -1 && shadow_ncc_covered <= shadow_ncc_min))
+    throw std::invalid_argument(
+        "SilhouetteOptions: need -1 <= shadow_ncc_covered <= shadow_ncc_min <= 1");
+  if (!(shadow_max_tint >= 0 && shadow_max_tint < 1) || !(shadow_plate_texture_factor >= 0))
+    throw std::invalid_argument(
+        "SilhouetteOptions: shadow_max_tint must be in [0, 1), shadow_plate_texture_factor >= 0");
   if (shadow_texture_radius_px < 0 || !(shadow_texture_factor > 0))
     throw std::invalid_argument(
         "SilhouetteOptions: shadow_texture_radius_px must be >= 0, shadow_texture_factor > 0");
@@ -88,6 +132,7 @@ SilhouetteExtractor::SilhouetteExtractor(const BackgroundModel& background,
   luma_ = Luma(background_);
   inv_luma_ = 1.0 / cv::max(luma_, 1.0);
   luma2_ = luma_.mul(luma_);
+  plate_var_ = LocalVariance(luma_, options_.shadow_texture_radius_px);
 }
 
 cv::Mat SilhouetteExtractor::Prefilter(const cv::Mat& frame) const {
@@ -150,13 +195,19 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
   const float thr = static_cast<float>(options_.k_sigma * sigma);
   const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
   const float thr_dark = static_cast<float>(options_.shadow_chroma_factor) * thr;
-  // Pass 2: classify by colour alone; shadow candidates are marked 128 for the texture test.
+  // Pass 2: classify by colour alone; shadow candidates are marked 128 for the texture test,
+  // tinted-shadow candidates 64.
+  const bool tint_on = options_.shadow_max_tint > 0 && options_.shadow_texture_radius_px > 0;
+  const float max_tint2 = static_cast<float>(options_.shadow_max_tint * options_.shadow_max_tint);
+  const float plate_texture_thr =
+      static_cast<float>(options_.shadow_plate_texture_factor * sigma * sigma);
   raw->create(rows, cols, CV_8U);
   int fg_count = 0, shadow_count = 0;
   for (int r = 0; r < rows; ++r) {
     const float* d = d_img.ptr<float>(r);
     const float* a = a_img.ptr<float>(r);
     const float* inv = inv_norm2_.ptr<float>(r);
+    const float* tex = plate_var_.ptr<float>(r);
     uchar* out = raw->ptr<uchar>(r);
     for (int c = 0; c < cols; ++c) {
       uchar v = 0;
@@ -164,7 +215,10 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
         const float brightness_thr = thr * std::sqrt(inv[c]);  // noise in ratio units
         const bool fg = d[c] > (a[c] < 1.0f ? thr_dark : thr) || a[c] < shadow_min ||
                         a[c] > 1.0f + brightness_thr;
-        v = fg ? 255 : a[c] < 1.0f - brightness_thr ? 128 : 0;
+        // A tinted shadow: darker, a moderate relative colour change, a textured background.
+        const bool tinted = fg && tint_on && a[c] >= shadow_min && a[c] < 1.0f - brightness_thr &&
+                            d[c] * d[c] * inv[c] < max_tint2 && tex[c] > plate_texture_thr;
+        v = tinted ? 64 : fg ? 255 : a[c] < 1.0f - brightness_thr ? 128 : 0;
       } else {
         v = d[c] > thr ? 255 : 0;
       }
@@ -256,22 +310,46 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
     cv::boxFilter(w, sw, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
     const float factor = static_cast<float>(options_.shadow_texture_factor * sigma * sigma);
     const float min_count = 0.5f * win.area();
+    // Over a textured background the normalized cross-correlation of frame and background
+    // luminance in the window decides: a shadow keeps the texture (NCC near 1), a performer
+    // does not (near 0).
+    FrameBackgroundNcc(framev, luma_(roi), win, &sc.ncc);
+    const cv::Mat tex = plate_var_(roi);
+    const float ncc_min = static_cast<float>(options_.shadow_ncc_min);
+    const float ncc_covered = static_cast<float>(options_.shadow_ncc_covered);
     for (int r = 0; r < rr; ++r) {
       uchar* out = rawv.ptr<uchar>(r);
       const float *n = sw.ptr<float>(r), *v = sh.ptr<float>(r), *yb2 = luma2v.ptr<float>(r);
-      const float* a = av.ptr<float>(r);
+      const float *a = av.ptr<float>(r), *ncc = sc.ncc.ptr<float>(r), *pv = tex.ptr<float>(r);
       for (int c = 0; c < cc; ++c) {
         // Candidates: every pixel darker than the background that passed the colour test
-        // (skin a little darker than the floor is not beyond the noise in brightness).
-        const bool cand = out[c] == 128 || (out[c] == 0 && a[c] < 1.0f);
+        // (skin a little darker than the floor is not beyond the noise in brightness), and
+        // the tinted-shadow candidates.
+        const bool cand = out[c] == 128 || out[c] == 64 || (out[c] == 0 && a[c] < 1.0f);
+        if (!cand) continue;
+        // The background's texture shows through, darkened: evidence of a shadow that
+        // overrules the ratio test (and the chroma shift of a tinted candidate).
+        const bool textured = ncc_min < 1 && pv[c] > plate_texture_thr;
+        const bool keeps_texture = textured && ncc[c] >= ncc_min;
+        // The background's texture is gone: something covers it.
+        if (textured && ncc[c] < ncc_covered) {
+          out[c] = 255;
+          continue;
+        }
+        if (out[c] == 64) {
+          out[c] = keeps_texture ? 128 : 255;
+          continue;
+        }
         // Variance of the ratio's high-pass in grey levels of the background's luminance.
         const bool texture = n[c] >= min_count && v[c] * yb2[c] > factor * n[c];
-        out[c] = cand && texture ? 255 : out[c];
+        if (texture && !keeps_texture) out[c] = 255;
       }
     }
   }
   cv::compare(*raw, 128, sc.fg, cv::CMP_EQ);
   shadow_count = cv::countNonZero(sc.fg);
+  cv::compare(*raw, 64, sc.fg, cv::CMP_EQ);
+  shadow_count += cv::countNonZero(sc.fg);  // tinted shadows the texture test did not reject
   cv::threshold(*raw, *raw, 200, 255, cv::THRESH_BINARY);  // 0, 128 (shadow) -> 0; 255 stays
   fg_count = cv::countNonZero(*raw);
   if (ratio) *ratio = a_img;

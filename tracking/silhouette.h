@@ -51,6 +51,28 @@ struct SilhouetteOptions {
   /// lets MJPEG noise on the strong floor grain through (false positives), 6 misses more skin.
   int shadow_texture_radius_px = 2;
   double shadow_texture_factor = 4.0;
+  /// Shadows over a textured background: a cast shadow darkens the background but keeps its
+  /// texture, and a shadow lit by the sky or by light bounced off coloured walls shifts its
+  /// chroma a little too, so the colour test alone calls it foreground. Where the background's
+  /// luminance varies over the texture window by more than `shadow_plate_texture_factor` *
+  /// sigma^2 (variance, sigma the frame's noise) and the normalized cross-correlation of frame
+  /// and background luminance over that window is at least `shadow_ncc_min`, a shadow candidate
+  /// is a shadow: this overrules the luminance-ratio test above (which compressed video's
+  /// texture noise fails), and it clears tinted candidates, pixels darker than the background
+  /// (ratio in [shadow_min_brightness, 1)) whose chroma distance exceeds the threshold but stays
+  /// below `shadow_max_tint` * |B|; a tinted candidate without that evidence is foreground.
+  /// A limb's edge pixels, whose windows straddle a textured floor, can pass for shadow: about
+  /// one pixel along such edges is lost.
+  /// Where the background is textured and the correlation is below `shadow_ncc_covered`, its
+  /// texture is gone: a candidate there is foreground (a dark limb over a tiled floor); -1 = off.
+  /// Measured (bench/tracking_suite): 0.2 raises the Blender hop take's silhouette IoU from
+  /// 0.867 to 0.878 (mean of 8 cameras) but lowers our fixture's from 0.973 to 0.971 (its
+  /// rendered shadows over fine grain correlate weakly), so it is off by default.
+  /// shadow_ncc_min = 1 turns both tests off.
+  double shadow_max_tint = 0.25;
+  double shadow_plate_texture_factor = 8.0;
+  double shadow_ncc_min = 0.5;
+  double shadow_ncc_covered = -1;
   /// Erosion after the closing, pixels: a crude fix for the bleed of chroma-subsampled video
   /// (JPEG/MJPEG 4:2:0) at every edge; `refine_band_px` replaces it.
   int final_erode_px = 0;
@@ -114,6 +136,7 @@ class SilhouetteExtractor {
   cv::Mat luma_;            // CV_32F, background luminance
   cv::Mat inv_luma_;        // CV_32F, 1 / max(1, luminance)
   cv::Mat luma2_;           // CV_32F, luminance^2
+  cv::Mat plate_var_;       // CV_32F, variance of the luminance over the texture window
   cv::Mat Prefilter(const cv::Mat& frame) const;
   // Classify() with the per-pixel brightness ratio (CV_32F) for the refinement.
   void ClassifyImpl(const cv::Mat& frame, cv::Mat* raw, cv::Mat* ratio, SilhouetteStats* stats) const;

@@ -12,6 +12,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <stdexcept>
@@ -84,6 +85,8 @@ void TakeTrackOptions::Check() const {
   }
   if (median_frames < 1) throw std::invalid_argument("TakeTrackOptions: median_frames must be >= 1");
   if (first_frame < 0) throw std::invalid_argument("TakeTrackOptions: first_frame must be >= 0");
+  if (!(suspect_iou_drop >= 0 && suspect_iou_drop <= 1))
+    throw std::invalid_argument("TakeTrackOptions: suspect_iou_drop must be in [0, 1]");
 }
 
 bool BuildBackgrounds(const Take& take, int median_frames, std::vector<BackgroundModel>* models,
@@ -125,12 +128,24 @@ bool BuildBackgrounds(const Take& take, int median_frames, std::vector<Backgroun
   return true;
 }
 
-bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_body,
-               const TakeTrackOptions& options, const std::string& out_dir, TrackReport* report_out,
-               std::string* error) {
-  options.Check();
-  const auto t_start = Clock::now();
-  // Cameras: fitted (by name) and held out (the rest of the take that the rig knows).
+namespace {
+
+// The take's cameras the tracker fits (by options.cameras, else every rig camera of the take) and
+// those it only measures (held out): take and rig indices, fitted ones first.
+struct CameraSelection {
+  std::vector<int> fit_take, fit_rig, held_take, held_rig;
+  std::vector<int> AllTake() const {
+    std::vector<int> all = fit_take;
+    all.insert(all.end(), held_take.begin(), held_take.end());
+    return all;
+  }
+  int RigIndex(size_t selected) const {
+    return selected < fit_rig.size() ? fit_rig[selected] : held_rig[selected - fit_rig.size()];
+  }
+};
+
+bool SelectCameras(const Take& take, const Rig& rig, const TakeTrackOptions& options,
+                   CameraSelection* sel, std::string* error) {
   std::vector<std::string> fit_names = options.cameras;
   if (fit_names.empty())
     for (const TakeCamera& tc : take.cameras)
@@ -139,7 +154,6 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
     if (error) *error = take.dir + ": no camera of the take is in the rig";
     return false;
   }
-  std::vector<int> fit_take, fit_rig, held_take, held_rig;
   for (const std::string& n : fit_names) {
     const int t = take.Find(n), r = rig.Find(n);
     if (t < 0 || r < 0) {
@@ -151,234 +165,423 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
       if (error) *error = n + ": rig image size differs from the take's video size";
       return false;
     }
-    fit_take.push_back(t), fit_rig.push_back(r);
+    sel->fit_take.push_back(t), sel->fit_rig.push_back(r);
   }
-  if (options.measure_held_out)
-    for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t) {
-      const int r = rig.Find(take.cameras[t].name);
-      if (r < 0 || std::find(fit_take.begin(), fit_take.end(), t) != fit_take.end()) continue;
-      if (rig.cameras[r].image_width != take.cameras[t].width ||
-          rig.cameras[r].image_height != take.cameras[t].height)
-        continue;
-      held_take.push_back(t), held_rig.push_back(r);
+  if (!options.measure_held_out) return true;
+  for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t) {
+    const int r = rig.Find(take.cameras[t].name);
+    if (r < 0 || std::find(sel->fit_take.begin(), sel->fit_take.end(), t) != sel->fit_take.end())
+      continue;
+    if (rig.cameras[r].image_width != take.cameras[t].width ||
+        rig.cameras[r].image_height != take.cameras[t].height)
+      continue;
+    sel->held_take.push_back(t), sel->held_rig.push_back(r);
+  }
+  return true;
+}
+
+// One background model per take camera (clean plate, else the median or the stable run).
+bool MakeBackgrounds(const Take& take, const TakeTrackOptions& options,
+                     std::vector<BackgroundModel>* backgrounds, std::string* error) {
+  if (options.background != TakeTrackOptions::Background::kStable)
+    return BuildBackgrounds(take, options.median_frames, backgrounds, error);
+  backgrounds->assign(take.cameras.size(), BackgroundModel());
+  for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t) {
+    cv::Mat plate = ReadBackground(take, t);
+    if (plate.empty() && !StableBackgroundFromVideo(take.VideoPath(t), options.stable, &plate, error))
+      return false;
+    (*backgrounds)[t] = BackgroundFromPlate(plate);
+  }
+  return true;
+}
+
+std::vector<uchar> EncodeMask(const cv::Mat& mask) {
+  std::vector<uchar> png;
+  if (!mask.empty()) cv::imencode(".png", mask, png);
+  return png;
+}
+cv::Mat DecodeMask(const std::vector<uchar>& png) {
+  return png.empty() ? cv::Mat() : cv::imdecode(png, cv::IMREAD_GRAYSCALE);
+}
+
+// One frame of the track, kept until the outputs are written: its pose, what the tracker said,
+// the held-out IoUs and the silhouettes (PNG in memory: fitted cameras, then held out; empty =
+// no mask), which the backward pass and the mask videos reuse.
+struct TrackedFrame {
+  int frame = 0;
+  Eigen::VectorXd params;
+  TrackFrameSummary summary;
+  std::vector<double> held_iou;
+  std::vector<std::vector<uchar>> masks_png;
+  bool backward = false;  ///< the backward pass's fit replaced the forward one
+
+  // The weakest fitted camera's IoU (NaN when none was measured).
+  double Confidence() const {
+    double lo = std::numeric_limits<double>::quiet_NaN();
+    for (double v : summary.iou)
+      if (std::isfinite(v) && !(v >= lo)) lo = v;
+    return lo;
+  }
+  std::vector<cv::Mat> FitMasks(size_t fit_count) const {
+    std::vector<cv::Mat> masks;
+    for (size_t i = 0; i < fit_count; ++i) masks.push_back(DecodeMask(masks_png[i]));
+    return masks;
+  }
+};
+
+// What the stages of the track share.
+struct TrackContext {
+  const Take& take;
+  const Rig& rig;
+  const TakeTrackOptions& options;
+  CameraSelection sel;
+  std::vector<Camera> fit_cams;
+  std::vector<std::unique_ptr<SilhouetteExtractor>> extractors;  // per take camera
+  std::optional<HullConsistency> hull;  // built on the first frame whose views agree
+  std::vector<std::string> notes;
+};
+
+// The silhouettes of one frameset for every selected camera (take order), cut to the other
+// views' hull when options.hull_cut; `fit_masks` gets the fitted cameras' masks.
+void FrameSilhouettes(TrackContext* ctx, int frame, const std::vector<cv::Mat>& images,
+                      std::vector<cv::Mat>* masks, std::vector<cv::Mat>* fit_masks) {
+  const std::vector<int> all_take = ctx->sel.AllTake();
+  masks->assign(ctx->take.cameras.size(), cv::Mat());
+  ForCameras(static_cast<int>(all_take.size()), [&](int i) {
+    const int t = all_take[i];
+    if (!images[t].empty()) ctx->extractors[t]->Extract(images[t], &(*masks)[t]);
+  });
+  fit_masks->clear();
+  for (int t : ctx->sel.fit_take) fit_masks->push_back((*masks)[t]);
+  if (!ctx->options.hull_cut) return;
+  if (!ctx->hull) {
+    HullBox box;
+    std::string why;
+    if (!FindHullBox(ctx->fit_cams, *fit_masks, ctx->options.hull_box, frame, &box, &why)) {
+      ctx->notes.push_back(why + " (silhouettes not cut)");
+      return;
     }
+    HullConsistencyOptions h = ctx->options.hull;
+    h.keep = ctx->options.silhouettes;
+    ctx->hull.emplace(ctx->fit_cams, box.box, h);
+  }
+  ctx->hull->Apply(fit_masks);
+  for (size_t i = 0; i < ctx->sel.fit_take.size(); ++i) (*masks)[ctx->sel.fit_take[i]] = (*fit_masks)[i];
+}
+
+// Shape adaptation on the first frames (options.shape_frames, shape_frame_step apart): tracks
+// them with the template, AdaptShape, writes template_adapted.ply/.json; the reader is rewound.
+bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
+                             const SkinnedMesh& template_body, const std::string& out_dir,
+                             SkinnedMesh* adapted, std::string* error) {
+  const TakeTrackOptions& options = ctx->options;
+  PoseTracker first(template_body, ctx->fit_cams, options.tracker);
+  std::vector<std::vector<cv::Mat>> shape_masks;
+  std::vector<Eigen::VectorXd> shape_poses;
+  std::vector<cv::Mat> images, masks, fit_masks;
+  const int last = options.max_frames >= 0 ? options.first_frame + options.max_frames
+                                           : std::numeric_limits<int>::max();
+  for (int frame = options.first_frame;
+       frame < last && static_cast<int>(shape_masks.size()) < options.shape_frames; ++frame) {
+    const FrameRead read = ReadNextFrame(reader, &images, error);
+    if (read == FrameRead::kError) return false;
+    if (read == FrameRead::kEnd) break;
+    FrameSilhouettes(ctx, frame, images, &masks, &fit_masks);
+    const TrackFrameSummary s = first.Track(fit_masks);  // every frame, so the track holds
+    if ((frame - options.first_frame) % options.shape_frame_step != 0) continue;
+    if (!s.IsSolutionUsable()) continue;
+    shape_masks.push_back(fit_masks);
+    shape_poses.push_back(first.params());
+  }
+  if (shape_masks.empty()) {
+    if (error) *error = ctx->take.dir + ": shape adaptation: no usable frame at the start of the take";
+    return false;
+  }
+  ShapeAdaptSummary summary;
+  if (!AdaptShape(template_body, ctx->fit_cams, shape_masks, &shape_poses, options.shape, &summary,
+                  error))
+    return false;
+  *adapted = ApplyShape(template_body, summary.shape);
+  ctx->notes.push_back(summary.BriefReport());
+  if (!WriteSkinnedMesh((fs::path(out_dir) / "template_adapted.ply").string(),
+                        (fs::path(out_dir) / "template_adapted.json").string(), *adapted, error))
+    return false;
+  return reader->Seek(options.first_frame, error);
+}
+
+// Held-out IoUs of the tracker's current pose against the held-out cameras' masks.
+std::vector<double> HeldOutIoU(const TrackContext& ctx, const PoseTracker& tracker,
+                               const std::vector<cv::Mat>& held_masks) {
+  const Eigen::MatrixX3d V = tracker.Vertices();
+  std::vector<double> iou;
+  for (size_t i = 0; i < ctx.sel.held_take.size(); ++i)
+    iou.push_back(SilhouetteIoU(ctx.rig.cameras[ctx.sel.held_rig[i]], V, tracker.body().mesh.F,
+                                held_masks[i]));
+  return iou;
+}
+
+struct PassTimes {
+  double decode = 0, silhouettes = 0, fit = 0, iou = 0, recovery = 0;
+};
+
+// The forward pass over the take: silhouettes and a fit per frame, kept in *frames.
+bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
+                  std::vector<TrackedFrame>* frames, PassTimes* times, std::string* error) {
+  const TakeTrackOptions& options = ctx->options;
+  const std::vector<int> all_take = ctx->sel.AllTake();
+  std::vector<cv::Mat> images, masks, fit_masks;
+  for (int frame = options.first_frame;; ++frame) {
+    if (options.max_frames >= 0 && frame - options.first_frame >= options.max_frames) break;
+    const auto a = Clock::now();
+    const FrameRead read = ReadNextFrame(reader, &images, error);
+    if (read == FrameRead::kError) return false;
+    if (read == FrameRead::kEnd) break;
+    const auto b = Clock::now();
+    FrameSilhouettes(ctx, frame, images, &masks, &fit_masks);
+    const auto c = Clock::now();
+    TrackedFrame tf;
+    tf.frame = frame;
+    tf.summary = tracker->Track(fit_masks);
+    tf.params = tracker->params();
+    const auto d = Clock::now();
+    std::vector<cv::Mat> held_masks;
+    for (int t : ctx->sel.held_take) held_masks.push_back(masks[t]);
+    tf.held_iou = HeldOutIoU(*ctx, *tracker, held_masks);
+    for (int t : all_take) tf.masks_png.push_back(EncodeMask(masks[t]));
+    times->decode += Seconds(a, b);
+    times->silhouettes += Seconds(b, c);
+    times->fit += tf.summary.silhouette_seconds + tf.summary.fit_seconds;
+    times->iou += tf.summary.iou_seconds - tf.summary.recovery_seconds + Seconds(d, Clock::now());
+    times->recovery += tf.summary.recovery_seconds;
+    frames->push_back(std::move(tf));
+  }
+  return true;
+}
+
+// Frames the backward pass re-tracks: re-initialized or recovered ones, and those whose weakest
+// camera's IoU is options.suspect_iou_drop below the take's median of that figure.
+std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double drop) {
+  std::vector<double> conf;
+  for (const TrackedFrame& f : frames)
+    if (std::isfinite(f.Confidence())) conf.push_back(f.Confidence());
+  std::vector<bool> suspect(frames.size(), false);
+  if (conf.empty()) return suspect;
+  std::nth_element(conf.begin(), conf.begin() + conf.size() / 2, conf.end());
+  const double median = conf[conf.size() / 2];
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const std::string& term = frames[k].summary.termination;
+    suspect[k] = term == "reinitialized" || term == "recovered" ||
+                 !(frames[k].Confidence() >= median - drop);
+  }
+  return suspect;
+}
+
+// The backward pass: each span of suspect frames followed by a good frame is tracked again from
+// that frame's pose backwards; a frame keeps the fit with the higher mean IoU over the fitted
+// cameras. Returns the frames replaced.
+int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
+                    std::vector<TrackedFrame>* frames, PassTimes* times) {
+  const std::vector<bool> suspect = SuspectFrames(*frames, ctx.options.suspect_iou_drop);
+  const size_t nfit = ctx.sel.fit_take.size();
+  int replaced = 0;
+  for (int end = static_cast<int>(frames->size()) - 2; end >= 0; --end) {
+    if (!suspect[end] || suspect[end + 1]) continue;  // `end` closes a span before a good frame
+    tracker->SetPose((*frames)[end + 1].params);  // keeps the per-camera IoU histories
+    for (int k = end; k >= 0 && suspect[k]; --k) {
+      TrackedFrame& tf = (*frames)[k];
+      const auto a = Clock::now();
+      const TrackFrameSummary s = tracker->Track(tf.FitMasks(nfit));
+      times->fit += Seconds(a, Clock::now());
+      if (!(s.MeanIoU() > tf.summary.MeanIoU())) continue;
+      std::vector<cv::Mat> held_masks;
+      for (size_t i = nfit; i < tf.masks_png.size(); ++i) held_masks.push_back(DecodeMask(tf.masks_png[i]));
+      tf.summary = s;
+      tf.params = tracker->params();
+      tf.held_iou = HeldOutIoU(ctx, *tracker, held_masks);
+      tf.backward = true;
+      ++replaced;
+    }
+  }
+  return replaced;
+}
+
+// The mesh, joints and pose of a tracked frame.
+Pose FramePose(const PoseTracker& tracker, const TrackedFrame& tf) {
+  return tracker.space().ToPose(tf.params);
+}
+
+// template_mesh/NNNNNN.ply, the mask videos and the overlay videos (the take is decoded again
+// for the overlays).
+bool WriteFrameOutputs(const TrackContext& ctx, const PoseTracker& tracker,
+                       const std::vector<TrackedFrame>& frames, const std::string& out_dir,
+                       double fps, std::string* error) {
+  const TakeTrackOptions& options = ctx.options;
+  const SkinnedMesh& body = tracker.body();
+  const std::vector<int> all_take = ctx.sel.AllTake();
+  std::error_code ec;
+  if (options.write_overlays) fs::create_directories(fs::path(out_dir) / "overlay", ec);
+  if (options.write_masks) fs::create_directories(fs::path(out_dir) / "silhouettes", ec);
+  std::unique_ptr<TakeReader> reader;
+  if (options.write_overlays) {
+    reader = TakeReader::Open(ctx.take, error);
+    if (!reader || (options.first_frame > 0 && !reader->Seek(options.first_frame, error))) return false;
+  }
+  std::vector<cv::VideoWriter> overlays(all_take.size()), mask_writers(all_take.size());
+  std::vector<cv::Mat> images;
+  for (const TrackedFrame& tf : frames) {
+    const Eigen::MatrixX3d V = SkinVertices(body, FramePose(tracker, tf));
+    if (options.write_meshes) {
+      const std::string path =
+          (fs::path(out_dir) / "template_mesh" / (Frame6(tf.frame) + ".ply")).string();
+      if (!WriteMesh(path, TriMesh{V, body.mesh.F}, error)) return false;
+    }
+    if (reader && ReadNextFrame(reader.get(), &images, error) != FrameRead::kFrame) {
+      if (error && error->empty()) *error = ctx.take.dir + ": the take ended early on the second read";
+      return false;
+    }
+    for (size_t i = 0; i < all_take.size(); ++i) {
+      const int t = all_take[i];
+      const cv::Mat mask = DecodeMask(tf.masks_png[i]);
+      const std::string& name = ctx.take.cameras[t].name;
+      const cv::Size size(ctx.take.cameras[t].width, ctx.take.cameras[t].height);
+      if (options.write_masks && !mask.empty()) {
+        if (!mask_writers[i].isOpened() &&
+            !OpenWriter(&mask_writers[i], (fs::path(out_dir) / "silhouettes" / (name + ".avi")).string(),
+                        fps, size, false)) {
+          if (error) *error = name + ": cannot open the mask video";
+          return false;
+        }
+        mask_writers[i].write(mask);
+      }
+      if (!reader || images[t].empty()) continue;
+      if (!overlays[i].isOpened() &&
+          !OpenWriter(&overlays[i], (fs::path(out_dir) / "overlay" / (name + ".avi")).string(), fps,
+                      size, true)) {
+        if (error) *error = name + ": cannot open the overlay video";
+        return false;
+      }
+      cv::Mat model;
+      RasterizeSilhouette(ctx.rig.cameras[ctx.sel.RigIndex(i)], V, body.mesh.F, RasterOptions(), &model);
+      cv::Mat img = images[t].clone();
+      if (!mask.empty()) img = DrawOutline(img, mask, cv::Scalar(255, 255, 0));
+      overlays[i].write(DrawOutline(img, model, cv::Scalar(0, 0, 255)));
+    }
+  }
+  for (auto& w : overlays) w.release();
+  for (auto& w : mask_writers) w.release();
+  return true;
+}
+
+// The report of the track: IoU per camera and frame, confidence and state per frame, notes.
+TrackReport MakeReport(const TrackContext& ctx, const std::vector<TrackedFrame>& frames) {
+  TrackReport report;
+  report.notes = ctx.notes;
+  for (int t : ctx.sel.AllTake()) report.cameras.push_back(ctx.take.cameras[t].name);
+  report.iou.assign(report.cameras.size(), {});
+  int reinit = 0, recovered = 0, backward = 0;
+  for (const TrackedFrame& tf : frames) {
+    report.frames.push_back(tf.frame);
+    for (size_t i = 0; i < ctx.sel.fit_take.size(); ++i) report.iou[i].push_back(tf.summary.iou[i]);
+    for (size_t i = 0; i < tf.held_iou.size(); ++i)
+      report.iou[ctx.sel.fit_take.size() + i].push_back(tf.held_iou[i]);
+    report.confidence.push_back(tf.Confidence());
+    report.states.push_back(tf.backward ? "backward" : tf.summary.termination);
+    reinit += tf.summary.termination == "reinitialized";
+    recovered += tf.summary.termination == "recovered";
+    backward += tf.backward;
+    const std::string at = "frame " + std::to_string(tf.frame) + ": ";
+    for (const std::string& note : tf.summary.skipped) report.notes.push_back(at + note);
+    if (tf.summary.termination != "tracked")
+      report.notes.push_back(at + tf.summary.termination +
+                             (tf.summary.recovery.empty() ? "" : " (" + tf.summary.recovery + ")"));
+  }
+  report.extra["reinitializations"] = reinit;
+  report.extra["recoveries"] = recovered;
+  report.extra["backward_frames"] = backward;
+  report.extra["fitted_cameras"] = static_cast<double>(ctx.sel.fit_take.size());
+  return report;
+}
+
+}  // namespace
+
+bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_body,
+               const TakeTrackOptions& options, const std::string& out_dir, TrackReport* report_out,
+               std::string* error) {
+  options.Check();
+  const auto t_start = Clock::now();
+  TrackContext ctx{take, rig, options, {}, {}, {}, {}, {}};
+  if (!SelectCameras(take, rig, options, &ctx.sel, error)) return false;
   std::error_code ec;
   fs::create_directories(fs::path(out_dir) / "template_mesh", ec);
   if (ec) {
     if (error) *error = out_dir + ": cannot create the output folder";
     return false;
   }
-  std::vector<BackgroundModel> backgrounds;
   const auto t_bg0 = Clock::now();
-  if (options.background == TakeTrackOptions::Background::kStable) {
-    backgrounds.assign(take.cameras.size(), BackgroundModel());
-    for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t) {
-      cv::Mat plate = ReadBackground(take, t);
-      if (plate.empty() &&
-          !StableBackgroundFromVideo(take.VideoPath(t), options.stable, &plate, error))
-        return false;
-      backgrounds[t] = BackgroundFromPlate(plate);
-    }
-  } else if (!BuildBackgrounds(take, options.median_frames, &backgrounds, error)) {
-    return false;
-  }
+  std::vector<BackgroundModel> backgrounds;
+  if (!MakeBackgrounds(take, options, &backgrounds, error)) return false;
   const double background_s = Seconds(t_bg0, Clock::now());
-  std::vector<int> all_take = fit_take;
-  all_take.insert(all_take.end(), held_take.begin(), held_take.end());
-  std::vector<std::unique_ptr<SilhouetteExtractor>> extractors(take.cameras.size());
-  for (int t : all_take)
-    extractors[t] = std::make_unique<SilhouetteExtractor>(backgrounds[t], options.silhouettes);
-
-  std::vector<Camera> fit_cams;
-  for (int r : fit_rig) fit_cams.push_back(rig.cameras[r]);
-  std::optional<HullConsistency> hull;  // built on the first frame whose views agree
+  ctx.extractors.resize(take.cameras.size());
+  for (int t : ctx.sel.AllTake())
+    ctx.extractors[t] = std::make_unique<SilhouetteExtractor>(backgrounds[t], options.silhouettes);
+  for (int r : ctx.sel.fit_rig) ctx.fit_cams.push_back(rig.cameras[r]);
 
   auto reader = TakeReader::Open(take, error);
   if (!reader) return false;
   if (options.first_frame > 0 && !reader->Seek(options.first_frame, error)) return false;
-
-  // Shape adaptation on the first frames (the reader is rewound afterwards).
   SkinnedMesh adapted_body;
-  std::vector<std::string> shape_notes;
-  double shape_s = 0;
-  if (options.adapt_shape) {
-    const auto t_shape0 = Clock::now();
-    PoseTracker first(template_body, fit_cams, options.tracker);
-    std::vector<std::vector<cv::Mat>> shape_masks;
-    std::vector<Eigen::VectorXd> shape_poses;
-    std::vector<cv::Mat> images;
-    const int last = options.max_frames >= 0 ? options.first_frame + options.max_frames
-                                             : std::numeric_limits<int>::max();
-    for (int frame = options.first_frame;
-         frame < last && static_cast<int>(shape_masks.size()) < options.shape_frames; ++frame) {
-      const FrameRead read = ReadNextFrame(reader.get(), &images, error);
-      if (read == FrameRead::kError) return false;
-      if (read == FrameRead::kEnd) break;
-      std::vector<cv::Mat> masks(fit_take.size());
-      ForCameras(static_cast<int>(fit_take.size()), [&](int i) {
-        const int t = fit_take[i];
-        if (!images[t].empty()) extractors[t]->Extract(images[t], &masks[i]);
-      });
-      const TrackFrameSummary s = first.Track(masks);  // every frame, so the track holds
-      if ((frame - options.first_frame) % options.shape_frame_step != 0) continue;
-      if (!s.IsSolutionUsable()) continue;
-      shape_masks.push_back(masks);
-      shape_poses.push_back(first.params());
-    }
-    ShapeAdaptSummary summary;
-    if (shape_masks.empty() || !AdaptShape(template_body, fit_cams, shape_masks, &shape_poses,
-                                           options.shape, &summary, error)) {
-      if (error && shape_masks.empty())
-        *error = take.dir + ": shape adaptation: no usable frame at the start of the take";
-      return false;
-    }
-    adapted_body = ApplyShape(template_body, summary.shape);
-    shape_notes.push_back(summary.BriefReport());
-    if (!WriteSkinnedMesh((fs::path(out_dir) / "template_adapted.ply").string(),
-                          (fs::path(out_dir) / "template_adapted.json").string(), adapted_body,
-                          error))
-      return false;
-    if (!reader->Seek(options.first_frame, error)) return false;
-    shape_s = Seconds(t_shape0, Clock::now());
-  }
+  const auto t_shape0 = Clock::now();
+  if (options.adapt_shape &&
+      !AdaptShapeOnFirstFrames(&ctx, reader.get(), template_body, out_dir, &adapted_body, error))
+    return false;
+  const double shape_s = Seconds(t_shape0, Clock::now());
   const SkinnedMesh& body = options.adapt_shape ? adapted_body : template_body;
-  PoseTracker tracker(body, fit_cams, options.tracker);
-  const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
-  std::vector<cv::VideoWriter> overlays(all_take.size()), mask_writers(all_take.size());
-  if (options.write_overlays) fs::create_directories(fs::path(out_dir) / "overlay", ec);
-  if (options.write_masks) fs::create_directories(fs::path(out_dir) / "silhouettes", ec);
+  PoseTracker tracker(body, ctx.fit_cams, options.tracker);
 
-  TrackReport report;
-  report.notes = shape_notes;
-  for (int t : all_take) report.cameras.push_back(take.cameras[t].name);
-  report.iou.assign(all_take.size(), {});
-  std::vector<Eigen::MatrixX3d> joints;
-  std::vector<Pose> poses;
-  double t_decode = 0, t_sil = 0, t_fit = 0, t_iou = 0, t_write = 0;
-  int reinit = 0;
-  std::vector<cv::Mat> images;
-  int frame = options.first_frame;
-  for (;; ++frame) {
-    if (options.max_frames >= 0 && frame - options.first_frame >= options.max_frames) break;
-    const auto a = Clock::now();
-    const FrameRead read = ReadNextFrame(reader.get(), &images, error);
-    if (read == FrameRead::kError) return false;
-    if (read == FrameRead::kEnd) break;
-    const auto b = Clock::now();
-    std::vector<cv::Mat> masks(take.cameras.size());
-    ForCameras(static_cast<int>(all_take.size()), [&](int i) {
-      const int t = all_take[i];
-      if (images[t].empty()) return;  // missing frame: the tracker skips the camera
-      extractors[t]->Extract(images[t], &masks[t]);
-    });
-    const auto c = Clock::now();
-    std::vector<cv::Mat> fit_masks;
-    for (int t : fit_take) fit_masks.push_back(masks[t]);
-    if (options.hull_cut) {
-      HullBox box;
-      std::string why;
-      if (!hull && FindHullBox(fit_cams, fit_masks, options.hull_box, frame, &box, &why)) {
-        HullConsistencyOptions h = options.hull;
-        h.keep = options.silhouettes;
-        hull.emplace(fit_cams, box.box, h);
-      }
-      if (hull) {
-        hull->Apply(&fit_masks);
-        for (size_t i = 0; i < fit_take.size(); ++i) masks[fit_take[i]] = fit_masks[i];
-      } else {
-        report.notes.push_back(why + " (silhouettes not cut)");
-      }
-    }
-    const TrackFrameSummary s = tracker.Track(fit_masks);
-    const auto d = Clock::now();
-    if (s.termination == "reinitialized") ++reinit;
-    for (const std::string& note : s.skipped)
-      report.notes.push_back("frame " + std::to_string(frame) + ": " + note);
-    if (s.termination != "tracked")
-      report.notes.push_back("frame " + std::to_string(frame) + ": " + s.termination);
-    const Eigen::MatrixX3d V = tracker.Vertices();
-    for (size_t i = 0; i < fit_take.size(); ++i) report.iou[i].push_back(s.iou[i]);
-    std::vector<cv::Mat> model_masks(all_take.size());
-    for (size_t i = 0; i < held_take.size(); ++i) {
-      const int t = held_take[i];
-      report.iou[fit_take.size() + i].push_back(
-          SilhouetteIoU(rig.cameras[held_rig[i]], V, body.mesh.F, masks[t]));
-    }
-    const auto e = Clock::now();
-    report.frames.push_back(frame);
-    joints.push_back(tracker.Joints());
-    poses.push_back(tracker.pose());
-    if (options.write_meshes) {
-      TriMesh m{V, body.mesh.F};
-      const std::string path =
-          (fs::path(out_dir) / "template_mesh" / (Frame6(frame) + ".ply")).string();
-      if (!WriteMesh(path, m, error)) return false;
-    }
-    if (options.write_overlays || options.write_masks) {
-      for (size_t i = 0; i < all_take.size(); ++i) {
-        const int t = all_take[i];
-        if (images[t].empty()) continue;
-        const Camera& cam = rig.cameras[i < fit_rig.size() ? fit_rig[i] : held_rig[i - fit_rig.size()]];
-        const cv::Size size(images[t].cols, images[t].rows);
-        if (options.write_overlays) {
-          if (!overlays[i].isOpened() &&
-              !OpenWriter(&overlays[i],
-                          (fs::path(out_dir) / "overlay" / (take.cameras[t].name + ".avi")).string(),
-                          fps, size, true)) {
-            if (error) *error = take.cameras[t].name + ": cannot open the overlay video";
-            return false;
-          }
-          cv::Mat model;
-          RasterizeSilhouette(cam, V, body.mesh.F, RasterOptions(), &model);
-          cv::Mat img = images[t].clone();
-          if (!masks[t].empty()) img = DrawOutline(img, masks[t], cv::Scalar(255, 255, 0));
-          overlays[i].write(DrawOutline(img, model, cv::Scalar(0, 0, 255)));
-        }
-        if (options.write_masks && !masks[t].empty()) {
-          if (!mask_writers[i].isOpened() &&
-              !OpenWriter(&mask_writers[i],
-                          (fs::path(out_dir) / "silhouettes" / (take.cameras[t].name + ".avi")).string(),
-                          fps, size, false)) {
-            if (error) *error = take.cameras[t].name + ": cannot open the mask video";
-            return false;
-          }
-          mask_writers[i].write(masks[t]);
-        }
-      }
-    }
-    const auto g = Clock::now();
-    t_decode += Seconds(a, b);
-    t_sil += Seconds(b, c);
-    t_fit += s.silhouette_seconds + s.fit_seconds;
-    t_iou += s.iou_seconds + Seconds(d, e);
-    t_write += Seconds(e, g);
-  }
-  for (auto& w : overlays) w.release();
-  for (auto& w : mask_writers) w.release();
-  if (report.frames.empty()) {
+  std::vector<TrackedFrame> frames;
+  PassTimes times;
+  if (!TrackForward(&ctx, reader.get(), &tracker, &frames, &times, error)) return false;
+  if (frames.empty()) {
     if (error) *error = take.dir + ": no frame could be read";
     return false;
   }
-  const std::string jpath = (fs::path(out_dir) / "joints.csv").string();
-  if (!WriteJointsCsv(jpath, report.frames, joints, body.skeleton.names, error)) return false;
-  if (!WriteBvh((fs::path(out_dir) / "motion.bvh").string(), body.skeleton, poses, 1.0 / fps,
-                error))
+  const auto t_back0 = Clock::now();
+  if (options.backward_pass) RetrackBackward(ctx, &tracker, &frames, &times);
+  const double backward_s = Seconds(t_back0, Clock::now());
+
+  const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
+  const auto t_write0 = Clock::now();
+  if (!WriteFrameOutputs(ctx, tracker, frames, out_dir, fps, error)) return false;
+  std::vector<Eigen::MatrixX3d> joints;
+  std::vector<Pose> poses;
+  std::vector<int> frame_indices;
+  for (const TrackedFrame& tf : frames) {
+    poses.push_back(FramePose(tracker, tf));
+    joints.push_back(JointPositions(body.skeleton, poses.back()));
+    frame_indices.push_back(tf.frame);
+  }
+  if (!WriteJointsCsv((fs::path(out_dir) / "joints.csv").string(), frame_indices, joints,
+                      body.skeleton.names, error))
     return false;
-  const double n = static_cast<double>(report.frames.size());
+  if (!WriteBvh((fs::path(out_dir) / "motion.bvh").string(), body.skeleton, poses, 1.0 / fps, error))
+    return false;
+  TrackReport report = MakeReport(ctx, frames);
+  const double n = static_cast<double>(frames.size());
   report.timings_s["background"] = background_s;
   if (options.adapt_shape) report.timings_s["shape"] = shape_s;
-  report.timings_s["decode"] = t_decode;
-  report.timings_s["silhouettes"] = t_sil;
-  report.timings_s["fit"] = t_fit;
-  report.timings_s["iou"] = t_iou;
-  report.timings_s["write"] = t_write;
+  report.timings_s["decode"] = times.decode;
+  report.timings_s["silhouettes"] = times.silhouettes;
+  report.timings_s["fit"] = times.fit;
+  report.timings_s["recovery"] = times.recovery;
+  report.timings_s["backward"] = backward_s;
+  report.timings_s["iou"] = times.iou;
+  report.timings_s["write"] = Seconds(t_write0, Clock::now());
   report.timings_s["total"] = Seconds(t_start, Clock::now());
-  // Frames per second of the capture-to-pose path: silhouettes + fit (IoU measurement, decode
-  // and output writing are reported separately).
-  report.fps = n / std::max(1e-9, t_sil + t_fit);
-  report.extra["fps_with_iou"] = n / std::max(1e-9, t_sil + t_fit + t_iou);
-  report.extra["reinitializations"] = reinit;
-  report.extra["fitted_cameras"] = static_cast<double>(fit_take.size());
+  // Frames per second of the capture-to-pose path on frames that need no recovery: silhouettes +
+  // fit (recoveries, the backward pass, IoU measurement, decode and writing reported apart).
+  report.fps = n / std::max(1e-9, times.silhouettes + times.fit);
+  report.extra["fps_with_iou"] = n / std::max(1e-9, times.silhouettes + times.fit + times.iou);
+  report.extra["fps_overall"] = n / std::max(1e-9, Seconds(t_start, Clock::now()));
   if (!WriteTrackReport((fs::path(out_dir) / "report.json").string(), report, error)) return false;
   if (report_out) *report_out = std::move(report);
   return true;

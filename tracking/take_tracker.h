@@ -47,11 +47,18 @@ struct TakeTrackOptions {
   bool write_meshes = true;    ///< template_mesh/NNNNNN.ply
   bool write_overlays = true;  ///< overlay/<camera>.avi (model outline over the input)
   bool write_masks = false;    ///< silhouettes/<camera>.avi
+  /// Backward pass after the forward track: every span of suspect frames (re-initialized or
+  /// recovered, or whose weakest fitted camera's IoU lies `suspect_iou_drop` below the take's
+  /// median of that figure) that a good frame follows is tracked again backwards from that
+  /// frame's pose; each frame keeps the fit with the higher mean IoU. The silhouettes of the
+  /// take stay in memory (PNG) until the outputs are written.
+  bool backward_pass = true;
+  double suspect_iou_drop = 0.05;
   /// Adapt the template's per-segment shape to the performer before tracking: the first
   /// `shape_frames` frames, `shape_frame_step` apart from first_frame, are tracked with the
   /// template, AdaptShape fits the shape (and re-fits those poses), the adapted body is written
   /// as template_adapted.ply / template_adapted.json and the whole take is then tracked with it.
-  bool adapt_shape = false;
+  bool adapt_shape = true;
   int shape_frames = 6;
   int shape_frame_step = 2;
   ShapeAdaptOptions shape;
@@ -70,8 +77,10 @@ bool BuildBackgrounds(const Take& take, int median_frames, std::vector<Backgroun
 /// (frame time 1 / the take's fps), template_mesh/NNNNNN.ply, report.json, overlay videos.
 /// With options.adapt_shape also template_adapted.ply/.json, the body every output then uses
 /// (the first report note carries the shape). `report` (optional) receives what report.json
-/// holds. Returns false with one line naming the
-/// camera, frame or file on failure; outputs written before the failure stay.
+/// holds (per frame also `confidence`, the weakest fitted camera's IoU, and `state`: tracked,
+/// initialized, reinitialized, recovered, backward). Every frame is fitted before any per-frame
+/// output is written. Returns false with one line naming the camera, frame or file on failure;
+/// outputs written before the failure stay.
 bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_body,
                const TakeTrackOptions& options, const std::string& out_dir, TrackReport* report,
                std::string* error);

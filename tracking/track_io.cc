@@ -223,6 +223,12 @@ bool WriteTrackReport(const std::string& path, const TrackReport& r, std::string
   }
   j["iou"] = iou;
   j["mean_iou"] = mean;
+  if (!r.confidence.empty()) {
+    nlohmann::json conf = nlohmann::json::array();
+    for (double v : r.confidence) conf.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
+    j["confidence"] = conf;
+  }
+  if (!r.states.empty()) j["state"] = r.states;
   j["fps"] = r.fps;
   j["timings_s"] = r.timings_s;
   j["notes"] = r.notes;

@@ -48,6 +48,10 @@ struct TrackReport {
   double fps = 0;
   std::vector<std::string> notes;
   std::map<std::string, double> extra;  ///< further figures ("reinitializations", ...)
+  /// Per frame (empty or one per frame): how far the fit can be trusted (the weakest fitted
+  /// camera's IoU) and how it was obtained ("tracked", "recovered", "backward", ...).
+  std::vector<double> confidence;
+  std::vector<std::string> states;
 
   /// Mean finite IoU of a camera (NaN if none).
   double MeanIoU(int camera) const;

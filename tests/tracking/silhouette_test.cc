@@ -64,6 +64,71 @@ cv::Mat ShadowMask(int dx) {
   return s;
 }
 
+// A tiled floor (bright tiles with dark grout every 16 px and seeded per-tile shades), the
+// texture a cast shadow keeps.
+cv::Mat TiledFloor(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> shade(-25, 25);
+  cv::Mat bg(kH, kW, CV_8UC3);
+  for (int ty = 0; ty < kH; ty += 16)
+    for (int tx = 0; tx < kW; tx += 16) {
+      const int s = shade(rng);
+      bg(cv::Rect(tx, ty, 16, 16)).setTo(cv::Scalar(150 + s, 170 + s, 190 + s));
+    }
+  for (int y = 0; y < kH; y += 16) bg.row(y).setTo(cv::Scalar(70, 75, 80));
+  for (int x = 0; x < kW; x += 16) bg.col(x).setTo(cv::Scalar(70, 75, 80));
+  return bg;
+}
+
+// A shadow lit by a bluish sky: each channel darkened by its own factor (a chroma shift the
+// colour test alone calls foreground), over a tiled floor; the performer's clothes are as
+// dark as the shadow. The correlation test removes the shadow and keeps the legs; with it off,
+// the shadow stays foreground.
+TEST(SilhouetteExtractor, RemovesTintedShadowsOverTexturedFloors) {
+  const cv::Mat floor = TiledFloor(5);
+  const auto compose = [&](bool with_performer, uint64_t seed) {
+    cv::Mat img;
+    floor.convertTo(img, CV_32FC3);
+    const cv::Mat legs = PerformerMask(0), shadow = ShadowMask(0);
+    for (int r = 0; r < kH; ++r)
+      for (int c = 0; c < kW; ++c) {
+        cv::Vec3f& p = img.at<cv::Vec3f>(r, c);
+        if (!with_performer) continue;
+        if (shadow.at<uchar>(r, c))
+          p = cv::Vec3f(p[0] * 0.80f, p[1] * 0.62f, p[2] * 0.50f);  // BGR: blue kept most
+        if (legs.at<uchar>(r, c)) p = cv::Vec3f(90, 100, 140);  // brown clothes, shadow-dark
+      }
+    cv::Mat noise(kH, kW, CV_32FC3);
+    cv::RNG rng(seed);
+    rng.fill(noise, cv::RNG::NORMAL, 0, kNoiseSigma);
+    img += noise;
+    cv::Mat out;
+    img.convertTo(out, CV_8UC3);
+    return out;
+  };
+  const BackgroundModel bg = BackgroundFromPlate(compose(false, 21));
+  const cv::Mat frame = compose(true, 22);
+  const cv::Mat truth = PerformerMask(0);
+  const cv::Mat shadow_only = ShadowMask(0) & ~truth;
+  SilhouetteOptions on;
+  SilhouetteOptions off;
+  off.shadow_ncc_min = 1;
+  cv::Mat mask_on, mask_off;
+  SilhouetteExtractor(bg, on).Extract(frame, &mask_on);
+  SilhouetteExtractor(bg, off).Extract(frame, &mask_off);
+  const double shadow_px = cv::countNonZero(shadow_only);
+  const double kept_on = cv::countNonZero(mask_on & shadow_only) / shadow_px;
+  const double kept_off = cv::countNonZero(mask_off & shadow_only) / shadow_px;
+  // Where the 5x5 window lies inside one tile it sees no grout: the background is flat there and
+  // the colour test decides by design. Such pixels mostly go as specks in the opening; those
+  // touching the legs stay (measured: 5.7% of the shadow; without the correlation test > 50%).
+  constexpr double kMaxShadowKept = 0.10;
+  EXPECT_LT(kept_on, kMaxShadowKept);
+  EXPECT_GT(kept_off, 0.5) << "the colour test alone must call this shadow foreground";
+  // The legs and body are found as well as without the shadow: IoU at the test's usual bound.
+  EXPECT_GT(MaskIoU(mask_on, truth), 0.95);
+}
+
 TEST(BackgroundModel, PlateNoiseEstimateMatchesInjectedNoise) {
   // A flat plate with known noise: the estimate is within 15% of sigma.
   cv::Mat flat(kH, kW, CV_8UC3, cv::Scalar(100, 120, 140));
@@ -189,7 +254,9 @@ TEST(SilhouetteExtractor, TextureTestFindsForegroundWithTheBackgroundsChroma) {
   // By colour alone the arm is a shadow (its chroma is the floor's, it is darker): most of it
   // is lost. The texture test finds it: the floor's grain is in the ratio to the plate.
   EXPECT_LT(cv::countNonZero(without & arm), 0.5 * arm_px);
-  EXPECT_GT(cv::countNonZero(with & arm), 0.85 * arm_px);  // less its ends and noise specks
+  // Less its ends, noise specks and edge pixels whose correlation window straddles the grain
+  // (the shadow correlation test calls a few of them shadow: 85.4% kept with it, 86% without).
+  EXPECT_GT(cv::countNonZero(with & arm), 0.84 * arm_px);
   // The soft shadow stays background (its ratio is smooth): at most its few noise pixels.
   const cv::Mat in_shadow = (shadow > 0.2f) & ~truth;
   EXPECT_LT(cv::countNonZero(with & in_shadow), 0.01 * cv::countNonZero(in_shadow));

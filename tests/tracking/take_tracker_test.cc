@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "capture/take_reader.h"
@@ -218,6 +219,19 @@ TEST_F(RenderedTake, TracksFromColourVideoAndWritesConsistentOutputs) {
   EXPECT_EQ(j["iou"]["cam00"].size(), static_cast<size_t>(kFrames));
   EXPECT_GT(j["fps"].get<double>(), 0);
   EXPECT_TRUE(j["timings_s"].contains("silhouettes"));
+  // Per frame: the confidence is the weakest fitted camera's IoU (the held-out one excluded),
+  // the state one of the tracker's.
+  ASSERT_EQ(j["confidence"].size(), static_cast<size_t>(kFrames));
+  ASSERT_EQ(j["state"].size(), static_cast<size_t>(kFrames));
+  const std::set<std::string> states = {"tracked", "initialized", "reinitialized", "recovered",
+                                        "backward"};
+  for (int f = 0; f < kFrames; ++f) {
+    double weakest = 1;
+    for (size_t c = 0; c + 1 < report.cameras.size(); ++c) weakest = std::min(weakest, report.iou[c][f]);
+    EXPECT_NEAR(j["confidence"][f].get<double>(), weakest, 1e-12) << "frame " << f;
+    EXPECT_TRUE(states.count(j["state"][f].get<std::string>())) << j["state"][f];
+  }
+  EXPECT_TRUE(j["state"][0] == "initialized" || j["state"][0] == "backward") << j["state"][0];
 }
 
 // The take shows the template itself, so the adapted shape must stay near identity and the

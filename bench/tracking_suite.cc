@@ -1,0 +1,370 @@
+// The tracking development suite (not a pass/fail test, not run by CI): tracks takes that our
+// studio did not make and prints, per take,
+//  - limb-joint error (hips, knees, ankles, shoulders, elbows, wrists: the joints two skeletons
+//    agree on) against the take's ground truth: mean over frames, worst frame, frames lost
+//    (limb mean above `kLostMm`) and the longest lost span;
+//  - the template's IoU per camera, and the held-out camera's IoU (a second run fitted to the
+//    other cameras only);
+//  - the silhouettes' IoU against the exact masks, their false-positive and missed shares;
+//  - re-initializations, frames/s of silhouettes + fit.
+//
+// Takes: ../shared/data/video/blender_dev/* (Blender Cycles renders of the MakeHuman body driven
+// by CMU motions, in a textured room with a sun and cast shadows; clean plates, exact masks,
+// ground-truth joints).
+//
+// Usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... [--frames N] [--held-out CAM]
+//                       [--no-held-out] [--adapt-shape | --no-adapt-shape] [--no-recovery]
+//                       [--silhouettes-only]
+// --take fixture scores the silhouettes of our own testdata/performance against its exact ones.
+// Prints "skipped: ..." and exits 0 when the data are absent.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "calibration/rig.h"
+#include "capture/take.h"
+#include "deform/skeleton.h"
+#include "studio/body_generator.h"
+#include "tracking/take_tracker.h"
+#include "tracking/track_io.h"
+
+namespace fs = std::filesystem;
+using namespace mvcap;
+
+namespace {
+
+/// A frame whose limb-joint mean error exceeds this counts as lost (the suite's worst-frame
+/// target).
+constexpr double kLostMm = 80.0;
+
+const std::vector<std::string>& LimbJoints() {
+  static const std::vector<std::string> names = {
+      "left_hip",      "left_knee",      "left_ankle",  "right_hip",
+      "right_knee",    "right_ankle",    "left_shoulder", "left_elbow",
+      "left_wrist",    "right_shoulder", "right_elbow", "right_wrist"};
+  return names;
+}
+
+struct SuiteOptions {
+  fs::path data = fs::path(MVCAP_SHARED_DATA_DIR) / "video" / "blender_dev";
+  fs::path out = "/tmp/mvcap_tracking_suite";
+  std::vector<std::string> takes;
+  int frames = -1;
+  std::string held_out = "cam07";
+  bool adapt_shape = true;
+  bool recovery = true;
+  bool silhouettes_only = false;
+  SilhouetteOptions silhouettes = VideoSilhouetteOptions();
+};
+
+/// Ground-truth standard joints per frame: gt/joints.csv (BVH names) through gt/joint_map.csv.
+bool ReadGroundTruthJoints(const fs::path& take_dir, std::map<int, Eigen::MatrixX3d>* joints,
+                           std::string* error) {
+  std::map<std::string, std::string> standard_from_bvh;
+  std::ifstream map_in(take_dir / "gt" / "joint_map.csv");
+  std::string line;
+  std::getline(map_in, line);
+  while (std::getline(map_in, line)) {
+    std::stringstream ss(line);
+    std::string bvh, standard;
+    std::getline(ss, bvh, ',');
+    std::getline(ss, standard, ',');
+    standard_from_bvh[bvh] = standard;
+  }
+  std::ifstream in(take_dir / "gt" / "joints.csv");
+  if (!in || standard_from_bvh.empty()) {
+    *error = (take_dir / "gt").string() + ": joints.csv or joint_map.csv missing";
+    return false;
+  }
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string f, name, x, y, z;
+    std::getline(ss, f, ',');
+    std::getline(ss, name, ',');
+    std::getline(ss, x, ',');
+    std::getline(ss, y, ',');
+    std::getline(ss, z, ',');
+    const auto it = standard_from_bvh.find(name);
+    if (it == standard_from_bvh.end()) continue;
+    const int j = FindStandardJoint(it->second);
+    if (j < 0) continue;
+    Eigen::MatrixX3d& J = (*joints)[std::stoi(f)];
+    if (J.rows() == 0) J = Eigen::MatrixX3d::Constant(kNumStandardJoints, 3, NAN);
+    J.row(j) << std::stod(x), std::stod(y), std::stod(z);
+  }
+  return !joints->empty();
+}
+
+bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames) {
+  cv::VideoCapture cap(path);
+  if (!cap.isOpened()) return false;
+  cv::Mat f;
+  while (cap.read(f)) {
+    cv::Mat g;
+    if (f.channels() == 3) cv::cvtColor(f, g, cv::COLOR_BGR2GRAY); else g = f.clone();
+    frames->push_back(g > 127);
+  }
+  return !frames->empty();
+}
+
+/// Per-frame limb-joint mean error (m) of `tracked` against `truth`, in the order of `frames`.
+std::vector<double> LimbErrors(const std::vector<int>& frames,
+                               const std::map<int, Eigen::MatrixX3d>& tracked,
+                               const std::map<int, Eigen::MatrixX3d>& truth) {
+  std::vector<double> errors;
+  for (int f : frames) {
+    const auto a = tracked.find(f), b = truth.find(f);
+    if (a == tracked.end() || b == truth.end()) continue;
+    double sum = 0;
+    int n = 0;
+    for (const std::string& name : LimbJoints()) {
+      const int j = FindStandardJoint(name);
+      const Eigen::Vector3d d = a->second.row(j) - b->second.row(j);
+      if (!d.allFinite()) continue;
+      sum += d.norm(), ++n;
+    }
+    errors.push_back(n ? sum / n : NAN);
+  }
+  return errors;
+}
+
+struct SilhouetteScore {
+  double iou = 0, false_positive = 0, missed = 0;  // shares of the exact mask's area
+};
+
+/// Silhouettes written by TrackTake (silhouettes/<cam>.avi) against the exact masks.
+bool ScoreSilhouettes(const fs::path& masks_dir, const fs::path& out, const std::string& cam,
+                      int first_frame, SilhouetteScore* score) {
+  std::vector<cv::Mat> ours;
+  if (!ReadMaskVideo((out / "silhouettes" / (cam + ".avi")).string(), &ours)) return false;
+  double inter = 0, uni = 0, fp = 0, miss = 0, area = 0;
+  for (size_t k = 0; k < ours.size(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.png", first_frame + static_cast<int>(k));
+    const cv::Mat exact = cv::imread((masks_dir / cam / name).string(), cv::IMREAD_GRAYSCALE) > 127;
+    if (exact.empty() || exact.size() != ours[k].size()) return false;
+    inter += cv::countNonZero(exact & ours[k]);
+    uni += cv::countNonZero(exact | ours[k]);
+    fp += cv::countNonZero(ours[k] & ~exact);
+    miss += cv::countNonZero(exact & ~ours[k]);
+    area += cv::countNonZero(exact);
+  }
+  score->iou = inter / std::max(1.0, uni);
+  score->false_positive = fp / std::max(1.0, area);
+  score->missed = miss / std::max(1.0, area);
+  return true;
+}
+
+/// The take folder of a blender_dev take, read as a bare folder of videos with its clean plates.
+bool OpenTake(const fs::path& dir, Take* take, Rig* rig, std::string* error) {
+  if (!ReadRig((dir / "rig.yaml").string(), rig, error)) return false;
+  ReadTakeOptions ro;
+  ro.verify_frames = false;
+  if (!ReadTake(dir.string(), ro, take, error)) return false;
+  for (TakeCamera& tc : take->cameras) {
+    const fs::path plate = dir / "background" / (tc.name + ".png");
+    if (fs::exists(plate)) tc.background = plate.string();
+  }
+  return true;
+}
+
+struct RunResult {
+  TrackReport report;
+  std::map<int, Eigen::MatrixX3d> joints;
+};
+
+bool Run(const Take& take, const Rig& rig, const SkinnedMesh& body, TakeTrackOptions options,
+         const fs::path& out, RunResult* result, std::string* error) {
+  fs::create_directories(out);
+  if (!TrackTake(take, rig, body, options, out.string(), &result->report, error)) return false;
+  const SkinnedMesh& used = body;
+  return ReadJointsCsv((out / "joints.csv").string(), used.skeleton.names, &result->joints, error);
+}
+
+void PrintLimbFigures(const std::vector<int>& frames, const std::vector<double>& e) {
+  double mean = 0, worst = 0;
+  int worst_frame = -1, lost = 0, span = 0, longest = 0;
+  for (size_t k = 0; k < e.size(); ++k) {
+    mean += e[k] / e.size();
+    if (e[k] > worst) worst = e[k], worst_frame = frames[k];
+    const bool is_lost = e[k] * 1000 > kLostMm;
+    lost += is_lost;
+    span = is_lost ? span + 1 : 0;
+    longest = std::max(longest, span);
+  }
+  std::printf("  limb joints: mean %.1f mm, worst frame %d: %.1f mm, frames lost (> %.0f mm) %d, "
+              "longest lost span %d\n",
+              1000 * mean, worst_frame, 1000 * worst, kLostMm, lost, longest);
+  std::printf("  per frame (mm):");
+  for (size_t k = 0; k < e.size(); ++k) std::printf(" %.0f", 1000 * e[k]);
+  std::printf("\n");
+}
+
+// The silhouette stage alone (mvcap silhouettes' defaults) against the exact masks.
+int ScoreSilhouetteStage(const Take& take, const fs::path& masks_dir, const fs::path& out,
+                         const SilhouetteOptions& options) {
+  std::string error;
+  std::vector<SilhouetteTakeStats> stats;
+  fs::create_directories(out);
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!ExtractTakeSilhouettes(take, options, 25, out.string(), &stats, &error)) {
+    std::fprintf(stderr, "error: %s\n", error.c_str());
+    return 1;
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("  silhouettes: %.2f s for %lld frames x %zu cameras\n", s,
+              static_cast<long long>(take.frame_count), take.cameras.size());
+  std::printf("  %-6s %10s %8s %8s\n", "camera", "sil. IoU", "sil. FP", "missed");
+  for (const TakeCamera& tc : take.cameras) {
+    SilhouetteScore sc;
+    if (!ScoreSilhouettes(masks_dir, out, tc.name, 0, &sc)) continue;
+    std::printf("  %-6s %10.4f %7.1f%% %7.1f%%\n", tc.name.c_str(), sc.iou, 100 * sc.false_positive,
+                100 * sc.missed);
+  }
+  return 0;
+}
+
+int RunTake(const SuiteOptions& suite, const std::string& name) {
+  if (name == "fixture") {  // our own performance take: silhouettes against its exact ones
+    const fs::path data = MVCAP_TESTDATA_DIR;
+    Take take;
+    std::string error;
+    if (!ReadTake((data / "performance").string(), ReadTakeOptions(), &take, &error)) {
+      std::fprintf(stderr, "error: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf("\n== fixture (testdata/performance): silhouettes only\n");
+    return ScoreSilhouetteStage(take, data / "performance_gt" / "silhouettes",
+                                suite.out / "fixture" / "silhouettes_only", suite.silhouettes);
+  }
+  const fs::path dir = suite.data / name;
+  std::string error;
+  Take take;
+  Rig rig;
+  std::map<int, Eigen::MatrixX3d> truth;
+  if (!OpenTake(dir, &take, &rig, &error) || !ReadGroundTruthJoints(dir, &truth, &error)) {
+    std::fprintf(stderr, "error: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf("\n== %s: %zu cameras, %lld frames at %.1f fps\n", name.c_str(), take.cameras.size(),
+              static_cast<long long>(take.frame_count), take.cameras[0].fps);
+  if (suite.silhouettes_only)
+    return ScoreSilhouetteStage(take, dir / "masks", suite.out / name / "silhouettes_only",
+                                suite.silhouettes);
+  const SkinnedMesh body = GenerateBody(BodyParams::Template());
+  TakeTrackOptions options;
+  options.write_meshes = false;
+  options.write_overlays = std::getenv("MVCAP_OVERLAYS") != nullptr;
+  options.write_masks = true;
+  options.max_frames = suite.frames;
+  options.adapt_shape = suite.adapt_shape;
+  options.silhouettes = suite.silhouettes;
+  options.tracker.recovery_hypotheses = suite.recovery;
+  RunResult all;
+  if (!Run(take, rig, body, options, suite.out / name / "all", &all, &error)) {
+    std::fprintf(stderr, "error: %s: %s\n", name.c_str(), error.c_str());
+    return 1;
+  }
+  const TrackReport& r = all.report;
+  const auto extra = [&](const char* key) { return r.extra.count(key) ? r.extra.at(key) : 0.0; };
+  std::printf("  tracked %zu frames, %.2f frames/s (silhouettes + fit), re-initializations %g, "
+              "recoveries %g, frames replaced by the backward pass %g\n",
+              r.frames.size(), r.fps, extra("reinitializations"), extra("recoveries"),
+              extra("backward_frames"));
+  for (const std::string& note : r.notes)
+    if (note.find("shape") != std::string::npos) std::printf("  %s\n", note.c_str());
+  PrintLimbFigures(r.frames, LimbErrors(r.frames, all.joints, truth));
+  std::printf("  %-6s %9s %9s %10s %8s %8s\n", "camera", "IoU mean", "IoU min", "sil. IoU", "sil. FP",
+              "missed");
+  for (size_t c = 0; c < r.cameras.size(); ++c) {
+    double lo = 1;
+    for (double v : r.iou[c])
+      if (std::isfinite(v)) lo = std::min(lo, v);
+    SilhouetteScore s;
+    const bool scored = ScoreSilhouettes(dir / "masks", suite.out / name / "all", r.cameras[c], 0, &s);
+    std::printf("  %-6s %9.4f %9.4f %10.4f %7.1f%% %7.1f%%\n", r.cameras[c].c_str(),
+                r.MeanIoU(static_cast<int>(c)), lo, scored ? s.iou : NAN,
+                scored ? 100 * s.false_positive : NAN, scored ? 100 * s.missed : NAN);
+  }
+  for (const auto& [k, v] : r.timings_s) std::printf("  time %s: %.2f s\n", k.c_str(), v);
+  if (suite.held_out.empty()) return 0;
+  for (const TakeCamera& tc : take.cameras)
+    if (tc.name != suite.held_out) options.cameras.push_back(tc.name);
+  options.write_masks = false;
+  RunResult held;
+  if (!Run(take, rig, body, options, suite.out / name / ("without_" + suite.held_out), &held,
+           &error)) {
+    std::fprintf(stderr, "error: %s (held out %s): %s\n", name.c_str(), suite.held_out.c_str(),
+                 error.c_str());
+    return 1;
+  }
+  const TrackReport& h = held.report;
+  const auto it = std::find(h.cameras.begin(), h.cameras.end(), suite.held_out);
+  if (it != h.cameras.end())
+    std::printf("  held-out %s: IoU mean %.4f (fitted to the other %zu cameras)\n",
+                suite.held_out.c_str(), h.MeanIoU(static_cast<int>(it - h.cameras.begin())),
+                h.cameras.size() - 1);
+  std::printf("  without %s:", suite.held_out.c_str());
+  PrintLimbFigures(h.frames, LimbErrors(h.frames, held.joints, truth));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  SuiteOptions suite;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "usage: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--data") suite.data = next();
+    else if (a == "--out") suite.out = next();
+    else if (a == "--take") suite.takes.push_back(next());
+    else if (a == "--frames") suite.frames = std::stoi(next());
+    else if (a == "--held-out") suite.held_out = next();
+    else if (a == "--no-held-out") suite.held_out.clear();
+    else if (a == "--adapt-shape") suite.adapt_shape = true;
+    else if (a == "--no-adapt-shape") suite.adapt_shape = false;
+    else if (a == "--no-recovery") suite.recovery = false;
+    else if (a == "--silhouettes-only") suite.silhouettes_only = true;
+    else if (a == "--shadow-ncc") suite.silhouettes.shadow_ncc_min = std::stod(next());
+    else if (a == "--shadow-ncc-covered") suite.silhouettes.shadow_ncc_covered = std::stod(next());
+    else {
+      std::fprintf(stderr, "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
+                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--silhouettes-only] [--shadow-ncc X]\n");
+      return 2;
+    }
+  }
+  if (!fs::is_directory(suite.data)) {
+    std::printf("skipped: %s is absent (the development takes live in ../shared/data)\n",
+                suite.data.string().c_str());
+    return 0;
+  }
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  if (suite.takes.empty())
+    for (const auto& e : fs::directory_iterator(suite.data))
+      if (fs::exists(e.path() / "rig.yaml")) suite.takes.push_back(e.path().filename().string());
+  std::sort(suite.takes.begin(), suite.takes.end());
+  int status = 0;
+  for (const std::string& t : suite.takes) status |= RunTake(suite, t);
+  return status;
+}
