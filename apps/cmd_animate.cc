@@ -83,6 +83,19 @@ struct MovingTemplate {
   std::string description;
 };
 
+// The timeline fps of a tracked template sequence: `timeline.fps` of the report.json that
+// `mvcap track` writes beside template_mesh/, or 25 when there is none.
+double TrackedFps(const std::string& template_seq) {
+  fs::path seq(template_seq);
+  if (seq.filename().empty()) seq = seq.parent_path();  // a trailing '/'
+  const fs::path report = seq.parent_path() / "report.json";
+  std::ifstream in(report);
+  if (!in) return 25.0;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("timeline")) return 25.0;
+  return j["timeline"].value("fps", 25.0);
+}
+
 MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
   MovingTemplate t;
   std::map<int, std::string> files;
@@ -128,7 +141,7 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
     t.joints = skinned.skeleton.RestPositions();
     t.parents = skinned.skeleton.parents;
   }
-  t.fps = a.fps > 0 ? a.fps : 25.0;
+  t.fps = a.fps > 0 ? a.fps : TrackedFps(a.template_seq);
   t.description = a.template_seq;
   return t;
 }
@@ -314,6 +327,7 @@ void RunAnimate(const AnimateArgs& a) {
   report.frames = static_cast<int>(outputs.size());
   report.per_frame_ms = Median(times_ms);
   report.source_frames = t.source_frames;
+  report.fps = t.fps;
 
   // Outputs: staged in a hidden directory inside --out, renamed into place at the end.
   fs::create_directories(a.out);
@@ -338,9 +352,9 @@ void RunAnimate(const AnimateArgs& a) {
     names = {"animation.pc2", "rest.ply"};
   } else {
     std::vector<double> times;
-    for (int f : t.source_frames) times.push_back((f - t.source_frames.front()) / t.fps);
+    for (int f : t.source_frames) times.push_back(f / t.fps);
     if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
-                                t.source_frames, &error))
+                                t.source_frames, t.fps, &error))
       cleanup_fail(error);
     names = {"animation.glb"};
   }

@@ -1,5 +1,6 @@
 #include "deform/animation_io.h"
 #include "deform/atomic_file.h"
+#include "deform/gltf_axes.h"
 
 #include <unistd.h>
 
@@ -100,8 +101,9 @@ bool ReadPc2(const std::string& path, std::vector<Eigen::MatrixX3d>* frames, dou
 bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_rest,
                             const Eigen::MatrixX3i& F, const std::vector<Eigen::MatrixX3d>& frames,
                             const std::vector<double>& times_s, const std::vector<int>& names,
-                            std::string* error) {
+                            double fps, std::string* error) {
   CheckFrames(frames, V_rest.rows(), "WriteGlbMorphAnimation");
+  if (!(fps > 0)) throw std::invalid_argument("WriteGlbMorphAnimation: fps must be > 0");
   if (times_s.size() != frames.size() || names.size() != frames.size())
     throw std::invalid_argument("WriteGlbMorphAnimation: times and names need one per frame");
   if (F.size() == 0 || F.minCoeff() < 0 || F.maxCoeff() >= V_rest.rows())
@@ -121,12 +123,12 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
     return static_cast<int>(model.bufferViews.size()) - 1;
   };
   auto add_vec3 = [&](const Eigen::MatrixX3d& P) {
-    // z-up world -> glTF y-up: (x, y, z) -> (x, z, -y).
     const size_t offset = b.size();
     std::vector<double> lo(3, 1e300), hi(3, -1e300);
     for (int i = 0; i < n; ++i) {
-      const float v[3] = {static_cast<float>(P(i, 0)), static_cast<float>(P(i, 2)),
-                          static_cast<float>(-P(i, 1))};
+      const Eigen::Vector3d g = GltfFromWorld(P.row(i).transpose());
+      const float v[3] = {static_cast<float>(g.x()), static_cast<float>(g.y()),
+                          static_cast<float>(g.z())};
       for (int c = 0; c < 3; ++c) {
         Append<float>(&b, v[c]);
         lo[c] = std::min(lo[c], double(v[c]));
@@ -226,6 +228,13 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
   model.buffers.push_back(buffer);
   model.asset.version = "2.0";
   model.asset.generator = "mvcap";
+  tinygltf::Value::Object timeline;
+  timeline["fps"] = tinygltf::Value(fps);
+  timeline["first_frame"] = tinygltf::Value(names.front());
+  timeline["frames"] = tinygltf::Value(T);
+  tinygltf::Value::Object asset_extras;
+  asset_extras["mvcap_timeline"] = tinygltf::Value(timeline);
+  model.asset.extras = tinygltf::Value(asset_extras);
 
   const std::string tmp = TemporaryPathFor(path);
   tinygltf::TinyGLTF writer;
@@ -257,7 +266,8 @@ bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen
     const float* p = reinterpret_cast<const float*>(model.buffers[view.buffer].data.data() +
                                                     view.byteOffset + acc.byteOffset);
     Eigen::MatrixX3d P(static_cast<Eigen::Index>(acc.count), 3);
-    for (size_t i = 0; i < acc.count; ++i) P.row(i) << p[3 * i], -p[3 * i + 2], p[3 * i + 1];
+    for (size_t i = 0; i < acc.count; ++i)
+      P.row(i) = WorldFromGltf(Eigen::Vector3d(p[3 * i], p[3 * i + 1], p[3 * i + 2])).transpose();
     return P;
   };
   *V_rest = read_vec3(prim.attributes.at("POSITION"));
@@ -287,6 +297,9 @@ bool WriteAnimationReport(const std::string& path, const AnimationReport& r, std
   j["rereferenced_frames"] = r.rereferenced_frames;
   j["markers"] = r.num_markers;
   j["preserve_volume"] = r.preserve_volume;
+  j["timeline"] = {{"fps", r.fps},
+                   {"first_frame", r.source_frames.empty() ? 0 : r.source_frames.front()},
+                   {"frames", r.frames}};
   j["scan"] = r.scan;
   j["motion"] = r.motion;
   j["per_frame"] = {{"source_frame", r.source_frames},

@@ -21,14 +21,16 @@ bool ReadPc2(const std::string& path, std::vector<Eigen::MatrixX3d>* frames, dou
 
 /// A .glb with one mesh: the rest mesh (V_rest #V x 3, F #F x 3) as the base, one morph target
 /// per frame (frames[i] - V_rest), and one animation whose weights select target i at time
-/// times_s[i] (linear between frames, so the blend is the linear interpolation of positions).
-/// glTF is y up: positions are written as (x, z, -y) of mvcap's z-up world, which Blender's and
-/// three.js's importers turn back. Target names are "frame_NNNNNN" with names[i] (the source
-/// frame). Temp file + rename. Throws std::invalid_argument on size mismatches.
+/// times_s[i] (linear between frames, so the blend is the linear interpolation of positions;
+/// source frame k belongs at k / fps, docs/conventions.md "Timeline"). Positions go through
+/// GltfFromWorld (deform/gltf_axes.h), which Blender's importer undoes. Target names are
+/// "frame_NNNNNN" with names[i] (the source frame); `asset.extras.mvcap_timeline` holds fps,
+/// first_frame (names[0]) and frames. Temp file + rename. Throws std::invalid_argument on size
+/// mismatches or fps <= 0.
 bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_rest,
                             const Eigen::MatrixX3i& F, const std::vector<Eigen::MatrixX3d>& frames,
                             const std::vector<double>& times_s, const std::vector<int>& names,
-                            std::string* error);
+                            double fps, std::string* error);
 
 /// Reads a .glb written by WriteGlbMorphAnimation back into z-up positions: the base mesh and
 /// base + target i for each target (for tests).
@@ -38,6 +40,7 @@ bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen
 /// Figures of an animation run, written as report.json.
 struct AnimationReport {
   int frames = 0;
+  double fps = 0.0;  ///< of the timeline (source frame k at k / fps)
   double precompute_s = 0.0;
   double per_frame_ms = 0.0;         ///< median
   double volume_change_max = 0.0;    ///< max over frames of |volume / rest - 1|
@@ -54,7 +57,8 @@ struct AnimationReport {
   bool preserve_volume = false;
 };
 
-/// Writes report.json (keys as in AnimationReport, "per_frame" holding the per-frame arrays).
+/// Writes report.json (keys as in AnimationReport, "per_frame" holding the per-frame arrays,
+/// "timeline": {"fps", "first_frame", "frames"}).
 bool WriteAnimationReport(const std::string& path, const AnimationReport& report,
                           std::string* error);
 

@@ -14,16 +14,28 @@
 #include <stdexcept>
 
 #include "capture/atomic_file.h"
+#include "deform/gltf_axes.h"
 
 namespace mvcap {
 namespace {
 
-// glTF (y up, front +z) <-> mvcap (z up, front +y): (a, b, c) -> (-a, c, b). Symmetric and its
-// own inverse, so the writer uses it too.
-Eigen::Matrix3d MvcapFromGltf() {
+// WorldFromGltf (deform/gltf_axes.h) as a matrix.
+Eigen::Matrix3d WorldFromGltfMatrix() {
   Eigen::Matrix3d m;
-  m << -1, 0, 0, 0, 0, 1, 0, 1, 0;
+  for (int c = 0; c < 3; ++c) m.col(c) = WorldFromGltf(Eigen::Vector3d::Unit(c));
   return m;
+}
+
+// The template's rotation from the file's glTF frame into mvcap's world: WorldFromGltf, then half
+// a turn about z when the performer would face -y (left side on +x), as glTF-spec (+z front) and
+// Mixamo rigs do, so that every template faces +y (docs/conventions.md, "glTF axes").
+// `left_minus_right_in_gltf` points from the performer's right side to their left (glTF frame).
+Eigen::Matrix3d TemplateWorldFromGltf(const Eigen::Vector3d& left_minus_right_in_gltf) {
+  const Eigen::Matrix3d world_from_gltf = WorldFromGltfMatrix();
+  const Eigen::Vector3d across = world_from_gltf * left_minus_right_in_gltf;
+  const Eigen::Vector3d front = across.cross(Eigen::Vector3d::UnitZ());
+  if (front.y() >= 0) return world_from_gltf;
+  return Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix() * world_from_gltf;
 }
 
 std::string Lower(std::string s) {
@@ -532,7 +544,13 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
   }
 
   // Weld, convert to mvcap's frame, fold weights.
-  const Eigen::Matrix3d R = MvcapFromGltf();
+  auto joint_in_gltf = [&](StandardJoint s) -> Eigen::Vector3d {
+    const int node = skin.joints[static_cast<size_t>(bone_of[static_cast<size_t>(s)])];
+    return global[static_cast<size_t>(node)].topRightCorner<3, 1>();
+  };
+  const Eigen::Matrix3d R = TemplateWorldFromGltf(
+      joint_in_gltf(StandardJoint::kLeftHip) - joint_in_gltf(StandardJoint::kRightHip) +
+      joint_in_gltf(StandardJoint::kLeftShoulder) - joint_in_gltf(StandardJoint::kRightShoulder));
   const int nv_in = static_cast<int>(positions.size());
   std::vector<int> remap(static_cast<size_t>(nv_in));
   std::vector<int> kept;
@@ -630,7 +648,7 @@ bool WriteGltfTemplate(const std::string& path, const SkinnedMesh& skinned, std:
   const Skeleton& sk = skinned.skeleton;
   const int nj = sk.num_joints();
   const int nv = skinned.num_vertices();
-  const Eigen::Matrix3d R = MvcapFromGltf();  // its own inverse
+  const Eigen::Matrix3d R = WorldFromGltfMatrix().transpose();  // GltfFromWorld
   const Eigen::MatrixX3d rest = sk.RestPositions();
 
   tinygltf::Model model;

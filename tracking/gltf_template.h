@@ -3,11 +3,12 @@
 /// the standard joints (docs/conventions.md, "Skeletons and joints"), as a SkinnedMesh the
 /// tracker can fit; and the inverse, a SkinnedMesh written as a skinned .glb.
 ///
-/// Frames: glTF is y up with the asset's front facing +z (glTF 2.0 spec, "Coordinate System and
-/// Units"); mvcap is z up with the performer facing +y. The reader maps a glTF point
-/// (a, b, c) to mvcap (-a, c, b), a proper rotation (180 degrees about the up axis after
-/// y-up -> z-up) that keeps the performer's left on -x; the writer applies the inverse (the
-/// same matrix). Units: metres in both.
+/// Frames: mvcap's one glTF convention (docs/conventions.md, "glTF axes"; deform/gltf_axes.h):
+/// the writer maps world points with GltfFromWorld ((x, y, z) -> (x, z, -y), as Blender's
+/// exporter), so a written template faces glTF's -z and lands in Blender in mvcap's world. The
+/// reader maps with WorldFromGltf and then turns a rig whose performer faces -y (glTF-spec +z
+/// front, Mixamo) half a turn about z, so every template read faces +y with its left on -x.
+/// Units: metres in both.
 
 #include <string>
 #include <vector>
@@ -76,7 +77,7 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
 /// Writes a SkinnedMesh as a skinned binary glTF (.glb): one node per joint (named as the
 /// skeleton, translation = rest offset, no rotation), the mesh (POSITION float, indices uint32,
 /// JOINTS_0 uint16, WEIGHTS_0 float) on a node with a skin whose inverse bind matrices are the
-/// inverse rest transforms. Coordinates go to glTF's y-up, +z-front frame (file comment).
+/// inverse rest transforms. Coordinates go through GltfFromWorld (file comment).
 /// Through a temporary name renamed into place; returns false with one line naming the file on
 /// failure. Throws std::invalid_argument if `skinned` breaks its invariants.
 bool WriteGltfTemplate(const std::string& path, const SkinnedMesh& skinned, std::string* error);

@@ -376,6 +376,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   // Frames per second of the capture-to-pose path: silhouettes + fit (IoU measurement, decode
   // and output writing are reported separately).
   report.fps = n / std::max(1e-9, t_sil + t_fit);
+  report.timeline_fps = fps;
   report.extra["fps_with_iou"] = n / std::max(1e-9, t_sil + t_fit + t_iou);
   report.extra["reinitializations"] = reinit;
   report.extra["fitted_cameras"] = static_cast<double>(fit_take.size());

@@ -224,6 +224,9 @@ bool WriteTrackReport(const std::string& path, const TrackReport& r, std::string
   j["iou"] = iou;
   j["mean_iou"] = mean;
   j["fps"] = r.fps;
+  j["timeline"] = {{"fps", r.timeline_fps},
+                   {"first_frame", r.frames.empty() ? 0 : r.frames.front()},
+                   {"frames", r.frames.size()}};
   j["timings_s"] = r.timings_s;
   j["notes"] = r.notes;
   for (const auto& [k, v] : r.extra) j[k] = v;

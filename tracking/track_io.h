@@ -39,13 +39,15 @@ bool WriteBvh(const std::string& path, const Skeleton& skeleton, const std::vect
 ///   {"format": "mvcap-track-report", "version": 1, "frames": N, "cameras": [names],
 ///    "iou": {"cam00": [per-frame IoU or null], ...}, "mean_iou": {"cam00": m, ...},
 ///    "fps": frames per second of the whole pipeline, "timings_s": {"stage": seconds total},
+///    "timeline": {"fps": the take's frame rate, "first_frame": frames[0], "frames": N},
 ///    "notes": ["frame 12: cam03: empty silhouette", ...], ...extra}
 struct TrackReport {
   std::vector<std::string> cameras;
   std::vector<int> frames;
   std::vector<std::vector<double>> iou;  ///< [camera][frame], NaN = not measured (skipped)
   std::map<std::string, double> timings_s;
-  double fps = 0;
+  double fps = 0;           ///< processing speed (frames per second of the pipeline)
+  double timeline_fps = 0;  ///< the take's frame rate: source frame k is at k / timeline_fps
   std::vector<std::string> notes;
   std::map<std::string, double> extra;  ///< further figures ("reinitializations", ...)
 

@@ -54,7 +54,7 @@ TEST(BlenderCheck, GlbAndPc2PlayBackTheSamePositions) {
       out << frames[f](i, 0) << " " << frames[f](i, 1) << " " << frames[f](i, 2) << "\n";
   }
   ASSERT_TRUE(WriteGlbMorphAnimation((dir / "a.glb").string(), V, F, frames,
-                                     {0.0, 1.0, 2.0, 3.0, 4.0}, {0, 1, 2, 3, 4}, &error))
+                                     {0.0, 1.0, 2.0, 3.0, 4.0}, {0, 1, 2, 3, 4}, 1.0, &error))
       << error;
   ASSERT_TRUE(WritePc2((dir / "a.pc2").string(), frames, 0, 1, &error)) << error;
   ASSERT_TRUE(WriteMesh((dir / "rest.ply").string(), {V, F}, &error)) << error;

@@ -161,8 +161,8 @@ TEST(AnimationIo, Pc2AndGlbRoundTrip) {
   constexpr double kFloatTolerance = 1e-6;
   for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), kFloatTolerance);
   EXPECT_EQ(start, 10);
-  ASSERT_TRUE(WriteGlbMorphAnimation((dir / "a.glb").string(), V, F, frames, {0, 0.04, 0.08, 0.12},
-                                     {10, 11, 12, 13}, &error))
+  ASSERT_TRUE(WriteGlbMorphAnimation((dir / "a.glb").string(), V, F, frames, {0.4, 0.44, 0.48, 0.52},
+                                     {10, 11, 12, 13}, 25.0, &error))
       << error;
   Eigen::MatrixX3d V_back;
   Eigen::MatrixX3i F_back;

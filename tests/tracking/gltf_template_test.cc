@@ -109,9 +109,10 @@ TEST(GltfTemplate, StudioTemplateRoundTrips) {
   fs::remove_all(dir);
 }
 
-TEST(GltfTemplate, WrittenFileIsYUpFacingPlusZ) {
-  // Read the raw glTF: the head is up (+y) and the left wrist on +x (glTF's front is +z, so the
-  // performer's left is +x), as Blender and other viewers expect.
+TEST(GltfTemplate, WrittenFileIsYUpFacingMinusZ) {
+  // Read the raw glTF: the head is up (+y) and the left wrist on -x, the performer facing -z:
+  // mvcap's world through GltfFromWorld, as Blender's exporter writes a z-up scene, so Blender's
+  // importer puts the template back facing +y (docs/conventions.md, "glTF axes").
   const fs::path dir = TempDir("axes");
   const std::string path = (dir / "body.glb").string();
   std::string error;
@@ -137,8 +138,29 @@ TEST(GltfTemplate, WrittenFileIsYUpFacingPlusZ) {
     return Eigen::Vector3d(Eigen::Vector3d::Zero());
   };
   EXPECT_GT(world("head").y(), world("left_ankle").y() + 1.0);
-  EXPECT_GT(world("left_wrist").x(), 0.1);
-  EXPECT_LT(world("right_wrist").x(), -0.1);
+  EXPECT_LT(world("left_wrist").x(), -0.1);
+  EXPECT_GT(world("right_wrist").x(), 0.1);
+  // In front of the pelvis is -z: the toes (which point forward) have a smaller z than the ankle.
+  EXPECT_LT(world("left_toe").z(), world("left_ankle").z() - 0.05);
+  fs::remove_all(dir);
+}
+
+TEST(GltfTemplate, RigFacingGltfFrontIsTurnedToFacePlusY) {
+  // A rig facing glTF's own front (+z), as Mixamo files and glTF-spec assets do: the studio
+  // template turned half a turn about z before writing (GltfFromWorld then puts its front on
+  // +z). The reader turns it back, so it reads as the template itself, facing +y.
+  const fs::path dir = TempDir("facing");
+  const std::string path = (dir / "front_plus_z.glb").string();
+  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  SkinnedMesh turned = Template();
+  turned.mesh.V = turned.mesh.V * half_turn.transpose();
+  turned.skeleton = MakeStandardSkeleton(Template().skeleton.RestPositions() * half_turn.transpose());
+  std::string error;
+  ASSERT_TRUE(WriteGltfTemplate(path, turned, &error)) << error;
+  SkinnedMesh read;
+  ASSERT_TRUE(ReadGltfTemplate(path, GltfTemplateOptions{}, &read, &error)) << error;
+  ExpectSameTemplate(Template(), read);
+  EXPECT_LT(read.skeleton.RestPositions()(static_cast<int>(StandardJoint::kLeftWrist), 0), 0.0);
   fs::remove_all(dir);
 }
 
