@@ -83,7 +83,7 @@ TEST(Command, BadUsageExitsTwo) {
 
 TEST(Command, EverySubcommandHasHelp) {
   for (const char* cmd : {"demo", "fixtures", "board", "calibrate", "rig", "capture", "cameras",
-                          "silhouettes", "track", "animate"}) {
+                          "silhouettes", "track", "animate", "blender"}) {
     const Result r = Mvcap(std::string(cmd) + " --help");
     EXPECT_EQ(r.status, 0) << cmd << ": " << r.output;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << cmd;
