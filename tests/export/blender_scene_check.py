@@ -63,6 +63,9 @@ def check_scene(blend, abc, fbx, frames, out_path):
     scan = find(scene, "mvcap_scan", "MESH")
     template = find(scene, "mvcap_template", "MESH")
     cams = [o for o in scene.objects if o.type == "CAMERA"]
+    out["backgrounds"] = {c.name: [bpy.path.basename(b.clip.filepath), b.clip.frame_start,
+                                   b.clip.frame_duration]
+                          for c in cams for b in c.data.background_images if b.clip}
     for f in frames:
         scene.frame_set(f)
         entry = {"scan": coords(scan)}

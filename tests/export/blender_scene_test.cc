@@ -192,6 +192,16 @@ TEST_F(BlenderScene, TimelineIsTheTakes) {
   EXPECT_EQ(check_["frame_end"].get<int>(), 6);
 }
 
+TEST_F(BlenderScene, CamerasShowTheirVideoFromSourceFrameZero) {
+  const nlohmann::json& bg = check_["backgrounds"];
+  ASSERT_EQ(bg.size(), 8u) << bg.dump();
+  for (const auto& [cam, clip] : bg.items()) {
+    EXPECT_EQ(clip[0].get<std::string>(), cam + ".avi");
+    EXPECT_EQ(clip[1].get<int>(), 0) << cam;   // video frame k at scene frame k
+    EXPECT_EQ(clip[2].get<int>(), 60) << cam;  // testdata/performance has 60 frames
+  }
+}
+
 TEST_F(BlenderScene, AlembicTimelineIsTheTakes) {
   if (!alembic_) GTEST_SKIP() << "this Blender has no Alembic: .abc timing not checked";
   EXPECT_EQ(check_["abc"]["frame_start"].get<int>(), 3);
