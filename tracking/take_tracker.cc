@@ -580,6 +580,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   // Frames per second of the capture-to-pose path on frames that need no recovery: silhouettes +
   // fit (recoveries, the backward pass, IoU measurement, decode and writing reported apart).
   report.fps = n / std::max(1e-9, times.silhouettes + times.fit);
+  report.timeline_fps = fps;
   report.extra["fps_with_iou"] = n / std::max(1e-9, times.silhouettes + times.fit + times.iou);
   report.extra["fps_overall"] = n / std::max(1e-9, Seconds(t_start, Clock::now()));
   if (!WriteTrackReport((fs::path(out_dir) / "report.json").string(), report, error)) return false;

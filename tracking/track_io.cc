@@ -230,6 +230,9 @@ bool WriteTrackReport(const std::string& path, const TrackReport& r, std::string
   }
   if (!r.states.empty()) j["state"] = r.states;
   j["fps"] = r.fps;
+  j["timeline"] = {{"fps", r.timeline_fps},
+                   {"first_frame", r.frames.empty() ? 0 : r.frames.front()},
+                   {"frames", r.frames.size()}};
   j["timings_s"] = r.timings_s;
   j["notes"] = r.notes;
   for (const auto& [k, v] : r.extra) j[k] = v;
