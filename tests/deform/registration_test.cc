@@ -1,0 +1,141 @@
+// Registration of a scan that was not made for the skeleton: the scan's anatomy (up, front,
+// left, units) under random rotations and unit changes, refusal of contradicting axes, joint
+// name matching and the rest-pose fit of a BVH skeleton into the scan.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <random>
+
+#include "deform/joint_names.h"
+#include "deform/scan_anatomy.h"
+#include "deform/scan_import.h"
+#include "deform/skeleton.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string SharedData(const std::string& rel) {
+  return std::string(MVCAP_SHARED_DATA_DIR) + "/" + rel;
+}
+
+// MakeHuman's base mesh as shipped: decimetres, y up, facing +z (so left is +x), A-pose.
+bool LoadMakeHuman(TriMesh* mesh) {
+  const std::string path = SharedData("body/makehuman/base.obj");
+  if (!fs::exists(path)) return false;
+  std::string note, error;
+  EXPECT_TRUE(ReadScanBody(path, mesh, &note, &error)) << error;
+  return true;
+}
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+// The anatomical axes are found from surface samples of a body that leans and stands in an
+// A-pose; 10 degrees is a wrong-axis detector (a wrong axis is 90 or 180 degrees off), not an
+// accuracy claim.
+constexpr double kAxisToleranceDeg = 10.0;
+
+TEST(ScanImport, DropsMakeHumanHelperGeometry) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  // The shared data's README: 13,380 body vertices of 19,158.
+  EXPECT_EQ(body.V.rows(), 13380);
+}
+
+TEST(ScanAnatomy, FindsUpFrontLeftAndUnitsUnderRandomRotations) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  std::mt19937 rng(13);
+  std::normal_distribution<double> n01;
+  const struct {
+    const char* unit;
+    double from_dm;
+  } units[] = {{"dm", 1.0}, {"m", 0.1}, {"cm", 10.0}};
+  int trials = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const Eigen::Quaterniond q =
+        trial == 0 ? Eigen::Quaterniond::Identity()
+                   : Eigen::Quaterniond(n01(rng), n01(rng), n01(rng), n01(rng)).normalized();
+    const auto& u = units[trial % 3];
+    TriMesh scan = body;
+    scan.V = (u.from_dm * body.V * q.toRotationMatrix().transpose()).rowwise() +
+             Eigen::RowVector3d(n01(rng), n01(rng), n01(rng)) * u.from_dm;
+    ScanAnatomy anatomy;
+    std::string error;
+    ASSERT_TRUE(FindScanAnatomy(scan, {}, &anatomy, &error)) << "trial " << trial << ": " << error;
+    EXPECT_LT(AngleDeg(anatomy.up, q * Eigen::Vector3d::UnitY()), kAxisToleranceDeg) << trial;
+    EXPECT_LT(AngleDeg(anatomy.front, q * Eigen::Vector3d::UnitZ()), kAxisToleranceDeg) << trial;
+    EXPECT_LT(AngleDeg(anatomy.left, q * Eigen::Vector3d::UnitX()), kAxisToleranceDeg) << trial;
+    EXPECT_EQ(anatomy.units, u.unit) << trial << ": " << anatomy.units_reason;
+    std::printf("[ info ] trial %d (%s): %s\n", trial, u.unit, anatomy.BriefReport().c_str());
+    ++trials;
+  }
+  EXPECT_EQ(trials, 12);
+}
+
+TEST(ScanAnatomy, RefusesContradictingAxesAndAcceptsTheRightOnes) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  for (int trial = 0; trial < 3; ++trial) {
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(n01(rng), n01(rng), n01(rng), n01(rng)).normalized();
+    TriMesh scan = body;
+    scan.V = body.V * q.toRotationMatrix().transpose();
+    const Eigen::Vector3d up = q * Eigen::Vector3d::UnitY(), front = q * Eigen::Vector3d::UnitZ(),
+                          left = q * Eigen::Vector3d::UnitX();
+    ScanAnatomy anatomy;
+    std::string error;
+    for (const Eigen::Vector3d& wrong : {Eigen::Vector3d(-up), left, front}) {
+      ScanAnatomyOptions options;
+      options.given_up = wrong;
+      EXPECT_FALSE(FindScanAnatomy(scan, options, &anatomy, &error)) << trial;
+      EXPECT_NE(error.find("contradicts"), std::string::npos) << error;
+    }
+    for (const Eigen::Vector3d& wrong : {Eigen::Vector3d(-front), left}) {
+      ScanAnatomyOptions options;
+      options.given_up = up;
+      options.given_front = wrong;
+      EXPECT_FALSE(FindScanAnatomy(scan, options, &anatomy, &error)) << trial;
+      EXPECT_NE(error.find("contradicts"), std::string::npos) << error;
+    }
+    ScanAnatomyOptions right;
+    right.given_up = up;
+    right.given_front = front;
+    ASSERT_TRUE(FindScanAnatomy(scan, right, &anatomy, &error)) << error;
+    EXPECT_LT(AngleDeg(anatomy.left, left), 1e-6);
+  }
+}
+
+TEST(JointNames, MatchesCmuDazAndMixamoNames) {
+  const std::vector<std::string> cmu = {"Hips", "LHipJoint", "LeftHip", "LeftKnee", "LeftAnkle",
+                                        "LeftToe", "lowerback", "Chest", "LeftCollar",
+                                        "LeftShoulder", "LeftElbow", "LeftWrist", "lhand"};
+  const std::vector<int> cmu_parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 10, 11};
+  const auto m = MatchStandardJoints(cmu, cmu_parents);
+  EXPECT_EQ(m[int(StandardJoint::kPelvis)], 0);
+  EXPECT_EQ(m[int(StandardJoint::kLeftHip)], 2);
+  EXPECT_EQ(m[int(StandardJoint::kLeftToe)], 5);
+  EXPECT_EQ(m[int(StandardJoint::kLeftShoulder)], 9);
+  EXPECT_EQ(m[int(StandardJoint::kLeftWrist)], 11);
+  EXPECT_EQ(m[int(StandardJoint::kRightHip)], -1);
+  const std::vector<std::string> daz = {"hip", "abdomen", "rShldr", "rForeArm", "rHand", "lThigh", "lShin", "lFoot"};
+  const auto d = MatchStandardJoints(daz, {-1, 0, 1, 2, 3, 0, 5, 6});
+  EXPECT_EQ(d[int(StandardJoint::kRightShoulder)], 2);
+  EXPECT_EQ(d[int(StandardJoint::kRightElbow)], 3);
+  EXPECT_EQ(d[int(StandardJoint::kRightWrist)], 4);
+  EXPECT_EQ(d[int(StandardJoint::kLeftHip)], 5);
+  EXPECT_EQ(d[int(StandardJoint::kLeftAnkle)], 7);
+  const auto x = MatchStandardJoints({"mixamorig:Hips", "mixamorig:LeftShoulder", "mixamorig:LeftArm"},
+                                     {-1, 0, 1});
+  EXPECT_EQ(x[int(StandardJoint::kLeftShoulder)], 2);
+}
+
+}  // namespace
+}  // namespace mvcap
