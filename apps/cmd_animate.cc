@@ -18,10 +18,13 @@
 #include "deform/alignment.h"
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
+#include "deform/bvh_registration.h"
 #include "deform/guided_deformation.h"
 #include "deform/laplacian.h"
 #include "deform/markers.h"
 #include "deform/mesh_io.h"
+#include "deform/scan_anatomy.h"
+#include "deform/scan_import.h"
 #include "deform/skinned_mesh.h"
 #include "deform/trc.h"
 
@@ -37,6 +40,8 @@ struct AnimateArgs {
   bool no_align = false;
   bool no_repair = false;
   bool largest_component = false;
+  std::string scan_up, scan_front, scan_units, bvh_units;
+  bool no_rest_fit = false;
   int reference = -1;
   double fps = 0.0;
 };
@@ -79,6 +84,8 @@ struct MovingTemplate {
   std::vector<int> labels;
   Eigen::MatrixX3d joints;
   std::vector<int> parents;
+  Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
+  bool registered = false;  // the scan was moved onto the template (skip the PCA alignment)
   double fps = 25.0;
   std::string description;
 };
@@ -133,7 +140,24 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
   return t;
 }
 
-MovingTemplate LoadBvh(const AnimateArgs& a) {
+// The scan's anatomy from the options (--scan-up, --scan-front, --scan-units).
+ScanAnatomy FindAnatomy(const AnimateArgs& a, const TriMesh& scan) {
+  ScanAnatomyOptions options;
+  std::string error;
+  if (!a.scan_up.empty() && !ParseAxis(a.scan_up, &options.given_up, &error)) Fail("--scan-up: " + error);
+  if (!a.scan_front.empty() && !ParseAxis(a.scan_front, &options.given_front, &error))
+    Fail("--scan-front: " + error);
+  options.units = a.scan_units;
+  ScanAnatomy anatomy;
+  if (!FindScanAnatomy(scan, options, &anatomy, &error)) Fail(a.scan + ": " + error);
+  spdlog::info("{}: {}", a.scan, anatomy.BriefReport());
+  return anatomy;
+}
+
+// The BVH's bones as the moving template. Unless --no-align, the skeleton and the scan are
+// registered first: the scan moves into the skeleton's world (z up, metres) and the skeleton is
+// posed and scaled into the scan's rest pose (deform/bvh_registration.h).
+MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
   MovingTemplate t;
   BvhMotion motion;
   std::string error;
@@ -141,9 +165,27 @@ MovingTemplate LoadBvh(const AnimateArgs& a) {
   std::vector<int> available(motion.num_frames());
   std::iota(available.begin(), available.end(), 0);
   t.source_frames = SelectFrames(a.frames, available);
-  const int ref = a.reference >= 0 ? a.reference : 0;
+  int ref = a.reference >= 0 ? a.reference : 0;
   if (ref >= motion.num_frames()) Fail(a.bvh + ": reference frame out of range");
   BoneTemplateOptions options;
+  if (!a.no_align) {
+    const ScanAnatomy anatomy = FindAnatomy(a, *scan);
+    BvhRegistrationOptions ro;
+    ro.bvh_units = a.bvh_units;
+    ro.fit_rest_pose = !a.no_rest_fit;
+    ro.start_from_rest_pose = a.reference < 0;
+    RegisteredBvh registered;
+    BvhRegistrationSummary summary;
+    if (!RegisterBvhToScan(motion, ref, *scan, anatomy, ro, &registered, &summary, &error))
+      Fail(a.bvh + ": " + error);
+    spdlog::info("{}: {}", a.bvh, summary.BriefReport());
+    scan->V = registered.world_from_scan.Apply(scan->V);
+    motion = std::move(registered.motion);
+    ref = registered.reference_frame;
+    options = registered.template_options;
+    t.front = registered.front_world;
+    t.registered = true;
+  }
   Eigen::MatrixX3i F;
   BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &F, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
@@ -180,7 +222,9 @@ void RunAnimate(const AnimateArgs& a) {
     Fail("--format must be glb, pc2 or ply");
   std::string error;
   TriMesh scan;
-  if (!ReadMesh(a.scan, &scan, &error)) Fail(error);
+  std::string note;
+  if (!ReadScanBody(a.scan, &scan, &note, &error)) Fail(error);
+  if (!note.empty()) spdlog::info("{}", note);
   if (a.largest_component) {
     // Keep the component with the most vertices (drops helper geometry such as MakeHuman's);
     // the outputs then hold only its vertices, renumbered in their original order.
@@ -210,10 +254,10 @@ void RunAnimate(const AnimateArgs& a) {
   if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
     Fail(a.scan + ": " + error);
   MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
-                     : !a.bvh.empty()        ? LoadBvh(a)
+                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
                                              : LoadTrc(a);
   // Template into the scan's frame (the scan does not move).
-  if (!a.no_align && a.trc.empty()) {
+  if (!a.no_align && a.trc.empty() && !t.registered) {
     Similarity3d template_from_scan;
     PcaAlignmentSummary summary;
     if (!PcaAlign(scan.V, t.rest, {}, &template_from_scan, &summary, &error)) Fail(error);
@@ -230,7 +274,9 @@ void RunAnimate(const AnimateArgs& a) {
   } else {
     std::vector<int> tv;
     if (t.joints.rows() > 0) {
-      tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents);
+      DefaultMarkerOptions marker_options;
+      marker_options.front = t.front;
+      tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
     } else if (!a.trc.empty()) {
       // Every marker present in the reference frame, skipping exact duplicates (some marker
       // sets export one marker under two names).
@@ -382,6 +428,18 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_flag("--no-repair", args->no_repair,
                 "Keep fold-overs (flipped triangles) as the solve gives them");
   cmd->add_flag("--no-align", args->no_align, "Template already in the scan's frame");
+  cmd->add_option("--scan-up", args->scan_up,
+                  "The scan's up axis (+x, -x, +y, -y, +z, -z); default: from its anatomy, "
+                  "which must not contradict a given axis");
+  cmd->add_option("--scan-front", args->scan_front,
+                  "The scan's front axis (the way the toes point); default: from its anatomy");
+  cmd->add_option("--scan-units", args->scan_units, "The scan's unit: m, dm, cm, mm, in (default: from its height)")
+      ->check(CLI::IsMember({"m", "dm", "cm", "mm", "in"}));
+  cmd->add_option("--bvh-units", args->bvh_units,
+                  "The BVH's unit: m, cm, mm, in, cmu (inches/0.45) (default: from the skeleton's height)")
+      ->check(CLI::IsMember({"m", "cm", "mm", "in", "cmu"}));
+  cmd->add_flag("--no-rest-fit", args->no_rest_fit,
+                "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
   cmd->add_flag("--largest-component", args->largest_component,
                 "Animate only the scan's largest connected component (outputs hold its vertices)");
   cmd->add_option("--out", args->out, "Output directory")->required();

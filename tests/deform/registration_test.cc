@@ -6,7 +6,12 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
+
+#include "deform/bvh.h"
+#include "deform/bvh_registration.h"
 
 #include "deform/joint_names.h"
 #include "deform/scan_anatomy.h"
@@ -135,6 +140,84 @@ TEST(JointNames, MatchesCmuDazAndMixamoNames) {
   const auto x = MatchStandardJoints({"mixamorig:Hips", "mixamorig:LeftShoulder", "mixamorig:LeftArm"},
                                      {-1, 0, 1});
   EXPECT_EQ(x[int(StandardJoint::kLeftShoulder)], 2);
+}
+
+// MakeHuman's own joints (default.mhskel: the centroid of a vertex group of the full base.obj)
+// for the standard limb joints, in base.obj coordinates.
+std::map<int, Eigen::Vector3d> MakeHumanJoints() {
+  std::ifstream obj(SharedData("body/makehuman/base.obj"));
+  std::vector<Eigen::Vector3d> V;
+  std::string line;
+  while (std::getline(obj, line))
+    if (line.rfind("v ", 0) == 0) {
+      Eigen::Vector3d v;
+      std::sscanf(line.c_str(), "v %lf %lf %lf", &v.x(), &v.y(), &v.z());
+      V.push_back(v);
+    }
+  nlohmann::json skel;
+  std::ifstream(SharedData("body/makehuman/default.mhskel")) >> skel;
+  auto head_of = [&](const std::string& bone) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    const auto& group = skel["joints"][skel["bones"][bone]["head"].get<std::string>()];
+    for (int v : group) sum += V[v];
+    return Eigen::Vector3d(sum / double(group.size()));
+  };
+  using S = StandardJoint;
+  std::map<int, Eigen::Vector3d> out;
+  for (auto [side, l, r] : {std::tuple{".L", 0, 0}, std::tuple{".R", 3, 4}}) {
+    const std::string s = side;
+    out[int(S::kLeftShoulder) + l] = head_of("upperarm01" + s);
+    out[int(S::kLeftElbow) + l] = head_of("lowerarm01" + s);
+    out[int(S::kLeftWrist) + l] = head_of("wrist" + s);
+    out[int(S::kLeftHip) + r] = head_of("upperleg01" + s);
+    out[int(S::kLeftKnee) + r] = head_of("lowerleg01" + s);
+    out[int(S::kLeftAnkle) + r] = head_of("foot" + s);
+  }
+  return out;
+}
+
+// A wrong rest pose (a T-pose arm on an A-pose body, 45 degrees at the shoulder) puts the
+// elbow about 0.2 m and the wrist about 0.35 m off. A skeleton's joint centres and MakeHuman's
+// follow different conventions: CMU's hips are about 0.08 m narrower than MakeHuman's, and
+// the split of a straight limb into upper and lower bone follows the BVH's proportions; so any
+// one joint within 0.14 m, the median within 0.07 m.
+constexpr double kJointToleranceM = 0.14;
+constexpr double kMedianJointToleranceM = 0.07;
+
+TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  const auto truth = MakeHumanJoints();
+  for (const char* file : {"cmu_94_01_indian_dance.bvh", "cmu_01_01_hop_fairmotion.bvh", "cmu_14_19.bvh"}) {
+    BvhMotion motion;
+    std::string error;
+    ASSERT_TRUE(ReadBvh(SharedData(std::string("mocap/") + file), &motion, &error)) << error;
+    ScanAnatomy anatomy;
+    ASSERT_TRUE(FindScanAnatomy(body, {}, &anatomy, &error)) << error;
+    RegisteredBvh reg;
+    BvhRegistrationSummary summary;
+    ASSERT_TRUE(RegisterBvhToScan(motion, 0, body, anatomy, {}, &reg, &summary, &error)) << error;
+    std::printf("[ info ] %s: %s\n", file, summary.BriefReport().c_str());
+    const Eigen::MatrixX3d P = BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
+    std::vector<std::string> names;
+    std::vector<int> parents;
+    for (const auto& j : motion.joints) names.push_back(j.name), parents.push_back(j.parent);
+    const std::vector<int> match = MatchStandardJoints(names, parents);
+    std::vector<double> misses;
+    for (const auto& [joint, where] : truth) {
+      ASSERT_GE(match[joint], 0) << file << " " << StandardJointName(joint);
+      const Eigen::Vector3d expected = reg.world_from_scan.scale * (reg.world_from_scan.R * where) + reg.world_from_scan.t;
+      const double miss = (P.row(match[joint]).transpose() - expected).norm();
+      std::printf("[ info ]   %-14s %.3f m\n", StandardJointName(joint).c_str(), miss);
+      EXPECT_LT(miss, kJointToleranceM) << file << " " << StandardJointName(joint);
+      misses.push_back(miss);
+    }
+    std::nth_element(misses.begin(), misses.begin() + misses.size() / 2, misses.end());
+    EXPECT_LT(misses[misses.size() / 2], kMedianJointToleranceM) << file;
+    // The motion's own frames are kept: frame 0 on the scaled skeleton differs from the fitted
+    // reference only by the fit.
+    EXPECT_EQ(reg.motion.num_frames(), motion.num_frames() + 1);
+  }
 }
 
 }  // namespace

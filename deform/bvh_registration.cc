@@ -1,0 +1,547 @@
+#include "deform/bvh_registration.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <stdexcept>
+
+#include "deform/joint_names.h"
+#include "deform/point_grid.h"
+#include "deform/skeleton.h"
+
+namespace mvcap {
+namespace {
+
+using SJ = StandardJoint;
+constexpr double kTypicalHeightM = 1.7;
+// Joint extent of a standing skeleton (ankle/toe joints to the head's end) over body height.
+constexpr double kJointExtentOverHeight = 0.93;
+// Cost of a bone chain that no surface sample is closest to (about a body's half width).
+constexpr double kLostChainCostM = 0.3;
+
+struct Unit {
+  const char* name;
+  double metres;
+};
+constexpr Unit kBvhUnits[] = {{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}, {"in", 0.0254},
+                              {"cmu", 0.0254 / 0.45}};
+
+int J(SJ j) { return static_cast<int>(j); }
+
+// Area-weighted surface samples in world coordinates and their outward unit normals (the
+// triangles' orientation, flipped when the mesh encloses a negative volume).
+void SampleSurfaceWorld(const TriMesh& mesh, const Similarity3d& world_from_scan, int count,
+                        unsigned seed, Eigen::MatrixX3d* samples, Eigen::MatrixX3d* normals) {
+  std::vector<double> cumulative;
+  double total = 0.0, volume = 0.0;
+  for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) {
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)),
+                          c = mesh.V.row(mesh.F(f, 2));
+    total += 0.5 * (b - a).cross(c - a).norm();
+    volume += a.dot(b.cross(c)) / 6.0;
+    cumulative.push_back(total);
+  }
+  const double outward = volume < 0 ? -1.0 : 1.0;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Eigen::MatrixX3d S(count, 3), N(count, 3);
+  for (int i = 0; i < count; ++i) {
+    const Eigen::Index f = std::min<Eigen::Index>(
+        std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) - cumulative.begin(),
+        mesh.F.rows() - 1);
+    const double r1 = std::sqrt(u(rng)), r2 = u(rng);
+    const Eigen::Vector3d a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)),
+                          c = mesh.V.row(mesh.F(f, 2));
+    S.row(i) = ((1 - r1) * a + r1 * (1 - r2) * b + r1 * r2 * c).transpose();
+    N.row(i) = (outward * (world_from_scan.R * (b - a).cross(c - a)).normalized()).transpose();
+  }
+  *samples = world_from_scan.Apply(S);
+  *normals = N;
+}
+
+double SegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& ab,
+                       double ab2) {
+  const double t = ab2 > 0 ? std::clamp((p - a).dot(ab) / ab2, 0.0, 1.0) : 0.0;
+  return (p - a - t * ab).norm();
+}
+
+// The skeleton's frame from its joint names at the reference pose (world positions).
+struct SkeletonFrame {
+  Eigen::Vector3d up, front, left;
+};
+
+bool FindSkeletonFrame(const BvhMotion& motion, const std::vector<int>& match,
+                       const std::vector<Eigen::Vector3d>& P, SkeletonFrame* frame,
+                       std::string* error) {
+  const int head = match[J(SJ::kHead)] >= 0 ? match[J(SJ::kHead)] : match[J(SJ::kNeck)];
+  const int la = match[J(SJ::kLeftAnkle)] >= 0 ? match[J(SJ::kLeftAnkle)] : match[J(SJ::kLeftKnee)];
+  const int ra = match[J(SJ::kRightAnkle)] >= 0 ? match[J(SJ::kRightAnkle)] : match[J(SJ::kRightKnee)];
+  if (head < 0 || la < 0 || ra < 0) {
+    *error = "cannot find a head and two feet among the BVH's joint names";
+    return false;
+  }
+  Eigen::Vector3d left_sum = Eigen::Vector3d::Zero();
+  int pairs = 0;
+  for (SJ l : {SJ::kLeftShoulder, SJ::kLeftElbow, SJ::kLeftWrist, SJ::kLeftHip, SJ::kLeftKnee,
+               SJ::kLeftAnkle}) {
+    const int li = match[J(l)];
+    const int ri = match[J(l) <= J(SJ::kLeftWrist) ? J(l) + 3 : J(l) + 4];
+    if (li >= 0 && ri >= 0) left_sum += P[li] - P[ri], ++pairs;
+  }
+  if (pairs == 0) {
+    *error = "cannot find left/right joint pairs among the BVH's joint names";
+    return false;
+  }
+  frame->up = (P[head] - 0.5 * (P[la] + P[ra])).normalized();
+  frame->left = (left_sum - left_sum.dot(frame->up) * frame->up).normalized();
+  frame->front = frame->left.cross(frame->up);
+  // Toes (or the ankle's first child) forward of the ankles.
+  double toes_forward = 0.0;
+  int feet = 0;
+  for (auto [ankle, toe] : {std::pair{SJ::kLeftAnkle, SJ::kLeftToe}, std::pair{SJ::kRightAnkle, SJ::kRightToe}}) {
+    const int a = match[J(ankle)];
+    int t = match[J(toe)];
+    if (a < 0) continue;
+    if (t < 0)
+      for (size_t j = 0; j < motion.joints.size(); ++j)
+        if (motion.joints[j].parent == a) {
+          t = static_cast<int>(j);
+          break;
+        }
+    if (t < 0) continue;
+    toes_forward += (P[t] - P[a]).dot(frame->front);
+    ++feet;
+  }
+  if (feet > 0 && toes_forward < 0) {
+    *error = "the BVH's toes point backward of the front its left/right joint names give "
+             "(mirrored names?)";
+    return false;
+  }
+  return true;
+}
+
+// A rotation of the file's axes taking the skeleton's up to +y (then the default BVH mapping
+// applies), snapped to the nearest signed axis.
+Eigen::Matrix3d WorldFromFile(const Eigen::Vector3d& up_in_file, std::string* axis_name) {
+  int k = 0;
+  for (int i = 1; i < 3; ++i)
+    if (std::abs(up_in_file[i]) > std::abs(up_in_file[k])) k = i;
+  const Eigen::Vector3d axis = Eigen::Vector3d::Unit(k) * (up_in_file[k] > 0 ? 1.0 : -1.0);
+  *axis_name = AxisName(axis);
+  Eigen::Matrix3d yup_from_file =
+      Eigen::Quaterniond::FromTwoVectors(axis, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  yup_from_file = yup_from_file.array().round().matrix();
+  if (axis.dot(Eigen::Vector3d::UnitY()) < -0.5)  // FromTwoVectors of opposite vectors
+    yup_from_file = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix().array().round().matrix();
+  return BoneTemplateOptions().world_from_file * yup_from_file;
+}
+
+void ChooseBvhUnits(double extent_file, const std::string& forced, BvhRegistrationSummary* s,
+                    double* metres) {
+  char buf[200];
+  if (!forced.empty()) {
+    for (const Unit& u : kBvhUnits)
+      if (forced == u.name) *metres = u.metres;
+    s->units = forced;
+    std::snprintf(buf, sizeof(buf), "as given (joint extent %.2f m)", extent_file * *metres);
+    s->units_reason = buf;
+    return;
+  }
+  const double want = kTypicalHeightM * kJointExtentOverHeight;
+  double best = std::numeric_limits<double>::infinity();
+  for (const Unit& u : kBvhUnits) {
+    const double miss = std::abs(std::log(extent_file * u.metres / want));
+    if (miss < best) best = miss, *metres = u.metres, s->units = u.name;
+  }
+  std::snprintf(buf, sizeof(buf),
+                "the joints span %.4g file units, %.2f m in %s (a person's joints span about "
+                "%.2f m)",
+                extent_file, extent_file * *metres, s->units.c_str(), want);
+  s->units_reason = buf;
+}
+
+// The rest-pose fit: bone chains, rotated joints and the cost of a parameter vector.
+class RestPoseFit {
+ public:
+  enum { kDx, kDy, kDz, kScale0 };  // then 5 chain scales, then two angles per fitted joint
+  RestPoseFit(const BvhMotion& motion, const std::vector<int>& match,
+              const std::vector<Eigen::Vector3d>& P, const Eigen::Vector3d& front,
+              const Eigen::MatrixX3d& samples, const Eigen::MatrixX3d& normals)
+      : motion_(motion), P_(P), samples_(samples), normals_(normals), grid_(samples, 0.03) {
+    const int n = static_cast<int>(motion.joints.size());
+    children_.assign(n, {});
+    for (int j = 0; j < n; ++j)
+      if (motion.joints[j].parent >= 0) children_[motion.joints[j].parent].push_back(j);
+    chain_.assign(n, 0);
+    const SJ roots[4] = {SJ::kLeftShoulder, SJ::kRightShoulder, SJ::kLeftHip, SJ::kRightHip};
+    for (int c = 0; c < 4; ++c) {
+      const int r = match[J(roots[c])];
+      if (r >= 0) MarkChain(r, c + 1);
+    }
+    for (SJ s : {SJ::kLeftShoulder, SJ::kLeftElbow, SJ::kRightShoulder, SJ::kRightElbow,
+                 SJ::kLeftHip, SJ::kLeftKnee, SJ::kRightHip, SJ::kRightKnee}) {
+      const int j = match[J(s)];
+      if (j < 0 || !HasThreeRotations(j)) continue;
+      const int c = MainChild(j);
+      if (c < 0) continue;
+      const Eigen::Vector3d bone = (P[c] - P[j]).normalized();
+      Eigen::Vector3d second = bone.cross(front);
+      if (second.norm() < 0.3) second = bone.unitOrthogonal();
+      const bool limb_root = s == SJ::kLeftShoulder || s == SJ::kRightShoulder ||
+                             s == SJ::kLeftHip || s == SJ::kRightHip;
+      fitted_.push_back({j, limb_root, front.normalized(), second.normalized(), -1});
+    }
+    for (int j = 0; j < n; ++j) fitted_index_.push_back(-1);
+    for (size_t k = 0; k < fitted_.size(); ++k) fitted_index_[fitted_[k].joint] = static_cast<int>(k);
+    for (auto& f : fitted_)
+      if (f.limb_root) f.mid = fitted_index_[MainChild(f.joint)];
+  }
+
+  int num_params() const { return kScale0 + 5 + 2 * static_cast<int>(fitted_.size()); }
+  int angle_param(int fitted, int which) const { return kScale0 + 5 + 2 * fitted + which; }
+  int num_fitted() const { return static_cast<int>(fitted_.size()); }
+  int fitted_joint(int k) const { return fitted_[k].joint; }
+  bool limb_root(int k) const { return fitted_[k].limb_root; }
+  int mid(int k) const { return fitted_[k].mid; }
+  bool is_arm(int k) const { return chain_[MainChild(fitted_[k].joint)] <= 2; }
+  int chain(int j) const { return chain_[j]; }
+
+  // World rotation applied at fitted joint k (original axes).
+  Eigen::Matrix3d Rotation(const Eigen::VectorXd& x, int k) const {
+    const auto& f = fitted_[k];
+    return (Eigen::AngleAxisd(x[angle_param(k, 1)], f.second) *
+            Eigen::AngleAxisd(x[angle_param(k, 0)], f.first)).toRotationMatrix();
+  }
+
+  // New joint positions and the accumulated world rotation below each joint.
+  void Pose(const Eigen::VectorXd& x, std::vector<Eigen::Vector3d>* Q,
+            std::vector<Eigen::Matrix3d>* G) const {
+    const int n = static_cast<int>(P_.size());
+    Q->resize(n);
+    G->resize(n);
+    for (int j = 0; j < n; ++j) {
+      const int p = motion_.joints[j].parent;
+      const Eigen::Matrix3d own =
+          fitted_index_[j] >= 0 ? Rotation(x, fitted_index_[j]) : Eigen::Matrix3d::Identity();
+      if (p < 0) {
+        (*Q)[j] = P_[j] + Eigen::Vector3d(x[kDx], x[kDy], x[kDz]);
+        (*G)[j] = own;
+      } else {
+        (*Q)[j] = (*Q)[p] + x[kScale0 + chain_[j]] * ((*G)[p] * (P_[j] - P_[p]));
+        (*G)[j] = (*G)[p] * own;
+      }
+    }
+  }
+
+  // Per bone chain: the mean distance of the scan samples closest to its bones, plus the mean
+  // distance of its bone points outside the scan (in front of their closest sample's outward
+  // normal) to the surface (bones poking out of the body); the mean over chains.
+  double Cost(const Eigen::VectorXd& x) const {
+    ++evaluations_;
+    std::vector<Eigen::Vector3d> Q;
+    std::vector<Eigen::Matrix3d> G;
+    Pose(x, &Q, &G);
+    std::vector<Eigen::Vector3d> a, ab;
+    std::vector<double> ab2;
+    std::vector<int> bone_chain;
+    for (size_t j = 0; j < Q.size(); ++j) {
+      const int p = motion_.joints[j].parent;
+      if (p < 0) continue;
+      const Eigen::Vector3d d = Q[j] - Q[p];
+      if (d.squaredNorm() < 1e-8) continue;
+      a.push_back(Q[p]);
+      ab.push_back(d);
+      ab2.push_back(d.squaredNorm());
+      bone_chain.push_back(chain_[j]);
+    }
+    // Per chain (torso, arms, legs) so a limb weighs as much as the torso.
+    double inner[5] = {0, 0, 0, 0, 0}, outside[5] = {0, 0, 0, 0, 0};
+    int count[5] = {0, 0, 0, 0, 0}, points[5] = {0, 0, 0, 0, 0};
+    for (Eigen::Index i = 0; i < samples_.rows(); ++i) {
+      const Eigen::Vector3d s = samples_.row(i).transpose();
+      double best = std::numeric_limits<double>::infinity();
+      int best_b = 0;
+      for (size_t b = 0; b < a.size(); ++b) {
+        const double d = SegmentDistance(s, a[b], ab[b], ab2[b]);
+        if (d < best) best = d, best_b = static_cast<int>(b);
+      }
+      inner[bone_chain[best_b]] += best;
+      ++count[bone_chain[best_b]];
+    }
+    for (size_t b = 0; b < a.size(); ++b)
+      for (double t : {0.25, 0.5, 0.75, 1.0}) {
+        const Eigen::Vector3d q = a[b] + t * ab[b];
+        int nearest = -1;
+        const double d = grid_.Nearest(q, &nearest);
+        if ((q - samples_.row(nearest).transpose()).dot(normals_.row(nearest).transpose()) > 0)
+          outside[bone_chain[b]] += d;
+        ++points[bone_chain[b]];
+      }
+    double cost = 0.0;
+    for (int c = 0; c < 5; ++c) {
+      if (points[c] == 0) continue;  // a skeleton without this chain
+      // A chain no sample is closest to lies away from the body: the scan's extent.
+      cost += count[c] > 0 ? inner[c] / count[c] : kLostChainCostM;
+      cost += outside[c] / points[c];
+    }
+    return cost / 5.0;
+  }
+
+  int evaluations() const { return evaluations_; }
+
+ private:
+  struct Fitted {
+    int joint;
+    bool limb_root;  // shoulder or hip (elbows and knees are not)
+    Eigen::Vector3d first, second;  // rotation axes (world, original pose)
+    int mid = -1;    // for a limb root: the fitted elbow or knee below it, or -1
+  };
+  void MarkChain(int root, int c) {
+    for (int child : children_[root]) {
+      chain_[child] = c;
+      MarkChain(child, c);
+    }
+  }
+  bool HasThreeRotations(int j) const {
+    int rot = 0;
+    for (int k : motion_.joints[j].channels) rot += k >= 3;
+    return rot == 3;
+  }
+  int Size(int j) const {
+    int s = 1;
+    for (int c : children_[j]) s += Size(c);
+    return s;
+  }
+  int MainChild(int j) const {
+    int best = -1, best_size = 0;
+    for (int c : children_[j])
+      if (Size(c) > best_size && (P_[c] - P_[j]).norm() > 1e-4) best = c, best_size = Size(c);
+    return best;
+  }
+  const BvhMotion& motion_;
+  std::vector<Eigen::Vector3d> P_;
+  Eigen::MatrixX3d samples_, normals_;
+  PointGrid grid_;
+  std::vector<std::vector<int>> children_;
+  std::vector<int> chain_;  // chain of the bone ending at each joint
+  std::vector<Fitted> fitted_;
+  std::vector<int> fitted_index_;
+  mutable int evaluations_ = 0;
+};
+
+// Grid over a limb's abduction, its flexion and the bend of its elbow or knee (the rest pose
+// of a scan's arm: raised, lowered, its forearm bent forward), keeping the best in *x.
+double CoarseLimbSearch(const RestPoseFit& fit, int k, double best, Eigen::VectorXd* x) {
+  const double deg = M_PI / 180.0;
+  const bool arm = fit.is_arm(k);
+  const double a1_max = arm ? 100 : 30, a1_step = 10;
+  const double a2_max = arm ? 60 : 45, a2_step = arm ? 30 : 15;
+  const double m_max = arm ? 90 : 60, m_step = 15;
+  const int p1 = fit.angle_param(k, 0), p2 = fit.angle_param(k, 1);
+  const int pm = fit.mid(k) >= 0 ? fit.angle_param(fit.mid(k), 1) : -1;
+  Eigen::VectorXd y = *x, keep = *x;
+  for (double a1 = -a1_max; a1 <= a1_max; a1 += a1_step)
+    for (double a2 = -a2_max; a2 <= a2_max; a2 += a2_step)
+      for (double m = pm >= 0 ? -m_max : 0; m <= (pm >= 0 ? m_max : 0); m += m_step) {
+        y[p1] = a1 * deg;
+        y[p2] = a2 * deg;
+        if (pm >= 0) y[pm] = m * deg;
+        const double c = fit.Cost(y);
+        if (c < best) best = c, keep = y;
+      }
+  *x = keep;
+  return best;
+}
+
+// Coarse grids per limb, then a pattern search over all parameters with halving steps.
+Eigen::VectorXd Minimize(const RestPoseFit& fit, Eigen::VectorXd x, bool fit_pose) {
+  double best = fit.Cost(x);
+  const double deg = M_PI / 180.0;
+  if (fit_pose)
+    for (int k = 0; k < fit.num_fitted(); ++k)
+      if (fit.limb_root(k)) best = CoarseLimbSearch(fit, k, best, &x);
+  const int n = fit_pose ? fit.num_params() : RestPoseFit::kScale0 + 5;
+  Eigen::VectorXd step(n);
+  for (int i = 0; i < n; ++i)
+    step[i] = i < RestPoseFit::kScale0 ? 0.02 : i < RestPoseFit::kScale0 + 5 ? 0.04 : 6.0 * deg;
+  for (int round = 0; round < 6; ++round) {
+    for (int sweep = 0; sweep < 12; ++sweep) {
+      bool improved = false;
+      for (int i = 0; i < n; ++i)
+        for (double sign : {1.0, -1.0}) {
+          Eigen::VectorXd y = x;
+          y[i] += sign * step[i];
+          if (!fit_pose && i >= RestPoseFit::kScale0) {  // one overall scale
+            for (int c = 0; c < 5; ++c) y[RestPoseFit::kScale0 + c] = x[RestPoseFit::kScale0] + sign * step[i];
+            if (i > RestPoseFit::kScale0) continue;
+          }
+          const double c = fit.Cost(y);
+          if (c < best - 1e-9) {
+            best = c, x = y, improved = true;
+            break;
+          }
+        }
+      if (!improved) break;
+    }
+    step *= 0.5;
+  }
+  return x;
+}
+
+}  // namespace
+
+void BvhRegistrationOptions::Check() const {
+  bool known = bvh_units.empty();
+  for (const Unit& u : kBvhUnits) known = known || bvh_units == u.name;
+  if (!known) throw std::invalid_argument("BvhRegistrationOptions: unknown unit '" + bvh_units + "'");
+  if (samples < 100) throw std::invalid_argument("BvhRegistrationOptions: samples < 100");
+}
+
+std::string BvhRegistrationSummary::BriefReport() const {
+  char buf[768];
+  std::string angles;
+  for (size_t k = 0; k < fitted_joints.size(); ++k) {
+    char a[96];
+    std::snprintf(a, sizeof(a), "%s%s %.0f/%.0f", k ? ", " : "", fitted_joints[k].c_str(),
+                  fitted_angles_deg[2 * k], fitted_angles_deg[2 * k + 1]);
+    angles += a;
+  }
+  std::snprintf(buf, sizeof(buf),
+                "skeleton registration: BVH units %s (%s), file up %s; chain scales torso %.3f, "
+                "arms %.3f/%.3f, legs %.3f/%.3f; rest pose fitted (deg): %s; mean scan-to-bone "
+                "cost %.4f -> %.4f m (%d evaluations)",
+                units.c_str(), units_reason.c_str(), file_up.c_str(), chain_scale[0],
+                chain_scale[1], chain_scale[2], chain_scale[3], chain_scale[4],
+                angles.empty() ? "none" : angles.c_str(), cost_before_m, cost_after_m, evaluations);
+  return buf;
+}
+
+bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMesh& scan,
+                       const ScanAnatomy& anatomy, const BvhRegistrationOptions& options,
+                       RegisteredBvh* out, BvhRegistrationSummary* summary, std::string* error) {
+  options.Check();
+  if (reference_frame < 0 || reference_frame >= motion.num_frames()) {
+    *error = "reference frame " + std::to_string(reference_frame) + " out of range";
+    return false;
+  }
+  BvhRegistrationSummary s;
+  std::vector<std::string> names;
+  std::vector<int> parents;
+  for (const auto& j : motion.joints) names.push_back(j.name), parents.push_back(j.parent);
+  const std::vector<int> match = MatchStandardJoints(names, parents);
+  // The pose the fit starts from: the BVH's rest pose (all rotations zero: the skeleton's own
+  // neutral stance, a T-pose for CMU's conversions) at the reference frame's root position, or
+  // the reference frame itself.
+  Eigen::RowVectorXd start_row = motion.values.row(reference_frame);
+  if (options.start_from_rest_pose)
+    for (const auto& joint : motion.joints)
+      for (size_t c = 0; c < joint.channels.size(); ++c)
+        if (joint.channels[c] >= 3) start_row[joint.first_channel + static_cast<int>(c)] = 0.0;
+  BvhMotion start;
+  start.joints = motion.joints;
+  start.values = start_row;
+  // The file's frame: up and unit.
+  const auto W = start.WorldFromJoint(0);
+  std::vector<Eigen::Vector3d> P_file;
+  for (const auto& w : W) P_file.push_back(w.translation());
+  SkeletonFrame file_frame;
+  if (!FindSkeletonFrame(motion, match, P_file, &file_frame, error)) return false;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const auto& p : P_file) lo = std::min(lo, p.dot(file_frame.up)), hi = std::max(hi, p.dot(file_frame.up));
+  double metres = 1.0;
+  ChooseBvhUnits(hi - lo, options.bvh_units, &s, &metres);
+  BoneTemplateOptions topt;
+  topt.scale = metres;
+  topt.world_from_file = WorldFromFile(file_frame.up, &s.file_up);
+  std::vector<Eigen::Vector3d> P;
+  for (const auto& p : P_file) P.push_back(topt.world_from_file * (metres * p));
+  SkeletonFrame frame;
+  if (!FindSkeletonFrame(motion, match, P, &frame, error)) return false;
+  // The scan onto the skeleton: up -> +z, its front -> the skeleton's horizontal front.
+  Eigen::Vector3d front = frame.front - frame.front.z() * Eigen::Vector3d::UnitZ();
+  front.normalize();
+  const Eigen::Vector3d left = Eigen::Vector3d::UnitZ().cross(front);
+  Eigen::Matrix3d world_axes, scan_axes;
+  world_axes << left, front, Eigen::Vector3d::UnitZ();
+  scan_axes << anatomy.left, anatomy.front, anatomy.up;
+  Similarity3d world_from_scan;
+  world_from_scan.scale = anatomy.metres_per_unit;
+  world_from_scan.R = world_axes * scan_axes.transpose();
+  // The skeleton will start scaled by the scan's height about its root: the scan's floor goes
+  // to the scaled skeleton's lowest joint, its centroid below the root.
+  const int root = match[J(SJ::kPelvis)];
+  const double height_m = anatomy.height * anatomy.metres_per_unit;
+  const double extent_m = (hi - lo) * metres;
+  const double initial_scale = kJointExtentOverHeight * height_m / extent_m;
+  double floor_z = std::numeric_limits<double>::infinity();
+  for (const auto& p : P) floor_z = std::min(floor_z, P[root].z() + initial_scale * (p.z() - P[root].z()));
+  const Eigen::Vector3d floor_target(P[root].x(), P[root].y(), floor_z);
+  world_from_scan.t = floor_target - world_from_scan.scale * (world_from_scan.R * anatomy.floor_point);
+  s.skeleton_front_world = front;
+  // Fit.
+  Eigen::MatrixX3d samples, normals;
+  SampleSurfaceWorld(scan, world_from_scan, options.samples, options.seed, &samples, &normals);
+  const RestPoseFit fit(motion, match, P, front, samples, normals);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(fit.num_params());
+  for (int c = 0; c < 5; ++c) x[RestPoseFit::kScale0 + c] = initial_scale;
+  s.cost_before_m = fit.Cost(x);
+  x = Minimize(fit, x, options.fit_rest_pose);
+  s.cost_after_m = fit.Cost(x);
+  s.evaluations = fit.evaluations();
+  for (int c = 0; c < 5; ++c) s.chain_scale[c] = x[RestPoseFit::kScale0 + c];
+  // The registered motion: scaled offsets (file units), root trajectory, appended rest frame.
+  RegisteredBvh r;
+  r.motion = motion;
+  for (size_t j = 0; j < motion.joints.size(); ++j)
+    if (motion.joints[j].parent >= 0) r.motion.joints[j].offset *= x[RestPoseFit::kScale0 + fit.chain(static_cast<int>(j))];
+  const double leg_scale = 0.5 * (s.chain_scale[3] + s.chain_scale[4]);
+  const Eigen::Vector3d shift_file =
+      topt.world_from_file.transpose() * Eigen::Vector3d(x[0], x[1], x[2]) / metres;
+  const auto& root_joint = motion.joints[root];
+  const int F = motion.num_frames();
+  r.motion.values.conservativeResize(F + 1, Eigen::NoChange);
+  r.motion.values.row(F) = start_row;
+  for (size_t c = 0; c < root_joint.channels.size(); ++c) {
+    const int kind = root_joint.channels[c];
+    if (kind >= 3) continue;
+    const int col = root_joint.first_channel + static_cast<int>(c);
+    const double ref = motion.values(reference_frame, col);
+    for (int f = 0; f <= F; ++f)
+      r.motion.values(f, col) = ref + leg_scale * (r.motion.values(f, col) - ref) + shift_file[kind];
+  }
+  std::vector<Eigen::Vector3d> Q;
+  std::vector<Eigen::Matrix3d> G;
+  fit.Pose(x, &Q, &G);
+  const Eigen::Matrix3d M = topt.world_from_file;
+  for (int k = 0; k < fit.num_fitted(); ++k) {
+    const int j = fit.fitted_joint(k);
+    const int p = motion.joints[j].parent;
+    const Eigen::Matrix3d Rj = M.transpose() * G[j] * M * W[j].linear();
+    const Eigen::Matrix3d Rp = p < 0 ? Eigen::Matrix3d::Identity()
+                                     : Eigen::Matrix3d(M.transpose() * G[p] * M * W[p].linear());
+    const Eigen::Matrix3d local = Rp.transpose() * Rj;
+    std::vector<int> axes, cols;
+    for (size_t c = 0; c < motion.joints[j].channels.size(); ++c)
+      if (motion.joints[j].channels[c] >= 3) {
+        axes.push_back(motion.joints[j].channels[c] - 3);
+        cols.push_back(motion.joints[j].first_channel + static_cast<int>(c));
+      }
+    const Eigen::Vector3d e = local.eulerAngles(axes[0], axes[1], axes[2]);
+    for (int i = 0; i < 3; ++i) r.motion.values(F, cols[i]) = e[i] * 180.0 / M_PI;
+    s.fitted_joints.push_back(motion.joints[j].name);
+    s.fitted_angles_deg.push_back(x[fit.angle_param(k, 0)] * 180.0 / M_PI);
+    s.fitted_angles_deg.push_back(x[fit.angle_param(k, 1)] * 180.0 / M_PI);
+  }
+  r.reference_frame = F;
+  r.template_options = topt;
+  r.world_from_scan = world_from_scan;
+  r.front_world = front;
+  *out = std::move(r);
+  if (summary) *summary = s;
+  return true;
+}
+
+}  // namespace mvcap

@@ -1,0 +1,71 @@
+#pragma once
+/// Registration of a BVH skeleton and a scan that was not made for it: the scan is turned into
+/// the skeleton's world (z up, metres, facing the skeleton's front at the reference frame) from
+/// its anatomy (deform/scan_anatomy.h), and the skeleton is posed and scaled into the scan's
+/// rest pose (a T-pose skeleton into an A-pose scan and the reverse): its limb joints rotated
+/// and each bone chain (torso, two arms, two legs) scaled so the bones run through the scan's
+/// limbs (closest-point fit of the bone segments to surface samples). Precompute only: the
+/// per-frame deformation is untouched.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "deform/alignment.h"
+#include "deform/bvh.h"
+#include "deform/mesh_io.h"
+#include "deform/scan_anatomy.h"
+
+namespace mvcap {
+
+struct BvhRegistrationOptions {
+  /// Length unit of the BVH: "" (from the skeleton's height: the unit making it closest to a
+  /// person's), or m, cm, mm, in, cmu (CMU's conversions: inches / 0.45).
+  std::string bvh_units;
+  bool fit_rest_pose = true;  ///< else only the rigid placement and one overall scale
+  /// Start the fit from the BVH's rest pose (all joint rotations zero, the root where the
+  /// reference frame has it): a skeleton's neutral stance, whatever the reference frame's pose.
+  /// Else from the reference frame's pose.
+  bool start_from_rest_pose = true;
+  int samples = 2000;         ///< surface samples of the scan for the fit
+  unsigned seed = 11;
+  /// Throws std::invalid_argument on an unknown unit or samples < 100.
+  void Check() const;
+};
+
+struct BvhRegistrationSummary {
+  std::string units, units_reason;
+  std::string file_up;                  ///< the BVH file's up axis ("+y")
+  Eigen::Vector3d skeleton_front_world;  ///< horizontal, unit
+  double chain_scale[5] = {1, 1, 1, 1, 1};  ///< torso, left arm, right arm, left leg, right leg
+  std::vector<std::string> fitted_joints;   ///< names of the rotated joints
+  std::vector<double> fitted_angles_deg;    ///< their rotation angles (two per joint, as found)
+  double cost_before_m = 0.0, cost_after_m = 0.0;  ///< mean scan-to-bone + bone-outside distance
+  int evaluations = 0;
+  std::string BriefReport() const;
+};
+
+/// What the motion becomes: offsets scaled per chain, the root trajectory scaled with the legs
+/// about the reference frame and moved by the fit, and one frame appended at the end
+/// (`reference_frame`) holding the fitted rest pose (only the fitted joints' rotation channels
+/// differ from the original reference frame). Frames 0..N-1 are the original motion on the
+/// scaled skeleton.
+struct RegisteredBvh {
+  BvhMotion motion;
+  int reference_frame = -1;
+  BoneTemplateOptions template_options;  ///< the unit and the file-to-world rotation found
+  Similarity3d world_from_scan;          ///< scan coordinates -> world metres
+  Eigen::Vector3d front_world = Eigen::Vector3d::UnitY();  ///< the skeleton's front at rest
+};
+
+/// Finds the BVH's unit and up axis (from its joint names: head above the feet; left/right
+/// from the names, checked by the toes pointing forward), places the scan (its anatomy from
+/// FindScanAnatomy) on the skeleton's reference frame, then fits the skeleton into the scan.
+/// Returns false with one line when the joint names do not give a head, two feet and left and
+/// right joints, when the toes point backward of the named left/right (mirrored names), or
+/// when the reference frame is out of range.
+bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMesh& scan,
+                       const ScanAnatomy& anatomy, const BvhRegistrationOptions& options,
+                       RegisteredBvh* out, BvhRegistrationSummary* summary, std::string* error);
+
+}  // namespace mvcap

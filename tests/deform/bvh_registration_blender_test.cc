@@ -1,0 +1,195 @@
+// `mvcap animate` of a scan that was not made for the skeleton (MakeHuman's base mesh as
+// shipped: decimetres, y up, A-pose, helper geometry) by CMU BVH motions (T-pose reference
+// frames; 14_19 with its Daz-style skeleton), compared per frame with an independent skinning:
+// Blender 3.4's automatic (bone heat) weights on MakeHuman's own joints, deformed by the same
+// BVH (tests/deform/blender_skin_reference.py). Labelled slow; skipped without ../shared/data or
+// Blender.
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "deform/laplacian.h"
+#include "deform/mesh_io.h"
+#include "deform/point_grid.h"
+#include "deform/scan_import.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string SharedData(const std::string& rel) {
+  return std::string(MVCAP_SHARED_DATA_DIR) + "/" + rel;
+}
+
+int Run(const std::string& cmd) { return std::system(cmd.c_str()); }
+
+// Targets of the registration (the issue's): pose within 3% of the height of Blender's after a
+// per-frame similarity alignment, volume within 8% (1% with --preserve-volume), no fold-over
+// after the repair, no frame with edge distortion above 0.10 that Blender's skinning lacks.
+constexpr double kMaxMeanDistanceOverHeight = 0.03;
+constexpr double kMaxVolumeChange = 0.08;
+constexpr double kMaxVolumeChangePreserved = 0.01;
+constexpr double kMaxEdgeDistortion = 0.10;
+
+// dst ~ s R src + t (Umeyama); returns src mapped.
+Eigen::MatrixX3d AlignSimilarity(const Eigen::MatrixX3d& src, const Eigen::MatrixX3d& dst) {
+  const Eigen::Matrix3Xd S = src.transpose(), D = dst.transpose();
+  const Eigen::Matrix4d T = Eigen::umeyama(S, D, true);
+  return ((T.topLeftCorner<3, 3>() * S).colwise() + T.topRightCorner<3, 1>()).transpose();
+}
+
+struct Motion {
+  const char* file;
+  int last_frame;
+};
+
+struct FrameFigures {
+  double mean_over_height, p95_over_height, volume_change, blender_volume_change, edge,
+      blender_edge;
+  int flipped;
+};
+
+class BvhRegistrationBlender : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(SharedData("body/makehuman/base.obj")) || !fs::exists(SharedData("mocap")))
+      GTEST_SKIP() << "../shared/data (MakeHuman body, CMU mocap) absent";
+    if (Run("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "blender not on the PATH";
+    dir_ = fs::temp_directory_path() / ("mvcap_bvh_reg_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    std::string error, note;
+    ASSERT_TRUE(ReadScanBody(SharedData("body/makehuman/base.obj"), &body_, &note, &error)) << error;
+    ASSERT_TRUE(WriteMesh((dir_ / "body.ply").string(), body_, &error)) << error;
+  }
+  void TearDown() override {
+    if (!dir_.empty() && !::testing::Test::HasFailure()) fs::remove_all(dir_);
+  }
+
+  // Blender's frames mapped to the body's vertex order, MakeHuman coordinates.
+  std::vector<Eigen::MatrixX3d> BlenderFrames(const std::string& bvh, const std::string& frames,
+                                              const std::string& tag) {
+    const std::string script = std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_skin_reference.py";
+    const fs::path prefix = dir_ / ("blender_" + tag);
+    const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python " + script +
+                            " -- " + (dir_ / "body.ply").string() + " " +
+                            SharedData("body/makehuman/base.obj") + " " +
+                            SharedData("body/makehuman/default.mhskel") + " " + bvh + " " + frames +
+                            " " + prefix.string() + " > " + prefix.string() + ".log 2>&1";
+    EXPECT_EQ(Run(cmd), 0) << "blender failed, see " << prefix << ".log";
+    std::ifstream head(prefix.string() + ".txt");
+    int V = 0, count = 0;
+    head >> V >> count;
+    std::vector<double> raw(static_cast<size_t>(V) * 3 * (count + 1));
+    std::ifstream bin(prefix.string() + ".bin", std::ios::binary);
+    bin.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size() * 8));
+    EXPECT_TRUE(bin) << prefix << ".bin";
+    std::vector<Eigen::MatrixX3d> all;
+    for (int f = 0; f <= count; ++f)
+      all.push_back(Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+          raw.data() + static_cast<size_t>(f) * V * 3, V, 3));
+    // Blender's importer may reorder vertices: map by rest position.
+    const PointGrid grid(all[0], 0.05);
+    std::vector<int> map(body_.V.rows());
+    for (Eigen::Index v = 0; v < body_.V.rows(); ++v) grid.Nearest(body_.V.row(v).transpose(), &map[v]);
+    std::vector<Eigen::MatrixX3d> out;
+    for (int f = 1; f <= count; ++f) {
+      Eigen::MatrixX3d M(body_.V.rows(), 3);
+      for (Eigen::Index v = 0; v < body_.V.rows(); ++v) M.row(v) = all[f].row(map[v]);
+      out.push_back(M);
+    }
+    return out;
+  }
+
+  // Runs mvcap animate; returns its frames and fills the report.
+  std::vector<Eigen::MatrixX3d> MvcapFrames(const std::string& bvh, const std::string& frames,
+                                            const std::string& tag, const std::string& extra,
+                                            nlohmann::json* report) {
+    const fs::path out = dir_ / ("mvcap_" + tag);
+    const std::string cmd = std::string("'") + MVCAP_BINARY + "' animate --scan " +
+                            SharedData("body/makehuman/base.obj") + " --bvh " + bvh +
+                            " --frames " + frames + " --format ply " + extra + " --out " +
+                            out.string() + " > " + out.string() + ".log 2>&1";
+    EXPECT_EQ(Run(cmd), 0) << "mvcap animate failed, see " << out << ".log";
+    std::ifstream in(out / "report.json");
+    in >> *report;
+    std::vector<Eigen::MatrixX3d> result;
+    for (int f : (*report)["per_frame"]["source_frame"].get<std::vector<int>>()) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06d.ply", f);
+      TriMesh m;
+      std::string error;
+      EXPECT_TRUE(ReadMesh((out / name).string(), &m, &error)) << error;
+      result.push_back(m.V);
+    }
+    return result;
+  }
+
+  void CheckMotion(const Motion& motion, bool preserve_volume) {
+    const std::string bvh = SharedData(std::string("mocap/") + motion.file);
+    // The reference (T-pose) frame 0 and 9 frames spread over the take.
+    std::string frames = "0";
+    for (int k = 1; k <= 9; ++k) frames += "," + std::to_string(k * (motion.last_frame - 1) / 9);
+    const std::string tag = std::string(motion.file) + (preserve_volume ? "_pv" : "");
+    nlohmann::json report;
+    const auto ours = MvcapFrames(bvh, frames, tag, preserve_volume ? "--preserve-volume" : "", &report);
+    const auto theirs = BlenderFrames(bvh, frames, tag);
+    ASSERT_EQ(ours.size(), theirs.size());
+    ASSERT_FALSE(ours.empty());
+    const Eigen::VectorXd h = body_.V.col(1);
+    const double height = h.maxCoeff() - h.minCoeff();  // MakeHuman: y up
+    const double rest_volume = EnclosedVolume(body_.V.rowwise() - body_.V.colwise().mean(), body_.F);
+    const auto vol = report["per_frame"]["volume_change"].get<std::vector<double>>();
+    const auto edge = report["per_frame"]["edge_distortion"].get<std::vector<double>>();
+    const auto flips = report["per_frame"]["flipped_triangles"].get<std::vector<int>>();
+    double worst_mean = 0.0;
+    for (size_t i = 0; i < ours.size(); ++i) {
+      const Eigen::MatrixX3d aligned = AlignSimilarity(ours[i], theirs[i]);
+      Eigen::VectorXd d = (aligned - theirs[i]).rowwise().norm();
+      FrameFigures ff;
+      ff.mean_over_height = d.mean() / height;
+      std::sort(d.data(), d.data() + d.size());
+      ff.p95_over_height = d[static_cast<Eigen::Index>(0.95 * (d.size() - 1))] / height;
+      ff.volume_change = vol[i];
+      ff.blender_volume_change =
+          EnclosedVolume(theirs[i].rowwise() - theirs[i].colwise().mean(), body_.F) / rest_volume - 1.0;
+      ff.edge = edge[i];
+      ff.blender_edge = MeanEdgeLengthDistortion(body_.V, theirs[i], body_.F);
+      ff.flipped = flips[i];
+      std::printf("[ info ] %s frame %s: mean %.2f%% p95 %.2f%% of height; volume %+.2f%% "
+                  "(blender %+.2f%%); edge %.3f (blender %.3f); flipped %d\n",
+                  tag.c_str(), std::to_string(report["per_frame"]["source_frame"][i].get<int>()).c_str(),
+                  100 * ff.mean_over_height, 100 * ff.p95_over_height, 100 * ff.volume_change,
+                  100 * ff.blender_volume_change, ff.edge, ff.blender_edge, ff.flipped);
+      worst_mean = std::max(worst_mean, ff.mean_over_height);
+      EXPECT_LT(ff.mean_over_height, kMaxMeanDistanceOverHeight) << tag << " frame " << i;
+      EXPECT_LT(std::abs(ff.volume_change),
+                preserve_volume ? kMaxVolumeChangePreserved : kMaxVolumeChange)
+          << tag << " frame " << i;
+      EXPECT_EQ(ff.flipped, 0) << tag << " frame " << i;
+      if (ff.edge > kMaxEdgeDistortion) EXPECT_GT(ff.blender_edge, kMaxEdgeDistortion) << tag << " frame " << i;
+    }
+    std::printf("[ info ] %s: worst per-frame mean distance %.2f%% of height\n", tag.c_str(),
+                100 * worst_mean);
+  }
+
+  fs::path dir_;
+  TriMesh body_;
+};
+
+TEST_F(BvhRegistrationBlender, Cmu94_01IndianDance) { CheckMotion({"cmu_94_01_indian_dance.bvh", 3602}, false); }
+TEST_F(BvhRegistrationBlender, Cmu94_01IndianDancePreservedVolume) {
+  CheckMotion({"cmu_94_01_indian_dance.bvh", 3602}, true);
+}
+TEST_F(BvhRegistrationBlender, Cmu01_01Hops) { CheckMotion({"cmu_01_01_hop_fairmotion.bvh", 2752}, false); }
+TEST_F(BvhRegistrationBlender, Cmu14_19DazSkeleton) { CheckMotion({"cmu_14_19.bvh", 2727}, false); }
+
+}  // namespace
+}  // namespace mvcap
