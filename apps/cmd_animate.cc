@@ -42,6 +42,8 @@ struct AnimateArgs {
   bool largest_component = false;
   std::string scan_up, scan_front, scan_units, bvh_units;
   bool no_rest_fit = false;
+  bool no_rereference = false;
+  int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
 };
@@ -276,6 +278,7 @@ void RunAnimate(const AnimateArgs& a) {
     if (t.joints.rows() > 0) {
       DefaultMarkerOptions marker_options;
       marker_options.front = t.front;
+      marker_options.max_markers = a.max_markers;
       tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
     } else if (!a.trc.empty()) {
       // Every marker present in the reference frame, skipping exact duplicates (some marker
@@ -312,6 +315,7 @@ void RunAnimate(const AnimateArgs& a) {
   GuidedDeformation::Options options;
   options.preserve_volume = a.preserve_volume;
   options.repair_flips = !a.no_repair;
+  options.rereference = !a.no_rereference;
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
@@ -438,6 +442,11 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--bvh-units", args->bvh_units,
                   "The BVH's unit: m, cm, mm, in, cmu (inches/0.45) (default: from the skeleton's height)")
       ->check(CLI::IsMember({"m", "cm", "mm", "in", "cmu"}));
+  cmd->add_option("--max-markers", args->max_markers,
+                  "At most this many default markers (farthest-point subset; default 65)")
+      ->check(CLI::Range(4, 100000));
+  cmd->add_flag("--no-rereference", args->no_rereference,
+                "Never re-reference from the previous frame (each frame from the rest pose)");
   cmd->add_flag("--no-rest-fit", args->no_rest_fit,
                 "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
   cmd->add_flag("--largest-component", args->largest_component,

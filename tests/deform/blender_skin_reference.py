@@ -5,13 +5,13 @@
 #       BODY_PLY BASE_OBJ MHSKEL BVH FRAMES OUT_PREFIX
 # BODY_PLY: the body in MakeHuman's coordinates (decimetres, y up, facing +z). The armature's
 # joints are MakeHuman's own (default.mhskel: each joint is the centroid of a vertex group of
-# base.obj), independent of mvcap's registration. Each bone follows the BVH: at the BVH's
-# reference frame (FRAMES' first entry is the reference) its direction is the BVH's bone
-# direction there (minimal swing from the mesh's rest pose), then it turns with the world
-# rotation of the BVH joint that carries it; the root moves with the BVH root scaled by the leg
-# length. The BVH is parsed here (Blender 3.4's importer opens files with mode 'rU', which
-# Python 3.11 rejects). Writes OUT_PREFIX.bin (float64, (1 + #frames) x #V x 3: the rest mesh,
-# then each frame, Blender's vertex order) and OUT_PREFIX.txt ("V frames").
+# base.obj), independent of mvcap's registration. The reference pose is the BVH's rest pose
+# (all rotations zero): there each bone takes the BVH's bone direction (minimal swing from the
+# mesh's rest pose); in a frame it turns with the world rotation of the BVH joint that carries
+# it; the root moves with the BVH root scaled by the leg length. The BVH is parsed here
+# (Blender 3.4's importer opens files with mode 'rU', which Python 3.11 rejects). Writes
+# OUT_PREFIX.bin (float64, (1 + #frames) x #V x 3: the rest mesh, then each frame, Blender's
+# vertex order) and OUT_PREFIX.txt ("V frames").
 import math
 import sys
 import json
@@ -93,13 +93,19 @@ def world_transforms(joints, values, f):
     return R, P
 
 
-# Standard joints by BVH convention: CMU's 31-joint "Hips" skeleton and the Daz-style "hip" one.
+# Standard joints by BVH convention: CMU's 31-joint "Hips" skeleton (two namings) and the
+# Daz-style "hip" one.
 CMU = {"pelvis": "Hips", "spine": "lowerback", "chest": "Chest", "neck": "Neck", "head": "Head",
        "head_top": "Head_end", "l_collar": "LeftCollar", "l_shoulder": "LeftShoulder",
        "l_elbow": "LeftElbow", "l_wrist": "LeftWrist", "l_hand_tip": "LFingers_end",
        "l_hip": "LeftHip", "l_knee": "LeftKnee", "l_ankle": "LeftAnkle", "l_toe": "LeftToe"}
+FAIRMOTION = {"pelvis": "Hips", "spine": "LowerBack", "chest": "Spine1", "neck": "Neck",
+              "head": "Head", "head_top": "Head_end", "l_collar": "LeftShoulder",
+              "l_shoulder": "LeftArm", "l_elbow": "LeftForeArm", "l_wrist": "LeftHand",
+              "l_hand_tip": "LFingers_end", "l_hip": "LeftUpLeg", "l_knee": "LeftLeg",
+              "l_ankle": "LeftFoot", "l_toe": "LeftToeBase"}
 DAZ = {"pelvis": "hip", "spine": "abdomen", "chest": "chest", "neck": "neck", "head": "head",
-       "head_top": "head_end", "l_collar": "lCollar", "l_shoulder": "lShldr",
+       "head_top": "head", "l_collar": "lCollar", "l_shoulder": "lShldr",
        "l_elbow": "lForeArm", "l_wrist": "lHand", "l_hand_tip": "lMid2_end",
        "l_hip": "lThigh", "l_knee": "lShin", "l_ankle": "lFoot", "l_toe": "lFoot_end"}
 
@@ -154,7 +160,7 @@ for k, (bone, end) in MH.items():
 
 joints, values = parse_bvh(bvh_path)
 names = [j["name"] for j in joints]
-table = sided(CMU if "Hips" in names else DAZ)
+table = sided(FAIRMOTION if "LeftArm" in names else CMU if "Hips" in names else DAZ)
 idx = {k: names.index(v) for k, v in table.items()}
 
 
@@ -175,10 +181,17 @@ def swing(a, b):
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-# BVH world into MakeHuman's frame: up = BVH +y (both y-up), the BVH's front (left x up from
+# The reference pose: the BVH's rest pose (all rotations zero) at frame 0's root position. BVH
+# world into MakeHuman's frame: up = BVH +y (both y-up), the BVH's front there (left x up from
 # its joint names) turned onto +z about y.
-ref = frames[0]
-R_ref, P_ref = world_transforms(joints, values, ref)
+rest_values = values[:1].copy()
+col = 0
+for j in joints:
+    for ch in j["channels"]:
+        if ch.endswith("rotation"):
+            rest_values[0, col] = 0.0
+        col += 1
+R_ref, P_ref = world_transforms(joints, rest_values, 0)
 P_ref = np.array(P_ref)
 up = np.array([0.0, 1.0, 0.0])
 left = (P_ref[idx["l_shoulder"]] + P_ref[idx["l_hip"]]) - (P_ref[idx["r_shoulder"]] + P_ref[idx["r_hip"]])
@@ -223,6 +236,9 @@ driver = {name: joints[idx[t]]["parent"] for name, h, t, p in BONES}
 for name, h, t, p in BONES:
     if name.endswith("_hipbone"):
         driver[name] = idx["pelvis"]
+# The head turns with the head joint (Daz's head has eye joints, not an end site, above it:
+# its top maps to the head joint itself, a bone without a direction of its own).
+driver["head"] = idx["head"]
 
 
 def evaluated_coords():

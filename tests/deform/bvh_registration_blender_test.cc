@@ -29,7 +29,7 @@ std::string SharedData(const std::string& rel) {
   return std::string(MVCAP_SHARED_DATA_DIR) + "/" + rel;
 }
 
-int Run(const std::string& cmd) { return std::system(cmd.c_str()); }
+int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 
 // Targets of the registration (the issue's): pose within 3% of the height of Blender's after a
 // per-frame similarity alignment, volume within 8% (1% with --preserve-volume), no fold-over
@@ -62,7 +62,7 @@ class BvhRegistrationBlender : public ::testing::Test {
   void SetUp() override {
     if (!fs::exists(SharedData("body/makehuman/base.obj")) || !fs::exists(SharedData("mocap")))
       GTEST_SKIP() << "../shared/data (MakeHuman body, CMU mocap) absent";
-    if (Run("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "blender not on the PATH";
+    if (Shell("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "blender not on the PATH";
     dir_ = fs::temp_directory_path() / ("mvcap_bvh_reg_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
     std::string error, note;
@@ -83,7 +83,7 @@ class BvhRegistrationBlender : public ::testing::Test {
                             SharedData("body/makehuman/base.obj") + " " +
                             SharedData("body/makehuman/default.mhskel") + " " + bvh + " " + frames +
                             " " + prefix.string() + " > " + prefix.string() + ".log 2>&1";
-    EXPECT_EQ(Run(cmd), 0) << "blender failed, see " << prefix << ".log";
+    EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
     std::ifstream head(prefix.string() + ".txt");
     int V = 0, count = 0;
     head >> V >> count;
@@ -117,7 +117,7 @@ class BvhRegistrationBlender : public ::testing::Test {
                             SharedData("body/makehuman/base.obj") + " --bvh " + bvh +
                             " --frames " + frames + " --format ply " + extra + " --out " +
                             out.string() + " > " + out.string() + ".log 2>&1";
-    EXPECT_EQ(Run(cmd), 0) << "mvcap animate failed, see " << out << ".log";
+    EXPECT_EQ(Shell(cmd), 0) << "mvcap animate failed, see " << out << ".log";
     std::ifstream in(out / "report.json");
     in >> *report;
     std::vector<Eigen::MatrixX3d> result;
@@ -139,7 +139,8 @@ class BvhRegistrationBlender : public ::testing::Test {
     for (int k = 1; k <= 9; ++k) frames += "," + std::to_string(k * (motion.last_frame - 1) / 9);
     const std::string tag = std::string(motion.file) + (preserve_volume ? "_pv" : "");
     nlohmann::json report;
-    const auto ours = MvcapFrames(bvh, frames, tag, preserve_volume ? "--preserve-volume" : "", &report);
+    const std::string extra = std::string(preserve_volume ? "--preserve-volume " : "") + (std::getenv("MVCAP_ANIMATE_EXTRA") ? std::getenv("MVCAP_ANIMATE_EXTRA") : "");
+    const auto ours = MvcapFrames(bvh, frames, tag, extra, &report);
     const auto theirs = BlenderFrames(bvh, frames, tag);
     ASSERT_EQ(ours.size(), theirs.size());
     ASSERT_FALSE(ours.empty());
