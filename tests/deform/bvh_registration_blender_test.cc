@@ -1,9 +1,10 @@
 // `mvcap animate` of a scan that was not made for the skeleton (MakeHuman's base mesh as
-// shipped: decimetres, y up, A-pose, helper geometry) by CMU BVH motions (T-pose reference
-// frames; 14_19 with its Daz-style skeleton), compared per frame with an independent skinning:
+// shipped: decimetres, y up, A-pose, helper geometry) by CMU BVH motions whose rest pose is a
+// T-pose (14_19 with its Daz-style skeleton), compared per frame with an independent skinning:
 // Blender 3.4's automatic (bone heat) weights on MakeHuman's own joints, deformed by the same
 // BVH (tests/deform/blender_skin_reference.py). Labelled slow; skipped without ../shared/data or
-// Blender.
+// Blender. MVCAP_ANIMATE_EXTRA (environment) adds options to `mvcap animate` for measurements
+// (e.g. "--no-rereference --max-markers 200").
 
 #include <gtest/gtest.h>
 #include <unistd.h>
