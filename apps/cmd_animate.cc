@@ -23,6 +23,7 @@
 #include "deform/laplacian.h"
 #include "deform/markers.h"
 #include "deform/mesh_io.h"
+#include "deform/point_grid.h"
 #include "deform/scan_anatomy.h"
 #include "deform/scan_import.h"
 #include "deform/skinned_mesh.h"
@@ -297,7 +298,22 @@ void RunAnimate(const AnimateArgs& a) {
     }
     Eigen::MatrixX3d P(tv.size(), 3);
     for (size_t k = 0; k < tv.size(); ++k) P.row(k) = t.rest.row(tv[k]);
-    const std::vector<int> sv = ProposeScanPartners(P, scan.V);
+    std::vector<int> sv;
+    if (t.registered) {
+      // Partners on the marker's own body segment: each scan vertex takes the segment of the
+      // closest template point.
+      const PointGrid grid(t.rest, 0.05);
+      std::vector<int> scan_labels(scan.V.rows()), marker_labels;
+      for (Eigen::Index v = 0; v < scan.V.rows(); ++v) {
+        int nearest = -1;
+        grid.Nearest(scan.V.row(v).transpose(), &nearest);
+        scan_labels[v] = t.labels[nearest];
+      }
+      for (int k : tv) marker_labels.push_back(t.labels[k]);
+      sv = ProposeScanPartnersBySegment(P, marker_labels, scan.V, scan_labels, t.parents);
+    } else {
+      sv = ProposeScanPartners(P, scan.V);
+    }
     for (size_t k = 0; k < tv.size(); ++k) markers.push_back({tv[k], sv[k], 1.0});
     spdlog::info("{} default markers proposed", markers.size());
   }

@@ -139,6 +139,38 @@ std::vector<int> ProposeScanPartners(const Eigen::MatrixX3d& template_points,
   return out;
 }
 
+std::vector<int> ProposeScanPartnersBySegment(const Eigen::MatrixX3d& template_points,
+                                              const std::vector<int>& template_labels,
+                                              const Eigen::MatrixX3d& scan_V,
+                                              const std::vector<int>& scan_labels,
+                                              const std::vector<int>& parents) {
+  if (static_cast<Eigen::Index>(template_labels.size()) != template_points.rows() ||
+      static_cast<Eigen::Index>(scan_labels.size()) != scan_V.rows())
+    throw std::invalid_argument("ProposeScanPartnersBySegment: one label per point and vertex");
+  if (scan_V.rows() < template_points.rows())
+    throw std::invalid_argument("ProposeScanPartnersBySegment: fewer scan vertices than points");
+  auto parent = [&](int l) { return l >= 0 && l < static_cast<int>(parents.size()) ? parents[l] : -1; };
+  std::vector<int> out;
+  std::set<int> taken;
+  for (Eigen::Index k = 0; k < template_points.rows(); ++k) {
+    const int lk = template_labels[k];
+    const Eigen::VectorXd d2 = (scan_V.rowwise() - template_points.row(k)).rowwise().squaredNorm();
+    int best = -1, any = -1;
+    double best_d = std::numeric_limits<double>::infinity(), any_d = best_d;
+    for (Eigen::Index v = 0; v < scan_V.rows(); ++v) {
+      if (taken.count(static_cast<int>(v))) continue;
+      if (d2[v] < any_d) any_d = d2[v], any = static_cast<int>(v);
+      const int lv = scan_labels[v];
+      const bool compatible = lv == lk || parent(lv) == lk || parent(lk) == lv;
+      if (compatible && d2[v] < best_d) best_d = d2[v], best = static_cast<int>(v);
+    }
+    if (best < 0) best = any;
+    taken.insert(best);
+    out.push_back(best);
+  }
+  return out;
+}
+
 void DefaultMarkerOptions::Check() const {
   if (!(front.norm() > 0)) throw std::invalid_argument("DefaultMarkerOptions: front is zero");
   if (!(ring_tolerance_m > 0))

@@ -38,6 +38,18 @@ bool ValidateMarkers(const std::vector<MarkerPair>& markers, int num_template_po
 std::vector<int> ProposeScanPartners(const Eigen::MatrixX3d& template_points,
                                      const Eigen::MatrixX3d& scan_V);
 
+/// Like ProposeScanPartners, but each template point k only takes scan vertices whose segment
+/// label is compatible with its own: scan_labels[v] equal to template_labels[k], or one the
+/// parent of the other (parents indexes labels, -1 for the root). A point without a compatible
+/// untaken vertex takes the closest untaken one. Keeps a marker on one leg from taking the
+/// other leg's inner thigh where the legs are close. Throws std::invalid_argument on size
+/// mismatches.
+std::vector<int> ProposeScanPartnersBySegment(const Eigen::MatrixX3d& template_points,
+                                              const std::vector<int>& template_labels,
+                                              const Eigen::MatrixX3d& scan_V,
+                                              const std::vector<int>& scan_labels,
+                                              const std::vector<int>& parents);
+
 struct DefaultMarkerOptions {
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  ///< the template's front direction
   /// Vertices whose distance to a joint is within this of the closest one form the joint's ring.

@@ -14,6 +14,7 @@
 #include "deform/bvh_registration.h"
 
 #include "deform/joint_names.h"
+#include "deform/markers.h"
 #include "deform/scan_anatomy.h"
 #include "deform/scan_import.h"
 #include "deform/skeleton.h"
@@ -218,6 +219,21 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
     // reference only by the fit.
     EXPECT_EQ(reg.motion.num_frames(), motion.num_frames() + 1);
   }
+}
+
+TEST(ProposeScanPartnersBySegment, KeepsAMarkerOnItsOwnSegment) {
+  // Two parallel "legs" 0.1 m apart (segments 1 and 2, children of segment 0); a marker of
+  // segment 1 lies 0.06 m from leg 2's vertex and 0.07 m from leg 1's.
+  Eigen::MatrixX3d scan(2, 3);
+  scan << 0.0, 0, 0, 0.13, 0, 0;
+  const std::vector<int> scan_labels = {1, 2}, parents = {-1, 0, 0};
+  Eigen::MatrixX3d marker(1, 3);
+  marker << 0.07, 0, 0;
+  EXPECT_EQ(ProposeScanPartners(marker, scan)[0], 1);
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {1}, scan, scan_labels, parents)[0], 0);
+  // The parent segment is compatible too; with no compatible vertex the closest one is taken.
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {0}, scan, scan_labels, parents)[0], 1);
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {5}, scan, scan_labels, {-1, 0, 0, 0, 0, 0})[0], 1);
 }
 
 }  // namespace
