@@ -1,0 +1,241 @@
+// Registration of a scan that was not made for the skeleton: the scan's anatomy (up, front,
+// left, units) under random rotations and unit changes, refusal of contradicting axes, joint
+// name matching and the rest-pose fit of a BVH skeleton into the scan.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "deform/bvh.h"
+#include "deform/bvh_registration.h"
+
+#include "deform/joint_names.h"
+#include "deform/markers.h"
+#include "deform/scan_anatomy.h"
+#include "deform/scan_import.h"
+#include "deform/skeleton.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string SharedData(const std::string& rel) {
+  return std::string(MVCAP_SHARED_DATA_DIR) + "/" + rel;
+}
+
+// MakeHuman's base mesh as shipped: decimetres, y up, facing +z (so left is +x), A-pose.
+bool LoadMakeHuman(TriMesh* mesh) {
+  const std::string path = SharedData("body/makehuman/base.obj");
+  if (!fs::exists(path)) return false;
+  std::string note, error;
+  EXPECT_TRUE(ReadScanBody(path, mesh, &note, &error)) << error;
+  return true;
+}
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+// The anatomical axes are found from surface samples of a body that leans and stands in an
+// A-pose; 10 degrees is a wrong-axis detector (a wrong axis is 90 or 180 degrees off), not an
+// accuracy claim.
+constexpr double kAxisToleranceDeg = 10.0;
+
+TEST(ScanImport, DropsMakeHumanHelperGeometry) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  // The shared data's README: 13,380 body vertices of 19,158.
+  EXPECT_EQ(body.V.rows(), 13380);
+}
+
+TEST(ScanAnatomy, FindsUpFrontLeftAndUnitsUnderRandomRotations) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  std::mt19937 rng(13);
+  std::normal_distribution<double> n01;
+  const struct {
+    const char* unit;
+    double from_dm;
+  } units[] = {{"dm", 1.0}, {"m", 0.1}, {"cm", 10.0}};
+  int trials = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const Eigen::Quaterniond q =
+        trial == 0 ? Eigen::Quaterniond::Identity()
+                   : Eigen::Quaterniond(n01(rng), n01(rng), n01(rng), n01(rng)).normalized();
+    const auto& u = units[trial % 3];
+    TriMesh scan = body;
+    scan.V = (u.from_dm * body.V * q.toRotationMatrix().transpose()).rowwise() +
+             Eigen::RowVector3d(n01(rng), n01(rng), n01(rng)) * u.from_dm;
+    ScanAnatomy anatomy;
+    std::string error;
+    ASSERT_TRUE(FindScanAnatomy(scan, {}, &anatomy, &error)) << "trial " << trial << ": " << error;
+    EXPECT_LT(AngleDeg(anatomy.up, q * Eigen::Vector3d::UnitY()), kAxisToleranceDeg) << trial;
+    EXPECT_LT(AngleDeg(anatomy.front, q * Eigen::Vector3d::UnitZ()), kAxisToleranceDeg) << trial;
+    EXPECT_LT(AngleDeg(anatomy.left, q * Eigen::Vector3d::UnitX()), kAxisToleranceDeg) << trial;
+    EXPECT_EQ(anatomy.units, u.unit) << trial << ": " << anatomy.units_reason;
+    std::printf("[ info ] trial %d (%s): %s\n", trial, u.unit, anatomy.BriefReport().c_str());
+    ++trials;
+  }
+  EXPECT_EQ(trials, 12);
+}
+
+TEST(ScanAnatomy, RefusesContradictingAxesAndAcceptsTheRightOnes) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  for (int trial = 0; trial < 3; ++trial) {
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(n01(rng), n01(rng), n01(rng), n01(rng)).normalized();
+    TriMesh scan = body;
+    scan.V = body.V * q.toRotationMatrix().transpose();
+    const Eigen::Vector3d up = q * Eigen::Vector3d::UnitY(), front = q * Eigen::Vector3d::UnitZ(),
+                          left = q * Eigen::Vector3d::UnitX();
+    ScanAnatomy anatomy;
+    std::string error;
+    for (const Eigen::Vector3d& wrong : {Eigen::Vector3d(-up), left, front}) {
+      ScanAnatomyOptions options;
+      options.given_up = wrong;
+      EXPECT_FALSE(FindScanAnatomy(scan, options, &anatomy, &error)) << trial;
+      EXPECT_NE(error.find("contradicts"), std::string::npos) << error;
+    }
+    for (const Eigen::Vector3d& wrong : {Eigen::Vector3d(-front), left}) {
+      ScanAnatomyOptions options;
+      options.given_up = up;
+      options.given_front = wrong;
+      EXPECT_FALSE(FindScanAnatomy(scan, options, &anatomy, &error)) << trial;
+      EXPECT_NE(error.find("contradicts"), std::string::npos) << error;
+    }
+    ScanAnatomyOptions right;
+    right.given_up = up;
+    right.given_front = front;
+    ASSERT_TRUE(FindScanAnatomy(scan, right, &anatomy, &error)) << error;
+    EXPECT_LT(AngleDeg(anatomy.left, left), 1e-6);
+  }
+}
+
+TEST(JointNames, MatchesCmuDazAndMixamoNames) {
+  const std::vector<std::string> cmu = {"Hips", "LHipJoint", "LeftHip", "LeftKnee", "LeftAnkle",
+                                        "LeftToe", "lowerback", "Chest", "LeftCollar",
+                                        "LeftShoulder", "LeftElbow", "LeftWrist", "lhand"};
+  const std::vector<int> cmu_parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 10, 11};
+  const auto m = MatchStandardJoints(cmu, cmu_parents);
+  EXPECT_EQ(m[int(StandardJoint::kPelvis)], 0);
+  EXPECT_EQ(m[int(StandardJoint::kLeftHip)], 2);
+  EXPECT_EQ(m[int(StandardJoint::kLeftToe)], 5);
+  EXPECT_EQ(m[int(StandardJoint::kLeftShoulder)], 9);
+  EXPECT_EQ(m[int(StandardJoint::kLeftWrist)], 11);
+  EXPECT_EQ(m[int(StandardJoint::kRightHip)], -1);
+  const std::vector<std::string> daz = {"hip", "abdomen", "rShldr", "rForeArm", "rHand", "lThigh", "lShin", "lFoot"};
+  const auto d = MatchStandardJoints(daz, {-1, 0, 1, 2, 3, 0, 5, 6});
+  EXPECT_EQ(d[int(StandardJoint::kRightShoulder)], 2);
+  EXPECT_EQ(d[int(StandardJoint::kRightElbow)], 3);
+  EXPECT_EQ(d[int(StandardJoint::kRightWrist)], 4);
+  EXPECT_EQ(d[int(StandardJoint::kLeftHip)], 5);
+  EXPECT_EQ(d[int(StandardJoint::kLeftAnkle)], 7);
+  const auto x = MatchStandardJoints({"mixamorig:Hips", "mixamorig:LeftShoulder", "mixamorig:LeftArm"},
+                                     {-1, 0, 1});
+  EXPECT_EQ(x[int(StandardJoint::kLeftShoulder)], 2);
+}
+
+// MakeHuman's own joints (default.mhskel: the centroid of a vertex group of the full base.obj)
+// for the standard limb joints, in base.obj coordinates.
+std::map<int, Eigen::Vector3d> MakeHumanJoints() {
+  std::ifstream obj(SharedData("body/makehuman/base.obj"));
+  std::vector<Eigen::Vector3d> V;
+  std::string line;
+  while (std::getline(obj, line))
+    if (line.rfind("v ", 0) == 0) {
+      Eigen::Vector3d v;
+      std::sscanf(line.c_str(), "v %lf %lf %lf", &v.x(), &v.y(), &v.z());
+      V.push_back(v);
+    }
+  nlohmann::json skel;
+  std::ifstream(SharedData("body/makehuman/default.mhskel")) >> skel;
+  auto head_of = [&](const std::string& bone) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    const auto& group = skel["joints"][skel["bones"][bone]["head"].get<std::string>()];
+    for (int v : group) sum += V[v];
+    return Eigen::Vector3d(sum / double(group.size()));
+  };
+  using S = StandardJoint;
+  std::map<int, Eigen::Vector3d> out;
+  for (auto [side, l, r] : {std::tuple{".L", 0, 0}, std::tuple{".R", 3, 4}}) {
+    const std::string s = side;
+    out[int(S::kLeftShoulder) + l] = head_of("upperarm01" + s);
+    out[int(S::kLeftElbow) + l] = head_of("lowerarm01" + s);
+    out[int(S::kLeftWrist) + l] = head_of("wrist" + s);
+    out[int(S::kLeftHip) + r] = head_of("upperleg01" + s);
+    out[int(S::kLeftKnee) + r] = head_of("lowerleg01" + s);
+    out[int(S::kLeftAnkle) + r] = head_of("foot" + s);
+  }
+  return out;
+}
+
+// A wrong rest pose (a T-pose arm on an A-pose body, 45 degrees at the shoulder) puts the
+// elbow about 0.2 m and the wrist about 0.35 m off. A skeleton's joint centres and MakeHuman's
+// follow different conventions: CMU's hips are about 0.08 m narrower than MakeHuman's, and
+// the split of a straight limb into upper and lower bone follows the BVH's proportions; so any
+// one joint within 0.14 m, the median within 0.08 m (measured: 0.072 m for 94_01, whose
+// skeleton is the least like MakeHuman's; 0.05-0.06 m for the others).
+constexpr double kJointToleranceM = 0.14;
+constexpr double kMedianJointToleranceM = 0.08;
+
+TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  const auto truth = MakeHumanJoints();
+  for (const char* file : {"cmu_94_01_indian_dance.bvh", "cmu_01_01_hop_fairmotion.bvh", "cmu_14_19.bvh"}) {
+    BvhMotion motion;
+    std::string error;
+    ASSERT_TRUE(ReadBvh(SharedData(std::string("mocap/") + file), &motion, &error)) << error;
+    ScanAnatomy anatomy;
+    ASSERT_TRUE(FindScanAnatomy(body, {}, &anatomy, &error)) << error;
+    RegisteredBvh reg;
+    BvhRegistrationSummary summary;
+    ASSERT_TRUE(RegisterBvhToScan(motion, 0, body, anatomy, {}, &reg, &summary, &error)) << error;
+    std::printf("[ info ] %s: %s\n", file, summary.BriefReport().c_str());
+    const Eigen::MatrixX3d P = BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
+    std::vector<std::string> names;
+    std::vector<int> parents;
+    for (const auto& j : motion.joints) names.push_back(j.name), parents.push_back(j.parent);
+    const std::vector<int> match = MatchStandardJoints(names, parents);
+    std::vector<double> misses;
+    for (const auto& [joint, where] : truth) {
+      ASSERT_GE(match[joint], 0) << file << " " << StandardJointName(joint);
+      const Eigen::Vector3d expected = reg.world_from_scan.scale * (reg.world_from_scan.R * where) + reg.world_from_scan.t;
+      const double miss = (P.row(match[joint]).transpose() - expected).norm();
+      std::printf("[ info ]   %-14s %.3f m\n", StandardJointName(joint).c_str(), miss);
+      EXPECT_LT(miss, kJointToleranceM) << file << " " << StandardJointName(joint);
+      misses.push_back(miss);
+    }
+    std::nth_element(misses.begin(), misses.begin() + misses.size() / 2, misses.end());
+    EXPECT_LT(misses[misses.size() / 2], kMedianJointToleranceM) << file;
+    // The motion's own frames are kept: frame 0 on the scaled skeleton differs from the fitted
+    // reference only by the fit.
+    EXPECT_EQ(reg.motion.num_frames(), motion.num_frames() + 1);
+  }
+}
+
+TEST(ProposeScanPartnersBySegment, KeepsAMarkerOnItsOwnSegment) {
+  // Two parallel "legs" 0.1 m apart (segments 1 and 2, children of segment 0); a marker of
+  // segment 1 lies 0.06 m from leg 2's vertex and 0.07 m from leg 1's.
+  Eigen::MatrixX3d scan(2, 3);
+  scan << 0.0, 0, 0, 0.13, 0, 0;
+  const std::vector<int> scan_labels = {1, 2}, parents = {-1, 0, 0};
+  Eigen::MatrixX3d marker(1, 3);
+  marker << 0.07, 0, 0;
+  EXPECT_EQ(ProposeScanPartners(marker, scan)[0], 1);
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {1}, scan, scan_labels, parents)[0], 0);
+  // The parent segment is compatible too; with no compatible vertex the closest one is taken.
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {0}, scan, scan_labels, parents)[0], 1);
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {5}, scan, scan_labels, {-1, 0, 0, 0, 0, 0})[0], 1);
+}
+
+}  // namespace
+}  // namespace mvcap
