@@ -52,13 +52,15 @@ endif()
 
 # Module order follows the dependency direction (docs/conventions.md; DEVELOPERS.md):
 # capture, deform -> (nothing); calibration -> capture; render -> calibration, deform;
-# studio -> render, capture; tracking -> calibration, capture, deform, render; apps -> all.
+# studio -> render, capture; tracking -> calibration, capture, deform, render;
+# texture -> calibration, capture, deform, render; apps -> all.
 add_subdirectory(capture)
 add_subdirectory(deform)
 add_subdirectory(calibration)
 add_subdirectory(render)
 add_subdirectory(studio)
 add_subdirectory(tracking)
+add_subdirectory(texture)
 add_subdirectory(apps)
 if(MVCAP_BUILD_TESTS)
   add_subdirectory(tests)

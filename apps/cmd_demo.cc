@@ -1,5 +1,5 @@
 // `mvcap demo --out DIR`: runs every stage on the embedded fixtures (testdata/) through the same
-// subcommands a user runs (calibrate, track, animate), compares each stage with the fixtures'
+// subcommands a user runs (calibrate, track, animate, texture), compares each stage with the fixtures'
 // ground truth, and writes DIR/summary.json with each stage's figures and
 // DIR/contact_sheet.png of the 8 views.
 
@@ -21,6 +21,8 @@
 #include "calibration/rig_comparison.h"
 #include "capture/take.h"
 #include "capture/take_reader.h"
+#include "deform/mesh_io.h"
+#include "deform/skinned_mesh.h"
 
 namespace fs = std::filesystem;
 
@@ -85,6 +87,7 @@ void RunStage(const std::string& name, const std::string& command_line) {
   RegisterCalibrateCommand(app);
   RegisterTrackCommand(app);
   RegisterAnimateCommand(app);
+  RegisterTextureCommand(app);
   try {
     app.parse(command_line, false);
   } catch (const CLI::ParseError& e) {
@@ -170,6 +173,47 @@ nlohmann::json CompareJoints(const fs::path& truth_csv, const fs::path& est_csv)
   return {{"mean_joint_error_mm", 1000.0 * sum / count},
           {"worst_frame_mean_error_mm", 1000.0 * worst_frame},
           {"frames_compared", est.size()}};
+}
+
+/// Writes the ground-truth geometry of the performance as a mesh sequence: the template skinned
+/// with performance_gt/poses.json, DIR/NNNNNN.ply.
+void WriteGroundTruthMeshes(const fs::path& fx, const fs::path& dir) {
+  std::string error;
+  SkinnedMesh body;
+  if (!ReadSkinnedMesh((fx / "bodies" / "template.ply").string(), (fx / "bodies" / "template.json").string(),
+                       &body, &error))
+    throw CommandError{error};
+  const nlohmann::json poses = ReadJson(fx / "performance_gt" / "poses.json");
+  fs::create_directories(dir);
+  for (const auto& pj : poses["frames"]) {
+    Pose pose;
+    pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1],
+                                            pj["root_translation"][2]);
+    for (const auto& q : pj["local_rotations_wxyz"])
+      pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
+                                        q[3].get<double>());
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.ply", pj["frame"].get<int>());
+    if (!WriteMesh((dir / name).string(), TriMesh{SkinVertices(body, pose), body.mesh.F}, &error))
+      throw CommandError{error};
+  }
+}
+
+/// One texture run's figures and issue 17's targets on them.
+nlohmann::json TextureFigures(const nlohmann::json& r) {
+  nlohmann::json out = {{"coverage", r["coverage"]}, {"seams", r["seams"]}, {"atlas", r["atlas"]},
+                        {"timings_s", r["timings_s"]}, {"colour_correction", r["colour_correction"]}};
+  if (!r.contains("render")) return out;
+  const nlohmann::json& h = r["render"];
+  out["held_out"] = h;
+  constexpr double kCeilingDb = 2.0, kBaselineDb = 4.0, kCoverage = 0.99, kSeamGrey = 2.0;
+  out["targets"] = {
+      {"within_2db_of_ceiling", h.value("below_ceiling_db", 1e9) <= kCeilingDb},
+      {"4db_above_baseline", h.value("above_baseline_db", -1e9) >= kBaselineDb},
+      {"coverage_99", r["coverage"].get<double>() >= kCoverage},
+      {"seam_jump_within_2_grey", r["seams"]["seam_jump_grey"].get<double>() <=
+                                      r["seams"]["in_chart_jump_grey"].get<double>() + kSeamGrey}};
+  return out;
 }
 
 void RunDemo(const DemoOptions& opt) {
@@ -278,6 +322,64 @@ void RunDemo(const DemoOptions& opt) {
   anim_report.erase("edge_length_distortion");
   anim_report["seconds"] = Seconds(t);
   summary["animation"] = anim_report;
+
+  // Stage 4: textures of the tracked template (and of the ground-truth geometry) from 7 cameras,
+  // rendered into the held-out cam07 against the ceiling and the baseline.
+  t = Clock::now();
+  const fs::path tex = out / "texture";
+  WriteGroundTruthMeshes(fx, tex / "gt_mesh");
+  const std::string seven = "cam00,cam01,cam02,cam03,cam04,cam05,cam06";
+  nlohmann::json texture;
+  std::map<std::string, fs::path> runs;
+  for (const std::string geometry : {"tracked", "ground_truth"})
+    for (const std::string mode : {"static", "dynamic"}) {
+      const fs::path seq = geometry == "tracked" ? track / "template_mesh" : tex / "gt_mesh";
+      const fs::path dir = tex / (geometry + "_" + mode);
+      RunStage("texture", "texture --take " + Quote((fx / "performance").string()) + " --rig " +
+                              Quote((fx / "rig.yaml").string()) + " --mesh-seq " + Quote(seq.string()) +
+                              " --cameras " + seven + " --" + mode + " --atlas-size 1024 --render cam07" +
+                              " --no-frame-images --out " + Quote(dir.string()));
+      texture[geometry][mode] = TextureFigures(ReadJson(dir / "report.json"));
+      runs[geometry + "_" + mode] = dir;
+    }
+  texture["seconds"] = Seconds(t);
+  summary["texture"] = texture;
+  {
+    // Contact sheet: a row under the 8 views with the real cam07 and the textured renders.
+    auto first_png = [](const fs::path& dir) {
+      std::vector<fs::path> files;
+      for (const auto& e : fs::directory_iterator(dir / "render_cam07")) files.push_back(e.path());
+      std::sort(files.begin(), files.end());
+      if (files.empty()) throw CommandError{(dir / "render_cam07").string() + ": no renders"};
+      return cv::imread(files[0].string());
+    };
+    const cv::Mat side = first_png(runs["tracked_static"]);  // rendered | real, side by side
+    const int w = side.cols / 2;
+    std::vector<cv::Mat> row = {side(cv::Rect(w, 0, w, side.rows)).clone(), side(cv::Rect(0, 0, w, side.rows)).clone()};
+    for (const std::string k : {"tracked_dynamic", "ground_truth_static"}) {
+      const cv::Mat s = first_png(runs[k]);
+      row.push_back(s(cv::Rect(0, 0, w, s.rows)).clone());
+    }
+    const cv::Mat strip = ContactSheet(row, {"cam07 (real, held out)", "textured: tracked, static",
+                                             "textured: tracked, dynamic", "textured: ground truth, static"});
+    cv::Mat sheet = cv::imread((out / "contact_sheet.png").string());
+    cv::Mat strip_resized;
+    cv::resize(strip, strip_resized, cv::Size(sheet.cols, strip.rows * sheet.cols / strip.cols));
+    cv::Mat both;
+    cv::vconcat(sheet, strip_resized, both);
+    if (!cv::imwrite(sheet_tmp.string(), both))
+      throw CommandError{(out / "contact_sheet.png").string() + ": cannot write"};
+    fs::rename(sheet_tmp, out / "contact_sheet.png");
+  }
+  {
+    const nlohmann::json& ts = texture["tracked"]["static"]["held_out"];
+    const nlohmann::json& td = texture["tracked"]["dynamic"]["held_out"];
+    spdlog::info("demo: texture, held-out cam07 on the tracked template: static {:.2f} dB / SSIM {:.3f}, "
+                 "dynamic {:.2f} dB / {:.3f} (ceiling {:.2f} dB, baseline {:.2f} dB)",
+                 ts["textured"]["psnr_db"].get<double>(), ts["textured"]["ssim"].get<double>(),
+                 td["textured"]["psnr_db"].get<double>(), td["textured"]["ssim"].get<double>(),
+                 ts["ceiling"]["psnr_db"].get<double>(), ts["baseline"]["psnr_db"].get<double>());
+  }
 
   summary["total_s"] = Seconds(t0);
   WriteJsonAtomic(out / "summary.json", summary);

@@ -25,5 +25,6 @@ void RegisterRigCommand(CLI::App& app);
 void RegisterAnimateCommand(CLI::App& app);
 void RegisterTrackCommand(CLI::App& app);
 void RegisterSilhouettesCommand(CLI::App& app);
+void RegisterTextureCommand(CLI::App& app);
 
 }  // namespace mvcap

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   mvcap::RegisterCalibrateCommand(app);
   mvcap::RegisterRigCommand(app);
   mvcap::RegisterAnimateCommand(app);
+  mvcap::RegisterTextureCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

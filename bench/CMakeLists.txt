@@ -33,3 +33,9 @@ target_link_libraries(pose2sim_real PRIVATE mvcap::tracking mvcap::studio opencv
 target_compile_options(pose2sim_real PRIVATE ${MVCAP_WARNINGS})
 target_compile_definitions(pose2sim_real PRIVATE
   MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+# texture/ (issue 17): static texture of the 60-frame fixture from 8 cameras, dynamic atlases.
+add_executable(texture_bench texture_bench.cc)
+target_link_libraries(texture_bench PRIVATE mvcap::texture mvcap::deform nlohmann_json::nlohmann_json benchmark::benchmark)
+target_compile_options(texture_bench PRIVATE ${MVCAP_WARNINGS})
+target_compile_definitions(texture_bench PRIVATE MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")

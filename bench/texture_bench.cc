@@ -1,0 +1,104 @@
+// texture/ on the performance fixture (testdata/performance, ground-truth geometry: the template
+// skinned with performance_gt/poses.json): static texture of 60 frames from 8 cameras and
+// dynamic atlases per frame, at 1024 and 2048 texels. Silhouettes: the mesh's own coverage
+// (silhouette extraction is the tracker's cost, timed in `mvcap texture`'s report).
+
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "calibration/rig.h"
+#include "capture/take.h"
+#include "deform/skinned_mesh.h"
+#include "texture/atlas.h"
+#include "texture/take_texturing.h"
+#include "texture/texel_map.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kFixtures = MVCAP_TESTDATA_DIR;
+
+struct Fixture {
+  Rig rig;
+  Take take;
+  SkinnedMesh body;
+  std::vector<Eigen::MatrixX3d> V;
+  std::vector<int> frames;
+};
+
+const Fixture& GetFixture() {
+  static const Fixture* fixture = [] {
+    auto* f = new Fixture;
+    std::string error;
+    if (!ReadRig((kFixtures / "rig.yaml").string(), &f->rig, &error) ||
+        !ReadTake((kFixtures / "performance").string(), ReadTakeOptions(), &f->take, &error) ||
+        !ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
+                         (kFixtures / "bodies" / "template.json").string(), &f->body, &error))
+      throw std::runtime_error(error);
+    std::ifstream in(kFixtures / "performance_gt" / "poses.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    for (const auto& pj : j["frames"]) {
+      Pose pose;
+      pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1], pj["root_translation"][2]);
+      for (const auto& q : pj["local_rotations_wxyz"])
+        pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
+      f->frames.push_back(pj["frame"].get<int>());
+      f->V.push_back(SkinVertices(f->body, pose));
+    }
+    return f;
+  }();
+  return *fixture;
+}
+
+void RunTexturing(benchmark::State& state, bool dynamic) {
+  const Fixture& fx = GetFixture();
+  const int size = state.range(0);
+  AtlasOptions ao;
+  ao.size_texels = size;
+  std::vector<Eigen::Vector3d> centres;
+  for (const Camera& c : fx.rig.cameras) centres.push_back(c.CenterInWorld());
+  TriMesh first{fx.V[0], fx.body.mesh.F};
+  const Atlas atlas = BuildAtlas(first, ChartDirectionsFromCameras(centres, fx.V[0].colwise().mean().transpose()), ao);
+  const TexelMap map = BuildTexelMap(atlas, first.F.rows());
+  const PaddingPlan padding = BuildPaddingPlan(map, ao.padding_texels + 1.0);
+  TakeTexturingInput in;
+  in.take = &fx.take;
+  in.cameras = fx.rig.cameras;
+  for (size_t c = 0; c < fx.rig.cameras.size(); ++c) in.take_camera.push_back(c);
+  in.F = first.F;
+  in.frames = fx.frames;
+  in.V = fx.V;
+  in.map = &map;
+  TakeTexturingOptions o;
+  o.dynamic = dynamic;
+  cv::Mat atlas_image;
+  DynamicFrameSink sink = [&](int, const std::vector<cv::Vec3b>& bgr, std::string*) {
+    PaintAtlas(map, padding, bgr, cv::Vec3b(128, 128, 128), &atlas_image);
+    return true;
+  };
+  TakeTexturingResult result;
+  for (auto _ : state) {
+    std::string error;
+    if (!TextureTake(in, o, sink, &result, &error)) state.SkipWithError(error.c_str());
+  }
+  state.counters["frames"] = result.frames;
+  state.counters["texels"] = map.size();
+  state.counters["coverage"] = result.coverage;
+  state.counters["frames_per_s"] = benchmark::Counter(result.frames * state.iterations(), benchmark::Counter::kIsRate);
+  for (const auto& [name, s] : result.timings_s) state.counters["s_" + name] = s;
+}
+
+void BM_StaticTexture60Frames8Cameras(benchmark::State& state) { RunTexturing(state, false); }
+void BM_DynamicTexture60Frames8Cameras(benchmark::State& state) { RunTexturing(state, true); }
+
+BENCHMARK(BM_StaticTexture60Frames8Cameras)->Arg(1024)->Arg(2048)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_DynamicTexture60Frames8Cameras)->Arg(1024)->Arg(2048)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
+}  // namespace
+}  // namespace mvcap
+
+BENCHMARK_MAIN();

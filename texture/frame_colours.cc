@@ -1,0 +1,108 @@
+#include "texture/frame_colours.h"
+
+#include <algorithm>
+#include <stdexcept>
+#include <thread>
+
+namespace mvcap {
+
+const char* ColourMethodName(ColourMethod method) {
+  return method == ColourMethod::kBlend ? "blend" : "select";
+}
+
+bool ParseColourMethod(const std::string& name, ColourMethod* method) {
+  if (name == "blend") *method = ColourMethod::kBlend;
+  else if (name == "select") *method = ColourMethod::kViewSelection;
+  else return false;
+  return true;
+}
+
+void FrameColourOptions::Check() const {
+  weights.Check();
+  selection.Check();
+  if (threads < 1) throw std::invalid_argument("FrameColourOptions: threads < 1");
+}
+
+void ParallelFor(int n, int threads, const std::function<void(int, int)>& fn) {
+  threads = std::max(1, std::min(threads, n));
+  if (threads == 1) {
+    if (n > 0) fn(0, n);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    const int begin = static_cast<int>(int64_t(n) * t / threads);
+    const int end = static_cast<int>(int64_t(n) * (t + 1) / threads);
+    pool.emplace_back([&fn, begin, end] { fn(begin, end); });
+  }
+  for (std::thread& th : pool) th.join();
+}
+
+void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::MatrixX3i& neighbours,
+                 const std::vector<CameraView>& views, const FrameColourOptions& options,
+                 FrameColours* out) {
+  options.Check();
+  const int n = map.size();
+  out->bgr.assign(n, Eigen::Vector3f::Zero());
+  out->weight.assign(n, 0.0f);
+  out->seen.assign(n, 0);
+  Eigen::VectorXi selected;
+  if (options.method == ColourMethod::kViewSelection)
+    selected = SelectViews(views, F, neighbours, options.weights, options.selection);
+  const int nc = views.size();
+  ParallelFor(n, options.threads, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      const int f = map.face[i];
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      float wsum = 0;
+      bool seen = false;
+      const int chosen = selected.size() > 0 ? selected[f] : -1;
+      if (chosen >= 0) {
+        float w;
+        Eigen::Vector3f c;
+        if (SampleView(views[chosen], F, f, map.b1[i], map.b2[i], options.weights, &w, &c) == Sight::kSeen) {
+          out->bgr[i] = c;
+          out->weight[i] = w;
+          out->seen[i] = 1;
+          continue;
+        }
+      }
+      for (int v = 0; v < nc; ++v) {
+        float w;
+        Eigen::Vector3f c;
+        const Sight s = SampleView(views[v], F, f, map.b1[i], map.b2[i], options.weights, &w, &c);
+        if (s == Sight::kHidden) continue;
+        seen = true;
+        if (s != Sight::kSeen) continue;
+        sum += w * c;
+        wsum += w;
+      }
+      out->seen[i] = seen;
+      out->weight[i] = wsum;
+      if (wsum > 0) out->bgr[i] = sum / wsum;
+    }
+  });
+}
+
+void CollectCorrespondences(const TexelMap& map, const Eigen::MatrixX3i& F,
+                            const std::vector<CameraView>& views, const ViewWeightOptions& weights,
+                            int stride, std::vector<Correspondence>* points) {
+  if (stride < 1) throw std::invalid_argument("CollectCorrespondences: stride < 1");
+  for (int i = 0; i < map.num_interior; i += stride) {
+    Correspondence p;
+    for (size_t v = 0; v < views.size(); ++v) {
+      float w;
+      Eigen::Vector3f c;
+      if (SampleView(views[v], F, map.face[i], map.b1[i], map.b2[i], weights, &w, &c) != Sight::kSeen)
+        continue;
+      // Corrections are estimated on the raw pixels: undo the view's current correction.
+      const ColourCorrection& k = views[v].correction;
+      p.camera.push_back(v);
+      p.bgr.push_back((c - k.offset).cwiseQuotient(k.gain));
+      p.weight.push_back(w);
+    }
+    if (p.camera.size() >= 2) points->push_back(std::move(p));
+  }
+}
+
+}  // namespace mvcap

@@ -1,0 +1,140 @@
+#include "texture/take_texturing.h"
+
+#include <chrono>
+#include <stdexcept>
+
+#include "capture/take_reader.h"
+#include "render/mesh_normals.h"
+#include "texture/face_adjacency.h"
+
+namespace mvcap {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void CheckInput(const TakeTexturingInput& in) {
+  if (!in.take || !in.map) throw std::invalid_argument("TextureTake: take and texel map are required");
+  if (in.cameras.empty() || in.cameras.size() != in.take_camera.size())
+    throw std::invalid_argument("TextureTake: one take camera per camera expected");
+  for (int c : in.take_camera)
+    if (c < 0 || c >= static_cast<int>(in.take->cameras.size()))
+      throw std::invalid_argument("TextureTake: take camera index out of range");
+  if (in.frames.empty() || in.frames.size() != in.V.size())
+    throw std::invalid_argument("TextureTake: one mesh per frame expected");
+  for (size_t i = 1; i < in.frames.size(); ++i)
+    if (in.frames[i] <= in.frames[i - 1]) throw std::invalid_argument("TextureTake: frames must increase");
+}
+
+/// Reads take frame `frame` (seeking only when the reader is not already there).
+bool ReadFrame(TakeReader* reader, int frame, std::vector<cv::Mat>* images, std::string* error) {
+  if (reader->next_frame() != frame && !reader->Seek(frame, error)) return false;
+  if (!reader->Read(images, error)) {
+    if (error->empty()) *error = "frame " + std::to_string(frame) + ": past the end of the take";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void TakeTexturingOptions::Check() const {
+  colour.Check();
+  correction.Check();
+  fusion.Check();
+  if (correction_frames < 1 || correction_stride < 1)
+    throw std::invalid_argument("TakeTexturingOptions: correction_frames and correction_stride must be >= 1");
+  if (!(dynamic_static_prior > 0)) throw std::invalid_argument("TakeTexturingOptions: dynamic_static_prior <= 0");
+  if (threads < 1) throw std::invalid_argument("TakeTexturingOptions: threads < 1");
+}
+
+void PrepareViews(const TakeTexturingInput& in, int frame, const Eigen::MatrixX3d& V,
+                  const std::vector<cv::Mat>& images, const std::vector<ColourCorrection>& corr,
+                  int threads, std::vector<CameraView>* views) {
+  const Eigen::MatrixX3d N = ComputeVertexNormals(V, in.F);
+  views->resize(in.cameras.size());
+  ParallelFor(in.cameras.size(), threads, [&](int begin, int end) {
+    for (int k = begin; k < end; ++k) {
+      const cv::Mat& image = images[in.take_camera[k]];
+      const cv::Mat sil = in.silhouette ? in.silhouette(frame, k, image) : cv::Mat();
+      PrepareView(in.cameras[k], image, sil, V, in.F, N, &(*views)[k]);
+      (*views)[k].correction = corr[k];
+    }
+  });
+}
+
+bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
+                 const DynamicFrameSink& sink, TakeTexturingResult* result, std::string* error) {
+  o.Check();
+  CheckInput(in);
+  const auto t_all = Clock::now();
+  TakeTexturingResult r;
+  const int nc = in.cameras.size(), nfr = in.frames.size();
+  r.corrections.assign(nc, ColourCorrection());
+  auto reader = TakeReader::Open(*in.take, error);
+  if (!reader) return false;
+  const Eigen::MatrixX3i neighbours = FaceAdjacency(in.F);
+  std::vector<cv::Mat> images;
+  std::vector<CameraView> views;
+  double t_read = 0, t_views = 0, t_colour = 0;
+
+  if (o.colour_correction && nc >= 2) {
+    const auto t = Clock::now();
+    std::vector<Correspondence> points;
+    const int k = std::min(o.correction_frames, nfr);
+    for (int j = 0; j < k; ++j) {
+      const int i = k == 1 ? 0 : static_cast<int>(int64_t(j) * (nfr - 1) / (k - 1));
+      if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
+      PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, o.threads, &views);
+      CollectCorrespondences(*in.map, in.F, views, o.colour.weights, o.correction_stride, &points);
+    }
+    r.corrections = EstimateColourCorrection(points, nc, o.correction, &r.correction_summary);
+    r.timings_s["colour_correction"] = Since(t);
+  }
+
+  StaticFusion fusion(in.map->size());
+  FrameColours colours;
+  for (int i = 0; i < nfr; ++i) {
+    auto t = Clock::now();
+    if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
+    t_read += Since(t);
+    t = Clock::now();
+    PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, o.threads, &views);
+    t_views += Since(t);
+    t = Clock::now();
+    ColourFrame(*in.map, in.F, neighbours, views, o.colour, &colours);
+    fusion.Add(colours);
+    t_colour += Since(t);
+  }
+  r.timings_s["read_frames"] = t_read;
+  r.timings_s["prepare_views"] = t_views;
+  r.timings_s["colour_texels"] = t_colour;
+
+  auto t = Clock::now();
+  fusion.Fuse(o.fusion, &r.static_bgr, &r.static_weight, o.threads);
+  r.timings_s["static_fusion"] = Since(t);
+  int seen = 0, textured = 0;
+  for (int i = 0; i < in.map->num_interior; ++i) {
+    seen += fusion.seen()[i] != 0;
+    textured += fusion.seen()[i] != 0 && r.static_weight[i] > 0;
+  }
+  r.coverage = seen > 0 ? double(textured) / seen : 0;
+  r.filled_texels = FillUntextured(*in.map, r.static_weight, &r.static_bgr);
+  r.seen_fraction = in.map->num_interior > 0 ? double(seen) / in.map->num_interior : 0;
+
+  if (o.dynamic && sink) {
+    t = Clock::now();
+    std::vector<cv::Vec3b> frame_bgr;
+    for (int i = 0; i < nfr; ++i) {
+      fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr);
+      if (!sink(in.frames[i], frame_bgr, error)) return false;
+    }
+    r.timings_s["dynamic_frames"] = Since(t);
+  }
+  r.frames = nfr;
+  r.timings_s["total"] = Since(t_all);
+  *result = std::move(r);
+  return true;
+}
+
+}  // namespace mvcap

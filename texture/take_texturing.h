@@ -1,0 +1,81 @@
+#pragma once
+/// Textures a mesh sequence (or one mesh in one frame) from a take's videos: colour correction
+/// from a few frames, then per frame the cameras' views, per-texel colours and, across frames, a
+/// robust static texture; optionally one dynamic atlas per frame with the same UVs.
+
+#include <Eigen/Core>
+#include <functional>
+#include <map>
+#include <opencv2/core/mat.hpp>
+#include <string>
+#include <vector>
+
+#include "calibration/camera.h"
+#include "capture/take.h"
+#include "texture/colour_correction.h"
+#include "texture/frame_colours.h"
+#include "texture/static_fusion.h"
+#include "texture/texel_map.h"
+
+namespace mvcap {
+
+struct TakeTexturingOptions {
+  FrameColourOptions colour;
+  bool colour_correction = true;
+  ColourCorrectionOptions correction;
+  int correction_frames = 6;   ///< frames spread over the sequence used for the estimate
+  int correction_stride = 7;   ///< every n-th texel becomes a correspondence
+  StaticFusionOptions fusion;
+  /// Dynamic atlases: weight of the static texture in each frame's colour (fills the texels the
+  /// frame does not see and steadies barely seen ones).
+  float dynamic_static_prior = 0.02f;
+  bool dynamic = false;
+  int threads = 2;
+  void Check() const;
+};
+
+/// What to texture. `cameras[k]` is the rig camera whose frames are the take's camera
+/// `take_camera[k]`. `V[i]` (#V x 3, world metres, faces F) is the mesh at take frame
+/// `frames[i]` (increasing).
+struct TakeTexturingInput {
+  const Take* take = nullptr;
+  std::vector<Camera> cameras;
+  std::vector<int> take_camera;
+  Eigen::MatrixX3i F;
+  std::vector<int> frames;
+  std::vector<Eigen::MatrixX3d> V;
+  const TexelMap* map = nullptr;
+  /// Optional image silhouette of camera k (index into cameras) for a frame; empty = none (the
+  /// mesh's own coverage bounds the weights).
+  std::function<cv::Mat(int frame, int k, const cv::Mat& image)> silhouette;
+};
+
+struct TakeTexturingResult {
+  std::vector<ColourCorrection> corrections;  ///< per input camera
+  ColourCorrectionSummary correction_summary;
+  std::vector<Eigen::Vector3f> static_bgr;    ///< per mapped texel
+  std::vector<float> static_weight;
+  /// Texels no camera coloured, given their nearest textured neighbour's colour (FillUntextured).
+  int filled_texels = 0;
+  /// Interior texels textured (weight > 0 in some frame) over those seen by some camera
+  /// (depth test), and those seen over all interior texels.
+  double coverage = 0;
+  double seen_fraction = 0;
+  std::map<std::string, double> timings_s;
+  int frames = 0;
+};
+
+/// Called for each frame of a dynamic texturing with the frame's texel colours (TexelMap order).
+using DynamicFrameSink = std::function<bool(int frame, const std::vector<cv::Vec3b>& bgr, std::string* error)>;
+
+/// Runs the texturing. Returns false with one line naming the camera and frame when a frame
+/// cannot be read (or the sink fails). Throws std::invalid_argument on inconsistent input.
+bool TextureTake(const TakeTexturingInput& input, const TakeTexturingOptions& options,
+                 const DynamicFrameSink& sink, TakeTexturingResult* result, std::string* error);
+
+/// Prepares the views of every input camera in one frame (in parallel over cameras).
+void PrepareViews(const TakeTexturingInput& input, int frame, const Eigen::MatrixX3d& V,
+                  const std::vector<cv::Mat>& take_images, const std::vector<ColourCorrection>& corr,
+                  int threads, std::vector<CameraView>* views);
+
+}  // namespace mvcap
