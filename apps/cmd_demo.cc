@@ -338,7 +338,8 @@ void RunDemo(const DemoOptions& opt) {
       RunStage("texture", "texture --take " + Quote((fx / "performance").string()) + " --rig " +
                               Quote((fx / "rig.yaml").string()) + " --mesh-seq " + Quote(seq.string()) +
                               " --cameras " + seven + " --" + mode + " --atlas-size 1024 --render cam07" +
-                              " --no-frame-images --out " + Quote(dir.string()));
+                              " --no-frame-images --out " + Quote(dir.string()) +
+                              (opt.track_frames > 0 ? " --max-frames " + std::to_string(opt.track_frames) : ""));
       texture[geometry][mode] = TextureFigures(ReadJson(dir / "report.json"));
       runs[geometry + "_" + mode] = dir;
     }

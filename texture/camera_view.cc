@@ -111,11 +111,12 @@ Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float
   const float boundary = view.boundary_px.at<float>(row, col) - 1.5f;
   if (boundary <= 0) return Sight::kOutsideSilhouette;
   const float ppm = b0 * view.px_per_m[i0] + b1 * view.px_per_m[i1] + b2 * view.px_per_m[i2];
-  *weight = std::pow(c, static_cast<float>(o.angle_exponent)) *
-            std::min(1.0f, boundary / static_cast<float>(o.boundary_falloff_px)) *
-            (o.resolution_exponent > 0
-                 ? std::pow(ppm / static_cast<float>(o.reference_px_per_m), static_cast<float>(o.resolution_exponent))
-                 : 1.0f);
+  const float angle_w = o.angle_exponent == 2.0 ? c * c : std::pow(c, static_cast<float>(o.angle_exponent));
+  const float ppm_ratio = ppm / static_cast<float>(o.reference_px_per_m);
+  const float res_w = o.resolution_exponent == 1.0 ? ppm_ratio
+                      : o.resolution_exponent > 0 ? std::pow(ppm_ratio, static_cast<float>(o.resolution_exponent))
+                                                  : 1.0f;
+  *weight = angle_w * std::min(1.0f, boundary / static_cast<float>(o.boundary_falloff_px)) * res_w;
   const Eigen::Vector3f raw = Bilinear(view.image, x, y);
   *bgr = view.correction.gain.cwiseProduct(raw) + view.correction.offset;
   return Sight::kSeen;

@@ -63,6 +63,16 @@ TEST(Demo, WritesSummaryAndContactSheet) {
   EXPECT_EQ(s["tracking"]["frames_compared"], 12);
   EXPECT_EQ(s["tracking"]["mean_iou"].size(), 8u);
   EXPECT_EQ(s["animation"]["frames"], 12);
+  // The texture stage textured the tracked template and the true geometry, static and dynamic,
+  // and measured the held-out cam07 against its ceiling and baseline.
+  for (const char* geometry : {"tracked", "ground_truth"})
+    for (const char* mode : {"static", "dynamic"}) {
+      const nlohmann::json& t = s["texture"][geometry][mode];
+      EXPECT_GT(t["coverage"].get<double>(), 0.9) << geometry << " " << mode;
+      EXPECT_GT(t["held_out"]["textured"]["psnr_db"].get<double>(),
+                t["held_out"]["baseline"]["psnr_db"].get<double>()) << geometry << " " << mode;
+      EXPECT_EQ(t["held_out"]["textured"]["frames"], 3);  // every 5th of 12 frames
+    }
   fs::remove_all(out);
 }
 
@@ -76,6 +86,16 @@ TEST(Command, BadInputGivesOneLineErrorAndExitOne) {
   EXPECT_FALSE(fs::exists("/tmp/mvcap_never_written.yaml"));
 }
 
+TEST(Command, TextureNamesAMissingMeshFolder) {
+  const Result r = Mvcap("texture --take " + std::string(MVCAP_TESTDATA_DIR) + "/performance --rig " +
+                         std::string(MVCAP_TESTDATA_DIR) + "/rig.yaml --mesh-seq /nonexistent/meshes --out /tmp/mvcap_texture_never");
+  EXPECT_EQ(r.status, 1) << r.output;
+  const std::string line = LastLine(r.output);
+  EXPECT_EQ(line.rfind("mvcap: error: ", 0), 0u) << line;
+  EXPECT_NE(line.find("/nonexistent/meshes"), std::string::npos) << line;
+  EXPECT_FALSE(fs::exists("/tmp/mvcap_texture_never/report.json"));
+}
+
 TEST(Command, BadUsageExitsTwo) {
   EXPECT_EQ(Mvcap("calibrate --no-such-flag").status, 2);
   EXPECT_EQ(Mvcap("").status, 2);
@@ -83,7 +103,7 @@ TEST(Command, BadUsageExitsTwo) {
 
 TEST(Command, EverySubcommandHasHelp) {
   for (const char* cmd : {"demo", "fixtures", "board", "calibrate", "rig", "capture", "cameras",
-                          "silhouettes", "track", "animate"}) {
+                          "silhouettes", "track", "animate", "texture"}) {
     const Result r = Mvcap(std::string(cmd) + " --help");
     EXPECT_EQ(r.status, 0) << cmd << ": " << r.output;
     EXPECT_NE(r.output.find("Usage"), std::string::npos) << cmd;
