@@ -1,7 +1,8 @@
 // texture/ on the performance fixture (testdata/performance, ground-truth geometry: the template
 // skinned with performance_gt/poses.json): static texture of 60 frames from 8 cameras and
 // dynamic atlases per frame, at 1024 and 2048 texels. Silhouettes: the mesh's own coverage
-// (silhouette extraction is the tracker's cost, timed in `mvcap texture`'s report).
+// (silhouette extraction is the tracker's cost, timed in `mvcap texture`'s report). Wall time and
+// the process's CPU time over all threads (the figure to compare across machine loads).
 
 #include <benchmark/benchmark.h>
 
@@ -54,7 +55,7 @@ const Fixture& GetFixture() {
   return *fixture;
 }
 
-void RunTexturing(benchmark::State& state, bool dynamic) {
+void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   const Fixture& fx = GetFixture();
   const int size = state.range(0);
   AtlasOptions ao;
@@ -75,6 +76,7 @@ void RunTexturing(benchmark::State& state, bool dynamic) {
   in.map = &map;
   TakeTexturingOptions o;
   o.dynamic = dynamic;
+  o.colour.method = method;
   cv::Mat atlas_image;
   DynamicFrameSink sink = [&](int, const std::vector<cv::Vec3b>& bgr, std::string*) {
     PaintAtlas(map, padding, bgr, cv::Vec3b(128, 128, 128), &atlas_image);
@@ -92,11 +94,19 @@ void RunTexturing(benchmark::State& state, bool dynamic) {
   for (const auto& [name, s] : result.timings_s) state.counters["s_" + name] = s;
 }
 
-void BM_StaticTexture60Frames8Cameras(benchmark::State& state) { RunTexturing(state, false); }
-void BM_DynamicTexture60Frames8Cameras(benchmark::State& state) { RunTexturing(state, true); }
+void BM_StaticTexture60Frames8Cameras(benchmark::State& state) {
+  RunTexturing(state, false, ColourMethod::kViewSelection);
+}
+void BM_StaticTexture60Frames8CamerasBlend(benchmark::State& state) {
+  RunTexturing(state, false, ColourMethod::kBlend);
+}
+void BM_DynamicTexture60Frames8Cameras(benchmark::State& state) {
+  RunTexturing(state, true, ColourMethod::kViewSelection);
+}
 
-BENCHMARK(BM_StaticTexture60Frames8Cameras)->Arg(1024)->Arg(2048)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK(BM_DynamicTexture60Frames8Cameras)->Arg(1024)->Arg(2048)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_StaticTexture60Frames8Cameras)->Arg(2048)->Arg(1024)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_StaticTexture60Frames8CamerasBlend)->Arg(2048)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_DynamicTexture60Frames8Cameras)->Arg(2048)->Arg(1024)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()->MeasureProcessCPUTime();
 
 }  // namespace
 }  // namespace mvcap

@@ -25,7 +25,8 @@ const char* ColourMethodName(ColourMethod method);
 bool ParseColourMethod(const std::string& name, ColourMethod* method);
 
 struct FrameColourOptions {
-  ColourMethod method = ColourMethod::kBlend;
+  /// View selection measured better on the fixture's held-out camera (static texture).
+  ColourMethod method = ColourMethod::kViewSelection;
   ViewWeightOptions weights;
   ViewSelectionOptions selection;
   int threads = 2;  ///< worker threads over texels

@@ -1,5 +1,6 @@
 #include "texture/take_texturing.h"
 
+#include <algorithm>
 #include <chrono>
 #include <stdexcept>
 
@@ -42,8 +43,8 @@ void TakeTexturingOptions::Check() const {
   colour.Check();
   correction.Check();
   fusion.Check();
-  if (correction_frames < 1 || correction_stride < 1)
-    throw std::invalid_argument("TakeTexturingOptions: correction_frames and correction_stride must be >= 1");
+  if (correction_frames < 1 || correction_points_per_frame < 1)
+    throw std::invalid_argument("TakeTexturingOptions: correction_frames and correction_points_per_frame must be >= 1");
   if (!(dynamic_static_prior > 0)) throw std::invalid_argument("TakeTexturingOptions: dynamic_static_prior <= 0");
   if (threads < 1) throw std::invalid_argument("TakeTexturingOptions: threads < 1");
 }
@@ -82,11 +83,17 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     const auto t = Clock::now();
     std::vector<Correspondence> points;
     const int k = std::min(o.correction_frames, nfr);
-    for (int j = 0; j < k; ++j) {
-      const int i = k == 1 ? 0 : static_cast<int>(int64_t(j) * (nfr - 1) / (k - 1));
+    const int stride = std::max(1, in.map->num_interior / o.correction_points_per_frame);
+    std::vector<char> chosen(nfr, 0);
+    for (int j = 0; j < k; ++j) chosen[k == 1 ? 0 : static_cast<int>(int64_t(j) * (nfr - 1) / (k - 1))] = 1;
+    // Frames are read in order (a seek re-opens and decodes from the start in most containers).
+    for (int i = 0; i < nfr; ++i) {
+      if (!chosen[i] && (i + 1 >= nfr || in.frames[i + 1] != in.frames[i] + 1)) continue;
       if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
+      if (!chosen[i]) continue;
       PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, o.threads, &views);
-      CollectCorrespondences(*in.map, in.F, views, o.colour.weights, o.correction_stride, &points);
+      CollectCorrespondences(*in.map, in.F, views, o.colour.weights, stride, &points);
+      if (std::find(chosen.begin() + i + 1, chosen.end(), 1) == chosen.end()) break;
     }
     r.corrections = EstimateColourCorrection(points, nc, o.correction, &r.correction_summary);
     r.timings_s["colour_correction"] = Since(t);

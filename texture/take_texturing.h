@@ -24,7 +24,8 @@ struct TakeTexturingOptions {
   bool colour_correction = true;
   ColourCorrectionOptions correction;
   int correction_frames = 6;   ///< frames spread over the sequence used for the estimate
-  int correction_stride = 7;   ///< every n-th texel becomes a correspondence
+  /// Correspondences per correction frame: every n-th interior texel, n chosen for about this many.
+  int correction_points_per_frame = 15000;
   StaticFusionOptions fusion;
   /// Dynamic atlases: weight of the static texture in each frame's colour (fills the texels the
   /// frame does not see and steadies barely seen ones).
