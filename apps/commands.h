@@ -26,5 +26,6 @@ void RegisterAnimateCommand(CLI::App& app);
 void RegisterTrackCommand(CLI::App& app);
 void RegisterSilhouettesCommand(CLI::App& app);
 void RegisterBlenderCommand(CLI::App& app);
+void RegisterTextureCommand(CLI::App& app);
 
 }  // namespace mvcap

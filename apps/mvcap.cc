@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   mvcap::RegisterRigCommand(app);
   mvcap::RegisterAnimateCommand(app);
   mvcap::RegisterBlenderCommand(app);
+  mvcap::RegisterTextureCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
