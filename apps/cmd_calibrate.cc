@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "apps/commands.h"
@@ -18,7 +19,8 @@ namespace mvcap {
 namespace {
 
 struct CalibrateArgs {
-  std::string take, board, out, report, pictures, detections, intrinsics;
+  std::string take, board, out, report, pictures, detections, intrinsics, intrinsics_take;
+  bool intrinsics_prior = false, board_warp = false;
   int floor_frame = -1;
   int num_dist = 5;
   bool fix_principal_point = false, fix_aspect_ratio = false, zero_tangential = false;
@@ -30,22 +32,22 @@ struct CalibrateArgs {
 };
 
 // Detections for a take: from the cache when it matches the take's cameras and frames.
-bool LoadOrDetect(const CalibrateArgs& a, const Take& take, const Board& board,
-                  TakeDetections* det, std::string* error) {
-  if (!a.redetect && std::filesystem::exists(a.detections)) {
+bool LoadOrDetect(const CalibrateArgs& a, const std::string& cache, const Take& take,
+                  const Board& board, TakeDetections* det, std::string* error) {
+  if (!a.redetect && std::filesystem::exists(cache)) {
     std::string why;
-    if (ReadDetections(a.detections, board, det, &why)) {
+    if (ReadDetections(cache, board, det, &why)) {
       bool same = det->num_frames == take.frame_count && det->camera_names.size() == take.cameras.size();
       for (size_t c = 0; same && c < take.cameras.size(); ++c)
         same = det->camera_names[c] == take.cameras[c].name && det->image_widths[c] == take.cameras[c].width &&
                det->image_heights[c] == take.cameras[c].height;
       if (same) {
-        spdlog::info("using cached detections {}", a.detections);
+        spdlog::info("using cached detections {}", cache);
         // The take's timestamps are authoritative (older caches carry none).
         det->timestamps_ns = TakeTimestampsNs(take);
         return true;
       }
-      spdlog::info("{}: made for another take; detecting again", a.detections);
+      spdlog::info("{}: made for another take; detecting again", cache);
     } else {
       spdlog::info("{}; detecting again", why);
     }
@@ -57,9 +59,85 @@ bool LoadOrDetect(const CalibrateArgs& a, const Take& take, const Board& board,
                take.frame_count);
   if (!DetectBoardInTake(take, board, options, det, error)) return false;
   std::string cache_error;
-  if (!WriteDetections(a.detections, board, *det, &cache_error))
+  if (!WriteDetections(cache, board, *det, &cache_error))
     spdlog::warn("cannot cache detections: {}", cache_error);
   return true;
+}
+
+// The takes of --intrinsics-take: DIR itself when it is a take, else its sub-folders that are.
+std::vector<std::string> IntrinsicsTakeDirs(const std::string& dir) {
+  Take probe;
+  std::string why;
+  ReadTakeOptions quick;
+  quick.verify_frames = false;
+  if (ReadTake(dir, quick, &probe, &why)) return {dir};
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec))
+    if (e.is_directory() && ReadTake(e.path().string(), quick, &probe, &why)) out.push_back(e.path().string());
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw CommandError{dir + ": not a take, and holds no take folders (" + why + ")"};
+  return out;
+}
+
+// Intrinsics (with their covariance) of every camera seen in the intrinsics take(s); the first
+// take that calibrates a camera wins.
+std::vector<IntrinsicsPrior> IntrinsicsFromTakes(const CalibrateArgs& a, const Board& board,
+                                                 const RigCalibrationOptions& options) {
+  std::vector<IntrinsicsPrior> priors;
+  const std::vector<std::string> dirs = IntrinsicsTakeDirs(a.intrinsics_take);
+  for (size_t i = 0; i < dirs.size(); ++i) {
+    std::string error;
+    Take take;
+    ReadTakeOptions read_options;
+    read_options.verify_frames = false;
+    if (!ReadTake(dirs[i], read_options, &take, &error)) throw CommandError{error};
+    TakeDetections det;
+    const std::string cache = a.out + ".intrinsics-" + std::filesystem::path(dirs[i]).filename().string() +
+                              ".detections.json";
+    if (!LoadOrDetect(a, cache, take, board, &det, &error)) throw CommandError{error};
+    std::vector<IntrinsicsPrior> found;
+    std::vector<IntrinsicsTakeSummary> summaries;
+    std::vector<std::string> skipped;
+    if (!CalibrateIntrinsicsTake(board, det, options, options.intrinsics.min_frames + 1,
+                                 "intrinsics take " + dirs[i], &found, &summaries, &skipped, &error))
+      throw CommandError{error};
+    for (const IntrinsicsTakeSummary& s : summaries)
+      spdlog::info("intrinsics take {}: {} RMS {:.3f} px over {} views, coverage {:.0f}%, fx {:.2f} px "
+                   "+- {:.2f} ({:.2f}%), cx +- {:.2f}, cy +- {:.2f} px",
+                   dirs[i], s.camera, s.rms_px, s.frames_used, 100 * s.coverage,
+                   found[&s - summaries.data()].camera.fx(), s.uncertainty.fx_std_px,
+                   s.uncertainty.focal_std_percent, s.uncertainty.cx_std_px, s.uncertainty.cy_std_px);
+    for (const std::string& name : skipped)
+      spdlog::info("intrinsics take {}: {} sees the board too rarely; not used", dirs[i], name);
+    for (const IntrinsicsPrior& p : found) {
+      const bool have = std::any_of(priors.begin(), priors.end(),
+                                    [&](const IntrinsicsPrior& q) { return q.camera.name == p.camera.name; });
+      if (have)
+        spdlog::info("intrinsics take {}: {} already calibrated from an earlier take", dirs[i], p.camera.name);
+      else
+        priors.push_back(p);
+    }
+  }
+  return priors;
+}
+
+// Per camera how well it is known, then the warnings (what to record).
+void LogUncertainty(const CalibrationUncertainty& u) {
+  if (!u.computed) {
+    spdlog::warn("no uncertainty: {}", u.message);
+    return;
+  }
+  spdlog::info("uncertainty (1 std, residual sigma {:.3f} px, relative to {}):", u.sigma_px,
+               u.gauge_camera);
+  for (const CameraUncertainty& c : u.cameras)
+    spdlog::info("  {}: fx {:.2f} px ({:.2f}%), cx {:.2f} cy {:.2f} px, rotation {:.3f} deg, centre "
+                 "{:.1f} mm, projection at {:.2f} m median {:.3f} max {:.3f} px{}",
+                 c.name, c.fx_std_px, c.focal_std_percent, c.cx_std_px, c.cy_std_px,
+                 c.rotation_std_deg, c.centre_std_mm, c.working_distance_m,
+                 c.projection_std_median_px, c.projection_std_max_px,
+                 c.intrinsics_fixed ? " (intrinsics fixed)" : "");
+  for (const std::string& w : u.warnings) spdlog::warn("{}", w);
 }
 
 void RunCalibrate(const CalibrateArgs& a) {
@@ -70,10 +148,12 @@ void RunCalibrate(const CalibrateArgs& a) {
   ReadTakeOptions read_options;
   read_options.verify_frames = false;  // detection decodes every frame anyway
   if (!ReadTake(a.take, read_options, &take, &error)) throw CommandError{error};
+  if (!take.timestamps_layout.empty())
+    spdlog::info("capture times from timestamps.csv, layout {}", take.timestamps_layout);
   CalibrateArgs args = a;
   if (args.detections.empty()) args.detections = a.out + ".detections.json";
   TakeDetections det;
-  if (!LoadOrDetect(args, take, board, &det, &error)) throw CommandError{error};
+  if (!LoadOrDetect(args, args.detections, take, board, &det, &error)) throw CommandError{error};
   for (size_t c = 0; c < det.camera_names.size(); ++c)
     spdlog::info("{}: board accepted in {} of {} frames", det.camera_names[c], det.NumAccepted(static_cast<int>(c)),
                  det.num_frames);
@@ -86,6 +166,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   options.intrinsics.max_frames = a.max_frames;
   options.refine_intrinsics = !a.fix_intrinsics;
   options.estimate_time_offsets = a.time_offsets;
+  options.estimate_board_warp = a.board_warp;
   options.floor_frame = a.floor_frame;
   options.num_threads = a.threads;
   options.loss_scale_px = a.loss_scale_px;
@@ -93,6 +174,10 @@ void RunCalibrate(const CalibrateArgs& a) {
     const auto format = GuessRigFormat(a.intrinsics);
     if (!format) throw CommandError{a.intrinsics + ": unknown rig format"};
     if (!ReadRigAs(a.intrinsics, *format, {}, &options.initial_intrinsics, &error)) throw CommandError{error};
+  }
+  if (!a.intrinsics_take.empty()) {
+    options.intrinsics_priors = IntrinsicsFromTakes(args, board, options);
+    options.fix_prior_intrinsics = !a.intrinsics_prior;
   }
   try {
     options.Check();
@@ -136,14 +221,38 @@ void RunCalibrate(const CalibrateArgs& a) {
       const std::string p = (std::filesystem::path(pictures) / ("coverage_" + det.camera_names[c] + ".png")).string();
       if (!WriteImageAtomic(p, CoverageHeatMap(det, static_cast<int>(c)), &error)) throw CommandError{error};
     }
+    for (size_t c = 0; c < summary.cameras.size(); ++c) {
+      const std::string p =
+          (std::filesystem::path(pictures) / ("residuals_" + summary.cameras[c].name + ".png")).string();
+      const cv::Mat image =
+          ResidualMapImage(summary.cameras[c], rig.cameras[c].image_width, rig.cameras[c].image_height);
+      if (!WriteImageAtomic(p, image, &error)) throw CommandError{error};
+    }
+    for (const CameraUncertainty& u : summary.uncertainty.cameras) {
+      const int c = rig.Find(u.name);
+      if (c < 0 || u.map_cols == 0) continue;
+      const std::string p = (std::filesystem::path(pictures) / ("uncertainty_" + u.name + ".png")).string();
+      const cv::Mat image =
+          ProjectionUncertaintyImage(u, rig.cameras[c].image_width, rig.cameras[c].image_height);
+      if (!WriteImageAtomic(p, image, &error)) throw CommandError{error};
+    }
     const std::string top = (std::filesystem::path(pictures) / "cameras_top.png").string();
     if (!WriteImageAtomic(top, TopDownPlot(rig, summary), &error)) throw CommandError{error};
-    spdlog::info("wrote coverage_<camera>.png and cameras_top.png in {}", pictures);
+    spdlog::info("wrote coverage_, residuals_, uncertainty_<camera>.png and cameras_top.png in {}",
+                 pictures);
   }
   parent_dir(a.out);
   if (!WriteRig(a.out, rig, &error)) throw CommandError{error};
   spdlog::info("wrote {}", a.out);
   spdlog::info("{}", summary.BriefReport());
+  LogUncertainty(summary.uncertainty);
+  for (const CameraCalibrationStats& c : summary.cameras)
+    spdlog::info("{}: intrinsics {}; systematic residual (RMS of the per-cell means) {:.3f} px", c.name,
+                 c.intrinsics_source, c.systematic_rms_px);
+  if (summary.board_warp_estimated)
+    spdlog::info("board warp: w_x {:.2f} +- {:.2f} mm, w_y {:.2f} +- {:.2f} mm", 1e3 * summary.board_warp_m.x(),
+                 1e3 * summary.board_warp_std_m.x(), 1e3 * summary.board_warp_m.y(),
+                 1e3 * summary.board_warp_std_m.y());
 }
 
 }  // namespace
@@ -160,7 +269,13 @@ void RegisterCalibrateCommand(CLI::App& app) {
                   "Frame where the board lies on the floor: world origin and z up from it (default: camera 0)");
   cmd->add_option("--detections", a->detections, "Detection cache (default <out>.detections.json)");
   cmd->add_flag("--redetect", a->redetect, "Ignore the detection cache");
-  cmd->add_option("--intrinsics", a->intrinsics, "Start from these intrinsics (rig.yaml / toml / EasyMocap)");
+  cmd->add_option("--intrinsics", a->intrinsics, "Start from these intrinsics: any rig `rig convert` reads (rig.yaml, EasyMocap intri.yml, camera_array.toml of caliscope / anipose / Pose2Sim, Qualisys .qca.txt)");
+  cmd->add_option("--intrinsics-take", a->intrinsics_take,
+                  "Calibrate the intrinsics first from this take (the board close to each camera), or "
+                  "from each take folder in it; then hold them fixed in the rig solve");
+  cmd->add_flag("--intrinsics-prior", a->intrinsics_prior,
+                "With --intrinsics-take: use its intrinsics as a Gaussian prior (their covariance) "
+                "instead of fixing them");
   cmd->add_option("--dist", a->num_dist, "Distortion coefficients: 0, 4, 5 or 8")->capture_default_str();
   cmd->add_flag("--fix-principal-point", a->fix_principal_point, "Keep the principal point at the image centre");
   cmd->add_flag("--fix-aspect-ratio", a->fix_aspect_ratio, "Keep fy = fx");
@@ -169,6 +284,8 @@ void RegisterCalibrateCommand(CLI::App& app) {
   cmd->add_flag(
       "--estimate-time-offsets", a->time_offsets,
       "Estimate each camera's offset from its timestamps (unsynchronised cameras, moving board)");
+  cmd->add_flag("--board-warp", a->board_warp,
+                "Estimate the board's warp (a two-parameter paraboloid, as a printed board bends)");
   cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")->capture_default_str();
   cmd->add_option("--frame-step", a->frame_step, "Detect in every N-th frame")->capture_default_str();
   cmd->add_option("--loss-scale-px", a->loss_scale_px, "Huber loss scale, px")->capture_default_str();

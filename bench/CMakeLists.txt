@@ -20,6 +20,11 @@ endif()
 add_executable(calibration_bench calibration_bench.cc)
 target_link_libraries(calibration_bench PRIVATE mvcap::calibration opencv_imgproc benchmark::benchmark_main)
 target_compile_options(calibration_bench PRIVATE ${MVCAP_WARNINGS})
+# calibration/: reported standard deviations against actual errors over fixture noise seeds
+# (regenerates the fixtures per seed; one long run, prints figures).
+add_executable(calibration_uncertainty_seeds calibration_uncertainty_seeds.cc)
+target_link_libraries(calibration_uncertainty_seeds PRIVATE mvcap::studio mvcap::calibration)
+target_compile_options(calibration_uncertainty_seeds PRIVATE ${MVCAP_WARNINGS})
 
 # tracking/ (issue 5): silhouettes + pose fitting, 8 cameras at 640x480.
 add_executable(tracking_bench tracking_bench.cc)

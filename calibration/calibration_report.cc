@@ -12,6 +12,52 @@
 #include <opencv2/imgproc.hpp>
 
 namespace mvcap {
+namespace {
+
+nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
+  nlohmann::json j = {{"computed", u.computed}};
+  if (!u.computed) {
+    j["message"] = u.message;
+    return j;
+  }
+  j["method"] =
+      "ceres::Covariance of the final bundle adjustment (Huber-weighted Jacobian), scaled by "
+      "sigma^2 = sum of squared inlier residuals / (residuals - free parameters); rotation and "
+      "centre relative to the gauge camera; projection std is the worst-direction standard "
+      "deviation of a world point at the working distance, fixed in the gauge frame";
+  j["sigma_px"] = u.sigma_px;
+  j["residuals"] = u.residuals;
+  j["free_parameters"] = u.free_parameters;
+  j["gauge_camera"] = u.gauge_camera;
+  j["cameras"] = nlohmann::json::array();
+  for (const CameraUncertainty& c : u.cameras) {
+    nlohmann::json cam = {{"name", c.name},
+                          {"fx_std_px", c.fx_std_px},
+                          {"fy_std_px", c.fy_std_px},
+                          {"cx_std_px", c.cx_std_px},
+                          {"cy_std_px", c.cy_std_px},
+                          {"dist_std", c.dist_std},
+                          {"focal_std_percent", c.focal_std_percent},
+                          {"rotation_std_deg", c.rotation_std_deg},
+                          {"centre_std_mm", c.centre_std_mm},
+                          {"time_offset_std_ms", c.time_offset_std_ms},
+                          {"intrinsics_fixed", c.intrinsics_fixed},
+                          {"intrinsics_std_source", c.intrinsics_std_source},
+                          {"working_distance_m", c.working_distance_m},
+                          {"median_tilt_deg", c.median_tilt_deg},
+                          {"coverage", c.coverage},
+                          {"projection_std_median_px", c.projection_std_median_px},
+                          {"projection_std_max_px", c.projection_std_max_px}};
+    cam["projection_std_map"] = {{"cols", c.map_cols},
+                                 {"rows", c.map_rows},
+                                 {"values_px", c.projection_std_px}};
+    j["cameras"].push_back(cam);
+  }
+  j["warnings"] = u.warnings;
+  return j;
+}
+
+}  // namespace
 
 bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                             const RigCalibrationSummary& s, std::string* error) {
@@ -27,8 +73,16 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"coverage", st.coverage},
                           {"observations", st.observations},
                           {"outliers", st.outliers},
-                          {"intrinsics_rms_px", st.intrinsics_rms_px}};
+                          {"intrinsics_rms_px", st.intrinsics_rms_px},
+                          {"intrinsics_source", st.intrinsics_source}};
     if (s.time_offsets_estimated) cam["time_offset_ms"] = st.time_offset_ms;
+    cam["systematic_rms_px"] = st.systematic_rms_px;
+    nlohmann::json mean_px = nlohmann::json::array();
+    for (const Eigen::Vector2d& r : st.residual_map_px) mean_px.push_back({r.x(), r.y()});
+    cam["residual_map"] = {{"cols", st.residual_map_cols},
+                           {"rows", st.residual_map_rows},
+                           {"mean_residual_px", mean_px},
+                           {"corners", st.residual_map_count}};
     if (c < rig.cameras.size()) {
       const Camera& k = rig.cameras[c];
       const Eigen::Vector3d centre = k.CenterInWorld();
@@ -46,7 +100,13 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"b", s.cameras[p.b].name},
                           {"co_observations", p.co_observations},
                           {"in_spanning_tree", p.in_spanning_tree},
-                          {"rms_px", p.rms_px}});
+                          {"rms_px", p.rms_px},
+                          {"rotation_deg", p.rotation_deg},
+                          {"baseline_m", p.baseline_m},
+                          {"frame_candidates", p.candidates.candidates},
+                          {"frame_candidates_agreeing", p.candidates.inliers},
+                          {"frame_candidates_median_rotation_deg", p.candidates.median_rotation_deg},
+                          {"frame_candidates_median_translation_mm", p.candidates.median_translation_mm}});
   j["bundle_adjustment"] = {{"termination", s.termination},
                             {"initial_cost", s.initial_cost},
                             {"final_cost", s.final_cost},
@@ -54,6 +114,11 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                             {"num_residuals", s.num_residuals},
                             {"solve_time_s", s.solve_time_s},
                             {"ceres", s.ceres_brief_report}};
+  j["uncertainty"] = UncertaintyJson(s.uncertainty);
+  if (s.board_warp_estimated)
+    j["board_warp"] = {{"model", "z += w_x (1 - u^2) + w_y (1 - v^2), u, v in [-1, 1] across the board"},
+                       {"w_m", {s.board_warp_m.x(), s.board_warp_m.y()}},
+                       {"w_std_m", {s.board_warp_std_m.x(), s.board_warp_std_m.y()}}};
   j["weakest_camera"] = s.weakest_camera >= 0 ? s.cameras[s.weakest_camera].name : "";
   j["brief_report"] = s.BriefReport();
   const std::string tmp = TemporaryPathFor(path);
@@ -67,6 +132,33 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
     }
   }
   return RenameIntoPlace(tmp, path, error);
+}
+
+cv::Mat ResidualMapImage(const CameraCalibrationStats& st, int width, int height,
+                         double arrow_px_per_px) {
+  cv::Mat out(height, width, CV_8UC3, cv::Scalar(0, 0, 0));
+  if (st.residual_map_cols == 0) return out;
+  const double cw = static_cast<double>(width) / st.residual_map_cols;
+  const double ch = static_cast<double>(height) / st.residual_map_rows;
+  for (int r = 0; r < st.residual_map_rows; ++r)
+    for (int c = 0; c < st.residual_map_cols; ++c) {
+      const size_t cell = static_cast<size_t>(r) * st.residual_map_cols + c;
+      if (st.residual_map_count[cell] == 0) continue;
+      const cv::Point2d centre((c + 0.5) * cw, (r + 0.5) * ch);
+      const Eigen::Vector2d d = arrow_px_per_px * st.residual_map_px[cell];
+      const int grey = std::min(255, 60 + 20 * st.residual_map_count[cell]);
+      cv::rectangle(out, cv::Point2d(c * cw + 1, r * ch + 1), cv::Point2d((c + 1) * cw - 1, (r + 1) * ch - 1),
+                    cv::Scalar(grey / 4, grey / 4, grey / 4), cv::FILLED);
+      cv::arrowedLine(out, centre, centre + cv::Point2d(d.x(), d.y()), cv::Scalar(0, 255, 255), 2,
+                      cv::LINE_AA, 0, 0.2);
+    }
+  char label[160];
+  std::snprintf(label, sizeof(label), "%s: mean residual per cell x %.0f, systematic RMS %.3f px",
+                st.name.c_str(), arrow_px_per_px, st.systematic_rms_px);
+  const double font = std::max(0.5, width / 1600.0);
+  cv::putText(out, label, cv::Point(10, static_cast<int>(30 * font)), cv::FONT_HERSHEY_SIMPLEX, font,
+              cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * font)), cv::LINE_AA);
+  return out;
 }
 
 cv::Mat CoverageHeatMap(const TakeDetections& d, int camera) {

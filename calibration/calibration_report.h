@@ -23,6 +23,12 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
 /// counts, JET colour map, black where none).
 cv::Mat CoverageHeatMap(const TakeDetections& detections, int camera);
 
+/// A width x height BGR picture of a camera's residual map (CameraCalibrationStats): per cell an
+/// arrow of the mean residual (projected - observed) scaled by arrow_px_per_px, on a grey cell
+/// whose brightness grows with its corner count (black: no corners).
+cv::Mat ResidualMapImage(const CameraCalibrationStats& stats, int width, int height,
+                         double arrow_px_per_px = 100);
+
 /// A top-down BGR plot (looking down world -z, x to the right; when the cameras' mean up direction
 /// is more than 30 degrees from world z, as in a rig whose world is camera 0's frame, down that
 /// direction instead) of the camera centres, their viewing directions

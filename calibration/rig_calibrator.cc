@@ -16,6 +16,7 @@
 #include <stdexcept>
 
 #include "calibration/distortion.h"
+#include "calibration/relative_pose.h"
 
 namespace mvcap {
 namespace {
@@ -53,8 +54,10 @@ struct CornerCost {
   // image trajectory (velocity and acceleration) by s = reference - logged - offset.
   template <typename T>
   bool operator()(const T* intr, const T* dist, const T* q_cam, const T* t_cam, const T* q_board,
-                  const T* t_board, const T* time_offset_s, T* residual) const {
-    const T x[3] = {T(x_in_board.x()), T(x_in_board.y()), T(x_in_board.z())};
+                  const T* t_board, const T* time_offset_s, const T* warp, T* residual) const {
+    // A bent board: the corner moves along the board's z by the two-parameter paraboloid.
+    const T x[3] = {T(x_in_board.x()), T(x_in_board.y()),
+                    T(x_in_board.z()) + warp[0] * T(warp_basis.x()) + warp[1] * T(warp_basis.y())};
     T x_in_world[3], x_in_cam[3];
     ceres::UnitQuaternionRotatePoint(q_board, x, x_in_world);
     for (int k = 0; k < 3; ++k) x_in_world[k] += t_board[k];
@@ -73,6 +76,9 @@ struct CornerCost {
   }
 
   Eigen::Vector3d x_in_board;
+  /// The board warp's basis at this corner: (1 - u^2, 1 - v^2), u and v the corner's position
+  /// across the board scaled to [-1, 1].
+  Eigen::Vector2d warp_basis = Eigen::Vector2d::Zero();
   Eigen::Vector2d observed;
   int num_dist;
   double fixed_aspect;
@@ -80,27 +86,46 @@ struct CornerCost {
   double dt_s;
 };
 
-ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X, const Eigen::Vector2d& obs,
-                              double fixed_aspect, const Eigen::Vector2d& velocity_px_s,
+template <int kDistBlock>
+CornerCost<kDistBlock>* NewCornerCost(const Eigen::Vector3d& X, const Eigen::Vector2d& warp_basis,
+                                      const Eigen::Vector2d& obs, int num_dist, double fixed_aspect,
+                                      const Eigen::Vector2d& velocity_px_s,
+                                      const Eigen::Vector2d& acceleration_px_s2, double dt_s) {
+  auto* cost = new CornerCost<kDistBlock>(X, obs, num_dist, fixed_aspect, velocity_px_s,
+                                          acceleration_px_s2, dt_s);
+  cost->warp_basis = warp_basis;
+  return cost;
+}
+
+// The board warp's basis at a corner of the board (see CornerCost::warp_basis).
+Eigen::Vector2d WarpBasis(const Board& board, const Eigen::Vector3d& x_in_board) {
+  const Eigen::Vector2d size = board.SizeM();
+  const double u = 2 * x_in_board.x() / size.x() - 1, v = 2 * x_in_board.y() / size.y() - 1;
+  return Eigen::Vector2d(1 - u * u, 1 - v * v);
+}
+
+ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X, const Eigen::Vector2d& warp_basis,
+                              const Eigen::Vector2d& obs, double fixed_aspect,
+                              const Eigen::Vector2d& velocity_px_s,
                               const Eigen::Vector2d& acceleration_px_s2, double dt_s) {
   switch (num_dist) {
     case 0:
     case 1:
-      return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3, 1>(
-          new CornerCost<1>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
-                            dt_s));
+      return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3, 1, 2>(
+          NewCornerCost<1>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
+                            acceleration_px_s2, dt_s));
     case 4:
-      return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3, 1>(
-          new CornerCost<4>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
-                            dt_s));
+      return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3, 1, 2>(
+          NewCornerCost<4>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
+                            acceleration_px_s2, dt_s));
     case 5:
-      return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3, 1>(
-          new CornerCost<5>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
-                            dt_s));
+      return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3, 1, 2>(
+          NewCornerCost<5>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
+                            acceleration_px_s2, dt_s));
     case 8:
-      return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3, 1>(
-          new CornerCost<8>(X, obs, num_dist, fixed_aspect, velocity_px_s, acceleration_px_s2,
-                            dt_s));
+      return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3, 1, 2>(
+          NewCornerCost<8>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
+                            acceleration_px_s2, dt_s));
   }
   throw std::invalid_argument("CalibrateRig: num_dist must be 0, 4, 5 or 8");
 }
@@ -141,22 +166,166 @@ Rigid3d FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
   return Rigid3d(Re, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
 }
 
-// Robust average of relative poses: the candidate with the smallest median distance to the
-// others (1 degree ~ 1 cm).
-Rigid3d MedoidPose(const std::vector<Rigid3d>& c) {
-  size_t best = 0;
-  double best_score = 1e300;
-  for (size_t i = 0; i < c.size(); ++i) {
-    std::vector<double> d;
-    for (size_t j = 0; j < c.size(); ++j)
-      d.push_back(RotationDifferenceDeg(c[i], c[j]) + 100.0 * (c[i].translation - c[j].translation).norm());
-    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-    if (d[d.size() / 2] < best_score) {
-      best_score = d[d.size() / 2];
-      best = i;
+// Per frame both cameras saw the board: b_from_a from their PnP poses.
+std::vector<Rigid3d> PairCandidates(const std::vector<View>& views,
+                                    const std::map<int, std::vector<int>>& frame_views, int a, int b) {
+  std::vector<Rigid3d> candidates;
+  for (const auto& [f, vs] : frame_views) {
+    const View* va = nullptr;
+    const View* vb = nullptr;
+    for (int i : vs) {
+      if (views[i].cam == a) va = &views[i];
+      if (views[i].cam == b) vb = &views[i];
+    }
+    if (va && vb) candidates.push_back(vb->cam_from_board * va->cam_from_board.Inverse());
+  }
+  return candidates;
+}
+
+const IntrinsicsPrior* FindPrior(const std::vector<IntrinsicsPrior>& priors, const std::string& name) {
+  for (const IntrinsicsPrior& p : priors)
+    if (p.camera.name == name) return &p;
+  return nullptr;
+}
+
+// Whether a camera's intrinsics stay constant in the bundle adjustment.
+bool IntrinsicsFixed(const RigCalibrationOptions& options, const std::string& name) {
+  if (!options.refine_intrinsics) return true;
+  if (std::find(options.fixed_intrinsics.begin(), options.fixed_intrinsics.end(), name) !=
+      options.fixed_intrinsics.end())
+    return true;
+  return options.fix_prior_intrinsics && FindPrior(options.intrinsics_priors, name) != nullptr;
+}
+
+// Per camera, over its views in the solve: the median depth of the board centre (m) and the
+// median tilt of the board against the optical axis (deg).
+void MedianViewGeometry(const std::vector<View>& views, const std::vector<CamParams>& cp,
+                        const std::map<int, PoseParams>& board_pose, const Board& board,
+                        std::vector<double>* depth_m, std::vector<double>* tilt_deg) {
+  const int nc = static_cast<int>(cp.size());
+  std::vector<std::vector<double>> depth(nc), tilt(nc);
+  const Eigen::Vector2d size = board.SizeM();
+  const Eigen::Vector3d centre_in_board(size.x() / 2, size.y() / 2, 0);
+  for (const View& v : views) {
+    const Rigid3d cam_from_board = cp[v.cam].pose.Get() * board_pose.at(v.frame).Get();
+    depth[v.cam].push_back((cam_from_board * centre_in_board).z());
+    const double cos_tilt = std::abs((cam_from_board.rotation * Eigen::Vector3d::UnitZ()).z());
+    tilt[v.cam].push_back(std::acos(std::min(1.0, cos_tilt)) * 180.0 / M_PI);
+  }
+  const auto median = [](std::vector<double> x) {
+    if (x.empty()) return 0.0;
+    std::nth_element(x.begin(), x.begin() + x.size() / 2, x.end());
+    return x[x.size() / 2];
+  };
+  depth_m->clear();
+  tilt_deg->clear();
+  for (int c = 0; c < nc; ++c) {
+    depth_m->push_back(median(depth[c]));
+    tilt_deg->push_back(median(tilt[c]));
+  }
+}
+
+// Per camera the mean residual (projected - observed) of its inlier corners per cell of a grid
+// over the image, and the count-weighted RMS of the cell means over the cells with at least
+// kMinCellCorners corners: the systematic part of the residuals.
+void FillResidualMaps(const Board& board, const std::vector<View>& views,
+                      const std::vector<CamParams>& cp, const std::map<int, PoseParams>& board_pose,
+                      const std::vector<std::vector<double>>& view_err, double thr,
+                      const double* board_warp_m, const TakeDetections& detections, int nd,
+                      RigCalibrationSummary* summary) {
+  constexpr int kCols = 16, kMinCellCorners = 3;
+  const Eigen::MatrixX3d corners = board.CornersInBoard();
+  for (size_t c = 0; c < cp.size(); ++c) {
+    CameraCalibrationStats& st = summary->cameras[c];
+    st.residual_map_cols = kCols;
+    st.residual_map_rows = std::max(
+        1, static_cast<int>(std::lround(kCols * static_cast<double>(detections.image_heights[c]) /
+                                        detections.image_widths[c])));
+    st.residual_map_px.assign(static_cast<size_t>(kCols) * st.residual_map_rows, Eigen::Vector2d::Zero());
+    st.residual_map_count.assign(st.residual_map_px.size(), 0);
+  }
+  for (size_t i = 0; i < views.size(); ++i) {
+    const View& v = views[i];
+    const CamParams& c = cp[v.cam];
+    const PoseParams& b = board_pose.at(v.frame);
+    CameraCalibrationStats& st = summary->cameras[v.cam];
+    for (size_t k = 0; k < v.ids.size(); ++k) {
+      if (view_err[i][k] > thr) continue;
+      CornerCost<8> cost(corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect,
+                         v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s);
+      cost.warp_basis = WarpBasis(board, cost.x_in_board);
+      double r[2];
+      cost(c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s, board_warp_m, r);
+      const int col = std::clamp(static_cast<int>((v.px[k].x() + 0.5) * st.residual_map_cols /
+                                                  detections.image_widths[v.cam]),
+                                 0, st.residual_map_cols - 1);
+      const int row = std::clamp(static_cast<int>((v.px[k].y() + 0.5) * st.residual_map_rows /
+                                                  detections.image_heights[v.cam]),
+                                 0, st.residual_map_rows - 1);
+      const size_t cell = static_cast<size_t>(row) * st.residual_map_cols + col;
+      st.residual_map_px[cell] += Eigen::Vector2d(r[0], r[1]);
+      ++st.residual_map_count[cell];
     }
   }
-  return c[best];
+  for (CameraCalibrationStats& st : summary->cameras) {
+    double sq = 0;
+    int n = 0;
+    for (size_t cell = 0; cell < st.residual_map_px.size(); ++cell) {
+      if (st.residual_map_count[cell] == 0) continue;
+      st.residual_map_px[cell] /= st.residual_map_count[cell];
+      if (st.residual_map_count[cell] < kMinCellCorners) continue;
+      sq += st.residual_map_count[cell] * st.residual_map_px[cell].squaredNorm();
+      n += st.residual_map_count[cell];
+    }
+    st.systematic_rms_px = n ? std::sqrt(sq / n) : 0;
+  }
+}
+
+// The summary's uncertainty from the covariances of the final solve (unit residual variance),
+// scaled by sigma^2, with each camera in the gauge (solve) frame.
+void DescribeUncertainty(const Board& board, const std::vector<View>& views,
+                         const std::vector<CamParams>& cp, const std::map<int, PoseParams>& board_pose,
+                         const std::vector<Eigen::MatrixXd>& covariances,
+                         const TakeDetections& detections, const RigCalibrationOptions& options,
+                         RigCalibrationSummary* summary) {
+  std::vector<double> depth_m, tilt_deg;
+  MedianViewGeometry(views, cp, board_pose, board, &depth_m, &tilt_deg);
+  CalibrationUncertainty& u = summary->uncertainty;
+  u.computed = true;
+  u.message = "computed";
+  u.gauge_camera = detections.camera_names[0];
+  const double sigma2 = u.sigma_px * u.sigma_px;
+  const int nd = options.intrinsics.num_dist;
+  for (size_t c = 0; c < cp.size(); ++c) {
+    Camera cam;
+    cam.name = detections.camera_names[c];
+    cam.image_width = detections.image_widths[c];
+    cam.image_height = detections.image_heights[c];
+    cam.K(0, 0) = cp[c].intr[0];
+    cam.K(1, 1) = cp[c].aspect > 0 ? cp[c].intr[0] * cp[c].aspect : cp[c].intr[1];
+    cam.K(0, 2) = cp[c].intr[2];
+    cam.K(1, 2) = cp[c].intr[3];
+    cam.dist.assign(cp[c].dist, cp[c].dist + nd);
+    cam.cam_from_world = cp[c].pose.Get();
+    CameraUncertainty cu =
+        DescribeCameraUncertainty(cam, sigma2 * covariances[c], depth_m[c], options.uncertainty);
+    cu.median_tilt_deg = tilt_deg[c];
+    const IntrinsicsPrior* prior = FindPrior(options.intrinsics_priors, cam.name);
+    if (cu.intrinsics_fixed && prior) {
+      // Held fixed: how well they are known is what their own take said.
+      const auto sd = [&](int k) { return std::sqrt(std::max(prior->covariance(k, k), 0.0)); };
+      cu.fx_std_px = sd(0);
+      cu.fy_std_px = sd(1);
+      cu.cx_std_px = sd(2);
+      cu.cy_std_px = sd(3);
+      for (int k = 0; k < nd; ++k) cu.dist_std[k] = sd(4 + k);
+      cu.focal_std_percent = 100 * std::max(cu.fx_std_px / cam.fx(), cu.fy_std_px / cam.fy());
+      cu.intrinsics_std_source = prior->source;
+    }
+    cu.coverage = summary->cameras[c].coverage;
+    u.cameras.push_back(std::move(cu));
+  }
+  u.warnings = UncertaintyWarnings(u, options.uncertainty);
 }
 
 std::string Fmt(const char* fmt, double a) {
@@ -169,6 +338,7 @@ std::string Fmt(const char* fmt, double a) {
 
 void RigCalibrationOptions::Check() const {
   intrinsics.Check();
+  uncertainty.Check();
   if (!(loss_scale_px > 0)) throw std::invalid_argument("RigCalibrationOptions: loss_scale_px must be > 0");
   if (!(outlier_min_px > 0) || !(outlier_sigmas > 0) || outlier_rounds < 0)
     throw std::invalid_argument("RigCalibrationOptions: bad outlier settings");
@@ -268,8 +438,25 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       return fail("camera " + name + ": only " + std::to_string(accepted) +
                   " accepted board views (need " + std::to_string(options.min_frames_per_camera) + ")" +
                   why + "; record more frames with the board in its view, and check board.yaml");
+    const IntrinsicsPrior* prior = FindPrior(options.intrinsics_priors, name);
+    if (prior) {
+      if (prior->camera.image_width != detections.image_widths[c] ||
+          prior->camera.image_height != detections.image_heights[c] ||
+          static_cast<int>(prior->camera.dist.size()) != nd)
+        return fail("camera " + name + ": the intrinsics from " + prior->source + " are for " +
+                    std::to_string(prior->camera.image_width) + "x" +
+                    std::to_string(prior->camera.image_height) + " images with " +
+                    std::to_string(prior->camera.dist.size()) + " distortion coefficients, the take has " +
+                    std::to_string(detections.image_widths[c]) + "x" +
+                    std::to_string(detections.image_heights[c]) + " and the model " + std::to_string(nd));
+      cams[c] = prior->camera;
+      cams[c].name = name;
+      st.intrinsics_source = prior->source + (IntrinsicsFixed(options, name) ? ", fixed" : ", prior");
+      continue;
+    }
     const int known = options.initial_intrinsics.Find(name);
     if (known >= 0) {
+      st.intrinsics_source = IntrinsicsFixed(options, name) ? "given, fixed" : "given, refined";
       const Camera& k = options.initial_intrinsics.cameras[known];
       if (k.image_width != detections.image_widths[c] || k.image_height != detections.image_heights[c])
         return fail("camera " + name + ": the given intrinsics are for " + std::to_string(k.image_width) +
@@ -293,6 +480,7 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       return false;
     }
     st.intrinsics_rms_px = is.rms_px;
+    st.intrinsics_source = "calibrated from this take";
   }
 
   // 2. Per-view PnP.
@@ -455,17 +643,9 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     for (int b = 0; b < nc; ++b) {
       if (placed[b] || !placed[parent[b]]) continue;
       const int a = parent[b];
-      std::vector<Rigid3d> candidates;
-      for (const auto& [f, vs] : frame_views) {
-        const View* va = nullptr;
-        const View* vb = nullptr;
-        for (int i : vs) {
-          if (views[i].cam == a) va = &views[i];
-          if (views[i].cam == b) vb = &views[i];
-        }
-        if (va && vb) candidates.push_back(vb->cam_from_board * va->cam_from_board.Inverse());
-      }
-      cam_from_world[b] = MedoidPose(candidates) * cam_from_world[a];
+      const RelativePoseConsensus rel =
+          RelativePoseByConsensus(PairCandidates(views, frame_views, a, b));
+      cam_from_world[b] = rel.b_from_a * cam_from_world[a];
       placed[b] = true;
     }
   }
@@ -549,6 +729,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
 
   // 6. Bundle adjustment with outlier rounds.
   const auto t0 = std::chrono::steady_clock::now();
+  std::vector<Eigen::MatrixXd> covariances;  // per camera theta, unit residual variance
+  double board_warp_m[2] = {0, 0};  // paraboloid along the board's x and y (estimate_board_warp)
   ceres::Solver::Summary ceres_summary;
   bool first = true;
   for (int round = 0; round <= options.outlier_rounds; ++round) {
@@ -565,18 +747,20 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       PoseParams& b = board_pose[v.frame];
       for (size_t k = 0; k < v.ids.size(); ++k) {
         if (!v.inlier[k]) continue;
-        problem.AddResidualBlock(MakeCost(nd, corners.row(v.ids[k]).transpose(), v.px[k], c.aspect,
+        const Eigen::Vector3d x = corners.row(v.ids[k]).transpose();
+        problem.AddResidualBlock(MakeCost(nd, x, WarpBasis(board, x), v.px[k], c.aspect,
                                           v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s),
                                  &loss, c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t,
-                                 &c.time_offset_s);
+                                 &c.time_offset_s, board_warp_m);
       }
     }
     for (int c = 0; c < nc; ++c) {
       if (!problem.HasParameterBlock(cp[c].intr)) continue;
       problem.SetManifold(cp[c].pose.q, &quat);
-      const bool fixed = !options.refine_intrinsics ||
-                         std::find(options.fixed_intrinsics.begin(), options.fixed_intrinsics.end(),
-                                   detections.camera_names[c]) != options.fixed_intrinsics.end();
+      const IntrinsicsPrior* prior = FindPrior(options.intrinsics_priors, detections.camera_names[c]);
+      const bool fixed = IntrinsicsFixed(options, detections.camera_names[c]);
+      if (prior && !fixed)
+        problem.AddResidualBlock(MakeIntrinsicsPriorCost(*prior, nd), nullptr, cp[c].intr, cp[c].dist);
       if (fixed) {
         problem.SetParameterBlockConstant(cp[c].intr);
         problem.SetParameterBlockConstant(cp[c].dist);
@@ -614,6 +798,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     }
     for (auto& [f, b] : board_pose)
       if (problem.HasParameterBlock(b.q)) problem.SetManifold(b.q, &quat);
+    if (!options.estimate_board_warp && problem.HasParameterBlock(board_warp_m))
+      problem.SetParameterBlockConstant(board_warp_m);
 
     ceres::Solver::Options sopt;
     sopt.linear_solver_type = ceres::DENSE_SCHUR;
@@ -641,8 +827,9 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       for (size_t k = 0; k < v.ids.size(); ++k) {
         CornerCost<8> cost(corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect,
                            v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s);
+        cost.warp_basis = WarpBasis(board, cost.x_in_board);
         double r[2];
-        cost(c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s, r);
+        cost(c.intr, c.dist, c.pose.q, c.pose.t, b.q, b.t, &c.time_offset_s, board_warp_m, r);
         const double e = std::hypot(r[0], r[1]);
         view_err[i].push_back(e);
         if (v.inlier[k]) errs.push_back(e);
@@ -711,6 +898,38 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
               }
         }
         pair.rms_px = pair_n ? std::sqrt(pair_sq / pair_n) : 0;
+        const Rigid3d b_from_a = cp[pair.b].pose.Get() * cp[pair.a].pose.Get().Inverse();
+        pair.rotation_deg = RotationDifferenceDeg(b_from_a, Rigid3d());
+        pair.baseline_m = b_from_a.translation.norm();
+        pair.candidates = SpreadAround(b_from_a, PairCandidates(views, frame_views, pair.a, pair.b));
+      }
+      FillResidualMaps(board, views, cp, board_pose, view_err, thr, board_warp_m, detections, nd,
+                       summary);
+      if (options.estimate_board_warp) {
+        summary->board_warp_estimated = true;
+        summary->board_warp_m = Eigen::Vector2d(board_warp_m[0], board_warp_m[1]);
+      }
+      if (options.uncertainty.enabled) {
+        CovarianceBlocks blocks;
+        for (int c = 0; c < nc; ++c)
+          blocks.cameras.push_back({cp[c].intr, cp[c].dist, cp[c].pose.q, cp[c].pose.t,
+                                    &cp[c].time_offset_s, nd, cp[c].aspect});
+        blocks.global.push_back(board_warp_m);
+        for (auto& [f, b] : board_pose) blocks.local.push_back({b.q, b.t});
+        std::string why;
+        std::vector<Eigen::MatrixXd> global;
+        if (ComputeCameraCovariances(&problem, blocks, options.num_threads, &covariances, &global,
+                                     &why)) {
+          const int dof = ceres_summary.num_residuals - ceres_summary.num_effective_parameters;
+          summary->uncertainty.residuals = ceres_summary.num_residuals;
+          summary->uncertainty.free_parameters = ceres_summary.num_effective_parameters;
+          summary->uncertainty.sigma_px = dof > 0 ? std::sqrt(total / dof) : 0;
+          summary->board_warp_std_m =
+              summary->uncertainty.sigma_px * global[0].diagonal().cwiseMax(0).cwiseSqrt();
+        } else {
+          covariances.clear();
+          summary->uncertainty.message = why;
+        }
       }
       break;
     }
@@ -757,6 +976,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     summary->board_frames.push_back(f);
     summary->world_from_board.push_back(new_from_old * b.Get());
   }
+  if (!covariances.empty())
+    DescribeUncertainty(board, views, cp, board_pose, covariances, detections, options, summary);
   // Weakest camera: the highest RMS.
   summary->weakest_camera = 0;
   for (int c = 1; c < nc; ++c)

@@ -9,7 +9,10 @@
 #include "calibration/board.h"
 #include "calibration/board_detector.h"
 #include "calibration/intrinsics.h"
+#include "calibration/intrinsics_prior.h"
+#include "calibration/relative_pose.h"
 #include "calibration/rig.h"
+#include "calibration/uncertainty.h"
 
 namespace mvcap {
 
@@ -23,6 +26,12 @@ struct RigCalibrationOptions {
   /// and dist instead of calibrateCamera (its dist must have intrinsics.num_dist coefficients, or
   /// fewer: padded with zeros). Poses in it are ignored.
   Rig initial_intrinsics;
+  /// Intrinsics with their covariance (from an intrinsics take): a camera with the same name
+  /// (and image size) starts from them (before initial_intrinsics) and keeps them fixed
+  /// (fix_prior_intrinsics) or is pulled towards them by a Gaussian prior in the bundle
+  /// adjustment. Their dist must have intrinsics.num_dist coefficients.
+  std::vector<IntrinsicsPrior> intrinsics_priors;
+  bool fix_prior_intrinsics = true;
   /// Huber loss scale, pixels.
   double loss_scale_px = 1.0;
   /// After a first solve, observations with a reprojection error above
@@ -52,8 +61,14 @@ struct RigCalibrationOptions {
   double max_time_offset_s = 0.2;  ///< bound on every estimated |offset|
   /// A neighbouring frame further than this from the view (s) gives no image velocity.
   double max_velocity_gap_s = 0.4;
+  /// A printed board is not flat: estimate one warp for the whole take, each corner moved along
+  /// the board's z by w_x (1 - u^2) + w_y (1 - v^2), u and v its position across the board
+  /// scaled to [-1, 1] (w > 0: the centre bulges away from the printed side, towards +z).
+  bool estimate_board_warp = false;
   int max_iterations = 200;
   int num_threads = 2;
+  /// The covariance of the final solve and the warnings drawn from it.
+  UncertaintyOptions uncertainty;
   /// Throws std::invalid_argument on out-of-range values.
   void Check() const;
 };
@@ -62,6 +77,9 @@ struct CameraCalibrationStats {
   std::string name;
   double rms_px = 0;            ///< final bundle-adjustment RMS over its inlier corners
   double intrinsics_rms_px = 0; ///< calibrateCamera RMS of its initialization
+  /// Which intrinsics were used: "calibrated from this take", "given, refined", "given, fixed",
+  /// "<prior source>, fixed" or "<prior source>, prior".
+  std::string intrinsics_source;
   int frames_used = 0;          ///< board views in the bundle adjustment
   int frames_rejected = 0;      ///< detections rejected (detector or PnP)
   int observations = 0;         ///< inlier corners
@@ -70,6 +88,14 @@ struct CameraCalibrationStats {
   /// Estimated offset added to this camera's timestamps (estimate_time_offsets; the first
   /// camera's is 0 by definition), ms.
   double time_offset_ms = 0;
+  /// Mean residual (projected - observed, px) of the inlier corners per cell of a
+  /// residual_map_cols x residual_map_rows grid over the image (row-major; 0 where none), with the
+  /// corner count per cell; systematic_rms_px is the count-weighted RMS of the cell means over
+  /// cells with at least 3 corners (what a model error leaves; pure noise averages out).
+  int residual_map_cols = 0, residual_map_rows = 0;
+  std::vector<Eigen::Vector2d> residual_map_px;
+  std::vector<int> residual_map_count;
+  double systematic_rms_px = 0;
 };
 
 struct CameraPairStats {
@@ -79,6 +105,11 @@ struct CameraPairStats {
   /// Final reprojection RMS over the inlier corners of both cameras at their shared frames, px
   /// (a pair well above its cameras' own RMS points at a bad relative pose or shared frame).
   double rms_px = 0;
+  /// The solved relative pose b_from_a: its rotation angle (deg) and baseline (m).
+  double rotation_deg = 0, baseline_m = 0;
+  /// The per-frame relative poses (from each frame's PnP poses) around the solved one: how many
+  /// agree with it (RelativePoseConsensusOptions' thresholds) and their median deviation.
+  RelativePoseSpread candidates;
 };
 
 struct RigCalibrationSummary {
@@ -94,8 +125,14 @@ struct RigCalibrationSummary {
   std::vector<int> board_frames;
   std::vector<Rigid3d> world_from_board;
   bool time_offsets_estimated = false;
+  bool board_warp_estimated = false;
+  Eigen::Vector2d board_warp_m = Eigen::Vector2d::Zero();      ///< w_x, w_y (estimate_board_warp)
+  Eigen::Vector2d board_warp_std_m = Eigen::Vector2d::Zero();  ///< their standard deviations
   int weakest_camera = -1;          ///< highest rms_px (ties: fewest frames)
   std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
+  /// Standard deviations of every camera's parameters relative to the gauge camera (the first),
+  /// the projection-uncertainty maps and the warnings (options.uncertainty).
+  CalibrationUncertainty uncertainty;
   /// One paragraph: result, RMS overall and per camera, and the weakest camera with why.
   std::string BriefReport() const;
 };

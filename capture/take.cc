@@ -66,30 +66,57 @@ bool ReadTimestamps(const fs::path& path, const std::string& camera,
 }
 
 // caliscope's recordings keep the capture times of all cameras in one timestamps.csv next to the
-// videos: "sync_index,cam_id,frame_index,frame_time" (seconds); video frame k of cam_<id> is that
-// camera's k-th row in sync_index order. Fills timestamps_ns of the cameras named cam_<id>.
-// Returns true without change (found = false) when there is no such file; false on a malformed
-// file or one with fewer rows than a camera's video has frames.
+// videos, in one of two layouts told apart by the header: "sync_index,cam_id,frame_index,frame_time"
+// or the older "sync_index,cam_id,frame_time" (times in seconds; columns found by name, so their
+// order does not matter). Video frame k of cam_<id> is that camera's k-th row in sync_index order.
+// Fills timestamps_ns of the cameras named cam_<id> and *layout with the header read. Returns true
+// without change (found = false) when there is no such file or it has another header; false on a
+// malformed file or one with fewer rows than a camera's video has frames.
 bool ReadCaliscopeTimestamps(const fs::path& path, std::vector<TakeCamera>* cameras, bool* found,
-                             std::string* error) {
+                             std::string* layout, std::string* error) {
   *found = false;
   std::ifstream in(path);
   if (!in) return true;
   std::string line;
   std::getline(in, line);
-  if (line.rfind("sync_index,cam_id", 0) != 0) return true;       // some other timestamps.csv
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  if (line.rfind("sync_index,cam_id", 0) != 0) return true;  // some other timestamps.csv
+  std::vector<std::string> columns;
+  {
+    std::istringstream hs(line);
+    for (std::string col; std::getline(hs, col, ',');) columns.push_back(col);
+  }
+  const auto column = [&](const std::string& name) {
+    const auto it = std::find(columns.begin(), columns.end(), name);
+    return it == columns.end() ? -1 : static_cast<int>(it - columns.begin());
+  };
+  const int sync_col = column("sync_index"), cam_col = column("cam_id"), time_col = column("frame_time");
+  if (time_col < 0) {
+    *error = path.string() + ": caliscope header '" + line + "' has no frame_time column";
+    return false;
+  }
   std::map<int, std::vector<std::pair<long long, double>>> rows;  // cam_id -> (sync, time)
   int line_no = 1;
   while (std::getline(in, line)) {
     ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
-    long long sync = 0, frame = 0;
+    std::vector<std::string> cells;
+    std::istringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) cells.push_back(cell);
+    long long sync = 0;
     int cam = 0;
     double t = 0;
-    char c1 = 0, c2 = 0, c3 = 0;
-    std::istringstream ss(line);
-    if (!(ss >> sync >> c1 >> cam >> c2 >> frame >> c3 >> t) || c1 != ',' || c2 != ',' ||
-        c3 != ',') {
+    bool ok = cells.size() == columns.size();
+    try {
+      size_t used = 0;
+      if (ok) sync = std::stoll(cells[sync_col], &used), ok = used == cells[sync_col].size();
+      if (ok) cam = std::stoi(cells[cam_col], &used), ok = used == cells[cam_col].size();
+      if (ok) t = std::stod(cells[time_col], &used), ok = used == cells[time_col].size();
+    } catch (const std::exception&) {
+      ok = false;
+    }
+    if (!ok) {
       *error = path.string() + ":" + std::to_string(line_no) + ": malformed row '" + line + "'";
       return false;
     }
@@ -110,6 +137,9 @@ bool ReadCaliscopeTimestamps(const fs::path& path, std::vector<TakeCamera>* came
         tc.timestamps_ns.push_back(static_cast<int64_t>(std::llround(r[f].second * 1e9)));
     }
   }
+  if (*found) *layout = "caliscope " + columns.front();
+  if (*found)
+    for (size_t k = 1; k < columns.size(); ++k) *layout += "," + columns[k];
   return true;
 }
 
@@ -294,7 +324,8 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
   }
   if (!has_json) {
     bool found = false;
-    if (!ReadCaliscopeTimestamps(fs::path(dir) / "timestamps.csv", &take->cameras, &found, error))
+    if (!ReadCaliscopeTimestamps(fs::path(dir) / "timestamps.csv", &take->cameras, &found,
+                                 &take->timestamps_layout, error))
       return false;
     if (found) take->clock = "host-monotonic";
   }

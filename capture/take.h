@@ -29,6 +29,10 @@ struct Take {
   std::string clock = "synthetic";  ///< "device", "host-monotonic", "synthetic", "frame-index"
   int64_t frame_count = 0;
   std::vector<TakeCamera> cameras;
+  /// Where the timestamps came from when not from timestamps/*.csv: the header of an imported
+  /// caliscope timestamps.csv ("caliscope sync_index,cam_id,frame_index,frame_time" or
+  /// "caliscope sync_index,cam_id,frame_time"); "" otherwise.
+  std::string timestamps_layout;
 
   /// Index of the camera with this name, or -1.
   int Find(const std::string& name) const;

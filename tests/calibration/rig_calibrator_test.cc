@@ -364,5 +364,154 @@ TEST(RigCalibrator, EstimatesTimeOffsetsOfUnsynchronisedCameras) {
   EXPECT_NE(error.find("timestamps"), std::string::npos) << error;
 }
 
+// Fresh noise (kNoisePx per axis, seeded) on the corners of fixed board poses.
+TakeDetections ObserveAgain(const Board& board, const std::vector<Camera>& cams,
+                            const std::vector<Rigid3d>& wfb, uint32_t seed) {
+  std::mt19937 rng(seed);
+  TakeDetections det = NoDetections(cams, static_cast<int>(wfb.size()));
+  for (size_t f = 0; f < wfb.size(); ++f)
+    for (size_t c = 0; c < cams.size(); ++c) det.per_camera[c][f] = ObserveBoard(board, cams[c], wfb[f], &rng);
+  return det;
+}
+
+struct ErrorAndStd {
+  double err2 = 0, std2 = 0;
+  int n = 0;
+  void Add(double err, double std) {
+    err2 += err * err;
+    std2 += std * std;
+    ++n;
+  }
+  double Ratio() const { return std::sqrt(err2 / std2); }
+};
+
+// The reported standard deviations are those of the estimates: over noise draws on the same
+// board poses, the RMS of the actual errors (intrinsics; rotation and centre relative to camera
+// 0, the gauge) matches the RMS of the reported std. 8 draws x 8 cameras = 64 samples per
+// intrinsic quantity: their RMS is within 18% of its expectation at 2 sigma (1/sqrt(2 x 64) = 9%
+// per sigma), so a factor of 1.35 either way holds with margin. The relative poses of one draw
+// share camera 0's errors, so fewer of their samples are independent (about one per draw and
+// camera pair side); measured actual / reported: fx 0.88, cx 0.86, rotation 0.77, centre 0.58,
+// so the pose std err on the safe side and are held to a factor of 2.
+TEST(RigCalibrator, ReportedStdMatchesSpreadOverNoiseDraws) {
+  std::mt19937 rng(42);
+  const Board board = RingBoard();
+  const std::vector<Camera> truth = RingCameras(&rng);
+  std::vector<Rigid3d> wfb;
+  Observe(board, truth, 50, &rng, &wfb);
+  ErrorAndStd fx, cx, rotation, centre;
+  for (uint32_t seed = 1; seed <= 8; ++seed) {
+    const TakeDetections det = ObserveAgain(board, truth, wfb, seed);
+    Rig rig;
+    RigCalibrationSummary s;
+    std::string error;
+    // Started at the truth (the intrinsics stay free): the optimum does not depend on the start,
+    // and calibrateCamera's initialization would be most of the run time.
+    RigCalibrationOptions options;
+    for (const Camera& t : truth) options.initial_intrinsics.cameras.push_back(t);
+    ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
+    ASSERT_TRUE(s.uncertainty.computed) << s.uncertainty.message;
+    // sigma^2 from the residuals: the injected per-axis noise.
+    EXPECT_NEAR(s.uncertainty.sigma_px, kNoisePx, 0.1 * kNoisePx);
+    for (size_t c = 0; c < truth.size(); ++c) {
+      const Camera& e = rig.cameras[c];
+      const CameraUncertainty& u = s.uncertainty.cameras[c];
+      fx.Add(e.fx() - truth[c].fx(), u.fx_std_px);
+      cx.Add(e.cx() - truth[c].cx(), u.cx_std_px);
+      if (c == 0) {
+        EXPECT_EQ(u.rotation_std_deg, 0.0);  // the gauge
+        continue;
+      }
+      const Rigid3d t_pose = CamFromCam0(truth, static_cast<int>(c));
+      rotation.Add(RotationDifferenceDeg(e.cam_from_world, t_pose), u.rotation_std_deg);
+      centre.Add(1e3 * (e.CenterInWorld() - t_pose.Inverse().translation).norm(), u.centre_std_mm);
+      EXPECT_GT(u.projection_std_median_px, 0.0) << e.name;
+    }
+  }
+  std::printf("actual / reported: fx %.2f cx %.2f rotation %.2f centre %.2f\n", fx.Ratio(),
+              cx.Ratio(), rotation.Ratio(), centre.Ratio());
+  for (const ErrorAndStd* q : {&fx, &cx}) {
+    EXPECT_GT(q->Ratio(), 1 / 1.35);
+    EXPECT_LT(q->Ratio(), 1.35);
+  }
+  for (const ErrorAndStd* q : {&rotation, &centre}) {
+    EXPECT_GT(q->Ratio(), 1 / 2.0);
+    EXPECT_LT(q->Ratio(), 1.35);
+  }
+}
+
+// Warnings name each poorly known camera and say what to record.
+TEST(RigCalibrator, UncertaintyWarningsNameCamerasAndTheRemedy) {
+  CalibrationUncertainty u;
+  CameraUncertainty good, loose, flat, sparse;
+  good.name = "good";
+  good.focal_std_percent = 0.2;
+  good.coverage = 0.8;
+  good.median_tilt_deg = 40;
+  loose = good;
+  loose.name = "loose";
+  loose.focal_std_percent = 1.5;
+  flat = loose;
+  flat.name = "flat";
+  flat.median_tilt_deg = 10;
+  sparse = good;
+  sparse.name = "sparse";
+  sparse.coverage = 0.3;
+  u.cameras = {good, loose, flat, sparse};
+  const std::vector<std::string> w = UncertaintyWarnings(u, UncertaintyOptions());
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_EQ(w[0].find("camera loose: focal length"), 0u) << w[0];
+  EXPECT_NE(w[0].find("intrinsics take"), std::string::npos);
+  EXPECT_EQ(w[0].find("tilt the board more"), std::string::npos) << w[0];
+  EXPECT_EQ(w[1].find("camera flat:"), 0u) << w[1];
+  EXPECT_NE(w[1].find("tilt the board more"), std::string::npos) << w[1];
+  EXPECT_EQ(w[2].find("camera sparse:"), 0u) << w[2];
+  EXPECT_NE(w[2].find("come closer"), std::string::npos) << w[2];
+}
+
+// Intrinsics from a take of their own: each camera alone, with a covariance; fixed in the rig
+// solve they are used exactly, as a prior they are refined and known at least as well.
+TEST(RigCalibrator, IntrinsicsTakeFixesOrPriorsTheRigSolve) {
+  std::mt19937 rng(5);
+  const Board board = RingBoard();
+  std::vector<Camera> truth = RingCameras(&rng);
+  truth.resize(3);  // neighbours on the ring: enough for the rig solve, and quick
+  std::vector<Rigid3d> wfb;
+  const TakeDetections take = Observe(board, truth, 120, &rng, &wfb);
+  std::vector<IntrinsicsPrior> priors;
+  std::vector<IntrinsicsTakeSummary> summaries;
+  std::vector<std::string> skipped;
+  std::string error;
+  RigCalibrationOptions options;
+  ASSERT_TRUE(CalibrateIntrinsicsTake(board, take, options, 5, "intrinsics take T", &priors,
+                                      &summaries, &skipped, &error))
+      << error;
+  ASSERT_EQ(priors.size(), truth.size());
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const double std_px = summaries[c].uncertainty.fx_std_px;
+    ASSERT_GT(std_px, 0) << truth[c].name;
+    EXPECT_LT(std::abs(priors[c].camera.fx() - truth[c].fx()), 4 * std_px) << truth[c].name;
+  }
+  std::mt19937 rng2(6);
+  std::vector<Rigid3d> wfb2;
+  const TakeDetections rig_take = Observe(board, truth, 60, &rng2, &wfb2);
+  options.intrinsics_priors = priors;
+  Rig fixed_rig, prior_rig;
+  RigCalibrationSummary fixed_s, prior_s;
+  ASSERT_TRUE(CalibrateRig(board, rig_take, options, &fixed_rig, &fixed_s, &error)) << error;
+  options.fix_prior_intrinsics = false;
+  ASSERT_TRUE(CalibrateRig(board, rig_take, options, &prior_rig, &prior_s, &error)) << error;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    EXPECT_EQ(fixed_rig.cameras[c].fx(), priors[c].camera.fx());
+    EXPECT_EQ(fixed_s.cameras[c].intrinsics_source, "intrinsics take T, fixed");
+    EXPECT_TRUE(fixed_s.uncertainty.cameras[c].intrinsics_fixed);
+    EXPECT_EQ(prior_s.cameras[c].intrinsics_source, "intrinsics take T, prior");
+    // The prior and the rig take both inform it (the two residual sigmas agree within 10%).
+    EXPECT_LE(prior_s.uncertainty.cameras[c].fx_std_px, summaries[c].uncertainty.fx_std_px * 1.1);
+    EXPECT_LT(std::abs(prior_rig.cameras[c].fx() - truth[c].fx()),
+              4 * prior_s.uncertainty.cameras[c].fx_std_px);
+  }
+}
+
 }  // namespace
 }  // namespace mvcap

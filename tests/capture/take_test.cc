@@ -191,6 +191,7 @@ TEST(Take, BareFolderReadsCaliscopeTimestamps) {
   EXPECT_EQ(take.cameras[1].name, "cam_1");
   EXPECT_EQ(take.cameras[0].timestamps_ns[2], 100'200'000'000LL);
   EXPECT_EQ(take.cameras[1].timestamps_ns[2], 100'203'000'000LL);
+  EXPECT_EQ(take.timestamps_layout, "caliscope sync_index,cam_id,frame_index,frame_time");
   // Too few rows for a camera's video: refused, naming the file and camera.
   {
     std::ofstream ts(dir / "timestamps.csv");
@@ -199,6 +200,38 @@ TEST(Take, BareFolderReadsCaliscopeTimestamps) {
   EXPECT_FALSE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error));
   EXPECT_NE(error.find("timestamps.csv"), std::string::npos) << error;
   EXPECT_NE(error.find("cam_0"), std::string::npos) << error;
+  fs::remove_all(dir);
+}
+
+// caliscope's older layout has no frame_index column ("sync_index,cam_id,frame_time"); the
+// columns are found by name, and the take says which layout it read.
+TEST(Take, BareFolderReadsOlderCaliscopeLayout) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_take_test_caliscope_old_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int c = 0; c < 2; ++c) WriteVideo(dir / ("cam_" + std::to_string(c) + ".avi"), c, kFrames);
+  {
+    std::ofstream ts(dir / "timestamps.csv");
+    ts << "sync_index,cam_id,frame_time\r\n";
+    for (int f = 0; f < kFrames; ++f)
+      for (int c = 1; c >= 0; --c) ts << 3 + f << "," << c << "," << 7.5 + 0.2 * f + 0.004 * c << "\r\n";
+  }
+  Take take;
+  std::string error;
+  ASSERT_TRUE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error)) << error;
+  EXPECT_EQ(take.clock, "host-monotonic");
+  EXPECT_EQ(take.timestamps_layout, "caliscope sync_index,cam_id,frame_time");
+  ASSERT_EQ(take.cameras.size(), 2u);
+  EXPECT_EQ(take.cameras[0].timestamps_ns[1], 7'700'000'000LL);
+  EXPECT_EQ(take.cameras[1].timestamps_ns[1], 7'704'000'000LL);
+  // A row with a missing cell is refused, naming the file and line.
+  {
+    std::ofstream ts(dir / "timestamps.csv");
+    ts << "sync_index,cam_id,frame_time\n0,0,1.0\n0,1\n";
+  }
+  EXPECT_FALSE(ReadTake(dir.string(), ReadTakeOptions(), &take, &error));
+  EXPECT_NE(error.find("timestamps.csv:3"), std::string::npos) << error;
   fs::remove_all(dir);
 }
 

@@ -1,0 +1,124 @@
+// calibration/: do the reported standard deviations match the actual errors? Regenerates the
+// synthetic studio's fixtures with other sensor-noise seeds (FixtureOptions::seed; about 40 s per
+// seed on 2 cores, kept in OUT_DIR/seed<N> for re-runs), calibrates each calibration take with
+// the default options, and compares every camera's errors against the ground truth, in the gauge
+// of the first camera (intrinsics; rotation and centre relative to it), with the reported
+// uncertainty. Prints per quantity the RMS of the actual errors over seeds and cameras, the RMS
+// of the reported standard deviations, their ratio and the RMS of the normalised errors. Not a
+// Google Benchmark: one long measurement.
+//
+//   calibration_uncertainty_seeds OUT_DIR [FIRST_SEED [COUNT]]
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "calibration/board_detector.h"
+#include "calibration/rig_calibrator.h"
+#include "capture/take.h"
+#include "studio/fixtures.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Quantity {
+  const char* name;
+  double sum_err2 = 0, sum_std2 = 0, sum_z2 = 0;
+  int n = 0;
+  void Add(double err, double std) {
+    sum_err2 += err * err;
+    sum_std2 += std * std;
+    if (std > 0) sum_z2 += (err / std) * (err / std);
+    ++n;
+  }
+  void Print() const {
+    const double e = std::sqrt(sum_err2 / n), s = std::sqrt(sum_std2 / n);
+    std::printf("%-14s actual RMS %.5g  reported RMS std %.5g  ratio %.2f  RMS(err/std) %.2f  (n=%d)\n",
+                name, e, s, e / s, std::sqrt(sum_z2 / n), n);
+  }
+};
+
+bool EnsureFixture(const fs::path& dir, uint64_t seed) {
+  if (fs::exists(dir / "MANIFEST.sha256")) return true;
+  FixtureOptions o;
+  o.seed = seed;
+  FixtureReport report;
+  std::string error;
+  std::printf("generating seed %llu into %s\n", static_cast<unsigned long long>(seed), dir.c_str());
+  std::fflush(stdout);
+  if (!GenerateFixtures(dir.string(), o, &report, &error)) {
+    std::fprintf(stderr, "seed %llu: %s\n", static_cast<unsigned long long>(seed), error.c_str());
+    return false;
+  }
+  return true;
+}
+
+int Run(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s OUT_DIR [FIRST_SEED [COUNT]]\n", argv[0]);
+    return 2;
+  }
+  const fs::path out = argv[1];
+  const uint64_t first = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 1;
+  const int count = argc > 3 ? std::atoi(argv[3]) : 10;
+  std::vector<Quantity> q = {{"fx_px"}, {"fy_px"}, {"cx_px"}, {"cy_px"}, {"rotation_deg"}, {"centre_mm"}};
+  for (int i = 0; i < count; ++i) {
+    const uint64_t seed = first + i;
+    const fs::path dir = out / ("seed" + std::to_string(seed));
+    if (!EnsureFixture(dir, seed)) return 1;
+    std::string error;
+    Board board;
+    Rig truth;
+    Take take;
+    TakeDetections det;
+    if (!ReadBoard((dir / "board.yaml").string(), &board, &error) ||
+        !ReadRig((dir / "rig.yaml").string(), &truth, &error) ||
+        !ReadTake((dir / "calibration").string(), ReadTakeOptions(), &take, &error) ||
+        !DetectBoardInTake(take, board, TakeDetectionOptions(), &det, &error)) {
+      std::fprintf(stderr, "seed %llu: %s\n", static_cast<unsigned long long>(seed), error.c_str());
+      return 1;
+    }
+    Rig rig;
+    RigCalibrationSummary s;
+    if (!CalibrateRig(board, det, RigCalibrationOptions(), &rig, &s, &error) || !s.uncertainty.computed) {
+      std::fprintf(stderr, "seed %llu: %s %s\n", static_cast<unsigned long long>(seed), error.c_str(),
+                   s.uncertainty.message.c_str());
+      return 1;
+    }
+    const Camera& t0 = truth.cameras[truth.Find(rig.cameras[0].name)];
+    const Rigid3d est0 = rig.cameras[0].cam_from_world, true0 = t0.cam_from_world;
+    double worst_z = 0;
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      const Camera& e = rig.cameras[c];
+      const Camera& t = truth.cameras[truth.Find(e.name)];
+      const CameraUncertainty& u = s.uncertainty.cameras[c];
+      q[0].Add(e.fx() - t.fx(), u.fx_std_px);
+      q[1].Add(e.fy() - t.fy(), u.fy_std_px);
+      q[2].Add(e.cx() - t.cx(), u.cx_std_px);
+      q[3].Add(e.cy() - t.cy(), u.cy_std_px);
+      worst_z = std::max(worst_z, std::abs(e.fx() - t.fx()) / u.fx_std_px);
+      if (c == 0) continue;  // the gauge: no pose error by construction
+      const Rigid3d est_rel = e.cam_from_world * est0.Inverse(), true_rel = t.cam_from_world * true0.Inverse();
+      q[4].Add(RotationDifferenceDeg(est_rel, true_rel), u.rotation_std_deg);
+      const Eigen::Vector3d ce = est_rel.Inverse().translation, ct = true_rel.Inverse().translation;
+      q[5].Add(1e3 * (ce - ct).norm(), u.centre_std_mm);
+    }
+    std::printf("seed %llu: RMS %.3f px, sigma %.3f px, worst |fx err|/std %.2f\n",
+                static_cast<unsigned long long>(seed), s.rms_px, s.uncertainty.sigma_px, worst_z);
+    for (const Quantity& x : q) x.Print();
+    std::fflush(stdout);
+  }
+  std::printf("over %d seeds:\n", count);
+  for (const Quantity& x : q) x.Print();
+  return 0;
+}
+
+}  // namespace
+}  // namespace mvcap
+
+int main(int argc, char** argv) { return mvcap::Run(argc, argv); }
