@@ -59,6 +59,9 @@ bool LoadOrDetect(const CalibrateArgs& a, const std::string& cache, const Take& 
                take.frame_count);
   if (!DetectBoardInTake(take, board, options, det, error)) return false;
   std::string cache_error;
+  std::error_code ec;
+  const std::filesystem::path cache_dir = std::filesystem::path(cache).parent_path();
+  if (!cache_dir.empty()) std::filesystem::create_directories(cache_dir, ec);
   if (!WriteDetections(cache, board, *det, &cache_error))
     spdlog::warn("cannot cache detections: {}", cache_error);
   return true;

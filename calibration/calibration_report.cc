@@ -21,10 +21,15 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
     return j;
   }
   j["method"] =
-      "ceres::Covariance of the final bundle adjustment (Huber-weighted Jacobian), scaled by "
-      "sigma^2 = sum of squared inlier residuals / (residuals - free parameters); rotation and "
+      "covariance of the final bundle adjustment from its Huber-weighted Jacobian (board poses "
+      "eliminated); sigma^2 = sum of squared inlier residuals / (residuals - free parameters); rotation and "
       "centre relative to the gauge camera; projection std is the worst-direction standard "
       "deviation of a world point at the working distance, fixed in the gauge frame";
+  j["covariance"] = u.frame_clustered
+                        ? "frame-clustered sandwich A^-1 (sum over frames of J_f^T r_f r_f^T J_f) A^-1 "
+                          "(no sigma^2: the residuals of each frame say how large and correlated its "
+                          "errors are); iid_* fields: (J^T J)^-1 scaled by sigma^2"
+                        : "(J^T J)^-1 scaled by sigma^2";
   j["sigma_px"] = u.sigma_px;
   j["residuals"] = u.residuals;
   j["free_parameters"] = u.free_parameters;
@@ -47,6 +52,10 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
                           {"median_tilt_deg", c.median_tilt_deg},
                           {"coverage", c.coverage},
                           {"projection_std_median_px", c.projection_std_median_px},
+                          {"iid_fx_std_px", c.iid_fx_std_px},
+                          {"iid_focal_std_percent", c.iid_focal_std_percent},
+                          {"iid_rotation_std_deg", c.iid_rotation_std_deg},
+                          {"iid_centre_std_mm", c.iid_centre_std_mm},
                           {"projection_std_max_px", c.projection_std_max_px}};
     cam["projection_std_map"] = {{"cols", c.map_cols},
                                  {"rows", c.map_rows},

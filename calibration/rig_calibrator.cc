@@ -286,6 +286,7 @@ void FillResidualMaps(const Board& board, const std::vector<View>& views,
 void DescribeUncertainty(const Board& board, const std::vector<View>& views,
                          const std::vector<CamParams>& cp, const std::map<int, PoseParams>& board_pose,
                          const std::vector<Eigen::MatrixXd>& covariances,
+                         const std::vector<Eigen::MatrixXd>& robust_covariances,
                          const TakeDetections& detections, const RigCalibrationOptions& options,
                          RigCalibrationSummary* summary) {
   std::vector<double> depth_m, tilt_deg;
@@ -294,6 +295,7 @@ void DescribeUncertainty(const Board& board, const std::vector<View>& views,
   u.computed = true;
   u.message = "computed";
   u.gauge_camera = detections.camera_names[0];
+  u.frame_clustered = options.uncertainty.frame_clustered;
   const double sigma2 = u.sigma_px * u.sigma_px;
   const int nd = options.intrinsics.num_dist;
   for (size_t c = 0; c < cp.size(); ++c) {
@@ -307,8 +309,19 @@ void DescribeUncertainty(const Board& board, const std::vector<View>& views,
     cam.K(1, 2) = cp[c].intr[3];
     cam.dist.assign(cp[c].dist, cp[c].dist + nd);
     cam.cam_from_world = cp[c].pose.Get();
-    CameraUncertainty cu =
+    const CameraUncertainty iid =
         DescribeCameraUncertainty(cam, sigma2 * covariances[c], depth_m[c], options.uncertainty);
+    CameraUncertainty cu = iid;
+    if (options.uncertainty.frame_clustered) {
+      // The more cautious of the two: the clustered one is itself noisy with few frames.
+      const CameraUncertainty clustered =
+          DescribeCameraUncertainty(cam, robust_covariances[c], depth_m[c], options.uncertainty);
+      if (clustered.fx_std_px >= iid.fx_std_px) cu = clustered;
+    }
+    cu.iid_focal_std_percent = iid.focal_std_percent;
+    cu.iid_fx_std_px = iid.fx_std_px;
+    cu.iid_rotation_std_deg = iid.rotation_std_deg;
+    cu.iid_centre_std_mm = iid.centre_std_mm;
     cu.median_tilt_deg = tilt_deg[c];
     const IntrinsicsPrior* prior = FindPrior(options.intrinsics_priors, cam.name);
     if (cu.intrinsics_fixed && prior) {
@@ -730,6 +743,7 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
   // 6. Bundle adjustment with outlier rounds.
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<Eigen::MatrixXd> covariances;  // per camera theta, unit residual variance
+  std::vector<Eigen::MatrixXd> robust_covariances;  // per camera theta, clustered by frame
   double board_warp_m[2] = {0, 0};  // paraboloid along the board's x and y (estimate_board_warp)
   ceres::Solver::Summary ceres_summary;
   bool first = true;
@@ -919,7 +933,7 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
         std::string why;
         std::vector<Eigen::MatrixXd> global;
         if (ComputeCameraCovariances(&problem, blocks, options.num_threads, &covariances, &global,
-                                     &why)) {
+                                     &robust_covariances, &why)) {
           const int dof = ceres_summary.num_residuals - ceres_summary.num_effective_parameters;
           summary->uncertainty.residuals = ceres_summary.num_residuals;
           summary->uncertainty.free_parameters = ceres_summary.num_effective_parameters;
@@ -977,7 +991,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     summary->world_from_board.push_back(new_from_old * b.Get());
   }
   if (!covariances.empty())
-    DescribeUncertainty(board, views, cp, board_pose, covariances, detections, options, summary);
+    DescribeUncertainty(board, views, cp, board_pose, covariances, robust_covariances, detections,
+                        options, summary);
   // Weakest camera: the highest RMS.
   summary->weakest_camera = 0;
   for (int c = 1; c < nc; ++c)

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
@@ -99,6 +100,14 @@ void ProjectionMap(const Camera& camera, const Eigen::MatrixXd& cov, const Eigen
       const Eigen::Vector2d px((c + 0.5) * camera.image_width / u->map_cols - 0.5,
                                (r + 0.5) * camera.image_height / u->map_rows - 0.5);
       const Eigen::Vector3d ray = camera.RayInCam(px);
+      // Where the distortion model folds over (strong k1 in the image corners) the ray does not
+      // project back to its pixel: no value there.
+      const auto back = camera.ProjectFromCam(ray);
+      double& value = u->projection_std_px[static_cast<size_t>(r) * u->map_cols + c];
+      if (!back || (*back - px).norm() > 0.1) {
+        value = NAN;
+        continue;
+      }
       const Eigen::Vector3d x_in_world =
           camera.cam_from_world.Inverse() * Eigen::Vector3d(ray * (depth_m / ray.z()));
       const auto project = [&](const Eigen::VectorXd& d) -> Eigen::VectorXd {
@@ -110,12 +119,13 @@ void ProjectionMap(const Camera& camera, const Eigen::MatrixXd& cov, const Eigen
       const Eigen::MatrixXd j = NumericJacobian(project, 2, steps.head(cov_theta.rows()));
       const Eigen::Matrix2d s = j * cov_theta * j.transpose();
       const double worst = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(s).eigenvalues().maxCoeff();
-      u->projection_std_px[static_cast<size_t>(r) * u->map_cols + c] =
-          std::isfinite(worst) ? std::sqrt(std::max(worst, 0.0)) : 0.0;
+      value = std::isfinite(worst) ? std::sqrt(std::max(worst, 0.0)) : NAN;
     }
-  u->projection_std_median_px = Median(u->projection_std_px);
-  u->projection_std_max_px =
-      *std::max_element(u->projection_std_px.begin(), u->projection_std_px.end());
+  std::vector<double> valid;
+  for (double v : u->projection_std_px)
+    if (std::isfinite(v)) valid.push_back(v);
+  u->projection_std_median_px = Median(valid);
+  u->projection_std_max_px = valid.empty() ? 0 : *std::max_element(valid.begin(), valid.end());
 }
 
 }  // namespace
@@ -145,6 +155,7 @@ Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& a) {
 bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& blocks,
                               int num_threads, std::vector<Eigen::MatrixXd>* covariances,
                               std::vector<Eigen::MatrixXd>* global_covariances,
+                              std::vector<Eigen::MatrixXd>* robust_covariances,
                               std::string* error) {
   const auto is_free = [&](const double* b) {
     return b && problem->HasParameterBlock(b) && !problem->IsParameterBlockConstant(b);
@@ -172,8 +183,34 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
     for (double* b : g) add(b);
     if (total > start) groups.emplace_back(start, total - start);
   }
+  // Residual blocks grouped by local group (a board pose's frame), then the rest (priors), so
+  // that each cluster's rows are contiguous.
+  std::vector<int> cluster_end;  // row after each cluster's last
+  {
+    std::set<ceres::ResidualBlockId> seen;
+    int rows = 0;
+    const auto add_residuals = [&](const std::vector<ceres::ResidualBlockId>& ids, bool one_cluster) {
+      for (ceres::ResidualBlockId id : ids) {
+        if (!seen.insert(id).second) continue;
+        eopt.residual_blocks.push_back(id);
+        rows += problem->GetCostFunctionForResidualBlock(id)->num_residuals();
+        if (!one_cluster) cluster_end.push_back(rows);
+      }
+      if (one_cluster && (cluster_end.empty() || cluster_end.back() != rows)) cluster_end.push_back(rows);
+    };
+    for (const std::vector<double*>& g : blocks.local) {
+      if (g.empty() || !problem->HasParameterBlock(g[0])) continue;
+      std::vector<ceres::ResidualBlockId> ids;
+      problem->GetResidualBlocksForParameterBlock(g[0], &ids);
+      add_residuals(ids, true);
+    }
+    std::vector<ceres::ResidualBlockId> all;
+    problem->GetResidualBlocks(&all);
+    add_residuals(all, false);
+  }
   ceres::CRSMatrix crs;
-  if (!problem->Evaluate(eopt, nullptr, nullptr, nullptr, &crs)) {
+  std::vector<double> residuals;
+  if (!problem->Evaluate(eopt, nullptr, &residuals, nullptr, &crs)) {
     *error = "the bundle adjustment's Jacobian could not be evaluated";
     return false;
   }
@@ -216,9 +253,39 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
   for (size_t g = 0; g < groups.size(); ++g)
     schur.noalias() -= a_kg[g] * PseudoInverse(a_gg[g]) * a_kg[g].transpose();
   const Eigen::MatrixXd cov = PseudoInverse(schur);
+  // Clustered (sandwich) covariance: A^-1 (sum over clusters of g g^T) A^-1 with g = J_c^T r_c,
+  // the kept rows of A^-1 being [S^-1, -S^-1 A_kg A_gg^-1]. It needs no sigma^2 (the residuals
+  // themselves say how large and how correlated the errors of a cluster are).
+  Eigen::MatrixXd robust = Eigen::MatrixXd::Zero(kept, kept);
+  if (robust_covariances) {
+    std::vector<Eigen::MatrixXd> gain(groups.size());  // A_kg A_gg^-1
+    for (size_t g = 0; g < groups.size(); ++g) gain[g] = a_kg[g] * PseudoInverse(a_gg[g]);
+    int row = 0;
+    for (int end_row : cluster_end) {
+      Eigen::VectorXd gk = Eigen::VectorXd::Zero(kept);
+      std::map<int, Eigen::VectorXd> gg;
+      for (; row < end_row; ++row)
+        for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) {
+          const int ci = crs.cols[i];
+          const double v = crs.values[i] * residuals[row];
+          if (ci < kept) {
+            gk[ci] += v;
+          } else {
+            const int g = group_of[ci];
+            auto it = gg.find(g);
+            if (it == gg.end()) it = gg.emplace(g, Eigen::VectorXd::Zero(groups[g].second)).first;
+            it->second[ci - groups[g].first] += v;
+          }
+        }
+      for (const auto& [g, v] : gg) gk -= gain[g] * v;
+      const Eigen::VectorXd h = cov * gk;
+      robust.noalias() += h * h.transpose();
+    }
+  }
   // Per camera: the theta x tangent lift of its free blocks (the rotation stays in its tangent,
   // the others lift to their values).
   covariances->assign(blocks.cameras.size(), Eigen::MatrixXd());
+  if (robust_covariances) robust_covariances->assign(blocks.cameras.size(), Eigen::MatrixXd());
   for (size_t c = 0; c < blocks.cameras.size(); ++c) {
     const CameraParameterBlocks& b = blocks.cameras[c];
     const int nt = CameraThetaSize(b.num_dist);
@@ -240,6 +307,7 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
       if (block == b.intr && b.fixed_aspect > 0) lift.row(1) = b.fixed_aspect * lift.row(0);
     }
     (*covariances)[c] = lift * cov * lift.transpose();
+    if (robust_covariances) (*robust_covariances)[c] = lift * robust * lift.transpose();
   }
   if (global_covariances) {
     global_covariances->clear();
@@ -328,12 +396,20 @@ cv::Mat ProjectionUncertaintyImage(const CameraUncertainty& u, int width, int he
   cv::Mat small(u.map_rows, u.map_cols, CV_32F);
   for (int r = 0; r < u.map_rows; ++r)
     for (int c = 0; c < u.map_cols; ++c)
-      small.at<float>(r, c) = static_cast<float>(
-          255.0 * u.projection_std_px[static_cast<size_t>(r) * u.map_cols + c] / top);
+      small.at<float>(r, c) = static_cast<float>(std::min(
+          255.0, 255.0 * u.projection_std_px[static_cast<size_t>(r) * u.map_cols + c] / top));
   cv::Mat big, grey;
   cv::resize(small, big, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
   big.convertTo(grey, CV_8U);
   cv::applyColorMap(grey, out, cv::COLORMAP_JET);
+  // Cells without a value (NaN: the model folds over there) stay black.
+  cv::Mat invalid_small(u.map_rows, u.map_cols, CV_8U, cv::Scalar(0)), invalid;
+  for (int r = 0; r < u.map_rows; ++r)
+    for (int c = 0; c < u.map_cols; ++c)
+      if (!std::isfinite(u.projection_std_px[static_cast<size_t>(r) * u.map_cols + c]))
+        invalid_small.at<uint8_t>(r, c) = 255;
+  cv::resize(invalid_small, invalid, cv::Size(width, height), 0, 0, cv::INTER_NEAREST);
+  out.setTo(cv::Scalar(0, 0, 0), invalid);
   const double font = std::max(0.5, width / 1600.0);
   const std::string label = u.name + ": projection std at " + Fmt("%.2f", u.working_distance_m) +
                             " m, median " + Fmt("%.3f", u.projection_std_median_px) + " px, max " +

@@ -30,6 +30,12 @@ struct UncertaintyOptions {
   /// and the optical axis) gets "tilt the board more" when its focal length is poorly known:
   /// fronto-parallel views leave focal length and distance interchangeable.
   double min_median_tilt_deg = 25.0;
+  /// Per camera, report the frame-clustered (sandwich) covariance instead of the sigma^2-scaled
+  /// one (reported as iid_* beside it) when it gives the larger fx variance: the errors of one
+  /// frame are correlated on real rigs (time offsets, a bent board, rolling shutters), and the
+  /// sigma^2-scaled covariance, which assumes independent corners, then claims too much; with
+  /// few frames the clustered one is itself noisy and can claim too much instead.
+  bool frame_clustered = true;
   /// Columns of the projection-uncertainty map (rows follow the aspect ratio).
   int map_columns = 32;
   /// Throws std::invalid_argument on out-of-range values.
@@ -69,10 +75,15 @@ struct CovarianceBlocks {
 /// gauge and scale fixed there is none). This is the covariance ceres::Covariance computes;
 /// its SPARSE_QR took about 25 s on an 8-camera, 200-frame rig where this takes well under one.
 /// Constant blocks give zero rows and columns; fy follows fx when the aspect is fixed. Returns
-/// false with a message when the Jacobian cannot be evaluated.
+/// false with a message when the Jacobian cannot be evaluated. robust_covariances (optional):
+/// the clustered sandwich covariance A^-1 (sum_c J_c^T r_c r_c^T J_c) A^-1, a cluster being the
+/// residuals of one local group (one frame's board pose) and each other residual block on its
+/// own; absolute (no sigma^2), and it grows when the errors of a frame are correlated (a camera
+/// out of sync, a bent board) where the sigma^2-scaled one cannot.
 bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& blocks,
                               int num_threads, std::vector<Eigen::MatrixXd>* covariances,
                               std::vector<Eigen::MatrixXd>* global_covariances,
+                              std::vector<Eigen::MatrixXd>* robust_covariances,
                               std::string* error);
 
 struct CameraUncertainty {
@@ -95,12 +106,16 @@ struct CameraUncertainty {
   /// Projection uncertainty at the working distance: the worst-direction standard deviation
   /// (px) of the projection of a world point seen at the centre of each cell, row-major
   /// map_rows x map_cols over the image; the point is fixed in the gauge frame, so the camera's
-  /// intrinsics and pose (and their correlation) both count.
+  /// intrinsics and pose (and their correlation) both count (for the gauge camera only its
+  /// intrinsics). NaN where the pixel's ray does not project back to it (the distortion model
+  /// folds over); median and max are over the other cells.
   int map_cols = 0, map_rows = 0;
   std::vector<double> projection_std_px;
   double projection_std_median_px = 0, projection_std_max_px = 0;
-  /// The covariance of theta (CameraThetaSize square, scaled by sigma^2).
+  /// The covariance of theta (CameraThetaSize square) these figures come from.
   Eigen::MatrixXd covariance;
+  /// The same figures from the sigma^2-scaled covariance (independent corners).
+  double iid_fx_std_px = 0, iid_focal_std_percent = 0, iid_rotation_std_deg = 0, iid_centre_std_mm = 0;
 };
 
 struct CalibrationUncertainty {
@@ -111,6 +126,7 @@ struct CalibrationUncertainty {
   double sigma_px = 0;
   int residuals = 0, free_parameters = 0;
   std::string gauge_camera;
+  bool frame_clustered = false;  ///< cameras' figures from the frame-clustered covariance
   std::vector<CameraUncertainty> cameras;
   /// One line each: the camera, what is poorly known, what to record.
   std::vector<std::string> warnings;
