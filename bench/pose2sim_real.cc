@@ -178,18 +178,6 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
   return true;
 }
 
-bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames) {
-  cv::VideoCapture cap(path);
-  if (!cap.isOpened()) return false;
-  cv::Mat f;
-  while (cap.read(f)) {
-    cv::Mat g;
-    if (f.channels() == 3) cv::cvtColor(f, g, cv::COLOR_BGR2GRAY); else g = f.clone();
-    frames->push_back(g > 127);
-  }
-  return !frames->empty();
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {

@@ -109,18 +109,6 @@ bool ReadGroundTruthJoints(const fs::path& take_dir, std::map<int, Eigen::Matrix
   return !joints->empty();
 }
 
-bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames) {
-  cv::VideoCapture cap(path);
-  if (!cap.isOpened()) return false;
-  cv::Mat f;
-  while (cap.read(f)) {
-    cv::Mat g;
-    if (f.channels() == 3) cv::cvtColor(f, g, cv::COLOR_BGR2GRAY); else g = f.clone();
-    frames->push_back(g > 127);
-  }
-  return !frames->empty();
-}
-
 /// Per-frame limb-joint mean error (m) of `tracked` against `truth`, in the order of `frames`.
 std::vector<double> LimbErrors(const std::vector<int>& frames,
                                const std::map<int, Eigen::MatrixX3d>& tracked,

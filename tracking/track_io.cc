@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -237,6 +238,18 @@ bool WriteTrackReport(const std::string& path, const TrackReport& r, std::string
   j["notes"] = r.notes;
   for (const auto& [k, v] : r.extra) j[k] = v;
   return WriteText(path, j.dump(2) + "\n", error);
+}
+
+bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames) {
+  cv::VideoCapture cap(path);
+  if (!cap.isOpened()) return false;
+  cv::Mat f;
+  while (cap.read(f)) {
+    cv::Mat g;
+    if (f.channels() == 3) cv::cvtColor(f, g, cv::COLOR_BGR2GRAY); else g = f.clone();
+    frames->push_back(g > 127);
+  }
+  return !frames->empty();
 }
 
 cv::Mat DrawOutline(const cv::Mat& image, const cv::Mat& model_mask, const cv::Scalar& colour) {

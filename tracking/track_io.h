@@ -60,6 +60,11 @@ struct TrackReport {
 };
 bool WriteTrackReport(const std::string& path, const TrackReport& report, std::string* error);
 
+/// Reads a mask video as TrackTake and ExtractTakeSilhouettes write it (silhouettes/<camera>.avi):
+/// one CV_8U mask per frame, 255 where the decoded grey value is above 127. False when the file
+/// does not open or holds no frame.
+bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames);
+
 /// Draws the outline of `model_mask` (CV_8U, nonzero inside) over `image` (BGR, same size) in
 /// `colour`, 1 px wide; returns the new image.
 cv::Mat DrawOutline(const cv::Mat& image, const cv::Mat& model_mask, const cv::Scalar& colour);
