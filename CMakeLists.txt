@@ -54,7 +54,7 @@ endif()
 # capture, deform -> (nothing); calibration -> capture; render -> calibration, deform;
 # studio -> render, capture; tracking -> calibration, capture, deform, render;
 # texture -> calibration, capture, deform, render; export -> calibration, capture, deform;
-# apps -> all.
+# pipeline -> deform; apps -> all.
 add_subdirectory(capture)
 add_subdirectory(deform)
 add_subdirectory(calibration)
@@ -63,6 +63,7 @@ add_subdirectory(studio)
 add_subdirectory(tracking)
 add_subdirectory(texture)
 add_subdirectory(export)
+add_subdirectory(pipeline)
 add_subdirectory(apps)
 if(MVCAP_BUILD_TESTS)
   add_subdirectory(tests)

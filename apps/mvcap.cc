@@ -7,6 +7,11 @@
 #include "apps/commands.h"
 #include "apps/log.h"
 
+namespace mvcap {
+void RegisterRunCommand(CLI::App& app);    // apps/cmd_run.cc
+void RegisterBatchCommand(CLI::App& app);  // apps/cmd_batch.cc
+}  // namespace mvcap
+
 int main(int argc, char** argv) {
   CLI::App app{"mvcap: multi-view capture to an animated laser-scanned avatar"};
   app.require_subcommand(1);
@@ -24,6 +29,8 @@ int main(int argc, char** argv) {
   mvcap::RegisterAnimateCommand(app);
   mvcap::RegisterBlenderCommand(app);
   mvcap::RegisterTextureCommand(app);
+  mvcap::RegisterRunCommand(app);
+  mvcap::RegisterBatchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

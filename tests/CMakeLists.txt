@@ -1,4 +1,4 @@
 # One folder per module; tests are named <module>/<name> (ctest -R deform/).
-foreach(module capture calibration deform render studio tracking texture export apps)
+foreach(module capture calibration deform render studio tracking texture export pipeline apps)
   add_subdirectory(${module})
 endforeach()

@@ -1,0 +1,8 @@
+# Pipeline and batch reprocessing: pipeline files, stage parts with manifests, chunk merges,
+# local workers and Slurm job arrays. Stages run as `mvcap <stage>` child processes.
+mvcap_add_library(NAME pipeline
+  SRCS content_hash.cc pipeline_spec.cc manifest.cc subprocess.cc stage_plan.cc chunk_merge.cc
+       stage_runner.cc batch_plan.cc slurm_batch.cc
+  PUBLIC_LINK nlohmann_json::nlohmann_json
+  PRIVATE_LINK mvcap::deform opencv_core Threads::Threads)
+target_compile_definitions(mvcap_pipeline PRIVATE MVCAP_VERSION="${PROJECT_VERSION}")

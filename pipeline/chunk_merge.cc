@@ -1,0 +1,304 @@
+#include "pipeline/chunk_merge.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "deform/mesh_io.h"
+
+namespace fs = std::filesystem;
+
+namespace mvcap {
+namespace {
+
+std::string FrameFile(int frame) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.ply", frame);
+  return name;
+}
+
+int OwnerOf(const std::vector<ChunkRange>& chunks, int frame) {
+  for (int k = 0; k < static_cast<int>(chunks.size()); ++k)
+    if (frame >= chunks[k].own_first && frame < chunks[k].own_end) return k;
+  return -1;
+}
+
+bool Copy(const fs::path& from, const fs::path& to, std::string* error) {
+  std::error_code ec;
+  fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
+  if (ec) *error = from.string() + ": cannot copy to " + to.string() + " (" + ec.message() + ")";
+  return !ec;
+}
+
+bool ReadJsonFile(const fs::path& path, nlohmann::json* j, std::string* error) {
+  std::ifstream in(path);
+  *j = nlohmann::json::parse(in, nullptr, false);
+  if (!in.is_open() || j->is_discarded()) {
+    *error = path.string() + ": missing or not JSON";
+    return false;
+  }
+  return true;
+}
+
+/// Replaces every per-frame array of `merged` (an array as long as chunk 0's processed range, not
+/// named in `not_per_frame`) by the owning chunk's elements over the merged range.
+void MergePerFrameArrays(nlohmann::json* merged, const std::vector<nlohmann::json>& reports,
+                         const std::vector<ChunkRange>& chunks, const std::vector<std::string>& path) {
+  static const std::set<std::string> not_per_frame = {"cameras", "notes"};
+  for (auto it = merged->begin(); it != merged->end(); ++it) {
+    if (!merged->is_object()) return;
+    std::vector<std::string> here = path;
+    here.push_back(it.key());
+    if (it->is_object()) {
+      MergePerFrameArrays(&it.value(), reports, chunks, here);
+      continue;
+    }
+    if (!it->is_array() || not_per_frame.count(it.key()) ||
+        static_cast<int>(it->size()) != chunks[0].end - chunks[0].first)
+      continue;
+    nlohmann::json out = nlohmann::json::array();
+    for (int k = 0; k < static_cast<int>(chunks.size()); ++k) {
+      const nlohmann::json* node = &reports[k];
+      for (const std::string& key : here) node = node->contains(key) ? &(*node)[key] : nullptr;
+      if (!node || !node->is_array()) break;
+      for (int f = chunks[k].own_first; f < chunks[k].own_end; ++f) {
+        const int i = f - chunks[k].first;
+        if (i < static_cast<int>(node->size())) out.push_back((*node)[i]);
+      }
+    }
+    *it = out;
+  }
+}
+
+/// The merged report.json of a chunked stage: chunk 0's, with per-frame arrays over the whole
+/// range, `summed` counters added up, `maxed` figures maximized, the timeline's frame count and
+/// first frame set, and every chunk's own report under "chunks".
+bool MergeReports(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
+                  const std::vector<std::string>& summed, const std::vector<std::string>& maxed,
+                  const fs::path& out, std::string* error) {
+  std::vector<nlohmann::json> reports(chunk_dirs.size());
+  for (size_t k = 0; k < chunk_dirs.size(); ++k)
+    if (!ReadJsonFile(fs::path(chunk_dirs[k]) / "report.json", &reports[k], error)) return false;
+  nlohmann::json merged = reports[0];
+  MergePerFrameArrays(&merged, reports, chunks, {});
+  const int frames = chunks.back().own_end - chunks.front().own_first;
+  for (const std::string& key : summed) {
+    if (!merged.contains(key) || !merged[key].is_number()) continue;
+    double total = 0;
+    for (const nlohmann::json& r : reports) total += r.value(key, 0.0);
+    merged[key] = total;
+  }
+  for (const std::string& key : maxed) {
+    if (!merged.contains(key) || !merged[key].is_number()) continue;
+    double m = 0;
+    for (const nlohmann::json& r : reports) m = std::max(m, r.value(key, 0.0));
+    merged[key] = m;
+  }
+  if (merged.contains("frames") && merged["frames"].is_number()) merged["frames"] = frames;
+  if (merged.contains("timeline")) {
+    merged["timeline"]["first_frame"] = chunks.front().own_first;
+    merged["timeline"]["frames"] = frames;
+  }
+  nlohmann::json list = nlohmann::json::array();
+  for (size_t k = 0; k < reports.size(); ++k)
+    list.push_back({{"first", chunks[k].first}, {"end", chunks[k].end}, {"own_first", chunks[k].own_first},
+                    {"own_end", chunks[k].own_end}, {"report", reports[k]}});
+  merged["chunks"] = list;
+  std::ofstream o(out / "report.json");
+  o << merged.dump(2) << "\n";
+  if (!o) {
+    *error = (out / "report.json").string() + ": cannot write";
+    return false;
+  }
+  return true;
+}
+
+/// joints.csv of one chunk: per frame its rows (the text after "frame,").
+bool ReadJointRows(const fs::path& path, std::map<int, std::vector<std::string>>* rows, std::string* error) {
+  std::ifstream in(path);
+  std::string line;
+  if (!in || !std::getline(in, line)) {
+    *error = path.string() + ": missing or empty";
+    return false;
+  }
+  while (std::getline(in, line)) {
+    const size_t comma = line.find(',');
+    if (comma == std::string::npos) continue;
+    (*rows)[std::stoi(line.substr(0, comma))].push_back(line.substr(comma + 1));
+  }
+  return true;
+}
+
+bool ParseJointRow(const std::string& row, std::string* joint, double xyz[3]) {
+  std::stringstream ss(row);
+  std::string field;
+  if (!std::getline(ss, *joint, ',')) return false;
+  for (int i = 0; i < 3; ++i) {
+    if (!std::getline(ss, field, ',')) return false;
+    xyz[i] = std::stod(field);
+  }
+  return true;
+}
+
+bool MergeJoints(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks,
+                 const fs::path& out, std::string* error) {
+  std::vector<std::map<int, std::vector<std::string>>> rows(dirs.size());
+  std::string header;
+  for (size_t k = 0; k < dirs.size(); ++k) {
+    if (!ReadJointRows(fs::path(dirs[k]) / "joints.csv", &rows[k], error)) return false;
+  }
+  std::ifstream first(fs::path(dirs[0]) / "joints.csv");
+  std::getline(first, header);
+  std::ofstream o(out / "joints.csv");
+  o << header << "\n";
+  for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
+    const int k = OwnerOf(chunks, f);
+    const double w = ChunkBlendWeight(chunks, k, f);
+    if (!rows[k].count(f)) continue;  // a frame the tracker did not write stays absent
+    if (w >= 1.0 || !rows[k - 1].count(f) || rows[k - 1].at(f).size() != rows[k].at(f).size()) {
+      for (const std::string& r : rows[k].at(f)) o << f << "," << r << "\n";
+      continue;
+    }
+    for (size_t j = 0; j < rows[k].at(f).size(); ++j) {
+      std::string name_a, name_b;
+      double a[3], b[3];
+      if (!ParseJointRow(rows[k].at(f)[j], &name_a, a) || !ParseJointRow(rows[k - 1].at(f)[j], &name_b, b) ||
+          name_a != name_b) {
+        *error = (fs::path(dirs[k]) / "joints.csv").string() + ": frame " + std::to_string(f) +
+                 ": rows do not match the previous chunk's";
+        return false;
+      }
+      char line[256];
+      std::snprintf(line, sizeof(line), "%d,%s,%.9g,%.9g,%.9g\n", f, name_a.c_str(), w * a[0] + (1 - w) * b[0],
+                    w * a[1] + (1 - w) * b[1], w * a[2] + (1 - w) * b[2]);
+      o << line;
+    }
+  }
+  if (!o) {
+    *error = (out / "joints.csv").string() + ": cannot write";
+    return false;
+  }
+  return true;
+}
+
+bool MergeMeshes(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks,
+                 const fs::path& out, std::string* error) {
+  fs::create_directories(out / "template_mesh");
+  for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
+    const int k = OwnerOf(chunks, f);
+    const double w = ChunkBlendWeight(chunks, k, f);
+    const fs::path mine = fs::path(dirs[k]) / "template_mesh" / FrameFile(f);
+    const fs::path target = out / "template_mesh" / FrameFile(f);
+    if (!fs::exists(mine)) continue;
+    if (w >= 1.0) {
+      if (!Copy(mine, target, error)) return false;
+      continue;
+    }
+    TriMesh a, b;
+    const fs::path theirs = fs::path(dirs[k - 1]) / "template_mesh" / FrameFile(f);
+    if (!ReadMesh(mine.string(), &a, error) || !ReadMesh(theirs.string(), &b, error)) return false;
+    if (a.V.rows() != b.V.rows()) {
+      *error = mine.string() + ": another vertex count than " + theirs.string();
+      return false;
+    }
+    a.V = w * a.V + (1 - w) * b.V;
+    if (!WriteMesh(target.string(), a, error)) return false;
+  }
+  return true;
+}
+
+/// A BVH split into its text before the frame lines (up to "Frame Time:") and its frame lines.
+bool ReadBvhText(const fs::path& path, std::vector<std::string>* header, std::vector<std::string>* frames,
+                 std::string* error) {
+  std::ifstream in(path);
+  if (!in) {
+    *error = path.string() + ": missing";
+    return false;
+  }
+  std::string line;
+  bool motion = false;
+  while (std::getline(in, line)) {
+    if (!motion) {
+      header->push_back(line);
+      if (line.rfind("Frame Time:", 0) == 0) motion = true;
+    } else if (!line.empty()) {
+      frames->push_back(line);
+    }
+  }
+  if (!motion) *error = path.string() + ": no MOTION section";
+  return motion;
+}
+
+bool MergeBvh(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks, const fs::path& out,
+              std::string* error) {
+  std::vector<std::vector<std::string>> headers(dirs.size()), frames(dirs.size());
+  for (size_t k = 0; k < dirs.size(); ++k)
+    if (!ReadBvhText(fs::path(dirs[k]) / "motion.bvh", &headers[k], &frames[k], error)) return false;
+  std::vector<std::string> lines;
+  for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
+    int k = OwnerOf(chunks, f);
+    if (ChunkBlendWeight(chunks, k, f) < 0.5) --k;
+    const int i = f - chunks[k].first;
+    if (i >= static_cast<int>(frames[k].size())) {
+      *error = (fs::path(dirs[k]) / "motion.bvh").string() + ": has no frame " + std::to_string(f);
+      return false;
+    }
+    lines.push_back(frames[k][i]);
+  }
+  std::ofstream o(out / "motion.bvh");
+  for (const std::string& h : headers[0])
+    o << (h.rfind("Frames:", 0) == 0 ? "Frames: " + std::to_string(lines.size()) : h) << "\n";
+  for (const std::string& l : lines) o << l << "\n";
+  if (!o) *error = (out / "motion.bvh").string() + ": cannot write";
+  return static_cast<bool>(o);
+}
+
+}  // namespace
+
+double ChunkBlendWeight(const std::vector<ChunkRange>& chunks, int k, int frame) {
+  if (k <= 0) return 1.0;
+  const int overlap = chunks[k - 1].end - chunks[k].own_first;
+  if (overlap <= 0 || frame >= chunks[k - 1].end) return 1.0;
+  return static_cast<double>(frame - chunks[k].own_first + 1) / (overlap + 1);
+}
+
+bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
+                      const std::string& out_dir, std::string* error) {
+  if (chunk_dirs.size() != chunks.size() || chunks.empty())
+    throw std::invalid_argument("MergeTrackChunks: one folder per chunk");
+  const fs::path out(out_dir);
+  fs::create_directories(out);
+  if (!MergeMeshes(chunk_dirs, chunks, out, error) || !MergeJoints(chunk_dirs, chunks, out, error) ||
+      !MergeBvh(chunk_dirs, chunks, out, error))
+    return false;
+  for (const char* name : {"template_adapted.ply", "template_adapted.json"})
+    if (fs::exists(fs::path(chunk_dirs[0]) / name) && !Copy(fs::path(chunk_dirs[0]) / name, out / name, error))
+      return false;
+  return MergeReports(chunk_dirs, chunks, {"reinitializations", "recoveries", "backward_frames"}, {}, out, error);
+}
+
+bool MergeAnimateChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
+                        const std::string& out_dir, std::string* error) {
+  if (chunk_dirs.size() != chunks.size() || chunks.empty())
+    throw std::invalid_argument("MergeAnimateChunks: one folder per chunk");
+  const fs::path out(out_dir);
+  fs::create_directories(out);
+  for (size_t k = 0; k < chunks.size(); ++k)
+    for (int f = chunks[k].own_first; f < chunks[k].own_end; ++f) {
+      const fs::path from = fs::path(chunk_dirs[k]) / FrameFile(f);
+      if (!fs::exists(from)) {
+        *error = from.string() + ": missing (animate chunks must use --format ply)";
+        return false;
+      }
+      if (!Copy(from, out / FrameFile(f), error)) return false;
+    }
+  return MergeReports(chunk_dirs, chunks,
+                      {"flipped_triangles", "flipped_triangles_before_repair", "rereferenced_frames"},
+                      {"volume_change_max", "volume_change_max_before_correction"}, out, error);
+}
+
+}  // namespace mvcap

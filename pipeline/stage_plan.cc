@@ -1,0 +1,118 @@
+#include "pipeline/stage_plan.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+
+namespace mvcap {
+namespace {
+
+std::vector<ChunkRange> CutIntoChunks(int first, int end, int chunk_frames, int overlap) {
+  if (chunk_frames <= 0 || chunk_frames >= end - first) return {ChunkRange{first, end, first, end}};
+  std::vector<ChunkRange> chunks;
+  for (int s = first; s < end; s += chunk_frames) {
+    const int own_end = std::min(end, s + chunk_frames);
+    chunks.push_back(ChunkRange{s, std::min(end, own_end + overlap), s, own_end});
+  }
+  return chunks;
+}
+
+std::string ChunkSuffix(int part) {
+  char buffer[16];
+  std::snprintf(buffer, sizeof(buffer), "%03d", part);
+  return buffer;
+}
+
+}  // namespace
+
+std::vector<int> StagePlan::Parts() const {
+  std::vector<int> parts;
+  for (int c = 0; c < static_cast<int>(chunks.size()); ++c) parts.push_back(c);
+  if (chunked()) parts.push_back(kMergePart);
+  return parts;
+}
+
+std::vector<int> StagePlan::PartDependencies(int part) const {
+  if (part == kMergePart) {
+    std::vector<int> all;
+    for (int c = 0; c < static_cast<int>(chunks.size()); ++c) all.push_back(c);
+    return all;
+  }
+  if (part > 0 && later_chunks_wait_for_first) return {0};
+  return {};
+}
+
+bool TakeFrameRange(const TakeSpec& take, int* first, int* end, std::string* error) {
+  const fs::path take_json = fs::path(take.Input("take")) / "take.json";
+  std::ifstream in(take_json);
+  if (!in) {
+    *error = take_json.string() + ": cannot read";
+    return false;
+  }
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.contains("frame_count") || !j["frame_count"].is_number_integer()) {
+    *error = take_json.string() + ": not a take.json (no integer frame_count)";
+    return false;
+  }
+  const int count = j["frame_count"].get<int>();
+  *first = take.first_frame;
+  *end = take.frames > 0 ? std::min(count, take.first_frame + take.frames) : count;
+  if (*end <= *first) {
+    *error = take.name + ": first_frame " + std::to_string(take.first_frame) + " is past the take's " +
+             std::to_string(count) + " frames";
+    return false;
+  }
+  return true;
+}
+
+bool PlanTake(const TakeSpec& take, std::vector<StagePlan>* plans, std::string* error) {
+  plans->clear();
+  int first = 0, end = 0;
+  if (!TakeFrameRange(take, &first, &end, error)) return false;
+  for (const StageSpec& spec : take.stages) {
+    StagePlan plan;
+    plan.stage = spec.name;
+    if (spec.name == "track") {
+      plan.chunks = CutIntoChunks(first, end, spec.chunk_frames, spec.overlap_frames);
+      plan.later_chunks_wait_for_first = plan.chunked() && !spec.Has("no-adapt-shape");
+    } else if (spec.name == "animate") {
+      plan.chunks = CutIntoChunks(first, end, spec.chunk_frames, 0);
+      plan.upstream = {"track"};
+    } else {
+      plan.chunks = {ChunkRange{first, end, first, end}};
+      plan.upstream = {"track"};
+    }
+    plans->push_back(plan);
+  }
+  return true;
+}
+
+std::string PartName(const std::string& stage, int part) {
+  if (part == kMergePart) return stage + ".merge";
+  return stage + ".chunk" + ChunkSuffix(part);
+}
+
+std::string StageOutputDir(const TakeSpec& take, const std::string& stage) {
+  return (fs::path(take.out_dir) / stage).string();
+}
+
+std::string PartOutputDir(const TakeSpec& take, const StagePlan& plan, int part) {
+  if (!plan.chunked() || part == kMergePart) return StageOutputDir(take, plan.stage);
+  return (fs::path(take.out_dir) / "chunks" / plan.stage / ChunkSuffix(part)).string();
+}
+
+std::string PartManifestPath(const TakeSpec& take, const StagePlan& plan, int part) {
+  const std::string name = !plan.chunked() || part == kMergePart ? plan.stage : PartName(plan.stage, part);
+  return (fs::path(take.out_dir) / "manifests" / (name + ".json")).string();
+}
+
+std::string PartLogPath(const TakeSpec& take, const StagePlan& plan, int part) {
+  const std::string name = !plan.chunked() ? plan.stage : PartName(plan.stage, part);
+  return (fs::path(take.out_dir) / "logs" / (name + ".log")).string();
+}
+
+}  // namespace mvcap

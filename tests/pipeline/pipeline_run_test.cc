@@ -1,0 +1,206 @@
+// `mvcap run` on the fixture performance (4 frames, so it stays quick): every stage gets a
+// manifest, a re-run does no work, a changed option redoes only its stage, animate in chunks
+// equals animate in one piece, a stage killed halfway leaves the previous outputs and no new
+// manifest, and a corrupted take fails alone with one line.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <Eigen/Core>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "deform/mesh_io.h"
+#include "pipeline/batch_plan.h"
+#include "pipeline/manifest.h"
+#include "pipeline/pipeline_spec.h"
+#include "pipeline/stage_runner.h"
+
+namespace fs = std::filesystem;
+
+namespace mvcap {
+namespace {
+
+const fs::path kTestdata = MVCAP_TESTDATA_DIR;
+
+struct CommandResult {
+  int status = -1;
+  std::string output;
+};
+
+CommandResult Run(const std::string& args) {
+  CommandResult r;
+  const std::string command = std::string(MVCAP_BINARY) + " " + args + " 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+  const int rc = ::pclose(pipe);
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return r;
+}
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// The pipeline file of the test: take "a" through track, animate (2 chunks of 2 frames) and
+/// texture; take "b" the same track and animate in one piece. Tracking without shape adaptation
+/// and a small atlas keep it to seconds per stage.
+std::string PipelineText(int atlas_size) {
+  return "out: runs\n"
+         "take: " + (kTestdata / "performance").string() + "\n"
+         "rig: " + (kTestdata / "rig.yaml").string() + "\n"
+         "template: " + (kTestdata / "bodies" / "template.json").string() + "\n"
+         "scan: " + (kTestdata / "bodies" / "scan.ply").string() + "\n"
+         "frames: 4\n"
+         "stages: [track, animate, texture]\n"
+         "track: { options: { no-overlays: \"\", no-adapt-shape: \"\" } }\n"
+         "animate: { chunk_frames: 2 }\n"
+         "texture: { options: { atlas-size: " + std::to_string(atlas_size) + ", cameras: \"cam00,cam02,cam04\" } }\n"
+         "takes:\n"
+         "  - { name: a }\n"
+         "  - { name: b, stages: [track, animate], animate: { chunk_frames: 0 } }\n";
+}
+
+class PipelineRun : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("mvcap_pipeline_run_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    std::ofstream(dir_ / "pipeline.yaml") << PipelineText(128);
+    first_ = Run("run " + (dir_ / "pipeline.yaml").string() + " --jobs 2");
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+
+  static fs::path Out(const std::string& take) { return dir_ / "runs" / take; }
+  static std::string Manifest(const std::string& take, const std::string& part) {
+    return ReadText(Out(take) / "manifests" / (part + ".json"));
+  }
+
+  static fs::path dir_;
+  static CommandResult first_;
+};
+fs::path PipelineRun::dir_;
+CommandResult PipelineRun::first_;
+
+TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  for (const char* part : {"track", "animate", "animate.chunk000", "animate.chunk001", "texture"}) {
+    StageManifest m;
+    std::string error;
+    ASSERT_TRUE(ReadManifest((Out("a") / "manifests" / (std::string(part) + ".json")).string(), &m, &error)) << error;
+    EXPECT_FALSE(m.outputs.empty()) << part;
+    EXPECT_EQ(m.key["mvcap_version"], MvcapVersion());
+  }
+  EXPECT_TRUE(fs::exists(Out("a") / "track" / "joints.csv"));
+  EXPECT_TRUE(fs::exists(Out("a") / "animate" / "000003.ply"));
+  EXPECT_TRUE(fs::exists(Out("a") / "texture" / "textured.glb"));
+  EXPECT_FALSE(fs::exists(Out("b") / "texture"));
+  EXPECT_TRUE(fs::is_empty(Out("a") / ".staging")) << "no staging folder may stay behind";
+}
+
+TEST_F(PipelineRun, RerunDoesNoWork) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  const std::string before = Manifest("a", "texture");
+  const CommandResult again = Run("run " + (dir_ / "pipeline.yaml").string());
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_NE(again.output.find("0 tasks run"), std::string::npos) << again.output;
+  EXPECT_EQ(Manifest("a", "texture"), before);
+}
+
+TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  // Both takes tracked the same frames with the same options: identical template meshes.
+  EXPECT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  constexpr double kChunkTolerance = 1e-9;  // m, the bound
+  double worst = 0;
+  for (int f = 0; f < 4; ++f) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.ply", f);
+    TriMesh chunked, whole;
+    std::string error;
+    ASSERT_TRUE(ReadMesh((Out("a") / "animate" / name).string(), &chunked, &error)) << error;
+    ASSERT_TRUE(ReadMesh((Out("b") / "animate" / name).string(), &whole, &error)) << error;
+    ASSERT_EQ(chunked.V.rows(), whole.V.rows());
+    worst = std::max(worst, (chunked.V - whole.V).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LE(worst, kChunkTolerance);
+  std::printf("animate: chunked vs one piece, worst vertex difference %.3g m\n", worst);
+}
+
+TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  const std::string track_a = Manifest("a", "track"), animate_a = Manifest("a", "animate");
+  const std::string texture_a = Manifest("a", "texture"), track_b = Manifest("b", "track");
+  std::ofstream(dir_ / "pipeline.yaml") << PipelineText(96);
+  const CommandResult changed = Run("run " + (dir_ / "pipeline.yaml").string());
+  ASSERT_EQ(changed.status, 0) << changed.output;
+  EXPECT_NE(changed.output.find("1 tasks run"), std::string::npos) << changed.output;
+  EXPECT_EQ(Manifest("a", "track"), track_a);
+  EXPECT_EQ(Manifest("a", "animate"), animate_a);
+  EXPECT_EQ(Manifest("b", "track"), track_b);
+  EXPECT_NE(Manifest("a", "texture"), texture_a);
+  std::ofstream(dir_ / "pipeline.yaml") << PipelineText(128);
+}
+
+TEST_F(PipelineRun, AStageKilledHalfwayKeepsThePreviousOutputsAndIsRedone) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  // A stand-in for mvcap that writes part of its output and is then killed (SIGKILL).
+  const fs::path fake = dir_ / "killed_mvcap.sh";
+  std::ofstream(fake) << "#!/bin/sh\nfor last; do :; done\nmkdir -p \"$last\"\necho partial > \"$last/report.json\"\n"
+                         "kill -9 $$\n";
+  fs::permissions(fake, fs::perms::owner_all);
+  std::vector<TakeSpec> takes;
+  std::string error;
+  ASSERT_TRUE(ReadPipelineFile((dir_ / "pipeline.yaml").string(), &takes, &error)) << error;
+  std::vector<StagePlan> plans;
+  ASSERT_TRUE(PlanTake(takes[0], &plans, &error)) << error;
+  const StagePlan& texture = plans[2];
+  const std::string before = Manifest("a", "texture");
+  const std::string report = ReadText(Out("a") / "texture" / "report.json");
+  PartRunOptions killed;
+  killed.mvcap_exe = fake.string();
+  killed.force = true;
+  const PartResult r = RunPart(takes[0], texture, 0, killed);
+  EXPECT_EQ(r.outcome, PartOutcome::kFailed);
+  EXPECT_NE(r.message.find("signal 9"), std::string::npos) << r.message;
+  EXPECT_EQ(r.message.find('\n'), std::string::npos);
+  EXPECT_EQ(Manifest("a", "texture"), before) << "the finished outputs stay the done ones";
+  EXPECT_EQ(ReadText(Out("a") / "texture" / "report.json"), report);
+  EXPECT_TRUE(fs::is_empty(Out("a") / ".staging"));
+  std::string why;
+  EXPECT_TRUE(PartUpToDate(takes[0], texture, 0, &why)) << why;
+  // Without its manifest (killed after the old outputs were removed) the stage counts as not done.
+  fs::remove(Out("a") / "manifests" / "texture.json");
+  EXPECT_FALSE(PartUpToDate(takes[0], texture, 0, &why));
+  const PartResult redo = RunPart(takes[0], texture, 0, PartRunOptions{MVCAP_BINARY, false});
+  EXPECT_EQ(redo.outcome, PartOutcome::kDone) << redo.message;
+}
+
+TEST_F(PipelineRun, ACorruptedTakeFailsAloneWithOneLine) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  const fs::path bad = dir_ / "bad_take";
+  fs::copy(kTestdata / "performance", bad, fs::copy_options::recursive);
+  fs::resize_file(bad / "cam03.avi", 4096);
+  std::string text = PipelineText(128);
+  text.replace(text.find("  - { name: b"), std::string::npos,
+               "  - { name: bad, take: " + bad.string() + ", stages: [track, animate] }\n");
+  std::ofstream(dir_ / "with_bad.yaml") << text;
+  const CommandResult r = Run("run " + (dir_ / "with_bad.yaml").string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  const std::string last = r.output.substr(r.output.rfind("mvcap: error: "));
+  EXPECT_NE(last.find("take bad: track"), std::string::npos) << last;
+  EXPECT_EQ(last.find('\n'), last.size() - 1) << "one line";
+  EXPECT_NE(r.output.find("bad animate: skipped"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("1 failed, 1 skipped"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(Out("a") / "manifests" / "texture.json")) << "the good take is untouched";
+  EXPECT_FALSE(fs::exists(dir_ / "runs" / "bad" / "manifests" / "track.json"));
+}
+
+}  // namespace
+}  // namespace mvcap

@@ -1,0 +1,131 @@
+// `mvcap batch` on a one-node Slurm cluster started by slurm_test_cluster.sh (skips when it
+// cannot start): a take of 4 fixture frames in chunks of 2 through track, animate and texture as
+// job arrays gives the outputs `mvcap run` gives (bit-identical: the same manifests' output
+// digests); status names a cancelled task, resume redoes only the tasks not done, and
+// re-submitting a finished batch submits nothing.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "pipeline/manifest.h"
+
+namespace fs = std::filesystem;
+
+namespace mvcap {
+namespace {
+
+const fs::path kTestdata = MVCAP_TESTDATA_DIR;
+
+struct CommandResult {
+  int status = -1;
+  std::string output;
+};
+
+CommandResult Shell(const std::string& command) {
+  CommandResult r;
+  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+  char buffer[4096];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
+  const int rc = ::pclose(pipe);
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return r;
+}
+
+CommandResult Mvcap(const std::string& args) { return Shell(std::string(MVCAP_BINARY) + " " + args); }
+
+std::string PipelineText(const fs::path& out) {
+  return "out: " + out.string() + "\n"
+         "take: " + (kTestdata / "performance").string() + "\n"
+         "rig: " + (kTestdata / "rig.yaml").string() + "\n"
+         "template: " + (kTestdata / "bodies" / "template.json").string() + "\n"
+         "scan: " + (kTestdata / "bodies" / "scan.ply").string() + "\n"
+         "frames: 4\n"
+         "name: fixture\n"
+         "stages: [track, animate, texture]\n"
+         "track: { chunk_frames: 2, overlap_frames: 1, options: { no-overlays: \"\", no-adapt-shape: \"\" } }\n"
+         "animate: { chunk_frames: 2 }\n"
+         "texture: { options: { atlas-size: 96, cameras: \"cam00,cam02,cam04\" } }\n";
+}
+
+std::string OutputsDigest(const fs::path& out, const std::string& stage) {
+  StageManifest m;
+  std::string error;
+  if (!ReadManifest((out / "fixture" / "manifests" / (stage + ".json")).string(), &m, &error)) return error;
+  return m.outputs_digest;
+}
+
+class SlurmBatch : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mvcap_pipeline_slurm_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    const CommandResult start = Shell(std::string(MVCAP_SLURM_CLUSTER_SCRIPT) + " start " + (dir_ / "cluster").string());
+    if (start.status != 0) GTEST_SKIP() << "no Slurm test cluster: " << start.output;
+    started_ = true;
+    ::setenv("SLURM_CONF", (dir_ / "cluster" / "slurm.conf").c_str(), 1);
+    ::setenv("PATH", (std::string(std::getenv("PATH")) + ":/usr/sbin").c_str(), 1);
+  }
+  void TearDown() override {
+    if (started_) Shell(std::string(MVCAP_SLURM_CLUSTER_SCRIPT) + " stop " + (dir_ / "cluster").string());
+    fs::remove_all(dir_);
+  }
+  /// Waits until the queue is empty (at most `limit`).
+  bool WaitForQueue(std::chrono::seconds limit = std::chrono::seconds(900)) {
+    const auto until = std::chrono::steady_clock::now() + limit;
+    while (std::chrono::steady_clock::now() < until) {
+      if (Shell("squeue -h").output.empty()) return true;
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
+    return false;
+  }
+  fs::path dir_;
+  bool started_ = false;
+};
+
+TEST_F(SlurmBatch, JobArraysGiveTheOutputsOfMvcapRunAndResumeRedoesOnlyWhatFailed) {
+  std::ofstream(dir_ / "local.yaml") << PipelineText(dir_ / "local");
+  std::ofstream(dir_ / "slurm.yaml") << PipelineText(dir_ / "slurm");
+  const CommandResult local = Mvcap("run " + (dir_ / "local.yaml").string());
+  ASSERT_EQ(local.status, 0) << local.output;
+
+  const fs::path batch = dir_ / "batch";
+  const CommandResult submit = Mvcap("batch submit " + (dir_ / "slurm.yaml").string() + " --batch " + batch.string());
+  ASSERT_EQ(submit.status, 0) << submit.output;
+  // 7 tasks: track 2 chunks + merge, animate 2 chunks + merge, texture; one array per group.
+  EXPECT_NE(submit.output.find("submitted 7 tasks"), std::string::npos) << submit.output;
+  // Cancel the texture task while it waits for its dependencies: status names it, the rest finish.
+  const CommandResult job = Shell("squeue -h -r -n mvcap.fixture.texture -o %i");
+  ASSERT_FALSE(job.output.empty()) << "texture is not queued";
+  Shell("scancel " + job.output.substr(0, job.output.find('\n')));
+  ASSERT_TRUE(WaitForQueue());
+  CommandResult status = Mvcap("batch status --batch " + batch.string());
+  EXPECT_NE(status.output.find("6 done, 0 pending, 0 running, 1 failed"), std::string::npos) << status.output;
+  const size_t texture_line = status.output.find("\nfixture          texture");
+  ASSERT_NE(texture_line, std::string::npos) << status.output;
+  EXPECT_NE(status.output.find("CANCELLED", texture_line), std::string::npos) << status.output;
+
+  const CommandResult resume = Mvcap("batch resume --batch " + batch.string());
+  ASSERT_EQ(resume.status, 0) << resume.output;
+  EXPECT_NE(resume.output.find("submitted 1 tasks"), std::string::npos) << resume.output;
+  ASSERT_TRUE(WaitForQueue());
+  status = Mvcap("batch status --batch " + batch.string());
+  EXPECT_NE(status.output.find("7 done, 0 pending, 0 running, 0 failed"), std::string::npos) << status.output;
+  for (const char* stage : {"track", "animate", "texture"})
+    EXPECT_EQ(OutputsDigest(dir_ / "slurm", stage), OutputsDigest(dir_ / "local", stage)) << stage;
+
+  const CommandResult again = Mvcap("batch submit " + (dir_ / "slurm.yaml").string() + " --batch " + batch.string());
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_NE(again.output.find("submitted 0 tasks in 0 job arrays; 7 tasks done"), std::string::npos) << again.output;
+}
+
+}  // namespace
+}  // namespace mvcap

@@ -1,0 +1,243 @@
+// Pipeline files, content hashes, manifests, stage plans and chunk merges, on small files made
+// here (no stage runs).
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "deform/mesh_io.h"
+#include "pipeline/chunk_merge.h"
+#include "pipeline/content_hash.h"
+#include "pipeline/manifest.h"
+#include "pipeline/pipeline_spec.h"
+#include "pipeline/stage_plan.h"
+
+namespace fs = std::filesystem;
+
+namespace mvcap {
+namespace {
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("mvcap_pipeline_units_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+void WriteText(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+}
+
+TEST(Sha256, MatchesTheStandardTestVectors) {
+  // FIPS 180-4 examples: "abc" and the 448-bit message (two blocks after padding).
+  EXPECT_EQ(Sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(Sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  EXPECT_EQ(Sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+TEST(HashTree, ChangesWithContentAndSkipsHiddenFiles) {
+  const fs::path dir = TempDir("tree");
+  WriteText(dir / "a.txt", "one");
+  WriteText(dir / "sub" / "b.txt", "two");
+  std::vector<HashedFile> files;
+  std::string error;
+  ASSERT_TRUE(HashTree(dir.string(), &files, &error)) << error;
+  ASSERT_EQ(files.size(), 2u);
+  EXPECT_EQ(files[1].path, "sub/b.txt");
+  const std::string before = DigestOf(files);
+  WriteText(dir / ".staging" / "partial.txt", "half written");
+  ASSERT_TRUE(HashTree(dir.string(), &files, &error));
+  EXPECT_EQ(DigestOf(files), before) << "hidden staging files must not count";
+  WriteText(dir / "sub" / "b.txt", "tw0");
+  ASSERT_TRUE(HashTree(dir.string(), &files, &error));
+  EXPECT_NE(DigestOf(files), before);
+  EXPECT_FALSE(HashTree((dir / "absent").string(), &files, &error));
+  EXPECT_NE(error.find("absent"), std::string::npos);
+}
+
+TEST(PipelineFile, TakesOverrideTheDefaultsAndPathsResolveAgainstTheFile) {
+  const fs::path dir = TempDir("spec");
+  WriteText(dir / "p.yaml",
+            "out: runs\ntake: data/perf\nrig: data/rig.yaml\nscan: data/scan.ply\nframes: 6\n"
+            "stages: [track, animate]\n"
+            "track: { chunk_frames: 3, options: { no-overlays: \"\", failure-iou: 0.5 } }\n"
+            "takes:\n  - { name: a }\n  - { name: b, frames: 4, track: { options: { failure-iou: 0.25, no-backward-pass: \"\" } } }\n");
+  std::vector<TakeSpec> takes;
+  std::string error;
+  ASSERT_TRUE(ReadPipelineFile((dir / "p.yaml").string(), &takes, &error)) << error;
+  ASSERT_EQ(takes.size(), 2u);
+  EXPECT_EQ(takes[0].out_dir, (dir / "runs" / "a").string());
+  EXPECT_EQ(takes[0].Input("take"), (dir / "data" / "perf").string());
+  ASSERT_EQ(takes[0].stages.size(), 2u);
+  EXPECT_EQ(takes[0].stages[0].chunk_frames, 3);
+  const StageSpec* b_track = takes[1].Stage("track");
+  ASSERT_NE(b_track, nullptr);
+  EXPECT_EQ(takes[1].frames, 4);
+  ASSERT_EQ(b_track->options.size(), 3u);
+  EXPECT_EQ(b_track->options[1].second, "0.25");
+  EXPECT_TRUE(b_track->Has("no-backward-pass"));
+  EXPECT_FALSE(takes[0].Stage("track")->Has("no-backward-pass"));
+  EXPECT_EQ(takes[1].Stage("texture"), nullptr);
+  // JSON round trip (the batch plan).
+  const TakeSpec back = TakeSpecFromJson(TakeSpecToJson(takes[1]));
+  EXPECT_EQ(TakeSpecToJson(back), TakeSpecToJson(takes[1]));
+}
+
+TEST(PipelineFile, RejectsUnknownStagesAndMissingInputsWithOneLine) {
+  const fs::path dir = TempDir("bad");
+  std::vector<TakeSpec> takes;
+  std::string error;
+  WriteText(dir / "stage.yaml", "out: o\ntake: t\nrig: r\nstages: [track, dance]\n");
+  EXPECT_FALSE(ReadPipelineFile((dir / "stage.yaml").string(), &takes, &error));
+  EXPECT_NE(error.find("dance"), std::string::npos) << error;
+  WriteText(dir / "scan.yaml", "out: o\ntake: t\nrig: r\nstages: [track, animate]\n");
+  EXPECT_FALSE(ReadPipelineFile((dir / "scan.yaml").string(), &takes, &error));
+  EXPECT_NE(error.find("scan"), std::string::npos) << error;
+  WriteText(dir / "broken.yaml", "out: [unclosed\n");
+  EXPECT_FALSE(ReadPipelineFile((dir / "broken.yaml").string(), &takes, &error));
+  EXPECT_NE(error.find("broken.yaml"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+TEST(StagePlan, ChunksCoverTheRangeOnceAndTrackChunksOverlap) {
+  const fs::path dir = TempDir("plan");
+  WriteText(dir / "take" / "take.json", R"({"format": "mvcap-take", "frame_count": 10})");
+  TakeSpec take;
+  take.name = "t";
+  take.out_dir = (dir / "out").string();
+  take.inputs = {{"take", (dir / "take").string()}, {"rig", "r"}, {"scan", "s"}};
+  take.first_frame = 1;
+  take.stages = {StageSpec{"track", {}, 4, 2}, StageSpec{"animate", {}, 3, 4}, StageSpec{"texture"}};
+  std::vector<StagePlan> plans;
+  std::string error;
+  ASSERT_TRUE(PlanTake(take, &plans, &error)) << error;
+  ASSERT_EQ(plans.size(), 3u);
+  for (const StagePlan& p : plans) {
+    int next = 1;
+    for (const ChunkRange& c : p.chunks) {
+      EXPECT_EQ(c.own_first, next) << p.stage;
+      EXPECT_EQ(c.first, c.own_first);
+      next = c.own_end;
+    }
+    EXPECT_EQ(next, 10) << p.stage;
+  }
+  ASSERT_EQ(plans[0].chunks.size(), 3u);  // 1-5, 5-9, 9-10
+  EXPECT_EQ(plans[0].chunks[0].end, 7);   // two frames of overlap
+  EXPECT_EQ(plans[0].chunks[2].end, 10);
+  EXPECT_TRUE(plans[0].later_chunks_wait_for_first);
+  EXPECT_EQ(plans[0].PartDependencies(2), std::vector<int>{0});
+  EXPECT_EQ(plans[0].PartDependencies(kMergePart).size(), 3u);
+  EXPECT_EQ(plans[1].chunks[0].end, plans[1].chunks[0].own_end) << "animate chunks do not overlap";
+  EXPECT_FALSE(plans[2].chunked());
+  take.inputs["take"] = (dir / "missing").string();
+  EXPECT_FALSE(PlanTake(take, &plans, &error));
+  EXPECT_NE(error.find("take.json"), std::string::npos);
+}
+
+TEST(Manifest, RoundTripsAndDetectsMissingOutputs) {
+  const fs::path dir = TempDir("manifest");
+  WriteText(dir / "out" / "x.txt", "payload");
+  StageManifest m;
+  m.stage = "track";
+  m.part = "track.chunk000";
+  m.key = {{"command", {"track", "--take", "t"}}};
+  m.key_digest = KeyDigest(m.key);
+  std::string error;
+  ASSERT_TRUE(HashTree((dir / "out").string(), &m.outputs, &error));
+  m.outputs_digest = DigestOf(m.outputs);
+  ASSERT_TRUE(WriteManifest((dir / "m.json").string(), m, &error)) << error;
+  StageManifest back;
+  ASSERT_TRUE(ReadManifest((dir / "m.json").string(), &back, &error)) << error;
+  EXPECT_EQ(back.key_digest, m.key_digest);
+  EXPECT_EQ(back.outputs_digest, m.outputs_digest);
+  std::string why;
+  EXPECT_TRUE(OutputsPresent(back, (dir / "out").string(), &why)) << why;
+  WriteText(dir / "out" / "x.txt", "payload, then more");
+  EXPECT_FALSE(OutputsPresent(back, (dir / "out").string(), &why));
+  EXPECT_NE(why.find("x.txt"), std::string::npos);
+  WriteText(dir / "bad.json", "{\"format\": \"something else\"}");
+  EXPECT_FALSE(ReadManifest((dir / "bad.json").string(), &back, &error));
+}
+
+/// A track chunk folder with one triangle per frame at x = `x`, joints at x, and a BVH.
+void WriteTrackChunk(const fs::path& dir, int first, int end, double x) {
+  fs::create_directories(dir / "template_mesh");
+  std::ofstream joints(dir / "joints.csv");
+  joints << "frame,joint,x,y,z\n";
+  std::ofstream bvh(dir / "motion.bvh");
+  bvh << "HIERARCHY\nROOT pelvis\n{\n}\nMOTION\nFrames: " << end - first << "\nFrame Time: 0.04\n";
+  nlohmann::json report = {{"frames", end - first}, {"reinitializations", 1.0}, {"frame_indices", nlohmann::json::array()},
+                           {"timeline", {{"fps", 25.0}, {"first_frame", first}, {"frames", end - first}}}};
+  for (int f = first; f < end; ++f) {
+    TriMesh m;
+    m.V.resize(3, 3);
+    m.V << x, 0, 0, x, 1, 0, x, 0, 1;
+    m.F.resize(1, 3);
+    m.F << 0, 1, 2;
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.ply", f);
+    std::string error;
+    ASSERT_TRUE(WriteMesh((dir / "template_mesh" / name).string(), m, &error)) << error;
+    joints << f << ",pelvis," << x << ",0,1\n";
+    bvh << x << " " << f << "\n";
+    report["frame_indices"].push_back(f);
+  }
+  std::ofstream(dir / "report.json") << report.dump();
+}
+
+TEST(MergeTrackChunks, BlendsOnlyTheOverlapAndKeepsEveryFrameOnce) {
+  const fs::path dir = TempDir("merge");
+  // Frames 0-9 in chunks of 4 with 2 frames of overlap: [0,6) [4,10) own [0,4) [4,8) [8,10).
+  const std::vector<ChunkRange> chunks = {{0, 6, 0, 4}, {4, 10, 4, 8}, {8, 10, 8, 10}};
+  const std::vector<double> x = {0.0, 3.0, 9.0};
+  std::vector<std::string> dirs;
+  for (int k = 0; k < 3; ++k) {
+    dirs.push_back((dir / ("c" + std::to_string(k))).string());
+    WriteTrackChunk(dirs.back(), chunks[k].first, chunks[k].end, x[k]);
+  }
+  std::string error;
+  ASSERT_TRUE(MergeTrackChunks(dirs, chunks, (dir / "out").string(), &error)) << error;
+  constexpr double kTol = 1e-6;  // PLY stores float32
+  for (int f = 0; f < 10; ++f) {
+    const int k = f < 4 ? 0 : f < 8 ? 1 : 2;
+    const double w = ChunkBlendWeight(chunks, k, f);
+    const double expected = k == 0 ? x[0] : w * x[k] + (1 - w) * x[k - 1];
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.ply", f);
+    TriMesh m;
+    ASSERT_TRUE(ReadMesh((dir / "out" / "template_mesh" / name).string(), &m, &error)) << error;
+    EXPECT_NEAR(m.V(0, 0), expected, kTol) << "frame " << f;
+  }
+  // Overlap of 2 frames: weights 1/3 and 2/3, then 1.
+  EXPECT_NEAR(ChunkBlendWeight(chunks, 1, 4), 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR(ChunkBlendWeight(chunks, 1, 5), 2.0 / 3.0, 1e-12);
+  EXPECT_EQ(ChunkBlendWeight(chunks, 1, 6), 1.0);
+  std::ifstream joints(dir / "out" / "joints.csv");
+  std::string line;
+  int rows = 0;
+  std::getline(joints, line);
+  while (std::getline(joints, line)) ++rows;
+  EXPECT_EQ(rows, 10);
+  std::ifstream bvh(dir / "out" / "motion.bvh");
+  std::string text((std::istreambuf_iterator<char>(bvh)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("Frames: 10\n"), std::string::npos);
+  EXPECT_NE(text.find("\n3 5\n"), std::string::npos) << "frame 5 (weight 2/3) from chunk 1";
+  EXPECT_NE(text.find("\n0 4\n"), std::string::npos) << "frame 4 (weight 1/3) from chunk 0";
+  std::ifstream report_in(dir / "out" / "report.json");
+  const nlohmann::json report = nlohmann::json::parse(report_in);
+  EXPECT_EQ(report["frames"], 10);
+  EXPECT_EQ(report["frame_indices"].size(), 10u);
+  EXPECT_EQ(report["frame_indices"][9], 9);
+  EXPECT_EQ(report["reinitializations"], 3.0);
+  EXPECT_EQ(report["chunks"].size(), 3u);
+  // A missing chunk file is named.
+  fs::remove(fs::path(dirs[1]) / "motion.bvh");
+  EXPECT_FALSE(MergeTrackChunks(dirs, chunks, (dir / "out2").string(), &error));
+  EXPECT_NE(error.find("motion.bvh"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mvcap
