@@ -30,9 +30,9 @@ animate: { chunk_frames: $chunk }
 texture: { options: { atlas-size: 256, cameras: "cam00,cam01,cam02,cam03,cam04,cam05,cam06" } }
 takes:
   - { name: t0, take: $work/takes/t0 }
-  - { name: t1, take: $work/takes/t1, track: { options: { failure-iou: 0.7 } } }
-  - { name: t2, take: $work/takes/t2, track: { options: { no-backward-pass: "" } }, animate: { options: { ${3:-} } } }
-  - { name: t3, take: $work/takes/t3, animate: { options: { preserve-volume: "" } }, texture: { options: { atlas-size: 128 } } }
+  - { name: t1, take: $work/takes/t1, track: { options: { no-adapt-shape: "", failure-iou: 0.7 } } }
+  - { name: t2, take: $work/takes/t2, track: { options: { no-adapt-shape: "", no-backward-pass: "" } }, animate: { options: { ${3:-} } } }
+  - { name: t3, take: $work/takes/t3, track: { options: { no-adapt-shape: "" } }, animate: { options: { preserve-volume: "" } }, texture: { options: { atlas-size: 128 } } }
 YAML
 }
 
@@ -46,6 +46,7 @@ digests() {  # digests OUT_ROOT: one line per take and stage manifest
   done | grep -v chunk | sort
 }
 
+mkdir -p "$work/takes"
 for t in t0 t1 t2 t3; do
   [[ -d $work/takes/$t ]] || cp -r "$testdata/performance" "$work/takes/$t"
 done

@@ -30,7 +30,7 @@ struct CommandResult {
   std::string output;
 };
 
-CommandResult Run(const std::string& args) {
+CommandResult Mvcap(const std::string& args) {
   CommandResult r;
   const std::string command = std::string(MVCAP_BINARY) + " " + args + " 2>&1";
   FILE* pipe = ::popen(command.c_str(), "r");
@@ -73,7 +73,7 @@ class PipelineRun : public ::testing::Test {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     std::ofstream(dir_ / "pipeline.yaml") << PipelineText(128);
-    first_ = Run("run " + (dir_ / "pipeline.yaml").string() + " --jobs 2");
+    first_ = Mvcap("run " + (dir_ / "pipeline.yaml").string() + " --jobs 2");
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
@@ -107,7 +107,7 @@ TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
 TEST_F(PipelineRun, RerunDoesNoWork) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   const std::string before = Manifest("a", "texture");
-  const CommandResult again = Run("run " + (dir_ / "pipeline.yaml").string());
+  const CommandResult again = Mvcap("run " + (dir_ / "pipeline.yaml").string());
   ASSERT_EQ(again.status, 0) << again.output;
   EXPECT_NE(again.output.find("0 tasks run"), std::string::npos) << again.output;
   EXPECT_EQ(Manifest("a", "texture"), before);
@@ -138,7 +138,7 @@ TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
   const std::string track_a = Manifest("a", "track"), animate_a = Manifest("a", "animate");
   const std::string texture_a = Manifest("a", "texture"), track_b = Manifest("b", "track");
   std::ofstream(dir_ / "pipeline.yaml") << PipelineText(96);
-  const CommandResult changed = Run("run " + (dir_ / "pipeline.yaml").string());
+  const CommandResult changed = Mvcap("run " + (dir_ / "pipeline.yaml").string());
   ASSERT_EQ(changed.status, 0) << changed.output;
   EXPECT_NE(changed.output.find("1 tasks run"), std::string::npos) << changed.output;
   EXPECT_EQ(Manifest("a", "track"), track_a);
@@ -146,6 +146,7 @@ TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
   EXPECT_EQ(Manifest("b", "track"), track_b);
   EXPECT_NE(Manifest("a", "texture"), texture_a);
   std::ofstream(dir_ / "pipeline.yaml") << PipelineText(128);
+  ASSERT_EQ(Mvcap("run " + (dir_ / "pipeline.yaml").string()).status, 0);  // back to the first state
 }
 
 TEST_F(PipelineRun, AStageKilledHalfwayKeepsThePreviousOutputsAndIsRedone) {
@@ -191,13 +192,13 @@ TEST_F(PipelineRun, ACorruptedTakeFailsAloneWithOneLine) {
   text.replace(text.find("  - { name: b"), std::string::npos,
                "  - { name: bad, take: " + bad.string() + ", stages: [track, animate] }\n");
   std::ofstream(dir_ / "with_bad.yaml") << text;
-  const CommandResult r = Run("run " + (dir_ / "with_bad.yaml").string());
+  const CommandResult r = Mvcap("run " + (dir_ / "with_bad.yaml").string());
   EXPECT_EQ(r.status, 1) << r.output;
   const std::string last = r.output.substr(r.output.rfind("mvcap: error: "));
   EXPECT_NE(last.find("take bad: track"), std::string::npos) << last;
   EXPECT_EQ(last.find('\n'), last.size() - 1) << "one line";
-  EXPECT_NE(r.output.find("bad animate: skipped"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("1 failed, 1 skipped"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bad animate.chunk000: skipped"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("1 failed, 3 skipped"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(Out("a") / "manifests" / "texture.json")) << "the good take is untouched";
   EXPECT_FALSE(fs::exists(dir_ / "runs" / "bad" / "manifests" / "track.json"));
 }
