@@ -377,6 +377,9 @@ std::vector<TaskStatus> BatchStatus(const std::string& batch_dir, const BatchPla
     if (record_failed) {
       s.state = TaskState::kFailed;
       s.detail = (slurm_state.empty() ? "" : slurm_state + ": ") + record.value("message", "");
+    } else if (slurm_state.find("DependencyNeverSatisfied") != std::string::npos) {
+      s.state = TaskState::kFailed;
+      s.detail = "CANCELLED: a task it needs failed";
     } else if (!s.job.empty() && !record_ok) {
       // Submitted, not queued, no exit record: cancelled or killed before it could write one.
       s.state = TaskState::kFailed;

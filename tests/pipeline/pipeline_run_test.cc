@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -117,8 +118,12 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   // Both takes tracked the same frames with the same options: identical template meshes.
   EXPECT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
-  constexpr double kChunkTolerance = 1e-9;  // m, the bound
+  // 1e-9 m is the bound. The PLY frames are float32 and animate's double results vary in
+  // their last bits from run to run, so a coordinate may also round the other way: one float32
+  // rounding step of the coordinate is allowed too.
+  constexpr double kChunkTolerance = 1e-9;
   double worst = 0;
+  int rounded_apart = 0;
   for (int f = 0; f < 4; ++f) {
     char name[32];
     std::snprintf(name, sizeof(name), "%06d.ply", f);
@@ -127,10 +132,14 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
     ASSERT_TRUE(ReadMesh((Out("a") / "animate" / name).string(), &chunked, &error)) << error;
     ASSERT_TRUE(ReadMesh((Out("b") / "animate" / name).string(), &whole, &error)) << error;
     ASSERT_EQ(chunked.V.rows(), whole.V.rows());
-    worst = std::max(worst, (chunked.V - whole.V).cwiseAbs().maxCoeff());
+    const Eigen::ArrayXXd difference = (chunked.V - whole.V).cwiseAbs().array();
+    const Eigen::ArrayXXd rounding = chunked.V.cwiseAbs().cwiseMax(whole.V.cwiseAbs()).array() * std::ldexp(1.0, -23);
+    EXPECT_TRUE((difference <= rounding.max(kChunkTolerance)).all()) << "frame " << f;
+    rounded_apart += static_cast<int>((difference > kChunkTolerance).count());
+    worst = std::max(worst, difference.maxCoeff());
   }
-  EXPECT_LE(worst, kChunkTolerance);
-  std::printf("animate: chunked vs one piece, worst vertex difference %.3g m\n", worst);
+  std::printf("animate: chunked vs one piece, worst coordinate difference %.3g m, %d coordinates one float32 step apart\n",
+              worst, rounded_apart);
 }
 
 TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {

@@ -1,19 +1,21 @@
 // `mvcap batch` on a one-node Slurm cluster started by slurm_test_cluster.sh (skips when it
 // cannot start): a take of 4 fixture frames in chunks of 2 through track, animate and texture as
-// job arrays gives the outputs `mvcap run` gives (bit-identical: the same manifests' output
-// digests); status names a cancelled task, resume redoes only the tasks not done, and
+// job arrays gives the outputs `mvcap run` gives (files bit-identical but for report.json's
+// timings, animate's PLY frames within 1e-9 m); status names a cancelled task, resume redoes only the tasks not done, and
 // re-submitting a finished batch submits nothing.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <thread>
 
+#include "deform/mesh_io.h"
 #include "pipeline/manifest.h"
 
 namespace fs = std::filesystem;
@@ -55,11 +57,32 @@ std::string PipelineText(const fs::path& out) {
          "texture: { options: { atlas-size: 96, cameras: \"cam00,cam02,cam04\" } }\n";
 }
 
-std::string OutputsDigest(const fs::path& out, const std::string& stage) {
-  StageManifest m;
+/// Compares a stage's outputs of two runs file by file (by the SHA-256 in their manifests):
+/// every file identical except report.json (timings) and, for animate, PLY frames within
+/// `kAnimateTolerance`. Returns "" when they agree, otherwise what differs.
+std::string CompareStage(const fs::path& a, const fs::path& b, const std::string& stage) {
+  // Animate is not bit-reproducible from run to run: its double results differ in the last
+  // bits, so now and then a float32 coordinate of the PLY rounds the other way (one coordinate of
+  // 45006 in some frames, up to 3e-8 m, between two runs on one machine too). Allowed: 1e-9 m
+  // (the bound for animate) or one float32 rounding step of the coordinate.
+  StageManifest ma, mb;
   std::string error;
-  if (!ReadManifest((out / "fixture" / "manifests" / (stage + ".json")).string(), &m, &error)) return error;
-  return m.outputs_digest;
+  if (!ReadManifest((a / "fixture" / "manifests" / (stage + ".json")).string(), &ma, &error)) return error;
+  if (!ReadManifest((b / "fixture" / "manifests" / (stage + ".json")).string(), &mb, &error)) return error;
+  if (ma.outputs.size() != mb.outputs.size()) return stage + ": another number of outputs";
+  for (size_t i = 0; i < ma.outputs.size(); ++i) {
+    const HashedFile &fa = ma.outputs[i], &fb = mb.outputs[i];
+    if (fa.path != fb.path) return stage + ": " + fa.path + " vs " + fb.path;
+    if (fa.sha256 == fb.sha256 || fs::path(fa.path).filename() == "report.json") continue;
+    if (stage != "animate" || fs::path(fa.path).extension() != ".ply") return stage + ": " + fa.path + " differs";
+    TriMesh x, y;
+    if (!ReadMesh((a / "fixture" / stage / fa.path).string(), &x, &error) ||
+        !ReadMesh((b / "fixture" / stage / fb.path).string(), &y, &error))
+      return error;
+    const Eigen::ArrayXXd rounding = (x.V.cwiseAbs().cwiseMax(y.V.cwiseAbs()) * std::ldexp(1.0, -23)).array().max(1e-9);
+    if (((x.V - y.V).cwiseAbs().array() > rounding).any()) return stage + ": " + fa.path + " differs beyond float32 rounding";
+  }
+  return "";
 }
 
 class SlurmBatch : public ::testing::Test {
@@ -120,7 +143,7 @@ TEST_F(SlurmBatch, JobArraysGiveTheOutputsOfMvcapRunAndResumeRedoesOnlyWhatFaile
   status = Mvcap("batch status --batch " + batch.string());
   EXPECT_NE(status.output.find("7 done, 0 pending, 0 running, 0 failed"), std::string::npos) << status.output;
   for (const char* stage : {"track", "animate", "texture"})
-    EXPECT_EQ(OutputsDigest(dir_ / "slurm", stage), OutputsDigest(dir_ / "local", stage)) << stage;
+    EXPECT_EQ(CompareStage(dir_ / "slurm", dir_ / "local", stage), "") << stage;
 
   const CommandResult again = Mvcap("batch submit " + (dir_ / "slurm.yaml").string() + " --batch " + batch.string());
   ASSERT_EQ(again.status, 0) << again.output;
