@@ -89,20 +89,39 @@ std::map<std::string, std::pair<std::string, std::string>> QueuedTasks() {
   return queued;
 }
 
-/// The controller's record of an array task (kept MinJobAge seconds after it ends):
-/// "JobState=... Reason=... ExitCode=..." fields, or empty.
-std::map<std::string, std::string> JobRecord(const std::string& ref) {
+/// The fields of one line of `scontrol -o show job` ("JobState" -> "CANCELLED", ...).
+std::map<std::string, std::string> RecordFields(const std::string& line) {
   std::map<std::string, std::string> fields;
-  int status = 0;
-  const std::string out = Capture("scontrol -o show job " + Quote(ref), &status);
-  if (status != 0) return fields;
-  std::stringstream ss(out.substr(0, out.find('\n')));
+  std::stringstream ss(line);
   std::string field;
   while (ss >> field) {
     const size_t eq = field.find('=');
     if (eq != std::string::npos) fields[field.substr(0, eq)] = field.substr(eq + 1);
   }
   return fields;
+}
+
+/// The controller's record of an array task "JOB_INDEX" (kept MinJobAge seconds after it ends):
+/// its own record, or the array's record when the task never left the pending array (cancelled
+/// while it waited); empty when the controller has none.
+std::map<std::string, std::string> JobRecord(const std::string& ref) {
+  int status = 0;
+  const std::string job = ref.substr(0, ref.find('_'));
+  const std::string index = ref.find('_') == std::string::npos ? "" : ref.substr(ref.find('_') + 1);
+  const std::string out = Capture("scontrol -o show job " + Quote(job), &status);
+  if (status != 0) return {};
+  std::stringstream ss(out);
+  std::string line;
+  std::map<std::string, std::string> fallback;
+  while (std::getline(ss, line)) {
+    const auto fields = RecordFields(line);
+    if (!fields.count("JobState")) continue;
+    if (fields.count("ArrayTaskId") && fields.at("ArrayTaskId") == index) return fields;
+    const std::string task = fields.count("ArrayTaskId") ? fields.at("ArrayTaskId") : "";
+    const bool whole_array = task.find_first_of("-,[") != std::string::npos || task == "4294967294";
+    if (fallback.empty() && whole_array) fallback = fields;
+  }
+  return fallback;
 }
 
 std::string WriteScript(const std::string& batch_dir, const TakeSpec& take, const std::string& stage, bool merge,
