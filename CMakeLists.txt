@@ -12,6 +12,14 @@ option(MVCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MVCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" ON)
 option(MVCAP_WITH_ARAVIS "Build the Aravis (GigE Vision / USB3 Vision) frame source" ON)
 option(MVCAP_WITH_V4L2 "Build the V4L2 frame source" ON)
+# The operator console (mvcap console) bundles its web page with npm at build time.
+find_program(MVCAP_NPM npm)
+if(MVCAP_NPM)
+  set(console_default ON)
+else()
+  set(console_default OFF)
+endif()
+option(MVCAP_WITH_CONSOLE "Build the operator console (needs npm and cpp-httplib)" ${console_default})
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -54,7 +62,7 @@ endif()
 # capture, deform -> (nothing); calibration -> capture; render -> calibration, deform;
 # studio -> render, capture; tracking -> calibration, capture, deform, render;
 # texture -> calibration, capture, deform, render; export -> calibration, capture, deform;
-# apps -> all.
+# console -> capture, calibration, deform, tracking; apps -> all.
 add_subdirectory(capture)
 add_subdirectory(deform)
 add_subdirectory(calibration)
@@ -63,6 +71,9 @@ add_subdirectory(studio)
 add_subdirectory(tracking)
 add_subdirectory(texture)
 add_subdirectory(export)
+if(MVCAP_WITH_CONSOLE)
+  add_subdirectory(console)
+endif()
 add_subdirectory(apps)
 if(MVCAP_BUILD_TESTS)
   add_subdirectory(tests)

@@ -7,3 +7,8 @@ target_link_libraries(mvcap PRIVATE mvcap::export mvcap::texture mvcap::tracking
 target_compile_options(mvcap PRIVATE ${MVCAP_WARNINGS})
 target_compile_definitions(mvcap PRIVATE MVCAP_DEFAULT_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")
 install(TARGETS mvcap RUNTIME DESTINATION bin)
+if(MVCAP_WITH_CONSOLE)
+  target_sources(mvcap PRIVATE cmd_console.cc)
+  target_link_libraries(mvcap PRIVATE mvcap::console)
+  set_source_files_properties(mvcap.cc PROPERTIES COMPILE_DEFINITIONS MVCAP_WITH_CONSOLE=1)
+endif()

@@ -27,5 +27,6 @@ void RegisterTrackCommand(CLI::App& app);
 void RegisterSilhouettesCommand(CLI::App& app);
 void RegisterBlenderCommand(CLI::App& app);
 void RegisterTextureCommand(CLI::App& app);
+void RegisterConsoleCommand(CLI::App& app);  // when built with MVCAP_WITH_CONSOLE
 
 }  // namespace mvcap

@@ -24,6 +24,9 @@ int main(int argc, char** argv) {
   mvcap::RegisterAnimateCommand(app);
   mvcap::RegisterBlenderCommand(app);
   mvcap::RegisterTextureCommand(app);
+#ifdef MVCAP_WITH_CONSOLE
+  mvcap::RegisterConsoleCommand(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -2,3 +2,6 @@
 foreach(module capture calibration deform render studio tracking texture export apps)
   add_subdirectory(${module})
 endforeach()
+if(MVCAP_WITH_CONSOLE)
+  add_subdirectory(console)
+endif()

@@ -1,0 +1,3 @@
+// The page's state, also reachable as window.mvcap for the end-to-end tests.
+export const state = {};
+window.mvcap = state;

@@ -1,0 +1,95 @@
+// Shared by the console's browser tests: starts `mvcap console` on a free port, reads the URL it
+// prints, and opens it in Debian's headless Chromium through playwright-core (no browser
+// download). Exits 77 (ctest: skipped) with a message when chromium or playwright-core is absent.
+import { spawn } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import path from 'node:path';
+
+export const bin = process.env.MVCAP_BIN;
+export const testdata = process.env.MVCAP_TESTDATA_DIR;
+export const out = process.env.MVCAP_TEST_OUT || '/tmp/mvcap_console_test';
+
+export function skip(message) {
+  console.log(`skipped: ${message}`);
+  process.exit(77);
+}
+
+export function loadChromium() {
+  const chromiumPath = process.env.MVCAP_CHROMIUM || '/usr/bin/chromium';
+  if (!fs.existsSync(chromiumPath)) skip(`${chromiumPath} not found`);
+  let playwright;
+  try {
+    playwright = createRequire(path.join(process.env.MVCAP_NODE_MODULES || '.', 'x.js'))('playwright-core');
+  } catch (e) {
+    skip(`playwright-core not found (${e.message})`);
+  }
+  return { chromium: playwright.chromium, chromiumPath };
+}
+
+export function fail(message) {
+  console.error(`FAIL: ${message}`);
+  process.exitCode = 1;
+  throw new Error(message);
+}
+
+export function check(condition, message) {
+  if (!condition) fail(message);
+  console.log(`ok: ${message}`);
+}
+
+/// Starts the console with `args`; resolves to {proc, url, origin} once it printed its URL.
+export function startConsole(args) {
+  return new Promise((resolve, reject) => {
+    const proc = spawn(bin, ['console', '--port', '0', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
+    let stdout = '';
+    let stderr = '';
+    const timer = setTimeout(() => reject(new Error(`console did not start: ${stderr}`)), 60000);
+    proc.stdout.on('data', (d) => {
+      stdout += d;
+      const m = stdout.match(/open (http:\/\/\S+)\r?\n/);
+      if (m) {
+        clearTimeout(timer);
+        const url = new URL(m[1]);
+        resolve({ proc, url: m[1], origin: url.origin, token: url.searchParams.get('token'), stderr: () => stderr });
+      }
+    });
+    proc.stderr.on('data', (d) => { stderr += d; });
+    proc.on('exit', (code) => reject(new Error(`console exited ${code}: ${stderr}`)));
+  });
+}
+
+export async function stopConsole(c) {
+  if (!c || c.proc.exitCode !== null) return;
+  const exited = new Promise((r) => c.proc.once('exit', r));
+  c.proc.kill('SIGTERM');
+  await Promise.race([exited, new Promise((r) => setTimeout(r, 10000))]);
+}
+
+/// Runs `body({browser, page, console})` against a console started with `args`, always cleaning up.
+export async function withConsole(args, body) {
+  const { chromium, chromiumPath } = loadChromium();
+  fs.mkdirSync(out, { recursive: true });
+  let c = null;
+  let browser = null;
+  try {
+    c = await startConsole(args);
+    browser = await chromium.launch({ executablePath: chromiumPath, args: ['--no-sandbox', '--enable-unsafe-swiftshader'] });
+    // bypassCSP: playwright's polling waitForFunction evaluates strings, which the page's CSP forbids.
+    const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, bypassCSP: true });
+    const page = await context.newPage();
+    page.setDefaultTimeout(60000);
+    page.on('pageerror', (e) => console.error(`page error: ${e.message}`));
+    page.on('response', (r) => { if (r.status() >= 400) console.error(`page got ${r.status()}: ${r.url()}`); });
+    await body({ browser, page, console: c });
+  } catch (e) {
+    console.error(e.stack || e.message);
+    if (c) console.error(c.stderr().slice(-2000));
+    process.exitCode = 1;
+  } finally {
+    if (browser) await browser.close();
+    await stopConsole(c);
+  }
+}
+
+export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
