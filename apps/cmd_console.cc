@@ -81,6 +81,7 @@ void RegisterConsoleCommand(CLI::App& app) {
   cmd->add_option("--codec", a->codec, "Recording codec: ffv1, mjpeg or raw")
       ->check(CLI::IsMember({"ffv1", "mjpeg", "raw"}));
   cmd->add_option("--board", a->options.board, "board.yaml for the calibration view");
+  cmd->add_option("--rig", a->options.rig, "Rig the reviewed results were tracked with (default <results>/calibration/rig.yaml)");
   cmd->callback([a] { Run(*a); });
 }
 

@@ -1,5 +1,8 @@
 #include "console/console_server.h"
 
+// Eigen (review_session.h) before httplib.h: <resolv.h> defines a macro _res that breaks Eigen.
+#include "console/review_session.h"
+
 #include <httplib.h>
 #include <spdlog/spdlog.h>
 
@@ -14,6 +17,8 @@
 #include "console/live_routes.h"
 #include "console/live_session.h"
 #include "console/request_guard.h"
+#include "console/review_routes.h"
+#include "console/review_session.h"
 #include "console/served_folders.h"
 
 namespace mvcap {
@@ -26,6 +31,7 @@ struct ConsoleServer::Impl {
   RequestGuard guard;
   ServedFolders folders;
   std::unique_ptr<LiveSession> live;
+  std::unique_ptr<ReviewSession> review;
   int port = 0;
 };
 
@@ -103,7 +109,7 @@ void AddFileRoutes(ConsoleServer::Impl* d) {
     SendJson(res, {{"version", 1},
                    {"cameras", d->live ? d->live->num_cameras() : 0},
                    {"folders", folders},
-                   {"views", {{"live", d->live != nullptr}}}});
+                   {"views", {{"live", d->live != nullptr}, {"review", d->review != nullptr}}}});
   });
 }
 
@@ -121,6 +127,7 @@ ConsoleServer::ConsoleServer() : impl_(std::make_unique<Impl>()) {}
 ConsoleServer::~ConsoleServer() {
   Stop();
   impl_->live.reset();
+  impl_->review.reset();
 }
 
 std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& options,
@@ -141,12 +148,20 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
     d->live = LiveSession::Open(live, error);
     if (!d->live) return nullptr;
   }
+  for (const std::string& dir : options.folders) {
+    const fs::path p(dir);
+    if (!fs::exists(p / "tracking" / "report.json") && !fs::exists(p / "joints.csv")) continue;
+    d->review = ReviewSession::Open(dir, options.rig, error);
+    if (!d->review) return nullptr;
+    break;
+  }
   const int threads = options.threads;
   d->server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   AddGuard(d);
   AddAssetRoutes(d);
   AddFileRoutes(d);
   if (d->live) AddLiveRoutes(d->server, d->live.get());
+  if (d->review) AddReviewRoutes(d->server, d->review.get());
   d->port = options.port == 0 ? d->server.bind_to_any_port(options.listen)
                               : (d->server.bind_to_port(options.listen, options.port) ? options.port : -1);
   if (d->port <= 0) {

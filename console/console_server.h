@@ -19,10 +19,14 @@ struct ConsoleOptions {
   int port = 8470;                   ///< 0: any free port (ConsoleServer::port() says which)
   std::string token;                 ///< "" draws a random one (console/access_token.h)
   std::vector<std::string> camera_specs;  ///< live cameras (`mvcap capture --camera` specs)
-  std::vector<std::string> folders;  ///< takes and results folders the page may open
+  /// Takes and results folders the page may open; the first results folder (a track report in
+  /// it or in its tracking/) is reviewed.
+  std::vector<std::string> folders;
   std::string record_dir = ".";      ///< recorded takes go to record_dir/<name>
   RecorderOptions recorder;          ///< codec, queue for recording
   std::string board;                 ///< board.yaml for the calibration view ("" : none)
+  /// The rig the reviewed results were tracked with ("": <results>/calibration/rig.yaml).
+  std::string rig;
   int threads = 8;                   ///< HTTP worker threads
   /// Throws std::invalid_argument naming the field when out of range.
   void Check() const;

@@ -1,8 +1,9 @@
 import { getJson } from './api.js';
 import { state } from './state.js';
 import { createLiveView } from './live.js';
+import { createReviewView } from './review.js';
 
-const factories = { live: createLiveView };
+const factories = { live: createLiveView, review: createReviewView };
 
 async function main() {
   const info = await getJson('/api/info');

@@ -1,7 +1,7 @@
 // Shared by the console's browser tests: starts `mvcap console` on a free port, reads the URL it
 // prints, and opens it in Debian's headless Chromium through playwright-core (no browser
 // download). Exits 77 (ctest: skipped) with a message when chromium or playwright-core is absent.
-import { spawn } from 'node:child_process';
+import { spawn, spawnSync } from 'node:child_process';
 import { createRequire } from 'node:module';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -93,3 +93,23 @@ export async function withConsole(args, body) {
 }
 
 export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+/// A small results folder with the layout `mvcap demo` writes (tracking/, animation/): the first
+/// `frames` frames of the fixture's performance tracked with the ground-truth rig, and the scan
+/// animated by them. Made once per build folder.
+export function ensureResults(frames = 5) {
+  const dir = path.join(out, `results_${frames}`);
+  if (fs.existsSync(path.join(dir, 'animation', 'report.json'))) return dir;
+  fs.rmSync(dir, { recursive: true, force: true });
+  fs.mkdirSync(dir, { recursive: true });
+  const run = (args) => {
+    const r = spawnSync(bin, args, { encoding: 'utf8' });
+    if (r.status !== 0) throw new Error(`mvcap ${args[0]} failed: ${r.stderr.slice(-1000)}`);
+  };
+  run(['track', '--take', `${testdata}/performance`, '--rig', `${testdata}/rig.yaml`, '--template',
+       `${testdata}/bodies/template.json`, '--max-frames', String(frames), '--no-adapt-shape',
+       '--out', path.join(dir, 'tracking')]);
+  run(['animate', '--scan', `${testdata}/bodies/scan.ply`, '--template-seq', path.join(dir, 'tracking', 'template_mesh'),
+       '--template-skin', `${testdata}/bodies/template.json`, '--out', path.join(dir, 'animation'), '--format', 'glb']);
+  return dir;
+}
