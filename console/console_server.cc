@@ -4,6 +4,8 @@
 #include "console/review_session.h"
 
 #include <httplib.h>
+
+#include "calibration/board.h"
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
@@ -12,6 +14,8 @@
 #include <stdexcept>
 
 #include "console/access_token.h"
+#include "console/calibration_monitor.h"
+#include "console/calibration_routes.h"
 #include "console/embedded_assets.h"
 #include "console/http_util.h"
 #include "console/live_routes.h"
@@ -32,6 +36,7 @@ struct ConsoleServer::Impl {
   ServedFolders folders;
   std::unique_ptr<LiveSession> live;
   std::unique_ptr<ReviewSession> review;
+  std::unique_ptr<CalibrationMonitor> calibration;
   int port = 0;
 };
 
@@ -109,7 +114,8 @@ void AddFileRoutes(ConsoleServer::Impl* d) {
     SendJson(res, {{"version", 1},
                    {"cameras", d->live ? d->live->num_cameras() : 0},
                    {"folders", folders},
-                   {"views", {{"live", d->live != nullptr}, {"review", d->review != nullptr}}}});
+                   {"views", {{"live", d->live != nullptr}, {"review", d->review != nullptr},
+                              {"calibration", d->calibration != nullptr}}}});
   });
 }
 
@@ -126,6 +132,7 @@ ConsoleServer::ConsoleServer() : impl_(std::make_unique<Impl>()) {}
 
 ConsoleServer::~ConsoleServer() {
   Stop();
+  impl_->calibration.reset();
   impl_->live.reset();
   impl_->review.reset();
 }
@@ -155,6 +162,18 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
     if (!d->review) return nullptr;
     break;
   }
+  if (d->live && !options.board.empty()) {
+    Board board;
+    if (!ReadBoard(options.board, &board, error)) return nullptr;
+    std::string take;
+    for (const std::string& spec : options.camera_specs)
+      if (spec.rfind("take:", 0) == 0) take = spec.substr(5);
+    for (const std::string& dir : options.folders)
+      if (take.empty() && fs::exists(fs::path(dir) / "take.json")) take = dir;
+    d->calibration = std::make_unique<CalibrationMonitor>(
+        d->live.get(), board, options.board, take,
+        (fs::path(options.record_dir) / "calibration").string(), d->run_stage);
+  }
   const int threads = options.threads;
   d->server.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   AddGuard(d);
@@ -162,6 +181,7 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
   AddFileRoutes(d);
   if (d->live) AddLiveRoutes(d->server, d->live.get());
   if (d->review) AddReviewRoutes(d->server, d->review.get());
+  if (d->calibration) AddCalibrationRoutes(d->server, d->calibration.get());
   d->port = options.port == 0 ? d->server.bind_to_any_port(options.listen)
                               : (d->server.bind_to_port(options.listen, options.port) ? options.port : -1);
   if (d->port <= 0) {

@@ -2,8 +2,9 @@ import { getJson } from './api.js';
 import { state } from './state.js';
 import { createLiveView } from './live.js';
 import { createReviewView } from './review.js';
+import { createCalibrationView } from './calibration.js';
 
-const factories = { live: createLiveView, review: createReviewView };
+const factories = { live: createLiveView, review: createReviewView, calibration: createCalibrationView };
 
 async function main() {
   const info = await getJson('/api/info');
