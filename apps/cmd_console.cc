@@ -81,6 +81,9 @@ void RegisterConsoleCommand(CLI::App& app) {
   cmd->add_option("--codec", a->codec, "Recording codec: ffv1, mjpeg or raw")
       ->check(CLI::IsMember({"ffv1", "mjpeg", "raw"}));
   cmd->add_option("--board", a->options.board, "board.yaml for the calibration view");
+  cmd->add_option("--scan", a->options.scan, "Scan for the marker placement view (with --template-skin)");
+  cmd->add_option("--template-skin", a->options.template_skin, "Skinned template (.json) for the marker placement view");
+  cmd->add_option("--markers", a->options.markers, "markers.json to start the marker placement from (default: the automatic set)");
   cmd->add_option("--rig", a->options.rig, "Rig the reviewed results were tracked with (default <results>/calibration/rig.yaml)");
   cmd->callback([a] { Run(*a); });
 }

@@ -6,7 +6,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 set(web_src ${CMAKE_CURRENT_SOURCE_DIR}/web)
 set(web_bin ${CMAKE_CURRENT_BINARY_DIR}/web)
-set(web_js api.js state.js main.js live.js review.js three_view.js calibration.js)
+set(web_js api.js state.js main.js live.js review.js three_view.js calibration.js markers.js)
 list(TRANSFORM web_js PREPEND ${web_src}/src/ OUTPUT_VARIABLE web_js_paths)
 
 add_custom_command(
@@ -40,7 +40,7 @@ add_custom_command(
 mvcap_add_library(NAME console
   SRCS access_token.cc served_folders.cc request_guard.cc http_util.cc live_source.cc
        live_session.cc live_routes.cc mesh_wire.cc review_session.cc review_routes.cc
-       calibration_monitor.cc calibration_routes.cc
+       calibration_monitor.cc calibration_routes.cc marker_editor.cc marker_routes.cc
        console_server.cc
        ${CMAKE_CURRENT_BINARY_DIR}/embedded_assets.cc
   PUBLIC_LINK mvcap::capture nlohmann_json::nlohmann_json

@@ -2,6 +2,7 @@
 
 // Eigen (review_session.h) before httplib.h: <resolv.h> defines a macro _res that breaks Eigen.
 #include "console/review_session.h"
+#include "console/marker_editor.h"
 
 #include <httplib.h>
 
@@ -19,6 +20,7 @@
 #include "console/embedded_assets.h"
 #include "console/http_util.h"
 #include "console/live_routes.h"
+#include "console/marker_routes.h"
 #include "console/live_session.h"
 #include "console/request_guard.h"
 #include "console/review_routes.h"
@@ -37,6 +39,7 @@ struct ConsoleServer::Impl {
   std::unique_ptr<LiveSession> live;
   std::unique_ptr<ReviewSession> review;
   std::unique_ptr<CalibrationMonitor> calibration;
+  std::unique_ptr<MarkerEditor> markers;
   int port = 0;
 };
 
@@ -115,7 +118,8 @@ void AddFileRoutes(ConsoleServer::Impl* d) {
                    {"cameras", d->live ? d->live->num_cameras() : 0},
                    {"folders", folders},
                    {"views", {{"live", d->live != nullptr}, {"review", d->review != nullptr},
-                              {"calibration", d->calibration != nullptr}}}});
+                              {"calibration", d->calibration != nullptr},
+                              {"markers", d->markers != nullptr}}}});
   });
 }
 
@@ -135,6 +139,7 @@ ConsoleServer::~ConsoleServer() {
   impl_->calibration.reset();
   impl_->live.reset();
   impl_->review.reset();
+  impl_->markers.reset();
 }
 
 std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& options,
@@ -160,6 +165,16 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
     if (!fs::exists(p / "tracking" / "report.json") && !fs::exists(p / "joints.csv")) continue;
     d->review = ReviewSession::Open(dir, options.rig, error);
     if (!d->review) return nullptr;
+    if (!options.scan.empty() && !options.template_skin.empty()) {
+      MarkerEditorInputs inputs;
+      inputs.scan = options.scan;
+      inputs.template_skin = options.template_skin;
+      inputs.template_seq = ((fs::exists(p / "tracking") ? p / "tracking" : p) / "template_mesh").string();
+      inputs.markers = options.markers;
+      inputs.save_path = (fs::path(options.record_dir) / "markers.json").string();
+      d->markers = MarkerEditor::Open(inputs, error);
+      if (!d->markers) return nullptr;
+    }
     break;
   }
   if (d->live && !options.board.empty()) {
@@ -182,6 +197,7 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
   if (d->live) AddLiveRoutes(d->server, d->live.get());
   if (d->review) AddReviewRoutes(d->server, d->review.get());
   if (d->calibration) AddCalibrationRoutes(d->server, d->calibration.get());
+  if (d->markers) AddMarkerRoutes(d->server, d->markers.get());
   d->port = options.port == 0 ? d->server.bind_to_any_port(options.listen)
                               : (d->server.bind_to_port(options.listen, options.port) ? options.port : -1);
   if (d->port <= 0) {

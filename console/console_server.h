@@ -27,6 +27,10 @@ struct ConsoleOptions {
   std::string board;                 ///< board.yaml for the calibration view ("" : none)
   /// The rig the reviewed results were tracked with ("": <results>/calibration/rig.yaml).
   std::string rig;
+  /// Marker placement: the scan and the skinned template (.json); the tracked template_mesh/
+  /// comes from the reviewed results. Saved markers go to record_dir/markers.json.
+  std::string scan, template_skin;
+  std::string markers;  ///< markers.json to start from ("": the default set)
   int threads = 8;                   ///< HTTP worker threads
   /// Throws std::invalid_argument naming the field when out of range.
   void Check() const;

@@ -55,7 +55,7 @@ export function createCalibrationView(root, info) {
     if (!view) { view = new ThreeView(canvas3d, { target: [0, 0, 1], distance: 9 }); view.resize(); }
     const points = [], colours = [];
     for (const c of cams) if (c.centre_in_world) { points.push(...c.centre_in_world); colours.push(1, c === weakest ? 0.2 : 1, 0.2); }
-    view.setPoints('cameras', points, colours, 0.25);
+    view.setPoints('cameras', points, colours, 12);
     calib.reportShown = true;
   }
 

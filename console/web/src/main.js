@@ -3,8 +3,9 @@ import { state } from './state.js';
 import { createLiveView } from './live.js';
 import { createReviewView } from './review.js';
 import { createCalibrationView } from './calibration.js';
+import { createMarkersView } from './markers.js';
 
-const factories = { live: createLiveView, review: createReviewView, calibration: createCalibrationView };
+const factories = { live: createLiveView, review: createReviewView, calibration: createCalibrationView, markers: createMarkersView };
 
 async function main() {
   const info = await getJson('/api/info');

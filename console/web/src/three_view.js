@@ -22,6 +22,7 @@ export class ThreeView {
     this.camera.position.set(target[0] + distance * 0.6, target[1] - distance, target[2] + 0.6);
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.target.set(...target);
+    this.controls.update();
     this.controls.addEventListener('change', () => this.render());
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 2.2));
     const sun = new THREE.DirectionalLight(0xffffff, 1.5);
@@ -75,12 +76,13 @@ export class ThreeView {
     this.render();
   }
 
-  setPoints(name, points, colors, size = 0.03, offset = [0, 0, 0]) {
+  /// Points drawn `size` pixels wide whatever their distance.
+  setPoints(name, points, colors, size = 8, offset = [0, 0, 0]) {
     if (this.objects[name]) { this.scene.remove(this.objects[name]); this.objects[name].geometry.dispose(); }
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(points), 3));
     geometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(colors), 3));
-    const obj = new THREE.Points(geometry, new THREE.PointsMaterial({ size, vertexColors: true, depthTest: false }));
+    const obj = new THREE.Points(geometry, new THREE.PointsMaterial({ size, sizeAttenuation: false, vertexColors: true, depthTest: false }));
     obj.position.set(...offset);
     obj.renderOrder = 3;
     this.objects[name] = obj;
