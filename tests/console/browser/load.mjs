@@ -1,0 +1,56 @@
+// Load: 8 cameras replayed at 25 fps while the page shows them at its default refresh (10 Hz,
+// 240 px tiles): the console's own CPU time with the page closed and open, and the recorder's
+// drops over a 10 s take. Prints the figures; asserts only that the take is consistent and, when
+// the machine is quiet (1-minute load average below the number of cores), that nothing dropped.
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { check, out, sleep, testdata, withConsole } from './harness.mjs';
+
+const kWindowMs = 15000;
+const kRecordSeconds = 10;
+const recordDir = path.join(out, 'load_records');
+fs.rmSync(recordDir, { recursive: true, force: true });
+fs.mkdirSync(recordDir, { recursive: true });
+
+function cpuSeconds(pid) {
+  const fields = fs.readFileSync(`/proc/${pid}/stat`, 'utf8').split(') ')[1].split(' ');
+  return (Number(fields[11]) + Number(fields[12])) / 100;  // utime + stime, clock ticks at 100 Hz
+}
+
+async function cpuShare(pid) {
+  const c0 = cpuSeconds(pid);
+  const t0 = Date.now();
+  await sleep(kWindowMs);
+  return (cpuSeconds(pid) - c0) / ((Date.now() - t0) / 1000);
+}
+
+await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', recordDir], async ({ page, console: c }) => {
+  const loadBefore = os.loadavg()[0];
+  await sleep(3000);
+  const closed = await cpuShare(c.proc.pid);
+  await page.goto(c.url, { timeout: 90000 });
+  await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 180000 });
+  const shown0 = await page.evaluate(() => window.mvcap.live.shown.reduce((a, b) => a + b, 0));
+  const open = await cpuShare(c.proc.pid);
+  const shown1 = await page.evaluate(() => window.mvcap.live.shown.reduce((a, b) => a + b, 0));
+  const tileRate = (shown1 - shown0) / 8 / (kWindowMs / 1000);
+  console.log(`FIGURES: console CPU ${(100 * closed).toFixed(0)}% of a core with the page closed, ${(100 * open).toFixed(0)}% with it open (tiles refreshed ${tileRate.toFixed(1)} Hz each)`);
+  // Recording through the API from the page (the live test drives the buttons).
+  await page.evaluate((s) => fetch(`/api/live/record?token=${new URLSearchParams(location.search).get('token')}`,
+    { method: 'POST', body: JSON.stringify({ name: 'load', seconds: s }) }), kRecordSeconds);
+  await page.waitForFunction(() => {
+    const s = window.mvcap.live.status;
+    return s && !s.recording.active && s.last_take && s.last_take.name === 'load';
+  }, null, { polling: 500, timeout: 120000 });
+  const last = await page.evaluate(() => window.mvcap.live.status.last_take);
+  const dropped = last.cameras.reduce((a, cam) => a + cam.dropped, 0);
+  const loadAfter = os.loadavg()[0];
+  console.log(`FIGURES: console CPU ${(100 * closed).toFixed(0)}% of a core with the page closed, ${(100 * open).toFixed(0)}% with it open ` +
+              `(tiles refreshed ${tileRate.toFixed(1)} Hz each); recorder over ${kRecordSeconds} s: ${dropped} dropped of ` +
+              `${kRecordSeconds * 25 * 8} (${last.cameras.map((cam) => `${cam.name} ${cam.dropped}`).join(', ')}); ` +
+              `load average ${loadBefore.toFixed(1)} -> ${loadAfter.toFixed(1)} on ${os.cpus().length} cores`);
+  for (const cam of last.cameras) check(cam.written + cam.dropped === kRecordSeconds * 25, `${cam.name}: written + dropped = ${kRecordSeconds * 25}`);
+  if (Math.max(loadBefore, loadAfter) < os.cpus().length) check(dropped === 0, 'no drops on the quiet machine');
+  else console.log(`not judging drops: the machine is loaded (load average ${loadAfter.toFixed(1)})`);
+});
