@@ -54,3 +54,11 @@ add_executable(texture_bench texture_bench.cc)
 target_link_libraries(texture_bench PRIVATE mvcap::texture mvcap::deform nlohmann_json::nlohmann_json benchmark::benchmark)
 target_compile_options(texture_bench PRIVATE ${MVCAP_WARNINGS})
 target_compile_definitions(texture_bench PRIVATE MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")
+
+# console/: the marker placement view's cost per edit on the fixture's 15k-vertex scan.
+if(MVCAP_WITH_CONSOLE)
+  add_executable(console_bench console_bench.cc)
+  target_link_libraries(console_bench PRIVATE mvcap::console mvcap::deform benchmark::benchmark)
+  target_compile_options(console_bench PRIVATE ${MVCAP_WARNINGS})
+  target_compile_definitions(console_bench PRIVATE MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")
+endif()
