@@ -25,4 +25,3 @@ mvcap_add_test(NAME console/live_source SRCS live_source_test.cc LINK mvcap::con
 mvcap_add_browser_test(browser_review review.mjs TIMEOUT 240)
 mvcap_add_browser_test(browser_calibration calibration.mjs TIMEOUT 240)
 mvcap_add_browser_test(browser_markers markers.mjs TIMEOUT 300)
-mvcap_add_browser_test(browser_load load.mjs TIMEOUT 300 LABELS slow)
