@@ -28,5 +28,6 @@ async function main() {
 }
 
 main().catch((e) => {
+  state.error = e.message;
   document.body.append(Object.assign(document.createElement('p'), { className: 'error', textContent: e.message }));
 });

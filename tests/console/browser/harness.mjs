@@ -72,18 +72,20 @@ export async function withConsole(args, body) {
   fs.mkdirSync(out, { recursive: true });
   let c = null;
   let browser = null;
+  let page = null;
   try {
     c = await startConsole(args);
     browser = await chromium.launch({ executablePath: chromiumPath, args: ['--no-sandbox', '--enable-unsafe-swiftshader'] });
     // bypassCSP: playwright's polling waitForFunction evaluates strings, which the page's CSP forbids.
     const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, bypassCSP: true });
-    const page = await context.newPage();
+    page = await context.newPage();
     page.setDefaultTimeout(60000);
     page.on('pageerror', (e) => console.error(`page error: ${e.message}`));
     page.on('response', (r) => { if (r.status() >= 400) console.error(`page got ${r.status()}: ${r.url()}`); });
     await body({ browser, page, console: c });
   } catch (e) {
     console.error(e.stack || e.message);
+    if (page) console.error(`page state: ${await page.evaluate(() => JSON.stringify({ ready: window.mvcap && window.mvcap.ready, error: window.mvcap && window.mvcap.error, view: window.mvcap && window.mvcap.view })).catch((x) => x.message)}`);
     if (c) console.error(c.stderr().slice(-2000));
     process.exitCode = 1;
   } finally {

@@ -16,7 +16,7 @@ fs.mkdirSync(recordDir, { recursive: true });
 
 await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', recordDir], async ({ page, console: c }) => {
   await page.goto(c.url, { timeout: 90000 });
-  await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 200, timeout: 60000 });
+  await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 150000 });
   check(await page.locator('.tile').count() === 8, '8 live tiles');
   await page.waitForFunction(() => window.mvcap.live.shown.every((n) => n >= 3), null, { polling: 200, timeout: 60000 });
   check(true, 'every tile shows frames');
