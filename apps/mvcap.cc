@@ -31,6 +31,9 @@ int main(int argc, char** argv) {
   mvcap::RegisterTextureCommand(app);
   mvcap::RegisterRunCommand(app);
   mvcap::RegisterBatchCommand(app);
+#ifdef MVCAP_WITH_CONSOLE
+  mvcap::RegisterConsoleCommand(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
