@@ -51,10 +51,11 @@ if(MVCAP_BUILD_TESTS)
 endif()
 
 # Module order follows the dependency direction (docs/conventions.md; DEVELOPERS.md):
-# capture, deform -> (nothing); calibration -> capture; render -> calibration, deform;
+# core -> (nothing); every module -> core; capture, deform -> core only; calibration -> capture; render -> calibration, deform;
 # studio -> render, capture; tracking -> calibration, capture, deform, render;
 # texture -> calibration, capture, deform, render; export -> calibration, capture, deform;
 # apps -> all.
+add_subdirectory(core)
 add_subdirectory(capture)
 add_subdirectory(deform)
 add_subdirectory(calibration)

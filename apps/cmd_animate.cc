@@ -5,9 +5,12 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
@@ -15,6 +18,7 @@
 
 #include "apps/commands.h"
 #include "apps/log.h"
+#include "apps/outputs.h"
 #include "deform/alignment.h"
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
@@ -51,28 +55,60 @@ struct AnimateArgs {
 
 [[noreturn]] void Fail(const std::string& message) { throw CommandError{message}; }
 
-// "START:END[:STEP]" (END exclusive) or "N1,N2,..." over the available source frames.
-std::vector<int> SelectFrames(const std::string& spec, const std::vector<int>& available) {
-  if (spec.empty()) return available;
-  const std::set<int> have(available.begin(), available.end());
-  std::vector<int> out;
+// --frames as given: a range START:END[:STEP] (END exclusive) or a list N1,N2,...
+struct FrameSpec {
+  bool all = true, range = false;
+  int start = 0, end = 0, step = 1;
+  std::vector<int> list;
+};
+
+// One frame number of --frames; bad usage (exit 2) when it does not fit an int.
+int FrameNumber(const std::string& text, const std::string& spec) {
+  errno = 0;
+  char* end = nullptr;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (errno == ERANGE || *end != '\0' || v > std::numeric_limits<int>::max())
+    UsageError("--frames " + spec + ": frame number " + text + " is out of range");
+  return static_cast<int>(v);
+}
+
+// Parses --frames; every error is bad usage (exit 2), found before any work.
+FrameSpec ParseFrameSpec(const std::string& spec) {
+  FrameSpec f;
+  if (spec.empty()) return f;
+  f.all = false;
   std::smatch m;
   if (std::regex_match(spec, m, std::regex(R"((\d+):(\d+)(?::(\d+))?)"))) {
-    const int start = std::stoi(m[1]), end = std::stoi(m[2]);
-    const int step = m[3].matched ? std::stoi(m[3]) : 1;
-    if (step <= 0 || end <= start) Fail("--frames " + spec + ": need START < END and STEP > 0");
-    for (int f = start; f < end; f += step)
-      if (have.count(f)) out.push_back(f);
+    f.range = true;
+    f.start = FrameNumber(m[1], spec);
+    f.end = FrameNumber(m[2], spec);
+    f.step = m[3].matched ? FrameNumber(m[3], spec) : 1;
+    if (f.step <= 0 || f.end <= f.start)
+      UsageError("--frames " + spec + ": need START < END and STEP > 0");
   } else if (std::regex_match(spec, std::regex(R"(\d+(,\d+)*)"))) {
     std::stringstream ss(spec);
     std::string item;
-    while (std::getline(ss, item, ',')) {
-      const int f = std::stoi(item);
-      if (!have.count(f)) Fail("--frames: source frame " + item + " does not exist");
-      out.push_back(f);
-    }
+    while (std::getline(ss, item, ',')) f.list.push_back(FrameNumber(item, spec));
   } else {
-    Fail("--frames " + spec + ": expected START:END[:STEP] or N1,N2,...");
+    UsageError("--frames " + spec + ": expected START:END[:STEP] or N1,N2,...");
+  }
+  return f;
+}
+
+// "START:END[:STEP]" (END exclusive) or "N1,N2,..." over the available source frames.
+std::vector<int> SelectFrames(const std::string& spec, const std::vector<int>& available) {
+  const FrameSpec f = ParseFrameSpec(spec);
+  if (f.all) return available;
+  const std::set<int> have(available.begin(), available.end());
+  std::vector<int> out;
+  if (f.range) {
+    for (int frame : available)
+      if (frame >= f.start && frame < f.end && (frame - f.start) % f.step == 0) out.push_back(frame);
+  } else {
+    for (int frame : f.list) {
+      if (!have.count(frame)) Fail("--frames: source frame " + std::to_string(frame) + " does not exist");
+      out.push_back(frame);
+    }
   }
   if (out.empty()) Fail("--frames " + spec + " selects no frame");
   return out;
@@ -233,9 +269,17 @@ MovingTemplate LoadTrc(const AnimateArgs& a) {
 
 void RunAnimate(const AnimateArgs& a) {
   if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
-    Fail("give exactly one of --template-seq, --bvh, --trc");
+    UsageError("give exactly one of --template-seq, --bvh, --trc");
   if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
-    Fail("--format must be glb, pc2 or ply");
+    UsageError("--format must be glb, pc2 or ply");
+  ParseFrameSpec(a.frames);  // its syntax and range, before any work
+  RefuseOutputOverInputs({"--out", a.out}, {{"--scan", a.scan},
+                                            {"--template-seq", a.template_seq},
+                                            {"--template-skin", a.template_skin},
+                                            {"--bvh", a.bvh},
+                                            {"--trc", a.trc},
+                                            {"--markers", a.markers}});
+  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   std::string error;
   TriMesh scan;
   std::string note;
@@ -395,43 +439,28 @@ void RunAnimate(const AnimateArgs& a) {
   report.source_frames = t.source_frames;
   report.fps = t.fps;
 
-  // Outputs: staged in a hidden directory inside --out, renamed into place at the end.
-  fs::create_directories(a.out);
-  const fs::path stage = fs::path(a.out) / (".animate.tmp-" + std::to_string(::getpid()));
-  fs::create_directories(stage);
-  std::vector<std::string> names;
-  auto cleanup_fail = [&](const std::string& message) {
-    fs::remove_all(stage);
-    Fail(message);
-  };
+  // Outputs: the whole folder staged beside --out and swapped in at the end (apps/outputs.h).
+  const fs::path stage = staged->path();
+  auto stage_fail = [&](const std::string& message) { Fail(staged->InTermsOfTarget(message)); };
   if (a.format == "ply") {
     for (size_t i = 0; i < outputs.size(); ++i) {
       char name[32];
       std::snprintf(name, sizeof(name), "%06d.ply", t.source_frames[i]);
-      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) cleanup_fail(error);
-      names.push_back(name);
+      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) stage_fail(error);
     }
   } else if (a.format == "pc2") {
     if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
-      cleanup_fail(error);
-    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) cleanup_fail(error);
-    names = {"animation.pc2", "rest.ply"};
+      stage_fail(error);
+    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) stage_fail(error);
   } else {
     std::vector<double> times;
     for (int f : t.source_frames) times.push_back(f / t.fps);
     if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
                                 t.source_frames, t.fps, &error))
-      cleanup_fail(error);
-    names = {"animation.glb"};
+      stage_fail(error);
   }
-  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) cleanup_fail(error);
-  names.push_back("report.json");
-  for (const std::string& n : names) {
-    std::error_code ec;
-    fs::rename(stage / n, fs::path(a.out) / n, ec);
-    if (ec) cleanup_fail((fs::path(a.out) / n).string() + ": cannot rename into place");
-  }
-  fs::remove_all(stage);
+  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) stage_fail(error);
+  CommitOutput(*staged);
   spdlog::info(
       "animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "
       "change| {:.2f}% (before correction {:.2f}%), {} flipped triangles ({} before the "
@@ -456,8 +485,10 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--trc", args->trc, "TRC marker trajectories (a moving point-cloud template)");
   cmd->add_option("--markers", args->markers, "markers.json (default: automatic markers)");
   cmd->add_option("--frames", args->frames, "START:END[:STEP] (END exclusive) or N1,N2,...");
-  cmd->add_option("--reference", args->reference, "Reference (rest) source frame of the template");
-  cmd->add_option("--fps", args->fps, "Frame rate for the glb timeline (default: from the input)");
+  cmd->add_option("--reference", args->reference, "Reference (rest) source frame of the template")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--fps", args->fps, "Frame rate for the glb timeline (default: from the input)")
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("--preserve-volume", args->preserve_volume, "Keep the enclosed volume");
   cmd->add_flag("--no-repair", args->no_repair,
                 "Keep fold-overs (flipped triangles) as the solve gives them");

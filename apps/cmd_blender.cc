@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "export/blender_scene.h"
 
 namespace mvcap {
@@ -27,6 +28,12 @@ void RegisterBlenderCommand(CLI::App& app) {
   cmd->add_option("--blender", options->blender, "Blender executable (default: blender)");
   cmd->add_flag("--no-floor", [options](int64_t) { options->floor = false; }, "No floor plane");
   cmd->callback([options] {
+    const std::vector<NamedPath> inputs = {{"--results", options->results_dir},
+                                           {"--take", options->take_dir},
+                                           {"--rig", options->rig}};
+    RefuseOutputOverInputs({"--out", options->blend}, inputs);
+    RefuseOutputOverInputs({"--fbx", options->fbx}, inputs);
+    RefuseOutputOverInputs({"--abc", options->abc}, inputs);
     BlenderSceneSummary summary;
     std::string error;
     if (!BuildBlenderScene(*options, &summary, &error)) throw CommandError{error};

@@ -6,11 +6,28 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "calibration/board.h"
 #include "calibration/board_image.h"
 #include "calibration/calibration_report.h"
 
 namespace mvcap {
+namespace {
+
+// The page must fit in memory as one 8-bit image: refuse (exit 2) a board and resolution whose
+// page would exceed 2^31 pixels (e.g. a 10 m board at 2400 dpi) before rendering.
+void CheckPageSize(const Board& board, int dpi, double margin_mm) {
+  const Eigen::Vector2d size_m = board.SizeM();
+  const double px_per_m = dpi / 0.0254;
+  const double w = (size_m.x() + 2 * margin_mm / 1000.0) * px_per_m;
+  const double h = (size_m.y() + 2 * margin_mm / 1000.0) * px_per_m;
+  constexpr double kMaxPixels = 2147483647.0;
+  if (!(w * h <= kMaxPixels))
+    UsageError(fmt::format("--dpi {}: the page would be {:.0f} x {:.0f} px ({:.1f} x {:.1f} m); "
+                           "more than 2^31 pixels: lower --dpi", dpi, w, h, w / px_per_m, h / px_per_m));
+}
+
+}  // namespace
 
 void RegisterBoardCommand(CLI::App& app) {
   auto board_path = std::make_shared<std::string>();
@@ -23,17 +40,23 @@ void RegisterBoardCommand(CLI::App& app) {
   cmd->add_option("--dpi", *dpi, "Printer resolution, dots per inch")->capture_default_str()->check(CLI::Range(10, 2400));
   cmd->add_option("--margin-mm", *margin_mm, "White margin on every side, mm")->capture_default_str()->check(CLI::Range(0.0, 500.0));
   cmd->callback([=] {
+    RefuseOutputOverInputs({"--out", *out}, {{"--board", *board_path}});
     Board board;
     std::string error;
     if (!ReadBoard(*board_path, &board, &error)) throw CommandError{error};
+    CheckPageSize(board, *dpi, *margin_mm);
+    StagedFiles staged;
     const cv::Mat page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0);
-    if (!WriteImageAtomic(*out, page, &error)) throw CommandError{error};
+    if (!WriteImageAtomic(staged.Stage(*out), page, &error)) throw CommandError{error};
+    const std::filesystem::path front(*out);
+    const std::string back =
+        (front.parent_path() / (front.stem().string() + "_back" + front.extension().string())).string();
     if (board.IsDoubleSided()) {
-      const std::filesystem::path front(*out);
-      const std::string back =
-          (front.parent_path() / (front.stem().string() + "_back" + front.extension().string())).string();
       const cv::Mat back_page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0, 1);
-      if (!WriteImageAtomic(back, back_page, &error)) throw CommandError{error};
+      if (!WriteImageAtomic(staged.Stage(back), back_page, &error)) throw CommandError{error};
+    }
+    CommitOutput(staged);
+    if (board.IsDoubleSided()) {
       spdlog::info("{}: back side (marker ids from {}); glue it behind {} turned about the vertical "
                    "axis, its top-left corner behind the front's top-right corner, {:.1f} mm apart",
                    back, board.back_first_marker_id, *out, 1000 * board.thickness);

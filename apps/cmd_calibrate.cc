@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "calibration/board.h"
 #include "calibration/board_detector.h"
 #include "calibration/calibration_report.h"
@@ -144,6 +146,12 @@ void LogUncertainty(const CalibrationUncertainty& u) {
 }
 
 void RunCalibrate(const CalibrateArgs& a) {
+  const std::vector<NamedPath> inputs = {{"--take", a.take},
+                                         {"--board", a.board},
+                                         {"--intrinsics", a.intrinsics},
+                                         {"--intrinsics-take", a.intrinsics_take}};
+  RefuseOutputOverInputs({"--out", a.out}, inputs);
+  RefuseOutputOverInputs({"--report", a.report}, inputs);
   std::string error;
   Board board;
   if (!ReadBoard(a.board, &board, &error)) throw CommandError{error};
@@ -151,6 +159,12 @@ void RunCalibrate(const CalibrateArgs& a) {
   ReadTakeOptions read_options;
   read_options.verify_frames = false;  // detection decodes every frame anyway
   if (!ReadTake(a.take, read_options, &take, &error)) throw CommandError{error};
+  if (a.floor_frame >= take.frame_count)
+    UsageError("--floor-frame " + std::to_string(a.floor_frame) + ": " + a.take + " has " +
+               std::to_string(take.frame_count) + " frames (0-" + std::to_string(take.frame_count - 1) + ")");
+  // Every output staged beside its target and renamed into place only when all are complete
+  // (the detection cache is not an output: it is written as soon as it exists).
+  StagedFiles staged;
   if (!take.timestamps_layout.empty())
     spdlog::info("capture times from timestamps.csv, layout {}", take.timestamps_layout);
   CalibrateArgs args = a;
@@ -202,34 +216,24 @@ void RunCalibrate(const CalibrateArgs& a) {
         "camera {}: {:.2f} px in the rig against {:.2f} px on its own; if the cameras are "
         "not hardware-synchronised, try --estimate-time-offsets",
         misfit->name, misfit->rms_px, misfit->intrinsics_rms_px);
-  // Reports and pictures first, rig.yaml last: a failure anywhere leaves an existing rig.yaml.
-  auto parent_dir = [](const std::string& p) {
-    const std::filesystem::path dir = std::filesystem::path(p).parent_path();
-    std::error_code ec;
-    if (!dir.empty()) std::filesystem::create_directories(dir, ec);
-  };
-  if (!a.report.empty()) {
-    parent_dir(a.report);
-    if (!WriteCalibrationReport(a.report, rig, summary, &error)) throw CommandError{error};
-    spdlog::info("wrote {}", a.report);
-  }
+  if (!a.report.empty() && !WriteCalibrationReport(staged.Stage(a.report), rig, summary, &error))
+    throw CommandError{error};
   std::string pictures = a.pictures;
   if (pictures.empty() && !a.report.empty())
     pictures = std::filesystem::path(a.report).parent_path().string();
   if (pictures.empty() && !a.report.empty()) pictures = ".";
   if (!pictures.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(pictures, ec);
     for (size_t c = 0; c < det.camera_names.size(); ++c) {
       const std::string p = (std::filesystem::path(pictures) / ("coverage_" + det.camera_names[c] + ".png")).string();
-      if (!WriteImageAtomic(p, CoverageHeatMap(det, static_cast<int>(c)), &error)) throw CommandError{error};
+      if (!WriteImageAtomic(staged.Stage(p), CoverageHeatMap(det, static_cast<int>(c)), &error))
+        throw CommandError{error};
     }
     for (size_t c = 0; c < summary.cameras.size(); ++c) {
       const std::string p =
           (std::filesystem::path(pictures) / ("residuals_" + summary.cameras[c].name + ".png")).string();
       const cv::Mat image =
           ResidualMapImage(summary.cameras[c], rig.cameras[c].image_width, rig.cameras[c].image_height);
-      if (!WriteImageAtomic(p, image, &error)) throw CommandError{error};
+      if (!WriteImageAtomic(staged.Stage(p), image, &error)) throw CommandError{error};
     }
     for (const CameraUncertainty& u : summary.uncertainty.cameras) {
       const int c = rig.Find(u.name);
@@ -237,15 +241,17 @@ void RunCalibrate(const CalibrateArgs& a) {
       const std::string p = (std::filesystem::path(pictures) / ("uncertainty_" + u.name + ".png")).string();
       const cv::Mat image =
           ProjectionUncertaintyImage(u, rig.cameras[c].image_width, rig.cameras[c].image_height);
-      if (!WriteImageAtomic(p, image, &error)) throw CommandError{error};
+      if (!WriteImageAtomic(staged.Stage(p), image, &error)) throw CommandError{error};
     }
     const std::string top = (std::filesystem::path(pictures) / "cameras_top.png").string();
-    if (!WriteImageAtomic(top, TopDownPlot(rig, summary), &error)) throw CommandError{error};
+    if (!WriteImageAtomic(staged.Stage(top), TopDownPlot(rig, summary), &error)) throw CommandError{error};
+  }
+  if (!WriteRig(staged.Stage(a.out), rig, &error)) throw CommandError{error};
+  CommitOutput(staged);
+  if (!a.report.empty()) spdlog::info("wrote {}", a.report);
+  if (!pictures.empty())
     spdlog::info("wrote coverage_, residuals_, uncertainty_<camera>.png and cameras_top.png in {}",
                  pictures);
-  }
-  parent_dir(a.out);
-  if (!WriteRig(a.out, rig, &error)) throw CommandError{error};
   spdlog::info("wrote {}", a.out);
   spdlog::info("{}", summary.BriefReport());
   LogUncertainty(summary.uncertainty);
@@ -269,7 +275,8 @@ void RegisterCalibrateCommand(CLI::App& app) {
   cmd->add_option("--report", a->report, "Write report.json here (and the pictures beside it)");
   cmd->add_option("--pictures", a->pictures, "Folder for coverage_<camera>.png and cameras_top.png");
   cmd->add_option("--floor-frame", a->floor_frame,
-                  "Frame where the board lies on the floor: world origin and z up from it (default: camera 0)");
+                  "Frame where the board lies on the floor: world origin and z up from it (default: camera 0)")
+      ->check(CLI::Range(-1, std::numeric_limits<int>::max()));
   cmd->add_option("--detections", a->detections, "Detection cache (default <out>.detections.json)");
   cmd->add_flag("--redetect", a->redetect, "Ignore the detection cache");
   cmd->add_option("--intrinsics", a->intrinsics, "Start from these intrinsics: any rig `rig convert` reads (rig.yaml, EasyMocap intri.yml, camera_array.toml of caliscope / anipose / Pose2Sim, Qualisys .qca.txt)");
@@ -279,7 +286,9 @@ void RegisterCalibrateCommand(CLI::App& app) {
   cmd->add_flag("--intrinsics-prior", a->intrinsics_prior,
                 "With --intrinsics-take: use its intrinsics as a Gaussian prior (their covariance) "
                 "instead of fixing them");
-  cmd->add_option("--dist", a->num_dist, "Distortion coefficients: 0, 4, 5 or 8")->capture_default_str();
+  cmd->add_option("--dist", a->num_dist, "Distortion coefficients: 0, 4, 5 or 8")
+      ->capture_default_str()
+      ->check(CLI::IsMember({0, 4, 5, 8}));
   cmd->add_flag("--fix-principal-point", a->fix_principal_point, "Keep the principal point at the image centre");
   cmd->add_flag("--fix-aspect-ratio", a->fix_aspect_ratio, "Keep fy = fx");
   cmd->add_flag("--zero-tangential", a->zero_tangential, "p1 = p2 = 0");
@@ -289,10 +298,18 @@ void RegisterCalibrateCommand(CLI::App& app) {
       "Estimate each camera's offset from its timestamps (unsynchronised cameras, moving board)");
   cmd->add_flag("--board-warp", a->board_warp,
                 "Estimate the board's warp (a two-parameter paraboloid, as a printed board bends)");
-  cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")->capture_default_str();
-  cmd->add_option("--frame-step", a->frame_step, "Detect in every N-th frame")->capture_default_str();
-  cmd->add_option("--loss-scale-px", a->loss_scale_px, "Huber loss scale, px")->capture_default_str();
-  cmd->add_option("--threads", a->threads, "Threads for detection and the solver")->capture_default_str();
+  cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--frame-step", a->frame_step, "Detect in every N-th frame")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--loss-scale-px", a->loss_scale_px, "Huber loss scale, px")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", a->threads, "Threads for detection and the solver")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
   cmd->callback([a] { RunCalibrate(*a); });
 }
 

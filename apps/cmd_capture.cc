@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/library_chatter.h"
+#include "apps/outputs.h"
 #include "capture/capture_session.h"
 #include "capture/recorder.h"
 #include "capture/source_spec.h"
@@ -53,10 +55,11 @@ struct CaptureArgs {
 };
 
 void PrintStatus(const std::vector<CaptureCameraStatus>& status) {
-  std::fprintf(stderr, "%-14s %7s %9s %8s %7s %6s %10s\n", "camera", "fps", "delivered", "written",
+  std::FILE* out = TerminalStderr();
+  std::fprintf(out, "%-14s %7s %9s %8s %7s %6s %10s\n", "camera", "fps", "delivered", "written",
                "dropped", "queue", "offset_ms");
   for (const CaptureCameraStatus& s : status)
-    std::fprintf(stderr, "%-14s %7.2f %9lld %8lld %7lld %6d %10.3f%s%s\n", s.name.c_str(), s.fps,
+    std::fprintf(out, "%-14s %7.2f %9lld %8lld %7lld %6d %10.3f%s%s\n", s.name.c_str(), s.fps,
                  static_cast<long long>(s.delivered), static_cast<long long>(s.written),
                  static_cast<long long>(s.dropped), s.queue_depth, s.offset_ns / 1e6,
                  s.stopped ? "  STOPPED: " : "", s.stopped ? s.error.c_str() : "");
@@ -73,6 +76,10 @@ void Run(const CaptureArgs& a) {
   if (a.cameras.empty()) throw CLI::ValidationError("--camera", "give at least one --camera");
   if (a.out.empty()) throw CLI::ValidationError("--out", "required when recording");
   if ((a.frames > 0) == (a.seconds > 0)) throw CLI::ValidationError("give one of --frames, --seconds");
+  std::vector<NamedPath> inputs;
+  for (const std::string& spec : a.cameras)
+    if (spec.rfind("take:", 0) == 0) inputs.push_back({"--camera", spec.substr(5)});
+  RefuseOutputOverInputs({"--out", a.out}, inputs);
   SourceSettings settings;
   settings.pixel_format = a.pixel_format;
   settings.width = a.width;
@@ -166,9 +173,11 @@ void RegisterCaptureCommand(CLI::App& app) {
   cmd->add_option("--queue", args->queue, "Frames queued per camera before drops")->check(CLI::PositiveNumber);
   cmd->add_flag("--block", args->block, "Full queue: wait up to 200 ms before dropping (default: drop at once)");
   cmd->add_flag("--stop-on-loss", args->stop_on_loss, "End the take when a camera stops (default: record the others)");
-  cmd->add_option("--sync-tolerance-ms", args->sync_tolerance_ms, "Frameset timestamp tolerance, ms");
+  cmd->add_option("--sync-tolerance-ms", args->sync_tolerance_ms, "Frameset timestamp tolerance, ms")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--preview", args->preview, "Write a mosaic of all views to this PNG");
-  cmd->add_option("--preview-every", args->preview_every, "Framesets between previews");
+  cmd->add_option("--preview-every", args->preview_every, "Framesets between previews")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--repair", args->repair, "Repair the take in this folder (after a crash) and exit");
   cmd->add_flag("--overwrite", args->overwrite, "Allow an --out folder that already holds a take");
   cmd->callback([args] { Run(*args); });

@@ -17,10 +17,12 @@
 
 #include "apps/commands.h"
 #include "apps/log.h"
+#include "apps/outputs.h"
 #include "calibration/rig.h"
 #include "calibration/rig_comparison.h"
 #include "capture/take.h"
 #include "capture/take_reader.h"
+#include "core/atomic_file.h"
 #include "deform/mesh_io.h"
 #include "deform/skinned_mesh.h"
 
@@ -59,13 +61,8 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::
 }
 
 void WriteJsonAtomic(const fs::path& path, const nlohmann::json& j) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp);
-    out << j.dump(2) << "\n";
-    if (!out) throw CommandError{path.string() + ": cannot write"};
-  }
-  fs::rename(tmp, path);
+  std::string error;
+  if (!WriteFileAtomic(path.string(), j.dump(2) + "\n", &error)) throw CommandError{error};
 }
 
 nlohmann::json ReadJson(const fs::path& path) {
@@ -216,13 +213,11 @@ nlohmann::json TextureFigures(const nlohmann::json& r) {
   return out;
 }
 
-void RunDemo(const DemoOptions& opt) {
+// Every stage, writing into `out_dir` (the staging folder of --out: a stage that fails leaves an
+// existing --out untouched).
+void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
   const auto t0 = Clock::now();
   const fs::path fx(opt.fixtures);
-  const fs::path out(opt.out);
-  std::error_code ec;
-  fs::create_directories(out, ec);
-  if (ec) throw CommandError{opt.out + ": cannot create output folder: " + ec.message()};
   nlohmann::json summary;
   summary["fixtures"] = fs::absolute(fx).string();
   std::string error;
@@ -384,8 +379,13 @@ void RunDemo(const DemoOptions& opt) {
 
   summary["total_s"] = Seconds(t0);
   WriteJsonAtomic(out / "summary.json", summary);
-  spdlog::info("demo: wrote {} and {}", (out / "summary.json").string(),
-               (out / "contact_sheet.png").string());
+}
+
+void RunDemo(const DemoOptions& opt) {
+  RefuseOutputOverInputs({"--out", opt.out}, {{"--fixtures", opt.fixtures}});
+  WriteOutputFolder(opt.out, [&](const std::string& dir) { RunDemoInto(opt, dir); });
+  spdlog::info("demo: wrote {} and {}", (fs::path(opt.out) / "summary.json").string(),
+               (fs::path(opt.out) / "contact_sheet.png").string());
 }
 
 }  // namespace
@@ -396,7 +396,8 @@ void RegisterDemoCommand(CLI::App& app) {
   cmd->add_option("--fixtures", opt->fixtures, "Fixture folder (testdata/)")->capture_default_str();
   cmd->add_option("--out", opt->out, "Output folder")->required();
   cmd->add_option("--track-frames", opt->track_frames, "Track only the first N frames (0 = all)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   cmd->callback([opt] { RunDemo(*opt); });
 }
 

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "studio/fixtures.h"
 
 namespace mvcap {
@@ -16,13 +17,16 @@ void RegisterFixturesCommand(CLI::App& app) {
   cmd->add_option("--out", *out, "Output folder (replaced only when generation succeeds)")
       ->required();
   cmd->add_option("--threads", *threads, "Rendering threads (the output does not depend on it)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
   cmd->callback([out, threads] {
     FixtureOptions options;
     options.threads = *threads;
     FixtureReport report;
-    std::string error;
-    if (!GenerateFixtures(*out, options, &report, &error)) throw CommandError{error};
+    WriteOutputFolder(*out, [&](const std::string& dir) {
+      std::string error;
+      if (!GenerateFixtures(dir, options, &report, &error)) throw CommandError{error};
+    });
     spdlog::info("{}", report.BriefReport());
   });
 }

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "capture/take.h"
 #include "tracking/take_tracker.h"
 
@@ -20,6 +21,8 @@ struct SilhouetteArgs {
 };
 
 void RunSilhouettes(const SilhouetteArgs& a) {
+  RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take}});
+  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   Take take;
   std::string error;
   ReadTakeOptions ro;
@@ -30,8 +33,9 @@ void RunSilhouettes(const SilhouetteArgs& a) {
   options.shadow_texture_factor = a.texture_factor;
   options.refine_band_px = a.refine_band_px;
   std::vector<SilhouetteTakeStats> stats;
-  if (!ExtractTakeSilhouettes(take, options, a.median_frames, a.out, &stats, &error))
-    throw CommandError{error};
+  if (!ExtractTakeSilhouettes(take, options, a.median_frames, staged->path(), &stats, &error))
+    throw CommandError{staged->InTermsOfTarget(error)};
+  CommitOutput(*staged);
   for (const SilhouetteTakeStats& s : stats)
     spdlog::info("{}: {} background, {} frames ({} empty), noise {:.2f}, threshold {:.1f}, "
                  "mean silhouette {:.0f} px",
@@ -50,7 +54,8 @@ void RegisterSilhouettesCommand(CLI::App& app) {
   cmd->add_option("--median-frames", args->median_frames,
                   "Frames for the temporal-median background of cameras without a clean plate")
       ->check(CLI::Range(1, 100000));
-  cmd->add_option("--k-sigma", args->k_sigma, "Chroma threshold in noise sigmas");
+  cmd->add_option("--k-sigma", args->k_sigma, "Chroma threshold in noise sigmas")
+      ->check(CLI::Range(1e-3, 1e6));
   cmd->add_option("--texture-factor", args->texture_factor,
                   "Shadow texture test: residual threshold in noise variances")
       ->check(CLI::Range(1e-3, 1e6));

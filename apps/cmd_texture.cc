@@ -21,10 +21,12 @@
 
 #include "apps/commands.h"
 #include "apps/log.h"
+#include "apps/outputs.h"
 #include "calibration/calibration_report.h"
 #include "calibration/rig.h"
 #include "capture/take.h"
 #include "capture/take_reader.h"
+#include "core/atomic_file.h"
 #include "deform/mesh_io.h"
 #include "texture/atlas.h"
 #include "texture/seam_metrics.h"
@@ -197,10 +199,9 @@ std::vector<cv::Vec3b> ToBgr8(const std::vector<Eigen::Vector3f>& c) {
   return out;
 }
 
-void RunTexture(const TextureArgs& a) {
+// The whole texture run, writing into `out_dir` (the staging folder of --out).
+void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   const auto t0 = Clock::now();
-  if (a.mesh.empty() == a.mesh_seq.empty()) Fail("give exactly one of --mesh-seq DIR or --mesh FILE --frame N");
-  if (a.static_mode && a.dynamic) Fail("give --static or --dynamic, not both");
   std::string error;
   Rig rig;
   if (!ReadRig(a.rig, &rig, &error)) Fail(error);
@@ -266,8 +267,7 @@ void RunTexture(const TextureArgs& a) {
   const double t_atlas = Since(t);
   spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas.width, atlas.height, atlas_summary.BriefReport(), t_atlas);
 
-  fs::create_directories(a.out);
-  const fs::path out(a.out);
+  const fs::path out(out_dir);
   // Frames to evaluate on the held-out camera (every render_every-th) keep their dynamic colours.
   const int render_cam = a.render.empty() ? -1 : rig.Find(a.render);
   if (!a.render.empty() && (render_cam < 0 || take_index(a.render) < 0))
@@ -429,14 +429,22 @@ void RunTexture(const TextureArgs& a) {
   timings["command_total"] = Since(t0);
   report["timings_s"] = timings;
   const std::string rpath = (out / "report.json").string();
-  const std::string tmp = rpath + ".tmp";
-  {
-    std::ofstream o(tmp);
-    o << report.dump(2) << "\n";
-    if (!o) Fail(rpath + ": cannot write");
-  }
-  fs::rename(tmp, rpath);
-  spdlog::info("texture: wrote {}", rpath);
+  if (video) video->release();
+  if (!WriteFileAtomic(rpath, report.dump(2) + "\n", &error)) Fail(error);
+}
+
+// Usage first (exit 2), then the run into a staged --out that replaces the old one at the end.
+void RunTexture(const TextureArgs& a) {
+  if (a.mesh.empty() == a.mesh_seq.empty()) UsageError("give exactly one of --mesh-seq DIR or --mesh FILE --frame N");
+  if (!a.mesh.empty() && a.frame < 0) UsageError("--mesh needs --frame N");
+  if (a.static_mode && a.dynamic) UsageError("give --static or --dynamic, not both");
+  RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take},
+                                            {"--rig", a.rig},
+                                            {"--mesh-seq", a.mesh_seq},
+                                            {"--mesh", a.mesh},
+                                            {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes}});
+  WriteOutputFolder(a.out, [&](const std::string& dir) { RunTextureInto(a, dir); });
+  spdlog::info("texture: wrote {}/report.json", a.out);
 }
 
 }  // namespace
@@ -448,22 +456,22 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_option("--rig", a->rig, "rig.yaml")->required();
   cmd->add_option("--mesh-seq", a->mesh_seq, "Folder of NNNNNN.ply meshes (NNNNNN = take frame)");
   cmd->add_option("--mesh", a->mesh, "One mesh (an OBJ with vt keeps its own UVs)");
-  cmd->add_option("--frame", a->frame, "Take frame of --mesh");
+  cmd->add_option("--frame", a->frame, "Take frame of --mesh")->check(CLI::NonNegativeNumber);
   cmd->add_option("--cameras", a->cameras, "Cameras that colour the texture (default: all)");
   cmd->add_flag("--static", a->static_mode, "One texture fused over all frames (default)");
   cmd->add_flag("--dynamic", a->dynamic, "Also one atlas per frame (same UVs): dynamic/atlas_NNNNNN.png and atlas.avi");
-  cmd->add_option("--atlas-size", a->atlas_size, "Atlas side, texels")->capture_default_str();
+  cmd->add_option("--atlas-size", a->atlas_size, "Atlas side, texels")->capture_default_str()->check(CLI::Range(16, 16384));
   cmd->add_option("--method", a->method, "select (per-face view selection; measured 0.23 dB better on the held-out cam07 of the fixture, static) or blend (per-texel weighted blending)")
       ->capture_default_str();
   cmd->add_option("--silhouettes", a->silhouettes, "auto (clean plates), none, or a folder camNN/NNNNNN.png")
       ->capture_default_str();
   cmd->add_flag("--no-colour-correction", a->no_correction, "Skip the per-camera gain/offset correction");
   cmd->add_option("--render", a->render, "Render the textured mesh into this rig camera and compare (PSNR, SSIM)");
-  cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str();
+  cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--no-reference", a->no_reference, "With --render: skip the ceiling and baseline figures");
   cmd->add_flag("--no-frame-images", a->no_frame_images, "With --dynamic: only the video, no PNG per frame");
-  cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)");
-  cmd->add_option("--threads", a->threads, "Worker threads")->capture_default_str();
+  cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", a->threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->callback([a] { RunTexture(*a); });
 }

@@ -10,8 +10,10 @@
 #include <unistd.h>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "calibration/rig.h"
 #include "capture/take.h"
+#include "core/atomic_file.h"
 #include "deform/skinned_mesh.h"
 #include "studio/body_generator.h"
 #include "tracking/gltf_template.h"
@@ -38,7 +40,7 @@ struct TrackArgs {
 // stable run of samples (tracking/stable_background.h, default options), written to
 // OUT/background/<camera>.png (through a temporary name) and set as the take's plate, so TrackTake
 // uses it instead of its temporal median.
-void MakeStablePlates(const std::string& out_dir, Take* take) {
+void MakeStablePlates(const std::string& out_dir, const std::string& shown_dir, Take* take) {
   const fs::path dir = fs::path(out_dir) / "background";
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -53,10 +55,10 @@ void MakeStablePlates(const std::string& out_dir, Take* take) {
     const fs::path png = dir / (tc.name + ".png");
     const fs::path tmp = dir / (tc.name + ".tmp-" + std::to_string(::getpid()) + ".png");
     if (!cv::imwrite(tmp.string(), plate)) throw CommandError{tmp.string() + ": cannot write"};
-    fs::rename(tmp, png, ec);
-    if (ec) throw CommandError{png.string() + ": cannot rename " + tmp.string() + " to it"};
+    if (!RenameIntoPlace(tmp.string(), png.string(), &error)) throw CommandError{error};
     tc.background = fs::absolute(png).string();  // absolute: Take::BackgroundPath keeps it
-    spdlog::info("{}: stable background written to {}", tc.name, png.string());
+    spdlog::info("{}: stable background written to {}/background/{}.png", tc.name, shown_dir,
+                 tc.name);
   }
 }
 
@@ -102,6 +104,9 @@ SkinnedMesh LoadTemplate(const std::string& path) {
 }
 
 void RunTrack(const TrackArgs& a) {
+  RefuseOutputOverInputs({"--out", a.out},
+                         {{"--take", a.take}, {"--rig", a.rig}, {"--template", a.templ}});
+  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   Take take;
   std::string error;
   ReadTakeOptions ro;
@@ -116,7 +121,7 @@ void RunTrack(const TrackArgs& a) {
     for (const std::string& n : notes) spdlog::info("rig fitted to the video: {}", n);
   }
   const SkinnedMesh body = LoadTemplate(a.templ);
-  if (a.stable_background) MakeStablePlates(a.out, &take);
+  if (a.stable_background) MakeStablePlates(staged->path(), a.out, &take);
   TakeTrackOptions options;
   options.cameras = SplitCommas(a.cameras);
   options.max_frames = a.max_frames;
@@ -130,7 +135,9 @@ void RunTrack(const TrackArgs& a) {
   options.backward_pass = a.backward_pass;
   options.tracker.recovery_hypotheses = a.recovery;
   TrackReport report;
-  if (!TrackTake(take, rig, body, options, a.out, &report, &error)) throw CommandError{error};
+  if (!TrackTake(take, rig, body, options, staged->path(), &report, &error))
+    throw CommandError{staged->InTermsOfTarget(error)};
+  CommitOutput(*staged);
   std::ostringstream ious;
   ious.precision(4);
   for (size_t c = 0; c < report.cameras.size(); ++c)
@@ -158,8 +165,10 @@ void RegisterTrackCommand(CLI::App& app) {
                   "default: the studio template");
   cmd->add_option("--cameras", args->cameras, "Cameras to fit, comma-separated (default: all)");
   cmd->add_option("--out", args->out, "Output folder")->required();
-  cmd->add_option("--first-frame", args->first_frame, "First frame index");
-  cmd->add_option("--max-frames", args->max_frames, "At most this many frames");
+  cmd->add_option("--first-frame", args->first_frame, "First frame index")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-frames", args->max_frames, "At most this many frames")
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-overlays", args->no_overlays, "Do not write overlay videos");
   cmd->add_flag("--no-meshes", args->no_meshes, "Do not write template_mesh/*.ply");
   cmd->add_flag("--masks", args->masks, "Also write the silhouette videos");

@@ -10,10 +10,15 @@ class App;
 
 namespace mvcap {
 
-/// Thrown by a subcommand to end the program with "mvcap: error: <message>" and exit status 1.
+/// Thrown by a subcommand to end the program with "mvcap: error: <message>" and exit status
+/// `exit_code` (1: the run failed; 2: bad usage, found before any work).
 struct CommandError {
   std::string message;
+  int exit_code = 1;
 };
+
+/// Ends the program with "mvcap: error: <message>" and exit status 2 (bad usage).
+[[noreturn]] inline void UsageError(const std::string& message) { throw CommandError{message, 2}; }
 
 void RegisterDemoCommand(CLI::App& app);
 void RegisterFixturesCommand(CLI::App& app);

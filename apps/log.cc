@@ -1,5 +1,7 @@
 #include "apps/log.h"
 
+#include "apps/library_chatter.h"
+
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -15,7 +17,7 @@ void SetVerbose(bool verbose) {
 Progress::Progress(std::string task, int64_t total)
     : task_(std::move(task)),
       total_(std::max<int64_t>(total, 1)),
-      tty_(::isatty(STDERR_FILENO) == 1),
+      tty_(::isatty(::fileno(TerminalStderr())) == 1),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_) {}
 
@@ -42,11 +44,11 @@ void Progress::Draw(bool final_line) {
     constexpr int kWidth = 30;
     const int filled = static_cast<int>(kWidth * done_ / total_);
     const double eta_s = rate > 0 ? (total_ - done_) / rate : 0.0;
-    std::fprintf(stderr, "\r%-24s [%s%s] %lld/%lld %.1f/s ETA %.0fs", task_.c_str(),
+    std::fprintf(TerminalStderr(), "\r%-24s [%s%s] %lld/%lld %.1f/s ETA %.0fs", task_.c_str(),
                  std::string(filled, '#').c_str(), std::string(kWidth - filled, '.').c_str(),
                  static_cast<long long>(done_), static_cast<long long>(total_), rate, eta_s);
-    if (final_line) std::fputc('\n', stderr);
-    std::fflush(stderr);
+    if (final_line) std::fputc('\n', TerminalStderr());
+    std::fflush(TerminalStderr());
     return;
   }
   const int decile = static_cast<int>(10 * done_ / total_);

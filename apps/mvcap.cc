@@ -2,10 +2,35 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstring>
 #include <exception>
+#include <string>
 
 #include "apps/commands.h"
+#include "apps/library_chatter.h"
 #include "apps/log.h"
+
+namespace {
+
+bool VerboseRequested(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::strcmp(argv[i], "-v") == 0 || std::strcmp(argv[i], "--verbose") == 0) return true;
+  return false;
+}
+
+// The one error line; a run failure (not bad usage) carries the libraries' last message when
+// the error does not already say it.
+int ReportError(const std::string& message, int exit_code) {
+  mvcap::EndLibraryChatterCapture();
+  std::string line = message;
+  const std::string cause = exit_code == 2 ? "" : mvcap::LastLibraryMessage();
+  if (!cause.empty() && line.find(cause) == std::string::npos)
+    line += " (last library message: " + cause + ")";
+  std::fprintf(stderr, "mvcap: error: %s\n", line.c_str());
+  return exit_code;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"mvcap: multi-view capture to an animated laser-scanned avatar"};
@@ -24,16 +49,18 @@ int main(int argc, char** argv) {
   mvcap::RegisterAnimateCommand(app);
   mvcap::RegisterBlenderCommand(app);
   mvcap::RegisterTextureCommand(app);
+  // Library chatter stays off the terminal unless -v (apps/library_chatter.h).
+  if (!VerboseRequested(argc, argv)) mvcap::BeginLibraryChatterCapture();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    mvcap::EndLibraryChatterCapture();
     return app.exit(e) == 0 ? 0 : 2;
   } catch (const mvcap::CommandError& e) {
-    std::fprintf(stderr, "mvcap: error: %s\n", e.message.c_str());
-    return 1;
+    return ReportError(e.message, e.exit_code);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "mvcap: error: %s\n", e.what());
-    return 1;
+    return ReportError(e.what(), 1);
   }
+  mvcap::EndLibraryChatterCapture();
   return 0;
 }

@@ -1,5 +1,5 @@
 #include "calibration/board_detector.h"
-#include "capture/atomic_file.h"
+#include "core/atomic_file.h"
 
 
 #include <Eigen/Eigenvalues>

@@ -1,5 +1,5 @@
 #include "calibration/calibration_report.h"
-#include "capture/atomic_file.h"
+#include "core/atomic_file.h"
 
 #include <unistd.h>
 

@@ -1,5 +1,5 @@
 #include "calibration/rig.h"
-#include "capture/atomic_file.h"
+#include "core/atomic_file.h"
 
 
 #include <filesystem>

@@ -1,6 +1,6 @@
 mvcap_add_library(NAME capture
-  SRCS atomic_file.cc take.cc take_reader.cc
-  PUBLIC_LINK opencv_core
+  SRCS take.cc take_reader.cc
+  PUBLIC_LINK mvcap::core opencv_core
   PRIVATE_LINK opencv_videoio opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 # Frame sources, synchronizer, recorder (issue 4). libav directly for the encoder: per-frame

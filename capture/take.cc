@@ -13,7 +13,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
-#include "capture/atomic_file.h"
+#include "core/atomic_file.h"
 
 namespace fs = std::filesystem;
 

@@ -1,5 +1,5 @@
 #include "deform/animation_io.h"
-#include "deform/atomic_file.h"
+#include "core/atomic_file.h"
 #include "deform/gltf_axes.h"
 
 #include <unistd.h>
@@ -14,8 +14,6 @@
 #include <tiny_gltf.h>
 
 namespace mvcap {
-using deform_io::RenameIntoPlace;
-using deform_io::TemporaryPathFor;
 namespace {
 
 void CheckFrames(const std::vector<Eigen::MatrixX3d>& frames, Eigen::Index n, const char* who) {

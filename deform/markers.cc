@@ -1,5 +1,5 @@
 #include "deform/markers.h"
-#include "deform/atomic_file.h"
+#include "core/atomic_file.h"
 
 #include <unistd.h>
 
@@ -14,8 +14,6 @@
 #include <stdexcept>
 
 namespace mvcap {
-using deform_io::RenameIntoPlace;
-using deform_io::TemporaryPathFor;
 
 bool ReadMarkers(const std::string& path, std::vector<MarkerPair>* markers, std::string* error) {
   std::ifstream in(path);

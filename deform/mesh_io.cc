@@ -1,5 +1,5 @@
 #include "deform/mesh_io.h"
-#include "deform/atomic_file.h"
+#include "core/atomic_file.h"
 
 #include <unistd.h>
 
@@ -9,8 +9,6 @@
 #include <filesystem>
 
 namespace mvcap {
-using deform_io::RenameIntoPlace;
-using deform_io::TemporaryPathFor;
 namespace {
 
 struct DoubleTraits : public OpenMesh::DefaultTraits {

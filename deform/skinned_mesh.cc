@@ -1,5 +1,5 @@
 #include "deform/skinned_mesh.h"
-#include "deform/atomic_file.h"
+#include "core/atomic_file.h"
 
 #include <unistd.h>
 
@@ -11,8 +11,6 @@
 #include <stdexcept>
 
 namespace mvcap {
-using deform_io::RenameIntoPlace;
-using deform_io::TemporaryPathFor;
 namespace {
 
 constexpr double kWeightSumTolerance = 1e-9;      // for in-memory contracts

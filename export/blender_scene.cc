@@ -15,6 +15,7 @@
 
 #include "calibration/rig.h"
 #include "capture/take.h"
+#include "core/staged_output.h"
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
 #include "deform/mesh_io.h"
@@ -352,11 +353,20 @@ bool BuildBlenderScene(const BlenderSceneOptions& options, BlenderSceneSummary* 
     s.objects = done.value("objects", std::vector<std::string>{});
   }
   for (const Output& o : outputs) {
-    std::error_code ec;
+    std::string why;
     if (!fs::exists(o.staged)) {
       cleanup();
       return Fail(error, o.path + ": Blender did not write it (see the script's log)");
     }
+    if (!CheckWritten(o.staged, &why)) {
+      std::error_code ec;
+      for (const Output& q : outputs) fs::remove(q.staged, ec);
+      cleanup();
+      return Fail(error, o.path + ": " + why);
+    }
+  }
+  for (const Output& o : outputs) {
+    std::error_code ec;
     fs::rename(o.staged, o.path, ec);
     if (ec) {
       cleanup();

@@ -12,14 +12,12 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "calibration/calibration_report.h"
-#include "deform/atomic_file.h"
+#include "core/atomic_file.h"
 #include "deform/gltf_axes.h"
 
 namespace mvcap {
 namespace {
 
-using deform_io::RenameIntoPlace;
-using deform_io::TemporaryPathFor;
 
 template <typename T>
 void Append(std::vector<unsigned char>* b, T v) {

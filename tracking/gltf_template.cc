@@ -13,7 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "capture/atomic_file.h"
+#include "core/atomic_file.h"
 #include "deform/gltf_axes.h"
 
 namespace mvcap {
