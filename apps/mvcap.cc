@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     mvcap::EndLibraryChatterCapture();
-    return app.exit(e) == 0 ? 0 : 2;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    return ReportError(e.what(), 2);
   } catch (const mvcap::CommandError& e) {
     return ReportError(e.message, e.exit_code);
   } catch (const std::exception& e) {

@@ -133,7 +133,7 @@ bool CheckWritten(const std::string& path, std::string* error) {
   } else if (!SyncFile(path, error)) {
     return false;
   }
-  return CheckNotFull(Parent(path), error);
+  return CheckNotFull(path, error);
 }
 
 bool MayReplaceFolder(const std::string& target, std::string* error) {
@@ -197,7 +197,10 @@ bool StagedFolder::Commit(std::string* error) {
   };
   if (!WriteFileAtomic((fs::path(staging_) / kOutputMarker).string(), "mvcap output\n", error))
     return fail();
-  if (!CheckWritten(staging_, error)) return fail();
+  if (!CheckWritten(staging_, error)) {
+    *error = InTermsOfTarget(*error);
+    return fail();
+  }
   if (!SwapIntoPlace(staging_, target_, error)) return fail();
   committed_ = true;
   return true;
@@ -240,7 +243,11 @@ std::string StagedFiles::Stage(const std::string& target) {
 bool StagedFiles::Commit(std::string* error) {
   std::error_code ec;
   for (const auto& [target, staged] : entries_)
-    if (fs::exists(staged, ec) && !CheckWritten(staged, error)) return false;
+    if (fs::exists(staged, ec) && !CheckWritten(staged, error)) {
+      for (size_t pos = error->find(staged); pos != std::string::npos; pos = error->find(staged))
+        error->replace(pos, staged.size(), target);
+      return false;
+    }
   for (const auto& [target, staged] : entries_)
     if (fs::exists(staged, ec) && !SwapIntoPlace(staged, target, error)) return false;
   committed_ = true;

@@ -1,6 +1,13 @@
 # Tests of the mvcap command.
 mvcap_add_test(NAME apps/mvcap SRCS mvcap_test.cc LINK nlohmann_json::nlohmann_json)
+# Reliability (all-or-nothing outputs, dangerous paths, usage errors, one stderr line): quick
+# cases, and the slow ones that track, texture, calibrate and capture over good outputs.
+mvcap_add_test(NAME apps/reliability SRCS reliability_test.cc LINK nlohmann_json::nlohmann_json)
+mvcap_add_test(NAME apps/reliability_slow SRCS reliability_slow_test.cc
+  LINK nlohmann_json::nlohmann_json opencv_core opencv_videoio LABELS slow)
 if(MVCAP_BUILD_TESTS)
-  target_compile_definitions(apps_mvcap PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>")
-  add_dependencies(apps_mvcap mvcap)
+  foreach(t apps_mvcap apps_reliability apps_reliability_slow)
+    target_compile_definitions(${t} PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>")
+    add_dependencies(${t} mvcap)
+  endforeach()
 endif()
