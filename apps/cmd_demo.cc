@@ -23,6 +23,7 @@
 #include "capture/take.h"
 #include "capture/take_reader.h"
 #include "core/atomic_file.h"
+#include "core/clock.h"
 #include "deform/mesh_io.h"
 #include "deform/skinned_mesh.h"
 
@@ -31,17 +32,13 @@ namespace fs = std::filesystem;
 namespace mvcap {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = SteadyClock;
 
 struct DemoOptions {
   std::string fixtures = MVCAP_DEFAULT_TESTDATA_DIR;
   std::string out;
   int track_frames = 0;  ///< 0 = all
 };
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 /// Tiles one frame of every camera into a labelled grid (4 columns).
 cv::Mat ContactSheet(const std::vector<cv::Mat>& images, const std::vector<std::string>& names) {
