@@ -156,10 +156,11 @@ TEST(FullDisk, CalibrateKeepsThePreviousRig) {
   SmallDisk disk(dir / "disk", 16ll << 20);
   MVCAP_SMALL_DISK_OR_SKIP(disk);
   const fs::path out = dir / "disk" / "calib";
-  // The detection cache lies off the small disk, so the second run only solves and writes.
+  // The detection cache lies off the small disk, so the second run only solves and writes; every
+  // 3rd frame and 12 views per camera keep the detection and the solve short.
   const std::vector<std::string> args = {
       "calibrate", "--take", kTestdata + "/calibration", "--board", kTestdata + "/board.yaml",
-      "--floor-frame", "0", "--detections", (dir / "detections.json").string(),
+      "--frame-step", "3", "--max-frames", "12", "--detections", (dir / "detections.json").string(),
       "--report", (out / "report.json").string(), "--out", (out / "rig.yaml").string()};
   ExpectFullDiskKeepsOutput("calibrate", args, args, dir, out, &disk, 16 * 1024, out.string());
 }
@@ -172,16 +173,21 @@ TEST(FullDisk, CaptureNamesTheCameraAndKeepsTheTakeReadable) {
   SmallDisk disk(dir / "disk", 8ll << 20);
   MVCAP_SMALL_DISK_OR_SKIP(disk);
   const fs::path out = dir / "disk" / "take";
-  std::vector<std::string> args = {"capture", "--frames", "40", "--codec", "raw", "--block", "--out", out.string()};
-  for (int c = 0; c < 8; ++c) {
-    char name[16];
-    std::snprintf(name, sizeof(name), "cam%02d", c);
-    args.push_back("--camera");
-    args.push_back("take:" + kTestdata + "/performance/" + name);
-  }
+  const std::vector<std::string> args = {"capture", "--camera", "take:" + kTestdata + "/performance",
+                                         "--frames", "40", "--codec", "raw", "--block", "--out", out.string()};
   const RunResult r = Mvcap(args, dir);
-  ASSERT_EQ(r.ErrLines().size(), 1u) << r.err << r.out;
-  ExpectOneErrorLine(r, 1, {"cam"});
+  EXPECT_EQ(r.status, 1) << r.err << r.out;
+  // stderr: the once-a-second status table (capture's own) and, last, the one error line.
+  const std::vector<std::string> lines = r.ErrLines();
+  ASSERT_FALSE(lines.empty());
+  int error_lines = 0;
+  for (const std::string& l : lines) error_lines += l.rfind("mvcap: error: ", 0) == 0;
+  EXPECT_EQ(error_lines, 1) << r.err;
+  EXPECT_EQ(lines.back().rfind("mvcap: error: ", 0), 0u) << lines.back();
+  EXPECT_NE(lines.back().find("cam0"), std::string::npos) << lines.back();
+  for (const std::string& l : lines)
+    EXPECT_TRUE(l.rfind("mvcap: error: ", 0) == 0 || l.rfind("camera ", 0) == 0 || l.rfind("cam0", 0) == 0)
+        << "not mvcap's: " << l;
   std::ifstream in(out / "take.json");
   ASSERT_TRUE(in.good()) << "no take.json: " << r.err;
   const nlohmann::json take = nlohmann::json::parse(in);
