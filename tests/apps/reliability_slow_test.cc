@@ -205,14 +205,13 @@ TEST(FullDisk, CaptureNamesTheCameraAndKeepsTheTakeReadable) {
 void KillAtRandomMoments(const std::string& name, const std::vector<std::string>& good_args,
                          const std::vector<std::string>& new_args, const fs::path& dir, const fs::path& out,
                          const std::function<bool(const fs::path&)>& is_complete_new) {
-  RunResult r = Mvcap(good_args, dir);
-  ASSERT_EQ(r.status, 0) << r.err;
-  const auto good = HashTree(out);
-  r = Mvcap(new_args, dir);  // how long a run takes (and the new result's shape)
+  RunResult r = Mvcap(new_args, dir);  // how long a run takes (and the new result's shape)
   ASSERT_EQ(r.status, 0) << r.err;
   const double duration_s = r.seconds;
   r = Mvcap(good_args, dir);
   ASSERT_EQ(r.status, 0) << r.err;
+  // The good output as it is now (its report.json holds timings, so each run's bytes differ).
+  auto good = HashTree(out);
   int killed = 0, replaced = 0;
   for (unsigned seed = 1; seed <= 10; ++seed) {
     std::mt19937 rng(seed);
@@ -224,8 +223,9 @@ void KillAtRandomMoments(const std::string& name, const std::vector<std::string>
     EXPECT_TRUE(old_whole || new_whole) << name << " seed " << seed << " killed at " << at_s << " s";
     if (new_whole) {
       ++replaced;
-      ASSERT_EQ(Mvcap(good_args, dir).status, 0);  // back to the good output
+      ASSERT_EQ(Mvcap(good_args, dir).status, 0);  // back to a good output
       ASSERT_EQ(HashTree(out).size(), good.size());
+      good = HashTree(out);
     }
   }
   std::printf("[ %s ] %d of 10 runs killed (run %.1f s), %d finished before the kill\n", name.c_str(), killed,
