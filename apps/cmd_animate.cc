@@ -486,7 +486,7 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--markers", args->markers, "markers.json (default: automatic markers)");
   cmd->add_option("--frames", args->frames, "START:END[:STEP] (END exclusive) or N1,N2,...");
   cmd->add_option("--reference", args->reference, "Reference (rest) source frame of the template")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--fps", args->fps, "Frame rate for the glb timeline (default: from the input)")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--preserve-volume", args->preserve_volume, "Keep the enclosed volume");

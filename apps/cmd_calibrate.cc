@@ -300,7 +300,7 @@ void RegisterCalibrateCommand(CLI::App& app) {
                 "Estimate the board's warp (a two-parameter paraboloid, as a printed board bends)");
   cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--frame-step", a->frame_step, "Detect in every N-th frame")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

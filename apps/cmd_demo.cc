@@ -4,6 +4,7 @@
 // DIR/contact_sheet.png of the 8 views.
 
 #include <CLI/CLI.hpp>
+#include <limits>
 #include <Eigen/Geometry>
 #include <chrono>
 #include <filesystem>
@@ -394,7 +395,7 @@ void RegisterDemoCommand(CLI::App& app) {
   cmd->add_option("--out", opt->out, "Output folder")->required();
   cmd->add_option("--track-frames", opt->track_frames, "Track only the first N frames (0 = all)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->callback([opt] { RunDemo(*opt); });
 }
 

@@ -5,6 +5,7 @@
 // (per-vertex colour from the best-facing camera).
 
 #include <CLI/CLI.hpp>
+#include <limits>
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -456,7 +457,7 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_option("--rig", a->rig, "rig.yaml")->required();
   cmd->add_option("--mesh-seq", a->mesh_seq, "Folder of NNNNNN.ply meshes (NNNNNN = take frame)");
   cmd->add_option("--mesh", a->mesh, "One mesh (an OBJ with vt keeps its own UVs)");
-  cmd->add_option("--frame", a->frame, "Take frame of --mesh")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--frame", a->frame, "Take frame of --mesh")->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--cameras", a->cameras, "Cameras that colour the texture (default: all)");
   cmd->add_flag("--static", a->static_mode, "One texture fused over all frames (default)");
   cmd->add_flag("--dynamic", a->dynamic, "Also one atlas per frame (same UVs): dynamic/atlas_NNNNNN.png and atlas.avi");
@@ -470,7 +471,7 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--no-reference", a->no_reference, "With --render: skip the ceiling and baseline figures");
   cmd->add_flag("--no-frame-images", a->no_frame_images, "With --dynamic: only the video, no PNG per frame");
-  cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)")->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--threads", a->threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->callback([a] { RunTexture(*a); });

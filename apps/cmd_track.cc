@@ -2,6 +2,7 @@
 // joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json and overlay videos.
 
 #include <CLI/CLI.hpp>
+#include <limits>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -166,7 +167,7 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_option("--cameras", args->cameras, "Cameras to fit, comma-separated (default: all)");
   cmd->add_option("--out", args->out, "Output folder")->required();
   cmd->add_option("--first-frame", args->first_frame, "First frame index")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--max-frames", args->max_frames, "At most this many frames")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--no-overlays", args->no_overlays, "Do not write overlay videos");
