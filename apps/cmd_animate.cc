@@ -27,6 +27,7 @@
 #include "deform/scan_anatomy.h"
 #include "deform/scan_import.h"
 #include "deform/skinned_mesh.h"
+#include "deform/template_rotations.h"
 #include "deform/trc.h"
 
 namespace mvcap {
@@ -44,6 +45,7 @@ struct AnimateArgs {
   std::string scan_up, scan_front, scan_units, bvh_units;
   bool no_rest_fit = false;
   bool no_rereference = false;
+  bool tree_rotations = false;
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -82,6 +84,7 @@ std::vector<int> SelectFrames(const std::string& spec, const std::vector<int>& a
 // and what default markers need.
 struct MovingTemplate {
   Eigen::MatrixX3d rest;
+  Eigen::MatrixX3i faces;  // empty for a point cloud (TRC)
   std::vector<int> source_frames;
   std::vector<Eigen::MatrixX3d> frames;
   std::vector<int> labels;
@@ -124,6 +127,7 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
   TriMesh mesh;
   if (!ReadMesh(files[ref], &mesh, &error)) Fail(error);
   t.rest = mesh.V;
+  t.faces = mesh.F;
   for (int f : t.source_frames) {
     TriMesh m;
     if (!ReadMesh(files[f], &m, &error)) Fail(error);
@@ -202,8 +206,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     t.front = registered.front_world;
     t.registered = true;
   }
-  Eigen::MatrixX3i F;
-  BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &F, &t.labels, &t.frames);
+  BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &t.faces, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
   for (const auto& j : motion.joints) t.parents.push_back(j.parent);
   t.fps = a.fps > 0 ? a.fps : 1.0 / motion.frame_time_s;
@@ -345,6 +348,18 @@ void RunAnimate(const AnimateArgs& a) {
   options.preserve_volume = a.preserve_volume;
   options.repair_flips = !a.no_repair;
   options.rereference = !a.no_rereference;
+  // Marker rotations from the template's surface around each marker when it has faces (a
+  // skeleton's bones, a tracked template), else from the marker tree.
+  TemplateMarkerRotations surface_rotations;
+  const bool use_surface = !a.tree_rotations && t.faces.rows() > 0;
+  if (use_surface) {
+    std::vector<int> template_markers;
+    for (const MarkerPair& m : markers) template_markers.push_back(m.template_vertex);
+    if (!surface_rotations.Precompute(t.rest, t.faces, template_markers, {}, &error))
+      Fail(t.description + ": " + error);
+  }
+  spdlog::info("marker rotations from {}", use_surface ? "the template surface around each marker"
+                                                       : "the markers' spanning tree");
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
@@ -372,7 +387,10 @@ void RunAnimate(const AnimateArgs& a) {
       }
       Eigen::MatrixX3d V;
       GuidedDeformation::FrameSummary fs;
-      if (!gd.Solve(T, &V, &fs, &error))
+      const bool solved = use_surface
+                              ? gd.Solve(T, surface_rotations.Compute(t.frames[i]), &V, &fs, &error)
+                              : gd.Solve(T, &V, &fs, &error);
+      if (!solved)
         Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": " + error);
       spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
       outputs.push_back(std::move(V));
@@ -475,6 +493,8 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--max-markers", args->max_markers,
                   "At most this many default markers (farthest-point subset; default 65)")
       ->check(CLI::Range(4, 100000));
+  cmd->add_flag("--tree-rotations", args->tree_rotations,
+                "Marker rotations from the markers' spanning tree even when the template has faces");
   cmd->add_flag("--no-rereference", args->no_rereference,
                 "Never re-reference from the previous frame (each frame from the rest pose)");
   cmd->add_flag("--no-rest-fit", args->no_rest_fit,

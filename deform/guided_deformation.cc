@@ -18,8 +18,39 @@
 namespace mvcap {
 namespace {
 
-// Smallest <q_j, q_k> over pairs of marker quaternions (K x 4, w x y z, signs following the
-// previous frame): the cosine of half the largest rotation between two markers. The harmonic
+// K unit quaternions (w, x, y, z) of no rotation.
+Eigen::MatrixX4d IdentityQuaternions(int K) {
+  Eigen::MatrixX4d q = Eigen::MatrixX4d::Zero(K, 4);
+  q.col(0).setOnes();
+  return q;
+}
+
+// Chooses the sign of each marker quaternion (rows of q, K x 4): the sign of the previous
+// frame's (prev, or nullptr) when every marker turned less than kSignFollowDeg since then;
+// otherwise (the first frame, or frames far apart) the hemisphere of the markers' mean
+// rotation (the principal eigenvector of sum q_k q_kᵀ). Only relative signs matter (q d q̄ does
+// not see a common sign). Signs by w >= 0 alone would split markers whose rotation from the
+// reference is near 180 degrees (a performer facing the other way than in the reference pose)
+// into opposite hemispheres, and their harmonic blend would cancel.
+void OrientSigns(const Eigen::MatrixX4d* prev, Eigen::MatrixX4d* q) {
+  constexpr double kSignFollowDeg = 120.0;
+  const double min_dot = std::cos(0.5 * kSignFollowDeg * M_PI / 180.0);
+  if (prev) {
+    const Eigen::VectorXd dots = (q->array() * prev->array()).rowwise().sum();
+    if ((dots.array().abs() >= min_dot).all()) {
+      for (Eigen::Index k = 0; k < q->rows(); ++k)
+        if (dots[k] < 0) q->row(k) = -q->row(k);
+      return;
+    }
+  }
+  const Eigen::Matrix4d scatter = q->transpose() * *q;
+  const Eigen::Vector4d mean = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(scatter).eigenvectors().col(3);
+  for (Eigen::Index k = 0; k < q->rows(); ++k)
+    if (q->row(k).dot(mean) < 0) q->row(k) = -q->row(k);
+}
+
+// Smallest <q_j, q_k> over pairs of marker quaternions (K x 4, w x y z, signs from
+// OrientSigns): the cosine of half the largest rotation between two markers. The harmonic
 // interpolation is invariant under a common left factor (sum_k H_ik q0 q_k = q0 sum_k H_ik q_k,
 // and |q0 x| = |x|), so only rotations of markers relative to each other make the interpolated
 // quaternions collapse (the candy wrapper); a turn of the whole body does not.
@@ -287,6 +318,9 @@ struct GuidedDeformation::Impl {
   Eigen::MatrixX3d prev_V;
   Eigen::MatrixX4d q;  // K x 4 marker quaternions (w x y z) of the last frame
   bool has_prev_q = false;
+  // Given rotations (Solve with marker_rotations): those of the current reference relative to
+  // the original one (identity until a re-reference), and those of the previous frame, K x 4.
+  Eigen::MatrixX4d given_ref, prev_given;
   // Buffers.
   Eigen::MatrixXd Qn, Drot, rhs, X;
   // Mixed precision (options.mixed_precision with a float factor): the system matrix in double
@@ -388,6 +422,18 @@ struct GuidedDeformation::Impl {
     return flipped;
   }
 
+  // The given rotations (from the original reference) relative to the current reference, signs
+  // from OrientSigns.
+  void GivenMarkerRotations(const Eigen::MatrixX4d& given, Eigen::MatrixX4d* out) const {
+    for (int k = 0; k < K; ++k) {
+      const Eigen::Quaterniond g(given(k, 0), given(k, 1), given(k, 2), given(k, 3));
+      const Eigen::Quaterniond r(given_ref(k, 0), given_ref(k, 1), given_ref(k, 2), given_ref(k, 3));
+      const Eigen::Quaterniond qk = (g.normalized() * r.conjugate()).normalized();
+      out->row(k) << qk.w(), qk.x(), qk.y(), qk.z();
+    }
+    OrientSigns(has_prev_q ? &q : nullptr, out);
+  }
+
   void ComputeMarkerRotations(const Eigen::MatrixX3d& T, Eigen::MatrixX4d* out) const {
     std::vector<Eigen::Vector3d> a, b;
     std::vector<double> w;
@@ -401,11 +447,10 @@ struct GuidedDeformation::Impl {
         b.push_back((T.row(j) - T.row(k)).transpose());
         w.push_back(1.0 / std::max(ea.squaredNorm(), 1e-300));
       }
-      Eigen::Quaterniond qk = FitRotation(a, b, w);
-      Eigen::Vector4d v(qk.w(), qk.x(), qk.y(), qk.z());
-      if (has_prev_q ? v.dot(q.row(k).transpose()) < 0 : v(0) < 0) v = -v;
-      out->row(k) = v.transpose();
+      const Eigen::Quaterniond qk = FitRotation(a, b, w);
+      out->row(k) << qk.w(), qk.x(), qk.y(), qk.z();
     }
+    OrientSigns(has_prev_q ? &q : nullptr, out);
   }
 };
 
@@ -629,6 +674,7 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   }
 
   m.template_ref0 = template_reference;
+  m.given_ref = IdentityQuaternions(K);
   m.offsets0.resize(K, 3);
   for (int k = 0; k < K; ++k) m.offsets0.row(k) = scan_V.row(scan_markers[k]) - template_reference.row(k);
   m.rest_volume = EnclosedVolume(scan_V, scan_F);
@@ -689,10 +735,25 @@ void GuidedDeformation::Reset() {
   m.has_prev = false;
   m.has_prev_q = false;
   m.has_prev_X = false;
+  m.given_ref = IdentityQuaternions(m.K);
 }
 
 bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::MatrixX3d* V,
                               FrameSummary* summary, std::string* error) {
+  return SolveFrame(template_markers, nullptr, V, summary, error);
+}
+
+bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers,
+                              const Eigen::MatrixX4d& marker_rotations, Eigen::MatrixX3d* V,
+                              FrameSummary* summary, std::string* error) {
+  if (marker_rotations.rows() != impl_->K)
+    throw std::invalid_argument("GuidedDeformation::Solve: marker_rotations must be K x 4");
+  return SolveFrame(template_markers, &marker_rotations, V, summary, error);
+}
+
+bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
+                                   const Eigen::MatrixX4d* given, Eigen::MatrixX3d* V,
+                                   FrameSummary* summary, std::string* error) {
   Impl& m = *impl_;
   if (m.n == 0) throw std::invalid_argument("GuidedDeformation::Solve: not precomputed");
   if (template_markers.rows() != m.K)
@@ -706,11 +767,21 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
     *error = "template markers have non-finite coordinates";
     return false;
   }
+  if (given && (!given->allFinite() || ((given->rowwise().norm().array() - 1.0).abs() > 1e-3).any())) {
+    *error = "marker rotations are not finite unit quaternions";
+    return false;
+  }
   const int n = m.n, K = m.K;
 
   // (1) Marker rotations; re-reference when one passes the candy-wrapper threshold.
   Eigen::MatrixX4d q(K, 4);
-  m.ComputeMarkerRotations(template_markers, &q);
+  auto rotations = [&] {
+    if (given)
+      m.GivenMarkerRotations(*given, &q);
+    else
+      m.ComputeMarkerRotations(template_markers, &q);
+  };
+  rotations();
   const double min_w = std::cos(0.5 * m.options.rereference_angle_deg * M_PI / 180.0);
   if (m.options.rereference && m.has_prev && MinAlignment(q) < min_w) {
     m.template_ref = m.prev_template;
@@ -718,7 +789,8 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
     for (int k = 0; k < K; ++k)
       m.offsets.row(k) = m.prev_V.row(m.markers[k]) - m.prev_template.row(k);
     m.has_prev_q = false;
-    m.ComputeMarkerRotations(template_markers, &q);
+    if (given) m.given_ref = m.prev_given;
+    rotations();
     s.rereferenced = true;
   }
   m.q = q;
@@ -868,6 +940,7 @@ bool GuidedDeformation::Solve(const Eigen::MatrixX3d& template_markers, Eigen::M
     s.edge_distortion = MeanEdgeLengthDistortion(m.V_rest, *V, m.F);
   }
   m.prev_template = template_markers;
+  if (given) m.prev_given = *given;
   m.prev_V = *V;
   m.has_prev = true;
   s.solve_ms = 1e3 * Seconds(t0);

@@ -6,7 +6,9 @@
 /// Per frame t:
 ///  1. each marker's rotation from the reference to t: least-squares fit (Kabsch) of its outgoing
 ///     edges in the markers' minimal spanning tree (Kruskal on the reference pose), as a
-///     quaternion whose sign follows the previous frame (w >= 0 on the first frame);
+///     quaternion whose sign follows the previous frame (on the first frame, and when a marker
+///     turned more than 120 degrees since the previous one, the hemisphere of the markers' mean
+///     rotation);
 ///  2. the quaternion components interpolated over the scan as harmonic fields (Lq = 0 with the
 ///     markers as Dirichlet values; a precomputed #V x K basis H makes this Q = H * Q_markers),
 ///     normalized, and applied to the differential coordinates d = L v_ref (q d q̄);
@@ -181,6 +183,15 @@ class GuidedDeformation {
   bool Solve(const Eigen::MatrixX3d& template_markers, Eigen::MatrixX3d* V, FrameSummary* summary,
              std::string* error);
 
+  /// One frame with the markers' rotations given instead of fitted to the marker tree (step 1):
+  /// marker_rotations is K x 4 unit quaternions (w, x, y, z), each marker's rotation from the
+  /// reference pose of Precompute to this frame (a template whose local frames are known, such
+  /// as a skeleton's bones). Re-referencing works as in Solve (the rotations then count from the
+  /// previous frame's). Use one form of Solve per sequence (Reset between). Returns false on
+  /// non-finite or non-unit rotations; throws on a size mismatch.
+  bool Solve(const Eigen::MatrixX3d& template_markers, const Eigen::MatrixX4d& marker_rotations,
+             Eigen::MatrixX3d* V, FrameSummary* summary, std::string* error);
+
   /// Back to the original reference pose and no previous frame.
   void Reset();
 
@@ -197,6 +208,8 @@ class GuidedDeformation {
   const Eigen::SparseMatrix<double>& laplacian() const;
 
  private:
+  bool SolveFrame(const Eigen::MatrixX3d& template_markers, const Eigen::MatrixX4d* given,
+                  Eigen::MatrixX3d* V, FrameSummary* summary, std::string* error);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -6,6 +6,7 @@ mvcap_add_test(NAME deform/skinned_mesh SRCS skinned_mesh_test.cc LINK mvcap::de
 mvcap_add_test(NAME deform/io SRCS io_test.cc LINK mvcap::deform)
 mvcap_add_test(NAME deform/blender_check SRCS blender_check_test.cc LINK mvcap::deform LABELS slow)
 target_compile_definitions(deform_blender_check PRIVATE MVCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+mvcap_add_test(NAME deform/template_rotations SRCS template_rotations_test.cc LINK mvcap::deform)
 mvcap_add_test(NAME deform/registration SRCS registration_test.cc LINK mvcap::deform nlohmann_json::nlohmann_json)
 mvcap_add_test(NAME deform/bvh_registration_blender SRCS bvh_registration_blender_test.cc LINK mvcap::deform nlohmann_json::nlohmann_json LABELS slow TIMEOUT 1800)
 if(MVCAP_BUILD_TESTS)

@@ -82,13 +82,17 @@ class BvhRegistrationBlender : public ::testing::Test {
   std::vector<Eigen::MatrixX3d> BlenderFrames(const std::string& bvh, const std::string& frames,
                                               const std::string& tag) {
     const std::string script = std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_skin_reference.py";
-    const fs::path prefix = dir_ / ("blender_" + tag);
+    // MVCAP_BLENDER_CACHE (environment): a folder keeping Blender's frames across runs (for
+    // measurements; the frames depend only on the body, the motion and the frame list).
+    const char* cache = std::getenv("MVCAP_BLENDER_CACHE");
+    const fs::path prefix = (cache ? fs::path(cache) : dir_) / ("blender_" + tag + "_" + frames);
+    const bool cached = cache && fs::exists(prefix.string() + ".bin");
     const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python " + script +
                             " -- " + (dir_ / "body.ply").string() + " " +
                             SharedData("body/makehuman/base.obj") + " " +
                             SharedData("body/makehuman/default.mhskel") + " " + bvh + " " + frames +
                             " " + prefix.string() + " > " + prefix.string() + ".log 2>&1";
-    EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    if (!cached) EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
     std::ifstream head(prefix.string() + ".txt");
     int V = 0, count = 0;
     head >> V >> count;
@@ -146,7 +150,7 @@ class BvhRegistrationBlender : public ::testing::Test {
     nlohmann::json report;
     const std::string extra = std::string(preserve_volume ? "--preserve-volume " : "") + (std::getenv("MVCAP_ANIMATE_EXTRA") ? std::getenv("MVCAP_ANIMATE_EXTRA") : "");
     const auto ours = MvcapFrames(bvh, frames, tag, extra, &report);
-    const auto theirs = BlenderFrames(bvh, frames, tag);
+    const auto theirs = BlenderFrames(bvh, frames, motion.file);
     ASSERT_EQ(ours.size(), theirs.size());
     ASSERT_FALSE(ours.empty());
     const Eigen::VectorXd h = body_.V.col(1);

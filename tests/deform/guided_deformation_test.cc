@@ -172,6 +172,63 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
   }
 }
 
+// A performer facing away from the reference pose: every marker's rotation is a 160 degree
+// turn about z times an elbow bend of up to 60 degrees, so the markers' rotations from the
+// reference straddle 180 degrees (w of both signs). The solve is equivariant: the result is the
+// bent arm's, turned. Signs chosen by w >= 0 split the markers into opposite hemispheres and
+// their harmonic blend collapsed (measured: a 30% volume loss on a whole body).
+TEST(GuidedDeformation, WholeBodyTurnPastHalfATurnIsEquivariant) {
+  const Arm arm = MakeArm();
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(160 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const double bend = 60 * M_PI / 180;
+  for (bool given : {false, true}) {
+    Eigen::MatrixX3d bent, turned;
+    for (bool with_turn : {false, true}) {
+      GuidedDeformation gd;
+      std::string error;
+      ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error))
+          << error;
+      const Eigen::Matrix3d R = with_turn ? turn : Eigen::Matrix3d::Identity();
+      const Eigen::MatrixX3d T = Bent(arm.template_ref, bend) * R.transpose();
+      // The rotations a skinned template knows: the bend's at each marker, then the turn.
+      Eigen::MatrixX4d q(T.rows(), 4);
+      for (Eigen::Index k = 0; k < T.rows(); ++k) {
+        const double u = std::clamp((arm.template_ref(k, 0) - 0.2) / 0.2, 0.0, 1.0);
+        const Eigen::Quaterniond r(R * Eigen::AngleAxisd(bend * u * u * (3 - 2 * u), Eigen::Vector3d::UnitZ()));
+        q.row(k) << r.w(), r.x(), r.y(), r.z();
+      }
+      Eigen::MatrixX3d V;
+      GuidedDeformation::FrameSummary fs;
+      ASSERT_TRUE(given ? gd.Solve(T, q, &V, &fs, &error) : gd.Solve(T, &V, &fs, &error)) << error;
+      (with_turn ? turned : bent) = V;
+    }
+    // Rounding of the solve (1e-6 of the arm's size, as for rigid motions).
+    constexpr double kRelativeTolerance = 1e-6;
+    EXPECT_LT((turned - bent * turn.transpose()).cwiseAbs().maxCoeff() / kLength, kRelativeTolerance)
+        << "given rotations " << given;
+  }
+}
+
+TEST(GuidedDeformation, GivenRotationsOfARigidMotionMoveTheScanRigidly) {
+  const Arm arm = MakeArm();
+  GuidedDeformation gd;
+  std::string error;
+  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error)) << error;
+  const Eigen::Quaterniond r = Eigen::Quaterniond(0.3, -0.5, 0.7, 0.2).normalized();
+  const Eigen::Vector3d t(0.4, -1.0, 2.0);
+  const Eigen::MatrixX3d T = (arm.template_ref * r.toRotationMatrix().transpose()).rowwise() + t.transpose();
+  Eigen::MatrixX4d q(T.rows(), 4);
+  for (Eigen::Index k = 0; k < T.rows(); ++k) q.row(k) << r.w(), r.x(), r.y(), r.z();
+  Eigen::MatrixX3d V;
+  ASSERT_TRUE(gd.Solve(T, q, &V, nullptr, &error)) << error;
+  const Eigen::MatrixX3d expected = (arm.V * r.toRotationMatrix().transpose()).rowwise() + t.transpose();
+  constexpr double kRelativeTolerance = 1e-6;
+  EXPECT_LT((V - expected).cwiseAbs().maxCoeff() / kLength, kRelativeTolerance);
+  q(0, 0) = 5.0;  // not a unit quaternion
+  EXPECT_FALSE(gd.Solve(T, q, &V, nullptr, &error));
+  EXPECT_THROW(gd.Solve(T, q.topRows(3), &V, nullptr, &error), std::invalid_argument);
+}
+
 TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
   const Arm arm = MakeArm();
   for (bool preserve : {false, true}) {
