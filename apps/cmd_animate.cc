@@ -20,6 +20,8 @@
 #include "deform/bvh.h"
 #include "deform/bvh_registration.h"
 #include "deform/guided_deformation.h"
+#include "deform/joint_names.h"
+#include "deform/skeleton.h"
 #include "deform/laplacian.h"
 #include "deform/markers.h"
 #include "deform/mesh_io.h"
@@ -46,6 +48,7 @@ struct AnimateArgs {
   bool no_rest_fit = false;
   bool no_rereference = false;
   bool tree_rotations = false;
+  bool no_hand_markers = false;
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -90,6 +93,7 @@ struct MovingTemplate {
   std::vector<int> labels;
   Eigen::MatrixX3d joints;
   std::vector<int> parents;
+  std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
   bool registered = false;  // the scan was moved onto the template (skip the PCA alignment)
   double fps = 25.0;
@@ -209,6 +213,19 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
   BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &t.faces, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
   for (const auto& j : motion.joints) t.parents.push_back(j.parent);
+  {
+    std::vector<std::string> names;
+    for (const auto& j : motion.joints) names.push_back(j.name);
+    const std::vector<int> match = MatchStandardJoints(names, t.parents);
+    t.hand_joints.assign(motion.joints.size(), 0);
+    for (StandardJoint w : {StandardJoint::kLeftWrist, StandardJoint::kRightWrist}) {
+      const int wrist = match[static_cast<int>(w)];
+      if (wrist < 0) continue;
+      for (size_t j = 0; j < motion.joints.size(); ++j)
+        for (int a = t.parents[j]; a >= 0; a = t.parents[a])
+          if (a == wrist) t.hand_joints[j] = 1;
+    }
+  }
   t.fps = a.fps > 0 ? a.fps : 1.0 / motion.frame_time_s;
   t.description = a.bvh;
   return t;
@@ -297,6 +314,13 @@ void RunAnimate(const AnimateArgs& a) {
       marker_options.front = t.front;
       marker_options.max_markers = a.max_markers;
       tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
+      if (a.no_hand_markers && !t.hand_joints.empty()) {
+        std::vector<int> kept;
+        for (int v : tv)
+          if (!t.hand_joints[t.labels[v]]) kept.push_back(v);
+        spdlog::info("{} default markers on finger bones left out (--no-hand-markers)", tv.size() - kept.size());
+        tv = std::move(kept);
+      }
     } else if (!a.trc.empty()) {
       // Every marker present in the reference frame, skipping exact duplicates (some marker
       // sets export one marker under two names).
@@ -493,6 +517,9 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--max-markers", args->max_markers,
                   "At most this many default markers (farthest-point subset; default 65)")
       ->check(CLI::Range(4, 100000));
+  cmd->add_flag("--no-hand-markers", args->no_hand_markers,
+                "No default markers on a skeleton's joints below the wrists (the hands ride with "
+                "the forearms)");
   cmd->add_flag("--tree-rotations", args->tree_rotations,
                 "Marker rotations from the markers' spanning tree even when the template has faces");
   cmd->add_flag("--no-rereference", args->no_rereference,

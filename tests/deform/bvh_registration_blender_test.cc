@@ -37,12 +37,16 @@ int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 // --preserve-volume), no fold-over after the repair, no frame with edge distortion above 0.10
 // that Blender's skinning lacks. They are not all met (see the printed counts); what is
 // asserted is the registration: a misregistered scan (the PCA alignment before this, facing
-// ambiguous) was 13.6% of the height from Blender's pose, a registered one measures 2.6-6%.
+// ambiguous) was 13.6% of the height from Blender's pose, a registered one measures 2.6-6%;
+// and the volume: marker quaternion signs chosen by w >= 0 split the markers of a performer
+// facing away from the reference pose (94_01) and lost 32-60% of the volume, the mean
+// rotation's hemisphere measures -1.2% to -17.6% (Blender's skinning itself -9.6% to +7.6%).
 constexpr double kTargetMeanDistanceOverHeight = 0.03;
 constexpr double kTargetVolumeChange = 0.08;
 constexpr double kTargetVolumeChangePreserved = 0.01;
 constexpr double kTargetEdgeDistortion = 0.10;
 constexpr double kRegisteredMeanDistanceOverHeight = 0.07;
+constexpr double kRegisteredVolumeChange = 0.20;
 
 // dst ~ s R src + t (Umeyama); returns src mapped.
 Eigen::MatrixX3d AlignSimilarity(const Eigen::MatrixX3d& src, const Eigen::MatrixX3d& dst) {
@@ -181,6 +185,7 @@ class BvhRegistrationBlender : public ::testing::Test {
                   100 * ff.blender_volume_change, ff.edge, ff.blender_edge, ff.flipped);
       worst_mean = std::max(worst_mean, ff.mean_over_height);
       EXPECT_LT(ff.mean_over_height, kRegisteredMeanDistanceOverHeight) << tag << " frame " << i;
+      EXPECT_LT(std::abs(ff.volume_change), kRegisteredVolumeChange) << tag << " frame " << i;
       met_distance += ff.mean_over_height < kTargetMeanDistanceOverHeight;
       met_volume += std::abs(ff.volume_change) <
                     (preserve_volume ? kTargetVolumeChangePreserved : kTargetVolumeChange);
