@@ -96,7 +96,9 @@ class BvhRegistrationBlender : public ::testing::Test {
                             SharedData("body/makehuman/base.obj") + " " +
                             SharedData("body/makehuman/default.mhskel") + " " + bvh + " " + frames +
                             " " + prefix.string() + " > " + prefix.string() + ".log 2>&1";
-    if (!cached) EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    if (!cached) {
+      EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    }
     std::ifstream head(prefix.string() + ".txt");
     int V = 0, count = 0;
     head >> V >> count;
