@@ -24,6 +24,8 @@
 #include "deform/bvh.h"
 #include "deform/bvh_registration.h"
 #include "deform/guided_deformation.h"
+#include "deform/joint_names.h"
+#include "deform/skeleton.h"
 #include "deform/laplacian.h"
 #include "deform/markers.h"
 #include "deform/mesh_io.h"
@@ -31,6 +33,7 @@
 #include "deform/scan_anatomy.h"
 #include "deform/scan_import.h"
 #include "deform/skinned_mesh.h"
+#include "deform/template_rotations.h"
 #include "deform/trc.h"
 
 namespace mvcap {
@@ -48,6 +51,8 @@ struct AnimateArgs {
   std::string scan_up, scan_front, scan_units, bvh_units;
   bool no_rest_fit = false;
   bool no_rereference = false;
+  bool tree_rotations = false;
+  bool no_hand_markers = false;
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -118,11 +123,13 @@ std::vector<int> SelectFrames(const std::string& spec, const std::vector<int>& a
 // and what default markers need.
 struct MovingTemplate {
   Eigen::MatrixX3d rest;
+  Eigen::MatrixX3i faces;  // empty for a point cloud (TRC)
   std::vector<int> source_frames;
   std::vector<Eigen::MatrixX3d> frames;
   std::vector<int> labels;
   Eigen::MatrixX3d joints;
   std::vector<int> parents;
+  std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
   bool registered = false;  // the scan was moved onto the template (skip the PCA alignment)
   double fps = 25.0;
@@ -160,6 +167,7 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
   TriMesh mesh;
   if (!ReadMesh(files[ref], &mesh, &error)) Fail(error);
   t.rest = mesh.V;
+  t.faces = mesh.F;
   for (int f : t.source_frames) {
     TriMesh m;
     if (!ReadMesh(files[f], &m, &error)) Fail(error);
@@ -238,10 +246,22 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     t.front = registered.front_world;
     t.registered = true;
   }
-  Eigen::MatrixX3i F;
-  BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &F, &t.labels, &t.frames);
+  BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &t.faces, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
   for (const auto& j : motion.joints) t.parents.push_back(j.parent);
+  {
+    std::vector<std::string> names;
+    for (const auto& j : motion.joints) names.push_back(j.name);
+    const std::vector<int> match = MatchStandardJoints(names, t.parents);
+    t.hand_joints.assign(motion.joints.size(), 0);
+    for (StandardJoint w : {StandardJoint::kLeftWrist, StandardJoint::kRightWrist}) {
+      const int wrist = match[static_cast<int>(w)];
+      if (wrist < 0) continue;
+      for (size_t j = 0; j < motion.joints.size(); ++j)
+        for (int a = t.parents[j]; a >= 0; a = t.parents[a])
+          if (a == wrist) t.hand_joints[j] = 1;
+    }
+  }
   t.fps = a.fps > 0 ? a.fps : 1.0 / motion.frame_time_s;
   t.description = a.bvh;
   return t;
@@ -338,6 +358,13 @@ void RunAnimate(const AnimateArgs& a) {
       marker_options.front = t.front;
       marker_options.max_markers = a.max_markers;
       tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
+      if (a.no_hand_markers && !t.hand_joints.empty()) {
+        std::vector<int> kept;
+        for (int v : tv)
+          if (!t.hand_joints[t.labels[v]]) kept.push_back(v);
+        spdlog::info("{} default markers on finger bones left out (--no-hand-markers)", tv.size() - kept.size());
+        tv = std::move(kept);
+      }
     } else if (!a.trc.empty()) {
       // Every marker present in the reference frame, skipping exact duplicates (some marker
       // sets export one marker under two names).
@@ -389,6 +416,18 @@ void RunAnimate(const AnimateArgs& a) {
   options.preserve_volume = a.preserve_volume;
   options.repair_flips = !a.no_repair;
   options.rereference = !a.no_rereference;
+  // Marker rotations from the template's surface around each marker when it has faces (a
+  // skeleton's bones, a tracked template), else from the marker tree.
+  TemplateMarkerRotations surface_rotations;
+  const bool use_surface = !a.tree_rotations && t.faces.rows() > 0;
+  if (use_surface) {
+    std::vector<int> template_markers;
+    for (const MarkerPair& m : markers) template_markers.push_back(m.template_vertex);
+    if (!surface_rotations.Precompute(t.rest, t.faces, template_markers, {}, &error))
+      Fail(t.description + ": " + error);
+  }
+  spdlog::info("marker rotations from {}", use_surface ? "the template surface around each marker"
+                                                       : "the markers' spanning tree");
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
@@ -416,7 +455,10 @@ void RunAnimate(const AnimateArgs& a) {
       }
       Eigen::MatrixX3d V;
       GuidedDeformation::FrameSummary fs;
-      if (!gd.Solve(T, &V, &fs, &error))
+      const bool solved = use_surface
+                              ? gd.Solve(T, surface_rotations.Compute(t.frames[i]), &V, &fs, &error)
+                              : gd.Solve(T, &V, &fs, &error);
+      if (!solved)
         Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": " + error);
       spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
       outputs.push_back(std::move(V));
@@ -506,6 +548,11 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_option("--max-markers", args->max_markers,
                   "At most this many default markers (farthest-point subset; default 65)")
       ->check(CLI::Range(4, 100000));
+  cmd->add_flag("--no-hand-markers", args->no_hand_markers,
+                "No default markers on a skeleton's joints below the wrists (the hands ride with "
+                "the forearms)");
+  cmd->add_flag("--tree-rotations", args->tree_rotations,
+                "Marker rotations from the markers' spanning tree even when the template has faces");
   cmd->add_flag("--no-rereference", args->no_rereference,
                 "Never re-reference from the previous frame (each frame from the rest pose)");
   cmd->add_flag("--no-rest-fit", args->no_rest_fit,

@@ -37,12 +37,16 @@ int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 // --preserve-volume), no fold-over after the repair, no frame with edge distortion above 0.10
 // that Blender's skinning lacks. They are not all met (see the printed counts); what is
 // asserted is the registration: a misregistered scan (the PCA alignment before this, facing
-// ambiguous) was 13.6% of the height from Blender's pose, a registered one measures 2.6-6%.
+// ambiguous) was 13.6% of the height from Blender's pose, a registered one measures 2.6-6%;
+// and the volume: marker quaternion signs chosen by w >= 0 split the markers of a performer
+// facing away from the reference pose (94_01) and lost 32-60% of the volume, the mean
+// rotation's hemisphere measures -1.2% to -17.6% (Blender's skinning itself -9.6% to +7.6%).
 constexpr double kTargetMeanDistanceOverHeight = 0.03;
 constexpr double kTargetVolumeChange = 0.08;
 constexpr double kTargetVolumeChangePreserved = 0.01;
 constexpr double kTargetEdgeDistortion = 0.10;
 constexpr double kRegisteredMeanDistanceOverHeight = 0.07;
+constexpr double kRegisteredVolumeChange = 0.20;
 
 // dst ~ s R src + t (Umeyama); returns src mapped.
 Eigen::MatrixX3d AlignSimilarity(const Eigen::MatrixX3d& src, const Eigen::MatrixX3d& dst) {
@@ -82,13 +86,19 @@ class BvhRegistrationBlender : public ::testing::Test {
   std::vector<Eigen::MatrixX3d> BlenderFrames(const std::string& bvh, const std::string& frames,
                                               const std::string& tag) {
     const std::string script = std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_skin_reference.py";
-    const fs::path prefix = dir_ / ("blender_" + tag);
+    // MVCAP_BLENDER_CACHE (environment): a folder keeping Blender's frames across runs (for
+    // measurements; the frames depend only on the body, the motion and the frame list).
+    const char* cache = std::getenv("MVCAP_BLENDER_CACHE");
+    const fs::path prefix = (cache ? fs::path(cache) : dir_) / ("blender_" + tag + "_" + frames);
+    const bool cached = cache && fs::exists(prefix.string() + ".bin");
     const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python " + script +
                             " -- " + (dir_ / "body.ply").string() + " " +
                             SharedData("body/makehuman/base.obj") + " " +
                             SharedData("body/makehuman/default.mhskel") + " " + bvh + " " + frames +
                             " " + prefix.string() + " > " + prefix.string() + ".log 2>&1";
-    EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    if (!cached) {
+      EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    }
     std::ifstream head(prefix.string() + ".txt");
     int V = 0, count = 0;
     head >> V >> count;
@@ -146,7 +156,7 @@ class BvhRegistrationBlender : public ::testing::Test {
     nlohmann::json report;
     const std::string extra = std::string(preserve_volume ? "--preserve-volume " : "") + (std::getenv("MVCAP_ANIMATE_EXTRA") ? std::getenv("MVCAP_ANIMATE_EXTRA") : "");
     const auto ours = MvcapFrames(bvh, frames, tag, extra, &report);
-    const auto theirs = BlenderFrames(bvh, frames, tag);
+    const auto theirs = BlenderFrames(bvh, frames, motion.file);
     ASSERT_EQ(ours.size(), theirs.size());
     ASSERT_FALSE(ours.empty());
     const Eigen::VectorXd h = body_.V.col(1);
@@ -177,6 +187,7 @@ class BvhRegistrationBlender : public ::testing::Test {
                   100 * ff.blender_volume_change, ff.edge, ff.blender_edge, ff.flipped);
       worst_mean = std::max(worst_mean, ff.mean_over_height);
       EXPECT_LT(ff.mean_over_height, kRegisteredMeanDistanceOverHeight) << tag << " frame " << i;
+      EXPECT_LT(std::abs(ff.volume_change), kRegisteredVolumeChange) << tag << " frame " << i;
       met_distance += ff.mean_over_height < kTargetMeanDistanceOverHeight;
       met_volume += std::abs(ff.volume_change) <
                     (preserve_volume ? kTargetVolumeChangePreserved : kTargetVolumeChange);
