@@ -67,6 +67,8 @@ struct SuiteOptions {
   bool adapt_shape = true;
   bool recovery = true;
   bool silhouettes_only = false;
+  double interpenetration = TrackerOptions().interpenetration_weight;
+  double hidden_arm_share = TrackerOptions().hidden_arm_share;
   SilhouetteOptions silhouettes = VideoSilhouetteOptions();
 };
 
@@ -128,6 +130,49 @@ std::vector<double> LimbErrors(const std::vector<int>& frames,
     errors.push_back(n ? sum / n : NAN);
   }
   return errors;
+}
+
+/// Limb segment lengths (m; left and right averaged) of the first frame of `joints` present in
+/// `frames`: they do not depend on the pose, so the tracked joints give the fitted template's.
+std::map<std::string, double> SegmentLengths(const std::vector<int>& frames,
+                                             const std::map<int, Eigen::MatrixX3d>& joints) {
+  static const std::pair<const char*, std::pair<const char*, const char*>> kSegments[] = {
+      {"thigh", {"hip", "knee"}},           {"shin", {"knee", "ankle"}},
+      {"upper arm", {"shoulder", "elbow"}}, {"forearm", {"elbow", "wrist"}},
+      {"hip width", {"", ""}},              {"shoulder width", {"", ""}}};
+  std::map<std::string, double> out;
+  for (int f : frames) {
+    const auto it = joints.find(f);
+    if (it == joints.end()) continue;
+    const Eigen::MatrixX3d& J = it->second;
+    const auto at = [&](const std::string& name) -> Eigen::Vector3d {
+      return J.row(FindStandardJoint(name)).transpose();
+    };
+    for (const auto& [name, ends] : kSegments) {
+      const std::string a = ends.first, b = ends.second;
+      if (a.empty()) {
+        const std::string part = std::string(name) == "hip width" ? "hip" : "shoulder";
+        out[name] = (at("left_" + part) - at("right_" + part)).norm();
+        continue;
+      }
+      out[name] = 0.5 * ((at("left_" + a) - at("left_" + b)).norm() +
+                         (at("right_" + a) - at("right_" + b)).norm());
+    }
+    break;
+  }
+  return out;
+}
+
+void PrintSegmentLengths(const std::vector<int>& frames,
+                         const std::map<int, Eigen::MatrixX3d>& tracked,
+                         const std::map<int, Eigen::MatrixX3d>& truth) {
+  const auto ours = SegmentLengths(frames, tracked), gt = SegmentLengths(frames, truth);
+  std::printf("  segment lengths, fitted / truth (mm):");
+  for (const auto& [name, v] : ours)
+    if (gt.count(name))
+      std::printf(" %s %.0f/%.0f (%+.0f%%)", name.c_str(), 1000 * v, 1000 * gt.at(name),
+                  100 * (v / gt.at(name) - 1));
+  std::printf("\n");
 }
 
 struct SilhouetteScore {
@@ -262,6 +307,8 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   options.adapt_shape = suite.adapt_shape;
   options.silhouettes = suite.silhouettes;
   options.tracker.recovery_hypotheses = suite.recovery;
+  options.tracker.interpenetration_weight = suite.interpenetration;
+  options.tracker.hidden_arm_share = suite.hidden_arm_share;
   RunResult all;
   if (!Run(take, rig, body, options, suite.out / name / "all", &all, &error)) {
     std::fprintf(stderr, "error: %s: %s\n", name.c_str(), error.c_str());
@@ -270,12 +317,13 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   const TrackReport& r = all.report;
   const auto extra = [&](const char* key) { return r.extra.count(key) ? r.extra.at(key) : 0.0; };
   std::printf("  tracked %zu frames, %.2f frames/s (silhouettes + fit), re-initializations %g, "
-              "recoveries %g, frames replaced by the backward pass %g\n",
+              "recoveries %g, frames replaced by the backward pass %g, arm refits %g\n",
               r.frames.size(), r.fps, extra("reinitializations"), extra("recoveries"),
-              extra("backward_frames"));
+              extra("backward_frames"), extra("arm_refits"));
   for (const std::string& note : r.notes)
     if (note.find("shape") != std::string::npos) std::printf("  %s\n", note.c_str());
   PrintLimbFigures(r.frames, LimbErrors(r.frames, all.joints, truth));
+  PrintSegmentLengths(r.frames, all.joints, truth);
   std::printf("  %-6s %9s %9s %10s %8s %8s\n", "camera", "IoU mean", "IoU min", "sil. IoU", "sil. FP",
               "missed");
   for (size_t c = 0; c < r.cameras.size(); ++c) {
@@ -334,11 +382,13 @@ int main(int argc, char** argv) {
     else if (a == "--no-adapt-shape") suite.adapt_shape = false;
     else if (a == "--no-recovery") suite.recovery = false;
     else if (a == "--silhouettes-only") suite.silhouettes_only = true;
+    else if (a == "--interpenetration") suite.interpenetration = std::stod(next());
+    else if (a == "--hidden-arm-share") suite.hidden_arm_share = std::stod(next());
     else if (a == "--shadow-ncc") suite.silhouettes.shadow_ncc_min = std::stod(next());
     else if (a == "--shadow-ncc-covered") suite.silhouettes.shadow_ncc_covered = std::stod(next());
     else {
       std::fprintf(stderr, "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
-                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--silhouettes-only] [--shadow-ncc X]\n");
+                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--silhouettes-only] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S]\n");
       return 2;
     }
   }

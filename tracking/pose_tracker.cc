@@ -15,6 +15,7 @@
 
 #include "calibration/distortion.h"
 #include "render/rasterizer.h"
+#include "tracking/interpenetration.h"
 #include "tracking/silhouette.h"
 
 namespace mvcap {
@@ -142,6 +143,9 @@ struct CameraState {
   std::vector<Eigen::Vector2d> normal;  // per contour sample: unit normal of the image contour
   std::vector<int> match;  // per contour sample: template vertex, -1 none
   cv::Mat model_mask;      // scratch
+  // Per arm: silhouette pixels within the arm's reach around its shoulder, and those of them
+  // the template leaves uncovered (more than 2 pixels from it).
+  std::array<int, 2> arm_silhouette = {0, 0}, arm_uncovered = {0, 0};
   // Accumulators.
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
@@ -161,7 +165,7 @@ void TrackerOptions::Check() const {
   if (!(inside_huber_px > 0) || !(cover_huber_px > 0) || !(cover_weight >= 0))
     throw std::invalid_argument("TrackerOptions: Huber scales > 0 and cover_weight >= 0");
   if (!(temporal_rotation_weight >= 0) || !(temporal_translation_weight >= 0) ||
-      !(twist_rest_weight >= 0))
+      !(twist_rest_weight >= 0) || !(interpenetration_weight >= 0))
     throw std::invalid_argument("TrackerOptions: prior weights must be >= 0");
   if (!(prediction_damping >= 0 && prediction_damping <= 1))
     throw std::invalid_argument("TrackerOptions: prediction_damping must be in [0, 1]");
@@ -169,6 +173,8 @@ void TrackerOptions::Check() const {
     throw std::invalid_argument("TrackerOptions: failure_iou in [0, 1], failure_cameras >= 1");
   if (!(failure_iou_drop >= 0 && failure_iou_drop <= 1) || failure_window < 1)
     throw std::invalid_argument("TrackerOptions: failure_iou_drop in [0, 1], failure_window >= 1");
+  if (!(hidden_arm_share >= 0 && hidden_arm_share <= 1))
+    throw std::invalid_argument("TrackerOptions: hidden_arm_share must be in [0, 1]");
   if (heading_steps < 1 || !(hull_voxel_m > 0) || !(hull_half_extent_m > 0))
     throw std::invalid_argument("TrackerOptions: heading_steps >= 1, hull sizes > 0");
   if (threads < 1) throw std::invalid_argument("TrackerOptions: threads must be >= 1");
@@ -219,6 +225,13 @@ struct PoseTracker::Impl {
   std::vector<int> torso_dofs, all_dofs;
   std::vector<int> dof_is_rotation, dof_is_twist;
   Eigen::Vector3d rest_root;
+  Eigen::MatrixX3d rest_joints;  // #J x 3, world
+  std::vector<int> arm_of_vertex;  // #V: 0 left arm, 1 right arm, -1 elsewhere
+  std::array<std::vector<int>, 2> arm_dofs;  // per arm: shoulder and elbow DoFs
+  std::array<double, 2> lowering_swing = {1, 1};  // per arm: sign of the shoulder swing that lowers it
+  std::array<double, 2> arm_uncovered_share = {0, 0};  // at the last UpdateMatches
+  std::array<std::array<int, 3>, 2> arm_chain;  // per arm: shoulder, elbow, wrist joints
+  InterpenetrationModel interpenetration;
   // Pixels of the current level per pixel of the fit level (fit_downsample / current downsample):
   // residuals are in current pixels; costs are divided by its square and Huber scales multiplied
   // by it, so a level change keeps the balance of image terms and priors.
@@ -386,8 +399,59 @@ struct PoseTracker::Impl {
         }
       }
     }
-    (void)w_cover;
+    cost += InterpenetrationCost(active, jac, H, g);
     return cost;
+  }
+
+  // The arms-out-of-the-torso prior at the transforms in T (and D when jac).
+  double InterpenetrationCost(const std::vector<int>& active, bool jac, Eigen::MatrixXd* H,
+                              Eigen::VectorXd* g) const {
+    if (options.interpenetration_weight <= 0) return 0;
+    const int nj = static_cast<int>(T.size());
+    const int A = static_cast<int>(active.size());
+    Eigen::MatrixX3d joints(nj, 3);
+    std::vector<PointJacobian> djoints(jac ? nj : 0);
+    for (int j = 0; j < nj; ++j) {
+      const Eigen::Vector4d xh(rest_joints(j, 0), rest_joints(j, 1), rest_joints(j, 2), 1.0);
+      joints.row(j) = (T[j] * xh.head<3>()).transpose();
+      if (!jac) continue;
+      djoints[j].setZero(3, A);
+      for (int a = 0; a < A; ++a)
+        if (active_moved[a] & (uint64_t{1} << j)) djoints[j].col(a) = D[a][j] * xh;
+    }
+    return interpenetration.Evaluate(joints, jac ? &djoints : nullptr,
+                                     options.interpenetration_weight, H, g);
+  }
+
+  // Per arm, the silhouette pixels of `cs` within the arm's reach (a disc around the projected
+  // shoulder, radius the arm's length with the hand), and those the template (cs.model_mask at
+  // the current transforms T) leaves more than 2 pixels away.
+  void CountUncoveredNearArms(CameraState* cs) const {
+    cv::Mat near_model;
+    cv::dilate(cs->model_mask, near_model, cv::Mat(), cv::Point(-1, -1), 2);
+    for (int arm = 0; arm < 2; ++arm) {
+      const auto& chain = arm_chain[arm];
+      Eigen::Vector3d p[3];
+      for (int k = 0; k < 3; ++k) p[k] = T[chain[k]] * rest_joints.row(chain[k]).transpose();
+      const double reach_m = (p[1] - p[0]).norm() + 1.4 * (p[2] - p[1]).norm();
+      Eigen::Vector2d centre, edge;
+      const Eigen::Vector3d side = cs->fast.R.transpose() * Eigen::Vector3d(reach_m, 0, 0);
+      if (!cs->fast.Project(p[0], &centre) || !cs->fast.Project(p[0] + side, &edge)) continue;
+      const double r = (edge - centre).norm();
+      const cv::Rect box = cv::Rect(static_cast<int>(centre.x() - r), static_cast<int>(centre.y() - r),
+                                    static_cast<int>(2 * r) + 1, static_cast<int>(2 * r) + 1) &
+                           cv::Rect(0, 0, cs->mask_fit.cols, cs->mask_fit.rows);
+      for (int y = box.y; y < box.y + box.height; ++y) {
+        const uchar* sil = cs->mask_fit.ptr<uchar>(y);
+        const uchar* mod = near_model.ptr<uchar>(y);
+        for (int x = box.x; x < box.x + box.width; ++x) {
+          if (!sil[x] || (x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y()) > r * r)
+            continue;
+          ++cs->arm_silhouette[arm];
+          cs->arm_uncovered[arm] += mod[x] == 0;
+        }
+      }
+    }
   }
 
   // Matches every image contour sample to the nearest template vertex on the projected outline.
@@ -398,6 +462,8 @@ struct PoseTracker::Impl {
     for (int i = 0; i < nv; ++i) V.row(i) = SkinVertex(i).transpose();
     ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
       CameraState& cs = cams[c];
+      cs.arm_silhouette = {0, 0};
+      cs.arm_uncovered = {0, 0};
       if (!cs.valid) return;
       RasterizeSilhouette(cs.fit, V, body.mesh.F, RasterOptions(), &cs.model_mask);
       cv::Mat inner;
@@ -408,12 +474,10 @@ struct PoseTracker::Impl {
       for (int i = 0; i < nv; ++i) {
         if (!cs.fast.Project(V.row(i).transpose(), &px)) continue;
         const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
-        if (x < 0 || y < 0 || x >= inner.cols || y >= inner.rows) {
+        if (x < 0 || y < 0 || x >= inner.cols || y >= inner.rows || inner.at<uchar>(y, x) == 0)
           opx.push_back(px), oidx.push_back(i);
-          continue;
-        }
-        if (inner.at<uchar>(y, x) == 0) opx.push_back(px), oidx.push_back(i);
       }
+      CountUncoveredNearArms(&cs);
       cs.match.assign(cs.contour.size(), -1);
       const double max_d2 = std::pow(60.0 * level_scale, 2);
       for (size_t k = 0; k < cs.contour.size(); ++k) {
@@ -426,6 +490,12 @@ struct PoseTracker::Impl {
         cs.match[k] = bi;
       }
     });
+    for (int arm = 0; arm < 2; ++arm) {
+      double silhouette = 0, uncovered = 0;
+      for (const CameraState& cs : cams)
+        silhouette += cs.arm_silhouette[arm], uncovered += cs.arm_uncovered[arm];
+      arm_uncovered_share[arm] = silhouette > 0 ? uncovered / silhouette : 0.0;
+    }
   }
 
   // LM over `active` DoFs. Returns iterations run; fills costs.
@@ -687,6 +757,115 @@ struct PoseTracker::Impl {
     summary->termination = best_name == "visual hull" ? "reinitialized" : "recovered";
   }
 
+  // Per-vertex arm membership, the arms' DoFs and the sign of the swing that lowers each arm.
+  void PrepareArms() {
+    const Skeleton& sk = body.skeleton;
+    const char* sides[2] = {"left_", "right_"};
+    arm_of_vertex.assign(body.num_vertices(), -1);
+    for (int arm = 0; arm < 2; ++arm) {
+      const std::string side = sides[arm];
+      const int shoulder = sk.Find(side + "shoulder"), elbow = sk.Find(side + "elbow"),
+                wrist = sk.Find(side + "wrist");
+      arm_chain[arm] = {shoulder, elbow, wrist};
+      for (int i = 0; i < body.num_vertices(); ++i) {
+        const int l = body.labels[i];
+        if (l >= 0 && (l == shoulder || l == elbow || l == wrist)) arm_of_vertex[i] = arm;
+      }
+      arm_dofs[arm].clear();
+      int swing = -1;
+      for (int d = 0; d < space.num_dofs(); ++d) {
+        const PoseDof& dof = space.dofs()[d];
+        if (dof.kind != PoseDof::Kind::kJointRotation) continue;
+        if (dof.joint == shoulder || dof.joint == elbow) arm_dofs[arm].push_back(d);
+        if (dof.joint == shoulder && dof.component == 1) swing = d;
+      }
+      if (swing < 0 || wrist < 0) continue;
+      Eigen::VectorXd th = space.Zero();
+      th[swing] = 0.5;
+      const double z_plus = JointPositions(sk, space.ToPose(th))(wrist, 2);
+      th[swing] = -0.5;
+      const double z_minus = JointPositions(sk, space.ToPose(th))(wrist, 2);
+      lowering_swing[arm] = z_plus < z_minus ? 1.0 : -1.0;
+    }
+  }
+
+  // Cost at th with fresh correspondences, without the temporal prior.
+  double FreshCost(const Eigen::VectorXd& th) {
+    const bool saved = use_temporal;
+    use_temporal = false;
+    UpdateMatches(th);
+    const double cost = Evaluate(th, all_dofs, false, nullptr, nullptr);
+    use_temporal = saved;
+    return cost;
+  }
+
+  // The arm's shoulder (flex, lowering swing) and elbow flex of a canonical start, degrees.
+  Eigen::VectorXd WithArmStart(const Eigen::VectorXd& th, int arm, double flex_deg,
+                               double lower_deg, double elbow_deg) const {
+    Eigen::VectorXd out = th;
+    const std::vector<int>& dofs = arm_dofs[arm];
+    for (int d : dofs) out[d] = 0;
+    const PoseDof* shoulder_joint = &space.dofs()[dofs[0]];
+    for (int d : dofs) {
+      const PoseDof& dof = space.dofs()[d];
+      const bool shoulder = dof.joint == shoulder_joint->joint;
+      if (shoulder && dof.component == 0) out[d] = flex_deg * M_PI / 180;
+      if (shoulder && dof.component == 1) out[d] = lowering_swing[arm] * lower_deg * M_PI / 180;
+      if (!shoulder && dof.component == 0) out[d] = elbow_deg * M_PI / 180;
+    }
+    return space.Clamp(out);
+  }
+
+  // Refits the arms in `arms` from canonical starts (every combination when both: an arm
+  // reaching across the body to the other hand's place is only undone by moving both) over
+  // their DoFs, and keeps the lowest fresh cost, the current pose included. Returns iterations.
+  int RetryArms(const std::vector<int>& arms) {
+    // Shoulder flex, lowering swing and elbow flex (degrees): hanging, forward, back, out (the
+    // template's A-pose), raised, and hanging with the forearm forward or half bent.
+    static const double kStarts[][3] = {{0, 45, 10}, {45, 40, 30}, {-40, 40, 10}, {0, 0, 0},
+                                        {90, 10, 30}, {-10, 45, 90}, {-30, 45, 50}};
+    constexpr int kNumStarts = 7;
+    const bool saved = use_temporal;
+    use_temporal = false;
+    const Eigen::VectorXd current = theta;
+    Eigen::VectorXd best = current;
+    double best_cost = FreshCost(current);
+    std::vector<int> dofs;
+    for (int arm : arms) dofs.insert(dofs.end(), arm_dofs[arm].begin(), arm_dofs[arm].end());
+    int combinations = 1;
+    for (size_t k = 0; k < arms.size(); ++k) combinations *= kNumStarts;
+    int its = 0;
+    for (int combo = 0; combo < combinations; ++combo) {
+      theta = current;
+      for (size_t k = 0, code = combo; k < arms.size(); ++k, code /= kNumStarts) {
+        const double* st = kStarts[code % kNumStarts];
+        theta = WithArmStart(theta, arms[k], st[0], st[1], st[2]);
+      }
+      its += Solve(dofs, 3, nullptr, nullptr);
+      const double c = FreshCost(theta);
+      if (c < best_cost) best_cost = c, best = theta;
+    }
+    theta = best;
+    use_temporal = saved;
+    return its;
+  }
+
+  // After a frame's fit: refits every arm hidden in the rest of the body (its outline share
+  // at the last correspondences below options.hidden_arm_share). Returns iterations.
+  int RetryHiddenArms(TrackFrameSummary* summary) {
+    if (options.hidden_arm_share <= 0) return 0;
+    int its = 0;
+    bool retried = false;
+    for (int arm = 0; arm < 2; ++arm) {
+      if (arm_uncovered_share[arm] <= options.hidden_arm_share) continue;
+      its += RetryArms({arm});
+      retried = true;
+      summary->hidden_arms.push_back(arm == 0 ? "left arm" : "right arm");
+    }
+    if (retried) its += Solve(all_dofs, 2, nullptr, nullptr);
+    return its;
+  }
+
   // Initialization: hull centroid + heading search + full fit. Returns iterations.
   int Initialize(double* cost_begin, double* cost_end) {
     Eigen::Vector2d c;
@@ -714,13 +893,24 @@ struct PoseTracker::Impl {
     flipped[irz] = std::remainder(best[irz] + M_PI, 2 * M_PI);
     double final_cost = std::numeric_limits<double>::infinity();
     Eigen::VectorXd final_theta = best;
-    for (const Eigen::VectorXd& start : {best, flipped}) {
+    // Each heading with the template's own arms and with both arms hanging (people mostly
+    // stand with their arms down; an arm started far from its place can settle crossed over to
+    // the other side, the chest twisted to suit it).
+    std::vector<Eigen::VectorXd> starts = {best, flipped};
+    if (options.hidden_arm_share > 0)
+      for (const Eigen::VectorXd& heading : {best, flipped})
+        starts.push_back(WithArmStart(WithArmStart(heading, 0, 0, 45, 10), 1, 0, 45, 10));
+    for (const Eigen::VectorXd& start : starts) {
       theta = start;
       double c0, c1;
       its += Solve(all_dofs, options.full_iterations + 4, &c0, &c1);
       if (c1 < final_cost) final_cost = c1, final_theta = theta;
     }
     theta = final_theta;
+    if (options.hidden_arm_share > 0) {
+      its += RetryArms({0, 1});
+      its += Solve(all_dofs, options.full_iterations, nullptr, &final_cost);
+    }
     if (cost_end) *cost_end = final_cost;
     use_temporal = saved_temporal;
     return its;
@@ -770,7 +960,11 @@ PoseTracker::PoseTracker(const SkinnedMesh& body, const std::vector<Camera>& cam
   m.theta = m.space.Zero();
   m.theta_prev = m.theta;
   m.theta_pred = m.theta;
-  m.rest_root = body.skeleton.RestPositions().row(0).transpose();
+  m.rest_joints = body.skeleton.RestPositions();
+  m.PrepareArms();
+  m.rest_root = m.rest_joints.row(0).transpose();
+  if (options.interpenetration_weight > 0)
+    m.interpenetration = InterpenetrationModel::FromTemplate(body);
 }
 
 PoseTracker::~PoseTracker() = default;
@@ -851,6 +1045,7 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
       summary.iterations += m.Solve(m.torso_dofs, m.options.torso_iterations, &c0, &c1);
     summary.iterations += m.Solve(m.all_dofs, m.options.full_iterations,
                                   m.options.torso_iterations > 0 ? nullptr : &c0, &c2);
+    summary.iterations += m.RetryHiddenArms(&summary);
     if (m.options.refine_iterations > 0 && m.options.fit_downsample > 1) {
       // Final iterations at full resolution: the half-resolution masks quantize the boundary
       // to two pixels, which costs IoU along the whole outline.

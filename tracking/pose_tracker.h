@@ -54,6 +54,8 @@ struct TrackerOptions {
   double temporal_rotation_weight = 20.0;      ///< per rad^2 from the prediction
   double temporal_translation_weight = 2000.0;  ///< per m^2 from the prediction
   double twist_rest_weight = 5.0;  ///< per rad^2 of twist away from rest
+  /// Per m^2 of an arm's overlap with the torso (tracking/interpenetration.h; 0 = off).
+  double interpenetration_weight = 2e5;
   double prediction_damping = 0.7;  ///< fraction of the last velocity carried into the prediction
   /// A camera fails in a frame when its IoU is below `failure_iou` and, once the camera has
   /// `failure_window` frames of history, also more than `failure_iou_drop` below the median of
@@ -69,6 +71,15 @@ struct TrackerOptions {
   /// arms, legs or both swapped, and keep the start whose fit has the best mean IoU
   /// (false: the re-initialization alone).
   bool recovery_hypotheses = true;
+  /// An arm lost in the rest of the body (its place in the silhouettes left uncovered, the arm
+  /// itself inside another part's projection, where the silhouettes cannot move it): when the
+  /// share of silhouette pixels within an arm's reach that the template leaves uncovered exceeds
+  /// `hidden_arm_share` (over all cameras, at the frame's last correspondences), the arm is
+  /// refitted from canonical starts (hanging, forward, back, out, raised, forearm forward, half
+  /// bent) and the start with the lowest cost is kept. At initialization both arms are, in
+  /// every combination. 0 = off. (A well-placed arm leaves under 1% uncovered; an arm that has
+  /// lost its place 1.5-4% on the development takes.)
+  double hidden_arm_share = 0.015;
   int heading_steps = 12;           ///< headings tried at initialization (360 / n degrees apart)
   double hull_voxel_m = 0.05;       ///< visual hull voxel size
   double hull_half_extent_m = 3.0;  ///< hull search volume: |x|, |y| <= this, 0 <= z <= 2.5 m
@@ -88,6 +99,7 @@ struct TrackFrameSummary {
   /// "swap arms", "swap legs", "swap arms and legs", "visual hull"); empty otherwise.
   std::string recovery;
   double recovery_seconds = 0;  ///< wall clock spent on the failure's hypotheses
+  std::vector<std::string> hidden_arms;  ///< arms refitted from canonical starts ("left arm")
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
   std::vector<double> iou;           ///< per camera (tracker order), NaN for a skipped camera

@@ -87,6 +87,8 @@ void TakeTrackOptions::Check() const {
   if (first_frame < 0) throw std::invalid_argument("TakeTrackOptions: first_frame must be >= 0");
   if (!(suspect_iou_drop >= 0 && suspect_iou_drop <= 1))
     throw std::invalid_argument("TakeTrackOptions: suspect_iou_drop must be in [0, 1]");
+  if (arm_refit_lookback < 0)
+    throw std::invalid_argument("TakeTrackOptions: arm_refit_lookback must be >= 0");
 }
 
 bool BuildBackgrounds(const Take& take, int median_frames, std::vector<BackgroundModel>* models,
@@ -358,9 +360,12 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
   return true;
 }
 
-// Frames the backward pass re-tracks: re-initialized or recovered ones, and those whose weakest
-// camera's IoU is options.suspect_iou_drop below the take's median of that figure.
-std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double drop) {
+// Frames the backward pass re-tracks: re-initialized or recovered ones, those whose weakest
+// camera's IoU is `drop` below the take's median of that figure, and the up to `lookback`
+// frames before a frame whose arm was refitted (the arm had lost its place before: back to the
+// take's start or the previous refit).
+std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double drop,
+                                int lookback) {
   std::vector<double> conf;
   for (const TrackedFrame& f : frames)
     if (std::isfinite(f.Confidence())) conf.push_back(f.Confidence());
@@ -370,8 +375,13 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double 
   const double median = conf[conf.size() / 2];
   for (size_t k = 0; k < frames.size(); ++k) {
     const std::string& term = frames[k].summary.termination;
-    suspect[k] = term == "reinitialized" || term == "recovered" ||
+    suspect[k] = suspect[k] || term == "reinitialized" || term == "recovered" ||
                  !(frames[k].Confidence() >= median - drop);
+    if (frames[k].summary.hidden_arms.empty()) continue;
+    for (int b = static_cast<int>(k) - 1; b >= 0 && b >= static_cast<int>(k) - lookback; --b) {
+      if (!frames[b].summary.hidden_arms.empty()) break;
+      suspect[b] = true;
+    }
   }
   return suspect;
 }
@@ -381,7 +391,8 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double 
 // cameras. Returns the frames replaced.
 int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
                     std::vector<TrackedFrame>* frames, PassTimes* times) {
-  const std::vector<bool> suspect = SuspectFrames(*frames, ctx.options.suspect_iou_drop);
+  const std::vector<bool> suspect =
+      SuspectFrames(*frames, ctx.options.suspect_iou_drop, ctx.options.arm_refit_lookback);
   const size_t nfit = ctx.sel.fit_take.size();
   int replaced = 0;
   for (int end = static_cast<int>(frames->size()) - 2; end >= 0; --end) {
@@ -478,7 +489,7 @@ TrackReport MakeReport(const TrackContext& ctx, const std::vector<TrackedFrame>&
   report.notes = ctx.notes;
   for (int t : ctx.sel.AllTake()) report.cameras.push_back(ctx.take.cameras[t].name);
   report.iou.assign(report.cameras.size(), {});
-  int reinit = 0, recovered = 0, backward = 0;
+  int reinit = 0, recovered = 0, backward = 0, arm_refits = 0;
   for (const TrackedFrame& tf : frames) {
     report.frames.push_back(tf.frame);
     for (size_t i = 0; i < ctx.sel.fit_take.size(); ++i) report.iou[i].push_back(tf.summary.iou[i]);
@@ -489,8 +500,11 @@ TrackReport MakeReport(const TrackContext& ctx, const std::vector<TrackedFrame>&
     reinit += tf.summary.termination == "reinitialized";
     recovered += tf.summary.termination == "recovered";
     backward += tf.backward;
+    arm_refits += static_cast<int>(tf.summary.hidden_arms.size());
     const std::string at = "frame " + std::to_string(tf.frame) + ": ";
     for (const std::string& note : tf.summary.skipped) report.notes.push_back(at + note);
+    for (const std::string& arm : tf.summary.hidden_arms)
+      report.notes.push_back(at + arm + " refitted from canonical starts (its place uncovered)");
     if (tf.summary.termination != "tracked")
       report.notes.push_back(at + tf.summary.termination +
                              (tf.summary.recovery.empty() ? "" : " (" + tf.summary.recovery + ")"));
@@ -498,6 +512,7 @@ TrackReport MakeReport(const TrackContext& ctx, const std::vector<TrackedFrame>&
   report.extra["reinitializations"] = reinit;
   report.extra["recoveries"] = recovered;
   report.extra["backward_frames"] = backward;
+  report.extra["arm_refits"] = arm_refits;
   report.extra["fitted_cameras"] = static_cast<double>(ctx.sel.fit_take.size());
   return report;
 }

@@ -54,6 +54,9 @@ struct TakeTrackOptions {
   /// take stay in memory (PNG) until the outputs are written.
   bool backward_pass = true;
   double suspect_iou_drop = 0.05;
+  /// Also suspect: up to this many frames before a frame whose arm the tracker refitted
+  /// (TrackerOptions::hidden_arm_share), back to the previous refit.
+  int arm_refit_lookback = 15;
   /// Adapt the template's per-segment shape to the performer before tracking: the first
   /// `shape_frames` frames, `shape_frame_step` apart from first_frame, are tracked with the
   /// template, AdaptShape fits the shape (and re-fits those poses), the adapted body is written
