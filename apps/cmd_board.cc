@@ -26,6 +26,7 @@ void RegisterBoardCommand(CLI::App& app) {
     Board board;
     std::string error;
     if (!ReadBoard(*board_path, &board, &error)) throw CommandError{error};
+    if (!CheckPrintSize(board, *dpi, *margin_mm / 1000.0, &error)) throw CommandError{*board_path + ": " + error};
     const cv::Mat page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0);
     if (!WriteImageAtomic(*out, page, &error)) throw CommandError{error};
     if (board.IsDoubleSided()) {

@@ -151,6 +151,10 @@ void RunCalibrate(const CalibrateArgs& a) {
   ReadTakeOptions read_options;
   read_options.verify_frames = false;  // detection decodes every frame anyway
   if (!ReadTake(a.take, read_options, &take, &error)) throw CommandError{error};
+  if (a.floor_frame >= take.frame_count)
+    throw CommandError{a.take + ": --floor-frame " + std::to_string(a.floor_frame) +
+                       " is past the take's last frame (" + std::to_string(take.frame_count) +
+                       " frames: 0.." + std::to_string(take.frame_count - 1) + ")"};
   if (!take.timestamps_layout.empty())
     spdlog::info("capture times from timestamps.csv, layout {}", take.timestamps_layout);
   CalibrateArgs args = a;

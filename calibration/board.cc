@@ -1,4 +1,6 @@
 #include "calibration/board.h"
+
+#include <cmath>
 #include "capture/atomic_file.h"
 
 
@@ -49,10 +51,19 @@ int Board::DictionaryId(const std::string& name) {
 }
 
 void Board::Check() const {
-  if (!(square_size > 0)) throw std::invalid_argument("board: square_size must be positive");
+  if (!(square_size > 0) || !std::isfinite(square_size))
+    throw std::invalid_argument("board: square_size must be positive and finite");
+  if (!(square_size <= kMaxBoardSquareM))
+    throw std::invalid_argument("board: square_size " + std::to_string(square_size) +
+                                " m is more than " + std::to_string(kMaxBoardSquareM) +
+                                " m (is it in metres?)");
   if (type == "charuco") {
     if (squares_x < 2 || squares_y < 2)
       throw std::invalid_argument("board: a ChArUco board needs at least 2 x 2 squares");
+    if (squares_x > kMaxBoardSquares || squares_y > kMaxBoardSquares)
+      throw std::invalid_argument("board: " + std::to_string(squares_x) + " x " +
+                                  std::to_string(squares_y) + " squares, more than " +
+                                  std::to_string(kMaxBoardSquares) + " a side");
     if (!(marker_size > 0) || !(marker_size < square_size))
       throw std::invalid_argument("board: marker_size must be positive and smaller than square_size");
     const int id = DictionaryId(dictionary);
@@ -72,10 +83,15 @@ void Board::Check() const {
       throw std::invalid_argument("board: the back's marker ids " + std::to_string(back_first_marker_id) +
                                   ".." + std::to_string(back_first_marker_id + markers - 1) +
                                   " do not fit in dictionary " + dictionary);
-    if (!(thickness >= 0)) throw std::invalid_argument("board: thickness must be >= 0");
+    if (!(thickness >= 0) || !std::isfinite(thickness))
+      throw std::invalid_argument("board: thickness must be >= 0 and finite");
   } else if (type == "chessboard") {
     if (inner_corners_x < 2 || inner_corners_y < 2)
       throw std::invalid_argument("board: a chessboard needs at least 2 x 2 inner corners");
+    if (inner_corners_x >= kMaxBoardSquares || inner_corners_y >= kMaxBoardSquares)
+      throw std::invalid_argument("board: " + std::to_string(inner_corners_x) + " x " +
+                                  std::to_string(inner_corners_y) + " inner corners, more than " +
+                                  std::to_string(kMaxBoardSquares - 1) + " a side");
   } else {
     throw std::invalid_argument("board: type must be 'charuco' or 'chessboard', not '" + type + "'");
   }

@@ -39,6 +39,12 @@ namespace mvcap {
 /// `BoardFromBack()`). Corner ids: 0..C-1 the front's, C..2C-1 the back's (C = corners per side;
 /// back corner C + k is the back pattern's own corner k). A camera that sees the back sits on the
 /// board's +z side.
+/// Largest board square accepted (m): a printed board's squares are centimetres, a 2 m square
+/// is a wall; more is a file in other units.
+constexpr double kMaxBoardSquareM = 2.0;
+/// Most squares a board side may have (a larger count is a corrupt file).
+constexpr int kMaxBoardSquares = 200;
+
 struct Board {
   std::string type = "charuco";  ///< "charuco" or "chessboard"
   // ChArUco
@@ -59,7 +65,8 @@ struct Board {
 
   /// Throws std::invalid_argument on inconsistent values (unknown type or dictionary, marker
   /// not smaller than the square, fewer than 2 squares, more markers than the dictionary holds,
-  /// a back id range overlapping the front's, a negative thickness).
+  /// a back id range overlapping the front's, a negative thickness), on non-finite sizes, a
+  /// square larger than kMaxBoardSquareM or more than kMaxBoardSquares squares a side.
   void Check() const;
   bool IsCharuco() const { return type == "charuco"; }
   /// True for a ChArUco board with a back pattern.

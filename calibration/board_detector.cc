@@ -457,6 +457,9 @@ bool WriteDetections(const std::string& path, const Board& board, const TakeDete
   return RenameIntoPlace(tmp, path, error);
 }
 
+// Most frames a detections cache may list (as a take.json's limit).
+constexpr int64_t kMaxCachedFrames = 100000000;
+
 bool ReadDetections(const std::string& path, const Board& board, TakeDetections* d,
                     std::string* error) {
   std::ifstream is(path);
@@ -476,10 +479,22 @@ bool ReadDetections(const std::string& path, const Board& board, TakeDetections*
     }
     TakeDetections out;
     out.num_frames = j.at("num_frames").get<int64_t>();
+    if (out.num_frames < 0 || out.num_frames > kMaxCachedFrames) {
+      *error = path + ": num_frames " + std::to_string(out.num_frames) + " is not in 0.." +
+               std::to_string(kMaxCachedFrames);
+      return false;
+    }
+    const int num_corners = board.NumCorners();
     for (const auto& cam : j.at("cameras")) {
       out.camera_names.push_back(cam.at("name").get<std::string>());
-      out.image_widths.push_back(cam.at("width").get<int>());
-      out.image_heights.push_back(cam.at("height").get<int>());
+      const int64_t width = cam.at("width").get<int64_t>(), height = cam.at("height").get<int64_t>();
+      if (width <= 0 || height <= 0 || width > 65536 || height > 65536) {
+        *error = path + ": camera " + out.camera_names.back() + ": image size " + std::to_string(width) +
+                 "x" + std::to_string(height) + " is not in 1..65536";
+        return false;
+      }
+      out.image_widths.push_back(static_cast<int>(width));
+      out.image_heights.push_back(static_cast<int>(height));
       std::vector<BoardDetection> frames;
       for (const auto& f : cam.at("frames")) {
         BoardDetection det;
@@ -493,6 +508,15 @@ bool ReadDetections(const std::string& path, const Board& board, TakeDetections*
           *error = path + ": camera " + out.camera_names.back() + ": ids and corners differ in size";
           return false;
         }
+        for (size_t k = 0; k < det.ids.size(); ++k)
+          if (det.ids[k] < 0 || det.ids[k] >= num_corners || !det.corners_px[k].allFinite()) {
+            *error = path + ": camera " + out.camera_names.back() + ": frame " +
+                     std::to_string(frames.size()) + ": corner " + std::to_string(det.ids[k]) +
+                     (det.corners_px[k].allFinite() ? " is not a corner of the board (0.." +
+                                                          std::to_string(num_corners - 1) + ")"
+                                                    : " is not a finite position");
+            return false;
+          }
         frames.push_back(std::move(det));
       }
       if (static_cast<int64_t>(frames.size()) != out.num_frames) {

@@ -110,8 +110,10 @@ std::vector<std::vector<int64_t>> TakeTimestampsNs(const Take& take);
 /// into place).
 bool WriteDetections(const std::string& path, const Board& board, const TakeDetections& detections,
                      std::string* error);
-/// Reads a cache written by WriteDetections. Returns false (with a message) when the file is
-/// missing or malformed or was made with another board.
+/// Reads a cache written by WriteDetections. Returns false (with a message naming the file, the
+/// camera and the frame) when the file is missing or malformed, was made with another board, or
+/// holds a corner id the board does not have, a non-finite corner, an image size outside
+/// 1..65536 or a frame count outside 0..1e8.
 bool ReadDetections(const std::string& path, const Board& board, TakeDetections* detections,
                     std::string* error);
 

@@ -1,5 +1,7 @@
 #include "calibration/board_image.h"
 
+#include <cstdio>
+
 #include <cmath>
 #include <opencv2/aruco.hpp>
 #include <opencv2/core.hpp>
@@ -61,6 +63,8 @@ cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m, int si
   board.Check();
   if (dpi < 10) throw std::invalid_argument("RenderBoardForPrint: dpi must be at least 10");
   if (margin_m < 0) throw std::invalid_argument("RenderBoardForPrint: margin must be >= 0");
+  std::string error;
+  if (!CheckPrintSize(board, dpi, margin_m, &error)) throw std::invalid_argument(error);
   const int pps = std::max(2, static_cast<int>(std::lround(board.square_size / 0.0254 * dpi)));
   const cv::Mat pattern = RenderBoardImage(board, pps, side);
   const int margin = static_cast<int>(std::lround(margin_m / 0.0254 * dpi));
@@ -68,6 +72,34 @@ cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m, int si
                cv::Scalar(board.inverted ? 0 : 255));
   pattern.copyTo(page(cv::Rect(margin, margin, pattern.cols, pattern.rows)));
   return page;
+}
+
+bool CheckPrintSize(const Board& board, int dpi, double margin_m, std::string* error) {
+  const Eigen::Vector2d size_m = board.SizeM();
+  const auto page_px = [&](double dots_per_inch) {
+    const double pps = std::max(2.0, std::round(board.square_size / 0.0254 * dots_per_inch));
+    const double margin = std::round(margin_m / 0.0254 * dots_per_inch);
+    const Eigen::Vector2d squares = size_m / board.square_size;
+    return Eigen::Vector2d(squares.x() * pps + 2 * margin, squares.y() * pps + 2 * margin);
+  };
+  const auto fits = [&](const Eigen::Vector2d& px) {
+    return px.maxCoeff() <= kMaxPrintSidePx && px.x() * px.y() <= kMaxPrintPixels;
+  };
+  const Eigen::Vector2d px = page_px(dpi);
+  if (fits(px)) return true;
+  int best = 0;
+  for (int d = dpi - 1; d >= 10 && best == 0; d = d > 100 ? d * 9 / 10 : d - 1)
+    if (fits(page_px(d))) best = d;
+  char buf[320];
+  std::snprintf(buf, sizeof(buf),
+                "board: a %.0f x %.0f mm board (+%.0f mm margin) at %d dpi is a %.0f x %.0f px page, "
+                "more than the %.0f megapixels (%.0f px a side) an image can hold; %s",
+                1000 * size_m.x(), 1000 * size_m.y(), 1000 * margin_m, dpi, px.x(), px.y(),
+                kMaxPrintPixels / 1e6, kMaxPrintSidePx,
+                best > 0 ? ("use --dpi " + std::to_string(best) + " or less").c_str()
+                         : "the board is too large to print");
+  *error = buf;
+  return false;
 }
 
 }  // namespace mvcap

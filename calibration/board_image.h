@@ -26,6 +26,16 @@ cv::Mat RenderBoardImage(const Board& board, int pixels_per_square, int side = 0
 /// the outer squares keep their contrast). `side` as RenderBoardImage: print side 1 on the back
 /// of side 0, turned about the vertical axis (the back's top-left corner behind the front's
 /// top-right corner).
+/// Throws std::invalid_argument when the board fails Check(), dpi < 10, margin_m < 0, or the
+/// page fails CheckPrintSize.
 cv::Mat RenderBoardForPrint(const Board& board, int dpi, double margin_m = 0.01, int side = 0);
+
+/// Whether RenderBoardForPrint's page fits in memory and in a PNG: at most kMaxPrintSidePx
+/// pixels a side and kMaxPrintPixels in all. Returns false with a one-line message giving the
+/// board's size in mm, the page in pixels and the largest dpi that fits.
+bool CheckPrintSize(const Board& board, int dpi, double margin_m, std::string* error);
+
+constexpr double kMaxPrintSidePx = 1e6;  ///< libpng's default limit of a side
+constexpr double kMaxPrintPixels = 1e9;  ///< 1 GB of 8-bit grey
 
 }  // namespace mvcap

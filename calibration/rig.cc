@@ -2,6 +2,8 @@
 #include "capture/atomic_file.h"
 
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -10,11 +12,31 @@
 namespace mvcap {
 namespace {
 
+// The largest matrix a rig file holds (K, R: 9; dist: 14 coefficients at most).
+constexpr int kMaxMatElements = 64;
+
+}  // namespace
+
+bool MatFits(const cv::FileNode& node, int max_elements) {
+  if (!node.isMap()) return false;
+  const cv::FileNode rows = node["rows"], cols = node["cols"];
+  if (!rows.isInt() || !cols.isInt()) return false;
+  const int r = static_cast<int>(rows), c = static_cast<int>(cols);
+  return r >= 0 && c >= 0 && static_cast<int64_t>(r) * c <= max_elements;
+}
+
+namespace {
+
 bool ReadMat(const cv::FileNode& node, const char* key, int rows, int cols, cv::Mat* out,
              std::string* what) {
   const cv::FileNode n = node[key];
   if (n.empty()) {
     *what = std::string("missing key '") + key + "'";
+    return false;
+  }
+  if (!MatFits(n, kMaxMatElements)) {
+    *what = std::string("'") + key + "' is not an opencv-matrix of at most " +
+            std::to_string(kMaxMatElements) + " elements";
     return false;
   }
   cv::Mat m;
@@ -33,7 +55,54 @@ bool ReadMat(const cv::FileNode& node, const char* key, int rows, int cols, cv::
   return true;
 }
 
+bool AllFinite(const std::vector<double>& v) {
+  for (double x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
 }  // namespace
+
+bool CheckRigValues(const Rig& rig, std::string* what) {
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    const Camera& cam = rig.cameras[i];
+    const std::string label = "camera '" + cam.name + "': ";
+    if (cam.name.empty()) {
+      *what = "camera #" + std::to_string(i) + ": empty name";
+      return false;
+    }
+    for (size_t k = 0; k < i; ++k)
+      if (rig.cameras[k].name == cam.name) {
+        *what = label + "listed twice (camera names must be unique)";
+        return false;
+      }
+    if (cam.image_width <= 0 || cam.image_height <= 0 || cam.image_width > kMaxRigImageSide ||
+        cam.image_height > kMaxRigImageSide) {
+      *what = label + "image size " + std::to_string(cam.image_width) + "x" +
+              std::to_string(cam.image_height) + " is not in 1.." + std::to_string(kMaxRigImageSide);
+      return false;
+    }
+    if (!cam.K.allFinite()) {
+      *what = label + "'K' holds a non-finite number";
+      return false;
+    }
+    if (!AllFinite(cam.dist)) {
+      *what = label + "'dist' holds a non-finite number";
+      return false;
+    }
+    if (!cam.cam_from_world.translation.allFinite()) {
+      *what = label + "'t' holds a non-finite number";
+      return false;
+    }
+    const Eigen::Matrix3d R = cam.cam_from_world.rotation.toRotationMatrix();
+    if (!R.allFinite() || !((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() <= 1e-4) ||
+        !(R.determinant() > 0)) {
+      *what = label + "'R' is not a rotation matrix";
+      return false;
+    }
+  }
+  return true;
+}
 
 int Rig::Find(const std::string& name) const {
   for (size_t i = 0; i < cameras.size(); ++i)
@@ -77,6 +146,10 @@ bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
       *error = path + ": " + label + ": missing key 'image_width' or 'image_height'";
       return false;
     }
+    if (!node["image_width"].isInt() || !node["image_height"].isInt()) {
+      *error = path + ": " + label + ": 'image_width' and 'image_height' must be integers";
+      return false;
+    }
     cam.image_width = static_cast<int>(node["image_width"]);
     cam.image_height = static_cast<int>(node["image_height"]);
     cv::Mat K, dist, R, t;
@@ -97,8 +170,8 @@ bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
     cam.dist.assign(dist.begin<double>(), dist.end<double>());
     Eigen::Matrix3d R_e;
     cv::cv2eigen(R, R_e);
-    if ((R_e * R_e.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
-        R_e.determinant() < 0) {
+    if (!R_e.allFinite() || !((R_e * R_e.transpose() - Eigen::Matrix3d::Identity()).norm() <= 1e-6) ||
+        !(R_e.determinant() > 0)) {
       *error = path + ": " + label + ": 'R' is not a rotation matrix";
       return false;
     }
@@ -115,6 +188,12 @@ bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
   }
   if (rig->cameras.empty()) {
     *error = path + ": 'cameras' is empty";
+    return false;
+  }
+  std::string what;
+  if (!CheckRigValues(*rig, &what)) {
+    *error = path + ": " + what;
+    rig->cameras.clear();
     return false;
   }
   return true;

@@ -414,6 +414,10 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     *error = msg;
     return false;
   };
+  if (options.floor_frame >= detections.num_frames)
+    return fail("floor frame " + std::to_string(options.floor_frame) + " is past the take's last frame (" +
+                std::to_string(detections.num_frames) + " frames: 0.." +
+                std::to_string(detections.num_frames - 1) + ")");
   const Eigen::MatrixX3d corners = board.CornersInBoard();
   const Eigen::MatrixX3d corners_in_side = board.CornersInSide();
   const int per_side = board.NumCornersPerSide();

@@ -13,6 +13,7 @@
 #include <pugixml.hpp>
 #include <sstream>
 #include <stdexcept>
+#include <limits>
 #include <map>
 #include <toml.hpp>
 
@@ -24,7 +25,9 @@ bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
+// A rotation vector's matrix; NaN everywhere when the vector is not finite (ToRotation refuses it).
 Eigen::Matrix3d Rodrigues(const Eigen::Vector3d& r) {
+  if (!r.allFinite()) return Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN());
   const double a = r.norm();
   if (a < 1e-15) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(a, r / a).toRotationMatrix();
@@ -37,11 +40,19 @@ Eigen::Vector3d RodriguesVector(const Eigen::Matrix3d& R) {
 
 // Checks and orthonormalizes a read rotation matrix (files store ~15 digits).
 bool ToRotation(const Eigen::Matrix3d& R, Eigen::Matrix3d* out) {
-  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-4 || R.determinant() < 0)
+  if (!R.allFinite() || !((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() <= 1e-4) ||
+      !(R.determinant() > 0))
     return false;
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   *out = svd.matrixU() * svd.matrixV().transpose();
   return true;
+}
+
+// An image side read as a number: rounded, or 0 (refused later) when it is not finite or not in
+// 1..kMaxRigImageSide, so no out-of-range value reaches the int conversion.
+int ImageSide(double v) {
+  if (!(v >= 1 && v <= kMaxRigImageSide)) return 0;
+  return static_cast<int>(std::lround(v));
 }
 
 bool FinishCamera(const std::string& path, Camera* cam, std::string* error) {
@@ -58,7 +69,7 @@ bool FinishCamera(const std::string& path, Camera* cam, std::string* error) {
 
 bool ReadMatNode(const cv::FileStorage& f, const std::string& key, cv::Mat* m) {
   const cv::FileNode n = f[key];
-  if (n.empty()) return false;
+  if (n.empty() || !MatFits(n, 64)) return false;  // K, R, T, dist: a few numbers
   try {
     n >> *m;
   } catch (const cv::Exception&) {
@@ -130,8 +141,8 @@ bool ReadEasyMocap(const std::string& path, const RigConvertOptions& options, Ri
     cam.cam_from_world = Rigid3d(Re, Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2)));
     const cv::FileNode h = fi["H_" + name], w = fi["W_" + name];
     if (!h.empty() && !w.empty()) {
-      cam.image_width = static_cast<int>(w);
-      cam.image_height = static_cast<int>(h);
+      cam.image_width = w.isInt() ? static_cast<int>(w) : ImageSide(static_cast<double>(w));
+      cam.image_height = h.isInt() ? static_cast<int>(h) : ImageSide(static_cast<double>(h));
     } else {
       cam.image_width = options.image_width;
       cam.image_height = options.image_height;
@@ -239,8 +250,8 @@ bool ReadToml(const std::string& path, Rig* rig, std::string* error) {
     try {
       const std::vector<double> size = NumArray(table.at("size"));
       if (size.size() != 2) throw std::runtime_error("'size' must be [width, height]");
-      cam.image_width = static_cast<int>(std::lround(size[0]));
-      cam.image_height = static_cast<int>(std::lround(size[1]));
+      cam.image_width = ImageSide(size[0]);
+      cam.image_height = ImageSide(size[1]);
       const auto& m = table.at("matrix").as_array();
       if (m.size() != 3) throw std::runtime_error("'matrix' must be 3x3");
       for (int r = 0; r < 3; ++r) {
@@ -350,8 +361,8 @@ bool ReadQca(const std::string& path, Rig* rig, std::string* error) {
       return false;
     }
     const double left = fov.attribute("left").as_double(), top = fov.attribute("top").as_double();
-    cam.image_width = static_cast<int>(std::lround(fov.attribute("right").as_double() - left + 1));
-    cam.image_height = static_cast<int>(std::lround(fov.attribute("bottom").as_double() - top + 1));
+    cam.image_width = ImageSide(fov.attribute("right").as_double() - left + 1);
+    cam.image_height = ImageSide(fov.attribute("bottom").as_double() - top + 1);
     if (!in.attribute("focalLengthU")) {
       *error = label + "intrinsic has no focalLengthU (only the mm focal length)";
       return false;
@@ -418,8 +429,10 @@ std::optional<RigFormat> GuessRigFormat(const std::string& path) {
   return std::nullopt;
 }
 
-bool ReadRigAs(const std::string& path, RigFormat format, const RigConvertOptions& options, Rig* rig,
-               std::string* error) {
+namespace {
+
+bool ReadRigFormat(const std::string& path, RigFormat format, const RigConvertOptions& options,
+                   Rig* rig, std::string* error) {
   switch (format) {
     case RigFormat::kMvcapYaml:
       return ReadRig(path, rig, error);
@@ -432,6 +445,20 @@ bool ReadRigAs(const std::string& path, RigFormat format, const RigConvertOption
   }
   *error = path + ": unknown rig format";
   return false;
+}
+
+}  // namespace
+
+bool ReadRigAs(const std::string& path, RigFormat format, const RigConvertOptions& options, Rig* rig,
+               std::string* error) {
+  if (!ReadRigFormat(path, format, options, rig, error)) return false;
+  std::string what;
+  if (!CheckRigValues(*rig, &what)) {
+    *error = path + ": " + what;
+    rig->cameras.clear();
+    return false;
+  }
+  return true;
 }
 
 bool WriteRigAs(const std::string& path, RigFormat format, const Rig& rig, std::string* error) {

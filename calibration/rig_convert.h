@@ -41,7 +41,8 @@ struct RigConvertOptions {
 /// distortion radialDistortion1..3, tangentalDistortion1..2 taken as OpenCV k1 k2 k3 p1 p2
 /// (unitless); transform = camera orientation r11..r33 and position x, y, z in mm, in a camera
 /// frame with y up and z backwards (the OpenCV frame turned 180 degrees about x), as Pose2Sim reads
-/// it. Returns false with one line naming the file and camera on any failure.
+/// it. Returns false with one line naming the file and camera on any failure, including the
+/// values CheckRigValues refuses (NaN, a non-rotation, duplicate names).
 bool ReadRigAs(const std::string& path, RigFormat format, const RigConvertOptions& options,
                Rig* rig, std::string* error);
 

@@ -1,5 +1,5 @@
 mvcap_add_library(NAME capture
-  SRCS atomic_file.cc take.cc take_reader.cc
+  SRCS atomic_file.cc take.cc take_reader.cc timestamps_csv.cc
   PUBLIC_LINK opencv_core
   PRIVATE_LINK opencv_videoio opencv_imgcodecs nlohmann_json::nlohmann_json)
 

@@ -9,11 +9,14 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
 #include "capture/atomic_file.h"
+#include "capture/timestamps_csv.h"
 
 namespace fs = std::filesystem;
 
@@ -27,120 +30,6 @@ bool IsVideo(const fs::path& p) {
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
   return std::find(std::begin(kVideoExtensions), std::end(kVideoExtensions), ext) !=
          std::end(kVideoExtensions);
-}
-
-bool ReadTimestamps(const fs::path& path, const std::string& camera,
-                    std::vector<int64_t>* out, std::string* error) {
-  std::ifstream in(path);
-  if (!in) {
-    *error = path.string() + ": camera '" + camera + "': missing timestamps file";
-    return false;
-  }
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("frame", 0) != 0) {
-    *error = path.string() + ": expected header 'frame,timestamp_ns'";
-    return false;
-  }
-  int64_t expected = 0;
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty()) continue;
-    long long frame = 0, t = 0;
-    char comma = 0;
-    std::istringstream ss(line);
-    if (!(ss >> frame >> comma >> t) || comma != ',') {
-      *error = path.string() + ":" + std::to_string(line_no) + ": malformed row '" + line + "'";
-      return false;
-    }
-    if (frame != expected) {
-      *error = path.string() + ":" + std::to_string(line_no) + ": frame " +
-               std::to_string(frame) + " where " + std::to_string(expected) + " was expected";
-      return false;
-    }
-    out->push_back(t);
-    ++expected;
-  }
-  return true;
-}
-
-// caliscope's recordings keep the capture times of all cameras in one timestamps.csv next to the
-// videos, in one of two layouts told apart by the header: "sync_index,cam_id,frame_index,frame_time"
-// or the older "sync_index,cam_id,frame_time" (times in seconds; columns found by name, so their
-// order does not matter). Video frame k of cam_<id> is that camera's k-th row in sync_index order.
-// Fills timestamps_ns of the cameras named cam_<id> and *layout with the header read. Returns true
-// without change (found = false) when there is no such file or it has another header; false on a
-// malformed file or one with fewer rows than a camera's video has frames.
-bool ReadCaliscopeTimestamps(const fs::path& path, std::vector<TakeCamera>* cameras, bool* found,
-                             std::string* layout, std::string* error) {
-  *found = false;
-  std::ifstream in(path);
-  if (!in) return true;
-  std::string line;
-  std::getline(in, line);
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  if (line.rfind("sync_index,cam_id", 0) != 0) return true;  // some other timestamps.csv
-  std::vector<std::string> columns;
-  {
-    std::istringstream hs(line);
-    for (std::string col; std::getline(hs, col, ',');) columns.push_back(col);
-  }
-  const auto column = [&](const std::string& name) {
-    const auto it = std::find(columns.begin(), columns.end(), name);
-    return it == columns.end() ? -1 : static_cast<int>(it - columns.begin());
-  };
-  const int sync_col = column("sync_index"), cam_col = column("cam_id"), time_col = column("frame_time");
-  if (time_col < 0) {
-    *error = path.string() + ": caliscope header '" + line + "' has no frame_time column";
-    return false;
-  }
-  std::map<int, std::vector<std::pair<long long, double>>> rows;  // cam_id -> (sync, time)
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    std::vector<std::string> cells;
-    std::istringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) cells.push_back(cell);
-    long long sync = 0;
-    int cam = 0;
-    double t = 0;
-    bool ok = cells.size() == columns.size();
-    try {
-      size_t used = 0;
-      if (ok) sync = std::stoll(cells[sync_col], &used), ok = used == cells[sync_col].size();
-      if (ok) cam = std::stoi(cells[cam_col], &used), ok = used == cells[cam_col].size();
-      if (ok) t = std::stod(cells[time_col], &used), ok = used == cells[time_col].size();
-    } catch (const std::exception&) {
-      ok = false;
-    }
-    if (!ok) {
-      *error = path.string() + ":" + std::to_string(line_no) + ": malformed row '" + line + "'";
-      return false;
-    }
-    rows[cam].emplace_back(sync, t);
-  }
-  for (auto& [cam, r] : rows) {
-    std::sort(r.begin(), r.end());
-    for (TakeCamera& tc : *cameras) {
-      if (tc.name != "cam_" + std::to_string(cam)) continue;
-      if (static_cast<int64_t>(r.size()) < tc.frames) {
-        *error = path.string() + ": camera '" + tc.name + "': " + std::to_string(r.size()) +
-                 " timestamps for " + std::to_string(tc.frames) + " frames";
-        return false;
-      }
-      tc.timestamps_ns.clear();
-      *found = true;
-      for (int64_t f = 0; f < tc.frames; ++f)
-        tc.timestamps_ns.push_back(static_cast<int64_t>(std::llround(r[f].second * 1e9)));
-    }
-  }
-  if (*found) *layout = "caliscope " + columns.front();
-  if (*found)
-    for (size_t k = 1; k < columns.size(); ++k) *layout += "," + columns[k];
-  return true;
 }
 
 /// Opens a video and returns its size and a frame count (decoded when `decode_all`).
@@ -165,6 +54,54 @@ bool ProbeVideo(const std::string& path, const std::string& camera, bool decode_
   int64_t n = 0;
   while (cap.grab()) ++n;
   *frames = n;
+  return true;
+}
+
+// Limits of a take.json's values: a frame count of 1e8 is 39 days at 30 fps; 65536 pixels is
+// beyond every camera sensor's side.
+constexpr int64_t kMaxTakeFrames = 100000000;
+constexpr int kMaxImageSide = 65536;
+constexpr double kMaxFps = 100000.0;
+
+// An integer field of take.json (`fallback` when absent). Throws std::out_of_range naming the
+// file, camera and field when it is absent without a fallback, not an integer, or outside
+// min..max, so a value such as 1e300 or -5 never reaches a conversion or an allocation.
+int64_t IntField(const nlohmann::json& j, const char* key, std::optional<int64_t> fallback,
+                 int64_t min, int64_t max, const std::string& json_path, const std::string& camera) {
+  if (!j.contains(key)) {
+    if (fallback) return *fallback;
+    throw std::out_of_range(json_path + ": " + camera + "missing '" + key + "'");
+  }
+  const nlohmann::json& v = j.at(key);
+  if (!v.is_number_integer())
+    throw std::out_of_range(json_path + ": " + camera + "'" + key + "' is not an integer");
+  if (v.is_number_unsigned() && v.get<uint64_t>() > static_cast<uint64_t>(INT64_MAX))
+    throw std::out_of_range(json_path + ": " + camera + "'" + key + "' is out of range");
+  const int64_t value = v.get<int64_t>();
+  if (value < min || value > max)
+    throw std::out_of_range(json_path + ": " + camera + "'" + key + "' " + std::to_string(value) +
+                            " is not in " + std::to_string(min) + ".." + std::to_string(max));
+  return value;
+}
+
+// Checks the values ReadTakeJson read, naming the field and the camera.
+bool CheckTakeJsonValues(const std::string& json_path, const Take& take, std::string* error) {
+  for (size_t i = 0; i < take.cameras.size(); ++i) {
+    const TakeCamera& cam = take.cameras[i];
+    const std::string label = json_path + ": camera '" + cam.name + "': ";
+    if (cam.name.empty()) {
+      *error = json_path + ": camera #" + std::to_string(i) + ": empty 'name'";
+      return false;
+    }
+    if (!(cam.fps > 0 && cam.fps <= kMaxFps)) {
+      *error = label + "'fps' " + std::to_string(cam.fps) + " is not a frame rate (> 0, finite)";
+      return false;
+    }
+    if (cam.video.empty()) {
+      *error = label + "empty 'video'";
+      return false;
+    }
+  }
   return true;
 }
 
@@ -207,25 +144,29 @@ bool ReadTakeJson(const std::string& json_path, Take* take, std::string* error) 
     take->source = j.value("source", "unknown");
     take->created = j.value("created", "");
     take->clock = j.value("clock", "unknown");
-    take->frame_count = j.value("frame_count", int64_t{-1});
+    take->frame_count = IntField(j, "frame_count", -1, -1, kMaxTakeFrames, json_path, "");
     for (const auto& c : j.at("cameras")) {
       TakeCamera cam;
       cam.name = c.at("name").get<std::string>();
-      cam.width = c.at("width").get<int>();
-      cam.height = c.at("height").get<int>();
+      const std::string camera = "camera '" + cam.name + "': ";
+      cam.width = static_cast<int>(IntField(c, "width", std::nullopt, 1, kMaxImageSide, json_path, camera));
+      cam.height = static_cast<int>(IntField(c, "height", std::nullopt, 1, kMaxImageSide, json_path, camera));
       cam.fps = c.at("fps").get<double>();
       cam.pixel_format = c.value("pixel_format", "bgr8");
       cam.video = c.at("video").get<std::string>();
-      cam.frames = c.value("frames", std::max<int64_t>(take->frame_count, 0));
-      cam.dropped = c.value("dropped", int64_t{0});
+      cam.frames = IntField(c, "frames", std::max<int64_t>(take->frame_count, 0), 0, kMaxTakeFrames, json_path, camera);
+      cam.dropped = IntField(c, "dropped", 0, 0, kMaxTakeFrames, json_path, camera);
       cam.stopped = c.value("stopped", false);
       take->cameras.push_back(cam);
     }
   } catch (const nlohmann::json::exception& e) {
     *error = json_path + ": broken take.json (" + e.what() + ")";
     return false;
+  } catch (const std::out_of_range& e) {
+    *error = e.what();
+    return false;
   }
-  return true;
+  return CheckTakeJsonValues(json_path, *take, error);
 }
 
 bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take,
@@ -300,7 +241,7 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
         return false;
       }
       const fs::path ts = fs::path(dir) / "timestamps" / (cam.name + ".csv");
-      if (!ReadTimestamps(ts, cam.name, &cam.timestamps_ns, error)) return false;
+      if (!ReadTimestampsCsv(ts.string(), cam.name, &cam.timestamps_ns, error)) return false;
       if (static_cast<int64_t>(cam.timestamps_ns.size()) > cam.frames)
         cam.timestamps_ns.resize(static_cast<size_t>(cam.frames));
       if (static_cast<int64_t>(cam.timestamps_ns.size()) != cam.frames) {
@@ -324,7 +265,7 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
   }
   if (!has_json) {
     bool found = false;
-    if (!ReadCaliscopeTimestamps(fs::path(dir) / "timestamps.csv", &take->cameras, &found,
+    if (!ReadCaliscopeTimestamps((fs::path(dir) / "timestamps.csv").string(), &take->cameras, &found,
                                  &take->timestamps_layout, error))
       return false;
     if (found) take->clock = "host-monotonic";

@@ -1,12 +1,16 @@
 #include "deform/bvh.h"
 
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 namespace mvcap {
 namespace {
+
+// Most frames a BVH may declare: 10 million is 23 hours at 120 fps.
+constexpr double kMaxBvhFrames = 1e7;
 
 // Whitespace tokenizer that tracks line numbers ("{" and "}" are tokens; ':' ends "Frames:").
 class Tokenizer {
@@ -73,11 +77,14 @@ std::vector<Eigen::Isometry3d> BvhMotion::WorldFromJoint(int frame) const {
 }
 
 bool ReadBvh(const std::string& path, BvhMotion* motion, std::string* error) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) {
     *error = path + ": cannot open BVH file";
     return false;
   }
+  in.seekg(0, std::ios::end);
+  const int64_t file_size = static_cast<int64_t>(in.tellg());
+  in.seekg(0, std::ios::beg);
   Tokenizer tok(in);
   BvhMotion m;
   std::string t;
@@ -145,14 +152,26 @@ bool ReadBvh(const std::string& path, BvhMotion* motion, std::string* error) {
     }
   }
   if (m.joints.empty()) return fail("no joints");
+  if (num_channels == 0) return fail("no joint has CHANNELS");
   if (t != "MOTION") return fail("missing MOTION section");
   std::string v;
   double frames = 0;
   if (!tok.Next(&t) || t != "Frames:" || !tok.Next(&v) || !ParseDouble(v, &frames) || frames < 0)
     return fail("expected 'Frames: N'");
+  const std::string frames_token = v;
   if (!tok.Next(&t) || t != "Frame" || !tok.Next(&t) || t != "Time:" || !tok.Next(&v) ||
       !ParseDouble(v, &m.frame_time_s) || !(m.frame_time_s > 0))
     return fail("expected 'Frame Time: seconds'");
+  if (frames != std::floor(frames) || frames > kMaxBvhFrames)
+    return fail("'Frames: " + frames_token + "' is not a frame count in 0.." +
+                std::to_string(static_cast<int64_t>(kMaxBvhFrames)));
+  // Every value takes at least two bytes (a digit and a separator): a count the rest of the file
+  // cannot hold is refused before the frames x channels matrix is allocated.
+  const double remaining_bytes = static_cast<double>(file_size - static_cast<int64_t>(in.tellg()));
+  if (frames * num_channels * 2 > remaining_bytes + 1)
+    return fail("'Frames: " + frames_token + "' x " + std::to_string(num_channels) +
+                " channels cannot fit in the " + std::to_string(static_cast<int64_t>(remaining_bytes)) +
+                " bytes left in the file (truncated file or wrong frame count)");
   const int F = static_cast<int>(frames);
   m.values.resize(F, num_channels);
   for (int f = 0; f < F; ++f)

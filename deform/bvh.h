@@ -34,7 +34,8 @@ struct BvhMotion {
 
 /// Reads a BVH file (HIERARCHY with ROOT/JOINT/End Site, OFFSET, CHANNELS; MOTION with Frames,
 /// Frame Time and one row of channel values per frame). Returns false with one line naming the
-/// file and the line number on a syntax error, a channel-count mismatch or missing frames.
+/// file and the line number on a syntax error, a channel-count mismatch, missing frames, or a
+/// frame count over 1e7 or more than the rest of the file can hold (checked before allocating).
 bool ReadBvh(const std::string& path, BvhMotion* motion, std::string* error);
 
 struct BoneTemplateOptions {

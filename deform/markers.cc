@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -44,12 +45,23 @@ bool ReadMarkers(const std::string& path, std::vector<MarkerPair>* markers, std:
                " needs integer \"template\" and \"scan\" vertex indices";
       return false;
     }
+    const auto index = [&](const char* key, int* out) {
+      const nlohmann::json& v = m[key];
+      if (v.is_number_unsigned() ? v.get<uint64_t>() > uint64_t{INT32_MAX}
+                                 : (v.get<int64_t>() < 0 || v.get<int64_t>() > INT32_MAX)) {
+        *error = path + ": marker " + std::to_string(i) + ": \"" + key + "\" " + v.dump() +
+                 " is not a vertex index (0.." + std::to_string(INT32_MAX) + ")";
+        return false;
+      }
+      *out = static_cast<int>(v.get<int64_t>());
+      return true;
+    };
     MarkerPair p;
-    p.template_vertex = m["template"].get<int>();
-    p.scan_vertex = m["scan"].get<int>();
+    if (!index("template", &p.template_vertex) || !index("scan", &p.scan_vertex)) return false;
     if (m.contains("weight")) {
-      if (!m["weight"].is_number()) {
-        *error = path + ": marker " + std::to_string(i) + " has a non-numeric weight";
+      if (!m["weight"].is_number() || !std::isfinite(m["weight"].get<double>()) ||
+          !(m["weight"].get<double>() > 0)) {
+        *error = path + ": marker " + std::to_string(i) + " needs a finite \"weight\" > 0";
         return false;
       }
       p.weight = m["weight"].get<double>();

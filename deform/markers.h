@@ -18,8 +18,9 @@ struct MarkerPair {
 };
 
 /// Reads {"markers": [{"template": i, "scan": j, "weight": w}, ...]} ("weight" optional, 1).
-/// Returns false with one line naming the file and the entry on a parse error or a missing or
-/// non-integer field. Does not check indices against meshes (see ValidateMarkers).
+/// Returns false with one line naming the file and the entry on a parse error, a missing or
+/// non-integer index, an index outside 0..2^31-1, or a weight that is not finite and > 0. Does
+/// not check indices against meshes (see ValidateMarkers).
 bool ReadMarkers(const std::string& path, std::vector<MarkerPair>* markers, std::string* error);
 
 /// Writes markers.json through a temporary file renamed into place.

@@ -1,5 +1,6 @@
 #include "deform/mesh_io.h"
 #include "deform/atomic_file.h"
+#include "deform/mesh_file_check.h"
 
 #include <unistd.h>
 
@@ -32,6 +33,8 @@ bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error) {
     *error = path + ": no such mesh file";
     return false;
   }
+  MeshFileFacts facts;
+  if (!CheckMeshFile(path, &facts, error)) return false;
   PolyMesh pm;
   OpenMesh::IO::Options opt;
   if (!OpenMesh::IO::read_mesh(pm, path, opt)) {

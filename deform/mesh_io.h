@@ -14,8 +14,10 @@ struct TriMesh {
 };
 
 /// Reads a mesh by extension (.ply .obj .off .stl). Polygons are fan-triangulated. Vertex order is
-/// kept as in the file. Returns false with a one-line message naming the file on failure
-/// (missing, unreadable, no faces, NaN coordinates).
+/// kept as in the file. PLY and OBJ files pass CheckMeshFile first (deform/mesh_file_check.h:
+/// counts that fit the file, face indices into the file's vertices, finite coordinates within
+/// +-1e6). Returns false with a one-line message naming the file on failure (missing,
+/// unreadable, refused by CheckMeshFile, no faces, NaN coordinates).
 bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error);
 
 /// Writes a mesh by extension (.ply is binary little-endian) through a temporary file renamed

@@ -1,5 +1,7 @@
 #include "deform/scan_import.h"
 
+#include "deform/mesh_file_check.h"
+
 #include <fstream>
 #include <map>
 #include <set>
@@ -83,6 +85,8 @@ bool ParseObj(const std::string& path, ObjFile* obj, std::string* error) {
 bool ReadScanBody(const std::string& path, TriMesh* mesh, std::string* note, std::string* error) {
   if (note) note->clear();
   if (!EndsWithObj(path)) return ReadMesh(path, mesh, error);
+  MeshFileFacts facts;  // indices and coordinates checked before ParseObj converts them
+  if (!CheckMeshFile(path, &facts, error)) return false;
   ObjFile obj;
   if (!ParseObj(path, &obj, error)) return false;
   std::set<std::string> helpers;

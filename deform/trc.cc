@@ -28,6 +28,19 @@ bool ToDouble(const std::string& s, double* v) {
   return *end == '\0';
 }
 
+// A whole number in 0..max (a header count or a frame number), so no out-of-range double
+// reaches an int conversion.
+bool ToCount(const std::string& s, double max, int* v) {
+  double d;
+  if (!ToDouble(s, &d) || !(d >= 0 && d <= max) || d != std::floor(d)) return false;
+  *v = static_cast<int>(d);
+  return true;
+}
+
+// Most markers and frames a TRC header may declare (a larger count is a corrupt file).
+constexpr double kMaxTrcMarkers = 100000;
+constexpr double kMaxTrcFrames = 1e8;
+
 }  // namespace
 
 bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* data,
@@ -55,9 +68,22 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
   int num_markers = -1;
   for (size_t i = 0; i < names.size() && i < values.size(); ++i) {
     double v;
-    if (names[i] == "DataRate" && ToDouble(values[i], &v)) d.data_rate_hz = v;
-    if (names[i] == "NumFrames" && ToDouble(values[i], &v)) d.header_frames = static_cast<int>(v);
-    if (names[i] == "NumMarkers" && ToDouble(values[i], &v)) num_markers = static_cast<int>(v);
+    const std::string bad = path + ":3: " + names[i] + " '" + values[i].substr(0, 40) + "' is not ";
+    if (names[i] == "DataRate") {
+      if (!ToDouble(values[i], &v) || !(v > 0 && v < 1e6)) {
+        *error = bad + "a rate in Hz";
+        return false;
+      }
+      d.data_rate_hz = v;
+    }
+    if (names[i] == "NumFrames" && !ToCount(values[i], kMaxTrcFrames, &d.header_frames)) {
+      *error = bad + "a frame count in 0..1e8";
+      return false;
+    }
+    if (names[i] == "NumMarkers" && !ToCount(values[i], kMaxTrcMarkers, &num_markers)) {
+      *error = bad + "a marker count in 0..100000";
+      return false;
+    }
     if (names[i] == "Units") units = values[i];
   }
   if (num_markers <= 0) {
@@ -85,14 +111,16 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
     ++line_no;
     if (line.find_first_not_of(" \t,\r") == std::string::npos) continue;  // blank line
     const auto cells = Split(line, sep);
-    double frame, time;
-    if (cells.size() < 2 || !ToDouble(cells[0], &frame) || !ToDouble(cells[1], &time)) {
+    int frame;
+    double time;
+    if (cells.size() < 2 || !ToCount(cells[0], kMaxTrcFrames, &frame) || !ToDouble(cells[1], &time) ||
+        !std::isfinite(time)) {
       *error = path + ":" + std::to_string(line_no) + ": row does not start with frame and time";
       return false;
     }
     if (static_cast<int>(cells.size()) < 2 + 3 * num_markers) {
       *error = path + ":" + std::to_string(line_no) + ": row of frame " +
-               std::to_string(static_cast<int>(frame)) + " has " + std::to_string(cells.size() - 2) +
+               std::to_string(frame) + " has " + std::to_string(cells.size() - 2) +
                " values, expected " + std::to_string(3 * num_markers) + " (truncated row)";
       return false;
     }
@@ -103,14 +131,14 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
         double v;
         if (cell.empty()) {
           P(k, c) = std::numeric_limits<double>::quiet_NaN();
-        } else if (ToDouble(cell, &v)) {
-          P(k, c) = v * to_m;
+        } else if (ToDouble(cell, &v) && !std::isinf(v)) {
+          P(k, c) = v * to_m;  // NaN, as an empty cell, is a missing marker
         } else {
           *error = path + ":" + std::to_string(line_no) + ": bad number '" + cell + "'";
           return false;
         }
       }
-    d.frame_numbers.push_back(static_cast<int>(frame));
+    d.frame_numbers.push_back(frame);
     d.times_s.push_back(time);
     d.positions.push_back(std::move(P));
   }

@@ -2,6 +2,8 @@
 
 #include "texture/face_adjacency.h"
 
+#include "deform/mesh_file_check.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -13,6 +15,9 @@
 
 namespace mvcap {
 namespace {
+
+// Largest texture coordinate accepted (UVs are 0..1; tiled ones a few units).
+constexpr double kMaxUv = 1e6;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -301,6 +306,8 @@ AtlasSummary SummarizeAtlas(const TriMesh& mesh, const Atlas& atlas) {
 
 bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas,
                     std::string* error) {
+  MeshFileFacts facts;  // vertex coordinates and indices
+  if (!CheckMeshFile(path, &facts, error)) return false;
   std::ifstream in(path);
   if (!in) {
     *error = path + ": cannot open";
@@ -318,11 +325,15 @@ bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mes
     ss >> tag;
     if (tag == "v") {
       Eigen::Vector3d p;
-      ss >> p.x() >> p.y() >> p.z();
+      ss >> p.x() >> p.y() >> p.z();  // CheckMeshFile checked it
       v.push_back(p);
     } else if (tag == "vt") {
       Eigen::Vector2d t;
-      ss >> t.x() >> t.y();
+      if (!(ss >> t.x() >> t.y()) || !t.allFinite() || t.cwiseAbs().maxCoeff() > kMaxUv) {
+        *error = path + ":" + std::to_string(line_no) + ": texture coordinate " +
+                 std::to_string(vt.size()) + " needs 2 finite numbers within +-1e6";
+        return false;
+      }
       vt.push_back(t);
     } else if (tag == "f") {
       std::vector<int> vi, ti;
@@ -333,9 +344,18 @@ bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mes
           *error = path + ":" + std::to_string(line_no) + ": face corner without a texture coordinate";
           return false;
         }
-        int a = std::stoi(corner.substr(0, slash)), b = std::stoi(corner.substr(slash + 1));
-        vi.push_back(a < 0 ? static_cast<int>(v.size()) + a : a - 1);
-        ti.push_back(b < 0 ? static_cast<int>(vt.size()) + b : b - 1);
+        // CheckMeshFile checked the vertex index; the texture coordinate's is checked below.
+        const long a = std::strtol(corner.c_str(), nullptr, 10);
+        char* end = nullptr;
+        const long b = std::strtol(corner.c_str() + slash + 1, &end, 10);
+        if (end == corner.c_str() + slash + 1 || (*end != '\0' && *end != '/') || b == 0 ||
+            b < -static_cast<long>(vt.size()) || b > static_cast<long>(kMaxMeshElements)) {
+          *error = path + ":" + std::to_string(line_no) + ": bad texture coordinate index in '" +
+                   corner.substr(0, 40) + "'";
+          return false;
+        }
+        vi.push_back(static_cast<int>(a < 0 ? static_cast<long>(v.size()) + a : a - 1));
+        ti.push_back(static_cast<int>(b < 0 ? static_cast<long>(vt.size()) + b : b - 1));
       }
       for (size_t k = 1; k + 1 < vi.size(); ++k) {
         f.emplace_back(vi[0], vi[k], vi[k + 1]);

@@ -71,7 +71,9 @@ AtlasSummary SummarizeAtlas(const TriMesh& mesh, const Atlas& atlas);
 /// Reads an OBJ with texture coordinates (`v`, `vt`, `f v/vt[/vn]`; polygons fan-triangulated):
 /// the mesh and its atlas (vt scaled to a width x height atlas, v flipped to rows; charts are the
 /// connected components of faces sharing UV-connected edges). Returns false with a one-line
-/// message naming the file when it cannot be read, or has no vt on some face.
+/// message naming the file (and line) when it cannot be read, fails CheckMeshFile
+/// (deform/mesh_file_check.h), has a malformed or out-of-range vt or vt index, or no vt on some
+/// face.
 bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas,
                     std::string* error);
 

@@ -137,6 +137,12 @@ int SidedJoint(int left_joint, int side) {
   return left_joint <= 7 ? left_joint + 3 : left_joint + 4;
 }
 
+// Most elements an accessor may hold (a larger count is a corrupt file, refused before the
+// values are allocated).
+constexpr size_t kMaxAccessorCount = 100000000;
+// Largest vertex coordinate accepted after skinning (m).
+constexpr double kMaxPosition = 1e6;
+
 // Reads an accessor as doubles, `count` x `components` row-major; normalized integers are
 // mapped to [0, 1] (or [-1, 1]). Returns false on a malformed accessor.
 bool ReadAccessor(const tinygltf::Model& model, int index, int want_type, std::vector<double>* out,
@@ -156,23 +162,46 @@ bool ReadAccessor(const tinygltf::Model& model, int index, int want_type, std::v
     *why = "accessor " + std::to_string(index) + " has an unknown component type";
     return false;
   }
-  *count = static_cast<int>(acc.count);
-  out->assign(acc.count * static_cast<size_t>(ncomp), 0.0);
-  if (acc.bufferView < 0) return true;  // all zeros (sparse accessors are not supported)
+  if (acc.count > kMaxAccessorCount) {
+    *why = "accessor " + std::to_string(index) + " count " + std::to_string(acc.count) +
+           " is more than " + std::to_string(kMaxAccessorCount);
+    return false;
+  }
   if (acc.sparse.isSparse) {
     *why = "accessor " + std::to_string(index) + " is sparse (not supported)";
     return false;
   }
-  const tinygltf::BufferView& view = model.bufferViews[acc.bufferView];
-  const tinygltf::Buffer& buffer = model.buffers[view.buffer];
+  if (acc.bufferView >= static_cast<int>(model.bufferViews.size())) {
+    *why = "accessor " + std::to_string(index) + " names bufferView " +
+           std::to_string(acc.bufferView) + " of " + std::to_string(model.bufferViews.size());
+    return false;
+  }
+  if (acc.bufferView < 0) {  // all zeros
+    *count = static_cast<int>(acc.count);
+    out->assign(acc.count * static_cast<size_t>(ncomp), 0.0);
+    return true;
+  }
+  const tinygltf::BufferView& view = model.bufferViews[static_cast<size_t>(acc.bufferView)];
+  if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size())) {
+    *why = "bufferView " + std::to_string(acc.bufferView) + " names buffer " +
+           std::to_string(view.buffer) + " of " + std::to_string(model.buffers.size());
+    return false;
+  }
+  const tinygltf::Buffer& buffer = model.buffers[static_cast<size_t>(view.buffer)];
   const int stride = acc.ByteStride(view);
-  const size_t start = view.byteOffset + acc.byteOffset;
-  if (stride <= 0 || (acc.count > 0 && start + (acc.count - 1) * static_cast<size_t>(stride) +
-                                               static_cast<size_t>(ncomp * csize) >
-                                           buffer.data.size())) {
+  // Every term is bounded (offsets by the buffer's size, count by kMaxAccessorCount, stride by
+  // glTF's 252), so the sum cannot overflow a size_t.
+  const size_t size = buffer.data.size();
+  if (stride <= 0 || stride > 4096 || view.byteOffset > size || acc.byteOffset > size ||
+      (acc.count > 0 && view.byteOffset + acc.byteOffset + (acc.count - 1) * static_cast<size_t>(stride) +
+                                static_cast<size_t>(ncomp * csize) >
+                            size)) {
     *why = "accessor " + std::to_string(index) + " runs past its buffer";
     return false;
   }
+  const size_t start = view.byteOffset + acc.byteOffset;
+  *count = static_cast<int>(acc.count);
+  out->assign(acc.count * static_cast<size_t>(ncomp), 0.0);
   for (size_t i = 0; i < acc.count; ++i) {
     const unsigned char* p = buffer.data.data() + start + i * static_cast<size_t>(stride);
     for (int c = 0; c < ncomp; ++c) {
@@ -429,11 +458,14 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
         for (int k = 0; k < 4; ++k) {
           const double w = wv[static_cast<size_t>(v * 4 + k)];
           if (!(w > 0)) continue;
-          const int b = static_cast<int>(jv[static_cast<size_t>(v * 4 + k)]);
-          if (b < 0 || b >= num_bones)
+          if (!std::isfinite(w))
+            return Fail(error, where + ": vertex " + std::to_string(v) + " has a non-finite weight");
+          const double joint = jv[static_cast<size_t>(v * 4 + k)];
+          if (!(joint >= 0 && joint < num_bones))
             return Fail(error, where + ": vertex " + std::to_string(v) + " names joint " +
-                                   std::to_string(b) + " of a " + std::to_string(num_bones) +
+                                   std::to_string(joint) + " of a " + std::to_string(num_bones) +
                                    "-joint skin");
+          const int b = static_cast<int>(joint);
           infl[static_cast<size_t>(v)].emplace_back(b, w);
         }
     }
@@ -448,6 +480,10 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
       for (const auto& [b, w] : infl[static_cast<size_t>(v)])
         y += (w / sum) * (global[static_cast<size_t>(skin.joints[static_cast<size_t>(b)])] *
                           inverse_bind[static_cast<size_t>(b)] * x);
+      if (!y.head<3>().allFinite() || y.head<3>().cwiseAbs().maxCoeff() > kMaxPosition)
+        return Fail(error, where + ": vertex " + std::to_string(v) +
+                               " is not finite or beyond +-1e6 after skinning (POSITION, node "
+                               "transforms or inverseBindMatrices)");
       positions.push_back(y.head<3>());
     }
     for (auto& i : infl) influences.push_back(std::move(i));
@@ -465,8 +501,11 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
     for (int t = 0; t < ni / 3; ++t) {
       std::array<int, 3> tri;
       for (int k = 0; k < 3; ++k) {
-        const int i = static_cast<int>(idx[static_cast<size_t>(t * 3 + k)]);
-        if (i < 0 || i >= nv) return Fail(error, where + ": index out of range");
+        const double index = idx[static_cast<size_t>(t * 3 + k)];
+        if (!(index >= 0 && index < nv))
+          return Fail(error, where + ": triangle " + std::to_string(t) + " names vertex " +
+                                 std::to_string(index) + " of " + std::to_string(nv));
+        const int i = static_cast<int>(index);
         tri[static_cast<size_t>(k)] = base + i;
       }
       triangles.push_back(tri);

@@ -13,3 +13,4 @@ mvcap_add_test(NAME calibration/rig SRCS rig_test.cc LINK ${_calib_link})
 # About 30 s on 2 cores (detection of the 8 x 120 fixture frames, three bundle adjustments).
 mvcap_add_test(NAME calibration/fixture_calibration SRCS fixture_calibration_test.cc
   LINK ${_calib_link} mvcap::capture nlohmann_json::nlohmann_json LABELS slow)
+mvcap_add_test(NAME calibration/reader_validation SRCS reader_validation_test.cc LINK ${_calib_link})

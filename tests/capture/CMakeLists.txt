@@ -9,3 +9,4 @@ if(MVCAP_WITH_ARAVIS)
   mvcap_add_test(NAME capture/aravis_fake_camera SRCS aravis_fake_camera_test.cc
     LINK mvcap::capture nlohmann_json::nlohmann_json LABELS hardware TIMEOUT 300)
 endif()
+mvcap_add_test(NAME capture/take_validation SRCS take_validation_test.cc LINK mvcap::capture)

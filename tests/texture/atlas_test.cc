@@ -140,5 +140,29 @@ TEST(ReadObjWithUvs, FailsOnAFaceWithoutTextureCoordinates) {
   std::filesystem::remove(path);
 }
 
+TEST(ReadObjWithUvs, BadIndicesAndCoordinatesNameTheLine) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  struct Case { const char* name; const char* text; const char* message; };
+  for (const Case& c : {Case{"mvcap_atlas_index.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 9/1\n",
+                             ":5: face 0 refers to vertex 9 but the file has 3 vertices"},
+                        Case{"mvcap_atlas_vt.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/x\n",
+                             ":5: bad texture coordinate index in '3/x'"},
+                        Case{"mvcap_atlas_vtnan.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt nan 0\nf 1/1 2/1 3/1\n",
+                             ":4: texture coordinate 0 needs 2 finite numbers"},
+                        Case{"mvcap_atlas_far.obj", "v 0 0 0\nv 1e30 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+                             ":2: vertex 1: coordinate x = 1e+30 is beyond"},
+                        Case{"mvcap_atlas_big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/99999999999\n",
+                             ":5: bad texture coordinate index"}}) {
+    const std::filesystem::path path = dir / c.name;
+    std::ofstream(path) << c.text;
+    TriMesh mesh;
+    Atlas atlas;
+    std::string error;
+    EXPECT_FALSE(ReadObjWithUvs(path.string(), 64, 64, &mesh, &atlas, &error)) << c.name;
+    EXPECT_NE(error.find(path.string() + c.message), std::string::npos) << error;
+    std::filesystem::remove(path);
+  }
+}
+
 }  // namespace
 }  // namespace mvcap

@@ -10,6 +10,8 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <cstring>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -405,6 +407,55 @@ TEST(GltfTemplate, BadFilesFailWithOneLineNamingTheFile) {
   GltfTemplateOptions bad;
   bad.min_weight = -1;
   EXPECT_THROW(bad.Check(), std::invalid_argument);
+  fs::remove_all(dir);
+}
+
+// The studio template as a .glb, changed by `edit` through tinygltf and written again.
+std::string EditedTemplate(const fs::path& dir, const std::string& name,
+                           const std::function<void(tinygltf::Model*)>& edit) {
+  const std::string path = (dir / name).string();
+  std::string error, warn;
+  EXPECT_TRUE(WriteGltfTemplate(path, Template(), &error)) << error;
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  EXPECT_TRUE(loader.LoadBinaryFromFile(&model, &error, &warn, path)) << error;
+  edit(&model);
+  EXPECT_TRUE(loader.WriteGltfSceneToFile(&model, path, true, true, false, true));
+  return path;
+}
+
+int PositionAccessor(const tinygltf::Model& m) { return m.meshes[0].primitives[0].attributes.at("POSITION"); }
+
+TEST(GltfTemplate, ImplausibleAccessorsAreRefusedBeforeAllocating) {
+  const fs::path dir = TempDir("accessors");
+  SkinnedMesh read;
+  std::string error;
+  const std::string huge = EditedTemplate(dir, "huge.glb", [](tinygltf::Model* m) {
+    m->accessors[static_cast<size_t>(PositionAccessor(*m))].count = 1000000000000;
+  });
+  EXPECT_FALSE(ReadGltfTemplate(huge, GltfTemplateOptions{}, &read, &error));
+  EXPECT_EQ(error.rfind(huge + ": ", 0), 0u) << error;
+  const std::string no_view = EditedTemplate(dir, "noview.glb", [](tinygltf::Model* m) {
+    m->accessors[static_cast<size_t>(PositionAccessor(*m))].bufferView = 99;
+  });
+  EXPECT_FALSE(ReadGltfTemplate(no_view, GltfTemplateOptions{}, &read, &error));
+  EXPECT_EQ(error.rfind(no_view + ": ", 0), 0u) << error;
+  fs::remove_all(dir);
+}
+
+TEST(GltfTemplate, VertexAt1e30IsNamed) {
+  const fs::path dir = TempDir("far");
+  const std::string far = EditedTemplate(dir, "far.glb", [](tinygltf::Model* m) {
+    const tinygltf::Accessor& acc = m->accessors[static_cast<size_t>(PositionAccessor(*m))];
+    const tinygltf::BufferView& view = m->bufferViews[static_cast<size_t>(acc.bufferView)];
+    const float big = 1e30f;
+    std::memcpy(m->buffers[0].data.data() + view.byteOffset + acc.byteOffset + 12 * 5 + 4, &big, 4);
+  });
+  SkinnedMesh read;
+  std::string error;
+  EXPECT_FALSE(ReadGltfTemplate(far, GltfTemplateOptions{}, &read, &error));
+  EXPECT_NE(error.find(far + ": mesh"), std::string::npos) << error;
+  EXPECT_NE(error.find("vertex 5 is not finite or beyond +-1e6"), std::string::npos) << error;
   fs::remove_all(dir);
 }
 
