@@ -81,8 +81,9 @@ bool ReadCaliscopeTimestamps(std::istream& in, const std::string& path,
     return it == columns.end() ? -1 : static_cast<int>(it - columns.begin());
   };
   const int sync_col = column("sync_index"), cam_col = column("cam_id"), time_col = column("frame_time");
-  if (time_col < 0) {
-    *error = path + ": caliscope header '" + line + "' has no frame_time column";
+  if (sync_col < 0 || cam_col < 0 || time_col < 0) {
+    *error = path + ": caliscope header '" + line.substr(0, 80) + "' lacks a " +
+             (sync_col < 0 ? "sync_index" : cam_col < 0 ? "cam_id" : "frame_time") + " column";
     return false;
   }
   std::map<int, std::vector<std::pair<long long, double>>> rows;  // cam_id -> (sync, time)

@@ -118,8 +118,12 @@ class PlyChecker {
         return true;
       }
       if (key == "format") {
-        std::string f;
-        ss >> f;
+        // Exactly "format <type> 1.0": OpenMesh 9's PLY reader loops forever printing
+        // "Unsupported keyword : format" on a version it cannot parse.
+        std::string f, version, extra;
+        ss >> f >> version;
+        if (version != "1.0" || (ss >> extra))
+          return Fail("PLY format line '" + line.substr(0, 80) + "' is not 'format <type> 1.0'", error);
         if (f == "ascii") format_ = PlyFormat::kAscii;
         else if (f == "binary_little_endian") format_ = PlyFormat::kBinaryLittle;
         else if (f == "binary_big_endian") format_ = PlyFormat::kBinaryBig;

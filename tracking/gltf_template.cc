@@ -333,8 +333,14 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
   std::string err, warn;
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
   if (!std::filesystem::exists(path)) return Fail(error, path + ": no such file");
-  const bool ok = ext == ".gltf" ? loader.LoadASCIIFromFile(&model, &err, &warn, path)
-                                 : loader.LoadBinaryFromFile(&model, &err, &warn, path);
+  bool ok = false;
+  try {  // tinygltf throws on some malformed files (its JSON parser, allocations)
+    ok = ext == ".gltf" ? loader.LoadASCIIFromFile(&model, &err, &warn, path)
+                        : loader.LoadBinaryFromFile(&model, &err, &warn, path);
+  } catch (const std::exception& e) {
+    err = e.what();
+    ok = false;
+  }
   if (!ok) {
     std::string first = err.substr(0, err.find('\n'));
     return Fail(error, path + ": not a readable glTF 2.0 file" + (first.empty() ? "" : ": " + first));

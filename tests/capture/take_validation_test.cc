@@ -90,6 +90,21 @@ TEST(TimestampsValidation, CaliscopeNanTimeIsRefusedInBothLayouts) {
   }
 }
 
+TEST(TimestampsValidation, CaliscopeHeaderWithoutACameraColumnIsRefused) {
+  // Found by fuzz/timestamps_csv: a header that starts like caliscope's but whose cam_id column
+  // is another name made the reader index column -1.
+  std::istringstream in(std::string("sync_index,cam_id\0\0,frame_time\n0,0,10.0\n", 40));
+  std::vector<TakeCamera> cameras(1);
+  cameras[0].name = "cam_0";
+  cameras[0].frames = 1;
+  bool found = false;
+  std::string layout, error;
+  EXPECT_FALSE(ReadCaliscopeTimestamps(in, "timestamps.csv", &cameras, &found, &layout, &error));
+  EXPECT_NE(error.find("timestamps.csv: caliscope header"), std::string::npos) << error;
+  EXPECT_NE(error.find("lacks a cam_id column"), std::string::npos) << error;
+  EXPECT_FALSE(found);
+}
+
 TEST(TimestampsValidation, CaliscopeValidFileReads) {
   std::istringstream in("sync_index,cam_id,frame_index,frame_time\n0,0,0,1.5\n0,1,0,1.51\n1,0,1,1.54\n1,1,1,1.55\n");
   std::vector<TakeCamera> cameras(2);

@@ -193,6 +193,36 @@ TEST(MeshValidation, TruncatedBinaryPlyIsRefused) {
   EXPECT_TRUE(Contains(error, path + ": face 0: file ends")) << error;
 }
 
+TEST(MeshValidation, MalformedFormatLineIsRefusedBeforeOpenMesh) {
+  // Found by fuzz/mesh_ply: OpenMesh 9's PLY reader never returns on this header (it prints
+  // "Unsupported keyword : format" forever).
+  const std::string path = Write("format.ply", "ply\nformat binary_big_endian LLLL1.0\nelement vertex 1\n"
+                                               "property double x\nend_header\n" + std::string(8, '\0'));
+  TriMesh mesh;
+  std::string error;
+  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  EXPECT_EQ(error, path + ":2: PLY format line 'format binary_big_endian LLLL1.0' is not 'format <type> 1.0'");
+}
+
+TEST(MeshValidation, FixtureAndSharedMeshesPassTheCheck) {
+  // Valid files are read as before: the fixture bodies (binary PLY written by OpenMesh) and, when
+  // present, MakeHuman's OBJ and a Blender-exported PLY from ../shared/data.
+  std::vector<std::string> paths = {std::string(MVCAP_TESTDATA_DIR) + "/bodies/scan.ply",
+                                    std::string(MVCAP_TESTDATA_DIR) + "/bodies/template.ply"};
+  for (const char* rel : {"body/makehuman/base.obj", "video/blender_dev/hop_makehuman/gt/mesh/000000.ply"}) {
+    const std::string p = std::string(MVCAP_SHARED_DATA_DIR) + "/" + rel;
+    if (fs::exists(p)) paths.push_back(p);
+  }
+  for (const std::string& path : paths) {
+    MeshFileFacts facts;
+    std::string error;
+    EXPECT_TRUE(CheckMeshFile(path, &facts, &error)) << error;
+    TriMesh mesh;
+    ASSERT_TRUE(ReadMesh(path, &mesh, &error)) << error;
+    EXPECT_EQ(mesh.V.rows(), facts.vertices) << path;
+  }
+}
+
 TEST(MarkersValidation, OutOfRangeIndicesAndWeightsAreNamed) {
   struct Case { const char* json; const char* message; };
   for (const Case& c : {Case{R"({"markers": [{"template": -1, "scan": 2}]})", "marker 0: \"template\" -1"},
