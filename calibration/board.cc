@@ -175,7 +175,9 @@ Eigen::MatrixX3d Board::MarkerCornersInBoard() const {
   return out;
 }
 
-bool ReadBoard(const std::string& path, Board* board, std::string* error) {
+namespace {
+
+bool ReadBoardFile(const std::string& path, Board* board, std::string* error) {
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) {
@@ -248,6 +250,19 @@ bool ReadBoard(const std::string& path, Board* board, std::string* error) {
   }
   *board = b;
   return true;
+}
+
+}  // namespace
+
+bool ReadBoard(const std::string& path, Board* board, std::string* error) {
+  // OpenCV's parser throws more than cv::Exception on malformed files (see ReadRig).
+  try {
+    return ReadBoardFile(path, board, error);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    *error = path + ": not a readable board file (" + what.substr(0, what.find('\n')) + ")";
+    return false;
+  }
 }
 
 bool WriteBoard(const std::string& path, const Board& board, std::string* error) {

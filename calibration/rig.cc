@@ -110,7 +110,9 @@ int Rig::Find(const std::string& name) const {
   return -1;
 }
 
-bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
+namespace {
+
+bool ReadRigFile(const std::string& path, Rig* rig, std::string* error) {
   rig->cameras.clear();
   if (!std::filesystem::exists(path)) {
     *error = path + ": rig file does not exist";
@@ -197,6 +199,21 @@ bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
     return false;
   }
   return true;
+}
+
+}  // namespace
+
+bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
+  // OpenCV's parser throws more than cv::Exception on malformed files (std::length_error from a
+  // corrupt string length, found by fuzz/rig_yaml).
+  try {
+    return ReadRigFile(path, rig, error);
+  } catch (const std::exception& e) {
+    rig->cameras.clear();
+    std::string what = e.what();
+    *error = path + ": not a readable rig file (" + what.substr(0, what.find('\n')) + ")";
+    return false;
+  }
 }
 
 bool WriteRig(const std::string& path, const Rig& rig, std::string* error) {

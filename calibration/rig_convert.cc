@@ -80,8 +80,8 @@ bool ReadMatNode(const cv::FileStorage& f, const std::string& key, cv::Mat* m) {
   return true;
 }
 
-bool ReadEasyMocap(const std::string& path, const RigConvertOptions& options, Rig* rig,
-                   std::string* error) {
+bool ReadEasyMocapFiles(const std::string& path, const RigConvertOptions& options, Rig* rig,
+                        std::string* error) {
   const fs::path dir = fs::is_directory(path) ? fs::path(path) : fs::path(path).parent_path();
   const std::string intri = (dir / "intri.yml").string(), extri = (dir / "extri.yml").string();
   cv::FileStorage fi, fe;
@@ -159,6 +159,19 @@ bool ReadEasyMocap(const std::string& path, const RigConvertOptions& options, Ri
     return false;
   }
   return true;
+}
+
+// OpenCV's parser throws more than cv::Exception on malformed files (see ReadRig).
+bool ReadEasyMocap(const std::string& path, const RigConvertOptions& options, Rig* rig,
+                   std::string* error) {
+  try {
+    return ReadEasyMocapFiles(path, options, rig, error);
+  } catch (const std::exception& e) {
+    rig->cameras.clear();
+    std::string what = e.what();
+    *error = path + ": intri.yml / extri.yml are not readable (" + what.substr(0, what.find('\n')) + ")";
+    return false;
+  }
 }
 
 bool WriteEasyMocap(const std::string& path, const Rig& rig, std::string* error) {

@@ -350,7 +350,7 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
   std::vector<int> parent(static_cast<size_t>(num_nodes), -1);
   for (int n = 0; n < num_nodes; ++n)
     for (int c : model.nodes[static_cast<size_t>(n)].children) {
-      if (c < 0 || c >= num_nodes || parent[static_cast<size_t>(c)] >= 0)
+      if (c < 0 || c >= num_nodes || c == n || parent[static_cast<size_t>(c)] >= 0)
         return Fail(error, path + ": node hierarchy is not a forest (node " + std::to_string(c) +
                                ")");
       parent[static_cast<size_t>(c)] = n;
@@ -377,10 +377,14 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
     if (scene < static_cast<int>(model.scenes.size())) {
       std::vector<int> stack(model.scenes[static_cast<size_t>(scene)].nodes.rbegin(),
                              model.scenes[static_cast<size_t>(scene)].nodes.rend());
+      // Each node once: a file whose children lists form a cycle (found by fuzz/gltf_template:
+      // a node listed as its own child) would otherwise never end this walk.
+      std::vector<char> visited(static_cast<size_t>(num_nodes), 0);
       while (!stack.empty()) {
         const int n = stack.back();
         stack.pop_back();
-        if (n < 0 || n >= num_nodes) continue;
+        if (n < 0 || n >= num_nodes || visited[static_cast<size_t>(n)]) continue;
+        visited[static_cast<size_t>(n)] = 1;
         order.push_back(n);
         const auto& ch = model.nodes[static_cast<size_t>(n)].children;
         stack.insert(stack.end(), ch.rbegin(), ch.rend());

@@ -443,6 +443,19 @@ TEST(GltfTemplate, ImplausibleAccessorsAreRefusedBeforeAllocating) {
   fs::remove_all(dir);
 }
 
+TEST(GltfTemplate, NodeThatIsItsOwnChildIsRefused) {
+  // Found by fuzz/gltf_template: the scene walk never ended on this hierarchy.
+  const fs::path dir = TempDir("cycle");
+  const std::string path = EditedTemplate(dir, "cycle.glb", [](tinygltf::Model* m) {
+    m->nodes[1].children.push_back(1);
+  });
+  SkinnedMesh read;
+  std::string error;
+  EXPECT_FALSE(ReadGltfTemplate(path, GltfTemplateOptions{}, &read, &error));
+  EXPECT_NE(error.find(path + ": node hierarchy is not a forest (node 1)"), std::string::npos) << error;
+  fs::remove_all(dir);
+}
+
 TEST(GltfTemplate, VertexAt1e30IsNamed) {
   const fs::path dir = TempDir("far");
   const std::string far = EditedTemplate(dir, "far.glb", [](tinygltf::Model* m) {
