@@ -133,9 +133,12 @@ class PlyChecker {
         PlyElement e;
         std::string count;
         ss >> e.name >> count;
-        char* end = nullptr;
-        const double n = std::strtod(count.c_str(), &end);
-        if (count.empty() || *end != '\0' || !(n >= 0 && n <= kMaxMeshElements) || n != std::floor(n))
+        // Digits only: a count such as "\0\0..." must not pass as 0 (found by fuzz/mesh_ply:
+        // OpenMesh then allocates without bound).
+        const bool digits = !count.empty() && count.size() <= 12 &&
+                            count.find_first_not_of("0123456789") == std::string::npos;
+        const double n = digits ? std::strtod(count.c_str(), nullptr) : -1;
+        if (!digits || !(n >= 0 && n <= kMaxMeshElements))
           return Fail("element " + e.name.substr(0, 40) + " count '" + count.substr(0, 40) +
                           "' is not in 0.." + std::to_string(kMaxMeshElements),
                       error);
@@ -193,7 +196,7 @@ class PlyChecker {
       if (!(row_ >> token)) return false;
       char* end = nullptr;
       *v = std::strtod(token.c_str(), &end);
-      return *end == '\0';
+      return !token.empty() && end == token.c_str() + token.size();
     }
     return count ? ReadBinary(in_, p.count_bytes, false, p.count_signed, format_ == PlyFormat::kBinaryBig, v)
                  : ReadBinary(in_, p.bytes, p.is_float, p.is_signed, format_ == PlyFormat::kBinaryBig, v);
@@ -290,7 +293,7 @@ bool CheckObj(std::istream& in, const std::string& path, MeshFileFacts* facts, s
       for (int k = 0; k < 3; ++k) {
         std::string token;
         char* end = nullptr;
-        if (!(ss >> token) || (c[k] = std::strtod(token.c_str(), &end), *end != '\0'))
+        if (!(ss >> token) || (c[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()))
           return fail("vertex " + std::to_string(vertices) + ": needs 3 numbers");
         if (!std::isfinite(c[k]))
           return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] + " is not a finite number");

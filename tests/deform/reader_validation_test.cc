@@ -204,6 +204,15 @@ TEST(MeshValidation, MalformedFormatLineIsRefusedBeforeOpenMesh) {
   EXPECT_EQ(error, path + ":2: PLY format line 'format binary_big_endian LLLL1.0' is not 'format <type> 1.0'");
 }
 
+TEST(MeshValidation, ElementCountThatIsNotDigitsIsRefused) {
+  // Found by fuzz/mesh_ply: "element vertex \0\0..." passed as 0 and OpenMesh ran out of memory.
+  const std::string path = Write("nul.ply", std::string("ply\nformat ascii 1.0\nelement vertex \0\0\0\nend_header\n", 51));
+  TriMesh mesh;
+  std::string error;
+  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  EXPECT_NE(error.find(path + ":3: element vertex count"), std::string::npos) << error;
+}
+
 TEST(MeshValidation, FixtureAndSharedMeshesPassTheCheck) {
   // Valid files are read as before: the fixture bodies (binary PLY written by OpenMesh) and, when
   // present, MakeHuman's OBJ and a Blender-exported PLY from ../shared/data.
