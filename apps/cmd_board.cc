@@ -12,22 +12,6 @@
 #include "calibration/calibration_report.h"
 
 namespace mvcap {
-namespace {
-
-// The page must fit in memory as one 8-bit image: refuse (exit 2) a board and resolution whose
-// page would exceed 2^31 pixels (e.g. a 10 m board at 2400 dpi) before rendering.
-void CheckPageSize(const Board& board, int dpi, double margin_mm) {
-  const Eigen::Vector2d size_m = board.SizeM();
-  const double px_per_m = dpi / 0.0254;
-  const double w = (size_m.x() + 2 * margin_mm / 1000.0) * px_per_m;
-  const double h = (size_m.y() + 2 * margin_mm / 1000.0) * px_per_m;
-  constexpr double kMaxPixels = 2147483647.0;
-  if (!(w * h <= kMaxPixels))
-    UsageError(fmt::format("--dpi {}: the page would be {:.0f} x {:.0f} px ({:.1f} x {:.1f} m); "
-                           "more than 2^31 pixels: lower --dpi", dpi, w, h, w / px_per_m, h / px_per_m));
-}
-
-}  // namespace
 
 void RegisterBoardCommand(CLI::App& app) {
   auto board_path = std::make_shared<std::string>();
@@ -44,7 +28,7 @@ void RegisterBoardCommand(CLI::App& app) {
     Board board;
     std::string error;
     if (!ReadBoard(*board_path, &board, &error)) throw CommandError{error};
-    CheckPageSize(board, *dpi, *margin_mm);
+    if (!CheckPrintSize(board, *dpi, *margin_mm / 1000.0, &error)) UsageError(*board_path + ": " + error);
     StagedFiles staged;
     const cv::Mat page = RenderBoardForPrint(board, *dpi, *margin_mm / 1000.0);
     if (!WriteImageAtomic(staged.Stage(*out), page, &error)) throw CommandError{error};
