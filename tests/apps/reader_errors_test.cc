@@ -46,9 +46,8 @@ TEST(ReaderErrors, FloorFramePastTheTakeIsNamed) {
   const fs::path out = Dir() / "rig.yaml";
   const Result r = Mvcap("calibrate --take " + data + "/calibration --board " + data + "/board.yaml --out " +
                          out.string() + " --floor-frame 999");
-  EXPECT_EQ(r.status, 1) << r.output;
-  EXPECT_EQ(LastLine(r.output), "mvcap: error: " + data + "/calibration: --floor-frame 999 is past the take's last "
-                                "frame (120 frames: 0..119)");
+  EXPECT_EQ(r.status, 2) << r.output;  // bad usage, refused before detection starts
+  EXPECT_EQ(LastLine(r.output), "mvcap: error: --floor-frame 999: " + data + "/calibration has 120 frames (0-119)");
   EXPECT_FALSE(fs::exists(out));
 }
 
@@ -58,7 +57,7 @@ TEST(ReaderErrors, BoardTooLargeToPrintNamesTheDpi) {
                           "marker_size: 1.4\ndictionary: DICT_4X4_50\n";
   const fs::path out = Dir() / "board.png";
   const Result r = Mvcap("board --board " + board.string() + " --out " + out.string() + " --dpi 2400");
-  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_EQ(r.status, 2) << r.output;  // --dpi out of range for this board: bad usage
   const std::string line = LastLine(r.output);
   EXPECT_EQ(line.rfind("mvcap: error: " + board.string() + ": board: a 10000 x 14000 mm board", 0), 0u) << line;
   EXPECT_NE(line.find("use --dpi"), std::string::npos) << line;
