@@ -226,7 +226,6 @@ struct PoseTracker::Impl {
   std::vector<int> dof_is_rotation, dof_is_twist;
   Eigen::Vector3d rest_root;
   Eigen::MatrixX3d rest_joints;  // #J x 3, world
-  std::vector<int> arm_of_vertex;  // #V: 0 left arm, 1 right arm, -1 elsewhere
   std::array<std::vector<int>, 2> arm_dofs;  // per arm: shoulder and elbow DoFs
   std::array<double, 2> lowering_swing = {1, 1};  // per arm: sign of the shoulder swing that lowers it
   std::array<double, 2> arm_uncovered_share = {0, 0};  // at the last UpdateMatches
@@ -757,20 +756,15 @@ struct PoseTracker::Impl {
     summary->termination = best_name == "visual hull" ? "reinitialized" : "recovered";
   }
 
-  // Per-vertex arm membership, the arms' DoFs and the sign of the swing that lowers each arm.
+  // The arms' joint chains, their DoFs and the sign of the swing that lowers each arm.
   void PrepareArms() {
     const Skeleton& sk = body.skeleton;
     const char* sides[2] = {"left_", "right_"};
-    arm_of_vertex.assign(body.num_vertices(), -1);
     for (int arm = 0; arm < 2; ++arm) {
       const std::string side = sides[arm];
       const int shoulder = sk.Find(side + "shoulder"), elbow = sk.Find(side + "elbow"),
                 wrist = sk.Find(side + "wrist");
       arm_chain[arm] = {shoulder, elbow, wrist};
-      for (int i = 0; i < body.num_vertices(); ++i) {
-        const int l = body.labels[i];
-        if (l >= 0 && (l == shoulder || l == elbow || l == wrist)) arm_of_vertex[i] = arm;
-      }
       arm_dofs[arm].clear();
       int swing = -1;
       for (int d = 0; d < space.num_dofs(); ++d) {
