@@ -9,31 +9,15 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "run_mvcap.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
-
-Result Mvcap(const std::string& args) {
-  Result r;
-  FILE* p = popen((std::string("'") + MVCAP_BINARY + "' " + args + " 2>&1").c_str(), "r");
-  char buf[4096];
-  while (p && fgets(buf, sizeof(buf), p)) r.output += buf;
-  const int s = p ? pclose(p) : -1;
-  r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
-  return r;
-}
-
-std::string LastLine(const std::string& text) {
-  std::string t = text;
-  while (!t.empty() && t.back() == '\n') t.pop_back();
-  const size_t pos = t.rfind('\n');
-  return pos == std::string::npos ? t : t.substr(pos + 1);
-}
+using mvcap_test::LastLine;
+using mvcap_test::Mvcap;
+using mvcap_test::Result;
 
 TEST(Demo, WritesSummaryAndContactSheet) {
   const fs::path out = fs::temp_directory_path() / ("mvcap_demo_test_" + std::to_string(::getpid()));

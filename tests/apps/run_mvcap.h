@@ -1,0 +1,36 @@
+#pragma once
+// Runs the mvcap binary (MVCAP_BINARY) through the shell with stdout and stderr together, for
+// the tests of the command's messages and exit codes.
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <string>
+
+namespace mvcap_test {
+
+struct Result {
+  int status = -1;     ///< exit status, -1 when killed by a signal
+  std::string output;  ///< stdout and stderr, interleaved
+};
+
+/// Runs `mvcap <args> 2>&1` (args as one shell string) to the end.
+inline Result Mvcap(const std::string& args) {
+  Result r;
+  FILE* p = popen((std::string("'") + MVCAP_BINARY + "' " + args + " 2>&1").c_str(), "r");
+  char buf[4096];
+  while (p && fgets(buf, sizeof(buf), p)) r.output += buf;
+  const int s = p ? pclose(p) : -1;
+  r.status = WIFEXITED(s) ? WEXITSTATUS(s) : -1;
+  return r;
+}
+
+/// The last line of `text`, trailing newlines dropped.
+inline std::string LastLine(const std::string& text) {
+  std::string t = text;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  const size_t pos = t.rfind('\n');
+  return pos == std::string::npos ? t : t.substr(pos + 1);
+}
+
+}  // namespace mvcap_test
