@@ -32,7 +32,7 @@ struct TrackArgs {
   int max_frames = -1, first_frame = 0;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
   bool stable_background = false, hull_cut = false;
-  bool adapt_shape = true;
+  bool adapt_shape = true, refine_surface = true;
   bool backward_pass = true, recovery = true;
   double failure_iou = -1;  ///< < 0: the tracker's default
 };
@@ -133,6 +133,7 @@ void RunTrack(const TrackArgs& a) {
   options.hull_cut = a.hull_cut;
   if (a.failure_iou >= 0) options.tracker.failure_iou = a.failure_iou;
   options.adapt_shape = a.adapt_shape;
+  options.refine_surface = a.refine_surface;
   options.backward_pass = a.backward_pass;
   options.tracker.recovery_hypotheses = a.recovery;
   TrackReport report;
@@ -148,8 +149,11 @@ void RunTrack(const TrackArgs& a) {
   const auto extra = [&](const char* key) { return report.extra.count(key) ? report.extra.at(key) : 0.0; };
   spdlog::info("{:g} re-initializations, {:g} recoveries, {:g} frames replaced by the backward pass",
                extra("reinitializations"), extra("recoveries"), extra("backward_frames"));
-  if (a.adapt_shape && !report.notes.empty()) spdlog::info("{}", report.notes.front());
-  for (const std::string& n : report.notes) spdlog::debug("{}", n);
+  for (const std::string& n : report.notes) {
+    const bool body_note = n.rfind("shape ", 0) == 0 || n.rfind("surface ", 0) == 0;
+    if (body_note) spdlog::info("{}", n);
+    else spdlog::debug("{}", n);
+  }
   spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json{}", a.out,
                a.adapt_shape ? ", template_adapted.ply/.json" : "");
 }
@@ -191,6 +195,9 @@ void RegisterTrackCommand(CLI::App& app) {
                 "Adapt the template's segment lengths and girths to the performer on the first 6 "
                 "frames (every 2nd) before tracking; writes OUT/template_adapted.ply/.json "
                 "(default on)");
+  cmd->add_flag("!--no-refine-surface", args->refine_surface,
+                "With the shape adaptation: do not fit the template's surface (vertex offsets "
+                "along the normals, up to 3 cm) to the silhouettes' outlines on those frames");
   cmd->add_flag("!--no-backward-pass", args->backward_pass,
                 "Do not re-track spans of suspect frames backwards from the good frame after them");
   cmd->add_flag("!--no-recovery", args->recovery,

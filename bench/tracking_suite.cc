@@ -36,7 +36,9 @@
 
 #include "calibration/rig.h"
 #include "capture/take.h"
+#include "deform/mesh_io.h"
 #include "deform/skeleton.h"
+#include "render/rasterizer.h"
 #include "studio/body_generator.h"
 #include "tracking/take_tracker.h"
 #include "tracking/track_io.h"
@@ -66,6 +68,7 @@ struct SuiteOptions {
   std::string held_out = "cam07";
   bool adapt_shape = true;
   bool recovery = true;
+  bool refine_surface = true;
   bool silhouettes_only = false;
   double interpenetration = TrackerOptions().interpenetration_weight;
   double hidden_arm_share = TrackerOptions().hidden_arm_share;
@@ -202,6 +205,49 @@ bool ScoreSilhouettes(const fs::path& masks_dir, const fs::path& out, const std:
   return true;
 }
 
+/// Per frame, the tracked template (template_mesh/NNNNNN.ply under `out`) rasterized into
+/// `camera` against the exact mask of that frame: IoU per frame (NaN where a file is missing).
+/// The tracker's own IoU is against the extracted silhouettes, whose shadows and misses bound it;
+/// this one is what the suite's template-IoU target is judged on.
+std::vector<double> TemplateMaskIoU(const fs::path& out, const fs::path& masks_dir,
+                                    const Camera& camera, const std::vector<int>& frames) {
+  std::vector<double> iou;
+  cv::Mat model;
+  for (int f : frames) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d", f);
+    TriMesh mesh;
+    std::string error;
+    const cv::Mat exact =
+        cv::imread((masks_dir / camera.name / (std::string(name) + ".png")).string(),
+                   cv::IMREAD_GRAYSCALE) > 127;
+    if (exact.empty() ||
+        !ReadMesh((out / "template_mesh" / (std::string(name) + ".ply")).string(), &mesh, &error)) {
+      iou.push_back(NAN);
+      continue;
+    }
+    RasterizeSilhouette(camera, mesh.V, mesh.F, RasterOptions(), &model);
+    const double inter = cv::countNonZero(exact & model), uni = cv::countNonZero(exact | model);
+    iou.push_back(inter / std::max(1.0, uni));
+  }
+  return iou;
+}
+
+/// The rig's camera called `name` (throws std::invalid_argument when there is none).
+const Camera& CameraNamed(const Rig& rig, const std::string& name) {
+  const int c = rig.Find(name);
+  if (c < 0) throw std::invalid_argument("no camera " + name + " in the rig");
+  return rig.cameras[c];
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  int n = 0;
+  for (double x : v)
+    if (std::isfinite(x)) s += x, ++n;
+  return n ? s / n : NAN;
+}
+
 /// The take folder of a blender_dev take, read as a bare folder of videos with its clean plates.
 bool OpenTake(const fs::path& dir, Take* take, Rig* rig, std::string* error) {
   if (!ReadRig((dir / "rig.yaml").string(), rig, error)) return false;
@@ -300,13 +346,14 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
                                 suite.silhouettes);
   const SkinnedMesh body = GenerateBody(BodyParams::Template());
   TakeTrackOptions options;
-  options.write_meshes = false;
+  options.write_meshes = true;  // scored against the exact masks
   options.write_overlays = std::getenv("MVCAP_OVERLAYS") != nullptr;
   options.write_masks = true;
   options.max_frames = suite.frames;
   options.adapt_shape = suite.adapt_shape;
   options.silhouettes = suite.silhouettes;
   options.tracker.recovery_hypotheses = suite.recovery;
+  options.refine_surface = suite.refine_surface;
   options.tracker.interpenetration_weight = suite.interpenetration;
   options.tracker.hidden_arm_share = suite.hidden_arm_share;
   RunResult all;
@@ -321,19 +368,23 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
               r.frames.size(), r.fps, extra("reinitializations"), extra("recoveries"),
               extra("backward_frames"), extra("arm_refits"));
   for (const std::string& note : r.notes)
-    if (note.find("shape") != std::string::npos) std::printf("  %s\n", note.c_str());
+    if (note.find("shape") != std::string::npos || note.find("surface") != std::string::npos)
+      std::printf("  %s\n", note.c_str());
   PrintLimbFigures(r.frames, LimbErrors(r.frames, all.joints, truth));
   PrintSegmentLengths(r.frames, all.joints, truth);
-  std::printf("  %-6s %9s %9s %10s %8s %8s\n", "camera", "IoU mean", "IoU min", "sil. IoU", "sil. FP",
-              "missed");
+  std::printf("  %-6s %9s %9s %9s %10s %8s %8s\n", "camera", "IoU exact", "exact min",
+              "IoU sil.", "sil. IoU", "sil. FP", "missed");
   for (size_t c = 0; c < r.cameras.size(); ++c) {
-    double lo = 1;
-    for (double v : r.iou[c])
-      if (std::isfinite(v)) lo = std::min(lo, v);
     SilhouetteScore s;
     const bool scored = ScoreSilhouettes(dir / "masks", suite.out / name / "all", r.cameras[c], 0, &s);
-    std::printf("  %-6s %9.4f %9.4f %10.4f %7.1f%% %7.1f%%\n", r.cameras[c].c_str(),
-                r.MeanIoU(static_cast<int>(c)), lo, scored ? s.iou : NAN,
+    const std::vector<double> exact =
+        TemplateMaskIoU(suite.out / name / "all", dir / "masks", CameraNamed(rig, r.cameras[c]),
+                        r.frames);
+    double exact_min = 1;
+    for (double v : exact)
+      if (std::isfinite(v)) exact_min = std::min(exact_min, v);
+    std::printf("  %-6s %9.4f %9.4f %9.4f %10.4f %7.1f%% %7.1f%%\n", r.cameras[c].c_str(),
+                Mean(exact), exact_min, r.MeanIoU(static_cast<int>(c)), scored ? s.iou : NAN,
                 scored ? 100 * s.false_positive : NAN, scored ? 100 * s.missed : NAN);
   }
   for (const auto& [k, v] : r.timings_s) std::printf("  time %s: %.2f s\n", k.c_str(), v);
@@ -351,9 +402,12 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   const TrackReport& h = held.report;
   const auto it = std::find(h.cameras.begin(), h.cameras.end(), suite.held_out);
   if (it != h.cameras.end())
-    std::printf("  held-out %s: IoU mean %.4f (fitted to the other %zu cameras)\n",
-                suite.held_out.c_str(), h.MeanIoU(static_cast<int>(it - h.cameras.begin())),
-                h.cameras.size() - 1);
+    std::printf("  held-out %s: IoU against the exact masks %.4f, against its silhouettes %.4f "
+                "(fitted to the other %zu cameras)\n",
+                suite.held_out.c_str(),
+                Mean(TemplateMaskIoU(suite.out / name / ("without_" + suite.held_out), dir / "masks",
+                                     CameraNamed(rig, suite.held_out), h.frames)),
+                h.MeanIoU(static_cast<int>(it - h.cameras.begin())), h.cameras.size() - 1);
   std::printf("  without %s:", suite.held_out.c_str());
   PrintLimbFigures(h.frames, LimbErrors(h.frames, held.joints, truth));
   return 0;
@@ -381,6 +435,7 @@ int main(int argc, char** argv) {
     else if (a == "--adapt-shape") suite.adapt_shape = true;
     else if (a == "--no-adapt-shape") suite.adapt_shape = false;
     else if (a == "--no-recovery") suite.recovery = false;
+    else if (a == "--no-refine-surface") suite.refine_surface = false;
     else if (a == "--silhouettes-only") suite.silhouettes_only = true;
     else if (a == "--interpenetration") suite.interpenetration = std::stod(next());
     else if (a == "--hidden-arm-share") suite.hidden_arm_share = std::stod(next());
@@ -388,7 +443,7 @@ int main(int argc, char** argv) {
     else if (a == "--shadow-ncc-covered") suite.silhouettes.shadow_ncc_covered = std::stod(next());
     else {
       std::fprintf(stderr, "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
-                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--silhouettes-only] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S]\n");
+                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--no-refine-surface] [--silhouettes-only] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S]\n");
       return 2;
     }
   }

@@ -82,11 +82,14 @@ void TakeTrackOptions::Check() const {
     if (shape_frame_step < 1)
       throw std::invalid_argument("TakeTrackOptions: shape_frame_step must be >= 1");
     shape.Check();
+    if (refine_surface) surface.Check();
   }
   if (median_frames < 1) throw std::invalid_argument("TakeTrackOptions: median_frames must be >= 1");
   if (first_frame < 0) throw std::invalid_argument("TakeTrackOptions: first_frame must be >= 0");
   if (!(suspect_iou_drop >= 0 && suspect_iou_drop <= 1))
     throw std::invalid_argument("TakeTrackOptions: suspect_iou_drop must be in [0, 1]");
+  if (initial_backward_frames < 0)
+    throw std::invalid_argument("TakeTrackOptions: initial_backward_frames must be >= 0");
   if (arm_refit_lookback < 0)
     throw std::invalid_argument("TakeTrackOptions: arm_refit_lookback must be >= 0");
 }
@@ -271,16 +274,35 @@ void FrameSilhouettes(TrackContext* ctx, int frame, const std::vector<cv::Mat>& 
   for (size_t i = 0; i < ctx->sel.fit_take.size(); ++i) (*masks)[ctx->sel.fit_take[i]] = (*fit_masks)[i];
 }
 
+// The adapted body's surface fitted to the shape frames' silhouettes in their re-fitted poses.
+bool RefineAdaptedSurface(TrackContext& ctx, const std::vector<std::vector<cv::Mat>>& masks,
+                          const std::vector<Eigen::VectorXd>& params, SkinnedMesh* body,
+                          std::string* error) {
+  const PoseSpace space = PoseSpace::Standard(body->skeleton);
+  std::vector<Pose> poses;
+  for (const Eigen::VectorXd& p : params) poses.push_back(space.ToPose(p));
+  SkinnedMesh refined;
+  SurfaceRefineSummary summary;
+  if (!RefineSurface(*body, ctx.fit_cams, masks, poses, ctx.options.surface, &refined, &summary,
+                     error))
+    return false;
+  *body = std::move(refined);
+  ctx.notes.push_back(summary.BriefReport());
+  return true;
+}
+
 // Shape adaptation on the first frames (options.shape_frames, shape_frame_step apart): tracks
 // them with the template, AdaptShape, writes template_adapted.ply/.json; the reader is rewound.
 bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
                              const SkinnedMesh& template_body, const std::string& out_dir,
-                             SkinnedMesh* adapted, std::string* error) {
+                             SkinnedMesh* adapted, Eigen::VectorXd* first_pose,
+                             std::string* error) {
   const TakeTrackOptions& options = ctx->options;
   PoseTracker first(template_body, ctx->fit_cams, options.tracker);
   std::vector<std::vector<cv::Mat>> shape_masks;
   std::vector<Eigen::VectorXd> shape_poses;
   std::vector<cv::Mat> images, masks, fit_masks;
+  bool first_frame_used = false;
   const int last = options.max_frames >= 0 ? options.first_frame + options.max_frames
                                            : std::numeric_limits<int>::max();
   for (int frame = options.first_frame;
@@ -292,6 +314,7 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
     const TrackFrameSummary s = first.Track(fit_masks);  // every frame, so the track holds
     if ((frame - options.first_frame) % options.shape_frame_step != 0) continue;
     if (!s.IsSolutionUsable()) continue;
+    if (shape_masks.empty()) first_frame_used = frame == options.first_frame;
     shape_masks.push_back(fit_masks);
     shape_poses.push_back(first.params());
   }
@@ -304,7 +327,10 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
                   error))
     return false;
   *adapted = ApplyShape(template_body, summary.shape);
+  if (first_frame_used) *first_pose = shape_poses.front();
   ctx->notes.push_back(summary.BriefReport());
+  if (options.refine_surface && !RefineAdaptedSurface(*ctx, shape_masks, shape_poses, adapted, error))
+    return false;
   if (!WriteSkinnedMesh((fs::path(out_dir) / "template_adapted.ply").string(),
                         (fs::path(out_dir) / "template_adapted.json").string(), *adapted, error))
     return false;
@@ -360,17 +386,20 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
   return true;
 }
 
-// Frames the backward pass re-tracks: re-initialized or recovered ones, those whose weakest
+// Frames the backward pass re-tracks: the first `initial` frames (the take's initialization has
+// no earlier frame to check it against), re-initialized or recovered ones, those whose weakest
 // camera's IoU is `drop` below the take's median of that figure, and the up to `lookback`
 // frames before a frame whose arm was refitted (the arm had lost its place before: back to the
 // take's start or the previous refit).
 std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double drop,
-                                int lookback) {
+                                int lookback, int initial) {
   std::vector<double> conf;
   for (const TrackedFrame& f : frames)
     if (std::isfinite(f.Confidence())) conf.push_back(f.Confidence());
   std::vector<bool> suspect(frames.size(), false);
   if (conf.empty()) return suspect;
+  if (initial < static_cast<int>(frames.size()))
+    std::fill(suspect.begin(), suspect.begin() + initial, true);
   std::nth_element(conf.begin(), conf.begin() + conf.size() / 2, conf.end());
   const double median = conf[conf.size() / 2];
   for (size_t k = 0; k < frames.size(); ++k) {
@@ -392,7 +421,8 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double 
 int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
                     std::vector<TrackedFrame>* frames, PassTimes* times) {
   const std::vector<bool> suspect =
-      SuspectFrames(*frames, ctx.options.suspect_iou_drop, ctx.options.arm_refit_lookback);
+      SuspectFrames(*frames, ctx.options.suspect_iou_drop, ctx.options.arm_refit_lookback,
+                    ctx.options.initial_backward_frames);
   const size_t nfit = ctx.sel.fit_take.size();
   int replaced = 0;
   for (int end = static_cast<int>(frames->size()) - 2; end >= 0; --end) {
@@ -545,13 +575,17 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   if (!reader) return false;
   if (options.first_frame > 0 && !reader->Seek(options.first_frame, error)) return false;
   SkinnedMesh adapted_body;
+  Eigen::VectorXd first_pose;  // the shape stage's re-fitted pose of first_frame, if it has one
   const auto t_shape0 = Clock::now();
-  if (options.adapt_shape &&
-      !AdaptShapeOnFirstFrames(&ctx, reader.get(), template_body, out_dir, &adapted_body, error))
+  if (options.adapt_shape && !AdaptShapeOnFirstFrames(&ctx, reader.get(), template_body, out_dir,
+                                                      &adapted_body, &first_pose, error))
     return false;
   const double shape_s = Seconds(t_shape0, Clock::now());
   const SkinnedMesh& body = options.adapt_shape ? adapted_body : template_body;
   PoseTracker tracker(body, ctx.fit_cams, options.tracker);
+  // The take starts from the pose the shape was fitted in rather than from a second
+  // initialization with the adapted body, which may settle elsewhere.
+  if (first_pose.size() == tracker.space().num_dofs()) tracker.SetPose(first_pose);
 
   std::vector<TrackedFrame> frames;
   PassTimes times;

@@ -11,6 +11,7 @@
 #include "tracking/hull_consistency.h"
 #include "tracking/pose_tracker.h"
 #include "tracking/shape_adaptation.h"
+#include "tracking/surface_refinement.h"
 #include "tracking/silhouette.h"
 #include "tracking/stable_background.h"
 #include "tracking/track_io.h"
@@ -57,6 +58,9 @@ struct TakeTrackOptions {
   /// Also suspect: up to this many frames before a frame whose arm the tracker refitted
   /// (TrackerOptions::hidden_arm_share), back to the previous refit.
   int arm_refit_lookback = 15;
+  /// Also suspect: the take's first frames (the initialization has no earlier frame to be judged
+  /// against); re-tracked backwards from the frame after them, each kept where it fits better.
+  int initial_backward_frames = 10;
   /// Adapt the template's per-segment shape to the performer before tracking: the first
   /// `shape_frames` frames, `shape_frame_step` apart from first_frame, are tracked with the
   /// template, AdaptShape fits the shape (and re-fits those poses), the adapted body is written
@@ -65,6 +69,10 @@ struct TakeTrackOptions {
   int shape_frames = 6;
   int shape_frame_step = 2;
   ShapeAdaptOptions shape;
+  /// With adapt_shape: after the segment shape, the surface itself is fitted on the same frames
+  /// (RefineSurface: vertex offsets along the normals from the silhouettes' outlines).
+  bool refine_surface = true;
+  SurfaceRefineOptions surface;
 
   void Check() const;
 };

@@ -29,5 +29,7 @@ mvcap_add_test(NAME tracking/hull_consistency SRCS hull_consistency_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
 mvcap_add_test(NAME tracking/shape_adaptation SRCS shape_adaptation_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
+mvcap_add_test(NAME tracking/surface_refinement SRCS surface_refinement_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
 mvcap_add_test(NAME tracking/interpenetration SRCS interpenetration_test.cc
   LINK mvcap::tracking mvcap::studio)

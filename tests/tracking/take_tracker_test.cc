@@ -231,7 +231,9 @@ TEST_F(RenderedTake, TracksFromColourVideoAndWritesConsistentOutputs) {
     EXPECT_NEAR(j["confidence"][f].get<double>(), weakest, 1e-12) << "frame " << f;
     EXPECT_TRUE(states.count(j["state"][f].get<std::string>())) << j["state"][f];
   }
-  EXPECT_TRUE(j["state"][0] == "initialized" || j["state"][0] == "backward") << j["state"][0];
+  // The shape stage (on by default) initialized the first frame and re-fitted its pose; the
+  // take continues from that pose instead of initializing a second time.
+  EXPECT_TRUE(j["state"][0] == "tracked" || j["state"][0] == "backward") << j["state"][0];
 }
 
 // The take shows the template itself, so the adapted shape must stay near identity and the
