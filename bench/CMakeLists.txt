@@ -49,6 +49,18 @@ target_compile_definitions(tracking_suite PRIVATE
   MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")
 
+# tracking/: the synthetic half of the development suite: renders studio takes (generated bodies
+# driven by the CMU BVHs in ../shared/data/mocap, cast shadows on textured floors) into a cache
+# folder in tracking_suite's layout, and optionally scores them with it.
+add_executable(tracking_studio_suite tracking_studio_suite.cc)
+target_link_libraries(tracking_studio_suite PRIVATE mvcap::studio nlohmann_json::nlohmann_json)
+target_compile_options(tracking_studio_suite PRIVATE ${MVCAP_WARNINGS})
+target_compile_definitions(tracking_studio_suite PRIVATE
+  MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  MVCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MVCAP_TRACKING_SUITE="$<TARGET_FILE:tracking_suite>")
+add_dependencies(tracking_studio_suite tracking_suite)
+
 # texture/ (issue 17): static texture of the 60-frame fixture from 8 cameras, dynamic atlases.
 add_executable(texture_bench texture_bench.cc)
 target_link_libraries(texture_bench PRIVATE mvcap::texture mvcap::deform nlohmann_json::nlohmann_json benchmark::benchmark)
