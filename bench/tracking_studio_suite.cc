@@ -38,6 +38,8 @@ constexpr Shape kTallThin{"tall_thin", 1.92, 0.82, 0.95, 1.05};
 constexpr Shape kShortHeavy{"short_heavy", 1.58, 1.30, 1.10, 0.90};
 constexpr Shape kLongLegs{"long_legs", 1.78, 0.95, 1.00, 1.12};
 constexpr Shape kBroad{"broad", 1.72, 1.12, 1.20, 0.95};
+// The MakeHuman base body (../shared/data/body/makehuman): its own proportions and skinning.
+constexpr Shape kMakeHuman{"makehuman", 0, 0, 0, 0};
 
 struct TakeDef {
   std::string name;
@@ -51,6 +53,8 @@ const std::vector<TakeDef>& Takes() {
       {"dance94_short_heavy", "cmu_94_01_indian_dance.bvh", kShortHeavy, 21},
       {"hop01_tall_thin", "cmu_01_01_hop_fairmotion.bvh", kTallThin, 22},
       {"jump14_long_legs", "cmu_14_19.bvh", kLongLegs, 23},
+      {"dance94_makehuman", "cmu_94_01_indian_dance.bvh", kMakeHuman, 27},
+      {"jump14_makehuman", "cmu_14_19.bvh", kMakeHuman, 28},
       {"dance94_tall_thin", "cmu_94_01_indian_dance.bvh", kTallThin, 24},
       {"hop01_broad", "cmu_01_01_hop_fairmotion.bvh", kBroad, 25},
       {"jump14_short_heavy", "cmu_14_19.bvh", kShortHeavy, 26},
@@ -67,6 +71,8 @@ SuiteTakeSpec Spec(const TakeDef& t, int frames, int threads) {
   s.body.shoulder_width_scale = t.shape.shoulder_width_scale;
   s.body.leg_length_scale = t.shape.leg_length_scale;
   s.body.target_triangles = 8000;
+  if (std::string(t.shape.name) == kMakeHuman.name)
+    s.makehuman_dir = (fs::path(MVCAP_SHARED_DATA_DIR) / "body" / "makehuman").string();
   s.scene = SuiteTakeSpec::ShadowedScene(t.floor_seed);
   s.rig.radius_m = 3.6;  // as the Blender takes (about 3.5 m): the performer about 280 px tall
   s.threads = threads;
@@ -97,13 +103,17 @@ void WriteStatus(const fs::path& out) {
     if (!in) continue;
     const nlohmann::json j = nlohmann::json::parse(in);
     const int first = j["first_bvh_frame"], step = j["bvh_step"], frames = j["frames"];
+    const bool makehuman = j["body"]["makehuman"];
+    char shape[128];
+    std::snprintf(shape, sizeof(shape), "%s: %.2f / %.2f / %.2f / %.2f", t.shape.name,
+                  j["body"]["height_m"].get<double>(), j["body"]["girth_scale"].get<double>(),
+                  j["body"]["shoulder_width_scale"].get<double>(),
+                  j["body"]["leg_length_scale"].get<double>());
     char row[512];
-    std::snprintf(row, sizeof(row), "| %s | %s | %d-%d every %d | %d | %.0f | %s: %.2f / %.2f / %.2f / %.2f | %.3f | %.2f |\n",
+    std::snprintf(row, sizeof(row), "| %s | %s | %d-%d every %d | %d | %.0f | %s | %.3f | %.2f |\n",
                   t.name.c_str(), t.bvh, first, first + (frames - 1) * step, step, frames,
-                  j["fps"].get<double>(), t.shape.name, j["body"]["height_m"].get<double>(),
-                  j["body"]["girth_scale"].get<double>(), j["body"]["shoulder_width_scale"].get<double>(),
-                  j["body"]["leg_length_scale"].get<double>(), j["leg_scale"].get<double>(),
-                  j["root_path_extent_m"].get<double>());
+                  j["fps"].get<double>(), makehuman ? "MakeHuman base body (A-pose, its own skinning)" : shape,
+                  j["leg_scale"].get<double>(), j["root_path_extent_m"].get<double>());
     text += row;
   }
   const fs::path tmp = out / ".STATUS.md.tmp";

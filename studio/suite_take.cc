@@ -101,7 +101,8 @@ nlohmann::json SetupJson(const SuiteTakeSpec& spec, const SuiteTakeReport& r) {
           {"frames", r.frames},
           {"fps", r.fps},
           {"body",
-           {{"height_m", b.height_m},
+           {{"makehuman", !spec.makehuman_dir.empty()},
+            {"height_m", b.height_m},
             {"girth_scale", b.girth_scale},
             {"shoulder_width_scale", b.shoulder_width_scale},
             {"leg_length_scale", b.leg_length_scale},
@@ -188,7 +189,7 @@ void SuiteTakeSpec::Check() const {
   if (bvh_step < 1) throw std::invalid_argument("SuiteTakeSpec: bvh_step must be >= 1");
   if (first_bvh_frame < -1) throw std::invalid_argument("SuiteTakeSpec: first_bvh_frame must be >= -1");
   if (threads < 1) throw std::invalid_argument("SuiteTakeSpec: threads must be >= 1");
-  body.Check();
+  if (makehuman_dir.empty()) body.Check();
   rig.Check();
   scene.Check();
   retarget.Check();
@@ -243,7 +244,9 @@ bool WriteSuiteTake(const SuiteTakeSpec& spec, const std::string& out_dir, Suite
     }
     std::vector<int> bvh_frames;
     for (int f = 0; f < spec.frames; ++f) bvh_frames.push_back(r.first_bvh_frame + f * spec.bvh_step);
-    const SkinnedMesh body = GenerateBody(spec.body);
+    SkinnedMesh body;
+    if (spec.makehuman_dir.empty()) body = GenerateBody(spec.body);
+    else if (!ReadMakeHumanBody(spec.makehuman_dir, &body, error)) return false;
     std::vector<Pose> poses;
     if (!RetargetBvh(motion, body.skeleton, bvh_frames, spec.retarget, &poses, &r.retarget, error)) {
       *error = spec.bvh_path + ": " + *error;

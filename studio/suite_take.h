@@ -16,6 +16,7 @@
 #include "render/scene.h"
 #include "studio/body_generator.h"
 #include "studio/bvh_retarget.h"
+#include "studio/makehuman_body.h"
 #include "studio/ring_rig.h"
 
 namespace mvcap {
@@ -26,6 +27,9 @@ struct SuiteTakeSpec {
   int frames = 50;           ///< frames of the take, 2..10000
   int bvh_step = 4;          ///< take every step-th BVH frame (120 Hz / 4 = 30 fps)
   BodyParams body;
+  /// When set, the body is the MakeHuman body read from this folder (studio/makehuman_body.h)
+  /// instead of one generated from `body`.
+  std::string makehuman_dir;
   RingRigOptions rig;        ///< 8 cameras, 640x480 by default
   SceneRenderer::Options scene = ShadowedScene(7);
   BvhRetargetOptions retarget;

@@ -2,6 +2,7 @@
 mvcap_add_test(NAME studio/body SRCS body_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/motion SRCS motion_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/bvh_retarget SRCS bvh_retarget_test.cc LINK mvcap::studio)
+mvcap_add_test(NAME studio/makehuman_body SRCS makehuman_body_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/board_path SRCS board_path_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/take_writer SRCS take_writer_test.cc LINK mvcap::studio opencv_imgproc)
 # The committed fixtures against their manifest (quick), and a full regeneration compared
