@@ -135,6 +135,14 @@ bool MatchBvhStandardJoints(const BvhMotion& motion, std::vector<int>* match, st
       if (motion.joints[k].parent == a && motion.joints[k].end_site)
         (*match)[Idx(toe)] = static_cast<int>(k);
   }
+  // A spine chain without a "chest" name (fairmotion's 01_01: LowerBack, Spine, Spine1, Neck):
+  // the chest is the neck's parent when that is neither the spine nor the pelvis.
+  int& chest = (*match)[Idx(J::kChest)];
+  const int neck = (*match)[Idx(J::kNeck)];
+  if (chest < 0 && neck >= 0) {
+    const int p = motion.joints[neck].parent;
+    if (p >= 0 && p != (*match)[Idx(J::kSpine)] && p != (*match)[Idx(J::kPelvis)]) chest = p;
+  }
   for (int j = 0; j < kNumStandardJoints; ++j) {
     const bool toe = j == Idx(J::kLeftToe) || j == Idx(J::kRightToe);
     if ((*match)[j] < 0 && !toe) {

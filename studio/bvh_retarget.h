@@ -37,8 +37,9 @@ struct BvhRetargetSummary {
 };
 
 /// For each standard joint the BVH joint index that plays its role (-1: none). Toes missing
-/// from the names fall back to the ankle joint's End Site. Returns false with a message naming
-/// the first required joint (all but the toes) the BVH lacks.
+/// from the names fall back to the ankle joint's End Site, a chest missing from them to the
+/// neck's parent joint (when it is neither the spine nor the pelvis). Returns false with a
+/// message naming the first required joint (all but the toes) the BVH lacks.
 bool MatchBvhStandardJoints(const BvhMotion& motion, std::vector<int>* match, std::string* error);
 
 /// Standard joint positions of BVH frame `frame` (#19 x 3 world metres under options.axes; NaN

@@ -170,6 +170,20 @@ TEST(BvhRetarget, CmuNamesLimbDirectionsFollowTheBvhWithTheBodysLengths) {
 
 TEST(BvhRetarget, DazNamesWithoutToesUseTheFootEndSite) { ExpectRetargetFollowsBvh(true); }
 
+TEST(BvhRetarget, ChestWithoutItsNameIsTheNecksParent) {
+  std::vector<TestJoint> joints = TestSkeleton(false);
+  joints[2].name = "Spine1";  // fairmotion's 01_01: Hips, Spine, Spine1, Neck
+  const std::string path = WriteTestBvh(joints, 2, 1, "spine1");
+  BvhMotion motion;
+  std::string error;
+  ASSERT_TRUE(ReadBvh(path, &motion, &error)) << error;
+  fs::remove(path);
+  std::vector<int> match;
+  ASSERT_TRUE(MatchBvhStandardJoints(motion, &match, &error)) << error;
+  EXPECT_EQ(motion.joints[match[Idx(J::kChest)]].name, "Spine1");
+  EXPECT_EQ(motion.joints[match[Idx(J::kSpine)]].name, "Spine");
+}
+
 TEST(BvhRetarget, MissingJointIsReportedByName) {
   std::vector<TestJoint> joints = TestSkeleton(false);
   joints[7].name = "LeftPaw";  // no wrist or hand
