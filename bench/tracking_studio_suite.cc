@@ -103,7 +103,7 @@ void WriteStatus(const fs::path& out) {
     if (!in) continue;
     const nlohmann::json j = nlohmann::json::parse(in);
     const int first = j["first_bvh_frame"], step = j["bvh_step"], frames = j["frames"];
-    const bool makehuman = j["body"]["makehuman"];
+    const bool makehuman = j["body"].value("makehuman", false);
     char shape[128];
     std::snprintf(shape, sizeof(shape), "%s: %.2f / %.2f / %.2f / %.2f", t.shape.name,
                   j["body"]["height_m"].get<double>(), j["body"]["girth_scale"].get<double>(),

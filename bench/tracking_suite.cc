@@ -10,7 +10,8 @@
 //
 // Takes: ../shared/data/video/blender_dev/* (Blender Cycles renders of the MakeHuman body driven
 // by CMU motions, in a textured room with a sun and cast shadows; clean plates, exact masks,
-// ground-truth joints).
+// ground-truth joints), or with --data the synthetic studio's suite takes written by
+// bench/tracking_studio_suite in the same layout.
 //
 // Usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... [--frames N] [--held-out CAM]
 //                       [--no-held-out] [--adapt-shape | --no-adapt-shape] [--no-recovery]
@@ -399,8 +400,9 @@ int main(int argc, char** argv) {
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   if (suite.takes.empty())
-    for (const auto& e : fs::directory_iterator(suite.data))
-      if (fs::exists(e.path() / "rig.yaml")) suite.takes.push_back(e.path().filename().string());
+    for (const auto& e : fs::directory_iterator(suite.data))  // hidden: takes being written
+      if (e.path().filename().string()[0] != '.' && fs::exists(e.path() / "rig.yaml"))
+        suite.takes.push_back(e.path().filename().string());
   std::sort(suite.takes.begin(), suite.takes.end());
   int status = 0;
   for (const std::string& t : suite.takes) status |= RunTake(suite, t);

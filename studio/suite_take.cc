@@ -199,8 +199,8 @@ SceneRenderer::Options SuiteTakeSpec::ShadowedScene(uint64_t floor_seed) {
   SceneRenderer::Options s;
   s.room.texture_seed = floor_seed;
   s.lighting.shadow_lamp_in_world = Eigen::Vector3d(2.2, -1.4, 3.9);
-  s.lighting.shadow_strength = 0.55;
-  s.lighting.shadow_blur_m = 0.03;
+  s.lighting.shadow_strength = 0.72;
+  s.lighting.shadow_blur_m = 0.02;
   s.lighting.lights[0].direction_to_light_in_world = s.lighting.shadow_lamp_in_world;
   return s;
 }

@@ -39,9 +39,10 @@ struct SuiteTakeSpec {
   /// Throws std::invalid_argument naming the first invalid field.
   void Check() const;
   /// The studio's scene with a long cast shadow: the shadow lamp 2.6 m off the stage's axis at
-  /// 3.9 m (a head's shadow falls about 2 m from the feet), 55% of the floor's light removed in
-  /// its core, a 3 cm penumbra; the main directional light from the lamp's side; the floor's
-  /// planks seeded by `floor_seed`.
+  /// 3.9 m (a head's shadow falls about 2 m from the feet), 72% of the floor's light removed in
+  /// its core (a sun's shadow lit by the sky; at 55% the tracker's silhouettes lost under 1.2%
+  /// to it, where Blender's sun shadows cost them 12-17%), a 2 cm penumbra; the main
+  /// directional light from the lamp's side; the floor's planks seeded by `floor_seed`.
   static SceneRenderer::Options ShadowedScene(uint64_t floor_seed);
 };
 
