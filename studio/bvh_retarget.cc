@@ -212,20 +212,26 @@ bool RetargetBvh(const BvhMotion& motion, const Skeleton& skeleton, const std::v
   BvhRetargetSummary s;
   s.leg_scale = LegLength(rest) / LegLength(targets.front());
   poses->clear();
-  double lowest = std::numeric_limits<double>::infinity();
-  for (const MatrixX3d& t : targets) {
+  std::vector<double> clearance;  // BVH's lowest foot joint above its lowest over the frames
+  for (const MatrixX3d& t : targets) clearance.push_back(s.leg_scale * LowestFootZ(t));
+  const double bvh_floor = *std::min_element(clearance.begin(), clearance.end());
+  const double rest_foot = LowestFootZ(rest);
+  for (size_t f = 0; f < targets.size(); ++f) {
+    const MatrixX3d& t = targets[f];
     poses->push_back(PoseFromJointDirections(skeleton, t, s.leg_scale * t.row(Idx(J::kPelvis)).transpose()));
     const MatrixX3d posed = JointPositions(skeleton, poses->back());
-    lowest = std::min(lowest, LowestFootZ(posed));
+    // Height from the feet: the lowest foot joint is as far above its rest height as the BVH's
+    // lowest is above its floor (contact stays contact whatever the body's proportions).
+    poses->back().root_translation.z() += rest_foot + (clearance[f] - bvh_floor) - LowestFootZ(posed);
     s.max_direction_error_deg = std::max(s.max_direction_error_deg, MaxLimbDirectionErrorDeg(posed, t));
   }
-  // Shift the whole path: feet on the floor at the lowest moment, xy centred.
+  // Centre the xy path.
   Eigen::Vector2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);
   for (const Pose& p : *poses) {
     lo = lo.cwiseMin(p.root_translation.head<2>());
     hi = hi.cwiseMax(p.root_translation.head<2>());
   }
-  Vector3d shift(0, 0, LowestFootZ(rest) - lowest);
+  Vector3d shift = Vector3d::Zero();
   if (options.center_xy) shift.head<2>() = -(rest.row(Idx(J::kPelvis)).head<2>().transpose() + 0.5 * (lo + hi));
   for (Pose& p : *poses) p.root_translation += shift;
   s.root_path_extent_m = (hi - lo).maxCoeff();

@@ -57,9 +57,11 @@ Pose PoseFromJointDirections(const Skeleton& skeleton, const Eigen::MatrixX3d& t
                              const Eigen::Vector3d& pelvis_in_world);
 
 /// Retargets BVH frames `frames` onto `skeleton` (the standard 19 joints): directions by
-/// PoseFromJointDirections, the pelvis at its BVH position times the leg-length ratio, shifted
-/// once for the whole sequence so that at its lowest the lowest ankle or toe joint is at its
-/// rest height (the feet touch the floor) and, with center_xy, the root path is centred.
+/// PoseFromJointDirections, the pelvis's xy at its BVH position times the leg-length ratio
+/// (centred with center_xy), its height such that the lowest ankle or toe joint is as far above
+/// its rest height as the BVH's lowest is above the lowest it reaches over `frames`, scaled by
+/// the same ratio: where the BVH's feet touch its floor the body's touch z = 0, whatever its
+/// proportions, and jumps keep their (scaled) height.
 /// Returns false with a message when the BVH lacks a required joint; throws
 /// std::invalid_argument on a frame out of range or a non-standard skeleton.
 bool RetargetBvh(const BvhMotion& motion, const Skeleton& skeleton, const std::vector<int>& frames,

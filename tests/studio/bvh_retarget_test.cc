@@ -114,6 +114,12 @@ std::vector<std::pair<J, J>> ExactBones() {
           {J::kRightKnee, J::kRightAnkle}, {J::kRightAnkle, J::kRightToe}};
 }
 
+double LowestFoot(const Eigen::MatrixX3d& P) {
+  double z = INFINITY;
+  for (J j : {J::kLeftAnkle, J::kLeftToe, J::kRightAnkle, J::kRightToe}) z = std::min(z, P(Idx(j), 2));
+  return z;
+}
+
 void ExpectRetargetFollowsBvh(bool daz) {
   const std::string path = WriteTestBvh(TestSkeleton(daz), 12, daz ? 7 : 5, daz ? "daz" : "cmu");
   BvhMotion motion;
@@ -145,10 +151,14 @@ void ExpectRetargetFollowsBvh(bool daz) {
       // The body keeps its own lengths (the test skeleton's differ: checked below).
       EXPECT_NEAR(got.norm(), (rest.row(Idx(b)) - rest.row(Idx(a))).norm(), kLengthTolM);
     }
-    // The root path is the BVH's scaled by the leg-length ratio (one constant shift).
+    // The root's xy path is the BVH's scaled by the leg-length ratio (one constant shift); the
+    // lowest foot joint's clearance is the BVH's, scaled.
     const Eigen::Vector3d bvh_move = bvh.row(Idx(J::kPelvis)) - bvh0.row(Idx(J::kPelvis));
     const Eigen::Vector3d our_move = ours.row(Idx(J::kPelvis)) - ours0.row(Idx(J::kPelvis));
-    EXPECT_LT((our_move - summary.leg_scale * bvh_move).norm(), kLengthTolM) << "frame " << f;
+    EXPECT_LT((our_move - summary.leg_scale * bvh_move).head<2>().norm(), kLengthTolM) << "frame " << f;
+    EXPECT_NEAR(LowestFoot(ours) - LowestFoot(ours0),
+                summary.leg_scale * (LowestFoot(bvh) - LowestFoot(bvh0)), kLengthTolM)
+        << "frame " << f;
   }
   // Proportions differ: the forearm to upper-arm ratio of the test skeleton is 6 : 5.
   const double body_ratio = (rest.row(Idx(J::kLeftWrist)) - rest.row(Idx(J::kLeftElbow))).norm() /
@@ -156,12 +166,9 @@ void ExpectRetargetFollowsBvh(bool daz) {
   EXPECT_GT(std::abs(body_ratio - 6.0 / 5.0), 0.1);
   EXPECT_LT(summary.max_direction_error_deg, kDirectionTolDeg);
   // Feet on the floor at the lowest moment: the lowest ankle or toe joint at its rest height.
-  double lowest = INFINITY, rest_lowest = INFINITY;
-  for (J j : {J::kLeftAnkle, J::kLeftToe, J::kRightAnkle, J::kRightToe}) {
-    rest_lowest = std::min(rest_lowest, rest(Idx(j), 2));
-    for (const Pose& p : poses) lowest = std::min(lowest, JointPositions(body, p)(Idx(j), 2));
-  }
-  EXPECT_NEAR(lowest, rest_lowest, kLengthTolM);
+  double lowest = INFINITY;
+  for (const Pose& p : poses) lowest = std::min(lowest, LowestFoot(JointPositions(body, p)));
+  EXPECT_NEAR(lowest, LowestFoot(rest), kLengthTolM);
 }
 
 TEST(BvhRetarget, CmuNamesLimbDirectionsFollowTheBvhWithTheBodysLengths) {
