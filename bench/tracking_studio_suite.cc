@@ -46,6 +46,10 @@ struct TakeDef {
   const char* bvh;
   Shape shape;
   uint64_t floor_seed;
+  /// A lighter, softer shadow (55% in the core, 3 cm penumbra) than ShadowedScene's (72%, 2 cm):
+  /// the tracker's silhouettes held at 55% (under 1.2% false positives on dance94_short_heavy)
+  /// and broke at 72% (27-91%), so the suite has takes of both.
+  bool soft_shadow = false;
 };
 
 const std::vector<TakeDef>& Takes() {
@@ -55,9 +59,9 @@ const std::vector<TakeDef>& Takes() {
       {"jump14_long_legs", "cmu_14_19.bvh", kLongLegs, 23},
       {"dance94_makehuman", "cmu_94_01_indian_dance.bvh", kMakeHuman, 27},
       {"jump14_makehuman", "cmu_14_19.bvh", kMakeHuman, 28},
-      {"dance94_tall_thin", "cmu_94_01_indian_dance.bvh", kTallThin, 24},
-      {"hop01_broad", "cmu_01_01_hop_fairmotion.bvh", kBroad, 25},
-      {"jump14_short_heavy", "cmu_14_19.bvh", kShortHeavy, 26},
+      {"dance94_tall_thin_soft", "cmu_94_01_indian_dance.bvh", kTallThin, 24, true},
+      {"hop01_broad_soft", "cmu_01_01_hop_fairmotion.bvh", kBroad, 25, true},
+      {"jump14_short_heavy_soft", "cmu_14_19.bvh", kShortHeavy, 26, true},
   };
   return takes;
 }
@@ -74,6 +78,10 @@ SuiteTakeSpec Spec(const TakeDef& t, int frames, int threads) {
   if (std::string(t.shape.name) == kMakeHuman.name)
     s.makehuman_dir = (fs::path(MVCAP_SHARED_DATA_DIR) / "body" / "makehuman").string();
   s.scene = SuiteTakeSpec::ShadowedScene(t.floor_seed);
+  if (t.soft_shadow) {
+    s.scene.lighting.shadow_strength = 0.55;
+    s.scene.lighting.shadow_blur_m = 0.03;
+  }
   s.rig.radius_m = 3.6;  // as the Blender takes (about 3.5 m): the performer about 280 px tall
   s.threads = threads;
   return s;
@@ -97,7 +105,7 @@ void WriteStatus(const fs::path& out) {
       "# Synthetic tracking-suite takes (bench/tracking_studio_suite)\n\n"
       "Score one with `build/bench/tracking_suite --data " + out.string() + " --take NAME`.\n\n"
       "| take | motion | BVH frames | frames | fps | body: height m / girth / shoulders / legs | "
-      "leg scale | root path extent m |\n|---|---|---|---|---|---|---|---|\n";
+      "leg scale | root path extent m | shadow: core / penumbra m |\n|---|---|---|---|---|---|---|---|---|\n";
   for (const TakeDef& t : Takes()) {
     std::ifstream in(out / t.name / "gt" / "setup.json");
     if (!in) continue;
@@ -110,10 +118,11 @@ void WriteStatus(const fs::path& out) {
                   j["body"]["shoulder_width_scale"].get<double>(),
                   j["body"]["leg_length_scale"].get<double>());
     char row[512];
-    std::snprintf(row, sizeof(row), "| %s | %s | %d-%d every %d | %d | %.0f | %s | %.3f | %.2f |\n",
+    std::snprintf(row, sizeof(row), "| %s | %s | %d-%d every %d | %d | %.0f | %s | %.3f | %.2f | %.2f / %.2f |\n",
                   t.name.c_str(), t.bvh, first, first + (frames - 1) * step, step, frames,
                   j["fps"].get<double>(), makehuman ? "MakeHuman base body (A-pose, its own skinning)" : shape,
-                  j["leg_scale"].get<double>(), j["root_path_extent_m"].get<double>());
+                  j["leg_scale"].get<double>(), j["root_path_extent_m"].get<double>(),
+                  j["shadow_strength"].get<double>(), j["shadow_blur_m"].get<double>());
     text += row;
   }
   const fs::path tmp = out / ".STATUS.md.tmp";
