@@ -10,11 +10,14 @@
 #include <unistd.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "deform/laplacian.h"
 #include "deform/mesh_io.h"
@@ -59,6 +62,76 @@ struct Motion {
   const char* file;
   int last_frame;
 };
+
+// Body parts for the per-part error breakdown: each body vertex belongs to the closest bone of
+// MakeHuman's own skeleton (default.mhskel: a joint is the centroid of its vertex group in
+// base.obj), the 21 bones tests/deform/blender_skin_reference.py gives Blender.
+constexpr const char* kPartNames[] = {"torso",      "head+neck", "l collar", "l upper arm",
+                                      "l forearm",  "l hand",    "l thigh",  "l shin",
+                                      "l foot",     "r collar",  "r upper arm", "r forearm",
+                                      "r hand",     "r thigh",   "r shin",   "r foot"};
+constexpr int kNumParts = 16;
+
+// Per body vertex (body's order) its part index into kPartNames.
+std::vector<int> MakeHumanBodyParts(const TriMesh& body) {
+  std::vector<Eigen::Vector3d> verts;
+  {
+    std::ifstream in(std::string(MVCAP_SHARED_DATA_DIR) + "/body/makehuman/base.obj");
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind("v ", 0) == 0) {
+        std::istringstream ss(line.substr(2));
+        Eigen::Vector3d v;
+        ss >> v.x() >> v.y() >> v.z();
+        verts.push_back(v);
+      }
+  }
+  nlohmann::json skel;
+  std::ifstream(std::string(MVCAP_SHARED_DATA_DIR) + "/body/makehuman/default.mhskel") >> skel;
+  auto joint = [&](const std::string& bone, const std::string& end) {
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    const auto& ids = skel["joints"][skel["bones"][bone][end].get<std::string>()];
+    for (int i : ids) c += verts[i];
+    return Eigen::Vector3d(c / static_cast<double>(ids.size()));
+  };
+  struct Segment {
+    Eigen::Vector3d a, b;
+    int part;
+  };
+  std::vector<Segment> segments = {
+      {joint("root", "head"), joint("spine04", "head"), 0},
+      {joint("spine04", "head"), joint("spine02", "head"), 0},
+      {joint("spine02", "head"), joint("neck01", "head"), 0},
+      {joint("neck01", "head"), joint("head", "head"), 1},
+      {joint("head", "head"), joint("head", "tail"), 1}};
+  for (const char* s : {".L", ".R"}) {
+    const std::string x(s);
+    const int side = x == ".L" ? 0 : 7;
+    segments.push_back({joint("clavicle" + x, "head"), joint("upperarm01" + x, "head"), 2 + side});
+    segments.push_back({joint("upperarm01" + x, "head"), joint("lowerarm01" + x, "head"), 3 + side});
+    segments.push_back({joint("lowerarm01" + x, "head"), joint("wrist" + x, "head"), 4 + side});
+    segments.push_back({joint("wrist" + x, "head"), joint("finger3-3" + x, "tail"), 5 + side});
+    segments.push_back({joint("root", "head"), joint("upperleg01" + x, "head"), 0});
+    segments.push_back({joint("upperleg01" + x, "head"), joint("lowerleg01" + x, "head"), 6 + side});
+    segments.push_back({joint("lowerleg01" + x, "head"), joint("foot" + x, "head"), 7 + side});
+    segments.push_back({joint("foot" + x, "head"), joint("toe3-3" + x, "tail"), 8 + side});
+  }
+  std::vector<int> part(body.V.rows(), 0);
+  for (Eigen::Index v = 0; v < body.V.rows(); ++v) {
+    const Eigen::Vector3d p = body.V.row(v).transpose();
+    double best = 1e300;
+    for (const Segment& g : segments) {
+      const Eigen::Vector3d ab = g.b - g.a;
+      const double t = std::clamp((p - g.a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+      const double d = (g.a + t * ab - p).norm();
+      if (d < best) {
+        best = d;
+        part[v] = g.part;
+      }
+    }
+  }
+  return part;
+}
 
 struct FrameFigures {
   double mean_over_height, p95_over_height, volume_change, blender_volume_change, edge,
@@ -165,11 +238,44 @@ class BvhRegistrationBlender : public ::testing::Test {
     const auto vol = report["per_frame"]["volume_change"].get<std::vector<double>>();
     const auto edge = report["per_frame"]["edge_distortion"].get<std::vector<double>>();
     const auto flips = report["per_frame"]["flipped_triangles"].get<std::vector<int>>();
+    const std::vector<int> part = MakeHumanBodyParts(body_);
+    std::vector<double> part_distance(kNumParts, 0.0), part_edge(kNumParts, 0.0),
+        part_blender_edge(kNumParts, 0.0), part_shape_distance(kNumParts, 0.0), part_turn_deg(kNumParts, 0.0);
+    std::vector<int> part_vertices(kNumParts, 0), part_edges(kNumParts, 0);
+    for (int p : part) ++part_vertices[p];
     double worst_mean = 0.0;
     int met_distance = 0, met_volume = 0, met_flips = 0, met_edge = 0;
     for (size_t i = 0; i < ours.size(); ++i) {
       const Eigen::MatrixX3d aligned = AlignSimilarity(ours[i], theirs[i]);
       Eigen::VectorXd d = (aligned - theirs[i]).rowwise().norm();
+      for (Eigen::Index v = 0; v < d.size(); ++v) part_distance[part[v]] += d[v];
+      for (int p = 0; p < kNumParts; ++p) {
+        // What is left after a rigid alignment of the part alone: its shape error (the rest
+        // of part_distance is the part's pose: placement and turn).
+        Eigen::MatrixX3d a(part_vertices[p], 3), b(part_vertices[p], 3);
+        for (Eigen::Index v = 0, r = 0; v < d.size(); ++v)
+          if (part[v] == p) {
+            a.row(r) = aligned.row(v);
+            b.row(r++) = theirs[i].row(v);
+          }
+        const Eigen::Matrix4d T = Eigen::umeyama(a.transpose(), b.transpose(), false);
+        const Eigen::MatrixX3d moved =
+            ((T.topLeftCorner<3, 3>() * a.transpose()).colwise() + T.topRightCorner<3, 1>())
+                .transpose();
+        part_shape_distance[p] += (moved - b).rowwise().norm().sum();
+        part_turn_deg[p] +=
+            Eigen::AngleAxisd(Eigen::Matrix3d(T.topLeftCorner<3, 3>())).angle() * 180.0 / M_PI;
+      }
+      for (Eigen::Index f = 0; f < body_.F.rows(); ++f)
+        for (int c = 0; c < 3; ++c) {
+          const int a = body_.F(f, c), b = body_.F(f, (c + 1) % 3);
+          const double rest = (body_.V.row(a) - body_.V.row(b)).norm();
+          if (!(rest > 0)) continue;
+          part_edge[part[a]] += std::abs((aligned.row(a) - aligned.row(b)).norm() / rest - 1.0);
+          part_blender_edge[part[a]] +=
+              std::abs((theirs[i].row(a) - theirs[i].row(b)).norm() / rest - 1.0);
+          ++part_edges[part[a]];
+        }
       FrameFigures ff;
       ff.mean_over_height = d.mean() / height;
       std::sort(d.data(), d.data() + d.size());
@@ -199,6 +305,20 @@ class BvhRegistrationBlender : public ::testing::Test {
                 "Blender lacks\n",
                 tag.c_str(), ours.size(), met_distance, met_volume, preserve_volume ? "1%" : "8%",
                 met_flips, met_edge);
+    const double total_distance =
+        std::accumulate(part_distance.begin(), part_distance.end(), 0.0);
+    for (int p = 0; p < kNumParts; ++p)
+      std::printf("[ info ] %s part %-11s: %5d vertices, %4.1f%% of the distance error, mean "
+                  "%.2f%% of height (%.2f%% after a rigid fit of the part alone, which turns it %.1f deg); edge "
+                  "distortion %.3f (blender %.3f)\n",
+                  tag.c_str(), kPartNames[p], part_vertices[p],
+                  100 * part_distance[p] / total_distance,
+                  100 * part_distance[p] / std::max(1, part_vertices[p]) / ours.size() / height,
+                  100 * part_shape_distance[p] / std::max(1, part_vertices[p]) / ours.size() /
+                      height,
+                  part_turn_deg[p] / ours.size(),
+                  part_edge[p] / std::max(1, part_edges[p]),
+                  part_blender_edge[p] / std::max(1, part_edges[p]));
     std::printf("[ info ] %s: worst per-frame mean distance %.2f%% of height\n", tag.c_str(),
                 100 * worst_mean);
   }
