@@ -391,6 +391,27 @@ Eigen::VectorXd Minimize(const RestPoseFit& fit, Eigen::VectorXd x, bool fit_pos
   return x;
 }
 
+// Sets the rotation channels of every joint below a wrist to those of the last frame (the
+// appended rest pose) in every frame; returns how many joints that holds.
+int HoldBelowWrists(const std::vector<int>& match, BvhMotion* motion) {
+  const int rest = motion->num_frames() - 1;
+  int held = 0;
+  for (size_t j = 0; j < motion->joints.size(); ++j) {
+    bool below = false;
+    for (int a = motion->joints[j].parent; a >= 0 && !below; a = motion->joints[a].parent)
+      below = a == match[J(SJ::kLeftWrist)] || a == match[J(SJ::kRightWrist)];
+    if (!below) continue;
+    const auto& joint = motion->joints[j];
+    for (size_t c = 0; c < joint.channels.size(); ++c) {
+      if (joint.channels[c] < 3) continue;
+      const int col = joint.first_channel + static_cast<int>(c);
+      motion->values.col(col).setConstant(motion->values(rest, col));
+    }
+    held += !joint.end_site;
+  }
+  return held;
+}
+
 }  // namespace
 
 void BvhRegistrationOptions::Check() const {
@@ -412,10 +433,11 @@ std::string BvhRegistrationSummary::BriefReport() const {
   std::snprintf(buf, sizeof(buf),
                 "skeleton registration: BVH units %s (%s), file up %s; chain scales torso %.3f, "
                 "arms %.3f/%.3f, legs %.3f/%.3f; rest pose fitted (deg): %s; mean scan-to-bone "
-                "cost %.4f -> %.4f m (%d evaluations)",
+                "cost %.4f -> %.4f m (%d evaluations); %d joints below the wrists held at rest",
                 units.c_str(), units_reason.c_str(), file_up.c_str(), chain_scale[0],
                 chain_scale[1], chain_scale[2], chain_scale[3], chain_scale[4],
-                angles.empty() ? "none" : angles.c_str(), cost_before_m, cost_after_m, evaluations);
+                angles.empty() ? "none" : angles.c_str(), cost_before_m, cost_after_m, evaluations,
+                rigid_hand_joints);
   return buf;
 }
 
@@ -535,6 +557,7 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 0)] * 180.0 / M_PI);
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 1)] * 180.0 / M_PI);
   }
+  if (options.rigid_hands) s.rigid_hand_joints = HoldBelowWrists(match, &r.motion);
   r.reference_frame = F;
   r.template_options = topt;
   r.world_from_scan = world_from_scan;

@@ -27,6 +27,12 @@ struct BvhRegistrationOptions {
   /// reference frame has it): a skeleton's neutral stance, whatever the reference frame's pose.
   /// Else from the reference frame's pose.
   bool start_from_rest_pose = true;
+  /// Hold the joints below the wrists (fingers, a thumb) at their rest-pose rotation in every
+  /// frame, so the hands move rigidly with the wrists. The fit does not pose a skeleton's
+  /// fingers into the scan's, so their rotations from the rest pose have no meaning on the
+  /// scan's hand, and mocap's finger channels are noise more often than not (CMU's thumbs turn
+  /// by up to 90 degrees between neighbouring frames).
+  bool rigid_hands = true;
   int samples = 2000;         ///< surface samples of the scan for the fit
   unsigned seed = 11;
   /// Throws std::invalid_argument on an unknown unit or samples < 100.
@@ -40,6 +46,7 @@ struct BvhRegistrationSummary {
   double chain_scale[5] = {1, 1, 1, 1, 1};  ///< torso, left arm, right arm, left leg, right leg
   std::vector<std::string> fitted_joints;   ///< names of the rotated joints
   std::vector<double> fitted_angles_deg;    ///< their rotation angles (two per joint, as found)
+  int rigid_hand_joints = 0;  ///< joints below the wrists held at rest (rigid_hands)
   double cost_before_m = 0.0, cost_after_m = 0.0;  ///< mean scan-to-bone + bone-outside distance
   int evaluations = 0;
   std::string BriefReport() const;
@@ -49,7 +56,7 @@ struct BvhRegistrationSummary {
 /// about the reference frame and moved by the fit, and one frame appended at the end
 /// (`reference_frame`) holding the fitted rest pose (only the fitted joints' rotation channels
 /// differ from the original reference frame). Frames 0..N-1 are the original motion on the
-/// scaled skeleton.
+/// scaled skeleton, with the joints below the wrists held at the rest pose (rigid_hands).
 struct RegisteredBvh {
   BvhMotion motion;
   int reference_frame = -1;
