@@ -452,12 +452,443 @@ struct GuidedDeformation::Impl {
     }
     OrientSigns(has_prev_q ? &q : nullptr, out);
   }
+
+  // --- Precompute steps ---
+
+  // The cotangent Laplacian L, the differential coordinates d = L V_rest, the squared marker
+  // weights and the Cholesky factor of (LᵀL + AᵀA) (kept in double for the residuals of the
+  // mixed-precision solve). Returns false with one line when the factorization fails.
+  bool BuildPositionSystem(const Eigen::VectorXd& marker_weights, PrecomputeSummary* s,
+                           std::string* error) {
+    auto t = std::chrono::steady_clock::now();
+    CotangentLaplacianStats stats;
+    L = CotangentLaplacian(V_rest, F, &stats);
+    s->num_clamped_edges = stats.num_clamped_edges;
+    s->num_clamped_angles = stats.num_clamped_angles;
+    s->num_degenerate_triangles = stats.num_degenerate_triangles;
+    d0 = L * V_rest;
+    s->laplacian_s = Seconds(t);
+
+    t = std::chrono::steady_clock::now();
+    const double mean_diag = L.diagonal().mean();
+    w2.resize(K);
+    for (int k = 0; k < K; ++k) {
+      const double wk = options.constraint_weight *
+                        (marker_weights.size() ? marker_weights[k] : 1.0) * mean_diag;
+      w2[k] = wk * wk;
+    }
+    Eigen::SparseMatrix<double> system = L * L;  // L is symmetric
+    for (int k = 0; k < K; ++k) system.coeffRef(markers[k], markers[k]) += w2[k];
+    system.makeCompressed();
+    std::string solver_error;
+    SparseCholesky::Options position_solver = options.solver;
+    position_solver.single_precision_solve |= options.mixed_precision;
+    if (!solver.Factorize(system, position_solver, &solver_error)) {
+      *error = "cannot factor (LᵀL + AᵀA): " + solver_error;
+      return false;
+    }
+    mixed = options.mixed_precision && solver.single_precision();
+    if (mixed) M = std::move(system);
+    s->mixed_precision = mixed;
+    s->factor_nonzeros = solver.factor_nonzeros();
+    s->ordering = solver.ordering_used();
+    s->factor_s = Seconds(t);
+    return true;
+  }
+
+  // The harmonic basis H (#V x K): L_ff H_f = -L_fc, one factorization with K right-hand sides,
+  // and its transposed per-frame copy (float or double). Returns false with one line when the
+  // factorization fails.
+  bool BuildHarmonicBasis(PrecomputeSummary* s, std::string* error) {
+    const auto t = std::chrono::steady_clock::now();
+    std::vector<int> free_index(n, -1), marker_index(n, -1);
+    for (int k = 0; k < K; ++k) marker_index[markers[k]] = k;
+    int nf = 0;
+    for (int v = 0; v < n; ++v)
+      if (marker_index[v] < 0) free_index[v] = nf++;
+    std::vector<Eigen::Triplet<double>> ff;
+    ff.reserve(static_cast<size_t>(L.nonZeros()));
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(nf, K);
+    for (int col = 0; col < L.outerSize(); ++col)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
+        const int r = static_cast<int>(it.row());
+        if (free_index[r] < 0) continue;
+        if (free_index[col] >= 0)
+          ff.emplace_back(free_index[r], free_index[col], it.value());
+        else
+          B(free_index[r], marker_index[col]) -= it.value();
+      }
+    H.resize(n, K);
+    if (nf > 0) {
+      Eigen::SparseMatrix<double> Lff(nf, nf);
+      Lff.setFromTriplets(ff.begin(), ff.end());
+      SparseCholesky harmonic;
+      SparseCholesky::Options harmonic_solver = options.solver;
+      harmonic_solver.single_precision_solve = false;
+      std::string solver_error;
+      if (!harmonic.Factorize(Lff, harmonic_solver, &solver_error)) {
+        *error = "cannot factor the harmonic system: " + solver_error;
+        return false;
+      }
+      s->harmonic_factor_nonzeros = harmonic.factor_nonzeros();
+      Eigen::MatrixXd Hf;
+      harmonic.Solve(B, &Hf);
+      for (int v = 0; v < n; ++v)
+        if (free_index[v] >= 0) H.row(v) = Hf.row(free_index[v]);
+    }
+    for (int k = 0; k < K; ++k) {
+      H.row(markers[k]).setZero();
+      H(markers[k], k) = 1.0;
+    }
+    if (options.float_basis) {
+      Ht_float = StreamedArray<float>(static_cast<size_t>(K) * n);
+      Eigen::Map<Eigen::MatrixXf>(Ht_float.data(), K, n) = H.transpose().cast<float>();
+    } else {
+      Ht = StreamedArray<double>(static_cast<size_t>(K) * n);
+      Eigen::Map<Eigen::MatrixXd>(Ht.data(), K, n) = H.transpose();
+    }
+    s->harmonic_s = Seconds(t);
+    return true;
+  }
+
+  // Whether the edges from marker k to the markers nb (template_reference rows) span a plane.
+  static bool EdgesSpanPlane(const Eigen::MatrixX3d& template_reference, int k,
+                             const std::vector<int>& nb) {
+    Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+    for (int j : nb) {
+      const Eigen::Vector3d e =
+          (template_reference.row(j) - template_reference.row(k)).normalized();
+      S += e * e.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+    return es.eigenvalues()(1) > 1e-4 * es.eigenvalues()(2);
+  }
+
+  // The markers' minimal spanning tree on the reference pose and each marker's neighbourhood
+  // for step 1: its tree neighbours, grown ring by ring (breadth first along the tree) until
+  // their edges span a plane (a leaf or a marker with collinear edges cannot fix a rotation
+  // about that line). Returns false with one line when the markers are collinear.
+  bool BuildMarkerNeighbourhoods(const Eigen::MatrixX3d& template_reference, std::string* error) {
+    tree = MinimalSpanningTree(template_reference);
+    std::vector<std::vector<int>> adj(K);
+    for (int e = 0; e < tree.rows(); ++e) {
+      adj[tree(e, 0)].push_back(tree(e, 1));
+      adj[tree(e, 1)].push_back(tree(e, 0));
+    }
+    neighbourhood.assign(K, {});
+    for (int k = 0; k < K; ++k) {
+      std::vector<int> depth(K, -1);
+      std::queue<int> queue;
+      depth[k] = 0;
+      queue.push(k);
+      std::vector<int>& nb = neighbourhood[k];
+      int current_depth = 0;
+      bool spans = false;
+      while (!queue.empty()) {
+        const int u = queue.front();
+        if (depth[u] > current_depth) {
+          // Finished a ring: stop if the edges so far span a plane.
+          if (nb.size() >= 2 && EdgesSpanPlane(template_reference, k, nb)) {
+            spans = true;
+            break;
+          }
+          current_depth = depth[u];
+        }
+        queue.pop();
+        if (u != k) nb.push_back(u);
+        for (int v : adj[u])
+          if (depth[v] < 0) {
+            depth[v] = depth[u] + 1;
+            queue.push(v);
+          }
+      }
+      if (!spans && !EdgesSpanPlane(template_reference, k, nb)) {
+        *error = "the template markers are collinear; rotations are undetermined";
+        return false;
+      }
+    }
+    return true;
+  }
+
+  // What the flip check and repair need: the fold-overs already in the reference scan, the
+  // vertex adjacency (CSR, from the Laplacian's pattern), the mean edge length and the marker
+  // flags.
+  void BuildRepairData() {
+    std::vector<char> folded(static_cast<size_t>(F.rows()), 0);
+    folded_at_rest.clear();
+    for (int f : FlippedTriangles(V_rest)) folded[f] = 1;
+    folded_at_rest = std::move(folded);
+    adjacency_start.assign(static_cast<size_t>(n) + 1, 0);
+    adjacency.clear();
+    for (int j = 0; j < n; ++j) {
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L, j); it; ++it)
+        if (it.row() != j) adjacency.push_back(static_cast<int>(it.row()));
+      adjacency_start[j + 1] = static_cast<int>(adjacency.size());
+    }
+    double sum = 0.0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) sum += (V_rest.row(F(f, k)) - V_rest.row(F(f, (k + 1) % 3))).norm();
+    mean_edge_length = sum / (3.0 * static_cast<double>(std::max<Eigen::Index>(F.rows(), 1)));
+    is_marker.assign(static_cast<size_t>(n), 0);
+    for (int v : markers) is_marker[v] = 1;
+  }
+
+  // Factors, basis and per-frame buffers, bytes (approximate).
+  long MemoryBytes() const {
+    return solver.factor_bytes() +
+           static_cast<long>(sizeof(double)) * (static_cast<long>(n) * K + 16L * n) +
+           static_cast<long>(options.float_basis ? sizeof(float) : sizeof(double)) * n * K +
+           static_cast<long>(L.nonZeros() + M.nonZeros()) * 12 +
+           (mixed ? static_cast<long>(sizeof(double)) * (options.harmonic_predictor ? 12L : 9L) * n
+                  : 0L);
+  }
+
+  // --- Solve steps ---
+
+  // Step 1: the marker rotations q (K x 4) from the reference, given or fitted to the marker
+  // tree; re-references from the previous frame (template markers and solved scan) and
+  // recomputes them when two markers turned more than rereference_angle_deg apart.
+  void MarkerRotations(const Eigen::MatrixX3d& template_markers, const Eigen::MatrixX4d* given,
+                       Eigen::MatrixX4d* q_out, FrameSummary* s) {
+    auto rotations = [&] {
+      if (given)
+        GivenMarkerRotations(*given, q_out);
+      else
+        ComputeMarkerRotations(template_markers, q_out);
+    };
+    rotations();
+    const double min_w = std::cos(0.5 * options.rereference_angle_deg * M_PI / 180.0);
+    if (options.rereference && has_prev && MinAlignment(*q_out) < min_w) {
+      template_ref = prev_template;
+      d = L * prev_V;
+      for (int k = 0; k < K; ++k) offsets.row(k) = prev_V.row(markers[k]) - prev_template.row(k);
+      has_prev_q = false;
+      if (given) given_ref = prev_given;
+      rotations();
+      s->rereferenced = true;
+    }
+    q = *q_out;
+    has_prev_q = true;
+    s->min_w = q.col(0).minCoeff();
+    s->max_rotation_deg = 2.0 * std::acos(std::clamp(s->min_w, -1.0, 1.0)) * 180.0 / M_PI;
+    s->max_relative_rotation_deg =
+        2.0 * std::acos(std::clamp(MinAlignment(q), -1.0, 1.0)) * 180.0 / M_PI;
+  }
+
+  // The constraint positions p (K x 3): the template marker plus the reference's
+  // scan-minus-template offset turned by the marker's rotation.
+  Eigen::MatrixX3d MarkerTargets(const Eigen::MatrixX3d& template_markers,
+                                 const Eigen::MatrixX4d& q_markers) const {
+    Eigen::MatrixX3d targets(K, 3);
+    for (int k = 0; k < K; ++k) {
+      const Eigen::Quaterniond qk(q_markers(k, 0), q_markers(k, 1), q_markers(k, 2),
+                                  q_markers(k, 3));
+      targets.row(k) = template_markers.row(k) + (qk * offsets.row(k).transpose()).transpose();
+    }
+    return targets;
+  }
+
+  // The mixed-precision predictor's rigid part: the least-squares rigid transform of the base
+  // positions' marker vertices (the previous Solve's, or the rest scan's when from_prev is
+  // false) onto the targets, and what it leaves at the markers (K x 3, for the harmonic part).
+  struct Predictor {
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    Eigen::MatrixX3d marker_disp;
+  };
+  Predictor FitPredictor(const Eigen::MatrixX3d& targets, bool from_prev) const {
+    Eigen::MatrixX3d base_markers(K, 3);
+    for (int k = 0; k < K; ++k)
+      if (from_prev)
+        base_markers.row(k) = X.row(markers[k]);
+      else
+        base_markers.row(k) = V_rest.row(markers[k]);
+    Predictor p;
+    FitRigid(base_markers, targets, w2, &p.R, &p.t);
+    p.marker_disp = targets - ((base_markers * p.R.transpose()).rowwise() + p.t.transpose());
+    return p;
+  }
+
+  // Step 2: the harmonic interpolation of the marker quaternions (normalized per vertex into
+  // Qn) applied to d (into Drot); with disp also the harmonic blend of the marker
+  // displacements (into Disp) from the same read of the basis.
+  void InterpolateRotations(const Eigen::MatrixX4d& q_markers, const Eigen::MatrixX3d* disp) {
+    if (options.float_basis)
+      InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXf>(Ht_float.data(), K, n), q_markers,
+                           disp, d, &Qn, &Drot, &Disp);
+    else
+      InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXd>(Ht.data(), K, n), q_markers, disp,
+                           d, &Qn, &Drot, &Disp);
+  }
+
+  // Step 3 with the mixed-precision solver: X = X_pred + Δ, the predictor (rigid part, plus the
+  // harmonic blend when blend) corrected by float solves of the double residual, one more round
+  // when the last correction moved a vertex by more than refine_above_m. Reads rhs; writes X.
+  void SolveMixed(const Predictor& p, bool from_prev, bool blend, FrameSummary* s) {
+    if (from_prev)
+      X_pred.noalias() = X * p.R.transpose();
+    else
+      X_pred.noalias() = V_rest * p.R.transpose();
+    X_pred.rowwise() += p.t.transpose();
+    if (blend) X_pred += Disp;
+    for (int round = 0;; ++round) {
+      residual = rhs;
+      residual.noalias() -= M * X_pred;
+      solver.Solve(residual, &delta);
+      X_pred += delta;
+      ++s->float_solves;
+      const double moved = delta.rowwise().norm().maxCoeff();
+      if (round == 0) s->correction_max_m = moved;
+      if (round >= options.refinement_steps &&
+          !(round == options.refinement_steps && moved > options.refine_above_m))
+        break;
+    }
+    X.swap(X_pred);
+  }
+
+  // The volume gradient of V (#V x 3): 1/6 sum of b x c over each vertex's incident faces.
+  void VolumeGradient(const Eigen::MatrixX3d& V, Eigen::MatrixX3d* G) const {
+    G->setZero();
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+      const Eigen::RowVector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+      G->row(F(f, 0)) += b.cross(c) / 6.0;
+      G->row(F(f, 1)) += c.cross(a) / 6.0;
+      G->row(F(f, 2)) += a.cross(b) / 6.0;
+    }
+  }
+
+  // Two averaging passes of G over the 1-rings, into *D (E: work buffer).
+  void SmoothOverRings(const Eigen::MatrixX3d& G, Eigen::MatrixX3d* D, Eigen::MatrixX3d* E) const {
+    *E = G;
+    for (int pass = 0; pass < 2; ++pass) {
+      *D = *E;
+      for (int i = 0; i < n; ++i) {
+        for (int a = adjacency_start[i]; a < adjacency_start[i + 1]; ++a)
+          D->row(i) += E->row(adjacency[a]);
+        D->row(i) /= 1.0 + (adjacency_start[i + 1] - adjacency_start[i]);
+      }
+      E->swap(*D);
+    }
+    D->swap(*E);
+  }
+
+  // The volume figures of V and, with preserve_volume, the correction: V moves along a
+  // smoothed volume gradient D (to first order the volume changes by <G, D>, and a smooth D
+  // does not push the vertices of a crease apart in erratic directions, which the raw gradient
+  // folds over) until the volume is within volume_tolerance of the rest volume.
+  void CorrectVolume(Eigen::MatrixX3d* V, FrameSummary* s) const {
+    if (!(options.preserve_volume || options.compute_metrics) || rest_volume == 0.0) return;
+    double vol = EnclosedVolume(*V, F);
+    s->volume_change_before_correction = vol / rest_volume - 1.0;
+    if (options.preserve_volume) {
+      Eigen::MatrixX3d G(n, 3), D(n, 3), E(n, 3);
+      for (int it = 0; it < options.max_volume_iterations &&
+                       std::abs(vol / rest_volume - 1.0) > options.volume_tolerance;
+           ++it) {
+        VolumeGradient(*V, &G);
+        SmoothOverRings(G, &D, &E);
+        const double gd = (G.array() * D.array()).sum();
+        if (!(gd > 0)) break;
+        *V += ((rest_volume - vol) / gd) * D;
+        vol = EnclosedVolume(*V, F);
+        ++s->volume_iterations;
+      }
+    }
+    s->volume_change = vol / rest_volume - 1.0;
+  }
+
+  // The fold-over repair of V (repair_flips), timed.
+  void RepairFoldOvers(Eigen::MatrixX3d* V, FrameSummary* s) const {
+    const auto t = std::chrono::steady_clock::now();
+    const std::vector<int> flipped = FlippedTriangles(*V);
+    s->repaired_triangles = static_cast<int>(flipped.size());
+    if (!flipped.empty()) RepairFlips(flipped, V);
+    s->repair_ms = 1e3 * Seconds(t);
+  }
+
+  // The output figures (compute_metrics): marker RMS, flipped triangles, edge distortion.
+  void ComputeMetrics(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& targets,
+                      FrameSummary* s) const {
+    double sum2 = 0.0;
+    for (int k = 0; k < K; ++k) sum2 += (V.row(markers[k]) - targets.row(k)).squaredNorm();
+    s->marker_rms_m = std::sqrt(sum2 / K);
+    s->flipped_triangles = static_cast<int>(FlippedTriangles(V).size());
+    s->edge_distortion = MeanEdgeLengthDistortion(V_rest, V, F);
+  }
 };
 
 GuidedDeformation::GuidedDeformation() : impl_(std::make_unique<Impl>()) {}
 GuidedDeformation::~GuidedDeformation() = default;
 GuidedDeformation::GuidedDeformation(GuidedDeformation&&) noexcept = default;
 GuidedDeformation& GuidedDeformation::operator=(GuidedDeformation&&) noexcept = default;
+
+namespace {
+
+// Throws std::invalid_argument on Precompute arguments that break its contract (sizes, indices).
+void CheckPrecomputeArguments(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
+                              const std::vector<int>& scan_markers,
+                              const Eigen::VectorXd& marker_weights,
+                              const Eigen::MatrixX3d& template_reference) {
+  const int n = static_cast<int>(scan_V.rows());
+  const int K = static_cast<int>(scan_markers.size());
+  if (template_reference.rows() != K)
+    throw std::invalid_argument("GuidedDeformation::Precompute: template_reference must be K x 3");
+  if (marker_weights.size() != 0 && marker_weights.size() != K)
+    throw std::invalid_argument("GuidedDeformation::Precompute: marker_weights must have K entries");
+  for (int k = 0; k < K; ++k)
+    if (scan_markers[k] < 0 || scan_markers[k] >= n)
+      throw std::invalid_argument("GuidedDeformation::Precompute: marker " + std::to_string(k) +
+                                  " names scan vertex " + std::to_string(scan_markers[k]) +
+                                  ", which does not exist (" + std::to_string(n) + " vertices)");
+  if (scan_F.size() > 0 && (scan_F.minCoeff() < 0 || scan_F.maxCoeff() >= n))
+    throw std::invalid_argument("GuidedDeformation::Precompute: face index out of range");
+}
+
+// The expected failures of Precompute's inputs: too few markers, NaN, duplicate markers or
+// template positions, bad weights, a scan that is not a deformable mesh, a component without a
+// marker. Returns the one-line reason, or "" when the inputs are usable; *num_components gets
+// the scan's connected components once the mesh is checked.
+std::string FindInputProblem(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
+                             const std::vector<int>& scan_markers,
+                             const Eigen::VectorXd& marker_weights,
+                             const Eigen::MatrixX3d& template_reference, int* num_components) {
+  const int n = static_cast<int>(scan_V.rows());
+  const int K = static_cast<int>(scan_markers.size());
+  if (K < 4) return "need at least 4 markers, got " + std::to_string(K);
+  if (!scan_V.allFinite()) return "scan has non-finite vertex coordinates";
+  if (!template_reference.allFinite()) return "template reference markers are not finite";
+  std::vector<int> sorted = scan_markers;
+  std::sort(sorted.begin(), sorted.end());
+  const auto dup = std::adjacent_find(sorted.begin(), sorted.end());
+  if (dup != sorted.end()) return "duplicate marker on scan vertex " + std::to_string(*dup);
+  for (int a = 0; a < K; ++a)
+    for (int b = a + 1; b < K; ++b)
+      if ((template_reference.row(a) - template_reference.row(b)).squaredNorm() == 0.0)
+        return "markers " + std::to_string(a) + " and " + std::to_string(b) +
+               " have the same template position";
+  for (int k = 0; k < marker_weights.size(); ++k)
+    if (!(marker_weights[k] > 0) || !std::isfinite(marker_weights[k]))
+      return "marker " + std::to_string(k) + " has a non-positive weight";
+  std::string mesh_error;
+  if (!CheckDeformableMesh(scan_F, n, &mesh_error)) return "scan: " + mesh_error;
+  std::vector<int> component;
+  *num_components = ConnectedComponents(scan_F, n, &component);
+  std::vector<int> markers_in(*num_components, 0), size(*num_components, 0),
+      example(*num_components, -1);
+  for (int v = 0; v < n; ++v) {
+    ++size[component[v]];
+    if (example[component[v]] < 0) example[component[v]] = v;
+  }
+  for (int m : scan_markers) ++markers_in[component[m]];
+  for (int c = 0; c < *num_components; ++c)
+    if (markers_in[c] == 0)
+      return "scan component " + std::to_string(c) + " (" + std::to_string(size[c]) +
+             " vertices, e.g. vertex " + std::to_string(example[c]) +
+             ") has no marker; give it markers or remove it";
+  return "";
+}
+
+}  // namespace
 
 bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
                                    const std::vector<int>& scan_markers,
@@ -477,250 +908,44 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
     impl_ = std::make_unique<Impl>();
     return false;
   };
-  const int n = static_cast<int>(scan_V.rows());
-  const int K = static_cast<int>(scan_markers.size());
-  if (template_reference.rows() != K)
-    throw std::invalid_argument("GuidedDeformation::Precompute: template_reference must be K x 3");
-  if (marker_weights.size() != 0 && marker_weights.size() != K)
-    throw std::invalid_argument("GuidedDeformation::Precompute: marker_weights must have K entries");
-  for (int k = 0; k < K; ++k)
-    if (scan_markers[k] < 0 || scan_markers[k] >= n)
-      throw std::invalid_argument("GuidedDeformation::Precompute: marker " + std::to_string(k) +
-                                  " names scan vertex " + std::to_string(scan_markers[k]) +
-                                  ", which does not exist (" + std::to_string(n) + " vertices)");
-  if (scan_F.size() > 0 && (scan_F.minCoeff() < 0 || scan_F.maxCoeff() >= n))
-    throw std::invalid_argument("GuidedDeformation::Precompute: face index out of range");
-  if (K < 4) return fail("need at least 4 markers, got " + std::to_string(K));
-  if (!scan_V.allFinite()) return fail("scan has non-finite vertex coordinates");
-  if (!template_reference.allFinite()) return fail("template reference markers are not finite");
-  {
-    std::vector<int> sorted = scan_markers;
-    std::sort(sorted.begin(), sorted.end());
-    auto dup = std::adjacent_find(sorted.begin(), sorted.end());
-    if (dup != sorted.end())
-      return fail("duplicate marker on scan vertex " + std::to_string(*dup));
-  }
-  for (int a = 0; a < K; ++a)
-    for (int b = a + 1; b < K; ++b)
-      if ((template_reference.row(a) - template_reference.row(b)).squaredNorm() == 0.0)
-        return fail("markers " + std::to_string(a) + " and " + std::to_string(b) +
-                    " have the same template position");
-  for (int k = 0; k < marker_weights.size(); ++k)
-    if (!(marker_weights[k] > 0) || !std::isfinite(marker_weights[k]))
-      return fail("marker " + std::to_string(k) + " has a non-positive weight");
-  std::string mesh_error;
-  if (!CheckDeformableMesh(scan_F, n, &mesh_error)) return fail("scan: " + mesh_error);
-  std::vector<int> component;
-  s.num_components = ConnectedComponents(scan_F, n, &component);
-  {
-    std::vector<int> markers_in(s.num_components, 0), size(s.num_components, 0),
-        example(s.num_components, -1);
-    for (int v = 0; v < n; ++v) {
-      ++size[component[v]];
-      if (example[component[v]] < 0) example[component[v]] = v;
-    }
-    for (int m : scan_markers) ++markers_in[component[m]];
-    for (int c = 0; c < s.num_components; ++c)
-      if (markers_in[c] == 0)
-        return fail("scan component " + std::to_string(c) + " (" + std::to_string(size[c]) +
-                    " vertices, e.g. vertex " + std::to_string(example[c]) +
-                    ") has no marker; give it markers or remove it");
-  }
+  CheckPrecomputeArguments(scan_V, scan_F, scan_markers, marker_weights, template_reference);
+  const std::string problem = FindInputProblem(scan_V, scan_F, scan_markers, marker_weights,
+                                               template_reference, &s.num_components);
+  if (!problem.empty()) return fail(problem);
 
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.options = options;
-  m.n = n;
-  m.K = K;
+  m.n = static_cast<int>(scan_V.rows());
+  m.K = static_cast<int>(scan_markers.size());
   m.V_rest = scan_V;
   m.F = scan_F;
   m.markers = scan_markers;
-
-  // Laplacian and differential coordinates.
-  auto t = std::chrono::steady_clock::now();
-  CotangentLaplacianStats stats;
-  m.L = CotangentLaplacian(scan_V, scan_F, &stats);
-  s.num_clamped_edges = stats.num_clamped_edges;
-  s.num_clamped_angles = stats.num_clamped_angles;
-  s.num_degenerate_triangles = stats.num_degenerate_triangles;
-  m.d0 = m.L * scan_V;
-  s.laplacian_s = Seconds(t);
-
-  // (LᵀL + AᵀA), A diagonal with the marker weights.
-  t = std::chrono::steady_clock::now();
-  const double mean_diag = m.L.diagonal().mean();
-  m.w2.resize(K);
-  for (int k = 0; k < K; ++k) {
-    const double wk = options.constraint_weight * (marker_weights.size() ? marker_weights[k] : 1.0) *
-                      mean_diag;
-    m.w2[k] = wk * wk;
-  }
-  Eigen::SparseMatrix<double> M = m.L * m.L;  // L is symmetric
-  for (int k = 0; k < K; ++k) M.coeffRef(scan_markers[k], scan_markers[k]) += m.w2[k];
-  M.makeCompressed();
-  std::string solver_error;
-  SparseCholesky::Options position_solver = options.solver;
-  position_solver.single_precision_solve |= options.mixed_precision;
-  if (!m.solver.Factorize(M, position_solver, &solver_error))
-    return fail("cannot factor (LᵀL + AᵀA): " + solver_error);
-  m.mixed = options.mixed_precision && m.solver.single_precision();
-  if (m.mixed) m.M = std::move(M);
-  s.mixed_precision = m.mixed;
-  s.factor_nonzeros = m.solver.factor_nonzeros();
-  s.ordering = m.solver.ordering_used();
-  s.factor_s = Seconds(t);
-
-  // Harmonic basis: L_ff H_f = -L_fc (one factorization, K right-hand sides at once).
-  t = std::chrono::steady_clock::now();
-  {
-    std::vector<int> free_index(n, -1), marker_index(n, -1);
-    for (int k = 0; k < K; ++k) marker_index[scan_markers[k]] = k;
-    int nf = 0;
-    for (int v = 0; v < n; ++v)
-      if (marker_index[v] < 0) free_index[v] = nf++;
-    std::vector<Eigen::Triplet<double>> ff;
-    ff.reserve(static_cast<size_t>(m.L.nonZeros()));
-    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(nf, K);
-    for (int col = 0; col < m.L.outerSize(); ++col)
-      for (Eigen::SparseMatrix<double>::InnerIterator it(m.L, col); it; ++it) {
-        const int r = static_cast<int>(it.row());
-        if (free_index[r] < 0) continue;
-        if (free_index[col] >= 0)
-          ff.emplace_back(free_index[r], free_index[col], it.value());
-        else
-          B(free_index[r], marker_index[col]) -= it.value();
-      }
-    m.H.resize(n, K);
-    if (nf > 0) {
-      Eigen::SparseMatrix<double> Lff(nf, nf);
-      Lff.setFromTriplets(ff.begin(), ff.end());
-      SparseCholesky harmonic;
-      SparseCholesky::Options harmonic_solver = options.solver;
-      harmonic_solver.single_precision_solve = false;
-      if (!harmonic.Factorize(Lff, harmonic_solver, &solver_error))
-        return fail("cannot factor the harmonic system: " + solver_error);
-      s.harmonic_factor_nonzeros = harmonic.factor_nonzeros();
-      Eigen::MatrixXd Hf;
-      harmonic.Solve(B, &Hf);
-      for (int v = 0; v < n; ++v)
-        if (free_index[v] >= 0) m.H.row(v) = Hf.row(free_index[v]);
-    }
-    for (int k = 0; k < K; ++k) {
-      m.H.row(scan_markers[k]).setZero();
-      m.H(scan_markers[k], k) = 1.0;
-    }
-  }
-  if (options.float_basis) {
-    m.Ht_float = StreamedArray<float>(static_cast<size_t>(K) * n);
-    Eigen::Map<Eigen::MatrixXf>(m.Ht_float.data(), K, n) = m.H.transpose().cast<float>();
-  } else {
-    m.Ht = StreamedArray<double>(static_cast<size_t>(K) * n);
-    Eigen::Map<Eigen::MatrixXd>(m.Ht.data(), K, n) = m.H.transpose();
-  }
-  s.harmonic_s = Seconds(t);
-
-  // Marker graph: minimal spanning tree on the reference pose; each marker's outgoing edges.
-  // A leaf (one edge) or a marker whose edges are collinear cannot fix a rotation about that
-  // line, so its neighbourhood grows along the tree (breadth first) until the edges span a plane.
-  m.tree = MinimalSpanningTree(template_reference);
-  std::vector<std::vector<int>> adj(K);
-  for (int e = 0; e < m.tree.rows(); ++e) {
-    adj[m.tree(e, 0)].push_back(m.tree(e, 1));
-    adj[m.tree(e, 1)].push_back(m.tree(e, 0));
-  }
-  m.neighbourhood.assign(K, {});
-  for (int k = 0; k < K; ++k) {
-    std::vector<int> depth(K, -1);
-    std::queue<int> queue;
-    depth[k] = 0;
-    queue.push(k);
-    std::vector<int>& nb = m.neighbourhood[k];
-    int current_depth = 0;
-    bool spans = false;
-    while (!queue.empty()) {
-      const int u = queue.front();
-      if (depth[u] > current_depth) {
-        // Finished a ring: stop if the edges so far span a plane.
-        Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-        for (int j : nb) {
-          const Eigen::Vector3d e = (template_reference.row(j) - template_reference.row(k)).normalized();
-          S += e * e.transpose();
-        }
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
-        if (nb.size() >= 2 && es.eigenvalues()(1) > 1e-4 * es.eigenvalues()(2)) {
-          spans = true;
-          break;
-        }
-        current_depth = depth[u];
-      }
-      queue.pop();
-      if (u != k) nb.push_back(u);
-      for (int v : adj[u])
-        if (depth[v] < 0) {
-          depth[v] = depth[u] + 1;
-          queue.push(v);
-        }
-    }
-    if (!spans) {
-      Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-      for (int j : nb) {
-        const Eigen::Vector3d e = (template_reference.row(j) - template_reference.row(k)).normalized();
-        S += e * e.transpose();
-      }
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
-      if (!(es.eigenvalues()(1) > 1e-4 * es.eigenvalues()(2)))
-        return fail("the template markers are collinear; rotations are undetermined");
-    }
-  }
-
+  std::string step_error;
+  if (!m.BuildPositionSystem(marker_weights, &s, &step_error) ||
+      !m.BuildHarmonicBasis(&s, &step_error) ||
+      !m.BuildMarkerNeighbourhoods(template_reference, &step_error))
+    return fail(step_error);
   m.template_ref0 = template_reference;
-  m.given_ref = IdentityQuaternions(K);
-  m.offsets0.resize(K, 3);
-  for (int k = 0; k < K; ++k) m.offsets0.row(k) = scan_V.row(scan_markers[k]) - template_reference.row(k);
+  m.given_ref = IdentityQuaternions(m.K);
+  m.offsets0.resize(m.K, 3);
+  for (int k = 0; k < m.K; ++k)
+    m.offsets0.row(k) = scan_V.row(scan_markers[k]) - template_reference.row(k);
   m.rest_volume = EnclosedVolume(scan_V, scan_F);
   s.rest_volume_m3 = m.rest_volume;
   s.closed = IsClosedSurface(scan_F);
-  m.folded_at_rest.clear();
-  {
-    std::vector<char> folded(static_cast<size_t>(scan_F.rows()), 0);
-    for (int f : m.FlippedTriangles(scan_V)) folded[f] = 1;
-    m.folded_at_rest = std::move(folded);
-  }
-  m.adjacency_start.assign(static_cast<size_t>(n) + 1, 0);
-  m.adjacency.clear();
-  for (int j = 0; j < n; ++j) {
-    for (Eigen::SparseMatrix<double>::InnerIterator it(m.L, j); it; ++it)
-      if (it.row() != j) m.adjacency.push_back(static_cast<int>(it.row()));
-    m.adjacency_start[j + 1] = static_cast<int>(m.adjacency.size());
-  }
-  {
-    double sum = 0.0;
-    for (Eigen::Index f = 0; f < scan_F.rows(); ++f)
-      for (int k = 0; k < 3; ++k)
-        sum += (scan_V.row(scan_F(f, k)) - scan_V.row(scan_F(f, (k + 1) % 3))).norm();
-    m.mean_edge_length =
-        sum / (3.0 * static_cast<double>(std::max<Eigen::Index>(scan_F.rows(), 1)));
-  }
-  m.is_marker.assign(static_cast<size_t>(n), 0);
-  for (int v : m.markers) m.is_marker[v] = 1;
-  m.Qn.resize(n, 4);
-  m.Drot.resize(n, 3);
-  m.rhs.resize(n, 3);
-  if (m.mixed && options.harmonic_predictor) m.Disp.resize(n, 3);
-  m.q.resize(K, 4);
+  m.BuildRepairData();
+  m.Qn.resize(m.n, 4);
+  m.Drot.resize(m.n, 3);
+  m.rhs.resize(m.n, 3);
+  if (m.mixed && options.harmonic_predictor) m.Disp.resize(m.n, 3);
+  m.q.resize(m.K, 4);
+  s.num_vertices = m.n;
+  s.num_triangles = static_cast<int>(scan_F.rows());
+  s.num_markers = m.K;
+  s.memory_bytes = m.MemoryBytes();
   impl_ = std::move(impl);
   Reset();
-
-  s.num_vertices = n;
-  s.num_triangles = static_cast<int>(scan_F.rows());
-  s.num_markers = K;
-  s.memory_bytes =
-      m.solver.factor_bytes() +
-      static_cast<long>(sizeof(double)) * (static_cast<long>(n) * K + 16L * n) +
-      static_cast<long>(options.float_basis ? sizeof(float) : sizeof(double)) * n * K +
-      static_cast<long>(m.L.nonZeros() + m.M.nonZeros()) * 12 +
-      (m.mixed ? static_cast<long>(sizeof(double)) * (options.harmonic_predictor ? 12L : 9L) * n
-               : 0L);
   s.total_s = Seconds(t0);
   s.success = true;
   s.message = "ok";
@@ -771,108 +996,29 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
     *error = "marker rotations are not finite unit quaternions";
     return false;
   }
-  const int n = m.n, K = m.K;
 
-  // (1) Marker rotations; re-reference when one passes the candy-wrapper threshold.
-  Eigen::MatrixX4d q(K, 4);
-  auto rotations = [&] {
-    if (given)
-      m.GivenMarkerRotations(*given, &q);
-    else
-      m.ComputeMarkerRotations(template_markers, &q);
-  };
-  rotations();
-  const double min_w = std::cos(0.5 * m.options.rereference_angle_deg * M_PI / 180.0);
-  if (m.options.rereference && m.has_prev && MinAlignment(q) < min_w) {
-    m.template_ref = m.prev_template;
-    m.d = m.L * m.prev_V;
-    for (int k = 0; k < K; ++k)
-      m.offsets.row(k) = m.prev_V.row(m.markers[k]) - m.prev_template.row(k);
-    m.has_prev_q = false;
-    if (given) m.given_ref = m.prev_given;
-    rotations();
-    s.rereferenced = true;
-  }
-  m.q = q;
-  m.has_prev_q = true;
-  s.min_w = q.col(0).minCoeff();
-  s.max_rotation_deg = 2.0 * std::acos(std::clamp(s.min_w, -1.0, 1.0)) * 180.0 / M_PI;
-  s.max_relative_rotation_deg =
-      2.0 * std::acos(std::clamp(MinAlignment(q), -1.0, 1.0)) * 180.0 / M_PI;
-
-  // The constraint positions p.
-  Eigen::MatrixX3d targets(K, 3);
-  for (int k = 0; k < K; ++k) {
-    const Eigen::Quaterniond qk(q(k, 0), q(k, 1), q(k, 2), q(k, 3));
-    targets.row(k) = template_markers.row(k) + (qk * m.offsets.row(k).transpose()).transpose();
-  }
-  // Mixed precision: the predictor's rigid part (the previous positions, or the rest scan,
-  // moved by the least-squares rigid transform of their marker vertices onto p) and what is
-  // left at the markers, which step 2 blends harmonically (harmonic_predictor).
-  const bool prev = m.has_prev_X;
-  Eigen::Matrix3d pred_R;
-  Eigen::Vector3d pred_t;
-  Eigen::MatrixX3d marker_disp;
-  if (m.mixed) {
-    Eigen::MatrixX3d base_markers(K, 3);
-    for (int k = 0; k < K; ++k) {
-      if (prev)
-        base_markers.row(k) = m.X.row(m.markers[k]);
-      else
-        base_markers.row(k) = m.V_rest.row(m.markers[k]);
-    }
-    FitRigid(base_markers, targets, m.w2, &pred_R, &pred_t);
-    marker_disp = targets - ((base_markers * pred_R.transpose()).rowwise() + pred_t.transpose());
-  }
-
+  Eigen::MatrixX4d q(m.K, 4);
+  m.MarkerRotations(template_markers, given, &q, &s);
+  const Eigen::MatrixX3d targets = m.MarkerTargets(template_markers, q);
+  const bool from_prev = m.has_prev_X;
+  Impl::Predictor predictor;
+  if (m.mixed) predictor = m.FitPredictor(targets, from_prev);
   const auto t1 = std::chrono::steady_clock::now();
   s.rotations_ms = 1e3 * std::chrono::duration<double>(t1 - t0).count();
-  // (2) Harmonic interpolation of the quaternion components, normalized, applied to d. Fused
-  // per vertex: q_i = sum_k H(i, k) q_k read from the transposed basis (K contiguous weights per
-  // vertex), then d'_i = q_i d_i q̄_i. The normalized q_i are kept for the metrics.
-  // harmonic_predictor: the marker displacements blended by the same read of the basis.
-  const bool blend = m.mixed && m.options.harmonic_predictor;
-  const Eigen::MatrixX3d* disp = blend ? &marker_disp : nullptr;
-  if (m.options.float_basis)
-    InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXf>(m.Ht_float.data(), K, n), q, disp, m.d,
-                         &m.Qn, &m.Drot, &m.Disp);
-  else
-    InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXd>(m.Ht.data(), K, n), q, disp, m.d, &m.Qn,
-                         &m.Drot, &m.Disp);
 
+  const bool blend = m.mixed && m.options.harmonic_predictor;
+  m.InterpolateRotations(q, blend ? &predictor.marker_disp : nullptr);
   const auto t2 = std::chrono::steady_clock::now();
   s.interpolation_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count();
-  // (3) Positions: (LᵀL + AᵀA) v = Lᵀ (q d q̄) + AᵀA p.
+
+  // Step 3: (LᵀL + AᵀA) v = Lᵀ (q d q̄) + AᵀA p.
   m.rhs.noalias() = m.L * m.Drot;  // L is symmetric
-  for (int k = 0; k < K; ++k) m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
+  for (int k = 0; k < m.K; ++k) m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
   m.has_prev_X = false;  // until this Solve succeeds
-  if (m.mixed) {
-    // Predictor: the rigid part (plus the harmonic blend of the marker displacements). For a
-    // rigid motion of all markers (and the reference frame) it is the solution to rounding.
-    if (prev)
-      m.X_pred.noalias() = m.X * pred_R.transpose();
-    else
-      m.X_pred.noalias() = m.V_rest * pred_R.transpose();
-    m.X_pred.rowwise() += pred_t.transpose();
-    if (blend) m.X_pred += m.Disp;
-    // Corrections: residual in double, solved with the float factor; one more round when the
-    // last one moved a vertex by more than refine_above_m (a poor predictor).
-    for (int round = 0;; ++round) {
-      m.residual = m.rhs;
-      m.residual.noalias() -= m.M * m.X_pred;
-      m.solver.Solve(m.residual, &m.delta);
-      m.X_pred += m.delta;
-      ++s.float_solves;
-      const double moved = m.delta.rowwise().norm().maxCoeff();
-      if (round == 0) s.correction_max_m = moved;
-      if (round >= m.options.refinement_steps &&
-          !(round == m.options.refinement_steps && moved > m.options.refine_above_m))
-        break;
-    }
-    m.X.swap(m.X_pred);
-  } else {
+  if (m.mixed)
+    m.SolveMixed(predictor, from_prev, blend, &s);
+  else
     m.solver.Solve(m.rhs, &m.X);
-  }
   if (!m.X.allFinite()) {
     *error = "the position solve returned non-finite values";
     return false;
@@ -881,64 +1027,11 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
   *V = m.X;
   s.positions_ms = 1e3 * Seconds(t2);
 
-  // Volume correction: move along the volume gradient (1/6 sum of b x c over incident faces).
-  const bool need_volume = m.options.preserve_volume || m.options.compute_metrics;
-  if (need_volume && m.rest_volume != 0.0) {
-    double vol = EnclosedVolume(*V, m.F);
-    s.volume_change_before_correction = vol / m.rest_volume - 1.0;
-    if (m.options.preserve_volume) {
-      Eigen::MatrixX3d G(n, 3), D(n, 3), E(n, 3);
-      for (int it = 0; it < m.options.max_volume_iterations &&
-                       std::abs(vol / m.rest_volume - 1.0) > m.options.volume_tolerance;
-           ++it) {
-        G.setZero();
-        for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-          const Eigen::RowVector3d a = V->row(m.F(f, 0)), b = V->row(m.F(f, 1)),
-                                   c = V->row(m.F(f, 2));
-          G.row(m.F(f, 0)) += b.cross(c) / 6.0;
-          G.row(m.F(f, 1)) += c.cross(a) / 6.0;
-          G.row(m.F(f, 2)) += a.cross(b) / 6.0;
-        }
-        // Move along a smoothed gradient D (two averaging passes over the 1-rings): to first
-        // order the volume changes by <G, D>, and a smooth D does not push the vertices of a
-        // crease apart in erratic directions (the raw gradient folds them over).
-        E = G;
-        for (int pass = 0; pass < 2; ++pass) {
-          D = E;
-          for (int i = 0; i < n; ++i) {
-            for (int a = m.adjacency_start[i]; a < m.adjacency_start[i + 1]; ++a)
-              D.row(i) += E.row(m.adjacency[a]);
-            D.row(i) /= 1.0 + (m.adjacency_start[i + 1] - m.adjacency_start[i]);
-          }
-          E.swap(D);
-        }
-        D.swap(E);
-        const double gd = (G.array() * D.array()).sum();
-        if (!(gd > 0)) break;
-        *V += ((m.rest_volume - vol) / gd) * D;
-        vol = EnclosedVolume(*V, m.F);
-        ++s.volume_iterations;
-      }
-    }
-    s.volume_change = vol / m.rest_volume - 1.0;
-  }
-  // Fold-over repair after the volume correction, whose moves along the normals can fold a
+  m.CorrectVolume(V, &s);
+  // The fold-over repair after the volume correction, whose moves along the normals can fold a
   // crease; the repaired patches are small, so the volume stays within its tolerance.
-  if (m.options.repair_flips) {
-    const auto t3 = std::chrono::steady_clock::now();
-    const std::vector<int> flipped = m.FlippedTriangles(*V);
-    s.repaired_triangles = static_cast<int>(flipped.size());
-    if (!flipped.empty()) m.RepairFlips(flipped, V);
-    s.repair_ms = 1e3 * Seconds(t3);
-  }
-  if (m.options.compute_metrics) {
-    double sum2 = 0.0;
-    for (int k = 0; k < K; ++k) sum2 += (V->row(m.markers[k]) - targets.row(k)).squaredNorm();
-    s.marker_rms_m = std::sqrt(sum2 / K);
-    const std::vector<int> fl = m.FlippedTriangles(*V);
-    s.flipped_triangles = static_cast<int>(fl.size());
-    s.edge_distortion = MeanEdgeLengthDistortion(m.V_rest, *V, m.F);
-  }
+  if (m.options.repair_flips) m.RepairFoldOvers(V, &s);
+  if (m.options.compute_metrics) m.ComputeMetrics(*V, targets, &s);
   m.prev_template = template_markers;
   if (given) m.prev_given = *given;
   m.prev_V = *V;

@@ -54,9 +54,10 @@ class GuidedDeformation {
     bool preserve_volume = false;
     double volume_tolerance = 1e-3;
     int max_volume_iterations = 8;
-    /// Untangle fold-overs after the solve (beyond the paper): when a triangle's normal turns
-    /// against its reference normal carried by the interpolated rotation (a deep crease at a
-    /// bent knee or elbow), the vertices of the flipped triangles and r rings around them
+    /// Untangle fold-overs after the solve (beyond the paper): when a triangle's normal points
+    /// away (more than 90 degrees) from the area-weighted normal of the triangles sharing a
+    /// vertex with it (a deep crease at a bent knee or elbow; folds already in the reference scan
+    /// do not count), the vertices of the flipped triangles and r rings around them
     /// (r = 1 .. max_flip_repair_rounds) are relaxed towards their neighbours' mean, markers
     /// fixed, until none is flipped. Touches only frames and patches with flips.
     bool repair_flips = true;
@@ -143,8 +144,8 @@ class GuidedDeformation {
     double volume_change = 0.0;      ///< volume / rest volume - 1 (compute_metrics)
     double volume_change_before_correction = 0.0;
     int volume_iterations = 0;
-    int flipped_triangles = 0;       ///< normal against the rest normal carried by the
-                                     ///< interpolated rotation, in the output (compute_metrics)
+    int flipped_triangles = 0;       ///< normal against its neighbours' (see repair_flips),
+                                     ///< in the output (compute_metrics)
     int repaired_triangles = 0;      ///< flipped after the solve, before the repair
     double repair_ms = 0.0;          ///< the flip check and repair (repair_flips)
     double edge_distortion = 0.0;    ///< mean |l / l_rest - 1| over edges (compute_metrics)
