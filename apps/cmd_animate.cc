@@ -20,6 +20,7 @@
 #include "apps/log.h"
 #include "apps/outputs.h"
 #include "deform/alignment.h"
+#include "deform/animate_sequence.h"
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
 #include "deform/bvh_registration.h"
@@ -27,6 +28,7 @@
 #include "deform/joint_names.h"
 #include "deform/skeleton.h"
 #include "deform/laplacian.h"
+#include "deform/largest_component.h"
 #include "deform/markers.h"
 #include "deform/mesh_io.h"
 #include "deform/point_grid.h"
@@ -306,29 +308,11 @@ void RunAnimate(const AnimateArgs& a) {
   if (!ReadScanBody(a.scan, &scan, &note, &error)) Fail(error);
   if (!note.empty()) spdlog::info("{}", note);
   if (a.largest_component) {
-    // Keep the component with the most vertices (drops helper geometry such as MakeHuman's);
-    // the outputs then hold only its vertices, renumbered in their original order.
-    std::vector<int> label;
-    const int count = ConnectedComponents(scan.F, static_cast<int>(scan.V.rows()), &label);
-    std::vector<int> size(count, 0);
-    for (int l : label) ++size[l];
-    const int keep = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
-    std::vector<int> new_index(scan.V.rows(), -1);
-    int n = 0;
-    for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
-      if (label[v] == keep) new_index[v] = n++;
-    TriMesh kept;
-    kept.V.resize(n, 3);
-    for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
-      if (new_index[v] >= 0) kept.V.row(new_index[v]) = scan.V.row(v);
-    std::vector<Eigen::Vector3i> faces;
-    for (Eigen::Index f = 0; f < scan.F.rows(); ++f)
-      if (label[scan.F(f, 0)] == keep)
-        faces.emplace_back(new_index[scan.F(f, 0)], new_index[scan.F(f, 1)], new_index[scan.F(f, 2)]);
-    kept.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
-    for (size_t f = 0; f < faces.size(); ++f) kept.F.row(f) = faces[f].transpose();
-    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count, n,
-                 scan.V.rows());
+    // Drops helper geometry such as MakeHuman's; the outputs then hold only the kept vertices.
+    int count = 0;
+    TriMesh kept = LargestComponent(scan, &count);
+    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count,
+                 kept.V.rows(), scan.V.rows());
     scan = std::move(kept);
   }
   if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
@@ -441,44 +425,22 @@ void RunAnimate(const AnimateArgs& a) {
   report.num_markers = K;
   report.preserve_volume = a.preserve_volume;
   std::vector<Eigen::MatrixX3d> outputs;
-  std::vector<double> times_ms;
   {
+    std::vector<int> template_vertices;
+    for (const MarkerPair& m : markers) template_vertices.push_back(m.template_vertex);
+    AnimateSequenceInput input;
+    input.frames = &t.frames;
+    input.source_frames = &t.source_frames;
+    input.template_vertices = &template_vertices;
+    input.surface_rotations = use_surface ? &surface_rotations : nullptr;
+    input.description = t.description;
     Progress progress("animate", static_cast<int64_t>(t.frames.size()));
-    for (size_t i = 0; i < t.frames.size(); ++i) {
-      Eigen::MatrixX3d T(K, 3);
-      for (int k = 0; k < K; ++k) {
-        T.row(k) = t.frames[i].row(markers[k].template_vertex);
-        if (!T.row(k).allFinite())
-          Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": marker " +
-               std::to_string(k) + " (template point " + std::to_string(markers[k].template_vertex) +
-               ") is missing");
-      }
-      Eigen::MatrixX3d V;
-      GuidedDeformation::FrameSummary fs;
-      const bool solved = use_surface
-                              ? gd.Solve(T, surface_rotations.Compute(t.frames[i]), &V, &fs, &error)
-                              : gd.Solve(T, &V, &fs, &error);
-      if (!solved)
-        Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": " + error);
+    const auto on_frame = [&](size_t i, const GuidedDeformation::FrameSummary& fs) {
       spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
-      outputs.push_back(std::move(V));
-      times_ms.push_back(fs.solve_ms);
-      report.volume_change.push_back(fs.volume_change);
-      report.edge_distortion.push_back(fs.edge_distortion);
-      report.flipped_per_frame.push_back(fs.flipped_triangles);
-      report.volume_change_max = std::max(report.volume_change_max, std::abs(fs.volume_change));
-      report.volume_change_max_before_correction =
-          std::max(report.volume_change_max_before_correction,
-                   std::abs(fs.volume_change_before_correction));
-      report.flipped_triangles += fs.flipped_triangles;
-      report.repaired_triangles += fs.repaired_triangles;
-      report.rereferenced_frames += fs.rereferenced;
       progress.Advance();
-    }
+    };
+    if (!AnimateSequence(input, &gd, &outputs, &report, on_frame, &error)) Fail(error);
   }
-  report.frames = static_cast<int>(outputs.size());
-  report.per_frame_ms = Median(times_ms);
-  report.source_frames = t.source_frames;
   report.fps = t.fps;
 
   // Outputs: the whole folder staged beside --out and swapped in at the end (apps/outputs.h).
