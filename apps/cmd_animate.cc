@@ -289,49 +289,11 @@ MovingTemplate LoadTrc(const AnimateArgs& a) {
   return t;
 }
 
-void RunAnimate(const AnimateArgs& a) {
-  if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
-    UsageError("give exactly one of --template-seq, --bvh, --trc");
-  if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
-    UsageError("--format must be glb, pc2 or ply");
-  ParseFrameSpec(a.frames);  // its syntax and range, before any work
-  RefuseOutputOverInputs({"--out", a.out}, {{"--scan", a.scan},
-                                            {"--template-seq", a.template_seq},
-                                            {"--template-skin", a.template_skin},
-                                            {"--bvh", a.bvh},
-                                            {"--trc", a.trc},
-                                            {"--markers", a.markers}});
-  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
+// The marker pairs: --markers, else the default set on the template's skeleton (partners on
+// the marker's own body segment when the scan was registered onto it) or every point of a TRC.
+std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
+                                      const MovingTemplate& t) {
   std::string error;
-  TriMesh scan;
-  std::string note;
-  if (!ReadScanBody(a.scan, &scan, &note, &error)) Fail(error);
-  if (!note.empty()) spdlog::info("{}", note);
-  if (a.largest_component) {
-    // Drops helper geometry such as MakeHuman's; the outputs then hold only the kept vertices.
-    int count = 0;
-    TriMesh kept = LargestComponent(scan, &count);
-    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count,
-                 kept.V.rows(), scan.V.rows());
-    scan = std::move(kept);
-  }
-  if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
-    Fail(a.scan + ": " + error);
-  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
-                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
-                                             : LoadTrc(a);
-  // Template into the scan's frame (the scan does not move).
-  if (!a.no_align && a.trc.empty() && !t.registered) {
-    Similarity3d template_from_scan;
-    PcaAlignmentSummary summary;
-    if (!PcaAlign(scan.V, t.rest, {}, &template_from_scan, &summary, &error)) Fail(error);
-    spdlog::info("{}", summary.BriefReport());
-    const Similarity3d scan_from_template = template_from_scan.Inverse();
-    t.rest = scan_from_template.Apply(t.rest);
-    for (auto& f : t.frames) f = scan_from_template.Apply(f);
-    if (t.joints.rows() > 0) t.joints = scan_from_template.Apply(t.joints);
-  }
-  // Markers.
   std::vector<MarkerPair> markers;
   if (!a.markers.empty()) {
     if (!ReadMarkers(a.markers, &markers, &error)) Fail(error);
@@ -385,6 +347,79 @@ void RunAnimate(const AnimateArgs& a) {
     for (size_t k = 0; k < tv.size(); ++k) markers.push_back({tv[k], sv[k], 1.0});
     spdlog::info("{} default markers proposed", markers.size());
   }
+  return markers;
+}
+
+// Writes the frames in --format and report.json into the staged output folder.
+void WriteAnimateOutputs(const AnimateArgs& a, const TriMesh& scan, const MovingTemplate& t,
+                         const std::vector<Eigen::MatrixX3d>& outputs,
+                         const AnimationReport& report, const StagedFolder& staged) {
+  std::string error;
+  const fs::path stage = staged.path();
+  auto stage_fail = [&](const std::string& message) { Fail(staged.InTermsOfTarget(message)); };
+  if (a.format == "ply") {
+    for (size_t i = 0; i < outputs.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06d.ply", t.source_frames[i]);
+      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) stage_fail(error);
+    }
+  } else if (a.format == "pc2") {
+    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
+      stage_fail(error);
+    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) stage_fail(error);
+  } else {
+    std::vector<double> times;
+    for (int f : t.source_frames) times.push_back(f / t.fps);
+    if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
+                                t.source_frames, t.fps, &error))
+      stage_fail(error);
+  }
+  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) stage_fail(error);
+}
+
+void RunAnimate(const AnimateArgs& a) {
+  if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
+    UsageError("give exactly one of --template-seq, --bvh, --trc");
+  if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
+    UsageError("--format must be glb, pc2 or ply");
+  ParseFrameSpec(a.frames);  // its syntax and range, before any work
+  RefuseOutputOverInputs({"--out", a.out}, {{"--scan", a.scan},
+                                            {"--template-seq", a.template_seq},
+                                            {"--template-skin", a.template_skin},
+                                            {"--bvh", a.bvh},
+                                            {"--trc", a.trc},
+                                            {"--markers", a.markers}});
+  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
+  std::string error;
+  TriMesh scan;
+  std::string note;
+  if (!ReadScanBody(a.scan, &scan, &note, &error)) Fail(error);
+  if (!note.empty()) spdlog::info("{}", note);
+  if (a.largest_component) {
+    // Drops helper geometry such as MakeHuman's; the outputs then hold only the kept vertices.
+    int count = 0;
+    TriMesh kept = LargestComponent(scan, &count);
+    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count,
+                 kept.V.rows(), scan.V.rows());
+    scan = std::move(kept);
+  }
+  if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
+    Fail(a.scan + ": " + error);
+  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
+                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
+                                             : LoadTrc(a);
+  // Template into the scan's frame (the scan does not move).
+  if (!a.no_align && a.trc.empty() && !t.registered) {
+    Similarity3d template_from_scan;
+    PcaAlignmentSummary summary;
+    if (!PcaAlign(scan.V, t.rest, {}, &template_from_scan, &summary, &error)) Fail(error);
+    spdlog::info("{}", summary.BriefReport());
+    const Similarity3d scan_from_template = template_from_scan.Inverse();
+    t.rest = scan_from_template.Apply(t.rest);
+    for (auto& f : t.frames) f = scan_from_template.Apply(f);
+    if (t.joints.rows() > 0) t.joints = scan_from_template.Apply(t.joints);
+  }
+  const std::vector<MarkerPair> markers = ChooseMarkers(a, scan, t);
   if (!ValidateMarkers(markers, static_cast<int>(t.rest.rows()), static_cast<int>(scan.V.rows()), &error))
     Fail((a.markers.empty() ? std::string("default markers") : a.markers) + ": " + error);
   const int K = static_cast<int>(markers.size());
@@ -444,26 +479,7 @@ void RunAnimate(const AnimateArgs& a) {
   report.fps = t.fps;
 
   // Outputs: the whole folder staged beside --out and swapped in at the end (apps/outputs.h).
-  const fs::path stage = staged->path();
-  auto stage_fail = [&](const std::string& message) { Fail(staged->InTermsOfTarget(message)); };
-  if (a.format == "ply") {
-    for (size_t i = 0; i < outputs.size(); ++i) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06d.ply", t.source_frames[i]);
-      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) stage_fail(error);
-    }
-  } else if (a.format == "pc2") {
-    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
-      stage_fail(error);
-    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) stage_fail(error);
-  } else {
-    std::vector<double> times;
-    for (int f : t.source_frames) times.push_back(f / t.fps);
-    if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
-                                t.source_frames, t.fps, &error))
-      stage_fail(error);
-  }
-  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) stage_fail(error);
+  WriteAnimateOutputs(a, scan, t, outputs, report, *staged);
   CommitOutput(*staged);
   spdlog::info(
       "animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "

@@ -4,12 +4,13 @@
 // Blender 3.4's automatic (bone heat) weights on MakeHuman's own joints, deformed by the same
 // BVH (tests/deform/blender_skin_reference.py). Labelled slow; skipped without ../shared/data or
 // Blender. MVCAP_ANIMATE_EXTRA (environment) adds options to `mvcap animate` for measurements
-// (e.g. "--no-rereference --max-markers 200").
+// (e.g. "--no-rereference --max-markers 200"); MVCAP_ANIMATE_SCAN replaces the scan animated.
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cstdio>
@@ -201,8 +202,12 @@ class BvhRegistrationBlender : public ::testing::Test {
                                             const std::string& tag, const std::string& extra,
                                             nlohmann::json* report) {
     const fs::path out = dir_ / ("mvcap_" + tag);
+    // MVCAP_ANIMATE_SCAN (environment): another copy of base.obj (same vertices and groups in
+    // the same order, e.g. turned and scaled) to animate instead, for measurements.
+    const char* scan = std::getenv("MVCAP_ANIMATE_SCAN");
     const std::string cmd = std::string("'") + MVCAP_BINARY + "' animate --scan " +
-                            SharedData("body/makehuman/base.obj") + " --bvh " + bvh +
+                            (scan ? std::string(scan) : SharedData("body/makehuman/base.obj")) +
+                            " --bvh " + bvh +
                             " --frames " + frames + " --format ply " + extra + " --out " +
                             out.string() + " > " + out.string() + ".log 2>&1";
     EXPECT_EQ(Shell(cmd), 0) << "mvcap animate failed, see " << out << ".log";
@@ -240,7 +245,7 @@ class BvhRegistrationBlender : public ::testing::Test {
     const auto flips = report["per_frame"]["flipped_triangles"].get<std::vector<int>>();
     const std::vector<int> part = MakeHumanBodyParts(body_);
     std::vector<double> part_distance(kNumParts, 0.0), part_edge(kNumParts, 0.0),
-        part_blender_edge(kNumParts, 0.0), part_shape_distance(kNumParts, 0.0), part_turn_deg(kNumParts, 0.0);
+        part_blender_edge(kNumParts, 0.0), part_shape_distance(kNumParts, 0.0), part_turn_deg(kNumParts, 0.0), part_axis_deg(kNumParts, 0.0);
     std::vector<int> part_vertices(kNumParts, 0), part_edges(kNumParts, 0);
     for (int p : part) ++part_vertices[p];
     double worst_mean = 0.0;
@@ -265,6 +270,15 @@ class BvhRegistrationBlender : public ::testing::Test {
         part_shape_distance[p] += (moved - b).rowwise().norm().sum();
         part_turn_deg[p] +=
             Eigen::AngleAxisd(Eigen::Matrix3d(T.topLeftCorner<3, 3>())).angle() * 180.0 / M_PI;
+        // The turn of the part's long axis alone (its principal direction): the rest of the
+        // turn is a twist about that axis.
+        auto axis = [](const Eigen::MatrixX3d& P) {
+          const Eigen::MatrixX3d c = P.rowwise() - P.colwise().mean();
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c.transpose() * c);
+          return Eigen::Vector3d(es.eigenvectors().col(2));
+        };
+        part_axis_deg[p] +=
+            std::acos(std::min(1.0, std::abs(axis(a).dot(axis(b))))) * 180.0 / M_PI;
       }
       for (Eigen::Index f = 0; f < body_.F.rows(); ++f)
         for (int c = 0; c < 3; ++c) {
@@ -309,14 +323,14 @@ class BvhRegistrationBlender : public ::testing::Test {
         std::accumulate(part_distance.begin(), part_distance.end(), 0.0);
     for (int p = 0; p < kNumParts; ++p)
       std::printf("[ info ] %s part %-11s: %5d vertices, %4.1f%% of the distance error, mean "
-                  "%.2f%% of height (%.2f%% after a rigid fit of the part alone, which turns it %.1f deg); edge "
+                  "%.2f%% of height (%.2f%% after a rigid fit of the part alone, which turns it %.1f deg, its long axis %.1f deg); edge "
                   "distortion %.3f (blender %.3f)\n",
                   tag.c_str(), kPartNames[p], part_vertices[p],
                   100 * part_distance[p] / total_distance,
                   100 * part_distance[p] / std::max(1, part_vertices[p]) / ours.size() / height,
                   100 * part_shape_distance[p] / std::max(1, part_vertices[p]) / ours.size() /
                       height,
-                  part_turn_deg[p] / ours.size(),
+                  part_turn_deg[p] / ours.size(), part_axis_deg[p] / ours.size(),
                   part_edge[p] / std::max(1, part_edges[p]),
                   part_blender_edge[p] / std::max(1, part_edges[p]));
     std::printf("[ info ] %s: worst per-frame mean distance %.2f%% of height\n", tag.c_str(),
