@@ -20,6 +20,7 @@
 #include "apps/log.h"
 #include "apps/outputs.h"
 #include "deform/alignment.h"
+#include "deform/animate_sequence.h"
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
 #include "deform/bvh_registration.h"
@@ -27,6 +28,7 @@
 #include "deform/joint_names.h"
 #include "deform/skeleton.h"
 #include "deform/laplacian.h"
+#include "deform/largest_component.h"
 #include "deform/markers.h"
 #include "deform/mesh_io.h"
 #include "deform/point_grid.h"
@@ -287,67 +289,11 @@ MovingTemplate LoadTrc(const AnimateArgs& a) {
   return t;
 }
 
-void RunAnimate(const AnimateArgs& a) {
-  if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
-    UsageError("give exactly one of --template-seq, --bvh, --trc");
-  if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
-    UsageError("--format must be glb, pc2 or ply");
-  ParseFrameSpec(a.frames);  // its syntax and range, before any work
-  RefuseOutputOverInputs({"--out", a.out}, {{"--scan", a.scan},
-                                            {"--template-seq", a.template_seq},
-                                            {"--template-skin", a.template_skin},
-                                            {"--bvh", a.bvh},
-                                            {"--trc", a.trc},
-                                            {"--markers", a.markers}});
-  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
+// The marker pairs: --markers, else the default set on the template's skeleton (partners on
+// the marker's own body segment when the scan was registered onto it) or every point of a TRC.
+std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
+                                      const MovingTemplate& t) {
   std::string error;
-  TriMesh scan;
-  std::string note;
-  if (!ReadScanBody(a.scan, &scan, &note, &error)) Fail(error);
-  if (!note.empty()) spdlog::info("{}", note);
-  if (a.largest_component) {
-    // Keep the component with the most vertices (drops helper geometry such as MakeHuman's);
-    // the outputs then hold only its vertices, renumbered in their original order.
-    std::vector<int> label;
-    const int count = ConnectedComponents(scan.F, static_cast<int>(scan.V.rows()), &label);
-    std::vector<int> size(count, 0);
-    for (int l : label) ++size[l];
-    const int keep = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
-    std::vector<int> new_index(scan.V.rows(), -1);
-    int n = 0;
-    for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
-      if (label[v] == keep) new_index[v] = n++;
-    TriMesh kept;
-    kept.V.resize(n, 3);
-    for (Eigen::Index v = 0; v < scan.V.rows(); ++v)
-      if (new_index[v] >= 0) kept.V.row(new_index[v]) = scan.V.row(v);
-    std::vector<Eigen::Vector3i> faces;
-    for (Eigen::Index f = 0; f < scan.F.rows(); ++f)
-      if (label[scan.F(f, 0)] == keep)
-        faces.emplace_back(new_index[scan.F(f, 0)], new_index[scan.F(f, 1)], new_index[scan.F(f, 2)]);
-    kept.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
-    for (size_t f = 0; f < faces.size(); ++f) kept.F.row(f) = faces[f].transpose();
-    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count, n,
-                 scan.V.rows());
-    scan = std::move(kept);
-  }
-  if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
-    Fail(a.scan + ": " + error);
-  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
-                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
-                                             : LoadTrc(a);
-  // Template into the scan's frame (the scan does not move).
-  if (!a.no_align && a.trc.empty() && !t.registered) {
-    Similarity3d template_from_scan;
-    PcaAlignmentSummary summary;
-    if (!PcaAlign(scan.V, t.rest, {}, &template_from_scan, &summary, &error)) Fail(error);
-    spdlog::info("{}", summary.BriefReport());
-    const Similarity3d scan_from_template = template_from_scan.Inverse();
-    t.rest = scan_from_template.Apply(t.rest);
-    for (auto& f : t.frames) f = scan_from_template.Apply(f);
-    if (t.joints.rows() > 0) t.joints = scan_from_template.Apply(t.joints);
-  }
-  // Markers.
   std::vector<MarkerPair> markers;
   if (!a.markers.empty()) {
     if (!ReadMarkers(a.markers, &markers, &error)) Fail(error);
@@ -401,6 +347,79 @@ void RunAnimate(const AnimateArgs& a) {
     for (size_t k = 0; k < tv.size(); ++k) markers.push_back({tv[k], sv[k], 1.0});
     spdlog::info("{} default markers proposed", markers.size());
   }
+  return markers;
+}
+
+// Writes the frames in --format and report.json into the staged output folder.
+void WriteAnimateOutputs(const AnimateArgs& a, const TriMesh& scan, const MovingTemplate& t,
+                         const std::vector<Eigen::MatrixX3d>& outputs,
+                         const AnimationReport& report, const StagedFolder& staged) {
+  std::string error;
+  const fs::path stage = staged.path();
+  auto stage_fail = [&](const std::string& message) { Fail(staged.InTermsOfTarget(message)); };
+  if (a.format == "ply") {
+    for (size_t i = 0; i < outputs.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06d.ply", t.source_frames[i]);
+      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) stage_fail(error);
+    }
+  } else if (a.format == "pc2") {
+    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
+      stage_fail(error);
+    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) stage_fail(error);
+  } else {
+    std::vector<double> times;
+    for (int f : t.source_frames) times.push_back(f / t.fps);
+    if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
+                                t.source_frames, t.fps, &error))
+      stage_fail(error);
+  }
+  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) stage_fail(error);
+}
+
+void RunAnimate(const AnimateArgs& a) {
+  if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
+    UsageError("give exactly one of --template-seq, --bvh, --trc");
+  if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
+    UsageError("--format must be glb, pc2 or ply");
+  ParseFrameSpec(a.frames);  // its syntax and range, before any work
+  RefuseOutputOverInputs({"--out", a.out}, {{"--scan", a.scan},
+                                            {"--template-seq", a.template_seq},
+                                            {"--template-skin", a.template_skin},
+                                            {"--bvh", a.bvh},
+                                            {"--trc", a.trc},
+                                            {"--markers", a.markers}});
+  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
+  std::string error;
+  TriMesh scan;
+  std::string note;
+  if (!ReadScanBody(a.scan, &scan, &note, &error)) Fail(error);
+  if (!note.empty()) spdlog::info("{}", note);
+  if (a.largest_component) {
+    // Drops helper geometry such as MakeHuman's; the outputs then hold only the kept vertices.
+    int count = 0;
+    TriMesh kept = LargestComponent(scan, &count);
+    spdlog::info("{}: kept the largest of {} components ({} of {} vertices)", a.scan, count,
+                 kept.V.rows(), scan.V.rows());
+    scan = std::move(kept);
+  }
+  if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
+    Fail(a.scan + ": " + error);
+  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
+                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
+                                             : LoadTrc(a);
+  // Template into the scan's frame (the scan does not move).
+  if (!a.no_align && a.trc.empty() && !t.registered) {
+    Similarity3d template_from_scan;
+    PcaAlignmentSummary summary;
+    if (!PcaAlign(scan.V, t.rest, {}, &template_from_scan, &summary, &error)) Fail(error);
+    spdlog::info("{}", summary.BriefReport());
+    const Similarity3d scan_from_template = template_from_scan.Inverse();
+    t.rest = scan_from_template.Apply(t.rest);
+    for (auto& f : t.frames) f = scan_from_template.Apply(f);
+    if (t.joints.rows() > 0) t.joints = scan_from_template.Apply(t.joints);
+  }
+  const std::vector<MarkerPair> markers = ChooseMarkers(a, scan, t);
   if (!ValidateMarkers(markers, static_cast<int>(t.rest.rows()), static_cast<int>(scan.V.rows()), &error))
     Fail((a.markers.empty() ? std::string("default markers") : a.markers) + ": " + error);
   const int K = static_cast<int>(markers.size());
@@ -441,67 +460,26 @@ void RunAnimate(const AnimateArgs& a) {
   report.num_markers = K;
   report.preserve_volume = a.preserve_volume;
   std::vector<Eigen::MatrixX3d> outputs;
-  std::vector<double> times_ms;
   {
+    std::vector<int> template_vertices;
+    for (const MarkerPair& m : markers) template_vertices.push_back(m.template_vertex);
+    AnimateSequenceInput input;
+    input.frames = &t.frames;
+    input.source_frames = &t.source_frames;
+    input.template_vertices = &template_vertices;
+    input.surface_rotations = use_surface ? &surface_rotations : nullptr;
+    input.description = t.description;
     Progress progress("animate", static_cast<int64_t>(t.frames.size()));
-    for (size_t i = 0; i < t.frames.size(); ++i) {
-      Eigen::MatrixX3d T(K, 3);
-      for (int k = 0; k < K; ++k) {
-        T.row(k) = t.frames[i].row(markers[k].template_vertex);
-        if (!T.row(k).allFinite())
-          Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": marker " +
-               std::to_string(k) + " (template point " + std::to_string(markers[k].template_vertex) +
-               ") is missing");
-      }
-      Eigen::MatrixX3d V;
-      GuidedDeformation::FrameSummary fs;
-      const bool solved = use_surface
-                              ? gd.Solve(T, surface_rotations.Compute(t.frames[i]), &V, &fs, &error)
-                              : gd.Solve(T, &V, &fs, &error);
-      if (!solved)
-        Fail(t.description + ": frame " + std::to_string(t.source_frames[i]) + ": " + error);
+    const auto on_frame = [&](size_t i, const GuidedDeformation::FrameSummary& fs) {
       spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
-      outputs.push_back(std::move(V));
-      times_ms.push_back(fs.solve_ms);
-      report.volume_change.push_back(fs.volume_change);
-      report.edge_distortion.push_back(fs.edge_distortion);
-      report.flipped_per_frame.push_back(fs.flipped_triangles);
-      report.volume_change_max = std::max(report.volume_change_max, std::abs(fs.volume_change));
-      report.volume_change_max_before_correction =
-          std::max(report.volume_change_max_before_correction,
-                   std::abs(fs.volume_change_before_correction));
-      report.flipped_triangles += fs.flipped_triangles;
-      report.repaired_triangles += fs.repaired_triangles;
-      report.rereferenced_frames += fs.rereferenced;
       progress.Advance();
-    }
+    };
+    if (!AnimateSequence(input, &gd, &outputs, &report, on_frame, &error)) Fail(error);
   }
-  report.frames = static_cast<int>(outputs.size());
-  report.per_frame_ms = Median(times_ms);
-  report.source_frames = t.source_frames;
   report.fps = t.fps;
 
   // Outputs: the whole folder staged beside --out and swapped in at the end (apps/outputs.h).
-  const fs::path stage = staged->path();
-  auto stage_fail = [&](const std::string& message) { Fail(staged->InTermsOfTarget(message)); };
-  if (a.format == "ply") {
-    for (size_t i = 0; i < outputs.size(); ++i) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06d.ply", t.source_frames[i]);
-      if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) stage_fail(error);
-    }
-  } else if (a.format == "pc2") {
-    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
-      stage_fail(error);
-    if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) stage_fail(error);
-  } else {
-    std::vector<double> times;
-    for (int f : t.source_frames) times.push_back(f / t.fps);
-    if (!WriteGlbMorphAnimation((stage / "animation.glb").string(), scan.V, scan.F, outputs, times,
-                                t.source_frames, t.fps, &error))
-      stage_fail(error);
-  }
-  if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) stage_fail(error);
+  WriteAnimateOutputs(a, scan, t, outputs, report, *staged);
   CommitOutput(*staged);
   spdlog::info(
       "animate: {} frames, precompute {:.3f} s, median {:.2f} ms/frame, max |volume "
