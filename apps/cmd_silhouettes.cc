@@ -13,7 +13,7 @@ namespace mvcap {
 namespace {
 
 struct SilhouetteArgs {
-  std::string take, out;
+  std::string take, out, rig;
   int median_frames = 25;
   double k_sigma = SilhouetteOptions().k_sigma;
   double texture_factor = SilhouetteOptions().shadow_texture_factor;
@@ -21,19 +21,24 @@ struct SilhouetteArgs {
 };
 
 void RunSilhouettes(const SilhouetteArgs& a) {
-  RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take}});
+  std::vector<NamedPath> inputs = {{"--take", a.take}};
+  if (!a.rig.empty()) inputs.push_back({"--rig", a.rig});
+  RefuseOutputOverInputs({"--out", a.out}, inputs);
   const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   Take take;
   std::string error;
   ReadTakeOptions ro;
   ro.verify_frames = false;
   if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
+  Rig rig;
+  if (!a.rig.empty() && !ReadRig(a.rig, &rig, &error)) throw CommandError{error};
   SilhouetteOptions options = VideoSilhouetteOptions();
   options.k_sigma = a.k_sigma;
   options.shadow_texture_factor = a.texture_factor;
   options.refine_band_px = a.refine_band_px;
   std::vector<SilhouetteTakeStats> stats;
-  if (!ExtractTakeSilhouettes(take, options, a.median_frames, staged->path(), &stats, &error))
+  if (!ExtractTakeSilhouettes(take, a.rig.empty() ? nullptr : &rig, options, a.median_frames,
+                              staged->path(), &stats, &error))
     throw CommandError{staged->InTermsOfTarget(error)};
   CommitOutput(*staged);
   for (const SilhouetteTakeStats& s : stats)
@@ -51,6 +56,8 @@ void RegisterSilhouettesCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("silhouettes", "Silhouettes of the performer in a take");
   cmd->add_option("--take", args->take, "Take folder")->required();
   cmd->add_option("--out", args->out, "Output folder")->required();
+  cmd->add_option("--rig", args->rig,
+                  "The take's rig.yaml: the multi-view floor test of cast shadows (world z = 0)");
   cmd->add_option("--median-frames", args->median_frames,
                   "Frames for the temporal-median background of cameras without a clean plate")
       ->check(CLI::Range(1, 100000));

@@ -248,13 +248,13 @@ void PrintLimbFigures(const std::vector<int>& frames, const std::vector<double>&
 }
 
 // The silhouette stage alone (mvcap silhouettes' defaults) against the exact masks.
-int ScoreSilhouetteStage(const Take& take, const fs::path& masks_dir, const fs::path& out,
-                         const SilhouetteOptions& options) {
+int ScoreSilhouetteStage(const Take& take, const Rig& rig, const fs::path& masks_dir,
+                         const fs::path& out, const SilhouetteOptions& options) {
   std::string error;
   std::vector<SilhouetteTakeStats> stats;
   fs::create_directories(out);
   const auto t0 = std::chrono::steady_clock::now();
-  if (!ExtractTakeSilhouettes(take, options, 25, out.string(), &stats, &error)) {
+  if (!ExtractTakeSilhouettes(take, &rig, options, 25, out.string(), &stats, &error)) {
     std::fprintf(stderr, "error: %s\n", error.c_str());
     return 1;
   }
@@ -275,13 +275,15 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   if (name == "fixture") {  // our own performance take: silhouettes against its exact ones
     const fs::path data = MVCAP_TESTDATA_DIR;
     Take take;
+    Rig rig;
     std::string error;
-    if (!ReadTake((data / "performance").string(), ReadTakeOptions(), &take, &error)) {
+    if (!ReadTake((data / "performance").string(), ReadTakeOptions(), &take, &error) ||
+        !ReadRig((data / "rig.yaml").string(), &rig, &error)) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       return 1;
     }
     std::printf("\n== fixture (testdata/performance): silhouettes only\n");
-    return ScoreSilhouetteStage(take, data / "performance_gt" / "silhouettes",
+    return ScoreSilhouetteStage(take, rig, data / "performance_gt" / "silhouettes",
                                 suite.out / "fixture" / "silhouettes_only", suite.silhouettes);
   }
   const fs::path dir = suite.data / name;
@@ -296,7 +298,7 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   std::printf("\n== %s: %zu cameras, %lld frames at %.1f fps\n", name.c_str(), take.cameras.size(),
               static_cast<long long>(take.frame_count), take.cameras[0].fps);
   if (suite.silhouettes_only)
-    return ScoreSilhouetteStage(take, dir / "masks", suite.out / name / "silhouettes_only",
+    return ScoreSilhouetteStage(take, rig, dir / "masks", suite.out / name / "silhouettes_only",
                                 suite.silhouettes);
   const SkinnedMesh body = GenerateBody(BodyParams::Template());
   TakeTrackOptions options;
@@ -386,9 +388,10 @@ int main(int argc, char** argv) {
     else if (a == "--hidden-arm-share") suite.hidden_arm_share = std::stod(next());
     else if (a == "--shadow-ncc") suite.silhouettes.shadow_ncc_min = std::stod(next());
     else if (a == "--shadow-ncc-covered") suite.silhouettes.shadow_ncc_covered = std::stod(next());
+    else if (a == "--no-floor-shadow") suite.silhouettes.floor_shadow.enabled = false;
     else {
       std::fprintf(stderr, "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
-                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--silhouettes-only] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S]\n");
+                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--silhouettes-only] [--no-floor-shadow] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S]\n");
       return 2;
     }
   }

@@ -60,7 +60,7 @@ cv::Mat Luma(const cv::Mat& bgr) {
 // Per-thread work images, reused from frame to frame: allocating them anew for every frame
 // costs more (page faults) than the arithmetic on them.
 struct Scratch {
-  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, fg, blocks, ncc;           // Classify
+  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, chroma, fg, blocks, ncc;           // Classify
   cv::Mat inner, outer, inv_inner, f32, w32, w3, fw, fs, wsum, dist, label_in, label_out, out;  // Refine
   std::vector<int> where_in, where_out;
 };
@@ -75,7 +75,18 @@ cv::Mat Disk(int radius) {
 
 }  // namespace
 
+void FloorShadowOptions::Check() const {
+  if (!(ratio_tolerance >= 0) || !(noise_sigmas >= 0) || !(max_relative_chroma >= 0))
+    throw std::invalid_argument(
+        "FloorShadowOptions: ratio_tolerance, noise_sigmas and max_relative_chroma must be >= 0");
+  if (min_votes < 1) throw std::invalid_argument("FloorShadowOptions: min_votes must be >= 1");
+  if (!(max_floor_distance_m > 0) || grid_step_px < 1)
+    throw std::invalid_argument(
+        "FloorShadowOptions: max_floor_distance_m must be > 0, grid_step_px >= 1");
+}
+
 void SilhouetteOptions::Check() const {
+  floor_shadow.Check();
   if (!(k_sigma > 0)) throw std::invalid_argument("SilhouetteOptions: k_sigma must be > 0");
   if (!(min_noise_sigma >= 0))
     throw std::invalid_argument("SilhouetteOptions: min_noise_sigma must be >= 0");
@@ -144,12 +155,36 @@ cv::Mat SilhouetteExtractor::Prefilter(const cv::Mat& frame) const {
 
 void SilhouetteExtractor::Classify(const cv::Mat& frame_in, cv::Mat* raw,
                                    SilhouetteStats* stats) const {
-  cv::Mat ratio;
-  ClassifyImpl(frame_in, raw, &ratio, stats);
+  cv::Mat ratio, chroma;
+  ClassifyImpl(frame_in, raw, &ratio, &chroma, stats);
+  cv::threshold(*raw, *raw, 200, 255, cv::THRESH_BINARY);  // 0, 128 (shadow) -> 0; 255 stays
+}
+
+void SilhouetteExtractor::ClassifyPixels(const cv::Mat& frame, PixelClasses* classes) const {
+  Scratch& sc = GetScratch();
+  ClassifyImpl(frame, &sc.raw, &sc.ratio, &sc.chroma, &classes->stats, &classes->region);
+  sc.raw.copyTo(classes->labels);
+  sc.ratio.copyTo(classes->ratio);
+  const int rows = frame.rows, cols = frame.cols;
+  classes->chroma.create(rows, cols, CV_32F);
+  classes->ratio_noise.create(rows, cols, CV_32F);
+  const float sigma = static_cast<float>(classes->stats.noise_sigma);
+  for (int r = 0; r < rows; ++r) {
+    const float* d = sc.chroma.ptr<float>(r);
+    const float* inv = inv_norm2_.ptr<float>(r);
+    float* rel = classes->chroma.ptr<float>(r);
+    float* noise = classes->ratio_noise.ptr<float>(r);
+    for (int c = 0; c < cols; ++c) {
+      const float inv_norm = std::sqrt(inv[c]);
+      rel[c] = inv[c] > 0 ? d[c] * inv_norm : 1e3f;
+      noise[c] = inv[c] > 0 ? sigma * inv_norm : 1e3f;
+    }
+  }
 }
 
 void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv::Mat* ratio,
-                                       SilhouetteStats* stats) const {
+                                       cv::Mat* chroma, SilhouetteStats* stats,
+                                       cv::Rect* region) const {
   if (frame_in.type() != CV_8UC3 || frame_in.size() != background_.size())
     throw std::invalid_argument("SilhouetteExtractor: frame must be CV_8UC3 of the background's size");
   const cv::Mat frame = Prefilter(frame_in);
@@ -346,13 +381,15 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
       }
     }
   }
-  cv::compare(*raw, 128, sc.fg, cv::CMP_EQ);
+  // Tinted shadows the texture test did not reject are shadows.
+  raw->setTo(PixelClasses::kShadow, *raw == 64);
+  cv::compare(*raw, PixelClasses::kShadow, sc.fg, cv::CMP_EQ);
   shadow_count = cv::countNonZero(sc.fg);
-  cv::compare(*raw, 64, sc.fg, cv::CMP_EQ);
-  shadow_count += cv::countNonZero(sc.fg);  // tinted shadows the texture test did not reject
-  cv::threshold(*raw, *raw, 200, 255, cv::THRESH_BINARY);  // 0, 128 (shadow) -> 0; 255 stays
-  fg_count = cv::countNonZero(*raw);
-  if (ratio) *ratio = a_img;
+  cv::compare(*raw, PixelClasses::kForeground, sc.fg, cv::CMP_EQ);
+  fg_count = cv::countNonZero(sc.fg);
+  *ratio = a_img;
+  *chroma = d_img;
+  if (region) *region = tr > 0 ? roi : cv::Rect(0, 0, cols, rows);
   if (stats) {
     stats->noise_sigma = sigma;
     stats->chroma_threshold = thr;
@@ -435,7 +472,27 @@ bool SilhouetteExtractor::Extract(const cv::Mat& frame, cv::Mat* mask,
   Scratch& sc = GetScratch();
   cv::Mat& raw = sc.raw;
   cv::Mat& ratio = sc.ratio;
-  ClassifyImpl(frame, &raw, &ratio, s);
+  ClassifyImpl(frame, &raw, &ratio, &sc.chroma, s);
+  cv::threshold(raw, raw, 200, 255, cv::THRESH_BINARY);  // 0, 128 (shadow) -> 0; 255 stays
+  return SegmentForeground(frame, ratio, mask, s);
+}
+
+bool SilhouetteExtractor::Segment(const cv::Mat& frame, const PixelClasses& classes, cv::Mat* mask,
+                                  SilhouetteStats* stats) const {
+  if (classes.labels.size() != frame.size() || classes.ratio.size() != frame.size())
+    throw std::invalid_argument("SilhouetteExtractor::Segment: classes of another size");
+  SilhouetteStats local;
+  SilhouetteStats* s = stats ? stats : &local;
+  *s = classes.stats;
+  Scratch& sc = GetScratch();
+  cv::compare(classes.labels, PixelClasses::kForeground, sc.raw, cv::CMP_EQ);
+  s->raw_foreground_px = cv::countNonZero(sc.raw);
+  return SegmentForeground(frame, classes.ratio, mask, s);
+}
+
+bool SilhouetteExtractor::SegmentForeground(const cv::Mat& frame, const cv::Mat& ratio,
+                                            cv::Mat* mask, SilhouetteStats* s) const {
+  cv::Mat& raw = GetScratch().raw;
   if (options_.open_radius_px > 0)
     cv::morphologyEx(raw, raw, cv::MORPH_OPEN, Disk(options_.open_radius_px));
   if (options_.close_radius_px > 0)

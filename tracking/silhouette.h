@@ -11,12 +11,42 @@
 /// The chroma threshold is k_sigma times the frame's noise sigma, estimated from the median of d
 /// over the frame (mostly background; for pure noise d is Rayleigh with median 1.177 sigma).
 
+#include <cstdint>
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
 #include <string>
 
 #include "tracking/background_model.h"
 
 namespace mvcap {
+
+/// The multi-view floor test (floor_shadow.h). A cast shadow lies on the floor (world z = 0) and
+/// darkens it by one factor whatever the view (a matte floor), so every camera that sees the
+/// floor point where a pixel's ray meets the floor sees it darkened by the same ratio; a body part
+/// in front of the floor hides a floor point that the other cameras see in its own light.
+/// A vote of another camera counts where its pixel at that floor point has the background's
+/// chroma (relative chroma distance |I - a B| / |B| at most `max_relative_chroma`): it agrees
+/// when its brightness ratio is within `ratio_tolerance` (plus both pixels' ratio noise,
+/// `noise_sigmas` sigmas) of the pixel's, and disagrees otherwise; a camera whose pixel there
+/// has another colour (the performer) does not vote. Only pixels darker than the background,
+/// with its chroma, and with a ratio at least SilhouetteOptions::shadow_min_brightness are
+/// re-decided: a shadow pixel that at least `min_votes` cameras contradict, more than confirm,
+/// becomes foreground (a grey limb over a grey floor); a foreground pixel that at least
+/// `min_votes` cameras confirm and none contradicts becomes shadow.
+struct FloorShadowOptions {
+  bool enabled = true;
+  double ratio_tolerance = 0.05;
+  double noise_sigmas = 3.0;
+  double max_relative_chroma = 0.1;
+  int min_votes = 2;
+  /// Floor points farther from a camera than this (m) are not used: grazing rays.
+  double max_floor_distance_m = 30.0;
+  /// Other cameras' pixels of the floor point are interpolated over a grid of this step, pixels.
+  int grid_step_px = 4;
+
+  /// Throws std::invalid_argument on a value out of range.
+  void Check() const;
+};
 
 struct SilhouetteOptions {
   /// Chroma threshold = k_sigma * noise sigma (P(false positive) = exp(-k^2 / 2) per pixel).
@@ -96,6 +126,9 @@ struct SilhouetteOptions {
   double max_hole_fraction = 0.01;
   /// Components smaller than this many pixels never count as the performer.
   int min_performer_px = 200;
+  /// The multi-view floor test of shadow decisions (floor_shadow.h); used when the cameras'
+  /// calibration is known (MultiViewSilhouettes), ignored by a lone SilhouetteExtractor.
+  FloorShadowOptions floor_shadow;
 
   /// Throws std::invalid_argument on a value out of range.
   void Check() const;
@@ -111,6 +144,22 @@ struct SilhouetteStats {
   int kept_components = 0;
   int silhouette_px = 0;         ///< final mask area
   cv::Rect bbox;                 ///< of the final mask; empty when silhouette_px == 0
+};
+
+/// One camera's per-pixel classification of one frame, before morphology
+/// (SilhouetteExtractor::ClassifyPixels), all of the frame's size.
+struct PixelClasses {
+  static constexpr uint8_t kForeground = 255;
+  static constexpr uint8_t kShadow = 128;  ///< darker than the background, judged a cast shadow
+  cv::Mat labels;          ///< CV_8U: kForeground, kShadow or 0 (background)
+  cv::Mat ratio;           ///< CV_32F brightness ratio a = (I . B) / (B . B); 1 on dark background
+  cv::Mat chroma;          ///< CV_32F relative chroma distance |I - a B| / |B|; 1e3 on dark background
+  cv::Mat ratio_noise;     ///< CV_32F, noise sigma of the ratio, sigma / |B|; 1e3 on dark background
+  SilhouetteStats stats;   ///< noise, threshold and the raw counts
+  /// Near the performer: the box of the 8 x 8 blocks that are mostly foreground, grown by half
+  /// its larger side (empty when there are none; the whole frame when the texture test is off).
+  /// Pixels outside it are left to the component selection, never re-decided.
+  cv::Rect region;
 };
 
 /// Extracts silhouettes against one camera's background model. Thread-compatible: Extract() is
@@ -129,6 +178,19 @@ class SilhouetteExtractor {
   /// The raw foreground classification (before morphology), CV_8U 0/255; for inspection/tests.
   void Classify(const cv::Mat& frame_bgr, cv::Mat* raw, SilhouetteStats* stats = nullptr) const;
 
+  /// The first half of Extract(): the per-pixel classes of `frame_bgr` (reuses `classes`'
+  /// images). Throws std::invalid_argument on a size/type mismatch.
+  void ClassifyPixels(const cv::Mat& frame_bgr, PixelClasses* classes) const;
+
+  /// The second half: morphology, the performer's components and boundary refinement of the
+  /// foreground of `classes` (as ClassifyPixels left it, or as a multi-view test re-labelled
+  /// it). Same results as Extract().
+  bool Segment(const cv::Mat& frame_bgr, const PixelClasses& classes, cv::Mat* mask,
+               SilhouetteStats* stats = nullptr) const;
+
+  /// The background as used (prefiltered), CV_32FC3.
+  const cv::Mat& background() const { return background_; }
+
  private:
   SilhouetteOptions options_;
   cv::Mat background_;      // CV_32FC3
@@ -138,8 +200,16 @@ class SilhouetteExtractor {
   cv::Mat luma2_;           // CV_32F, luminance^2
   cv::Mat plate_var_;       // CV_32F, variance of the luminance over the texture window
   cv::Mat Prefilter(const cv::Mat& frame) const;
-  // Classify() with the per-pixel brightness ratio (CV_32F) for the refinement.
-  void ClassifyImpl(const cv::Mat& frame, cv::Mat* raw, cv::Mat* ratio, SilhouetteStats* stats) const;
+  // Labels 255 / 128 (shadow) / 0 into `raw`, the brightness ratio and chroma distance (grey
+  // levels) of every pixel into `ratio` and `chroma` (scratch images of the calling thread).
+  // `region` (optional) gets the region near the performer the texture test looked at (the
+  // whole frame when that test is off).
+  void ClassifyImpl(const cv::Mat& frame, cv::Mat* raw, cv::Mat* ratio, cv::Mat* chroma,
+                    SilhouetteStats* stats, cv::Rect* region = nullptr) const;
+  // Morphology, components and refinement of the binary foreground in this thread's scratch
+  // `raw` image.
+  bool SegmentForeground(const cv::Mat& frame, const cv::Mat& ratio, cv::Mat* mask,
+                         SilhouetteStats* stats) const;
   // Re-decides the pixels near the boundary of `mask` (see refine_band_px).
   void RefineBoundary(const cv::Mat& frame, const cv::Mat& ratio, double sigma, cv::Mat* mask) const;
 };

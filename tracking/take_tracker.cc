@@ -20,6 +20,7 @@
 #include "capture/take_reader.h"
 #include "deform/mesh_io.h"
 #include "render/rasterizer.h"
+#include "tracking/multi_view_silhouettes.h"
 #include "tracking/track_io.h"
 
 namespace mvcap {
@@ -64,6 +65,21 @@ void ForCameras(int n, const Fn& fn) {
 }
 
 }  // namespace
+
+bool TakeCamerasInRig(const Take& take, const Rig& rig, std::vector<Camera>* cameras,
+                      std::string* error) {
+  cameras->clear();
+  for (const TakeCamera& tc : take.cameras) {
+    const int r = rig.Find(tc.name);
+    if (r < 0 || rig.cameras[r].image_width != tc.width || rig.cameras[r].image_height != tc.height) {
+      if (error)
+        *error = tc.name + (r < 0 ? ": camera not in the rig" : ": rig image size differs from the take's video size");
+      return false;
+    }
+    cameras->push_back(rig.cameras[r]);
+  }
+  return true;
+}
 
 SilhouetteOptions VideoSilhouetteOptions() {
   // The boundary refinement (refine_band_px, on by default) decides edges by luminance, which
@@ -238,7 +254,7 @@ struct TrackContext {
   const TakeTrackOptions& options;
   CameraSelection sel;
   std::vector<Camera> fit_cams;
-  std::vector<std::unique_ptr<SilhouetteExtractor>> extractors;  // per take camera
+  std::unique_ptr<MultiViewSilhouettes> silhouettes;  // the cameras of sel.AllTake(), in order
   std::optional<HullConsistency> hull;  // built on the first frame whose views agree
   std::vector<std::string> notes;
 };
@@ -249,10 +265,10 @@ void FrameSilhouettes(TrackContext* ctx, int frame, const std::vector<cv::Mat>& 
                       std::vector<cv::Mat>* masks, std::vector<cv::Mat>* fit_masks) {
   const std::vector<int> all_take = ctx->sel.AllTake();
   masks->assign(ctx->take.cameras.size(), cv::Mat());
-  ForCameras(static_cast<int>(all_take.size()), [&](int i) {
-    const int t = all_take[i];
-    if (!images[t].empty()) ctx->extractors[t]->Extract(images[t], &(*masks)[t]);
-  });
+  std::vector<cv::Mat> selected_images, selected_masks;
+  for (int t : all_take) selected_images.push_back(images[t]);
+  ctx->silhouettes->Extract(selected_images, &selected_masks);
+  for (size_t i = 0; i < all_take.size(); ++i) (*masks)[all_take[i]] = selected_masks[i];
   fit_masks->clear();
   for (int t : ctx->sel.fit_take) fit_masks->push_back((*masks)[t]);
   if (!ctx->options.hull_cut) return;
@@ -536,9 +552,14 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   std::vector<BackgroundModel> backgrounds;
   if (!MakeBackgrounds(take, options, &backgrounds, error)) return false;
   const double background_s = Seconds(t_bg0, Clock::now());
-  ctx.extractors.resize(take.cameras.size());
-  for (int t : ctx.sel.AllTake())
-    ctx.extractors[t] = std::make_unique<SilhouetteExtractor>(backgrounds[t], options.silhouettes);
+  std::vector<BackgroundModel> selected_backgrounds;
+  std::vector<Camera> selected_cameras;
+  for (size_t i = 0; i < ctx.sel.AllTake().size(); ++i) {
+    selected_backgrounds.push_back(backgrounds[ctx.sel.AllTake()[i]]);
+    selected_cameras.push_back(rig.cameras[ctx.sel.RigIndex(i)]);
+  }
+  ctx.silhouettes = std::make_unique<MultiViewSilhouettes>(selected_backgrounds, selected_cameras,
+                                                           options.silhouettes);
   for (int r : ctx.sel.fit_rig) ctx.fit_cams.push_back(rig.cameras[r]);
 
   auto reader = TakeReader::Open(take, error);
@@ -606,14 +627,21 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
 bool ExtractTakeSilhouettes(const Take& take, const SilhouetteOptions& options, int median_frames,
                             const std::string& out_dir, std::vector<SilhouetteTakeStats>* stats_out,
                             std::string* error) {
+  return ExtractTakeSilhouettes(take, nullptr, options, median_frames, out_dir, stats_out, error);
+}
+
+bool ExtractTakeSilhouettes(const Take& take, const Rig* rig, const SilhouetteOptions& options,
+                            int median_frames, const std::string& out_dir,
+                            std::vector<SilhouetteTakeStats>* stats_out, std::string* error) {
   options.Check();
+  std::vector<Camera> cameras;
+  if (rig && !TakeCamerasInRig(take, *rig, &cameras, error)) return false;
   std::vector<BackgroundModel> backgrounds;
   if (!BuildBackgrounds(take, median_frames, &backgrounds, error)) return false;
   const int nc = static_cast<int>(take.cameras.size());
-  std::vector<std::unique_ptr<SilhouetteExtractor>> ex(nc);
+  MultiViewSilhouettes ex(backgrounds, cameras, options);
   std::vector<SilhouetteTakeStats> stats(nc);
   for (int c = 0; c < nc; ++c) {
-    ex[c] = std::make_unique<SilhouetteExtractor>(backgrounds[c], options);
     stats[c].camera = take.cameras[c].name;
     stats[c].background = backgrounds[c].source;
   }
@@ -632,12 +660,10 @@ bool ExtractTakeSilhouettes(const Take& take, const SilhouetteOptions& options, 
     const FrameRead read = ReadNextFrame(reader.get(), &images, error);
     if (read == FrameRead::kError) return false;
     if (read == FrameRead::kEnd) break;
-    std::vector<cv::Mat> masks(nc);
-    std::vector<SilhouetteStats> fs_stats(nc);
-    std::vector<int> ok(nc, 0);
-    ForCameras(nc, [&](int c) {
-      if (!images[c].empty()) ok[c] = ex[c]->Extract(images[c], &masks[c], &fs_stats[c]);
-    });
+    std::vector<cv::Mat> masks;
+    std::vector<SilhouetteStats> fs_stats;
+    std::vector<int> ok;
+    ex.Extract(images, &masks, &ok, &fs_stats);
     for (int c = 0; c < nc; ++c) {
       if (images[c].empty()) continue;
       SilhouetteTakeStats& s = stats[c];

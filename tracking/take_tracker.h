@@ -103,4 +103,16 @@ bool ExtractTakeSilhouettes(const Take& take, const SilhouetteOptions& options, 
                             const std::string& out_dir, std::vector<SilhouetteTakeStats>* stats,
                             std::string* error);
 
+/// Same, with the take's calibration: every take camera's rig camera (by name, same image size)
+/// takes part in the multi-view floor test (SilhouetteOptions::floor_shadow); `rig` null = every
+/// camera on its own. False + "<camera>: ..." when a camera is not in the rig.
+bool ExtractTakeSilhouettes(const Take& take, const Rig* rig, const SilhouetteOptions& options,
+                            int median_frames, const std::string& out_dir,
+                            std::vector<SilhouetteTakeStats>* stats, std::string* error);
+
+/// The rig camera of every take camera, in the take's order. False + "<camera>: ..." when one
+/// is not in the rig or its image size differs from the video's.
+bool TakeCamerasInRig(const Take& take, const Rig& rig, std::vector<Camera>* cameras,
+                      std::string* error);
+
 }  // namespace mvcap

@@ -1,0 +1,152 @@
+#include "tracking/floor_shadow.h"
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <opencv2/core.hpp>
+#include <stdexcept>
+
+namespace mvcap {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// The floor point (world z = 0) of camera `from`'s pixel, or nothing when the ray does not
+// descend to the floor within `max_distance_m`.
+std::optional<Eigen::Vector3d> FloorPoint(const Camera& from, const Eigen::Vector2d& px,
+                                          double max_distance_m) {
+  const Eigen::Vector3d origin = from.CenterInWorld();
+  const Eigen::Vector3d ray = from.RayInWorld(px);
+  if (!(ray.z() < -1e-9) || !(origin.z() > 0)) return std::nullopt;
+  const double t = -origin.z() / ray.z();
+  if (t > max_distance_m) return std::nullopt;
+  return origin + t * ray;
+}
+
+// Grid of camera `to`'s pixels seeing the floor points of camera `from`'s grid nodes.
+cv::Mat PairGrid(const Camera& from, const Camera& to, int step, double max_distance_m) {
+  const int gw = (from.image_width - 1) / step + 2, gh = (from.image_height - 1) / step + 2;
+  cv::Mat grid(gh, gw, CV_32FC2, cv::Scalar(kNaN, kNaN));
+  for (int gy = 0; gy < gh; ++gy)
+    for (int gx = 0; gx < gw; ++gx) {
+      const auto floor_point =
+          FloorPoint(from, Eigen::Vector2d(gx * step, gy * step), max_distance_m);
+      if (!floor_point) continue;
+      const auto px = to.Project(*floor_point);
+      if (px) grid.at<cv::Vec2f>(gy, gx) = cv::Vec2f(px->x(), px->y());
+    }
+  return grid;
+}
+
+// Bilinear interpolation of `grid` at image pixel (x, y); false when a node is NaN.
+bool Interpolate(const cv::Mat& grid, int step, int x, int y, float* qx, float* qy) {
+  const int gx = x / step, gy = y / step;
+  const float fx = static_cast<float>(x - gx * step) / step;
+  const float fy = static_cast<float>(y - gy * step) / step;
+  const cv::Vec2f& a = grid.at<cv::Vec2f>(gy, gx);
+  const cv::Vec2f& b = grid.at<cv::Vec2f>(gy, gx + 1);
+  const cv::Vec2f& c = grid.at<cv::Vec2f>(gy + 1, gx);
+  const cv::Vec2f& d = grid.at<cv::Vec2f>(gy + 1, gx + 1);
+  if (std::isnan(a[0]) || std::isnan(b[0]) || std::isnan(c[0]) || std::isnan(d[0])) return false;
+  const float wa = (1 - fx) * (1 - fy), wb = fx * (1 - fy), wc = (1 - fx) * fy, wd = fx * fy;
+  *qx = wa * a[0] + wb * b[0] + wc * c[0] + wd * d[0];
+  *qy = wa * a[1] + wb * b[1] + wc * c[1] + wd * d[1];
+  return true;
+}
+
+}  // namespace
+
+FloorShadowTest::FloorShadowTest(const std::vector<Camera>& cameras,
+                                 const FloorShadowOptions& options, double shadow_min_brightness)
+    : cameras_(cameras), options_(options), shadow_min_brightness_(shadow_min_brightness) {
+  options_.Check();
+  if (cameras_.size() < 2) throw std::invalid_argument("FloorShadowTest: needs two cameras");
+  const int n = num_cameras();
+  grids_.resize(n * n);
+  for (int c = 0; c < n; ++c)
+    for (int o = 0; o < n; ++o)
+      if (o != c)
+        grids_[c * n + o] =
+            PairGrid(cameras_[c], cameras_[o], options_.grid_step_px, options_.max_floor_distance_m);
+}
+
+void FloorShadowTest::Apply(std::vector<PixelClasses>* classes,
+                            std::vector<FloorShadowStats>* stats) const {
+  const int n = num_cameras();
+  if (static_cast<int>(classes->size()) != n)
+    throw std::invalid_argument("FloorShadowTest::Apply: one PixelClasses per camera needed");
+  for (int c = 0; c < n; ++c) {
+    const PixelClasses& pc = (*classes)[c];
+    if (!pc.labels.empty() &&
+        (pc.labels.cols != cameras_[c].image_width || pc.labels.rows != cameras_[c].image_height ||
+         pc.ratio.size() != pc.labels.size() || pc.chroma.size() != pc.labels.size() ||
+         pc.ratio_noise.size() != pc.labels.size()))
+      throw std::invalid_argument("FloorShadowTest::Apply: " + cameras_[c].name +
+                                  ": classes differ from the camera's image size");
+  }
+  std::vector<cv::Mat> labels(n);
+  std::vector<FloorShadowStats> local(n);
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
+    for (int c = range.start; c < range.end; ++c)
+      if (!(*classes)[c].labels.empty()) ApplyToCamera(c, *classes, &labels[c], &local[c]);
+  }, n);
+  for (int c = 0; c < n; ++c)
+    if (!labels[c].empty()) (*classes)[c].labels = labels[c];
+  if (stats) *stats = std::move(local);
+}
+
+void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, cv::Mat* labels,
+                                    FloorShadowStats* stats) const {
+  const int n = num_cameras(), step = options_.grid_step_px;
+  const PixelClasses& self = in[c];
+  *labels = self.labels.clone();
+  const float max_chroma = static_cast<float>(options_.max_relative_chroma);
+  const float tolerance = static_cast<float>(options_.ratio_tolerance);
+  const float k = static_cast<float>(options_.noise_sigmas);
+  const float min_ratio = static_cast<float>(shadow_min_brightness_);
+  const cv::Rect region = self.region & cv::Rect(0, 0, self.labels.cols, self.labels.rows);
+  for (int y = region.y; y < region.y + region.height; ++y) {
+    const uchar* label = self.labels.ptr<uchar>(y);
+    const float* ratio = self.ratio.ptr<float>(y);
+    const float* chroma = self.chroma.ptr<float>(y);
+    const float* noise = self.ratio_noise.ptr<float>(y);
+    uchar* out = labels->ptr<uchar>(y);
+    for (int x = region.x; x < region.x + region.width; ++x) {
+      // Re-decided: darker than the background beyond the noise, with its chroma.
+      if (label[x] == 0 || chroma[x] > max_chroma || ratio[x] < min_ratio ||
+          ratio[x] >= 1.0f - k * noise[x])
+        continue;
+      int agree = 0, disagree = 0;
+      for (int o = 0; o < n; ++o) {
+        if (o == c || in[o].labels.empty()) continue;
+        float qx, qy;
+        if (!Interpolate(grids_[c * n + o], step, x, y, &qx, &qy)) continue;
+        const int u = static_cast<int>(std::lround(qx)), v = static_cast<int>(std::lround(qy));
+        if (u < 0 || v < 0 || u >= in[o].labels.cols || v >= in[o].labels.rows) continue;
+        // Another colour there: the performer hides that floor point from camera o.
+        if (in[o].chroma.at<float>(v, u) > max_chroma) continue;
+        const float other = in[o].ratio.at<float>(v, u);
+        const float other_noise = in[o].ratio_noise.at<float>(v, u);
+        const float allowed = tolerance + k * std::hypot(noise[x], other_noise);
+        // Brighter than the lit floor or darker than any shadow: something (a white or a black
+        // shoe) covers that floor point.
+        if (other > 1.0f + tolerance + k * other_noise || other < min_ratio) continue;
+        if (std::abs(other - ratio[x]) <= allowed)
+          ++agree;
+        else
+          ++disagree;
+      }
+      if (label[x] == PixelClasses::kShadow && disagree >= options_.min_votes &&
+          disagree > agree) {
+        out[x] = PixelClasses::kForeground;
+        ++stats->to_foreground_px;
+      } else if (label[x] == PixelClasses::kForeground && agree >= options_.min_votes &&
+                 disagree == 0) {
+        out[x] = PixelClasses::kShadow;
+        ++stats->to_shadow_px;
+      }
+    }
+  }
+}
+
+}  // namespace mvcap
