@@ -31,3 +31,5 @@ mvcap_add_test(NAME tracking/shape_adaptation SRCS shape_adaptation_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
 mvcap_add_test(NAME tracking/interpenetration SRCS interpenetration_test.cc
   LINK mvcap::tracking mvcap::studio)
+mvcap_add_test(NAME tracking/floor_shadow SRCS floor_shadow_test.cc
+  LINK mvcap::tracking mvcap::studio opencv_imgproc)
