@@ -32,13 +32,18 @@ namespace mvcap {
 /// with its chroma, and with a ratio at least SilhouetteOptions::shadow_min_brightness are
 /// re-decided: a shadow pixel that at least `min_votes` cameras contradict, more than confirm,
 /// becomes foreground (a grey limb over a grey floor); a foreground pixel that at least
-/// `min_votes` cameras confirm and none contradicts becomes shadow.
+/// `min_votes` cameras confirm and none contradicts becomes shadow. A camera whose pixel there
+/// is brighter than the lit floor or darker than shadow_min_brightness (a white or black shoe on
+/// the floor point) does not vote either.
+/// Measured with bench/tracking_suite --silhouettes-only (mean IoU of 8 cameras, Blender hop /
+/// walk / our fixture): min_votes 2 gives 0.924 / 0.955 / 0.975, 1 gives 0.932 / 0.958 / 0.975;
+/// ratio_tolerance 0.1 and max_relative_chroma 0.25 let skin over a beige floor pass for shadow.
 struct FloorShadowOptions {
   bool enabled = true;
   double ratio_tolerance = 0.05;
   double noise_sigmas = 3.0;
   double max_relative_chroma = 0.1;
-  int min_votes = 2;
+  int min_votes = 1;
   /// Floor points farther from a camera than this (m) are not used: grazing rays.
   double max_floor_distance_m = 30.0;
   /// Other cameras' pixels of the floor point are interpolated over a grid of this step, pixels.
