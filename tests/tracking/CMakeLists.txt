@@ -33,3 +33,5 @@ mvcap_add_test(NAME tracking/surface_refinement SRCS surface_refinement_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
 mvcap_add_test(NAME tracking/interpenetration SRCS interpenetration_test.cc
   LINK mvcap::tracking mvcap::studio)
+mvcap_add_test(NAME tracking/floor_shadow SRCS floor_shadow_test.cc
+  LINK mvcap::tracking mvcap::studio opencv_imgproc)
