@@ -1,4 +1,4 @@
-// calibration/ (issue 3): board detection throughput (frames per second) and the bundle
+// calibration/: board detection throughput (frames per second) and the bundle
 // adjustment of an 8-camera ring.
 
 #include <benchmark/benchmark.h>

@@ -1,5 +1,5 @@
 #pragma once
-/// Calibration boards (ChArUco or chessboard) as described by `board.yaml` (issue 3).
+/// Calibration boards (ChArUco or chessboard) as described by `board.yaml`.
 
 #include <Eigen/Core>
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-/// Outputs of a rig calibration besides rig.yaml: report.json and pictures (issue 3).
+/// Outputs of a rig calibration besides rig.yaml: report.json and pictures.
 
 #include <opencv2/core/mat.hpp>
 #include <string>

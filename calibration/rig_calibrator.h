@@ -1,7 +1,8 @@
 #pragma once
-/// Calibrating a whole rig from board detections: per-camera intrinsics, per-frame board poses,
-/// a view graph initialized along its maximum spanning tree, then one global Ceres bundle
-/// adjustment (issue 3).
+/// Calibrating a whole rig from board detections, in named steps: per-camera intrinsics, per-view
+/// PnP board poses, the view graph and its maximum spanning tree, initial poses along the tree,
+/// image velocities (time offsets), one global Ceres bundle adjustment with outlier rounds, and
+/// the floor frame.
 
 #include <string>
 #include <vector>
@@ -112,9 +113,23 @@ struct CameraPairStats {
   RelativePoseSpread candidates;
 };
 
+/// How CalibrateRig ended.
+enum class RigCalibrationTermination {
+  kNotRun,          ///< CalibrateRig was not called
+  kConverged,       ///< the bundle adjustment converged (Ceres CONVERGENCE)
+  kIterationLimit,  ///< the bundle adjustment stopped at max_iterations (NO_CONVERGENCE)
+  kSolverEnded,     ///< Ceres ended otherwise with a usable solution (USER_SUCCESS; see message)
+  kFailed,          ///< a camera, the view graph, the solve or the floor frame failed (see message)
+};
+
+/// A short stable name: "not run", "converged", "iteration limit", "solver ended", "failed".
+const char* TerminationName(RigCalibrationTermination termination);
+
 struct RigCalibrationSummary {
   bool success = false;
-  std::string termination = "CalibrateRig was not called.";
+  RigCalibrationTermination termination = RigCalibrationTermination::kNotRun;
+  /// kFailed: one line naming the camera or frame and what to do; otherwise Ceres' message.
+  std::string message = "CalibrateRig was not called.";
   double initial_cost = 0, final_cost = 0;  ///< Ceres costs (0.5 * sum of robustified squares)
   double rms_px = 0;                        ///< all cameras, inlier corners
   int num_residuals = 0, iterations = 0;
@@ -128,11 +143,14 @@ struct RigCalibrationSummary {
   bool board_warp_estimated = false;
   Eigen::Vector2d board_warp_m = Eigen::Vector2d::Zero();      ///< w_x, w_y (estimate_board_warp)
   Eigen::Vector2d board_warp_std_m = Eigen::Vector2d::Zero();  ///< their standard deviations
-  int weakest_camera = -1;          ///< highest rms_px (ties: fewest frames)
+  int weakest_camera = -1;          ///< highest rms_px (ties: the first such camera)
   std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
   /// Standard deviations of every camera's parameters relative to the gauge camera (the first),
   /// the projection-uncertainty maps and the warnings (options.uncertainty).
   CalibrationUncertainty uncertainty;
+  /// The termination as a phrase: "converged", "stopped at the iteration limit", "ended
+  /// (<Ceres message>)", or the failure message.
+  std::string TerminationText() const;
   /// One paragraph: result, RMS overall and per camera, and the weakest camera with why.
   std::string BriefReport() const;
 };

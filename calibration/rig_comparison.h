@@ -1,5 +1,5 @@
 #pragma once
-/// Comparing a calibrated rig with a ground-truth rig (synthetic fixtures, issue 3's targets).
+/// Comparing a calibrated rig with a ground-truth rig (synthetic fixtures: the accuracy targets against their truth).
 
 #include <string>
 #include <vector>

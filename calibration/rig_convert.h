@@ -1,5 +1,5 @@
 #pragma once
-/// Reading and writing rigs in other tools' formats (issue 3). Every conversion from another
+/// Reading and writing rigs in other tools' formats. Every conversion from another
 /// convention (Qualisys sensor units and millimetres, Rodrigues vectors, world-from-camera poses)
 /// happens here and nowhere else (docs/conventions.md).
 

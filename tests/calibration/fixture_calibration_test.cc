@@ -1,6 +1,7 @@
 // Rig calibration on the rendered synthetic calibration fixture (testdata/calibration) against
 // its ground truth (testdata/rig.yaml, testdata/calibration_gt/board_poses.json): detection error
-// on the renders, and issue 3's accuracy targets.
+// on the renders, and the calibration accuracy targets (focal 0.2%, principal point 1 px, centre
+// 3 mm, rotation 0.05 deg).
 
 #include <gtest/gtest.h>
 
@@ -139,7 +140,7 @@ RigComparison Calibrate(const Fixture& fx, const TakeDetections& det, const char
   Rig rig;
   std::string error;
   const bool ok = CalibrateRig(fx.board, det, options, &rig, summary, &error);
-  EXPECT_TRUE(ok) << label << ": " << error << " / " << summary->termination;
+  EXPECT_TRUE(ok) << label << ": " << error << " / " << summary->TerminationText();
   if (!summary->success) return RigComparison();
   const RigComparison cmp = CompareRigs(fx.truth, rig);
   std::printf("[%s] RMS %.3f px; %s\n%s\n", label, summary->rms_px, cmp.BriefReport().c_str(),

@@ -143,7 +143,7 @@ TEST(RigCalibrator, RecoversEightCameraRingFacingEachOther) {
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &summary, &error)) << error;
   std::printf("%s\n", summary.BriefReport().c_str());
   ASSERT_EQ(rig.cameras.size(), truth.size());
-  // Tolerances of issue 3 (the injected noise is 0.2 px; they hold with margin).
+  // The calibration accuracy tolerances (the injected noise is 0.2 px; they hold with margin).
   const double kFocalRel = 0.002, kPrincipalPx = 1.0, kCentreM = 0.003, kRotationDeg = 0.05;
   for (size_t c = 0; c < truth.size(); ++c) {
     const Camera& e = rig.cameras[c];
@@ -345,7 +345,7 @@ TEST(RigCalibrator, EstimatesTimeOffsetsOfUnsynchronisedCameras) {
     EXPECT_NEAR(timed.cameras[c].time_offset_ms, 1e3 * (offset_s[c] - offset_s[0]),
                 kOffsetToleranceMs)
         << truth[c].name;
-  // The poses meet issue 3's centre target; rotations within 0.1 deg: this one smooth pass
+  // The poses meet the 3 mm centre target; rotations within 0.1 deg: this one smooth pass
   // constrains the principal points less than scattered poses do (the same path seen by
   // synchronised cameras gave 3.6 mm and 0.051 deg, measured), and rotation follows them.
   for (size_t c = 0; c < truth.size(); ++c) {
