@@ -16,7 +16,7 @@ if(MVCAP_WITH_ARAVIS)
   target_compile_options(capture_bench PRIVATE ${MVCAP_WARNINGS})
 endif()
 
-# calibration/ (issue 3): board detection frames/s, 8-camera ring calibration.
+# calibration/: board detection frames/s, 8-camera ring calibration.
 add_executable(calibration_bench calibration_bench.cc)
 target_link_libraries(calibration_bench PRIVATE mvcap::calibration opencv_imgproc benchmark::benchmark_main)
 target_compile_options(calibration_bench PRIVATE ${MVCAP_WARNINGS})
@@ -25,6 +25,11 @@ target_compile_options(calibration_bench PRIVATE ${MVCAP_WARNINGS})
 add_executable(calibration_uncertainty_seeds calibration_uncertainty_seeds.cc)
 target_link_libraries(calibration_uncertainty_seeds PRIVATE mvcap::studio mvcap::calibration)
 target_compile_options(calibration_uncertainty_seeds PRIVATE ${MVCAP_WARNINGS})
+# calibration/: the caliscope session against caliscope's rig, whole and split in halves
+# (measures whether the reported uncertainty covers the differences between runs).
+add_executable(calibration_caliscope_sessions calibration_caliscope_sessions.cc)
+target_link_libraries(calibration_caliscope_sessions PRIVATE mvcap::calibration mvcap::capture)
+target_compile_options(calibration_caliscope_sessions PRIVATE ${MVCAP_WARNINGS})
 
 # tracking/ (issue 5): silhouettes + pose fitting, 8 cameras at 640x480.
 add_executable(tracking_bench tracking_bench.cc)

@@ -1,6 +1,6 @@
 // calibration/: do the reported standard deviations match the actual errors? Regenerates the
-// synthetic studio's fixtures with other sensor-noise seeds (FixtureOptions::seed; about 40 s per
-// seed on 2 cores, kept in OUT_DIR/seed<N> for re-runs), calibrates each calibration take with
+// synthetic studio's fixtures with other sensor-noise seeds (FixtureOptions::seed; a 2-frame
+// performance take, kept in OUT_DIR/seed<N> for re-runs), calibrates each calibration take with
 // the default options, and compares every camera's errors against the ground truth, in the gauge
 // of the first camera (intrinsics; rotation and centre relative to it), with the reported
 // uncertainty. Prints per quantity the RMS of the actual errors over seeds and cameras, the RMS
@@ -47,6 +47,9 @@ bool EnsureFixture(const fs::path& dir, uint64_t seed) {
   if (fs::exists(dir / "MANIFEST.sha256")) return true;
   FixtureOptions o;
   o.seed = seed;
+  // Only the calibration take is read here: the shortest performance take keeps a seed's
+  // generation mostly to the calibration take's rendering.
+  o.performance_frames = 2;
   FixtureReport report;
   std::string error;
   std::printf("generating seed %llu into %s\n", static_cast<unsigned long long>(seed), dir.c_str());

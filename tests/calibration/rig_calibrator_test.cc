@@ -164,6 +164,7 @@ TEST(RigCalibrator, RecoversEightCameraRingFacingEachOther) {
   // less the fitted degrees of freedom.
   EXPECT_NEAR(summary.rms_px, kNoisePx * std::sqrt(2.0), 0.1 * kNoisePx * std::sqrt(2.0));
   EXPECT_GE(summary.weakest_camera, 0);
+  EXPECT_EQ(summary.termination, RigCalibrationTermination::kConverged) << summary.TerminationText();
   EXPECT_NE(summary.BriefReport().find("Weakest camera"), std::string::npos);
   // Per-pair RMS: every pair's shared corners fit like the rest (same noise), within 25%.
   ASSERT_FALSE(summary.pairs.empty());
@@ -253,6 +254,9 @@ TEST(RigCalibrator, NamesCameraThatNeverSeesTheBoard) {
   EXPECT_NE(error.find("camera cam03"), std::string::npos) << error;
   EXPECT_NE(error.find("never sees the board"), std::string::npos) << error;
   EXPECT_FALSE(summary.success);
+  EXPECT_EQ(summary.termination, RigCalibrationTermination::kFailed);
+  EXPECT_EQ(summary.message, error);
+  EXPECT_EQ(summary.BriefReport(), "Rig calibration failed: " + error);
 }
 
 TEST(RigCalibrator, NamesCameraWithNoSharedFrames) {

@@ -1,0 +1,170 @@
+// calibration/: the caliscope 4-webcam session (../shared/data/calibration/caliscope_charuco_4cam)
+// against caliscope's own rig (camera_array.toml), and whether the reported uncertainty covers
+// what changes between runs. Sessions: all framesets, and each half of them (two independent
+// takes of the same rig). Per session two calibrations, both with the cameras' time offsets
+// estimated: self-calibrated (intrinsics from these videos) and with caliscope's intrinsics held
+// fixed. Prints, per camera, the RMS, the relative rotation and baseline against caliscope's rig,
+// and the normalised differences |a - b| / sigma:
+//   - self-calibrated vs caliscope's intrinsics (sigma: the self-calibrated run's reported std);
+//   - first half vs second half (sigma: both halves' reported std combined, the halves being
+//     independent data).
+// Not a Google Benchmark: one measurement on real data.
+//
+//   calibration_caliscope_sessions DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp]
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "calibration/board_detector.h"
+#include "calibration/rig_calibrator.h"
+#include "calibration/rig_convert.h"
+#include "capture/take.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Run {
+  std::string label;
+  Rig rig;
+  RigCalibrationSummary summary;
+};
+
+bool LoadDetections(const fs::path& data, const Board& board, const std::string& cache,
+                    TakeDetections* det, std::string* error) {
+  if (fs::exists(cache) && ReadDetections(cache, board, det, error)) return true;
+  Take take;
+  ReadTakeOptions read_options;
+  read_options.verify_frames = false;
+  if (!ReadTake((data / "calibration" / "extrinsic").string(), read_options, &take, error) ||
+      !DetectBoardInTake(take, board, TakeDetectionOptions(), det, error))
+    return false;
+  return WriteDetections(cache, board, *det, error);
+}
+
+// The detections with every frame outside [first, last) marked "not processed".
+TakeDetections FrameRange(const TakeDetections& det, int64_t first, int64_t last) {
+  TakeDetections out = det;
+  for (auto& cam : out.per_camera)
+    for (int64_t f = 0; f < static_cast<int64_t>(cam.size()); ++f)
+      if (f < first || f >= last) {
+        cam[f] = BoardDetection();
+        cam[f].rejected = "not processed";
+      }
+  return out;
+}
+
+Rigid3d Relative(const Rig& rig, int c) {
+  return rig.cameras[c].cam_from_world * rig.cameras[0].cam_from_world.Inverse();
+}
+
+void PrintRun(const Run& r, const Rig& ref) {
+  const RigCalibrationSummary& s = r.summary;
+  std::printf("%s: %s\n", r.label.c_str(), s.BriefReport().c_str());
+  for (size_t c = 0; c < r.rig.cameras.size(); ++c) {
+    const CameraUncertainty& u = s.uncertainty.cameras[c];
+    std::printf("  %s: RMS %.3f px (systematic %.3f), fx %.1f +- %.1f px (caliscope %.1f), offset %+.1f ms",
+                r.rig.cameras[c].name.c_str(), s.cameras[c].rms_px, s.cameras[c].systematic_rms_px,
+                r.rig.cameras[c].fx(), u.fx_std_px, ref.cameras[c].fx(), s.cameras[c].time_offset_ms);
+    if (c > 0) {
+      const Rigid3d mine = Relative(r.rig, static_cast<int>(c)), theirs = Relative(ref, static_cast<int>(c));
+      const double b_mine = mine.translation.norm(), b_theirs = theirs.translation.norm();
+      std::printf("; vs caliscope: rotation %.3f deg (std %.3f), baseline %+.2f%% (std %.2f%%)",
+                  RotationDifferenceDeg(mine, theirs), u.rotation_std_deg,
+                  100 * (b_mine / b_theirs - 1), 0.1 * u.centre_std_mm / b_theirs);
+    }
+    std::printf("\n");
+  }
+  if (s.board_warp_estimated)
+    std::printf("  board warp: w_x %.2f +- %.2f mm, w_y %.2f +- %.2f mm\n", 1e3 * s.board_warp_m.x(),
+                1e3 * s.board_warp_std_m.x(), 1e3 * s.board_warp_m.y(), 1e3 * s.board_warp_std_m.y());
+  for (const std::string& w : s.uncertainty.warnings) std::printf("  warning: %s\n", w.c_str());
+}
+
+// Per camera |a - b| in units of the given sigma for fx, the relative rotation and the baseline;
+// sigma_b_weight 0 uses a's std alone, 1 combines both runs' std in quadrature.
+double CompareRuns(const Run& a, const Run& b, double sigma_b_weight) {
+  std::printf("%s vs %s (sigma: %s):\n", a.label.c_str(), b.label.c_str(),
+              sigma_b_weight > 0 ? "both runs' std combined" : std::string("std of " + a.label).c_str());
+  double worst = 0;
+  const auto combine = [&](double sa, double sb) { return std::sqrt(sa * sa + sigma_b_weight * sb * sb); };
+  for (size_t c = 0; c < a.rig.cameras.size(); ++c) {
+    const CameraUncertainty& ua = a.summary.uncertainty.cameras[c];
+    const CameraUncertainty& ub = b.summary.uncertainty.cameras[c];
+    const double z_fx = std::abs(a.rig.cameras[c].fx() - b.rig.cameras[c].fx()) / combine(ua.fx_std_px, ub.fx_std_px);
+    std::printf("  %s: fx %.1f vs %.1f px: %.2f sigma", a.rig.cameras[c].name.c_str(), a.rig.cameras[c].fx(),
+                b.rig.cameras[c].fx(), z_fx);
+    if (!ua.intrinsics_fixed) worst = std::max(worst, z_fx);
+    if (c > 0) {
+      const Rigid3d ra = Relative(a.rig, static_cast<int>(c)), rb = Relative(b.rig, static_cast<int>(c));
+      const double drot = RotationDifferenceDeg(ra, rb);
+      const double dbase_mm = 1e3 * std::abs(ra.translation.norm() - rb.translation.norm());
+      const double z_rot = drot / combine(ua.rotation_std_deg, ub.rotation_std_deg);
+      const double z_base = dbase_mm / combine(ua.centre_std_mm, ub.centre_std_mm);
+      std::printf("; rotation %.3f deg: %.2f sigma; baseline %.1f mm: %.2f sigma", drot, z_rot, dbase_mm, z_base);
+      worst = std::max({worst, z_rot, z_base});
+    }
+    std::printf("\n");
+  }
+  std::printf("  worst: %.2f sigma\n", worst);
+  return worst;
+}
+
+int Main(int argc, char** argv) {
+  if (argc < 4) {
+    std::fprintf(stderr, "usage: %s DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp]\n", argv[0]);
+    return 2;
+  }
+  const fs::path data = argv[1];
+  const bool board_warp = argc > 4 && std::strcmp(argv[4], "--board-warp") == 0;
+  std::string error;
+  Board board;
+  Rig ref;
+  TakeDetections det;
+  if (!ReadBoard(argv[2], &board, &error) ||
+      !ReadRigAs((data / "camera_array.toml").string(), RigFormat::kCameraArrayToml, {}, &ref, &error) ||
+      !LoadDetections(data, board, argv[3], &det, &error)) {
+    std::fprintf(stderr, "mvcap: error: %s\n", error.c_str());
+    return 1;
+  }
+  const int64_t half = det.num_frames / 2;
+  const std::vector<std::pair<std::string, TakeDetections>> sessions = {
+      {"all", det}, {"first half", FrameRange(det, 0, half)}, {"second half", FrameRange(det, half, det.num_frames)}};
+  std::vector<Run> self, given;
+  for (const auto& [name, d] : sessions) {
+    RigCalibrationOptions options;
+    options.estimate_time_offsets = true;
+    options.estimate_board_warp = board_warp;
+    Run s{name + ", self-calibrated", {}, {}};
+    if (!CalibrateRig(board, d, options, &s.rig, &s.summary, &error)) {
+      std::fprintf(stderr, "mvcap: error: %s: %s\n", s.label.c_str(), error.c_str());
+      return 1;
+    }
+    PrintRun(s, ref);
+    options.initial_intrinsics = ref;
+    options.refine_intrinsics = false;
+    Run g{name + ", caliscope intrinsics", {}, {}};
+    if (!CalibrateRig(board, d, options, &g.rig, &g.summary, &error)) {
+      std::fprintf(stderr, "mvcap: error: %s: %s\n", g.label.c_str(), error.c_str());
+      return 1;
+    }
+    PrintRun(g, ref);
+    self.push_back(std::move(s));
+    given.push_back(std::move(g));
+  }
+  for (size_t i = 0; i < sessions.size(); ++i) CompareRuns(self[i], given[i], 0.0);
+  CompareRuns(self[1], self[2], 1.0);
+  CompareRuns(given[1], given[2], 1.0);
+  return 0;
+}
+
+}  // namespace
+}  // namespace mvcap
+
+int main(int argc, char** argv) { return mvcap::Main(argc, argv); }
