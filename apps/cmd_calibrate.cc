@@ -26,7 +26,7 @@ struct CalibrateArgs {
   int floor_frame = -1;
   int num_dist = 5;
   bool fix_principal_point = false, fix_aspect_ratio = false, zero_tangential = false;
-  bool fix_intrinsics = false, redetect = false, time_offsets = false;
+  bool fix_intrinsics = false, redetect = false, time_offsets = false, rolling_shutter = false;
   int frame_step = 1;
   int threads = 2;
   int max_frames = 40;
@@ -182,7 +182,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   options.intrinsics.zero_tangential = a.zero_tangential;
   options.intrinsics.max_frames = a.max_frames;
   options.refine_intrinsics = !a.fix_intrinsics;
-  options.estimate_time_offsets = a.time_offsets;
+  options.estimate_time_offsets = a.time_offsets || a.rolling_shutter;
+  options.estimate_rolling_shutter = a.rolling_shutter;
   options.estimate_board_warp = a.board_warp;
   options.floor_frame = a.floor_frame;
   options.num_threads = a.threads;
@@ -258,6 +259,10 @@ void RunCalibrate(const CalibrateArgs& a) {
   for (const CameraCalibrationStats& c : summary.cameras)
     spdlog::info("{}: intrinsics {}; systematic residual (RMS of the per-cell means) {:.3f} px", c.name,
                  c.intrinsics_source, c.systematic_rms_px);
+  if (summary.rolling_shutter_estimated)
+    for (const CameraCalibrationStats& c : summary.cameras)
+      spdlog::info("{}: readout {:+.1f} +- {:.1f} ms (top to bottom row)", c.name, c.readout_ms,
+                   c.readout_std_ms);
   if (summary.board_warp_estimated)
     spdlog::info("board warp: w_x {:.2f} +- {:.2f} mm, w_y {:.2f} +- {:.2f} mm", 1e3 * summary.board_warp_m.x(),
                  1e3 * summary.board_warp_std_m.x(), 1e3 * summary.board_warp_m.y(),
@@ -296,6 +301,8 @@ void RegisterCalibrateCommand(CLI::App& app) {
   cmd->add_flag(
       "--estimate-time-offsets", a->time_offsets,
       "Estimate each camera's offset from its timestamps (unsynchronised cameras, moving board)");
+  cmd->add_flag("--estimate-rolling-shutter", a->rolling_shutter,
+                "Also estimate each camera's rolling-shutter readout time (implies --estimate-time-offsets)");
   cmd->add_flag("--board-warp", a->board_warp,
                 "Estimate the board's warp (a two-parameter paraboloid, as a printed board bends)");
   cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")

@@ -3,14 +3,15 @@
 // what changes between runs. Sessions: all framesets, and each half of them (two independent
 // takes of the same rig). Per session two calibrations, both with the cameras' time offsets
 // estimated: self-calibrated (intrinsics from these videos) and with caliscope's intrinsics held
-// fixed. Prints, per camera, the RMS, the relative rotation and baseline against caliscope's rig,
+// fixed. The halves split at the middle of the framesets that two or more cameras saw. Prints,
+// per camera, the RMS, the relative rotation and baseline against caliscope's rig,
 // and the normalised differences |a - b| / sigma:
 //   - self-calibrated vs caliscope's intrinsics (sigma: the self-calibrated run's reported std);
 //   - first half vs second half (sigma: both halves' reported std combined, the halves being
 //     independent data).
 // Not a Google Benchmark: one measurement on real data.
 //
-//   calibration_caliscope_sessions DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp]
+//   calibration_caliscope_sessions DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp] [--rolling-shutter]
 
 #include <algorithm>
 #include <cmath>
@@ -60,6 +61,18 @@ TakeDetections FrameRange(const TakeDetections& det, int64_t first, int64_t last
   return out;
 }
 
+// The median of the frames where at least two cameras saw the board: the halves before and after
+// it hold as many shared framesets each (the board reaches some cameras only late in the take).
+int64_t MiddleSharedFrame(const TakeDetections& det) {
+  std::vector<int64_t> shared;
+  for (int64_t f = 0; f < det.num_frames; ++f) {
+    int seen = 0;
+    for (const auto& cam : det.per_camera) seen += cam[f].ok();
+    if (seen >= 2) shared.push_back(f);
+  }
+  return shared.empty() ? det.num_frames / 2 : shared[shared.size() / 2];
+}
+
 Rigid3d Relative(const Rig& rig, int c) {
   return rig.cameras[c].cam_from_world * rig.cameras[0].cam_from_world.Inverse();
 }
@@ -81,6 +94,9 @@ void PrintRun(const Run& r, const Rig& ref) {
     }
     std::printf("\n");
   }
+  if (s.rolling_shutter_estimated)
+    for (const CameraCalibrationStats& c : s.cameras)
+      std::printf("  %s: readout %+.1f +- %.1f ms\n", c.name.c_str(), c.readout_ms, c.readout_std_ms);
   if (s.board_warp_estimated)
     std::printf("  board warp: w_x %.2f +- %.2f mm, w_y %.2f +- %.2f mm\n", 1e3 * s.board_warp_m.x(),
                 1e3 * s.board_warp_std_m.x(), 1e3 * s.board_warp_m.y(), 1e3 * s.board_warp_std_m.y());
@@ -117,12 +133,17 @@ double CompareRuns(const Run& a, const Run& b, double sigma_b_weight) {
 }
 
 int Main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   if (argc < 4) {
-    std::fprintf(stderr, "usage: %s DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp] [--rolling-shutter]\n", argv[0]);
     return 2;
   }
   const fs::path data = argv[1];
-  const bool board_warp = argc > 4 && std::strcmp(argv[4], "--board-warp") == 0;
+  bool board_warp = false, rolling_shutter = false;
+  for (int i = 4; i < argc; ++i) {
+    board_warp |= std::strcmp(argv[i], "--board-warp") == 0;
+    rolling_shutter |= std::strcmp(argv[i], "--rolling-shutter") == 0;
+  }
   std::string error;
   Board board;
   Rig ref;
@@ -133,14 +154,17 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "mvcap: error: %s\n", error.c_str());
     return 1;
   }
-  const int64_t half = det.num_frames / 2;
+  const int64_t half = MiddleSharedFrame(det);
   const std::vector<std::pair<std::string, TakeDetections>> sessions = {
       {"all", det}, {"first half", FrameRange(det, 0, half)}, {"second half", FrameRange(det, half, det.num_frames)}};
+  std::printf("halves: frames 0..%lld and %lld..%lld\n", static_cast<long long>(half - 1),
+              static_cast<long long>(half), static_cast<long long>(det.num_frames - 1));
   std::vector<Run> self, given;
   for (const auto& [name, d] : sessions) {
     RigCalibrationOptions options;
     options.estimate_time_offsets = true;
     options.estimate_board_warp = board_warp;
+    options.estimate_rolling_shutter = rolling_shutter;
     Run s{name + ", self-calibrated", {}, {}};
     if (!CalibrateRig(board, d, options, &s.rig, &s.summary, &error)) {
       std::fprintf(stderr, "mvcap: error: %s: %s\n", s.label.c_str(), error.c_str());

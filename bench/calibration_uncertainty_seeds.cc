@@ -1,5 +1,5 @@
 // calibration/: do the reported standard deviations match the actual errors? Regenerates the
-// synthetic studio's fixtures with other sensor-noise seeds (FixtureOptions::seed; a 2-frame
+// synthetic studio's fixtures with other sensor-noise seeds (FixtureOptions::seed; a 10-frame
 // performance take, kept in OUT_DIR/seed<N> for re-runs), calibrates each calibration take with
 // the default options, and compares every camera's errors against the ground truth, in the gauge
 // of the first camera (intrinsics; rotation and centre relative to it), with the reported
@@ -49,7 +49,7 @@ bool EnsureFixture(const fs::path& dir, uint64_t seed) {
   o.seed = seed;
   // Only the calibration take is read here: the shortest performance take keeps a seed's
   // generation mostly to the calibration take's rendering.
-  o.performance_frames = 2;
+  o.performance_frames = 10;  // PerformanceMotion needs 10
   FixtureReport report;
   std::string error;
   std::printf("generating seed %llu into %s\n", static_cast<unsigned long long>(seed), dir.c_str());

@@ -85,6 +85,10 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"intrinsics_rms_px", st.intrinsics_rms_px},
                           {"intrinsics_source", st.intrinsics_source}};
     if (s.time_offsets_estimated) cam["time_offset_ms"] = st.time_offset_ms;
+    if (s.rolling_shutter_estimated) {
+      cam["readout_ms"] = st.readout_ms;
+      cam["readout_std_ms"] = st.readout_std_ms;
+    }
     cam["systematic_rms_px"] = st.systematic_rms_px;
     nlohmann::json mean_px = nlohmann::json::array();
     for (const Eigen::Vector2d& r : st.residual_map_px) mean_px.push_back({r.x(), r.y()});

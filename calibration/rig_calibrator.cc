@@ -34,6 +34,7 @@ struct View {
   // px/s^2, and the frameset's reference time minus this camera's logged capture time, s.
   std::vector<Eigen::Vector2d> velocity_px_s, acceleration_px_s2;
   double dt_s = 0;
+  double centre_row_px = 0;  // the image's middle row (rolling shutter: rows read from it)
 };
 
 // Reprojection of one board corner: board -> world -> camera -> pixels.
@@ -41,21 +42,25 @@ template <int kDistBlock>
 struct CornerCost {
   CornerCost(const Eigen::Vector3d& x_in_board, const Eigen::Vector2d& observed, int num_dist,
              double fixed_aspect, const Eigen::Vector2d& velocity_px_s,
-             const Eigen::Vector2d& acceleration_px_s2, double dt_s)
+             const Eigen::Vector2d& acceleration_px_s2, double dt_s, double row_from_centre_px)
       : x_in_board(x_in_board),
         observed(observed),
         num_dist(num_dist),
         fixed_aspect(fixed_aspect),
         velocity_px_s(velocity_px_s),
         acceleration_px_s2(acceleration_px_s2),
-        dt_s(dt_s) {}
+        dt_s(dt_s),
+        row_from_centre_px(row_from_centre_px) {}
 
   // The board pose is the one at the frameset's reference time; the corner was seen at the
   // camera's logged time plus its offset, so it is compared with the observation moved along its
-  // image trajectory (velocity and acceleration) by s = reference - logged - offset.
+  // image trajectory (velocity and acceleration) by s = reference - logged - offset. A rolling
+  // shutter reads its rows one line time apart: the corner's row was read line_time * (row -
+  // middle row) after the frame's (middle) time.
   template <typename T>
   bool operator()(const T* intr, const T* dist, const T* q_cam, const T* t_cam, const T* q_board,
-                  const T* t_board, const T* time_offset_s, const T* warp, T* residual) const {
+                  const T* t_board, const T* time_offset_s, const T* line_time_s, const T* warp,
+                  T* residual) const {
     // A bent board: the corner moves along the board's z by the two-parameter paraboloid.
     const T x[3] = {T(x_in_board.x()), T(x_in_board.y()),
                     T(x_in_board.z()) + warp[0] * T(warp_basis.x()) + warp[1] * T(warp_basis.y())};
@@ -67,7 +72,7 @@ struct CornerCost {
     const T in[4] = {intr[0], fixed_aspect > 0 ? intr[0] * T(fixed_aspect) : intr[1], intr[2], intr[3]};
     T px[2];
     ProjectInCam(in, dist, num_dist, x_in_cam, px);
-    const T shift_s = T(dt_s) - time_offset_s[0];
+    const T shift_s = T(dt_s) - time_offset_s[0] - line_time_s[0] * T(row_from_centre_px);
     const T half_s2 = T(0.5) * shift_s * shift_s;
     residual[0] = px[0] - (T(observed.x()) + T(velocity_px_s.x()) * shift_s +
                            T(acceleration_px_s2.x()) * half_s2);
@@ -85,15 +90,17 @@ struct CornerCost {
   double fixed_aspect;
   Eigen::Vector2d velocity_px_s, acceleration_px_s2;
   double dt_s;
+  double row_from_centre_px;
 };
 
 template <int kDistBlock>
 CornerCost<kDistBlock>* NewCornerCost(const Eigen::Vector3d& X, const Eigen::Vector2d& warp_basis,
                                       const Eigen::Vector2d& obs, int num_dist, double fixed_aspect,
                                       const Eigen::Vector2d& velocity_px_s,
-                                      const Eigen::Vector2d& acceleration_px_s2, double dt_s) {
+                                      const Eigen::Vector2d& acceleration_px_s2, double dt_s,
+                                      double row_from_centre_px) {
   auto* cost = new CornerCost<kDistBlock>(X, obs, num_dist, fixed_aspect, velocity_px_s,
-                                          acceleration_px_s2, dt_s);
+                                          acceleration_px_s2, dt_s, row_from_centre_px);
   cost->warp_basis = warp_basis;
   return cost;
 }
@@ -108,25 +115,26 @@ Eigen::Vector2d WarpBasis(const Board& board, const Eigen::Vector3d& x_in_board)
 ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X, const Eigen::Vector2d& warp_basis,
                               const Eigen::Vector2d& obs, double fixed_aspect,
                               const Eigen::Vector2d& velocity_px_s,
-                              const Eigen::Vector2d& acceleration_px_s2, double dt_s) {
+                              const Eigen::Vector2d& acceleration_px_s2, double dt_s,
+                              double row_from_centre_px) {
   switch (num_dist) {
     case 0:
     case 1:
-      return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3, 1, 2>(
+      return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<1>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s));
+                            acceleration_px_s2, dt_s, row_from_centre_px));
     case 4:
-      return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3, 1, 2>(
+      return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<4>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s));
+                            acceleration_px_s2, dt_s, row_from_centre_px));
     case 5:
-      return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3, 1, 2>(
+      return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<5>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s));
+                            acceleration_px_s2, dt_s, row_from_centre_px));
     case 8:
-      return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3, 1, 2>(
+      return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<8>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s));
+                            acceleration_px_s2, dt_s, row_from_centre_px));
   }
   throw std::invalid_argument("CalibrateRig: num_dist must be 0, 4, 5 or 8");
 }
@@ -157,6 +165,7 @@ struct CamParams {
   double aspect = -1;  // > 0 when fy = aspect * fx is kept fixed
   PoseParams cam_from_world;
   double time_offset_s = 0;
+  double line_time_s = 0;  // rolling shutter: time between two rows (estimate_rolling_shutter)
 };
 
 // The bundle adjustment's parameter blocks. The world is the solve frame (camera 0's frame) until
@@ -219,11 +228,11 @@ Eigen::Vector2d CornerResidual(const Board& board, const Eigen::MatrixX3d& corne
                                size_t k, const CamParams& c, const PoseParams& world_from_board,
                                const double* board_warp_m, int nd) {
   CornerCost<8> cost(corners.row(v.ids[k]).transpose(), v.px[k], nd, c.aspect, v.velocity_px_s[k],
-                     v.acceleration_px_s2[k], v.dt_s);
+                     v.acceleration_px_s2[k], v.dt_s, v.px[k].y() - v.centre_row_px);
   cost.warp_basis = WarpBasis(board, cost.x_in_board);
   double r[2];
   cost(c.intr, c.dist, c.cam_from_world.q, c.cam_from_world.t, world_from_board.q,
-       world_from_board.t, &c.time_offset_s, board_warp_m, r);
+       world_from_board.t, &c.time_offset_s, &c.line_time_s, board_warp_m, r);
   return Eigen::Vector2d(r[0], r[1]);
 }
 
@@ -643,6 +652,7 @@ bool SolveViewPoses(const Board& board, const TakeDetections& detections,
       }
       v->cam = c;
       v->frame = static_cast<int>(f);
+      v->centre_row_px = 0.5 * (detections.image_heights[c] - 1);
       views->push_back(std::move(*v));
     }
   }
@@ -878,9 +888,11 @@ void AddCornerResiduals(const Board& board, const std::vector<View>& views, int 
       if (!v.inlier[k]) continue;
       const Eigen::Vector3d x = corners.row(v.ids[k]).transpose();
       problem->AddResidualBlock(MakeCost(nd, x, WarpBasis(board, x), v.px[k], c.aspect,
-                                         v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s),
+                                         v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s,
+                                         v.px[k].y() - v.centre_row_px),
                                 &parts->loss, c.intr, c.dist, c.cam_from_world.q,
-                                c.cam_from_world.t, b.q, b.t, &c.time_offset_s, params->board_warp_m);
+                                c.cam_from_world.t, b.q, b.t, &c.time_offset_s, &c.line_time_s,
+                                params->board_warp_m);
     }
   }
 }
@@ -925,10 +937,11 @@ void ConfigureIntrinsicsBlocks(const TakeDetections& detections, const RigCalibr
 
 // Gauge: camera 0 is the world frame during the solve; the board fixes the scale. A common time
 // offset of all cameras is absorbed by the board poses, so camera 0's stays 0; the others are
-// bounded (or constant without the time model). Board rotations on their manifold; the warp
-// constant unless estimated.
-void ConfigureGaugeAndGlobals(const RigCalibrationOptions& options, ProblemParts* parts,
-                              SolveParams* params, ceres::Problem* problem) {
+// bounded (or constant without the time model). Every camera's line time is bounded by
+// max_readout_s over its rows (constant unless estimate_rolling_shutter). Board rotations on
+// their manifold; the warp constant unless estimated.
+void ConfigureGaugeAndGlobals(const TakeDetections& detections, const RigCalibrationOptions& options,
+                              ProblemParts* parts, SolveParams* params, ceres::Problem* problem) {
   std::vector<CamParams>& cp = params->cameras;
   problem->SetParameterBlockConstant(cp[0].cam_from_world.q);
   problem->SetParameterBlockConstant(cp[0].cam_from_world.t);
@@ -940,6 +953,16 @@ void ConfigureGaugeAndGlobals(const RigCalibrationOptions& options, ProblemParts
       problem->SetParameterLowerBound(&cp[c].time_offset_s, 0, -options.max_time_offset_s);
       problem->SetParameterUpperBound(&cp[c].time_offset_s, 0, options.max_time_offset_s);
     }
+  }
+  for (size_t c = 0; c < cp.size(); ++c) {
+    if (!problem->HasParameterBlock(&cp[c].line_time_s)) continue;
+    if (!options.estimate_rolling_shutter) {
+      problem->SetParameterBlockConstant(&cp[c].line_time_s);
+      continue;
+    }
+    const double max_line_time_s = options.max_readout_s / detections.image_heights[c];
+    problem->SetParameterLowerBound(&cp[c].line_time_s, 0, -max_line_time_s);
+    problem->SetParameterUpperBound(&cp[c].line_time_s, 0, max_line_time_s);
   }
   for (auto& [f, b] : params->world_from_board)
     if (problem->HasParameterBlock(b.q)) problem->SetManifold(b.q, &parts->quat);
@@ -1064,10 +1087,12 @@ void FillPairStats(const std::vector<View>& views, const ViewGraph& graph,
 
 // The covariances of the final solve's camera parameters (unit residual variance, and clustered
 // by frame), with the board poses eliminated; sigma from the inliers' squared errors
-// `inlier_sq_px2` over the degrees of freedom, and the board warp's standard deviation. On a
+// `inlier_sq_px2` over the degrees of freedom, and the standard deviations of the board warp and
+// (estimate_rolling_shutter) of each camera's readout time (the line times' blocks). On a
 // failure the covariances stay empty and the uncertainty's message says why.
 void ComputeCovariances(const ceres::Solver::Summary& ceres_summary, double inlier_sq_px2,
-                        const RigCalibrationOptions& options, ceres::Problem* problem,
+                        const TakeDetections& detections, const RigCalibrationOptions& options,
+                        ceres::Problem* problem,
                         SolveParams* params, std::vector<Eigen::MatrixXd>* covariances,
                         std::vector<Eigen::MatrixXd>* robust_covariances,
                         RigCalibrationSummary* summary) {
@@ -1077,6 +1102,7 @@ void ComputeCovariances(const ceres::Solver::Summary& ceres_summary, double inli
     blocks.cameras.push_back({p.intr, p.dist, p.cam_from_world.q, p.cam_from_world.t,
                               &p.time_offset_s, nd, p.aspect});
   blocks.global.push_back(params->board_warp_m);
+  for (CamParams& p : params->cameras) blocks.global.push_back(&p.line_time_s);
   for (auto& [f, b] : params->world_from_board) blocks.local.push_back({b.q, b.t});
   std::string why;
   std::vector<Eigen::MatrixXd> global;
@@ -1086,11 +1112,22 @@ void ComputeCovariances(const ceres::Solver::Summary& ceres_summary, double inli
     summary->uncertainty.message = why;
     return;
   }
-  const int dof = ceres_summary.num_residuals - ceres_summary.num_effective_parameters;
+  // Ceres' num_effective_parameters counts constant blocks too; the line times held constant
+  // (rolling shutter off) are left out of it, so that the figures are those of the model
+  // without them.
+  const int constant_line_times =
+      options.estimate_rolling_shutter ? 0 : static_cast<int>(params->cameras.size());
+  const int parameters = ceres_summary.num_effective_parameters - constant_line_times;
+  const int dof = ceres_summary.num_residuals - parameters;
   summary->uncertainty.residuals = ceres_summary.num_residuals;
-  summary->uncertainty.free_parameters = ceres_summary.num_effective_parameters;
+  summary->uncertainty.free_parameters = parameters;
   summary->uncertainty.sigma_px = dof > 0 ? std::sqrt(inlier_sq_px2 / dof) : 0;
   summary->board_warp_std_m = summary->uncertainty.sigma_px * global[0].diagonal().cwiseMax(0).cwiseSqrt();
+  if (!options.estimate_rolling_shutter) return;
+  for (size_t c = 0; c < params->cameras.size(); ++c)
+    summary->cameras[c].readout_std_ms = 1e3 * summary->uncertainty.sigma_px *
+                                         std::sqrt(std::max(global[1 + c](0, 0), 0.0)) *
+                                         detections.image_heights[c];
 }
 
 // The statistics of the final solve of the bundle adjustment, while its problem still lives.
@@ -1106,8 +1143,11 @@ void DescribeFinalSolve(const Board& board, const TakeDetections& detections,
   const double inlier_sq_px2 =
       FillCameraStats(views, view_err, inlier_max_px, *params, detections, summary);
   summary->time_offsets_estimated = options.estimate_time_offsets;
-  for (size_t c = 0; c < params->cameras.size(); ++c)
+  summary->rolling_shutter_estimated = options.estimate_rolling_shutter;
+  for (size_t c = 0; c < params->cameras.size(); ++c) {
     summary->cameras[c].time_offset_ms = 1e3 * params->cameras[c].time_offset_s;
+    summary->cameras[c].readout_ms = 1e3 * params->cameras[c].line_time_s * detections.image_heights[c];
+  }
   FillPairStats(views, graph, view_err, inlier_max_px, *params, summary);
   FillResidualMaps(board, views, *params, view_err, inlier_max_px, detections, nd, summary);
   if (options.estimate_board_warp) {
@@ -1115,7 +1155,7 @@ void DescribeFinalSolve(const Board& board, const TakeDetections& detections,
     summary->board_warp_m = Eigen::Vector2d(params->board_warp_m[0], params->board_warp_m[1]);
   }
   if (options.uncertainty.enabled)
-    ComputeCovariances(ceres_summary, inlier_sq_px2, options, problem, params, covariances,
+    ComputeCovariances(ceres_summary, inlier_sq_px2, detections, options, problem, params, covariances,
                        robust_covariances, summary);
 }
 
@@ -1147,7 +1187,7 @@ bool BundleAdjust(const Board& board, const TakeDetections& detections,
     ceres::Problem problem(popt);
     AddCornerResiduals(board, *views, nd, &parts, params, &problem);
     ConfigureIntrinsicsBlocks(detections, options, &parts, params, &problem);
-    ConfigureGaugeAndGlobals(options, &parts, params, &problem);
+    ConfigureGaugeAndGlobals(detections, options, &parts, params, &problem);
     ceres::Solve(BundleSolverOptions(options), &problem, &ceres_summary);
     if (round == 0) summary->initial_cost = ceres_summary.initial_cost;
     summary->iterations += static_cast<int>(ceres_summary.iterations.size());
@@ -1258,6 +1298,9 @@ void RigCalibrationOptions::Check() const {
         "RigCalibrationOptions: max_time_offset_s and max_velocity_gap_s must be > 0");
   if (max_iterations < 1 || num_threads < 1)
     throw std::invalid_argument("RigCalibrationOptions: max_iterations and num_threads must be >= 1");
+  if (estimate_rolling_shutter && !estimate_time_offsets)
+    throw std::invalid_argument("RigCalibrationOptions: estimate_rolling_shutter needs estimate_time_offsets");
+  if (!(max_readout_s > 0)) throw std::invalid_argument("RigCalibrationOptions: max_readout_s must be > 0");
 }
 
 std::string RigCalibrationSummary::TerminationText() const {
@@ -1291,6 +1334,12 @@ std::string RigCalibrationSummary::BriefReport() const {
     for (size_t c = 1; c < cameras.size(); ++c)
       os << (c > 1 ? "," : "") << " " << cameras[c].name << " "
          << Fmt("%+.1f", cameras[c].time_offset_ms);
+    os << ".";
+  }
+  if (rolling_shutter_estimated) {
+    os << " Readout times (ms, top to bottom row):";
+    for (size_t c = 0; c < cameras.size(); ++c)
+      os << (c ? "," : "") << " " << cameras[c].name << " " << Fmt("%+.1f", cameras[c].readout_ms);
     os << ".";
   }
   if (weakest_camera >= 0) {

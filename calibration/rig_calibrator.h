@@ -62,6 +62,12 @@ struct RigCalibrationOptions {
   double max_time_offset_s = 0.2;  ///< bound on every estimated |offset|
   /// A neighbouring frame further than this from the view (s) gives no image velocity.
   double max_velocity_gap_s = 0.4;
+  /// Rolling shutters (needs estimate_time_offsets): every camera reads its rows one line time
+  /// apart, so a corner on row y was seen line_time * (y - middle row) after the frame's time; one
+  /// line time per camera is estimated in the bundle adjustment, bounded by max_readout_s over
+  /// the image height (a negative one reads bottom to top).
+  bool estimate_rolling_shutter = false;
+  double max_readout_s = 0.1;
   /// A printed board is not flat: estimate one warp for the whole take, each corner moved along
   /// the board's z by w_x (1 - u^2) + w_y (1 - v^2), u and v its position across the board
   /// scaled to [-1, 1] (w > 0: the centre bulges away from the printed side, towards +z).
@@ -89,6 +95,8 @@ struct CameraCalibrationStats {
   /// Estimated offset added to this camera's timestamps (estimate_time_offsets; the first
   /// camera's is 0 by definition), ms.
   double time_offset_ms = 0;
+  /// Estimated readout time, top row to bottom row (estimate_rolling_shutter), ms, and its std.
+  double readout_ms = 0, readout_std_ms = 0;
   /// Mean residual (projected - observed, px) of the inlier corners per cell of a
   /// residual_map_cols x residual_map_rows grid over the image (row-major; 0 where none), with the
   /// corner count per cell; systematic_rms_px is the count-weighted RMS of the cell means over
@@ -140,6 +148,7 @@ struct RigCalibrationSummary {
   std::vector<int> board_frames;
   std::vector<Rigid3d> world_from_board;
   bool time_offsets_estimated = false;
+  bool rolling_shutter_estimated = false;
   bool board_warp_estimated = false;
   Eigen::Vector2d board_warp_m = Eigen::Vector2d::Zero();      ///< w_x, w_y (estimate_board_warp)
   Eigen::Vector2d board_warp_std_m = Eigen::Vector2d::Zero();  ///< their standard deviations
