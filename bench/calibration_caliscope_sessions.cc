@@ -113,10 +113,15 @@ double CompareRuns(const Run& a, const Run& b, double sigma_b_weight) {
   for (size_t c = 0; c < a.rig.cameras.size(); ++c) {
     const CameraUncertainty& ua = a.summary.uncertainty.cameras[c];
     const CameraUncertainty& ub = b.summary.uncertainty.cameras[c];
-    const double z_fx = std::abs(a.rig.cameras[c].fx() - b.rig.cameras[c].fx()) / combine(ua.fx_std_px, ub.fx_std_px);
-    std::printf("  %s: fx %.1f vs %.1f px: %.2f sigma", a.rig.cameras[c].name.c_str(), a.rig.cameras[c].fx(),
-                b.rig.cameras[c].fx(), z_fx);
-    if (!ua.intrinsics_fixed) worst = std::max(worst, z_fx);
+    if (ua.intrinsics_fixed && ub.intrinsics_fixed) {
+      std::printf("  %s: intrinsics fixed", a.rig.cameras[c].name.c_str());
+    } else {
+      const double z_fx = std::abs(a.rig.cameras[c].fx() - b.rig.cameras[c].fx()) /
+                          combine(ua.fx_std_px, ub.fx_std_px);
+      std::printf("  %s: fx %.1f vs %.1f px: %.2f sigma", a.rig.cameras[c].name.c_str(),
+                  a.rig.cameras[c].fx(), b.rig.cameras[c].fx(), z_fx);
+      worst = std::max(worst, z_fx);
+    }
     if (c > 0) {
       const Rigid3d ra = Relative(a.rig, static_cast<int>(c)), rb = Relative(b.rig, static_cast<int>(c));
       const double drot = RotationDifferenceDeg(ra, rb);
