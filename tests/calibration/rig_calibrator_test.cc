@@ -282,7 +282,8 @@ TEST(RigCalibrator, NamesCameraWithNoSharedFrames) {
 // by cameras whose capture times are off their logged times by offset_s[c]: frame f of camera c
 // is logged at f / fps but shows the board at f / fps + offset_s[c].
 TakeDetections ObserveMoving(const Board& board, const std::vector<Camera>& cams, int frames,
-                             double fps, const std::vector<double>& offset_s, std::mt19937* rng) {
+                             double fps, const std::vector<double>& offset_s, std::mt19937* rng,
+                             const std::vector<double>& readout_s = {}) {
   TakeDetections det = NoDetections(cams, frames);
   for (std::vector<int64_t>& ts : det.timestamps_ns)
     for (int f = 0; f < frames; ++f) ts.push_back(std::llround(1e9 * f / fps));
@@ -308,8 +309,21 @@ TakeDetections ObserveMoving(const Board& board, const std::vector<Camera>& cams
   };
   for (int f = 0; f < frames; ++f)
     for (size_t c = 0; c < cams.size(); ++c) {
-      const Rigid3d wfb = world_from_board(f / fps + offset_s[c]);
-      det.per_camera[c][f] = ObserveBoard(board, cams[c], wfb, rng);
+      const double t = f / fps + offset_s[c];
+      det.per_camera[c][f] = ObserveBoard(board, cams[c], world_from_board(t), rng);
+      if (readout_s.empty()) continue;
+      // A rolling shutter reads row y at t + readout (y - middle row) / height: each corner is
+      // re-projected with the board where it was when its (noise-free) row was read.
+      BoardDetection& d = det.per_camera[c][f];
+      const Eigen::MatrixX3d corners = board.CornersInBoard();
+      const double middle_row = 0.5 * (cams[c].image_height - 1);
+      for (size_t k = 0; k < d.ids.size(); ++k) {
+        const Eigen::Vector3d x_in_board = corners.row(d.ids[k]).transpose();
+        const auto row = cams[c].Project(world_from_board(t) * x_in_board);
+        const double t_row = t + readout_s[c] * (row->y() - middle_row) / cams[c].image_height;
+        const auto px = cams[c].Project(world_from_board(t_row) * x_in_board);
+        d.corners_px[k] += *px - *row;
+      }
     }
   return det;
 }
@@ -366,6 +380,47 @@ TEST(RigCalibrator, EstimatesTimeOffsetsOfUnsynchronisedCameras) {
   untimed.timestamps_ns.clear();
   EXPECT_FALSE(CalibrateRig(board, untimed, options, &rig, &timed, &error));
   EXPECT_NE(error.find("timestamps"), std::string::npos) << error;
+}
+
+// Rolling shutters on top of the time offsets: every camera reads its rows over 10-30 ms (one
+// reads bottom to top). The time offsets alone leave a row-dependent misfit; the line-time model
+// recovers each readout and brings the RMS back to the noise.
+TEST(RigCalibrator, EstimatesRollingShutterReadouts) {
+  std::mt19937 rng(7);
+  const Board board = RingBoard();
+  const std::vector<Camera> truth = RingCameras(&rng);
+  const std::vector<double> offset_s = {0.0, 0.025, -0.040, 0.010, -0.015, 0.035, 0.0, -0.030};
+  const std::vector<double> readout_s = {0.030, 0.020, 0.010, 0.025, -0.020, 0.030, 0.015, 0.020};
+  const double kFps = 15.0;
+  const TakeDetections det = ObserveMoving(board, truth, 240, kFps, offset_s, &rng, readout_s);
+  RigCalibrationOptions options;
+  options.estimate_time_offsets = true;
+  Rig rig;
+  RigCalibrationSummary offsets_only, shutter;
+  std::string error;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &offsets_only, &error)) << error;
+  options.estimate_rolling_shutter = true;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &shutter, &error)) << error;
+  std::printf("time offsets only: %s\nwith rolling shutter: %s\n", offsets_only.BriefReport().c_str(),
+              shutter.BriefReport().c_str());
+  ASSERT_TRUE(shutter.rolling_shutter_estimated);
+  const double noise_rms_px = kNoisePx * std::sqrt(2.0);
+  EXPECT_GT(offsets_only.rms_px, 1.5 * noise_rms_px);
+  EXPECT_NEAR(shutter.rms_px, noise_rms_px, 0.2 * noise_rms_px);
+  // Readouts to 2 ms: an error d moves a corner on the top or bottom row by d / 2 times its
+  // image speed (100-300 px/s: 0.05-0.15 px per ms), above the 0.05 px noise over ~100 views.
+  const double kReadoutToleranceMs = 2.0;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    std::printf("%s: readout %.2f ms (true %.1f) +- %.2f ms, offset %.2f ms (true %.1f)\n",
+                truth[c].name.c_str(), shutter.cameras[c].readout_ms, 1e3 * readout_s[c],
+                shutter.cameras[c].readout_std_ms, shutter.cameras[c].time_offset_ms,
+                1e3 * (offset_s[c] - offset_s[0]));
+    EXPECT_NEAR(shutter.cameras[c].readout_ms, 1e3 * readout_s[c], kReadoutToleranceMs) << truth[c].name;
+    EXPECT_NEAR(shutter.cameras[c].time_offset_ms, 1e3 * (offset_s[c] - offset_s[0]), 1.0) << truth[c].name;
+  }
+  // The model needs the time offsets' image velocities.
+  options.estimate_time_offsets = false;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
 // Fresh noise (kNoisePx per axis, seeded) on the corners of fixed board poses.
