@@ -85,6 +85,10 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"intrinsics_rms_px", st.intrinsics_rms_px},
                           {"intrinsics_source", st.intrinsics_source}};
     if (s.time_offsets_estimated) cam["time_offset_ms"] = st.time_offset_ms;
+    if (s.rolling_shutter_estimated) {
+      cam["readout_ms"] = st.readout_ms;
+      cam["readout_std_ms"] = st.readout_std_ms;
+    }
     cam["systematic_rms_px"] = st.systematic_rms_px;
     nlohmann::json mean_px = nlohmann::json::array();
     for (const Eigen::Vector2d& r : st.residual_map_px) mean_px.push_back({r.x(), r.y()});
@@ -116,7 +120,8 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"frame_candidates_agreeing", p.candidates.inliers},
                           {"frame_candidates_median_rotation_deg", p.candidates.median_rotation_deg},
                           {"frame_candidates_median_translation_mm", p.candidates.median_translation_mm}});
-  j["bundle_adjustment"] = {{"termination", s.termination},
+  j["bundle_adjustment"] = {{"termination", s.TerminationText()},
+                            {"termination_code", TerminationName(s.termination)},
                             {"initial_cost", s.initial_cost},
                             {"final_cost", s.final_cost},
                             {"iterations", s.iterations},

@@ -1,7 +1,8 @@
 #pragma once
-/// Calibrating a whole rig from board detections: per-camera intrinsics, per-frame board poses,
-/// a view graph initialized along its maximum spanning tree, then one global Ceres bundle
-/// adjustment (issue 3).
+/// Calibrating a whole rig from board detections, in named steps: per-camera intrinsics, per-view
+/// PnP board poses, the view graph and its maximum spanning tree, initial poses along the tree,
+/// image velocities (time offsets), one global Ceres bundle adjustment with outlier rounds, and
+/// the floor frame.
 
 #include <string>
 #include <vector>
@@ -61,6 +62,12 @@ struct RigCalibrationOptions {
   double max_time_offset_s = 0.2;  ///< bound on every estimated |offset|
   /// A neighbouring frame further than this from the view (s) gives no image velocity.
   double max_velocity_gap_s = 0.4;
+  /// Rolling shutters (needs estimate_time_offsets): every camera reads its rows one line time
+  /// apart, so a corner on row y was seen line_time * (y - middle row) after the frame's time; one
+  /// line time per camera is estimated in the bundle adjustment, bounded by max_readout_s over
+  /// the image height (a negative one reads bottom to top).
+  bool estimate_rolling_shutter = false;
+  double max_readout_s = 0.1;
   /// A printed board is not flat: estimate one warp for the whole take, each corner moved along
   /// the board's z by w_x (1 - u^2) + w_y (1 - v^2), u and v its position across the board
   /// scaled to [-1, 1] (w > 0: the centre bulges away from the printed side, towards +z).
@@ -88,6 +95,8 @@ struct CameraCalibrationStats {
   /// Estimated offset added to this camera's timestamps (estimate_time_offsets; the first
   /// camera's is 0 by definition), ms.
   double time_offset_ms = 0;
+  /// Estimated readout time, top row to bottom row (estimate_rolling_shutter), ms, and its std.
+  double readout_ms = 0, readout_std_ms = 0;
   /// Mean residual (projected - observed, px) of the inlier corners per cell of a
   /// residual_map_cols x residual_map_rows grid over the image (row-major; 0 where none), with the
   /// corner count per cell; systematic_rms_px is the count-weighted RMS of the cell means over
@@ -112,9 +121,23 @@ struct CameraPairStats {
   RelativePoseSpread candidates;
 };
 
+/// How CalibrateRig ended.
+enum class RigCalibrationTermination {
+  kNotRun,          ///< CalibrateRig was not called
+  kConverged,       ///< the bundle adjustment converged (Ceres CONVERGENCE)
+  kIterationLimit,  ///< the bundle adjustment stopped at max_iterations (NO_CONVERGENCE)
+  kSolverEnded,     ///< Ceres ended otherwise with a usable solution (USER_SUCCESS; see message)
+  kFailed,          ///< a camera, the view graph, the solve or the floor frame failed (see message)
+};
+
+/// A short stable name: "not run", "converged", "iteration limit", "solver ended", "failed".
+const char* TerminationName(RigCalibrationTermination termination);
+
 struct RigCalibrationSummary {
   bool success = false;
-  std::string termination = "CalibrateRig was not called.";
+  RigCalibrationTermination termination = RigCalibrationTermination::kNotRun;
+  /// kFailed: one line naming the camera or frame and what to do; otherwise Ceres' message.
+  std::string message = "CalibrateRig was not called.";
   double initial_cost = 0, final_cost = 0;  ///< Ceres costs (0.5 * sum of robustified squares)
   double rms_px = 0;                        ///< all cameras, inlier corners
   int num_residuals = 0, iterations = 0;
@@ -125,14 +148,18 @@ struct RigCalibrationSummary {
   std::vector<int> board_frames;
   std::vector<Rigid3d> world_from_board;
   bool time_offsets_estimated = false;
+  bool rolling_shutter_estimated = false;
   bool board_warp_estimated = false;
   Eigen::Vector2d board_warp_m = Eigen::Vector2d::Zero();      ///< w_x, w_y (estimate_board_warp)
   Eigen::Vector2d board_warp_std_m = Eigen::Vector2d::Zero();  ///< their standard deviations
-  int weakest_camera = -1;          ///< highest rms_px (ties: fewest frames)
+  int weakest_camera = -1;          ///< highest rms_px (ties: the first such camera)
   std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
   /// Standard deviations of every camera's parameters relative to the gauge camera (the first),
   /// the projection-uncertainty maps and the warnings (options.uncertainty).
   CalibrationUncertainty uncertainty;
+  /// The termination as a phrase: "converged", "stopped at the iteration limit", "ended
+  /// (<Ceres message>)", or the failure message.
+  std::string TerminationText() const;
   /// One paragraph: result, RMS overall and per camera, and the weakest camera with why.
   std::string BriefReport() const;
 };
