@@ -68,13 +68,16 @@ if(MVCAP_WITH_V4L2)
   pkg_check_modules(V4L2 REQUIRED IMPORTED_TARGET libv4l2 libv4lconvert)
 endif()
 
+include(GNUInstallDirs)
+set(MVCAP_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/mvcap)
+install(TARGETS mvcap_cholmod EXPORT mvcapTargets)
 include(cmake/mvcap_helpers.cmake)
 if(MVCAP_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
 endif()
 
-# Module order follows the dependency direction (docs/conventions.md; DEVELOPERS.md):
+# Module order follows the dependency direction (docs/architecture.md, "Module map"):
 # core -> (nothing); every module -> core; capture, deform -> core only; calibration -> capture; render -> calibration, deform;
 # studio -> render, capture; tracking -> calibration, capture, deform, render;
 # texture -> calibration, capture, deform, render; export -> calibration, capture, deform;
@@ -103,3 +106,4 @@ if(MVCAP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+include(cmake/mvcap_package.cmake)

@@ -3,14 +3,28 @@
 
 # mvcap_add_library(NAME name SRCS a.cc b.cc PUBLIC_LINK ... PRIVATE_LINK ...)
 # Creates mvcap_<name> with the alias mvcap::<name>; includes are written from
-# the project root ("calibration/camera.h").
+# the project root ("calibration/camera.h"). Installed (cmake --install) as
+# lib/libmvcap_<name>.a with the module's headers in include/mvcap/<name>/, exported
+# as mvcap::<name> in lib/cmake/mvcap (find_package(mvcap); cmake/mvcapConfig.cmake.in).
 function(mvcap_add_library)
   cmake_parse_arguments(ARG "" "NAME" "SRCS;PUBLIC_LINK;PRIVATE_LINK" ${ARGN})
   add_library(mvcap_${ARG_NAME} STATIC ${ARG_SRCS})
   add_library(mvcap::${ARG_NAME} ALIAS mvcap_${ARG_NAME})
-  target_include_directories(mvcap_${ARG_NAME} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_include_directories(mvcap_${ARG_NAME} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}> $<INSTALL_INTERFACE:${MVCAP_INSTALL_INCLUDEDIR}>)
   target_link_libraries(mvcap_${ARG_NAME} PUBLIC ${ARG_PUBLIC_LINK} PRIVATE ${ARG_PRIVATE_LINK})
   target_compile_options(mvcap_${ARG_NAME} PRIVATE ${MVCAP_WARNINGS})
+  mvcap_install_library(${ARG_NAME})
+endfunction()
+
+# mvcap_install_library(name): install rules of mvcap_<name> (see mvcap_add_library).
+function(mvcap_install_library name)
+  set_target_properties(mvcap_${name} PROPERTIES EXPORT_NAME ${name})
+  install(TARGETS mvcap_${name} EXPORT mvcapTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    INCLUDES DESTINATION ${MVCAP_INSTALL_INCLUDEDIR})
+  file(GLOB headers ${CMAKE_CURRENT_SOURCE_DIR}/*.h)
+  install(FILES ${headers} DESTINATION ${MVCAP_INSTALL_INCLUDEDIR}/${name})
 endfunction()
 
 # mvcap_add_test(NAME module/name SRCS x_test.cc LINK ... [LABELS slow hardware])
