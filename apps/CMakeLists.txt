@@ -1,5 +1,5 @@
 add_executable(mvcap
-  mvcap.cc log.cc library_chatter.cc outputs.cc cmd_demo.cc cmd_fixtures.cc cmd_capture.cc cmd_cameras.cc
+  mvcap.cc log.cc library_chatter.cc outputs.cc cli_util.cc cmd_demo.cc cmd_fixtures.cc cmd_capture.cc cmd_cameras.cc
   cmd_board.cc cmd_calibrate.cc cmd_rig.cc cmd_animate.cc
   cmd_track.cc cmd_silhouettes.cc cmd_blender.cc cmd_texture.cc
   cmd_run.cc cmd_batch.cc)

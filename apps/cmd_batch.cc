@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 #include <sstream>
 
+#include "apps/cli_util.h"
 #include "apps/commands.h"
 #include "pipeline/batch_plan.h"
 #include "pipeline/pipeline_spec.h"
@@ -21,15 +22,6 @@ struct BatchArgs {
   int local = 0;          ///< > 0: run here with this many workers instead of Slurm
   int cpus_per_task = 1;
 };
-
-std::vector<std::string> Split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 BatchPlan LoadPlan(const std::string& batch) {
   std::vector<TakeSpec> takes;
@@ -79,7 +71,7 @@ void Submit(const BatchArgs& a) {
       for (StageSpec& s : t.stages)
         if (s.name == "track" || s.name == "animate") s.chunk_frames = a.chunk_frames;
   std::string error;
-  const std::vector<std::string> only = Split(a.stages);
+  const std::vector<std::string> only = SplitCommaList(a.stages);
   if (!WriteBatchFolder(a.batch, takes, only, &error)) throw CommandError{error};
   Dispatch(a, MakeBatchPlan(takes, only));
 }

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <limits>
 
+#include "apps/cli_util.h"
 #include "apps/commands.h"
 #include "apps/outputs.h"
 #include "calibration/board.h"
@@ -93,10 +94,7 @@ std::vector<IntrinsicsPrior> IntrinsicsFromTakes(const CalibrateArgs& a, const B
   const std::vector<std::string> dirs = IntrinsicsTakeDirs(a.intrinsics_take);
   for (size_t i = 0; i < dirs.size(); ++i) {
     std::string error;
-    Take take;
-    ReadTakeOptions read_options;
-    read_options.verify_frames = false;
-    if (!ReadTake(dirs[i], read_options, &take, &error)) throw CommandError{error};
+    const Take take = ReadTakeOrFail(dirs[i], /*verify_frames=*/false);
     TakeDetections det;
     const std::string cache = a.out + ".intrinsics-" + std::filesystem::path(dirs[i]).filename().string() +
                               ".detections.json";
@@ -155,10 +153,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   std::string error;
   Board board;
   if (!ReadBoard(a.board, &board, &error)) throw CommandError{error};
-  Take take;
-  ReadTakeOptions read_options;
-  read_options.verify_frames = false;  // detection decodes every frame anyway
-  if (!ReadTake(a.take, read_options, &take, &error)) throw CommandError{error};
+  // verify_frames off: detection decodes every frame anyway.
+  const Take take = ReadTakeOrFail(a.take, /*verify_frames=*/false);
   if (a.floor_frame >= take.frame_count)
     UsageError("--floor-frame " + std::to_string(a.floor_frame) + ": " + a.take + " has " +
                std::to_string(take.frame_count) + " frames (0-" + std::to_string(take.frame_count - 1) + ")");

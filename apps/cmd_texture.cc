@@ -20,7 +20,9 @@
 #include <spdlog/spdlog.h>
 #include <sstream>
 
+#include "apps/cli_util.h"
 #include "apps/commands.h"
+#include "core/clock.h"
 #include "apps/log.h"
 #include "apps/outputs.h"
 #include "calibration/calibration_report.h"
@@ -44,8 +46,7 @@ namespace fs = std::filesystem;
 namespace mvcap {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using Clock = SteadyClock;
 
 struct TextureArgs {
   std::string take, rig, mesh_seq, mesh, cameras, out, render, method = "select";
@@ -56,15 +57,6 @@ struct TextureArgs {
 };
 
 [[noreturn]] void Fail(const std::string& m) { throw CommandError{m}; }
-
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 /// Meshes of a sequence folder (NNNNNN.ply, NNNNNN = take frame) or one mesh at one frame.
 struct MeshInput {
@@ -204,10 +196,8 @@ std::vector<cv::Vec3b> ToBgr8(const std::vector<Eigen::Vector3f>& c) {
 void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   const auto t0 = Clock::now();
   std::string error;
-  Rig rig;
-  if (!ReadRig(a.rig, &rig, &error)) Fail(error);
-  Take take;
-  if (!ReadTake(a.take, ReadTakeOptions(), &take, &error)) Fail(error);
+  const Rig rig = ReadRigOrFail(a.rig);
+  const Take take = ReadTakeOrFail(a.take, /*verify_frames=*/true);
   TakeTexturingOptions options;
   if (!ParseColourMethod(a.method, &options.colour.method)) Fail("--method " + a.method + ": expected blend or select");
   options.colour_correction = !a.no_correction;
@@ -221,7 +211,7 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
       if (take.cameras[c].name == name) return static_cast<int>(c);
     return -1;
   };
-  std::vector<std::string> names = SplitList(a.cameras);
+  std::vector<std::string> names = SplitCommaList(a.cameras);
   if (names.empty())
     for (const Camera& c : rig.cameras) names.push_back(c.name);
   TakeTexturingInput input;
@@ -265,7 +255,7 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   const TexelMap map = BuildTexelMap(atlas, input.F.rows());
   const PaddingPlan padding = BuildPaddingPlan(map, atlas_options.padding_texels + 1.0);
   input.map = &map;
-  const double t_atlas = Since(t);
+  const double t_atlas = Seconds(t);
   spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas.width, atlas.height, atlas_summary.BriefReport(), t_atlas);
 
   const fs::path out(out_dir);
@@ -317,7 +307,7 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   if (!WriteTexturedGlb((out / "textured.glb").string(), input.V[0], input.F, atlas, static_atlas, morph, times, &error) ||
       !WriteTexturedObj((out / "textured.obj").string(), input.V[0], input.F, atlas, static_atlas, &error))
     Fail(error);
-  const double t_write = Since(t);
+  const double t_write = Seconds(t);
   const SeamJumps seams = MeasureSeams(input.F, atlas, static_atlas);
 
   nlohmann::json report;
@@ -420,14 +410,14 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
       held["above_baseline_db"] = textured.Json()["psnr_db"].get<double>() - baseline.Json()["psnr_db"].get<double>();
     }
     report["render"] = held;
-    timings["render_evaluation"] = Since(t);
+    timings["render_evaluation"] = Seconds(t);
     spdlog::info("texture: {} PSNR {:.2f} dB SSIM {:.4f}{}", a.render, textured.Json()["psnr_db"].get<double>(),
                  textured.Json()["ssim"].get<double>(),
                  a.no_reference ? std::string()
                                 : fmt::format(" (ceiling {:.2f} dB, baseline {:.2f} dB)",
                                               ceiling.Json()["psnr_db"].get<double>(), baseline.Json()["psnr_db"].get<double>()));
   }
-  timings["command_total"] = Since(t0);
+  timings["command_total"] = Seconds(t0);
   report["timings_s"] = timings;
   const std::string rpath = (out / "report.json").string();
   if (video) video->release();

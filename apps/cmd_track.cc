@@ -10,6 +10,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "apps/cli_util.h"
 #include "apps/commands.h"
 #include "apps/outputs.h"
 #include "calibration/rig.h"
@@ -63,15 +64,6 @@ void MakeStablePlates(const std::string& out_dir, const std::string& shown_dir, 
   }
 }
 
-std::vector<std::string> SplitCommas(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 // The template, chosen by extension: a glTF 2.0 skinned mesh (.glb / .gltf, bones mapped to the
 // standard joints, tracking/gltf_template.h), a skinned-mesh JSON sidecar with the PLY next to it
 // (.json or .ply, deform/skinned_mesh.h), or the studio's template body when none is given.
@@ -108,13 +100,9 @@ void RunTrack(const TrackArgs& a) {
   RefuseOutputOverInputs({"--out", a.out},
                          {{"--take", a.take}, {"--rig", a.rig}, {"--template", a.templ}});
   const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
-  Take take;
+  Take take = ReadTakeOrFail(a.take, /*verify_frames=*/false);
+  Rig rig = ReadRigOrFail(a.rig);
   std::string error;
-  ReadTakeOptions ro;
-  ro.verify_frames = false;
-  if (!ReadTake(a.take, ro, &take, &error)) throw CommandError{error};
-  Rig rig;
-  if (!ReadRig(a.rig, &rig, &error)) throw CommandError{error};
   if (a.fit_rig) {
     std::vector<std::string> notes;
     if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &notes, &error))
@@ -124,7 +112,7 @@ void RunTrack(const TrackArgs& a) {
   const SkinnedMesh body = LoadTemplate(a.templ);
   if (a.stable_background) MakeStablePlates(staged->path(), a.out, &take);
   TakeTrackOptions options;
-  options.cameras = SplitCommas(a.cameras);
+  options.cameras = SplitCommaList(a.cameras);
   options.max_frames = a.max_frames;
   options.first_frame = a.first_frame;
   options.write_overlays = !a.no_overlays;

@@ -4,21 +4,23 @@ add_executable(deform_bench deform_bench.cc)
 target_link_libraries(deform_bench PRIVATE mvcap::studio mvcap::deform benchmark::benchmark)
 target_compile_options(deform_bench PRIVATE ${MVCAP_WARNINGS})
 
-# render/ (issue 2): rasterizer and image formation.
+# render/: rasterizer and image formation.
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE mvcap::render benchmark::benchmark_main)
 target_compile_options(render_bench PRIVATE ${MVCAP_WARNINGS})
 
-# capture/ (issue 4): eight fake GigE Vision cameras recorded together (root, aravis-tools).
+# capture/: eight fake GigE Vision cameras recorded together (root, aravis-tools).
 if(MVCAP_WITH_ARAVIS)
   add_executable(capture_bench capture_bench.cc)
-  target_link_libraries(capture_bench PRIVATE mvcap::capture benchmark::benchmark spdlog::spdlog)
+  target_link_libraries(capture_bench PRIVATE mvcap::capture mvcap::test_support benchmark::benchmark
+    spdlog::spdlog)
   target_compile_options(capture_bench PRIVATE ${MVCAP_WARNINGS})
 endif()
 
-# calibration/ (issue 3): board detection frames/s, 8-camera ring calibration.
+# calibration/: board detection frames/s, 8-camera ring calibration.
 add_executable(calibration_bench calibration_bench.cc)
-target_link_libraries(calibration_bench PRIVATE mvcap::calibration opencv_imgproc benchmark::benchmark_main)
+target_link_libraries(calibration_bench PRIVATE mvcap::calibration mvcap::test_support opencv_imgproc
+  benchmark::benchmark_main)
 target_compile_options(calibration_bench PRIVATE ${MVCAP_WARNINGS})
 # calibration/: reported standard deviations against actual errors over fixture noise seeds
 # (regenerates the fixtures per seed; one long run, prints figures).
@@ -26,12 +28,12 @@ add_executable(calibration_uncertainty_seeds calibration_uncertainty_seeds.cc)
 target_link_libraries(calibration_uncertainty_seeds PRIVATE mvcap::studio mvcap::calibration)
 target_compile_options(calibration_uncertainty_seeds PRIVATE ${MVCAP_WARNINGS})
 
-# tracking/ (issue 5): silhouettes + pose fitting, 8 cameras at 640x480.
+# tracking/: silhouettes + pose fitting, 8 cameras at 640x480.
 add_executable(tracking_bench tracking_bench.cc)
 target_link_libraries(tracking_bench PRIVATE mvcap::tracking mvcap::studio mvcap::render benchmark::benchmark)
 target_compile_options(tracking_bench PRIVATE ${MVCAP_WARNINGS})
 
-# tracking/ (issue 5): the real-video measurement on ../shared/data/video/pose2sim_single (prints
+# tracking/: the real-video measurement on ../shared/data/video/pose2sim_single (prints
 # figures; skips when the data are absent). Not a Google Benchmark: one long run.
 add_executable(pose2sim_real pose2sim_real.cc)
 target_link_libraries(pose2sim_real PRIVATE mvcap::tracking mvcap::studio opencv_imgproc opencv_imgcodecs opencv_videoio)
@@ -49,7 +51,7 @@ target_compile_definitions(tracking_suite PRIVATE
   MVCAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")
 
-# texture/ (issue 17): static texture of the 60-frame fixture from 8 cameras, dynamic atlases.
+# texture/: static texture of the 60-frame fixture from 8 cameras, dynamic atlases.
 add_executable(texture_bench texture_bench.cc)
 target_link_libraries(texture_bench PRIVATE mvcap::texture mvcap::deform nlohmann_json::nlohmann_json benchmark::benchmark)
 target_compile_options(texture_bench PRIVATE ${MVCAP_WARNINGS})

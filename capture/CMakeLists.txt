@@ -3,13 +3,13 @@ mvcap_add_library(NAME capture
   PUBLIC_LINK mvcap::core opencv_core
   PRIVATE_LINK opencv_videoio opencv_imgcodecs nlohmann_json::nlohmann_json)
 
-# Frame sources, synchronizer, recorder (issue 4). libav directly for the encoder: per-frame
+# Frame sources, synchronizer, recorder. libav directly for the encoder: per-frame
 # flush control that OpenCV's VideoWriter does not give.
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 target_sources(mvcap_capture PRIVATE
   frame_source.cc frame_id_tracker.cc synchronizer.cc software_trigger.cc
   take_source.cc video_writer.cc recorder.cc take_repair.cc capture_session.cc
-  source_spec.cc fake_gv_camera.cc)
+  source_spec.cc)
 target_link_libraries(mvcap_capture PRIVATE PkgConfig::LIBAV opencv_imgproc spdlog::spdlog
   Threads::Threads)
 if(MVCAP_WITH_ARAVIS)

@@ -1,4 +1,5 @@
 #include "console/marker_editor.h"
+#include "core/clock.h"
 
 #include <chrono>
 #include <filesystem>
@@ -16,7 +17,7 @@ namespace fs = std::filesystem;
 namespace {
 
 double MsSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+  return 1e3 * Seconds(t);
 }
 
 bool LoadSequence(const std::string& dir, std::vector<int>* frames, std::vector<Eigen::MatrixX3d>* V,

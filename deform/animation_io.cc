@@ -1,5 +1,6 @@
 #include "deform/animation_io.h"
 #include "core/atomic_file.h"
+#include "core/glb_buffer.h"
 #include "deform/gltf_axes.h"
 
 #include <unistd.h>
@@ -26,6 +27,17 @@ template <typename T>
 void Append(std::vector<unsigned char>* buf, const T& v) {
   const auto* p = reinterpret_cast<const unsigned char*>(&v);
   buf->insert(buf->end(), p, p + sizeof(T));
+}
+
+/// The rows of `P` (#V x 3, world) in glTF axes as #V*3 floats.
+std::vector<float> FloatsInGltf(const Eigen::MatrixX3d& P) {
+  std::vector<float> xyz;
+  xyz.reserve(static_cast<size_t>(P.size()));
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    const Eigen::Vector3d g = GltfFromWorld(P.row(i).transpose());
+    for (int c = 0; c < 3; ++c) xyz.push_back(static_cast<float>(g[c]));
+  }
+  return xyz;
 }
 
 }  // namespace
@@ -106,63 +118,19 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
     throw std::invalid_argument("WriteGlbMorphAnimation: times and names need one per frame");
   if (F.size() == 0 || F.minCoeff() < 0 || F.maxCoeff() >= V_rest.rows())
     throw std::invalid_argument("WriteGlbMorphAnimation: bad faces");
-  const int n = static_cast<int>(V_rest.rows());
   const int T = static_cast<int>(frames.size());
   tinygltf::Model model;
-  tinygltf::Buffer buffer;
-  std::vector<unsigned char>& b = buffer.data;
-  auto add_view = [&](size_t offset, size_t length, int target) {
-    tinygltf::BufferView view;
-    view.buffer = 0;
-    view.byteOffset = offset;
-    view.byteLength = length;
-    if (target) view.target = target;
-    model.bufferViews.push_back(view);
-    return static_cast<int>(model.bufferViews.size()) - 1;
-  };
-  auto add_vec3 = [&](const Eigen::MatrixX3d& P) {
-    const size_t offset = b.size();
-    std::vector<double> lo(3, 1e300), hi(3, -1e300);
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector3d g = GltfFromWorld(P.row(i).transpose());
-      const float v[3] = {static_cast<float>(g.x()), static_cast<float>(g.y()),
-                          static_cast<float>(g.z())};
-      for (int c = 0; c < 3; ++c) {
-        Append<float>(&b, v[c]);
-        lo[c] = std::min(lo[c], double(v[c]));
-        hi[c] = std::max(hi[c], double(v[c]));
-      }
-    }
-    tinygltf::Accessor acc;
-    acc.bufferView = add_view(offset, b.size() - offset, TINYGLTF_TARGET_ARRAY_BUFFER);
-    acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-    acc.count = n;
-    acc.type = TINYGLTF_TYPE_VEC3;
-    acc.minValues = lo;
-    acc.maxValues = hi;
-    model.accessors.push_back(acc);
-    return static_cast<int>(model.accessors.size()) - 1;
-  };
-  // Indices.
-  size_t offset = b.size();
+  GlbBuffer buffer(&model);
+  std::vector<uint32_t> indices;
   for (Eigen::Index f = 0; f < F.rows(); ++f)
-    for (int c = 0; c < 3; ++c) Append<uint32_t>(&b, static_cast<uint32_t>(F(f, c)));
-  tinygltf::Accessor indices;
-  indices.bufferView = add_view(offset, b.size() - offset, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-  indices.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-  indices.count = static_cast<size_t>(F.size());
-  indices.type = TINYGLTF_TYPE_SCALAR;
-  model.accessors.push_back(indices);
-  const int indices_acc = static_cast<int>(model.accessors.size()) - 1;
-  const int position_acc = add_vec3(V_rest);
+    for (int c = 0; c < 3; ++c) indices.push_back(static_cast<uint32_t>(F(f, c)));
   tinygltf::Primitive prim;
-  prim.attributes["POSITION"] = position_acc;
-  prim.indices = indices_acc;
+  prim.indices = buffer.AddIndices(indices);
+  prim.attributes["POSITION"] = buffer.AddFloatVec3(FloatsInGltf(V_rest));
   prim.mode = TINYGLTF_MODE_TRIANGLES;
   std::vector<tinygltf::Value> target_names;
   for (int t = 0; t < T; ++t) {
-    const Eigen::MatrixX3d D = frames[t] - V_rest;
-    prim.targets.push_back({{"POSITION", add_vec3(D)}});
+    prim.targets.push_back({{"POSITION", buffer.AddFloatVec3(FloatsInGltf(frames[t] - V_rest))}});
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%06d", names[t]);
     target_names.emplace_back(std::string(name));
@@ -183,47 +151,8 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
   scene.nodes.push_back(0);
   model.scenes.push_back(scene);
   model.defaultScene = 0;
-  // Animation: weights one-hot at each frame's time.
-  offset = b.size();
-  float tmin = 1e30f, tmax = -1e30f;
-  for (double t : times_s) {
-    Append<float>(&b, static_cast<float>(t));
-    tmin = std::min(tmin, float(t));
-    tmax = std::max(tmax, float(t));
-  }
-  tinygltf::Accessor input;
-  input.bufferView = add_view(offset, b.size() - offset, 0);
-  input.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  input.count = T;
-  input.type = TINYGLTF_TYPE_SCALAR;
-  input.minValues = {tmin};
-  input.maxValues = {tmax};
-  model.accessors.push_back(input);
-  const int input_acc = static_cast<int>(model.accessors.size()) - 1;
-  offset = b.size();
-  for (int k = 0; k < T; ++k)
-    for (int t = 0; t < T; ++t) Append<float>(&b, k == t ? 1.0f : 0.0f);
-  tinygltf::Accessor output;
-  output.bufferView = add_view(offset, b.size() - offset, 0);
-  output.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  output.count = static_cast<size_t>(T) * T;
-  output.type = TINYGLTF_TYPE_SCALAR;
-  model.accessors.push_back(output);
-  const int output_acc = static_cast<int>(model.accessors.size()) - 1;
-  tinygltf::Animation anim;
-  anim.name = "deformation";
-  tinygltf::AnimationSampler sampler;
-  sampler.input = input_acc;
-  sampler.output = output_acc;
-  sampler.interpolation = "LINEAR";
-  anim.samplers.push_back(sampler);
-  tinygltf::AnimationChannel channel;
-  channel.sampler = 0;
-  channel.target_node = 0;
-  channel.target_path = "weights";
-  anim.channels.push_back(channel);
-  model.animations.push_back(anim);
-  model.buffers.push_back(buffer);
+  AddMorphWeightsAnimation(times_s, 0, "deformation", &buffer, &model);
+  buffer.Finish();
   model.asset.version = "2.0";
   model.asset.generator = "mvcap";
   tinygltf::Value::Object timeline;
@@ -233,15 +162,7 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
   tinygltf::Value::Object asset_extras;
   asset_extras["mvcap_timeline"] = tinygltf::Value(timeline);
   model.asset.extras = tinygltf::Value(asset_extras);
-
-  const std::string tmp = TemporaryPathFor(path);
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToFile(&model, tmp, true, true, false, true)) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot write glb";
-    return false;
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteGlbAtomic(&model, path, error);
 }
 
 bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen::MatrixX3i* F,
@@ -258,26 +179,35 @@ bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen
     return false;
   }
   const tinygltf::Primitive& prim = model.meshes[0].primitives[0];
-  auto read_vec3 = [&](int acc_index) {
-    const tinygltf::Accessor& acc = model.accessors[acc_index];
-    const tinygltf::BufferView& view = model.bufferViews[acc.bufferView];
-    const float* p = reinterpret_cast<const float*>(model.buffers[view.buffer].data.data() +
-                                                    view.byteOffset + acc.byteOffset);
-    Eigen::MatrixX3d P(static_cast<Eigen::Index>(acc.count), 3);
-    for (size_t i = 0; i < acc.count; ++i)
-      P.row(i) = WorldFromGltf(Eigen::Vector3d(p[3 * i], p[3 * i + 1], p[3 * i + 2])).transpose();
-    return P;
+  std::string why;
+  const auto read_vec3 = [&](int accessor, Eigen::MatrixX3d* P) {
+    std::vector<double> xyz;
+    int count = 0;
+    if (!ReadGltfAccessor(model, accessor, TINYGLTF_TYPE_VEC3, &xyz, &count, &why)) return false;
+    P->resize(count, 3);
+    for (int i = 0; i < count; ++i)
+      P->row(i) = WorldFromGltf(Eigen::Vector3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2])).transpose();
+    return true;
   };
-  *V_rest = read_vec3(prim.attributes.at("POSITION"));
-  const tinygltf::Accessor& ia = model.accessors[prim.indices];
-  const tinygltf::BufferView& iv = model.bufferViews[ia.bufferView];
-  const uint32_t* idx = reinterpret_cast<const uint32_t*>(model.buffers[iv.buffer].data.data() +
-                                                          iv.byteOffset + ia.byteOffset);
-  F->resize(static_cast<Eigen::Index>(ia.count / 3), 3);
-  for (size_t i = 0; i < ia.count; ++i) (*F)(i / 3, i % 3) = static_cast<int>(idx[i]);
+  const auto position = prim.attributes.find("POSITION");
+  std::vector<double> idx;
+  int ni = 0;
+  if (position == prim.attributes.end() || !read_vec3(position->second, V_rest) ||
+      !ReadGltfAccessor(model, prim.indices, TINYGLTF_TYPE_SCALAR, &idx, &ni, &why)) {
+    *error = path + ": cannot read the mesh: " + (why.empty() ? "no POSITION" : why);
+    return false;
+  }
+  F->resize(ni / 3, 3);
+  for (int i = 0; i < ni / 3 * 3; ++i) (*F)(i / 3, i % 3) = static_cast<int>(idx[i]);
   frames->clear();
   for (const auto& target : prim.targets) {
-    Eigen::MatrixX3d D = read_vec3(target.at("POSITION"));
+    Eigen::MatrixX3d D;
+    const auto it = target.find("POSITION");
+    if (it == target.end() || !read_vec3(it->second, &D) || D.rows() != V_rest->rows()) {
+      *error = path + ": cannot read morph target " + std::to_string(frames->size()) + ": " +
+               (why.empty() ? "no POSITION or a vertex count other than the mesh's" : why);
+      return false;
+    }
     frames->push_back(*V_rest + D);
   }
   return true;

@@ -1,4 +1,5 @@
 #include "export/blender_scene.h"
+#include "core/clock.h"
 
 #include <unistd.h>
 
@@ -332,9 +333,9 @@ bool BuildBlenderScene(const BlenderSceneOptions& options, BlenderSceneSummary* 
   const fs::path log = work / "blender.log";
   const std::string cmd = "'" + options.blender + "' -b --factory-startup --python-exit-code 1 --python '" +
                           script + "' -- '" + job_path.string() + "' > '" + log.string() + "' 2>&1";
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = SteadyClock::now();
   const int status = std::system(cmd.c_str());
-  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.seconds = Seconds(t0);
   std::ifstream summary_in(work / "summary.json");
   if (status != 0 || !summary_in) {
     const std::string kept = options.blend + ".log";

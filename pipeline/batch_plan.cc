@@ -1,4 +1,5 @@
 #include "pipeline/batch_plan.h"
+#include "core/clock.h"
 
 #include <algorithm>
 #include <chrono>
@@ -54,7 +55,7 @@ std::string BatchRunSummary::BriefReport() const {
 
 BatchRunSummary RunBatchLocally(const BatchPlan& plan, const LocalRunOptions& options) {
   enum class State { kWaiting, kRunning, kOk, kFailed };
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = SteadyClock::now();
   BatchRunSummary summary;
   for (size_t t = 0; t < plan.takes.size(); ++t)
     if (!plan.take_errors[t].empty()) {
@@ -120,7 +121,7 @@ BatchRunSummary RunBatchLocally(const BatchPlan& plan, const LocalRunOptions& op
   std::vector<std::thread> threads;
   for (int w = 0; w < std::max(1, options.workers); ++w) threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.seconds = Seconds(start);
   return summary;
 }
 

@@ -1,4 +1,5 @@
 #include "pipeline/stage_runner.h"
+#include "core/clock.h"
 
 #include <unistd.h>
 
@@ -265,7 +266,7 @@ PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const 
   manifest.key = key;
   manifest.key_digest = KeyDigest(key);
   manifest.started = UtcNow();
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = SteadyClock::now();
   const std::string staging = StagingDir(take, plan, part);
   std::error_code ec;
   fs::remove_all(staging, ec);
@@ -308,7 +309,7 @@ PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const 
   if (!Publish(staging, out_dir, manifest_path, &error)) return Failure(take, plan, part, error);
   if (!HashTree(out_dir, &manifest.outputs, &error)) return Failure(take, plan, part, error);
   manifest.outputs_digest = DigestOf(manifest.outputs);
-  manifest.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  manifest.seconds = Seconds(start);
   if (!WriteManifest(manifest_path, manifest, &error)) return Failure(take, plan, part, error);
   PartResult r;
   r.outcome = PartOutcome::kDone;

@@ -1,4 +1,5 @@
 #include "pipeline/subprocess.h"
+#include "core/clock.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -35,7 +36,7 @@ bool RunSubprocess(const std::vector<std::string>& argv, const std::string& log_
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
   const pid_t parent = ::getpid();
-  const auto start = std::chrono::steady_clock::now();
+  const auto start = SteadyClock::now();
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(log_fd);
@@ -62,7 +63,7 @@ bool RunSubprocess(const std::vector<std::string>& argv, const std::string& log_
       return false;
     }
   }
-  result->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result->seconds = Seconds(start);
   result->exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   result->signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
   return true;

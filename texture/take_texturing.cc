@@ -1,4 +1,5 @@
 #include "texture/take_texturing.h"
+#include "core/clock.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,8 +12,7 @@
 namespace mvcap {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using Clock = SteadyClock;
 
 void CheckInput(const TakeTexturingInput& in) {
   if (!in.take || !in.map) throw std::invalid_argument("TextureTake: take and texel map are required");
@@ -96,7 +96,7 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
       if (std::find(chosen.begin() + i + 1, chosen.end(), 1) == chosen.end()) break;
     }
     r.corrections = EstimateColourCorrection(points, nc, o.correction, &r.correction_summary);
-    r.timings_s["colour_correction"] = Since(t);
+    r.timings_s["colour_correction"] = Seconds(t);
   }
 
   StaticFusion fusion(in.map->size());
@@ -104,14 +104,14 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
   for (int i = 0; i < nfr; ++i) {
     auto t = Clock::now();
     if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
-    t_read += Since(t);
+    t_read += Seconds(t);
     t = Clock::now();
     PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, o.threads, &views);
-    t_views += Since(t);
+    t_views += Seconds(t);
     t = Clock::now();
     ColourFrame(*in.map, in.F, neighbours, views, o.colour, &colours);
     fusion.Add(colours);
-    t_colour += Since(t);
+    t_colour += Seconds(t);
   }
   r.timings_s["read_frames"] = t_read;
   r.timings_s["prepare_views"] = t_views;
@@ -119,7 +119,7 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
 
   auto t = Clock::now();
   fusion.Fuse(o.fusion, &r.static_bgr, &r.static_weight, o.threads);
-  r.timings_s["static_fusion"] = Since(t);
+  r.timings_s["static_fusion"] = Seconds(t);
   int seen = 0, textured = 0;
   for (int i = 0; i < in.map->num_interior; ++i) {
     seen += fusion.seen()[i] != 0;
@@ -136,10 +136,10 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
       fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr);
       if (!sink(in.frames[i], frame_bgr, error)) return false;
     }
-    r.timings_s["dynamic_frames"] = Since(t);
+    r.timings_s["dynamic_frames"] = Seconds(t);
   }
   r.frames = nfr;
-  r.timings_s["total"] = Since(t_all);
+  r.timings_s["total"] = Seconds(t_all);
   *result = std::move(r);
   return true;
 }

@@ -13,18 +13,13 @@
 
 #include "calibration/calibration_report.h"
 #include "core/atomic_file.h"
+#include "core/glb_buffer.h"
 #include "deform/gltf_axes.h"
 
 namespace mvcap {
 namespace {
 
 
-template <typename T>
-void Append(std::vector<unsigned char>* b, T v) {
-  const size_t o = b->size();
-  b->resize(o + sizeof(T));
-  std::memcpy(b->data() + o, &v, sizeof(T));
-}
 
 /// glTF vertices: one per distinct (mesh vertex, uv index) corner.
 struct SplitVertices {
@@ -46,6 +41,90 @@ SplitVertices Split(const Eigen::MatrixX3i& F, const Atlas& atlas) {
   return s;
 }
 
+/// The corners of `F` row by row (#F*3), as glTF triangle indices.
+std::vector<uint32_t> TriangleIndices(const Eigen::MatrixX3i& F) {
+  std::vector<uint32_t> indices;
+  indices.reserve(F.size());
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) indices.push_back(static_cast<uint32_t>(F(f, k)));
+  return indices;
+}
+
+/// The split vertices' positions in glTF axes (#split*3 floats); minus `base`'s when given
+/// (morph target displacements).
+std::vector<float> SplitPositionsInGltf(const SplitVertices& sv, const Eigen::MatrixX3d& P,
+                                        const Eigen::MatrixX3d* base) {
+  std::vector<float> xyz;
+  xyz.reserve(3 * sv.mesh_vertex.size());
+  for (int i : sv.mesh_vertex) {
+    Eigen::Vector3d x = GltfFromWorld(P.row(i).transpose());
+    if (base) x -= GltfFromWorld(base->row(i).transpose());
+    for (int c = 0; c < 3; ++c) xyz.push_back(static_cast<float>(x[c]));
+  }
+  return xyz;
+}
+
+/// TEXCOORD_0 of the split vertices: texel centres over the atlas size (glTF: v down).
+int AddTexcoords(const SplitVertices& sv, const Atlas& atlas, GlbBuffer* buffer) {
+  const size_t offset = buffer->size();
+  for (int uv : sv.uv_index) {
+    buffer->Append<float>(static_cast<float>((atlas.uv(uv, 0) + 0.5) / atlas.width));
+    buffer->Append<float>(static_cast<float>((atlas.uv(uv, 1) + 0.5) / atlas.height));
+  }
+  return buffer->AddAccessor(buffer->AddView(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
+                             TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, sv.uv_index.size());
+}
+
+/// The atlas as an embedded PNG, its sampler and texture, and the unlit material 0 using it.
+/// False when the image cannot be encoded.
+bool AddAtlasMaterial(const cv::Mat& atlas_image, GlbBuffer* buffer, tinygltf::Model* model) {
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", atlas_image, png)) return false;
+  const size_t offset = buffer->size();
+  buffer->AppendBytes(png.data(), png.size());
+  tinygltf::Image image;
+  image.bufferView = buffer->AddView(offset, 0);
+  image.mimeType = "image/png";
+  image.name = "atlas";
+  model->images.push_back(image);
+  tinygltf::Sampler sampler;
+  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR;
+  sampler.wrapS = sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  model->samplers.push_back(sampler);
+  tinygltf::Texture texture;
+  texture.source = 0;
+  texture.sampler = 0;
+  model->textures.push_back(texture);
+  tinygltf::Material material;
+  material.name = "captured";
+  material.pbrMetallicRoughness.baseColorTexture.index = 0;
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  material.pbrMetallicRoughness.roughnessFactor = 1.0;
+  material.extensions["KHR_materials_unlit"] = tinygltf::Value(tinygltf::Value::Object());
+  model->materials.push_back(material);
+  model->extensionsUsed.push_back("KHR_materials_unlit");
+  return true;
+}
+
+/// Mesh 0 "textured" holding `prim` (with `num_targets` morph targets, weights 0), node 0 and
+/// the default scene.
+void AddTexturedScene(const tinygltf::Primitive& prim, size_t num_targets, tinygltf::Model* model) {
+  tinygltf::Mesh mesh;
+  mesh.name = "textured";
+  mesh.primitives.push_back(prim);
+  if (num_targets > 0) mesh.weights.assign(num_targets, 0.0);
+  model->meshes.push_back(mesh);
+  tinygltf::Node node;
+  node.mesh = 0;
+  node.name = "textured";
+  model->nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.nodes.push_back(0);
+  model->scenes.push_back(scene);
+  model->defaultScene = 0;
+}
+
 }  // namespace
 
 bool WriteTexturedGlb(const std::string& path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
@@ -58,146 +137,29 @@ bool WriteTexturedGlb(const std::string& path, const Eigen::MatrixX3d& V, const 
   for (const Eigen::MatrixX3d& P : frames)
     if (P.rows() != V.rows()) throw std::invalid_argument("WriteTexturedGlb: frame vertex count differs");
   const SplitVertices sv = Split(F, atlas);
-  const int n = sv.mesh_vertex.size();
   tinygltf::Model model;
-  tinygltf::Buffer buffer;
-  std::vector<unsigned char>& b = buffer.data;
-  auto add_view = [&](size_t offset, int target) {
-    while (b.size() % 4) b.push_back(0);
-    tinygltf::BufferView view;
-    view.buffer = 0;
-    view.byteOffset = offset;
-    view.byteLength = b.size() - offset;
-    if (target) view.target = target;
-    model.bufferViews.push_back(view);
-    return static_cast<int>(model.bufferViews.size()) - 1;
-  };
-  auto add_accessor = [&](int view, int component, int type, size_t count, std::vector<double> lo,
-                          std::vector<double> hi) {
-    tinygltf::Accessor acc;
-    acc.bufferView = view;
-    acc.componentType = component;
-    acc.type = type;
-    acc.count = count;
-    acc.minValues = lo;
-    acc.maxValues = hi;
-    model.accessors.push_back(acc);
-    return static_cast<int>(model.accessors.size()) - 1;
-  };
-  auto add_positions = [&](const Eigen::MatrixX3d& P, const Eigen::MatrixX3d* minus) {
-    const size_t offset = b.size();
-    std::vector<double> lo(3, 1e300), hi(3, -1e300);
-    for (int i = 0; i < n; ++i) {
-      Eigen::Vector3d x = GltfFromWorld(P.row(sv.mesh_vertex[i]).transpose());
-      if (minus) x -= GltfFromWorld(minus->row(sv.mesh_vertex[i]).transpose());
-      for (int c = 0; c < 3; ++c) {
-        const float v = static_cast<float>(x[c]);
-        Append<float>(&b, v);
-        lo[c] = std::min(lo[c], double(v)), hi[c] = std::max(hi[c], double(v));
-      }
-    }
-    return add_accessor(add_view(offset, TINYGLTF_TARGET_ARRAY_BUFFER), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                        TINYGLTF_TYPE_VEC3, n, lo, hi);
-  };
-  size_t offset = b.size();
-  for (int f = 0; f < sv.F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) Append<uint32_t>(&b, sv.F(f, k));
-  const int indices = add_accessor(add_view(offset, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-                                   TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
-                                   sv.F.size(), {}, {});
-  const int positions = add_positions(V, nullptr);
-  offset = b.size();
-  for (int i = 0; i < n; ++i) {
-    Append<float>(&b, static_cast<float>((atlas.uv(sv.uv_index[i], 0) + 0.5) / atlas.width));
-    Append<float>(&b, static_cast<float>((atlas.uv(sv.uv_index[i], 1) + 0.5) / atlas.height));
-  }
-  const int texcoords = add_accessor(add_view(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                     TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, n, {}, {});
-  // The atlas as an embedded PNG.
-  std::vector<unsigned char> png;
-  if (!cv::imencode(".png", atlas_image, png)) {
+  GlbBuffer buffer(&model);
+  const int indices = buffer.AddIndices(TriangleIndices(sv.F));
+  const int positions = buffer.AddFloatVec3(SplitPositionsInGltf(sv, V, nullptr));
+  const int texcoords = AddTexcoords(sv, atlas, &buffer);
+  if (!AddAtlasMaterial(atlas_image, &buffer, &model)) {
     *error = path + ": cannot encode the atlas";
     return false;
   }
-  offset = b.size();
-  b.insert(b.end(), png.begin(), png.end());
-  tinygltf::Image image;
-  image.bufferView = add_view(offset, 0);
-  image.mimeType = "image/png";
-  image.name = "atlas";
-  model.images.push_back(image);
-  tinygltf::Sampler sampler;
-  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
-  sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR;
-  sampler.wrapS = sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
-  model.samplers.push_back(sampler);
-  tinygltf::Texture texture;
-  texture.source = 0;
-  texture.sampler = 0;
-  model.textures.push_back(texture);
-  tinygltf::Material material;
-  material.name = "captured";
-  material.pbrMetallicRoughness.baseColorTexture.index = 0;
-  material.pbrMetallicRoughness.metallicFactor = 0.0;
-  material.pbrMetallicRoughness.roughnessFactor = 1.0;
-  material.extensions["KHR_materials_unlit"] = tinygltf::Value(tinygltf::Value::Object());
-  model.materials.push_back(material);
-  model.extensionsUsed.push_back("KHR_materials_unlit");
-
   tinygltf::Primitive prim;
   prim.attributes["POSITION"] = positions;
   prim.attributes["TEXCOORD_0"] = texcoords;
   prim.indices = indices;
   prim.material = 0;
   prim.mode = TINYGLTF_MODE_TRIANGLES;
-  tinygltf::Mesh mesh;
-  mesh.name = "textured";
-  const int T = frames.size();
-  for (int t = 0; t < T; ++t) prim.targets.push_back({{"POSITION", add_positions(frames[t], &V)}});
-  mesh.primitives.push_back(prim);
-  if (T > 0) mesh.weights.assign(T, 0.0);
-  model.meshes.push_back(mesh);
-  tinygltf::Node node;
-  node.mesh = 0;
-  node.name = "textured";
-  model.nodes.push_back(node);
-  tinygltf::Scene scene;
-  scene.nodes.push_back(0);
-  model.scenes.push_back(scene);
-  model.defaultScene = 0;
-  if (T > 0) {
-    offset = b.size();
-    for (double t : times_s) Append<float>(&b, static_cast<float>(t));
-    const double t0 = *std::min_element(times_s.begin(), times_s.end());
-    const double t1 = *std::max_element(times_s.begin(), times_s.end());
-    const int input = add_accessor(add_view(offset, 0), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                   TINYGLTF_TYPE_SCALAR, T, {t0}, {t1});
-    offset = b.size();
-    for (int k = 0; k < T; ++k)
-      for (int t = 0; t < T; ++t) Append<float>(&b, k == t ? 1.0f : 0.0f);
-    const int output = add_accessor(add_view(offset, 0), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                    TINYGLTF_TYPE_SCALAR, size_t(T) * T, {}, {});
-    tinygltf::Animation anim;
-    anim.name = "capture";
-    tinygltf::AnimationSampler s;
-    s.input = input, s.output = output, s.interpolation = "LINEAR";
-    anim.samplers.push_back(s);
-    tinygltf::AnimationChannel channel;
-    channel.sampler = 0, channel.target_node = 0, channel.target_path = "weights";
-    anim.channels.push_back(channel);
-    model.animations.push_back(anim);
-  }
-  model.buffers.push_back(buffer);
+  for (const Eigen::MatrixX3d& P : frames)
+    prim.targets.push_back({{"POSITION", buffer.AddFloatVec3(SplitPositionsInGltf(sv, P, &V))}});
+  AddTexturedScene(prim, frames.size(), &model);
+  if (!frames.empty()) AddMorphWeightsAnimation(times_s, 0, "capture", &buffer, &model);
+  buffer.Finish();
   model.asset.version = "2.0";
   model.asset.generator = "mvcap texture";
-  const std::string tmp = TemporaryPathFor(path);
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToFile(&model, tmp, true, true, false, true)) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot write glb";
-    return false;
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteGlbAtomic(&model, path, error);
 }
 
 bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,

@@ -8,12 +8,11 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <functional>
 #include <map>
 #include <sstream>
 #include <stdexcept>
 
-#include "core/atomic_file.h"
+#include "core/glb_buffer.h"
 #include "deform/gltf_axes.h"
 
 namespace mvcap {
@@ -95,172 +94,58 @@ std::pair<int, std::string> SplitBoneName(const std::string& name) {
 }
 
 struct Candidates {
-  int joint;
+  StandardJoint joint;
   std::vector<std::string> bases;  // in priority order
 };
 
 // Central joints (no side).
 const std::vector<Candidates>& CentralTable(bool rigify) {
+  using J = StandardJoint;
   static const std::vector<Candidates> generic = {
-      {0, {"pelvis", "hips", "hip"}},
-      {1, {"spine", "spine01", "abdomen", "lowerback", "spine1"}},
-      {2, {"chest", "upperchest", "spine2", "spine02", "thorax", "spine1", "spine3"}},
-      {3, {"neck", "neck1", "neck01"}},
-      {4, {"head"}},
+      {J::kPelvis, {"pelvis", "hips", "hip"}},
+      {J::kSpine, {"spine", "spine01", "abdomen", "lowerback", "spine1"}},
+      {J::kChest, {"chest", "upperchest", "spine2", "spine02", "thorax", "spine1", "spine3"}},
+      {J::kNeck, {"neck", "neck1", "neck01"}},
+      {J::kHead, {"head"}},
   };
   static const std::vector<Candidates> rig = {
-      {0, {"spine", "pelvis", "hips"}},
-      {1, {"spine001"}},
-      {2, {"spine002", "spine003"}},
-      {3, {"spine004", "neck"}},
-      {4, {"spine006", "spine005", "head"}},
+      {J::kPelvis, {"spine", "pelvis", "hips"}},
+      {J::kSpine, {"spine001"}},
+      {J::kChest, {"spine002", "spine003"}},
+      {J::kNeck, {"spine004", "neck"}},
+      {J::kHead, {"spine006", "spine005", "head"}},
   };
   return rigify ? rig : generic;
 }
 
-// Sided joints: index offsets for left; right adds kRightOffset (shoulders/arms) or 4 (legs).
+// Sided joints, by their left joint (SidedJoint gives the right one).
 const std::vector<Candidates>& SidedTable() {
+  using J = StandardJoint;
   static const std::vector<Candidates> table = {
-      {5, {"upperarm", "arm", "shoulder"}},
-      {6, {"forearm", "lowerarm", "elbow"}},
-      {7, {"hand", "wrist"}},
-      {11, {"thigh", "upleg", "upperleg", "hip"}},
-      {12, {"shin", "leg", "lowerleg", "calf", "knee"}},
-      {13, {"foot", "ankle"}},
-      {14, {"toe", "toebase", "toes", "ball"}},
+      {J::kLeftShoulder, {"upperarm", "arm", "shoulder"}},
+      {J::kLeftElbow, {"forearm", "lowerarm", "elbow"}},
+      {J::kLeftWrist, {"hand", "wrist"}},
+      {J::kLeftHip, {"thigh", "upleg", "upperleg", "hip"}},
+      {J::kLeftKnee, {"shin", "leg", "lowerleg", "calf", "knee"}},
+      {J::kLeftAnkle, {"foot", "ankle"}},
+      {J::kLeftToe, {"toe", "toebase", "toes", "ball"}},
   };
   return table;
 }
 
-int SidedJoint(int left_joint, int side) {
-  if (side == 0) return left_joint;
-  return left_joint <= 7 ? left_joint + 3 : left_joint + 4;
+// The joint of side `side` (0 left, 1 right) of the left joint `left`: the right arm follows
+// the left arm in StandardJoint, the right leg the left leg.
+StandardJoint SidedJoint(StandardJoint left, int side) {
+  if (side == 0) return left;
+  const bool arm = static_cast<int>(left) <= static_cast<int>(StandardJoint::kLeftWrist);
+  const StandardJoint first_left = arm ? StandardJoint::kLeftShoulder : StandardJoint::kLeftHip;
+  const StandardJoint first_right = arm ? StandardJoint::kRightShoulder : StandardJoint::kRightHip;
+  return static_cast<StandardJoint>(static_cast<int>(left) + static_cast<int>(first_right) -
+                                    static_cast<int>(first_left));
 }
 
-// Most elements an accessor may hold (a larger count is a corrupt file, refused before the
-// values are allocated).
-constexpr size_t kMaxAccessorCount = 100000000;
 // Largest vertex coordinate accepted after skinning (m).
 constexpr double kMaxPosition = 1e6;
-
-// Reads an accessor as doubles, `count` x `components` row-major; normalized integers are
-// mapped to [0, 1] (or [-1, 1]). Returns false on a malformed accessor.
-bool ReadAccessor(const tinygltf::Model& model, int index, int want_type, std::vector<double>* out,
-                  int* count, std::string* why) {
-  if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
-    *why = "accessor index out of range";
-    return false;
-  }
-  const tinygltf::Accessor& acc = model.accessors[index];
-  if (acc.type != want_type) {
-    *why = "accessor " + std::to_string(index) + " has the wrong type";
-    return false;
-  }
-  const int ncomp = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(acc.type));
-  const int csize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(acc.componentType));
-  if (ncomp <= 0 || csize <= 0) {
-    *why = "accessor " + std::to_string(index) + " has an unknown component type";
-    return false;
-  }
-  if (acc.count > kMaxAccessorCount) {
-    *why = "accessor " + std::to_string(index) + " count " + std::to_string(acc.count) +
-           " is more than " + std::to_string(kMaxAccessorCount);
-    return false;
-  }
-  if (acc.sparse.isSparse) {
-    *why = "accessor " + std::to_string(index) + " is sparse (not supported)";
-    return false;
-  }
-  if (acc.bufferView >= static_cast<int>(model.bufferViews.size())) {
-    *why = "accessor " + std::to_string(index) + " names bufferView " +
-           std::to_string(acc.bufferView) + " of " + std::to_string(model.bufferViews.size());
-    return false;
-  }
-  if (acc.bufferView < 0) {  // all zeros
-    *count = static_cast<int>(acc.count);
-    out->assign(acc.count * static_cast<size_t>(ncomp), 0.0);
-    return true;
-  }
-  const tinygltf::BufferView& view = model.bufferViews[static_cast<size_t>(acc.bufferView)];
-  if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size())) {
-    *why = "bufferView " + std::to_string(acc.bufferView) + " names buffer " +
-           std::to_string(view.buffer) + " of " + std::to_string(model.buffers.size());
-    return false;
-  }
-  const tinygltf::Buffer& buffer = model.buffers[static_cast<size_t>(view.buffer)];
-  const int stride = acc.ByteStride(view);
-  // Every term is bounded (offsets by the buffer's size, count by kMaxAccessorCount, stride by
-  // glTF's 252), so the sum cannot overflow a size_t.
-  const size_t size = buffer.data.size();
-  if (stride <= 0 || stride > 4096 || view.byteOffset > size || acc.byteOffset > size ||
-      (acc.count > 0 && view.byteOffset + acc.byteOffset + (acc.count - 1) * static_cast<size_t>(stride) +
-                                static_cast<size_t>(ncomp * csize) >
-                            size)) {
-    *why = "accessor " + std::to_string(index) + " runs past its buffer";
-    return false;
-  }
-  const size_t start = view.byteOffset + acc.byteOffset;
-  *count = static_cast<int>(acc.count);
-  out->assign(acc.count * static_cast<size_t>(ncomp), 0.0);
-  for (size_t i = 0; i < acc.count; ++i) {
-    const unsigned char* p = buffer.data.data() + start + i * static_cast<size_t>(stride);
-    for (int c = 0; c < ncomp; ++c) {
-      const unsigned char* q = p + c * csize;
-      double v = 0;
-      switch (acc.componentType) {
-        case TINYGLTF_COMPONENT_TYPE_FLOAT: {
-          float f;
-          std::memcpy(&f, q, 4);
-          v = f;
-          break;
-        }
-        case TINYGLTF_COMPONENT_TYPE_DOUBLE: {
-          std::memcpy(&v, q, 8);
-          break;
-        }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
-          v = *q;
-          if (acc.normalized) v /= 255.0;
-          break;
-        case TINYGLTF_COMPONENT_TYPE_BYTE:
-          v = static_cast<signed char>(*q);
-          if (acc.normalized) v = std::max(v / 127.0, -1.0);
-          break;
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-          uint16_t s;
-          std::memcpy(&s, q, 2);
-          v = s;
-          if (acc.normalized) v /= 65535.0;
-          break;
-        }
-        case TINYGLTF_COMPONENT_TYPE_SHORT: {
-          int16_t s;
-          std::memcpy(&s, q, 2);
-          v = s;
-          if (acc.normalized) v = std::max(v / 32767.0, -1.0);
-          break;
-        }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
-          uint32_t u;
-          std::memcpy(&u, q, 4);
-          v = u;
-          break;
-        }
-        case TINYGLTF_COMPONENT_TYPE_INT: {
-          int32_t u;
-          std::memcpy(&u, q, 4);
-          v = u;
-          break;
-        }
-        default:
-          *why = "accessor " + std::to_string(index) + " has an unknown component type";
-          return false;
-      }
-      (*out)[i * static_cast<size_t>(ncomp) + static_cast<size_t>(c)] = v;
-    }
-  }
-  return true;
-}
 
 Eigen::Matrix4d LocalMatrix(const tinygltf::Node& node) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
@@ -311,7 +196,7 @@ int StandardJointForBoneName(const std::string& bone_name, bool rigify, int* pri
       for (size_t k = 0; k < c.bases.size(); ++k)
         if (c.bases[k] == base) {
           if (priority) *priority = static_cast<int>(k);
-          return c.joint;
+          return static_cast<int>(c.joint);
         }
     return -1;
   }
@@ -319,24 +204,24 @@ int StandardJointForBoneName(const std::string& bone_name, bool rigify, int* pri
     for (size_t k = 0; k < c.bases.size(); ++k)
       if (c.bases[k] == base) {
         if (priority) *priority = static_cast<int>(k);
-        return SidedJoint(c.joint, side);
+        return static_cast<int>(SidedJoint(c.joint, side));
       }
   return -1;
 }
 
-bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& options,
-                      SkinnedMesh* skinned, std::string* error, GltfTemplateReport* report) {
-  options.Check();
-  if (!skinned) throw std::invalid_argument("ReadGltfTemplate: skinned is null");
-  tinygltf::Model model;
+namespace {
+
+/// Loads a .gltf (JSON) or .glb (binary, any other extension) file into `model`. False with
+/// "<path>: ..." in `error` when the file is missing or not readable glTF 2.0.
+bool LoadGltfModel(const std::string& path, tinygltf::Model* model, std::string* error) {
   tinygltf::TinyGLTF loader;
   std::string err, warn;
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
   if (!std::filesystem::exists(path)) return Fail(error, path + ": no such file");
   bool ok = false;
   try {  // tinygltf throws on some malformed files (its JSON parser, allocations)
-    ok = ext == ".gltf" ? loader.LoadASCIIFromFile(&model, &err, &warn, path)
-                        : loader.LoadBinaryFromFile(&model, &err, &warn, path);
+    ok = ext == ".gltf" ? loader.LoadASCIIFromFile(model, &err, &warn, path)
+                        : loader.LoadBinaryFromFile(model, &err, &warn, path);
   } catch (const std::exception& e) {
     err = e.what();
     ok = false;
@@ -345,296 +230,417 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
     std::string first = err.substr(0, err.find('\n'));
     return Fail(error, path + ": not a readable glTF 2.0 file" + (first.empty() ? "" : ": " + first));
   }
+  return true;
+}
+
+/// Each node's parent from the children lists (-1 for a root). False when a node is listed as
+/// a child twice, as its own child or out of range (not a forest).
+bool NodeParents(const tinygltf::Model& model, const std::string& path, std::vector<int>* parent,
+                 std::string* error) {
   const int num_nodes = static_cast<int>(model.nodes.size());
-  // Parents from the children lists.
-  std::vector<int> parent(static_cast<size_t>(num_nodes), -1);
+  parent->assign(static_cast<size_t>(num_nodes), -1);
   for (int n = 0; n < num_nodes; ++n)
     for (int c : model.nodes[static_cast<size_t>(n)].children) {
-      if (c < 0 || c >= num_nodes || c == n || parent[static_cast<size_t>(c)] >= 0)
+      if (c < 0 || c >= num_nodes || c == n || (*parent)[static_cast<size_t>(c)] >= 0)
         return Fail(error, path + ": node hierarchy is not a forest (node " + std::to_string(c) +
                                ")");
-      parent[static_cast<size_t>(c)] = n;
+      (*parent)[static_cast<size_t>(c)] = n;
     }
-  // Global transforms (glTF frame), memoized over the parent chain.
-  std::vector<Eigen::Matrix4d> global(static_cast<size_t>(num_nodes));
-  std::vector<char> done(static_cast<size_t>(num_nodes), 0);
-  std::function<const Eigen::Matrix4d&(int, int)> Global = [&](int n, int depth) -> const Eigen::Matrix4d& {
-    if (!done[static_cast<size_t>(n)]) {
-      if (depth > num_nodes) throw std::runtime_error("cycle");
-      const Eigen::Matrix4d local = LocalMatrix(model.nodes[static_cast<size_t>(n)]);
-      global[static_cast<size_t>(n)] =
-          parent[static_cast<size_t>(n)] < 0 ? local
-                                             : Eigen::Matrix4d(Global(parent[static_cast<size_t>(n)], depth + 1) * local);
-      done[static_cast<size_t>(n)] = 1;
+  return true;
+}
+
+/// Every node's global transform (glTF frame): the product of the local transforms up its
+/// parent chain. False when a parent chain is longer than the number of nodes (a cycle).
+bool GlobalTransforms(const tinygltf::Model& model, const std::vector<int>& parent,
+                      std::vector<Eigen::Matrix4d>* global) {
+  const size_t num_nodes = model.nodes.size();
+  global->assign(num_nodes, Eigen::Matrix4d::Identity());
+  std::vector<char> done(num_nodes, 0);
+  std::vector<int> chain;  // a node and its ancestors not done yet, child first
+  for (size_t start = 0; start < num_nodes; ++start) {
+    chain.clear();
+    for (int n = static_cast<int>(start); n >= 0 && !done[static_cast<size_t>(n)];
+         n = parent[static_cast<size_t>(n)]) {
+      if (chain.size() > num_nodes) return false;
+      chain.push_back(n);
     }
-    return global[static_cast<size_t>(n)];
-  };
-  // The first skinned mesh node: scene order (depth first), then any node.
-  int mesh_node = -1;
-  {
-    std::vector<int> order;
-    const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
-    if (scene < static_cast<int>(model.scenes.size())) {
-      std::vector<int> stack(model.scenes[static_cast<size_t>(scene)].nodes.rbegin(),
-                             model.scenes[static_cast<size_t>(scene)].nodes.rend());
-      // Each node once: a file whose children lists form a cycle (found by fuzz/gltf_template:
-      // a node listed as its own child) would otherwise never end this walk.
-      std::vector<char> visited(static_cast<size_t>(num_nodes), 0);
-      while (!stack.empty()) {
-        const int n = stack.back();
-        stack.pop_back();
-        if (n < 0 || n >= num_nodes || visited[static_cast<size_t>(n)]) continue;
-        visited[static_cast<size_t>(n)] = 1;
-        order.push_back(n);
-        const auto& ch = model.nodes[static_cast<size_t>(n)].children;
-        stack.insert(stack.end(), ch.rbegin(), ch.rend());
-      }
-    }
-    for (int n = 0; n < num_nodes; ++n) order.push_back(n);
-    for (int n : order) {
-      const tinygltf::Node& node = model.nodes[static_cast<size_t>(n)];
-      if (node.mesh >= 0 && node.skin >= 0 && node.mesh < static_cast<int>(model.meshes.size()) &&
-          node.skin < static_cast<int>(model.skins.size())) {
-        mesh_node = n;
-        break;
-      }
+    for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+      const size_t n = static_cast<size_t>(*it);
+      const Eigen::Matrix4d local = LocalMatrix(model.nodes[n]);
+      (*global)[n] = parent[n] < 0 ? local
+                                   : Eigen::Matrix4d((*global)[static_cast<size_t>(parent[n])] * local);
+      done[n] = 1;
     }
   }
-  if (mesh_node < 0)
-    return Fail(error, path + ": no skinned mesh (no node has both a mesh and a skin)");
-  const tinygltf::Node& mnode = model.nodes[static_cast<size_t>(mesh_node)];
-  const tinygltf::Skin& skin = model.skins[static_cast<size_t>(mnode.skin)];
+  return true;
+}
+
+/// The first node with both a mesh and a skin: in the default scene's depth-first order (each
+/// node once), then any node; -1 if none.
+int FindSkinnedMeshNode(const tinygltf::Model& model) {
+  const int num_nodes = static_cast<int>(model.nodes.size());
+  std::vector<int> order;
+  const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
+  if (scene < static_cast<int>(model.scenes.size())) {
+    std::vector<int> stack(model.scenes[static_cast<size_t>(scene)].nodes.rbegin(),
+                           model.scenes[static_cast<size_t>(scene)].nodes.rend());
+    // Each node once: a file whose children lists form a cycle (found by fuzz/gltf_template:
+    // a node listed as its own child) would otherwise never end this walk.
+    std::vector<char> visited(static_cast<size_t>(num_nodes), 0);
+    while (!stack.empty()) {
+      const int n = stack.back();
+      stack.pop_back();
+      if (n < 0 || n >= num_nodes || visited[static_cast<size_t>(n)]) continue;
+      visited[static_cast<size_t>(n)] = 1;
+      order.push_back(n);
+      const auto& ch = model.nodes[static_cast<size_t>(n)].children;
+      stack.insert(stack.end(), ch.rbegin(), ch.rend());
+    }
+  }
+  for (int n = 0; n < num_nodes; ++n) order.push_back(n);
+  for (int n : order) {
+    const tinygltf::Node& node = model.nodes[static_cast<size_t>(n)];
+    if (node.mesh >= 0 && node.skin >= 0 && node.mesh < static_cast<int>(model.meshes.size()) &&
+        node.skin < static_cast<int>(model.skins.size()))
+      return n;
+  }
+  return -1;
+}
+
+/// The skin's inverse bind matrices (identity when the file has none), one per joint.
+bool ReadInverseBindMatrices(const tinygltf::Model& model, const tinygltf::Skin& skin,
+                             const std::string& path, std::vector<Eigen::Matrix4d>* inverse_bind,
+                             std::string* error) {
   const int num_bones = static_cast<int>(skin.joints.size());
-  if (num_bones == 0) return Fail(error, path + ": skin '" + skin.name + "' has no joints");
-  for (int j : skin.joints)
-    if (j < 0 || j >= num_nodes) return Fail(error, path + ": skin joint node out of range");
-  std::vector<Eigen::Matrix4d> inverse_bind(static_cast<size_t>(num_bones),
-                                            Eigen::Matrix4d::Identity());
+  inverse_bind->assign(static_cast<size_t>(num_bones), Eigen::Matrix4d::Identity());
+  if (skin.inverseBindMatrices < 0) return true;
+  std::vector<double> m;
+  int count = 0;
   std::string why;
-  if (skin.inverseBindMatrices >= 0) {
-    std::vector<double> m;
-    int count = 0;
-    if (!ReadAccessor(model, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, &m, &count, &why))
-      return Fail(error, path + ": inverseBindMatrices: " + why);
-    if (count != num_bones)
-      return Fail(error, path + ": skin has " + std::to_string(num_bones) + " joints but " +
-                             std::to_string(count) + " inverse bind matrices");
-    for (int b = 0; b < num_bones; ++b)
-      for (int c = 0; c < 4; ++c)
-        for (int r = 0; r < 4; ++r)
-          inverse_bind[static_cast<size_t>(b)](r, c) = m[static_cast<size_t>(b * 16 + c * 4 + r)];
-  }
-  try {
-    for (int n = 0; n < num_nodes; ++n) Global(n, 0);
-  } catch (const std::runtime_error&) {
-    return Fail(error, path + ": node hierarchy has a cycle");
-  }
+  if (!ReadGltfAccessor(model, skin.inverseBindMatrices, TINYGLTF_TYPE_MAT4, &m, &count, &why))
+    return Fail(error, path + ": inverseBindMatrices: " + why);
+  if (count != num_bones)
+    return Fail(error, path + ": skin has " + std::to_string(num_bones) + " joints but " +
+                           std::to_string(count) + " inverse bind matrices");
+  for (int b = 0; b < num_bones; ++b)
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r)
+        (*inverse_bind)[static_cast<size_t>(b)](r, c) = m[static_cast<size_t>(b * 16 + c * 4 + r)];
+  return true;
+}
 
-  // Geometry: every triangle primitive, skinned to the file's pose (glTF frame).
+/// The skin's joints: node transforms and inverse bind matrices, indexed by bone (skin joint).
+struct SkinPose {
+  const tinygltf::Skin* skin = nullptr;
+  const std::vector<Eigen::Matrix4d>* global = nullptr;  ///< per node
+  std::vector<Eigen::Matrix4d> inverse_bind;             ///< per bone
+  int num_bones() const { return static_cast<int>(skin->joints.size()); }
+  /// Bone b's skinning matrix: global(joint node) * inverse_bind(b).
+  Eigen::Matrix4d Skinning(int b) const {
+    return (*global)[static_cast<size_t>(skin->joints[static_cast<size_t>(b)])] *
+           inverse_bind[static_cast<size_t>(b)];
+  }
+};
+
+/// Triangle geometry of every primitive of the skinned mesh, skinned to the file's pose (glTF
+/// frame), vertices of all primitives in one list.
+struct SkinGeometry {
   std::vector<Eigen::Vector3d> positions;
-  std::vector<std::vector<std::pair<int, double>>> influences;  // (bone, weight) per vertex
+  std::vector<std::vector<std::pair<int, double>>> influences;  ///< (bone, weight) per vertex
   std::vector<std::array<int, 3>> triangles;
-  const tinygltf::Mesh& mesh = model.meshes[static_cast<size_t>(mnode.mesh)];
-  for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
-    const tinygltf::Primitive& prim = mesh.primitives[pi];
-    const std::string where = path + ": mesh '" + mesh.name + "' primitive " + std::to_string(pi);
-    if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
-      return Fail(error, where + " is not triangles (mode " + std::to_string(prim.mode) + ")");
-    auto attr = [&](const std::string& name) {
-      const auto it = prim.attributes.find(name);
-      return it == prim.attributes.end() ? -1 : it->second;
-    };
-    if (attr("POSITION") < 0) return Fail(error, where + " has no POSITION");
-    if (attr("JOINTS_0") < 0 || attr("WEIGHTS_0") < 0)
-      return Fail(error, where + " has no JOINTS_0/WEIGHTS_0 (not skinned)");
-    std::vector<double> pos;
-    int nv = 0;
-    if (!ReadAccessor(model, attr("POSITION"), TINYGLTF_TYPE_VEC3, &pos, &nv, &why))
-      return Fail(error, where + ": POSITION: " + why);
-    const int base = static_cast<int>(positions.size());
-    std::vector<std::vector<std::pair<int, double>>> infl(static_cast<size_t>(nv));
-    for (int set = 0; attr("JOINTS_" + std::to_string(set)) >= 0; ++set) {
-      std::vector<double> jv, wv;
-      int nj = 0, nw = 0;
-      if (!ReadAccessor(model, attr("JOINTS_" + std::to_string(set)), TINYGLTF_TYPE_VEC4, &jv, &nj,
-                        &why) ||
-          !ReadAccessor(model, attr("WEIGHTS_" + std::to_string(set)), TINYGLTF_TYPE_VEC4, &wv, &nw,
-                        &why))
-        return Fail(error, where + ": JOINTS_/WEIGHTS_" + std::to_string(set) + ": " + why);
-      if (nj != nv || nw != nv)
-        return Fail(error, where + ": JOINTS_/WEIGHTS_" + std::to_string(set) +
-                               " count differs from POSITION");
-      for (int v = 0; v < nv; ++v)
-        for (int k = 0; k < 4; ++k) {
-          const double w = wv[static_cast<size_t>(v * 4 + k)];
-          if (!(w > 0)) continue;
-          if (!std::isfinite(w))
-            return Fail(error, where + ": vertex " + std::to_string(v) + " has a non-finite weight");
-          const double joint = jv[static_cast<size_t>(v * 4 + k)];
-          if (!(joint >= 0 && joint < num_bones))
-            return Fail(error, where + ": vertex " + std::to_string(v) + " names joint " +
-                                   std::to_string(joint) + " of a " + std::to_string(num_bones) +
-                                   "-joint skin");
-          const int b = static_cast<int>(joint);
-          infl[static_cast<size_t>(v)].emplace_back(b, w);
-        }
-    }
-    for (int v = 0; v < nv; ++v) {
-      double sum = 0;
-      for (const auto& [b, w] : infl[static_cast<size_t>(v)]) sum += w;
-      if (!(sum > 0))
-        return Fail(error, where + ": vertex " + std::to_string(v) + " has no skinning weight");
-      const Eigen::Vector4d x(pos[static_cast<size_t>(v * 3)], pos[static_cast<size_t>(v * 3 + 1)],
-                              pos[static_cast<size_t>(v * 3 + 2)], 1.0);
-      Eigen::Vector4d y = Eigen::Vector4d::Zero();
-      for (const auto& [b, w] : infl[static_cast<size_t>(v)])
-        y += (w / sum) * (global[static_cast<size_t>(skin.joints[static_cast<size_t>(b)])] *
-                          inverse_bind[static_cast<size_t>(b)] * x);
-      if (!y.head<3>().allFinite() || y.head<3>().cwiseAbs().maxCoeff() > kMaxPosition)
-        return Fail(error, where + ": vertex " + std::to_string(v) +
-                               " is not finite or beyond +-1e6 after skinning (POSITION, node "
-                               "transforms or inverseBindMatrices)");
-      positions.push_back(y.head<3>());
-    }
-    for (auto& i : infl) influences.push_back(std::move(i));
-    std::vector<double> idx;
-    int ni = 0;
-    if (prim.indices >= 0) {
-      if (!ReadAccessor(model, prim.indices, TINYGLTF_TYPE_SCALAR, &idx, &ni, &why))
-        return Fail(error, where + ": indices: " + why);
-    } else {
-      ni = nv;
-      idx.resize(static_cast<size_t>(nv));
-      for (int v = 0; v < nv; ++v) idx[static_cast<size_t>(v)] = v;
-    }
-    if (ni % 3 != 0) return Fail(error, where + ": index count is not a multiple of 3");
-    for (int t = 0; t < ni / 3; ++t) {
-      std::array<int, 3> tri;
-      for (int k = 0; k < 3; ++k) {
-        const double index = idx[static_cast<size_t>(t * 3 + k)];
-        if (!(index >= 0 && index < nv))
-          return Fail(error, where + ": triangle " + std::to_string(t) + " names vertex " +
-                                 std::to_string(index) + " of " + std::to_string(nv));
-        const int i = static_cast<int>(index);
-        tri[static_cast<size_t>(k)] = base + i;
-      }
-      triangles.push_back(tri);
-    }
-  }
-  if (positions.empty() || triangles.empty())
-    return Fail(error, path + ": skinned mesh '" + mesh.name + "' has no triangles");
+};
 
-  // Bone names -> standard joints. Rigify's spine chain when the rig has a "spine.001".
-  std::vector<std::string> bone_names(static_cast<size_t>(num_bones));
-  bool rigify = false;
-  for (int b = 0; b < num_bones; ++b) {
-    const tinygltf::Node& n = model.nodes[static_cast<size_t>(skin.joints[static_cast<size_t>(b)])];
-    bone_names[static_cast<size_t>(b)] = n.name.empty() ? "node" + std::to_string(skin.joints[static_cast<size_t>(b)]) : n.name;
-    if (SplitBoneName(bone_names[static_cast<size_t>(b)]) == std::make_pair(-1, std::string("spine001")))
-      rigify = true;
+/// Index of a primitive's attribute, -1 when it has none.
+int Attribute(const tinygltf::Primitive& prim, const std::string& name) {
+  const auto it = prim.attributes.find(name);
+  return it == prim.attributes.end() ? -1 : it->second;
+}
+
+/// The (bone, weight) influences of the primitive's `nv` vertices from every JOINTS_n/WEIGHTS_n
+/// pair (weights <= 0 skipped). `where` names the primitive in messages.
+bool ReadInfluences(const tinygltf::Model& model, const tinygltf::Primitive& prim, int nv,
+                    int num_bones, const std::string& where,
+                    std::vector<std::vector<std::pair<int, double>>>* infl, std::string* error) {
+  infl->assign(static_cast<size_t>(nv), {});
+  std::string why;
+  for (int set = 0; Attribute(prim, "JOINTS_" + std::to_string(set)) >= 0; ++set) {
+    std::vector<double> jv, wv;
+    int nj = 0, nw = 0;
+    if (!ReadGltfAccessor(model, Attribute(prim, "JOINTS_" + std::to_string(set)), TINYGLTF_TYPE_VEC4,
+                      &jv, &nj, &why) ||
+        !ReadGltfAccessor(model, Attribute(prim, "WEIGHTS_" + std::to_string(set)), TINYGLTF_TYPE_VEC4,
+                      &wv, &nw, &why))
+      return Fail(error, where + ": JOINTS_/WEIGHTS_" + std::to_string(set) + ": " + why);
+    if (nj != nv || nw != nv)
+      return Fail(error, where + ": JOINTS_/WEIGHTS_" + std::to_string(set) +
+                             " count differs from POSITION");
+    for (int v = 0; v < nv; ++v)
+      for (int k = 0; k < 4; ++k) {
+        const double w = wv[static_cast<size_t>(v * 4 + k)];
+        if (!(w > 0)) continue;
+        if (!std::isfinite(w))
+          return Fail(error, where + ": vertex " + std::to_string(v) + " has a non-finite weight");
+        const double joint = jv[static_cast<size_t>(v * 4 + k)];
+        if (!(joint >= 0 && joint < num_bones))
+          return Fail(error, where + ": vertex " + std::to_string(v) + " names joint " +
+                                 std::to_string(joint) + " of a " + std::to_string(num_bones) +
+                                 "-joint skin");
+        (*infl)[static_cast<size_t>(v)].emplace_back(static_cast<int>(joint), w);
+      }
   }
-  std::array<int, kNumStandardJoints> bone_of;  // standard joint -> bone
+  return true;
+}
+
+/// The primitive's triangles as indices into its `nv` vertices plus `base` (its first vertex in
+/// the whole mesh); without an index accessor, consecutive vertices.
+bool ReadTriangles(const tinygltf::Model& model, const tinygltf::Primitive& prim, int nv, int base,
+                   const std::string& where, std::vector<std::array<int, 3>>* triangles,
+                   std::string* error) {
+  std::vector<double> idx;
+  int ni = 0;
+  std::string why;
+  if (prim.indices >= 0) {
+    if (!ReadGltfAccessor(model, prim.indices, TINYGLTF_TYPE_SCALAR, &idx, &ni, &why))
+      return Fail(error, where + ": indices: " + why);
+  } else {
+    ni = nv;
+    idx.resize(static_cast<size_t>(nv));
+    for (int v = 0; v < nv; ++v) idx[static_cast<size_t>(v)] = v;
+  }
+  if (ni % 3 != 0) return Fail(error, where + ": index count is not a multiple of 3");
+  for (int t = 0; t < ni / 3; ++t) {
+    std::array<int, 3> tri;
+    for (int k = 0; k < 3; ++k) {
+      const double index = idx[static_cast<size_t>(t * 3 + k)];
+      if (!(index >= 0 && index < nv))
+        return Fail(error, where + ": triangle " + std::to_string(t) + " names vertex " +
+                               std::to_string(index) + " of " + std::to_string(nv));
+      tri[static_cast<size_t>(k)] = base + static_cast<int>(index);
+    }
+    triangles->push_back(tri);
+  }
+  return true;
+}
+
+/// Appends one triangle primitive to `geometry`: positions skinned by the normalized weights
+/// (linear blend skinning), influences and triangles.
+bool ReadPrimitive(const tinygltf::Model& model, const tinygltf::Primitive& prim,
+                   const SkinPose& pose, const std::string& where, SkinGeometry* geometry,
+                   std::string* error) {
+  if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
+    return Fail(error, where + " is not triangles (mode " + std::to_string(prim.mode) + ")");
+  if (Attribute(prim, "POSITION") < 0) return Fail(error, where + " has no POSITION");
+  if (Attribute(prim, "JOINTS_0") < 0 || Attribute(prim, "WEIGHTS_0") < 0)
+    return Fail(error, where + " has no JOINTS_0/WEIGHTS_0 (not skinned)");
+  std::vector<double> pos;
+  int nv = 0;
+  std::string why;
+  if (!ReadGltfAccessor(model, Attribute(prim, "POSITION"), TINYGLTF_TYPE_VEC3, &pos, &nv, &why))
+    return Fail(error, where + ": POSITION: " + why);
+  const int base = static_cast<int>(geometry->positions.size());
+  std::vector<std::vector<std::pair<int, double>>> infl;
+  if (!ReadInfluences(model, prim, nv, pose.num_bones(), where, &infl, error)) return false;
+  for (int v = 0; v < nv; ++v) {
+    double sum = 0;
+    for (const auto& [b, w] : infl[static_cast<size_t>(v)]) sum += w;
+    if (!(sum > 0))
+      return Fail(error, where + ": vertex " + std::to_string(v) + " has no skinning weight");
+    const Eigen::Vector4d x(pos[static_cast<size_t>(v * 3)], pos[static_cast<size_t>(v * 3 + 1)],
+                            pos[static_cast<size_t>(v * 3 + 2)], 1.0);
+    Eigen::Vector4d y = Eigen::Vector4d::Zero();
+    for (const auto& [b, w] : infl[static_cast<size_t>(v)]) y += (w / sum) * (pose.Skinning(b) * x);
+    if (!y.head<3>().allFinite() || y.head<3>().cwiseAbs().maxCoeff() > kMaxPosition)
+      return Fail(error, where + ": vertex " + std::to_string(v) +
+                             " is not finite or beyond +-1e6 after skinning (POSITION, node "
+                             "transforms or inverseBindMatrices)");
+    geometry->positions.push_back(y.head<3>());
+  }
+  for (auto& i : infl) geometry->influences.push_back(std::move(i));
+  return ReadTriangles(model, prim, nv, base, where, &geometry->triangles, error);
+}
+
+/// Every primitive of `mesh` (ReadPrimitive). False when one is malformed or none has triangles.
+bool ReadSkinGeometry(const tinygltf::Model& model, const tinygltf::Mesh& mesh,
+                      const SkinPose& pose, const std::string& path, SkinGeometry* geometry,
+                      std::string* error) {
+  for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+    const std::string where = path + ": mesh '" + mesh.name + "' primitive " + std::to_string(pi);
+    if (!ReadPrimitive(model, mesh.primitives[pi], pose, where, geometry, error)) return false;
+  }
+  if (geometry->positions.empty() || geometry->triangles.empty())
+    return Fail(error, path + ": skinned mesh '" + mesh.name + "' has no triangles");
+  return true;
+}
+
+/// How the skin's bones map to the standard joints.
+struct BoneMapping {
+  std::vector<std::string> bone_names;              ///< per bone (node name, or "node<N>")
+  std::array<int, kNumStandardJoints> bone_of{};    ///< standard joint -> bone
+  std::vector<int> fold;                            ///< bone -> standard joint it moves with
+  std::vector<std::string> mapped_to;               ///< per bone, for the report
+  int unmapped = 0;                                 ///< bones folded into a mapped ancestor
+};
+
+/// The bones' names; true when the rig is Rigify's (it has a "spine.001").
+bool NameBones(const tinygltf::Model& model, const tinygltf::Skin& skin,
+               std::vector<std::string>* names) {
+  bool rigify = false;
+  names->assign(skin.joints.size(), "");
+  for (size_t b = 0; b < skin.joints.size(); ++b) {
+    const tinygltf::Node& n = model.nodes[static_cast<size_t>(skin.joints[b])];
+    (*names)[b] = n.name.empty() ? "node" + std::to_string(skin.joints[b]) : n.name;
+    if (SplitBoneName((*names)[b]) == std::make_pair(-1, std::string("spine001"))) rigify = true;
+  }
+  return rigify;
+}
+
+/// For each standard joint the bone whose name matches it best (StandardJointForBoneName's
+/// priority). False naming the standard joints no bone maps to.
+bool ChooseBones(const std::vector<std::string>& bone_names, bool rigify, const std::string& path,
+                 const std::string& skin_name, std::array<int, kNumStandardJoints>* bone_of,
+                 std::string* error) {
   std::array<int, kNumStandardJoints> best_priority;
-  bone_of.fill(-1);
+  bone_of->fill(-1);
   best_priority.fill(1 << 30);
-  for (int b = 0; b < num_bones; ++b) {
+  for (size_t b = 0; b < bone_names.size(); ++b) {
     int prio = 0;
-    const int s = StandardJointForBoneName(bone_names[static_cast<size_t>(b)], rigify, &prio);
+    const int s = StandardJointForBoneName(bone_names[b], rigify, &prio);
     if (s < 0) continue;
     if (prio < best_priority[static_cast<size_t>(s)]) {
       best_priority[static_cast<size_t>(s)] = prio;
-      bone_of[static_cast<size_t>(s)] = b;
+      (*bone_of)[static_cast<size_t>(s)] = static_cast<int>(b);
     }
   }
-  std::vector<std::string> missing;
+  std::string list;
   for (int s = 0; s < kNumStandardJoints; ++s)
-    if (bone_of[static_cast<size_t>(s)] < 0) missing.push_back(StandardJointName(s));
-  if (!missing.empty()) {
-    std::string list;
-    for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
-    return Fail(error, path + ": no bone of skin '" + skin.name + "' maps to the standard joints " +
-                           list + " (bones are named like 'LeftForeArm', 'forearm.L' or 'left_elbow')");
-  }
-  std::vector<int> standard_of_node(static_cast<size_t>(num_nodes), -1);
+    if ((*bone_of)[static_cast<size_t>(s)] < 0) list += (list.empty() ? "" : ", ") + StandardJointName(s);
+  if (list.empty()) return true;
+  return Fail(error, path + ": no bone of skin '" + skin_name + "' maps to the standard joints " +
+                         list + " (bones are named like 'LeftForeArm', 'forearm.L' or 'left_elbow')");
+}
+
+/// The standard joint of the nearest ancestor of `node` that is mapped, -1 if none.
+int NearestMappedAncestor(int node, const std::vector<int>& parent,
+                          const std::vector<int>& standard_of_node) {
+  for (int n = parent[static_cast<size_t>(node)]; n >= 0; n = parent[static_cast<size_t>(n)])
+    if (standard_of_node[static_cast<size_t>(n)] >= 0) return standard_of_node[static_cast<size_t>(n)];
+  return -1;
+}
+
+/// Maps the skin's bones to the standard joints: names matched (ChooseBones), the mapped bones'
+/// hierarchy checked against the standard skeleton's, and every other bone folded into its
+/// nearest mapped ancestor (or the pelvis).
+bool MapBones(const tinygltf::Model& model, const tinygltf::Skin& skin,
+              const std::vector<int>& parent, const std::string& path, BoneMapping* mapping,
+              std::string* error) {
+  const bool rigify = NameBones(model, skin, &mapping->bone_names);
+  if (!ChooseBones(mapping->bone_names, rigify, path, skin.name, &mapping->bone_of, error))
+    return false;
+  const auto node_of = [&](int bone) { return skin.joints[static_cast<size_t>(bone)]; };
+  std::vector<int> standard_of_node(model.nodes.size(), -1);
   for (int s = 0; s < kNumStandardJoints; ++s)
-    standard_of_node[static_cast<size_t>(skin.joints[static_cast<size_t>(bone_of[static_cast<size_t>(s)])])] = s;
-  auto nearest_mapped_ancestor = [&](int node) {
-    for (int n = parent[static_cast<size_t>(node)]; n >= 0; n = parent[static_cast<size_t>(n)])
-      if (standard_of_node[static_cast<size_t>(n)] >= 0) return standard_of_node[static_cast<size_t>(n)];
-    return -1;
-  };
+    standard_of_node[static_cast<size_t>(node_of(mapping->bone_of[static_cast<size_t>(s)]))] = s;
   for (int s = 0; s < kNumStandardJoints; ++s) {
-    const int node = skin.joints[static_cast<size_t>(bone_of[static_cast<size_t>(s)])];
-    const int got = nearest_mapped_ancestor(node);
-    if (got != StandardJointParent(s))
-      return Fail(error, path + ": bone '" + bone_names[static_cast<size_t>(bone_of[static_cast<size_t>(s)])] + "' (mapped to " +
-                             StandardJointName(s) + ") hangs below " +
+    const int bone = mapping->bone_of[static_cast<size_t>(s)];
+    const int got = NearestMappedAncestor(node_of(bone), parent, standard_of_node);
+    const int expected = StandardJointParent(s);
+    if (got != expected)
+      return Fail(error, path + ": bone '" + mapping->bone_names[static_cast<size_t>(bone)] +
+                             "' (mapped to " + StandardJointName(s) + ") hangs below " +
                              (got < 0 ? std::string("no mapped bone") : StandardJointName(got)) +
                              ", expected below " +
-                             (StandardJointParent(s) < 0 ? std::string("no mapped bone")
-                                                         : StandardJointName(StandardJointParent(s))));
+                             (expected < 0 ? std::string("no mapped bone") : StandardJointName(expected)));
   }
-  // Every bone's standard joint: itself, its nearest mapped ancestor, or the pelvis.
-  std::vector<int> fold(static_cast<size_t>(num_bones));
-  std::vector<std::string> mapped_to(static_cast<size_t>(num_bones));
-  int unmapped = 0;
+  const int num_bones = static_cast<int>(skin.joints.size());
+  mapping->fold.assign(static_cast<size_t>(num_bones), 0);
+  mapping->mapped_to.assign(static_cast<size_t>(num_bones), "");
   for (int b = 0; b < num_bones; ++b) {
-    const int node = skin.joints[static_cast<size_t>(b)];
-    int s = standard_of_node[static_cast<size_t>(node)];
+    int s = standard_of_node[static_cast<size_t>(node_of(b))];
     if (s >= 0) {
-      mapped_to[static_cast<size_t>(b)] = StandardJointName(s);
+      mapping->mapped_to[static_cast<size_t>(b)] = StandardJointName(s);
     } else {
-      s = nearest_mapped_ancestor(node);
-      if (s < 0) s = 0;
-      mapped_to[static_cast<size_t>(b)] = "(folded into " + StandardJointName(s) + ")";
-      ++unmapped;
+      s = NearestMappedAncestor(node_of(b), parent, standard_of_node);
+      if (s < 0) s = static_cast<int>(StandardJoint::kPelvis);
+      mapping->mapped_to[static_cast<size_t>(b)] = "(folded into " + StandardJointName(s) + ")";
+      ++mapping->unmapped;
     }
-    fold[static_cast<size_t>(b)] = s;
+    mapping->fold[static_cast<size_t>(b)] = s;
   }
+  return true;
+}
 
-  // Weld, convert to mvcap's frame, fold weights.
-  auto joint_in_gltf = [&](StandardJoint s) -> Eigen::Vector3d {
-    const int node = skin.joints[static_cast<size_t>(bone_of[static_cast<size_t>(s)])];
-    return global[static_cast<size_t>(node)].topRightCorner<3, 1>();
-  };
-  const Eigen::Matrix3d R = TemplateWorldFromGltf(
-      joint_in_gltf(StandardJoint::kLeftHip) - joint_in_gltf(StandardJoint::kRightHip) +
-      joint_in_gltf(StandardJoint::kLeftShoulder) - joint_in_gltf(StandardJoint::kRightShoulder));
-  const int nv_in = static_cast<int>(positions.size());
-  std::vector<int> remap(static_cast<size_t>(nv_in));
-  std::vector<int> kept;
-  if (options.weld_tolerance_m >= 0) {
-    const double cell = std::max(options.weld_tolerance_m, 1e-12);
-    std::map<std::array<long long, 3>, std::vector<int>> grid;
-    for (int v = 0; v < nv_in; ++v) {
-      const Eigen::Vector3d& p = positions[static_cast<size_t>(v)];
-      std::array<long long, 3> key;
-      for (int c = 0; c < 3; ++c) key[static_cast<size_t>(c)] = static_cast<long long>(std::floor(p[c] / cell));
-      int found = -1;
-      for (int dx = -1; dx <= 1 && found < 0; ++dx)
-        for (int dy = -1; dy <= 1 && found < 0; ++dy)
-          for (int dz = -1; dz <= 1 && found < 0; ++dz) {
-            const auto it = grid.find({key[0] + dx, key[1] + dy, key[2] + dz});
-            if (it == grid.end()) continue;
-            for (int u : it->second)
-              if ((positions[static_cast<size_t>(kept[static_cast<size_t>(u)])] - p).norm() <= options.weld_tolerance_m) {
-                found = u;
-                break;
-              }
-          }
-      if (found < 0) {
-        found = static_cast<int>(kept.size());
-        kept.push_back(v);
-        grid[key].push_back(found);
-      }
-      remap[static_cast<size_t>(v)] = found;
+/// Welds vertices closer than `tolerance_m` (a hash grid of cells of that size; a negative
+/// tolerance keeps every vertex). `remap`: vertex -> kept index; `kept`: kept index -> vertex.
+void WeldVertices(const std::vector<Eigen::Vector3d>& positions, double tolerance_m,
+                  std::vector<int>* remap, std::vector<int>* kept) {
+  const int nv = static_cast<int>(positions.size());
+  remap->assign(static_cast<size_t>(nv), 0);
+  kept->clear();
+  if (tolerance_m < 0) {
+    for (int v = 0; v < nv; ++v) {
+      (*remap)[static_cast<size_t>(v)] = v;
+      kept->push_back(v);
     }
-  } else {
-    for (int v = 0; v < nv_in; ++v) {
-      remap[static_cast<size_t>(v)] = v;
-      kept.push_back(v);
-    }
+    return;
   }
+  const double cell = std::max(tolerance_m, 1e-12);
+  std::map<std::array<long long, 3>, std::vector<int>> grid;
+  for (int v = 0; v < nv; ++v) {
+    const Eigen::Vector3d& p = positions[static_cast<size_t>(v)];
+    std::array<long long, 3> key;
+    for (int c = 0; c < 3; ++c) key[static_cast<size_t>(c)] = static_cast<long long>(std::floor(p[c] / cell));
+    int found = -1;
+    for (int dx = -1; dx <= 1 && found < 0; ++dx)
+      for (int dy = -1; dy <= 1 && found < 0; ++dy)
+        for (int dz = -1; dz <= 1 && found < 0; ++dz) {
+          const auto it = grid.find({key[0] + dx, key[1] + dy, key[2] + dz});
+          if (it == grid.end()) continue;
+          for (int u : it->second)
+            if ((positions[static_cast<size_t>((*kept)[static_cast<size_t>(u)])] - p).norm() <= tolerance_m) {
+              found = u;
+              break;
+            }
+        }
+    if (found < 0) {
+      found = static_cast<int>(kept->size());
+      kept->push_back(v);
+      grid[key].push_back(found);
+    }
+    (*remap)[static_cast<size_t>(v)] = found;
+  }
+}
+
+/// One vertex's skinning on the standard joints: its bones' weights summed per standard joint
+/// (`fold`), those above `min_weight` of the total kept, at most kMaxSkinInfluences, heaviest
+/// first, renormalized; its label is the heaviest joint.
+void FoldWeights(const std::vector<std::pair<int, double>>& influences, const std::vector<int>& fold,
+                 double min_weight, int u, SkinnedMesh* out) {
+  std::array<double, kNumStandardJoints> w{};
+  for (const auto& [b, wt] : influences) w[static_cast<size_t>(fold[static_cast<size_t>(b)])] += wt;
+  std::vector<std::pair<double, int>> order;
+  double total = 0;
+  for (int s = 0; s < kNumStandardJoints; ++s) total += w[static_cast<size_t>(s)];
+  for (int s = 0; s < kNumStandardJoints; ++s)
+    if (w[static_cast<size_t>(s)] / total > min_weight) order.emplace_back(-w[static_cast<size_t>(s)], s);
+  std::sort(order.begin(), order.end());
+  if (order.size() > kMaxSkinInfluences) order.resize(kMaxSkinInfluences);
+  double sum = 0;
+  for (const auto& [nw, s] : order) sum -= nw;
+  for (size_t k = 0; k < order.size(); ++k) {
+    out->weight_joints(u, static_cast<Eigen::Index>(k)) = order[k].second;
+    out->weights(u, static_cast<Eigen::Index>(k)) = -order[k].first / sum;
+  }
+  out->labels[static_cast<size_t>(u)] = order.front().second;
+}
+
+/// The template in mvcap's frame (`R`: template world from glTF): welded vertices with folded
+/// weights, the triangles that welding did not collapse, and the standard skeleton at the mapped
+/// bones' positions.
+SkinnedMesh BuildTemplate(const SkinGeometry& geometry, const BoneMapping& mapping,
+                          const SkinPose& pose, const Eigen::Matrix3d& R,
+                          const GltfTemplateOptions& options) {
+  std::vector<int> remap, kept;
+  WeldVertices(geometry.positions, options.weld_tolerance_m, &remap, &kept);
   SkinnedMesh out;
   const int nv = static_cast<int>(kept.size());
   out.mesh.V.resize(nv, 3);
@@ -643,26 +649,11 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
   out.weights = Eigen::MatrixX4d::Zero(nv, 4);
   for (int u = 0; u < nv; ++u) {
     const int v = kept[static_cast<size_t>(u)];
-    out.mesh.V.row(u) = (R * positions[static_cast<size_t>(v)]).transpose();
-    std::array<double, kNumStandardJoints> w{};
-    for (const auto& [b, wt] : influences[static_cast<size_t>(v)]) w[static_cast<size_t>(fold[static_cast<size_t>(b)])] += wt;
-    std::vector<std::pair<double, int>> order;
-    double total = 0;
-    for (int s = 0; s < kNumStandardJoints; ++s) total += w[static_cast<size_t>(s)];
-    for (int s = 0; s < kNumStandardJoints; ++s)
-      if (w[static_cast<size_t>(s)] / total > options.min_weight) order.emplace_back(-w[static_cast<size_t>(s)], s);
-    std::sort(order.begin(), order.end());
-    if (order.size() > kMaxSkinInfluences) order.resize(kMaxSkinInfluences);
-    double sum = 0;
-    for (const auto& [nw, s] : order) sum -= nw;
-    for (size_t k = 0; k < order.size(); ++k) {
-      out.weight_joints(u, static_cast<Eigen::Index>(k)) = order[k].second;
-      out.weights(u, static_cast<Eigen::Index>(k)) = -order[k].first / sum;
-    }
-    out.labels[static_cast<size_t>(u)] = order.front().second;
+    out.mesh.V.row(u) = (R * geometry.positions[static_cast<size_t>(v)]).transpose();
+    FoldWeights(geometry.influences[static_cast<size_t>(v)], mapping.fold, options.min_weight, u, &out);
   }
   std::vector<std::array<int, 3>> faces;
-  for (const auto& t : triangles) {
+  for (const auto& t : geometry.triangles) {
     const std::array<int, 3> f = {remap[static_cast<size_t>(t[0])], remap[static_cast<size_t>(t[1])],
                                   remap[static_cast<size_t>(t[2])]};
     if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) continue;  // collapsed by welding
@@ -673,24 +664,117 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
     for (int k = 0; k < 3; ++k) out.mesh.F(static_cast<Eigen::Index>(i), k) = faces[i][static_cast<size_t>(k)];
   Eigen::MatrixX3d joints(kNumStandardJoints, 3);
   for (int s = 0; s < kNumStandardJoints; ++s) {
-    const int node = skin.joints[static_cast<size_t>(bone_of[static_cast<size_t>(s)])];
-    joints.row(s) = (R * global[static_cast<size_t>(node)].topRightCorner<3, 1>()).transpose();
+    const int node = pose.skin->joints[static_cast<size_t>(mapping.bone_of[static_cast<size_t>(s)])];
+    joints.row(s) = (R * (*pose.global)[static_cast<size_t>(node)].topRightCorner<3, 1>()).transpose();
   }
   out.skeleton = MakeStandardSkeleton(joints);
   out.Check();
+  return out;
+}
+
+/// Template world from glTF, from the mapped bones' left-minus-right directions (hips and
+/// shoulders) in the file's pose.
+Eigen::Matrix3d TemplateWorldFromGltf(const BoneMapping& mapping, const SkinPose& pose) {
+  auto joint_in_gltf = [&](StandardJoint s) -> Eigen::Vector3d {
+    const int bone = mapping.bone_of[static_cast<size_t>(s)];
+    const int node = pose.skin->joints[static_cast<size_t>(bone)];
+    return (*pose.global)[static_cast<size_t>(node)].topRightCorner<3, 1>();
+  };
+  return TemplateWorldFromGltf(
+      joint_in_gltf(StandardJoint::kLeftHip) - joint_in_gltf(StandardJoint::kRightHip) +
+      joint_in_gltf(StandardJoint::kLeftShoulder) - joint_in_gltf(StandardJoint::kRightShoulder));
+}
+
+}  // namespace
+
+bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& options,
+                      SkinnedMesh* skinned, std::string* error, GltfTemplateReport* report) {
+  options.Check();
+  if (!skinned) throw std::invalid_argument("ReadGltfTemplate: skinned is null");
+  tinygltf::Model model;
+  if (!LoadGltfModel(path, &model, error)) return false;
+  std::vector<int> parent;
+  if (!NodeParents(model, path, &parent, error)) return false;
+  const int mesh_node = FindSkinnedMeshNode(model);
+  if (mesh_node < 0)
+    return Fail(error, path + ": no skinned mesh (no node has both a mesh and a skin)");
+  const tinygltf::Node& mnode = model.nodes[static_cast<size_t>(mesh_node)];
+  const tinygltf::Skin& skin = model.skins[static_cast<size_t>(mnode.skin)];
+  if (skin.joints.empty()) return Fail(error, path + ": skin '" + skin.name + "' has no joints");
+  for (int j : skin.joints)
+    if (j < 0 || j >= static_cast<int>(model.nodes.size()))
+      return Fail(error, path + ": skin joint node out of range");
+  std::vector<Eigen::Matrix4d> global;
+  SkinPose pose;
+  pose.skin = &skin;
+  pose.global = &global;
+  if (!ReadInverseBindMatrices(model, skin, path, &pose.inverse_bind, error)) return false;
+  if (!GlobalTransforms(model, parent, &global))
+    return Fail(error, path + ": node hierarchy has a cycle");
+  SkinGeometry geometry;
+  if (!ReadSkinGeometry(model, model.meshes[static_cast<size_t>(mnode.mesh)], pose, path, &geometry,
+                        error))
+    return false;
+  BoneMapping mapping;
+  if (!MapBones(model, skin, parent, path, &mapping, error)) return false;
+  SkinnedMesh out = BuildTemplate(geometry, mapping, pose, TemplateWorldFromGltf(mapping, pose), options);
   if (report) {
     report->node_name = mnode.name;
-    report->gltf_vertices = nv_in;
-    report->vertices = nv;
-    report->triangles = static_cast<int>(faces.size());
-    report->bone_names = bone_names;
-    report->mapped_to = mapped_to;
-    report->unmapped_bones = unmapped;
+    report->gltf_vertices = static_cast<int>(geometry.positions.size());
+    report->vertices = out.num_vertices();
+    report->triangles = static_cast<int>(out.mesh.F.rows());
+    report->bone_names = mapping.bone_names;
+    report->mapped_to = mapping.mapped_to;
+    report->unmapped_bones = mapping.unmapped;
     report->height_m = out.mesh.V.col(2).maxCoeff() - out.mesh.V.col(2).minCoeff();
   }
   *skinned = std::move(out);
   return true;
 }
+
+namespace {
+
+/// JOINTS_0: the four joints of every vertex as unsigned shorts (an unused slot, -1, as 0).
+int AddSkinJoints(const SkinnedMesh& skinned, GlbBuffer* buffer) {
+  const size_t offset = buffer->size();
+  for (int v = 0; v < skinned.num_vertices(); ++v)
+    for (int k = 0; k < 4; ++k) {
+      const int j = skinned.weight_joints(v, k);
+      buffer->Append<uint16_t>(static_cast<uint16_t>(j < 0 ? 0 : j));
+    }
+  return buffer->AddAccessor(buffer->AddView(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
+                             TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
+                             static_cast<size_t>(skinned.num_vertices()));
+}
+
+/// WEIGHTS_0: the four weights of every vertex as floats (an unused slot as 0).
+int AddSkinWeights(const SkinnedMesh& skinned, GlbBuffer* buffer) {
+  const size_t offset = buffer->size();
+  for (int v = 0; v < skinned.num_vertices(); ++v)
+    for (int k = 0; k < 4; ++k)
+      buffer->Append<float>(
+          static_cast<float>(skinned.weight_joints(v, k) < 0 ? 0.0 : skinned.weights(v, k)));
+  return buffer->AddAccessor(buffer->AddView(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
+                             TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4,
+                             static_cast<size_t>(skinned.num_vertices()));
+}
+
+/// Inverse bind matrices: translation by minus each joint's rest position (`rest`, #J x 3, world)
+/// in the glTF frame (`gltf_from_world`), column major.
+int AddInverseBindMatrices(const Eigen::Matrix3d& gltf_from_world, const Eigen::MatrixX3d& rest,
+                           GlbBuffer* buffer) {
+  const size_t offset = buffer->size();
+  for (Eigen::Index j = 0; j < rest.rows(); ++j) {
+    const Eigen::Vector3d p = gltf_from_world * rest.row(j).transpose();
+    Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+    m.topRightCorner<3, 1>() = (-p).cast<float>();
+    buffer->AppendBytes(m.data(), 64);
+  }
+  return buffer->AddAccessor(buffer->AddView(offset, 0), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                             TINYGLTF_TYPE_MAT4, static_cast<size_t>(rest.rows()));
+}
+
+}  // namespace
 
 bool WriteGltfTemplate(const std::string& path, const SkinnedMesh& skinned, std::string* error) {
   skinned.Check();
@@ -703,89 +787,21 @@ bool WriteGltfTemplate(const std::string& path, const SkinnedMesh& skinned, std:
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = "mvcap tracking/gltf_template";
-  tinygltf::Buffer buffer;
-  std::vector<unsigned char>& b = buffer.data;
-  auto append = [&b](const void* p, size_t n) {
-    const auto* c = static_cast<const unsigned char*>(p);
-    b.insert(b.end(), c, c + n);
-  };
-  auto add_view = [&](size_t offset, int target) {
-    tinygltf::BufferView view;
-    view.buffer = 0;
-    view.byteOffset = offset;
-    view.byteLength = b.size() - offset;
-    if (target) view.target = target;
-    model.bufferViews.push_back(view);
-    while (b.size() % 4) b.push_back(0);
-    return static_cast<int>(model.bufferViews.size()) - 1;
-  };
-  auto add_accessor = [&](int view, int ctype, int type, size_t count) {
-    tinygltf::Accessor acc;
-    acc.bufferView = view;
-    acc.componentType = ctype;
-    acc.type = type;
-    acc.count = count;
-    model.accessors.push_back(acc);
-    return static_cast<int>(model.accessors.size()) - 1;
-  };
-  // Positions.
-  size_t offset = b.size();
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  GlbBuffer buffer(&model);
+  std::vector<float> xyz;
   for (int v = 0; v < nv; ++v) {
     const Eigen::Vector3d g = R * skinned.mesh.V.row(v).transpose();
-    for (int c = 0; c < 3; ++c) {
-      const float f = static_cast<float>(g[c]);
-      lo[c] = std::min(lo[c], static_cast<double>(f));
-      hi[c] = std::max(hi[c], static_cast<double>(f));
-      append(&f, 4);
-    }
+    for (int c = 0; c < 3; ++c) xyz.push_back(static_cast<float>(g[c]));
   }
-  const int pos_acc = add_accessor(add_view(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                   TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
-                                   static_cast<size_t>(nv));
-  model.accessors[static_cast<size_t>(pos_acc)].minValues = {lo[0], lo[1], lo[2]};
-  model.accessors[static_cast<size_t>(pos_acc)].maxValues = {hi[0], hi[1], hi[2]};
-  // Joints and weights.
-  offset = b.size();
-  for (int v = 0; v < nv; ++v)
-    for (int k = 0; k < 4; ++k) {
-      const int j = skinned.weight_joints(v, k);
-      const uint16_t u = static_cast<uint16_t>(j < 0 ? 0 : j);
-      append(&u, 2);
-    }
-  const int joints_acc = add_accessor(add_view(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                      TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
-                                      static_cast<size_t>(nv));
-  offset = b.size();
-  for (int v = 0; v < nv; ++v)
-    for (int k = 0; k < 4; ++k) {
-      const float f = static_cast<float>(skinned.weight_joints(v, k) < 0 ? 0.0 : skinned.weights(v, k));
-      append(&f, 4);
-    }
-  const int weights_acc = add_accessor(add_view(offset, TINYGLTF_TARGET_ARRAY_BUFFER),
-                                       TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4,
-                                       static_cast<size_t>(nv));
-  // Indices.
-  offset = b.size();
+  const int pos_acc = buffer.AddFloatVec3(xyz);
+  const int joints_acc = AddSkinJoints(skinned, &buffer);
+  const int weights_acc = AddSkinWeights(skinned, &buffer);
+  std::vector<uint32_t> indices;
   for (Eigen::Index f = 0; f < skinned.mesh.F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const uint32_t i = static_cast<uint32_t>(skinned.mesh.F(f, k));
-      append(&i, 4);
-    }
-  const int index_acc = add_accessor(add_view(offset, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-                                     TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
-                                     static_cast<size_t>(skinned.mesh.F.size()));
-  // Inverse bind matrices: translation by -rest position (glTF frame), column major.
-  offset = b.size();
-  for (int j = 0; j < nj; ++j) {
-    const Eigen::Vector3d p = R * rest.row(j).transpose();
-    Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
-    m.topRightCorner<3, 1>() = (-p).cast<float>();
-    append(m.data(), 64);
-  }
-  const int ibm_acc = add_accessor(add_view(offset, 0), TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                   TINYGLTF_TYPE_MAT4, static_cast<size_t>(nj));
-  model.buffers.push_back(buffer);
+    for (int k = 0; k < 3; ++k) indices.push_back(static_cast<uint32_t>(skinned.mesh.F(f, k)));
+  const int index_acc = buffer.AddIndices(indices);
+  const int ibm_acc = AddInverseBindMatrices(R, rest, &buffer);
+  buffer.Finish();
 
   tinygltf::Primitive prim;
   prim.attributes["POSITION"] = pos_acc;
@@ -823,14 +839,7 @@ bool WriteGltfTemplate(const std::string& path, const SkinnedMesh& skinned, std:
   model.scenes.push_back(scene);
   model.defaultScene = 0;
 
-  const std::string tmp = TemporaryPathFor(path);
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToFile(&model, tmp, true, true, false, true)) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    return Fail(error, path + ": cannot write the glTF file");
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteGlbAtomic(&model, path, error);
 }
 
 }  // namespace mvcap

@@ -8,11 +8,13 @@ mvcap_add_test(NAME apps/reliability_slow SRCS reliability_slow_test.cc
 if(MVCAP_BUILD_TESTS)
   foreach(t apps_mvcap apps_reliability apps_reliability_slow)
     target_compile_definitions(${t} PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>")
+    target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support/
     add_dependencies(${t} mvcap)
   endforeach()
 endif()
 mvcap_add_test(NAME apps/reader_errors SRCS reader_errors_test.cc)
 if(MVCAP_BUILD_TESTS)
   target_compile_definitions(apps_reader_errors PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>")
+  target_include_directories(apps_reader_errors PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support/
   add_dependencies(apps_reader_errors mvcap)
 endif()

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "run_mvcap.h"
+#include "tests/support/run_mvcap.h"
 
 namespace {
 
@@ -35,7 +35,7 @@ TEST(Demo, WritesSummaryAndContactSheet) {
   EXPECT_GT(s["calibration"]["rms_px"].get<double>(), 0.0);
   EXPECT_LT(s["calibration"]["rms_px"].get<double>(), 0.5);
   EXPECT_NEAR(s["calibration"]["versus_truth"]["scale_to_truth"].get<double>(), 1.0, 0.01);
-  // Issue 3's targets, as the summary judges them (calibration/fixture_calibration checks the
+  // The calibration accuracy targets, as the summary judges them (calibration/fixture_calibration checks the
   // figures themselves). The rotation target (0.05 deg) is met on this fixture (0.040 deg by
   // calibration/fixture_calibration) but not on every noise draw (up to 0.057 deg): reported here,
   // required there.

@@ -9,7 +9,7 @@
 #include <fstream>
 #include <string>
 
-#include "run_mvcap.h"
+#include "tests/support/run_mvcap.h"
 
 namespace {
 

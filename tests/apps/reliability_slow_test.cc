@@ -36,15 +36,6 @@ std::vector<std::string> AnimateArgs(const fs::path& seq, const fs::path& out, c
           "--frames", frames, "--out", out.string()};
 }
 
-fs::path TemplateSequence(const fs::path& dir, int frames) {
-  fs::create_directories(dir);
-  for (int f = 0; f < frames; ++f) {
-    char name[16];
-    std::snprintf(name, sizeof(name), "%06d.ply", f);
-    fs::copy_file(kTestdata + "/bodies/template.ply", dir / name, fs::copy_options::overwrite_existing);
-  }
-  return dir;
-}
 
 size_t CountFiles(const fs::path& dir) {
   size_t n = 0;

@@ -12,16 +12,6 @@ using namespace mvcap_test;
 
 const std::string kTestdata = MVCAP_TESTDATA_DIR;
 
-// A template sequence of `frames` copies of the template body (frames 0..frames-1).
-fs::path TemplateSequence(const fs::path& dir, int frames) {
-  fs::create_directories(dir);
-  for (int f = 0; f < frames; ++f) {
-    char name[16];
-    std::snprintf(name, sizeof(name), "%06d.ply", f);
-    fs::copy_file(kTestdata + "/bodies/template.ply", dir / name, fs::copy_options::overwrite_existing);
-  }
-  return dir;
-}
 
 std::vector<std::string> AnimateArgs(const fs::path& seq, const fs::path& out, const std::string& format,
                                      const std::string& frames) {

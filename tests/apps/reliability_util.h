@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -93,6 +94,19 @@ inline bool MvcapKilled(const std::vector<std::string>& args, const fs::path& sc
   ::kill(pid, SIGKILL);
   Wait(pid);
   return true;
+}
+
+/// A template sequence in `dir`: `frames` copies of the fixture's template body
+/// (testdata/bodies/template.ply) named 000000.ply, 000001.ply, ...
+inline fs::path TemplateSequence(const fs::path& dir, int frames) {
+  fs::create_directories(dir);
+  for (int f = 0; f < frames; ++f) {
+    char name[16];
+    std::snprintf(name, sizeof(name), "%06d.ply", f);
+    fs::copy_file(std::string(MVCAP_TESTDATA_DIR) + "/bodies/template.ply", dir / name,
+                  fs::copy_options::overwrite_existing);
+  }
+  return dir;
 }
 
 /// 64-bit FNV-1a of a file's bytes.

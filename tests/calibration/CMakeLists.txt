@@ -4,7 +4,8 @@ set(_calib_link mvcap::calibration opencv_core opencv_imgproc opencv_imgcodecs o
 mvcap_add_test(NAME calibration/board_test SRCS board_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/intrinsics_real_test SRCS intrinsics_real_test.cc LINK ${_calib_link}
   LABELS slow)
-mvcap_add_test(NAME calibration/rig_calibrator_test SRCS rig_calibrator_test.cc LINK ${_calib_link})
+mvcap_add_test(NAME calibration/rig_calibrator_test SRCS rig_calibrator_test.cc
+  LINK ${_calib_link} mvcap::test_support)
 mvcap_add_test(NAME calibration/rig_convert_test SRCS rig_convert_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/charuco_real_test SRCS charuco_real_test.cc LINK ${_calib_link}
   mvcap::capture LABELS slow)

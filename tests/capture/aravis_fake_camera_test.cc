@@ -16,7 +16,7 @@
 
 #include "capture/aravis_source.h"
 #include "capture/capture_session.h"
-#include "capture/fake_gv_camera.h"
+#include "tests/support/fake_gv_camera.h"
 #include "capture/recorder.h"
 #include "capture/take.h"
 #include "capture/take_repair.h"

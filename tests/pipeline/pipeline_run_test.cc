@@ -18,6 +18,7 @@
 #include "pipeline/manifest.h"
 #include "pipeline/pipeline_spec.h"
 #include "pipeline/stage_runner.h"
+#include "tests/support/run_mvcap.h"
 
 namespace fs = std::filesystem;
 
@@ -26,22 +27,8 @@ namespace {
 
 const fs::path kTestdata = MVCAP_TESTDATA_DIR;
 
-struct CommandResult {
-  int status = -1;
-  std::string output;
-};
-
-CommandResult Mvcap(const std::string& args) {
-  CommandResult r;
-  const std::string command = std::string(MVCAP_BINARY) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(command.c_str(), "r");
-  char buffer[4096];
-  size_t n;
-  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
-  const int rc = ::pclose(pipe);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return r;
-}
+using CommandResult = mvcap_test::Result;
+using mvcap_test::Mvcap;
 
 std::string ReadText(const fs::path& p) {
   std::ifstream in(p);

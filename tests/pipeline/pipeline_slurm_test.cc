@@ -17,6 +17,7 @@
 
 #include "deform/mesh_io.h"
 #include "pipeline/manifest.h"
+#include "tests/support/run_mvcap.h"
 
 namespace fs = std::filesystem;
 
@@ -25,23 +26,9 @@ namespace {
 
 const fs::path kTestdata = MVCAP_TESTDATA_DIR;
 
-struct CommandResult {
-  int status = -1;
-  std::string output;
-};
-
-CommandResult Shell(const std::string& command) {
-  CommandResult r;
-  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
-  char buffer[4096];
-  size_t n;
-  while ((n = std::fread(buffer, 1, sizeof(buffer), pipe)) > 0) r.output.append(buffer, n);
-  const int rc = ::pclose(pipe);
-  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return r;
-}
-
-CommandResult Mvcap(const std::string& args) { return Shell(std::string(MVCAP_BINARY) + " " + args); }
+using CommandResult = mvcap_test::Result;
+using mvcap_test::Mvcap;
+using mvcap_test::Shell;
 
 std::string PipelineText(const fs::path& out) {
   return "out: " + out.string() + "\n"

@@ -1,4 +1,4 @@
-#include "capture/fake_gv_camera.h"
+#include "tests/support/fake_gv_camera.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
