@@ -1,4 +1,5 @@
 #include "capture/capture_session.h"
+#include "core/clock.h"
 
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
@@ -109,21 +110,12 @@ void WritePreview(const FrameSet& set, const std::vector<FrameSource*>& sources,
   if (cv::imwrite(tmp, mosaic)) std::rename(tmp.c_str(), path.c_str());
 }
 
-}  // namespace
-
-CaptureSummary RunCapture(const std::vector<FrameSource*>& sources, Recorder* recorder,
-                          const CaptureOptions& options,
-                          const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
-                          const std::atomic<bool>* interrupt) {
-  options.Check();
-  if (sources.empty()) throw std::invalid_argument("RunCapture: no sources");
-  CaptureSummary summary;
-  const auto wall_start = std::chrono::steady_clock::now();
-  const double cpu_start = CpuSeconds();
-  const int n = static_cast<int>(sources.size());
-
+/// One worker per camera, each with its frame target N: options.frames, or options.seconds at
+/// the trigger rate (software trigger) or the camera's frame rate.
+std::vector<std::unique_ptr<Worker>> MakeWorkers(const std::vector<FrameSource*>& sources,
+                                                 const CaptureOptions& options) {
   std::vector<std::unique_ptr<Worker>> workers;
-  for (int c = 0; c < n; ++c) {
+  for (int c = 0; c < static_cast<int>(sources.size()); ++c) {
     auto w = std::make_unique<Worker>();
     w->source = sources[c];
     w->index = c;
@@ -133,193 +125,250 @@ CaptureSummary RunCapture(const std::vector<FrameSource*>& sources, Recorder* re
                                    : std::max<int64_t>(1, std::llround(options.seconds * fps));
     workers.push_back(std::move(w));
   }
-  // Start every source; a source that fails to start ends the run before anything is recorded.
+  return workers;
+}
+
+/// Starts every source. A source that fails to start ends the run before anything is recorded:
+/// the ones started are stopped, the recorder closed, and `summary` says why; returns false.
+bool StartSources(const std::vector<FrameSource*>& sources, Recorder* recorder,
+                  CaptureSummary* summary) {
+  const int n = static_cast<int>(sources.size());
   int started = 0;
   for (; started < n; ++started) {
     std::string error;
     if (!sources[started]->Start(&error)) {
-      summary.termination = "start failed";
-      summary.error = error;
+      summary->termination = "start failed";
+      summary->error = error;
       break;
     }
   }
-  if (started < n) {
-    for (int c = 0; c < started; ++c) sources[c]->Stop();
-    if (recorder) recorder->Close(nullptr);
-    return summary;
+  if (started == n) return true;
+  for (int c = 0; c < started; ++c) sources[c]->Stop();
+  if (recorder) recorder->Close(nullptr);
+  return false;
+}
+
+/// The shared state of one capture run once every source has started: the worker threads that
+/// grab frames, the synchronizer that groups them, the software trigger, and the stop flags.
+class CaptureRun {
+ public:
+  CaptureRun(const std::vector<FrameSource*>& sources, Recorder* recorder,
+             const CaptureOptions& options)
+      : sources_(sources),
+        recorder_(recorder),
+        options_(options),
+        n_(static_cast<int>(sources.size())),
+        workers_(MakeWorkers(sources, options)),
+        sync_(n_, options.sync) {}
+
+  /// Starts one grabbing thread per camera, then the software trigger (if any).
+  void StartWorkers() {
+    for (auto& w : workers_) w->thread = std::thread(&CaptureRun::WorkerLoop, this, w.get());
+    if (options_.trigger != TriggerMode::kSoftware) return;
+    int64_t max_target = 0;
+    for (const auto& w : workers_) max_target = std::max(max_target, w->target);
+    trigger_clock_.Start(sources_, options_.trigger_rate_hz, max_target);
   }
 
-  std::atomic<bool> stop_all{false};
-  std::string stop_reason;
-  std::mutex sync_mutex;
-  Synchronizer sync(n, options.sync);
-  // Software trigger: the last trigger's time plus grace, after which missing frames are drops.
-  SoftwareTriggerClock trigger_clock;
-  std::atomic<int64_t> trigger_end_ns{INT64_MAX};  // set when the last trigger was fired
-  std::atomic<int> lost_camera{-1};
+  /// The calling thread's loop until every worker is done: pops frame sets (writing the
+  /// preview), reports status every status_interval_ms, arms the software trigger's end and
+  /// turns `interrupt` into a clean stop.
+  void Supervise(const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
+                 const std::atomic<bool>* interrupt) {
+    auto last_status = SteadyClock::now();
+    int64_t sets_seen = 0;
+    while (true) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      bool all_done = true;
+      for (const auto& w : workers_) all_done = all_done && w->done.load();
+      PopFrameSets(&sets_seen);
+      const auto now = SteadyClock::now();
+      const double since = Seconds(last_status, now);
+      if (on_status && since * 1000 >= options_.status_interval_ms) {
+        on_status(CollectStatus(since));
+        last_status = now;
+      }
+      if (options_.trigger == TriggerMode::kSoftware && trigger_clock_.done() &&
+          trigger_end_ns_.load() == INT64_MAX)
+        trigger_end_ns_ = MonotonicNowNs() + int64_t{options_.end_grace_ms} * 1000000;
+      if (interrupt && interrupt->load() && !stop_all_.load()) {
+        stop_reason_ = "interrupted";
+        stop_all_ = true;
+      }
+      if (all_done) break;
+    }
+  }
 
-  auto worker_loop = [&](Worker* w) {
-    while (!stop_all.load()) {
+  /// Joins the workers, stops the trigger and the sources, flushes the synchronizer into
+  /// summary->sync, closes the recorder and fills in the per-camera summaries and termination.
+  void Finish(CaptureSummary* summary) {
+    for (auto& w : workers_) w->thread.join();
+    trigger_clock_.Stop();
+    for (FrameSource* s : sources_) s->Stop();
+    {
+      std::lock_guard<std::mutex> sync_lock(sync_mutex_);
+      sync_.Flush();
+      FrameSet set;
+      while (sync_.Pop(&set)) {
+      }
+      summary->sync = sync_.stats();
+    }
+    std::string close_error;
+    const bool recorder_ok = recorder_ ? recorder_->Close(&close_error) : true;
+    std::vector<RecorderCameraStats> rec;
+    if (recorder_) rec = recorder_->stats();
+    summary->ok = recorder_ok && stop_reason_.empty();
+    for (int c = 0; c < n_; ++c) {
+      const CaptureCameraSummary s = SummarizeCamera(*workers_[c], recorder_ ? &rec[c] : nullptr);
+      if (s.stopped || s.span != workers_[c]->target) summary->ok = false;
+      if (s.stopped && summary->error.empty()) summary->error = s.error;
+      summary->cameras.push_back(s);
+    }
+    if (!close_error.empty() && summary->error.empty()) summary->error = close_error;
+    summary->termination = Termination();
+  }
+
+ private:
+  /// One camera's thread: grabs until its last frame index, the end of the take, or its stop.
+  void WorkerLoop(Worker* w) {
+    while (!stop_all_.load()) {
       Frame frame;  // fresh each time: the previous one's image is queued in the recorder
       std::string error;
-      const GrabStatus status = w->source->Grab(options.grab_timeout_ms, &frame, &error);
-      if (status == GrabStatus::kOk) {
-        std::unique_lock<std::mutex> lock(w->mutex);
-        if (w->base < 0) w->base = frame.trigger_index;
-        const int64_t k = frame.trigger_index - w->base;
-        if (k <= w->last_k) continue;  // cannot happen with a tracker; be safe
-        const int64_t upto = std::min(k, w->target);
-        const int64_t gap = upto - w->last_k - 1;
-        if (gap > 0) {
-          w->gap_dropped += gap;
-          if (recorder) recorder->CountDropped(w->index, gap);
-        }
-        if (k >= w->target) {  // beyond the take: the missing tail is counted above
-          w->last_k = w->target - 1;
-          break;
-        }
-        w->last_k = k;
-        w->delivered += 1;
-        w->interval_delivered += 1;
-        if (w->delivered == 1) {
-          w->first_ts = frame.timestamp_ns;
-          w->first_host_ns = frame.host_timestamp_ns;
-        }
-        w->last_ts = frame.timestamp_ns;
-        w->last_host_ns = frame.host_timestamp_ns;
-        lock.unlock();
-        if (recorder) recorder->Push(w->index, frame);
-        {
-          std::lock_guard<std::mutex> sync_lock(sync_mutex);
-          sync.Push(w->index, frame);
-        }
-        if (k == w->target - 1) break;
-        continue;
-      }
-      if (status == GrabStatus::kTimeout) {
-        // Free-running and hardware-triggered cameras record until their last index or until
-        // the source reports them failed (its stall timeout); a slow camera just takes longer.
-        // Software-triggered ones: after the last trigger (+ grace) the missing tail is dropped.
-        if (options.trigger != TriggerMode::kSoftware || !trigger_clock.done() ||
-            MonotonicNowNs() < trigger_end_ns.load())
-          continue;
-        std::lock_guard<std::mutex> lock(w->mutex);
-        const int64_t tail = w->target - 1 - w->last_k;  // triggered, never arrived
-        if (tail > 0) {
-          w->gap_dropped += tail;
-          if (recorder) recorder->CountDropped(w->index, tail);
-        }
-        w->last_k = w->target - 1;
-        break;
-      }
-      // kEnded or kFailed: the camera stopped.
-      spdlog::error("{}: stopped: {}", w->source->name(),
-                    error.empty() ? GrabStatusName(status) : error);
-      {
-        std::lock_guard<std::mutex> lock(w->mutex);
-        w->stopped = true;
-        w->error = error.empty() ? std::string(GrabStatusName(status)) : error;
-      }
-      if (recorder) recorder->MarkStopped(w->index);
-      int expected = -1;
-      lost_camera.compare_exchange_strong(expected, w->index);
-      if (options.stop_on_camera_loss) stop_all = true;
-      break;
+      const GrabStatus status = w->source->Grab(options_.grab_timeout_ms, &frame, &error);
+      bool keep_going = false;
+      if (status == GrabStatus::kOk)
+        keep_going = TakeFrame(w, frame);
+      else if (status == GrabStatus::kTimeout)
+        keep_going = KeepWaiting(w);
+      else
+        MarkStopped(w, status, error);  // kEnded or kFailed: the camera stopped
+      if (!keep_going) break;
     }
     w->done = true;
-  };
-  for (auto& w : workers) w->thread = std::thread(worker_loop, w.get());
-  if (options.trigger == TriggerMode::kSoftware) {
-    int64_t max_target = 0;
-    for (const auto& w : workers) max_target = std::max(max_target, w->target);
-    trigger_clock.Start(sources, options.trigger_rate_hz, max_target);
   }
 
-  auto collect = [&](double interval_s) {
-    std::vector<CaptureCameraStatus> status(n);
+  /// Places a grabbed frame at its index k (trigger index relative to the first), counting the
+  /// gap before it as dropped, and passes it to the recorder and the synchronizer. False when
+  /// the camera is done (its last index, or beyond the take).
+  bool TakeFrame(Worker* w, const Frame& frame) {
+    std::unique_lock<std::mutex> lock(w->mutex);
+    if (w->base < 0) w->base = frame.trigger_index;
+    const int64_t k = frame.trigger_index - w->base;
+    if (k <= w->last_k) return true;  // cannot happen with a tracker; be safe
+    const int64_t upto = std::min(k, w->target);
+    const int64_t gap = upto - w->last_k - 1;
+    if (gap > 0) {
+      w->gap_dropped += gap;
+      if (recorder_) recorder_->CountDropped(w->index, gap);
+    }
+    if (k >= w->target) {  // beyond the take: the missing tail is counted above
+      w->last_k = w->target - 1;
+      return false;
+    }
+    w->last_k = k;
+    w->delivered += 1;
+    w->interval_delivered += 1;
+    if (w->delivered == 1) {
+      w->first_ts = frame.timestamp_ns;
+      w->first_host_ns = frame.host_timestamp_ns;
+    }
+    w->last_ts = frame.timestamp_ns;
+    w->last_host_ns = frame.host_timestamp_ns;
+    lock.unlock();
+    if (recorder_) recorder_->Push(w->index, frame);
+    {
+      std::lock_guard<std::mutex> sync_lock(sync_mutex_);
+      sync_.Push(w->index, frame);
+    }
+    return k != w->target - 1;
+  }
+
+  /// After a grab timeout: free-running and hardware-triggered cameras record until their last
+  /// index or until the source reports them failed (its stall timeout); a slow camera just takes
+  /// longer. Software-triggered ones: after the last trigger (+ grace) the missing tail is
+  /// dropped and the camera is done (false).
+  bool KeepWaiting(Worker* w) {
+    if (options_.trigger != TriggerMode::kSoftware || !trigger_clock_.done() ||
+        MonotonicNowNs() < trigger_end_ns_.load())
+      return true;
+    std::lock_guard<std::mutex> lock(w->mutex);
+    const int64_t tail = w->target - 1 - w->last_k;  // triggered, never arrived
+    if (tail > 0) {
+      w->gap_dropped += tail;
+      if (recorder_) recorder_->CountDropped(w->index, tail);
+    }
+    w->last_k = w->target - 1;
+    return false;
+  }
+
+  /// A camera that stopped (ended or failed): logged, marked in the recorder, the first such
+  /// camera remembered; the whole take stops when options.stop_on_camera_loss.
+  void MarkStopped(Worker* w, GrabStatus status, const std::string& error) {
+    spdlog::error("{}: stopped: {}", w->source->name(),
+                  error.empty() ? GrabStatusName(status) : error);
+    {
+      std::lock_guard<std::mutex> lock(w->mutex);
+      w->stopped = true;
+      w->error = error.empty() ? std::string(GrabStatusName(status)) : error;
+    }
+    if (recorder_) recorder_->MarkStopped(w->index);
+    int expected = -1;
+    lost_camera_.compare_exchange_strong(expected, w->index);
+    if (options_.stop_on_camera_loss) stop_all_ = true;
+  }
+
+  /// Pops every complete frame set; every preview_every-th is written as the preview mosaic
+  /// (outside the synchronizer's lock).
+  void PopFrameSets(int64_t* sets_seen) {
+    FrameSet set;
+    std::unique_lock<std::mutex> sync_lock(sync_mutex_);
+    while (sync_.Pop(&set)) {
+      ++*sets_seen;
+      if (options_.preview_every > 0 && *sets_seen % options_.preview_every == 0) {
+        FrameSet copy = set;
+        sync_lock.unlock();
+        WritePreview(copy, sources_, options_.preview_tile_width, options_.preview_path);
+        sync_lock.lock();
+      }
+    }
+  }
+
+  /// Every camera's live status; frame rates over the last `interval_s` seconds.
+  std::vector<CaptureCameraStatus> CollectStatus(double interval_s) {
+    std::vector<CaptureCameraStatus> status(n_);
     std::vector<RecorderCameraStats> rec;
-    if (recorder) rec = recorder->stats();
-    std::lock_guard<std::mutex> sync_lock(sync_mutex);
-    for (int c = 0; c < n; ++c) {
-      Worker& w = *workers[c];
+    if (recorder_) rec = recorder_->stats();
+    std::lock_guard<std::mutex> sync_lock(sync_mutex_);
+    for (int c = 0; c < n_; ++c) {
+      Worker& w = *workers_[c];
       std::lock_guard<std::mutex> lock(w.mutex);
       CaptureCameraStatus& s = status[c];
       s.name = w.source->name();
       s.fps = interval_s > 0 ? w.interval_delivered / interval_s : 0;
       w.interval_delivered = 0;
       s.delivered = w.delivered;
-      s.written = recorder ? rec[c].written : 0;
-      s.dropped = recorder ? rec[c].dropped() : w.gap_dropped;
-      s.queue_depth = recorder ? rec[c].queue_depth : 0;
-      s.offset_ns = sync.stats().cameras[c].offset_ns;
+      s.written = recorder_ ? rec[c].written : 0;
+      s.dropped = recorder_ ? rec[c].dropped() : w.gap_dropped;
+      s.queue_depth = recorder_ ? rec[c].queue_depth : 0;
+      s.offset_ns = sync_.stats().cameras[c].offset_ns;
       s.stopped = w.stopped;
       s.error = w.error;
     }
     return status;
-  };
-
-  auto last_status = std::chrono::steady_clock::now();
-  int64_t sets_seen = 0;
-  while (true) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    bool all_done = true;
-    for (const auto& w : workers) all_done = all_done && w->done.load();
-    {
-      FrameSet set;
-      std::unique_lock<std::mutex> sync_lock(sync_mutex);
-      while (sync.Pop(&set)) {
-        ++sets_seen;
-        if (options.preview_every > 0 && sets_seen % options.preview_every == 0) {
-          FrameSet copy = set;
-          sync_lock.unlock();
-          WritePreview(copy, sources, options.preview_tile_width, options.preview_path);
-          sync_lock.lock();
-        }
-      }
-    }
-    const auto now = std::chrono::steady_clock::now();
-    const double since = std::chrono::duration<double>(now - last_status).count();
-    if (on_status && since * 1000 >= options.status_interval_ms) {
-      on_status(collect(since));
-      last_status = now;
-    }
-    if (options.trigger == TriggerMode::kSoftware && trigger_clock.done() &&
-        trigger_end_ns.load() == INT64_MAX)
-      trigger_end_ns = MonotonicNowNs() + int64_t{options.end_grace_ms} * 1000000;
-    if (interrupt && interrupt->load() && !stop_all.load()) {
-      stop_reason = "interrupted";
-      stop_all = true;
-    }
-    if (all_done) break;
   }
-  for (auto& w : workers) w->thread.join();
-  trigger_clock.Stop();
-  for (FrameSource* s : sources) s->Stop();
-  {
-    std::lock_guard<std::mutex> sync_lock(sync_mutex);
-    sync.Flush();
-    FrameSet set;
-    while (sync.Pop(&set)) {
-    }
-    summary.sync = sync.stats();
-  }
-  std::string close_error;
-  const bool recorder_ok = recorder ? recorder->Close(&close_error) : true;
-  std::vector<RecorderCameraStats> rec;
-  if (recorder) rec = recorder->stats();
 
-  summary.ok = recorder_ok && stop_reason.empty();
-  for (int c = 0; c < n; ++c) {
-    Worker& w = *workers[c];
+  /// One camera's summary from its worker and its recorder statistics (`rec`: nullptr when
+  /// nothing was recorded).
+  static CaptureCameraSummary SummarizeCamera(const Worker& w, const RecorderCameraStats* rec) {
     CaptureCameraSummary s;
     s.name = w.source->name();
     s.span = w.last_k + 1;
     s.delivered = w.delivered;
-    s.written = recorder ? rec[c].written : 0;
-    s.dropped = recorder ? rec[c].dropped() : w.gap_dropped;
-    s.dropped_source = recorder ? rec[c].dropped_source : w.gap_dropped;
-    s.dropped_queue = recorder ? rec[c].dropped_queue : 0;
-    s.dropped_writer = recorder ? rec[c].dropped_writer : 0;
+    s.written = rec ? rec->written : 0;
+    s.dropped = rec ? rec->dropped() : w.gap_dropped;
+    s.dropped_source = rec ? rec->dropped_source : w.gap_dropped;
+    s.dropped_queue = rec ? rec->dropped_queue : 0;
+    s.dropped_writer = rec ? rec->dropped_writer : 0;
     const SourceStats source_stats = w.source->stats();
     s.source_incomplete = source_stats.incomplete;
     s.source_underruns = source_stats.underruns;
@@ -327,27 +376,58 @@ CaptureSummary RunCapture(const std::vector<FrameSource*>& sources, Recorder* re
     s.resent_packets = source_stats.resent_packets;
     s.first_timestamp_ns = w.first_ts;
     s.last_timestamp_ns = w.last_ts;
+    const double host_span_ns = static_cast<double>(w.last_host_ns - w.first_host_ns);
     s.achieved_fps = w.delivered > 1 && w.last_host_ns > w.first_host_ns
-                         ? (w.delivered - 1) * 1e9 / static_cast<double>(w.last_host_ns - w.first_host_ns)
+                         ? (w.delivered - 1) * 1e9 / host_span_ns
                          : 0;
-    s.sent_fps = s.span > 1 && w.last_host_ns > w.first_host_ns
-                     ? (s.span - 1) * 1e9 / static_cast<double>(w.last_host_ns - w.first_host_ns)
-                     : 0;
+    s.sent_fps = s.span > 1 && w.last_host_ns > w.first_host_ns ? (s.span - 1) * 1e9 / host_span_ns
+                                                                : 0;
     s.stopped = w.stopped;
     s.error = w.error;
-    if (s.stopped || s.span != w.target) summary.ok = false;
-    if (s.stopped && summary.error.empty()) summary.error = s.error;
-    summary.cameras.push_back(s);
+    return s;
   }
-  if (!close_error.empty() && summary.error.empty()) summary.error = close_error;
-  if (!stop_reason.empty())
-    summary.termination = stop_reason;
-  else if (lost_camera.load() >= 0)
-    summary.termination = options.stop_on_camera_loss ? "camera lost (take ended)"
-                                                      : "camera lost (others recorded to the end)";
-  else
-    summary.termination = "frames reached";
-  summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+
+  /// Why the run ended: "interrupted", a lost camera, or "frames reached".
+  std::string Termination() const {
+    if (!stop_reason_.empty()) return stop_reason_;
+    if (lost_camera_.load() >= 0)
+      return options_.stop_on_camera_loss ? "camera lost (take ended)"
+                                          : "camera lost (others recorded to the end)";
+    return "frames reached";
+  }
+
+  const std::vector<FrameSource*>& sources_;
+  Recorder* recorder_;
+  const CaptureOptions& options_;
+  const int n_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  std::atomic<bool> stop_all_{false};
+  std::string stop_reason_;
+  std::mutex sync_mutex_;  // guards sync_
+  Synchronizer sync_;
+  // Software trigger: the last trigger's time plus grace, after which missing frames are drops.
+  SoftwareTriggerClock trigger_clock_;
+  std::atomic<int64_t> trigger_end_ns_{INT64_MAX};  // set when the last trigger was fired
+  std::atomic<int> lost_camera_{-1};
+};
+
+}  // namespace
+
+CaptureSummary RunCapture(const std::vector<FrameSource*>& sources, Recorder* recorder,
+                          const CaptureOptions& options,
+                          const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
+                          const std::atomic<bool>* interrupt) {
+  options.Check();
+  if (sources.empty()) throw std::invalid_argument("RunCapture: no sources");
+  CaptureSummary summary;
+  const auto wall_start = SteadyClock::now();
+  const double cpu_start = CpuSeconds();
+  CaptureRun run(sources, recorder, options);  // frame targets from the sources' rates before Start
+  if (!StartSources(sources, recorder, &summary)) return summary;
+  run.StartWorkers();
+  run.Supervise(on_status, interrupt);
+  run.Finish(&summary);
+  summary.wall_s = Seconds(wall_start);
   summary.cpu_s = CpuSeconds() - cpu_start;
   return summary;
 }
