@@ -92,8 +92,8 @@ void RunStage(const std::string& name, const std::string& command_line) {
   }
 }
 
-/// Calibrated rig against the ground truth (calibration/rig_comparison.h) as JSON, with issue 3's
-/// targets and whether each is met.
+/// Calibrated rig against the ground truth (calibration/rig_comparison.h) as JSON, with the
+/// calibration accuracy targets and whether each is met.
 nlohmann::json CompareRigsJson(const Rig& truth, const Rig& est) {
   RigComparison cmp;
   try {
@@ -108,7 +108,7 @@ nlohmann::json CompareRigsJson(const Rig& truth, const Rig& est) {
                     {"principal_point_error_px", c.principal_point_error_px},
                     {"centre_error_mm", c.centre_error_mm},
                     {"rotation_error_deg", c.rotation_error_deg}});
-  // Issue 3's targets on the synthetic fixture.
+  // The calibration accuracy targets on the synthetic fixture.
   constexpr double kFocalPercent = 0.2, kPrincipalPx = 1.0, kCentreMm = 3.0, kRotationDeg = 0.05;
   const nlohmann::json targets = {
       {"focal_error_percent", {{"target", kFocalPercent}, {"met", cmp.max_focal_error_percent <= kFocalPercent}}},
@@ -194,7 +194,8 @@ void WriteGroundTruthMeshes(const fs::path& fx, const fs::path& dir) {
   }
 }
 
-/// One texture run's figures and issue 17's targets on them.
+/// One texture run's figures and the texture targets on them (held-out PSNR within 2 dB of the
+/// ceiling and 4 dB above the baseline, 99% coverage, seams within 2 grey levels).
 nlohmann::json TextureFigures(const nlohmann::json& r) {
   nlohmann::json out = {{"coverage", r["coverage"]}, {"seams", r["seams"]}, {"atlas", r["atlas"]},
                         {"timings_s", r["timings_s"]}, {"colour_correction", r["colour_correction"]}};

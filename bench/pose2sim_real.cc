@@ -1,4 +1,4 @@
-// The real-video measurement of issue 5 (not a pass/fail test): tracks the studio template
+// The real-video measurement of tracking (not a pass/fail test): tracks the studio template
 // through ../shared/data/video/pose2sim_single (4 portrait cameras, 100 frames at 60 fps, no
 // clean plate, other people in the background, Qualisys calibration) and prints
 //  - how the rig was made to match the decoded videos,

@@ -1,4 +1,4 @@
-// tracking/ (issue 5): silhouettes and pose fitting for 8 cameras at 640x480 on rendered colour
+// tracking/: silhouettes and pose fitting for 8 cameras at 640x480 on rendered colour
 // frames of the studio performance (room, lit body, shadows, sensor noise; no video codec).
 // Reports frames/s and the time per stage as counters; accuracy is printed per run.
 

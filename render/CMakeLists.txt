@@ -1,4 +1,4 @@
-# render/: CPU rasterizer and the synthetic studio's image formation (issue 2).
+# render/: CPU rasterizer and the synthetic studio's image formation.
 mvcap_add_library(NAME render
   SRCS
     body_appearance.cc

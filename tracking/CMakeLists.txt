@@ -1,4 +1,4 @@
-# Tracking (issue 5): silhouettes, pose space, multi-view pose fitting, track outputs.
+# Tracking: silhouettes, pose space, multi-view pose fitting, track outputs.
 mvcap_add_library(NAME tracking
   SRCS background_model.cc silhouette.cc pose_space.cc pose_tracker.cc interpenetration.cc track_io.cc take_tracker.cc
        gltf_template.cc rig_video_fit.cc stable_background.cc hull_consistency.cc

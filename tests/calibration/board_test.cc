@@ -267,7 +267,7 @@ TEST(BoardDetector, CharucoCornersAccurateOnRenderedBoards) {
   const double p95 = errors[errors.size() * 95 / 100];
   std::printf("ChArUco corner error on renders: median %.3f px, 95%% %.3f px over %zu corners\n",
               median, p95, errors.size());
-  // Issue 3: cornerSubPix refinement brings the median to about 0.1 px.
+  // Target: cornerSubPix refinement brings the median to about 0.1 px.
   EXPECT_LT(median, 0.15);
   EXPECT_LT(p95, 0.5);
 }

@@ -78,7 +78,7 @@ TEST(CharucoReal, CaliscopeFourCamerasCalibrate) {
   RigCalibrationSummary summary;
   ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), det, options, &rig, &summary, &error)) << error;
   std::printf("self-calibrated: %s\n", summary.BriefReport().c_str());
-  // Issue 3: every camera's RMS at most 0.6 px (the per-camera intrinsic RMS, the figure
+  // Target: every camera's RMS at most 0.6 px (the per-camera intrinsic RMS, the figure
   // caliscope reports: 0.541/0.401/0.366/0.329 px).
   const double kMaxRmsPx = 0.6;
   for (const CameraCalibrationStats& c : summary.cameras) {

@@ -1,6 +1,7 @@
 // Rig calibration on the rendered synthetic calibration fixture (testdata/calibration) against
 // its ground truth (testdata/rig.yaml, testdata/calibration_gt/board_poses.json): detection error
-// on the renders, and issue 3's accuracy targets.
+// on the renders, and the accuracy targets (focal length within 0.2%, principal point 1 px,
+// centres 3 mm, rotations 0.05 deg).
 
 #include <gtest/gtest.h>
 
@@ -28,7 +29,7 @@ namespace fs = std::filesystem;
 const fs::path kFixtures =
     std::getenv("MVCAP_FIXTURE_DIR") ? std::getenv("MVCAP_FIXTURE_DIR") : MVCAP_TESTDATA_DIR;
 
-// Issue 3's targets on the synthetic fixture.
+// The calibration accuracy targets on the synthetic fixture.
 constexpr double kMaxFocalErrorPercent = 0.2;
 constexpr double kMaxPrincipalPointErrorPx = 1.0;
 constexpr double kMaxCentreErrorMm = 3.0;
@@ -176,7 +177,7 @@ TEST(FixtureCalibration, DetectionErrorOnRendersIsSubpixel) {
   const DetectionError all = MeasureDetectionError(fx, -1);
   std::printf("all: %d corners, RMS %.3f px, median %.3f px, max %.3f px, %.1f%% above 0.5 px\n",
               all.corners, all.rms_px, all.median_px, all.max_px, 100 * all.above_half_px);
-  // Issue 3: cornerSubPix brings the median error to about 0.1 px on rendered boards (measured
+  // Target: cornerSubPix brings the median error to about 0.1 px on rendered boards (measured
   // 0.070 px on the grey MJPEG at quality 90 with the gap-wide window, 0.075 px with a window of
   // 0.1 square; 0.069 px on OpenCV's colour MJPEG with the narrower one); the tail above
   // 0.5 px (measured 1.0%) is what the bundle adjustment drops.
@@ -195,7 +196,7 @@ TEST(FixtureCalibration, ExactCornersGiveTheTrueRig) {
   EXPECT_TRUE(cmp.Within(1e-3, 1e-2, 1e-2, 1e-3)) << cmp.BriefReport();
 }
 
-// Issue 3's targets on the real detections of the rendered fixture.
+// The calibration accuracy targets on the real detections of the rendered fixture.
 TEST(FixtureCalibration, MeetsIssueTargetsOnRenderedFixture) {
   const Fixture& fx = LoadFixture();
   RigCalibrationSummary s;

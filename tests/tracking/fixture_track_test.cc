@@ -89,7 +89,7 @@ TEST(FixtureTrack, AllCamerasAndHeldOutCamera) {
   const Figures all = RunFixture({}, (out / "all").string());
   const Figures held = RunFixture({"cam00", "cam01", "cam02", "cam03", "cam04", "cam05", "cam06"},
                                   (out / "held").string());
-  // Issue 5's targets, asserted as they stand. Measured with the defaults (8 cameras): joint
+  // The tracking targets, asserted as they stand. Measured with the defaults (8 cameras): joint
   // error mean 4.7 mm, worst frame 17 mm; IoU against the exact silhouettes 0.967-0.973 per
   // camera; cam07 held out: 0.966, joints 5.1 / 33 mm. The run is deterministic on one
   // platform; the margins to the targets (>= 0.017 IoU, >= 2.5x on the joint error) absorb a
