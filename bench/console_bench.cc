@@ -1,4 +1,4 @@
-// The marker placement view's edit cost (issue target: the current frame's deformed scan within
+// The marker placement view's edit cost (the target: the current frame's deformed scan within
 // 1 s of an edit for a 15k-vertex scan): MarkerEditor on the fixture's 15k-vertex scan and the
 // studio template, one add + one delete per iteration (each a full GuidedDeformation precompute
 // and a solve), and a frame change (a solve only).

@@ -1,6 +1,6 @@
 #pragma once
-/// Per-segment shape of a template body (issue 5, item 2: "per-segment lengths and girths adapted
-/// to the performer on the first frames").
+/// Per-segment shape of a template body: segment lengths and girths adapted to the performer on
+/// the first frames of a take.
 ///
 /// A segment is named by the joint whose frame it rides with (docs/conventions.md). Its bone axis
 /// a_j is the unit rest offset of its first child (the pelvis: towards the spine; the chest:
