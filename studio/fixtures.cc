@@ -17,10 +17,12 @@
 
 #include "calibration/board_image.h"
 #include "calibration/rig.h"
+#include "core/parallel_for.h"
 #include "deform/skinned_mesh.h"
 #include "render/planar_texture.h"
 #include "render/scene.h"
 #include "studio/body_generator.h"
+#include "studio/mix_seed.h"
 #include "studio/motion.h"
 #include "studio/take_writer.h"
 
@@ -59,27 +61,6 @@ deform/skinned_mesh.h) with poses.json's frame t.
 
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
-/// A seed per (stream, camera, frame), mixed with splitmix64 so nearby indices decorrelate.
-uint64_t MixSeed(uint64_t base, uint64_t stream, uint64_t camera, uint64_t frame) {
-  uint64_t x = base ^ (stream * 0x9E3779B97F4A7C15ULL) ^ (camera << 32) ^ frame;
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
-/// Runs fn(camera) for every camera on `threads` threads. Outputs go to per-camera slots, so
-/// the result does not depend on the thread count.
-template <typename Fn>
-void ForEachCamera(int num_cameras, int threads, Fn fn) {
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back([&, t] {
-      for (int c = t; c < num_cameras; c += threads) fn(c);
-    });
-  for (std::thread& th : pool) th.join();
 }
 
 nlohmann::json PoseJson(const Rigid3d& t) {
@@ -126,7 +107,7 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
   if (!writer) throw std::runtime_error(error);
   const int n = static_cast<int>(rig.cameras.size());
   std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
-  ForEachCamera(n, o.threads, [&](int c) {
+  ParallelForStrided(n, o.threads, [&](int c) {
     scenes[c] = std::make_unique<SceneRenderer>(rig.cameras[c], SceneOptions(o));
   });
   nlohmann::json gt;
@@ -137,7 +118,7 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
   for (size_t f = 0; f < path.size(); ++f) {
     const Rigid3d& world_from_board = path[f];
     const Eigen::Vector3d pattern_normal = world_from_board.rotation * -Eigen::Vector3d::UnitZ();
-    ForEachCamera(n, o.threads, [&](int c) {
+    ParallelForStrided(n, o.threads, [&](int c) {
       const SceneRenderer& scene = *scenes[c];
       cv::Mat radiance = scene.RoomRadiance().clone();
       // Both sides through one depth buffer: the side facing the camera is the nearer one.
@@ -206,7 +187,7 @@ void WritePerformanceTake(const fs::path& root, const Rig& rig, const FixtureOpt
   if (!writer) throw std::runtime_error(error);
   const int n = static_cast<int>(rig.cameras.size());
   std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
-  ForEachCamera(n, o.threads, [&](int c) {
+  ParallelForStrided(n, o.threads, [&](int c) {
     scenes[c] = std::make_unique<SceneRenderer>(rig.cameras[c], SceneOptions(o));
     fs::create_directories(gt_dir / "silhouettes" / rig.cameras[c].name);
   });
@@ -227,7 +208,7 @@ void WritePerformanceTake(const fs::path& root, const Rig& rig, const FixtureOpt
   for (size_t f = 0; f < motion.size(); ++f) {
     const Pose& pose = motion[f];
     const Eigen::MatrixX3d V = SkinVertices(body, pose);
-    ForEachCamera(n, o.threads, [&](int c) {
+    ParallelForStrided(n, o.threads, [&](int c) {
       scenes[c]->RenderFrame(V, body.mesh.F, face_labels, body.mesh.V,
                              MixSeed(o.seed, 3, c, f), &images[c], &silhouettes[c]);
       const fs::path sil = gt_dir / "silhouettes" / rig.cameras[c].name / (Frame6(f) + ".png");

@@ -13,36 +13,17 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include "calibration/rig.h"
+#include "core/parallel_for.h"
 #include "deform/skinned_mesh.h"
+#include "studio/mix_seed.h"
 #include "studio/take_writer.h"
 
 namespace fs = std::filesystem;
 
 namespace mvcap {
 namespace {
-
-/// A seed per (stream, camera, frame), mixed with splitmix64 so nearby indices decorrelate.
-uint64_t MixSeed(uint64_t base, uint64_t stream, uint64_t camera, uint64_t frame) {
-  uint64_t x = base ^ (stream * 0x9E3779B97F4A7C15ULL) ^ (camera << 32) ^ frame;
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
-/// Runs fn(camera) for every camera on `threads` threads, each camera writing its own slot.
-template <typename Fn>
-void ForEachCamera(int num_cameras, int threads, Fn fn) {
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back([&, t] {
-      for (int c = t; c < num_cameras; c += threads) fn(c);
-    });
-  for (std::thread& th : pool) th.join();
-}
 
 std::string Frame6(int frame) {
   char buf[16];
@@ -152,7 +133,7 @@ void RenderTake(const fs::path& dir, const Rig& rig, const SkinnedMesh& body,
   if (!writer) throw std::runtime_error(error);
   const int n = static_cast<int>(rig.cameras.size());
   std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
-  ForEachCamera(n, spec.threads, [&](int c) {
+  ParallelForStrided(n, spec.threads, [&](int c) {
     scenes[c] = std::make_unique<SceneRenderer>(rig.cameras[c], spec.scene);
     fs::create_directories(dir / "masks" / rig.cameras[c].name);
   });
@@ -163,7 +144,7 @@ void RenderTake(const fs::path& dir, const Rig& rig, const SkinnedMesh& body,
   const int middle = static_cast<int>(poses.size()) / 2;
   for (int f = 0; f < static_cast<int>(poses.size()); ++f) {
     const Eigen::MatrixX3d V = SkinVertices(body, poses[f]);
-    ForEachCamera(n, spec.threads, [&](int c) {
+    ParallelForStrided(n, spec.threads, [&](int c) {
       scenes[c]->RenderFrame(V, body.mesh.F, face_labels, body.mesh.V, MixSeed(spec.seed, 3, c, f),
                              &images[c], &masks[c]);
       const fs::path mask = dir / "masks" / rig.cameras[c].name / (Frame6(f) + ".png");

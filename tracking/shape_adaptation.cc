@@ -7,8 +7,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
+#include "core/parallel_for.h"
 #include "render/rasterizer.h"
 #include "tracking/pose_space.h"
 
@@ -241,14 +241,7 @@ bool AdaptShape(const SkinnedMesh& body, const std::vector<Camera>& cameras,
         per_cam[c] += MaskIoU(model > 0, small[f][c]);
       }
     };
-    const int threads = std::min(options.threads, nc);
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t)
-      pool.emplace_back([&, t] {
-        for (int c = t; c < nc; c += threads) work(c);
-      });
-    for (int c = 0; c < nc; c += threads) work(c);
-    for (std::thread& th : pool) th.join();
+    ParallelForStrided(nc, options.threads, work);
     double s = 0;
     for (double v : per_cam) s += v;
     ++sum.evaluations;

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <opencv2/core.hpp>
 #include <stdexcept>
-#include <thread>
 
+#include "core/parallel_for.h"
 #include "render/mesh_normals.h"
 #include "render/rasterizer.h"
 
@@ -194,14 +194,7 @@ bool RefineSurface(const SkinnedMesh& body, const std::vector<Camera>& cameras,
         ++used[c];
       }
     };
-    const int threads = std::min(options.threads, nc);
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t)
-      pool.emplace_back([&, t] {
-        for (int c = t; c < nc; c += threads) work(c);
-      });
-    for (int c = 0; c < nc; c += threads) work(c);
-    for (std::thread& th : pool) th.join();
+    ParallelForStrided(nc, options.threads, work);
     double s = 0;
     int n = 0;
     for (int c = 0; c < nc; ++c) {
