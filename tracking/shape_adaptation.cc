@@ -11,6 +11,7 @@
 #include "core/parallel_for.h"
 #include "render/rasterizer.h"
 #include "tracking/pose_space.h"
+#include "tracking/silhouette.h"
 
 namespace mvcap {
 namespace {
@@ -64,14 +65,6 @@ cv::Mat DownsampledMask(const cv::Mat& mask, int n, int width, int height) {
   cv::Mat small;
   cv::resize(binary, small, cv::Size(width, height), 0, 0, cv::INTER_AREA);
   return small >= 128;
-}
-
-double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
-  cv::Mat ab, aob;
-  cv::bitwise_and(a, b, ab);
-  cv::bitwise_or(a, b, aob);
-  const int u = cv::countNonZero(aob);
-  return u == 0 ? 1.0 : static_cast<double>(cv::countNonZero(ab)) / u;
 }
 
 }  // namespace

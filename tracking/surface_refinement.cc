@@ -10,6 +10,7 @@
 #include "core/parallel_for.h"
 #include "render/mesh_normals.h"
 #include "render/rasterizer.h"
+#include "tracking/silhouette.h"
 
 namespace mvcap {
 namespace {
@@ -33,11 +34,6 @@ Neighbours VertexNeighbours(int num_vertices, const Eigen::MatrixX3i& F) {
 bool Inside(const cv::Mat& mask, const Eigen::Vector2d& px) {
   const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
   return x >= 0 && y >= 0 && x < mask.cols && y < mask.rows && mask.at<uchar>(y, x) != 0;
-}
-
-double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
-  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
-  return uni > 0 ? inter / uni : 0.0;
 }
 
 /// Signed distance in pixels from `p` along the unit direction `u` to the edge of `mask`: the
