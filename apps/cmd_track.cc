@@ -36,6 +36,7 @@ struct TrackArgs {
   bool adapt_shape = true, refine_surface = true;
   bool backward_pass = true, recovery = true;
   double failure_iou = -1;  ///< < 0: the tracker's default
+  std::string pose_solver = "lm";
 };
 
 // --stable-background: every camera of the take without a clean plate gets one from the most
@@ -124,6 +125,8 @@ void RunTrack(const TrackArgs& a) {
   options.refine_surface = a.refine_surface;
   options.backward_pass = a.backward_pass;
   options.tracker.recovery_hypotheses = a.recovery;
+  options.tracker.solver = a.pose_solver == "ceres" ? TrackerOptions::Solver::kCeres
+                                                    : TrackerOptions::Solver::kHandRolled;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, staged->path(), &report, &error))
     throw CommandError{staged->InTermsOfTarget(error)};
@@ -191,6 +194,10 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_flag("!--no-recovery", args->recovery,
                 "On a failed frame, re-initialize from the visual hull only (no fits from the "
                 "previous pose or with the limbs swapped)");
+  cmd->add_option("--pose-solver", args->pose_solver,
+                  "Per-frame pose solver: lm (the hand-rolled Levenberg-Marquardt, default) or "
+                  "ceres (Ceres' Levenberg-Marquardt on the same residuals)")
+      ->check(CLI::IsMember({"lm", "ceres"}));
   cmd->callback([args] { RunTrack(*args); });
 }
 

@@ -4,6 +4,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -141,6 +142,51 @@ BENCHMARK(BM_TrackSilhouettesAndFit)->Unit(benchmark::kMillisecond)->UseRealTime
 BENCHMARK(BM_TrackWithIoU)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
 void BM_TrackPreviousDefaults(benchmark::State& state) { TrackPipeline(state, true, true); }
 BENCHMARK(BM_TrackPreviousDefaults)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(46);
+
+// One iteration = the pose fit of one frame from precomputed silhouettes, by the given solver
+// (the same residuals): its time, joint error and IoU compare the two solvers at equal input.
+// One thread, so that the CPU time column holds all of the fit's work even on a loaded machine.
+void FitWithSolver(benchmark::State& state, TrackerOptions::Solver solver) {
+  const Scene& s = GetScene();
+  std::vector<std::vector<cv::Mat>> masks(kFrames);
+  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f);
+  TrackerOptions options;
+  options.solver = solver;
+  options.threads = 1;
+  PoseTracker tracker(s.body, s.rig.cameras, options);
+  tracker.Track(masks[0]);  // initialization from the visual hull, not timed
+  int f = 1, n = 0, iterations = 0;
+  double fit = 0, err = 0, worst = 0, iou_sum = 0;
+  for (auto _ : state) {
+    const TrackFrameSummary sum = tracker.Track(masks[f]);
+    fit += sum.fit_seconds;
+    iterations += sum.iterations;
+    const double e =
+        (tracker.Joints() - JointPositions(s.body.skeleton, s.motion[f])).rowwise().norm().mean();
+    err += e;
+    worst = std::max(worst, e);
+    iou_sum += sum.MeanIoU();
+    ++n;
+    if (++f == kFrames) {
+      f = 1;
+      state.PauseTiming();
+      tracker.Reset();
+      tracker.Track(masks[0]);
+      state.ResumeTiming();
+    }
+  }
+  state.counters["fit_ms"] = 1e3 * fit / n;
+  state.counters["iterations"] = static_cast<double>(iterations) / n;
+  state.counters["joint_err_mm"] = 1e3 * err / n;
+  state.counters["worst_joint_err_mm"] = 1e3 * worst;
+  state.counters["mean_iou"] = iou_sum / n;
+}
+void BM_FitHandRolled(benchmark::State& state) {
+  FitWithSolver(state, TrackerOptions::Solver::kHandRolled);
+}
+void BM_FitCeres(benchmark::State& state) { FitWithSolver(state, TrackerOptions::Solver::kCeres); }
+BENCHMARK(BM_FitHandRolled)->Unit(benchmark::kMillisecond)->Iterations(46);
+BENCHMARK(BM_FitCeres)->Unit(benchmark::kMillisecond)->Iterations(46);
 
 }  // namespace
 }  // namespace mvcap

@@ -73,6 +73,7 @@ struct SuiteOptions {
   bool silhouettes_only = false;
   double interpenetration = TrackerOptions().interpenetration_weight;
   double hidden_arm_share = TrackerOptions().hidden_arm_share;
+  TrackerOptions::Solver solver = TrackerOptions::Solver::kHandRolled;
   SilhouetteOptions silhouettes = VideoSilhouetteOptions();
 };
 
@@ -359,6 +360,7 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   options.refine_surface = suite.refine_surface;
   options.tracker.interpenetration_weight = suite.interpenetration;
   options.tracker.hidden_arm_share = suite.hidden_arm_share;
+  options.tracker.solver = suite.solver;
   RunResult all;
   if (!Run(take, rig, body, options, suite.out / name / "all", &all, &error)) {
     std::fprintf(stderr, "error: %s: %s\n", name.c_str(), error.c_str());
@@ -445,9 +447,10 @@ int main(int argc, char** argv) {
     else if (a == "--shadow-ncc") suite.silhouettes.shadow_ncc_min = std::stod(next());
     else if (a == "--shadow-ncc-covered") suite.silhouettes.shadow_ncc_covered = std::stod(next());
     else if (a == "--no-floor-shadow") suite.silhouettes.floor_shadow.enabled = false;
+    else if (a == "--ceres") suite.solver = TrackerOptions::Solver::kCeres;
     else {
       std::fprintf(stderr, "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
-                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--no-refine-surface] [--silhouettes-only] [--no-floor-shadow] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S]\n");
+                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--no-refine-surface] [--silhouettes-only] [--no-floor-shadow] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S] [--ceres]\n");
       return 2;
     }
   }

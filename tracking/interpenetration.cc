@@ -129,35 +129,54 @@ InterpenetrationModel InterpenetrationModel::FromTemplate(const SkinnedMesh& bod
   return model;
 }
 
-double InterpenetrationModel::Evaluate(const Eigen::MatrixX3d& joints,
-                                       const std::vector<PointJacobian>* djoints, double weight,
-                                       Eigen::MatrixXd* H, Eigen::VectorXd* g) const {
-  if (weight <= 0 || probes.empty()) return 0;
+void InterpenetrationModel::ProbeOverlaps(const Eigen::MatrixX3d& joints,
+                                          const std::vector<PointJacobian>* djoints,
+                                          std::vector<double>* overlaps,
+                                          std::vector<Eigen::RowVectorXd>* rows) const {
+  const int A = djoints && !djoints->empty() ? static_cast<int>((*djoints)[0].cols()) : 0;
+  overlaps->assign(probes.size(), 0.0);
+  rows->assign(djoints ? probes.size() : 0, Eigen::RowVectorXd::Zero(A));
+  if (probes.empty()) return;
   std::vector<Eigen::Vector3d> axis;
   for (int j : torso_axis) axis.push_back(joints.row(j).transpose());
   const Eigen::Vector3d left = (joints.row(left_shoulder) - joints.row(right_shoulder)).transpose();
   const double a = torso_half_width_m + arm_radius_m, b = torso_half_depth_m + arm_radius_m;
-  double cost = 0;
-  for (const auto& probe : probes) {
+  for (size_t k = 0; k < probes.size(); ++k) {
+    const auto& probe = probes[k];
     Eigen::Vector3d q = Eigen::Vector3d::Zero();
     for (const auto& [j, c] : probe) q += c * joints.row(j).transpose();
     const AxisOffset o = OffsetFromAxis(axis, left, q);
     const double rho = std::hypot(o.left / a, o.front / b);  // 1 on the grown tube's surface
     const double overlap = (1 - rho) * b;
     if (!(overlap > 0)) continue;
-    cost += weight * overlap * overlap;
+    (*overlaps)[k] = overlap;
     if (!djoints || rho < 1e-9) continue;
     // d overlap / d q = -b / rho * (left / a^2 * left_dir + front / b^2 * front_dir); the axis
     // point moves with its segment's ends (c = (1 - s) axis[k] + s axis[k + 1]).
     const Eigen::RowVector3d n =
         (-b / rho * (o.left / (a * a) * o.left_dir + o.front / (b * b) * o.front_dir)).transpose();
-    PointJacobian dq_minus_dc = PointJacobian::Zero(3, (*djoints)[0].cols());
+    PointJacobian dq_minus_dc = PointJacobian::Zero(3, A);
     for (const auto& [j, coeff] : probe) dq_minus_dc += coeff * (*djoints)[j];
     dq_minus_dc -= (1 - o.s) * (*djoints)[torso_axis[o.segment]] +
                    o.s * (*djoints)[torso_axis[o.segment + 1]];
-    const Eigen::RowVectorXd row = n * dq_minus_dc;
-    H->noalias() += weight * row.transpose() * row;
-    g->noalias() += (weight * overlap) * row.transpose();
+    (*rows)[k] = n * dq_minus_dc;
+  }
+}
+
+double InterpenetrationModel::Evaluate(const Eigen::MatrixX3d& joints,
+                                       const std::vector<PointJacobian>* djoints, double weight,
+                                       Eigen::MatrixXd* H, Eigen::VectorXd* g) const {
+  if (weight <= 0 || probes.empty()) return 0;
+  std::vector<double> overlaps;
+  std::vector<Eigen::RowVectorXd> rows;
+  ProbeOverlaps(joints, djoints, &overlaps, &rows);
+  double cost = 0;
+  for (size_t k = 0; k < overlaps.size(); ++k) {
+    if (!(overlaps[k] > 0)) continue;
+    cost += weight * overlaps[k] * overlaps[k];
+    if (!djoints) continue;
+    H->noalias() += weight * rows[k].transpose() * rows[k];
+    g->noalias() += (weight * overlaps[k]) * rows[k].transpose();
   }
   return cost;
 }

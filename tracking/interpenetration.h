@@ -44,6 +44,13 @@ struct InterpenetrationModel {
   /// adds the Gauss-Newton normal equations of the term to `H` (A x A, lower and upper) and `g`
   /// (A; gradient / 2); the tube's left-right axis is held fixed in the derivative (it follows
   /// the shoulders, which the probes' own Jacobians move little).
+  /// Per probe (in `probes` order): its overlap in metres (0 when outside the grown tube) and,
+  /// when `djoints` is given (one 3 x A Jacobian per joint), d overlap / d theta (1 x A; zero
+  /// where there is no overlap); `rows` is left empty without `djoints`. The tube's left-right
+  /// axis is held fixed in the derivative, as in Evaluate().
+  void ProbeOverlaps(const Eigen::MatrixX3d& joints, const std::vector<PointJacobian>* djoints,
+                     std::vector<double>* overlaps, std::vector<Eigen::RowVectorXd>* rows) const;
+
   double Evaluate(const Eigen::MatrixX3d& joints, const std::vector<PointJacobian>* djoints,
                   double weight, Eigen::MatrixXd* H, Eigen::VectorXd* g) const;
 };

@@ -16,6 +16,7 @@
 #include "calibration/distortion.h"
 #include "render/rasterizer.h"
 #include "tracking/interpenetration.h"
+#include "tracking/refreshed_least_squares.h"
 #include "tracking/silhouette.h"
 
 namespace mvcap {
@@ -293,72 +294,127 @@ struct PoseTracker::Impl {
     }
   }
 
-  // Cost (and Gauss-Newton system over `active` when jac) at th with the current matches.
-  double Evaluate(const Eigen::VectorXd& th, const std::vector<int>& active, bool jac,
-                  Eigen::MatrixXd* H, Eigen::VectorXd* g) {
-    const int A = static_cast<int>(active.size());
+  // The transforms T at th, and their derivatives D over `active` when jac.
+  void PrepareTransforms(const Eigen::VectorXd& th, const std::vector<int>& active, bool jac) {
     if (jac) {
       PrepareDerivatives(th, active);
     } else {
       T = Transforms(th);
     }
+  }
+
+  // The sampled model points at the transforms T (world), and their Jacobians when jac.
+  void SkinModelPoints(bool jac, std::vector<Eigen::Vector3d>* pts,
+                       std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>>* dpts) const {
     const int P = static_cast<int>(model_points.size());
-    std::vector<Eigen::Vector3d> pts(P);
-    std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> dpts(jac ? P : 0);
+    pts->resize(P);
+    dpts->resize(jac ? P : 0);
     for (int p = 0; p < P; ++p) {
-      pts[p] = SkinVertex(model_points[p]);
-      if (jac) VertexJacobian(model_points[p], &dpts[p]);
+      (*pts)[p] = SkinVertex(model_points[p]);
+      if (jac) VertexJacobian(model_points[p], &(*dpts)[p]);
     }
-    const int nc = static_cast<int>(cams.size());
-    const double inv_s2 = 1.0 / (level_scale * level_scale);
-    const double w_cover = options.cover_weight * inv_s2;
-    ParallelFor(nc, options.threads, [&](int c) {
+  }
+
+  // The image residuals of camera cs at the transforms T (D when jac) and the current matches,
+  // handed to `sink`, in fit-level pixels:
+  //  - sink.Inside(p, v, row): model point p projects v > 0 pixels outside the silhouette
+  //    (row = dv / dtheta_active when jac, else null);
+  //  - sink.Cover(k, r, J): contour sample k is r (2-vector) from its matched outline vertex
+  //    (only the offset across the contour with point-to-line), J = dr / dtheta_active or null.
+  // Points behind the camera and unmatched samples are not handed on.
+  template <typename Sink>
+  void CameraResiduals(const CameraState& cs, const std::vector<Eigen::Vector3d>& pts,
+                       const std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>>& dpts,
+                       bool jac, int A, Sink* sink) const {
+    if (!cs.valid) return;
+    Eigen::Vector2d px, grad;
+    Eigen::Matrix<double, 2, 3> Jp;
+    Eigen::RowVectorXd row(A);
+    for (size_t p = 0; p < pts.size(); ++p) {
+      if (!cs.fast.Project(pts[p], &px, jac ? &Jp : nullptr)) continue;
+      const double v = SampleDt(cs.dt, px - cs.dt_origin, &grad) - 0.5;
+      if (v <= 0) continue;
+      if (jac) row.noalias() = (grad.transpose() * Jp) * dpts[p];
+      sink->Inside(static_cast<int>(p), v, jac ? &row : nullptr);
+    }
+    Eigen::Matrix<double, 3, Eigen::Dynamic> dv;
+    Eigen::Matrix<double, 2, Eigen::Dynamic> J2(2, A);
+    for (size_t k = 0; k < cs.contour.size(); ++k) {
+      const int vi = cs.match[k];
+      if (vi < 0) continue;
+      const Eigen::Vector3d x = SkinVertex(vi);
+      if (!cs.fast.Project(x, &px, jac ? &Jp : nullptr)) continue;
+      Eigen::Vector2d r = px - cs.contour[k];
+      const bool to_line = options.cover_point_to_line && cs.normal[k].squaredNorm() > 0;
+      // Point to line: only the offset across the image contour counts (the template's
+      // outline vertices are several pixels apart along it).
+      if (to_line) r = cs.normal[k] * cs.normal[k].dot(r);
+      if (jac) {
+        VertexJacobian(vi, &dv);
+        J2.noalias() = Jp * dv;
+        if (to_line) J2 = cs.normal[k] * (cs.normal[k].transpose() * J2);
+      }
+      sink->Cover(static_cast<int>(k), r, jac ? &J2 : nullptr);
+    }
+  }
+
+  // Robust scales and weights of the image terms at the current level.
+  double InsideScale() const { return options.inside_huber_px * level_scale; }
+  double CoverScale() const { return options.cover_huber_px * level_scale; }
+  double InsideWeight() const { return 1.0 / (level_scale * level_scale); }
+  double CoverWeight() const { return options.cover_weight * InsideWeight(); }
+
+  // Accumulates a camera's Huber cost and Gauss-Newton system (IRLS weights) into cs.
+  struct NormalEquationSink {
+    CameraState* cs;
+    double inside_scale, inside_weight, cover_scale, cover_weight;
+    void Inside(int, double v, const Eigen::RowVectorXd* row) {
+      double w, cost;
+      Huber(v, inside_scale, &w, &cost);
+      cs->cost += cost * inside_weight;
+      if (!row) return;
+      cs->H.selfadjointView<Eigen::Lower>().rankUpdate(row->transpose(), w * inside_weight);
+      cs->g.noalias() += (w * v * inside_weight) * row->transpose();
+    }
+    void Cover(int, const Eigen::Vector2d& r, const Eigen::Matrix<double, 2, Eigen::Dynamic>* J2) {
+      double w, cost;
+      Huber(r.norm(), cover_scale, &w, &cost);
+      cs->cost += cover_weight * cost;
+      if (!J2) return;
+      cs->H.selfadjointView<Eigen::Lower>().rankUpdate(J2->transpose(), w * cover_weight);
+      cs->g.noalias() += (w * cover_weight) * (J2->transpose() * r);
+    }
+  };
+
+  // The temporal prior's weight and target, and the twist prior's weight, of DoF m.
+  void PriorOf(int m, double* w_prior, double* target, double* w_twist) const {
+    *w_prior = 0;
+    *target = 0;
+    if (use_temporal) {
+      *w_prior = dof_is_rotation[m] ? options.temporal_rotation_weight
+                                    : options.temporal_translation_weight;
+      *target = theta_pred[m];
+    }
+    *w_twist = dof_is_twist[m] ? options.twist_rest_weight : 0.0;
+  }
+
+  // Cost (and Gauss-Newton system over `active` when jac) at th with the current matches.
+  double Evaluate(const Eigen::VectorXd& th, const std::vector<int>& active, bool jac,
+                  Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+    const int A = static_cast<int>(active.size());
+    PrepareTransforms(th, active, jac);
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> dpts;
+    SkinModelPoints(jac, &pts, &dpts);
+    ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
       CameraState& cs = cams[c];
       cs.cost = 0;
       if (jac) {
         cs.H.setZero(A, A);
         cs.g.setZero(A);
       }
-      if (!cs.valid) return;
-      Eigen::Vector2d px, grad;
-      Eigen::Matrix<double, 2, 3> Jp;
-      Eigen::RowVectorXd row(A);
-      for (int p = 0; p < P; ++p) {
-        if (!cs.fast.Project(pts[p], &px, jac ? &Jp : nullptr)) continue;
-        const double v = SampleDt(cs.dt, px - cs.dt_origin, &grad) - 0.5;
-        if (v <= 0) continue;
-        double w, cost;
-        Huber(v, options.inside_huber_px * level_scale, &w, &cost);
-        cs.cost += cost * inv_s2;
-        if (jac) {
-          row.noalias() = (grad.transpose() * Jp) * dpts[p];
-          cs.H.selfadjointView<Eigen::Lower>().rankUpdate(row.transpose(), w * inv_s2);
-          cs.g.noalias() += (w * v * inv_s2) * row.transpose();
-        }
-      }
-      Eigen::Matrix<double, 3, Eigen::Dynamic> dv;
-      Eigen::Matrix<double, 2, Eigen::Dynamic> J2(2, A);
-      for (size_t k = 0; k < cs.contour.size(); ++k) {
-        const int vi = cs.match[k];
-        if (vi < 0) continue;
-        const Eigen::Vector3d x = SkinVertex(vi);
-        if (!cs.fast.Project(x, &px, jac ? &Jp : nullptr)) continue;
-        Eigen::Vector2d r = px - cs.contour[k];
-        const bool to_line = options.cover_point_to_line && cs.normal[k].squaredNorm() > 0;
-        // Point to line: only the offset across the image contour counts (the template's
-        // outline vertices are several pixels apart along it).
-        if (to_line) r = cs.normal[k] * cs.normal[k].dot(r);
-        double w, cost;
-        Huber(r.norm(), options.cover_huber_px * level_scale, &w, &cost);
-        cs.cost += w_cover * cost;
-        if (jac) {
-          VertexJacobian(vi, &dv);
-          J2.noalias() = Jp * dv;
-          if (to_line) J2 = cs.normal[k] * (cs.normal[k].transpose() * J2);
-          cs.H.selfadjointView<Eigen::Lower>().rankUpdate(J2.transpose(), w * w_cover);
-          cs.g.noalias() += (w * w_cover) * (J2.transpose() * r);
-        }
-      }
+      NormalEquationSink sink{&cs, InsideScale(), InsideWeight(), CoverScale(), CoverWeight()};
+      CameraResiduals(cs, pts, dpts, jac, A, &sink);
     });
     double cost = 0;
     if (jac) {
@@ -373,28 +429,21 @@ struct PoseTracker::Impl {
       }
     }
     if (jac) *H = H->selfadjointView<Eigen::Lower>();
-    // Priors.
     for (int a = 0; a < A; ++a) {
       const int m = active[a];
-      double w_prior = 0;
-      double target = 0;
-      if (use_temporal) {
-        w_prior = dof_is_rotation[m] ? options.temporal_rotation_weight
-                                     : options.temporal_translation_weight;
-        target = theta_pred[m];
-      }
-      double e = th[m] - target;
+      double w_prior, target, w_twist;
+      PriorOf(m, &w_prior, &target, &w_twist);
+      const double e = th[m] - target;
       cost += w_prior * e * e;
       if (jac) {
         (*H)(a, a) += w_prior;
         (*g)[a] += w_prior * e;
       }
-      if (dof_is_twist[m]) {
-        const double wt = options.twist_rest_weight;
-        cost += wt * th[m] * th[m];
+      if (w_twist > 0) {
+        cost += w_twist * th[m] * th[m];
         if (jac) {
-          (*H)(a, a) += wt;
-          (*g)[a] += wt * th[m];
+          (*H)(a, a) += w_twist;
+          (*g)[a] += w_twist * th[m];
         }
       }
     }
@@ -402,26 +451,103 @@ struct PoseTracker::Impl {
     return cost;
   }
 
-  // The arms-out-of-the-torso prior at the transforms in T (and D when jac).
-  double InterpenetrationCost(const std::vector<int>& active, bool jac, Eigen::MatrixXd* H,
-                              Eigen::VectorXd* g) const {
-    if (options.interpenetration_weight <= 0) return 0;
+  // The posed standard joints at the transforms T, and their Jacobians over the active DoFs
+  // when jac (3 x A each).
+  Eigen::MatrixX3d PosedJoints(bool jac, int A, std::vector<PointJacobian>* djoints) const {
     const int nj = static_cast<int>(T.size());
-    const int A = static_cast<int>(active.size());
     Eigen::MatrixX3d joints(nj, 3);
-    std::vector<PointJacobian> djoints(jac ? nj : 0);
+    djoints->resize(jac ? nj : 0);
     for (int j = 0; j < nj; ++j) {
       const Eigen::Vector4d xh(rest_joints(j, 0), rest_joints(j, 1), rest_joints(j, 2), 1.0);
       joints.row(j) = (T[j] * xh.head<3>()).transpose();
       if (!jac) continue;
-      djoints[j].setZero(3, A);
+      (*djoints)[j].setZero(3, A);
       for (int a = 0; a < A; ++a)
-        if (active_moved[a] & (uint64_t{1} << j)) djoints[j].col(a) = D[a][j] * xh;
+        if (active_moved[a] & (uint64_t{1} << j)) (*djoints)[j].col(a) = D[a][j] * xh;
     }
+    return joints;
+  }
+
+  // The arms-out-of-the-torso prior at the transforms in T (and D when jac).
+  double InterpenetrationCost(const std::vector<int>& active, bool jac, Eigen::MatrixXd* H,
+                              Eigen::VectorXd* g) const {
+    if (options.interpenetration_weight <= 0) return 0;
+    std::vector<PointJacobian> djoints;
+    const Eigen::MatrixX3d joints = PosedJoints(jac, static_cast<int>(active.size()), &djoints);
     return interpenetration.Evaluate(joints, jac ? &djoints : nullptr,
                                      options.interpenetration_weight, H, g);
   }
 
+  // The layout of the Ceres problem over `active` at the current level: per camera one inside
+  // block per model point, then per camera one 2-row cover block per contour sample, then per
+  // active DoF a temporal and a twist block, then one block per interpenetration probe.
+  std::vector<RefreshedBlock> ResidualBlocks(int A) const {
+    std::vector<RefreshedBlock> blocks;
+    for (size_t c = 0; c < cams.size(); ++c)
+      blocks.insert(blocks.end(), model_points.size(), RefreshedBlock{1, InsideScale(), InsideWeight()});
+    for (const CameraState& cs : cams)
+      blocks.insert(blocks.end(), cs.contour.size(), RefreshedBlock{2, CoverScale(), CoverWeight()});
+    blocks.insert(blocks.end(), 2 * A, RefreshedBlock{1, 0, 1});
+    if (options.interpenetration_weight > 0)
+      blocks.insert(blocks.end(), interpenetration.probes.size(), RefreshedBlock{1, 0, 1});
+    return blocks;
+  }
+
+  // Writes a camera's residuals into the rows of the Ceres layout (zero where none).
+  struct RowSink {
+    Eigen::VectorXd* values;
+    RowMajorMatrix* J;
+    int inside_row, cover_row;
+    void Inside(int p, double v, const Eigen::RowVectorXd* row) {
+      (*values)[inside_row + p] = v;
+      if (row) J->row(inside_row + p) = *row;
+    }
+    void Cover(int k, const Eigen::Vector2d& r, const Eigen::Matrix<double, 2, Eigen::Dynamic>* J2) {
+      values->segment<2>(cover_row + 2 * k) = r;
+      if (J2) J->middleRows<2>(cover_row + 2 * k) = *J2;
+    }
+  };
+
+  // All residuals of the Ceres layout (ResidualBlocks) at th with the current matches: the
+  // priors as sqrt(weight) * offset, the image terms in fit pixels (their weights and Huber
+  // scales are the blocks').
+  void FillResiduals(const Eigen::VectorXd& th, const std::vector<int>& active, int rows,
+                     Eigen::VectorXd* values, RowMajorMatrix* J) {
+    const int A = static_cast<int>(active.size());
+    const bool jac = J != nullptr;
+    PrepareTransforms(th, active, jac);
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> dpts;
+    SkinModelPoints(jac, &pts, &dpts);
+    values->setZero(rows);
+    if (jac) J->setZero(rows, A);
+    const int P = static_cast<int>(model_points.size()), nc = static_cast<int>(cams.size());
+    std::vector<int> cover_row(nc);
+    for (int c = 0, row = nc * P; c < nc; ++c) cover_row[c] = row, row += 2 * static_cast<int>(cams[c].contour.size());
+    ParallelFor(nc, options.threads, [&](int c) {
+      RowSink sink{values, J, c * P, cover_row[c]};
+      CameraResiduals(cams[c], pts, dpts, jac, A, &sink);
+    });
+    int row = nc == 0 ? 0 : cover_row[nc - 1] + 2 * static_cast<int>(cams[nc - 1].contour.size());
+    for (int a = 0; a < A; ++a, row += 2) {
+      double w_prior, target, w_twist;
+      PriorOf(active[a], &w_prior, &target, &w_twist);
+      (*values)[row] = std::sqrt(w_prior) * (th[active[a]] - target);
+      (*values)[row + 1] = std::sqrt(w_twist) * th[active[a]];
+      if (jac) (*J)(row, a) = std::sqrt(w_prior), (*J)(row + 1, a) = std::sqrt(w_twist);
+    }
+    if (options.interpenetration_weight <= 0) return;
+    std::vector<PointJacobian> djoints;
+    const Eigen::MatrixX3d joints = PosedJoints(jac, A, &djoints);
+    std::vector<double> overlap;
+    std::vector<Eigen::RowVectorXd> overlap_rows;
+    interpenetration.ProbeOverlaps(joints, jac ? &djoints : nullptr, &overlap, &overlap_rows);
+    const double s = std::sqrt(options.interpenetration_weight);
+    for (size_t k = 0; k < overlap.size(); ++k, ++row) {
+      (*values)[row] = s * overlap[k];
+      if (jac) J->row(row) = s * overlap_rows[k];
+    }
+  }
   // Per arm, the silhouette pixels of `cs` within the arm's reach (a disc around the projected
   // shoulder, radius the arm's length with the hand), and those the template (cs.model_mask at
   // the current transforms T) leaves more than 2 pixels away.
@@ -497,8 +623,47 @@ struct PoseTracker::Impl {
     }
   }
 
-  // LM over `active` DoFs. Returns iterations run; fills costs.
+  // Fits the `active` DoFs of theta, at most `iterations` iterations, with the solver of the
+  // options. Returns the iterations run; fills the costs (at the first and the last matches).
   int Solve(const std::vector<int>& active, int iterations, double* cost_begin, double* cost_end) {
+    if (options.solver == TrackerOptions::Solver::kCeres)
+      return SolveCeres(active, iterations, cost_begin, cost_end);
+    return SolveHandRolled(active, iterations, cost_begin, cost_end);
+  }
+
+  // Ceres' Levenberg-Marquardt on the same residuals: the matches are re-found whenever Ceres
+  // asks for Jacobians, the DoF limits are bounds.
+  int SolveCeres(const std::vector<int>& active, int iterations, double* cost_begin,
+                 double* cost_end) {
+    const int nd = space.num_dofs();
+    RefreshedProblem problem;
+    problem.num_params = nd;
+    problem.active = active;
+    problem.lower.resize(nd);
+    problem.upper.resize(nd);
+    for (int d = 0; d < nd; ++d)
+      problem.lower[d] = space.dofs()[d].lower, problem.upper[d] = space.dofs()[d].upper;
+    problem.blocks = ResidualBlocks(static_cast<int>(active.size()));
+    int rows = 0;
+    for (const RefreshedBlock& b : problem.blocks) rows += b.size;
+    problem.evaluate = [&](const double* x, bool refresh, Eigen::VectorXd* values,
+                           RowMajorMatrix* J) {
+      const Eigen::VectorXd th = Eigen::Map<const Eigen::VectorXd>(x, nd);
+      if (refresh) UpdateMatches(th);
+      FillResiduals(th, active, rows, values, J);
+    };
+    RefreshedSolveOptions solve_options;
+    solve_options.max_iterations = iterations;
+    const RefreshedSolveSummary s = SolveRefreshedProblem(problem, solve_options, &theta);
+    if (cost_begin) *cost_begin = s.initial_cost;
+    if (cost_end) *cost_end = s.final_cost;
+    return s.iterations;
+  }
+
+  // The hand-rolled Levenberg-Marquardt over `active` DoFs (Marquardt's diagonal damping, the
+  // step clamped to the DoF limits). Returns iterations run; fills costs.
+  int SolveHandRolled(const std::vector<int>& active, int iterations, double* cost_begin,
+                      double* cost_end) {
     double lambda = 1e-3;
     int it = 0;
     double cost = 0;

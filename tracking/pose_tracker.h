@@ -85,6 +85,12 @@ struct TrackerOptions {
   double hull_half_extent_m = 3.0;  ///< hull search volume: |x|, |y| <= this, 0 <= z <= 2.5 m
   bool measure_iou = true;          ///< rasterize at full resolution after each frame
   int threads = 2;                  ///< worker threads over cameras (1 = serial)
+  /// The per-frame least-squares solver, on the same residuals and priors: the hand-rolled
+  /// Levenberg-Marquardt (one dense A x A system per iteration, built directly as normal
+  /// equations) or Ceres' (tracking/refreshed_least_squares.h: one residual block per model
+  /// point and contour sample, matches refreshed by an EvaluationCallback, bounds for the limits).
+  enum class Solver { kHandRolled, kCeres };
+  Solver solver = Solver::kHandRolled;
 
   /// Throws std::invalid_argument on a value out of range.
   void Check() const;

@@ -38,13 +38,15 @@ TEST(PoseTracker, InitializesFromTheVisualHull) {
   EXPECT_NEAR(std::remainder(heading - truth[tracker.space().Find("root_rz")], 2 * M_PI), 0, 0.2);
 }
 
-TEST(PoseTracker, TracksAMotionWithinTheTargetsAndPredictsAHeldOutCamera) {
+// Tracks 12 frames of the test motion with 7 of the 8 cameras and checks the joint error, the
+// IoU per camera and the held-out camera's IoU against the targets.
+void ExpectTracksWithinTheTargets(const TrackerOptions& options) {
   const SkinnedMesh& body = TemplateBody();
   const Rig rig = TestRig();
   // Hold out the last camera: the tracker sees 7.
   std::vector<Camera> seen(rig.cameras.begin(), rig.cameras.end() - 1);
   const Camera& held_out = rig.cameras.back();
-  PoseTracker tracker(body, seen, TrackerOptions());
+  PoseTracker tracker(body, seen, options);
   tracker.SetPose(MotionParams(tracker.space(), 0));
   constexpr int kFrames = 12;
   double sum_error = 0, worst_error = 0, sum_held = 0;
@@ -72,6 +74,17 @@ TEST(PoseTracker, TracksAMotionWithinTheTargetsAndPredictsAHeldOutCamera) {
   constexpr double kMinIoU = 0.945;
   for (size_t c = 0; c < seen.size(); ++c) EXPECT_GT(sum_iou[c] / kFrames, kMinIoU) << seen[c].name;
   EXPECT_GT(sum_held / kFrames, 0.92);
+}
+
+TEST(PoseTracker, TracksAMotionWithinTheTargetsAndPredictsAHeldOutCamera) {
+  ExpectTracksWithinTheTargets(TrackerOptions());
+}
+
+// The same residuals minimized by Ceres' Levenberg-Marquardt meet the same targets.
+TEST(PoseTracker, CeresSolverMeetsTheSameTargets) {
+  TrackerOptions options;
+  options.solver = TrackerOptions::Solver::kCeres;
+  ExpectTracksWithinTheTargets(options);
 }
 
 TEST(PoseTracker, SkipsMissingAndEmptyCameras) {
