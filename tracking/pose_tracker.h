@@ -14,9 +14,10 @@
 ///    cover the silhouette;
 ///  - priors: temporal (towards a constant-velocity prediction), a weak rest prior on twists,
 ///    and hard anatomical limits (the step is projected onto them).
-/// Solved by Levenberg-Marquardt (hand-rolled: a dense 37x37 system per iteration, Jacobians by
-/// the chain rule from forward-kinematics derivatives; correspondences are re-found every
-/// iteration, which Ceres' fixed residual blocks would not do cheaply), hierarchically: root and
+/// Solved by Levenberg-Marquardt (TrackerOptions::solver: hand-rolled, a dense 37x37 system per
+/// iteration built directly as normal equations, or Ceres' on the same residuals with the
+/// correspondences re-found by an EvaluationCallback; Jacobians by the chain rule from
+/// forward-kinematics derivatives, correspondences re-found every iteration), hierarchically: root and
 /// torso first, then all DoFs, at 1/fit_downsample resolution, then `refine_iterations` on all
 /// DoFs at full resolution (distance transform and contour in a window around the silhouette). The first frame is initialized from the visual hull (position)
 /// and a search over heading. After the fit, the exact IoU of the template's silhouette with each

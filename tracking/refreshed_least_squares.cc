@@ -13,13 +13,18 @@ namespace {
 
 // The residuals and Jacobian rows of the whole problem at the current parameters, refreshed by
 // Ceres before each evaluation.
+// Ceres varies only the active parameters (`active_values`, A); the full vector `x` (N) is
+// filled from them before each evaluation.
 class ResidualCache : public ceres::EvaluationCallback {
  public:
-  ResidualCache(const RefreshedProblem& problem, const double* x) : problem_(problem), x_(x) {}
+  ResidualCache(const RefreshedProblem& problem, const double* active_values, Eigen::VectorXd* x)
+      : problem_(problem), active_values_(active_values), x_(x) {}
 
   void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override {
     if (!evaluate_jacobians && !new_evaluation_point && evaluated_) return;
-    problem_.evaluate(x_, evaluate_jacobians, &values_, evaluate_jacobians ? &jacobian_ : nullptr);
+    for (size_t a = 0; a < problem_.active.size(); ++a) (*x_)[problem_.active[a]] = active_values_[a];
+    problem_.evaluate(x_->data(), evaluate_jacobians, &values_,
+                      evaluate_jacobians ? &jacobian_ : nullptr);
     evaluated_ = true;
     have_jacobian_ = evaluate_jacobians;
   }
@@ -30,21 +35,20 @@ class ResidualCache : public ceres::EvaluationCallback {
 
  private:
   const RefreshedProblem& problem_;
-  const double* x_;
+  const double* active_values_;
+  Eigen::VectorXd* x_;
   Eigen::VectorXd values_;
   RowMajorMatrix jacobian_;
   bool evaluated_ = false, have_jacobian_ = false;
 };
 
-// One block's rows of the cache; its Jacobian over all N parameters is zero outside the active
-// columns (the subset manifold keeps those fixed anyway).
+// One block's rows of the cache, over the active parameters.
 class CachedBlock : public ceres::CostFunction {
  public:
-  CachedBlock(const ResidualCache& cache, const std::vector<int>& active, int num_params,
-              int offset, int size)
-      : cache_(cache), active_(active), num_params_(num_params), offset_(offset) {
+  CachedBlock(const ResidualCache& cache, int num_active, int offset, int size)
+      : cache_(cache), offset_(offset) {
     set_num_residuals(size);
-    mutable_parameter_block_sizes()->push_back(num_params);
+    mutable_parameter_block_sizes()->push_back(num_active);
   }
 
   bool Evaluate(double const* const* /*parameters*/, double* residuals,
@@ -53,18 +57,15 @@ class CachedBlock : public ceres::CostFunction {
     for (int r = 0; r < rows; ++r) residuals[r] = cache_.values()[offset_ + r];
     if (jacobians == nullptr || jacobians[0] == nullptr) return true;
     if (!cache_.have_jacobian()) return false;
-    std::fill(jacobians[0], jacobians[0] + rows * num_params_, 0.0);
-    const int A = static_cast<int>(active_.size());
-    for (int r = 0; r < rows; ++r)
-      for (int a = 0; a < A; ++a)
-        jacobians[0][r * num_params_ + active_[a]] = cache_.jacobian()(offset_ + r, a);
+    const int cols = static_cast<int>(cache_.jacobian().cols());
+    std::copy_n(cache_.jacobian().data() + static_cast<Eigen::Index>(offset_) * cols, rows * cols,
+                jacobians[0]);
     return true;
   }
 
  private:
   const ResidualCache& cache_;
-  const std::vector<int>& active_;
-  int num_params_, offset_;
+  int offset_;
 };
 
 void CheckProblem(const RefreshedProblem& problem, const Eigen::VectorXd& x) {
@@ -88,17 +89,13 @@ ceres::LossFunction* BlockLoss(const RefreshedBlock& block) {
   return new ceres::ScaledLoss(huber, block.weight, ceres::TAKE_OWNERSHIP);
 }
 
-void AddBoundsAndManifold(const RefreshedProblem& problem, double* x, ceres::Problem* ceres_problem) {
-  std::vector<bool> is_active(problem.num_params, false);
-  for (int a : problem.active) is_active[a] = true;
-  std::vector<int> constant;
-  for (int i = 0; i < problem.num_params; ++i)
-    if (!is_active[i]) constant.push_back(i);
-  if (!constant.empty())
-    ceres_problem->SetManifold(x, new ceres::SubsetManifold(problem.num_params, constant));
-  for (int i = 0; i < problem.num_params; ++i) {
-    if (std::isfinite(problem.lower[i])) ceres_problem->SetParameterLowerBound(x, i, problem.lower[i]);
-    if (std::isfinite(problem.upper[i])) ceres_problem->SetParameterUpperBound(x, i, problem.upper[i]);
+void AddBounds(const RefreshedProblem& problem, double* active_values, ceres::Problem* ceres_problem) {
+  for (size_t a = 0; a < problem.active.size(); ++a) {
+    const int i = problem.active[a];
+    if (std::isfinite(problem.lower[i]))
+      ceres_problem->SetParameterLowerBound(active_values, static_cast<int>(a), problem.lower[i]);
+    if (std::isfinite(problem.upper[i]))
+      ceres_problem->SetParameterUpperBound(active_values, static_cast<int>(a), problem.upper[i]);
   }
 }
 
@@ -143,18 +140,20 @@ RefreshedSolveSummary SolveRefreshedProblem(const RefreshedProblem& problem,
   RefreshedSolveSummary summary;
   if (problem.active.empty() || problem.blocks.empty()) return summary;
 
-  ResidualCache cache(problem, x->data());
+  const int num_active = static_cast<int>(problem.active.size());
+  std::vector<double> active_values(num_active);
+  for (int a = 0; a < num_active; ++a) active_values[a] = (*x)[problem.active[a]];
+  ResidualCache cache(problem, active_values.data(), x);
   ceres::Problem::Options problem_options;
   problem_options.evaluation_callback = &cache;
   ceres::Problem ceres_problem(problem_options);
   int offset = 0;
   for (const RefreshedBlock& block : problem.blocks) {
-    ceres_problem.AddResidualBlock(
-        new CachedBlock(cache, problem.active, problem.num_params, offset, block.size),
-        BlockLoss(block), x->data());
+    ceres_problem.AddResidualBlock(new CachedBlock(cache, num_active, offset, block.size),
+                                   BlockLoss(block), active_values.data());
     offset += block.size;
   }
-  AddBoundsAndManifold(problem, x->data(), &ceres_problem);
+  AddBounds(problem, active_values.data(), &ceres_problem);
 
   ceres::Solver::Options solver_options;
   solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -165,6 +164,7 @@ RefreshedSolveSummary SolveRefreshedProblem(const RefreshedProblem& problem,
   solver_options.num_threads = 1;
   ceres::Solver::Summary ceres_summary;
   ceres::Solve(solver_options, &ceres_problem, &ceres_summary);
+  for (int a = 0; a < num_active; ++a) (*x)[problem.active[a]] = active_values[a];
 
   summary.termination = FromCeres(ceres_summary.termination_type);
   summary.successful_steps = ceres_summary.num_successful_steps;
