@@ -16,6 +16,7 @@
 #include "calibration/distortion.h"
 #include "render/rasterizer.h"
 #include "tracking/interpenetration.h"
+#include "tracking/nearest_point_grid.h"
 #include "tracking/refreshed_least_squares.h"
 #include "tracking/silhouette.h"
 
@@ -605,14 +606,10 @@ struct PoseTracker::Impl {
       CountUncoveredNearArms(&cs);
       cs.match.assign(cs.contour.size(), -1);
       const double max_d2 = std::pow(60.0 * level_scale, 2);
+      const NearestPointGrid outline(opx, 8.0 * level_scale);
       for (size_t k = 0; k < cs.contour.size(); ++k) {
-        double best = max_d2;
-        int bi = -1;
-        for (size_t o = 0; o < opx.size(); ++o) {
-          const double d2 = (opx[o] - cs.contour[k]).squaredNorm();
-          if (d2 < best) best = d2, bi = oidx[o];
-        }
-        cs.match[k] = bi;
+        const int o = outline.Nearest(cs.contour[k], max_d2);
+        cs.match[k] = o < 0 ? -1 : oidx[o];
       }
     });
     for (int arm = 0; arm < 2; ++arm) {

@@ -3,6 +3,8 @@ mvcap_add_test(NAME tracking/silhouette SRCS silhouette_test.cc
   LINK mvcap::tracking opencv_imgproc)
 mvcap_add_test(NAME tracking/pose_space SRCS pose_space_test.cc
   LINK mvcap::tracking mvcap::studio)
+mvcap_add_test(NAME tracking/nearest_point_grid SRCS nearest_point_grid_test.cc
+  LINK mvcap::tracking)
 mvcap_add_test(NAME tracking/refreshed_least_squares SRCS refreshed_least_squares_test.cc
   LINK mvcap::tracking)
 mvcap_add_test(NAME tracking/pose_tracker SRCS pose_tracker_test.cc
