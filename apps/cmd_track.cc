@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <limits>
+#include <optional>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -22,6 +23,7 @@
 #include "tracking/rig_video_fit.h"
 #include "tracking/stable_background.h"
 #include "tracking/take_tracker.h"
+#include "tracking/tracker_state_io.h"
 
 namespace fs = std::filesystem;
 
@@ -29,8 +31,8 @@ namespace mvcap {
 namespace {
 
 struct TrackArgs {
-  std::string take, rig, templ, cameras, out;
-  int max_frames = -1, first_frame = 0;
+  std::string take, rig, templ, cameras, out, continue_from;
+  int max_frames = -1, first_frame = 0, save_state_after = -1;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
   bool stable_background = false, hull_cut = false;
   bool adapt_shape = true, refine_surface = true;
@@ -96,9 +98,26 @@ SkinnedMesh LoadTemplate(const std::string& path) {
   return body;
 }
 
+// --continue-from: the tracker state after frame first_frame - 1 (tracking/tracker_state_io.h).
+TrackerState ReadContinuationState(const TrackArgs& a) {
+  if (a.adapt_shape) UsageError("--continue-from needs --no-adapt-shape (the state belongs to its body)");
+  TrackerState state;
+  int frame = -1;
+  std::string error;
+  if (!ReadTrackerState(a.continue_from, &frame, &state, &error)) UsageError(error);
+  if (frame != a.first_frame - 1)
+    UsageError(a.continue_from + ": the state after frame " + std::to_string(frame) + " does not continue at --first-frame " +
+               std::to_string(a.first_frame));
+  return state;
+}
+
 void RunTrack(const TrackArgs& a) {
-  RefuseOutputOverInputs({"--out", a.out},
-                         {{"--take", a.take}, {"--rig", a.rig}, {"--template", a.templ}});
+  RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take},
+                                            {"--rig", a.rig},
+                                            {"--template", a.templ},
+                                            {"--continue-from", a.continue_from}});
+  std::optional<TrackerState> continuation;
+  if (!a.continue_from.empty()) continuation = ReadContinuationState(a);
   const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   Take take = ReadTakeOrFail(a.take, /*verify_frames=*/false);
   Rig rig = ReadRigOrFail(a.rig);
@@ -124,6 +143,8 @@ void RunTrack(const TrackArgs& a) {
   options.refine_surface = a.refine_surface;
   options.backward_pass = a.backward_pass;
   options.tracker.recovery_hypotheses = a.recovery;
+  options.initial_state = continuation;
+  options.save_state_after_frame = a.save_state_after;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, staged->path(), &report, &error))
     throw CommandError{staged->InTermsOfTarget(error)};
@@ -188,6 +209,14 @@ void RegisterTrackCommand(CLI::App& app) {
                 "along the normals, up to 3 cm) to the silhouettes' outlines on those frames");
   cmd->add_flag("!--no-backward-pass", args->backward_pass,
                 "Do not re-track spans of suspect frames backwards from the good frame after them");
+  cmd->add_option("--continue-from", args->continue_from,
+                  "Continue a track: start in the tracker state of this file (another run's "
+                  "tracker_state.json after frame --first-frame - 1) instead of initializing; "
+                  "needs --no-adapt-shape");
+  cmd->add_option("--save-state-after", args->save_state_after,
+                  "Write the tracker's state after this frame to OUT/tracker_state.json (for a "
+                  "run that continues with --continue-from)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_flag("!--no-recovery", args->recovery,
                 "On a failed frame, re-initialize from the visual hull only (no fits from the "
                 "previous pose or with the limbs swapped)");

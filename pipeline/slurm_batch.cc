@@ -275,7 +275,8 @@ bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, con
       continue;
     }
     const StagePlan& sp = plan.PlanOf(t);
-    const std::string kind = t.part == kMergePart ? "merge" : (t.part == 0 && sp.later_chunks_wait_for_first ? "first" : "chunks");
+    // Chained chunks wait for each other: one array each.
+    const std::string kind = t.part == kMergePart ? "merge" : (sp.chained_chunks ? PartName(sp.stage, t.part) : "chunks");
     const std::string gkey = plan.takes[t.take].name + "/" + sp.stage + "/" + kind;
     if (!group_of.count(gkey)) {
       group_of[gkey] = static_cast<int>(groups.size());

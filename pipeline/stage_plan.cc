@@ -42,7 +42,8 @@ std::vector<int> StagePlan::PartDependencies(int part) const {
     for (int c = 0; c < static_cast<int>(chunks.size()); ++c) all.push_back(c);
     return all;
   }
-  if (part > 0 && later_chunks_wait_for_first) return {0};
+  if (part == 1 && chained_chunks) return {0};
+  if (part > 1 && chained_chunks) return {0, part - 1};
   return {};
 }
 
@@ -78,7 +79,8 @@ bool PlanTake(const TakeSpec& take, std::vector<StagePlan>* plans, std::string* 
     plan.stage = spec.name;
     if (spec.name == "track") {
       plan.chunks = CutIntoChunks(first, end, spec.chunk_frames, spec.overlap_frames);
-      plan.later_chunks_wait_for_first = plan.chunked() && !spec.Has("no-adapt-shape");
+      plan.chained_chunks = plan.chunked();
+      plan.adapted_template = plan.chunked() && !spec.Has("no-adapt-shape");
     } else if (spec.name == "animate") {
       plan.chunks = CutIntoChunks(first, end, spec.chunk_frames, 0);
       plan.upstream = {"track"};

@@ -11,10 +11,14 @@
 ///
 /// A stage of one chunk is one part that writes OUT/<stage>/ itself. A stage of n > 1 chunks has
 /// parts 0..n-1 (the chunks) and the merge part (kMergePart), which blends the chunks into
-/// OUT/<stage>/. Track chunks each start with the tracker's own initialization and run
-/// `overlap_frames` past their end; the merge blends the overlap linearly. Unless the track
-/// options hold `no-adapt-shape`, chunks 1..n-1 wait for chunk 0 and track with the template it
-/// adapted to the performer (`--no-adapt-shape`), so every chunk fits the same body.
+/// OUT/<stage>/. Track chunks are chained: chunk k > 0 waits for chunk k-1 and continues its
+/// track from the tracker state chunk k-1 had after its last owned frame (`--continue-from`,
+/// `--save-state-after`), so it tracks as one run over the whole range would, instead of
+/// initializing afresh (a fresh initialization settled 5-11 mm away, and once on a flipped arm,
+/// on the fixture). Each chunk runs `overlap_frames` past its end, so its backward pass sees
+/// the frames after its range; the merge blends the overlap linearly. Unless the track options
+/// hold `no-adapt-shape`, chunk 0 adapts the template to the performer and chunks 1..n-1 track
+/// with its template_adapted.json (`--no-adapt-shape`), so every chunk fits the same body.
 
 #include <string>
 #include <vector>
@@ -37,16 +41,18 @@ struct ChunkRange {
 struct StagePlan {
   std::string stage;
   std::vector<ChunkRange> chunks;  ///< at least one
-  /// Track: chunks 1..n-1 use chunk 0's adapted template and wait for it.
-  bool later_chunks_wait_for_first = false;
+  /// Track: chunk k > 0 continues chunk k-1's track (waits for it and for chunk 0, whose
+  /// adapted template it uses when `adapted_template`).
+  bool chained_chunks = false;
+  bool adapted_template = false;
   /// Stages whose outputs this stage reads (done before any of its parts start).
   std::vector<std::string> upstream;
 
   bool chunked() const { return chunks.size() > 1; }
   /// Its parts in an order that respects their dependencies: 0..n-1, then kMergePart if chunked.
   std::vector<int> Parts() const;
-  /// The parts of this stage that `part` waits for (chunk 0 for a later track chunk; every chunk
-  /// for the merge).
+  /// The parts of this stage that `part` waits for (chunks 0 and k-1 for a chained chunk k;
+  /// every chunk for the merge).
   std::vector<int> PartDependencies(int part) const;
 };
 

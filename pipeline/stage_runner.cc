@@ -87,6 +87,9 @@ void AppendOptions(const StageSpec& spec, std::vector<std::string>* args) {
   }
 }
 
+/// The file a track chunk leaves for the next (tracking/tracker_state_io.h).
+constexpr const char* kTrackerStateFile = "tracker_state.json";
+
 std::string TrackChunk0Dir(const TakeSpec& take, const StagePlan& plan) { return PartOutputDir(take, plan, 0); }
 
 /// Upstream manifests a part reads: (name, manifest path, output folder).
@@ -160,7 +163,7 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
   *args = {plan.stage};
   if (plan.stage == "track") {
     *args = {"track", "--take", take.Input("take"), "--rig", take.Input("rig")};
-    if (part > 0 && plan.later_chunks_wait_for_first) {
+    if (part > 0 && plan.adapted_template) {
       args->insert(args->end(), {"--template", (fs::path(TrackChunk0Dir(take, plan)) / "template_adapted.json").string(),
                                  "--no-adapt-shape"});
     } else if (!take.Input("template").empty()) {
@@ -168,6 +171,10 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
     }
     args->insert(args->end(), {"--first-frame", std::to_string(range.first), "--max-frames",
                                std::to_string(range.end - range.first)});
+    if (plan.chained_chunks && part > 0)
+      args->insert(args->end(), {"--continue-from", (fs::path(PartOutputDir(take, plan, part - 1)) / kTrackerStateFile).string()});
+    if (plan.chained_chunks && part + 1 < static_cast<int>(plan.chunks.size()))
+      args->insert(args->end(), {"--save-state-after", std::to_string(range.own_end - 1)});
   } else if (plan.stage == "animate") {
     if (take.Input("scan").empty()) {
       *error = "take " + take.name + ": animate needs a scan";

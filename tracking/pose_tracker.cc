@@ -977,6 +977,31 @@ void PoseTracker::Reset() {
   impl_->iou_history.clear();
 }
 
+TrackerState PoseTracker::State() const {
+  const Impl& m = *impl_;
+  TrackerState state;
+  state.params = m.theta;
+  state.has_previous = m.have_prev;
+  if (m.have_prev) state.previous_params = m.theta_prev;
+  for (const std::deque<double>& h : m.iou_history) state.iou_history.emplace_back(h.begin(), h.end());
+  return state;
+}
+
+void PoseTracker::SetState(const TrackerState& state) {
+  Impl& m = *impl_;
+  const int nd = m.space.num_dofs();
+  if (state.params.size() != nd || (state.has_previous && state.previous_params.size() != nd))
+    throw std::invalid_argument("PoseTracker::SetState: wrong number of parameters");
+  if (state.iou_history.size() > m.cams.size())
+    throw std::invalid_argument("PoseTracker::SetState: more IoU histories than cameras");
+  m.theta = m.space.Clamp(state.params);
+  m.initialized = true;
+  m.have_prev = state.has_previous;
+  if (state.has_previous) m.theta_prev = state.previous_params;
+  m.iou_history.clear();
+  for (const std::vector<double>& h : state.iou_history) m.iou_history.emplace_back(h.begin(), h.end());
+}
+
 const PoseSpace& PoseTracker::space() const { return impl_->space; }
 const Eigen::VectorXd& PoseTracker::params() const { return impl_->theta; }
 Pose PoseTracker::pose() const { return impl_->space.ToPose(impl_->theta); }

@@ -113,6 +113,16 @@ struct TrackFrameSummary {
   std::string BriefReport() const;
 };
 
+/// What the tracker carries from one frame to the next: the pose, the pose before it (the
+/// velocity of the prediction) and the per-camera IoU histories of the failure test. A tracker
+/// given the state another tracker had after frame f tracks frame f + 1 as that tracker would.
+struct TrackerState {
+  Eigen::VectorXd params;           ///< pose parameters after the frame (#D)
+  Eigen::VectorXd previous_params;  ///< the prediction's previous pose (#D), when has_previous
+  bool has_previous = false;
+  std::vector<std::vector<double>> iou_history;  ///< per camera (tracker order), oldest first
+};
+
 class PoseTracker {
  public:
   /// Precompute: samples the template, builds the pose space. `cameras` are the full-resolution
@@ -135,6 +145,12 @@ class PoseTracker {
   void SetPose(const Eigen::VectorXd& params);
   /// Forgets the motion: the next Track() initializes again.
   void Reset();
+  /// The state after the last Track() (or SetPose/SetState).
+  TrackerState State() const;
+  /// Continues from `state` as if this tracker had tracked the frames that led to it. Throws
+  /// std::invalid_argument on a parameter count other than space().num_dofs() or more IoU
+  /// histories than cameras.
+  void SetState(const TrackerState& state);
 
   const PoseSpace& space() const;
   /// Current pose parameters (#D), after the last Track().

@@ -22,6 +22,7 @@
 #include "render/rasterizer.h"
 #include "tracking/multi_view_silhouettes.h"
 #include "tracking/track_io.h"
+#include "tracking/tracker_state_io.h"
 
 namespace mvcap {
 namespace {
@@ -108,6 +109,8 @@ void TakeTrackOptions::Check() const {
     throw std::invalid_argument("TakeTrackOptions: initial_backward_frames must be >= 0");
   if (arm_refit_lookback < 0)
     throw std::invalid_argument("TakeTrackOptions: arm_refit_lookback must be >= 0");
+  if (initial_state && adapt_shape)
+    throw std::invalid_argument("TakeTrackOptions: initial_state needs adapt_shape off");
 }
 
 bool BuildBackgrounds(const Take& take, int median_frames, std::vector<BackgroundModel>* models,
@@ -260,6 +263,7 @@ struct TrackContext {
   std::unique_ptr<MultiViewSilhouettes> silhouettes;  // the cameras of sel.AllTake(), in order
   std::optional<HullConsistency> hull;  // built on the first frame whose views agree
   std::vector<std::string> notes;
+  std::optional<TrackerState> saved_state;  // after options.save_state_after_frame
 };
 
 // The silhouettes of one frameset for every selected camera (take order), cut to the other
@@ -387,6 +391,7 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
     tf.frame = frame;
     tf.summary = tracker->Track(fit_masks);
     tf.params = tracker->params();
+    if (frame == options.save_state_after_frame) ctx->saved_state = tracker->State();
     const auto d = Clock::now();
     std::vector<cv::Mat> held_masks;
     for (int t : ctx->sel.held_take) held_masks.push_back(masks[t]);
@@ -438,7 +443,7 @@ int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
                     std::vector<TrackedFrame>* frames, PassTimes* times) {
   const std::vector<bool> suspect =
       SuspectFrames(*frames, ctx.options.suspect_iou_drop, ctx.options.arm_refit_lookback,
-                    ctx.options.initial_backward_frames);
+                    ctx.options.initial_state ? 0 : ctx.options.initial_backward_frames);
   const size_t nfit = ctx.sel.fit_take.size();
   int replaced = 0;
   for (int end = static_cast<int>(frames->size()) - 2; end >= 0; --end) {
@@ -607,6 +612,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   // The take starts from the pose the shape was fitted in rather than from a second
   // initialization with the adapted body, which may settle elsewhere.
   if (first_pose.size() == tracker.space().num_dofs()) tracker.SetPose(first_pose);
+  if (options.initial_state) tracker.SetState(*options.initial_state);
 
   std::vector<TrackedFrame> frames;
   PassTimes times;
@@ -622,6 +628,9 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
   const auto t_write0 = Clock::now();
   if (!WriteFrameOutputs(ctx, tracker, frames, out_dir, fps, error)) return false;
+  if (ctx.saved_state && !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(),
+                                            options.save_state_after_frame, *ctx.saved_state, error))
+    return false;
   std::vector<Eigen::MatrixX3d> joints;
   std::vector<Pose> poses;
   std::vector<int> frame_indices;

@@ -2,6 +2,7 @@
 /// The tracking stage over a take folder: background models, silhouettes, per-frame pose fit,
 /// and the outputs (joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json, overlays).
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,14 @@ struct TakeTrackOptions {
   /// (RefineSurface: vertex offsets along the normals from the silhouettes' outlines).
   bool refine_surface = true;
   SurfaceRefineOptions surface;
+  /// Continue a track instead of starting one: the tracker starts in this state (the state another
+  /// run had after frame first_frame - 1, tracking/tracker_state_io.h) instead of initializing,
+  /// and the first frames are not re-tracked as an initialization (initial_backward_frames is
+  /// not applied). Needs adapt_shape off (the body is the one that state was tracked with).
+  std::optional<TrackerState> initial_state;
+  /// When >= first_frame: the forward pass's state after this frame is written to
+  /// tracker_state.json (tracking/tracker_state_io.h), for a run that continues from there.
+  int save_state_after_frame = -1;
 
   void Check() const;
 };

@@ -1,6 +1,7 @@
 // `mvcap run` on the fixture performance (4 frames, so it stays quick): every stage gets a
 // manifest, a re-run does no work, a changed option redoes only its stage, animate in chunks
-// equals animate in one piece, a stage killed halfway leaves the previous outputs and no new
+// equals animate in one piece, track in chained chunks follows the track in one piece, a stage
+// killed halfway leaves the previous outputs and no new
 // manifest, and a corrupted take fails alone with one line.
 
 #include <gtest/gtest.h>
@@ -11,7 +12,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "deform/mesh_io.h"
 #include "pipeline/batch_plan.h"
@@ -36,7 +39,8 @@ std::string ReadText(const fs::path& p) {
 }
 
 /// The pipeline file of the test: take "a" through track, animate (2 chunks of 2 frames) and
-/// texture; take "b" the same track and animate in one piece. Tracking without shape adaptation
+/// texture; take "b" the same track and animate in one piece; take "c" the same track in two
+/// chained chunks of 2 frames (1 frame of overlap). Tracking without shape adaptation
 /// and a small atlas keep it to seconds per stage.
 std::string PipelineText(int atlas_size) {
   return "out: runs\n"
@@ -51,7 +55,8 @@ std::string PipelineText(int atlas_size) {
          "texture: { options: { atlas-size: " + std::to_string(atlas_size) + ", cameras: \"cam00,cam02,cam04\" } }\n"
          "takes:\n"
          "  - { name: a }\n"
-         "  - { name: b, stages: [track, animate], animate: { chunk_frames: 0 } }\n";
+         "  - { name: b, stages: [track, animate], animate: { chunk_frames: 0 } }\n"
+         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1 } }\n";
 }
 
 class PipelineRun : public ::testing::Test {
@@ -127,6 +132,43 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   }
   std::printf("animate: chunked vs one piece, worst coordinate difference %.3g m, %d coordinates one float32 step apart\n",
               worst, rounded_apart);
+}
+
+/// joints.csv as frame -> joint -> position (m).
+std::map<int, std::map<std::string, Eigen::Vector3d>> ReadJoints(const fs::path& path) {
+  std::map<int, std::map<std::string, Eigen::Vector3d>> joints;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string frame, name, x, y, z;
+    if (std::getline(ss, frame, ',') && std::getline(ss, name, ',') && std::getline(ss, x, ',') &&
+        std::getline(ss, y, ',') && std::getline(ss, z))
+      joints[std::stoi(frame)][name] = Eigen::Vector3d(std::stod(x), std::stod(y), std::stod(z));
+  }
+  return joints;
+}
+
+TEST_F(PipelineRun, TrackInChainedChunksFollowsTheTrackInOnePiece) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  // Chunk 1 continues chunk 0's tracker state, so the forward passes are the same computation;
+  // only the backward pass (judged per chunk) may re-fit a frame differently. 2 mm is the
+  // issue's bound for chunked against one-piece tracking.
+  constexpr double kChunkTrackTolerance_m = 2e-3;
+  EXPECT_NE(Manifest("c", "track.chunk001").find("--continue-from"), std::string::npos);
+  const auto chunked = ReadJoints(Out("c") / "track" / "joints.csv");
+  const auto whole = ReadJoints(Out("b") / "track" / "joints.csv");
+  ASSERT_EQ(chunked.size(), 4u);
+  ASSERT_EQ(whole.size(), 4u);
+  double worst = 0;
+  for (const auto& [frame, joints] : whole)
+    for (const auto& [name, p] : joints) {
+      ASSERT_TRUE(chunked.at(frame).count(name)) << frame << " " << name;
+      worst = std::max(worst, (chunked.at(frame).at(name) - p).norm());
+    }
+  EXPECT_LE(worst, kChunkTrackTolerance_m);
+  std::printf("track: chained chunks vs one piece, worst joint difference %.3g mm\n", worst * 1e3);
 }
 
 TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {

@@ -127,8 +127,10 @@ TEST(StagePlan, ChunksCoverTheRangeOnceAndTrackChunksOverlap) {
   ASSERT_EQ(plans[0].chunks.size(), 3u);  // 1-5, 5-9, 9-10
   EXPECT_EQ(plans[0].chunks[0].end, 7);   // two frames of overlap
   EXPECT_EQ(plans[0].chunks[2].end, 10);
-  EXPECT_TRUE(plans[0].later_chunks_wait_for_first);
-  EXPECT_EQ(plans[0].PartDependencies(2), std::vector<int>{0});
+  EXPECT_TRUE(plans[0].chained_chunks);
+  EXPECT_TRUE(plans[0].adapted_template);
+  EXPECT_EQ(plans[0].PartDependencies(1), std::vector<int>{0});
+  EXPECT_EQ(plans[0].PartDependencies(2), (std::vector<int>{0, 1})) << "continues chunk 1, body of chunk 0";
   EXPECT_EQ(plans[0].PartDependencies(kMergePart).size(), 3u);
   EXPECT_EQ(plans[1].chunks[0].end, plans[1].chunks[0].own_end) << "animate chunks do not overlap";
   EXPECT_FALSE(plans[2].chunked());
