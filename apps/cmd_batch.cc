@@ -21,6 +21,7 @@ struct BatchArgs {
   int chunk_frames = -1;  ///< < 0: as the pipeline files say
   int local = 0;          ///< > 0: run here with this many workers instead of Slurm
   int cpus_per_task = 1;
+  bool force = false;  ///< submit: redo every task, done or not
 };
 
 BatchPlan LoadPlan(const std::string& batch) {
@@ -73,7 +74,9 @@ void Submit(const BatchArgs& a) {
   std::string error;
   const std::vector<std::string> only = SplitCommaList(a.stages);
   if (!WriteBatchFolder(a.batch, takes, only, &error)) throw CommandError{error};
-  Dispatch(a, MakeBatchPlan(takes, only));
+  const BatchPlan plan = MakeBatchPlan(takes, only);
+  if (a.force) spdlog::info("--force: {} done tasks will run again", ForgetDoneTasks(plan));
+  Dispatch(a, plan);
 }
 
 void Status(const BatchArgs& a) {
@@ -120,6 +123,9 @@ void RegisterBatchCommand(CLI::App& app) {
   submit->add_option("--partition", a->partition, "Slurm partition");
   submit->add_option("--cpus-per-task", a->cpus_per_task, "CPUs per task")->check(CLI::PositiveNumber);
   submit->add_option("--local", a->local, "Run here with N workers instead of Slurm")->check(CLI::PositiveNumber);
+  submit->add_flag("--force", a->force,
+                   "Run every task of the selected stages again, done or not (their manifests are removed; "
+                   "the outputs stay until replaced)");
   submit->callback([a] { Submit(*a); });
 
   CLI::App* status = cmd->add_subcommand("status", "Per take and part: done, pending, running, failed (with why)");

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -44,6 +45,15 @@ BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<st
     }
   }
   return plan;
+}
+
+int ForgetDoneTasks(const BatchPlan& plan) {
+  int removed = 0;
+  for (const BatchTask& t : plan.tasks) {
+    std::error_code ec;
+    removed += std::filesystem::remove(PartManifestPath(plan.takes[t.take], plan.PlanOf(t), t.part), ec) ? 1 : 0;
+  }
+  return removed;
 }
 
 std::string BatchRunSummary::BriefReport() const {

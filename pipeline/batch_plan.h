@@ -39,6 +39,11 @@ struct BatchPlan {
 /// take.json unreadable) gets its reason in take_errors and no tasks; the others are planned.
 BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<std::string>& only_stages);
 
+/// Removes the manifest of every task of the plan (`--force`): each part then counts as not done
+/// and runs again; its outputs stay until the new ones replace them. Returns the manifests
+/// removed.
+int ForgetDoneTasks(const BatchPlan& plan);
+
 /// What a batch run did.
 struct BatchRunSummary {
   int up_to_date = 0, done = 0, failed = 0, skipped = 0;

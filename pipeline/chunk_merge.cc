@@ -1,5 +1,6 @@
 #include "pipeline/chunk_merge.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -7,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+
+#include <opencv2/videoio.hpp>
 
 #include "deform/mesh_io.h"
 
@@ -25,6 +28,14 @@ int OwnerOf(const std::vector<ChunkRange>& chunks, int frame) {
   for (int k = 0; k < static_cast<int>(chunks.size()); ++k)
     if (frame >= chunks[k].own_first && frame < chunks[k].own_end) return k;
   return -1;
+}
+
+/// The chunk a whole-frame output (a BVH line, an overlay image) of frame f comes from: the owner,
+/// or the chunk before it where the owner's blend weight is under one half.
+int SourceChunkOf(const std::vector<ChunkRange>& chunks, int frame) {
+  int k = OwnerOf(chunks, frame);
+  if (k > 0 && ChunkBlendWeight(chunks, k, frame) < 0.5) --k;
+  return k;
 }
 
 bool Copy(const fs::path& from, const fs::path& to, std::string* error) {
@@ -240,8 +251,7 @@ bool MergeBvh(const std::vector<std::string>& dirs, const std::vector<ChunkRange
     if (!ReadBvhText(fs::path(dirs[k]) / "motion.bvh", &headers[k], &frames[k], error)) return false;
   std::vector<std::string> lines;
   for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
-    int k = OwnerOf(chunks, f);
-    if (ChunkBlendWeight(chunks, k, f) < 0.5) --k;
+    const int k = SourceChunkOf(chunks, f);
     const int i = f - chunks[k].first;
     if (i >= static_cast<int>(frames[k].size())) {
       *error = (fs::path(dirs[k]) / "motion.bvh").string() + ": has no frame " + std::to_string(f);
@@ -255,6 +265,53 @@ bool MergeBvh(const std::vector<std::string>& dirs, const std::vector<ChunkRange
   for (const std::string& l : lines) o << l << "\n";
   if (!o) *error = (out / "motion.bvh").string() + ": cannot write";
   return static_cast<bool>(o);
+}
+
+/// One camera's overlay video (FFV1, lossless) over the merged range: frame f from its source
+/// chunk's video, frame f - first of that chunk.
+bool MergeOverlayVideo(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks,
+                       const std::string& name, const fs::path& out, std::string* error) {
+  std::vector<cv::VideoCapture> videos(dirs.size());
+  std::vector<int> next(dirs.size(), 0);  // the next frame index each chunk's video reads
+  cv::VideoWriter writer;
+  cv::Mat image;
+  for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
+    const int k = SourceChunkOf(chunks, f);
+    const fs::path path = fs::path(dirs[k]) / "overlay" / name;
+    if (!videos[k].isOpened() && !videos[k].open(path.string())) {
+      *error = path.string() + ": cannot open the overlay video";
+      return false;
+    }
+    const int wanted = f - chunks[k].first;
+    for (; next[k] < wanted; ++next[k]) videos[k].grab();
+    ++next[k];
+    if (!videos[k].read(image) || image.empty()) {
+      *error = path.string() + ": has no frame " + std::to_string(f);
+      return false;
+    }
+    if (!writer.isOpened() && !writer.open((out / "overlay" / name).string(), cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
+                                           videos[k].get(cv::CAP_PROP_FPS), image.size(), true)) {
+      *error = (out / "overlay" / name).string() + ": cannot write";
+      return false;
+    }
+    writer.write(image);
+  }
+  return true;
+}
+
+/// overlay/<camera>.avi of every camera chunk 0 wrote, when every chunk wrote overlays.
+bool MergeOverlays(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks, const fs::path& out,
+                   std::string* error) {
+  for (const std::string& d : dirs)
+    if (!fs::is_directory(fs::path(d) / "overlay")) return true;
+  fs::create_directories(out / "overlay");
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(fs::path(dirs[0]) / "overlay"))
+    if (entry.path().extension() == ".avi") names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  for (const std::string& name : names)
+    if (!MergeOverlayVideo(dirs, chunks, name, out, error)) return false;
+  return true;
 }
 
 }  // namespace
@@ -273,7 +330,7 @@ bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs, const std::vec
   const fs::path out(out_dir);
   fs::create_directories(out);
   if (!MergeMeshes(chunk_dirs, chunks, out, error) || !MergeJoints(chunk_dirs, chunks, out, error) ||
-      !MergeBvh(chunk_dirs, chunks, out, error))
+      !MergeBvh(chunk_dirs, chunks, out, error) || !MergeOverlays(chunk_dirs, chunks, out, error))
     return false;
   for (const char* name : {"template_adapted.ply", "template_adapted.json"})
     if (fs::exists(fs::path(chunk_dirs[0]) / name) && !Copy(fs::path(chunk_dirs[0]) / name, out / name, error))

@@ -9,7 +9,8 @@
 /// frame from the chunk of larger weight (BVH rotations do not blend linearly). Frames outside
 /// an overlap are copied byte for byte. report.json: per-frame arrays from the owning chunk,
 /// counters summed, each chunk's report under "chunks". template_adapted.* comes from chunk 0.
-/// Overlay videos stay in the chunk folders.
+/// Overlay videos (when every chunk wrote them) are joined as the BVH is: each frame from the
+/// chunk of larger weight, re-encoded losslessly (FFV1).
 ///
 /// Animate: each chunk's NNNNNN.ply are copied byte for byte; report.json as for track.
 

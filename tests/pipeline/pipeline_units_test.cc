@@ -6,6 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
 #include "deform/mesh_io.h"
 #include "pipeline/chunk_merge.h"
 #include "pipeline/content_hash.h"
@@ -239,6 +242,38 @@ TEST(MergeTrackChunks, BlendsOnlyTheOverlapAndKeepsEveryFrameOnce) {
   fs::remove(fs::path(dirs[1]) / "motion.bvh");
   EXPECT_FALSE(MergeTrackChunks(dirs, chunks, (dir / "out2").string(), &error));
   EXPECT_NE(error.find("motion.bvh"), std::string::npos);
+}
+
+/// overlay/cam00.avi of a track chunk (FFV1, lossless): frame f is grey 10 * chunk + (f - first).
+void WriteOverlay(const fs::path& dir, int chunk, int first, int end) {
+  fs::create_directories(dir / "overlay");
+  cv::VideoWriter w((dir / "overlay" / "cam00.avi").string(), cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 25.0,
+                    cv::Size(16, 16), true);
+  ASSERT_TRUE(w.isOpened());
+  for (int f = first; f < end; ++f) w.write(cv::Mat(16, 16, CV_8UC3, cv::Scalar::all(10 * chunk + (f - first))));
+}
+
+TEST(MergeTrackChunks, JoinsOverlayVideosFrameByFrameFromTheChunkOfLargerWeight) {
+  const fs::path dir = TempDir("merge_overlay");
+  const std::vector<ChunkRange> chunks = {{0, 6, 0, 4}, {4, 10, 4, 8}, {8, 10, 8, 10}};
+  std::vector<std::string> dirs;
+  for (int k = 0; k < 3; ++k) {
+    dirs.push_back((dir / ("c" + std::to_string(k))).string());
+    WriteTrackChunk(dirs.back(), chunks[k].first, chunks[k].end, 0.0);
+    WriteOverlay(dirs.back(), k, chunks[k].first, chunks[k].end);
+  }
+  std::string error;
+  ASSERT_TRUE(MergeTrackChunks(dirs, chunks, (dir / "out").string(), &error)) << error;
+  cv::VideoCapture merged((dir / "out" / "overlay" / "cam00.avi").string());
+  ASSERT_TRUE(merged.isOpened());
+  // Frame 4 (chunk 1's weight 1/3) is chunk 0's 5th frame; frame 5 (weight 2/3) chunk 1's 2nd.
+  const std::vector<int> expected = {0, 1, 2, 3, 4, 11, 12, 13, 20, 21};
+  cv::Mat image;
+  for (int f = 0; f < 10; ++f) {
+    ASSERT_TRUE(merged.read(image)) << "frame " << f;
+    EXPECT_EQ(image.at<cv::Vec3b>(8, 8)[0], expected[f]) << "frame " << f;
+  }
+  EXPECT_FALSE(merged.read(image)) << "10 frames, each once";
 }
 
 }  // namespace
