@@ -266,8 +266,9 @@ TEST(MergeTrackChunks, JoinsOverlayVideosFrameByFrameFromTheChunkOfLargerWeight)
   ASSERT_TRUE(MergeTrackChunks(dirs, chunks, (dir / "out").string(), &error)) << error;
   cv::VideoCapture merged((dir / "out" / "overlay" / "cam00.avi").string());
   ASSERT_TRUE(merged.isOpened());
-  // Frame 4 (chunk 1's weight 1/3) is chunk 0's 5th frame; frame 5 (weight 2/3) chunk 1's 2nd.
-  const std::vector<int> expected = {0, 1, 2, 3, 4, 11, 12, 13, 20, 21};
+  // Overlaps 4-5 and 8-9: the first frame of each (the later chunk weighs 1/3) comes from the
+  // earlier chunk, the second (2/3) from the later one.
+  const std::vector<int> expected = {0, 1, 2, 3, 4, 11, 12, 13, 14, 21};
   cv::Mat image;
   for (int f = 0; f < 10; ++f) {
     ASSERT_TRUE(merged.read(image)) << "frame " << f;
