@@ -1,8 +1,9 @@
 #pragma once
 /// A batch: every part of every selected stage of every take, as tasks with dependencies, run
 /// on this machine by N workers (RunBatchLocally) or submitted to Slurm (slurm_batch.h). A task
-/// waits for the parts of its own take it reads (the upstream stage's last part, chunk 0 of a
-/// track whose later chunks use its adapted template, every chunk before a merge); a failed task
+/// waits for the parts of its own take it reads (the upstream stage's last part, chunks 0 and
+/// k-1 for track chunk k, which continues k-1's track with 0's body, every chunk before a
+/// merge); a failed task
 /// stops only the later tasks of its own take.
 
 #include <functional>

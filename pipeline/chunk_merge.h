@@ -5,7 +5,8 @@
 /// Track: frame f owned by chunk k is taken from chunk k, except in the overlap at the start of
 /// chunk k > 0 (the frames chunk k-1 also tracked, f in [own_first_k, end_{k-1})), where the
 /// template meshes and joints are blended linearly, w_k = (f - own_first_k + 1) / (overlap + 1)
-/// and w_{k-1} = 1 - w_k, so the fresh initialization of chunk k fades in; motion.bvh takes each
+/// and w_{k-1} = 1 - w_k (chained chunks agree there but for their backward passes, which each
+/// judge their own frames); motion.bvh takes each
 /// frame from the chunk of larger weight (BVH rotations do not blend linearly). Frames outside
 /// an overlap are copied byte for byte. report.json: per-frame arrays from the owning chunk,
 /// counters summed, each chunk's report under "chunks". template_adapted.* comes from chunk 0.

@@ -5,6 +5,8 @@ mvcap_add_test(NAME tracking/pose_space SRCS pose_space_test.cc
   LINK mvcap::tracking mvcap::studio)
 mvcap_add_test(NAME tracking/pose_tracker SRCS pose_tracker_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
+mvcap_add_test(NAME tracking/tracker_state SRCS tracker_state_test.cc
+  LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc)
 mvcap_add_test(NAME tracking/take_tracker SRCS take_tracker_test.cc
   LINK mvcap::tracking mvcap::studio mvcap::render opencv_imgproc nlohmann_json::nlohmann_json)
 mvcap_add_test(NAME tracking/bvh_blender SRCS bvh_blender_test.cc
