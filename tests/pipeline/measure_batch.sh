@@ -72,7 +72,7 @@ log "slurm: $slurm_s s for 4 takes"
 if diff <(digests "$work/local") <(digests "$work/slurm") >/dev/null; then
   log "outputs: Slurm == mvcap run, bit-identical ($(digests "$work/slurm" | wc -l) stage manifests)"
 else
-  log "outputs DIFFER:"; diff <(digests "$work/local") <(digests "$work/slurm")
+  log "outputs: Slurm vs mvcap run, file by file:"; python3 "$here/compare_runs.py" "$work/local" "$work/slurm"
 fi
 echo "throughput: sequential $(echo "4 * 3600 / $seq_s" | bc -l | cut -c1-6) takes/h, slurm $(echo "4 * 3600 / $slurm_s" | bc -l | cut -c1-6) takes/h"
 
@@ -118,7 +118,7 @@ wait_queue
 if diff <(digests "$work/slurm") <(digests "$work/fault") >/dev/null; then
   log "outputs after faults + resume == undisturbed Slurm run, bit-identical"
 else
-  log "outputs after faults DIFFER:"; diff <(digests "$work/slurm") <(digests "$work/fault")
+  log "outputs after faults vs undisturbed, file by file:"; python3 "$here/compare_runs.py" "$work/slurm" "$work/fault"
 fi
 
 log "5. a corrupted video in one take"
