@@ -171,6 +171,22 @@ TEST_F(PipelineRun, TrackInChainedChunksFollowsTheTrackInOnePiece) {
   std::printf("track: chained chunks vs one piece, worst joint difference %.3g mm\n", worst * 1e3);
 }
 
+TEST_F(PipelineRun, BatchSubmitForceRunsTheSelectedStageAgain) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  const std::string submit =
+      "batch submit " + (dir_ / "pipeline.yaml").string() + " --batch " + (dir_ / "force_batch").string() +
+      " --local 1 --stages texture";
+  const CommandResult done = Mvcap(submit);
+  ASSERT_EQ(done.status, 0) << done.output;
+  EXPECT_NE(done.output.find("0 tasks run, 1 up to date"), std::string::npos) << done.output;
+  const std::string before = Manifest("a", "texture"), track_before = Manifest("a", "track");
+  const CommandResult forced = Mvcap(submit + " --force");
+  ASSERT_EQ(forced.status, 0) << forced.output;
+  EXPECT_NE(forced.output.find("1 tasks run, 0 up to date"), std::string::npos) << forced.output;
+  EXPECT_NE(Manifest("a", "texture"), before) << "a new manifest (its start time)";
+  EXPECT_EQ(Manifest("a", "track"), track_before) << "a stage not selected stays";
+}
+
 TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   const std::string track_a = Manifest("a", "track"), animate_a = Manifest("a", "animate");
