@@ -1,8 +1,9 @@
 #pragma once
 /// A batch: every part of every selected stage of every take, as tasks with dependencies, run
 /// on this machine by N workers (RunBatchLocally) or submitted to Slurm (slurm_batch.h). A task
-/// waits for the parts of its own take it reads (the upstream stage's last part, chunk 0 of a
-/// track whose later chunks use its adapted template, every chunk before a merge); a failed task
+/// waits for the parts of its own take it reads (the upstream stage's last part, chunks 0 and
+/// k-1 for track chunk k, which continues k-1's track with 0's body, every chunk before a
+/// merge); a failed task
 /// stops only the later tasks of its own take.
 
 #include <functional>
@@ -38,6 +39,11 @@ struct BatchPlan {
 /// already: their manifests are checked when a part starts). A take that cannot be planned (its
 /// take.json unreadable) gets its reason in take_errors and no tasks; the others are planned.
 BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<std::string>& only_stages);
+
+/// Removes the manifest of every task of the plan (`--force`): each part then counts as not done
+/// and runs again; its outputs stay until the new ones replace them. Returns the manifests
+/// removed.
+int ForgetDoneTasks(const BatchPlan& plan);
 
 /// What a batch run did.
 struct BatchRunSummary {

@@ -4,6 +4,7 @@ mvcap_add_library(NAME tracking
        gltf_template.cc rig_video_fit.cc stable_background.cc hull_consistency.cc
        shape_adaptation.cc surface_refinement.cc floor_shadow.cc multi_view_silhouettes.cc
        refreshed_least_squares.cc nearest_point_grid.cc
+       tracker_state_io.cc
   PUBLIC_LINK mvcap::calibration mvcap::capture mvcap::deform mvcap::render opencv_core
               Eigen3::Eigen
   PRIVATE_LINK opencv_imgproc opencv_videoio nlohmann_json::nlohmann_json Threads::Threads
