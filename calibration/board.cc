@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "core/atomic_file.h"
+#include "core/yaml_file.h"
 
 #include <filesystem>
 #include <opencv2/aruco/dictionary.hpp>
@@ -179,15 +180,7 @@ namespace {
 
 bool ReadBoardFile(const std::string& path, Board* board, std::string* error) {
   cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) {
-      *error = path + ": cannot open board file";
-      return false;
-    }
-  } catch (const cv::Exception&) {
-    *error = path + ": not a valid OpenCV YAML file";
-    return false;
-  }
+  if (!OpenYamlFile(path, &fs, error)) return false;
   Board b;
   std::string missing;
   auto get_int = [&](const char* key, int* v) {

@@ -1,5 +1,6 @@
 #include "calibration/rig.h"
 #include "core/atomic_file.h"
+#include "core/yaml_file.h"
 
 
 #include <cmath>
@@ -119,15 +120,7 @@ bool ReadRigFile(const std::string& path, Rig* rig, std::string* error) {
     return false;
   }
   cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) {
-      *error = path + ": cannot open rig file";
-      return false;
-    }
-  } catch (const cv::Exception& e) {
-    *error = path + ": not a valid OpenCV YAML file";
-    return false;
-  }
+  if (!OpenYamlFile(path, &fs, error)) return false;
   const cv::FileNode cams = fs["cameras"];
   if (cams.empty() || !cams.isSeq()) {
     *error = path + ": missing 'cameras' sequence";

@@ -1,5 +1,6 @@
 #include "calibration/rig_convert.h"
 #include "core/atomic_file.h"
+#include "core/yaml_file.h"
 
 #include <unistd.h>
 
@@ -85,19 +86,7 @@ bool ReadEasyMocapFiles(const std::string& path, const RigConvertOptions& option
   const fs::path dir = fs::is_directory(path) ? fs::path(path) : fs::path(path).parent_path();
   const std::string intri = (dir / "intri.yml").string(), extri = (dir / "extri.yml").string();
   cv::FileStorage fi, fe;
-  try {
-    if (!fi.open(intri, cv::FileStorage::READ)) {
-      *error = intri + ": cannot open";
-      return false;
-    }
-    if (!fe.open(extri, cv::FileStorage::READ)) {
-      *error = extri + ": cannot open";
-      return false;
-    }
-  } catch (const cv::Exception&) {
-    *error = dir.string() + ": intri.yml / extri.yml are not OpenCV YAML";
-    return false;
-  }
+  if (!OpenYamlFile(intri, &fi, error) || !OpenYamlFile(extri, &fe, error)) return false;
   std::vector<std::string> names;
   const cv::FileNode nn = fi["names"];
   if (nn.empty() || !nn.isSeq()) {

@@ -93,7 +93,7 @@ function(mvcap_fuzz_library name)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_LINK})
 endfunction()
-mvcap_fuzz_library(mvcap_fuzz_core SRCS core/atomic_file.cc LINK)
+mvcap_fuzz_library(mvcap_fuzz_core SRCS core/atomic_file.cc core/yaml_file.cc LINK opencv_core)
 mvcap_fuzz_library(mvcap_fuzz_capture SRCS capture/take.cc capture/timestamps_csv.cc
   LINK mvcap_fuzz_core opencv_core opencv_videoio nlohmann_json::nlohmann_json)
 mvcap_fuzz_library(mvcap_fuzz_calibration

@@ -1,5 +1,7 @@
 #include "pipeline/pipeline_spec.h"
 
+#include "core/yaml_file.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -153,18 +155,13 @@ bool ReadPipelineFile(const std::string& path, std::vector<TakeSpec>* takes, std
   std::stringstream text;
   text << in.rdbuf();
   std::string yaml = text.str();
-  if (yaml.rfind("%YAML", 0) != 0) yaml = "%YAML:1.0\n---\n" + yaml;
+  int header_lines = 0;
+  if (yaml.rfind("%YAML", 0) != 0) {
+    yaml = "%YAML:1.0\n" + yaml;
+    header_lines = 1;
+  }
   cv::FileStorage fs_in;
-  try {
-    fs_in.open(yaml, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    *error = path + ": not a valid pipeline YAML file (" + e.err + ")";
-    return false;
-  }
-  if (!fs_in.isOpened()) {
-    *error = path + ": not a valid pipeline YAML file";
-    return false;
-  }
+  if (!OpenYamlText(yaml, path, &fs_in, error, header_lines)) return false;
   const fs::path base = fs::absolute(path).parent_path();
   TakeSpec defaults;
   defaults.name = fs::path(path).stem().string();

@@ -153,6 +153,29 @@ TEST(RigValidation, EveryConvertFormatRefusesNanAndDuplicates) {
   EXPECT_TRUE(Contains(error, qca + ": camera '1': image size must be positive")) << error;
 }
 
+// The 57-byte input on which OpenCV 4.6's FileStorage never returned (found by the
+// rig_easymocap fuzz target, kept in fuzz/regressions/rig_easymocap/): every YAML reader of
+// calibration/ refuses it, naming the file and line 2 (the indented first map).
+TEST(YamlReaders, InputThatHungOpenCvIsRefusedByEveryReader) {
+  const std::string hang("%YAML:1.\n  cols: ]\n\n--~-8<---\n%YAML:1.\nK_1: !!opec1+:ncv ");
+  Rig rig;
+  Board board;
+  std::string error;
+  const std::string rig_path = Write("hang_rig.yaml", hang);
+  EXPECT_FALSE(ReadRig(rig_path, &rig, &error));
+  EXPECT_TRUE(Contains(error, rig_path + ":2: ")) << error;
+  const std::string board_path = Write("hang_board.yaml", hang);
+  EXPECT_FALSE(ReadBoard(board_path, &board, &error));
+  EXPECT_TRUE(Contains(error, board_path + ":2: ")) << error;
+
+  const fs::path em = fs::path(Dir()) / "easymocap_hang";
+  fs::create_directories(em);
+  std::ofstream(em / "intri.yml") << hang;
+  std::ofstream(em / "extri.yml") << hang;
+  EXPECT_FALSE(ReadRigAs(em.string(), RigFormat::kEasyMocap, {}, &rig, &error));
+  EXPECT_TRUE(Contains(error, (em / "intri.yml").string() + ":2: ")) << error;
+}
+
 TEST(BoardValidation, ImplausibleSizesAreRefused) {
   const std::string huge_square = Write("huge_square.yaml",
                                         "%YAML:1.0\n---\ntype: charuco\nsquares_x: 5\nsquares_y: 7\nsquare_size: 10.\n"

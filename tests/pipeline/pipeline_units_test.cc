@@ -86,6 +86,17 @@ TEST(PipelineFile, TakesOverrideTheDefaultsAndPathsResolveAgainstTheFile) {
   EXPECT_EQ(TakeSpecToJson(back), TakeSpecToJson(takes[1]));
 }
 
+// An indented first map followed by a '-' line at column 0 made OpenCV 4.6's YAML parser loop
+// forever; the pipeline file's own line is named (the "%YAML" header it is given is not counted).
+TEST(PipelineFile, YamlThatHangsOpenCvIsRefusedNamingTheLine) {
+  const fs::path dir = TempDir("hang");
+  std::vector<TakeSpec> takes;
+  std::string error;
+  WriteText(dir / "hang.yaml", "# pipeline\n out: o\n--~-\n");
+  EXPECT_FALSE(ReadPipelineFile((dir / "hang.yaml").string(), &takes, &error));
+  EXPECT_NE(error.find("hang.yaml:2: "), std::string::npos) << error;
+}
+
 TEST(PipelineFile, RejectsUnknownStagesAndMissingInputsWithOneLine) {
   const fs::path dir = TempDir("bad");
   std::vector<TakeSpec> takes;

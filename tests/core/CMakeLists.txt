@@ -1,0 +1,2 @@
+# Tests of core/.
+mvcap_add_test(NAME core/yaml_file SRCS yaml_file_test.cc LINK mvcap::core opencv_core)
