@@ -249,6 +249,10 @@ bool AravisSource::Start(std::string* error) {
   Impl& d = *impl_;
   if (d.started) return true;
   GError* gerror = nullptr;
+  if (d.is_gv)
+    arv_camera_gv_set_stream_options(d.camera, d.options.packet_socket
+                                                   ? ARV_GV_STREAM_OPTION_NONE
+                                                   : ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
   d.stream = arv_camera_create_stream(d.camera, nullptr, nullptr, &gerror);
   if (!d.stream) {
     if (error) *error = d.name + ": cannot create stream: " + TakeMessage(&gerror);

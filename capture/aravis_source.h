@@ -41,6 +41,13 @@ struct AravisSourceOptions {
   /// Buffers queued to the stream (2 s at 25 fps); frames arriving while all are full are
   /// dropped (counted as underruns and frame-id gaps).
   int num_buffers = 50;
+  /// GigE Vision: receive the stream through Aravis's packet socket (AF_PACKET ring, root only)
+  /// instead of a UDP socket. Off by default: measured with 8 fake cameras under a load average of
+  /// 16-31, starting each camera's packet-socket stream took 0.4-1 s (the 8 started over 3.4-6.2 s
+  /// instead of 24-252 ms), and in 7 of 9 takes one or two cameras' streams ignored every packet
+  /// (Aravis's n_ignored_packets) until the stall timeout, delivering no frame at all
+  /// (capture/README.md, "Capture under load").
+  bool packet_socket = false;
   /// Timestamps: "device" (the camera's clock, Aravis buffer timestamp) or "host-monotonic"
   /// (CLOCK_MONOTONIC when Grab() returns the frame).
   std::string clock = "device";

@@ -93,7 +93,11 @@ function(mvcap_fuzz_library name)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_LINK})
 endfunction()
-mvcap_fuzz_library(mvcap_fuzz_core SRCS core/atomic_file.cc core/yaml_file.cc LINK opencv_core)
+mvcap_fuzz_library(mvcap_fuzz_core SRCS core/atomic_file.cc core/yaml_file.cc core/glb_buffer.cc
+  LINK)
+# Private: the readers that include core/yaml_file.h or core/glb_buffer.h link OpenCV and
+# tinygltf themselves, and the other fuzz libraries keep their compile flags.
+target_link_libraries(mvcap_fuzz_core PRIVATE opencv_core TinyGLTF::TinyGLTF)
 mvcap_fuzz_library(mvcap_fuzz_capture SRCS capture/take.cc capture/timestamps_csv.cc
   LINK mvcap_fuzz_core opencv_core opencv_videoio nlohmann_json::nlohmann_json)
 mvcap_fuzz_library(mvcap_fuzz_calibration
@@ -150,6 +154,7 @@ mvcap_add_fuzzer(NAME gltf_template LINK mvcap_fuzz_tracking
 # .ci/run-sanitizers).
 if(MVCAP_BUILD_TESTS)
   set(_reader_tests
+    ${PROJECT_SOURCE_DIR}/tests/core/yaml_file_test.cc
     ${PROJECT_SOURCE_DIR}/tests/capture/take_validation_test.cc
     ${PROJECT_SOURCE_DIR}/tests/calibration/reader_validation_test.cc
     ${PROJECT_SOURCE_DIR}/tests/calibration/rig_test.cc

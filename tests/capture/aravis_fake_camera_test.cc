@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -204,6 +205,33 @@ TEST(CaptureSession, RecordsFakeCamerasWithEveryFrameAccounted) {
   }
   ExpectConsistentTake(dir.path(), summary);
   EXPECT_GT(summary.sync.framesets, 0);
+}
+
+// Capture under load: with Aravis's packet socket (the Aravis default, root only), starting 8
+// cameras' streams took 3.4-6.2 s under a load average of 16-31 and in 7 of 9 takes one or two
+// of them ignored every packet until the stall timeout (no frame at all). With UDP sockets
+// (AravisSourceOptions::packet_socket = false, the default) every camera of every take delivers
+// its frames. Three takes of 8 cameras: every camera reaches its last frame and none stalls.
+// Meant to run on a loaded machine (it is labelled hardware with the other fake-camera tests).
+TEST(CaptureSession, EightCamerasAllDeliverUnderLoad) {
+  constexpr int kCameras = 8, kTakes = 3, kFrames = 50;
+  std::vector<std::unique_ptr<FakeGvCamera>> fakes;
+  START_FAKE_CAMERAS(fakes, kCameras, 2, 0);
+  for (int take = 0; take < kTakes; ++take) {
+    auto sources = OpenAll(fakes, AravisSourceOptions{});
+    ASSERT_EQ(sources.size(), static_cast<size_t>(kCameras));
+    CaptureOptions options;
+    options.frames = kFrames;
+    const CaptureSummary summary = RunCapture(Raw(sources), nullptr, options, {}, nullptr);
+    double load[1] = {0};
+    getloadavg(load, 1);
+    std::cout << "take " << take << " (load " << load[0] << ")\n" << summary.BriefReport();
+    for (const auto& c : summary.cameras) {
+      EXPECT_EQ(c.span, kFrames) << "take " << take << " " << c.name;
+      EXPECT_GT(c.delivered, 0) << "take " << take << " " << c.name;
+      EXPECT_FALSE(c.stopped) << "take " << take << " " << c.name << ": " << c.error;
+    }
+  }
 }
 
 TEST(CaptureSession, LostPacketsAreResentOrCounted) {
