@@ -41,13 +41,16 @@ struct AravisSourceOptions {
   /// Buffers queued to the stream (2 s at 25 fps); frames arriving while all are full are
   /// dropped (counted as underruns and frame-id gaps).
   int num_buffers = 50;
-  /// GigE Vision: receive the stream through Aravis's packet socket (AF_PACKET ring, root only)
-  /// instead of a UDP socket. Off by default: measured with 8 fake cameras under a load average of
-  /// 16-31, starting each camera's packet-socket stream took 0.4-1 s (the 8 started over 3.4-6.2 s
-  /// instead of 24-252 ms), and in 7 of 9 takes one or two cameras' streams ignored every packet
-  /// (Aravis's n_ignored_packets) until the stall timeout, delivering no frame at all
-  /// (capture/README.md, "Capture under load").
-  bool packet_socket = false;
+  /// GigE Vision: receive the stream through Aravis's packet socket (AF_PACKET ring; Aravis's
+  /// choice when running as root) rather than a UDP socket. Measured with fake cameras under a
+  /// load average of 16-37 (capture/README.md, "Capture under load"): with the packet socket, 8
+  /// cameras took 3.4-6.2 s to start and in 7 of 9 takes one or two of them ignored every packet
+  /// until the stall timeout (no frame at all); with UDP sockets 0 of 32 cameras failed and the 8
+  /// started in 24-252 ms, but a single RGB8 camera lost frames (its 786 KB frames overflow the
+  /// default socket buffer) and a software-triggered one missed its first trigger in 2 of 5 runs.
+  /// Neither is right for every rig, so this stays Aravis's default (true); false for many
+  /// free-running cameras on a loaded host.
+  bool packet_socket = true;
   /// Timestamps: "device" (the camera's clock, Aravis buffer timestamp) or "host-monotonic"
   /// (CLOCK_MONOTONIC when Grab() returns the frame).
   std::string clock = "device";

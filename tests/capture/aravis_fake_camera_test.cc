@@ -207,18 +207,20 @@ TEST(CaptureSession, RecordsFakeCamerasWithEveryFrameAccounted) {
   EXPECT_GT(summary.sync.framesets, 0);
 }
 
-// Capture under load: with Aravis's packet socket (the Aravis default, root only), starting 8
-// cameras' streams took 3.4-6.2 s under a load average of 16-31 and in 7 of 9 takes one or two
-// of them ignored every packet until the stall timeout (no frame at all). With UDP sockets
-// (AravisSourceOptions::packet_socket = false, the default) every camera of every take delivers
-// its frames. Three takes of 8 cameras: every camera reaches its last frame and none stalls.
-// Meant to run on a loaded machine (it is labelled hardware with the other fake-camera tests).
+// Capture under load: with Aravis's packet socket (its default as root), starting 8 cameras'
+// streams took 3.4-6.2 s under a load average of 16-31 and in 7 of 9 takes one or two of them
+// ignored every packet until the stall timeout (no frame at all). With UDP sockets
+// (AravisSourceOptions::packet_socket = false) every camera of every take delivered. Three takes
+// of 8 UDP-socket cameras: every camera reaches its last frame and none stalls. Meant to run on a
+// loaded machine (it is labelled hardware with the other fake-camera tests).
 TEST(CaptureSession, EightCamerasAllDeliverUnderLoad) {
   constexpr int kCameras = 8, kTakes = 3, kFrames = 50;
   std::vector<std::unique_ptr<FakeGvCamera>> fakes;
   START_FAKE_CAMERAS(fakes, kCameras, 2, 0);
   for (int take = 0; take < kTakes; ++take) {
-    auto sources = OpenAll(fakes, AravisSourceOptions{});
+    AravisSourceOptions udp;
+    udp.packet_socket = false;
+    auto sources = OpenAll(fakes, udp);
     ASSERT_EQ(sources.size(), static_cast<size_t>(kCameras));
     CaptureOptions options;
     options.frames = kFrames;
