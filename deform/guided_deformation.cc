@@ -258,14 +258,36 @@ void GuidedDeformation::Options::Check() const {
   solver.Check();
 }
 
+const char* GuidedDeformation::TerminationName(PrecomputeTermination t) {
+  switch (t) {
+    case PrecomputeTermination::kNotRun: return "not run";
+    case PrecomputeTermination::kReady: return "ready";
+    case PrecomputeTermination::kInvalidInput: return "invalid input";
+    case PrecomputeTermination::kFactorizationFailed: return "factorization failed";
+    case PrecomputeTermination::kCollinearMarkers: return "collinear markers";
+  }
+  return "unknown";
+}
+
+const char* GuidedDeformation::TerminationName(SolveTermination t) {
+  switch (t) {
+    case SolveTermination::kNotRun: return "not run";
+    case SolveTermination::kSolved: return "solved";
+    case SolveTermination::kInvalidInput: return "invalid input";
+    case SolveTermination::kNonFinite: return "non-finite solution";
+  }
+  return "unknown";
+}
+
 std::string GuidedDeformation::PrecomputeSummary::BriefReport() const {
   char buf[512];
   std::snprintf(buf, sizeof(buf),
-                "GuidedDeformation precompute: %s, %d vertices, %d triangles, %d markers, "
+                "GuidedDeformation precompute: %s%s%s, %d vertices, %d triangles, %d markers, "
                 "%d component(s), clamped %d edges / %d angles, %d degenerate triangles, "
                 "factor nnz %ld + harmonic %ld (%s, %s solve), %.1f MB, %.3f s (laplacian "
                 "%.3f, factor %.3f, harmonic %.3f)",
-                success ? "ok" : message.c_str(), num_vertices, num_triangles, num_markers,
+                TerminationName(termination), success ? "" : ": ", success ? "" : message.c_str(),
+                num_vertices, num_triangles, num_markers,
                 num_components, num_clamped_edges, num_clamped_angles, num_degenerate_triangles,
                 factor_nonzeros, harmonic_factor_nonzeros, ordering.c_str(),
                 mixed_precision ? "mixed-precision" : "double", memory_bytes / 1e6, total_s,
@@ -279,7 +301,7 @@ std::string GuidedDeformation::FrameSummary::BriefReport() const {
                 "frame: %s%s, max marker rotation %.1f deg (%.1f between markers), volume "
                 "%+.2f%% (before correction %+.2f%%), %d flipped triangles, edge distortion %.4f, "
                 "%d repaired, marker rms %.2e m, %.3f ms",
-                success ? "ok" : "FAILED", rereferenced ? " (re-referenced)" : "", max_rotation_deg,
+                TerminationName(termination), rereferenced ? " (re-referenced)" : "", max_rotation_deg,
                 max_relative_rotation_deg, 100 * volume_change,
                 100 * volume_change_before_correction, flipped_triangles, edge_distortion,
                 repaired_triangles, marker_rms_m, solve_ms);
@@ -901,8 +923,9 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   PrecomputeSummary local;
   PrecomputeSummary& s = summary ? *summary : local;
   s = PrecomputeSummary();
-  auto fail = [&](const std::string& message) {
+  auto fail = [&](PrecomputeTermination termination, const std::string& message) {
     s.success = false;
+    s.termination = termination;
     s.message = message;
     *error = message;
     impl_ = std::make_unique<Impl>();
@@ -911,7 +934,7 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   CheckPrecomputeArguments(scan_V, scan_F, scan_markers, marker_weights, template_reference);
   const std::string problem = FindInputProblem(scan_V, scan_F, scan_markers, marker_weights,
                                                template_reference, &s.num_components);
-  if (!problem.empty()) return fail(problem);
+  if (!problem.empty()) return fail(PrecomputeTermination::kInvalidInput, problem);
 
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
@@ -923,9 +946,10 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   m.markers = scan_markers;
   std::string step_error;
   if (!m.BuildPositionSystem(marker_weights, &s, &step_error) ||
-      !m.BuildHarmonicBasis(&s, &step_error) ||
-      !m.BuildMarkerNeighbourhoods(template_reference, &step_error))
-    return fail(step_error);
+      !m.BuildHarmonicBasis(&s, &step_error))
+    return fail(PrecomputeTermination::kFactorizationFailed, step_error);
+  if (!m.BuildMarkerNeighbourhoods(template_reference, &step_error))
+    return fail(PrecomputeTermination::kCollinearMarkers, step_error);
   m.template_ref0 = template_reference;
   m.given_ref = IdentityQuaternions(m.K);
   m.offsets0.resize(m.K, 3);
@@ -948,6 +972,7 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   Reset();
   s.total_s = Seconds(t0);
   s.success = true;
+  s.termination = PrecomputeTermination::kReady;
   s.message = "ok";
   return true;
 }
@@ -990,10 +1015,12 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
   s = FrameSummary();
   if (!template_markers.allFinite()) {
     *error = "template markers have non-finite coordinates";
+    s.termination = SolveTermination::kInvalidInput;
     return false;
   }
   if (given && (!given->allFinite() || ((given->rowwise().norm().array() - 1.0).abs() > 1e-3).any())) {
     *error = "marker rotations are not finite unit quaternions";
+    s.termination = SolveTermination::kInvalidInput;
     return false;
   }
 
@@ -1021,6 +1048,7 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
     m.solver.Solve(m.rhs, &m.X);
   if (!m.X.allFinite()) {
     *error = "the position solve returned non-finite values";
+    s.termination = SolveTermination::kNonFinite;
     return false;
   }
   m.has_prev_X = true;
@@ -1038,6 +1066,7 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
   m.has_prev = true;
   s.solve_ms = 1e3 * Seconds(t0);
   s.success = true;
+  s.termination = SolveTermination::kSolved;
   return true;
 }
 

@@ -117,8 +117,29 @@ class GuidedDeformation {
     void Check() const;
   };
 
+  /// How Precompute ended.
+  enum class PrecomputeTermination {
+    kNotRun,               ///< Precompute was not called
+    kReady,                ///< factored; Solve can run
+    kInvalidInput,         ///< too few or duplicate markers, a bad mesh, NaN (message says)
+    kFactorizationFailed,  ///< the position or harmonic system could not be factored
+    kCollinearMarkers,     ///< the template markers give no rotations
+  };
+  /// How a frame's Solve ended.
+  enum class SolveTermination {
+    kNotRun,       ///< no Solve yet
+    kSolved,       ///< positions computed
+    kInvalidInput, ///< non-finite template markers or non-unit marker rotations
+    kNonFinite,    ///< the position solve returned non-finite values
+  };
+  /// "ready", "invalid input", ... (for logs and reports).
+  static const char* TerminationName(PrecomputeTermination t);
+  static const char* TerminationName(SolveTermination t);
+
   struct PrecomputeSummary {
-    bool success = false;
+    bool success = false;  ///< termination == kReady
+    PrecomputeTermination termination = PrecomputeTermination::kNotRun;
+    /// The detail of a failure (names what is wrong), "ok" on success.
     std::string message = "GuidedDeformation::Precompute was not called.";
     int num_vertices = 0, num_triangles = 0, num_markers = 0, num_components = 0;
     int num_clamped_edges = 0, num_clamped_angles = 0, num_degenerate_triangles = 0;
@@ -133,7 +154,8 @@ class GuidedDeformation {
   };
 
   struct FrameSummary {
-    bool success = false;
+    bool success = false;            ///< termination == kSolved
+    SolveTermination termination = SolveTermination::kNotRun;
     bool rereferenced = false;       ///< this frame changed the reference (candy wrapper)
     double min_w = 1.0;              ///< smallest w of the marker quaternions, signs following
                                      ///< the previous frame (< 0: past 180 degrees)

@@ -357,6 +357,39 @@ TEST(GuidedDeformation, RejectsBadInput) {
   EXPECT_THROW(gd.Solve(T.topRows(4), &V, nullptr, &error), std::invalid_argument);
 }
 
+TEST(GuidedDeformation, SummariesNameHowTheyEnded) {
+  using PT = GuidedDeformation::PrecomputeTermination;
+  using ST = GuidedDeformation::SolveTermination;
+  const Arm arm = MakeArm();
+  GuidedDeformation gd;
+  GuidedDeformation::PrecomputeSummary ps;
+  EXPECT_EQ(ps.termination, PT::kNotRun);
+  std::string error;
+  const std::vector<int> few = {0, 1, 2};
+  EXPECT_FALSE(gd.Precompute(arm.V, arm.F, few, {}, arm.template_ref.topRows(3), {}, &ps, &error));
+  EXPECT_EQ(ps.termination, PT::kInvalidInput);
+  EXPECT_FALSE(ps.success);
+  EXPECT_NE(ps.BriefReport().find("invalid input"), std::string::npos) << ps.BriefReport();
+  // Markers on one line give no rotations.
+  Eigen::MatrixX3d line = arm.template_ref;
+  for (Eigen::Index k = 0; k < line.rows(); ++k) line.row(k) = Eigen::RowVector3d(0.01 * k, 0, 0);
+  EXPECT_FALSE(gd.Precompute(arm.V, arm.F, arm.markers, {}, line, {}, &ps, &error));
+  EXPECT_EQ(ps.termination, PT::kCollinearMarkers) << error;
+  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, &ps, &error));
+  EXPECT_EQ(ps.termination, PT::kReady);
+  EXPECT_TRUE(ps.success);
+  GuidedDeformation::FrameSummary fs;
+  EXPECT_EQ(fs.termination, ST::kNotRun);
+  Eigen::MatrixX3d V, T = arm.template_ref;
+  ASSERT_TRUE(gd.Solve(T, &V, &fs, &error));
+  EXPECT_EQ(fs.termination, ST::kSolved);
+  EXPECT_NE(fs.BriefReport().find("solved"), std::string::npos) << fs.BriefReport();
+  T(1, 0) = std::nan("");
+  EXPECT_FALSE(gd.Solve(T, &V, &fs, &error));
+  EXPECT_EQ(fs.termination, ST::kInvalidInput);
+  EXPECT_FALSE(fs.success);
+}
+
 TEST(GuidedDeformation, MultiComponentScanWithMarkersOnEach) {
   const Arm arm = MakeArm();
   Eigen::MatrixX3d V2(arm.V.rows() * 2, 3);
