@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <stdexcept>
 
 #include "deform/joint_names.h"
+#include "deform/limb_profile.h"
 #include "deform/point_grid.h"
 #include "deform/skeleton.h"
 
@@ -21,6 +23,16 @@ constexpr double kTypicalHeightM = 1.7;
 constexpr double kJointExtentOverHeight = 0.93;
 // Cost of a bone chain that no surface sample is closest to (about a body's half width).
 constexpr double kLostChainCostM = 0.3;
+// A limb's centreline bending less than this at its middle joint is taken as straight (its
+// middle joint from the narrowing of its sections, not from the bend).
+constexpr double kMinBendDeg = 10.0;
+// Height of the ankle joint (the malleoli) above the sole over body height (anthropometric
+// tables give 0.039-0.045 of the stature).
+constexpr double kAnkleHeightOverHeight = 0.043;
+// The wrist is looked for this far from the hand's end at least (past the finger tips).
+constexpr double kFingerTipsM = 0.04;
+// Sections within this fraction of the least radius count as the end of a taper.
+constexpr double kTaperTolerance = 0.05;
 
 struct Unit {
   const char* name;
@@ -230,7 +242,7 @@ class RestPoseFit {
         (*Q)[j] = P_[j] + Eigen::Vector3d(x[kDx], x[kDy], x[kDz]);
         (*G)[j] = own;
       } else {
-        (*Q)[j] = (*Q)[p] + x[kScale0 + chain_[j]] * ((*G)[p] * (P_[j] - P_[p]));
+        (*Q)[j] = (*Q)[p] + (*G)[p] * RestVector(x, j);
         (*G)[j] = (*G)[p] * own;
       }
     }
@@ -292,6 +304,76 @@ class RestPoseFit {
 
   int evaluations() const { return evaluations_; }
 
+  /// Scale of the bone ending at joint j: its own (SetBoneScales) or its chain's.
+  double BoneScale(const Eigen::VectorXd& x, int j) const {
+    return bone_scale_.empty() || bone_scale_[j] <= 0 ? x[kScale0 + chain_[j]] : bone_scale_[j];
+  }
+  /// Per joint the scale of the bone ending there (<= 0: the chain's scale); empty: none.
+  void SetBoneScales(std::vector<double> scales) { bone_scale_ = std::move(scales); }
+  /// The bone ending at joint j becomes v (world metres, in the original pose's axes of its
+  /// parent: turned by the parent's fitted rotation), whatever its scale.
+  void SetBoneVector(int j, const Eigen::Vector3d& v) {
+    bone_vector_.resize(P_.size(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    bone_vector_[j] = v;
+  }
+  bool HasBoneVector(int j) const { return !bone_vector_.empty() && bone_vector_[j].allFinite(); }
+  /// The bone ending at joint j (not a root) in pose x before its parent's rotation, world metres.
+  Eigen::Vector3d RestVector(const Eigen::VectorXd& x, int j) const {
+    if (HasBoneVector(j)) return bone_vector_[j];
+    return BoneScale(x, j) * (P_[j] - P_[motion_.joints[j].parent]);
+  }
+
+  /// Mean squared distance of the posed joints to their targets (joint index, world position),
+  /// m^2 (smooth, so a coordinate search can trade one target against another).
+  double TargetCost(const Eigen::VectorXd& x,
+                    const std::vector<std::pair<int, Eigen::Vector3d>>& targets) const {
+    ++evaluations_;
+    std::vector<Eigen::Vector3d> Q;
+    std::vector<Eigen::Matrix3d> G;
+    Pose(x, &Q, &G);
+    double cost = 0.0;
+    for (const auto& [j, target] : targets) cost += (Q[j] - target).squaredNorm();
+    return targets.empty() ? 0.0 : cost / static_cast<double>(targets.size());
+  }
+
+  /// Per sample the chain of its closest bone in pose x.
+  std::vector<int> NearestChains(const Eigen::VectorXd& x, const Eigen::MatrixX3d& samples) const {
+    std::vector<Eigen::Vector3d> Q;
+    std::vector<Eigen::Matrix3d> G;
+    Pose(x, &Q, &G);
+    std::vector<int> out(samples.rows(), 0);
+    for (Eigen::Index i = 0; i < samples.rows(); ++i) {
+      const Eigen::Vector3d s = samples.row(i).transpose();
+      double best = std::numeric_limits<double>::infinity();
+      for (size_t j = 0; j < Q.size(); ++j) {
+        const int p = motion_.joints[j].parent;
+        if (p < 0) continue;
+        const Eigen::Vector3d d = Q[j] - Q[p];
+        if (d.squaredNorm() < 1e-8) continue;
+        const double dist = SegmentDistance(s, Q[p], d, d.squaredNorm());
+        if (dist < best) best = dist, out[i] = chain_[j];
+      }
+    }
+    return out;
+  }
+
+  /// The joint below j farthest from it at rest (an end site: the longest finger's tip, a
+  /// toe's end); j itself when it has none.
+  int DeepestMainDescendant(int j) const {
+    int best = j;
+    double best_d = 0.0;
+    for (size_t k = 0; k < P_.size(); ++k) {
+      bool below = false;
+      for (int a = motion_.joints[k].parent; a >= 0 && !below; a = motion_.joints[a].parent)
+        below = a == j;
+      const double d = (P_[k] - P_[j]).norm();
+      if (below && d > best_d + 1e-9) best = static_cast<int>(k), best_d = d;
+    }
+    return best;
+  }
+  const std::vector<Eigen::Vector3d>& rest_positions() const { return P_; }
+  const std::vector<std::vector<int>>& children() const { return children_; }
+
  private:
   struct Fitted {
     int joint;
@@ -329,6 +411,8 @@ class RestPoseFit {
   std::vector<int> chain_;  // chain of the bone ending at each joint
   std::vector<Fitted> fitted_;
   std::vector<int> fitted_index_;
+  std::vector<double> bone_scale_;
+  std::vector<Eigen::Vector3d> bone_vector_;
   mutable int evaluations_ = 0;
 };
 
@@ -391,12 +475,237 @@ Eigen::VectorXd Minimize(const RestPoseFit& fit, Eigen::VectorXd x, bool fit_pos
   return x;
 }
 
+// The BVH joints of one limb: its root (shoulder, hip), middle (elbow, knee), end (wrist,
+// ankle) and tip (the end of the hand or the foot).
+struct LimbJoints {
+  int chain, root, mid, end, tip;
+};
+
+std::vector<LimbJoints> FindLimbs(const RestPoseFit& fit, const std::vector<int>& match) {
+  const SJ joints[4][3] = {{SJ::kLeftShoulder, SJ::kLeftElbow, SJ::kLeftWrist},
+                           {SJ::kRightShoulder, SJ::kRightElbow, SJ::kRightWrist},
+                           {SJ::kLeftHip, SJ::kLeftKnee, SJ::kLeftAnkle},
+                           {SJ::kRightHip, SJ::kRightKnee, SJ::kRightAnkle}};
+  std::vector<LimbJoints> limbs;
+  for (int c = 0; c < 4; ++c) {
+    const int root = match[J(joints[c][0])], mid = match[J(joints[c][1])], end = match[J(joints[c][2])];
+    if (root < 0 || mid < 0 || end < 0) continue;
+    if (fit.chain(mid) != c + 1 || fit.chain(end) != c + 1) continue;
+    const int tip = fit.DeepestMainDescendant(end);
+    if (tip == end) continue;
+    limbs.push_back({c + 1, root, mid, end, tip});
+  }
+  return limbs;
+}
+
+// Where the scan's sections put a limb's joints (world): the root (a hip moved onto the
+// thigh's axis; a shoulder stays), the middle and the end; the arc lengths the middle and end
+// moved from the first placement, and the bend of the middle joint.
+struct PlacedLimb {
+  Eigen::Vector3d root, mid, end;
+  double mid_shift_m = 0.0, end_shift_m = 0.0, bend_deg = 0.0;
+};
+
+// Joint centres of one limb from the sections of its samples along its bones as first placed:
+// the wrist or ankle at the narrowest section within a tenth of the limb of the placed one;
+// the elbow or knee where the centreline between the limb's root and that end bends (two
+// straight bones fitted to the section centres); a hip on the thigh's axis.
+bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
+               const Eigen::MatrixX3d& limb_samples, double floor_z, double height_m,
+               PlacedLimb* placed) {
+  if (limb_samples.rows() < 50) return false;
+  // The last segment lengthened so a longer hand or foot than the skeleton's stays in.
+  const Eigen::Vector3d tip = Q[limb.end] + 1.5 * (Q[limb.tip] - Q[limb.end]);
+  // Straight from the root to the end: the sections do not depend on where the first
+  // placement put the middle joint.
+  const std::vector<Eigen::Vector3d> polyline = {Q[limb.root], Q[limb.end], tip};
+  const LimbProfileOptions po;
+  const LimbProfile profile = ComputeLimbProfile(limb_samples, polyline, po);
+  const double s_mid = (Q[limb.mid] - Q[limb.root]).norm();
+  const double s_end = (Q[limb.end] - Q[limb.root]).norm();
+  // The wrist: the narrowest section near the first placement's. The ankle: the leg's section
+  // at the malleoli, a fixed fraction of the height above the sole (the shin's sections narrow
+  // too evenly to mark it; below it, sections cut the heel and the instep).
+  int k_end = -1;
+  if (limb.chain >= 3) {
+    const double ankle_z = floor_z + kAnkleHeightOverHeight * height_m;
+    for (int k = profile.SliceAt(0.8 * s_end); k <= profile.SliceAt(1.1 * s_end); ++k)
+      if (profile.count[k] >= po.min_samples &&
+          (k_end < 0 || std::abs(profile.centre[k].z() - ankle_z) < std::abs(profile.centre[k_end].z() - ankle_z)))
+        k_end = k;
+  } else {
+    // Not among the finger tips (the last populated slices narrow to the ends of the fingers).
+    int last = -1;
+    for (int k = 0; k < static_cast<int>(profile.count.size()); ++k)
+      if (profile.count[k] >= po.min_samples) last = k;
+    const double hi = std::min(1.1 * s_end, profile.ArcLength(last) - kFingerTipsM);
+    k_end = NarrowestSlice(profile, 0.75 * s_end, hi, po.min_samples, true);
+  }
+  if (k_end < 0) return false;
+  AxisLine upper, lower;
+  int split = -1;
+  const int first = profile.SliceAt(0.15 * s_end);
+  // A person's upper and lower limb bones are within a ratio of 0.8-1.4 of each other: the
+  // middle joint lies in the middle third between the limb's root and its end.
+  if (!FitBentAxis(profile, first, k_end, profile.SliceAt(0.35 * s_end), profile.SliceAt(0.65 * s_end),
+                   po.min_samples, &upper, &lower, &split, &placed->bend_deg))
+    return false;
+  if (placed->bend_deg >= kMinBendDeg) {
+    placed->mid = NearestPointOfLines(upper, lower);
+  } else {
+    // A straight limb: the upper bone's taper ends above the joint (where the condyles of the
+    // femur or the humerus begin, as wide as the section there); the joint centre lies one
+    // section radius past that end.
+    const int k_narrow = TaperEndSlice(profile, 0.3 * s_end, 0.65 * s_end, po.min_samples, kTaperTolerance);
+    if (k_narrow < 0) return false;
+    split = profile.SliceAt(profile.ArcLength(k_narrow) + profile.radius_m[k_narrow]);
+    double cost = 0.0;
+    if (!FitAxisLine(profile, first, k_narrow, po.min_samples, &upper, &cost)) return false;
+    placed->mid = profile.centre[split];
+  }
+  placed->end = profile.centre[k_end];
+  placed->root = limb.chain >= 3 ? upper.Closest(Q[limb.root]) : Q[limb.root];
+  placed->mid_shift_m = (placed->mid - placed->root).norm() - s_mid;
+  placed->end_shift_m = profile.ArcLength(k_end) - s_end;
+  return true;
+}
+
+// Pattern search over the fitted joints' angles (the scales and the root held) towards the
+// joint targets.
+Eigen::VectorXd MinimizeToTargets(const RestPoseFit& fit, Eigen::VectorXd x,
+                                  const std::vector<std::pair<int, Eigen::Vector3d>>& targets) {
+  double best = fit.TargetCost(x, targets);
+  double step = 4.0 * M_PI / 180.0;
+  for (int round = 0; round < 10; ++round, step *= 0.5)
+    for (int sweep = 0; sweep < 200; ++sweep) {
+      bool improved = false;
+      for (int k = 0; k < fit.num_fitted(); ++k)
+        for (int which = 0; which < 2; ++which)
+          for (double sign : {1.0, -1.0}) {
+            Eigen::VectorXd y = x;
+            y[fit.angle_param(k, which)] += sign * step;
+            const double c = fit.TargetCost(y, targets);
+            if (c < best - 1e-14) {
+              best = c, x = y, improved = true;
+              break;
+            }
+          }
+      if (!improved) break;
+    }
+  return x;
+}
+
+bool IsAncestor(const BvhMotion& motion, int ancestor, int j) {
+  for (int a = motion.joints[j].parent; a >= 0; a = motion.joints[a].parent)
+    if (a == ancestor) return true;
+  return false;
+}
+
+// Each limb's joints from the scan's sections (PlaceLimb) on the first fit x: every bone gets
+// the scan's length (root to middle, middle to end; the hand or foot the scale of the bone
+// above it), then the limb's angles turn its bones through the placed joints. Returns the
+// pose; the limbs placed go to *placed_limbs.
+// The roots of each pair of limbs (shoulders, hips) mirrored about the scan's sagittal plane
+// (through the centroid of its surface samples, normal to `left`): each keeps the pair's mean
+// height and depth and the pair's mean distance from that plane, on its own side. A mocap
+// skeleton's collar and hip offsets are the performer's, often a few centimetres asymmetric;
+// the scan is mirror-symmetric (deform/scan_anatomy.h).
+void MirrorLimbRoots(const std::vector<LimbJoints>& limbs, const Eigen::MatrixX3d& dense,
+                     const Eigen::Vector3d& left, std::vector<Eigen::Vector3d>* Q) {
+  const double mid = (dense.colwise().mean() * left)(0);
+  for (int pair : {1, 3}) {
+    const LimbJoints* l = nullptr;
+    const LimbJoints* r = nullptr;
+    for (const LimbJoints& limb : limbs) {
+      if (limb.chain == pair) l = &limb;
+      if (limb.chain == pair + 1) r = &limb;
+    }
+    if (!l || !r) continue;
+    const Eigen::Vector3d L = (*Q)[l->root], R = (*Q)[r->root];
+    const double half = 0.5 * (L - R).dot(left);
+    Eigen::Vector3d common = 0.5 * (L + R);
+    common -= common.dot(left) * left;
+    (*Q)[l->root] = common + (mid + half) * left;
+    (*Q)[r->root] = common + (mid - half) * left;
+  }
+}
+
+Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd& x,
+                                        const std::vector<LimbJoints>& limbs,
+                                        const BvhMotion& motion, const Eigen::MatrixX3d& dense,
+                                        const Eigen::Vector3d& left, BvhRegistrationSummary* s,
+                                        std::vector<LimbJoints>* placed_limbs) {
+  const std::vector<int> chains = fit->NearestChains(x, dense);
+  const double floor_z = dense.col(2).minCoeff(), height_m = dense.col(2).maxCoeff() - floor_z;
+  std::vector<Eigen::Vector3d> Q;
+  std::vector<Eigen::Matrix3d> G;
+  fit->Pose(x, &Q, &G);
+  std::vector<Eigen::Vector3d> mirrored = Q;
+  MirrorLimbRoots(limbs, dense, left, &mirrored);
+  const auto& P = fit->rest_positions();
+  std::vector<double> scale(P.size(), -1.0);
+  std::vector<std::pair<int, Eigen::Vector3d>> targets;
+  for (const LimbJoints& limb : limbs) {
+    std::vector<int> rows;
+    for (size_t i = 0; i < chains.size(); ++i)
+      if (chains[i] == limb.chain) rows.push_back(static_cast<int>(i));
+    Eigen::MatrixX3d samples(rows.size(), 3);
+    for (size_t i = 0; i < rows.size(); ++i) samples.row(i) = dense.row(rows[i]);
+    PlacedLimb placed;
+    std::vector<Eigen::Vector3d> start = Q;
+    start[limb.root] = mirrored[limb.root];
+    if (!PlaceLimb(limb, start, samples, floor_z, height_m, &placed)) continue;
+    const double upper = (placed.mid - placed.root).norm() / (P[limb.mid] - P[limb.root]).norm();
+    const double lower = (placed.end - placed.mid).norm() / (P[limb.end] - P[limb.mid]).norm();
+    for (size_t j = 0; j < P.size(); ++j) {
+      const int jj = static_cast<int>(j);
+      if (jj == limb.mid || (IsAncestor(motion, jj, limb.mid) && IsAncestor(motion, limb.root, jj)))
+        scale[j] = upper;
+      else if (jj == limb.end || IsAncestor(motion, limb.mid, jj))
+        scale[j] = lower;
+    }
+    const int parent = motion.joints[limb.root].parent;
+    if ((placed.root - Q[limb.root]).norm() > 1e-6 && parent >= 0)
+      fit->SetBoneVector(limb.root, G[parent].transpose() * (placed.root - Q[parent]));
+    targets.push_back({limb.root, placed.root});
+    targets.push_back({limb.mid, placed.mid});
+    targets.push_back({limb.end, placed.end});
+    placed_limbs->push_back(limb);
+    s->placed_bone_lengths_m.push_back((placed.mid - placed.root).norm());
+    s->placed_bone_lengths_m.push_back((placed.end - placed.mid).norm());
+    s->placed_shifts_m.push_back(placed.mid_shift_m);
+    s->placed_shifts_m.push_back(placed.end_shift_m);
+  }
+  if (targets.empty()) return x;
+  fit->SetBoneScales(scale);
+  Eigen::VectorXd y = MinimizeToTargets(*fit, x, targets);
+  s->placement_residual_m = std::sqrt(fit->TargetCost(y, targets));
+  return y;
+}
+
+// The scale of the legs' joint chain (hip to ankle) over the BVH's: the root trajectory's.
+double LegScale(const RestPoseFit& fit, const Eigen::VectorXd& x,
+                const std::vector<LimbJoints>& limbs) {
+  const auto& P = fit.rest_positions();
+  double sum = 0.0;
+  int legs = 0;
+  for (const LimbJoints& limb : limbs) {
+    if (limb.chain < 3) continue;
+    const double upper = (P[limb.mid] - P[limb.root]).norm(), lower = (P[limb.end] - P[limb.mid]).norm();
+    sum += (fit.BoneScale(x, limb.mid) * upper + fit.BoneScale(x, limb.end) * lower) / (upper + lower);
+    ++legs;
+  }
+  if (legs > 0) return sum / legs;
+  return 0.5 * (x[RestPoseFit::kScale0 + 3] + x[RestPoseFit::kScale0 + 4]);
+}
+
 // Sets the rotation channels of every joint below a wrist to those of the last frame (the
 // appended rest pose) in every frame; returns how many joints that holds.
-int HoldBelowWrists(const std::vector<int>& match, BvhMotion* motion) {
+int HoldBelowWrists(const std::vector<int>& match, const std::vector<char>& keep, BvhMotion* motion) {
   const int rest = motion->num_frames() - 1;
   int held = 0;
   for (size_t j = 0; j < motion->joints.size(); ++j) {
+    if (keep[j]) continue;
     bool below = false;
     for (int a = motion->joints[j].parent; a >= 0 && !below; a = motion->joints[a].parent)
       below = a == match[J(SJ::kLeftWrist)] || a == match[J(SJ::kRightWrist)];
@@ -419,6 +728,8 @@ void BvhRegistrationOptions::Check() const {
   for (const Unit& u : kBvhUnits) known = known || bvh_units == u.name;
   if (!known) throw std::invalid_argument("BvhRegistrationOptions: unknown unit '" + bvh_units + "'");
   if (samples < 100) throw std::invalid_argument("BvhRegistrationOptions: samples < 100");
+  if (section_samples < 1000)
+    throw std::invalid_argument("BvhRegistrationOptions: section_samples < 1000");
 }
 
 std::string BvhRegistrationSummary::BriefReport() const {
@@ -438,7 +749,18 @@ std::string BvhRegistrationSummary::BriefReport() const {
                 chain_scale[1], chain_scale[2], chain_scale[3], chain_scale[4],
                 angles.empty() ? "none" : angles.c_str(), cost_before_m, cost_after_m, evaluations,
                 rigid_hand_joints);
-  return buf;
+  std::string out = buf;
+  if (!placed_bone_lengths_m.empty()) {
+    out += "; bones from the scan's sections (upper/lower m, joint shifts m):";
+    for (size_t k = 0; 2 * k + 1 < placed_bone_lengths_m.size(); ++k) {
+      std::snprintf(buf, sizeof(buf), " %.3f/%.3f (%+.3f/%+.3f)", placed_bone_lengths_m[2 * k],
+                    placed_bone_lengths_m[2 * k + 1], placed_shifts_m[2 * k], placed_shifts_m[2 * k + 1]);
+      out += buf;
+    }
+    std::snprintf(buf, sizeof(buf), ", residual %.4f m", placement_residual_m);
+    out += buf;
+  }
+  return out;
 }
 
 bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMesh& scan,
@@ -506,11 +828,19 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   // Fit.
   Eigen::MatrixX3d samples, normals;
   SampleSurfaceWorld(scan, world_from_scan, options.samples, options.seed, &samples, &normals);
-  const RestPoseFit fit(motion, match, P, front, samples, normals);
+  RestPoseFit fit(motion, match, P, front, samples, normals);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(fit.num_params());
   for (int c = 0; c < 5; ++c) x[RestPoseFit::kScale0 + c] = initial_scale;
   s.cost_before_m = fit.Cost(x);
   x = Minimize(fit, x, options.fit_rest_pose);
+  std::vector<LimbJoints> placed_limbs;
+  if (options.fit_rest_pose && options.joints_from_sections) {
+    Eigen::MatrixX3d dense, dense_normals;
+    SampleSurfaceWorld(scan, world_from_scan, options.section_samples, options.seed + 1, &dense,
+                       &dense_normals);
+    x = PlaceJointsFromSections(&fit, x, FindLimbs(fit, match), motion, dense, left, &s,
+                                &placed_limbs);
+  }
   s.cost_after_m = fit.Cost(x);
   s.evaluations = fit.evaluations();
   for (int c = 0; c < 5; ++c) s.chain_scale[c] = x[RestPoseFit::kScale0 + c];
@@ -518,8 +848,15 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   RegisteredBvh r;
   r.motion = motion;
   for (size_t j = 0; j < motion.joints.size(); ++j)
-    if (motion.joints[j].parent >= 0) r.motion.joints[j].offset *= x[RestPoseFit::kScale0 + fit.chain(static_cast<int>(j))];
-  const double leg_scale = 0.5 * (s.chain_scale[3] + s.chain_scale[4]);
+    if (motion.joints[j].parent >= 0) {
+      const int jj = static_cast<int>(j), p = motion.joints[j].parent;
+      if (fit.HasBoneVector(jj))
+        r.motion.joints[j].offset = W[p].linear().transpose() * topt.world_from_file.transpose() *
+                                    fit.RestVector(x, jj) / metres;
+      else
+        r.motion.joints[j].offset *= fit.BoneScale(x, jj);
+    }
+  const double leg_scale = LegScale(fit, x, placed_limbs);
   const Eigen::Vector3d shift_file =
       topt.world_from_file.transpose() * Eigen::Vector3d(x[0], x[1], x[2]) / metres;
   const auto& root_joint = motion.joints[root];
@@ -557,7 +894,20 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 0)] * 180.0 / M_PI);
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 1)] * 180.0 / M_PI);
   }
-  if (options.rigid_hands) s.rigid_hand_joints = HoldBelowWrists(match, &r.motion);
+  if (options.rigid_hands) {
+    // The joints from each wrist to its hand's tip (the longest finger) keep their motion
+    // when the hand follows that finger.
+    std::vector<char> keep(motion.joints.size(), 0);
+    if (options.hand_follows_longest_finger)
+      for (SJ w : {SJ::kLeftWrist, SJ::kRightWrist}) {
+        const int wrist = match[J(w)];
+        if (wrist < 0) continue;
+        for (int j = motion.joints[fit.DeepestMainDescendant(wrist)].parent; j >= 0 && j != wrist;
+             j = motion.joints[j].parent)
+          keep[j] = 1;
+      }
+    s.rigid_hand_joints = HoldBelowWrists(match, keep, &r.motion);
+  }
   r.reference_frame = F;
   r.template_options = topt;
   r.world_from_scan = world_from_scan;

@@ -33,6 +33,15 @@ struct BvhRegistrationOptions {
   /// scan's hand, and mocap's finger channels are noise more often than not (CMU's thumbs turn
   /// by up to 90 degrees between neighbouring frames).
   bool rigid_hands = true;
+  /// With rigid_hands, the joints from a wrist to its hand's tip (the longest finger's end)
+  /// keep their motion: the hand turns as the BVH's hand does, the other fingers (a thumb)
+  /// ride with it.
+  bool hand_follows_longest_finger = true;
+  /// After the chain fit, place each limb's middle and end joints (elbows, wrists, knees,
+  /// ankles) at the scan's own joint centres from its cross-sections (deform/limb_profile.h)
+  /// and give each bone the scan's length; else every bone keeps its chain's scale.
+  bool joints_from_sections = true;
+  int section_samples = 30000;  ///< surface samples for the cross-sections
   int samples = 2000;         ///< surface samples of the scan for the fit
   unsigned seed = 11;
   /// Throws std::invalid_argument on an unknown unit or samples < 100.
@@ -49,6 +58,11 @@ struct BvhRegistrationSummary {
   int rigid_hand_joints = 0;  ///< joints below the wrists held at rest (rigid_hands)
   double cost_before_m = 0.0, cost_after_m = 0.0;  ///< mean scan-to-bone + bone-outside distance
   int evaluations = 0;
+  /// Per limb placed from its sections (left arm, right arm, left leg, right leg, as found):
+  /// its upper and lower bone lengths, and how far the sections moved its middle and end
+  /// joints along the limb from the chain fit (+: towards the limb's end).
+  std::vector<double> placed_bone_lengths_m, placed_shifts_m;
+  double placement_residual_m = 0.0;  ///< RMS distance of the placed joints to their centres
   std::string BriefReport() const;
 };
 
