@@ -372,6 +372,9 @@ class RestPoseFit {
     return best;
   }
   const std::vector<Eigen::Vector3d>& rest_positions() const { return P_; }
+  /// The child of j carrying its bone (the largest subtree off j's position), or -1.
+  int MainChildOf(int j) const { return MainChild(j); }
+  bool IsFitted(int j) const { return fitted_index_[j] >= 0; }
   const std::vector<std::vector<int>>& children() const { return children_; }
 
  private:
@@ -699,6 +702,23 @@ double LegScale(const RestPoseFit& fit, const Eigen::VectorXd& x,
   return 0.5 * (x[RestPoseFit::kScale0 + 3] + x[RestPoseFit::kScale0 + 4]);
 }
 
+// Per joint the world rotation of its bones from the BVH's rest pose to the fitted pose Q: at
+// a fitted joint the least rotation turning its bone's rest direction onto the fitted one (no
+// twist about the bone, as a retargeting by bone directions has), elsewhere the parent's.
+std::vector<Eigen::Matrix3d> MinimalSwings(const RestPoseFit& fit, const BvhMotion& motion,
+                                           const std::vector<Eigen::Vector3d>& Q) {
+  const auto& P = fit.rest_positions();
+  std::vector<Eigen::Matrix3d> G(P.size(), Eigen::Matrix3d::Identity());
+  for (size_t j = 0; j < P.size(); ++j) {
+    const int p = motion.joints[j].parent;
+    if (p >= 0) G[j] = G[p];
+    const int c = fit.MainChildOf(static_cast<int>(j));
+    if (!fit.IsFitted(static_cast<int>(j)) || c < 0) continue;
+    G[j] = Eigen::Quaterniond::FromTwoVectors(P[c] - P[j], Q[c] - Q[j]).toRotationMatrix();
+  }
+  return G;
+}
+
 // Sets the rotation channels of every joint below a wrist to those of the last frame (the
 // appended rest pose) in every frame; returns how many joints that holds.
 int HoldBelowWrists(const std::vector<int>& match, const std::vector<char>& keep, BvhMotion* motion) {
@@ -874,6 +894,7 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   std::vector<Eigen::Vector3d> Q;
   std::vector<Eigen::Matrix3d> G;
   fit.Pose(x, &Q, &G);
+  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q);
   const Eigen::Matrix3d M = topt.world_from_file;
   for (int k = 0; k < fit.num_fitted(); ++k) {
     const int j = fit.fitted_joint(k);

@@ -41,6 +41,9 @@ struct BvhRegistrationOptions {
   /// ankles) at the scan's own joint centres from its cross-sections (deform/limb_profile.h)
   /// and give each bone the scan's length; else every bone keeps its chain's scale.
   bool joints_from_sections = true;
+  /// The fitted rest pose turns each fitted bone by the least rotation from its BVH rest
+  /// direction (no twist about the bone); else by the fit's two angles per joint.
+  bool minimal_swing = true;
   int section_samples = 30000;  ///< surface samples for the cross-sections
   int samples = 2000;         ///< surface samples of the scan for the fit
   unsigned seed = 11;
