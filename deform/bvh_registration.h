@@ -2,10 +2,14 @@
 /// Registration of a BVH skeleton and a scan that was not made for it: the scan is turned into
 /// the skeleton's world (z up, metres, facing the skeleton's front at the reference frame) from
 /// its anatomy (deform/scan_anatomy.h), and the skeleton is posed and scaled into the scan's
-/// rest pose (a T-pose skeleton into an A-pose scan and the reverse): its limb joints rotated
-/// and each bone chain (torso, two arms, two legs) scaled so the bones run through the scan's
-/// limbs (closest-point fit of the bone segments to surface samples). Precompute only: the
-/// per-frame deformation is untouched.
+/// rest pose (a T-pose skeleton into an A-pose scan and the reverse): first its limb joints
+/// rotated and each bone chain (torso, two arms, two legs) scaled so the bones run through the
+/// scan's limbs (closest-point fit of the bone segments to surface samples); then each limb's
+/// joints placed at the scan's own joint centres from its cross-sections (deform/limb_profile.h:
+/// shoulders and hips mirrored about the scan's sagittal plane, elbows and knees, wrists and
+/// ankles), every limb bone given the scan's length and turned by the least rotation from its
+/// BVH rest direction. The motion keeps the BVH's rotations on those bone lengths. Precompute
+/// only: the per-frame deformation is untouched.
 
 #include <Eigen/Core>
 #include <string>
