@@ -2,10 +2,14 @@
 /// Registration of a BVH skeleton and a scan that was not made for it: the scan is turned into
 /// the skeleton's world (z up, metres, facing the skeleton's front at the reference frame) from
 /// its anatomy (deform/scan_anatomy.h), and the skeleton is posed and scaled into the scan's
-/// rest pose (a T-pose skeleton into an A-pose scan and the reverse): its limb joints rotated
-/// and each bone chain (torso, two arms, two legs) scaled so the bones run through the scan's
-/// limbs (closest-point fit of the bone segments to surface samples). Precompute only: the
-/// per-frame deformation is untouched.
+/// rest pose (a T-pose skeleton into an A-pose scan and the reverse): first its limb joints
+/// rotated and each bone chain (torso, two arms, two legs) scaled so the bones run through the
+/// scan's limbs (closest-point fit of the bone segments to surface samples); then each limb's
+/// joints placed at the scan's own joint centres from its cross-sections (deform/limb_profile.h:
+/// shoulders and hips mirrored about the scan's sagittal plane, elbows and knees, wrists and
+/// ankles), every limb bone given the scan's length and turned by the least rotation from its
+/// BVH rest direction. The motion keeps the BVH's rotations on those bone lengths. Precompute
+/// only: the per-frame deformation is untouched.
 
 #include <Eigen/Core>
 #include <string>
@@ -33,6 +37,18 @@ struct BvhRegistrationOptions {
   /// scan's hand, and mocap's finger channels are noise more often than not (CMU's thumbs turn
   /// by up to 90 degrees between neighbouring frames).
   bool rigid_hands = true;
+  /// With rigid_hands, the joints from a wrist to its hand's tip (the longest finger's end)
+  /// keep their motion: the hand turns as the BVH's hand does, the other fingers (a thumb)
+  /// ride with it.
+  bool hand_follows_longest_finger = true;
+  /// After the chain fit, place each limb's middle and end joints (elbows, wrists, knees,
+  /// ankles) at the scan's own joint centres from its cross-sections (deform/limb_profile.h)
+  /// and give each bone the scan's length; else every bone keeps its chain's scale.
+  bool joints_from_sections = true;
+  /// The fitted rest pose turns each fitted bone by the least rotation from its BVH rest
+  /// direction (no twist about the bone); else by the fit's two angles per joint.
+  bool minimal_swing = true;
+  int section_samples = 30000;  ///< surface samples for the cross-sections
   int samples = 2000;         ///< surface samples of the scan for the fit
   unsigned seed = 11;
   /// Throws std::invalid_argument on an unknown unit or samples < 100.
@@ -49,6 +65,11 @@ struct BvhRegistrationSummary {
   int rigid_hand_joints = 0;  ///< joints below the wrists held at rest (rigid_hands)
   double cost_before_m = 0.0, cost_after_m = 0.0;  ///< mean scan-to-bone + bone-outside distance
   int evaluations = 0;
+  /// Per limb placed from its sections (left arm, right arm, left leg, right leg, as found):
+  /// its upper and lower bone lengths, and how far the sections moved its middle and end
+  /// joints along the limb from the chain fit (+: towards the limb's end).
+  std::vector<double> placed_bone_lengths_m, placed_shifts_m;
+  double placement_residual_m = 0.0;  ///< RMS distance of the placed joints to their centres
   std::string BriefReport() const;
 };
 
