@@ -9,13 +9,19 @@
 //   - self-calibrated vs caliscope's intrinsics (sigma: the self-calibrated run's reported std);
 //   - first half vs second half (sigma: both halves' reported std combined, the halves being
 //     independent data).
+// A fair comparison with caliscope's rig, whose bundle adjustment has no time model: the
+// framesets where the board stood still (it moved less than --still-px in every camera over
+// the largest time offset, 120 ms), where a time offset changes nothing; there caliscope's
+// intrinsics are given and the rig solved with and without time offsets.
 // Not a Google Benchmark: one measurement on real data.
 //
-//   calibration_caliscope_sessions DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp] [--rolling-shutter]
+//   calibration_caliscope_sessions DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp]
+//       [--rolling-shutter] [--still-px PX] [--fair-only]
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -71,6 +77,52 @@ int64_t MiddleSharedFrame(const TakeDetections& det) {
     if (seen >= 2) shared.push_back(f);
   }
   return shared.empty() ? det.num_frames / 2 : shared[shared.size() / 2];
+}
+
+// The board's image speed in camera c at frame f (px/s): the median over the corners it shares
+// with the neighbouring detected frames of their displacement over the time between them; -1
+// when no neighbour saw the board.
+double BoardSpeedPxPerS(const TakeDetections& det, size_t c, int64_t f) {
+  const auto& cam = det.per_camera[c];
+  const BoardDetection& d = cam[f];
+  std::vector<double> speeds;
+  for (int64_t n : {f - 1, f + 1}) {
+    if (n < 0 || n >= static_cast<int64_t>(cam.size()) || !cam[n].ok()) continue;
+    const double dt_s = 1e-9 * std::abs(static_cast<double>(det.timestamps_ns[c][n] - det.timestamps_ns[c][f]));
+    if (!(dt_s > 0)) continue;
+    for (size_t i = 0; i < d.ids.size(); ++i)
+      for (size_t j = 0; j < cam[n].ids.size(); ++j)
+        if (cam[n].ids[j] == d.ids[i]) speeds.push_back((cam[n].corners_px[j] - d.corners_px[i]).norm() / dt_s);
+  }
+  if (speeds.empty()) return -1;
+  std::nth_element(speeds.begin(), speeds.begin() + speeds.size() / 2, speeds.end());
+  return speeds[speeds.size() / 2];
+}
+
+// The detections of the framesets where, in every camera that saw it, the board moved at most
+// max_px over `interval_s`; *kept counts the framesets seen by two or more cameras that remain.
+TakeDetections StillFrames(const TakeDetections& det, double max_px, double interval_s, int* kept) {
+  TakeDetections out = det;
+  *kept = 0;
+  for (int64_t f = 0; f < det.num_frames; ++f) {
+    bool still = true;
+    int seen = 0;
+    for (size_t c = 0; c < det.per_camera.size(); ++c) {
+      if (!det.per_camera[c][f].ok()) continue;
+      ++seen;
+      const double v = BoardSpeedPxPerS(det, c, f);
+      if (v < 0 || v * interval_s > max_px) still = false;
+    }
+    if (still && seen >= 2) {
+      ++*kept;
+      continue;
+    }
+    for (auto& cam : out.per_camera) {
+      cam[f] = BoardDetection();
+      cam[f].rejected = "not processed";
+    }
+  }
+  return out;
 }
 
 Rigid3d Relative(const Rig& rig, int c) {
@@ -137,6 +189,80 @@ double CompareRuns(const Run& a, const Run& b, double sigma_b_weight) {
   return worst;
 }
 
+// The largest image displacement of the board over `interval_s` among the cameras that saw
+// frameset f (px), or -1 when a camera's speed is unknown.
+double FramesetMotionPx(const TakeDetections& det, int64_t f, double interval_s, int* seen) {
+  double worst = 0;
+  *seen = 0;
+  for (size_t c = 0; c < det.per_camera.size(); ++c) {
+    if (!det.per_camera[c][f].ok()) continue;
+    ++*seen;
+    const double v = BoardSpeedPxPerS(det, c, f);
+    if (v < 0) return -1;
+    worst = std::max(worst, v * interval_s);
+  }
+  return worst;
+}
+
+// Rotation (deg) and baseline (%) of each camera relative to camera 0 in rig a against rig b.
+void PrintRigDifference(const char* what, const Rig& a, const Rig& b) {
+  std::printf("%s:", what);
+  for (size_t c = 1; c < a.cameras.size(); ++c) {
+    const Rigid3d ra = Relative(a, static_cast<int>(c)), rb = Relative(b, static_cast<int>(c));
+    std::printf(" %s %.3f deg %+.2f%%;", a.cameras[c].name.c_str(), RotationDifferenceDeg(ra, rb),
+                100 * (ra.translation.norm() / rb.translation.norm() - 1));
+  }
+  std::printf("\n");
+}
+
+// A fair comparison with caliscope's rig, whose bundle adjustment has no time model. How far the
+// board moves over the largest time offset (whether still framesets exist, where an offset
+// would not matter); then caliscope's intrinsics given, the rig solved on all framesets without
+// time offsets (caliscope's own model) and with them, and on the still framesets when there are
+// at least kMinStillFramesets; each against caliscope's rig, and the two models against each
+// other (what the time model moves).
+bool CompareFairly(const Board& board, const TakeDetections& det, const Rig& ref, double still_px) {
+  constexpr double kLargestOffsetS = 0.120;  // cam_1's, from the runs above
+  constexpr int kMinStillFramesets = 10;
+  std::vector<double> motion;
+  for (int64_t f = 0; f < det.num_frames; ++f) {
+    int seen = 0;
+    const double m = FramesetMotionPx(det, f, kLargestOffsetS, &seen);
+    if (seen >= 2 && m >= 0) motion.push_back(m);
+  }
+  std::sort(motion.begin(), motion.end());
+  if (!motion.empty())
+    std::printf("board motion over %.0f ms, worst camera per shared frameset (%zu): min %.1f, "
+                "quartiles %.1f / %.1f / %.1f, max %.1f px\n",
+                1e3 * kLargestOffsetS, motion.size(), motion.front(), motion[motion.size() / 4],
+                motion[motion.size() / 2], motion[3 * motion.size() / 4], motion.back());
+  int kept = 0;
+  const TakeDetections still = StillFrames(det, still_px, kLargestOffsetS, &kept);
+  std::printf("still framesets (board moves <= %.2f px in %.0f ms): %d\n", still_px, 1e3 * kLargestOffsetS, kept);
+  std::vector<std::pair<std::string, const TakeDetections*>> sessions = {{"all", &det}};
+  if (kept >= kMinStillFramesets) sessions.push_back({"still", &still});
+  for (const auto& [name, d] : sessions) {
+    Run runs[2];
+    for (int offsets = 0; offsets < 2; ++offsets) {
+      RigCalibrationOptions options;
+      options.estimate_time_offsets = offsets == 1;
+      options.initial_intrinsics = ref;
+      options.refine_intrinsics = false;
+      runs[offsets].label = name + ", caliscope intrinsics, " + (offsets ? "time offsets" : "no time offsets");
+      std::string error;
+      if (!CalibrateRig(board, *d, options, &runs[offsets].rig, &runs[offsets].summary, &error)) {
+        std::fprintf(stderr, "mvcap: error: %s: %s\n", runs[offsets].label.c_str(), error.c_str());
+        return false;
+      }
+      PrintRun(runs[offsets], ref);
+    }
+    PrintRigDifference((name + ": time offsets vs none (what the time model moves)").c_str(), runs[1].rig, runs[0].rig);
+    PrintRigDifference((name + ": no time offsets vs caliscope (same model)").c_str(), runs[0].rig, ref);
+    PrintRigDifference((name + ": time offsets vs caliscope").c_str(), runs[1].rig, ref);
+  }
+  return true;
+}
+
 int Main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   if (argc < 4) {
@@ -145,9 +271,13 @@ int Main(int argc, char** argv) {
   }
   const fs::path data = argv[1];
   bool board_warp = false, rolling_shutter = false;
+  double still_px = 1.0;
+  bool fair_only = false;
   for (int i = 4; i < argc; ++i) {
     board_warp |= std::strcmp(argv[i], "--board-warp") == 0;
     rolling_shutter |= std::strcmp(argv[i], "--rolling-shutter") == 0;
+    if (std::strcmp(argv[i], "--still-px") == 0 && i + 1 < argc) still_px = std::atof(argv[++i]);
+    fair_only |= std::strcmp(argv[i], "--fair-only") == 0;
   }
   std::string error;
   Board board;
@@ -159,6 +289,7 @@ int Main(int argc, char** argv) {
     std::fprintf(stderr, "mvcap: error: %s\n", error.c_str());
     return 1;
   }
+  if (fair_only) return CompareFairly(board, det, ref, still_px) ? 0 : 1;
   const int64_t half = MiddleSharedFrame(det);
   const std::vector<std::pair<std::string, TakeDetections>> sessions = {
       {"all", det}, {"first half", FrameRange(det, 0, half)}, {"second half", FrameRange(det, half, det.num_frames)}};
@@ -190,7 +321,7 @@ int Main(int argc, char** argv) {
   for (size_t i = 0; i < sessions.size(); ++i) CompareRuns(self[i], given[i], 0.0);
   CompareRuns(self[1], self[2], 1.0);
   CompareRuns(given[1], given[2], 1.0);
-  return 0;
+  return CompareFairly(board, det, ref, still_px) ? 0 : 1;
 }
 
 }  // namespace

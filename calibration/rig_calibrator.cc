@@ -349,6 +349,7 @@ CameraUncertainty CameraUncertaintyFromCovariances(const Camera& cam, const Eige
   cu.iid_fx_std_px = iid.fx_std_px;
   cu.iid_rotation_std_deg = iid.rotation_std_deg;
   cu.iid_centre_std_mm = iid.centre_std_mm;
+  cu.iid_covariance = iid.covariance;
   const IntrinsicsPrior* prior = FindPrior(options.intrinsics_priors, cam.name);
   if (cu.intrinsics_fixed && prior) {
     // Held fixed: how well they are known is what their own take said.
@@ -1107,7 +1108,7 @@ void ComputeCovariances(const ceres::Solver::Summary& ceres_summary, double inli
   std::string why;
   std::vector<Eigen::MatrixXd> global;
   if (!ComputeCameraCovariances(problem, blocks, options.num_threads, covariances, &global,
-                                robust_covariances, &why)) {
+                                robust_covariances, options.uncertainty.cluster_correction, &why)) {
     covariances->clear();
     summary->uncertainty.message = why;
     return;

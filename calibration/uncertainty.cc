@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -150,13 +151,129 @@ Eigen::MatrixXd PseudoInverse(const Eigen::MatrixXd& a) {
   return es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
 }
 
+// L with a = L L^T for a symmetric positive semi-definite a: its Cholesky factor, or from its
+// eigen-decomposition when it is singular.
+Eigen::MatrixXd SquareRoot(const Eigen::MatrixXd& a) {
+  const Eigen::LLT<Eigen::MatrixXd> llt(a);
+  if (llt.info() == Eigen::Success) return llt.matrixL();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (a + a.transpose()));
+  return es.eigenvectors() * es.eigenvalues().cwiseMax(0).cwiseSqrt().asDiagonal();
+}
+
+// The blocks of the full inverse A^-1 that a cluster needs, the eliminated groups' columns
+// expressed through the Schur complement's inverse S^-1: A^-1_kk = S^-1, A^-1_kg = -S^-1 B_g,
+// A^-1_gg = A_gg^-1 + B_g^T S^-1 B_g, with the gain B_g = A_kg A_gg^-1.
+struct InverseBlocks {
+  Eigen::MatrixXd kk;
+  std::vector<Eigen::MatrixXd> gain, kg, gg;
+};
+
+InverseBlocks MakeInverseBlocks(const Eigen::MatrixXd& cov, const std::vector<Eigen::MatrixXd>& a_gg,
+                                const std::vector<Eigen::MatrixXd>& a_kg) {
+  InverseBlocks inv;
+  inv.kk = cov;
+  for (size_t g = 0; g < a_gg.size(); ++g) {
+    const Eigen::MatrixXd a_gg_inv = PseudoInverse(a_gg[g]);
+    inv.gain.push_back(a_kg[g] * a_gg_inv);
+    inv.kg.push_back(-cov * inv.gain.back());
+    inv.gg.push_back(a_gg_inv - inv.gain.back().transpose() * inv.kg.back());
+  }
+  return inv;
+}
+
+// How far one cluster's residuals (rows [begin, end) of the Jacobian) move the kept parameters:
+// h = (A^-1 J_c^T e_c) restricted to the kept columns. Plain sandwich: e_c = r_c. Corrected:
+// e_c = (I - H_cc)^-p r_c with H_cc = J_c A^-1 J_c^T, p = 1/2 (unbiased for independent errors)
+// or 1 (leave-one-cluster-out, the jackknife of a linear problem), since the fitted residuals of
+// a cluster are shrunk by what the cluster's own data pulled the fit towards. The correction is
+// capped where the cluster alone fixes a direction (leverage near 1): each direction's
+// (1 - leverage) is floored at kMinResidualFreedom.
+Eigen::VectorXd ClusterShift(const ceres::CRSMatrix& crs, const std::vector<double>& residuals,
+                             int begin, int end, int kept,
+                             const std::vector<std::pair<int, int>>& groups,
+                             const std::vector<int>& group_of, const InverseBlocks& inv,
+                             ClusterCorrection correction) {
+  constexpr double kMinResidualFreedom = 0.1;
+  // The cluster's columns: kept ones, then those of (at most) one eliminated group.
+  std::vector<int> cols;
+  int group = -1;
+  bool one_group = true;
+  for (int r = begin; r < end; ++r)
+    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) {
+      const int c = crs.cols[i];
+      cols.push_back(c);
+      if (c >= kept) {
+        if (group >= 0 && group_of[c] != group) one_group = false;
+        group = group_of[c];
+      }
+    }
+  std::sort(cols.begin(), cols.end());
+  cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+  std::map<int, int> local;
+  for (size_t k = 0; k < cols.size(); ++k) local[cols[k]] = static_cast<int>(k);
+  const int n = static_cast<int>(cols.size()), m = end - begin;
+  Eigen::MatrixXd j = Eigen::MatrixXd::Zero(m, n);
+  Eigen::VectorXd r(m);
+  for (int row = begin; row < end; ++row) {
+    r[row - begin] = residuals[row];
+    for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) j(row - begin, local[crs.cols[i]]) = crs.values[i];
+  }
+  // The cluster's block of A^-1 over its columns.
+  Eigen::MatrixXd a_inv(n, n);
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) {
+      const int ca = cols[a], cb = cols[b];
+      if (ca < kept && cb < kept) {
+        a_inv(a, b) = inv.kk(ca, cb);
+      } else if (ca < kept) {
+        a_inv(a, b) = inv.kg[group_of[cb]](ca, cb - groups[group_of[cb]].first);
+      } else if (cb < kept) {
+        a_inv(a, b) = inv.kg[group_of[ca]](cb, ca - groups[group_of[ca]].first);
+      } else {
+        const int g = group_of[ca];
+        a_inv(a, b) = group_of[cb] == g ? inv.gg[g](ca - groups[g].first, cb - groups[g].first) : 0.0;
+      }
+    }
+  Eigen::VectorXd e = r;
+  if (correction != ClusterCorrection::kNone && one_group) {
+    // With Z = J_c L (A^-1 = L L^T) and Z^T Z = V D V^T: (I - Z Z^T)^-p r =
+    // r + Z V diag(((1 - d)^-p - 1) / d) V^T Z^T r; only cluster-column-sized matrices are
+    // factored.
+    const Eigen::MatrixXd l = SquareRoot(a_inv);
+    const Eigen::MatrixXd jtj = j.transpose() * j;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> sz(l.transpose() * jtj * l);
+    const double power = correction == ClusterCorrection::kUnbiased ? 0.5 : 1.0;
+    Eigen::VectorXd gain(sz.eigenvalues().size());
+    for (int k = 0; k < gain.size(); ++k) {
+      const double d = std::clamp(sz.eigenvalues()[k], 0.0, 1 - kMinResidualFreedom);
+      // ((1 - d)^-p - 1) / d, and its limit p as d -> 0.
+      gain[k] = d > 1e-12 ? (std::pow(1 - d, -power) - 1) / d : power;
+    }
+    const Eigen::VectorXd zr = sz.eigenvectors().transpose() * (l.transpose() * (j.transpose() * r));
+    e += j * (l * (sz.eigenvectors() * (zr.array() * gain.array()).matrix()));
+  }
+  // Kept rows of A^-1 J_c^T e.
+  const Eigen::VectorXd g = j.transpose() * e;
+  Eigen::VectorXd h = Eigen::VectorXd::Zero(kept);
+  for (int a = 0; a < n; ++a) {
+    const int ca = cols[a];
+    if (ca < kept) {
+      h += inv.kk.col(ca) * g[a];
+    } else {
+      const int gi = group_of[ca];
+      h += inv.kg[gi].col(ca - groups[gi].first) * g[a];
+    }
+  }
+  return h;
+}
+
 }  // namespace
 
 bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& blocks,
                               int num_threads, std::vector<Eigen::MatrixXd>* covariances,
                               std::vector<Eigen::MatrixXd>* global_covariances,
                               std::vector<Eigen::MatrixXd>* robust_covariances,
-                              std::string* error) {
+                              ClusterCorrection correction, std::string* error) {
   const auto is_free = [&](const double* b) {
     return b && problem->HasParameterBlock(b) && !problem->IsParameterBlockConstant(b);
   };
@@ -258,28 +375,13 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
   // themselves say how large and how correlated the errors of a cluster are).
   Eigen::MatrixXd robust = Eigen::MatrixXd::Zero(kept, kept);
   if (robust_covariances) {
-    std::vector<Eigen::MatrixXd> gain(groups.size());  // A_kg A_gg^-1
-    for (size_t g = 0; g < groups.size(); ++g) gain[g] = a_kg[g] * PseudoInverse(a_gg[g]);
+    const InverseBlocks inverse = MakeInverseBlocks(cov, a_gg, a_kg);
     int row = 0;
     for (int end_row : cluster_end) {
-      Eigen::VectorXd gk = Eigen::VectorXd::Zero(kept);
-      std::map<int, Eigen::VectorXd> gg;
-      for (; row < end_row; ++row)
-        for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) {
-          const int ci = crs.cols[i];
-          const double v = crs.values[i] * residuals[row];
-          if (ci < kept) {
-            gk[ci] += v;
-          } else {
-            const int g = group_of[ci];
-            auto it = gg.find(g);
-            if (it == gg.end()) it = gg.emplace(g, Eigen::VectorXd::Zero(groups[g].second)).first;
-            it->second[ci - groups[g].first] += v;
-          }
-        }
-      for (const auto& [g, v] : gg) gk -= gain[g] * v;
-      const Eigen::VectorXd h = cov * gk;
+      const Eigen::VectorXd h = ClusterShift(crs, residuals, row, end_row, kept, groups, group_of,
+                                             inverse, correction);
       robust.noalias() += h * h.transpose();
+      row = end_row;
     }
   }
   // Per camera: the theta x tangent lift of its free blocks (the rotation stays in its tangent,

@@ -18,6 +18,16 @@ class Problem;
 
 namespace mvcap {
 
+/// How the frame-clustered (sandwich) covariance corrects each frame's residuals r_c for the
+/// frame's own leverage H_cc on the fit (the fitted residuals are shrunk by what the frame itself
+/// pulled the fit towards, so the plain sandwich claims too little where parameters rest on few
+/// frames).
+enum class ClusterCorrection {
+  kNone,         ///< r_c as they are (the plain sandwich, CR1 without its scale factor)
+  kUnbiased,     ///< (I - H_cc)^-1/2 r_c: unbiased when the errors are independent (CR2)
+  kLeaveOneOut,  ///< (I - H_cc)^-1 r_c: the linearized leave-one-frame-out jackknife (CR3)
+};
+
 struct UncertaintyOptions {
   /// Compute the covariance after the bundle adjustment (costs one sparse QR of the Jacobian).
   bool enabled = true;
@@ -36,6 +46,8 @@ struct UncertaintyOptions {
   /// sigma^2-scaled covariance, which assumes independent corners, then claims too much; with
   /// few frames the clustered one is itself noisy and can claim too much instead.
   bool frame_clustered = true;
+  /// The frame-clustered covariance's correction of each frame's residuals for its leverage.
+  ClusterCorrection cluster_correction = ClusterCorrection::kLeaveOneOut;
   /// Columns of the projection-uncertainty map (rows follow the aspect ratio).
   int map_columns = 32;
   /// Throws std::invalid_argument on out-of-range values.
@@ -79,12 +91,14 @@ struct CovarianceBlocks {
 /// the clustered sandwich covariance A^-1 (sum_c J_c^T r_c r_c^T J_c) A^-1, a cluster being the
 /// residuals of one local group (one frame's board pose) and each other residual block on its
 /// own; absolute (no sigma^2), and it grows when the errors of a frame are correlated (a camera
-/// out of sync, a bent board) where the sigma^2-scaled one cannot.
+/// out of sync, a bent board) where the sigma^2-scaled one cannot. correction: each cluster's
+/// residuals r_c are corrected for its leverage H_cc = J_c A^-1 J_c^T (ClusterCorrection; each
+/// direction's 1 - leverage floored at 0.1, where the cluster alone fixes a direction).
 bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& blocks,
                               int num_threads, std::vector<Eigen::MatrixXd>* covariances,
                               std::vector<Eigen::MatrixXd>* global_covariances,
                               std::vector<Eigen::MatrixXd>* robust_covariances,
-                              std::string* error);
+                              ClusterCorrection correction, std::string* error);
 
 struct CameraUncertainty {
   std::string name;
@@ -116,6 +130,8 @@ struct CameraUncertainty {
   Eigen::MatrixXd covariance;
   /// The same figures from the sigma^2-scaled covariance (independent corners).
   double iid_fx_std_px = 0, iid_focal_std_percent = 0, iid_rotation_std_deg = 0, iid_centre_std_mm = 0;
+  /// The sigma^2-scaled covariance of theta (CameraThetaSize square).
+  Eigen::MatrixXd iid_covariance;
 };
 
 struct CalibrationUncertainty {

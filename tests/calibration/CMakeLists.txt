@@ -15,3 +15,4 @@ mvcap_add_test(NAME calibration/rig SRCS rig_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/fixture_calibration SRCS fixture_calibration_test.cc
   LINK ${_calib_link} mvcap::capture nlohmann_json::nlohmann_json LABELS slow)
 mvcap_add_test(NAME calibration/reader_validation SRCS reader_validation_test.cc LINK ${_calib_link})
+mvcap_add_test(NAME calibration/uncertainty SRCS uncertainty_test.cc LINK ${_calib_link} Ceres::ceres)
