@@ -4,8 +4,10 @@ set(_calib_link mvcap::calibration opencv_core opencv_imgproc opencv_imgcodecs o
 mvcap_add_test(NAME calibration/board_test SRCS board_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/intrinsics_real_test SRCS intrinsics_real_test.cc LINK ${_calib_link}
   LABELS slow)
+# About 250 s on 2 quiet cores (ten ring calibrations of 8 cameras, up to 240 frames); under a
+# load of 25-40 on 2 cores it ran over 45 min, hence the label and the longer timeout.
 mvcap_add_test(NAME calibration/rig_calibrator_test SRCS rig_calibrator_test.cc
-  LINK ${_calib_link} mvcap::test_support)
+  LINK ${_calib_link} mvcap::test_support LABELS slow TIMEOUT 3600)
 mvcap_add_test(NAME calibration/rig_convert_test SRCS rig_convert_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/charuco_real_test SRCS charuco_real_test.cc LINK ${_calib_link}
   mvcap::capture LABELS slow)
