@@ -1,5 +1,6 @@
 #include "tracking/floor_shadow.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -103,7 +104,16 @@ void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, 
   const float max_chroma = static_cast<float>(options_.max_relative_chroma);
   const float tolerance = static_cast<float>(options_.ratio_tolerance);
   const float k = static_cast<float>(options_.noise_sigmas);
-  const float min_ratio = static_cast<float>(shadow_min_brightness_);
+  const float single_min = static_cast<float>(shadow_min_brightness_);
+  const float min_ratio =
+      static_cast<float>(std::min(options_.darkest_shadow_ratio, shadow_min_brightness_));
+  const float dark_hue = static_cast<float>(options_.max_dark_hue_shift);
+  // The background's hue: relative chroma distance at most max_chroma; below the single-camera
+  // shadow range, at most max_dark_hue_shift times the ratio (the distance relative to the
+  // pixel's own colour: a shadow scales the colour vector, a dark garment turns it).
+  const auto keeps_hue = [&](float r, float d) {
+    return r >= single_min ? d <= max_chroma : d <= dark_hue * r;
+  };
   const cv::Rect region = self.region & cv::Rect(0, 0, self.labels.cols, self.labels.rows);
   for (int y = region.y; y < region.y + region.height; ++y) {
     const uchar* label = self.labels.ptr<uchar>(y);
@@ -113,7 +123,7 @@ void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, 
     uchar* out = labels->ptr<uchar>(y);
     for (int x = region.x; x < region.x + region.width; ++x) {
       // Re-decided: darker than the background beyond the noise, with its chroma.
-      if (label[x] == 0 || chroma[x] > max_chroma || ratio[x] < min_ratio ||
+      if (label[x] == 0 || !keeps_hue(ratio[x], chroma[x]) || ratio[x] < min_ratio ||
           ratio[x] >= 1.0f - k * noise[x])
         continue;
       int agree = 0, disagree = 0;
@@ -124,16 +134,18 @@ void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, 
         const int u = static_cast<int>(std::lround(qx)), v = static_cast<int>(std::lround(qy));
         if (u < 0 || v < 0 || u >= in[o].labels.cols || v >= in[o].labels.rows) continue;
         // Another colour there: the performer hides that floor point from camera o.
-        if (in[o].chroma.at<float>(v, u) > max_chroma) continue;
         const float other = in[o].ratio.at<float>(v, u);
+        if (!keeps_hue(other, in[o].chroma.at<float>(v, u))) continue;
         const float other_noise = in[o].ratio_noise.at<float>(v, u);
         const float allowed = tolerance + k * std::hypot(noise[x], other_noise);
         // Brighter than the lit floor or darker than any shadow: something (a white or a black
         // shoe) covers that floor point.
         if (other > 1.0f + tolerance + k * other_noise || other < min_ratio) continue;
+        // Below one camera's shadow range a pixel that does not match is more likely a dark
+        // shoe or garment hiding the floor point than the floor: it confirms, never contradicts.
         if (std::abs(other - ratio[x]) <= allowed)
           ++agree;
-        else
+        else if (other >= single_min)
           ++disagree;
       }
       if (label[x] == PixelClasses::kShadow && disagree >= options_.min_votes &&

@@ -80,6 +80,10 @@ void FloorShadowOptions::Check() const {
     throw std::invalid_argument(
         "FloorShadowOptions: ratio_tolerance, noise_sigmas and max_relative_chroma must be >= 0");
   if (min_votes < 1) throw std::invalid_argument("FloorShadowOptions: min_votes must be >= 1");
+  if (!(darkest_shadow_ratio >= 0 && darkest_shadow_ratio < 1))
+    throw std::invalid_argument("FloorShadowOptions: darkest_shadow_ratio must be in [0, 1)");
+  if (!(max_dark_hue_shift >= 0))
+    throw std::invalid_argument("FloorShadowOptions: max_dark_hue_shift must be >= 0");
   if (!(max_floor_distance_m > 0) || grid_step_px < 1)
     throw std::invalid_argument(
         "FloorShadowOptions: max_floor_distance_m must be > 0, grid_step_px >= 1");

@@ -29,12 +29,12 @@ namespace mvcap {
 /// when its brightness ratio is within `ratio_tolerance` (plus both pixels' ratio noise,
 /// `noise_sigmas` sigmas) of the pixel's, and disagrees otherwise; a camera whose pixel there
 /// has another colour (the performer) does not vote. Only pixels darker than the background,
-/// with its chroma, and with a ratio at least SilhouetteOptions::shadow_min_brightness are
-/// re-decided: a shadow pixel that at least `min_votes` cameras contradict, more than confirm,
-/// becomes foreground (a grey limb over a grey floor); a foreground pixel that at least
-/// `min_votes` cameras confirm and none contradicts becomes shadow. A camera whose pixel there
-/// is brighter than the lit floor or darker than shadow_min_brightness (a white or black shoe on
-/// the floor point) does not vote either.
+/// with its hue, and with a ratio at least `darkest_shadow_ratio` are re-decided: a shadow pixel
+/// that at least `min_votes` cameras contradict, more than confirm, becomes foreground (a grey
+/// limb over a grey floor); a foreground pixel that at least `min_votes` cameras confirm and none
+/// contradicts becomes shadow. A camera whose pixel there is brighter than the lit floor or
+/// darker than darkest_shadow_ratio (a white or black shoe on the floor point) does not vote
+/// either.
 /// Measured with bench/tracking_suite --silhouettes-only (mean IoU of 8 cameras, Blender hop /
 /// walk / our fixture): min_votes 2 gives 0.924 / 0.955 / 0.975, 1 gives 0.932 / 0.958 / 0.975;
 /// ratio_tolerance 0.1 and max_relative_chroma 0.25 let skin over a beige floor pass for shadow.
@@ -44,6 +44,18 @@ struct FloorShadowOptions {
   double noise_sigmas = 3.0;
   double max_relative_chroma = 0.1;
   int min_votes = 1;
+  /// Shadows darker than one camera alone accepts (brightness ratio below
+  /// SilhouetteOptions::shadow_min_brightness, as deep as a sun's shadow lit by the sky): the
+  /// floor test re-decides pixels and counts votes down to `darkest_shadow_ratio` (the lower of
+  /// it and shadow_min_brightness applies). Below shadow_min_brightness the background's hue is
+  /// judged relative to the pixel's own colour: a shadow scales the colour vector, so its chroma
+  /// distance |I - a B| stays below `max_dark_hue_shift` * a |B|; a dark garment turns it (navy
+  /// over a brown floor: 0.3 and more), though its distance relative to the lit |B| stays small.
+  /// Measured (bench/tracking_suite --silhouettes-only, synthetic take dance94_short_heavy,
+  /// shadow ratio 0.25-0.30): the hue shift of its shadow pixels is below 0.1 for 87-96% of
+  /// them, of its dark trousers for 4%; with the range, IoU 0.52-0.80 -> 0.95-0.99.
+  double darkest_shadow_ratio = 0.15;
+  double max_dark_hue_shift = 0.1;
   /// Floor points farther from a camera than this (m) are not used: grazing rays.
   double max_floor_distance_m = 30.0;
   /// Other cameras' pixels of the floor point are interpolated over a grid of this step, pixels.

@@ -17,13 +17,23 @@ namespace mvcap {
 namespace {
 
 // A ray-cast scene seen by a ring of cameras: a tiled floor (world z = 0), lit by a sun, and a
-// performer standing on it, a vertical cylinder whose legs have the floor's colour darkened as
-// deep as the cast shadow (camouflage: locally, legs and shadow look alike) and whose torso is
-// red. The sun casts the cylinder's shadow on the tiles.
+// performer standing on it, a vertical cylinder with legs and a red torso. The sun casts the
+// cylinder's shadow on the tiles.
 constexpr double kRadiusM = 0.15, kLegTopM = 0.8, kTopM = 1.6;
-constexpr float kShadowRatio = 0.7f;  // the shadow's darkening
-constexpr float kLegRatio = 0.5f;     // the legs: the floor's colour, darker than the shadow
 constexpr double kNoiseSigma = 2.0;    // grey levels per channel, injected
+
+// How the shadow and the legs look.
+struct Look {
+  float shadow_ratio;  // the shadow's darkening
+  cv::Vec3f leg_bgr;   // the legs' colour
+};
+// The legs have the floor's colour darkened as deep as the cast shadow (camouflage: locally,
+// legs and shadow look alike); the shadow 0.7 (within one camera's shadow range).
+const Look kCamouflage{0.7f, cv::Vec3f(150, 170, 190) * 0.5f};
+// A sun's shadow lit by the sky, 0.28 (darker than one camera's shadow range, 0.4), and navy
+// trousers of ratio 0.21 against the lit tiles, whose colour differs from the floor's by 0.07
+// of the lit tile's |B| but by 0.35 of their own.
+const Look kDarkShadow{0.28f, cv::Vec3f(50, 30, 30)};
 const Eigen::Vector3d kToSun = Eigen::Vector3d(1.0, 0.5, 1.1).normalized();
 
 // Smallest t > 0 where origin + t dir meets the cylinder (side or top cap).
@@ -61,15 +71,17 @@ cv::Vec3f Floor(double x, double y) {
 
 struct View {
   cv::Mat plate, frame, truth, shadow;  // shadow: floor pixels in the cast shadow
+  cv::Mat legs;                         // the truth's pixels of the legs
 };
 
 // Renders one camera's plate and frame (seeded noise) and the exact masks.
-View Render(const Camera& cam, uint64_t seed) {
+View Render(const Camera& cam, const Look& look, uint64_t seed) {
   View v;
   const int w = cam.image_width, h = cam.image_height;
   cv::Mat plate(h, w, CV_32FC3), frame(h, w, CV_32FC3);
   v.truth = cv::Mat::zeros(h, w, CV_8U);
   v.shadow = cv::Mat::zeros(h, w, CV_8U);
+  v.legs = cv::Mat::zeros(h, w, CV_8U);
   const Eigen::Vector3d o = cam.CenterInWorld();
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c) {
@@ -84,15 +96,16 @@ View Render(const Camera& cam, uint64_t seed) {
       if (hit) {
         const double z = o.z() + *hit * d.z();
         frame.at<cv::Vec3f>(r, c) =
-            z < kLegTopM ? cv::Vec3f(150, 170, 190) * kLegRatio : cv::Vec3f(40, 70, 200);
+            z < kLegTopM ? look.leg_bgr : cv::Vec3f(40, 70, 200);
         v.truth.at<uchar>(r, c) = 255;
+        if (z < kLegTopM) v.legs.at<uchar>(r, c) = 255;
         continue;
       }
       cv::Vec3f seen = lit;
       if (d.z() < 0) {
         const Eigen::Vector3d p = o + (-o.z() / d.z()) * d;
         if (HitCylinder(p, kToSun)) {
-          seen *= kShadowRatio;
+          seen *= look.shadow_ratio;
           v.shadow.at<uchar>(r, c) = 255;
         }
       }
@@ -116,27 +129,29 @@ struct Scene {
   std::vector<cv::Mat> frames;
 };
 
+Scene MakeScene(const Look& look) {
+  RingRigOptions ro;
+  ro.num_cameras = 6;
+  ro.image_width = 320;
+  ro.image_height = 240;
+  ro.focal_px = 280;
+  // Cameras above the performer's waist: the floor points behind the legs lie within a few
+  // metres, in the other cameras' views (a camera at leg height sees the floor behind them
+  // only at grazing distances, where the test has no votes).
+  ro.min_height_m = 1.8;
+  ro.max_height_m = 2.4;
+  Scene s;
+  s.cameras = MakeRingRig(ro).cameras;
+  for (size_t i = 0; i < s.cameras.size(); ++i) {
+    s.views.push_back(Render(s.cameras[i], look, 100 + i));
+    s.backgrounds.push_back(BackgroundFromPlate(s.views.back().plate));
+    s.frames.push_back(s.views.back().frame);
+  }
+  return s;
+}
+
 const Scene& TheScene() {
-  static const Scene scene = [] {
-    RingRigOptions ro;
-    ro.num_cameras = 6;
-    ro.image_width = 320;
-    ro.image_height = 240;
-    ro.focal_px = 280;
-    // Cameras above the performer's waist: the floor points behind the legs lie within a few
-    // metres, in the other cameras' views (a camera at leg height sees the floor behind them
-    // only at grazing distances, where the test has no votes).
-    ro.min_height_m = 1.8;
-    ro.max_height_m = 2.4;
-    Scene s;
-    s.cameras = MakeRingRig(ro).cameras;
-    for (size_t i = 0; i < s.cameras.size(); ++i) {
-      s.views.push_back(Render(s.cameras[i], 100 + i));
-      s.backgrounds.push_back(BackgroundFromPlate(s.views.back().plate));
-      s.frames.push_back(s.views.back().frame);
-    }
-    return s;
-  }();
+  static const Scene scene = MakeScene(kCamouflage);
   return scene;
 }
 
@@ -175,6 +190,38 @@ TEST(FloorShadowTest, FindsLegsAsDarkAsTheShadowAndDropsTheShadow) {
     if (cv::countNonZero(v.shadow) > 200) {
       EXPECT_LT(Share(masks_together[i], v.shadow), 0.05);
     }
+  }
+}
+
+// A shadow darker than one camera's shadow range (0.28 < shadow_min_brightness 0.4) over the
+// tiles, and dark navy trousers of a similar ratio (0.21) that keep the floor's chroma relative
+// to the lit |B| (0.07) but not relative to their own colour (0.35). The floor test's dark range
+// drops the shadow; its hue test, relative to the pixel's own colour, keeps the trousers.
+TEST(FloorShadowTest, DropsAShadowDarkerThanOneCameraAcceptsAndKeepsDarkTrousers) {
+  const Scene s = MakeScene(kDarkShadow);
+  SilhouetteOptions lit_range;  // the floor test limited to one camera's shadow range
+  lit_range.floor_shadow.darkest_shadow_ratio = lit_range.shadow_min_brightness;
+  SilhouetteOptions no_hue;  // the dark range with a hue test loose enough for navy
+  no_hue.floor_shadow.max_dark_hue_shift = 0.5;
+  std::vector<cv::Mat> masks_lit, masks_no_hue, masks;
+  MultiViewSilhouettes(s.backgrounds, s.cameras, lit_range).Extract(s.frames, &masks_lit);
+  MultiViewSilhouettes(s.backgrounds, s.cameras, no_hue).Extract(s.frames, &masks_no_hue);
+  MultiViewSilhouettes(s.backgrounds, s.cameras, SilhouetteOptions()).Extract(s.frames, &masks);
+  for (size_t i = 0; i < s.cameras.size(); ++i) {
+    const View& v = s.views[i];
+    SCOPED_TRACE(s.cameras[i].name);
+    const bool sees_shadow = cv::countNonZero(v.shadow) > 200;
+    // One camera's shadow range keeps the whole shadow (measured share 1.0, IoU 0.62-0.77).
+    if (sees_shadow) EXPECT_GT(Share(masks_lit[i], v.shadow), 0.9);
+    // The dark range drops it but for the refinement's band along the legs (measured share
+    // 0.017-0.038) and keeps the trousers (0.998-1.0; IoU 0.985-0.991, noise-free edges).
+    if (sees_shadow) EXPECT_LT(Share(masks[i], v.shadow), 0.06);
+    EXPECT_GT(Share(masks[i], v.legs), 0.98);
+    EXPECT_GT(MaskIoU(masks[i], v.truth), 0.97);
+    // Without the hue test relative to the pixel's own colour the trousers go as shadow where
+    // another camera sees their floor point in the shadow or hidden by the other leg (measured
+    // share of the legs kept 0.40-0.92).
+    EXPECT_LT(Share(masks_no_hue[i], v.legs), 0.95);
   }
 }
 
