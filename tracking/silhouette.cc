@@ -559,7 +559,10 @@ void SilhouetteExtractor::RefineBoundary(const cv::Mat& frame_full, const cv::Ma
   const float wc = static_cast<float>(options_.refine_chroma_weight);
   const float min_contrast2 =
       static_cast<float>(std::pow(options_.refine_min_contrast_sigma * sigma, 2));
-  const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
+  // The background's darkening outside the mask, as deep as the multi-view floor test accepts a
+  // shadow (a pixel left outside is background or shadow by that decision).
+  const float shadow_min = static_cast<float>(
+      std::min(options_.shadow_min_brightness, options_.floor_shadow.darkest_shadow_ratio));
   // Weighted luma/chroma coordinates of a BGR difference.
   auto to_ycc = [wc](float b, float g, float r, float* y) {
     const float l = 0.114f * b + 0.587f * g + 0.299f * r;
