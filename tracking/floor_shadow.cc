@@ -63,12 +63,35 @@ FloorShadowTest::FloorShadowTest(const std::vector<Camera>& cameras,
   options_.Check();
   if (cameras_.size() < 2) throw std::invalid_argument("FloorShadowTest: needs two cameras");
   const int n = num_cameras();
+  BuildStage();
   grids_.resize(n * n);
   for (int c = 0; c < n; ++c)
     for (int o = 0; o < n; ++o)
       if (o != c)
         grids_[c * n + o] =
             PairGrid(cameras_[c], cameras_[o], options_.grid_step_px, options_.max_floor_distance_m);
+}
+
+void FloorShadowTest::BuildStage() {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const Camera& cam : cameras_) centre += cam.CenterInWorld().head<2>();
+  centre /= static_cast<double>(cameras_.size());
+  double radius = 0;
+  for (const Camera& cam : cameras_)
+    radius = std::max(radius, (cam.CenterInWorld().head<2>() - centre).norm());
+  const int step = options_.grid_step_px;
+  on_stage_.clear();
+  for (const Camera& cam : cameras_) {
+    const int gw = (cam.image_width - 1) / step + 2, gh = (cam.image_height - 1) / step + 2;
+    cv::Mat stage = cv::Mat::zeros(gh, gw, CV_8U);
+    for (int gy = 0; gy < gh; ++gy)
+      for (int gx = 0; gx < gw; ++gx) {
+        const auto p = FloorPoint(cam, Eigen::Vector2d(gx * step, gy * step),
+                                  options_.max_floor_distance_m);
+        if (p && (p->head<2>() - centre).norm() <= radius) stage.at<uchar>(gy, gx) = 1;
+      }
+    on_stage_.push_back(stage);
+  }
 }
 
 void FloorShadowTest::Apply(std::vector<PixelClasses>* classes,
@@ -123,7 +146,17 @@ void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, 
     uchar* out = labels->ptr<uchar>(y);
     for (int x = region.x; x < region.x + region.width; ++x) {
       // Re-decided: darker than the background beyond the noise, with its chroma.
-      if (label[x] == 0 || !keeps_hue(ratio[x], chroma[x]) || ratio[x] < min_ratio ||
+      if (label[x] == 0) continue;
+      // A cast shadow lies on the floor: a pixel whose ray meets it nowhere inside the
+      // cameras' ring (a wall, the floor beyond a wall) is no shadow.
+      if (label[x] == PixelClasses::kShadow &&
+          ratio[x] < 1.0f - tolerance - k * noise[x] &&
+          !on_stage_[c].at<uchar>((y + step / 2) / step, (x + step / 2) / step)) {
+        out[x] = PixelClasses::kForeground;
+        ++stats->to_foreground_px;
+        continue;
+      }
+      if (!keeps_hue(ratio[x], chroma[x]) || ratio[x] < min_ratio ||
           ratio[x] >= 1.0f - k * noise[x])
         continue;
       int agree = 0, disagree = 0;

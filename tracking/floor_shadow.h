@@ -43,9 +43,14 @@ class FloorShadowTest {
   // Per camera pair (c, o), row-major c * n + o: the pixel of camera o (CV_32FC2) seeing the
   // floor point of camera c's grid node (gx * step, gy * step); NaN where there is none.
   std::vector<cv::Mat> grids_;
+  // Per camera, on the grid of grids_: 1 where the node's ray meets the floor inside the ring of
+  // the cameras (horizontal distance from their mean centre at most the farthest camera's).
+  std::vector<cv::Mat> on_stage_;
   std::vector<Camera> cameras_;
   FloorShadowOptions options_;
   double shadow_min_brightness_;
+  // Fills on_stage_.
+  void BuildStage();
   // Votes of the other cameras for camera c's pixels; re-labels `labels` (a copy of the input).
   void ApplyToCamera(int c, const std::vector<PixelClasses>& in, cv::Mat* labels,
                      FloorShadowStats* stats) const;

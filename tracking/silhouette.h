@@ -24,17 +24,17 @@ namespace mvcap {
 /// darkens it by one factor whatever the view (a matte floor), so every camera that sees the
 /// floor point where a pixel's ray meets the floor sees it darkened by the same ratio; a body part
 /// in front of the floor hides a floor point that the other cameras see in its own light.
-/// A vote of another camera counts where its pixel at that floor point has the background's
-/// chroma (relative chroma distance |I - a B| / |B| at most `max_relative_chroma`): it agrees
-/// when its brightness ratio is within `ratio_tolerance` (plus both pixels' ratio noise,
-/// `noise_sigmas` sigmas) of the pixel's, and disagrees otherwise; a camera whose pixel there
-/// has another colour (the performer) does not vote. Only pixels darker than the background,
-/// with its hue, and with a ratio at least `darkest_shadow_ratio` are re-decided: a shadow pixel
-/// that at least `min_votes` cameras contradict, more than confirm, becomes foreground (a grey
-/// limb over a grey floor); a foreground pixel that at least `min_votes` cameras confirm and none
-/// contradicts becomes shadow. A camera whose pixel there is brighter than the lit floor or
-/// darker than darkest_shadow_ratio (a white or black shoe on the floor point) does not vote
-/// either.
+/// A vote of another camera counts where its pixel there has the background's hue (relative
+/// chroma distance |I - a B| / |B| at most `max_relative_chroma`): it agrees when its ratio is
+/// within `ratio_tolerance` (plus both ratio noises, `noise_sigmas` sigmas) of the pixel's, and
+/// disagrees otherwise (not below shadow_min_brightness: a dark shoe, it only agrees); another
+/// colour (the performer), a pixel brighter than the lit floor or darker than darkest_shadow_ratio
+/// does not vote. Re-decided are pixels darker than the background beyond the ratio noise, with
+/// its hue, ratio at least darkest_shadow_ratio: a shadow pixel that at least `min_votes` cameras
+/// contradict, more than confirm, becomes foreground (a grey limb over a grey floor); a foreground
+/// pixel that min_votes cameras confirm and none contradicts becomes shadow. A shadow pixel darker
+/// than the lit plate beyond the tolerance whose ray meets the floor nowhere inside the cameras'
+/// ring (a wall behind the performer) becomes foreground: cast shadows are taken on the floor.
 /// Measured with bench/tracking_suite --silhouettes-only (mean IoU of 8 cameras, Blender hop /
 /// walk / our fixture): min_votes 2 gives 0.924 / 0.955 / 0.975, 1 gives 0.932 / 0.958 / 0.975;
 /// ratio_tolerance 0.1 and max_relative_chroma 0.25 let skin over a beige floor pass for shadow.
