@@ -80,6 +80,10 @@ void FloorShadowOptions::Check() const {
     throw std::invalid_argument(
         "FloorShadowOptions: ratio_tolerance, noise_sigmas and max_relative_chroma must be >= 0");
   if (min_votes < 1) throw std::invalid_argument("FloorShadowOptions: min_votes must be >= 1");
+  if (!(darkest_shadow_ratio >= 0 && darkest_shadow_ratio < 1))
+    throw std::invalid_argument("FloorShadowOptions: darkest_shadow_ratio must be in [0, 1)");
+  if (!(max_dark_hue_shift >= 0))
+    throw std::invalid_argument("FloorShadowOptions: max_dark_hue_shift must be >= 0");
   if (!(max_floor_distance_m > 0) || grid_step_px < 1)
     throw std::invalid_argument(
         "FloorShadowOptions: max_floor_distance_m must be > 0, grid_step_px >= 1");
@@ -555,7 +559,10 @@ void SilhouetteExtractor::RefineBoundary(const cv::Mat& frame_full, const cv::Ma
   const float wc = static_cast<float>(options_.refine_chroma_weight);
   const float min_contrast2 =
       static_cast<float>(std::pow(options_.refine_min_contrast_sigma * sigma, 2));
-  const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
+  // The background's darkening outside the mask, as deep as the multi-view floor test accepts a
+  // shadow (a pixel left outside is background or shadow by that decision).
+  const float shadow_min = static_cast<float>(
+      std::min(options_.shadow_min_brightness, options_.floor_shadow.darkest_shadow_ratio));
   // Weighted luma/chroma coordinates of a BGR difference.
   auto to_ycc = [wc](float b, float g, float r, float* y) {
     const float l = 0.114f * b + 0.587f * g + 0.299f * r;
