@@ -6,6 +6,7 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <stdexcept>
 
 #include "deform/alignment.h"
 #include "deform/mesh_io.h"
@@ -101,30 +102,65 @@ bool MarkerEditor::Rebuild(const std::vector<MarkerPair>& markers, std::string* 
     weights[k] = markers[k].weight;
     reference.row(k) = template_rest_.row(markers[k].template_vertex);
   }
-  GuidedDeformation deformation;
+  // A low-rank edit of the current deformation when it has one; a full precompute (the new
+  // base of later edits) when the edit is refused (too many changes since the last precompute,
+  // or a set the deformation rejects, which the precompute then names).
+  const std::vector<MarkerPair> previous = markers_;
+  GuidedDeformation::MarkerEditSummary es;
+  std::string edit_error;
+  const bool edited = low_rank_edits_ && deformation_.num_vertices() > 0 &&
+                      deformation_.EditMarkers(scan_markers, weights, reference, &es, &edit_error);
+  GuidedDeformation previous_deformation;
   GuidedDeformation::PrecomputeSummary ps;
-  GuidedDeformation::Options options;
-  try {
-    if (!deformation.Precompute(scan_V_, scan_F_, scan_markers, weights, reference, options, &ps, error))
+  if (!edited) {
+    GuidedDeformation deformation;
+    GuidedDeformation::Options options;
+    options.editable = true;
+    try {
+      if (!deformation.Precompute(scan_V_, scan_F_, scan_markers, weights, reference, options, &ps, error))
+        return false;
+    } catch (const std::invalid_argument& e) {
+      if (error) *error = e.what();
       return false;
-  } catch (const std::invalid_argument& e) {
-    if (error) *error = e.what();
-    return false;
+    }
+    previous_deformation = std::move(deformation_);
+    deformation_ = std::move(deformation);
   }
-  std::vector<MarkerPair> previous = markers_;
-  GuidedDeformation previous_deformation = std::move(deformation_);
   markers_ = markers;
-  deformation_ = std::move(deformation);
   const auto solve_start = std::chrono::steady_clock::now();
   if (!SolveCurrent(error)) {
-    markers_ = previous;
-    deformation_ = std::move(previous_deformation);
+    RestoreMarkers(previous, edited, std::move(previous_deformation));
     return false;
   }
-  last_edit_ = {{"precompute_s", ps.total_s}, {"laplacian_s", ps.laplacian_s}, {"factor_s", ps.factor_s},
-                {"harmonic_s", ps.harmonic_s}, {"solve_ms", MsSince(solve_start)},
-                {"total_ms", MsSince(start)}, {"vertices", scan_V_.rows()}, {"markers", K}};
+  last_edit_ = {{"mode", edited ? "low-rank" : "precompute"},
+                {"changed_vertices", edited ? es.changed_vertices : K},
+                {"edit_s", edited ? es.total_s : ps.total_s}, {"precompute_s", ps.total_s},
+                {"laplacian_s", ps.laplacian_s}, {"factor_s", ps.factor_s},
+                {"harmonic_s", edited ? es.harmonic_s : ps.harmonic_s},
+                {"solve_ms", MsSince(solve_start)}, {"total_ms", MsSince(start)},
+                {"vertices", scan_V_.rows()}, {"markers", K}};
   return true;
+}
+
+void MarkerEditor::RestoreMarkers(const std::vector<MarkerPair>& previous, bool edited,
+                                  GuidedDeformation previous_deformation) {
+  markers_ = previous;
+  if (!edited) {
+    deformation_ = std::move(previous_deformation);
+    return;
+  }
+  // The edit is undone by the inverse edit (back towards the same base: no precompute).
+  std::vector<int> scan_markers;
+  Eigen::VectorXd weights(static_cast<Eigen::Index>(previous.size()));
+  Eigen::MatrixX3d reference(static_cast<Eigen::Index>(previous.size()), 3);
+  for (size_t k = 0; k < previous.size(); ++k) {
+    scan_markers.push_back(previous[k].scan_vertex);
+    weights[static_cast<Eigen::Index>(k)] = previous[k].weight;
+    reference.row(static_cast<Eigen::Index>(k)) = template_rest_.row(previous[k].template_vertex);
+  }
+  std::string error;
+  if (!deformation_.EditMarkers(scan_markers, weights, reference, nullptr, &error))
+    throw std::logic_error("MarkerEditor: cannot restore the previous marker set: " + error);
 }
 
 bool MarkerEditor::SolveCurrent(std::string* error) {

@@ -6,9 +6,12 @@
 /// the scan vertex closest to the clicked template vertex (deform/markers.h). Saves markers.json
 /// for `mvcap animate --markers`.
 ///
-/// Cost of an edit: the marker set enters the constraint matrix and the harmonic basis, so
-/// every edit repeats the whole Precompute (cotangent Laplacian, both Cholesky factorizations,
-/// harmonic basis); EditSummary says how long each part took.
+/// Cost of an edit: the marker set enters the constraint matrix and the harmonic basis. An edit
+/// is a low-rank update against the factors of the last full precompute
+/// (GuidedDeformation::EditMarkers: a few column solves and a small dense system, then one
+/// frame solve); after more than Options::max_edited_vertices changed vertices the next edit
+/// precomputes again and becomes the new base. State()'s "last_edit" says which it was and how
+/// long each part took.
 
 #include <Eigen/Core>
 #include <memory>
@@ -38,11 +41,13 @@ class MarkerEditor {
   static std::unique_ptr<MarkerEditor> Open(const MarkerEditorInputs& inputs, std::string* error);
 
   /// {"markers": [{template, scan, weight}], "frames": [source frames], "frame": position,
-  /// "last_edit": {precompute_s, laplacian_s, factor_s, harmonic_s, solve_ms, total_ms}, "error",
+  /// "last_edit": {mode ("low-rank" or "precompute"), changed_vertices, edit_s, precompute_s,
+  /// laplacian_s, factor_s, harmonic_s, solve_ms, total_ms, vertices, markers}, "error",
   /// "saved": path or ""}.
   nlohmann::json State() const;
 
-  /// Edits, each followed by a new precompute and a solve of the current frame. Return false
+  /// Edits, each followed by a marker edit of the deformation (see above) and a solve of the
+  /// current frame. Return false
   /// with a message (state unchanged) for an index out of range, a duplicate vertex, or a marker
   /// set the deformation refuses (fewer than 4, collinear). `scan_vertex` -1: proposed.
   bool Add(int template_vertex, int scan_vertex, std::string* error);
@@ -50,6 +55,9 @@ class MarkerEditor {
   bool Delete(int marker, std::string* error);
   /// Solves frame position `index` with the current markers.
   bool SetFrame(int index, std::string* error);
+  /// Whether edits are low-rank (the default) or each precomputes in full (for comparison in
+  /// bench/console_bench).
+  void set_low_rank_edits(bool on) { low_rank_edits_ = on; }
   /// Writes the markers to inputs.save_path (temporary name, renamed).
   bool Save(std::string* path, std::string* error);
 
@@ -60,6 +68,9 @@ class MarkerEditor {
  private:
   MarkerEditor() = default;
   bool Rebuild(const std::vector<MarkerPair>& markers, std::string* error);
+  /// Back to `previous` after a failed solve: the inverse edit, or the previous deformation.
+  void RestoreMarkers(const std::vector<MarkerPair>& previous, bool edited,
+                      GuidedDeformation previous_deformation);
   bool SolveCurrent(std::string* error);
 
   MarkerEditorInputs inputs_;
@@ -69,6 +80,7 @@ class MarkerEditor {
   std::vector<int> source_frames_;
   std::vector<MarkerPair> markers_;
   int frame_ = 0;
+  bool low_rank_edits_ = true;
   GuidedDeformation deformation_;
   nlohmann::json last_edit_ = nlohmann::json::object();
   std::string saved_;

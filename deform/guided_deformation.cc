@@ -7,12 +7,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <numeric>
 #include <queue>
 #include <set>
 #include <stdexcept>
 
 #include "deform/laplacian.h"
+#include "deform/low_rank_marker_edit.h"
 #include "deform/streamed_array.h"
 
 namespace mvcap {
@@ -255,6 +257,10 @@ void GuidedDeformation::Options::Check() const {
     throw std::invalid_argument("GuidedDeformation::Options: refinement_steps must be >= 0");
   if (!(refine_above_m > 0))
     throw std::invalid_argument("GuidedDeformation::Options: refine_above_m must be > 0");
+  if (editable && mixed_precision)
+    throw std::invalid_argument("GuidedDeformation::Options: editable excludes mixed_precision");
+  if (max_edited_vertices < 1)
+    throw std::invalid_argument("GuidedDeformation::Options: max_edited_vertices must be >= 1");
   solver.Check();
 }
 
@@ -334,6 +340,12 @@ struct GuidedDeformation::Impl {
   std::vector<int> adjacency_start, adjacency;
   std::vector<char> is_marker;
   double mean_edge_length = 0.0;  // of the reference scan, m
+  // Marker edits (options.editable): the harmonic factor and basis of Precompute's markers and
+  // their squared weights; the position solve's low-rank correction since then.
+  SparseCholesky harmonic;
+  HarmonicBase harmonic_base;
+  Eigen::VectorXd base_w2;
+  LowRankDiagonalSolver positions;
 
   // Fold-overs: triangles whose normal points away (more than 90 degrees) from the
   // area-weighted normal of the triangles around them (those sharing a vertex with it). This is
@@ -522,7 +534,6 @@ struct GuidedDeformation::Impl {
     if (nf > 0) {
       Eigen::SparseMatrix<double> Lff(nf, nf);
       Lff.setFromTriplets(ff.begin(), ff.end());
-      SparseCholesky harmonic;
       SparseCholesky::Options harmonic_solver = options.solver;
       harmonic_solver.single_precision_solve = false;
       std::string solver_error;
@@ -535,11 +546,20 @@ struct GuidedDeformation::Impl {
       harmonic.Solve(B, &Hf);
       for (int v = 0; v < n; ++v)
         if (free_index[v] >= 0) H.row(v) = Hf.row(free_index[v]);
+      if (!options.editable) harmonic = SparseCholesky();
     }
     for (int k = 0; k < K; ++k) {
       H.row(markers[k]).setZero();
       H(markers[k], k) = 1.0;
     }
+    StoreBasisCopy();
+    if (options.editable) harmonic_base = {markers, H, free_index, nf > 0 ? &harmonic : nullptr};
+    s->harmonic_s = Seconds(t);
+    return true;
+  }
+
+  // The per-frame copy of H, transposed (K x n), float or double.
+  void StoreBasisCopy() {
     if (options.float_basis) {
       Ht_float = StreamedArray<float>(static_cast<size_t>(K) * n);
       Eigen::Map<Eigen::MatrixXf>(Ht_float.data(), K, n) = H.transpose().cast<float>();
@@ -547,8 +567,6 @@ struct GuidedDeformation::Impl {
       Ht = StreamedArray<double>(static_cast<size_t>(K) * n);
       Eigen::Map<Eigen::MatrixXd>(Ht.data(), K, n) = H.transpose();
     }
-    s->harmonic_s = Seconds(t);
-    return true;
   }
 
   // Whether the edges from marker k to the markers nb (template_reference rows) span a plane.
@@ -935,6 +953,7 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   s.rest_volume_m3 = m.rest_volume;
   s.closed = IsClosedSurface(scan_F);
   m.BuildRepairData();
+  m.base_w2 = m.w2;
   m.Qn.resize(m.n, 4);
   m.Drot.resize(m.n, 3);
   m.rhs.resize(m.n, 3);
@@ -950,6 +969,109 @@ bool GuidedDeformation::Precompute(const Eigen::MatrixX3d& scan_V, const Eigen::
   s.success = true;
   s.message = "ok";
   return true;
+}
+
+bool GuidedDeformation::EditMarkers(const std::vector<int>& scan_markers,
+                                    const Eigen::VectorXd& marker_weights,
+                                    const Eigen::MatrixX3d& template_reference,
+                                    MarkerEditSummary* summary, std::string* error) {
+  Impl& m = *impl_;
+  if (m.n == 0 || !m.options.editable)
+    throw std::invalid_argument(
+        "GuidedDeformation::EditMarkers: not precomputed with options.editable");
+  const auto t0 = std::chrono::steady_clock::now();
+  MarkerEditSummary local;
+  MarkerEditSummary& s = summary ? *summary : local;
+  s = MarkerEditSummary();
+  auto fail = [&](const std::string& message) {
+    s.message = message;
+    *error = message;
+    return false;
+  };
+  CheckPrecomputeArguments(m.V_rest, m.F, scan_markers, marker_weights, template_reference);
+  int num_components = 0;
+  const std::string problem = FindInputProblem(m.V_rest, m.F, scan_markers, marker_weights,
+                                               template_reference, &num_components);
+  if (!problem.empty()) return fail(problem);
+
+  // The squared weights as BuildPositionSystem computes them, and their change against the
+  // base markers' per vertex.
+  const int K = static_cast<int>(scan_markers.size());
+  const double mean_diag = m.L.diagonal().mean();
+  Eigen::VectorXd w2(K);
+  std::map<int, double> change;
+  for (size_t k = 0; k < m.harmonic_base.markers.size(); ++k)
+    change[m.harmonic_base.markers[k]] -= m.base_w2[static_cast<Eigen::Index>(k)];
+  for (int k = 0; k < K; ++k) {
+    const double wk = m.options.constraint_weight *
+                      (marker_weights.size() ? marker_weights[k] : 1.0) * mean_diag;
+    w2[k] = wk * wk;
+    change[scan_markers[k]] += w2[k];
+  }
+  std::vector<int> vertices;
+  std::vector<double> delta;
+  for (const auto& [v, dw] : change)
+    if (dw != 0.0) {
+      vertices.push_back(v);
+      delta.push_back(dw);
+    }
+  s.changed_vertices = static_cast<int>(vertices.size());
+  if (s.changed_vertices > m.options.max_edited_vertices)
+    return fail(std::to_string(s.changed_vertices) + " marker vertices changed since the precompute (at most " +
+                std::to_string(m.options.max_edited_vertices) + "); precompute again");
+
+  std::string step_error;
+  auto t = std::chrono::steady_clock::now();
+  Eigen::MatrixXd H;
+  if (!EditedHarmonicBasis(m.L, m.harmonic_base, scan_markers, &H, &step_error))
+    return fail(step_error);
+  s.harmonic_s = Seconds(t);
+  t = std::chrono::steady_clock::now();
+  LowRankDiagonalSolver positions;
+  if (!positions.Update(m.solver, vertices,
+                        Eigen::Map<const Eigen::VectorXd>(delta.data(), s.changed_vertices),
+                        &step_error))
+    return fail(step_error);
+  s.positions_s = Seconds(t);
+  const int old_K = m.K;
+  const Eigen::MatrixX2i old_tree = m.tree;
+  const std::vector<std::vector<int>> old_neighbourhood = m.neighbourhood;
+  m.K = K;
+  if (!m.BuildMarkerNeighbourhoods(template_reference, &step_error)) {
+    m.K = old_K;
+    m.tree = old_tree;
+    m.neighbourhood = old_neighbourhood;
+    return fail(step_error);
+  }
+
+  m.markers = scan_markers;
+  m.w2 = w2;
+  m.H = std::move(H);
+  m.StoreBasisCopy();
+  m.positions = std::move(positions);
+  m.template_ref0 = template_reference;
+  m.offsets0.resize(K, 3);
+  for (int k = 0; k < K; ++k)
+    m.offsets0.row(k) = m.V_rest.row(scan_markers[k]) - template_reference.row(k);
+  m.is_marker.assign(static_cast<size_t>(m.n), 0);
+  for (int v : m.markers) m.is_marker[v] = 1;
+  m.q.resize(K, 4);
+  Reset();
+  s.num_markers = K;
+  s.total_s = Seconds(t0);
+  s.success = true;
+  s.message = "ok";
+  return true;
+}
+
+std::string GuidedDeformation::MarkerEditSummary::BriefReport() const {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf),
+                "GuidedDeformation marker edit: %s, %d markers, %d changed vertices, %.3f s "
+                "(harmonic %.3f, positions %.3f)",
+                success ? "ok" : message.c_str(), num_markers, changed_vertices, total_s,
+                harmonic_s, positions_s);
+  return buf;
 }
 
 void GuidedDeformation::Reset() {
@@ -1018,7 +1140,7 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
   if (m.mixed)
     m.SolveMixed(predictor, from_prev, blend, &s);
   else
-    m.solver.Solve(m.rhs, &m.X);
+    m.positions.Solve(m.solver, m.rhs, &m.X);
   if (!m.X.allFinite()) {
     *error = "the position solve returned non-finite values";
     return false;

@@ -107,6 +107,12 @@ class GuidedDeformation {
     /// runs in mvcap's own loop over the dense supernode blocks (one read of the factor per
     /// triangular pass); kSimplicial uses CHOLMOD's LDL' solve.
     SparseCholesky::Options solver = SupernodalMetis();
+    /// Keep what EditMarkers needs (the harmonic system's factor and the base basis, about
+    /// the harmonic factor's size plus 8 bytes per vertex and marker). Not with mixed_precision.
+    bool editable = false;
+    /// EditMarkers refuses (status, not a throw) edits that change the marker role of more than
+    /// this many vertices since Precompute (each costs a column solve per edit); precompute again.
+    int max_edited_vertices = 32;
     static SparseCholesky::Options SupernodalMetis() {
       SparseCholesky::Options o;
       o.kind = SparseCholesky::Kind::kSupernodal;
@@ -129,6 +135,16 @@ class GuidedDeformation {
     double rest_volume_m3 = 0.0;  ///< EnclosedVolume of the reference scan
     bool closed = false;          ///< the scan is a closed surface (volume is meaningful)
     double laplacian_s = 0.0, factor_s = 0.0, harmonic_s = 0.0, total_s = 0.0;
+    std::string BriefReport() const;
+  };
+
+  /// What EditMarkers did and what it cost.
+  struct MarkerEditSummary {
+    bool success = false;
+    std::string message;
+    int num_markers = 0;
+    int changed_vertices = 0;  ///< vertices whose marker role or weight differs from Precompute's
+    double harmonic_s = 0.0, positions_s = 0.0, total_s = 0.0;
     std::string BriefReport() const;
   };
 
@@ -176,6 +192,18 @@ class GuidedDeformation {
                   const std::vector<int>& scan_markers, const Eigen::VectorXd& marker_weights,
                   const Eigen::MatrixX3d& template_reference, const Options& options,
                   PrecomputeSummary* summary, std::string* error);
+
+  /// A new marker set (same arguments as Precompute, same scan) at the cost of what it changes:
+  /// the factors of the last Precompute stay; the r vertices whose marker role or weight
+  /// differs from that precompute's enter as a low-rank correction (deform/low_rank_marker_edit.h),
+  /// exact up to rounding. Needs options.editable. Then as after Precompute (Reset; the marker
+  /// tree rebuilt). Expected failures (the checks of Precompute, more than
+  /// max_edited_vertices changed, a singular system) return false with one line and leave the
+  /// deformation as it was; wrong sizes, indices out of range, or a deformation not editable
+  /// throw std::invalid_argument.
+  bool EditMarkers(const std::vector<int>& scan_markers, const Eigen::VectorXd& marker_weights,
+                   const Eigen::MatrixX3d& template_reference, MarkerEditSummary* summary,
+                   std::string* error);
 
   /// One frame: template_markers is K x 3 (same frame as template_reference); V receives the
   /// scan, #V x 3. Frames should come in temporal order (quaternion signs and re-referencing
