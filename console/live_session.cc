@@ -184,6 +184,7 @@ bool LiveSession::LatestJpeg(int camera, int width, int quality,
 nlohmann::json LiveSession::Status() const {
   std::lock_guard<std::mutex> lock(mutex_);
   nlohmann::json cams = nlohmann::json::array();
+  double min_offset_ms = 0.0, max_offset_ms = 0.0;
   for (size_t c = 0; c < sources_.size(); ++c) {
     const LiveSource& s = *sources_[c];
     nlohmann::json j = {{"name", s.name()}, {"width", s.width()}, {"height", s.height()},
@@ -195,6 +196,10 @@ nlohmann::json LiveSession::Status() const {
       j.update({{"fps", st.fps}, {"delivered", st.delivered}, {"written", st.written},
                 {"dropped", st.dropped}, {"queue_depth", st.queue_depth},
                 {"offset_ms", st.offset_ns / 1e6}, {"stopped", st.stopped}, {"error", st.error}});
+      if (!st.stopped) {
+        min_offset_ms = std::min(min_offset_ms, st.offset_ns / 1e6);
+        max_offset_ms = std::max(max_offset_ms, st.offset_ns / 1e6);
+      }
     }
     cams.push_back(j);
   }
@@ -206,7 +211,8 @@ nlohmann::json LiveSession::Status() const {
                       {"seconds", recording_seconds_},
                       {"elapsed_s", (MonotonicNowNs() - recording_start_ns_) * 1e-9}});
   return {{"cameras", cams}, {"trigger", TriggerModeName(options_.trigger)},
-          {"recording", recording}, {"last_take", last_take_}, {"cpu_s", ProcessCpuSeconds()},
+          {"skew_ms", max_offset_ms - min_offset_ms}, {"recording", recording},
+          {"last_take", last_take_}, {"cpu_s", ProcessCpuSeconds()},
           {"wall_s", now_s}};
 }
 

@@ -1017,7 +1017,8 @@ bool GuidedDeformation::EditMarkers(const std::vector<int>& scan_markers,
     }
   s.changed_vertices = static_cast<int>(vertices.size());
   if (s.changed_vertices > m.options.max_edited_vertices)
-    return fail(std::to_string(s.changed_vertices) + " marker vertices changed since the precompute (at most " +
+    return fail(std::to_string(s.changed_vertices) +
+                " marker vertices changed since the precompute (at most " +
                 std::to_string(m.options.max_edited_vertices) + "); precompute again");
 
   std::string step_error;

@@ -30,8 +30,12 @@ TEST(LiveSource, LoopsATakeWithContinuousIdsAndTimes) {
       ASSERT_EQ(source.Grab(1000, &frame, &error), GrabStatus::kOk) << "frame " << i << ": " << error;
       EXPECT_EQ(frame.frame_id, i);
       EXPECT_EQ(frame.trigger_index, i);
-      if (previous_ts >= 0) EXPECT_GT(frame.timestamp_ns, previous_ts);
-      if (i == n) EXPECT_EQ(frame.timestamp_ns - previous_ts, period_ns);  // the seam
+      if (previous_ts >= 0) {
+        EXPECT_GT(frame.timestamp_ns, previous_ts);
+      }
+      if (i == n) {
+        EXPECT_EQ(frame.timestamp_ns - previous_ts, period_ns);  // the seam
+      }
       previous_ts = frame.timestamp_ns;
     }
     EXPECT_EQ(source.stats().delivered, 2 * n + 5);

@@ -66,6 +66,21 @@ export async function stopConsole(c) {
   await Promise.race([exited, new Promise((r) => setTimeout(r, 10000))]);
 }
 
+// Chromium's start-up on a loaded 2-core machine (load average 20-30) was measured past
+// playwright's default 30 s launch timeout; allow 3 minutes, and one more try after a failed
+// start (a launch that timed out leaves no browser behind).
+const kLaunchTimeoutMs = 180000;
+
+async function launchChromium(chromium, chromiumPath) {
+  const options = { executablePath: chromiumPath, args: ['--no-sandbox', '--enable-unsafe-swiftshader'], timeout: kLaunchTimeoutMs };
+  try {
+    return await chromium.launch(options);
+  } catch (e) {
+    console.error(`chromium did not start (${e.message.split('\n')[0]}); trying once more`);
+    return chromium.launch(options);
+  }
+}
+
 /// Runs `body({browser, page, console})` against a console started with `args`, always cleaning up.
 export async function withConsole(args, body) {
   const { chromium, chromiumPath } = loadChromium();
@@ -75,7 +90,7 @@ export async function withConsole(args, body) {
   let page = null;
   try {
     c = await startConsole(args);
-    browser = await chromium.launch({ executablePath: chromiumPath, args: ['--no-sandbox', '--enable-unsafe-swiftshader'] });
+    browser = await launchChromium(chromium, chromiumPath);
     // bypassCSP: playwright's polling waitForFunction evaluates strings, which the page's CSP forbids.
     const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, bypassCSP: true });
     page = await context.newPage();

@@ -1,0 +1,49 @@
+// Live view faults: a copy of the fixture's take with cam05's timestamps 4 ms late (a skewed rig)
+// whose cam03 video is removed once the page shows it (the replay plays the open file to the
+// take's end, then cannot reopen it: the camera stops, as an unplugged one does). The stopped tile turns red (its
+// border's computed colour) and says STOPPED; cam05's tile shows the skew computed from the
+// replayed timestamps (6/7 of the delay after the mean time of the 7 cameras still delivering);
+// the others stay green.
+import fs from 'node:fs';
+import path from 'node:path';
+import { check, out, testdata, withConsole } from './harness.mjs';
+
+const kDelayNs = 4000000;
+const kRed = 'rgb(238, 51, 51)';  // .tile.stopped in console/web/style.css
+
+const take = path.join(out, 'faults_take');
+fs.rmSync(take, { recursive: true, force: true });
+fs.cpSync(path.join(testdata, 'performance'), take, { recursive: true });
+const csv = path.join(take, 'timestamps', 'cam05.csv');
+const [header, ...rows] = fs.readFileSync(csv, 'utf8').trim().split('\n');
+fs.writeFileSync(csv, [header, ...rows.map((r) => { const [f, t] = r.split(','); return `${f},${Number(t) + kDelayNs}`; })].join('\n') + '\n');
+
+await withConsole(['--camera', `take:${take}`, '--record-dir', path.join(out, 'faults_records')], async ({ page, console: c }) => {
+  await page.goto(c.url, { timeout: 90000 });
+  await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 150000 });
+  await page.waitForFunction(() => window.mvcap.live.shown[3] >= 1, null, { polling: 200, timeout: 60000 });
+  fs.rmSync(path.join(take, 'cam03.avi'));
+  await page.waitForFunction(() => {
+    const s = window.mvcap.live.status;
+    return s && s.cameras[3].stopped && s.cameras[5].offset_ms !== 0;
+  }, null, { polling: 250, timeout: 90000 });
+  // One more status refresh, so the tiles show what the status says.
+  await page.waitForTimeout(1500);
+  const tiles = await page.evaluate(() => [...document.querySelectorAll('.tile')].map((t) => ({
+    stopped: t.classList.contains('stopped'), border: getComputedStyle(t).borderTopColor,
+    text: t.querySelector('.stats').textContent })));
+  check(tiles.length === 8, '8 tiles');
+  tiles.forEach((t, i) => {
+    if (i === 3) {
+      check(t.stopped && t.border === kRed, `cam03 stopped and red (${t.border})`);
+      check(t.text.includes('STOPPED'), `cam03 says STOPPED: ${JSON.stringify(t.text)}`);
+    } else {
+      check(!t.stopped && t.border !== kRed, `cam0${i} not red (${t.border})`);
+    }
+  });
+  const expected = (kDelayNs / 1e6 * 6 / 7).toFixed(2);
+  check(tiles[5].text.includes(`skew ${expected} ms`), `cam05 shows skew ${expected} ms: ${JSON.stringify(tiles[5].text)}`);
+  const status = await page.evaluate(() => window.mvcap.live.status);
+  check(Math.abs(status.skew_ms - kDelayNs / 1e6) < 1e-3, `rig skew ${status.skew_ms} ms`);
+  await page.screenshot({ path: path.join(out, 'live_faults.png') });
+});
