@@ -30,7 +30,11 @@ if(CCACHE_PROGRAM)
   set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
 endif()
 
+option(MVCAP_WERROR "Treat compiler warnings as errors in the project's own targets" OFF)
 set(MVCAP_WARNINGS -Wall -Wextra -Wno-sign-compare -Wno-unused-parameter)
+if(MVCAP_WERROR)
+  list(APPEND MVCAP_WARNINGS -Werror)
+endif()
 
 # Sanitizer and fuzzer builds instrument every target of the project (libraries, tests, fuzzers);
 # an undefined-behaviour report aborts, so a test or fuzz run fails on it.

@@ -162,10 +162,6 @@ class SilhouetteSource {
   std::map<std::pair<int, int>, cv::Mat> cache_;
 };
 
-nlohmann::json ComparisonJson(const ImageComparison& c) {
-  return {{"psnr_db", c.psnr_db}, {"ssim", c.ssim}, {"mean_abs_grey", c.mean_abs_grey}, {"pixels", c.pixels}};
-}
-
 /// Mean of per-frame comparisons.
 struct MeanComparison {
   double psnr = 0, ssim = 0, grey = 0;

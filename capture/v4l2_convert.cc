@@ -42,7 +42,7 @@ ssize_t DetachedWrite(void*, int, const void*, size_t) {
   return -1;
 }
 const libv4l_dev_ops kDetachedOps = {nullptr, nullptr, DetachedIoctl, DetachedRead, DetachedWrite,
-                                     nullptr, nullptr, nullptr, nullptr, nullptr};
+                                     nullptr, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr};
 }  // namespace
 
 std::unique_ptr<V4l2Converter> V4l2Converter::CreateDetached(std::string* error) {

@@ -1,3 +1,5 @@
+// OpenMesh's PropertyT<Vec3d>::push_back copies a default (uninitialized by design) vector.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include "deform/mesh_io.h"
 #include "core/atomic_file.h"
 #include "deform/mesh_file_check.h"

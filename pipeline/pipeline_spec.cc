@@ -65,7 +65,7 @@ bool ApplyNode(const cv::FileNode& node, const fs::path& base, const std::string
         return false;
       }
       const StageSpec* old = take->Stage(n);
-      kept.push_back(old ? *old : StageSpec{n});
+      kept.push_back(old ? *old : StageSpec{n, {}});
     }
     take->stages = kept;
   }
@@ -168,7 +168,7 @@ bool ReadPipelineFile(const std::string& path, std::vector<TakeSpec>* takes, std
   const fs::path base = fs::absolute(path).parent_path();
   TakeSpec defaults;
   defaults.name = fs::path(path).stem().string();
-  for (const std::string& n : PipelineStageNames()) defaults.stages.push_back(StageSpec{n});
+  for (const std::string& n : PipelineStageNames()) defaults.stages.push_back(StageSpec{n, {}});
   try {
     if (!ApplyNode(fs_in.root(), base, path, &defaults, error)) return false;
     const cv::FileNode list = fs_in["takes"];

@@ -152,9 +152,6 @@ std::string WriteScript(const std::string& batch_dir, const TakeSpec& take, cons
   return path.string();
 }
 
-/// The part name of a task as its exit record names it: unchunked stages are "<stage>.chunk000".
-std::string RecordName(const StagePlan& plan, int part) { return PartName(plan.stage, part); }
-
 }  // namespace
 
 bool WriteBatchFolder(const std::string& batch_dir, const std::vector<TakeSpec>& takes,

@@ -1,3 +1,5 @@
+// OpenMesh's PropertyT<Vec3d>::push_back copies a default (uninitialized by design) vector.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include "studio/body_generator.h"
 
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
