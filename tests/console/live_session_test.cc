@@ -25,8 +25,10 @@ template <typename Pred>
 nlohmann::json WaitForStatus(const LiveSession& session, Pred done) {
   const auto start = std::chrono::steady_clock::now();
   nlohmann::json status = session.Status();
-  while (!done(status) && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() <
-                              kStatusTimeout_s) {
+  auto elapsed_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  while (!done(status) && elapsed_s() < kStatusTimeout_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     status = session.Status();
   }
@@ -68,7 +70,9 @@ TEST(LiveSession, ReportsACameraThatStops) {
   std::string error;
   auto session = OpenReplay(take, &error);
   ASSERT_TRUE(session) << error;
-  WaitForStatus(*session, [](const nlohmann::json& s) { return s["cameras"][3]["delivered"].get<int>() > 0; });
+  WaitForStatus(*session, [](const nlohmann::json& s) {
+    return s["cameras"][3]["delivered"].get<int>() > 0;
+  });
   testing::RemoveVideo(take, "cam03");
   const nlohmann::json status = WaitForStatus(*session, [](const nlohmann::json& s) {
     return s["cameras"][3]["stopped"].get<bool>() && s["cameras"][0]["delivered"].get<int>() > 0;

@@ -1,7 +1,9 @@
 // Load: 8 cameras replayed at 25 fps while the page shows them at its default refresh (10 Hz,
 // 240 px tiles): the console's own CPU time with the page closed and open, and the recorder's
-// drops over a 10 s take. Prints the figures; asserts only that the take is consistent and, when
-// the machine is quiet (1-minute load average below the number of cores), that nothing dropped.
+// drops over a 10 s take recorded first with the page closed (through the API from node), then
+// with it open, at the same machine load. Prints the figures; asserts that both takes are
+// consistent and, when the machine is quiet (1-minute load average below the number of cores),
+// that nothing dropped with the page open.
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
@@ -25,10 +27,30 @@ async function cpuShare(pid) {
   return (cpuSeconds(pid) - c0) / ((Date.now() - t0) / 1000);
 }
 
+// Records a take through the API without a page (node's fetch, the token in a header) and
+// resolves to its last_take status.
+async function recordWithoutPage(c, name) {
+  const headers = { 'X-Mvcap-Token': c.token };
+  await fetch(`${c.origin}/api/live/record`, { method: 'POST', headers, body: JSON.stringify({ name, seconds: kRecordSeconds }) });
+  for (;;) {
+    await sleep(500);
+    const s = await (await fetch(`${c.origin}/api/live/status`, { headers })).json();
+    if (!s.recording.active && s.last_take && s.last_take.name === name) return s.last_take;
+  }
+}
+
+function drops(take) {
+  return `${take.cameras.reduce((a, cam) => a + cam.dropped, 0)} dropped of ${kRecordSeconds * 25 * 8} ` +
+         `(${take.cameras.map((cam) => `${cam.name} ${cam.dropped}`).join(', ')})`;
+}
+
 await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', recordDir], async ({ page, console: c }) => {
   const loadBefore = os.loadavg()[0];
   await sleep(3000);
   const closed = await cpuShare(c.proc.pid);
+  const closedTake = await recordWithoutPage(c, 'load_closed');
+  const loadClosed = os.loadavg()[0];
+  console.log(`FIGURES: page closed: recorder over ${kRecordSeconds} s: ${drops(closedTake)}; load average ${loadClosed.toFixed(1)}`);
   await page.goto(c.url, { timeout: 90000 });
   await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 180000 });
   const shown0 = await page.evaluate(() => window.mvcap.live.shown.reduce((a, b) => a + b, 0));
@@ -47,10 +69,10 @@ await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', r
   const dropped = last.cameras.reduce((a, cam) => a + cam.dropped, 0);
   const loadAfter = os.loadavg()[0];
   console.log(`FIGURES: console CPU ${(100 * closed).toFixed(0)}% of a core with the page closed, ${(100 * open).toFixed(0)}% with it open ` +
-              `(tiles refreshed ${tileRate.toFixed(1)} Hz each); recorder over ${kRecordSeconds} s: ${dropped} dropped of ` +
-              `${kRecordSeconds * 25 * 8} (${last.cameras.map((cam) => `${cam.name} ${cam.dropped}`).join(', ')}); ` +
-              `load average ${loadBefore.toFixed(1)} -> ${loadAfter.toFixed(1)} on ${os.cpus().length} cores`);
-  for (const cam of last.cameras) check(cam.written + cam.dropped === kRecordSeconds * 25, `${cam.name}: written + dropped = ${kRecordSeconds * 25}`);
+              `(tiles refreshed ${tileRate.toFixed(1)} Hz each); recorder over ${kRecordSeconds} s: page closed ${drops(closedTake)}, ` +
+              `page open ${drops(last)}; load average ${loadBefore.toFixed(1)} -> ${loadClosed.toFixed(1)} -> ${loadAfter.toFixed(1)} on ${os.cpus().length} cores`);
+  for (const take of [closedTake, last])
+    for (const cam of take.cameras) check(cam.written + cam.dropped === kRecordSeconds * 25, `${take.name} ${cam.name}: written + dropped = ${kRecordSeconds * 25}`);
   if (Math.max(loadBefore, loadAfter) < os.cpus().length) check(dropped === 0, 'no drops on the quiet machine');
   else console.log(`not judging drops: the machine is loaded (load average ${loadAfter.toFixed(1)})`);
 });
