@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -49,12 +50,18 @@ TEST(LiveSession, ReportsSkewFromTheReplayedTimestamps) {
   std::string error;
   auto session = OpenReplay(take, &error);
   ASSERT_TRUE(session) << error;
-  const nlohmann::json status = WaitForStatus(*session, [](const nlohmann::json& s) {
-    return s["cameras"][5]["offset_ms"].get<double>() != 0.0;
-  });
   // The frameset time is the mean of the 8 timestamps: cam05 is 7/8 of the delay after it, the
-  // others 1/8 before.
+  // others 1/8 before. A loaded machine emits some framesets without a late camera (fewer in
+  // the mean), so wait for the status of complete ones.
   const double delay_ms = testing::kLateCameraDelayNs / 1e6;
+  const nlohmann::json status = WaitForStatus(*session, [&](const nlohmann::json& s) {
+    for (int c = 0; c < 8; ++c) {
+      const double expected = c == 5 ? delay_ms * 7 / 8 : -delay_ms / 8;
+      if (std::abs(s["cameras"][c]["offset_ms"].get<double>() - expected) > kOffsetTolerance_ms)
+        return false;
+    }
+    return true;
+  });
   for (int c = 0; c < 8; ++c) {
     const double expected = c == 5 ? delay_ms * 7 / 8 : -delay_ms / 8;
     EXPECT_NEAR(status["cameras"][c]["offset_ms"].get<double>(), expected, kOffsetTolerance_ms)

@@ -27,8 +27,12 @@ await withConsole(['--camera', `take:${take}`, '--record-dir', path.join(out, 'f
     const s = window.mvcap.live.status;
     return s && s.cameras[3].stopped && s.cameras[5].offset_ms !== 0;
   }, null, { polling: 250, timeout: 90000 });
-  // One more status refresh, so the tiles show what the status says.
-  await page.waitForTimeout(1500);
+  // cam05's offset is 6/7 of the delay in a frameset of the 7 cameras still delivering; on a
+  // loaded machine some framesets are emitted without a late camera (fewer in the mean), so
+  // wait for a complete one on the tile.
+  const expected = (kDelayNs / 1e6 * 6 / 7).toFixed(2);
+  await page.waitForFunction((e) => document.querySelectorAll('.tile .stats')[5].textContent.includes(`skew ${e} ms`),
+    expected, { polling: 100, timeout: 90000 }).catch(() => {});
   const tiles = await page.evaluate(() => [...document.querySelectorAll('.tile')].map((t) => ({
     stopped: t.classList.contains('stopped'), border: getComputedStyle(t).borderTopColor,
     text: t.querySelector('.stats').textContent })));
@@ -41,8 +45,11 @@ await withConsole(['--camera', `take:${take}`, '--record-dir', path.join(out, 'f
       check(!t.stopped && t.border !== kRed, `cam0${i} not red (${t.border})`);
     }
   });
-  const expected = (kDelayNs / 1e6 * 6 / 7).toFixed(2);
   check(tiles[5].text.includes(`skew ${expected} ms`), `cam05 shows skew ${expected} ms: ${JSON.stringify(tiles[5].text)}`);
+  // The rig's skew (spread of the offsets): the delay when cam05 and another camera last met
+  // in complete framesets; polled for the same reason.
+  await page.waitForFunction((d) => Math.abs(window.mvcap.live.status.skew_ms - d) < 1e-3, kDelayNs / 1e6,
+    { polling: 100, timeout: 90000 }).catch(() => {});
   const status = await page.evaluate(() => window.mvcap.live.status);
   check(Math.abs(status.skew_ms - kDelayNs / 1e6) < 1e-3, `rig skew ${status.skew_ms} ms`);
   await page.screenshot({ path: path.join(out, 'live_faults.png') });
