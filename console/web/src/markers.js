@@ -54,7 +54,9 @@ export function createMarkersView(root, info) {
     editView.setPoints('tmarkers', tp, tc, 7, kTemplateOffset);
     editView.setPoints('smarkers', sp, sc, 7, kScanOffset);
     label.textContent = `${data.markers.length} pairs` + (ui.selected >= 0 ? `, pair ${ui.selected} selected` : '') +
-      (data.last_edit.total_ms ? `; last edit ${data.last_edit.total_ms.toFixed(0)} ms server (precompute ${data.last_edit.precompute_s.toFixed(2)} s), ${ui.editMs.toFixed(0)} ms to the page` : '') +
+      (data.last_edit.total_ms ? `; last edit ${data.last_edit.total_ms.toFixed(0)} ms server (` +
+        (data.last_edit.mode === 'low-rank' ? `low-rank, ${data.last_edit.changed_vertices} changed vertices`
+          : `full precompute ${data.last_edit.precompute_s.toFixed(2)} s`) + `), ${ui.editMs.toFixed(0)} ms to the page` : '') +
       (data.saved ? `; saved ${data.saved}` : '') + (ui.error ? `; ${ui.error}` : '');
   }
 

@@ -23,7 +23,6 @@ await withConsole(['--take', results, '--rig', `${testdata}/rig.yaml`, '--scan',
   await page.waitForFunction(() => window.mvcap.markers && window.mvcap.markers.ready, null, { polling: 200, timeout: 120000 });
   const start = await page.evaluate(() => ({ ...window.mvcap.markers, screenOf: undefined }));
   check(start.count >= 4, `${start.count} automatic marker pairs, scan of ${start.scanVertices} vertices`);
-  await page.screenshot({ path: path.join(out, 'markers.png') });
 
   // Add: click a template vertex on the torso that is no marker (vertex chosen by the page's own projection).
   const state = await page.evaluate(() => fetch(`/api/markers/state?token=${new URLSearchParams(location.search).get('token')}`).then((r) => r.json()));
@@ -38,6 +37,7 @@ await withConsole(['--take', results, '--rig', `${testdata}/rig.yaml`, '--scan',
   const added = await editAndWait(page, () => page.mouse.click(target.x, target.y));
   check(added.count === start.count + 1 && !added.error, `click on the template added a pair (${added.count})`);
   check(added.deformedSum !== start.deformedSum, 'the deformed scan changed');
+  await page.screenshot({ path: path.join(out, 'markers.png') });  // with the edit's cost shown
   console.log(`edit: ${added.lastEdit.total_ms.toFixed(0)} ms on the server (precompute ${added.lastEdit.precompute_s.toFixed(2)} s, solve ${added.lastEdit.solve_ms.toFixed(0)} ms), ${added.editMs.toFixed(0)} ms to the page`);
 
   // Move: with the new pair selected, click the scan.
