@@ -343,7 +343,9 @@ TEST_F(BlenderScene, TemplateMatchesTemplatePlyAndAlembic) {
               worst_blend, worst_abc, alembic_ ? "" : " (no Alembic in this Blender)");
   EXPECT_LT(worst_blend, kVertexTolerance);
   EXPECT_LT(worst_abc, kVertexTolerance);
-  if (alembic_) EXPECT_GE(check_["abc"]["cameras"].size(), 8u);
+  if (alembic_) {
+    EXPECT_GE(check_["abc"]["cameras"].size(), 8u);
+  }
 }
 
 TEST_F(BlenderScene, FbxJointsMatchJointsCsv) {

@@ -110,7 +110,7 @@ TEST(StagePlan, ChunksCoverTheRangeOnceAndTrackChunksOverlap) {
   take.out_dir = (dir / "out").string();
   take.inputs = {{"take", (dir / "take").string()}, {"rig", "r"}, {"scan", "s"}};
   take.first_frame = 1;
-  take.stages = {StageSpec{"track", {}, 4, 2}, StageSpec{"animate", {}, 3, 4}, StageSpec{"texture"}};
+  take.stages = {StageSpec{"track", {}, 4, 2}, StageSpec{"animate", {}, 3, 4}, StageSpec{"texture", {}}};
   std::vector<StagePlan> plans;
   std::string error;
   ASSERT_TRUE(PlanTake(take, &plans, &error)) << error;
