@@ -20,13 +20,13 @@ function(mvcap_add_browser_test name script)
     LABELS "browser;${ARG_LABELS}"
     ENVIRONMENT "MVCAP_BIN=$<TARGET_FILE:mvcap>;MVCAP_NODE_MODULES=${MVCAP_CONSOLE_NODE_MODULES};MVCAP_CHROMIUM=${MVCAP_CHROMIUM};MVCAP_TESTDATA_DIR=${PROJECT_SOURCE_DIR}/testdata;MVCAP_TEST_OUT=${CMAKE_CURRENT_BINARY_DIR}/browser_out")
 endfunction()
-mvcap_add_browser_test(browser_live live.mjs TIMEOUT 300)
+mvcap_add_browser_test(browser_live live.mjs TIMEOUT 600)
 mvcap_add_test(NAME console/live_source SRCS live_source_test.cc LINK mvcap::console)
 mvcap_add_test(NAME console/live_session SRCS live_session_test.cc LINK mvcap::console)
-mvcap_add_browser_test(browser_review review.mjs TIMEOUT 240)
-mvcap_add_browser_test(browser_calibration calibration.mjs TIMEOUT 240)
-mvcap_add_browser_test(browser_markers markers.mjs TIMEOUT 300)
-mvcap_add_browser_test(browser_faults faults.mjs TIMEOUT 300)
+mvcap_add_browser_test(browser_review review.mjs TIMEOUT 600)
+mvcap_add_browser_test(browser_calibration calibration.mjs TIMEOUT 600)
+mvcap_add_browser_test(browser_markers markers.mjs TIMEOUT 600)
+mvcap_add_browser_test(browser_faults faults.mjs TIMEOUT 600)
 # About a minute on a quiet machine (two 15 s CPU windows and a 10 s take); judges drops only
 # when the load average is below the core count (see load.mjs).
 mvcap_add_browser_test(browser_load load.mjs TIMEOUT 900 LABELS slow)

@@ -2,7 +2,7 @@
 // 8 cameras, frames accepted, co-observations.
 import fs from 'node:fs';
 import path from 'node:path';
-import { check, out, testdata, withConsole } from './harness.mjs';
+import { check, out, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 // Cells with corners per camera before the test is satisfied: the waved part of the take moves
 // the board through most of every image; 3 of 48 cells is far below that but proves the
@@ -13,7 +13,7 @@ fs.mkdirSync(recordDir, { recursive: true });
 
 await withConsole(['--camera', `take:${testdata}/calibration`, '--board', `${testdata}/board.yaml`,
                    '--record-dir', recordDir], async ({ page, console: c }) => {
-  await page.goto(`${c.url}#calibration`, { timeout: 90000 });
+  await page.goto(`${c.url}#calibration`, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction((k) => {
     const s = window.mvcap.calibration && window.mvcap.calibration.status;
     return s && s.cameras.length === 8 && s.cameras.every((cam) => cam.cells.flat().filter((n) => n > 0).length >= k);

@@ -6,7 +6,7 @@
 // the others stay green.
 import fs from 'node:fs';
 import path from 'node:path';
-import { check, out, testdata, withConsole } from './harness.mjs';
+import { check, out, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const kDelayNs = 4000000;
 const kRed = 'rgb(238, 51, 51)';  // .tile.stopped in console/web/style.css
@@ -19,7 +19,7 @@ const [header, ...rows] = fs.readFileSync(csv, 'utf8').trim().split('\n');
 fs.writeFileSync(csv, [header, ...rows.map((r) => { const [f, t] = r.split(','); return `${f},${Number(t) + kDelayNs}`; })].join('\n') + '\n');
 
 await withConsole(['--camera', `take:${take}`, '--record-dir', path.join(out, 'faults_records')], async ({ page, console: c }) => {
-  await page.goto(c.url, { timeout: 90000 });
+  await page.goto(c.url, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 150000 });
   await page.waitForFunction(() => window.mvcap.live.shown[3] >= 1, null, { polling: 200, timeout: 60000 });
   fs.rmSync(path.join(take, 'cam03.avi'));

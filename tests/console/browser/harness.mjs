@@ -70,6 +70,9 @@ export async function stopConsole(c) {
 // playwright's default 30 s launch timeout; allow 3 minutes, and one more try after a failed
 // start (a launch that timed out leaves no browser behind).
 const kLaunchTimeoutMs = 180000;
+// The page's first load (the bundled three.js parsed, WebGL on SwiftShader) took over 90 s at
+// load average 44 on 2 cores.
+export const kPageLoadTimeoutMs = 240000;
 
 async function launchChromium(chromium, chromiumPath) {
   const options = { executablePath: chromiumPath, args: ['--no-sandbox', '--enable-unsafe-swiftshader'], timeout: kLaunchTimeoutMs };

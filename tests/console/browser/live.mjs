@@ -2,7 +2,7 @@
 import fs from 'node:fs';
 import path from 'node:path';
 import { execFileSync } from 'node:child_process';
-import { check, out, sleep, testdata, withConsole } from './harness.mjs';
+import { check, out, sleep, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const kFps = 25;
 // The status counts frames over 1 s intervals: one frame more or less per interval is 4%, a
@@ -15,7 +15,7 @@ fs.rmSync(recordDir, { recursive: true, force: true });
 fs.mkdirSync(recordDir, { recursive: true });
 
 await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', recordDir], async ({ page, console: c }) => {
-  await page.goto(c.url, { timeout: 90000 });
+  await page.goto(c.url, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 150000 });
   check(await page.locator('.tile').count() === 8, '8 live tiles');
   await page.waitForFunction(() => window.mvcap.live.shown.every((n) => n >= 3), null, { polling: 200, timeout: 60000 });

@@ -7,7 +7,7 @@
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { check, out, sleep, testdata, withConsole } from './harness.mjs';
+import { check, out, sleep, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const kWindowMs = 15000;
 const kRecordSeconds = 10;
@@ -51,7 +51,7 @@ await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', r
   const closedTake = await recordWithoutPage(c, 'load_closed');
   const loadClosed = os.loadavg()[0];
   console.log(`FIGURES: page closed: recorder over ${kRecordSeconds} s: ${drops(closedTake)}; load average ${loadClosed.toFixed(1)}`);
-  await page.goto(c.url, { timeout: 90000 });
+  await page.goto(c.url, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 180000 });
   const shown0 = await page.evaluate(() => window.mvcap.live.shown.reduce((a, b) => a + b, 0));
   const open = await cpuShare(c.proc.pid);

@@ -3,7 +3,7 @@
 import fs from 'node:fs';
 import path from 'node:path';
 import { spawnSync } from 'node:child_process';
-import { bin, check, ensureResults, out, testdata, withConsole } from './harness.mjs';
+import { bin, check, ensureResults, out, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const results = ensureResults(5);
 const saveDir = path.join(out, 'markers_save');
@@ -19,7 +19,7 @@ async function editAndWait(page, action) {
 
 await withConsole(['--take', results, '--rig', `${testdata}/rig.yaml`, '--scan', `${testdata}/bodies/scan.ply`,
                    '--template-skin', `${testdata}/bodies/template.json`, '--record-dir', saveDir], async ({ page, console: c }) => {
-  await page.goto(`${c.url}#markers`, { timeout: 90000 });
+  await page.goto(`${c.url}#markers`, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap.markers && window.mvcap.markers.ready, null, { polling: 200, timeout: 120000 });
   const start = await page.evaluate(() => ({ ...window.mvcap.markers, screenOf: undefined }));
   check(start.count >= 4, `${start.count} automatic marker pairs, scan of ${start.scanVertices} vertices`);

@@ -1,11 +1,11 @@
 // Review view: the demo-layout results of the fixture's performance; step frames.
 import path from 'node:path';
-import { check, ensureResults, out, testdata, withConsole } from './harness.mjs';
+import { check, ensureResults, out, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const results = ensureResults(5);
 
 await withConsole(['--take', results, '--rig', `${testdata}/rig.yaml`], async ({ page, console: c }) => {
-  await page.goto(`${c.url}#review`, { timeout: 90000 });
+  await page.goto(`${c.url}#review`, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap && window.mvcap.review && window.mvcap.review.shownIndex === 0, null, { polling: 200 });
   const first = await page.evaluate(() => window.mvcap.review);
   check(first.info.cameras === 8 && first.info.frames === 5, `review of ${first.info.cameras} cameras x ${first.info.frames} frames`);
