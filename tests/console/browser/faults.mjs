@@ -21,7 +21,7 @@ fs.writeFileSync(csv, [header, ...rows.map((r) => { const [f, t] = r.split(',');
 await withConsole(['--camera', `take:${take}`, '--record-dir', path.join(out, 'faults_records')], async ({ page, console: c }) => {
   await page.goto(c.url, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 150000 });
-  await page.waitForFunction(() => window.mvcap.live.shown[3] >= 1, null, { polling: 200, timeout: 60000 });
+  await page.waitForFunction(() => window.mvcap.live.shown[3] >= 1, null, { polling: 200, timeout: kPageLoadTimeoutMs });
   fs.rmSync(path.join(take, 'cam03.avi'));
   await page.waitForFunction(() => {
     const s = window.mvcap.live.status;
