@@ -3,7 +3,7 @@
 import fs from 'node:fs';
 import path from 'node:path';
 import { spawnSync } from 'node:child_process';
-import { bin, check, ensureResults, out, testdata, withConsole } from './harness.mjs';
+import { bin, check, ensureResults, out, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const results = ensureResults(5);
 const saveDir = path.join(out, 'markers_save');
@@ -19,11 +19,10 @@ async function editAndWait(page, action) {
 
 await withConsole(['--take', results, '--rig', `${testdata}/rig.yaml`, '--scan', `${testdata}/bodies/scan.ply`,
                    '--template-skin', `${testdata}/bodies/template.json`, '--record-dir', saveDir], async ({ page, console: c }) => {
-  await page.goto(`${c.url}#markers`, { timeout: 90000 });
+  await page.goto(`${c.url}#markers`, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap.markers && window.mvcap.markers.ready, null, { polling: 200, timeout: 120000 });
   const start = await page.evaluate(() => ({ ...window.mvcap.markers, screenOf: undefined }));
   check(start.count >= 4, `${start.count} automatic marker pairs, scan of ${start.scanVertices} vertices`);
-  await page.screenshot({ path: path.join(out, 'markers.png') });
 
   // Add: click a template vertex on the torso that is no marker (vertex chosen by the page's own projection).
   const state = await page.evaluate(() => fetch(`/api/markers/state?token=${new URLSearchParams(location.search).get('token')}`).then((r) => r.json()));
@@ -38,6 +37,7 @@ await withConsole(['--take', results, '--rig', `${testdata}/rig.yaml`, '--scan',
   const added = await editAndWait(page, () => page.mouse.click(target.x, target.y));
   check(added.count === start.count + 1 && !added.error, `click on the template added a pair (${added.count})`);
   check(added.deformedSum !== start.deformedSum, 'the deformed scan changed');
+  await page.screenshot({ path: path.join(out, 'markers.png') });  // with the edit's cost shown
   console.log(`edit: ${added.lastEdit.total_ms.toFixed(0)} ms on the server (precompute ${added.lastEdit.precompute_s.toFixed(2)} s, solve ${added.lastEdit.solve_ms.toFixed(0)} ms), ${added.editMs.toFixed(0)} ms to the page`);
 
   // Move: with the new pair selected, click the scan.
