@@ -212,10 +212,14 @@ TEST(FloorShadowTest, DropsAShadowDarkerThanOneCameraAcceptsAndKeepsDarkTrousers
     SCOPED_TRACE(s.cameras[i].name);
     const bool sees_shadow = cv::countNonZero(v.shadow) > 200;
     // One camera's shadow range keeps the whole shadow (measured share 1.0, IoU 0.62-0.77).
-    if (sees_shadow) EXPECT_GT(Share(masks_lit[i], v.shadow), 0.9);
+    if (sees_shadow) {
+      EXPECT_GT(Share(masks_lit[i], v.shadow), 0.9);
+    }
     // The dark range drops it but for the refinement's band along the legs (measured share
     // 0.017-0.038) and keeps the trousers (0.998-1.0; IoU 0.985-0.991, noise-free edges).
-    if (sees_shadow) EXPECT_LT(Share(masks[i], v.shadow), 0.06);
+    if (sees_shadow) {
+      EXPECT_LT(Share(masks[i], v.shadow), 0.06);
+    }
     EXPECT_GT(Share(masks[i], v.legs), 0.98);
     EXPECT_GT(MaskIoU(masks[i], v.truth), 0.97);
     // Without the hue test relative to the pixel's own colour the trousers go as shadow where
