@@ -30,13 +30,6 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
                           "(no sigma^2: the residuals of each frame say how large and correlated its "
                           "errors are); iid_* fields: (J^T J)^-1 scaled by sigma^2"
                         : "(J^T J)^-1 scaled by sigma^2";
-  if (u.frame_clustered)
-    j["cluster_correction"] =
-        u.cluster_correction == ClusterCorrection::kLeaveOneOut
-            ? "leave-one-frame-out: each frame's residuals r_f taken as (I - H_ff)^-1 r_f, H_ff its leverage"
-        : u.cluster_correction == ClusterCorrection::kUnbiased
-            ? "unbiased: each frame's residuals r_f taken as (I - H_ff)^-1/2 r_f, H_ff its leverage"
-            : "none";
   j["sigma_px"] = u.sigma_px;
   j["residuals"] = u.residuals;
   j["free_parameters"] = u.free_parameters;

@@ -340,20 +340,10 @@ CameraUncertainty CameraUncertaintyFromCovariances(const Camera& cam, const Eige
       DescribeCameraUncertainty(cam, sigma2 * covariance, depth_m, options.uncertainty);
   CameraUncertainty cu = iid;
   if (options.uncertainty.frame_clustered) {
-    // The more cautious of the two, figure by figure: the clustered one is itself noisy with
-    // few frames, and either can be the larger for one figure and the smaller for another. The
-    // covariance kept (and its projection map) is the one with the larger fx std.
+    // The more cautious of the two: the clustered one is itself noisy with few frames.
     const CameraUncertainty clustered =
         DescribeCameraUncertainty(cam, robust_covariance, depth_m, options.uncertainty);
     if (clustered.fx_std_px >= iid.fx_std_px) cu = clustered;
-    const CameraUncertainty& other = clustered.fx_std_px >= iid.fx_std_px ? iid : clustered;
-    for (double CameraUncertainty::*f :
-         {&CameraUncertainty::fx_std_px, &CameraUncertainty::fy_std_px, &CameraUncertainty::cx_std_px,
-          &CameraUncertainty::cy_std_px, &CameraUncertainty::focal_std_percent,
-          &CameraUncertainty::rotation_std_deg, &CameraUncertainty::centre_std_mm,
-          &CameraUncertainty::time_offset_std_ms})
-      cu.*f = std::max(cu.*f, other.*f);
-    for (size_t k = 0; k < cu.dist_std.size(); ++k) cu.dist_std[k] = std::max(cu.dist_std[k], other.dist_std[k]);
   }
   cu.iid_focal_std_percent = iid.focal_std_percent;
   cu.iid_fx_std_px = iid.fx_std_px;
@@ -389,7 +379,6 @@ void DescribeUncertainty(const Board& board, const std::vector<View>& views, con
   u.message = "computed";
   u.gauge_camera = detections.camera_names[0];
   u.frame_clustered = options.uncertainty.frame_clustered;
-  u.cluster_correction = options.uncertainty.cluster_correction;
   const double sigma2 = u.sigma_px * u.sigma_px;
   const int nd = options.intrinsics.num_dist;
   for (size_t c = 0; c < params.cameras.size(); ++c) {

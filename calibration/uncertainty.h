@@ -40,10 +40,9 @@ struct UncertaintyOptions {
   /// and the optical axis) gets "tilt the board more" when its focal length is poorly known:
   /// fronto-parallel views leave focal length and distance interchangeable.
   double min_median_tilt_deg = 25.0;
-  /// Per camera, report the larger of the frame-clustered (sandwich) and the sigma^2-scaled
-  /// figures (each std on its own; the covariance and the projection map are those of the one
-  /// with the larger fx std; the sigma^2-scaled figures are reported as iid_* beside them): the
-  /// errors of one frame are correlated on real rigs (time offsets, a bent board, rolling shutters), and the
+  /// Per camera, report the frame-clustered (sandwich) covariance instead of the sigma^2-scaled
+  /// one (reported as iid_* beside it) when it gives the larger fx variance: the errors of one
+  /// frame are correlated on real rigs (time offsets, a bent board, rolling shutters), and the
   /// sigma^2-scaled covariance, which assumes independent corners, then claims too much; with
   /// few frames the clustered one is itself noisy and can claim too much instead.
   bool frame_clustered = true;
@@ -144,7 +143,6 @@ struct CalibrationUncertainty {
   int residuals = 0, free_parameters = 0;
   std::string gauge_camera;
   bool frame_clustered = false;  ///< cameras' figures from the frame-clustered covariance
-  ClusterCorrection cluster_correction = ClusterCorrection::kNone;  ///< its leverage correction
   std::vector<CameraUncertainty> cameras;
   /// One line each: the camera, what is poorly known, what to record.
   std::vector<std::string> warnings;
