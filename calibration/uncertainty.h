@@ -47,7 +47,9 @@ struct UncertaintyOptions {
   /// few frames the clustered one is itself noisy and can claim too much instead.
   bool frame_clustered = true;
   /// The frame-clustered covariance's correction of each frame's residuals for its leverage.
-  ClusterCorrection cluster_correction = ClusterCorrection::kLeaveOneOut;
+  /// None by default: with the leave-one-frame-out correction the fixture's noise-draw test
+  /// (tests/calibration/rig_calibrator_test) measures actual / reported 0.42-0.71, too cautious.
+  ClusterCorrection cluster_correction = ClusterCorrection::kNone;
   /// Columns of the projection-uncertainty map (rows follow the aspect ratio).
   int map_columns = 32;
   /// Throws std::invalid_argument on out-of-range values.
