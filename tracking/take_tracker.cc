@@ -575,7 +575,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
                std::string* error) {
   options.Check();
   const auto t_start = Clock::now();
-  TrackContext ctx{take, rig, options, {}, {}, {}, {}, {}};
+  TrackContext ctx{take, rig, options, {}, {}, {}, {}, {}, {}};
   if (!SelectCameras(take, rig, options, &ctx.sel, error)) return false;
   std::error_code ec;
   fs::create_directories(fs::path(out_dir) / "template_mesh", ec);
