@@ -99,11 +99,29 @@ void BM_Silhouettes8Cameras(benchmark::State& state) {
 }
 BENCHMARK(BM_Silhouettes8Cameras)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The scene's silhouettes of every frame (with the previous defaults when `previous`).
+std::vector<std::vector<cv::Mat>> AllSilhouettes(const Scene& s, bool previous = false) {
+  std::vector<std::vector<cv::Mat>> masks(kFrames);
+  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f, previous);
+  return masks;
+}
+
+// Steps to the next frame; after the last one, starts the sequence again from a fresh
+// initialization on frame 0, outside the timing.
+void NextFrame(benchmark::State& state, const std::vector<cv::Mat>& first_masks,
+               PoseTracker* tracker, int* f) {
+  if (++*f < kFrames) return;
+  *f = 1;
+  state.PauseTiming();
+  tracker->Reset();
+  tracker->Track(first_masks);
+  state.ResumeTiming();
+}
+
 // One iteration = one frame of the sequence: silhouettes + fit (+ IoU when measure_iou).
 void TrackPipeline(benchmark::State& state, bool measure_iou, bool previous = false) {
   const Scene& s = GetScene();
-  std::vector<std::vector<cv::Mat>> masks(kFrames);
-  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f, previous);
+  const std::vector<std::vector<cv::Mat>> masks = AllSilhouettes(s, previous);
   TrackerOptions options = previous ? PreviousTrackerOptions() : TrackerOptions();
   options.measure_iou = measure_iou;
   PoseTracker tracker(s.body, s.rig.cameras, options);
@@ -120,13 +138,7 @@ void TrackPipeline(benchmark::State& state, bool measure_iou, bool previous = fa
     err += (tracker.Joints() - JointPositions(s.body.skeleton, s.motion[f])).rowwise().norm().mean();
     if (measure_iou) iou_sum += sum.MeanIoU();
     ++n;
-    if (++f == kFrames) {
-      f = 1;
-      state.PauseTiming();
-      tracker.Reset();
-      tracker.Track(masks[0]);
-      state.ResumeTiming();
-    }
+    NextFrame(state, masks[0], &tracker, &f);
   }
   state.counters["frames_per_s"] = benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
   state.counters["silhouettes_ms"] = 1e3 * sil / n;
@@ -148,8 +160,7 @@ BENCHMARK(BM_TrackPreviousDefaults)->Unit(benchmark::kMillisecond)->UseRealTime(
 // One thread, so that the CPU time column holds all of the fit's work even on a loaded machine.
 void FitWithSolver(benchmark::State& state, TrackerOptions::Solver solver) {
   const Scene& s = GetScene();
-  std::vector<std::vector<cv::Mat>> masks(kFrames);
-  for (int f = 0; f < kFrames; ++f) masks[f] = s.Silhouettes(f);
+  const std::vector<std::vector<cv::Mat>> masks = AllSilhouettes(s);
   TrackerOptions options;
   options.solver = solver;
   options.threads = 1;
@@ -167,13 +178,7 @@ void FitWithSolver(benchmark::State& state, TrackerOptions::Solver solver) {
     worst = std::max(worst, e);
     iou_sum += sum.MeanIoU();
     ++n;
-    if (++f == kFrames) {
-      f = 1;
-      state.PauseTiming();
-      tracker.Reset();
-      tracker.Track(masks[0]);
-      state.ResumeTiming();
-    }
+    NextFrame(state, masks[0], &tracker, &f);
   }
   state.counters["fit_ms"] = 1e3 * fit / n;
   state.counters["iterations"] = static_cast<double>(iterations) / n;
