@@ -1022,40 +1022,66 @@ struct PoseTracker::Impl {
     return its;
   }
 
+  struct HeadingFit {
+    double cost;
+    Eigen::VectorXd theta;
+  };
+  // The heading search: from each of options.heading_steps headings about the hull centroid
+  // `c` (world x, y, m), a fit of the torso and then of all DoFs; sorted by cost, lowest first.
+  // A torso-only fit cannot rank the headings when the legs are in a stride: on a walk its
+  // costs were within 20% of each other and the lowest was 90 degrees off, while the full fits
+  // differed 3x. `cost_begin` gets the first heading's cost before its fit.
+  std::vector<HeadingFit> FitHeadings(const Eigen::Vector2d& c, double* cost_begin, int* its) {
+    const int ix = space.Find("root_tx"), iy = space.Find("root_ty"), irz = space.Find("root_rz");
+    std::vector<HeadingFit> fits;
+    for (int h = 0; h < options.heading_steps; ++h) {
+      theta = space.Zero();
+      theta[ix] = c.x() - rest_root.x();
+      theta[iy] = c.y() - rest_root.y();
+      theta[irz] = std::remainder(2 * M_PI * h / options.heading_steps, 2 * M_PI);
+      double c0, c1;
+      *its += Solve(torso_dofs, std::max(3, options.torso_iterations + 1), &c0, &c1);
+      if (h == 0 && cost_begin) *cost_begin = c0;
+      *its += Solve(all_dofs, options.full_iterations, nullptr, &c1);
+      fits.push_back({c1, theta});
+    }
+    std::sort(fits.begin(), fits.end(),
+              [](const HeadingFit& a, const HeadingFit& b) { return a.cost < b.cost; });
+    return fits;
+  }
+
   // Initialization: hull centroid + heading search + full fit. Returns iterations.
   int Initialize(double* cost_begin, double* cost_end) {
     Eigen::Vector2d c;
     if (!HullCentroid(&c)) c = rest_root.head<2>();
     const bool saved_temporal = use_temporal;
     use_temporal = false;
-    double best_cost = std::numeric_limits<double>::infinity();
-    Eigen::VectorXd best = space.Zero();
     int its = 0;
-    const int ix = space.Find("root_tx"), iy = space.Find("root_ty"), irz = space.Find("root_rz");
-    for (int h = 0; h < options.heading_steps; ++h) {
-      theta = space.Zero();
-      theta[ix] = c.x() - rest_root.x();
-      theta[iy] = c.y() - rest_root.y();
-      theta[irz] = 2 * M_PI * h / options.heading_steps;
-      if (theta[irz] > M_PI) theta[irz] -= 2 * M_PI;
-      double c0, c1;
-      its += Solve(torso_dofs, std::max(3, options.torso_iterations + 1), &c0, &c1);
-      if (h == 0 && cost_begin) *cost_begin = c0;
-      if (c1 < best_cost) best_cost = c1, best = theta;
-    }
-    // Silhouettes barely tell front from back: fit all DoFs from the best heading and from the
-    // opposite one, and keep the better (the knees and elbows bend one way only).
-    Eigen::VectorXd flipped = best;
-    flipped[irz] = std::remainder(best[irz] + M_PI, 2 * M_PI);
+    const int irz = space.Find("root_rz");
+    const std::vector<HeadingFit> headings = FitHeadings(c, cost_begin, &its);
+    // Silhouettes barely tell front from back: the best heading and the best one facing the
+    // other way (more than 90 degrees from it) both go on (the knees and elbows bend one way
+    // only, so the full fit can tell them apart).
+    std::vector<Eigen::VectorXd> best_two = {headings[0].theta};
+    for (const HeadingFit& h : headings)
+      if (std::abs(std::remainder(h.theta[irz] - headings[0].theta[irz], 2 * M_PI)) > M_PI / 2) {
+        best_two.push_back(h.theta);
+        break;
+      }
     double final_cost = std::numeric_limits<double>::infinity();
-    Eigen::VectorXd final_theta = best;
-    // Each heading with the template's own arms and with both arms hanging (people mostly
-    // stand with their arms down; an arm started far from its place can settle crossed over to
-    // the other side, the chest twisted to suit it).
-    std::vector<Eigen::VectorXd> starts = {best, flipped};
-    if (options.hidden_arm_share > 0)
-      for (const Eigen::VectorXd& heading : {best, flipped})
+    Eigen::VectorXd final_theta = best_two[0];
+    // Each heading as fitted and with both arms hanging (people mostly stand with their arms
+    // down; an arm started far from its place can settle crossed over to the other side, the
+    // chest twisted to suit it).
+    // And with the legs swapped: a fit from straight legs can settle with the stride mirrored
+    // (the back leg forward), which the silhouettes only undo from the other side.
+    std::vector<Eigen::VectorXd> starts;
+    for (const Eigen::VectorXd& heading : best_two) {
+      starts.push_back(heading);
+      starts.push_back(SwapSides(heading, false, true));
+      if (options.hidden_arm_share > 0)
         starts.push_back(WithArmStart(WithArmStart(heading, 0, 0, 45, 10), 1, 0, 45, 10));
+    }
     for (const Eigen::VectorXd& start : starts) {
       theta = start;
       double c0, c1;

@@ -38,6 +38,42 @@ TEST(PoseTracker, InitializesFromTheVisualHull) {
   EXPECT_NEAR(std::remainder(heading - truth[tracker.space().Find("root_rz")], 2 * M_PI), 0, 0.2);
 }
 
+// A walker in mid-stride (thighs 60 degrees apart, knees bent, arms swinging against the legs)
+// at headings between the search's 30-degree steps: the initialization must find the heading.
+// A torso-only ranking of the headings fails here (the legs' misfit dominates every heading's
+// cost alike); the full fit per heading does not.
+TEST(PoseTracker, InitializesAStrideAtAnyHeading) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  for (const double heading_deg : {20.0, 110.0, 200.0, 290.0}) {
+    PoseTracker tracker(body, rig.cameras, TrackerOptions());
+    const PoseSpace& space = tracker.space();
+    Eigen::VectorXd truth = space.Zero();
+    const Eigen::VectorXd standing = MotionParams(space, 0);
+    for (const char* t : {"root_tx", "root_ty", "root_tz"}) truth[space.Find(t)] = standing[space.Find(t)];
+    truth[space.Find("root_rz")] = std::remainder(heading_deg * M_PI / 180, 2 * M_PI);
+    const std::pair<const char*, double> stride_deg[] = {
+        {"left_hip_flex", 35},       {"right_hip_flex", -25},      {"left_knee_flex", 15},
+        {"right_knee_flex", 45},     {"left_shoulder_flex", -25}, {"right_shoulder_flex", 30},
+        {"left_elbow_flex", 20},     {"right_elbow_flex", 35}};
+    for (const auto& [name, deg] : stride_deg) truth[space.Find(name)] = deg * M_PI / 180;
+    const Pose pose = space.ToPose(truth);
+    const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, pose));
+    ASSERT_EQ(s.termination, "initialized") << s.BriefReport();
+    // A wrong heading puts the shoulders and hips 0.2-0.4 m off; a right one leaves the limbs
+    // within a few centimetres (they start from rest or hanging).
+    constexpr double kMaxHeadingError = 0.25;  // rad, under one search step (0.52)
+    constexpr double kMaxInitJointError = 0.05;
+    const double heading = tracker.params()[space.Find("root_rz")];
+    EXPECT_NEAR(std::remainder(heading - truth[space.Find("root_rz")], 2 * M_PI), 0,
+                kMaxHeadingError)
+        << heading_deg << " deg";
+    EXPECT_LT(MeanJointError(tracker.Joints(), JointPositions(body.skeleton, pose)),
+              kMaxInitJointError)
+        << heading_deg << " deg";
+  }
+}
+
 // Tracks 12 frames of the test motion with 7 of the 8 cameras and checks the joint error, the
 // IoU per camera and the held-out camera's IoU against the targets.
 void ExpectTracksWithinTheTargets(const TrackerOptions& options) {
