@@ -25,7 +25,7 @@ void OnSignal(int) { g_stop = true; }
 
 struct ConsoleArgs {
   ConsoleOptions options;
-  std::string codec = "ffv1";
+  std::string codec = "ffvhuff";
 };
 
 /// Runs `mvcap <command_line>` in-process for the page (calibrate), returning its error line.
@@ -78,8 +78,10 @@ void RegisterConsoleCommand(CLI::App& app) {
   cmd->add_option("--listen", a->options.listen, "Address to bind (default 127.0.0.1: this machine only)");
   cmd->add_option("--token", a->options.token, "Access token (default: a random one, printed in the URL)");
   cmd->add_option("--record-dir", a->options.record_dir, "Folder under which recorded takes are created");
-  cmd->add_option("--codec", a->codec, "Recording codec: ffv1, mjpeg or raw")
-      ->check(CLI::IsMember({"ffv1", "mjpeg", "raw"}));
+  cmd->add_option("--codec", a->codec,
+                  "Recording codec: ffvhuff (default; lossless, cheapest to encode), ffv1 (lossless, "
+                  "smallest, ~5x the CPU), mjpeg or raw")
+      ->check(CLI::IsMember({"ffvhuff", "ffv1", "mjpeg", "raw"}));
   cmd->add_option("--board", a->options.board, "board.yaml for the calibration view");
   cmd->add_option("--scan", a->options.scan, "Scan for the marker placement view (with --template-skin)");
   cmd->add_option("--template-skin", a->options.template_skin, "Skinned template (.json) for the marker placement view");

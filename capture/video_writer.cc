@@ -34,6 +34,7 @@ const char* VideoCodecName(VideoCodec codec) {
     case VideoCodec::kFfv1: return "ffv1";
     case VideoCodec::kMjpeg: return "mjpeg";
     case VideoCodec::kRaw: return "raw";
+    case VideoCodec::kFfvhuff: return "ffvhuff";
   }
   return "?";
 }
@@ -42,6 +43,7 @@ std::optional<VideoCodec> ParseVideoCodec(const std::string& name) {
   if (name == "ffv1") return VideoCodec::kFfv1;
   if (name == "mjpeg") return VideoCodec::kMjpeg;
   if (name == "raw") return VideoCodec::kRaw;
+  if (name == "ffvhuff") return VideoCodec::kFfvhuff;
   return std::nullopt;
 }
 
@@ -61,7 +63,6 @@ struct VideoWriter::Impl {
   AVStream* stream = nullptr;
   AVFrame* frame = nullptr;
   AVPacket* packet = nullptr;
-  cv::Mat converted;
   int64_t first_timestamp_ns = 0;
   int64_t last_pts = -1;
   int64_t frames = 0;
@@ -150,6 +151,9 @@ std::unique_ptr<VideoWriter> VideoWriter::Open(const std::string& path, int widt
   } else if (options.codec == VideoCodec::kRaw) {
     codec_id = AV_CODEC_ID_RAWVIDEO;
     pix_fmt = d.gray ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_BGR24;
+  } else if (options.codec == VideoCodec::kFfvhuff) {
+    codec_id = AV_CODEC_ID_FFVHUFF;
+    pix_fmt = d.gray ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_GBRP;
   }
   const AVCodec* encoder = avcodec_find_encoder(codec_id);
   if (!encoder) return fail(std::string("no encoder ") + VideoCodecName(options.codec), 0);
@@ -168,6 +172,13 @@ std::unique_ptr<VideoWriter> VideoWriter::Open(const std::string& path, int widt
   if (options.codec == VideoCodec::kFfv1) {
     av_opt_set_int(d.codec->priv_data, "slicecrc", 1, 0);  // per-slice CRC: damage is detected
     d.codec->level = 3;
+  }
+  if (options.codec == VideoCodec::kFfvhuff) {
+    // Per-frame Huffman tables adapted to the frames so far (each frame still carries its own
+    // tables and decodes alone) and the median predictor on planar G, B, R: the cheapest
+    // lossless setting measured (bench/console_bench_recording), 0.7x the size of fixed tables.
+    av_opt_set_int(d.codec->priv_data, "context", 1, 0);
+    av_opt_set(d.codec->priv_data, "pred", "median", 0);
   }
   if (options.codec == VideoCodec::kMjpeg) {
     const int q = 1 + (100 - options.mjpeg_quality) * 30 / 99;  // 100 -> 1, 1 -> 31
@@ -249,9 +260,17 @@ bool VideoWriter::Write(const cv::Mat& image, int64_t timestamp_ns, std::string*
     }
   } else if (d.gray || d.options.codec == VideoCodec::kRaw) {
     copy_plane(image, f->data[0], f->linesize[0]);
+  } else if (d.options.codec == VideoCodec::kFfvhuff) {
+    // Interleaved B, G, R -> the encoder's planes G (0), B (1), R (2), in one pass.
+    cv::Mat planes[3];
+    for (int p = 0; p < 3; ++p)
+      planes[p] = cv::Mat(d.height, d.width, CV_8UC1, f->data[p], static_cast<size_t>(f->linesize[p]));
+    const int from_to[] = {0, 1, 1, 0, 2, 2};
+    cv::mixChannels(&image, 1, planes, 3, from_to, 3);
   } else {
-    cv::cvtColor(image, d.converted, cv::COLOR_BGR2BGRA);
-    copy_plane(d.converted, f->data[0], f->linesize[0]);
+    // BGR -> BGRA straight into the encoder's frame (one pass, no intermediate image).
+    cv::Mat bgra(d.height, d.width, CV_8UC4, f->data[0], static_cast<size_t>(f->linesize[0]));
+    cv::cvtColor(image, bgra, cv::COLOR_BGR2BGRA);
   }
   if (d.frames == 0 && d.last_pts < 0) d.first_timestamp_ns = timestamp_ns;
   int64_t pts = (timestamp_ns - d.first_timestamp_ns) / 1000000;

@@ -95,6 +95,16 @@ TEST(Recorder, Ffv1ColorTakeReadsBackFrameExact) {
   ExpectTakeMatches(dir.path(), 2, 20, true, 0.0);
 }
 
+// The console's default codec: lossless through the take reader for grey and colour.
+TEST(Recorder, FfvhuffTakeReadsBackFrameExact) {
+  TempDir dir("rec_ffvhuff");
+  RecordSynthetic(dir.path(), 2, 20, false, Blocking(VideoCodec::kFfvhuff));
+  ExpectTakeMatches(dir.path(), 2, 20, false, 0.0);
+  TempDir dir_color("rec_ffvhuffc");
+  RecordSynthetic(dir_color.path(), 2, 20, true, Blocking(VideoCodec::kFfvhuff));
+  ExpectTakeMatches(dir_color.path(), 2, 20, true, 0.0);
+}
+
 TEST(Recorder, RawTakeReadsBackFrameExact) {
   TempDir dir("rec_raw");
   RecordSynthetic(dir.path(), 1, 20, false, Blocking(VideoCodec::kRaw));

@@ -63,7 +63,7 @@ TEST(VideoWriter, CountsPacketsOfCompleteFile) {
 TEST(VideoWriter, FileCutAtAnyByteReadsUpToLastCompleteFrame) {
   TempDir dir("vw_cut");
   const std::string full = dir / "full.mkv";
-  for (VideoCodec codec : {VideoCodec::kFfv1, VideoCodec::kRaw}) {
+  for (VideoCodec codec : {VideoCodec::kFfv1, VideoCodec::kRaw, VideoCodec::kFfvhuff}) {
     WriteVideo(full, 20, codec);
     std::ifstream in(full, std::ios::binary);
     const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -137,7 +137,7 @@ TEST(VideoWriter, BitExactOutputIsReproducible) {
 }
 
 TEST(VideoCodec, ParsesNames) {
-  for (VideoCodec c : {VideoCodec::kFfv1, VideoCodec::kMjpeg, VideoCodec::kRaw})
+  for (VideoCodec c : {VideoCodec::kFfv1, VideoCodec::kMjpeg, VideoCodec::kRaw, VideoCodec::kFfvhuff})
     EXPECT_EQ(ParseVideoCodec(VideoCodecName(c)), c);
   EXPECT_FALSE(ParseVideoCodec("h264"));
 }

@@ -1,16 +1,17 @@
 // Load: 8 cameras replayed at 25 fps while the page shows them at its default refresh (10 Hz,
 // 240 px tiles): the console's own CPU time with the page closed and open, and the recorder's
-// drops over a 10 s take recorded first with the page closed (through the API from node), then
-// with it open, at the same machine load. Prints the figures; asserts that both takes are
-// consistent and, when the machine is quiet (1-minute load average below the number of cores),
-// that nothing dropped with the page open.
+// drops over a take (MVCAP_LOAD_SECONDS, default 10 s) recorded first with the page closed
+// (through the API from node), then with it open, at the same machine load, with the console's
+// CPU seconds per frame of each take (replay, encoding and page together: load-independent).
+// Prints the figures; asserts that both takes are consistent and, when the machine is quiet
+// (1-minute load average below the number of cores), that nothing dropped with the page open.
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import { check, out, sleep, testdata, withConsole, kPageLoadTimeoutMs } from './harness.mjs';
 
 const kWindowMs = 15000;
-const kRecordSeconds = 10;
+const kRecordSeconds = Number(process.env.MVCAP_LOAD_SECONDS || 10);
 const recordDir = path.join(out, 'load_records');
 fs.rmSync(recordDir, { recursive: true, force: true });
 fs.mkdirSync(recordDir, { recursive: true });
@@ -31,12 +32,21 @@ async function cpuShare(pid) {
 // resolves to its last_take status.
 async function recordWithoutPage(c, name) {
   const headers = { 'X-Mvcap-Token': c.token };
+  const cpu0 = cpuSeconds(c.proc.pid);
   await fetch(`${c.origin}/api/live/record`, { method: 'POST', headers, body: JSON.stringify({ name, seconds: kRecordSeconds }) });
   for (;;) {
     await sleep(500);
     const s = await (await fetch(`${c.origin}/api/live/status`, { headers })).json();
-    if (!s.recording.active && s.last_take && s.last_take.name === name) return s.last_take;
+    if (!s.recording.active && s.last_take && s.last_take.name === name)
+      return { ...s.last_take, cpu_s: cpuSeconds(c.proc.pid) - cpu0 };
   }
+}
+
+// The console's CPU over the take per frame the cameras delivered (written or dropped).
+function cpuPerFrame(take) {
+  const frames = take.cameras.reduce((a, cam) => a + cam.written + cam.dropped, 0);
+  return `${(1000 * take.cpu_s / frames).toFixed(2)} ms CPU per frame (${take.cpu_s.toFixed(1)} s over ${take.wall_s.toFixed(1)} s: ` +
+         `${(100 * take.cpu_s / take.wall_s).toFixed(0)}% of a core)`;
 }
 
 function drops(take) {
@@ -50,7 +60,7 @@ await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', r
   const closed = await cpuShare(c.proc.pid);
   const closedTake = await recordWithoutPage(c, 'load_closed');
   const loadClosed = os.loadavg()[0];
-  console.log(`FIGURES: page closed: recorder over ${kRecordSeconds} s: ${drops(closedTake)}; load average ${loadClosed.toFixed(1)}`);
+  console.log(`FIGURES: page closed: recorder over ${kRecordSeconds} s: ${drops(closedTake)}; ${cpuPerFrame(closedTake)}; load average ${loadClosed.toFixed(1)}`);
   await page.goto(c.url, { timeout: kPageLoadTimeoutMs });
   await page.waitForFunction(() => window.mvcap && window.mvcap.ready, null, { polling: 500, timeout: 180000 });
   const shown0 = await page.evaluate(() => window.mvcap.live.shown.reduce((a, b) => a + b, 0));
@@ -59,18 +69,19 @@ await withConsole(['--camera', `take:${testdata}/performance`, '--record-dir', r
   const tileRate = (shown1 - shown0) / 8 / (kWindowMs / 1000);
   console.log(`FIGURES: console CPU ${(100 * closed).toFixed(0)}% of a core with the page closed, ${(100 * open).toFixed(0)}% with it open (tiles refreshed ${tileRate.toFixed(1)} Hz each)`);
   // Recording through the API from the page (the live test drives the buttons).
+  const cpuOpen0 = cpuSeconds(c.proc.pid);
   await page.evaluate((s) => fetch(`/api/live/record?token=${new URLSearchParams(location.search).get('token')}`,
     { method: 'POST', body: JSON.stringify({ name: 'load', seconds: s }) }), kRecordSeconds);
   await page.waitForFunction(() => {
     const s = window.mvcap.live.status;
     return s && !s.recording.active && s.last_take && s.last_take.name === 'load';
   }, null, { polling: 500, timeout: 120000 });
-  const last = await page.evaluate(() => window.mvcap.live.status.last_take);
+  const last = { ...(await page.evaluate(() => window.mvcap.live.status.last_take)), cpu_s: cpuSeconds(c.proc.pid) - cpuOpen0 };
   const dropped = last.cameras.reduce((a, cam) => a + cam.dropped, 0);
   const loadAfter = os.loadavg()[0];
   console.log(`FIGURES: console CPU ${(100 * closed).toFixed(0)}% of a core with the page closed, ${(100 * open).toFixed(0)}% with it open ` +
               `(tiles refreshed ${tileRate.toFixed(1)} Hz each); recorder over ${kRecordSeconds} s: page closed ${drops(closedTake)}, ` +
-              `page open ${drops(last)}; load average ${loadBefore.toFixed(1)} -> ${loadClosed.toFixed(1)} -> ${loadAfter.toFixed(1)} on ${os.cpus().length} cores`);
+              `page open ${drops(last)}; console CPU per frame: page closed ${cpuPerFrame(closedTake)}, page open ${cpuPerFrame(last)}; load average ${loadBefore.toFixed(1)} -> ${loadClosed.toFixed(1)} -> ${loadAfter.toFixed(1)} on ${os.cpus().length} cores`);
   for (const take of [closedTake, last])
     for (const cam of take.cameras) check(cam.written + cam.dropped === kRecordSeconds * 25, `${take.name} ${cam.name}: written + dropped = ${kRecordSeconds * 25}`);
   if (Math.max(loadBefore, loadAfter) < os.cpus().length) check(dropped === 0, 'no drops on the quiet machine');
