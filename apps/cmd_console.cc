@@ -79,8 +79,8 @@ void RegisterConsoleCommand(CLI::App& app) {
   cmd->add_option("--token", a->options.token, "Access token (default: a random one, printed in the URL)");
   cmd->add_option("--record-dir", a->options.record_dir, "Folder under which recorded takes are created");
   cmd->add_option("--codec", a->codec,
-                  "Recording codec: ffvhuff (default; lossless, cheapest to encode), ffv1 (lossless, "
-                  "smallest, ~5x the CPU), mjpeg or raw")
+                  "Recording codec: ffvhuff (default; lossless, a third of FFV1's CPU), ffv1 (lossless, "
+                  "2-3x smaller), mjpeg or raw")
       ->check(CLI::IsMember({"ffvhuff", "ffv1", "mjpeg", "raw"}));
   cmd->add_option("--board", a->options.board, "board.yaml for the calibration view");
   cmd->add_option("--scan", a->options.scan, "Scan for the marker placement view (with --template-skin)");
