@@ -26,6 +26,7 @@ void OnSignal(int) { g_stop = true; }
 struct ConsoleArgs {
   ConsoleOptions options;
   std::string codec = "ffvhuff";
+  int queue_mb = 1024;
 };
 
 /// Runs `mvcap <command_line>` in-process for the page (calibrate), returning its error line.
@@ -46,6 +47,7 @@ std::string RunStage(const std::string& command_line) {
 
 void Run(ConsoleArgs& a) {
   a.options.recorder.codec = *ParseVideoCodec(a.codec);
+  a.options.record_queue_bytes = int64_t{a.queue_mb} << 20;
   std::string error;
   auto console = ConsoleServer::Create(a.options, RunStage, &error);
   if (!console) throw CommandError{error};
@@ -82,6 +84,10 @@ void RegisterConsoleCommand(CLI::App& app) {
                   "Recording codec: ffvhuff (default; lossless, a third of FFV1's CPU), ffv1 (lossless, "
                   "2-3x smaller), mjpeg or raw")
       ->check(CLI::IsMember({"ffvhuff", "ffv1", "mjpeg", "raw"}));
+  cmd->add_option("--queue-mb", a->queue_mb,
+                  "Memory for frames waiting to be encoded while recording, all cameras, MiB "
+                  "(each camera's queue: its share, 2-10 s of frames)")
+      ->check(CLI::Range(0, 1 << 20));
   cmd->add_option("--board", a->options.board, "board.yaml for the calibration view");
   cmd->add_option("--scan", a->options.scan, "Scan for the marker placement view (with --template-skin)");
   cmd->add_option("--template-skin", a->options.template_skin, "Skinned template (.json) for the marker placement view");

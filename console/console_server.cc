@@ -157,6 +157,7 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
     live.camera_specs = options.camera_specs;
     live.record_dir = options.record_dir;
     live.recorder = options.recorder;
+    live.queue_budget_bytes = options.record_queue_bytes;
     d->live = LiveSession::Open(live, error);
     if (!d->live) return nullptr;
   }

@@ -24,6 +24,8 @@ struct ConsoleOptions {
   std::vector<std::string> folders;
   std::string record_dir = ".";      ///< recorded takes go to record_dir/<name>
   RecorderOptions recorder;          ///< codec, queue for recording
+  /// Memory the recorder's queues may hold while recording, bytes (LiveSessionOptions).
+  int64_t record_queue_bytes = int64_t{1} << 30;
   std::string board;                 ///< board.yaml for the calibration view ("" : none)
   /// The rig the reviewed results were tracked with ("": <results>/calibration/rig.yaml).
   std::string rig;

@@ -40,6 +40,21 @@ void LiveSessionOptions::Check() const {
   if (record_dir.empty()) throw std::invalid_argument("LiveSessionOptions: empty record_dir");
   if (status_interval_ms < 10) throw std::invalid_argument("LiveSessionOptions: status_interval_ms < 10");
   recorder.Check();
+  if (queue_budget_bytes < 0) throw std::invalid_argument("LiveSessionOptions: queue_budget_bytes < 0");
+  if (!(max_queue_seconds > 0)) throw std::invalid_argument("LiveSessionOptions: max_queue_seconds <= 0");
+}
+
+int RecorderQueueCapacity(const std::vector<RecorderCamera>& cameras,
+                          const LiveSessionOptions& options) {
+  const int floor = options.recorder.queue_capacity;
+  if (cameras.empty()) return floor;
+  double capacity = 1e9;
+  for (const RecorderCamera& c : cameras) {
+    const double frame_bytes = double(c.width) * c.height * (c.pixel_format == "bgr8" ? 3 : 1);
+    const double by_memory = double(options.queue_budget_bytes) / (cameras.size() * frame_bytes);
+    capacity = std::min({capacity, by_memory, options.max_queue_seconds * c.fps});
+  }
+  return std::max(floor, static_cast<int>(capacity));
 }
 
 double ProcessCpuSeconds() {
@@ -112,6 +127,7 @@ void LiveSession::RunOnce() {
   const std::string dir = name.empty() ? "" : (fs::path(options_.record_dir) / name).string();
   if (!name.empty()) {
     RecorderOptions ro = options_.recorder;
+    ro.queue_capacity = RecorderQueueCapacity(cameras, options_);
     ro.source = "import";
     ro.clock = sources_.empty() ? "device" : sources_[0]->clock();
     std::string error;

@@ -26,12 +26,25 @@ struct LiveSessionOptions {
   /// Folder under which recorded takes are created (one sub-folder per take name).
   std::string record_dir = ".";
   RecorderOptions recorder;
+  /// Memory the recorder's queues may hold, all cameras together, bytes: each camera's
+  /// queue_capacity is raised to its share of this (never above max_queue_seconds of frames,
+  /// never below recorder.queue_capacity), so that a starved encoder catches up instead of
+  /// dropping. 1 GiB is 10 s for 8 cameras of 480x360 BGR, 2 s (the floor) at 2 MP.
+  int64_t queue_budget_bytes = int64_t{1} << 30;
+  double max_queue_seconds = 10;  ///< upper bound of a camera's queue, seconds of frames
   TriggerMode trigger = TriggerMode::kFree;
   double trigger_rate_hz = 25;
   int status_interval_ms = 1000;  ///< how often the status is refreshed, ms
   /// Throws std::invalid_argument naming the field when out of range.
   void Check() const;
 };
+
+/// Frames each camera's recorder queue holds for `cameras` (sizes, formats, fps) under
+/// `options`' memory budget: min(budget / (cameras x frame bytes), max_queue_seconds x fps),
+/// at least options.recorder.queue_capacity. The smallest over the cameras; frame bytes are
+/// width x height x 3 for bgr8, x 1 otherwise.
+int RecorderQueueCapacity(const std::vector<RecorderCamera>& cameras,
+                          const LiveSessionOptions& options);
 
 class LiveSession {
  public:

@@ -102,5 +102,26 @@ TEST(LiveSession, ReportsACameraThatStops) {
   fs::remove_all(take);
 }
 
+// The recorder's queues hold what the memory budget allows, between the recorder's own floor
+// and max_queue_seconds of frames, sized by the largest camera.
+TEST(RecorderQueueCapacity, SplitsTheMemoryBudgetBetweenFloorAndCeiling) {
+  LiveSessionOptions options;
+  options.recorder.queue_capacity = 50;
+  options.max_queue_seconds = 10;
+  const int64_t kFrameBytes = 480 * 360 * 3;
+  const std::vector<RecorderCamera> eight(8, RecorderCamera{"c", 480, 360, 25.0, "bgr8"});
+  options.queue_budget_bytes = 8 * 100 * kFrameBytes;  // room for 100 frames per camera
+  EXPECT_EQ(RecorderQueueCapacity(eight, options), 100);
+  options.queue_budget_bytes = int64_t{1} << 40;  // plenty: the 10 s ceiling
+  EXPECT_EQ(RecorderQueueCapacity(eight, options), 250);
+  options.queue_budget_bytes = 8 * 10 * kFrameBytes;  // too little: the floor
+  EXPECT_EQ(RecorderQueueCapacity(eight, options), 50);
+  // A 2 MP colour camera beside small grey ones sets every camera's queue.
+  std::vector<RecorderCamera> mixed(3, RecorderCamera{"g", 640, 480, 25.0, "mono8"});
+  mixed.push_back({"big", 1920, 1080, 25.0, "bgr8"});
+  options.queue_budget_bytes = int64_t{4} * 120 * 1920 * 1080 * 3;
+  EXPECT_EQ(RecorderQueueCapacity(mixed, options), 120);
+}
+
 }  // namespace
 }  // namespace mvcap
