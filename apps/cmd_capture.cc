@@ -43,6 +43,7 @@ struct CaptureArgs {
   double gain = -1;
   int packet_size = 0;
   bool no_resend = false;
+  std::string gige_socket = "packet";
   std::string clock = "device";
   int queue = 50;
   bool block = false;
@@ -92,6 +93,9 @@ void Run(const CaptureArgs& a) {
   settings.packet_resend = !a.no_resend;
   settings.packet_size = a.packet_size;
   settings.clock = a.clock;
+  std::string socket_error;
+  if (!ParseGigeSocket(a.gige_socket, &settings.packet_socket, &socket_error))
+    throw CLI::ValidationError("--gige-socket", socket_error);
   std::vector<std::unique_ptr<FrameSource>> sources;
   std::string error;
   for (const std::string& spec : a.cameras)
@@ -167,6 +171,10 @@ void RegisterCaptureCommand(CLI::App& app) {
   cmd->add_option("--exposure-us", args->exposure_us, "Exposure time, us");
   cmd->add_option("--gain", args->gain, "Gain (camera units, usually dB)");
   cmd->add_option("--packet-size", args->packet_size, "GigE Vision packet size, bytes");
+  cmd->add_option("--gige-socket", args->gige_socket,
+                  "GigE Vision receive path: packet (Aravis's packet socket, default) or udp "
+                  "(measured better for many free-running cameras on a loaded host)")
+      ->check(CLI::IsMember({"packet", "udp"}));
   cmd->add_flag("--no-resend", args->no_resend, "Do not ask GigE Vision cameras to resend packets");
   cmd->add_option("--clock", args->clock, "Timestamps: device or host-monotonic")
       ->check(CLI::IsMember({"device", "host-monotonic"}));

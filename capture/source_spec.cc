@@ -27,6 +27,15 @@ bool ParseSourceSpec(const std::string& spec, std::string* kind, std::string* ad
   return true;
 }
 
+bool ParseGigeSocket(const std::string& text, bool* packet_socket, std::string* error) {
+  if (text != "packet" && text != "udp") {
+    if (error) *error = "GigE Vision socket '" + text + "': expected packet or udp";
+    return false;
+  }
+  *packet_socket = text == "packet";
+  return true;
+}
+
 bool OpenSources(const std::string& spec, const SourceSettings& settings,
                  std::vector<std::unique_ptr<FrameSource>>* sources, std::string* error) {
   std::string kind, address;
@@ -56,6 +65,7 @@ bool OpenSources(const std::string& spec, const SourceSettings& settings,
     options.packet_resend = settings.packet_resend;
     options.packet_size = settings.packet_size;
     options.clock = settings.clock;
+    options.packet_socket = settings.packet_socket;
     auto source = AravisSource::Open(options, error);
     if (!source) return false;
     sources->push_back(std::move(source));

@@ -24,7 +24,15 @@ struct SourceSettings {
   bool packet_resend = true;           ///< GigE Vision
   int packet_size = 0;                 ///< GigE Vision, bytes
   std::string clock = "device";        ///< "device" or "host-monotonic"
+  /// GigE Vision receive path: Aravis's packet socket (true, its default as root) or a UDP
+  /// socket (false); AravisSourceOptions::packet_socket, capture/README.md "Capture under load".
+  bool packet_socket = true;
 };
+
+/// Parses the GigE Vision receive path of `mvcap capture --gige-socket`: "packet" (Aravis's
+/// packet socket) sets *packet_socket true, "udp" false. Anything else returns false with a
+/// message naming the value and the two choices; *packet_socket is then unchanged.
+bool ParseGigeSocket(const std::string& text, bool* packet_socket, std::string* error);
 
 /// Splits "kind:rest". Returns false with a message for an unknown kind or an empty rest.
 bool ParseSourceSpec(const std::string& spec, std::string* kind, std::string* address,

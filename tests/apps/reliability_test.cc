@@ -46,6 +46,8 @@ TEST(Usage, OutOfRangeOptionsExitTwoBeforeAnyWork) {
       {{"texture", "--take", take, "--rig", rig, "--mesh-seq", seq.string(), "--static", "--dynamic", "--out",
         out.string()}, "--static"},
       {{"board", "--board", kTestdata + "/board.yaml", "--dpi", "0", "--out", (out / "b.png").string()}, "--dpi"},
+      {{"capture", "--camera", "take:" + take, "--gige-socket", "tcp", "--frames", "2", "--out", out.string()},
+       "--gige-socket"},
   };
   for (const Case& c : cases) {
     const RunResult r = Mvcap(c.args, dir);
@@ -56,6 +58,21 @@ TEST(Usage, OutOfRangeOptionsExitTwoBeforeAnyWork) {
     // Before any work: no detection, tracking or deformation started, nothing written.
     EXPECT_EQ(r.out.find("detecting"), std::string::npos) << r.out;
     EXPECT_FALSE(fs::exists(out));
+  }
+  fs::remove_all(dir);
+}
+
+// Both receive paths are accepted by the parser; a take source ignores the choice, so both
+// record the same two framesets.
+TEST(Usage, CaptureAcceptsBothGigeSockets) {
+  const fs::path dir = Scratch("gige_socket");
+  for (const std::string socket : {"packet", "udp"}) {
+    SCOPED_TRACE(socket);
+    const fs::path out = dir / socket;
+    const RunResult r = Mvcap({"capture", "--camera", "take:" + kTestdata + "/performance", "--gige-socket", socket,
+                               "--frames", "2", "--out", out.string()}, dir);
+    EXPECT_EQ(r.status, 0) << r.err << r.out;
+    EXPECT_TRUE(fs::exists(out / "take.json")) << r.err;
   }
   fs::remove_all(dir);
 }

@@ -1,6 +1,6 @@
 mvcap_add_test(NAME capture/take SRCS take_test.cc LINK mvcap::capture opencv_imgproc opencv_videoio)
 # Frame sources, synchronizer, recorder (quick tests need no camera and no root).
-foreach(name frame_id_tracker synchronizer video_writer recorder v4l2_format capture_session)
+foreach(name frame_id_tracker synchronizer video_writer recorder v4l2_format capture_session source_spec)
   mvcap_add_test(NAME capture/${name} SRCS ${name}_test.cc
     LINK mvcap::capture opencv_imgproc opencv_imgcodecs opencv_videoio nlohmann_json::nlohmann_json)
 endforeach()
