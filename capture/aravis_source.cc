@@ -108,13 +108,14 @@ struct AravisSource::Impl {
     }
   }
   void StopAcquisition() {
-    if (!started) return;
-    started = false;
-    GError* error = nullptr;
-    if (!dead) arv_camera_stop_acquisition(camera, &error);
-    if (error) {
-      spdlog::debug("{}: stop acquisition: {}", name, error->message);
-      g_clear_error(&error);
+    if (started) {
+      started = false;
+      GError* error = nullptr;
+      if (!dead) arv_camera_stop_acquisition(camera, &error);
+      if (error) {
+        spdlog::debug("{}: stop acquisition: {}", name, error->message);
+        g_clear_error(&error);
+      }
     }
     if (stream) {
       final_underruns = static_cast<int64_t>(StreamInfo(stream, "n_underruns"));
@@ -245,9 +246,9 @@ std::string AravisSource::clock() const { return impl_->options.clock; }
 std::string AravisSource::serial() const { return impl_->serial; }
 std::string AravisSource::device_id() const { return impl_->device_id; }
 
-bool AravisSource::Start(std::string* error) {
+bool AravisSource::Prepare(std::string* error) {
   Impl& d = *impl_;
-  if (d.started) return true;
+  if (d.stream) return true;
   GError* gerror = nullptr;
   if (d.is_gv)
     arv_camera_gv_set_stream_options(d.camera, d.options.packet_socket
@@ -267,6 +268,14 @@ bool AravisSource::Start(std::string* error) {
   }
   for (int i = 0; i < d.options.num_buffers; ++i)
     arv_stream_push_buffer(d.stream, arv_buffer_new(d.payload, nullptr));
+  return true;
+}
+
+bool AravisSource::Start(std::string* error) {
+  Impl& d = *impl_;
+  if (d.started) return true;
+  if (!Prepare(error)) return false;
+  GError* gerror = nullptr;
   {
     std::lock_guard<std::mutex> lock(d.stats_mutex);
     d.stats = SourceStats();

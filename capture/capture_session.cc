@@ -128,22 +128,20 @@ std::vector<std::unique_ptr<Worker>> MakeWorkers(const std::vector<FrameSource*>
   return workers;
 }
 
-/// Starts every source. A source that fails to start ends the run before anything is recorded:
-/// the ones started are stopped, the recorder closed, and `summary` says why; returns false.
+/// Prepares every source, then starts every source: no camera streams while another one's
+/// stream is being set up (FrameSource::Prepare). A source that fails to prepare or start ends
+/// the run before anything is recorded: every source is stopped, the recorder closed, and
+/// `summary` says why; returns false.
 bool StartSources(const std::vector<FrameSource*>& sources, Recorder* recorder,
                   CaptureSummary* summary) {
-  const int n = static_cast<int>(sources.size());
-  int started = 0;
-  for (; started < n; ++started) {
-    std::string error;
-    if (!sources[started]->Start(&error)) {
-      summary->termination = "start failed";
-      summary->error = error;
-      break;
-    }
-  }
-  if (started == n) return true;
-  for (int c = 0; c < started; ++c) sources[c]->Stop();
+  std::string error;
+  bool ok = true;
+  for (FrameSource* source : sources) ok = ok && source->Prepare(&error);
+  for (FrameSource* source : sources) ok = ok && source->Start(&error);
+  if (ok) return true;
+  summary->termination = "start failed";
+  summary->error = error;
+  for (FrameSource* source : sources) source->Stop();
   if (recorder) recorder->Close(nullptr);
   return false;
 }

@@ -52,7 +52,16 @@ class FrameSource {
   /// Clock of Frame::timestamp_ns: "device", "host-monotonic" or a take's clock.
   virtual std::string clock() const = 0;
 
-  /// Starts acquisition. Returns false with one line naming the camera on failure.
+  /// Gets ready to start without sending frames yet (a GigE Vision camera's stream socket and
+  /// buffers), so that a run can prepare every camera before any of them streams. Start()
+  /// prepares a source not prepared yet; Stop() releases what Prepare() made. Returns false
+  /// with one line naming the camera on failure. Sources with nothing to prepare return true.
+  virtual bool Prepare(std::string* error) {
+    (void)error;
+    return true;
+  }
+  /// Starts acquisition (after Prepare(), which it calls when not done yet). Returns false with
+  /// one line naming the camera on failure.
   virtual bool Start(std::string* error) = 0;
   /// Waits up to `timeout_ms` for the next frame. The returned image is a new buffer (never one
   /// an earlier Frame still shares), so frames can be queued without copying. Never throws on expected failures: a timeout,

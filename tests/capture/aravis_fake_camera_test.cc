@@ -91,7 +91,44 @@ void ExpectConsistentTake(const std::string& dir, const CaptureSummary& summary)
   }
 }
 
+// Aravis's fake camera starts its frame counter at 65400 ("to trigger circular counter bugs
+// sooner"), so its first frame is 65401 and ids wrap from 65535 to 1.
+constexpr int64_t kFakeFirstFrameId = 65401;
+// How many frames the fake camera made before frame `id`; -1 stays -1.
+int64_t FakeFrameIndex(int64_t id) {
+  if (id < 0) return -1;
+  return id >= kFakeFirstFrameId ? id - kFakeFirstFrameId : id + (65535 - kFakeFirstFrameId);
+}
+
 }  // namespace
+
+// RunCapture prepares every camera's stream before any camera starts (FrameSource::Prepare).
+// Measured with 8 packet-socket cameras at load 18-26 (capture/README.md, "Capture under
+// load"): started one after another, some cameras lost their first 2-94 frames in every take;
+// prepared together, all but 3 of 24 delivered from their first frame. Here: every camera of
+// three takes reaches its last frame, none stalls; the first frame of each is printed.
+TEST(CaptureSession, PacketSocketCamerasPreparedTogetherAllDeliver) {
+  constexpr int kCameras = 8, kTakes = 3, kFrames = 50;
+  for (int take = 0; take < kTakes; ++take) {
+    std::vector<std::unique_ptr<FakeGvCamera>> fakes;  // fresh cameras: frame counters from 65400
+    START_FAKE_CAMERAS(fakes, kCameras, 2, 0);
+    auto sources = OpenAll(fakes, AravisSourceOptions{});
+    ASSERT_EQ(sources.size(), static_cast<size_t>(kCameras));
+    CaptureOptions options;
+    options.frames = kFrames;
+    const CaptureSummary summary = RunCapture(Raw(sources), nullptr, options, {}, nullptr);
+    double load[1] = {0};
+    getloadavg(load, 1);
+    std::cout << "take " << take << " (load " << load[0] << "), first frames:";
+    for (const auto& source : sources) std::cout << " " << FakeFrameIndex(source->stats().first_frame_id);
+    std::cout << "\n" << summary.BriefReport();
+    for (const auto& c : summary.cameras) {
+      EXPECT_EQ(c.span, kFrames) << "take " << take << " " << c.name;
+      EXPECT_GT(c.delivered, 0) << "take " << take << " " << c.name;
+      EXPECT_FALSE(c.stopped) << "take " << take << " " << c.name << ": " << c.error;
+    }
+  }
+}
 
 TEST(AravisSource, OpensFakeCameraBySerialAndAddress) {
   std::vector<std::unique_ptr<FakeGvCamera>> fakes;
