@@ -76,11 +76,10 @@ class AravisSource : public FrameSource {
   double fps() const override;
   std::string pixel_format() const override;
   std::string clock() const override;
-  /// Creates the stream (receive socket, thread, num_buffers buffers) without starting
-  /// acquisition. Aravis's packet socket takes every packet on the host until its filter is
-  /// attached, and reads a packet of another camera there as its own: its frame-id bookkeeping
-  /// then discards this camera's frames as late until its ids pass the other camera's (up to
-  /// 99 frames). Preparing every camera before any starts avoids that.
+  /// Creates the stream (receive socket and thread, num_buffers buffers) without starting
+  /// acquisition; returns true at once when already prepared. Creating every camera's stream
+  /// before any camera streams was measured to keep the cameras' first frames (capture/README.md,
+  /// "Inside Aravis 0.8.26").
   bool Prepare(std::string* error) override;
   bool Start(std::string* error) override;
   /// Pops the next buffer. Incomplete buffers and frame-id gaps are counted in stats().dropped
