@@ -152,9 +152,11 @@ std::unique_ptr<AravisSource> AravisSource::Open(const AravisSourceOptions& opti
   d.camera = arv_camera_new(resolved.empty() ? nullptr : resolved.c_str(), &gerror);
   if (!d.camera) return fail("cannot open camera", &gerror);
   d.is_gv = arv_camera_is_gv_device(d.camera);
+  // Copied at once: Aravis's string features share a buffer that the next read may reallocate
+  // (AddressSanitizer: the serial was freed by the device-id read).
   const char* serial = arv_camera_get_device_serial_number(d.camera, nullptr);
-  const char* id = arv_camera_get_device_id(d.camera, nullptr);
   d.serial = serial ? serial : "";
+  const char* id = arv_camera_get_device_id(d.camera, nullptr);
   d.device_id = id ? id : resolved;
   d.name = !options.name.empty() ? options.name : (!d.serial.empty() ? d.serial : d.device_id);
 
