@@ -3,8 +3,9 @@ mvcap_add_test(NAME apps/mvcap SRCS mvcap_test.cc LINK nlohmann_json::nlohmann_j
 # Reliability (all-or-nothing outputs, dangerous paths, usage errors, one stderr line): quick
 # cases, and the slow ones that track, texture, calibrate and capture over good outputs.
 mvcap_add_test(NAME apps/reliability SRCS reliability_test.cc LINK nlohmann_json::nlohmann_json)
+# TIMEOUT: over ctest's 600 s at a load average of 18 (Kill.TrackOutputIsAlwaysWhole alone 226 s).
 mvcap_add_test(NAME apps/reliability_slow SRCS reliability_slow_test.cc
-  LINK nlohmann_json::nlohmann_json opencv_core opencv_videoio LABELS slow)
+  LINK nlohmann_json::nlohmann_json opencv_core opencv_videoio LABELS slow TIMEOUT 1800)
 if(MVCAP_BUILD_TESTS)
   foreach(t apps_mvcap apps_reliability apps_reliability_slow)
     target_compile_definitions(${t} PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>")
