@@ -10,6 +10,7 @@ endif()
 
 option(MVCAP_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MVCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs in bench/" ON)
+set(MVCAP_TEST_TIMEOUT_SCALE 1 CACHE STRING "Whole-number factor on every mvcap_add_test timeout (4 in the sanitizer job)")
 option(MVCAP_WITH_ARAVIS "Build the Aravis (GigE Vision / USB3 Vision) frame source" ON)
 option(MVCAP_WITH_V4L2 "Build the V4L2 frame source" ON)
 # The operator console (mvcap console) bundles its web page with npm at build time.

@@ -44,6 +44,8 @@ function(mvcap_add_test)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # Sanitizer builds run 2-4x slower (.ci/run-sanitizers sets 4).
+  math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * ${MVCAP_TEST_TIMEOUT_SCALE}")
   set_tests_properties(${ARG_NAME} PROPERTIES TIMEOUT ${ARG_TIMEOUT})
   if(ARG_LABELS)
     set_tests_properties(${ARG_NAME} PROPERTIES LABELS "${ARG_LABELS}")
