@@ -76,6 +76,11 @@ class AravisSource : public FrameSource {
   double fps() const override;
   std::string pixel_format() const override;
   std::string clock() const override;
+  /// Creates the stream (receive socket and thread, num_buffers buffers) without starting
+  /// acquisition; returns true at once when already prepared. Creating every camera's stream
+  /// before any camera streams was measured to keep the cameras' first frames (capture/README.md,
+  /// "Inside Aravis 0.8.26").
+  bool Prepare(std::string* error) override;
   bool Start(std::string* error) override;
   /// Pops the next buffer. Incomplete buffers and frame-id gaps are counted in stats().dropped
   /// and skipped (Grab keeps waiting until `timeout_ms`). kFailed when the device lost control
