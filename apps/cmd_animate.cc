@@ -37,6 +37,7 @@
 #include "deform/skinned_mesh.h"
 #include "deform/template_rotations.h"
 #include "deform/trc.h"
+#include "pipeline/stored_precompute.h"
 
 namespace mvcap {
 namespace {
@@ -58,6 +59,9 @@ struct AnimateArgs {
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
+  // Stored precompute (pipeline/stored_precompute.h): write only precompute.bin, or read it.
+  bool precompute_only = false;
+  std::string load_precompute;
 };
 
 [[noreturn]] void Fail(const std::string& message) { throw CommandError{message}; }
@@ -388,7 +392,8 @@ void RunAnimate(const AnimateArgs& a) {
                                             {"--template-skin", a.template_skin},
                                             {"--bvh", a.bvh},
                                             {"--trc", a.trc},
-                                            {"--markers", a.markers}});
+                                            {"--markers", a.markers},
+                                            {"--load-precompute", a.load_precompute}});
   const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   std::string error;
   TriMesh scan;
@@ -447,11 +452,29 @@ void RunAnimate(const AnimateArgs& a) {
   }
   spdlog::info("marker rotations from {}", use_surface ? "the template surface around each marker"
                                                        : "the markers' spanning tree");
+  const std::string basis_key = HarmonicBasisKey(scan.V, scan.F, scan_markers);
+  Eigen::MatrixXd stored_basis;
+  if (!a.load_precompute.empty()) {
+    if (!ReadStoredHarmonicBasis(a.load_precompute, basis_key, &stored_basis, &error)) Fail(error);
+    options.given_harmonic_basis = &stored_basis;
+  }
+  // No relaxation autotuning (a second factorization and timed solves) for the position factor
+  // of a precompute-only run, which is thrown away, nor for a chunk's: measured on the fixture
+  // scan it costs 1.0-1.7 s of a chunk's 3.0 s precompute, more than a 10% faster solve gains
+  // over a chunk's frames.
+  if (a.precompute_only || !a.load_precompute.empty()) options.solver.autotune_relaxation = false;
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
     Fail(a.scan + ": " + error);
   spdlog::info("{}", ps.BriefReport());
+  if (a.precompute_only) {
+    if (!WriteStoredHarmonicBasis((fs::path(staged->path()) / "precompute.bin").string(), basis_key, gd.harmonic_basis(), &error))
+      Fail(staged->InTermsOfTarget(error));
+    CommitOutput(*staged);
+    spdlog::info("animate: stored precompute ({} x {} harmonic basis) -> {}", gd.num_vertices(), gd.num_markers(), a.out);
+    return;
+  }
 
   AnimationReport report;
   report.precompute_s = ps.total_s;
@@ -537,6 +560,10 @@ void RegisterAnimateCommand(CLI::App& app) {
                 "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
   cmd->add_flag("--largest-component", args->largest_component,
                 "Animate only the scan's largest connected component (outputs hold its vertices)");
+  cmd->add_flag("--precompute-only", args->precompute_only,
+                "Write only OUT/precompute.bin (the harmonic basis, pipeline/stored_precompute.h) for chunks to load");
+  cmd->add_option("--load-precompute", args->load_precompute,
+                  "A precompute.bin of --precompute-only on the same scan and markers: use its harmonic basis");
   cmd->add_option("--out", args->out, "Output directory")->required();
   cmd->add_option("--format", args->format, "glb, pc2 or ply")->check(CLI::IsMember({"glb", "pc2", "ply"}));
   cmd->callback([args] { RunAnimate(*args); });

@@ -6,6 +6,8 @@
 #include <optional>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
 #include <sstream>
@@ -31,7 +33,7 @@ namespace mvcap {
 namespace {
 
 struct TrackArgs {
-  std::string take, rig, templ, cameras, out, continue_from;
+  std::string take, rig, templ, cameras, out, continue_from, hull_box;
   int max_frames = -1, first_frame = 0, save_state_after = -1;
   bool no_overlays = false, no_meshes = false, masks = false, fit_rig = false;
   bool stable_background = false, hull_cut = false;
@@ -112,13 +114,34 @@ TrackerState ReadContinuationState(const TrackArgs& a) {
   return state;
 }
 
+// --hull-box: another run's hull_box.json. Its box is used when a frame before --first-frame
+// found it (a run over the whole range would have cut these frames with it); a box found at a
+// later frame, or none, leaves the box to this run's own frames. Bad usage when unreadable.
+void ReadGivenHullBox(const TrackArgs& a, TakeTrackOptions* options) {
+  if (!a.hull_cut) UsageError("--hull-box needs --hull-cut");
+  std::ifstream in(a.hull_box);
+  const nlohmann::json j = in ? nlohmann::json::parse(in, nullptr, false) : nlohmann::json();
+  if (!in || j.is_discarded() || j.value("format", "") != "mvcap-hull-box" || !j.contains("found"))
+    UsageError(a.hull_box + ": not a hull_box.json of mvcap track --hull-cut");
+  if (!j["found"].get<bool>()) return;
+  const int frame = j.value("frame", -1);
+  const auto lo = j.value("min_m", std::vector<double>{}), hi = j.value("max_m", std::vector<double>{});
+  if (frame < 0 || lo.size() != 3 || hi.size() != 3) UsageError(a.hull_box + ": no frame, min_m or max_m");
+  if (frame >= a.first_frame) return;
+  options->given_hull_box = Eigen::AlignedBox3d(Eigen::Vector3d(lo[0], lo[1], lo[2]), Eigen::Vector3d(hi[0], hi[1], hi[2]));
+  options->given_hull_box_frame = frame;
+}
+
 void RunTrack(const TrackArgs& a) {
   RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take},
                                             {"--rig", a.rig},
                                             {"--template", a.templ},
-                                            {"--continue-from", a.continue_from}});
+                                            {"--continue-from", a.continue_from},
+                                            {"--hull-box", a.hull_box}});
   std::optional<TrackerState> continuation;
   if (!a.continue_from.empty()) continuation = ReadContinuationState(a);
+  TakeTrackOptions given_hull;  // only its given_hull_box fields
+  if (!a.hull_box.empty()) ReadGivenHullBox(a, &given_hull);
   const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
   Take take = ReadTakeOrFail(a.take, /*verify_frames=*/false);
   Rig rig = ReadRigOrFail(a.rig);
@@ -139,6 +162,8 @@ void RunTrack(const TrackArgs& a) {
   options.write_meshes = !a.no_meshes;
   options.write_masks = a.masks;
   options.hull_cut = a.hull_cut;
+  options.given_hull_box = given_hull.given_hull_box;
+  options.given_hull_box_frame = given_hull.given_hull_box_frame;
   if (a.failure_iou >= 0) options.tracker.failure_iou = a.failure_iou;
   options.adapt_shape = a.adapt_shape;
   options.refine_surface = a.refine_surface;
@@ -199,6 +224,9 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_flag("--hull-cut", args->hull_cut,
                 "Cut each fitted camera's silhouette to the visual hull of the other views "
                 "(removes reflections, background people and ghosts; tracking/hull_consistency.h)");
+  cmd->add_option("--hull-box", args->hull_box,
+                  "With --hull-cut: the hull_box.json of the run this one continues; its box, if a "
+                  "frame before --first-frame found it, instead of finding one");
   cmd->add_option("--failure-iou", args->failure_iou,
                   "Re-initialize when the IoU falls below this in several cameras (default 0.75; "
                   "lower for noisy real silhouettes)")

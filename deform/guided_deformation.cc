@@ -535,6 +535,16 @@ struct GuidedDeformation::Impl {
   // factorization fails.
   bool BuildHarmonicBasis(PrecomputeSummary* s, std::string* error) {
     const auto t = std::chrono::steady_clock::now();
+    if (options.given_harmonic_basis) {
+      const Eigen::MatrixXd& given = *options.given_harmonic_basis;
+      if (given.rows() != n || given.cols() != K || options.editable)
+        throw std::invalid_argument("GuidedDeformation: given_harmonic_basis is not #V x K or editable is set");
+      H = given;
+      options.given_harmonic_basis = nullptr;
+      StoreBasisCopy();
+      s->harmonic_s = Seconds(t);
+      return true;
+    }
     std::vector<int> free_index(n, -1), marker_index(n, -1);
     for (int k = 0; k < K; ++k) marker_index[markers[k]] = k;
     int nf = 0;

@@ -113,6 +113,11 @@ class GuidedDeformation {
     /// EditMarkers refuses (status, not a throw) edits that change the marker role of more than
     /// this many vertices since Precompute (each costs a column solve per edit); precompute again.
     int max_edited_vertices = 32;
+    /// A harmonic basis computed before (#V x K, harmonic_basis() of a Precompute on the same
+    /// scan and marker vertices, e.g. read from a stored precompute): Precompute uses it instead
+    /// of factoring and solving the harmonic system. Read during Precompute only (not kept);
+    /// not with editable. A size mismatch throws std::invalid_argument.
+    const Eigen::MatrixXd* given_harmonic_basis = nullptr;
     static SparseCholesky::Options SupernodalMetis() {
       SparseCholesky::Options o;
       o.kind = SparseCholesky::Kind::kSupernodal;

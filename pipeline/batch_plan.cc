@@ -27,7 +27,7 @@ BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<st
     std::vector<StagePlan> all;
     if (!PlanTake(takes[t], &all, &plan.take_errors[t])) continue;
     for (const StagePlan& s : all)
-      if (only_stages.empty() || std::count(only_stages.begin(), only_stages.end(), s.stage))
+      if (only_stages.empty() || std::count(only_stages.begin(), only_stages.end(), PipelineStageOf(s.stage)))
         plan.stages[t].push_back(s);
     std::map<std::string, int> last_task_of_stage;  // stage -> task producing OUT/<stage>/
     for (size_t s = 0; s < plan.stages[t].size(); ++s) {

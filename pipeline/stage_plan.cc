@@ -29,6 +29,10 @@ std::string ChunkSuffix(int part) {
 
 }  // namespace
 
+std::string PipelineStageOf(const std::string& planned_stage) {
+  return planned_stage == kAnimatePrecomputeStage ? "animate" : planned_stage;
+}
+
 std::vector<int> StagePlan::Parts() const {
   std::vector<int> parts;
   for (int c = 0; c < static_cast<int>(chunks.size()); ++c) parts.push_back(c);
@@ -84,6 +88,14 @@ bool PlanTake(const TakeSpec& take, std::vector<StagePlan>* plans, std::string* 
     } else if (spec.name == "animate") {
       plan.chunks = CutIntoChunks(first, end, spec.chunk_frames, 0);
       plan.upstream = {"track"};
+      if (plan.chunked()) {
+        StagePlan precompute;
+        precompute.stage = kAnimatePrecomputeStage;
+        precompute.chunks = {plan.chunks.front()};  // the frames of chunk 0 (the basis is the scan's)
+        precompute.upstream = {"track"};
+        plans->push_back(precompute);
+        plan.upstream.push_back(kAnimatePrecomputeStage);
+      }
     } else {
       plan.chunks = {ChunkRange{first, end, first, end}};
       plan.upstream = {"track"};

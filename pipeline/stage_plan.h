@@ -19,6 +19,11 @@
 /// the frames after its range; the merge blends the overlap linearly. Unless the track options
 /// hold `no-adapt-shape`, chunk 0 adapts the template to the performer and chunks 1..n-1 track
 /// with its template_adapted.json (`--no-adapt-shape`), so every chunk fits the same body.
+///
+/// An animate of n > 1 chunks is preceded by the stage kAnimatePrecomputeStage of one part,
+/// which writes OUT/animate-precompute/precompute.bin (pipeline/stored_precompute.h, `mvcap
+/// animate --precompute-only`); every animate chunk reads it (`--load-precompute`) instead of
+/// solving the harmonic system again, and is redone when it changes (it is their upstream).
 
 #include <string>
 #include <vector>
@@ -29,6 +34,14 @@ namespace mvcap {
 
 /// The part index of a chunked stage's merge.
 constexpr int kMergePart = -1;
+
+/// The stage that stores a chunked animate's precompute, and its file in the stage's folder.
+constexpr const char* kAnimatePrecomputeStage = "animate-precompute";
+constexpr const char* kStoredPrecomputeFile = "precompute.bin";
+
+/// The pipeline stage a planned stage belongs to: "animate" for kAnimatePrecomputeStage, else
+/// the stage itself (its options, inputs and --stages selection are that stage's).
+std::string PipelineStageOf(const std::string& planned_stage);
 
 /// Frames of one chunk: it processes [first, end) and owns [own_first, own_end) of the merged
 /// output (end > own_end by the overlap for all but the last track chunk).
@@ -60,7 +73,8 @@ struct StagePlan {
 /// frame count (take.json). False with `error` when take.json cannot be read or the range is empty.
 bool TakeFrameRange(const TakeSpec& take, int* first, int* end, std::string* error);
 
-/// Every stage of the take, in order, with its chunks. False with `error` as TakeFrameRange, or
+/// Every stage of the take, in order, with its chunks (and kAnimatePrecomputeStage before a
+/// chunked animate). False with `error` as TakeFrameRange, or
 /// when a stage's upstream stage is not in the take's stages and has no manifest yet is fine:
 /// upstream stages are checked when a part starts.
 bool PlanTake(const TakeSpec& take, std::vector<StagePlan>* plans, std::string* error);

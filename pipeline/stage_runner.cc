@@ -64,8 +64,9 @@ std::vector<std::string> WithSidecar(const std::string& path) {
 }
 
 /// The input files of a stage by role (hashed into its key).
-std::map<std::string, std::vector<std::string>> StageInputs(const TakeSpec& take, const std::string& stage) {
+std::map<std::string, std::vector<std::string>> StageInputs(const TakeSpec& take, const std::string& planned_stage) {
   std::map<std::string, std::vector<std::string>> inputs;
+  const std::string stage = PipelineStageOf(planned_stage);
   if (stage == "track" || stage == "texture") {
     inputs["take"] = {take.Input("take")};
     inputs["rig"] = {take.Input("rig")};
@@ -156,7 +157,7 @@ std::string PartResult::BriefReport() const {
 bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::vector<std::string>* args,
                     std::string* error) {
   if (part == kMergePart) throw std::invalid_argument("StageArguments: a merge runs no subcommand");
-  const StageSpec* spec = take.Stage(plan.stage);
+  const StageSpec* spec = take.Stage(PipelineStageOf(plan.stage));
   if (!spec) throw std::invalid_argument("StageArguments: take " + take.name + " has no stage " + plan.stage);
   const ChunkRange& range = plan.chunks.at(part);
   const std::string track_dir = StageOutputDir(take, "track");
@@ -173,9 +174,12 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
                                std::to_string(range.end - range.first)});
     if (plan.chained_chunks && part > 0)
       args->insert(args->end(), {"--continue-from", (fs::path(PartOutputDir(take, plan, part - 1)) / kTrackerStateFile).string()});
+    if (plan.chained_chunks && part > 0 && spec->Has("hull-cut"))
+      args->insert(args->end(), {"--hull-box", (fs::path(PartOutputDir(take, plan, part - 1)) / "hull_box.json").string()});
     if (plan.chained_chunks && part + 1 < static_cast<int>(plan.chunks.size()))
       args->insert(args->end(), {"--save-state-after", std::to_string(range.own_end - 1)});
-  } else if (plan.stage == "animate") {
+  } else if (PipelineStageOf(plan.stage) == "animate") {
+    const bool precompute = plan.stage == kAnimatePrecomputeStage;
     if (take.Input("scan").empty()) {
       *error = "take " + take.name + ": animate needs a scan";
       return false;
@@ -185,13 +189,17 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
     *args = {"animate", "--scan", take.Input("scan"), "--template-seq", (fs::path(track_dir) / "template_mesh").string(),
              "--template-skin", skin};
     if (!take.Input("markers").empty()) args->insert(args->end(), {"--markers", take.Input("markers")});
-    if (plan.chunked() || !spec->Has("format")) args->insert(args->end(), {"--format", "ply"});
-    if (plan.chunked() && spec->Has("format")) {
+    const bool chunk = plan.chunked() || precompute;
+    if (chunk || !spec->Has("format")) args->insert(args->end(), {"--format", "ply"});
+    if (chunk && spec->Has("format")) {
       *error = "take " + take.name + ": animate: chunks write PLY frames; leave out the format option";
       return false;
     }
+    if (chunk) args->insert(args->end(), {"--frames", std::to_string(range.first) + ":" + std::to_string(range.end)});
+    if (precompute) args->push_back("--precompute-only");
     if (plan.chunked())
-      args->insert(args->end(), {"--frames", std::to_string(range.first) + ":" + std::to_string(range.end)});
+      args->insert(args->end(), {"--load-precompute", (fs::path(StageOutputDir(take, kAnimatePrecomputeStage)) /
+                                                       kStoredPrecomputeFile).string()});
   } else {
     *args = {"texture", "--take", take.Input("take"), "--rig", take.Input("rig"), "--mesh-seq",
              (fs::path(track_dir) / "template_mesh").string()};

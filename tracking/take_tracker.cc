@@ -262,9 +262,30 @@ struct TrackContext {
   std::vector<Camera> fit_cams;
   std::unique_ptr<MultiViewSilhouettes> silhouettes;  // the cameras of sel.AllTake(), in order
   std::optional<HullConsistency> hull;  // built on the first frame whose views agree
+  Eigen::AlignedBox3d hull_box;         // its box and the frame that found it (-1: none yet)
+  int hull_frame = -1;
   std::vector<std::string> notes;
   std::optional<TrackerState> saved_state;  // after options.save_state_after_frame
 };
+
+// OUT/hull_box.json of a hull_cut track: the box and the frame that found it, doubles written
+// to round-trip exactly, or {"found": false}.
+bool WriteHullBoxUsed(const TrackContext& ctx, const std::string& path, std::string* error) {
+  nlohmann::json j = {{"format", "mvcap-hull-box"}, {"found", ctx.hull_frame >= 0}};
+  if (ctx.hull_frame >= 0) {
+    const Eigen::Vector3d lo = ctx.hull_box.min(), hi = ctx.hull_box.max();
+    j["frame"] = ctx.hull_frame;
+    j["min_m"] = {lo.x(), lo.y(), lo.z()};
+    j["max_m"] = {hi.x(), hi.y(), hi.z()};
+  }
+  std::ofstream out(path);
+  out << j.dump(2) << "\n";
+  if (!out) {
+    if (error) *error = path + ": cannot write";
+    return false;
+  }
+  return true;
+}
 
 // The silhouettes of one frameset for every selected camera (take order), cut to the other
 // views' hull when options.hull_cut; `fit_masks` gets the fitted cameras' masks.
@@ -282,10 +303,16 @@ void FrameSilhouettes(TrackContext* ctx, int frame, const std::vector<cv::Mat>& 
   if (!ctx->hull) {
     HullBox box;
     std::string why;
-    if (!FindHullBox(ctx->fit_cams, *fit_masks, ctx->options.hull_box, frame, &box, &why)) {
+    if (ctx->options.given_hull_box) {
+      box.box = *ctx->options.given_hull_box;
+      ctx->hull_frame = ctx->options.given_hull_box_frame;
+    } else if (FindHullBox(ctx->fit_cams, *fit_masks, ctx->options.hull_box, frame, &box, &why)) {
+      ctx->hull_frame = frame;
+    } else {
       ctx->notes.push_back(why + " (silhouettes not cut)");
       return;
     }
+    ctx->hull_box = box.box;
     HullConsistencyOptions h = ctx->options.hull;
     h.keep = ctx->options.silhouettes;
     ctx->hull.emplace(ctx->fit_cams, box.box, h);
@@ -575,7 +602,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
                std::string* error) {
   options.Check();
   const auto t_start = Clock::now();
-  TrackContext ctx{take, rig, options, {}, {}, {}, {}, {}, {}};
+  TrackContext ctx{take, rig, options, {}, {}, {}, {}, {}, -1, {}, {}};
   if (!SelectCameras(take, rig, options, &ctx.sel, error)) return false;
   std::error_code ec;
   fs::create_directories(fs::path(out_dir) / "template_mesh", ec);
@@ -631,6 +658,7 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   if (ctx.saved_state && !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(),
                                             options.save_state_after_frame, *ctx.saved_state, error))
     return false;
+  if (options.hull_cut && !WriteHullBoxUsed(ctx, (fs::path(out_dir) / "hull_box.json").string(), error)) return false;
   std::vector<Eigen::MatrixX3d> joints;
   std::vector<Pose> poses;
   std::vector<int> frame_indices;

@@ -44,6 +44,12 @@ struct TakeTrackOptions {
   bool hull_cut = false;
   HullConsistencyOptions hull;  ///< hull.keep is replaced by `silhouettes`
   HullBoxOptions hull_box;
+  /// hull_cut with this box (world, m) from the first frame on instead of FindHullBox's: the box
+  /// an earlier part of the same take found (a chained track chunk continuing its predecessor),
+  /// so the parts cut as one run would. With hull_cut the box used and the frame that found it
+  /// are written to OUT/hull_box.json ({"found": false} when no frame's views agreed).
+  std::optional<Eigen::AlignedBox3d> given_hull_box;
+  int given_hull_box_frame = -1;  ///< the frame that found given_hull_box (carried on to hull_box.json)
   int first_frame = 0;
   int max_frames = -1;  ///< -1 = to the end of the take
   bool write_meshes = true;    ///< template_mesh/NNNNNN.ply

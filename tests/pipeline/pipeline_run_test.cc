@@ -39,8 +39,9 @@ std::string ReadText(const fs::path& p) {
 }
 
 /// The pipeline file of the test: take "a" through track, animate (2 chunks of 2 frames) and
-/// texture; take "b" the same track and animate in one piece; take "c" the same track in two
-/// chained chunks of 2 frames (1 frame of overlap). Tracking without shape adaptation
+/// texture; take "b" the same track and animate in one piece; take "c" the track with the
+/// silhouettes cut to the hull (--hull-cut) in two chained chunks of 2 frames (1 frame of
+/// overlap), take "d" that track in one piece. Tracking without shape adaptation
 /// and a small atlas keep it to seconds per stage.
 std::string PipelineText(int atlas_size) {
   return "out: runs\n"
@@ -56,7 +57,8 @@ std::string PipelineText(int atlas_size) {
          "takes:\n"
          "  - { name: a }\n"
          "  - { name: b, stages: [track, animate], animate: { chunk_frames: 0 } }\n"
-         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1 } }\n";
+         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1, options: { hull-cut: \"\" } } }\n"
+         "  - { name: d, stages: [track], track: { options: { hull-cut: \"\" } } }\n";
 }
 
 class PipelineRun : public ::testing::Test {
@@ -83,7 +85,7 @@ CommandResult PipelineRun::first_;
 
 TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
   ASSERT_EQ(first_.status, 0) << first_.output;
-  for (const char* part : {"track", "animate", "animate.chunk000", "animate.chunk001", "texture"}) {
+  for (const char* part : {"track", "animate-precompute", "animate", "animate.chunk000", "animate.chunk001", "texture"}) {
     StageManifest m;
     std::string error;
     ASSERT_TRUE(ReadManifest((Out("a") / "manifests" / (std::string(part) + ".json")).string(), &m, &error)) << error;
@@ -92,6 +94,8 @@ TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
   }
   EXPECT_TRUE(fs::exists(Out("a") / "track" / "joints.csv"));
   EXPECT_TRUE(fs::exists(Out("a") / "animate" / "000003.ply"));
+  EXPECT_TRUE(fs::exists(Out("a") / "animate-precompute" / "precompute.bin"));
+  EXPECT_FALSE(fs::exists(Out("b") / "animate-precompute")) << "an animate in one piece stores no precompute";
   EXPECT_TRUE(fs::exists(Out("a") / "texture" / "textured.glb"));
   EXPECT_FALSE(fs::exists(Out("b") / "texture"));
   EXPECT_TRUE(fs::is_empty(Out("a") / ".staging")) << "no staging folder may stay behind";
@@ -110,6 +114,12 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   // Both takes tracked the same frames with the same options: identical template meshes.
   EXPECT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  // Every chunk read the take's stored precompute instead of solving the harmonic system.
+  for (const char* chunk : {"animate.chunk000", "animate.chunk001"}) {
+    EXPECT_NE(Manifest("a", chunk).find("--load-precompute"), std::string::npos) << chunk;
+    EXPECT_NE(ReadText(Out("a") / "logs" / (std::string(chunk) + ".log")).find("harmonic 0 "), std::string::npos)
+        << chunk << " factored the harmonic system";
+  }
   // 1e-9 m is the bound. The PLY frames are float32 and animate's double results vary in
   // their last bits from run to run, so a coordinate may also round the other way: one float32
   // rounding step of the coordinate is allowed too.
@@ -157,8 +167,15 @@ TEST_F(PipelineRun, TrackInChainedChunksFollowsTheTrackInOnePiece) {
   // issue's bound for chunked against one-piece tracking.
   constexpr double kChunkTrackTolerance_m = 2e-3;
   EXPECT_NE(Manifest("c", "track.chunk001").find("--continue-from"), std::string::npos);
+  // Chunk 1 cuts with the hull box chunk 0 found on frame 0, as the one-piece run does (its own
+  // frame 2 gives another box on the fixture: 6 cm off in x).
+  EXPECT_NE(Manifest("c", "track.chunk001").find("--hull-box"), std::string::npos);
+  const std::string box0 = ReadText(Out("c") / "chunks" / "track" / "000" / "hull_box.json");
+  EXPECT_NE(box0.find("\"found\": true"), std::string::npos) << box0;
+  EXPECT_EQ(ReadText(Out("c") / "chunks" / "track" / "001" / "hull_box.json"), box0);
+  EXPECT_EQ(ReadText(Out("d") / "track" / "hull_box.json"), box0);
   const auto chunked = ReadJoints(Out("c") / "track" / "joints.csv");
-  const auto whole = ReadJoints(Out("b") / "track" / "joints.csv");
+  const auto whole = ReadJoints(Out("d") / "track" / "joints.csv");
   ASSERT_EQ(chunked.size(), 4u);
   ASSERT_EQ(whole.size(), 4u);
   double worst = 0;
@@ -215,7 +232,8 @@ TEST_F(PipelineRun, AStageKilledHalfwayKeepsThePreviousOutputsAndIsRedone) {
   ASSERT_TRUE(ReadPipelineFile((dir_ / "pipeline.yaml").string(), &takes, &error)) << error;
   std::vector<StagePlan> plans;
   ASSERT_TRUE(PlanTake(takes[0], &plans, &error)) << error;
-  const StagePlan& texture = plans[2];
+  const StagePlan& texture = plans.back();
+  ASSERT_EQ(texture.stage, "texture");
   const std::string before = Manifest("a", "texture");
   const std::string report = ReadText(Out("a") / "texture" / "report.json");
   PartRunOptions killed;
@@ -252,7 +270,8 @@ TEST_F(PipelineRun, ACorruptedTakeFailsAloneWithOneLine) {
   EXPECT_NE(last.find("take bad: track"), std::string::npos) << last;
   EXPECT_EQ(last.find('\n'), last.size() - 1) << "one line";
   EXPECT_NE(r.output.find("bad animate.chunk000: skipped"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("1 failed, 3 skipped"), std::string::npos) << r.output;
+  // Skipped: the stored precompute, the two animate chunks and their merge.
+  EXPECT_NE(r.output.find("1 failed, 4 skipped"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(Out("a") / "manifests" / "texture.json")) << "the good take is untouched";
   EXPECT_FALSE(fs::exists(dir_ / "runs" / "bad" / "manifests" / "track.json"));
 }

@@ -4,17 +4,23 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <fstream>
+#include <iterator>
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "deform/guided_deformation.h"
 #include "deform/mesh_io.h"
 #include "pipeline/chunk_merge.h"
 #include "pipeline/content_hash.h"
 #include "pipeline/manifest.h"
 #include "pipeline/pipeline_spec.h"
 #include "pipeline/stage_plan.h"
+#include "pipeline/stored_precompute.h"
 
 namespace fs = std::filesystem;
 
@@ -31,6 +37,99 @@ fs::path TempDir(const std::string& name) {
 void WriteText(const fs::path& path, const std::string& text) {
   fs::create_directories(path.parent_path());
   std::ofstream(path) << text;
+}
+
+/// A closed latitude-longitude sphere of radius 1 m: two poles and rings-1 rings of `segments`.
+void LatLongSphere(int rings, int segments, Eigen::MatrixX3d* V, Eigen::MatrixX3i* F) {
+  const int n = 2 + (rings - 1) * segments;
+  V->resize(n, 3);
+  V->row(0) << 0, 0, 1;
+  V->row(n - 1) << 0, 0, -1;
+  auto at = [&](int ring, int s) { return 1 + (ring - 1) * segments + (s % segments); };
+  for (int r = 1; r < rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      const double theta = M_PI * r / rings, phi = 2 * M_PI * s / segments;
+      V->row(at(r, s)) << std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta);
+    }
+  std::vector<Eigen::Vector3i> faces;
+  for (int s = 0; s < segments; ++s) {
+    faces.emplace_back(0, at(1, s), at(1, s + 1));
+    faces.emplace_back(n - 1, at(rings - 1, s + 1), at(rings - 1, s));
+    for (int r = 1; r + 1 < rings; ++r) {
+      faces.emplace_back(at(r, s), at(r + 1, s), at(r + 1, s + 1));
+      faces.emplace_back(at(r, s), at(r + 1, s + 1), at(r, s + 1));
+    }
+  }
+  F->resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) F->row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+}
+
+TEST(StoredPrecompute, ALoadedBasisDeformsAsTheFreshPrecomputeAndBadFilesAreRefused) {
+  const fs::path dir = TempDir("stored_precompute");
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  LatLongSphere(10, 14, &V, &F);
+  const std::vector<int> markers = {0, static_cast<int>(V.rows()) - 1, 1 + 4 * 14, 1 + 4 * 14 + 4, 1 + 4 * 14 + 7,
+                                    1 + 4 * 14 + 11};
+  const int K = static_cast<int>(markers.size());
+  Eigen::MatrixX3d reference(K, 3), moved(K, 3);
+  for (int k = 0; k < K; ++k) reference.row(k) = V.row(markers[k]);
+  // A frame: the markers turned 20 degrees about z and the top pulled up 0.1 m.
+  const Eigen::Matrix3d turn = Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (int k = 0; k < K; ++k) moved.row(k) = (turn * reference.row(k).transpose()).transpose();
+  moved(0, 2) += 0.1;
+  GuidedDeformation::Options options;
+  std::string error;
+  GuidedDeformation fresh;
+  ASSERT_TRUE(fresh.Precompute(V, F, markers, {}, reference, options, nullptr, &error)) << error;
+  const std::string key = HarmonicBasisKey(V, F, markers);
+  const std::string path = (dir / "precompute.bin").string();
+  ASSERT_TRUE(WriteStoredHarmonicBasis(path, key, fresh.harmonic_basis(), &error)) << error;
+
+  Eigen::MatrixXd basis;
+  ASSERT_TRUE(ReadStoredHarmonicBasis(path, key, &basis, &error)) << error;
+  EXPECT_EQ(basis, fresh.harmonic_basis()) << "the basis is stored bit for bit";
+  GuidedDeformation loaded;
+  options.given_harmonic_basis = &basis;
+  GuidedDeformation::PrecomputeSummary summary;
+  ASSERT_TRUE(loaded.Precompute(V, F, markers, {}, reference, options, &summary, &error)) << error;
+  EXPECT_EQ(summary.harmonic_factor_nonzeros, 0) << "the harmonic system was not factored";
+  Eigen::MatrixX3d from_fresh, from_loaded;
+  ASSERT_TRUE(fresh.Solve(moved, &from_fresh, nullptr, &error)) << error;
+  ASSERT_TRUE(loaded.Solve(moved, &from_loaded, nullptr, &error)) << error;
+  // The same basis and the same position system: only the factorization's rounding may differ.
+  constexpr double kChunkTolerance = 1e-9;  // m, the bound of chunked against one-piece animate
+  EXPECT_LE((from_fresh - from_loaded).cwiseAbs().maxCoeff(), kChunkTolerance);
+  EXPECT_GT((from_fresh - V).cwiseAbs().maxCoeff(), 0.05) << "the frame moved the scan";
+
+  // Stale: another marker set (and so another basis) has another key.
+  std::vector<int> other = markers;
+  other[2] += 1;
+  EXPECT_FALSE(ReadStoredHarmonicBasis(path, HarmonicBasisKey(V, F, other), &basis, &error));
+  EXPECT_NE(error.find("stale"), std::string::npos) << error;
+  Eigen::MatrixX3d shifted = V;
+  shifted(5, 0) += 1e-6;
+  EXPECT_NE(HarmonicBasisKey(shifted, F, markers), key);
+  // Foreign: not this format.
+  WriteText(dir / "foreign.bin", "ply\nformat ascii 1.0\n");
+  EXPECT_FALSE(ReadStoredHarmonicBasis((dir / "foreign.bin").string(), key, &basis, &error));
+  EXPECT_NE(error.find("not an mvcap stored precompute"), std::string::npos) << error;
+  // Corrupted: one byte of the basis changed; truncated: the last kilobyte cut.
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  std::string corrupted = bytes;
+  corrupted[200] ^= 0x10;
+  std::ofstream(dir / "corrupted.bin", std::ios::binary) << corrupted;
+  EXPECT_FALSE(ReadStoredHarmonicBasis((dir / "corrupted.bin").string(), key, &basis, &error));
+  EXPECT_NE(error.find("corrupted"), std::string::npos) << error;
+  std::ofstream(dir / "truncated.bin", std::ios::binary) << bytes.substr(0, bytes.size() - 1024);
+  EXPECT_FALSE(ReadStoredHarmonicBasis((dir / "truncated.bin").string(), key, &basis, &error));
+  EXPECT_NE(error.find("truncated"), std::string::npos) << error;
+  EXPECT_EQ(std::count(error.begin(), error.end(), '\n'), 0) << "one line";
+  fs::remove_all(dir);
 }
 
 TEST(Sha256, MatchesTheStandardTestVectors) {
@@ -128,7 +227,15 @@ TEST(StagePlan, ChunksCoverTheRangeOnceAndTrackChunksOverlap) {
   std::vector<StagePlan> plans;
   std::string error;
   ASSERT_TRUE(PlanTake(take, &plans, &error)) << error;
-  ASSERT_EQ(plans.size(), 3u);
+  // track, the stored precompute of the chunked animate, animate, texture.
+  ASSERT_EQ(plans.size(), 4u);
+  EXPECT_EQ(plans[1].stage, kAnimatePrecomputeStage);
+  ASSERT_EQ(plans[1].chunks.size(), 1u);
+  EXPECT_EQ(plans[1].chunks[0].first, 1) << "the frames of animate's chunk 0";
+  EXPECT_EQ(plans[1].chunks[0].end, 4);
+  EXPECT_EQ(PipelineStageOf(plans[1].stage), "animate");
+  EXPECT_EQ(plans[2].upstream, (std::vector<std::string>{"track", kAnimatePrecomputeStage}));
+  plans.erase(plans.begin() + 1);
   for (const StagePlan& p : plans) {
     int next = 1;
     for (const ChunkRange& c : p.chunks) {
