@@ -70,7 +70,7 @@ void Submit(const BatchArgs& a) {
   if (a.chunk_frames >= 0)
     for (TakeSpec& t : takes)
       for (StageSpec& s : t.stages)
-        if (s.name == "track" || s.name == "animate") s.chunk_frames = a.chunk_frames;
+        s.chunk_frames = a.chunk_frames;
   std::string error;
   const std::vector<std::string> only = SplitCommaList(a.stages);
   if (!WriteBatchFolder(a.batch, takes, only, &error)) throw CommandError{error};
@@ -118,7 +118,7 @@ void RegisterBatchCommand(CLI::App& app) {
   submit->add_option("pipelines", a->pipelines, "pipeline.yaml files")->required();
   submit->add_option("--batch", a->batch, "Batch folder (plan, scripts, logs, task records)")->required();
   submit->add_option("--stages", a->stages, "Only these stages, comma-separated");
-  submit->add_option("--chunk-frames", a->chunk_frames, "Frames per track/animate task (0: one task per take)")
+  submit->add_option("--chunk-frames", a->chunk_frames, "Frames per track/animate/texture task (0: one task per take)")
       ->check(CLI::NonNegativeNumber);
   submit->add_option("--partition", a->partition, "Slurm partition");
   submit->add_option("--cpus-per-task", a->cpus_per_task, "CPUs per task")->check(CLI::PositiveNumber);

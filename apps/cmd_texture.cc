@@ -32,6 +32,7 @@
 #include "core/atomic_file.h"
 #include "deform/mesh_io.h"
 #include "texture/atlas.h"
+#include "texture/fusion_chunk.h"
 #include "texture/seam_metrics.h"
 #include "texture/take_texturing.h"
 #include "texture/texel_map.h"
@@ -54,7 +55,20 @@ struct TextureArgs {
   int frame = -1, atlas_size = 2048, threads = 2, render_every = 5, max_frames = 0;
   bool static_mode = false, dynamic = false, no_correction = false, no_frame_images = false;
   bool no_reference = false;
+  // Texturing in chunks (texture/fusion_chunk.h): the correction only, one chunk's colours, or
+  // the fusion of the chunks' colours.
+  bool correction_only = false;
+  std::string corrections, colour_frames, fuse;
 };
+
+// --colour-frames START:END (take frames, END exclusive); bad usage otherwise.
+std::pair<int, int> ParseColourFrames(const std::string& spec) {
+  const std::regex range(R"((\d{1,9}):(\d{1,9}))");
+  std::smatch m;
+  if (!std::regex_match(spec, m, range) || std::stoi(m[1]) >= std::stoi(m[2]))
+    UsageError("--colour-frames " + spec + ": expected START:END with START < END");
+  return {std::stoi(m[1]), std::stoi(m[2])};
+}
 
 [[noreturn]] void Fail(const std::string& m) { throw CommandError{m}; }
 
@@ -199,6 +213,8 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   options.colour_correction = !a.no_correction;
   options.dynamic = a.dynamic;
   options.threads = options.colour.threads = std::max(1, a.threads);
+  options.correction_only = a.correction_only;
+  if (!a.colour_frames.empty()) std::tie(options.colour_first, options.colour_end) = ParseColourFrames(a.colour_frames);
 
   MeshInput meshes = LoadMeshes(a);
   // Cameras: the chosen ones, each matched to the take's camera of the same name.
@@ -285,8 +301,35 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
     if (render_cam >= 0 && is_eval(frame_pos[frame])) eval_dynamic[frame] = bgr;
     return true;
   };
+  // The chunks' inputs: the take's corrections, the chunks' colours (in take order).
+  std::vector<ColourCorrection> given_corrections;
+  ColourCorrectionSummary given_summary;
+  if (!a.corrections.empty()) {
+    if (!ReadColourCorrections(a.corrections, names, &given_corrections, &given_summary, &error)) Fail(error);
+    options.given_corrections = &given_corrections;
+  }
+  std::vector<FusionChunk> chunks;
+  for (const std::string& dir : SplitCommaList(a.fuse)) {
+    chunks.emplace_back();
+    if (!ReadFusionChunk((fs::path(dir) / "colours.bin").string(), map.size(), &chunks.back(), &error)) Fail(error);
+  }
+  if (!a.fuse.empty()) options.given_chunks = &chunks;
   TakeTexturingResult result;
   if (!TextureTake(input, options, sink, &result, &error)) Fail(error);
+  if (!a.corrections.empty()) result.correction_summary = given_summary;
+  if (a.correction_only) {
+    if (!WriteColourCorrections((out / "corrections.json").string(), names, result.corrections,
+                                result.correction_summary, &error))
+      Fail(error);
+    spdlog::info("texture: colour correction of {} cameras ({})", names.size(), result.correction_summary.BriefReport());
+    return;
+  }
+  if (!a.colour_frames.empty()) {
+    if (!WriteFusionChunk((out / "colours.bin").string(), result.chunk, &error)) Fail(error);
+    spdlog::info("texture: colours of {} frames ({} texels) for the fusion ({:.2f} s)", result.chunk.frames.size(),
+                 map.size(), result.timings_s["colour_texels"] + result.timings_s["read_frames"]);
+    return;
+  }
   if (video) video->release();
   const cv::Mat static_atlas = Paint(map, padding, ToBgr8(result.static_bgr));
   spdlog::info("texture: {} frames, {} cameras, coverage {:.4f} of the seen surface ({:.4f} seen); {} ({:.2f} s)",
@@ -425,13 +468,18 @@ void RunTexture(const TextureArgs& a) {
   if (a.mesh.empty() == a.mesh_seq.empty()) UsageError("give exactly one of --mesh-seq DIR or --mesh FILE --frame N");
   if (!a.mesh.empty() && a.frame < 0) UsageError("--mesh needs --frame N");
   if (a.static_mode && a.dynamic) UsageError("give --static or --dynamic, not both");
+  if (int(a.correction_only) + int(!a.colour_frames.empty()) + int(!a.fuse.empty()) > 1)
+    UsageError("give one of --correction-only, --colour-frames, --fuse");
+  if (!a.fuse.empty() && a.corrections.empty() && !a.no_correction)
+    UsageError("--fuse needs the chunks' --corrections (or --no-colour-correction)");
+  if (!a.fuse.empty() && !a.render.empty()) UsageError("--fuse does not evaluate (--render): texture in one run");
   RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take},
                                             {"--rig", a.rig},
                                             {"--mesh-seq", a.mesh_seq},
                                             {"--mesh", a.mesh},
                                             {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes}});
   WriteOutputFolder(a.out, [&](const std::string& dir) { RunTextureInto(a, dir); });
-  spdlog::info("texture: wrote {}/report.json", a.out);
+  spdlog::info("texture: wrote {}", a.out);
 }
 
 }  // namespace
@@ -459,6 +507,14 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_flag("--no-frame-images", a->no_frame_images, "With --dynamic: only the video, no PNG per frame");
   cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)")->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--threads", a->threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
+  cmd->add_flag("--correction-only", a->correction_only,
+                "Texturing in chunks: only estimate the colour correction (OUT/corrections.json)");
+  cmd->add_option("--corrections", a->corrections, "A corrections.json of --correction-only: use it instead of estimating");
+  cmd->add_option("--colour-frames", a->colour_frames,
+                  "Texturing in chunks: colour only take frames START:END (END exclusive) into OUT/colours.bin");
+  cmd->add_option("--fuse", a->fuse,
+                  "Texturing in chunks: fuse the colours.bin of these folders (comma-separated, in frame order) "
+                  "instead of reading frames; writes the outputs of one run");
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->callback([a] { RunTexture(*a); });
 }

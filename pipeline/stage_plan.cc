@@ -30,7 +30,9 @@ std::string ChunkSuffix(int part) {
 }  // namespace
 
 std::string PipelineStageOf(const std::string& planned_stage) {
-  return planned_stage == kAnimatePrecomputeStage ? "animate" : planned_stage;
+  if (planned_stage == kAnimatePrecomputeStage) return "animate";
+  if (planned_stage == kTextureCorrectionStage) return "texture";
+  return planned_stage;
 }
 
 std::vector<int> StagePlan::Parts() const {
@@ -97,8 +99,16 @@ bool PlanTake(const TakeSpec& take, std::vector<StagePlan>* plans, std::string* 
         plan.upstream.push_back(kAnimatePrecomputeStage);
       }
     } else {
-      plan.chunks = {ChunkRange{first, end, first, end}};
+      plan.chunks = CutIntoChunks(first, end, spec.chunk_frames, 0);
       plan.upstream = {"track"};
+      if (plan.chunked()) {
+        StagePlan correction;
+        correction.stage = kTextureCorrectionStage;
+        correction.chunks = {ChunkRange{first, end, first, end}};
+        correction.upstream = {"track"};
+        plans->push_back(correction);
+        plan.upstream.push_back(kTextureCorrectionStage);
+      }
     }
     plans->push_back(plan);
   }

@@ -24,6 +24,12 @@
 /// which writes OUT/animate-precompute/precompute.bin (pipeline/stored_precompute.h, `mvcap
 /// animate --precompute-only`); every animate chunk reads it (`--load-precompute`) instead of
 /// solving the harmonic system again, and is redone when it changes (it is their upstream).
+///
+/// A texture of n > 1 chunks is a map-reduce (texture/fusion_chunk.h): kTextureCorrectionStage
+/// estimates the colour correction once (OUT/texture-correction/corrections.json, over frames
+/// spread over the whole take as one run does); each chunk colours its frames with it into
+/// colours.bin (`mvcap texture --colour-frames`); the merge runs `mvcap texture --fuse` over the
+/// chunks' folders, which fuses and writes what one run writes.
 
 #include <string>
 #include <vector>
@@ -38,8 +44,12 @@ constexpr int kMergePart = -1;
 /// The stage that stores a chunked animate's precompute, and its file in the stage's folder.
 constexpr const char* kAnimatePrecomputeStage = "animate-precompute";
 constexpr const char* kStoredPrecomputeFile = "precompute.bin";
+/// The stage that estimates a chunked texture's colour correction, and its file.
+constexpr const char* kTextureCorrectionStage = "texture-correction";
+constexpr const char* kCorrectionsFile = "corrections.json";
 
-/// The pipeline stage a planned stage belongs to: "animate" for kAnimatePrecomputeStage, else
+/// The pipeline stage a planned stage belongs to: "animate" for kAnimatePrecomputeStage,
+/// "texture" for kTextureCorrectionStage, else
 /// the stage itself (its options, inputs and --stages selection are that stage's).
 std::string PipelineStageOf(const std::string& planned_stage);
 

@@ -156,10 +156,11 @@ std::string PartResult::BriefReport() const {
 
 bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::vector<std::string>* args,
                     std::string* error) {
-  if (part == kMergePart) throw std::invalid_argument("StageArguments: a merge runs no subcommand");
+  if (part == kMergePart && plan.stage != "texture")
+    throw std::invalid_argument("StageArguments: a merge runs no subcommand (but texture's)");
   const StageSpec* spec = take.Stage(PipelineStageOf(plan.stage));
   if (!spec) throw std::invalid_argument("StageArguments: take " + take.name + " has no stage " + plan.stage);
-  const ChunkRange& range = plan.chunks.at(part);
+  const ChunkRange& range = plan.chunks.at(part == kMergePart ? 0 : part);
   const std::string track_dir = StageOutputDir(take, "track");
   *args = {plan.stage};
   if (plan.stage == "track") {
@@ -203,6 +204,17 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
   } else {
     *args = {"texture", "--take", take.Input("take"), "--rig", take.Input("rig"), "--mesh-seq",
              (fs::path(track_dir) / "template_mesh").string()};
+    const std::string corrections = (fs::path(StageOutputDir(take, kTextureCorrectionStage)) / kCorrectionsFile).string();
+    if (plan.stage == kTextureCorrectionStage) args->push_back("--correction-only");
+    if (plan.chunked()) args->insert(args->end(), {"--corrections", corrections});
+    if (plan.chunked() && part != kMergePart)
+      args->insert(args->end(), {"--colour-frames", std::to_string(range.first) + ":" + std::to_string(range.end)});
+    if (plan.chunked() && part == kMergePart) {
+      std::string dirs;
+      for (int c = 0; c < static_cast<int>(plan.chunks.size()); ++c)
+        dirs += (c ? "," : "") + PartOutputDir(take, plan, c);
+      args->insert(args->end(), {"--fuse", dirs});
+    }
   }
   AppendOptions(*spec, args);
   return true;
@@ -287,7 +299,7 @@ PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const 
   fs::remove_all(staging, ec);
   fs::create_directories(fs::path(staging).parent_path(), ec);
   const std::string log = PartLogPath(take, plan, part);
-  if (part == kMergePart) {
+  if (part == kMergePart && plan.stage != "texture") {
     std::vector<std::string> dirs;
     for (int c = 0; c < static_cast<int>(plan.chunks.size()); ++c) dirs.push_back(PartOutputDir(take, plan, c));
     const bool ok = plan.stage == "track" ? MergeTrackChunks(dirs, plan.chunks, staging, &error)

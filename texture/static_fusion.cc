@@ -31,6 +31,13 @@ void StaticFusion::Add(const FrameColours& frame) {
   frames_.push_back(std::move(q));
 }
 
+void StaticFusion::AddQuantised(const std::vector<cv::Vec4b>& frame, const std::vector<uint8_t>& seen) {
+  if (static_cast<int>(frame.size()) != n_ || static_cast<int>(seen.size()) != n_)
+    throw std::invalid_argument("StaticFusion::AddQuantised: frame has the wrong number of texels");
+  for (int i = 0; i < n_; ++i) seen_[i] |= seen[i];
+  frames_.push_back(frame);
+}
+
 void StaticFusion::Fuse(const StaticFusionOptions& options, std::vector<Eigen::Vector3f>* bgr,
                         std::vector<float>* weight, int threads) const {
   options.Check();

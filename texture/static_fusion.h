@@ -30,6 +30,12 @@ class StaticFusion {
   /// Adds one frame (FrameColours of the same TexelMap). Throws std::invalid_argument on a size
   /// mismatch.
   void Add(const FrameColours& frame);
+  /// Adds one frame as another StaticFusion of the same TexelMap quantised it (its
+  /// quantised_frame) and ORs in that fusion's seen flags: a chunk of frames coloured elsewhere
+  /// fuses exactly as if added here. Throws std::invalid_argument on a size mismatch.
+  void AddQuantised(const std::vector<cv::Vec4b>& frame, const std::vector<uint8_t>& seen);
+  /// Frame k as added: B, G, R and the weight level (0..255 for 0..kMaxWeight) per texel.
+  const std::vector<cv::Vec4b>& quantised_frame(int k) const { return frames_.at(k); }
   int frames() const { return static_cast<int>(frames_.size()); }
 
   /// The robust fused colour per texel and its total weight (0 = never textured).

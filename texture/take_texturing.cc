@@ -79,7 +79,11 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
   std::vector<CameraView> views;
   double t_read = 0, t_views = 0, t_colour = 0;
 
-  if (o.colour_correction && nc >= 2) {
+  if (o.given_corrections) {
+    if (static_cast<int>(o.given_corrections->size()) != nc)
+      throw std::invalid_argument("TextureTake: given_corrections is not one per camera");
+    r.corrections = *o.given_corrections;
+  } else if (o.colour_correction && nc >= 2) {
     const auto t = Clock::now();
     std::vector<Correspondence> points;
     const int k = std::min(o.correction_frames, nfr);
@@ -99,9 +103,27 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     r.timings_s["colour_correction"] = Seconds(t);
   }
 
+  if (o.correction_only) {
+    *result = std::move(r);
+    return true;
+  }
+
   StaticFusion fusion(in.map->size());
+  if (o.given_chunks) {
+    std::vector<int> frames;
+    for (const FusionChunk& c : *o.given_chunks) {
+      for (const std::vector<cv::Vec4b>& f : c.colours) fusion.AddQuantised(f, c.seen);
+      frames.insert(frames.end(), c.frames.begin(), c.frames.end());
+    }
+    if (frames != in.frames) {
+      *error = "the chunks' colours cover other frames than the " + std::to_string(nfr) + " meshes given";
+      return false;
+    }
+  }
+  const bool chunk_only = o.colour_first >= 0 || o.colour_end >= 0;
   FrameColours colours;
-  for (int i = 0; i < nfr; ++i) {
+  for (int i = 0; i < nfr && !o.given_chunks; ++i) {
+    if (chunk_only && (in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end))) continue;
     auto t = Clock::now();
     if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
     t_read += Seconds(t);
@@ -111,11 +133,19 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     t = Clock::now();
     ColourFrame(*in.map, in.F, neighbours, views, o.colour, &colours);
     fusion.Add(colours);
+    if (chunk_only) r.chunk.frames.push_back(in.frames[i]);
     t_colour += Seconds(t);
   }
   r.timings_s["read_frames"] = t_read;
   r.timings_s["prepare_views"] = t_views;
   r.timings_s["colour_texels"] = t_colour;
+  if (chunk_only) {
+    r.chunk.seen = fusion.seen();
+    for (int k = 0; k < fusion.frames(); ++k) r.chunk.colours.push_back(fusion.quantised_frame(k));
+    r.frames = fusion.frames();
+    *result = std::move(r);
+    return true;
+  }
 
   auto t = Clock::now();
   fusion.Fuse(o.fusion, &r.static_bgr, &r.static_weight, o.threads);

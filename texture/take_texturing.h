@@ -14,6 +14,7 @@
 #include "capture/take.h"
 #include "texture/colour_correction.h"
 #include "texture/frame_colours.h"
+#include "texture/fusion_chunk.h"
 #include "texture/static_fusion.h"
 #include "texture/texel_map.h"
 
@@ -32,6 +33,16 @@ struct TakeTexturingOptions {
   float dynamic_static_prior = 0.02f;
   bool dynamic = false;
   int threads = 2;
+  /// Texturing in chunks (texture/fusion_chunk.h). given_corrections: one per input camera,
+  /// used instead of estimating them (the take's correction task). correction_only: stop after
+  /// the estimate. colour_first/colour_end (take frames; -1 = no limit): colour only the input
+  /// frames in [colour_first, colour_end) and stop before the fusion, with their quantised
+  /// colours in result.chunk. given_chunks: fuse these chunks' colours (together the input
+  /// frames, in order) instead of reading and colouring frames.
+  const std::vector<ColourCorrection>* given_corrections = nullptr;
+  bool correction_only = false;
+  int colour_first = -1, colour_end = -1;
+  const std::vector<FusionChunk>* given_chunks = nullptr;
   void Check() const;
 };
 
@@ -64,6 +75,7 @@ struct TakeTexturingResult {
   double seen_fraction = 0;
   std::map<std::string, double> timings_s;
   int frames = 0;
+  FusionChunk chunk;  ///< options.colour_first/colour_end: the chunk's quantised colours
 };
 
 /// Called for each frame of a dynamic texturing with the frame's texel colours (TexelMap order).

@@ -7,6 +7,8 @@
 #   3. re-submitting the finished batch (no work), changing one option of one take,
 #   4. a fault run: one task scancel'ed and one SIGKILLed mid-run, status, resume, outputs vs 2,
 #   5. a corrupted video in one take.
+# Take t0 tracks with --hull-cut (its chained chunks share the hull box), every chunked animate
+# loads its take's stored precompute (animate-precompute).
 # Usage: measure_batch.sh BUILD_DIR WORK_DIR [FRAMES] [CHUNK]
 set -u
 build=$(cd "$1" && pwd); work=$2; frames=${3:-8}; chunk=${4:-4}
@@ -29,7 +31,7 @@ track: { chunk_frames: $chunk, overlap_frames: 2, options: { no-overlays: "" } }
 animate: { chunk_frames: $chunk }
 texture: { options: { atlas-size: 256, cameras: "cam00,cam01,cam02,cam03,cam04,cam05,cam06" } }
 takes:
-  - { name: t0, take: $work/takes/t0 }
+  - { name: t0, take: $work/takes/t0, track: { options: { hull-cut: "" } } }
   - { name: t1, take: $work/takes/t1, track: { options: { no-adapt-shape: "", failure-iou: 0.7 } } }
   - { name: t2, take: $work/takes/t2, track: { options: { no-adapt-shape: "", no-backward-pass: "" } }, animate: { options: { ${3:-} } } }
   - { name: t3, take: $work/takes/t3, track: { options: { no-adapt-shape: "" } }, animate: { options: { preserve-volume: "" } }, texture: { options: { atlas-size: 128 } } }

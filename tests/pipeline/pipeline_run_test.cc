@@ -39,7 +39,8 @@ std::string ReadText(const fs::path& p) {
 }
 
 /// The pipeline file of the test: take "a" through track, animate (2 chunks of 2 frames) and
-/// texture; take "b" the same track and animate in one piece; take "c" the track with the
+/// texture; take "b" the same track and animate in one piece and the texture in 2 chunks of 2
+/// frames (correction, chunk colours, fusion); take "c" the track with the
 /// silhouettes cut to the hull (--hull-cut) in two chained chunks of 2 frames (1 frame of
 /// overlap), take "d" that track in one piece. Tracking without shape adaptation
 /// and a small atlas keep it to seconds per stage.
@@ -56,7 +57,7 @@ std::string PipelineText(int atlas_size) {
          "texture: { options: { atlas-size: " + std::to_string(atlas_size) + ", cameras: \"cam00,cam02,cam04\" } }\n"
          "takes:\n"
          "  - { name: a }\n"
-         "  - { name: b, stages: [track, animate], animate: { chunk_frames: 0 } }\n"
+         "  - { name: b, stages: [track, animate, texture], animate: { chunk_frames: 0 }, texture: { chunk_frames: 2 } }\n"
          "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1, options: { hull-cut: \"\" } } }\n"
          "  - { name: d, stages: [track], track: { options: { hull-cut: \"\" } } }\n";
 }
@@ -97,7 +98,8 @@ TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
   EXPECT_TRUE(fs::exists(Out("a") / "animate-precompute" / "precompute.bin"));
   EXPECT_FALSE(fs::exists(Out("b") / "animate-precompute")) << "an animate in one piece stores no precompute";
   EXPECT_TRUE(fs::exists(Out("a") / "texture" / "textured.glb"));
-  EXPECT_FALSE(fs::exists(Out("b") / "texture"));
+  EXPECT_TRUE(fs::exists(Out("b") / "texture-correction" / "corrections.json"));
+  EXPECT_TRUE(fs::exists(Out("b") / "chunks" / "texture" / "001" / "colours.bin"));
   EXPECT_TRUE(fs::is_empty(Out("a") / ".staging")) << "no staging folder may stay behind";
 }
 
@@ -142,6 +144,22 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   }
   std::printf("animate: chunked vs one piece, worst coordinate difference %.3g m, %d coordinates one float32 step apart\n",
               worst, rounded_apart);
+}
+
+TEST_F(PipelineRun, TextureInChunksEqualsTextureInOnePiece) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  // Same meshes (identical tracks), same options; b fused its chunks' quantised colours, which
+  // are the colours one run quantises: every output file is bit-identical, the report's figures
+  // too (only its timings differ).
+  ASSERT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  EXPECT_NE(Manifest("b", "texture.chunk001").find("--colour-frames"), std::string::npos);
+  for (const char* name : {"textured.glb", "textured.obj", "textured.mtl", "textured.png"})
+    EXPECT_EQ(ReadText(Out("a") / "texture" / name), ReadText(Out("b") / "texture" / name)) << name;
+  nlohmann::json whole = nlohmann::json::parse(ReadText(Out("a") / "texture" / "report.json"));
+  nlohmann::json chunked = nlohmann::json::parse(ReadText(Out("b") / "texture" / "report.json"));
+  whole.erase("timings_s");
+  chunked.erase("timings_s");
+  EXPECT_EQ(chunked, whole);
 }
 
 /// joints.csv as frame -> joint -> position (m).
@@ -195,11 +213,12 @@ TEST_F(PipelineRun, BatchSubmitForceRunsTheSelectedStageAgain) {
       " --local 1 --stages texture";
   const CommandResult done = Mvcap(submit);
   ASSERT_EQ(done.status, 0) << done.output;
-  EXPECT_NE(done.output.find("0 tasks run, 1 up to date"), std::string::npos) << done.output;
+  // a's texture, and b's correction, 2 chunks and fusion.
+  EXPECT_NE(done.output.find("0 tasks run, 5 up to date"), std::string::npos) << done.output;
   const std::string before = Manifest("a", "texture"), track_before = Manifest("a", "track");
   const CommandResult forced = Mvcap(submit + " --force");
   ASSERT_EQ(forced.status, 0) << forced.output;
-  EXPECT_NE(forced.output.find("1 tasks run, 0 up to date"), std::string::npos) << forced.output;
+  EXPECT_NE(forced.output.find("5 tasks run, 0 up to date"), std::string::npos) << forced.output;
   EXPECT_NE(Manifest("a", "texture"), before) << "a new manifest (its start time)";
   EXPECT_EQ(Manifest("a", "track"), track_before) << "a stage not selected stays";
 }
@@ -211,7 +230,8 @@ TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
   std::ofstream(dir_ / "pipeline.yaml") << PipelineText(96);
   const CommandResult changed = Mvcap("run " + (dir_ / "pipeline.yaml").string());
   ASSERT_EQ(changed.status, 0) << changed.output;
-  EXPECT_NE(changed.output.find("1 tasks run"), std::string::npos) << changed.output;
+  // The atlas size of every take's texture: a's one part and b's four.
+  EXPECT_NE(changed.output.find("5 tasks run"), std::string::npos) << changed.output;
   EXPECT_EQ(Manifest("a", "track"), track_a);
   EXPECT_EQ(Manifest("a", "animate"), animate_a);
   EXPECT_EQ(Manifest("b", "track"), track_b);
