@@ -29,7 +29,7 @@ frames: $frames
 stages: [track, animate, texture]
 track: { chunk_frames: $chunk, overlap_frames: 2, options: { no-overlays: "" } }
 animate: { chunk_frames: $chunk }
-texture: { options: { atlas-size: 256, cameras: "cam00,cam01,cam02,cam03,cam04,cam05,cam06" } }
+texture: { chunk_frames: $chunk, options: { atlas-size: 256, cameras: "cam00,cam01,cam02,cam03,cam04,cam05,cam06" } }
 takes:
   - { name: t0, take: $work/takes/t0, track: { options: { hull-cut: "" } } }
   - { name: t1, take: $work/takes/t1, track: { options: { no-adapt-shape: "", failure-iou: 0.7 } } }
