@@ -1,6 +1,7 @@
 #pragma once
 /// Running one part of a take's stage (stage_plan.h): the stage's mvcap subcommand as a child
-/// process into a staging folder, or the merge of its chunks; then the staging folder renamed to
+/// process into a staging folder, or the merge of its chunks (in this process; texture's merge is
+/// the subcommand `mvcap texture --fuse`); then the staging folder renamed to
 /// the part's output folder and, last, the part's manifest (manifest.h). A part killed at any
 /// point leaves no new manifest: its staging folder is never read, and the next run redoes it.
 
@@ -29,7 +30,8 @@ struct PartResult {
   std::string BriefReport() const;
 };
 
-/// The stage subcommand's arguments for a part that is not a merge (without --out), e.g.
+/// The stage subcommand's arguments for a part that is not a merge, or texture's merge (without
+/// --out), e.g.
 /// {"track", "--take", T, "--rig", R, "--first-frame", "0", "--max-frames", "8", ...}. False with
 /// `error` when an input it needs is missing (animate without a scan).
 bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::vector<std::string>* args,

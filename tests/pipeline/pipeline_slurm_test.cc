@@ -110,15 +110,16 @@ TEST_F(SlurmBatch, JobArraysGiveTheOutputsOfMvcapRunAndResumeRedoesOnlyWhatFaile
   const fs::path batch = dir_ / "batch";
   const CommandResult submit = Mvcap("batch submit " + (dir_ / "slurm.yaml").string() + " --batch " + batch.string());
   ASSERT_EQ(submit.status, 0) << submit.output;
-  // 7 tasks: track 2 chunks + merge, animate 2 chunks + merge, texture; one array per group.
-  EXPECT_NE(submit.output.find("submitted 7 tasks"), std::string::npos) << submit.output;
+  // 8 tasks: track 2 chunks + merge, animate's stored precompute, 2 chunks + merge, texture; one
+  // array per group.
+  EXPECT_NE(submit.output.find("submitted 8 tasks"), std::string::npos) << submit.output;
   // Cancel the texture task while it waits for its dependencies: status names it, the rest finish.
   const CommandResult job = Shell("squeue -h -r -n mvcap.fixture.texture -o %i");
   ASSERT_FALSE(job.output.empty()) << "texture is not queued";
   Shell("scancel " + job.output.substr(0, job.output.find('\n')));
   ASSERT_TRUE(WaitForQueue());
   CommandResult status = Mvcap("batch status --batch " + batch.string());
-  EXPECT_NE(status.output.find("6 done, 0 pending, 0 running, 1 failed"), std::string::npos) << status.output;
+  EXPECT_NE(status.output.find("7 done, 0 pending, 0 running, 1 failed"), std::string::npos) << status.output;
   const size_t texture_line = status.output.find("\nfixture          texture");
   ASSERT_NE(texture_line, std::string::npos) << status.output;
   EXPECT_NE(status.output.find("CANCELLED", texture_line), std::string::npos) << status.output;
@@ -128,13 +129,13 @@ TEST_F(SlurmBatch, JobArraysGiveTheOutputsOfMvcapRunAndResumeRedoesOnlyWhatFaile
   EXPECT_NE(resume.output.find("submitted 1 tasks"), std::string::npos) << resume.output;
   ASSERT_TRUE(WaitForQueue());
   status = Mvcap("batch status --batch " + batch.string());
-  EXPECT_NE(status.output.find("7 done, 0 pending, 0 running, 0 failed"), std::string::npos) << status.output;
-  for (const char* stage : {"track", "animate", "texture"})
+  EXPECT_NE(status.output.find("8 done, 0 pending, 0 running, 0 failed"), std::string::npos) << status.output;
+  for (const char* stage : {"track", "animate-precompute", "animate", "texture"})
     EXPECT_EQ(CompareStage(dir_ / "slurm", dir_ / "local", stage), "") << stage;
 
   const CommandResult again = Mvcap("batch submit " + (dir_ / "slurm.yaml").string() + " --batch " + batch.string());
   ASSERT_EQ(again.status, 0) << again.output;
-  EXPECT_NE(again.output.find("submitted 0 tasks in 0 job arrays; 7 tasks done"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("submitted 0 tasks in 0 job arrays; 8 tasks done"), std::string::npos) << again.output;
 }
 
 }  // namespace
