@@ -39,8 +39,10 @@ std::string ReadText(const fs::path& p) {
 }
 
 /// The pipeline file of the test: take "a" through track, animate (2 chunks of 2 frames) and
-/// texture; take "b" the same track and animate in one piece; take "c" the same track in two
-/// chained chunks of 2 frames (1 frame of overlap). Tracking without shape adaptation
+/// texture; take "b" the same track and animate in one piece and the texture in 2 chunks of 2
+/// frames (correction, chunk colours, fusion); take "c" the track with the
+/// silhouettes cut to the hull (--hull-cut) in two chained chunks of 2 frames (1 frame of
+/// overlap), take "d" that track in one piece. Tracking without shape adaptation
 /// and a small atlas keep it to seconds per stage.
 std::string PipelineText(int atlas_size) {
   return "out: runs\n"
@@ -55,8 +57,9 @@ std::string PipelineText(int atlas_size) {
          "texture: { options: { atlas-size: " + std::to_string(atlas_size) + ", cameras: \"cam00,cam02,cam04\" } }\n"
          "takes:\n"
          "  - { name: a }\n"
-         "  - { name: b, stages: [track, animate], animate: { chunk_frames: 0 } }\n"
-         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1 } }\n";
+         "  - { name: b, stages: [track, animate, texture], animate: { chunk_frames: 0 }, texture: { chunk_frames: 2 } }\n"
+         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1, options: { hull-cut: \"\" } } }\n"
+         "  - { name: d, stages: [track], track: { options: { hull-cut: \"\" } } }\n";
 }
 
 class PipelineRun : public ::testing::Test {
@@ -83,7 +86,7 @@ CommandResult PipelineRun::first_;
 
 TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
   ASSERT_EQ(first_.status, 0) << first_.output;
-  for (const char* part : {"track", "animate", "animate.chunk000", "animate.chunk001", "texture"}) {
+  for (const char* part : {"track", "animate-precompute", "animate", "animate.chunk000", "animate.chunk001", "texture"}) {
     StageManifest m;
     std::string error;
     ASSERT_TRUE(ReadManifest((Out("a") / "manifests" / (std::string(part) + ".json")).string(), &m, &error)) << error;
@@ -92,8 +95,11 @@ TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
   }
   EXPECT_TRUE(fs::exists(Out("a") / "track" / "joints.csv"));
   EXPECT_TRUE(fs::exists(Out("a") / "animate" / "000003.ply"));
+  EXPECT_TRUE(fs::exists(Out("a") / "animate-precompute" / "precompute.bin"));
+  EXPECT_FALSE(fs::exists(Out("b") / "animate-precompute")) << "an animate in one piece stores no precompute";
   EXPECT_TRUE(fs::exists(Out("a") / "texture" / "textured.glb"));
-  EXPECT_FALSE(fs::exists(Out("b") / "texture"));
+  EXPECT_TRUE(fs::exists(Out("b") / "texture-correction" / "corrections.json"));
+  EXPECT_TRUE(fs::exists(Out("b") / "chunks" / "texture" / "001" / "colours.bin"));
   EXPECT_TRUE(fs::is_empty(Out("a") / ".staging")) << "no staging folder may stay behind";
 }
 
@@ -110,6 +116,12 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   // Both takes tracked the same frames with the same options: identical template meshes.
   EXPECT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  // Every chunk read the take's stored precompute instead of solving the harmonic system.
+  for (const char* chunk : {"animate.chunk000", "animate.chunk001"}) {
+    EXPECT_NE(Manifest("a", chunk).find("--load-precompute"), std::string::npos) << chunk;
+    EXPECT_NE(ReadText(Out("a") / "logs" / (std::string(chunk) + ".log")).find("harmonic 0 "), std::string::npos)
+        << chunk << " factored the harmonic system";
+  }
   // 1e-9 m is the bound. The PLY frames are float32 and animate's double results vary in
   // their last bits from run to run, so a coordinate may also round the other way: one float32
   // rounding step of the coordinate is allowed too.
@@ -132,6 +144,22 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   }
   std::printf("animate: chunked vs one piece, worst coordinate difference %.3g m, %d coordinates one float32 step apart\n",
               worst, rounded_apart);
+}
+
+TEST_F(PipelineRun, TextureInChunksEqualsTextureInOnePiece) {
+  ASSERT_EQ(first_.status, 0) << first_.output;
+  // Same meshes (identical tracks), same options; b fused its chunks' quantised colours, which
+  // are the colours one run quantises: every output file is bit-identical, the report's figures
+  // too (only its timings differ).
+  ASSERT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  EXPECT_NE(Manifest("b", "texture.chunk001").find("--colour-frames"), std::string::npos);
+  for (const char* name : {"textured.glb", "textured.obj", "textured.mtl", "textured.png"})
+    EXPECT_EQ(ReadText(Out("a") / "texture" / name), ReadText(Out("b") / "texture" / name)) << name;
+  nlohmann::json whole = nlohmann::json::parse(ReadText(Out("a") / "texture" / "report.json"));
+  nlohmann::json chunked = nlohmann::json::parse(ReadText(Out("b") / "texture" / "report.json"));
+  whole.erase("timings_s");
+  chunked.erase("timings_s");
+  EXPECT_EQ(chunked, whole);
 }
 
 /// joints.csv as frame -> joint -> position (m).
@@ -157,8 +185,15 @@ TEST_F(PipelineRun, TrackInChainedChunksFollowsTheTrackInOnePiece) {
   // issue's bound for chunked against one-piece tracking.
   constexpr double kChunkTrackTolerance_m = 2e-3;
   EXPECT_NE(Manifest("c", "track.chunk001").find("--continue-from"), std::string::npos);
+  // Chunk 1 cuts with the hull box chunk 0 found on frame 0, as the one-piece run does (its own
+  // frame 2 gives another box on the fixture: 6 cm off in x).
+  EXPECT_NE(Manifest("c", "track.chunk001").find("--hull-box"), std::string::npos);
+  const std::string box0 = ReadText(Out("c") / "chunks" / "track" / "000" / "hull_box.json");
+  EXPECT_NE(box0.find("\"found\": true"), std::string::npos) << box0;
+  EXPECT_EQ(ReadText(Out("c") / "chunks" / "track" / "001" / "hull_box.json"), box0);
+  EXPECT_EQ(ReadText(Out("d") / "track" / "hull_box.json"), box0);
   const auto chunked = ReadJoints(Out("c") / "track" / "joints.csv");
-  const auto whole = ReadJoints(Out("b") / "track" / "joints.csv");
+  const auto whole = ReadJoints(Out("d") / "track" / "joints.csv");
   ASSERT_EQ(chunked.size(), 4u);
   ASSERT_EQ(whole.size(), 4u);
   double worst = 0;
@@ -178,11 +213,12 @@ TEST_F(PipelineRun, BatchSubmitForceRunsTheSelectedStageAgain) {
       " --local 1 --stages texture";
   const CommandResult done = Mvcap(submit);
   ASSERT_EQ(done.status, 0) << done.output;
-  EXPECT_NE(done.output.find("0 tasks run, 1 up to date"), std::string::npos) << done.output;
+  // a's texture, and b's correction, 2 chunks and fusion.
+  EXPECT_NE(done.output.find("0 tasks run, 5 up to date"), std::string::npos) << done.output;
   const std::string before = Manifest("a", "texture"), track_before = Manifest("a", "track");
   const CommandResult forced = Mvcap(submit + " --force");
   ASSERT_EQ(forced.status, 0) << forced.output;
-  EXPECT_NE(forced.output.find("1 tasks run, 0 up to date"), std::string::npos) << forced.output;
+  EXPECT_NE(forced.output.find("5 tasks run, 0 up to date"), std::string::npos) << forced.output;
   EXPECT_NE(Manifest("a", "texture"), before) << "a new manifest (its start time)";
   EXPECT_EQ(Manifest("a", "track"), track_before) << "a stage not selected stays";
 }
@@ -194,7 +230,8 @@ TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
   std::ofstream(dir_ / "pipeline.yaml") << PipelineText(96);
   const CommandResult changed = Mvcap("run " + (dir_ / "pipeline.yaml").string());
   ASSERT_EQ(changed.status, 0) << changed.output;
-  EXPECT_NE(changed.output.find("1 tasks run"), std::string::npos) << changed.output;
+  // The atlas size of every take's texture: a's one part and b's four.
+  EXPECT_NE(changed.output.find("5 tasks run"), std::string::npos) << changed.output;
   EXPECT_EQ(Manifest("a", "track"), track_a);
   EXPECT_EQ(Manifest("a", "animate"), animate_a);
   EXPECT_EQ(Manifest("b", "track"), track_b);
@@ -215,7 +252,8 @@ TEST_F(PipelineRun, AStageKilledHalfwayKeepsThePreviousOutputsAndIsRedone) {
   ASSERT_TRUE(ReadPipelineFile((dir_ / "pipeline.yaml").string(), &takes, &error)) << error;
   std::vector<StagePlan> plans;
   ASSERT_TRUE(PlanTake(takes[0], &plans, &error)) << error;
-  const StagePlan& texture = plans[2];
+  const StagePlan& texture = plans.back();
+  ASSERT_EQ(texture.stage, "texture");
   const std::string before = Manifest("a", "texture");
   const std::string report = ReadText(Out("a") / "texture" / "report.json");
   PartRunOptions killed;
@@ -252,7 +290,8 @@ TEST_F(PipelineRun, ACorruptedTakeFailsAloneWithOneLine) {
   EXPECT_NE(last.find("take bad: track"), std::string::npos) << last;
   EXPECT_EQ(last.find('\n'), last.size() - 1) << "one line";
   EXPECT_NE(r.output.find("bad animate.chunk000: skipped"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("1 failed, 3 skipped"), std::string::npos) << r.output;
+  // Skipped: the stored precompute, the two animate chunks and their merge.
+  EXPECT_NE(r.output.find("1 failed, 4 skipped"), std::string::npos) << r.output;
   EXPECT_TRUE(fs::exists(Out("a") / "manifests" / "texture.json")) << "the good take is untouched";
   EXPECT_FALSE(fs::exists(dir_ / "runs" / "bad" / "manifests" / "track.json"));
 }
