@@ -13,6 +13,7 @@
 #include "deform/limb_profile.h"
 #include "deform/point_grid.h"
 #include "deform/skeleton.h"
+#include "deform/trunk_landmarks.h"
 
 namespace mvcap {
 namespace {
@@ -33,6 +34,12 @@ constexpr double kAnkleHeightOverHeight = 0.043;
 constexpr double kFingerTipsM = 0.04;
 // Sections within this fraction of the least radius count as the end of a taper.
 constexpr double kTaperTolerance = 0.05;
+// Height of the hip joint centres above the crotch over body height: ANSUR II gives
+// trochanterion height (level with the femoral heads) 0.520 and crotch height 0.478 of the
+// stature, 0.042; MakeHuman's default skeleton has 0.056. Their middle.
+constexpr double kHipAboveCrotchOverHeight = 0.05;
+// A thigh's axis steeper than this (|cosine| to the vertical) gives the hip's height on it.
+constexpr double kMinCrossingCosine = 0.3;
 
 struct Unit {
   const char* name;
@@ -501,21 +508,45 @@ std::vector<LimbJoints> FindLimbs(const RestPoseFit& fit, const std::vector<int>
   return limbs;
 }
 
-// Where the scan's sections put a limb's joints (world): the root (a hip moved onto the
-// thigh's axis; a shoulder stays), the middle and the end; the arc lengths the middle and end
+// Where the scan's sections put a limb's joints (world): the root (from the trunk's landmarks,
+// LimbRoot), the middle and the end; the arc lengths the middle and end
 // moved from the first placement, and the bend of the middle joint.
 struct PlacedLimb {
   Eigen::Vector3d root, mid, end;
   double mid_shift_m = 0.0, end_shift_m = 0.0, bend_deg = 0.0;
 };
 
+// The limb's root from the trunk's landmarks: a hip on the thigh's axis kHipAboveCrotchOverHeight
+// above the crotch; a shoulder straight above the armpit's apex (the glenohumeral joint sits
+// over the axilla: its distance from the sagittal plane is the apex's), at the first
+// placement's height and depth. (Its height from the upper arm's axis extrapolated to the
+// apex put it 1.3-5.7 cm low and lost volume.) Without the landmark: the point of the thigh's
+// axis closest to the first placement, or the first placement. *from names the source.
+Eigen::Vector3d LimbRoot(const LimbJoints& limb, const AxisLine& upper, const Eigen::Vector3d& first,
+                         const TrunkLandmarks& trunk, const Eigen::Vector3d& left, double height_m,
+                         const char** from) {
+  if (limb.chain >= 3) {
+    *from = "thigh axis";
+    if (!trunk.has_crotch || std::abs(upper.direction.z()) < kMinCrossingCosine) return upper.Closest(first);
+    *from = "crotch";
+    const double z = trunk.crotch.z() + kHipAboveCrotchOverHeight * height_m;
+    return upper.point + (z - upper.point.z()) / upper.direction.z() * upper.direction;
+  }
+  const int side = limb.chain == 1 ? 0 : 1;
+  *from = "chain fit";
+  if (!trunk.has_armpit[side]) return first;
+  *from = "armpit";
+  return first + (trunk.armpit[side].dot(left) - first.dot(left)) * left;
+}
+
 // Joint centres of one limb from the sections of its samples along its bones as first placed:
 // the wrist or ankle at the narrowest section within a tenth of the limb of the placed one;
 // the elbow or knee where the centreline between the limb's root and that end bends (two
-// straight bones fitted to the section centres); a hip on the thigh's axis.
+// straight bones fitted to the section centres); the root from the trunk (LimbRoot).
 bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
                const Eigen::MatrixX3d& limb_samples, double floor_z, double height_m,
-               PlacedLimb* placed) {
+               const TrunkLandmarks& trunk, const Eigen::Vector3d& left, PlacedLimb* placed,
+               const char** root_from) {
   if (limb_samples.rows() < 50) return false;
   // The last segment lengthened so a longer hand or foot than the skeleton's stays in.
   const Eigen::Vector3d tip = Q[limb.end] + 1.5 * (Q[limb.tip] - Q[limb.end]);
@@ -567,7 +598,7 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
     placed->mid = profile.centre[split];
   }
   placed->end = profile.centre[k_end];
-  placed->root = limb.chain >= 3 ? upper.Closest(Q[limb.root]) : Q[limb.root];
+  placed->root = LimbRoot(limb, upper, Q[limb.root], trunk, left, height_m, root_from);
   placed->mid_shift_m = (placed->mid - placed->root).norm() - s_mid;
   placed->end_shift_m = profile.ArcLength(k_end) - s_end;
   return true;
@@ -633,6 +664,27 @@ void MirrorLimbRoots(const std::vector<LimbJoints>& limbs, const Eigen::MatrixX3
   }
 }
 
+// The placed roots of each pair of limbs (both placed) mirrored about the sagittal plane at
+// mid_left, as MirrorLimbRoots does for joint positions.
+void MirrorPlacedRoots(const std::vector<LimbJoints>& limbs, const Eigen::Vector3d& left,
+                       double mid_left, std::vector<PlacedLimb>* places) {
+  for (int pair : {1, 3}) {
+    int l = -1, r = -1;
+    for (size_t k = 0; k < limbs.size(); ++k) {
+      if (limbs[k].chain == pair) l = static_cast<int>(k);
+      if (limbs[k].chain == pair + 1) r = static_cast<int>(k);
+    }
+    if (l < 0 || r < 0) continue;
+    Eigen::Vector3d& L = (*places)[l].root;
+    Eigen::Vector3d& R = (*places)[r].root;
+    const double half = 0.5 * (L - R).dot(left);
+    Eigen::Vector3d common = 0.5 * (L + R);
+    common -= common.dot(left) * left;
+    L = common + (mid_left + half) * left;
+    R = common + (mid_left - half) * left;
+  }
+}
+
 Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd& x,
                                         const std::vector<LimbJoints>& limbs,
                                         const BvhMotion& motion, const Eigen::MatrixX3d& dense,
@@ -645,9 +697,12 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
   fit->Pose(x, &Q, &G);
   std::vector<Eigen::Vector3d> mirrored = Q;
   MirrorLimbRoots(limbs, dense, left, &mirrored);
-  const auto& P = fit->rest_positions();
-  std::vector<double> scale(P.size(), -1.0);
-  std::vector<std::pair<int, Eigen::Vector3d>> targets;
+  const double mid_left = (dense.colwise().mean() * left)(0);
+  const TrunkLandmarks trunk = FindTrunkLandmarks(dense, left, mid_left, {});
+  s->crotch_found = trunk.has_crotch;
+  s->armpits_found = trunk.has_armpit[0] + trunk.has_armpit[1];
+  std::vector<LimbJoints> found;
+  std::vector<PlacedLimb> places;
   for (const LimbJoints& limb : limbs) {
     std::vector<int> rows;
     for (size_t i = 0; i < chains.size(); ++i)
@@ -657,7 +712,19 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
     PlacedLimb placed;
     std::vector<Eigen::Vector3d> start = Q;
     start[limb.root] = mirrored[limb.root];
-    if (!PlaceLimb(limb, start, samples, floor_z, height_m, &placed)) continue;
+    const char* root_from = "";
+    if (!PlaceLimb(limb, start, samples, floor_z, height_m, trunk, left, &placed, &root_from)) continue;
+    s->placed_roots_from.push_back(root_from);
+    found.push_back(limb);
+    places.push_back(placed);
+  }
+  MirrorPlacedRoots(found, left, mid_left, &places);
+  const auto& P = fit->rest_positions();
+  std::vector<double> scale(P.size(), -1.0);
+  std::vector<std::pair<int, Eigen::Vector3d>> targets;
+  for (size_t k = 0; k < found.size(); ++k) {
+    const LimbJoints& limb = found[k];
+    const PlacedLimb& placed = places[k];
     const double upper = (placed.mid - placed.root).norm() / (P[limb.mid] - P[limb.root]).norm();
     const double lower = (placed.end - placed.mid).norm() / (P[limb.end] - P[limb.mid]).norm();
     for (size_t j = 0; j < P.size(); ++j) {
@@ -777,8 +844,10 @@ std::string BvhRegistrationSummary::BriefReport() const {
                     placed_bone_lengths_m[2 * k + 1], placed_shifts_m[2 * k], placed_shifts_m[2 * k + 1]);
       out += buf;
     }
-    std::snprintf(buf, sizeof(buf), ", residual %.4f m", placement_residual_m);
+    std::snprintf(buf, sizeof(buf), ", residual %.4f m; crotch %s, armpits %d; limb roots from",
+                  placement_residual_m, crotch_found ? "found" : "not found", armpits_found);
     out += buf;
+    for (const std::string& f : placed_roots_from) out += " " + f;
   }
   return out;
 }

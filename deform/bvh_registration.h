@@ -6,8 +6,9 @@
 /// rotated and each bone chain (torso, two arms, two legs) scaled so the bones run through the
 /// scan's limbs (closest-point fit of the bone segments to surface samples); then each limb's
 /// joints placed at the scan's own joint centres from its cross-sections (deform/limb_profile.h:
-/// shoulders and hips mirrored about the scan's sagittal plane, elbows and knees, wrists and
-/// ankles), every limb bone given the scan's length and turned by the least rotation from its
+/// elbows and knees, wrists and ankles) and its trunk (deform/trunk_landmarks.h: hips on the
+/// thighs' axes above the crotch, shoulders over the armpits; both pairs mirrored about the
+/// scan's sagittal plane), every limb bone given the scan's length and turned by the least rotation from its
 /// BVH rest direction. The motion keeps the BVH's rotations on those bone lengths. Precompute
 /// only: the per-frame deformation is untouched.
 
@@ -70,6 +71,11 @@ struct BvhRegistrationSummary {
   /// joints along the limb from the chain fit (+: towards the limb's end).
   std::vector<double> placed_bone_lengths_m, placed_shifts_m;
   double placement_residual_m = 0.0;  ///< RMS distance of the placed joints to their centres
+  /// The trunk's landmarks found (deform/trunk_landmarks.h) and per placed limb where its root
+  /// came from ("crotch", "thigh axis", "armpit", "chain fit").
+  bool crotch_found = false;
+  int armpits_found = 0;
+  std::vector<std::string> placed_roots_from;
   std::string BriefReport() const;
 };
 

@@ -210,7 +210,12 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
       ASSERT_GE(match[joint], 0) << file << " " << StandardJointName(joint);
       const Eigen::Vector3d expected = reg.world_from_scan.scale * (reg.world_from_scan.R * where) + reg.world_from_scan.t;
       const double miss = (P.row(match[joint]).transpose() - expected).norm();
-      std::printf("[ info ]   %-14s %.3f m\n", StandardJointName(joint).c_str(), miss);
+      // The miss along the body's left, front and up (world: z up).
+      const Eigen::Vector3d off = P.row(match[joint]).transpose() - expected;
+      const Eigen::Vector3d left = Eigen::Vector3d::UnitZ().cross(reg.front_world);
+      std::printf("[ info ]   %-14s %.3f m (left %+.3f, front %+.3f, up %+.3f)\n",
+                  StandardJointName(joint).c_str(), miss, off.dot(left), off.dot(reg.front_world),
+                  off.z());
       EXPECT_LT(miss, kJointToleranceM) << file << " " << StandardJointName(joint);
       misses.push_back(miss);
     }
