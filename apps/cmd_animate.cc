@@ -37,6 +37,7 @@
 #include "deform/skinned_mesh.h"
 #include "deform/template_rotations.h"
 #include "deform/trc.h"
+#include "deform/trc_registration.h"
 
 namespace mvcap {
 namespace {
@@ -134,6 +135,7 @@ struct MovingTemplate {
   std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
   bool registered = false;  // the scan was moved onto the template (skip the PCA alignment)
+  std::vector<char> off_body;  // per point of a TRC: not on the scan's surface (no partner)
   double fps = 25.0;
   std::string description;
 };
@@ -269,7 +271,10 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
   return t;
 }
 
-MovingTemplate LoadTrc(const AnimateArgs& a) {
+// The TRC's markers as a moving point cloud. Unless --no-align, the markers and the scan are
+// registered first (deform/trc_registration.h): both turned into one world (z up, metres), the
+// pelvis and thorax markers fitted rigidly to the scan's surface.
+MovingTemplate LoadTrc(const AnimateArgs& a, TriMesh* scan) {
   MovingTemplate t;
   TrcData data;
   TrcReadOptions options;
@@ -284,6 +289,18 @@ MovingTemplate LoadTrc(const AnimateArgs& a) {
   if (ref >= data.num_frames()) Fail(a.trc + ": reference frame out of range");
   t.rest = data.positions[ref];
   for (int f : t.source_frames) t.frames.push_back(data.positions[f]);
+  if (!a.no_align) {
+    const ScanAnatomy anatomy = FindAnatomy(a, *scan);
+    RegisteredTrc registered;
+    TrcRegistrationSummary summary;
+    if (!RegisterTrcToScan(data, ref, *scan, anatomy, {}, &registered, &summary, &error))
+      Fail(a.trc + ": " + error);
+    spdlog::info("{}: {}", a.trc, summary.BriefReport());
+    scan->V = registered.world_from_scan.Apply(scan->V);
+    t.rest = registered.world_from_trc.Apply(t.rest);
+    for (auto& f : t.frames) f = registered.world_from_trc.Apply(f);
+    for (char on : registered.on_surface) t.off_body.push_back(!on);
+  }
   t.fps = a.fps > 0 ? a.fps : data.data_rate_hz;
   t.description = a.trc;
   return t;
@@ -315,7 +332,7 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
       // Every marker present in the reference frame, skipping exact duplicates (some marker
       // sets export one marker under two names).
       for (Eigen::Index k = 0; k < t.rest.rows(); ++k) {
-        if (!t.rest.row(k).allFinite()) continue;
+        if (!t.rest.row(k).allFinite() || (!t.off_body.empty() && t.off_body[k])) continue;
         bool duplicate = false;
         for (int j : tv) duplicate = duplicate || (t.rest.row(j) == t.rest.row(k));
         if (duplicate)
@@ -407,7 +424,7 @@ void RunAnimate(const AnimateArgs& a) {
     Fail(a.scan + ": " + error);
   MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
                      : !a.bvh.empty()        ? LoadBvh(a, &scan)
-                                             : LoadTrc(a);
+                                             : LoadTrc(a, &scan);
   // Template into the scan's frame (the scan does not move).
   if (!a.no_align && a.trc.empty() && !t.registered) {
     Similarity3d template_from_scan;

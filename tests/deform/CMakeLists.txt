@@ -18,3 +18,4 @@ mvcap_add_test(NAME deform/reader_validation SRCS reader_validation_test.cc LINK
 mvcap_add_test(NAME deform/animate_sequence SRCS animate_sequence_test.cc LINK mvcap::deform)
 mvcap_add_test(NAME deform/limb_profile SRCS limb_profile_test.cc LINK mvcap::deform)
 mvcap_add_test(NAME deform/trunk_landmarks SRCS trunk_landmarks_test.cc LINK mvcap::deform)
+mvcap_add_test(NAME deform/trc_registration SRCS trc_registration_test.cc LINK mvcap::deform)
