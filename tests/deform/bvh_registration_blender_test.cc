@@ -134,6 +134,25 @@ std::vector<int> MakeHumanBodyParts(const TriMesh& body) {
   return part;
 }
 
+// Per part the volume of the cones from the part's vertex centroid to its faces (a face belongs
+// to its first vertex's part): unchanged by a rigid motion of the part, changed by its shape.
+std::vector<double> PartConeVolumes(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
+                                    const std::vector<int>& part) {
+  std::vector<Eigen::Vector3d> centre(kNumParts, Eigen::Vector3d::Zero());
+  std::vector<int> count(kNumParts, 0);
+  for (Eigen::Index v = 0; v < V.rows(); ++v) centre[part[v]] += V.row(v).transpose(), ++count[part[v]];
+  for (int p = 0; p < kNumParts; ++p) centre[p] /= std::max(1, count[p]);
+  std::vector<double> out(kNumParts, 0.0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f) {
+    const int p = part[F(f, 0)];
+    const Eigen::Vector3d a = V.row(F(f, 0)).transpose() - centre[p],
+                          b = V.row(F(f, 1)).transpose() - centre[p],
+                          c = V.row(F(f, 2)).transpose() - centre[p];
+    out[p] += a.dot(b.cross(c)) / 6.0;
+  }
+  return out;
+}
+
 struct FrameFigures {
   double mean_over_height, p95_over_height, volume_change, blender_volume_change, edge,
       blender_edge;
@@ -247,6 +266,12 @@ class BvhRegistrationBlender : public ::testing::Test {
     std::vector<double> part_distance(kNumParts, 0.0), part_edge(kNumParts, 0.0),
         part_blender_edge(kNumParts, 0.0), part_shape_distance(kNumParts, 0.0), part_turn_deg(kNumParts, 0.0), part_axis_deg(kNumParts, 0.0);
     std::vector<int> part_vertices(kNumParts, 0), part_edges(kNumParts, 0);
+    // Per part its cone volume's change (deform/ours and Blender's), summed over frames; ours
+    // relative to the rest body in the output's units (its frame 0 volume over 1 + its change).
+    const std::vector<double> rest_part = PartConeVolumes(body_.V, body_.F, part);
+    const double ours_scale3 =
+        EnclosedVolume(ours[0].rowwise() - ours[0].colwise().mean(), body_.F) / (1.0 + vol[0]) / rest_volume;
+    std::vector<double> part_volume(kNumParts, 0.0), part_blender_volume(kNumParts, 0.0);
     for (int p : part) ++part_vertices[p];
     double worst_mean = 0.0;
     int met_distance = 0, met_volume = 0, met_flips = 0, met_edge = 0;
@@ -290,6 +315,14 @@ class BvhRegistrationBlender : public ::testing::Test {
               std::abs((theirs[i].row(a) - theirs[i].row(b)).norm() / rest - 1.0);
           ++part_edges[part[a]];
         }
+      {
+        const std::vector<double> o = PartConeVolumes(ours[i], body_.F, part),
+                                  t = PartConeVolumes(theirs[i], body_.F, part);
+        for (int p = 0; p < kNumParts; ++p) {
+          part_volume[p] += o[p] / (ours_scale3 * rest_part[p]) - 1.0;
+          part_blender_volume[p] += t[p] / rest_part[p] - 1.0;
+        }
+      }
       FrameFigures ff;
       ff.mean_over_height = d.mean() / height;
       std::sort(d.data(), d.data() + d.size());
@@ -333,6 +366,10 @@ class BvhRegistrationBlender : public ::testing::Test {
                   part_turn_deg[p] / ours.size(), part_axis_deg[p] / ours.size(),
                   part_edge[p] / std::max(1, part_edges[p]),
                   part_blender_edge[p] / std::max(1, part_edges[p]));
+    for (int p = 0; p < kNumParts; ++p)
+      std::printf("[ info ] %s part %-11s: cone volume change (mean over frames) %+.1f%% (blender %+.1f%%)\n",
+                  tag.c_str(), kPartNames[p], 100 * part_volume[p] / ours.size(),
+                  100 * part_blender_volume[p] / ours.size());
     std::printf("[ info ] %s: worst per-frame mean distance %.2f%% of height\n", tag.c_str(),
                 100 * worst_mean);
   }
