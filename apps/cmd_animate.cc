@@ -53,6 +53,7 @@ struct AnimateArgs {
   bool largest_component = false;
   std::string scan_up, scan_front, scan_units, bvh_units;
   bool no_rest_fit = false;
+  bool hands_from_scan = false;
   bool no_rereference = false;
   bool tree_rotations = false;
   bool no_hand_markers = false;
@@ -237,6 +238,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     BvhRegistrationOptions ro;
     ro.bvh_units = a.bvh_units;
     ro.fit_rest_pose = !a.no_rest_fit;
+    ro.hands_from_sections = a.hands_from_scan;
     ro.start_from_rest_pose = a.reference < 0;
     RegisteredBvh registered;
     BvhRegistrationSummary summary;
@@ -550,6 +552,9 @@ void RegisterAnimateCommand(CLI::App& app) {
                 "Marker rotations from the markers' spanning tree even when the template has faces");
   cmd->add_flag("--no-rereference", args->no_rereference,
                 "Never re-reference from the previous frame (each frame from the rest pose)");
+  cmd->add_flag("--hands-from-scan", args->hands_from_scan,
+                 "Turn each BVH hand onto the scan's hand direction in the rest pose (else it keeps "
+                 "the BVH's angle to the forearm)");
   cmd->add_flag("--no-rest-fit", args->no_rest_fit,
                 "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
   cmd->add_flag("--largest-component", args->largest_component,

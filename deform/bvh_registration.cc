@@ -40,6 +40,8 @@ constexpr double kTaperTolerance = 0.05;
 constexpr double kHipAboveCrotchOverHeight = 0.05;
 // A thigh's axis steeper than this (|cosine| to the vertical) gives the hip's height on it.
 constexpr double kMinCrossingCosine = 0.3;
+// A hand's direction needs this many sections past the wrist (3.6 cm of 12 mm slices).
+constexpr int kMinHandSections = 3;
 
 struct Unit {
   const char* name;
@@ -513,6 +515,9 @@ std::vector<LimbJoints> FindLimbs(const RestPoseFit& fit, const std::vector<int>
 // moved from the first placement, and the bend of the middle joint.
 struct PlacedLimb {
   Eigen::Vector3d root, mid, end;
+  /// An arm's: the hand's direction from the wrist to its samples' centroid (unit, world);
+  /// zero when the hand has too few sections (and for a leg).
+  Eigen::Vector3d tip_direction = Eigen::Vector3d::Zero();
   double mid_shift_m = 0.0, end_shift_m = 0.0, bend_deg = 0.0;
 };
 
@@ -537,6 +542,23 @@ Eigen::Vector3d LimbRoot(const LimbJoints& limb, const AxisLine& upper, const Ei
   if (!trunk.has_armpit[side]) return first;
   *from = "armpit";
   return first + (trunk.armpit[side].dot(left) - first.dot(left)) * left;
+}
+
+// The hand's direction: from the wrist's section to the count-weighted centroid of the
+// sections past it (the palm and the fingers); zero with fewer than kMinHandSections.
+Eigen::Vector3d HandDirection(const LimbProfile& profile, int k_end, int min_samples) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double weight = 0.0;
+  int sections = 0;
+  for (int k = k_end + 1; k < static_cast<int>(profile.count.size()); ++k) {
+    if (profile.count[k] < min_samples) continue;
+    sum += profile.count[k] * profile.centre[k];
+    weight += profile.count[k];
+    ++sections;
+  }
+  if (sections < kMinHandSections) return Eigen::Vector3d::Zero();
+  const Eigen::Vector3d d = sum / weight - profile.centre[k_end];
+  return d.norm() > 0 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::Zero();
 }
 
 // Joint centres of one limb from the sections of its samples along its bones as first placed:
@@ -598,6 +620,7 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
     placed->mid = profile.centre[split];
   }
   placed->end = profile.centre[k_end];
+  if (limb.chain <= 2) placed->tip_direction = HandDirection(profile, k_end, po.min_samples);
   placed->root = LimbRoot(limb, upper, Q[limb.root], trunk, left, height_m, root_from);
   placed->mid_shift_m = (placed->mid - placed->root).norm() - s_mid;
   placed->end_shift_m = profile.ArcLength(k_end) - s_end;
@@ -689,7 +712,8 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
                                         const std::vector<LimbJoints>& limbs,
                                         const BvhMotion& motion, const Eigen::MatrixX3d& dense,
                                         const Eigen::Vector3d& left, BvhRegistrationSummary* s,
-                                        std::vector<LimbJoints>* placed_limbs) {
+                                        std::vector<LimbJoints>* placed_limbs,
+                                        std::vector<Eigen::Vector3d>* tip_directions) {
   const std::vector<int> chains = fit->NearestChains(x, dense);
   const double floor_z = dense.col(2).minCoeff(), height_m = dense.col(2).maxCoeff() - floor_z;
   std::vector<Eigen::Vector3d> Q;
@@ -741,6 +765,7 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
     targets.push_back({limb.mid, placed.mid});
     targets.push_back({limb.end, placed.end});
     placed_limbs->push_back(limb);
+    tip_directions->push_back(placed.tip_direction);
     s->placed_bone_lengths_m.push_back((placed.mid - placed.root).norm());
     s->placed_bone_lengths_m.push_back((placed.end - placed.mid).norm());
     s->placed_shifts_m.push_back(placed.mid_shift_m);
@@ -772,18 +797,50 @@ double LegScale(const RestPoseFit& fit, const Eigen::VectorXd& x,
 // Per joint the world rotation of its bones from the BVH's rest pose to the fitted pose Q: at
 // a fitted joint the least rotation turning its bone's rest direction onto the fitted one (no
 // twist about the bone, as a retargeting by bone directions has), elsewhere the parent's.
+// Each of `ends` (a wrist) turns likewise from its BVH direction to its tip (the longest
+// finger's end) onto the given world direction (the scan's hand).
+struct SwungEnd {
+  int joint, tip;
+  Eigen::Vector3d direction;
+};
+
 std::vector<Eigen::Matrix3d> MinimalSwings(const RestPoseFit& fit, const BvhMotion& motion,
-                                           const std::vector<Eigen::Vector3d>& Q) {
+                                           const std::vector<Eigen::Vector3d>& Q,
+                                           const std::vector<SwungEnd>& ends) {
   const auto& P = fit.rest_positions();
   std::vector<Eigen::Matrix3d> G(P.size(), Eigen::Matrix3d::Identity());
   for (size_t j = 0; j < P.size(); ++j) {
     const int p = motion.joints[j].parent;
     if (p >= 0) G[j] = G[p];
+    for (const SwungEnd& e : ends)
+      if (e.joint == static_cast<int>(j))
+        G[j] = Eigen::Quaterniond::FromTwoVectors(P[e.tip] - P[j], e.direction).toRotationMatrix();
     const int c = fit.MainChildOf(static_cast<int>(j));
     if (!fit.IsFitted(static_cast<int>(j)) || c < 0) continue;
     G[j] = Eigen::Quaterniond::FromTwoVectors(P[c] - P[j], Q[c] - Q[j]).toRotationMatrix();
   }
   return G;
+}
+
+// The local rotation channels of joint j in frame `row` for the world rotations G (fitted
+// pose, world axes) over the BVH's rest W.
+void SetRestChannels(const BvhMotion& motion, int j, const std::vector<Eigen::Matrix3d>& G,
+                     const Eigen::Matrix3d& M, const std::vector<Eigen::Isometry3d>& W, int row,
+                     BvhMotion* out) {
+  const int p = motion.joints[j].parent;
+  const Eigen::Matrix3d Rj = M.transpose() * G[j] * M * W[j].linear();
+  const Eigen::Matrix3d Rp = p < 0 ? Eigen::Matrix3d::Identity()
+                                   : Eigen::Matrix3d(M.transpose() * G[p] * M * W[p].linear());
+  const Eigen::Matrix3d local = Rp.transpose() * Rj;
+  std::vector<int> axes, cols;
+  for (size_t c = 0; c < motion.joints[j].channels.size(); ++c)
+    if (motion.joints[j].channels[c] >= 3) {
+      axes.push_back(motion.joints[j].channels[c] - 3);
+      cols.push_back(motion.joints[j].first_channel + static_cast<int>(c));
+    }
+  if (axes.size() != 3) return;
+  const Eigen::Vector3d e = local.eulerAngles(axes[0], axes[1], axes[2]);
+  for (int i = 0; i < 3; ++i) out->values(row, cols[i]) = e[i] * 180.0 / M_PI;
 }
 
 // Sets the rotation channels of every joint below a wrist to those of the last frame (the
@@ -844,8 +901,15 @@ std::string BvhRegistrationSummary::BriefReport() const {
                     placed_bone_lengths_m[2 * k + 1], placed_shifts_m[2 * k], placed_shifts_m[2 * k + 1]);
       out += buf;
     }
-    std::snprintf(buf, sizeof(buf), ", residual %.4f m; crotch %s, armpits %d; limb roots from",
-                  placement_residual_m, crotch_found ? "found" : "not found", armpits_found);
+    std::snprintf(buf, sizeof(buf), ", residual %.4f m; hands turned onto the scan's %d (deg:",
+                  placement_residual_m, hands_from_sections);
+    out += buf;
+    for (double t : hand_turns_deg) {
+      std::snprintf(buf, sizeof(buf), " %.1f", t);
+      out += buf;
+    }
+    std::snprintf(buf, sizeof(buf), "); crotch %s, armpits %d; limb roots from",
+                  crotch_found ? "found" : "not found", armpits_found);
     out += buf;
     for (const std::string& f : placed_roots_from) out += " " + f;
   }
@@ -923,12 +987,13 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   s.cost_before_m = fit.Cost(x);
   x = Minimize(fit, x, options.fit_rest_pose);
   std::vector<LimbJoints> placed_limbs;
+  std::vector<Eigen::Vector3d> tip_directions;
   if (options.fit_rest_pose && options.joints_from_sections) {
     Eigen::MatrixX3d dense, dense_normals;
     SampleSurfaceWorld(scan, world_from_scan, options.section_samples, options.seed + 1, &dense,
                        &dense_normals);
     x = PlaceJointsFromSections(&fit, x, FindLimbs(fit, match), motion, dense, left, &s,
-                                &placed_limbs);
+                                &placed_limbs, &tip_directions);
   }
   s.cost_after_m = fit.Cost(x);
   s.evaluations = fit.evaluations();
@@ -963,27 +1028,32 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   std::vector<Eigen::Vector3d> Q;
   std::vector<Eigen::Matrix3d> G;
   fit.Pose(x, &Q, &G);
-  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q);
+  std::vector<SwungEnd> ends;
+  if (options.hands_from_sections)
+    for (size_t k = 0; k < placed_limbs.size(); ++k)
+      if (placed_limbs[k].chain <= 2 && tip_directions[k].norm() > 0)
+        ends.push_back({placed_limbs[k].end, placed_limbs[k].tip, tip_directions[k]});
+  s.hands_from_sections = static_cast<int>(ends.size());
+  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q, ends);
+  {
+    const auto& P = fit.rest_positions();
+    for (const SwungEnd& e : ends) {
+      const int p = motion.joints[e.joint].parent;
+      // The hand's turn from where the forearm's swing alone would put it.
+      const Eigen::Vector3d before = G[p] * (P[e.tip] - P[e.joint]);
+      s.hand_turns_deg.push_back(std::acos(std::clamp(before.normalized().dot(e.direction), -1.0, 1.0)) * 180.0 / M_PI);
+    }
+  }
   const Eigen::Matrix3d M = topt.world_from_file;
   for (int k = 0; k < fit.num_fitted(); ++k) {
     const int j = fit.fitted_joint(k);
-    const int p = motion.joints[j].parent;
-    const Eigen::Matrix3d Rj = M.transpose() * G[j] * M * W[j].linear();
-    const Eigen::Matrix3d Rp = p < 0 ? Eigen::Matrix3d::Identity()
-                                     : Eigen::Matrix3d(M.transpose() * G[p] * M * W[p].linear());
-    const Eigen::Matrix3d local = Rp.transpose() * Rj;
-    std::vector<int> axes, cols;
-    for (size_t c = 0; c < motion.joints[j].channels.size(); ++c)
-      if (motion.joints[j].channels[c] >= 3) {
-        axes.push_back(motion.joints[j].channels[c] - 3);
-        cols.push_back(motion.joints[j].first_channel + static_cast<int>(c));
-      }
-    const Eigen::Vector3d e = local.eulerAngles(axes[0], axes[1], axes[2]);
-    for (int i = 0; i < 3; ++i) r.motion.values(F, cols[i]) = e[i] * 180.0 / M_PI;
+    SetRestChannels(motion, j, G, M, W, F, &r.motion);
     s.fitted_joints.push_back(motion.joints[j].name);
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 0)] * 180.0 / M_PI);
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 1)] * 180.0 / M_PI);
   }
+  if (options.minimal_swing)
+    for (const SwungEnd& e : ends) SetRestChannels(motion, e.joint, G, M, W, F, &r.motion);
   if (options.rigid_hands) {
     // The joints from each wrist to its hand's tip (the longest finger) keep their motion
     // when the hand follows that finger.

@@ -49,6 +49,13 @@ struct BvhRegistrationOptions {
   /// The fitted rest pose turns each fitted bone by the least rotation from its BVH rest
   /// direction (no twist about the bone); else by the fit's two angles per joint.
   bool minimal_swing = true;
+  /// With minimal_swing and joints_from_sections, each wrist also turns by the least rotation
+  /// from the BVH hand's direction (wrist to the longest finger's end) onto the scan's hand
+  /// (wrist to the centroid of the hand's sections), as a retargeting by bone directions turns
+  /// every bone; else the hand keeps the BVH's angle to the forearm. Off by default: against
+  /// Blender's skinning it brings 94_01 from 3.90 to 3.34% and 14_19 from 4.65 to 4.41% of the
+  /// height (worst frame) but folds 94 triangles of 01_01's hands over (none without).
+  bool hands_from_sections = false;
   int section_samples = 30000;  ///< surface samples for the cross-sections
   int samples = 2000;         ///< surface samples of the scan for the fit
   unsigned seed = 11;
@@ -76,6 +83,8 @@ struct BvhRegistrationSummary {
   bool crotch_found = false;
   int armpits_found = 0;
   std::vector<std::string> placed_roots_from;
+  int hands_from_sections = 0;  ///< wrists turned onto the scan's hand direction
+  std::vector<double> hand_turns_deg;  ///< their turns from the forearm's swing alone
   std::string BriefReport() const;
 };
 
