@@ -227,6 +227,77 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
   }
 }
 
+// MakeHuman's hand direction (wrist to the middle finger's tip) in base.obj coordinates.
+Eigen::Vector3d MakeHumanHandDirection(const std::string& side) {
+  std::ifstream obj(SharedData("body/makehuman/base.obj"));
+  std::vector<Eigen::Vector3d> V;
+  std::string line;
+  while (std::getline(obj, line))
+    if (line.rfind("v ", 0) == 0) {
+      Eigen::Vector3d v;
+      std::sscanf(line.c_str(), "v %lf %lf %lf", &v.x(), &v.y(), &v.z());
+      V.push_back(v);
+    }
+  nlohmann::json skel;
+  std::ifstream(SharedData("body/makehuman/default.mhskel")) >> skel;
+  auto joint = [&](const std::string& bone, const std::string& end) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    const auto& group = skel["joints"][skel["bones"][bone][end].get<std::string>()];
+    for (int v : group) sum += V[v];
+    return Eigen::Vector3d(sum / double(group.size()));
+  };
+  return (joint("finger3-3" + side, "tail") - joint("wrist" + side, "head")).normalized();
+}
+
+// With hands_from_sections each registered hand (wrist to the longest finger's end at the
+// reference frame) points along the scan's hand, closer than the BVH's hand angle to its
+// forearm leaves it. Measured on 94_01: 18.2-18.6 deg from MakeHuman's wrist-to-middle-finger
+// line without, 5.6-7.3 deg with (the hand sections' centroid is pulled towards the thumb);
+// the tolerance is about twice that.
+constexpr double kHandDirectionToleranceDeg = 12.0;
+
+TEST(BvhRegistration, TurnsTheHandsOntoTheScansHands) {
+  TriMesh body;
+  if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
+  BvhMotion motion;
+  std::string error;
+  ASSERT_TRUE(ReadBvh(SharedData("mocap/cmu_94_01_indian_dance.bvh"), &motion, &error)) << error;
+  ScanAnatomy anatomy;
+  ASSERT_TRUE(FindScanAnatomy(body, {}, &anatomy, &error)) << error;
+  std::vector<std::string> names;
+  std::vector<int> parents;
+  for (const auto& j : motion.joints) names.push_back(j.name), parents.push_back(j.parent);
+  const std::vector<int> match = MatchStandardJoints(names, parents);
+  double miss_deg[2][2];  // [hands_from_sections][side]
+  for (int on = 0; on < 2; ++on) {
+    BvhRegistrationOptions options;
+    options.hands_from_sections = on == 1;
+    RegisteredBvh reg;
+    BvhRegistrationSummary summary;
+    ASSERT_TRUE(RegisterBvhToScan(motion, 0, body, anatomy, options, &reg, &summary, &error)) << error;
+    EXPECT_EQ(summary.hands_from_sections, on ? 2 : 0);
+    const Eigen::MatrixX3d P = BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
+    for (int side = 0; side < 2; ++side) {
+      const int wrist = match[int(side == 0 ? StandardJoint::kLeftWrist : StandardJoint::kRightWrist)];
+      ASSERT_GE(wrist, 0);
+      // The wrist's farthest descendant: the longest finger's end.
+      int tip = wrist;
+      double far = 0.0;
+      for (size_t j = 0; j < motion.joints.size(); ++j)
+        for (int a = motion.joints[j].parent; a >= 0; a = motion.joints[a].parent)
+          if (a == wrist && (P.row(j) - P.row(wrist)).norm() > far) far = (P.row(j) - P.row(wrist)).norm(), tip = int(j);
+      const Eigen::Vector3d hand = (P.row(tip) - P.row(wrist)).transpose().normalized();
+      const Eigen::Vector3d truth = (reg.world_from_scan.R * MakeHumanHandDirection(side == 0 ? ".L" : ".R")).normalized();
+      miss_deg[on][side] = AngleDeg(hand, truth);
+      std::printf("[ info ] hands_from_sections %d, side %d: %.1f deg from MakeHuman's hand\n", on, side, miss_deg[on][side]);
+    }
+  }
+  for (int side = 0; side < 2; ++side) {
+    EXPECT_LT(miss_deg[1][side], kHandDirectionToleranceDeg) << side;
+    EXPECT_LT(miss_deg[1][side], miss_deg[0][side]) << side;
+  }
+}
+
 TEST(ProposeScanPartnersBySegment, KeepsAMarkerOnItsOwnSegment) {
   // Two parallel "legs" 0.1 m apart (segments 1 and 2, children of segment 0); a marker of
   // segment 1 lies 0.06 m from leg 2's vertex and 0.07 m from leg 1's.
