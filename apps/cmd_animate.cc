@@ -37,6 +37,7 @@
 #include "deform/skinned_mesh.h"
 #include "deform/template_rotations.h"
 #include "deform/trc.h"
+#include "deform/trc_registration.h"
 #include "pipeline/stored_precompute.h"
 
 namespace mvcap {
@@ -53,6 +54,7 @@ struct AnimateArgs {
   bool largest_component = false;
   std::string scan_up, scan_front, scan_units, bvh_units;
   bool no_rest_fit = false;
+  bool hands_from_scan = false;
   bool no_rereference = false;
   bool tree_rotations = false;
   bool no_hand_markers = false;
@@ -138,6 +140,7 @@ struct MovingTemplate {
   std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
   bool registered = false;  // the scan was moved onto the template (skip the PCA alignment)
+  std::vector<char> off_body;  // per point of a TRC: not on the scan's surface (no partner)
   double fps = 25.0;
   std::string description;
 };
@@ -239,6 +242,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     BvhRegistrationOptions ro;
     ro.bvh_units = a.bvh_units;
     ro.fit_rest_pose = !a.no_rest_fit;
+    ro.hands_from_sections = a.hands_from_scan;
     ro.start_from_rest_pose = a.reference < 0;
     RegisteredBvh registered;
     BvhRegistrationSummary summary;
@@ -273,7 +277,10 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
   return t;
 }
 
-MovingTemplate LoadTrc(const AnimateArgs& a) {
+// The TRC's markers as a moving point cloud. Unless --no-align, the markers and the scan are
+// registered first (deform/trc_registration.h): both turned into one world (z up, metres), the
+// pelvis and thorax markers fitted rigidly to the scan's surface.
+MovingTemplate LoadTrc(const AnimateArgs& a, TriMesh* scan) {
   MovingTemplate t;
   TrcData data;
   TrcReadOptions options;
@@ -288,6 +295,18 @@ MovingTemplate LoadTrc(const AnimateArgs& a) {
   if (ref >= data.num_frames()) Fail(a.trc + ": reference frame out of range");
   t.rest = data.positions[ref];
   for (int f : t.source_frames) t.frames.push_back(data.positions[f]);
+  if (!a.no_align) {
+    const ScanAnatomy anatomy = FindAnatomy(a, *scan);
+    RegisteredTrc registered;
+    TrcRegistrationSummary summary;
+    if (!RegisterTrcToScan(data, ref, *scan, anatomy, {}, &registered, &summary, &error))
+      Fail(a.trc + ": " + error);
+    spdlog::info("{}: {}", a.trc, summary.BriefReport());
+    scan->V = registered.world_from_scan.Apply(scan->V);
+    t.rest = registered.world_from_trc.Apply(t.rest);
+    for (auto& f : t.frames) f = registered.world_from_trc.Apply(f);
+    for (char on : registered.on_surface) t.off_body.push_back(!on);
+  }
   t.fps = a.fps > 0 ? a.fps : data.data_rate_hz;
   t.description = a.trc;
   return t;
@@ -319,7 +338,7 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
       // Every marker present in the reference frame, skipping exact duplicates (some marker
       // sets export one marker under two names).
       for (Eigen::Index k = 0; k < t.rest.rows(); ++k) {
-        if (!t.rest.row(k).allFinite()) continue;
+        if (!t.rest.row(k).allFinite() || (!t.off_body.empty() && t.off_body[k])) continue;
         bool duplicate = false;
         for (int j : tv) duplicate = duplicate || (t.rest.row(j) == t.rest.row(k));
         if (duplicate)
@@ -412,7 +431,7 @@ void RunAnimate(const AnimateArgs& a) {
     Fail(a.scan + ": " + error);
   MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
                      : !a.bvh.empty()        ? LoadBvh(a, &scan)
-                                             : LoadTrc(a);
+                                             : LoadTrc(a, &scan);
   // Template into the scan's frame (the scan does not move).
   if (!a.no_align && a.trc.empty() && !t.registered) {
     Similarity3d template_from_scan;
@@ -556,6 +575,9 @@ void RegisterAnimateCommand(CLI::App& app) {
                 "Marker rotations from the markers' spanning tree even when the template has faces");
   cmd->add_flag("--no-rereference", args->no_rereference,
                 "Never re-reference from the previous frame (each frame from the rest pose)");
+  cmd->add_flag("--hands-from-scan", args->hands_from_scan,
+                 "Turn each BVH hand onto the scan's hand direction in the rest pose (else it keeps "
+                 "the BVH's angle to the forearm)");
   cmd->add_flag("--no-rest-fit", args->no_rest_fit,
                 "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
   cmd->add_flag("--largest-component", args->largest_component,

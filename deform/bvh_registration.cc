@@ -13,6 +13,7 @@
 #include "deform/limb_profile.h"
 #include "deform/point_grid.h"
 #include "deform/skeleton.h"
+#include "deform/trunk_landmarks.h"
 
 namespace mvcap {
 namespace {
@@ -33,6 +34,14 @@ constexpr double kAnkleHeightOverHeight = 0.043;
 constexpr double kFingerTipsM = 0.04;
 // Sections within this fraction of the least radius count as the end of a taper.
 constexpr double kTaperTolerance = 0.05;
+// Height of the hip joint centres above the crotch over body height: ANSUR II gives
+// trochanterion height (level with the femoral heads) 0.520 and crotch height 0.478 of the
+// stature, 0.042; MakeHuman's default skeleton has 0.056. Their middle.
+constexpr double kHipAboveCrotchOverHeight = 0.05;
+// A thigh's axis steeper than this (|cosine| to the vertical) gives the hip's height on it.
+constexpr double kMinCrossingCosine = 0.3;
+// A hand's direction needs this many sections past the wrist (3.6 cm of 12 mm slices).
+constexpr int kMinHandSections = 3;
 
 struct Unit {
   const char* name;
@@ -501,21 +510,65 @@ std::vector<LimbJoints> FindLimbs(const RestPoseFit& fit, const std::vector<int>
   return limbs;
 }
 
-// Where the scan's sections put a limb's joints (world): the root (a hip moved onto the
-// thigh's axis; a shoulder stays), the middle and the end; the arc lengths the middle and end
+// Where the scan's sections put a limb's joints (world): the root (from the trunk's landmarks,
+// LimbRoot), the middle and the end; the arc lengths the middle and end
 // moved from the first placement, and the bend of the middle joint.
 struct PlacedLimb {
   Eigen::Vector3d root, mid, end;
+  /// An arm's: the hand's direction from the wrist to its samples' centroid (unit, world);
+  /// zero when the hand has too few sections (and for a leg).
+  Eigen::Vector3d tip_direction = Eigen::Vector3d::Zero();
   double mid_shift_m = 0.0, end_shift_m = 0.0, bend_deg = 0.0;
 };
+
+// The limb's root from the trunk's landmarks: a hip on the thigh's axis kHipAboveCrotchOverHeight
+// above the crotch; a shoulder straight above the armpit's apex (the glenohumeral joint sits
+// over the axilla: its distance from the sagittal plane is the apex's), at the first
+// placement's height and depth. (Its height from the upper arm's axis extrapolated to the
+// apex put it 1.3-5.7 cm low and lost volume.) Without the landmark: the point of the thigh's
+// axis closest to the first placement, or the first placement. *from names the source.
+Eigen::Vector3d LimbRoot(const LimbJoints& limb, const AxisLine& upper, const Eigen::Vector3d& first,
+                         const TrunkLandmarks& trunk, const Eigen::Vector3d& left, double height_m,
+                         const char** from) {
+  if (limb.chain >= 3) {
+    *from = "thigh axis";
+    if (!trunk.has_crotch || std::abs(upper.direction.z()) < kMinCrossingCosine) return upper.Closest(first);
+    *from = "crotch";
+    const double z = trunk.crotch.z() + kHipAboveCrotchOverHeight * height_m;
+    return upper.point + (z - upper.point.z()) / upper.direction.z() * upper.direction;
+  }
+  const int side = limb.chain == 1 ? 0 : 1;
+  *from = "chain fit";
+  if (!trunk.has_armpit[side]) return first;
+  *from = "armpit";
+  return first + (trunk.armpit[side].dot(left) - first.dot(left)) * left;
+}
+
+// The hand's direction: from the wrist's section to the count-weighted centroid of the
+// sections past it (the palm and the fingers); zero with fewer than kMinHandSections.
+Eigen::Vector3d HandDirection(const LimbProfile& profile, int k_end, int min_samples) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double weight = 0.0;
+  int sections = 0;
+  for (int k = k_end + 1; k < static_cast<int>(profile.count.size()); ++k) {
+    if (profile.count[k] < min_samples) continue;
+    sum += profile.count[k] * profile.centre[k];
+    weight += profile.count[k];
+    ++sections;
+  }
+  if (sections < kMinHandSections) return Eigen::Vector3d::Zero();
+  const Eigen::Vector3d d = sum / weight - profile.centre[k_end];
+  return d.norm() > 0 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d::Zero();
+}
 
 // Joint centres of one limb from the sections of its samples along its bones as first placed:
 // the wrist or ankle at the narrowest section within a tenth of the limb of the placed one;
 // the elbow or knee where the centreline between the limb's root and that end bends (two
-// straight bones fitted to the section centres); a hip on the thigh's axis.
+// straight bones fitted to the section centres); the root from the trunk (LimbRoot).
 bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
                const Eigen::MatrixX3d& limb_samples, double floor_z, double height_m,
-               PlacedLimb* placed) {
+               const TrunkLandmarks& trunk, const Eigen::Vector3d& left, PlacedLimb* placed,
+               const char** root_from) {
   if (limb_samples.rows() < 50) return false;
   // The last segment lengthened so a longer hand or foot than the skeleton's stays in.
   const Eigen::Vector3d tip = Q[limb.end] + 1.5 * (Q[limb.tip] - Q[limb.end]);
@@ -567,7 +620,8 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
     placed->mid = profile.centre[split];
   }
   placed->end = profile.centre[k_end];
-  placed->root = limb.chain >= 3 ? upper.Closest(Q[limb.root]) : Q[limb.root];
+  if (limb.chain <= 2) placed->tip_direction = HandDirection(profile, k_end, po.min_samples);
+  placed->root = LimbRoot(limb, upper, Q[limb.root], trunk, left, height_m, root_from);
   placed->mid_shift_m = (placed->mid - placed->root).norm() - s_mid;
   placed->end_shift_m = profile.ArcLength(k_end) - s_end;
   return true;
@@ -633,11 +687,33 @@ void MirrorLimbRoots(const std::vector<LimbJoints>& limbs, const Eigen::MatrixX3
   }
 }
 
+// The placed roots of each pair of limbs (both placed) mirrored about the sagittal plane at
+// mid_left, as MirrorLimbRoots does for joint positions.
+void MirrorPlacedRoots(const std::vector<LimbJoints>& limbs, const Eigen::Vector3d& left,
+                       double mid_left, std::vector<PlacedLimb>* places) {
+  for (int pair : {1, 3}) {
+    int l = -1, r = -1;
+    for (size_t k = 0; k < limbs.size(); ++k) {
+      if (limbs[k].chain == pair) l = static_cast<int>(k);
+      if (limbs[k].chain == pair + 1) r = static_cast<int>(k);
+    }
+    if (l < 0 || r < 0) continue;
+    Eigen::Vector3d& L = (*places)[l].root;
+    Eigen::Vector3d& R = (*places)[r].root;
+    const double half = 0.5 * (L - R).dot(left);
+    Eigen::Vector3d common = 0.5 * (L + R);
+    common -= common.dot(left) * left;
+    L = common + (mid_left + half) * left;
+    R = common + (mid_left - half) * left;
+  }
+}
+
 Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd& x,
                                         const std::vector<LimbJoints>& limbs,
                                         const BvhMotion& motion, const Eigen::MatrixX3d& dense,
                                         const Eigen::Vector3d& left, BvhRegistrationSummary* s,
-                                        std::vector<LimbJoints>* placed_limbs) {
+                                        std::vector<LimbJoints>* placed_limbs,
+                                        std::vector<Eigen::Vector3d>* tip_directions) {
   const std::vector<int> chains = fit->NearestChains(x, dense);
   const double floor_z = dense.col(2).minCoeff(), height_m = dense.col(2).maxCoeff() - floor_z;
   std::vector<Eigen::Vector3d> Q;
@@ -645,9 +721,12 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
   fit->Pose(x, &Q, &G);
   std::vector<Eigen::Vector3d> mirrored = Q;
   MirrorLimbRoots(limbs, dense, left, &mirrored);
-  const auto& P = fit->rest_positions();
-  std::vector<double> scale(P.size(), -1.0);
-  std::vector<std::pair<int, Eigen::Vector3d>> targets;
+  const double mid_left = (dense.colwise().mean() * left)(0);
+  const TrunkLandmarks trunk = FindTrunkLandmarks(dense, left, mid_left, {});
+  s->crotch_found = trunk.has_crotch;
+  s->armpits_found = trunk.has_armpit[0] + trunk.has_armpit[1];
+  std::vector<LimbJoints> found;
+  std::vector<PlacedLimb> places;
   for (const LimbJoints& limb : limbs) {
     std::vector<int> rows;
     for (size_t i = 0; i < chains.size(); ++i)
@@ -657,7 +736,19 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
     PlacedLimb placed;
     std::vector<Eigen::Vector3d> start = Q;
     start[limb.root] = mirrored[limb.root];
-    if (!PlaceLimb(limb, start, samples, floor_z, height_m, &placed)) continue;
+    const char* root_from = "";
+    if (!PlaceLimb(limb, start, samples, floor_z, height_m, trunk, left, &placed, &root_from)) continue;
+    s->placed_roots_from.push_back(root_from);
+    found.push_back(limb);
+    places.push_back(placed);
+  }
+  MirrorPlacedRoots(found, left, mid_left, &places);
+  const auto& P = fit->rest_positions();
+  std::vector<double> scale(P.size(), -1.0);
+  std::vector<std::pair<int, Eigen::Vector3d>> targets;
+  for (size_t k = 0; k < found.size(); ++k) {
+    const LimbJoints& limb = found[k];
+    const PlacedLimb& placed = places[k];
     const double upper = (placed.mid - placed.root).norm() / (P[limb.mid] - P[limb.root]).norm();
     const double lower = (placed.end - placed.mid).norm() / (P[limb.end] - P[limb.mid]).norm();
     for (size_t j = 0; j < P.size(); ++j) {
@@ -674,6 +765,7 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
     targets.push_back({limb.mid, placed.mid});
     targets.push_back({limb.end, placed.end});
     placed_limbs->push_back(limb);
+    tip_directions->push_back(placed.tip_direction);
     s->placed_bone_lengths_m.push_back((placed.mid - placed.root).norm());
     s->placed_bone_lengths_m.push_back((placed.end - placed.mid).norm());
     s->placed_shifts_m.push_back(placed.mid_shift_m);
@@ -705,18 +797,50 @@ double LegScale(const RestPoseFit& fit, const Eigen::VectorXd& x,
 // Per joint the world rotation of its bones from the BVH's rest pose to the fitted pose Q: at
 // a fitted joint the least rotation turning its bone's rest direction onto the fitted one (no
 // twist about the bone, as a retargeting by bone directions has), elsewhere the parent's.
+// Each of `ends` (a wrist) turns likewise from its BVH direction to its tip (the longest
+// finger's end) onto the given world direction (the scan's hand).
+struct SwungEnd {
+  int joint, tip;
+  Eigen::Vector3d direction;
+};
+
 std::vector<Eigen::Matrix3d> MinimalSwings(const RestPoseFit& fit, const BvhMotion& motion,
-                                           const std::vector<Eigen::Vector3d>& Q) {
+                                           const std::vector<Eigen::Vector3d>& Q,
+                                           const std::vector<SwungEnd>& ends) {
   const auto& P = fit.rest_positions();
   std::vector<Eigen::Matrix3d> G(P.size(), Eigen::Matrix3d::Identity());
   for (size_t j = 0; j < P.size(); ++j) {
     const int p = motion.joints[j].parent;
     if (p >= 0) G[j] = G[p];
+    for (const SwungEnd& e : ends)
+      if (e.joint == static_cast<int>(j))
+        G[j] = Eigen::Quaterniond::FromTwoVectors(P[e.tip] - P[j], e.direction).toRotationMatrix();
     const int c = fit.MainChildOf(static_cast<int>(j));
     if (!fit.IsFitted(static_cast<int>(j)) || c < 0) continue;
     G[j] = Eigen::Quaterniond::FromTwoVectors(P[c] - P[j], Q[c] - Q[j]).toRotationMatrix();
   }
   return G;
+}
+
+// The local rotation channels of joint j in frame `row` for the world rotations G (fitted
+// pose, world axes) over the BVH's rest W.
+void SetRestChannels(const BvhMotion& motion, int j, const std::vector<Eigen::Matrix3d>& G,
+                     const Eigen::Matrix3d& M, const std::vector<Eigen::Isometry3d>& W, int row,
+                     BvhMotion* out) {
+  const int p = motion.joints[j].parent;
+  const Eigen::Matrix3d Rj = M.transpose() * G[j] * M * W[j].linear();
+  const Eigen::Matrix3d Rp = p < 0 ? Eigen::Matrix3d::Identity()
+                                   : Eigen::Matrix3d(M.transpose() * G[p] * M * W[p].linear());
+  const Eigen::Matrix3d local = Rp.transpose() * Rj;
+  std::vector<int> axes, cols;
+  for (size_t c = 0; c < motion.joints[j].channels.size(); ++c)
+    if (motion.joints[j].channels[c] >= 3) {
+      axes.push_back(motion.joints[j].channels[c] - 3);
+      cols.push_back(motion.joints[j].first_channel + static_cast<int>(c));
+    }
+  if (axes.size() != 3) return;
+  const Eigen::Vector3d e = local.eulerAngles(axes[0], axes[1], axes[2]);
+  for (int i = 0; i < 3; ++i) out->values(row, cols[i]) = e[i] * 180.0 / M_PI;
 }
 
 // Sets the rotation channels of every joint below a wrist to those of the last frame (the
@@ -777,8 +901,17 @@ std::string BvhRegistrationSummary::BriefReport() const {
                     placed_bone_lengths_m[2 * k + 1], placed_shifts_m[2 * k], placed_shifts_m[2 * k + 1]);
       out += buf;
     }
-    std::snprintf(buf, sizeof(buf), ", residual %.4f m", placement_residual_m);
+    std::snprintf(buf, sizeof(buf), ", residual %.4f m; hands turned onto the scan's %d (deg:",
+                  placement_residual_m, hands_from_sections);
     out += buf;
+    for (double t : hand_turns_deg) {
+      std::snprintf(buf, sizeof(buf), " %.1f", t);
+      out += buf;
+    }
+    std::snprintf(buf, sizeof(buf), "); crotch %s, armpits %d; limb roots from",
+                  crotch_found ? "found" : "not found", armpits_found);
+    out += buf;
+    for (const std::string& f : placed_roots_from) out += " " + f;
   }
   return out;
 }
@@ -854,12 +987,13 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   s.cost_before_m = fit.Cost(x);
   x = Minimize(fit, x, options.fit_rest_pose);
   std::vector<LimbJoints> placed_limbs;
+  std::vector<Eigen::Vector3d> tip_directions;
   if (options.fit_rest_pose && options.joints_from_sections) {
     Eigen::MatrixX3d dense, dense_normals;
     SampleSurfaceWorld(scan, world_from_scan, options.section_samples, options.seed + 1, &dense,
                        &dense_normals);
     x = PlaceJointsFromSections(&fit, x, FindLimbs(fit, match), motion, dense, left, &s,
-                                &placed_limbs);
+                                &placed_limbs, &tip_directions);
   }
   s.cost_after_m = fit.Cost(x);
   s.evaluations = fit.evaluations();
@@ -894,27 +1028,32 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   std::vector<Eigen::Vector3d> Q;
   std::vector<Eigen::Matrix3d> G;
   fit.Pose(x, &Q, &G);
-  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q);
+  std::vector<SwungEnd> ends;
+  if (options.hands_from_sections)
+    for (size_t k = 0; k < placed_limbs.size(); ++k)
+      if (placed_limbs[k].chain <= 2 && tip_directions[k].norm() > 0)
+        ends.push_back({placed_limbs[k].end, placed_limbs[k].tip, tip_directions[k]});
+  s.hands_from_sections = static_cast<int>(ends.size());
+  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q, ends);
+  {
+    const auto& P = fit.rest_positions();
+    for (const SwungEnd& e : ends) {
+      const int p = motion.joints[e.joint].parent;
+      // The hand's turn from where the forearm's swing alone would put it.
+      const Eigen::Vector3d before = G[p] * (P[e.tip] - P[e.joint]);
+      s.hand_turns_deg.push_back(std::acos(std::clamp(before.normalized().dot(e.direction), -1.0, 1.0)) * 180.0 / M_PI);
+    }
+  }
   const Eigen::Matrix3d M = topt.world_from_file;
   for (int k = 0; k < fit.num_fitted(); ++k) {
     const int j = fit.fitted_joint(k);
-    const int p = motion.joints[j].parent;
-    const Eigen::Matrix3d Rj = M.transpose() * G[j] * M * W[j].linear();
-    const Eigen::Matrix3d Rp = p < 0 ? Eigen::Matrix3d::Identity()
-                                     : Eigen::Matrix3d(M.transpose() * G[p] * M * W[p].linear());
-    const Eigen::Matrix3d local = Rp.transpose() * Rj;
-    std::vector<int> axes, cols;
-    for (size_t c = 0; c < motion.joints[j].channels.size(); ++c)
-      if (motion.joints[j].channels[c] >= 3) {
-        axes.push_back(motion.joints[j].channels[c] - 3);
-        cols.push_back(motion.joints[j].first_channel + static_cast<int>(c));
-      }
-    const Eigen::Vector3d e = local.eulerAngles(axes[0], axes[1], axes[2]);
-    for (int i = 0; i < 3; ++i) r.motion.values(F, cols[i]) = e[i] * 180.0 / M_PI;
+    SetRestChannels(motion, j, G, M, W, F, &r.motion);
     s.fitted_joints.push_back(motion.joints[j].name);
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 0)] * 180.0 / M_PI);
     s.fitted_angles_deg.push_back(x[fit.angle_param(k, 1)] * 180.0 / M_PI);
   }
+  if (options.minimal_swing)
+    for (const SwungEnd& e : ends) SetRestChannels(motion, e.joint, G, M, W, F, &r.motion);
   if (options.rigid_hands) {
     // The joints from each wrist to its hand's tip (the longest finger) keep their motion
     // when the hand follows that finger.
