@@ -161,8 +161,9 @@ void RegisterCaptureCommand(CLI::App& app) {
       ->check(CLI::IsMember({"free", "software", "hardware"}));
   cmd->add_option("--trigger-rate", args->trigger_rate_hz, "Software trigger rate, Hz")->check(CLI::PositiveNumber);
   cmd->add_option("--trigger-line", args->trigger_line, "Hardware trigger input (TriggerSource)");
-  cmd->add_option("--codec", args->codec, "ffv1 (lossless), mjpeg or raw")
-      ->check(CLI::IsMember({"ffv1", "mjpeg", "raw"}));
+  cmd->add_option("--codec", args->codec,
+                  "ffv1 (lossless), ffvhuff (lossless, about 3x cheaper to encode), mjpeg or raw")
+      ->check(CLI::IsMember({"ffv1", "ffvhuff", "mjpeg", "raw"}));
   cmd->add_option("--quality", args->quality, "MJPEG quality 1..100")->check(CLI::Range(1, 100));
   cmd->add_option("--pixel-format", args->pixel_format, "GenICam PixelFormat (Mono8) or V4L2 fourcc (MJPG)");
   cmd->add_option("--width", args->width, "Image width, px");
