@@ -1,7 +1,5 @@
 #include "pipeline/stored_precompute.h"
 
-#include <unistd.h>
-
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -9,6 +7,7 @@
 #include <iterator>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
 #include "pipeline/content_hash.h"
 
 namespace fs = std::filesystem;
@@ -63,26 +62,7 @@ bool WriteStoredHarmonicBasis(const std::string& path, const std::string& key, c
   Append(&bytes, static_cast<int64_t>(basis.cols()));
   AppendRaw(&bytes, basis.data(), sizeof(double) * static_cast<size_t>(basis.size()));
   bytes += Sha256Hex(bytes);
-  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(temporary, ec);
-      *error = path + ": cannot write the stored precompute";
-      return false;
-    }
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    fs::remove(temporary, ec);
-    *error = path + ": cannot write the stored precompute (rename failed)";
-    return false;
-  }
-  return true;
+  return WriteFileAtomic(path, bytes, error);  // the error names the path
 }
 
 bool ReadStoredHarmonicBasis(const std::string& path, const std::string& key, Eigen::MatrixXd* basis,

@@ -1,13 +1,13 @@
 #include "texture/fusion_chunk.h"
 
-#include <unistd.h>
-
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+
+#include "core/atomic_file.h"
 
 namespace fs = std::filesystem;
 
@@ -31,28 +31,6 @@ void Append(std::string* bytes, const T& value) {
   bytes->append(reinterpret_cast<const char*>(&value), sizeof(T));
 }
 
-bool WriteBytesAtomically(const std::string& path, const std::string& bytes, std::string* error) {
-  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(temporary, ec);
-      *error = path + ": cannot write";
-      return false;
-    }
-  }
-  std::error_code ec;
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    fs::remove(temporary, ec);
-    *error = path + ": cannot write (rename failed)";
-  }
-  return !ec;
-}
-
 }  // namespace
 
 bool WriteColourCorrections(const std::string& path, const std::vector<std::string>& cameras,
@@ -69,7 +47,7 @@ bool WriteColourCorrections(const std::string& path, const std::vector<std::stri
                             {"cameras", cameras},  {"gain_bgr", gains},
                             {"offset_bgr", offsets}, {"points", summary.points},
                             {"rms_before_grey", summary.rms_before}, {"rms_after_grey", summary.rms_after}};
-  return WriteBytesAtomically(path, j.dump(2) + "\n", error);
+  return WriteFileAtomic(path, j.dump(2) + "\n", error);
 }
 
 bool ReadColourCorrections(const std::string& path, const std::vector<std::string>& cameras,
@@ -117,7 +95,7 @@ bool WriteFusionChunk(const std::string& path, const FusionChunk& chunk, std::st
     bytes.append(reinterpret_cast<const char*>(frame.data()), 4 * n);
   }
   Append(&bytes, Fnv1a(bytes.data(), bytes.size()));
-  return WriteBytesAtomically(path, bytes, error);
+  return WriteFileAtomic(path, bytes, error);
 }
 
 bool ReadFusionChunk(const std::string& path, int num_texels, FusionChunk* chunk, std::string* error) {
