@@ -1,13 +1,10 @@
 #include "tracking/take_tracker.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -18,6 +15,7 @@
 #include <stdexcept>
 
 #include "capture/take_reader.h"
+#include "core/atomic_file.h"
 #include "deform/mesh_io.h"
 #include "render/rasterizer.h"
 #include "tracking/multi_view_silhouettes.h"
@@ -278,13 +276,8 @@ bool WriteHullBoxUsed(const TrackContext& ctx, const std::string& path, std::str
     j["min_m"] = {lo.x(), lo.y(), lo.z()};
     j["max_m"] = {hi.x(), hi.y(), hi.z()};
   }
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  if (!out) {
-    if (error) *error = path + ": cannot write";
-    return false;
-  }
-  return true;
+  std::string ignored;
+  return WriteFileAtomic(path, j.dump(2) + "\n", error ? error : &ignored);
 }
 
 // The silhouettes of one frameset for every selected camera (take order), cut to the other
@@ -773,19 +766,8 @@ bool ExtractTakeSilhouettes(const Take& take, const Rig* rig, const SilhouetteOp
                             {"mean_components", s.mean_components}});
   }
   const std::string path = (dir / "stats.json").string();
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp);
-    f << j.dump(2) << "\n";
-    if (!f) {
-      if (error) *error = path + ": write failed";
-      return false;
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    if (error) *error = path + ": cannot rename into place";
-    return false;
-  }
+  std::string ignored;
+  if (!WriteFileAtomic(path, j.dump(2) + "\n", error ? error : &ignored)) return false;
   if (stats_out) *stats_out = std::move(stats);
   return true;
 }

@@ -3,6 +3,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.h"
+
 namespace mvcap {
 namespace {
 
@@ -46,13 +48,8 @@ bool WriteTrackerState(const std::string& path, int frame, const TrackerState& s
   j["previous_params"] = state.has_previous ? VectorToJson(state.previous_params) : nlohmann::json(nullptr);
   j["iou_history"] = nlohmann::json::array();
   for (const std::vector<double>& h : state.iou_history) j["iou_history"].push_back(h);
-  std::ofstream out(path);
-  out << j.dump(1) << "\n";
-  if (!out) {
-    if (error) *error = path + ": cannot write the tracker state";
-    return false;
-  }
-  return true;
+  std::string ignored;
+  return WriteFileAtomic(path, j.dump(1) + "\n", error ? error : &ignored);
 }
 
 bool ReadTrackerState(const std::string& path, int* frame, TrackerState* state, std::string* error) {
