@@ -143,26 +143,35 @@ TEST(JointNames, MatchesCmuDazAndMixamoNames) {
   EXPECT_EQ(x[int(StandardJoint::kLeftShoulder)], 2);
 }
 
-// MakeHuman's own joints (default.mhskel: the centroid of a vertex group of the full base.obj)
-// for the standard limb joints, in base.obj coordinates.
+// The centroid of a MakeHuman bone's head or tail vertex group (default.mhskel over the full
+// base.obj), in base.obj coordinates: MakeHuman's own joint there. The files are read once.
+Eigen::Vector3d MakeHumanBoneEnd(const std::string& bone, const std::string& end) {
+  static const std::vector<Eigen::Vector3d> V = [] {
+    std::vector<Eigen::Vector3d> v_all;
+    std::ifstream obj(SharedData("body/makehuman/base.obj"));
+    std::string line;
+    while (std::getline(obj, line))
+      if (line.rfind("v ", 0) == 0) {
+        Eigen::Vector3d v;
+        std::sscanf(line.c_str(), "v %lf %lf %lf", &v.x(), &v.y(), &v.z());
+        v_all.push_back(v);
+      }
+    return v_all;
+  }();
+  static const nlohmann::json skel = [] {
+    nlohmann::json j;
+    std::ifstream(SharedData("body/makehuman/default.mhskel")) >> j;
+    return j;
+  }();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  const auto& group = skel["joints"][skel["bones"][bone][end].get<std::string>()];
+  for (int v : group) sum += V[v];
+  return Eigen::Vector3d(sum / double(group.size()));
+}
+
+// MakeHuman's own joints for the standard limb joints, in base.obj coordinates.
 std::map<int, Eigen::Vector3d> MakeHumanJoints() {
-  std::ifstream obj(SharedData("body/makehuman/base.obj"));
-  std::vector<Eigen::Vector3d> V;
-  std::string line;
-  while (std::getline(obj, line))
-    if (line.rfind("v ", 0) == 0) {
-      Eigen::Vector3d v;
-      std::sscanf(line.c_str(), "v %lf %lf %lf", &v.x(), &v.y(), &v.z());
-      V.push_back(v);
-    }
-  nlohmann::json skel;
-  std::ifstream(SharedData("body/makehuman/default.mhskel")) >> skel;
-  auto head_of = [&](const std::string& bone) {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    const auto& group = skel["joints"][skel["bones"][bone]["head"].get<std::string>()];
-    for (int v : group) sum += V[v];
-    return Eigen::Vector3d(sum / double(group.size()));
-  };
+  auto head_of = [](const std::string& bone) { return MakeHumanBoneEnd(bone, "head"); };
   using S = StandardJoint;
   std::map<int, Eigen::Vector3d> out;
   for (auto [side, l, r] : {std::tuple{".L", 0, 0}, std::tuple{".R", 3, 4}}) {
@@ -229,24 +238,8 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
 
 // MakeHuman's hand direction (wrist to the middle finger's tip) in base.obj coordinates.
 Eigen::Vector3d MakeHumanHandDirection(const std::string& side) {
-  std::ifstream obj(SharedData("body/makehuman/base.obj"));
-  std::vector<Eigen::Vector3d> V;
-  std::string line;
-  while (std::getline(obj, line))
-    if (line.rfind("v ", 0) == 0) {
-      Eigen::Vector3d v;
-      std::sscanf(line.c_str(), "v %lf %lf %lf", &v.x(), &v.y(), &v.z());
-      V.push_back(v);
-    }
-  nlohmann::json skel;
-  std::ifstream(SharedData("body/makehuman/default.mhskel")) >> skel;
-  auto joint = [&](const std::string& bone, const std::string& end) {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    const auto& group = skel["joints"][skel["bones"][bone][end].get<std::string>()];
-    for (int v : group) sum += V[v];
-    return Eigen::Vector3d(sum / double(group.size()));
-  };
-  return (joint("finger3-3" + side, "tail") - joint("wrist" + side, "head")).normalized();
+  return (MakeHumanBoneEnd("finger3-3" + side, "tail") - MakeHumanBoneEnd("wrist" + side, "head"))
+      .normalized();
 }
 
 // With hands_from_sections each registered hand (wrist to the longest finger's end at the
