@@ -92,6 +92,13 @@ void PrepareView(const Camera& camera, const cv::Mat& image, const cv::Mat& silh
   }
 }
 
+bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f, const ViewWeightOptions& o) {
+  const int i0 = F(f, 0), i1 = F(f, 1), i2 = F(f, 2);
+  const float min_cos = static_cast<float>(o.min_cos);
+  if (!(view.cos[i0] > min_cos) && !(view.cos[i1] > min_cos) && !(view.cos[i2] > min_cos)) return false;
+  return view.z[i0] > 0 || view.z[i1] > 0 || view.z[i2] > 0;
+}
+
 Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float b1, float b2,
                  const ViewWeightOptions& o, float* weight, Eigen::Vector3f* bgr) {
   *weight = 0;

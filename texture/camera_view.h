@@ -69,6 +69,11 @@ enum class Sight { kHidden, kOutsideSilhouette, kSeen };
 Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float b1, float b2,
                  const ViewWeightOptions& options, float* weight, Eigen::Vector3f* bgr);
 
+/// False when SampleView returns kHidden for every point of face `f`: its three corners all face
+/// away or graze (cos <= min_cos) or all lie behind the camera (both are interpolated linearly,
+/// so no point inside exceeds its corners). Cheap: a per-face test before sampling its texels.
+bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f, const ViewWeightOptions& options);
+
 /// Bilinear BGR lookup of a CV_8UC3 image at pixel coordinates (x, y) (clamped to the image).
 Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y);
 

@@ -51,6 +51,9 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
     selected = SelectViews(views, F, neighbours, options.weights, options.selection);
   const int nc = views.size();
   ParallelFor(n, options.threads, [&](int begin, int end) {
+    // Views that may see the current face (texels come face by face: recomputed on a change).
+    std::vector<int> candidates;
+    int candidates_face = -1;
     for (int i = begin; i < end; ++i) {
       const int f = map.face[i];
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
@@ -67,7 +70,13 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
           continue;
         }
       }
-      for (int v = 0; v < nc; ++v) {
+      if (candidates_face != f) {
+        candidates.clear();
+        for (int v = 0; v < nc; ++v)
+          if (FaceMayBeSeen(views[v], F, f, options.weights)) candidates.push_back(v);
+        candidates_face = f;
+      }
+      for (int v : candidates) {
         float w;
         Eigen::Vector3f c;
         const Sight s = SampleView(views[v], F, f, map.b1[i], map.b2[i], options.weights, &w, &c);

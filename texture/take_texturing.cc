@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <mutex>
 #include <stdexcept>
 
 #include "capture/take_reader.h"
 #include "render/mesh_normals.h"
 #include "texture/face_adjacency.h"
+#include "texture/frame_pipeline.h"
 
 namespace mvcap {
 namespace {
@@ -27,17 +29,67 @@ void CheckInput(const TakeTexturingInput& in) {
     if (in.frames[i] <= in.frames[i - 1]) throw std::invalid_argument("TextureTake: frames must increase");
 }
 
-/// Reads take frame `frame` (seeking only when the reader is not already there).
-bool ReadFrame(TakeReader* reader, int frame, std::vector<cv::Mat>* images, std::string* error) {
-  if (reader->next_frame() != frame && !reader->Seek(frame, error)) return false;
-  if (!reader->Read(images, error)) {
-    if (error->empty()) *error = "frame " + std::to_string(frame) + ": past the end of the take";
-    return false;
-  }
-  return true;
+/// Worker threads over frames and threads inside each frame's work: frames in parallel when
+/// there are several (the read is their only serial step), texels in parallel for one frame.
+struct ThreadSplit {
+  int over_frames = 1, per_frame = 1;
+};
+ThreadSplit SplitThreads(int threads, int frames) {
+  ThreadSplit s;
+  s.over_frames = std::max(1, std::min(threads, frames));
+  s.per_frame = std::max(1, threads / s.over_frames);
+  return s;
 }
 
 }  // namespace
+
+/// Colours the input frames (those in [colour_first, colour_end) when `chunk_only`) into
+/// `fusion`, in frame order, in parallel over frames; with the stage timings in `r`.
+bool ColourAllFrames(const TakeTexturingInput& in, const TakeTexturingOptions& o,
+                     const std::vector<ColourCorrection>& corrections, TakeReader* reader, bool chunk_only,
+                     StaticFusion* fusion, TakeTexturingResult* r, std::string* error) {
+  std::vector<int> positions, take_frames;
+  for (int i = 0; i < static_cast<int>(in.frames.size()); ++i) {
+    if (chunk_only && (in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end))) continue;
+    positions.push_back(i);
+    take_frames.push_back(in.frames[i]);
+  }
+  const Eigen::MatrixX3i neighbours = FaceAdjacency(in.F);
+  const ThreadSplit split = SplitThreads(o.threads, positions.size());
+  FrameColourOptions colour = o.colour;
+  colour.threads = split.per_frame;
+  std::vector<std::vector<cv::Vec4b>> quantised(positions.size());
+  std::vector<uint8_t> seen(in.map->size(), 0);  // ORed over the frames
+  std::vector<double> views_s(positions.size(), 0.0);
+  std::mutex seen_mutex;
+  FramePipelineTimes times;
+  const bool ok = ForEachFrameInParallel(
+      reader, take_frames, split.over_frames,
+      [&](int slot, const std::vector<cv::Mat>& images) {
+        const int i = positions[slot];
+        const auto t = SteadyClock::now();
+        std::vector<CameraView> views;
+        PrepareViews(in, in.frames[i], in.V[i], images, corrections, split.per_frame, &views);
+        views_s[slot] = Seconds(t);
+        FrameColours colours;
+        ColourFrame(*in.map, in.F, neighbours, views, colour, &colours);
+        StaticFusion::Quantise(colours, &quantised[slot]);
+        std::lock_guard<std::mutex> lock(seen_mutex);
+        for (size_t k = 0; k < seen.size(); ++k) seen[k] |= colours.seen[k];
+      },
+      &times, error);
+  if (!ok) return false;
+  for (std::vector<cv::Vec4b>& q : quantised) fusion->AddQuantised(std::move(q));
+  fusion->MarkSeen(seen);
+  double views_total = 0;
+  for (double s : views_s) views_total += s;
+  if (chunk_only) r->chunk.frames = take_frames;
+  r->timings_s["read_frames"] = times.read_s;
+  r->timings_s["prepare_views"] = views_total;
+  r->timings_s["colour_texels"] = times.work_s - views_total;
+  r->timings_s["colour_frames_wall"] = times.wall_s;
+  return true;
+}
 
 void TakeTexturingOptions::Check() const {
   colour.Check();
@@ -74,10 +126,6 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
   r.corrections.assign(nc, ColourCorrection());
   auto reader = TakeReader::Open(*in.take, error);
   if (!reader) return false;
-  const Eigen::MatrixX3i neighbours = FaceAdjacency(in.F);
-  std::vector<cv::Mat> images;
-  std::vector<CameraView> views;
-  double t_read = 0, t_views = 0, t_colour = 0;
 
   if (o.given_corrections) {
     if (static_cast<int>(o.given_corrections->size()) != nc)
@@ -85,20 +133,31 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     r.corrections = *o.given_corrections;
   } else if (o.colour_correction && nc >= 2) {
     const auto t = Clock::now();
-    std::vector<Correspondence> points;
     const int k = std::min(o.correction_frames, nfr);
     const int stride = std::max(1, in.map->num_interior / o.correction_points_per_frame);
-    std::vector<char> chosen(nfr, 0);
-    for (int j = 0; j < k; ++j) chosen[k == 1 ? 0 : static_cast<int>(int64_t(j) * (nfr - 1) / (k - 1))] = 1;
-    // Frames are read in order (a seek re-opens and decodes from the start in most containers).
-    for (int i = 0; i < nfr; ++i) {
-      if (!chosen[i] && (i + 1 >= nfr || in.frames[i + 1] != in.frames[i] + 1)) continue;
-      if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
-      if (!chosen[i]) continue;
-      PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, o.threads, &views);
-      CollectCorrespondences(*in.map, in.F, views, o.colour.weights, stride, &points);
-      if (std::find(chosen.begin() + i + 1, chosen.end(), 1) == chosen.end()) break;
+    std::vector<int> chosen;  // input frame positions, spread over the sequence
+    for (int j = 0; j < k; ++j) {
+      const int i = k == 1 ? 0 : static_cast<int>(int64_t(j) * (nfr - 1) / (k - 1));
+      if (chosen.empty() || chosen.back() != i) chosen.push_back(i);
     }
+    std::vector<int> take_frames;
+    for (int i : chosen) take_frames.push_back(in.frames[i]);
+    const ThreadSplit split = SplitThreads(o.threads, chosen.size());
+    std::vector<std::vector<Correspondence>> per_frame(chosen.size());
+    // Frames are read in order, reading through the frames between (a seek re-opens and
+    // decodes from the start in most containers).
+    if (!ForEachFrameInParallel(reader.get(), take_frames, split.over_frames,
+                                [&](int slot, const std::vector<cv::Mat>& images) {
+                                  std::vector<CameraView> views;
+                                  const int i = chosen[slot];
+                                  PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, split.per_frame, &views);
+                                  CollectCorrespondences(*in.map, in.F, views, o.colour.weights, stride, &per_frame[slot]);
+                                },
+                                nullptr, error))
+      return false;
+    std::vector<Correspondence> points;
+    for (std::vector<Correspondence>& p : per_frame)
+      points.insert(points.end(), std::make_move_iterator(p.begin()), std::make_move_iterator(p.end()));
     r.corrections = EstimateColourCorrection(points, nc, o.correction, &r.correction_summary);
     r.timings_s["colour_correction"] = Seconds(t);
   }
@@ -121,24 +180,8 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     }
   }
   const bool chunk_only = o.colour_first >= 0 || o.colour_end >= 0;
-  FrameColours colours;
-  for (int i = 0; i < nfr && !o.given_chunks; ++i) {
-    if (chunk_only && (in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end))) continue;
-    auto t = Clock::now();
-    if (!ReadFrame(reader.get(), in.frames[i], &images, error)) return false;
-    t_read += Seconds(t);
-    t = Clock::now();
-    PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, o.threads, &views);
-    t_views += Seconds(t);
-    t = Clock::now();
-    ColourFrame(*in.map, in.F, neighbours, views, o.colour, &colours);
-    fusion.Add(colours);
-    if (chunk_only) r.chunk.frames.push_back(in.frames[i]);
-    t_colour += Seconds(t);
-  }
-  r.timings_s["read_frames"] = t_read;
-  r.timings_s["prepare_views"] = t_views;
-  r.timings_s["colour_texels"] = t_colour;
+  if (!o.given_chunks && !ColourAllFrames(in, o, r.corrections, reader.get(), chunk_only, &fusion, &r, error))
+    return false;
   if (chunk_only) {
     r.chunk.seen = fusion.seen();
     for (int k = 0; k < fusion.frames(); ++k) r.chunk.colours.push_back(fusion.quantised_frame(k));
@@ -163,7 +206,7 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     t = Clock::now();
     std::vector<cv::Vec3b> frame_bgr;
     for (int i = 0; i < nfr; ++i) {
-      fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr);
+      fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr, o.threads);
       if (!sink(in.frames[i], frame_bgr, error)) return false;
     }
     r.timings_s["dynamic_frames"] = Seconds(t);

@@ -32,6 +32,8 @@ struct TakeTexturingOptions {
   /// frame does not see and steadies barely seen ones).
   float dynamic_static_prior = 0.02f;
   bool dynamic = false;
+  /// Worker threads: over frames when there are several (each frame on one thread), over
+  /// cameras and texels for one frame. The result does not depend on the count.
   int threads = 2;
   /// Texturing in chunks (texture/fusion_chunk.h). given_corrections: one per input camera,
   /// used instead of estimating them (the take's correction task). correction_only: stop after
@@ -73,6 +75,9 @@ struct TakeTexturingResult {
   /// (depth test), and those seen over all interior texels.
   double coverage = 0;
   double seen_fraction = 0;
+  /// Seconds per stage. Frames are coloured in parallel over frames: read_frames is the serial
+  /// read, prepare_views and colour_texels are summed over the worker threads, and
+  /// colour_frames_wall is the wall time of the three together.
   std::map<std::string, double> timings_s;
   int frames = 0;
   FusionChunk chunk;  ///< options.colour_first/colour_end: the chunk's quantised colours

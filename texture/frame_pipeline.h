@@ -1,0 +1,37 @@
+#pragma once
+/// Work on a take's frames in parallel over frames: one reader, read in frame order under a
+/// lock, and each frame's work on one worker thread (the caller's among them). The read is the
+/// only serial part, so on a few cores this scales where per-frame work spread over texels
+/// would wait on its serial steps (view selection, quantisation).
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "capture/take_reader.h"
+
+namespace mvcap {
+
+/// What ForEachFrameInParallel measured.
+struct FramePipelineTimes {
+  double read_s = 0;    ///< seconds spent reading (serial, under the lock)
+  double work_s = 0;    ///< seconds in `work`, summed over the worker threads
+  double wall_s = 0;    ///< seconds from start to the last worker's end
+};
+
+/// Reads take frames `frames` (increasing) with `reader` and calls `work(slot, images)` for every
+/// slot (index into `frames`) with that frame's images (one per take camera; valid during the
+/// call only: the worker's next read reuses them), on up to `threads`
+/// threads; each call runs on one thread, and calls for different slots may run at once, so work
+/// must write only slot `slot`'s outputs (then the result does not depend on `threads`). A frame
+/// ahead of the reader is reached by reading through (decoding the frames between), one behind it
+/// by a seek. Returns false with the first read error ("frame N: ..."; later slots are not
+/// started). An exception thrown by `work` stops the other workers taking frames and is rethrown
+/// on the caller's thread.
+bool ForEachFrameInParallel(TakeReader* reader, const std::vector<int>& frames, int threads,
+                            const std::function<void(int slot, const std::vector<cv::Mat>& images)>& work,
+                            FramePipelineTimes* times, std::string* error);
+
+}  // namespace mvcap
