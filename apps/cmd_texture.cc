@@ -40,6 +40,7 @@
 #include "texture/textured_render.h"
 #include "texture/vertex_colour_baseline.h"
 #include "tracking/background_model.h"
+#include "tracking/rig_video_fit.h"
 #include "tracking/silhouette.h"
 
 namespace fs = std::filesystem;
@@ -55,6 +56,7 @@ struct TextureArgs {
   int frame = -1, atlas_size = 2048, threads = 2, render_every = 5, max_frames = 0;
   bool static_mode = false, dynamic = false, no_correction = false, no_frame_images = false;
   bool no_reference = false;
+  bool fit_rig = false;
   // Texturing in chunks (texture/fusion_chunk.h): the correction only, one chunk's colours, or
   // the fusion of the chunks' colours.
   bool correction_only = false;
@@ -125,7 +127,9 @@ MeshInput LoadMeshes(const TextureArgs& a) {
 }
 
 /// Image silhouettes: "none", "auto" (background subtraction against the take's clean plates,
-/// tracking/silhouette.h; none when the take has no plates) or a folder camNN/NNNNNN.png.
+/// tracking/silhouette.h; none when the take has no plates) or a folder of camNN/NNNNNN.png or of
+/// camNN.avi mask videos (what `mvcap track --masks` writes into OUT/silhouettes/; video frame k
+/// is take frame k, so the track must start at the take's first frame).
 class SilhouetteSource {
  public:
   SilhouetteSource(const std::string& spec, const Take& take) : spec_(spec) {
@@ -141,11 +145,12 @@ class SilhouetteSource {
         extractors_.push_back(std::make_unique<SilhouetteExtractor>(BackgroundFromPlate(plate), SilhouetteOptions()));
       }
     } else if (spec != "none" && !fs::is_directory(spec)) {
-      Fail("--silhouettes " + spec + ": expected auto, none or a folder camNN/NNNNNN.png");
+      Fail("--silhouettes " + spec + ": expected auto, none or a folder camNN/NNNNNN.png or camNN.avi");
     }
   }
-  /// Silhouette of take camera `c` at `frame`, or an empty Mat. Extracted silhouettes are kept
-  /// (the texturing passes and the evaluation ask for the same ones). Thread-safe.
+  /// Silhouette of take camera `c` at `frame`, or an empty Mat. Extracted silhouettes and those
+  /// decoded from mask videos are kept (the texturing passes and the evaluation ask for the same
+  /// ones). Thread-safe.
   cv::Mat Get(int frame, int c, const std::string& name, const cv::Mat& image) {
     if (spec_ == "none") return cv::Mat();
     if (spec_ == "auto") {
@@ -161,6 +166,8 @@ class SilhouetteSource {
       cache_[{frame, c}] = mask;
       return mask;
     }
+    const fs::path video = fs::path(spec_) / (name + ".avi");
+    if (fs::exists(video)) return FromVideo(frame, c, video, image.size());
     char file[32];
     std::snprintf(file, sizeof(file), "%06d.png", frame);
     const fs::path p = fs::path(spec_) / name / file;
@@ -170,10 +177,37 @@ class SilhouetteSource {
   }
 
  private:
+  /// Frame `frame` of a mask video, decoding forward from where the camera's video stands and
+  /// keeping every decoded mask.
+  cv::Mat FromVideo(int frame, int c, const fs::path& video, const cv::Size& size) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = cache_.find({frame, c});
+    if (it != cache_.end()) return it->second;
+    MaskVideo& v = videos_[c];
+    if (!v.capture.isOpened() && !v.capture.open(video.string(), cv::CAP_FFMPEG))
+      Fail(video.string() + ": cannot open the mask video");
+    cv::Mat decoded, grey;
+    while (v.next <= frame) {
+      if (!v.capture.read(decoded) || decoded.empty())
+        Fail(video.string() + ": no mask for frame " + std::to_string(frame) + " (the video has " +
+             std::to_string(v.next) + ")");
+      if (decoded.size() != size) Fail(video.string() + ": masks are not of the camera's image size");
+      if (decoded.channels() == 3) cv::cvtColor(decoded, grey, cv::COLOR_BGR2GRAY);
+      else grey = decoded;
+      cache_[{v.next++, c}] = grey > 127;
+    }
+    return cache_.at({frame, c});
+  }
+
+  struct MaskVideo {
+    cv::VideoCapture capture;
+    int next = 0;
+  };
   std::string spec_;
   std::vector<std::unique_ptr<SilhouetteExtractor>> extractors_;
   std::mutex mutex_;
   std::map<std::pair<int, int>, cv::Mat> cache_;
+  std::map<int, MaskVideo> videos_;
 };
 
 /// Mean of per-frame comparisons.
@@ -206,8 +240,13 @@ std::vector<cv::Vec3b> ToBgr8(const std::vector<Eigen::Vector3f>& c) {
 void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   const auto t0 = Clock::now();
   std::string error;
-  const Rig rig = ReadRigOrFail(a.rig);
+  Rig rig = ReadRigOrFail(a.rig);
   const Take take = ReadTakeOrFail(a.take, /*verify_frames=*/true);
+  if (a.fit_rig) {
+    std::vector<std::string> notes;
+    if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &notes, &error)) Fail(a.rig + ": " + error);
+    for (const std::string& n : notes) spdlog::info("texture: rig fitted to the video: {}", n);
+  }
   TakeTexturingOptions options;
   if (!ParseColourMethod(a.method, &options.colour.method)) Fail("--method " + a.method + ": expected blend or select");
   options.colour_correction = !a.no_correction;
@@ -498,8 +537,10 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_option("--atlas-size", a->atlas_size, "Atlas side, texels")->capture_default_str()->check(CLI::Range(16, 16384));
   cmd->add_option("--method", a->method, "select (per-face view selection; measured 0.23 dB better on the held-out cam07 of the fixture, static) or blend (per-texel weighted blending)")
       ->capture_default_str();
-  cmd->add_option("--silhouettes", a->silhouettes, "auto (clean plates), none, or a folder camNN/NNNNNN.png")
+  cmd->add_option("--silhouettes", a->silhouettes, "auto (clean plates), none, or a folder camNN/NNNNNN.png or camNN.avi (mvcap track --masks)")
       ->capture_default_str();
+  cmd->add_flag("--fit-rig-to-videos", a->fit_rig,
+                "Scale the intrinsics of a camera whose video was resampled after calibration (as mvcap track)");
   cmd->add_flag("--no-colour-correction", a->no_correction, "Skip the per-camera gain/offset correction");
   cmd->add_option("--render", a->render, "Render the textured mesh into this rig camera and compare (PSNR, SSIM)");
   cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);

@@ -6,3 +6,13 @@ mvcap_add_test(NAME texture/texturing_test SRCS texturing_test.cc
 mvcap_add_test(NAME texture/textured_mesh_io_test SRCS textured_mesh_io_test.cc
   LINK mvcap::texture TinyGLTF::TinyGLTF opencv_imgcodecs)
 mvcap_add_test(NAME texture/fusion_chunk_test SRCS fusion_chunk_test.cc LINK mvcap::texture)
+# The textured .glb in Blender against `mvcap texture --render` (starts Blender: slow).
+mvcap_add_test(NAME texture/blender_texture SRCS blender_texture_test.cc
+  LINK mvcap::texture mvcap::deform mvcap::render mvcap::calibration nlohmann_json::nlohmann_json
+       opencv_imgproc opencv_imgcodecs
+  LABELS slow TIMEOUT 900)
+if(MVCAP_BUILD_TESTS)
+  target_compile_definitions(texture_blender_texture PRIVATE MVCAP_BINARY="$<TARGET_FILE:mvcap>"
+                             MVCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(texture_blender_texture mvcap)
+endif()
