@@ -99,16 +99,25 @@ bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f, con
   return view.z[i0] > 0 || view.z[i1] > 0 || view.z[i2] > 0;
 }
 
-Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float b1, float b2,
+void GatherFace(const CameraView& view, const Eigen::MatrixX3i& F, int f, FaceInView* face) {
+  for (int k = 0; k < 3; ++k) {
+    const int v = F(f, k);
+    face->x[k] = view.px(v, 0);
+    face->y[k] = view.px(v, 1);
+    face->z[k] = view.z[v];
+    face->cos[k] = view.cos[v];
+    face->px_per_m[k] = view.px_per_m[v];
+  }
+}
+
+Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,
                  const ViewWeightOptions& o, float* weight, Eigen::Vector3f* bgr) {
   *weight = 0;
-  const int i0 = F(f, 0), i1 = F(f, 1), i2 = F(f, 2);
   const float b0 = 1 - b1 - b2;
-  const float c = b0 * view.cos[i0] + b1 * view.cos[i1] + b2 * view.cos[i2];
+  auto at = [&](const float* corners) { return b0 * corners[0] + b1 * corners[1] + b2 * corners[2]; };
+  const float c = at(face.cos);
   if (!(c > o.min_cos)) return Sight::kHidden;
-  const float z = b0 * view.z[i0] + b1 * view.z[i1] + b2 * view.z[i2];
-  const float x = b0 * view.px(i0, 0) + b1 * view.px(i1, 0) + b2 * view.px(i2, 0);
-  const float y = b0 * view.px(i0, 1) + b1 * view.px(i1, 1) + b2 * view.px(i2, 1);
+  const float z = at(face.z), x = at(face.x), y = at(face.y);
   if (!(z > 0) || !(x >= -0.5f && y >= -0.5f && x < view.image.cols - 0.5f && y < view.image.rows - 0.5f))
     return Sight::kHidden;
   const int col = std::min(static_cast<int>(x + 0.5f), view.image.cols - 1);
@@ -117,7 +126,7 @@ Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float
   // The bilinear footprint reaches one pixel out: samples start counting 1.5 px inside.
   const float boundary = view.boundary_px.at<float>(row, col) - 1.5f;
   if (boundary <= 0) return Sight::kOutsideSilhouette;
-  const float ppm = b0 * view.px_per_m[i0] + b1 * view.px_per_m[i1] + b2 * view.px_per_m[i2];
+  const float ppm = at(face.px_per_m);
   const float angle_w = o.angle_exponent == 2.0 ? c * c : std::pow(c, static_cast<float>(o.angle_exponent));
   const float ppm_ratio = ppm / static_cast<float>(o.reference_px_per_m);
   const float res_w = o.resolution_exponent == 1.0 ? ppm_ratio
@@ -127,6 +136,13 @@ Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float
   const Eigen::Vector3f raw = Bilinear(view.image, x, y);
   *bgr = view.correction.gain.cwiseProduct(raw) + view.correction.offset;
   return Sight::kSeen;
+}
+
+Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float b1, float b2,
+                 const ViewWeightOptions& o, float* weight, Eigen::Vector3f* bgr) {
+  FaceInView face;
+  GatherFace(view, F, f, &face);
+  return SampleFace(view, face, b1, b2, o, weight, bgr);
 }
 
 }  // namespace mvcap

@@ -63,6 +63,17 @@ void PrepareView(const Camera& camera, const cv::Mat& image, const cv::Mat& silh
 /// What a view sees of a surface point.
 enum class Sight { kHidden, kOutsideSilhouette, kSeen };
 
+/// Face f's corners as one view sees them (projection, depth, cosine, resolution), gathered once
+/// to sample many points of the face (its texels).
+struct FaceInView {
+  float x[3], y[3], z[3], cos[3], px_per_m[3];
+};
+void GatherFace(const CameraView& view, const Eigen::MatrixX3i& F, int f, FaceInView* face);
+
+/// SampleView at barycentrics (1 - b1 - b2, b1, b2) of a gathered face.
+Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,
+                 const ViewWeightOptions& options, float* weight, Eigen::Vector3f* bgr);
+
 /// Samples the surface point of face `f` at barycentrics (1 - b1 - b2, b1, b2): its colour
 /// (bilinear, corrected, BGR) and weight (> 0 only when kSeen). Hidden: behind the camera,
 /// outside the image, back-facing or grazing, or behind the z-buffer.

@@ -51,35 +51,39 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
     selected = SelectViews(views, F, neighbours, options.weights, options.selection);
   const int nc = views.size();
   ParallelFor(n, options.threads, [&](int begin, int end) {
-    // Views that may see the current face (texels come face by face: recomputed on a change).
+    // Texels come face by face: the current face's corners in the chosen view and in every view
+    // that may see it are gathered once per face.
     std::vector<int> candidates;
-    int candidates_face = -1;
+    std::vector<FaceInView> corners(nc);
+    FaceInView chosen_corners;
+    int face = -1;
     for (int i = begin; i < end; ++i) {
       const int f = map.face[i];
+      const int chosen = selected.size() > 0 ? selected[f] : -1;
+      if (f != face) {
+        face = f;
+        candidates.clear();
+        for (int v = 0; v < nc; ++v)
+          if (FaceMayBeSeen(views[v], F, f, options.weights)) {
+            candidates.push_back(v);
+            GatherFace(views[v], F, f, &corners[v]);
+          }
+        if (chosen >= 0) GatherFace(views[chosen], F, f, &chosen_corners);
+      }
+      float w;
+      Eigen::Vector3f c;
+      if (chosen >= 0 &&
+          SampleFace(views[chosen], chosen_corners, map.b1[i], map.b2[i], options.weights, &w, &c) == Sight::kSeen) {
+        out->bgr[i] = c;
+        out->weight[i] = w;
+        out->seen[i] = 1;
+        continue;
+      }
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
       float wsum = 0;
       bool seen = false;
-      const int chosen = selected.size() > 0 ? selected[f] : -1;
-      if (chosen >= 0) {
-        float w;
-        Eigen::Vector3f c;
-        if (SampleView(views[chosen], F, f, map.b1[i], map.b2[i], options.weights, &w, &c) == Sight::kSeen) {
-          out->bgr[i] = c;
-          out->weight[i] = w;
-          out->seen[i] = 1;
-          continue;
-        }
-      }
-      if (candidates_face != f) {
-        candidates.clear();
-        for (int v = 0; v < nc; ++v)
-          if (FaceMayBeSeen(views[v], F, f, options.weights)) candidates.push_back(v);
-        candidates_face = f;
-      }
       for (int v : candidates) {
-        float w;
-        Eigen::Vector3f c;
-        const Sight s = SampleView(views[v], F, f, map.b1[i], map.b2[i], options.weights, &w, &c);
+        const Sight s = SampleFace(views[v], corners[v], map.b1[i], map.b2[i], options.weights, &w, &c);
         if (s == Sight::kHidden) continue;
         seen = true;
         if (s != Sight::kSeen) continue;
