@@ -16,3 +16,5 @@ if(MVCAP_BUILD_TESTS)
                              MVCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(texture_blender_texture mvcap)
 endif()
+mvcap_add_test(NAME texture/take_texturing SRCS take_texturing_test.cc
+  LINK mvcap::texture mvcap::deform nlohmann_json::nlohmann_json)

@@ -1,0 +1,134 @@
+// TextureTake on the performance fixture (testdata/performance, the template skinned to the
+// ground-truth poses): frames coloured in parallel over frames give the same texture, bit for
+// bit, whatever the thread count; a frame past the take's end is one error naming it.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "calibration/rig.h"
+#include "capture/take.h"
+#include "deform/skinned_mesh.h"
+#include "texture/atlas.h"
+#include "texture/take_texturing.h"
+#include "texture/texel_map.h"
+
+namespace mvcap {
+namespace {
+
+namespace fs = std::filesystem;
+const fs::path kFixtures = MVCAP_TESTDATA_DIR;
+constexpr int kFrames = 5;  // more frames than threads, and not a multiple of 2 or 3
+
+struct Fixture {
+  Rig rig;
+  Take take;
+  SkinnedMesh body;
+  std::vector<Eigen::MatrixX3d> V;
+  std::vector<int> frames;
+  Atlas atlas;
+  TexelMap map;
+};
+
+const Fixture& GetFixture() {
+  static const Fixture* fixture = [] {
+    auto* f = new Fixture;
+    std::string error;
+    if (!ReadRig((kFixtures / "rig.yaml").string(), &f->rig, &error) ||
+        !ReadTake((kFixtures / "performance").string(), ReadTakeOptions(), &f->take, &error) ||
+        !ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
+                         (kFixtures / "bodies" / "template.json").string(), &f->body, &error))
+      throw std::runtime_error(error);
+    std::ifstream in(kFixtures / "performance_gt" / "poses.json");
+    const nlohmann::json j = nlohmann::json::parse(in);
+    for (int k = 0; k < kFrames; ++k) {
+      const nlohmann::json& pj = j["frames"][k * 7];  // spread over the walk
+      Pose pose;
+      pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1], pj["root_translation"][2]);
+      for (const auto& q : pj["local_rotations_wxyz"])
+        pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
+      f->frames.push_back(pj["frame"].get<int>());
+      f->V.push_back(SkinVertices(f->body, pose));
+    }
+    AtlasOptions ao;
+    ao.size_texels = 256;
+    std::vector<Eigen::Vector3d> centres;
+    for (const Camera& c : f->rig.cameras) centres.push_back(c.CenterInWorld());
+    const TriMesh first{f->V[0], f->body.mesh.F};
+    f->atlas = BuildAtlas(first, ChartDirectionsFromCameras(centres, f->V[0].colwise().mean().transpose()), ao);
+    f->map = BuildTexelMap(f->atlas, first.F.rows());
+    return f;
+  }();
+  return *fixture;
+}
+
+TakeTexturingInput Input(const Fixture& fx) {
+  TakeTexturingInput in;
+  in.take = &fx.take;
+  in.cameras = fx.rig.cameras;
+  for (size_t c = 0; c < fx.rig.cameras.size(); ++c) in.take_camera.push_back(c);
+  in.F = fx.body.mesh.F;
+  in.frames = fx.frames;
+  in.V = fx.V;
+  in.map = &fx.map;
+  return in;
+}
+
+struct TexturedRun {
+  TakeTexturingResult result;
+  std::vector<std::vector<cv::Vec3b>> dynamic;
+};
+
+TexturedRun Texture(int threads) {
+  const Fixture& fx = GetFixture();
+  TakeTexturingOptions o;
+  o.threads = threads;
+  o.dynamic = true;
+  o.correction_frames = 3;
+  TexturedRun run;
+  std::string error;
+  EXPECT_TRUE(TextureTake(Input(fx), o,
+                          [&](int, const std::vector<cv::Vec3b>& bgr, std::string*) {
+                            run.dynamic.push_back(bgr);
+                            return true;
+                          },
+                          &run.result, &error))
+      << error;
+  return run;
+}
+
+TEST(TextureTake, SameTextureBitForBitWhateverTheThreadCount) {
+  const TexturedRun one = Texture(1);
+  ASSERT_EQ(one.result.frames, kFrames);
+  ASSERT_EQ(one.dynamic.size(), static_cast<size_t>(kFrames));
+  EXPECT_GT(one.result.coverage, 0.9);
+  for (int threads : {2, 3}) {
+    const TexturedRun other = Texture(threads);
+    ASSERT_EQ(other.dynamic.size(), one.dynamic.size());
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(other.result.corrections[k].gain, one.result.corrections[k].gain) << threads << " threads";
+      EXPECT_EQ(other.result.corrections[k].offset, one.result.corrections[k].offset) << threads << " threads";
+    }
+    EXPECT_EQ(other.result.static_bgr, one.result.static_bgr) << threads << " threads";
+    EXPECT_EQ(other.result.static_weight, one.result.static_weight) << threads << " threads";
+    EXPECT_EQ(other.result.coverage, one.result.coverage) << threads << " threads";
+    for (int k = 0; k < kFrames; ++k) EXPECT_EQ(other.dynamic[k], one.dynamic[k]) << "frame " << k << ", " << threads << " threads";
+  }
+}
+
+TEST(TextureTake, AFramePastTheTakesEndIsOneErrorNamingIt) {
+  const Fixture& fx = GetFixture();
+  TakeTexturingInput in = Input(fx);
+  in.frames.back() = fx.take.frame_count + 3;
+  TakeTexturingOptions o;
+  o.colour_correction = false;
+  TakeTexturingResult result;
+  std::string error;
+  EXPECT_FALSE(TextureTake(in, o, nullptr, &result, &error));
+  EXPECT_NE(error.find("frame " + std::to_string(fx.take.frame_count)), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace mvcap
