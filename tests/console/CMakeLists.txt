@@ -18,6 +18,7 @@ function(mvcap_add_browser_test name script)
   endif()
   # RESOURCE_LOCK: one browser test at a time (ctest -j2 ran browser_live beside browser_load:
   # two 8-camera replays and two Chromiums on 2 cores, and the live test's replay fell to 21 fps).
+  math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * ${MVCAP_TEST_TIMEOUT_SCALE}")
   set_tests_properties(console/${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT ${ARG_TIMEOUT}
     LABELS "browser;${ARG_LABELS}" RESOURCE_LOCK console_browser
     ENVIRONMENT "MVCAP_BIN=$<TARGET_FILE:mvcap>;MVCAP_NODE_MODULES=${MVCAP_CONSOLE_NODE_MODULES};MVCAP_CHROMIUM=${MVCAP_CHROMIUM};MVCAP_TESTDATA_DIR=${PROJECT_SOURCE_DIR}/testdata;MVCAP_TEST_OUT=${CMAKE_CURRENT_BINARY_DIR}/browser_out")

@@ -15,4 +15,5 @@ add_test(NAME install/find_package
     -DCXX_FLAGS=${_sanitize_flags}
     -DLINKER_FLAGS=${_sanitize_flags}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_install_test.cmake)
-set_tests_properties(install/find_package PROPERTIES LABELS quick TIMEOUT 300)
+math(EXPR _timeout "300 * ${MVCAP_TEST_TIMEOUT_SCALE}")
+set_tests_properties(install/find_package PROPERTIES LABELS quick TIMEOUT ${_timeout})

@@ -15,5 +15,6 @@ if(MVCAP_BUILD_TESTS)
     ENVIRONMENT "GTEST_FILTER=Fixtures.MatchTheirManifest")
   add_test(NAME studio/fixtures_regenerate
     COMMAND studio_fixtures --gtest_filter=Fixtures.RegenerateBitForBit)
-  set_tests_properties(studio/fixtures_regenerate PROPERTIES LABELS "slow" TIMEOUT 1800)
+  math(EXPR _timeout "1800 * ${MVCAP_TEST_TIMEOUT_SCALE}")
+  set_tests_properties(studio/fixtures_regenerate PROPERTIES LABELS "slow" TIMEOUT ${_timeout})
 endif()

@@ -24,7 +24,8 @@ if(MVCAP_BUILD_TESTS)
   set_property(TEST tracking/gltf_template PROPERTY ENVIRONMENT "GTEST_FILTER=-*Blender*")
   add_test(NAME tracking/gltf_blender
     COMMAND tracking_gltf_template --gtest_filter=GltfTemplate.BlenderReExportReadsBack)
-  set_tests_properties(tracking/gltf_blender PROPERTIES LABELS slow TIMEOUT 900)
+  math(EXPR _timeout "900 * ${MVCAP_TEST_TIMEOUT_SCALE}")
+  set_tests_properties(tracking/gltf_blender PROPERTIES LABELS slow TIMEOUT ${_timeout})
 endif()
 mvcap_add_test(NAME tracking/rig_video_fit SRCS rig_video_fit_test.cc LINK mvcap::tracking)
 mvcap_add_test(NAME tracking/fixture_error_sources SRCS fixture_error_sources_test.cc
