@@ -102,16 +102,15 @@ SkinnedMesh LoadTemplate(const std::string& path) {
 }
 
 // --continue-from: the tracker state after frame first_frame - 1 (tracking/tracker_state_io.h).
-TrackerState ReadContinuationState(const TrackArgs& a) {
+TrackContinuation ReadContinuationState(const TrackArgs& a) {
   if (a.adapt_shape) UsageError("--continue-from needs --no-adapt-shape (the state belongs to its body)");
-  TrackerState state;
-  int frame = -1;
+  TrackContinuation c;
   std::string error;
-  if (!ReadTrackerState(a.continue_from, &frame, &state, &error)) UsageError(error);
-  if (frame != a.first_frame - 1)
-    UsageError(a.continue_from + ": the state after frame " + std::to_string(frame) + " does not continue at --first-frame " +
+  if (!ReadTrackerState(a.continue_from, &c, &error)) UsageError(error);
+  if (c.frame != a.first_frame - 1)
+    UsageError(a.continue_from + ": the state after frame " + std::to_string(c.frame) + " does not continue at --first-frame " +
                std::to_string(a.first_frame));
-  return state;
+  return c;
 }
 
 // --hull-box: another run's hull_box.json. Its box is used when a frame before --first-frame
@@ -138,7 +137,7 @@ void RunTrack(const TrackArgs& a) {
                                             {"--template", a.templ},
                                             {"--continue-from", a.continue_from},
                                             {"--hull-box", a.hull_box}});
-  std::optional<TrackerState> continuation;
+  std::optional<TrackContinuation> continuation;
   if (!a.continue_from.empty()) continuation = ReadContinuationState(a);
   TakeTrackOptions given_hull;  // only its given_hull_box fields
   if (!a.hull_box.empty()) ReadGivenHullBox(a, &given_hull);
@@ -171,7 +170,10 @@ void RunTrack(const TrackArgs& a) {
   options.tracker.recovery_hypotheses = a.recovery;
   options.tracker.solver = a.pose_solver == "ceres" ? TrackerOptions::Solver::kCeres
                                                     : TrackerOptions::Solver::kHandRolled;
-  options.initial_state = continuation;
+  if (continuation) {
+    options.initial_state = continuation->state;
+    options.earlier_confidences = continuation->confidences;
+  }
   options.save_state_after_frame = a.save_state_after;
   TrackReport report;
   if (!TrackTake(take, rig, body, options, staged->path(), &report, &error))

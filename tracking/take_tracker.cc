@@ -109,6 +109,8 @@ void TakeTrackOptions::Check() const {
     throw std::invalid_argument("TakeTrackOptions: arm_refit_lookback must be >= 0");
   if (initial_state && adapt_shape)
     throw std::invalid_argument("TakeTrackOptions: initial_state needs adapt_shape off");
+  if (!initial_state && !earlier_confidences.empty())
+    throw std::invalid_argument("TakeTrackOptions: earlier_confidences need an initial_state");
 }
 
 bool BuildBackgrounds(const Take& take, int median_frames, std::vector<BackgroundModel>* models,
@@ -263,7 +265,7 @@ struct TrackContext {
   Eigen::AlignedBox3d hull_box;         // its box and the frame that found it (-1: none yet)
   int hull_frame = -1;
   std::vector<std::string> notes;
-  std::optional<TrackerState> saved_state;  // after options.save_state_after_frame
+  std::optional<TrackContinuation> saved_state;  // after options.save_state_after_frame
 };
 
 // OUT/hull_box.json of a hull_cut track: the box and the frame that found it, doubles written
@@ -392,6 +394,18 @@ struct PassTimes {
   double decode = 0, silhouettes = 0, fit = 0, iou = 0, recovery = 0;
 };
 
+// What a run continuing after the last of `frames` needs: the tracker's state now and the
+// forward-pass confidences of every frame tracked so far, the earlier runs' included.
+TrackContinuation Continuation(const TrackContext& ctx, const PoseTracker& tracker,
+                               const std::vector<TrackedFrame>& frames) {
+  TrackContinuation c;
+  c.frame = frames.back().frame;
+  c.state = tracker.State();
+  c.confidences = ctx.options.earlier_confidences;
+  for (const TrackedFrame& f : frames) c.confidences.push_back(f.Confidence());
+  return c;
+}
+
 // The forward pass over the take: silhouettes and a fit per frame, kept in *frames.
 bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
                   std::vector<TrackedFrame>* frames, PassTimes* times, std::string* error) {
@@ -411,7 +425,6 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
     tf.frame = frame;
     tf.summary = tracker->Track(fit_masks);
     tf.params = tracker->params();
-    if (frame == options.save_state_after_frame) ctx->saved_state = tracker->State();
     const auto d = Clock::now();
     std::vector<cv::Mat> held_masks;
     for (int t : ctx->sel.held_take) held_masks.push_back(masks[t]);
@@ -423,18 +436,23 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
     times->iou += tf.summary.iou_seconds - tf.summary.recovery_seconds + Seconds(d, Clock::now());
     times->recovery += tf.summary.recovery_seconds;
     frames->push_back(std::move(tf));
+    if (frame == options.save_state_after_frame) ctx->saved_state = Continuation(*ctx, *tracker, *frames);
   }
   return true;
 }
 
 // Frames the backward pass re-tracks: the first `initial` frames (the take's initialization has
 // no earlier frame to check it against), re-initialized or recovered ones, those whose weakest
-// camera's IoU is `drop` below the take's median of that figure, and the up to `lookback`
+// camera's IoU is `drop` below the take's median of that figure (over `earlier`, the confidences
+// of the frames earlier runs of the take tracked, and `frames`), and the up to `lookback`
 // frames before a frame whose arm was refitted (the arm had lost its place before: back to the
 // take's start or the previous refit).
-std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double drop,
-                                int lookback, int initial) {
+std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames,
+                                const std::vector<double>& earlier, double drop, int lookback,
+                                int initial) {
   std::vector<double> conf;
+  for (double c : earlier)
+    if (std::isfinite(c)) conf.push_back(c);
   for (const TrackedFrame& f : frames)
     if (std::isfinite(f.Confidence())) conf.push_back(f.Confidence());
   std::vector<bool> suspect(frames.size(), false);
@@ -462,7 +480,8 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double 
 int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
                     std::vector<TrackedFrame>* frames, PassTimes* times) {
   const std::vector<bool> suspect =
-      SuspectFrames(*frames, ctx.options.suspect_iou_drop, ctx.options.arm_refit_lookback,
+      SuspectFrames(*frames, ctx.options.earlier_confidences, ctx.options.suspect_iou_drop,
+                    ctx.options.arm_refit_lookback,
                     ctx.options.initial_state ? 0 : ctx.options.initial_backward_frames);
   const size_t nfit = ctx.sel.fit_take.size();
   int replaced = 0;
@@ -648,8 +667,8 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
   const auto t_write0 = Clock::now();
   if (!WriteFrameOutputs(ctx, tracker, frames, out_dir, fps, error)) return false;
-  if (ctx.saved_state && !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(),
-                                            options.save_state_after_frame, *ctx.saved_state, error))
+  if (ctx.saved_state &&
+      !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(), *ctx.saved_state, error))
     return false;
   if (options.hull_cut && !WriteHullBoxUsed(ctx, (fs::path(out_dir) / "hull_box.json").string(), error)) return false;
   std::vector<Eigen::MatrixX3d> joints;

@@ -85,8 +85,13 @@ struct TakeTrackOptions {
   /// and the first frames are not re-tracked as an initialization (initial_backward_frames is
   /// not applied). Needs adapt_shape off (the body is the one that state was tracked with).
   std::optional<TrackerState> initial_state;
+  /// With initial_state: the forward-pass confidences of the frames the earlier runs tracked
+  /// (TrackContinuation::confidences), joined to this run's own when the backward pass takes the
+  /// median confidence, so each run of a chained take judges its frames against the take so far.
+  std::vector<double> earlier_confidences;
   /// When >= first_frame: the forward pass's state after this frame is written to
-  /// tracker_state.json (tracking/tracker_state_io.h), for a run that continues from there.
+  /// tracker_state.json (tracking/tracker_state_io.h), for a run that continues from there,
+  /// with earlier_confidences and this run's forward-pass confidences up to that frame.
   int save_state_after_frame = -1;
 
   void Check() const;

@@ -5,7 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <unistd.h>
 
@@ -37,19 +40,28 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
   whole.SetPose(MotionParams(whole.space(), 0));
   std::vector<Eigen::VectorXd> whole_params(kFrames + 1);
   const fs::path file = TempFile("state.json");
+  // The confidences handed on: a frame without a fitted camera (NaN), then each tracked frame's
+  // weakest IoU, which must round-trip exactly.
+  std::vector<double> confidences = {std::numeric_limits<double>::quiet_NaN()}, handed_on;
   for (int f = 1; f <= kFrames; ++f) {
-    whole.Track(masks[f]);
+    const TrackFrameSummary s = whole.Track(masks[f]);
+    confidences.push_back(*std::min_element(s.iou.begin(), s.iou.end()));
     whole_params[f] = whole.params();
     std::string error;
     if (f == kHandOver) {
-      ASSERT_TRUE(WriteTrackerState(file.string(), f, whole.State(), &error)) << error;
+      handed_on = confidences;
+      ASSERT_TRUE(WriteTrackerState(file.string(), TrackContinuation{f, whole.State(), handed_on}, &error))
+          << error;
     }
   }
-  TrackerState state;
-  int frame = -1;
+  TrackContinuation read;
   std::string error;
-  ASSERT_TRUE(ReadTrackerState(file.string(), &frame, &state, &error)) << error;
-  EXPECT_EQ(frame, kHandOver);
+  ASSERT_TRUE(ReadTrackerState(file.string(), &read, &error)) << error;
+  const TrackerState& state = read.state;
+  EXPECT_EQ(read.frame, kHandOver);
+  ASSERT_EQ(read.confidences.size(), static_cast<size_t>(kHandOver + 1));
+  EXPECT_TRUE(std::isnan(read.confidences[0])) << "a frame without a fitted camera reads back as NaN";
+  for (size_t i = 1; i < handed_on.size(); ++i) EXPECT_EQ(read.confidences[i], handed_on[i]) << i;
   EXPECT_TRUE(state.has_previous) << "frame 3 was tracked: the prediction has a velocity";
   EXPECT_EQ(state.iou_history.size(), rig.cameras.size());
   PoseTracker continued(body, rig.cameras, TrackerOptions());
@@ -68,12 +80,12 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
 TEST(TrackerState, RejectsAFileThatIsNoStateWithItsName) {
   const fs::path file = TempFile("bad.json");
   std::ofstream(file) << "{\"frame\": 3, \"params\": [0.1, \"x\"], \"iou_history\": []}";
-  TrackerState state;
-  int frame = 0;
+  TrackContinuation read;
   std::string error;
-  EXPECT_FALSE(ReadTrackerState(file.string(), &frame, &state, &error));
+  EXPECT_FALSE(ReadTrackerState(file.string(), &read, &error));
   EXPECT_NE(error.find(file.string()), std::string::npos) << error;
-  EXPECT_FALSE(ReadTrackerState((file.string() + ".missing"), &frame, &state, &error));
+  EXPECT_FALSE(ReadTrackerState((file.string() + ".missing"), &read, &error));
+  TrackerState state;
   PoseTracker tracker(TemplateBody(), TestRig().cameras, TrackerOptions());
   state.params = Eigen::VectorXd::Zero(3);
   EXPECT_THROW(tracker.SetState(state), std::invalid_argument);
