@@ -30,14 +30,6 @@ int OwnerOf(const std::vector<ChunkRange>& chunks, int frame) {
   return -1;
 }
 
-/// The chunk a whole-frame output (a BVH line, an overlay image) of frame f comes from: the owner,
-/// or the chunk before it where the owner's blend weight is under one half.
-int SourceChunkOf(const std::vector<ChunkRange>& chunks, int frame) {
-  int k = OwnerOf(chunks, frame);
-  if (k > 0 && ChunkBlendWeight(chunks, k, frame) < 0.5) --k;
-  return k;
-}
-
 bool Copy(const fs::path& from, const fs::path& to, std::string* error) {
   std::error_code ec;
   fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
@@ -144,17 +136,6 @@ bool ReadJointRows(const fs::path& path, std::map<int, std::vector<std::string>>
   return true;
 }
 
-bool ParseJointRow(const std::string& row, std::string* joint, double xyz[3]) {
-  std::stringstream ss(row);
-  std::string field;
-  if (!std::getline(ss, *joint, ',')) return false;
-  for (int i = 0; i < 3; ++i) {
-    if (!std::getline(ss, field, ',')) return false;
-    xyz[i] = std::stod(field);
-  }
-  return true;
-}
-
 bool MergeJoints(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks,
                  const fs::path& out, std::string* error) {
   std::vector<std::map<int, std::vector<std::string>>> rows(dirs.size());
@@ -168,26 +149,8 @@ bool MergeJoints(const std::vector<std::string>& dirs, const std::vector<ChunkRa
   o << header << "\n";
   for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
     const int k = OwnerOf(chunks, f);
-    const double w = ChunkBlendWeight(chunks, k, f);
     if (!rows[k].count(f)) continue;  // a frame the tracker did not write stays absent
-    if (w >= 1.0 || !rows[k - 1].count(f) || rows[k - 1].at(f).size() != rows[k].at(f).size()) {
-      for (const std::string& r : rows[k].at(f)) o << f << "," << r << "\n";
-      continue;
-    }
-    for (size_t j = 0; j < rows[k].at(f).size(); ++j) {
-      std::string name_a, name_b;
-      double a[3], b[3];
-      if (!ParseJointRow(rows[k].at(f)[j], &name_a, a) || !ParseJointRow(rows[k - 1].at(f)[j], &name_b, b) ||
-          name_a != name_b) {
-        *error = (fs::path(dirs[k]) / "joints.csv").string() + ": frame " + std::to_string(f) +
-                 ": rows do not match the previous chunk's";
-        return false;
-      }
-      char line[256];
-      std::snprintf(line, sizeof(line), "%d,%s,%.9g,%.9g,%.9g\n", f, name_a.c_str(), w * a[0] + (1 - w) * b[0],
-                    w * a[1] + (1 - w) * b[1], w * a[2] + (1 - w) * b[2]);
-      o << line;
-    }
+    for (const std::string& r : rows[k].at(f)) o << f << "," << r << "\n";
   }
   if (!o) {
     *error = (out / "joints.csv").string() + ": cannot write";
@@ -200,24 +163,8 @@ bool MergeMeshes(const std::vector<std::string>& dirs, const std::vector<ChunkRa
                  const fs::path& out, std::string* error) {
   fs::create_directories(out / "template_mesh");
   for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
-    const int k = OwnerOf(chunks, f);
-    const double w = ChunkBlendWeight(chunks, k, f);
-    const fs::path mine = fs::path(dirs[k]) / "template_mesh" / FrameFile(f);
-    const fs::path target = out / "template_mesh" / FrameFile(f);
-    if (!fs::exists(mine)) continue;
-    if (w >= 1.0) {
-      if (!Copy(mine, target, error)) return false;
-      continue;
-    }
-    TriMesh a, b;
-    const fs::path theirs = fs::path(dirs[k - 1]) / "template_mesh" / FrameFile(f);
-    if (!ReadMesh(mine.string(), &a, error) || !ReadMesh(theirs.string(), &b, error)) return false;
-    if (a.V.rows() != b.V.rows()) {
-      *error = mine.string() + ": another vertex count than " + theirs.string();
-      return false;
-    }
-    a.V = w * a.V + (1 - w) * b.V;
-    if (!WriteMesh(target.string(), a, error)) return false;
+    const fs::path mine = fs::path(dirs[OwnerOf(chunks, f)]) / "template_mesh" / FrameFile(f);
+    if (fs::exists(mine) && !Copy(mine, out / "template_mesh" / FrameFile(f), error)) return false;
   }
   return true;
 }
@@ -251,7 +198,7 @@ bool MergeBvh(const std::vector<std::string>& dirs, const std::vector<ChunkRange
     if (!ReadBvhText(fs::path(dirs[k]) / "motion.bvh", &headers[k], &frames[k], error)) return false;
   std::vector<std::string> lines;
   for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
-    const int k = SourceChunkOf(chunks, f);
+    const int k = OwnerOf(chunks, f);
     const int i = f - chunks[k].first;
     if (i >= static_cast<int>(frames[k].size())) {
       *error = (fs::path(dirs[k]) / "motion.bvh").string() + ": has no frame " + std::to_string(f);
@@ -276,7 +223,7 @@ bool MergeOverlayVideo(const std::vector<std::string>& dirs, const std::vector<C
   cv::VideoWriter writer;
   cv::Mat image;
   for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
-    const int k = SourceChunkOf(chunks, f);
+    const int k = OwnerOf(chunks, f);
     const fs::path path = fs::path(dirs[k]) / "overlay" / name;
     if (!videos[k].isOpened() && !videos[k].open(path.string())) {
       *error = path.string() + ": cannot open the overlay video";
@@ -315,13 +262,6 @@ bool MergeOverlays(const std::vector<std::string>& dirs, const std::vector<Chunk
 }
 
 }  // namespace
-
-double ChunkBlendWeight(const std::vector<ChunkRange>& chunks, int k, int frame) {
-  if (k <= 0) return 1.0;
-  const int overlap = chunks[k - 1].end - chunks[k].own_first;
-  if (overlap <= 0 || frame >= chunks[k - 1].end) return 1.0;
-  return static_cast<double>(frame - chunks[k].own_first + 1) / (overlap + 1);
-}
 
 bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
                       const std::string& out_dir, std::string* error) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 #include <limits>
+#include <queue>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -373,6 +374,9 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
   ctx->notes.push_back(summary.BriefReport());
   if (options.refine_surface && !RefineAdaptedSurface(*ctx, shape_masks, shape_poses, adapted, error))
     return false;
+  // The body tracked is the body written: template_adapted.ply holds float32 coordinates, and a
+  // run continuing this track (the next chunk of a take) reads its body from there.
+  adapted->mesh.V = adapted->mesh.V.cast<float>().cast<double>();
   if (!WriteSkinnedMesh((fs::path(out_dir) / "template_adapted.ply").string(),
                         (fs::path(out_dir) / "template_adapted.json").string(), *adapted, error))
     return false;
@@ -441,30 +445,48 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
   return true;
 }
 
+// The median of a growing set of numbers, kept in two heaps (the lower half a max-heap, the upper
+// half a min-heap); Median() of an empty set is NaN.
+class RunningMedian {
+ public:
+  void Add(double v) {
+    if (lower_.empty() || v <= lower_.top()) lower_.push(v); else upper_.push(v);
+    if (lower_.size() > upper_.size() + 1) { upper_.push(lower_.top()); lower_.pop(); }
+    if (upper_.size() > lower_.size()) { lower_.push(upper_.top()); upper_.pop(); }
+  }
+  /// The upper median for an even count (as nth_element at size / 2 gives).
+  double Median() const {
+    if (lower_.empty()) return std::numeric_limits<double>::quiet_NaN();
+    return lower_.size() == upper_.size() ? upper_.top() : lower_.top();
+  }
+
+ private:
+  std::priority_queue<double> lower_;
+  std::priority_queue<double, std::vector<double>, std::greater<double>> upper_;
+};
+
 // Frames the backward pass re-tracks: the first `initial` frames (the take's initialization has
 // no earlier frame to check it against), re-initialized or recovered ones, those whose weakest
-// camera's IoU is `drop` below the take's median of that figure (over `earlier`, the confidences
-// of the frames earlier runs of the take tracked, and `frames`), and the up to `lookback`
-// frames before a frame whose arm was refitted (the arm had lost its place before: back to the
-// take's start or the previous refit).
+// camera's IoU is `drop` below the median of that figure over the take up to and including the
+// frame (`earlier`, the confidences of the frames earlier runs of the take tracked, then
+// `frames`), and the up to `lookback` frames before a frame whose arm was refitted (the arm had
+// lost its place before: back to the take's start or the previous refit). The median looks only
+// backwards, so a take tracked in chained chunks judges every frame as one run over it does.
 std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames,
                                 const std::vector<double>& earlier, double drop, int lookback,
                                 int initial) {
-  std::vector<double> conf;
+  RunningMedian median;
   for (double c : earlier)
-    if (std::isfinite(c)) conf.push_back(c);
-  for (const TrackedFrame& f : frames)
-    if (std::isfinite(f.Confidence())) conf.push_back(f.Confidence());
+    if (std::isfinite(c)) median.Add(c);
   std::vector<bool> suspect(frames.size(), false);
-  if (conf.empty()) return suspect;
   if (initial < static_cast<int>(frames.size()))
     std::fill(suspect.begin(), suspect.begin() + initial, true);
-  std::nth_element(conf.begin(), conf.begin() + conf.size() / 2, conf.end());
-  const double median = conf[conf.size() / 2];
   for (size_t k = 0; k < frames.size(); ++k) {
+    const double confidence = frames[k].Confidence();
+    if (std::isfinite(confidence)) median.Add(confidence);
     const std::string& term = frames[k].summary.termination;
     suspect[k] = suspect[k] || term == "reinitialized" || term == "recovered" ||
-                 !(frames[k].Confidence() >= median - drop);
+                 !(confidence >= median.Median() - drop);
     if (frames[k].summary.hidden_arms.empty()) continue;
     for (int b = static_cast<int>(k) - 1; b >= 0 && b >= static_cast<int>(k) - lookback; --b) {
       if (!frames[b].summary.hidden_arms.empty()) break;

@@ -311,7 +311,7 @@ void WriteTrackChunk(const fs::path& dir, int first, int end, double x) {
   std::ofstream(dir / "report.json") << report.dump();
 }
 
-TEST(MergeTrackChunks, BlendsOnlyTheOverlapAndKeepsEveryFrameOnce) {
+TEST(MergeTrackChunks, TakesEveryFrameOnceFromTheChunkThatOwnsIt) {
   const fs::path dir = TempDir("merge");
   // Frames 0-9 in chunks of 4 with 2 frames of overlap: [0,6) [4,10) own [0,4) [4,8) [8,10).
   const std::vector<ChunkRange> chunks = {{0, 6, 0, 4}, {4, 10, 4, 8}, {8, 10, 8, 10}};
@@ -323,21 +323,16 @@ TEST(MergeTrackChunks, BlendsOnlyTheOverlapAndKeepsEveryFrameOnce) {
   }
   std::string error;
   ASSERT_TRUE(MergeTrackChunks(dirs, chunks, (dir / "out").string(), &error)) << error;
-  constexpr double kTol = 1e-6;  // PLY stores float32
+  // Copied, not recomputed: the owner's float32 coordinate exactly.
   for (int f = 0; f < 10; ++f) {
-    const int k = f < 4 ? 0 : f < 8 ? 1 : 2;
-    const double w = ChunkBlendWeight(chunks, k, f);
-    const double expected = k == 0 ? x[0] : w * x[k] + (1 - w) * x[k - 1];
+    const int owner = f < 4 ? 0 : f < 8 ? 1 : 2;
+    const double expected = x[owner];
     char name[32];
     std::snprintf(name, sizeof(name), "%06d.ply", f);
     TriMesh m;
     ASSERT_TRUE(ReadMesh((dir / "out" / "template_mesh" / name).string(), &m, &error)) << error;
-    EXPECT_NEAR(m.V(0, 0), expected, kTol) << "frame " << f;
+    EXPECT_EQ(m.V(0, 0), expected) << "frame " << f;
   }
-  // Overlap of 2 frames: weights 1/3 and 2/3, then 1.
-  EXPECT_NEAR(ChunkBlendWeight(chunks, 1, 4), 1.0 / 3.0, 1e-12);
-  EXPECT_NEAR(ChunkBlendWeight(chunks, 1, 5), 2.0 / 3.0, 1e-12);
-  EXPECT_EQ(ChunkBlendWeight(chunks, 1, 6), 1.0);
   std::ifstream joints(dir / "out" / "joints.csv");
   std::string line;
   int rows = 0;
@@ -347,8 +342,9 @@ TEST(MergeTrackChunks, BlendsOnlyTheOverlapAndKeepsEveryFrameOnce) {
   std::ifstream bvh(dir / "out" / "motion.bvh");
   std::string text((std::istreambuf_iterator<char>(bvh)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("Frames: 10\n"), std::string::npos);
-  EXPECT_NE(text.find("\n3 5\n"), std::string::npos) << "frame 5 (weight 2/3) from chunk 1";
-  EXPECT_NE(text.find("\n0 4\n"), std::string::npos) << "frame 4 (weight 1/3) from chunk 0";
+  EXPECT_NE(text.find("\n3 4\n"), std::string::npos) << "frame 4 (chunk 0 tracked it too) from its owner, chunk 1";
+  EXPECT_NE(text.find("\n9 8\n"), std::string::npos) << "frame 8 from its owner, chunk 2";
+  EXPECT_EQ(text.find("\n0 4\n"), std::string::npos) << "frame 4 once";
   std::ifstream report_in(dir / "out" / "report.json");
   const nlohmann::json report = nlohmann::json::parse(report_in);
   EXPECT_EQ(report["frames"], 10);
@@ -371,7 +367,7 @@ void WriteOverlay(const fs::path& dir, int chunk, int first, int end) {
   for (int f = first; f < end; ++f) w.write(cv::Mat(16, 16, CV_8UC3, cv::Scalar::all(10 * chunk + (f - first))));
 }
 
-TEST(MergeTrackChunks, JoinsOverlayVideosFrameByFrameFromTheChunkOfLargerWeight) {
+TEST(MergeTrackChunks, JoinsOverlayVideosFrameByFrameFromTheOwningChunk) {
   const fs::path dir = TempDir("merge_overlay");
   const std::vector<ChunkRange> chunks = {{0, 6, 0, 4}, {4, 10, 4, 8}, {8, 10, 8, 10}};
   std::vector<std::string> dirs;
@@ -384,9 +380,8 @@ TEST(MergeTrackChunks, JoinsOverlayVideosFrameByFrameFromTheChunkOfLargerWeight)
   ASSERT_TRUE(MergeTrackChunks(dirs, chunks, (dir / "out").string(), &error)) << error;
   cv::VideoCapture merged((dir / "out" / "overlay" / "cam00.avi").string());
   ASSERT_TRUE(merged.isOpened());
-  // Overlaps 4-5 and 8-9: the first frame of each (the later chunk weighs 1/3) comes from the
-  // earlier chunk, the second (2/3) from the later one.
-  const std::vector<int> expected = {0, 1, 2, 3, 4, 11, 12, 13, 14, 21};
+  // Overlaps 4-5 and 8-9 come from the later chunk, which owns them.
+  const std::vector<int> expected = {0, 1, 2, 3, 10, 11, 12, 13, 20, 21};
   cv::Mat image;
   for (int f = 0; f < 10; ++f) {
     ASSERT_TRUE(merged.read(image)) << "frame " << f;
