@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 #include <limits>
+#include <queue>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -109,6 +110,8 @@ void TakeTrackOptions::Check() const {
     throw std::invalid_argument("TakeTrackOptions: arm_refit_lookback must be >= 0");
   if (initial_state && adapt_shape)
     throw std::invalid_argument("TakeTrackOptions: initial_state needs adapt_shape off");
+  if (!initial_state && !earlier_confidences.empty())
+    throw std::invalid_argument("TakeTrackOptions: earlier_confidences need an initial_state");
 }
 
 bool BuildBackgrounds(const Take& take, int median_frames, std::vector<BackgroundModel>* models,
@@ -263,7 +266,7 @@ struct TrackContext {
   Eigen::AlignedBox3d hull_box;         // its box and the frame that found it (-1: none yet)
   int hull_frame = -1;
   std::vector<std::string> notes;
-  std::optional<TrackerState> saved_state;  // after options.save_state_after_frame
+  std::optional<TrackContinuation> saved_state;  // after options.save_state_after_frame
 };
 
 // OUT/hull_box.json of a hull_cut track: the box and the frame that found it, doubles written
@@ -371,6 +374,9 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
   ctx->notes.push_back(summary.BriefReport());
   if (options.refine_surface && !RefineAdaptedSurface(*ctx, shape_masks, shape_poses, adapted, error))
     return false;
+  // The body tracked is the body written: template_adapted.ply holds float32 coordinates, and a
+  // run continuing this track (the next chunk of a take) reads its body from there.
+  adapted->mesh.V = adapted->mesh.V.cast<float>().cast<double>();
   if (!WriteSkinnedMesh((fs::path(out_dir) / "template_adapted.ply").string(),
                         (fs::path(out_dir) / "template_adapted.json").string(), *adapted, error))
     return false;
@@ -392,6 +398,18 @@ struct PassTimes {
   double decode = 0, silhouettes = 0, fit = 0, iou = 0, recovery = 0;
 };
 
+// What a run continuing after the last of `frames` needs: the tracker's state now and the
+// forward-pass confidences of every frame tracked so far, the earlier runs' included.
+TrackContinuation Continuation(const TrackContext& ctx, const PoseTracker& tracker,
+                               const std::vector<TrackedFrame>& frames) {
+  TrackContinuation c;
+  c.frame = frames.back().frame;
+  c.state = tracker.State();
+  c.confidences = ctx.options.earlier_confidences;
+  for (const TrackedFrame& f : frames) c.confidences.push_back(f.Confidence());
+  return c;
+}
+
 // The forward pass over the take: silhouettes and a fit per frame, kept in *frames.
 bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
                   std::vector<TrackedFrame>* frames, PassTimes* times, std::string* error) {
@@ -411,7 +429,6 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
     tf.frame = frame;
     tf.summary = tracker->Track(fit_masks);
     tf.params = tracker->params();
-    if (frame == options.save_state_after_frame) ctx->saved_state = tracker->State();
     const auto d = Clock::now();
     std::vector<cv::Mat> held_masks;
     for (int t : ctx->sel.held_take) held_masks.push_back(masks[t]);
@@ -423,30 +440,53 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
     times->iou += tf.summary.iou_seconds - tf.summary.recovery_seconds + Seconds(d, Clock::now());
     times->recovery += tf.summary.recovery_seconds;
     frames->push_back(std::move(tf));
+    if (frame == options.save_state_after_frame) ctx->saved_state = Continuation(*ctx, *tracker, *frames);
   }
   return true;
 }
 
+// The median of a growing set of numbers, kept in two heaps (the lower half a max-heap, the upper
+// half a min-heap); Median() of an empty set is NaN.
+class RunningMedian {
+ public:
+  void Add(double v) {
+    if (lower_.empty() || v <= lower_.top()) lower_.push(v); else upper_.push(v);
+    if (lower_.size() > upper_.size() + 1) { upper_.push(lower_.top()); lower_.pop(); }
+    if (upper_.size() > lower_.size()) { lower_.push(upper_.top()); upper_.pop(); }
+  }
+  /// The upper median for an even count (as nth_element at size / 2 gives).
+  double Median() const {
+    if (lower_.empty()) return std::numeric_limits<double>::quiet_NaN();
+    return lower_.size() == upper_.size() ? upper_.top() : lower_.top();
+  }
+
+ private:
+  std::priority_queue<double> lower_;
+  std::priority_queue<double, std::vector<double>, std::greater<double>> upper_;
+};
+
 // Frames the backward pass re-tracks: the first `initial` frames (the take's initialization has
 // no earlier frame to check it against), re-initialized or recovered ones, those whose weakest
-// camera's IoU is `drop` below the take's median of that figure, and the up to `lookback`
-// frames before a frame whose arm was refitted (the arm had lost its place before: back to the
-// take's start or the previous refit).
-std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double drop,
-                                int lookback, int initial) {
-  std::vector<double> conf;
-  for (const TrackedFrame& f : frames)
-    if (std::isfinite(f.Confidence())) conf.push_back(f.Confidence());
+// camera's IoU is `drop` below the median of that figure over the take up to and including the
+// frame (`earlier`, the confidences of the frames earlier runs of the take tracked, then
+// `frames`), and the up to `lookback` frames before a frame whose arm was refitted (the arm had
+// lost its place before: back to the take's start or the previous refit). The median looks only
+// backwards, so a take tracked in chained chunks judges every frame as one run over it does.
+std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames,
+                                const std::vector<double>& earlier, double drop, int lookback,
+                                int initial) {
+  RunningMedian median;
+  for (double c : earlier)
+    if (std::isfinite(c)) median.Add(c);
   std::vector<bool> suspect(frames.size(), false);
-  if (conf.empty()) return suspect;
   if (initial < static_cast<int>(frames.size()))
     std::fill(suspect.begin(), suspect.begin() + initial, true);
-  std::nth_element(conf.begin(), conf.begin() + conf.size() / 2, conf.end());
-  const double median = conf[conf.size() / 2];
   for (size_t k = 0; k < frames.size(); ++k) {
+    const double confidence = frames[k].Confidence();
+    if (std::isfinite(confidence)) median.Add(confidence);
     const std::string& term = frames[k].summary.termination;
     suspect[k] = suspect[k] || term == "reinitialized" || term == "recovered" ||
-                 !(frames[k].Confidence() >= median - drop);
+                 !(confidence >= median.Median() - drop);
     if (frames[k].summary.hidden_arms.empty()) continue;
     for (int b = static_cast<int>(k) - 1; b >= 0 && b >= static_cast<int>(k) - lookback; --b) {
       if (!frames[b].summary.hidden_arms.empty()) break;
@@ -462,7 +502,8 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames, double 
 int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
                     std::vector<TrackedFrame>* frames, PassTimes* times) {
   const std::vector<bool> suspect =
-      SuspectFrames(*frames, ctx.options.suspect_iou_drop, ctx.options.arm_refit_lookback,
+      SuspectFrames(*frames, ctx.options.earlier_confidences, ctx.options.suspect_iou_drop,
+                    ctx.options.arm_refit_lookback,
                     ctx.options.initial_state ? 0 : ctx.options.initial_backward_frames);
   const size_t nfit = ctx.sel.fit_take.size();
   int replaced = 0;
@@ -648,8 +689,8 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
   const auto t_write0 = Clock::now();
   if (!WriteFrameOutputs(ctx, tracker, frames, out_dir, fps, error)) return false;
-  if (ctx.saved_state && !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(),
-                                            options.save_state_after_frame, *ctx.saved_state, error))
+  if (ctx.saved_state &&
+      !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(), *ctx.saved_state, error))
     return false;
   if (options.hull_cut && !WriteHullBoxUsed(ctx, (fs::path(out_dir) / "hull_box.json").string(), error)) return false;
   std::vector<Eigen::MatrixX3d> joints;
