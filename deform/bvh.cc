@@ -50,6 +50,164 @@ bool ParseDouble(const std::string& s, double* v) {
   return end != s.c_str() && *end == '\0' && std::isfinite(*v);
 }
 
+// Reads a BVH file's two sections, HIERARCHY and MOTION, into a BvhMotion; every error names
+// the file and the line the tokenizer has reached.
+class BvhParser {
+ public:
+  BvhParser(std::istream& in, int64_t file_size, const std::string& path, std::string* error)
+      : in_(in), tok_(in), file_size_(file_size), path_(path), error_(error) {}
+
+  /// Reads "HIERARCHY", the joint tree and the "MOTION" keyword: joints, offsets and channels
+  /// into `m` (channels numbered in file order). False with the error set on bad input.
+  bool ParseHierarchy(BvhMotion* m) {
+    std::string t;
+    if (!tok_.Next(&t) || t != "HIERARCHY") return Fail("expected HIERARCHY");
+    while (tok_.Next(&t)) {
+      bool ok = true;
+      if (t == "ROOT" || t == "JOINT" || t == "End") {
+        ok = ParseJointStart(t, m);
+      } else if (t == "{") {
+        if (pending_ < 0) return Fail("unexpected '{'");
+        stack_.push_back(pending_);
+        pending_ = -1;
+      } else if (t == "}") {
+        if (stack_.empty()) return Fail("unbalanced '}'");
+        stack_.pop_back();
+        if (stack_.empty()) {
+          // Hierarchy done; expect MOTION.
+          if (!tok_.Next(&t) || t != "MOTION") return Fail("expected MOTION after the hierarchy");
+          break;
+        }
+      } else if (t == "OFFSET") {
+        ok = ParseOffset(m);
+      } else if (t == "CHANNELS") {
+        ok = ParseChannels(m);
+      } else {
+        return Fail("unexpected token '" + t + "'");
+      }
+      if (!ok) return false;
+    }
+    if (m->joints.empty()) return Fail("no joints");
+    if (num_channels_ == 0) return Fail("no joint has CHANNELS");
+    if (t != "MOTION") return Fail("missing MOTION section");
+    return true;
+  }
+
+  /// Reads the MOTION section after its keyword: "Frames: N", "Frame Time: seconds" and the
+  /// frames x channels values into `m`. Refuses a frame count the rest of the file cannot hold
+  /// before allocating, and any value after the last frame.
+  bool ParseMotion(BvhMotion* m) {
+    std::string t, v;
+    double frames = 0;
+    if (!tok_.Next(&t) || t != "Frames:" || !tok_.Next(&v) || !ParseDouble(v, &frames) || frames < 0)
+      return Fail("expected 'Frames: N'");
+    const std::string frames_token = v;
+    if (!tok_.Next(&t) || t != "Frame" || !tok_.Next(&t) || t != "Time:" || !tok_.Next(&v) ||
+        !ParseDouble(v, &m->frame_time_s) || !(m->frame_time_s > 0))
+      return Fail("expected 'Frame Time: seconds'");
+    if (frames != std::floor(frames) || frames > kMaxBvhFrames)
+      return Fail("'Frames: " + frames_token + "' is not a frame count in 0.." +
+                  std::to_string(static_cast<int64_t>(kMaxBvhFrames)));
+    if (!CheckFramesFit(frames, frames_token)) return false;
+    return ParseFrameValues(static_cast<int>(frames), m);
+  }
+
+ private:
+  // A ROOT, JOINT or End keyword (`kind`) and the joint's name: appends the joint as a child of
+  // the open one; its '{' comes next.
+  bool ParseJointStart(const std::string& kind, BvhMotion* m) {
+    if (kind == "ROOT" && !m->joints.empty() && stack_.empty())
+      return Fail("a second ROOT is not supported");
+    if (kind != "ROOT" && stack_.empty()) return Fail(kind + " outside a joint");
+    BvhMotion::Joint joint;
+    if (!tok_.Next(&joint.name)) return Fail("missing joint name");
+    if (kind == "End") {
+      joint.end_site = true;
+      joint.name = m->joints[stack_.back()].name + "_end";
+    }
+    joint.parent = stack_.empty() ? -1 : stack_.back();
+    m->joints.push_back(joint);
+    pending_ = static_cast<int>(m->joints.size()) - 1;
+    return true;
+  }
+
+  // "OFFSET x y z" of the open joint (file units).
+  bool ParseOffset(BvhMotion* m) {
+    if (stack_.empty()) return Fail("OFFSET outside a joint");
+    for (int k = 0; k < 3; ++k) {
+      std::string v;
+      if (!tok_.Next(&v) || !ParseDouble(v, &m->joints[stack_.back()].offset[k]))
+        return Fail("OFFSET needs 3 numbers");
+    }
+    return true;
+  }
+
+  // "CHANNELS n name..." of the open joint: its channels (0-2 position, 3-5 rotation about x, y,
+  // z) numbered on from the channels of the joints before it.
+  bool ParseChannels(BvhMotion* m) {
+    if (stack_.empty()) return Fail("CHANNELS outside a joint");
+    std::string v;
+    double count;
+    if (!tok_.Next(&v) || !ParseDouble(v, &count) || count < 0 || count > 6)
+      return Fail("CHANNELS needs a count in 0..6");
+    BvhMotion::Joint& joint = m->joints[stack_.back()];
+    joint.first_channel = num_channels_;
+    for (int c = 0; c < static_cast<int>(count); ++c) {
+      if (!tok_.Next(&v)) return Fail("missing channel name");
+      static const char* kNames[6] = {"Xposition", "Yposition", "Zposition",
+                                      "Xrotation", "Yrotation", "Zrotation"};
+      int kind = -1;
+      for (int k = 0; k < 6; ++k)
+        if (v == kNames[k]) kind = k;
+      if (kind < 0) return Fail("unknown channel '" + v + "'");
+      joint.channels.push_back(kind);
+    }
+    num_channels_ += static_cast<int>(count);
+    return true;
+  }
+
+  // Every value takes at least two bytes (a digit and a separator): a count the rest of the file
+  // cannot hold is refused before the frames x channels matrix is allocated.
+  bool CheckFramesFit(double frames, const std::string& frames_token) {
+    const double remaining_bytes = static_cast<double>(file_size_ - static_cast<int64_t>(in_.tellg()));
+    if (frames * num_channels_ * 2 > remaining_bytes + 1)
+      return Fail("'Frames: " + frames_token + "' x " + std::to_string(num_channels_) +
+                  " channels cannot fit in the " + std::to_string(static_cast<int64_t>(remaining_bytes)) +
+                  " bytes left in the file (truncated file or wrong frame count)");
+    return true;
+  }
+
+  // The F x channels values, frame by frame, and nothing after them.
+  bool ParseFrameValues(int F, BvhMotion* m) {
+    std::string v;
+    m->values.resize(F, num_channels_);
+    for (int f = 0; f < F; ++f)
+      for (int c = 0; c < num_channels_; ++c) {
+        if (!tok_.Next(&v))
+          return Fail("file ends in frame " + std::to_string(f) + " of " + std::to_string(F) +
+                      " (truncated)");
+        if (!ParseDouble(v, &m->values(f, c)))
+          return Fail("frame " + std::to_string(f) + ": bad number '" + v + "'");
+      }
+    if (tok_.Next(&v)) return Fail("more values than Frames x channels");
+    return true;
+  }
+
+  bool Fail(const std::string& what) {
+    *error_ = path_ + ":" + std::to_string(tok_.line()) + ": " + what;
+    return false;
+  }
+
+  std::istream& in_;
+  Tokenizer tok_;
+  const int64_t file_size_;
+  const std::string& path_;
+  std::string* error_;
+  std::vector<int> stack_;  // open joints, innermost last
+  int num_channels_ = 0;
+  int pending_ = -1;  // joint whose '{' is expected
+};
+
 }  // namespace
 
 std::vector<Eigen::Isometry3d> BvhMotion::WorldFromJoint(int frame) const {
@@ -85,104 +243,9 @@ bool ReadBvh(const std::string& path, BvhMotion* motion, std::string* error) {
   in.seekg(0, std::ios::end);
   const int64_t file_size = static_cast<int64_t>(in.tellg());
   in.seekg(0, std::ios::beg);
-  Tokenizer tok(in);
+  BvhParser parser(in, file_size, path, error);
   BvhMotion m;
-  std::string t;
-  auto fail = [&](const std::string& what) {
-    *error = path + ":" + std::to_string(tok.line()) + ": " + what;
-    return false;
-  };
-  if (!tok.Next(&t) || t != "HIERARCHY") return fail("expected HIERARCHY");
-  std::vector<int> stack;
-  int num_channels = 0;
-  int pending = -1;  // joint whose '{' is expected
-  while (tok.Next(&t)) {
-    if (t == "ROOT" || t == "JOINT" || t == "End") {
-      if (t == "ROOT" && !m.joints.empty() && stack.empty()) return fail("a second ROOT is not supported");
-      if (t != "ROOT" && stack.empty()) return fail(t + " outside a joint");
-      BvhMotion::Joint joint;
-      if (!tok.Next(&joint.name)) return fail("missing joint name");
-      if (t == "End") {
-        joint.end_site = true;
-        joint.name = m.joints[stack.back()].name + "_end";
-      }
-      joint.parent = stack.empty() ? -1 : stack.back();
-      m.joints.push_back(joint);
-      pending = static_cast<int>(m.joints.size()) - 1;
-    } else if (t == "{") {
-      if (pending < 0) return fail("unexpected '{'");
-      stack.push_back(pending);
-      pending = -1;
-    } else if (t == "}") {
-      if (stack.empty()) return fail("unbalanced '}'");
-      stack.pop_back();
-      if (stack.empty()) {
-        // Hierarchy done; expect MOTION.
-        if (!tok.Next(&t) || t != "MOTION") return fail("expected MOTION after the hierarchy");
-        break;
-      }
-    } else if (t == "OFFSET") {
-      if (stack.empty()) return fail("OFFSET outside a joint");
-      for (int k = 0; k < 3; ++k) {
-        std::string v;
-        if (!tok.Next(&v) || !ParseDouble(v, &m.joints[stack.back()].offset[k]))
-          return fail("OFFSET needs 3 numbers");
-      }
-    } else if (t == "CHANNELS") {
-      if (stack.empty()) return fail("CHANNELS outside a joint");
-      std::string v;
-      double count;
-      if (!tok.Next(&v) || !ParseDouble(v, &count) || count < 0 || count > 6)
-        return fail("CHANNELS needs a count in 0..6");
-      BvhMotion::Joint& joint = m.joints[stack.back()];
-      joint.first_channel = num_channels;
-      for (int c = 0; c < static_cast<int>(count); ++c) {
-        if (!tok.Next(&v)) return fail("missing channel name");
-        static const char* kNames[6] = {"Xposition", "Yposition", "Zposition",
-                                        "Xrotation", "Yrotation", "Zrotation"};
-        int kind = -1;
-        for (int k = 0; k < 6; ++k)
-          if (v == kNames[k]) kind = k;
-        if (kind < 0) return fail("unknown channel '" + v + "'");
-        joint.channels.push_back(kind);
-      }
-      num_channels += static_cast<int>(count);
-    } else {
-      return fail("unexpected token '" + t + "'");
-    }
-  }
-  if (m.joints.empty()) return fail("no joints");
-  if (num_channels == 0) return fail("no joint has CHANNELS");
-  if (t != "MOTION") return fail("missing MOTION section");
-  std::string v;
-  double frames = 0;
-  if (!tok.Next(&t) || t != "Frames:" || !tok.Next(&v) || !ParseDouble(v, &frames) || frames < 0)
-    return fail("expected 'Frames: N'");
-  const std::string frames_token = v;
-  if (!tok.Next(&t) || t != "Frame" || !tok.Next(&t) || t != "Time:" || !tok.Next(&v) ||
-      !ParseDouble(v, &m.frame_time_s) || !(m.frame_time_s > 0))
-    return fail("expected 'Frame Time: seconds'");
-  if (frames != std::floor(frames) || frames > kMaxBvhFrames)
-    return fail("'Frames: " + frames_token + "' is not a frame count in 0.." +
-                std::to_string(static_cast<int64_t>(kMaxBvhFrames)));
-  // Every value takes at least two bytes (a digit and a separator): a count the rest of the file
-  // cannot hold is refused before the frames x channels matrix is allocated.
-  const double remaining_bytes = static_cast<double>(file_size - static_cast<int64_t>(in.tellg()));
-  if (frames * num_channels * 2 > remaining_bytes + 1)
-    return fail("'Frames: " + frames_token + "' x " + std::to_string(num_channels) +
-                " channels cannot fit in the " + std::to_string(static_cast<int64_t>(remaining_bytes)) +
-                " bytes left in the file (truncated file or wrong frame count)");
-  const int F = static_cast<int>(frames);
-  m.values.resize(F, num_channels);
-  for (int f = 0; f < F; ++f)
-    for (int c = 0; c < num_channels; ++c) {
-      if (!tok.Next(&v))
-        return fail("file ends in frame " + std::to_string(f) + " of " + std::to_string(F) +
-                    " (truncated)");
-      if (!ParseDouble(v, &m.values(f, c)))
-        return fail("frame " + std::to_string(f) + ": bad number '" + v + "'");
-    }
-  if (tok.Next(&v)) return fail("more values than Frames x channels");
+  if (!parser.ParseHierarchy(&m) || !parser.ParseMotion(&m)) return false;
   *motion = std::move(m);
   return true;
 }

@@ -916,6 +916,167 @@ std::string BvhRegistrationSummary::BriefReport() const {
   return out;
 }
 
+namespace {
+
+// The pose the fit starts from: the BVH's rest pose (all rotations zero: the skeleton's own
+// neutral stance, a T-pose for CMU's conversions) at the reference frame's root position, or
+// the reference frame itself. One row of channel values.
+Eigen::RowVectorXd StartPoseChannels(const BvhMotion& motion, int reference_frame,
+                                     bool from_rest_pose) {
+  Eigen::RowVectorXd start_row = motion.values.row(reference_frame);
+  if (from_rest_pose)
+    for (const auto& joint : motion.joints)
+      for (size_t c = 0; c < joint.channels.size(); ++c)
+        if (joint.channels[c] >= 3) start_row[joint.first_channel + static_cast<int>(c)] = 0.0;
+  return start_row;
+}
+
+// The skeleton at the start pose, in the file's frame and in the world.
+struct PlacedSkeleton {
+  std::vector<Eigen::Isometry3d> W;  // file_from_joint at the start pose (file units)
+  std::vector<Eigen::Vector3d> P;    // joint positions in the world (metres, z up)
+  double extent_file = 0;            // joints' extent along the file's up (file units)
+  double metres = 1.0;               // metres per file unit
+  BoneTemplateOptions topt;          // the unit and world_from_file
+  SkeletonFrame frame;               // up and front in the world
+};
+
+// The file's frame (up from the joint names) and unit (from the skeleton's extent along up,
+// or forced), then the skeleton's joints in the world and its frame there.
+bool PlaceSkeleton(const BvhMotion& motion, const std::vector<int>& match,
+                   const Eigen::RowVectorXd& start_row, const BvhRegistrationOptions& options,
+                   BvhRegistrationSummary* s, PlacedSkeleton* k, std::string* error) {
+  BvhMotion start;
+  start.joints = motion.joints;
+  start.values = start_row;
+  k->W = start.WorldFromJoint(0);
+  std::vector<Eigen::Vector3d> P_file;
+  for (const auto& w : k->W) P_file.push_back(w.translation());
+  SkeletonFrame file_frame;
+  if (!FindSkeletonFrame(motion, match, P_file, &file_frame, error)) return false;
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const auto& p : P_file) lo = std::min(lo, p.dot(file_frame.up)), hi = std::max(hi, p.dot(file_frame.up));
+  k->extent_file = hi - lo;
+  ChooseBvhUnits(k->extent_file, options.bvh_units, s, &k->metres);
+  k->topt.scale = k->metres;
+  k->topt.world_from_file = WorldFromFile(file_frame.up, &s->file_up);
+  for (const auto& p : P_file) k->P.push_back(k->topt.world_from_file * (k->metres * p));
+  return FindSkeletonFrame(motion, match, k->P, &k->frame, error);
+}
+
+// The scan onto the skeleton: up -> +z, its front -> the skeleton's horizontal `front`, scaled
+// to metres. The skeleton will start scaled by `initial_scale` about its root: the scan's floor
+// goes to the scaled skeleton's lowest joint, its centroid below the root.
+Similarity3d ScanOnSkeleton(const PlacedSkeleton& k, int root, double initial_scale,
+                            const Eigen::Vector3d& front, const ScanAnatomy& anatomy) {
+  const Eigen::Vector3d left = Eigen::Vector3d::UnitZ().cross(front);
+  Eigen::Matrix3d world_axes, scan_axes;
+  world_axes << left, front, Eigen::Vector3d::UnitZ();
+  scan_axes << anatomy.left, anatomy.front, anatomy.up;
+  Similarity3d world_from_scan;
+  world_from_scan.scale = anatomy.metres_per_unit;
+  world_from_scan.R = world_axes * scan_axes.transpose();
+  const std::vector<Eigen::Vector3d>& P = k.P;
+  double floor_z = std::numeric_limits<double>::infinity();
+  for (const auto& p : P) floor_z = std::min(floor_z, P[root].z() + initial_scale * (p.z() - P[root].z()));
+  const Eigen::Vector3d floor_target(P[root].x(), P[root].y(), floor_z);
+  world_from_scan.t = floor_target - world_from_scan.scale * (world_from_scan.R * anatomy.floor_point);
+  return world_from_scan;
+}
+
+// The registered motion's channels: offsets scaled per chain (file units), the root trajectory
+// scaled with the legs about the reference frame and moved by the fit, and the start pose
+// appended as frame F (its rest channels are set afterwards).
+BvhMotion ScaledMotion(const BvhMotion& motion, int reference_frame, int root,
+                       const RestPoseFit& fit, const Eigen::VectorXd& x,
+                       const std::vector<LimbJoints>& placed_limbs, const PlacedSkeleton& k,
+                       const Eigen::RowVectorXd& start_row) {
+  BvhMotion m = motion;
+  for (size_t j = 0; j < motion.joints.size(); ++j)
+    if (motion.joints[j].parent >= 0) {
+      const int jj = static_cast<int>(j), p = motion.joints[j].parent;
+      if (fit.HasBoneVector(jj))
+        m.joints[j].offset = k.W[p].linear().transpose() * k.topt.world_from_file.transpose() *
+                             fit.RestVector(x, jj) / k.metres;
+      else
+        m.joints[j].offset *= fit.BoneScale(x, jj);
+    }
+  const double leg_scale = LegScale(fit, x, placed_limbs);
+  const Eigen::Vector3d shift_file =
+      k.topt.world_from_file.transpose() * Eigen::Vector3d(x[0], x[1], x[2]) / k.metres;
+  const auto& root_joint = motion.joints[root];
+  const int F = motion.num_frames();
+  m.values.conservativeResize(F + 1, Eigen::NoChange);
+  m.values.row(F) = start_row;
+  for (size_t c = 0; c < root_joint.channels.size(); ++c) {
+    const int kind = root_joint.channels[c];
+    if (kind >= 3) continue;
+    const int col = root_joint.first_channel + static_cast<int>(c);
+    const double ref = motion.values(reference_frame, col);
+    for (int f = 0; f <= F; ++f)
+      m.values(f, col) = ref + leg_scale * (m.values(f, col) - ref) + shift_file[kind];
+  }
+  return m;
+}
+
+// The fitted rest pose into the appended frame F of `r_motion`: the fitted joints' rotation
+// channels, with (options.hands_from_sections) the hands turned onto the scan's hand
+// directions and (options.minimal_swing) the least swing that gets there; the hands' joints
+// held at rest below the wrists (options.rigid_hands).
+void SetFittedRestPose(const BvhMotion& motion, const std::vector<int>& match,
+                       const RestPoseFit& fit, const Eigen::VectorXd& x,
+                       const std::vector<LimbJoints>& placed_limbs,
+                       const std::vector<Eigen::Vector3d>& tip_directions, const PlacedSkeleton& k,
+                       const BvhRegistrationOptions& options, BvhRegistrationSummary* s,
+                       BvhMotion* r_motion) {
+  const int F = motion.num_frames();
+  std::vector<Eigen::Vector3d> Q;
+  std::vector<Eigen::Matrix3d> G;
+  fit.Pose(x, &Q, &G);
+  std::vector<SwungEnd> ends;
+  if (options.hands_from_sections)
+    for (size_t k = 0; k < placed_limbs.size(); ++k)
+      if (placed_limbs[k].chain <= 2 && tip_directions[k].norm() > 0)
+        ends.push_back({placed_limbs[k].end, placed_limbs[k].tip, tip_directions[k]});
+  s->hands_from_sections = static_cast<int>(ends.size());
+  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q, ends);
+  {
+    const auto& P = fit.rest_positions();
+    for (const SwungEnd& e : ends) {
+      const int p = motion.joints[e.joint].parent;
+      // The hand's turn from where the forearm's swing alone would put it.
+      const Eigen::Vector3d before = G[p] * (P[e.tip] - P[e.joint]);
+      s->hand_turns_deg.push_back(std::acos(std::clamp(before.normalized().dot(e.direction), -1.0, 1.0)) * 180.0 / M_PI);
+    }
+  }
+  const Eigen::Matrix3d M = k.topt.world_from_file;
+  for (int i = 0; i < fit.num_fitted(); ++i) {
+    const int j = fit.fitted_joint(i);
+    SetRestChannels(motion, j, G, M, k.W, F, r_motion);
+    s->fitted_joints.push_back(motion.joints[j].name);
+    s->fitted_angles_deg.push_back(x[fit.angle_param(i, 0)] * 180.0 / M_PI);
+    s->fitted_angles_deg.push_back(x[fit.angle_param(i, 1)] * 180.0 / M_PI);
+  }
+  if (options.minimal_swing)
+    for (const SwungEnd& e : ends) SetRestChannels(motion, e.joint, G, M, k.W, F, r_motion);
+  if (options.rigid_hands) {
+    // The joints from each wrist to its hand's tip (the longest finger) keep their motion
+    // when the hand follows that finger.
+    std::vector<char> keep(motion.joints.size(), 0);
+    if (options.hand_follows_longest_finger)
+      for (SJ w : {SJ::kLeftWrist, SJ::kRightWrist}) {
+        const int wrist = match[J(w)];
+        if (wrist < 0) continue;
+        for (int j = motion.joints[fit.DeepestMainDescendant(wrist)].parent; j >= 0 && j != wrist;
+             j = motion.joints[j].parent)
+          keep[j] = 1;
+      }
+    s->rigid_hand_joints = HoldBelowWrists(match, keep, r_motion);
+  }
+}
+
+}  // namespace
+
 bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMesh& scan,
                        const ScanAnatomy& anatomy, const BvhRegistrationOptions& options,
                        RegisteredBvh* out, BvhRegistrationSummary* summary, std::string* error) {
@@ -929,59 +1090,23 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   std::vector<int> parents;
   for (const auto& j : motion.joints) names.push_back(j.name), parents.push_back(j.parent);
   const std::vector<int> match = MatchStandardJoints(names, parents);
-  // The pose the fit starts from: the BVH's rest pose (all rotations zero: the skeleton's own
-  // neutral stance, a T-pose for CMU's conversions) at the reference frame's root position, or
-  // the reference frame itself.
-  Eigen::RowVectorXd start_row = motion.values.row(reference_frame);
-  if (options.start_from_rest_pose)
-    for (const auto& joint : motion.joints)
-      for (size_t c = 0; c < joint.channels.size(); ++c)
-        if (joint.channels[c] >= 3) start_row[joint.first_channel + static_cast<int>(c)] = 0.0;
-  BvhMotion start;
-  start.joints = motion.joints;
-  start.values = start_row;
-  // The file's frame: up and unit.
-  const auto W = start.WorldFromJoint(0);
-  std::vector<Eigen::Vector3d> P_file;
-  for (const auto& w : W) P_file.push_back(w.translation());
-  SkeletonFrame file_frame;
-  if (!FindSkeletonFrame(motion, match, P_file, &file_frame, error)) return false;
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const auto& p : P_file) lo = std::min(lo, p.dot(file_frame.up)), hi = std::max(hi, p.dot(file_frame.up));
-  double metres = 1.0;
-  ChooseBvhUnits(hi - lo, options.bvh_units, &s, &metres);
-  BoneTemplateOptions topt;
-  topt.scale = metres;
-  topt.world_from_file = WorldFromFile(file_frame.up, &s.file_up);
-  std::vector<Eigen::Vector3d> P;
-  for (const auto& p : P_file) P.push_back(topt.world_from_file * (metres * p));
-  SkeletonFrame frame;
-  if (!FindSkeletonFrame(motion, match, P, &frame, error)) return false;
-  // The scan onto the skeleton: up -> +z, its front -> the skeleton's horizontal front.
-  Eigen::Vector3d front = frame.front - frame.front.z() * Eigen::Vector3d::UnitZ();
+  const Eigen::RowVectorXd start_row =
+      StartPoseChannels(motion, reference_frame, options.start_from_rest_pose);
+  PlacedSkeleton k;
+  if (!PlaceSkeleton(motion, match, start_row, options, &s, &k, error)) return false;
+  Eigen::Vector3d front = k.frame.front - k.frame.front.z() * Eigen::Vector3d::UnitZ();
   front.normalize();
   const Eigen::Vector3d left = Eigen::Vector3d::UnitZ().cross(front);
-  Eigen::Matrix3d world_axes, scan_axes;
-  world_axes << left, front, Eigen::Vector3d::UnitZ();
-  scan_axes << anatomy.left, anatomy.front, anatomy.up;
-  Similarity3d world_from_scan;
-  world_from_scan.scale = anatomy.metres_per_unit;
-  world_from_scan.R = world_axes * scan_axes.transpose();
-  // The skeleton will start scaled by the scan's height about its root: the scan's floor goes
-  // to the scaled skeleton's lowest joint, its centroid below the root.
   const int root = match[J(SJ::kPelvis)];
   const double height_m = anatomy.height * anatomy.metres_per_unit;
-  const double extent_m = (hi - lo) * metres;
+  const double extent_m = k.extent_file * k.metres;
   const double initial_scale = kJointExtentOverHeight * height_m / extent_m;
-  double floor_z = std::numeric_limits<double>::infinity();
-  for (const auto& p : P) floor_z = std::min(floor_z, P[root].z() + initial_scale * (p.z() - P[root].z()));
-  const Eigen::Vector3d floor_target(P[root].x(), P[root].y(), floor_z);
-  world_from_scan.t = floor_target - world_from_scan.scale * (world_from_scan.R * anatomy.floor_point);
+  const Similarity3d world_from_scan = ScanOnSkeleton(k, root, initial_scale, front, anatomy);
   s.skeleton_front_world = front;
   // Fit.
   Eigen::MatrixX3d samples, normals;
   SampleSurfaceWorld(scan, world_from_scan, options.samples, options.seed, &samples, &normals);
-  RestPoseFit fit(motion, match, P, front, samples, normals);
+  RestPoseFit fit(motion, match, k.P, front, samples, normals);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(fit.num_params());
   for (int c = 0; c < 5; ++c) x[RestPoseFit::kScale0 + c] = initial_scale;
   s.cost_before_m = fit.Cost(x);
@@ -998,78 +1123,11 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   s.cost_after_m = fit.Cost(x);
   s.evaluations = fit.evaluations();
   for (int c = 0; c < 5; ++c) s.chain_scale[c] = x[RestPoseFit::kScale0 + c];
-  // The registered motion: scaled offsets (file units), root trajectory, appended rest frame.
   RegisteredBvh r;
-  r.motion = motion;
-  for (size_t j = 0; j < motion.joints.size(); ++j)
-    if (motion.joints[j].parent >= 0) {
-      const int jj = static_cast<int>(j), p = motion.joints[j].parent;
-      if (fit.HasBoneVector(jj))
-        r.motion.joints[j].offset = W[p].linear().transpose() * topt.world_from_file.transpose() *
-                                    fit.RestVector(x, jj) / metres;
-      else
-        r.motion.joints[j].offset *= fit.BoneScale(x, jj);
-    }
-  const double leg_scale = LegScale(fit, x, placed_limbs);
-  const Eigen::Vector3d shift_file =
-      topt.world_from_file.transpose() * Eigen::Vector3d(x[0], x[1], x[2]) / metres;
-  const auto& root_joint = motion.joints[root];
-  const int F = motion.num_frames();
-  r.motion.values.conservativeResize(F + 1, Eigen::NoChange);
-  r.motion.values.row(F) = start_row;
-  for (size_t c = 0; c < root_joint.channels.size(); ++c) {
-    const int kind = root_joint.channels[c];
-    if (kind >= 3) continue;
-    const int col = root_joint.first_channel + static_cast<int>(c);
-    const double ref = motion.values(reference_frame, col);
-    for (int f = 0; f <= F; ++f)
-      r.motion.values(f, col) = ref + leg_scale * (r.motion.values(f, col) - ref) + shift_file[kind];
-  }
-  std::vector<Eigen::Vector3d> Q;
-  std::vector<Eigen::Matrix3d> G;
-  fit.Pose(x, &Q, &G);
-  std::vector<SwungEnd> ends;
-  if (options.hands_from_sections)
-    for (size_t k = 0; k < placed_limbs.size(); ++k)
-      if (placed_limbs[k].chain <= 2 && tip_directions[k].norm() > 0)
-        ends.push_back({placed_limbs[k].end, placed_limbs[k].tip, tip_directions[k]});
-  s.hands_from_sections = static_cast<int>(ends.size());
-  if (options.minimal_swing) G = MinimalSwings(fit, motion, Q, ends);
-  {
-    const auto& P = fit.rest_positions();
-    for (const SwungEnd& e : ends) {
-      const int p = motion.joints[e.joint].parent;
-      // The hand's turn from where the forearm's swing alone would put it.
-      const Eigen::Vector3d before = G[p] * (P[e.tip] - P[e.joint]);
-      s.hand_turns_deg.push_back(std::acos(std::clamp(before.normalized().dot(e.direction), -1.0, 1.0)) * 180.0 / M_PI);
-    }
-  }
-  const Eigen::Matrix3d M = topt.world_from_file;
-  for (int k = 0; k < fit.num_fitted(); ++k) {
-    const int j = fit.fitted_joint(k);
-    SetRestChannels(motion, j, G, M, W, F, &r.motion);
-    s.fitted_joints.push_back(motion.joints[j].name);
-    s.fitted_angles_deg.push_back(x[fit.angle_param(k, 0)] * 180.0 / M_PI);
-    s.fitted_angles_deg.push_back(x[fit.angle_param(k, 1)] * 180.0 / M_PI);
-  }
-  if (options.minimal_swing)
-    for (const SwungEnd& e : ends) SetRestChannels(motion, e.joint, G, M, W, F, &r.motion);
-  if (options.rigid_hands) {
-    // The joints from each wrist to its hand's tip (the longest finger) keep their motion
-    // when the hand follows that finger.
-    std::vector<char> keep(motion.joints.size(), 0);
-    if (options.hand_follows_longest_finger)
-      for (SJ w : {SJ::kLeftWrist, SJ::kRightWrist}) {
-        const int wrist = match[J(w)];
-        if (wrist < 0) continue;
-        for (int j = motion.joints[fit.DeepestMainDescendant(wrist)].parent; j >= 0 && j != wrist;
-             j = motion.joints[j].parent)
-          keep[j] = 1;
-      }
-    s.rigid_hand_joints = HoldBelowWrists(match, keep, &r.motion);
-  }
-  r.reference_frame = F;
-  r.template_options = topt;
+  r.motion = ScaledMotion(motion, reference_frame, root, fit, x, placed_limbs, k, start_row);
+  SetFittedRestPose(motion, match, fit, x, placed_limbs, tip_directions, k, options, &s, &r.motion);
+  r.reference_frame = motion.num_frames();
+  r.template_options = k.topt;
   r.world_from_scan = world_from_scan;
   r.front_world = front;
   *out = std::move(r);
