@@ -400,7 +400,9 @@ void WriteAnimateOutputs(const AnimateArgs& a, const TriMesh& scan, const Moving
   if (!WriteAnimationReport((stage / "report.json").string(), report, &error)) stage_fail(error);
 }
 
-void RunAnimate(const AnimateArgs& a) {
+// Usage errors (exit 2) before any work: one motion source, the format, the frame list, and
+// an output that is or holds an input.
+void CheckAnimateArgs(const AnimateArgs& a) {
   if (int(!a.template_seq.empty()) + int(!a.bvh.empty()) + int(!a.trc.empty()) != 1)
     UsageError("give exactly one of --template-seq, --bvh, --trc");
   if (a.format != "glb" && a.format != "pc2" && a.format != "ply")
@@ -413,7 +415,11 @@ void RunAnimate(const AnimateArgs& a) {
                                             {"--trc", a.trc},
                                             {"--markers", a.markers},
                                             {"--load-precompute", a.load_precompute}});
-  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
+}
+
+// The scan body of --scan (its largest connected component with --largest-component), checked
+// to be a mesh the deformation can take.
+TriMesh LoadScan(const AnimateArgs& a) {
   std::string error;
   TriMesh scan;
   std::string note;
@@ -429,10 +435,15 @@ void RunAnimate(const AnimateArgs& a) {
   }
   if (!CheckDeformableMesh(scan.F, static_cast<int>(scan.V.rows()), &error))
     Fail(a.scan + ": " + error);
-  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
-                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
-                                             : LoadTrc(a, &scan);
-  // Template into the scan's frame (the scan does not move).
+  return scan;
+}
+
+// Template into the scan's frame (the scan does not move): its rest shape, frames and joints
+// moved by the inverse of a PCA alignment of the scan onto the rest shape, unless --no-align,
+// a TRC, or a template already registered onto the scan.
+void AlignTemplateToScan(const AnimateArgs& a, const TriMesh& scan, MovingTemplate* t_out) {
+  MovingTemplate& t = *t_out;
+  std::string error;
   if (!a.no_align && a.trc.empty() && !t.registered) {
     Similarity3d template_from_scan;
     PcaAlignmentSummary summary;
@@ -443,6 +454,71 @@ void RunAnimate(const AnimateArgs& a) {
     for (auto& f : t.frames) f = scan_from_template.Apply(f);
     if (t.joints.rows() > 0) t.joints = scan_from_template.Apply(t.joints);
   }
+}
+
+// The guided deformation's options from the flags. No relaxation autotuning (a second
+// factorization and timed solves) for the position factor of a precompute-only run, which is
+// thrown away, nor for a chunk's: measured on the fixture scan it costs 1.0-1.7 s of a chunk's
+// 3.0 s precompute, more than a 10% faster solve gains over a chunk's frames.
+GuidedDeformation::Options DeformationOptions(const AnimateArgs& a) {
+  GuidedDeformation::Options options;
+  options.preserve_volume = a.preserve_volume;
+  options.repair_flips = !a.no_repair;
+  options.rereference = !a.no_rereference;
+  if (a.precompute_only || !a.load_precompute.empty()) options.solver.autotune_relaxation = false;
+  return options;
+}
+
+// Marker rotations from the template's surface around each marker when it has faces (a
+// skeleton's bones, a tracked template) and --tree-rotations is not given: precomputes
+// `surface_rotations` and returns true; else false (rotations from the marker tree).
+bool PrecomputeSurfaceRotations(const AnimateArgs& a, const MovingTemplate& t,
+                                const std::vector<MarkerPair>& markers,
+                                TemplateMarkerRotations* surface_rotations) {
+  std::string error;
+  const bool use_surface = !a.tree_rotations && t.faces.rows() > 0;
+  if (use_surface) {
+    std::vector<int> template_markers;
+    for (const MarkerPair& m : markers) template_markers.push_back(m.template_vertex);
+    if (!surface_rotations->Precompute(t.rest, t.faces, template_markers, {}, &error))
+      Fail(t.description + ": " + error);
+  }
+  spdlog::info("marker rotations from {}", use_surface ? "the template surface around each marker"
+                                                       : "the markers' spanning tree");
+  return use_surface;
+}
+
+// Every frame of `t` deformed with the precomputed `gd` into `outputs` (#V x 3 each), the
+// figures into `report`, a progress bar on the way.
+void AnimateFrames(const MovingTemplate& t, const std::vector<MarkerPair>& markers,
+                   const TemplateMarkerRotations* surface_rotations, GuidedDeformation* gd,
+                   std::vector<Eigen::MatrixX3d>* outputs, AnimationReport* report) {
+  std::string error;
+  std::vector<int> template_vertices;
+  for (const MarkerPair& m : markers) template_vertices.push_back(m.template_vertex);
+  AnimateSequenceInput input;
+  input.frames = &t.frames;
+  input.source_frames = &t.source_frames;
+  input.template_vertices = &template_vertices;
+  input.surface_rotations = surface_rotations;
+  input.description = t.description;
+  Progress progress("animate", static_cast<int64_t>(t.frames.size()));
+  const auto on_frame = [&](size_t i, const GuidedDeformation::FrameSummary& fs) {
+    spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
+    progress.Advance();
+  };
+  if (!AnimateSequence(input, gd, outputs, report, on_frame, &error)) Fail(error);
+}
+
+void RunAnimate(const AnimateArgs& a) {
+  CheckAnimateArgs(a);
+  const std::unique_ptr<StagedFolder> staged = StageOutputFolder(a.out);
+  std::string error;
+  TriMesh scan = LoadScan(a);
+  MovingTemplate t = !a.template_seq.empty() ? LoadTemplateSequence(a)
+                     : !a.bvh.empty()        ? LoadBvh(a, &scan)
+                                             : LoadTrc(a, &scan);
+  AlignTemplateToScan(a, scan, &t);
   const std::vector<MarkerPair> markers = ChooseMarkers(a, scan, t);
   if (!ValidateMarkers(markers, static_cast<int>(t.rest.rows()), static_cast<int>(scan.V.rows()), &error))
     Fail((a.markers.empty() ? std::string("default markers") : a.markers) + ": " + error);
@@ -455,33 +531,15 @@ void RunAnimate(const AnimateArgs& a) {
     weights[k] = markers[k].weight;
     template_ref.row(k) = t.rest.row(markers[k].template_vertex);
   }
-  GuidedDeformation::Options options;
-  options.preserve_volume = a.preserve_volume;
-  options.repair_flips = !a.no_repair;
-  options.rereference = !a.no_rereference;
-  // Marker rotations from the template's surface around each marker when it has faces (a
-  // skeleton's bones, a tracked template), else from the marker tree.
+  GuidedDeformation::Options options = DeformationOptions(a);
   TemplateMarkerRotations surface_rotations;
-  const bool use_surface = !a.tree_rotations && t.faces.rows() > 0;
-  if (use_surface) {
-    std::vector<int> template_markers;
-    for (const MarkerPair& m : markers) template_markers.push_back(m.template_vertex);
-    if (!surface_rotations.Precompute(t.rest, t.faces, template_markers, {}, &error))
-      Fail(t.description + ": " + error);
-  }
-  spdlog::info("marker rotations from {}", use_surface ? "the template surface around each marker"
-                                                       : "the markers' spanning tree");
+  const bool use_surface = PrecomputeSurfaceRotations(a, t, markers, &surface_rotations);
   const std::string basis_key = HarmonicBasisKey(scan.V, scan.F, scan_markers);
   Eigen::MatrixXd stored_basis;
   if (!a.load_precompute.empty()) {
     if (!ReadStoredHarmonicBasis(a.load_precompute, basis_key, &stored_basis, &error)) Fail(error);
     options.given_harmonic_basis = &stored_basis;
   }
-  // No relaxation autotuning (a second factorization and timed solves) for the position factor
-  // of a precompute-only run, which is thrown away, nor for a chunk's: measured on the fixture
-  // scan it costs 1.0-1.7 s of a chunk's 3.0 s precompute, more than a 10% faster solve gains
-  // over a chunk's frames.
-  if (a.precompute_only || !a.load_precompute.empty()) options.solver.autotune_relaxation = false;
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   if (!gd.Precompute(scan.V, scan.F, scan_markers, weights, template_ref, options, &ps, &error))
@@ -502,22 +560,7 @@ void RunAnimate(const AnimateArgs& a) {
   report.num_markers = K;
   report.preserve_volume = a.preserve_volume;
   std::vector<Eigen::MatrixX3d> outputs;
-  {
-    std::vector<int> template_vertices;
-    for (const MarkerPair& m : markers) template_vertices.push_back(m.template_vertex);
-    AnimateSequenceInput input;
-    input.frames = &t.frames;
-    input.source_frames = &t.source_frames;
-    input.template_vertices = &template_vertices;
-    input.surface_rotations = use_surface ? &surface_rotations : nullptr;
-    input.description = t.description;
-    Progress progress("animate", static_cast<int64_t>(t.frames.size()));
-    const auto on_frame = [&](size_t i, const GuidedDeformation::FrameSummary& fs) {
-      spdlog::debug("frame {}: {}", t.source_frames[i], fs.BriefReport());
-      progress.Advance();
-    };
-    if (!AnimateSequence(input, &gd, &outputs, &report, on_frame, &error)) Fail(error);
-  }
+  AnimateFrames(t, markers, use_surface ? &surface_rotations : nullptr, &gd, &outputs, &report);
   report.fps = t.fps;
 
   // Outputs: the whole folder staged beside --out and swapped in at the end (apps/outputs.h).

@@ -212,19 +212,11 @@ nlohmann::json TextureFigures(const nlohmann::json& r) {
   return out;
 }
 
-// Every stage, writing into `out_dir` (the staging folder of --out: a stage that fails leaves an
-// existing --out untouched).
-void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
-  const auto t0 = Clock::now();
-  const fs::path fx(opt.fixtures);
-  nlohmann::json summary;
-  summary["fixtures"] = fs::absolute(fx).string();
+/// Stage 0: decodes every frame of the performance take (a broken video fails here) and writes
+/// OUT/contact_sheet.png of the first frame's views; returns the take's figures.
+nlohmann::json DemoReadTake(const fs::path& fx, const fs::path& out) {
+  const auto t = Clock::now();
   std::string error;
-
-  // Stage 0: rig and take reading, contact sheet (foundation).
-  auto t = Clock::now();
-  Rig truth_rig;
-  if (!ReadRig((fx / "rig.yaml").string(), &truth_rig, &error)) throw CommandError{error};
   Take take;
   if (!ReadTake((fx / "performance").string(), ReadTakeOptions(), &take, &error))
     throw CommandError{error};
@@ -248,15 +240,18 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
   if (!cv::imwrite(sheet_tmp.string(), ContactSheet(first, names)))
     throw CommandError{(out / "contact_sheet.png").string() + ": cannot write"};
   fs::rename(sheet_tmp, out / "contact_sheet.png");
-  summary["take"] = {{"cameras", take.cameras.size()},
-                     {"frames_decoded", frames},
-                     {"width", take.cameras[0].width},
-                     {"height", take.cameras[0].height},
-                     {"seconds", Seconds(t)}};
-  summary["contact_sheet"] = "contact_sheet.png";
+  return {{"cameras", take.cameras.size()},
+          {"frames_decoded", frames},
+          {"width", take.cameras[0].width},
+          {"height", take.cameras[0].height},
+          {"seconds", Seconds(t)}};
+}
 
-  // Stage 1: calibration of the rig from the calibration take.
-  t = Clock::now();
+/// Stage 1: `mvcap calibrate` on the calibration take into OUT/calibration (floor frame 0);
+/// returns its RMS and its comparison with `truth_rig`, and logs the latter against the targets.
+nlohmann::json DemoCalibration(const fs::path& fx, const fs::path& out, const Rig& truth_rig) {
+  const auto t = Clock::now();
+  std::string error;
   const fs::path calib = out / "calibration";
   fs::create_directories(calib);
   RunStage("calibration", "calibrate --take " + Quote((fx / "calibration").string()) +
@@ -266,23 +261,24 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
   Rig calibrated;
   if (!ReadRig((calib / "rig.yaml").string(), &calibrated, &error)) throw CommandError{error};
   const nlohmann::json calib_report = ReadJson(calib / "report.json");
-  summary["calibration"] = {{"rms_px", calib_report.value("rms_px", -1.0)},
-                            {"versus_truth", CompareRigsJson(truth_rig, calibrated)},
-                            {"seconds", Seconds(t)}};
-  {
-    const nlohmann::json& v = summary["calibration"]["versus_truth"];
-    spdlog::info("demo: calibration vs truth: focal {:.3f}% (target 0.2), principal point {:.2f} px "
-                 "(1), centre {:.2f} mm (3), rotation {:.3f} deg (0.05): {}",
-                 v["max_focal_error_percent"].get<double>(),
-                 v["max_principal_point_error_px"].get<double>(),
-                 v["max_centre_error_mm"].get<double>(), v["max_rotation_error_deg"].get<double>(),
-                 v["targets"]["all_met"].get<bool>() ? "all targets met" : "NOT all targets met");
-  }
+  nlohmann::json calibration = {{"rms_px", calib_report.value("rms_px", -1.0)},
+                                {"versus_truth", CompareRigsJson(truth_rig, calibrated)},
+                                {"seconds", Seconds(t)}};
+  const nlohmann::json& v = calibration["versus_truth"];
+  spdlog::info("demo: calibration vs truth: focal {:.3f}% (target 0.2), principal point {:.2f} px "
+               "(1), centre {:.2f} mm (3), rotation {:.3f} deg (0.05): {}",
+               v["max_focal_error_percent"].get<double>(),
+               v["max_principal_point_error_px"].get<double>(),
+               v["max_centre_error_mm"].get<double>(), v["max_rotation_error_deg"].get<double>(),
+               v["targets"]["all_met"].get<bool>() ? "all targets met" : "NOT all targets met");
+  return calibration;
+}
 
-  // Stage 2: tracking the template through the performance (ground-truth rig, so the joints
-  // compare directly with the studio's truth).
-  t = Clock::now();
-  const fs::path track = out / "tracking";
+/// Stage 2: `mvcap track` of the template through the performance into `track` (ground-truth
+/// rig, so the joints compare directly with the studio's truth); returns the joint errors, the
+/// mean IoU per camera and the speed.
+nlohmann::json DemoTracking(const DemoOptions& opt, const fs::path& fx, const fs::path& track) {
+  const auto t = Clock::now();
   std::string track_cmd = "track --take " + Quote((fx / "performance").string()) + " --rig " +
                           Quote((fx / "rig.yaml").string()) + " --template " +
                           Quote((fx / "bodies" / "template.json").string()) + " --out " +
@@ -302,10 +298,13 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
   tracking["mean_iou"] = mean_iou;
   tracking["fps"] = track_report.value("fps", 0.0);
   tracking["seconds"] = Seconds(t);
-  summary["tracking"] = tracking;
+  return tracking;
+}
 
-  // Stage 3: the tracked template drives the scan (guided deformation).
-  t = Clock::now();
+/// Stage 3: `mvcap animate --preserve-volume` of the scan driven by the tracked template
+/// (`track`/template_mesh) into OUT/animation; returns its report.
+nlohmann::json DemoAnimation(const fs::path& fx, const fs::path& out, const fs::path& track) {
+  const auto t = Clock::now();
   const fs::path anim = out / "animation";
   RunStage("animation", "animate --scan " + Quote((fx / "bodies" / "scan.ply").string()) +
                             " --template-seq " + Quote((track / "template_mesh").string()) +
@@ -315,11 +314,30 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
   nlohmann::json anim_report = ReadJson(anim / "report.json");
   anim_report.erase("edge_length_distortion");
   anim_report["seconds"] = Seconds(t);
-  summary["animation"] = anim_report;
+  return anim_report;
+}
+
+// Every stage, writing into `out_dir` (the staging folder of --out: a stage that fails leaves an
+// existing --out untouched).
+void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
+  const auto t0 = Clock::now();
+  const fs::path fx(opt.fixtures);
+  nlohmann::json summary;
+  summary["fixtures"] = fs::absolute(fx).string();
+  std::string error;
+  Rig truth_rig;
+  if (!ReadRig((fx / "rig.yaml").string(), &truth_rig, &error)) throw CommandError{error};
+  const fs::path sheet_tmp = out / "contact_sheet.tmp.png";
+  summary["take"] = DemoReadTake(fx, out);
+  summary["contact_sheet"] = "contact_sheet.png";
+  summary["calibration"] = DemoCalibration(fx, out, truth_rig);
+  const fs::path track = out / "tracking";
+  summary["tracking"] = DemoTracking(opt, fx, track);
+  summary["animation"] = DemoAnimation(fx, out, track);
+  auto t = Clock::now();
 
   // Stage 4: textures of the tracked template (and of the ground-truth geometry) from 7 cameras,
   // rendered into the held-out cam07 against the ceiling and the baseline.
-  t = Clock::now();
   const fs::path tex = out / "texture";
   WriteGroundTruthMeshes(fx, tex / "gt_mesh");
   const std::string seven = "cam00,cam01,cam02,cam03,cam04,cam05,cam06";
