@@ -30,9 +30,19 @@ struct IntrinsicsOptions {
   int OpenCvFlags() const;
 };
 
+/// How CalibrateIntrinsics ended.
+enum class IntrinsicsTermination {
+  kNotRun,                 ///< CalibrateIntrinsics was not called
+  kCalibrated,             ///< K and dist set
+  kTooFewViews,            ///< fewer usable views than options.min_frames
+  kCalibrateCameraFailed,  ///< OpenCV threw in both the staged and the direct fit
+  kDiverged,               ///< the RMS is not finite or the focal length not positive
+};
+
 struct IntrinsicsSummary {
-  bool success = false;
-  std::string message = "CalibrateIntrinsics was not called.";
+  bool success = false;  ///< termination == kCalibrated
+  IntrinsicsTermination termination = IntrinsicsTermination::kNotRun;
+  std::string message = "CalibrateIntrinsics was not called.";  ///< the termination as a phrase
   double rms_px = 0;         ///< calibrateCamera's RMS reprojection error over the used views
   int frames_available = 0;  ///< accepted detections given
   int frames_used = 0;

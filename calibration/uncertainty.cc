@@ -267,79 +267,86 @@ Eigen::VectorXd ClusterShift(const ceres::CRSMatrix& crs, const std::vector<doub
   return h;
 }
 
-}  // namespace
+// A parameter block the covariance covers: in the problem and not held constant.
+bool IsFreeBlock(const ceres::Problem& problem, const double* b) {
+  return b && problem.HasParameterBlock(b) && !problem.IsParameterBlockConstant(b);
+}
 
-bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& blocks,
-                              int num_threads, std::vector<Eigen::MatrixXd>* covariances,
-                              std::vector<Eigen::MatrixXd>* global_covariances,
-                              std::vector<Eigen::MatrixXd>* robust_covariances,
-                              ClusterCorrection correction, std::string* error) {
-  const auto is_free = [&](const double* b) {
-    return b && problem->HasParameterBlock(b) && !problem->IsParameterBlockConstant(b);
-  };
-  // Kept blocks (cameras, globals) first, then the eliminated groups, each contiguous; blocks
-  // left out of the evaluation are held constant by it.
-  ceres::Problem::EvaluateOptions eopt;
-  eopt.num_threads = num_threads;
-  eopt.apply_loss_function = true;
-  std::map<const double*, int> first_col;
-  int total = 0;
+// The Jacobian's layout: kept columns (cameras, globals) first, then the eliminated groups,
+// each contiguous; residual rows grouped by cluster.
+struct JacobianLayout {
+  ceres::Problem::EvaluateOptions eopt;   // the blocks evaluated, in column and row order
+  std::map<const double*, int> first_col;  // each free block's first tangent column
+  int total = 0;                           // columns
+  int kept = 0;                            // kept columns
+  std::vector<std::pair<int, int>> groups;  // eliminated: first column, size
+  std::vector<int> cluster_end;            // row after each cluster's last
+};
+
+// Columns of the free blocks (kept blocks first, then each eliminated group contiguous);
+// blocks left out of the evaluation are held constant by it.
+void LayOutColumns(const ceres::Problem& problem, const CovarianceBlocks& blocks,
+                   JacobianLayout* layout) {
+  int& total = layout->total;
   const auto add = [&](double* b) {
-    if (!is_free(b) || first_col.count(b)) return;
-    first_col[b] = total;
-    total += problem->ParameterBlockTangentSize(b);
-    eopt.parameter_blocks.push_back(b);
+    if (!IsFreeBlock(problem, b) || layout->first_col.count(b)) return;
+    layout->first_col[b] = total;
+    total += problem.ParameterBlockTangentSize(b);
+    layout->eopt.parameter_blocks.push_back(b);
   };
   for (const CameraParameterBlocks& c : blocks.cameras)
     for (double* b : {c.intr, c.num_dist > 0 ? c.dist : nullptr, c.q, c.t, c.time_offset}) add(b);
   for (double* b : blocks.global) add(b);
-  const int kept = total;
-  std::vector<std::pair<int, int>> groups;  // eliminated: first column, size
+  layout->kept = total;
   for (const std::vector<double*>& g : blocks.local) {
     const int start = total;
     for (double* b : g) add(b);
-    if (total > start) groups.emplace_back(start, total - start);
+    if (total > start) layout->groups.emplace_back(start, total - start);
   }
-  // Residual blocks grouped by local group (a board pose's frame), then the rest (priors), so
-  // that each cluster's rows are contiguous.
-  std::vector<int> cluster_end;  // row after each cluster's last
-  {
-    std::set<ceres::ResidualBlockId> seen;
-    int rows = 0;
-    const auto add_residuals = [&](const std::vector<ceres::ResidualBlockId>& ids, bool one_cluster) {
-      for (ceres::ResidualBlockId id : ids) {
-        if (!seen.insert(id).second) continue;
-        eopt.residual_blocks.push_back(id);
-        rows += problem->GetCostFunctionForResidualBlock(id)->num_residuals();
-        if (!one_cluster) cluster_end.push_back(rows);
-      }
-      if (one_cluster && (cluster_end.empty() || cluster_end.back() != rows)) cluster_end.push_back(rows);
-    };
-    for (const std::vector<double*>& g : blocks.local) {
-      if (g.empty() || !problem->HasParameterBlock(g[0])) continue;
-      std::vector<ceres::ResidualBlockId> ids;
-      problem->GetResidualBlocksForParameterBlock(g[0], &ids);
-      add_residuals(ids, true);
+}
+
+// Residual blocks grouped by local group (a board pose's frame), then the rest (priors, one
+// cluster each), so that each cluster's rows are contiguous.
+void LayOutClusterRows(const ceres::Problem& problem, const CovarianceBlocks& blocks,
+                       JacobianLayout* layout) {
+  std::set<ceres::ResidualBlockId> seen;
+  int rows = 0;
+  std::vector<int>& cluster_end = layout->cluster_end;
+  const auto add_residuals = [&](const std::vector<ceres::ResidualBlockId>& ids, bool one_cluster) {
+    for (ceres::ResidualBlockId id : ids) {
+      if (!seen.insert(id).second) continue;
+      layout->eopt.residual_blocks.push_back(id);
+      rows += problem.GetCostFunctionForResidualBlock(id)->num_residuals();
+      if (!one_cluster) cluster_end.push_back(rows);
     }
-    std::vector<ceres::ResidualBlockId> all;
-    problem->GetResidualBlocks(&all);
-    add_residuals(all, false);
+    if (one_cluster && (cluster_end.empty() || cluster_end.back() != rows)) cluster_end.push_back(rows);
+  };
+  for (const std::vector<double*>& g : blocks.local) {
+    if (g.empty() || !problem.HasParameterBlock(g[0])) continue;
+    std::vector<ceres::ResidualBlockId> ids;
+    problem.GetResidualBlocksForParameterBlock(g[0], &ids);
+    add_residuals(ids, true);
   }
-  ceres::CRSMatrix crs;
-  std::vector<double> residuals;
-  if (!problem->Evaluate(eopt, nullptr, &residuals, nullptr, &crs)) {
-    *error = "the bundle adjustment's Jacobian could not be evaluated";
-    return false;
-  }
-  // J^T J: the kept block dense, each eliminated group's diagonal block, and their coupling.
-  std::vector<int> group_of(total, -1);
-  for (size_t g = 0; g < groups.size(); ++g)
-    for (int k = 0; k < groups[g].second; ++k) group_of[groups[g].first + k] = static_cast<int>(g);
-  Eigen::MatrixXd a_kk = Eigen::MatrixXd::Zero(kept, kept);
-  std::vector<Eigen::MatrixXd> a_gg(groups.size()), a_kg(groups.size());
+  std::vector<ceres::ResidualBlockId> all;
+  problem.GetResidualBlocks(&all);
+  add_residuals(all, false);
+}
+
+// J^T J: the kept block dense (a_kk), each eliminated group's diagonal block (a_gg) and their
+// coupling (a_kg). False with the error set when two eliminated groups are coupled.
+bool NormalEquationBlocks(const ceres::CRSMatrix& crs, const JacobianLayout& layout,
+                          const std::vector<int>& group_of, Eigen::MatrixXd* a_kk_out,
+                          std::vector<Eigen::MatrixXd>* a_gg, std::vector<Eigen::MatrixXd>* a_kg,
+                          std::string* error) {
+  const int kept = layout.kept;
+  const std::vector<std::pair<int, int>>& groups = layout.groups;
+  Eigen::MatrixXd& a_kk = *a_kk_out;
+  a_kk = Eigen::MatrixXd::Zero(kept, kept);
+  a_gg->assign(groups.size(), Eigen::MatrixXd());
+  a_kg->assign(groups.size(), Eigen::MatrixXd());
   for (size_t g = 0; g < groups.size(); ++g) {
-    a_gg[g] = Eigen::MatrixXd::Zero(groups[g].second, groups[g].second);
-    a_kg[g] = Eigen::MatrixXd::Zero(kept, groups[g].second);
+    (*a_gg)[g] = Eigen::MatrixXd::Zero(groups[g].second, groups[g].second);
+    (*a_kg)[g] = Eigen::MatrixXd::Zero(kept, groups[g].second);
   }
   for (int r = 0; r < crs.num_rows; ++r) {
     const int begin = crs.rows[r], end = crs.rows[r + 1];
@@ -353,18 +360,72 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
           a_kk(ci, cj) += v;
         } else if (ci < kept) {
           const int g = group_of[cj];
-          a_kg[g](ci, cj - groups[g].first) += v;
+          (*a_kg)[g](ci, cj - groups[g].first) += v;
         } else if (cj >= kept) {
           const int g = group_of[ci];
           if (group_of[cj] != g) {
             *error = "the eliminated parameter blocks are coupled to each other";
             return false;
           }
-          a_gg[g](ci - groups[g].first, cj - groups[g].first) += v;
+          (*a_gg)[g](ci - groups[g].first, cj - groups[g].first) += v;
         }
       }
     }
   }
+  return true;
+}
+
+// One camera's theta x kept lift of its free blocks (the rotation stays in its tangent, the
+// others lift to their values).
+Eigen::MatrixXd CameraLift(const ceres::Problem& problem, const CameraParameterBlocks& b,
+                           const JacobianLayout& layout) {
+  const int nt = CameraThetaSize(b.num_dist);
+  const std::pair<double*, int> all[] = {
+      {b.intr, 0}, {b.num_dist > 0 ? b.dist : nullptr, 4}, {b.q, 4 + b.num_dist},
+      {b.t, 7 + b.num_dist}, {b.time_offset, 10 + b.num_dist}};
+  Eigen::MatrixXd lift = Eigen::MatrixXd::Zero(nt, layout.kept);
+  for (const auto& [block, offset] : all) {
+    if (!IsFreeBlock(problem, block)) continue;
+    const int col = layout.first_col.at(block);
+    const int ts = problem.ParameterBlockTangentSize(block);
+    if (block == b.q) {
+      lift.block(offset, col, 3, 3).setIdentity();
+      continue;
+    }
+    const Eigen::MatrixXd l = Lift(problem, block);
+    const int rows = block == b.dist ? b.num_dist : static_cast<int>(l.rows());
+    lift.block(offset, col, rows, ts) = l.topRows(rows);
+    if (block == b.intr && b.fixed_aspect > 0) lift.row(1) = b.fixed_aspect * lift.row(0);
+  }
+  return lift;
+}
+
+}  // namespace
+
+bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& blocks,
+                              int num_threads, std::vector<Eigen::MatrixXd>* covariances,
+                              std::vector<Eigen::MatrixXd>* global_covariances,
+                              std::vector<Eigen::MatrixXd>* robust_covariances,
+                              ClusterCorrection correction, std::string* error) {
+  JacobianLayout layout;
+  layout.eopt.num_threads = num_threads;
+  layout.eopt.apply_loss_function = true;
+  LayOutColumns(*problem, blocks, &layout);
+  LayOutClusterRows(*problem, blocks, &layout);
+  const int total = layout.total, kept = layout.kept;
+  const std::vector<std::pair<int, int>>& groups = layout.groups;
+  ceres::CRSMatrix crs;
+  std::vector<double> residuals;
+  if (!problem->Evaluate(layout.eopt, nullptr, &residuals, nullptr, &crs)) {
+    *error = "the bundle adjustment's Jacobian could not be evaluated";
+    return false;
+  }
+  std::vector<int> group_of(total, -1);
+  for (size_t g = 0; g < groups.size(); ++g)
+    for (int k = 0; k < groups[g].second; ++k) group_of[groups[g].first + k] = static_cast<int>(g);
+  Eigen::MatrixXd a_kk;
+  std::vector<Eigen::MatrixXd> a_gg, a_kg;
+  if (!NormalEquationBlocks(crs, layout, group_of, &a_kk, &a_gg, &a_kg, error)) return false;
   // Schur complement of the eliminated groups, then its (pseudo-)inverse.
   Eigen::MatrixXd schur = a_kk;
   for (size_t g = 0; g < groups.size(); ++g)
@@ -377,37 +438,17 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
   if (robust_covariances) {
     const InverseBlocks inverse = MakeInverseBlocks(cov, a_gg, a_kg);
     int row = 0;
-    for (int end_row : cluster_end) {
+    for (int end_row : layout.cluster_end) {
       const Eigen::VectorXd h = ClusterShift(crs, residuals, row, end_row, kept, groups, group_of,
                                              inverse, correction);
       robust.noalias() += h * h.transpose();
       row = end_row;
     }
   }
-  // Per camera: the theta x tangent lift of its free blocks (the rotation stays in its tangent,
-  // the others lift to their values).
   covariances->assign(blocks.cameras.size(), Eigen::MatrixXd());
   if (robust_covariances) robust_covariances->assign(blocks.cameras.size(), Eigen::MatrixXd());
   for (size_t c = 0; c < blocks.cameras.size(); ++c) {
-    const CameraParameterBlocks& b = blocks.cameras[c];
-    const int nt = CameraThetaSize(b.num_dist);
-    const std::pair<double*, int> all[] = {
-        {b.intr, 0}, {b.num_dist > 0 ? b.dist : nullptr, 4}, {b.q, 4 + b.num_dist},
-        {b.t, 7 + b.num_dist}, {b.time_offset, 10 + b.num_dist}};
-    Eigen::MatrixXd lift = Eigen::MatrixXd::Zero(nt, kept);
-    for (const auto& [block, offset] : all) {
-      if (!is_free(block)) continue;
-      const int col = first_col.at(block);
-      const int ts = problem->ParameterBlockTangentSize(block);
-      if (block == b.q) {
-        lift.block(offset, col, 3, 3).setIdentity();
-        continue;
-      }
-      const Eigen::MatrixXd l = Lift(*problem, block);
-      const int rows = block == b.dist ? b.num_dist : static_cast<int>(l.rows());
-      lift.block(offset, col, rows, ts) = l.topRows(rows);
-      if (block == b.intr && b.fixed_aspect > 0) lift.row(1) = b.fixed_aspect * lift.row(0);
-    }
+    const Eigen::MatrixXd lift = CameraLift(*problem, blocks.cameras[c], layout);
     (*covariances)[c] = lift * cov * lift.transpose();
     if (robust_covariances) (*robust_covariances)[c] = lift * robust * lift.transpose();
   }
@@ -415,8 +456,9 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
     global_covariances->clear();
     for (double* g : blocks.global) {
       const int ts = problem->HasParameterBlock(g) ? problem->ParameterBlockTangentSize(g) : 0;
-      global_covariances->push_back(is_free(g) ? Eigen::MatrixXd(cov.block(first_col.at(g), first_col.at(g), ts, ts))
-                                               : Eigen::MatrixXd(Eigen::MatrixXd::Zero(ts, ts)));
+      global_covariances->push_back(IsFreeBlock(*problem, g)
+                                        ? Eigen::MatrixXd(cov.block(layout.first_col.at(g), layout.first_col.at(g), ts, ts))
+                                        : Eigen::MatrixXd(Eigen::MatrixXd::Zero(ts, ts)));
     }
   }
   return true;

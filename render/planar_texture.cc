@@ -26,19 +26,10 @@ inline void Bilinear(const cv::Mat& tex, double u, double v, double* bgr) {
              b * ((1 - a) * p1[3 * c0 + k] + a * p1[3 * c1 + k]);
 }
 
-}  // namespace
-
-void PlanarTextureOptions::Check() const {
-  if (supersampling < 1 || supersampling > 16)
-    throw std::invalid_argument("PlanarTextureOptions: supersampling must lie in 1..16");
-  if (!(gain >= 0)) throw std::invalid_argument("PlanarTextureOptions: gain must be >= 0");
-}
-
-cv::Mat RenderPlanarTexture(const Camera& camera, const Rigid3d& world_from_plane,
-                            const cv::Mat& texture, double width_m, double height_m,
-                            const PlanarTextureOptions& options, cv::Mat* image, cv::Mat* depth) {
-  options.Check();
-  camera.Check();
+// Throws std::invalid_argument unless image (and depth, when given) have the camera's size
+// and type, the texture is CV_8U/CV_32F with 1 or 3 channels and the rectangle has a size.
+void CheckPlanarTextureArgs(const Camera& camera, const cv::Mat& texture, double width_m,
+                            double height_m, const cv::Mat* image, const cv::Mat* depth) {
   const int W = camera.image_width, H = camera.image_height;
   if (image == nullptr || (image->type() != CV_8UC3 && image->type() != CV_32FC3) ||
       image->rows != H || image->cols != W)
@@ -52,14 +43,75 @@ cv::Mat RenderPlanarTexture(const Camera& camera, const Rigid3d& world_from_plan
         "RenderPlanarTexture: texture must be CV_8U/CV_32F, 1 or 3 channels");
   if (!(width_m > 0) || !(height_m > 0))
     throw std::invalid_argument("RenderPlanarTexture: width_m and height_m must be positive");
+}
 
-  // Texture as CV_32FC3.
+// The texture as CV_32FC3 (a grey one repeated in the three channels).
+cv::Mat Float3Texture(const cv::Mat& texture) {
   cv::Mat tex_f;
   texture.convertTo(tex_f, CV_32F);
   if (tex_f.channels() == 1) {
     cv::Mat planes[3] = {tex_f, tex_f, tex_f};
     cv::merge(planes, 3, tex_f);
   }
+  return tex_f;
+}
+
+// Pixel box (inclusive) that holds the image of the width_m x height_m rectangle spanned from
+// `o` by `ex` and `ey` (camera frame): its densely sampled outline with a 3 px margin, or the
+// whole image when part of it is behind the camera.
+cv::Rect PlaneImageBox(const Camera& camera, const Eigen::Vector3d& o, const Eigen::Vector3d& ex,
+                       const Eigen::Vector3d& ey, double width_m, double height_m) {
+  const int W = camera.image_width, H = camera.image_height;
+  int x_begin = 0, x_end = W - 1, y_begin = 0, y_end = H - 1;
+  constexpr int kSamples = 64;
+  double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
+  bool all_in_front = true;
+  const Eigen::Vector2d corners[4] = {{0, 0}, {width_m, 0}, {width_m, height_m}, {0, height_m}};
+  for (int e = 0; e < 4 && all_in_front; ++e) {
+    for (int s = 0; s < kSamples; ++s) {
+      const Eigen::Vector2d q =
+          corners[e] + (corners[(e + 1) % 4] - corners[e]) * (double(s) / kSamples);
+      const Eigen::Vector3d x_in_cam = o + q.x() * ex + q.y() * ey;
+      const auto px = camera.ProjectFromCam(x_in_cam);
+      // Behind the camera, or far outside the image where the distortion polynomial may fold
+      // back: scan the whole image instead.
+      if (!px || x_in_cam.z() < 1e-3 || std::abs(px->x() - 0.5 * W) > W ||
+          std::abs(px->y() - 0.5 * H) > H) {
+        all_in_front = false;
+        break;
+      }
+      min_x = std::min(min_x, px->x());
+      max_x = std::max(max_x, px->x());
+      min_y = std::min(min_y, px->y());
+      max_y = std::max(max_y, px->y());
+    }
+  }
+  if (all_in_front) {
+    constexpr double kMarginPx = 3.0;
+    x_begin = std::max(0, static_cast<int>(std::floor(min_x - kMarginPx)));
+    x_end = std::min(W - 1, static_cast<int>(std::ceil(max_x + kMarginPx)));
+    y_begin = std::max(0, static_cast<int>(std::floor(min_y - kMarginPx)));
+    y_end = std::min(H - 1, static_cast<int>(std::ceil(max_y + kMarginPx)));
+  }
+  return cv::Rect(cv::Point(x_begin, y_begin), cv::Point(x_end + 1, y_end + 1));
+}
+
+}  // namespace
+
+void PlanarTextureOptions::Check() const {
+  if (supersampling < 1 || supersampling > 16)
+    throw std::invalid_argument("PlanarTextureOptions: supersampling must lie in 1..16");
+  if (!(gain >= 0)) throw std::invalid_argument("PlanarTextureOptions: gain must be >= 0");
+}
+
+cv::Mat RenderPlanarTexture(const Camera& camera, const Rigid3d& world_from_plane,
+                            const cv::Mat& texture, double width_m, double height_m,
+                            const PlanarTextureOptions& options, cv::Mat* image, cv::Mat* depth) {
+  options.Check();
+  camera.Check();
+  CheckPlanarTextureArgs(camera, texture, width_m, height_m, image, depth);
+  const int W = camera.image_width, H = camera.image_height;
+  const cv::Mat tex_f = Float3Texture(texture);
 
   // Plane in the camera frame.
   const Rigid3d cam_from_plane = camera.cam_from_world * world_from_plane;
@@ -69,42 +121,9 @@ cv::Mat RenderPlanarTexture(const Camera& camera, const Rigid3d& world_from_plan
   const double n_dot_o = n.dot(o);
   const bool front = n_dot_o > 0;  // camera centre on the plane's -z side
 
-  // Bounding box of the rectangle's image: its densely sampled outline, or everything when part
-  // of it is behind the camera.
-  int x_begin = 0, x_end = W - 1, y_begin = 0, y_end = H - 1;
-  {
-    constexpr int kSamples = 64;
-    double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
-    bool all_in_front = true;
-    const Eigen::Vector2d corners[4] = {{0, 0}, {width_m, 0}, {width_m, height_m}, {0, height_m}};
-    for (int e = 0; e < 4 && all_in_front; ++e) {
-      for (int s = 0; s < kSamples; ++s) {
-        const Eigen::Vector2d q =
-            corners[e] + (corners[(e + 1) % 4] - corners[e]) * (double(s) / kSamples);
-        const Eigen::Vector3d x_in_cam = o + q.x() * ex + q.y() * ey;
-        const auto px = camera.ProjectFromCam(x_in_cam);
-        // Behind the camera, or far outside the image where the distortion polynomial may fold
-        // back: scan the whole image instead.
-        if (!px || x_in_cam.z() < 1e-3 || std::abs(px->x() - 0.5 * W) > W ||
-            std::abs(px->y() - 0.5 * H) > H) {
-          all_in_front = false;
-          break;
-        }
-        min_x = std::min(min_x, px->x());
-        max_x = std::max(max_x, px->x());
-        min_y = std::min(min_y, px->y());
-        max_y = std::max(max_y, px->y());
-      }
-    }
-    if (all_in_front) {
-      constexpr double kMarginPx = 3.0;
-      x_begin = std::max(0, static_cast<int>(std::floor(min_x - kMarginPx)));
-      x_end = std::min(W - 1, static_cast<int>(std::ceil(max_x + kMarginPx)));
-      y_begin = std::max(0, static_cast<int>(std::floor(min_y - kMarginPx)));
-      y_end = std::min(H - 1, static_cast<int>(std::ceil(max_y + kMarginPx)));
-    }
-  }
-
+  const cv::Rect box = PlaneImageBox(camera, o, ex, ey, width_m, height_m);
+  const int x_begin = box.x, x_end = box.x + box.width - 1;
+  const int y_begin = box.y, y_end = box.y + box.height - 1;
   cv::Mat coverage(H, W, CV_8U, cv::Scalar(0));
   const PixelUndistorter undistort(camera);
   const int ns = options.supersampling;

@@ -8,6 +8,8 @@ mvcap_add_test(NAME calibration/intrinsics_real_test SRCS intrinsics_real_test.c
 # load of 25-40 on 2 cores it ran over 45 min, hence the label and the longer timeout.
 mvcap_add_test(NAME calibration/rig_calibrator_test SRCS rig_calibrator_test.cc
   LINK ${_calib_link} mvcap::test_support LABELS slow TIMEOUT 3600)
+mvcap_add_test(NAME calibration/intrinsics SRCS intrinsics_test.cc LINK ${_calib_link}
+  mvcap::test_support)
 mvcap_add_test(NAME calibration/rig_convert_test SRCS rig_convert_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/charuco_real_test SRCS charuco_real_test.cc LINK ${_calib_link}
   mvcap::capture LABELS slow)
