@@ -1,5 +1,7 @@
 #include "deform/mesh_file_check.h"
 
+#include "deform/obj_file.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -264,82 +266,13 @@ class PlyChecker {
   std::istringstream row_;
 };
 
-// ---------------- OBJ ----------------
-
-std::string ObjNumber(double v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
-
-bool CheckObj(std::istream& in, const std::string& path, MeshFileFacts* facts, std::string* error) {
-  std::string line;
-  int line_no = 0;
-  int64_t vertices = 0, faces = 0;
-  long long max_index = -1;  // the largest absolute face index (0-based), its line and face
-  int max_index_line = 0;
-  int64_t max_index_face = 0;
-  const auto fail = [&](const std::string& what) {
-    *error = path + ":" + std::to_string(line_no) + ": " + what;
-    return false;
-  };
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream ss(line);
-    std::string tag;
-    ss >> tag;
-    if (tag == "v") {
-      double c[3];
-      for (int k = 0; k < 3; ++k) {
-        std::string token;
-        char* end = nullptr;
-        if (!(ss >> token) || (c[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()))
-          return fail("vertex " + std::to_string(vertices) + ": needs 3 numbers");
-        if (!std::isfinite(c[k]))
-          return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] + " is not a finite number");
-        if (std::abs(c[k]) > kMaxMeshCoordinate)
-          return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] + " = " + ObjNumber(c[k]) +
-                      " is beyond +-1e6 (corrupt file?)");
-      }
-      if (++vertices > kMaxMeshElements) return fail("more than " + std::to_string(kMaxMeshElements) + " vertices");
-    } else if (tag == "f") {
-      std::string corner;
-      int corners = 0;
-      while (ss >> corner) {
-        char* end = nullptr;
-        const long long raw = std::strtoll(corner.c_str(), &end, 10);
-        if (end == corner.c_str() || (*end != '\0' && *end != '/'))
-          return fail("face " + std::to_string(faces) + ": bad vertex index '" + corner.substr(0, 40) + "'");
-        // Relative (negative) indices count back from the vertices read so far; absolute ones
-        // may name a vertex listed later in the file and are checked at the end.
-        const long long index = raw < 0 ? vertices + raw : raw - 1;
-        if (raw == 0 || index < 0 || (raw < 0 && index >= vertices))
-          return fail("face " + std::to_string(faces) + " refers to vertex " + corner.substr(0, 40) +
-                      " but " + std::to_string(vertices) + " vertices precede it");
-        if (index > max_index) max_index = index, max_index_line = line_no, max_index_face = faces;
-        ++corners;
-      }
-      if (corners < 3) return fail("face " + std::to_string(faces) + " has fewer than 3 vertices");
-      ++faces;
-    }
-  }
-  if (max_index >= vertices) {
-    line_no = max_index_line;
-    return fail("face " + std::to_string(max_index_face) + " refers to vertex " + std::to_string(max_index + 1) +
-                " but the file has " + std::to_string(vertices) + " vertices (1.." + std::to_string(vertices) + ")");
-  }
-  facts->vertices = vertices;
-  facts->faces = faces;
-  return true;
-}
-
 }  // namespace
 
 bool CheckMeshStream(std::istream& in, int64_t size_bytes, const std::string& extension,
                      const std::string& path, MeshFileFacts* facts, std::string* error) {
   *facts = MeshFileFacts();
   if (extension == ".ply") return PlyChecker(in, size_bytes, path).Run(facts, error);
-  if (extension == ".obj") return CheckObj(in, path, facts, error);
+  if (extension == ".obj") return ReadObjStream(in, path, nullptr, facts, error);
   return true;
 }
 

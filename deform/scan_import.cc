@@ -1,6 +1,6 @@
 #include "deform/scan_import.h"
 
-#include "deform/mesh_file_check.h"
+#include "deform/obj_file.h"
 
 #include <fstream>
 #include <map>
@@ -22,73 +22,13 @@ bool EndsWithObj(const std::string& path) {
   return ext == ".obj";
 }
 
-struct ObjFile {
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<std::vector<int>> faces;  // 0-based
-  std::vector<std::string> face_group;
-};
-
-bool ParseObj(const std::string& path, ObjFile* obj, std::string* error) {
-  std::ifstream in(path);
-  if (!in) {
-    *error = path + ": cannot open";
-    return false;
-  }
-  std::string line, group = "default";
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream ss(line);
-    std::string tag;
-    ss >> tag;
-    if (tag == "v") {
-      Eigen::Vector3d v;
-      if (!(ss >> v.x() >> v.y() >> v.z()) || !v.allFinite()) {
-        *error = path + ":" + std::to_string(line_no) + ": bad vertex";
-        return false;
-      }
-      obj->vertices.push_back(v);
-    } else if (tag == "g") {
-      ss >> group;
-    } else if (tag == "f") {
-      std::vector<int> face;
-      std::string item;
-      while (ss >> item) {
-        const int raw = std::atoi(item.c_str());
-        const int index = raw < 0 ? static_cast<int>(obj->vertices.size()) + raw : raw - 1;
-        if (raw == 0 || index < 0) {
-          *error = path + ":" + std::to_string(line_no) + ": bad face index '" + item + "'";
-          return false;
-        }
-        face.push_back(index);
-      }
-      if (face.size() < 3) {
-        *error = path + ":" + std::to_string(line_no) + ": face with fewer than 3 vertices";
-        return false;
-      }
-      obj->faces.push_back(std::move(face));
-      obj->face_group.push_back(group);
-    }
-  }
-  for (const auto& f : obj->faces)
-    for (int v : f)
-      if (v >= static_cast<int>(obj->vertices.size())) {
-        *error = path + ": face index " + std::to_string(v + 1) + " beyond the " +
-                 std::to_string(obj->vertices.size()) + " vertices";
-        return false;
-      }
-  return true;
-}
-
 }  // namespace
 
 bool ReadScanBody(const std::string& path, TriMesh* mesh, std::string* note, std::string* error) {
   if (note) note->clear();
   if (!EndsWithObj(path)) return ReadMesh(path, mesh, error);
-  MeshFileFacts facts;  // indices and coordinates checked before ParseObj converts them
-  if (!CheckMeshFile(path, &facts, error)) return false;
-  ObjFile obj;
-  if (!ParseObj(path, &obj, error)) return false;
+  ObjPolygons obj;
+  if (!ReadObjFile(path, &obj, error)) return false;
   std::set<std::string> helpers;
   for (const auto& g : obj.face_group)
     if (IsHelperGroup(g)) helpers.insert(g);

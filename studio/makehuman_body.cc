@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "deform/obj_file.h"
+
 namespace fs = std::filesystem;
 
 namespace mvcap {
@@ -35,39 +37,15 @@ struct Obj {
   std::vector<Eigen::Vector3i> F;       // group `body` only, triangulated
 };
 
+// MakeHuman's base.obj: every vertex, and the faces of group `body` triangulated as fans.
 bool ReadObj(const fs::path& path, Obj* obj, std::string* error) {
-  std::ifstream in(path);
-  if (!in) {
-    *error = path.string() + ": cannot open";
-    return false;
-  }
-  std::string line, group;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream s(line);
-    std::string tag;
-    s >> tag;
-    if (tag == "v") {
-      Eigen::Vector3d v;
-      if (!(s >> v.x() >> v.y() >> v.z())) {
-        *error = path.string() + ":" + std::to_string(line_no) + ": malformed vertex";
-        return false;
-      }
-      obj->V.push_back(v);
-    } else if (tag == "g") {
-      s >> group;
-    } else if (tag == "f" && group == "body") {
-      std::vector<int> idx;
-      std::string corner;
-      while (s >> corner) idx.push_back(std::stoi(corner.substr(0, corner.find('/'))) - 1);
-      for (int i : idx)
-        if (i < 0 || i >= static_cast<int>(obj->V.size())) {
-          *error = path.string() + ":" + std::to_string(line_no) + ": face index out of range";
-          return false;
-        }
-      for (size_t k = 1; k + 1 < idx.size(); ++k) obj->F.emplace_back(idx[0], idx[k], idx[k + 1]);
-    }
+  ObjPolygons file;
+  if (!ReadObjFile(path.string(), &file, error)) return false;
+  obj->V = std::move(file.vertices);
+  for (size_t f = 0; f < file.faces.size(); ++f) {
+    if (file.face_group[f] != "body") continue;
+    const std::vector<int>& idx = file.faces[f];
+    for (size_t k = 1; k + 1 < idx.size(); ++k) obj->F.emplace_back(idx[0], idx[k], idx[k + 1]);
   }
   if (obj->F.empty()) *error = path.string() + ": no faces in group body";
   return !obj->F.empty();
