@@ -15,7 +15,7 @@
 
 #include "deform/laplacian.h"
 #include "deform/low_rank_marker_edit.h"
-#include "deform/streamed_array.h"
+#include "deform/internal/streamed_array.h"
 
 namespace mvcap {
 namespace {

@@ -5,7 +5,7 @@ mvcap_add_library(NAME render
     floor_shadow.cc
     lighting.cc
     mesh_normals.cc
-    pixel_rays.cc
+    internal/pixel_rays.cc
     planar_texture.cc
     primitives.cc
     procedural.cc

@@ -6,7 +6,7 @@
 #include <opencv2/core.hpp>
 #include <stdexcept>
 
-#include "render/pixel_rays.h"
+#include "render/internal/pixel_rays.h"
 
 namespace mvcap {
 namespace {

@@ -8,7 +8,7 @@
 
 #include "render/floor_shadow.h"
 #include "render/mesh_normals.h"
-#include "render/pixel_rays.h"
+#include "render/internal/pixel_rays.h"
 #include "render/procedural.h"
 #include "render/sensor_noise.h"
 

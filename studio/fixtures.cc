@@ -22,7 +22,7 @@
 #include "render/planar_texture.h"
 #include "render/scene.h"
 #include "studio/body_generator.h"
-#include "studio/mix_seed.h"
+#include "studio/internal/mix_seed.h"
 #include "studio/motion.h"
 #include "studio/take_writer.h"
 
@@ -87,6 +87,16 @@ SceneRenderer::Options SceneOptions(const FixtureOptions& o) {
   return s;
 }
 
+// One scene renderer per camera of `rig`, made in parallel (o.threads).
+std::vector<std::unique_ptr<SceneRenderer>> SceneRenderers(const Rig& rig, const FixtureOptions& o) {
+  const int n = static_cast<int>(rig.cameras.size());
+  std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
+  ParallelForStrided(n, o.threads, [&](int c) {
+    scenes[c] = std::make_unique<SceneRenderer>(rig.cameras[c], SceneOptions(o));
+  });
+  return scenes;
+}
+
 void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOptions& o) {
   const fs::path dir = root / "calibration";
   fs::create_directories(dir);
@@ -106,10 +116,7 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
   auto writer = SyntheticTakeWriter::Open(dir.string(), rig, take_options, &error);
   if (!writer) throw std::runtime_error(error);
   const int n = static_cast<int>(rig.cameras.size());
-  std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
-  ParallelForStrided(n, o.threads, [&](int c) {
-    scenes[c] = std::make_unique<SceneRenderer>(rig.cameras[c], SceneOptions(o));
-  });
+  std::vector<std::unique_ptr<SceneRenderer>> scenes = SceneRenderers(rig, o);
   nlohmann::json gt;
   gt["board"] = "board.yaml";
   gt["frames"] = nlohmann::json::array();
@@ -186,11 +193,8 @@ void WritePerformanceTake(const fs::path& root, const Rig& rig, const FixtureOpt
   auto writer = SyntheticTakeWriter::Open(dir.string(), rig, take_options, &error);
   if (!writer) throw std::runtime_error(error);
   const int n = static_cast<int>(rig.cameras.size());
-  std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
-  ParallelForStrided(n, o.threads, [&](int c) {
-    scenes[c] = std::make_unique<SceneRenderer>(rig.cameras[c], SceneOptions(o));
-    fs::create_directories(gt_dir / "silhouettes" / rig.cameras[c].name);
-  });
+  std::vector<std::unique_ptr<SceneRenderer>> scenes = SceneRenderers(rig, o);
+  for (const Camera& camera : rig.cameras) fs::create_directories(gt_dir / "silhouettes" / camera.name);
   // Face labels from the vertex labels: a face takes its first vertex's segment.
   Eigen::VectorXi face_labels(body.mesh.F.rows());
   for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f) face_labels[f] = body.labels[body.mesh.F(f, 0)];

@@ -17,7 +17,7 @@
 #include "calibration/rig.h"
 #include "core/parallel_for.h"
 #include "deform/skinned_mesh.h"
-#include "studio/mix_seed.h"
+#include "studio/internal/mix_seed.h"
 #include "studio/take_writer.h"
 
 namespace fs = std::filesystem;

@@ -25,6 +25,11 @@ foreach(f lib/cmake/mvcap/mvcapConfig.cmake include/mvcap/calibration/camera.h
     message(FATAL_ERROR "not installed: ${prefix}/${f}")
   endif()
 endforeach()
+# Internal headers (<module>/internal/) stay out of the package.
+file(GLOB_RECURSE internal_headers ${prefix}/include/mvcap/*/internal/*)
+if(internal_headers)
+  message(FATAL_ERROR "internal headers installed: ${internal_headers}")
+endif()
 run_step("configure the consumer" ${CMAKE_COMMAND} -S ${CONSUMER_DIR} -B ${WORK_DIR}/consumer
   -G ${GENERATOR} -DCMAKE_CXX_COMPILER=${CXX_COMPILER} -DCMAKE_PREFIX_PATH=${prefix}
   -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS=${CXX_FLAGS}"

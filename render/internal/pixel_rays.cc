@@ -1,4 +1,4 @@
-#include "render/pixel_rays.h"
+#include "render/internal/pixel_rays.h"
 
 #include <algorithm>
 #include <cmath>

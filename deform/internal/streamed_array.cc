@@ -1,4 +1,4 @@
-#include "deform/streamed_array.h"
+#include "deform/internal/streamed_array.h"
 
 #include <sys/mman.h>
 

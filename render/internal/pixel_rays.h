@@ -1,5 +1,6 @@
 #pragma once
-/// Exact per-pixel viewing rays for many pixels: Camera::RayInCam with a warm start.
+/// Exact per-pixel viewing rays for many pixels: Camera::RayInCam with a warm start. Internal to
+/// render/ (the scene's image formation and the planar textures): not installed.
 
 #include <Eigen/Core>
 

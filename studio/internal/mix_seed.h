@@ -1,5 +1,5 @@
 #pragma once
-/// Per-(stream, camera, frame) seeds for the studio's renderers.
+/// Per-(stream, camera, frame) seeds for the studio's renderers. Internal to studio/: not installed.
 
 #include <cstdint>
 
