@@ -87,7 +87,7 @@ TEST(Board, CheckRejectsInconsistentBoards) {
   EXPECT_THROW(b.Check(), std::invalid_argument);
 }
 
-TEST(Board, YamlRoundTripsWithTheIssueKeys) {
+TEST(Board, YamlRoundTripsWithTheDocumentedKeys) {
   Board b = Charuco(4, 5);
   b.square_size = 0.054;
   b.marker_size = 0.0405;
@@ -122,9 +122,9 @@ Board DoubleSided() {
   return b;
 }
 
-TEST(Board, DoubleSidedYamlKeepsTheIssueKeysAndAddsTheBack) {
+TEST(Board, DoubleSidedYamlKeepsTheSingleSidedKeysAndAddsTheBack) {
   std::string error;
-  // A single-sided board file carries exactly the issue's keys.
+  // A single-sided board file carries exactly the documented keys (docs/conventions.md).
   const std::string single = TempPath("single.yaml");
   ASSERT_TRUE(WriteBoard(single, Charuco(5, 7), &error)) << error;
   {

@@ -92,7 +92,7 @@ TEST(CharucoReal, CaliscopeFourCamerasCalibrate) {
 
   // (a') The same with the cameras' time offsets estimated. These webcams are not synchronised:
   // without the model the moving board leaves 0.62-1.19 px (measured); with it every camera's
-  // bundle-adjustment RMS meets the 0.6 px (measured 0.40-0.55 px).
+  // bundle-adjustment RMS meets the 0.6 px target (measured 0.40-0.55 px).
   options.estimate_time_offsets = true;
   ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), det, options, &rig, &summary, &error)) << error;
   std::printf("self-calibrated, time offsets estimated: %s\n", summary.BriefReport().c_str());

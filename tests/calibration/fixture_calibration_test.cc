@@ -197,7 +197,7 @@ TEST(FixtureCalibration, ExactCornersGiveTheTrueRig) {
 }
 
 // The calibration accuracy targets on the real detections of the rendered fixture.
-TEST(FixtureCalibration, MeetsIssueTargetsOnRenderedFixture) {
+TEST(FixtureCalibration, MeetsTheCalibrationTargetsOnRenderedFixture) {
   const Fixture& fx = LoadFixture();
   RigCalibrationSummary s;
   const RigComparison cmp = Calibrate(fx, fx.detections, "detections", &s);

@@ -162,7 +162,7 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
       }
       const Eigen::MatrixX3d expected =
           (V0 * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
-      // The target: rigid to 1e-6 relative to the mesh size.
+      // The target: rigid to 1e-6 relative to the mesh size.
       constexpr double kRelativeTolerance = 1e-6;
       EXPECT_LT((V - expected).cwiseAbs().maxCoeff() / 0.3, kRelativeTolerance)
           << "trial " << trial << " preserve_volume " << preserve_volume << " float_basis "

@@ -189,7 +189,7 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
         preserve, 100 * sum_mean / poses.size() / height, 100 * worst_mean / height,
         100 * worst_discrepancy / height, 100 * worst_volume, 100 * worst_volume_before, flipped,
         repaired, tmarkers.size());
-    // The targets: mean vertex distance (over vertices and frames) <= 1.5% of height.
+    // The accuracy targets: mean vertex distance (over vertices and frames) <= 1.5% of height.
     // The worst single frame (the kick with the arm raised) is reported, and bounded loosely:
     // in it the template's markers are themselves about 2% of the height away from where the
     // scan's truth puts their partners (the scan's longer bones under the same joint angles).

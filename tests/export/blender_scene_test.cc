@@ -34,10 +34,10 @@ namespace {
 
 // Blender holds positions as float32: a coordinate under 4 m rounds by at most 2^-22 m = 2.4e-7
 // m per conversion; the .glb (base + morph offset), the shape-key blend, Alembic's and FBX's own
-// float storage add a few such roundings, far below the 0.01 mm.
-constexpr double kVertexTolerance = 1e-5;  // m, the 0.01 mm
-constexpr double kProjectionTolerance = 0.5;  // px, the target (no distortion)
-constexpr double kFbxJointTolerance = 1e-3;  // m, the 1 mm
+// float storage add a few such roundings, far below the 0.01 mm required of the export.
+constexpr double kVertexTolerance = 1e-5;  // m, the export's required 0.01 mm
+constexpr double kProjectionTolerance = 0.5;  // px, the export's target (no distortion)
+constexpr double kFbxJointTolerance = 1e-3;  // m, the export's required 1 mm
 
 bool HaveBlender() { return std::system("blender --version > /dev/null 2>&1") == 0; }
 
