@@ -1,5 +1,8 @@
-// OpenMesh's PropertyT<Vec3d>::push_back copies a default (uninitialized by design) vector.
+// OpenMesh's PropertyT<Vec3d>::push_back copies a default (uninitialized by design) vector
+// (GCC's warning; clang has no -Wmaybe-uninitialized).
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include "studio/body_generator.h"
 
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
