@@ -39,12 +39,17 @@ Sequence MakeSequence(int num_frames) {
   return s;
 }
 
+// The relaxation autotuning is off: it keeps whichever of two factors solves faster, timed, so
+// two precomputes on a busy machine may keep different factors (solutions 1e-14 apart), and
+// the tests below compare solutions of one factor bit for bit.
 GuidedDeformation Precomputed(const Sequence& s) {
   Eigen::MatrixX3d ref(static_cast<Eigen::Index>(s.markers.size()), 3);
   for (size_t k = 0; k < s.markers.size(); ++k) ref.row(k) = s.V.row(s.markers[k]);
+  GuidedDeformation::Options options;
+  options.solver.autotune_relaxation = false;
   GuidedDeformation gd;
   std::string error;
-  EXPECT_TRUE(gd.Precompute(s.V, s.F, s.markers, {}, ref, {}, nullptr, &error)) << error;
+  EXPECT_TRUE(gd.Precompute(s.V, s.F, s.markers, {}, ref, options, nullptr, &error)) << error;
   return gd;
 }
 
