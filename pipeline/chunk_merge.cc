@@ -7,11 +7,9 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 
 #include <opencv2/videoio.hpp>
 
-#include "deform/mesh_io.h"
 
 namespace fs = std::filesystem;
 
