@@ -14,6 +14,7 @@
 #include "calibration/board.h"
 #include "calibration/board_detector.h"
 #include "calibration/calibration_report.h"
+#include "calibration/cross_validation.h"
 #include "calibration/rig_calibrator.h"
 #include "calibration/rig_convert.h"
 #include "capture/take.h"
@@ -22,8 +23,8 @@ namespace mvcap {
 namespace {
 
 struct CalibrateArgs {
-  std::string take, board, out, report, pictures, detections, intrinsics, intrinsics_take;
-  bool intrinsics_prior = false, board_warp = false;
+  std::string take, board, out, report, pictures, detections, intrinsics, intrinsics_take, initial_rig;
+  bool intrinsics_prior = false, board_warp = false, cross_validate = false;
   int floor_frame = -1;
   int num_dist = 5;
   bool fix_principal_point = false, fix_aspect_ratio = false, zero_tangential = false;
@@ -125,6 +126,16 @@ std::vector<IntrinsicsPrior> IntrinsicsFromTakes(const CalibrateArgs& a, const B
   return priors;
 }
 
+// A rig in any format `rig convert` reads (told apart by its name and content).
+Rig ReadAnyRig(const std::string& path) {
+  const auto format = GuessRigFormat(path);
+  if (!format) throw CommandError{path + ": unknown rig format"};
+  Rig rig;
+  std::string error;
+  if (!ReadRigAs(path, *format, {}, &rig, &error)) throw CommandError{error};
+  return rig;
+}
+
 // Per camera how well it is known, then the warnings (what to record).
 void LogUncertainty(const CalibrationUncertainty& u) {
   if (!u.computed) {
@@ -147,7 +158,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   const std::vector<NamedPath> inputs = {{"--take", a.take},
                                          {"--board", a.board},
                                          {"--intrinsics", a.intrinsics},
-                                         {"--intrinsics-take", a.intrinsics_take}};
+                                         {"--intrinsics-take", a.intrinsics_take},
+                                         {"--initial-rig", a.initial_rig}};
   RefuseOutputOverInputs({"--out", a.out}, inputs);
   RefuseOutputOverInputs({"--report", a.report}, inputs);
   std::string error;
@@ -184,11 +196,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   options.floor_frame = a.floor_frame;
   options.num_threads = a.threads;
   options.loss_scale_px = a.loss_scale_px;
-  if (!a.intrinsics.empty()) {
-    const auto format = GuessRigFormat(a.intrinsics);
-    if (!format) throw CommandError{a.intrinsics + ": unknown rig format"};
-    if (!ReadRigAs(a.intrinsics, *format, {}, &options.initial_intrinsics, &error)) throw CommandError{error};
-  }
+  if (!a.intrinsics.empty()) options.initial_intrinsics = ReadAnyRig(a.intrinsics);
+  if (!a.initial_rig.empty()) options.initial_poses = ReadAnyRig(a.initial_rig);
   if (!a.intrinsics_take.empty()) {
     options.intrinsics_priors = IntrinsicsFromTakes(args, board, options);
     options.fix_prior_intrinsics = !a.intrinsics_prior;
@@ -213,7 +222,14 @@ void RunCalibrate(const CalibrateArgs& a) {
         "camera {}: {:.2f} px in the rig against {:.2f} px on its own; if the cameras are "
         "not hardware-synchronised, try --estimate-time-offsets",
         misfit->name, misfit->rms_px, misfit->intrinsics_rms_px);
-  if (!a.report.empty() && !WriteCalibrationReport(staged.Stage(a.report), rig, summary, &error))
+  CrossValidationSummary cv;
+  if (a.cross_validate) {
+    spdlog::info("cross-validating: each half of the take calibrated alone");
+    if (!CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &summary, &cv))
+      spdlog::warn("cross-validation not computed: {}", cv.message);
+  }
+  if (!a.report.empty() &&
+      !WriteCalibrationReport(staged.Stage(a.report), rig, summary, &error, a.cross_validate ? &cv : nullptr))
     throw CommandError{error};
   std::string pictures = a.pictures;
   if (pictures.empty() && !a.report.empty())
@@ -251,6 +267,8 @@ void RunCalibrate(const CalibrateArgs& a) {
                  pictures);
   spdlog::info("wrote {}", a.out);
   spdlog::info("{}", summary.BriefReport());
+  spdlog::info("starting poses: {}", summary.initial_poses_source);
+  if (cv.computed) spdlog::info("{}", cv.BriefReport());
   LogUncertainty(summary.uncertainty);
   for (const CameraCalibrationStats& c : summary.cameras)
     spdlog::info("{}: intrinsics {}; systematic residual (RMS of the per-cell means) {:.3f} px", c.name,
@@ -281,6 +299,10 @@ void RegisterCalibrateCommand(CLI::App& app) {
   cmd->add_option("--detections", a->detections, "Detection cache (default <out>.detections.json)");
   cmd->add_flag("--redetect", a->redetect, "Ignore the detection cache");
   cmd->add_option("--intrinsics", a->intrinsics, "Start from these intrinsics: any rig `rig convert` reads (rig.yaml, EasyMocap intri.yml, camera_array.toml of caliscope / anipose / Pose2Sim, Qualisys .qca.txt)");
+  cmd->add_option("--initial-rig", a->initial_rig,
+                  "Start every camera's pose from this rig (any format `rig convert` reads, e.g. "
+                  "caliscope's camera_array.toml) instead of chaining per-frame poses; add "
+                  "--intrinsics with the same file to start from its intrinsics too");
   cmd->add_option("--intrinsics-take", a->intrinsics_take,
                   "Calibrate the intrinsics first from this take (the board close to each camera), or "
                   "from each take folder in it; then hold them fixed in the rig solve");
@@ -301,6 +323,9 @@ void RegisterCalibrateCommand(CLI::App& app) {
                 "Also estimate each camera's rolling-shutter readout time (implies --estimate-time-offsets)");
   cmd->add_flag("--board-warp", a->board_warp,
                 "Estimate the board's warp (a two-parameter paraboloid, as a printed board bends)");
+  cmd->add_flag("--cross-validate", a->cross_validate,
+                "Calibrate each half of the take alone and compare: a camera whose halves disagree "
+                "beyond their std gets its std scaled up and a warning (two more solves)");
   cmd->add_option("--max-frames", a->max_frames, "Views per camera for the intrinsics (0 = all)")
       ->capture_default_str()
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));

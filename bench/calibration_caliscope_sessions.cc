@@ -16,7 +16,10 @@
 // Not a Google Benchmark: one measurement on real data.
 //
 //   calibration_caliscope_sessions DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp]
-//       [--rolling-shutter] [--still-px PX] [--fair-only]
+//       [--rolling-shutter] [--still-px PX] [--fair-only] [--cross-validate]
+// --cross-validate: each self-calibrated session is cross-validated (CrossValidateRig: its
+// halves calibrated alone; cameras whose halves disagree get their std scaled) before the
+// comparisons.
 
 #include <algorithm>
 #include <cmath>
@@ -28,6 +31,7 @@
 #include <vector>
 
 #include "calibration/board_detector.h"
+#include "calibration/cross_validation.h"
 #include "calibration/rig_calibrator.h"
 #include "calibration/rig_convert.h"
 #include "capture/take.h"
@@ -53,30 +57,6 @@ bool LoadDetections(const fs::path& data, const Board& board, const std::string&
       !DetectBoardInTake(take, board, TakeDetectionOptions(), det, error))
     return false;
   return WriteDetections(cache, board, *det, error);
-}
-
-// The detections with every frame outside [first, last) marked "not processed".
-TakeDetections FrameRange(const TakeDetections& det, int64_t first, int64_t last) {
-  TakeDetections out = det;
-  for (auto& cam : out.per_camera)
-    for (int64_t f = 0; f < static_cast<int64_t>(cam.size()); ++f)
-      if (f < first || f >= last) {
-        cam[f] = BoardDetection();
-        cam[f].rejected = "not processed";
-      }
-  return out;
-}
-
-// The median of the frames where at least two cameras saw the board: the halves before and after
-// it hold as many shared framesets each (the board reaches some cameras only late in the take).
-int64_t MiddleSharedFrame(const TakeDetections& det) {
-  std::vector<int64_t> shared;
-  for (int64_t f = 0; f < det.num_frames; ++f) {
-    int seen = 0;
-    for (const auto& cam : det.per_camera) seen += cam[f].ok();
-    if (seen >= 2) shared.push_back(f);
-  }
-  return shared.empty() ? det.num_frames / 2 : shared[shared.size() / 2];
 }
 
 // The board's image speed in camera c at frame f (px/s): the median over the corners it shares
@@ -272,12 +252,13 @@ int Main(int argc, char** argv) {
   const fs::path data = argv[1];
   bool board_warp = false, rolling_shutter = false;
   double still_px = 1.0;
-  bool fair_only = false;
+  bool fair_only = false, cross_validate = false;
   for (int i = 4; i < argc; ++i) {
     board_warp |= std::strcmp(argv[i], "--board-warp") == 0;
     rolling_shutter |= std::strcmp(argv[i], "--rolling-shutter") == 0;
     if (std::strcmp(argv[i], "--still-px") == 0 && i + 1 < argc) still_px = std::atof(argv[++i]);
     fair_only |= std::strcmp(argv[i], "--fair-only") == 0;
+    cross_validate |= std::strcmp(argv[i], "--cross-validate") == 0;
   }
   std::string error;
   Board board;
@@ -292,7 +273,7 @@ int Main(int argc, char** argv) {
   if (fair_only) return CompareFairly(board, det, ref, still_px) ? 0 : 1;
   const int64_t half = MiddleSharedFrame(det);
   const std::vector<std::pair<std::string, TakeDetections>> sessions = {
-      {"all", det}, {"first half", FrameRange(det, 0, half)}, {"second half", FrameRange(det, half, det.num_frames)}};
+      {"all", det}, {"first half", DetectionsInFrames(det, 0, half)}, {"second half", DetectionsInFrames(det, half, det.num_frames)}};
   std::printf("halves: frames 0..%lld and %lld..%lld\n", static_cast<long long>(half - 1),
               static_cast<long long>(half), static_cast<long long>(det.num_frames - 1));
   std::vector<Run> self, given;
@@ -305,6 +286,13 @@ int Main(int argc, char** argv) {
     if (!CalibrateRig(board, d, options, &s.rig, &s.summary, &error)) {
       std::fprintf(stderr, "mvcap: error: %s: %s\n", s.label.c_str(), error.c_str());
       return 1;
+    }
+    if (cross_validate) {
+      CrossValidationSummary cv;
+      if (!CrossValidateRig(board, d, options, s.rig, CrossValidationOptions(), &s.summary, &cv))
+        std::printf("%s: cross-validation not computed: %s\n", s.label.c_str(), cv.message.c_str());
+      else
+        std::printf("%s: %s\n", s.label.c_str(), cv.BriefReport().c_str());
     }
     PrintRun(s, ref);
     options.initial_intrinsics = ref;

@@ -9,9 +9,10 @@
 // detections are cached in OUT_DIR/seed<N>/detections.json, so that a re-run costs only the
 // bundle adjustments. --cluster-correction none|unbiased|leave-one-out: the frame-clustered
 // covariance's leverage correction (UncertaintyOptions). Not a Google Benchmark: one long
-// measurement.
+// measurement. --cross-validate: each calibration is cross-validated (CrossValidateRig) and the
+// std compared are those after its scaling.
 //
-//   calibration_uncertainty_seeds OUT_DIR [FIRST_SEED [COUNT]] [--cluster-correction C]
+//   calibration_uncertainty_seeds OUT_DIR [FIRST_SEED [COUNT]] [--cluster-correction C] [--cross-validate]
 
 #include <algorithm>
 #include <array>
@@ -23,6 +24,7 @@
 #include <vector>
 
 #include "calibration/board_detector.h"
+#include "calibration/cross_validation.h"
 #include "calibration/rig_calibrator.h"
 #include "capture/take.h"
 #include "studio/fixtures.h"
@@ -64,6 +66,40 @@ void PrintAll(const Quantities& reported, const Quantities& iid) {
   }
 }
 
+void PrintCrossValidated(const Quantities& validated) {
+  for (const Quantity& q : validated.q) q.Print("cross-v");
+}
+
+// Every camera's errors against the truth (intrinsics; rotation and centre relative to the
+// first camera, in its gauge) with the std of `s` (reported) and the sigma^2-scaled ones (iid).
+void Accumulate(const Rig& truth, const Rig& rig, const RigCalibrationSummary& s, Quantities* reported,
+                Quantities* iid) {
+  const Camera& t0 = truth.cameras[truth.Find(rig.cameras[0].name)];
+  const Rigid3d est0 = rig.cameras[0].cam_from_world, true0 = t0.cam_from_world;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    const Camera& e = rig.cameras[c];
+    const Camera& t = truth.cameras[truth.Find(e.name)];
+    const CameraUncertainty& u = s.uncertainty.cameras[c];
+    const auto sd = [&](int k) { return std::sqrt(std::max(u.iid_covariance(k, k), 0.0)); };
+    const std::array<double, 4> err = {e.fx() - t.fx(), e.fy() - t.fy(), e.cx() - t.cx(), e.cy() - t.cy()};
+    const std::array<double, 4> std = {u.fx_std_px, u.fy_std_px, u.cx_std_px, u.cy_std_px};
+    for (int k = 0; k < 4; ++k) {
+      reported->q[k].Add(err[k], std[k]);
+      iid->q[k].Add(err[k], sd(k));
+    }
+    if (c == 0) continue;  // the gauge: no pose error by construction
+    const Rigid3d est_rel = e.cam_from_world * est0.Inverse(), true_rel = t.cam_from_world * true0.Inverse();
+    const double rot_err = RotationDifferenceDeg(est_rel, true_rel);
+    const Eigen::Vector3d ce = est_rel.Inverse().translation, ct = true_rel.Inverse().translation;
+    // The rotation and centre errors are norms of 3-vectors: their std is the RMS norm (the
+    // trace's square root), so 3 std covers far more than 3 std of one coordinate does.
+    reported->q[4].Add(rot_err, u.rotation_std_deg);
+    reported->q[5].Add(1e3 * (ce - ct).norm(), u.centre_std_mm);
+    iid->q[4].Add(rot_err, u.iid_rotation_std_deg);
+    iid->q[5].Add(1e3 * (ce - ct).norm(), u.iid_centre_std_mm);
+  }
+}
+
 bool LoadDetections(const fs::path& dir, const Board& board, TakeDetections* det, std::string* error) {
   const std::string cache = (dir / "detections.json").string();
   if (fs::exists(cache) && ReadDetections(cache, board, det, error)) return true;
@@ -99,8 +135,11 @@ int Run(int argc, char** argv) {
   }
   std::vector<std::string> args;
   RigCalibrationOptions options;
+  bool cross_validate = false;
   for (int i = 1; i < argc; ++i) {
-    if (std::string(argv[i]) == "--cluster-correction" && i + 1 < argc) {
+    if (std::string(argv[i]) == "--cross-validate") {
+      cross_validate = true;
+    } else if (std::string(argv[i]) == "--cluster-correction" && i + 1 < argc) {
       const std::string c = argv[++i];
       options.uncertainty.cluster_correction = c == "none"       ? ClusterCorrection::kNone
                                                : c == "unbiased" ? ClusterCorrection::kUnbiased
@@ -112,7 +151,7 @@ int Run(int argc, char** argv) {
   const fs::path out = args[0];
   const uint64_t first = args.size() > 1 ? std::strtoull(args[1].c_str(), nullptr, 10) : 1;
   const int count = args.size() > 2 ? std::atoi(args[2].c_str()) : 10;
-  Quantities reported, iid;
+  Quantities reported, iid, validated, iid_again;
   for (int i = 0; i < count; ++i) {
     const uint64_t seed = first + i;
     const fs::path dir = out / ("seed" + std::to_string(seed));
@@ -134,38 +173,30 @@ int Run(int argc, char** argv) {
                    s.uncertainty.message.c_str());
       return 1;
     }
-    const Camera& t0 = truth.cameras[truth.Find(rig.cameras[0].name)];
-    const Rigid3d est0 = rig.cameras[0].cam_from_world, true0 = t0.cam_from_world;
+    Accumulate(truth, rig, s, &reported, &iid);
+    if (cross_validate) {
+      CrossValidationSummary cv;
+      if (!CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv))
+        std::printf("seed %llu: cross-validation not computed: %s\n", static_cast<unsigned long long>(seed),
+                    cv.message.c_str());
+      else
+        std::printf("seed %llu: %s\n", static_cast<unsigned long long>(seed), cv.BriefReport().c_str());
+      Accumulate(truth, rig, s, &validated, &iid_again);
+    }
     double worst_z = 0;
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
-      const Camera& e = rig.cameras[c];
-      const Camera& t = truth.cameras[truth.Find(e.name)];
-      const CameraUncertainty& u = s.uncertainty.cameras[c];
-      const auto sd = [&](int k) { return std::sqrt(std::max(u.iid_covariance(k, k), 0.0)); };
-      reported.q[0].Add(e.fx() - t.fx(), u.fx_std_px);
-      reported.q[1].Add(e.fy() - t.fy(), u.fy_std_px);
-      reported.q[2].Add(e.cx() - t.cx(), u.cx_std_px);
-      reported.q[3].Add(e.cy() - t.cy(), u.cy_std_px);
-      for (int k = 0; k < 4; ++k) iid.q[k].Add(std::array<double, 4>{e.fx() - t.fx(), e.fy() - t.fy(), e.cx() - t.cx(), e.cy() - t.cy()}[k], sd(k));
-      worst_z = std::max(worst_z, std::abs(e.fx() - t.fx()) / u.fx_std_px);
-      if (c == 0) continue;  // the gauge: no pose error by construction
-      const Rigid3d est_rel = e.cam_from_world * est0.Inverse(), true_rel = t.cam_from_world * true0.Inverse();
-      const double rot_err = RotationDifferenceDeg(est_rel, true_rel);
-      const Eigen::Vector3d ce = est_rel.Inverse().translation, ct = true_rel.Inverse().translation;
-      // The rotation and centre errors are norms of 3-vectors: their std is the RMS norm (the
-      // trace's square root), so 3 std covers far more than 3 std of one coordinate does.
-      reported.q[4].Add(rot_err, u.rotation_std_deg);
-      reported.q[5].Add(1e3 * (ce - ct).norm(), u.centre_std_mm);
-      iid.q[4].Add(rot_err, u.iid_rotation_std_deg);
-      iid.q[5].Add(1e3 * (ce - ct).norm(), u.iid_centre_std_mm);
+      const Camera& t = truth.cameras[truth.Find(rig.cameras[c].name)];
+      worst_z = std::max(worst_z, std::abs(rig.cameras[c].fx() - t.fx()) / s.uncertainty.cameras[c].fx_std_px);
     }
     std::printf("seed %llu: RMS %.3f px, sigma %.3f px, worst |fx err|/std %.2f\n",
                 static_cast<unsigned long long>(seed), s.rms_px, s.uncertainty.sigma_px, worst_z);
     PrintAll(reported, iid);
+    if (cross_validate) PrintCrossValidated(validated);
     std::fflush(stdout);
   }
   std::printf("over %d seeds:\n", count);
   PrintAll(reported, iid);
+  if (cross_validate) PrintCrossValidated(validated);
   return 0;
 }
 

@@ -66,10 +66,27 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
   return j;
 }
 
+nlohmann::json CrossValidationJson(const CrossValidationSummary& cv) {
+  nlohmann::json j = {{"computed", cv.computed}, {"message", cv.computed ? "" : cv.message},
+                      {"split_frame", cv.split_frame}, {"cameras", nlohmann::json::array()}};
+  for (const CameraCrossValidation& c : cv.cameras) {
+    nlohmann::json z = nlohmann::json::object();
+    for (size_t k = 0; k < c.z.size(); ++k) z[c.quantities[k]] = c.z[k];
+    j["cameras"].push_back({{"name", c.name},
+                            {"ratio", c.ratio},
+                            {"consistent", c.consistent},
+                            {"scale", c.scale},
+                            {"fx_px", {c.first_fx, c.second_fx}},
+                            {"z", z}});
+  }
+  return j;
+}
+
 }  // namespace
 
 bool WriteCalibrationReport(const std::string& path, const Rig& rig,
-                            const RigCalibrationSummary& s, std::string* error) {
+                            const RigCalibrationSummary& s, std::string* error,
+                            const CrossValidationSummary* cross_validation) {
   nlohmann::json j;
   j["rms_px"] = s.rms_px;
   j["cameras"] = nlohmann::json::array();
@@ -122,6 +139,7 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                           {"frame_candidates_median_translation_mm", p.candidates.median_translation_mm}});
   j["bundle_adjustment"] = {{"termination", s.TerminationText()},
                             {"termination_code", TerminationName(s.termination)},
+                            {"initial_poses", s.initial_poses_source},
                             {"initial_cost", s.initial_cost},
                             {"final_cost", s.final_cost},
                             {"iterations", s.iterations},
@@ -133,6 +151,7 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
     j["board_warp"] = {{"model", "z += w_x (1 - u^2) + w_y (1 - v^2), u, v in [-1, 1] across the board"},
                        {"w_m", {s.board_warp_m.x(), s.board_warp_m.y()}},
                        {"w_std_m", {s.board_warp_std_m.x(), s.board_warp_std_m.y()}}};
+  if (cross_validation) j["cross_validation"] = CrossValidationJson(*cross_validation);
   j["weakest_camera"] = s.weakest_camera >= 0 ? s.cameras[s.weakest_camera].name : "";
   j["brief_report"] = s.BriefReport();
   const std::string tmp = TemporaryPathFor(path);

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "calibration/board_detector.h"
+#include "calibration/cross_validation.h"
 #include "calibration/rig.h"
 #include "calibration/rig_calibrator.h"
 
@@ -16,8 +17,11 @@ namespace mvcap {
 ///  co_observations, in_spanning_tree}], "bundle_adjustment": {termination, initial_cost,
 ///  final_cost, iterations, num_residuals, solve_time_s, ceres}, "brief_report"}.
 /// Camera names appear in pairs as "a"/"b". Returns false with a message on I/O failure.
+/// `cross_validation` (optional): its figures as "cross_validation": {computed, message,
+/// split_frame, cameras: [{name, ratio, consistent, scale, z: {quantity: value}}]}.
 bool WriteCalibrationReport(const std::string& path, const Rig& rig,
-                            const RigCalibrationSummary& summary, std::string* error);
+                            const RigCalibrationSummary& summary, std::string* error,
+                            const CrossValidationSummary* cross_validation = nullptr);
 
 /// A width x height BGR heat map of where camera `camera`'s accepted corners fell (blurred
 /// counts, JET colour map, black where none).

@@ -763,14 +763,42 @@ std::vector<Rigid3d> InitialCamFromWorld(const std::vector<View>& views, const V
   return cam_from_world;
 }
 
-/// Step 4: the solve's starting parameters: each camera's intrinsics and cam_from_world along the
-/// spanning tree, and each frame's world_from_board from the view with the most corners.
-void InitialParams(const std::vector<View>& views, const ViewGraph& graph,
-                   const std::vector<Camera>& cams, const RigCalibrationOptions& options,
-                   SolveParams* params) {
+// Every camera's cam_from_world (world = the first camera) from the starting rig `given`, matched
+// by name. False, with *error naming the camera, when one is not in it.
+bool GivenCamFromWorld(const Rig& given, const std::vector<std::string>& names,
+                       std::vector<Rigid3d>* cam_from_world, std::string* error) {
+  cam_from_world->clear();
+  for (const std::string& name : names) {
+    const int g = given.Find(name);
+    if (g < 0) {
+      *error = "camera " + name + ": not in the starting rig (its cameras must carry the take's names)";
+      return false;
+    }
+    cam_from_world->push_back(given.cameras[g].cam_from_world);
+  }
+  const Rigid3d first_from_world = (*cam_from_world)[0];
+  for (Rigid3d& p : *cam_from_world) p = p * first_from_world.Inverse();
+  return true;
+}
+
+/// Step 4: the solve's starting parameters: each camera's intrinsics and cam_from_world (from
+/// options.initial_poses, else along the spanning tree), and each frame's world_from_board from
+/// the view with the most corners. False, with *error, when a camera is not in initial_poses.
+bool InitialParams(const std::vector<View>& views, const ViewGraph& graph,
+                   const TakeDetections& detections, const std::vector<Camera>& cams,
+                   const RigCalibrationOptions& options, SolveParams* params,
+                   RigCalibrationSummary* summary, std::string* error) {
   const int nc = static_cast<int>(cams.size());
   const int nd = options.intrinsics.num_dist;
-  const std::vector<Rigid3d> cam_from_world = InitialCamFromWorld(views, graph);
+  std::vector<Rigid3d> cam_from_world;
+  if (options.initial_poses.cameras.empty()) {
+    cam_from_world = InitialCamFromWorld(views, graph);
+    summary->initial_poses_source = "spanning tree";
+  } else {
+    if (!GivenCamFromWorld(options.initial_poses, detections.camera_names, &cam_from_world, error))
+      return false;
+    summary->initial_poses_source = "given rig";
+  }
   for (const auto& [f, vs] : graph.frame_views) {
     int best = vs[0];
     for (int i : vs)
@@ -789,6 +817,7 @@ void InitialParams(const std::vector<View>& views, const ViewGraph& graph,
     if (options.intrinsics.fix_aspect_ratio) p.aspect = cams[c].fy() / cams[c].fx();
     p.cam_from_world.Set(cam_from_world[c]);
   }
+  return true;
 }
 
 // ---- Step: image velocities (time offsets) ----------------------------------------------------
@@ -1379,7 +1408,7 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       !SolveViewPoses(board, detections, options, cams, &views, summary, error) ||
       !BuildViewGraph(views, detections, options, &graph, summary, error))
     return fail();
-  InitialParams(views, graph, cams, options, &params);
+  if (!InitialParams(views, graph, detections, cams, options, &params, summary, error)) return fail();
   if (options.estimate_time_offsets && !EstimateImageVelocities(detections, options, &views, error))
     return fail();
   std::vector<Eigen::MatrixXd> covariances, robust_covariances;  // per camera theta

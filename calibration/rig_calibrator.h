@@ -33,6 +33,12 @@ struct RigCalibrationOptions {
   /// adjustment. Their dist must have intrinsics.num_dist coefficients.
   std::vector<IntrinsicsPrior> intrinsics_priors;
   bool fix_prior_intrinsics = true;
+  /// A starting rig (e.g. another tool's result, caliscope's camera_array.toml): when it is not
+  /// empty, every camera (by name) starts from its cam_from_world, taken relative to the first
+  /// camera (the solve frame; metres), instead of the chain of per-frame relative poses along
+  /// the spanning tree. Its intrinsics are not used (give them as initial_intrinsics too).
+  /// CalibrateRig fails naming the camera when one is missing from it.
+  Rig initial_poses;
   /// Huber loss scale, pixels.
   double loss_scale_px = 1.0;
   /// After a first solve, observations with a reprojection error above
@@ -152,6 +158,9 @@ struct RigCalibrationSummary {
   bool board_warp_estimated = false;
   Eigen::Vector2d board_warp_m = Eigen::Vector2d::Zero();      ///< w_x, w_y (estimate_board_warp)
   Eigen::Vector2d board_warp_std_m = Eigen::Vector2d::Zero();  ///< their standard deviations
+  /// Where the cameras' starting poses came from: "spanning tree" (per-frame relative poses
+  /// chained from the first camera) or "given rig" (options.initial_poses).
+  std::string initial_poses_source;
   int weakest_camera = -1;          ///< highest rms_px (ties: the first such camera)
   std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
   /// Standard deviations of every camera's parameters relative to the gauge camera (the first),

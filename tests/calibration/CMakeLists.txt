@@ -20,3 +20,6 @@ mvcap_add_test(NAME calibration/fixture_calibration SRCS fixture_calibration_tes
   LINK ${_calib_link} mvcap::capture nlohmann_json::nlohmann_json LABELS slow)
 mvcap_add_test(NAME calibration/reader_validation SRCS reader_validation_test.cc LINK ${_calib_link})
 mvcap_add_test(NAME calibration/uncertainty SRCS uncertainty_test.cc LINK ${_calib_link} Ceres::ceres)
+# About 10 s on 2 cores (three-camera ring calibrations, each with its two halves).
+mvcap_add_test(NAME calibration/cross_validation SRCS cross_validation_test.cc
+  LINK ${_calib_link} mvcap::test_support)

@@ -468,5 +468,52 @@ TEST(RigCalibrator, IntrinsicsTakeFixesOrPriorsTheRigSolve) {
   }
 }
 
+// A starting rig (another tool's result) replaces the chain of per-frame poses: from the true rig
+// in another world frame, every pose perturbed by 3 deg and 5 cm, the solve reaches the same
+// minimum as from the spanning tree; a camera missing from it is named.
+TEST(RigCalibrator, StartsFromAGivenRigAndReachesTheSameMinimum) {
+  std::mt19937 rng(13);
+  const Board board = RingBoard();
+  std::vector<Camera> truth = RingCameras(&rng);
+  truth.resize(3);  // neighbours on the ring: enough for a rig, and quick
+  std::vector<Rigid3d> wfb;
+  const TakeDetections det = Observe(board, truth, 60, &rng, &wfb);
+  RigCalibrationOptions options;
+  for (const Camera& t : truth) options.initial_intrinsics.cameras.push_back(t);
+  Rig from_tree, from_given;
+  RigCalibrationSummary tree_s, given_s;
+  std::string error;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &from_tree, &tree_s, &error)) << error;
+  EXPECT_EQ(tree_s.initial_poses_source, "spanning tree");
+  const Rigid3d other_world(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+                            Eigen::Vector3d(4, -2, 1));
+  std::normal_distribution<double> jitter(0, 1);
+  for (const Camera& t : truth) {
+    Camera c = t;
+    const Eigen::Vector3d axis(jitter(rng), jitter(rng), jitter(rng));
+    const Rigid3d nudge(Eigen::Quaterniond(Eigen::AngleAxisd(3 * M_PI / 180, axis.normalized())),
+                        Eigen::Vector3d(0.05, -0.05, 0.05));
+    c.cam_from_world = nudge * t.cam_from_world * other_world;
+    options.initial_poses.cameras.push_back(c);
+  }
+  ASSERT_TRUE(CalibrateRig(board, det, options, &from_given, &given_s, &error)) << error;
+  EXPECT_EQ(given_s.initial_poses_source, "given rig");
+  // The same minimum: closer than 2% of the reported std (Ceres' tolerances stop both runs
+  // within far less of the optimum than the noise moves it).
+  constexpr double kSameMinimumStdFraction = 0.02;
+  for (size_t c = 1; c < truth.size(); ++c) {
+    const CameraUncertainty& u = tree_s.uncertainty.cameras[c];
+    const Camera& a = from_tree.cameras[c];
+    const Camera& b = from_given.cameras[c];
+    EXPECT_LT(RotationDifferenceDeg(a.cam_from_world, b.cam_from_world), kSameMinimumStdFraction * u.rotation_std_deg)
+        << a.name;
+    EXPECT_LT(1e3 * (a.CenterInWorld() - b.CenterInWorld()).norm(), kSameMinimumStdFraction * u.centre_std_mm) << a.name;
+    EXPECT_LT(std::abs(a.fx() - b.fx()), kSameMinimumStdFraction * u.fx_std_px) << a.name;
+  }
+  options.initial_poses.cameras.pop_back();
+  EXPECT_FALSE(CalibrateRig(board, det, options, &from_given, &given_s, &error));
+  EXPECT_NE(error.find("camera " + truth.back().name + ": not in the starting rig"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace mvcap

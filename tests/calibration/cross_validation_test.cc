@@ -1,0 +1,137 @@
+// Cross-validation of a rig calibration on the synthetic ring (three neighbouring cameras; corner
+// noise kRingNoisePx): the halves of one rig agree within their reported std, and a camera whose
+// focal length changes between the halves is found, named and its std scaled up.
+
+#include "calibration/cross_validation.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "tests/support/calibration_ring.h"
+
+namespace mvcap {
+namespace {
+
+// Three neighbouring ring cameras: enough for a rig, and quick.
+std::vector<Camera> ThreeCameras(std::mt19937* rng) {
+  std::vector<Camera> cams = RingCameras(rng);
+  cams.resize(3);
+  return cams;
+}
+
+// `first` followed by `second` (same cameras) as one take.
+TakeDetections Concatenate(const std::vector<Camera>& cams, const TakeDetections& first,
+                           const TakeDetections& second) {
+  TakeDetections det = NoDetections(cams, static_cast<int>(first.num_frames + second.num_frames));
+  for (size_t c = 0; c < cams.size(); ++c) {
+    std::copy(first.per_camera[c].begin(), first.per_camera[c].end(), det.per_camera[c].begin());
+    std::copy(second.per_camera[c].begin(), second.per_camera[c].end(),
+              det.per_camera[c].begin() + first.num_frames);
+  }
+  return det;
+}
+
+// Starts at the truth (the intrinsics stay free): the optimum does not depend on the start, and
+// calibrateCamera's initialization would be most of the run time.
+RigCalibrationOptions StartAtTruth(const std::vector<Camera>& truth) {
+  RigCalibrationOptions options;
+  for (const Camera& t : truth) options.initial_intrinsics.cameras.push_back(t);
+  return options;
+}
+
+TEST(CrossValidation, HalvesOfOneRigAgreeWithinTheirStd) {
+  std::mt19937 rng(21);
+  const Board board = RingBoard();
+  const std::vector<Camera> truth = ThreeCameras(&rng);
+  std::vector<Rigid3d> wfb;
+  const TakeDetections det = Observe(board, truth, 120, &rng, &wfb);
+  const RigCalibrationOptions options = StartAtTruth(truth);
+  Rig rig;
+  RigCalibrationSummary s;
+  std::string error;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
+  const RigCalibrationSummary before = s;
+  CrossValidationSummary cv;
+  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv)) << cv.message;
+  std::printf("%s\n", cv.BriefReport().c_str());
+  ASSERT_EQ(cv.cameras.size(), truth.size());
+  EXPECT_GT(cv.split_frame, 0);
+  EXPECT_LT(cv.split_frame, det.num_frames);
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCrossValidation& r = cv.cameras[c];
+    // fx fy cx cy, and the pose for all but the gauge.
+    EXPECT_EQ(r.z.size(), c == 0 ? 4u : 6u) << r.name;
+    EXPECT_TRUE(r.consistent) << r.name << " ratio " << r.ratio;
+    EXPECT_EQ(r.scale, 1.0) << r.name;
+    EXPECT_EQ(s.uncertainty.cameras[c].fx_std_px, before.uncertainty.cameras[c].fx_std_px);
+  }
+  EXPECT_EQ(s.uncertainty.warnings, before.uncertainty.warnings);
+}
+
+// cam02's focal length is 1% longer from frame 60 on (7 px, about a hundred of its std): its
+// halves disagree, its std are scaled by the ratio, and a warning names it.
+TEST(CrossValidation, CameraWhoseFocalLengthChangesIsNamedAndItsStdScaled) {
+  std::mt19937 rng(22);
+  const Board board = RingBoard();
+  const std::vector<Camera> truth = ThreeCameras(&rng);
+  std::vector<Camera> zoomed = truth;
+  zoomed[2].K(0, 0) *= 1.01;
+  zoomed[2].K(1, 1) *= 1.01;
+  std::vector<Rigid3d> wfb;
+  const TakeDetections first = Observe(board, truth, 60, &rng, &wfb);
+  const TakeDetections second = Observe(board, zoomed, 60, &rng, &wfb);
+  const TakeDetections det = Concatenate(truth, first, second);
+  const RigCalibrationOptions options = StartAtTruth(truth);
+  Rig rig;
+  RigCalibrationSummary s;
+  std::string error;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
+  const CameraUncertainty before = s.uncertainty.cameras[2];
+  CrossValidationSummary cv;
+  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv)) << cv.message;
+  std::printf("%s\n", cv.BriefReport().c_str());
+  // The halves split at the middle shared frameset, not at frame 60 (the board is not seen by
+  // all three cameras in every frame), so the second half mixes both focal lengths.
+  const CameraCrossValidation& r = cv.cameras[2];
+  EXPECT_FALSE(r.consistent);
+  EXPECT_GT(r.scale, 3.0);
+  EXPECT_GT(r.second_fx, r.first_fx);
+  const CameraUncertainty& after = s.uncertainty.cameras[2];
+  EXPECT_DOUBLE_EQ(after.fx_std_px, r.scale * before.fx_std_px);
+  EXPECT_DOUBLE_EQ(after.rotation_std_deg, r.scale * before.rotation_std_deg);
+  EXPECT_DOUBLE_EQ(after.projection_std_max_px, r.scale * before.projection_std_max_px);
+  bool named = false;
+  for (const std::string& w : s.uncertainty.warnings)
+    named |= w.rfind("camera " + truth[2].name + ": the two halves of the take disagree", 0) == 0;
+  EXPECT_TRUE(named);
+}
+
+// A half where a camera sees the board too rarely cannot be calibrated alone: not computed, and
+// the full run's figures stay as they were.
+TEST(CrossValidation, HalfWithTooFewViewsLeavesTheFiguresAlone) {
+  std::mt19937 rng(23);
+  const Board board = RingBoard();
+  const std::vector<Camera> truth = ThreeCameras(&rng);
+  std::vector<Rigid3d> wfb;
+  TakeDetections det = Observe(board, truth, 60, &rng, &wfb);
+  const int64_t split = MiddleSharedFrame(det);
+  for (int64_t f = split; f < det.num_frames; ++f) {
+    det.per_camera[1][f] = BoardDetection();
+    det.per_camera[1][f].rejected = "board not found";
+  }
+  const RigCalibrationOptions options = StartAtTruth(truth);
+  Rig rig;
+  RigCalibrationSummary s;
+  std::string error;
+  ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
+  const double fx_std = s.uncertainty.cameras[1].fx_std_px;
+  CrossValidationSummary cv;
+  EXPECT_FALSE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv));
+  EXPECT_FALSE(cv.computed);
+  EXPECT_NE(cv.message.find("half alone"), std::string::npos) << cv.message;
+  EXPECT_EQ(s.uncertainty.cameras[1].fx_std_px, fx_std);
+}
+
+}  // namespace
+}  // namespace mvcap
