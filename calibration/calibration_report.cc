@@ -68,7 +68,9 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
 
 nlohmann::json CrossValidationJson(const CrossValidationSummary& cv) {
   nlohmann::json j = {{"computed", cv.computed}, {"message", cv.computed ? "" : cv.message},
-                      {"split_frame", cv.split_frame}, {"cameras", nlohmann::json::array()}};
+                      {"split", cv.split == CrossValidationSplit::kHalvesInTime ? "halves in time" : "alternate frames"},
+                      {"split_frame", cv.split_frame}, {"halves_in_time_message", cv.halves_in_time_message},
+                      {"cameras", nlohmann::json::array()}};
   for (const CameraCrossValidation& c : cv.cameras) {
     nlohmann::json z = nlohmann::json::object();
     for (size_t k = 0; k < c.z.size(); ++k) z[c.quantities[k]] = c.z[k];

@@ -135,10 +135,29 @@ TakeDetections DetectionsInFrames(const TakeDetections& detections, int64_t firs
   return out;
 }
 
+TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int parity) {
+  TakeDetections out = detections;
+  int rank = 0;
+  for (int64_t f = 0; f < detections.num_frames; ++f) {
+    bool seen = false;
+    for (const auto& cam : detections.per_camera) seen |= f < static_cast<int64_t>(cam.size()) && cam[f].ok();
+    if (seen && rank++ % 2 == parity) continue;
+    for (auto& cam : out.per_camera)
+      if (f < static_cast<int64_t>(cam.size())) {
+        cam[f] = BoardDetection();
+        cam[f].rejected = "not processed";
+      }
+  }
+  return out;
+}
+
 std::string CrossValidationSummary::BriefReport() const {
   if (!computed) return "Cross-validation not computed: " + message;
   std::ostringstream os;
-  os << "Cross-validation (halves split at frame " << split_frame << "):";
+  if (split == CrossValidationSplit::kHalvesInTime)
+    os << "Cross-validation (halves split at frame " << split_frame << "):";
+  else
+    os << "Cross-validation (alternate frames; " << halves_in_time_message << "):";
   for (const CameraCrossValidation& c : cameras) {
     if (c.z.empty()) continue;
     const size_t worst = std::max_element(c.z.begin(), c.z.end()) - c.z.begin();
@@ -162,8 +181,17 @@ bool CrossValidateRig(const Board& board, const TakeDetections& detections,
   if (!CalibrateHalf(board, DetectionsInFrames(detections, 0, cv->split_frame), options, full_rig, "first",
                      &a, &sa, &cv->message) ||
       !CalibrateHalf(board, DetectionsInFrames(detections, cv->split_frame, detections.num_frames), options,
-                     full_rig, "second", &b, &sb, &cv->message))
-    return false;
+                     full_rig, "second", &b, &sb, &cv->message)) {
+    cv->split = CrossValidationSplit::kAlternateFrames;
+    cv->halves_in_time_message = cv->message;
+    if (!CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 0), options, full_rig, "odd-frame", &a,
+                       &sa, &cv->message) ||
+        !CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 1), options, full_rig, "even-frame", &b,
+                       &sb, &cv->message)) {
+      cv->message = cv->halves_in_time_message + "; " + cv->message;
+      return false;
+    }
+  }
   cv->computed = true;
   std::vector<std::string> extra;
   for (size_t c = 0; c < a.cameras.size(); ++c) {

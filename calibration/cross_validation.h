@@ -44,10 +44,20 @@ struct CameraCrossValidation {
   double scale = 1;
 };
 
+/// How the take's frames are split into the two halves.
+enum class CrossValidationSplit {
+  kHalvesInTime,     ///< before and from MiddleSharedFrame: independent stretches of the take
+  kAlternateFrames,  ///< every other frame with a board view (when a half in time cannot be
+                     ///< calibrated alone: a camera saw the board only in one stretch)
+};
+
 struct CrossValidationSummary {
   bool computed = false;
   std::string message = "not run";  ///< why not, when !computed
-  int split_frame = 0;              ///< the second half starts here
+  CrossValidationSplit split = CrossValidationSplit::kHalvesInTime;
+  int split_frame = 0;              ///< kHalvesInTime: the second half starts here
+  /// kAlternateFrames: why the halves in time could not be used.
+  std::string halves_in_time_message;
   std::vector<CameraCrossValidation> cameras;  ///< in the full rig's order
   /// One line per camera: its ratio, the worst quantity and whether its figures were scaled.
   std::string BriefReport() const;
@@ -60,13 +70,18 @@ int64_t MiddleSharedFrame(const TakeDetections& detections);
 /// `detections` with every frame outside [first, last) marked "not processed".
 TakeDetections DetectionsInFrames(const TakeDetections& detections, int64_t first, int64_t last);
 
-/// Calibrates each half of `detections` (MiddleSharedFrame) with `options` (world frame: the
+/// `detections` with only every other frame that holds an accepted view (parity 0: the first,
+/// third, ...; 1: the second, fourth, ...); the others marked "not processed".
+TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int parity);
+
+/// Calibrates each half of `detections` (split at MiddleSharedFrame; when a half cannot be
+/// calibrated alone, alternate frames instead) with `options` (world frame: the
 /// first camera; starting from `full_rig`'s intrinsics and poses, the full run's result) and
 /// compares the halves camera by camera. When a camera is inconsistent and options.inflate, the
 /// figures of `full`'s uncertainty for it (std, projection map, covariance) are scaled by its
-/// ratio and its warnings redrawn (with `uncertainty_options`), and a warning says so. Returns
-/// false with *cv's message when a half cannot be calibrated (too few views of a camera in it);
-/// `full` is then unchanged.
+/// ratio and its warnings redrawn (with options.uncertainty), and a warning says so. Returns
+/// false with *cv's message when neither split gives two halves that can be calibrated (too few
+/// views of a camera in one); `full` is then unchanged.
 bool CrossValidateRig(const Board& board, const TakeDetections& detections,
                       const RigCalibrationOptions& options, const Rig& full_rig,
                       const CrossValidationOptions& cv_options, RigCalibrationSummary* full,

@@ -107,27 +107,44 @@ TEST(CrossValidation, CameraWhoseFocalLengthChangesIsNamedAndItsStdScaled) {
   EXPECT_TRUE(named);
 }
 
-// A half where a camera sees the board too rarely cannot be calibrated alone: not computed, and
-// the full run's figures stay as they were.
-TEST(CrossValidation, HalfWithTooFewViewsLeavesTheFiguresAlone) {
+// A camera that sees the board only in the first half cannot be calibrated from the second: the
+// halves are every other frame instead. One that sees it in 5 frames cannot be split at all:
+// not computed, and the full run's figures stay as they were.
+TEST(CrossValidation, FallsBackToAlternateFramesThenGivesUpLeavingTheFigures) {
   std::mt19937 rng(23);
   const Board board = RingBoard();
   const std::vector<Camera> truth = ThreeCameras(&rng);
   std::vector<Rigid3d> wfb;
   TakeDetections det = Observe(board, truth, 60, &rng, &wfb);
   const int64_t split = MiddleSharedFrame(det);
-  for (int64_t f = split; f < det.num_frames; ++f) {
-    det.per_camera[1][f] = BoardDetection();
-    det.per_camera[1][f].rejected = "board not found";
-  }
+  const auto hide_from = [&](TakeDetections* d, int camera, int64_t first) {
+    for (int64_t f = first; f < d->num_frames; ++f) {
+      d->per_camera[camera][f] = BoardDetection();
+      d->per_camera[camera][f].rejected = "board not found";
+    }
+  };
+  hide_from(&det, 1, split);
   const RigCalibrationOptions options = StartAtTruth(truth);
   Rig rig;
   RigCalibrationSummary s;
   std::string error;
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
-  const double fx_std = s.uncertainty.cameras[1].fx_std_px;
   CrossValidationSummary cv;
-  EXPECT_FALSE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv));
+  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv)) << cv.message;
+  EXPECT_EQ(cv.split, CrossValidationSplit::kAlternateFrames);
+  EXPECT_NE(cv.halves_in_time_message.find("second half alone"), std::string::npos) << cv.halves_in_time_message;
+  EXPECT_NE(cv.BriefReport().find("alternate frames"), std::string::npos) << cv.BriefReport();
+
+  int seen = 0;
+  for (int64_t f = 0; f < det.num_frames; ++f) {
+    if (det.per_camera[1][f].ok() && ++seen > 5) hide_from(&det, 1, f);
+    if (seen > 5) break;
+  }
+  RigCalibrationOptions few = options;
+  few.min_frames_per_camera = 5;
+  ASSERT_TRUE(CalibrateRig(board, det, few, &rig, &s, &error)) << error;
+  const double fx_std = s.uncertainty.cameras[1].fx_std_px;
+  EXPECT_FALSE(CrossValidateRig(board, det, few, rig, CrossValidationOptions(), &s, &cv));
   EXPECT_FALSE(cv.computed);
   EXPECT_NE(cv.message.find("half alone"), std::string::npos) << cv.message;
   EXPECT_EQ(s.uncertainty.cameras[1].fx_std_px, fx_std);
