@@ -270,6 +270,10 @@ void RunCalibrate(const CalibrateArgs& a) {
   spdlog::info("starting poses: {}", summary.initial_poses_source);
   if (cv.computed) spdlog::info("{}", cv.BriefReport());
   LogUncertainty(summary.uncertainty);
+  // Where a camera is poorly covered or its focal length loosely known, the linearized std are
+  // least trustworthy (caliscope's webcams: the halves differ by up to 20 of their std).
+  if (!a.cross_validate && !summary.uncertainty.warnings.empty())
+    spdlog::info("these std assume the model fits; --cross-validate checks them against each half of the take");
   for (const CameraCalibrationStats& c : summary.cameras)
     spdlog::info("{}: intrinsics {}; systematic residual (RMS of the per-cell means) {:.3f} px", c.name,
                  c.intrinsics_source, c.systematic_rms_px);

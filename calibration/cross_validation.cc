@@ -90,6 +90,15 @@ void ScaleUncertainty(double scale, CameraUncertainty* u) {
   u->covariance *= scale * scale;
 }
 
+// What to record for a camera whose halves disagree: with its intrinsics held (given or from an
+// intrinsics take) only its pose is in question.
+std::string Remedy(bool intrinsics_held) {
+  return intrinsics_held ? "its intrinsics are held, so check that they belong to this camera and "
+                           "mode, and record the board through more of this camera's view together "
+                           "with its neighbours"
+                         : "record an intrinsics take for it or give known intrinsics";
+}
+
 // One half of the take calibrated alone, from the full run's result, in the first camera's frame.
 bool CalibrateHalf(const Board& board, const TakeDetections& half, const RigCalibrationOptions& options,
                    const Rig& full_rig, const char* which, Rig* rig, RigCalibrationSummary* s,
@@ -196,6 +205,7 @@ bool CrossValidateRig(const Board& board, const TakeDetections& detections,
   std::vector<std::string> extra;
   for (size_t c = 0; c < a.cameras.size(); ++c) {
     CameraCrossValidation r = CompareCamera(a, sa, b, sb, static_cast<int>(c), cv_options);
+    const bool held = c < full->uncertainty.cameras.size() && full->uncertainty.cameras[c].intrinsics_fixed;
     if (r.scale > 1 && c < full->uncertainty.cameras.size()) ScaleUncertainty(r.scale, &full->uncertainty.cameras[c]);
     if (!r.consistent) {
       const size_t worst = std::max_element(r.z.begin(), r.z.end()) - r.z.begin();
@@ -204,8 +214,7 @@ bool CrossValidateRig(const Board& board, const TakeDetections& detections,
                       Fmt("%.1f", r.z[worst]) + " std; fx " + Fmt("%.1f", r.first_fx) + " vs " +
                       Fmt("%.1f", r.second_fx) + " px)" +
                       (r.scale > 1 ? ", so its uncertainty is scaled by " + Fmt("%.2f", r.scale) : "") +
-                      ": these views do not fix it as well as their residuals suggest; record an "
-                      "intrinsics take for it or give known intrinsics");
+                      ": these views do not fix it as well as their residuals suggest; " + Remedy(held));
     }
     cv->cameras.push_back(std::move(r));
   }
