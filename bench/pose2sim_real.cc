@@ -145,7 +145,7 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
       writers[c].write(masks[c]);
     }
     const TrackFrameSummary s = tracker.Track(masks);
-    if (s.termination == "reinitialized") ++*reinit;
+    if (s.termination == TrackTermination::kReinitialized) ++*reinit;
     if (s.IsSolutionUsable()) ++*usable;
     for (size_t c = 0; c < cams.size(); ++c) (*iou)[c].push_back(s.iou[c]);
     (*joints)[f] = tracker.Joints();

@@ -37,11 +37,23 @@ void CaptureOptions::Check() const {
   sync.Check();
 }
 
+const char* TerminationName(CaptureTermination t) {
+  switch (t) {
+    case CaptureTermination::kNotRun: return "not run";
+    case CaptureTermination::kStartFailed: return "start failed";
+    case CaptureTermination::kFramesReached: return "frames reached";
+    case CaptureTermination::kInterrupted: return "interrupted";
+    case CaptureTermination::kCameraLostTakeEnded: return "camera lost (take ended)";
+    case CaptureTermination::kCameraLost: return "camera lost (others recorded to the end)";
+  }
+  return "?";
+}
+
 std::string CaptureSummary::BriefReport() const {
   std::ostringstream out;
   char line[512];
   std::snprintf(line, sizeof(line), "capture: %s, %.1f s, CPU %.1f s (%.0f%% of one core)%s\n",
-                termination.c_str(), wall_s, cpu_s, wall_s > 0 ? 100 * cpu_s / wall_s : 0.0,
+                TerminationName(termination), wall_s, cpu_s, wall_s > 0 ? 100 * cpu_s / wall_s : 0.0,
                 ok ? "" : " [NOT OK]");
   out << line;
   for (const CaptureCameraSummary& c : cameras) {
@@ -139,7 +151,7 @@ bool StartSources(const std::vector<FrameSource*>& sources, Recorder* recorder,
   for (FrameSource* source : sources) ok = ok && source->Prepare(&error);
   for (FrameSource* source : sources) ok = ok && source->Start(&error);
   if (ok) return true;
-  summary->termination = "start failed";
+  summary->termination = CaptureTermination::kStartFailed;
   summary->error = error;
   for (FrameSource* source : sources) source->Stop();
   if (recorder) recorder->Close(nullptr);
@@ -190,7 +202,7 @@ class CaptureRun {
           trigger_end_ns_.load() == INT64_MAX)
         trigger_end_ns_ = MonotonicNowNs() + int64_t{options_.end_grace_ms} * 1000000;
       if (interrupt && interrupt->load() && !stop_all_.load()) {
-        stop_reason_ = "interrupted";
+        interrupted_ = true;
         stop_all_ = true;
       }
       if (all_done) break;
@@ -215,7 +227,7 @@ class CaptureRun {
     const bool recorder_ok = recorder_ ? recorder_->Close(&close_error) : true;
     std::vector<RecorderCameraStats> rec;
     if (recorder_) rec = recorder_->stats();
-    summary->ok = recorder_ok && stop_reason_.empty();
+    summary->ok = recorder_ok && !interrupted_;
     for (int c = 0; c < n_; ++c) {
       const CaptureCameraSummary s = SummarizeCamera(*workers_[c], recorder_ ? &rec[c] : nullptr);
       if (s.stopped || s.span != workers_[c]->target) summary->ok = false;
@@ -386,12 +398,12 @@ class CaptureRun {
   }
 
   /// Why the run ended: "interrupted", a lost camera, or "frames reached".
-  std::string Termination() const {
-    if (!stop_reason_.empty()) return stop_reason_;
+  CaptureTermination Termination() const {
+    if (interrupted_) return CaptureTermination::kInterrupted;
     if (lost_camera_.load() >= 0)
-      return options_.stop_on_camera_loss ? "camera lost (take ended)"
-                                          : "camera lost (others recorded to the end)";
-    return "frames reached";
+      return options_.stop_on_camera_loss ? CaptureTermination::kCameraLostTakeEnded
+                                          : CaptureTermination::kCameraLost;
+    return CaptureTermination::kFramesReached;
   }
 
   const std::vector<FrameSource*>& sources_;
@@ -400,7 +412,7 @@ class CaptureRun {
   const int n_;
   std::vector<std::unique_ptr<Worker>> workers_;
   std::atomic<bool> stop_all_{false};
-  std::string stop_reason_;
+  bool interrupted_ = false;  // the caller's interrupt ended the take
   std::mutex sync_mutex_;  // guards sync_
   Synchronizer sync_;
   // Software trigger: the last trigger's time plus grace, after which missing frames are drops.

@@ -83,9 +83,23 @@ struct CaptureCameraSummary {
   std::string error;
 };
 
+/// How RunCapture ended.
+enum class CaptureTermination {
+  kNotRun,               ///< RunCapture has not run
+  kStartFailed,          ///< a source failed to prepare or start (see CaptureSummary::error)
+  kFramesReached,        ///< every camera reached its last frame
+  kInterrupted,          ///< the caller's interrupt flag ended the take
+  kCameraLostTakeEnded,  ///< a camera stopped and, with stop_on_camera_loss, ended the take
+  kCameraLost,           ///< a camera stopped; the others recorded to the end
+};
+
+/// A short stable name: "not run", "start failed", "frames reached", "interrupted",
+/// "camera lost (take ended)", "camera lost (others recorded to the end)".
+const char* TerminationName(CaptureTermination termination);
+
 struct CaptureSummary {
-  std::string termination = "not run";  ///< "frames reached", "interrupted", "camera lost", ...
-  bool ok = false;                      ///< every camera ran to the end and the recorder closed
+  CaptureTermination termination = CaptureTermination::kNotRun;
+  bool ok = false;  ///< every camera ran to the end and the recorder closed
   double wall_s = 0;
   double cpu_s = 0;  ///< this process's user + system CPU time during the run
   std::vector<CaptureCameraSummary> cameras;

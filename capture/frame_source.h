@@ -2,6 +2,7 @@
 /// The one interface every camera and recorded take is read through.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "capture/frame.h"
@@ -77,6 +78,36 @@ class FrameSource {
   }
   /// Counters since Start().
   virtual SourceStats stats() const = 0;
+};
+
+/// A source that wraps another and forwards every call to it: the base of sources that change
+/// only some of the calls (a looping replay, a camera made to fail in a test). `inner` must not
+/// be null.
+class ForwardingSource : public FrameSource {
+ public:
+  explicit ForwardingSource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
+
+  std::string name() const override { return inner_->name(); }
+  int width() const override { return inner_->width(); }
+  int height() const override { return inner_->height(); }
+  double fps() const override { return inner_->fps(); }
+  std::string pixel_format() const override { return inner_->pixel_format(); }
+  std::string clock() const override { return inner_->clock(); }
+  bool Prepare(std::string* error) override { return inner_->Prepare(error); }
+  bool Start(std::string* error) override { return inner_->Start(error); }
+  GrabStatus Grab(int timeout_ms, Frame* frame, std::string* error) override {
+    return inner_->Grab(timeout_ms, frame, error);
+  }
+  void Stop() override { inner_->Stop(); }
+  bool SoftwareTrigger(std::string* error) override { return inner_->SoftwareTrigger(error); }
+  SourceStats stats() const override { return inner_->stats(); }
+
+ protected:
+  FrameSource& inner() { return *inner_; }
+  const FrameSource& inner() const { return *inner_; }
+
+ private:
+  std::unique_ptr<FrameSource> inner_;
 };
 
 }  // namespace mvcap

@@ -169,6 +169,124 @@ bool ReadTakeJson(const std::string& json_path, Take* take, std::string* error) 
   return CheckTakeJsonValues(json_path, *take, error);
 }
 
+namespace {
+
+// Reads take.json into `take` and checks what the rest of ReadTake relies on: a frame count
+// and at least one camera, each named once.
+bool ReadListedCameras(const fs::path& json_path, Take* take, std::string* error) {
+  if (!ReadTakeJson(json_path.string(), take, error)) return false;
+  if (take->frame_count < 0) {
+    *error = json_path.string() + ": broken take.json (no frame_count)";
+    return false;
+  }
+  if (take->cameras.empty()) {
+    *error = json_path.string() + ": no cameras listed";
+    return false;
+  }
+  for (size_t i = 0; i < take->cameras.size(); ++i)
+    for (size_t k = 0; k < i; ++k)
+      if (take->cameras[i].name == take->cameras[k].name) {
+        *error = json_path.string() + ": camera '" + take->cameras[i].name + "' listed twice";
+        return false;
+      }
+  return true;
+}
+
+// A bare folder: one camera per video file, named by the file stem, in sorted order.
+bool ListBareFolderCameras(const std::string& dir, Take* take, std::string* error) {
+  std::vector<fs::path> videos;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && IsVideo(e.path())) videos.push_back(e.path());
+  std::sort(videos.begin(), videos.end());
+  if (videos.empty()) {
+    *error = dir + ": no take.json and no video files";
+    return false;
+  }
+  take->source = "import";
+  take->clock = "frame-index";
+  for (const fs::path& v : videos) {
+    TakeCamera cam;
+    cam.name = v.stem().string();
+    cam.video = v.filename().string();
+    take->cameras.push_back(cam);
+  }
+  return true;
+}
+
+// A camera listed in take.json: its video's size and frame count against the listing, and
+// its timestamps file (cut to the listed frame count; fewer is an error).
+bool CheckListedCamera(const std::string& dir, const std::string& video, int w, int h,
+                       int64_t frames, const ReadTakeOptions& options, TakeCamera* cam,
+                       std::string* error) {
+  if (w != cam->width || h != cam->height) {
+    *error = video + ": camera '" + cam->name + "': video is " + std::to_string(w) + "x" +
+             std::to_string(h) + " but take.json says " + std::to_string(cam->width) + "x" +
+             std::to_string(cam->height);
+    return false;
+  }
+  // A recording cut by kill -9 may hold up to a second more frames than its last take.json
+  // snapshot; those are read as absent (the take ends at `frames`). Fewer is a truncation.
+  if (options.verify_frames && frames < cam->frames) {
+    *error = video + ": camera '" + cam->name + "': video has " + std::to_string(frames) +
+             " frames but take.json says " + std::to_string(cam->frames) +
+             (frames < cam->frames ? " (truncated video?)" : "");
+    return false;
+  }
+  const fs::path ts = fs::path(dir) / "timestamps" / (cam->name + ".csv");
+  if (!ReadTimestampsCsv(ts.string(), cam->name, &cam->timestamps_ns, error)) return false;
+  if (static_cast<int64_t>(cam->timestamps_ns.size()) > cam->frames)
+    cam->timestamps_ns.resize(static_cast<size_t>(cam->frames));
+  if (static_cast<int64_t>(cam->timestamps_ns.size()) != cam->frames) {
+    *error = ts.string() + ": camera '" + cam->name + "': " +
+             std::to_string(cam->timestamps_ns.size()) + " timestamps for " +
+             std::to_string(cam->frames) + " frames";
+    return false;
+  }
+  return true;
+}
+
+// A camera of a bare folder: size, rate (30 fps when the video has none) and frame count from
+// its video, timestamps at the nominal rate.
+void DescribeFromVideo(int w, int h, double fps, int64_t frames, TakeCamera* cam) {
+  cam->width = w;
+  cam->height = h;
+  cam->fps = fps > 0 ? fps : 30.0;
+  cam->frames = frames;
+  for (int64_t f = 0; f < frames; ++f)
+    cam->timestamps_ns.push_back(static_cast<int64_t>(f * 1e9 / cam->fps));
+}
+
+// Every frame index of a listed take is either on disk or counted as dropped, unless the
+// camera stopped during the take (then it may have fewer).
+bool CheckFramesAccounted(const fs::path& json_path, const Take& take, std::string* error) {
+  for (const TakeCamera& cam : take.cameras) {
+    const int64_t accounted = cam.frames + cam.dropped;
+    if (accounted > take.frame_count || (accounted < take.frame_count && !cam.stopped)) {
+      *error = json_path.string() + ": camera '" + cam.name + "' has " +
+               std::to_string(cam.frames) + " frames + " + std::to_string(cam.dropped) +
+               " dropped but the take has " + std::to_string(take.frame_count) +
+               " (mismatched frame counts)";
+      return false;
+    }
+  }
+  return true;
+}
+
+// The videos of a bare folder must have one frame count, which becomes the take's.
+bool CheckEqualFrameCounts(const std::string& dir, Take* take, std::string* error) {
+  for (const TakeCamera& cam : take->cameras)
+    if (cam.frames != take->cameras[0].frames) {
+      *error = dir + ": camera '" + cam.name + "' has " + std::to_string(cam.frames) +
+               " frames but '" + take->cameras[0].name + "' has " +
+               std::to_string(take->cameras[0].frames) + " (mismatched frame counts)";
+      return false;
+    }
+  take->frame_count = take->cameras[0].frames;
+  return true;
+}
+
+}  // namespace
+
 bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take,
               std::string* error) {
   *take = Take();
@@ -179,44 +297,10 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
   }
   const fs::path json_path = fs::path(dir) / "take.json";
   const bool has_json = fs::exists(json_path);
-  if (has_json) {
-    if (!ReadTakeJson(json_path.string(), take, error)) return false;
-    take->dir = dir;
-    if (take->frame_count < 0) {
-      *error = json_path.string() + ": broken take.json (no frame_count)";
-      return false;
-    }
-    if (take->cameras.empty()) {
-      *error = json_path.string() + ": no cameras listed";
-      return false;
-    }
-    for (size_t i = 0; i < take->cameras.size(); ++i)
-      for (size_t k = 0; k < i; ++k)
-        if (take->cameras[i].name == take->cameras[k].name) {
-          *error = json_path.string() + ": camera '" + take->cameras[i].name + "' listed twice";
-          return false;
-        }
-  } else {
-    // A bare folder: one video per camera, names from the file stems, sorted.
-    std::vector<fs::path> videos;
-    for (const auto& e : fs::directory_iterator(dir))
-      if (e.is_regular_file() && IsVideo(e.path())) videos.push_back(e.path());
-    std::sort(videos.begin(), videos.end());
-    if (videos.empty()) {
-      *error = dir + ": no take.json and no video files";
-      return false;
-    }
-    take->source = "import";
-    take->clock = "frame-index";
-    for (const fs::path& v : videos) {
-      TakeCamera cam;
-      cam.name = v.stem().string();
-      cam.video = v.filename().string();
-      take->cameras.push_back(cam);
-    }
-  }
-
-  int64_t common_frames = -1;
+  if (has_json ? !ReadListedCameras(json_path, take, error)
+               : !ListBareFolderCameras(dir, take, error))
+    return false;
+  take->dir = dir;
   for (TakeCamera& cam : take->cameras) {
     const std::string video = (fs::path(dir) / cam.video).string();
     int w = 0, h = 0;
@@ -225,75 +309,20 @@ bool ReadTake(const std::string& dir, const ReadTakeOptions& options, Take* take
     if (!ProbeVideo(video, cam.name, options.verify_frames || !has_json, &w, &h, &fps, &frames,
                     error))
       return false;
-    if (has_json) {
-      if (w != cam.width || h != cam.height) {
-        *error = video + ": camera '" + cam.name + "': video is " + std::to_string(w) + "x" +
-                 std::to_string(h) + " but take.json says " + std::to_string(cam.width) + "x" +
-                 std::to_string(cam.height);
-        return false;
-      }
-      // A recording cut by kill -9 may hold up to a second more frames than its last take.json
-      // snapshot; those are read as absent (the take ends at `frames`). Fewer is a truncation.
-      if (options.verify_frames && frames < cam.frames) {
-        *error = video + ": camera '" + cam.name + "': video has " + std::to_string(frames) +
-                 " frames but take.json says " + std::to_string(cam.frames) +
-                 (frames < cam.frames ? " (truncated video?)" : "");
-        return false;
-      }
-      const fs::path ts = fs::path(dir) / "timestamps" / (cam.name + ".csv");
-      if (!ReadTimestampsCsv(ts.string(), cam.name, &cam.timestamps_ns, error)) return false;
-      if (static_cast<int64_t>(cam.timestamps_ns.size()) > cam.frames)
-        cam.timestamps_ns.resize(static_cast<size_t>(cam.frames));
-      if (static_cast<int64_t>(cam.timestamps_ns.size()) != cam.frames) {
-        *error = ts.string() + ": camera '" + cam.name + "': " +
-                 std::to_string(cam.timestamps_ns.size()) + " timestamps for " +
-                 std::to_string(cam.frames) + " frames";
-        return false;
-      }
-    } else {
-      cam.width = w;
-      cam.height = h;
-      cam.fps = fps > 0 ? fps : 30.0;
-      cam.frames = frames;
-      for (int64_t f = 0; f < frames; ++f)
-        cam.timestamps_ns.push_back(static_cast<int64_t>(f * 1e9 / cam.fps));
-    }
+    if (!has_json)
+      DescribeFromVideo(w, h, fps, frames, &cam);
+    else if (!CheckListedCamera(dir, video, w, h, frames, options, &cam, error))
+      return false;
     const fs::path bg = fs::path(dir) / "background" / (cam.name + ".png");
     if (fs::exists(bg)) cam.background = (fs::path("background") / (cam.name + ".png")).string();
-    if (common_frames < 0) common_frames = cam.frames;
-    common_frames = std::min(common_frames, cam.frames);
   }
-  if (!has_json) {
-    bool found = false;
-    if (!ReadCaliscopeTimestamps((fs::path(dir) / "timestamps.csv").string(), &take->cameras, &found,
-                                 &take->timestamps_layout, error))
-      return false;
-    if (found) take->clock = "host-monotonic";
-  }
-  if (has_json) {
-    // Every frame index of the take is either on disk or counted as dropped, unless the camera
-    // stopped during the take (then it may have fewer).
-    for (const TakeCamera& cam : take->cameras) {
-      const int64_t accounted = cam.frames + cam.dropped;
-      if (accounted > take->frame_count || (accounted < take->frame_count && !cam.stopped)) {
-        *error = json_path.string() + ": camera '" + cam.name + "' has " +
-                 std::to_string(cam.frames) + " frames + " + std::to_string(cam.dropped) +
-                 " dropped but the take has " + std::to_string(take->frame_count) +
-                 " (mismatched frame counts)";
-        return false;
-      }
-    }
-  } else {
-    for (const TakeCamera& cam : take->cameras)
-      if (cam.frames != take->cameras[0].frames) {
-        *error = dir + ": camera '" + cam.name + "' has " + std::to_string(cam.frames) +
-                 " frames but '" + take->cameras[0].name + "' has " +
-                 std::to_string(take->cameras[0].frames) + " (mismatched frame counts)";
-        return false;
-      }
-    take->frame_count = common_frames;
-  }
-  return true;
+  if (has_json) return CheckFramesAccounted(json_path, *take, error);
+  bool found = false;
+  if (!ReadCaliscopeTimestamps((fs::path(dir) / "timestamps.csv").string(), &take->cameras, &found,
+                               &take->timestamps_layout, error))
+    return false;
+  if (found) take->clock = "host-monotonic";
+  return CheckEqualFrameCounts(dir, take, error);
 }
 
 bool WriteTakeMetadata(const Take& take, std::string* error) {

@@ -29,7 +29,7 @@ nlohmann::json TakeJson(const std::string& name, const std::string& dir, const C
     cams.push_back({{"name", c.name}, {"written", c.written}, {"dropped", c.dropped},
                     {"dropped_source", c.dropped_source}, {"dropped_queue", c.dropped_queue},
                     {"dropped_writer", c.dropped_writer}, {"achieved_fps", c.achieved_fps}});
-  return {{"name", name}, {"dir", dir}, {"ok", s.ok}, {"termination", s.termination},
+  return {{"name", name}, {"dir", dir}, {"ok", s.ok}, {"termination", TerminationName(s.termination)},
           {"error", s.error}, {"wall_s", s.wall_s}, {"cameras", cams}};
 }
 
@@ -149,7 +149,7 @@ void LiveSession::RunOnce() {
   if (recorder) {
     std::string error;
     recorder->Close(&error);
-    spdlog::info("console: take {}: {}", dir, summary.termination);
+    spdlog::info("console: take {}: {}", dir, TerminationName(summary.termination));
     std::lock_guard<std::mutex> lock(mutex_);
     last_take_ = TakeJson(name, dir, summary);
     if (!error.empty()) last_take_["error"] = error;

@@ -7,7 +7,7 @@
 namespace mvcap {
 
 LiveSource::LiveSource(std::unique_ptr<FrameSource> inner, bool loop)
-    : inner_(std::move(inner)), loop_(loop) {}
+    : ForwardingSource(std::move(inner)), loop_(loop) {}
 
 bool LiveSource::Start(std::string* error) {
   before_loops_ = SourceStats();
@@ -15,34 +15,34 @@ bool LiveSource::Start(std::string* error) {
   time_offset_ns_ = 0;
   loop_first_ts_ns_ = -1;
   loop_last_id_ = -1;
-  return inner_->Start(error);
+  return inner().Start(error);
 }
 
 bool LiveSource::Restart(std::string* error) {
-  const SourceStats s = inner_->stats();
+  const SourceStats s = inner().stats();
   before_loops_.delivered += s.delivered;
   before_loops_.dropped += s.dropped;
   before_loops_.incomplete += s.incomplete;
   before_loops_.underruns += s.underruns;
-  const double period_ns = inner_->fps() > 0 ? 1e9 / inner_->fps() : 40e6;
+  const double period_ns = inner().fps() > 0 ? 1e9 / inner().fps() : 40e6;
   id_offset_ += loop_last_id_ + 1;
   time_offset_ns_ += loop_last_ts_ns_ - loop_first_ts_ns_ + static_cast<int64_t>(period_ns);
   loop_first_ts_ns_ = -1;
   loop_last_id_ = -1;
-  inner_->Stop();
-  return inner_->Start(error);
+  inner().Stop();
+  return inner().Start(error);
 }
 
 GrabStatus LiveSource::Grab(int timeout_ms, Frame* frame, std::string* error) {
-  GrabStatus status = inner_->Grab(timeout_ms, frame, error);
+  GrabStatus status = inner().Grab(timeout_ms, frame, error);
   if (status == GrabStatus::kEnded && loop_ && loop_last_id_ >= 0) {
     if (!Restart(error)) return GrabStatus::kFailed;
     // Keep the recorded pace across the seam: the first frame of the next loop comes one
     // nominal period after the last one of this loop.
-    const int64_t period_ns = static_cast<int64_t>(inner_->fps() > 0 ? 1e9 / inner_->fps() : 40e6);
+    const int64_t period_ns = static_cast<int64_t>(inner().fps() > 0 ? 1e9 / inner().fps() : 40e6);
     const int64_t wait_ns = last_host_ns_ + period_ns - MonotonicNowNs();
     if (wait_ns > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
-    status = inner_->Grab(timeout_ms, frame, error);
+    status = inner().Grab(timeout_ms, frame, error);
   }
   if (status != GrabStatus::kOk) return status;
   if (loop_first_ts_ns_ < 0) loop_first_ts_ns_ = frame->timestamp_ns;
@@ -58,7 +58,7 @@ GrabStatus LiveSource::Grab(int timeout_ms, Frame* frame, std::string* error) {
 }
 
 SourceStats LiveSource::stats() const {
-  SourceStats s = inner_->stats();
+  SourceStats s = inner().stats();
   s.delivered += before_loops_.delivered;
   s.dropped += before_loops_.dropped;
   s.incomplete += before_loops_.incomplete;

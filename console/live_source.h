@@ -11,22 +11,14 @@
 
 namespace mvcap {
 
-class LiveSource : public FrameSource {
+class LiveSource : public ForwardingSource {
  public:
   /// `loop`: when `inner` ends, restart it and continue the frame ids and timestamps (the gap
   /// between loops is one nominal frame period) instead of ending.
   LiveSource(std::unique_ptr<FrameSource> inner, bool loop);
 
-  std::string name() const override { return inner_->name(); }
-  int width() const override { return inner_->width(); }
-  int height() const override { return inner_->height(); }
-  double fps() const override { return inner_->fps(); }
-  std::string pixel_format() const override { return inner_->pixel_format(); }
-  std::string clock() const override { return inner_->clock(); }
   bool Start(std::string* error) override;
   GrabStatus Grab(int timeout_ms, Frame* frame, std::string* error) override;
-  void Stop() override { inner_->Stop(); }
-  bool SoftwareTrigger(std::string* error) override { return inner_->SoftwareTrigger(error); }
   /// Counters since Start(), summed over loops.
   SourceStats stats() const override;
 
@@ -34,7 +26,6 @@ class LiveSource : public FrameSource {
   Frame Latest() const;
 
  private:
-  std::unique_ptr<FrameSource> inner_;
   bool loop_;
   mutable std::mutex latest_mutex_;
   Frame latest_;

@@ -1,8 +1,11 @@
 #pragma once
-/// A strided parallel loop over a few independent items (the cameras of a rig): no pool, no
-/// queue, the caller's thread among the workers.
+/// Parallel loops over a few independent items (the cameras of a rig): a strided one with its
+/// own threads (no pool, no queue, the caller's thread among the workers), and one on OpenCV's
+/// thread pool for loops run many times per frame, where starting threads would cost more than
+/// the work.
 
 #include <algorithm>
+#include <opencv2/core/utility.hpp>
 #include <thread>
 #include <vector>
 
@@ -22,6 +25,21 @@ void ParallelForStrided(int n, int threads, const Fn& fn) {
     });
   for (int i = 0; i < n; i += stride) fn(i);
   for (std::thread& th : pool) th.join();
+}
+
+/// Calls fn(i) for every i in [0, n) on OpenCV's thread pool (cv::parallel_for_ with one
+/// stripe per item), or in order on the caller's thread when threads <= 1 or n <= 1. As with
+/// ParallelForStrided, each call must write only its own outputs, so the result does not depend
+/// on the thread count.
+template <typename Fn>
+void ParallelForPooled(int n, int threads, const Fn& fn) {
+  if (threads <= 1 || n <= 1) {
+    for (int i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) fn(i);
+  }, n);
 }
 
 }  // namespace mvcap

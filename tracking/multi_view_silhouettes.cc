@@ -3,17 +3,9 @@
 #include <opencv2/core.hpp>
 #include <stdexcept>
 
+#include "core/parallel_for.h"
+
 namespace mvcap {
-namespace {
-
-template <typename Fn>
-void ForCameras(int n, const Fn& fn) {
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) fn(i);
-  }, n);
-}
-
-}  // namespace
 
 MultiViewSilhouettes::MultiViewSilhouettes(const std::vector<BackgroundModel>& backgrounds,
                                            const std::vector<Camera>& cameras,
@@ -43,19 +35,19 @@ void MultiViewSilhouettes::Extract(const std::vector<cv::Mat>& frames, std::vect
   std::vector<int> ok(n, 0);
   std::vector<SilhouetteStats> st(n);
   if (!floor_) {
-    ForCameras(n, [&](int c) {
+    ParallelForPooled(n, n, [&](int c) {
       if (!frames[c].empty()) ok[c] = extractors_[c]->Extract(frames[c], &(*masks)[c], &st[c]);
     });
     if (floor) floor->assign(n, FloorShadowStats());
   } else {
-    ForCameras(n, [&](int c) {
+    ParallelForPooled(n, n, [&](int c) {
       if (frames[c].empty())
         classes_[c].labels.release();
       else
         extractors_[c]->ClassifyPixels(frames[c], &classes_[c]);
     });
     floor_->Apply(&classes_, floor);
-    ForCameras(n, [&](int c) {
+    ParallelForPooled(n, n, [&](int c) {
       if (!frames[c].empty())
         ok[c] = extractors_[c]->Segment(frames[c], classes_[c], &(*masks)[c], &st[c]);
     });

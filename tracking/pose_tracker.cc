@@ -14,6 +14,8 @@
 #include <stdexcept>
 
 #include "calibration/distortion.h"
+#include "core/clock.h"
+#include "core/parallel_for.h"
 #include "render/rasterizer.h"
 #include "tracking/interpenetration.h"
 #include "tracking/nearest_point_grid.h"
@@ -23,10 +25,7 @@
 namespace mvcap {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
+using Clock = SteadyClock;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -123,17 +122,6 @@ inline void Huber(double s, double delta, double* weight, double* cost) {
   }
 }
 
-template <typename Fn>
-void ParallelFor(int n, int threads, const Fn& fn) {
-  if (threads <= 1 || n <= 1) {
-    for (int i = 0; i < n; ++i) fn(i);
-    return;
-  }
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) fn(i);
-  }, n);
-}
-
 struct CameraState {
   Camera full, fit;
   FastCamera fast;
@@ -190,10 +178,22 @@ double TrackFrameSummary::MeanIoU() const {
   return n ? sum / n : kNaN;
 }
 
+const char* TerminationName(TrackTermination t) {
+  switch (t) {
+    case TrackTermination::kNotRun: return "not run";
+    case TrackTermination::kTracked: return "tracked";
+    case TrackTermination::kInitialized: return "initialized";
+    case TrackTermination::kReinitialized: return "reinitialized";
+    case TrackTermination::kRecovered: return "recovered";
+    case TrackTermination::kNoSilhouettes: return "no silhouettes";
+  }
+  return "?";
+}
+
 std::string TrackFrameSummary::BriefReport() const {
   std::ostringstream os;
   os.precision(4);
-  os << "Pose fit: " << termination << ", " << iterations << " iterations, cost " << initial_cost
+  os << "Pose fit: " << TerminationName(termination) << ", " << iterations << " iterations, cost " << initial_cost
      << " -> " << final_cost << ", mean IoU " << MeanIoU() << " (";
   for (size_t i = 0; i < iou.size(); ++i) os << (i ? " " : "") << iou[i];
   os << ")";
@@ -407,7 +407,7 @@ struct PoseTracker::Impl {
     std::vector<Eigen::Vector3d> pts;
     std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>> dpts;
     SkinModelPoints(jac, &pts, &dpts);
-    ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
+    ParallelForPooled(static_cast<int>(cams.size()), options.threads, [&](int c) {
       CameraState& cs = cams[c];
       cs.cost = 0;
       if (jac) {
@@ -525,7 +525,7 @@ struct PoseTracker::Impl {
     const int P = static_cast<int>(model_points.size()), nc = static_cast<int>(cams.size());
     std::vector<int> cover_row(nc);
     for (int c = 0, row = nc * P; c < nc; ++c) cover_row[c] = row, row += 2 * static_cast<int>(cams[c].contour.size());
-    ParallelFor(nc, options.threads, [&](int c) {
+    ParallelForPooled(nc, options.threads, [&](int c) {
       RowSink sink{values, J, c * P, cover_row[c]};
       CameraResiduals(cams[c], pts, dpts, jac, A, &sink);
     });
@@ -586,7 +586,7 @@ struct PoseTracker::Impl {
     const int nv = body.num_vertices();
     Eigen::MatrixX3d V(nv, 3);
     for (int i = 0; i < nv; ++i) V.row(i) = SkinVertex(i).transpose();
-    ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
+    ParallelForPooled(static_cast<int>(cams.size()), options.threads, [&](int c) {
       CameraState& cs = cams[c];
       cs.arm_silhouette = {0, 0};
       cs.arm_uncovered = {0, 0};
@@ -708,7 +708,7 @@ struct PoseTracker::Impl {
     level_scale = static_cast<double>(options.fit_downsample) / ds;
     const int contour_points =
         static_cast<int>(std::lround(options.contour_points * level_scale));
-    ParallelFor(static_cast<int>(cams.size()), options.threads, [&](int c) {
+    ParallelForPooled(static_cast<int>(cams.size()), options.threads, [&](int c) {
       CameraState& cs = cams[c];
       cs.fit = Downsampled(cs.full, ds);
       cs.fast = FastCamera(cs.fit);
@@ -915,7 +915,8 @@ struct PoseTracker::Impl {
     summary->recovery = best_name;
     if (best_name == "tracked") return;
     summary->iou = best_iou;
-    summary->termination = best_name == "visual hull" ? "reinitialized" : "recovered";
+    summary->termination = best_name == "visual hull" ? TrackTermination::kReinitialized
+                                                   : TrackTermination::kRecovered;
   }
 
   // The arms' joint chains, their DoFs and the sign of the swing that lowers each arm.
@@ -1229,14 +1230,14 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
   summary.silhouette_seconds = Seconds(t0, t1);
   summary.iou.assign(m.cams.size(), kNaN);
   if (nvalid == 0) {
-    summary.termination = "no silhouettes";
+    summary.termination = TrackTermination::kNoSilhouettes;
     return summary;
   }
   const Eigen::VectorXd theta_before = m.theta;
   bool refined = false;  // the cameras are at full resolution (PrepareLevel(masks, 1))
   if (!m.initialized) {
     summary.iterations = m.Initialize(&summary.initial_cost, &summary.final_cost);
-    summary.termination = "initialized";
+    summary.termination = TrackTermination::kInitialized;
     m.initialized = true;
     m.have_prev = false;
   } else {
@@ -1262,21 +1263,21 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
     }
     summary.initial_cost = c0;
     summary.final_cost = c2;
-    summary.termination = "tracked";
+    summary.termination = TrackTermination::kTracked;
   }
   const auto t2 = Clock::now();
   summary.fit_seconds = Seconds(t1, t2);
   auto measure = [&](std::vector<double>* iou) {
     const Eigen::MatrixX3d V = Vertices();
     iou->assign(m.cams.size(), kNaN);
-    ParallelFor(static_cast<int>(m.cams.size()), m.options.threads, [&](int c) {
+    ParallelForPooled(static_cast<int>(m.cams.size()), m.options.threads, [&](int c) {
       if (m.cams[c].valid) (*iou)[c] = SilhouetteIoU(m.cams[c].full, V, m.body.mesh.F, masks[c]);
     });
   };
   if (m.options.measure_iou) {
     measure(&summary.iou);
     const int need = std::min(m.options.failure_cameras, nvalid);
-    if (m.Failures(summary.iou) >= need && summary.termination == "tracked") {
+    if (m.Failures(summary.iou) >= need && summary.termination == TrackTermination::kTracked) {
       const auto tr0 = Clock::now();
       m.Recover(masks, theta_before, refined, need, measure, &summary);
       summary.recovery_seconds = Seconds(tr0, Clock::now());
@@ -1285,7 +1286,7 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
   }
   summary.iou_seconds = Seconds(t2, Clock::now());
   // Velocity for the next prediction: none across an (re-)initialization.
-  m.theta_prev = summary.termination == "tracked" ? theta_before : m.theta;
+  m.theta_prev = summary.termination == TrackTermination::kTracked ? theta_before : m.theta;
   m.have_prev = true;
   return summary;
 }

@@ -97,11 +97,23 @@ struct TrackerOptions {
   void Check() const;
 };
 
+/// How PoseTracker::Track ended on one frame.
+enum class TrackTermination {
+  kNotRun,         ///< Track has not run
+  kTracked,        ///< fitted from the prediction
+  kInitialized,    ///< the first frame: fitted from the visual hull
+  kReinitialized,  ///< a failure fixed by a new start from the visual hull
+  kRecovered,      ///< a failure fixed by another start (see TrackFrameSummary::recovery)
+  kNoSilhouettes,  ///< no camera had a usable silhouette; the pose is unchanged
+};
+
+/// The stable name report.json's "state" uses: "not run", "tracked", "initialized",
+/// "reinitialized", "recovered", "no silhouettes".
+const char* TerminationName(TrackTermination termination);
+
 /// What happened in one frame.
 struct TrackFrameSummary {
-  /// "not run", "tracked", "initialized", "reinitialized" (from the visual hull), "recovered"
-  /// (a failure fixed by another start: `recovery`), "no silhouettes"
-  std::string termination = "not run";
+  TrackTermination termination = TrackTermination::kNotRun;
   /// After a failure: the start kept ("tracked" when none was better, "previous pose",
   /// "swap arms", "swap legs", "swap arms and legs", "visual hull"); empty otherwise.
   std::string recovery;
@@ -116,7 +128,10 @@ struct TrackFrameSummary {
   /// Mean of the finite IoUs (NaN if none).
   double MeanIoU() const;
   /// False when no camera could be used.
-  bool IsSolutionUsable() const { return termination != "not run" && termination != "no silhouettes"; }
+  bool IsSolutionUsable() const {
+    return termination != TrackTermination::kNotRun &&
+           termination != TrackTermination::kNoSilhouettes;
+  }
   std::string BriefReport() const;
 };
 

@@ -172,21 +172,179 @@ void ShapeAdaptOptions::Check() const {
   tracker.Check();
 }
 
+const char* TerminationName(ShapeAdaptTermination t) {
+  switch (t) {
+    case ShapeAdaptTermination::kNotRun: return "not run";
+    case ShapeAdaptTermination::kConverged: return "converged";
+    case ShapeAdaptTermination::kEvaluationLimit: return "evaluation limit";
+  }
+  return "?";
+}
+
 std::string ShapeAdaptSummary::BriefReport() const {
   char buf[256];
   std::snprintf(buf, sizeof(buf), "shape %s: %d frames, %d evaluations, IoU %.4f -> %.4f, %.1f s; ",
-                termination.c_str(), frames, evaluations, initial_iou, final_iou, seconds);
+                TerminationName(termination), frames, evaluations, initial_iou, final_iou, seconds);
   return buf + shape.BriefReport();
 }
+
+namespace {
+
+// The silhouettes the search compares against: cameras and masks at 1/downsample, and the
+// number of (frame, camera) pairs with a non-empty silhouette.
+struct SmallSilhouettes {
+  std::vector<Camera> cameras;
+  std::vector<std::vector<cv::Mat>> masks;  // [frame][camera]; empty where skipped
+  int used = 0;
+};
+
+// Checks the masks and poses against the cameras and the pose space and downsamples the
+// masks; false with `error` (no prefix) naming the frame or camera on a mismatch.
+bool DownsampleSilhouettes(const std::vector<Camera>& cameras,
+                           const std::vector<std::vector<cv::Mat>>& masks,
+                           const std::vector<Eigen::VectorXd>& poses, const PoseSpace& space,
+                           int downsample, SmallSilhouettes* out, std::string* error) {
+  const int nf = static_cast<int>(masks.size()), nc = static_cast<int>(cameras.size());
+  for (const Camera& c : cameras) out->cameras.push_back(Downsampled(c, downsample));
+  out->masks.assign(nf, std::vector<cv::Mat>(nc));
+  for (int f = 0; f < nf; ++f) {
+    if (static_cast<int>(masks[f].size()) != nc) {
+      *error = "frame " + std::to_string(f) + " has " + std::to_string(masks[f].size()) +
+               " masks for " + std::to_string(nc) + " cameras";
+      return false;
+    }
+    if (poses[f].size() != space.num_dofs()) {
+      *error = "frame " + std::to_string(f) + ": pose has the wrong number of parameters";
+      return false;
+    }
+    for (int c = 0; c < nc; ++c) {
+      const cv::Mat& m = masks[f][c];
+      if (m.empty() || cv::countNonZero(m) == 0) continue;
+      if (m.type() != CV_8U || m.cols != cameras[c].image_width ||
+          m.rows != cameras[c].image_height) {
+        *error = "frame " + std::to_string(f) + ", " + cameras[c].name +
+                 ": mask size or type differs from the camera";
+        return false;
+      }
+      const Camera& small = out->cameras[c];
+      out->masks[f][c] = DownsampledMask(m, downsample, small.image_width, small.image_height);
+      ++out->used;
+    }
+  }
+  return true;
+}
+
+// Mean IoU of a shaped body over every used (frame, camera) pair, the poses fixed; counts its
+// evaluations.
+class ShapeObjective {
+ public:
+  ShapeObjective(const SkinnedMesh& body, const PoseSpace& space, const SmallSilhouettes& small,
+                 const std::vector<Eigen::VectorXd>* poses, int threads)
+      : body_(body), space_(space), small_(small), poses_(poses), threads_(threads) {}
+
+  double operator()(const ShapeParams& shape) {
+    const SkinnedMesh shaped = ApplyShape(body_, shape);
+    const int nf = static_cast<int>(small_.masks.size());
+    const int nc = static_cast<int>(small_.cameras.size());
+    std::vector<double> per_cam(nc, 0.0);
+    std::vector<Eigen::MatrixX3d> V(nf);
+    for (int f = 0; f < nf; ++f) V[f] = SkinVertices(shaped, space_.ToPose((*poses_)[f]));
+    auto work = [&](int c) {
+      cv::Mat model;
+      for (int f = 0; f < nf; ++f) {
+        if (small_.masks[f][c].empty()) continue;
+        RasterizeSilhouette(small_.cameras[c], V[f], shaped.mesh.F, RasterOptions(), &model);
+        per_cam[c] += MaskIoU(model > 0, small_.masks[f][c]);
+      }
+    };
+    ParallelForStrided(nc, threads_, work);
+    double s = 0;
+    for (double v : per_cam) s += v;
+    ++evaluations_;
+    return s / small_.used;
+  }
+
+  int evaluations() const { return evaluations_; }
+
+ private:
+  const SkinnedMesh& body_;
+  const PoseSpace& space_;
+  const SmallSilhouettes& small_;
+  const std::vector<Eigen::VectorXd>* poses_;
+  int threads_;
+  int evaluations_ = 0;
+};
+
+// The shape the poses are re-fitted with: the last search's change extrapolated by
+// `refit_overshoot`, within [min_scale, max_scale].
+ShapeParams OvershotShape(const ShapeParams& shape, const ShapeParams& round_start,
+                          const ShapeAdaptOptions& options) {
+  ShapeParams refit_shape = shape;
+  for (int g = 0; g < kNumShapeGroups; ++g) {
+    const double v = GetShapeGroup(g, shape), v0 = GetShapeGroup(g, round_start);
+    SetShapeGroup(g,
+                  std::clamp(v + options.refit_overshoot * (v - v0), options.min_scale,
+                             options.max_scale),
+                  &refit_shape);
+  }
+  return refit_shape;
+}
+
+// Re-fits every frame's pose with `shaped`, each from its previous pose; frames without a
+// usable solution keep theirs.
+void RefitPoses(const SkinnedMesh& shaped, const std::vector<Camera>& cameras,
+                const std::vector<std::vector<cv::Mat>>& masks, const TrackerOptions& tracker_options,
+                std::vector<Eigen::VectorXd>* poses) {
+  TrackerOptions to = tracker_options;
+  to.measure_iou = false;
+  PoseTracker tracker(shaped, cameras, to);
+  for (size_t f = 0; f < masks.size(); ++f) {
+    tracker.SetPose((*poses)[f]);
+    const TrackFrameSummary s = tracker.Track(masks[f]);
+    if (s.IsSolutionUsable()) (*poses)[f] = tracker.params();
+  }
+}
+
+// Coordinate search from `*shape` (IoU `*best`): each group up or down by the step, the first
+// improvement kept, the step halved from `first_step` to min_step when no group improves.
+// Returns true when the objective reached `evaluation_limit` evaluations first.
+bool CoordinateSearch(ShapeObjective& objective, double first_step, int evaluation_limit,
+                      const ShapeAdaptOptions& options, ShapeParams* shape, double* best) {
+  bool hit_limit = false;
+  for (double step = first_step; step >= options.min_step && !hit_limit; step /= 2) {
+    bool improved = true;
+    while (improved && !hit_limit) {
+      improved = false;
+      for (int g = 0; g < kNumShapeGroups && !hit_limit; ++g) {
+        const double v = GetShapeGroup(g, *shape);
+        for (double dir : {+1.0, -1.0}) {
+          const double w = std::clamp(v + dir * step, options.min_scale, options.max_scale);
+          if (w == v) continue;
+          ShapeParams trial = *shape;
+          SetShapeGroup(g, w, &trial);
+          const double iou = objective(trial);
+          if (iou > *best + 1e-6) {
+            *best = iou;
+            *shape = trial;
+            improved = true;
+            break;
+          }
+        }
+        if (objective.evaluations() >= evaluation_limit) hit_limit = true;
+      }
+    }
+  }
+  return hit_limit;
+}
+
+}  // namespace
 
 bool AdaptShape(const SkinnedMesh& body, const std::vector<Camera>& cameras,
                 const std::vector<std::vector<cv::Mat>>& masks, std::vector<Eigen::VectorXd>* poses,
                 const ShapeAdaptOptions& options, ShapeAdaptSummary* summary, std::string* error) {
   options.Check();
   const auto t0 = std::chrono::steady_clock::now();
-  ShapeAdaptSummary sum;
   const int nf = static_cast<int>(masks.size());
-  const int nc = static_cast<int>(cameras.size());
   auto fail = [&](const std::string& what) {
     if (error) *error = "AdaptShape: " + what;
     return false;
@@ -195,52 +353,14 @@ bool AdaptShape(const SkinnedMesh& body, const std::vector<Camera>& cameras,
   if (static_cast<int>(poses->size()) != nf)
     return fail(std::to_string(poses->size()) + " poses for " + std::to_string(nf) + " frames");
   const PoseSpace space = PoseSpace::Standard(body.skeleton);
-  // Downsampled cameras and masks; (frame, camera) pairs with a non-empty silhouette.
-  const int n = options.downsample;
-  std::vector<Camera> small_cams;
-  for (const Camera& c : cameras) small_cams.push_back(Downsampled(c, n));
-  std::vector<std::vector<cv::Mat>> small(nf, std::vector<cv::Mat>(nc));
-  int used = 0;
-  for (int f = 0; f < nf; ++f) {
-    if (static_cast<int>(masks[f].size()) != nc)
-      return fail("frame " + std::to_string(f) + " has " + std::to_string(masks[f].size()) +
-                  " masks for " + std::to_string(nc) + " cameras");
-    if ((*poses)[f].size() != space.num_dofs())
-      return fail("frame " + std::to_string(f) + ": pose has the wrong number of parameters");
-    for (int c = 0; c < nc; ++c) {
-      const cv::Mat& m = masks[f][c];
-      if (m.empty() || cv::countNonZero(m) == 0) continue;
-      if (m.type() != CV_8U || m.cols != cameras[c].image_width ||
-          m.rows != cameras[c].image_height)
-        return fail("frame " + std::to_string(f) + ", " + cameras[c].name +
-                    ": mask size or type differs from the camera");
-      small[f][c] = DownsampledMask(m, n, small_cams[c].image_width, small_cams[c].image_height);
-      ++used;
-    }
-  }
-  if (used == 0) return fail("no usable silhouette in any frame");
+  SmallSilhouettes small;
+  std::string why;
+  if (!DownsampleSilhouettes(cameras, masks, *poses, space, options.downsample, &small, &why))
+    return fail(why);
+  if (small.used == 0) return fail("no usable silhouette in any frame");
 
-  // Mean IoU of a shaped body over every used (frame, camera) pair, the poses fixed.
-  auto mean_iou = [&](const ShapeParams& shape) {
-    const SkinnedMesh shaped = ApplyShape(body, shape);
-    std::vector<double> per_cam(nc, 0.0);
-    std::vector<Eigen::MatrixX3d> V(nf);
-    for (int f = 0; f < nf; ++f) V[f] = SkinVertices(shaped, space.ToPose((*poses)[f]));
-    auto work = [&](int c) {
-      cv::Mat model;
-      for (int f = 0; f < nf; ++f) {
-        if (small[f][c].empty()) continue;
-        RasterizeSilhouette(small_cams[c], V[f], shaped.mesh.F, RasterOptions(), &model);
-        per_cam[c] += MaskIoU(model > 0, small[f][c]);
-      }
-    };
-    ParallelForStrided(nc, options.threads, work);
-    double s = 0;
-    for (double v : per_cam) s += v;
-    ++sum.evaluations;
-    return s / used;
-  };
-
+  ShapeObjective mean_iou(body, space, small, poses, options.threads);
+  ShapeAdaptSummary sum;
   ShapeParams shape;
   sum.initial_iou = mean_iou(shape);
   double best = sum.initial_iou;
@@ -252,56 +372,19 @@ bool AdaptShape(const SkinnedMesh& body, const std::vector<Camera>& cameras,
   double best_overall = best;
   for (int round = 0; round <= options.refit_rounds; ++round) {
     if (round > 0) {
-      // Re-fit the poses with the adapted body, each frame from its previous pose.
-      TrackerOptions to = options.tracker;
-      to.measure_iou = false;
       // The poses fitted with the template compensate for its shape (pointed feet reach for
       // longer legs), and a search with them fixed undoes only part of the shape difference;
-      // the poses are therefore re-fitted with the last change extrapolated by
-      // `refit_overshoot` (0 = the adapted shape itself).
-      ShapeParams refit_shape = shape;
-      for (int g = 0; g < kNumShapeGroups; ++g) {
-        const double v = GetShapeGroup(g, shape), v0 = GetShapeGroup(g, round_start);
-        SetShapeGroup(g,
-                      std::clamp(v + options.refit_overshoot * (v - v0), options.min_scale,
-                                 options.max_scale),
-                      &refit_shape);
-      }
-      PoseTracker tracker(ApplyShape(body, refit_shape), cameras, to);
-      for (int f = 0; f < nf; ++f) {
-        tracker.SetPose((*poses)[f]);
-        const TrackFrameSummary s = tracker.Track(masks[f]);
-        if (s.IsSolutionUsable()) (*poses)[f] = tracker.params();
-      }
+      // the poses are therefore re-fitted with the last change extrapolated.
+      RefitPoses(ApplyShape(body, OvershotShape(shape, round_start, options)), cameras, masks,
+                 options.tracker, poses);
       best = mean_iou(shape);
     }
     round_start = shape;
-    const int limit = sum.evaluations + options.max_evaluations;
     // Later rounds start from the last shape: a smaller first step suffices.
     const double first_step = round == 0 ? options.initial_step : options.initial_step / 4;
-    for (double step = first_step; step >= options.min_step && !hit_limit; step /= 2) {
-      bool improved = true;
-      while (improved && !hit_limit) {
-        improved = false;
-        for (int g = 0; g < kNumShapeGroups && !hit_limit; ++g) {
-          const double v = GetShapeGroup(g, shape);
-          for (double dir : {+1.0, -1.0}) {
-            const double w = std::clamp(v + dir * step, options.min_scale, options.max_scale);
-            if (w == v) continue;
-            ShapeParams trial = shape;
-            SetShapeGroup(g, w, &trial);
-            const double iou = mean_iou(trial);
-            if (iou > best + 1e-6) {
-              best = iou;
-              shape = trial;
-              improved = true;
-              break;
-            }
-          }
-          if (sum.evaluations >= limit) hit_limit = true;
-        }
-      }
-    }
+    // After the evaluation limit the remaining rounds still re-fit the poses, without a search.
+    const int limit = mean_iou.evaluations() + options.max_evaluations;
+    if (!hit_limit) hit_limit = CoordinateSearch(mean_iou, first_step, limit, options, &shape, &best);
     if (best > best_overall) {
       best_overall = best;
       best_shape = shape;
@@ -309,9 +392,11 @@ bool AdaptShape(const SkinnedMesh& body, const std::vector<Camera>& cameras,
     }
   }
   *poses = best_poses;
-  sum.termination = hit_limit ? "evaluation limit" : "converged";
+  sum.termination =
+      hit_limit ? ShapeAdaptTermination::kEvaluationLimit : ShapeAdaptTermination::kConverged;
   sum.shape = best_shape;
   sum.frames = nf;
+  sum.evaluations = mean_iou.evaluations();
   sum.final_iou = best_overall;
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (summary) *summary = sum;

@@ -91,8 +91,17 @@ struct ShapeAdaptOptions {
   void Check() const;
 };
 
+enum class ShapeAdaptTermination {
+  kNotRun,           ///< AdaptShape has not run (or failed)
+  kConverged,        ///< the coordinate search reached min_step without improving
+  kEvaluationLimit,  ///< max_evaluations was reached first
+};
+
+/// "not run", "converged", "evaluation limit".
+const char* TerminationName(ShapeAdaptTermination termination);
+
 struct ShapeAdaptSummary {
-  std::string termination = "not run";  ///< "not run", "converged", "evaluation limit"
+  ShapeAdaptTermination termination = ShapeAdaptTermination::kNotRun;
   ShapeParams shape;
   int frames = 0, evaluations = 0;
   /// Mean IoU over the used (frame, camera) pairs at 1/downsample, with the template and the

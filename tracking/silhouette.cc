@@ -69,6 +69,29 @@ Scratch& GetScratch() {
   return scratch;
 }
 
+// The region of a label image (CV_8U) near the performer: the bounding box of the 8x8 blocks
+// that are mostly kForeground (noise specks are not), grown by half its size for limbs the
+// colour test missed (arms stretched out span about the body height), clipped to the image.
+// Empty when no block is mostly foreground. `fg` and `blocks` are work images.
+cv::Rect PerformerRegion(const cv::Mat& raw, cv::Mat* fg, cv::Mat* blocks) {
+  const int rows = raw.rows, cols = raw.cols;
+  cv::compare(raw, PixelClasses::kForeground, *fg, cv::CMP_EQ);
+  cv::resize(*fg, *blocks, cv::Size(std::max(1, cols / 8), std::max(1, rows / 8)), 0, 0,
+             cv::INTER_AREA);
+  cv::threshold(*blocks, *blocks, 127, 255, cv::THRESH_BINARY);
+  const cv::Rect b = cv::boundingRect(*blocks);
+  if (b.area() <= 0) return cv::Rect();
+  const double sx = static_cast<double>(cols) / blocks->cols;
+  const double sy = static_cast<double>(rows) / blocks->rows;
+  const int m = static_cast<int>(0.5 * std::max(b.width * sx, b.height * sy)) + 8;
+  return cv::Rect(static_cast<int>(b.x * sx) - m, static_cast<int>(b.y * sy) - m,
+                  static_cast<int>(b.width * sx) + 2 * m, static_cast<int>(b.height * sy) + 2 * m) &
+         cv::Rect(0, 0, cols, rows);
+}
+
+// Label of a tinted-shadow candidate between the colour test and the texture test.
+constexpr uint8_t kTintedCandidate = 64;
+
 cv::Mat Disk(int radius) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
 }
@@ -186,19 +209,11 @@ void SilhouetteExtractor::ClassifyPixels(const cv::Mat& frame, PixelClasses* cla
   }
 }
 
-void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv::Mat* ratio,
-                                       cv::Mat* chroma, SilhouetteStats* stats,
-                                       cv::Rect* region) const {
-  if (frame_in.type() != CV_8UC3 || frame_in.size() != background_.size())
-    throw std::invalid_argument("SilhouetteExtractor: frame must be CV_8UC3 of the background's size");
-  const cv::Mat frame = Prefilter(frame_in);
+double SilhouetteExtractor::ChromaAndRatio(const cv::Mat& frame, cv::Mat* chroma,
+                                           cv::Mat* ratio) const {
   const int rows = frame.rows, cols = frame.cols;
-  // Pass 1: chroma distance d and brightness ratio a per pixel; histogram of d for the noise.
-  Scratch& sc = GetScratch();
-  sc.d.create(rows, cols, CV_32F);
-  sc.a.create(rows, cols, CV_32F);
-  cv::Mat& d_img = sc.d;
-  cv::Mat& a_img = sc.a;
+  chroma->create(rows, cols, CV_32F);
+  ratio->create(rows, cols, CV_32F);
   constexpr int kBins = 512;
   constexpr float kBinWidth = 0.125f;
   std::vector<int> hist(kBins + 1, 0);
@@ -207,8 +222,8 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
     const uchar* I = frame.ptr<uchar>(r);
     const float* B = background_.ptr<float>(r);
     const float* inv = inv_norm2_.ptr<float>(r);
-    float* d = d_img.ptr<float>(r);
-    float* a = a_img.ptr<float>(r);
+    float* d = chroma->ptr<float>(r);
+    float* a = ratio->ptr<float>(r);
     for (int c = 0; c < cols; ++c) {
       const float i0 = I[3 * c], i1 = I[3 * c + 1], i2 = I[3 * c + 2];
       const float b0 = B[3 * c], b1 = B[3 * c + 1], b2 = B[3 * c + 2];
@@ -229,22 +244,22 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
     cum += hist[median_bin];
     if (2 * cum >= hist_count) break;
   }
-  const double sigma = std::max(options_.min_noise_sigma,
-                                (median_bin + 0.5) * kBinWidth / kRayleighMedian);
+  return std::max(options_.min_noise_sigma, (median_bin + 0.5) * kBinWidth / kRayleighMedian);
+}
+
+void SilhouetteExtractor::LabelByColour(const cv::Mat& chroma, const cv::Mat& ratio,
+                                        double sigma, cv::Mat* raw) const {
+  const int rows = chroma.rows, cols = chroma.cols;
   const float thr = static_cast<float>(options_.k_sigma * sigma);
   const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
   const float thr_dark = static_cast<float>(options_.shadow_chroma_factor) * thr;
-  // Pass 2: classify by colour alone; shadow candidates are marked 128 for the texture test,
-  // tinted-shadow candidates 64.
   const bool tint_on = options_.shadow_max_tint > 0 && options_.shadow_texture_radius_px > 0;
   const float max_tint2 = static_cast<float>(options_.shadow_max_tint * options_.shadow_max_tint);
-  const float plate_texture_thr =
-      static_cast<float>(options_.shadow_plate_texture_factor * sigma * sigma);
+  const float plate_texture_thr = PlateTextureThreshold(sigma);
   raw->create(rows, cols, CV_8U);
-  int fg_count = 0, shadow_count = 0;
   for (int r = 0; r < rows; ++r) {
-    const float* d = d_img.ptr<float>(r);
-    const float* a = a_img.ptr<float>(r);
+    const float* d = chroma.ptr<float>(r);
+    const float* a = ratio.ptr<float>(r);
     const float* inv = inv_norm2_.ptr<float>(r);
     const float* tex = plate_var_.ptr<float>(r);
     uchar* out = raw->ptr<uchar>(r);
@@ -257,148 +272,158 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
         // A tinted shadow: darker, a moderate relative colour change, a textured background.
         const bool tinted = fg && tint_on && a[c] >= shadow_min && a[c] < 1.0f - brightness_thr &&
                             d[c] * d[c] * inv[c] < max_tint2 && tex[c] > plate_texture_thr;
-        v = tinted ? 64 : fg ? 255 : a[c] < 1.0f - brightness_thr ? 128 : 0;
+        v = tinted ? kTintedCandidate : fg ? PixelClasses::kForeground
+                                           : a[c] < 1.0f - brightness_thr ? PixelClasses::kShadow : 0;
       } else {
-        v = d[c] > thr ? 255 : 0;
+        v = d[c] > thr ? PixelClasses::kForeground : 0;
       }
       out[c] = v;
     }
   }
-  // Pass 3: texture test of the shadow candidates. A cast shadow multiplies the background by
-  // a smooth factor, so the luminance ratio q = Y / Y_background is smooth in a shadow; over a
-  // foreground that copies the background's chroma it carries the background's texture.
-  // The test measures the local variance of q's high-pass against the ratio noise
-  // (sigma / Y_background)^2. Pixels already foreground are left out of the filters, so the
-  // performer's own pixels do not make their neighbours fail the test.
+}
+
+float SilhouetteExtractor::PlateTextureThreshold(double sigma) const {
+  return static_cast<float>(options_.shadow_plate_texture_factor * sigma * sigma);
+}
+
+void SilhouetteExtractor::RatioHighPass(const cv::Mat& frame, const cv::Rect& roi,
+                                        const cv::Mat& raw, cv::Mat* weight,
+                                        cv::Mat* energy) const {
+  Scratch& sc = GetScratch();
   const int tr = options_.shadow_texture_radius_px;
-  // Only near the performer: the bounding box of the 8x8 blocks that are mostly foreground
-  // (noise specks are not), grown by half its size for limbs the colour test missed (arms
-  // stretched out span about the body height).
-  cv::Rect roi;
-  if (tr > 0) {
-    cv::compare(*raw, 255, sc.fg, cv::CMP_EQ);
-    cv::resize(sc.fg, sc.blocks, cv::Size(std::max(1, cols / 8), std::max(1, rows / 8)), 0, 0,
-               cv::INTER_AREA);
-    cv::threshold(sc.blocks, sc.blocks, 127, 255, cv::THRESH_BINARY);
-    const cv::Rect b = cv::boundingRect(sc.blocks);
-    if (b.area() > 0) {
-      const double sx = static_cast<double>(cols) / sc.blocks.cols;
-      const double sy = static_cast<double>(rows) / sc.blocks.rows;
-      const int m = static_cast<int>(0.5 * std::max(b.width * sx, b.height * sy)) + 8;
-      roi = cv::Rect(static_cast<int>(b.x * sx) - m, static_cast<int>(b.y * sy) - m,
-                     static_cast<int>(b.width * sx) + 2 * m, static_cast<int>(b.height * sy) + 2 * m) &
-            cv::Rect(0, 0, cols, rows);
+  const cv::Mat rawv = raw(roi), framev = frame(roi), invv = inv_norm2_(roi);
+  const int rr = roi.height, cc = roi.width;
+  weight->create(rr, cc, CV_32F);
+  sc.q.create(rr, cc, CV_32F);
+  cv::Mat &w = *weight, &q = sc.q;
+  const cv::Mat inv_lumav = inv_luma_(roi);
+  for (int r = 0; r < rr; ++r) {
+    const uchar* out = rawv.ptr<uchar>(r);
+    const uchar* I = framev.ptr<uchar>(r);
+    const float *iyb = inv_lumav.ptr<float>(r), *inv = invv.ptr<float>(r);
+    float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r);
+    for (int c = 0; c < cc; ++c) {
+      const float use = out[c] != PixelClasses::kForeground && inv[c] > 0 ? 1.0f : 0.0f;
+      const float yi = 0.114f * I[3 * c] + 0.587f * I[3 * c + 1] + 0.299f * I[3 * c + 2];
+      pw[c] = use;
+      pq[c] = use * yi * iyb[c];
     }
   }
-  if (tr > 0 && roi.area() > 0) {
-    cv::Mat rawv = (*raw)(roi);
-    const cv::Mat framev = frame(roi),
-                  invv = inv_norm2_(roi), av = a_img(roi);
-    const int rr = roi.height, cc = roi.width;
-    sc.w.create(rr, cc, CV_32F);
-    sc.q.create(rr, cc, CV_32F);
-    cv::Mat &w = sc.w, &q = sc.q;
-    const cv::Mat inv_lumav = inv_luma_(roi), luma2v = luma2_(roi);
-    for (int r = 0; r < rr; ++r) {
-      const uchar* out = rawv.ptr<uchar>(r);
-      const uchar* I = framev.ptr<uchar>(r);
-      const float *iyb = inv_lumav.ptr<float>(r), *inv = invv.ptr<float>(r);
-      float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r);
-      for (int c = 0; c < cc; ++c) {
-        const float use = out[c] != 255 && inv[c] > 0 ? 1.0f : 0.0f;
-        const float yi = 0.114f * I[3 * c] + 0.587f * I[3 * c + 1] + 0.299f * I[3 * c + 2];
-        pw[c] = use;
-        pq[c] = use * yi * iyb[c];
-      }
-    }
-    // Two smoothings of the ratio: a Gaussian over the candidate pixels (normalized
-    // convolution: foreground pixels left out), and the 5x5 median of the ratio with the
-    // foreground filled by that Gaussian. A texture survives both high-passes; a shadow's hard
-    // edge survives only the Gaussian's (a median keeps steps and monotone ramps), so the
-    // residual is the smaller of the two.
-    cv::Mat &ws = sc.ws, &qs = sc.qs;
-    const double smooth_sigma = 0.5 * (2 * tr + 1) / 2.0;
-    cv::GaussianBlur(w, ws, cv::Size(0, 0), smooth_sigma);
-    cv::GaussianBlur(q, qs, cv::Size(0, 0), smooth_sigma);  // q is already multiplied by w
-    for (int r = 0; r < rr; ++r) {
-      const float* pw = w.ptr<float>(r);
-      const float* pws = ws.ptr<float>(r);
-      float* pqs = qs.ptr<float>(r);
-      float* pq = q.ptr<float>(r);
-      for (int c = 0; c < cc; ++c) {
-        const float smooth = pws[c] > 1e-3f ? pqs[c] / std::max(pws[c], 1e-3f) : 1.0f;
-        pqs[c] = smooth;
-        pq[c] = pw[c] > 0 ? pq[c] : smooth;
-      }
-    }
-    cv::medianBlur(q, sc.qm, 5);
-    sc.h.create(rr, cc, CV_32F);
-    cv::Mat& h = sc.h;
-    for (int r = 0; r < rr; ++r) {
-      const float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r), *pqs = qs.ptr<float>(r),
-                  *pqm = sc.qm.ptr<float>(r);
-      float* ph = h.ptr<float>(r);
-      for (int c = 0; c < cc; ++c) {
-        const float eg = pq[c] - pqs[c], em = pq[c] - pqm[c];
-        ph[c] = pw[c] * std::min(eg * eg, em * em);
-      }
-    }
-    const cv::Size win(2 * tr + 1, 2 * tr + 1);
-    cv::Mat &sh = sc.sh, &sw = sc.sw;
-    cv::boxFilter(h, sh, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
-    cv::boxFilter(w, sw, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
-    const float factor = static_cast<float>(options_.shadow_texture_factor * sigma * sigma);
-    const float min_count = 0.5f * win.area();
-    // Over a textured background the normalized cross-correlation of frame and background
-    // luminance in the window decides: a shadow keeps the texture (NCC near 1), a performer
-    // does not (near 0).
-    FrameBackgroundNcc(framev, luma_(roi), win, &sc.ncc);
-    const cv::Mat tex = plate_var_(roi);
-    const float ncc_min = static_cast<float>(options_.shadow_ncc_min);
-    const float ncc_covered = static_cast<float>(options_.shadow_ncc_covered);
-    for (int r = 0; r < rr; ++r) {
-      uchar* out = rawv.ptr<uchar>(r);
-      const float *n = sw.ptr<float>(r), *v = sh.ptr<float>(r), *yb2 = luma2v.ptr<float>(r);
-      const float *a = av.ptr<float>(r), *ncc = sc.ncc.ptr<float>(r), *pv = tex.ptr<float>(r);
-      for (int c = 0; c < cc; ++c) {
-        // Candidates: every pixel darker than the background that passed the colour test
-        // (skin a little darker than the floor is not beyond the noise in brightness), and
-        // the tinted-shadow candidates.
-        const bool cand = out[c] == 128 || out[c] == 64 || (out[c] == 0 && a[c] < 1.0f);
-        if (!cand) continue;
-        // The background's texture shows through, darkened: evidence of a shadow that
-        // overrules the ratio test (and the chroma shift of a tinted candidate).
-        const bool textured = ncc_min < 1 && pv[c] > plate_texture_thr;
-        const bool keeps_texture = textured && ncc[c] >= ncc_min;
-        // The background's texture is gone: something covers it.
-        if (textured && ncc[c] < ncc_covered) {
-          out[c] = 255;
-          continue;
-        }
-        if (out[c] == 64) {
-          out[c] = keeps_texture ? 128 : 255;
-          continue;
-        }
-        // Variance of the ratio's high-pass in grey levels of the background's luminance.
-        const bool texture = n[c] >= min_count && v[c] * yb2[c] > factor * n[c];
-        if (texture && !keeps_texture) out[c] = 255;
-      }
+  // Two smoothings of the ratio: a Gaussian over the candidate pixels (normalized
+  // convolution: foreground pixels left out), and the 5x5 median of the ratio with the
+  // foreground filled by that Gaussian. A texture survives both high-passes; a shadow's hard
+  // edge survives only the Gaussian's (a median keeps steps and monotone ramps), so the
+  // residual is the smaller of the two.
+  cv::Mat &ws = sc.ws, &qs = sc.qs;
+  const double smooth_sigma = 0.5 * (2 * tr + 1) / 2.0;
+  cv::GaussianBlur(w, ws, cv::Size(0, 0), smooth_sigma);
+  cv::GaussianBlur(q, qs, cv::Size(0, 0), smooth_sigma);  // q is already multiplied by w
+  for (int r = 0; r < rr; ++r) {
+    const float* pw = w.ptr<float>(r);
+    const float* pws = ws.ptr<float>(r);
+    float* pqs = qs.ptr<float>(r);
+    float* pq = q.ptr<float>(r);
+    for (int c = 0; c < cc; ++c) {
+      const float smooth = pws[c] > 1e-3f ? pqs[c] / std::max(pws[c], 1e-3f) : 1.0f;
+      pqs[c] = smooth;
+      pq[c] = pw[c] > 0 ? pq[c] : smooth;
     }
   }
+  cv::medianBlur(q, sc.qm, 5);
+  energy->create(rr, cc, CV_32F);
+  for (int r = 0; r < rr; ++r) {
+    const float *pw = w.ptr<float>(r), *pq = q.ptr<float>(r), *pqs = qs.ptr<float>(r),
+                *pqm = sc.qm.ptr<float>(r);
+    float* ph = energy->ptr<float>(r);
+    for (int c = 0; c < cc; ++c) {
+      const float eg = pq[c] - pqs[c], em = pq[c] - pqm[c];
+      ph[c] = pw[c] * std::min(eg * eg, em * em);
+    }
+  }
+}
+
+void SilhouetteExtractor::RejectTexturedShadows(const cv::Mat& frame, const cv::Mat& ratio,
+                                                double sigma, const cv::Rect& roi,
+                                                cv::Mat* raw) const {
+  Scratch& sc = GetScratch();
+  const int tr = options_.shadow_texture_radius_px;
+  RatioHighPass(frame, roi, *raw, &sc.w, &sc.h);
+  const cv::Size win(2 * tr + 1, 2 * tr + 1);
+  cv::Mat &sh = sc.sh, &sw = sc.sw;
+  cv::boxFilter(sc.h, sh, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+  cv::boxFilter(sc.w, sw, CV_32F, win, cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+  const float factor = static_cast<float>(options_.shadow_texture_factor * sigma * sigma);
+  const float min_count = 0.5f * win.area();
+  // Over a textured background the normalized cross-correlation of frame and background
+  // luminance in the window decides: a shadow keeps the texture (NCC near 1), a performer
+  // does not (near 0).
+  FrameBackgroundNcc(frame(roi), luma_(roi), win, &sc.ncc);
+  cv::Mat rawv = (*raw)(roi);
+  const cv::Mat av = ratio(roi), tex = plate_var_(roi), luma2v = luma2_(roi);
+  const float plate_texture_thr = PlateTextureThreshold(sigma);
+  const float ncc_min = static_cast<float>(options_.shadow_ncc_min);
+  const float ncc_covered = static_cast<float>(options_.shadow_ncc_covered);
+  for (int r = 0; r < roi.height; ++r) {
+    uchar* out = rawv.ptr<uchar>(r);
+    const float *n = sw.ptr<float>(r), *v = sh.ptr<float>(r), *yb2 = luma2v.ptr<float>(r);
+    const float *a = av.ptr<float>(r), *ncc = sc.ncc.ptr<float>(r), *pv = tex.ptr<float>(r);
+    for (int c = 0; c < roi.width; ++c) {
+      // Candidates: every pixel darker than the background that passed the colour test
+      // (skin a little darker than the floor is not beyond the noise in brightness), and
+      // the tinted-shadow candidates.
+      const bool cand = out[c] == PixelClasses::kShadow || out[c] == kTintedCandidate ||
+                        (out[c] == 0 && a[c] < 1.0f);
+      if (!cand) continue;
+      // The background's texture shows through, darkened: evidence of a shadow that
+      // overrules the ratio test (and the chroma shift of a tinted candidate).
+      const bool textured = ncc_min < 1 && pv[c] > plate_texture_thr;
+      const bool keeps_texture = textured && ncc[c] >= ncc_min;
+      // The background's texture is gone: something covers it.
+      if (textured && ncc[c] < ncc_covered) {
+        out[c] = PixelClasses::kForeground;
+        continue;
+      }
+      if (out[c] == kTintedCandidate) {
+        out[c] = keeps_texture ? PixelClasses::kShadow : PixelClasses::kForeground;
+        continue;
+      }
+      // Variance of the ratio's high-pass in grey levels of the background's luminance.
+      const bool texture = n[c] >= min_count && v[c] * yb2[c] > factor * n[c];
+      if (texture && !keeps_texture) out[c] = PixelClasses::kForeground;
+    }
+  }
+}
+
+void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv::Mat* ratio,
+                                       cv::Mat* chroma, SilhouetteStats* stats,
+                                       cv::Rect* region) const {
+  if (frame_in.type() != CV_8UC3 || frame_in.size() != background_.size())
+    throw std::invalid_argument("SilhouetteExtractor: frame must be CV_8UC3 of the background's size");
+  const cv::Mat frame = Prefilter(frame_in);
+  const int rows = frame.rows, cols = frame.cols;
+  Scratch& sc = GetScratch();
+  const double sigma = ChromaAndRatio(frame, &sc.d, &sc.a);
+  LabelByColour(sc.d, sc.a, sigma, raw);
+  // The texture test of the shadow candidates. A cast shadow multiplies the background by a
+  // smooth factor, so the luminance ratio q = Y / Y_background is smooth in a shadow; over a
+  // foreground that copies the background's chroma it carries the background's texture.
+  // Only near the performer, and pixels already foreground are left out of its filters, so
+  // the performer's own pixels do not make their neighbours fail the test.
+  const bool texture_test = options_.shadow_texture_radius_px > 0;
+  const cv::Rect roi = texture_test ? PerformerRegion(*raw, &sc.fg, &sc.blocks) : cv::Rect();
+  if (texture_test && roi.area() > 0) RejectTexturedShadows(frame, sc.a, sigma, roi, raw);
   // Tinted shadows the texture test did not reject are shadows.
-  raw->setTo(PixelClasses::kShadow, *raw == 64);
-  cv::compare(*raw, PixelClasses::kShadow, sc.fg, cv::CMP_EQ);
-  shadow_count = cv::countNonZero(sc.fg);
-  cv::compare(*raw, PixelClasses::kForeground, sc.fg, cv::CMP_EQ);
-  fg_count = cv::countNonZero(sc.fg);
-  *ratio = a_img;
-  *chroma = d_img;
-  if (region) *region = tr > 0 ? roi : cv::Rect(0, 0, cols, rows);
+  raw->setTo(PixelClasses::kShadow, *raw == kTintedCandidate);
+  *ratio = sc.a;
+  *chroma = sc.d;
+  if (region) *region = texture_test ? roi : cv::Rect(0, 0, cols, rows);
   if (stats) {
+    cv::compare(*raw, PixelClasses::kShadow, sc.fg, cv::CMP_EQ);
+    stats->shadow_px = cv::countNonZero(sc.fg);
+    cv::compare(*raw, PixelClasses::kForeground, sc.fg, cv::CMP_EQ);
+    stats->raw_foreground_px = cv::countNonZero(sc.fg);
     stats->noise_sigma = sigma;
-    stats->chroma_threshold = thr;
-    stats->raw_foreground_px = fg_count;
-    stats->shadow_px = shadow_count;
+    stats->chroma_threshold = static_cast<float>(options_.k_sigma * sigma);
   }
 }
 

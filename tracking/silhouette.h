@@ -223,6 +223,25 @@ class SilhouetteExtractor {
   // whole frame when that test is off).
   void ClassifyImpl(const cv::Mat& frame, cv::Mat* raw, cv::Mat* ratio, cv::Mat* chroma,
                     SilhouetteStats* stats, cv::Rect* region = nullptr) const;
+  // Chroma distance (grey levels) and brightness ratio against the background of every pixel
+  // of `frame` (CV_8UC3) into `chroma` and `ratio` (CV_32F); returns the chroma noise sigma
+  // (grey levels) from the median of the distances on every second row and column.
+  double ChromaAndRatio(const cv::Mat& frame, cv::Mat* chroma, cv::Mat* ratio) const;
+  // Labels by colour alone into `raw` (CV_8U): kForeground, kShadow for a pixel darker than
+  // the background beyond the noise, 64 for a tinted-shadow candidate, 0 for background.
+  void LabelByColour(const cv::Mat& chroma, const cv::Mat& ratio, double sigma,
+                     cv::Mat* raw) const;
+  // The background-texture level above which a plate pixel counts as textured (grey levels^2).
+  float PlateTextureThreshold(double sigma) const;
+  // Inside `roi`: the weight (1 for a pixel not yet foreground, CV_32F) and the energy of the
+  // luminance ratio's high-pass (the smaller of the Gaussian's and the median's residual^2).
+  void RatioHighPass(const cv::Mat& frame, const cv::Rect& roi, const cv::Mat& raw,
+                     cv::Mat* weight, cv::Mat* energy) const;
+  // The texture test inside `roi`: shadow and tinted candidates whose window carries texture
+  // the background does not explain, or covers the background's texture, become foreground;
+  // tinted candidates that keep the background's texture become kShadow.
+  void RejectTexturedShadows(const cv::Mat& frame, const cv::Mat& ratio, double sigma,
+                             const cv::Rect& roi, cv::Mat* raw) const;
   // Morphology, components and refinement of the binary foreground in this thread's scratch
   // `raw` image.
   bool SegmentForeground(const cv::Mat& frame, const cv::Mat& ratio, cv::Mat* mask,

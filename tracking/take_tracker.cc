@@ -57,12 +57,6 @@ bool OpenWriter(cv::VideoWriter* w, const std::string& path, double fps, cv::Siz
   return w->open(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, size, colour);
 }
 
-template <typename Fn>
-void ForCameras(int n, const Fn& fn) {
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) fn(i);
-  }, n);
-}
 
 }  // namespace
 
@@ -484,8 +478,9 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames,
   for (size_t k = 0; k < frames.size(); ++k) {
     const double confidence = frames[k].Confidence();
     if (std::isfinite(confidence)) median.Add(confidence);
-    const std::string& term = frames[k].summary.termination;
-    suspect[k] = suspect[k] || term == "reinitialized" || term == "recovered" ||
+    const TrackTermination term = frames[k].summary.termination;
+    suspect[k] = suspect[k] || term == TrackTermination::kReinitialized ||
+                 term == TrackTermination::kRecovered ||
                  !(confidence >= median.Median() - drop);
     if (frames[k].summary.hidden_arms.empty()) continue;
     for (int b = static_cast<int>(k) - 1; b >= 0 && b >= static_cast<int>(k) - lookback; --b) {
@@ -608,17 +603,17 @@ TrackReport MakeReport(const TrackContext& ctx, const std::vector<TrackedFrame>&
     for (size_t i = 0; i < tf.held_iou.size(); ++i)
       report.iou[ctx.sel.fit_take.size() + i].push_back(tf.held_iou[i]);
     report.confidence.push_back(tf.Confidence());
-    report.states.push_back(tf.backward ? "backward" : tf.summary.termination);
-    reinit += tf.summary.termination == "reinitialized";
-    recovered += tf.summary.termination == "recovered";
+    report.states.push_back(tf.backward ? "backward" : TerminationName(tf.summary.termination));
+    reinit += tf.summary.termination == TrackTermination::kReinitialized;
+    recovered += tf.summary.termination == TrackTermination::kRecovered;
     backward += tf.backward;
     arm_refits += static_cast<int>(tf.summary.hidden_arms.size());
     const std::string at = "frame " + std::to_string(tf.frame) + ": ";
     for (const std::string& note : tf.summary.skipped) report.notes.push_back(at + note);
     for (const std::string& arm : tf.summary.hidden_arms)
       report.notes.push_back(at + arm + " refitted from canonical starts (its place uncovered)");
-    if (tf.summary.termination != "tracked")
-      report.notes.push_back(at + tf.summary.termination +
+    if (tf.summary.termination != TrackTermination::kTracked)
+      report.notes.push_back(at + TerminationName(tf.summary.termination) +
                              (tf.summary.recovery.empty() ? "" : " (" + tf.summary.recovery + ")"));
   }
   report.extra["reinitializations"] = reinit;

@@ -235,7 +235,7 @@ TEST(CaptureSession, RecordsFakeCamerasWithEveryFrameAccounted) {
   options.frames = 50;  // 2 s at 25 fps
   const CaptureSummary summary = RunCapture(Raw(sources), recorder.get(), options, {}, nullptr);
   std::cout << summary.BriefReport();
-  EXPECT_EQ(summary.termination, "frames reached");
+  EXPECT_EQ(summary.termination, CaptureTermination::kFramesReached);
   for (const auto& c : summary.cameras) {
     EXPECT_EQ(c.span, 50) << c.name;
     EXPECT_FALSE(c.stopped) << c.name << ": " << c.error;
@@ -319,7 +319,9 @@ TEST(CaptureSession, KilledCameraIsNamedAndOthersKeepRecording) {
   killer.join();
   std::cout << summary.BriefReport();
   EXPECT_FALSE(summary.ok);
-  EXPECT_NE(summary.termination.find("camera lost"), std::string::npos) << summary.termination;
+  EXPECT_TRUE(summary.termination == CaptureTermination::kCameraLost ||
+              summary.termination == CaptureTermination::kCameraLostTakeEnded)
+      << TerminationName(summary.termination);
   EXPECT_TRUE(summary.cameras[1].stopped);
   EXPECT_NE(summary.cameras[1].error.find("FAKE3"), std::string::npos) << summary.cameras[1].error;
   EXPECT_FALSE(summary.cameras[0].stopped);
@@ -351,7 +353,7 @@ TEST(CaptureSession, StopsCleanlyOnCameraLossWhenAsked) {
   const CaptureSummary summary = RunCapture(Raw(sources), recorder.get(), options, {}, nullptr);
   killer.join();
   std::cout << summary.BriefReport();
-  EXPECT_EQ(summary.termination, "camera lost (take ended)");
+  EXPECT_EQ(summary.termination, CaptureTermination::kCameraLostTakeEnded);
   EXPECT_TRUE(summary.cameras[0].stopped);
   EXPECT_LT(summary.cameras[1].span, 250);
   ExpectConsistentTake(dir.path(), summary);

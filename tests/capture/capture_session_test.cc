@@ -36,31 +36,21 @@ void MakeTake(const std::string& dir, int cameras, int frames) {
 }
 
 // A source that delivers `fail_after` frames of a take and then reports the camera gone.
-class FailingSource : public FrameSource {
+class FailingSource : public ForwardingSource {
  public:
   FailingSource(std::unique_ptr<FrameSource> inner, int fail_after)
-      : inner_(std::move(inner)), fail_after_(fail_after) {}
-  std::string name() const override { return inner_->name(); }
-  int width() const override { return inner_->width(); }
-  int height() const override { return inner_->height(); }
-  double fps() const override { return inner_->fps(); }
-  std::string pixel_format() const override { return inner_->pixel_format(); }
-  std::string clock() const override { return inner_->clock(); }
-  bool Start(std::string* error) override { return inner_->Start(error); }
+      : ForwardingSource(std::move(inner)), fail_after_(fail_after) {}
   GrabStatus Grab(int timeout_ms, Frame* frame, std::string* error) override {
     if (delivered_ >= fail_after_) {
       *error = name() + ": unplugged";
       return GrabStatus::kFailed;
     }
-    const GrabStatus s = inner_->Grab(timeout_ms, frame, error);
+    const GrabStatus s = ForwardingSource::Grab(timeout_ms, frame, error);
     if (s == GrabStatus::kOk) ++delivered_;
     return s;
   }
-  void Stop() override { inner_->Stop(); }
-  SourceStats stats() const override { return inner_->stats(); }
 
  private:
-  std::unique_ptr<FrameSource> inner_;
   int fail_after_;
   int delivered_ = 0;
 };
@@ -141,7 +131,7 @@ TEST(RunCapture, FailedCameraIsNamedAndOthersRecordToTheEnd) {
   options.frames = 30;
   const CaptureSummary summary = RunCapture(raw, recorder.get(), options, {}, nullptr);
   EXPECT_FALSE(summary.ok);
-  EXPECT_EQ(summary.termination, "camera lost (others recorded to the end)");
+  EXPECT_EQ(summary.termination, CaptureTermination::kCameraLost);
   EXPECT_NE(summary.error.find("cam01: unplugged"), std::string::npos) << summary.error;
   EXPECT_EQ(summary.cameras[0].written, 30);
   EXPECT_EQ(summary.cameras[1].written, 12);

@@ -29,7 +29,7 @@ TEST(PoseTracker, InitializesFromTheVisualHull) {
   const Eigen::VectorXd truth = MotionParams(tracker.space(), 0);
   const Pose pose = tracker.space().ToPose(truth);
   const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, pose));
-  EXPECT_EQ(s.termination, "initialized") << s.BriefReport();
+  EXPECT_EQ(s.termination, TrackTermination::kInitialized) << s.BriefReport();
   const Eigen::MatrixX3d joints = JointPositions(body.skeleton, pose);
   // Initialization from scratch: within a few centimetres (the limbs still start at rest).
   constexpr double kMaxInitJointError = 0.04;
@@ -59,7 +59,7 @@ TEST(PoseTracker, InitializesAStrideAtAnyHeading) {
     for (const auto& [name, deg] : stride_deg) truth[space.Find(name)] = deg * M_PI / 180;
     const Pose pose = space.ToPose(truth);
     const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, pose));
-    ASSERT_EQ(s.termination, "initialized") << s.BriefReport();
+    ASSERT_EQ(s.termination, TrackTermination::kInitialized) << s.BriefReport();
     // A wrong heading puts the shoulders and hips 0.2-0.4 m off; a right one leaves the limbs
     // within a few centimetres (they start from rest or hanging).
     constexpr double kMaxHeadingError = 0.25;  // rad, under one search step (0.52)
@@ -133,7 +133,7 @@ TEST(PoseTracker, SkipsMissingAndEmptyCameras) {
   masks[2] = cv::Mat();             // missing frame
   masks[5].setTo(0);                // empty silhouette
   const TrackFrameSummary s = tracker.Track(masks);
-  EXPECT_EQ(s.termination, "tracked") << s.BriefReport();
+  EXPECT_EQ(s.termination, TrackTermination::kTracked) << s.BriefReport();
   ASSERT_EQ(s.skipped.size(), 2u);
   EXPECT_EQ(s.skipped[0], "cam02: missing frame");
   EXPECT_EQ(s.skipped[1], "cam05: empty silhouette");
@@ -143,7 +143,7 @@ TEST(PoseTracker, SkipsMissingAndEmptyCameras) {
   // No camera at all: the pose is kept and the summary says so.
   std::vector<cv::Mat> none(rig.cameras.size());
   const TrackFrameSummary s2 = tracker.Track(none);
-  EXPECT_EQ(s2.termination, "no silhouettes");
+  EXPECT_EQ(s2.termination, TrackTermination::kNoSilhouettes);
   EXPECT_FALSE(s2.IsSolutionUsable());
   EXPECT_THROW(tracker.Track(std::vector<cv::Mat>(2)), std::invalid_argument);
 }
@@ -158,7 +158,7 @@ TEST(PoseTracker, ReinitializesAfterALostTrack) {
   jump[tracker.space().Find("root_tx")] += 1.2;
   jump[tracker.space().Find("root_rz")] += 1.5;
   const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, tracker.space().ToPose(jump)));
-  EXPECT_EQ(s.termination, "reinitialized") << s.BriefReport();
+  EXPECT_EQ(s.termination, TrackTermination::kReinitialized) << s.BriefReport();
   std::cerr << "heading " << tracker.params()[tracker.space().Find("root_rz")] << " truth " << jump[tracker.space().Find("root_rz")] << " err " << MeanJointError(tracker.Joints(), JointPositions(body.skeleton, tracker.space().ToPose(jump))) << "\n";
   EXPECT_GT(s.MeanIoU(), 0.85) << s.BriefReport();
 }

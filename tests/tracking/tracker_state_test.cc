@@ -71,7 +71,7 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
   constexpr double kSameComputation = 1e-12;
   for (int f = kHandOver + 1; f <= kFrames; ++f) {
     const TrackFrameSummary s = continued.Track(masks[f]);
-    EXPECT_EQ(s.termination, "tracked") << s.BriefReport();
+    EXPECT_EQ(s.termination, TrackTermination::kTracked) << s.BriefReport();
     EXPECT_LE((continued.params() - whole_params[f]).cwiseAbs().maxCoeff(), kSameComputation) << "frame " << f;
   }
   fs::remove(file);
