@@ -27,6 +27,7 @@
 #include "core/clock.h"
 #include "deform/mesh_io.h"
 #include "deform/skinned_mesh.h"
+#include "studio/fixture_poses.h"
 
 namespace fs = std::filesystem;
 
@@ -178,18 +179,15 @@ void WriteGroundTruthMeshes(const fs::path& fx, const fs::path& dir) {
   if (!ReadSkinnedMesh((fx / "bodies" / "template.ply").string(), (fx / "bodies" / "template.json").string(),
                        &body, &error))
     throw CommandError{error};
-  const nlohmann::json poses = ReadJson(fx / "performance_gt" / "poses.json");
+  std::vector<FixturePose> poses;
+  if (!ReadFixturePoses((fx / "performance_gt" / "poses.json").string(), &poses, &error))
+    throw CommandError{error};
   fs::create_directories(dir);
-  for (const auto& pj : poses["frames"]) {
-    Pose pose;
-    pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1],
-                                            pj["root_translation"][2]);
-    for (const auto& q : pj["local_rotations_wxyz"])
-      pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
-                                        q[3].get<double>());
+  for (const FixturePose& p : poses) {
     char name[32];
-    std::snprintf(name, sizeof(name), "%06d.ply", pj["frame"].get<int>());
-    if (!WriteMesh((dir / name).string(), TriMesh{SkinVertices(body, pose), body.mesh.F}, &error))
+    std::snprintf(name, sizeof(name), "%06d.ply", p.frame);
+    if (!WriteMesh((dir / name).string(), TriMesh{SkinVertices(body, p.pose), body.mesh.F},
+                   &error))
       throw CommandError{error};
   }
 }

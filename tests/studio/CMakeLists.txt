@@ -5,6 +5,7 @@ mvcap_add_test(NAME studio/bvh_retarget SRCS bvh_retarget_test.cc LINK mvcap::st
 mvcap_add_test(NAME studio/makehuman_body SRCS makehuman_body_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/board_path SRCS board_path_test.cc LINK mvcap::studio)
 mvcap_add_test(NAME studio/take_writer SRCS take_writer_test.cc LINK mvcap::studio opencv_imgproc)
+mvcap_add_test(NAME studio/fixture_poses SRCS fixture_poses_test.cc LINK mvcap::studio)
 # The committed fixtures against their manifest (quick), and a full regeneration compared
 # bit-for-bit (slow: it renders both takes).
 mvcap_add_test(NAME studio/fixtures SRCS fixtures_test.cc)
