@@ -248,14 +248,8 @@ bool ReadBoardFile(const std::string& path, Board* board, std::string* error) {
 }  // namespace
 
 bool ReadBoard(const std::string& path, Board* board, std::string* error) {
-  // OpenCV's parser throws more than cv::Exception on malformed files (see ReadRig).
-  try {
-    return ReadBoardFile(path, board, error);
-  } catch (const std::exception& e) {
-    std::string what = e.what();
-    *error = path + ": not a readable board file (" + what.substr(0, what.find('\n')) + ")";
-    return false;
-  }
+  return ReadYamlCatching(
+      path, "board", [&] { return ReadBoardFile(path, board, error); }, error);
 }
 
 bool WriteBoard(const std::string& path, const Board& board, std::string* error) {

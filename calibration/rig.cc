@@ -197,16 +197,10 @@ bool ReadRigFile(const std::string& path, Rig* rig, std::string* error) {
 }  // namespace
 
 bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
-  // OpenCV's parser throws more than cv::Exception on malformed files (std::length_error from a
-  // corrupt string length, found by fuzz/rig_yaml).
-  try {
-    return ReadRigFile(path, rig, error);
-  } catch (const std::exception& e) {
-    rig->cameras.clear();
-    std::string what = e.what();
-    *error = path + ": not a readable rig file (" + what.substr(0, what.find('\n')) + ")";
-    return false;
-  }
+  if (ReadYamlCatching(path, "rig", [&] { return ReadRigFile(path, rig, error); }, error))
+    return true;
+  rig->cameras.clear();  // whatever the reader had read before it failed
+  return false;
 }
 
 bool WriteRig(const std::string& path, const Rig& rig, std::string* error) {

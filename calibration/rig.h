@@ -34,7 +34,7 @@ bool MatFits(const cv::FileNode& node, int max_elements);
 
 /// Reads rig.yaml (OpenCV FileStorage YAML, top-level `cameras` sequence). Returns false and a
 /// one-line message naming the file and the camera on any missing key, malformed matrix or a
-/// value CheckRigValues refuses.
+/// value CheckRigValues refuses; the rig then has no cameras.
 bool ReadRig(const std::string& path, Rig* rig, std::string* error);
 
 /// Writes rig.yaml through a temporary file renamed into place, so a failure never leaves a

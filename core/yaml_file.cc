@@ -213,4 +213,9 @@ bool OpenYamlFile(const std::string& path, cv::FileStorage* fs, std::string* err
   return OpenYamlText(text, path, fs, error);
 }
 
+std::string UnreadableYamlMessage(const std::string& path, const std::string& kind,
+                                  const std::string& what) {
+  return path + ": not a readable " + kind + " file (" + what.substr(0, what.find('\n')) + ")";
+}
+
 }  // namespace mvcap

@@ -13,6 +13,7 @@
 /// FileStorage from memory, so what was checked is what is parsed.
 
 #include <cstddef>
+#include <exception>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -45,5 +46,25 @@ bool OpenYamlText(const std::string& text, const std::string& name, cv::FileStor
 /// with "<path>: does not exist", "<path>: cannot read: <reason>", "<path>: N bytes is more than
 /// the M a YAML file may have" or OpenYamlText's message.
 bool OpenYamlFile(const std::string& path, cv::FileStorage* fs, std::string* error);
+
+/// "<path>: not a readable <kind> file (<the first line of `what`>)": the message for an
+/// exception OpenCV's parser threw while reading `path`.
+std::string UnreadableYamlMessage(const std::string& path, const std::string& kind,
+                                  const std::string& what);
+
+/// Calls `read()` (a reader of the YAML file at `path` returning false with `error` set) and
+/// turns any std::exception it throws into false with UnreadableYamlMessage in `error`. OpenCV's
+/// parser throws more than cv::Exception on malformed files (std::length_error from a corrupt
+/// string length, found by fuzz/rig_yaml), so every reader of a user's YAML file runs in here.
+template <typename Read>
+bool ReadYamlCatching(const std::string& path, const std::string& kind, const Read& read,
+                      std::string* error) {
+  try {
+    return read();
+  } catch (const std::exception& e) {
+    *error = UnreadableYamlMessage(path, kind, e.what());
+    return false;
+  }
+}
 
 }  // namespace mvcap
