@@ -254,13 +254,7 @@ bool ReadBoard(const std::string& path, Board* board, std::string* error) {
 
 bool WriteBoard(const std::string& path, const Board& board, std::string* error) {
   board.Check();
-  const std::string tmp = TemporaryPathFor(path);
-  try {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) {
-      *error = path + ": cannot write board file";
-      return false;
-    }
+  const auto write = [&](cv::FileStorage& fs) {
     fs << "type" << board.type;
     if (board.IsCharuco()) {
       fs << "squares_x" << board.squares_x << "squares_y" << board.squares_y << "square_size"
@@ -268,18 +262,14 @@ bool WriteBoard(const std::string& path, const Board& board, std::string* error)
          << board.dictionary << "legacy_pattern" << (board.legacy_pattern ? 1 : 0) << "inverted"
          << (board.inverted ? 1 : 0);
       if (board.IsDoubleSided())
-        fs << "back_first_marker_id" << board.back_first_marker_id << "thickness" << board.thickness;
+        fs << "back_first_marker_id" << board.back_first_marker_id << "thickness"
+           << board.thickness;
     } else {
-      fs << "inner_corners_x" << board.inner_corners_x << "inner_corners_y"
-         << board.inner_corners_y << "square_size" << board.square_size;
+      fs << "inner_corners_x" << board.inner_corners_x << "inner_corners_y" << board.inner_corners_y
+         << "square_size" << board.square_size;
     }
-    fs.release();
-  } catch (const cv::Exception& e) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot write board file (" + e.msg + ")";
-    return false;
-  }
-  return RenameIntoPlace(tmp, path, error);
+  };
+  return WriteYamlFile(path, "board", write, error);
 }
 
 }  // namespace mvcap

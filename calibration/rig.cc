@@ -205,32 +205,24 @@ bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
 
 bool WriteRig(const std::string& path, const Rig& rig, std::string* error) {
   for (const Camera& cam : rig.cameras) cam.Check();
-  const std::string tmp = TemporaryPathFor(path);
-  try {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
-    if (!fs.isOpened()) {
-      *error = path + ": cannot write rig file";
-      return false;
-    }
-    fs << "cameras" << "[";
+  const auto write = [&](cv::FileStorage& fs) {
+    fs << "cameras"
+       << "[";
     for (const Camera& cam : rig.cameras) {
       cv::Mat K, R, t;
       cv::eigen2cv(cam.K, K);
       cv::eigen2cv(Eigen::Matrix3d(cam.cam_from_world.rotation.toRotationMatrix()), R);
       cv::eigen2cv(cam.cam_from_world.translation, t);
       cv::Mat dist(1, static_cast<int>(cam.dist.size()), CV_64F);
-      for (size_t i = 0; i < cam.dist.size(); ++i) dist.at<double>(0, static_cast<int>(i)) = cam.dist[i];
-      fs << "{" << "name" << cam.name << "image_width" << cam.image_width << "image_height"
+      for (size_t i = 0; i < cam.dist.size(); ++i)
+        dist.at<double>(0, static_cast<int>(i)) = cam.dist[i];
+      fs << "{"
+         << "name" << cam.name << "image_width" << cam.image_width << "image_height"
          << cam.image_height << "K" << K << "dist" << dist << "R" << R << "t" << t << "}";
     }
     fs << "]";
-    fs.release();
-  } catch (const cv::Exception& e) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot write rig file (" + e.msg + ")";
-    return false;
-  }
-  return RenameIntoPlace(tmp, path, error);
+  };
+  return WriteYamlFile(path, "rig", write, error);
 }
 
 }  // namespace mvcap

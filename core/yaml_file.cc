@@ -9,6 +9,8 @@
 #include <string_view>
 #include <system_error>
 
+#include "core/atomic_file.h"
+
 namespace mvcap {
 namespace {
 
@@ -216,6 +218,25 @@ bool OpenYamlFile(const std::string& path, cv::FileStorage* fs, std::string* err
 std::string UnreadableYamlMessage(const std::string& path, const std::string& kind,
                                   const std::string& what) {
   return path + ": not a readable " + kind + " file (" + what.substr(0, what.find('\n')) + ")";
+}
+
+bool WriteYamlFile(const std::string& path, const std::string& kind,
+                   const std::function<void(cv::FileStorage& fs)>& write, std::string* error) {
+  const std::string tmp = TemporaryPathFor(path);
+  try {
+    cv::FileStorage fs(tmp, cv::FileStorage::WRITE | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened()) {
+      *error = path + ": cannot write " + kind + " file";
+      return false;
+    }
+    write(fs);
+    fs.release();
+  } catch (const cv::Exception& e) {
+    std::filesystem::remove(tmp);
+    *error = path + ": cannot write " + kind + " file (" + e.msg + ")";
+    return false;
+  }
+  return RenameIntoPlace(tmp, path, error);
 }
 
 }  // namespace mvcap

@@ -14,6 +14,7 @@
 
 #include <cstddef>
 #include <exception>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -46,6 +47,14 @@ bool OpenYamlText(const std::string& text, const std::string& name, cv::FileStor
 /// with "<path>: does not exist", "<path>: cannot read: <reason>", "<path>: N bytes is more than
 /// the M a YAML file may have" or OpenYamlText's message.
 bool OpenYamlFile(const std::string& path, cv::FileStorage* fs, std::string* error);
+
+/// Writes a YAML file with OpenCV's FileStorage so that `path` is either as before or
+/// complete: `write(fs)` fills a FileStorage (WRITE, YAML) opened on a temporary file beside
+/// `path`, which then replaces `path` (RenameIntoPlace). False with "<path>: cannot write <kind>
+/// file" (and OpenCV's reason when it threw) or RenameIntoPlace's message in `error`; the
+/// temporary file is removed.
+bool WriteYamlFile(const std::string& path, const std::string& kind,
+                   const std::function<void(cv::FileStorage& fs)>& write, std::string* error);
 
 /// "<path>: not a readable <kind> file (<the first line of `what`>)": the message for an
 /// exception OpenCV's parser threw while reading `path`.
