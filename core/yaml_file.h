@@ -13,6 +13,8 @@
 /// FileStorage from memory, so what was checked is what is parsed.
 
 #include <cstddef>
+#include <exception>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -45,5 +47,33 @@ bool OpenYamlText(const std::string& text, const std::string& name, cv::FileStor
 /// with "<path>: does not exist", "<path>: cannot read: <reason>", "<path>: N bytes is more than
 /// the M a YAML file may have" or OpenYamlText's message.
 bool OpenYamlFile(const std::string& path, cv::FileStorage* fs, std::string* error);
+
+/// Writes a YAML file with OpenCV's FileStorage so that `path` is either as before or
+/// complete: `write(fs)` fills a FileStorage (WRITE, YAML) opened on a temporary file beside
+/// `path`, which then replaces `path` (RenameIntoPlace). False with "<path>: cannot write <kind>
+/// file" (and OpenCV's reason when it threw) or RenameIntoPlace's message in `error`; the
+/// temporary file is removed.
+bool WriteYamlFile(const std::string& path, const std::string& kind,
+                   const std::function<void(cv::FileStorage& fs)>& write, std::string* error);
+
+/// "<path>: not a readable <kind> file (<the first line of `what`>)": the message for an
+/// exception OpenCV's parser threw while reading `path`.
+std::string UnreadableYamlMessage(const std::string& path, const std::string& kind,
+                                  const std::string& what);
+
+/// Calls `read()` (a reader of the YAML file at `path` returning false with `error` set) and
+/// turns any std::exception it throws into false with UnreadableYamlMessage in `error`. OpenCV's
+/// parser throws more than cv::Exception on malformed files (std::length_error from a corrupt
+/// string length, found by fuzz/rig_yaml), so every reader of a user's YAML file runs in here.
+template <typename Read>
+bool ReadYamlCatching(const std::string& path, const std::string& kind, const Read& read,
+                      std::string* error) {
+  try {
+    return read();
+  } catch (const std::exception& e) {
+    *error = UnreadableYamlMessage(path, kind, e.what());
+    return false;
+  }
+}
 
 }  // namespace mvcap
