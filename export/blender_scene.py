@@ -167,4 +167,7 @@ def main():
                    "template": template.name if template else ""}, f)
 
 
-main()
+# Run by Blender (--python): build the scene. Imported (as tests/texture/blender_texture_render.py
+# does for add_camera): nothing runs.
+if __name__ == "__main__":
+    main()

@@ -5,15 +5,18 @@
 # (cam_from_world, row-major), t}, out (PNG, RGBA), summary (JSON written last: what was
 # imported).
 #
-# The camera follows export/blender_scene.py's add_camera (OpenCV pinhole -> Blender camera,
-# sensor fit horizontal, principal point as lens shift). Cycles on the CPU (Eevee needs a GPU
+# The camera is export/blender_scene.py's add_camera (OpenCV pinhole -> Blender camera, sensor
+# fit horizontal, principal point as lens shift). Cycles on the CPU (Eevee needs a GPU
 # context), one sample at each pixel's centre (filter width 0.01) as mvcap's rasterizer samples,
 # Standard view transform and no dither, so an unlit texel's sRGB value comes out as it went in.
 import json
+import os
 import sys
 
 import bpy
-from mathutils import Matrix, Vector
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "export"))
+from blender_scene import add_camera  # noqa: E402
 
 
 def fail(message):
@@ -41,22 +44,8 @@ def main():
 
     c = job["camera"]
     w, h = int(c["width"]), int(c["height"])
-    data = bpy.data.cameras.new("render_camera")
-    data.sensor_fit = "HORIZONTAL"
-    data.sensor_width = 36.0
-    data.lens = c["fx"] * data.sensor_width / w
-    data.shift_x = ((w - 1) / 2.0 - c["cx"]) / w
-    data.shift_y = (c["cy"] - (h - 1) / 2.0) / w
-    data.clip_start = 0.01
-    data.clip_end = 1000.0
-    cam = bpy.data.objects.new("render_camera", data)
-    scene.collection.objects.link(cam)
-    R = Matrix([c["R"][0:3], c["R"][3:6], c["R"][6:9]])
-    world_from_cv = R.transposed()
-    centre = -(world_from_cv @ Vector(c["t"]))
-    cv_from_blender_cam = Matrix(((1, 0, 0), (0, -1, 0), (0, 0, -1)))
-    cam.matrix_world = Matrix.Translation(centre) @ (world_from_cv @ cv_from_blender_cam).to_4x4()
-    scene.camera = cam
+    # A pinhole camera with fy = fx (the test's job gives fx only).
+    scene.camera = add_camera(scene, dict(c, name="render_camera", fy=c.get("fy", c["fx"])))
 
     scene.render.engine = "CYCLES"
     scene.cycles.device = "CPU"
