@@ -55,7 +55,7 @@ struct TextureArgs {
   std::string silhouettes = "auto";
   int frame = -1, atlas_size = 2048, threads = 2, render_every = 5, max_frames = 0;
   bool static_mode = false, dynamic = false, no_correction = false, no_frame_images = false;
-  bool no_reference = false;
+  bool no_reference = false, no_seam_levelling = false;
   bool fit_rig = false;
   // Texturing in chunks (texture/fusion_chunk.h): the correction only, one chunk's colours, or
   // the fusion of the chunks' colours.
@@ -250,6 +250,7 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   TakeTexturingOptions options;
   if (!ParseColourMethod(a.method, &options.colour.method)) Fail("--method " + a.method + ": expected blend or select");
   options.colour_correction = !a.no_correction;
+  options.seam_levelling = !a.no_seam_levelling;
   options.dynamic = a.dynamic;
   options.threads = options.colour.threads = std::max(1, a.threads);
   options.correction_only = a.correction_only;
@@ -306,6 +307,7 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   const TexelMap map = BuildTexelMap(atlas, input.F.rows());
   const PaddingPlan padding = BuildPaddingPlan(map, atlas_options.padding_texels + 1.0);
   input.map = &map;
+  input.atlas = &atlas;
   const double t_atlas = Seconds(t);
   spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas.width, atlas.height, atlas_summary.BriefReport(), t_atlas);
 
@@ -405,6 +407,14 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
   report["seen_fraction"] = result.seen_fraction;
   report["seams"] = {{"seam_jump_grey", seams.seam_mean}, {"in_chart_jump_grey", seams.in_chart_mean},
                      {"seam_edges", seams.seam_edges}, {"in_chart_edges", seams.in_chart_edges}};
+  if (options.seam_levelling)
+    report["seam_levelling"] = {{"unknowns", result.levelling.unknowns}, {"seam_points", result.levelling.seam_samples},
+                                {"static_jump_before_grey", result.levelling.seam_jump_before},
+                                {"static_jump_after_grey", result.levelling.seam_jump_after},
+                                {"mean_abs_correction_grey", result.levelling.mean_abs_correction},
+                                {"max_abs_correction_grey", result.levelling.max_abs_correction},
+                                {"dynamic_jump_before_grey", result.dynamic_levelling.seam_jump_before},
+                                {"dynamic_jump_after_grey", result.dynamic_levelling.seam_jump_after}};
   nlohmann::json corr = nlohmann::json::object();
   for (size_t k = 0; k < input.cameras.size(); ++k) {
     const ColourCorrection& c = result.corrections[k];
@@ -432,6 +442,7 @@ void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
       ci.silhouette = [&](int frame, int, const cv::Mat& image) { return silhouettes.Get(frame, cam_take, cam.name, image); };
       TakeTexturingOptions co = options;
       co.colour_correction = false;
+      co.seam_levelling = false;
       TakeTexturingResult cr;
       DynamicFrameSink csink = [&](int frame, const std::vector<cv::Vec3b>& bgr, std::string*) {
         if (is_eval(frame_pos[frame])) ceiling_dynamic[frame] = bgr;
@@ -542,6 +553,8 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_flag("--fit-rig-to-videos", a->fit_rig,
                 "Scale the intrinsics of a camera whose video was resampled after calibration (as mvcap track)");
   cmd->add_flag("--no-colour-correction", a->no_correction, "Skip the per-camera gain/offset correction");
+  cmd->add_flag("--no-seam-levelling", a->no_seam_levelling,
+                "Skip the global seam levelling (an additive correction per vertex and chart, Waechter et al. 2014)");
   cmd->add_option("--render", a->render, "Render the textured mesh into this rig camera and compare (PSNR, SSIM)");
   cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--no-reference", a->no_reference, "With --render: skip the ceiling and baseline figures");

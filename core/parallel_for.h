@@ -3,6 +3,7 @@
 /// queue, the caller's thread among the workers.
 
 #include <algorithm>
+#include <cstdint>
 #include <thread>
 #include <vector>
 
@@ -22,6 +23,18 @@ void ParallelForStrided(int n, int threads, const Fn& fn) {
     });
   for (int i = 0; i < n; i += stride) fn(i);
   for (std::thread& th : pool) th.join();
+}
+
+/// Calls fn(begin, end) on up to `threads` contiguous blocks that together cover [0, n) once
+/// (block t is [n t / T, n (t + 1) / T), T = min(threads, n)), each block on its own thread,
+/// the caller's included; nothing is called when n <= 0. Same contract as ParallelForStrided.
+template <typename Fn>
+void ParallelForBlocks(int n, int threads, const Fn& fn) {
+  if (n <= 0) return;
+  const int blocks = std::max(1, std::min(threads, n));
+  ParallelForStrided(blocks, blocks, [&](int t) {
+    fn(static_cast<int>(int64_t(n) * t / blocks), static_cast<int>(int64_t(n) * (t + 1) / blocks));
+  });
 }
 
 }  // namespace mvcap

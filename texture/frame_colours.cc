@@ -1,8 +1,9 @@
 #include "texture/frame_colours.h"
 
+#include "core/parallel_for.h"
+
 #include <algorithm>
 #include <stdexcept>
-#include <thread>
 
 namespace mvcap {
 
@@ -23,21 +24,6 @@ void FrameColourOptions::Check() const {
   if (threads < 1) throw std::invalid_argument("FrameColourOptions: threads < 1");
 }
 
-void ParallelFor(int n, int threads, const std::function<void(int, int)>& fn) {
-  threads = std::max(1, std::min(threads, n));
-  if (threads == 1) {
-    if (n > 0) fn(0, n);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    const int begin = static_cast<int>(int64_t(n) * t / threads);
-    const int end = static_cast<int>(int64_t(n) * (t + 1) / threads);
-    pool.emplace_back([&fn, begin, end] { fn(begin, end); });
-  }
-  for (std::thread& th : pool) th.join();
-}
-
 void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::MatrixX3i& neighbours,
                  const std::vector<CameraView>& views, const FrameColourOptions& options,
                  FrameColours* out) {
@@ -50,7 +36,7 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
   if (options.method == ColourMethod::kViewSelection)
     selected = SelectViews(views, F, neighbours, options.weights, options.selection);
   const int nc = views.size();
-  ParallelFor(n, options.threads, [&](int begin, int end) {
+  ParallelForBlocks(n, options.threads, [&](int begin, int end) {
     // Texels come face by face: the current face's corners in the chosen view and in every view
     // that may see it are gathered once per face.
     std::vector<int> candidates;

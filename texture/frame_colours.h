@@ -54,7 +54,4 @@ void CollectCorrespondences(const TexelMap& map, const Eigen::MatrixX3i& F,
                             const std::vector<CameraView>& views, const ViewWeightOptions& weights,
                             int stride, std::vector<Correspondence>* points);
 
-/// Runs fn(i) for i in [0, n) on `threads` threads (contiguous blocks).
-void ParallelFor(int n, int threads, const std::function<void(int begin, int end)>& fn);
-
 }  // namespace mvcap

@@ -1,4 +1,5 @@
 #include "texture/static_fusion.h"
+#include "core/parallel_for.h"
 
 #include <algorithm>
 #include <cmath>
@@ -101,7 +102,7 @@ void StaticFusion::Fuse(const StaticFusionOptions& options, std::vector<Eigen::V
   const int nf = frames();
   std::vector<const cv::Vec4b*> rows(nf);
   for (int k = 0; k < nf; ++k) rows[k] = frames_[k].data();
-  ParallelFor(n_, threads, [&](int begin, int end) {
+  ParallelForBlocks(n_, threads, [&](int begin, int end) {
     TexelSamples s;
     s.b.resize(nf), s.g.resize(nf), s.r.resize(nf), s.w.resize(nf);
     for (int i = begin; i < end; ++i) {
@@ -129,7 +130,7 @@ void StaticFusion::Frame(int k, const std::vector<Eigen::Vector3f>& fallback, fl
   out->resize(n_);
   const std::vector<cv::Vec4b>& f = frames_[k];
   constexpr float kWeightPerLevel = kMaxWeight / 255.0f;
-  ParallelFor(n_, threads, [&](int begin, int end) {
+  ParallelForBlocks(n_, threads, [&](int begin, int end) {
     for (int i = begin; i < end; ++i) {
       const float w = f[i][3] * kWeightPerLevel;
       const Eigen::Vector3f c(f[i][0], f[i][1], f[i][2]);

@@ -1,8 +1,10 @@
 #include "texture/take_texturing.h"
+#include "core/parallel_for.h"
 #include "core/clock.h"
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 
@@ -106,7 +108,7 @@ void PrepareViews(const TakeTexturingInput& in, int frame, const Eigen::MatrixX3
                   int threads, std::vector<CameraView>* views) {
   const Eigen::MatrixX3d N = ComputeVertexNormals(V, in.F);
   views->resize(in.cameras.size());
-  ParallelFor(in.cameras.size(), threads, [&](int begin, int end) {
+  ParallelForBlocks(in.cameras.size(), threads, [&](int begin, int end) {
     for (int k = begin; k < end; ++k) {
       const cv::Mat& image = images[in.take_camera[k]];
       const cv::Mat sil = in.silhouette ? in.silhouette(frame, k, image) : cv::Mat();
@@ -201,14 +203,27 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
   r.coverage = seen > 0 ? double(textured) / seen : 0;
   r.filled_texels = FillUntextured(*in.map, r.static_weight, &r.static_bgr);
   r.seen_fraction = in.map->num_interior > 0 ? double(seen) / in.map->num_interior : 0;
+  std::unique_ptr<SeamLeveller> leveller;
+  if (o.seam_levelling && in.atlas) {
+    t = Clock::now();
+    leveller = std::make_unique<SeamLeveller>(in.F, *in.atlas, *in.map, o.levelling);
+    r.levelling = leveller->Level(&r.static_bgr, r.static_weight, o.threads);
+    r.timings_s["seam_levelling"] = Seconds(t);
+  }
 
   if (o.dynamic && sink) {
     t = Clock::now();
     std::vector<cv::Vec3b> frame_bgr;
+    double before = 0, after = 0;
     for (int i = 0; i < nfr; ++i) {
       fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr, o.threads);
+      if (leveller) {
+        r.dynamic_levelling = leveller->Level(&frame_bgr, o.threads);
+        before += r.dynamic_levelling.seam_jump_before, after += r.dynamic_levelling.seam_jump_after;
+      }
       if (!sink(in.frames[i], frame_bgr, error)) return false;
     }
+    r.dynamic_levelling.seam_jump_before = before / nfr, r.dynamic_levelling.seam_jump_after = after / nfr;
     r.timings_s["dynamic_frames"] = Seconds(t);
   }
   r.frames = nfr;

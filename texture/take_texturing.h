@@ -15,6 +15,7 @@
 #include "texture/colour_correction.h"
 #include "texture/frame_colours.h"
 #include "texture/fusion_chunk.h"
+#include "texture/seam_levelling.h"
 #include "texture/static_fusion.h"
 #include "texture/texel_map.h"
 
@@ -28,6 +29,10 @@ struct TakeTexturingOptions {
   /// Correspondences per correction frame: every n-th interior texel, n chosen for about this many.
   int correction_points_per_frame = 15000;
   StaticFusionOptions fusion;
+  /// Global seam levelling (texture/seam_levelling.h) of the static texture and of every
+  /// dynamic frame; needs input.atlas.
+  bool seam_levelling = true;
+  SeamLevellingOptions levelling;
   /// Dynamic atlases: weight of the static texture in each frame's colour (fills the texels the
   /// frame does not see and steadies barely seen ones).
   float dynamic_static_prior = 0.02f;
@@ -59,6 +64,8 @@ struct TakeTexturingInput {
   std::vector<int> frames;
   std::vector<Eigen::MatrixX3d> V;
   const TexelMap* map = nullptr;
+  /// The atlas `map` was built from: needed for seam levelling (none: no levelling).
+  const Atlas* atlas = nullptr;
   /// Optional image silhouette of camera k (index into cameras) for a frame; empty = none (the
   /// mesh's own coverage bounds the weights).
   std::function<cv::Mat(int frame, int k, const cv::Mat& image)> silhouette;
@@ -79,6 +86,9 @@ struct TakeTexturingResult {
   /// read, prepare_views and colour_texels are summed over the worker threads, and
   /// colour_frames_wall is the wall time of the three together.
   std::map<std::string, double> timings_s;
+  /// Seam levelling of the static texture, and the mean of its seam jumps over the dynamic
+  /// frames (seam_jump_before / after; the other fields are the last frame's).
+  SeamLevellingSummary levelling, dynamic_levelling;
   int frames = 0;
   FusionChunk chunk;  ///< options.colour_first/colour_end: the chunk's quantised colours
 };
