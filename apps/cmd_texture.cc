@@ -33,6 +33,7 @@
 #include "deform/mesh_io.h"
 #include "texture/atlas.h"
 #include "texture/fusion_chunk.h"
+#include "texture/mesh_uvs.h"
 #include "texture/seam_metrics.h"
 #include "texture/take_texturing.h"
 #include "texture/texel_map.h"
@@ -83,26 +84,22 @@ struct MeshInput {
   Atlas uv_atlas;
 };
 
+/// The first mesh with its own UVs when it has them (texture/mesh_uvs.h), or just the mesh.
+TriMesh ReadFirstMesh(const std::string& path, int atlas_size, MeshInput* in) {
+  TriMesh m;
+  std::string error;
+  if (!ReadMeshWithUvs(path, atlas_size, atlas_size, &m, &in->uv_atlas, &in->has_uvs, &error)) Fail(error);
+  return m;
+}
+
 MeshInput LoadMeshes(const TextureArgs& a) {
   MeshInput in;
   std::string error;
   if (!a.mesh.empty()) {
     if (a.frame < 0) Fail("--mesh needs --frame N");
-    TriMesh m;
-    if (fs::path(a.mesh).extension() == ".obj") {
-      std::ifstream probe(a.mesh);
-      std::string line;
-      bool vt = false;
-      while (!vt && std::getline(probe, line)) vt = line.rfind("vt ", 0) == 0;
-      if (vt) {
-        if (!ReadObjWithUvs(a.mesh, a.atlas_size, a.atlas_size, &m, &in.uv_atlas, &error)) Fail(error);
-        in.has_uvs = true;
-      }
-    }
-    if (!in.has_uvs && !ReadMesh(a.mesh, &m, &error)) Fail(error);
-    in.first = m;
+    in.first = ReadFirstMesh(a.mesh, a.atlas_size, &in);
     in.frames = {a.frame};
-    in.V = {m.V};
+    in.V = {in.first.V};
     return in;
   }
   if (!fs::is_directory(a.mesh_seq)) Fail(a.mesh_seq + ": not a folder");
@@ -116,9 +113,9 @@ MeshInput LoadMeshes(const TextureArgs& a) {
   for (const auto& [frame, path] : files) {
     if (a.max_frames > 0 && static_cast<int>(in.frames.size()) >= a.max_frames) break;
     TriMesh m;
-    if (!ReadMesh(path.string(), &m, &error)) Fail(error);
-    if (in.frames.empty()) in.first = m;
-    else if (m.V.rows() != in.first.V.rows() || m.F != in.first.F)
+    if (in.frames.empty()) m = in.first = ReadFirstMesh(path.string(), a.atlas_size, &in);
+    else if (!ReadMesh(path.string(), &m, &error)) Fail(error);
+    if (m.V.rows() != in.first.V.rows() || m.F != in.first.F)
       Fail(path.string() + ": not the same mesh as the sequence's first (vertex count or faces differ)");
     in.frames.push_back(frame);
     in.V.push_back(m.V);
@@ -540,7 +537,7 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_option("--take", a->take, "Take folder")->required();
   cmd->add_option("--rig", a->rig, "rig.yaml")->required();
   cmd->add_option("--mesh-seq", a->mesh_seq, "Folder of NNNNNN.ply meshes (NNNNNN = take frame)");
-  cmd->add_option("--mesh", a->mesh, "One mesh (an OBJ with vt keeps its own UVs)");
+  cmd->add_option("--mesh", a->mesh, "One mesh (.ply, .obj, .off, .stl, .glb, .gltf): its own UVs when it has them (OBJ vt, PLY s,t / u,v / texture_u,texture_v, glTF TEXCOORD_0)");
   cmd->add_option("--frame", a->frame, "Take frame of --mesh")->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--cameras", a->cameras, "Cameras that colour the texture (default: all)");
   cmd->add_flag("--static", a->static_mode, "One texture fused over all frames (default)");

@@ -25,6 +25,10 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
   long long max_index = -1;  // the largest absolute face index (0-based), its line and face
   int max_index_line = 0;
   int64_t max_index_face = 0;
+  int64_t texcoords = 0;
+  long long max_texcoord = -1;  // the same for texture coordinate indices
+  int max_texcoord_line = 0;
+  int64_t max_texcoord_face = 0;
   const auto fail = [&](const std::string& what) {
     *error = path + ":" + std::to_string(line_no) + ": " + what;
     return false;
@@ -49,11 +53,23 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
       }
       if (++vertices > kMaxMeshElements) return fail("more than " + std::to_string(kMaxMeshElements) + " vertices");
       if (obj) obj->vertices.emplace_back(c[0], c[1], c[2]);
+    } else if (tag == "vt") {
+      double t[2];
+      for (int k = 0; k < 2; ++k) {
+        std::string token;
+        char* end = nullptr;
+        if (!(ss >> token) || (t[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()) ||
+            !std::isfinite(t[k]) || std::abs(t[k]) > kMaxMeshCoordinate)
+          return fail("texture coordinate " + std::to_string(texcoords) + " needs 2 finite numbers within +-1e6");
+      }
+      if (++texcoords > kMaxMeshElements)
+        return fail("more than " + std::to_string(kMaxMeshElements) + " texture coordinates");
+      if (obj) obj->texcoords.emplace_back(t[0], t[1]);
     } else if (tag == "g") {
       ss >> group;
     } else if (tag == "f") {
       std::string corner;
-      std::vector<int> face;
+      std::vector<int> face, face_texcoords;
       while (ss >> corner) {
         char* end = nullptr;
         const long long raw = std::strtoll(corner.c_str(), &end, 10);
@@ -67,12 +83,32 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
                       " but " + std::to_string(vertices) + " vertices precede it");
         if (index > max_index) max_index = index, max_index_line = line_no, max_index_face = faces;
         face.push_back(static_cast<int>(std::min<long long>(index, kMaxMeshElements)));
+        // The corner's texture coordinate: v/vt or v/vt/vn (v//vn and v have none).
+        int texcoord = -1;
+        if (*end == '/' && end[1] != '/' && end[1] != '\0') {
+          const char* start = end + 1;
+          char* tend = nullptr;
+          const long long traw = std::strtoll(start, &tend, 10);
+          const long long tindex = traw < 0 ? texcoords + traw : traw - 1;
+          if (tend == start || (*tend != '\0' && *tend != '/') || traw == 0 || tindex < 0 ||
+              (traw < 0 && tindex >= texcoords) || traw > kMaxMeshElements)
+            return fail("bad texture coordinate index in '" + corner.substr(0, 40) + "'");
+          if (tindex > max_texcoord) max_texcoord = tindex, max_texcoord_line = line_no, max_texcoord_face = faces;
+          texcoord = static_cast<int>(tindex);
+        }
+        if (obj && (texcoord >= 0 || !face_texcoords.empty())) {
+          face_texcoords.resize(face.size() - 1, -1);
+          face_texcoords.push_back(texcoord);
+        }
       }
       if (face.size() < 3) return fail("face " + std::to_string(faces) + " has fewer than 3 vertices");
       ++faces;
       if (obj) {
+        if (!face_texcoords.empty()) face_texcoords.resize(face.size(), -1);
         obj->faces.push_back(std::move(face));
         obj->face_group.push_back(group);
+        obj->face_texcoords.push_back(std::move(face_texcoords));
+        face_texcoords.clear();
       }
     }
   }
@@ -80,6 +116,11 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
     line_no = max_index_line;
     return fail("face " + std::to_string(max_index_face) + " refers to vertex " + std::to_string(max_index + 1) +
                 " but the file has " + std::to_string(vertices) + " vertices (1.." + std::to_string(vertices) + ")");
+  }
+  if (max_texcoord >= texcoords) {
+    line_no = max_texcoord_line;
+    return fail("face " + std::to_string(max_texcoord_face) + " refers to texture coordinate " +
+                std::to_string(max_texcoord + 1) + " but the file has " + std::to_string(texcoords));
   }
   facts->vertices = vertices;
   facts->faces = faces;

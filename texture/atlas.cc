@@ -2,7 +2,7 @@
 
 #include "texture/face_adjacency.h"
 
-#include "deform/mesh_file_check.h"
+#include "deform/obj_file.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -15,9 +15,6 @@
 
 namespace mvcap {
 namespace {
-
-// Largest texture coordinate accepted (UVs are 0..1; tiled ones a few units).
-constexpr double kMaxUv = 1e6;
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -304,63 +301,28 @@ AtlasSummary SummarizeAtlas(const TriMesh& mesh, const Atlas& atlas) {
   return s;
 }
 
+void SetChartsFromUvConnectivity(Atlas* atlas) {
+  const Eigen::MatrixX3i nbr = FaceAdjacency(atlas->F_uv);
+  const std::vector<int> same(atlas->F_uv.rows(), 0);
+  const std::vector<int> chart = Components(same, nbr, &atlas->num_charts);
+  atlas->face_chart = Eigen::Map<const Eigen::VectorXi>(chart.data(), chart.size());
+}
+
 bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas,
                     std::string* error) {
-  MeshFileFacts facts;  // vertex coordinates and indices
-  if (!CheckMeshFile(path, &facts, error)) return false;
-  std::ifstream in(path);
-  if (!in) {
-    *error = path + ": cannot open";
-    return false;
-  }
-  std::vector<Eigen::Vector3d> v;
-  std::vector<Eigen::Vector2d> vt;
+  ObjPolygons obj;
+  if (!ReadObjFile(path, &obj, error)) return false;
   std::vector<Eigen::Vector3i> f, ft;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream ss(line);
-    std::string tag;
-    ss >> tag;
-    if (tag == "v") {
-      Eigen::Vector3d p;
-      ss >> p.x() >> p.y() >> p.z();  // CheckMeshFile checked it
-      v.push_back(p);
-    } else if (tag == "vt") {
-      Eigen::Vector2d t;
-      if (!(ss >> t.x() >> t.y()) || !t.allFinite() || t.cwiseAbs().maxCoeff() > kMaxUv) {
-        *error = path + ":" + std::to_string(line_no) + ": texture coordinate " +
-                 std::to_string(vt.size()) + " needs 2 finite numbers within +-1e6";
-        return false;
-      }
-      vt.push_back(t);
-    } else if (tag == "f") {
-      std::vector<int> vi, ti;
-      std::string corner;
-      while (ss >> corner) {
-        const size_t slash = corner.find('/');
-        if (slash == std::string::npos || slash + 1 >= corner.size() || corner[slash + 1] == '/') {
-          *error = path + ":" + std::to_string(line_no) + ": face corner without a texture coordinate";
-          return false;
-        }
-        // CheckMeshFile checked the vertex index; the texture coordinate's is checked below.
-        const long a = std::strtol(corner.c_str(), nullptr, 10);
-        char* end = nullptr;
-        const long b = std::strtol(corner.c_str() + slash + 1, &end, 10);
-        if (end == corner.c_str() + slash + 1 || (*end != '\0' && *end != '/') || b == 0 ||
-            b < -static_cast<long>(vt.size()) || b > static_cast<long>(kMaxMeshElements)) {
-          *error = path + ":" + std::to_string(line_no) + ": bad texture coordinate index in '" +
-                   corner.substr(0, 40) + "'";
-          return false;
-        }
-        vi.push_back(static_cast<int>(a < 0 ? static_cast<long>(v.size()) + a : a - 1));
-        ti.push_back(static_cast<int>(b < 0 ? static_cast<long>(vt.size()) + b : b - 1));
-      }
-      for (size_t k = 1; k + 1 < vi.size(); ++k) {
-        f.emplace_back(vi[0], vi[k], vi[k + 1]);
-        ft.emplace_back(ti[0], ti[k], ti[k + 1]);
-      }
+  for (size_t i = 0; i < obj.faces.size(); ++i) {
+    const std::vector<int>& vi = obj.faces[i];
+    const std::vector<int>& ti = obj.face_texcoords[i];
+    if (ti.size() != vi.size() || *std::min_element(ti.begin(), ti.end()) < 0) {
+      *error = path + ": face " + std::to_string(i) + " has a corner without a texture coordinate";
+      return false;
+    }
+    for (size_t k = 1; k + 1 < vi.size(); ++k) {
+      f.emplace_back(vi[0], vi[k], vi[k + 1]);
+      ft.emplace_back(ti[0], ti[k], ti[k + 1]);
     }
   }
   if (f.empty()) {
@@ -368,30 +330,18 @@ bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mes
     return false;
   }
   TriMesh m;
-  m.V.resize(v.size(), 3);
-  for (size_t i = 0; i < v.size(); ++i) m.V.row(i) = v[i].transpose();
+  m.V.resize(obj.vertices.size(), 3);
+  for (size_t i = 0; i < obj.vertices.size(); ++i) m.V.row(i) = obj.vertices[i].transpose();
   m.F.resize(f.size(), 3);
   Atlas a;
   a.width = width, a.height = height;
-  a.uv.resize(vt.size(), 2);
-  for (size_t i = 0; i < vt.size(); ++i)
-    a.uv.row(i) << vt[i].x() * width - 0.5, (1.0 - vt[i].y()) * height - 0.5;
+  a.uv.resize(obj.texcoords.size(), 2);
+  for (size_t i = 0; i < obj.texcoords.size(); ++i)
+    a.uv.row(i) << obj.texcoords[i].x() * width - 0.5, (1.0 - obj.texcoords[i].y()) * height - 0.5;
   a.F_uv.resize(f.size(), 3);
-  for (size_t i = 0; i < f.size(); ++i) {
-    m.F.row(i) = f[i].transpose();
-    a.F_uv.row(i) = ft[i].transpose();
-    for (int k = 0; k < 3; ++k)
-      if (f[i][k] < 0 || f[i][k] >= static_cast<int>(v.size()) || ft[i][k] < 0 ||
-          ft[i][k] >= static_cast<int>(vt.size())) {
-        *error = path + ": face " + std::to_string(i) + " has an index out of range";
-        return false;
-      }
-  }
+  for (size_t i = 0; i < f.size(); ++i) m.F.row(i) = f[i].transpose(), a.F_uv.row(i) = ft[i].transpose();
   // Charts: faces connected through edges whose UV corners coincide.
-  const Eigen::MatrixX3i nbr = FaceAdjacency(a.F_uv);
-  std::vector<int> same(f.size(), 0);
-  a.face_chart = Eigen::Map<const Eigen::VectorXi>(Components(same, nbr, &a.num_charts).data(),
-                                                   f.size());
+  SetChartsFromUvConnectivity(&a);
   *mesh = std::move(m);
   *atlas = std::move(a);
   return true;

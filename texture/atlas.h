@@ -68,12 +68,15 @@ Atlas BuildAtlas(const TriMesh& mesh, const std::vector<Eigen::Vector3d>& direct
 /// Density spread and stretch of `atlas` on `mesh` (its own or another pose with the same F).
 AtlasSummary SummarizeAtlas(const TriMesh& mesh, const Atlas& atlas);
 
-/// Reads an OBJ with texture coordinates (`v`, `vt`, `f v/vt[/vn]`; polygons fan-triangulated):
-/// the mesh and its atlas (vt scaled to a width x height atlas, v flipped to rows; charts are the
-/// connected components of faces sharing UV-connected edges). Returns false with a one-line
-/// message naming the file (and line) when it cannot be read, fails CheckMeshFile
-/// (deform/mesh_file_check.h), has a malformed or out-of-range vt or vt index, or no vt on some
-/// face.
+/// Sets `atlas->face_chart` and `num_charts` from its F_uv: the connected components of faces
+/// sharing an edge of UV corners (the islands of a mesh's own UVs).
+void SetChartsFromUvConnectivity(Atlas* atlas);
+
+/// Reads an OBJ with texture coordinates (`v`, `vt`, `f v/vt[/vn]`; polygons fan-triangulated)
+/// through deform/obj_file.h: the mesh and its atlas (vt scaled to a width x height atlas, v
+/// flipped to rows; charts by SetChartsFromUvConnectivity). Returns false with a one-line
+/// message naming the file (and line) when ReadObjFile refuses it (a malformed or out-of-range
+/// v, vt or index), it has no faces, or a face corner has no vt.
 bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas,
                     std::string* error);
 

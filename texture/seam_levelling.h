@@ -21,8 +21,11 @@ namespace mvcap {
 struct SeamLevellingOptions {
   /// Weight of each in-chart mesh edge's smoothness term (g_a - g_b)^2 against each seam
   /// edge's term (the mean over its samples of the squared jump left after correction).
-  /// Waechter et al. use 1 / lambda = 10.
-  double smoothness = 10.0;
+  /// Measured on the fixture's tracked template (static, 1024 atlas) and on Pose2Sim's (dynamic
+  /// frames' static texture, 2048), seam jump in grey levels: 10 -> 0.82 / 8.11, 1 -> 0.71 /
+  /// 6.57, 0.1 -> 0.62 / 5.60, 0.01 -> 0.60 / 5.55 (unlevelled 0.95 / 7.94), with the in-chart
+  /// jump within 0.01 / 0.05 of the unlevelled one.
+  double smoothness = 0.1;
   /// Ridge weight per unknown (g^2): fixes the free constant of every group of charts joined
   /// by seams (the correction splits each jump between the two sides) and leaves charts
   /// without seams unchanged.

@@ -1,0 +1,232 @@
+// OpenMesh's PropertyT<Vec3d>::push_back copies a default (uninitialized by design) vector
+// (GCC's warning; clang has no -Wmaybe-uninitialized).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+#include "texture/mesh_uvs.h"
+
+#include <tiny_gltf.h>
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "core/glb_buffer.h"
+#include "deform/gltf_axes.h"
+#include "deform/mesh_file_check.h"
+#include "deform/obj_file.h"
+
+namespace mvcap {
+namespace {
+
+struct DoubleTraits : public OpenMesh::DefaultTraits {
+  typedef OpenMesh::Vec3d Point;
+  typedef OpenMesh::Vec2d TexCoord2D;
+};
+using UvPolyMesh = OpenMesh::PolyMesh_ArrayKernelT<DoubleTraits>;
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool Fail(std::string* error, const std::string& message) {
+  *error = message;
+  return false;
+}
+
+/// An atlas's texel coordinates from normalised (u, v); `v_up`: v counts from the image's
+/// bottom (OBJ, PLY), otherwise from its top (glTF).
+Eigen::Vector2d Texel(double u, double v, int width, int height, bool v_up) {
+  return {u * width - 0.5, (v_up ? 1.0 - v : v) * height - 0.5};
+}
+
+/// The PLY file's bytes with the header's `texture_u` / `texture_v` vertex properties renamed to
+/// `u` / `v`, the names OpenMesh's reader knows (the body is unchanged).
+bool PlyWithKnownUvNames(const std::string& path, std::string* bytes, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Fail(error, path + ": cannot open mesh file");
+  std::ostringstream all;
+  all << in.rdbuf();
+  *bytes = all.str();
+  const size_t end = bytes->find("end_header");
+  if (end == std::string::npos) return Fail(error, path + ": no PLY header end");
+  std::string header = bytes->substr(0, end);
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{" texture_u\n", " u\n"}, {" texture_v\n", " v\n"},
+                                 {" texture_u\r\n", " u\r\n"}, {" texture_v\r\n", " v\r\n"}})
+    for (size_t at = header.find(from); at != std::string::npos; at = header.find(from, at + to.size()))
+      header.replace(at, from.size(), to);
+  *bytes = header + bytes->substr(end);
+  return true;
+}
+
+bool ReadPlyWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas, bool* has_uvs,
+                    std::string* error) {
+  MeshFileFacts facts;
+  if (!CheckMeshFile(path, &facts, error)) return false;
+  std::string bytes;
+  if (!PlyWithKnownUvNames(path, &bytes, error)) return false;
+  UvPolyMesh pm;
+  pm.request_vertex_texcoords2D();
+  OpenMesh::IO::Options opt = OpenMesh::IO::Options::VertexTexCoord;
+  std::istringstream stream(bytes);
+  if (!OpenMesh::IO::read_mesh(pm, stream, ".ply", opt)) return Fail(error, path + ": cannot read mesh (unsupported or corrupt file)");
+  if (pm.n_faces() == 0) return Fail(error, path + ": mesh has no faces");
+  TriMesh m;
+  m.V.resize(pm.n_vertices(), 3);
+  for (const auto vh : pm.vertices()) {
+    const auto& p = pm.point(vh);
+    for (int k = 0; k < 3; ++k) {
+      if (!std::isfinite(p[k]))
+        return Fail(error, path + ": vertex " + std::to_string(vh.idx()) + " has a non-finite coordinate");
+      m.V(vh.idx(), k) = p[k];
+    }
+  }
+  std::vector<Eigen::Vector3i> tris;
+  for (const auto fh : pm.faces()) {
+    std::vector<int> idx;
+    for (const auto vh : pm.fv_range(fh)) idx.push_back(vh.idx());
+    for (size_t k = 1; k + 1 < idx.size(); ++k) tris.emplace_back(idx[0], idx[k], idx[k + 1]);
+  }
+  m.F.resize(tris.size(), 3);
+  for (size_t i = 0; i < tris.size(); ++i) m.F.row(i) = tris[i].transpose();
+  *has_uvs = opt.vertex_has_texcoord();
+  if (*has_uvs) {
+    Atlas a;
+    a.width = width, a.height = height;
+    a.uv.resize(pm.n_vertices(), 2);
+    for (const auto vh : pm.vertices()) {
+      const auto& t = pm.texcoord2D(vh);
+      if (!std::isfinite(t[0]) || !std::isfinite(t[1]) || std::abs(t[0]) > kMaxMeshCoordinate ||
+          std::abs(t[1]) > kMaxMeshCoordinate)
+        return Fail(error, path + ": vertex " + std::to_string(vh.idx()) + ": texture coordinate is not a finite number within +-1e6");
+      a.uv.row(vh.idx()) = Texel(t[0], t[1], width, height, /*v_up=*/true).transpose();
+    }
+    a.F_uv = m.F;
+    SetChartsFromUvConnectivity(&a);
+    *atlas = std::move(a);
+  }
+  *mesh = std::move(m);
+  return true;
+}
+
+bool LoadModel(const std::string& path, tinygltf::Model* model, std::string* error) {
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  bool ok = false;
+  try {  // tinygltf throws on some malformed files
+    ok = Lower(std::filesystem::path(path).extension().string()) == ".gltf"
+             ? loader.LoadASCIIFromFile(model, &err, &warn, path)
+             : loader.LoadBinaryFromFile(model, &err, &warn, path);
+  } catch (const std::exception& e) {
+    err = e.what();
+  }
+  if (!ok) return Fail(error, path + ": not a readable glTF 2.0 file" + (err.empty() ? "" : ": " + err.substr(0, err.find('\n'))));
+  return true;
+}
+
+/// Appends one triangle primitive's corners: glTF vertices welded by exact position into mesh
+/// vertices (`weld`), one atlas uv per glTF vertex.
+bool AppendPrimitive(const tinygltf::Model& model, const tinygltf::Primitive& prim, const std::string& path,
+                     int width, int height, std::map<std::array<double, 3>, int>* weld,
+                     std::vector<Eigen::Vector3d>* vertices, std::vector<Eigen::Vector2d>* uvs,
+                     std::vector<Eigen::Vector3i>* faces, std::vector<Eigen::Vector3i>* face_uvs, std::string* error) {
+  std::vector<double> pos, tex, idx;
+  int nv = 0, nt = 0, ni = 0;
+  std::string why;
+  if (!ReadGltfAccessor(model, prim.attributes.at("POSITION"), TINYGLTF_TYPE_VEC3, &pos, &nv, &why) ||
+      !ReadGltfAccessor(model, prim.attributes.at("TEXCOORD_0"), TINYGLTF_TYPE_VEC2, &tex, &nt, &why))
+    return Fail(error, path + ": " + why);
+  if (nt != nv) return Fail(error, path + ": TEXCOORD_0 and POSITION differ in count");
+  if (prim.indices >= 0) {
+    if (!ReadGltfAccessor(model, prim.indices, TINYGLTF_TYPE_SCALAR, &idx, &ni, &why)) return Fail(error, path + ": " + why);
+  } else {
+    for (int i = 0; i < nv; ++i) idx.push_back(i);
+    ni = nv;
+  }
+  if (ni % 3 != 0) return Fail(error, path + ": a triangle primitive's index count is not a multiple of 3");
+  const int uv_base = uvs->size();
+  std::vector<int> mesh_vertex(nv);
+  for (int i = 0; i < nv; ++i) {
+    const Eigen::Vector3d x = WorldFromGltf(Eigen::Vector3d(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]));
+    if (!x.allFinite() || x.cwiseAbs().maxCoeff() > kMaxMeshCoordinate || !std::isfinite(tex[2 * i]) ||
+        !std::isfinite(tex[2 * i + 1]))
+      return Fail(error, path + ": vertex " + std::to_string(i) + " is not finite or beyond +-1e6");
+    const auto [it, inserted] = weld->emplace(std::array<double, 3>{x.x(), x.y(), x.z()}, static_cast<int>(vertices->size()));
+    if (inserted) vertices->push_back(x);
+    mesh_vertex[i] = it->second;
+    uvs->push_back(Texel(tex[2 * i], tex[2 * i + 1], width, height, /*v_up=*/false));
+  }
+  for (int t = 0; t < ni; t += 3) {
+    Eigen::Vector3i c;
+    for (int k = 0; k < 3; ++k) {
+      c[k] = static_cast<int>(idx[t + k]);
+      if (c[k] < 0 || c[k] >= nv) return Fail(error, path + ": index " + std::to_string(c[k]) + " names no vertex");
+    }
+    faces->emplace_back(mesh_vertex[c[0]], mesh_vertex[c[1]], mesh_vertex[c[2]]);
+    face_uvs->push_back(c + Eigen::Vector3i::Constant(uv_base));
+  }
+  return true;
+}
+
+bool ReadGltfWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas, std::string* error) {
+  if (!std::filesystem::exists(path)) return Fail(error, path + ": no such mesh file");
+  tinygltf::Model model;
+  if (!LoadModel(path, &model, error)) return false;
+  if (model.meshes.empty()) return Fail(error, path + ": no mesh");
+  std::map<std::array<double, 3>, int> weld;
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector2d> uvs;
+  std::vector<Eigen::Vector3i> faces, face_uvs;
+  for (const tinygltf::Primitive& prim : model.meshes[0].primitives) {
+    if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) continue;
+    if (!prim.attributes.count("POSITION") || !prim.attributes.count("TEXCOORD_0")) continue;
+    if (!AppendPrimitive(model, prim, path, width, height, &weld, &vertices, &uvs, &faces, &face_uvs, error)) return false;
+  }
+  if (faces.empty()) return Fail(error, path + ": no triangle primitive with POSITION and TEXCOORD_0 in the first mesh");
+  TriMesh m;
+  m.V.resize(vertices.size(), 3);
+  for (size_t i = 0; i < vertices.size(); ++i) m.V.row(i) = vertices[i].transpose();
+  Atlas a;
+  a.width = width, a.height = height;
+  a.uv.resize(uvs.size(), 2);
+  for (size_t i = 0; i < uvs.size(); ++i) a.uv.row(i) = uvs[i].transpose();
+  m.F.resize(faces.size(), 3);
+  a.F_uv.resize(faces.size(), 3);
+  for (size_t f = 0; f < faces.size(); ++f) m.F.row(f) = faces[f].transpose(), a.F_uv.row(f) = face_uvs[f].transpose();
+  SetChartsFromUvConnectivity(&a);
+  *mesh = std::move(m);
+  *atlas = std::move(a);
+  return true;
+}
+
+}  // namespace
+
+bool ReadMeshWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas, bool* has_uvs,
+                     std::string* error) {
+  const std::string ext = Lower(std::filesystem::path(path).extension().string());
+  *has_uvs = false;
+  if (ext == ".glb" || ext == ".gltf") {
+    if (!ReadGltfWithUvs(path, width, height, mesh, atlas, error)) return false;
+    *has_uvs = true;
+    return true;
+  }
+  if (ext == ".ply") return ReadPlyWithUvs(path, width, height, mesh, atlas, has_uvs, error);
+  if (ext == ".obj") {
+    ObjPolygons probe;
+    if (!ReadObjFile(path, &probe, error)) return false;
+    if (!probe.texcoords.empty()) {
+      *has_uvs = true;
+      return ReadObjWithUvs(path, width, height, mesh, atlas, error);
+    }
+  }
+  return ReadMesh(path, mesh, error);
+}
+
+}  // namespace mvcap
