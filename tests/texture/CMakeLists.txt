@@ -19,3 +19,4 @@ endif()
 mvcap_add_test(NAME texture/take_texturing SRCS take_texturing_test.cc
   LINK mvcap::texture mvcap::deform nlohmann_json::nlohmann_json)
 mvcap_add_test(NAME texture/seam_levelling SRCS seam_levelling_test.cc LINK mvcap::texture opencv_core)
+mvcap_add_test(NAME texture/mesh_uvs SRCS mesh_uvs_test.cc LINK mvcap::texture opencv_core)
