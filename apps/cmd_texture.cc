@@ -40,6 +40,7 @@
 #include "texture/textured_mesh_io.h"
 #include "texture/textured_render.h"
 #include "texture/vertex_colour_baseline.h"
+#include "texture/vertex_colours.h"
 #include "tracking/background_model.h"
 #include "tracking/rig_video_fit.h"
 #include "tracking/silhouette.h"
@@ -56,7 +57,7 @@ struct TextureArgs {
   std::string silhouettes = "auto";
   int frame = -1, atlas_size = 2048, threads = 2, render_every = 5, max_frames = 0;
   bool static_mode = false, dynamic = false, no_correction = false, no_frame_images = false;
-  bool no_reference = false, no_seam_levelling = false;
+  bool no_reference = false, no_seam_levelling = false, vertex_colours = false;
   bool fit_rig = false;
   // Texturing in chunks (texture/fusion_chunk.h): the correction only, one chunk's colours, or
   // the fusion of the chunks' colours.
@@ -233,282 +234,385 @@ std::vector<cv::Vec3b> ToBgr8(const std::vector<Eigen::Vector3f>& c) {
   return out;
 }
 
-// The whole texture run, writing into `out_dir` (the staging folder of --out).
-void RunTextureInto(const TextureArgs& a, const std::string& out_dir) {
-  const auto t0 = Clock::now();
-  std::string error;
-  Rig rig = ReadRigOrFail(a.rig);
-  const Take take = ReadTakeOrFail(a.take, /*verify_frames=*/true);
-  if (a.fit_rig) {
-    std::vector<std::string> notes;
-    if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &notes, &error)) Fail(a.rig + ": " + error);
-    for (const std::string& n : notes) spdlog::info("texture: rig fitted to the video: {}", n);
-  }
-  TakeTexturingOptions options;
-  if (!ParseColourMethod(a.method, &options.colour.method)) Fail("--method " + a.method + ": expected blend or select");
-  options.colour_correction = !a.no_correction;
-  options.seam_levelling = !a.no_seam_levelling;
-  options.dynamic = a.dynamic;
-  options.threads = options.colour.threads = std::max(1, a.threads);
-  options.correction_only = a.correction_only;
-  if (!a.colour_frames.empty()) std::tie(options.colour_first, options.colour_end) = ParseColourFrames(a.colour_frames);
+/// One `mvcap texture` run into a staging folder, in named steps: inputs (rig, take, meshes,
+/// cameras), atlas, texturing (with the dynamic frames' outputs as they come), the chunk outputs
+/// or the full outputs, and the held-out view's evaluation.
+class TextureRun {
+ public:
+  TextureRun(const TextureArgs& a, const std::string& out_dir) : a_(a), out_(out_dir) {}
 
-  MeshInput meshes = LoadMeshes(a);
-  // Cameras: the chosen ones, each matched to the take's camera of the same name.
-  auto take_index = [&](const std::string& name) {
-    for (size_t c = 0; c < take.cameras.size(); ++c)
-      if (take.cameras[c].name == name) return static_cast<int>(c);
-    return -1;
-  };
-  std::vector<std::string> names = SplitCommaList(a.cameras);
-  if (names.empty())
-    for (const Camera& c : rig.cameras) names.push_back(c.name);
-  TakeTexturingInput input;
-  input.take = &take;
-  input.F = meshes.first.F;
-  input.frames = meshes.frames;
-  input.V = meshes.V;
-  for (const std::string& n : names) {
-    const int r = rig.Find(n), t = take_index(n);
-    if (r < 0) Fail(a.rig + ": no camera " + n);
-    if (t < 0) Fail(a.take + ": no camera " + n);
-    input.cameras.push_back(rig.cameras[r]);
-    input.take_camera.push_back(t);
+  void Run() {
+    const auto t0 = Clock::now();
+    ReadInputs();
+    BuildAtlasAndMap();
+    ReadChunkInputs();
+    TextureTheTake();
+    if (a_.correction_only || !a_.colour_frames.empty()) return WriteChunkOutputs();
+    if (video_) video_->release();
+    const cv::Mat static_atlas = Paint(map_, padding_, ToBgr8(result_.static_bgr));
+    spdlog::info("texture: {} frames, {} cameras, coverage {:.4f} of the seen surface ({:.4f} seen); {} ({:.2f} s)",
+                 result_.frames, input_.cameras.size(), result_.coverage, result_.seen_fraction,
+                 result_.correction_summary.BriefReport(), result_.timings_s["total"]);
+    if (options_.seam_levelling) spdlog::info("texture: {}", result_.levelling.BriefReport());
+    const auto t = Clock::now();
+    WriteTexturedMeshes(static_atlas);
+    nlohmann::json report = Report(static_atlas);
+    report["timings_s"]["write_outputs"] = Seconds(t);
+    if (render_cam_ >= 0) EvaluateHeldOut(static_atlas, &report);
+    report["timings_s"]["command_total"] = Seconds(t0);
+    std::string error;
+    if (!WriteFileAtomic((out_ / "report.json").string(), report.dump(2) + "\n", &error)) Fail(error);
   }
-  for (int f : input.frames)
-    if (f < 0 || f >= take.frame_count) Fail("frame " + std::to_string(f) + ": not in the take (" + std::to_string(take.frame_count) + " frames)");
-  SilhouetteSource silhouettes(a.silhouettes, take);
-  input.silhouette = [&](int frame, int k, const cv::Mat& image) {
-    return silhouettes.Get(frame, input.take_camera[k], input.cameras[k].name, image);
-  };
 
-  // Atlas: the mesh's own UVs, or charts along the rig's camera directions (all cameras, so the
-  // atlas does not depend on which cameras colour it).
-  auto t = Clock::now();
-  Atlas atlas;
-  AtlasOptions atlas_options;
-  atlas_options.size_texels = a.atlas_size;
-  if (meshes.has_uvs) {
-    atlas = meshes.uv_atlas;
-  } else {
-    std::vector<Eigen::Vector3d> centres;
-    for (const Camera& c : rig.cameras) centres.push_back(c.CenterInWorld());
-    const Eigen::Vector3d body = meshes.first.V.colwise().mean().transpose();
-    try {
-      atlas = BuildAtlas(meshes.first, ChartDirectionsFromCameras(centres, body), atlas_options);
-    } catch (const std::invalid_argument& e) {
-      Fail(e.what());
+ private:
+  /// The rig (fitted to the videos when asked), the take, the options, the meshes and the
+  /// cameras, each matched to the take's camera of the same name.
+  void ReadInputs() {
+    std::string error;
+    rig_ = ReadRigOrFail(a_.rig);
+    take_ = ReadTakeOrFail(a_.take, /*verify_frames=*/true);
+    if (a_.fit_rig) {
+      std::vector<std::string> notes;
+      if (!FitRigToTake(take_, RigVideoFitOptions{}, &rig_, &notes, &error)) Fail(a_.rig + ": " + error);
+      for (const std::string& n : notes) spdlog::info("texture: rig fitted to the video: {}", n);
     }
+    SetOptions();
+    meshes_ = LoadMeshes(a_);
+    names_ = SplitCommaList(a_.cameras);
+    if (names_.empty())
+      for (const Camera& c : rig_.cameras) names_.push_back(c.name);
+    input_.take = &take_;
+    input_.F = meshes_.first.F;
+    input_.frames = meshes_.frames;
+    input_.V = meshes_.V;
+    for (const std::string& n : names_) {
+      const int r = rig_.Find(n), t = TakeIndex(n);
+      if (r < 0) Fail(a_.rig + ": no camera " + n);
+      if (t < 0) Fail(a_.take + ": no camera " + n);
+      input_.cameras.push_back(rig_.cameras[r]);
+      input_.take_camera.push_back(t);
+    }
+    for (int f : input_.frames)
+      if (f < 0 || f >= take_.frame_count)
+        Fail("frame " + std::to_string(f) + ": not in the take (" + std::to_string(take_.frame_count) + " frames)");
+    silhouettes_ = std::make_unique<SilhouetteSource>(a_.silhouettes, take_);
+    input_.silhouette = [this](int frame, int k, const cv::Mat& image) {
+      return silhouettes_->Get(frame, input_.take_camera[k], input_.cameras[k].name, image);
+    };
+    render_cam_ = a_.render.empty() ? -1 : rig_.Find(a_.render);
+    if (!a_.render.empty() && (render_cam_ < 0 || TakeIndex(a_.render) < 0))
+      Fail("--render " + a_.render + ": no such camera in the rig and the take");
+    for (size_t i = 0; i < input_.frames.size(); ++i) frame_pos_[input_.frames[i]] = i;
   }
-  const AtlasSummary atlas_summary = SummarizeAtlas(meshes.first, atlas);
-  const TexelMap map = BuildTexelMap(atlas, input.F.rows());
-  const PaddingPlan padding = BuildPaddingPlan(map, atlas_options.padding_texels + 1.0);
-  input.map = &map;
-  input.atlas = &atlas;
-  const double t_atlas = Seconds(t);
-  spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas.width, atlas.height, atlas_summary.BriefReport(), t_atlas);
 
-  const fs::path out(out_dir);
-  // Frames to evaluate on the held-out camera (every render_every-th) keep their dynamic colours.
-  const int render_cam = a.render.empty() ? -1 : rig.Find(a.render);
-  if (!a.render.empty() && (render_cam < 0 || take_index(a.render) < 0))
-    Fail("--render " + a.render + ": no such camera in the rig and the take");
-  std::map<int, std::vector<cv::Vec3b>> eval_dynamic;
-  auto is_eval = [&](int i) { return i % std::max(1, a.render_every) == 0; };
-  std::map<int, int> frame_pos;
-  for (size_t i = 0; i < input.frames.size(); ++i) frame_pos[input.frames[i]] = i;
-  std::unique_ptr<cv::VideoWriter> video;
-  const fs::path dyn_dir = out / "dynamic";
-  if (a.dynamic) fs::create_directories(dyn_dir);
-  DynamicFrameSink sink = [&](int frame, const std::vector<cv::Vec3b>& bgr, std::string* err) {
-    const cv::Mat img = Paint(map, padding, bgr);
-    if (!video) {
-      video = std::make_unique<cv::VideoWriter>((dyn_dir / "atlas.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
-                                                take.cameras[0].fps > 0 ? take.cameras[0].fps : 25.0, img.size());
-      if (!video->isOpened()) {
+  void SetOptions() {
+    if (!ParseColourMethod(a_.method, &options_.colour.method)) Fail("--method " + a_.method + ": expected blend or select");
+    options_.colour_correction = !a_.no_correction;
+    options_.seam_levelling = !a_.no_seam_levelling;
+    options_.dynamic = a_.dynamic;
+    options_.threads = options_.colour.threads = std::max(1, a_.threads);
+    options_.correction_only = a_.correction_only;
+    if (!a_.colour_frames.empty())
+      std::tie(options_.colour_first, options_.colour_end) = ParseColourFrames(a_.colour_frames);
+  }
+
+  int TakeIndex(const std::string& name) const {
+    for (size_t c = 0; c < take_.cameras.size(); ++c)
+      if (take_.cameras[c].name == name) return static_cast<int>(c);
+    return -1;
+  }
+
+  bool IsEvaluated(int i) const { return i % std::max(1, a_.render_every) == 0; }
+
+  /// The mesh's own UVs, or charts along the rig's camera directions (all cameras, so the atlas
+  /// does not depend on which cameras colour it); its texel map and padding.
+  void BuildAtlasAndMap() {
+    const auto t = Clock::now();
+    AtlasOptions atlas_options;
+    atlas_options.size_texels = a_.atlas_size;
+    if (meshes_.has_uvs) {
+      atlas_ = meshes_.uv_atlas;
+    } else {
+      std::vector<Eigen::Vector3d> centres;
+      for (const Camera& c : rig_.cameras) centres.push_back(c.CenterInWorld());
+      const Eigen::Vector3d body = meshes_.first.V.colwise().mean().transpose();
+      try {
+        atlas_ = BuildAtlas(meshes_.first, ChartDirectionsFromCameras(centres, body), atlas_options);
+      } catch (const std::invalid_argument& e) {
+        Fail(e.what());
+      }
+    }
+    atlas_summary_ = SummarizeAtlas(meshes_.first, atlas_);
+    map_ = BuildTexelMap(atlas_, input_.F.rows());
+    padding_ = BuildPaddingPlan(map_, atlas_options.padding_texels + 1.0);
+    input_.map = &map_;
+    input_.atlas = &atlas_;
+    t_atlas_ = Seconds(t);
+    spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas_.width, atlas_.height, atlas_summary_.BriefReport(), t_atlas_);
+  }
+
+  /// Texturing in chunks: the take's corrections and the chunks' colours (in take order).
+  void ReadChunkInputs() {
+    std::string error;
+    if (!a_.corrections.empty()) {
+      if (!ReadColourCorrections(a_.corrections, names_, &given_corrections_, &given_summary_, &error)) Fail(error);
+      options_.given_corrections = &given_corrections_;
+    }
+    for (const std::string& dir : SplitCommaList(a_.fuse)) {
+      chunks_.emplace_back();
+      if (!ReadFusionChunk((fs::path(dir) / "colours.bin").string(), map_.size(), &chunks_.back(), &error)) Fail(error);
+    }
+    if (!a_.fuse.empty()) options_.given_chunks = &chunks_;
+  }
+
+  void TextureTheTake() {
+    std::string error;
+    if (a_.dynamic) fs::create_directories(out_ / "dynamic");
+    if (a_.vertex_colours) fs::create_directories(out_ / "vertex_colours");
+    DynamicFrameSink sink = [this](int frame, const std::vector<cv::Vec3b>& bgr, std::string* err) {
+      return WriteDynamicFrame(frame, bgr, err);
+    };
+    if (!TextureTake(input_, options_, sink, &result_, &error)) Fail(error);
+    if (!a_.corrections.empty()) result_.correction_summary = given_summary_;
+  }
+
+  /// A dynamic frame: its atlas into the video (and a PNG), its vertex colours, and its colours
+  /// kept when the held-out view evaluates that frame.
+  bool WriteDynamicFrame(int frame, const std::vector<cv::Vec3b>& bgr, std::string* err) {
+    const fs::path dyn_dir = out_ / "dynamic";
+    const cv::Mat img = Paint(map_, padding_, bgr);
+    if (!video_) {
+      const double fps = take_.cameras[0].fps > 0 ? take_.cameras[0].fps : 25.0;
+      video_ = std::make_unique<cv::VideoWriter>((dyn_dir / "atlas.avi").string(),
+                                                 cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, img.size());
+      if (!video_->isOpened()) {
         *err = (dyn_dir / "atlas.avi").string() + ": cannot open video writer";
         return false;
       }
     }
-    video->write(img);
-    if (!a.no_frame_images) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "atlas_%06d.png", frame);
-      if (!WriteImageAtomic((dyn_dir / name).string(), img, err)) return false;
-    }
-    if (render_cam >= 0 && is_eval(frame_pos[frame])) eval_dynamic[frame] = bgr;
+    video_->write(img);
+    if (!a_.no_frame_images && !WriteImageAtomic((dyn_dir / FrameName("atlas_", frame, ".png")).string(), img, err))
+      return false;
+    if (a_.vertex_colours && !WriteVertexColours(frame_pos_.at(frame), img, err)) return false;
+    if (render_cam_ >= 0 && IsEvaluated(frame_pos_.at(frame))) eval_dynamic_[frame] = bgr;
     return true;
-  };
-  // The chunks' inputs: the take's corrections, the chunks' colours (in take order).
-  std::vector<ColourCorrection> given_corrections;
-  ColourCorrectionSummary given_summary;
-  if (!a.corrections.empty()) {
-    if (!ReadColourCorrections(a.corrections, names, &given_corrections, &given_summary, &error)) Fail(error);
-    options.given_corrections = &given_corrections;
   }
-  std::vector<FusionChunk> chunks;
-  for (const std::string& dir : SplitCommaList(a.fuse)) {
-    chunks.emplace_back();
-    if (!ReadFusionChunk((fs::path(dir) / "colours.bin").string(), map.size(), &chunks.back(), &error)) Fail(error);
+
+  /// OUT/vertex_colours/NNNNNN.ply of input frame i, coloured from `atlas_image`.
+  bool WriteVertexColours(int i, const cv::Mat& atlas_image, std::string* err) const {
+    const std::vector<cv::Vec3b> colours = VertexColoursFromAtlas(input_.V[i].rows(), input_.F, atlas_, atlas_image);
+    const fs::path path = out_ / "vertex_colours" / FrameName("", input_.frames[i], ".ply");
+    return WriteVertexColourPly(path.string(), input_.V[i], input_.F, colours, err);
   }
-  if (!a.fuse.empty()) options.given_chunks = &chunks;
-  TakeTexturingResult result;
-  if (!TextureTake(input, options, sink, &result, &error)) Fail(error);
-  if (!a.corrections.empty()) result.correction_summary = given_summary;
-  if (a.correction_only) {
-    if (!WriteColourCorrections((out / "corrections.json").string(), names, result.corrections,
-                                result.correction_summary, &error))
+
+  static std::string FrameName(const std::string& prefix, int frame, const std::string& ext) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d", frame);
+    return prefix + name + ext;
+  }
+
+  /// --correction-only: OUT/corrections.json; --colour-frames: OUT/colours.bin.
+  void WriteChunkOutputs() {
+    std::string error;
+    if (a_.correction_only) {
+      if (!WriteColourCorrections((out_ / "corrections.json").string(), names_, result_.corrections,
+                                  result_.correction_summary, &error))
+        Fail(error);
+      spdlog::info("texture: colour correction of {} cameras ({})", names_.size(), result_.correction_summary.BriefReport());
+      return;
+    }
+    if (!WriteFusionChunk((out_ / "colours.bin").string(), result_.chunk, &error)) Fail(error);
+    spdlog::info("texture: colours of {} frames ({} texels) for the fusion ({:.2f} s)", result_.chunk.frames.size(),
+                 map_.size(), result_.timings_s["colour_texels"] + result_.timings_s["read_frames"]);
+  }
+
+  /// glb (with the motion when a sequence), OBJ + MTL + PNG of the static texture, and the
+  /// static vertex colours of every frame unless the dynamic frames wrote theirs.
+  void WriteTexturedMeshes(const cv::Mat& static_atlas) {
+    std::string error;
+    std::vector<Eigen::MatrixX3d> morph;
+    std::vector<double> times;
+    const double fps = take_.cameras[0].fps > 0 ? take_.cameras[0].fps : 25.0;
+    if (input_.frames.size() > 1)
+      for (size_t i = 0; i < input_.frames.size(); ++i) morph.push_back(input_.V[i]), times.push_back(input_.frames[i] / fps);
+    if (!WriteTexturedGlb((out_ / "textured.glb").string(), input_.V[0], input_.F, atlas_, static_atlas, morph, times, &error) ||
+        !WriteTexturedObj((out_ / "textured.obj").string(), input_.V[0], input_.F, atlas_, static_atlas, &error))
       Fail(error);
-    spdlog::info("texture: colour correction of {} cameras ({})", names.size(), result.correction_summary.BriefReport());
-    return;
+    if (a_.vertex_colours && !a_.dynamic)
+      for (size_t i = 0; i < input_.frames.size(); ++i)
+        if (!WriteVertexColours(i, static_atlas, &error)) Fail(error);
   }
-  if (!a.colour_frames.empty()) {
-    if (!WriteFusionChunk((out / "colours.bin").string(), result.chunk, &error)) Fail(error);
-    spdlog::info("texture: colours of {} frames ({} texels) for the fusion ({:.2f} s)", result.chunk.frames.size(),
-                 map.size(), result.timings_s["colour_texels"] + result.timings_s["read_frames"]);
-    return;
+
+  nlohmann::json Report(const cv::Mat& static_atlas) const {
+    const SeamJumps seams = MeasureSeams(input_.F, atlas_, static_atlas);
+    nlohmann::json report;
+    report["format"] = "mvcap-texture-report";
+    report["version"] = 1;
+    report["mode"] = a_.dynamic ? "dynamic" : "static";
+    report["method"] = ColourMethodName(options_.colour.method);
+    report["frames"] = input_.frames.size();
+    report["cameras"] = names_;
+    report["atlas"] = {{"width", atlas_.width}, {"height", atlas_.height}, {"own_uvs", meshes_.has_uvs},
+                       {"charts", atlas_summary_.num_charts}, {"fill", atlas_summary_.fill},
+                       {"density_texels_per_m", atlas_summary_.mean_density_texels_per_m},
+                       {"density_spread", atlas_summary_.density_spread},
+                       {"worst_stretch", atlas_summary_.worst_stretch}, {"mean_stretch", atlas_summary_.mean_stretch},
+                       {"mapped_texels", map_.size()}};
+    report["coverage"] = result_.coverage;
+    report["seen_fraction"] = result_.seen_fraction;
+    report["seams"] = {{"seam_jump_grey", seams.seam_mean}, {"in_chart_jump_grey", seams.in_chart_mean},
+                       {"seam_edges", seams.seam_edges}, {"in_chart_edges", seams.in_chart_edges}};
+    if (options_.seam_levelling) report["seam_levelling"] = LevellingJson();
+    nlohmann::json corr = nlohmann::json::object();
+    for (size_t k = 0; k < input_.cameras.size(); ++k) {
+      const ColourCorrection& c = result_.corrections[k];
+      corr[input_.cameras[k].name] = {{"gain_bgr", {c.gain[0], c.gain[1], c.gain[2]}},
+                                      {"offset_bgr", {c.offset[0], c.offset[1], c.offset[2]}}};
+    }
+    report["colour_correction"] = {{"cameras", corr}, {"points", result_.correction_summary.points},
+                                   {"rms_before_grey", result_.correction_summary.rms_before},
+                                   {"rms_after_grey", result_.correction_summary.rms_after}};
+    report["timings_s"] = nlohmann::json(result_.timings_s);
+    report["timings_s"]["atlas"] = t_atlas_;
+    return report;
   }
-  if (video) video->release();
-  const cv::Mat static_atlas = Paint(map, padding, ToBgr8(result.static_bgr));
-  spdlog::info("texture: {} frames, {} cameras, coverage {:.4f} of the seen surface ({:.4f} seen); {} ({:.2f} s)",
-               result.frames, input.cameras.size(), result.coverage, result.seen_fraction,
-               result.correction_summary.BriefReport(), result.timings_s["total"]);
 
-  // Outputs: glb (with the motion when a sequence), OBJ + MTL + PNG of the static texture.
-  t = Clock::now();
-  std::vector<Eigen::MatrixX3d> morph;
-  std::vector<double> times;
-  const double fps = take.cameras[0].fps > 0 ? take.cameras[0].fps : 25.0;
-  if (input.frames.size() > 1)
-    for (size_t i = 0; i < input.frames.size(); ++i) morph.push_back(input.V[i]), times.push_back(input.frames[i] / fps);
-  if (!WriteTexturedGlb((out / "textured.glb").string(), input.V[0], input.F, atlas, static_atlas, morph, times, &error) ||
-      !WriteTexturedObj((out / "textured.obj").string(), input.V[0], input.F, atlas, static_atlas, &error))
-    Fail(error);
-  const double t_write = Seconds(t);
-  const SeamJumps seams = MeasureSeams(input.F, atlas, static_atlas);
-
-  nlohmann::json report;
-  report["format"] = "mvcap-texture-report";
-  report["version"] = 1;
-  report["mode"] = a.dynamic ? "dynamic" : "static";
-  report["method"] = ColourMethodName(options.colour.method);
-  report["frames"] = input.frames.size();
-  report["cameras"] = names;
-  report["atlas"] = {{"width", atlas.width}, {"height", atlas.height}, {"own_uvs", meshes.has_uvs},
-                     {"charts", atlas_summary.num_charts}, {"fill", atlas_summary.fill},
-                     {"density_texels_per_m", atlas_summary.mean_density_texels_per_m},
-                     {"density_spread", atlas_summary.density_spread},
-                     {"worst_stretch", atlas_summary.worst_stretch}, {"mean_stretch", atlas_summary.mean_stretch},
-                     {"mapped_texels", map.size()}};
-  report["coverage"] = result.coverage;
-  report["seen_fraction"] = result.seen_fraction;
-  report["seams"] = {{"seam_jump_grey", seams.seam_mean}, {"in_chart_jump_grey", seams.in_chart_mean},
-                     {"seam_edges", seams.seam_edges}, {"in_chart_edges", seams.in_chart_edges}};
-  if (options.seam_levelling)
-    report["seam_levelling"] = {{"unknowns", result.levelling.unknowns}, {"seam_points", result.levelling.seam_samples},
-                                {"static_jump_before_grey", result.levelling.seam_jump_before},
-                                {"static_jump_after_grey", result.levelling.seam_jump_after},
-                                {"mean_abs_correction_grey", result.levelling.mean_abs_correction},
-                                {"max_abs_correction_grey", result.levelling.max_abs_correction},
-                                {"dynamic_jump_before_grey", result.dynamic_levelling.seam_jump_before},
-                                {"dynamic_jump_after_grey", result.dynamic_levelling.seam_jump_after}};
-  nlohmann::json corr = nlohmann::json::object();
-  for (size_t k = 0; k < input.cameras.size(); ++k) {
-    const ColourCorrection& c = result.corrections[k];
-    corr[input.cameras[k].name] = {{"gain_bgr", {c.gain[0], c.gain[1], c.gain[2]}},
-                                   {"offset_bgr", {c.offset[0], c.offset[1], c.offset[2]}}};
+  nlohmann::json LevellingJson() const {
+    const SeamLevellingSummary& s = result_.levelling;
+    nlohmann::json j = {{"unknowns", s.unknowns}, {"seam_points", s.seam_samples},
+                        {"static_jump_before_grey", s.seam_jump_before}, {"static_jump_after_grey", s.seam_jump_after},
+                        {"mean_abs_correction_grey", s.mean_abs_correction},
+                        {"max_abs_correction_grey", s.max_abs_correction}};
+    if (a_.dynamic)
+      j["dynamic_mean_jump_before_grey"] = result_.dynamic_levelling.seam_jump_before,
+      j["dynamic_mean_jump_after_grey"] = result_.dynamic_levelling.seam_jump_after;
+    return j;
   }
-  report["colour_correction"] = {{"cameras", corr}, {"points", result.correction_summary.points},
-                                 {"rms_before_grey", result.correction_summary.rms_before},
-                                 {"rms_after_grey", result.correction_summary.rms_after}};
-  nlohmann::json timings(result.timings_s);
-  timings["atlas"] = t_atlas;
-  timings["write_outputs"] = t_write;
 
-  if (render_cam >= 0) {
-    t = Clock::now();
-    const Camera& cam = rig.cameras[render_cam];
-    const int cam_take = take_index(a.render);
-    // Ceiling: the same atlas coloured from the held-out camera's own pixels.
+  /// Ceiling colours: the same atlas coloured from the held-out camera's own pixels, without
+  /// colour correction or seam levelling (static, and the evaluated dynamic frames).
+  void TextureFromHeldOutCamera(std::vector<cv::Vec3b>* ceiling_static,
+                                std::map<int, std::vector<cv::Vec3b>>* ceiling_dynamic) {
+    const Camera& cam = rig_.cameras[render_cam_];
+    const int cam_take = TakeIndex(a_.render);
+    TakeTexturingInput ci = input_;
+    ci.cameras = {cam};
+    ci.take_camera = {cam_take};
+    ci.silhouette = [this, cam_take, &cam](int frame, int, const cv::Mat& image) {
+      return silhouettes_->Get(frame, cam_take, cam.name, image);
+    };
+    TakeTexturingOptions co = options_;
+    co.colour_correction = false;
+    co.seam_levelling = false;
+    TakeTexturingResult cr;
+    DynamicFrameSink csink = [&](int frame, const std::vector<cv::Vec3b>& bgr, std::string*) {
+      if (IsEvaluated(frame_pos_.at(frame))) (*ceiling_dynamic)[frame] = bgr;
+      return true;
+    };
+    std::string error;
+    if (!TextureTake(ci, co, csink, &cr, &error)) Fail(error);
+    *ceiling_static = ToBgr8(cr.static_bgr);
+  }
+
+  /// --render CAM: every evaluated frame rendered into CAM (render | real into OUT/render_CAM/),
+  /// PSNR and SSIM inside CAM's silhouette for the texture, the ceiling and the baseline.
+  void EvaluateHeldOut(const cv::Mat& static_atlas, nlohmann::json* report) {
+    const auto t = Clock::now();
+    std::string error;
+    const Camera& cam = rig_.cameras[render_cam_];
+    const int cam_take = TakeIndex(a_.render);
     std::vector<cv::Vec3b> ceiling_static;
     std::map<int, std::vector<cv::Vec3b>> ceiling_dynamic;
-    if (!a.no_reference) {
-      TakeTexturingInput ci = input;
-      ci.cameras = {cam};
-      ci.take_camera = {cam_take};
-      ci.silhouette = [&](int frame, int, const cv::Mat& image) { return silhouettes.Get(frame, cam_take, cam.name, image); };
-      TakeTexturingOptions co = options;
-      co.colour_correction = false;
-      co.seam_levelling = false;
-      TakeTexturingResult cr;
-      DynamicFrameSink csink = [&](int frame, const std::vector<cv::Vec3b>& bgr, std::string*) {
-        if (is_eval(frame_pos[frame])) ceiling_dynamic[frame] = bgr;
-        return true;
-      };
-      if (!TextureTake(ci, co, csink, &cr, &error)) Fail(error);
-      ceiling_static = ToBgr8(cr.static_bgr);
-    }
-    const cv::Mat ceiling_static_atlas = a.no_reference ? cv::Mat() : Paint(map, padding, ceiling_static);
-    auto reader = TakeReader::Open(take, &error);
+    if (!a_.no_reference) TextureFromHeldOutCamera(&ceiling_static, &ceiling_dynamic);
+    const cv::Mat ceiling_static_atlas = a_.no_reference ? cv::Mat() : Paint(map_, padding_, ceiling_static);
+    auto reader = TakeReader::Open(take_, &error);
     if (!reader) Fail(error);
     MeanComparison textured, ceiling, baseline;
-    const fs::path render_dir = out / ("render_" + a.render);
+    const fs::path render_dir = out_ / ("render_" + a_.render);
     fs::create_directories(render_dir);
     std::vector<cv::Mat> images;
-    std::vector<CameraView> views;
-    std::vector<ColourCorrection> identity(input.cameras.size());
-    for (size_t i = 0; i < input.frames.size(); ++i) {
-      if (!is_eval(i)) continue;
-      const int frame = input.frames[i];
+    for (size_t i = 0; i < input_.frames.size(); ++i) {
+      if (!IsEvaluated(i)) continue;
+      const int frame = input_.frames[i];
       if (reader->next_frame() != frame && !reader->Seek(frame, &error)) Fail(error);
       if (!reader->Read(&images, &error)) Fail(error.empty() ? "frame " + std::to_string(frame) + ": cannot read" : error);
       const cv::Mat& real = images[cam_take];
-      const cv::Mat sil = silhouettes.Get(frame, cam_take, cam.name, real);
-      const cv::Mat atlas_img = a.dynamic ? Paint(map, padding, eval_dynamic.at(frame)) : static_atlas;
+      const cv::Mat sil = silhouettes_->Get(frame, cam_take, cam.name, real);
+      const cv::Mat atlas_img = a_.dynamic ? Paint(map_, padding_, eval_dynamic_.at(frame)) : static_atlas;
       cv::Mat rendered, mask;
-      RenderTextured(cam, input.V[i], input.F, atlas, atlas_img, &rendered, &mask);
-      cv::Mat eval_mask = sil.empty() ? mask : (mask & (sil > 0));
+      RenderTextured(cam, input_.V[i], input_.F, atlas_, atlas_img, &rendered, &mask);
+      const cv::Mat eval_mask = sil.empty() ? mask : (mask & (sil > 0));
       textured.Add(CompareInMask(rendered, real, eval_mask));
-      cv::Mat ceiling_img;
-      if (!a.no_reference) {
-        const cv::Mat c_atlas = a.dynamic ? Paint(map, padding, ceiling_dynamic.at(frame)) : ceiling_static_atlas;
-        cv::Mat m2;
-        RenderTextured(cam, input.V[i], input.F, atlas, c_atlas, &ceiling_img, &m2);
-        ceiling.Add(CompareInMask(ceiling_img, real, eval_mask));
-        PrepareViews(input, frame, input.V[i], images, identity, options.threads, &views);
-        const Eigen::MatrixX3d vc = BestCameraVertexColours(views, input.V[i].rows(), options.colour.weights);
-        cv::Mat base_img, m3;
-        RenderVertexColours(cam, input.V[i], input.F, vc, &base_img, &m3);
-        baseline.Add(CompareInMask(base_img, real, eval_mask));
+      if (!a_.no_reference) {
+        const cv::Mat c_atlas = a_.dynamic ? Paint(map_, padding_, ceiling_dynamic.at(frame)) : ceiling_static_atlas;
+        ceiling.Add(CompareInMask(RenderWithAtlas(cam, i, c_atlas), real, eval_mask));
+        baseline.Add(CompareInMask(RenderBaseline(cam, i, frame, images), real, eval_mask));
       }
       cv::Mat side;
       cv::hconcat(std::vector<cv::Mat>{rendered, real}, side);
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06d.png", frame);
-      if (!WriteImageAtomic((render_dir / name).string(), side, &error)) Fail(error);
+      if (!WriteImageAtomic((render_dir / FrameName("", frame, ".png")).string(), side, &error)) Fail(error);
     }
-    nlohmann::json held = {{"camera", a.render}, {"textured", textured.Json()},
-                           {"held_out", std::find(names.begin(), names.end(), a.render) == names.end()}};
-    if (!a.no_reference) {
-      held["ceiling"] = ceiling.Json();
-      held["baseline"] = baseline.Json();
-      held["below_ceiling_db"] = ceiling.Json()["psnr_db"].get<double>() - textured.Json()["psnr_db"].get<double>();
-      held["above_baseline_db"] = textured.Json()["psnr_db"].get<double>() - baseline.Json()["psnr_db"].get<double>();
-    }
-    report["render"] = held;
-    timings["render_evaluation"] = Seconds(t);
-    spdlog::info("texture: {} PSNR {:.2f} dB SSIM {:.4f}{}", a.render, textured.Json()["psnr_db"].get<double>(),
+    (*report)["render"] = HeldOutJson(textured, ceiling, baseline);
+    (*report)["timings_s"]["render_evaluation"] = Seconds(t);
+    spdlog::info("texture: {} PSNR {:.2f} dB SSIM {:.4f}{}", a_.render, textured.Json()["psnr_db"].get<double>(),
                  textured.Json()["ssim"].get<double>(),
-                 a.no_reference ? std::string()
-                                : fmt::format(" (ceiling {:.2f} dB, baseline {:.2f} dB)",
-                                              ceiling.Json()["psnr_db"].get<double>(), baseline.Json()["psnr_db"].get<double>()));
+                 a_.no_reference ? std::string()
+                                 : fmt::format(" (ceiling {:.2f} dB, baseline {:.2f} dB)",
+                                               ceiling.Json()["psnr_db"].get<double>(), baseline.Json()["psnr_db"].get<double>()));
   }
-  timings["command_total"] = Seconds(t0);
-  report["timings_s"] = timings;
-  const std::string rpath = (out / "report.json").string();
-  if (video) video->release();
-  if (!WriteFileAtomic(rpath, report.dump(2) + "\n", &error)) Fail(error);
-}
+
+  cv::Mat RenderWithAtlas(const Camera& cam, int i, const cv::Mat& atlas_image) const {
+    cv::Mat image, mask;
+    RenderTextured(cam, input_.V[i], input_.F, atlas_, atlas_image, &image, &mask);
+    return image;
+  }
+
+  /// The baseline: per-vertex colour from the single best-facing camera, no correction.
+  cv::Mat RenderBaseline(const Camera& cam, int i, int frame, const std::vector<cv::Mat>& images) const {
+    std::vector<CameraView> views;
+    const std::vector<ColourCorrection> identity(input_.cameras.size());
+    PrepareViews(input_, frame, input_.V[i], images, identity, options_.threads, &views);
+    const Eigen::MatrixX3d vc = BestCameraVertexColours(views, input_.V[i].rows(), options_.colour.weights);
+    cv::Mat image, mask;
+    RenderVertexColours(cam, input_.V[i], input_.F, vc, &image, &mask);
+    return image;
+  }
+
+  nlohmann::json HeldOutJson(const MeanComparison& textured, const MeanComparison& ceiling,
+                             const MeanComparison& baseline) const {
+    nlohmann::json held = {{"camera", a_.render}, {"textured", textured.Json()},
+                           {"held_out", std::find(names_.begin(), names_.end(), a_.render) == names_.end()}};
+    if (a_.no_reference) return held;
+    held["ceiling"] = ceiling.Json();
+    held["baseline"] = baseline.Json();
+    held["below_ceiling_db"] = ceiling.Json()["psnr_db"].get<double>() - textured.Json()["psnr_db"].get<double>();
+    held["above_baseline_db"] = textured.Json()["psnr_db"].get<double>() - baseline.Json()["psnr_db"].get<double>();
+    return held;
+  }
+
+  const TextureArgs& a_;
+  const fs::path out_;
+  Rig rig_;
+  Take take_;
+  TakeTexturingOptions options_;
+  MeshInput meshes_;
+  std::vector<std::string> names_;
+  TakeTexturingInput input_;
+  std::unique_ptr<SilhouetteSource> silhouettes_;
+  int render_cam_ = -1;
+  std::map<int, int> frame_pos_;  // take frame -> input frame position
+  Atlas atlas_;
+  AtlasSummary atlas_summary_;
+  TexelMap map_;
+  PaddingPlan padding_;
+  double t_atlas_ = 0;
+  std::vector<ColourCorrection> given_corrections_;
+  ColourCorrectionSummary given_summary_;
+  std::vector<FusionChunk> chunks_;
+  std::unique_ptr<cv::VideoWriter> video_;
+  std::map<int, std::vector<cv::Vec3b>> eval_dynamic_;
+  TakeTexturingResult result_;
+};
 
 // Usage first (exit 2), then the run into a staged --out that replaces the old one at the end.
 void RunTexture(const TextureArgs& a) {
@@ -525,7 +629,7 @@ void RunTexture(const TextureArgs& a) {
                                             {"--mesh-seq", a.mesh_seq},
                                             {"--mesh", a.mesh},
                                             {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes}});
-  WriteOutputFolder(a.out, [&](const std::string& dir) { RunTextureInto(a, dir); });
+  WriteOutputFolder(a.out, [&](const std::string& dir) { TextureRun(a, dir).Run(); });
   spdlog::info("texture: wrote {}", a.out);
 }
 
@@ -555,6 +659,9 @@ void RegisterTextureCommand(CLI::App& app) {
   cmd->add_option("--render", a->render, "Render the textured mesh into this rig camera and compare (PSNR, SSIM)");
   cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_flag("--no-reference", a->no_reference, "With --render: skip the ceiling and baseline figures");
+  cmd->add_flag("--vertex-colours", a->vertex_colours,
+                "Also OUT/vertex_colours/NNNNNN.ply per frame: the frame's mesh with per-vertex colour from its "
+                "dynamic atlas (--dynamic) or the static one");
   cmd->add_flag("--no-frame-images", a->no_frame_images, "With --dynamic: only the video, no PNG per frame");
   cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)")->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--threads", a->threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
