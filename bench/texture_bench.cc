@@ -74,6 +74,7 @@ void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   in.frames = fx.frames;
   in.V = fx.V;
   in.map = &map;
+  in.atlas = &atlas;  // seam levelling, as mvcap texture does by default
   TakeTexturingOptions o;
   o.dynamic = dynamic;
   o.colour.method = method;

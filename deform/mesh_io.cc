@@ -13,6 +13,8 @@
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 namespace mvcap {
 namespace {
@@ -20,6 +22,7 @@ namespace {
 struct DoubleTraits : public OpenMesh::DefaultTraits {
   typedef OpenMesh::Vec3d Point;
   typedef OpenMesh::Vec3d Normal;
+  typedef OpenMesh::Vec2d TexCoord2D;
 };
 using PolyMesh = OpenMesh::PolyMesh_ArrayKernelT<DoubleTraits>;
 
@@ -29,9 +32,60 @@ std::string Extension(const std::string& path) {
   return ext;
 }
 
+/// The PLY file's bytes with the header's `texture_u` / `texture_v` vertex properties renamed to
+/// `u` / `v`, the names OpenMesh's reader knows (the body is unchanged).
+bool PlyWithKnownUvNames(const std::string& path, std::string* bytes, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    *error = path + ": cannot open mesh file";
+    return false;
+  }
+  std::ostringstream all;
+  all << in.rdbuf();
+  *bytes = all.str();
+  const size_t end = bytes->find("end_header");
+  if (end == std::string::npos) {
+    *error = path + ": no PLY header end";
+    return false;
+  }
+  std::string header = bytes->substr(0, end);
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{" texture_u\n", " u\n"}, {" texture_v\n", " v\n"},
+                                 {" texture_u\r\n", " u\r\n"}, {" texture_v\r\n", " v\r\n"}})
+    for (size_t at = header.find(from); at != std::string::npos; at = header.find(from, at + to.size()))
+      header.replace(at, from.size(), to);
+  *bytes = header + bytes->substr(end);
+  return true;
+}
+
+/// Reads `path` into `pm`, with the PLY's per-vertex texture coordinates when `uv` is asked.
+bool ReadPolyMesh(const std::string& path, bool uv, PolyMesh* pm, bool* has_uv, std::string* error) {
+  OpenMesh::IO::Options opt;
+  bool ok = false;
+  if (uv && Extension(path) == ".ply") {
+    std::string bytes;
+    if (!PlyWithKnownUvNames(path, &bytes, error)) return false;
+    pm->request_vertex_texcoords2D();
+    opt = OpenMesh::IO::Options::VertexTexCoord;
+    std::istringstream stream(bytes);
+    ok = OpenMesh::IO::read_mesh(*pm, stream, ".ply", opt);
+  } else {
+    ok = OpenMesh::IO::read_mesh(*pm, path, opt);
+  }
+  if (!ok) {
+    *error = path + ": cannot read mesh (unsupported or corrupt file)";
+    return false;
+  }
+  *has_uv = uv && opt.vertex_has_texcoord();
+  return true;
+}
+
 }  // namespace
 
 bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error) {
+  return ReadMeshAndVertexUvs(path, mesh, nullptr, error);
+}
+
+bool ReadMeshAndVertexUvs(const std::string& path, TriMesh* mesh, Eigen::MatrixX2d* uv, std::string* error) {
   if (!std::filesystem::exists(path)) {
     *error = path + ": no such mesh file";
     return false;
@@ -39,16 +93,14 @@ bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error) {
   MeshFileFacts facts;
   if (!CheckMeshFile(path, &facts, error)) return false;
   PolyMesh pm;
-  OpenMesh::IO::Options opt;
-  if (!OpenMesh::IO::read_mesh(pm, path, opt)) {
-    *error = path + ": cannot read mesh (unsupported or corrupt file)";
-    return false;
-  }
+  bool has_uv = false;
+  if (!ReadPolyMesh(path, uv != nullptr, &pm, &has_uv, error)) return false;
   if (pm.n_faces() == 0) {
     *error = path + ": mesh has no faces";
     return false;
   }
   mesh->V.resize(static_cast<Eigen::Index>(pm.n_vertices()), 3);
+  if (uv) uv->resize(has_uv ? static_cast<Eigen::Index>(pm.n_vertices()) : 0, 2);
   for (const auto vh : pm.vertices()) {
     const auto& p = pm.point(vh);
     for (int k = 0; k < 3; ++k) {
@@ -58,6 +110,14 @@ bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error) {
       }
       mesh->V(vh.idx(), k) = p[k];
     }
+    if (!has_uv) continue;
+    const auto& t = pm.texcoord2D(vh);
+    if (!std::isfinite(t[0]) || !std::isfinite(t[1]) || std::abs(t[0]) > kMaxMeshCoordinate ||
+        std::abs(t[1]) > kMaxMeshCoordinate) {
+      *error = path + ": vertex " + std::to_string(vh.idx()) + ": texture coordinate is not a finite number within +-1e6";
+      return false;
+    }
+    uv->row(vh.idx()) << t[0], t[1];
   }
   std::vector<Eigen::Vector3i> tris;
   tris.reserve(pm.n_faces() * 2);

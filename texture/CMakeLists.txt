@@ -4,4 +4,4 @@ mvcap_add_library(NAME texture
        textured_mesh_io.cc seam_metrics.cc fusion_chunk.cc frame_pipeline.cc
        seam_levelling.cc mesh_uvs.cc vertex_colours.cc
   PUBLIC_LINK mvcap::render mvcap::calibration mvcap::capture mvcap::deform Eigen3::Eigen opencv_core
-  PRIVATE_LINK OpenMeshCore opencv_imgproc opencv_imgcodecs TinyGLTF::TinyGLTF Threads::Threads nlohmann_json::nlohmann_json)
+  PRIVATE_LINK opencv_imgproc opencv_imgcodecs TinyGLTF::TinyGLTF Threads::Threads nlohmann_json::nlohmann_json)

@@ -1,35 +1,21 @@
-// OpenMesh's PropertyT<Vec3d>::push_back copies a default (uninitialized by design) vector
-// (GCC's warning; clang has no -Wmaybe-uninitialized).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
 #include "texture/mesh_uvs.h"
 
 #include <tiny_gltf.h>
 
-#include <OpenMesh/Core/IO/MeshIO.hh>
-#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <map>
-#include <sstream>
 
 #include "core/glb_buffer.h"
 #include "deform/gltf_axes.h"
 #include "deform/mesh_file_check.h"
+#include "deform/mesh_io.h"
 #include "deform/obj_file.h"
 
 namespace mvcap {
 namespace {
-
-struct DoubleTraits : public OpenMesh::DefaultTraits {
-  typedef OpenMesh::Vec3d Point;
-  typedef OpenMesh::Vec2d TexCoord2D;
-};
-using UvPolyMesh = OpenMesh::PolyMesh_ArrayKernelT<DoubleTraits>;
 
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -47,72 +33,19 @@ Eigen::Vector2d Texel(double u, double v, int width, int height, bool v_up) {
   return {u * width - 0.5, (v_up ? 1.0 - v : v) * height - 0.5};
 }
 
-/// The PLY file's bytes with the header's `texture_u` / `texture_v` vertex properties renamed to
-/// `u` / `v`, the names OpenMesh's reader knows (the body is unchanged).
-bool PlyWithKnownUvNames(const std::string& path, std::string* bytes, std::string* error) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Fail(error, path + ": cannot open mesh file");
-  std::ostringstream all;
-  all << in.rdbuf();
-  *bytes = all.str();
-  const size_t end = bytes->find("end_header");
-  if (end == std::string::npos) return Fail(error, path + ": no PLY header end");
-  std::string header = bytes->substr(0, end);
-  for (const auto& [from, to] : {std::pair<std::string, std::string>{" texture_u\n", " u\n"}, {" texture_v\n", " v\n"},
-                                 {" texture_u\r\n", " u\r\n"}, {" texture_v\r\n", " v\r\n"}})
-    for (size_t at = header.find(from); at != std::string::npos; at = header.find(from, at + to.size()))
-      header.replace(at, from.size(), to);
-  *bytes = header + bytes->substr(end);
-  return true;
-}
-
 bool ReadPlyWithUvs(const std::string& path, int width, int height, TriMesh* mesh, Atlas* atlas, bool* has_uvs,
                     std::string* error) {
-  MeshFileFacts facts;
-  if (!CheckMeshFile(path, &facts, error)) return false;
-  std::string bytes;
-  if (!PlyWithKnownUvNames(path, &bytes, error)) return false;
-  UvPolyMesh pm;
-  pm.request_vertex_texcoords2D();
-  OpenMesh::IO::Options opt = OpenMesh::IO::Options::VertexTexCoord;
-  std::istringstream stream(bytes);
-  if (!OpenMesh::IO::read_mesh(pm, stream, ".ply", opt)) return Fail(error, path + ": cannot read mesh (unsupported or corrupt file)");
-  if (pm.n_faces() == 0) return Fail(error, path + ": mesh has no faces");
-  TriMesh m;
-  m.V.resize(pm.n_vertices(), 3);
-  for (const auto vh : pm.vertices()) {
-    const auto& p = pm.point(vh);
-    for (int k = 0; k < 3; ++k) {
-      if (!std::isfinite(p[k]))
-        return Fail(error, path + ": vertex " + std::to_string(vh.idx()) + " has a non-finite coordinate");
-      m.V(vh.idx(), k) = p[k];
-    }
-  }
-  std::vector<Eigen::Vector3i> tris;
-  for (const auto fh : pm.faces()) {
-    std::vector<int> idx;
-    for (const auto vh : pm.fv_range(fh)) idx.push_back(vh.idx());
-    for (size_t k = 1; k + 1 < idx.size(); ++k) tris.emplace_back(idx[0], idx[k], idx[k + 1]);
-  }
-  m.F.resize(tris.size(), 3);
-  for (size_t i = 0; i < tris.size(); ++i) m.F.row(i) = tris[i].transpose();
-  *has_uvs = opt.vertex_has_texcoord();
-  if (*has_uvs) {
-    Atlas a;
-    a.width = width, a.height = height;
-    a.uv.resize(pm.n_vertices(), 2);
-    for (const auto vh : pm.vertices()) {
-      const auto& t = pm.texcoord2D(vh);
-      if (!std::isfinite(t[0]) || !std::isfinite(t[1]) || std::abs(t[0]) > kMaxMeshCoordinate ||
-          std::abs(t[1]) > kMaxMeshCoordinate)
-        return Fail(error, path + ": vertex " + std::to_string(vh.idx()) + ": texture coordinate is not a finite number within +-1e6");
-      a.uv.row(vh.idx()) = Texel(t[0], t[1], width, height, /*v_up=*/true).transpose();
-    }
-    a.F_uv = m.F;
-    SetChartsFromUvConnectivity(&a);
-    *atlas = std::move(a);
-  }
-  *mesh = std::move(m);
+  Eigen::MatrixX2d uv;
+  if (!ReadMeshAndVertexUvs(path, mesh, &uv, error)) return false;
+  *has_uvs = uv.rows() > 0;
+  if (!*has_uvs) return true;
+  Atlas a;
+  a.width = width, a.height = height;
+  a.uv.resize(uv.rows(), 2);
+  for (Eigen::Index i = 0; i < uv.rows(); ++i) a.uv.row(i) = Texel(uv(i, 0), uv(i, 1), width, height, /*v_up=*/true).transpose();
+  a.F_uv = mesh->F;
+  SetChartsFromUvConnectivity(&a);
+  *atlas = std::move(a);
   return true;
 }
 

@@ -13,8 +13,7 @@ namespace mvcap {
 /// SetChartsFromUvConnectivity):
 /// - .obj: `vt` (ReadObjWithUvs; v flipped to rows);
 /// - .ply: per-vertex `s, t`, `u, v` or `texture_u, texture_v` (float or double; v flipped to
-///   rows as in OBJ), through OpenMesh after CheckMeshFile; polygons fan-triangulated, vertex
-///   order kept, so the mesh equals ReadMesh's;
+///   rows as in OBJ) by deform/mesh_io.h's ReadMeshAndVertexUvs, so the mesh equals ReadMesh's;
 /// - .glb / .gltf: the triangle primitives of the first mesh with POSITION and TEXCOORD_0
 ///   (glTF's v points down the image), positions through WorldFromGltf (deform/gltf_axes.h; node
 ///   transforms are not applied); vertices at the same position are welded into one mesh

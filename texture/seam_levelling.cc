@@ -8,28 +8,10 @@
 
 #include "core/parallel_for.h"
 #include "texture/face_adjacency.h"
+#include "texture/seam_metrics.h"
 
 namespace mvcap {
 namespace {
-
-/// UV (texels) of the point at parameter t along face f's edge k (from corner k to k + 1),
-/// moved half a texel towards the UV triangle's centroid, so its bilinear lookup reads the
-/// face's own side of the seam.
-Eigen::Vector2d InsideEdgePoint(const Atlas& atlas, int f, int k, double t) {
-  const Eigen::Vector2d a = atlas.uv.row(atlas.F_uv(f, k)), b = atlas.uv.row(atlas.F_uv(f, (k + 1) % 3)),
-                        c = atlas.uv.row(atlas.F_uv(f, (k + 2) % 3));
-  const Eigen::Vector2d p = (1 - t) * a + t * b;
-  const Eigen::Vector2d to_centre = (a + b + c) / 3.0 - p;
-  const double len = to_centre.norm();
-  return len > 0.5 ? Eigen::Vector2d(p + 0.5 * to_centre / len) : Eigen::Vector2d((a + b + c) / 3.0);
-}
-
-/// The corner of face g whose edge to the next corner is face f's edge k reversed; -1 if none.
-int SharedEdgeCorner(const Eigen::MatrixX3i& F, int f, int k, int g) {
-  for (int j = 0; j < 3; ++j)
-    if (F(g, j) == F(f, (k + 1) % 3) && F(g, (j + 1) % 3) == F(f, k)) return j;
-  return -1;
-}
 
 Eigen::Vector3f ToFloat(const Eigen::Vector3f& c) { return c; }
 Eigen::Vector3f ToFloat(const cv::Vec3b& c) { return Eigen::Vector3f(c[0], c[1], c[2]); }

@@ -6,11 +6,7 @@
 #include "texture/face_adjacency.h"
 
 namespace mvcap {
-namespace {
-
-/// UV of the point at parameter t along the face's edge k, moved half a texel towards the UV
-/// triangle's centroid.
-Eigen::Vector2d EdgePoint(const Atlas& atlas, int f, int k, double t) {
+Eigen::Vector2d InsideEdgePoint(const Atlas& atlas, int f, int k, double t) {
   const Eigen::Vector2d a = atlas.uv.row(atlas.F_uv(f, k)), b = atlas.uv.row(atlas.F_uv(f, (k + 1) % 3)),
                         c = atlas.uv.row(atlas.F_uv(f, (k + 2) % 3));
   const Eigen::Vector2d p = (1 - t) * a + t * b;
@@ -19,7 +15,11 @@ Eigen::Vector2d EdgePoint(const Atlas& atlas, int f, int k, double t) {
   return len > 0.5 ? Eigen::Vector2d(p + 0.5 * to_centre / len) : Eigen::Vector2d((a + b + c) / 3.0);
 }
 
-}  // namespace
+int SharedEdgeCorner(const Eigen::MatrixX3i& F, int f, int k, int g) {
+  for (int j = 0; j < 3; ++j)
+    if (F(g, j) == F(f, (k + 1) % 3) && F(g, (j + 1) % 3) == F(f, k)) return j;
+  return -1;
+}
 
 SeamJumps MeasureSeams(const Eigen::MatrixX3i& F, const Atlas& atlas, const cv::Mat& atlas_image) {
   atlas.Check(F.rows());
@@ -32,14 +32,11 @@ SeamJumps MeasureSeams(const Eigen::MatrixX3i& F, const Atlas& atlas, const cv::
     for (int k = 0; k < 3; ++k) {
       const int g = nbr(f, k);
       if (g < f) continue;  // each edge once (and skips boundaries)
-      // The same edge in g, with g's corner order.
-      int kg = -1;
-      for (int j = 0; j < 3; ++j)
-        if (F(g, j) == F(f, (k + 1) % 3) && F(g, (j + 1) % 3) == F(f, k)) kg = j;
+      const int kg = SharedEdgeCorner(F, f, k, g);  // the same edge in g, with g's corner order
       if (kg < 0) continue;
       double jump = 0;
       for (double t : {0.25, 0.5, 0.75}) {
-        const Eigen::Vector2d pf = EdgePoint(atlas, f, k, t), pg = EdgePoint(atlas, g, kg, 1 - t);
+        const Eigen::Vector2d pf = InsideEdgePoint(atlas, f, k, t), pg = InsideEdgePoint(atlas, g, kg, 1 - t);
         jump += (Bilinear(atlas_image, pf.x(), pf.y()) - Bilinear(atlas_image, pg.x(), pg.y())).cwiseAbs().sum() / 3.0;
       }
       jump /= 3.0;
