@@ -12,6 +12,8 @@
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
 #include "texture/atlas.h"
+#include "texture/seam_metrics.h"
+#include "texture/static_fusion.h"
 #include "texture/take_texturing.h"
 #include "texture/texel_map.h"
 
@@ -73,6 +75,7 @@ TakeTexturingInput Input(const Fixture& fx) {
   in.frames = fx.frames;
   in.V = fx.V;
   in.map = &fx.map;
+  in.atlas = &fx.atlas;  // seam levelling (on by default) is part of what must not depend on threads
   return in;
 }
 
@@ -81,10 +84,11 @@ struct TexturedRun {
   std::vector<std::vector<cv::Vec3b>> dynamic;
 };
 
-TexturedRun Texture(int threads) {
+TexturedRun Texture(int threads, bool seam_levelling = true) {
   const Fixture& fx = GetFixture();
   TakeTexturingOptions o;
   o.threads = threads;
+  o.seam_levelling = seam_levelling;
   o.dynamic = true;
   o.correction_frames = 3;
   TexturedRun run;
@@ -116,6 +120,30 @@ TEST(TextureTake, SameTextureBitForBitWhateverTheThreadCount) {
     EXPECT_EQ(other.result.coverage, one.result.coverage) << threads << " threads";
     for (int k = 0; k < kFrames; ++k) EXPECT_EQ(other.dynamic[k], one.dynamic[k]) << "frame " << k << ", " << threads << " threads";
   }
+}
+
+/// The static texture's seam jump (grey levels) against the in-chart jump.
+SeamJumps StaticSeams(const TakeTexturingResult& r) {
+  const Fixture& fx = GetFixture();
+  std::vector<cv::Vec3b> bgr(r.static_bgr.size());
+  for (size_t i = 0; i < bgr.size(); ++i) bgr[i] = ToBgr8(r.static_bgr[i]);
+  cv::Mat image;
+  PaintAtlas(fx.map, BuildPaddingPlan(fx.map, 3.0), bgr, cv::Vec3b(128, 128, 128), &image);
+  return MeasureSeams(fx.body.mesh.F, fx.atlas, image);
+}
+
+TEST(TextureTake, SeamLevellingLowersTheSeamJump) {
+  const TexturedRun plain = Texture(2, /*seam_levelling=*/false), levelled = Texture(2);
+  const SeamJumps before = StaticSeams(plain.result), after = StaticSeams(levelled.result);
+  ASSERT_GT(before.seam_edges, 0);
+  // The levelling must remove at least a third of the seams' excess over the in-chart jump
+  // (the demo's atlas loses 80% of it: 0.95 -> 0.56 against 0.64 in-chart), while the in-chart
+  // jump stays within 0.1 grey levels (the correction is smooth inside a chart).
+  EXPECT_LT(after.seam_mean - after.in_chart_mean, (before.seam_mean - before.in_chart_mean) * 2.0 / 3.0)
+      << "before " << before.seam_mean << " / " << before.in_chart_mean << ", after " << after.seam_mean << " / "
+      << after.in_chart_mean << "; " << levelled.result.levelling.BriefReport();
+  EXPECT_NEAR(after.in_chart_mean, before.in_chart_mean, 0.1);
+  EXPECT_LT(levelled.result.levelling.seam_jump_after, levelled.result.levelling.seam_jump_before);
 }
 
 TEST(TextureTake, AFramePastTheTakesEndIsOneErrorNamingIt) {
