@@ -137,7 +137,7 @@ TEST(TextureTake, SeamLevellingLowersTheSeamJump) {
   const SeamJumps before = StaticSeams(plain.result), after = StaticSeams(levelled.result);
   ASSERT_GT(before.seam_edges, 0);
   // The levelling must remove at least a third of the seams' excess over the in-chart jump
-  // (the demo's atlas loses 80% of it: 0.95 -> 0.56 against 0.64 in-chart), while the in-chart
+  // (on the demo's atlas it removes all of it: 0.95 -> 0.56 against 0.64 in-chart), while the in-chart
   // jump stays within 0.1 grey levels (the correction is smooth inside a chart).
   EXPECT_LT(after.seam_mean - after.in_chart_mean, (before.seam_mean - before.in_chart_mean) * 2.0 / 3.0)
       << "before " << before.seam_mean << " / " << before.in_chart_mean << ", after " << after.seam_mean << " / "
