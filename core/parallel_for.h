@@ -1,10 +1,11 @@
 #pragma once
-/// Parallel loops over a few independent items (the cameras of a rig): a strided one with its
-/// own threads (no pool, no queue, the caller's thread among the workers), and one on OpenCV's
-/// thread pool for loops run many times per frame, where starting threads would cost more than
-/// the work.
+/// Parallel loops over independent items: a strided one and one over contiguous blocks, each
+/// with its own threads (no pool, no queue, the caller's thread among the workers), and one on
+/// OpenCV's thread pool for loops run many times per frame, where starting threads would cost
+/// more than the work.
 
 #include <algorithm>
+#include <cstdint>
 #include <opencv2/core/utility.hpp>
 #include <thread>
 #include <vector>
@@ -25,6 +26,18 @@ void ParallelForStrided(int n, int threads, const Fn& fn) {
     });
   for (int i = 0; i < n; i += stride) fn(i);
   for (std::thread& th : pool) th.join();
+}
+
+/// Calls fn(begin, end) on up to `threads` contiguous blocks that together cover [0, n) once
+/// (block t is [n t / T, n (t + 1) / T), T = min(threads, n)), each block on its own thread,
+/// the caller's included; nothing is called when n <= 0. Same contract as ParallelForStrided.
+template <typename Fn>
+void ParallelForBlocks(int n, int threads, const Fn& fn) {
+  if (n <= 0) return;
+  const int blocks = std::max(1, std::min(threads, n));
+  ParallelForStrided(blocks, blocks, [&](int t) {
+    fn(static_cast<int>(int64_t(n) * t / blocks), static_cast<int>(int64_t(n) * (t + 1) / blocks));
+  });
 }
 
 /// Calls fn(i) for every i in [0, n) on OpenCV's thread pool (cv::parallel_for_ with one
