@@ -70,7 +70,7 @@ add_dependencies(tracking_studio_suite tracking_suite)
 
 # texture/: static texture of the 60-frame fixture from 8 cameras, dynamic atlases.
 add_executable(texture_bench texture_bench.cc)
-target_link_libraries(texture_bench PRIVATE mvcap::texture mvcap::deform nlohmann_json::nlohmann_json benchmark::benchmark)
+target_link_libraries(texture_bench PRIVATE mvcap::texture mvcap::deform mvcap::studio benchmark::benchmark)
 target_compile_options(texture_bench PRIVATE ${MVCAP_WARNINGS})
 target_compile_definitions(texture_bench PRIVATE MVCAP_TESTDATA_DIR="${PROJECT_SOURCE_DIR}/testdata")
 

@@ -7,12 +7,11 @@
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
 
 #include "calibration/rig.h"
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
+#include "studio/fixture_poses.h"
 #include "texture/atlas.h"
 #include "texture/take_texturing.h"
 #include "texture/texel_map.h"
@@ -40,15 +39,12 @@ const Fixture& GetFixture() {
         !ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
                          (kFixtures / "bodies" / "template.json").string(), &f->body, &error))
       throw std::runtime_error(error);
-    std::ifstream in(kFixtures / "performance_gt" / "poses.json");
-    const nlohmann::json j = nlohmann::json::parse(in);
-    for (const auto& pj : j["frames"]) {
-      Pose pose;
-      pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1], pj["root_translation"][2]);
-      for (const auto& q : pj["local_rotations_wxyz"])
-        pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
-      f->frames.push_back(pj["frame"].get<int>());
-      f->V.push_back(SkinVertices(f->body, pose));
+    std::vector<FixturePose> poses;
+    if (!ReadFixturePoses((kFixtures / "performance_gt" / "poses.json").string(), &poses, &error))
+      throw std::runtime_error(error);
+    for (const FixturePose& p : poses) {
+      f->frames.push_back(p.frame);
+      f->V.push_back(SkinVertices(f->body, p.pose));
     }
     return f;
   }();

@@ -22,6 +22,7 @@
 #include "deform/mesh_io.h"
 #include "deform/skinned_mesh.h"
 #include "render/rasterizer.h"
+#include "studio/fixture_poses.h"
 
 namespace fs = std::filesystem;
 
@@ -58,20 +59,18 @@ std::vector<Eigen::MatrixX3d> WriteGroundTruthMeshes(const fs::path& dir, const 
   EXPECT_TRUE(ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
                               (kFixtures / "bodies" / "template.json").string(), &body, &error))
       << error;
-  std::ifstream in(kFixtures / "performance_gt" / "poses.json");
-  const nlohmann::json j = nlohmann::json::parse(in);
+  std::vector<FixturePose> poses;
+  EXPECT_TRUE(
+      ReadFixturePoses((kFixtures / "performance_gt" / "poses.json").string(), &poses, &error))
+      << error;
   fs::create_directories(dir);
   std::vector<Eigen::MatrixX3d> V;
   for (int k : frames) {
-    const nlohmann::json& pj = j["frames"][k];
-    EXPECT_EQ(pj["frame"].get<int>(), k);
-    Pose pose;
-    pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1], pj["root_translation"][2]);
-    for (const auto& q : pj["local_rotations_wxyz"])
-      pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
-    V.push_back(SkinVertices(body, pose));
+    const FixturePose& p = poses.at(k);
+    EXPECT_EQ(p.frame, k);
+    V.push_back(SkinVertices(body, p.pose));
     char name[32];
-    std::snprintf(name, sizeof(name), "%06d.ply", pj["frame"].get<int>());
+    std::snprintf(name, sizeof(name), "%06d.ply", p.frame);
     EXPECT_TRUE(WriteMesh((dir / name).string(), TriMesh{V.back(), body.mesh.F}, &error)) << error;
   }
   return V;

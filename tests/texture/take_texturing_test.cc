@@ -5,12 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
 
 #include "calibration/rig.h"
 #include "capture/take.h"
 #include "deform/skinned_mesh.h"
+#include "studio/fixture_poses.h"
 #include "texture/atlas.h"
 #include "texture/seam_metrics.h"
 #include "texture/static_fusion.h"
@@ -43,16 +42,13 @@ const Fixture& GetFixture() {
         !ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
                          (kFixtures / "bodies" / "template.json").string(), &f->body, &error))
       throw std::runtime_error(error);
-    std::ifstream in(kFixtures / "performance_gt" / "poses.json");
-    const nlohmann::json j = nlohmann::json::parse(in);
+    std::vector<FixturePose> poses;
+    if (!ReadFixturePoses((kFixtures / "performance_gt" / "poses.json").string(), &poses, &error))
+      throw std::runtime_error(error);
     for (int k = 0; k < kFrames; ++k) {
-      const nlohmann::json& pj = j["frames"][k * 7];  // spread over the walk
-      Pose pose;
-      pose.root_translation = Eigen::Vector3d(pj["root_translation"][0], pj["root_translation"][1], pj["root_translation"][2]);
-      for (const auto& q : pj["local_rotations_wxyz"])
-        pose.local_rotations.emplace_back(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
-      f->frames.push_back(pj["frame"].get<int>());
-      f->V.push_back(SkinVertices(f->body, pose));
+      const FixturePose& p = poses.at(k * 7);  // spread over the walk
+      f->frames.push_back(p.frame);
+      f->V.push_back(SkinVertices(f->body, p.pose));
     }
     AtlasOptions ao;
     ao.size_texels = 256;
