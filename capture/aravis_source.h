@@ -49,7 +49,10 @@ struct AravisSourceOptions {
   /// started in 24-252 ms, but a single RGB8 camera lost frames (its 786 KB frames overflow the
   /// default socket buffer) and a software-triggered one missed its first trigger in 2 of 5 runs.
   /// Neither is right for every rig, so this stays Aravis's default (true); false for many
-  /// free-running cameras on a loaded host.
+  /// free-running cameras on a loaded host. The cause: Aravis attaches a packet-socket stream's
+  /// filter only after its ring is up, and a packet of a camera already streaming that lands in
+  /// between makes the stream discard its own first frames (up to 99) as late; so every stream
+  /// is prepared (Prepare) before any camera starts (capture/README.md, "The cause").
   bool packet_socket = true;
   /// Timestamps: "device" (the camera's clock, Aravis buffer timestamp) or "host-monotonic"
   /// (CLOCK_MONOTONIC when Grab() returns the frame).
