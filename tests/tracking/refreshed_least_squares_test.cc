@@ -34,8 +34,14 @@ struct IcpScene {
     for (int i = 0; i < kPoints; ++i) {
       const double a = 2 * M_PI * i / kPoints;
       model.col(i) = Eigen::Vector2d(1.0 * std::cos(a), 0.5 * std::sin(a));
-      scene.col(i) = rot * model.col(i) + truth.head<2>() + Eigen::Vector2d(noise(rng), noise(rng));
-      if (unit(rng) < outliers) scene.col(i) += Eigen::Vector2d(3 + unit(rng), 3 * unit(rng));
+      // One draw per statement: a call's arguments are evaluated in an unspecified order
+      // (gcc right to left, clang left to right), which gave each compiler another scene.
+      const double noise_x = noise(rng), noise_y = noise(rng);
+      scene.col(i) = rot * model.col(i) + truth.head<2>() + Eigen::Vector2d(noise_x, noise_y);
+      if (unit(rng) < outliers) {
+        const double away_x = 3 + unit(rng), away_y = 3 * unit(rng);
+        scene.col(i) += Eigen::Vector2d(away_x, away_y);
+      }
     }
     match.assign(kPoints, 0);
   }
@@ -83,7 +89,10 @@ struct IcpScene {
 TEST(RefreshedLeastSquares, AlignsWithMatchesRefoundAtEachIterate) {
   IcpScene scene;
   RefreshedSolveOptions options;
-  options.max_iterations = 30;
+  // With matches re-found at each iterate the fit converges linearly, like ICP: on this scene
+  // Ceres keeps every step and converges after 32 (gcc and clang alike, now that the scene's
+  // draws are sequenced); 50 leaves room for another scene's slower tail.
+  options.max_iterations = 50;
   Eigen::VectorXd x = Eigen::Vector4d(0, 0, 0, 0.7);
   const RefreshedSolveSummary s = SolveRefreshedProblem(scene.Problem(), options, &x);
   EXPECT_EQ(s.termination, RefreshedTermination::kConverged) << s.BriefReport();
