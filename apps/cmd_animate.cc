@@ -1,20 +1,20 @@
 // `mvcap animate`: drive a scan with a moving template by guided deformation interpolation
 // (deform/guided_deformation.h; de Aguiar et al. 2007, Sect. 3.3 and 4.1).
 
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cerrno>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
-#include <spdlog/spdlog.h>
 
 #include "apps/commands.h"
 #include "apps/log.h"
@@ -26,7 +26,6 @@
 #include "deform/bvh_registration.h"
 #include "deform/guided_deformation.h"
 #include "deform/joint_names.h"
-#include "deform/skeleton.h"
 #include "deform/laplacian.h"
 #include "deform/largest_component.h"
 #include "deform/markers.h"
@@ -34,6 +33,7 @@
 #include "deform/point_grid.h"
 #include "deform/scan_anatomy.h"
 #include "deform/scan_import.h"
+#include "deform/skeleton.h"
 #include "deform/skinned_mesh.h"
 #include "deform/template_rotations.h"
 #include "deform/trc.h"
@@ -116,10 +116,12 @@ std::vector<int> SelectFrames(const std::string& spec, const std::vector<int>& a
   std::vector<int> out;
   if (f.range) {
     for (int frame : available)
-      if (frame >= f.start && frame < f.end && (frame - f.start) % f.step == 0) out.push_back(frame);
+      if (frame >= f.start && frame < f.end && (frame - f.start) % f.step == 0)
+        out.push_back(frame);
   } else {
     for (int frame : f.list) {
-      if (!have.count(frame)) Fail("--frames: source frame " + std::to_string(frame) + " does not exist");
+      if (!have.count(frame))
+        Fail("--frames: source frame " + std::to_string(frame) + " does not exist");
       out.push_back(frame);
     }
   }
@@ -139,7 +141,7 @@ struct MovingTemplate {
   std::vector<int> parents;
   std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
-  bool registered = false;  // the scan was moved onto the template (skip the PCA alignment)
+  bool registered = false;     // the scan was moved onto the template (skip the PCA alignment)
   std::vector<char> off_body;  // per point of a TRC: not on the scan's surface (no partner)
   double fps = 25.0;
   std::string description;
@@ -164,14 +166,16 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
   if (!fs::is_directory(a.template_seq)) Fail(a.template_seq + ": no such template directory");
   for (const auto& e : fs::directory_iterator(a.template_seq)) {
     const std::string name = e.path().filename().string();
-    if (std::regex_match(name, std::regex(R"(\d{6}\.ply)"))) files[std::stoi(name.substr(0, 6))] = e.path().string();
+    if (std::regex_match(name, std::regex(R"(\d{6}\.ply)")))
+      files[std::stoi(name.substr(0, 6))] = e.path().string();
   }
   if (files.empty()) Fail(a.template_seq + ": no NNNNNN.ply template frames");
   std::vector<int> available;
   for (const auto& [f, p] : files) available.push_back(f);
   t.source_frames = SelectFrames(a.frames, available);
   const int ref = a.reference >= 0 ? a.reference : available.front();
-  if (!files.count(ref)) Fail(a.template_seq + ": reference frame " + std::to_string(ref) + " missing");
+  if (!files.count(ref))
+    Fail(a.template_seq + ": reference frame " + std::to_string(ref) + " missing");
   std::string error;
   TriMesh mesh;
   if (!ReadMesh(files[ref], &mesh, &error)) Fail(error);
@@ -193,7 +197,8 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
     } catch (const std::exception&) {
       Fail(a.template_skin + ": not valid JSON");
     }
-    const std::string ply = (fs::path(a.template_skin).parent_path() / j.value("mesh", "")).string();
+    const std::string ply =
+        (fs::path(a.template_skin).parent_path() / j.value("mesh", "")).string();
     SkinnedMesh skinned;
     if (!ReadSkinnedMesh(ply, a.template_skin, &skinned, &error)) Fail(error);
     if (skinned.num_vertices() != t.rest.rows())
@@ -213,7 +218,8 @@ MovingTemplate LoadTemplateSequence(const AnimateArgs& a) {
 ScanAnatomy FindAnatomy(const AnimateArgs& a, const TriMesh& scan) {
   ScanAnatomyOptions options;
   std::string error;
-  if (!a.scan_up.empty() && !ParseAxis(a.scan_up, &options.given_up, &error)) Fail("--scan-up: " + error);
+  if (!a.scan_up.empty() && !ParseAxis(a.scan_up, &options.given_up, &error))
+    Fail("--scan-up: " + error);
   if (!a.scan_front.empty() && !ParseAxis(a.scan_front, &options.given_front, &error))
     Fail("--scan-front: " + error);
   options.units = a.scan_units;
@@ -331,7 +337,8 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
         std::vector<int> kept;
         for (int v : tv)
           if (!t.hand_joints[t.labels[v]]) kept.push_back(v);
-        spdlog::info("{} default markers on finger bones left out (--no-hand-markers)", tv.size() - kept.size());
+        spdlog::info("{} default markers on finger bones left out (--no-hand-markers)",
+                     tv.size() - kept.size());
         tv = std::move(kept);
       }
     } else if (!a.trc.empty()) {
@@ -387,7 +394,8 @@ void WriteAnimateOutputs(const AnimateArgs& a, const TriMesh& scan, const Moving
       if (!WriteMesh((stage / name).string(), {outputs[i], scan.F}, &error)) stage_fail(error);
     }
   } else if (a.format == "pc2") {
-    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0, &error))
+    if (!WritePc2((stage / "animation.pc2").string(), outputs, t.source_frames.front(), 1.0,
+                  &error))
       stage_fail(error);
     if (!WriteMesh((stage / "rest.ply").string(), scan, &error)) stage_fail(error);
   } else {
@@ -520,7 +528,8 @@ void RunAnimate(const AnimateArgs& a) {
                                              : LoadTrc(a, &scan);
   AlignTemplateToScan(a, scan, &t);
   const std::vector<MarkerPair> markers = ChooseMarkers(a, scan, t);
-  if (!ValidateMarkers(markers, static_cast<int>(t.rest.rows()), static_cast<int>(scan.V.rows()), &error))
+  if (!ValidateMarkers(markers, static_cast<int>(t.rest.rows()), static_cast<int>(scan.V.rows()),
+                       &error))
     Fail((a.markers.empty() ? std::string("default markers") : a.markers) + ": " + error);
   const int K = static_cast<int>(markers.size());
   std::vector<int> scan_markers;
@@ -546,10 +555,12 @@ void RunAnimate(const AnimateArgs& a) {
     Fail(a.scan + ": " + error);
   spdlog::info("{}", ps.BriefReport());
   if (a.precompute_only) {
-    if (!WriteStoredHarmonicBasis((fs::path(staged->path()) / "precompute.bin").string(), basis_key, gd.harmonic_basis(), &error))
+    if (!WriteStoredHarmonicBasis((fs::path(staged->path()) / "precompute.bin").string(), basis_key,
+                                  gd.harmonic_basis(), &error))
       Fail(staged->InTermsOfTarget(error));
     CommitOutput(*staged);
-    spdlog::info("animate: stored precompute ({} x {} harmonic basis) -> {}", gd.num_vertices(), gd.num_markers(), a.out);
+    spdlog::info("animate: stored precompute ({} x {} harmonic basis) -> {}", gd.num_vertices(),
+                 gd.num_markers(), a.out);
     return;
   }
 
@@ -579,8 +590,9 @@ void RunAnimate(const AnimateArgs& a) {
 
 void RegisterAnimateCommand(CLI::App& app) {
   auto args = std::make_shared<AnimateArgs>();
-  CLI::App* cmd = app.add_subcommand("animate", "Drive a laser scan with a moving template "
-                                                "(guided deformation, de Aguiar et al. 2007)");
+  CLI::App* cmd = app.add_subcommand("animate",
+                                     "Drive a laser scan with a moving template "
+                                     "(guided deformation, de Aguiar et al. 2007)");
   cmd->add_option("--scan", args->scan, "Scan mesh (PLY, OBJ, OFF, STL), metres")->required();
   cmd->add_option("--template-seq", args->template_seq, "Directory of NNNNNN.ply template frames");
   cmd->add_option("--template-skin", args->template_skin,
@@ -603,10 +615,12 @@ void RegisterAnimateCommand(CLI::App& app) {
                   "which must not contradict a given axis");
   cmd->add_option("--scan-front", args->scan_front,
                   "The scan's front axis (the way the toes point); default: from its anatomy");
-  cmd->add_option("--scan-units", args->scan_units, "The scan's unit: m, dm, cm, mm, in (default: from its height)")
+  cmd->add_option("--scan-units", args->scan_units,
+                  "The scan's unit: m, dm, cm, mm, in (default: from its height)")
       ->check(CLI::IsMember({"m", "dm", "cm", "mm", "in"}));
-  cmd->add_option("--bvh-units", args->bvh_units,
-                  "The BVH's unit: m, cm, mm, in, cmu (inches/0.45) (default: from the skeleton's height)")
+  cmd->add_option(
+         "--bvh-units", args->bvh_units,
+         "The BVH's unit: m, cm, mm, in, cmu (inches/0.45) (default: from the skeleton's height)")
       ->check(CLI::IsMember({"m", "cm", "mm", "in", "cmu"}));
   cmd->add_option("--max-markers", args->max_markers,
                   "At most this many default markers (farthest-point subset; default 65)")
@@ -614,23 +628,28 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_flag("--no-hand-markers", args->no_hand_markers,
                 "No default markers on a skeleton's joints below the wrists (the hands ride with "
                 "the forearms)");
-  cmd->add_flag("--tree-rotations", args->tree_rotations,
-                "Marker rotations from the markers' spanning tree even when the template has faces");
+  cmd->add_flag(
+      "--tree-rotations", args->tree_rotations,
+      "Marker rotations from the markers' spanning tree even when the template has faces");
   cmd->add_flag("--no-rereference", args->no_rereference,
                 "Never re-reference from the previous frame (each frame from the rest pose)");
   cmd->add_flag("--hands-from-scan", args->hands_from_scan,
-                 "Turn each BVH hand onto the scan's hand direction in the rest pose (else it keeps "
-                 "the BVH's angle to the forearm)");
-  cmd->add_flag("--no-rest-fit", args->no_rest_fit,
-                "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
+                "Turn each BVH hand onto the scan's hand direction in the rest pose (else it keeps "
+                "the BVH's angle to the forearm)");
+  cmd->add_flag(
+      "--no-rest-fit", args->no_rest_fit,
+      "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");
   cmd->add_flag("--largest-component", args->largest_component,
                 "Animate only the scan's largest connected component (outputs hold its vertices)");
   cmd->add_flag("--precompute-only", args->precompute_only,
-                "Write only OUT/precompute.bin (the harmonic basis, pipeline/stored_precompute.h) for chunks to load");
-  cmd->add_option("--load-precompute", args->load_precompute,
-                  "A precompute.bin of --precompute-only on the same scan and markers: use its harmonic basis");
+                "Write only OUT/precompute.bin (the harmonic basis, pipeline/stored_precompute.h) "
+                "for chunks to load");
+  cmd->add_option(
+      "--load-precompute", args->load_precompute,
+      "A precompute.bin of --precompute-only on the same scan and markers: use its harmonic basis");
   cmd->add_option("--out", args->out, "Output directory")->required();
-  cmd->add_option("--format", args->format, "glb, pc2 or ply")->check(CLI::IsMember({"glb", "pc2", "ply"}));
+  cmd->add_option("--format", args->format, "glb, pc2 or ply")
+      ->check(CLI::IsMember({"glb", "pc2", "ply"}));
   cmd->callback([args] { RunAnimate(*args); });
 }
 

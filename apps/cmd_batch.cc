@@ -1,9 +1,10 @@
 // `mvcap batch submit|status|resume|task`: many takes as Slurm job arrays (or N local workers)
 // through pipeline/slurm_batch.h.
 
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <spdlog/spdlog.h>
 #include <sstream>
 
 #include "apps/cli_util.h"
@@ -42,7 +43,8 @@ void Dispatch(const BatchArgs& a, const BatchPlan& plan) {
     spdlog::info("{}", summary.BriefReport());
     for (const std::string& f : summary.failures) spdlog::error("{}", f);
     if (!summary.failures.empty())
-      throw CommandError{std::to_string(summary.failures.size()) + " tasks failed; first: " + summary.failures.front()};
+      throw CommandError{std::to_string(summary.failures.size()) +
+                         " tasks failed; first: " + summary.failures.front()};
     return;
   }
   SlurmOptions options;
@@ -66,11 +68,11 @@ void Submit(const BatchArgs& a) {
   }
   for (size_t i = 0; i < takes.size(); ++i)
     for (size_t j = 0; j < i; ++j)
-      if (takes[i].name == takes[j].name) throw CommandError{"two takes are named " + takes[i].name};
+      if (takes[i].name == takes[j].name)
+        throw CommandError{"two takes are named " + takes[i].name};
   if (a.chunk_frames >= 0)
     for (TakeSpec& t : takes)
-      for (StageSpec& s : t.stages)
-        s.chunk_frames = a.chunk_frames;
+      for (StageSpec& s : t.stages) s.chunk_frames = a.chunk_frames;
   std::string error;
   const std::vector<std::string> only = SplitCommaList(a.stages);
   if (!WriteBatchFolder(a.batch, takes, only, &error)) throw CommandError{error};
@@ -85,11 +87,11 @@ void Status(const BatchArgs& a) {
   std::printf("%-16s %-18s %-8s %-12s %s\n", "take", "part", "state", "job", "detail");
   for (const TaskStatus& s : BatchStatus(a.batch, plan)) {
     ++counts[static_cast<int>(s.state)];
-    std::printf("%-16s %-18s %-8s %-12s %s\n", s.take.c_str(), s.part.c_str(), TaskStateName(s.state),
-                s.job.empty() ? "-" : s.job.c_str(), s.detail.c_str());
+    std::printf("%-16s %-18s %-8s %-12s %s\n", s.take.c_str(), s.part.c_str(),
+                TaskStateName(s.state), s.job.empty() ? "-" : s.job.c_str(), s.detail.c_str());
   }
-  std::printf("%d done, %d pending, %d running, %d failed, %d not run\n", counts[0], counts[1], counts[2], counts[3],
-              counts[4]);
+  std::printf("%d done, %d pending, %d running, %d failed, %d not run\n", counts[0], counts[1],
+              counts[2], counts[3], counts[4]);
 }
 
 void Task(const BatchArgs& a) {
@@ -102,7 +104,8 @@ void Task(const BatchArgs& a) {
     }
   }
   const PartResult r = RunBatchTask(a.batch, a.take, a.stage, part, PartRunOptions{});
-  spdlog::info("{} {}: {}", a.take, a.stage + (a.part == "merge" ? ".merge" : "." + a.part), r.BriefReport());
+  spdlog::info("{} {}: {}", a.take, a.stage + (a.part == "merge" ? ".merge" : "." + a.part),
+               r.BriefReport());
   if (r.outcome == PartOutcome::kFailed) throw CommandError{r.message};
 }
 
@@ -110,36 +113,49 @@ void Task(const BatchArgs& a) {
 
 void RegisterBatchCommand(CLI::App& app) {
   auto a = std::make_shared<BatchArgs>();
-  CLI::App* cmd = app.add_subcommand("batch", "Many takes through the pipeline on Slurm (or N local workers)");
+  CLI::App* cmd =
+      app.add_subcommand("batch", "Many takes through the pipeline on Slurm (or N local workers)");
   cmd->require_subcommand(1);
 
-  CLI::App* submit = cmd->add_subcommand(
-      "submit", "Plan the takes of the pipeline files into BATCH and submit one job array per take and stage");
+  CLI::App* submit = cmd->add_subcommand("submit",
+                                         "Plan the takes of the pipeline files into BATCH and "
+                                         "submit one job array per take and stage");
   submit->add_option("pipelines", a->pipelines, "pipeline.yaml files")->required();
-  submit->add_option("--batch", a->batch, "Batch folder (plan, scripts, logs, task records)")->required();
+  submit->add_option("--batch", a->batch, "Batch folder (plan, scripts, logs, task records)")
+      ->required();
   submit->add_option("--stages", a->stages, "Only these stages, comma-separated");
-  submit->add_option("--chunk-frames", a->chunk_frames, "Frames per track/animate/texture task (0: one task per take)")
+  submit
+      ->add_option("--chunk-frames", a->chunk_frames,
+                   "Frames per track/animate/texture task (0: one task per take)")
       ->check(CLI::NonNegativeNumber);
   submit->add_option("--partition", a->partition, "Slurm partition");
-  submit->add_option("--cpus-per-task", a->cpus_per_task, "CPUs per task")->check(CLI::PositiveNumber);
-  submit->add_option("--local", a->local, "Run here with N workers instead of Slurm")->check(CLI::PositiveNumber);
-  submit->add_flag("--force", a->force,
-                   "Run every task of the selected stages again, done or not (their manifests are removed; "
-                   "the outputs stay until replaced)");
+  submit->add_option("--cpus-per-task", a->cpus_per_task, "CPUs per task")
+      ->check(CLI::PositiveNumber);
+  submit->add_option("--local", a->local, "Run here with N workers instead of Slurm")
+      ->check(CLI::PositiveNumber);
+  submit->add_flag(
+      "--force", a->force,
+      "Run every task of the selected stages again, done or not (their manifests are removed; "
+      "the outputs stay until replaced)");
   submit->callback([a] { Submit(*a); });
 
-  CLI::App* status = cmd->add_subcommand("status", "Per take and part: done, pending, running, failed (with why)");
+  CLI::App* status =
+      cmd->add_subcommand("status", "Per take and part: done, pending, running, failed (with why)");
   status->add_option("--batch", a->batch, "Batch folder")->required();
   status->callback([a] { Status(*a); });
 
-  CLI::App* resume = cmd->add_subcommand("resume", "Submit again only what is not done and not queued");
+  CLI::App* resume =
+      cmd->add_subcommand("resume", "Submit again only what is not done and not queued");
   resume->add_option("--batch", a->batch, "Batch folder")->required();
   resume->add_option("--partition", a->partition, "Slurm partition");
-  resume->add_option("--cpus-per-task", a->cpus_per_task, "CPUs per task")->check(CLI::PositiveNumber);
-  resume->add_option("--local", a->local, "Run here with N workers instead of Slurm")->check(CLI::PositiveNumber);
+  resume->add_option("--cpus-per-task", a->cpus_per_task, "CPUs per task")
+      ->check(CLI::PositiveNumber);
+  resume->add_option("--local", a->local, "Run here with N workers instead of Slurm")
+      ->check(CLI::PositiveNumber);
   resume->callback([a] { Dispatch(*a, LoadPlan(a->batch)); });
 
-  CLI::App* task = cmd->add_subcommand("task", "One task of a batch (what a Slurm array task runs)");
+  CLI::App* task =
+      cmd->add_subcommand("task", "One task of a batch (what a Slurm array task runs)");
   task->add_option("--batch", a->batch, "Batch folder")->required();
   task->add_option("--take", a->take, "Take name")->required();
   task->add_option("--stage", a->stage, "Stage")->required();

@@ -1,8 +1,9 @@
 // `mvcap blender --results DIR [--take DIR] [--rig rig.yaml] --out take.blend [--abc take.abc]
 // [--fbx take.fbx]`: a whole take as one Blender scene (export/blender_scene.h).
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
 #include "apps/outputs.h"
@@ -13,8 +14,9 @@ namespace mvcap {
 void RegisterBlenderCommand(CLI::App& app) {
   auto options = std::make_shared<BlenderSceneOptions>();
   CLI::App* cmd = app.add_subcommand(
-      "blender", "Open a take's results in Blender: cameras, floor, skeleton, animated scan and "
-                 "template in one .blend (Debian's blender, headless), optionally .abc and .fbx");
+      "blender",
+      "Open a take's results in Blender: cameras, floor, skeleton, animated scan and "
+      "template in one .blend (Debian's blender, headless), optionally .abc and .fbx");
   cmd->add_option("--results", options->results_dir,
                   "Results folder (mvcap demo's, or a track/animate output folder)")
       ->required();
@@ -26,7 +28,8 @@ void RegisterBlenderCommand(CLI::App& app) {
   cmd->add_option("--fbx", options->fbx,
                   "Also write FBX: the armature with its animation, the scan with shape keys");
   cmd->add_option("--blender", options->blender, "Blender executable (default: blender)");
-  cmd->add_flag("--no-floor", [options](int64_t) { options->floor = false; }, "No floor plane");
+  cmd->add_flag(
+      "--no-floor", [options](int64_t) { options->floor = false; }, "No floor plane");
   cmd->callback([options] {
     const std::vector<NamedPath> inputs = {{"--results", options->results_dir},
                                            {"--take", options->take_dir},

@@ -1,9 +1,9 @@
 // mvcap capture: record a take from Aravis / V4L2 cameras (or replay a take) with per-camera
 // status once a second; mvcap capture --repair DIR makes a take cut by a crash consistent.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -76,7 +76,8 @@ void Run(const CaptureArgs& a) {
   }
   if (a.cameras.empty()) throw CLI::ValidationError("--camera", "give at least one --camera");
   if (a.out.empty()) throw CLI::ValidationError("--out", "required when recording");
-  if ((a.frames > 0) == (a.seconds > 0)) throw CLI::ValidationError("give one of --frames, --seconds");
+  if ((a.frames > 0) == (a.seconds > 0))
+    throw CLI::ValidationError("give one of --frames, --seconds");
   std::vector<NamedPath> inputs;
   for (const std::string& spec : a.cameras)
     if (spec.rfind("take:", 0) == 0) inputs.push_back({"--camera", spec.substr(5)});
@@ -104,8 +105,8 @@ void Run(const CaptureArgs& a) {
   std::vector<FrameSource*> raw;
   std::string clock;
   for (const auto& s : sources) {
-    cameras.push_back({s->name(), s->width(), s->height(), s->fps() > 0 ? s->fps() : a.trigger_rate_hz,
-                       s->pixel_format()});
+    cameras.push_back({s->name(), s->width(), s->height(),
+                       s->fps() > 0 ? s->fps() : a.trigger_rate_hz, s->pixel_format()});
     raw.push_back(s.get());
     if (clock.empty()) clock = s->clock();
     spdlog::info("{}: {}x{} {} {:.2f} fps, clock {}", s->name(), s->width(), s->height(),
@@ -131,14 +132,16 @@ void Run(const CaptureArgs& a) {
   options.trigger_rate_hz = a.trigger_rate_hz;
   options.stop_on_camera_loss = a.stop_on_loss;
   options.sync.tolerance_ns = static_cast<int64_t>(a.sync_tolerance_ms * 1e6);
-  if (settings.trigger != TriggerMode::kFree) options.sync.mode = SynchronizerOptions::Mode::kTrigger;
+  if (settings.trigger != TriggerMode::kFree)
+    options.sync.mode = SynchronizerOptions::Mode::kTrigger;
   if (!a.preview.empty()) {
     options.preview_path = a.preview;
     options.preview_every = a.preview_every;
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  const CaptureSummary summary = RunCapture(raw, recorder.get(), options, PrintStatus, &g_interrupted);
+  const CaptureSummary summary =
+      RunCapture(raw, recorder.get(), options, PrintStatus, &g_interrupted);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   std::printf("%s", summary.BriefReport().c_str());
@@ -151,7 +154,8 @@ void Run(const CaptureArgs& a) {
 
 void RegisterCaptureCommand(CLI::App& app) {
   auto args = std::make_shared<CaptureArgs>();
-  CLI::App* cmd = app.add_subcommand("capture", "Record a take from cameras (or repair a cut take)");
+  CLI::App* cmd =
+      app.add_subcommand("capture", "Record a take from cameras (or repair a cut take)");
   cmd->add_option("--camera", args->cameras,
                   "aravis:<address|serial|id>, v4l2:/dev/videoN or take:<dir>; repeat per camera");
   cmd->add_option("--frames", args->frames, "Frames per camera")->check(CLI::PositiveNumber);
@@ -159,13 +163,15 @@ void RegisterCaptureCommand(CLI::App& app) {
   cmd->add_option("--out", args->out, "Take folder to write");
   cmd->add_option("--trigger", args->trigger, "free, software (all cameras together) or hardware")
       ->check(CLI::IsMember({"free", "software", "hardware"}));
-  cmd->add_option("--trigger-rate", args->trigger_rate_hz, "Software trigger rate, Hz")->check(CLI::PositiveNumber);
+  cmd->add_option("--trigger-rate", args->trigger_rate_hz, "Software trigger rate, Hz")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--trigger-line", args->trigger_line, "Hardware trigger input (TriggerSource)");
   cmd->add_option("--codec", args->codec,
                   "ffv1 (lossless), ffvhuff (lossless, about 3x cheaper to encode), mjpeg or raw")
       ->check(CLI::IsMember({"ffv1", "ffvhuff", "mjpeg", "raw"}));
   cmd->add_option("--quality", args->quality, "MJPEG quality 1..100")->check(CLI::Range(1, 100));
-  cmd->add_option("--pixel-format", args->pixel_format, "GenICam PixelFormat (Mono8) or V4L2 fourcc (MJPG)");
+  cmd->add_option("--pixel-format", args->pixel_format,
+                  "GenICam PixelFormat (Mono8) or V4L2 fourcc (MJPG)");
   cmd->add_option("--width", args->width, "Image width, px");
   cmd->add_option("--height", args->height, "Image height, px");
   cmd->add_option("--fps", args->fps, "Camera frame rate, frames/s");
@@ -179,15 +185,20 @@ void RegisterCaptureCommand(CLI::App& app) {
   cmd->add_flag("--no-resend", args->no_resend, "Do not ask GigE Vision cameras to resend packets");
   cmd->add_option("--clock", args->clock, "Timestamps: device or host-monotonic")
       ->check(CLI::IsMember({"device", "host-monotonic"}));
-  cmd->add_option("--queue", args->queue, "Frames queued per camera before drops")->check(CLI::PositiveNumber);
-  cmd->add_flag("--block", args->block, "Full queue: wait up to 200 ms before dropping (default: drop at once)");
-  cmd->add_flag("--stop-on-loss", args->stop_on_loss, "End the take when a camera stops (default: record the others)");
-  cmd->add_option("--sync-tolerance-ms", args->sync_tolerance_ms, "Frameset timestamp tolerance, ms")
+  cmd->add_option("--queue", args->queue, "Frames queued per camera before drops")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--block", args->block,
+                "Full queue: wait up to 200 ms before dropping (default: drop at once)");
+  cmd->add_flag("--stop-on-loss", args->stop_on_loss,
+                "End the take when a camera stops (default: record the others)");
+  cmd->add_option("--sync-tolerance-ms", args->sync_tolerance_ms,
+                  "Frameset timestamp tolerance, ms")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--preview", args->preview, "Write a mosaic of all views to this PNG");
   cmd->add_option("--preview-every", args->preview_every, "Framesets between previews")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--repair", args->repair, "Repair the take in this folder (after a crash) and exit");
+  cmd->add_option("--repair", args->repair,
+                  "Repair the take in this folder (after a crash) and exit");
   cmd->add_flag("--overwrite", args->overwrite, "Allow an --out folder that already holds a take");
   cmd->callback([args] { Run(*args); });
 }

@@ -1,19 +1,20 @@
 // `mvcap demo --out DIR`: runs every stage on the embedded fixtures (testdata/) through the same
-// subcommands a user runs (calibrate, track, animate, texture), compares each stage with the fixtures'
-// ground truth, and writes DIR/summary.json with each stage's figures and
+// subcommands a user runs (calibrate, track, animate, texture), compares each stage with the
+// fixtures' ground truth, and writes DIR/summary.json with each stage's figures and
 // DIR/contact_sheet.png of the 8 views.
 
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
-#include <limits>
 #include <Eigen/Geometry>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
 #include <sstream>
 
 #include "apps/commands.h"
@@ -112,10 +113,13 @@ nlohmann::json CompareRigsJson(const Rig& truth, const Rig& est) {
   // The calibration accuracy targets on the synthetic fixture.
   constexpr double kFocalPercent = 0.2, kPrincipalPx = 1.0, kCentreMm = 3.0, kRotationDeg = 0.05;
   const nlohmann::json targets = {
-      {"focal_error_percent", {{"target", kFocalPercent}, {"met", cmp.max_focal_error_percent <= kFocalPercent}}},
-      {"principal_point_error_px", {{"target", kPrincipalPx}, {"met", cmp.max_principal_point_error_px <= kPrincipalPx}}},
+      {"focal_error_percent",
+       {{"target", kFocalPercent}, {"met", cmp.max_focal_error_percent <= kFocalPercent}}},
+      {"principal_point_error_px",
+       {{"target", kPrincipalPx}, {"met", cmp.max_principal_point_error_px <= kPrincipalPx}}},
       {"centre_error_mm", {{"target", kCentreMm}, {"met", cmp.max_centre_error_mm <= kCentreMm}}},
-      {"rotation_error_deg", {{"target", kRotationDeg}, {"met", cmp.max_rotation_error_deg <= kRotationDeg}}},
+      {"rotation_error_deg",
+       {{"target", kRotationDeg}, {"met", cmp.max_rotation_error_deg <= kRotationDeg}}},
       {"all_met", cmp.Within(kFocalPercent, kPrincipalPx, kCentreMm, kRotationDeg)}};
   return {{"cameras", cams},
           {"scale_to_truth", cmp.scale_to_truth},
@@ -176,8 +180,8 @@ nlohmann::json CompareJoints(const fs::path& truth_csv, const fs::path& est_csv)
 void WriteGroundTruthMeshes(const fs::path& fx, const fs::path& dir) {
   std::string error;
   SkinnedMesh body;
-  if (!ReadSkinnedMesh((fx / "bodies" / "template.ply").string(), (fx / "bodies" / "template.json").string(),
-                       &body, &error))
+  if (!ReadSkinnedMesh((fx / "bodies" / "template.ply").string(),
+                       (fx / "bodies" / "template.json").string(), &body, &error))
     throw CommandError{error};
   std::vector<FixturePose> poses;
   if (!ReadFixturePoses((fx / "performance_gt" / "poses.json").string(), &poses, &error))
@@ -186,8 +190,7 @@ void WriteGroundTruthMeshes(const fs::path& fx, const fs::path& dir) {
   for (const FixturePose& p : poses) {
     char name[32];
     std::snprintf(name, sizeof(name), "%06d.ply", p.frame);
-    if (!WriteMesh((dir / name).string(), TriMesh{SkinVertices(body, p.pose), body.mesh.F},
-                   &error))
+    if (!WriteMesh((dir / name).string(), TriMesh{SkinVertices(body, p.pose), body.mesh.F}, &error))
       throw CommandError{error};
   }
 }
@@ -195,8 +198,11 @@ void WriteGroundTruthMeshes(const fs::path& fx, const fs::path& dir) {
 /// One texture run's figures and the texture targets on them (held-out PSNR within 2 dB of the
 /// ceiling and 4 dB above the baseline, 99% coverage, seams within 2 grey levels).
 nlohmann::json TextureFigures(const nlohmann::json& r) {
-  nlohmann::json out = {{"coverage", r["coverage"]}, {"seams", r["seams"]}, {"atlas", r["atlas"]},
-                        {"timings_s", r["timings_s"]}, {"colour_correction", r["colour_correction"]}};
+  nlohmann::json out = {{"coverage", r["coverage"]},
+                        {"seams", r["seams"]},
+                        {"atlas", r["atlas"]},
+                        {"timings_s", r["timings_s"]},
+                        {"colour_correction", r["colour_correction"]}};
   if (!r.contains("render")) return out;
   const nlohmann::json& h = r["render"];
   out["held_out"] = h;
@@ -252,8 +258,8 @@ nlohmann::json DemoCalibration(const fs::path& fx, const fs::path& out, const Ri
   std::string error;
   const fs::path calib = out / "calibration";
   fs::create_directories(calib);
-  RunStage("calibration", "calibrate --take " + Quote((fx / "calibration").string()) +
-                              " --board " + Quote((fx / "board.yaml").string()) + " --out " +
+  RunStage("calibration", "calibrate --take " + Quote((fx / "calibration").string()) + " --board " +
+                              Quote((fx / "board.yaml").string()) + " --out " +
                               Quote((calib / "rig.yaml").string()) + " --report " +
                               Quote((calib / "report.json").string()) + " --floor-frame 0");
   Rig calibrated;
@@ -263,12 +269,12 @@ nlohmann::json DemoCalibration(const fs::path& fx, const fs::path& out, const Ri
                                 {"versus_truth", CompareRigsJson(truth_rig, calibrated)},
                                 {"seconds", Seconds(t)}};
   const nlohmann::json& v = calibration["versus_truth"];
-  spdlog::info("demo: calibration vs truth: focal {:.3f}% (target 0.2), principal point {:.2f} px "
-               "(1), centre {:.2f} mm (3), rotation {:.3f} deg (0.05): {}",
-               v["max_focal_error_percent"].get<double>(),
-               v["max_principal_point_error_px"].get<double>(),
-               v["max_centre_error_mm"].get<double>(), v["max_rotation_error_deg"].get<double>(),
-               v["targets"]["all_met"].get<bool>() ? "all targets met" : "NOT all targets met");
+  spdlog::info(
+      "demo: calibration vs truth: focal {:.3f}% (target 0.2), principal point {:.2f} px "
+      "(1), centre {:.2f} mm (3), rotation {:.3f} deg (0.05): {}",
+      v["max_focal_error_percent"].get<double>(), v["max_principal_point_error_px"].get<double>(),
+      v["max_centre_error_mm"].get<double>(), v["max_rotation_error_deg"].get<double>(),
+      v["targets"]["all_met"].get<bool>() ? "all targets met" : "NOT all targets met");
   return calibration;
 }
 
@@ -284,8 +290,8 @@ nlohmann::json DemoTracking(const DemoOptions& opt, const fs::path& fx, const fs
   if (opt.track_frames > 0) track_cmd += " --max-frames " + std::to_string(opt.track_frames);
   RunStage("tracking", track_cmd);
   const nlohmann::json track_report = ReadJson(track / "report.json");
-  nlohmann::json tracking = CompareJoints(fx / "performance_gt" / "joints.csv",
-                                          track / "joints.csv");
+  nlohmann::json tracking =
+      CompareJoints(fx / "performance_gt" / "joints.csv", track / "joints.csv");
   nlohmann::json mean_iou;
   if (track_report.contains("iou"))
     for (const auto& [cam, values] : track_report["iou"].items()) {
@@ -345,11 +351,13 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
     for (const std::string mode : {"static", "dynamic"}) {
       const fs::path seq = geometry == "tracked" ? track / "template_mesh" : tex / "gt_mesh";
       const fs::path dir = tex / (geometry + "_" + mode);
-      RunStage("texture", "texture --take " + Quote((fx / "performance").string()) + " --rig " +
-                              Quote((fx / "rig.yaml").string()) + " --mesh-seq " + Quote(seq.string()) +
-                              " --cameras " + seven + " --" + mode + " --atlas-size 1024 --render cam07" +
-                              " --no-frame-images --out " + Quote(dir.string()) +
-                              (opt.track_frames > 0 ? " --max-frames " + std::to_string(opt.track_frames) : ""));
+      RunStage(
+          "texture",
+          "texture --take " + Quote((fx / "performance").string()) + " --rig " +
+              Quote((fx / "rig.yaml").string()) + " --mesh-seq " + Quote(seq.string()) +
+              " --cameras " + seven + " --" + mode + " --atlas-size 1024 --render cam07" +
+              " --no-frame-images --out " + Quote(dir.string()) +
+              (opt.track_frames > 0 ? " --max-frames " + std::to_string(opt.track_frames) : ""));
       texture[geometry][mode] = TextureFigures(ReadJson(dir / "report.json"));
       runs[geometry + "_" + mode] = dir;
     }
@@ -366,13 +374,15 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
     };
     const cv::Mat side = first_png(runs["tracked_static"]);  // rendered | real, side by side
     const int w = side.cols / 2;
-    std::vector<cv::Mat> row = {side(cv::Rect(w, 0, w, side.rows)).clone(), side(cv::Rect(0, 0, w, side.rows)).clone()};
+    std::vector<cv::Mat> row = {side(cv::Rect(w, 0, w, side.rows)).clone(),
+                                side(cv::Rect(0, 0, w, side.rows)).clone()};
     for (const std::string k : {"tracked_dynamic", "ground_truth_static"}) {
       const cv::Mat s = first_png(runs[k]);
       row.push_back(s(cv::Rect(0, 0, w, s.rows)).clone());
     }
-    const cv::Mat strip = ContactSheet(row, {"cam07 (real, held out)", "textured: tracked, static",
-                                             "textured: tracked, dynamic", "textured: ground truth, static"});
+    const cv::Mat strip =
+        ContactSheet(row, {"cam07 (real, held out)", "textured: tracked, static",
+                           "textured: tracked, dynamic", "textured: ground truth, static"});
     cv::Mat sheet = cv::imread((out / "contact_sheet.png").string());
     cv::Mat strip_resized;
     cv::resize(strip, strip_resized, cv::Size(sheet.cols, strip.rows * sheet.cols / strip.cols));
@@ -385,11 +395,12 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
   {
     const nlohmann::json& ts = texture["tracked"]["static"]["held_out"];
     const nlohmann::json& td = texture["tracked"]["dynamic"]["held_out"];
-    spdlog::info("demo: texture, held-out cam07 on the tracked template: static {:.2f} dB / SSIM {:.3f}, "
-                 "dynamic {:.2f} dB / {:.3f} (ceiling {:.2f} dB, baseline {:.2f} dB)",
-                 ts["textured"]["psnr_db"].get<double>(), ts["textured"]["ssim"].get<double>(),
-                 td["textured"]["psnr_db"].get<double>(), td["textured"]["ssim"].get<double>(),
-                 ts["ceiling"]["psnr_db"].get<double>(), ts["baseline"]["psnr_db"].get<double>());
+    spdlog::info(
+        "demo: texture, held-out cam07 on the tracked template: static {:.2f} dB / SSIM {:.3f}, "
+        "dynamic {:.2f} dB / {:.3f} (ceiling {:.2f} dB, baseline {:.2f} dB)",
+        ts["textured"]["psnr_db"].get<double>(), ts["textured"]["ssim"].get<double>(),
+        td["textured"]["psnr_db"].get<double>(), td["textured"]["ssim"].get<double>(),
+        ts["ceiling"]["psnr_db"].get<double>(), ts["baseline"]["psnr_db"].get<double>());
   }
 
   summary["total_s"] = Seconds(t0);

@@ -1,7 +1,8 @@
 // `mvcap fixtures --out DIR`: regenerates the embedded fixtures (testdata/) bit-for-bit.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
 #include "apps/outputs.h"

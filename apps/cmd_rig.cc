@@ -1,8 +1,8 @@
 // `mvcap rig convert --in A --out B [--from FMT] [--to FMT] [--image-size WxH]`: rig interchange.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
 
@@ -16,8 +16,9 @@ namespace {
 RigFormat FormatFor(const std::string& path, const std::string& name, const char* what) {
   if (!name.empty()) {
     const auto f = ParseRigFormat(name);
-    if (!f) throw CommandError{std::string(what) + ": unknown format '" + name +
-                               "' (mvcap, easymocap, toml, qualisys)"};
+    if (!f)
+      throw CommandError{std::string(what) + ": unknown format '" + name +
+                         "' (mvcap, easymocap, toml, qualisys)"};
     return *f;
   }
   const auto f = GuessRigFormat(path);
@@ -63,13 +64,18 @@ void RegisterRigCommand(CLI::App& app) {
   auto in = std::make_shared<std::string>(), out = std::make_shared<std::string>();
   auto from = std::make_shared<std::string>(), to = std::make_shared<std::string>();
   auto size = std::make_shared<std::string>();
-  CLI::App* cmd = rig_cmd->add_subcommand(
-      "convert", "Convert between rig.yaml, EasyMocap intri/extri.yml, anipose/caliscope TOML, Qualisys .qca.txt");
-  cmd->add_option("--in", *in, "Input: rig.yaml, EasyMocap folder or intri.yml, camera_array.toml, .qca.txt")->required();
+  CLI::App* cmd = rig_cmd->add_subcommand("convert",
+                                          "Convert between rig.yaml, EasyMocap intri/extri.yml, "
+                                          "anipose/caliscope TOML, Qualisys .qca.txt");
+  cmd->add_option("--in", *in,
+                  "Input: rig.yaml, EasyMocap folder or intri.yml, camera_array.toml, .qca.txt")
+      ->required();
   cmd->add_option("--out", *out, "Output: rig.yaml, EasyMocap folder, .toml")->required();
-  cmd->add_option("--from", *from, "Input format (mvcap, easymocap, toml, qualisys; default: from the name)");
+  cmd->add_option("--from", *from,
+                  "Input format (mvcap, easymocap, toml, qualisys; default: from the name)");
   cmd->add_option("--to", *to, "Output format (mvcap, easymocap, toml; default: from the name)");
-  cmd->add_option("--image-size", *size, "WxH for inputs that do not store it (EasyMocap without H_/W_)");
+  cmd->add_option("--image-size", *size,
+                  "WxH for inputs that do not store it (EasyMocap without H_/W_)");
   cmd->callback([=] {
     RigConvertOptions options;
     if (!size->empty() &&
@@ -78,7 +84,8 @@ void RegisterRigCommand(CLI::App& app) {
       UsageError("--image-size must be WxH, e.g. 1920x1080");
     const RigFormat fin = FormatFor(*in, *from, "from");
     const RigFormat fout = FormatFor(*out, *to, "to");
-    if (fout == RigFormat::kQualisysQca) UsageError(*out + ": writing Qualisys .qca is not supported");
+    if (fout == RigFormat::kQualisysQca)
+      UsageError(*out + ": writing Qualisys .qca is not supported");
     RefuseOutputOverInputs({"--out", *out}, {{"--in", *in}});
     Rig rig;
     std::string error;

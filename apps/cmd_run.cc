@@ -2,8 +2,9 @@
 // take of a pipeline file on this machine, skipping parts whose manifests match
 // (pipeline/stage_runner.h).
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 #include <sstream>
 
 #include "apps/commands.h"
@@ -28,7 +29,8 @@ std::vector<std::string> SplitStages(const std::string& s) {
   for (const std::string& stage : out) {
     const auto& known = PipelineStageNames();
     if (std::find(known.begin(), known.end(), stage) == known.end())
-      throw CLI::ValidationError("--stages", "unknown stage '" + stage + "' (track, animate, texture)");
+      throw CLI::ValidationError("--stages",
+                                 "unknown stage '" + stage + "' (track, animate, texture)");
   }
   return out;
 }
@@ -54,10 +56,11 @@ void RunPipeline(const RunArgs& a) {
   spdlog::info("{}", summary.BriefReport());
   if (!summary.failures.empty()) {
     for (size_t i = 1; i < summary.failures.size(); ++i) spdlog::error("{}", summary.failures[i]);
-    throw CommandError{summary.failures.front() +
-                       (summary.failures.size() > 1 ? " (and " + std::to_string(summary.failures.size() - 1) +
-                                                          " more failures above)"
-                                                    : "")};
+    throw CommandError{
+        summary.failures.front() +
+        (summary.failures.size() > 1
+             ? " (and " + std::to_string(summary.failures.size() - 1) + " more failures above)"
+             : "")};
   }
 }
 
@@ -65,13 +68,17 @@ void RunPipeline(const RunArgs& a) {
 
 void RegisterRunCommand(CLI::App& app) {
   auto args = std::make_shared<RunArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "run", "Run a pipeline file's stages (track, animate, texture) for its takes; finished parts are skipped");
-  cmd->add_option("pipeline", args->pipeline, "pipeline.yaml (see pipeline/pipeline_spec.h)")->required();
-  cmd->add_option("--stages", args->stages, "Only these stages, comma-separated (the others must be done)");
+  CLI::App* cmd = app.add_subcommand("run",
+                                     "Run a pipeline file's stages (track, animate, texture) for "
+                                     "its takes; finished parts are skipped");
+  cmd->add_option("pipeline", args->pipeline, "pipeline.yaml (see pipeline/pipeline_spec.h)")
+      ->required();
+  cmd->add_option("--stages", args->stages,
+                  "Only these stages, comma-separated (the others must be done)");
   cmd->add_option("--take", args->take, "Only the take of this name");
   cmd->add_flag("--force", args->force, "Redo the selected stages even when their manifests match");
-  cmd->add_option("--jobs", args->jobs, "Parts run at once (chunks, takes)")->check(CLI::Range(1, 256));
+  cmd->add_option("--jobs", args->jobs, "Parts run at once (chunks, takes)")
+      ->check(CLI::Range(1, 256));
   cmd->callback([args] { RunPipeline(*args); });
 }
 

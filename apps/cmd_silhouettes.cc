@@ -1,8 +1,9 @@
 // `mvcap silhouettes`: background models and silhouettes of a take; writes mask videos and
 // per-camera statistics.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
 #include "apps/outputs.h"
@@ -42,10 +43,11 @@ void RunSilhouettes(const SilhouetteArgs& a) {
     throw CommandError{staged->InTermsOfTarget(error)};
   CommitOutput(*staged);
   for (const SilhouetteTakeStats& s : stats)
-    spdlog::info("{}: {} background, {} frames ({} empty), noise {:.2f}, threshold {:.1f}, "
-                 "mean silhouette {:.0f} px",
-                 s.camera, s.background, s.frames, s.empty_frames, s.mean_noise_sigma,
-                 s.mean_threshold, s.mean_silhouette_px);
+    spdlog::info(
+        "{}: {} background, {} frames ({} empty), noise {:.2f}, threshold {:.1f}, "
+        "mean silhouette {:.0f} px",
+        s.camera, s.background, s.frames, s.empty_frames, s.mean_noise_sigma, s.mean_threshold,
+        s.mean_silhouette_px);
   spdlog::info("wrote {}/silhouettes/", a.out);
 }
 

@@ -4,12 +4,14 @@
 // held-out view against the ceiling (the same atlas from CAM's own pixels) and the baseline
 // (per-vertex colour from the best-facing camera).
 
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
-#include <limits>
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -17,12 +19,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <regex>
-#include <spdlog/spdlog.h>
 #include <sstream>
 
 #include "apps/cli_util.h"
 #include "apps/commands.h"
-#include "core/clock.h"
 #include "apps/log.h"
 #include "apps/outputs.h"
 #include "calibration/calibration_report.h"
@@ -30,6 +30,7 @@
 #include "capture/take.h"
 #include "capture/take_reader.h"
 #include "core/atomic_file.h"
+#include "core/clock.h"
 #include "deform/mesh_io.h"
 #include "texture/atlas.h"
 #include "texture/fusion_chunk.h"
@@ -89,7 +90,8 @@ struct MeshInput {
 TriMesh ReadFirstMesh(const std::string& path, int atlas_size, MeshInput* in) {
   TriMesh m;
   std::string error;
-  if (!ReadMeshWithUvs(path, atlas_size, atlas_size, &m, &in->uv_atlas, &in->has_uvs, &error)) Fail(error);
+  if (!ReadMeshWithUvs(path, atlas_size, atlas_size, &m, &in->uv_atlas, &in->has_uvs, &error))
+    Fail(error);
   return m;
 }
 
@@ -108,16 +110,20 @@ MeshInput LoadMeshes(const TextureArgs& a) {
   for (const auto& e : fs::directory_iterator(a.mesh_seq)) {
     std::smatch m;
     const std::string name = e.path().filename().string();
-    if (std::regex_match(name, m, std::regex(R"((\d+)\.(ply|obj|off|stl))"))) files[std::stoi(m[1])] = e.path();
+    if (std::regex_match(name, m, std::regex(R"((\d+)\.(ply|obj|off|stl))")))
+      files[std::stoi(m[1])] = e.path();
   }
   if (files.empty()) Fail(a.mesh_seq + ": no NNNNNN.ply meshes");
   for (const auto& [frame, path] : files) {
     if (a.max_frames > 0 && static_cast<int>(in.frames.size()) >= a.max_frames) break;
     TriMesh m;
-    if (in.frames.empty()) m = in.first = ReadFirstMesh(path.string(), a.atlas_size, &in);
-    else if (!ReadMesh(path.string(), &m, &error)) Fail(error);
+    if (in.frames.empty())
+      m = in.first = ReadFirstMesh(path.string(), a.atlas_size, &in);
+    else if (!ReadMesh(path.string(), &m, &error))
+      Fail(error);
     if (m.V.rows() != in.first.V.rows() || m.F != in.first.F)
-      Fail(path.string() + ": not the same mesh as the sequence's first (vertex count or faces differ)");
+      Fail(path.string() +
+           ": not the same mesh as the sequence's first (vertex count or faces differ)");
     in.frames.push_back(frame);
     in.V.push_back(m.V);
   }
@@ -140,10 +146,12 @@ class SilhouetteSource {
                        take.cameras[c].name);
           break;
         }
-        extractors_.push_back(std::make_unique<SilhouetteExtractor>(BackgroundFromPlate(plate), SilhouetteOptions()));
+        extractors_.push_back(
+            std::make_unique<SilhouetteExtractor>(BackgroundFromPlate(plate), SilhouetteOptions()));
       }
     } else if (spec != "none" && !fs::is_directory(spec)) {
-      Fail("--silhouettes " + spec + ": expected auto, none or a folder camNN/NNNNNN.png or camNN.avi");
+      Fail("--silhouettes " + spec +
+           ": expected auto, none or a folder camNN/NNNNNN.png or camNN.avi");
     }
   }
   /// Silhouette of take camera `c` at `frame`, or an empty Mat. Extracted silhouettes and those
@@ -189,9 +197,12 @@ class SilhouetteSource {
       if (!v.capture.read(decoded) || decoded.empty())
         Fail(video.string() + ": no mask for frame " + std::to_string(frame) + " (the video has " +
              std::to_string(v.next) + ")");
-      if (decoded.size() != size) Fail(video.string() + ": masks are not of the camera's image size");
-      if (decoded.channels() == 3) cv::cvtColor(decoded, grey, cv::COLOR_BGR2GRAY);
-      else grey = decoded;
+      if (decoded.size() != size)
+        Fail(video.string() + ": masks are not of the camera's image size");
+      if (decoded.channels() == 3)
+        cv::cvtColor(decoded, grey, cv::COLOR_BGR2GRAY);
+      else
+        grey = decoded;
       cache_[{v.next++, c}] = grey > 127;
     }
     return cache_.at({frame, c});
@@ -217,8 +228,10 @@ struct MeanComparison {
     psnr += c.psnr_db, ssim += c.ssim, grey += c.mean_abs_grey, ++n;
   }
   nlohmann::json Json() const {
-    return {{"psnr_db", n ? psnr / n : 0.0}, {"ssim", n ? ssim / n : 0.0},
-            {"mean_abs_grey", n ? grey / n : 0.0}, {"frames", n}};
+    return {{"psnr_db", n ? psnr / n : 0.0},
+            {"ssim", n ? ssim / n : 0.0},
+            {"mean_abs_grey", n ? grey / n : 0.0},
+            {"frames", n}};
   }
 };
 
@@ -250,9 +263,11 @@ class TextureRun {
     if (a_.correction_only || !a_.colour_frames.empty()) return WriteChunkOutputs();
     if (video_) video_->release();
     const cv::Mat static_atlas = Paint(map_, padding_, ToBgr8(result_.static_bgr));
-    spdlog::info("texture: {} frames, {} cameras, coverage {:.4f} of the seen surface ({:.4f} seen); {} ({:.2f} s)",
-                 result_.frames, input_.cameras.size(), result_.coverage, result_.seen_fraction,
-                 result_.correction_summary.BriefReport(), result_.timings_s["total"]);
+    spdlog::info(
+        "texture: {} frames, {} cameras, coverage {:.4f} of the seen surface ({:.4f} seen); {} "
+        "({:.2f} s)",
+        result_.frames, input_.cameras.size(), result_.coverage, result_.seen_fraction,
+        result_.correction_summary.BriefReport(), result_.timings_s["total"]);
     if (options_.seam_levelling) spdlog::info("texture: {}", result_.levelling.BriefReport());
     const auto t = Clock::now();
     WriteTexturedMeshes(static_atlas);
@@ -261,7 +276,8 @@ class TextureRun {
     if (render_cam_ >= 0) EvaluateHeldOut(static_atlas, &report);
     report["timings_s"]["command_total"] = Seconds(t0);
     std::string error;
-    if (!WriteFileAtomic((out_ / "report.json").string(), report.dump(2) + "\n", &error)) Fail(error);
+    if (!WriteFileAtomic((out_ / "report.json").string(), report.dump(2) + "\n", &error))
+      Fail(error);
   }
 
  private:
@@ -273,7 +289,8 @@ class TextureRun {
     take_ = ReadTakeOrFail(a_.take, /*verify_frames=*/true);
     if (a_.fit_rig) {
       std::vector<std::string> notes;
-      if (!FitRigToTake(take_, RigVideoFitOptions{}, &rig_, &notes, &error)) Fail(a_.rig + ": " + error);
+      if (!FitRigToTake(take_, RigVideoFitOptions{}, &rig_, &notes, &error))
+        Fail(a_.rig + ": " + error);
       for (const std::string& n : notes) spdlog::info("texture: rig fitted to the video: {}", n);
     }
     SetOptions();
@@ -294,7 +311,8 @@ class TextureRun {
     }
     for (int f : input_.frames)
       if (f < 0 || f >= take_.frame_count)
-        Fail("frame " + std::to_string(f) + ": not in the take (" + std::to_string(take_.frame_count) + " frames)");
+        Fail("frame " + std::to_string(f) + ": not in the take (" +
+             std::to_string(take_.frame_count) + " frames)");
     silhouettes_ = std::make_unique<SilhouetteSource>(a_.silhouettes, take_);
     input_.silhouette = [this](int frame, int k, const cv::Mat& image) {
       return silhouettes_->Get(frame, input_.take_camera[k], input_.cameras[k].name, image);
@@ -306,7 +324,8 @@ class TextureRun {
   }
 
   void SetOptions() {
-    if (!ParseColourMethod(a_.method, &options_.colour.method)) Fail("--method " + a_.method + ": expected blend or select");
+    if (!ParseColourMethod(a_.method, &options_.colour.method))
+      Fail("--method " + a_.method + ": expected blend or select");
     options_.colour_correction = !a_.no_correction;
     options_.seam_levelling = !a_.no_seam_levelling;
     options_.dynamic = a_.dynamic;
@@ -337,7 +356,8 @@ class TextureRun {
       for (const Camera& c : rig_.cameras) centres.push_back(c.CenterInWorld());
       const Eigen::Vector3d body = meshes_.first.V.colwise().mean().transpose();
       try {
-        atlas_ = BuildAtlas(meshes_.first, ChartDirectionsFromCameras(centres, body), atlas_options);
+        atlas_ =
+            BuildAtlas(meshes_.first, ChartDirectionsFromCameras(centres, body), atlas_options);
       } catch (const std::invalid_argument& e) {
         Fail(e.what());
       }
@@ -348,19 +368,24 @@ class TextureRun {
     input_.map = &map_;
     input_.atlas = &atlas_;
     t_atlas_ = Seconds(t);
-    spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas_.width, atlas_.height, atlas_summary_.BriefReport(), t_atlas_);
+    spdlog::info("texture: atlas {}x{}: {} ({:.2f} s)", atlas_.width, atlas_.height,
+                 atlas_summary_.BriefReport(), t_atlas_);
   }
 
   /// Texturing in chunks: the take's corrections and the chunks' colours (in take order).
   void ReadChunkInputs() {
     std::string error;
     if (!a_.corrections.empty()) {
-      if (!ReadColourCorrections(a_.corrections, names_, &given_corrections_, &given_summary_, &error)) Fail(error);
+      if (!ReadColourCorrections(a_.corrections, names_, &given_corrections_, &given_summary_,
+                                 &error))
+        Fail(error);
       options_.given_corrections = &given_corrections_;
     }
     for (const std::string& dir : SplitCommaList(a_.fuse)) {
       chunks_.emplace_back();
-      if (!ReadFusionChunk((fs::path(dir) / "colours.bin").string(), map_.size(), &chunks_.back(), &error)) Fail(error);
+      if (!ReadFusionChunk((fs::path(dir) / "colours.bin").string(), map_.size(), &chunks_.back(),
+                           &error))
+        Fail(error);
     }
     if (!a_.fuse.empty()) options_.given_chunks = &chunks_;
   }
@@ -384,14 +409,16 @@ class TextureRun {
     if (!video_) {
       const double fps = take_.cameras[0].fps > 0 ? take_.cameras[0].fps : 25.0;
       video_ = std::make_unique<cv::VideoWriter>((dyn_dir / "atlas.avi").string(),
-                                                 cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, img.size());
+                                                 cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps,
+                                                 img.size());
       if (!video_->isOpened()) {
         *err = (dyn_dir / "atlas.avi").string() + ": cannot open video writer";
         return false;
       }
     }
     video_->write(img);
-    if (!a_.no_frame_images && !WriteImageAtomic((dyn_dir / FrameName("atlas_", frame, ".png")).string(), img, err))
+    if (!a_.no_frame_images &&
+        !WriteImageAtomic((dyn_dir / FrameName("atlas_", frame, ".png")).string(), img, err))
       return false;
     if (a_.vertex_colours && !WriteVertexColours(frame_pos_.at(frame), img, err)) return false;
     if (render_cam_ >= 0 && IsEvaluated(frame_pos_.at(frame))) eval_dynamic_[frame] = bgr;
@@ -400,7 +427,8 @@ class TextureRun {
 
   /// OUT/vertex_colours/NNNNNN.ply of input frame i, coloured from `atlas_image`.
   bool WriteVertexColours(int i, const cv::Mat& atlas_image, std::string* err) const {
-    const std::vector<cv::Vec3b> colours = VertexColoursFromAtlas(input_.V[i].rows(), input_.F, atlas_, atlas_image);
+    const std::vector<cv::Vec3b> colours =
+        VertexColoursFromAtlas(input_.V[i].rows(), input_.F, atlas_, atlas_image);
     const fs::path path = out_ / "vertex_colours" / FrameName("", input_.frames[i], ".ply");
     return WriteVertexColourPly(path.string(), input_.V[i], input_.F, colours, err);
   }
@@ -418,12 +446,14 @@ class TextureRun {
       if (!WriteColourCorrections((out_ / "corrections.json").string(), names_, result_.corrections,
                                   result_.correction_summary, &error))
         Fail(error);
-      spdlog::info("texture: colour correction of {} cameras ({})", names_.size(), result_.correction_summary.BriefReport());
+      spdlog::info("texture: colour correction of {} cameras ({})", names_.size(),
+                   result_.correction_summary.BriefReport());
       return;
     }
     if (!WriteFusionChunk((out_ / "colours.bin").string(), result_.chunk, &error)) Fail(error);
-    spdlog::info("texture: colours of {} frames ({} texels) for the fusion ({:.2f} s)", result_.chunk.frames.size(),
-                 map_.size(), result_.timings_s["colour_texels"] + result_.timings_s["read_frames"]);
+    spdlog::info("texture: colours of {} frames ({} texels) for the fusion ({:.2f} s)",
+                 result_.chunk.frames.size(), map_.size(),
+                 result_.timings_s["colour_texels"] + result_.timings_s["read_frames"]);
   }
 
   /// glb (with the motion when a sequence), OBJ + MTL + PNG of the static texture, and the
@@ -434,9 +464,12 @@ class TextureRun {
     std::vector<double> times;
     const double fps = take_.cameras[0].fps > 0 ? take_.cameras[0].fps : 25.0;
     if (input_.frames.size() > 1)
-      for (size_t i = 0; i < input_.frames.size(); ++i) morph.push_back(input_.V[i]), times.push_back(input_.frames[i] / fps);
-    if (!WriteTexturedGlb((out_ / "textured.glb").string(), input_.V[0], input_.F, atlas_, static_atlas, morph, times, &error) ||
-        !WriteTexturedObj((out_ / "textured.obj").string(), input_.V[0], input_.F, atlas_, static_atlas, &error))
+      for (size_t i = 0; i < input_.frames.size(); ++i)
+        morph.push_back(input_.V[i]), times.push_back(input_.frames[i] / fps);
+    if (!WriteTexturedGlb((out_ / "textured.glb").string(), input_.V[0], input_.F, atlas_,
+                          static_atlas, morph, times, &error) ||
+        !WriteTexturedObj((out_ / "textured.obj").string(), input_.V[0], input_.F, atlas_,
+                          static_atlas, &error))
       Fail(error);
     if (a_.vertex_colours && !a_.dynamic)
       for (size_t i = 0; i < input_.frames.size(); ++i)
@@ -452,16 +485,22 @@ class TextureRun {
     report["method"] = ColourMethodName(options_.colour.method);
     report["frames"] = input_.frames.size();
     report["cameras"] = names_;
-    report["atlas"] = {{"width", atlas_.width}, {"height", atlas_.height}, {"own_uvs", meshes_.has_uvs},
-                       {"charts", atlas_summary_.num_charts}, {"fill", atlas_summary_.fill},
+    report["atlas"] = {{"width", atlas_.width},
+                       {"height", atlas_.height},
+                       {"own_uvs", meshes_.has_uvs},
+                       {"charts", atlas_summary_.num_charts},
+                       {"fill", atlas_summary_.fill},
                        {"density_texels_per_m", atlas_summary_.mean_density_texels_per_m},
                        {"density_spread", atlas_summary_.density_spread},
-                       {"worst_stretch", atlas_summary_.worst_stretch}, {"mean_stretch", atlas_summary_.mean_stretch},
+                       {"worst_stretch", atlas_summary_.worst_stretch},
+                       {"mean_stretch", atlas_summary_.mean_stretch},
                        {"mapped_texels", map_.size()}};
     report["coverage"] = result_.coverage;
     report["seen_fraction"] = result_.seen_fraction;
-    report["seams"] = {{"seam_jump_grey", seams.seam_mean}, {"in_chart_jump_grey", seams.in_chart_mean},
-                       {"seam_edges", seams.seam_edges}, {"in_chart_edges", seams.in_chart_edges}};
+    report["seams"] = {{"seam_jump_grey", seams.seam_mean},
+                       {"in_chart_jump_grey", seams.in_chart_mean},
+                       {"seam_edges", seams.seam_edges},
+                       {"in_chart_edges", seams.in_chart_edges}};
     if (options_.seam_levelling) report["seam_levelling"] = LevellingJson();
     nlohmann::json corr = nlohmann::json::object();
     for (size_t k = 0; k < input_.cameras.size(); ++k) {
@@ -469,7 +508,8 @@ class TextureRun {
       corr[input_.cameras[k].name] = {{"gain_bgr", {c.gain[0], c.gain[1], c.gain[2]}},
                                       {"offset_bgr", {c.offset[0], c.offset[1], c.offset[2]}}};
     }
-    report["colour_correction"] = {{"cameras", corr}, {"points", result_.correction_summary.points},
+    report["colour_correction"] = {{"cameras", corr},
+                                   {"points", result_.correction_summary.points},
                                    {"rms_before_grey", result_.correction_summary.rms_before},
                                    {"rms_after_grey", result_.correction_summary.rms_after}};
     report["timings_s"] = nlohmann::json(result_.timings_s);
@@ -479,8 +519,10 @@ class TextureRun {
 
   nlohmann::json LevellingJson() const {
     const SeamLevellingSummary& s = result_.levelling;
-    nlohmann::json j = {{"unknowns", s.unknowns}, {"seam_points", s.seam_samples},
-                        {"static_jump_before_grey", s.seam_jump_before}, {"static_jump_after_grey", s.seam_jump_after},
+    nlohmann::json j = {{"unknowns", s.unknowns},
+                        {"seam_points", s.seam_samples},
+                        {"static_jump_before_grey", s.seam_jump_before},
+                        {"static_jump_after_grey", s.seam_jump_after},
                         {"mean_abs_correction_grey", s.mean_abs_correction},
                         {"max_abs_correction_grey", s.max_abs_correction}};
     if (a_.dynamic)
@@ -524,7 +566,8 @@ class TextureRun {
     std::vector<cv::Vec3b> ceiling_static;
     std::map<int, std::vector<cv::Vec3b>> ceiling_dynamic;
     if (!a_.no_reference) TextureFromHeldOutCamera(&ceiling_static, &ceiling_dynamic);
-    const cv::Mat ceiling_static_atlas = a_.no_reference ? cv::Mat() : Paint(map_, padding_, ceiling_static);
+    const cv::Mat ceiling_static_atlas =
+        a_.no_reference ? cv::Mat() : Paint(map_, padding_, ceiling_static);
     auto reader = TakeReader::Open(take_, &error);
     if (!reader) Fail(error);
     MeanComparison textured, ceiling, baseline;
@@ -535,30 +578,35 @@ class TextureRun {
       if (!IsEvaluated(i)) continue;
       const int frame = input_.frames[i];
       if (reader->next_frame() != frame && !reader->Seek(frame, &error)) Fail(error);
-      if (!reader->Read(&images, &error)) Fail(error.empty() ? "frame " + std::to_string(frame) + ": cannot read" : error);
+      if (!reader->Read(&images, &error))
+        Fail(error.empty() ? "frame " + std::to_string(frame) + ": cannot read" : error);
       const cv::Mat& real = images[cam_take];
       const cv::Mat sil = silhouettes_->Get(frame, cam_take, cam.name, real);
-      const cv::Mat atlas_img = a_.dynamic ? Paint(map_, padding_, eval_dynamic_.at(frame)) : static_atlas;
+      const cv::Mat atlas_img =
+          a_.dynamic ? Paint(map_, padding_, eval_dynamic_.at(frame)) : static_atlas;
       cv::Mat rendered, mask;
       RenderTextured(cam, input_.V[i], input_.F, atlas_, atlas_img, &rendered, &mask);
       const cv::Mat eval_mask = sil.empty() ? mask : (mask & (sil > 0));
       textured.Add(CompareInMask(rendered, real, eval_mask));
       if (!a_.no_reference) {
-        const cv::Mat c_atlas = a_.dynamic ? Paint(map_, padding_, ceiling_dynamic.at(frame)) : ceiling_static_atlas;
+        const cv::Mat c_atlas =
+            a_.dynamic ? Paint(map_, padding_, ceiling_dynamic.at(frame)) : ceiling_static_atlas;
         ceiling.Add(CompareInMask(RenderWithAtlas(cam, i, c_atlas), real, eval_mask));
         baseline.Add(CompareInMask(RenderBaseline(cam, i, frame, images), real, eval_mask));
       }
       cv::Mat side;
       cv::hconcat(std::vector<cv::Mat>{rendered, real}, side);
-      if (!WriteImageAtomic((render_dir / FrameName("", frame, ".png")).string(), side, &error)) Fail(error);
+      if (!WriteImageAtomic((render_dir / FrameName("", frame, ".png")).string(), side, &error))
+        Fail(error);
     }
     (*report)["render"] = HeldOutJson(textured, ceiling, baseline);
     (*report)["timings_s"]["render_evaluation"] = Seconds(t);
-    spdlog::info("texture: {} PSNR {:.2f} dB SSIM {:.4f}{}", a_.render, textured.Json()["psnr_db"].get<double>(),
-                 textured.Json()["ssim"].get<double>(),
+    spdlog::info("texture: {} PSNR {:.2f} dB SSIM {:.4f}{}", a_.render,
+                 textured.Json()["psnr_db"].get<double>(), textured.Json()["ssim"].get<double>(),
                  a_.no_reference ? std::string()
                                  : fmt::format(" (ceiling {:.2f} dB, baseline {:.2f} dB)",
-                                               ceiling.Json()["psnr_db"].get<double>(), baseline.Json()["psnr_db"].get<double>()));
+                                               ceiling.Json()["psnr_db"].get<double>(),
+                                               baseline.Json()["psnr_db"].get<double>()));
   }
 
   cv::Mat RenderWithAtlas(const Camera& cam, int i, const cv::Mat& atlas_image) const {
@@ -568,11 +616,13 @@ class TextureRun {
   }
 
   /// The baseline: per-vertex colour from the single best-facing camera, no correction.
-  cv::Mat RenderBaseline(const Camera& cam, int i, int frame, const std::vector<cv::Mat>& images) const {
+  cv::Mat RenderBaseline(const Camera& cam, int i, int frame,
+                         const std::vector<cv::Mat>& images) const {
     std::vector<CameraView> views;
     const std::vector<ColourCorrection> identity(input_.cameras.size());
     PrepareViews(input_, frame, input_.V[i], images, identity, options_.threads, &views);
-    const Eigen::MatrixX3d vc = BestCameraVertexColours(views, input_.V[i].rows(), options_.colour.weights);
+    const Eigen::MatrixX3d vc =
+        BestCameraVertexColours(views, input_.V[i].rows(), options_.colour.weights);
     cv::Mat image, mask;
     RenderVertexColours(cam, input_.V[i], input_.F, vc, &image, &mask);
     return image;
@@ -580,13 +630,17 @@ class TextureRun {
 
   nlohmann::json HeldOutJson(const MeanComparison& textured, const MeanComparison& ceiling,
                              const MeanComparison& baseline) const {
-    nlohmann::json held = {{"camera", a_.render}, {"textured", textured.Json()},
-                           {"held_out", std::find(names_.begin(), names_.end(), a_.render) == names_.end()}};
+    nlohmann::json held = {
+        {"camera", a_.render},
+        {"textured", textured.Json()},
+        {"held_out", std::find(names_.begin(), names_.end(), a_.render) == names_.end()}};
     if (a_.no_reference) return held;
     held["ceiling"] = ceiling.Json();
     held["baseline"] = baseline.Json();
-    held["below_ceiling_db"] = ceiling.Json()["psnr_db"].get<double>() - textured.Json()["psnr_db"].get<double>();
-    held["above_baseline_db"] = textured.Json()["psnr_db"].get<double>() - baseline.Json()["psnr_db"].get<double>();
+    held["below_ceiling_db"] =
+        ceiling.Json()["psnr_db"].get<double>() - textured.Json()["psnr_db"].get<double>();
+    held["above_baseline_db"] =
+        textured.Json()["psnr_db"].get<double>() - baseline.Json()["psnr_db"].get<double>();
     return held;
   }
 
@@ -616,19 +670,23 @@ class TextureRun {
 
 // Usage first (exit 2), then the run into a staged --out that replaces the old one at the end.
 void RunTexture(const TextureArgs& a) {
-  if (a.mesh.empty() == a.mesh_seq.empty()) UsageError("give exactly one of --mesh-seq DIR or --mesh FILE --frame N");
+  if (a.mesh.empty() == a.mesh_seq.empty())
+    UsageError("give exactly one of --mesh-seq DIR or --mesh FILE --frame N");
   if (!a.mesh.empty() && a.frame < 0) UsageError("--mesh needs --frame N");
   if (a.static_mode && a.dynamic) UsageError("give --static or --dynamic, not both");
   if (int(a.correction_only) + int(!a.colour_frames.empty()) + int(!a.fuse.empty()) > 1)
     UsageError("give one of --correction-only, --colour-frames, --fuse");
   if (!a.fuse.empty() && a.corrections.empty() && !a.no_correction)
     UsageError("--fuse needs the chunks' --corrections (or --no-colour-correction)");
-  if (!a.fuse.empty() && !a.render.empty()) UsageError("--fuse does not evaluate (--render): texture in one run");
-  RefuseOutputOverInputs({"--out", a.out}, {{"--take", a.take},
-                                            {"--rig", a.rig},
-                                            {"--mesh-seq", a.mesh_seq},
-                                            {"--mesh", a.mesh},
-                                            {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes}});
+  if (!a.fuse.empty() && !a.render.empty())
+    UsageError("--fuse does not evaluate (--render): texture in one run");
+  RefuseOutputOverInputs(
+      {"--out", a.out},
+      {{"--take", a.take},
+       {"--rig", a.rig},
+       {"--mesh-seq", a.mesh_seq},
+       {"--mesh", a.mesh},
+       {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes}});
   WriteOutputFolder(a.out, [&](const std::string& dir) { TextureRun(a, dir).Run(); });
   spdlog::info("texture: wrote {}", a.out);
 }
@@ -637,41 +695,68 @@ void RunTexture(const TextureArgs& a) {
 
 void RegisterTextureCommand(CLI::App& app) {
   auto a = std::make_shared<TextureArgs>();
-  CLI::App* cmd = app.add_subcommand("texture", "Static and per-frame textures of a mesh sequence from a take");
+  CLI::App* cmd =
+      app.add_subcommand("texture", "Static and per-frame textures of a mesh sequence from a take");
   cmd->add_option("--take", a->take, "Take folder")->required();
   cmd->add_option("--rig", a->rig, "rig.yaml")->required();
   cmd->add_option("--mesh-seq", a->mesh_seq, "Folder of NNNNNN.ply meshes (NNNNNN = take frame)");
-  cmd->add_option("--mesh", a->mesh, "One mesh (.ply, .obj, .off, .stl, .glb, .gltf): its own UVs when it has them (OBJ vt, PLY s,t / u,v / texture_u,texture_v, glTF TEXCOORD_0)");
-  cmd->add_option("--frame", a->frame, "Take frame of --mesh")->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  cmd->add_option("--mesh", a->mesh,
+                  "One mesh (.ply, .obj, .off, .stl, .glb, .gltf): its own UVs when it has them "
+                  "(OBJ vt, PLY s,t / u,v / texture_u,texture_v, glTF TEXCOORD_0)");
+  cmd->add_option("--frame", a->frame, "Take frame of --mesh")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   cmd->add_option("--cameras", a->cameras, "Cameras that colour the texture (default: all)");
   cmd->add_flag("--static", a->static_mode, "One texture fused over all frames (default)");
-  cmd->add_flag("--dynamic", a->dynamic, "Also one atlas per frame (same UVs): dynamic/atlas_NNNNNN.png and atlas.avi");
-  cmd->add_option("--atlas-size", a->atlas_size, "Atlas side, texels")->capture_default_str()->check(CLI::Range(16, 16384));
-  cmd->add_option("--method", a->method, "select (per-face view selection; measured 0.23 dB better on the held-out cam07 of the fixture, static) or blend (per-texel weighted blending)")
+  cmd->add_flag("--dynamic", a->dynamic,
+                "Also one atlas per frame (same UVs): dynamic/atlas_NNNNNN.png and atlas.avi");
+  cmd->add_option("--atlas-size", a->atlas_size, "Atlas side, texels")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 16384));
+  cmd->add_option("--method", a->method,
+                  "select (per-face view selection; measured 0.23 dB better on the held-out cam07 "
+                  "of the fixture, static) or blend (per-texel weighted blending)")
       ->capture_default_str();
-  cmd->add_option("--silhouettes", a->silhouettes, "auto (clean plates), none, or a folder camNN/NNNNNN.png or camNN.avi (mvcap track --masks)")
+  cmd->add_option("--silhouettes", a->silhouettes,
+                  "auto (clean plates), none, or a folder camNN/NNNNNN.png or camNN.avi (mvcap "
+                  "track --masks)")
       ->capture_default_str();
   cmd->add_flag("--fit-rig-to-videos", a->fit_rig,
-                "Scale the intrinsics of a camera whose video was resampled after calibration (as mvcap track)");
-  cmd->add_flag("--no-colour-correction", a->no_correction, "Skip the per-camera gain/offset correction");
+                "Scale the intrinsics of a camera whose video was resampled after calibration (as "
+                "mvcap track)");
+  cmd->add_flag("--no-colour-correction", a->no_correction,
+                "Skip the per-camera gain/offset correction");
   cmd->add_flag("--no-seam-levelling", a->no_seam_levelling,
-                "Skip the global seam levelling (an additive correction per vertex and chart, Waechter et al. 2014)");
-  cmd->add_option("--render", a->render, "Render the textured mesh into this rig camera and compare (PSNR, SSIM)");
-  cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_flag("--no-reference", a->no_reference, "With --render: skip the ceiling and baseline figures");
+                "Skip the global seam levelling (an additive correction per vertex and chart, "
+                "Waechter et al. 2014)");
+  cmd->add_option("--render", a->render,
+                  "Render the textured mesh into this rig camera and compare (PSNR, SSIM)");
+  cmd->add_option("--render-every", a->render_every, "Evaluate every N-th frame")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--no-reference", a->no_reference,
+                "With --render: skip the ceiling and baseline figures");
   cmd->add_flag("--vertex-colours", a->vertex_colours,
-                "Also OUT/vertex_colours/NNNNNN.ply per frame: the frame's mesh with per-vertex colour from its "
+                "Also OUT/vertex_colours/NNNNNN.ply per frame: the frame's mesh with per-vertex "
+                "colour from its "
                 "dynamic atlas (--dynamic) or the static one");
-  cmd->add_flag("--no-frame-images", a->no_frame_images, "With --dynamic: only the video, no PNG per frame");
-  cmd->add_option("--max-frames", a->max_frames, "Use only the first N meshes of --mesh-seq (0 = all)")->check(CLI::Range(0, std::numeric_limits<int>::max()));
-  cmd->add_option("--threads", a->threads, "Worker threads")->capture_default_str()->check(CLI::Range(1, 1024));
+  cmd->add_flag("--no-frame-images", a->no_frame_images,
+                "With --dynamic: only the video, no PNG per frame");
+  cmd->add_option("--max-frames", a->max_frames,
+                  "Use only the first N meshes of --mesh-seq (0 = all)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  cmd->add_option("--threads", a->threads, "Worker threads")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1024));
   cmd->add_flag("--correction-only", a->correction_only,
                 "Texturing in chunks: only estimate the colour correction (OUT/corrections.json)");
-  cmd->add_option("--corrections", a->corrections, "A corrections.json of --correction-only: use it instead of estimating");
+  cmd->add_option("--corrections", a->corrections,
+                  "A corrections.json of --correction-only: use it instead of estimating");
   cmd->add_option("--colour-frames", a->colour_frames,
-                  "Texturing in chunks: colour only take frames START:END (END exclusive) into OUT/colours.bin");
+                  "Texturing in chunks: colour only take frames START:END (END exclusive) into "
+                  "OUT/colours.bin");
   cmd->add_option("--fuse", a->fuse,
-                  "Texturing in chunks: fuse the colours.bin of these folders (comma-separated, in frame order) "
+                  "Texturing in chunks: fuse the colours.bin of these folders (comma-separated, in "
+                  "frame order) "
                   "instead of reading frames; writes the outputs of one run");
   cmd->add_option("--out", a->out, "Output folder")->required();
   cmd->callback([a] { RunTexture(*a); });

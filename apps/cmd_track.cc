@@ -1,17 +1,18 @@
 // `mvcap track`: silhouettes + per-frame pose fitting of the template to a take; writes
 // joints.csv, motion.bvh, template_mesh/NNNNNN.ply, report.json and overlay videos.
 
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
-#include <limits>
-#include <optional>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <spdlog/spdlog.h>
+#include <optional>
 #include <sstream>
-#include <unistd.h>
 
 #include "apps/cli_util.h"
 #include "apps/commands.h"
@@ -103,13 +104,14 @@ SkinnedMesh LoadTemplate(const std::string& path) {
 
 // --continue-from: the tracker state after frame first_frame - 1 (tracking/tracker_state_io.h).
 TrackContinuation ReadContinuationState(const TrackArgs& a) {
-  if (a.adapt_shape) UsageError("--continue-from needs --no-adapt-shape (the state belongs to its body)");
+  if (a.adapt_shape)
+    UsageError("--continue-from needs --no-adapt-shape (the state belongs to its body)");
   TrackContinuation c;
   std::string error;
   if (!ReadTrackerState(a.continue_from, &c, &error)) UsageError(error);
   if (c.frame != a.first_frame - 1)
-    UsageError(a.continue_from + ": the state after frame " + std::to_string(c.frame) + " does not continue at --first-frame " +
-               std::to_string(a.first_frame));
+    UsageError(a.continue_from + ": the state after frame " + std::to_string(c.frame) +
+               " does not continue at --first-frame " + std::to_string(a.first_frame));
   return c;
 }
 
@@ -124,10 +126,13 @@ void ReadGivenHullBox(const TrackArgs& a, TakeTrackOptions* options) {
     UsageError(a.hull_box + ": not a hull_box.json of mvcap track --hull-cut");
   if (!j["found"].get<bool>()) return;
   const int frame = j.value("frame", -1);
-  const auto lo = j.value("min_m", std::vector<double>{}), hi = j.value("max_m", std::vector<double>{});
-  if (frame < 0 || lo.size() != 3 || hi.size() != 3) UsageError(a.hull_box + ": no frame, min_m or max_m");
+  const auto lo = j.value("min_m", std::vector<double>{}),
+             hi = j.value("max_m", std::vector<double>{});
+  if (frame < 0 || lo.size() != 3 || hi.size() != 3)
+    UsageError(a.hull_box + ": no frame, min_m or max_m");
   if (frame >= a.first_frame) return;
-  options->given_hull_box = Eigen::AlignedBox3d(Eigen::Vector3d(lo[0], lo[1], lo[2]), Eigen::Vector3d(hi[0], hi[1], hi[2]));
+  options->given_hull_box = Eigen::AlignedBox3d(Eigen::Vector3d(lo[0], lo[1], lo[2]),
+                                                Eigen::Vector3d(hi[0], hi[1], hi[2]));
   options->given_hull_box_frame = frame;
 }
 
@@ -185,13 +190,18 @@ void RunTrack(const TrackArgs& a) {
     ious << (c ? " " : "") << report.cameras[c] << "=" << report.MeanIoU(static_cast<int>(c));
   spdlog::info("tracked {} frames at {:.1f} frames/s (silhouettes + fit); mean IoU {}",
                report.frames.size(), report.fps, ious.str());
-  const auto extra = [&](const char* key) { return report.extra.count(key) ? report.extra.at(key) : 0.0; };
-  spdlog::info("{:g} re-initializations, {:g} recoveries, {:g} frames replaced by the backward pass",
-               extra("reinitializations"), extra("recoveries"), extra("backward_frames"));
+  const auto extra = [&](const char* key) {
+    return report.extra.count(key) ? report.extra.at(key) : 0.0;
+  };
+  spdlog::info(
+      "{:g} re-initializations, {:g} recoveries, {:g} frames replaced by the backward pass",
+      extra("reinitializations"), extra("recoveries"), extra("backward_frames"));
   for (const std::string& n : report.notes) {
     const bool body_note = n.rfind("shape ", 0) == 0 || n.rfind("surface ", 0) == 0;
-    if (body_note) spdlog::info("{}", n);
-    else spdlog::debug("{}", n);
+    if (body_note)
+      spdlog::info("{}", n);
+    else
+      spdlog::debug("{}", n);
   }
   spdlog::info("wrote {}/joints.csv, motion.bvh, template_mesh/, report.json{}", a.out,
                a.adapt_shape ? ", template_adapted.ply/.json" : "");
@@ -219,10 +229,11 @@ void RegisterTrackCommand(CLI::App& app) {
   cmd->add_flag("--fit-rig-to-videos", args->fit_rig,
                 "Scale the intrinsics of a camera whose video was resampled (size within 2% of the "
                 "rig's, e.g. 1080 vs 1088 px wide) to the video's size");
-  cmd->add_flag("--stable-background", args->stable_background,
-                "Cameras without a clean plate: background from the most stable run of 8 of every "
-                "2nd frame (written to OUT/background/) instead of the temporal median, which keeps "
-                "a performer who stands still");
+  cmd->add_flag(
+      "--stable-background", args->stable_background,
+      "Cameras without a clean plate: background from the most stable run of 8 of every "
+      "2nd frame (written to OUT/background/) instead of the temporal median, which keeps "
+      "a performer who stands still");
   cmd->add_flag("--hull-cut", args->hull_cut,
                 "Cut each fitted camera's silhouette to the visual hull of the other views "
                 "(removes reflections, background people and ghosts; tracking/hull_consistency.h)");

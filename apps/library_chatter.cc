@@ -1,12 +1,12 @@
 #include "apps/library_chatter.h"
 
-#include <OpenMesh/Core/System/omstream.hh>
 #include <fcntl.h>
-#include <opencv2/core/utils/logger.hpp>
 #include <unistd.h>
 
+#include <OpenMesh/Core/System/omstream.hh>
 #include <deque>
 #include <mutex>
+#include <opencv2/core/utils/logger.hpp>
 #include <regex>
 #include <thread>
 
@@ -17,7 +17,7 @@ struct Capture {
   std::mutex mutex;
   std::deque<std::string> lines;  // the last kKeep complete lines
   std::string partial;
-  int saved_fd = -1;              // the terminal's stderr
+  int saved_fd = -1;  // the terminal's stderr
   std::FILE* terminal = nullptr;
   std::thread reader;
   bool active = false;

@@ -1,12 +1,12 @@
 #include "apps/log.h"
 
-#include "apps/library_chatter.h"
-
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
+
+#include "apps/library_chatter.h"
 
 namespace mvcap {
 

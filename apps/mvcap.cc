@@ -40,7 +40,8 @@ int main(int argc, char** argv) {
   CLI::App app{"mvcap: multi-view capture to an animated laser-scanned avatar"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "mvcap 0.1.0");
-  app.add_flag_callback("-v,--verbose", [] { mvcap::SetVerbose(true); }, "Debug log lines");
+  app.add_flag_callback(
+      "-v,--verbose", [] { mvcap::SetVerbose(true); }, "Debug log lines");
   mvcap::RegisterDemoCommand(app);
   mvcap::RegisterTrackCommand(app);
   mvcap::RegisterSilhouettesCommand(app);

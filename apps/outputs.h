@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "apps/commands.h"
 #include "core/output_paths.h"
 #include "core/staged_output.h"
-#include "apps/commands.h"
 
 namespace mvcap {
 

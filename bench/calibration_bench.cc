@@ -30,7 +30,8 @@ cv::Mat RenderedView(const Board& b, int w, int h) {
   const cv::Mat tex = RenderBoardImage(b, pps);
   const double s = 0.55 * w / b.SizeM().x();  // px per metre
   cv::Mat H = (cv::Mat_<double>(3, 3) << s, 0.1 * s, 0.2 * w, -0.05 * s, s, 0.2 * h, 0.2, 0.1, 1);
-  cv::Mat A = (cv::Mat_<double>(3, 3) << pps / b.square_size, 0, -0.5, 0, pps / b.square_size, -0.5, 0, 0, 1);
+  cv::Mat A = (cv::Mat_<double>(3, 3) << pps / b.square_size, 0, -0.5, 0, pps / b.square_size, -0.5,
+               0, 0, 1);
   cv::Mat img;
   cv::warpPerspective(tex, img, H * A.inv(), cv::Size(w, h), cv::INTER_AREA, cv::BORDER_CONSTANT,
                       cv::Scalar(140));
@@ -50,7 +51,8 @@ void BM_DetectCharuco1280x720(benchmark::State& state) {
     if (!d.ok()) state.SkipWithError(("not detected: " + d.rejected).c_str());
     benchmark::DoNotOptimize(d);
   }
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_DetectCharuco1280x720)->Unit(benchmark::kMillisecond);
 
@@ -60,7 +62,8 @@ void BM_DetectCharucoNoBoard1280x720(benchmark::State& state) {
   cv::randu(img, 0, 255);
   cv::GaussianBlur(img, img, cv::Size(0, 0), 3);
   for (auto _ : state) benchmark::DoNotOptimize(DetectBoard(b, img));
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_DetectCharucoNoBoard1280x720)->Unit(benchmark::kMillisecond);
 
@@ -72,7 +75,8 @@ void BM_DetectChessboardSB640x480(benchmark::State& state) {
   b.square_size = 0.025;
   const cv::Mat img = RenderedView(b, 640, 480);
   for (auto _ : state) benchmark::DoNotOptimize(DetectBoard(b, img));
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_DetectChessboardSB640x480)->Unit(benchmark::kMillisecond);
 
@@ -90,7 +94,8 @@ void BM_CalibrateRing8Cameras(benchmark::State& state) {
     Rig rig;
     RigCalibrationSummary summary;
     std::string error;
-    if (!CalibrateRig(board, det, options, &rig, &summary, &error)) state.SkipWithError(error.c_str());
+    if (!CalibrateRig(board, det, options, &rig, &summary, &error))
+      state.SkipWithError(error.c_str());
     state.counters["rms_px"] = summary.rms_px;
   }
 }

@@ -68,11 +68,13 @@ double BoardSpeedPxPerS(const TakeDetections& det, size_t c, int64_t f) {
   std::vector<double> speeds;
   for (int64_t n : {f - 1, f + 1}) {
     if (n < 0 || n >= static_cast<int64_t>(cam.size()) || !cam[n].ok()) continue;
-    const double dt_s = 1e-9 * std::abs(static_cast<double>(det.timestamps_ns[c][n] - det.timestamps_ns[c][f]));
+    const double dt_s =
+        1e-9 * std::abs(static_cast<double>(det.timestamps_ns[c][n] - det.timestamps_ns[c][f]));
     if (!(dt_s > 0)) continue;
     for (size_t i = 0; i < d.ids.size(); ++i)
       for (size_t j = 0; j < cam[n].ids.size(); ++j)
-        if (cam[n].ids[j] == d.ids[i]) speeds.push_back((cam[n].corners_px[j] - d.corners_px[i]).norm() / dt_s);
+        if (cam[n].ids[j] == d.ids[i])
+          speeds.push_back((cam[n].corners_px[j] - d.corners_px[i]).norm() / dt_s);
   }
   if (speeds.empty()) return -1;
   std::nth_element(speeds.begin(), speeds.begin() + speeds.size() / 2, speeds.end());
@@ -114,11 +116,13 @@ void PrintRun(const Run& r, const Rig& ref) {
   std::printf("%s: %s\n", r.label.c_str(), s.BriefReport().c_str());
   for (size_t c = 0; c < r.rig.cameras.size(); ++c) {
     const CameraUncertainty& u = s.uncertainty.cameras[c];
-    std::printf("  %s: RMS %.3f px (systematic %.3f), fx %.1f +- %.1f px (caliscope %.1f), offset %+.1f ms",
-                r.rig.cameras[c].name.c_str(), s.cameras[c].rms_px, s.cameras[c].systematic_rms_px,
-                r.rig.cameras[c].fx(), u.fx_std_px, ref.cameras[c].fx(), s.cameras[c].time_offset_ms);
+    std::printf(
+        "  %s: RMS %.3f px (systematic %.3f), fx %.1f +- %.1f px (caliscope %.1f), offset %+.1f ms",
+        r.rig.cameras[c].name.c_str(), s.cameras[c].rms_px, s.cameras[c].systematic_rms_px,
+        r.rig.cameras[c].fx(), u.fx_std_px, ref.cameras[c].fx(), s.cameras[c].time_offset_ms);
     if (c > 0) {
-      const Rigid3d mine = Relative(r.rig, static_cast<int>(c)), theirs = Relative(ref, static_cast<int>(c));
+      const Rigid3d mine = Relative(r.rig, static_cast<int>(c)),
+                    theirs = Relative(ref, static_cast<int>(c));
       const double b_mine = mine.translation.norm(), b_theirs = theirs.translation.norm();
       std::printf("; vs caliscope: rotation %.3f deg (std %.3f), baseline %+.2f%% (std %.2f%%)",
                   RotationDifferenceDeg(mine, theirs), u.rotation_std_deg,
@@ -128,20 +132,25 @@ void PrintRun(const Run& r, const Rig& ref) {
   }
   if (s.rolling_shutter_estimated)
     for (const CameraCalibrationStats& c : s.cameras)
-      std::printf("  %s: readout %+.1f +- %.1f ms\n", c.name.c_str(), c.readout_ms, c.readout_std_ms);
+      std::printf("  %s: readout %+.1f +- %.1f ms\n", c.name.c_str(), c.readout_ms,
+                  c.readout_std_ms);
   if (s.board_warp_estimated)
-    std::printf("  board warp: w_x %.2f +- %.2f mm, w_y %.2f +- %.2f mm\n", 1e3 * s.board_warp_m.x(),
-                1e3 * s.board_warp_std_m.x(), 1e3 * s.board_warp_m.y(), 1e3 * s.board_warp_std_m.y());
+    std::printf("  board warp: w_x %.2f +- %.2f mm, w_y %.2f +- %.2f mm\n",
+                1e3 * s.board_warp_m.x(), 1e3 * s.board_warp_std_m.x(), 1e3 * s.board_warp_m.y(),
+                1e3 * s.board_warp_std_m.y());
   for (const std::string& w : s.uncertainty.warnings) std::printf("  warning: %s\n", w.c_str());
 }
 
 // Per camera |a - b| in units of the given sigma for fx, the relative rotation and the baseline;
 // sigma_b_weight 0 uses a's std alone, 1 combines both runs' std in quadrature.
 double CompareRuns(const Run& a, const Run& b, double sigma_b_weight) {
-  std::printf("%s vs %s (sigma: %s):\n", a.label.c_str(), b.label.c_str(),
-              sigma_b_weight > 0 ? "both runs' std combined" : std::string("std of " + a.label).c_str());
+  std::printf(
+      "%s vs %s (sigma: %s):\n", a.label.c_str(), b.label.c_str(),
+      sigma_b_weight > 0 ? "both runs' std combined" : std::string("std of " + a.label).c_str());
   double worst = 0;
-  const auto combine = [&](double sa, double sb) { return std::sqrt(sa * sa + sigma_b_weight * sb * sb); };
+  const auto combine = [&](double sa, double sb) {
+    return std::sqrt(sa * sa + sigma_b_weight * sb * sb);
+  };
   for (size_t c = 0; c < a.rig.cameras.size(); ++c) {
     const CameraUncertainty& ua = a.summary.uncertainty.cameras[c];
     const CameraUncertainty& ub = b.summary.uncertainty.cameras[c];
@@ -155,12 +164,14 @@ double CompareRuns(const Run& a, const Run& b, double sigma_b_weight) {
       worst = std::max(worst, z_fx);
     }
     if (c > 0) {
-      const Rigid3d ra = Relative(a.rig, static_cast<int>(c)), rb = Relative(b.rig, static_cast<int>(c));
+      const Rigid3d ra = Relative(a.rig, static_cast<int>(c)),
+                    rb = Relative(b.rig, static_cast<int>(c));
       const double drot = RotationDifferenceDeg(ra, rb);
       const double dbase_mm = 1e3 * std::abs(ra.translation.norm() - rb.translation.norm());
       const double z_rot = drot / combine(ua.rotation_std_deg, ub.rotation_std_deg);
       const double z_base = dbase_mm / combine(ua.centre_std_mm, ub.centre_std_mm);
-      std::printf("; rotation %.3f deg: %.2f sigma; baseline %.1f mm: %.2f sigma", drot, z_rot, dbase_mm, z_base);
+      std::printf("; rotation %.3f deg: %.2f sigma; baseline %.1f mm: %.2f sigma", drot, z_rot,
+                  dbase_mm, z_base);
       worst = std::max({worst, z_rot, z_base});
     }
     std::printf("\n");
@@ -212,13 +223,15 @@ bool CompareFairly(const Board& board, const TakeDetections& det, const Rig& ref
   }
   std::sort(motion.begin(), motion.end());
   if (!motion.empty())
-    std::printf("board motion over %.0f ms, worst camera per shared frameset (%zu): min %.1f, "
-                "quartiles %.1f / %.1f / %.1f, max %.1f px\n",
-                1e3 * kLargestOffsetS, motion.size(), motion.front(), motion[motion.size() / 4],
-                motion[motion.size() / 2], motion[3 * motion.size() / 4], motion.back());
+    std::printf(
+        "board motion over %.0f ms, worst camera per shared frameset (%zu): min %.1f, "
+        "quartiles %.1f / %.1f / %.1f, max %.1f px\n",
+        1e3 * kLargestOffsetS, motion.size(), motion.front(), motion[motion.size() / 4],
+        motion[motion.size() / 2], motion[3 * motion.size() / 4], motion.back());
   int kept = 0;
   const TakeDetections still = StillFrames(det, still_px, kLargestOffsetS, &kept);
-  std::printf("still framesets (board moves <= %.2f px in %.0f ms): %d\n", still_px, 1e3 * kLargestOffsetS, kept);
+  std::printf("still framesets (board moves <= %.2f px in %.0f ms): %d\n", still_px,
+              1e3 * kLargestOffsetS, kept);
   std::vector<std::pair<std::string, const TakeDetections*>> sessions = {{"all", &det}};
   if (kept >= kMinStillFramesets) sessions.push_back({"still", &still});
   for (const auto& [name, d] : sessions) {
@@ -228,7 +241,8 @@ bool CompareFairly(const Board& board, const TakeDetections& det, const Rig& ref
       options.estimate_time_offsets = offsets == 1;
       options.initial_intrinsics = ref;
       options.refine_intrinsics = false;
-      runs[offsets].label = name + ", caliscope intrinsics, " + (offsets ? "time offsets" : "no time offsets");
+      runs[offsets].label =
+          name + ", caliscope intrinsics, " + (offsets ? "time offsets" : "no time offsets");
       std::string error;
       if (!CalibrateRig(board, *d, options, &runs[offsets].rig, &runs[offsets].summary, &error)) {
         std::fprintf(stderr, "mvcap: error: %s: %s\n", runs[offsets].label.c_str(), error.c_str());
@@ -236,8 +250,10 @@ bool CompareFairly(const Board& board, const TakeDetections& det, const Rig& ref
       }
       PrintRun(runs[offsets], ref);
     }
-    PrintRigDifference((name + ": time offsets vs none (what the time model moves)").c_str(), runs[1].rig, runs[0].rig);
-    PrintRigDifference((name + ": no time offsets vs caliscope (same model)").c_str(), runs[0].rig, ref);
+    PrintRigDifference((name + ": time offsets vs none (what the time model moves)").c_str(),
+                       runs[1].rig, runs[0].rig);
+    PrintRigDifference((name + ": no time offsets vs caliscope (same model)").c_str(), runs[0].rig,
+                       ref);
     PrintRigDifference((name + ": time offsets vs caliscope").c_str(), runs[1].rig, ref);
   }
   return true;
@@ -246,7 +262,10 @@ bool CompareFairly(const Board& board, const TakeDetections& det, const Rig& ref
 int Main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
   if (argc < 4) {
-    std::fprintf(stderr, "usage: %s DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp] [--rolling-shutter]\n", argv[0]);
+    std::fprintf(
+        stderr,
+        "usage: %s DATA_DIR BOARD_YAML DETECTIONS_CACHE [--board-warp] [--rolling-shutter]\n",
+        argv[0]);
     return 2;
   }
   const fs::path data = argv[1];
@@ -265,7 +284,8 @@ int Main(int argc, char** argv) {
   Rig ref;
   TakeDetections det;
   if (!ReadBoard(argv[2], &board, &error) ||
-      !ReadRigAs((data / "camera_array.toml").string(), RigFormat::kCameraArrayToml, {}, &ref, &error) ||
+      !ReadRigAs((data / "camera_array.toml").string(), RigFormat::kCameraArrayToml, {}, &ref,
+                 &error) ||
       !LoadDetections(data, board, argv[3], &det, &error)) {
     std::fprintf(stderr, "mvcap: error: %s\n", error.c_str());
     return 1;
@@ -273,7 +293,9 @@ int Main(int argc, char** argv) {
   if (fair_only) return CompareFairly(board, det, ref, still_px) ? 0 : 1;
   const int64_t half = MiddleSharedFrame(det);
   const std::vector<std::pair<std::string, TakeDetections>> sessions = {
-      {"all", det}, {"first half", DetectionsInFrames(det, 0, half)}, {"second half", DetectionsInFrames(det, half, det.num_frames)}};
+      {"all", det},
+      {"first half", DetectionsInFrames(det, 0, half)},
+      {"second half", DetectionsInFrames(det, half, det.num_frames)}};
   std::printf("halves: frames 0..%lld and %lld..%lld\n", static_cast<long long>(half - 1),
               static_cast<long long>(half), static_cast<long long>(det.num_frames - 1));
   std::vector<Run> self, given;

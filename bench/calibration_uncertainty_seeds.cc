@@ -12,7 +12,8 @@
 // measurement. --cross-validate: each calibration is cross-validated (CrossValidateRig) and the
 // std compared are those after its scaling.
 //
-//   calibration_uncertainty_seeds OUT_DIR [FIRST_SEED [COUNT]] [--cluster-correction C] [--cross-validate]
+//   calibration_uncertainty_seeds OUT_DIR [FIRST_SEED [COUNT]] [--cluster-correction C]
+//   [--cross-validate]
 
 #include <algorithm>
 #include <array>
@@ -50,13 +51,16 @@ struct Quantity {
   }
   void Print(const char* kind) const {
     const double e = std::sqrt(sum_err2 / n), s = std::sqrt(sum_std2 / n);
-    std::printf("%-14s %-8s actual RMS %.5g  std RMS %.5g  ratio %.2f  RMS(err/std) %.2f  within 3 std %d/%d\n",
-                name, kind, e, s, e / s, std::sqrt(sum_z2 / n), covered, n);
+    std::printf(
+        "%-14s %-8s actual RMS %.5g  std RMS %.5g  ratio %.2f  RMS(err/std) %.2f  within 3 std "
+        "%d/%d\n",
+        name, kind, e, s, e / s, std::sqrt(sum_z2 / n), covered, n);
   }
 };
 
 struct Quantities {
-  std::vector<Quantity> q = {{"fx_px"}, {"fy_px"}, {"cx_px"}, {"cy_px"}, {"rotation_deg"}, {"centre_mm"}};
+  std::vector<Quantity> q = {{"fx_px"}, {"fy_px"},        {"cx_px"},
+                             {"cy_px"}, {"rotation_deg"}, {"centre_mm"}};
 };
 
 void PrintAll(const Quantities& reported, const Quantities& iid) {
@@ -72,8 +76,8 @@ void PrintCrossValidated(const Quantities& validated) {
 
 // Every camera's errors against the truth (intrinsics; rotation and centre relative to the
 // first camera, in its gauge) with the std of `s` (reported) and the sigma^2-scaled ones (iid).
-void Accumulate(const Rig& truth, const Rig& rig, const RigCalibrationSummary& s, Quantities* reported,
-                Quantities* iid) {
+void Accumulate(const Rig& truth, const Rig& rig, const RigCalibrationSummary& s,
+                Quantities* reported, Quantities* iid) {
   const Camera& t0 = truth.cameras[truth.Find(rig.cameras[0].name)];
   const Rigid3d est0 = rig.cameras[0].cam_from_world, true0 = t0.cam_from_world;
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
@@ -81,14 +85,16 @@ void Accumulate(const Rig& truth, const Rig& rig, const RigCalibrationSummary& s
     const Camera& t = truth.cameras[truth.Find(e.name)];
     const CameraUncertainty& u = s.uncertainty.cameras[c];
     const auto sd = [&](int k) { return std::sqrt(std::max(u.iid_covariance(k, k), 0.0)); };
-    const std::array<double, 4> err = {e.fx() - t.fx(), e.fy() - t.fy(), e.cx() - t.cx(), e.cy() - t.cy()};
+    const std::array<double, 4> err = {e.fx() - t.fx(), e.fy() - t.fy(), e.cx() - t.cx(),
+                                       e.cy() - t.cy()};
     const std::array<double, 4> std = {u.fx_std_px, u.fy_std_px, u.cx_std_px, u.cy_std_px};
     for (int k = 0; k < 4; ++k) {
       reported->q[k].Add(err[k], std[k]);
       iid->q[k].Add(err[k], sd(k));
     }
     if (c == 0) continue;  // the gauge: no pose error by construction
-    const Rigid3d est_rel = e.cam_from_world * est0.Inverse(), true_rel = t.cam_from_world * true0.Inverse();
+    const Rigid3d est_rel = e.cam_from_world * est0.Inverse(),
+                  true_rel = t.cam_from_world * true0.Inverse();
     const double rot_err = RotationDifferenceDeg(est_rel, true_rel);
     const Eigen::Vector3d ce = est_rel.Inverse().translation, ct = true_rel.Inverse().translation;
     // The rotation and centre errors are norms of 3-vectors: their std is the RMS norm (the
@@ -100,7 +106,8 @@ void Accumulate(const Rig& truth, const Rig& rig, const RigCalibrationSummary& s
   }
 }
 
-bool LoadDetections(const fs::path& dir, const Board& board, TakeDetections* det, std::string* error) {
+bool LoadDetections(const fs::path& dir, const Board& board, TakeDetections* det,
+                    std::string* error) {
   const std::string cache = (dir / "detections.json").string();
   if (fs::exists(cache) && ReadDetections(cache, board, det, error)) return true;
   Take take;
@@ -169,24 +176,26 @@ int Run(int argc, char** argv) {
     Rig rig;
     RigCalibrationSummary s;
     if (!CalibrateRig(board, det, options, &rig, &s, &error) || !s.uncertainty.computed) {
-      std::fprintf(stderr, "seed %llu: %s %s\n", static_cast<unsigned long long>(seed), error.c_str(),
-                   s.uncertainty.message.c_str());
+      std::fprintf(stderr, "seed %llu: %s %s\n", static_cast<unsigned long long>(seed),
+                   error.c_str(), s.uncertainty.message.c_str());
       return 1;
     }
     Accumulate(truth, rig, s, &reported, &iid);
     if (cross_validate) {
       CrossValidationSummary cv;
       if (!CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv))
-        std::printf("seed %llu: cross-validation not computed: %s\n", static_cast<unsigned long long>(seed),
-                    cv.message.c_str());
+        std::printf("seed %llu: cross-validation not computed: %s\n",
+                    static_cast<unsigned long long>(seed), cv.message.c_str());
       else
-        std::printf("seed %llu: %s\n", static_cast<unsigned long long>(seed), cv.BriefReport().c_str());
+        std::printf("seed %llu: %s\n", static_cast<unsigned long long>(seed),
+                    cv.BriefReport().c_str());
       Accumulate(truth, rig, s, &validated, &iid_again);
     }
     double worst_z = 0;
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
       const Camera& t = truth.cameras[truth.Find(rig.cameras[c].name)];
-      worst_z = std::max(worst_z, std::abs(rig.cameras[c].fx() - t.fx()) / s.uncertainty.cameras[c].fx_std_px);
+      worst_z = std::max(
+          worst_z, std::abs(rig.cameras[c].fx() - t.fx()) / s.uncertainty.cameras[c].fx_std_px);
     }
     std::printf("seed %llu: RMS %.3f px, sigma %.3f px, worst |fx err|/std %.2f\n",
                 static_cast<unsigned long long>(seed), s.rms_px, s.uncertainty.sigma_px, worst_z);

@@ -19,10 +19,10 @@
 
 #include "capture/aravis_source.h"
 #include "capture/capture_session.h"
-#include "tests/support/fake_gv_camera.h"
 #include "capture/recorder.h"
 #include "capture/take.h"
 #include "capture/video_writer.h"
+#include "tests/support/fake_gv_camera.h"
 
 namespace mvcap {
 namespace {
@@ -57,12 +57,14 @@ Run RecordFakeCameras(int n, double seconds, int loss, int packet_size, int kill
     o.packet_size = packet_size;
     auto source = AravisSource::Open(o, error);
     if (!source) return run;
-    cameras.push_back({source->name(), source->width(), source->height(), source->fps(), source->pixel_format()});
+    cameras.push_back(
+        {source->name(), source->width(), source->height(), source->fps(), source->pixel_format()});
     raw.push_back(source.get());
     sources.push_back(std::move(source));
   }
   const std::string dir = (std::filesystem::temp_directory_path() /
-                           ("mvcap_capture_bench_" + std::to_string(::getpid()))).string();
+                           ("mvcap_capture_bench_" + std::to_string(::getpid())))
+                              .string();
   std::filesystem::remove_all(dir);
   auto recorder = Recorder::Open(dir, cameras, RecorderOptions{}, error);
   if (!recorder) return run;
@@ -96,13 +98,14 @@ Run RecordFakeCameras(int n, double seconds, int loss, int packet_size, int kill
   }
   Take take;
   ReadTakeOptions read_options;
-  read_options.verify_frames = false;  // packets are counted below; a full decode of 8 x 1500 frames is slow
+  read_options.verify_frames =
+      false;  // packets are counted below; a full decode of 8 x 1500 frames is slow
   run.take_ok = ReadTake(dir, read_options, &take, &run.take_error);
   for (size_t c = 0; c < run.summary.cameras.size(); ++c) {
     const CaptureCameraSummary& s = run.summary.cameras[c];
     std::string message;
     int64_t packets = CountVideoPackets(dir + "/" + s.name + ".mkv", &message);
-    if (packets < 0) packets = 0;  // header only: no frame
+    if (packets < 0) packets = 0;                              // header only: no frame
     const int in_take = run.take_ok ? take.Find(s.name) : -1;  // a camera with no frame is left out
     const int64_t dropped = in_take >= 0 ? take.cameras[in_take].dropped : s.dropped;
     run.on_disk += packets;
@@ -121,7 +124,8 @@ Run RecordFakeCameras(int n, double seconds, int loss, int packet_size, int kill
 void Report(benchmark::State& state, const Run& run, double seconds) {
   const CaptureSummary& s = run.summary;
   std::fprintf(stderr, "%s", s.BriefReport().c_str());
-  std::fprintf(stderr, "  fake cameras CPU %.1f s = %.2f cores; capture CPU %.2f cores; take %s%s\n",
+  std::fprintf(stderr,
+               "  fake cameras CPU %.1f s = %.2f cores; capture CPU %.2f cores; take %s%s\n",
                run.fake_cpu_s, run.fake_cpu_s / s.wall_s, s.cpu_s / s.wall_s,
                run.take_ok ? "reads back" : "UNREADABLE: ", run.take_error.c_str());
   double min_fps = 1e9, mean_fps = 0;

@@ -58,7 +58,13 @@ void BM_MarkerEdit(benchmark::State& state) {
   state.counters["vertices"] = editor->State()["last_edit"]["vertices"].get<double>();
 }
 // Arg 1: low-rank edits (the console's default); arg 0: a full precompute per edit.
-BENCHMARK(BM_MarkerEdit)->Arg(1)->Arg(0)->ArgName("low_rank")->Unit(benchmark::kMillisecond)->Iterations(5)->UseRealTime();
+BENCHMARK(BM_MarkerEdit)
+    ->Arg(1)
+    ->Arg(0)
+    ->ArgName("low_rank")
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5)
+    ->UseRealTime();
 
 void BM_MarkerFrameChange(benchmark::State& state) {
   auto editor = OpenEditor();

@@ -53,7 +53,8 @@ const std::vector<std::vector<mvcap::Frame>>& TakeFrames(mvcap::Take* take_out =
       if (!source || !source->Start(&error)) return std::vector<std::vector<mvcap::Frame>>{};
       all.emplace_back();
       mvcap::Frame frame;
-      while (source->Grab(1000, &frame, &error) == mvcap::GrabStatus::kOk) all.back().push_back(frame);
+      while (source->Grab(1000, &frame, &error) == mvcap::GrabStatus::kOk)
+        all.back().push_back(frame);
     }
     return all;
   }();
@@ -163,8 +164,12 @@ void BM_RecordTake(benchmark::State& state) {
   state.counters["cores_for_8x25fps"] = ms_per_frame * 200 / 1e3;
   state.counters["bytes_per_frame"] = static_cast<double>(bytes) / static_cast<double>(pushed);
 }
-BENCHMARK(BM_RecordTake)->DenseRange(0, 3)->ArgName("codec")->Unit(benchmark::kSecond)
-    ->Iterations(3)->UseRealTime();
+BENCHMARK(BM_RecordTake)
+    ->DenseRange(0, 3)
+    ->ArgName("codec")
+    ->Unit(benchmark::kSecond)
+    ->Iterations(3)
+    ->UseRealTime();
 
 }  // namespace
 

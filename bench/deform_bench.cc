@@ -70,8 +70,8 @@ Problem MakeBodyProblem(int scan_triangles, int frame_stride) {
   const SkinnedMesh sb = GenerateBody(scan);
   p.V = sb.mesh.V;
   p.F = sb.mesh.F;
-  const std::vector<int> tm = DefaultTemplateMarkers(tb.mesh.V, tb.labels,
-                                                     tb.skeleton.RestPositions(), tb.skeleton.parents);
+  const std::vector<int> tm = DefaultTemplateMarkers(
+      tb.mesh.V, tb.labels, tb.skeleton.RestPositions(), tb.skeleton.parents);
   p.template_ref.resize(static_cast<Eigen::Index>(tm.size()), 3);
   for (size_t k = 0; k < tm.size(); ++k) p.template_ref.row(k) = tb.mesh.V.row(tm[k]);
   p.markers = ProposeScanPartners(p.template_ref, p.V);
@@ -97,7 +97,8 @@ const Problem& GetProblem(int num_vertices, int frame_stride = 6) {
   Problem& p = cache[key];
   // A 1.7 m long, 0.15 m radius cylinder; rings x segments ~ num_vertices with square cells.
   const double length = 1.7, radius = 0.15;
-  const int segments = static_cast<int>(std::lround(std::sqrt(num_vertices * 2 * M_PI * radius / length)));
+  const int segments =
+      static_cast<int>(std::lround(std::sqrt(num_vertices * 2 * M_PI * radius / length)));
   const int rings = (num_vertices - 2) / segments;
   testing::MakeCylinder(length, radius, rings, segments, &p.V, &p.F);
   p.markers = FarthestPoints(p.V, 50, 1);
@@ -111,7 +112,8 @@ const Problem& GetProblem(int num_vertices, int frame_stride = 6) {
     for (int k = 0; k < 50; ++k) {
       const double u = std::clamp((p.template_ref(k, 0) - 0.7) / 0.3, 0.0, 1.0);
       T.row(k) = (pivot + Eigen::AngleAxisd(angle * u * u * (3 - 2 * u), Eigen::Vector3d::UnitZ()) *
-                              (p.template_ref.row(k).transpose() - pivot)).transpose();
+                              (p.template_ref.row(k).transpose() - pivot))
+                     .transpose();
     }
     p.frames.push_back(T);
   }
@@ -134,10 +136,10 @@ void RunSolve(benchmark::State& state, int frame_stride) {
   }
   if (const char* r = std::getenv("REFINE_ABOVE_M")) options.refine_above_m = std::atof(r);
   if (std::getenv("RIGID_PREDICTOR")) options.harmonic_predictor = false;
-  options.solver.kind = state.range(1) ? SparseCholesky::Kind::kSupernodal
-                                       : SparseCholesky::Kind::kSimplicial;
-  options.solver.ordering = state.range(2) ? SparseCholesky::Ordering::kMetis
-                                           : SparseCholesky::Ordering::kAmd;
+  options.solver.kind =
+      state.range(1) ? SparseCholesky::Kind::kSupernodal : SparseCholesky::Kind::kSimplicial;
+  options.solver.ordering =
+      state.range(2) ? SparseCholesky::Ordering::kMetis : SparseCholesky::Ordering::kAmd;
   GuidedDeformation gd;
   GuidedDeformation::PrecomputeSummary ps;
   std::string error;

@@ -19,8 +19,8 @@
 //    registering the first video frame against the 1088-wide extrinsic photo shows a horizontal
 //    shift growing linearly from 0 px at the left edge to 7 px at the right: the videos were
 //    scaled to 1080, not cropped. So a camera whose decoded width differs (same height, < 2%)
-//    gets fx and cx scaled by width_video / width_calibration (tracking/rig_video_fit.h; pixel centres kept:
-//    cx' = (cx + 0.5) s - 0.5); distortion is in normalized coordinates and stays.
+//    gets fx and cx scaled by width_video / width_calibration (tracking/rig_video_fit.h; pixel
+//    centres kept: cx' = (cx + 0.5) s - 0.5); distortion is in normalized coordinates and stays.
 //  - Take: the videos/ folder loads as a take as it is (docs/conventions.md: a folder holding
 //    only one video per camera; frame index as time at the container's 60 fps).
 //  - Background: the most stable run of 8 of every 2nd frame (tracking/stable_background.h), not
@@ -64,11 +64,21 @@ namespace {
 // closely enough to compare: hip, knee and ankle centres, shoulders, elbows, wrists, neck, head).
 const std::vector<std::pair<std::string, std::string>>& KeypointMap() {
   static const std::vector<std::pair<std::string, std::string>> map = {
-      {"RHip", "right_hip"},        {"LHip", "left_hip"},          {"RKnee", "right_knee"},
-      {"LKnee", "left_knee"},       {"RAnkle", "right_ankle"},     {"LAnkle", "left_ankle"},
-      {"RShoulder", "right_shoulder"}, {"LShoulder", "left_shoulder"}, {"RElbow", "right_elbow"},
-      {"LElbow", "left_elbow"},     {"RWrist", "right_wrist"},     {"LWrist", "left_wrist"},
-      {"Neck", "neck"},             {"Head", "head"},              {"RBigToe", "right_toe"},
+      {"RHip", "right_hip"},
+      {"LHip", "left_hip"},
+      {"RKnee", "right_knee"},
+      {"LKnee", "left_knee"},
+      {"RAnkle", "right_ankle"},
+      {"LAnkle", "left_ankle"},
+      {"RShoulder", "right_shoulder"},
+      {"LShoulder", "left_shoulder"},
+      {"RElbow", "right_elbow"},
+      {"LElbow", "left_elbow"},
+      {"RWrist", "right_wrist"},
+      {"LWrist", "left_wrist"},
+      {"Neck", "neck"},
+      {"Head", "head"},
+      {"RBigToe", "right_toe"},
       {"LBigToe", "left_toe"}};
   return map;
 }
@@ -125,13 +135,15 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
   }
   HullBox box;
   if (!FindHullBox(cams, masks, HullBoxOptions{}, 0, &box, error)) return false;
-  std::printf("hull: frame 0 performer near (%.2f, %.2f) m (%d coarse voxels), top of the 4-view "
-              "hull at %.2f m (6 cm voxels)\n", box.centre_xy_m.x(), box.centre_xy_m.y(),
-              box.coarse_voxels, box.top_m);
+  std::printf(
+      "hull: frame 0 performer near (%.2f, %.2f) m (%d coarse voxels), top of the 4-view "
+      "hull at %.2f m (6 cm voxels)\n",
+      box.centre_xy_m.x(), box.centre_xy_m.y(), box.coarse_voxels, box.top_m);
   HullConsistencyOptions hopts;  // 3 cm voxels, masks at 1/4, max(2, N - 1) views
   hopts.keep = VideoSilhouetteOptions();
   hopts.close_px = std::getenv("MVCAP_CLOSE_PX") ? std::atoi(std::getenv("MVCAP_CLOSE_PX")) : 20;
-  hopts.hole_fraction = std::getenv("MVCAP_HULL_HOLES") ? std::atof(std::getenv("MVCAP_HULL_HOLES")) : 0.1;
+  hopts.hole_fraction =
+      std::getenv("MVCAP_HULL_HOLES") ? std::atof(std::getenv("MVCAP_HULL_HOLES")) : 0.1;
   const HullConsistency hull(cams, box.box, hopts);
   PoseTracker tracker(body, cams, topts);
   iou->assign(cams.size(), {});
@@ -172,17 +184,18 @@ bool TrackConsistent(const Take& take, const Rig& rig, const SkinnedMesh& body,
     ++n;
   }
   for (size_t c = 0; c < cams.size(); ++c)
-    std::printf("hull: %s: silhouette area changed by %+.1f%% on average (closing and hole filling "
-                "add, the cut to the other views' hull removes)\n",
-                cam_names->at(c).c_str(), -100.0 * removed_sum[c] / std::max(1, n));
+    std::printf(
+        "hull: %s: silhouette area changed by %+.1f%% on average (closing and hole filling "
+        "add, the cut to the other views' hull removes)\n",
+        cam_names->at(c).c_str(), -100.0 * removed_sum[c] / std::max(1, n));
   return true;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const fs::path data = argc > 1 ? fs::path(argv[1])
-                                 : fs::path(MVCAP_SHARED_DATA_DIR) / "video" / "pose2sim_single";
+  const fs::path data =
+      argc > 1 ? fs::path(argv[1]) : fs::path(MVCAP_SHARED_DATA_DIR) / "video" / "pose2sim_single";
   const fs::path out = argc > 2 ? fs::path(argv[2]) : fs::path("/tmp/mvcap_pose2sim");
   const fs::path qca = data / "calibration" / "Calib.qca.txt";
   const fs::path trc_path = data / "reference_outputs" / "S00_P00_T01_BalancingTrial_0-100.trc";
@@ -205,8 +218,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s\n", error.c_str());
     return 1;
   }
-  std::printf("take: %zu cameras, %d frames at %.1f fps\n", take.cameras.size(), static_cast<int>(take.frame_count),
-              take.cameras.empty() ? 0.0 : take.cameras[0].fps);
+  std::printf("take: %zu cameras, %d frames at %.1f fps\n", take.cameras.size(),
+              static_cast<int>(take.frame_count), take.cameras.empty() ? 0.0 : take.cameras[0].fps);
   std::vector<std::string> fit_notes;
   if (!FitRigToTake(take, RigVideoFitOptions{}, &rig, &fit_notes, &error)) {
     std::fprintf(stderr, "error: %s\n", error.c_str());
@@ -244,24 +257,27 @@ int main(int argc, char** argv) {
     tc.background = png.string();  // absolute: Take::BackgroundPath uses it as it is
   }
   std::printf("background: %s\n", stable ? "most stable run of 8 of every 2nd frame (written to "
-                                            "OUT/background/, used as plates)"
-                                          : "temporal median (TrackTake's own)");
+                                           "OUT/background/, used as plates)"
+                                         : "temporal median (TrackTake's own)");
   TakeTrackOptions options;
   options.write_masks = true;
   options.write_overlays = std::getenv("MVCAP_OVERLAYS") != nullptr;
   // These silhouettes never reach the default 0.75 IoU in 2 of 4 views, so the tracker would
   // re-initialize on every frame and lose the motion prior: 0.3 (override: MVCAP_FAILURE_IOU).
   options.tracker.failure_iou = 0.3;
-  if (std::getenv("MVCAP_FAILURE_IOU")) options.tracker.failure_iou = std::atof(std::getenv("MVCAP_FAILURE_IOU"));
+  if (std::getenv("MVCAP_FAILURE_IOU"))
+    options.tracker.failure_iou = std::atof(std::getenv("MVCAP_FAILURE_IOU"));
   options.write_meshes = false;
-  if (std::getenv("MVCAP_MAX_FRAMES")) options.max_frames = std::atoi(std::getenv("MVCAP_MAX_FRAMES"));
+  if (std::getenv("MVCAP_MAX_FRAMES"))
+    options.max_frames = std::atoi(std::getenv("MVCAP_MAX_FRAMES"));
   TrackReport report;
   fs::create_directories(out);
-  const bool hull_mode = !(std::getenv("MVCAP_MODE") && std::string(std::getenv("MVCAP_MODE")) == "take");
-  std::printf("tracking with the studio template (%.2f m) into %s (%s) ...\n", template_height_m,
-              out.string().c_str(),
-              hull_mode ? "own loop: silhouettes cut to the 3-of-4-view hull, PoseTracker"
-                        : "TrackTake");
+  const bool hull_mode =
+      !(std::getenv("MVCAP_MODE") && std::string(std::getenv("MVCAP_MODE")) == "take");
+  std::printf(
+      "tracking with the studio template (%.2f m) into %s (%s) ...\n", template_height_m,
+      out.string().c_str(),
+      hull_mode ? "own loop: silhouettes cut to the 3-of-4-view hull, PoseTracker" : "TrackTake");
   if (!hull_mode) {
     if (!TrackTake(take, rig, body, options, out.string(), &report, &error)) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
@@ -280,7 +296,8 @@ int main(int argc, char** argv) {
     for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t)
       plates.push_back(cv::imread(take.BackgroundPath(t), cv::IMREAD_COLOR));
     SilhouetteOptions sopts = VideoSilhouetteOptions();
-    if (std::getenv("MVCAP_HOLE_FRACTION")) sopts.max_hole_fraction = std::atof(std::getenv("MVCAP_HOLE_FRACTION"));
+    if (std::getenv("MVCAP_HOLE_FRACTION"))
+      sopts.max_hole_fraction = std::atof(std::getenv("MVCAP_HOLE_FRACTION"));
     std::map<int, Eigen::MatrixX3d> joints;
     int reinit = 0, usable = 0;
     const auto t0 = std::chrono::steady_clock::now();
@@ -289,7 +306,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       return 1;
     }
-    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::vector<int> frames;
     std::vector<Eigen::MatrixX3d> jv;
     for (const auto& [f, J] : joints) {
@@ -303,9 +321,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", error.c_str());
       return 1;
     }
-    std::printf("tracked %zu frames (%d with a usable fit) in %.1f s (%.2f frames/s incl. decode, "
-                "silhouettes, hull, fit, IoU), %d re-initializations\n",
-                frames.size(), usable, secs, frames.size() / secs, reinit);
+    std::printf(
+        "tracked %zu frames (%d with a usable fit) in %.1f s (%.2f frames/s incl. decode, "
+        "silhouettes, hull, fit, IoU), %d re-initializations\n",
+        frames.size(), usable, secs, frames.size() / secs, reinit);
   }
 
   // Silhouettes (as TrackTake wrote them) and the TRC.
@@ -320,7 +339,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s\n", error.c_str());
     return 1;
   }
-  std::printf("\nper camera (frames tracked %zu of %d):\n", report.frames.size(), static_cast<int>(take.frame_count));
+  std::printf("\nper camera (frames tracked %zu of %d):\n", report.frames.size(),
+              static_cast<int>(take.frame_count));
   std::printf("  %-6s %9s %9s %8s %16s %16s\n", "camera", "mean IoU", "min IoU", "sil. px",
               "TRC in sil. P2S", "TRC in sil. id");
   for (size_t c = 0; c < report.cameras.size(); ++c) {
@@ -343,13 +363,16 @@ int main(int argc, char** argv) {
             const auto px = rig.cameras[r].Project(WorldFromTrc(p, axes == 0));
             ++total[axes];
             if (!px) continue;
-            const int u = static_cast<int>(std::lround(px->x())), v = static_cast<int>(std::lround(px->y()));
+            const int u = static_cast<int>(std::lround(px->x())),
+                      v = static_cast<int>(std::lround(px->y()));
             const cv::Mat& m = it->second[f];
             if (u >= 0 && v >= 0 && u < m.cols && v < m.rows && m.at<uchar>(v, u)) ++inside[axes];
           }
     }
-    std::printf("  %-6s %9.4f %9.4f %8.0f %15.1f%% %15.1f%%\n", name.c_str(), report.MeanIoU(static_cast<int>(c)), lo,
-                area, 100.0 * inside[0] / std::max(1, total[0]), 100.0 * inside[1] / std::max(1, total[1]));
+    std::printf("  %-6s %9.4f %9.4f %8.0f %15.1f%% %15.1f%%\n", name.c_str(),
+                report.MeanIoU(static_cast<int>(c)), lo, area,
+                100.0 * inside[0] / std::max(1, total[0]),
+                100.0 * inside[1] / std::max(1, total[1]));
   }
 
   // Joints against the TRC (frame f of the take = TRC row f: both start at frame 0 of the trial).

@@ -59,7 +59,8 @@ void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   std::vector<Eigen::Vector3d> centres;
   for (const Camera& c : fx.rig.cameras) centres.push_back(c.CenterInWorld());
   TriMesh first{fx.V[0], fx.body.mesh.F};
-  const Atlas atlas = BuildAtlas(first, ChartDirectionsFromCameras(centres, fx.V[0].colwise().mean().transpose()), ao);
+  const Atlas atlas = BuildAtlas(
+      first, ChartDirectionsFromCameras(centres, fx.V[0].colwise().mean().transpose()), ao);
   const TexelMap map = BuildTexelMap(atlas, first.F.rows());
   const PaddingPlan padding = BuildPaddingPlan(map, ao.padding_texels + 1.0);
   TakeTexturingInput in;
@@ -87,7 +88,8 @@ void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   state.counters["frames"] = result.frames;
   state.counters["texels"] = map.size();
   state.counters["coverage"] = result.coverage;
-  state.counters["frames_per_s"] = benchmark::Counter(result.frames * state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(result.frames * state.iterations(), benchmark::Counter::kIsRate);
   for (const auto& [name, s] : result.timings_s) state.counters["s_" + name] = s;
 }
 
@@ -101,9 +103,26 @@ void BM_DynamicTexture60Frames8Cameras(benchmark::State& state) {
   RunTexturing(state, true, ColourMethod::kViewSelection);
 }
 
-BENCHMARK(BM_StaticTexture60Frames8Cameras)->Arg(2048)->Arg(1024)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_StaticTexture60Frames8CamerasBlend)->Arg(2048)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_DynamicTexture60Frames8Cameras)->Arg(2048)->Arg(1024)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_StaticTexture60Frames8Cameras)
+    ->Arg(2048)
+    ->Arg(1024)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
+BENCHMARK(BM_StaticTexture60Frames8CamerasBlend)
+    ->Arg(2048)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
+BENCHMARK(BM_DynamicTexture60Frames8Cameras)
+    ->Arg(2048)
+    ->Arg(1024)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
 
 }  // namespace
 }  // namespace mvcap

@@ -51,7 +51,8 @@ struct Scene {
     rig = MakeRingRig(RingRigOptions());  // 8 cameras, 640x480
     motion = PerformanceMotion(body.skeleton, 48, 25.0);
     Eigen::VectorXi labels(body.mesh.F.rows());
-    for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f) labels[f] = body.labels[body.mesh.F(f, 0)];
+    for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f)
+      labels[f] = body.labels[body.mesh.F(f, 0)];
     SceneRenderer::Options so;
     so.room_supersampling = 1;
     std::vector<std::unique_ptr<SceneRenderer>> scenes;
@@ -95,7 +96,8 @@ void BM_Silhouettes8Cameras(benchmark::State& state) {
     benchmark::DoNotOptimize(s.Silhouettes(f));
     f = (f + 1) % kFrames;
   }
-  state.counters["frames_per_s"] = benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_Silhouettes8Cameras)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -135,12 +137,14 @@ void TrackPipeline(benchmark::State& state, bool measure_iou, bool previous = fa
     sil += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const TrackFrameSummary sum = tracker.Track(m);
     prep += sum.silhouette_seconds, fit += sum.fit_seconds, iou += sum.iou_seconds;
-    err += (tracker.Joints() - JointPositions(s.body.skeleton, s.motion[f])).rowwise().norm().mean();
+    err +=
+        (tracker.Joints() - JointPositions(s.body.skeleton, s.motion[f])).rowwise().norm().mean();
     if (measure_iou) iou_sum += sum.MeanIoU();
     ++n;
     NextFrame(state, masks[0], &tracker, &f);
   }
-  state.counters["frames_per_s"] = benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(state.iterations(), benchmark::Counter::kIsRate);
   state.counters["silhouettes_ms"] = 1e3 * sil / n;
   state.counters["fit_prep_ms"] = 1e3 * prep / n;
   state.counters["fit_ms"] = 1e3 * fit / n;

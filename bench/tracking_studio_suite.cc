@@ -103,9 +103,12 @@ bool InsideRepository(const fs::path& out) {
 void WriteStatus(const fs::path& out) {
   std::string text =
       "# Synthetic tracking-suite takes (bench/tracking_studio_suite)\n\n"
-      "Score one with `build/bench/tracking_suite --data " + out.string() + " --take NAME`.\n\n"
+      "Score one with `build/bench/tracking_suite --data " +
+      out.string() +
+      " --take NAME`.\n\n"
       "| take | motion | BVH frames | frames | fps | body: height m / girth / shoulders / legs | "
-      "leg scale | root path extent m | shadow: core / penumbra m |\n|---|---|---|---|---|---|---|---|---|\n";
+      "leg scale | root path extent m | shadow: core / penumbra m "
+      "|\n|---|---|---|---|---|---|---|---|---|\n";
   for (const TakeDef& t : Takes()) {
     std::ifstream in(out / t.name / "gt" / "setup.json");
     if (!in) continue;
@@ -118,9 +121,11 @@ void WriteStatus(const fs::path& out) {
                   j["body"]["shoulder_width_scale"].get<double>(),
                   j["body"]["leg_length_scale"].get<double>());
     char row[512];
-    std::snprintf(row, sizeof(row), "| %s | %s | %d-%d every %d | %d | %.0f | %s | %.3f | %.2f | %.2f / %.2f |\n",
+    std::snprintf(row, sizeof(row),
+                  "| %s | %s | %d-%d every %d | %d | %.0f | %s | %.3f | %.2f | %.2f / %.2f |\n",
                   t.name.c_str(), t.bvh, first, first + (frames - 1) * step, step, frames,
-                  j["fps"].get<double>(), makehuman ? "MakeHuman base body (A-pose, its own skinning)" : shape,
+                  j["fps"].get<double>(),
+                  makehuman ? "MakeHuman base body (A-pose, its own skinning)" : shape,
                   j["leg_scale"].get<double>(), j["root_path_extent_m"].get<double>(),
                   j["shadow_strength"].get<double>(), j["shadow_blur_m"].get<double>());
     text += row;
@@ -131,8 +136,9 @@ void WriteStatus(const fs::path& out) {
 }
 
 [[noreturn]] void Usage() {
-  std::fprintf(stderr, "usage: tracking_studio_suite [--out DIR] [--take NAME]... [--frames N] "
-                       "[--threads N] [--list] [--score] [--no-held-out]\n");
+  std::fprintf(stderr,
+               "usage: tracking_studio_suite [--out DIR] [--take NAME]... [--frames N] "
+               "[--threads N] [--list] [--score] [--no-held-out]\n");
   std::exit(2);
 }
 
@@ -149,14 +155,22 @@ int main(int argc, char** argv) {
       if (i + 1 >= argc) Usage();
       return argv[++i];
     };
-    if (a == "--out") out = next();
-    else if (a == "--take") names.push_back(next());
-    else if (a == "--frames") frames = std::atoi(next().c_str());
-    else if (a == "--threads") threads = std::atoi(next().c_str());
-    else if (a == "--list") list = true;
-    else if (a == "--score") score = true;
-    else if (a == "--no-held-out") held_out = false;
-    else Usage();
+    if (a == "--out")
+      out = next();
+    else if (a == "--take")
+      names.push_back(next());
+    else if (a == "--frames")
+      frames = std::atoi(next().c_str());
+    else if (a == "--threads")
+      threads = std::atoi(next().c_str());
+    else if (a == "--list")
+      list = true;
+    else if (a == "--score")
+      score = true;
+    else if (a == "--no-held-out")
+      held_out = false;
+    else
+      Usage();
   }
   if (frames < 2 || threads < 1) Usage();
   std::setvbuf(stdout, nullptr, _IOLBF, 0);
@@ -169,7 +183,8 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (InsideRepository(out)) {
-    std::fprintf(stderr, "mvcap: error: --out %s lies inside the repository\n", out.string().c_str());
+    std::fprintf(stderr, "mvcap: error: --out %s lies inside the repository\n",
+                 out.string().c_str());
     return 2;
   }
   for (const std::string& n : names) {
@@ -199,9 +214,9 @@ int main(int argc, char** argv) {
       WriteStatus(out);
     }
     if (score) {
-      const std::string cmd = std::string("'") + MVCAP_TRACKING_SUITE + "' --data '" + out.string() +
-                              "' --out '" + (out / ".scores").string() + "' --take " + t.name +
-                              (held_out ? "" : " --no-held-out");
+      const std::string cmd = std::string("'") + MVCAP_TRACKING_SUITE + "' --data '" +
+                              out.string() + "' --out '" + (out / ".scores").string() +
+                              "' --take " + t.name + (held_out ? "" : " --no-held-out");
       status |= std::system(cmd.c_str()) != 0;
     }
   }

@@ -55,9 +55,8 @@ constexpr double kLostMm = 80.0;
 
 const std::vector<std::string>& LimbJoints() {
   static const std::vector<std::string> names = {
-      "left_hip",      "left_knee",      "left_ankle",  "right_hip",
-      "right_knee",    "right_ankle",    "left_shoulder", "left_elbow",
-      "left_wrist",    "right_shoulder", "right_elbow", "right_wrist"};
+      "left_hip",      "left_knee",  "left_ankle", "right_hip",      "right_knee",  "right_ankle",
+      "left_shoulder", "left_elbow", "left_wrist", "right_shoulder", "right_elbow", "right_wrist"};
   return names;
 }
 
@@ -142,9 +141,12 @@ std::vector<double> LimbErrors(const std::vector<int>& frames,
 std::map<std::string, double> SegmentLengths(const std::vector<int>& frames,
                                              const std::map<int, Eigen::MatrixX3d>& joints) {
   static const std::pair<const char*, std::pair<const char*, const char*>> kSegments[] = {
-      {"thigh", {"hip", "knee"}},           {"shin", {"knee", "ankle"}},
-      {"upper arm", {"shoulder", "elbow"}}, {"forearm", {"elbow", "wrist"}},
-      {"hip width", {"", ""}},              {"shoulder width", {"", ""}}};
+      {"thigh", {"hip", "knee"}},
+      {"shin", {"knee", "ankle"}},
+      {"upper arm", {"shoulder", "elbow"}},
+      {"forearm", {"elbow", "wrist"}},
+      {"hip width", {"", ""}},
+      {"shoulder width", {"", ""}}};
   std::map<std::string, double> out;
   for (int f : frames) {
     const auto it = joints.find(f);
@@ -287,9 +289,10 @@ void PrintLimbFigures(const std::vector<int>& frames, const std::vector<double>&
     span = is_lost ? span + 1 : 0;
     longest = std::max(longest, span);
   }
-  std::printf("  limb joints: mean %.1f mm, worst frame %d: %.1f mm, frames lost (> %.0f mm) %d, "
-              "longest lost span %d\n",
-              1000 * mean, worst_frame, 1000 * worst, kLostMm, lost, longest);
+  std::printf(
+      "  limb joints: mean %.1f mm, worst frame %d: %.1f mm, frames lost (> %.0f mm) %d, "
+      "longest lost span %d\n",
+      1000 * mean, worst_frame, 1000 * worst, kLostMm, lost, longest);
   std::printf("  per frame (mm):");
   for (size_t k = 0; k < e.size(); ++k) std::printf(" %.0f", 1000 * e[k]);
   std::printf("\n");
@@ -368,23 +371,24 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   }
   const TrackReport& r = all.report;
   const auto extra = [&](const char* key) { return r.extra.count(key) ? r.extra.at(key) : 0.0; };
-  std::printf("  tracked %zu frames, %.2f frames/s (silhouettes + fit), re-initializations %g, "
-              "recoveries %g, frames replaced by the backward pass %g, arm refits %g\n",
-              r.frames.size(), r.fps, extra("reinitializations"), extra("recoveries"),
-              extra("backward_frames"), extra("arm_refits"));
+  std::printf(
+      "  tracked %zu frames, %.2f frames/s (silhouettes + fit), re-initializations %g, "
+      "recoveries %g, frames replaced by the backward pass %g, arm refits %g\n",
+      r.frames.size(), r.fps, extra("reinitializations"), extra("recoveries"),
+      extra("backward_frames"), extra("arm_refits"));
   for (const std::string& note : r.notes)
     if (note.find("shape") != std::string::npos || note.find("surface") != std::string::npos)
       std::printf("  %s\n", note.c_str());
   PrintLimbFigures(r.frames, LimbErrors(r.frames, all.joints, truth));
   PrintSegmentLengths(r.frames, all.joints, truth);
-  std::printf("  %-6s %9s %9s %9s %10s %8s %8s\n", "camera", "IoU exact", "exact min",
-              "IoU sil.", "sil. IoU", "sil. FP", "missed");
+  std::printf("  %-6s %9s %9s %9s %10s %8s %8s\n", "camera", "IoU exact", "exact min", "IoU sil.",
+              "sil. IoU", "sil. FP", "missed");
   for (size_t c = 0; c < r.cameras.size(); ++c) {
     SilhouetteScore s;
-    const bool scored = ScoreSilhouettes(dir / "masks", suite.out / name / "all", r.cameras[c], 0, &s);
-    const std::vector<double> exact =
-        TemplateMaskIoU(suite.out / name / "all", dir / "masks", CameraNamed(rig, r.cameras[c]),
-                        r.frames);
+    const bool scored =
+        ScoreSilhouettes(dir / "masks", suite.out / name / "all", r.cameras[c], 0, &s);
+    const std::vector<double> exact = TemplateMaskIoU(suite.out / name / "all", dir / "masks",
+                                                      CameraNamed(rig, r.cameras[c]), r.frames);
     double exact_min = 1;
     for (double v : exact)
       if (std::isfinite(v)) exact_min = std::min(exact_min, v);
@@ -407,12 +411,13 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   const TrackReport& h = held.report;
   const auto it = std::find(h.cameras.begin(), h.cameras.end(), suite.held_out);
   if (it != h.cameras.end())
-    std::printf("  held-out %s: IoU against the exact masks %.4f, against its silhouettes %.4f "
-                "(fitted to the other %zu cameras)\n",
-                suite.held_out.c_str(),
-                Mean(TemplateMaskIoU(suite.out / name / ("without_" + suite.held_out), dir / "masks",
-                                     CameraNamed(rig, suite.held_out), h.frames)),
-                h.MeanIoU(static_cast<int>(it - h.cameras.begin())), h.cameras.size() - 1);
+    std::printf(
+        "  held-out %s: IoU against the exact masks %.4f, against its silhouettes %.4f "
+        "(fitted to the other %zu cameras)\n",
+        suite.held_out.c_str(),
+        Mean(TemplateMaskIoU(suite.out / name / ("without_" + suite.held_out), dir / "masks",
+                             CameraNamed(rig, suite.held_out), h.frames)),
+        h.MeanIoU(static_cast<int>(it - h.cameras.begin())), h.cameras.size() - 1);
   std::printf("  without %s:", suite.held_out.c_str());
   PrintLimbFigures(h.frames, LimbErrors(h.frames, held.joints, truth));
   return 0;
@@ -431,26 +436,46 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "--data") suite.data = next();
-    else if (a == "--out") suite.out = next();
-    else if (a == "--take") suite.takes.push_back(next());
-    else if (a == "--frames") suite.frames = std::stoi(next());
-    else if (a == "--held-out") suite.held_out = next();
-    else if (a == "--no-held-out") suite.held_out.clear();
-    else if (a == "--adapt-shape") suite.adapt_shape = true;
-    else if (a == "--no-adapt-shape") suite.adapt_shape = false;
-    else if (a == "--no-recovery") suite.recovery = false;
-    else if (a == "--no-refine-surface") suite.refine_surface = false;
-    else if (a == "--silhouettes-only") suite.silhouettes_only = true;
-    else if (a == "--interpenetration") suite.interpenetration = std::stod(next());
-    else if (a == "--hidden-arm-share") suite.hidden_arm_share = std::stod(next());
-    else if (a == "--shadow-ncc") suite.silhouettes.shadow_ncc_min = std::stod(next());
-    else if (a == "--shadow-ncc-covered") suite.silhouettes.shadow_ncc_covered = std::stod(next());
-    else if (a == "--no-floor-shadow") suite.silhouettes.floor_shadow.enabled = false;
-    else if (a == "--ceres") suite.solver = TrackerOptions::Solver::kCeres;
+    if (a == "--data")
+      suite.data = next();
+    else if (a == "--out")
+      suite.out = next();
+    else if (a == "--take")
+      suite.takes.push_back(next());
+    else if (a == "--frames")
+      suite.frames = std::stoi(next());
+    else if (a == "--held-out")
+      suite.held_out = next();
+    else if (a == "--no-held-out")
+      suite.held_out.clear();
+    else if (a == "--adapt-shape")
+      suite.adapt_shape = true;
+    else if (a == "--no-adapt-shape")
+      suite.adapt_shape = false;
+    else if (a == "--no-recovery")
+      suite.recovery = false;
+    else if (a == "--no-refine-surface")
+      suite.refine_surface = false;
+    else if (a == "--silhouettes-only")
+      suite.silhouettes_only = true;
+    else if (a == "--interpenetration")
+      suite.interpenetration = std::stod(next());
+    else if (a == "--hidden-arm-share")
+      suite.hidden_arm_share = std::stod(next());
+    else if (a == "--shadow-ncc")
+      suite.silhouettes.shadow_ncc_min = std::stod(next());
+    else if (a == "--shadow-ncc-covered")
+      suite.silhouettes.shadow_ncc_covered = std::stod(next());
+    else if (a == "--no-floor-shadow")
+      suite.silhouettes.floor_shadow.enabled = false;
+    else if (a == "--ceres")
+      suite.solver = TrackerOptions::Solver::kCeres;
     else {
-      std::fprintf(stderr, "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
-                           "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] [--no-recovery] [--no-refine-surface] [--silhouettes-only] [--no-floor-shadow] [--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S] [--ceres]\n");
+      std::fprintf(stderr,
+                   "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
+                   "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] "
+                   "[--no-recovery] [--no-refine-surface] [--silhouettes-only] [--no-floor-shadow] "
+                   "[--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S] [--ceres]\n");
       return 2;
     }
   }

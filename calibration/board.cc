@@ -1,15 +1,14 @@
 #include "calibration/board.h"
 
 #include <cmath>
-
-#include "core/atomic_file.h"
-#include "core/yaml_file.h"
-
 #include <filesystem>
 #include <opencv2/aruco/dictionary.hpp>
 #include <opencv2/core.hpp>
 #include <stdexcept>
 #include <utility>
+
+#include "core/atomic_file.h"
+#include "core/yaml_file.h"
 
 namespace mvcap {
 namespace {
@@ -66,7 +65,8 @@ void Board::Check() const {
                                   std::to_string(squares_y) + " squares, more than " +
                                   std::to_string(kMaxBoardSquares) + " a side");
     if (!(marker_size > 0) || !(marker_size < square_size))
-      throw std::invalid_argument("board: marker_size must be positive and smaller than square_size");
+      throw std::invalid_argument(
+          "board: marker_size must be positive and smaller than square_size");
     const int id = DictionaryId(dictionary);
     if (id < 0) throw std::invalid_argument("board: unknown dictionary '" + dictionary + "'");
     const int markers = NumMarkersPerSide();
@@ -77,12 +77,13 @@ void Board::Check() const {
     if (back_first_marker_id < -1)
       throw std::invalid_argument("board: back_first_marker_id must be -1 (single-sided) or >= 0");
     if (back_first_marker_id >= 0 && back_first_marker_id < markers)
-      throw std::invalid_argument("board: back_first_marker_id " +
-                                  std::to_string(back_first_marker_id) +
-                                  " overlaps the front's marker ids 0.." + std::to_string(markers - 1));
+      throw std::invalid_argument(
+          "board: back_first_marker_id " + std::to_string(back_first_marker_id) +
+          " overlaps the front's marker ids 0.." + std::to_string(markers - 1));
     if (back_first_marker_id >= 0 && back_first_marker_id + markers > dict->bytesList.rows)
-      throw std::invalid_argument("board: the back's marker ids " + std::to_string(back_first_marker_id) +
-                                  ".." + std::to_string(back_first_marker_id + markers - 1) +
+      throw std::invalid_argument("board: the back's marker ids " +
+                                  std::to_string(back_first_marker_id) + ".." +
+                                  std::to_string(back_first_marker_id + markers - 1) +
                                   " do not fit in dictionary " + dictionary);
     if (!(thickness >= 0) || !std::isfinite(thickness))
       throw std::invalid_argument("board: thickness must be >= 0 and finite");
@@ -94,7 +95,8 @@ void Board::Check() const {
                                   std::to_string(inner_corners_y) + " inner corners, more than " +
                                   std::to_string(kMaxBoardSquares - 1) + " a side");
   } else {
-    throw std::invalid_argument("board: type must be 'charuco' or 'chessboard', not '" + type + "'");
+    throw std::invalid_argument("board: type must be 'charuco' or 'chessboard', not '" + type +
+                                "'");
   }
 }
 
@@ -123,7 +125,8 @@ int Board::NumCorners() const { return NumSides() * NumCornersPerSide(); }
 Rigid3d Board::BoardFromSide(int side) const {
   if (side == 0) return Rigid3d();
   if (side != 1 || !IsDoubleSided())
-    throw std::invalid_argument("Board::BoardFromSide: side must be 0, or 1 on a double-sided board");
+    throw std::invalid_argument(
+        "Board::BoardFromSide: side must be 0, or 1 on a double-sided board");
   // Half a turn about y: x -> -x, z -> -z, then the back's origin to (width, 0, thickness).
   return Rigid3d(Eigen::Quaterniond(0, 0, 1, 0), Eigen::Vector3d(SizeM().x(), 0, thickness));
 }
@@ -225,7 +228,8 @@ bool ReadBoardFile(const std::string& path, Board* board, std::string* error) {
     b.legacy_pattern = legacy != 0;
     b.inverted = inverted != 0;
     // Double-sided boards only: absent means single-sided.
-    if (!fs["back_first_marker_id"].empty()) get_int("back_first_marker_id", &b.back_first_marker_id);
+    if (!fs["back_first_marker_id"].empty())
+      get_int("back_first_marker_id", &b.back_first_marker_id);
     if (!fs["thickness"].empty()) get_real("thickness", &b.thickness);
   } else if (b.type == "chessboard") {
     get_int("inner_corners_x", &b.inner_corners_x);

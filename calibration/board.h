@@ -3,9 +3,9 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "calibration/rigid3.h"
-#include <vector>
 
 namespace mvcap {
 
@@ -52,7 +52,8 @@ struct Board {
   int squares_y = 7;          ///< squares along y
   double square_size = 0.04;  ///< m (both types)
   double marker_size = 0.03;  ///< m
-  std::string dictionary = "DICT_4X4_1000";  ///< OpenCV name (cv::aruco::PREDEFINED_DICTIONARY_NAME)
+  std::string dictionary =
+      "DICT_4X4_1000";  ///< OpenCV name (cv::aruco::PREDEFINED_DICTIONARY_NAME)
   bool legacy_pattern = false;
   bool inverted = false;  ///< white markers on black (the whole printed pattern inverted)
   /// ChArUco: first marker id of the back pattern; -1 = single-sided (the default).

@@ -1,6 +1,4 @@
 #include "calibration/board_detector.h"
-#include "core/atomic_file.h"
-
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -16,6 +14,7 @@
 #include <thread>
 
 #include "capture/take_reader.h"
+#include "core/atomic_file.h"
 
 namespace mvcap {
 namespace {
@@ -219,8 +218,9 @@ void DetectChessboard(const Board& board, const cv::Mat& grey, const BoardDetect
         grey, size, corners,
         cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_FAST_CHECK | cv::CALIB_CB_NORMALIZE_IMAGE);
     if (found)
-      cv::cornerSubPix(grey, corners, cv::Size(11, 11), cv::Size(-1, -1),
-                       cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.0001));
+      cv::cornerSubPix(
+          grey, corners, cv::Size(11, 11), cv::Size(-1, -1),
+          cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.0001));
   } else {
     found = cv::findChessboardCornersSB(grey, size, corners,
                                         cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY);
@@ -235,7 +235,8 @@ void DetectChessboard(const Board& board, const cv::Mat& grey, const BoardDetect
     const int i = k % size.width, j = k / size.width;
     const int k2 = i + 1 < size.width ? k + 1 : k - 1;
     const int k3 = j + 1 < size.height ? k + size.width : k - size.width;
-    square_px->push_back(0.5 * (cv::norm(corners[k2] - corners[k]) + cv::norm(corners[k3] - corners[k])));
+    square_px->push_back(0.5 *
+                         (cv::norm(corners[k2] - corners[k]) + cv::norm(corners[k3] - corners[k])));
   }
 }
 
@@ -253,13 +254,15 @@ bool CornersSpanPlane(const Board& board, const BoardDetection& det) {
     cov += d * d.transpose();
   }
   cov /= det.ids.size();
-  const double min_eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues().minCoeff();
+  const double min_eig =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues().minCoeff();
   // Two full rows of corners one square apart have a variance of (square / 2)^2 across them.
   return min_eig > std::pow(0.2 * board.square_size, 2);
 }
 
 void BoardDetectorOptions::Check() const {
-  if (min_corners < 4) throw std::invalid_argument("BoardDetectorOptions: min_corners must be >= 4");
+  if (min_corners < 4)
+    throw std::invalid_argument("BoardDetectorOptions: min_corners must be >= 4");
   if (min_sharpness < 0 || min_sharpness > 1)
     throw std::invalid_argument("BoardDetectorOptions: min_sharpness must be in [0, 1]");
   if (subpix_half_window_px < 0)
@@ -269,7 +272,8 @@ void BoardDetectorOptions::Check() const {
   if (!(max_subpix_shift_squares > 0) || !(max_homography_error_px > 0))
     throw std::invalid_argument("BoardDetectorOptions: thresholds must be positive");
   if (chessboard_method != "sb" && chessboard_method != "classic")
-    throw std::invalid_argument("BoardDetectorOptions: chessboard_method must be 'sb' or 'classic'");
+    throw std::invalid_argument(
+        "BoardDetectorOptions: chessboard_method must be 'sb' or 'classic'");
 }
 
 BoardDetection DetectBoard(const Board& board, const cv::Mat& image,
@@ -290,8 +294,10 @@ BoardDetection DetectBoard(const Board& board, const cv::Mat& image,
   std::vector<double> sharp;
   for (size_t k = 0; k < det.corners_px.size(); ++k) {
     const int r = std::clamp(static_cast<int>(0.2 * square_px[k]), 3, 10);
-    sharp.push_back(CornerSharpness(
-        grey, cv::Point2f(static_cast<float>(det.corners_px[k].x()), static_cast<float>(det.corners_px[k].y())), r));
+    sharp.push_back(CornerSharpness(grey,
+                                    cv::Point2f(static_cast<float>(det.corners_px[k].x()),
+                                                static_cast<float>(det.corners_px[k].y())),
+                                    r));
   }
   det.sharpness = Median(sharp);
   const double outliers = HomographyOutlierFraction(board, &det, median_square_px, options);
@@ -328,7 +334,8 @@ int TakeDetections::NumAccepted(int camera) const {
 void TakeDetectionOptions::Check() const {
   detector.Check();
   if (frame_step < 1) throw std::invalid_argument("TakeDetectionOptions: frame_step must be >= 1");
-  if (num_threads < 1) throw std::invalid_argument("TakeDetectionOptions: num_threads must be >= 1");
+  if (num_threads < 1)
+    throw std::invalid_argument("TakeDetectionOptions: num_threads must be >= 1");
 }
 
 bool DetectBoardInTake(const Take& take, const Board& board, const TakeDetectionOptions& options,
@@ -353,9 +360,10 @@ bool DetectBoardInTake(const Take& take, const Board& board, const TakeDetection
   for (int64_t f = 0; f < take.frame_count; ++f) {
     std::string read_error;
     if (!reader->Read(&images, &read_error)) {
-      *error = read_error.empty() ? take.dir + ": take ended at frame " + std::to_string(f) +
-                                        " before its frame_count " + std::to_string(take.frame_count)
-                                  : read_error;
+      *error = read_error.empty()
+                   ? take.dir + ": take ended at frame " + std::to_string(f) +
+                         " before its frame_count " + std::to_string(take.frame_count)
+                   : read_error;
       return false;
     }
     if (f % options.frame_step != 0) continue;
@@ -423,9 +431,8 @@ bool WriteDetections(const std::string& path, const Board& board, const TakeDete
   j["num_frames"] = d.num_frames;
   j["cameras"] = nlohmann::json::array();
   for (size_t c = 0; c < d.camera_names.size(); ++c) {
-    nlohmann::json cam = {{"name", d.camera_names[c]},
-                          {"width", d.image_widths[c]},
-                          {"height", d.image_heights[c]}};
+    nlohmann::json cam = {
+        {"name", d.camera_names[c]}, {"width", d.image_widths[c]}, {"height", d.image_heights[c]}};
     nlohmann::json frames = nlohmann::json::array();
     for (const BoardDetection& det : d.per_camera[c]) {
       nlohmann::json corners = nlohmann::json::array();
@@ -487,10 +494,11 @@ bool ReadDetections(const std::string& path, const Board& board, TakeDetections*
     const int num_corners = board.NumCorners();
     for (const auto& cam : j.at("cameras")) {
       out.camera_names.push_back(cam.at("name").get<std::string>());
-      const int64_t width = cam.at("width").get<int64_t>(), height = cam.at("height").get<int64_t>();
+      const int64_t width = cam.at("width").get<int64_t>(),
+                    height = cam.at("height").get<int64_t>();
       if (width <= 0 || height <= 0 || width > 65536 || height > 65536) {
-        *error = path + ": camera " + out.camera_names.back() + ": image size " + std::to_string(width) +
-                 "x" + std::to_string(height) + " is not in 1..65536";
+        *error = path + ": camera " + out.camera_names.back() + ": image size " +
+                 std::to_string(width) + "x" + std::to_string(height) + " is not in 1..65536";
         return false;
       }
       out.image_widths.push_back(static_cast<int>(width));
@@ -505,7 +513,8 @@ bool ReadDetections(const std::string& path, const Board& board, TakeDetections*
         det.num_markers = f.at("num_markers").get<int>();
         det.sharpness = f.at("sharpness").get<double>();
         if (det.ids.size() != det.corners_px.size()) {
-          *error = path + ": camera " + out.camera_names.back() + ": ids and corners differ in size";
+          *error =
+              path + ": camera " + out.camera_names.back() + ": ids and corners differ in size";
           return false;
         }
         for (size_t k = 0; k < det.ids.size(); ++k)

@@ -18,11 +18,12 @@ struct BoardDetection {
   /// Corner positions, pixels (top-left pixel centre at (0, 0)).
   std::vector<Eigen::Vector2d> corners_px;
   /// "" when accepted; otherwise why the detection was rejected ("board not found",
-  /// "too few corners (3 < 6)", "too few corners (all on one line of the board)", "blurred (...)", "inconsistent geometry (...)"). A rejected
-  /// detection keeps the corners it found, for diagnosis.
+  /// "too few corners (3 < 6)", "too few corners (all on one line of the board)", "blurred (...)",
+  /// "inconsistent geometry (...)"). A rejected detection keeps the corners it found, for
+  /// diagnosis.
   std::string rejected;
-  int num_markers = 0;     ///< ArUco markers found (ChArUco boards)
-  double sharpness = 0;    ///< median 1 / edge width at the corners, 1/px (1 = a one-pixel edge)
+  int num_markers = 0;   ///< ArUco markers found (ChArUco boards)
+  double sharpness = 0;  ///< median 1 / edge width at the corners, 1/px (1 = a one-pixel edge)
 
   bool ok() const { return rejected.empty() && !ids.empty(); }
 };
@@ -91,8 +92,8 @@ struct TakeDetections {
 
 struct TakeDetectionOptions {
   BoardDetectorOptions detector;
-  int frame_step = 1;    ///< process every frame_step-th frame
-  int num_threads = 2;   ///< cameras of one frameset are detected in parallel
+  int frame_step = 1;   ///< process every frame_step-th frame
+  int num_threads = 2;  ///< cameras of one frameset are detected in parallel
   void Check() const;
 };
 

@@ -1,8 +1,7 @@
 #include "calibration/board_image.h"
 
-#include <cstdio>
-
 #include <cmath>
+#include <cstdio>
 #include <opencv2/aruco.hpp>
 #include <opencv2/core.hpp>
 #include <stdexcept>
@@ -19,7 +18,8 @@ cv::Mat RenderBoardImage(const Board& board, int pixels_per_square, int side) {
   const int pps = pixels_per_square;
   cv::Mat img(squares.y() * pps, squares.x() * pps, CV_8UC1, cv::Scalar(255));
   cv::Ptr<cv::aruco::Dictionary> dict;
-  if (board.IsCharuco()) dict = cv::aruco::getPredefinedDictionary(Board::DictionaryId(board.dictionary));
+  if (board.IsCharuco())
+    dict = cv::aruco::getPredefinedDictionary(Board::DictionaryId(board.dictionary));
   const double marker_px = board.marker_size / board.square_size * pps;
   const double offset_px = (pps - marker_px) / 2;
   int marker_id = board.FirstMarkerId(side);
@@ -91,13 +91,14 @@ bool CheckPrintSize(const Board& board, int dpi, double margin_m, std::string* e
   for (int d = dpi - 1; d >= 10 && best == 0; d = d > 100 ? d * 9 / 10 : d - 1)
     if (fits(page_px(d))) best = d;
   char buf[320];
-  std::snprintf(buf, sizeof(buf),
-                "board: a %.0f x %.0f mm board (+%.0f mm margin) at %d dpi is a %.0f x %.0f px page, "
-                "more than the %.0f megapixels (%.0f px a side) an image can hold; %s",
-                1000 * size_m.x(), 1000 * size_m.y(), 1000 * margin_m, dpi, px.x(), px.y(),
-                kMaxPrintPixels / 1e6, kMaxPrintSidePx,
-                best > 0 ? ("use --dpi " + std::to_string(best) + " or less").c_str()
-                         : "the board is too large to print");
+  std::snprintf(
+      buf, sizeof(buf),
+      "board: a %.0f x %.0f mm board (+%.0f mm margin) at %d dpi is a %.0f x %.0f px page, "
+      "more than the %.0f megapixels (%.0f px a side) an image can hold; %s",
+      1000 * size_m.x(), 1000 * size_m.y(), 1000 * margin_m, dpi, px.x(), px.y(),
+      kMaxPrintPixels / 1e6, kMaxPrintSidePx,
+      best > 0 ? ("use --dpi " + std::to_string(best) + " or less").c_str()
+               : "the board is too large to print");
   *error = buf;
   return false;
 }

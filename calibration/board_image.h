@@ -1,5 +1,6 @@
 #pragma once
-/// Pictures of calibration boards: the exact texture (for the synthetic studio) and a printable page.
+/// Pictures of calibration boards: the exact texture (for the synthetic studio) and a printable
+/// page.
 
 #include <opencv2/core/mat.hpp>
 

@@ -1,5 +1,4 @@
 #include "calibration/calibration_report.h"
-#include "core/atomic_file.h"
 
 #include <unistd.h>
 
@@ -10,6 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "core/atomic_file.h"
 
 namespace mvcap {
 namespace {
@@ -22,14 +23,16 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
   }
   j["method"] =
       "covariance of the final bundle adjustment from its Huber-weighted Jacobian (board poses "
-      "eliminated); sigma^2 = sum of squared inlier residuals / (residuals - free parameters); rotation and "
+      "eliminated); sigma^2 = sum of squared inlier residuals / (residuals - free parameters); "
+      "rotation and "
       "centre relative to the gauge camera; projection std is the worst-direction standard "
       "deviation of a world point at the working distance, fixed in the gauge frame";
-  j["covariance"] = u.frame_clustered
-                        ? "frame-clustered sandwich A^-1 (sum over frames of J_f^T r_f r_f^T J_f) A^-1 "
-                          "(no sigma^2: the residuals of each frame say how large and correlated its "
-                          "errors are); iid_* fields: (J^T J)^-1 scaled by sigma^2"
-                        : "(J^T J)^-1 scaled by sigma^2";
+  j["covariance"] =
+      u.frame_clustered
+          ? "frame-clustered sandwich A^-1 (sum over frames of J_f^T r_f r_f^T J_f) A^-1 "
+            "(no sigma^2: the residuals of each frame say how large and correlated its "
+            "errors are); iid_* fields: (J^T J)^-1 scaled by sigma^2"
+          : "(J^T J)^-1 scaled by sigma^2";
   j["sigma_px"] = u.sigma_px;
   j["residuals"] = u.residuals;
   j["free_parameters"] = u.free_parameters;
@@ -57,9 +60,8 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
                           {"iid_rotation_std_deg", c.iid_rotation_std_deg},
                           {"iid_centre_std_mm", c.iid_centre_std_mm},
                           {"projection_std_max_px", c.projection_std_max_px}};
-    cam["projection_std_map"] = {{"cols", c.map_cols},
-                                 {"rows", c.map_rows},
-                                 {"values_px", c.projection_std_px}};
+    cam["projection_std_map"] = {
+        {"cols", c.map_cols}, {"rows", c.map_rows}, {"values_px", c.projection_std_px}};
     j["cameras"].push_back(cam);
   }
   j["warnings"] = u.warnings;
@@ -67,10 +69,14 @@ nlohmann::json UncertaintyJson(const CalibrationUncertainty& u) {
 }
 
 nlohmann::json CrossValidationJson(const CrossValidationSummary& cv) {
-  nlohmann::json j = {{"computed", cv.computed}, {"message", cv.computed ? "" : cv.message},
-                      {"split", cv.split == CrossValidationSplit::kHalvesInTime ? "halves in time" : "alternate frames"},
-                      {"split_frame", cv.split_frame}, {"halves_in_time_message", cv.halves_in_time_message},
-                      {"cameras", nlohmann::json::array()}};
+  nlohmann::json j = {
+      {"computed", cv.computed},
+      {"message", cv.computed ? "" : cv.message},
+      {"split",
+       cv.split == CrossValidationSplit::kHalvesInTime ? "halves in time" : "alternate frames"},
+      {"split_frame", cv.split_frame},
+      {"halves_in_time_message", cv.halves_in_time_message},
+      {"cameras", nlohmann::json::array()}};
   for (const CameraCrossValidation& c : cv.cameras) {
     nlohmann::json z = nlohmann::json::object();
     for (size_t k = 0; k < c.z.size(); ++k) z[c.quantities[k]] = c.z[k];
@@ -86,9 +92,8 @@ nlohmann::json CrossValidationJson(const CrossValidationSummary& cv) {
 
 }  // namespace
 
-bool WriteCalibrationReport(const std::string& path, const Rig& rig,
-                            const RigCalibrationSummary& s, std::string* error,
-                            const CrossValidationSummary* cross_validation) {
+bool WriteCalibrationReport(const std::string& path, const Rig& rig, const RigCalibrationSummary& s,
+                            std::string* error, const CrossValidationSummary* cross_validation) {
   nlohmann::json j;
   j["rms_px"] = s.rms_px;
   j["cameras"] = nlohmann::json::array();
@@ -128,17 +133,18 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
   }
   j["pairs"] = nlohmann::json::array();
   for (const CameraPairStats& p : s.pairs)
-    j["pairs"].push_back({{"a", s.cameras[p.a].name},
-                          {"b", s.cameras[p.b].name},
-                          {"co_observations", p.co_observations},
-                          {"in_spanning_tree", p.in_spanning_tree},
-                          {"rms_px", p.rms_px},
-                          {"rotation_deg", p.rotation_deg},
-                          {"baseline_m", p.baseline_m},
-                          {"frame_candidates", p.candidates.candidates},
-                          {"frame_candidates_agreeing", p.candidates.inliers},
-                          {"frame_candidates_median_rotation_deg", p.candidates.median_rotation_deg},
-                          {"frame_candidates_median_translation_mm", p.candidates.median_translation_mm}});
+    j["pairs"].push_back(
+        {{"a", s.cameras[p.a].name},
+         {"b", s.cameras[p.b].name},
+         {"co_observations", p.co_observations},
+         {"in_spanning_tree", p.in_spanning_tree},
+         {"rms_px", p.rms_px},
+         {"rotation_deg", p.rotation_deg},
+         {"baseline_m", p.baseline_m},
+         {"frame_candidates", p.candidates.candidates},
+         {"frame_candidates_agreeing", p.candidates.inliers},
+         {"frame_candidates_median_rotation_deg", p.candidates.median_rotation_deg},
+         {"frame_candidates_median_translation_mm", p.candidates.median_translation_mm}});
   j["bundle_adjustment"] = {{"termination", s.TerminationText()},
                             {"termination_code", TerminationName(s.termination)},
                             {"initial_poses", s.initial_poses_source},
@@ -150,9 +156,10 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig,
                             {"ceres", s.ceres_brief_report}};
   j["uncertainty"] = UncertaintyJson(s.uncertainty);
   if (s.board_warp_estimated)
-    j["board_warp"] = {{"model", "z += w_x (1 - u^2) + w_y (1 - v^2), u, v in [-1, 1] across the board"},
-                       {"w_m", {s.board_warp_m.x(), s.board_warp_m.y()}},
-                       {"w_std_m", {s.board_warp_std_m.x(), s.board_warp_std_m.y()}}};
+    j["board_warp"] = {
+        {"model", "z += w_x (1 - u^2) + w_y (1 - v^2), u, v in [-1, 1] across the board"},
+        {"w_m", {s.board_warp_m.x(), s.board_warp_m.y()}},
+        {"w_std_m", {s.board_warp_std_m.x(), s.board_warp_std_m.y()}}};
   if (cross_validation) j["cross_validation"] = CrossValidationJson(*cross_validation);
   j["weakest_camera"] = s.weakest_camera >= 0 ? s.cameras[s.weakest_camera].name : "";
   j["brief_report"] = s.BriefReport();
@@ -182,7 +189,8 @@ cv::Mat ResidualMapImage(const CameraCalibrationStats& st, int width, int height
       const cv::Point2d centre((c + 0.5) * cw, (r + 0.5) * ch);
       const Eigen::Vector2d d = arrow_px_per_px * st.residual_map_px[cell];
       const int grey = std::min(255, 60 + 20 * st.residual_map_count[cell]);
-      cv::rectangle(out, cv::Point2d(c * cw + 1, r * ch + 1), cv::Point2d((c + 1) * cw - 1, (r + 1) * ch - 1),
+      cv::rectangle(out, cv::Point2d(c * cw + 1, r * ch + 1),
+                    cv::Point2d((c + 1) * cw - 1, (r + 1) * ch - 1),
                     cv::Scalar(grey / 4, grey / 4, grey / 4), cv::FILLED);
       cv::arrowedLine(out, centre, centre + cv::Point2d(d.x(), d.y()), cv::Scalar(0, 255, 255), 2,
                       cv::LINE_AA, 0, 0.2);
@@ -191,8 +199,9 @@ cv::Mat ResidualMapImage(const CameraCalibrationStats& st, int width, int height
   std::snprintf(label, sizeof(label), "%s: mean residual per cell x %.0f, systematic RMS %.3f px",
                 st.name.c_str(), arrow_px_per_px, st.systematic_rms_px);
   const double font = std::max(0.5, width / 1600.0);
-  cv::putText(out, label, cv::Point(10, static_cast<int>(30 * font)), cv::FONT_HERSHEY_SIMPLEX, font,
-              cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * font)), cv::LINE_AA);
+  cv::putText(out, label, cv::Point(10, static_cast<int>(30 * font)), cv::FONT_HERSHEY_SIMPLEX,
+              font, cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * font)),
+              cv::LINE_AA);
   return out;
 }
 
@@ -225,7 +234,8 @@ cv::Mat TopDownPlot(const Rig& rig, const RigCalibrationSummary& s, int size_px)
   // "Up": world z, unless the cameras' mean up direction (their -y axes) says otherwise (a rig
   // whose world is camera 0's frame, y down).
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
-  for (const Camera& c : rig.cameras) up += c.cam_from_world.rotation.conjugate() * Eigen::Vector3d(0, -1, 0);
+  for (const Camera& c : rig.cameras)
+    up += c.cam_from_world.rotation.conjugate() * Eigen::Vector3d(0, -1, 0);
   up = up.norm() > 1e-9 ? up.normalized() : Eigen::Vector3d::UnitZ();
   if (up.z() > std::cos(30 * M_PI / 180)) up = Eigen::Vector3d::UnitZ();
   Eigen::Vector3d e1 = Eigen::Vector3d::UnitX() - up * up.x();
@@ -265,8 +275,8 @@ cv::Mat TopDownPlot(const Rig& rig, const RigCalibrationSummary& s, int size_px)
     if (d2.norm() > 1e-9) d2.normalize();
     const bool weakest = static_cast<int>(c) == s.weakest_camera;
     const cv::Scalar colour = weakest ? cv::Scalar(0, 0, 220) : cv::Scalar(200, 80, 0);
-    cv::arrowedLine(img, to_px(flat(centre)), to_px(flat(centre) + 0.08 * extent * d2),
-                    colour, 2, cv::LINE_AA, 0, 0.3);
+    cv::arrowedLine(img, to_px(flat(centre)), to_px(flat(centre) + 0.08 * extent * d2), colour, 2,
+                    cv::LINE_AA, 0, 0.3);
     cv::circle(img, to_px(flat(centre)), 5, colour, cv::FILLED);
     cv::putText(img, cam.name, to_px(flat(centre)) + cv::Point(8, -8), cv::FONT_HERSHEY_SIMPLEX,
                 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
@@ -278,8 +288,9 @@ cv::Mat TopDownPlot(const Rig& rig, const RigCalibrationSummary& s, int size_px)
 
 bool WriteImageAtomic(const std::string& path, const cv::Mat& image, std::string* error) {
   const std::filesystem::path p(path);
-  const std::string tmp = (p.parent_path() / (p.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                                              p.extension().string())).string();
+  const std::string tmp = (p.parent_path() / (p.stem().string() + ".tmp-" +
+                                              std::to_string(::getpid()) + p.extension().string()))
+                              .string();
   bool ok = false;
   try {
     ok = cv::imwrite(tmp, image);

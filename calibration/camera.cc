@@ -19,9 +19,7 @@ void Camera::Check() const {
     throw std::invalid_argument("camera '" + name + "': K must be [fx 0 cx; 0 fy cy; 0 0 1]");
 }
 
-Eigen::Vector3d Camera::CenterInWorld() const {
-  return cam_from_world.Inverse().translation;
-}
+Eigen::Vector3d Camera::CenterInWorld() const { return cam_from_world.Inverse().translation; }
 
 std::optional<Eigen::Vector2d> Camera::ProjectFromCam(const Eigen::Vector3d& x_in_cam) const {
   if (!(x_in_cam.z() > 1e-9)) return std::nullopt;

@@ -74,16 +74,18 @@ CameraCrossValidation CompareCamera(const Rig& a, const RigCalibrationSummary& s
   double sum_z2 = 0;
   for (double z : out.z) sum_z2 += z * z;
   out.ratio = std::sqrt(sum_z2 / out.z.size());
-  out.consistent = sum_z2 <= ChiSquareUpperQuantile(static_cast<int>(out.z.size()), options.inconsistency_p);
+  out.consistent =
+      sum_z2 <= ChiSquareUpperQuantile(static_cast<int>(out.z.size()), options.inconsistency_p);
   if (!out.consistent && options.inflate) out.scale = std::max(1.0, out.ratio);
   return out;
 }
 
 // Multiplies every standard deviation of u (and its covariance by scale^2) by scale.
 void ScaleUncertainty(double scale, CameraUncertainty* u) {
-  for (double* s : {&u->fx_std_px, &u->fy_std_px, &u->cx_std_px, &u->cy_std_px, &u->focal_std_percent,
-                    &u->rotation_std_deg, &u->centre_std_mm, &u->time_offset_std_ms,
-                    &u->projection_std_median_px, &u->projection_std_max_px})
+  for (double* s :
+       {&u->fx_std_px, &u->fy_std_px, &u->cx_std_px, &u->cy_std_px, &u->focal_std_percent,
+        &u->rotation_std_deg, &u->centre_std_mm, &u->time_offset_std_ms,
+        &u->projection_std_median_px, &u->projection_std_max_px})
     *s *= scale;
   for (double& s : u->dist_std) s *= scale;
   for (double& s : u->projection_std_px) s *= scale;
@@ -100,9 +102,9 @@ std::string Remedy(bool intrinsics_held) {
 }
 
 // One half of the take calibrated alone, from the full run's result, in the first camera's frame.
-bool CalibrateHalf(const Board& board, const TakeDetections& half, const RigCalibrationOptions& options,
-                   const Rig& full_rig, const char* which, Rig* rig, RigCalibrationSummary* s,
-                   std::string* error) {
+bool CalibrateHalf(const Board& board, const TakeDetections& half,
+                   const RigCalibrationOptions& options, const Rig& full_rig, const char* which,
+                   Rig* rig, RigCalibrationSummary* s, std::string* error) {
   RigCalibrationOptions o = options;
   o.floor_frame = -1;
   o.initial_poses = full_rig;
@@ -110,7 +112,8 @@ bool CalibrateHalf(const Board& board, const TakeDetections& half, const RigCali
   o.initial_intrinsics = full_rig;
   std::string why;
   if (!CalibrateRig(board, half, o, rig, s, &why) || !s->uncertainty.computed) {
-    *error = std::string("the ") + which + " half alone: " + (why.empty() ? s->uncertainty.message : why);
+    *error = std::string("the ") + which +
+             " half alone: " + (why.empty() ? s->uncertainty.message : why);
     return false;
   }
   return true;
@@ -127,7 +130,8 @@ int64_t MiddleSharedFrame(const TakeDetections& detections) {
   std::vector<int64_t> shared;
   for (int64_t f = 0; f < detections.num_frames; ++f) {
     int seen = 0;
-    for (const auto& cam : detections.per_camera) seen += f < static_cast<int64_t>(cam.size()) && cam[f].ok();
+    for (const auto& cam : detections.per_camera)
+      seen += f < static_cast<int64_t>(cam.size()) && cam[f].ok();
     if (seen >= 2) shared.push_back(f);
   }
   return shared.empty() ? detections.num_frames / 2 : shared[shared.size() / 2];
@@ -149,7 +153,8 @@ TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int
   int rank = 0;
   for (int64_t f = 0; f < detections.num_frames; ++f) {
     bool seen = false;
-    for (const auto& cam : detections.per_camera) seen |= f < static_cast<int64_t>(cam.size()) && cam[f].ok();
+    for (const auto& cam : detections.per_camera)
+      seen |= f < static_cast<int64_t>(cam.size()) && cam[f].ok();
     if (seen && rank++ % 2 == parity) continue;
     for (auto& cam : out.per_camera)
       if (f < static_cast<int64_t>(cam.size())) {
@@ -172,7 +177,9 @@ std::string CrossValidationSummary::BriefReport() const {
     const size_t worst = std::max_element(c.z.begin(), c.z.end()) - c.z.begin();
     os << " " << c.name << " " << Fmt("%.2f", c.ratio) << "x (worst " << c.quantities[worst] << " "
        << Fmt("%.1f", c.z[worst]) << " std"
-       << (c.consistent ? "" : c.scale > 1 ? ", std scaled by " + Fmt("%.2f", c.scale) : ", inconsistent")
+       << (c.consistent  ? ""
+           : c.scale > 1 ? ", std scaled by " + Fmt("%.2f", c.scale)
+                         : ", inconsistent")
        << ");";
   }
   return os.str();
@@ -187,16 +194,16 @@ bool CrossValidateRig(const Board& board, const TakeDetections& detections,
   cv->split_frame = static_cast<int>(MiddleSharedFrame(detections));
   Rig a, b;
   RigCalibrationSummary sa, sb;
-  if (!CalibrateHalf(board, DetectionsInFrames(detections, 0, cv->split_frame), options, full_rig, "first",
-                     &a, &sa, &cv->message) ||
-      !CalibrateHalf(board, DetectionsInFrames(detections, cv->split_frame, detections.num_frames), options,
-                     full_rig, "second", &b, &sb, &cv->message)) {
+  if (!CalibrateHalf(board, DetectionsInFrames(detections, 0, cv->split_frame), options, full_rig,
+                     "first", &a, &sa, &cv->message) ||
+      !CalibrateHalf(board, DetectionsInFrames(detections, cv->split_frame, detections.num_frames),
+                     options, full_rig, "second", &b, &sb, &cv->message)) {
     cv->split = CrossValidationSplit::kAlternateFrames;
     cv->halves_in_time_message = cv->message;
-    if (!CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 0), options, full_rig, "odd-frame", &a,
-                       &sa, &cv->message) ||
-        !CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 1), options, full_rig, "even-frame", &b,
-                       &sb, &cv->message)) {
+    if (!CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 0), options, full_rig,
+                       "odd-frame", &a, &sa, &cv->message) ||
+        !CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 1), options, full_rig,
+                       "even-frame", &b, &sb, &cv->message)) {
       cv->message = cv->halves_in_time_message + "; " + cv->message;
       return false;
     }
@@ -205,16 +212,19 @@ bool CrossValidateRig(const Board& board, const TakeDetections& detections,
   std::vector<std::string> extra;
   for (size_t c = 0; c < a.cameras.size(); ++c) {
     CameraCrossValidation r = CompareCamera(a, sa, b, sb, static_cast<int>(c), cv_options);
-    const bool held = c < full->uncertainty.cameras.size() && full->uncertainty.cameras[c].intrinsics_fixed;
-    if (r.scale > 1 && c < full->uncertainty.cameras.size()) ScaleUncertainty(r.scale, &full->uncertainty.cameras[c]);
+    const bool held =
+        c < full->uncertainty.cameras.size() && full->uncertainty.cameras[c].intrinsics_fixed;
+    if (r.scale > 1 && c < full->uncertainty.cameras.size())
+      ScaleUncertainty(r.scale, &full->uncertainty.cameras[c]);
     if (!r.consistent) {
       const size_t worst = std::max_element(r.z.begin(), r.z.end()) - r.z.begin();
-      extra.push_back("camera " + r.name + ": the two halves of the take disagree by " + Fmt("%.1f", r.ratio) +
-                      " times their reported std (worst " + r.quantities[worst] + ", " +
-                      Fmt("%.1f", r.z[worst]) + " std; fx " + Fmt("%.1f", r.first_fx) + " vs " +
-                      Fmt("%.1f", r.second_fx) + " px)" +
-                      (r.scale > 1 ? ", so its uncertainty is scaled by " + Fmt("%.2f", r.scale) : "") +
-                      ": these views do not fix it as well as their residuals suggest; " + Remedy(held));
+      extra.push_back(
+          "camera " + r.name + ": the two halves of the take disagree by " + Fmt("%.1f", r.ratio) +
+          " times their reported std (worst " + r.quantities[worst] + ", " +
+          Fmt("%.1f", r.z[worst]) + " std; fx " + Fmt("%.1f", r.first_fx) + " vs " +
+          Fmt("%.1f", r.second_fx) + " px)" +
+          (r.scale > 1 ? ", so its uncertainty is scaled by " + Fmt("%.2f", r.scale) : "") +
+          ": these views do not fix it as well as their residuals suggest; " + Remedy(held));
     }
     cv->cameras.push_back(std::move(r));
   }

@@ -55,7 +55,7 @@ struct CrossValidationSummary {
   bool computed = false;
   std::string message = "not run";  ///< why not, when !computed
   CrossValidationSplit split = CrossValidationSplit::kHalvesInTime;
-  int split_frame = 0;              ///< kHalvesInTime: the second half starts here
+  int split_frame = 0;  ///< kHalvesInTime: the second half starts here
   /// kAlternateFrames: why the halves in time could not be used.
   std::string halves_in_time_message;
   std::vector<CameraCrossValidation> cameras;  ///< in the full rig's order

@@ -133,8 +133,8 @@ void PlanarCorrespondences(const Board& board, const std::vector<BoardDetection>
 // (CALIB_USE_INTRINSIC_GUESS), keeping the better of that and the direct fit. Throws
 // cv::Exception when both fail.
 double StagedCalibrateCamera(const std::vector<std::vector<cv::Point3f>>& object_points,
-                             const std::vector<std::vector<cv::Point2f>>& image_points,
-                             int width, int height, const IntrinsicsOptions& options, cv::Mat* K,
+                             const std::vector<std::vector<cv::Point2f>>& image_points, int width,
+                             int height, const IntrinsicsOptions& options, cv::Mat* K,
                              cv::Mat* dist, cv::Mat* per_view) {
   std::vector<cv::Mat> rvecs, tvecs;
   cv::Mat std_intr, std_extr;
@@ -151,8 +151,8 @@ double StagedCalibrateCamera(const std::vector<std::vector<cv::Point3f>>& object
       for (int k = 0; k < 5; ++k) d8.at<double>(0, k) = dist1.at<double>(0, k);
       dist1 = d8;
     }
-    staged = cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K1,
-                                 dist1, rvecs, tvecs, std_intr, std_extr, *per_view,
+    staged = cv::calibrateCamera(object_points, image_points, cv::Size(width, height), K1, dist1,
+                                 rvecs, tvecs, std_intr, std_extr, *per_view,
                                  flags | cv::CALIB_USE_INTRINSIC_GUESS, term);
   } catch (const cv::Exception&) {
     staged = std::numeric_limits<double>::infinity();  // the direct fit decides
@@ -193,9 +193,8 @@ bool CalibrateIntrinsics(const Board& board, const std::vector<BoardDetection>& 
   if (static_cast<int>(usable.size()) < options.min_frames) {
     summary->termination = IntrinsicsTermination::kTooFewViews;
     summary->message = "too few views";
-    *error = label + ": only " + std::to_string(usable.size()) +
-             " usable board views (need " + std::to_string(options.min_frames) +
-             "); show it the board in more frames";
+    *error = label + ": only " + std::to_string(usable.size()) + " usable board views (need " +
+             std::to_string(options.min_frames) + "); show it the board in more frames";
     return false;
   }
   const std::vector<int> chosen =
@@ -238,7 +237,8 @@ bool CalibrateIntrinsics(const Board& board, const std::vector<BoardDetection>& 
   summary->rms_px = rms;
   summary->frames = chosen;
   summary->frames_used = static_cast<int>(chosen.size());
-  for (int v = 0; v < per_view.rows; ++v) summary->per_frame_rms_px.push_back(per_view.at<double>(v));
+  for (int v = 0; v < per_view.rows; ++v)
+    summary->per_frame_rms_px.push_back(per_view.at<double>(v));
   std::vector<BoardDetection> used;
   for (int v : chosen) used.push_back(views[v]);
   summary->coverage = ImageCoverage(used, width, height);

@@ -46,8 +46,8 @@ struct IntrinsicsSummary {
   double rms_px = 0;         ///< calibrateCamera's RMS reprojection error over the used views
   int frames_available = 0;  ///< accepted detections given
   int frames_used = 0;
-  std::vector<int> frames;              ///< indices (into the views given) used
-  std::vector<double> per_frame_rms_px; ///< per used view
+  std::vector<int> frames;               ///< indices (into the views given) used
+  std::vector<double> per_frame_rms_px;  ///< per used view
   double coverage = 0;  ///< fraction of the 10 x 10 image grid with a corner in a used view
   std::string BriefReport() const;
 };
@@ -62,6 +62,7 @@ bool CalibrateIntrinsics(const Board& board, const std::vector<BoardDetection>& 
 
 /// Fraction of a grid x grid partition of the image that holds at least one detected corner of
 /// the accepted views.
-double ImageCoverage(const std::vector<BoardDetection>& views, int width, int height, int grid = 10);
+double ImageCoverage(const std::vector<BoardDetection>& views, int width, int height,
+                     int grid = 10);
 
 }  // namespace mvcap

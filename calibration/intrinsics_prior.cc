@@ -54,12 +54,14 @@ ceres::CostFunction* MakeIntrinsicsPriorCost(const IntrinsicsPrior& prior, int n
   const int n = 4 + num_dist;
   if (prior.covariance.rows() != n || prior.covariance.cols() != n ||
       static_cast<int>(prior.camera.dist.size()) != num_dist)
-    throw std::invalid_argument("MakeIntrinsicsPriorCost: covariance must be (4 + num_dist) square");
+    throw std::invalid_argument(
+        "MakeIntrinsicsPriorCost: covariance must be (4 + num_dist) square");
   Eigen::VectorXd mean(n);
   mean << prior.camera.fx(), prior.camera.fy(), prior.camera.cx(), prior.camera.cy(),
       Eigen::Map<const Eigen::VectorXd>(prior.camera.dist.data(), num_dist);
   // W = D^-1/2 V^T over the well-determined directions.
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (prior.covariance + prior.covariance.transpose()));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
+      0.5 * (prior.covariance + prior.covariance.transpose()));
   const double top = es.eigenvalues().maxCoeff();
   if (!(top > 0)) throw std::invalid_argument("MakeIntrinsicsPriorCost: zero covariance");
   std::vector<int> keep;

@@ -31,8 +31,8 @@ struct IntrinsicsPrior {
 };
 
 /// A ceres cost of two parameter blocks, intr (4: fx fy cx cy) and dist (max(num_dist, 1)):
-/// the whitened difference sigma_px W (x - mean), W^T W the pseudo-inverse of the prior's covariance
-/// (directions with a variance below 1e-12 of the largest are left free). Throws
+/// the whitened difference sigma_px W (x - mean), W^T W the pseudo-inverse of the prior's
+/// covariance (directions with a variance below 1e-12 of the largest are left free). Throws
 /// std::invalid_argument when the covariance is not (4 + num_dist) square.
 ceres::CostFunction* MakeIntrinsicsPriorCost(const IntrinsicsPrior& prior, int num_dist);
 

@@ -10,8 +10,10 @@ namespace {
 bool IsInlier(const Rigid3d& hypothesis, const Rigid3d& c, const RelativePoseConsensusOptions& o,
               double* rotation_deg) {
   *rotation_deg = RotationDifferenceDeg(hypothesis, c);
-  const double max_t = std::max(o.min_translation_m, o.max_translation_fraction * hypothesis.translation.norm());
-  return *rotation_deg <= o.max_rotation_deg && (c.translation - hypothesis.translation).norm() <= max_t;
+  const double max_t =
+      std::max(o.min_translation_m, o.max_translation_fraction * hypothesis.translation.norm());
+  return *rotation_deg <= o.max_rotation_deg &&
+         (c.translation - hypothesis.translation).norm() <= max_t;
 }
 
 double Median(std::vector<double> v) {

@@ -34,7 +34,7 @@ RelativePoseConsensus RelativePoseByConsensus(const std::vector<Rigid3d>& candid
 
 struct RelativePoseSpread {
   int candidates = 0;
-  int inliers = 0;                ///< within the consensus thresholds of `b_from_a`
+  int inliers = 0;                 ///< within the consensus thresholds of `b_from_a`
   double median_rotation_deg = 0;  ///< median rotation of the candidates from b_from_a
   double median_translation_mm = 0;
 };

@@ -1,7 +1,4 @@
 #include "calibration/rig.h"
-#include "core/atomic_file.h"
-#include "core/yaml_file.h"
-
 
 #include <cmath>
 #include <cstdint>
@@ -9,6 +6,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <stdexcept>
+
+#include "core/atomic_file.h"
+#include "core/yaml_file.h"
 
 namespace mvcap {
 namespace {
@@ -80,7 +80,8 @@ bool CheckRigValues(const Rig& rig, std::string* what) {
     if (cam.image_width <= 0 || cam.image_height <= 0 || cam.image_width > kMaxRigImageSide ||
         cam.image_height > kMaxRigImageSide) {
       *what = label + "image size " + std::to_string(cam.image_width) + "x" +
-              std::to_string(cam.image_height) + " is not in 1.." + std::to_string(kMaxRigImageSide);
+              std::to_string(cam.image_height) + " is not in 1.." +
+              std::to_string(kMaxRigImageSide);
       return false;
     }
     if (!cam.K.allFinite()) {
@@ -165,13 +166,14 @@ bool ReadRigFile(const std::string& path, Rig* rig, std::string* error) {
     cam.dist.assign(dist.begin<double>(), dist.end<double>());
     Eigen::Matrix3d R_e;
     cv::cv2eigen(R, R_e);
-    if (!R_e.allFinite() || !((R_e * R_e.transpose() - Eigen::Matrix3d::Identity()).norm() <= 1e-6) ||
+    if (!R_e.allFinite() ||
+        !((R_e * R_e.transpose() - Eigen::Matrix3d::Identity()).norm() <= 1e-6) ||
         !(R_e.determinant() > 0)) {
       *error = path + ": " + label + ": 'R' is not a rotation matrix";
       return false;
     }
-    cam.cam_from_world = Rigid3d(R_e, Eigen::Vector3d(t.at<double>(0), t.at<double>(1),
-                                                       t.at<double>(2)));
+    cam.cam_from_world =
+        Rigid3d(R_e, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)));
     try {
       cam.Check();
     } catch (const std::invalid_argument& e) {
@@ -197,7 +199,8 @@ bool ReadRigFile(const std::string& path, Rig* rig, std::string* error) {
 }  // namespace
 
 bool ReadRig(const std::string& path, Rig* rig, std::string* error) {
-  if (ReadYamlCatching(path, "rig", [&] { return ReadRigFile(path, rig, error); }, error))
+  if (ReadYamlCatching(
+          path, "rig", [&] { return ReadRigFile(path, rig, error); }, error))
     return true;
   rig->cameras.clear();  // whatever the reader had read before it failed
   return false;

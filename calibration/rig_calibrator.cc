@@ -9,9 +9,9 @@
 #include <cstdio>
 #include <map>
 #include <memory>
-#include <optional>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -69,7 +69,8 @@ struct CornerCost {
     for (int k = 0; k < 3; ++k) x_in_world[k] += t_board[k];
     ceres::UnitQuaternionRotatePoint(q_cam, x_in_world, x_in_cam);
     for (int k = 0; k < 3; ++k) x_in_cam[k] += t_cam[k];
-    const T in[4] = {intr[0], fixed_aspect > 0 ? intr[0] * T(fixed_aspect) : intr[1], intr[2], intr[3]};
+    const T in[4] = {intr[0], fixed_aspect > 0 ? intr[0] * T(fixed_aspect) : intr[1], intr[2],
+                     intr[3]};
     T px[2];
     ProjectInCam(in, dist, num_dist, x_in_cam, px);
     const T shift_s = T(dt_s) - time_offset_s[0] - line_time_s[0] * T(row_from_centre_px);
@@ -112,9 +113,9 @@ Eigen::Vector2d WarpBasis(const Board& board, const Eigen::Vector3d& x_in_board)
   return Eigen::Vector2d(1 - u * u, 1 - v * v);
 }
 
-ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X, const Eigen::Vector2d& warp_basis,
-                              const Eigen::Vector2d& obs, double fixed_aspect,
-                              const Eigen::Vector2d& velocity_px_s,
+ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X,
+                              const Eigen::Vector2d& warp_basis, const Eigen::Vector2d& obs,
+                              double fixed_aspect, const Eigen::Vector2d& velocity_px_s,
                               const Eigen::Vector2d& acceleration_px_s2, double dt_s,
                               double row_from_centre_px) {
   switch (num_dist) {
@@ -122,19 +123,19 @@ ceres::CostFunction* MakeCost(int num_dist, const Eigen::Vector3d& X, const Eige
     case 1:
       return new ceres::AutoDiffCostFunction<CornerCost<1>, 2, 4, 1, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<1>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s, row_from_centre_px));
+                           acceleration_px_s2, dt_s, row_from_centre_px));
     case 4:
       return new ceres::AutoDiffCostFunction<CornerCost<4>, 2, 4, 4, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<4>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s, row_from_centre_px));
+                           acceleration_px_s2, dt_s, row_from_centre_px));
     case 5:
       return new ceres::AutoDiffCostFunction<CornerCost<5>, 2, 4, 5, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<5>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s, row_from_centre_px));
+                           acceleration_px_s2, dt_s, row_from_centre_px));
     case 8:
       return new ceres::AutoDiffCostFunction<CornerCost<8>, 2, 4, 8, 4, 3, 4, 3, 1, 1, 2>(
           NewCornerCost<8>(X, warp_basis, obs, num_dist, fixed_aspect, velocity_px_s,
-                            acceleration_px_s2, dt_s, row_from_centre_px));
+                           acceleration_px_s2, dt_s, row_from_centre_px));
   }
   throw std::invalid_argument("CalibrateRig: num_dist must be 0, 4, 5 or 8");
 }
@@ -179,7 +180,7 @@ struct SolveParams {
 // The accepted views grouped by frame, the co-observations between cameras and the maximum
 // spanning tree over them.
 struct ViewGraph {
-  std::map<int, std::vector<int>> frame_views;  // frame -> indices into the views
+  std::map<int, std::vector<int>> frame_views;    // frame -> indices into the views
   std::vector<std::vector<int>> co_observations;  // [a][b]: frames both cameras saw the board
   std::vector<int> parent;  // the camera each joined the tree from (-1 for camera 0)
 };
@@ -194,7 +195,8 @@ Rigid3d FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
 
 // Per frame both cameras saw the board: b_from_a from their PnP poses.
 std::vector<Rigid3d> PairCandidates(const std::vector<View>& views,
-                                    const std::map<int, std::vector<int>>& frame_views, int a, int b) {
+                                    const std::map<int, std::vector<int>>& frame_views, int a,
+                                    int b) {
   std::vector<Rigid3d> candidates;
   for (const auto& [f, vs] : frame_views) {
     const View* va = nullptr;
@@ -208,7 +210,8 @@ std::vector<Rigid3d> PairCandidates(const std::vector<View>& views,
   return candidates;
 }
 
-const IntrinsicsPrior* FindPrior(const std::vector<IntrinsicsPrior>& priors, const std::string& name) {
+const IntrinsicsPrior* FindPrior(const std::vector<IntrinsicsPrior>& priors,
+                                 const std::string& name) {
   for (const IntrinsicsPrior& p : priors)
     if (p.camera.name == name) return &p;
   return nullptr;
@@ -254,15 +257,16 @@ Camera CameraFromParams(const TakeDetections& detections, const CamParams& p, in
 
 // Per camera, over its views in the solve: the median depth of the board centre (m) and the
 // median tilt of the board against the optical axis (deg).
-void MedianViewGeometry(const std::vector<View>& views, const SolveParams& params, const Board& board,
-                        std::vector<double>* depth_m, std::vector<double>* tilt_deg) {
+void MedianViewGeometry(const std::vector<View>& views, const SolveParams& params,
+                        const Board& board, std::vector<double>* depth_m,
+                        std::vector<double>* tilt_deg) {
   const int nc = static_cast<int>(params.cameras.size());
   std::vector<std::vector<double>> depth(nc), tilt(nc);
   const Eigen::Vector2d size = board.SizeM();
   const Eigen::Vector3d centre_in_board(size.x() / 2, size.y() / 2, 0);
   for (const View& v : views) {
-    const Rigid3d cam_from_board = params.cameras[v.cam].cam_from_world.Get() *
-                                   params.world_from_board.at(v.frame).Get();
+    const Rigid3d cam_from_board =
+        params.cameras[v.cam].cam_from_world.Get() * params.world_from_board.at(v.frame).Get();
     depth[v.cam].push_back((cam_from_board * centre_in_board).z());
     const double cos_tilt = std::abs((cam_from_board.rotation * Eigen::Vector3d::UnitZ()).z());
     tilt[v.cam].push_back(std::acos(std::min(1.0, cos_tilt)) * 180.0 / M_PI);
@@ -294,7 +298,8 @@ void FillResidualMaps(const Board& board, const std::vector<View>& views, const 
     st.residual_map_rows = std::max(
         1, static_cast<int>(std::lround(kCols * static_cast<double>(detections.image_heights[c]) /
                                         detections.image_widths[c])));
-    st.residual_map_px.assign(static_cast<size_t>(kCols) * st.residual_map_rows, Eigen::Vector2d::Zero());
+    st.residual_map_px.assign(static_cast<size_t>(kCols) * st.residual_map_rows,
+                              Eigen::Vector2d::Zero());
     st.residual_map_count.assign(st.residual_map_px.size(), 0);
   }
   for (size_t i = 0; i < views.size(); ++i) {
@@ -331,7 +336,8 @@ void FillResidualMaps(const Board& board, const std::vector<View>& views, const 
 }
 
 // Camera c's uncertainty from its covariances (unit residual variance, and clustered by frame).
-CameraUncertainty CameraUncertaintyFromCovariances(const Camera& cam, const Eigen::MatrixXd& covariance,
+CameraUncertainty CameraUncertaintyFromCovariances(const Camera& cam,
+                                                   const Eigen::MatrixXd& covariance,
                                                    const Eigen::MatrixXd& robust_covariance,
                                                    double sigma2, double depth_m,
                                                    const RigCalibrationOptions& options) {
@@ -367,8 +373,8 @@ CameraUncertainty CameraUncertaintyFromCovariances(const Camera& cam, const Eige
 
 // The summary's uncertainty from the covariances of the final solve (unit residual variance),
 // scaled by sigma^2, with each camera in the gauge (solve) frame.
-void DescribeUncertainty(const Board& board, const std::vector<View>& views, const SolveParams& params,
-                         const std::vector<Eigen::MatrixXd>& covariances,
+void DescribeUncertainty(const Board& board, const std::vector<View>& views,
+                         const SolveParams& params, const std::vector<Eigen::MatrixXd>& covariances,
                          const std::vector<Eigen::MatrixXd>& robust_covariances,
                          const TakeDetections& detections, const RigCalibrationOptions& options,
                          RigCalibrationSummary* summary) {
@@ -383,8 +389,8 @@ void DescribeUncertainty(const Board& board, const std::vector<View>& views, con
   const int nd = options.intrinsics.num_dist;
   for (size_t c = 0; c < params.cameras.size(); ++c) {
     const Camera cam = CameraFromParams(detections, params.cameras[c], static_cast<int>(c), nd);
-    CameraUncertainty cu = CameraUncertaintyFromCovariances(cam, covariances[c], robust_covariances[c],
-                                                            sigma2, depth_m[c], options);
+    CameraUncertainty cu = CameraUncertaintyFromCovariances(
+        cam, covariances[c], robust_covariances[c], sigma2, depth_m[c], options);
     cu.median_tilt_deg = tilt_deg[c];
     cu.coverage = summary->cameras[c].coverage;
     u.cameras.push_back(std::move(cu));
@@ -413,17 +419,20 @@ std::string RejectionHint(const std::vector<BoardDetection>& per_camera, int* fr
     }
   *inconsistent = reasons.count("inconsistent geometry") > 0;
   if (reasons.empty()) return "";
-  const auto top = std::max_element(reasons.begin(), reasons.end(),
-                                    [](const auto& a, const auto& b) { return a.second < b.second; });
-  return " (" + std::to_string(*frames_rejected) + " detections rejected, mostly '" + top->first + "')";
+  const auto top =
+      std::max_element(reasons.begin(), reasons.end(),
+                       [](const auto& a, const auto& b) { return a.second < b.second; });
+  return " (" + std::to_string(*frames_rejected) + " detections rejected, mostly '" + top->first +
+         "')";
 }
 
 // False, with what to do in *error, when camera c has no or too few accepted board views.
-bool CheckAcceptedViews(const TakeDetections& detections, const RigCalibrationOptions& options, int c,
-                        CameraCalibrationStats* st, std::string* error) {
+bool CheckAcceptedViews(const TakeDetections& detections, const RigCalibrationOptions& options,
+                        int c, CameraCalibrationStats* st, std::string* error) {
   const std::string& name = detections.camera_names[c];
   bool inconsistent = false;
-  const std::string why = RejectionHint(detections.per_camera[c], &st->frames_rejected, &inconsistent);
+  const std::string why =
+      RejectionHint(detections.per_camera[c], &st->frames_rejected, &inconsistent);
   const int accepted = detections.NumAccepted(c);
   if (accepted == 0) {
     *error = "camera " + name + ": never sees the board" + why +
@@ -432,9 +441,9 @@ bool CheckAcceptedViews(const TakeDetections& detections, const RigCalibrationOp
     return false;
   }
   if (accepted < options.min_frames_per_camera) {
-    *error = "camera " + name + ": only " + std::to_string(accepted) + " accepted board views (need " +
-             std::to_string(options.min_frames_per_camera) + ")" + why +
-             "; record more frames with the board in its view, and check board.yaml";
+    *error = "camera " + name + ": only " + std::to_string(accepted) +
+             " accepted board views (need " + std::to_string(options.min_frames_per_camera) + ")" +
+             why + "; record more frames with the board in its view, and check board.yaml";
     return false;
   }
   return true;
@@ -447,8 +456,8 @@ std::string SizeText(int width, int height) {
 // Camera c's starting intrinsics from its prior (an intrinsics take). False, with *error, when
 // the prior's image size or distortion model differs from the take's.
 bool IntrinsicsFromPrior(const TakeDetections& detections, const RigCalibrationOptions& options,
-                         const IntrinsicsPrior& prior, int c, Camera* cam, CameraCalibrationStats* st,
-                         std::string* error) {
+                         const IntrinsicsPrior& prior, int c, Camera* cam,
+                         CameraCalibrationStats* st, std::string* error) {
   const std::string& name = detections.camera_names[c];
   const int nd = options.intrinsics.num_dist;
   if (prior.camera.image_width != detections.image_widths[c] ||
@@ -475,7 +484,8 @@ bool IntrinsicsFromGiven(const TakeDetections& detections, const RigCalibrationO
   const std::string& name = detections.camera_names[c];
   const int nd = options.intrinsics.num_dist;
   st->intrinsics_source = IntrinsicsFixed(options, name) ? "given, fixed" : "given, refined";
-  if (known.image_width != detections.image_widths[c] || known.image_height != detections.image_heights[c]) {
+  if (known.image_width != detections.image_widths[c] ||
+      known.image_height != detections.image_heights[c]) {
     *error = "camera " + name + ": the given intrinsics are for " +
              SizeText(known.image_width, known.image_height) + " images but the take has " +
              SizeText(detections.image_widths[c], detections.image_heights[c]);
@@ -510,7 +520,8 @@ bool InitializeIntrinsics(const Board& board, const TakeDetections& detections,
     (*cams)[c].name = name;
     if (!CheckAcceptedViews(detections, options, c, &st, error)) return false;
     if (const IntrinsicsPrior* prior = FindPrior(options.intrinsics_priors, name)) {
-      if (!IntrinsicsFromPrior(detections, options, *prior, c, &(*cams)[c], &st, error)) return false;
+      if (!IntrinsicsFromPrior(detections, options, *prior, c, &(*cams)[c], &st, error))
+        return false;
       continue;
     }
     const int known = options.initial_intrinsics.Find(name);
@@ -522,7 +533,8 @@ bool InitializeIntrinsics(const Board& board, const TakeDetections& detections,
     }
     IntrinsicsSummary is;
     if (!CalibrateIntrinsics(board, detections.per_camera[c], detections.image_widths[c],
-                             detections.image_heights[c], options.intrinsics, &(*cams)[c], &is, error))
+                             detections.image_heights[c], options.intrinsics, &(*cams)[c], &is,
+                             error))
       return false;
     st.intrinsics_rms_px = is.rms_px;
     st.intrinsics_source = "calibrated from this take";
@@ -699,8 +711,9 @@ bool MaximumSpanningTree(const std::vector<std::string>& names, int min_shared_f
       for (int b = 0; b < nc; ++b)
         if (!in_tree[b]) missing += (missing.empty() ? "" : ", ") + names[b];
       *error = "camera " + missing.substr(0, missing.find(',')) + ": shares no frames (at least " +
-               std::to_string(min_shared_frames) + ") with the calibrated cameras (unconnected: " +
-               missing + "); move the board where it and a neighbouring camera see it at the same time";
+               std::to_string(min_shared_frames) +
+               ") with the calibrated cameras (unconnected: " + missing +
+               "); move the board where it and a neighbouring camera see it at the same time";
       return false;
     }
     in_tree[best_b] = true;
@@ -771,7 +784,8 @@ bool GivenCamFromWorld(const Rig& given, const std::vector<std::string>& names,
   for (const std::string& name : names) {
     const int g = given.Find(name);
     if (g < 0) {
-      *error = "camera " + name + ": not in the starting rig (its cameras must carry the take's names)";
+      *error =
+          "camera " + name + ": not in the starting rig (its cameras must carry the take's names)";
       return false;
     }
     cam_from_world->push_back(given.cameras[g].cam_from_world);
@@ -917,20 +931,20 @@ void AddCornerResiduals(const Board& board, const std::vector<View>& views, int 
     for (size_t k = 0; k < v.ids.size(); ++k) {
       if (!v.inlier[k]) continue;
       const Eigen::Vector3d x = corners.row(v.ids[k]).transpose();
-      problem->AddResidualBlock(MakeCost(nd, x, WarpBasis(board, x), v.px[k], c.aspect,
-                                         v.velocity_px_s[k], v.acceleration_px_s2[k], v.dt_s,
-                                         v.px[k].y() - v.centre_row_px),
-                                &parts->loss, c.intr, c.dist, c.cam_from_world.q,
-                                c.cam_from_world.t, b.q, b.t, &c.time_offset_s, &c.line_time_s,
-                                params->board_warp_m);
+      problem->AddResidualBlock(
+          MakeCost(nd, x, WarpBasis(board, x), v.px[k], c.aspect, v.velocity_px_s[k],
+                   v.acceleration_px_s2[k], v.dt_s, v.px[k].y() - v.centre_row_px),
+          &parts->loss, c.intr, c.dist, c.cam_from_world.q, c.cam_from_world.t, b.q, b.t,
+          &c.time_offset_s, &c.line_time_s, params->board_warp_m);
     }
   }
 }
 
 // Per camera: the rotation manifold, and its intrinsics fixed, pulled to their prior, or free
 // with the constant parts of the model (aspect, principal point, tangential distortion).
-void ConfigureIntrinsicsBlocks(const TakeDetections& detections, const RigCalibrationOptions& options,
-                               ProblemParts* parts, SolveParams* params, ceres::Problem* problem) {
+void ConfigureIntrinsicsBlocks(const TakeDetections& detections,
+                               const RigCalibrationOptions& options, ProblemParts* parts,
+                               SolveParams* params, ceres::Problem* problem) {
   const int nd = options.intrinsics.num_dist;
   const int dist_block = std::max(nd, 1);
   for (size_t c = 0; c < params->cameras.size(); ++c) {
@@ -959,7 +973,8 @@ void ConfigureIntrinsicsBlocks(const TakeDetections& detections, const RigCalibr
     if (nd == 0) {
       problem->SetParameterBlockConstant(p.dist);
     } else if (options.intrinsics.zero_tangential) {
-      parts->subsets.push_back(std::make_unique<ceres::SubsetManifold>(dist_block, std::vector<int>{2, 3}));
+      parts->subsets.push_back(
+          std::make_unique<ceres::SubsetManifold>(dist_block, std::vector<int>{2, 3}));
       problem->SetManifold(p.dist, parts->subsets.back().get());
     }
   }
@@ -970,8 +985,9 @@ void ConfigureIntrinsicsBlocks(const TakeDetections& detections, const RigCalibr
 // bounded (or constant without the time model). Every camera's line time is bounded by
 // max_readout_s over its rows (constant unless estimate_rolling_shutter). Board rotations on
 // their manifold; the warp constant unless estimated.
-void ConfigureGaugeAndGlobals(const TakeDetections& detections, const RigCalibrationOptions& options,
-                              ProblemParts* parts, SolveParams* params, ceres::Problem* problem) {
+void ConfigureGaugeAndGlobals(const TakeDetections& detections,
+                              const RigCalibrationOptions& options, ProblemParts* parts,
+                              SolveParams* params, ceres::Problem* problem) {
   std::vector<CamParams>& cp = params->cameras;
   problem->SetParameterBlockConstant(cp[0].cam_from_world.q);
   problem->SetParameterBlockConstant(cp[0].cam_from_world.t);
@@ -1048,9 +1064,10 @@ int UpdateInliers(const std::vector<std::vector<double>>& view_err, double inlie
 
 // Per camera over the inliers of the final solve: RMS, corners used and dropped, frames used,
 // coverage and time offset; the overall RMS. Returns the sum of squared inlier errors.
-double FillCameraStats(const std::vector<View>& views, const std::vector<std::vector<double>>& view_err,
-                       double inlier_max_px, const SolveParams& params,
-                       const TakeDetections& detections, RigCalibrationSummary* summary) {
+double FillCameraStats(const std::vector<View>& views,
+                       const std::vector<std::vector<double>>& view_err, double inlier_max_px,
+                       const SolveParams& params, const TakeDetections& detections,
+                       RigCalibrationSummary* summary) {
   const int nc = static_cast<int>(params.cameras.size());
   std::vector<double> sq(nc, 0);
   std::vector<std::vector<BoardDetection>> used(nc);
@@ -1111,7 +1128,8 @@ void FillPairStats(const std::vector<View>& views, const ViewGraph& graph,
                              params.cameras[pair.a].cam_from_world.Get().Inverse();
     pair.rotation_deg = RotationDifferenceDeg(b_from_a, Rigid3d());
     pair.baseline_m = b_from_a.translation.norm();
-    pair.candidates = SpreadAround(b_from_a, PairCandidates(views, graph.frame_views, pair.a, pair.b));
+    pair.candidates =
+        SpreadAround(b_from_a, PairCandidates(views, graph.frame_views, pair.a, pair.b));
   }
 }
 
@@ -1122,15 +1140,15 @@ void FillPairStats(const std::vector<View>& views, const ViewGraph& graph,
 // failure the covariances stay empty and the uncertainty's message says why.
 void ComputeCovariances(const ceres::Solver::Summary& ceres_summary, double inlier_sq_px2,
                         const TakeDetections& detections, const RigCalibrationOptions& options,
-                        ceres::Problem* problem,
-                        SolveParams* params, std::vector<Eigen::MatrixXd>* covariances,
+                        ceres::Problem* problem, SolveParams* params,
+                        std::vector<Eigen::MatrixXd>* covariances,
                         std::vector<Eigen::MatrixXd>* robust_covariances,
                         RigCalibrationSummary* summary) {
   const int nd = options.intrinsics.num_dist;
   CovarianceBlocks blocks;
   for (CamParams& p : params->cameras)
-    blocks.cameras.push_back({p.intr, p.dist, p.cam_from_world.q, p.cam_from_world.t,
-                              &p.time_offset_s, nd, p.aspect});
+    blocks.cameras.push_back(
+        {p.intr, p.dist, p.cam_from_world.q, p.cam_from_world.t, &p.time_offset_s, nd, p.aspect});
   blocks.global.push_back(params->board_warp_m);
   for (CamParams& p : params->cameras) blocks.global.push_back(&p.line_time_s);
   for (auto& [f, b] : params->world_from_board) blocks.local.push_back({b.q, b.t});
@@ -1152,7 +1170,8 @@ void ComputeCovariances(const ceres::Solver::Summary& ceres_summary, double inli
   summary->uncertainty.residuals = ceres_summary.num_residuals;
   summary->uncertainty.free_parameters = parameters;
   summary->uncertainty.sigma_px = dof > 0 ? std::sqrt(inlier_sq_px2 / dof) : 0;
-  summary->board_warp_std_m = summary->uncertainty.sigma_px * global[0].diagonal().cwiseMax(0).cwiseSqrt();
+  summary->board_warp_std_m =
+      summary->uncertainty.sigma_px * global[0].diagonal().cwiseMax(0).cwiseSqrt();
   if (!options.estimate_rolling_shutter) return;
   for (size_t c = 0; c < params->cameras.size(); ++c)
     summary->cameras[c].readout_std_ms = 1e3 * summary->uncertainty.sigma_px *
@@ -1176,7 +1195,8 @@ void DescribeFinalSolve(const Board& board, const TakeDetections& detections,
   summary->rolling_shutter_estimated = options.estimate_rolling_shutter;
   for (size_t c = 0; c < params->cameras.size(); ++c) {
     summary->cameras[c].time_offset_ms = 1e3 * params->cameras[c].time_offset_s;
-    summary->cameras[c].readout_ms = 1e3 * params->cameras[c].line_time_s * detections.image_heights[c];
+    summary->cameras[c].readout_ms =
+        1e3 * params->cameras[c].line_time_s * detections.image_heights[c];
   }
   FillPairStats(views, graph, view_err, inlier_max_px, *params, summary);
   FillResidualMaps(board, views, *params, view_err, inlier_max_px, detections, nd, summary);
@@ -1185,13 +1205,14 @@ void DescribeFinalSolve(const Board& board, const TakeDetections& detections,
     summary->board_warp_m = Eigen::Vector2d(params->board_warp_m[0], params->board_warp_m[1]);
   }
   if (options.uncertainty.enabled)
-    ComputeCovariances(ceres_summary, inlier_sq_px2, detections, options, problem, params, covariances,
-                       robust_covariances, summary);
+    ComputeCovariances(ceres_summary, inlier_sq_px2, detections, options, problem, params,
+                       covariances, robust_covariances, summary);
 }
 
 RigCalibrationTermination TerminationOf(const ceres::Solver::Summary& s) {
   if (s.termination_type == ceres::CONVERGENCE) return RigCalibrationTermination::kConverged;
-  if (s.termination_type == ceres::NO_CONVERGENCE) return RigCalibrationTermination::kIterationLimit;
+  if (s.termination_type == ceres::NO_CONVERGENCE)
+    return RigCalibrationTermination::kIterationLimit;
   return RigCalibrationTermination::kSolverEnded;
 }
 
@@ -1304,11 +1325,16 @@ void CheckDetections(const TakeDetections& detections) {
 
 const char* TerminationName(RigCalibrationTermination t) {
   switch (t) {
-    case RigCalibrationTermination::kNotRun: return "not run";
-    case RigCalibrationTermination::kConverged: return "converged";
-    case RigCalibrationTermination::kIterationLimit: return "iteration limit";
-    case RigCalibrationTermination::kSolverEnded: return "solver ended";
-    case RigCalibrationTermination::kFailed: return "failed";
+    case RigCalibrationTermination::kNotRun:
+      return "not run";
+    case RigCalibrationTermination::kConverged:
+      return "converged";
+    case RigCalibrationTermination::kIterationLimit:
+      return "iteration limit";
+    case RigCalibrationTermination::kSolverEnded:
+      return "solver ended";
+    case RigCalibrationTermination::kFailed:
+      return "failed";
   }
   return "unknown";
 }
@@ -1316,30 +1342,40 @@ const char* TerminationName(RigCalibrationTermination t) {
 void RigCalibrationOptions::Check() const {
   intrinsics.Check();
   uncertainty.Check();
-  if (!(loss_scale_px > 0)) throw std::invalid_argument("RigCalibrationOptions: loss_scale_px must be > 0");
+  if (!(loss_scale_px > 0))
+    throw std::invalid_argument("RigCalibrationOptions: loss_scale_px must be > 0");
   if (!(outlier_min_px > 0) || !(outlier_sigmas > 0) || outlier_rounds < 0)
     throw std::invalid_argument("RigCalibrationOptions: bad outlier settings");
-  if (!(max_pnp_rms_px > 0)) throw std::invalid_argument("RigCalibrationOptions: max_pnp_rms_px must be > 0");
+  if (!(max_pnp_rms_px > 0))
+    throw std::invalid_argument("RigCalibrationOptions: max_pnp_rms_px must be > 0");
   if (min_frames_per_camera < 1 || min_shared_frames < 1)
     throw std::invalid_argument("RigCalibrationOptions: frame minimums must be >= 1");
-  if (floor_frame < -1) throw std::invalid_argument("RigCalibrationOptions: floor_frame must be >= -1");
+  if (floor_frame < -1)
+    throw std::invalid_argument("RigCalibrationOptions: floor_frame must be >= -1");
   if (!(max_time_offset_s > 0) || !(max_velocity_gap_s > 0))
     throw std::invalid_argument(
         "RigCalibrationOptions: max_time_offset_s and max_velocity_gap_s must be > 0");
   if (max_iterations < 1 || num_threads < 1)
-    throw std::invalid_argument("RigCalibrationOptions: max_iterations and num_threads must be >= 1");
+    throw std::invalid_argument(
+        "RigCalibrationOptions: max_iterations and num_threads must be >= 1");
   if (estimate_rolling_shutter && !estimate_time_offsets)
-    throw std::invalid_argument("RigCalibrationOptions: estimate_rolling_shutter needs estimate_time_offsets");
-  if (!(max_readout_s > 0)) throw std::invalid_argument("RigCalibrationOptions: max_readout_s must be > 0");
+    throw std::invalid_argument(
+        "RigCalibrationOptions: estimate_rolling_shutter needs estimate_time_offsets");
+  if (!(max_readout_s > 0))
+    throw std::invalid_argument("RigCalibrationOptions: max_readout_s must be > 0");
 }
 
 std::string RigCalibrationSummary::TerminationText() const {
   switch (termination) {
-    case RigCalibrationTermination::kConverged: return "converged";
-    case RigCalibrationTermination::kIterationLimit: return "stopped at the iteration limit";
-    case RigCalibrationTermination::kSolverEnded: return "ended (" + message + ")";
+    case RigCalibrationTermination::kConverged:
+      return "converged";
+    case RigCalibrationTermination::kIterationLimit:
+      return "stopped at the iteration limit";
+    case RigCalibrationTermination::kSolverEnded:
+      return "ended (" + message + ")";
     case RigCalibrationTermination::kNotRun:
-    case RigCalibrationTermination::kFailed: return message;
+    case RigCalibrationTermination::kFailed:
+      return message;
   }
   return message;
 }
@@ -1394,9 +1430,9 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     return false;
   };
   if (options.floor_frame >= detections.num_frames) {
-    *error = "floor frame " + std::to_string(options.floor_frame) + " is past the take's last frame (" +
-             std::to_string(detections.num_frames) + " frames: 0.." +
-             std::to_string(detections.num_frames - 1) + ")";
+    *error = "floor frame " + std::to_string(options.floor_frame) +
+             " is past the take's last frame (" + std::to_string(detections.num_frames) +
+             " frames: 0.." + std::to_string(detections.num_frames - 1) + ")";
     return fail();
   }
   summary->cameras.resize(detections.camera_names.size());
@@ -1408,7 +1444,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
       !SolveViewPoses(board, detections, options, cams, &views, summary, error) ||
       !BuildViewGraph(views, detections, options, &graph, summary, error))
     return fail();
-  if (!InitialParams(views, graph, detections, cams, options, &params, summary, error)) return fail();
+  if (!InitialParams(views, graph, detections, cams, options, &params, summary, error))
+    return fail();
   if (options.estimate_time_offsets && !EstimateImageVelocities(detections, options, &views, error))
     return fail();
   std::vector<Eigen::MatrixXd> covariances, robust_covariances;  // per camera theta
@@ -1417,7 +1454,8 @@ bool CalibrateRig(const Board& board, const TakeDetections& detections,
     return fail();
   Rigid3d new_from_old;
   if (!WorldFromSolveFrame(options, params, &new_from_old, error)) return fail();
-  WriteRigAndBoardPoses(detections, params, options.intrinsics.num_dist, new_from_old, rig, summary);
+  WriteRigAndBoardPoses(detections, params, options.intrinsics.num_dist, new_from_old, rig,
+                        summary);
   if (!covariances.empty())
     DescribeUncertainty(board, views, params, covariances, robust_covariances, detections, options,
                         summary);

@@ -88,16 +88,16 @@ struct RigCalibrationOptions {
 
 struct CameraCalibrationStats {
   std::string name;
-  double rms_px = 0;            ///< final bundle-adjustment RMS over its inlier corners
-  double intrinsics_rms_px = 0; ///< calibrateCamera RMS of its initialization
+  double rms_px = 0;             ///< final bundle-adjustment RMS over its inlier corners
+  double intrinsics_rms_px = 0;  ///< calibrateCamera RMS of its initialization
   /// Which intrinsics were used: "calibrated from this take", "given, refined", "given, fixed",
   /// "<prior source>, fixed" or "<prior source>, prior".
   std::string intrinsics_source;
-  int frames_used = 0;          ///< board views in the bundle adjustment
-  int frames_rejected = 0;      ///< detections rejected (detector or PnP)
-  int observations = 0;         ///< inlier corners
-  int outliers = 0;             ///< corners dropped by outlier rejection
-  double coverage = 0;          ///< fraction of a 10 x 10 image grid holding an inlier corner
+  int frames_used = 0;      ///< board views in the bundle adjustment
+  int frames_rejected = 0;  ///< detections rejected (detector or PnP)
+  int observations = 0;     ///< inlier corners
+  int outliers = 0;         ///< corners dropped by outlier rejection
+  double coverage = 0;      ///< fraction of a 10 x 10 image grid holding an inlier corner
   /// Estimated offset added to this camera's timestamps (estimate_time_offsets; the first
   /// camera's is 0 by definition), ms.
   double time_offset_ms = 0;
@@ -114,8 +114,8 @@ struct CameraCalibrationStats {
 };
 
 struct CameraPairStats {
-  int a = 0, b = 0;           ///< camera indices
-  int co_observations = 0;    ///< frames where both saw the board
+  int a = 0, b = 0;         ///< camera indices
+  int co_observations = 0;  ///< frames where both saw the board
   bool in_spanning_tree = false;
   /// Final reprojection RMS over the inlier corners of both cameras at their shared frames, px
   /// (a pair well above its cameras' own RMS points at a bad relative pose or shared frame).
@@ -161,7 +161,7 @@ struct RigCalibrationSummary {
   /// Where the cameras' starting poses came from: "spanning tree" (per-frame relative poses
   /// chained from the first camera) or "given rig" (options.initial_poses).
   std::string initial_poses_source;
-  int weakest_camera = -1;          ///< highest rms_px (ties: the first such camera)
+  int weakest_camera = -1;         ///< highest rms_px (ties: the first such camera)
   std::string ceres_brief_report;  ///< ceres::Solver::Summary::BriefReport() of the last solve
   /// Standard deviations of every camera's parameters relative to the gauge camera (the first),
   /// the projection-uncertainty maps and the warnings (options.uncertainty).

@@ -16,11 +16,12 @@ bool RigComparison::Within(double focal_percent, double principal_point_px, doub
 
 std::string RigComparison::BriefReport() const {
   char buf[256];
-  std::snprintf(buf, sizeof(buf),
-                "max focal error %.3f%%, principal point %.2f px, centre %.2f mm, rotation %.3f deg "
-                "(scale to truth %.5f)",
-                max_focal_error_percent, max_principal_point_error_px, max_centre_error_mm,
-                max_rotation_error_deg, scale_to_truth);
+  std::snprintf(
+      buf, sizeof(buf),
+      "max focal error %.3f%%, principal point %.2f px, centre %.2f mm, rotation %.3f deg "
+      "(scale to truth %.5f)",
+      max_focal_error_percent, max_principal_point_error_px, max_centre_error_mm,
+      max_rotation_error_deg, scale_to_truth);
   return buf;
 }
 
@@ -50,7 +51,8 @@ RigComparison CompareRigs(const Rig& truth, const Rig& est) {
         e.cam_from_world.rotation.toRotationMatrix() * R_truth_from_est.transpose();
     c.rotation_error_deg =
         Eigen::AngleAxisd(R_est * t.cam_from_world.rotation.toRotationMatrix().transpose())
-            .angle() * 180.0 / M_PI;
+            .angle() *
+        180.0 / M_PI;
     c.focal_error_percent = 100.0 * std::abs(e.fx() / t.fx() - 1.0);
     c.principal_point_error_px = std::hypot(e.cx() - t.cx(), e.cy() - t.cy());
     c.centre_error_mm = 1000.0 * (centre - t.CenterInWorld()).norm();

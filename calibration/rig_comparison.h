@@ -1,5 +1,6 @@
 #pragma once
-/// Comparing a calibrated rig with a ground-truth rig (synthetic fixtures: the accuracy targets against their truth).
+/// Comparing a calibrated rig with a ground-truth rig (synthetic fixtures: the accuracy targets
+/// against their truth).
 
 #include <string>
 #include <vector>

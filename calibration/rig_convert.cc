@@ -1,6 +1,4 @@
 #include "calibration/rig_convert.h"
-#include "core/atomic_file.h"
-#include "core/yaml_file.h"
 
 #include <unistd.h>
 
@@ -8,22 +6,26 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <pugixml.hpp>
 #include <sstream>
 #include <stdexcept>
-#include <limits>
-#include <map>
 #include <toml.hpp>
+
+#include "core/atomic_file.h"
+#include "core/yaml_file.h"
 
 namespace mvcap {
 namespace fs = std::filesystem;
 namespace {
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // A rotation vector's matrix; NaN everywhere when the vector is not finite (ToRotation refuses it).
@@ -108,7 +110,8 @@ bool ReadEasyMocapFiles(const std::string& path, const RigConvertOptions& option
     cam.K(0, 1) = 0;  // skew is not modelled
     cam.dist.assign(dist.begin<double>(), dist.end<double>());
     if (cam.dist.size() > 8) cam.dist.resize(8);
-    while (!cam.dist.empty() && cam.dist.size() != 4 && cam.dist.size() != 5 && cam.dist.size() != 8)
+    while (!cam.dist.empty() && cam.dist.size() != 4 && cam.dist.size() != 5 &&
+           cam.dist.size() != 8)
       cam.dist.push_back(0.0);
     Eigen::Matrix3d Re;
     if (ReadMatNode(fe, "Rot_" + name, &Rot) && Rot.rows == 3 && Rot.cols == 3) {
@@ -127,7 +130,8 @@ bool ReadEasyMocapFiles(const std::string& path, const RigConvertOptions& option
       *error = extri + ": camera " + name + ": rotation is not a rotation matrix";
       return false;
     }
-    cam.cam_from_world = Rigid3d(Re, Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2)));
+    cam.cam_from_world =
+        Rigid3d(Re, Eigen::Vector3d(T.at<double>(0), T.at<double>(1), T.at<double>(2)));
     const cv::FileNode h = fi["H_" + name], w = fi["W_" + name];
     if (!h.empty() && !w.empty()) {
       cam.image_width = w.isInt() ? static_cast<int>(w) : ImageSide(static_cast<double>(w));
@@ -158,7 +162,8 @@ bool ReadEasyMocap(const std::string& path, const RigConvertOptions& options, Ri
   } catch (const std::exception& e) {
     rig->cameras.clear();
     std::string what = e.what();
-    *error = path + ": intri.yml / extri.yml are not readable (" + what.substr(0, what.find('\n')) + ")";
+    *error =
+        path + ": intri.yml / extri.yml are not readable (" + what.substr(0, what.find('\n')) + ")";
     return false;
   }
 }
@@ -176,8 +181,10 @@ bool WriteEasyMocap(const std::string& path, const Rig& rig, std::string* error)
       *error = path + ": cannot write intri.yml / extri.yml";
       return false;
     }
-    fi << "names" << "[";
-    fe << "names" << "[";
+    fi << "names"
+       << "[";
+    fe << "names"
+       << "[";
     for (const Camera& c : rig.cameras) {
       fi << c.name;
       fe << c.name;
@@ -187,7 +194,8 @@ bool WriteEasyMocap(const std::string& path, const Rig& rig, std::string* error)
     for (const Camera& c : rig.cameras) {
       cv::Mat K, dist(1, static_cast<int>(c.dist.size()), CV_64F), Rot, T, R;
       cv::eigen2cv(c.K, K);
-      for (size_t k = 0; k < c.dist.size(); ++k) dist.at<double>(0, static_cast<int>(k)) = c.dist[k];
+      for (size_t k = 0; k < c.dist.size(); ++k)
+        dist.at<double>(0, static_cast<int>(k)) = c.dist[k];
       const Eigen::Matrix3d Re = c.cam_from_world.rotation.toRotationMatrix();
       cv::eigen2cv(Re, Rot);
       cv::eigen2cv(c.cam_from_world.translation, T);
@@ -240,14 +248,16 @@ bool ReadToml(const std::string& path, Rig* rig, std::string* error) {
     } else if (key == "cameras") {
       for (const auto& [sub, t] : table.as_table())
         if (t.is_table() && t.contains("matrix"))
-          tables.emplace_back(sub.find_first_not_of("0123456789") == std::string::npos ? "cam_" + sub : sub, &t);
+          tables.emplace_back(
+              sub.find_first_not_of("0123456789") == std::string::npos ? "cam_" + sub : sub, &t);
     }
   }
   for (const auto& [key, table_ptr] : tables) {
     const TomlValue& table = *table_ptr;
     Camera cam;
-    cam.name = table.contains("name") && table.at("name").is_string() ? table.at("name").as_string().str
-                                                                         : key;
+    cam.name = table.contains("name") && table.at("name").is_string()
+                   ? table.at("name").as_string().str
+                   : key;
     const std::string label = path + ": camera " + cam.name + ": ";
     try {
       const std::vector<double> size = NumArray(table.at("size"));
@@ -262,8 +272,10 @@ bool ReadToml(const std::string& path, Rig* rig, std::string* error) {
         for (int c = 0; c < 3; ++c) cam.K(r, c) = row[c];
       }
       cam.K(0, 1) = 0;
-      cam.dist = table.contains("distortions") ? NumArray(table.at("distortions")) : std::vector<double>();
-      while (!cam.dist.empty() && cam.dist.size() != 4 && cam.dist.size() != 5 && cam.dist.size() != 8)
+      cam.dist =
+          table.contains("distortions") ? NumArray(table.at("distortions")) : std::vector<double>();
+      while (!cam.dist.empty() && cam.dist.size() != 4 && cam.dist.size() != 5 &&
+             cam.dist.size() != 8)
         cam.dist.push_back(0.0);
       if (cam.dist.size() > 8) throw std::runtime_error("too many distortion coefficients");
       const auto& rot = table.at("rotation").as_array();
@@ -314,15 +326,18 @@ bool WriteToml(const std::string& path, const Rig& rig, std::string* error) {
     os << "size = [ " << c.image_width << ", " << c.image_height << ",]\n";
     os << "matrix = [";
     for (int r = 0; r < 3; ++r)
-      os << " [ " << Num17(c.K(r, 0)) << ", " << Num17(c.K(r, 1)) << ", " << Num17(c.K(r, 2)) << ",],";
+      os << " [ " << Num17(c.K(r, 0)) << ", " << Num17(c.K(r, 1)) << ", " << Num17(c.K(r, 2))
+         << ",],";
     os << "]\n";
     os << "distortions = [";
     for (double d : c.dist) os << " " << Num17(d) << ",";
     os << "]\n";
     const Eigen::Vector3d rv = RodriguesVector(c.cam_from_world.rotation.toRotationMatrix());
     const Eigen::Vector3d& t = c.cam_from_world.translation;
-    os << "rotation = [ " << Num17(rv.x()) << ", " << Num17(rv.y()) << ", " << Num17(rv.z()) << ",]\n";
-    os << "translation = [ " << Num17(t.x()) << ", " << Num17(t.y()) << ", " << Num17(t.z()) << ",]\n";
+    os << "rotation = [ " << Num17(rv.x()) << ", " << Num17(rv.y()) << ", " << Num17(rv.z())
+       << ",]\n";
+    os << "translation = [ " << Num17(t.x()) << ", " << Num17(t.y()) << ", " << Num17(t.z())
+       << ",]\n";
     os << "fisheye = false\n\n";
   }
   os << "[metadata]\nadjusted = false\nerror = 0.0\n";
@@ -375,7 +390,8 @@ bool ReadQca(const std::string& path, Rig* rig, std::string* error) {
     cam.K(1, 1) = in.attribute("focalLengthV").as_double() / kSensorUnitsPerPixel;
     cam.K(0, 2) = in.attribute("centerPointU").as_double() / kSensorUnitsPerPixel - left;
     cam.K(1, 2) = in.attribute("centerPointV").as_double() / kSensorUnitsPerPixel - top;
-    cam.dist = {in.attribute("radialDistortion1").as_double(), in.attribute("radialDistortion2").as_double(),
+    cam.dist = {in.attribute("radialDistortion1").as_double(),
+                in.attribute("radialDistortion2").as_double(),
                 in.attribute("tangentalDistortion1").as_double(),
                 in.attribute("tangentalDistortion2").as_double(),
                 in.attribute("radialDistortion3").as_double()};
@@ -451,8 +467,8 @@ bool ReadRigFormat(const std::string& path, RigFormat format, const RigConvertOp
 
 }  // namespace
 
-bool ReadRigAs(const std::string& path, RigFormat format, const RigConvertOptions& options, Rig* rig,
-               std::string* error) {
+bool ReadRigAs(const std::string& path, RigFormat format, const RigConvertOptions& options,
+               Rig* rig, std::string* error) {
   if (!ReadRigFormat(path, format, options, rig, error)) return false;
   std::string what;
   if (!CheckRigValues(*rig, &what)) {

@@ -24,9 +24,8 @@ Rigid3d operator*(const Rigid3d& c_from_b, const Rigid3d& b_from_a) {
 
 std::ostream& operator<<(std::ostream& os, const Rigid3d& t) {
   const Eigen::Quaterniond& q = t.rotation;
-  os << "Rigid3d(q_wxyz=[" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z()
-     << "], t=[" << t.translation.x() << ", " << t.translation.y() << ", " << t.translation.z()
-     << "])";
+  os << "Rigid3d(q_wxyz=[" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z() << "], t=["
+     << t.translation.x() << ", " << t.translation.y() << ", " << t.translation.z() << "])";
   return os;
 }
 

@@ -9,8 +9,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <set>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <stdexcept>
 
 namespace mvcap {
@@ -92,8 +92,9 @@ double Median(std::vector<double> v) {
 void ProjectionMap(const Camera& camera, const Eigen::MatrixXd& cov, const Eigen::VectorXd& steps,
                    double depth_m, int cols, CameraUncertainty* u) {
   u->map_cols = cols;
-  u->map_rows = std::max(1, static_cast<int>(std::lround(cols * static_cast<double>(camera.image_height) /
-                                                         camera.image_width)));
+  u->map_rows =
+      std::max(1, static_cast<int>(std::lround(cols * static_cast<double>(camera.image_height) /
+                                               camera.image_width)));
   u->projection_std_px.assign(static_cast<size_t>(u->map_cols) * u->map_rows, 0.0);
   const Eigen::MatrixXd cov_theta = cov.topLeftCorner(cov.rows() - 1, cov.cols() - 1);
   for (int r = 0; r < u->map_rows; ++r)
@@ -119,7 +120,8 @@ void ProjectionMap(const Camera& camera, const Eigen::MatrixXd& cov, const Eigen
       };
       const Eigen::MatrixXd j = NumericJacobian(project, 2, steps.head(cov_theta.rows()));
       const Eigen::Matrix2d s = j * cov_theta * j.transpose();
-      const double worst = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(s).eigenvalues().maxCoeff();
+      const double worst =
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(s).eigenvalues().maxCoeff();
       value = std::isfinite(worst) ? std::sqrt(std::max(worst, 0.0)) : NAN;
     }
   std::vector<double> valid;
@@ -132,8 +134,10 @@ void ProjectionMap(const Camera& camera, const Eigen::MatrixXd& cov, const Eigen
 }  // namespace
 
 void UncertaintyOptions::Check() const {
-  if (!(max_focal_std_percent > 0)) throw std::invalid_argument("UncertaintyOptions: max_focal_std_percent must be > 0");
-  if (!(min_coverage >= 0 && min_coverage <= 1)) throw std::invalid_argument("UncertaintyOptions: min_coverage must be in [0, 1]");
+  if (!(max_focal_std_percent > 0))
+    throw std::invalid_argument("UncertaintyOptions: max_focal_std_percent must be > 0");
+  if (!(min_coverage >= 0 && min_coverage <= 1))
+    throw std::invalid_argument("UncertaintyOptions: min_coverage must be in [0, 1]");
   if (!(min_median_tilt_deg >= 0 && min_median_tilt_deg < 90))
     throw std::invalid_argument("UncertaintyOptions: min_median_tilt_deg must be in [0, 90)");
   if (map_columns < 1) throw std::invalid_argument("UncertaintyOptions: map_columns must be >= 1");
@@ -168,7 +172,8 @@ struct InverseBlocks {
   std::vector<Eigen::MatrixXd> gain, kg, gg;
 };
 
-InverseBlocks MakeInverseBlocks(const Eigen::MatrixXd& cov, const std::vector<Eigen::MatrixXd>& a_gg,
+InverseBlocks MakeInverseBlocks(const Eigen::MatrixXd& cov,
+                                const std::vector<Eigen::MatrixXd>& a_gg,
                                 const std::vector<Eigen::MatrixXd>& a_kg) {
   InverseBlocks inv;
   inv.kk = cov;
@@ -216,7 +221,8 @@ Eigen::VectorXd ClusterShift(const ceres::CRSMatrix& crs, const std::vector<doub
   Eigen::VectorXd r(m);
   for (int row = begin; row < end; ++row) {
     r[row - begin] = residuals[row];
-    for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i) j(row - begin, local[crs.cols[i]]) = crs.values[i];
+    for (int i = crs.rows[row]; i < crs.rows[row + 1]; ++i)
+      j(row - begin, local[crs.cols[i]]) = crs.values[i];
   }
   // The cluster's block of A^-1 over its columns.
   Eigen::MatrixXd a_inv(n, n);
@@ -231,7 +237,8 @@ Eigen::VectorXd ClusterShift(const ceres::CRSMatrix& crs, const std::vector<doub
         a_inv(a, b) = inv.kg[group_of[ca]](cb, ca - groups[group_of[ca]].first);
       } else {
         const int g = group_of[ca];
-        a_inv(a, b) = group_of[cb] == g ? inv.gg[g](ca - groups[g].first, cb - groups[g].first) : 0.0;
+        a_inv(a, b) =
+            group_of[cb] == g ? inv.gg[g](ca - groups[g].first, cb - groups[g].first) : 0.0;
       }
     }
   Eigen::VectorXd e = r;
@@ -249,7 +256,8 @@ Eigen::VectorXd ClusterShift(const ceres::CRSMatrix& crs, const std::vector<doub
       // ((1 - d)^-p - 1) / d, and its limit p as d -> 0.
       gain[k] = d > 1e-12 ? (std::pow(1 - d, -power) - 1) / d : power;
     }
-    const Eigen::VectorXd zr = sz.eigenvectors().transpose() * (l.transpose() * (j.transpose() * r));
+    const Eigen::VectorXd zr =
+        sz.eigenvectors().transpose() * (l.transpose() * (j.transpose() * r));
     e += j * (l * (sz.eigenvectors() * (zr.array() * gain.array()).matrix()));
   }
   // Kept rows of A^-1 J_c^T e.
@@ -275,12 +283,12 @@ bool IsFreeBlock(const ceres::Problem& problem, const double* b) {
 // The Jacobian's layout: kept columns (cameras, globals) first, then the eliminated groups,
 // each contiguous; residual rows grouped by cluster.
 struct JacobianLayout {
-  ceres::Problem::EvaluateOptions eopt;   // the blocks evaluated, in column and row order
-  std::map<const double*, int> first_col;  // each free block's first tangent column
-  int total = 0;                           // columns
-  int kept = 0;                            // kept columns
+  ceres::Problem::EvaluateOptions eopt;     // the blocks evaluated, in column and row order
+  std::map<const double*, int> first_col;   // each free block's first tangent column
+  int total = 0;                            // columns
+  int kept = 0;                             // kept columns
   std::vector<std::pair<int, int>> groups;  // eliminated: first column, size
-  std::vector<int> cluster_end;            // row after each cluster's last
+  std::vector<int> cluster_end;             // row after each cluster's last
 };
 
 // Columns of the free blocks (kept blocks first, then each eliminated group contiguous);
@@ -319,7 +327,8 @@ void LayOutClusterRows(const ceres::Problem& problem, const CovarianceBlocks& bl
       rows += problem.GetCostFunctionForResidualBlock(id)->num_residuals();
       if (!one_cluster) cluster_end.push_back(rows);
     }
-    if (one_cluster && (cluster_end.empty() || cluster_end.back() != rows)) cluster_end.push_back(rows);
+    if (one_cluster && (cluster_end.empty() || cluster_end.back() != rows))
+      cluster_end.push_back(rows);
   };
   for (const std::vector<double*>& g : blocks.local) {
     if (g.empty() || !problem.HasParameterBlock(g[0])) continue;
@@ -380,9 +389,11 @@ bool NormalEquationBlocks(const ceres::CRSMatrix& crs, const JacobianLayout& lay
 Eigen::MatrixXd CameraLift(const ceres::Problem& problem, const CameraParameterBlocks& b,
                            const JacobianLayout& layout) {
   const int nt = CameraThetaSize(b.num_dist);
-  const std::pair<double*, int> all[] = {
-      {b.intr, 0}, {b.num_dist > 0 ? b.dist : nullptr, 4}, {b.q, 4 + b.num_dist},
-      {b.t, 7 + b.num_dist}, {b.time_offset, 10 + b.num_dist}};
+  const std::pair<double*, int> all[] = {{b.intr, 0},
+                                         {b.num_dist > 0 ? b.dist : nullptr, 4},
+                                         {b.q, 4 + b.num_dist},
+                                         {b.t, 7 + b.num_dist},
+                                         {b.time_offset, 10 + b.num_dist}};
   Eigen::MatrixXd lift = Eigen::MatrixXd::Zero(nt, layout.kept);
   for (const auto& [block, offset] : all) {
     if (!IsFreeBlock(problem, block)) continue;
@@ -439,8 +450,8 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
     const InverseBlocks inverse = MakeInverseBlocks(cov, a_gg, a_kg);
     int row = 0;
     for (int end_row : layout.cluster_end) {
-      const Eigen::VectorXd h = ClusterShift(crs, residuals, row, end_row, kept, groups, group_of,
-                                             inverse, correction);
+      const Eigen::VectorXd h =
+          ClusterShift(crs, residuals, row, end_row, kept, groups, group_of, inverse, correction);
       robust.noalias() += h * h.transpose();
       row = end_row;
     }
@@ -456,9 +467,10 @@ bool ComputeCameraCovariances(ceres::Problem* problem, const CovarianceBlocks& b
     global_covariances->clear();
     for (double* g : blocks.global) {
       const int ts = problem->HasParameterBlock(g) ? problem->ParameterBlockTangentSize(g) : 0;
-      global_covariances->push_back(IsFreeBlock(*problem, g)
-                                        ? Eigen::MatrixXd(cov.block(layout.first_col.at(g), layout.first_col.at(g), ts, ts))
-                                        : Eigen::MatrixXd(Eigen::MatrixXd::Zero(ts, ts)));
+      global_covariances->push_back(
+          IsFreeBlock(*problem, g)
+              ? Eigen::MatrixXd(cov.block(layout.first_col.at(g), layout.first_col.at(g), ts, ts))
+              : Eigen::MatrixXd(Eigen::MatrixXd::Zero(ts, ts)));
     }
   }
   return true;
@@ -501,7 +513,8 @@ CameraUncertainty DescribeCameraUncertainty(const Camera& camera, const Eigen::M
   };
   const Eigen::MatrixXd jr = NumericJacobian(rotation, 3, steps.segment<6>(4 + nd));
   const Eigen::MatrixXd jc = NumericJacobian(centre, 3, steps.segment<6>(4 + nd));
-  u.rotation_std_deg = kRadToDeg * std::sqrt(std::max((jr * pose_cov * jr.transpose()).trace(), 0.0));
+  u.rotation_std_deg =
+      kRadToDeg * std::sqrt(std::max((jr * pose_cov * jr.transpose()).trace(), 0.0));
   u.centre_std_mm = 1e3 * std::sqrt(std::max((jc * pose_cov * jc.transpose()).trace(), 0.0));
   if (working_distance_m > 0)
     ProjectionMap(camera, covariance, steps, working_distance_m, options.map_columns, &u);
@@ -515,7 +528,8 @@ std::vector<std::string> UncertaintyWarnings(const CalibrationUncertainty& u,
     const bool known = !c.intrinsics_fixed || !c.intrinsics_std_source.empty();
     if (known && c.focal_std_percent > options.max_focal_std_percent) {
       std::string what = "camera " + c.name + ": focal length known to only " +
-                         Fmt("%.1f", c.focal_std_percent) + "% (1 std); record an intrinsics take "
+                         Fmt("%.1f", c.focal_std_percent) +
+                         "% (1 std); record an intrinsics take "
                          "for it (--intrinsics-take: the board close to this camera, filling the "
                          "image, tilted 30-45 degrees in turn each way) or give known intrinsics "
                          "(--intrinsics)";
@@ -525,7 +539,8 @@ std::vector<std::string> UncertaintyWarnings(const CalibrationUncertainty& u,
       out.push_back(what);
     }
     if (c.coverage < options.min_coverage)
-      out.push_back("camera " + c.name + ": the board covers only " + Fmt("%.0f", 100 * c.coverage) +
+      out.push_back("camera " + c.name + ": the board covers only " +
+                    Fmt("%.0f", 100 * c.coverage) +
                     "% of the image (10 x 10 grid); come closer and move the board into the "
                     "corners and edges of this camera's view");
   }
@@ -559,8 +574,9 @@ cv::Mat ProjectionUncertaintyImage(const CameraUncertainty& u, int width, int he
                             " m, median " + Fmt("%.3f", u.projection_std_median_px) + " px, max " +
                             Fmt("%.3f", u.projection_std_max_px) + " px (scale 0-" +
                             Fmt("%.2f", top) + " px)";
-  cv::putText(out, label, cv::Point(10, static_cast<int>(30 * font)), cv::FONT_HERSHEY_SIMPLEX, font,
-              cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * font)), cv::LINE_AA);
+  cv::putText(out, label, cv::Point(10, static_cast<int>(30 * font)), cv::FONT_HERSHEY_SIMPLEX,
+              font, cv::Scalar(255, 255, 255), std::max(1, static_cast<int>(2 * font)),
+              cv::LINE_AA);
   return out;
 }
 

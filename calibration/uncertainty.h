@@ -131,7 +131,8 @@ struct CameraUncertainty {
   /// The covariance of theta (CameraThetaSize square) these figures come from.
   Eigen::MatrixXd covariance;
   /// The same figures from the sigma^2-scaled covariance (independent corners).
-  double iid_fx_std_px = 0, iid_focal_std_percent = 0, iid_rotation_std_deg = 0, iid_centre_std_mm = 0;
+  double iid_fx_std_px = 0, iid_focal_std_percent = 0, iid_rotation_std_deg = 0,
+         iid_centre_std_mm = 0;
   /// The sigma^2-scaled covariance of theta (CameraThetaSize square).
   Eigen::MatrixXd iid_covariance;
 };

@@ -25,14 +25,36 @@ std::string TakeMessage(GError** error) {
 // Our pixel format name and OpenCV type for a GenICam one; false if unsupported.
 bool MapPixelFormat(ArvPixelFormat format, std::string* name, int* cv_type) {
   switch (format) {
-    case ARV_PIXEL_FORMAT_MONO_8: *name = "mono8"; *cv_type = CV_8UC1; return true;
-    case ARV_PIXEL_FORMAT_BAYER_RG_8: *name = "bayer_rg8"; *cv_type = CV_8UC1; return true;
-    case ARV_PIXEL_FORMAT_BAYER_BG_8: *name = "bayer_bg8"; *cv_type = CV_8UC1; return true;
-    case ARV_PIXEL_FORMAT_BAYER_GR_8: *name = "bayer_gr8"; *cv_type = CV_8UC1; return true;
-    case ARV_PIXEL_FORMAT_BAYER_GB_8: *name = "bayer_gb8"; *cv_type = CV_8UC1; return true;
-    case ARV_PIXEL_FORMAT_RGB_8_PACKED: *name = "bgr8"; *cv_type = CV_8UC3; return true;
-    case ARV_PIXEL_FORMAT_BGR_8_PACKED: *name = "bgr8"; *cv_type = CV_8UC3; return true;
-    default: return false;
+    case ARV_PIXEL_FORMAT_MONO_8:
+      *name = "mono8";
+      *cv_type = CV_8UC1;
+      return true;
+    case ARV_PIXEL_FORMAT_BAYER_RG_8:
+      *name = "bayer_rg8";
+      *cv_type = CV_8UC1;
+      return true;
+    case ARV_PIXEL_FORMAT_BAYER_BG_8:
+      *name = "bayer_bg8";
+      *cv_type = CV_8UC1;
+      return true;
+    case ARV_PIXEL_FORMAT_BAYER_GR_8:
+      *name = "bayer_gr8";
+      *cv_type = CV_8UC1;
+      return true;
+    case ARV_PIXEL_FORMAT_BAYER_GB_8:
+      *name = "bayer_gb8";
+      *cv_type = CV_8UC1;
+      return true;
+    case ARV_PIXEL_FORMAT_RGB_8_PACKED:
+      *name = "bgr8";
+      *cv_type = CV_8UC3;
+      return true;
+    case ARV_PIXEL_FORMAT_BGR_8_PACKED:
+      *name = "bgr8";
+      *cv_type = CV_8UC3;
+      return true;
+    default:
+      return false;
   }
 }
 
@@ -73,7 +95,8 @@ void AravisSourceOptions::Check() const {
   if (num_buffers < 2) throw std::invalid_argument("AravisSourceOptions: num_buffers < 2");
   if (clock != "device" && clock != "host-monotonic")
     throw std::invalid_argument("AravisSourceOptions: clock must be device or host-monotonic");
-  if (stall_timeout_ms < 0) throw std::invalid_argument("AravisSourceOptions: stall_timeout_ms < 0");
+  if (stall_timeout_ms < 0)
+    throw std::invalid_argument("AravisSourceOptions: stall_timeout_ms < 0");
   if (trigger == TriggerMode::kHardware && trigger_line.empty())
     throw std::invalid_argument("AravisSourceOptions: hardware trigger needs trigger_line");
 }
@@ -97,7 +120,8 @@ struct AravisSource::Impl {
   SourceStats stats;
   int64_t last_frame_host_ns = 0;
   uint64_t resent_at_start = 0;
-  int64_t final_resend_requests = 0, final_resent_packets = 0, final_underruns = 0;  // kept from the last stream
+  int64_t final_resend_requests = 0, final_resent_packets = 0,
+          final_underruns = 0;  // kept from the last stream
 
   ~Impl() {
     StopAcquisition();
@@ -141,8 +165,8 @@ std::unique_ptr<AravisSource> AravisSource::Open(const AravisSourceOptions& opti
   std::unique_ptr<AravisSource> source(new AravisSource());
   Impl& d = *source->impl_;
   d.options = options;
-  const std::string label = options.device.empty() ? std::string("first Aravis camera")
-                                                   : "aravis:" + options.device;
+  const std::string label =
+      options.device.empty() ? std::string("first Aravis camera") : "aravis:" + options.device;
   auto fail = [&](const std::string& what, GError** gerror) -> std::unique_ptr<AravisSource> {
     if (error) *error = label + ": " + what + (gerror ? ": " + TakeMessage(gerror) : "");
     return nullptr;
@@ -310,8 +334,7 @@ GrabStatus AravisSource::Grab(int timeout_ms, Frame* frame, std::string* error) 
   while (true) {
     // Wait in slices of at most 100 ms so a lost camera is noticed while waiting.
     const int64_t left_ns = deadline_ns - MonotonicNowNs();
-    const guint64 wait_us =
-        static_cast<guint64>(std::clamp<int64_t>(left_ns / 1000, 1, 100000));
+    const guint64 wait_us = static_cast<guint64>(std::clamp<int64_t>(left_ns / 1000, 1, 100000));
     ArvBuffer* buffer = arv_stream_timeout_pop_buffer(d.stream, wait_us);
     if (!buffer) {
       if (d.control_lost.load()) {
@@ -443,7 +466,8 @@ std::vector<CameraInfo> ListAravisCameras(bool with_modes) {
     const char* id = arv_get_device_id(i);
     info.serial = serial ? serial : "";
     info.id = address && *address ? address : (serial ? serial : (id ? id : ""));
-    info.model = std::string(arv_get_device_vendor(i) ?: "") + " " + (arv_get_device_model(i) ?: "");
+    info.model =
+        std::string(arv_get_device_vendor(i) ?: "") + " " + (arv_get_device_model(i) ?: "");
     info.protocol = arv_get_device_protocol(i) ?: "";
     if (with_modes && id) {
       GError* gerror = nullptr;
@@ -463,16 +487,19 @@ std::vector<CameraInfo> ListAravisCameras(bool with_modes) {
         const char** formats =
             arv_camera_dup_available_pixel_formats_as_strings(camera, &n_formats, nullptr);
         std::string format_list;
-        for (guint k = 0; k < n_formats; ++k) format_list += (k ? "," : "") + std::string(formats[k]);
+        for (guint k = 0; k < n_formats; ++k)
+          format_list += (k ? "," : "") + std::string(formats[k]);
         g_free(formats);
         char line[512];
         std::snprintf(line, sizeof(line), "%s %dx%d (max %dx%d) @ %.2f fps (%.2f-%.2f)",
                       format_list.c_str(), w, h, wmax, hmax, fps, fmin, fmax);
         info.modes.push_back(line);
         guint n_sources = 0;
-        const char** sources = arv_camera_dup_available_trigger_sources(camera, &n_sources, nullptr);
+        const char** sources =
+            arv_camera_dup_available_trigger_sources(camera, &n_sources, nullptr);
         std::string source_list;
-        for (guint k = 0; k < n_sources; ++k) source_list += (k ? "," : "") + std::string(sources[k]);
+        for (guint k = 0; k < n_sources; ++k)
+          source_list += (k ? "," : "") + std::string(sources[k]);
         g_free(sources);
         if (!source_list.empty()) info.modes.push_back("trigger sources: " + source_list);
         g_object_unref(camera);

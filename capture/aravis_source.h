@@ -20,11 +20,11 @@ struct AravisSourceOptions {
   /// GenICam PixelFormat ("Mono8", "RGB8", "BayerRG8", ...); "" keeps the camera's.
   /// Mono8 and Bayer*8 frames are CV_8UC1, RGB8/BGR8 are converted to BGR CV_8UC3.
   std::string pixel_format = "Mono8";
-  int width = 0;   ///< pixels, 0 keeps the camera's
-  int height = 0;  ///< pixels, 0 keeps the camera's
-  double frame_rate = 0;    ///< frames per second, 0 keeps the camera's (free-running only)
-  double exposure_us = 0;   ///< exposure time, microseconds; 0 keeps the camera's
-  double gain = -1;         ///< gain in the camera's unit (usually dB); < 0 keeps the camera's
+  int width = 0;           ///< pixels, 0 keeps the camera's
+  int height = 0;          ///< pixels, 0 keeps the camera's
+  double frame_rate = 0;   ///< frames per second, 0 keeps the camera's (free-running only)
+  double exposure_us = 0;  ///< exposure time, microseconds; 0 keeps the camera's
+  double gain = -1;        ///< gain in the camera's unit (usually dB); < 0 keeps the camera's
   TriggerMode trigger = TriggerMode::kFree;
   /// Hardware trigger input (GenICam TriggerSource), e.g. "Line0", "Line1".
   std::string trigger_line = "Line0";
@@ -69,8 +69,7 @@ class AravisSource : public FrameSource {
  public:
   /// Finds and configures the camera (pixel format, size, rate, exposure, gain, trigger, stream
   /// and resend settings). Returns nullptr with one line naming the camera on failure.
-  static std::unique_ptr<AravisSource> Open(const AravisSourceOptions& options,
-                                            std::string* error);
+  static std::unique_ptr<AravisSource> Open(const AravisSourceOptions& options, std::string* error);
   ~AravisSource() override;
 
   std::string name() const override;

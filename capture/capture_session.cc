@@ -1,5 +1,4 @@
 #include "capture/capture_session.h"
-#include "core/clock.h"
 
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
@@ -18,6 +17,7 @@
 
 #include "capture/recorder.h"
 #include "capture/software_trigger.h"
+#include "core/clock.h"
 
 namespace mvcap {
 
@@ -29,22 +29,30 @@ void CaptureOptions::Check() const {
     throw std::invalid_argument("CaptureOptions: trigger_rate_hz must be > 0");
   if (grab_timeout_ms < 1) throw std::invalid_argument("CaptureOptions: grab_timeout_ms < 1");
   if (end_grace_ms < 0) throw std::invalid_argument("CaptureOptions: end_grace_ms < 0");
-  if (status_interval_ms < 10) throw std::invalid_argument("CaptureOptions: status_interval_ms < 10");
+  if (status_interval_ms < 10)
+    throw std::invalid_argument("CaptureOptions: status_interval_ms < 10");
   if (preview_every < 0) throw std::invalid_argument("CaptureOptions: preview_every < 0");
   if (preview_every > 0 && preview_path.empty())
     throw std::invalid_argument("CaptureOptions: preview_every needs preview_path");
-  if (preview_tile_width < 16) throw std::invalid_argument("CaptureOptions: preview_tile_width < 16");
+  if (preview_tile_width < 16)
+    throw std::invalid_argument("CaptureOptions: preview_tile_width < 16");
   sync.Check();
 }
 
 const char* TerminationName(CaptureTermination t) {
   switch (t) {
-    case CaptureTermination::kNotRun: return "not run";
-    case CaptureTermination::kStartFailed: return "start failed";
-    case CaptureTermination::kFramesReached: return "frames reached";
-    case CaptureTermination::kInterrupted: return "interrupted";
-    case CaptureTermination::kCameraLostTakeEnded: return "camera lost (take ended)";
-    case CaptureTermination::kCameraLost: return "camera lost (others recorded to the end)";
+    case CaptureTermination::kNotRun:
+      return "not run";
+    case CaptureTermination::kStartFailed:
+      return "start failed";
+    case CaptureTermination::kFramesReached:
+      return "frames reached";
+    case CaptureTermination::kInterrupted:
+      return "interrupted";
+    case CaptureTermination::kCameraLostTakeEnded:
+      return "camera lost (take ended)";
+    case CaptureTermination::kCameraLost:
+      return "camera lost (others recorded to the end)";
   }
   return "?";
 }
@@ -53,23 +61,27 @@ std::string CaptureSummary::BriefReport() const {
   std::ostringstream out;
   char line[512];
   std::snprintf(line, sizeof(line), "capture: %s, %.1f s, CPU %.1f s (%.0f%% of one core)%s\n",
-                TerminationName(termination), wall_s, cpu_s, wall_s > 0 ? 100 * cpu_s / wall_s : 0.0,
-                ok ? "" : " [NOT OK]");
+                TerminationName(termination), wall_s, cpu_s,
+                wall_s > 0 ? 100 * cpu_s / wall_s : 0.0, ok ? "" : " [NOT OK]");
   out << line;
   for (const CaptureCameraSummary& c : cameras) {
-    std::snprintf(line, sizeof(line),
-                  "  %-12s span %6lld  written %6lld  dropped %5lld (source %lld, queue %lld; incomplete %lld, underruns %lld; resend "
-                  "requests %lld, resent packets %lld)  %.2f fps of %.2f sent%s%s\n",
-                  c.name.c_str(), static_cast<long long>(c.span), static_cast<long long>(c.written),
-                  static_cast<long long>(c.dropped), static_cast<long long>(c.dropped_source),
-                  static_cast<long long>(c.dropped_queue), static_cast<long long>(c.source_incomplete),
-                  static_cast<long long>(c.source_underruns), static_cast<long long>(c.resend_requests), static_cast<long long>(c.resent_packets), c.achieved_fps, c.sent_fps,
-                  c.stopped ? "  STOPPED: " : "", c.stopped ? c.error.c_str() : "");
+    std::snprintf(
+        line, sizeof(line),
+        "  %-12s span %6lld  written %6lld  dropped %5lld (source %lld, queue %lld; incomplete "
+        "%lld, underruns %lld; resend "
+        "requests %lld, resent packets %lld)  %.2f fps of %.2f sent%s%s\n",
+        c.name.c_str(), static_cast<long long>(c.span), static_cast<long long>(c.written),
+        static_cast<long long>(c.dropped), static_cast<long long>(c.dropped_source),
+        static_cast<long long>(c.dropped_queue), static_cast<long long>(c.source_incomplete),
+        static_cast<long long>(c.source_underruns), static_cast<long long>(c.resend_requests),
+        static_cast<long long>(c.resent_packets), c.achieved_fps, c.sent_fps,
+        c.stopped ? "  STOPPED: " : "", c.stopped ? c.error.c_str() : "");
     out << line;
   }
-  std::snprintf(line, sizeof(line), "  framesets %lld (%lld complete), skew mean %.3f ms, max %.3f ms\n",
-                static_cast<long long>(sync.framesets), static_cast<long long>(sync.complete_framesets),
-                sync.mean_skew_ns / 1e6, sync.max_skew_ns / 1e6);
+  std::snprintf(
+      line, sizeof(line), "  framesets %lld (%lld complete), skew mean %.3f ms, max %.3f ms\n",
+      static_cast<long long>(sync.framesets), static_cast<long long>(sync.complete_framesets),
+      sync.mean_skew_ns / 1e6, sync.max_skew_ns / 1e6);
   out << line;
   if (!error.empty()) out << "  error: " << error << "\n";
   return out.str();
@@ -102,11 +114,12 @@ void WritePreview(const FrameSet& set, const std::vector<FrameSource*>& sources,
   const int n = static_cast<int>(set.frames.size());
   const int cols = static_cast<int>(std::ceil(std::sqrt(n)));
   const int rows = (n + cols - 1) / cols;
-  const int tile_height = std::max(1, tile_width * sources[0]->height() / std::max(1, sources[0]->width()));
+  const int tile_height =
+      std::max(1, tile_width * sources[0]->height() / std::max(1, sources[0]->width()));
   cv::Mat mosaic(rows * tile_height, cols * tile_width, CV_8UC3, cv::Scalar(0, 0, 0));
   for (int c = 0; c < n; ++c) {
-    cv::Mat tile = mosaic(cv::Rect((c % cols) * tile_width, (c / cols) * tile_height, tile_width,
-                                   tile_height));
+    cv::Mat tile = mosaic(
+        cv::Rect((c % cols) * tile_width, (c / cols) * tile_height, tile_width, tile_height));
     if (set.present[c] && !set.frames[c].image.empty()) {
       cv::Mat bgr;
       if (set.frames[c].image.channels() == 1)
@@ -131,8 +144,8 @@ std::vector<std::unique_ptr<Worker>> MakeWorkers(const std::vector<FrameSource*>
     auto w = std::make_unique<Worker>();
     w->source = sources[c];
     w->index = c;
-    const double fps = options.trigger == TriggerMode::kSoftware ? options.trigger_rate_hz
-                                                                 : sources[c]->fps();
+    const double fps =
+        options.trigger == TriggerMode::kSoftware ? options.trigger_rate_hz : sources[c]->fps();
     w->target = options.frames > 0 ? options.frames
                                    : std::max<int64_t>(1, std::llround(options.seconds * fps));
     workers.push_back(std::move(w));
@@ -390,8 +403,8 @@ class CaptureRun {
     s.achieved_fps = w.delivered > 1 && w.last_host_ns > w.first_host_ns
                          ? (w.delivered - 1) * 1e9 / host_span_ns
                          : 0;
-    s.sent_fps = s.span > 1 && w.last_host_ns > w.first_host_ns ? (s.span - 1) * 1e9 / host_span_ns
-                                                                : 0;
+    s.sent_fps =
+        s.span > 1 && w.last_host_ns > w.first_host_ns ? (s.span - 1) * 1e9 / host_span_ns : 0;
     s.stopped = w.stopped;
     s.error = w.error;
     return s;
@@ -413,7 +426,7 @@ class CaptureRun {
   std::vector<std::unique_ptr<Worker>> workers_;
   std::atomic<bool> stop_all_{false};
   bool interrupted_ = false;  // the caller's interrupt ended the take
-  std::mutex sync_mutex_;  // guards sync_
+  std::mutex sync_mutex_;     // guards sync_
   Synchronizer sync_;
   // Software trigger: the last trigger's time plus grace, after which missing frames are drops.
   SoftwareTriggerClock trigger_clock_;
@@ -423,10 +436,10 @@ class CaptureRun {
 
 }  // namespace
 
-CaptureSummary RunCapture(const std::vector<FrameSource*>& sources, Recorder* recorder,
-                          const CaptureOptions& options,
-                          const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
-                          const std::atomic<bool>* interrupt) {
+CaptureSummary RunCapture(
+    const std::vector<FrameSource*>& sources, Recorder* recorder, const CaptureOptions& options,
+    const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
+    const std::atomic<bool>* interrupt) {
   options.Check();
   if (sources.empty()) throw std::invalid_argument("RunCapture: no sources");
   CaptureSummary summary;

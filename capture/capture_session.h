@@ -51,29 +51,29 @@ struct CaptureOptions {
 /// What on_status gets once a second, per camera.
 struct CaptureCameraStatus {
   std::string name;
-  double fps = 0;             ///< frames delivered per second over the last interval
-  int64_t delivered = 0;      ///< frames delivered since start
-  int64_t written = 0;        ///< frames on disk (0 without a recorder)
-  int64_t dropped = 0;        ///< frames counted as dropped (source gaps + recorder)
-  int queue_depth = 0;        ///< frames waiting for the encoder
-  int64_t offset_ns = 0;      ///< this camera's offset from the frameset time
+  double fps = 0;         ///< frames delivered per second over the last interval
+  int64_t delivered = 0;  ///< frames delivered since start
+  int64_t written = 0;    ///< frames on disk (0 without a recorder)
+  int64_t dropped = 0;    ///< frames counted as dropped (source gaps + recorder)
+  int queue_depth = 0;    ///< frames waiting for the encoder
+  int64_t offset_ns = 0;  ///< this camera's offset from the frameset time
   bool stopped = false;
-  std::string error;          ///< why the camera stopped
+  std::string error;  ///< why the camera stopped
 };
 
 struct CaptureCameraSummary {
   std::string name;
-  int64_t span = 0;          ///< frame indices covered (first to last seen, or N)
-  int64_t delivered = 0;     ///< frames Grab() returned inside the span
-  int64_t written = 0;       ///< frames on disk
-  int64_t dropped = 0;       ///< counted as dropped (take.json `dropped`) = the three below
-  int64_t dropped_source = 0;  ///< never reached us: frame-id gaps, incomplete buffers
-  int64_t dropped_queue = 0;   ///< refused by the recorder's full queue (encoder behind)
-  int64_t dropped_writer = 0;  ///< lost to a failed writer
+  int64_t span = 0;               ///< frame indices covered (first to last seen, or N)
+  int64_t delivered = 0;          ///< frames Grab() returned inside the span
+  int64_t written = 0;            ///< frames on disk
+  int64_t dropped = 0;            ///< counted as dropped (take.json `dropped`) = the three below
+  int64_t dropped_source = 0;     ///< never reached us: frame-id gaps, incomplete buffers
+  int64_t dropped_queue = 0;      ///< refused by the recorder's full queue (encoder behind)
+  int64_t dropped_writer = 0;     ///< lost to a failed writer
   int64_t source_incomplete = 0;  ///< of those: buffers with missing packets after resends
-  int64_t source_underruns = 0;  ///< frames the driver had no free buffer for
-  int64_t resend_requests = 0;  ///< GigE Vision packet resend requests sent
-  int64_t resent_packets = 0;   ///< packets the camera resent
+  int64_t source_underruns = 0;   ///< frames the driver had no free buffer for
+  int64_t resend_requests = 0;    ///< GigE Vision packet resend requests sent
+  int64_t resent_packets = 0;     ///< packets the camera resent
   int64_t first_timestamp_ns = 0, last_timestamp_ns = 0;
   /// Frames delivered per second: (delivered - 1) / host time between first and last delivery.
   double achieved_fps = 0;
@@ -113,9 +113,9 @@ struct CaptureSummary {
 /// recording) and returns the summary. `on_status` (may be empty) is called from the calling
 /// thread every status_interval_ms; `interrupt` (may be nullptr) set to true ends the take
 /// cleanly. Never throws on camera failures: they are in the summary.
-CaptureSummary RunCapture(const std::vector<FrameSource*>& sources, Recorder* recorder,
-                          const CaptureOptions& options,
-                          const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
-                          const std::atomic<bool>* interrupt);
+CaptureSummary RunCapture(
+    const std::vector<FrameSource*>& sources, Recorder* recorder, const CaptureOptions& options,
+    const std::function<void(const std::vector<CaptureCameraStatus>&)>& on_status,
+    const std::atomic<bool>* interrupt);
 
 }  // namespace mvcap

@@ -18,7 +18,8 @@ struct Frame {
   /// Host CLOCK_MONOTONIC time at which the frame was handed to the caller, ns.
   int64_t host_timestamp_ns = 0;
   /// The id the source gave the frame: the GigE Vision block id, the V4L2 sequence number, the
-  /// frame index of a recorded take. Ids increase by one per frame the camera sent; a gap is a drop.
+  /// frame index of a recorded take. Ids increase by one per frame the camera sent; a gap is a
+  /// drop.
   int64_t frame_id = 0;
   /// Index of the trigger that produced the frame (frame_id minus the first frame id of the
   /// acquisition); framesets in trigger mode group by it.

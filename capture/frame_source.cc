@@ -14,19 +14,26 @@ int64_t MonotonicNowNs() {
 
 const char* GrabStatusName(GrabStatus status) {
   switch (status) {
-    case GrabStatus::kOk: return "ok";
-    case GrabStatus::kTimeout: return "timeout";
-    case GrabStatus::kEnded: return "ended";
-    case GrabStatus::kFailed: return "failed";
+    case GrabStatus::kOk:
+      return "ok";
+    case GrabStatus::kTimeout:
+      return "timeout";
+    case GrabStatus::kEnded:
+      return "ended";
+    case GrabStatus::kFailed:
+      return "failed";
   }
   return "?";
 }
 
 const char* TriggerModeName(TriggerMode mode) {
   switch (mode) {
-    case TriggerMode::kFree: return "free";
-    case TriggerMode::kSoftware: return "software";
-    case TriggerMode::kHardware: return "hardware";
+    case TriggerMode::kFree:
+      return "free";
+    case TriggerMode::kSoftware:
+      return "software";
+    case TriggerMode::kHardware:
+      return "hardware";
   }
   return "?";
 }

@@ -26,7 +26,7 @@ struct SourceStats {
   /// Frames the camera sent that never reached the caller: frame-id gaps plus incomplete buffers
   /// (missing packets after resends), plus frames the driver overwrote. Counted, never silent.
   int64_t dropped = 0;
-  int64_t incomplete = 0;      ///< of `dropped`: buffers that arrived with packets missing
+  int64_t incomplete = 0;  ///< of `dropped`: buffers that arrived with packets missing
   /// Frames the driver had no free buffer for (the caller did not Grab() fast enough).
   int64_t underruns = 0;
   int64_t resend_requests = 0;  ///< packet resend requests sent (GigE Vision only)
@@ -65,8 +65,9 @@ class FrameSource {
   /// one line naming the camera on failure.
   virtual bool Start(std::string* error) = 0;
   /// Waits up to `timeout_ms` for the next frame. The returned image is a new buffer (never one
-  /// an earlier Frame still shares), so frames can be queued without copying. Never throws on expected failures: a timeout,
-  /// an unplugged camera or the end of a take come back as a status; kFailed fills `error`.
+  /// an earlier Frame still shares), so frames can be queued without copying. Never throws on
+  /// expected failures: a timeout, an unplugged camera or the end of a take come back as a status;
+  /// kFailed fills `error`.
   virtual GrabStatus Grab(int timeout_ms, Frame* frame, std::string* error) = 0;
   /// Stops acquisition; safe to call twice or without Start().
   virtual void Stop() = 0;

@@ -109,8 +109,11 @@ struct Recorder::Impl {
     if (final_write) {
       std::vector<TakeCamera> kept;
       for (TakeCamera& cam : take.cameras)
-        if (cam.frames > 0) kept.push_back(std::move(cam));
-        else spdlog::error("{}: recorded no frame ({} dropped): left out of take.json", cam.name, cam.dropped);
+        if (cam.frames > 0)
+          kept.push_back(std::move(cam));
+        else
+          spdlog::error("{}: recorded no frame ({} dropped): left out of take.json", cam.name,
+                        cam.dropped);
       if (!kept.empty()) take.cameras = std::move(kept);
     }
     for (auto& c : cameras) {
@@ -204,7 +207,8 @@ std::unique_ptr<Recorder> Recorder::Open(const std::string& dir,
   std::set<std::string> names;
   for (const RecorderCamera& c : cameras) {
     if (c.name.empty() || !names.insert(c.name).second)
-      throw std::invalid_argument("Recorder::Open: empty or duplicated camera name '" + c.name + "'");
+      throw std::invalid_argument("Recorder::Open: empty or duplicated camera name '" + c.name +
+                                  "'");
     if (c.width <= 0 || c.height <= 0 || !(c.fps > 0))
       throw std::invalid_argument("Recorder::Open: camera '" + c.name + "' has no size or fps");
   }

@@ -17,15 +17,16 @@ namespace mvcap {
 
 /// What happens when a camera's queue is full (the encoder is behind).
 enum class QueueFullPolicy {
-  kDropNewest,  ///< Push() refuses the new frame at once and counts it dropped (capture never waits)
+  kDropNewest,  ///< Push() refuses the new frame at once and counts it dropped (capture never
+                ///< waits)
   kBlock,       ///< Push() waits up to block_timeout_ms for room, then drops and counts
 };
 
 struct RecorderCamera {
-  std::string name;                  ///< camera name; the video is <name>.mkv
-  int width = 0;                     ///< pixels
-  int height = 0;                    ///< pixels
-  double fps = 25;                   ///< nominal frames per second (stream header, take.json)
+  std::string name;                    ///< camera name; the video is <name>.mkv
+  int width = 0;                       ///< pixels
+  int height = 0;                      ///< pixels
+  double fps = 25;                     ///< nominal frames per second (stream header, take.json)
   std::string pixel_format = "mono8";  ///< "mono8", "bgr8", "bayer_rg8", ...
 };
 

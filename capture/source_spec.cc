@@ -15,7 +15,9 @@ bool ParseSourceSpec(const std::string& spec, std::string* kind, std::string* ad
                      std::string* error) {
   const size_t colon = spec.find(':');
   if (colon == std::string::npos || colon + 1 >= spec.size()) {
-    if (error) *error = "camera '" + spec + "': expected aravis:<address|serial>, v4l2:/dev/videoN or take:<dir>";
+    if (error)
+      *error =
+          "camera '" + spec + "': expected aravis:<address|serial>, v4l2:/dev/videoN or take:<dir>";
     return false;
   }
   *kind = spec.substr(0, colon);

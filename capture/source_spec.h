@@ -14,11 +14,11 @@ namespace mvcap {
 
 /// Settings shared by every camera opened for one capture; 0 / "" keep the camera's own.
 struct SourceSettings {
-  std::string pixel_format;  ///< Aravis GenICam name ("Mono8") or V4L2 fourcc ("MJPG", "YUYV")
-  int width = 0, height = 0;       ///< pixels
-  double frame_rate = 0;           ///< frames per second
-  double exposure_us = 0;          ///< microseconds
-  double gain = -1;                ///< camera units (dB on most GenICam cameras)
+  std::string pixel_format;   ///< Aravis GenICam name ("Mono8") or V4L2 fourcc ("MJPG", "YUYV")
+  int width = 0, height = 0;  ///< pixels
+  double frame_rate = 0;      ///< frames per second
+  double exposure_us = 0;     ///< microseconds
+  double gain = -1;           ///< camera units (dB on most GenICam cameras)
   TriggerMode trigger = TriggerMode::kFree;
   std::string trigger_line = "Line0";  ///< hardware trigger input
   bool packet_resend = true;           ///< GigE Vision

@@ -23,19 +23,21 @@ bool FrameSet::complete() const {
 std::string SyncStats::BriefReport() const {
   std::ostringstream out;
   char line[256];
-  std::snprintf(line, sizeof(line), "%lld framesets (%lld complete), skew mean %.3f ms max %.3f ms\n",
+  std::snprintf(line, sizeof(line),
+                "%lld framesets (%lld complete), skew mean %.3f ms max %.3f ms\n",
                 static_cast<long long>(framesets), static_cast<long long>(complete_framesets),
                 mean_skew_ns / 1e6, max_skew_ns / 1e6);
   out << line;
   for (size_t c = 0; c < cameras.size(); ++c) {
     const SyncCameraStats& s = cameras[c];
-    std::snprintf(line, sizeof(line),
-                  "  camera %zu: %lld frames, %lld matched, %lld dropped, %lld duplicated, %lld late, "
-                  "offset %.3f ms, drift %.3f ms (%.1f us/s)\n",
-                  c, static_cast<long long>(s.frames), static_cast<long long>(s.matched),
-                  static_cast<long long>(s.dropped), static_cast<long long>(s.duplicated),
-                  static_cast<long long>(s.late), s.offset_ns / 1e6, s.drift_ns / 1e6,
-                  s.drift_ns_per_s / 1e3);
+    std::snprintf(
+        line, sizeof(line),
+        "  camera %zu: %lld frames, %lld matched, %lld dropped, %lld duplicated, %lld late, "
+        "offset %.3f ms, drift %.3f ms (%.1f us/s)\n",
+        c, static_cast<long long>(s.frames), static_cast<long long>(s.matched),
+        static_cast<long long>(s.dropped), static_cast<long long>(s.duplicated),
+        static_cast<long long>(s.late), s.offset_ns / 1e6, s.drift_ns / 1e6,
+        s.drift_ns_per_s / 1e3);
     out << line;
   }
   return out.str();
@@ -100,7 +102,8 @@ void Synchronizer::Push(int camera, const Frame& frame) {
     p.present.assign(num_cameras_, false);
     p.frames[camera] = frame;
     p.present[camera] = true;
-    auto it = std::find_if(open_.begin(), open_.end(), [&](const Pending& q) { return q.key > key; });
+    auto it =
+        std::find_if(open_.begin(), open_.end(), [&](const Pending& q) { return q.key > key; });
     open_.insert(it, std::move(p));
   }
   EmitReady(false);

@@ -35,8 +35,8 @@ struct SynchronizerOptions {
 
 /// One moment seen by all cameras. frames[c] is valid when present[c].
 struct FrameSet {
-  int64_t index = 0;         ///< 0, 1, 2, ... in emission order
-  int64_t timestamp_ns = 0;  ///< reference time: mean of the present frames' timestamps
+  int64_t index = 0;           ///< 0, 1, 2, ... in emission order
+  int64_t timestamp_ns = 0;    ///< reference time: mean of the present frames' timestamps
   int64_t trigger_index = -1;  ///< kTrigger: the trigger; -1 in kTimestamp mode
   std::vector<Frame> frames;
   std::vector<bool> present;
@@ -97,7 +97,7 @@ class Synchronizer {
   SynchronizerOptions options_;
   std::deque<Pending> open_;
   std::deque<FrameSet> ready_;
-  std::vector<int64_t> newest_ns_;       // newest timestamp (or trigger) per camera
+  std::vector<int64_t> newest_ns_;        // newest timestamp (or trigger) per camera
   int64_t last_emitted_key_ = INT64_MIN;  // reference time / trigger of the last emitted set
   std::vector<bool> last_emitted_present_;
   int64_t first_set_time_ns_ = INT64_MIN;

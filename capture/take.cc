@@ -9,11 +9,11 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <optional>
-#include <stdexcept>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include "capture/timestamps_csv.h"
 #include "core/atomic_file.h"
@@ -33,8 +33,8 @@ bool IsVideo(const fs::path& p) {
 }
 
 /// Opens a video and returns its size and a frame count (decoded when `decode_all`).
-bool ProbeVideo(const std::string& path, const std::string& camera, bool decode_all,
-                int* width, int* height, double* fps, int64_t* frames, std::string* error) {
+bool ProbeVideo(const std::string& path, const std::string& camera, bool decode_all, int* width,
+                int* height, double* fps, int64_t* frames, std::string* error) {
   if (!fs::exists(path)) {
     *error = path + ": camera '" + camera + "': video file is missing";
     return false;
@@ -67,7 +67,8 @@ constexpr double kMaxFps = 100000.0;
 // file, camera and field when it is absent without a fallback, not an integer, or outside
 // min..max, so a value such as 1e300 or -5 never reaches a conversion or an allocation.
 int64_t IntField(const nlohmann::json& j, const char* key, std::optional<int64_t> fallback,
-                 int64_t min, int64_t max, const std::string& json_path, const std::string& camera) {
+                 int64_t min, int64_t max, const std::string& json_path,
+                 const std::string& camera) {
   if (!j.contains(key)) {
     if (fallback) return *fallback;
     throw std::out_of_range(json_path + ": " + camera + "missing '" + key + "'");
@@ -149,12 +150,15 @@ bool ReadTakeJson(const std::string& json_path, Take* take, std::string* error) 
       TakeCamera cam;
       cam.name = c.at("name").get<std::string>();
       const std::string camera = "camera '" + cam.name + "': ";
-      cam.width = static_cast<int>(IntField(c, "width", std::nullopt, 1, kMaxImageSide, json_path, camera));
-      cam.height = static_cast<int>(IntField(c, "height", std::nullopt, 1, kMaxImageSide, json_path, camera));
+      cam.width =
+          static_cast<int>(IntField(c, "width", std::nullopt, 1, kMaxImageSide, json_path, camera));
+      cam.height = static_cast<int>(
+          IntField(c, "height", std::nullopt, 1, kMaxImageSide, json_path, camera));
       cam.fps = c.at("fps").get<double>();
       cam.pixel_format = c.value("pixel_format", "bgr8");
       cam.video = c.at("video").get<std::string>();
-      cam.frames = IntField(c, "frames", std::max<int64_t>(take->frame_count, 0), 0, kMaxTakeFrames, json_path, camera);
+      cam.frames = IntField(c, "frames", std::max<int64_t>(take->frame_count, 0), 0, kMaxTakeFrames,
+                            json_path, camera);
       cam.dropped = IntField(c, "dropped", 0, 0, kMaxTakeFrames, json_path, camera);
       cam.stopped = c.value("stopped", false);
       take->cameras.push_back(cam);
@@ -237,8 +241,8 @@ bool CheckListedCamera(const std::string& dir, const std::string& video, int w, 
   if (static_cast<int64_t>(cam->timestamps_ns.size()) > cam->frames)
     cam->timestamps_ns.resize(static_cast<size_t>(cam->frames));
   if (static_cast<int64_t>(cam->timestamps_ns.size()) != cam->frames) {
-    *error = ts.string() + ": camera '" + cam->name + "': " +
-             std::to_string(cam->timestamps_ns.size()) + " timestamps for " +
+    *error = ts.string() + ": camera '" + cam->name +
+             "': " + std::to_string(cam->timestamps_ns.size()) + " timestamps for " +
              std::to_string(cam->frames) + " frames";
     return false;
   }

@@ -25,7 +25,7 @@ struct TakeCamera {
 struct Take {
   std::string dir;
   std::string source = "unknown";
-  std::string created;             ///< ISO 8601 UTC
+  std::string created;              ///< ISO 8601 UTC
   std::string clock = "synthetic";  ///< "device", "host-monotonic", "synthetic", "frame-index"
   int64_t frame_count = 0;
   std::vector<TakeCamera> cameras;

@@ -64,10 +64,10 @@ bool RepairTake(const std::string& dir, RepairSummary* summary, std::string* err
     std::vector<int64_t> rows = ReadTimestampRows(csv);
     const int64_t keep = std::min<int64_t>(packets, static_cast<int64_t>(rows.size()));
     if (keep < cam.frames)
-      spdlog::warn("{}: take.json listed {} frames, only {} complete on disk", cam.name,
-                   cam.frames, keep);
-    const bool camera_changed = keep != cam.frames || packets != keep ||
-                                static_cast<int64_t>(rows.size()) != keep;
+      spdlog::warn("{}: take.json listed {} frames, only {} complete on disk", cam.name, cam.frames,
+                   keep);
+    const bool camera_changed =
+        keep != cam.frames || packets != keep || static_cast<int64_t>(rows.size()) != keep;
     if (packets > keep && !TruncateVideo(video, keep, error)) return false;
     rows.resize(keep);
     // Frames beyond the snapshot were written after it: they were neither written nor dropped
@@ -84,8 +84,10 @@ bool RepairTake(const std::string& dir, RepairSummary* summary, std::string* err
   // Cameras with no complete frame are left out (no reader opens an empty video).
   std::vector<TakeCamera> kept;
   for (TakeCamera& cam : take.cameras)
-    if (cam.frames > 0) kept.push_back(cam);
-    else spdlog::warn("{}: no complete frame: left out of take.json", cam.name);
+    if (cam.frames > 0)
+      kept.push_back(cam);
+    else
+      spdlog::warn("{}: no complete frame: left out of take.json", cam.name);
   if (!kept.empty() && kept.size() != take.cameras.size()) {
     take.cameras = std::move(kept);
     changed = true;

@@ -23,8 +23,7 @@ TakeSource::TakeSource() : impl_(std::make_unique<Impl>()) {}
 TakeSource::~TakeSource() = default;
 
 std::unique_ptr<TakeSource> TakeSource::Open(const Take& take, int camera,
-                                             const TakeSourceOptions& options,
-                                             std::string* error) {
+                                             const TakeSourceOptions& options, std::string* error) {
   options.Check();
   if (camera < 0 || camera >= static_cast<int>(take.cameras.size()))
     throw std::invalid_argument("TakeSource::Open: camera index " + std::to_string(camera));
@@ -36,7 +35,8 @@ std::unique_ptr<TakeSource> TakeSource::Open(const Take& take, int camera,
   d.take.frame_count = take.cameras[camera].frames;
   if (static_cast<int64_t>(d.take.cameras[0].timestamps_ns.size()) < d.take.frame_count) {
     if (error)
-      *error = take.dir + ": camera '" + take.cameras[camera].name + "': fewer timestamps than frames";
+      *error =
+          take.dir + ": camera '" + take.cameras[camera].name + "': fewer timestamps than frames";
     return nullptr;
   }
   return source;

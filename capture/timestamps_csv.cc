@@ -80,10 +80,14 @@ bool ReadCaliscopeTimestamps(std::istream& in, const std::string& path,
     const auto it = std::find(columns.begin(), columns.end(), name);
     return it == columns.end() ? -1 : static_cast<int>(it - columns.begin());
   };
-  const int sync_col = column("sync_index"), cam_col = column("cam_id"), time_col = column("frame_time");
+  const int sync_col = column("sync_index"), cam_col = column("cam_id"),
+            time_col = column("frame_time");
   if (sync_col < 0 || cam_col < 0 || time_col < 0) {
     *error = path + ": caliscope header '" + line.substr(0, 80) + "' lacks a " +
-             (sync_col < 0 ? "sync_index" : cam_col < 0 ? "cam_id" : "frame_time") + " column";
+             (sync_col < 0  ? "sync_index"
+              : cam_col < 0 ? "cam_id"
+                            : "frame_time") +
+             " column";
     return false;
   }
   std::map<int, std::vector<std::pair<long long, double>>> rows;  // cam_id -> (sync, time)
@@ -143,8 +147,8 @@ bool ReadCaliscopeTimestamps(std::istream& in, const std::string& path,
   return true;
 }
 
-bool ReadCaliscopeTimestamps(const std::string& path, std::vector<TakeCamera>* cameras,
-                             bool* found, std::string* layout, std::string* error) {
+bool ReadCaliscopeTimestamps(const std::string& path, std::vector<TakeCamera>* cameras, bool* found,
+                             std::string* layout, std::string* error) {
   *found = false;
   std::ifstream in(path);
   if (!in) return true;

@@ -36,7 +36,7 @@ bool ReadCaliscopeTimestamps(std::istream& in, const std::string& path,
                              std::string* error);
 
 /// As above from a file; no file is not an error (found = false).
-bool ReadCaliscopeTimestamps(const std::string& path, std::vector<TakeCamera>* cameras,
-                             bool* found, std::string* layout, std::string* error);
+bool ReadCaliscopeTimestamps(const std::string& path, std::vector<TakeCamera>* cameras, bool* found,
+                             std::string* layout, std::string* error);
 
 }  // namespace mvcap

@@ -41,8 +41,9 @@ ssize_t DetachedWrite(void*, int, const void*, size_t) {
   errno = EINVAL;
   return -1;
 }
-const libv4l_dev_ops kDetachedOps = {nullptr, nullptr, DetachedIoctl, DetachedRead, DetachedWrite,
-                                     nullptr, nullptr, nullptr, nullptr, nullptr, nullptr, nullptr};
+const libv4l_dev_ops kDetachedOps = {nullptr,       nullptr, DetachedIoctl, DetachedRead,
+                                     DetachedWrite, nullptr, nullptr,       nullptr,
+                                     nullptr,       nullptr, nullptr,       nullptr};
 }  // namespace
 
 std::unique_ptr<V4l2Converter> V4l2Converter::CreateDetached(std::string* error) {
@@ -67,8 +68,8 @@ std::unique_ptr<V4l2Converter> V4l2Converter::Create(int fd, std::string* error)
   return converter;
 }
 
-bool V4l2Converter::ToBgr(uint32_t fourcc, int width, int height, const uint8_t* data,
-                          size_t size, cv::Mat* bgr, std::string* error) {
+bool V4l2Converter::ToBgr(uint32_t fourcc, int width, int height, const uint8_t* data, size_t size,
+                          cv::Mat* bgr, std::string* error) {
   v4l2_format src{};
   src.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   src.fmt.pix.width = width;
@@ -89,9 +90,9 @@ bool V4l2Converter::ToBgr(uint32_t fourcc, int width, int height, const uint8_t*
   dst.fmt.pix.bytesperline = width * 3;
   dst.fmt.pix.sizeimage = width * height * 3;
   bgr->create(height, width, CV_8UC3);
-  const int n = v4lconvert_convert(impl_->data, &src, &dst, const_cast<uint8_t*>(data),
-                                   static_cast<int>(size), bgr->data,
-                                   static_cast<int>(bgr->total() * 3));
+  const int n =
+      v4lconvert_convert(impl_->data, &src, &dst, const_cast<uint8_t*>(data),
+                         static_cast<int>(size), bgr->data, static_cast<int>(bgr->total() * 3));
   if (n < 0) {
     if (error) *error = std::string("libv4lconvert: ") + v4lconvert_get_error_message(impl_->data);
     return false;

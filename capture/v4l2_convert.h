@@ -21,8 +21,8 @@ class V4l2Converter {
   /// Converts one frame of `fourcc` (width x height, `size` bytes; MJPEG frames are variable size)
   /// into `bgr` (height x width CV_8UC3). Returns false with libv4lconvert's message on a corrupt
   /// or unsupported frame.
-  bool ToBgr(uint32_t fourcc, int width, int height, const uint8_t* data, size_t size,
-             cv::Mat* bgr, std::string* error);
+  bool ToBgr(uint32_t fourcc, int width, int height, const uint8_t* data, size_t size, cv::Mat* bgr,
+             std::string* error);
 
  private:
   V4l2Converter() = default;

@@ -35,7 +35,8 @@ std::string Errno() { return std::strerror(errno); }
 
 void V4l2SourceOptions::Check() const {
   if (device.empty()) throw std::invalid_argument("V4l2SourceOptions: empty device");
-  if (width <= 0 || height <= 0) throw std::invalid_argument("V4l2SourceOptions: width/height <= 0");
+  if (width <= 0 || height <= 0)
+    throw std::invalid_argument("V4l2SourceOptions: width/height <= 0");
   if (!(frame_rate > 0)) throw std::invalid_argument("V4l2SourceOptions: frame_rate <= 0");
   if (exposure_us < 0) throw std::invalid_argument("V4l2SourceOptions: exposure_us < 0");
   if (num_buffers < 2) throw std::invalid_argument("V4l2SourceOptions: num_buffers < 2");
@@ -65,10 +66,10 @@ bool EnumerateV4l2Modes(int fd, std::vector<V4l2Mode>* modes, std::string* error
         bool any = false;
         for (interval.index = 0; Xioctl(fd, VIDIOC_ENUM_FRAMEINTERVALS, &interval) == 0;
              ++interval.index) {
-          const v4l2_fract f = interval.type == V4L2_FRMIVAL_TYPE_DISCRETE
-                                   ? interval.discrete
-                                   : interval.stepwise.min;
-          if (f.numerator > 0) modes->push_back({desc.pixelformat, w, h, double(f.denominator) / f.numerator});
+          const v4l2_fract f = interval.type == V4L2_FRMIVAL_TYPE_DISCRETE ? interval.discrete
+                                                                           : interval.stepwise.min;
+          if (f.numerator > 0)
+            modes->push_back({desc.pixelformat, w, h, double(f.denominator) / f.numerator});
           any = true;
           if (interval.type != V4L2_FRMIVAL_TYPE_DISCRETE) break;
         }
@@ -138,7 +139,8 @@ std::unique_ptr<V4l2Source> V4l2Source::Open(const V4l2SourceOptions& options, s
   if (d.fd < 0) return fail("cannot open: " + Errno());
   v4l2_capability cap{};
   if (Xioctl(d.fd, VIDIOC_QUERYCAP, &cap) < 0) return fail("not a V4L2 device: " + Errno());
-  const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  const uint32_t caps =
+      (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE)) return fail("not a video capture device");
   if (!(caps & V4L2_CAP_STREAMING)) return fail("no streaming I/O");
   std::vector<V4l2Mode> modes;
@@ -150,15 +152,18 @@ std::unique_ptr<V4l2Source> V4l2Source::Open(const V4l2SourceOptions& options, s
   request.height = options.height;
   request.fps = options.frame_rate;
   const auto chosen = ChooseV4l2Mode(modes, request);
-  if (!chosen) return fail("no supported mode (MJPG, YUYV, GREY" +
-                           (options.fourcc.empty() ? std::string() : ", or " + options.fourcc + " not offered") + ")");
+  if (!chosen)
+    return fail(
+        "no supported mode (MJPG, YUYV, GREY" +
+        (options.fourcc.empty() ? std::string() : ", or " + options.fourcc + " not offered") + ")");
   v4l2_format fmt{};
   fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   fmt.fmt.pix.width = chosen->width;
   fmt.fmt.pix.height = chosen->height;
   fmt.fmt.pix.pixelformat = chosen->fourcc;
   fmt.fmt.pix.field = V4L2_FIELD_NONE;
-  if (Xioctl(d.fd, VIDIOC_S_FMT, &fmt) < 0) return fail("VIDIOC_S_FMT " + V4l2ModeString(*chosen) + ": " + Errno());
+  if (Xioctl(d.fd, VIDIOC_S_FMT, &fmt) < 0)
+    return fail("VIDIOC_S_FMT " + V4l2ModeString(*chosen) + ": " + Errno());
   d.mode = {fmt.fmt.pix.pixelformat, int(fmt.fmt.pix.width), int(fmt.fmt.pix.height), chosen->fps};
   if (chosen->fps > 0) {
     v4l2_streamparm parm{};
@@ -244,7 +249,8 @@ GrabStatus V4l2Source::Grab(int timeout_ms, Frame* frame, std::string* error) {
     buf.memory = V4L2_MEMORY_MMAP;
     if (Xioctl(d.fd, VIDIOC_DQBUF, &buf) < 0) {
       if (errno == EAGAIN) continue;
-      if (error) *error = d.name + ": VIDIOC_DQBUF: " + Errno() + (errno == ENODEV ? " (unplugged)" : "");
+      if (error)
+        *error = d.name + ": VIDIOC_DQBUF: " + Errno() + (errno == ENODEV ? " (unplugged)" : "");
       return GrabStatus::kFailed;
     }
     const int64_t skipped = d.ids.Observe(buf.sequence);
@@ -259,7 +265,8 @@ GrabStatus V4l2Source::Grab(int timeout_ms, Frame* frame, std::string* error) {
     if (ok) {
       const uint8_t* data = static_cast<const uint8_t*>(d.buffers[buf.index].start);
       if (d.mode.fourcc == V4L2_PIX_FMT_GREY) {
-        frame->image = cv::Mat(d.mode.height, d.mode.width, CV_8UC1, const_cast<uint8_t*>(data)).clone();
+        frame->image =
+            cv::Mat(d.mode.height, d.mode.width, CV_8UC1, const_cast<uint8_t*>(data)).clone();
       } else {
         ok = d.converter->ToBgr(d.mode.fourcc, d.mode.width, d.mode.height, data, buf.bytesused,
                                 &frame->image, &message);
@@ -270,7 +277,8 @@ GrabStatus V4l2Source::Grab(int timeout_ms, Frame* frame, std::string* error) {
       d.stats.incomplete += 1;
       if (!message.empty()) spdlog::debug("{}: frame {}: {}", d.name, buf.sequence, message);
     }
-    const int64_t ts_ns = int64_t{buf.timestamp.tv_sec} * 1000000000 + int64_t{buf.timestamp.tv_usec} * 1000;
+    const int64_t ts_ns =
+        int64_t{buf.timestamp.tv_sec} * 1000000000 + int64_t{buf.timestamp.tv_usec} * 1000;
     if (Xioctl(d.fd, VIDIOC_QBUF, &buf) < 0) {
       if (error) *error = d.name + ": VIDIOC_QBUF: " + Errno();
       return GrabStatus::kFailed;
@@ -300,7 +308,8 @@ std::vector<CameraInfo> ListV4l2Cameras(bool with_modes) {
     if (fd < 0) continue;
     v4l2_capability cap{};
     if (Xioctl(fd, VIDIOC_QUERYCAP, &cap) == 0) {
-      const uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+      const uint32_t caps =
+          (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
       if (caps & V4L2_CAP_VIDEO_CAPTURE) {
         CameraInfo info;
         info.kind = "v4l2";

@@ -14,10 +14,10 @@ namespace mvcap {
 
 struct V4l2SourceOptions {
   std::string device = "/dev/video0";
-  std::string name;     ///< "" uses the device basename ("video0")
-  std::string fourcc;   ///< "MJPG", "YUYV", "GREY"; "" chooses (MJPG first)
-  int width = 640;      ///< pixels (the closest offered size is used)
-  int height = 480;     ///< pixels
+  std::string name;        ///< "" uses the device basename ("video0")
+  std::string fourcc;      ///< "MJPG", "YUYV", "GREY"; "" chooses (MJPG first)
+  int width = 640;         ///< pixels (the closest offered size is used)
+  int height = 480;        ///< pixels
   double frame_rate = 30;  ///< frames per second (the closest offered rate is used)
   double exposure_us = 0;  ///< manual exposure, microseconds; 0 leaves auto exposure
   int num_buffers = 4;     ///< mmap buffers (>= 2)

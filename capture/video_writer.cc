@@ -31,10 +31,14 @@ bool IsGray(const std::string& pixel_format) {
 
 const char* VideoCodecName(VideoCodec codec) {
   switch (codec) {
-    case VideoCodec::kFfv1: return "ffv1";
-    case VideoCodec::kMjpeg: return "mjpeg";
-    case VideoCodec::kRaw: return "raw";
-    case VideoCodec::kFfvhuff: return "ffvhuff";
+    case VideoCodec::kFfv1:
+      return "ffv1";
+    case VideoCodec::kMjpeg:
+      return "mjpeg";
+    case VideoCodec::kRaw:
+      return "raw";
+    case VideoCodec::kFfvhuff:
+      return "ffvhuff";
   }
   return "?";
 }
@@ -189,7 +193,8 @@ std::unique_ptr<VideoWriter> VideoWriter::Open(const std::string& path, int widt
   }
   if (d.format->oformat->flags & AVFMT_GLOBALHEADER) d.codec->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
   ret = avcodec_open2(d.codec, encoder, nullptr);
-  if (ret < 0) return fail(std::string("cannot open encoder ") + VideoCodecName(options.codec), ret);
+  if (ret < 0)
+    return fail(std::string("cannot open encoder ") + VideoCodecName(options.codec), ret);
   ret = avcodec_parameters_from_context(d.stream->codecpar, d.codec);
   if (ret < 0) return fail("codec parameters", ret);
   d.stream->time_base = d.codec->time_base;
@@ -264,7 +269,8 @@ bool VideoWriter::Write(const cv::Mat& image, int64_t timestamp_ns, std::string*
     // Interleaved B, G, R -> the encoder's planes G (0), B (1), R (2), in one pass.
     cv::Mat planes[3];
     for (int p = 0; p < 3; ++p)
-      planes[p] = cv::Mat(d.height, d.width, CV_8UC1, f->data[p], static_cast<size_t>(f->linesize[p]));
+      planes[p] =
+          cv::Mat(d.height, d.width, CV_8UC1, f->data[p], static_cast<size_t>(f->linesize[p]));
     const int from_to[] = {0, 1, 1, 0, 2, 2};
     cv::mixChannels(&image, 1, planes, 3, from_to, 3);
   } else {
@@ -333,19 +339,31 @@ bool TruncateVideo(const std::string& path, int64_t frames, std::string* error) 
   bool ok = false;
   std::string what;
   do {
-    if (in->nb_streams != 1) { what = "expected one video stream"; break; }
+    if (in->nb_streams != 1) {
+      what = "expected one video stream";
+      break;
+    }
     ret = avformat_alloc_output_context2(&out, nullptr, "matroska", tmp.c_str());
-    if (ret < 0) { what = "muxer"; break; }
+    if (ret < 0) {
+      what = "muxer";
+      break;
+    }
     AVStream* os = avformat_new_stream(out, nullptr);
     avcodec_parameters_copy(os->codecpar, in->streams[0]->codecpar);
     os->time_base = in->streams[0]->time_base;
     ret = avio_open(&out->pb, tmp.c_str(), AVIO_FLAG_WRITE);
-    if (ret < 0) { what = "create " + tmp; break; }
+    if (ret < 0) {
+      what = "create " + tmp;
+      break;
+    }
     AVDictionary* muxer_options = nullptr;
     av_dict_set(&muxer_options, "allow_raw_vfw", "1", 0);
     ret = avformat_write_header(out, &muxer_options);
     av_dict_free(&muxer_options);
-    if (ret < 0) { what = "header"; break; }
+    if (ret < 0) {
+      what = "header";
+      break;
+    }
     AVPacket* packet = av_packet_alloc();
     int64_t n = 0;
     while (n < frames && (ret = av_read_frame(in, packet)) >= 0) {
@@ -358,9 +376,15 @@ bool TruncateVideo(const std::string& path, int64_t frames, std::string* error) 
       ++n;
     }
     av_packet_free(&packet);
-    if (n < frames) { what = "only " + std::to_string(n) + " frames readable"; break; }
+    if (n < frames) {
+      what = "only " + std::to_string(n) + " frames readable";
+      break;
+    }
     ret = av_write_trailer(out);
-    if (ret < 0) { what = "trailer"; break; }
+    if (ret < 0) {
+      what = "trailer";
+      break;
+    }
     ok = true;
   } while (false);
   if (out) {

@@ -16,9 +16,11 @@ namespace mvcap {
 namespace fs = std::filesystem;
 
 void CalibrationMonitorOptions::Check() const {
-  if (grid_cols < 1 || grid_rows < 1) throw std::invalid_argument("CalibrationMonitorOptions: empty grid");
+  if (grid_cols < 1 || grid_rows < 1)
+    throw std::invalid_argument("CalibrationMonitorOptions: empty grid");
   if (cycle_ms < 1) throw std::invalid_argument("CalibrationMonitorOptions: cycle_ms < 1");
-  if (frameset_tolerance < 0) throw std::invalid_argument("CalibrationMonitorOptions: frameset_tolerance < 0");
+  if (frameset_tolerance < 0)
+    throw std::invalid_argument("CalibrationMonitorOptions: frameset_tolerance < 0");
 }
 
 double BoardTiltDeg(const Board& board, const std::vector<int>& ids,
@@ -41,7 +43,8 @@ double BoardTiltDeg(const Board& board, const std::vector<int>& ids,
   const double v = (H.at<double>(1, 0) * x + H.at<double>(1, 1) * y + H.at<double>(1, 2)) / w;
   Eigen::Matrix2d J;
   for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 2; ++c) J(r, c) = (H.at<double>(r, c) - (r == 0 ? u : v) * H.at<double>(2, c)) / w;
+    for (int c = 0; c < 2; ++c)
+      J(r, c) = (H.at<double>(r, c) - (r == 0 ? u : v) * H.at<double>(2, c)) / w;
   const Eigen::Vector2d s = Eigen::JacobiSVD<Eigen::Matrix2d>(J).singularValues();
   if (!(s(0) > 0)) return -1;
   return std::acos(std::clamp(s(1) / s(0), 0.0, 1.0)) * 180.0 / M_PI;
@@ -51,8 +54,13 @@ CalibrationMonitor::CalibrationMonitor(LiveSession* live, const Board& board,
                                        const std::string& board_path, const std::string& take_dir,
                                        const std::string& out_dir, StageRunner run_stage,
                                        const CalibrationMonitorOptions& options)
-    : live_(live), board_(board), board_path_(board_path), take_dir_(take_dir), out_dir_(out_dir),
-      run_stage_(std::move(run_stage)), options_(options) {
+    : live_(live),
+      board_(board),
+      board_path_(board_path),
+      take_dir_(take_dir),
+      out_dir_(out_dir),
+      run_stage_(std::move(run_stage)),
+      options_(options) {
   options_.Check();
   const int n = live_->num_cameras();
   cameras_.resize(n);
@@ -98,8 +106,10 @@ void CalibrationMonitor::DetectRound() {
     cov.accepted += 1;
     accepted_id[c] = frame.frame_id;
     for (const Eigen::Vector2d& p : det.corners_px) {
-      const int col = std::clamp(static_cast<int>(p.x() / frame.image.cols * options_.grid_cols), 0, options_.grid_cols - 1);
-      const int row = std::clamp(static_cast<int>(p.y() / frame.image.rows * options_.grid_rows), 0, options_.grid_rows - 1);
+      const int col = std::clamp(static_cast<int>(p.x() / frame.image.cols * options_.grid_cols), 0,
+                                 options_.grid_cols - 1);
+      const int row = std::clamp(static_cast<int>(p.y() / frame.image.rows * options_.grid_rows), 0,
+                                 options_.grid_rows - 1);
       cov.cells[row * options_.grid_cols + col] += 1;
       double& t = cov.tilt_deg[row * options_.grid_cols + col];
       t = std::max(t, tilt);
@@ -122,30 +132,44 @@ nlohmann::json CalibrationMonitor::Status() const {
     nlohmann::json cells = nlohmann::json::array(), tilt = nlohmann::json::array();
     int covered = 0;
     for (int r = 0; r < options_.grid_rows; ++r) {
-      std::vector<int> row(cov.cells.begin() + r * options_.grid_cols, cov.cells.begin() + (r + 1) * options_.grid_cols);
-      std::vector<double> trow(cov.tilt_deg.begin() + r * options_.grid_cols, cov.tilt_deg.begin() + (r + 1) * options_.grid_cols);
+      std::vector<int> row(cov.cells.begin() + r * options_.grid_cols,
+                           cov.cells.begin() + (r + 1) * options_.grid_cols);
+      std::vector<double> trow(cov.tilt_deg.begin() + r * options_.grid_cols,
+                               cov.tilt_deg.begin() + (r + 1) * options_.grid_cols);
       for (int v : row) covered += v > 0;
       cells.push_back(row);
       tilt.push_back(trow);
     }
-    cams.push_back({{"name", live["cameras"][c]["name"]}, {"processed", cov.processed},
-                    {"accepted", cov.accepted}, {"cells", cells}, {"tilt_deg", tilt},
+    cams.push_back({{"name", live["cameras"][c]["name"]},
+                    {"processed", cov.processed},
+                    {"accepted", cov.accepted},
+                    {"cells", cells},
+                    {"tilt_deg", tilt},
                     {"covered", static_cast<double>(covered) / cov.cells.size()}});
   }
   nlohmann::json pairs = nlohmann::json::array();
   for (size_t a = 0; a < pairs_.size(); ++a)
     for (size_t b = a + 1; b < pairs_.size(); ++b)
-      pairs.push_back({{"a", live["cameras"][a]["name"]}, {"b", live["cameras"][b]["name"]}, {"co_observations", pairs_[a][b]}});
-  return {{"cameras", cams}, {"pairs", pairs},
+      pairs.push_back({{"a", live["cameras"][a]["name"]},
+                       {"b", live["cameras"][b]["name"]},
+                       {"co_observations", pairs_[a][b]}});
+  return {{"cameras", cams},
+          {"pairs", pairs},
           {"grid", {{"cols", options_.grid_cols}, {"rows", options_.grid_rows}}},
-          {"calibration", {{"state", calib_state_}, {"error", calib_error_}, {"report", calib_report_},
-                           {"take", take_dir_}, {"out", out_dir_}}}};
+          {"calibration",
+           {{"state", calib_state_},
+            {"error", calib_error_},
+            {"report", calib_report_},
+            {"take", take_dir_},
+            {"out", out_dir_}}}};
 }
 
 bool CalibrationMonitor::RunCalibration(std::string* error) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (calib_state_ == "running" || take_dir_.empty() || !run_stage_) {
-    if (error) *error = calib_state_ == "running" ? "calibration already running" : "no calibration take to run on";
+    if (error)
+      *error = calib_state_ == "running" ? "calibration already running"
+                                         : "no calibration take to run on";
     return false;
   }
   if (calib_thread_.joinable()) calib_thread_.join();
@@ -157,7 +181,8 @@ bool CalibrationMonitor::RunCalibration(std::string* error) {
     const fs::path out(out_dir_);
     const std::string report = (out / "report.json").string();
     const std::string line = "calibrate --take \"" + take_dir_ + "\" --board \"" + board_path_ +
-                             "\" --out \"" + (out / "rig.yaml").string() + "\" --report \"" + report + "\"";
+                             "\" --out \"" + (out / "rig.yaml").string() + "\" --report \"" +
+                             report + "\"";
     const std::string failure = run_stage_(line);
     nlohmann::json parsed;
     if (failure.empty()) {

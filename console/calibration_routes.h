@@ -1,9 +1,9 @@
 #pragma once
 /// The calibration view's HTTP routes over a CalibrationMonitor.
 
-#include "console/calibration_monitor.h"
-
 #include <httplib.h>
+
+#include "console/calibration_monitor.h"
 
 namespace mvcap {
 

@@ -1,12 +1,7 @@
 #include "console/console_server.h"
 
 // Eigen (review_session.h) before httplib.h: <resolv.h> defines a macro _res that breaks Eigen.
-#include "console/review_session.h"
-#include "console/marker_editor.h"
-
 #include <httplib.h>
-
-#include "calibration/board.h"
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
@@ -14,14 +9,16 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "calibration/board.h"
 #include "console/access_token.h"
 #include "console/calibration_monitor.h"
 #include "console/calibration_routes.h"
 #include "console/embedded_assets.h"
 #include "console/http_util.h"
 #include "console/live_routes.h"
-#include "console/marker_routes.h"
 #include "console/live_session.h"
+#include "console/marker_editor.h"
+#include "console/marker_routes.h"
 #include "console/request_guard.h"
 #include "console/review_routes.h"
 #include "console/review_session.h"
@@ -55,7 +52,8 @@ const char* MimeTypeOf(const fs::path& path) {
   if (ext == ".json") return "application/json";
   if (ext == ".png") return "image/png";
   if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
-  if (ext == ".csv" || ext == ".yaml" || ext == ".txt" || ext == ".bvh") return "text/plain; charset=utf-8";
+  if (ext == ".csv" || ext == ".yaml" || ext == ".txt" || ext == ".bvh")
+    return "text/plain; charset=utf-8";
   if (ext == ".glb") return "model/gltf-binary";
   return "application/octet-stream";
 }
@@ -68,33 +66,39 @@ void AddGuard(ConsoleServer::Impl* d) {
     res.set_header("X-Content-Type-Options", "nosniff");
     res.set_header("Referrer-Policy", "no-referrer");
     res.set_header("X-Frame-Options", "DENY");
-    res.set_header("Content-Security-Policy",
-                   "default-src 'self'; img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'; "
-                   "connect-src 'self'; frame-ancestors 'none'");
+    res.set_header(
+        "Content-Security-Policy",
+        "default-src 'self'; img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'; "
+        "connect-src 'self'; frame-ancestors 'none'");
     const int status = d->guard.Check(req.get_header_value("Host"), req.get_header_value("Origin"),
                                       req.get_header_value("Sec-Fetch-Site"), TokenOf(req));
     if (status == 0) return httplib::Server::HandlerResponse::Unhandled;
     res.status = status;
-    res.set_content(status == 401 ? "401 Unauthorized: open the URL that mvcap console printed (with its token)\n"
-                                  : "403 Forbidden: cross-origin request refused\n",
-                    "text/plain");
+    res.set_content(
+        status == 401
+            ? "401 Unauthorized: open the URL that mvcap console printed (with its token)\n"
+            : "403 Forbidden: cross-origin request refused\n",
+        "text/plain");
     return httplib::Server::HandlerResponse::Handled;
   });
 }
 
 void AddAssetRoutes(ConsoleServer::Impl* d) {
-  d->server.Get(R"(/|/index\.html|/assets/.*)", [d](const httplib::Request& req, httplib::Response& res) {
-    const std::string path = req.path == "/" ? "/index.html" : req.path;
-    const EmbeddedAsset* asset = FindEmbeddedAsset(path);
-    if (!asset) return SendError(res, 404, path + ": not found");
-    std::string body(reinterpret_cast<const char*>(asset->data), asset->size);
-    if (path == "/index.html") {
-      // The page's own script and style URLs carry the token like every other request.
-      for (size_t at = body.find("__TOKEN__"); at != std::string::npos; at = body.find("__TOKEN__", at))
-        body.replace(at, 9, d->options.token);
-    }
-    res.set_content(body, asset->mime_type);
-  });
+  d->server.Get(R"(/|/index\.html|/assets/.*)",
+                [d](const httplib::Request& req, httplib::Response& res) {
+                  const std::string path = req.path == "/" ? "/index.html" : req.path;
+                  const EmbeddedAsset* asset = FindEmbeddedAsset(path);
+                  if (!asset) return SendError(res, 404, path + ": not found");
+                  std::string body(reinterpret_cast<const char*>(asset->data), asset->size);
+                  if (path == "/index.html") {
+                    // The page's own script and style URLs carry the token like every other
+                    // request.
+                    for (size_t at = body.find("__TOKEN__"); at != std::string::npos;
+                         at = body.find("__TOKEN__", at))
+                      body.replace(at, 9, d->options.token);
+                  }
+                  res.set_content(body, asset->mime_type);
+                });
 }
 
 void AddFileRoutes(ConsoleServer::Impl* d) {
@@ -113,13 +117,16 @@ void AddFileRoutes(ConsoleServer::Impl* d) {
   });
   d->server.Get("/api/info", [d](const httplib::Request&, httplib::Response& res) {
     nlohmann::json folders = nlohmann::json::array();
-    for (int i = 0; i < d->folders.size(); ++i) folders.push_back({{"index", i}, {"path", d->folders.Folder(i)}});
+    for (int i = 0; i < d->folders.size(); ++i)
+      folders.push_back({{"index", i}, {"path", d->folders.Folder(i)}});
     SendJson(res, {{"version", 1},
                    {"cameras", d->live ? d->live->num_cameras() : 0},
                    {"folders", folders},
-                   {"views", {{"live", d->live != nullptr}, {"review", d->review != nullptr},
-                              {"calibration", d->calibration != nullptr},
-                              {"markers", d->markers != nullptr}}}});
+                   {"views",
+                    {{"live", d->live != nullptr},
+                     {"review", d->review != nullptr},
+                     {"calibration", d->calibration != nullptr},
+                     {"markers", d->markers != nullptr}}}});
   });
 }
 
@@ -170,7 +177,8 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
       MarkerEditorInputs inputs;
       inputs.scan = options.scan;
       inputs.template_skin = options.template_skin;
-      inputs.template_seq = ((fs::exists(p / "tracking") ? p / "tracking" : p) / "template_mesh").string();
+      inputs.template_seq =
+          ((fs::exists(p / "tracking") ? p / "tracking" : p) / "template_mesh").string();
       inputs.markers = options.markers;
       inputs.save_path = (fs::path(options.record_dir) / "markers.json").string();
       d->markers = MarkerEditor::Open(inputs, error);
@@ -199,10 +207,13 @@ std::unique_ptr<ConsoleServer> ConsoleServer::Create(const ConsoleOptions& optio
   if (d->review) AddReviewRoutes(d->server, d->review.get());
   if (d->calibration) AddCalibrationRoutes(d->server, d->calibration.get());
   if (d->markers) AddMarkerRoutes(d->server, d->markers.get());
-  d->port = options.port == 0 ? d->server.bind_to_any_port(options.listen)
-                              : (d->server.bind_to_port(options.listen, options.port) ? options.port : -1);
+  d->port = options.port == 0
+                ? d->server.bind_to_any_port(options.listen)
+                : (d->server.bind_to_port(options.listen, options.port) ? options.port : -1);
   if (d->port <= 0) {
-    if (error) *error = options.listen + ":" + std::to_string(options.port) + ": cannot listen (in use, or not an address of this machine)";
+    if (error)
+      *error = options.listen + ":" + std::to_string(options.port) +
+               ": cannot listen (in use, or not an address of this machine)";
     return nullptr;
   }
   d->guard.token = d->options.token;
@@ -219,7 +230,8 @@ int ConsoleServer::port() const { return impl_->port; }
 const std::string& ConsoleServer::token() const { return impl_->options.token; }
 
 std::string ConsoleServer::Url() const {
-  return "http://" + impl_->options.listen + ":" + std::to_string(impl_->port) + "/?token=" + token();
+  return "http://" + impl_->options.listen + ":" + std::to_string(impl_->port) +
+         "/?token=" + token();
 }
 
 }  // namespace mvcap

@@ -8,10 +8,10 @@
 namespace mvcap {
 
 struct EmbeddedAsset {
-  const char* path;        ///< URL path, "/index.html", "/assets/app.js", ...
-  const char* mime_type;   ///< Content-Type
+  const char* path;       ///< URL path, "/index.html", "/assets/app.js", ...
+  const char* mime_type;  ///< Content-Type
   const unsigned char* data;
-  size_t size;             ///< bytes
+  size_t size;  ///< bytes
 };
 
 /// The asset served at `path`, or nullptr.

@@ -19,7 +19,8 @@ void AddLiveRoutes(httplib::Server& server, LiveSession* session) {
     nlohmann::json body;
     if (!ParseBody(req, res, &body)) return;
     std::string error;
-    if (!session->StartRecording(body.value("name", std::string()), body.value("seconds", 0.0), &error))
+    if (!session->StartRecording(body.value("name", std::string()), body.value("seconds", 0.0),
+                                 &error))
       return SendError(res, 400, error);
     SendJson(res, {{"recording", body.value("name", std::string())}});
   });

@@ -19,18 +19,25 @@ namespace {
 bool ValidTakeName(const std::string& name) {
   if (name.empty() || name[0] == '.' || name.size() > 100) return false;
   for (char c : name)
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') return false;
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.')
+      return false;
   return true;
 }
 
 nlohmann::json TakeJson(const std::string& name, const std::string& dir, const CaptureSummary& s) {
   nlohmann::json cams = nlohmann::json::array();
   for (const CaptureCameraSummary& c : s.cameras)
-    cams.push_back({{"name", c.name}, {"written", c.written}, {"dropped", c.dropped},
-                    {"dropped_source", c.dropped_source}, {"dropped_queue", c.dropped_queue},
-                    {"dropped_writer", c.dropped_writer}, {"achieved_fps", c.achieved_fps}});
-  return {{"name", name}, {"dir", dir}, {"ok", s.ok}, {"termination", TerminationName(s.termination)},
-          {"error", s.error}, {"wall_s", s.wall_s}, {"cameras", cams}};
+    cams.push_back({{"name", c.name},
+                    {"written", c.written},
+                    {"dropped", c.dropped},
+                    {"dropped_source", c.dropped_source},
+                    {"dropped_queue", c.dropped_queue},
+                    {"dropped_writer", c.dropped_writer},
+                    {"achieved_fps", c.achieved_fps}});
+  return {{"name", name},     {"dir", dir},
+          {"ok", s.ok},       {"termination", TerminationName(s.termination)},
+          {"error", s.error}, {"wall_s", s.wall_s},
+          {"cameras", cams}};
 }
 
 }  // namespace
@@ -38,10 +45,13 @@ nlohmann::json TakeJson(const std::string& name, const std::string& dir, const C
 void LiveSessionOptions::Check() const {
   if (camera_specs.empty()) throw std::invalid_argument("LiveSessionOptions: no camera_specs");
   if (record_dir.empty()) throw std::invalid_argument("LiveSessionOptions: empty record_dir");
-  if (status_interval_ms < 10) throw std::invalid_argument("LiveSessionOptions: status_interval_ms < 10");
+  if (status_interval_ms < 10)
+    throw std::invalid_argument("LiveSessionOptions: status_interval_ms < 10");
   recorder.Check();
-  if (queue_budget_bytes < 0) throw std::invalid_argument("LiveSessionOptions: queue_budget_bytes < 0");
-  if (!(max_queue_seconds > 0)) throw std::invalid_argument("LiveSessionOptions: max_queue_seconds <= 0");
+  if (queue_budget_bytes < 0)
+    throw std::invalid_argument("LiveSessionOptions: queue_budget_bytes < 0");
+  if (!(max_queue_seconds > 0))
+    throw std::invalid_argument("LiveSessionOptions: max_queue_seconds <= 0");
 }
 
 int RecorderQueueCapacity(const std::vector<RecorderCamera>& cameras,
@@ -75,7 +85,8 @@ std::unique_ptr<LiveSession> LiveSession::Open(const LiveSessionOptions& options
     std::vector<std::unique_ptr<FrameSource>> opened;
     if (!OpenSources(spec, settings, &opened, error)) return nullptr;
     const bool loop = spec.rfind("take:", 0) == 0;
-    for (auto& s : opened) session->sources_.push_back(std::make_unique<LiveSource>(std::move(s), loop));
+    for (auto& s : opened)
+      session->sources_.push_back(std::make_unique<LiveSource>(std::move(s), loop));
   }
   session->start_ns_ = MonotonicNowNs();
   session->thread_ = std::thread([s = session.get()] { s->Loop(); });
@@ -122,7 +133,8 @@ void LiveSession::RunOnce() {
   capture.trigger_rate_hz = options_.trigger_rate_hz;
   capture.status_interval_ms = options_.status_interval_ms;
   capture.seconds = !name.empty() && seconds > 0 ? seconds : 365.0 * 24 * 3600;
-  if (options_.trigger != TriggerMode::kFree) capture.sync.mode = SynchronizerOptions::Mode::kTrigger;
+  if (options_.trigger != TriggerMode::kFree)
+    capture.sync.mode = SynchronizerOptions::Mode::kTrigger;
   std::unique_ptr<Recorder> recorder;
   const std::string dir = name.empty() ? "" : (fs::path(options_.record_dir) / name).string();
   if (!name.empty()) {
@@ -194,7 +206,8 @@ bool LiveSession::LatestJpeg(int camera, int width, int quality,
   if (camera < 0 || camera >= num_cameras()) return false;
   const cv::Mat image = DisplayImage(sources_[camera]->Latest(), width);
   if (image.empty()) return false;
-  return cv::imencode(".jpg", image, *jpeg, {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)});
+  return cv::imencode(".jpg", image, *jpeg,
+                      {cv::IMWRITE_JPEG_QUALITY, std::clamp(quality, 1, 100)});
 }
 
 nlohmann::json LiveSession::Status() const {
@@ -203,15 +216,29 @@ nlohmann::json LiveSession::Status() const {
   double min_offset_ms = 0.0, max_offset_ms = 0.0;
   for (size_t c = 0; c < sources_.size(); ++c) {
     const LiveSource& s = *sources_[c];
-    nlohmann::json j = {{"name", s.name()}, {"width", s.width()}, {"height", s.height()},
-                        {"pixel_format", s.pixel_format()}, {"nominal_fps", s.fps()},
-                        {"fps", 0.0}, {"delivered", 0}, {"written", 0}, {"dropped", 0},
-                        {"queue_depth", 0}, {"offset_ms", 0.0}, {"stopped", false}, {"error", ""}};
+    nlohmann::json j = {{"name", s.name()},
+                        {"width", s.width()},
+                        {"height", s.height()},
+                        {"pixel_format", s.pixel_format()},
+                        {"nominal_fps", s.fps()},
+                        {"fps", 0.0},
+                        {"delivered", 0},
+                        {"written", 0},
+                        {"dropped", 0},
+                        {"queue_depth", 0},
+                        {"offset_ms", 0.0},
+                        {"stopped", false},
+                        {"error", ""}};
     if (c < status_.size()) {
       const CaptureCameraStatus& st = status_[c];
-      j.update({{"fps", st.fps}, {"delivered", st.delivered}, {"written", st.written},
-                {"dropped", st.dropped}, {"queue_depth", st.queue_depth},
-                {"offset_ms", st.offset_ns / 1e6}, {"stopped", st.stopped}, {"error", st.error}});
+      j.update({{"fps", st.fps},
+                {"delivered", st.delivered},
+                {"written", st.written},
+                {"dropped", st.dropped},
+                {"queue_depth", st.queue_depth},
+                {"offset_ms", st.offset_ns / 1e6},
+                {"stopped", st.stopped},
+                {"error", st.error}});
       if (!st.stopped) {
         min_offset_ms = std::min(min_offset_ms, st.offset_ns / 1e6);
         max_offset_ms = std::max(max_offset_ms, st.offset_ns / 1e6);
@@ -226,9 +253,12 @@ nlohmann::json LiveSession::Status() const {
                       {"dir", (fs::path(options_.record_dir) / recording_name_).string()},
                       {"seconds", recording_seconds_},
                       {"elapsed_s", (MonotonicNowNs() - recording_start_ns_) * 1e-9}});
-  return {{"cameras", cams}, {"trigger", TriggerModeName(options_.trigger)},
-          {"skew_ms", max_offset_ms - min_offset_ms}, {"recording", recording},
-          {"last_take", last_take_}, {"cpu_s", ProcessCpuSeconds()},
+  return {{"cameras", cams},
+          {"trigger", TriggerModeName(options_.trigger)},
+          {"skew_ms", max_offset_ms - min_offset_ms},
+          {"recording", recording},
+          {"last_take", last_take_},
+          {"cpu_s", ProcessCpuSeconds()},
           {"wall_s", now_s}};
 }
 

@@ -69,12 +69,12 @@ class LiveSession {
   void StopRecording();
 
   /// {"cameras": [{name, width, height, pixel_format, nominal_fps, fps, delivered, written,
-  /// dropped, queue_depth, offset_ms, stopped, error}], "skew_ms", "trigger", "recording": {active, name,
-  /// dir, seconds, elapsed_s}, "last_take": {name, dir, ok, termination, error, cameras: [{name,
-  /// written, dropped, achieved_fps}]}, "cpu_s", "wall_s"} (cpu_s: this process since start).
-  /// offset_ms: the camera's timestamp minus its last frameset's mean timestamp (the replayed
-  /// timestamps for a take:), ms; skew_ms: the spread of those offsets over the cameras still
-  /// delivering (the last frameset's skew), ms.
+  /// dropped, queue_depth, offset_ms, stopped, error}], "skew_ms", "trigger", "recording": {active,
+  /// name, dir, seconds, elapsed_s}, "last_take": {name, dir, ok, termination, error, cameras:
+  /// [{name, written, dropped, achieved_fps}]}, "cpu_s", "wall_s"} (cpu_s: this process since
+  /// start). offset_ms: the camera's timestamp minus its last frameset's mean timestamp (the
+  /// replayed timestamps for a take:), ms; skew_ms: the spread of those offsets over the cameras
+  /// still delivering (the last frameset's skew), ms.
   nlohmann::json Status() const;
 
  private:

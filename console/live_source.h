@@ -29,11 +29,11 @@ class LiveSource : public ForwardingSource {
   bool loop_;
   mutable std::mutex latest_mutex_;
   Frame latest_;
-  SourceStats before_loops_;   ///< counters of the finished loops
-  int64_t id_offset_ = 0;      ///< added to frame ids in the current loop
-  int64_t time_offset_ns_ = 0; ///< added to timestamps in the current loop
+  SourceStats before_loops_;    ///< counters of the finished loops
+  int64_t id_offset_ = 0;       ///< added to frame ids in the current loop
+  int64_t time_offset_ns_ = 0;  ///< added to timestamps in the current loop
   int64_t loop_first_ts_ns_ = -1, loop_last_ts_ns_ = 0, loop_last_id_ = -1;
-  int64_t last_host_ns_ = 0;   ///< host time of the last delivered frame
+  int64_t last_host_ns_ = 0;  ///< host time of the last delivered frame
 
   bool Restart(std::string* error);
 };

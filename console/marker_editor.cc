@@ -1,5 +1,4 @@
 #include "console/marker_editor.h"
-#include "core/clock.h"
 
 #include <chrono>
 #include <filesystem>
@@ -8,6 +7,7 @@
 #include <regex>
 #include <stdexcept>
 
+#include "core/clock.h"
 #include "deform/alignment.h"
 #include "deform/mesh_io.h"
 #include "deform/skinned_mesh.h"
@@ -17,17 +17,16 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double MsSince(std::chrono::steady_clock::time_point t) {
-  return 1e3 * Seconds(t);
-}
+double MsSince(std::chrono::steady_clock::time_point t) { return 1e3 * Seconds(t); }
 
-bool LoadSequence(const std::string& dir, std::vector<int>* frames, std::vector<Eigen::MatrixX3d>* V,
-                  Eigen::MatrixX3i* F, std::string* error) {
+bool LoadSequence(const std::string& dir, std::vector<int>* frames,
+                  std::vector<Eigen::MatrixX3d>* V, Eigen::MatrixX3i* F, std::string* error) {
   std::map<int, std::string> files;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    if (std::regex_match(name, std::regex(R"(\d{6}\.ply)"))) files[std::stoi(name.substr(0, 6))] = e.path().string();
+    if (std::regex_match(name, std::regex(R"(\d{6}\.ply)")))
+      files[std::stoi(name.substr(0, 6))] = e.path().string();
   }
   if (files.empty()) {
     if (error) *error = dir + ": no NNNNNN.ply template frames";
@@ -45,7 +44,8 @@ bool LoadSequence(const std::string& dir, std::vector<int>* frames, std::vector<
 
 }  // namespace
 
-std::unique_ptr<MarkerEditor> MarkerEditor::Open(const MarkerEditorInputs& inputs, std::string* error) {
+std::unique_ptr<MarkerEditor> MarkerEditor::Open(const MarkerEditorInputs& inputs,
+                                                 std::string* error) {
   std::unique_ptr<MarkerEditor> e(new MarkerEditor());
   e->inputs_ = inputs;
   TriMesh scan;
@@ -58,10 +58,12 @@ std::unique_ptr<MarkerEditor> MarkerEditor::Open(const MarkerEditorInputs& input
     if (error) *error = inputs.template_skin + ": not valid JSON";
     return nullptr;
   }
-  const std::string ply = (fs::path(inputs.template_skin).parent_path() / j.value("mesh", "")).string();
+  const std::string ply =
+      (fs::path(inputs.template_skin).parent_path() / j.value("mesh", "")).string();
   SkinnedMesh skinned;
   if (!ReadSkinnedMesh(ply, inputs.template_skin, &skinned, error)) return nullptr;
-  if (!LoadSequence(inputs.template_seq, &e->source_frames_, &e->template_frames_, &e->template_F_, error))
+  if (!LoadSequence(inputs.template_seq, &e->source_frames_, &e->template_frames_, &e->template_F_,
+                    error))
     return nullptr;
   if (e->template_frames_[0].rows() != skinned.mesh.V.rows()) {
     if (error) *error = inputs.template_seq + ": another vertex count than " + inputs.template_skin;
@@ -70,7 +72,8 @@ std::unique_ptr<MarkerEditor> MarkerEditor::Open(const MarkerEditorInputs& input
   // The template into the scan's frame, as mvcap animate does.
   Similarity3d template_from_scan;
   PcaAlignmentSummary summary;
-  if (!PcaAlign(e->scan_V_, skinned.mesh.V, {}, &template_from_scan, &summary, error)) return nullptr;
+  if (!PcaAlign(e->scan_V_, skinned.mesh.V, {}, &template_from_scan, &summary, error))
+    return nullptr;
   const Similarity3d scan_from_template = template_from_scan.Inverse();
   e->template_rest_ = scan_from_template.Apply(skinned.mesh.V);
   for (auto& f : e->template_frames_) f = scan_from_template.Apply(f);
@@ -79,7 +82,8 @@ std::unique_ptr<MarkerEditor> MarkerEditor::Open(const MarkerEditorInputs& input
     if (!ReadMarkers(inputs.markers, &markers, error)) return nullptr;
   } else {
     const Eigen::MatrixX3d joints = scan_from_template.Apply(skinned.skeleton.RestPositions());
-    const std::vector<int> tv = DefaultTemplateMarkers(e->template_rest_, skinned.labels, joints, skinned.skeleton.parents);
+    const std::vector<int> tv =
+        DefaultTemplateMarkers(e->template_rest_, skinned.labels, joints, skinned.skeleton.parents);
     Eigen::MatrixX3d P(tv.size(), 3);
     for (size_t k = 0; k < tv.size(); ++k) P.row(k) = e->template_rest_.row(tv[k]);
     const std::vector<int> sv = ProposeScanPartners(P, e->scan_V_);
@@ -91,7 +95,8 @@ std::unique_ptr<MarkerEditor> MarkerEditor::Open(const MarkerEditorInputs& input
 
 bool MarkerEditor::Rebuild(const std::vector<MarkerPair>& markers, std::string* error) {
   const auto start = std::chrono::steady_clock::now();
-  if (!ValidateMarkers(markers, static_cast<int>(template_rest_.rows()), static_cast<int>(scan_V_.rows()), error))
+  if (!ValidateMarkers(markers, static_cast<int>(template_rest_.rows()),
+                       static_cast<int>(scan_V_.rows()), error))
     return false;
   const int K = static_cast<int>(markers.size());
   std::vector<int> scan_markers;
@@ -117,7 +122,8 @@ bool MarkerEditor::Rebuild(const std::vector<MarkerPair>& markers, std::string* 
     GuidedDeformation::Options options;
     options.editable = true;
     try {
-      if (!deformation.Precompute(scan_V_, scan_F_, scan_markers, weights, reference, options, &ps, error))
+      if (!deformation.Precompute(scan_V_, scan_F_, scan_markers, weights, reference, options, &ps,
+                                  error))
         return false;
     } catch (const std::invalid_argument& e) {
       if (error) *error = e.what();
@@ -134,11 +140,15 @@ bool MarkerEditor::Rebuild(const std::vector<MarkerPair>& markers, std::string* 
   }
   last_edit_ = {{"mode", edited ? "low-rank" : "precompute"},
                 {"changed_vertices", edited ? es.changed_vertices : K},
-                {"edit_s", edited ? es.total_s : ps.total_s}, {"precompute_s", ps.total_s},
-                {"laplacian_s", ps.laplacian_s}, {"factor_s", ps.factor_s},
+                {"edit_s", edited ? es.total_s : ps.total_s},
+                {"precompute_s", ps.total_s},
+                {"laplacian_s", ps.laplacian_s},
+                {"factor_s", ps.factor_s},
                 {"harmonic_s", edited ? es.harmonic_s : ps.harmonic_s},
-                {"solve_ms", MsSince(solve_start)}, {"total_ms", MsSince(start)},
-                {"vertices", scan_V_.rows()}, {"markers", K}};
+                {"solve_ms", MsSince(solve_start)},
+                {"total_ms", MsSince(start)},
+                {"vertices", scan_V_.rows()},
+                {"markers", K}};
   return true;
 }
 
@@ -179,9 +189,13 @@ nlohmann::json MarkerEditor::State() const {
   std::lock_guard<std::mutex> lock(mutex_);
   nlohmann::json markers = nlohmann::json::array();
   for (const MarkerPair& m : markers_)
-    markers.push_back({{"template", m.template_vertex}, {"scan", m.scan_vertex}, {"weight", m.weight}});
-  return {{"markers", markers}, {"frames", source_frames_}, {"frame", frame_},
-          {"last_edit", last_edit_}, {"saved", saved_}};
+    markers.push_back(
+        {{"template", m.template_vertex}, {"scan", m.scan_vertex}, {"weight", m.weight}});
+  return {{"markers", markers},
+          {"frames", source_frames_},
+          {"frame", frame_},
+          {"last_edit", last_edit_},
+          {"saved", saved_}};
 }
 
 bool MarkerEditor::Add(int template_vertex, int scan_vertex, std::string* error) {
@@ -254,10 +268,22 @@ bool MarkerEditor::Save(std::string* path, std::string* error) {
 void MarkerEditor::Mesh(int which, Eigen::MatrixX3d* V, Eigen::MatrixX3i* F) const {
   std::lock_guard<std::mutex> lock(mutex_);
   switch (which) {
-    case 0: *V = template_rest_; *F = template_F_; break;
-    case 1: *V = scan_V_; *F = scan_F_; break;
-    case 2: *V = deformed_; *F = scan_F_; break;
-    default: *V = template_frames_[frame_]; *F = template_F_; break;
+    case 0:
+      *V = template_rest_;
+      *F = template_F_;
+      break;
+    case 1:
+      *V = scan_V_;
+      *F = scan_F_;
+      break;
+    case 2:
+      *V = deformed_;
+      *F = scan_F_;
+      break;
+    default:
+      *V = template_frames_[frame_];
+      *F = template_F_;
+      break;
   }
 }
 

@@ -1,7 +1,7 @@
 #include "console/marker_routes.h"
 
-#include "console/mesh_wire.h"
 #include "console/http_util.h"
+#include "console/mesh_wire.h"
 
 namespace mvcap {
 
@@ -25,7 +25,8 @@ void AddMarkerRoutes(httplib::Server& server, MarkerEditor* editor) {
     if (op == "add") {
       ok = editor->Add(body.value("template", -1), body.value("scan", -1), &error);
     } else if (op == "move") {
-      ok = editor->Move(body.value("marker", -1), body.value("template", -1), body.value("scan", -1), &error);
+      ok = editor->Move(body.value("marker", -1), body.value("template", -1),
+                        body.value("scan", -1), &error);
     } else if (op == "delete") {
       ok = editor->Delete(body.value("marker", -1), &error);
     } else {

@@ -1,9 +1,9 @@
 #pragma once
 /// The marker placement view's HTTP routes over a MarkerEditor.
 
-#include "console/marker_editor.h"
-
 #include <httplib.h>
+
+#include "console/marker_editor.h"
 
 namespace mvcap {
 

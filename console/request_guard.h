@@ -9,7 +9,7 @@
 namespace mvcap {
 
 struct RequestGuard {
-  std::string token;               ///< the access token (console/access_token.h)
+  std::string token;  ///< the access token (console/access_token.h)
   /// Host header values accepted ("127.0.0.1:8470", "localhost:8470", ...); empty: any.
   std::vector<std::string> hosts;
 

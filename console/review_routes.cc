@@ -1,7 +1,7 @@
 #include "console/review_routes.h"
 
-#include "console/mesh_wire.h"
 #include "console/http_util.h"
+#include "console/mesh_wire.h"
 
 namespace mvcap {
 
@@ -11,7 +11,8 @@ void AddReviewRoutes(httplib::Server& server, ReviewSession* review) {
   });
   server.Get("/api/review/frame", [review](const httplib::Request& req, httplib::Response& res) {
     std::vector<unsigned char> jpeg;
-    if (!review->FrameJpeg(IntParam(req, "cam", -1), IntParam(req, "i", -1), IntParam(req, "w", 320), &jpeg))
+    if (!review->FrameJpeg(IntParam(req, "cam", -1), IntParam(req, "i", -1),
+                           IntParam(req, "w", 320), &jpeg))
       return SendError(res, 404, "no such camera or frame");
     res.set_content(reinterpret_cast<const char*>(jpeg.data()), jpeg.size(), "image/jpeg");
   });
@@ -19,7 +20,8 @@ void AddReviewRoutes(httplib::Server& server, ReviewSession* review) {
     Eigen::MatrixX3d V;
     Eigen::MatrixX3i F;
     const bool scan = req.get_param_value("kind") == "scan";
-    if (!review->Mesh(scan, IntParam(req, "i", -1), &V, &F)) return SendError(res, 404, "no such mesh");
+    if (!review->Mesh(scan, IntParam(req, "i", -1), &V, &F))
+      return SendError(res, 404, "no such mesh");
     res.set_content(MeshToWire(V, F), "application/octet-stream");
   });
 }

@@ -2,9 +2,9 @@
 /// The review view's HTTP routes over a ReviewSession.
 
 // Eigen before httplib.h: <resolv.h> (through httplib) defines a macro _res that breaks Eigen.
-#include "console/review_session.h"
-
 #include <httplib.h>
+
+#include "console/review_session.h"
 
 namespace mvcap {
 

@@ -49,14 +49,17 @@ bool ReadJointsCsv(const fs::path& path, const std::vector<int>& frames,
     std::stringstream fields(line);
     std::string frame, name, x, y, z;
     if (!std::getline(fields, frame, ',') || !std::getline(fields, name, ',') ||
-        !std::getline(fields, x, ',') || !std::getline(fields, y, ',') || !std::getline(fields, z, ',')) {
-      if (error) *error = path.string() + ": line " + std::to_string(row) + ": expected frame,joint,x,y,z";
+        !std::getline(fields, x, ',') || !std::getline(fields, y, ',') ||
+        !std::getline(fields, z, ',')) {
+      if (error)
+        *error = path.string() + ": line " + std::to_string(row) + ": expected frame,joint,x,y,z";
       return false;
     }
     const int j = FindStandardJoint(name);
     auto it = position.find(std::atoi(frame.c_str()));
     if (j < 0 || it == position.end()) continue;
-    (*joints)[it->second].row(j) = Eigen::RowVector3d(std::atof(x.c_str()), std::atof(y.c_str()), std::atof(z.c_str()));
+    (*joints)[it->second].row(j) =
+        Eigen::RowVector3d(std::atof(x.c_str()), std::atof(y.c_str()), std::atof(z.c_str()));
   }
   return true;
 }
@@ -67,12 +70,15 @@ fs::path MeshPath(const fs::path& track_dir, int frame) {
   return track_dir / "template_mesh" / name;
 }
 
-void DrawSkeleton(const Camera& camera, const Eigen::MatrixX3d& joints, double scale, cv::Mat* image) {
+void DrawSkeleton(const Camera& camera, const Eigen::MatrixX3d& joints, double scale,
+                  cv::Mat* image) {
   std::vector<std::optional<cv::Point>> px(joints.rows());
   for (int j = 0; j < joints.rows(); ++j) {
     if (!joints.row(j).allFinite()) continue;
     const auto p = camera.Project(joints.row(j).transpose());
-    if (p) px[j] = cv::Point(static_cast<int>(std::lround((*p)(0) * scale)), static_cast<int>(std::lround((*p)(1) * scale)));
+    if (p)
+      px[j] = cv::Point(static_cast<int>(std::lround((*p)(0) * scale)),
+                        static_cast<int>(std::lround((*p)(1) * scale)));
   }
   for (int j = 0; j < joints.rows(); ++j) {
     const int parent = StandardJointParent(j);
@@ -88,10 +94,12 @@ void DrawSkeleton(const Camera& camera, const Eigen::MatrixX3d& joints, double s
 ReviewSession::~ReviewSession() = default;
 
 std::unique_ptr<ReviewSession> ReviewSession::Open(const std::string& results_dir,
-                                                   const std::string& rig_path, std::string* error) {
+                                                   const std::string& rig_path,
+                                                   std::string* error) {
   std::unique_ptr<ReviewSession> s(new ReviewSession());
   const fs::path results(results_dir);
-  const fs::path track = fs::exists(results / "tracking" / "report.json") ? results / "tracking" : results;
+  const fs::path track =
+      fs::exists(results / "tracking" / "report.json") ? results / "tracking" : results;
   s->track_dir_ = track.string();
   nlohmann::json report;
   if (!ReadJsonFile(track / "report.json", &report, error)) return nullptr;
@@ -99,11 +107,13 @@ std::unique_ptr<ReviewSession> ReviewSession::Open(const std::string& results_di
     s->frames_ = report.at("frame_indices").get<std::vector<int>>();
     s->cameras_ = report.at("cameras").get<std::vector<std::string>>();
   } catch (const nlohmann::json::exception&) {
-    if (error) *error = (track / "report.json").string() + ": not a track report (frame_indices, cameras)";
+    if (error)
+      *error = (track / "report.json").string() + ": not a track report (frame_indices, cameras)";
     return nullptr;
   }
   if (!ReadJointsCsv(track / "joints.csv", s->frames_, &s->joints_, error)) return nullptr;
-  const fs::path rig = !rig_path.empty() ? fs::path(rig_path) : results / "calibration" / "rig.yaml";
+  const fs::path rig =
+      !rig_path.empty() ? fs::path(rig_path) : results / "calibration" / "rig.yaml";
   if (!rig_path.empty() || fs::exists(rig)) {
     if (!ReadRig(rig.string(), &s->rig_, error)) return nullptr;
     s->has_rig_ = true;
@@ -118,13 +128,15 @@ std::unique_ptr<ReviewSession> ReviewSession::Open(const std::string& results_di
   const fs::path glb = results / "animation" / "animation.glb";
   if (fs::exists(glb)) {
     Eigen::MatrixX3d rest;
-    if (!ReadGlbMorphFrames(glb.string(), &rest, &s->scan_F_, &s->scan_frames_, error)) return nullptr;
+    if (!ReadGlbMorphFrames(glb.string(), &rest, &s->scan_F_, &s->scan_frames_, error))
+      return nullptr;
   }
   nlohmann::json joints = nlohmann::json::array();
   for (const Eigen::MatrixX3d& J : s->joints_) {
     nlohmann::json frame = nlohmann::json::array();
     for (int j = 0; j < J.rows(); ++j)
-      frame.push_back(J.row(j).allFinite() ? nlohmann::json{J(j, 0), J(j, 1), J(j, 2)} : nlohmann::json());
+      frame.push_back(J.row(j).allFinite() ? nlohmann::json{J(j, 0), J(j, 1), J(j, 2)}
+                                           : nlohmann::json());
     joints.push_back(frame);
   }
   nlohmann::json reinit = nlohmann::json::array();
@@ -137,18 +149,19 @@ std::unique_ptr<ReviewSession> ReviewSession::Open(const std::string& results_di
     names.push_back(StandardJointName(j));
     parents.push_back(StandardJointParent(j));
   }
-  s->info_ = {{"cameras", s->cameras_},
-              {"frames", s->frames_},
-              {"fps", report.value("timeline", nlohmann::json::object()).value("fps", 25.0)},
-              {"iou", report.value("iou", nlohmann::json::object())},
-              {"state", states},
-              {"reinitialized", reinit},
-              {"joints", joints},
-              {"joint_names", names},
-              {"joint_parents", parents},
-              {"has_template_mesh", fs::exists(MeshPath(track, s->frames_.empty() ? 0 : s->frames_[0]))},
-              {"has_scan", !s->scan_frames_.empty()},
-              {"rig", s->has_rig_}};
+  s->info_ = {
+      {"cameras", s->cameras_},
+      {"frames", s->frames_},
+      {"fps", report.value("timeline", nlohmann::json::object()).value("fps", 25.0)},
+      {"iou", report.value("iou", nlohmann::json::object())},
+      {"state", states},
+      {"reinitialized", reinit},
+      {"joints", joints},
+      {"joint_names", names},
+      {"joint_parents", parents},
+      {"has_template_mesh", fs::exists(MeshPath(track, s->frames_.empty() ? 0 : s->frames_[0]))},
+      {"has_scan", !s->scan_frames_.empty()},
+      {"rig", s->has_rig_}};
   return s;
 }
 
@@ -168,7 +181,8 @@ bool ReviewSession::FrameJpeg(int camera, int index, int width, std::vector<unsi
   double scale = 1;
   if (width > 0 && width < image.cols) {
     scale = static_cast<double>(width) / image.cols;
-    cv::resize(image, image, cv::Size(width, std::max(1, static_cast<int>(image.rows * scale))), 0, 0, cv::INTER_AREA);
+    cv::resize(image, image, cv::Size(width, std::max(1, static_cast<int>(image.rows * scale))), 0,
+               0, cv::INTER_AREA);
   }
   if (has_rig_) {
     const int c = rig_.Find(cameras_[camera]);

@@ -103,8 +103,8 @@ namespace {
 constexpr size_t kMaxAccessorCount = 100000000;
 }  // namespace
 
-bool ReadGltfAccessor(const tinygltf::Model& model, int index, int want_type, std::vector<double>* out,
-                  int* count, std::string* why) {
+bool ReadGltfAccessor(const tinygltf::Model& model, int index, int want_type,
+                      std::vector<double>* out, int* count, std::string* why) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
     *why = "accessor index out of range";
     return false;
@@ -151,7 +151,8 @@ bool ReadGltfAccessor(const tinygltf::Model& model, int index, int want_type, st
   // glTF's 252), so the sum cannot overflow a size_t.
   const size_t size = buffer.data.size();
   if (stride <= 0 || stride > 4096 || view.byteOffset > size || acc.byteOffset > size ||
-      (acc.count > 0 && view.byteOffset + acc.byteOffset + (acc.count - 1) * static_cast<size_t>(stride) +
+      (acc.count > 0 && view.byteOffset + acc.byteOffset +
+                                (acc.count - 1) * static_cast<size_t>(stride) +
                                 static_cast<size_t>(ncomp * csize) >
                             size)) {
     *why = "accessor " + std::to_string(index) + " runs past its buffer";

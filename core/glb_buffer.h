@@ -1,8 +1,9 @@
 #pragma once
 /// Building and reading binary glTF (.glb) files: one buffer that views and accessors are
 /// appended to in order, the one-hot morph-weight animation of a mesh sequence, writing the file
-/// through a temporary name, and reading an accessor with every bound checked. Axis conversion (mvcap's z-up world to glTF's y-up) is the caller's, with
-/// deform/gltf_axes.h, before the numbers reach the buffer.
+/// through a temporary name, and reading an accessor with every bound checked. Axis conversion
+/// (mvcap's z-up world to glTF's y-up) is the caller's, with deform/gltf_axes.h, before the numbers
+/// reach the buffer.
 
 #include <tiny_gltf.h>
 

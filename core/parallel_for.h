@@ -50,9 +50,12 @@ void ParallelForPooled(int n, int threads, const Fn& fn) {
     for (int i = 0; i < n; ++i) fn(i);
     return;
   }
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
-    for (int i = r.start; i < r.end; ++i) fn(i);
-  }, n);
+  cv::parallel_for_(
+      cv::Range(0, n),
+      [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) fn(i);
+      },
+      n);
 }
 
 }  // namespace mvcap

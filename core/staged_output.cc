@@ -45,7 +45,8 @@ long StagingPid(const std::string& name) {
 bool IsMvcapOutput(const fs::path& dir) {
   std::error_code ec;
   if (fs::is_empty(dir, ec)) return true;
-  for (const char* name : {kOutputMarker, "report.json", "summary.json", "take.json", "MANIFEST.sha256"})
+  for (const char* name :
+       {kOutputMarker, "report.json", "summary.json", "take.json", "MANIFEST.sha256"})
     if (fs::exists(dir / name, ec)) return true;
   return false;
 }
@@ -123,8 +124,8 @@ bool SwapIntoPlace(const std::string& staged, const std::string& target, std::st
 bool CheckWritten(const std::string& path, std::string* error) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) {
-    for (auto it = fs::recursive_directory_iterator(path, ec); !ec && it != fs::recursive_directory_iterator();
-         it.increment(ec))
+    for (auto it = fs::recursive_directory_iterator(path, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
       if (it->is_regular_file() && !SyncFile(it->path().string(), error)) return false;
     if (ec) {
       *error = path + ": cannot list: " + ec.message();

@@ -27,8 +27,8 @@ struct PcaAlignmentOptions {
 
 struct PcaAlignmentSummary {
   double scale = 1.0;
-  double rms_before_m = 0.0;  ///< symmetric nearest-neighbour RMS of the centred clouds
-  double rms_after_m = 0.0;   ///< same after alignment (of the chosen candidate)
+  double rms_before_m = 0.0;       ///< symmetric nearest-neighbour RMS of the centred clouds
+  double rms_after_m = 0.0;        ///< same after alignment (of the chosen candidate)
   double rms_second_best_m = 0.0;  ///< the best rejected axis-sign candidate
   int candidate = -1;              ///< which of the 4 proper axis-sign combinations won
   std::string BriefReport() const;

@@ -27,9 +27,8 @@ void AddFrameFigures(const GuidedDeformation::FrameSummary& fs, AnimationReport*
   report->edge_distortion.push_back(fs.edge_distortion);
   report->flipped_per_frame.push_back(fs.flipped_triangles);
   report->volume_change_max = std::max(report->volume_change_max, std::abs(fs.volume_change));
-  report->volume_change_max_before_correction =
-      std::max(report->volume_change_max_before_correction,
-               std::abs(fs.volume_change_before_correction));
+  report->volume_change_max_before_correction = std::max(
+      report->volume_change_max_before_correction, std::abs(fs.volume_change_before_correction));
   report->flipped_triangles += fs.flipped_triangles;
   report->repaired_triangles += fs.repaired_triangles;
   report->rereferenced_frames += fs.rereferenced;
@@ -37,10 +36,11 @@ void AddFrameFigures(const GuidedDeformation::FrameSummary& fs, AnimationReport*
 
 }  // namespace
 
-bool AnimateSequence(const AnimateSequenceInput& input, GuidedDeformation* deformation,
-                     std::vector<Eigen::MatrixX3d>* outputs, AnimationReport* report,
-                     const std::function<void(size_t, const GuidedDeformation::FrameSummary&)>& on_frame,
-                     std::string* error) {
+bool AnimateSequence(
+    const AnimateSequenceInput& input, GuidedDeformation* deformation,
+    std::vector<Eigen::MatrixX3d>* outputs, AnimationReport* report,
+    const std::function<void(size_t, const GuidedDeformation::FrameSummary&)>& on_frame,
+    std::string* error) {
   if (!input.frames || !input.source_frames || !input.template_vertices || !deformation ||
       !outputs || !report)
     throw std::invalid_argument("AnimateSequence: null input");

@@ -34,9 +34,10 @@ struct AnimateSequenceInput {
 /// with one line naming the motion and the source frame when a marker's template point is not
 /// finite there (a TRC marker missing) or the solve fails; *outputs then holds the frames before.
 /// Throws std::invalid_argument on null inputs or mismatched sizes.
-bool AnimateSequence(const AnimateSequenceInput& input, GuidedDeformation* deformation,
-                     std::vector<Eigen::MatrixX3d>* outputs, AnimationReport* report,
-                     const std::function<void(size_t, const GuidedDeformation::FrameSummary&)>& on_frame,
-                     std::string* error);
+bool AnimateSequence(
+    const AnimateSequenceInput& input, GuidedDeformation* deformation,
+    std::vector<Eigen::MatrixX3d>* outputs, AnimationReport* report,
+    const std::function<void(size_t, const GuidedDeformation::FrameSummary&)>& on_frame,
+    std::string* error);
 
 }  // namespace mvcap

@@ -1,8 +1,6 @@
 #include "deform/animation_io.h"
-#include "core/atomic_file.h"
-#include "core/glb_buffer.h"
-#include "deform/gltf_axes.h"
 
+#include <tiny_gltf.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -12,7 +10,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
-#include <tiny_gltf.h>
+
+#include "core/atomic_file.h"
+#include "core/glb_buffer.h"
+#include "deform/gltf_axes.h"
 
 namespace mvcap {
 namespace {
@@ -186,7 +187,8 @@ bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen
     if (!ReadGltfAccessor(model, accessor, TINYGLTF_TYPE_VEC3, &xyz, &count, &why)) return false;
     P->resize(count, 3);
     for (int i = 0; i < count; ++i)
-      P->row(i) = WorldFromGltf(Eigen::Vector3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2])).transpose();
+      P->row(i) =
+          WorldFromGltf(Eigen::Vector3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2])).transpose();
     return true;
   };
   const auto position = prim.attributes.find("POSITION");

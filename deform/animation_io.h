@@ -42,8 +42,8 @@ struct AnimationReport {
   int frames = 0;
   double fps = 0.0;  ///< of the timeline (source frame k at k / fps)
   double precompute_s = 0.0;
-  double per_frame_ms = 0.0;         ///< median
-  double volume_change_max = 0.0;    ///< max over frames of |volume / rest - 1|
+  double per_frame_ms = 0.0;       ///< median
+  double volume_change_max = 0.0;  ///< max over frames of |volume / rest - 1|
   double volume_change_max_before_correction = 0.0;
   int flipped_triangles = 0;   ///< fold-overs in the output, total over frames
   int repaired_triangles = 0;  ///< fold-overs found before the repair, total over frames

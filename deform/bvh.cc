@@ -99,7 +99,8 @@ class BvhParser {
   bool ParseMotion(BvhMotion* m) {
     std::string t, v;
     double frames = 0;
-    if (!tok_.Next(&t) || t != "Frames:" || !tok_.Next(&v) || !ParseDouble(v, &frames) || frames < 0)
+    if (!tok_.Next(&t) || t != "Frames:" || !tok_.Next(&v) || !ParseDouble(v, &frames) ||
+        frames < 0)
       return Fail("expected 'Frames: N'");
     const std::string frames_token = v;
     if (!tok_.Next(&t) || t != "Frame" || !tok_.Next(&t) || t != "Time:" || !tok_.Next(&v) ||
@@ -169,10 +170,12 @@ class BvhParser {
   // Every value takes at least two bytes (a digit and a separator): a count the rest of the file
   // cannot hold is refused before the frames x channels matrix is allocated.
   bool CheckFramesFit(double frames, const std::string& frames_token) {
-    const double remaining_bytes = static_cast<double>(file_size_ - static_cast<int64_t>(in_.tellg()));
+    const double remaining_bytes =
+        static_cast<double>(file_size_ - static_cast<int64_t>(in_.tellg()));
     if (frames * num_channels_ * 2 > remaining_bytes + 1)
       return Fail("'Frames: " + frames_token + "' x " + std::to_string(num_channels_) +
-                  " channels cannot fit in the " + std::to_string(static_cast<int64_t>(remaining_bytes)) +
+                  " channels cannot fit in the " +
+                  std::to_string(static_cast<int64_t>(remaining_bytes)) +
                   " bytes left in the file (truncated file or wrong frame count)");
     return true;
   }
@@ -224,7 +227,8 @@ std::vector<Eigen::Isometry3d> BvhMotion::WorldFromJoint(int frame) const {
       if (kind < 3)
         t[kind] += v;
       else
-        R = R * Eigen::AngleAxisd(v * M_PI / 180.0, Eigen::Vector3d::Unit(kind - 3)).toRotationMatrix();
+        R = R *
+            Eigen::AngleAxisd(v * M_PI / 180.0, Eigen::Vector3d::Unit(kind - 3)).toRotationMatrix();
     }
     Eigen::Isometry3d local = Eigen::Isometry3d::Identity();
     local.linear() = R;
@@ -270,9 +274,8 @@ Eigen::MatrixX3d BvhJointPositions(const BvhMotion& motion, int frame,
 }
 
 void BoneTemplate(const BvhMotion& motion, const std::vector<int>& frames, int reference_frame,
-                  const BoneTemplateOptions& options, Eigen::MatrixX3d* V_rest,
-                  Eigen::MatrixX3i* F, std::vector<int>* labels,
-                  std::vector<Eigen::MatrixX3d>* frame_vertices) {
+                  const BoneTemplateOptions& options, Eigen::MatrixX3d* V_rest, Eigen::MatrixX3i* F,
+                  std::vector<int>* labels, std::vector<Eigen::MatrixX3d>* frame_vertices) {
   options.Check();
   const auto ref = motion.WorldFromJoint(reference_frame);
   // Bones in the parent joint's frame at the reference pose.

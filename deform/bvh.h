@@ -44,8 +44,8 @@ struct BoneTemplateOptions {
   /// z_w = y), with CMU's unit (inches * 1/0.45) to metres.
   double scale = 0.0254 / 0.45;
   Eigen::Matrix3d world_from_file = (Eigen::Matrix3d() << -1, 0, 0, 0, 0, 1, 0, 1, 0).finished();
-  int sides = 6;              ///< prism sides per bone
-  double radius_m = 0.02;     ///< bone solid radius (capped at 20% of the bone length)
+  int sides = 6;           ///< prism sides per bone
+  double radius_m = 0.02;  ///< bone solid radius (capped at 20% of the bone length)
   /// Throws std::invalid_argument if sides < 3, radius or scale not positive, or the matrix is
   /// not a rotation.
   void Check() const;
@@ -59,9 +59,8 @@ struct BoneTemplateOptions {
 /// (#V x 3) for each requested frame index. Throws std::invalid_argument on a frame out of
 /// range.
 void BoneTemplate(const BvhMotion& motion, const std::vector<int>& frames, int reference_frame,
-                  const BoneTemplateOptions& options, Eigen::MatrixX3d* V_rest,
-                  Eigen::MatrixX3i* F, std::vector<int>* labels,
-                  std::vector<Eigen::MatrixX3d>* frame_vertices);
+                  const BoneTemplateOptions& options, Eigen::MatrixX3d* V_rest, Eigen::MatrixX3i* F,
+                  std::vector<int>* labels, std::vector<Eigen::MatrixX3d>* frame_vertices);
 
 /// Joint positions (world m, #J x 3) of a frame under the same mapping as BoneTemplate.
 Eigen::MatrixX3d BvhJointPositions(const BvhMotion& motion, int frame,

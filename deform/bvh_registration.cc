@@ -47,8 +47,8 @@ struct Unit {
   const char* name;
   double metres;
 };
-constexpr Unit kBvhUnits[] = {{"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}, {"in", 0.0254},
-                              {"cmu", 0.0254 / 0.45}};
+constexpr Unit kBvhUnits[] = {
+    {"m", 1.0}, {"cm", 0.01}, {"mm", 0.001}, {"in", 0.0254}, {"cmu", 0.0254 / 0.45}};
 
 int J(SJ j) { return static_cast<int>(j); }
 
@@ -83,8 +83,8 @@ void SampleSurfaceWorld(const TriMesh& mesh, const Similarity3d& world_from_scan
   *normals = N;
 }
 
-double SegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& ab,
-                       double ab2) {
+double SegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                       const Eigen::Vector3d& ab, double ab2) {
   const double t = ab2 > 0 ? std::clamp((p - a).dot(ab) / ab2, 0.0, 1.0) : 0.0;
   return (p - a - t * ab).norm();
 }
@@ -99,7 +99,8 @@ bool FindSkeletonFrame(const BvhMotion& motion, const std::vector<int>& match,
                        std::string* error) {
   const int head = match[J(SJ::kHead)] >= 0 ? match[J(SJ::kHead)] : match[J(SJ::kNeck)];
   const int la = match[J(SJ::kLeftAnkle)] >= 0 ? match[J(SJ::kLeftAnkle)] : match[J(SJ::kLeftKnee)];
-  const int ra = match[J(SJ::kRightAnkle)] >= 0 ? match[J(SJ::kRightAnkle)] : match[J(SJ::kRightKnee)];
+  const int ra =
+      match[J(SJ::kRightAnkle)] >= 0 ? match[J(SJ::kRightAnkle)] : match[J(SJ::kRightKnee)];
   if (head < 0 || la < 0 || ra < 0) {
     *error = "cannot find a head and two feet among the BVH's joint names";
     return false;
@@ -122,7 +123,8 @@ bool FindSkeletonFrame(const BvhMotion& motion, const std::vector<int>& match,
   // Toes (or the ankle's first child) forward of the ankles.
   double toes_forward = 0.0;
   int feet = 0;
-  for (auto [ankle, toe] : {std::pair{SJ::kLeftAnkle, SJ::kLeftToe}, std::pair{SJ::kRightAnkle, SJ::kRightToe}}) {
+  for (auto [ankle, toe] :
+       {std::pair{SJ::kLeftAnkle, SJ::kLeftToe}, std::pair{SJ::kRightAnkle, SJ::kRightToe}}) {
     const int a = match[J(ankle)];
     int t = match[J(toe)];
     if (a < 0) continue;
@@ -137,8 +139,9 @@ bool FindSkeletonFrame(const BvhMotion& motion, const std::vector<int>& match,
     ++feet;
   }
   if (feet > 0 && toes_forward < 0) {
-    *error = "the BVH's toes point backward of the front its left/right joint names give "
-             "(mirrored names?)";
+    *error =
+        "the BVH's toes point backward of the front its left/right joint names give "
+        "(mirrored names?)";
     return false;
   }
   return true;
@@ -156,7 +159,11 @@ Eigen::Matrix3d WorldFromFile(const Eigen::Vector3d& up_in_file, std::string* ax
       Eigen::Quaterniond::FromTwoVectors(axis, Eigen::Vector3d::UnitY()).toRotationMatrix();
   yup_from_file = yup_from_file.array().round().matrix();
   if (axis.dot(Eigen::Vector3d::UnitY()) < -0.5)  // FromTwoVectors of opposite vectors
-    yup_from_file = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix().array().round().matrix();
+    yup_from_file = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())
+                        .toRotationMatrix()
+                        .array()
+                        .round()
+                        .matrix();
   return BoneTemplateOptions().world_from_file * yup_from_file;
 }
 
@@ -216,7 +223,8 @@ class RestPoseFit {
       fitted_.push_back({j, limb_root, front.normalized(), second.normalized(), -1});
     }
     for (int j = 0; j < n; ++j) fitted_index_.push_back(-1);
-    for (size_t k = 0; k < fitted_.size(); ++k) fitted_index_[fitted_[k].joint] = static_cast<int>(k);
+    for (size_t k = 0; k < fitted_.size(); ++k)
+      fitted_index_[fitted_[k].joint] = static_cast<int>(k);
     for (auto& f : fitted_)
       if (f.limb_root) f.mid = fitted_index_[MainChild(f.joint)];
   }
@@ -234,7 +242,8 @@ class RestPoseFit {
   Eigen::Matrix3d Rotation(const Eigen::VectorXd& x, int k) const {
     const auto& f = fitted_[k];
     return (Eigen::AngleAxisd(x[angle_param(k, 1)], f.second) *
-            Eigen::AngleAxisd(x[angle_param(k, 0)], f.first)).toRotationMatrix();
+            Eigen::AngleAxisd(x[angle_param(k, 0)], f.first))
+        .toRotationMatrix();
   }
 
   // New joint positions and the accumulated world rotation below each joint.
@@ -322,7 +331,8 @@ class RestPoseFit {
   /// The bone ending at joint j becomes v (world metres, in the original pose's axes of its
   /// parent: turned by the parent's fitted rotation), whatever its scale.
   void SetBoneVector(int j, const Eigen::Vector3d& v) {
-    bone_vector_.resize(P_.size(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    bone_vector_.resize(P_.size(),
+                        Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
     bone_vector_[j] = v;
   }
   bool HasBoneVector(int j) const { return !bone_vector_.empty() && bone_vector_[j].allFinite(); }
@@ -389,9 +399,9 @@ class RestPoseFit {
  private:
   struct Fitted {
     int joint;
-    bool limb_root;  // shoulder or hip (elbows and knees are not)
+    bool limb_root;                 // shoulder or hip (elbows and knees are not)
     Eigen::Vector3d first, second;  // rotation axes (world, original pose)
-    int mid = -1;    // for a limb root: the fitted elbow or knee below it, or -1
+    int mid = -1;                   // for a limb root: the fitted elbow or knee below it, or -1
   };
   void MarkChain(int root, int c) {
     for (int child : children_[root]) {
@@ -471,7 +481,8 @@ Eigen::VectorXd Minimize(const RestPoseFit& fit, Eigen::VectorXd x, bool fit_pos
           Eigen::VectorXd y = x;
           y[i] += sign * step[i];
           if (!fit_pose && i >= RestPoseFit::kScale0) {  // one overall scale
-            for (int c = 0; c < 5; ++c) y[RestPoseFit::kScale0 + c] = x[RestPoseFit::kScale0] + sign * step[i];
+            for (int c = 0; c < 5; ++c)
+              y[RestPoseFit::kScale0 + c] = x[RestPoseFit::kScale0] + sign * step[i];
             if (i > RestPoseFit::kScale0) continue;
           }
           const double c = fit.Cost(y);
@@ -500,7 +511,8 @@ std::vector<LimbJoints> FindLimbs(const RestPoseFit& fit, const std::vector<int>
                            {SJ::kRightHip, SJ::kRightKnee, SJ::kRightAnkle}};
   std::vector<LimbJoints> limbs;
   for (int c = 0; c < 4; ++c) {
-    const int root = match[J(joints[c][0])], mid = match[J(joints[c][1])], end = match[J(joints[c][2])];
+    const int root = match[J(joints[c][0])], mid = match[J(joints[c][1])],
+              end = match[J(joints[c][2])];
     if (root < 0 || mid < 0 || end < 0) continue;
     if (fit.chain(mid) != c + 1 || fit.chain(end) != c + 1) continue;
     const int tip = fit.DeepestMainDescendant(end);
@@ -527,12 +539,13 @@ struct PlacedLimb {
 // placement's height and depth. (Its height from the upper arm's axis extrapolated to the
 // apex put it 1.3-5.7 cm low and lost volume.) Without the landmark: the point of the thigh's
 // axis closest to the first placement, or the first placement. *from names the source.
-Eigen::Vector3d LimbRoot(const LimbJoints& limb, const AxisLine& upper, const Eigen::Vector3d& first,
-                         const TrunkLandmarks& trunk, const Eigen::Vector3d& left, double height_m,
-                         const char** from) {
+Eigen::Vector3d LimbRoot(const LimbJoints& limb, const AxisLine& upper,
+                         const Eigen::Vector3d& first, const TrunkLandmarks& trunk,
+                         const Eigen::Vector3d& left, double height_m, const char** from) {
   if (limb.chain >= 3) {
     *from = "thigh axis";
-    if (!trunk.has_crotch || std::abs(upper.direction.z()) < kMinCrossingCosine) return upper.Closest(first);
+    if (!trunk.has_crotch || std::abs(upper.direction.z()) < kMinCrossingCosine)
+      return upper.Closest(first);
     *from = "crotch";
     const double z = trunk.crotch.z() + kHipAboveCrotchOverHeight * height_m;
     return upper.point + (z - upper.point.z()) / upper.direction.z() * upper.direction;
@@ -587,7 +600,8 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
     const double ankle_z = floor_z + kAnkleHeightOverHeight * height_m;
     for (int k = profile.SliceAt(0.8 * s_end); k <= profile.SliceAt(1.1 * s_end); ++k)
       if (profile.count[k] >= po.min_samples &&
-          (k_end < 0 || std::abs(profile.centre[k].z() - ankle_z) < std::abs(profile.centre[k_end].z() - ankle_z)))
+          (k_end < 0 || std::abs(profile.centre[k].z() - ankle_z) <
+                            std::abs(profile.centre[k_end].z() - ankle_z)))
         k_end = k;
   } else {
     // Not among the finger tips (the last populated slices narrow to the ends of the fingers).
@@ -603,8 +617,9 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
   const int first = profile.SliceAt(0.15 * s_end);
   // A person's upper and lower limb bones are within a ratio of 0.8-1.4 of each other: the
   // middle joint lies in the middle third between the limb's root and its end.
-  if (!FitBentAxis(profile, first, k_end, profile.SliceAt(0.35 * s_end), profile.SliceAt(0.65 * s_end),
-                   po.min_samples, &upper, &lower, &split, &placed->bend_deg))
+  if (!FitBentAxis(profile, first, k_end, profile.SliceAt(0.35 * s_end),
+                   profile.SliceAt(0.65 * s_end), po.min_samples, &upper, &lower, &split,
+                   &placed->bend_deg))
     return false;
   if (placed->bend_deg >= kMinBendDeg) {
     placed->mid = NearestPointOfLines(upper, lower);
@@ -612,7 +627,8 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
     // A straight limb: the upper bone's taper ends above the joint (where the condyles of the
     // femur or the humerus begin, as wide as the section there); the joint centre lies one
     // section radius past that end.
-    const int k_narrow = TaperEndSlice(profile, 0.3 * s_end, 0.65 * s_end, po.min_samples, kTaperTolerance);
+    const int k_narrow =
+        TaperEndSlice(profile, 0.3 * s_end, 0.65 * s_end, po.min_samples, kTaperTolerance);
     if (k_narrow < 0) return false;
     split = profile.SliceAt(profile.ArcLength(k_narrow) + profile.radius_m[k_narrow]);
     double cost = 0.0;
@@ -737,7 +753,8 @@ Eigen::VectorXd PlaceJointsFromSections(RestPoseFit* fit, const Eigen::VectorXd&
     std::vector<Eigen::Vector3d> start = Q;
     start[limb.root] = mirrored[limb.root];
     const char* root_from = "";
-    if (!PlaceLimb(limb, start, samples, floor_z, height_m, trunk, left, &placed, &root_from)) continue;
+    if (!PlaceLimb(limb, start, samples, floor_z, height_m, trunk, left, &placed, &root_from))
+      continue;
     s->placed_roots_from.push_back(root_from);
     found.push_back(limb);
     places.push_back(placed);
@@ -786,8 +803,10 @@ double LegScale(const RestPoseFit& fit, const Eigen::VectorXd& x,
   int legs = 0;
   for (const LimbJoints& limb : limbs) {
     if (limb.chain < 3) continue;
-    const double upper = (P[limb.mid] - P[limb.root]).norm(), lower = (P[limb.end] - P[limb.mid]).norm();
-    sum += (fit.BoneScale(x, limb.mid) * upper + fit.BoneScale(x, limb.end) * lower) / (upper + lower);
+    const double upper = (P[limb.mid] - P[limb.root]).norm(),
+                 lower = (P[limb.end] - P[limb.mid]).norm();
+    sum +=
+        (fit.BoneScale(x, limb.mid) * upper + fit.BoneScale(x, limb.end) * lower) / (upper + lower);
     ++legs;
   }
   if (legs > 0) return sum / legs;
@@ -845,7 +864,8 @@ void SetRestChannels(const BvhMotion& motion, int j, const std::vector<Eigen::Ma
 
 // Sets the rotation channels of every joint below a wrist to those of the last frame (the
 // appended rest pose) in every frame; returns how many joints that holds.
-int HoldBelowWrists(const std::vector<int>& match, const std::vector<char>& keep, BvhMotion* motion) {
+int HoldBelowWrists(const std::vector<int>& match, const std::vector<char>& keep,
+                    BvhMotion* motion) {
   const int rest = motion->num_frames() - 1;
   int held = 0;
   for (size_t j = 0; j < motion->joints.size(); ++j) {
@@ -870,7 +890,8 @@ int HoldBelowWrists(const std::vector<int>& match, const std::vector<char>& keep
 void BvhRegistrationOptions::Check() const {
   bool known = bvh_units.empty();
   for (const Unit& u : kBvhUnits) known = known || bvh_units == u.name;
-  if (!known) throw std::invalid_argument("BvhRegistrationOptions: unknown unit '" + bvh_units + "'");
+  if (!known)
+    throw std::invalid_argument("BvhRegistrationOptions: unknown unit '" + bvh_units + "'");
   if (samples < 100) throw std::invalid_argument("BvhRegistrationOptions: samples < 100");
   if (section_samples < 1000)
     throw std::invalid_argument("BvhRegistrationOptions: section_samples < 1000");
@@ -898,11 +919,13 @@ std::string BvhRegistrationSummary::BriefReport() const {
     out += "; bones from the scan's sections (upper/lower m, joint shifts m):";
     for (size_t k = 0; 2 * k + 1 < placed_bone_lengths_m.size(); ++k) {
       std::snprintf(buf, sizeof(buf), " %.3f/%.3f (%+.3f/%+.3f)", placed_bone_lengths_m[2 * k],
-                    placed_bone_lengths_m[2 * k + 1], placed_shifts_m[2 * k], placed_shifts_m[2 * k + 1]);
+                    placed_bone_lengths_m[2 * k + 1], placed_shifts_m[2 * k],
+                    placed_shifts_m[2 * k + 1]);
       out += buf;
     }
-    std::snprintf(buf, sizeof(buf), ", residual %.4f m; hands turned onto the scan's %d (deg:",
-                  placement_residual_m, hands_from_sections);
+    std::snprintf(buf, sizeof(buf),
+                  ", residual %.4f m; hands turned onto the scan's %d (deg:", placement_residual_m,
+                  hands_from_sections);
     out += buf;
     for (double t : hand_turns_deg) {
       std::snprintf(buf, sizeof(buf), " %.1f", t);
@@ -955,7 +978,8 @@ bool PlaceSkeleton(const BvhMotion& motion, const std::vector<int>& match,
   SkeletonFrame file_frame;
   if (!FindSkeletonFrame(motion, match, P_file, &file_frame, error)) return false;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const auto& p : P_file) lo = std::min(lo, p.dot(file_frame.up)), hi = std::max(hi, p.dot(file_frame.up));
+  for (const auto& p : P_file)
+    lo = std::min(lo, p.dot(file_frame.up)), hi = std::max(hi, p.dot(file_frame.up));
   k->extent_file = hi - lo;
   ChooseBvhUnits(k->extent_file, options.bvh_units, s, &k->metres);
   k->topt.scale = k->metres;
@@ -978,9 +1002,11 @@ Similarity3d ScanOnSkeleton(const PlacedSkeleton& k, int root, double initial_sc
   world_from_scan.R = world_axes * scan_axes.transpose();
   const std::vector<Eigen::Vector3d>& P = k.P;
   double floor_z = std::numeric_limits<double>::infinity();
-  for (const auto& p : P) floor_z = std::min(floor_z, P[root].z() + initial_scale * (p.z() - P[root].z()));
+  for (const auto& p : P)
+    floor_z = std::min(floor_z, P[root].z() + initial_scale * (p.z() - P[root].z()));
   const Eigen::Vector3d floor_target(P[root].x(), P[root].y(), floor_z);
-  world_from_scan.t = floor_target - world_from_scan.scale * (world_from_scan.R * anatomy.floor_point);
+  world_from_scan.t =
+      floor_target - world_from_scan.scale * (world_from_scan.R * anatomy.floor_point);
   return world_from_scan;
 }
 
@@ -1046,7 +1072,8 @@ void SetFittedRestPose(const BvhMotion& motion, const std::vector<int>& match,
       const int p = motion.joints[e.joint].parent;
       // The hand's turn from where the forearm's swing alone would put it.
       const Eigen::Vector3d before = G[p] * (P[e.tip] - P[e.joint]);
-      s->hand_turns_deg.push_back(std::acos(std::clamp(before.normalized().dot(e.direction), -1.0, 1.0)) * 180.0 / M_PI);
+      s->hand_turns_deg.push_back(
+          std::acos(std::clamp(before.normalized().dot(e.direction), -1.0, 1.0)) * 180.0 / M_PI);
     }
   }
   const Eigen::Matrix3d M = k.topt.world_from_file;

@@ -8,9 +8,9 @@
 /// joints placed at the scan's own joint centres from its cross-sections (deform/limb_profile.h:
 /// elbows and knees, wrists and ankles) and its trunk (deform/trunk_landmarks.h: hips on the
 /// thighs' axes above the crotch, shoulders over the armpits; both pairs mirrored about the
-/// scan's sagittal plane), every limb bone given the scan's length and turned by the least rotation from its
-/// BVH rest direction. The motion keeps the BVH's rotations on those bone lengths. Precompute
-/// only: the per-frame deformation is untouched.
+/// scan's sagittal plane), every limb bone given the scan's length and turned by the least rotation
+/// from its BVH rest direction. The motion keeps the BVH's rotations on those bone lengths.
+/// Precompute only: the per-frame deformation is untouched.
 
 #include <Eigen/Core>
 #include <string>
@@ -57,7 +57,7 @@ struct BvhRegistrationOptions {
   /// height (worst frame) but folds 94 triangles of 01_01's hands over (none without).
   bool hands_from_sections = false;
   int section_samples = 30000;  ///< surface samples for the cross-sections
-  int samples = 2000;         ///< surface samples of the scan for the fit
+  int samples = 2000;           ///< surface samples of the scan for the fit
   unsigned seed = 11;
   /// Throws std::invalid_argument on an unknown unit or samples < 100.
   void Check() const;
@@ -65,12 +65,12 @@ struct BvhRegistrationOptions {
 
 struct BvhRegistrationSummary {
   std::string units, units_reason;
-  std::string file_up;                  ///< the BVH file's up axis ("+y")
-  Eigen::Vector3d skeleton_front_world;  ///< horizontal, unit
+  std::string file_up;                      ///< the BVH file's up axis ("+y")
+  Eigen::Vector3d skeleton_front_world;     ///< horizontal, unit
   double chain_scale[5] = {1, 1, 1, 1, 1};  ///< torso, left arm, right arm, left leg, right leg
   std::vector<std::string> fitted_joints;   ///< names of the rotated joints
   std::vector<double> fitted_angles_deg;    ///< their rotation angles (two per joint, as found)
-  int rigid_hand_joints = 0;  ///< joints below the wrists held at rest (rigid_hands)
+  int rigid_hand_joints = 0;                ///< joints below the wrists held at rest (rigid_hands)
   double cost_before_m = 0.0, cost_after_m = 0.0;  ///< mean scan-to-bone + bone-outside distance
   int evaluations = 0;
   /// Per limb placed from its sections (left arm, right arm, left leg, right leg, as found):
@@ -83,7 +83,7 @@ struct BvhRegistrationSummary {
   bool crotch_found = false;
   int armpits_found = 0;
   std::vector<std::string> placed_roots_from;
-  int hands_from_sections = 0;  ///< wrists turned onto the scan's hand direction
+  int hands_from_sections = 0;         ///< wrists turned onto the scan's hand direction
   std::vector<double> hand_turns_deg;  ///< their turns from the forearm's swing alone
   std::string BriefReport() const;
 };

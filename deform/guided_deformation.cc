@@ -13,9 +13,9 @@
 #include <set>
 #include <stdexcept>
 
+#include "deform/internal/streamed_array.h"
 #include "deform/laplacian.h"
 #include "deform/low_rank_marker_edit.h"
-#include "deform/internal/streamed_array.h"
 
 namespace mvcap {
 namespace {
@@ -46,7 +46,8 @@ void OrientSigns(const Eigen::MatrixX4d* prev, Eigen::MatrixX4d* q) {
     }
   }
   const Eigen::Matrix4d scatter = q->transpose() * *q;
-  const Eigen::Vector4d mean = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(scatter).eigenvectors().col(3);
+  const Eigen::Vector4d mean =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(scatter).eigenvectors().col(3);
   for (Eigen::Index k = 0; k < q->rows(); ++k)
     if (q->row(k).dot(mean) < 0) q->row(k) = -q->row(k);
 }
@@ -82,7 +83,8 @@ Eigen::MatrixX2i MinimalSpanningTree(const Eigen::MatrixX3d& P) {
   for (int a = 0; a < K; ++a)
     for (int b = a + 1; b < K; ++b) edges.push_back({(P.row(a) - P.row(b)).norm(), a, b});
   std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) {
-    return x.length < y.length || (x.length == y.length && (x.a < y.a || (x.a == y.a && x.b < y.b)));
+    return x.length < y.length ||
+           (x.length == y.length && (x.a < y.a || (x.a == y.a && x.b < y.b)));
   });
   std::vector<int> parent(K);
   std::iota(parent.begin(), parent.end(), 0);
@@ -201,8 +203,8 @@ __attribute__((always_inline)) inline void InterpolateAndRotateImpl(
     const Scalar a1 = (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1]);
     const Scalar a2 = (acc[0][2] + acc[1][2]) + (acc[2][2] + acc[3][2]);
     const Scalar a3 = (acc[0][3] + acc[1][3]) + (acc[2][3] + acc[3][3]);
-    const double inv = 1.0 / std::sqrt(double(a0) * a0 + double(a1) * a1 + double(a2) * a2 +
-                                        double(a3) * a3);
+    const double inv =
+        1.0 / std::sqrt(double(a0) * a0 + double(a1) * a1 + double(a2) * a2 + double(a3) * a3);
     const double w = a0 * inv, x = a1 * inv, y = a2 * inv, z = a3 * inv;
     qw[i] = w;
     qx[i] = x;
@@ -266,21 +268,30 @@ void GuidedDeformation::Options::Check() const {
 
 const char* GuidedDeformation::TerminationName(PrecomputeTermination t) {
   switch (t) {
-    case PrecomputeTermination::kNotRun: return "not run";
-    case PrecomputeTermination::kReady: return "ready";
-    case PrecomputeTermination::kInvalidInput: return "invalid input";
-    case PrecomputeTermination::kFactorizationFailed: return "factorization failed";
-    case PrecomputeTermination::kCollinearMarkers: return "collinear markers";
+    case PrecomputeTermination::kNotRun:
+      return "not run";
+    case PrecomputeTermination::kReady:
+      return "ready";
+    case PrecomputeTermination::kInvalidInput:
+      return "invalid input";
+    case PrecomputeTermination::kFactorizationFailed:
+      return "factorization failed";
+    case PrecomputeTermination::kCollinearMarkers:
+      return "collinear markers";
   }
   return "unknown";
 }
 
 const char* GuidedDeformation::TerminationName(SolveTermination t) {
   switch (t) {
-    case SolveTermination::kNotRun: return "not run";
-    case SolveTermination::kSolved: return "solved";
-    case SolveTermination::kInvalidInput: return "invalid input";
-    case SolveTermination::kNonFinite: return "non-finite solution";
+    case SolveTermination::kNotRun:
+      return "not run";
+    case SolveTermination::kSolved:
+      return "solved";
+    case SolveTermination::kInvalidInput:
+      return "invalid input";
+    case SolveTermination::kNonFinite:
+      return "non-finite solution";
   }
   return "unknown";
 }
@@ -293,9 +304,9 @@ std::string GuidedDeformation::PrecomputeSummary::BriefReport() const {
                 "factor nnz %ld + harmonic %ld (%s, %s solve), %.1f MB, %.3f s (laplacian "
                 "%.3f, factor %.3f, harmonic %.3f)",
                 TerminationName(termination), success ? "" : ": ", success ? "" : message.c_str(),
-                num_vertices, num_triangles, num_markers,
-                num_components, num_clamped_edges, num_clamped_angles, num_degenerate_triangles,
-                factor_nonzeros, harmonic_factor_nonzeros, ordering.c_str(),
+                num_vertices, num_triangles, num_markers, num_components, num_clamped_edges,
+                num_clamped_angles, num_degenerate_triangles, factor_nonzeros,
+                harmonic_factor_nonzeros, ordering.c_str(),
                 mixed_precision ? "mixed-precision" : "double", memory_bytes / 1e6, total_s,
                 laplacian_s, factor_s, harmonic_s);
   return buf;
@@ -307,8 +318,8 @@ std::string GuidedDeformation::FrameSummary::BriefReport() const {
                 "frame: %s%s, max marker rotation %.1f deg (%.1f between markers), volume "
                 "%+.2f%% (before correction %+.2f%%), %d flipped triangles, edge distortion %.4f, "
                 "%d repaired, marker rms %.2e m, %.3f ms",
-                TerminationName(termination), rereferenced ? " (re-referenced)" : "", max_rotation_deg,
-                max_relative_rotation_deg, 100 * volume_change,
+                TerminationName(termination), rereferenced ? " (re-referenced)" : "",
+                max_rotation_deg, max_relative_rotation_deg, 100 * volume_change,
                 100 * volume_change_before_correction, flipped_triangles, edge_distortion,
                 repaired_triangles, marker_rms_m, solve_ms);
   return buf;
@@ -461,7 +472,8 @@ struct GuidedDeformation::Impl {
   void GivenMarkerRotations(const Eigen::MatrixX4d& given, Eigen::MatrixX4d* out) const {
     for (int k = 0; k < K; ++k) {
       const Eigen::Quaterniond g(given(k, 0), given(k, 1), given(k, 2), given(k, 3));
-      const Eigen::Quaterniond r(given_ref(k, 0), given_ref(k, 1), given_ref(k, 2), given_ref(k, 3));
+      const Eigen::Quaterniond r(given_ref(k, 0), given_ref(k, 1), given_ref(k, 2),
+                                 given_ref(k, 3));
       const Eigen::Quaterniond qk = (g.normalized() * r.conjugate()).normalized();
       out->row(k) << qk.w(), qk.x(), qk.y(), qk.z();
     }
@@ -507,8 +519,8 @@ struct GuidedDeformation::Impl {
     const double mean_diag = L.diagonal().mean();
     w2.resize(K);
     for (int k = 0; k < K; ++k) {
-      const double wk = options.constraint_weight *
-                        (marker_weights.size() ? marker_weights[k] : 1.0) * mean_diag;
+      const double wk =
+          options.constraint_weight * (marker_weights.size() ? marker_weights[k] : 1.0) * mean_diag;
       w2[k] = wk * wk;
     }
     Eigen::SparseMatrix<double> system = L * L;  // L is symmetric
@@ -538,7 +550,8 @@ struct GuidedDeformation::Impl {
     if (options.given_harmonic_basis) {
       const Eigen::MatrixXd& given = *options.given_harmonic_basis;
       if (given.rows() != n || given.cols() != K || options.editable)
-        throw std::invalid_argument("GuidedDeformation: given_harmonic_basis is not #V x K or editable is set");
+        throw std::invalid_argument(
+            "GuidedDeformation: given_harmonic_basis is not #V x K or editable is set");
       H = given;
       options.given_harmonic_basis = nullptr;
       StoreBasisCopy();
@@ -677,7 +690,8 @@ struct GuidedDeformation::Impl {
     }
     double sum = 0.0;
     for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) sum += (V_rest.row(F(f, k)) - V_rest.row(F(f, (k + 1) % 3))).norm();
+      for (int k = 0; k < 3; ++k)
+        sum += (V_rest.row(F(f, k)) - V_rest.row(F(f, (k + 1) % 3))).norm();
     mean_edge_length = sum / (3.0 * static_cast<double>(std::max<Eigen::Index>(F.rows(), 1)));
     is_marker.assign(static_cast<size_t>(n), 0);
     for (int v : markers) is_marker[v] = 1;
@@ -767,8 +781,8 @@ struct GuidedDeformation::Impl {
       InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXf>(Ht_float.data(), K, n), q_markers,
                            disp, d, &Qn, &Drot, &Disp);
     else
-      InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXd>(Ht.data(), K, n), q_markers, disp,
-                           d, &Qn, &Drot, &Disp);
+      InterpolateAndRotate(Eigen::Map<const Eigen::MatrixXd>(Ht.data(), K, n), q_markers, disp, d,
+                           &Qn, &Drot, &Disp);
   }
 
   // Step 3 with the mixed-precision solver: X = X_pred + Δ, the predictor (rigid part, plus the
@@ -884,7 +898,8 @@ void CheckPrecomputeArguments(const Eigen::MatrixX3d& scan_V, const Eigen::Matri
   if (template_reference.rows() != K)
     throw std::invalid_argument("GuidedDeformation::Precompute: template_reference must be K x 3");
   if (marker_weights.size() != 0 && marker_weights.size() != K)
-    throw std::invalid_argument("GuidedDeformation::Precompute: marker_weights must have K entries");
+    throw std::invalid_argument(
+        "GuidedDeformation::Precompute: marker_weights must have K entries");
   for (int k = 0; k < K; ++k)
     if (scan_markers[k] < 0 || scan_markers[k] >= n)
       throw std::invalid_argument("GuidedDeformation::Precompute: marker " + std::to_string(k) +
@@ -1038,8 +1053,8 @@ bool GuidedDeformation::EditMarkers(const std::vector<int>& scan_markers,
   for (size_t k = 0; k < m.harmonic_base.markers.size(); ++k)
     change[m.harmonic_base.markers[k]] -= m.base_w2[static_cast<Eigen::Index>(k)];
   for (int k = 0; k < K; ++k) {
-    const double wk = m.options.constraint_weight *
-                      (marker_weights.size() ? marker_weights[k] : 1.0) * mean_diag;
+    const double wk =
+        m.options.constraint_weight * (marker_weights.size() ? marker_weights[k] : 1.0) * mean_diag;
     w2[k] = wk * wk;
     change[scan_markers[k]] += w2[k];
   }
@@ -1151,7 +1166,8 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
     s.termination = SolveTermination::kInvalidInput;
     return false;
   }
-  if (given && (!given->allFinite() || ((given->rowwise().norm().array() - 1.0).abs() > 1e-3).any())) {
+  if (given &&
+      (!given->allFinite() || ((given->rowwise().norm().array() - 1.0).abs() > 1e-3).any())) {
     *error = "marker rotations are not finite unit quaternions";
     s.termination = SolveTermination::kInvalidInput;
     return false;

@@ -138,10 +138,10 @@ class GuidedDeformation {
   };
   /// How a frame's Solve ended.
   enum class SolveTermination {
-    kNotRun,       ///< no Solve yet
-    kSolved,       ///< positions computed
-    kInvalidInput, ///< non-finite template markers or non-unit marker rotations
-    kNonFinite,    ///< the position solve returned non-finite values
+    kNotRun,        ///< no Solve yet
+    kSolved,        ///< positions computed
+    kInvalidInput,  ///< non-finite template markers or non-unit marker rotations
+    kNonFinite,     ///< the position solve returned non-finite values
   };
   /// "ready", "invalid input", ... (for logs and reports).
   static const char* TerminationName(PrecomputeTermination t);
@@ -155,11 +155,11 @@ class GuidedDeformation {
     int num_vertices = 0, num_triangles = 0, num_markers = 0, num_components = 0;
     int num_clamped_edges = 0, num_clamped_angles = 0, num_degenerate_triangles = 0;
     long factor_nonzeros = 0, harmonic_factor_nonzeros = 0;
-    long memory_bytes = 0;        ///< factors + basis + per-frame buffers, approximate
+    long memory_bytes = 0;         ///< factors + basis + per-frame buffers, approximate
     bool mixed_precision = false;  ///< the position solve runs in mixed precision
-    std::string ordering;         ///< fill-reducing ordering CHOLMOD used
-    double rest_volume_m3 = 0.0;  ///< EnclosedVolume of the reference scan
-    bool closed = false;          ///< the scan is a closed surface (volume is meaningful)
+    std::string ordering;          ///< fill-reducing ordering CHOLMOD used
+    double rest_volume_m3 = 0.0;   ///< EnclosedVolume of the reference scan
+    bool closed = false;           ///< the scan is a closed surface (volume is meaningful)
     double laplacian_s = 0.0, factor_s = 0.0, harmonic_s = 0.0, total_s = 0.0;
     std::string BriefReport() const;
   };
@@ -175,28 +175,28 @@ class GuidedDeformation {
   };
 
   struct FrameSummary {
-    bool success = false;            ///< termination == kSolved
+    bool success = false;  ///< termination == kSolved
     SolveTermination termination = SolveTermination::kNotRun;
-    bool rereferenced = false;       ///< this frame changed the reference (candy wrapper)
-    double min_w = 1.0;              ///< smallest w of the marker quaternions, signs following
-                                     ///< the previous frame (< 0: past 180 degrees)
-    double max_rotation_deg = 0.0;   ///< largest marker rotation from the reference
+    bool rereferenced = false;      ///< this frame changed the reference (candy wrapper)
+    double min_w = 1.0;             ///< smallest w of the marker quaternions, signs following
+                                    ///< the previous frame (< 0: past 180 degrees)
+    double max_rotation_deg = 0.0;  ///< largest marker rotation from the reference
     /// Largest rotation between two markers (what the candy-wrapper test looks at: a turn of
     /// the whole body does not count).
     double max_relative_rotation_deg = 0.0;
-    double volume_change = 0.0;      ///< volume / rest volume - 1 (compute_metrics)
+    double volume_change = 0.0;  ///< volume / rest volume - 1 (compute_metrics)
     double volume_change_before_correction = 0.0;
     int volume_iterations = 0;
-    int flipped_triangles = 0;       ///< normal against its neighbours' (see repair_flips),
-                                     ///< in the output (compute_metrics)
-    int repaired_triangles = 0;      ///< flipped after the solve, before the repair
-    double repair_ms = 0.0;          ///< the flip check and repair (repair_flips)
-    double edge_distortion = 0.0;    ///< mean |l / l_rest - 1| over edges (compute_metrics)
-    double marker_rms_m = 0.0;       ///< RMS distance of scan markers to their targets p_k
-    double solve_ms = 0.0;           ///< whole Solve
-    double rotations_ms = 0.0;       ///< step 1 (marker rotations, re-referencing)
-    double interpolation_ms = 0.0;   ///< step 2 (basis product, rotating d)
-    double positions_ms = 0.0;       ///< step 3 (right-hand side and the Cholesky solve)
+    int flipped_triangles = 0;      ///< normal against its neighbours' (see repair_flips),
+                                    ///< in the output (compute_metrics)
+    int repaired_triangles = 0;     ///< flipped after the solve, before the repair
+    double repair_ms = 0.0;         ///< the flip check and repair (repair_flips)
+    double edge_distortion = 0.0;   ///< mean |l / l_rest - 1| over edges (compute_metrics)
+    double marker_rms_m = 0.0;      ///< RMS distance of scan markers to their targets p_k
+    double solve_ms = 0.0;          ///< whole Solve
+    double rotations_ms = 0.0;      ///< step 1 (marker rotations, re-referencing)
+    double interpolation_ms = 0.0;  ///< step 2 (basis product, rotating d)
+    double positions_ms = 0.0;      ///< step 3 (right-hand side and the Cholesky solve)
     /// mixed_precision: largest vertex move of the first float-solved correction Δ (how far
     /// off the predictor was), m; the float error is a small fraction of this. 0 otherwise.
     double correction_max_m = 0.0;

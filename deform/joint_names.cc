@@ -29,8 +29,10 @@ struct Role {
 
 const std::vector<Role>& CentralRoles() {
   static const std::vector<Role> roles = {
-      {static_cast<int>(StandardJoint::kSpine), {"spine", "abdomen", "lowerback", "spine1", "spine01"}},
-      {static_cast<int>(StandardJoint::kChest), {"chest", "spine2", "upperchest", "thorax", "chest2"}},
+      {static_cast<int>(StandardJoint::kSpine),
+       {"spine", "abdomen", "lowerback", "spine1", "spine01"}},
+      {static_cast<int>(StandardJoint::kChest),
+       {"chest", "spine2", "upperchest", "thorax", "chest2"}},
       {static_cast<int>(StandardJoint::kNeck), {"neck", "lowerneck", "neck1"}},
       {static_cast<int>(StandardJoint::kHead), {"head"}},
   };
@@ -41,11 +43,13 @@ const std::vector<Role>& CentralRoles() {
 // is the upper arm (it has no "arm"): "arm" comes first.
 const std::vector<Role>& SidedRoles() {
   static const std::vector<Role> roles = {
-      {static_cast<int>(StandardJoint::kLeftShoulder), {"upperarm", "arm", "shldr", "humerus", "shoulder"}},
+      {static_cast<int>(StandardJoint::kLeftShoulder),
+       {"upperarm", "arm", "shldr", "humerus", "shoulder"}},
       {static_cast<int>(StandardJoint::kLeftElbow), {"elbow", "forearm", "lowerarm", "radius"}},
       {static_cast<int>(StandardJoint::kLeftWrist), {"wrist", "hand"}},
       {static_cast<int>(StandardJoint::kLeftHip), {"hip", "thigh", "upleg", "upperleg", "femur"}},
-      {static_cast<int>(StandardJoint::kLeftKnee), {"knee", "shin", "leg", "lowerleg", "calf", "tibia"}},
+      {static_cast<int>(StandardJoint::kLeftKnee),
+       {"knee", "shin", "leg", "lowerleg", "calf", "tibia"}},
       {static_cast<int>(StandardJoint::kLeftAnkle), {"ankle", "foot"}},
       {static_cast<int>(StandardJoint::kLeftToe), {"toe", "toebase", "toes", "ball"}},
   };
@@ -53,7 +57,8 @@ const std::vector<Role>& SidedRoles() {
 }
 
 int RightOf(int left_joint) {
-  return left_joint <= static_cast<int>(StandardJoint::kLeftWrist) ? left_joint + 3 : left_joint + 4;
+  return left_joint <= static_cast<int>(StandardJoint::kLeftWrist) ? left_joint + 3
+                                                                   : left_joint + 4;
 }
 
 }  // namespace
@@ -64,7 +69,8 @@ JointNameParts SplitJointName(const std::string& raw) {
   if (colon != std::string::npos) s = s.substr(colon + 1);
   JointNameParts parts;
   // Daz/Poser camel case: "lShldr", "rThigh" (a lower-case l/r then an upper-case letter).
-  if (s.size() >= 3 && (s[0] == 'l' || s[0] == 'r') && std::isupper(static_cast<unsigned char>(s[1]))) {
+  if (s.size() >= 3 && (s[0] == 'l' || s[0] == 'r') &&
+      std::isupper(static_cast<unsigned char>(s[1]))) {
     parts.side = s[0] == 'l' ? 0 : 1;
     parts.base = Lower(Alnum(s.substr(1)));
     return parts;

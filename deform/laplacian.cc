@@ -43,8 +43,8 @@ Eigen::SparseMatrix<double> CotangentLaplacian(const Eigen::MatrixX3d& V, const 
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
     const Eigen::Vector3d p[3] = {V.row(F(f, 0)).transpose(), V.row(F(f, 1)).transpose(),
                                   V.row(F(f, 2)).transpose()};
-    const double scale = std::max({(p[1] - p[0]).squaredNorm(), (p[2] - p[1]).squaredNorm(),
-                                   (p[0] - p[2]).squaredNorm()});
+    const double scale = std::max(
+        {(p[1] - p[0]).squaredNorm(), (p[2] - p[1]).squaredNorm(), (p[0] - p[2]).squaredNorm()});
     const double twice_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
     const bool degenerate = !(twice_area > 1e-12 * scale);
     if (degenerate) ++local.num_degenerate_triangles;

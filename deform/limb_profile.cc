@@ -25,8 +25,8 @@ double ClosestArcLength(const std::vector<Eigen::Vector3d>& polyline, const Eige
     if (d < best) best = d, best_s = s0 + t * len, best_t = t_raw, best_segment = i;
     s0 += len;
   }
-  *beyond_ends = (best_segment == 0 && best_t < 0.0) ||
-                 (best_segment + 2 == polyline.size() && best_t > 1.0);
+  *beyond_ends =
+      (best_segment == 0 && best_t < 0.0) || (best_segment + 2 == polyline.size() && best_t > 1.0);
   return best_s;
 }
 
@@ -47,7 +47,8 @@ LimbProfile ComputeLimbProfile(const Eigen::MatrixX3d& points,
                                const std::vector<Eigen::Vector3d>& polyline,
                                const LimbProfileOptions& options) {
   options.Check();
-  if (polyline.size() < 2) throw std::invalid_argument("ComputeLimbProfile: polyline of < 2 points");
+  if (polyline.size() < 2)
+    throw std::invalid_argument("ComputeLimbProfile: polyline of < 2 points");
   LimbProfile profile;
   profile.slice_m = options.slice_m;
   for (size_t i = 0; i + 1 < polyline.size(); ++i)
@@ -69,7 +70,8 @@ LimbProfile ComputeLimbProfile(const Eigen::MatrixX3d& points,
     if (profile.count[k] > 0) profile.centre[k] /= profile.count[k];
   std::vector<double> raw(n, 0.0);
   for (Eigen::Index i = 0; i < points.rows(); ++i)
-    if (slice_of[i] >= 0) raw[slice_of[i]] += (points.row(i).transpose() - profile.centre[slice_of[i]]).norm();
+    if (slice_of[i] >= 0)
+      raw[slice_of[i]] += (points.row(i).transpose() - profile.centre[slice_of[i]]).norm();
   for (int k = 0; k < n; ++k)
     if (profile.count[k] > 0) raw[k] /= profile.count[k];
   profile.radius_m.assign(n, 0.0);
@@ -93,8 +95,10 @@ int NarrowestSlice(const LimbProfile& profile, double lo_m, double hi_m, int min
     if (s < lo_m || s > hi_m || profile.count[k] < min_samples) continue;
     const double r = profile.radius_m[k];
     if (best < 0 || r < profile.radius_m[best]) best = k;
-    const bool below_prev = k == 0 || profile.count[k - 1] < min_samples || r <= profile.radius_m[k - 1];
-    const bool below_next = k + 1 >= n || profile.count[k + 1] < min_samples || r <= profile.radius_m[k + 1];
+    const bool below_prev =
+        k == 0 || profile.count[k - 1] < min_samples || r <= profile.radius_m[k - 1];
+    const bool below_next =
+        k + 1 >= n || profile.count[k + 1] < min_samples || r <= profile.radius_m[k + 1];
     if (k > 0 && k + 1 < n && below_prev && below_next &&
         (best_local < 0 || r < profile.radius_m[best_local]))
       best_local = k;
@@ -108,7 +112,8 @@ int TaperEndSlice(const LimbProfile& profile, double lo_m, double hi_m, int min_
   if (narrowest < 0) return -1;
   const double limit = (1.0 + tolerance) * profile.radius_m[narrowest];
   for (int k = 0; k <= narrowest; ++k)
-    if (profile.ArcLength(k) >= lo_m && profile.count[k] >= min_samples && profile.radius_m[k] <= limit)
+    if (profile.ArcLength(k) >= lo_m && profile.count[k] >= min_samples &&
+        profile.radius_m[k] <= limit)
       return k;
   return narrowest;
 }
@@ -130,7 +135,8 @@ bool FitAxisLine(const LimbProfile& profile, int a, int b, int min_samples, Axis
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   int used = 0;
   for (int k = a; k <= b; ++k)
-    if (profile.count[k] >= min_samples) w += profile.count[k], mean += profile.count[k] * profile.centre[k], ++used;
+    if (profile.count[k] >= min_samples)
+      w += profile.count[k], mean += profile.count[k] * profile.centre[k], ++used;
   if (used < 2) return false;
   mean /= w;
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
@@ -143,7 +149,8 @@ bool FitAxisLine(const LimbProfile& profile, int a, int b, int min_samples, Axis
   line->point = mean;
   line->direction = es.eigenvectors().col(2);
   // Towards the limb's end: from the first section to the last.
-  if ((profile.centre[b] - profile.centre[a]).dot(line->direction) < 0) line->direction = -line->direction;
+  if ((profile.centre[b] - profile.centre[a]).dot(line->direction) < 0)
+    line->direction = -line->direction;
   *cost = es.eigenvalues()[0] + es.eigenvalues()[1];
   return true;
 }
@@ -162,7 +169,8 @@ bool FitBentAxis(const LimbProfile& profile, int first, int last, int split_lo, 
     if (cu + cl < best) best = cu + cl, *upper = u, *lower = l, *split = k;
   }
   if (!std::isfinite(best)) return false;
-  *bend_deg = std::acos(std::clamp(upper->direction.dot(lower->direction), -1.0, 1.0)) * 180.0 / M_PI;
+  *bend_deg =
+      std::acos(std::clamp(upper->direction.dot(lower->direction), -1.0, 1.0)) * 180.0 / M_PI;
   return true;
 }
 

@@ -11,9 +11,9 @@
 namespace mvcap {
 
 struct LimbProfileOptions {
-  double slice_m = 0.012;     ///< slice thickness along the limb, metres
-  int min_samples = 6;        ///< a slice with fewer surface samples has no section
-  int smoothing_slices = 1;   ///< radius smoothed over this many slices to each side
+  double slice_m = 0.012;    ///< slice thickness along the limb, metres
+  int min_samples = 6;       ///< a slice with fewer surface samples has no section
+  int smoothing_slices = 1;  ///< radius smoothed over this many slices to each side
   /// Throws std::invalid_argument on a non-positive slice, min_samples < 3 or negative smoothing.
   void Check() const;
 };
@@ -21,10 +21,10 @@ struct LimbProfileOptions {
 /// The limb's sections: slice k spans arc length [k, k+1) * slice_m from the polyline's start.
 struct LimbProfile {
   double slice_m = 0.0;
-  double length_m = 0.0;                 ///< the polyline's arc length
-  std::vector<int> count;                ///< samples per slice
-  std::vector<Eigen::Vector3d> centre;   ///< centroid of the slice's samples (world)
-  std::vector<double> radius_m;          ///< mean sample distance from the centroid, smoothed
+  double length_m = 0.0;                ///< the polyline's arc length
+  std::vector<int> count;               ///< samples per slice
+  std::vector<Eigen::Vector3d> centre;  ///< centroid of the slice's samples (world)
+  std::vector<double> radius_m;         ///< mean sample distance from the centroid, smoothed
   /// Arc length of slice k's middle.
   double ArcLength(int k) const { return (k + 0.5) * slice_m; }
   /// Slice at arc length s, clamped to the profile.

@@ -53,9 +53,9 @@ class LowRankDiagonalSolver {
 /// What the edited harmonic basis starts from: the base markers, their basis and the factor of
 /// the Laplacian restricted to the base's free vertices.
 struct HarmonicBase {
-  std::vector<int> markers;       ///< K0 scan vertices of the base basis' columns
-  Eigen::MatrixXd H;              ///< base basis, #V x K0
-  std::vector<int> free_index;    ///< #V: row of the vertex in the free block, -1 on a marker
+  std::vector<int> markers;     ///< K0 scan vertices of the base basis' columns
+  Eigen::MatrixXd H;            ///< base basis, #V x K0
+  std::vector<int> free_index;  ///< #V: row of the vertex in the free block, -1 on a marker
   const SparseCholesky* factor = nullptr;  ///< of L_F0F0 (nullptr when every vertex is a marker)
 };
 

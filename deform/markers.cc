@@ -1,5 +1,4 @@
 #include "deform/markers.h"
-#include "core/atomic_file.h"
 
 #include <unistd.h>
 
@@ -13,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
+
+#include "core/atomic_file.h"
 
 namespace mvcap {
 
@@ -159,7 +160,9 @@ std::vector<int> ProposeScanPartnersBySegment(const Eigen::MatrixX3d& template_p
     throw std::invalid_argument("ProposeScanPartnersBySegment: one label per point and vertex");
   if (scan_V.rows() < template_points.rows())
     throw std::invalid_argument("ProposeScanPartnersBySegment: fewer scan vertices than points");
-  auto parent = [&](int l) { return l >= 0 && l < static_cast<int>(parents.size()) ? parents[l] : -1; };
+  auto parent = [&](int l) {
+    return l >= 0 && l < static_cast<int>(parents.size()) ? parents[l] : -1;
+  };
   std::vector<int> out;
   std::set<int> taken;
   for (Eigen::Index k = 0; k < template_points.rows(); ++k) {
@@ -185,7 +188,8 @@ void DefaultMarkerOptions::Check() const {
   if (!(front.norm() > 0)) throw std::invalid_argument("DefaultMarkerOptions: front is zero");
   if (!(ring_tolerance_m > 0))
     throw std::invalid_argument("DefaultMarkerOptions: ring_tolerance_m must be > 0");
-  if (max_markers < 4) throw std::invalid_argument("DefaultMarkerOptions: max_markers must be >= 4");
+  if (max_markers < 4)
+    throw std::invalid_argument("DefaultMarkerOptions: max_markers must be >= 4");
 }
 
 std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
@@ -244,8 +248,8 @@ std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::ve
     add(extreme(r, front));
     add(extreme(r, -front));
     // Torso joints: the root and joints with more than one child, or on the path between them.
-    const bool torso = parents[j] < 0 || children[j] > 1 || (children[j] == 1 && parents[j] >= 0 &&
-                                                             parents[parents[j]] < 0);
+    const bool torso = parents[j] < 0 || children[j] > 1 ||
+                       (children[j] == 1 && parents[j] >= 0 && parents[parents[j]] < 0);
     if (torso) {
       const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
       const Eigen::Vector3d side = up.cross(front).normalized();

@@ -1,7 +1,5 @@
 #include "deform/mesh_file_check.h"
 
-#include "deform/obj_file.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -9,6 +7,8 @@
 #include <fstream>
 #include <sstream>
 #include <vector>
+
+#include "deform/obj_file.h"
 
 namespace mvcap {
 namespace {
@@ -19,7 +19,7 @@ enum class PlyFormat { kAscii, kBinaryLittle, kBinaryBig };
 
 struct PlyProperty {
   std::string name;
-  int bytes = 0;        // scalar size, or the list's item size
+  int bytes = 0;  // scalar size, or the list's item size
   bool is_float = false;
   bool is_signed = false;
   bool is_list = false;
@@ -35,11 +35,18 @@ struct PlyElement {
 
 // Size and kind of a PLY scalar type name; false for an unknown name.
 bool PlyType(const std::string& t, int* bytes, bool* is_float, bool* is_signed) {
-  struct Type { const char* a; const char* b; int bytes; bool f; bool s; };
-  static const Type kTypes[] = {{"char", "int8", 1, false, true},     {"uchar", "uint8", 1, false, false},
-                                {"short", "int16", 2, false, true},   {"ushort", "uint16", 2, false, false},
-                                {"int", "int32", 4, false, true},     {"uint", "uint32", 4, false, false},
-                                {"float", "float32", 4, true, true},  {"double", "float64", 8, true, true}};
+  struct Type {
+    const char* a;
+    const char* b;
+    int bytes;
+    bool f;
+    bool s;
+  };
+  static const Type kTypes[] = {
+      {"char", "int8", 1, false, true},    {"uchar", "uint8", 1, false, false},
+      {"short", "int16", 2, false, true},  {"ushort", "uint16", 2, false, false},
+      {"int", "int32", 4, false, true},    {"uint", "uint32", 4, false, false},
+      {"float", "float32", 4, true, true}, {"double", "float64", 8, true, true}};
   for (const Type& k : kTypes)
     if (t == k.a || t == k.b) {
       *bytes = k.bytes, *is_float = k.f, *is_signed = k.s;
@@ -106,7 +113,8 @@ class PlyChecker {
 
   bool ReadHeader(std::string* error) {
     std::string line;
-    if (!std::getline(in_, line) || line.rfind("ply", 0) != 0) return Fail("not a PLY file (no 'ply' line)", error);
+    if (!std::getline(in_, line) || line.rfind("ply", 0) != 0)
+      return Fail("not a PLY file (no 'ply' line)", error);
     line_ = 1;
     bool have_format = false;
     while (std::getline(in_, line)) {
@@ -125,11 +133,16 @@ class PlyChecker {
         std::string f, version, extra;
         ss >> f >> version;
         if (version != "1.0" || (ss >> extra))
-          return Fail("PLY format line '" + line.substr(0, 80) + "' is not 'format <type> 1.0'", error);
-        if (f == "ascii") format_ = PlyFormat::kAscii;
-        else if (f == "binary_little_endian") format_ = PlyFormat::kBinaryLittle;
-        else if (f == "binary_big_endian") format_ = PlyFormat::kBinaryBig;
-        else return Fail("unknown PLY format '" + f.substr(0, 40) + "'", error);
+          return Fail("PLY format line '" + line.substr(0, 80) + "' is not 'format <type> 1.0'",
+                      error);
+        if (f == "ascii")
+          format_ = PlyFormat::kAscii;
+        else if (f == "binary_little_endian")
+          format_ = PlyFormat::kBinaryLittle;
+        else if (f == "binary_big_endian")
+          format_ = PlyFormat::kBinaryBig;
+        else
+          return Fail("unknown PLY format '" + f.substr(0, 40) + "'", error);
         have_format = true;
       } else if (key == "element") {
         PlyElement e;
@@ -185,7 +198,8 @@ class PlyChecker {
       needed += per * static_cast<double>(e.count);
       if (needed > remaining)
         return Fail("the header declares " + std::to_string(e.count) + " " + e.name +
-                        " elements, more than the " + std::to_string(static_cast<int64_t>(remaining)) +
+                        " elements, more than the " +
+                        std::to_string(static_cast<int64_t>(remaining)) +
                         " bytes after the header can hold (corrupt header or truncated file)",
                     error);
     }
@@ -200,8 +214,10 @@ class PlyChecker {
       *v = std::strtod(token.c_str(), &end);
       return !token.empty() && end == token.c_str() + token.size();
     }
-    return count ? ReadBinary(in_, p.count_bytes, false, p.count_signed, format_ == PlyFormat::kBinaryBig, v)
-                 : ReadBinary(in_, p.bytes, p.is_float, p.is_signed, format_ == PlyFormat::kBinaryBig, v);
+    return count ? ReadBinary(in_, p.count_bytes, false, p.count_signed,
+                              format_ == PlyFormat::kBinaryBig, v)
+                 : ReadBinary(in_, p.bytes, p.is_float, p.is_signed,
+                              format_ == PlyFormat::kBinaryBig, v);
   }
 
   bool ReadElement(const PlyElement& e, int64_t index, std::string* error) {
@@ -223,30 +239,37 @@ class PlyChecker {
       if (!p.is_list) {
         if (!ReadValue(p, false, &v))
           return Fail(what + ": file ends or a value is malformed at '" + p.name + "'", error);
-        if (e.name == "vertex" && (p.name == "x" || p.name == "y" || p.name == "z") && !CheckCoordinate(what, p.name, v, error))
+        if (e.name == "vertex" && (p.name == "x" || p.name == "y" || p.name == "z") &&
+            !CheckCoordinate(what, p.name, v, error))
           return false;
         continue;
       }
       double n = 0;
       if (!ReadValue(p, true, &n) || !(n >= 0 && n <= 1e6) || n != std::floor(n))
         return Fail(what + ": bad list length for '" + p.name + "'", error);
-      const bool indices = e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+      const bool indices =
+          e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
       for (int64_t k = 0; k < static_cast<int64_t>(n); ++k) {
         if (!ReadValue(p, false, &v))
           return Fail(what + ": file ends or a value is malformed in '" + p.name + "'", error);
         if (indices && !(v >= 0 && v < static_cast<double>(vertices_)))
-          return Fail("face " + std::to_string(index) + " refers to vertex " + Number(v) + " but the file has " +
-                          std::to_string(vertices_) + " vertices (0.." + std::to_string(vertices_ - 1) + ")",
+          return Fail("face " + std::to_string(index) + " refers to vertex " + Number(v) +
+                          " but the file has " + std::to_string(vertices_) + " vertices (0.." +
+                          std::to_string(vertices_ - 1) + ")",
                       error);
       }
     }
     return true;
   }
 
-  bool CheckCoordinate(const std::string& what, const std::string& axis, double v, std::string* error) const {
-    if (!std::isfinite(v)) return Fail(what + ": coordinate " + axis + " is not a finite number", error);
+  bool CheckCoordinate(const std::string& what, const std::string& axis, double v,
+                       std::string* error) const {
+    if (!std::isfinite(v))
+      return Fail(what + ": coordinate " + axis + " is not a finite number", error);
     if (std::abs(v) > kMaxMeshCoordinate)
-      return Fail(what + ": coordinate " + axis + " = " + Number(v) + " is beyond +-1e6 (corrupt file?)", error);
+      return Fail(
+          what + ": coordinate " + axis + " = " + Number(v) + " is beyond +-1e6 (corrupt file?)",
+          error);
     return true;
   }
 

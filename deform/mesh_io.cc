@@ -4,8 +4,6 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
 #include "deform/mesh_io.h"
-#include "core/atomic_file.h"
-#include "deform/mesh_file_check.h"
 
 #include <unistd.h>
 
@@ -15,6 +13,9 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+
+#include "core/atomic_file.h"
+#include "deform/mesh_file_check.h"
 
 namespace mvcap {
 namespace {
@@ -49,16 +50,20 @@ bool PlyWithKnownUvNames(const std::string& path, std::string* bytes, std::strin
     return false;
   }
   std::string header = bytes->substr(0, end);
-  for (const auto& [from, to] : {std::pair<std::string, std::string>{" texture_u\n", " u\n"}, {" texture_v\n", " v\n"},
-                                 {" texture_u\r\n", " u\r\n"}, {" texture_v\r\n", " v\r\n"}})
-    for (size_t at = header.find(from); at != std::string::npos; at = header.find(from, at + to.size()))
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{" texture_u\n", " u\n"},
+                                 {" texture_v\n", " v\n"},
+                                 {" texture_u\r\n", " u\r\n"},
+                                 {" texture_v\r\n", " v\r\n"}})
+    for (size_t at = header.find(from); at != std::string::npos;
+         at = header.find(from, at + to.size()))
       header.replace(at, from.size(), to);
   *bytes = header + bytes->substr(end);
   return true;
 }
 
 /// Reads `path` into `pm`, with the PLY's per-vertex texture coordinates when `uv` is asked.
-bool ReadPolyMesh(const std::string& path, bool uv, PolyMesh* pm, bool* has_uv, std::string* error) {
+bool ReadPolyMesh(const std::string& path, bool uv, PolyMesh* pm, bool* has_uv,
+                  std::string* error) {
   OpenMesh::IO::Options opt;
   bool ok = false;
   if (uv && Extension(path) == ".ply") {
@@ -85,7 +90,8 @@ bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error) {
   return ReadMeshAndVertexUvs(path, mesh, nullptr, error);
 }
 
-bool ReadMeshAndVertexUvs(const std::string& path, TriMesh* mesh, Eigen::MatrixX2d* uv, std::string* error) {
+bool ReadMeshAndVertexUvs(const std::string& path, TriMesh* mesh, Eigen::MatrixX2d* uv,
+                          std::string* error) {
   if (!std::filesystem::exists(path)) {
     *error = path + ": no such mesh file";
     return false;
@@ -114,7 +120,8 @@ bool ReadMeshAndVertexUvs(const std::string& path, TriMesh* mesh, Eigen::MatrixX
     const auto& t = pm.texcoord2D(vh);
     if (!std::isfinite(t[0]) || !std::isfinite(t[1]) || std::abs(t[0]) > kMaxMeshCoordinate ||
         std::abs(t[1]) > kMaxMeshCoordinate) {
-      *error = path + ": vertex " + std::to_string(vh.idx()) + ": texture coordinate is not a finite number within +-1e6";
+      *error = path + ": vertex " + std::to_string(vh.idx()) +
+               ": texture coordinate is not a finite number within +-1e6";
       return false;
     }
     uv->row(vh.idx()) << t[0], t[1];

@@ -23,7 +23,8 @@ bool ReadMesh(const std::string& path, TriMesh* mesh, std::string* error);
 /// As ReadMesh, with the per-vertex texture coordinates of a PLY (`s, t`, `u, v` or
 /// `texture_u, texture_v`, as written: #V x 2) in `uv`; `uv` gets 0 rows when the file has none
 /// or is not a PLY. A texture coordinate that is not finite or beyond +-1e6 is refused.
-bool ReadMeshAndVertexUvs(const std::string& path, TriMesh* mesh, Eigen::MatrixX2d* uv, std::string* error);
+bool ReadMeshAndVertexUvs(const std::string& path, TriMesh* mesh, Eigen::MatrixX2d* uv,
+                          std::string* error);
 
 /// Writes a mesh by extension (.ply is binary little-endian) through a temporary file renamed
 /// into place. Returns false with a message on failure; an existing file is left as it was.

@@ -43,24 +43,29 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
       for (int k = 0; k < 3; ++k) {
         std::string token;
         char* end = nullptr;
-        if (!(ss >> token) || (c[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()))
+        if (!(ss >> token) ||
+            (c[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()))
           return fail("vertex " + std::to_string(vertices) + ": needs 3 numbers");
         if (!std::isfinite(c[k]))
-          return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] + " is not a finite number");
+          return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] +
+                      " is not a finite number");
         if (std::abs(c[k]) > kMaxMeshCoordinate)
-          return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] + " = " + ObjNumber(c[k]) +
-                      " is beyond +-1e6 (corrupt file?)");
+          return fail("vertex " + std::to_string(vertices) + ": coordinate " + "xyz"[k] + " = " +
+                      ObjNumber(c[k]) + " is beyond +-1e6 (corrupt file?)");
       }
-      if (++vertices > kMaxMeshElements) return fail("more than " + std::to_string(kMaxMeshElements) + " vertices");
+      if (++vertices > kMaxMeshElements)
+        return fail("more than " + std::to_string(kMaxMeshElements) + " vertices");
       if (obj) obj->vertices.emplace_back(c[0], c[1], c[2]);
     } else if (tag == "vt") {
       double t[2];
       for (int k = 0; k < 2; ++k) {
         std::string token;
         char* end = nullptr;
-        if (!(ss >> token) || (t[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()) ||
+        if (!(ss >> token) ||
+            (t[k] = std::strtod(token.c_str(), &end), end != token.c_str() + token.size()) ||
             !std::isfinite(t[k]) || std::abs(t[k]) > kMaxMeshCoordinate)
-          return fail("texture coordinate " + std::to_string(texcoords) + " needs 2 finite numbers within +-1e6");
+          return fail("texture coordinate " + std::to_string(texcoords) +
+                      " needs 2 finite numbers within +-1e6");
       }
       if (++texcoords > kMaxMeshElements)
         return fail("more than " + std::to_string(kMaxMeshElements) + " texture coordinates");
@@ -74,13 +79,15 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
         char* end = nullptr;
         const long long raw = std::strtoll(corner.c_str(), &end, 10);
         if (end == corner.c_str() || (*end != '\0' && *end != '/'))
-          return fail("face " + std::to_string(faces) + ": bad vertex index '" + corner.substr(0, 40) + "'");
+          return fail("face " + std::to_string(faces) + ": bad vertex index '" +
+                      corner.substr(0, 40) + "'");
         // Relative (negative) indices count back from the vertices read so far; absolute ones
         // may name a vertex listed later in the file and are checked at the end.
         const long long index = raw < 0 ? vertices + raw : raw - 1;
         if (raw == 0 || index < 0 || (raw < 0 && index >= vertices))
-          return fail("face " + std::to_string(faces) + " refers to vertex " + corner.substr(0, 40) +
-                      " but " + std::to_string(vertices) + " vertices precede it");
+          return fail("face " + std::to_string(faces) + " refers to vertex " +
+                      corner.substr(0, 40) + " but " + std::to_string(vertices) +
+                      " vertices precede it");
         if (index > max_index) max_index = index, max_index_line = line_no, max_index_face = faces;
         face.push_back(static_cast<int>(std::min<long long>(index, kMaxMeshElements)));
         // The corner's texture coordinate: v/vt or v/vt/vn (v//vn and v have none).
@@ -93,7 +100,8 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
           if (tend == start || (*tend != '\0' && *tend != '/') || traw == 0 || tindex < 0 ||
               (traw < 0 && tindex >= texcoords) || traw > kMaxMeshElements)
             return fail("bad texture coordinate index in '" + corner.substr(0, 40) + "'");
-          if (tindex > max_texcoord) max_texcoord = tindex, max_texcoord_line = line_no, max_texcoord_face = faces;
+          if (tindex > max_texcoord)
+            max_texcoord = tindex, max_texcoord_line = line_no, max_texcoord_face = faces;
           texcoord = static_cast<int>(tindex);
         }
         if (obj && (texcoord >= 0 || !face_texcoords.empty())) {
@@ -101,7 +109,8 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
           face_texcoords.push_back(texcoord);
         }
       }
-      if (face.size() < 3) return fail("face " + std::to_string(faces) + " has fewer than 3 vertices");
+      if (face.size() < 3)
+        return fail("face " + std::to_string(faces) + " has fewer than 3 vertices");
       ++faces;
       if (obj) {
         if (!face_texcoords.empty()) face_texcoords.resize(face.size(), -1);
@@ -114,13 +123,15 @@ bool ReadObjStream(std::istream& in, const std::string& path, ObjPolygons* obj,
   }
   if (max_index >= vertices) {
     line_no = max_index_line;
-    return fail("face " + std::to_string(max_index_face) + " refers to vertex " + std::to_string(max_index + 1) +
-                " but the file has " + std::to_string(vertices) + " vertices (1.." + std::to_string(vertices) + ")");
+    return fail("face " + std::to_string(max_index_face) + " refers to vertex " +
+                std::to_string(max_index + 1) + " but the file has " + std::to_string(vertices) +
+                " vertices (1.." + std::to_string(vertices) + ")");
   }
   if (max_texcoord >= texcoords) {
     line_no = max_texcoord_line;
     return fail("face " + std::to_string(max_texcoord_face) + " refers to texture coordinate " +
-                std::to_string(max_texcoord + 1) + " but the file has " + std::to_string(texcoords));
+                std::to_string(max_texcoord + 1) + " but the file has " +
+                std::to_string(texcoords));
   }
   facts->vertices = vertices;
   facts->faces = faces;

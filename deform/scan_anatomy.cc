@@ -70,8 +70,8 @@ double MirrorCost(const Cloud& cloud, const PointGrid& grid, const Eigen::Vector
 
 // The most mirror-symmetric plane normal among directions perpendicular to `axis`; *contrast
 // is the mirror cost about the perpendicular in-plane direction over the best one.
-Eigen::Vector3d SymmetryNormal(const Cloud& cloud, const PointGrid& grid, const Eigen::Vector3d& axis,
-                               double* contrast) {
+Eigen::Vector3d SymmetryNormal(const Cloud& cloud, const PointGrid& grid,
+                               const Eigen::Vector3d& axis, double* contrast) {
   const Eigen::Vector3d a = axis.unitOrthogonal(), b = axis.cross(a).normalized();
   auto dir = [&](double deg) {
     const double t = deg * M_PI / 180.0;
@@ -107,9 +107,11 @@ double Quantile(std::vector<double> v, double q) {
 
 // Log of the feet-end score of the low end of `axis` over the high end: lateral spread (legs
 // apart, a head is narrow) times the sample share in the end layer (flat soles, a round crown).
-double FeetLowLogScore(const Cloud& cloud, const Eigen::Vector3d& axis, const Eigen::Vector3d& lateral) {
+double FeetLowLogScore(const Cloud& cloud, const Eigen::Vector3d& axis,
+                       const Eigen::Vector3d& lateral) {
   const std::vector<double> t = Project(cloud.P, axis);
-  const double lo = *std::min_element(t.begin(), t.end()), hi = *std::max_element(t.begin(), t.end());
+  const double lo = *std::min_element(t.begin(), t.end()),
+               hi = *std::max_element(t.begin(), t.end());
   const double L = hi - lo;
   double spread[2] = {0, 0}, layer[2] = {0, 0};
   int count[2] = {0, 0};
@@ -134,7 +136,8 @@ double FeetLowLogScore(const Cloud& cloud, const Eigen::Vector3d& axis, const Ei
 // Toes ahead of the shins minus heels behind, over their sum, along `front` (up given).
 double FrontAsymmetry(const Cloud& cloud, const Eigen::Vector3d& up, const Eigen::Vector3d& front) {
   const std::vector<double> h = Project(cloud.P, up);
-  const double lo = *std::min_element(h.begin(), h.end()), hi = *std::max_element(h.begin(), h.end());
+  const double lo = *std::min_element(h.begin(), h.end()),
+               hi = *std::max_element(h.begin(), h.end());
   const double H = hi - lo;
   std::vector<double> feet;
   double shin = 0.0;
@@ -264,7 +267,8 @@ bool ParseAxis(const std::string& text, Eigen::Vector3d* axis, std::string* erro
 
 std::string AxisName(const Eigen::Vector3d& v) {
   for (int k = 0; k < 3; ++k)
-    if (std::abs(std::abs(v[k]) - 1.0) < 1e-6) return std::string(v[k] > 0 ? "+" : "-") + char('x' + k);
+    if (std::abs(std::abs(v[k]) - 1.0) < 1e-6)
+      return std::string(v[k] > 0 ? "+" : "-") + char('x' + k);
   char buf[64];
   std::snprintf(buf, sizeof(buf), "(%.2f, %.2f, %.2f)", v.x(), v.y(), v.z());
   return buf;
@@ -283,7 +287,8 @@ bool FindScanAnatomy(const TriMesh& scan, const ScanAnatomyOptions& options, Sca
   cloud.P = S.rowwise() - cloud.centroid.transpose();
   cloud.extent = (S.colwise().maxCoeff() - S.colwise().minCoeff()).maxCoeff();
   const PointGrid grid(cloud.P, cloud.extent / 40.0);
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cloud.P.transpose() * cloud.P / double(S.rows()));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cloud.P.transpose() * cloud.P /
+                                                    double(S.rows()));
   const Eigen::Vector3d thinnest = es.eigenvectors().col(0);
   const Axes free_axes = Detect(cloud, grid, thinnest, nullptr, nullptr);
   const bool up_sure = free_axes.symmetry_contrast >= options.min_symmetry_contrast &&

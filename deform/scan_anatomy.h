@@ -13,8 +13,8 @@
 namespace mvcap {
 
 struct ScanAnatomyOptions {
-  int samples = 3000;     ///< area-weighted surface samples
-  unsigned seed = 7;      ///< of the sampling
+  int samples = 3000;  ///< area-weighted surface samples
+  unsigned seed = 7;   ///< of the sampling
   /// Refuse below these confidences (each is a ratio of a wrong hypothesis' score to the
   /// chosen one's, or an asymmetry in [0, 1]; see ScanAnatomy).
   double min_symmetry_contrast = 1.3;
@@ -38,8 +38,8 @@ struct ScanAnatomy {
   Eigen::Vector3d floor_point;      ///< scan coordinates: the centroid dropped to the lowest level
   double height = 0.0;              ///< extent along up, scan units
   double metres_per_unit = 1.0;
-  std::string units;                ///< "m", "dm", "cm", "mm" or "in"
-  std::string units_reason;         ///< one phrase for the log
+  std::string units;         ///< "m", "dm", "cm", "mm" or "in"
+  std::string units_reason;  ///< one phrase for the log
   /// Mirror cost about the front-back plane over the cost about the sagittal (left-right) plane.
   double symmetry_contrast = 0.0;
   /// Feet-end score ratio of the chosen up end over the other end (lateral spread x sole area).

@@ -1,12 +1,12 @@
 #include "deform/scan_import.h"
 
-#include "deform/obj_file.h"
-
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 #include <vector>
+
+#include "deform/obj_file.h"
 
 namespace mvcap {
 namespace {

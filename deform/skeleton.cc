@@ -8,14 +8,14 @@ namespace {
 
 const std::array<std::string, kNumStandardJoints>& Names() {
   static const std::array<std::string, kNumStandardJoints> names = {
-      "pelvis",         "spine",       "chest",       "neck",       "head",
-      "left_shoulder",  "left_elbow",  "left_wrist",  "right_shoulder",
-      "right_elbow",    "right_wrist", "left_hip",    "left_knee",  "left_ankle",
-      "left_toe",       "right_hip",   "right_knee",  "right_ankle", "right_toe"};
+      "pelvis",        "spine",      "chest",       "neck",           "head",
+      "left_shoulder", "left_elbow", "left_wrist",  "right_shoulder", "right_elbow",
+      "right_wrist",   "left_hip",   "left_knee",   "left_ankle",     "left_toe",
+      "right_hip",     "right_knee", "right_ankle", "right_toe"};
   return names;
 }
 
-constexpr std::array<int, kNumStandardJoints> kParents = {-1, 0, 1, 2,  3,  2,  5,  6,  2, 8,
+constexpr std::array<int, kNumStandardJoints> kParents = {-1, 0, 1,  2,  3,  2, 5,  6,  2, 8,
                                                           9,  0, 11, 12, 13, 0, 15, 16, 17};
 
 }  // namespace
@@ -56,8 +56,8 @@ void Skeleton::Check() const {
 Eigen::MatrixX3d Skeleton::RestPositions() const {
   Eigen::MatrixX3d p(num_joints(), 3);
   for (int i = 0; i < num_joints(); ++i) {
-    const Eigen::Vector3d parent = parents[i] < 0 ? Eigen::Vector3d::Zero()
-                                                  : Eigen::Vector3d(p.row(parents[i]).transpose());
+    const Eigen::Vector3d parent =
+        parents[i] < 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(p.row(parents[i]).transpose());
     p.row(i) = (parent + rest_offsets[i]).transpose();
   }
   return p;
@@ -71,9 +71,8 @@ Skeleton MakeStandardSkeleton(const Eigen::MatrixX3d& rest_positions) {
     s.names.push_back(Names()[i]);
     s.parents.push_back(kParents[i]);
     const Eigen::Vector3d p = rest_positions.row(i).transpose();
-    s.rest_offsets.push_back(kParents[i] < 0 ? p
-                                             : Eigen::Vector3d(p - rest_positions.row(kParents[i])
-                                                                       .transpose()));
+    s.rest_offsets.push_back(
+        kParents[i] < 0 ? p : Eigen::Vector3d(p - rest_positions.row(kParents[i]).transpose()));
   }
   return s;
 }

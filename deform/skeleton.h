@@ -10,11 +10,25 @@ namespace mvcap {
 
 /// The standard joint set every skeleton maps to, in this order (parents before children).
 enum class StandardJoint : int {
-  kPelvis, kSpine, kChest, kNeck, kHead,
-  kLeftShoulder, kLeftElbow, kLeftWrist,
-  kRightShoulder, kRightElbow, kRightWrist,
-  kLeftHip, kLeftKnee, kLeftAnkle, kLeftToe,
-  kRightHip, kRightKnee, kRightAnkle, kRightToe,
+  kPelvis,
+  kSpine,
+  kChest,
+  kNeck,
+  kHead,
+  kLeftShoulder,
+  kLeftElbow,
+  kLeftWrist,
+  kRightShoulder,
+  kRightElbow,
+  kRightWrist,
+  kLeftHip,
+  kLeftKnee,
+  kLeftAnkle,
+  kLeftToe,
+  kRightHip,
+  kRightKnee,
+  kRightAnkle,
+  kRightToe,
 };
 constexpr int kNumStandardJoints = 19;
 

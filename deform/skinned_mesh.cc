@@ -1,5 +1,4 @@
 #include "deform/skinned_mesh.h"
-#include "core/atomic_file.h"
 
 #include <unistd.h>
 
@@ -9,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
+
+#include "core/atomic_file.h"
 
 namespace mvcap {
 namespace {

@@ -11,8 +11,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "deform/internal/supernodal_solve.h"
 #include "deform/internal/streamed_array.h"
+#include "deform/internal/supernodal_solve.h"
 
 namespace mvcap {
 
@@ -20,7 +20,7 @@ using internal::InvertDiagonalBlocks;
 using internal::SupernodalSolve3InPlace;
 
 struct SparseCholesky::Impl {
-  mutable std::vector<double> interleaved;  // n x 3 row-major work array for the own solve
+  mutable std::vector<double> interleaved;     // n x 3 row-major work array for the own solve
   mutable std::vector<double> supernode_work;  // 3 columns of the largest supernode
   StreamedArray<float> x_float;  // single_precision_solve: L->x rounded to float, else empty
   cholmod_common common;
@@ -75,7 +75,8 @@ void TimeThreeColumnSolves(const SparseCholesky& a, const SparseCholesky& b, dou
       const auto t0 = std::chrono::steady_clock::now();
       (which ? b : a).Solve(B, &X);
       double& best = which ? *b_s : *a_s;
-      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      best = std::min(best,
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
 }
 
@@ -104,13 +105,21 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
   impl_->FreeAll();
   cholmod_common& c = impl_->common;
   switch (options.kind) {
-    case Kind::kAuto: c.supernodal = CHOLMOD_AUTO; break;
-    case Kind::kSimplicial: c.supernodal = CHOLMOD_SIMPLICIAL; break;
-    case Kind::kSupernodal: c.supernodal = CHOLMOD_SUPERNODAL; break;
+    case Kind::kAuto:
+      c.supernodal = CHOLMOD_AUTO;
+      break;
+    case Kind::kSimplicial:
+      c.supernodal = CHOLMOD_SIMPLICIAL;
+      break;
+    case Kind::kSupernodal:
+      c.supernodal = CHOLMOD_SUPERNODAL;
+      break;
   }
   c.final_ll = (options.kind == Kind::kSimplicial) ? 0 : 1;
   switch (options.ordering) {
-    case Ordering::kAuto: c.nmethods = 0; break;
+    case Ordering::kAuto:
+      c.nmethods = 0;
+      break;
     case Ordering::kAmd:
       c.nmethods = 1;
       c.method[0].ordering = CHOLMOD_AMD;
@@ -281,13 +290,20 @@ long SparseCholesky::factor_bytes() const {
 std::string SparseCholesky::ordering_used() const {
   if (!impl_->factor) return "none";
   switch (impl_->factor->ordering) {
-    case CHOLMOD_NATURAL: return "natural";
-    case CHOLMOD_GIVEN: return "given";
-    case CHOLMOD_AMD: return "amd";
-    case CHOLMOD_METIS: return "metis";
-    case CHOLMOD_NESDIS: return "nesdis";
-    case CHOLMOD_COLAMD: return "colamd";
-    default: return "other";
+    case CHOLMOD_NATURAL:
+      return "natural";
+    case CHOLMOD_GIVEN:
+      return "given";
+    case CHOLMOD_AMD:
+      return "amd";
+    case CHOLMOD_METIS:
+      return "metis";
+    case CHOLMOD_NESDIS:
+      return "nesdis";
+    case CHOLMOD_COLAMD:
+      return "colamd";
+    default:
+      return "other";
   }
 }
 

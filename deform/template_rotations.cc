@@ -1,7 +1,7 @@
 #include "deform/template_rotations.h"
 
-#include <Eigen/Geometry>
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <set>
 #include <stdexcept>
@@ -61,7 +61,8 @@ bool TemplateMarkerRotations::Precompute(const Eigen::MatrixX3d& V_rest, const E
   neighbourhood_.clear();
   for (size_t k = 0; k < markers.size(); ++k) {
     const int v = markers[k];
-    if (v < 0 || v >= n) throw std::invalid_argument("TemplateMarkerRotations: marker out of range");
+    if (v < 0 || v >= n)
+      throw std::invalid_argument("TemplateMarkerRotations: marker out of range");
     std::set<int> seen = {v};
     std::vector<int> ring = {v};
     for (int r = 0; r < options.max_rings; ++r) {
@@ -87,7 +88,8 @@ bool TemplateMarkerRotations::Precompute(const Eigen::MatrixX3d& V_rest, const E
 
 Eigen::MatrixX4d TemplateMarkerRotations::Compute(const Eigen::MatrixX3d& V) const {
   if (V.rows() != rest_.rows() || rest_.rows() == 0)
-    throw std::invalid_argument("TemplateMarkerRotations::Compute: frame size differs from the rest");
+    throw std::invalid_argument(
+        "TemplateMarkerRotations::Compute: frame size differs from the rest");
   Eigen::MatrixX4d q(static_cast<Eigen::Index>(neighbourhood_.size()), 4);
   for (size_t k = 0; k < neighbourhood_.size(); ++k) {
     Eigen::Quaterniond r = CentredKabsch(rest_, V, neighbourhood_[k]);

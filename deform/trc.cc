@@ -91,8 +91,10 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
     return false;
   }
   double to_m = 1e-3;
-  if (units == "m") to_m = 1.0;
-  else if (units == "cm") to_m = 1e-2;
+  if (units == "m")
+    to_m = 1.0;
+  else if (units == "cm")
+    to_m = 1e-2;
   else if (units != "mm") {
     *error = path + ":3: unknown Units '" + units + "'";
     return false;
@@ -101,8 +103,8 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
   for (size_t i = 2; i < marker_row.size(); i += 3)
     if (!marker_row[i].empty()) d.marker_names.push_back(marker_row[i]);
   if (static_cast<int>(d.marker_names.size()) != num_markers) {
-    *error = path + ":4: " + std::to_string(d.marker_names.size()) + " marker names but NumMarkers " +
-             std::to_string(num_markers);
+    *error = path + ":4: " + std::to_string(d.marker_names.size()) +
+             " marker names but NumMarkers " + std::to_string(num_markers);
     return false;
   }
   std::string line;
@@ -113,15 +115,15 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
     const auto cells = Split(line, sep);
     int frame;
     double time;
-    if (cells.size() < 2 || !ToCount(cells[0], kMaxTrcFrames, &frame) || !ToDouble(cells[1], &time) ||
-        !std::isfinite(time)) {
+    if (cells.size() < 2 || !ToCount(cells[0], kMaxTrcFrames, &frame) ||
+        !ToDouble(cells[1], &time) || !std::isfinite(time)) {
       *error = path + ":" + std::to_string(line_no) + ": row does not start with frame and time";
       return false;
     }
     if (static_cast<int>(cells.size()) < 2 + 3 * num_markers) {
-      *error = path + ":" + std::to_string(line_no) + ": row of frame " +
-               std::to_string(frame) + " has " + std::to_string(cells.size() - 2) +
-               " values, expected " + std::to_string(3 * num_markers) + " (truncated row)";
+      *error = path + ":" + std::to_string(line_no) + ": row of frame " + std::to_string(frame) +
+               " has " + std::to_string(cells.size() - 2) + " values, expected " +
+               std::to_string(3 * num_markers) + " (truncated row)";
       return false;
     }
     Eigen::MatrixX3d P(num_markers, 3);
@@ -144,8 +146,8 @@ bool ReadTrc(const std::string& path, const TrcReadOptions& options, TrcData* da
   }
   if (d.header_frames > 0 && d.num_frames() < d.header_frames) {
     const std::string notice = path + ": header says " + std::to_string(d.header_frames) +
-                               " frames but the file ends after " +
-                               std::to_string(d.num_frames()) + " (truncated)";
+                               " frames but the file ends after " + std::to_string(d.num_frames()) +
+                               " (truncated)";
     if (!options.allow_truncated) {
       *error = notice;
       return false;

@@ -17,7 +17,7 @@ struct TrcData {
   /// One K x 3 matrix per row read, metres (converted from the header's Units), file axes;
   /// a missing (empty) value is NaN.
   std::vector<Eigen::MatrixX3d> positions;
-  bool truncated = false;          ///< fewer rows than the header says
+  bool truncated = false;  ///< fewer rows than the header says
   int num_frames() const { return static_cast<int>(positions.size()); }
 };
 

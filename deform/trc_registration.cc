@@ -30,7 +30,8 @@ int SidedMatch(const std::string& name, std::initializer_list<const char*> bases
   const std::string n = Lower(name);
   for (const char* b : bases) {
     const std::string base = b;
-    if (n.size() == base.size() + 1 && n.compare(1, std::string::npos, base) == 0 && (n[0] == 'l' || n[0] == 'r'))
+    if (n.size() == base.size() + 1 && n.compare(1, std::string::npos, base) == 0 &&
+        (n[0] == 'l' || n[0] == 'r'))
       return n[0] == 'l' ? 0 : 1;
     for (const std::string sep : {"", "_"}) {
       const std::string stem = base + sep;
@@ -74,16 +75,18 @@ bool TrcBodyAxes(const Eigen::MatrixX3d& P, const TrcMarkerRoles& roles, Eigen::
   Eigen::Vector3d anterior, posterior, thorax = Eigen::Vector3d::Zero();
   if (pairs == 0 || !MeanOf(P, {roles.asis[0], roles.asis[1]}, &anterior) ||
       !MeanOf(P, {roles.psis[0], roles.psis[1]}, &posterior)) {
-    *error = "cannot register the markers: their names give no left and right pelvis markers "
-             "(ASIS and PSIS, or Vicon's LASI/RASI/LPSI/RPSI) in the reference frame";
+    *error =
+        "cannot register the markers: their names give no left and right pelvis markers "
+        "(ASIS and PSIS, or Vicon's LASI/RASI/LPSI/RPSI) in the reference frame";
     return false;
   }
   int n = 0;
   for (int i : roles.thorax)
     if (P.row(i).allFinite()) thorax += P.row(i).transpose(), ++n;
   if (n == 0) {
-    *error = "cannot register the markers: no thorax marker (C7, T1-T12, sternum, clavicle) "
-             "in the reference frame to tell up from down";
+    *error =
+        "cannot register the markers: no thorax marker (C7, T1-T12, sternum, clavicle) "
+        "in the reference frame to tell up from down";
     return false;
   }
   thorax /= n;
@@ -94,8 +97,9 @@ bool TrcBodyAxes(const Eigen::MatrixX3d& P, const TrcMarkerRoles& roles, Eigen::
   up = (up - up.dot(left) * left).normalized();
   const Eigen::Vector3d front = left.cross(up);  // left = up x front
   if ((anterior - posterior).dot(front) <= 0) {
-    *error = "cannot register the markers: the anterior pelvis markers lie behind the posterior "
-             "ones for the left/right the names give (mirrored names?)";
+    *error =
+        "cannot register the markers: the anterior pelvis markers lie behind the posterior "
+        "ones for the left/right the names give (mirrored names?)";
     return false;
   }
   axes->col(0) = left;
@@ -141,7 +145,8 @@ Eigen::Isometry3d ClosestPointFit(const Eigen::MatrixX3d& M, const Eigen::Matrix
       Eigen::Matrix3Xd targets(3, M.rows());
       residual(T, &targets);
       Eigen::Matrix3Xd moved(3, M.rows());
-      for (Eigen::Index i = 0; i < M.rows(); ++i) moved.col(i) = T * Eigen::Vector3d(M.row(i).transpose());
+      for (Eigen::Index i = 0; i < M.rows(); ++i)
+        moved.col(i) = T * Eigen::Vector3d(M.row(i).transpose());
       Eigen::Isometry3d next = T;
       if (rigid)
         next = Eigen::Isometry3d(Eigen::Matrix4d(Eigen::umeyama(moved, targets, false))) * T;
@@ -169,10 +174,14 @@ TrcMarkerRoles FindTrcMarkerRoles(const std::vector<std::string>& names) {
   for (size_t k = 0; k < names.size(); ++k) {
     const int i = static_cast<int>(k);
     const int a = SidedMatch(names[k], {"asis", "asi"}), p = SidedMatch(names[k], {"psis", "psi"});
-    if (a >= 0 && roles.asis[a] < 0) roles.asis[a] = i;
-    else if (p >= 0 && roles.psis[p] < 0) roles.psis[p] = i;
-    else if (IsThorax(names[k])) roles.thorax.push_back(i);
-    else if (IsFoot(names[k])) roles.feet.push_back(i);
+    if (a >= 0 && roles.asis[a] < 0)
+      roles.asis[a] = i;
+    else if (p >= 0 && roles.psis[p] < 0)
+      roles.psis[p] = i;
+    else if (IsThorax(names[k]))
+      roles.thorax.push_back(i);
+    else if (IsFoot(names[k]))
+      roles.feet.push_back(i);
   }
   return roles;
 }
@@ -185,8 +194,9 @@ std::string TrcRegistrationSummary::BriefReport() const {
                 pelvis_markers, thorax_markers, initial_rms_m, fit_rms_m, iterations);
   std::string out = buf;
   if (feet_markers == 0)
-    out += "; no foot markers: the body's height is not checked against the markers (scale from "
-           "the TRC's units) and the legs have no markers to follow";
+    out +=
+        "; no foot markers: the body's height is not checked against the markers (scale from "
+        "the TRC's units) and the legs have no markers to follow";
   else
     out += "; " + std::to_string(feet_markers) + " foot markers";
   if (!off_surface.empty()) {

@@ -34,8 +34,8 @@ struct TrcRegistrationOptions {
 /// trailing l/r, "_l"/"_r"): the four pelvis markers, the thorax markers and the foot markers.
 struct TrcMarkerRoles {
   int asis[2] = {-1, -1}, psis[2] = {-1, -1};  ///< [0] left, [1] right; -1 when absent
-  std::vector<int> thorax;  ///< C7, T1-T12, sternum/xiphoid, clavicle markers
-  std::vector<int> feet;    ///< heel, toe, ankle (malleolus), metatarsal markers
+  std::vector<int> thorax;                     ///< C7, T1-T12, sternum/xiphoid, clavicle markers
+  std::vector<int> feet;                       ///< heel, toe, ankle (malleolus), metatarsal markers
 };
 
 /// The roles of `names` (a TRC's marker names).
@@ -43,9 +43,9 @@ TrcMarkerRoles FindTrcMarkerRoles(const std::vector<std::string>& names);
 
 struct TrcRegistrationSummary {
   int pelvis_markers = 0, thorax_markers = 0, feet_markers = 0;
-  int fitted_markers = 0;       ///< markers used by the rigid fit (pelvis and thorax, present)
-  double fit_rms_m = 0.0;       ///< their RMS distance to the scan's surface after the fit
-  double initial_rms_m = 0.0;   ///< the same before the closest-point iterations
+  int fitted_markers = 0;      ///< markers used by the rigid fit (pelvis and thorax, present)
+  double fit_rms_m = 0.0;      ///< their RMS distance to the scan's surface after the fit
+  double initial_rms_m = 0.0;  ///< the same before the closest-point iterations
   int iterations = 0;
   /// Markers farther than max_surface_distance_m from the scan in the reference frame (names).
   std::vector<std::string> off_surface;

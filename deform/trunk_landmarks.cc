@@ -18,7 +18,8 @@ struct Lateral {
 // The widest gap between consecutive values (sorted) starting at `from` or beyond: the
 // samples at its ends, or false.
 bool WidestGap(std::vector<Lateral> values, double from, Lateral* lo, Lateral* hi) {
-  std::sort(values.begin(), values.end(), [](const Lateral& a, const Lateral& b) { return a.l < b.l; });
+  std::sort(values.begin(), values.end(),
+            [](const Lateral& a, const Lateral& b) { return a.l < b.l; });
   double best = 0.0;
   for (size_t i = 1; i < values.size(); ++i) {
     if (values[i - 1].l < from || values[i].l - values[i - 1].l <= best) continue;
@@ -43,7 +44,8 @@ bool FindArmpit(const Eigen::MatrixX3d& samples, const Eigen::Vector3d& left, do
       if (l > 0) lateral.push_back({l, samples.row(i).transpose()});
     }
     Lateral lo, hi;
-    const bool open = WidestGap(lateral, o.min_lateral * height, &lo, &hi) && hi.l - lo.l >= o.min_gap * height;
+    const bool open =
+        WidestGap(lateral, o.min_lateral * height, &lo, &hi) && hi.l - lo.l >= o.min_gap * height;
     if (!open) {
       if (run >= 2) return true;
       run = 0;
@@ -76,10 +78,12 @@ TrunkLandmarks FindTrunkLandmarks(const Eigen::MatrixX3d& samples, const Eigen::
   for (Eigen::Index i = 0; i < samples.rows(); ++i) {
     const double h = (samples(i, 2) - floor_z) / height;
     if (h < options.crotch_lo || h > options.crotch_hi) continue;
-    if (std::abs(samples.row(i).dot(left.transpose()) - mid_left) > options.midline_band * height) continue;
+    if (std::abs(samples.row(i).dot(left.transpose()) - mid_left) > options.midline_band * height)
+      continue;
     if (samples(i, 2) < lowest) lowest = samples(i, 2), out.crotch = samples.row(i).transpose();
   }
-  const double lowest_tenth = floor_z + (options.crotch_lo + 0.1 * (options.crotch_hi - options.crotch_lo)) * height;
+  const double lowest_tenth =
+      floor_z + (options.crotch_lo + 0.1 * (options.crotch_hi - options.crotch_lo)) * height;
   out.has_crotch = std::isfinite(lowest) && lowest > lowest_tenth;
   // The left/right coordinate on the sagittal plane (depth and height kept).
   if (out.has_crotch) out.crotch += (mid_left - out.crotch.dot(left)) * left;

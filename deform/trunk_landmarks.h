@@ -17,7 +17,7 @@ struct TrunkLandmarkOptions {
   /// Armpit search range (fractions of the height): from below the armpit of a person with
   /// lowered arms up to the shoulders.
   double armpit_lo = 0.62, armpit_hi = 0.86;
-  double slice = 0.006;      ///< horizontal slice thickness, fraction of the height
+  double slice = 0.006;       ///< horizontal slice thickness, fraction of the height
   double slice_step = 0.003;  ///< between slices, fraction of the height
   /// A gap between trunk and arm narrower than this (fraction of the height) is closed.
   double min_gap = 0.008;
@@ -43,10 +43,10 @@ struct TrunkLandmarks {
 /// coordinate of its sagittal plane. The crotch: the lowest sample on the sagittal plane in the
 /// crotch range, moved onto that plane (legs pressed together put the inner thighs lowest, so
 /// a crotch in the lowest tenth of the range is refused). An armpit: going up the armpit
-/// range, the last of the first run (two or more) of horizontal slices whose samples on that side, sorted by
-/// distance from the sagittal plane, leave a gap of min_gap or more beyond min_lateral (the
-/// arm apart from the trunk below the armpit); none when no slice has one (arms pressed to
-/// the trunk).
+/// range, the last of the first run (two or more) of horizontal slices whose samples on that side,
+/// sorted by distance from the sagittal plane, leave a gap of min_gap or more beyond min_lateral
+/// (the arm apart from the trunk below the armpit); none when no slice has one (arms pressed to the
+/// trunk).
 TrunkLandmarks FindTrunkLandmarks(const Eigen::MatrixX3d& samples, const Eigen::Vector3d& left,
                                   double mid_left, const TrunkLandmarkOptions& options);
 

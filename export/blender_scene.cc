@@ -1,5 +1,4 @@
 #include "export/blender_scene.h"
-#include "core/clock.h"
 
 #include <unistd.h>
 
@@ -16,6 +15,7 @@
 
 #include "calibration/rig.h"
 #include "capture/take.h"
+#include "core/clock.h"
 #include "core/staged_output.h"
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
@@ -130,18 +130,19 @@ nlohmann::json CamerasJson(const Rig& rig, const Take* take) {
   nlohmann::json cams = nlohmann::json::array();
   for (const Camera& c : rig.cameras) {
     const Eigen::Matrix3d R = c.cam_from_world.rotation.toRotationMatrix();
-    nlohmann::json j = {{"name", c.name},
-                        {"width", c.image_width},
-                        {"height", c.image_height},
-                        {"fx", c.fx()},
-                        {"fy", c.fy()},
-                        {"cx", c.cx()},
-                        {"cy", c.cy()},
-                        {"R", {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0),
-                               R(2, 1), R(2, 2)}},
-                        {"t", {c.cam_from_world.translation.x(), c.cam_from_world.translation.y(),
-                               c.cam_from_world.translation.z()}},
-                        {"video", ""}};
+    nlohmann::json j = {
+        {"name", c.name},
+        {"width", c.image_width},
+        {"height", c.image_height},
+        {"fx", c.fx()},
+        {"fy", c.fy()},
+        {"cx", c.cx()},
+        {"cy", c.cy()},
+        {"R", {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)}},
+        {"t",
+         {c.cam_from_world.translation.x(), c.cam_from_world.translation.y(),
+          c.cam_from_world.translation.z()}},
+        {"video", ""}};
     if (take)
       for (const TakeCamera& tc : take->cameras)
         if (tc.name == c.name && !tc.video.empty())
@@ -154,8 +155,8 @@ nlohmann::json CamerasJson(const Rig& rig, const Take* take) {
 // "<dir>/<stem>.tmp-<pid><ext>": Blender's exporters keep the extension they expect.
 std::string StagedName(const std::string& path) {
   const fs::path p(path);
-  return (p.parent_path() / (p.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                             p.extension().string()))
+  return (p.parent_path() /
+          (p.stem().string() + ".tmp-" + std::to_string(::getpid()) + p.extension().string()))
       .string();
 }
 
@@ -184,9 +185,9 @@ void BlenderSceneOptions::Check() const {
 
 std::string BlenderSceneSummary::BriefReport() const {
   std::ostringstream os;
-  os << "Blender " << blender_version << ": " << cameras.size() << " cameras, "
-     << objects.size() << " objects, frames " << results.first_frame << ".." << results.last_frame
-     << " at " << results.fps << " fps, " << seconds << " s; wrote";
+  os << "Blender " << blender_version << ": " << cameras.size() << " cameras, " << objects.size()
+     << " objects, frames " << results.first_frame << ".." << results.last_frame << " at "
+     << results.fps << " fps, " << seconds << " s; wrote";
   for (const std::string& w : written) os << " " << w;
   return os.str();
 }
@@ -196,7 +197,8 @@ std::string LocateBlenderSceneScript() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (!ec) {
-    const fs::path installed = exe.parent_path().parent_path() / "share" / "mvcap" / "blender_scene.py";
+    const fs::path installed =
+        exe.parent_path().parent_path() / "share" / "mvcap" / "blender_scene.py";
     if (fs::exists(installed)) return installed.string();
   }
   return MVCAP_BLENDER_SCRIPT_SOURCE;
@@ -218,14 +220,16 @@ bool FindTakeResults(const std::string& dir, TakeResults* r, std::string* error)
   r->rig = FirstWith(folders, "rig.yaml");
   const std::string animation = !r->animation_glb.empty() ? r->animation_glb : r->animation_pc2;
   if (r->bvh.empty() && animation.empty())
-    return Fail(error, dir + ": holds no motion.bvh and no animation.glb/.pc2 (here or one level "
-                             "down)");
+    return Fail(error, dir +
+                           ": holds no motion.bvh and no animation.glb/.pc2 (here or one level "
+                           "down)");
   nlohmann::json track_report, animate_report;
   bool have_timeline = false;
   if (!r->bvh.empty()) {
     const fs::path track = fs::path(r->bvh).parent_path();
     if (fs::exists(track / "joints.csv")) r->joints_csv = (track / "joints.csv").string();
-    if (fs::is_directory(track / "template_mesh")) r->template_dir = (track / "template_mesh").string();
+    if (fs::is_directory(track / "template_mesh"))
+      r->template_dir = (track / "template_mesh").string();
     if (!ReadReportBeside(r->bvh, &track_report, error)) return false;
     have_timeline = TimelineFrom(track_report, r);
     if (!have_timeline) {
@@ -255,7 +259,8 @@ bool FindTakeResults(const std::string& dir, TakeResults* r, std::string* error)
     const nlohmann::json frames =
         listed ? animate_report["per_frame"].value("source_frame", nlohmann::json::array())
                : nlohmann::json::array();
-    if (frames.empty()) return Fail(error, animation + ": no report.json with its frames beside it");
+    if (frames.empty())
+      return Fail(error, animation + ": no report.json with its frames beside it");
     r->first_frame = frames.front().get<int>();
     r->last_frame = frames.back().get<int>();
   }
@@ -283,9 +288,10 @@ bool BuildBlenderScene(const BlenderSceneOptions& options, BlenderSceneSummary* 
   if (!fs::exists(script)) return Fail(error, script + ": the Blender scene script is missing");
 
   // Work folder: the job, the converted animations and Blender's log.
-  const fs::path work = fs::temp_directory_path() /
-                        ("mvcap_blender_" + std::to_string(::getpid()) + "_" +
-                         std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+  const fs::path work =
+      fs::temp_directory_path() /
+      ("mvcap_blender_" + std::to_string(::getpid()) + "_" +
+       std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
   fs::create_directories(work);
   auto cleanup = [&] {
     std::error_code ec;
@@ -315,24 +321,24 @@ bool BuildBlenderScene(const BlenderSceneOptions& options, BlenderSceneSummary* 
       if (o.path == p && !p.empty()) return o.staged;
     return std::string();
   };
-  const nlohmann::json job = {
-      {"fps", r.fps},
-      {"first_frame", r.first_frame},
-      {"last_frame", r.last_frame},
-      {"bvh", r.bvh.empty() ? "" : fs::absolute(r.bvh).string()},
-      {"scan_glb", scan_glb.empty() ? "" : fs::absolute(scan_glb).string()},
-      {"template_glb", template_glb},
-      {"cameras", CamerasJson(rig, have_take ? &take : nullptr)},
-      {"floor", options.floor},
-      {"blend", staged(options.blend)},
-      {"abc", staged(options.abc)},
-      {"fbx", staged(options.fbx)},
-      {"summary", (work / "summary.json").string()}};
+  const nlohmann::json job = {{"fps", r.fps},
+                              {"first_frame", r.first_frame},
+                              {"last_frame", r.last_frame},
+                              {"bvh", r.bvh.empty() ? "" : fs::absolute(r.bvh).string()},
+                              {"scan_glb", scan_glb.empty() ? "" : fs::absolute(scan_glb).string()},
+                              {"template_glb", template_glb},
+                              {"cameras", CamerasJson(rig, have_take ? &take : nullptr)},
+                              {"floor", options.floor},
+                              {"blend", staged(options.blend)},
+                              {"abc", staged(options.abc)},
+                              {"fbx", staged(options.fbx)},
+                              {"summary", (work / "summary.json").string()}};
   const fs::path job_path = work / "job.json";
   std::ofstream(job_path) << job.dump(1) << "\n";
   const fs::path log = work / "blender.log";
-  const std::string cmd = "'" + options.blender + "' -b --factory-startup --python-exit-code 1 --python '" +
-                          script + "' -- '" + job_path.string() + "' > '" + log.string() + "' 2>&1";
+  const std::string cmd = "'" + options.blender +
+                          "' -b --factory-startup --python-exit-code 1 --python '" + script +
+                          "' -- '" + job_path.string() + "' > '" + log.string() + "' 2>&1";
   const auto t0 = SteadyClock::now();
   const int status = std::system(cmd.c_str());
   s.seconds = Seconds(t0);

@@ -36,15 +36,15 @@ bool FindTakeResults(const std::string& dir, TakeResults* results, std::string* 
 
 /// Options of BuildBlenderScene.
 struct BlenderSceneOptions {
-  std::string results_dir;  ///< required: see FindTakeResults
-  std::string take_dir;     ///< optional: the take, for the cameras' videos as backgrounds
-  std::string rig;          ///< optional: rig.yaml (default: the one in results_dir)
-  std::string blend;        ///< required: the .blend to write
-  std::string abc;          ///< optional: Alembic file to write
-  std::string fbx;          ///< optional: FBX file to write
+  std::string results_dir;          ///< required: see FindTakeResults
+  std::string take_dir;             ///< optional: the take, for the cameras' videos as backgrounds
+  std::string rig;                  ///< optional: rig.yaml (default: the one in results_dir)
+  std::string blend;                ///< required: the .blend to write
+  std::string abc;                  ///< optional: Alembic file to write
+  std::string fbx;                  ///< optional: FBX file to write
   std::string blender = "blender";  ///< the Blender executable
-  std::string script;       ///< the scene script (default: LocateBlenderSceneScript())
-  bool floor = true;        ///< add a 10 m x 10 m floor plane at z = 0
+  std::string script;               ///< the scene script (default: LocateBlenderSceneScript())
+  bool floor = true;                ///< add a 10 m x 10 m floor plane at z = 0
 
   /// Throws std::invalid_argument when results_dir or blend is empty.
   void Check() const;

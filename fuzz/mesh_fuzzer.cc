@@ -9,7 +9,8 @@
 #include "fuzz/fuzz_input.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const std::string path = mvcap::fuzz::WriteInput(data, size, std::string("mesh") + MVCAP_FUZZ_MESH_EXT);
+  const std::string path =
+      mvcap::fuzz::WriteInput(data, size, std::string("mesh") + MVCAP_FUZZ_MESH_EXT);
   mvcap::TriMesh mesh;
   std::string note, error;
   if (mvcap::ReadScanBody(path, &mesh, &note, &error)) {

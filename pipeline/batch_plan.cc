@@ -1,5 +1,4 @@
 #include "pipeline/batch_plan.h"
-#include "core/clock.h"
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +9,8 @@
 #include <sstream>
 #include <thread>
 
+#include "core/clock.h"
+
 namespace mvcap {
 
 std::string BatchPlan::TaskName(int task) const {
@@ -18,7 +19,8 @@ std::string BatchPlan::TaskName(int task) const {
   return takes[t.take].name + " " + (p.chunked() ? PartName(p.stage, t.part) : p.stage);
 }
 
-BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<std::string>& only_stages) {
+BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes,
+                        const std::vector<std::string>& only_stages) {
   BatchPlan plan;
   plan.takes = takes;
   plan.stages.resize(takes.size());
@@ -27,7 +29,8 @@ BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<st
     std::vector<StagePlan> all;
     if (!PlanTake(takes[t], &all, &plan.take_errors[t])) continue;
     for (const StagePlan& s : all)
-      if (only_stages.empty() || std::count(only_stages.begin(), only_stages.end(), PipelineStageOf(s.stage)))
+      if (only_stages.empty() ||
+          std::count(only_stages.begin(), only_stages.end(), PipelineStageOf(s.stage)))
         plan.stages[t].push_back(s);
     std::map<std::string, int> last_task_of_stage;  // stage -> task producing OUT/<stage>/
     for (size_t s = 0; s < plan.stages[t].size(); ++s) {
@@ -51,7 +54,10 @@ int ForgetDoneTasks(const BatchPlan& plan) {
   int removed = 0;
   for (const BatchTask& t : plan.tasks) {
     std::error_code ec;
-    removed += std::filesystem::remove(PartManifestPath(plan.takes[t.take], plan.PlanOf(t), t.part), ec) ? 1 : 0;
+    removed +=
+        std::filesystem::remove(PartManifestPath(plan.takes[t.take], plan.PlanOf(t), t.part), ec)
+            ? 1
+            : 0;
   }
   return removed;
 }
@@ -86,7 +92,8 @@ BatchRunSummary RunBatchLocally(const BatchPlan& plan, const LocalRunOptions& op
         if (state[d] == State::kFailed) {
           state[i] = State::kFailed;
           ++summary.skipped;
-          report(plan.TaskName(static_cast<int>(i)) + ": skipped (" + plan.TaskName(d) + " failed)");
+          report(plan.TaskName(static_cast<int>(i)) + ": skipped (" + plan.TaskName(d) +
+                 " failed)");
           break;
         }
     }
@@ -115,7 +122,8 @@ BatchRunSummary RunBatchLocally(const BatchPlan& plan, const LocalRunOptions& op
       state[i] = State::kRunning;
       lock.unlock();
       const BatchTask& task = plan.tasks[i];
-      const PartResult r = RunPart(plan.takes[task.take], plan.PlanOf(task), task.part, options.part);
+      const PartResult r =
+          RunPart(plan.takes[task.take], plan.PlanOf(task), task.part, options.part);
       lock.lock();
       state[i] = r.outcome == PartOutcome::kFailed ? State::kFailed : State::kOk;
       if (r.outcome == PartOutcome::kUpToDate) ++summary.up_to_date;

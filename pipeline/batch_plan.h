@@ -18,9 +18,9 @@ namespace mvcap {
 
 /// One part of one stage of one take.
 struct BatchTask {
-  int take = 0;   ///< index into BatchPlan::takes
-  int stage = 0;  ///< index into BatchPlan::stages[take]
-  int part = 0;   ///< chunk index or kMergePart
+  int take = 0;                   ///< index into BatchPlan::takes
+  int stage = 0;                  ///< index into BatchPlan::stages[take]
+  int part = 0;                   ///< chunk index or kMergePart
   std::vector<int> dependencies;  ///< indices into BatchPlan::tasks, all earlier than this task
 };
 
@@ -38,7 +38,8 @@ struct BatchPlan {
 /// Plans `takes`: only the stages named in `only_stages` when not empty (the others must be done
 /// already: their manifests are checked when a part starts). A take that cannot be planned (its
 /// take.json unreadable) gets its reason in take_errors and no tasks; the others are planned.
-BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes, const std::vector<std::string>& only_stages);
+BatchPlan MakeBatchPlan(const std::vector<TakeSpec>& takes,
+                        const std::vector<std::string>& only_stages);
 
 /// Removes the manifest of every task of the plan (`--force`): each part then counts as not done
 /// and runs again; its outputs stay until the new ones replace them. Returns the manifests

@@ -6,10 +6,8 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <set>
-
 #include <opencv2/videoio.hpp>
-
+#include <set>
 
 namespace fs = std::filesystem;
 
@@ -48,7 +46,8 @@ bool ReadJsonFile(const fs::path& path, nlohmann::json* j, std::string* error) {
 /// Replaces every per-frame array of `merged` (an array as long as chunk 0's processed range, not
 /// named in `not_per_frame`) by the owning chunk's elements over the merged range.
 void MergePerFrameArrays(nlohmann::json* merged, const std::vector<nlohmann::json>& reports,
-                         const std::vector<ChunkRange>& chunks, const std::vector<std::string>& path) {
+                         const std::vector<ChunkRange>& chunks,
+                         const std::vector<std::string>& path) {
   static const std::set<std::string> not_per_frame = {"cameras", "notes"};
   for (auto it = merged->begin(); it != merged->end(); ++it) {
     if (!merged->is_object()) return;
@@ -106,8 +105,11 @@ bool MergeReports(const std::vector<std::string>& chunk_dirs, const std::vector<
   }
   nlohmann::json list = nlohmann::json::array();
   for (size_t k = 0; k < reports.size(); ++k)
-    list.push_back({{"first", chunks[k].first}, {"end", chunks[k].end}, {"own_first", chunks[k].own_first},
-                    {"own_end", chunks[k].own_end}, {"report", reports[k]}});
+    list.push_back({{"first", chunks[k].first},
+                    {"end", chunks[k].end},
+                    {"own_first", chunks[k].own_first},
+                    {"own_end", chunks[k].own_end},
+                    {"report", reports[k]}});
   merged["chunks"] = list;
   std::ofstream o(out / "report.json");
   o << merged.dump(2) << "\n";
@@ -119,7 +121,8 @@ bool MergeReports(const std::vector<std::string>& chunk_dirs, const std::vector<
 }
 
 /// joints.csv of one chunk: per frame its rows (the text after "frame,").
-bool ReadJointRows(const fs::path& path, std::map<int, std::vector<std::string>>* rows, std::string* error) {
+bool ReadJointRows(const fs::path& path, std::map<int, std::vector<std::string>>* rows,
+                   std::string* error) {
   std::ifstream in(path);
   std::string line;
   if (!in || !std::getline(in, line)) {
@@ -168,8 +171,8 @@ bool MergeMeshes(const std::vector<std::string>& dirs, const std::vector<ChunkRa
 }
 
 /// A BVH split into its text before the frame lines (up to "Frame Time:") and its frame lines.
-bool ReadBvhText(const fs::path& path, std::vector<std::string>* header, std::vector<std::string>* frames,
-                 std::string* error) {
+bool ReadBvhText(const fs::path& path, std::vector<std::string>* header,
+                 std::vector<std::string>* frames, std::string* error) {
   std::ifstream in(path);
   if (!in) {
     *error = path.string() + ": missing";
@@ -189,11 +192,12 @@ bool ReadBvhText(const fs::path& path, std::vector<std::string>* header, std::ve
   return motion;
 }
 
-bool MergeBvh(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks, const fs::path& out,
-              std::string* error) {
+bool MergeBvh(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks,
+              const fs::path& out, std::string* error) {
   std::vector<std::vector<std::string>> headers(dirs.size()), frames(dirs.size());
   for (size_t k = 0; k < dirs.size(); ++k)
-    if (!ReadBvhText(fs::path(dirs[k]) / "motion.bvh", &headers[k], &frames[k], error)) return false;
+    if (!ReadBvhText(fs::path(dirs[k]) / "motion.bvh", &headers[k], &frames[k], error))
+      return false;
   std::vector<std::string> lines;
   for (int f = chunks.front().own_first; f < chunks.back().own_end; ++f) {
     const int k = OwnerOf(chunks, f);
@@ -234,8 +238,9 @@ bool MergeOverlayVideo(const std::vector<std::string>& dirs, const std::vector<C
       *error = path.string() + ": has no frame " + std::to_string(f);
       return false;
     }
-    if (!writer.isOpened() && !writer.open((out / "overlay" / name).string(), cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
-                                           videos[k].get(cv::CAP_PROP_FPS), image.size(), true)) {
+    if (!writer.isOpened() &&
+        !writer.open((out / "overlay" / name).string(), cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
+                     videos[k].get(cv::CAP_PROP_FPS), image.size(), true)) {
       *error = (out / "overlay" / name).string() + ": cannot write";
       return false;
     }
@@ -245,8 +250,8 @@ bool MergeOverlayVideo(const std::vector<std::string>& dirs, const std::vector<C
 }
 
 /// overlay/<camera>.avi of every camera chunk 0 wrote, when every chunk wrote overlays.
-bool MergeOverlays(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks, const fs::path& out,
-                   std::string* error) {
+bool MergeOverlays(const std::vector<std::string>& dirs, const std::vector<ChunkRange>& chunks,
+                   const fs::path& out, std::string* error) {
   for (const std::string& d : dirs)
     if (!fs::is_directory(fs::path(d) / "overlay")) return true;
   fs::create_directories(out / "overlay");
@@ -261,23 +266,28 @@ bool MergeOverlays(const std::vector<std::string>& dirs, const std::vector<Chunk
 
 }  // namespace
 
-bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
-                      const std::string& out_dir, std::string* error) {
+bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs,
+                      const std::vector<ChunkRange>& chunks, const std::string& out_dir,
+                      std::string* error) {
   if (chunk_dirs.size() != chunks.size() || chunks.empty())
     throw std::invalid_argument("MergeTrackChunks: one folder per chunk");
   const fs::path out(out_dir);
   fs::create_directories(out);
-  if (!MergeMeshes(chunk_dirs, chunks, out, error) || !MergeJoints(chunk_dirs, chunks, out, error) ||
-      !MergeBvh(chunk_dirs, chunks, out, error) || !MergeOverlays(chunk_dirs, chunks, out, error))
+  if (!MergeMeshes(chunk_dirs, chunks, out, error) ||
+      !MergeJoints(chunk_dirs, chunks, out, error) || !MergeBvh(chunk_dirs, chunks, out, error) ||
+      !MergeOverlays(chunk_dirs, chunks, out, error))
     return false;
   for (const char* name : {"template_adapted.ply", "template_adapted.json"})
-    if (fs::exists(fs::path(chunk_dirs[0]) / name) && !Copy(fs::path(chunk_dirs[0]) / name, out / name, error))
+    if (fs::exists(fs::path(chunk_dirs[0]) / name) &&
+        !Copy(fs::path(chunk_dirs[0]) / name, out / name, error))
       return false;
-  return MergeReports(chunk_dirs, chunks, {"reinitializations", "recoveries", "backward_frames"}, {}, out, error);
+  return MergeReports(chunk_dirs, chunks, {"reinitializations", "recoveries", "backward_frames"},
+                      {}, out, error);
 }
 
-bool MergeAnimateChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
-                        const std::string& out_dir, std::string* error) {
+bool MergeAnimateChunks(const std::vector<std::string>& chunk_dirs,
+                        const std::vector<ChunkRange>& chunks, const std::string& out_dir,
+                        std::string* error) {
   if (chunk_dirs.size() != chunks.size() || chunks.empty())
     throw std::invalid_argument("MergeAnimateChunks: one folder per chunk");
   const fs::path out(out_dir);
@@ -291,9 +301,10 @@ bool MergeAnimateChunks(const std::vector<std::string>& chunk_dirs, const std::v
       }
       if (!Copy(from, out / FrameFile(f), error)) return false;
     }
-  return MergeReports(chunk_dirs, chunks,
-                      {"flipped_triangles", "flipped_triangles_before_repair", "rereferenced_frames"},
-                      {"volume_change_max", "volume_change_max_before_correction"}, out, error);
+  return MergeReports(
+      chunk_dirs, chunks,
+      {"flipped_triangles", "flipped_triangles_before_repair", "rereferenced_frames"},
+      {"volume_change_max", "volume_change_max_before_correction"}, out, error);
 }
 
 }  // namespace mvcap

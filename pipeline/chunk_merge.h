@@ -21,11 +21,13 @@ namespace mvcap {
 
 /// Merges track chunk folders (`chunk_dirs[k]` processed `chunks[k]`) into `out_dir` (created).
 /// False with `error` naming the chunk file that is missing or malformed.
-bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
-                      const std::string& out_dir, std::string* error);
+bool MergeTrackChunks(const std::vector<std::string>& chunk_dirs,
+                      const std::vector<ChunkRange>& chunks, const std::string& out_dir,
+                      std::string* error);
 
 /// Merges animate chunk folders (PLY frames) into `out_dir`. False with `error` as above.
-bool MergeAnimateChunks(const std::vector<std::string>& chunk_dirs, const std::vector<ChunkRange>& chunks,
-                        const std::string& out_dir, std::string* error);
+bool MergeAnimateChunks(const std::vector<std::string>& chunk_dirs,
+                        const std::vector<ChunkRange>& chunks, const std::string& out_dir,
+                        std::string* error);
 
 }  // namespace mvcap

@@ -125,7 +125,8 @@ bool Sha256File(const std::string& path, std::string* hex, std::string* error) {
   std::vector<char> buffer(1 << 20);
   while (in) {
     in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-    h.Update(reinterpret_cast<const unsigned char*>(buffer.data()), static_cast<size_t>(in.gcount()));
+    h.Update(reinterpret_cast<const unsigned char*>(buffer.data()),
+             static_cast<size_t>(in.gcount()));
   }
   if (in.bad()) {
     if (error) *error = path + ": read error";
@@ -149,8 +150,8 @@ bool HashTree(const std::string& dir, std::vector<HashedFile>* files, std::strin
     return false;
   }
   std::vector<fs::path> paths;
-  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
-       it.increment(ec)) {
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     const fs::path relative = fs::relative(it->path(), dir);
     if (Hidden(relative)) {
       if (it->is_directory()) it.disable_recursion_pending();

@@ -16,7 +16,8 @@ std::string KeyDigest(const nlohmann::json& key) { return Sha256Hex(key.dump());
 
 bool WriteManifest(const std::string& path, const StageManifest& m, std::string* error) {
   nlohmann::json outputs = nlohmann::json::array();
-  for (const HashedFile& f : m.outputs) outputs.push_back({{"path", f.path}, {"size", f.size}, {"sha256", f.sha256}});
+  for (const HashedFile& f : m.outputs)
+    outputs.push_back({{"path", f.path}, {"size", f.size}, {"sha256", f.sha256}});
   const nlohmann::json j = {{"format", "mvcap-stage-manifest"},
                             {"version", 1},
                             {"stage", m.stage},

@@ -1,7 +1,5 @@
 #include "pipeline/pipeline_spec.h"
 
-#include "core/yaml_file.h"
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -10,6 +8,8 @@
 #include <opencv2/core.hpp>
 #include <set>
 #include <sstream>
+
+#include "core/yaml_file.h"
 
 namespace fs = std::filesystem;
 
@@ -112,7 +112,8 @@ bool CheckTake(const TakeSpec& take, const std::string& where, std::string* erro
     *error = where + ": no 'out' folder";
     return false;
   }
-  if (!need("take", "every stage reads it") || !need("rig", "track and texture need it")) return false;
+  if (!need("take", "every stage reads it") || !need("rig", "track and texture need it"))
+    return false;
   if (take.Stage("animate") && !need("scan", "animate deforms it")) return false;
   if (take.first_frame < 0 || take.frames < 0) {
     *error = where + ": take '" + take.name + "': first_frame and frames must be >= 0";
@@ -214,8 +215,9 @@ nlohmann::json TakeSpecToJson(const TakeSpec& take) {
                       {"chunk_frames", s.chunk_frames},
                       {"overlap_frames", s.overlap_frames}});
   }
-  return {{"name", take.name},         {"out_dir", take.out_dir}, {"inputs", take.inputs},
-          {"first_frame", take.first_frame}, {"frames", take.frames}, {"stages", stages}};
+  return {{"name", take.name},     {"out_dir", take.out_dir},
+          {"inputs", take.inputs}, {"first_frame", take.first_frame},
+          {"frames", take.frames}, {"stages", stages}};
 }
 
 TakeSpec TakeSpecFromJson(const nlohmann::json& j) {

@@ -13,10 +13,10 @@
 ///     first_frame: 0
 ///     frames: 8                  # 0 or absent: the rest of the take
 ///     stages: [track, animate, texture]
-///     track:   { chunk_frames: 0, overlap_frames: 4, options: { no-overlays: "", failure-iou: 0.5 } }
-///     animate: { chunk_frames: 4, options: { preserve-volume: "" } }
-///     texture: { options: { atlas-size: 256, cameras: "cam00,cam01,cam02" } }
-///     takes:                     # optional: a batch; each entry overrides the keys above
+///     track:   { chunk_frames: 0, overlap_frames: 4, options: { no-overlays: "", failure-iou: 0.5
+///     } } animate: { chunk_frames: 4, options: { preserve-volume: "" } } texture: { options: {
+///     atlas-size: 256, cameras: "cam00,cam01,cam02" } } takes:                     # optional: a
+///     batch; each entry overrides the keys above
 ///       - { name: a }
 ///       - { name: b, track: { options: { no-backward-pass: "" } } }
 ///
@@ -25,11 +25,10 @@
 /// `takes` the file is one take named `name` (default: the file's stem).
 
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 namespace mvcap {
 

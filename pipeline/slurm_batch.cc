@@ -1,12 +1,13 @@
 #include "pipeline/slurm_batch.h"
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <unistd.h>
 
 #include "pipeline/manifest.h"
 #include "pipeline/subprocess.h"
@@ -124,8 +125,8 @@ std::map<std::string, std::string> JobRecord(const std::string& ref) {
   return fallback;
 }
 
-std::string WriteScript(const std::string& batch_dir, const TakeSpec& take, const std::string& stage, bool merge,
-                        const std::string& exe) {
+std::string WriteScript(const std::string& batch_dir, const TakeSpec& take,
+                        const std::string& stage, bool merge, const std::string& exe) {
   const fs::path dir = fs::path(batch_dir) / "scripts";
   fs::create_directories(dir);
   const std::string name = take.name + "." + stage + (merge ? ".merge" : "");
@@ -133,14 +134,15 @@ std::string WriteScript(const std::string& batch_dir, const TakeSpec& take, cons
   const std::string state_dir = (fs::path(batch_dir) / "state").string();
   std::ofstream s(path);
   s << "#!/bin/bash\n"
-    << "# mvcap batch task: take " << take.name << ", stage " << stage << (merge ? " (merge of its chunks)" : "")
-    << "; the array index is the chunk.\n"
+    << "# mvcap batch task: take " << take.name << ", stage " << stage
+    << (merge ? " (merge of its chunks)" : "") << "; the array index is the chunk.\n"
     << "part=" << (merge ? std::string("merge") : std::string("$SLURM_ARRAY_TASK_ID")) << "\n"
-    << Quote(exe) << " batch task --batch " << Quote(batch_dir) << " --take " << Quote(take.name) << " --stage "
-    << stage << " --part \"$part\"\n"
+    << Quote(exe) << " batch task --batch " << Quote(batch_dir) << " --take " << Quote(take.name)
+    << " --stage " << stage << " --part \"$part\"\n"
     << "rc=$?\n"
     << "if [ $rc -gt 128 ]; then\n"
-    << "  part_name=" << stage << "$( [ \"$part\" = merge ] && echo .merge || printf '.chunk%03d' \"$part\")\n"
+    << "  part_name=" << stage
+    << "$( [ \"$part\" = merge ] && echo .merge || printf '.chunk%03d' \"$part\")\n"
     << "  mkdir -p " << Quote(state_dir) << "\n"
     << "  printf '{\"exit\": %d, \"message\": \"killed by signal %d\"}\\n' $rc $((rc - 128)) > "
     << Quote(state_dir) << "/" << Quote(take.name) << ".${part_name}.json\n"
@@ -158,13 +160,14 @@ bool WriteBatchFolder(const std::string& batch_dir, const std::vector<TakeSpec>&
                       const std::vector<std::string>& only_stages, std::string* error) {
   nlohmann::json list = nlohmann::json::array();
   for (const TakeSpec& t : takes) list.push_back(TakeSpecToJson(t));
-  return WriteJsonAtomically(fs::path(batch_dir) / "plan.json",
-                             {{"format", "mvcap-batch-plan"}, {"version", 1}, {"takes", list}, {"stages", only_stages}},
-                             error);
+  return WriteJsonAtomically(
+      fs::path(batch_dir) / "plan.json",
+      {{"format", "mvcap-batch-plan"}, {"version", 1}, {"takes", list}, {"stages", only_stages}},
+      error);
 }
 
-bool ReadBatchFolder(const std::string& batch_dir, std::vector<TakeSpec>* takes, std::vector<std::string>* only_stages,
-                     std::string* error) {
+bool ReadBatchFolder(const std::string& batch_dir, std::vector<TakeSpec>* takes,
+                     std::vector<std::string>* only_stages, std::string* error) {
   const fs::path path = fs::path(batch_dir) / "plan.json";
   const nlohmann::json j = ReadJsonOr(path, nullptr);
   if (j.is_null() || j.value("format", "") != "mvcap-batch-plan") {
@@ -182,8 +185,8 @@ bool ReadBatchFolder(const std::string& batch_dir, std::vector<TakeSpec>* takes,
   return true;
 }
 
-PartResult RunBatchTask(const std::string& batch_dir, const std::string& take_name, const std::string& stage, int part,
-                        const PartRunOptions& options) {
+PartResult RunBatchTask(const std::string& batch_dir, const std::string& take_name,
+                        const std::string& stage, int part, const PartRunOptions& options) {
   PartResult result;
   std::vector<TakeSpec> takes;
   std::vector<std::string> only;
@@ -212,8 +215,10 @@ PartResult RunBatchTask(const std::string& batch_dir, const std::string& take_na
     result = RunPart(*take, *plan, part, options);
   const std::string key = take_name + "." + PartName(stage, part);
   WriteJsonAtomically(StatePath(batch_dir, key),
-                      {{"exit", result.outcome == PartOutcome::kFailed ? 1 : 0}, {"message", result.message},
-                       {"finished", UtcNow()}, {"seconds", result.seconds}},
+                      {{"exit", result.outcome == PartOutcome::kFailed ? 1 : 0},
+                       {"message", result.message},
+                       {"finished", UtcNow()},
+                       {"seconds", result.seconds}},
                       &error);
   return result;
 }
@@ -232,23 +237,25 @@ std::vector<bool> DoneTasks(const BatchPlan& plan) {
 
 std::string SubmitSummary::BriefReport() const {
   std::ostringstream s;
-  s << "submitted " << tasks << " tasks in " << jobs << " job arrays; " << done << " tasks done, " << active
-    << " already queued";
+  s << "submitted " << tasks << " tasks in " << jobs << " job arrays; " << done << " tasks done, "
+    << active << " already queued";
   if (!take_errors.empty()) s << "; " << take_errors.size() << " takes not planned";
   return s.str();
 }
 
-bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, const SlurmOptions& options,
-                        SubmitSummary* summary, std::string* error) {
+bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan,
+                        const SlurmOptions& options, SubmitSummary* summary, std::string* error) {
   *summary = SubmitSummary{};
   int status = 0;
   Capture("command -v sbatch", &status);
   if (status != 0) {
-    *error = "sbatch not found: install Slurm's client (Debian: slurm-client) or run with --local N";
+    *error =
+        "sbatch not found: install Slurm's client (Debian: slurm-client) or run with --local N";
     return false;
   }
   for (size_t t = 0; t < plan.takes.size(); ++t)
-    if (!plan.take_errors[t].empty()) summary->take_errors.push_back("take " + plan.takes[t].name + ": " + plan.take_errors[t]);
+    if (!plan.take_errors[t].empty())
+      summary->take_errors.push_back("take " + plan.takes[t].name + ": " + plan.take_errors[t]);
   const std::string exe = options.mvcap_exe.empty() ? SelfExecutable() : options.mvcap_exe;
   const fs::path jobs_path = fs::path(batch_dir) / "jobs.json";
   nlohmann::json jobs = ReadJsonOr(jobs_path, nlohmann::json::object());
@@ -273,7 +280,9 @@ bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, con
     }
     const StagePlan& sp = plan.PlanOf(t);
     // Chained chunks wait for each other: one array each.
-    const std::string kind = t.part == kMergePart ? "merge" : (sp.chained_chunks ? PartName(sp.stage, t.part) : "chunks");
+    const std::string kind = t.part == kMergePart
+                                 ? "merge"
+                                 : (sp.chained_chunks ? PartName(sp.stage, t.part) : "chunks");
     const std::string gkey = plan.takes[t.take].name + "/" + sp.stage + "/" + kind;
     if (!group_of.count(gkey)) {
       group_of[gkey] = static_cast<int>(groups.size());
@@ -290,7 +299,8 @@ bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, con
     for (int i : group) {
       indices += (indices.empty() ? "" : ",") + std::to_string(merge ? 0 : plan.tasks[i].part);
       for (int d : plan.tasks[i].dependencies)
-        if (!done[d] && !provider[d].empty() && deps.find(":" + provider[d] + ":") == std::string::npos)
+        if (!done[d] && !provider[d].empty() &&
+            deps.find(":" + provider[d] + ":") == std::string::npos)
           deps += ":" + provider[d] + ":";
     }
     std::string dependency;
@@ -301,19 +311,24 @@ bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, con
     }
     const std::string script = WriteScript(batch_dir, take, sp.stage, merge, exe);
     const std::string log =
-        (fs::path(batch_dir) / "logs" / (take.name + "." + sp.stage + (merge ? ".merge" : ".%a") + ".slurm.log")).string();
+        (fs::path(batch_dir) / "logs" /
+         (take.name + "." + sp.stage + (merge ? ".merge" : ".%a") + ".slurm.log"))
+            .string();
     fs::create_directories(fs::path(batch_dir) / "logs");
-    std::string command = "sbatch --parsable --job-name=" + Quote("mvcap." + take.name + "." + sp.stage) +
-                          " --array=" + indices + " --output=" + Quote(log) +
-                          " --cpus-per-task=" + std::to_string(options.cpus_per_task) + " --kill-on-invalid-dep=yes";
+    std::string command =
+        "sbatch --parsable --job-name=" + Quote("mvcap." + take.name + "." + sp.stage) +
+        " --array=" + indices + " --output=" + Quote(log) +
+        " --cpus-per-task=" + std::to_string(options.cpus_per_task) + " --kill-on-invalid-dep=yes";
     if (!options.partition.empty()) command += " --partition=" + Quote(options.partition);
     if (!dependency.empty()) command += " --dependency=afterok:" + dependency;
     for (const std::string& a : options.sbatch_args) command += " " + Quote(a);
     command += " " + Quote(script);
     const std::string out = Capture(command, &status);
     const std::string job_id = out.substr(0, out.find_first_of(";\n"));
-    if (status != 0 || job_id.empty() || job_id.find_first_not_of("0123456789") != std::string::npos) {
-      *error = "sbatch refused take " + take.name + " " + sp.stage + ": " + out.substr(0, out.find('\n'));
+    if (status != 0 || job_id.empty() ||
+        job_id.find_first_not_of("0123456789") != std::string::npos) {
+      *error = "sbatch refused take " + take.name + " " + sp.stage + ": " +
+               out.substr(0, out.find('\n'));
       WriteJsonAtomically(jobs_path, jobs, error);
       return false;
     }
@@ -333,11 +348,16 @@ bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, con
 
 const char* TaskStateName(TaskState state) {
   switch (state) {
-    case TaskState::kDone: return "done";
-    case TaskState::kPending: return "pending";
-    case TaskState::kRunning: return "running";
-    case TaskState::kFailed: return "failed";
-    case TaskState::kNotRun: return "not run";
+    case TaskState::kDone:
+      return "done";
+    case TaskState::kPending:
+      return "pending";
+    case TaskState::kRunning:
+      return "running";
+    case TaskState::kFailed:
+      return "failed";
+    case TaskState::kNotRun:
+      return "not run";
   }
   return "";
 }
@@ -347,30 +367,35 @@ std::vector<TaskStatus> BatchStatus(const std::string& batch_dir, const BatchPla
   for (size_t t = 0; t < plan.takes.size(); ++t)
     if (!plan.take_errors[t].empty())
       lines.push_back({plan.takes[t].name, "(plan)", TaskState::kFailed, "", plan.take_errors[t]});
-  const nlohmann::json jobs = ReadJsonOr(fs::path(batch_dir) / "jobs.json", nlohmann::json::object());
+  const nlohmann::json jobs =
+      ReadJsonOr(fs::path(batch_dir) / "jobs.json", nlohmann::json::object());
   int status = 0;
   Capture("command -v squeue", &status);
   const bool slurm = status == 0;
-  const auto queued = slurm ? QueuedTasks() : std::map<std::string, std::pair<std::string, std::string>>{};
+  const auto queued =
+      slurm ? QueuedTasks() : std::map<std::string, std::pair<std::string, std::string>>{};
   const std::vector<bool> done = DoneTasks(plan);
   for (size_t i = 0; i < plan.tasks.size(); ++i) {
     const BatchTask& t = plan.tasks[i];
     const TakeSpec& take = plan.takes[t.take];
     const StagePlan& sp = plan.PlanOf(t);
-    TaskStatus s{take.name, sp.chunked() ? PartName(sp.stage, t.part) : sp.stage, TaskState::kNotRun, "", ""};
+    TaskStatus s{take.name, sp.chunked() ? PartName(sp.stage, t.part) : sp.stage,
+                 TaskState::kNotRun, "", ""};
     const std::string key = TaskKey(plan, t);
     s.job = jobs.value(key, nlohmann::json::object()).value("job", "");
     if (done[i]) {
       s.state = TaskState::kDone;
       StageManifest m;
       std::string e;
-      if (ReadManifest(PartManifestPath(take, sp, t.part), &m, &e)) s.detail = std::to_string(m.seconds) + " s";
+      if (ReadManifest(PartManifestPath(take, sp, t.part), &m, &e))
+        s.detail = std::to_string(m.seconds) + " s";
       lines.push_back(s);
       continue;
     }
     if (!s.job.empty() && queued.count(s.job)) {
       const auto& [state, reason] = queued.at(s.job);
-      s.state = state == "RUNNING" || state == "COMPLETING" ? TaskState::kRunning : TaskState::kPending;
+      s.state =
+          state == "RUNNING" || state == "COMPLETING" ? TaskState::kRunning : TaskState::kPending;
       s.detail = state + (reason.empty() || reason == "None" ? "" : " (" + reason + ")");
       lines.push_back(s);
       continue;
@@ -380,13 +405,18 @@ std::vector<TaskStatus> BatchStatus(const std::string& batch_dir, const BatchPla
     if (slurm && !s.job.empty()) {
       const auto fields = JobRecord(s.job);
       if (fields.count("JobState"))
-        slurm_state = fields.at("JobState") + (fields.count("Reason") && fields.at("Reason") != "None"
-                                                   ? " (" + fields.at("Reason") + ")" : "");
+        slurm_state =
+            fields.at("JobState") + (fields.count("Reason") && fields.at("Reason") != "None"
+                                         ? " (" + fields.at("Reason") + ")"
+                                         : "");
     }
-    const std::string log = s.job.empty() ? PartLogPath(take, sp, t.part)
-                            : (fs::path(batch_dir) / "logs" /
-                               (take.name + "." + sp.stage + (t.part == kMergePart ? ".merge" : "." + std::to_string(t.part)) +
-                                ".slurm.log")).string();
+    const std::string log =
+        s.job.empty()
+            ? PartLogPath(take, sp, t.part)
+            : (fs::path(batch_dir) / "logs" /
+               (take.name + "." + sp.stage +
+                (t.part == kMergePart ? ".merge" : "." + std::to_string(t.part)) + ".slurm.log"))
+                  .string();
     std::string last = LastLogLine(log);
     if (last.empty() || last.rfind("==", 0) == 0) last = LastLogLine(PartLogPath(take, sp, t.part));
     const bool record_failed = !record.is_null() && record.value("exit", 0) != 0;

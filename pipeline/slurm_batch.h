@@ -30,23 +30,23 @@ bool ReadBatchFolder(const std::string& batch_dir, std::vector<TakeSpec>* takes,
 
 /// Runs one task as a cluster task does: RunPart on the take named `take` (stage `stage`, part
 /// `part`, kMergePart for the merge) of BATCH/plan.json, and writes its exit record.
-PartResult RunBatchTask(const std::string& batch_dir, const std::string& take, const std::string& stage, int part,
-                        const PartRunOptions& options);
+PartResult RunBatchTask(const std::string& batch_dir, const std::string& take,
+                        const std::string& stage, int part, const PartRunOptions& options);
 
 /// Tasks that are done: up to date and every task they depend on done (a task whose upstream is
 /// about to be redone is not done, whatever its manifest says).
 std::vector<bool> DoneTasks(const BatchPlan& plan);
 
 struct SlurmOptions {
-  std::string partition;       ///< --partition, "" for the cluster's default
-  std::string mvcap_exe;       ///< the mvcap the tasks run (default: this program)
+  std::string partition;  ///< --partition, "" for the cluster's default
+  std::string mvcap_exe;  ///< the mvcap the tasks run (default: this program)
   int cpus_per_task = 1;
   std::vector<std::string> sbatch_args;  ///< further sbatch options
 };
 
 struct SubmitSummary {
-  int jobs = 0, tasks = 0;        ///< arrays and array tasks submitted now
-  int done = 0, active = 0;       ///< tasks skipped as done, or pending/running from before
+  int jobs = 0, tasks = 0;   ///< arrays and array tasks submitted now
+  int done = 0, active = 0;  ///< tasks skipped as done, or pending/running from before
   std::vector<std::string> take_errors;
   std::string BriefReport() const;
 };
@@ -55,8 +55,8 @@ struct SubmitSummary {
 /// afterok dependencies on the tasks it needs that are not done (queued ones included), and
 /// records them in BATCH/jobs.json. False with `error` when sbatch is missing or refuses a job
 /// (jobs submitted before it stay recorded).
-bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan, const SlurmOptions& options,
-                        SubmitSummary* summary, std::string* error);
+bool SubmitBatchToSlurm(const std::string& batch_dir, const BatchPlan& plan,
+                        const SlurmOptions& options, SubmitSummary* summary, std::string* error);
 
 enum class TaskState { kDone, kPending, kRunning, kFailed, kNotRun };
 

@@ -69,8 +69,8 @@ bool TakeFrameRange(const TakeSpec& take, int* first, int* end, std::string* err
   *first = take.first_frame;
   *end = take.frames > 0 ? std::min(count, take.first_frame + take.frames) : count;
   if (*end <= *first) {
-    *error = take.name + ": first_frame " + std::to_string(take.first_frame) + " is past the take's " +
-             std::to_string(count) + " frames";
+    *error = take.name + ": first_frame " + std::to_string(take.first_frame) +
+             " is past the take's " + std::to_string(count) + " frames";
     return false;
   }
   return true;
@@ -93,7 +93,8 @@ bool PlanTake(const TakeSpec& take, std::vector<StagePlan>* plans, std::string* 
       if (plan.chunked()) {
         StagePlan precompute;
         precompute.stage = kAnimatePrecomputeStage;
-        precompute.chunks = {plan.chunks.front()};  // the frames of chunk 0 (the basis is the scan's)
+        precompute.chunks = {
+            plan.chunks.front()};  // the frames of chunk 0 (the basis is the scan's)
         precompute.upstream = {"track"};
         plans->push_back(precompute);
         plan.upstream.push_back(kAnimatePrecomputeStage);
@@ -130,7 +131,8 @@ std::string PartOutputDir(const TakeSpec& take, const StagePlan& plan, int part)
 }
 
 std::string PartManifestPath(const TakeSpec& take, const StagePlan& plan, int part) {
-  const std::string name = !plan.chunked() || part == kMergePart ? plan.stage : PartName(plan.stage, part);
+  const std::string name =
+      !plan.chunked() || part == kMergePart ? plan.stage : PartName(plan.stage, part);
   return (fs::path(take.out_dir) / "manifests" / (name + ".json")).string();
 }
 

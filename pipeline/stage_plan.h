@@ -16,9 +16,10 @@
 /// `--save-state-after`), so it tracks as one run over the whole range would, instead of
 /// initializing afresh (a fresh initialization settled 5-11 mm away, and once on a flipped arm,
 /// on the fixture). Each chunk runs `overlap_frames` past its end, so its backward pass sees
-/// the frames after its range; the merge takes each frame from the chunk that owns it. Unless the track options
-/// hold `no-adapt-shape`, chunk 0 adapts the template to the performer and chunks 1..n-1 track
-/// with its template_adapted.json (`--no-adapt-shape`), so every chunk fits the same body.
+/// the frames after its range; the merge takes each frame from the chunk that owns it. Unless the
+/// track options hold `no-adapt-shape`, chunk 0 adapts the template to the performer and
+/// chunks 1..n-1 track with its template_adapted.json (`--no-adapt-shape`), so every chunk fits the
+/// same body.
 ///
 /// An animate of n > 1 chunks is preceded by the stage kAnimatePrecomputeStage of one part,
 /// which writes OUT/animate-precompute/precompute.bin (pipeline/stored_precompute.h, `mvcap

@@ -1,5 +1,4 @@
 #include "pipeline/stage_runner.h"
-#include "core/clock.h"
 
 #include <unistd.h>
 
@@ -10,6 +9,7 @@
 #include <mutex>
 #include <random>
 
+#include "core/clock.h"
 #include "pipeline/chunk_merge.h"
 #include "pipeline/content_hash.h"
 #include "pipeline/manifest.h"
@@ -24,12 +24,13 @@ namespace {
 /// every file: a batch checks each input once.
 bool InputDigest(const std::string& path, std::string* digest, std::string* error) {
   static std::mutex mutex;
-  static std::map<std::string, std::pair<std::string, std::string>> cache;  // path -> (stamp, digest)
+  static std::map<std::string, std::pair<std::string, std::string>>
+      cache;  // path -> (stamp, digest)
   std::string stamp;
   std::error_code ec;
   if (fs::is_directory(path, ec)) {
-    for (auto it = fs::recursive_directory_iterator(path, ec); !ec && it != fs::recursive_directory_iterator();
-         it.increment(ec))
+    for (auto it = fs::recursive_directory_iterator(path, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
       if (it->is_regular_file())
         stamp += it->path().string() + ":" + std::to_string(it->file_size()) + ":" +
                  std::to_string(it->last_write_time().time_since_epoch().count()) + ";";
@@ -64,14 +65,16 @@ std::vector<std::string> WithSidecar(const std::string& path) {
 }
 
 /// The input files of a stage by role (hashed into its key).
-std::map<std::string, std::vector<std::string>> StageInputs(const TakeSpec& take, const std::string& planned_stage) {
+std::map<std::string, std::vector<std::string>> StageInputs(const TakeSpec& take,
+                                                            const std::string& planned_stage) {
   std::map<std::string, std::vector<std::string>> inputs;
   const std::string stage = PipelineStageOf(planned_stage);
   if (stage == "track" || stage == "texture") {
     inputs["take"] = {take.Input("take")};
     inputs["rig"] = {take.Input("rig")};
   }
-  if (stage == "track" && !take.Input("template").empty()) inputs["template"] = WithSidecar(take.Input("template"));
+  if (stage == "track" && !take.Input("template").empty())
+    inputs["template"] = WithSidecar(take.Input("template"));
   if (stage == "animate") {
     inputs["scan"] = {take.Input("scan")};
     if (!take.Input("markers").empty()) inputs["markers"] = {take.Input("markers")};
@@ -91,7 +94,9 @@ void AppendOptions(const StageSpec& spec, std::vector<std::string>* args) {
 /// The file a track chunk leaves for the next (tracking/tracker_state_io.h).
 constexpr const char* kTrackerStateFile = "tracker_state.json";
 
-std::string TrackChunk0Dir(const TakeSpec& take, const StagePlan& plan) { return PartOutputDir(take, plan, 0); }
+std::string TrackChunk0Dir(const TakeSpec& take, const StagePlan& plan) {
+  return PartOutputDir(take, plan, 0);
+}
 
 /// Upstream manifests a part reads: (name, manifest path, output folder).
 struct Upstream {
@@ -105,7 +110,8 @@ std::vector<Upstream> UpstreamOf(const TakeSpec& take, const StagePlan& plan, in
                    StageOutputDir(take, stage)});
   if (part != kMergePart)
     for (int dep : plan.PartDependencies(part))
-      ups.push_back({PartName(plan.stage, dep), PartManifestPath(take, plan, dep), PartOutputDir(take, plan, dep)});
+      ups.push_back({PartName(plan.stage, dep), PartManifestPath(take, plan, dep),
+                     PartOutputDir(take, plan, dep)});
   return ups;
 }
 
@@ -119,14 +125,15 @@ std::string StagingDir(const TakeSpec& take, const StagePlan& plan, int part) {
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
   return (fs::path(take.out_dir) / ".staging" /
-          (PartName(plan.stage, part) + "." + std::to_string(::getpid()) + "-" + std::to_string(rng() % 1000000)))
+          (PartName(plan.stage, part) + "." + std::to_string(::getpid()) + "-" +
+           std::to_string(rng() % 1000000)))
       .string();
 }
 
 /// Moves a finished staging folder onto the part's output folder: the old manifest goes first,
 /// then the old outputs, then the rename. False with `error` on a filesystem failure.
-bool Publish(const std::string& staging, const std::string& out_dir, const std::string& manifest_path,
-             std::string* error) {
+bool Publish(const std::string& staging, const std::string& out_dir,
+             const std::string& manifest_path, std::string* error) {
   std::error_code ec;
   fs::remove(manifest_path, ec);
   fs::remove_all(out_dir, ec);
@@ -136,10 +143,12 @@ bool Publish(const std::string& staging, const std::string& out_dir, const std::
   return !ec;
 }
 
-PartResult Failure(const TakeSpec& take, const StagePlan& plan, int part, const std::string& reason) {
+PartResult Failure(const TakeSpec& take, const StagePlan& plan, int part,
+                   const std::string& reason) {
   PartResult r;
   r.outcome = PartOutcome::kFailed;
-  r.message = "take " + take.name + ": " + (plan.chunked() ? PartName(plan.stage, part) : plan.stage) + ": " + reason;
+  r.message = "take " + take.name + ": " +
+              (plan.chunked() ? PartName(plan.stage, part) : plan.stage) + ": " + reason;
   return r;
 }
 
@@ -147,36 +156,47 @@ PartResult Failure(const TakeSpec& take, const StagePlan& plan, int part, const 
 
 std::string PartResult::BriefReport() const {
   switch (outcome) {
-    case PartOutcome::kUpToDate: return "up to date";
-    case PartOutcome::kDone: return "done in " + std::to_string(seconds) + " s";
-    case PartOutcome::kFailed: return "FAILED: " + message;
+    case PartOutcome::kUpToDate:
+      return "up to date";
+    case PartOutcome::kDone:
+      return "done in " + std::to_string(seconds) + " s";
+    case PartOutcome::kFailed:
+      return "FAILED: " + message;
   }
   return "";
 }
 
-bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::vector<std::string>* args,
-                    std::string* error) {
+bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part,
+                    std::vector<std::string>* args, std::string* error) {
   if (part == kMergePart && plan.stage != "texture")
     throw std::invalid_argument("StageArguments: a merge runs no subcommand (but texture's)");
   const StageSpec* spec = take.Stage(PipelineStageOf(plan.stage));
-  if (!spec) throw std::invalid_argument("StageArguments: take " + take.name + " has no stage " + plan.stage);
+  if (!spec)
+    throw std::invalid_argument("StageArguments: take " + take.name + " has no stage " +
+                                plan.stage);
   const ChunkRange& range = plan.chunks.at(part == kMergePart ? 0 : part);
   const std::string track_dir = StageOutputDir(take, "track");
   *args = {plan.stage};
   if (plan.stage == "track") {
     *args = {"track", "--take", take.Input("take"), "--rig", take.Input("rig")};
     if (part > 0 && plan.adapted_template) {
-      args->insert(args->end(), {"--template", (fs::path(TrackChunk0Dir(take, plan)) / "template_adapted.json").string(),
-                                 "--no-adapt-shape"});
+      args->insert(
+          args->end(),
+          {"--template", (fs::path(TrackChunk0Dir(take, plan)) / "template_adapted.json").string(),
+           "--no-adapt-shape"});
     } else if (!take.Input("template").empty()) {
       args->insert(args->end(), {"--template", take.Input("template")});
     }
     args->insert(args->end(), {"--first-frame", std::to_string(range.first), "--max-frames",
                                std::to_string(range.end - range.first)});
     if (plan.chained_chunks && part > 0)
-      args->insert(args->end(), {"--continue-from", (fs::path(PartOutputDir(take, plan, part - 1)) / kTrackerStateFile).string()});
+      args->insert(args->end(),
+                   {"--continue-from",
+                    (fs::path(PartOutputDir(take, plan, part - 1)) / kTrackerStateFile).string()});
     if (plan.chained_chunks && part > 0 && spec->Has("hull-cut"))
-      args->insert(args->end(), {"--hull-box", (fs::path(PartOutputDir(take, plan, part - 1)) / "hull_box.json").string()});
+      args->insert(args->end(),
+                   {"--hull-box",
+                    (fs::path(PartOutputDir(take, plan, part - 1)) / "hull_box.json").string()});
     if (plan.chained_chunks && part + 1 < static_cast<int>(plan.chunks.size()))
       args->insert(args->end(), {"--save-state-after", std::to_string(range.own_end - 1)});
   } else if (PipelineStageOf(plan.stage) == "animate") {
@@ -186,29 +206,48 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
       return false;
     }
     std::string skin = take.Input("template");
-    if (fs::path(skin).extension() != ".json") skin = (fs::path(track_dir) / "template_adapted.json").string();
-    *args = {"animate", "--scan", take.Input("scan"), "--template-seq", (fs::path(track_dir) / "template_mesh").string(),
-             "--template-skin", skin};
-    if (!take.Input("markers").empty()) args->insert(args->end(), {"--markers", take.Input("markers")});
+    if (fs::path(skin).extension() != ".json")
+      skin = (fs::path(track_dir) / "template_adapted.json").string();
+    *args = {"animate",
+             "--scan",
+             take.Input("scan"),
+             "--template-seq",
+             (fs::path(track_dir) / "template_mesh").string(),
+             "--template-skin",
+             skin};
+    if (!take.Input("markers").empty())
+      args->insert(args->end(), {"--markers", take.Input("markers")});
     const bool chunk = plan.chunked() || precompute;
     if (chunk || !spec->Has("format")) args->insert(args->end(), {"--format", "ply"});
     if (chunk && spec->Has("format")) {
-      *error = "take " + take.name + ": animate: chunks write PLY frames; leave out the format option";
+      *error =
+          "take " + take.name + ": animate: chunks write PLY frames; leave out the format option";
       return false;
     }
-    if (chunk) args->insert(args->end(), {"--frames", std::to_string(range.first) + ":" + std::to_string(range.end)});
+    if (chunk)
+      args->insert(args->end(),
+                   {"--frames", std::to_string(range.first) + ":" + std::to_string(range.end)});
     if (precompute) args->push_back("--precompute-only");
     if (plan.chunked())
-      args->insert(args->end(), {"--load-precompute", (fs::path(StageOutputDir(take, kAnimatePrecomputeStage)) /
-                                                       kStoredPrecomputeFile).string()});
+      args->insert(args->end(),
+                   {"--load-precompute", (fs::path(StageOutputDir(take, kAnimatePrecomputeStage)) /
+                                          kStoredPrecomputeFile)
+                                             .string()});
   } else {
-    *args = {"texture", "--take", take.Input("take"), "--rig", take.Input("rig"), "--mesh-seq",
+    *args = {"texture",
+             "--take",
+             take.Input("take"),
+             "--rig",
+             take.Input("rig"),
+             "--mesh-seq",
              (fs::path(track_dir) / "template_mesh").string()};
-    const std::string corrections = (fs::path(StageOutputDir(take, kTextureCorrectionStage)) / kCorrectionsFile).string();
+    const std::string corrections =
+        (fs::path(StageOutputDir(take, kTextureCorrectionStage)) / kCorrectionsFile).string();
     if (plan.stage == kTextureCorrectionStage) args->push_back("--correction-only");
     if (plan.chunked()) args->insert(args->end(), {"--corrections", corrections});
     if (plan.chunked() && part != kMergePart)
-      args->insert(args->end(), {"--colour-frames", std::to_string(range.first) + ":" + std::to_string(range.end)});
+      args->insert(args->end(), {"--colour-frames",
+                                 std::to_string(range.first) + ":" + std::to_string(range.end)});
     if (plan.chunked() && part == kMergePart) {
       std::string dirs;
       for (int c = 0; c < static_cast<int>(plan.chunks.size()); ++c)
@@ -220,8 +259,11 @@ bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::
   return true;
 }
 
-bool PartKey(const TakeSpec& take, const StagePlan& plan, int part, nlohmann::json* key, std::string* error) {
-  nlohmann::json k = {{"stage", plan.stage}, {"part", PartName(plan.stage, part)}, {"mvcap_version", MvcapVersion()}};
+bool PartKey(const TakeSpec& take, const StagePlan& plan, int part, nlohmann::json* key,
+             std::string* error) {
+  nlohmann::json k = {{"stage", plan.stage},
+                      {"part", PartName(plan.stage, part)},
+                      {"mvcap_version", MvcapVersion()}};
   if (part == kMergePart) {
     nlohmann::json chunks = nlohmann::json::array();
     for (int c = 0; c < static_cast<int>(plan.chunks.size()); ++c) {
@@ -230,9 +272,12 @@ bool PartKey(const TakeSpec& take, const StagePlan& plan, int part, nlohmann::js
         *error = PartName(plan.stage, c) + " is not done (" + *error + ")";
         return false;
       }
-      chunks.push_back({{"first", plan.chunks[c].first}, {"end", plan.chunks[c].end},
-                        {"own_first", plan.chunks[c].own_first}, {"own_end", plan.chunks[c].own_end},
-                        {"key_digest", m.key_digest}, {"outputs_digest", m.outputs_digest}});
+      chunks.push_back({{"first", plan.chunks[c].first},
+                        {"end", plan.chunks[c].end},
+                        {"own_first", plan.chunks[c].own_first},
+                        {"own_end", plan.chunks[c].own_end},
+                        {"key_digest", m.key_digest},
+                        {"outputs_digest", m.outputs_digest}});
     }
     k["chunks"] = chunks;
     *key = k;
@@ -276,7 +321,8 @@ bool PartUpToDate(const TakeSpec& take, const StagePlan& plan, int part, std::st
   return OutputsPresent(m, PartOutputDir(take, plan, part), why);
 }
 
-PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const PartRunOptions& options) {
+PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part,
+                   const PartRunOptions& options) {
   std::string error, why;
   nlohmann::json key;
   if (!PartKey(take, plan, part, &key, &error)) return Failure(take, plan, part, error);
@@ -301,7 +347,8 @@ PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const 
   const std::string log = PartLogPath(take, plan, part);
   if (part == kMergePart && plan.stage != "texture") {
     std::vector<std::string> dirs;
-    for (int c = 0; c < static_cast<int>(plan.chunks.size()); ++c) dirs.push_back(PartOutputDir(take, plan, c));
+    for (int c = 0; c < static_cast<int>(plan.chunks.size()); ++c)
+      dirs.push_back(PartOutputDir(take, plan, c));
     const bool ok = plan.stage == "track" ? MergeTrackChunks(dirs, plan.chunks, staging, &error)
                                           : MergeAnimateChunks(dirs, plan.chunks, staging, &error);
     if (!ok) {
@@ -329,7 +376,9 @@ PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const 
     if (!sub.ok()) {
       fs::remove_all(staging, ec);
       const std::string last = StripErrorPrefix(LastLogLine(log));
-      return Failure(take, plan, part, (last.empty() ? "" : last + " ") + "(" + sub.Describe() + "; log " + log + ")");
+      return Failure(
+          take, plan, part,
+          (last.empty() ? "" : last + " ") + "(" + sub.Describe() + "; log " + log + ")");
     }
     manifest.command = std::vector<std::string>(args.begin() + 1, args.end() - 2);
   }

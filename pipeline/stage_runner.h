@@ -34,13 +34,14 @@ struct PartResult {
 /// --out), e.g.
 /// {"track", "--take", T, "--rig", R, "--first-frame", "0", "--max-frames", "8", ...}. False with
 /// `error` when an input it needs is missing (animate without a scan).
-bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part, std::vector<std::string>* args,
-                    std::string* error);
+bool StageArguments(const TakeSpec& take, const StagePlan& plan, int part,
+                    std::vector<std::string>* args, std::string* error);
 
 /// The key the part's manifest must hold to be up to date (manifest.h): command line, content
 /// hashes of its inputs, upstream output digests, frame range, version. False with `error` when
 /// an input cannot be hashed or an upstream stage or chunk has no manifest.
-bool PartKey(const TakeSpec& take, const StagePlan& plan, int part, nlohmann::json* key, std::string* error);
+bool PartKey(const TakeSpec& take, const StagePlan& plan, int part, nlohmann::json* key,
+             std::string* error);
 
 /// True when the part's manifest matches its current key and its outputs are present; otherwise
 /// false with `why` (no manifest, inputs changed, an output missing, an upstream not done).
@@ -48,6 +49,7 @@ bool PartUpToDate(const TakeSpec& take, const StagePlan& plan, int part, std::st
 
 /// Runs the part unless it is up to date (or `options.force`). Never throws on bad input: a
 /// failed stage gives kFailed with the last line the subcommand printed.
-PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part, const PartRunOptions& options);
+PartResult RunPart(const TakeSpec& take, const StagePlan& plan, int part,
+                   const PartRunOptions& options);
 
 }  // namespace mvcap

@@ -51,9 +51,10 @@ std::string HarmonicBasisKey(const Eigen::MatrixX3d& scan_V, const Eigen::Matrix
   return Sha256Hex(bytes);
 }
 
-bool WriteStoredHarmonicBasis(const std::string& path, const std::string& key, const Eigen::MatrixXd& basis,
-                              std::string* error) {
-  if (key.size() != kHashChars) throw std::invalid_argument("WriteStoredHarmonicBasis: key is not a SHA-256 hex");
+bool WriteStoredHarmonicBasis(const std::string& path, const std::string& key,
+                              const Eigen::MatrixXd& basis, std::string* error) {
+  if (key.size() != kHashChars)
+    throw std::invalid_argument("WriteStoredHarmonicBasis: key is not a SHA-256 hex");
   std::string bytes(kMagic, sizeof(kMagic));
   Append(&bytes, static_cast<uint32_t>(kStoredPrecomputeVersion));
   Append(&bytes, static_cast<uint32_t>(0));
@@ -65,8 +66,8 @@ bool WriteStoredHarmonicBasis(const std::string& path, const std::string& key, c
   return WriteFileAtomic(path, bytes, error);  // the error names the path
 }
 
-bool ReadStoredHarmonicBasis(const std::string& path, const std::string& key, Eigen::MatrixXd* basis,
-                             std::string* error) {
+bool ReadStoredHarmonicBasis(const std::string& path, const std::string& key,
+                             Eigen::MatrixXd* basis, std::string* error) {
   auto fail = [&](const std::string& why) {
     *error = path + ": " + why;
     return false;
@@ -74,23 +75,27 @@ bool ReadStoredHarmonicBasis(const std::string& path, const std::string& key, Ei
   std::ifstream in(path, std::ios::binary);
   if (!in) return fail("cannot open the stored precompute");
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (bytes.size() < kHeaderBytes + kHashChars || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
+  if (bytes.size() < kHeaderBytes + kHashChars ||
+      std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
     return fail("not an mvcap stored precompute (no MVCAPHB header)");
   const uint32_t version = ReadAt<uint32_t>(bytes, sizeof(kMagic));
   if (version != kStoredPrecomputeVersion)
-    return fail("stored precompute format version " + std::to_string(version) + ", this mvcap reads version " +
-                std::to_string(kStoredPrecomputeVersion) + " (run the precompute again)");
+    return fail("stored precompute format version " + std::to_string(version) +
+                ", this mvcap reads version " + std::to_string(kStoredPrecomputeVersion) +
+                " (run the precompute again)");
   const size_t body = bytes.size() - kHashChars;
   if (Sha256Hex(bytes.substr(0, body)) != bytes.substr(body))
     return fail("stored precompute is truncated or corrupted (its content hash does not match)");
   if (bytes.compare(sizeof(kMagic) + 8, kHashChars, key) != 0)
     return fail("stale stored precompute: made for another scan or other markers (inputs hash " +
-                bytes.substr(sizeof(kMagic) + 8, 12) + "..., expected " + key.substr(0, 12) + "...)");
+                bytes.substr(sizeof(kMagic) + 8, 12) + "..., expected " + key.substr(0, 12) +
+                "...)");
   const int64_t rows = ReadAt<int64_t>(bytes, kHeaderBytes - 16);
   const int64_t cols = ReadAt<int64_t>(bytes, kHeaderBytes - 8);
-  if (rows < 0 || cols < 0 || body - kHeaderBytes != sizeof(double) * static_cast<uint64_t>(rows * cols))
-    return fail("stored precompute size does not match its " + std::to_string(rows) + " x " + std::to_string(cols) +
-                " basis");
+  if (rows < 0 || cols < 0 ||
+      body - kHeaderBytes != sizeof(double) * static_cast<uint64_t>(rows * cols))
+    return fail("stored precompute size does not match its " + std::to_string(rows) + " x " +
+                std::to_string(cols) + " basis");
   basis->resize(rows, cols);
   std::memcpy(basis->data(), bytes.data() + kHeaderBytes, body - kHeaderBytes);
   return true;

@@ -36,13 +36,13 @@ std::string HarmonicBasisKey(const Eigen::MatrixX3d& scan_V, const Eigen::Matrix
 
 /// Writes `basis` with `key` to `path` (a temporary name beside it, then renamed). False with
 /// one line naming the file when it cannot be written.
-bool WriteStoredHarmonicBasis(const std::string& path, const std::string& key, const Eigen::MatrixXd& basis,
-                              std::string* error);
+bool WriteStoredHarmonicBasis(const std::string& path, const std::string& key,
+                              const Eigen::MatrixXd& basis, std::string* error);
 
 /// Reads a basis written by WriteStoredHarmonicBasis and checks that it was made for `key`.
 /// False with one line "PATH: ..." when it cannot be read, is not such a file, has another
 /// format version, fails its content hash or was made for other inputs.
-bool ReadStoredHarmonicBasis(const std::string& path, const std::string& key, Eigen::MatrixXd* basis,
-                             std::string* error);
+bool ReadStoredHarmonicBasis(const std::string& path, const std::string& key,
+                             Eigen::MatrixXd* basis, std::string* error);
 
 }  // namespace mvcap

@@ -1,5 +1,4 @@
 #include "pipeline/subprocess.h"
-#include "core/clock.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -12,12 +11,15 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/clock.h"
+
 namespace fs = std::filesystem;
 
 namespace mvcap {
 
 std::string SubprocessResult::Describe() const {
-  if (signal != 0) return "killed by signal " + std::to_string(signal) + " (" + strsignal(signal) + ")";
+  if (signal != 0)
+    return "killed by signal " + std::to_string(signal) + " (" + strsignal(signal) + ")";
   if (exit_code != 0) return "exit status " + std::to_string(exit_code);
   return "";
 }
@@ -51,7 +53,8 @@ bool RunSubprocess(const std::vector<std::string>& argv, const std::string& log_
     ::dup2(log_fd, 1);
     ::dup2(log_fd, 2);
     ::execv(args[0], args.data());
-    const std::string message = "mvcap: error: cannot run " + argv[0] + " (" + std::strerror(errno) + ")\n";
+    const std::string message =
+        "mvcap: error: cannot run " + argv[0] + " (" + std::strerror(errno) + ")\n";
     (void)!::write(2, message.data(), message.size());
     ::_exit(127);
   }
@@ -81,7 +84,8 @@ std::string LastLogLine(const std::string& path) {
   size_t end = text.find_last_not_of("\r\n \t");
   if (end == std::string::npos) return "";
   const size_t begin = text.find_last_of('\n', end);
-  std::string line = text.substr(begin == std::string::npos ? 0 : begin + 1, end + 1 - (begin == std::string::npos ? 0 : begin + 1));
+  std::string line = text.substr(begin == std::string::npos ? 0 : begin + 1,
+                                 end + 1 - (begin == std::string::npos ? 0 : begin + 1));
   // A progress bar redraws with '\r': keep what was drawn last.
   const size_t cr = line.find_last_of('\r');
   return cr == std::string::npos ? line : line.substr(cr + 1);

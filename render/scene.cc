@@ -7,8 +7,8 @@
 #include <stdexcept>
 
 #include "render/floor_shadow.h"
-#include "render/mesh_normals.h"
 #include "render/internal/pixel_rays.h"
+#include "render/mesh_normals.h"
 #include "render/procedural.h"
 #include "render/sensor_noise.h"
 

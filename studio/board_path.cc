@@ -38,8 +38,7 @@ void BoardPathOptions::Check() const {
     throw std::invalid_argument("BoardPathOptions: elevation or roll out of range");
 }
 
-std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
-                                   const BoardPathOptions& o) {
+std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board, const BoardPathOptions& o) {
   o.Check();
   board.Check();
   if (rig.cameras.empty()) throw std::invalid_argument("MakeBoardPath: empty rig");
@@ -77,7 +76,8 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
   const double deg = M_PI / 180.0;
   const int num_close_ups = o.close_ups_per_camera * static_cast<int>(rig.cameras.size());
   if (o.frames - first - num_close_ups < 1)
-    throw std::invalid_argument("MakeBoardPath: frames leave no room for the wave after the close-ups");
+    throw std::invalid_argument(
+        "MakeBoardPath: frames leave no room for the wave after the close-ups");
   for (int f = 0; f < o.frames - first - num_close_ups; ++f) {
     const double heading = 2 * M_PI * std::fmod(f * golden, 1.0) + uniform(-0.2, 0.2);
     const double elevation = uniform(-o.max_elevation_deg, o.max_elevation_deg) * deg;
@@ -108,10 +108,10 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board,
       const Eigen::Matrix3d facing = FacingRotation(-ray);
       const Eigen::Vector3d axis =
           facing * Eigen::Vector3d(std::cos(axis_angle), std::sin(axis_angle), 0);
-      const Eigen::Matrix3d R =
-          Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * facing *
-          Eigen::AngleAxisd(uniform(-o.max_roll_deg, o.max_roll_deg) * deg, Eigen::Vector3d::UnitZ())
-              .toRotationMatrix();
+      const Eigen::Matrix3d R = Eigen::AngleAxisd(tilt, axis).toRotationMatrix() * facing *
+                                Eigen::AngleAxisd(uniform(-o.max_roll_deg, o.max_roll_deg) * deg,
+                                                  Eigen::Vector3d::UnitZ())
+                                    .toRotationMatrix();
       path.push_back(pose_from(R, centre));
     }
   return path;

@@ -29,8 +29,8 @@ void CheckStandard(const Skeleton& skeleton) {
     throw std::invalid_argument("RetargetBvh: need the standard 19-joint skeleton");
   for (int j = 0; j < kNumStandardJoints; ++j)
     if (skeleton.names[j] != StandardJointName(j) || skeleton.parents[j] != StandardJointParent(j))
-      throw std::invalid_argument("RetargetBvh: joint " + std::to_string(j) + " is not the standard " +
-                                  StandardJointName(j));
+      throw std::invalid_argument("RetargetBvh: joint " + std::to_string(j) +
+                                  " is not the standard " + StandardJointName(j));
 }
 
 /// Unit direction from joint a to joint b of `P`, false when either is NaN or they are closer
@@ -76,10 +76,10 @@ int OnlyChild(int joint) {
 /// Worst angle (degrees) between the limb bones of `posed` and of `target`.
 double MaxLimbDirectionErrorDeg(const MatrixX3d& posed, const MatrixX3d& target) {
   static const std::pair<J, J> kLimbs[] = {
-      {J::kLeftShoulder, J::kLeftElbow}, {J::kLeftElbow, J::kLeftWrist},
+      {J::kLeftShoulder, J::kLeftElbow},   {J::kLeftElbow, J::kLeftWrist},
       {J::kRightShoulder, J::kRightElbow}, {J::kRightElbow, J::kRightWrist},
-      {J::kLeftHip, J::kLeftKnee},       {J::kLeftKnee, J::kLeftAnkle},
-      {J::kRightHip, J::kRightKnee},     {J::kRightKnee, J::kRightAnkle}};
+      {J::kLeftHip, J::kLeftKnee},         {J::kLeftKnee, J::kLeftAnkle},
+      {J::kRightHip, J::kRightKnee},       {J::kRightKnee, J::kRightAnkle}};
   double worst = 0;
   for (const auto& [a, b] : kLimbs) {
     Vector3d p, t;
@@ -92,11 +92,10 @@ double MaxLimbDirectionErrorDeg(const MatrixX3d& posed, const MatrixX3d& target)
 /// Hip to ankle, mean of both sides (m).
 double LegLength(const MatrixX3d& P) {
   double sum = 0;
-  for (const auto& [hip, knee, ankle] :
-       {std::tuple{J::kLeftHip, J::kLeftKnee, J::kLeftAnkle},
-        std::tuple{J::kRightHip, J::kRightKnee, J::kRightAnkle}})
-    sum += (P.row(Idx(hip)) - P.row(Idx(knee))).norm() +
-           (P.row(Idx(knee)) - P.row(Idx(ankle))).norm();
+  for (const auto& [hip, knee, ankle] : {std::tuple{J::kLeftHip, J::kLeftKnee, J::kLeftAnkle},
+                                         std::tuple{J::kRightHip, J::kRightKnee, J::kRightAnkle}})
+    sum +=
+        (P.row(Idx(hip)) - P.row(Idx(knee))).norm() + (P.row(Idx(knee)) - P.row(Idx(ankle))).norm();
   return 0.5 * sum;
 }
 
@@ -127,8 +126,8 @@ bool MatchBvhStandardJoints(const BvhMotion& motion, std::vector<int>* match, st
     parents.push_back(j.parent);
   }
   *match = MatchStandardJoints(names, parents);
-  for (const auto& [ankle, toe] : {std::pair{J::kLeftAnkle, J::kLeftToe},
-                                   std::pair{J::kRightAnkle, J::kRightToe}}) {
+  for (const auto& [ankle, toe] :
+       {std::pair{J::kLeftAnkle, J::kLeftToe}, std::pair{J::kRightAnkle, J::kRightToe}}) {
     const int a = (*match)[Idx(ankle)];
     if ((*match)[Idx(toe)] >= 0 || a < 0) continue;
     for (size_t k = 0; k < motion.joints.size(); ++k)
@@ -156,7 +155,8 @@ bool MatchBvhStandardJoints(const BvhMotion& motion, std::vector<int>* match, st
 Eigen::MatrixX3d BvhStandardJoints(const BvhMotion& motion, const std::vector<int>& match,
                                    int frame, const BoneTemplateOptions& axes) {
   const MatrixX3d all = BvhJointPositions(motion, frame, axes);
-  MatrixX3d P = MatrixX3d::Constant(kNumStandardJoints, 3, std::numeric_limits<double>::quiet_NaN());
+  MatrixX3d P =
+      MatrixX3d::Constant(kNumStandardJoints, 3, std::numeric_limits<double>::quiet_NaN());
   for (int j = 0; j < kNumStandardJoints; ++j)
     if (match[j] >= 0) P.row(j) = all.row(match[j]);
   return P;
@@ -218,12 +218,15 @@ bool RetargetBvh(const BvhMotion& motion, const Skeleton& skeleton, const std::v
   const double rest_foot = LowestFootZ(rest);
   for (size_t f = 0; f < targets.size(); ++f) {
     const MatrixX3d& t = targets[f];
-    poses->push_back(PoseFromJointDirections(skeleton, t, s.leg_scale * t.row(Idx(J::kPelvis)).transpose()));
+    poses->push_back(
+        PoseFromJointDirections(skeleton, t, s.leg_scale * t.row(Idx(J::kPelvis)).transpose()));
     const MatrixX3d posed = JointPositions(skeleton, poses->back());
     // Height from the feet: the lowest foot joint is as far above its rest height as the BVH's
     // lowest is above its floor (contact stays contact whatever the body's proportions).
-    poses->back().root_translation.z() += rest_foot + (clearance[f] - bvh_floor) - LowestFootZ(posed);
-    s.max_direction_error_deg = std::max(s.max_direction_error_deg, MaxLimbDirectionErrorDeg(posed, t));
+    poses->back().root_translation.z() +=
+        rest_foot + (clearance[f] - bvh_floor) - LowestFootZ(posed);
+    s.max_direction_error_deg =
+        std::max(s.max_direction_error_deg, MaxLimbDirectionErrorDeg(posed, t));
   }
   // Centre the xy path.
   Eigen::Vector2d lo(INFINITY, INFINITY), hi(-INFINITY, -INFINITY);
@@ -232,7 +235,8 @@ bool RetargetBvh(const BvhMotion& motion, const Skeleton& skeleton, const std::v
     hi = hi.cwiseMax(p.root_translation.head<2>());
   }
   Vector3d shift = Vector3d::Zero();
-  if (options.center_xy) shift.head<2>() = -(rest.row(Idx(J::kPelvis)).head<2>().transpose() + 0.5 * (lo + hi));
+  if (options.center_xy)
+    shift.head<2>() = -(rest.row(Idx(J::kPelvis)).head<2>().transpose() + 0.5 * (lo + hi));
   for (Pose& p : *poses) p.root_translation += shift;
   s.root_path_extent_m = (hi - lo).maxCoeff();
   if (summary) *summary = s;
@@ -246,7 +250,8 @@ int FastestBvhWindow(const BvhMotion& motion, const std::vector<int>& match, int
   const int joints[] = {Idx(J::kLeftWrist), Idx(J::kRightWrist), Idx(J::kLeftAnkle),
                         Idx(J::kRightAnkle)};
   std::vector<MatrixX3d> P;
-  for (int f = 0; f < motion.num_frames(); ++f) P.push_back(BvhStandardJoints(motion, match, f, axes));
+  for (int f = 0; f < motion.num_frames(); ++f)
+    P.push_back(BvhStandardJoints(motion, match, f, axes));
   // A joint moving more than kJumpLegs leg lengths in one step is a jump of the file (e.g. a
   // T-pose frame before the motion): windows containing one are not candidates.
   constexpr double kJumpLegs = 0.5;

@@ -31,7 +31,7 @@ struct BvhRetargetOptions {
 /// Figures of one retargeting.
 struct BvhRetargetSummary {
   double leg_scale = 0;  ///< body leg length / BVH leg length (hip to ankle, mean of both sides)
-  double root_path_extent_m = 0;  ///< largest xy extent of the retargeted root path
+  double root_path_extent_m = 0;       ///< largest xy extent of the retargeted root path
   double max_direction_error_deg = 0;  ///< worst angle between a body limb bone and the BVH's
   std::string BriefReport() const;
 };

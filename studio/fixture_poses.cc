@@ -16,9 +16,8 @@ FixturePose ParsePose(const nlohmann::json& pj) {
       Eigen::Vector3d(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
   for (const nlohmann::json& q : pj.at("local_rotations_wxyz")) {
     if (q.size() != 4) throw std::invalid_argument("a rotation needs 4 numbers (w, x, y, z)");
-    out.pose.local_rotations.push_back(
-        Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(),
-                           q[3].get<double>()));
+    out.pose.local_rotations.push_back(Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(),
+                                                          q[2].get<double>(), q[3].get<double>()));
   }
   return out;
 }

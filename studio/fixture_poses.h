@@ -21,7 +21,6 @@ struct FixturePose {
 /// "<path>: <reason>" in `error` when the file is missing or malformed (a missing key, a
 /// non-numeric value, a rotation without four components). The rotations are used as written
 /// (WriteFixtures writes unit quaternions).
-bool ReadFixturePoses(const std::string& path, std::vector<FixturePose>* poses,
-                      std::string* error);
+bool ReadFixturePoses(const std::string& path, std::vector<FixturePose>* poses, std::string* error);
 
 }  // namespace mvcap

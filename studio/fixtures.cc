@@ -88,7 +88,8 @@ SceneRenderer::Options SceneOptions(const FixtureOptions& o) {
 }
 
 // One scene renderer per camera of `rig`, made in parallel (o.threads).
-std::vector<std::unique_ptr<SceneRenderer>> SceneRenderers(const Rig& rig, const FixtureOptions& o) {
+std::vector<std::unique_ptr<SceneRenderer>> SceneRenderers(const Rig& rig,
+                                                           const FixtureOptions& o) {
   const int n = static_cast<int>(rig.cameras.size());
   std::vector<std::unique_ptr<SceneRenderer>> scenes(n);
   ParallelForStrided(n, o.threads, [&](int c) {
@@ -101,8 +102,7 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
   const fs::path dir = root / "calibration";
   fs::create_directories(dir);
   std::string error;
-  if (!WriteBoard((root / "board.yaml").string(), o.board, &error))
-    throw std::runtime_error(error);
+  if (!WriteBoard((root / "board.yaml").string(), o.board, &error)) throw std::runtime_error(error);
   const std::vector<Rigid3d> path = MakeBoardPath(rig, o.board, o.board_path);
   constexpr int kPixelsPerSquare = 60;
   // One texture per printed side; a double-sided board's back lies at BoardFromSide(1).
@@ -131,13 +131,13 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
       // Both sides through one depth buffer: the side facing the camera is the nearer one.
       cv::Mat depth(rig.cameras[c].image_height, rig.cameras[c].image_width, CV_32F,
                     cv::Scalar(std::numeric_limits<float>::infinity()));
-        covered[c] = 0;
+      covered[c] = 0;
       for (int side = 0; side < o.board.NumSides(); ++side) {
         const Rigid3d world_from_side = world_from_board * o.board.BoardFromSide(side);
         const Eigen::Vector3d normal = world_from_side.rotation * -Eigen::Vector3d::UnitZ();
         PlanarTextureOptions pt;
-        pt.gain = scene.options().lighting.Irradiance(normal) *
-                  scene.options().lighting.exposure / 255.0;
+        pt.gain =
+            scene.options().lighting.Irradiance(normal) * scene.options().lighting.exposure / 255.0;
         const cv::Mat coverage =
             o.board.NumSides() == 1
                 ? RenderPlanarTexture(rig.cameras[c], world_from_side, textures[side], size.x(),
@@ -171,8 +171,7 @@ void WriteCalibrationTake(const fs::path& root, const Rig& rig, const FixtureOpt
   }
   if (o.calibration_backgrounds)
     for (int c = 0; c < n; ++c)
-      if (!writer->SetBackground(c, scenes[c]->RenderCleanPlate(MixSeed(o.seed, 2, c, 0)),
-                                 &error))
+      if (!writer->SetBackground(c, scenes[c]->RenderCleanPlate(MixSeed(o.seed, 2, c, 0)), &error))
         throw std::runtime_error(error);
   if (!writer->Finish(&error)) throw std::runtime_error(error);
   fs::create_directories(root / "calibration_gt");
@@ -194,10 +193,12 @@ void WritePerformanceTake(const fs::path& root, const Rig& rig, const FixtureOpt
   if (!writer) throw std::runtime_error(error);
   const int n = static_cast<int>(rig.cameras.size());
   std::vector<std::unique_ptr<SceneRenderer>> scenes = SceneRenderers(rig, o);
-  for (const Camera& camera : rig.cameras) fs::create_directories(gt_dir / "silhouettes" / camera.name);
+  for (const Camera& camera : rig.cameras)
+    fs::create_directories(gt_dir / "silhouettes" / camera.name);
   // Face labels from the vertex labels: a face takes its first vertex's segment.
   Eigen::VectorXi face_labels(body.mesh.F.rows());
-  for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f) face_labels[f] = body.labels[body.mesh.F(f, 0)];
+  for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f)
+    face_labels[f] = body.labels[body.mesh.F(f, 0)];
 
   std::ostringstream joints_csv;
   joints_csv << std::setprecision(9) << "frame,joint,x,y,z\n";
@@ -213,8 +214,8 @@ void WritePerformanceTake(const fs::path& root, const Rig& rig, const FixtureOpt
     const Pose& pose = motion[f];
     const Eigen::MatrixX3d V = SkinVertices(body, pose);
     ParallelForStrided(n, o.threads, [&](int c) {
-      scenes[c]->RenderFrame(V, body.mesh.F, face_labels, body.mesh.V,
-                             MixSeed(o.seed, 3, c, f), &images[c], &silhouettes[c]);
+      scenes[c]->RenderFrame(V, body.mesh.F, face_labels, body.mesh.V, MixSeed(o.seed, 3, c, f),
+                             &images[c], &silhouettes[c]);
       const fs::path sil = gt_dir / "silhouettes" / rig.cameras[c].name / (Frame6(f) + ".png");
       if (!cv::imwrite(sil.string(), silhouettes[c])) failures[c] = sil.string() + ": cannot write";
     });
@@ -224,8 +225,8 @@ void WritePerformanceTake(const fs::path& root, const Rig& rig, const FixtureOpt
     const Eigen::MatrixX3d joints = JointPositions(body.skeleton, pose);
     const Eigen::MatrixX3d scan_joints = JointPositions(scan.skeleton, pose);
     for (int j = 0; j < joints.rows(); ++j) {
-      joints_csv << f << "," << body.skeleton.names[j] << "," << joints(j, 0) << ","
-                 << joints(j, 1) << "," << joints(j, 2) << "\n";
+      joints_csv << f << "," << body.skeleton.names[j] << "," << joints(j, 0) << "," << joints(j, 1)
+                 << "," << joints(j, 2) << "\n";
       scan_joints_csv << f << "," << scan.skeleton.names[j] << "," << scan_joints(j, 0) << ","
                       << scan_joints(j, 1) << "," << scan_joints(j, 2) << "\n";
     }

@@ -17,24 +17,37 @@ namespace {
 using J = StandardJoint;
 
 /// MakeHuman's frame to the world's: x_w = -x, y_w = z, z_w = y, decimetres to metres.
-Eigen::Vector3d ToWorld(const Eigen::Vector3d& x) { return 0.1 * Eigen::Vector3d(-x.x(), x.z(), x.y()); }
+Eigen::Vector3d ToWorld(const Eigen::Vector3d& x) {
+  return 0.1 * Eigen::Vector3d(-x.x(), x.z(), x.y());
+}
 
 /// The MakeHuman bone whose head is each standard joint ("%" = side suffix L or R).
 const std::vector<std::pair<J, std::string>>& JointBones() {
-  static const std::vector<std::pair<J, std::string>> bones = {
-      {J::kPelvis, "root"},          {J::kSpine, "spine04"},          {J::kChest, "spine02"},
-      {J::kNeck, "neck01"},          {J::kHead, "head"},              {J::kLeftShoulder, "upperarm01.L"},
-      {J::kLeftElbow, "lowerarm01.L"}, {J::kLeftWrist, "wrist.L"},    {J::kRightShoulder, "upperarm01.R"},
-      {J::kRightElbow, "lowerarm01.R"}, {J::kRightWrist, "wrist.R"},  {J::kLeftHip, "upperleg01.L"},
-      {J::kLeftKnee, "lowerleg01.L"}, {J::kLeftAnkle, "foot.L"},      {J::kLeftToe, "toe3-1.L"},
-      {J::kRightHip, "upperleg01.R"}, {J::kRightKnee, "lowerleg01.R"}, {J::kRightAnkle, "foot.R"},
-      {J::kRightToe, "toe3-1.R"}};
+  static const std::vector<std::pair<J, std::string>> bones = {{J::kPelvis, "root"},
+                                                               {J::kSpine, "spine04"},
+                                                               {J::kChest, "spine02"},
+                                                               {J::kNeck, "neck01"},
+                                                               {J::kHead, "head"},
+                                                               {J::kLeftShoulder, "upperarm01.L"},
+                                                               {J::kLeftElbow, "lowerarm01.L"},
+                                                               {J::kLeftWrist, "wrist.L"},
+                                                               {J::kRightShoulder, "upperarm01.R"},
+                                                               {J::kRightElbow, "lowerarm01.R"},
+                                                               {J::kRightWrist, "wrist.R"},
+                                                               {J::kLeftHip, "upperleg01.L"},
+                                                               {J::kLeftKnee, "lowerleg01.L"},
+                                                               {J::kLeftAnkle, "foot.L"},
+                                                               {J::kLeftToe, "toe3-1.L"},
+                                                               {J::kRightHip, "upperleg01.R"},
+                                                               {J::kRightKnee, "lowerleg01.R"},
+                                                               {J::kRightAnkle, "foot.R"},
+                                                               {J::kRightToe, "toe3-1.R"}};
   return bones;
 }
 
 struct Obj {
-  std::vector<Eigen::Vector3d> V;       // MakeHuman frame, every vertex of the file
-  std::vector<Eigen::Vector3i> F;       // group `body` only, triangulated
+  std::vector<Eigen::Vector3d> V;  // MakeHuman frame, every vertex of the file
+  std::vector<Eigen::Vector3i> F;  // group `body` only, triangulated
 };
 
 // MakeHuman's base.obj: every vertex, and the faces of group `body` triangulated as fans.
@@ -63,7 +76,8 @@ bool ReadJson(const fs::path& path, nlohmann::json* j, std::string* error) {
 }
 
 /// The standard joint each MakeHuman bone's weights go to: its own, or its nearest ancestor's.
-bool BoneJoints(const nlohmann::json& bones, std::map<std::string, int>* joint_of, std::string* error) {
+bool BoneJoints(const nlohmann::json& bones, std::map<std::string, int>* joint_of,
+                std::string* error) {
   std::map<std::string, int> own;
   for (const auto& [joint, bone] : JointBones()) own[bone] = static_cast<int>(joint);
   for (const auto& [name, bone] : bones.items()) {
@@ -106,7 +120,8 @@ bool ReadMakeHumanBody(const std::string& dir_name, SkinnedMesh* body, std::stri
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     const auto& verts = skel["joints"][head];
     for (int v : verts) sum += obj.V.at(v);
-    joints.row(static_cast<int>(joint)) = ToWorld(sum / std::max<size_t>(1, verts.size())).transpose();
+    joints.row(static_cast<int>(joint)) =
+        ToWorld(sum / std::max<size_t>(1, verts.size())).transpose();
   }
   std::map<std::string, int> joint_of;
   if (!BoneJoints(skel["bones"], &joint_of, error)) {
@@ -118,7 +133,8 @@ bool ReadMakeHumanBody(const std::string& dir_name, SkinnedMesh* body, std::stri
   std::vector<int> kept;
   for (const Eigen::Vector3i& f : obj.F)
     for (int k = 0; k < 3; ++k)
-      if (new_index[f[k]] < 0) new_index[f[k]] = static_cast<int>(kept.size()), kept.push_back(f[k]);
+      if (new_index[f[k]] < 0)
+        new_index[f[k]] = static_cast<int>(kept.size()), kept.push_back(f[k]);
   const int n = static_cast<int>(kept.size());
   body->mesh.V.resize(n, 3);
   for (int i = 0; i < n; ++i) body->mesh.V.row(i) = ToWorld(obj.V[kept[i]]).transpose();
@@ -145,7 +161,8 @@ bool ReadMakeHumanBody(const std::string& dir_name, SkinnedMesh* body, std::stri
     if (sorted.empty()) {  // unweighted: rides with the nearest joint
       int best = 0;
       for (int j = 1; j < kNumStandardJoints; ++j)
-        if ((joints.row(j) - body->mesh.V.row(i)).norm() < (joints.row(best) - body->mesh.V.row(i)).norm())
+        if ((joints.row(j) - body->mesh.V.row(i)).norm() <
+            (joints.row(best) - body->mesh.V.row(i)).norm())
           best = j;
       sorted.emplace_back(1.0, best);
     }

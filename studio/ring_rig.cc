@@ -12,7 +12,8 @@ void RingRigOptions::Check() const {
     throw std::invalid_argument("RingRigOptions: image size must be positive");
   if (!(radius_m > 0) || !(focal_px > 0) || focal_spread < 0 || focal_spread >= 0.5)
     throw std::invalid_argument("RingRigOptions: radius, focal length or spread out of range");
-  if (max_k1 < 0 || max_k1 > 0.5) throw std::invalid_argument("RingRigOptions: max_k1 out of range");
+  if (max_k1 < 0 || max_k1 > 0.5)
+    throw std::invalid_argument("RingRigOptions: max_k1 out of range");
 }
 
 Rigid3d LookAt(const Eigen::Vector3d& center_in_world, const Eigen::Vector3d& target_in_world,
@@ -49,15 +50,16 @@ Rig MakeRingRig(const RingRigOptions& o) {
     cam.image_height = o.image_height;
     const double f = o.focal_px * uniform(1 - o.focal_spread, 1 + o.focal_spread);
     const double aspect = uniform(0.998, 1.002);
-    cam.K << f, 0, 0.5 * (o.image_width - 1) + uniform(-o.principal_offset_px, o.principal_offset_px),
-        0, f * aspect,
+    cam.K << f, 0,
+        0.5 * (o.image_width - 1) + uniform(-o.principal_offset_px, o.principal_offset_px), 0,
+        f * aspect,
         0.5 * (o.image_height - 1) + uniform(-o.principal_offset_px, o.principal_offset_px), 0, 0,
         1;
     cam.dist = {-uniform(0.3 * o.max_k1, o.max_k1), uniform(0.0, 0.4 * o.max_k1),
                 uniform(-5e-4, 5e-4), uniform(-5e-4, 5e-4), uniform(-0.02, 0.0)};
     const double azimuth = 2 * M_PI * i / o.num_cameras + uniform(-0.05, 0.05);
-    const double height = (i % 2 == 0) ? o.min_height_m + uniform(0, 0.2)
-                                       : o.max_height_m - uniform(0, 0.2);
+    const double height =
+        (i % 2 == 0) ? o.min_height_m + uniform(0, 0.2) : o.max_height_m - uniform(0, 0.2);
     // cam00 stands on +y; azimuth measured from +y towards -x (counter-clockwise from above).
     const Eigen::Vector3d center(-o.radius_m * std::sin(azimuth), o.radius_m * std::cos(azimuth),
                                  height);

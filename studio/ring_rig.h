@@ -9,10 +9,10 @@ namespace mvcap {
 
 struct RingRigOptions {
   int num_cameras = 8;
-  int image_width = 640;   ///< pixels
-  int image_height = 480;  ///< pixels
-  double radius_m = 4.0;   ///< horizontal distance of the camera centres from the z axis
-  double min_height_m = 0.9;   ///< camera heights alternate between min and max
+  int image_width = 640;      ///< pixels
+  int image_height = 480;     ///< pixels
+  double radius_m = 4.0;      ///< horizontal distance of the camera centres from the z axis
+  double min_height_m = 0.9;  ///< camera heights alternate between min and max
   double max_height_m = 2.4;
   double look_at_height_m = 0.95;  ///< every camera looks at (0, 0, look_at_height_m)
   /// Nominal focal length in pixels; each camera gets it times a seeded factor in
@@ -20,7 +20,7 @@ struct RingRigOptions {
   double focal_px = 560.0;
   double focal_spread = 0.06;
   double principal_offset_px = 10.0;  ///< max |cx - w/2|, |cy - h/2|
-  double max_k1 = 0.22;              ///< k1 in [-max_k1, -0.3 max_k1] (barrel), k2, p1, p2, k3 small
+  double max_k1 = 0.22;  ///< k1 in [-max_k1, -0.3 max_k1] (barrel), k2, p1, p2, k3 small
   uint64_t seed = 1;
 
   void Check() const;

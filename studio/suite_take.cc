@@ -138,7 +138,8 @@ void RenderTake(const fs::path& dir, const Rig& rig, const SkinnedMesh& body,
     fs::create_directories(dir / "masks" / rig.cameras[c].name);
   });
   Eigen::VectorXi face_labels(body.mesh.F.rows());
-  for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f) face_labels[f] = body.labels[body.mesh.F(f, 0)];
+  for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f)
+    face_labels[f] = body.labels[body.mesh.F(f, 0)];
   std::vector<cv::Mat> images(n), masks(n);
   std::vector<std::string> failures(n);
   const int middle = static_cast<int>(poses.size()) / 2;
@@ -153,7 +154,8 @@ void RenderTake(const fs::path& dir, const Rig& rig, const SkinnedMesh& body,
     for (const std::string& e : failures)
       if (!e.empty()) throw std::runtime_error(e);
     writer->Add(images);
-    if (f == middle && !cv::imwrite((dir / "contact_sheet.png").string(), ContactSheet(images, masks)))
+    if (f == middle &&
+        !cv::imwrite((dir / "contact_sheet.png").string(), ContactSheet(images, masks)))
       throw std::runtime_error((dir / "contact_sheet.png").string() + ": cannot write");
   }
   for (int c = 0; c < n; ++c)
@@ -166,9 +168,11 @@ void RenderTake(const fs::path& dir, const Rig& rig, const SkinnedMesh& body,
 
 void SuiteTakeSpec::Check() const {
   if (bvh_path.empty()) throw std::invalid_argument("SuiteTakeSpec: bvh_path is empty");
-  if (frames < 2 || frames > 10000) throw std::invalid_argument("SuiteTakeSpec: frames must be in [2, 10000]");
+  if (frames < 2 || frames > 10000)
+    throw std::invalid_argument("SuiteTakeSpec: frames must be in [2, 10000]");
   if (bvh_step < 1) throw std::invalid_argument("SuiteTakeSpec: bvh_step must be >= 1");
-  if (first_bvh_frame < -1) throw std::invalid_argument("SuiteTakeSpec: first_bvh_frame must be >= -1");
+  if (first_bvh_frame < -1)
+    throw std::invalid_argument("SuiteTakeSpec: first_bvh_frame must be >= -1");
   if (threads < 1) throw std::invalid_argument("SuiteTakeSpec: threads must be >= 1");
   if (makehuman_dir.empty()) body.Check();
   rig.Check();
@@ -188,9 +192,10 @@ SceneRenderer::Options SuiteTakeSpec::ShadowedScene(uint64_t floor_seed) {
 
 std::string SuiteTakeReport::BriefReport() const {
   std::ostringstream s;
-  s << std::fixed << std::setprecision(3) << frames << " frames at " << fps << " fps from BVH frame "
-    << first_bvh_frame << "; " << retarget.BriefReport() << "; median lowest point "
-    << median_lowest_vertex_m << " m; " << std::setprecision(1) << seconds << " s";
+  s << std::fixed << std::setprecision(3) << frames << " frames at " << fps
+    << " fps from BVH frame " << first_bvh_frame << "; " << retarget.BriefReport()
+    << "; median lowest point " << median_lowest_vertex_m << " m; " << std::setprecision(1)
+    << seconds << " s";
   return s.str();
 }
 
@@ -203,7 +208,8 @@ bool WriteSuiteTake(const SuiteTakeSpec& spec, const std::string& out_dir, Suite
     *error = out.string() + ": exists already";
     return false;
   }
-  const fs::path tmp = out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()));
+  const fs::path tmp =
+      out.parent_path() / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()));
   SuiteTakeReport local;
   SuiteTakeReport& r = report ? *report : local;
   try {
@@ -216,20 +222,25 @@ bool WriteSuiteTake(const SuiteTakeSpec& spec, const std::string& out_dir, Suite
     }
     r.frames = spec.frames;
     r.fps = 1.0 / (motion.frame_time_s * spec.bvh_step);
-    r.first_bvh_frame = spec.first_bvh_frame >= 0
-                            ? spec.first_bvh_frame
-                            : FastestBvhWindow(motion, match, spec.frames, spec.bvh_step, spec.retarget.axes);
+    r.first_bvh_frame =
+        spec.first_bvh_frame >= 0
+            ? spec.first_bvh_frame
+            : FastestBvhWindow(motion, match, spec.frames, spec.bvh_step, spec.retarget.axes);
     if (r.first_bvh_frame + (spec.frames - 1) * spec.bvh_step >= motion.num_frames()) {
       *error = spec.bvh_path + ": the take runs past the motion's last frame";
       return false;
     }
     std::vector<int> bvh_frames;
-    for (int f = 0; f < spec.frames; ++f) bvh_frames.push_back(r.first_bvh_frame + f * spec.bvh_step);
+    for (int f = 0; f < spec.frames; ++f)
+      bvh_frames.push_back(r.first_bvh_frame + f * spec.bvh_step);
     SkinnedMesh body;
-    if (spec.makehuman_dir.empty()) body = GenerateBody(spec.body);
-    else if (!ReadMakeHumanBody(spec.makehuman_dir, &body, error)) return false;
+    if (spec.makehuman_dir.empty())
+      body = GenerateBody(spec.body);
+    else if (!ReadMakeHumanBody(spec.makehuman_dir, &body, error))
+      return false;
     std::vector<Pose> poses;
-    if (!RetargetBvh(motion, body.skeleton, bvh_frames, spec.retarget, &poses, &r.retarget, error)) {
+    if (!RetargetBvh(motion, body.skeleton, bvh_frames, spec.retarget, &poses, &r.retarget,
+                     error)) {
       *error = spec.bvh_path + ": " + *error;
       return false;
     }

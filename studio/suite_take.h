@@ -30,11 +30,11 @@ struct SuiteTakeSpec {
   /// When set, the body is the MakeHuman body read from this folder (studio/makehuman_body.h)
   /// instead of one generated from `body`.
   std::string makehuman_dir;
-  RingRigOptions rig;        ///< 8 cameras, 640x480 by default
+  RingRigOptions rig;  ///< 8 cameras, 640x480 by default
   SceneRenderer::Options scene = ShadowedScene(7);
   BvhRetargetOptions retarget;
-  uint64_t seed = 1;         ///< sensor noise
-  int threads = 2;           ///< rendering threads (the output does not depend on it)
+  uint64_t seed = 1;  ///< sensor noise
+  int threads = 2;    ///< rendering threads (the output does not depend on it)
 
   /// Throws std::invalid_argument naming the first invalid field.
   void Check() const;

@@ -107,8 +107,7 @@ void SyntheticTakeWriter::Add(const std::vector<cv::Mat>& images) {
         frame = &im.grey;
       }
       std::string write_error;
-      if (!im.mkvs[i]->Write(*frame, timestamp_ns, &write_error) &&
-          im.write_error.empty())
+      if (!im.mkvs[i]->Write(*frame, timestamp_ns, &write_error) && im.write_error.empty())
         im.write_error = write_error;
     }
     tc.timestamps_ns.push_back(timestamp_ns);

@@ -1,9 +1,5 @@
 #include "texture/atlas.h"
 
-#include "texture/face_adjacency.h"
-
-#include "deform/obj_file.h"
-
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -12,6 +8,9 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+
+#include "deform/obj_file.h"
+#include "texture/face_adjacency.h"
 
 namespace mvcap {
 namespace {
@@ -24,7 +23,8 @@ Eigen::Vector3d FaceNormal(const TriMesh& m, int f) {
 }
 
 std::vector<Eigen::Vector3d> DefaultDirections() {
-  std::vector<Eigen::Vector3d> d = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  std::vector<Eigen::Vector3d> d = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                    {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
   for (int sx : {-1, 1})
     for (int sy : {-1, 1}) d.push_back(Eigen::Vector3d(sx, sy, 0).normalized());
   return d;
@@ -82,7 +82,8 @@ std::vector<int> AssignDirections(const TriMesh& mesh, const std::vector<Eigen::
 }
 
 /// Connected components of faces with equal labels: chart index per face.
-std::vector<int> Components(const std::vector<int>& label, const Eigen::MatrixX3i& nbr, int* count) {
+std::vector<int> Components(const std::vector<int>& label, const Eigen::MatrixX3i& nbr,
+                            int* count) {
   const int nf = label.size();
   std::vector<int> comp(nf, -1);
   int id = 0;
@@ -106,9 +107,9 @@ std::vector<int> Components(const std::vector<int>& label, const Eigen::MatrixX3
 
 struct Chart {
   std::vector<int> faces;
-  std::vector<int> vertices;              // mesh vertex ids used by the chart
-  std::vector<Eigen::Vector2d> plane_m;   // projected positions of `vertices`, metres
-  Eigen::Vector2d lo, hi;                 // bounding box, metres
+  std::vector<int> vertices;             // mesh vertex ids used by the chart
+  std::vector<Eigen::Vector2d> plane_m;  // projected positions of `vertices`, metres
+  Eigen::Vector2d lo, hi;                // bounding box, metres
 };
 
 /// Rows of charts, tallest first; returns false when they do not fit. Fills the offsets (texels).
@@ -197,7 +198,8 @@ Atlas BuildAtlas(const TriMesh& mesh, const std::vector<Eigen::Vector3d>& direct
   for (int i = 0; i < num_charts; ++i) {
     Chart& ch = charts[i];
     const Eigen::Vector3d d = dirs[label[ch.faces[0]]];
-    const Eigen::Vector3d helper = std::abs(d.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d helper =
+        std::abs(d.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
     // Basis (u, v) with u x v = d, so the projection keeps faces counter-clockwise; v points down
     // the image (-z for horizontal directions) so charts appear upright in the atlas.
     const Eigen::Vector3d v_axis = -(helper - helper.dot(d) * d).normalized();
@@ -236,7 +238,8 @@ Atlas BuildAtlas(const TriMesh& mesh, const std::vector<Eigen::Vector3d>& direct
   }
   if (!(lo > 0) || !Pack(charts, order, lo, size, pad, &offset))
     throw std::invalid_argument("BuildAtlas: " + std::to_string(num_charts) +
-                                " charts do not fit a " + std::to_string(size) + " atlas with padding");
+                                " charts do not fit a " + std::to_string(size) +
+                                " atlas with padding");
   int total_uv = 0;
   for (const Chart& ch : charts) total_uv += ch.vertices.size();
   atlas.uv.resize(total_uv, 2);
@@ -248,8 +251,7 @@ Atlas BuildAtlas(const TriMesh& mesh, const std::vector<Eigen::Vector3d>& direct
     b += charts[i].vertices.size();
   }
   for (int f = 0; f < mesh.F.rows(); ++f)
-    for (int k = 0; k < 3; ++k)
-      atlas.F_uv(f, k) = base[comp[f]] + local[comp[f]].at(mesh.F(f, k));
+    for (int k = 0; k < 3; ++k) atlas.F_uv(f, k) = base[comp[f]] + local[comp[f]].at(mesh.F(f, k));
   return atlas;
 }
 
@@ -339,7 +341,8 @@ bool ReadObjWithUvs(const std::string& path, int width, int height, TriMesh* mes
   for (size_t i = 0; i < obj.texcoords.size(); ++i)
     a.uv.row(i) << obj.texcoords[i].x() * width - 0.5, (1.0 - obj.texcoords[i].y()) * height - 0.5;
   a.F_uv.resize(f.size(), 3);
-  for (size_t i = 0; i < f.size(); ++i) m.F.row(i) = f[i].transpose(), a.F_uv.row(i) = ft[i].transpose();
+  for (size_t i = 0; i < f.size(); ++i)
+    m.F.row(i) = f[i].transpose(), a.F_uv.row(i) = ft[i].transpose();
   // Charts: faces connected through edges whose UV corners coincide.
   SetChartsFromUvConnectivity(&a);
   *mesh = std::move(m);

@@ -15,10 +15,10 @@ namespace mvcap {
 /// [-0.5, width - 0.5] x [-0.5, height - 0.5], row 0 is the top row of the PNG.
 /// glTF's normalised (u, v) is ((x + 0.5) / width, (y + 0.5) / height); OBJ's vt flips v.
 struct Atlas {
-  int width = 0;    ///< texels
-  int height = 0;   ///< texels
-  Eigen::MatrixX2d uv;      ///< #UV x 2 texel coordinates
-  Eigen::MatrixX3i F_uv;    ///< #F x 3 indices into uv, corners in the order of the mesh's F
+  int width = 0;               ///< texels
+  int height = 0;              ///< texels
+  Eigen::MatrixX2d uv;         ///< #UV x 2 texel coordinates
+  Eigen::MatrixX3i F_uv;       ///< #F x 3 indices into uv, corners in the order of the mesh's F
   Eigen::VectorXi face_chart;  ///< #F chart index of every face, 0 .. num_charts - 1
   int num_charts = 0;
 
@@ -27,8 +27,8 @@ struct Atlas {
 };
 
 struct AtlasOptions {
-  int size_texels = 2048;   ///< square atlas side
-  int padding_texels = 2;   ///< empty texels kept around every chart (colours dilate into them)
+  int size_texels = 2048;  ///< square atlas side
+  int padding_texels = 2;  ///< empty texels kept around every chart (colours dilate into them)
   /// Faces with fewer members than this in a chart are moved to a neighbouring chart when that
   /// chart's direction is within max_merge_angle_deg of their normal (fewer, larger charts).
   int min_chart_faces = 8;

@@ -7,12 +7,17 @@
 namespace mvcap {
 
 void ViewWeightOptions::Check() const {
-  if (!(depth_tolerance_m >= 0)) throw std::invalid_argument("ViewWeightOptions: depth_tolerance_m < 0");
-  if (!(boundary_falloff_px > 0)) throw std::invalid_argument("ViewWeightOptions: boundary_falloff_px <= 0");
+  if (!(depth_tolerance_m >= 0))
+    throw std::invalid_argument("ViewWeightOptions: depth_tolerance_m < 0");
+  if (!(boundary_falloff_px > 0))
+    throw std::invalid_argument("ViewWeightOptions: boundary_falloff_px <= 0");
   if (!(angle_exponent >= 0)) throw std::invalid_argument("ViewWeightOptions: angle_exponent < 0");
-  if (!(min_cos >= 0 && min_cos < 1)) throw std::invalid_argument("ViewWeightOptions: min_cos not in [0, 1)");
-  if (!(resolution_exponent >= 0)) throw std::invalid_argument("ViewWeightOptions: resolution_exponent < 0");
-  if (!(reference_px_per_m > 0)) throw std::invalid_argument("ViewWeightOptions: reference_px_per_m <= 0");
+  if (!(min_cos >= 0 && min_cos < 1))
+    throw std::invalid_argument("ViewWeightOptions: min_cos not in [0, 1)");
+  if (!(resolution_exponent >= 0))
+    throw std::invalid_argument("ViewWeightOptions: resolution_exponent < 0");
+  if (!(reference_px_per_m > 0))
+    throw std::invalid_argument("ViewWeightOptions: reference_px_per_m <= 0");
 }
 
 Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y) {
@@ -47,11 +52,13 @@ cv::Mat DepthEdges(const cv::Mat& depth, float step) {
       if (!std::isfinite(d)) continue;
       if (x + 1 < depth.cols) {
         const float e = depth.at<float>(y, x + 1);
-        if (std::isfinite(e) && std::abs(d - e) > step) edges.at<uint8_t>(y, x) = edges.at<uint8_t>(y, x + 1) = 255;
+        if (std::isfinite(e) && std::abs(d - e) > step)
+          edges.at<uint8_t>(y, x) = edges.at<uint8_t>(y, x + 1) = 255;
       }
       if (y + 1 < depth.rows) {
         const float e = depth.at<float>(y + 1, x);
-        if (std::isfinite(e) && std::abs(d - e) > step) edges.at<uint8_t>(y, x) = edges.at<uint8_t>(y + 1, x) = 255;
+        if (std::isfinite(e) && std::abs(d - e) > step)
+          edges.at<uint8_t>(y, x) = edges.at<uint8_t>(y + 1, x) = 255;
       }
     }
   return edges;
@@ -62,10 +69,13 @@ cv::Mat DepthEdges(const cv::Mat& depth, float step) {
 void PrepareView(const Camera& camera, const cv::Mat& image, const cv::Mat& silhouette,
                  const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, const Eigen::MatrixX3d& N,
                  CameraView* view) {
-  if (image.type() != CV_8UC3 || image.cols != camera.image_width || image.rows != camera.image_height)
-    throw std::invalid_argument("PrepareView: " + camera.name + ": image is not BGR of the camera's size");
+  if (image.type() != CV_8UC3 || image.cols != camera.image_width ||
+      image.rows != camera.image_height)
+    throw std::invalid_argument("PrepareView: " + camera.name +
+                                ": image is not BGR of the camera's size");
   if (!silhouette.empty() && (silhouette.type() != CV_8U || silhouette.size() != image.size()))
-    throw std::invalid_argument("PrepareView: " + camera.name + ": silhouette is not CV_8U of the image's size");
+    throw std::invalid_argument("PrepareView: " + camera.name +
+                                ": silhouette is not CV_8U of the image's size");
   view->camera = &camera;
   view->image = image;
   Rasterize(camera, V, F, Eigen::VectorXi(), RasterOptions(), &view->raster);
@@ -92,10 +102,12 @@ void PrepareView(const Camera& camera, const cv::Mat& image, const cv::Mat& silh
   }
 }
 
-bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f, const ViewWeightOptions& o) {
+bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f,
+                   const ViewWeightOptions& o) {
   const int i0 = F(f, 0), i1 = F(f, 1), i2 = F(f, 2);
   const float min_cos = static_cast<float>(o.min_cos);
-  if (!(view.cos[i0] > min_cos) && !(view.cos[i1] > min_cos) && !(view.cos[i2] > min_cos)) return false;
+  if (!(view.cos[i0] > min_cos) && !(view.cos[i1] > min_cos) && !(view.cos[i2] > min_cos))
+    return false;
   return view.z[i0] > 0 || view.z[i1] > 0 || view.z[i2] > 0;
 }
 
@@ -114,11 +126,14 @@ Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float
                  const ViewWeightOptions& o, float* weight, Eigen::Vector3f* bgr) {
   *weight = 0;
   const float b0 = 1 - b1 - b2;
-  auto at = [&](const float* corners) { return b0 * corners[0] + b1 * corners[1] + b2 * corners[2]; };
+  auto at = [&](const float* corners) {
+    return b0 * corners[0] + b1 * corners[1] + b2 * corners[2];
+  };
   const float c = at(face.cos);
   if (!(c > o.min_cos)) return Sight::kHidden;
   const float z = at(face.z), x = at(face.x), y = at(face.y);
-  if (!(z > 0) || !(x >= -0.5f && y >= -0.5f && x < view.image.cols - 0.5f && y < view.image.rows - 0.5f))
+  if (!(z > 0) ||
+      !(x >= -0.5f && y >= -0.5f && x < view.image.cols - 0.5f && y < view.image.rows - 0.5f))
     return Sight::kHidden;
   const int col = std::min(static_cast<int>(x + 0.5f), view.image.cols - 1);
   const int row = std::min(static_cast<int>(y + 0.5f), view.image.rows - 1);
@@ -127,11 +142,13 @@ Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float
   const float boundary = view.boundary_px.at<float>(row, col) - 1.5f;
   if (boundary <= 0) return Sight::kOutsideSilhouette;
   const float ppm = at(face.px_per_m);
-  const float angle_w = o.angle_exponent == 2.0 ? c * c : std::pow(c, static_cast<float>(o.angle_exponent));
+  const float angle_w =
+      o.angle_exponent == 2.0 ? c * c : std::pow(c, static_cast<float>(o.angle_exponent));
   const float ppm_ratio = ppm / static_cast<float>(o.reference_px_per_m);
   const float res_w = o.resolution_exponent == 1.0 ? ppm_ratio
-                      : o.resolution_exponent > 0 ? std::pow(ppm_ratio, static_cast<float>(o.resolution_exponent))
-                                                  : 1.0f;
+                      : o.resolution_exponent > 0
+                          ? std::pow(ppm_ratio, static_cast<float>(o.resolution_exponent))
+                          : 1.0f;
   *weight = angle_w * std::min(1.0f, boundary / static_cast<float>(o.boundary_falloff_px)) * res_w;
   const Eigen::Vector3f raw = Bilinear(view.image, x, y);
   *bgr = view.correction.gain.cwiseProduct(raw) + view.correction.offset;

@@ -41,14 +41,14 @@ struct ColourCorrection {
 
 struct CameraView {
   const Camera* camera = nullptr;
-  cv::Mat image;        ///< CV_8UC3 BGR, the camera's frame
-  RasterBuffers raster; ///< the mesh rasterized into the camera (depth, triangle ids)
+  cv::Mat image;         ///< CV_8UC3 BGR, the camera's frame
+  RasterBuffers raster;  ///< the mesh rasterized into the camera (depth, triangle ids)
   /// CV_32F distance (px) to the nearest pixel outside silhouette ∩ mesh coverage, or on an
   /// occlusion edge (a depth step over 5 cm between neighbouring pixels).
   cv::Mat boundary_px;
-  Eigen::MatrixX2f px;  ///< #V x 2 projected vertices (NaN when behind the camera)
-  Eigen::VectorXf z;    ///< #V z_in_cam, metres
-  Eigen::VectorXf cos;  ///< #V cos between vertex normal and the direction to the camera
+  Eigen::MatrixX2f px;       ///< #V x 2 projected vertices (NaN when behind the camera)
+  Eigen::VectorXf z;         ///< #V z_in_cam, metres
+  Eigen::VectorXf cos;       ///< #V cos between vertex normal and the direction to the camera
   Eigen::VectorXf px_per_m;  ///< #V focal length / z: pixels per metre on a frontal surface
   ColourCorrection correction;
 };
@@ -83,7 +83,8 @@ Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float
 /// False when SampleView returns kHidden for every point of face `f`: its three corners all face
 /// away or graze (cos <= min_cos) or all lie behind the camera (both are interpolated linearly,
 /// so no point inside exceeds its corners). Cheap: a per-face test before sampling its texels.
-bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f, const ViewWeightOptions& options);
+bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f,
+                   const ViewWeightOptions& options);
 
 /// Bilinear BGR lookup of a CV_8UC3 image at pixel coordinates (x, y) (clamped to the image).
 Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y);

@@ -58,8 +58,10 @@ double Rms(const std::vector<Correspondence>& points, const std::vector<ColourCo
 
 void ColourCorrectionOptions::Check() const {
   if (iterations < 0) throw std::invalid_argument("ColourCorrectionOptions: iterations < 0");
-  if (!(prior_weight > 0)) throw std::invalid_argument("ColourCorrectionOptions: prior_weight <= 0");
-  if (!(robust_scale > 0)) throw std::invalid_argument("ColourCorrectionOptions: robust_scale <= 0");
+  if (!(prior_weight > 0))
+    throw std::invalid_argument("ColourCorrectionOptions: prior_weight <= 0");
+  if (!(robust_scale > 0))
+    throw std::invalid_argument("ColourCorrectionOptions: robust_scale <= 0");
 }
 
 std::string ColourCorrectionSummary::BriefReport() const {
@@ -77,7 +79,8 @@ std::vector<ColourCorrection> EstimateColourCorrection(const std::vector<Corresp
   std::vector<Correspondence> points;
   for (const Correspondence& p : points_in) {
     for (int c : p.camera)
-      if (c < 0 || c >= num_cameras) throw std::invalid_argument("EstimateColourCorrection: camera out of range");
+      if (c < 0 || c >= num_cameras)
+        throw std::invalid_argument("EstimateColourCorrection: camera out of range");
     if (p.camera.size() >= 2) points.push_back(p);
   }
   std::vector<ColourCorrection> corr(num_cameras);

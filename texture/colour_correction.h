@@ -18,7 +18,7 @@ struct Correspondence {
 };
 
 struct ColourCorrectionOptions {
-  int iterations = 8;          ///< alternations between point colours and camera corrections
+  int iterations = 8;  ///< alternations between point colours and camera corrections
   /// Ridge pulling every gain towards 1 and offset towards 0 (per sighting-weight unit): keeps
   /// cameras with few shared points where they are.
   double prior_weight = 1e-3;
@@ -29,8 +29,8 @@ struct ColourCorrectionOptions {
 };
 
 struct ColourCorrectionSummary {
-  int points = 0;                 ///< correspondences used (seen by >= 2 cameras)
-  double rms_before = 0;          ///< weighted RMS deviation from the consensus, grey levels
+  int points = 0;         ///< correspondences used (seen by >= 2 cameras)
+  double rms_before = 0;  ///< weighted RMS deviation from the consensus, grey levels
   double rms_after = 0;
   std::string BriefReport() const;
 };

@@ -1,9 +1,9 @@
 #include "texture/frame_colours.h"
 
-#include "core/parallel_for.h"
-
 #include <algorithm>
 #include <stdexcept>
+
+#include "core/parallel_for.h"
 
 namespace mvcap {
 
@@ -12,9 +12,12 @@ const char* ColourMethodName(ColourMethod method) {
 }
 
 bool ParseColourMethod(const std::string& name, ColourMethod* method) {
-  if (name == "blend") *method = ColourMethod::kBlend;
-  else if (name == "select") *method = ColourMethod::kViewSelection;
-  else return false;
+  if (name == "blend")
+    *method = ColourMethod::kBlend;
+  else if (name == "select")
+    *method = ColourMethod::kViewSelection;
+  else
+    return false;
   return true;
 }
 
@@ -58,8 +61,8 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
       }
       float w;
       Eigen::Vector3f c;
-      if (chosen >= 0 &&
-          SampleFace(views[chosen], chosen_corners, map.b1[i], map.b2[i], options.weights, &w, &c) == Sight::kSeen) {
+      if (chosen >= 0 && SampleFace(views[chosen], chosen_corners, map.b1[i], map.b2[i],
+                                    options.weights, &w, &c) == Sight::kSeen) {
         out->bgr[i] = c;
         out->weight[i] = w;
         out->seen[i] = 1;
@@ -69,7 +72,8 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
       float wsum = 0;
       bool seen = false;
       for (int v : candidates) {
-        const Sight s = SampleFace(views[v], corners[v], map.b1[i], map.b2[i], options.weights, &w, &c);
+        const Sight s =
+            SampleFace(views[v], corners[v], map.b1[i], map.b2[i], options.weights, &w, &c);
         if (s == Sight::kHidden) continue;
         seen = true;
         if (s != Sight::kSeen) continue;
@@ -92,7 +96,8 @@ void CollectCorrespondences(const TexelMap& map, const Eigen::MatrixX3i& F,
     for (size_t v = 0; v < views.size(); ++v) {
       float w;
       Eigen::Vector3f c;
-      if (SampleView(views[v], F, map.face[i], map.b1[i], map.b2[i], weights, &w, &c) != Sight::kSeen)
+      if (SampleView(views[v], F, map.face[i], map.b1[i], map.b2[i], weights, &w, &c) !=
+          Sight::kSeen)
         continue;
       // Corrections are estimated on the raw pixels: undo the view's current correction.
       const ColourCorrection& k = views[v].correction;

@@ -11,11 +11,13 @@ namespace {
 
 /// Brings `reader` to `frame` (reading through the frames before it, or seeking back) and reads
 /// it into `images`.
-bool ReadTakeFrame(TakeReader* reader, int frame, std::vector<cv::Mat>* images, std::string* error) {
+bool ReadTakeFrame(TakeReader* reader, int frame, std::vector<cv::Mat>* images,
+                   std::string* error) {
   std::vector<cv::Mat> skipped;
   while (reader->next_frame() < frame) {
     if (!reader->Read(&skipped, error)) {
-      if (error->empty()) *error = "frame " + std::to_string(reader->next_frame()) + ": past the end of the take";
+      if (error->empty())
+        *error = "frame " + std::to_string(reader->next_frame()) + ": past the end of the take";
       return false;
     }
   }
@@ -29,9 +31,10 @@ bool ReadTakeFrame(TakeReader* reader, int frame, std::vector<cv::Mat>* images, 
 
 }  // namespace
 
-bool ForEachFrameInParallel(TakeReader* reader, const std::vector<int>& frames, int threads,
-                            const std::function<void(int slot, const std::vector<cv::Mat>& images)>& work,
-                            FramePipelineTimes* times, std::string* error) {
+bool ForEachFrameInParallel(
+    TakeReader* reader, const std::vector<int>& frames, int threads,
+    const std::function<void(int slot, const std::vector<cv::Mat>& images)>& work,
+    FramePipelineTimes* times, std::string* error) {
   const auto t_start = SteadyClock::now();
   const int n = static_cast<int>(frames.size());
   std::mutex mutex;

@@ -5,10 +5,9 @@
 /// would wait on its serial steps (view selection, quantisation).
 
 #include <functional>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "capture/take_reader.h"
 
@@ -16,9 +15,9 @@ namespace mvcap {
 
 /// What ForEachFrameInParallel measured.
 struct FramePipelineTimes {
-  double read_s = 0;    ///< seconds spent reading (serial, under the lock)
-  double work_s = 0;    ///< seconds in `work`, summed over the worker threads
-  double wall_s = 0;    ///< seconds from start to the last worker's end
+  double read_s = 0;  ///< seconds spent reading (serial, under the lock)
+  double work_s = 0;  ///< seconds in `work`, summed over the worker threads
+  double wall_s = 0;  ///< seconds from start to the last worker's end
 };
 
 /// Reads take frames `frames` (increasing) with `reader` and calls `work(slot, images)` for every
@@ -30,8 +29,9 @@ struct FramePipelineTimes {
 /// by a seek. Returns false with the first read error ("frame N: ..."; later slots are not
 /// started). An exception thrown by `work` stops the other workers taking frames and is rethrown
 /// on the caller's thread.
-bool ForEachFrameInParallel(TakeReader* reader, const std::vector<int>& frames, int threads,
-                            const std::function<void(int slot, const std::vector<cv::Mat>& images)>& work,
-                            FramePipelineTimes* times, std::string* error);
+bool ForEachFrameInParallel(
+    TakeReader* reader, const std::vector<int>& frames, int threads,
+    const std::function<void(int slot, const std::vector<cv::Mat>& images)>& work,
+    FramePipelineTimes* times, std::string* error);
 
 }  // namespace mvcap

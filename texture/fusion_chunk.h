@@ -35,16 +35,17 @@ struct FusionChunk {
 /// Writes / reads corrections.json (one correction per camera name, in order). Read checks the
 /// format and that the cameras are `cameras`; false with one line naming the file otherwise.
 bool WriteColourCorrections(const std::string& path, const std::vector<std::string>& cameras,
-                            const std::vector<ColourCorrection>& corrections, const ColourCorrectionSummary& summary,
-                            std::string* error);
+                            const std::vector<ColourCorrection>& corrections,
+                            const ColourCorrectionSummary& summary, std::string* error);
 bool ReadColourCorrections(const std::string& path, const std::vector<std::string>& cameras,
-                           std::vector<ColourCorrection>* corrections, ColourCorrectionSummary* summary,
-                           std::string* error);
+                           std::vector<ColourCorrection>* corrections,
+                           ColourCorrectionSummary* summary, std::string* error);
 
 /// Writes / reads colours.bin (a temporary name, then renamed). Read refuses a file of another
 /// format or version, a truncated or corrupted one (checksum) and one of another texel count
 /// than `num_texels` (another atlas), with one line naming the file.
 bool WriteFusionChunk(const std::string& path, const FusionChunk& chunk, std::string* error);
-bool ReadFusionChunk(const std::string& path, int num_texels, FusionChunk* chunk, std::string* error);
+bool ReadFusionChunk(const std::string& path, int num_texels, FusionChunk* chunk,
+                     std::string* error);
 
 }  // namespace mvcap

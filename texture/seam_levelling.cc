@@ -17,7 +17,8 @@ Eigen::Vector3f ToFloat(const Eigen::Vector3f& c) { return c; }
 Eigen::Vector3f ToFloat(const cv::Vec3b& c) { return Eigen::Vector3f(c[0], c[1], c[2]); }
 
 void AddCorrection(const Eigen::Vector3d& g, Eigen::Vector3f* c) {
-  for (int ch = 0; ch < 3; ++ch) (*c)[ch] = std::clamp(static_cast<float>((*c)[ch] + g[ch]), 0.0f, 255.0f);
+  for (int ch = 0; ch < 3; ++ch)
+    (*c)[ch] = std::clamp(static_cast<float>((*c)[ch] + g[ch]), 0.0f, 255.0f);
 }
 void AddCorrection(const Eigen::Vector3d& g, cv::Vec3b* c) {
   for (int ch = 0; ch < 3; ++ch) (*c)[ch] = cv::saturate_cast<uint8_t>((*c)[ch] + g[ch]);
@@ -28,14 +29,15 @@ void AddCorrection(const Eigen::Vector3d& g, cv::Vec3b* c) {
 void SeamLevellingOptions::Check() const {
   if (!(smoothness > 0) || !(damping > 0))
     throw std::invalid_argument("SeamLevellingOptions: smoothness and damping must be > 0");
-  if (samples_per_edge < 1) throw std::invalid_argument("SeamLevellingOptions: samples_per_edge < 1");
+  if (samples_per_edge < 1)
+    throw std::invalid_argument("SeamLevellingOptions: samples_per_edge < 1");
 }
 
 std::string SeamLevellingSummary::BriefReport() const {
   std::ostringstream s;
   s << "seam levelling: " << unknowns << " vertex copies, " << seam_samples << " seam points, jump "
-    << seam_jump_before << " -> " << seam_jump_after << " grey levels, correction mean " << mean_abs_correction
-    << " max " << max_abs_correction;
+    << seam_jump_before << " -> " << seam_jump_after << " grey levels, correction mean "
+    << mean_abs_correction << " max " << max_abs_correction;
   return s.str();
 }
 
@@ -50,14 +52,17 @@ SeamLeveller::SeamLeveller(const Eigen::MatrixX3i& F, const Atlas& atlas, const 
   corner_unknown_.resize(F.rows(), 3);
   for (int f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k)
-      corner_unknown_(f, k) =
-          unknown.emplace(std::make_pair(F(f, k), atlas.face_chart[f]), static_cast<int>(unknown.size())).first->second;
+      corner_unknown_(f, k) = unknown
+                                  .emplace(std::make_pair(F(f, k), atlas.face_chart[f]),
+                                           static_cast<int>(unknown.size()))
+                                  .first->second;
   solver_rows_ = unknown.size();
   AddSeamPoints(F, atlas, map);
   Factorise(F);
 }
 
-void SeamLeveller::AddSeamPoints(const Eigen::MatrixX3i& F, const Atlas& atlas, const TexelMap& map) {
+void SeamLeveller::AddSeamPoints(const Eigen::MatrixX3i& F, const Atlas& atlas,
+                                 const TexelMap& map) {
   // The texels around a UV point that belong to `chart`, with bilinear weights.
   auto lookup = [&](const Eigen::Vector2d& p, int chart, Side* side) {
     const int x0 = static_cast<int>(std::floor(p.x())), y0 = static_cast<int>(std::floor(p.y()));
@@ -90,9 +95,11 @@ void SeamLeveller::AddSeamPoints(const Eigen::MatrixX3i& F, const Atlas& atlas, 
       for (int s = 0; s < n; ++s) {
         const double t = (s + 0.5) / n;
         SeamPoint p;
-        p.left.unknown_a = corner_unknown_(f, k), p.left.unknown_b = corner_unknown_(f, (k + 1) % 3);
+        p.left.unknown_a = corner_unknown_(f, k),
+        p.left.unknown_b = corner_unknown_(f, (k + 1) % 3);
         p.left.t = static_cast<float>(t);
-        p.right.unknown_a = corner_unknown_(g, kg), p.right.unknown_b = corner_unknown_(g, (kg + 1) % 3);
+        p.right.unknown_a = corner_unknown_(g, kg),
+        p.right.unknown_b = corner_unknown_(g, (kg + 1) % 3);
         p.right.t = static_cast<float>(1 - t);
         if (lookup(InsideEdgePoint(atlas, f, k, t), atlas.face_chart[f], &p.left) &&
             lookup(InsideEdgePoint(atlas, g, kg, 1 - t), atlas.face_chart[g], &p.right))
@@ -122,13 +129,16 @@ void SeamLeveller::Factorise(const Eigen::MatrixX3i& F) {
   Eigen::SparseMatrix<double> A(solver_rows_, solver_rows_);
   A.setFromTriplets(normal.begin(), normal.end());
   solver_.compute(A);
-  if (solver_.info() != Eigen::Success) throw std::runtime_error("SeamLeveller: the normal equations do not factorise");
+  if (solver_.info() != Eigen::Success)
+    throw std::runtime_error("SeamLeveller: the normal equations do not factorise");
 }
 
 template <typename Colour>
-SeamLevellingSummary SeamLeveller::LevelColours(std::vector<Colour>* bgr, const std::vector<float>& weight,
+SeamLevellingSummary SeamLeveller::LevelColours(std::vector<Colour>* bgr,
+                                                const std::vector<float>& weight,
                                                 int threads) const {
-  if (static_cast<int>(bgr->size()) != map_->size() || (!weight.empty() && weight.size() != bgr->size()))
+  if (static_cast<int>(bgr->size()) != map_->size() ||
+      (!weight.empty() && weight.size() != bgr->size()))
     throw std::invalid_argument("SeamLeveller::Level: colours do not match the texel map");
   auto side_colour = [&](const Side& s, Eigen::Vector3f* c) {
     float total = 0;
@@ -162,8 +172,10 @@ SeamLevellingSummary SeamLeveller::LevelColours(std::vector<Colour>* bgr, const 
   for (size_t i = 0; i < points_.size(); ++i) {
     if (jump[i].isZero()) continue;
     const SeamPoint& p = points_[i];
-    const Eigen::Vector3d left = (1.0 - p.left.t) * g.row(p.left.unknown_a) + p.left.t * g.row(p.left.unknown_b);
-    const Eigen::Vector3d right = (1.0 - p.right.t) * g.row(p.right.unknown_a) + p.right.t * g.row(p.right.unknown_b);
+    const Eigen::Vector3d left =
+        (1.0 - p.left.t) * g.row(p.left.unknown_a) + p.left.t * g.row(p.left.unknown_b);
+    const Eigen::Vector3d right =
+        (1.0 - p.right.t) * g.row(p.right.unknown_a) + p.right.t * g.row(p.right.unknown_b);
     summary.seam_jump_after += (jump[i] + right - left).cwiseAbs().mean();
   }
   if (summary.seam_samples > 0) {
@@ -179,7 +191,8 @@ SeamLevellingSummary SeamLeveller::LevelColours(std::vector<Colour>* bgr, const 
     for (int i = begin; i < end; ++i) {
       const int f = map.face[i];
       const double b1 = map.b1[i], b2 = map.b2[i];
-      const Eigen::Vector3d c = (1 - b1 - b2) * g.row(corner_unknown_(f, 0)) + b1 * g.row(corner_unknown_(f, 1)) +
+      const Eigen::Vector3d c = (1 - b1 - b2) * g.row(corner_unknown_(f, 0)) +
+                                b1 * g.row(corner_unknown_(f, 1)) +
                                 b2 * g.row(corner_unknown_(f, 2));
       AddCorrection(c, &(*bgr)[i]);
     }
@@ -187,8 +200,8 @@ SeamLevellingSummary SeamLeveller::LevelColours(std::vector<Colour>* bgr, const 
   return summary;
 }
 
-SeamLevellingSummary SeamLeveller::Level(std::vector<Eigen::Vector3f>* bgr, const std::vector<float>& weight,
-                                         int threads) const {
+SeamLevellingSummary SeamLeveller::Level(std::vector<Eigen::Vector3f>* bgr,
+                                         const std::vector<float>& weight, int threads) const {
   return LevelColours(bgr, weight, threads);
 }
 

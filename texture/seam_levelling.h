@@ -37,10 +37,10 @@ struct SeamLevellingOptions {
 
 /// What one levelling did, in grey levels (mean over B, G, R).
 struct SeamLevellingSummary {
-  int unknowns = 0;           ///< chart-side vertex copies
-  int seam_samples = 0;       ///< seam points compared (both sides textured)
-  double seam_jump_before = 0;  ///< mean |left - right| colour at the seam points
-  double seam_jump_after = 0;   ///< the same after the correction
+  int unknowns = 0;                ///< chart-side vertex copies
+  int seam_samples = 0;            ///< seam points compared (both sides textured)
+  double seam_jump_before = 0;     ///< mean |left - right| colour at the seam points
+  double seam_jump_after = 0;      ///< the same after the correction
   double mean_abs_correction = 0;  ///< over mapped texels
   double max_abs_correction = 0;
   std::string BriefReport() const;

@@ -1,9 +1,10 @@
 #include "texture/static_fusion.h"
-#include "core/parallel_for.h"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+
+#include "core/parallel_for.h"
 
 namespace mvcap {
 
@@ -19,13 +20,15 @@ cv::Vec3b ToBgr8(const Eigen::Vector3f& bgr) {
 
 void StaticFusion::Quantise(const FrameColours& frame, std::vector<cv::Vec4b>* quantised) {
   const size_t n = frame.bgr.size();
-  if (frame.weight.size() != n) throw std::invalid_argument("StaticFusion::Quantise: colours and weights differ in size");
+  if (frame.weight.size() != n)
+    throw std::invalid_argument("StaticFusion::Quantise: colours and weights differ in size");
   quantised->resize(n);
   constexpr float kLevels = 255.0f / kMaxWeight;
   for (size_t i = 0; i < n; ++i) {
     const cv::Vec3b c = ToBgr8(frame.bgr[i]);
     const float w = frame.weight[i];
-    // Rounds half up (w > 0); a texel with any weight keeps at least level 1, so it stays "textured".
+    // Rounds half up (w > 0); a texel with any weight keeps at least level 1, so it stays
+    // "textured".
     const int level = w > 0 ? std::clamp(static_cast<int>(w * kLevels + 0.5f), 1, 255) : 0;
     (*quantised)[i] = cv::Vec4b(c[0], c[1], c[2], level);
   }
@@ -52,7 +55,8 @@ void StaticFusion::MarkSeen(const std::vector<uint8_t>& seen) {
   for (int i = 0; i < n_; ++i) seen_[i] |= seen[i];
 }
 
-void StaticFusion::AddQuantised(const std::vector<cv::Vec4b>& frame, const std::vector<uint8_t>& seen) {
+void StaticFusion::AddQuantised(const std::vector<cv::Vec4b>& frame,
+                                const std::vector<uint8_t>& seen) {
   if (static_cast<int>(frame.size()) != n_ || static_cast<int>(seen.size()) != n_)
     throw std::invalid_argument("StaticFusion::AddQuantised: frame has the wrong number of texels");
   MarkSeen(seen);

@@ -1,6 +1,4 @@
 #include "texture/take_texturing.h"
-#include "core/parallel_for.h"
-#include "core/clock.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,6 +7,8 @@
 #include <stdexcept>
 
 #include "capture/take_reader.h"
+#include "core/clock.h"
+#include "core/parallel_for.h"
 #include "render/mesh_normals.h"
 #include "texture/face_adjacency.h"
 #include "texture/frame_pipeline.h"
@@ -19,7 +19,8 @@ namespace {
 using Clock = SteadyClock;
 
 void CheckInput(const TakeTexturingInput& in) {
-  if (!in.take || !in.map) throw std::invalid_argument("TextureTake: take and texel map are required");
+  if (!in.take || !in.map)
+    throw std::invalid_argument("TextureTake: take and texel map are required");
   if (in.cameras.empty() || in.cameras.size() != in.take_camera.size())
     throw std::invalid_argument("TextureTake: one take camera per camera expected");
   for (int c : in.take_camera)
@@ -28,7 +29,8 @@ void CheckInput(const TakeTexturingInput& in) {
   if (in.frames.empty() || in.frames.size() != in.V.size())
     throw std::invalid_argument("TextureTake: one mesh per frame expected");
   for (size_t i = 1; i < in.frames.size(); ++i)
-    if (in.frames[i] <= in.frames[i - 1]) throw std::invalid_argument("TextureTake: frames must increase");
+    if (in.frames[i] <= in.frames[i - 1])
+      throw std::invalid_argument("TextureTake: frames must increase");
 }
 
 /// Worker threads over frames and threads inside each frame's work: frames in parallel when
@@ -48,11 +50,14 @@ ThreadSplit SplitThreads(int threads, int frames) {
 /// Colours the input frames (those in [colour_first, colour_end) when `chunk_only`) into
 /// `fusion`, in frame order, in parallel over frames; with the stage timings in `r`.
 bool ColourAllFrames(const TakeTexturingInput& in, const TakeTexturingOptions& o,
-                     const std::vector<ColourCorrection>& corrections, TakeReader* reader, bool chunk_only,
-                     StaticFusion* fusion, TakeTexturingResult* r, std::string* error) {
+                     const std::vector<ColourCorrection>& corrections, TakeReader* reader,
+                     bool chunk_only, StaticFusion* fusion, TakeTexturingResult* r,
+                     std::string* error) {
   std::vector<int> positions, take_frames;
   for (int i = 0; i < static_cast<int>(in.frames.size()); ++i) {
-    if (chunk_only && (in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end))) continue;
+    if (chunk_only &&
+        (in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end)))
+      continue;
     positions.push_back(i);
     take_frames.push_back(in.frames[i]);
   }
@@ -98,8 +103,10 @@ void TakeTexturingOptions::Check() const {
   correction.Check();
   fusion.Check();
   if (correction_frames < 1 || correction_points_per_frame < 1)
-    throw std::invalid_argument("TakeTexturingOptions: correction_frames and correction_points_per_frame must be >= 1");
-  if (!(dynamic_static_prior > 0)) throw std::invalid_argument("TakeTexturingOptions: dynamic_static_prior <= 0");
+    throw std::invalid_argument(
+        "TakeTexturingOptions: correction_frames and correction_points_per_frame must be >= 1");
+  if (!(dynamic_static_prior > 0))
+    throw std::invalid_argument("TakeTexturingOptions: dynamic_static_prior <= 0");
   if (threads < 1) throw std::invalid_argument("TakeTexturingOptions: threads < 1");
 }
 
@@ -148,18 +155,22 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
     std::vector<std::vector<Correspondence>> per_frame(chosen.size());
     // Frames are read in order, reading through the frames between (a seek re-opens and
     // decodes from the start in most containers).
-    if (!ForEachFrameInParallel(reader.get(), take_frames, split.over_frames,
-                                [&](int slot, const std::vector<cv::Mat>& images) {
-                                  std::vector<CameraView> views;
-                                  const int i = chosen[slot];
-                                  PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, split.per_frame, &views);
-                                  CollectCorrespondences(*in.map, in.F, views, o.colour.weights, stride, &per_frame[slot]);
-                                },
-                                nullptr, error))
+    if (!ForEachFrameInParallel(
+            reader.get(), take_frames, split.over_frames,
+            [&](int slot, const std::vector<cv::Mat>& images) {
+              std::vector<CameraView> views;
+              const int i = chosen[slot];
+              PrepareViews(in, in.frames[i], in.V[i], images, r.corrections, split.per_frame,
+                           &views);
+              CollectCorrespondences(*in.map, in.F, views, o.colour.weights, stride,
+                                     &per_frame[slot]);
+            },
+            nullptr, error))
       return false;
     std::vector<Correspondence> points;
     for (std::vector<Correspondence>& p : per_frame)
-      points.insert(points.end(), std::make_move_iterator(p.begin()), std::make_move_iterator(p.end()));
+      points.insert(points.end(), std::make_move_iterator(p.begin()),
+                    std::make_move_iterator(p.end()));
     r.corrections = EstimateColourCorrection(points, nc, o.correction, &r.correction_summary);
     r.timings_s["colour_correction"] = Seconds(t);
   }
@@ -177,12 +188,14 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
       frames.insert(frames.end(), c.frames.begin(), c.frames.end());
     }
     if (frames != in.frames) {
-      *error = "the chunks' colours cover other frames than the " + std::to_string(nfr) + " meshes given";
+      *error = "the chunks' colours cover other frames than the " + std::to_string(nfr) +
+               " meshes given";
       return false;
     }
   }
   const bool chunk_only = o.colour_first >= 0 || o.colour_end >= 0;
-  if (!o.given_chunks && !ColourAllFrames(in, o, r.corrections, reader.get(), chunk_only, &fusion, &r, error))
+  if (!o.given_chunks &&
+      !ColourAllFrames(in, o, r.corrections, reader.get(), chunk_only, &fusion, &r, error))
     return false;
   if (chunk_only) {
     r.chunk.seen = fusion.seen();
@@ -219,11 +232,13 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
       fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr, o.threads);
       if (leveller) {
         r.dynamic_levelling = leveller->Level(&frame_bgr, o.threads);
-        before += r.dynamic_levelling.seam_jump_before, after += r.dynamic_levelling.seam_jump_after;
+        before += r.dynamic_levelling.seam_jump_before,
+            after += r.dynamic_levelling.seam_jump_after;
       }
       if (!sink(in.frames[i], frame_bgr, error)) return false;
     }
-    r.dynamic_levelling.seam_jump_before = before / nfr, r.dynamic_levelling.seam_jump_after = after / nfr;
+    r.dynamic_levelling.seam_jump_before = before / nfr,
+    r.dynamic_levelling.seam_jump_after = after / nfr;
     r.timings_s["dynamic_frames"] = Seconds(t);
   }
   r.frames = nfr;

@@ -25,7 +25,7 @@ struct TakeTexturingOptions {
   FrameColourOptions colour;
   bool colour_correction = true;
   ColourCorrectionOptions correction;
-  int correction_frames = 6;   ///< frames spread over the sequence used for the estimate
+  int correction_frames = 6;  ///< frames spread over the sequence used for the estimate
   /// Correspondences per correction frame: every n-th interior texel, n chosen for about this many.
   int correction_points_per_frame = 15000;
   StaticFusionOptions fusion;
@@ -74,7 +74,7 @@ struct TakeTexturingInput {
 struct TakeTexturingResult {
   std::vector<ColourCorrection> corrections;  ///< per input camera
   ColourCorrectionSummary correction_summary;
-  std::vector<Eigen::Vector3f> static_bgr;    ///< per mapped texel
+  std::vector<Eigen::Vector3f> static_bgr;  ///< per mapped texel
   std::vector<float> static_weight;
   /// Texels no camera coloured, given their nearest textured neighbour's colour (FillUntextured).
   int filled_texels = 0;
@@ -94,7 +94,8 @@ struct TakeTexturingResult {
 };
 
 /// Called for each frame of a dynamic texturing with the frame's texel colours (TexelMap order).
-using DynamicFrameSink = std::function<bool(int frame, const std::vector<cv::Vec3b>& bgr, std::string* error)>;
+using DynamicFrameSink =
+    std::function<bool(int frame, const std::vector<cv::Vec3b>& bgr, std::string* error)>;
 
 /// Runs the texturing. Returns false with one line naming the camera and frame when a frame
 /// cannot be read (or the sink fails). Throws std::invalid_argument on inconsistent input.
@@ -103,7 +104,8 @@ bool TextureTake(const TakeTexturingInput& input, const TakeTexturingOptions& op
 
 /// Prepares the views of every input camera in one frame (in parallel over cameras).
 void PrepareViews(const TakeTexturingInput& input, int frame, const Eigen::MatrixX3d& V,
-                  const std::vector<cv::Mat>& take_images, const std::vector<ColourCorrection>& corr,
-                  int threads, std::vector<CameraView>* views);
+                  const std::vector<cv::Mat>& take_images,
+                  const std::vector<ColourCorrection>& corr, int threads,
+                  std::vector<CameraView>* views);
 
 }  // namespace mvcap

@@ -22,7 +22,8 @@ bool Barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen
 
 /// Closest point of triangle (a, b, c) to p, as barycentrics; returns the distance.
 double ClosestBarycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                          const Eigen::Vector2d& c, const Eigen::Vector2d& p, Eigen::Vector3d* bary) {
+                          const Eigen::Vector2d& c, const Eigen::Vector2d& p,
+                          Eigen::Vector3d* bary) {
   Eigen::Vector3d inside;
   if (Barycentric(a, b, c, p, &inside) && inside.minCoeff() >= 0) {
     *bary = inside;
@@ -98,7 +99,8 @@ TexelMap BuildTexelMap(const Atlas& atlas, int num_faces, double ring_texels) {
 PaddingPlan BuildPaddingPlan(const TexelMap& map, double radius_texels) {
   cv::Mat empty(map.height, map.width, CV_8U);
   for (int y = 0; y < map.height; ++y)
-    for (int x = 0; x < map.width; ++x) empty.at<uint8_t>(y, x) = map.index.at<int>(y, x) < 0 ? 255 : 0;
+    for (int x = 0; x < map.width; ++x)
+      empty.at<uint8_t>(y, x) = map.index.at<int>(y, x) < 0 ? 255 : 0;
   cv::Mat dist, labels;
   cv::distanceTransform(empty, dist, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
   // Each mapped texel (a zero of `empty`) carries its own label.
@@ -120,16 +122,19 @@ PaddingPlan BuildPaddingPlan(const TexelMap& map, double radius_texels) {
   return plan;
 }
 
-int FillUntextured(const TexelMap& map, const std::vector<float>& weight, std::vector<Eigen::Vector3f>* bgr) {
+int FillUntextured(const TexelMap& map, const std::vector<float>& weight,
+                   std::vector<Eigen::Vector3f>* bgr) {
   if (static_cast<int>(weight.size()) != map.size() || static_cast<int>(bgr->size()) != map.size())
     throw std::invalid_argument("FillUntextured: one weight and colour per mapped texel expected");
   cv::Mat not_source(map.height, map.width, CV_8U, cv::Scalar(255));
   int sources = 0;
   for (int i = 0; i < map.size(); ++i)
-    if (weight[i] > 0) not_source.at<uint8_t>(map.texel[i] / map.width, map.texel[i] % map.width) = 0, ++sources;
+    if (weight[i] > 0)
+      not_source.at<uint8_t>(map.texel[i] / map.width, map.texel[i] % map.width) = 0, ++sources;
   if (sources == 0 || sources == map.size()) return 0;
   cv::Mat dist, labels;
-  cv::distanceTransform(not_source, dist, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  cv::distanceTransform(not_source, dist, labels, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_PIXEL);
   std::vector<int32_t> label_to_index;
   for (int i = 0; i < map.size(); ++i) {
     if (!(weight[i] > 0)) continue;

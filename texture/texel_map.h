@@ -16,11 +16,11 @@ namespace mvcap {
 /// the nearest face), so bilinear lookups at a chart's edge read real samples.
 struct TexelMap {
   int width = 0, height = 0;
-  std::vector<int32_t> texel;   ///< row * width + column, per mapped texel
-  std::vector<int32_t> face;    ///< face index per mapped texel
-  std::vector<float> b1, b2;    ///< barycentrics of F(face, 1) and F(face, 2); b0 = 1 - b1 - b2
-  int num_interior = 0;         ///< texels [0, num_interior) are interior, the rest ring
-  cv::Mat index;                ///< CV_32S height x width: mapped texel index, -1 where empty
+  std::vector<int32_t> texel;  ///< row * width + column, per mapped texel
+  std::vector<int32_t> face;   ///< face index per mapped texel
+  std::vector<float> b1, b2;   ///< barycentrics of F(face, 1) and F(face, 2); b0 = 1 - b1 - b2
+  int num_interior = 0;        ///< texels [0, num_interior) are interior, the rest ring
+  cv::Mat index;               ///< CV_32S height x width: mapped texel index, -1 where empty
 
   int size() const { return static_cast<int>(texel.size()); }
 };
@@ -42,7 +42,8 @@ PaddingPlan BuildPaddingPlan(const TexelMap& map, double radius_texels);
 /// Gives every mapped texel with weight 0 (no camera coloured it: soles, armpits) the colour of
 /// the nearest mapped texel with weight > 0 (Euclidean in the atlas); returns how many were
 /// filled. Nothing changes when no texel has weight.
-int FillUntextured(const TexelMap& map, const std::vector<float>& weight, std::vector<Eigen::Vector3f>* bgr);
+int FillUntextured(const TexelMap& map, const std::vector<float>& weight,
+                   std::vector<Eigen::Vector3f>* bgr);
 
 /// Writes mapped colours (`colours`, one BGR per mapped texel) and the padding into `atlas`
 /// (CV_8UC3 height x width, allocated; texels neither mapped nor padding get `background`).

@@ -3,13 +3,13 @@
 #include <tiny_gltf.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-#include <algorithm>
 #include <opencv2/imgcodecs.hpp>
+#include <sstream>
 
 #include "calibration/calibration_report.h"
 #include "core/atomic_file.h"
@@ -18,8 +18,6 @@
 
 namespace mvcap {
 namespace {
-
-
 
 /// glTF vertices: one per distinct (mesh vertex, uv index) corner.
 struct SplitVertices {
@@ -129,13 +127,14 @@ void AddTexturedScene(const tinygltf::Primitive& prim, size_t num_targets, tinyg
 
 bool WriteTexturedGlb(const std::string& path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                       const Atlas& atlas, const cv::Mat& atlas_image,
-                      const std::vector<Eigen::MatrixX3d>& frames, const std::vector<double>& times_s,
-                      std::string* error) {
+                      const std::vector<Eigen::MatrixX3d>& frames,
+                      const std::vector<double>& times_s, std::string* error) {
   atlas.Check(F.rows());
   if (frames.size() != times_s.size())
     throw std::invalid_argument("WriteTexturedGlb: one time per frame expected");
   for (const Eigen::MatrixX3d& P : frames)
-    if (P.rows() != V.rows()) throw std::invalid_argument("WriteTexturedGlb: frame vertex count differs");
+    if (P.rows() != V.rows())
+      throw std::invalid_argument("WriteTexturedGlb: frame vertex count differs");
   const SplitVertices sv = Split(F, atlas);
   tinygltf::Model model;
   GlbBuffer buffer(&model);
@@ -162,8 +161,9 @@ bool WriteTexturedGlb(const std::string& path, const Eigen::MatrixX3d& V, const 
   return WriteGlbAtomic(&model, path, error);
 }
 
-bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const Atlas& atlas, const cv::Mat& atlas_image, std::string* error) {
+bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V,
+                      const Eigen::MatrixX3i& F, const Atlas& atlas, const cv::Mat& atlas_image,
+                      std::string* error) {
   atlas.Check(F.rows());
   const std::filesystem::path obj(obj_path);
   const std::string stem = obj.stem().string();
@@ -183,14 +183,17 @@ bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V, co
     }
     return RenameIntoPlace(tmp, p.string(), error);
   };
-  std::string m = "newmtl captured\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 0\nmap_Kd " + stem + ".png\n";
+  std::string m =
+      "newmtl captured\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 0\nmap_Kd " + stem + ".png\n";
   if (!write_text(mtl, m)) return false;
   std::ostringstream o;
   o.precision(9);
   o << "mtllib " << stem << ".mtl\n";
-  for (int i = 0; i < V.rows(); ++i) o << "v " << V(i, 0) << " " << V(i, 1) << " " << V(i, 2) << "\n";
+  for (int i = 0; i < V.rows(); ++i)
+    o << "v " << V(i, 0) << " " << V(i, 1) << " " << V(i, 2) << "\n";
   for (int i = 0; i < atlas.uv.rows(); ++i)
-    o << "vt " << (atlas.uv(i, 0) + 0.5) / atlas.width << " " << 1.0 - (atlas.uv(i, 1) + 0.5) / atlas.height << "\n";
+    o << "vt " << (atlas.uv(i, 0) + 0.5) / atlas.width << " "
+      << 1.0 - (atlas.uv(i, 1) + 0.5) / atlas.height << "\n";
   o << "usemtl captured\n";
   for (int f = 0; f < F.rows(); ++f) {
     o << "f";

@@ -20,13 +20,14 @@ namespace mvcap {
 /// (one-hot weights, as `mvcap animate --format glb` writes).
 bool WriteTexturedGlb(const std::string& path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                       const Atlas& atlas, const cv::Mat& atlas_image,
-                      const std::vector<Eigen::MatrixX3d>& frames, const std::vector<double>& times_s,
-                      std::string* error);
+                      const std::vector<Eigen::MatrixX3d>& frames,
+                      const std::vector<double>& times_s, std::string* error);
 
 /// Writes `obj_path`, the MTL beside it (same stem, .mtl) and the atlas PNG (same stem, .png),
-/// each through a temporary file (the PNG by calibration/calibration_report.h's WriteImageAtomic). World coordinates (z up, metres); vt = ((x + 0.5) / width,
-/// 1 - (y + 0.5) / height).
-bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                      const Atlas& atlas, const cv::Mat& atlas_image, std::string* error);
+/// each through a temporary file (the PNG by calibration/calibration_report.h's WriteImageAtomic).
+/// World coordinates (z up, metres); vt = ((x + 0.5) / width, 1 - (y + 0.5) / height).
+bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V,
+                      const Eigen::MatrixX3i& F, const Atlas& atlas, const cv::Mat& atlas_image,
+                      std::string* error);
 
 }  // namespace mvcap

@@ -12,7 +12,8 @@ namespace mvcap {
 void RenderTextured(const Camera& camera, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                     const Atlas& atlas, const cv::Mat& atlas_image, cv::Mat* image, cv::Mat* mask) {
   atlas.Check(F.rows());
-  if (atlas_image.type() != CV_8UC3 || atlas_image.cols != atlas.width || atlas_image.rows != atlas.height)
+  if (atlas_image.type() != CV_8UC3 || atlas_image.cols != atlas.width ||
+      atlas_image.rows != atlas.height)
     throw std::invalid_argument("RenderTextured: atlas image does not match the atlas size");
   RasterBuffers buffers;
   Rasterize(camera, V, F, Eigen::VectorXi(), RasterOptions(), &buffers);
@@ -24,16 +25,19 @@ void RenderTextured(const Camera& camera, const Eigen::MatrixX3d& V, const Eigen
       if (f < 0) continue;
       const cv::Vec2f b = buffers.barycentric.at<cv::Vec2f>(y, x);
       const Eigen::Vector2d uv = (1 - b[0] - b[1]) * atlas.uv.row(atlas.F_uv(f, 0)) +
-                                 b[0] * atlas.uv.row(atlas.F_uv(f, 1)) + b[1] * atlas.uv.row(atlas.F_uv(f, 2));
+                                 b[0] * atlas.uv.row(atlas.F_uv(f, 1)) +
+                                 b[1] * atlas.uv.row(atlas.F_uv(f, 2));
       const Eigen::Vector3f c = Bilinear(atlas_image, uv.x(), uv.y());
-      image->at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]), cv::saturate_cast<uint8_t>(c[1]),
-                                             cv::saturate_cast<uint8_t>(c[2]));
+      image->at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]), cv::saturate_cast<uint8_t>(c[1]),
+                    cv::saturate_cast<uint8_t>(c[2]));
     }
 }
 
 void RenderVertexColours(const Camera& camera, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                          const Eigen::MatrixX3d& bgr, cv::Mat* image, cv::Mat* mask) {
-  if (bgr.rows() != V.rows()) throw std::invalid_argument("RenderVertexColours: one colour per vertex expected");
+  if (bgr.rows() != V.rows())
+    throw std::invalid_argument("RenderVertexColours: one colour per vertex expected");
   RasterBuffers buffers;
   Rasterize(camera, V, F, Eigen::VectorXi(), RasterOptions(), &buffers);
   const cv::Mat c = InterpolateVertexAttribute(buffers, F, bgr);
@@ -45,7 +49,8 @@ void RenderVertexColours(const Camera& camera, const Eigen::MatrixX3d& V, const 
 ImageComparison CompareInMask(const cv::Mat& rendered, const cv::Mat& real, const cv::Mat& mask) {
   if (rendered.type() != CV_8UC3 || real.type() != CV_8UC3 || mask.type() != CV_8U ||
       rendered.size() != real.size() || mask.size() != real.size())
-    throw std::invalid_argument("CompareInMask: need two CV_8UC3 images and a CV_8U mask of one size");
+    throw std::invalid_argument(
+        "CompareInMask: need two CV_8UC3 images and a CV_8U mask of one size");
   ImageComparison out;
   double se = 0, abs_grey = 0;
   cv::Mat ga, gb;
@@ -86,7 +91,8 @@ ImageComparison CompareInMask(const cv::Mat& rendered, const cv::Mat& real, cons
       const double ma = mu_a.at<double>(y, x), mb = mu_b.at<double>(y, x);
       const double va = aa.at<double>(y, x) - ma * ma, vb = bb.at<double>(y, x) - mb * mb;
       const double cov = ab.at<double>(y, x) - ma * mb;
-      ssim_sum += ((2 * ma * mb + c1) * (2 * cov + c2)) / ((ma * ma + mb * mb + c1) * (va + vb + c2));
+      ssim_sum +=
+          ((2 * ma * mb + c1) * (2 * cov + c2)) / ((ma * ma + mb * mb + c1) * (va + vb + c2));
     }
   out.ssim = ssim_sum / out.pixels;
   return out;

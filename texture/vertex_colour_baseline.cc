@@ -9,8 +9,8 @@ Eigen::MatrixX3d BestCameraVertexColours(const std::vector<CameraView>& views, i
     float best = static_cast<float>(o.min_cos);
     for (const CameraView& v : views) {
       const float c = v.cos[i], x = v.px(i, 0), y = v.px(i, 1), z = v.z[i];
-      if (!(c > best) || !(z > 0) || !(x >= -0.5f && y >= -0.5f && x < v.image.cols - 0.5f &&
-                                       y < v.image.rows - 0.5f))
+      if (!(c > best) || !(z > 0) ||
+          !(x >= -0.5f && y >= -0.5f && x < v.image.cols - 0.5f && y < v.image.rows - 0.5f))
         continue;
       const int col = std::min(static_cast<int>(x + 0.5f), v.image.cols - 1);
       const int row = std::min(static_cast<int>(y + 0.5f), v.image.rows - 1);

@@ -18,17 +18,19 @@ void Append(std::string* bytes, T value) {
 
 }  // namespace
 
-std::vector<cv::Vec3b> VertexColoursFromAtlas(int num_vertices, const Eigen::MatrixX3i& F, const Atlas& atlas,
-                                              const cv::Mat& atlas_image) {
+std::vector<cv::Vec3b> VertexColoursFromAtlas(int num_vertices, const Eigen::MatrixX3i& F,
+                                              const Atlas& atlas, const cv::Mat& atlas_image) {
   atlas.Check(F.rows());
-  if (atlas_image.type() != CV_8UC3 || atlas_image.cols != atlas.width || atlas_image.rows != atlas.height)
+  if (atlas_image.type() != CV_8UC3 || atlas_image.cols != atlas.width ||
+      atlas_image.rows != atlas.height)
     throw std::invalid_argument("VertexColoursFromAtlas: atlas image does not match the atlas");
   std::vector<Eigen::Vector3f> sum(num_vertices, Eigen::Vector3f::Zero());
   std::vector<int> count(num_vertices, 0);
   for (int f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k) {
       const int v = F(f, k);
-      if (v < 0 || v >= num_vertices) throw std::invalid_argument("VertexColoursFromAtlas: face index out of range");
+      if (v < 0 || v >= num_vertices)
+        throw std::invalid_argument("VertexColoursFromAtlas: face index out of range");
       const Eigen::Vector2d uv = atlas.uv.row(atlas.F_uv(f, k));
       sum[v] += Bilinear(atlas_image, static_cast<float>(uv.x()), static_cast<float>(uv.y()));
       ++count[v];
@@ -40,14 +42,16 @@ std::vector<cv::Vec3b> VertexColoursFromAtlas(int num_vertices, const Eigen::Mat
   return out;
 }
 
-bool WriteVertexColourPly(const std::string& path, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
-                          const std::vector<cv::Vec3b>& bgr, std::string* error) {
+bool WriteVertexColourPly(const std::string& path, const Eigen::MatrixX3d& V,
+                          const Eigen::MatrixX3i& F, const std::vector<cv::Vec3b>& bgr,
+                          std::string* error) {
   if (static_cast<Eigen::Index>(bgr.size()) != V.rows())
     throw std::invalid_argument("WriteVertexColourPly: one colour per vertex expected");
-  std::string bytes = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(V.rows()) +
-                      "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
-                      "property uchar green\nproperty uchar blue\nelement face " + std::to_string(F.rows()) +
-                      "\nproperty list uchar int vertex_indices\nend_header\n";
+  std::string bytes =
+      "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(V.rows()) +
+      "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+      "property uchar green\nproperty uchar blue\nelement face " +
+      std::to_string(F.rows()) + "\nproperty list uchar int vertex_indices\nend_header\n";
   bytes.reserve(bytes.size() + V.rows() * 15 + F.rows() * 13);
   for (Eigen::Index i = 0; i < V.rows(); ++i) {
     for (int k = 0; k < 3; ++k) Append<float>(&bytes, static_cast<float>(V(i, k)));

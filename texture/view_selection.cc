@@ -16,7 +16,8 @@ Eigen::VectorXi SelectViews(const std::vector<CameraView>& views, const Eigen::M
   options.Check();
   const int nf = F.rows(), nc = views.size();
   if (nbr.rows() != nf) throw std::invalid_argument("SelectViews: neighbours must have #F rows");
-  // Data costs: 1 - quality / best quality of the face; +inf (large) where the view does not see it.
+  // Data costs: 1 - quality / best quality of the face; +inf (large) where the view does not see
+  // it.
   constexpr float kUnseen = 1e6f;
   Eigen::MatrixXf cost = Eigen::MatrixXf::Constant(nf, nc, kUnseen);
   const float samples[4][2] = {{1.f / 3, 1.f / 3}, {0.05f, 0.05f}, {0.9f, 0.05f}, {0.05f, 0.9f}};

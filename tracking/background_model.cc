@@ -67,8 +67,7 @@ BackgroundModel BackgroundFromMedian(const std::vector<cv::Mat>& frames) {
         if (n >= 3 && (r % 4) == 0 && (c % 4) == 0) {
           // Spread of the samples about the median (MAD) estimates the per-frame noise.
           std::vector<float> dev(n);
-          for (int i = 0; i < n; ++i)
-            dev[i] = std::abs(frames[i].ptr<uchar>(r)[3 * c + k] - med);
+          for (int i = 0; i < n; ++i) dev[i] = std::abs(frames[i].ptr<uchar>(r)[3 * c + k] - med);
           auto m2 = dev.begin() + n / 2;
           std::nth_element(dev.begin(), m2, dev.end());
           spread.push_back(*m2);

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <stdexcept>
 
 namespace mvcap {
@@ -68,8 +68,8 @@ FloorShadowTest::FloorShadowTest(const std::vector<Camera>& cameras,
   for (int c = 0; c < n; ++c)
     for (int o = 0; o < n; ++o)
       if (o != c)
-        grids_[c * n + o] =
-            PairGrid(cameras_[c], cameras_[o], options_.grid_step_px, options_.max_floor_distance_m);
+        grids_[c * n + o] = PairGrid(cameras_[c], cameras_[o], options_.grid_step_px,
+                                     options_.max_floor_distance_m);
 }
 
 void FloorShadowTest::BuildStage() {
@@ -86,8 +86,8 @@ void FloorShadowTest::BuildStage() {
     cv::Mat stage = cv::Mat::zeros(gh, gw, CV_8U);
     for (int gy = 0; gy < gh; ++gy)
       for (int gx = 0; gx < gw; ++gx) {
-        const auto p = FloorPoint(cam, Eigen::Vector2d(gx * step, gy * step),
-                                  options_.max_floor_distance_m);
+        const auto p =
+            FloorPoint(cam, Eigen::Vector2d(gx * step, gy * step), options_.max_floor_distance_m);
         if (p && (p->head<2>() - centre).norm() <= radius) stage.at<uchar>(gy, gx) = 1;
       }
     on_stage_.push_back(stage);
@@ -110,10 +110,13 @@ void FloorShadowTest::Apply(std::vector<PixelClasses>* classes,
   }
   std::vector<cv::Mat> labels(n);
   std::vector<FloorShadowStats> local(n);
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& range) {
-    for (int c = range.start; c < range.end; ++c)
-      if (!(*classes)[c].labels.empty()) ApplyToCamera(c, *classes, &labels[c], &local[c]);
-  }, n);
+  cv::parallel_for_(
+      cv::Range(0, n),
+      [&](const cv::Range& range) {
+        for (int c = range.start; c < range.end; ++c)
+          if (!(*classes)[c].labels.empty()) ApplyToCamera(c, *classes, &labels[c], &local[c]);
+      },
+      n);
   for (int c = 0; c < n; ++c)
     if (!labels[c].empty()) (*classes)[c].labels = labels[c];
   if (stats) *stats = std::move(local);
@@ -149,8 +152,7 @@ void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, 
       if (label[x] == 0) continue;
       // A cast shadow lies on the floor: a pixel whose ray meets it nowhere inside the
       // cameras' ring (a wall, the floor beyond a wall) is no shadow.
-      if (label[x] == PixelClasses::kShadow &&
-          ratio[x] < 1.0f - tolerance - k * noise[x] &&
+      if (label[x] == PixelClasses::kShadow && ratio[x] < 1.0f - tolerance - k * noise[x] &&
           !on_stage_[c].at<uchar>((y + step / 2) / step, (x + step / 2) / step)) {
         out[x] = PixelClasses::kForeground;
         ++stats->to_foreground_px;
@@ -181,8 +183,7 @@ void FloorShadowTest::ApplyToCamera(int c, const std::vector<PixelClasses>& in, 
         else if (other >= single_min)
           ++disagree;
       }
-      if (label[x] == PixelClasses::kShadow && disagree >= options_.min_votes &&
-          disagree > agree) {
+      if (label[x] == PixelClasses::kShadow && disagree >= options_.min_votes && disagree > agree) {
         out[x] = PixelClasses::kForeground;
         ++stats->to_foreground_px;
       } else if (label[x] == PixelClasses::kForeground && agree >= options_.min_votes &&

@@ -109,10 +109,8 @@ const std::vector<Candidates>& CentralTable(bool rigify) {
       {J::kHead, {"head"}},
   };
   static const std::vector<Candidates> rig = {
-      {J::kPelvis, {"spine", "pelvis", "hips"}},
-      {J::kSpine, {"spine001"}},
-      {J::kChest, {"spine002", "spine003"}},
-      {J::kNeck, {"spine004", "neck"}},
+      {J::kPelvis, {"spine", "pelvis", "hips"}},    {J::kSpine, {"spine001"}},
+      {J::kChest, {"spine002", "spine003"}},        {J::kNeck, {"spine004", "neck"}},
       {J::kHead, {"spine006", "spine005", "head"}},
   };
   return rigify ? rig : generic;
@@ -156,7 +154,8 @@ Eigen::Matrix4d LocalMatrix(const tinygltf::Node& node) {
   }
   Eigen::Vector3d t = Eigen::Vector3d::Zero(), s = Eigen::Vector3d::Ones();
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-  if (node.translation.size() == 3) t << node.translation[0], node.translation[1], node.translation[2];
+  if (node.translation.size() == 3)
+    t << node.translation[0], node.translation[1], node.translation[2];
   if (node.scale.size() == 3) s << node.scale[0], node.scale[1], node.scale[2];
   if (node.rotation.size() == 4)  // glTF order x, y, z, w
     q = Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2])
@@ -228,7 +227,8 @@ bool LoadGltfModel(const std::string& path, tinygltf::Model* model, std::string*
   }
   if (!ok) {
     std::string first = err.substr(0, err.find('\n'));
-    return Fail(error, path + ": not a readable glTF 2.0 file" + (first.empty() ? "" : ": " + first));
+    return Fail(error,
+                path + ": not a readable glTF 2.0 file" + (first.empty() ? "" : ": " + first));
   }
   return true;
 }
@@ -242,8 +242,8 @@ bool NodeParents(const tinygltf::Model& model, const std::string& path, std::vec
   for (int n = 0; n < num_nodes; ++n)
     for (int c : model.nodes[static_cast<size_t>(n)].children) {
       if (c < 0 || c >= num_nodes || c == n || (*parent)[static_cast<size_t>(c)] >= 0)
-        return Fail(error, path + ": node hierarchy is not a forest (node " + std::to_string(c) +
-                               ")");
+        return Fail(error,
+                    path + ": node hierarchy is not a forest (node " + std::to_string(c) + ")");
       (*parent)[static_cast<size_t>(c)] = n;
     }
   return true;
@@ -267,8 +267,9 @@ bool GlobalTransforms(const tinygltf::Model& model, const std::vector<int>& pare
     for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
       const size_t n = static_cast<size_t>(*it);
       const Eigen::Matrix4d local = LocalMatrix(model.nodes[n]);
-      (*global)[n] = parent[n] < 0 ? local
-                                   : Eigen::Matrix4d((*global)[static_cast<size_t>(parent[n])] * local);
+      (*global)[n] = parent[n] < 0
+                         ? local
+                         : Eigen::Matrix4d((*global)[static_cast<size_t>(parent[n])] * local);
       done[n] = 1;
     }
   }
@@ -366,10 +367,10 @@ bool ReadInfluences(const tinygltf::Model& model, const tinygltf::Primitive& pri
   for (int set = 0; Attribute(prim, "JOINTS_" + std::to_string(set)) >= 0; ++set) {
     std::vector<double> jv, wv;
     int nj = 0, nw = 0;
-    if (!ReadGltfAccessor(model, Attribute(prim, "JOINTS_" + std::to_string(set)), TINYGLTF_TYPE_VEC4,
-                      &jv, &nj, &why) ||
-        !ReadGltfAccessor(model, Attribute(prim, "WEIGHTS_" + std::to_string(set)), TINYGLTF_TYPE_VEC4,
-                      &wv, &nw, &why))
+    if (!ReadGltfAccessor(model, Attribute(prim, "JOINTS_" + std::to_string(set)),
+                          TINYGLTF_TYPE_VEC4, &jv, &nj, &why) ||
+        !ReadGltfAccessor(model, Attribute(prim, "WEIGHTS_" + std::to_string(set)),
+                          TINYGLTF_TYPE_VEC4, &wv, &nw, &why))
       return Fail(error, where + ": JOINTS_/WEIGHTS_" + std::to_string(set) + ": " + why);
     if (nj != nv || nw != nv)
       return Fail(error, where + ": JOINTS_/WEIGHTS_" + std::to_string(set) +
@@ -474,11 +475,11 @@ bool ReadSkinGeometry(const tinygltf::Model& model, const tinygltf::Mesh& mesh,
 
 /// How the skin's bones map to the standard joints.
 struct BoneMapping {
-  std::vector<std::string> bone_names;              ///< per bone (node name, or "node<N>")
-  std::array<int, kNumStandardJoints> bone_of{};    ///< standard joint -> bone
-  std::vector<int> fold;                            ///< bone -> standard joint it moves with
-  std::vector<std::string> mapped_to;               ///< per bone, for the report
-  int unmapped = 0;                                 ///< bones folded into a mapped ancestor
+  std::vector<std::string> bone_names;            ///< per bone (node name, or "node<N>")
+  std::array<int, kNumStandardJoints> bone_of{};  ///< standard joint -> bone
+  std::vector<int> fold;                          ///< bone -> standard joint it moves with
+  std::vector<std::string> mapped_to;             ///< per bone, for the report
+  int unmapped = 0;                               ///< bones folded into a mapped ancestor
 };
 
 /// The bones' names; true when the rig is Rigify's (it has a "spine.001").
@@ -513,17 +514,20 @@ bool ChooseBones(const std::vector<std::string>& bone_names, bool rigify, const 
   }
   std::string list;
   for (int s = 0; s < kNumStandardJoints; ++s)
-    if ((*bone_of)[static_cast<size_t>(s)] < 0) list += (list.empty() ? "" : ", ") + StandardJointName(s);
+    if ((*bone_of)[static_cast<size_t>(s)] < 0)
+      list += (list.empty() ? "" : ", ") + StandardJointName(s);
   if (list.empty()) return true;
   return Fail(error, path + ": no bone of skin '" + skin_name + "' maps to the standard joints " +
-                         list + " (bones are named like 'LeftForeArm', 'forearm.L' or 'left_elbow')");
+                         list +
+                         " (bones are named like 'LeftForeArm', 'forearm.L' or 'left_elbow')");
 }
 
 /// The standard joint of the nearest ancestor of `node` that is mapped, -1 if none.
 int NearestMappedAncestor(int node, const std::vector<int>& parent,
                           const std::vector<int>& standard_of_node) {
   for (int n = parent[static_cast<size_t>(node)]; n >= 0; n = parent[static_cast<size_t>(n)])
-    if (standard_of_node[static_cast<size_t>(n)] >= 0) return standard_of_node[static_cast<size_t>(n)];
+    if (standard_of_node[static_cast<size_t>(n)] >= 0)
+      return standard_of_node[static_cast<size_t>(n)];
   return -1;
 }
 
@@ -545,11 +549,12 @@ bool MapBones(const tinygltf::Model& model, const tinygltf::Skin& skin,
     const int got = NearestMappedAncestor(node_of(bone), parent, standard_of_node);
     const int expected = StandardJointParent(s);
     if (got != expected)
-      return Fail(error, path + ": bone '" + mapping->bone_names[static_cast<size_t>(bone)] +
-                             "' (mapped to " + StandardJointName(s) + ") hangs below " +
-                             (got < 0 ? std::string("no mapped bone") : StandardJointName(got)) +
-                             ", expected below " +
-                             (expected < 0 ? std::string("no mapped bone") : StandardJointName(expected)));
+      return Fail(error,
+                  path + ": bone '" + mapping->bone_names[static_cast<size_t>(bone)] +
+                      "' (mapped to " + StandardJointName(s) + ") hangs below " +
+                      (got < 0 ? std::string("no mapped bone") : StandardJointName(got)) +
+                      ", expected below " +
+                      (expected < 0 ? std::string("no mapped bone") : StandardJointName(expected)));
   }
   const int num_bones = static_cast<int>(skin.joints.size());
   mapping->fold.assign(static_cast<size_t>(num_bones), 0);
@@ -588,7 +593,8 @@ void WeldVertices(const std::vector<Eigen::Vector3d>& positions, double toleranc
   for (int v = 0; v < nv; ++v) {
     const Eigen::Vector3d& p = positions[static_cast<size_t>(v)];
     std::array<long long, 3> key;
-    for (int c = 0; c < 3; ++c) key[static_cast<size_t>(c)] = static_cast<long long>(std::floor(p[c] / cell));
+    for (int c = 0; c < 3; ++c)
+      key[static_cast<size_t>(c)] = static_cast<long long>(std::floor(p[c] / cell));
     int found = -1;
     for (int dx = -1; dx <= 1 && found < 0; ++dx)
       for (int dy = -1; dy <= 1 && found < 0; ++dy)
@@ -596,7 +602,8 @@ void WeldVertices(const std::vector<Eigen::Vector3d>& positions, double toleranc
           const auto it = grid.find({key[0] + dx, key[1] + dy, key[2] + dz});
           if (it == grid.end()) continue;
           for (int u : it->second)
-            if ((positions[static_cast<size_t>((*kept)[static_cast<size_t>(u)])] - p).norm() <= tolerance_m) {
+            if ((positions[static_cast<size_t>((*kept)[static_cast<size_t>(u)])] - p).norm() <=
+                tolerance_m) {
               found = u;
               break;
             }
@@ -613,15 +620,16 @@ void WeldVertices(const std::vector<Eigen::Vector3d>& positions, double toleranc
 /// One vertex's skinning on the standard joints: its bones' weights summed per standard joint
 /// (`fold`), those above `min_weight` of the total kept, at most kMaxSkinInfluences, heaviest
 /// first, renormalized; its label is the heaviest joint.
-void FoldWeights(const std::vector<std::pair<int, double>>& influences, const std::vector<int>& fold,
-                 double min_weight, int u, SkinnedMesh* out) {
+void FoldWeights(const std::vector<std::pair<int, double>>& influences,
+                 const std::vector<int>& fold, double min_weight, int u, SkinnedMesh* out) {
   std::array<double, kNumStandardJoints> w{};
   for (const auto& [b, wt] : influences) w[static_cast<size_t>(fold[static_cast<size_t>(b)])] += wt;
   std::vector<std::pair<double, int>> order;
   double total = 0;
   for (int s = 0; s < kNumStandardJoints; ++s) total += w[static_cast<size_t>(s)];
   for (int s = 0; s < kNumStandardJoints; ++s)
-    if (w[static_cast<size_t>(s)] / total > min_weight) order.emplace_back(-w[static_cast<size_t>(s)], s);
+    if (w[static_cast<size_t>(s)] / total > min_weight)
+      order.emplace_back(-w[static_cast<size_t>(s)], s);
   std::sort(order.begin(), order.end());
   if (order.size() > kMaxSkinInfluences) order.resize(kMaxSkinInfluences);
   double sum = 0;
@@ -650,22 +658,27 @@ SkinnedMesh BuildTemplate(const SkinGeometry& geometry, const BoneMapping& mappi
   for (int u = 0; u < nv; ++u) {
     const int v = kept[static_cast<size_t>(u)];
     out.mesh.V.row(u) = (R * geometry.positions[static_cast<size_t>(v)]).transpose();
-    FoldWeights(geometry.influences[static_cast<size_t>(v)], mapping.fold, options.min_weight, u, &out);
+    FoldWeights(geometry.influences[static_cast<size_t>(v)], mapping.fold, options.min_weight, u,
+                &out);
   }
   std::vector<std::array<int, 3>> faces;
   for (const auto& t : geometry.triangles) {
-    const std::array<int, 3> f = {remap[static_cast<size_t>(t[0])], remap[static_cast<size_t>(t[1])],
+    const std::array<int, 3> f = {remap[static_cast<size_t>(t[0])],
+                                  remap[static_cast<size_t>(t[1])],
                                   remap[static_cast<size_t>(t[2])]};
     if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) continue;  // collapsed by welding
     faces.push_back(f);
   }
   out.mesh.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
   for (size_t i = 0; i < faces.size(); ++i)
-    for (int k = 0; k < 3; ++k) out.mesh.F(static_cast<Eigen::Index>(i), k) = faces[i][static_cast<size_t>(k)];
+    for (int k = 0; k < 3; ++k)
+      out.mesh.F(static_cast<Eigen::Index>(i), k) = faces[i][static_cast<size_t>(k)];
   Eigen::MatrixX3d joints(kNumStandardJoints, 3);
   for (int s = 0; s < kNumStandardJoints; ++s) {
-    const int node = pose.skin->joints[static_cast<size_t>(mapping.bone_of[static_cast<size_t>(s)])];
-    joints.row(s) = (R * (*pose.global)[static_cast<size_t>(node)].topRightCorner<3, 1>()).transpose();
+    const int node =
+        pose.skin->joints[static_cast<size_t>(mapping.bone_of[static_cast<size_t>(s)])];
+    joints.row(s) =
+        (R * (*pose.global)[static_cast<size_t>(node)].topRightCorner<3, 1>()).transpose();
   }
   out.skeleton = MakeStandardSkeleton(joints);
   out.Check();
@@ -717,7 +730,8 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
     return false;
   BoneMapping mapping;
   if (!MapBones(model, skin, parent, path, &mapping, error)) return false;
-  SkinnedMesh out = BuildTemplate(geometry, mapping, pose, TemplateWorldFromGltf(mapping, pose), options);
+  SkinnedMesh out =
+      BuildTemplate(geometry, mapping, pose, TemplateWorldFromGltf(mapping, pose), options);
   if (report) {
     report->node_name = mnode.name;
     report->gltf_vertices = static_cast<int>(geometry.positions.size());

@@ -33,13 +33,13 @@ struct GltfTemplateOptions {
 
 /// What ReadGltfTemplate found and how it mapped the bones.
 struct GltfTemplateReport {
-  std::string node_name;                 ///< the skinned mesh node that was read
-  int gltf_vertices = 0;                 ///< vertices in the file's primitives (before welding)
-  int vertices = 0, triangles = 0;       ///< of the template
-  std::vector<std::string> bone_names;   ///< every skin joint, in the skin's order
-  std::vector<std::string> mapped_to;    ///< per bone: its standard joint, or "(folded into X)"
+  std::string node_name;                ///< the skinned mesh node that was read
+  int gltf_vertices = 0;                ///< vertices in the file's primitives (before welding)
+  int vertices = 0, triangles = 0;      ///< of the template
+  std::vector<std::string> bone_names;  ///< every skin joint, in the skin's order
+  std::vector<std::string> mapped_to;   ///< per bone: its standard joint, or "(folded into X)"
   int unmapped_bones = 0;
-  double height_m = 0.0;                 ///< max z - min z of the template's vertices
+  double height_m = 0.0;  ///< max z - min z of the template's vertices
   std::string BriefReport() const;
 };
 

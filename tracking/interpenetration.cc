@@ -157,8 +157,8 @@ void InterpenetrationModel::ProbeOverlaps(const Eigen::MatrixX3d& joints,
         (-b / rho * (o.left / (a * a) * o.left_dir + o.front / (b * b) * o.front_dir)).transpose();
     PointJacobian dq_minus_dc = PointJacobian::Zero(3, A);
     for (const auto& [j, coeff] : probe) dq_minus_dc += coeff * (*djoints)[j];
-    dq_minus_dc -= (1 - o.s) * (*djoints)[torso_axis[o.segment]] +
-                   o.s * (*djoints)[torso_axis[o.segment + 1]];
+    dq_minus_dc -=
+        (1 - o.s) * (*djoints)[torso_axis[o.segment]] + o.s * (*djoints)[torso_axis[o.segment + 1]];
     (*rows)[k] = n * dq_minus_dc;
   }
 }

@@ -23,7 +23,7 @@ using PointJacobian = Eigen::Matrix<double, 3, Eigen::Dynamic>;
 struct InterpenetrationModel {
   double torso_half_width_m = 0;  ///< left-right inner half-width of the torso
   double torso_half_depth_m = 0;  ///< front-back inner half-depth of the torso
-  double arm_radius_m = 0;    ///< inner radius of the forearm around its axis
+  double arm_radius_m = 0;        ///< inner radius of the forearm around its axis
   /// Probes: each a weighted sum of standard joints (joint index, coefficient).
   std::vector<std::vector<std::pair<int, double>>> probes;
   std::vector<int> torso_axis;  ///< standard joints along the torso's axis, bottom to top
@@ -34,8 +34,8 @@ struct InterpenetrationModel {
   /// the left-right axis (the half-width), of the front-back offsets of those within 25 degrees
   /// of the front-back axis (the half-depth), and of the distances of the vertices labelled
   /// left or right elbow (the forearms) to the elbow-wrist segment; a low percentile is the
-  /// tube that fits inside the body. Throws std::invalid_argument when `body` is not a standard skeleton or
-  /// has no such vertices.
+  /// tube that fits inside the body. Throws std::invalid_argument when `body` is not a standard
+  /// skeleton or has no such vertices.
   static InterpenetrationModel FromTemplate(const SkinnedMesh& body, double percentile = 0.1);
 
   /// Cost of `joints` (posed standard joints, world #J x 3, metres):

@@ -10,7 +10,8 @@ namespace {
 
 Eigen::Quaterniond ExpMap(const Eigen::Vector3d& w) {
   const double angle = w.norm();
-  if (angle < 1e-12) return Eigen::Quaterniond(1, 0.5 * w.x(), 0.5 * w.y(), 0.5 * w.z()).normalized();
+  if (angle < 1e-12)
+    return Eigen::Quaterniond(1, 0.5 * w.x(), 0.5 * w.y(), 0.5 * w.z()).normalized();
   return Eigen::Quaterniond(Eigen::AngleAxisd(angle, w / angle));
 }
 
@@ -138,9 +139,15 @@ Pose PoseSpace::ToPose(const Eigen::VectorXd& params) const {
   for (int i = 0; i < num_dofs(); ++i) {
     const PoseDof& d = dofs_[i];
     switch (d.kind) {
-      case PoseDof::Kind::kRootTranslation: pose.root_translation[d.component] = params[i]; break;
-      case PoseDof::Kind::kRootRotation: root_rot[d.component] = params[i]; break;
-      case PoseDof::Kind::kJointRotation: v[d.joint][d.component] = params[i]; break;
+      case PoseDof::Kind::kRootTranslation:
+        pose.root_translation[d.component] = params[i];
+        break;
+      case PoseDof::Kind::kRootRotation:
+        root_rot[d.component] = params[i];
+        break;
+      case PoseDof::Kind::kJointRotation:
+        v[d.joint][d.component] = params[i];
+        break;
     }
   }
   for (int j = 0; j < nj; ++j) {
@@ -163,9 +170,15 @@ Eigen::VectorXd PoseSpace::FromPose(const Pose& pose) const {
   for (int i = 0; i < num_dofs(); ++i) {
     const PoseDof& d = dofs_[i];
     switch (d.kind) {
-      case PoseDof::Kind::kRootTranslation: p[i] = pose.root_translation[d.component]; break;
-      case PoseDof::Kind::kRootRotation: p[i] = root_rot[d.component]; break;
-      case PoseDof::Kind::kJointRotation: p[i] = v[d.joint][d.component]; break;
+      case PoseDof::Kind::kRootTranslation:
+        p[i] = pose.root_translation[d.component];
+        break;
+      case PoseDof::Kind::kRootRotation:
+        p[i] = root_rot[d.component];
+        break;
+      case PoseDof::Kind::kJointRotation:
+        p[i] = v[d.joint][d.component];
+        break;
     }
   }
   return p;
@@ -174,7 +187,8 @@ Eigen::VectorXd PoseSpace::FromPose(const Pose& pose) const {
 Eigen::VectorXd PoseSpace::Clamp(const Eigen::VectorXd& params) const {
   if (params.size() != num_dofs()) throw std::invalid_argument("PoseSpace::Clamp: wrong size");
   Eigen::VectorXd p = params;
-  for (int i = 0; i < num_dofs(); ++i) p[i] = std::min(dofs_[i].upper, std::max(dofs_[i].lower, p[i]));
+  for (int i = 0; i < num_dofs(); ++i)
+    p[i] = std::min(dofs_[i].upper, std::max(dofs_[i].lower, p[i]));
   return p;
 }
 

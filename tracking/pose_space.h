@@ -27,7 +27,7 @@ struct PoseDof {
   int component = 0;  ///< 0..2: x/y/z for root DoFs, basis column a1/a2/a3 for joints
   double lower = 0;   ///< limit, radians (metres for translation; +-inf when unlimited)
   double upper = 0;
-  std::string name;   ///< "root_tx", "left_knee_flex", ...
+  std::string name;  ///< "root_tx", "left_knee_flex", ...
 };
 
 class PoseSpace {

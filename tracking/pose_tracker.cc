@@ -131,8 +131,8 @@ struct CameraState {
   Eigen::Vector2d dt_origin = Eigen::Vector2d::Zero();  // image pixel of dt's pixel (0, 0)
   std::vector<Eigen::Vector2d> contour;
   std::vector<Eigen::Vector2d> normal;  // per contour sample: unit normal of the image contour
-  std::vector<int> match;  // per contour sample: template vertex, -1 none
-  cv::Mat model_mask;      // scratch
+  std::vector<int> match;               // per contour sample: template vertex, -1 none
+  cv::Mat model_mask;                   // scratch
   // Per arm: silhouette pixels within the arm's reach around its shoulder, and those of them
   // the template leaves uncovered (more than 2 pixels from it).
   std::array<int, 2> arm_silhouette = {0, 0}, arm_uncovered = {0, 0};
@@ -180,12 +180,18 @@ double TrackFrameSummary::MeanIoU() const {
 
 const char* TerminationName(TrackTermination t) {
   switch (t) {
-    case TrackTermination::kNotRun: return "not run";
-    case TrackTermination::kTracked: return "tracked";
-    case TrackTermination::kInitialized: return "initialized";
-    case TrackTermination::kReinitialized: return "reinitialized";
-    case TrackTermination::kRecovered: return "recovered";
-    case TrackTermination::kNoSilhouettes: return "no silhouettes";
+    case TrackTermination::kNotRun:
+      return "not run";
+    case TrackTermination::kTracked:
+      return "tracked";
+    case TrackTermination::kInitialized:
+      return "initialized";
+    case TrackTermination::kReinitialized:
+      return "reinitialized";
+    case TrackTermination::kRecovered:
+      return "recovered";
+    case TrackTermination::kNoSilhouettes:
+      return "no silhouettes";
   }
   return "?";
 }
@@ -193,8 +199,8 @@ const char* TerminationName(TrackTermination t) {
 std::string TrackFrameSummary::BriefReport() const {
   std::ostringstream os;
   os.precision(4);
-  os << "Pose fit: " << TerminationName(termination) << ", " << iterations << " iterations, cost " << initial_cost
-     << " -> " << final_cost << ", mean IoU " << MeanIoU() << " (";
+  os << "Pose fit: " << TerminationName(termination) << ", " << iterations << " iterations, cost "
+     << initial_cost << " -> " << final_cost << ", mean IoU " << MeanIoU() << " (";
   for (size_t i = 0; i < iou.size(); ++i) os << (i ? " " : "") << iou[i];
   os << ")";
   if (!skipped.empty()) {
@@ -227,11 +233,12 @@ struct PoseTracker::Impl {
   std::vector<int> torso_dofs, all_dofs;
   std::vector<int> dof_is_rotation, dof_is_twist;
   Eigen::Vector3d rest_root;
-  Eigen::MatrixX3d rest_joints;  // #J x 3, world
+  Eigen::MatrixX3d rest_joints;              // #J x 3, world
   std::array<std::vector<int>, 2> arm_dofs;  // per arm: shoulder and elbow DoFs
-  std::array<double, 2> lowering_swing = {1, 1};  // per arm: sign of the shoulder swing that lowers it
+  std::array<double, 2> lowering_swing = {1,
+                                          1};  // per arm: sign of the shoulder swing that lowers it
   std::array<double, 2> arm_uncovered_share = {0, 0};  // at the last UpdateMatches
-  std::array<std::array<int, 3>, 2> arm_chain;  // per arm: shoulder, elbow, wrist joints
+  std::array<std::array<int, 3>, 2> arm_chain;         // per arm: shoulder, elbow, wrist joints
   InterpenetrationModel interpenetration;
   // Pixels of the current level per pixel of the fit level (fit_downsample / current downsample):
   // residuals are in current pixels; costs are divided by its square and Huber scales multiplied
@@ -325,8 +332,8 @@ struct PoseTracker::Impl {
   // Points behind the camera and unmatched samples are not handed on.
   template <typename Sink>
   void CameraResiduals(const CameraState& cs, const std::vector<Eigen::Vector3d>& pts,
-                       const std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>>& dpts,
-                       bool jac, int A, Sink* sink) const {
+                       const std::vector<Eigen::Matrix<double, 3, Eigen::Dynamic>>& dpts, bool jac,
+                       int A, Sink* sink) const {
     if (!cs.valid) return;
     Eigen::Vector2d px, grad;
     Eigen::Matrix<double, 2, 3> Jp;
@@ -485,9 +492,11 @@ struct PoseTracker::Impl {
   std::vector<RefreshedBlock> ResidualBlocks(int A) const {
     std::vector<RefreshedBlock> blocks;
     for (size_t c = 0; c < cams.size(); ++c)
-      blocks.insert(blocks.end(), model_points.size(), RefreshedBlock{1, InsideScale(), InsideWeight()});
+      blocks.insert(blocks.end(), model_points.size(),
+                    RefreshedBlock{1, InsideScale(), InsideWeight()});
     for (const CameraState& cs : cams)
-      blocks.insert(blocks.end(), cs.contour.size(), RefreshedBlock{2, CoverScale(), CoverWeight()});
+      blocks.insert(blocks.end(), cs.contour.size(),
+                    RefreshedBlock{2, CoverScale(), CoverWeight()});
     blocks.insert(blocks.end(), 2 * A, RefreshedBlock{1, 0, 1});
     if (options.interpenetration_weight > 0)
       blocks.insert(blocks.end(), interpenetration.probes.size(), RefreshedBlock{1, 0, 1});
@@ -503,7 +512,8 @@ struct PoseTracker::Impl {
       (*values)[inside_row + p] = v;
       if (row) J->row(inside_row + p) = *row;
     }
-    void Cover(int k, const Eigen::Vector2d& r, const Eigen::Matrix<double, 2, Eigen::Dynamic>* J2) {
+    void Cover(int k, const Eigen::Vector2d& r,
+               const Eigen::Matrix<double, 2, Eigen::Dynamic>* J2) {
       values->segment<2>(cover_row + 2 * k) = r;
       if (J2) J->middleRows<2>(cover_row + 2 * k) = *J2;
     }
@@ -524,7 +534,8 @@ struct PoseTracker::Impl {
     if (jac) J->setZero(rows, A);
     const int P = static_cast<int>(model_points.size()), nc = static_cast<int>(cams.size());
     std::vector<int> cover_row(nc);
-    for (int c = 0, row = nc * P; c < nc; ++c) cover_row[c] = row, row += 2 * static_cast<int>(cams[c].contour.size());
+    for (int c = 0, row = nc * P; c < nc; ++c)
+      cover_row[c] = row, row += 2 * static_cast<int>(cams[c].contour.size());
     ParallelForPooled(nc, options.threads, [&](int c) {
       RowSink sink{values, J, c * P, cover_row[c]};
       CameraResiduals(cams[c], pts, dpts, jac, A, &sink);
@@ -564,14 +575,16 @@ struct PoseTracker::Impl {
       const Eigen::Vector3d side = cs->fast.R.transpose() * Eigen::Vector3d(reach_m, 0, 0);
       if (!cs->fast.Project(p[0], &centre) || !cs->fast.Project(p[0] + side, &edge)) continue;
       const double r = (edge - centre).norm();
-      const cv::Rect box = cv::Rect(static_cast<int>(centre.x() - r), static_cast<int>(centre.y() - r),
-                                    static_cast<int>(2 * r) + 1, static_cast<int>(2 * r) + 1) &
-                           cv::Rect(0, 0, cs->mask_fit.cols, cs->mask_fit.rows);
+      const cv::Rect box =
+          cv::Rect(static_cast<int>(centre.x() - r), static_cast<int>(centre.y() - r),
+                   static_cast<int>(2 * r) + 1, static_cast<int>(2 * r) + 1) &
+          cv::Rect(0, 0, cs->mask_fit.cols, cs->mask_fit.rows);
       for (int y = box.y; y < box.y + box.height; ++y) {
         const uchar* sil = cs->mask_fit.ptr<uchar>(y);
         const uchar* mod = near_model.ptr<uchar>(y);
         for (int x = box.x; x < box.x + box.width; ++x) {
-          if (!sil[x] || (x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y()) > r * r)
+          if (!sil[x] ||
+              (x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y()) > r * r)
             continue;
           ++cs->arm_silhouette[arm];
           cs->arm_uncovered[arm] += mod[x] == 0;
@@ -599,7 +612,8 @@ struct PoseTracker::Impl {
       Eigen::Vector2d px;
       for (int i = 0; i < nv; ++i) {
         if (!cs.fast.Project(V.row(i).transpose(), &px)) continue;
-        const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
+        const int x = static_cast<int>(std::lround(px.x())),
+                  y = static_cast<int>(std::lround(px.y()));
         if (x < 0 || y < 0 || x >= inner.cols || y >= inner.rows || inner.at<uchar>(y, x) == 0)
           opx.push_back(px), oidx.push_back(i);
       }
@@ -706,8 +720,7 @@ struct PoseTracker::Impl {
   // resolution; switches the cameras' fit models and level_scale to that level.
   void PrepareLevel(const std::vector<cv::Mat>& masks, int ds) {
     level_scale = static_cast<double>(options.fit_downsample) / ds;
-    const int contour_points =
-        static_cast<int>(std::lround(options.contour_points * level_scale));
+    const int contour_points = static_cast<int>(std::lround(options.contour_points * level_scale));
     ParallelForPooled(static_cast<int>(cams.size()), options.threads, [&](int c) {
       CameraState& cs = cams[c];
       cs.fit = Downsampled(cs.full, ds);
@@ -735,8 +748,7 @@ struct PoseTracker::Impl {
       cv::Mat inverse = 255 - cs.mask_fit(roi);
       cv::distanceTransform(inverse, cs.dt, cv::DIST_L2, cv::DIST_MASK_5);
       std::vector<std::vector<cv::Point>> contours;
-      cv::findContours(cs.mask_fit(roi), contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE,
-                       roi.tl());
+      cv::findContours(cs.mask_fit(roi), contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE, roi.tl());
       size_t total = 0;
       for (const auto& ct : contours) total += ct.size();
       cs.contour.clear();
@@ -781,7 +793,8 @@ struct PoseTracker::Impl {
           for (const CameraState& cs : cams) {
             if (!cs.valid) continue;
             if (!cs.fast.Project(X, &px)) continue;
-            const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
+            const int u = static_cast<int>(std::lround(px.x())),
+                      v = static_cast<int>(std::lround(px.y()));
             if (u < 0 || v < 0 || u >= cs.mask_fit.cols || v >= cs.mask_fit.rows) continue;
             if (cs.mask_fit.at<uchar>(v, u) == 0) {
               carved = true;
@@ -831,7 +844,8 @@ struct PoseTracker::Impl {
   void SetJointVector(const Eigen::Vector3d& v, int joint, Eigen::VectorXd* th) const {
     for (int d = 0; d < space.num_dofs(); ++d) {
       const PoseDof& dof = space.dofs()[d];
-      if (dof.kind == PoseDof::Kind::kJointRotation && dof.joint == joint) (*th)[d] = v[dof.component];
+      if (dof.kind == PoseDof::Kind::kJointRotation && dof.joint == joint)
+        (*th)[d] = v[dof.component];
     }
   }
 
@@ -916,7 +930,7 @@ struct PoseTracker::Impl {
     if (best_name == "tracked") return;
     summary->iou = best_iou;
     summary->termination = best_name == "visual hull" ? TrackTermination::kReinitialized
-                                                   : TrackTermination::kRecovered;
+                                                      : TrackTermination::kRecovered;
   }
 
   // The arms' joint chains, their DoFs and the sign of the swing that lowers each arm.
@@ -979,7 +993,7 @@ struct PoseTracker::Impl {
   int RetryArms(const std::vector<int>& arms) {
     // Shoulder flex, lowering swing and elbow flex (degrees): hanging, forward, back, out (the
     // template's A-pose), raised, and hanging with the forearm forward or half bent.
-    static const double kStarts[][3] = {{0, 45, 10}, {45, 40, 30}, {-40, 40, 10}, {0, 0, 0},
+    static const double kStarts[][3] = {{0, 45, 10},  {45, 40, 30},  {-40, 40, 10}, {0, 0, 0},
                                         {90, 10, 30}, {-10, 45, 90}, {-30, 45, 50}};
     constexpr int kNumStarts = 7;
     const bool saved = use_temporal;
@@ -1172,7 +1186,8 @@ TrackerState PoseTracker::State() const {
   state.params = m.theta;
   state.has_previous = m.have_prev;
   if (m.have_prev) state.previous_params = m.theta_prev;
-  for (const std::deque<double>& h : m.iou_history) state.iou_history.emplace_back(h.begin(), h.end());
+  for (const std::deque<double>& h : m.iou_history)
+    state.iou_history.emplace_back(h.begin(), h.end());
   return state;
 }
 
@@ -1188,7 +1203,8 @@ void PoseTracker::SetState(const TrackerState& state) {
   m.have_prev = state.has_previous;
   if (state.has_previous) m.theta_prev = state.previous_params;
   m.iou_history.clear();
-  for (const std::vector<double>& h : state.iou_history) m.iou_history.emplace_back(h.begin(), h.end());
+  for (const std::vector<double>& h : state.iou_history)
+    m.iou_history.emplace_back(h.begin(), h.end());
 }
 
 const PoseSpace& PoseTracker::space() const { return impl_->space; }

@@ -17,12 +17,13 @@
 /// Solved by Levenberg-Marquardt (TrackerOptions::solver: hand-rolled, a dense 37x37 system per
 /// iteration built directly as normal equations, or Ceres' on the same residuals with the
 /// correspondences re-found by an EvaluationCallback; Jacobians by the chain rule from
-/// forward-kinematics derivatives, correspondences re-found every iteration), hierarchically: root and
-/// torso first, then all DoFs, at 1/fit_downsample resolution, then `refine_iterations` on all
-/// DoFs at full resolution (distance transform and contour in a window around the silhouette). The first frame is initialized from the visual hull (position)
-/// and a search over heading. After the fit, the exact IoU of the template's silhouette with each
-/// camera's silhouette is measured with the rasterizer at full resolution; when it falls below
-/// `failure_iou` in `failure_cameras` or more cameras, the tracker re-initializes.
+/// forward-kinematics derivatives, correspondences re-found every iteration), hierarchically: root
+/// and torso first, then all DoFs, at 1/fit_downsample resolution, then `refine_iterations` on all
+/// DoFs at full resolution (distance transform and contour in a window around the silhouette). The
+/// first frame is initialized from the visual hull (position) and a search over heading. After the
+/// fit, the exact IoU of the template's silhouette with each camera's silhouette is measured with
+/// the rasterizer at full resolution; when it falls below `failure_iou` in `failure_cameras` or
+/// more cameras, the tracker re-initializes.
 
 #include <Eigen/Core>
 #include <memory>
@@ -37,11 +38,11 @@
 namespace mvcap {
 
 struct TrackerOptions {
-  int fit_downsample = 2;       ///< silhouettes and distance transforms at 1/n resolution
-  int model_points = 700;       ///< template vertices sampled for the inside term
-  int contour_points = 120;     ///< image contour samples per camera for the cover term
-  int torso_iterations = 3;     ///< LM iterations on root + spine + chest
-  int full_iterations = 5;      ///< LM iterations on all DoFs at 1/fit_downsample
+  int fit_downsample = 2;    ///< silhouettes and distance transforms at 1/n resolution
+  int model_points = 700;    ///< template vertices sampled for the inside term
+  int contour_points = 120;  ///< image contour samples per camera for the cover term
+  int torso_iterations = 3;  ///< LM iterations on root + spine + chest
+  int full_iterations = 5;   ///< LM iterations on all DoFs at 1/fit_downsample
   /// LM iterations on all DoFs at full resolution after the 1/fit_downsample fit (0 = none;
   /// only when fit_downsample > 1). Costs and Huber scales stay in fit pixels.
   int refine_iterations = 1;
@@ -52,9 +53,9 @@ struct TrackerOptions {
   /// Cover residual = the offset along the image contour's normal (point to line) instead of
   /// the 2-D offset to the matched outline vertex.
   bool cover_point_to_line = true;
-  double temporal_rotation_weight = 20.0;      ///< per rad^2 from the prediction
+  double temporal_rotation_weight = 20.0;       ///< per rad^2 from the prediction
   double temporal_translation_weight = 2000.0;  ///< per m^2 from the prediction
-  double twist_rest_weight = 5.0;  ///< per rad^2 of twist away from rest
+  double twist_rest_weight = 5.0;               ///< per rad^2 of twist away from rest
   /// Per m^2 of an arm's overlap with the torso (tracking/interpenetration.h; 0 = off).
   double interpenetration_weight = 2e5;
   double prediction_damping = 0.7;  ///< fraction of the last velocity carried into the prediction
@@ -66,7 +67,7 @@ struct TrackerOptions {
   double failure_iou = 0.75;
   double failure_iou_drop = 0.1;
   int failure_window = 10;
-  int failure_cameras = 2;          ///< failures in this many cameras trigger re-initialization
+  int failure_cameras = 2;  ///< failures in this many cameras trigger re-initialization
   /// Recovery after a failure: besides the re-initialization from the visual hull, fit from
   /// the previous frame's pose (no velocity) and from the tracked pose with the left and right
   /// arms, legs or both swapped, and keep the start whose fit has the best mean IoU
@@ -117,7 +118,7 @@ struct TrackFrameSummary {
   /// After a failure: the start kept ("tracked" when none was better, "previous pose",
   /// "swap arms", "swap legs", "swap arms and legs", "visual hull"); empty otherwise.
   std::string recovery;
-  double recovery_seconds = 0;  ///< wall clock spent on the failure's hypotheses
+  double recovery_seconds = 0;           ///< wall clock spent on the failure's hypotheses
   std::vector<std::string> hidden_arms;  ///< arms refitted from canonical starts ("left arm")
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;

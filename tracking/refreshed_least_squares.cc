@@ -22,7 +22,8 @@ class ResidualCache : public ceres::EvaluationCallback {
 
   void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override {
     if (!evaluate_jacobians && !new_evaluation_point && evaluated_) return;
-    for (size_t a = 0; a < problem_.active.size(); ++a) (*x_)[problem_.active[a]] = active_values_[a];
+    for (size_t a = 0; a < problem_.active.size(); ++a)
+      (*x_)[problem_.active[a]] = active_values_[a];
     problem_.evaluate(x_->data(), evaluate_jacobians, &values_,
                       evaluate_jacobians ? &jacobian_ : nullptr);
     evaluated_ = true;
@@ -78,8 +79,7 @@ void CheckProblem(const RefreshedProblem& problem, const Eigen::VectorXd& x) {
   for (const RefreshedBlock& b : problem.blocks)
     if (b.size < 1 || !(b.huber_scale >= 0) || !(b.weight >= 0))
       throw std::invalid_argument("SolveRefreshedProblem: block size >= 1, scale and weight >= 0");
-  if (!problem.evaluate)
-    throw std::invalid_argument("SolveRefreshedProblem: no evaluate function");
+  if (!problem.evaluate) throw std::invalid_argument("SolveRefreshedProblem: no evaluate function");
 }
 
 ceres::LossFunction* BlockLoss(const RefreshedBlock& block) {
@@ -89,7 +89,8 @@ ceres::LossFunction* BlockLoss(const RefreshedBlock& block) {
   return new ceres::ScaledLoss(huber, block.weight, ceres::TAKE_OWNERSHIP);
 }
 
-void AddBounds(const RefreshedProblem& problem, double* active_values, ceres::Problem* ceres_problem) {
+void AddBounds(const RefreshedProblem& problem, double* active_values,
+               ceres::Problem* ceres_problem) {
   for (size_t a = 0; a < problem.active.size(); ++a) {
     const int i = problem.active[a];
     if (std::isfinite(problem.lower[i]))
@@ -101,18 +102,25 @@ void AddBounds(const RefreshedProblem& problem, double* active_values, ceres::Pr
 
 RefreshedTermination FromCeres(ceres::TerminationType type) {
   switch (type) {
-    case ceres::CONVERGENCE: return RefreshedTermination::kConverged;
-    case ceres::NO_CONVERGENCE: return RefreshedTermination::kMaxIterations;
-    default: return RefreshedTermination::kFailure;
+    case ceres::CONVERGENCE:
+      return RefreshedTermination::kConverged;
+    case ceres::NO_CONVERGENCE:
+      return RefreshedTermination::kMaxIterations;
+    default:
+      return RefreshedTermination::kFailure;
   }
 }
 
 const char* TerminationName(RefreshedTermination t) {
   switch (t) {
-    case RefreshedTermination::kNotRun: return "not run";
-    case RefreshedTermination::kConverged: return "converged";
-    case RefreshedTermination::kMaxIterations: return "iteration limit";
-    case RefreshedTermination::kFailure: return "failure";
+    case RefreshedTermination::kNotRun:
+      return "not run";
+    case RefreshedTermination::kConverged:
+      return "converged";
+    case RefreshedTermination::kMaxIterations:
+      return "iteration limit";
+    case RefreshedTermination::kFailure:
+      return "failure";
   }
   return "?";
 }

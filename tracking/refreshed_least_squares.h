@@ -29,8 +29,8 @@ struct RefreshedBlock {
 using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct RefreshedProblem {
-  int num_params = 0;        ///< N: length of the parameter vector
-  std::vector<int> active;   ///< the indices of the parameters varied (A, each in [0, N))
+  int num_params = 0;            ///< N: length of the parameter vector
+  std::vector<int> active;       ///< the indices of the parameters varied (A, each in [0, N))
   Eigen::VectorXd lower, upper;  ///< N bounds each (+-infinity where there is none)
   std::vector<RefreshedBlock> blocks;
   /// Fills `values` (the sum of the block sizes, in block order) at `x` (N) and, when
@@ -50,10 +50,10 @@ struct RefreshedSolveOptions {
 };
 
 enum class RefreshedTermination {
-  kNotRun,          ///< no active parameter
-  kConverged,       ///< Ceres' function, gradient or parameter tolerance was reached
-  kMaxIterations,   ///< the iteration limit was reached first
-  kFailure,         ///< Ceres failed (e.g. a non-finite cost)
+  kNotRun,         ///< no active parameter
+  kConverged,      ///< Ceres' function, gradient or parameter tolerance was reached
+  kMaxIterations,  ///< the iteration limit was reached first
+  kFailure,        ///< Ceres failed (e.g. a non-finite cost)
 };
 
 struct RefreshedSolveSummary {

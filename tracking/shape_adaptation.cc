@@ -174,9 +174,12 @@ void ShapeAdaptOptions::Check() const {
 
 const char* TerminationName(ShapeAdaptTermination t) {
   switch (t) {
-    case ShapeAdaptTermination::kNotRun: return "not run";
-    case ShapeAdaptTermination::kConverged: return "converged";
-    case ShapeAdaptTermination::kEvaluationLimit: return "evaluation limit";
+    case ShapeAdaptTermination::kNotRun:
+      return "not run";
+    case ShapeAdaptTermination::kConverged:
+      return "converged";
+    case ShapeAdaptTermination::kEvaluationLimit:
+      return "evaluation limit";
   }
   return "?";
 }
@@ -282,10 +285,9 @@ ShapeParams OvershotShape(const ShapeParams& shape, const ShapeParams& round_sta
   ShapeParams refit_shape = shape;
   for (int g = 0; g < kNumShapeGroups; ++g) {
     const double v = GetShapeGroup(g, shape), v0 = GetShapeGroup(g, round_start);
-    SetShapeGroup(g,
-                  std::clamp(v + options.refit_overshoot * (v - v0), options.min_scale,
-                             options.max_scale),
-                  &refit_shape);
+    SetShapeGroup(
+        g, std::clamp(v + options.refit_overshoot * (v - v0), options.min_scale, options.max_scale),
+        &refit_shape);
   }
   return refit_shape;
 }
@@ -293,8 +295,8 @@ ShapeParams OvershotShape(const ShapeParams& shape, const ShapeParams& round_sta
 // Re-fits every frame's pose with `shaped`, each from its previous pose; frames without a
 // usable solution keep theirs.
 void RefitPoses(const SkinnedMesh& shaped, const std::vector<Camera>& cameras,
-                const std::vector<std::vector<cv::Mat>>& masks, const TrackerOptions& tracker_options,
-                std::vector<Eigen::VectorXd>* poses) {
+                const std::vector<std::vector<cv::Mat>>& masks,
+                const TrackerOptions& tracker_options, std::vector<Eigen::VectorXd>* poses) {
   TrackerOptions to = tracker_options;
   to.measure_iou = false;
   PoseTracker tracker(shaped, cameras, to);
@@ -384,7 +386,8 @@ bool AdaptShape(const SkinnedMesh& body, const std::vector<Camera>& cameras,
     const double first_step = round == 0 ? options.initial_step : options.initial_step / 4;
     // After the evaluation limit the remaining rounds still re-fit the poses, without a search.
     const int limit = mean_iou.evaluations() + options.max_evaluations;
-    if (!hit_limit) hit_limit = CoordinateSearch(mean_iou, first_step, limit, options, &shape, &best);
+    if (!hit_limit)
+      hit_limit = CoordinateSearch(mean_iou, first_step, limit, options, &shape, &best);
     if (best > best_overall) {
       best_overall = best;
       best_shape = shape;

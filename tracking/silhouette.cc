@@ -60,8 +60,9 @@ cv::Mat Luma(const cv::Mat& bgr) {
 // Per-thread work images, reused from frame to frame: allocating them anew for every frame
 // costs more (page faults) than the arithmetic on them.
 struct Scratch {
-  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, chroma, fg, blocks, ncc;           // Classify
-  cv::Mat inner, outer, inv_inner, f32, w32, w3, fw, fs, wsum, dist, label_in, label_out, out;  // Refine
+  cv::Mat d, a, w, q, ws, qs, qm, h, sh, sw, raw, ratio, chroma, fg, blocks, ncc;  // Classify
+  cv::Mat inner, outer, inv_inner, f32, w32, w3, fw, fs, wsum, dist, label_in, label_out,
+      out;  // Refine
   std::vector<int> where_in, where_out;
 };
 Scratch& GetScratch() {
@@ -139,7 +140,8 @@ void SilhouetteOptions::Check() const {
     throw std::invalid_argument(
         "SilhouetteOptions: refine_band_px, refine_chroma_weight, refine_min_contrast_sigma must "
         "be >= 0");
-  if (final_erode_px < 0) throw std::invalid_argument("SilhouetteOptions: final_erode_px must be >= 0");
+  if (final_erode_px < 0)
+    throw std::invalid_argument("SilhouetteOptions: final_erode_px must be >= 0");
   if (open_radius_px < 0 || close_radius_px < 0 || attach_margin_px < 0 || min_performer_px < 0)
     throw std::invalid_argument("SilhouetteOptions: radii, margins and sizes must be >= 0");
   if (!(min_component_fraction >= 0 && min_component_fraction <= 1))
@@ -163,7 +165,8 @@ SilhouetteExtractor::SilhouetteExtractor(const BackgroundModel& background,
     const float* b = background_.ptr<float>(r);
     float* inv = inv_norm2_.ptr<float>(r);
     for (int c = 0; c < background_.cols; ++c) {
-      const float n2 = b[3 * c] * b[3 * c] + b[3 * c + 1] * b[3 * c + 1] + b[3 * c + 2] * b[3 * c + 2];
+      const float n2 =
+          b[3 * c] * b[3 * c] + b[3 * c + 1] * b[3 * c + 1] + b[3 * c + 2] * b[3 * c + 2];
       inv[c] = n2 > dark2 && n2 > 0 ? 1.0f / n2 : 0.0f;
     }
   }
@@ -247,8 +250,8 @@ double SilhouetteExtractor::ChromaAndRatio(const cv::Mat& frame, cv::Mat* chroma
   return std::max(options_.min_noise_sigma, (median_bin + 0.5) * kBinWidth / kRayleighMedian);
 }
 
-void SilhouetteExtractor::LabelByColour(const cv::Mat& chroma, const cv::Mat& ratio,
-                                        double sigma, cv::Mat* raw) const {
+void SilhouetteExtractor::LabelByColour(const cv::Mat& chroma, const cv::Mat& ratio, double sigma,
+                                        cv::Mat* raw) const {
   const int rows = chroma.rows, cols = chroma.cols;
   const float thr = static_cast<float>(options_.k_sigma * sigma);
   const float shadow_min = static_cast<float>(options_.shadow_min_brightness);
@@ -272,8 +275,10 @@ void SilhouetteExtractor::LabelByColour(const cv::Mat& chroma, const cv::Mat& ra
         // A tinted shadow: darker, a moderate relative colour change, a textured background.
         const bool tinted = fg && tint_on && a[c] >= shadow_min && a[c] < 1.0f - brightness_thr &&
                             d[c] * d[c] * inv[c] < max_tint2 && tex[c] > plate_texture_thr;
-        v = tinted ? kTintedCandidate : fg ? PixelClasses::kForeground
-                                           : a[c] < 1.0f - brightness_thr ? PixelClasses::kShadow : 0;
+        v = tinted                         ? kTintedCandidate
+            : fg                           ? PixelClasses::kForeground
+            : a[c] < 1.0f - brightness_thr ? PixelClasses::kShadow
+                                           : 0;
       } else {
         v = d[c] > thr ? PixelClasses::kForeground : 0;
       }
@@ -398,7 +403,8 @@ void SilhouetteExtractor::ClassifyImpl(const cv::Mat& frame_in, cv::Mat* raw, cv
                                        cv::Mat* chroma, SilhouetteStats* stats,
                                        cv::Rect* region) const {
   if (frame_in.type() != CV_8UC3 || frame_in.size() != background_.size())
-    throw std::invalid_argument("SilhouetteExtractor: frame must be CV_8UC3 of the background's size");
+    throw std::invalid_argument(
+        "SilhouetteExtractor: frame must be CV_8UC3 of the background's size");
   const cv::Mat frame = Prefilter(frame_in);
   const int rows = frame.rows, cols = frame.cols;
   Scratch& sc = GetScratch();
@@ -441,9 +447,9 @@ int KeepPerformer(const cv::Mat& mask, const SilhouetteOptions& options, cv::Mat
     if (area > largest_area) largest_area = area, largest = i;
   }
   if (largest < 0 || largest_area < options.min_performer_px) return 0;
-  const cv::Rect main_box(st.at<int>(largest, cv::CC_STAT_LEFT), st.at<int>(largest, cv::CC_STAT_TOP),
-                          st.at<int>(largest, cv::CC_STAT_WIDTH),
-                          st.at<int>(largest, cv::CC_STAT_HEIGHT));
+  const cv::Rect main_box(
+      st.at<int>(largest, cv::CC_STAT_LEFT), st.at<int>(largest, cv::CC_STAT_TOP),
+      st.at<int>(largest, cv::CC_STAT_WIDTH), st.at<int>(largest, cv::CC_STAT_HEIGHT));
   const int m = options.attach_margin_px;
   const cv::Rect grown(main_box.x - m, main_box.y - m, main_box.width + 2 * m,
                        main_box.height + 2 * m);
@@ -541,9 +547,9 @@ void SilhouetteExtractor::RefineBoundary(const cv::Mat& frame_full, const cv::Ma
   // Work inside the mask's bounding box grown by the band, the smoothing and a margin.
   const int margin = 2 * band + 4;
   const cv::Rect box = cv::boundingRect(*mask_full);
-  const cv::Rect roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin,
-                                box.height + 2 * margin) &
-                       cv::Rect(0, 0, mask_full->cols, mask_full->rows);
+  const cv::Rect roi =
+      cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
+      cv::Rect(0, 0, mask_full->cols, mask_full->rows);
   if (roi.area() == 0) return;
   const cv::Mat frame = frame_full(roi), ratio = ratio_full(roi), bg = background_(roi);
   cv::Mat mask = (*mask_full)(roi);

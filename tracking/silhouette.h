@@ -153,14 +153,14 @@ struct SilhouetteOptions {
 
 /// What one extraction saw (per camera and frame).
 struct SilhouetteStats {
-  double noise_sigma = 0;        ///< estimated in this frame, grey levels
-  double chroma_threshold = 0;   ///< grey levels
-  int raw_foreground_px = 0;     ///< before morphology
-  int shadow_px = 0;             ///< darker pixels classified as shadow (background)
-  int num_components = 0;        ///< after morphology
+  double noise_sigma = 0;       ///< estimated in this frame, grey levels
+  double chroma_threshold = 0;  ///< grey levels
+  int raw_foreground_px = 0;    ///< before morphology
+  int shadow_px = 0;            ///< darker pixels classified as shadow (background)
+  int num_components = 0;       ///< after morphology
   int kept_components = 0;
-  int silhouette_px = 0;         ///< final mask area
-  cv::Rect bbox;                 ///< of the final mask; empty when silhouette_px == 0
+  int silhouette_px = 0;  ///< final mask area
+  cv::Rect bbox;          ///< of the final mask; empty when silhouette_px == 0
 };
 
 /// One camera's per-pixel classification of one frame, before morphology
@@ -168,11 +168,11 @@ struct SilhouetteStats {
 struct PixelClasses {
   static constexpr uint8_t kForeground = 255;
   static constexpr uint8_t kShadow = 128;  ///< darker than the background, judged a cast shadow
-  cv::Mat labels;          ///< CV_8U: kForeground, kShadow or 0 (background)
-  cv::Mat ratio;           ///< CV_32F brightness ratio a = (I . B) / (B . B); 1 on dark background
-  cv::Mat chroma;          ///< CV_32F relative chroma distance |I - a B| / |B|; 1e3 on dark background
-  cv::Mat ratio_noise;     ///< CV_32F, noise sigma of the ratio, sigma / |B|; 1e3 on dark background
-  SilhouetteStats stats;   ///< noise, threshold and the raw counts
+  cv::Mat labels;                          ///< CV_8U: kForeground, kShadow or 0 (background)
+  cv::Mat ratio;        ///< CV_32F brightness ratio a = (I . B) / (B . B); 1 on dark background
+  cv::Mat chroma;       ///< CV_32F relative chroma distance |I - a B| / |B|; 1e3 on dark background
+  cv::Mat ratio_noise;  ///< CV_32F, noise sigma of the ratio, sigma / |B|; 1e3 on dark background
+  SilhouetteStats stats;  ///< noise, threshold and the raw counts
   /// Near the performer: the box of the 8 x 8 blocks that are mostly foreground, grown by half
   /// its larger side (empty when there are none; the whole frame when the texture test is off).
   /// Pixels outside it are left to the component selection, never re-decided.
@@ -210,12 +210,12 @@ class SilhouetteExtractor {
 
  private:
   SilhouetteOptions options_;
-  cv::Mat background_;      // CV_32FC3
-  cv::Mat inv_norm2_;       // CV_32F, 1 / (B . B), 0 for dark background pixels
-  cv::Mat luma_;            // CV_32F, background luminance
-  cv::Mat inv_luma_;        // CV_32F, 1 / max(1, luminance)
-  cv::Mat luma2_;           // CV_32F, luminance^2
-  cv::Mat plate_var_;       // CV_32F, variance of the luminance over the texture window
+  cv::Mat background_;  // CV_32FC3
+  cv::Mat inv_norm2_;   // CV_32F, 1 / (B . B), 0 for dark background pixels
+  cv::Mat luma_;        // CV_32F, background luminance
+  cv::Mat inv_luma_;    // CV_32F, 1 / max(1, luminance)
+  cv::Mat luma2_;       // CV_32F, luminance^2
+  cv::Mat plate_var_;   // CV_32F, variance of the luminance over the texture window
   cv::Mat Prefilter(const cv::Mat& frame) const;
   // Labels 255 / 128 (shadow) / 0 into `raw`, the brightness ratio and chroma distance (grey
   // levels) of every pixel into `ratio` and `chroma` (scratch images of the calling thread).
@@ -229,14 +229,13 @@ class SilhouetteExtractor {
   double ChromaAndRatio(const cv::Mat& frame, cv::Mat* chroma, cv::Mat* ratio) const;
   // Labels by colour alone into `raw` (CV_8U): kForeground, kShadow for a pixel darker than
   // the background beyond the noise, 64 for a tinted-shadow candidate, 0 for background.
-  void LabelByColour(const cv::Mat& chroma, const cv::Mat& ratio, double sigma,
-                     cv::Mat* raw) const;
+  void LabelByColour(const cv::Mat& chroma, const cv::Mat& ratio, double sigma, cv::Mat* raw) const;
   // The background-texture level above which a plate pixel counts as textured (grey levels^2).
   float PlateTextureThreshold(double sigma) const;
   // Inside `roi`: the weight (1 for a pixel not yet foreground, CV_32F) and the energy of the
   // luminance ratio's high-pass (the smaller of the Gaussian's and the median's residual^2).
-  void RatioHighPass(const cv::Mat& frame, const cv::Rect& roi, const cv::Mat& raw,
-                     cv::Mat* weight, cv::Mat* energy) const;
+  void RatioHighPass(const cv::Mat& frame, const cv::Rect& roi, const cv::Mat& raw, cv::Mat* weight,
+                     cv::Mat* energy) const;
   // The texture test inside `roi`: shadow and tinted candidates whose window carries texture
   // the background does not explain, or covers the background's texture, become foreground;
   // tinted candidates that keep the background's texture become kShadow.
@@ -247,7 +246,8 @@ class SilhouetteExtractor {
   bool SegmentForeground(const cv::Mat& frame, const cv::Mat& ratio, cv::Mat* mask,
                          SilhouetteStats* stats) const;
   // Re-decides the pixels near the boundary of `mask` (see refine_band_px).
-  void RefineBoundary(const cv::Mat& frame, const cv::Mat& ratio, double sigma, cv::Mat* mask) const;
+  void RefineBoundary(const cv::Mat& frame, const cv::Mat& ratio, double sigma,
+                      cv::Mat* mask) const;
 };
 
 /// Keeps the performer's connected components of a binary mask (CV_8U, nonzero = foreground)

@@ -125,7 +125,8 @@ void SurfaceRefineOptions::Check() const {
   if (rounds < 1 || rounds > 20) bad("rounds must be in 1..20");
   if (!(max_offset_m > 0 && max_offset_m <= 0.2)) bad("max_offset_m must be in (0, 0.2]");
   if (!(outline_cos > 0 && outline_cos < 1)) bad("outline_cos must be in (0, 1)");
-  if (!(outline_probe_px >= 1 && outline_probe_px <= 10)) bad("outline_probe_px must be in [1, 10]");
+  if (!(outline_probe_px >= 1 && outline_probe_px <= 10))
+    bad("outline_probe_px must be in [1, 10]");
   if (min_observations < 1) bad("min_observations must be >= 1");
   if (smoothing_iterations < 0) bad("smoothing_iterations must be >= 0");
   if (!(data_weight > 0)) bad("data_weight must be > 0");

@@ -28,15 +28,15 @@
 namespace mvcap {
 
 struct SurfaceRefineOptions {
-  int rounds = 3;                  ///< observe-and-move rounds
-  double max_offset_m = 0.03;      ///< bound on a vertex's total offset, either way
-  double outline_cos = 0.35;       ///< |normal . ray| below this: an outline candidate
-  double outline_probe_px = 2.0;   ///< beyond the outline the model must be empty this far out
-  int min_observations = 2;        ///< a vertex moves from its own data only with this many
-  int smoothing_iterations = 30;   ///< Jacobi sweeps of the screened smoothing
-  double data_weight = 1.0;        ///< weight of an observed vertex's median against one neighbour
-  double step = 0.8;               ///< share of the smoothed offset applied per round
-  int threads = 2;                 ///< worker threads over cameras
+  int rounds = 3;                 ///< observe-and-move rounds
+  double max_offset_m = 0.03;     ///< bound on a vertex's total offset, either way
+  double outline_cos = 0.35;      ///< |normal . ray| below this: an outline candidate
+  double outline_probe_px = 2.0;  ///< beyond the outline the model must be empty this far out
+  int min_observations = 2;       ///< a vertex moves from its own data only with this many
+  int smoothing_iterations = 30;  ///< Jacobi sweeps of the screened smoothing
+  double data_weight = 1.0;       ///< weight of an observed vertex's median against one neighbour
+  double step = 0.8;              ///< share of the smoothed offset applied per round
+  int threads = 2;                ///< worker threads over cameras
 
   /// Throws std::invalid_argument on a value out of range.
   void Check() const;

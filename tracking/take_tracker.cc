@@ -5,14 +5,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <optional>
 #include <limits>
-#include <queue>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#include <optional>
+#include <queue>
 #include <stdexcept>
 
 #include "capture/take_reader.h"
@@ -57,7 +57,6 @@ bool OpenWriter(cv::VideoWriter* w, const std::string& path, double fps, cv::Siz
   return w->open(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps, size, colour);
 }
 
-
 }  // namespace
 
 bool TakeCamerasInRig(const Take& take, const Rig& rig, std::vector<Camera>* cameras,
@@ -65,9 +64,11 @@ bool TakeCamerasInRig(const Take& take, const Rig& rig, std::vector<Camera>* cam
   cameras->clear();
   for (const TakeCamera& tc : take.cameras) {
     const int r = rig.Find(tc.name);
-    if (r < 0 || rig.cameras[r].image_width != tc.width || rig.cameras[r].image_height != tc.height) {
+    if (r < 0 || rig.cameras[r].image_width != tc.width ||
+        rig.cameras[r].image_height != tc.height) {
       if (error)
-        *error = tc.name + (r < 0 ? ": camera not in the rig" : ": rig image size differs from the take's video size");
+        *error = tc.name + (r < 0 ? ": camera not in the rig"
+                                  : ": rig image size differs from the take's video size");
       return false;
     }
     cameras->push_back(rig.cameras[r]);
@@ -88,13 +89,15 @@ void TakeTrackOptions::Check() const {
   hull.Check();
   hull_box.Check();
   if (adapt_shape) {
-    if (shape_frames < 1) throw std::invalid_argument("TakeTrackOptions: shape_frames must be >= 1");
+    if (shape_frames < 1)
+      throw std::invalid_argument("TakeTrackOptions: shape_frames must be >= 1");
     if (shape_frame_step < 1)
       throw std::invalid_argument("TakeTrackOptions: shape_frame_step must be >= 1");
     shape.Check();
     if (refine_surface) surface.Check();
   }
-  if (median_frames < 1) throw std::invalid_argument("TakeTrackOptions: median_frames must be >= 1");
+  if (median_frames < 1)
+    throw std::invalid_argument("TakeTrackOptions: median_frames must be >= 1");
   if (first_frame < 0) throw std::invalid_argument("TakeTrackOptions: first_frame must be >= 0");
   if (!(suspect_iou_drop >= 0 && suspect_iou_drop <= 1))
     throw std::invalid_argument("TakeTrackOptions: suspect_iou_drop must be in [0, 1]");
@@ -207,7 +210,8 @@ bool MakeBackgrounds(const Take& take, const TakeTrackOptions& options,
   backgrounds->assign(take.cameras.size(), BackgroundModel());
   for (int t = 0; t < static_cast<int>(take.cameras.size()); ++t) {
     cv::Mat plate = ReadBackground(take, t);
-    if (plate.empty() && !StableBackgroundFromVideo(take.VideoPath(t), options.stable, &plate, error))
+    if (plate.empty() &&
+        !StableBackgroundFromVideo(take.VideoPath(t), options.stable, &plate, error))
       return false;
     (*backgrounds)[t] = BackgroundFromPlate(plate);
   }
@@ -256,8 +260,8 @@ struct TrackContext {
   CameraSelection sel;
   std::vector<Camera> fit_cams;
   std::unique_ptr<MultiViewSilhouettes> silhouettes;  // the cameras of sel.AllTake(), in order
-  std::optional<HullConsistency> hull;  // built on the first frame whose views agree
-  Eigen::AlignedBox3d hull_box;         // its box and the frame that found it (-1: none yet)
+  std::optional<HullConsistency> hull;                // built on the first frame whose views agree
+  Eigen::AlignedBox3d hull_box;  // its box and the frame that found it (-1: none yet)
   int hull_frame = -1;
   std::vector<std::string> notes;
   std::optional<TrackContinuation> saved_state;  // after options.save_state_after_frame
@@ -308,7 +312,8 @@ void FrameSilhouettes(TrackContext* ctx, int frame, const std::vector<cv::Mat>& 
     ctx->hull.emplace(ctx->fit_cams, box.box, h);
   }
   ctx->hull->Apply(fit_masks);
-  for (size_t i = 0; i < ctx->sel.fit_take.size(); ++i) (*masks)[ctx->sel.fit_take[i]] = (*fit_masks)[i];
+  for (size_t i = 0; i < ctx->sel.fit_take.size(); ++i)
+    (*masks)[ctx->sel.fit_take[i]] = (*fit_masks)[i];
 }
 
 // The adapted body's surface fitted to the shape frames' silhouettes in their re-fitted poses.
@@ -356,7 +361,8 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
     shape_poses.push_back(first.params());
   }
   if (shape_masks.empty()) {
-    if (error) *error = ctx->take.dir + ": shape adaptation: no usable frame at the start of the take";
+    if (error)
+      *error = ctx->take.dir + ": shape adaptation: no usable frame at the start of the take";
     return false;
   }
   ShapeAdaptSummary summary;
@@ -366,7 +372,8 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
   *adapted = ApplyShape(template_body, summary.shape);
   if (first_frame_used) *first_pose = shape_poses.front();
   ctx->notes.push_back(summary.BriefReport());
-  if (options.refine_surface && !RefineAdaptedSurface(*ctx, shape_masks, shape_poses, adapted, error))
+  if (options.refine_surface &&
+      !RefineAdaptedSurface(*ctx, shape_masks, shape_poses, adapted, error))
     return false;
   // The body tracked is the body written: template_adapted.ply holds float32 coordinates, and a
   // run continuing this track (the next chunk of a take) reads its body from there.
@@ -434,7 +441,8 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
     times->iou += tf.summary.iou_seconds - tf.summary.recovery_seconds + Seconds(d, Clock::now());
     times->recovery += tf.summary.recovery_seconds;
     frames->push_back(std::move(tf));
-    if (frame == options.save_state_after_frame) ctx->saved_state = Continuation(*ctx, *tracker, *frames);
+    if (frame == options.save_state_after_frame)
+      ctx->saved_state = Continuation(*ctx, *tracker, *frames);
   }
   return true;
 }
@@ -444,9 +452,18 @@ bool TrackForward(TrackContext* ctx, TakeReader* reader, PoseTracker* tracker,
 class RunningMedian {
  public:
   void Add(double v) {
-    if (lower_.empty() || v <= lower_.top()) lower_.push(v); else upper_.push(v);
-    if (lower_.size() > upper_.size() + 1) { upper_.push(lower_.top()); lower_.pop(); }
-    if (upper_.size() > lower_.size()) { lower_.push(upper_.top()); upper_.pop(); }
+    if (lower_.empty() || v <= lower_.top())
+      lower_.push(v);
+    else
+      upper_.push(v);
+    if (lower_.size() > upper_.size() + 1) {
+      upper_.push(lower_.top());
+      lower_.pop();
+    }
+    if (upper_.size() > lower_.size()) {
+      lower_.push(upper_.top());
+      upper_.pop();
+    }
   }
   /// The upper median for an even count (as nth_element at size / 2 gives).
   double Median() const {
@@ -480,8 +497,7 @@ std::vector<bool> SuspectFrames(const std::vector<TrackedFrame>& frames,
     if (std::isfinite(confidence)) median.Add(confidence);
     const TrackTermination term = frames[k].summary.termination;
     suspect[k] = suspect[k] || term == TrackTermination::kReinitialized ||
-                 term == TrackTermination::kRecovered ||
-                 !(confidence >= median.Median() - drop);
+                 term == TrackTermination::kRecovered || !(confidence >= median.Median() - drop);
     if (frames[k].summary.hidden_arms.empty()) continue;
     for (int b = static_cast<int>(k) - 1; b >= 0 && b >= static_cast<int>(k) - lookback; --b) {
       if (!frames[b].summary.hidden_arms.empty()) break;
@@ -504,7 +520,7 @@ int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
   int replaced = 0;
   for (int end = static_cast<int>(frames->size()) - 2; end >= 0; --end) {
     if (!suspect[end] || suspect[end + 1]) continue;  // `end` closes a span before a good frame
-    tracker->SetPose((*frames)[end + 1].params);  // keeps the per-camera IoU histories
+    tracker->SetPose((*frames)[end + 1].params);      // keeps the per-camera IoU histories
     for (int k = end; k >= 0 && suspect[k]; --k) {
       TrackedFrame& tf = (*frames)[k];
       const auto a = Clock::now();
@@ -512,7 +528,8 @@ int RetrackBackward(const TrackContext& ctx, PoseTracker* tracker,
       times->fit += Seconds(a, Clock::now());
       if (!(s.MeanIoU() > tf.summary.MeanIoU())) continue;
       std::vector<cv::Mat> held_masks;
-      for (size_t i = nfit; i < tf.masks_png.size(); ++i) held_masks.push_back(DecodeMask(tf.masks_png[i]));
+      for (size_t i = nfit; i < tf.masks_png.size(); ++i)
+        held_masks.push_back(DecodeMask(tf.masks_png[i]));
       tf.summary = s;
       tf.params = tracker->params();
       tf.held_iou = HeldOutIoU(ctx, *tracker, held_masks);
@@ -542,7 +559,8 @@ bool WriteFrameOutputs(const TrackContext& ctx, const PoseTracker& tracker,
   std::unique_ptr<TakeReader> reader;
   if (options.write_overlays) {
     reader = TakeReader::Open(ctx.take, error);
-    if (!reader || (options.first_frame > 0 && !reader->Seek(options.first_frame, error))) return false;
+    if (!reader || (options.first_frame > 0 && !reader->Seek(options.first_frame, error)))
+      return false;
   }
   std::vector<cv::VideoWriter> overlays(all_take.size()), mask_writers(all_take.size());
   std::vector<cv::Mat> images;
@@ -554,7 +572,8 @@ bool WriteFrameOutputs(const TrackContext& ctx, const PoseTracker& tracker,
       if (!WriteMesh(path, TriMesh{V, body.mesh.F}, error)) return false;
     }
     if (reader && ReadNextFrame(reader.get(), &images, error) != FrameRead::kFrame) {
-      if (error && error->empty()) *error = ctx.take.dir + ": the take ended early on the second read";
+      if (error && error->empty())
+        *error = ctx.take.dir + ": the take ended early on the second read";
       return false;
     }
     for (size_t i = 0; i < all_take.size(); ++i) {
@@ -564,8 +583,9 @@ bool WriteFrameOutputs(const TrackContext& ctx, const PoseTracker& tracker,
       const cv::Size size(ctx.take.cameras[t].width, ctx.take.cameras[t].height);
       if (options.write_masks && !mask.empty()) {
         if (!mask_writers[i].isOpened() &&
-            !OpenWriter(&mask_writers[i], (fs::path(out_dir) / "silhouettes" / (name + ".avi")).string(),
-                        fps, size, false)) {
+            !OpenWriter(&mask_writers[i],
+                        (fs::path(out_dir) / "silhouettes" / (name + ".avi")).string(), fps, size,
+                        false)) {
           if (error) *error = name + ": cannot open the mask video";
           return false;
         }
@@ -579,7 +599,8 @@ bool WriteFrameOutputs(const TrackContext& ctx, const PoseTracker& tracker,
         return false;
       }
       cv::Mat model;
-      RasterizeSilhouette(ctx.rig.cameras[ctx.sel.RigIndex(i)], V, body.mesh.F, RasterOptions(), &model);
+      RasterizeSilhouette(ctx.rig.cameras[ctx.sel.RigIndex(i)], V, body.mesh.F, RasterOptions(),
+                          &model);
       cv::Mat img = images[t].clone();
       if (!mask.empty()) img = DrawOutline(img, mask, cv::Scalar(255, 255, 0));
       overlays[i].write(DrawOutline(img, model, cv::Scalar(0, 0, 255)));
@@ -681,13 +702,16 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   if (options.backward_pass) RetrackBackward(ctx, &tracker, &frames, &times);
   const double backward_s = Seconds(t_back0, Clock::now());
 
-  const double fps = take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
+  const double fps =
+      take.cameras.empty() || !(take.cameras[0].fps > 0) ? 25.0 : take.cameras[0].fps;
   const auto t_write0 = Clock::now();
   if (!WriteFrameOutputs(ctx, tracker, frames, out_dir, fps, error)) return false;
-  if (ctx.saved_state &&
-      !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(), *ctx.saved_state, error))
+  if (ctx.saved_state && !WriteTrackerState((fs::path(out_dir) / "tracker_state.json").string(),
+                                            *ctx.saved_state, error))
     return false;
-  if (options.hull_cut && !WriteHullBoxUsed(ctx, (fs::path(out_dir) / "hull_box.json").string(), error)) return false;
+  if (options.hull_cut &&
+      !WriteHullBoxUsed(ctx, (fs::path(out_dir) / "hull_box.json").string(), error))
+    return false;
   std::vector<Eigen::MatrixX3d> joints;
   std::vector<Pose> poses;
   std::vector<int> frame_indices;
@@ -699,7 +723,8 @@ bool TrackTake(const Take& take, const Rig& rig, const SkinnedMesh& template_bod
   if (!WriteJointsCsv((fs::path(out_dir) / "joints.csv").string(), frame_indices, joints,
                       body.skeleton.names, error))
     return false;
-  if (!WriteBvh((fs::path(out_dir) / "motion.bvh").string(), body.skeleton, poses, 1.0 / fps, error))
+  if (!WriteBvh((fs::path(out_dir) / "motion.bvh").string(), body.skeleton, poses, 1.0 / fps,
+                error))
     return false;
   TrackReport report = MakeReport(ctx, frames);
   const double n = static_cast<double>(frames.size());
@@ -794,8 +819,10 @@ bool ExtractTakeSilhouettes(const Take& take, const Rig* rig, const SilhouetteOp
       s.mean_silhouette_px /= s.frames;
       s.mean_components /= s.frames;
     }
-    j["cameras"].push_back({{"camera", s.camera}, {"background", s.background},
-                            {"frames", s.frames}, {"empty_frames", s.empty_frames},
+    j["cameras"].push_back({{"camera", s.camera},
+                            {"background", s.background},
+                            {"frames", s.frames},
+                            {"empty_frames", s.empty_frames},
                             {"mean_noise_sigma", s.mean_noise_sigma},
                             {"mean_chroma_threshold", s.mean_threshold},
                             {"mean_silhouette_px", s.mean_silhouette_px},

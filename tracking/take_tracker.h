@@ -12,9 +12,9 @@
 #include "tracking/hull_consistency.h"
 #include "tracking/pose_tracker.h"
 #include "tracking/shape_adaptation.h"
-#include "tracking/surface_refinement.h"
 #include "tracking/silhouette.h"
 #include "tracking/stable_background.h"
+#include "tracking/surface_refinement.h"
 #include "tracking/track_io.h"
 
 namespace mvcap {
@@ -49,9 +49,10 @@ struct TakeTrackOptions {
   /// so the parts cut as one run would. With hull_cut the box used and the frame that found it
   /// are written to OUT/hull_box.json ({"found": false} when no frame's views agreed).
   std::optional<Eigen::AlignedBox3d> given_hull_box;
-  int given_hull_box_frame = -1;  ///< the frame that found given_hull_box (carried on to hull_box.json)
+  int given_hull_box_frame =
+      -1;  ///< the frame that found given_hull_box (carried on to hull_box.json)
   int first_frame = 0;
-  int max_frames = -1;  ///< -1 = to the end of the take
+  int max_frames = -1;         ///< -1 = to the end of the take
   bool write_meshes = true;    ///< template_mesh/NNNNNN.ply
   bool write_overlays = true;  ///< overlay/<camera>.avi (model outline over the input)
   bool write_masks = false;    ///< silhouettes/<camera>.avi

@@ -67,8 +67,8 @@ void WriteJoint(std::ostream& os, const Skeleton& s, const std::vector<std::vect
     os << ind << "JOINT " << s.names[j] << "\n";
   }
   os << ind << "{\n";
-  const Eigen::Vector3d off = s.parents[j] < 0 ? Eigen::Vector3d::Zero()
-                                               : Eigen::Vector3d(C * s.rest_offsets[j]);
+  const Eigen::Vector3d off =
+      s.parents[j] < 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(C * s.rest_offsets[j]);
   os << ind << "  OFFSET " << off.x() << " " << off.y() << " " << off.z() << "\n";
   if (s.parents[j] < 0) {
     os << ind << "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
@@ -77,11 +77,12 @@ void WriteJoint(std::ostream& os, const Skeleton& s, const std::vector<std::vect
   }
   if (children[j].empty()) {
     // End Site: continue the bone by a tenth of a metre (straight up for the root's chain).
-    Eigen::Vector3d dir = s.parents[j] < 0 ? Eigen::Vector3d(0, 0, 1)
-                                           : Eigen::Vector3d(s.rest_offsets[j]);
+    Eigen::Vector3d dir =
+        s.parents[j] < 0 ? Eigen::Vector3d(0, 0, 1) : Eigen::Vector3d(s.rest_offsets[j]);
     if (dir.norm() < 1e-9) dir = Eigen::Vector3d(0, 0, 1);
     const Eigen::Vector3d end = C * (0.1 * dir.normalized());
-    os << ind << "  End Site\n" << ind << "  {\n"
+    os << ind << "  End Site\n"
+       << ind << "  {\n"
        << ind << "    OFFSET " << end.x() << " " << end.y() << " " << end.z() << "\n"
        << ind << "  }\n";
   }
@@ -102,8 +103,8 @@ bool WriteJointsCsv(const std::string& path, const std::vector<int>& frames,
     if (joints[i].rows() != static_cast<Eigen::Index>(names.size()))
       throw std::invalid_argument("WriteJointsCsv: joint count differs from names");
     for (size_t j = 0; j < names.size(); ++j)
-      os << frames[i] << "," << names[j] << "," << joints[i](j, 0) << "," << joints[i](j, 1)
-         << "," << joints[i](j, 2) << "\n";
+      os << frames[i] << "," << names[j] << "," << joints[i](j, 0) << "," << joints[i](j, 1) << ","
+         << joints[i](j, 2) << "\n";
   }
   return WriteText(path, os.str(), error);
 }
@@ -188,8 +189,8 @@ bool WriteBvh(const std::string& path, const Skeleton& skeleton, const std::vect
         os << p.x() << " " << p.y() << " " << p.z();
         first = false;
       }
-      const Eigen::Matrix3d R = C * pose.local_rotations[j].normalized().toRotationMatrix() *
-                                C.transpose();
+      const Eigen::Matrix3d R =
+          C * pose.local_rotations[j].normalized().toRotationMatrix() * C.transpose();
       const Eigen::Vector3d e = R.eulerAngles(2, 0, 1) * (180.0 / M_PI);  // R = Rz Rx Ry
       os << (first ? "" : " ") << e[0] << " " << e[1] << " " << e[2];
       first = false;
@@ -217,7 +218,8 @@ bool WriteTrackReport(const std::string& path, const TrackReport& r, std::string
   nlohmann::json iou = nlohmann::json::object(), mean = nlohmann::json::object();
   for (size_t c = 0; c < r.cameras.size(); ++c) {
     nlohmann::json list = nlohmann::json::array();
-    for (double v : r.iou.at(c)) list.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
+    for (double v : r.iou.at(c))
+      list.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
     iou[r.cameras[c]] = list;
     const double m = r.MeanIoU(static_cast<int>(c));
     mean[r.cameras[c]] = std::isfinite(m) ? nlohmann::json(m) : nlohmann::json();
@@ -226,7 +228,8 @@ bool WriteTrackReport(const std::string& path, const TrackReport& r, std::string
   j["mean_iou"] = mean;
   if (!r.confidence.empty()) {
     nlohmann::json conf = nlohmann::json::array();
-    for (double v : r.confidence) conf.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
+    for (double v : r.confidence)
+      conf.push_back(std::isfinite(v) ? nlohmann::json(v) : nlohmann::json());
     j["confidence"] = conf;
   }
   if (!r.states.empty()) j["state"] = r.states;
@@ -246,7 +249,10 @@ bool ReadMaskVideo(const std::string& path, std::vector<cv::Mat>* frames) {
   cv::Mat f;
   while (cap.read(f)) {
     cv::Mat g;
-    if (f.channels() == 3) cv::cvtColor(f, g, cv::COLOR_BGR2GRAY); else g = f.clone();
+    if (f.channels() == 3)
+      cv::cvtColor(f, g, cv::COLOR_BGR2GRAY);
+    else
+      g = f.clone();
     frames->push_back(g > 127);
   }
   return !frames->empty();

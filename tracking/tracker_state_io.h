@@ -20,14 +20,15 @@ namespace mvcap {
 
 /// What a run continuing a track takes over from the run before it.
 struct TrackContinuation {
-  int frame = -1;       ///< the last frame tracked before the continuation starts
-  TrackerState state;   ///< the tracker's state after `frame`
+  int frame = -1;      ///< the last frame tracked before the continuation starts
+  TrackerState state;  ///< the tracker's state after `frame`
   /// Forward-pass confidences of the frames up to `frame`, oldest first (NaN: no camera fitted).
   std::vector<double> confidences;
 };
 
 /// Writes `continuation` to `path`. False with one line naming the file when it cannot be written.
-bool WriteTrackerState(const std::string& path, const TrackContinuation& continuation, std::string* error);
+bool WriteTrackerState(const std::string& path, const TrackContinuation& continuation,
+                       std::string* error);
 
 /// Reads a file of WriteTrackerState. False with one line naming the file on a missing file, bad
 /// JSON or a missing or non-numeric field.

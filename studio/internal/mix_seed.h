@@ -1,5 +1,6 @@
 #pragma once
-/// Per-(stream, camera, frame) seeds for the studio's renderers. Internal to studio/: not installed.
+/// Per-(stream, camera, frame) seeds for the studio's renderers. Internal to studio/: not
+/// installed.
 
 #include <cstdint>
 

@@ -1,7 +1,7 @@
 // The mvcap command end to end: the demo on the fixtures, and one-line errors on bad input.
 
-#include <unistd.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -20,7 +20,8 @@ using mvcap_test::Mvcap;
 using mvcap_test::Result;
 
 TEST(Demo, WritesSummaryAndContactSheet) {
-  const fs::path out = fs::temp_directory_path() / ("mvcap_demo_test_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("mvcap_demo_test_" + std::to_string(::getpid()));
   fs::remove_all(out);
   // Tracking 12 frames keeps the test short; the stages are the same.
   const Result r = Mvcap("demo --out '" + out.string() + "' --track-frames 12");
@@ -35,10 +36,10 @@ TEST(Demo, WritesSummaryAndContactSheet) {
   EXPECT_GT(s["calibration"]["rms_px"].get<double>(), 0.0);
   EXPECT_LT(s["calibration"]["rms_px"].get<double>(), 0.5);
   EXPECT_NEAR(s["calibration"]["versus_truth"]["scale_to_truth"].get<double>(), 1.0, 0.01);
-  // The calibration accuracy targets, as the summary judges them (calibration/fixture_calibration checks the
-  // figures themselves). The rotation target (0.05 deg) is met on this fixture (0.040 deg by
-  // calibration/fixture_calibration) but not on every noise draw (up to 0.057 deg): reported here,
-  // required there.
+  // The calibration accuracy targets, as the summary judges them (calibration/fixture_calibration
+  // checks the figures themselves). The rotation target (0.05 deg) is met on this fixture (0.040
+  // deg by calibration/fixture_calibration) but not on every noise draw (up to 0.057 deg): reported
+  // here, required there.
   const nlohmann::json& targets = s["calibration"]["versus_truth"]["targets"];
   EXPECT_TRUE(targets["focal_error_percent"]["met"].get<bool>()) << targets.dump();
   EXPECT_TRUE(targets["principal_point_error_px"]["met"].get<bool>()) << targets.dump();
@@ -54,15 +55,17 @@ TEST(Demo, WritesSummaryAndContactSheet) {
       const nlohmann::json& t = s["texture"][geometry][mode];
       EXPECT_GT(t["coverage"].get<double>(), 0.9) << geometry << " " << mode;
       EXPECT_GT(t["held_out"]["textured"]["psnr_db"].get<double>(),
-                t["held_out"]["baseline"]["psnr_db"].get<double>()) << geometry << " " << mode;
+                t["held_out"]["baseline"]["psnr_db"].get<double>())
+          << geometry << " " << mode;
       EXPECT_EQ(t["held_out"]["textured"]["frames"], 3);  // every 5th of 12 frames
     }
   fs::remove_all(out);
 }
 
 TEST(Command, BadInputGivesOneLineErrorAndExitOne) {
-  const Result r = Mvcap("calibrate --take /nonexistent/take --board /nonexistent/board.yaml "
-                         "--out /tmp/mvcap_never_written.yaml");
+  const Result r = Mvcap(
+      "calibrate --take /nonexistent/take --board /nonexistent/board.yaml "
+      "--out /tmp/mvcap_never_written.yaml");
   EXPECT_EQ(r.status, 1) << r.output;
   const std::string line = LastLine(r.output);
   EXPECT_EQ(line.rfind("mvcap: error: ", 0), 0u) << line;
@@ -71,8 +74,9 @@ TEST(Command, BadInputGivesOneLineErrorAndExitOne) {
 }
 
 TEST(Command, TextureNamesAMissingMeshFolder) {
-  const Result r = Mvcap("texture --take " + std::string(MVCAP_TESTDATA_DIR) + "/performance --rig " +
-                         std::string(MVCAP_TESTDATA_DIR) + "/rig.yaml --mesh-seq /nonexistent/meshes --out /tmp/mvcap_texture_never");
+  const Result r = Mvcap("texture --take " + std::string(MVCAP_TESTDATA_DIR) +
+                         "/performance --rig " + std::string(MVCAP_TESTDATA_DIR) +
+                         "/rig.yaml --mesh-seq /nonexistent/meshes --out /tmp/mvcap_texture_never");
   EXPECT_EQ(r.status, 1) << r.output;
   const std::string line = LastLine(r.output);
   EXPECT_EQ(line.rfind("mvcap: error: ", 0), 0u) << line;

@@ -5,9 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/videoio.hpp>
-#include <functional>
 #include <random>
 
 #include "reliability_util.h"
@@ -26,16 +26,35 @@ fs::path CopyTake(const fs::path& dir) {
 }
 
 std::vector<std::string> TrackArgs(const fs::path& take, const fs::path& out, int frames) {
-  return {"track", "--take", take.string(), "--rig", kRig, "--no-adapt-shape", "--no-backward-pass",
-          "--max-frames", std::to_string(frames), "--out", out.string()};
+  return {"track",
+          "--take",
+          take.string(),
+          "--rig",
+          kRig,
+          "--no-adapt-shape",
+          "--no-backward-pass",
+          "--max-frames",
+          std::to_string(frames),
+          "--out",
+          out.string()};
 }
 
-std::vector<std::string> AnimateArgs(const fs::path& seq, const fs::path& out, const std::string& frames) {
-  return {"animate", "--scan", kTestdata + "/bodies/scan.ply", "--template-seq", seq.string(),
-          "--template-skin", kTestdata + "/bodies/template.json", "--format", "ply",
-          "--frames", frames, "--out", out.string()};
+std::vector<std::string> AnimateArgs(const fs::path& seq, const fs::path& out,
+                                     const std::string& frames) {
+  return {"animate",
+          "--scan",
+          kTestdata + "/bodies/scan.ply",
+          "--template-seq",
+          seq.string(),
+          "--template-skin",
+          kTestdata + "/bodies/template.json",
+          "--format",
+          "ply",
+          "--frames",
+          frames,
+          "--out",
+          out.string()};
 }
-
 
 size_t CountFiles(const fs::path& dir) {
   size_t n = 0;
@@ -71,7 +90,8 @@ TEST(TrackOverGoodOutput, CutVideoKeepsItAndShorterRunLeavesNoStaleFrames) {
 TEST(SilhouettesOverGoodOutput, ShortVideoKeepsIt) {
   const fs::path dir = Scratch("sil_short");
   const fs::path out = dir / "out";
-  RunResult r = Mvcap({"silhouettes", "--take", kTestdata + "/performance", "--out", out.string()}, dir);
+  RunResult r =
+      Mvcap({"silhouettes", "--take", kTestdata + "/performance", "--out", out.string()}, dir);
   ASSERT_EQ(r.status, 0) << r.err;
   const auto before = HashTree(out);
   const fs::path take = CopyTake(dir / "short");
@@ -80,8 +100,8 @@ TEST(SilhouettesOverGoodOutput, ShortVideoKeepsIt) {
     ASSERT_TRUE(in.isOpened());
     cv::Mat frame;
     ASSERT_TRUE(in.read(frame));
-    cv::VideoWriter w((take / "cam03.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
-                      frame.size());
+    cv::VideoWriter w((take / "cam03.avi").string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                      25.0, frame.size());
     for (int i = 0; i < 3; ++i) {
       w.write(frame);
       in.read(frame);
@@ -118,8 +138,8 @@ TEST(FullDisk, TrackKeepsThePreviousOutput) {
   MVCAP_SMALL_DISK_OR_SKIP(disk);
   const fs::path out = dir / "disk" / "track";
   ExpectFullDiskKeepsOutput("track", TrackArgs(kTestdata + "/performance", out, 2),
-                            TrackArgs(kTestdata + "/performance", out, 3), dir, out, &disk, 100 * 1024,
-                            out.string());
+                            TrackArgs(kTestdata + "/performance", out, 3), dir, out, &disk,
+                            100 * 1024, out.string());
 }
 
 TEST(FullDisk, SilhouettesKeepsThePreviousOutput) {
@@ -127,7 +147,8 @@ TEST(FullDisk, SilhouettesKeepsThePreviousOutput) {
   SmallDisk disk(dir / "disk", 16ll << 20);
   MVCAP_SMALL_DISK_OR_SKIP(disk);
   const fs::path out = dir / "disk" / "sil";
-  const std::vector<std::string> args = {"silhouettes", "--take", kTestdata + "/performance", "--out", out.string()};
+  const std::vector<std::string> args = {"silhouettes", "--take", kTestdata + "/performance",
+                                         "--out", out.string()};
   ExpectFullDiskKeepsOutput("silhouettes", args, args, dir, out, &disk, 64 * 1024, out.string());
 }
 
@@ -137,8 +158,10 @@ TEST(FullDisk, TextureKeepsThePreviousOutput) {
   SmallDisk disk(dir / "disk", 32ll << 20);
   MVCAP_SMALL_DISK_OR_SKIP(disk);
   const fs::path out = dir / "disk" / "tex";
-  const std::vector<std::string> args = {"texture", "--take", kTestdata + "/performance", "--rig", kRig,
-                                         "--mesh-seq", seq.string(), "--atlas-size", "256", "--out", out.string()};
+  const std::vector<std::string> args = {"texture",    "--take",       kTestdata + "/performance",
+                                         "--rig",      kRig,           "--mesh-seq",
+                                         seq.string(), "--atlas-size", "256",
+                                         "--out",      out.string()};
   ExpectFullDiskKeepsOutput("texture", args, args, dir, out, &disk, 32 * 1024, out.string());
 }
 
@@ -149,10 +172,21 @@ TEST(FullDisk, CalibrateKeepsThePreviousRig) {
   const fs::path out = dir / "disk" / "calib";
   // The detection cache lies off the small disk, so the second run only solves and writes; every
   // 3rd frame and 12 views per camera keep the detection and the solve short.
-  const std::vector<std::string> args = {
-      "calibrate", "--take", kTestdata + "/calibration", "--board", kTestdata + "/board.yaml",
-      "--frame-step", "3", "--max-frames", "12", "--detections", (dir / "detections.json").string(),
-      "--report", (out / "report.json").string(), "--out", (out / "rig.yaml").string()};
+  const std::vector<std::string> args = {"calibrate",
+                                         "--take",
+                                         kTestdata + "/calibration",
+                                         "--board",
+                                         kTestdata + "/board.yaml",
+                                         "--frame-step",
+                                         "3",
+                                         "--max-frames",
+                                         "12",
+                                         "--detections",
+                                         (dir / "detections.json").string(),
+                                         "--report",
+                                         (out / "report.json").string(),
+                                         "--out",
+                                         (out / "rig.yaml").string()};
   ExpectFullDiskKeepsOutput("calibrate", args, args, dir, out, &disk, 16 * 1024, out.string());
 }
 
@@ -164,8 +198,11 @@ TEST(FullDisk, CaptureNamesTheCameraAndKeepsTheTakeReadable) {
   SmallDisk disk(dir / "disk", 8ll << 20);
   MVCAP_SMALL_DISK_OR_SKIP(disk);
   const fs::path out = dir / "disk" / "take";
-  const std::vector<std::string> args = {"capture", "--camera", "take:" + kTestdata + "/performance",
-                                         "--frames", "40", "--codec", "raw", "--block", "--out", out.string()};
+  const std::vector<std::string> args = {
+      "capture",   "--camera", "take:" + kTestdata + "/performance",
+      "--frames",  "40",       "--codec",
+      "raw",       "--block",  "--out",
+      out.string()};
   const RunResult r = Mvcap(args, dir);
   EXPECT_EQ(r.status, 1) << r.err << r.out;
   // stderr: the once-a-second status table (capture's own) and, last, the one error line.
@@ -177,7 +214,8 @@ TEST(FullDisk, CaptureNamesTheCameraAndKeepsTheTakeReadable) {
   EXPECT_EQ(lines.back().rfind("mvcap: error: ", 0), 0u) << lines.back();
   EXPECT_NE(lines.back().find("cam0"), std::string::npos) << lines.back();
   for (const std::string& l : lines)
-    EXPECT_TRUE(l.rfind("mvcap: error: ", 0) == 0 || l.rfind("camera ", 0) == 0 || l.rfind("cam0", 0) == 0)
+    EXPECT_TRUE(l.rfind("mvcap: error: ", 0) == 0 || l.rfind("camera ", 0) == 0 ||
+                l.rfind("cam0", 0) == 0)
         << "not mvcap's: " << l;
   std::ifstream in(out / "take.json");
   ASSERT_TRUE(in.good()) << "no take.json: " << r.err;
@@ -194,7 +232,8 @@ TEST(FullDisk, CaptureNamesTheCameraAndKeepsTheTakeReadable) {
 // SIGKILL at seeded random moments during a run over a good output: the output is always the
 // whole old result or the whole new one, and the next run succeeds and leaves no staging.
 void KillAtRandomMoments(const std::string& name, const std::vector<std::string>& good_args,
-                         const std::vector<std::string>& new_args, const fs::path& dir, const fs::path& out,
+                         const std::vector<std::string>& new_args, const fs::path& dir,
+                         const fs::path& out,
                          const std::function<bool(const fs::path&)>& is_complete_new) {
   RunResult r = Mvcap(new_args, dir);  // how long a run takes (and the new result's shape)
   ASSERT_EQ(r.status, 0) << r.err;
@@ -211,7 +250,8 @@ void KillAtRandomMoments(const std::string& name, const std::vector<std::string>
     const auto now = HashTree(out);
     const bool old_whole = now == good;
     const bool new_whole = !old_whole && is_complete_new(out);
-    EXPECT_TRUE(old_whole || new_whole) << name << " seed " << seed << " killed at " << at_s << " s";
+    EXPECT_TRUE(old_whole || new_whole)
+        << name << " seed " << seed << " killed at " << at_s << " s";
     if (new_whole) {
       ++replaced;
       ASSERT_EQ(Mvcap(good_args, dir).status, 0);  // back to a good output
@@ -219,8 +259,8 @@ void KillAtRandomMoments(const std::string& name, const std::vector<std::string>
       good = HashTree(out);
     }
   }
-  std::printf("[ %s ] %d of 10 runs killed (run %.1f s), %d finished before the kill\n", name.c_str(), killed,
-              duration_s, 10 - killed);
+  std::printf("[ %s ] %d of 10 runs killed (run %.1f s), %d finished before the kill\n",
+              name.c_str(), killed, duration_s, 10 - killed);
   r = Mvcap(new_args, dir);
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(is_complete_new(out));
@@ -232,7 +272,8 @@ TEST(Kill, TrackOutputIsAlwaysWhole) {
   const fs::path dir = Scratch("kill_track");
   const fs::path out = dir / "out";
   KillAtRandomMoments("track", TrackArgs(kTestdata + "/performance", out, 1),
-                      TrackArgs(kTestdata + "/performance", out, 2), dir, out, [](const fs::path& o) {
+                      TrackArgs(kTestdata + "/performance", out, 2), dir, out,
+                      [](const fs::path& o) {
                         std::ifstream in(o / "report.json");
                         const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
                         if (j.is_discarded() || CountFiles(o / "template_mesh") != 2) return false;
@@ -247,12 +288,12 @@ TEST(Kill, AnimateOutputIsAlwaysWhole) {
   const fs::path dir = Scratch("kill_animate");
   const fs::path seq = TemplateSequence(dir / "seq", 3);
   const fs::path out = dir / "out";
-  KillAtRandomMoments("animate", AnimateArgs(seq, out, "0:2"), AnimateArgs(seq, out, "0:3"), dir, out,
-                      [](const fs::path& o) {
+  KillAtRandomMoments("animate", AnimateArgs(seq, out, "0:2"), AnimateArgs(seq, out, "0:3"), dir,
+                      out, [](const fs::path& o) {
                         std::ifstream in(o / "report.json");
                         const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-                        return !j.is_discarded() && j.value("frames", 0) == 3 && fs::exists(o / "000002.ply") &&
-                               fs::exists(o / ".mvcap-output");
+                        return !j.is_discarded() && j.value("frames", 0) == 3 &&
+                               fs::exists(o / "000002.ply") && fs::exists(o / ".mvcap-output");
                       });
   fs::remove_all(dir);
 }
@@ -268,7 +309,8 @@ TEST(DemoOverGoodOutput, ThirdStageFailureKeepsIt) {
   const fs::path fixtures = dir / "fixtures";
   fs::copy(kTestdata, fixtures, fs::copy_options::recursive);
   fs::resize_file(fixtures / "bodies" / "scan.ply", 1000);
-  r = Mvcap({"demo", "--fixtures", fixtures.string(), "--out", out.string(), "--track-frames", "2"}, dir);
+  r = Mvcap({"demo", "--fixtures", fixtures.string(), "--out", out.string(), "--track-frames", "2"},
+            dir);
   ExpectOneErrorLine(r, 1, {"animation", "scan.ply"});
   EXPECT_EQ(HashTree(out), before);
   EXPECT_TRUE(StagingLeftovers(dir).empty());

@@ -12,12 +12,21 @@ using namespace mvcap_test;
 
 const std::string kTestdata = MVCAP_TESTDATA_DIR;
 
-
-std::vector<std::string> AnimateArgs(const fs::path& seq, const fs::path& out, const std::string& format,
-                                     const std::string& frames) {
-  return {"animate", "--scan", kTestdata + "/bodies/scan.ply", "--template-seq", seq.string(),
-          "--template-skin", kTestdata + "/bodies/template.json", "--format", format,
-          "--frames", frames, "--out", out.string()};
+std::vector<std::string> AnimateArgs(const fs::path& seq, const fs::path& out,
+                                     const std::string& format, const std::string& frames) {
+  return {"animate",
+          "--scan",
+          kTestdata + "/bodies/scan.ply",
+          "--template-seq",
+          seq.string(),
+          "--template-skin",
+          kTestdata + "/bodies/template.json",
+          "--format",
+          format,
+          "--frames",
+          frames,
+          "--out",
+          out.string()};
 }
 
 TEST(Usage, OutOfRangeOptionsExitTwoBeforeAnyWork) {
@@ -31,22 +40,34 @@ TEST(Usage, OutOfRangeOptionsExitTwoBeforeAnyWork) {
     std::string culprit;
   };
   const std::vector<Case> cases = {
-      {{"animate", "--scan", scan, "--template-seq", seq.string(), "--frames", "10:5", "--out", out.string()}, "10:5"},
-      {{"animate", "--scan", scan, "--template-seq", seq.string(), "--frames", "99999999999:1", "--out", out.string()},
+      {{"animate", "--scan", scan, "--template-seq", seq.string(), "--frames", "10:5", "--out",
+        out.string()},
+       "10:5"},
+      {{"animate", "--scan", scan, "--template-seq", seq.string(), "--frames", "99999999999:1",
+        "--out", out.string()},
        "99999999999"},
-      {{"animate", "--scan", scan, "--template-seq", seq.string(), "--bvh", "x.bvh", "--out", out.string()},
+      {{"animate", "--scan", scan, "--template-seq", seq.string(), "--bvh", "x.bvh", "--out",
+        out.string()},
        "--template-seq"},
-      {{"track", "--take", take, "--rig", rig, "--first-frame", "-5", "--out", out.string()}, "--first-frame"},
-      {{"track", "--take", take, "--rig", rig, "--max-frames", "0", "--out", out.string()}, "--max-frames"},
+      {{"track", "--take", take, "--rig", rig, "--first-frame", "-5", "--out", out.string()},
+       "--first-frame"},
+      {{"track", "--take", take, "--rig", rig, "--max-frames", "0", "--out", out.string()},
+       "--max-frames"},
       {{"fixtures", "--threads", "0", "--out", out.string()}, "--threads"},
-      {{"calibrate", "--take", kTestdata + "/calibration", "--board", kTestdata + "/board.yaml", "--dist", "3",
-        "--out", (out / "rig.yaml").string()}, "--dist"},
-      {{"calibrate", "--take", kTestdata + "/calibration", "--board", kTestdata + "/board.yaml", "--floor-frame",
-        "999", "--out", (out / "rig.yaml").string()}, "999"},
-      {{"texture", "--take", take, "--rig", rig, "--mesh-seq", seq.string(), "--static", "--dynamic", "--out",
-        out.string()}, "--static"},
-      {{"board", "--board", kTestdata + "/board.yaml", "--dpi", "0", "--out", (out / "b.png").string()}, "--dpi"},
-      {{"capture", "--camera", "take:" + take, "--gige-socket", "tcp", "--frames", "2", "--out", out.string()},
+      {{"calibrate", "--take", kTestdata + "/calibration", "--board", kTestdata + "/board.yaml",
+        "--dist", "3", "--out", (out / "rig.yaml").string()},
+       "--dist"},
+      {{"calibrate", "--take", kTestdata + "/calibration", "--board", kTestdata + "/board.yaml",
+        "--floor-frame", "999", "--out", (out / "rig.yaml").string()},
+       "999"},
+      {{"texture", "--take", take, "--rig", rig, "--mesh-seq", seq.string(), "--static",
+        "--dynamic", "--out", out.string()},
+       "--static"},
+      {{"board", "--board", kTestdata + "/board.yaml", "--dpi", "0", "--out",
+        (out / "b.png").string()},
+       "--dpi"},
+      {{"capture", "--camera", "take:" + take, "--gige-socket", "tcp", "--frames", "2", "--out",
+        out.string()},
        "--gige-socket"},
   };
   for (const Case& c : cases) {
@@ -69,8 +90,9 @@ TEST(Usage, CaptureAcceptsBothGigeSockets) {
   for (const std::string socket : {"packet", "udp"}) {
     SCOPED_TRACE(socket);
     const fs::path out = dir / socket;
-    const RunResult r = Mvcap({"capture", "--camera", "take:" + kTestdata + "/performance", "--gige-socket", socket,
-                               "--frames", "2", "--out", out.string()}, dir);
+    const RunResult r = Mvcap({"capture", "--camera", "take:" + kTestdata + "/performance",
+                               "--gige-socket", socket, "--frames", "2", "--out", out.string()},
+                              dir);
     EXPECT_EQ(r.status, 0) << r.err << r.out;
     EXPECT_TRUE(fs::exists(out / "take.json")) << r.err;
   }
@@ -92,8 +114,9 @@ TEST(DangerousPaths, CalibrateOutputEqualToBoardIsRefused) {
   const fs::path board = dir / "X.yaml";
   fs::copy_file(kTestdata + "/board.yaml", board);
   const uint64_t before = HashFile(board);
-  const RunResult r = Mvcap({"calibrate", "--take", kTestdata + "/calibration", "--board", board.string(),
-                             "--out", board.string()}, dir);
+  const RunResult r = Mvcap({"calibrate", "--take", kTestdata + "/calibration", "--board",
+                             board.string(), "--out", board.string()},
+                            dir);
   ExpectOneErrorLine(r, 2, {"--out " + board.string(), "--board " + board.string()});
   EXPECT_EQ(HashFile(board), before);
   fs::remove_all(dir);
@@ -108,8 +131,9 @@ TEST(DangerousPaths, OutputInsideOrContainingAnInputIsRefused) {
   RunResult r = Mvcap(AnimateArgs(seq, seq / "sub" / ".." / "new", "ply", "0:2"), dir);
   ExpectOneErrorLine(r, 2, {"lies inside", seq.string()});
   // An output folder that holds an input (the swap would delete it).
-  r = Mvcap({"track", "--take", kTestdata + "/performance", "--rig", (seq / "000000.ply").string(), "--out",
-             seq.string()}, dir);
+  r = Mvcap({"track", "--take", kTestdata + "/performance", "--rig", (seq / "000000.ply").string(),
+             "--out", seq.string()},
+            dir);
   ExpectOneErrorLine(r, 2, {"contains", (seq / "000000.ply").string()});
   EXPECT_EQ(HashTree(dir / "D"), before);
   fs::remove_all(dir);

@@ -26,8 +26,8 @@ namespace mvcap_test {
 namespace fs = std::filesystem;
 
 struct RunResult {
-  int status = -1;            ///< exit status, or -1 when killed by a signal
-  std::string out, err;       ///< stdout and stderr
+  int status = -1;       ///< exit status, or -1 when killed by a signal
+  std::string out, err;  ///< stdout and stderr
   double seconds = 0;
   /// The non-empty lines of stderr.
   std::vector<std::string> ErrLines() const {
@@ -82,7 +82,8 @@ inline RunResult Mvcap(const std::vector<std::string>& args, const fs::path& scr
 }
 
 /// Runs mvcap and SIGKILLs it after `kill_after_s` (if still running); true when it was killed.
-inline bool MvcapKilled(const std::vector<std::string>& args, const fs::path& scratch, double kill_after_s) {
+inline bool MvcapKilled(const std::vector<std::string>& args, const fs::path& scratch,
+                        double kill_after_s) {
   const pid_t pid = Spawn(args, scratch / "kill.stdout", scratch / "kill.stderr");
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kill_after_s);
   for (;;) {
@@ -135,14 +136,16 @@ inline std::vector<std::string> StagingLeftovers(const fs::path& dir) {
   std::vector<std::string> left;
   for (const auto& e : fs::directory_iterator(dir)) {
     const std::string n = e.path().filename().string();
-    if (n.find(".staging-") != std::string::npos || n.find(".tmp-") != std::string::npos) left.push_back(n);
+    if (n.find(".staging-") != std::string::npos || n.find(".tmp-") != std::string::npos)
+      left.push_back(n);
   }
   return left;
 }
 
 /// A fresh scratch folder for one test.
 inline fs::path Scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("mvcap_rel_" + name + "_" + std::to_string(::getpid()));
+  const fs::path d =
+      fs::temp_directory_path() / ("mvcap_rel_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -180,17 +183,19 @@ class SmallDisk {
   bool mounted_ = false;
 };
 
-#define MVCAP_SMALL_DISK_OR_SKIP(disk)                                                      \
-  if (!(disk).mounted())                                                                   \
-    GTEST_SKIP() << "cannot mount a tmpfs (needs root, as CI has): full-disk case not run"
+#define MVCAP_SMALL_DISK_OR_SKIP(disk) \
+  if (!(disk).mounted())               \
+  GTEST_SKIP() << "cannot mount a tmpfs (needs root, as CI has): full-disk case not run"
 
 /// The run failed with exactly one stderr line, `mvcap: error: ...`, that holds every `names`.
-inline void ExpectOneErrorLine(const RunResult& r, int status, const std::vector<std::string>& names) {
+inline void ExpectOneErrorLine(const RunResult& r, int status,
+                               const std::vector<std::string>& names) {
   EXPECT_EQ(r.status, status) << r.err << r.out;
   const std::vector<std::string> lines = r.ErrLines();
   ASSERT_EQ(lines.size(), 1u) << "stderr:\n" << r.err;
   EXPECT_EQ(lines[0].rfind("mvcap: error: ", 0), 0u) << lines[0];
-  for (const std::string& n : names) EXPECT_NE(lines[0].find(n), std::string::npos) << n << " not in: " << lines[0];
+  for (const std::string& n : names)
+    EXPECT_NE(lines[0].find(n), std::string::npos) << n << " not in: " << lines[0];
 }
 
 }  // namespace mvcap_test

@@ -28,8 +28,8 @@ Board Charuco(int sx, int sy) {
 }
 
 std::string TempPath(const std::string& name) {
-  return (std::filesystem::temp_directory_path() /
-          (name + "-" + std::to_string(::getpid()))).string();
+  return (std::filesystem::temp_directory_path() / (name + "-" + std::to_string(::getpid())))
+      .string();
 }
 
 TEST(Board, CornersMatchOpenCvCharucoBoard) {
@@ -164,8 +164,9 @@ TEST(Board, BackCornersAreTheFrontTurnedAboutY) {
     EXPECT_NEAR(all(C + k, 2), b.thickness, 1e-12);
   }
   // The back's own -z (its printed side) is the board's +z.
-  EXPECT_NEAR((b.BoardFromSide(1).rotation * Eigen::Vector3d::UnitZ() + Eigen::Vector3d::UnitZ()).norm(),
-              0, 1e-12);
+  EXPECT_NEAR(
+      (b.BoardFromSide(1).rotation * Eigen::Vector3d::UnitZ() + Eigen::Vector3d::UnitZ()).norm(), 0,
+      1e-12);
   Board bad = b;
   bad.back_first_marker_id = 10;  // overlaps the front's 0..16
   EXPECT_THROW(bad.Check(), std::invalid_argument);
@@ -180,7 +181,9 @@ TEST(Board, ReadNamesFileAndMissingKey) {
   const std::string path = TempPath("bad_board.yaml");
   {
     cv::FileStorage fs(path, cv::FileStorage::WRITE);
-    fs << "type" << "charuco" << "squares_x" << 5 << "square_size" << 0.04;
+    fs << "type"
+       << "charuco"
+       << "squares_x" << 5 << "square_size" << 0.04;
   }
   Board b;
   std::string error;
@@ -220,7 +223,8 @@ cv::Mat RenderWarped(const Board& b, const cv::Mat& H, cv::Size size, int pps, d
   const cv::Mat tex = RenderBoardImage(b, pps, side);
   const int k = 4;
   // texture pixel coordinates t = A * board, hi-res image coordinates = S * low-res coordinates.
-  cv::Mat A = (cv::Mat_<double>(3, 3) << pps / b.square_size, 0, -0.5, 0, pps / b.square_size, -0.5, 0, 0, 1);
+  cv::Mat A = (cv::Mat_<double>(3, 3) << pps / b.square_size, 0, -0.5, 0, pps / b.square_size, -0.5,
+               0, 0, 1);
   cv::Mat S = (cv::Mat_<double>(3, 3) << k, 0, 0.5 * k - 0.5, 0, k, 0.5 * k - 0.5, 0, 0, 1);
   const cv::Mat H_hi = S * H * A.inv();
   cv::Mat hi;
@@ -248,8 +252,9 @@ TEST(BoardDetector, CharucoCornersAccurateOnRenderedBoards) {
     // A homography of a tilted board: rotate, scale, perspective.
     const double scale = 1400 + 300 * u(rng);  // px per metre
     const double a = 0.3 * u(rng);
-    cv::Mat H = (cv::Mat_<double>(3, 3) << scale * std::cos(a), -scale * std::sin(a), 120 + 40 * u(rng),
-                 scale * std::sin(a), scale * std::cos(a), 100 + 40 * u(rng), 0.4 * u(rng), 0.4 * u(rng), 1);
+    cv::Mat H = (cv::Mat_<double>(3, 3) << scale * std::cos(a), -scale * std::sin(a),
+                 120 + 40 * u(rng), scale * std::sin(a), scale * std::cos(a), 100 + 40 * u(rng),
+                 0.4 * u(rng), 0.4 * u(rng), 1);
     const cv::Mat img = RenderWarped(b, H, cv::Size(640, 480), 80, 2.0, 100 + trial);
     const BoardDetection d = DetectBoard(b, img);
     if (!d.ok()) continue;

@@ -52,12 +52,15 @@ void CompareWithCaliscope(const Rig& rig, double max_rotation_deg, double max_ba
     const Rigid3d theirs = ref.cameras[c].cam_from_world * ref.cameras[0].cam_from_world.Inverse();
     const double drot = RotationDifferenceDeg(mine, theirs);
     const double b_mine = mine.translation.norm(), b_theirs = theirs.translation.norm();
-    std::printf("  %s from %s: rotation differs by %.3f deg, baseline %.4f m vs caliscope %.4f m "
-                "(%+.2f%%), direction %.2f deg apart; fx %.1f vs %.1f\n",
-                rig.cameras[c].name.c_str(), rig.cameras[0].name.c_str(), drot, b_mine, b_theirs,
-                100 * (b_mine / b_theirs - 1),
-                std::acos(std::clamp(mine.translation.normalized().dot(theirs.translation.normalized()), -1.0, 1.0)) * 180 / M_PI,
-                rig.cameras[c].fx(), ref.cameras[c].fx());
+    std::printf(
+        "  %s from %s: rotation differs by %.3f deg, baseline %.4f m vs caliscope %.4f m "
+        "(%+.2f%%), direction %.2f deg apart; fx %.1f vs %.1f\n",
+        rig.cameras[c].name.c_str(), rig.cameras[0].name.c_str(), drot, b_mine, b_theirs,
+        100 * (b_mine / b_theirs - 1),
+        std::acos(std::clamp(mine.translation.normalized().dot(theirs.translation.normalized()),
+                             -1.0, 1.0)) *
+            180 / M_PI,
+        rig.cameras[c].fx(), ref.cameras[c].fx());
     EXPECT_LT(drot, max_rotation_deg) << rig.cameras[c].name;
     EXPECT_NEAR(b_mine / b_theirs, 1.0, max_baseline_rel) << rig.cameras[c].name;
   }
@@ -102,7 +105,8 @@ TEST(CharucoReal, CaliscopeFourCamerasCalibrate) {
 
   // (b) Caliscope's intrinsics held fixed: the extrinsics alone.
   ASSERT_TRUE(ReadRigAs(kDir + "/camera_array.toml", RigFormat::kCameraArrayToml, {},
-                        &options.initial_intrinsics, &error)) << error;
+                        &options.initial_intrinsics, &error))
+      << error;
   options.refine_intrinsics = false;
   ASSERT_TRUE(CalibrateRig(CaliscopeBoard(), det, options, &rig, &summary, &error)) << error;
   std::printf("caliscope intrinsics fixed: %s\n", summary.BriefReport().c_str());
@@ -138,8 +142,10 @@ std::vector<double> FrameTimeSpreadS() {
     std::getline(ss, time);
     const double t = std::stod(time);
     auto it = range.find(std::stoi(sync));
-    if (it == range.end()) range[std::stoi(sync)] = {t, t};
-    else it->second = {std::min(it->second.first, t), std::max(it->second.second, t)};
+    if (it == range.end())
+      range[std::stoi(sync)] = {t, t};
+    else
+      it->second = {std::min(it->second.first, t), std::max(it->second.second, t)};
   }
   std::vector<double> spread;
   for (const auto& [sync, r] : range) spread.push_back(r.second - r.first);
@@ -164,7 +170,8 @@ TEST(CharucoReal, BundleRmsDoesNotFollowTheCaptureTimeSpread) {
   ASSERT_EQ(static_cast<int64_t>(spread.size()), det.num_frames);
   RigCalibrationOptions options;
   ASSERT_TRUE(ReadRigAs(kDir + "/camera_array.toml", RigFormat::kCameraArrayToml, {},
-                        &options.initial_intrinsics, &error)) << error;
+                        &options.initial_intrinsics, &error))
+      << error;
   options.refine_intrinsics = false;
   std::vector<double> worst;
   for (double max_spread_ms : {1e9, 8.0, 4.0}) {

@@ -53,7 +53,8 @@ TEST(CrossValidation, HalvesOfOneRigAgreeWithinTheirStd) {
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
   const RigCalibrationSummary before = s;
   CrossValidationSummary cv;
-  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv)) << cv.message;
+  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv))
+      << cv.message;
   std::printf("%s\n", cv.BriefReport().c_str());
   ASSERT_EQ(cv.cameras.size(), truth.size());
   EXPECT_GT(cv.split_frame, 0);
@@ -89,7 +90,8 @@ TEST(CrossValidation, CameraWhoseFocalLengthChangesIsNamedAndItsStdScaled) {
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
   const CameraUncertainty before = s.uncertainty.cameras[2];
   CrossValidationSummary cv;
-  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv)) << cv.message;
+  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv))
+      << cv.message;
   std::printf("%s\n", cv.BriefReport().c_str());
   // The halves split at the middle shared frameset, not at frame 60 (the board is not seen by
   // all three cameras in every frame), so the second half mixes both focal lengths.
@@ -130,9 +132,11 @@ TEST(CrossValidation, FallsBackToAlternateFramesThenGivesUpLeavingTheFigures) {
   std::string error;
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &s, &error)) << error;
   CrossValidationSummary cv;
-  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv)) << cv.message;
+  ASSERT_TRUE(CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &s, &cv))
+      << cv.message;
   EXPECT_EQ(cv.split, CrossValidationSplit::kAlternateFrames);
-  EXPECT_NE(cv.halves_in_time_message.find("second half alone"), std::string::npos) << cv.halves_in_time_message;
+  EXPECT_NE(cv.halves_in_time_message.find("second half alone"), std::string::npos)
+      << cv.halves_in_time_message;
   EXPECT_NE(cv.BriefReport().find("alternate frames"), std::string::npos) << cv.BriefReport();
 
   int seen = 0;

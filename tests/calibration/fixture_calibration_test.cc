@@ -5,15 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <random>
-#include <algorithm>
-#include <map>
 
 #include "calibration/board_detector.h"
 #include "calibration/intrinsics.h"
@@ -71,7 +71,8 @@ const Fixture& LoadFixture() {
 // The true pixel of corner `id` of the board at `frame` in camera c.
 Eigen::Vector2d TruePixel(const Fixture& fx, int c, int frame, int id) {
   const Eigen::MatrixX3d corners = fx.board.CornersInBoard();
-  const Eigen::Vector3d x = fx.world_from_board.at(frame) * Eigen::Vector3d(corners.row(id).transpose());
+  const Eigen::Vector3d x =
+      fx.world_from_board.at(frame) * Eigen::Vector3d(corners.row(id).transpose());
   const Camera& cam = fx.truth.cameras[fx.truth.Find(fx.detections.camera_names[c])];
   return *cam.Project(x);
 }
@@ -146,9 +147,11 @@ RigComparison Calibrate(const Fixture& fx, const TakeDetections& det, const char
   std::printf("[%s] RMS %.3f px; %s\n%s\n", label, summary->rms_px, cmp.BriefReport().c_str(),
               summary->BriefReport().c_str());
   for (const CameraCalibrationStats& c : summary->cameras)
-    std::printf("  %s: intrinsics RMS %.3f px, BA RMS %.3f px, %d frames, %d corners, %d outliers, "
-                "coverage %.0f%%\n", c.name.c_str(), c.intrinsics_rms_px, c.rms_px, c.frames_used,
-                c.observations, c.outliers, 100 * c.coverage);
+    std::printf(
+        "  %s: intrinsics RMS %.3f px, BA RMS %.3f px, %d frames, %d corners, %d outliers, "
+        "coverage %.0f%%\n",
+        c.name.c_str(), c.intrinsics_rms_px, c.rms_px, c.frames_used, c.observations, c.outliers,
+        100 * c.coverage);
   for (const CameraComparison& c : cmp.cameras)
     std::printf("  %s focal %.3f%% pp %.2f px centre %.2f mm rot %.3f deg\n", c.name.c_str(),
                 c.focal_error_percent, c.principal_point_error_px, c.centre_error_mm,
@@ -164,11 +167,12 @@ TEST(FixtureCalibration, DetectionErrorOnRendersIsSubpixel) {
     for (const BoardDetection& d : fx.detections.per_camera[c])
       if (d.ok()) ok.push_back(d);
     const DetectionError e = MeasureDetectionError(fx, static_cast<int>(c));
-    std::printf("%s: %zu frames, %d corners, coverage %.0f%%; error RMS %.3f median %.3f max %.3f "
-                "px, mean (%.3f, %.3f) px\n",
-                fx.detections.camera_names[c].c_str(), ok.size(), e.corners,
-                100 * ImageCoverage(ok, fx.detections.image_widths[c], fx.detections.image_heights[c]),
-                e.rms_px, e.median_px, e.max_px, e.mean_px.x(), e.mean_px.y());
+    std::printf(
+        "%s: %zu frames, %d corners, coverage %.0f%%; error RMS %.3f median %.3f max %.3f "
+        "px, mean (%.3f, %.3f) px\n",
+        fx.detections.camera_names[c].c_str(), ok.size(), e.corners,
+        100 * ImageCoverage(ok, fx.detections.image_widths[c], fx.detections.image_heights[c]),
+        e.rms_px, e.median_px, e.max_px, e.mean_px.x(), e.mean_px.y());
     // Every camera sees enough of the double-sided board to calibrate on its own.
     EXPECT_GE(ok.size(), 10u) << fx.detections.camera_names[c];
     // No bias: the mean error is far below the median (measured |mean| <= 0.03 px).
@@ -225,4 +229,3 @@ TEST(FixtureCalibration, MeetsTheCalibrationTargetsOnRenderedFixture) {
 
 }  // namespace
 }  // namespace mvcap
-

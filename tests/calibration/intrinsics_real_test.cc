@@ -1,13 +1,12 @@
 // Intrinsics and a stereo pair on OpenCV's classic stereo chessboard photos
 // (../shared/data/calibration/opencv_stereo; reference: left_intrinsics.yml).
 
-#include "calibration/intrinsics.h"
-
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
+#include "calibration/intrinsics.h"
 #include "calibration/rig_calibrator.h"
 
 namespace mvcap {
@@ -67,7 +66,8 @@ TEST(IntrinsicsReal, OpenCvStereoLeftMatchesPublishedCalibration) {
   Camera cam_sb;
   cam_sb.name = "left";
   IntrinsicsSummary summary_sb;
-  ASSERT_TRUE(CalibrateIntrinsics(StereoBoard(), sb, 640, 480, options, &cam_sb, &summary_sb, &error))
+  ASSERT_TRUE(
+      CalibrateIntrinsics(StereoBoard(), sb, 640, 480, options, &cam_sb, &summary_sb, &error))
       << error;
   std::printf("left (findChessboardCornersSB): %s fx %.3f\n", summary_sb.BriefReport().c_str(),
               cam_sb.fx());
@@ -94,7 +94,8 @@ TEST(IntrinsicsReal, OpenCvStereoPairHasSensibleBaseline) {
   std::string error;
   ASSERT_TRUE(CalibrateRig(StereoBoard(), take, options, &rig, &summary, &error)) << error;
   std::printf("%s\n", summary.BriefReport().c_str());
-  const Rigid3d right_from_left = rig.cameras[1].cam_from_world * rig.cameras[0].cam_from_world.Inverse();
+  const Rigid3d right_from_left =
+      rig.cameras[1].cam_from_world * rig.cameras[0].cam_from_world.Inverse();
   const double baseline = right_from_left.translation.norm();
   std::printf("stereo baseline %.4f m, t = (%.4f, %.4f, %.4f), rotation %.3f deg\n", baseline,
               right_from_left.translation.x(), right_from_left.translation.y(),

@@ -20,7 +20,8 @@ namespace fs = std::filesystem;
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
 std::string Dir() {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_calib_validation_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_calib_validation_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir.string();
 }
@@ -31,7 +32,9 @@ std::string Write(const std::string& name, const std::string& text) {
   return path;
 }
 
-bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool Contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 Rig TwoCameras() {
   Rig rig;
@@ -42,8 +45,9 @@ Rig TwoCameras() {
     cam.image_height = 480;
     cam.K << 600, 0, 320, 0, 600, 240, 0, 0, 1;
     cam.dist = {-0.1, 0.01, 0, 0, 0};
-    cam.cam_from_world = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.3 * i, Eigen::Vector3d::UnitY())),
-                                 Eigen::Vector3d(0.5 * i, 0, 3));
+    cam.cam_from_world =
+        Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.3 * i, Eigen::Vector3d::UnitY())),
+                Eigen::Vector3d(0.5 * i, 0, 3));
     rig.cameras.push_back(cam);
   }
   return rig;
@@ -71,14 +75,17 @@ TEST(RigValidation, NanInTranslationOrDistortionIsRefused) {
 }
 
 TEST(RigValidation, NanRotationIsNotARotation) {
-  const std::string path = Write("nan_r.yaml",
-                                 "%YAML:1.0\n---\ncameras:\n  - name: a\n    image_width: 64\n    image_height: 48\n"
-                                 "    K: !!opencv-matrix\n      rows: 3\n      cols: 3\n      dt: d\n"
-                                 "      data: [ 50., 0., 32., 0., 50., 24., 0., 0., 1. ]\n"
-                                 "    dist: !!opencv-matrix\n      rows: 1\n      cols: 4\n      dt: d\n      data: [ 0., 0., 0., 0. ]\n"
-                                 "    R: !!opencv-matrix\n      rows: 3\n      cols: 3\n      dt: d\n"
-                                 "      data: [ .Nan, 0., 0., 0., 1., 0., 0., 0., 1. ]\n"
-                                 "    t: !!opencv-matrix\n      rows: 3\n      cols: 1\n      dt: d\n      data: [ 0., 0., 1. ]\n");
+  const std::string path =
+      Write("nan_r.yaml",
+            "%YAML:1.0\n---\ncameras:\n  - name: a\n    image_width: 64\n    image_height: 48\n"
+            "    K: !!opencv-matrix\n      rows: 3\n      cols: 3\n      dt: d\n"
+            "      data: [ 50., 0., 32., 0., 50., 24., 0., 0., 1. ]\n"
+            "    dist: !!opencv-matrix\n      rows: 1\n      cols: 4\n      dt: d\n      data: [ "
+            "0., 0., 0., 0. ]\n"
+            "    R: !!opencv-matrix\n      rows: 3\n      cols: 3\n      dt: d\n"
+            "      data: [ .Nan, 0., 0., 0., 1., 0., 0., 0., 1. ]\n"
+            "    t: !!opencv-matrix\n      rows: 3\n      cols: 1\n      dt: d\n      data: [ 0., "
+            "0., 1. ]\n");
   Rig rig;
   std::string error;
   EXPECT_FALSE(ReadRig(path, &rig, &error));
@@ -98,34 +105,43 @@ TEST(RigValidation, ImageSizeBeyondTheLimitIsRefused) {
   rig.cameras[0].image_width = 1000000;
   std::string path, error;
   EXPECT_FALSE(ReadBack(rig, "wide.yaml", &path, &error));
-  EXPECT_TRUE(Contains(error, path + ": camera 'cam00': image size 1000000x480 is not in 1..65536")) << error;
+  EXPECT_TRUE(Contains(error, path + ": camera 'cam00': image size 1000000x480 is not in 1..65536"))
+      << error;
 }
 
 TEST(RigValidation, EveryConvertFormatRefusesNanAndDuplicates) {
   const std::string toml_nan = Write("nan.toml",
-                                     "[cam_0]\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
-                                     "distortions = [0.0, 0.0, 0.0, 0.0, 0.0]\nrotation = [0.0, 0.0, 0.0]\ntranslation = [0.0, nan, 1.0]\n");
+                                     "[cam_0]\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], "
+                                     "[0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
+                                     "distortions = [0.0, 0.0, 0.0, 0.0, 0.0]\nrotation = [0.0, "
+                                     "0.0, 0.0]\ntranslation = [0.0, nan, 1.0]\n");
   Rig rig;
   std::string error;
   EXPECT_FALSE(ReadRigAs(toml_nan, RigFormat::kCameraArrayToml, {}, &rig, &error));
   EXPECT_EQ(error, toml_nan + ": camera 'cam_0': 't' holds a non-finite number");
 
   const std::string toml_rot = Write("nan_rot.toml",
-                                     "[cam_0]\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
+                                     "[cam_0]\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], "
+                                     "[0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
                                      "rotation = [nan, 0.0, 0.0]\ntranslation = [0.0, 0.0, 1.0]\n");
   EXPECT_FALSE(ReadRigAs(toml_rot, RigFormat::kCameraArrayToml, {}, &rig, &error));
   EXPECT_TRUE(Contains(error, toml_rot + ": camera cam_0: 'rotation' is not a rotation")) << error;
 
-  const std::string toml_size = Write("size.toml",
-                                      "[cam_0]\nsize = [1e300, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
-                                      "rotation = [0.0, 0.0, 0.0]\ntranslation = [0.0, 0.0, 1.0]\n");
+  const std::string toml_size =
+      Write("size.toml",
+            "[cam_0]\nsize = [1e300, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], "
+            "[0.0, 0.0, 1.0]]\n"
+            "rotation = [0.0, 0.0, 0.0]\ntranslation = [0.0, 0.0, 1.0]\n");
   EXPECT_FALSE(ReadRigAs(toml_size, RigFormat::kCameraArrayToml, {}, &rig, &error));
-  EXPECT_TRUE(Contains(error, toml_size + ": camera 'cam_0': image size must be positive")) << error;
+  EXPECT_TRUE(Contains(error, toml_size + ": camera 'cam_0': image size must be positive"))
+      << error;
 
   const std::string toml_dup = Write("dup.toml",
-                                     "[a]\nname = \"x\"\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
+                                     "[a]\nname = \"x\"\nsize = [640, 480]\nmatrix = [[500.0, 0.0, "
+                                     "320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
                                      "rotation = [0.0, 0.0, 0.0]\ntranslation = [0.0, 0.0, 1.0]\n"
-                                     "[b]\nname = \"x\"\nsize = [640, 480]\nmatrix = [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
+                                     "[b]\nname = \"x\"\nsize = [640, 480]\nmatrix = [[500.0, 0.0, "
+                                     "320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]\n"
                                      "rotation = [0.0, 0.0, 0.0]\ntranslation = [1.0, 0.0, 1.0]\n");
   EXPECT_FALSE(ReadRigAs(toml_dup, RigFormat::kCameraArrayToml, {}, &rig, &error));
   EXPECT_EQ(error, toml_dup + ": camera 'x': listed twice (camera names must be unique)");
@@ -134,11 +150,13 @@ TEST(RigValidation, EveryConvertFormatRefusesNanAndDuplicates) {
   const fs::path em = fs::path(Dir()) / "easymocap";
   fs::create_directories(em);
   std::ofstream(em / "intri.yml") << "%YAML:1.0\n---\nnames: [ c1, c1 ]\n"
-                                     "K_c1: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
+                                     "K_c1: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  "
+                                     "data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n"
                                      "H_c1: 480\nW_c1: 640\n";
-  std::ofstream(em / "extri.yml") << "%YAML:1.0\n---\n"
-                                     "R_c1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [ 0., 0., 0. ]\n"
-                                     "T_c1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [ 0., 0., 1. ]\n";
+  std::ofstream(em / "extri.yml")
+      << "%YAML:1.0\n---\n"
+         "R_c1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [ 0., 0., 0. ]\n"
+         "T_c1: !!opencv-matrix\n  rows: 3\n  cols: 1\n  dt: d\n  data: [ 0., 0., 1. ]\n";
   EXPECT_FALSE(ReadRigAs(em.string(), RigFormat::kEasyMocap, {}, &rig, &error));
   EXPECT_EQ(error, em.string() + ": camera 'c1': listed twice (camera names must be unique)");
 
@@ -146,8 +164,10 @@ TEST(RigValidation, EveryConvertFormatRefusesNanAndDuplicates) {
   const std::string qca = Write("wide.qca.txt",
                                 "<calibration><cameras><camera serial=\"1\">"
                                 "<fov_video left=\"0\" top=\"0\" right=\"1e12\" bottom=\"1079\"/>"
-                                "<intrinsic focalLengthU=\"64000\" focalLengthV=\"64000\" centerPointU=\"61440\" centerPointV=\"34560\"/>"
-                                "<transform x=\"0\" y=\"0\" z=\"0\" r11=\"1\" r12=\"0\" r13=\"0\" r21=\"0\" r22=\"1\" r23=\"0\" r31=\"0\" r32=\"0\" r33=\"1\"/>"
+                                "<intrinsic focalLengthU=\"64000\" focalLengthV=\"64000\" "
+                                "centerPointU=\"61440\" centerPointV=\"34560\"/>"
+                                "<transform x=\"0\" y=\"0\" z=\"0\" r11=\"1\" r12=\"0\" r13=\"0\" "
+                                "r21=\"0\" r22=\"1\" r23=\"0\" r31=\"0\" r32=\"0\" r33=\"1\"/>"
                                 "</camera></cameras></calibration>");
   EXPECT_FALSE(ReadRigAs(qca, RigFormat::kQualisysQca, {}, &rig, &error));
   EXPECT_TRUE(Contains(error, qca + ": camera '1': image size must be positive")) << error;
@@ -177,19 +197,24 @@ TEST(YamlReaders, InputThatHungOpenCvIsRefusedByEveryReader) {
 }
 
 TEST(BoardValidation, ImplausibleSizesAreRefused) {
-  const std::string huge_square = Write("huge_square.yaml",
-                                        "%YAML:1.0\n---\ntype: charuco\nsquares_x: 5\nsquares_y: 7\nsquare_size: 10.\n"
-                                        "marker_size: 7.\ndictionary: DICT_4X4_50\n");
+  const std::string huge_square =
+      Write("huge_square.yaml",
+            "%YAML:1.0\n---\ntype: charuco\nsquares_x: 5\nsquares_y: 7\nsquare_size: 10.\n"
+            "marker_size: 7.\ndictionary: DICT_4X4_50\n");
   Board board;
   std::string error;
   EXPECT_FALSE(ReadBoard(huge_square, &board, &error));
-  EXPECT_TRUE(Contains(error, huge_square + ": board: square_size 10.000000 m is more than 2.000000 m")) << error;
+  EXPECT_TRUE(
+      Contains(error, huge_square + ": board: square_size 10.000000 m is more than 2.000000 m"))
+      << error;
   const std::string many = Write("many.yaml",
-                                 "%YAML:1.0\n---\ntype: chessboard\ninner_corners_x: 100000\ninner_corners_y: 6\nsquare_size: 0.02\n");
+                                 "%YAML:1.0\n---\ntype: chessboard\ninner_corners_x: "
+                                 "100000\ninner_corners_y: 6\nsquare_size: 0.02\n");
   EXPECT_FALSE(ReadBoard(many, &board, &error));
   EXPECT_TRUE(Contains(error, many + ": board: 100000 x 6 inner corners")) << error;
   const std::string inf = Write("inf.yaml",
-                                "%YAML:1.0\n---\ntype: chessboard\ninner_corners_x: 9\ninner_corners_y: 6\nsquare_size: .Inf\n");
+                                "%YAML:1.0\n---\ntype: chessboard\ninner_corners_x: "
+                                "9\ninner_corners_y: 6\nsquare_size: .Inf\n");
   EXPECT_FALSE(ReadBoard(inf, &board, &error));
   EXPECT_TRUE(Contains(error, inf + ": board: square_size must be positive and finite")) << error;
 }

@@ -55,7 +55,8 @@ TEST(RigCalibrator, RecoversEightCameraRingFacingEachOther) {
   // less the fitted degrees of freedom.
   EXPECT_NEAR(summary.rms_px, kNoisePx * std::sqrt(2.0), 0.1 * kNoisePx * std::sqrt(2.0));
   EXPECT_GE(summary.weakest_camera, 0);
-  EXPECT_EQ(summary.termination, RigCalibrationTermination::kConverged) << summary.TerminationText();
+  EXPECT_EQ(summary.termination, RigCalibrationTermination::kConverged)
+      << summary.TerminationText();
   EXPECT_NE(summary.BriefReport().find("Weakest camera"), std::string::npos);
   // Per-pair RMS: every pair's shared corners fit like the rest (same noise), within 25%.
   ASSERT_FALSE(summary.pairs.empty());
@@ -292,8 +293,8 @@ TEST(RigCalibrator, EstimatesRollingShutterReadouts) {
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &offsets_only, &error)) << error;
   options.estimate_rolling_shutter = true;
   ASSERT_TRUE(CalibrateRig(board, det, options, &rig, &shutter, &error)) << error;
-  std::printf("time offsets only: %s\nwith rolling shutter: %s\n", offsets_only.BriefReport().c_str(),
-              shutter.BriefReport().c_str());
+  std::printf("time offsets only: %s\nwith rolling shutter: %s\n",
+              offsets_only.BriefReport().c_str(), shutter.BriefReport().c_str());
   ASSERT_TRUE(shutter.rolling_shutter_estimated);
   const double noise_rms_px = kNoisePx * std::sqrt(2.0);
   EXPECT_GT(offsets_only.rms_px, 1.5 * noise_rms_px);
@@ -306,8 +307,10 @@ TEST(RigCalibrator, EstimatesRollingShutterReadouts) {
                 truth[c].name.c_str(), shutter.cameras[c].readout_ms, 1e3 * readout_s[c],
                 shutter.cameras[c].readout_std_ms, shutter.cameras[c].time_offset_ms,
                 1e3 * (offset_s[c] - offset_s[0]));
-    EXPECT_NEAR(shutter.cameras[c].readout_ms, 1e3 * readout_s[c], kReadoutToleranceMs) << truth[c].name;
-    EXPECT_NEAR(shutter.cameras[c].time_offset_ms, 1e3 * (offset_s[c] - offset_s[0]), 1.0) << truth[c].name;
+    EXPECT_NEAR(shutter.cameras[c].readout_ms, 1e3 * readout_s[c], kReadoutToleranceMs)
+        << truth[c].name;
+    EXPECT_NEAR(shutter.cameras[c].time_offset_ms, 1e3 * (offset_s[c] - offset_s[0]), 1.0)
+        << truth[c].name;
   }
   // The model needs the time offsets' image velocities.
   options.estimate_time_offsets = false;
@@ -320,7 +323,8 @@ TakeDetections ObserveAgain(const Board& board, const std::vector<Camera>& cams,
   std::mt19937 rng(seed);
   TakeDetections det = NoDetections(cams, static_cast<int>(wfb.size()));
   for (size_t f = 0; f < wfb.size(); ++f)
-    for (size_t c = 0; c < cams.size(); ++c) det.per_camera[c][f] = ObserveBoard(board, cams[c], wfb[f], &rng);
+    for (size_t c = 0; c < cams.size(); ++c)
+      det.per_camera[c][f] = ObserveBoard(board, cams[c], wfb[f], &rng);
   return det;
 }
 
@@ -444,8 +448,8 @@ TEST(RigCalibrator, IntrinsicsTakeFixesOrPriorsTheRigSolve) {
     // Not asserted: on this draw cam02's one-camera fx error is 2.8 px, 3.6 of its reported std
     // (0.79 px; one run under load reported 0.47 px), an open question about the one-camera
     // covariance.
-    std::printf("%s: intrinsics take fx error %.2f px, reported std %.2f px\n", truth[c].name.c_str(),
-                priors[c].camera.fx() - truth[c].fx(), std_px);
+    std::printf("%s: intrinsics take fx error %.2f px, reported std %.2f px\n",
+                truth[c].name.c_str(), priors[c].camera.fx() - truth[c].fx(), std_px);
   }
   std::mt19937 rng2(6);
   std::vector<Rigid3d> wfb2;
@@ -485,8 +489,9 @@ TEST(RigCalibrator, StartsFromAGivenRigAndReachesTheSameMinimum) {
   std::string error;
   ASSERT_TRUE(CalibrateRig(board, det, options, &from_tree, &tree_s, &error)) << error;
   EXPECT_EQ(tree_s.initial_poses_source, "spanning tree");
-  const Rigid3d other_world(Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
-                            Eigen::Vector3d(4, -2, 1));
+  const Rigid3d other_world(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(4, -2, 1));
   std::normal_distribution<double> jitter(0, 1);
   for (const Camera& t : truth) {
     Camera c = t;
@@ -505,14 +510,19 @@ TEST(RigCalibrator, StartsFromAGivenRigAndReachesTheSameMinimum) {
     const CameraUncertainty& u = tree_s.uncertainty.cameras[c];
     const Camera& a = from_tree.cameras[c];
     const Camera& b = from_given.cameras[c];
-    EXPECT_LT(RotationDifferenceDeg(a.cam_from_world, b.cam_from_world), kSameMinimumStdFraction * u.rotation_std_deg)
+    EXPECT_LT(RotationDifferenceDeg(a.cam_from_world, b.cam_from_world),
+              kSameMinimumStdFraction * u.rotation_std_deg)
         << a.name;
-    EXPECT_LT(1e3 * (a.CenterInWorld() - b.CenterInWorld()).norm(), kSameMinimumStdFraction * u.centre_std_mm) << a.name;
+    EXPECT_LT(1e3 * (a.CenterInWorld() - b.CenterInWorld()).norm(),
+              kSameMinimumStdFraction * u.centre_std_mm)
+        << a.name;
     EXPECT_LT(std::abs(a.fx() - b.fx()), kSameMinimumStdFraction * u.fx_std_px) << a.name;
   }
   options.initial_poses.cameras.pop_back();
   EXPECT_FALSE(CalibrateRig(board, det, options, &from_given, &given_s, &error));
-  EXPECT_NE(error.find("camera " + truth.back().name + ": not in the starting rig"), std::string::npos) << error;
+  EXPECT_NE(error.find("camera " + truth.back().name + ": not in the starting rig"),
+            std::string::npos)
+      << error;
 }
 
 }  // namespace

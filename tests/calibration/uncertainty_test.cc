@@ -37,9 +37,9 @@ void Build(int clusters, int n, std::mt19937* rng, MeanProblem* p) {
     const double b = offset(*rng);
     for (int i = 0; i < n; ++i) {
       const double x = i % 2 ? 1.0 : -1.0;
-      p->problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<ClusterValue, 1, 4, 1>(new ClusterValue{b + noise(*rng), x}),
-          nullptr, p->intr, &p->slopes[c]);
+      p->problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ClusterValue, 1, 4, 1>(
+                                      new ClusterValue{b + noise(*rng), x}),
+                                  nullptr, p->intr, &p->slopes[c]);
     }
   }
   ceres::Solver::Options options;
@@ -55,7 +55,8 @@ void Build(int clusters, int n, std::mt19937* rng, MeanProblem* p) {
 
 // With equal clusters the mean's leverage in each cluster is 1/G, so the leave-one-cluster-out
 // correction scales each cluster's contribution to the mean by G / (G - 1): the variance grows by
-// (G / (G - 1))^2 exactly (by G / (G - 1) with the unbiased one), and the plain sandwich equals sum_c (n (ybar_c - ybar))^2 / (G n)^2.
+// (G / (G - 1))^2 exactly (by G / (G - 1) with the unbiased one), and the plain sandwich equals
+// sum_c (n (ybar_c - ybar))^2 / (G n)^2.
 TEST(CameraCovariances, LeaveOneFrameOutScalesTheSandwichByTheClustersLeverage) {
   std::mt19937 rng(3);
   const int kClusters = 6, kValues = 10;
@@ -64,11 +65,14 @@ TEST(CameraCovariances, LeaveOneFrameOutScalesTheSandwichByTheClustersLeverage) 
   std::vector<Eigen::MatrixXd> cov, global, plain, unbiased, corrected;
   std::string error;
   ASSERT_TRUE(ComputeCameraCovariances(&p.problem, p.blocks, 1, &cov, &global, &plain,
-                                       ClusterCorrection::kNone, &error)) << error;
+                                       ClusterCorrection::kNone, &error))
+      << error;
   ASSERT_TRUE(ComputeCameraCovariances(&p.problem, p.blocks, 1, &cov, &global, &unbiased,
-                                       ClusterCorrection::kUnbiased, &error)) << error;
+                                       ClusterCorrection::kUnbiased, &error))
+      << error;
   ASSERT_TRUE(ComputeCameraCovariances(&p.problem, p.blocks, 1, &cov, &global, &corrected,
-                                       ClusterCorrection::kLeaveOneOut, &error)) << error;
+                                       ClusterCorrection::kLeaveOneOut, &error))
+      << error;
   // (J^T J)^-1 of a mean over G n values.
   EXPECT_NEAR(cov[0](0, 0), 1.0 / (kClusters * kValues), 1e-12);
   const double g = kClusters;

@@ -17,12 +17,12 @@
 
 #include "capture/aravis_source.h"
 #include "capture/capture_session.h"
-#include "tests/support/fake_gv_camera.h"
 #include "capture/recorder.h"
 #include "capture/take.h"
 #include "capture/take_repair.h"
 #include "capture/take_source.h"
 #include "tests/capture/capture_test_util.h"
+#include "tests/support/fake_gv_camera.h"
 
 namespace mvcap {
 namespace {
@@ -30,18 +30,18 @@ namespace {
 using testing::TempDir;
 
 // Starts `n` fake cameras on 127.0.0.<first>.. with serials FAKE<k>; skips the test on failure.
-#define START_FAKE_CAMERAS(cameras, n, first, loss)                                    \
-  do {                                                                                 \
-    for (int k_ = 0; k_ < (n); ++k_) {                                                 \
-      FakeGvCameraOptions o_;                                                          \
-      o_.address = "127.0.0." + std::to_string((first) + k_);                          \
-      o_.serial = "FAKE" + std::to_string((first) + k_);                               \
-      o_.lost_packets_per_thousand = (loss);                                           \
-      std::string e_;                                                                  \
-      auto c_ = FakeGvCamera::Start(o_, &e_);                                          \
-      if (!c_) GTEST_SKIP() << "fake GigE Vision camera unavailable: " << e_;          \
-      (cameras).push_back(std::move(c_));                                              \
-    }                                                                                  \
+#define START_FAKE_CAMERAS(cameras, n, first, loss)                           \
+  do {                                                                        \
+    for (int k_ = 0; k_ < (n); ++k_) {                                        \
+      FakeGvCameraOptions o_;                                                 \
+      o_.address = "127.0.0." + std::to_string((first) + k_);                 \
+      o_.serial = "FAKE" + std::to_string((first) + k_);                      \
+      o_.lost_packets_per_thousand = (loss);                                  \
+      std::string e_;                                                         \
+      auto c_ = FakeGvCamera::Start(o_, &e_);                                 \
+      if (!c_) GTEST_SKIP() << "fake GigE Vision camera unavailable: " << e_; \
+      (cameras).push_back(std::move(c_));                                     \
+    }                                                                         \
   } while (0)
 
 std::vector<std::unique_ptr<FrameSource>> OpenAll(
@@ -58,7 +58,8 @@ std::vector<std::unique_ptr<FrameSource>> OpenAll(
   return sources;
 }
 
-std::vector<RecorderCamera> RecorderCameras(const std::vector<std::unique_ptr<FrameSource>>& sources) {
+std::vector<RecorderCamera> RecorderCameras(
+    const std::vector<std::unique_ptr<FrameSource>>& sources) {
   std::vector<RecorderCamera> cameras;
   for (const auto& s : sources)
     cameras.push_back({s->name(), s->width(), s->height(), s->fps(), s->pixel_format()});
@@ -120,7 +121,8 @@ TEST(CaptureSession, PacketSocketCamerasPreparedTogetherAllDeliver) {
     double load[1] = {0};
     getloadavg(load, 1);
     std::cout << "take " << take << " (load " << load[0] << "), first frames:";
-    for (const auto& source : sources) std::cout << " " << FakeFrameIndex(source->stats().first_frame_id);
+    for (const auto& source : sources)
+      std::cout << " " << FakeFrameIndex(source->stats().first_frame_id);
     std::cout << "\n" << summary.BriefReport();
     for (const auto& c : summary.cameras) {
       EXPECT_EQ(c.span, kFrames) << "take " << take << " " << c.name;
@@ -404,7 +406,8 @@ TEST(CaptureSession, RecordingKilledWithSigkillIsReadable) {
   Take take;
   ASSERT_TRUE(ReadTake(dir.path(), ReadTakeOptions{}, &take, &error)) << error;
   for (int c = 0; c < 2; ++c)
-    EXPECT_GE(take.cameras[c].frames, listed_per_camera[c]) << take.cameras[c].name << " lost listed frames";
+    EXPECT_GE(take.cameras[c].frames, listed_per_camera[c])
+        << take.cameras[c].name << " lost listed frames";
   auto source = TakeSource::Open(take, 0, TakeSourceOptions{}, &error);
   ASSERT_TRUE(source) << error;
   ASSERT_TRUE(source->Start(&error)) << error;
@@ -419,7 +422,8 @@ TEST(CaptureSession, RecordingKilledWithSigkillIsReadable) {
 TEST(CaptureSessionChild, RecordUntilKilled) {
   const char* dir = std::getenv("MVCAP_CHILD_TAKE_DIR");
   const char* cameras = std::getenv("MVCAP_CHILD_CAMERAS");
-  if (!dir || !cameras) GTEST_SKIP() << "only run as a child of RecordingKilledWithSigkillIsReadable";
+  if (!dir || !cameras)
+    GTEST_SKIP() << "only run as a child of RecordingKilledWithSigkillIsReadable";
   std::vector<std::unique_ptr<FrameSource>> sources;
   std::stringstream list(cameras);
   std::string address;

@@ -123,8 +123,8 @@ TEST(AravisPacketSocket, StreamSetUpWhileAnotherCameraStreamsDropsItsFramesUpToT
     GTEST_SKIP() << "Aravis attached no socket filter: the packet socket is not in use (not root?)";
   ASSERT_TRUE(t.b->Start(&error)) << error;
   const int64_t b_first = FakeFrameIndex(GrabOne(t.b.get(), 20000));
-  std::cout << "camera A at frame " << a_before << " when B's stream was set up; B's first frame: "
-            << b_first << "\n";
+  std::cout << "camera A at frame " << a_before
+            << " when B's stream was set up; B's first frame: " << b_first << "\n";
   ASSERT_GE(b_first, 0) << "B delivered nothing in 20 s";
   // B's own frames 0..a_before and on were taken for late frames of the id A's stray packets
   // set: none of them reaches the caller.

@@ -23,7 +23,8 @@ constexpr int kHeight = 48;
 // counted as dropped by the "source").
 void MakeTake(const std::string& dir, int cameras, int frames) {
   std::vector<RecorderCamera> list;
-  for (int c = 0; c < cameras; ++c) list.push_back({"cam0" + std::to_string(c), kWidth, kHeight, 25.0, "mono8"});
+  for (int c = 0; c < cameras; ++c)
+    list.push_back({"cam0" + std::to_string(c), kWidth, kHeight, 25.0, "mono8"});
   RecorderOptions options;
   options.policy = QueueFullPolicy::kBlock;
   options.block_timeout_ms = 60000;
@@ -31,7 +32,8 @@ void MakeTake(const std::string& dir, int cameras, int frames) {
   auto recorder = Recorder::Open(dir, list, options, &error);
   ASSERT_TRUE(recorder) << error;
   for (int i = 0; i < frames; ++i)
-    for (int c = 0; c < cameras; ++c) recorder->Push(c, SyntheticFrame(c, i, kWidth, kHeight, false));
+    for (int c = 0; c < cameras; ++c)
+      recorder->Push(c, SyntheticFrame(c, i, kWidth, kHeight, false));
   ASSERT_TRUE(recorder->Close(&error)) << error;
 }
 
@@ -88,8 +90,8 @@ TEST(RunCapture, ReplayedTakeIsRecordedFrameExact) {
   int status_calls = 0;
   options.status_interval_ms = 10;
   const CaptureSummary summary = RunCapture(
-      raw, recorder.get(), options, [&](const std::vector<CaptureCameraStatus>&) { ++status_calls; },
-      nullptr);
+      raw, recorder.get(), options,
+      [&](const std::vector<CaptureCameraStatus>&) { ++status_calls; }, nullptr);
   EXPECT_TRUE(summary.ok) << summary.BriefReport();
   EXPECT_EQ(summary.sync.complete_framesets, 40);
   Take replay;
@@ -118,7 +120,8 @@ TEST(RunCapture, FailedCameraIsNamedAndOthersRecordToTheEnd) {
   ASSERT_TRUE(ReadTake(original.path(), ReadTakeOptions{}, &take, &error)) << error;
   std::vector<std::unique_ptr<FrameSource>> sources;
   sources.push_back(TakeSource::Open(take, 0, TakeSourceOptions{}, &error));
-  sources.push_back(std::make_unique<FailingSource>(TakeSource::Open(take, 1, TakeSourceOptions{}, &error), 12));
+  sources.push_back(
+      std::make_unique<FailingSource>(TakeSource::Open(take, 1, TakeSourceOptions{}, &error), 12));
   std::vector<FrameSource*> raw = {sources[0].get(), sources[1].get()};
   std::vector<RecorderCamera> cameras = {{"cam00", kWidth, kHeight, 25.0, "mono8"},
                                          {"cam01", kWidth, kHeight, 25.0, "mono8"}};

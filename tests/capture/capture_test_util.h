@@ -40,9 +40,10 @@ inline Frame SyntheticFrame(int camera, int64_t index, int width, int height, bo
 class TempDir {
  public:
   explicit TempDir(const std::string& tag) {
-    path_ = (std::filesystem::temp_directory_path() /
-             ("mvcap_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++)))
-                .string();
+    path_ =
+        (std::filesystem::temp_directory_path() /
+         ("mvcap_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++)))
+            .string();
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }

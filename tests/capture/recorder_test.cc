@@ -30,7 +30,8 @@ constexpr int kHeight = 48;
 std::vector<RecorderCamera> Cameras(int n, bool color) {
   std::vector<RecorderCamera> cameras;
   for (int c = 0; c < n; ++c)
-    cameras.push_back({"cam0" + std::to_string(c), kWidth, kHeight, 25.0, color ? "bgr8" : "mono8"});
+    cameras.push_back(
+        {"cam0" + std::to_string(c), kWidth, kHeight, 25.0, color ? "bgr8" : "mono8"});
   return cameras;
 }
 
@@ -160,7 +161,8 @@ TEST(Recorder, RefusesFolderWithTake) {
 TEST(Recorder, StoppedCameraKeepsTakeConsistent) {
   TempDir dir("rec_stop");
   std::string error;
-  auto recorder = Recorder::Open(dir.path(), Cameras(2, false), Blocking(VideoCodec::kFfv1), &error);
+  auto recorder =
+      Recorder::Open(dir.path(), Cameras(2, false), Blocking(VideoCodec::kFfv1), &error);
   ASSERT_TRUE(recorder) << error;
   for (int i = 0; i < 20; ++i) {
     recorder->Push(0, SyntheticFrame(0, i, kWidth, kHeight, false));
@@ -205,7 +207,8 @@ TEST(Recorder, TakeCutByKill9ReadsBackToLastCompleteFrame) {
       const auto j = nlohmann::json::parse(in);  // always parseable: written atomically
       listed = j["cameras"][0]["frames"].get<int64_t>();
     } catch (const nlohmann::json::exception& e) {
-      if (std::ifstream(dir / "take.json").good()) ADD_FAILURE() << "unparseable take.json: " << e.what();
+      if (std::ifstream(dir / "take.json").good())
+        ADD_FAILURE() << "unparseable take.json: " << e.what();
     }
   }
   kill(child, SIGKILL);

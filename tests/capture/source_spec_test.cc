@@ -1,8 +1,8 @@
 // Command-line source settings: the camera spec kinds and the GigE Vision receive path of
 // `mvcap capture --gige-socket`.
-#include <gtest/gtest.h>
-
 #include "capture/source_spec.h"
+
+#include <gtest/gtest.h>
 
 namespace mvcap {
 namespace {

@@ -82,7 +82,7 @@ TEST(Synchronizer, EmitsIncompleteSetWhenOtherCamerasMovedOn) {
   Synchronizer sync(2, options);
   sync.Push(0, Meta(0));
   FrameSet set;
-  EXPECT_FALSE(sync.Pop(&set));  // camera 1 may still deliver t = 0
+  EXPECT_FALSE(sync.Pop(&set));   // camera 1 may still deliver t = 0
   sync.Push(1, Meta(kPeriodNs));  // camera 1 is past t = 0: its frame for t = 0 is lost
   ASSERT_TRUE(sync.Pop(&set));
   EXPECT_TRUE(set.present[0]);

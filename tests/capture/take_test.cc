@@ -1,7 +1,7 @@
-#include <unistd.h>
 #include "capture/take.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -34,7 +34,8 @@ void WriteVideo(const fs::path& path, int camera, int frames) {
 
 // A valid 3-camera take in a fresh folder.
 Take MakeTake(const std::string& name, int cameras = 3) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_test_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_take_test_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   Take take;
@@ -150,7 +151,8 @@ TEST(Take, WrongTimestampCountIsRefused) {
 }
 
 TEST(Take, BareVideoFolderLoadsWithFrameIndexTime) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_test_bare_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_take_test_bare_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   for (int c = 0; c < 2; ++c) WriteVideo(dir / ("cam0" + std::to_string(c) + ".avi"), c, kFrames);
@@ -215,7 +217,8 @@ TEST(Take, BareFolderReadsOlderCaliscopeLayout) {
     std::ofstream ts(dir / "timestamps.csv");
     ts << "sync_index,cam_id,frame_time\r\n";
     for (int f = 0; f < kFrames; ++f)
-      for (int c = 1; c >= 0; --c) ts << 3 + f << "," << c << "," << 7.5 + 0.2 * f + 0.004 * c << "\r\n";
+      for (int c = 1; c >= 0; --c)
+        ts << 3 + f << "," << c << "," << 7.5 + 0.2 * f + 0.004 * c << "\r\n";
   }
   Take take;
   std::string error;
@@ -255,8 +258,8 @@ TEST(Take, ReadsTheEmbeddedFixtures) {
                                      std::pair<std::string, int>{"performance", 60}}) {
     Take take;
     std::string error;
-    ASSERT_TRUE(ReadTake((fs::path(MVCAP_TESTDATA_DIR) / name).string(), ReadTakeOptions(), &take,
-                         &error))
+    ASSERT_TRUE(
+        ReadTake((fs::path(MVCAP_TESTDATA_DIR) / name).string(), ReadTakeOptions(), &take, &error))
         << error;
     EXPECT_EQ(take.frame_count, frames) << name;
     ASSERT_EQ(take.cameras.size(), 8u) << name;

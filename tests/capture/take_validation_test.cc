@@ -16,7 +16,8 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string WriteJson(const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_take_validation_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_take_validation_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string path = (dir / "take.json").string();
   std::ofstream(path) << text;
@@ -26,25 +27,32 @@ std::string WriteJson(const std::string& text) {
 std::string TakeJson(const std::string& camera_fields, const std::string& frame_count = "120") {
   return R"({"format": "mvcap-take", "frame_count": )" + frame_count +
          R"(, "cameras": [{"name": "cam00", "width": 480, "height": 360, "fps": 25, "video": "cam00.avi", "frames": 120},
-                          {"name": "cam01", "width": 480, "height": 360, "video": "cam01.avi", )" + camera_fields + "}]}";
+                          {"name": "cam01", "width": 480, "height": 360, "video": "cam01.avi", )" +
+         camera_fields + "}]}";
 }
 
 TEST(TakeJsonValidation, ValidFileReads) {
   Take take;
   std::string error;
-  ASSERT_TRUE(ReadTakeJson(WriteJson(TakeJson(R"("fps": 25, "frames": 120)")), &take, &error)) << error;
+  ASSERT_TRUE(ReadTakeJson(WriteJson(TakeJson(R"("fps": 25, "frames": 120)")), &take, &error))
+      << error;
   EXPECT_EQ(take.cameras.size(), 2u);
   EXPECT_EQ(take.cameras[1].frames, 120);
 }
 
 TEST(TakeJsonValidation, NegativeOrHugeCountsNameTheCameraAndField) {
-  struct Case { std::string fields, frame_count, message; };
-  for (const Case& c : {Case{R"("fps": 25, "frames": -5)", "120", "camera 'cam01': 'frames' -5 is not in 0..100000000"},
-                        Case{R"("fps": 25, "dropped": -1)", "120", "camera 'cam01': 'dropped' -1 is not in 0..100000000"},
-                        Case{R"("fps": 25, "frames": 1e300)", "120", "camera 'cam01': 'frames' is not an integer"},
-                        Case{R"("fps": 25)", "99999999999", "'frame_count' 99999999999 is not in -1..100000000"},
-                        Case{R"("fps": 0)", "120", "camera 'cam01': 'fps' 0.000000 is not a frame rate"},
-                        Case{R"("fps": 1e308)", "120", "camera 'cam01': 'fps'"}}) {
+  struct Case {
+    std::string fields, frame_count, message;
+  };
+  for (const Case& c :
+       {Case{R"("fps": 25, "frames": -5)", "120",
+             "camera 'cam01': 'frames' -5 is not in 0..100000000"},
+        Case{R"("fps": 25, "dropped": -1)", "120",
+             "camera 'cam01': 'dropped' -1 is not in 0..100000000"},
+        Case{R"("fps": 25, "frames": 1e300)", "120", "camera 'cam01': 'frames' is not an integer"},
+        Case{R"("fps": 25)", "99999999999", "'frame_count' 99999999999 is not in -1..100000000"},
+        Case{R"("fps": 0)", "120", "camera 'cam01': 'fps' 0.000000 is not a frame rate"},
+        Case{R"("fps": 1e308)", "120", "camera 'cam01': 'fps'"}}) {
     const std::string path = WriteJson(TakeJson(c.fields, c.frame_count));
     Take take;
     std::string error;
@@ -53,11 +61,13 @@ TEST(TakeJsonValidation, NegativeOrHugeCountsNameTheCameraAndField) {
     EXPECT_NE(error.find(c.message), std::string::npos) << error;
   }
   // Width 2^32 + 1 is refused, not wrapped to 1.
-  const std::string path = WriteJson(R"({"frame_count": 1, "cameras": [{"name": "a", "width": 4294967297, "height": 2, "fps": 25, "video": "a.avi"}]})");
+  const std::string path = WriteJson(
+      R"({"frame_count": 1, "cameras": [{"name": "a", "width": 4294967297, "height": 2, "fps": 25, "video": "a.avi"}]})");
   Take take;
   std::string error;
   EXPECT_FALSE(ReadTakeJson(path, &take, &error));
-  EXPECT_NE(error.find("camera 'a': 'width' 4294967297 is not in 1..65536"), std::string::npos) << error;
+  EXPECT_NE(error.find("camera 'a': 'width' 4294967297 is not in 1..65536"), std::string::npos)
+      << error;
 }
 
 TEST(TimestampsValidation, NegativeTimeAndOutOfOrderFramesNameTheLine) {
@@ -73,7 +83,8 @@ TEST(TimestampsValidation, NegativeTimeAndOutOfOrderFramesNameTheLine) {
 }
 
 TEST(TimestampsValidation, CaliscopeNanTimeIsRefusedInBothLayouts) {
-  for (const std::string header : {"sync_index,cam_id,frame_index,frame_time", "sync_index,cam_id,frame_time"}) {
+  for (const std::string header :
+       {"sync_index,cam_id,frame_index,frame_time", "sync_index,cam_id,frame_time"}) {
     const bool with_index = header.find("frame_index") != std::string::npos;
     std::string rows = header + "\n";
     for (int f = 0; f < 3; ++f)
@@ -85,7 +96,8 @@ TEST(TimestampsValidation, CaliscopeNanTimeIsRefusedInBothLayouts) {
     std::istringstream in(rows);
     bool found = false;
     std::string layout, error;
-    EXPECT_FALSE(ReadCaliscopeTimestamps(in, "timestamps.csv", &cameras, &found, &layout, &error)) << header;
+    EXPECT_FALSE(ReadCaliscopeTimestamps(in, "timestamps.csv", &cameras, &found, &layout, &error))
+        << header;
     EXPECT_EQ(error, "timestamps.csv:4: frame_time nan is not a time in seconds (finite, >= 0)");
   }
 }
@@ -106,13 +118,15 @@ TEST(TimestampsValidation, CaliscopeHeaderWithoutACameraColumnIsRefused) {
 }
 
 TEST(TimestampsValidation, CaliscopeValidFileReads) {
-  std::istringstream in("sync_index,cam_id,frame_index,frame_time\n0,0,0,1.5\n0,1,0,1.51\n1,0,1,1.54\n1,1,1,1.55\n");
+  std::istringstream in(
+      "sync_index,cam_id,frame_index,frame_time\n0,0,0,1.5\n0,1,0,1.51\n1,0,1,1.54\n1,1,1,1.55\n");
   std::vector<TakeCamera> cameras(2);
   cameras[0].name = "cam_0", cameras[1].name = "cam_1";
   cameras[0].frames = cameras[1].frames = 2;
   bool found = false;
   std::string layout, error;
-  ASSERT_TRUE(ReadCaliscopeTimestamps(in, "timestamps.csv", &cameras, &found, &layout, &error)) << error;
+  ASSERT_TRUE(ReadCaliscopeTimestamps(in, "timestamps.csv", &cameras, &found, &layout, &error))
+      << error;
   EXPECT_TRUE(found);
   EXPECT_EQ(cameras[1].timestamps_ns[1], 1550000000);
   EXPECT_EQ(layout, "caliscope sync_index,cam_id,frame_index,frame_time");

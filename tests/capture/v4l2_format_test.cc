@@ -26,9 +26,9 @@ TEST(V4l2Format, FourccRoundTrips) {
 }
 
 TEST(V4l2Format, PrefersMjpegThenClosestSizeAndRate) {
-  const std::vector<V4l2Mode> modes = {
-      {F("YUYV"), 640, 480, 30}, {F("YUYV"), 1280, 720, 10}, {F("MJPG"), 640, 480, 30},
-      {F("MJPG"), 1280, 720, 30}, {F("MJPG"), 1280, 720, 60}, {F("H264"), 1920, 1080, 30}};
+  const std::vector<V4l2Mode> modes = {{F("YUYV"), 640, 480, 30},  {F("YUYV"), 1280, 720, 10},
+                                       {F("MJPG"), 640, 480, 30},  {F("MJPG"), 1280, 720, 30},
+                                       {F("MJPG"), 1280, 720, 60}, {F("H264"), 1920, 1080, 30}};
   V4l2ModeRequest request;
   request.width = 1280;
   request.height = 720;
@@ -67,7 +67,8 @@ cv::Mat SmoothBgr(int w, int h) {
   cv::Mat bgr(h, w, CV_8UC3);
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c)
-      bgr.at<cv::Vec3b>(r, c) = cv::Vec3b(uint8_t(c * 255 / w), uint8_t(r * 255 / h), uint8_t((r + c) % 256));
+      bgr.at<cv::Vec3b>(r, c) =
+          cv::Vec3b(uint8_t(c * 255 / w), uint8_t(r * 255 / h), uint8_t((r + c) % 256));
   return bgr;
 }
 }  // namespace
@@ -84,11 +85,14 @@ TEST(V4l2Converter, YuyvConvertsWithBt601) {
   cv::Mat yuyv(h, w, CV_8UC2);
   cv::Mat bgr;
   for (int r = 0; r < h; ++r)
-    for (int c = 0; c < w; ++c) yuyv.at<cv::Vec2b>(r, c) = cv::Vec2b(uint8_t((r * w + c) % 256), 128);
-  ASSERT_TRUE(converter->ToBgr(F("YUYV"), w, h, yuyv.data, yuyv.total() * 2, &bgr, &error)) << error;
+    for (int c = 0; c < w; ++c)
+      yuyv.at<cv::Vec2b>(r, c) = cv::Vec2b(uint8_t((r * w + c) % 256), 128);
+  ASSERT_TRUE(converter->ToBgr(F("YUYV"), w, h, yuyv.data, yuyv.total() * 2, &bgr, &error))
+      << error;
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c)
-      ASSERT_EQ(bgr.at<cv::Vec3b>(r, c), cv::Vec3b::all(uint8_t((r * w + c) % 256))) << r << "," << c;
+      ASSERT_EQ(bgr.at<cv::Vec3b>(r, c), cv::Vec3b::all(uint8_t((r * w + c) % 256)))
+          << r << "," << c;
 
   const int kChroma = 40;  // U - 128 and V - 128 amplitude
   for (int r = 0; r < h; ++r)
@@ -98,11 +102,13 @@ TEST(V4l2Converter, YuyvConvertsWithBt601) {
       yuyv.at<cv::Vec2b>(r, c) = cv::Vec2b(128, u);
       yuyv.at<cv::Vec2b>(r, c + 1) = cv::Vec2b(128, v);
     }
-  ASSERT_TRUE(converter->ToBgr(F("YUYV"), w, h, yuyv.data, yuyv.total() * 2, &bgr, &error)) << error;
+  ASSERT_TRUE(converter->ToBgr(F("YUYV"), w, h, yuyv.data, yuyv.total() * 2, &bgr, &error))
+      << error;
   const double kTolerance = 0.25 * kChroma + 1;
   for (int r = 0; r < h; ++r)
     for (int c = 0; c < w; ++c) {
-      const double du = (r / 8) % 2 ? kChroma : -kChroma, dv = ((c & ~1) / 8) % 2 ? kChroma : -kChroma;
+      const double du = (r / 8) % 2 ? kChroma : -kChroma,
+                   dv = ((c & ~1) / 8) % 2 ? kChroma : -kChroma;
       const double expected_b = 128 + 1.772 * du, expected_g = 128 - 0.344 * du - 0.714 * dv,
                    expected_r = 128 + 1.402 * dv;
       const cv::Vec3b p = bgr.at<cv::Vec3b>(r, c);

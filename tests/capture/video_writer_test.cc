@@ -95,7 +95,8 @@ TEST(VideoWriter, FileCutAtAnyByteReadsUpToLastCompleteFrame) {
 TEST(VideoWriter, RejectsWrongImage) {
   TempDir dir("vw_bad");
   std::string error;
-  auto writer = VideoWriter::Open(dir / "x.mkv", kWidth, kHeight, "mono8", VideoWriterOptions{}, &error);
+  auto writer =
+      VideoWriter::Open(dir / "x.mkv", kWidth, kHeight, "mono8", VideoWriterOptions{}, &error);
   ASSERT_TRUE(writer) << error;
   EXPECT_THROW(writer->Write(cv::Mat(10, 10, CV_8UC1), 0, &error), std::invalid_argument);
   EXPECT_THROW(writer->Write(cv::Mat(kHeight, kWidth, CV_8UC3), 0, &error), std::invalid_argument);
@@ -122,8 +123,8 @@ TEST(VideoWriter, BitExactOutputIsReproducible) {
     EXPECT_TRUE(writer) << error;
     if (!writer) return std::string();
     for (int i = 0; i < 5; ++i)
-      EXPECT_TRUE(writer->Write(SyntheticImage(0, i, kWidth, kHeight, false), i * 40000000LL,
-                                &error))
+      EXPECT_TRUE(
+          writer->Write(SyntheticImage(0, i, kWidth, kHeight, false), i * 40000000LL, &error))
           << error;
     EXPECT_TRUE(writer->Close(&error)) << error;
     std::ifstream in(dir / name, std::ios::binary);
@@ -137,7 +138,8 @@ TEST(VideoWriter, BitExactOutputIsReproducible) {
 }
 
 TEST(VideoCodec, ParsesNames) {
-  for (VideoCodec c : {VideoCodec::kFfv1, VideoCodec::kMjpeg, VideoCodec::kRaw, VideoCodec::kFfvhuff})
+  for (VideoCodec c :
+       {VideoCodec::kFfv1, VideoCodec::kMjpeg, VideoCodec::kRaw, VideoCodec::kFfvhuff})
     EXPECT_EQ(ParseVideoCodec(VideoCodecName(c)), c);
   EXPECT_FALSE(ParseVideoCodec("h264"));
 }

@@ -72,7 +72,8 @@ TEST_F(ConsoleServerTest, RefusesOtherOrigins) {
   EXPECT_EQ(Status(WithToken("/api/info"), {{"Origin", "http://evil.example"}}), 403);
   EXPECT_EQ(Status(WithToken("/api/info"), {{"Origin", "http://127.0.0.1:1"}}), 403);
   EXPECT_EQ(Status(WithToken("/api/info"), {{"Sec-Fetch-Site", "cross-site"}}), 403);
-  auto post = client_->Post(WithToken("/api/live/stop").c_str(), {{"Origin", "http://evil.example"}}, "", "application/json");
+  auto post = client_->Post(WithToken("/api/live/stop").c_str(),
+                            {{"Origin", "http://evil.example"}}, "", "application/json");
   ASSERT_TRUE(post);
   EXPECT_EQ(post->status, 403);
 }
@@ -107,7 +108,8 @@ std::vector<std::string> ListeningAddresses(int port) {
       std::string slot, local, remote, state;
       fields >> slot >> local >> remote >> state;
       const size_t colon = local.find(':');
-      if (state == "0A" && local.substr(colon + 1) == port_hex) found.push_back(local.substr(0, colon));
+      if (state == "0A" && local.substr(colon + 1) == port_hex)
+        found.push_back(local.substr(0, colon));
     }
   }
   return found;

@@ -18,7 +18,9 @@ std::unique_ptr<FrameSource> OpenCamera(const Take& take, int camera) {
 TEST(LiveSource, LoopsATakeWithContinuousIdsAndTimes) {
   Take take;
   std::string error;
-  ASSERT_TRUE(ReadTake(std::string(MVCAP_TESTDATA_DIR) + "/performance", ReadTakeOptions{}, &take, &error)) << error;
+  ASSERT_TRUE(
+      ReadTake(std::string(MVCAP_TESTDATA_DIR) + "/performance", ReadTakeOptions{}, &take, &error))
+      << error;
   const int64_t n = take.frame_count;
   const int64_t period_ns = static_cast<int64_t>(1e9 / take.cameras[0].fps);
   LiveSource source(OpenCamera(take, 0), /*loop=*/true);
@@ -27,7 +29,8 @@ TEST(LiveSource, LoopsATakeWithContinuousIdsAndTimes) {
     int64_t previous_ts = -1;
     for (int64_t i = 0; i < 2 * n + 5; ++i) {
       Frame frame;
-      ASSERT_EQ(source.Grab(1000, &frame, &error), GrabStatus::kOk) << "frame " << i << ": " << error;
+      ASSERT_EQ(source.Grab(1000, &frame, &error), GrabStatus::kOk)
+          << "frame " << i << ": " << error;
       EXPECT_EQ(frame.frame_id, i);
       EXPECT_EQ(frame.trigger_index, i);
       if (previous_ts >= 0) {
@@ -47,7 +50,9 @@ TEST(LiveSource, LoopsATakeWithContinuousIdsAndTimes) {
 TEST(LiveSource, WithoutLoopEndsWithTheTake) {
   Take take;
   std::string error;
-  ASSERT_TRUE(ReadTake(std::string(MVCAP_TESTDATA_DIR) + "/performance", ReadTakeOptions{}, &take, &error)) << error;
+  ASSERT_TRUE(
+      ReadTake(std::string(MVCAP_TESTDATA_DIR) + "/performance", ReadTakeOptions{}, &take, &error))
+      << error;
   LiveSource source(OpenCamera(take, 1), /*loop=*/false);
   ASSERT_TRUE(source.Start(&error));
   Frame frame;

@@ -40,7 +40,7 @@ TEST_F(ServedFoldersTest, RefusesEverythingOutside) {
   EXPECT_FALSE(folders_.Resolve(0, "link.txt"));  // a symbolic link pointing out
   EXPECT_FALSE(folders_.Resolve(0, "sub"));       // a folder, not a file
   EXPECT_FALSE(folders_.Resolve(0, ""));
-  EXPECT_FALSE(folders_.Resolve(1, "sub/a.json"));   // no such folder index
+  EXPECT_FALSE(folders_.Resolve(1, "sub/a.json"));  // no such folder index
   EXPECT_FALSE(folders_.Resolve(-1, "sub/a.json"));
 }
 

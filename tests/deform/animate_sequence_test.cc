@@ -31,8 +31,9 @@ Sequence MakeSequence(int num_frames) {
   for (int f = 0; f < num_frames; ++f) {
     Eigen::MatrixX3d P(s.V.rows(), 3);
     for (Eigen::Index i = 0; i < s.V.rows(); ++i)
-      P.row(i) = testing::BendAboutElbow(s.V.row(i).transpose(), 0.5 * kLength, 10.0 * f * M_PI / 180)
-                     .transpose();
+      P.row(i) =
+          testing::BendAboutElbow(s.V.row(i).transpose(), 0.5 * kLength, 10.0 * f * M_PI / 180)
+              .transpose();
     s.frames.push_back(P);
     s.source_frames.push_back(100 + 5 * f);
   }
@@ -72,12 +73,13 @@ TEST(AnimateSequence, EqualsSolvingEachFrameAndFillsTheReport) {
   std::vector<Eigen::MatrixX3d> outputs;
   AnimationReport report;
   size_t calls = 0;
-  ASSERT_TRUE(AnimateSequence(input, &looped, &outputs, &report,
-                              [&](size_t i, const GuidedDeformation::FrameSummary& fs) {
-                                EXPECT_EQ(i, calls++);
-                                EXPECT_TRUE(fs.success);
-                              },
-                              &error))
+  ASSERT_TRUE(AnimateSequence(
+      input, &looped, &outputs, &report,
+      [&](size_t i, const GuidedDeformation::FrameSummary& fs) {
+        EXPECT_EQ(i, calls++);
+        EXPECT_TRUE(fs.success);
+      },
+      &error))
       << error;
   ASSERT_EQ(outputs.size(), expected.size());
   for (size_t f = 0; f < outputs.size(); ++f)
@@ -103,8 +105,8 @@ TEST(AnimateSequence, NamesTheSourceFrameOfAMissingMarker) {
   AnimationReport report;
   std::string error;
   EXPECT_FALSE(AnimateSequence(input, &gd, &outputs, &report, {}, &error));
-  EXPECT_EQ(error, "take.trc: frame 110: marker 5 (template point " +
-                       std::to_string(s.markers[5]) + ") is missing");
+  EXPECT_EQ(error, "take.trc: frame 110: marker 5 (template point " + std::to_string(s.markers[5]) +
+                       ") is missing");
   EXPECT_EQ(outputs.size(), 2u);
 }
 

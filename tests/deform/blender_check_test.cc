@@ -60,10 +60,10 @@ TEST(BlenderCheck, GlbAndPc2PlayBackTheSamePositions) {
   ASSERT_TRUE(WriteMesh((dir / "rest.ply").string(), {V, F}, &error)) << error;
   const std::string script = std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_check.py";
   const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python " + script +
-                          " -- " + (dir / "a.glb").string() + " " + (dir / "a.pc2").string() +
-                          " " + (dir / "rest.ply").string() + " " + (dir / "expected").string() +
-                          " " + (dir / "result.txt").string() + " > " +
-                          (dir / "blender.log").string() + " 2>&1";
+                          " -- " + (dir / "a.glb").string() + " " + (dir / "a.pc2").string() + " " +
+                          (dir / "rest.ply").string() + " " + (dir / "expected").string() + " " +
+                          (dir / "result.txt").string() + " > " + (dir / "blender.log").string() +
+                          " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << "blender failed, see " << (dir / "blender.log");
   std::ifstream in(dir / "result.txt");
   std::string kind;
@@ -75,7 +75,8 @@ TEST(BlenderCheck, GlbAndPc2PlayBackTheSamePositions) {
   while (in >> kind >> err >> count) {
     EXPECT_LT(err, kFloatTolerance) << kind;
     EXPECT_EQ(count, 5) << kind;
-    std::printf("[ info ] blender %s: max vertex error %.3g m over %d frames\n", kind.c_str(), err, count);
+    std::printf("[ info ] blender %s: max vertex error %.3g m over %d frames\n", kind.c_str(), err,
+                count);
     ++checked;
   }
   EXPECT_EQ(checked, 2);

@@ -16,8 +16,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <numeric>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <sstream>
 
 #include "deform/laplacian.h"
@@ -67,10 +67,10 @@ struct Motion {
 // Body parts for the per-part error breakdown: each body vertex belongs to the closest bone of
 // MakeHuman's own skeleton (default.mhskel: a joint is the centroid of its vertex group in
 // base.obj), the 21 bones tests/deform/blender_skin_reference.py gives Blender.
-constexpr const char* kPartNames[] = {"torso",      "head+neck", "l collar", "l upper arm",
-                                      "l forearm",  "l hand",    "l thigh",  "l shin",
-                                      "l foot",     "r collar",  "r upper arm", "r forearm",
-                                      "r hand",     "r thigh",   "r shin",   "r foot"};
+constexpr const char* kPartNames[] = {"torso",     "head+neck", "l collar",    "l upper arm",
+                                      "l forearm", "l hand",    "l thigh",     "l shin",
+                                      "l foot",    "r collar",  "r upper arm", "r forearm",
+                                      "r hand",    "r thigh",   "r shin",      "r foot"};
 constexpr int kNumParts = 16;
 
 // Per body vertex (body's order) its part index into kPartNames.
@@ -99,21 +99,22 @@ std::vector<int> MakeHumanBodyParts(const TriMesh& body) {
     Eigen::Vector3d a, b;
     int part;
   };
-  std::vector<Segment> segments = {
-      {joint("root", "head"), joint("spine04", "head"), 0},
-      {joint("spine04", "head"), joint("spine02", "head"), 0},
-      {joint("spine02", "head"), joint("neck01", "head"), 0},
-      {joint("neck01", "head"), joint("head", "head"), 1},
-      {joint("head", "head"), joint("head", "tail"), 1}};
+  std::vector<Segment> segments = {{joint("root", "head"), joint("spine04", "head"), 0},
+                                   {joint("spine04", "head"), joint("spine02", "head"), 0},
+                                   {joint("spine02", "head"), joint("neck01", "head"), 0},
+                                   {joint("neck01", "head"), joint("head", "head"), 1},
+                                   {joint("head", "head"), joint("head", "tail"), 1}};
   for (const char* s : {".L", ".R"}) {
     const std::string x(s);
     const int side = x == ".L" ? 0 : 7;
     segments.push_back({joint("clavicle" + x, "head"), joint("upperarm01" + x, "head"), 2 + side});
-    segments.push_back({joint("upperarm01" + x, "head"), joint("lowerarm01" + x, "head"), 3 + side});
+    segments.push_back(
+        {joint("upperarm01" + x, "head"), joint("lowerarm01" + x, "head"), 3 + side});
     segments.push_back({joint("lowerarm01" + x, "head"), joint("wrist" + x, "head"), 4 + side});
     segments.push_back({joint("wrist" + x, "head"), joint("finger3-3" + x, "tail"), 5 + side});
     segments.push_back({joint("root", "head"), joint("upperleg01" + x, "head"), 0});
-    segments.push_back({joint("upperleg01" + x, "head"), joint("lowerleg01" + x, "head"), 6 + side});
+    segments.push_back(
+        {joint("upperleg01" + x, "head"), joint("lowerleg01" + x, "head"), 6 + side});
     segments.push_back({joint("lowerleg01" + x, "head"), joint("foot" + x, "head"), 7 + side});
     segments.push_back({joint("foot" + x, "head"), joint("toe3-3" + x, "tail"), 8 + side});
   }
@@ -140,7 +141,8 @@ std::vector<double> PartConeVolumes(const Eigen::MatrixX3d& V, const Eigen::Matr
                                     const std::vector<int>& part) {
   std::vector<Eigen::Vector3d> centre(kNumParts, Eigen::Vector3d::Zero());
   std::vector<int> count(kNumParts, 0);
-  for (Eigen::Index v = 0; v < V.rows(); ++v) centre[part[v]] += V.row(v).transpose(), ++count[part[v]];
+  for (Eigen::Index v = 0; v < V.rows(); ++v)
+    centre[part[v]] += V.row(v).transpose(), ++count[part[v]];
   for (int p = 0; p < kNumParts; ++p) centre[p] /= std::max(1, count[p]);
   std::vector<double> out(kNumParts, 0.0);
   for (Eigen::Index f = 0; f < F.rows(); ++f) {
@@ -168,7 +170,8 @@ class BvhRegistrationBlender : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("mvcap_bvh_reg_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
     std::string error, note;
-    ASSERT_TRUE(ReadScanBody(SharedData("body/makehuman/base.obj"), &body_, &note, &error)) << error;
+    ASSERT_TRUE(ReadScanBody(SharedData("body/makehuman/base.obj"), &body_, &note, &error))
+        << error;
     ASSERT_TRUE(WriteMesh((dir_ / "body.ply").string(), body_, &error)) << error;
   }
   void TearDown() override {
@@ -178,7 +181,8 @@ class BvhRegistrationBlender : public ::testing::Test {
   // Blender's frames mapped to the body's vertex order, MakeHuman coordinates.
   std::vector<Eigen::MatrixX3d> BlenderFrames(const std::string& bvh, const std::string& frames,
                                               const std::string& tag) {
-    const std::string script = std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_skin_reference.py";
+    const std::string script =
+        std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_skin_reference.py";
     // MVCAP_BLENDER_CACHE (environment): a folder keeping Blender's frames across runs (for
     // measurements; the frames depend only on the body, the motion and the frame list).
     const char* cache = std::getenv("MVCAP_BLENDER_CACHE");
@@ -206,7 +210,8 @@ class BvhRegistrationBlender : public ::testing::Test {
     // Blender's importer may reorder vertices: map by rest position.
     const PointGrid grid(all[0], 0.05);
     std::vector<int> map(body_.V.rows());
-    for (Eigen::Index v = 0; v < body_.V.rows(); ++v) grid.Nearest(body_.V.row(v).transpose(), &map[v]);
+    for (Eigen::Index v = 0; v < body_.V.rows(); ++v)
+      grid.Nearest(body_.V.row(v).transpose(), &map[v]);
     std::vector<Eigen::MatrixX3d> out;
     for (int f = 1; f <= count; ++f) {
       Eigen::MatrixX3d M(body_.V.rows(), 3);
@@ -226,9 +231,8 @@ class BvhRegistrationBlender : public ::testing::Test {
     const char* scan = std::getenv("MVCAP_ANIMATE_SCAN");
     const std::string cmd = std::string("'") + MVCAP_BINARY + "' animate --scan " +
                             (scan ? std::string(scan) : SharedData("body/makehuman/base.obj")) +
-                            " --bvh " + bvh +
-                            " --frames " + frames + " --format ply " + extra + " --out " +
-                            out.string() + " > " + out.string() + ".log 2>&1";
+                            " --bvh " + bvh + " --frames " + frames + " --format ply " + extra +
+                            " --out " + out.string() + " > " + out.string() + ".log 2>&1";
     EXPECT_EQ(Shell(cmd), 0) << "mvcap animate failed, see " << out << ".log";
     std::ifstream in(out / "report.json");
     in >> *report;
@@ -251,26 +255,31 @@ class BvhRegistrationBlender : public ::testing::Test {
     for (int k = 1; k <= 9; ++k) frames += "," + std::to_string(k * (motion.last_frame - 1) / 9);
     const std::string tag = std::string(motion.file) + (preserve_volume ? "_pv" : "");
     nlohmann::json report;
-    const std::string extra = std::string(preserve_volume ? "--preserve-volume " : "") + (std::getenv("MVCAP_ANIMATE_EXTRA") ? std::getenv("MVCAP_ANIMATE_EXTRA") : "");
+    const std::string extra =
+        std::string(preserve_volume ? "--preserve-volume " : "") +
+        (std::getenv("MVCAP_ANIMATE_EXTRA") ? std::getenv("MVCAP_ANIMATE_EXTRA") : "");
     const auto ours = MvcapFrames(bvh, frames, tag, extra, &report);
     const auto theirs = BlenderFrames(bvh, frames, motion.file);
     ASSERT_EQ(ours.size(), theirs.size());
     ASSERT_FALSE(ours.empty());
     const Eigen::VectorXd h = body_.V.col(1);
     const double height = h.maxCoeff() - h.minCoeff();  // MakeHuman: y up
-    const double rest_volume = EnclosedVolume(body_.V.rowwise() - body_.V.colwise().mean(), body_.F);
+    const double rest_volume =
+        EnclosedVolume(body_.V.rowwise() - body_.V.colwise().mean(), body_.F);
     const auto vol = report["per_frame"]["volume_change"].get<std::vector<double>>();
     const auto edge = report["per_frame"]["edge_distortion"].get<std::vector<double>>();
     const auto flips = report["per_frame"]["flipped_triangles"].get<std::vector<int>>();
     const std::vector<int> part = MakeHumanBodyParts(body_);
     std::vector<double> part_distance(kNumParts, 0.0), part_edge(kNumParts, 0.0),
-        part_blender_edge(kNumParts, 0.0), part_shape_distance(kNumParts, 0.0), part_turn_deg(kNumParts, 0.0), part_axis_deg(kNumParts, 0.0);
+        part_blender_edge(kNumParts, 0.0), part_shape_distance(kNumParts, 0.0),
+        part_turn_deg(kNumParts, 0.0), part_axis_deg(kNumParts, 0.0);
     std::vector<int> part_vertices(kNumParts, 0), part_edges(kNumParts, 0);
     // Per part its cone volume's change (deform/ours and Blender's), summed over frames; ours
     // relative to the rest body in the output's units (its frame 0 volume over 1 + its change).
     const std::vector<double> rest_part = PartConeVolumes(body_.V, body_.F, part);
     const double ours_scale3 =
-        EnclosedVolume(ours[0].rowwise() - ours[0].colwise().mean(), body_.F) / (1.0 + vol[0]) / rest_volume;
+        EnclosedVolume(ours[0].rowwise() - ours[0].colwise().mean(), body_.F) / (1.0 + vol[0]) /
+        rest_volume;
     std::vector<double> part_volume(kNumParts, 0.0), part_blender_volume(kNumParts, 0.0);
     for (int p : part) ++part_vertices[p];
     double worst_mean = 0.0;
@@ -302,8 +311,7 @@ class BvhRegistrationBlender : public ::testing::Test {
           Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c.transpose() * c);
           return Eigen::Vector3d(es.eigenvectors().col(2));
         };
-        part_axis_deg[p] +=
-            std::acos(std::min(1.0, std::abs(axis(a).dot(axis(b))))) * 180.0 / M_PI;
+        part_axis_deg[p] += std::acos(std::min(1.0, std::abs(axis(a).dot(axis(b))))) * 180.0 / M_PI;
       }
       for (Eigen::Index f = 0; f < body_.F.rows(); ++f)
         for (int c = 0; c < 3; ++c) {
@@ -329,15 +337,17 @@ class BvhRegistrationBlender : public ::testing::Test {
       ff.p95_over_height = d[static_cast<Eigen::Index>(0.95 * (d.size() - 1))] / height;
       ff.volume_change = vol[i];
       ff.blender_volume_change =
-          EnclosedVolume(theirs[i].rowwise() - theirs[i].colwise().mean(), body_.F) / rest_volume - 1.0;
+          EnclosedVolume(theirs[i].rowwise() - theirs[i].colwise().mean(), body_.F) / rest_volume -
+          1.0;
       ff.edge = edge[i];
       ff.blender_edge = MeanEdgeLengthDistortion(body_.V, theirs[i], body_.F);
       ff.flipped = flips[i];
-      std::printf("[ info ] %s frame %s: mean %.2f%% p95 %.2f%% of height; volume %+.2f%% "
-                  "(blender %+.2f%%); edge %.3f (blender %.3f); flipped %d\n",
-                  tag.c_str(), std::to_string(report["per_frame"]["source_frame"][i].get<int>()).c_str(),
-                  100 * ff.mean_over_height, 100 * ff.p95_over_height, 100 * ff.volume_change,
-                  100 * ff.blender_volume_change, ff.edge, ff.blender_edge, ff.flipped);
+      std::printf(
+          "[ info ] %s frame %s: mean %.2f%% p95 %.2f%% of height; volume %+.2f%% "
+          "(blender %+.2f%%); edge %.3f (blender %.3f); flipped %d\n",
+          tag.c_str(), std::to_string(report["per_frame"]["source_frame"][i].get<int>()).c_str(),
+          100 * ff.mean_over_height, 100 * ff.p95_over_height, 100 * ff.volume_change,
+          100 * ff.blender_volume_change, ff.edge, ff.blender_edge, ff.flipped);
       worst_mean = std::max(worst_mean, ff.mean_over_height);
       EXPECT_LT(ff.mean_over_height, kRegisteredMeanDistanceOverHeight) << tag << " frame " << i;
       EXPECT_LT(std::abs(ff.volume_change), kRegisteredVolumeChange) << tag << " frame " << i;
@@ -347,29 +357,31 @@ class BvhRegistrationBlender : public ::testing::Test {
       met_flips += ff.flipped == 0;
       met_edge += ff.edge <= kTargetEdgeDistortion || ff.blender_edge > kTargetEdgeDistortion;
     }
-    std::printf("[ info ] %s: of %zu frames, %d within 3%% of the height, %d with volume within "
-                "%s, %d without fold-overs, %d without an edge distortion above 0.10 that "
-                "Blender lacks\n",
-                tag.c_str(), ours.size(), met_distance, met_volume, preserve_volume ? "1%" : "8%",
-                met_flips, met_edge);
-    const double total_distance =
-        std::accumulate(part_distance.begin(), part_distance.end(), 0.0);
+    std::printf(
+        "[ info ] %s: of %zu frames, %d within 3%% of the height, %d with volume within "
+        "%s, %d without fold-overs, %d without an edge distortion above 0.10 that "
+        "Blender lacks\n",
+        tag.c_str(), ours.size(), met_distance, met_volume, preserve_volume ? "1%" : "8%",
+        met_flips, met_edge);
+    const double total_distance = std::accumulate(part_distance.begin(), part_distance.end(), 0.0);
     for (int p = 0; p < kNumParts; ++p)
-      std::printf("[ info ] %s part %-11s: %5d vertices, %4.1f%% of the distance error, mean "
-                  "%.2f%% of height (%.2f%% after a rigid fit of the part alone, which turns it %.1f deg, its long axis %.1f deg); edge "
-                  "distortion %.3f (blender %.3f)\n",
-                  tag.c_str(), kPartNames[p], part_vertices[p],
-                  100 * part_distance[p] / total_distance,
-                  100 * part_distance[p] / std::max(1, part_vertices[p]) / ours.size() / height,
-                  100 * part_shape_distance[p] / std::max(1, part_vertices[p]) / ours.size() /
-                      height,
-                  part_turn_deg[p] / ours.size(), part_axis_deg[p] / ours.size(),
-                  part_edge[p] / std::max(1, part_edges[p]),
-                  part_blender_edge[p] / std::max(1, part_edges[p]));
+      std::printf(
+          "[ info ] %s part %-11s: %5d vertices, %4.1f%% of the distance error, mean "
+          "%.2f%% of height (%.2f%% after a rigid fit of the part alone, which turns it %.1f deg, "
+          "its long axis %.1f deg); edge "
+          "distortion %.3f (blender %.3f)\n",
+          tag.c_str(), kPartNames[p], part_vertices[p], 100 * part_distance[p] / total_distance,
+          100 * part_distance[p] / std::max(1, part_vertices[p]) / ours.size() / height,
+          100 * part_shape_distance[p] / std::max(1, part_vertices[p]) / ours.size() / height,
+          part_turn_deg[p] / ours.size(), part_axis_deg[p] / ours.size(),
+          part_edge[p] / std::max(1, part_edges[p]),
+          part_blender_edge[p] / std::max(1, part_edges[p]));
     for (int p = 0; p < kNumParts; ++p)
-      std::printf("[ info ] %s part %-11s: cone volume change (mean over frames) %+.1f%% (blender %+.1f%%)\n",
-                  tag.c_str(), kPartNames[p], 100 * part_volume[p] / ours.size(),
-                  100 * part_blender_volume[p] / ours.size());
+      std::printf(
+          "[ info ] %s part %-11s: cone volume change (mean over frames) %+.1f%% (blender "
+          "%+.1f%%)\n",
+          tag.c_str(), kPartNames[p], 100 * part_volume[p] / ours.size(),
+          100 * part_blender_volume[p] / ours.size());
     std::printf("[ info ] %s: worst per-frame mean distance %.2f%% of height\n", tag.c_str(),
                 100 * worst_mean);
   }
@@ -378,11 +390,15 @@ class BvhRegistrationBlender : public ::testing::Test {
   TriMesh body_;
 };
 
-TEST_F(BvhRegistrationBlender, Cmu94_01IndianDance) { CheckMotion({"cmu_94_01_indian_dance.bvh", 3602}, false); }
+TEST_F(BvhRegistrationBlender, Cmu94_01IndianDance) {
+  CheckMotion({"cmu_94_01_indian_dance.bvh", 3602}, false);
+}
 TEST_F(BvhRegistrationBlender, Cmu94_01IndianDancePreservedVolume) {
   CheckMotion({"cmu_94_01_indian_dance.bvh", 3602}, true);
 }
-TEST_F(BvhRegistrationBlender, Cmu01_01Hops) { CheckMotion({"cmu_01_01_hop_fairmotion.bvh", 2752}, false); }
+TEST_F(BvhRegistrationBlender, Cmu01_01Hops) {
+  CheckMotion({"cmu_01_01_hop_fairmotion.bvh", 2752}, false);
+}
 TEST_F(BvhRegistrationBlender, Cmu14_19DazSkeleton) { CheckMotion({"cmu_14_19.bvh", 2727}, false); }
 
 }  // namespace

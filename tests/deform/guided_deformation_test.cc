@@ -30,7 +30,8 @@ Arm MakeArm(int per_ring = 4) {
   MakeCylinder(kLength, kRadius, kRings, kSegments, &arm.V, &arm.F);
   arm.markers = testing::RingMarkers(kSegments, {0, 10, 20, 27, 30, 33, 40, 50, 60}, per_ring);
   arm.template_ref.resize(static_cast<Eigen::Index>(arm.markers.size()), 3);
-  for (size_t k = 0; k < arm.markers.size(); ++k) arm.template_ref.row(k) = arm.V.row(arm.markers[k]);
+  for (size_t k = 0; k < arm.markers.size(); ++k)
+    arm.template_ref.row(k) = arm.V.row(arm.markers[k]);
   return arm;
 }
 
@@ -42,8 +43,9 @@ Eigen::MatrixX3d Bent(const Eigen::MatrixX3d& P, double angle) {
   for (Eigen::Index i = 0; i < P.rows(); ++i) {
     const double u = std::clamp((P(i, 0) - 0.2) / 0.2, 0.0, 1.0);
     const double a = angle * u * u * (3 - 2 * u);
-    out.row(i) = (pivot + Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()) *
-                              (P.row(i).transpose() - pivot)).transpose();
+    out.row(i) =
+        (pivot + Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()) * (P.row(i).transpose() - pivot))
+            .transpose();
   }
   return out;
 }
@@ -148,10 +150,11 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
     std::string error;
     ASSERT_TRUE(gd.Precompute(V0, F, markers, {}, template_ref, options, nullptr, &error)) << error;
     for (int trial = 0; trial < 5; ++trial) {
-      const Eigen::Quaterniond q = Eigen::Quaterniond(normal(rng), normal(rng), normal(rng),
-                                                      normal(rng)).normalized();
+      const Eigen::Quaterniond q =
+          Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
       const Eigen::Vector3d t(normal(rng), normal(rng), normal(rng));
-      Eigen::MatrixX3d T = (template_ref * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
+      Eigen::MatrixX3d T =
+          (template_ref * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
       Eigen::MatrixX3d V;
       GuidedDeformation::FrameSummary fs;
       ASSERT_TRUE(gd.Solve(T, &V, &fs, &error)) << error;
@@ -179,14 +182,16 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
 // their harmonic blend collapsed (measured: a 30% volume loss on a whole body).
 TEST(GuidedDeformation, WholeBodyTurnPastHalfATurnIsEquivariant) {
   const Arm arm = MakeArm();
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(160 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(160 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const double bend = 60 * M_PI / 180;
   for (bool given : {false, true}) {
     Eigen::MatrixX3d bent, turned;
     for (bool with_turn : {false, true}) {
       GuidedDeformation gd;
       std::string error;
-      ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error))
+      ASSERT_TRUE(
+          gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error))
           << error;
       const Eigen::Matrix3d R = with_turn ? turn : Eigen::Matrix3d::Identity();
       const Eigen::MatrixX3d T = Bent(arm.template_ref, bend) * R.transpose();
@@ -194,7 +199,8 @@ TEST(GuidedDeformation, WholeBodyTurnPastHalfATurnIsEquivariant) {
       Eigen::MatrixX4d q(T.rows(), 4);
       for (Eigen::Index k = 0; k < T.rows(); ++k) {
         const double u = std::clamp((arm.template_ref(k, 0) - 0.2) / 0.2, 0.0, 1.0);
-        const Eigen::Quaterniond r(R * Eigen::AngleAxisd(bend * u * u * (3 - 2 * u), Eigen::Vector3d::UnitZ()));
+        const Eigen::Quaterniond r(
+            R * Eigen::AngleAxisd(bend * u * u * (3 - 2 * u), Eigen::Vector3d::UnitZ()));
         q.row(k) << r.w(), r.x(), r.y(), r.z();
       }
       Eigen::MatrixX3d V;
@@ -204,7 +210,8 @@ TEST(GuidedDeformation, WholeBodyTurnPastHalfATurnIsEquivariant) {
     }
     // Rounding of the solve (1e-6 of the arm's size, as for rigid motions).
     constexpr double kRelativeTolerance = 1e-6;
-    EXPECT_LT((turned - bent * turn.transpose()).cwiseAbs().maxCoeff() / kLength, kRelativeTolerance)
+    EXPECT_LT((turned - bent * turn.transpose()).cwiseAbs().maxCoeff() / kLength,
+              kRelativeTolerance)
         << "given rotations " << given;
   }
 }
@@ -213,15 +220,18 @@ TEST(GuidedDeformation, GivenRotationsOfARigidMotionMoveTheScanRigidly) {
   const Arm arm = MakeArm();
   GuidedDeformation gd;
   std::string error;
-  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error)) << error;
+  ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, {}, nullptr, &error))
+      << error;
   const Eigen::Quaterniond r = Eigen::Quaterniond(0.3, -0.5, 0.7, 0.2).normalized();
   const Eigen::Vector3d t(0.4, -1.0, 2.0);
-  const Eigen::MatrixX3d T = (arm.template_ref * r.toRotationMatrix().transpose()).rowwise() + t.transpose();
+  const Eigen::MatrixX3d T =
+      (arm.template_ref * r.toRotationMatrix().transpose()).rowwise() + t.transpose();
   Eigen::MatrixX4d q(T.rows(), 4);
   for (Eigen::Index k = 0; k < T.rows(); ++k) q.row(k) << r.w(), r.x(), r.y(), r.z();
   Eigen::MatrixX3d V;
   ASSERT_TRUE(gd.Solve(T, q, &V, nullptr, &error)) << error;
-  const Eigen::MatrixX3d expected = (arm.V * r.toRotationMatrix().transpose()).rowwise() + t.transpose();
+  const Eigen::MatrixX3d expected =
+      (arm.V * r.toRotationMatrix().transpose()).rowwise() + t.transpose();
   constexpr double kRelativeTolerance = 1e-6;
   EXPECT_LT((V - expected).cwiseAbs().maxCoeff() / kLength, kRelativeTolerance);
   q(0, 0) = 5.0;  // not a unit quaternion
@@ -236,8 +246,8 @@ TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
     options.preserve_volume = preserve;
     GuidedDeformation gd;
     std::string error;
-    ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr,
-                              &error))
+    ASSERT_TRUE(
+        gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr, &error))
         << error;
     Eigen::MatrixX3d V;
     GuidedDeformation::FrameSummary fs;
@@ -254,7 +264,8 @@ TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
     } else {
       EXPECT_LT(std::abs(fs.volume_change), 0.10);  // a 100 degree bend loses some volume
     }
-    std::printf("[ info ] bend 100 deg, preserve_volume=%d: %s\n", preserve, fs.BriefReport().c_str());
+    std::printf("[ info ] bend 100 deg, preserve_volume=%d: %s\n", preserve,
+                fs.BriefReport().c_str());
   }
 }
 
@@ -270,12 +281,14 @@ TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
   MakeCylinder(kLength, kRadius, kRings, kSegments, &arm.V, &arm.F);
   arm.markers = testing::RingMarkers(kSegments, {0, 10, 20, 40, 50, 60}, 4);
   arm.template_ref.resize(static_cast<Eigen::Index>(arm.markers.size()), 3);
-  for (size_t k = 0; k < arm.markers.size(); ++k) arm.template_ref.row(k) = arm.V.row(arm.markers[k]);
+  for (size_t k = 0; k < arm.markers.size(); ++k)
+    arm.template_ref.row(k) = arm.V.row(arm.markers[k]);
   auto twisted = [&](const Eigen::MatrixX3d& P, double angle) {
     Eigen::MatrixX3d out(P.rows(), 3);
     for (Eigen::Index i = 0; i < P.rows(); ++i) {
       const double a = angle * std::clamp((P(i, 0) - 0.2) / 0.2, 0.0, 1.0);
-      out.row(i) = (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()) * P.row(i).transpose()).transpose();
+      out.row(i) =
+          (Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()) * P.row(i).transpose()).transpose();
     }
     return out;
   };
@@ -288,8 +301,8 @@ TEST(GuidedDeformation, RereferencingAvoidsCandyWrapperCollapse) {
     options.repair_flips = false;
     GuidedDeformation gd;
     std::string error;
-    ASSERT_TRUE(gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr,
-                              &error))
+    ASSERT_TRUE(
+        gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr, &error))
         << error;
     Eigen::MatrixX3d V;
     min_radius[use] = kRadius;
@@ -318,7 +331,8 @@ TEST(GuidedDeformation, RejectsBadInput) {
   std::string error;
   // Fewer than 4 markers.
   std::vector<int> few = {0, 1, 2};
-  EXPECT_FALSE(gd.Precompute(arm.V, arm.F, few, {}, arm.template_ref.topRows(3), {}, nullptr, &error));
+  EXPECT_FALSE(
+      gd.Precompute(arm.V, arm.F, few, {}, arm.template_ref.topRows(3), {}, nullptr, &error));
   EXPECT_NE(error.find("at least 4"), std::string::npos) << error;
   // Duplicate scan vertex.
   std::vector<int> dup = arm.markers;

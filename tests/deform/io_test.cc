@@ -1,9 +1,9 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <unistd.h>
 
 #include "deform/animation_io.h"
 #include "deform/bvh.h"
@@ -22,8 +22,8 @@ std::string SharedData(const std::string& rel) {
 }
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_deform_io_" + name + "_" +
-                                                    std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_deform_io_" + name + "_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir;
 }
@@ -159,18 +159,21 @@ TEST(AnimationIo, Pc2AndGlbRoundTrip) {
   ASSERT_EQ(back.size(), 4u);
   // float32 storage of coordinates below 1 m.
   constexpr double kFloatTolerance = 1e-6;
-  for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), kFloatTolerance);
+  for (int i = 0; i < 4; ++i)
+    EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), kFloatTolerance);
   EXPECT_EQ(start, 10);
-  ASSERT_TRUE(WriteGlbMorphAnimation((dir / "a.glb").string(), V, F, frames, {0.4, 0.44, 0.48, 0.52},
-                                     {10, 11, 12, 13}, 25.0, &error))
+  ASSERT_TRUE(WriteGlbMorphAnimation((dir / "a.glb").string(), V, F, frames,
+                                     {0.4, 0.44, 0.48, 0.52}, {10, 11, 12, 13}, 25.0, &error))
       << error;
   Eigen::MatrixX3d V_back;
   Eigen::MatrixX3i F_back;
-  ASSERT_TRUE(ReadGlbMorphFrames((dir / "a.glb").string(), &V_back, &F_back, &back, &error)) << error;
+  ASSERT_TRUE(ReadGlbMorphFrames((dir / "a.glb").string(), &V_back, &F_back, &back, &error))
+      << error;
   EXPECT_LT((V_back - V).cwiseAbs().maxCoeff(), kFloatTolerance);
   EXPECT_EQ(F_back, F);
   ASSERT_EQ(back.size(), 4u);
-  for (int i = 0; i < 4; ++i) EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), 2 * kFloatTolerance);
+  for (int i = 0; i < 4; ++i)
+    EXPECT_LT((back[i] - frames[i]).cwiseAbs().maxCoeff(), 2 * kFloatTolerance);
   fs::remove_all(dir);
 }
 

@@ -129,8 +129,8 @@ TEST(LowRankMarkerEdit, RefusedEditLeavesTheDeformationAsItWas) {
   options.max_edited_vertices = 3;
   std::string error;
   GuidedDeformation gd;
-  ASSERT_TRUE(gd.Precompute(scan.V, scan.F, base, {}, Positions(scan, base), options, nullptr,
-                            &error));
+  ASSERT_TRUE(
+      gd.Precompute(scan.V, scan.F, base, {}, Positions(scan, base), options, nullptr, &error));
   const Eigen::MatrixX3d T = Bent(Positions(scan, base), 0.8);
   Eigen::MatrixX3d before, after;
   ASSERT_TRUE(gd.Solve(T, &before, nullptr, &error));

@@ -12,7 +12,6 @@
 
 #include "deform/bvh.h"
 #include "deform/bvh_registration.h"
-
 #include "deform/joint_names.h"
 #include "deform/markers.h"
 #include "deform/scan_anatomy.h"
@@ -120,9 +119,9 @@ TEST(ScanAnatomy, RefusesContradictingAxesAndAcceptsTheRightOnes) {
 }
 
 TEST(JointNames, MatchesCmuDazAndMixamoNames) {
-  const std::vector<std::string> cmu = {"Hips", "LHipJoint", "LeftHip", "LeftKnee", "LeftAnkle",
-                                        "LeftToe", "lowerback", "Chest", "LeftCollar",
-                                        "LeftShoulder", "LeftElbow", "LeftWrist", "lhand"};
+  const std::vector<std::string> cmu = {
+      "Hips",  "LHipJoint",  "LeftHip",      "LeftKnee",  "LeftAnkle", "LeftToe", "lowerback",
+      "Chest", "LeftCollar", "LeftShoulder", "LeftElbow", "LeftWrist", "lhand"};
   const std::vector<int> cmu_parents = {-1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 10, 11};
   const auto m = MatchStandardJoints(cmu, cmu_parents);
   EXPECT_EQ(m[int(StandardJoint::kPelvis)], 0);
@@ -131,15 +130,16 @@ TEST(JointNames, MatchesCmuDazAndMixamoNames) {
   EXPECT_EQ(m[int(StandardJoint::kLeftShoulder)], 9);
   EXPECT_EQ(m[int(StandardJoint::kLeftWrist)], 11);
   EXPECT_EQ(m[int(StandardJoint::kRightHip)], -1);
-  const std::vector<std::string> daz = {"hip", "abdomen", "rShldr", "rForeArm", "rHand", "lThigh", "lShin", "lFoot"};
+  const std::vector<std::string> daz = {"hip",   "abdomen", "rShldr", "rForeArm",
+                                        "rHand", "lThigh",  "lShin",  "lFoot"};
   const auto d = MatchStandardJoints(daz, {-1, 0, 1, 2, 3, 0, 5, 6});
   EXPECT_EQ(d[int(StandardJoint::kRightShoulder)], 2);
   EXPECT_EQ(d[int(StandardJoint::kRightElbow)], 3);
   EXPECT_EQ(d[int(StandardJoint::kRightWrist)], 4);
   EXPECT_EQ(d[int(StandardJoint::kLeftHip)], 5);
   EXPECT_EQ(d[int(StandardJoint::kLeftAnkle)], 7);
-  const auto x = MatchStandardJoints({"mixamorig:Hips", "mixamorig:LeftShoulder", "mixamorig:LeftArm"},
-                                     {-1, 0, 1});
+  const auto x = MatchStandardJoints(
+      {"mixamorig:Hips", "mixamorig:LeftShoulder", "mixamorig:LeftArm"}, {-1, 0, 1});
   EXPECT_EQ(x[int(StandardJoint::kLeftShoulder)], 2);
 }
 
@@ -199,7 +199,8 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
   TriMesh body;
   if (!LoadMakeHuman(&body)) GTEST_SKIP() << "../shared/data/body/makehuman absent";
   const auto truth = MakeHumanJoints();
-  for (const char* file : {"cmu_94_01_indian_dance.bvh", "cmu_01_01_hop_fairmotion.bvh", "cmu_14_19.bvh"}) {
+  for (const char* file :
+       {"cmu_94_01_indian_dance.bvh", "cmu_01_01_hop_fairmotion.bvh", "cmu_14_19.bvh"}) {
     BvhMotion motion;
     std::string error;
     ASSERT_TRUE(ReadBvh(SharedData(std::string("mocap/") + file), &motion, &error)) << error;
@@ -209,7 +210,8 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
     BvhRegistrationSummary summary;
     ASSERT_TRUE(RegisterBvhToScan(motion, 0, body, anatomy, {}, &reg, &summary, &error)) << error;
     std::printf("[ info ] %s: %s\n", file, summary.BriefReport().c_str());
-    const Eigen::MatrixX3d P = BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
+    const Eigen::MatrixX3d P =
+        BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
     std::vector<std::string> names;
     std::vector<int> parents;
     for (const auto& j : motion.joints) names.push_back(j.name), parents.push_back(j.parent);
@@ -217,7 +219,8 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
     std::vector<double> misses;
     for (const auto& [joint, where] : truth) {
       ASSERT_GE(match[joint], 0) << file << " " << StandardJointName(joint);
-      const Eigen::Vector3d expected = reg.world_from_scan.scale * (reg.world_from_scan.R * where) + reg.world_from_scan.t;
+      const Eigen::Vector3d expected =
+          reg.world_from_scan.scale * (reg.world_from_scan.R * where) + reg.world_from_scan.t;
       const double miss = (P.row(match[joint]).transpose() - expected).norm();
       // The miss along the body's left, front and up (world: z up).
       const Eigen::Vector3d off = P.row(match[joint]).transpose() - expected;
@@ -267,22 +270,28 @@ TEST(BvhRegistration, TurnsTheHandsOntoTheScansHands) {
     options.hands_from_sections = on == 1;
     RegisteredBvh reg;
     BvhRegistrationSummary summary;
-    ASSERT_TRUE(RegisterBvhToScan(motion, 0, body, anatomy, options, &reg, &summary, &error)) << error;
+    ASSERT_TRUE(RegisterBvhToScan(motion, 0, body, anatomy, options, &reg, &summary, &error))
+        << error;
     EXPECT_EQ(summary.hands_from_sections, on ? 2 : 0);
-    const Eigen::MatrixX3d P = BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
+    const Eigen::MatrixX3d P =
+        BvhJointPositions(reg.motion, reg.reference_frame, reg.template_options);
     for (int side = 0; side < 2; ++side) {
-      const int wrist = match[int(side == 0 ? StandardJoint::kLeftWrist : StandardJoint::kRightWrist)];
+      const int wrist =
+          match[int(side == 0 ? StandardJoint::kLeftWrist : StandardJoint::kRightWrist)];
       ASSERT_GE(wrist, 0);
       // The wrist's farthest descendant: the longest finger's end.
       int tip = wrist;
       double far = 0.0;
       for (size_t j = 0; j < motion.joints.size(); ++j)
         for (int a = motion.joints[j].parent; a >= 0; a = motion.joints[a].parent)
-          if (a == wrist && (P.row(j) - P.row(wrist)).norm() > far) far = (P.row(j) - P.row(wrist)).norm(), tip = int(j);
+          if (a == wrist && (P.row(j) - P.row(wrist)).norm() > far)
+            far = (P.row(j) - P.row(wrist)).norm(), tip = int(j);
       const Eigen::Vector3d hand = (P.row(tip) - P.row(wrist)).transpose().normalized();
-      const Eigen::Vector3d truth = (reg.world_from_scan.R * MakeHumanHandDirection(side == 0 ? ".L" : ".R")).normalized();
+      const Eigen::Vector3d truth =
+          (reg.world_from_scan.R * MakeHumanHandDirection(side == 0 ? ".L" : ".R")).normalized();
       miss_deg[on][side] = AngleDeg(hand, truth);
-      std::printf("[ info ] hands_from_sections %d, side %d: %.1f deg from MakeHuman's hand\n", on, side, miss_deg[on][side]);
+      std::printf("[ info ] hands_from_sections %d, side %d: %.1f deg from MakeHuman's hand\n", on,
+                  side, miss_deg[on][side]);
     }
   }
   for (int side = 0; side < 2; ++side) {
@@ -303,7 +312,8 @@ TEST(ProposeScanPartnersBySegment, KeepsAMarkerOnItsOwnSegment) {
   EXPECT_EQ(ProposeScanPartnersBySegment(marker, {1}, scan, scan_labels, parents)[0], 0);
   // The parent segment is compatible too; with no compatible vertex the closest one is taken.
   EXPECT_EQ(ProposeScanPartnersBySegment(marker, {0}, scan, scan_labels, parents)[0], 1);
-  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {5}, scan, scan_labels, {-1, 0, 0, 0, 0, 0})[0], 1);
+  EXPECT_EQ(ProposeScanPartnersBySegment(marker, {5}, scan, scan_labels, {-1, 0, 0, 0, 0, 0})[0],
+            1);
 }
 
 }  // namespace

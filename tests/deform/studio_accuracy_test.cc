@@ -52,14 +52,15 @@ TEST(StudioBodies, ExportForAnimateWhenAsked) {
   const std::string out = dir;
   std::filesystem::create_directories(out + "/template_mesh");
   ASSERT_TRUE(WriteMesh(out + "/scan.ply", b.scan_body.mesh, &error)) << error;
-  ASSERT_TRUE(WriteSkinnedMesh(out + "/template.ply", out + "/template.json", b.template_body, &error))
+  ASSERT_TRUE(
+      WriteSkinnedMesh(out + "/template.ply", out + "/template.json", b.template_body, &error))
       << error;
   const std::vector<Pose> poses = PerformanceMotion(b.template_body.skeleton, 48, 25.0);
   for (size_t f = 0; f < poses.size(); ++f) {
     char name[64];
     std::snprintf(name, sizeof(name), "/template_mesh/%06zu.ply", f);
-    ASSERT_TRUE(WriteMesh(out + name, {SkinVertices(b.template_body, poses[f]), b.template_body.mesh.F},
-                          &error))
+    ASSERT_TRUE(WriteMesh(
+        out + name, {SkinVertices(b.template_body, poses[f]), b.template_body.mesh.F}, &error))
         << error;
   }
   ASSERT_TRUE(WriteMesh(out + "/template_mesh/rest.ply", b.template_body.mesh, &error)) << error;
@@ -79,7 +80,8 @@ TEST(StudioBodies, PcaAlignmentUndoesARotationOfTheScan) {
   const Bodies& b = GetBodies();
   // Turn the scan by a large rotation (a scanner's y-up frame, facing away) and shift it.
   const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.5 * M_PI, Eigen::Vector3d::UnitX()) *
-                             Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+                             Eigen::AngleAxisd(2.5, Eigen::Vector3d::UnitZ()))
+                                .toRotationMatrix();
   const Eigen::Vector3d t(3, -1, 0.5);
   const Eigen::MatrixX3d moved = (b.scan_body.mesh.V * R.transpose()).rowwise() + t.transpose();
   Similarity3d template_from_scan;
@@ -136,8 +138,8 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
     GuidedDeformation gd;
     GuidedDeformation::PrecomputeSummary ps;
     std::string error;
-    ASSERT_TRUE(gd.Precompute(sb.mesh.V, sb.mesh.F, smarkers, {}, template_ref, options, &ps,
-                              &error))
+    ASSERT_TRUE(
+        gd.Precompute(sb.mesh.V, sb.mesh.F, smarkers, {}, template_ref, options, &ps, &error))
         << error;
     if (!preserve) std::printf("[ info ] %s\n", ps.BriefReport().c_str());
     double worst_mean = 0, sum_mean = 0, worst_volume = 0, worst_volume_before = 0;
@@ -154,7 +156,8 @@ TEST(StudioBodies, GroundTruthMotionDrivesScanAccurately) {
       worst_mean = std::max(worst_mean, mean);
       sum_mean += mean;
       worst_volume = std::max(worst_volume, std::abs(fs.volume_change));
-      worst_volume_before = std::max(worst_volume_before, std::abs(fs.volume_change_before_correction));
+      worst_volume_before =
+          std::max(worst_volume_before, std::abs(fs.volume_change_before_correction));
       // How far the driving template markers are from the scan's truth at the partner
       // vertices (their rest distance removed): the part of the error no marker-driven method
       // can remove, since the two bodies' skeletons differ.

@@ -36,8 +36,10 @@ TEST(TemplateMarkerRotations, RigidPartsGiveTheirOwnRotation) {
   constexpr double kTolerance = 1e-9;
   for (int k = 0; k < 2; ++k) EXPECT_NEAR(q(k, 0), 1.0, kTolerance) << "marker " << k;
   for (int k = 2; k < 4; ++k)
-    EXPECT_LT((q.row(k) - Eigen::RowVector4d(expected.w(), expected.x(), expected.y(), expected.z())).norm(),
-              kTolerance)
+    EXPECT_LT(
+        (q.row(k) - Eigen::RowVector4d(expected.w(), expected.x(), expected.y(), expected.z()))
+            .norm(),
+        kTolerance)
         << "marker " << k;
 }
 

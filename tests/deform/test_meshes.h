@@ -11,14 +11,15 @@ namespace mvcap::testing {
 
 /// A closed capped cylinder along +x from x = 0 to x = length: `rings` rings of `segments`
 /// vertices, plus one centre vertex per cap. Outward normals.
-inline void MakeCylinder(double length, double radius, int rings, int segments,
-                         Eigen::MatrixX3d* V, Eigen::MatrixX3i* F) {
+inline void MakeCylinder(double length, double radius, int rings, int segments, Eigen::MatrixX3d* V,
+                         Eigen::MatrixX3i* F) {
   const int n = rings * segments + 2;
   V->resize(n, 3);
   for (int r = 0; r < rings; ++r)
     for (int s = 0; s < segments; ++s) {
       const double a = 2 * M_PI * s / segments;
-      V->row(r * segments + s) << length * r / (rings - 1), radius * std::cos(a), radius * std::sin(a);
+      V->row(r * segments + s) << length * r / (rings - 1), radius * std::cos(a),
+          radius * std::sin(a);
     }
   const int c0 = rings * segments, c1 = c0 + 1;
   V->row(c0) << 0, 0, 0;
@@ -90,8 +91,10 @@ inline std::vector<int> RingMarkers(int segments, const std::vector<int>& rings,
 /// by angle, points at the elbow by half of it (a two-bone arm with a smooth joint marker).
 inline Eigen::Vector3d BendAboutElbow(const Eigen::Vector3d& p, double elbow_x, double angle) {
   double a = 0.0;
-  if (p.x() > elbow_x + 1e-9) a = angle;
-  else if (std::abs(p.x() - elbow_x) <= 1e-9) a = 0.5 * angle;
+  if (p.x() > elbow_x + 1e-9)
+    a = angle;
+  else if (std::abs(p.x() - elbow_x) <= 1e-9)
+    a = 0.5 * angle;
   const Eigen::Vector3d pivot(elbow_x, 0, 0);
   return pivot + Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()) * (p - pivot);
 }

@@ -20,15 +20,16 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(FindTrcMarkerRoles, ReadsViconAndSuffixedNames) {
-  const TrcMarkerRoles a = FindTrcMarkerRoles({"LASI", "RASI", "LPSI", "RPSI", "C7", "T10", "STRN",
-                                               "LHEE", "RTOE", "LANK", "LELB"});
+  const TrcMarkerRoles a = FindTrcMarkerRoles(
+      {"LASI", "RASI", "LPSI", "RPSI", "C7", "T10", "STRN", "LHEE", "RTOE", "LANK", "LELB"});
   EXPECT_EQ(a.asis[0], 0);
   EXPECT_EQ(a.asis[1], 1);
   EXPECT_EQ(a.psis[0], 2);
   EXPECT_EQ(a.psis[1], 3);
   EXPECT_EQ(a.thorax, (std::vector<int>{4, 5, 6}));
   EXPECT_EQ(a.feet, (std::vector<int>{7, 8, 9}));
-  const TrcMarkerRoles b = FindTrcMarkerRoles({"ASISr", "ASISl", "PSIS_l", "PSIS_r", "STERl", "CLAVm", "DELT"});
+  const TrcMarkerRoles b =
+      FindTrcMarkerRoles({"ASISr", "ASISl", "PSIS_l", "PSIS_r", "STERl", "CLAVm", "DELT"});
   EXPECT_EQ(b.asis[0], 1);
   EXPECT_EQ(b.asis[1], 0);
   EXPECT_EQ(b.psis[0], 2);
@@ -77,10 +78,10 @@ struct Markers {
 Markers TrunkMarkers() {
   Markers m;
   m.names = {"LASI", "RASI", "LPSI", "RPSI", "C7", "STRN", "T10", "box"};
-  const std::vector<Eigen::Vector3d> p = {OnTrunk(-0.10, 0.08, -0.25), OnTrunk(0.10, 0.08, -0.25),
-                                          OnTrunk(-0.04, -0.10, -0.22), OnTrunk(0.04, -0.10, -0.22),
-                                          OnTrunk(0.0, -0.05, 0.33),   OnTrunk(0.0, 0.10, 0.15),
-                                          OnTrunk(0.0, -0.10, 0.05),   Eigen::Vector3d(0.6, 0.6, 1.0)};
+  const std::vector<Eigen::Vector3d> p = {
+      OnTrunk(-0.10, 0.08, -0.25), OnTrunk(0.10, 0.08, -0.25),    OnTrunk(-0.04, -0.10, -0.22),
+      OnTrunk(0.04, -0.10, -0.22), OnTrunk(0.0, -0.05, 0.33),     OnTrunk(0.0, 0.10, 0.15),
+      OnTrunk(0.0, -0.10, 0.05),   Eigen::Vector3d(0.6, 0.6, 1.0)};
   m.P.resize(p.size(), 3);
   for (size_t i = 0; i < p.size(); ++i) m.P.row(i) = p[i].transpose();
   return m;
@@ -119,7 +120,8 @@ TEST(RegisterTrcToScan, BringsTurnedMarkersBackOntoTheTrunk) {
     RegisteredTrc reg;
     TrcRegistrationSummary summary;
     std::string error;
-    ASSERT_TRUE(RegisterTrcToScan(data, 0, trunk, TrunkAnatomy(), {}, &reg, &summary, &error)) << error;
+    ASSERT_TRUE(RegisterTrcToScan(data, 0, trunk, TrunkAnatomy(), {}, &reg, &summary, &error))
+        << error;
     std::printf("[ info ] seed %u: %s\n", seed, summary.BriefReport().c_str());
     EXPECT_EQ(summary.fitted_markers, 7) << seed;
     EXPECT_EQ(summary.feet_markers, 0) << seed;
@@ -129,7 +131,8 @@ TEST(RegisterTrcToScan, BringsTurnedMarkersBackOntoTheTrunk) {
     double worst = 0.0;
     for (int i = 0; i < 7; ++i) {
       worst = std::max(worst, (world.row(i) - truth.row(i)).norm());
-      EXPECT_LT((world.row(i) - truth.row(i)).norm(), kMarkerToleranceM) << seed << " " << markers.names[i];
+      EXPECT_LT((world.row(i) - truth.row(i)).norm(), kMarkerToleranceM)
+          << seed << " " << markers.names[i];
     }
     std::printf("[ info ] seed %u: worst marker %.4f m from its place\n", seed, worst);
     // The box's marker is 0.6 m away from the trunk: not on the body.
@@ -168,7 +171,8 @@ constexpr double kSharedFitRmsM = 0.03;
 TEST(RegisterTrcToScan, RegistersTheSharedViconMarkersOnTheMakeHumanBody) {
   const std::string trc = std::string(MVCAP_SHARED_DATA_DIR) + "/markers/markers.trc";
   const std::string obj = std::string(MVCAP_SHARED_DATA_DIR) + "/body/makehuman/base.obj";
-  if (!fs::exists(trc) || !fs::exists(obj)) GTEST_SKIP() << "../shared/data (markers, MakeHuman) absent";
+  if (!fs::exists(trc) || !fs::exists(obj))
+    GTEST_SKIP() << "../shared/data (markers, MakeHuman) absent";
   TriMesh body;
   std::string note, error, warning;
   ASSERT_TRUE(ReadScanBody(obj, &body, &note, &error)) << error;

@@ -47,7 +47,8 @@ SyntheticBody MakeBody(double arm_out_deg, unsigned seed) {
   AddCylinder({0, 0, 0.80}, {0, 0, kShoulderZM + 0.05}, kTrunkHalfWidthM, density, &rng, &p);
   AddCylinder({0, 0, kShoulderZM + 0.05}, {0, 0, 1.70}, 0.07, density, &rng, &p);
   // The legs: their inner surfaces 0.02 m apart (centres 0.09 m from the mid-plane).
-  for (double side : {1.0, -1.0}) AddCylinder({side * 0.09, 0, 0.0}, {side * 0.09, 0, 0.80}, 0.07, density, &rng, &p);
+  for (double side : {1.0, -1.0})
+    AddCylinder({side * 0.09, 0, 0.0}, {side * 0.09, 0, 0.80}, 0.07, density, &rng, &p);
   // The arms: from a shoulder at the trunk's side, 0.6 m long, arm_out_deg from the vertical.
   const double a = arm_out_deg * M_PI / 180.0;
   for (double side : {1.0, -1.0}) {

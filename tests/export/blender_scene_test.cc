@@ -6,13 +6,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <array>
 #include <nlohmann/json.hpp>
 
 #include "calibration/rig.h"
@@ -35,16 +35,17 @@ namespace {
 // Blender holds positions as float32: a coordinate under 4 m rounds by at most 2^-22 m = 2.4e-7
 // m per conversion; the .glb (base + morph offset), the shape-key blend, Alembic's and FBX's own
 // float storage add a few such roundings, far below the 0.01 mm required of the export.
-constexpr double kVertexTolerance = 1e-5;  // m, the export's required 0.01 mm
+constexpr double kVertexTolerance = 1e-5;     // m, the export's required 0.01 mm
 constexpr double kProjectionTolerance = 0.5;  // px, the export's target (no distortion)
-constexpr double kFbxJointTolerance = 1e-3;  // m, the export's required 1 mm
+constexpr double kFbxJointTolerance = 1e-3;   // m, the export's required 1 mm
 
 bool HaveBlender() { return std::system("blender --version > /dev/null 2>&1") == 0; }
 
 // Debian 12's Blender 3.4 is built without Alembic (bpy.app.build_options.alembic is False).
 bool BlenderHasAlembic() {
-  return std::system("blender -b --factory-startup --python-expr \"import bpy, sys; "
-                     "sys.exit(0 if bpy.app.build_options.alembic else 3)\" > /dev/null 2>&1") == 0;
+  return std::system(
+             "blender -b --factory-startup --python-expr \"import bpy, sys; "
+             "sys.exit(0 if bpy.app.build_options.alembic else 3)\" > /dev/null 2>&1") == 0;
 }
 
 int RunLogged(const std::string& cmd, const fs::path& log) {
@@ -57,7 +58,8 @@ std::string Mvcap(const std::string& args) { return std::string("'") + MVCAP_BIN
 
 std::string Check(const std::string& args) {
   return "blender -b --factory-startup --python-exit-code 1 --python '" MVCAP_SOURCE_DIR
-         "/tests/export/blender_scene_check.py' -- " + args;
+         "/tests/export/blender_scene_check.py' -- " +
+         args;
 }
 
 Eigen::MatrixX3d Points(const nlohmann::json& list) {
@@ -116,34 +118,34 @@ class BlenderScene : public ::testing::Test {
     fs::create_directories(dir_);
     const std::string td = MVCAP_TESTDATA_DIR;
     // Four frames from source frame 3: the exports must keep the take's frame numbers.
-    status_ = RunLogged(Mvcap("track --take '" + td + "/performance' --rig '" + td +
-                        "/rig.yaml' --template '" + td + "/bodies/template.json' --out '" +
-                        (dir_ / "results/tracking").string() +
-                        "' --first-frame 3 --max-frames 4 --no-overlays"),
-                  dir_ / "track.log");
+    status_ = RunLogged(
+        Mvcap("track --take '" + td + "/performance' --rig '" + td + "/rig.yaml' --template '" +
+              td + "/bodies/template.json' --out '" + (dir_ / "results/tracking").string() +
+              "' --first-frame 3 --max-frames 4 --no-overlays"),
+        dir_ / "track.log");
     if (status_ != 0) return;
     for (const char* format : {"glb", "ply"}) {
       const fs::path out = dir_ / (std::string(format) == "glb" ? "results/animation" : "ply");
-      status_ = RunLogged(Mvcap("animate --scan '" + td + "/bodies/scan.ply' --template-seq '" +
-                          (dir_ / "results/tracking/template_mesh").string() +
-                          "' --template-skin '" + td + "/bodies/template.json' --out '" +
-                          out.string() + "' --format " + format),
-                    dir_ / (std::string("animate_") + format + ".log"));
+      status_ = RunLogged(
+          Mvcap("animate --scan '" + td + "/bodies/scan.ply' --template-seq '" +
+                (dir_ / "results/tracking/template_mesh").string() + "' --template-skin '" + td +
+                "/bodies/template.json' --out '" + out.string() + "' --format " + format),
+          dir_ / (std::string("animate_") + format + ".log"));
       if (status_ != 0) return;
     }
     alembic_ = BlenderHasAlembic();
     const std::string abc = alembic_ ? (dir_ / "take.abc").string() : "-";
-    status_ = RunLogged(Mvcap("blender --results '" + (dir_ / "results").string() + "' --take '" + td +
-                        "/performance' --rig '" + td + "/rig.yaml' --out '" +
-                        (dir_ / "take.blend").string() + "' --fbx '" +
-                        (dir_ / "take.fbx").string() + "'" +
-                        (alembic_ ? " --abc '" + abc + "'" : std::string())),
-                  dir_ / "blender.log");
+    status_ = RunLogged(
+        Mvcap("blender --results '" + (dir_ / "results").string() + "' --take '" + td +
+              "/performance' --rig '" + td + "/rig.yaml' --out '" + (dir_ / "take.blend").string() +
+              "' --fbx '" + (dir_ / "take.fbx").string() + "'" +
+              (alembic_ ? " --abc '" + abc + "'" : std::string())),
+        dir_ / "blender.log");
     if (status_ != 0) return;
-    status_ = RunLogged(Check("scene '" + (dir_ / "take.blend").string() + "' '" + abc + "' '" +
-                        (dir_ / "take.fbx").string() + "' 3,5,6 '" +
-                        (dir_ / "check.json").string() + "'"),
-                  dir_ / "check.log");
+    status_ = RunLogged(
+        Check("scene '" + (dir_ / "take.blend").string() + "' '" + abc + "' '" +
+              (dir_ / "take.fbx").string() + "' 3,5,6 '" + (dir_ / "check.json").string() + "'"),
+        dir_ / "check.log");
     if (status_ != 0) return;
     std::ifstream in(dir_ / "check.json");
     check_ = nlohmann::json::parse(in);
@@ -213,9 +215,9 @@ TEST_F(BlenderScene, AbcWithoutAlembicFailsInOneLineAndWritesNothing) {
   const fs::path out = dir_ / "never";
   const std::string td = MVCAP_TESTDATA_DIR;
   ASSERT_EQ(RunLogged(Mvcap("blender --results '" + (dir_ / "results").string() + "' --rig '" + td +
-                      "/rig.yaml' --out '" + (out / "take.blend").string() + "' --abc '" +
-                      (out / "take.abc").string() + "'"),
-                dir_ / "no_alembic.log"),
+                            "/rig.yaml' --out '" + (out / "take.blend").string() + "' --abc '" +
+                            (out / "take.abc").string() + "'"),
+                      dir_ / "no_alembic.log"),
             1);
   std::ifstream in(dir_ / "no_alembic.log");
   std::string line, last;
@@ -265,15 +267,18 @@ TEST_F(BlenderScene, CamerasProjectBvhJointsAsOpenCvProjectsJointsCsv) {
       }
     }
   }
-  std::printf("[ info ] Blender camera vs cv::projectPoints of joints.csv: max %.4f px over %d "
-              "joint projections\n", worst, compared);
+  std::printf(
+      "[ info ] Blender camera vs cv::projectPoints of joints.csv: max %.4f px over %d "
+      "joint projections\n",
+      worst, compared);
   EXPECT_LT(worst, kProjectionTolerance);
 }
 
 TEST_F(BlenderScene, ScanMatchesAnimatePlyAtTheSameFrames) {
   TriMesh scan;
   std::string error;
-  ASSERT_TRUE(ReadMesh(std::string(MVCAP_TESTDATA_DIR) + "/bodies/scan.ply", &scan, &error)) << error;
+  ASSERT_TRUE(ReadMesh(std::string(MVCAP_TESTDATA_DIR) + "/bodies/scan.ply", &scan, &error))
+      << error;
   const std::vector<int> map = NearestRows(scan.V, Points(check_["scan_basis"]));
   double worst_blend = 0, worst_abc = 0, worst_fbx = 0;
   for (int f : kFrames) {
@@ -284,14 +289,17 @@ TEST_F(BlenderScene, ScanMatchesAnimatePlyAtTheSameFrames) {
     const nlohmann::json& frame = check_["frames"][std::to_string(f)];
     worst_blend = std::max(worst_blend, MaxMappedDistance(Points(frame["scan"]), expected.V, map));
     if (alembic_)
-      worst_abc = std::max(worst_abc, MaxMappedDistance(Points(check_["abc"]["frames"][std::to_string(f)]["scan"]),
-                                                        expected.V, map));
+      worst_abc = std::max(
+          worst_abc, MaxMappedDistance(Points(check_["abc"]["frames"][std::to_string(f)]["scan"]),
+                                       expected.V, map));
     const nlohmann::json& fbx = check_["fbx"]["frames"][std::to_string(f)];
     if (fbx.contains("scan"))
       worst_fbx = std::max(worst_fbx, MaxMappedDistance(Points(fbx["scan"]), expected.V, map));
   }
-  std::printf("[ info ] scan vs animate --format ply: .blend max %.3g m, .abc re-imported max %.3g m, "
-              ".fbx re-imported (shape keys) max %.3g m\n", worst_blend, worst_abc, worst_fbx);
+  std::printf(
+      "[ info ] scan vs animate --format ply: .blend max %.3g m, .abc re-imported max %.3g m, "
+      ".fbx re-imported (shape keys) max %.3g m\n",
+      worst_blend, worst_abc, worst_fbx);
   EXPECT_LT(worst_blend, kVertexTolerance);
   EXPECT_LT(worst_abc, kVertexTolerance);
   // The .fbx carries the scan as shape keys with their animation.
@@ -302,7 +310,8 @@ TEST_F(BlenderScene, ScanMatchesAnimatePlyAtTheSameFrames) {
 TEST_F(BlenderScene, Pc2ScanMatchesAnimatePlyAtTheSameFrames) {
   TriMesh scan;
   std::string error;
-  ASSERT_TRUE(ReadMesh(std::string(MVCAP_TESTDATA_DIR) + "/bodies/scan.ply", &scan, &error)) << error;
+  ASSERT_TRUE(ReadMesh(std::string(MVCAP_TESTDATA_DIR) + "/bodies/scan.ply", &scan, &error))
+      << error;
   const std::vector<int> map = NearestRows(scan.V, Points(check_pc2_["scan_basis"]));
   double worst = 0;
   for (int f : kFrames) {
@@ -310,11 +319,13 @@ TEST_F(BlenderScene, Pc2ScanMatchesAnimatePlyAtTheSameFrames) {
     std::snprintf(name, sizeof(name), "%06d.ply", f);
     TriMesh expected;
     ASSERT_TRUE(ReadMesh((dir_ / "ply" / name).string(), &expected, &error)) << error;
-    worst = std::max(worst, MaxMappedDistance(Points(check_pc2_["frames"][std::to_string(f)]["scan"]),
-                                              expected.V, map));
+    worst =
+        std::max(worst, MaxMappedDistance(Points(check_pc2_["frames"][std::to_string(f)]["scan"]),
+                                          expected.V, map));
   }
-  std::printf("[ info ] scan from animation.pc2 in the .blend vs animate --format ply: max %.3g m\n",
-              worst);
+  std::printf(
+      "[ info ] scan from animation.pc2 in the .blend vs animate --format ply: max %.3g m\n",
+      worst);
   EXPECT_LT(worst, kVertexTolerance);
   // The timeline from the animation's report.json alone.
   EXPECT_EQ(check_pc2_["frame_start"].get<int>(), 3);
@@ -329,7 +340,8 @@ TEST_F(BlenderScene, TemplateMatchesTemplatePlyAndAlembic) {
     char name[32];
     std::snprintf(name, sizeof(name), "%06d.ply", f);
     TriMesh expected;
-    ASSERT_TRUE(ReadMesh((dir_ / "results/tracking/template_mesh" / name).string(), &expected, &error))
+    ASSERT_TRUE(
+        ReadMesh((dir_ / "results/tracking/template_mesh" / name).string(), &expected, &error))
         << error;
     const Eigen::MatrixX3d blend = Points(check_["frames"][std::to_string(f)]["template"]);
     const std::vector<int> map = NearestRows(expected.V, blend);
@@ -339,8 +351,9 @@ TEST_F(BlenderScene, TemplateMatchesTemplatePlyAndAlembic) {
     ASSERT_EQ(abc.rows(), blend.rows());
     worst_abc = std::max(worst_abc, (abc - blend).rowwise().norm().maxCoeff());
   }
-  std::printf("[ info ] template vs template_mesh/*.ply: .blend max %.3g m; .abc vs .blend max %.3g m%s\n",
-              worst_blend, worst_abc, alembic_ ? "" : " (no Alembic in this Blender)");
+  std::printf(
+      "[ info ] template vs template_mesh/*.ply: .blend max %.3g m; .abc vs .blend max %.3g m%s\n",
+      worst_blend, worst_abc, alembic_ ? "" : " (no Alembic in this Blender)");
   EXPECT_LT(worst_blend, kVertexTolerance);
   EXPECT_LT(worst_abc, kVertexTolerance);
   if (alembic_) {
@@ -371,7 +384,8 @@ TEST_F(BlenderScene, FbxJointsMatchJointsCsv) {
 
 TEST(BlenderFacing, TemplateGlbAndAnimationGlbOfOnePoseCoincide) {
   if (!HaveBlender()) GTEST_SKIP() << "blender not found on the PATH";
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_blender_facing_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_blender_facing_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const SkinnedMesh body = GenerateBody(BodyParams::Template());
   std::string error;
@@ -380,8 +394,9 @@ TEST(BlenderFacing, TemplateGlbAndAnimationGlbOfOnePoseCoincide) {
                                      {body.mesh.V}, {0.0}, {0}, 25.0, &error))
       << error;
   ASSERT_EQ(RunLogged(Check("facing '" + (dir / "template.glb").string() + "' '" +
-                      (dir / "animation.glb").string() + "' '" + (dir / "facing.json").string() + "'"),
-                dir / "facing.log"),
+                            (dir / "animation.glb").string() + "' '" +
+                            (dir / "facing.json").string() + "'"),
+                      dir / "facing.log"),
             0)
       << "see " << dir / "facing.log";
   std::ifstream in(dir / "facing.json");
@@ -391,8 +406,9 @@ TEST(BlenderFacing, TemplateGlbAndAnimationGlbOfOnePoseCoincide) {
   // about 0.3 m and the arms' vertices onto nothing.
   const double t = MaxMappedDistance(templ, body.mesh.V, NearestRows(body.mesh.V, templ));
   const double a = MaxMappedDistance(anim, body.mesh.V, NearestRows(body.mesh.V, anim));
-  std::printf("[ info ] in Blender: template .glb vs body max %.3g m, animation .glb vs body max %.3g m\n",
-              t, a);
+  std::printf(
+      "[ info ] in Blender: template .glb vs body max %.3g m, animation .glb vs body max %.3g m\n",
+      t, a);
   EXPECT_LT(t, kVertexTolerance);
   EXPECT_LT(a, kVertexTolerance);
   fs::remove_all(dir);

@@ -46,19 +46,31 @@ std::string ReadText(const fs::path& p) {
 /// and a small atlas keep it to seconds per stage.
 std::string PipelineText(int atlas_size) {
   return "out: runs\n"
-         "take: " + (kTestdata / "performance").string() + "\n"
-         "rig: " + (kTestdata / "rig.yaml").string() + "\n"
-         "template: " + (kTestdata / "bodies" / "template.json").string() + "\n"
-         "scan: " + (kTestdata / "bodies" / "scan.ply").string() + "\n"
+         "take: " +
+         (kTestdata / "performance").string() +
+         "\n"
+         "rig: " +
+         (kTestdata / "rig.yaml").string() +
+         "\n"
+         "template: " +
+         (kTestdata / "bodies" / "template.json").string() +
+         "\n"
+         "scan: " +
+         (kTestdata / "bodies" / "scan.ply").string() +
+         "\n"
          "frames: 4\n"
          "stages: [track, animate, texture]\n"
          "track: { options: { no-overlays: \"\", no-adapt-shape: \"\" } }\n"
          "animate: { chunk_frames: 2 }\n"
-         "texture: { options: { atlas-size: " + std::to_string(atlas_size) + ", cameras: \"cam00,cam02,cam04\" } }\n"
+         "texture: { options: { atlas-size: " +
+         std::to_string(atlas_size) +
+         ", cameras: \"cam00,cam02,cam04\" } }\n"
          "takes:\n"
          "  - { name: a }\n"
-         "  - { name: b, stages: [track, animate, texture], animate: { chunk_frames: 0 }, texture: { chunk_frames: 2 } }\n"
-         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1, options: { hull-cut: \"\" } } }\n"
+         "  - { name: b, stages: [track, animate, texture], animate: { chunk_frames: 0 }, texture: "
+         "{ chunk_frames: 2 } }\n"
+         "  - { name: c, stages: [track], track: { chunk_frames: 2, overlap_frames: 1, options: { "
+         "hull-cut: \"\" } } }\n"
          "  - { name: d, stages: [track], track: { options: { hull-cut: \"\" } } }\n";
 }
 
@@ -86,17 +98,21 @@ CommandResult PipelineRun::first_;
 
 TEST_F(PipelineRun, FirstRunWritesEveryStageWithItsManifest) {
   ASSERT_EQ(first_.status, 0) << first_.output;
-  for (const char* part : {"track", "animate-precompute", "animate", "animate.chunk000", "animate.chunk001", "texture"}) {
+  for (const char* part : {"track", "animate-precompute", "animate", "animate.chunk000",
+                           "animate.chunk001", "texture"}) {
     StageManifest m;
     std::string error;
-    ASSERT_TRUE(ReadManifest((Out("a") / "manifests" / (std::string(part) + ".json")).string(), &m, &error)) << error;
+    ASSERT_TRUE(
+        ReadManifest((Out("a") / "manifests" / (std::string(part) + ".json")).string(), &m, &error))
+        << error;
     EXPECT_FALSE(m.outputs.empty()) << part;
     EXPECT_EQ(m.key["mvcap_version"], MvcapVersion());
   }
   EXPECT_TRUE(fs::exists(Out("a") / "track" / "joints.csv"));
   EXPECT_TRUE(fs::exists(Out("a") / "animate" / "000003.ply"));
   EXPECT_TRUE(fs::exists(Out("a") / "animate-precompute" / "precompute.bin"));
-  EXPECT_FALSE(fs::exists(Out("b") / "animate-precompute")) << "an animate in one piece stores no precompute";
+  EXPECT_FALSE(fs::exists(Out("b") / "animate-precompute"))
+      << "an animate in one piece stores no precompute";
   EXPECT_TRUE(fs::exists(Out("a") / "texture" / "textured.glb"));
   EXPECT_TRUE(fs::exists(Out("b") / "texture-correction" / "corrections.json"));
   EXPECT_TRUE(fs::exists(Out("b") / "chunks" / "texture" / "001" / "colours.bin"));
@@ -115,11 +131,13 @@ TEST_F(PipelineRun, RerunDoesNoWork) {
 TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   // Both takes tracked the same frames with the same options: identical template meshes.
-  EXPECT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  EXPECT_EQ(ReadText(Out("a") / "track" / "joints.csv"),
+            ReadText(Out("b") / "track" / "joints.csv"));
   // Every chunk read the take's stored precompute instead of solving the harmonic system.
   for (const char* chunk : {"animate.chunk000", "animate.chunk001"}) {
     EXPECT_NE(Manifest("a", chunk).find("--load-precompute"), std::string::npos) << chunk;
-    EXPECT_NE(ReadText(Out("a") / "logs" / (std::string(chunk) + ".log")).find("harmonic 0 "), std::string::npos)
+    EXPECT_NE(ReadText(Out("a") / "logs" / (std::string(chunk) + ".log")).find("harmonic 0 "),
+              std::string::npos)
         << chunk << " factored the harmonic system";
   }
   // 1e-9 m is the bound. The PLY frames are float32 and animate's double results vary in
@@ -137,13 +155,16 @@ TEST_F(PipelineRun, AnimateInChunksEqualsAnimateInOnePiece) {
     ASSERT_TRUE(ReadMesh((Out("b") / "animate" / name).string(), &whole, &error)) << error;
     ASSERT_EQ(chunked.V.rows(), whole.V.rows());
     const Eigen::ArrayXXd difference = (chunked.V - whole.V).cwiseAbs().array();
-    const Eigen::ArrayXXd rounding = chunked.V.cwiseAbs().cwiseMax(whole.V.cwiseAbs()).array() * std::ldexp(1.0, -23);
+    const Eigen::ArrayXXd rounding =
+        chunked.V.cwiseAbs().cwiseMax(whole.V.cwiseAbs()).array() * std::ldexp(1.0, -23);
     EXPECT_TRUE((difference <= rounding.max(kChunkTolerance)).all()) << "frame " << f;
     rounded_apart += static_cast<int>((difference > kChunkTolerance).count());
     worst = std::max(worst, difference.maxCoeff());
   }
-  std::printf("animate: chunked vs one piece, worst coordinate difference %.3g m, %d coordinates one float32 step apart\n",
-              worst, rounded_apart);
+  std::printf(
+      "animate: chunked vs one piece, worst coordinate difference %.3g m, %d coordinates one "
+      "float32 step apart\n",
+      worst, rounded_apart);
 }
 
 TEST_F(PipelineRun, TextureInChunksEqualsTextureInOnePiece) {
@@ -151,7 +172,8 @@ TEST_F(PipelineRun, TextureInChunksEqualsTextureInOnePiece) {
   // Same meshes (identical tracks), same options; b fused its chunks' quantised colours, which
   // are the colours one run quantises: every output file is bit-identical, the report's figures
   // too (only its timings differ).
-  ASSERT_EQ(ReadText(Out("a") / "track" / "joints.csv"), ReadText(Out("b") / "track" / "joints.csv"));
+  ASSERT_EQ(ReadText(Out("a") / "track" / "joints.csv"),
+            ReadText(Out("b") / "track" / "joints.csv"));
   EXPECT_NE(Manifest("b", "texture.chunk001").find("--colour-frames"), std::string::npos);
   for (const char* name : {"textured.glb", "textured.obj", "textured.mtl", "textured.png"})
     EXPECT_EQ(ReadText(Out("a") / "texture" / name), ReadText(Out("b") / "texture" / name)) << name;
@@ -208,9 +230,8 @@ TEST_F(PipelineRun, TrackInChainedChunksFollowsTheTrackInOnePiece) {
 
 TEST_F(PipelineRun, BatchSubmitForceRunsTheSelectedStageAgain) {
   ASSERT_EQ(first_.status, 0) << first_.output;
-  const std::string submit =
-      "batch submit " + (dir_ / "pipeline.yaml").string() + " --batch " + (dir_ / "force_batch").string() +
-      " --local 1 --stages texture";
+  const std::string submit = "batch submit " + (dir_ / "pipeline.yaml").string() + " --batch " +
+                             (dir_ / "force_batch").string() + " --local 1 --stages texture";
   const CommandResult done = Mvcap(submit);
   ASSERT_EQ(done.status, 0) << done.output;
   // a's texture, and b's correction, 2 chunks and fusion.
@@ -237,14 +258,16 @@ TEST_F(PipelineRun, ChangingOneOptionRedoesOnlyThatStageOfThatTake) {
   EXPECT_EQ(Manifest("b", "track"), track_b);
   EXPECT_NE(Manifest("a", "texture"), texture_a);
   std::ofstream(dir_ / "pipeline.yaml") << PipelineText(128);
-  ASSERT_EQ(Mvcap("run " + (dir_ / "pipeline.yaml").string()).status, 0);  // back to the first state
+  ASSERT_EQ(Mvcap("run " + (dir_ / "pipeline.yaml").string()).status,
+            0);  // back to the first state
 }
 
 TEST_F(PipelineRun, AStageKilledHalfwayKeepsThePreviousOutputsAndIsRedone) {
   ASSERT_EQ(first_.status, 0) << first_.output;
   // A stand-in for mvcap that writes part of its output and is then killed (SIGKILL).
   const fs::path fake = dir_ / "killed_mvcap.sh";
-  std::ofstream(fake) << "#!/bin/sh\nfor last; do :; done\nmkdir -p \"$last\"\necho partial > \"$last/report.json\"\n"
+  std::ofstream(fake) << "#!/bin/sh\nfor last; do :; done\nmkdir -p \"$last\"\necho partial > "
+                         "\"$last/report.json\"\n"
                          "kill -9 $$\n";
   fs::permissions(fake, fs::perms::owner_all);
   std::vector<TakeSpec> takes;

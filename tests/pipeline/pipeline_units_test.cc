@@ -3,13 +3,12 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
-
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -28,7 +27,8 @@ namespace mvcap {
 namespace {
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_pipeline_units_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir = fs::temp_directory_path() /
+                       ("mvcap_pipeline_units_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -49,7 +49,8 @@ void LatLongSphere(int rings, int segments, Eigen::MatrixX3d* V, Eigen::MatrixX3
   for (int r = 1; r < rings; ++r)
     for (int s = 0; s < segments; ++s) {
       const double theta = M_PI * r / rings, phi = 2 * M_PI * s / segments;
-      V->row(at(r, s)) << std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta);
+      V->row(at(r, s)) << std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+          std::cos(theta);
     }
   std::vector<Eigen::Vector3i> faces;
   for (int s = 0; s < segments; ++s) {
@@ -61,7 +62,8 @@ void LatLongSphere(int rings, int segments, Eigen::MatrixX3d* V, Eigen::MatrixX3
     }
   }
   F->resize(static_cast<Eigen::Index>(faces.size()), 3);
-  for (size_t f = 0; f < faces.size(); ++f) F->row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
+  for (size_t f = 0; f < faces.size(); ++f)
+    F->row(static_cast<Eigen::Index>(f)) = faces[f].transpose();
 }
 
 TEST(StoredPrecompute, ALoadedBasisDeformsAsTheFreshPrecomputeAndBadFilesAreRefused) {
@@ -69,13 +71,18 @@ TEST(StoredPrecompute, ALoadedBasisDeformsAsTheFreshPrecomputeAndBadFilesAreRefu
   Eigen::MatrixX3d V;
   Eigen::MatrixX3i F;
   LatLongSphere(10, 14, &V, &F);
-  const std::vector<int> markers = {0, static_cast<int>(V.rows()) - 1, 1 + 4 * 14, 1 + 4 * 14 + 4, 1 + 4 * 14 + 7,
+  const std::vector<int> markers = {0,
+                                    static_cast<int>(V.rows()) - 1,
+                                    1 + 4 * 14,
+                                    1 + 4 * 14 + 4,
+                                    1 + 4 * 14 + 7,
                                     1 + 4 * 14 + 11};
   const int K = static_cast<int>(markers.size());
   Eigen::MatrixX3d reference(K, 3), moved(K, 3);
   for (int k = 0; k < K; ++k) reference.row(k) = V.row(markers[k]);
   // A frame: the markers turned 20 degrees about z and the top pulled up 0.1 m.
-  const Eigen::Matrix3d turn = Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   for (int k = 0; k < K; ++k) moved.row(k) = (turn * reference.row(k).transpose()).transpose();
   moved(0, 2) += 0.1;
   GuidedDeformation::Options options;
@@ -166,7 +173,8 @@ TEST(PipelineFile, TakesOverrideTheDefaultsAndPathsResolveAgainstTheFile) {
             "out: runs\ntake: data/perf\nrig: data/rig.yaml\nscan: data/scan.ply\nframes: 6\n"
             "stages: [track, animate]\n"
             "track: { chunk_frames: 3, options: { no-overlays: \"\", failure-iou: 0.5 } }\n"
-            "takes:\n  - { name: a }\n  - { name: b, frames: 4, track: { options: { failure-iou: 0.25, no-backward-pass: \"\" } } }\n");
+            "takes:\n  - { name: a }\n  - { name: b, frames: 4, track: { options: { failure-iou: "
+            "0.25, no-backward-pass: \"\" } } }\n");
   std::vector<TakeSpec> takes;
   std::string error;
   ASSERT_TRUE(ReadPipelineFile((dir / "p.yaml").string(), &takes, &error)) << error;
@@ -223,7 +231,8 @@ TEST(StagePlan, ChunksCoverTheRangeOnceAndTrackChunksOverlap) {
   take.out_dir = (dir / "out").string();
   take.inputs = {{"take", (dir / "take").string()}, {"rig", "r"}, {"scan", "s"}};
   take.first_frame = 1;
-  take.stages = {StageSpec{"track", {}, 4, 2}, StageSpec{"animate", {}, 3, 4}, StageSpec{"texture", {}}};
+  take.stages = {StageSpec{"track", {}, 4, 2}, StageSpec{"animate", {}, 3, 4},
+                 StageSpec{"texture", {}}};
   std::vector<StagePlan> plans;
   std::string error;
   ASSERT_TRUE(PlanTake(take, &plans, &error)) << error;
@@ -251,7 +260,8 @@ TEST(StagePlan, ChunksCoverTheRangeOnceAndTrackChunksOverlap) {
   EXPECT_TRUE(plans[0].chained_chunks);
   EXPECT_TRUE(plans[0].adapted_template);
   EXPECT_EQ(plans[0].PartDependencies(1), std::vector<int>{0});
-  EXPECT_EQ(plans[0].PartDependencies(2), (std::vector<int>{0, 1})) << "continues chunk 1, body of chunk 0";
+  EXPECT_EQ(plans[0].PartDependencies(2), (std::vector<int>{0, 1}))
+      << "continues chunk 1, body of chunk 0";
   EXPECT_EQ(plans[0].PartDependencies(kMergePart).size(), 3u);
   EXPECT_EQ(plans[1].chunks[0].end, plans[1].chunks[0].own_end) << "animate chunks do not overlap";
   EXPECT_FALSE(plans[2].chunked());
@@ -292,8 +302,11 @@ void WriteTrackChunk(const fs::path& dir, int first, int end, double x) {
   joints << "frame,joint,x,y,z\n";
   std::ofstream bvh(dir / "motion.bvh");
   bvh << "HIERARCHY\nROOT pelvis\n{\n}\nMOTION\nFrames: " << end - first << "\nFrame Time: 0.04\n";
-  nlohmann::json report = {{"frames", end - first}, {"reinitializations", 1.0}, {"frame_indices", nlohmann::json::array()},
-                           {"timeline", {{"fps", 25.0}, {"first_frame", first}, {"frames", end - first}}}};
+  nlohmann::json report = {
+      {"frames", end - first},
+      {"reinitializations", 1.0},
+      {"frame_indices", nlohmann::json::array()},
+      {"timeline", {{"fps", 25.0}, {"first_frame", first}, {"frames", end - first}}}};
   for (int f = first; f < end; ++f) {
     TriMesh m;
     m.V.resize(3, 3);
@@ -342,7 +355,8 @@ TEST(MergeTrackChunks, TakesEveryFrameOnceFromTheChunkThatOwnsIt) {
   std::ifstream bvh(dir / "out" / "motion.bvh");
   std::string text((std::istreambuf_iterator<char>(bvh)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("Frames: 10\n"), std::string::npos);
-  EXPECT_NE(text.find("\n3 4\n"), std::string::npos) << "frame 4 (chunk 0 tracked it too) from its owner, chunk 1";
+  EXPECT_NE(text.find("\n3 4\n"), std::string::npos)
+      << "frame 4 (chunk 0 tracked it too) from its owner, chunk 1";
   EXPECT_NE(text.find("\n9 8\n"), std::string::npos) << "frame 8 from its owner, chunk 2";
   EXPECT_EQ(text.find("\n0 4\n"), std::string::npos) << "frame 4 once";
   std::ifstream report_in(dir / "out" / "report.json");
@@ -361,10 +375,11 @@ TEST(MergeTrackChunks, TakesEveryFrameOnceFromTheChunkThatOwnsIt) {
 /// overlay/cam00.avi of a track chunk (FFV1, lossless): frame f is grey 10 * chunk + (f - first).
 void WriteOverlay(const fs::path& dir, int chunk, int first, int end) {
   fs::create_directories(dir / "overlay");
-  cv::VideoWriter w((dir / "overlay" / "cam00.avi").string(), cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 25.0,
-                    cv::Size(16, 16), true);
+  cv::VideoWriter w((dir / "overlay" / "cam00.avi").string(),
+                    cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 25.0, cv::Size(16, 16), true);
   ASSERT_TRUE(w.isOpened());
-  for (int f = first; f < end; ++f) w.write(cv::Mat(16, 16, CV_8UC3, cv::Scalar::all(10 * chunk + (f - first))));
+  for (int f = first; f < end; ++f)
+    w.write(cv::Mat(16, 16, CV_8UC3, cv::Scalar::all(10 * chunk + (f - first))));
 }
 
 TEST(MergeTrackChunks, JoinsOverlayVideosFrameByFrameFromTheOwningChunk) {

@@ -72,11 +72,12 @@ std::string WriteTestBvh(const std::vector<TestJoint>& joints, int frames, uint6
   std::ostringstream s;
   s << "HIERARCHY\n";
   std::vector<std::vector<int>> children(joints.size());
-  for (size_t k = 1; k < joints.size(); ++k) children[joints[k].parent].push_back(static_cast<int>(k));
+  for (size_t k = 1; k < joints.size(); ++k)
+    children[joints[k].parent].push_back(static_cast<int>(k));
   std::function<void(int)> write = [&](int k) {
     const TestJoint& t = joints[k];
-    s << (k == 0 ? "ROOT " : "JOINT ") << t.name << "\n{\nOFFSET " << t.x << " " << t.y << " " << t.z
-      << "\nCHANNELS " << (k == 0 ? "6 Xposition Yposition Zposition " : "3 ")
+    s << (k == 0 ? "ROOT " : "JOINT ") << t.name << "\n{\nOFFSET " << t.x << " " << t.y << " "
+      << t.z << "\nCHANNELS " << (k == 0 ? "6 Xposition Yposition Zposition " : "3 ")
       << "Zrotation Xrotation Yrotation\n";
     for (int c : children[k]) write(c);
     if (children[k].empty()) s << "End Site\n{\nOFFSET 0 0 1.5\n}\n";
@@ -90,10 +91,12 @@ std::string WriteTestBvh(const std::vector<TestJoint>& joints, int frames, uint6
   for (int f = 0; f < frames; ++f) {
     x += step(rng), z += step(rng);
     s << x << " " << 17 + step(rng) << " " << z;
-    for (size_t k = 0; k < joints.size(); ++k) s << " " << angle(rng) << " " << angle(rng) << " " << angle(rng);
+    for (size_t k = 0; k < joints.size(); ++k)
+      s << " " << angle(rng) << " " << angle(rng) << " " << angle(rng);
     s << "\n";
   }
-  const fs::path path = fs::temp_directory_path() / (file_name + "_" + std::to_string(::getpid()) + ".bvh");
+  const fs::path path =
+      fs::temp_directory_path() / (file_name + "_" + std::to_string(::getpid()) + ".bvh");
   std::ofstream(path) << s.str();
   return path.string();
 }
@@ -106,17 +109,24 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 /// links to the hips and shoulders).
 std::vector<std::pair<J, J>> ExactBones() {
   return {{J::kSpine, J::kChest},
-          {J::kChest, J::kNeck},           {J::kNeck, J::kHead},
-          {J::kLeftShoulder, J::kLeftElbow}, {J::kLeftElbow, J::kLeftWrist},
-          {J::kRightShoulder, J::kRightElbow}, {J::kRightElbow, J::kRightWrist},
-          {J::kLeftHip, J::kLeftKnee},     {J::kLeftKnee, J::kLeftAnkle},
-          {J::kLeftAnkle, J::kLeftToe},    {J::kRightHip, J::kRightKnee},
-          {J::kRightKnee, J::kRightAnkle}, {J::kRightAnkle, J::kRightToe}};
+          {J::kChest, J::kNeck},
+          {J::kNeck, J::kHead},
+          {J::kLeftShoulder, J::kLeftElbow},
+          {J::kLeftElbow, J::kLeftWrist},
+          {J::kRightShoulder, J::kRightElbow},
+          {J::kRightElbow, J::kRightWrist},
+          {J::kLeftHip, J::kLeftKnee},
+          {J::kLeftKnee, J::kLeftAnkle},
+          {J::kLeftAnkle, J::kLeftToe},
+          {J::kRightHip, J::kRightKnee},
+          {J::kRightKnee, J::kRightAnkle},
+          {J::kRightAnkle, J::kRightToe}};
 }
 
 double LowestFoot(const Eigen::MatrixX3d& P) {
   double z = INFINITY;
-  for (J j : {J::kLeftAnkle, J::kLeftToe, J::kRightAnkle, J::kRightToe}) z = std::min(z, P(Idx(j), 2));
+  for (J j : {J::kLeftAnkle, J::kLeftToe, J::kRightAnkle, J::kRightToe})
+    z = std::min(z, P(Idx(j), 2));
   return z;
 }
 
@@ -147,7 +157,8 @@ void ExpectRetargetFollowsBvh(bool daz) {
       const Eigen::Vector3d want = bvh.row(Idx(b)) - bvh.row(Idx(a));
       const Eigen::Vector3d got = ours.row(Idx(b)) - ours.row(Idx(a));
       EXPECT_LT(AngleDeg(got, want), kDirectionTolDeg)
-          << "frame " << f << " bone " << StandardJointName(Idx(a)) << "-" << StandardJointName(Idx(b));
+          << "frame " << f << " bone " << StandardJointName(Idx(a)) << "-"
+          << StandardJointName(Idx(b));
       // The body keeps its own lengths (the test skeleton's differ: checked below).
       EXPECT_NEAR(got.norm(), (rest.row(Idx(b)) - rest.row(Idx(a))).norm(), kLengthTolM);
     }
@@ -155,7 +166,8 @@ void ExpectRetargetFollowsBvh(bool daz) {
     // lowest foot joint's clearance is the BVH's, scaled.
     const Eigen::Vector3d bvh_move = bvh.row(Idx(J::kPelvis)) - bvh0.row(Idx(J::kPelvis));
     const Eigen::Vector3d our_move = ours.row(Idx(J::kPelvis)) - ours0.row(Idx(J::kPelvis));
-    EXPECT_LT((our_move - summary.leg_scale * bvh_move).head<2>().norm(), kLengthTolM) << "frame " << f;
+    EXPECT_LT((our_move - summary.leg_scale * bvh_move).head<2>().norm(), kLengthTolM)
+        << "frame " << f;
     EXPECT_NEAR(LowestFoot(ours) - LowestFoot(ours0),
                 summary.leg_scale * (LowestFoot(bvh) - LowestFoot(bvh0)), kLengthTolM)
         << "frame " << f;
@@ -218,7 +230,8 @@ TEST(BvhRetarget, FastestWindowSkipsASplicedTPoseFrame) {
   const Eigen::RowVectorXd still = motion.values.row(1);
   for (int f = 1; f < 40; ++f) {
     const bool fast = f >= 20 && f < 30;
-    motion.values.row(f) = fast ? Eigen::RowVectorXd(still + 0.15 * (motion.values.row(f) - still)) : still;
+    motion.values.row(f) =
+        fast ? Eigen::RowVectorXd(still + 0.15 * (motion.values.row(f) - still)) : still;
     motion.values.row(f).head(3) = still.head(3);
   }
   motion.values.row(0).setZero();

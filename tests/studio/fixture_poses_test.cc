@@ -23,8 +23,8 @@ constexpr double kUnitNormTolerance = 1e-12;
 TEST(FixturePoses, ReadsOnePosePerFrameOfTheTake) {
   std::vector<FixturePose> poses;
   std::string error;
-  ASSERT_TRUE(ReadFixturePoses((kFixtures / "performance_gt" / "poses.json").string(), &poses,
-                               &error))
+  ASSERT_TRUE(
+      ReadFixturePoses((kFixtures / "performance_gt" / "poses.json").string(), &poses, &error))
       << error;
   Take take;
   ASSERT_TRUE(ReadTake((kFixtures / "performance").string(), ReadTakeOptions(), &take, &error))

@@ -1,8 +1,8 @@
 // The committed fixtures in testdata/ match their sha256 manifest, and `mvcap fixtures`
 // regenerates them bit-for-bit (the latter is labelled slow).
 
-#include <unistd.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -63,12 +63,12 @@ TEST(Fixtures, MatchTheirManifest) {
 }
 
 TEST(Fixtures, RegenerateBitForBit) {
-  const fs::path out = fs::temp_directory_path() / ("mvcap_fixtures_regen_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("mvcap_fixtures_regen_" + std::to_string(::getpid()));
   fs::remove_all(out);
   int status = 0;
-  const std::string log =
-      RunShell(std::string("'") + MVCAP_BINARY + "' fixtures --out '" + out.string() + "' 2>&1",
-          &status);
+  const std::string log = RunShell(
+      std::string("'") + MVCAP_BINARY + "' fixtures --out '" + out.string() + "' 2>&1", &status);
   ASSERT_EQ(status, 0) << log;
   const auto committed = ReadManifest(fs::path(MVCAP_TESTDATA_DIR) / "MANIFEST.sha256");
   const auto regenerated = ReadManifest(out / "MANIFEST.sha256");

@@ -33,7 +33,8 @@ std::vector<Camera> RingCameras(std::mt19937* rng) {
     c.name = "cam0" + std::to_string(i);
     c.image_width = 800;
     c.image_height = 600;
-    c.K << 700 + 20 * jitter(*rng), 0, 400 + 5 * jitter(*rng), 0, 0, 599.5 + 5 * jitter(*rng), 0, 0, 1;
+    c.K << 700 + 20 * jitter(*rng), 0, 400 + 5 * jitter(*rng), 0, 0, 599.5 + 5 * jitter(*rng), 0, 0,
+        1;
     c.K(1, 1) = c.K(0, 0) * (1 + 0.002 * jitter(*rng));
     c.K(1, 2) = 300 + 5 * jitter(*rng);
     c.dist = {-0.12 + 0.02 * jitter(*rng), 0.03, 0.0005 * jitter(*rng), 0.0005 * jitter(*rng), 0.0};
@@ -93,8 +94,8 @@ TakeDetections Observe(const Board& board, const std::vector<Camera>& cams, int 
     // Board normal (its -z, the printed side) horizontal-ish towards a random heading.
     const double heading = M_PI * u(*rng);
     const double tilt = 0.8 * u(*rng);
-    const Eigen::Vector3d facing(std::cos(heading) * std::cos(tilt), std::sin(heading) * std::cos(tilt),
-                                 std::sin(tilt));
+    const Eigen::Vector3d facing(std::cos(heading) * std::cos(tilt),
+                                 std::sin(heading) * std::cos(tilt), std::sin(tilt));
     const Eigen::Vector3d bz = -facing;
     Eigen::Vector3d bx = Eigen::Vector3d::UnitZ().cross(bz).normalized();
     const double roll = 0.8 * u(*rng);

@@ -129,7 +129,8 @@ std::unique_ptr<FakeGvCamera> FakeGvCamera::Start(const FakeGvCameraOptions& opt
     if (error) *error = "cannot start " + options.program;
     return nullptr;
   }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(options.ready_timeout_ms);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::milliseconds(options.ready_timeout_ms);
   while (!UdpBound(a, 3956)) {
     int status;
     if (waitpid(camera->pid_, &status, WNOHANG) == camera->pid_) {

@@ -1,6 +1,8 @@
 // Atlas construction on the fixture's template body: charts do not overlap, keep their padding,
 // stay inside the atlas, and have bounded stretch and density spread; OBJ texture coordinates.
 
+#include "texture/atlas.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 #include <fstream>
 
 #include "deform/skinned_mesh.h"
-#include "texture/atlas.h"
 #include "texture/texel_map.h"
 
 namespace mvcap {
@@ -32,20 +33,24 @@ cv::Mat ChartImage(const Atlas& atlas, int num_faces, int* overlaps) {
   *overlaps = 0;
   const TexelMap map = BuildTexelMap(atlas, num_faces, 0.0);
   for (int i = 0; i < map.size(); ++i)
-    chart.at<int>(map.texel[i] / map.width, map.texel[i] % map.width) = atlas.face_chart[map.face[i]];
+    chart.at<int>(map.texel[i] / map.width, map.texel[i] % map.width) =
+        atlas.face_chart[map.face[i]];
   // A second pass per face finds texels another chart already owns.
   for (int f = 0; f < num_faces; ++f) {
     const Eigen::Vector2d a = atlas.uv.row(atlas.F_uv(f, 0)), b = atlas.uv.row(atlas.F_uv(f, 1)),
                           c = atlas.uv.row(atlas.F_uv(f, 2));
     const Eigen::Vector2d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
-    for (int y = std::max(0, int(std::floor(lo.y()))); y <= std::min(atlas.height - 1, int(std::ceil(hi.y()))); ++y)
-      for (int x = std::max(0, int(std::floor(lo.x()))); x <= std::min(atlas.width - 1, int(std::ceil(hi.x()))); ++x) {
+    for (int y = std::max(0, int(std::floor(lo.y())));
+         y <= std::min(atlas.height - 1, int(std::ceil(hi.y()))); ++y)
+      for (int x = std::max(0, int(std::floor(lo.x())));
+           x <= std::min(atlas.width - 1, int(std::ceil(hi.x()))); ++x) {
         const Eigen::Vector2d p(x, y);
         auto side = [&](const Eigen::Vector2d& s, const Eigen::Vector2d& e) {
           return (e - s).x() * (p - s).y() - (e - s).y() * (p - s).x();
         };
         const double s0 = side(a, b), s1 = side(b, c), s2 = side(c, a);
-        const bool inside = (s0 > 1e-9 && s1 > 1e-9 && s2 > 1e-9) || (s0 < -1e-9 && s1 < -1e-9 && s2 < -1e-9);
+        const bool inside =
+            (s0 > 1e-9 && s1 > 1e-9 && s2 > 1e-9) || (s0 < -1e-9 && s1 < -1e-9 && s2 < -1e-9);
         if (inside && chart.at<int>(y, x) != atlas.face_chart[f]) ++*overlaps;
       }
   }
@@ -105,7 +110,8 @@ TEST(BuildAtlas, StretchAndDensityStayWithinTheProjectionBound) {
 }
 
 TEST(ReadObjWithUvs, KeepsTheFilesTextureCoordinatesAndIslands) {
-  const std::filesystem::path path = std::filesystem::temp_directory_path() / "mvcap_atlas_test.obj";
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "mvcap_atlas_test.obj";
   {
     std::ofstream o(path);
     o << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
@@ -127,7 +133,8 @@ TEST(ReadObjWithUvs, KeepsTheFilesTextureCoordinatesAndIslands) {
 }
 
 TEST(ReadObjWithUvs, FailsOnAFaceWithoutTextureCoordinates) {
-  const std::filesystem::path path = std::filesystem::temp_directory_path() / "mvcap_atlas_test_novt.obj";
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "mvcap_atlas_test_novt.obj";
   {
     std::ofstream o(path);
     o << "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n";
@@ -142,17 +149,22 @@ TEST(ReadObjWithUvs, FailsOnAFaceWithoutTextureCoordinates) {
 
 TEST(ReadObjWithUvs, BadIndicesAndCoordinatesNameTheLine) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path();
-  struct Case { const char* name; const char* text; const char* message; };
-  for (const Case& c : {Case{"mvcap_atlas_index.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 9/1\n",
-                             ":5: face 0 refers to vertex 9 but the file has 3 vertices"},
-                        Case{"mvcap_atlas_vt.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/x\n",
-                             ":5: bad texture coordinate index in '3/x'"},
-                        Case{"mvcap_atlas_vtnan.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt nan 0\nf 1/1 2/1 3/1\n",
-                             ":4: texture coordinate 0 needs 2 finite numbers"},
-                        Case{"mvcap_atlas_far.obj", "v 0 0 0\nv 1e30 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
-                             ":2: vertex 1: coordinate x = 1e+30 is beyond"},
-                        Case{"mvcap_atlas_big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/99999999999\n",
-                             ":5: bad texture coordinate index"}}) {
+  struct Case {
+    const char* name;
+    const char* text;
+    const char* message;
+  };
+  for (const Case& c :
+       {Case{"mvcap_atlas_index.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 9/1\n",
+             ":5: face 0 refers to vertex 9 but the file has 3 vertices"},
+        Case{"mvcap_atlas_vt.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/x\n",
+             ":5: bad texture coordinate index in '3/x'"},
+        Case{"mvcap_atlas_vtnan.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt nan 0\nf 1/1 2/1 3/1\n",
+             ":4: texture coordinate 0 needs 2 finite numbers"},
+        Case{"mvcap_atlas_far.obj", "v 0 0 0\nv 1e30 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+             ":2: vertex 1: coordinate x = 1e+30 is beyond"},
+        Case{"mvcap_atlas_big.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/99999999999\n",
+             ":5: bad texture coordinate index"}}) {
     const std::filesystem::path path = dir / c.name;
     std::ofstream(path) << c.text;
     TriMesh mesh;

@@ -2,7 +2,8 @@
 // fixture's ground-truth body in frames 0 and 40 (40 steps of the walk and the turn apart),
 // textured from cam00-cam06 with `--render cam07`, then the .glb imported into Blender
 // (tests/texture/blender_texture_render.py) and rendered from cam07 at scene frame 40 (the morph
-// animation: a body left in frame 0's pose would miss the silhouette by far more than 1 px). Blender's render must match mvcap's
+// animation: a body left in frame 0's pose would miss the silhouette by far more than 1 px).
+// Blender's render must match mvcap's
 // `--render` image: silhouettes within 1 px, mean colour within 3 grey levels (the issue's
 // targets). cam07 is made a pinhole camera (no distortion, fy = fx) in the test's rig, since a
 // Blender camera has neither.
@@ -53,7 +54,8 @@ std::string ReadAll(const fs::path& p) {
 
 /// The fixture's template skinned to the ground-truth poses of take frames `frames`, written as
 /// NNNNNN.ply into `dir` (the input `mvcap texture --mesh-seq` reads).
-std::vector<Eigen::MatrixX3d> WriteGroundTruthMeshes(const fs::path& dir, const std::vector<int>& frames) {
+std::vector<Eigen::MatrixX3d> WriteGroundTruthMeshes(const fs::path& dir,
+                                                     const std::vector<int>& frames) {
   SkinnedMesh body;
   std::string error;
   EXPECT_TRUE(ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
@@ -79,13 +81,16 @@ std::vector<Eigen::MatrixX3d> WriteGroundTruthMeshes(const fs::path& dir, const 
 /// Pixels of `a` farther than kSilhouettePx from every pixel of `b`.
 int PixelsBeyondTolerance(const cv::Mat& a, const cv::Mat& b) {
   cv::Mat grown;
-  cv::dilate(b, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kSilhouettePx + 1, 2 * kSilhouettePx + 1)));
+  cv::dilate(b, grown,
+             cv::getStructuringElement(cv::MORPH_RECT,
+                                       cv::Size(2 * kSilhouettePx + 1, 2 * kSilhouettePx + 1)));
   return cv::countNonZero(a & ~grown);
 }
 
 TEST(BlenderTexture, GlbRendersInBlenderAsMvcapRendersIt) {
   if (!HaveBlender()) GTEST_SKIP() << "blender not found on the PATH";
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_blender_texture_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_blender_texture_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::vector<Eigen::MatrixX3d> V = WriteGroundTruthMeshes(dir / "meshes", {0, kFrame});
@@ -103,10 +108,13 @@ TEST(BlenderTexture, GlbRendersInBlenderAsMvcapRendersIt) {
   cam.K(1, 1) = cam.K(0, 0);
   ASSERT_TRUE(WriteRig((dir / "rig.yaml").string(), rig, &error)) << error;
 
-  const std::string cmd = std::string("'") + MVCAP_BINARY + "' texture --take '" + (kFixtures / "performance").string() +
-                          "' --rig '" + (dir / "rig.yaml").string() + "' --mesh-seq '" + (dir / "meshes").string() +
-                          "' --cameras cam00,cam01,cam02,cam03,cam04,cam05,cam06 --atlas-size 1024 --render cam07"
-                          " --render-every 1 --no-reference --out '" + (dir / "texture").string() + "'";
+  const std::string cmd =
+      std::string("'") + MVCAP_BINARY + "' texture --take '" +
+      (kFixtures / "performance").string() + "' --rig '" + (dir / "rig.yaml").string() +
+      "' --mesh-seq '" + (dir / "meshes").string() +
+      "' --cameras cam00,cam01,cam02,cam03,cam04,cam05,cam06 --atlas-size 1024 --render cam07"
+      " --render-every 1 --no-reference --out '" +
+      (dir / "texture").string() + "'";
   ASSERT_EQ(RunLogged(cmd, dir / "texture.log"), 0) << ReadAll(dir / "texture.log");
 
   const Eigen::Matrix3d R = cam.cam_from_world.rotation.toRotationMatrix();
@@ -116,13 +124,19 @@ TEST(BlenderTexture, GlbRendersInBlenderAsMvcapRendersIt) {
                         {"frame", kFrame},
                         {"out", (dir / "blender.png").string()},
                         {"summary", (dir / "blender.json").string()}};
-  job["camera"] = {{"width", cam.image_width}, {"height", cam.image_height}, {"fx", cam.fx()},
-                   {"cx", cam.cx()}, {"cy", cam.cy()},
-                   {"R", {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)}},
-                   {"t", {t.x(), t.y(), t.z()}}};
+  job["camera"] = {
+      {"width", cam.image_width},
+      {"height", cam.image_height},
+      {"fx", cam.fx()},
+      {"cx", cam.cx()},
+      {"cy", cam.cy()},
+      {"R", {R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2)}},
+      {"t", {t.x(), t.y(), t.z()}}};
   std::ofstream(dir / "job.json") << job.dump(2);
-  const std::string blender = "blender -b --factory-startup --python-exit-code 1 --python '" MVCAP_SOURCE_DIR
-                              "/tests/texture/blender_texture_render.py' -- '" + (dir / "job.json").string() + "'";
+  const std::string blender =
+      "blender -b --factory-startup --python-exit-code 1 --python '" MVCAP_SOURCE_DIR
+      "/tests/texture/blender_texture_render.py' -- '" +
+      (dir / "job.json").string() + "'";
   ASSERT_EQ(RunLogged(blender, dir / "blender.log"), 0) << ReadAll(dir / "blender.log");
   const nlohmann::json summary = nlohmann::json::parse(ReadAll(dir / "blender.json"));
   EXPECT_EQ(summary["faces"].get<int>(), body.mesh.F.rows());
@@ -132,7 +146,8 @@ TEST(BlenderTexture, GlbRendersInBlenderAsMvcapRendersIt) {
 
   // mvcap's render (the left half of render_cam07/000040.png) and its silhouette (the same
   // rasterization of the frame's mesh), Blender's render and its alpha.
-  const cv::Mat side = cv::imread((dir / "texture" / "render_cam07" / "000040.png").string(), cv::IMREAD_COLOR);
+  const cv::Mat side =
+      cv::imread((dir / "texture" / "render_cam07" / "000040.png").string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(side.empty());
   const cv::Mat ours = side(cv::Rect(0, 0, cam.image_width, cam.image_height));
   RasterBuffers buffers;
@@ -159,15 +174,19 @@ TEST(BlenderTexture, GlbRendersInBlenderAsMvcapRendersIt) {
   cv::Mat grey_ours, grey_blender;
   cv::cvtColor(ours, grey_ours, cv::COLOR_BGR2GRAY);
   cv::cvtColor(blender_bgr, grey_blender, cv::COLOR_BGR2GRAY);
-  const double mean_ours = cv::mean(grey_ours, both)[0], mean_blender = cv::mean(grey_blender, both)[0];
+  const double mean_ours = cv::mean(grey_ours, both)[0],
+               mean_blender = cv::mean(grey_blender, both)[0];
   cv::Mat diff;
   cv::absdiff(grey_ours, grey_blender, diff);
   const double mean_abs = cv::mean(diff, both)[0];
-  std::printf("silhouettes: mvcap %d px, Blender %d px, XOR %d px, beyond 1 px %d / %d; mean grey mvcap %.2f, "
-              "Blender %.2f (mean |difference| per pixel %.2f) over %d px\n",
-              ours_px, blender_px, cv::countNonZero(our_mask ^ blender_mask), ours_beyond, blender_beyond,
-              mean_ours, mean_blender, mean_abs, cv::countNonZero(both));
-  ASSERT_GT(cv::countNonZero(both), ours_px / 2) << "the renders overlap where the colour is compared";
+  std::printf(
+      "silhouettes: mvcap %d px, Blender %d px, XOR %d px, beyond 1 px %d / %d; mean grey mvcap "
+      "%.2f, "
+      "Blender %.2f (mean |difference| per pixel %.2f) over %d px\n",
+      ours_px, blender_px, cv::countNonZero(our_mask ^ blender_mask), ours_beyond, blender_beyond,
+      mean_ours, mean_blender, mean_abs, cv::countNonZero(both));
+  ASSERT_GT(cv::countNonZero(both), ours_px / 2)
+      << "the renders overlap where the colour is compared";
   EXPECT_NEAR(mean_blender, mean_ours, kMeanGreyLevels);
   fs::remove_all(dir);
 }

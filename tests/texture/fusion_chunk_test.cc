@@ -2,6 +2,8 @@
 // round-trip exactly, and foreign, truncated, corrupted or mismatched files are refused with one
 // line; a fusion of chunks fuses exactly as one StaticFusion of all frames.
 
+#include "texture/fusion_chunk.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -10,7 +12,6 @@
 #include <iterator>
 #include <random>
 
-#include "texture/fusion_chunk.h"
 #include "texture/static_fusion.h"
 
 namespace fs = std::filesystem;
@@ -19,7 +20,8 @@ namespace mvcap {
 namespace {
 
 fs::path TempDir() {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_fusion_chunk_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_fusion_chunk_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -114,10 +116,12 @@ TEST(FusionChunk, CorrectionsRoundTripExactlyAndBelongToTheirCameras) {
   summary.rms_after = 1.0 / 7;
   std::string error;
   const std::string path = (dir / "corrections.json").string();
-  ASSERT_TRUE(WriteColourCorrections(path, {"cam00", "cam02"}, corrections, summary, &error)) << error;
+  ASSERT_TRUE(WriteColourCorrections(path, {"cam00", "cam02"}, corrections, summary, &error))
+      << error;
   std::vector<ColourCorrection> read;
   ColourCorrectionSummary read_summary;
-  ASSERT_TRUE(ReadColourCorrections(path, {"cam00", "cam02"}, &read, &read_summary, &error)) << error;
+  ASSERT_TRUE(ReadColourCorrections(path, {"cam00", "cam02"}, &read, &read_summary, &error))
+      << error;
   for (int k = 0; k < 2; ++k) {
     EXPECT_EQ(read[k].gain, corrections[k].gain) << "floats round-trip exactly";
     EXPECT_EQ(read[k].offset, corrections[k].offset);
@@ -128,7 +132,8 @@ TEST(FusionChunk, CorrectionsRoundTripExactlyAndBelongToTheirCameras) {
   EXPECT_FALSE(ReadColourCorrections(path, {"cam00", "cam04"}, &read, &read_summary, &error));
   EXPECT_NE(error.find("other cameras"), std::string::npos) << error;
   std::ofstream(dir / "other.json") << "{\"format\": \"mvcap-texture-report\"}";
-  EXPECT_FALSE(ReadColourCorrections((dir / "other.json").string(), {"cam00", "cam02"}, &read, &read_summary, &error));
+  EXPECT_FALSE(ReadColourCorrections((dir / "other.json").string(), {"cam00", "cam02"}, &read,
+                                     &read_summary, &error));
   EXPECT_NE(error.find("not an mvcap corrections.json"), std::string::npos) << error;
   fs::remove_all(dir);
 }

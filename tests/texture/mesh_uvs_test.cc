@@ -1,6 +1,8 @@
 // A mesh file's own UVs: PLY texture coordinates under their three usual names (ASCII and
 // binary), glTF TEXCOORD_0 as WriteTexturedGlb writes it, and OBJ vt through the one OBJ reader.
 
+#include "texture/mesh_uvs.h"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -9,7 +11,6 @@
 #include <opencv2/core.hpp>
 
 #include "texture/atlas.h"
-#include "texture/mesh_uvs.h"
 #include "texture/textured_mesh_io.h"
 
 namespace mvcap {
@@ -24,12 +25,16 @@ constexpr double kUv[4][2] = {{0.0, 0.0}, {0.5, 0.0}, {0.5, 0.25}, {0.0, 0.25}};
 void WritePly(const fs::path& path, const std::string& u, const std::string& v, bool binary) {
   std::ofstream o(path, std::ios::binary);
   o << "ply\nformat " << (binary ? "binary_little_endian" : "ascii") << " 1.0\nelement vertex 4\n"
-    << "property float x\nproperty float y\nproperty float z\nproperty float " << u << "\nproperty float " << v
+    << "property float x\nproperty float y\nproperty float z\nproperty float " << u
+    << "\nproperty float " << v
     << "\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
   for (int i = 0; i < 4; ++i) {
-    const float row[5] = {float(kXyz[i][0]), float(kXyz[i][1]), float(kXyz[i][2]), float(kUv[i][0]), float(kUv[i][1])};
-    if (binary) o.write(reinterpret_cast<const char*>(row), sizeof(row));
-    else o << row[0] << " " << row[1] << " " << row[2] << " " << row[3] << " " << row[4] << "\n";
+    const float row[5] = {float(kXyz[i][0]), float(kXyz[i][1]), float(kXyz[i][2]), float(kUv[i][0]),
+                          float(kUv[i][1])};
+    if (binary)
+      o.write(reinterpret_cast<const char*>(row), sizeof(row));
+    else
+      o << row[0] << " " << row[1] << " " << row[2] << " " << row[3] << " " << row[4] << "\n";
   }
   const int faces[2][3] = {{0, 1, 2}, {0, 2, 3}};
   for (const auto& f : faces) {
@@ -45,15 +50,18 @@ void WritePly(const fs::path& path, const std::string& u, const std::string& v, 
 
 TEST(ReadMeshWithUvs, ReadsPlyTextureCoordinatesUnderEachName) {
   constexpr int kWidth = 256, kHeight = 128;
-  for (const auto& [u, v] : {std::pair<std::string, std::string>{"s", "t"}, {"u", "v"}, {"texture_u", "texture_v"}})
+  for (const auto& [u, v] :
+       {std::pair<std::string, std::string>{"s", "t"}, {"u", "v"}, {"texture_u", "texture_v"}})
     for (bool binary : {false, true}) {
-      const fs::path path = fs::temp_directory_path() / ("mvcap_uvs_" + u + (binary ? "_bin" : "_ascii") + ".ply");
+      const fs::path path =
+          fs::temp_directory_path() / ("mvcap_uvs_" + u + (binary ? "_bin" : "_ascii") + ".ply");
       WritePly(path, u, v, binary);
       TriMesh mesh;
       Atlas atlas;
       bool has_uvs = false;
       std::string error;
-      ASSERT_TRUE(ReadMeshWithUvs(path.string(), kWidth, kHeight, &mesh, &atlas, &has_uvs, &error)) << error;
+      ASSERT_TRUE(ReadMeshWithUvs(path.string(), kWidth, kHeight, &mesh, &atlas, &has_uvs, &error))
+          << error;
       ASSERT_TRUE(has_uvs) << u << "," << v;
       ASSERT_EQ(mesh.V.rows(), 4);
       ASSERT_EQ(atlas.uv.rows(), 4);
@@ -68,9 +76,10 @@ TEST(ReadMeshWithUvs, ReadsPlyTextureCoordinatesUnderEachName) {
 
 TEST(ReadMeshWithUvs, PlyWithoutTextureCoordinatesHasNone) {
   const fs::path path = fs::temp_directory_path() / "mvcap_uvs_none.ply";
-  std::ofstream(path) << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                      << "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
-                      << "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  std::ofstream(path)
+      << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      << "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      << "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   TriMesh mesh;
   Atlas atlas;
   bool has_uvs = true;
@@ -100,8 +109,8 @@ TEST(ReadMeshWithUvs, ReadsGltfTexcoordsBackAsWritten) {
   atlas.num_charts = 2;
   const fs::path path = fs::temp_directory_path() / "mvcap_uvs.glb";
   std::string error;
-  ASSERT_TRUE(WriteTexturedGlb(path.string(), square.V, square.F, atlas, cv::Mat(32, 64, CV_8UC3, cv::Scalar(9, 9, 9)), {},
-                               {}, &error))
+  ASSERT_TRUE(WriteTexturedGlb(path.string(), square.V, square.F, atlas,
+                               cv::Mat(32, 64, CV_8UC3, cv::Scalar(9, 9, 9)), {}, {}, &error))
       << error;
   TriMesh mesh;
   Atlas read;
@@ -133,7 +142,9 @@ TEST(ReadMeshWithUvs, ObjVtAndAGltfWithoutTexcoordsFail) {
   EXPECT_DOUBLE_EQ(atlas.uv(2, 1), 29.5);  // (1 - (-2)) * 10 - 0.5
   std::ofstream(obj) << "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/2\n";
   EXPECT_FALSE(ReadMeshWithUvs(obj.string(), 10, 10, &mesh, &atlas, &has_uvs, &error));
-  EXPECT_NE(error.find(obj.string() + ":5: face 0 refers to texture coordinate 2 but the file has 1"), std::string::npos)
+  EXPECT_NE(
+      error.find(obj.string() + ":5: face 0 refers to texture coordinate 2 but the file has 1"),
+      std::string::npos)
       << error;
   fs::remove(obj);
   const fs::path glb = fs::temp_directory_path() / "mvcap_uvs_broken.glb";

@@ -1,12 +1,13 @@
 // Global seam levelling on a ridge of two charts: a colour step between the charts is levelled
 // away, a texture that is continuous across the seam is left as it is.
 
+#include "texture/seam_levelling.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "texture/atlas.h"
-#include "texture/seam_levelling.h"
 #include "texture/seam_metrics.h"
 #include "texture/static_fusion.h"
 #include "texture/texel_map.h"
@@ -60,7 +61,8 @@ RoofTexture MakeRoof() {
 Eigen::Vector3d TexelPoint(const RoofTexture& r, int i) {
   const int f = r.map.face[i];
   const double b1 = r.map.b1[i], b2 = r.map.b2[i];
-  return (1 - b1 - b2) * r.mesh.V.row(r.mesh.F(f, 0)).transpose() + b1 * r.mesh.V.row(r.mesh.F(f, 1)).transpose() +
+  return (1 - b1 - b2) * r.mesh.V.row(r.mesh.F(f, 0)).transpose() +
+         b1 * r.mesh.V.row(r.mesh.F(f, 1)).transpose() +
          b2 * r.mesh.V.row(r.mesh.F(f, 2)).transpose();
 }
 
@@ -82,7 +84,8 @@ TEST(SeamLeveller, LevelsAStepBetweenCharts) {
   for (int i = 0; i < r.map.size(); ++i) {
     const double y = TexelPoint(r, i).y();
     const float base = static_cast<float>(100 + 60 * y);
-    bgr[i] = Eigen::Vector3f::Constant(base + (r.atlas.face_chart[r.map.face[i]] == 0 ? 0.0f : kStep));
+    bgr[i] =
+        Eigen::Vector3f::Constant(base + (r.atlas.face_chart[r.map.face[i]] == 0 ? 0.0f : kStep));
   }
   const SeamJumps before = Measure(r, bgr);
   ASSERT_GT(before.seam_mean, 0.8 * kStep);
@@ -98,7 +101,8 @@ TEST(SeamLeveller, LevelsAStepBetweenCharts) {
   EXPECT_NEAR(s.seam_jump_before, kStep, 1.0) << s.BriefReport();
   // The correction splits the step between the two sides.
   EXPECT_NEAR(s.max_abs_correction, kStep / 2, 0.05 * kStep) << s.BriefReport();
-  EXPECT_NEAR(after.in_chart_mean, before.in_chart_mean, 0.5) << "the gradient inside the charts is kept";
+  EXPECT_NEAR(after.in_chart_mean, before.in_chart_mean, 0.5)
+      << "the gradient inside the charts is kept";
 }
 
 TEST(SeamLeveller, LeavesAContinuousTextureAlone) {
@@ -106,7 +110,8 @@ TEST(SeamLeveller, LeavesAContinuousTextureAlone) {
   std::vector<cv::Vec3b> bgr(r.map.size());
   for (int i = 0; i < r.map.size(); ++i) {
     const Eigen::Vector3d p = TexelPoint(r, i);
-    bgr[i] = cv::Vec3b(cv::saturate_cast<uint8_t>(100 + 80 * p.y()), cv::saturate_cast<uint8_t>(120 + 60 * p.x()),
+    bgr[i] = cv::Vec3b(cv::saturate_cast<uint8_t>(100 + 80 * p.y()),
+                       cv::saturate_cast<uint8_t>(120 + 60 * p.x()),
                        cv::saturate_cast<uint8_t>(90 - 50 * p.y()));
   }
   const std::vector<cv::Vec3b> original = bgr;
@@ -120,7 +125,8 @@ TEST(SeamLeveller, LeavesAContinuousTextureAlone) {
   EXPECT_LT(s.max_abs_correction, kGridGrey) << s.BriefReport();
   int changed_by_more_than_one = 0;
   for (size_t i = 0; i < bgr.size(); ++i)
-    for (int ch = 0; ch < 3; ++ch) changed_by_more_than_one += std::abs(int(bgr[i][ch]) - int(original[i][ch])) > 1;
+    for (int ch = 0; ch < 3; ++ch)
+      changed_by_more_than_one += std::abs(int(bgr[i][ch]) - int(original[i][ch])) > 1;
   EXPECT_EQ(changed_by_more_than_one, 0);
 }
 

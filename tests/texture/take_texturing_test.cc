@@ -2,6 +2,8 @@
 // ground-truth poses): frames coloured in parallel over frames give the same texture, bit for
 // bit, whatever the thread count; a frame past the take's end is one error naming it.
 
+#include "texture/take_texturing.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -13,7 +15,6 @@
 #include "texture/atlas.h"
 #include "texture/seam_metrics.h"
 #include "texture/static_fusion.h"
-#include "texture/take_texturing.h"
 #include "texture/texel_map.h"
 
 namespace mvcap {
@@ -55,7 +56,8 @@ const Fixture& GetFixture() {
     std::vector<Eigen::Vector3d> centres;
     for (const Camera& c : f->rig.cameras) centres.push_back(c.CenterInWorld());
     const TriMesh first{f->V[0], f->body.mesh.F};
-    f->atlas = BuildAtlas(first, ChartDirectionsFromCameras(centres, f->V[0].colwise().mean().transpose()), ao);
+    f->atlas = BuildAtlas(
+        first, ChartDirectionsFromCameras(centres, f->V[0].colwise().mean().transpose()), ao);
     f->map = BuildTexelMap(f->atlas, first.F.rows());
     return f;
   }();
@@ -71,7 +73,8 @@ TakeTexturingInput Input(const Fixture& fx) {
   in.frames = fx.frames;
   in.V = fx.V;
   in.map = &fx.map;
-  in.atlas = &fx.atlas;  // seam levelling (on by default) is part of what must not depend on threads
+  in.atlas =
+      &fx.atlas;  // seam levelling (on by default) is part of what must not depend on threads
   return in;
 }
 
@@ -89,12 +92,13 @@ TexturedRun Texture(int threads, bool seam_levelling = true) {
   o.correction_frames = 3;
   TexturedRun run;
   std::string error;
-  EXPECT_TRUE(TextureTake(Input(fx), o,
-                          [&](int, const std::vector<cv::Vec3b>& bgr, std::string*) {
-                            run.dynamic.push_back(bgr);
-                            return true;
-                          },
-                          &run.result, &error))
+  EXPECT_TRUE(TextureTake(
+      Input(fx), o,
+      [&](int, const std::vector<cv::Vec3b>& bgr, std::string*) {
+        run.dynamic.push_back(bgr);
+        return true;
+      },
+      &run.result, &error))
       << error;
   return run;
 }
@@ -108,13 +112,16 @@ TEST(TextureTake, SameTextureBitForBitWhateverTheThreadCount) {
     const TexturedRun other = Texture(threads);
     ASSERT_EQ(other.dynamic.size(), one.dynamic.size());
     for (int k = 0; k < 3; ++k) {
-      EXPECT_EQ(other.result.corrections[k].gain, one.result.corrections[k].gain) << threads << " threads";
-      EXPECT_EQ(other.result.corrections[k].offset, one.result.corrections[k].offset) << threads << " threads";
+      EXPECT_EQ(other.result.corrections[k].gain, one.result.corrections[k].gain)
+          << threads << " threads";
+      EXPECT_EQ(other.result.corrections[k].offset, one.result.corrections[k].offset)
+          << threads << " threads";
     }
     EXPECT_EQ(other.result.static_bgr, one.result.static_bgr) << threads << " threads";
     EXPECT_EQ(other.result.static_weight, one.result.static_weight) << threads << " threads";
     EXPECT_EQ(other.result.coverage, one.result.coverage) << threads << " threads";
-    for (int k = 0; k < kFrames; ++k) EXPECT_EQ(other.dynamic[k], one.dynamic[k]) << "frame " << k << ", " << threads << " threads";
+    for (int k = 0; k < kFrames; ++k)
+      EXPECT_EQ(other.dynamic[k], one.dynamic[k]) << "frame " << k << ", " << threads << " threads";
   }
 }
 
@@ -133,11 +140,13 @@ TEST(TextureTake, SeamLevellingLowersTheSeamJump) {
   const SeamJumps before = StaticSeams(plain.result), after = StaticSeams(levelled.result);
   ASSERT_GT(before.seam_edges, 0);
   // The levelling must remove at least a third of the seams' excess over the in-chart jump
-  // (on the demo's atlas it removes all of it: 0.95 -> 0.56 against 0.64 in-chart), while the in-chart
-  // jump stays within 0.1 grey levels (the correction is smooth inside a chart).
-  EXPECT_LT(after.seam_mean - after.in_chart_mean, (before.seam_mean - before.in_chart_mean) * 2.0 / 3.0)
-      << "before " << before.seam_mean << " / " << before.in_chart_mean << ", after " << after.seam_mean << " / "
-      << after.in_chart_mean << "; " << levelled.result.levelling.BriefReport();
+  // (on the demo's atlas it removes all of it: 0.95 -> 0.56 against 0.64 in-chart), while the
+  // in-chart jump stays within 0.1 grey levels (the correction is smooth inside a chart).
+  EXPECT_LT(after.seam_mean - after.in_chart_mean,
+            (before.seam_mean - before.in_chart_mean) * 2.0 / 3.0)
+      << "before " << before.seam_mean << " / " << before.in_chart_mean << ", after "
+      << after.seam_mean << " / " << after.in_chart_mean << "; "
+      << levelled.result.levelling.BriefReport();
   EXPECT_NEAR(after.in_chart_mean, before.in_chart_mean, 0.1);
   EXPECT_LT(levelled.result.levelling.seam_jump_after, levelled.result.levelling.seam_jump_before);
 }

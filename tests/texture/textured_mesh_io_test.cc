@@ -1,6 +1,8 @@
 // The textured .glb and OBJ writers: the glb reads back with tinygltf with its unlit material,
 // embedded texture, texture coordinates and positions in glTF's axes; the OBJ's vt match.
 
+#include "texture/textured_mesh_io.h"
+
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
@@ -11,7 +13,6 @@
 
 #include "deform/gltf_axes.h"
 #include "texture/atlas.h"
-#include "texture/textured_mesh_io.h"
 
 namespace mvcap {
 namespace {
@@ -44,7 +45,9 @@ TEST(WriteTexturedGlb, ReadsBackWithUnlitTextureAndGltfAxes) {
   const fs::path path = fs::temp_directory_path() / "mvcap_textured_test.glb";
   std::vector<Eigen::MatrixX3d> frames = {t.mesh.V, t.mesh.V.array() + 0.5};
   std::string error;
-  ASSERT_TRUE(WriteTexturedGlb(path.string(), t.mesh.V, t.mesh.F, t.atlas, t.image, frames, {0.0, 0.04}, &error)) << error;
+  ASSERT_TRUE(WriteTexturedGlb(path.string(), t.mesh.V, t.mesh.F, t.atlas, t.image, frames,
+                               {0.0, 0.04}, &error))
+      << error;
   tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string err, warn;
@@ -62,9 +65,11 @@ TEST(WriteTexturedGlb, ReadsBackWithUnlitTextureAndGltfAxes) {
   // Positions: every written vertex is GltfFromWorld of a mesh vertex.
   const tinygltf::Accessor& acc = model.accessors[prim.attributes.at("POSITION")];
   const tinygltf::BufferView& view = model.bufferViews[acc.bufferView];
-  const float* p = reinterpret_cast<const float*>(model.buffers[0].data.data() + view.byteOffset + acc.byteOffset);
+  const float* p = reinterpret_cast<const float*>(model.buffers[0].data.data() + view.byteOffset +
+                                                  acc.byteOffset);
   for (size_t i = 0; i < acc.count; ++i) {
-    const Eigen::Vector3d world = WorldFromGltf(Eigen::Vector3d(p[3 * i], p[3 * i + 1], p[3 * i + 2]));
+    const Eigen::Vector3d world =
+        WorldFromGltf(Eigen::Vector3d(p[3 * i], p[3 * i + 1], p[3 * i + 2]));
     double best = 1e9;
     for (int v = 0; v < 4; ++v) best = std::min(best, (world - t.mesh.V.row(v).transpose()).norm());
     EXPECT_LT(best, 1e-6);
@@ -77,7 +82,9 @@ TEST(WriteTexturedObj, WritesMaterialImageAndTextureCoordinates) {
   const fs::path dir = fs::temp_directory_path() / "mvcap_textured_obj_test";
   fs::create_directories(dir);
   std::string error;
-  ASSERT_TRUE(WriteTexturedObj((dir / "m.obj").string(), t.mesh.V, t.mesh.F, t.atlas, t.image, &error)) << error;
+  ASSERT_TRUE(
+      WriteTexturedObj((dir / "m.obj").string(), t.mesh.V, t.mesh.F, t.atlas, t.image, &error))
+      << error;
   EXPECT_TRUE(fs::exists(dir / "m.mtl"));
   EXPECT_EQ(cv::imread((dir / "m.png").string()).cols, 64);
   // Round trip through the OBJ reader gives the same texel coordinates.

@@ -58,9 +58,11 @@ cv::Mat RenderTruth(const Camera& camera, const TriMesh& body, double gain, doub
         continue;
       }
       const cv::Vec3f p = X.at<cv::Vec3f>(y, x);
-      const Eigen::Vector3d c = gain * TrueColour(Eigen::Vector3d(p[0], p[1], p[2])) + Eigen::Vector3d::Constant(offset);
-      image.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]), cv::saturate_cast<uint8_t>(c[1]),
-                                            cv::saturate_cast<uint8_t>(c[2]));
+      const Eigen::Vector3d c =
+          gain * TrueColour(Eigen::Vector3d(p[0], p[1], p[2])) + Eigen::Vector3d::Constant(offset);
+      image.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(cv::saturate_cast<uint8_t>(c[0]), cv::saturate_cast<uint8_t>(c[1]),
+                    cv::saturate_cast<uint8_t>(c[2]));
     }
   return image;
 }
@@ -70,7 +72,8 @@ Scene MakeScene(int odd_camera = -1, double gain = 1.0, double offset = 0.0) {
   SkinnedMesh skinned;
   std::string error;
   EXPECT_TRUE(ReadSkinnedMesh((kFixtures / "bodies" / "template.ply").string(),
-                              (kFixtures / "bodies" / "template.json").string(), &skinned, &error)) << error;
+                              (kFixtures / "bodies" / "template.json").string(), &skinned, &error))
+      << error;
   s.body = skinned.mesh;
   EXPECT_TRUE(ReadRig((kFixtures / "rig.yaml").string(), &s.rig, &error)) << error;
   for (size_t c = 0; c < s.rig.cameras.size(); ++c)
@@ -83,7 +86,8 @@ Scene MakeScene(int odd_camera = -1, double gain = 1.0, double offset = 0.0) {
 std::vector<CameraView> Views(const Scene& s, const std::vector<int>& cameras) {
   std::vector<CameraView> views(cameras.size());
   for (size_t k = 0; k < cameras.size(); ++k)
-    PrepareView(s.rig.cameras[cameras[k]], s.images[cameras[k]], cv::Mat(), s.body.V, s.body.F, s.N, &views[k]);
+    PrepareView(s.rig.cameras[cameras[k]], s.images[cameras[k]], cv::Mat(), s.body.V, s.body.F, s.N,
+                &views[k]);
   return views;
 }
 
@@ -119,8 +123,8 @@ std::vector<double> TexelErrors(const Scene& s, const Textured& t) {
     if (!(t.colours.weight[i] > 0)) continue;
     const int f = t.map.face[i];
     const double b1 = t.map.b1[i], b2 = t.map.b2[i];
-    const Eigen::Vector3d x = (1 - b1 - b2) * s.body.V.row(s.body.F(f, 0)) + b1 * s.body.V.row(s.body.F(f, 1)) +
-                              b2 * s.body.V.row(s.body.F(f, 2));
+    const Eigen::Vector3d x = (1 - b1 - b2) * s.body.V.row(s.body.F(f, 0)) +
+                              b1 * s.body.V.row(s.body.F(f, 1)) + b2 * s.body.V.row(s.body.F(f, 2));
     err.push_back((t.colours.bgr[i].cast<double>() - TrueColour(x)).cwiseAbs().mean());
   }
   return err;
@@ -168,7 +172,8 @@ TEST(Texturing, BackgroundDoesNotBleedOntoTheBody) {
   EXPECT_LT(Percentile(err, 0.999), 15.0);
   // Most texels the cameras see get colour: the rest pose has the arms away from the body.
   int seen = 0, textured = 0;
-  for (int i = 0; i < t.map.num_interior; ++i) seen += t.colours.seen[i], textured += t.colours.seen[i] && t.colours.weight[i] > 0;
+  for (int i = 0; i < t.map.num_interior; ++i)
+    seen += t.colours.seen[i], textured += t.colours.seen[i] && t.colours.weight[i] > 0;
   // Rims seen only within 1.5 px of a silhouette (grazing) stay untextured in one frame.
   EXPECT_GT(double(textured) / seen, 0.9);
 }
@@ -201,12 +206,14 @@ TEST(ColourCorrection, RecoversAnInjectedGainAndOffset) {
   EXPECT_NEAR(corr[kOdd].gain.mean() * kGain / other_gain, 1.0, kGainTolerance);
   // After correction the cameras disagree no more than equal cameras do (within 25%).
   EXPECT_GT(summary.rms_before, 1.5 * clean.rms_before) << summary.BriefReport();
-  EXPECT_LT(summary.rms_after, 1.25 * clean.rms_before) << summary.BriefReport() << " clean " << clean.BriefReport();
+  EXPECT_LT(summary.rms_after, 1.25 * clean.rms_before)
+      << summary.BriefReport() << " clean " << clean.BriefReport();
 }
 
 TEST(Baseline, VertexColoursComeFromAVisibleCamera) {
   const Scene s = MakeScene();
-  const Eigen::MatrixX3d vc = BestCameraVertexColours(Views(s, {0, 1, 2, 3, 4, 5, 6, 7}), s.body.V.rows(), ViewWeightOptions());
+  const Eigen::MatrixX3d vc = BestCameraVertexColours(Views(s, {0, 1, 2, 3, 4, 5, 6, 7}),
+                                                      s.body.V.rows(), ViewWeightOptions());
   int coloured = 0;
   double err = 0;
   for (int i = 0; i < vc.rows(); ++i) {
@@ -215,7 +222,7 @@ TEST(Baseline, VertexColoursComeFromAVisibleCamera) {
     err += (vc.row(i).transpose() - TrueColour(s.body.V.row(i).transpose())).cwiseAbs().mean();
   }
   EXPECT_GT(coloured, 0.85 * vc.rows());  // soles, crown, armpits: only grazing views
-  EXPECT_LT(err / coloured, 5.0);  // bilinear at the vertex, away from the background
+  EXPECT_LT(err / coloured, 5.0);         // bilinear at the vertex, away from the background
 }
 
 }  // namespace

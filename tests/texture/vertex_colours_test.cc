@@ -1,5 +1,7 @@
 // Per-vertex colours from an atlas and the PLY that carries them (mvcap texture --vertex-colours).
 
+#include "texture/vertex_colours.h"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -9,7 +11,6 @@
 #include <sstream>
 
 #include "deform/mesh_io.h"
-#include "texture/vertex_colours.h"
 
 namespace mvcap {
 namespace {
@@ -52,7 +53,8 @@ TEST(VertexColoursFromAtlas, AveragesTheVertexsCornersOverItsCharts) {
   EXPECT_EQ(c[3], cv::Vec3b(100, 0, 0)) << "only in chart 1";
   EXPECT_EQ(c[0], cv::Vec3b(50, 0, 100)) << "one corner in each chart";
   EXPECT_EQ(c[2], cv::Vec3b(50, 0, 100));
-  EXPECT_THROW(VertexColoursFromAtlas(4, s.F, s.atlas, cv::Mat(8, 8, CV_8UC3)), std::invalid_argument);
+  EXPECT_THROW(VertexColoursFromAtlas(4, s.F, s.atlas, cv::Mat(8, 8, CV_8UC3)),
+               std::invalid_argument);
 }
 
 TEST(WriteVertexColourPly, WritesPositionsAndRgbThatReadBack) {
@@ -73,8 +75,10 @@ TEST(WriteVertexColourPly, WritesPositionsAndRgbThatReadBack) {
   const size_t body = bytes.find("end_header\n") + std::strlen("end_header\n");
   for (int v = 0; v < 4; ++v)
     for (int ch = 0; ch < 3; ++ch)
-      EXPECT_EQ(static_cast<uint8_t>(bytes[body + v * 15 + 12 + ch]), bgr[v][2 - ch]) << "vertex " << v;
-  EXPECT_THROW(WriteVertexColourPly(path.string(), s.V, s.F, {bgr[0]}, &error), std::invalid_argument);
+      EXPECT_EQ(static_cast<uint8_t>(bytes[body + v * 15 + 12 + ch]), bgr[v][2 - ch])
+          << "vertex " << v;
+  EXPECT_THROW(WriteVertexColourPly(path.string(), s.V, s.F, {bgr[0]}, &error),
+               std::invalid_argument);
   fs::remove(path);
 }
 

@@ -39,7 +39,8 @@ json.dump(frames, open(out, "w"))
 )PY";
 
 TEST(BvhBlender, JointsLandWhereJointsCsvSays) {
-  if (std::system("blender --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "Blender is not installed";
+  if (std::system("blender --version > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "Blender is not installed";
   const fs::path dir = fs::temp_directory_path() / ("mvcap_bvh_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const Skeleton skeleton = BodySkeleton(BodyParams::Template());
@@ -52,7 +53,8 @@ TEST(BvhBlender, JointsLandWhereJointsCsvSays) {
   }
   std::string error;
   ASSERT_TRUE(WriteBvh((dir / "motion.bvh").string(), skeleton, poses, 1.0 / 25, &error)) << error;
-  ASSERT_TRUE(WriteJointsCsv((dir / "joints.csv").string(), frames, joints, skeleton.names, &error));
+  ASSERT_TRUE(
+      WriteJointsCsv((dir / "joints.csv").string(), frames, joints, skeleton.names, &error));
   std::ofstream((dir / "dump.py").string()) << kScript;
   const std::string cmd = "blender -b --factory-startup --python " + (dir / "dump.py").string() +
                           " -- " + (dir / "motion.bvh").string() + " " +

@@ -38,7 +38,8 @@ TEST(FixtureSilhouettes, ExtractedMatchExactSilhouettes) {
   if (!fs::exists(kData / "performance/take.json")) GTEST_SKIP() << "no fixtures in " << kData;
   Take take;
   std::string error;
-  ASSERT_TRUE(ReadTake((kData / "performance").string(), ReadTakeOptions(), &take, &error)) << error;
+  ASSERT_TRUE(ReadTake((kData / "performance").string(), ReadTakeOptions(), &take, &error))
+      << error;
   std::vector<BackgroundModel> backgrounds;
   ASSERT_TRUE(BuildBackgrounds(take, 25, &backgrounds, &error)) << error;
   const int nc = static_cast<int>(take.cameras.size());
@@ -67,8 +68,8 @@ TEST(FixtureSilhouettes, ExtractedMatchExactSilhouettes) {
   for (int c = 0; c < nc; ++c) {
     iou[c] /= frames;
     std::cerr << "  " << take.cameras[c].name << ": extracted vs exact IoU " << iou[c]
-              << ", false positives " << fp[c] / frames << " px, false negatives "
-              << fn[c] / frames << " px per frame (silhouette " << area[c] / frames << " px)\n";
+              << ", false positives " << fp[c] / frames << " px, false negatives " << fn[c] / frames
+              << " px per frame (silhouette " << area[c] / frames << " px)\n";
   }
   // Measured: 0.958-0.981 per camera (before the texture test and the boundary refinement:
   // 0.859-0.921, false negatives twice the false positives: skin over the floor taken for

@@ -36,7 +36,8 @@ Figures RunFixture(const std::vector<std::string>& cameras, const std::string& o
   Rig rig;
   SkinnedMesh body;
   std::string error;
-  EXPECT_TRUE(ReadTake((kData / "performance").string(), ReadTakeOptions(), &take, &error)) << error;
+  EXPECT_TRUE(ReadTake((kData / "performance").string(), ReadTakeOptions(), &take, &error))
+      << error;
   EXPECT_TRUE(ReadRig((kData / "rig.yaml").string(), &rig, &error)) << error;
   EXPECT_TRUE(ReadSkinnedMesh((kData / "bodies/template.ply").string(),
                               (kData / "bodies/template.json").string(), &body, &error))
@@ -62,17 +63,19 @@ Figures RunFixture(const std::vector<std::string>& cameras, const std::string& o
     TriMesh m;
     EXPECT_TRUE(ReadMesh(out + "/template_mesh/" + name + ".ply", &m, &error)) << error;
     for (size_t c = 0; c < rig.cameras.size(); ++c) {
-      const cv::Mat gt = cv::imread(
-          (kData / "performance_gt/silhouettes" / rig.cameras[c].name / (std::string(name) + ".png")).string(),
-          cv::IMREAD_GRAYSCALE);
+      const cv::Mat gt = cv::imread((kData / "performance_gt/silhouettes" / rig.cameras[c].name /
+                                     (std::string(name) + ".png"))
+                                        .string(),
+                                    cv::IMREAD_GRAYSCALE);
       fig.iou_exact[c] += SilhouetteIoU(rig.cameras[c], m.V, m.F, gt);
     }
     ++n;
   }
   fig.mean_error /= n;
   for (double& v : fig.iou_exact) v /= n;
-  std::cerr << "frames " << n << ", fps " << report.fps << " (silhouettes " << report.timings_s["silhouettes"] / n * 1e3
-            << " ms, fit " << report.timings_s["fit"] / n * 1e3 << " ms, iou " << report.timings_s["iou"] / n * 1e3
+  std::cerr << "frames " << n << ", fps " << report.fps << " (silhouettes "
+            << report.timings_s["silhouettes"] / n * 1e3 << " ms, fit "
+            << report.timings_s["fit"] / n * 1e3 << " ms, iou " << report.timings_s["iou"] / n * 1e3
             << " ms per frame), joint error mean " << fig.mean_error * 1e3 << " mm, worst frame "
             << fig.worst_error * 1e3 << " mm\n";
   for (size_t c = 0; c < rig.cameras.size(); ++c)
@@ -85,7 +88,8 @@ Figures RunFixture(const std::vector<std::string>& cameras, const std::string& o
 
 TEST(FixtureTrack, AllCamerasAndHeldOutCamera) {
   if (!fs::exists(kData / "performance/take.json")) GTEST_SKIP() << "no fixtures in " << kData;
-  const fs::path out = fs::temp_directory_path() / ("mvcap_fixture_track_" + std::to_string(::getpid()));
+  const fs::path out =
+      fs::temp_directory_path() / ("mvcap_fixture_track_" + std::to_string(::getpid()));
   const Figures all = RunFixture({}, (out / "all").string());
   const Figures held = RunFixture({"cam00", "cam01", "cam02", "cam03", "cam04", "cam05", "cam06"},
                                   (out / "held").string());

@@ -20,7 +20,7 @@ namespace {
 // performer standing on it, a vertical cylinder with legs and a red torso. The sun casts the
 // cylinder's shadow on the tiles.
 constexpr double kRadiusM = 0.15, kLegTopM = 0.8, kTopM = 1.6;
-constexpr double kNoiseSigma = 2.0;    // grey levels per channel, injected
+constexpr double kNoiseSigma = 2.0;  // grey levels per channel, injected
 
 // How the shadow and the legs look.
 struct Look {
@@ -64,7 +64,8 @@ cv::Vec3f Floor(double x, double y) {
   const double tile = 0.3, grout = 0.02;
   const double fx = x / tile - std::floor(x / tile), fy = y / tile - std::floor(y / tile);
   if (fx * tile < grout || fy * tile < grout) return {70, 75, 80};
-  const uint64_t h = static_cast<uint64_t>(std::floor(x / tile) * 7349 + std::floor(y / tile) * 1913 + 100000);
+  const uint64_t h =
+      static_cast<uint64_t>(std::floor(x / tile) * 7349 + std::floor(y / tile) * 1913 + 100000);
   const float shade = static_cast<float>((h * 2654435761ull >> 7) % 41) - 20.0f;
   return {150 + shade, 170 + shade, 190 + shade};
 }
@@ -95,8 +96,7 @@ View Render(const Camera& cam, const Look& look, uint64_t seed) {
       const auto hit = HitCylinder(o, d);
       if (hit) {
         const double z = o.z() + *hit * d.z();
-        frame.at<cv::Vec3f>(r, c) =
-            z < kLegTopM ? look.leg_bgr : cv::Vec3f(40, 70, 200);
+        frame.at<cv::Vec3f>(r, c) = z < kLegTopM ? look.leg_bgr : cv::Vec3f(40, 70, 200);
         v.truth.at<uchar>(r, c) = 255;
         if (z < kLegTopM) v.legs.at<uchar>(r, c) = 255;
         continue;

@@ -11,9 +11,9 @@
 
 #include <cstdlib>
 #include <cstring>
-#include <functional>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 
@@ -32,7 +32,8 @@ constexpr double kFloatPositionTolerance = 2e-6;  // m
 constexpr double kFloatWeightTolerance = 1e-6;
 
 fs::path TempDir(const std::string& tag) {
-  const fs::path dir = fs::temp_directory_path() / ("mvcap_gltf_" + tag + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_gltf_" + tag + "_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir;
 }
@@ -153,10 +154,12 @@ TEST(GltfTemplate, RigFacingGltfFrontIsTurnedToFacePlusY) {
   // +z). The reader turns it back, so it reads as the template itself, facing +y.
   const fs::path dir = TempDir("facing");
   const std::string path = (dir / "front_plus_z.glb").string();
-  const Eigen::Matrix3d half_turn = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d half_turn =
+      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   SkinnedMesh turned = Template();
   turned.mesh.V = turned.mesh.V * half_turn.transpose();
-  turned.skeleton = MakeStandardSkeleton(Template().skeleton.RestPositions() * half_turn.transpose());
+  turned.skeleton =
+      MakeStandardSkeleton(Template().skeleton.RestPositions() * half_turn.transpose());
   std::string error;
   ASSERT_TRUE(WriteGltfTemplate(path, turned, &error)) << error;
   SkinnedMesh read;
@@ -173,20 +176,34 @@ TEST(GltfTemplate, MapsCommonRigNames) {
     const char* joint;  // "" for unmapped
   };
   const Case cases[] = {
-      {"mixamorig:Hips", false, "pelvis"},         {"mixamorig:Spine", false, "spine"},
-      {"mixamorig:Spine2", false, "chest"},        {"mixamorig:LeftArm", false, "left_shoulder"},
-      {"mixamorig:LeftForeArm", false, "left_elbow"}, {"mixamorig:RightHand", false, "right_wrist"},
-      {"mixamorig:LeftUpLeg", false, "left_hip"},  {"mixamorig:RightLeg", false, "right_knee"},
-      {"mixamorig:LeftFoot", false, "left_ankle"}, {"mixamorig:RightToeBase", false, "right_toe"},
-      {"mixamorig:LeftHandIndex1", false, ""},     {"upper_arm.L", false, "left_shoulder"},
-      {"DEF-forearm.R", false, "right_elbow"},     {"thigh.R", false, "right_hip"},
-      {"shin.L", false, "left_knee"},              {"upper_arm.L.001", false, ""},
-      {"spine", true, "pelvis"},                   {"spine.001", true, "spine"},
-      {"spine.004", true, "neck"},                 {"spine.006", true, "head"},
-      {"LeftUpperArm", false, "left_shoulder"},    {"L_Calf", false, "left_knee"},
-      {"lowerleg_r", false, "right_knee"},         {"Neck", false, "neck"},
-      {"left_elbow", false, "left_elbow"},         {"right_toe", false, "right_toe"},
-      {"pelvis", false, "pelvis"},                 {"Armature", false, ""},
+      {"mixamorig:Hips", false, "pelvis"},
+      {"mixamorig:Spine", false, "spine"},
+      {"mixamorig:Spine2", false, "chest"},
+      {"mixamorig:LeftArm", false, "left_shoulder"},
+      {"mixamorig:LeftForeArm", false, "left_elbow"},
+      {"mixamorig:RightHand", false, "right_wrist"},
+      {"mixamorig:LeftUpLeg", false, "left_hip"},
+      {"mixamorig:RightLeg", false, "right_knee"},
+      {"mixamorig:LeftFoot", false, "left_ankle"},
+      {"mixamorig:RightToeBase", false, "right_toe"},
+      {"mixamorig:LeftHandIndex1", false, ""},
+      {"upper_arm.L", false, "left_shoulder"},
+      {"DEF-forearm.R", false, "right_elbow"},
+      {"thigh.R", false, "right_hip"},
+      {"shin.L", false, "left_knee"},
+      {"upper_arm.L.001", false, ""},
+      {"spine", true, "pelvis"},
+      {"spine.001", true, "spine"},
+      {"spine.004", true, "neck"},
+      {"spine.006", true, "head"},
+      {"LeftUpperArm", false, "left_shoulder"},
+      {"L_Calf", false, "left_knee"},
+      {"lowerleg_r", false, "right_knee"},
+      {"Neck", false, "neck"},
+      {"left_elbow", false, "left_elbow"},
+      {"right_toe", false, "right_toe"},
+      {"pelvis", false, "pelvis"},
+      {"Armature", false, ""},
   };
   for (const Case& c : cases) {
     const int j = StandardJointForBoneName(c.name, c.rigify);
@@ -204,12 +221,12 @@ TEST(GltfTemplate, MapsCommonRigNames) {
 // parent's weights, plus an unweighted finger bone. Folding must give the template back.
 SkinnedMesh MixamoStyle(const SkinnedMesh& body) {
   const char* mixamo[kNumStandardJoints] = {
-      "mixamorig:Hips",      "mixamorig:Spine",        "mixamorig:Spine2",
-      "mixamorig:Neck",      "mixamorig:Head",         "mixamorig:LeftArm",
-      "mixamorig:LeftForeArm", "mixamorig:LeftHand",   "mixamorig:RightArm",
+      "mixamorig:Hips",         "mixamorig:Spine",     "mixamorig:Spine2",
+      "mixamorig:Neck",         "mixamorig:Head",      "mixamorig:LeftArm",
+      "mixamorig:LeftForeArm",  "mixamorig:LeftHand",  "mixamorig:RightArm",
       "mixamorig:RightForeArm", "mixamorig:RightHand", "mixamorig:LeftUpLeg",
-      "mixamorig:LeftLeg",   "mixamorig:LeftFoot",     "mixamorig:LeftToeBase",
-      "mixamorig:RightUpLeg", "mixamorig:RightLeg",    "mixamorig:RightFoot",
+      "mixamorig:LeftLeg",      "mixamorig:LeftFoot",  "mixamorig:LeftToeBase",
+      "mixamorig:RightUpLeg",   "mixamorig:RightLeg",  "mixamorig:RightFoot",
       "mixamorig:RightToeBase"};
   const Eigen::MatrixX3d rest = body.skeleton.RestPositions();
   // New order: standard joints, then Spine1 (19), LeftShoulder (20), LeftHandIndex1 (21).
@@ -248,19 +265,22 @@ SkinnedMesh MixamoStyle(const SkinnedMesh& body) {
     }
     new_index[j] = add(mixamo[j], parent, pos[j]);
   }
-  const int finger = add("mixamorig:LeftHandIndex1", new_index[kLWrist], pos[kLWrist] + Eigen::Vector3d(-0.05, 0, 0));
+  const int finger = add("mixamorig:LeftHandIndex1", new_index[kLWrist],
+                         pos[kLWrist] + Eigen::Vector3d(-0.05, 0, 0));
   (void)finger;
   s.names = names;
   s.parents = parents;
   s.rest_offsets.clear();
   for (size_t j = 0; j < names.size(); ++j)
-    s.rest_offsets.push_back(parents[j] < 0 ? world[j] : Eigen::Vector3d(world[j] - world[parents[j]]));
+    s.rest_offsets.push_back(parents[j] < 0 ? world[j]
+                                            : Eigen::Vector3d(world[j] - world[parents[j]]));
   SkinnedMesh out = body;
   out.skeleton = s;
   for (int v = 0; v < out.num_vertices(); ++v) {
     out.labels[v] = new_index[body.labels[v]];
     for (int k = 0; k < kMaxSkinInfluences; ++k)
-      if (body.weight_joints(v, k) >= 0) out.weight_joints(v, k) = new_index[body.weight_joints(v, k)];
+      if (body.weight_joints(v, k) >= 0)
+        out.weight_joints(v, k) = new_index[body.weight_joints(v, k)];
     // Split the spine's and the chest's weight with the extra bones where a slot is free.
     for (int k = 0; k < kMaxSkinInfluences; ++k) {
       const int j = body.weight_joints(v, k);
@@ -334,10 +354,13 @@ bool WriteTinyGltf(const std::string& path, bool with_skin, const std::vector<st
   };
   tinygltf::Primitive prim;
   prim.mode = TINYGLTF_MODE_TRIANGLES;
-  prim.attributes["POSITION"] = acc(push(pos, sizeof pos), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3);
+  prim.attributes["POSITION"] =
+      acc(push(pos, sizeof pos), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3);
   if (with_skin) {
-    prim.attributes["JOINTS_0"] = acc(push(joints, sizeof joints), TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4);
-    prim.attributes["WEIGHTS_0"] = acc(push(weights, sizeof weights), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4);
+    prim.attributes["JOINTS_0"] = acc(push(joints, sizeof joints),
+                                      TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4);
+    prim.attributes["WEIGHTS_0"] =
+        acc(push(weights, sizeof weights), TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4);
   }
   m.buffers.push_back(buf);
   tinygltf::Mesh mesh;
@@ -424,7 +447,9 @@ std::string EditedTemplate(const fs::path& dir, const std::string& name,
   return path;
 }
 
-int PositionAccessor(const tinygltf::Model& m) { return m.meshes[0].primitives[0].attributes.at("POSITION"); }
+int PositionAccessor(const tinygltf::Model& m) {
+  return m.meshes[0].primitives[0].attributes.at("POSITION");
+}
 
 TEST(GltfTemplate, ImplausibleAccessorsAreRefusedBeforeAllocating) {
   const fs::path dir = TempDir("accessors");
@@ -446,13 +471,13 @@ TEST(GltfTemplate, ImplausibleAccessorsAreRefusedBeforeAllocating) {
 TEST(GltfTemplate, NodeThatIsItsOwnChildIsRefused) {
   // Found by fuzz/gltf_template: the scene walk never ended on this hierarchy.
   const fs::path dir = TempDir("cycle");
-  const std::string path = EditedTemplate(dir, "cycle.glb", [](tinygltf::Model* m) {
-    m->nodes[1].children.push_back(1);
-  });
+  const std::string path = EditedTemplate(
+      dir, "cycle.glb", [](tinygltf::Model* m) { m->nodes[1].children.push_back(1); });
   SkinnedMesh read;
   std::string error;
   EXPECT_FALSE(ReadGltfTemplate(path, GltfTemplateOptions{}, &read, &error));
-  EXPECT_NE(error.find(path + ": node hierarchy is not a forest (node 1)"), std::string::npos) << error;
+  EXPECT_NE(error.find(path + ": node hierarchy is not a forest (node 1)"), std::string::npos)
+      << error;
   fs::remove_all(dir);
 }
 
@@ -503,8 +528,8 @@ TEST(GltfTemplate, BlenderReExportReadsBack) {
   ASSERT_EQ(std::system(cmd.c_str()), 0) << "see " << (dir / "blender.log");
   SkinnedMesh read;
   GltfTemplateReport report;
-  ASSERT_TRUE(ReadGltfTemplate((dir / "blender.glb").string(), GltfTemplateOptions{}, &read,
-                               &error, &report))
+  ASSERT_TRUE(ReadGltfTemplate((dir / "blender.glb").string(), GltfTemplateOptions{}, &read, &error,
+                               &report))
       << error;
   std::cerr << report.BriefReport() << "\n";
   const SkinnedMesh& body = Template();
@@ -517,7 +542,8 @@ TEST(GltfTemplate, BlenderReExportReadsBack) {
   double worst_match = 0;
   for (int v = 0; v < read.num_vertices(); ++v) {
     Eigen::Index best;
-    const double d = (body.mesh.V.rowwise() - read.mesh.V.row(v)).rowwise().squaredNorm().minCoeff(&best);
+    const double d =
+        (body.mesh.V.rowwise() - read.mesh.V.row(v)).rowwise().squaredNorm().minCoeff(&best);
     original[v] = static_cast<int>(best);
     worst_match = std::max(worst_match, std::sqrt(d));
   }

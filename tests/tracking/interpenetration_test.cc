@@ -51,8 +51,8 @@ TEST(Interpenetration, RadiiFitInsideTheTemplate) {
   EXPECT_GT(m.arm_radius_m, 0.01);
   EXPECT_LT(m.arm_radius_m, 0.04);
   EXPECT_EQ(m.probes.size(), 10u);
-  std::printf("torso half-width %.3f m, half-depth %.3f m, arm radius %.3f m\n", m.torso_half_width_m,
-              m.torso_half_depth_m, m.arm_radius_m);
+  std::printf("torso half-width %.3f m, half-depth %.3f m, arm radius %.3f m\n",
+              m.torso_half_width_m, m.torso_half_depth_m, m.arm_radius_m);
 }
 
 TEST(Interpenetration, RestPoseIsFreeAndAnElbowInTheChestCosts) {
@@ -87,7 +87,8 @@ TEST(Interpenetration, GaussNewtonGradientMatchesFiniteDifferencesAlongTheArm) {
     P(d / 3, d % 3) += h;
     M(d / 3, d % 3) -= h;
     const double fd = (m.Evaluate(P, nullptr, weight, nullptr, nullptr) -
-                       m.Evaluate(M, nullptr, weight, nullptr, nullptr)) / (2 * h);
+                       m.Evaluate(M, nullptr, weight, nullptr, nullptr)) /
+                      (2 * h);
     // g is half the gradient (the tracker's normal equations); central differences of a
     // piecewise quadratic are exact up to rounding away from a probe's threshold.
     EXPECT_NEAR(2 * g[d], fd, 1e-5 * (1 + std::abs(fd))) << "joint " << d / 3 << " axis " << d % 3;

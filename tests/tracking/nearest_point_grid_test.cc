@@ -10,7 +10,8 @@ namespace {
 
 // The linear scan the grid must reproduce: the first point with the smallest squared distance
 // below max_d2.
-int LinearScan(const std::vector<Eigen::Vector2d>& points, const Eigen::Vector2d& q, double max_d2) {
+int LinearScan(const std::vector<Eigen::Vector2d>& points, const Eigen::Vector2d& q,
+               double max_d2) {
   double best = max_d2;
   int index = -1;
   for (size_t i = 0; i < points.size(); ++i) {

@@ -50,12 +50,13 @@ TEST(PoseTracker, InitializesAStrideAtAnyHeading) {
     const PoseSpace& space = tracker.space();
     Eigen::VectorXd truth = space.Zero();
     const Eigen::VectorXd standing = MotionParams(space, 0);
-    for (const char* t : {"root_tx", "root_ty", "root_tz"}) truth[space.Find(t)] = standing[space.Find(t)];
+    for (const char* t : {"root_tx", "root_ty", "root_tz"})
+      truth[space.Find(t)] = standing[space.Find(t)];
     truth[space.Find("root_rz")] = std::remainder(heading_deg * M_PI / 180, 2 * M_PI);
     const std::pair<const char*, double> stride_deg[] = {
-        {"left_hip_flex", 35},       {"right_hip_flex", -25},      {"left_knee_flex", 15},
-        {"right_knee_flex", 45},     {"left_shoulder_flex", -25}, {"right_shoulder_flex", 30},
-        {"left_elbow_flex", 20},     {"right_elbow_flex", 35}};
+        {"left_hip_flex", 35},   {"right_hip_flex", -25},     {"left_knee_flex", 15},
+        {"right_knee_flex", 45}, {"left_shoulder_flex", -25}, {"right_shoulder_flex", 30},
+        {"left_elbow_flex", 20}, {"right_elbow_flex", 35}};
     for (const auto& [name, deg] : stride_deg) truth[space.Find(name)] = deg * M_PI / 180;
     const Pose pose = space.ToPose(truth);
     const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, pose));
@@ -101,7 +102,8 @@ void ExpectTracksWithinTheTargets(const TrackerOptions& options) {
     sum_held += SilhouetteIoU(held_out, tracker.Vertices(), body.mesh.F, held_mask);
   }
   // The targets (the motion is inside the pose space and the silhouettes are exact).
-  std::cerr << "mean " << sum_error / kFrames << " worst " << worst_error << " held " << sum_held / kFrames << "\n";
+  std::cerr << "mean " << sum_error / kFrames << " worst " << worst_error << " held "
+            << sum_held / kFrames << "\n";
   EXPECT_LT(sum_error / kFrames, 0.020);
   EXPECT_LT(worst_error, 0.050);
   // Per camera the IoU measures 0.949-0.96 with the default weights (tuned for video
@@ -130,8 +132,8 @@ TEST(PoseTracker, SkipsMissingAndEmptyCameras) {
   tracker.SetPose(MotionParams(tracker.space(), 0));
   const Pose pose = tracker.space().ToPose(MotionParams(tracker.space(), 1));
   std::vector<cv::Mat> masks = RenderSilhouettes(rig, body, pose);
-  masks[2] = cv::Mat();             // missing frame
-  masks[5].setTo(0);                // empty silhouette
+  masks[2] = cv::Mat();  // missing frame
+  masks[5].setTo(0);     // empty silhouette
   const TrackFrameSummary s = tracker.Track(masks);
   EXPECT_EQ(s.termination, TrackTermination::kTracked) << s.BriefReport();
   ASSERT_EQ(s.skipped.size(), 2u);
@@ -157,9 +159,14 @@ TEST(PoseTracker, ReinitializesAfterALostTrack) {
   Eigen::VectorXd jump = MotionParams(tracker.space(), 1);
   jump[tracker.space().Find("root_tx")] += 1.2;
   jump[tracker.space().Find("root_rz")] += 1.5;
-  const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, tracker.space().ToPose(jump)));
+  const TrackFrameSummary s =
+      tracker.Track(RenderSilhouettes(rig, body, tracker.space().ToPose(jump)));
   EXPECT_EQ(s.termination, TrackTermination::kReinitialized) << s.BriefReport();
-  std::cerr << "heading " << tracker.params()[tracker.space().Find("root_rz")] << " truth " << jump[tracker.space().Find("root_rz")] << " err " << MeanJointError(tracker.Joints(), JointPositions(body.skeleton, tracker.space().ToPose(jump))) << "\n";
+  std::cerr << "heading " << tracker.params()[tracker.space().Find("root_rz")] << " truth "
+            << jump[tracker.space().Find("root_rz")] << " err "
+            << MeanJointError(tracker.Joints(),
+                              JointPositions(body.skeleton, tracker.space().ToPose(jump)))
+            << "\n";
   EXPECT_GT(s.MeanIoU(), 0.85) << s.BriefReport();
 }
 

@@ -17,7 +17,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // share of far outliers. Parameters: tx, ty, angle, and a fourth one left out of `active`.
 struct IcpScene {
   static constexpr int kPoints = 200;
-  static constexpr double kNoise = 0.01;   // metres, per coordinate
+  static constexpr double kNoise = 0.01;  // metres, per coordinate
   const double outliers;  // share of scene points moved 3-4 m away (the far side, +x)
   Eigen::Matrix2Xd model, scene;
   Eigen::Vector3d truth{0.3, -0.2, 0.25};
@@ -57,8 +57,7 @@ struct IcpScene {
     p.lower = Eigen::Vector4d::Constant(-kInf);
     p.upper = Eigen::Vector4d::Constant(kInf);
     p.blocks.assign(kPoints, RefreshedBlock{2, huber_scale, 1.0});
-    p.evaluate = [this](const double* x, bool refresh, Eigen::VectorXd* values,
-                        RowMajorMatrix* J) {
+    p.evaluate = [this](const double* x, bool refresh, Eigen::VectorXd* values, RowMajorMatrix* J) {
       if (refresh) Refresh(x);
       values->resize(2 * kPoints);
       if (J) J->setZero(2 * kPoints, 3);

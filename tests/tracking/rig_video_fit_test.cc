@@ -21,8 +21,9 @@ Camera PortraitCamera(const std::string& name) {
   c.image_height = 1920;
   c.K << 1681.24, 0, 532.97, 0, 1681.07, 948.14, 0, 0, 1;
   c.dist = {-0.046183, 0.139983, 0.000608, 0.00069, 0.0};
-  c.cam_from_world = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
-                             Eigen::Vector3d(0.1, -0.2, 3.0));
+  c.cam_from_world =
+      Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized())),
+              Eigen::Vector3d(0.1, -0.2, 3.0));
   return c;
 }
 
@@ -43,7 +44,8 @@ TEST(FitRigToTake, ResampledVideoMovesProjectionsByTheScale) {
   const Rig before = rig;
   std::vector<std::string> notes;
   std::string error;
-  ASSERT_TRUE(FitRigToTake(TakeWith(1080, 1920), RigVideoFitOptions{}, &rig, &notes, &error)) << error;
+  ASSERT_TRUE(FitRigToTake(TakeWith(1080, 1920), RigVideoFitOptions{}, &rig, &notes, &error))
+      << error;
   ASSERT_EQ(notes.size(), 1u);
   EXPECT_NE(notes[0].find("cam01"), std::string::npos);
   EXPECT_EQ(rig.cameras[0].image_width, 1080);

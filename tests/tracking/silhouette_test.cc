@@ -45,8 +45,7 @@ cv::Mat PerformerMask(int dx) {
   return m;
 }
 
-cv::Mat Compose(const cv::Mat& bg, const cv::Mat& performer, const cv::Mat& shadow,
-                uint64_t seed) {
+cv::Mat Compose(const cv::Mat& bg, const cv::Mat& performer, const cv::Mat& shadow, uint64_t seed) {
   cv::Mat img;
   bg.convertTo(img, CV_32FC3);
   for (int r = 0; r < kH; ++r)
@@ -102,7 +101,7 @@ TEST(SilhouetteExtractor, RemovesTintedShadowsOverTexturedFloors) {
         if (!with_performer) continue;
         if (shadow.at<uchar>(r, c))
           p = cv::Vec3f(p[0] * 0.80f, p[1] * 0.62f, p[2] * 0.50f);  // BGR: blue kept most
-        if (legs.at<uchar>(r, c)) p = cv::Vec3f(90, 100, 140);  // brown clothes, shadow-dark
+        if (legs.at<uchar>(r, c)) p = cv::Vec3f(90, 100, 140);      // brown clothes, shadow-dark
       }
     cv::Mat noise(kH, kW, CV_32FC3);
     cv::RNG rng(seed);
@@ -173,7 +172,8 @@ TEST(SilhouetteExtractor, TemporalMedianRemovesAMovingPerformer) {
   const cv::Mat room = MakeBackground(8);
   std::vector<cv::Mat> frames;
   for (int i = 0; i < 9; ++i)
-    frames.push_back(Compose(room, PerformerMask(-120 + 30 * i), ShadowMask(-120 + 30 * i), 100 + i));
+    frames.push_back(
+        Compose(room, PerformerMask(-120 + 30 * i), ShadowMask(-120 + 30 * i), 100 + i));
   const BackgroundModel bg = BackgroundFromMedian(frames);
   EXPECT_EQ(bg.source, "median");
   SilhouetteExtractor extractor(bg, SilhouetteOptions());
@@ -206,9 +206,9 @@ cv::Mat GrainFloor(uint64_t seed) {
     const float row_tone = tone(rng);
     for (int c = 0; c < kW; ++c) {
       const float g = row_tone * tone(rng);
-      bg.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uchar>(70 * g),
-                                         cv::saturate_cast<uchar>(105 * g),
-                                         cv::saturate_cast<uchar>(145 * g));
+      bg.at<cv::Vec3b>(r, c) =
+          cv::Vec3b(cv::saturate_cast<uchar>(70 * g), cv::saturate_cast<uchar>(105 * g),
+                    cv::saturate_cast<uchar>(145 * g));
     }
   }
   return bg;
@@ -254,8 +254,10 @@ TEST(SilhouetteExtractor, TextureTestFindsForegroundWithTheBackgroundsChroma) {
   SilhouetteOptions colour_only;
   colour_only.shadow_texture_radius_px = 0;
   cv::Mat without, with;
-  ASSERT_TRUE(SilhouetteExtractor(BackgroundFromPlate(plate), colour_only).Extract(frame, &without));
-  ASSERT_TRUE(SilhouetteExtractor(BackgroundFromPlate(plate), SilhouetteOptions()).Extract(frame, &with));
+  ASSERT_TRUE(
+      SilhouetteExtractor(BackgroundFromPlate(plate), colour_only).Extract(frame, &without));
+  ASSERT_TRUE(
+      SilhouetteExtractor(BackgroundFromPlate(plate), SilhouetteOptions()).Extract(frame, &with));
   const int arm_px = cv::countNonZero(arm);
   // By colour alone the arm is a shadow (its chroma is the floor's, it is darker): most of it
   // is lost. The texture test finds it: the floor's grain is in the ratio to the plate.
@@ -293,8 +295,8 @@ TEST(SilhouetteExtractor, BoundaryRefinementUndoesChromaSmear) {
   // of room 31 loses them was not traced). The refinement gained 0.12-0.15 in every room. The
   // test runs five rooms, room 31 the first of them.
   constexpr int kFirstRoom = 31, kRooms = 5;
-  constexpr double kMinGain = 0.05;           // measured at least 0.12
-  constexpr double kMinRefinedIoU = 0.90;     // every room; measured at least 0.920 (room 31)
+  constexpr double kMinGain = 0.05;            // measured at least 0.12
+  constexpr double kMinRefinedIoU = 0.90;      // every room; measured at least 0.920 (room 31)
   constexpr double kMinMeanRefinedIoU = 0.96;  // measured 0.970 over these five, 0.979 over 21
   const cv::Mat truth = PerformerMask(0);
   double sum_refined = 0;
@@ -328,11 +330,11 @@ TEST(SilhouetteExtractor, RejectsWrongFrameSize) {
 
 TEST(KeepPerformer, KeepsAttachedPartsDropsDistantSpecksFillsSmallHoles) {
   cv::Mat m = cv::Mat::zeros(kH, kW, CV_8U);
-  cv::rectangle(m, cv::Rect(100, 50, 60, 150), 255, -1);   // body
-  cv::rectangle(m, cv::Rect(165, 60, 14, 40), 255, -1);    // detached hand near the body
-  cv::rectangle(m, cv::Rect(10, 10, 30, 30), 255, -1);     // far blob (someone else)
-  cv::rectangle(m, cv::Rect(120, 100, 2, 2), 0, -1);       // small hole
-  cv::rectangle(m, cv::Rect(110, 150, 30, 30), 0, -1);     // large hole (arm gap)
+  cv::rectangle(m, cv::Rect(100, 50, 60, 150), 255, -1);  // body
+  cv::rectangle(m, cv::Rect(165, 60, 14, 40), 255, -1);   // detached hand near the body
+  cv::rectangle(m, cv::Rect(10, 10, 30, 30), 255, -1);    // far blob (someone else)
+  cv::rectangle(m, cv::Rect(120, 100, 2, 2), 0, -1);      // small hole
+  cv::rectangle(m, cv::Rect(110, 150, 30, 30), 0, -1);    // large hole (arm gap)
   cv::Mat out;
   int num = 0;
   EXPECT_EQ(KeepPerformer(m, SilhouetteOptions(), &out, &num), 2);

@@ -57,10 +57,12 @@ TEST(RefineSurface, GrowsTheTrunkWhereThePerformerIsThicker) {
   for (int i = 0; i < body.num_vertices(); ++i) {
     const double d = (refined.mesh.V.row(i) - body.mesh.V.row(i)).dot(n.row(i));
     const int l = body.labels[i];
-    if ((l == static_cast<int>(StandardJoint::kSpine) || l == static_cast<int>(StandardJoint::kChest)) &&
+    if ((l == static_cast<int>(StandardJoint::kSpine) ||
+         l == static_cast<int>(StandardJoint::kChest)) &&
         std::abs(n(i, 2)) < 0.3)
       trunk += d, ++nt;
-    if (l == static_cast<int>(StandardJoint::kLeftKnee) || l == static_cast<int>(StandardJoint::kRightKnee))
+    if (l == static_cast<int>(StandardJoint::kLeftKnee) ||
+        l == static_cast<int>(StandardJoint::kRightKnee))
       limbs += d, ++nl;
   }
   trunk /= nt, limbs /= nl;
@@ -79,8 +81,8 @@ TEST(RefineSurface, RejectsMismatchedInput) {
   const Rig rig = TestRig();
   SkinnedMesh refined;
   std::string error;
-  EXPECT_FALSE(RefineSurface(body, rig.cameras, {}, {}, SurfaceRefineOptions(), &refined, nullptr,
-                             &error));
+  EXPECT_FALSE(
+      RefineSurface(body, rig.cameras, {}, {}, SurfaceRefineOptions(), &refined, nullptr, &error));
   EXPECT_NE(error.find("no frames"), std::string::npos);
   SurfaceRefineOptions bad;
   bad.step = 0;

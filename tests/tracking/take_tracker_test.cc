@@ -4,13 +4,13 @@
 #include "tracking/take_tracker.h"
 
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 
@@ -74,7 +74,7 @@ bool ReadBvhPositions(const std::string& path, std::vector<std::string>* names,
   int n = 0;
   double ft;
   f >> tok >> n >> tok >> tok >> ft;  // "Frames:" n "Frame" "Time:" t
-  Eigen::Matrix3d C;  // world from BVH: (x, y, z)_bvh = (x, z, -y)_world
+  Eigen::Matrix3d C;                  // world from BVH: (x, y, z)_bvh = (x, z, -y)_world
   C << 1, 0, 0, 0, 0, -1, 0, 1, 0;
   names->clear();
   for (const BvhJoint& j : joints) names->push_back(j.name);
@@ -105,7 +105,8 @@ bool ReadBvhPositions(const std::string& path, std::vector<std::string>* names,
 class RenderedTake : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new fs::path(fs::temp_directory_path() / ("mvcap_track_take_" + std::to_string(::getpid())));
+    dir_ = new fs::path(fs::temp_directory_path() /
+                        ("mvcap_track_take_" + std::to_string(::getpid())));
     fs::create_directories(*dir_ / "take");
     rig_ = new Rig(MakeRingRig(FixtureOptions::DefaultRig()));
     const SkinnedMesh& body = testing::TemplateBody();
@@ -113,17 +114,19 @@ class RenderedTake : public ::testing::Test {
     poses_->resize(kFrames);
     exact_ = new std::vector<cv::Mat>();
     std::string error;
-    auto writer = SyntheticTakeWriter::Open((*dir_ / "take").string(), *rig_, SyntheticTakeOptions(),
-                                            &error);
+    auto writer =
+        SyntheticTakeWriter::Open((*dir_ / "take").string(), *rig_, SyntheticTakeOptions(), &error);
     ASSERT_TRUE(writer) << error;
     Eigen::VectorXi labels(body.mesh.F.rows());
-    for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f) labels[f] = body.labels[body.mesh.F(f, 0)];
+    for (Eigen::Index f = 0; f < body.mesh.F.rows(); ++f)
+      labels[f] = body.labels[body.mesh.F(f, 0)];
     std::vector<std::unique_ptr<SceneRenderer>> scenes;
     SceneRenderer::Options so;
     so.room_supersampling = 1;
     for (size_t c = 0; c < rig_->cameras.size(); ++c) {
       scenes.push_back(std::make_unique<SceneRenderer>(rig_->cameras[c], so));
-      ASSERT_TRUE(writer->SetBackground(static_cast<int>(c), scenes[c]->RenderCleanPlate(17 + c), &error));
+      ASSERT_TRUE(
+          writer->SetBackground(static_cast<int>(c), scenes[c]->RenderCleanPlate(17 + c), &error));
     }
     for (int f = 0; f < kFrames; ++f) {
       const Eigen::MatrixX3d V = SkinVertices(body, (*poses_)[f]);
@@ -162,7 +165,8 @@ TEST_F(RenderedTake, TracksFromColourVideoAndWritesConsistentOutputs) {
   ASSERT_TRUE(ReadTake((*dir_ / "take").string(), ReadTakeOptions(), &take, &error)) << error;
   const SkinnedMesh& body = testing::TemplateBody();
   TakeTrackOptions options;
-  for (size_t c = 0; c + 1 < rig_->cameras.size(); ++c) options.cameras.push_back(rig_->cameras[c].name);
+  for (size_t c = 0; c + 1 < rig_->cameras.size(); ++c)
+    options.cameras.push_back(rig_->cameras[c].name);
   options.write_overlays = true;
   const std::string out = (*dir_ / "out").string();
   TrackReport report;
@@ -177,7 +181,8 @@ TEST_F(RenderedTake, TracksFromColourVideoAndWritesConsistentOutputs) {
   ASSERT_EQ(static_cast<int>(joints.size()), kFrames);
   double sum = 0, worst = 0;
   for (int f = 0; f < kFrames; ++f) {
-    const double e = (joints[f] - JointPositions(body.skeleton, (*poses_)[f])).rowwise().norm().mean();
+    const double e =
+        (joints[f] - JointPositions(body.skeleton, (*poses_)[f])).rowwise().norm().mean();
     sum += e;
     worst = std::max(worst, e);
   }
@@ -227,7 +232,8 @@ TEST_F(RenderedTake, TracksFromColourVideoAndWritesConsistentOutputs) {
                                         "backward"};
   for (int f = 0; f < kFrames; ++f) {
     double weakest = 1;
-    for (size_t c = 0; c + 1 < report.cameras.size(); ++c) weakest = std::min(weakest, report.iou[c][f]);
+    for (size_t c = 0; c + 1 < report.cameras.size(); ++c)
+      weakest = std::min(weakest, report.iou[c][f]);
     EXPECT_NEAR(j["confidence"][f].get<double>(), weakest, 1e-12) << "frame " << f;
     EXPECT_TRUE(states.count(j["state"][f].get<std::string>())) << j["state"][f];
   }
@@ -285,8 +291,8 @@ TEST_F(RenderedTake, SilhouettesCommandStageWritesMasksAndStats) {
   std::string error;
   ASSERT_TRUE(ReadTake((*dir_ / "take").string(), ReadTakeOptions(), &take, &error)) << error;
   std::vector<SilhouetteTakeStats> stats;
-  ASSERT_TRUE(ExtractTakeSilhouettes(take, SilhouetteOptions(), 25, (*dir_ / "sil").string(), &stats,
-                                     &error))
+  ASSERT_TRUE(ExtractTakeSilhouettes(take, SilhouetteOptions(), 25, (*dir_ / "sil").string(),
+                                     &stats, &error))
       << error;
   ASSERT_EQ(stats.size(), take.cameras.size());
   for (const SilhouetteTakeStats& s : stats) {
@@ -327,8 +333,8 @@ TEST_F(RenderedTake, SilhouettesMatchTheRenderersExactSilhouettes) {
       if (f == 0 && std::getenv("MVCAP_DEBUG_SIL")) {
         cv::Mat vis(mask.size(), CV_8UC3, cv::Scalar(0, 0, 0));
         vis.setTo(cv::Scalar(255, 255, 255), mask & (*exact_)[f * nc + c]);
-        vis.setTo(cv::Scalar(0, 0, 255), mask & ~(*exact_)[f * nc + c]);   // false positive red
-        vis.setTo(cv::Scalar(255, 0, 0), ~mask & (*exact_)[f * nc + c]);   // missed blue
+        vis.setTo(cv::Scalar(0, 0, 255), mask & ~(*exact_)[f * nc + c]);  // false positive red
+        vis.setTo(cv::Scalar(255, 0, 0), ~mask & (*exact_)[f * nc + c]);  // missed blue
         cv::imwrite("/tmp/dbg_sil_" + take.cameras[c].name + ".png", vis);
         cv::imwrite("/tmp/dbg_img_" + take.cameras[c].name + ".png", images[c]);
       }
@@ -352,7 +358,8 @@ TEST(TrackTake, FailsWithAMessageForAnUnknownCamera) {
   TakeTrackOptions options;
   options.cameras = {"cam07"};
   std::string error;
-  EXPECT_FALSE(TrackTake(take, rig, testing::TemplateBody(), options, "/tmp/unused", nullptr, &error));
+  EXPECT_FALSE(
+      TrackTake(take, rig, testing::TemplateBody(), options, "/tmp/unused", nullptr, &error));
   EXPECT_EQ(error, "cam07: camera not in the take");
 }
 

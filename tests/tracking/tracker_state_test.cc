@@ -1,19 +1,18 @@
 // A tracker given another tracker's state (through its JSON file) tracks the next frames as that
 // tracker does: how chained track chunks reproduce a track in one piece.
 
-#include "tracking/tracker_state_io.h"
-
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <limits>
 #include <fstream>
-#include <unistd.h>
+#include <limits>
 
 #include "tests/tracking/synthetic_scene.h"
 #include "tracking/pose_tracker.h"
+#include "tracking/tracker_state_io.h"
 
 namespace fs = std::filesystem;
 
@@ -26,7 +25,8 @@ using testing::TemplateBody;
 using testing::TestRig;
 
 fs::path TempFile(const std::string& name) {
-  return fs::temp_directory_path() / ("mvcap_tracker_state_" + std::to_string(::getpid()) + "_" + name);
+  return fs::temp_directory_path() /
+         ("mvcap_tracker_state_" + std::to_string(::getpid()) + "_" + name);
 }
 
 TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
@@ -36,7 +36,8 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
   constexpr int kFrames = 6, kHandOver = 3;  // the second tracker starts after frame 3
   std::vector<std::vector<cv::Mat>> masks;
   for (int f = 0; f <= kFrames; ++f)
-    masks.push_back(RenderSilhouettes(rig, body, whole.space().ToPose(MotionParams(whole.space(), f))));
+    masks.push_back(
+        RenderSilhouettes(rig, body, whole.space().ToPose(MotionParams(whole.space(), f))));
   whole.SetPose(MotionParams(whole.space(), 0));
   std::vector<Eigen::VectorXd> whole_params(kFrames + 1);
   const fs::path file = TempFile("state.json");
@@ -50,7 +51,8 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
     std::string error;
     if (f == kHandOver) {
       handed_on = confidences;
-      ASSERT_TRUE(WriteTrackerState(file.string(), TrackContinuation{f, whole.State(), handed_on}, &error))
+      ASSERT_TRUE(
+          WriteTrackerState(file.string(), TrackContinuation{f, whole.State(), handed_on}, &error))
           << error;
     }
   }
@@ -60,7 +62,8 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
   const TrackerState& state = read.state;
   EXPECT_EQ(read.frame, kHandOver);
   ASSERT_EQ(read.confidences.size(), static_cast<size_t>(kHandOver + 1));
-  EXPECT_TRUE(std::isnan(read.confidences[0])) << "a frame without a fitted camera reads back as NaN";
+  EXPECT_TRUE(std::isnan(read.confidences[0]))
+      << "a frame without a fitted camera reads back as NaN";
   for (size_t i = 1; i < handed_on.size(); ++i) EXPECT_EQ(read.confidences[i], handed_on[i]) << i;
   EXPECT_TRUE(state.has_previous) << "frame 3 was tracked: the prediction has a velocity";
   EXPECT_EQ(state.iou_history.size(), rig.cameras.size());
@@ -72,7 +75,8 @@ TEST(TrackerState, ContinuesATrackAsTheTrackerItCameFrom) {
   for (int f = kHandOver + 1; f <= kFrames; ++f) {
     const TrackFrameSummary s = continued.Track(masks[f]);
     EXPECT_EQ(s.termination, TrackTermination::kTracked) << s.BriefReport();
-    EXPECT_LE((continued.params() - whole_params[f]).cwiseAbs().maxCoeff(), kSameComputation) << "frame " << f;
+    EXPECT_LE((continued.params() - whole_params[f]).cwiseAbs().maxCoeff(), kSameComputation)
+        << "frame " << f;
   }
   fs::remove(file);
 }
