@@ -164,36 +164,10 @@ void LogUncertainty(const CalibrationUncertainty& u) {
   for (const std::string& w : u.warnings) spdlog::warn("{}", w);
 }
 
-void RunCalibrate(const CalibrateArgs& a) {
-  const std::vector<NamedPath> inputs = {{"--take", a.take},
-                                         {"--board", a.board},
-                                         {"--intrinsics", a.intrinsics},
-                                         {"--intrinsics-take", a.intrinsics_take},
-                                         {"--initial-rig", a.initial_rig}};
-  RefuseOutputOverInputs({"--out", a.out}, inputs);
-  RefuseOutputOverInputs({"--report", a.report}, inputs);
-  std::string error;
-  Board board;
-  if (!ReadBoard(a.board, &board, &error)) throw CommandError{error};
-  // verify_frames off: detection decodes every frame anyway.
-  const Take take = ReadTakeOrFail(a.take, /*verify_frames=*/false);
-  if (a.floor_frame >= take.frame_count)
-    UsageError("--floor-frame " + std::to_string(a.floor_frame) + ": " + a.take + " has " +
-               std::to_string(take.frame_count) + " frames (0-" +
-               std::to_string(take.frame_count - 1) + ")");
-  // Every output staged beside its target and renamed into place only when all are complete
-  // (the detection cache is not an output: it is written as soon as it exists).
-  StagedFiles staged;
-  if (!take.timestamps_layout.empty())
-    spdlog::info("capture times from timestamps.csv, layout {}", take.timestamps_layout);
-  CalibrateArgs args = a;
-  if (args.detections.empty()) args.detections = a.out + ".detections.json";
-  TakeDetections det;
-  if (!LoadOrDetect(args, args.detections, take, board, &det, &error)) throw CommandError{error};
-  for (size_t c = 0; c < det.camera_names.size(); ++c)
-    spdlog::info("{}: board accepted in {} of {} frames", det.camera_names[c],
-                 det.NumAccepted(static_cast<int>(c)), det.num_frames);
-
+// The rig calibration's options from the command line; `args` is `a` with the detection cache
+// path filled in (the intrinsics takes are detected with it). Bad values are a CommandError.
+RigCalibrationOptions OptionsFromArgs(const CalibrateArgs& a, const CalibrateArgs& args,
+                                      const Board& board) {
   RigCalibrationOptions options;
   options.intrinsics.num_dist = a.num_dist;
   options.intrinsics.fix_principal_point = a.fix_principal_point;
@@ -218,9 +192,12 @@ void RunCalibrate(const CalibrateArgs& a) {
   } catch (const std::invalid_argument& e) {
     throw CommandError{e.what()};
   }
-  Rig rig;
-  RigCalibrationSummary summary;
-  if (!CalibrateRig(board, det, options, &rig, &summary, &error)) throw CommandError{error};
+  return options;
+}
+
+// Warns about the camera that fits alone but worst in the rig, when it is a hint that the
+// cameras are not synchronised.
+void WarnAboutUnsynchronisedCamera(const RigCalibrationSummary& summary) {
   // A camera that fits alone but not in the rig usually saw the moving board at another instant
   // than the others (caliscope's webcams: 1.19 px in the rig against 0.2 px alone).
   const CameraCalibrationStats* misfit = nullptr;
@@ -228,20 +205,20 @@ void RunCalibrate(const CalibrateArgs& a) {
     if (c.intrinsics_rms_px > 0 && c.rms_px > 0.5 && c.rms_px > 2.5 * c.intrinsics_rms_px &&
         (!misfit || c.rms_px / c.intrinsics_rms_px > misfit->rms_px / misfit->intrinsics_rms_px))
       misfit = &c;
-  if (misfit && !a.time_offsets)
+  if (misfit)
     spdlog::warn(
         "camera {}: {:.2f} px in the rig against {:.2f} px on its own; if the cameras are "
         "not hardware-synchronised, try --estimate-time-offsets",
         misfit->name, misfit->rms_px, misfit->intrinsics_rms_px);
-  CrossValidationSummary cv;
-  if (a.cross_validate) {
-    spdlog::info("cross-validating: each half of the take calibrated alone");
-    if (!CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &summary, &cv))
-      spdlog::warn("cross-validation not computed: {}", cv.message);
-  }
-  if (!a.report.empty() && !WriteCalibrationReport(staged.Stage(a.report), rig, summary, &error,
-                                                   a.cross_validate ? &cv : nullptr))
-    throw CommandError{error};
+}
+
+// Writes the coverage, residual and uncertainty pictures per camera and the top-down plot into
+// --pictures (default: the report's folder), staged in `staged`. Returns the folder, or "" when
+// no pictures are wanted.
+std::string WritePictures(const CalibrateArgs& a, const TakeDetections& det, const Rig& rig,
+                          const RigCalibrationSummary& summary, StagedFiles* staged_files) {
+  StagedFiles& staged = *staged_files;
+  std::string error;
   std::string pictures = a.pictures;
   if (pictures.empty() && !a.report.empty())
     pictures = std::filesystem::path(a.report).parent_path().string();
@@ -274,13 +251,12 @@ void RunCalibrate(const CalibrateArgs& a) {
     if (!WriteImageAtomic(staged.Stage(top), TopDownPlot(rig, summary), &error))
       throw CommandError{error};
   }
-  if (!WriteRig(staged.Stage(a.out), rig, &error)) throw CommandError{error};
-  CommitOutput(staged);
-  if (!a.report.empty()) spdlog::info("wrote {}", a.report);
-  if (!pictures.empty())
-    spdlog::info("wrote coverage_, residuals_, uncertainty_<camera>.png and cameras_top.png in {}",
-                 pictures);
-  spdlog::info("wrote {}", a.out);
+  return pictures;
+}
+
+// Logs the solve's summary, the cross-validation, the uncertainty and the per-camera figures.
+void LogResults(const CalibrateArgs& a, const RigCalibrationSummary& summary,
+                const CrossValidationSummary& cv) {
   spdlog::info("{}", summary.BriefReport());
   spdlog::info("starting poses: {}", summary.initial_poses_source);
   if (cv.computed) spdlog::info("{}", cv.BriefReport());
@@ -302,6 +278,61 @@ void RunCalibrate(const CalibrateArgs& a) {
     spdlog::info("board warp: w_x {:.2f} +- {:.2f} mm, w_y {:.2f} +- {:.2f} mm",
                  1e3 * summary.board_warp_m.x(), 1e3 * summary.board_warp_std_m.x(),
                  1e3 * summary.board_warp_m.y(), 1e3 * summary.board_warp_std_m.y());
+}
+
+void RunCalibrate(const CalibrateArgs& a) {
+  const std::vector<NamedPath> inputs = {{"--take", a.take},
+                                         {"--board", a.board},
+                                         {"--intrinsics", a.intrinsics},
+                                         {"--intrinsics-take", a.intrinsics_take},
+                                         {"--initial-rig", a.initial_rig}};
+  RefuseOutputOverInputs({"--out", a.out}, inputs);
+  RefuseOutputOverInputs({"--report", a.report}, inputs);
+  std::string error;
+  Board board;
+  if (!ReadBoard(a.board, &board, &error)) throw CommandError{error};
+  // verify_frames off: detection decodes every frame anyway.
+  const Take take = ReadTakeOrFail(a.take, /*verify_frames=*/false);
+  if (a.floor_frame >= take.frame_count)
+    UsageError("--floor-frame " + std::to_string(a.floor_frame) + ": " + a.take + " has " +
+               std::to_string(take.frame_count) + " frames (0-" +
+               std::to_string(take.frame_count - 1) + ")");
+  // Every output staged beside its target and renamed into place only when all are complete
+  // (the detection cache is not an output: it is written as soon as it exists).
+  StagedFiles staged;
+  if (!take.timestamps_layout.empty())
+    spdlog::info("capture times from timestamps.csv, layout {}", take.timestamps_layout);
+  CalibrateArgs args = a;
+  if (args.detections.empty()) args.detections = a.out + ".detections.json";
+  TakeDetections det;
+  if (!LoadOrDetect(args, args.detections, take, board, &det, &error)) throw CommandError{error};
+  for (size_t c = 0; c < det.camera_names.size(); ++c)
+    spdlog::info("{}: board accepted in {} of {} frames", det.camera_names[c],
+                 det.NumAccepted(static_cast<int>(c)), det.num_frames);
+
+  const RigCalibrationOptions options = OptionsFromArgs(a, args, board);
+  Rig rig;
+  RigCalibrationSummary summary;
+  if (!CalibrateRig(board, det, options, &rig, &summary, &error)) throw CommandError{error};
+  if (!a.time_offsets) WarnAboutUnsynchronisedCamera(summary);
+  CrossValidationSummary cv;
+  if (a.cross_validate) {
+    spdlog::info("cross-validating: each half of the take calibrated alone");
+    if (!CrossValidateRig(board, det, options, rig, CrossValidationOptions(), &summary, &cv))
+      spdlog::warn("cross-validation not computed: {}", cv.message);
+  }
+  if (!a.report.empty() && !WriteCalibrationReport(staged.Stage(a.report), rig, summary, &error,
+                                                   a.cross_validate ? &cv : nullptr))
+    throw CommandError{error};
+  const std::string pictures = WritePictures(a, det, rig, summary, &staged);
+  if (!WriteRig(staged.Stage(a.out), rig, &error)) throw CommandError{error};
+  CommitOutput(staged);
+  if (!a.report.empty()) spdlog::info("wrote {}", a.report);
+  if (!pictures.empty())
+    spdlog::info("wrote coverage_, residuals_, uncertainty_<camera>.png and cameras_top.png in {}",
+                 pictures);
+  spdlog::info("wrote {}", a.out);
+  LogResults(a, summary, cv);
 }
 
 }  // namespace

@@ -80,30 +80,12 @@ void TimeThreeColumnSolves(const SparseCholesky& a, const SparseCholesky& b, dou
     }
 }
 
-}  // namespace
-
-bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Options& options,
-                               std::string* error) {
-  options.Check();
-  if (options.autotune_relaxation && options.kind == Kind::kSupernodal) {
-    Options fine = options;
-    fine.autotune_relaxation = false;
-    if (!Factorize(A_in, fine, error)) return false;
-    Options coarse = fine;
-    coarse.relax_columns = 32;
-    coarse.relax_zeros = 0.1;
-    SparseCholesky other;
-    std::string other_error;
-    if (!other.Factorize(A_in, coarse, &other_error)) return true;
-    double fine_s = 0, coarse_s = 0;
-    TimeThreeColumnSolves(*this, other, &fine_s, &coarse_s);
-    if (coarse_s < 0.9 * fine_s) *this = std::move(other);
-    return true;
-  }
-  if (A_in.rows() != A_in.cols())
-    throw std::invalid_argument("SparseCholesky::Factorize: matrix is not square");
-  impl_->FreeAll();
-  cholmod_common& c = impl_->common;
+// CHOLMOD's settings for `options`: supernodal or simplicial (LL' unless simplicial), the
+// fill-reducing ordering, postordering, and the supernodal relaxation.
+void ConfigureCholmod(const SparseCholesky::Options& options, cholmod_common* common) {
+  using Kind = SparseCholesky::Kind;
+  using Ordering = SparseCholesky::Ordering;
+  cholmod_common& c = *common;
   switch (options.kind) {
     case Kind::kAuto:
       c.supernodal = CHOLMOD_AUTO;
@@ -144,9 +126,12 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
     c.zrelax[1] = options.relax_zeros;
     c.zrelax[2] = options.relax_zeros;
   }
-  // Lower triangle as a CHOLMOD view (stype = -1) of a compressed copy.
-  Eigen::SparseMatrix<double> A = A_in.triangularView<Eigen::Lower>();
-  A.makeCompressed();
+}
+
+// A CHOLMOD view (stype = -1: the lower triangle is stored) of the compressed lower triangle
+// `A`, sharing its arrays: `A` must outlive the view and stay unchanged.
+cholmod_sparse LowerTriangleView(Eigen::SparseMatrix<double>* lower) {
+  Eigen::SparseMatrix<double>& A = *lower;
   cholmod_sparse view;
   std::memset(&view, 0, sizeof(view));
   view.nrow = view.ncol = static_cast<size_t>(A.rows());
@@ -160,6 +145,56 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
   view.dtype = CHOLMOD_DOUBLE;
   view.sorted = 1;
   view.packed = 1;
+  return view;
+}
+
+// LDL' does not stop at negative or tiny pivots: false with the pivot in `error` when an entry
+// of D (the first entry of each column of a simplicial LDL' factor) is not above 1e-13 times
+// the largest.
+bool CheckLdlPivots(const cholmod_factor& factor, std::string* error) {
+  const cholmod_factor* L = &factor;
+  const int* Lp = static_cast<const int*>(L->p);
+  const double* Lx = static_cast<const double*>(L->x);
+  double dmax = 0.0;
+  for (size_t j = 0; j < L->n; ++j) dmax = std::max(dmax, Lx[Lp[j]]);
+  for (size_t j = 0; j < L->n; ++j)
+    if (!(Lx[Lp[j]] > 1e-13 * dmax)) {
+      *error = "matrix is not positive definite (pivot " + std::to_string(j) + " of " +
+               std::to_string(L->n) + " is " + std::to_string(Lx[Lp[j]]) + ")";
+      return false;
+    }
+  return true;
+}
+
+}  // namespace
+
+bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Options& options,
+                               std::string* error) {
+  options.Check();
+  if (options.autotune_relaxation && options.kind == Kind::kSupernodal) {
+    Options fine = options;
+    fine.autotune_relaxation = false;
+    if (!Factorize(A_in, fine, error)) return false;
+    Options coarse = fine;
+    coarse.relax_columns = 32;
+    coarse.relax_zeros = 0.1;
+    SparseCholesky other;
+    std::string other_error;
+    if (!other.Factorize(A_in, coarse, &other_error)) return true;
+    double fine_s = 0, coarse_s = 0;
+    TimeThreeColumnSolves(*this, other, &fine_s, &coarse_s);
+    if (coarse_s < 0.9 * fine_s) *this = std::move(other);
+    return true;
+  }
+  if (A_in.rows() != A_in.cols())
+    throw std::invalid_argument("SparseCholesky::Factorize: matrix is not square");
+  impl_->FreeAll();
+  cholmod_common& c = impl_->common;
+  ConfigureCholmod(options, &c);
+  // Lower triangle as a CHOLMOD view (stype = -1) of a compressed copy.
+  Eigen::SparseMatrix<double> A = A_in.triangularView<Eigen::Lower>();
+  A.makeCompressed();
+  cholmod_sparse view = LowerTriangleView(&A);
   cholmod_factor* L = cholmod_analyze(&view, &c);
   if (!L) {
     *error = "CHOLMOD analyze failed (status " + std::to_string(c.status) + ")";
@@ -177,19 +212,9 @@ bool SparseCholesky::Factorize(const Eigen::SparseMatrix<double>& A_in, const Op
     cholmod_free_factor(&L, &c);
     return false;
   }
-  if (!L->is_super && !L->is_ll) {
-    // LDL' does not stop at negative or tiny pivots: check D (the first entry of each column).
-    const int* Lp = static_cast<const int*>(L->p);
-    const double* Lx = static_cast<const double*>(L->x);
-    double dmax = 0.0;
-    for (size_t j = 0; j < L->n; ++j) dmax = std::max(dmax, Lx[Lp[j]]);
-    for (size_t j = 0; j < L->n; ++j)
-      if (!(Lx[Lp[j]] > 1e-13 * dmax)) {
-        *error = "matrix is not positive definite (pivot " + std::to_string(j) + " of " +
-                 std::to_string(L->n) + " is " + std::to_string(Lx[Lp[j]]) + ")";
-        cholmod_free_factor(&L, &c);
-        return false;
-      }
+  if (!L->is_super && !L->is_ll && !CheckLdlPivots(*L, error)) {
+    cholmod_free_factor(&L, &c);
+    return false;
   }
   impl_->factor = L;
   impl_->n = static_cast<int>(A.rows());
