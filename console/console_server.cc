@@ -1,7 +1,14 @@
+// The include order matters (see below): clang-format must not sort it.
+// clang-format off
 #include "console/console_server.h"
 
 // Eigen (review_session.h) before httplib.h: <resolv.h> defines a macro _res that breaks Eigen.
+#include "console/review_session.h"
+#include "console/marker_editor.h"
+
 #include <httplib.h>
+
+#include "calibration/board.h"
 #include <spdlog/spdlog.h>
 
 #include <filesystem>
@@ -9,20 +16,19 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "calibration/board.h"
 #include "console/access_token.h"
 #include "console/calibration_monitor.h"
 #include "console/calibration_routes.h"
 #include "console/embedded_assets.h"
 #include "console/http_util.h"
 #include "console/live_routes.h"
-#include "console/live_session.h"
-#include "console/marker_editor.h"
 #include "console/marker_routes.h"
+#include "console/live_session.h"
 #include "console/request_guard.h"
 #include "console/review_routes.h"
 #include "console/review_session.h"
 #include "console/served_folders.h"
+// clang-format on
 
 namespace mvcap {
 namespace fs = std::filesystem;

@@ -1,7 +1,11 @@
+// Eigen before httplib.h (<resolv.h> defines a macro _res that breaks Eigen): clang-format
+// must not sort these.
+// clang-format off
 #include "console/marker_routes.h"
 
-#include "console/http_util.h"
 #include "console/mesh_wire.h"
+#include "console/http_util.h"
+// clang-format on
 
 namespace mvcap {
 

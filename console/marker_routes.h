@@ -1,9 +1,13 @@
 #pragma once
 /// The marker placement view's HTTP routes over a MarkerEditor.
 
-#include <httplib.h>
-
+// Eigen before httplib.h (<resolv.h> defines a macro _res that breaks Eigen): clang-format
+// must not sort these.
+// clang-format off
 #include "console/marker_editor.h"
+
+#include <httplib.h>
+// clang-format on
 
 namespace mvcap {
 

@@ -2,9 +2,12 @@
 /// The review view's HTTP routes over a ReviewSession.
 
 // Eigen before httplib.h: <resolv.h> (through httplib) defines a macro _res that breaks Eigen.
-#include <httplib.h>
-
+// The include order matters (see below): clang-format must not sort it.
+// clang-format off
 #include "console/review_session.h"
+
+#include <httplib.h>
+// clang-format on
 
 namespace mvcap {
 
