@@ -260,15 +260,10 @@ std::unique_ptr<AravisSource> AravisSource::Open(const AravisSourceOptions& opti
       g_signal_connect(device, "control-lost", G_CALLBACK(OnControlLost), &d.control_lost);
   spdlog::debug("{}: opened {} ({}x{} {} {:.2f} fps, trigger {})", d.name, d.device_id, d.width,
                 d.height, d.pixel_format, d.fps, TriggerModeName(options.trigger));
+  source->set_format({d.name, d.width, d.height, d.fps, d.pixel_format, options.clock});
   return source;
 }
 
-std::string AravisSource::name() const { return impl_->name; }
-int AravisSource::width() const { return impl_->width; }
-int AravisSource::height() const { return impl_->height; }
-double AravisSource::fps() const { return impl_->fps; }
-std::string AravisSource::pixel_format() const { return impl_->pixel_format; }
-std::string AravisSource::clock() const { return impl_->options.clock; }
 std::string AravisSource::serial() const { return impl_->serial; }
 std::string AravisSource::device_id() const { return impl_->device_id; }
 

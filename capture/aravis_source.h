@@ -72,12 +72,6 @@ class AravisSource : public FrameSource {
   static std::unique_ptr<AravisSource> Open(const AravisSourceOptions& options, std::string* error);
   ~AravisSource() override;
 
-  std::string name() const override;
-  int width() const override;
-  int height() const override;
-  double fps() const override;
-  std::string pixel_format() const override;
-  std::string clock() const override;
   /// Creates the stream (receive socket and thread, num_buffers buffers) without starting
   /// acquisition; returns true at once when already prepared. Creating every camera's stream
   /// before any camera streams was measured to keep the cameras' first frames (capture/README.md,

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "capture/frame.h"
 
@@ -35,23 +36,29 @@ struct SourceStats {
   int64_t last_frame_id = -1;   ///< id of the last frame seen (delivered or counted dropped)
 };
 
+/// What a source delivers, fixed when it is opened.
+struct SourceFormat {
+  std::string name;  ///< short name used in logs and take.json ("cam00", the camera serial, ...)
+  int width = 0, height = 0;  ///< image size of the frames Grab() returns, pixels
+  double fps = 0;  ///< nominal frames per second (the configured rate; 0 when triggered, no rate)
+  std::string pixel_format;  ///< of Frame::image: "mono8", "bgr8", "bayer_rg8", ...
+  std::string clock;  ///< of Frame::timestamp_ns: "device", "host-monotonic" or a take's clock
+};
+
 /// A camera or a recorded take seen as a stream of frames. Not thread-safe: one thread calls
 /// Start/Grab/Stop; SoftwareTrigger() may be called from another thread.
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
 
-  /// Short name used in logs and take.json ("cam00", the camera serial, ...).
-  virtual std::string name() const = 0;
-  /// Image size of the frames Grab() returns, pixels.
-  virtual int width() const = 0;
-  virtual int height() const = 0;
-  /// Nominal frames per second (the configured rate; 0 when triggered with no rate).
-  virtual double fps() const = 0;
-  /// Pixel format of Frame::image ("mono8", "bgr8", "bayer_rg8", ...).
-  virtual std::string pixel_format() const = 0;
-  /// Clock of Frame::timestamp_ns: "device", "host-monotonic" or a take's clock.
-  virtual std::string clock() const = 0;
+  /// What the source delivers (SourceFormat), set by the source when it is opened.
+  const SourceFormat& format() const { return format_; }
+  const std::string& name() const { return format_.name; }
+  int width() const { return format_.width; }
+  int height() const { return format_.height; }
+  double fps() const { return format_.fps; }
+  const std::string& pixel_format() const { return format_.pixel_format; }
+  const std::string& clock() const { return format_.clock; }
 
   /// Gets ready to start without sending frames yet (a GigE Vision camera's stream socket and
   /// buffers), so that a run can prepare every camera before any of them streams. Start()
@@ -79,6 +86,13 @@ class FrameSource {
   }
   /// Counters since Start().
   virtual SourceStats stats() const = 0;
+
+ protected:
+  /// Called by a source once it knows what it delivers (in its Open), before any caller sees it.
+  void set_format(SourceFormat format) { format_ = std::move(format); }
+
+ private:
+  SourceFormat format_;
 };
 
 /// A source that wraps another and forwards every call to it: the base of sources that change
@@ -86,14 +100,10 @@ class FrameSource {
 /// be null.
 class ForwardingSource : public FrameSource {
  public:
-  explicit ForwardingSource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {}
+  explicit ForwardingSource(std::unique_ptr<FrameSource> inner) : inner_(std::move(inner)) {
+    set_format(inner_->format());
+  }
 
-  std::string name() const override { return inner_->name(); }
-  int width() const override { return inner_->width(); }
-  int height() const override { return inner_->height(); }
-  double fps() const override { return inner_->fps(); }
-  std::string pixel_format() const override { return inner_->pixel_format(); }
-  std::string clock() const override { return inner_->clock(); }
   bool Prepare(std::string* error) override { return inner_->Prepare(error); }
   bool Start(std::string* error) override { return inner_->Start(error); }
   GrabStatus Grab(int timeout_ms, Frame* frame, std::string* error) override {

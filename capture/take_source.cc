@@ -39,18 +39,14 @@ std::unique_ptr<TakeSource> TakeSource::Open(const Take& take, int camera,
           take.dir + ": camera '" + take.cameras[camera].name + "': fewer timestamps than frames";
     return nullptr;
   }
+  // Mono and Bayer takes come back as recorded, others as BGR; the clock is the take's
+  // ("device", "host-monotonic", "synthetic", "frame-index").
+  const TakeCamera& cam = d.take.cameras[0];
+  const std::string& f = cam.pixel_format;
+  source->set_format({cam.name, cam.width, cam.height, cam.fps,
+                      (f == "mono8" || f.rfind("bayer_", 0) == 0) ? f : "bgr8", d.take.clock});
   return source;
 }
-
-std::string TakeSource::name() const { return impl_->take.cameras[0].name; }
-int TakeSource::width() const { return impl_->take.cameras[0].width; }
-int TakeSource::height() const { return impl_->take.cameras[0].height; }
-double TakeSource::fps() const { return impl_->take.cameras[0].fps; }
-std::string TakeSource::pixel_format() const {
-  const std::string& f = impl_->take.cameras[0].pixel_format;
-  return (f == "mono8" || f.rfind("bayer_", 0) == 0) ? f : "bgr8";
-}
-std::string TakeSource::clock() const { return impl_->take.clock; }
 
 bool TakeSource::Start(std::string* error) {
   Impl& d = *impl_;

@@ -24,13 +24,6 @@ class TakeSource : public FrameSource {
                                           const TakeSourceOptions& options, std::string* error);
   ~TakeSource() override;
 
-  std::string name() const override;
-  int width() const override;
-  int height() const override;
-  double fps() const override;
-  std::string pixel_format() const override;
-  /// The take's clock ("device", "host-monotonic", "synthetic", "frame-index").
-  std::string clock() const override;
   bool Start(std::string* error) override;
   /// Frame i of the take: its recorded timestamp, frame_id = trigger_index = i. Mono and Bayer
   /// takes come back CV_8UC1, others BGR. kEnded after the last frame; kFailed on a decode error.

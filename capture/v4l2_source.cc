@@ -183,17 +183,12 @@ std::unique_ptr<V4l2Source> V4l2Source::Open(const V4l2SourceOptions& options, s
   d.converter = V4l2Converter::Create(d.fd, &message);
   if (!d.converter) return fail(message);
   spdlog::debug("{}: {}", d.name, V4l2ModeString(d.mode));
+  // "mono8" for GREY, else "bgr8"; the driver's CLOCK_MONOTONIC buffer timestamps.
+  source->set_format({d.name, d.mode.width, d.mode.height, d.mode.fps,
+                      d.mode.fourcc == V4L2_PIX_FMT_GREY ? "mono8" : "bgr8", "host-monotonic"});
   return source;
 }
 
-std::string V4l2Source::name() const { return impl_->name; }
-int V4l2Source::width() const { return impl_->mode.width; }
-int V4l2Source::height() const { return impl_->mode.height; }
-double V4l2Source::fps() const { return impl_->mode.fps; }
-std::string V4l2Source::pixel_format() const {
-  return impl_->mode.fourcc == V4L2_PIX_FMT_GREY ? "mono8" : "bgr8";
-}
-std::string V4l2Source::clock() const { return "host-monotonic"; }
 const V4l2Mode& V4l2Source::mode() const { return impl_->mode; }
 SourceStats V4l2Source::stats() const { return impl_->stats; }
 

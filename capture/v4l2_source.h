@@ -31,14 +31,6 @@ class V4l2Source : public FrameSource {
   static std::unique_ptr<V4l2Source> Open(const V4l2SourceOptions& options, std::string* error);
   ~V4l2Source() override;
 
-  std::string name() const override;
-  int width() const override;
-  int height() const override;
-  double fps() const override;
-  /// "mono8" for GREY, else "bgr8".
-  std::string pixel_format() const override;
-  /// "host-monotonic" (the driver's CLOCK_MONOTONIC buffer timestamps).
-  std::string clock() const override;
   bool Start(std::string* error) override;
   /// Dequeues one buffer (poll with timeout). Sequence-number gaps and buffers flagged
   /// V4L2_BUF_FLAG_ERROR count as dropped; ENODEV (unplugged) returns kFailed.
