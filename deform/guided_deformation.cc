@@ -13,6 +13,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "core/clock.h"
 #include "deform/internal/streamed_array.h"
 #include "deform/laplacian.h"
 #include "deform/low_rank_marker_edit.h"
@@ -60,10 +61,6 @@ void OrientSigns(const Eigen::MatrixX4d* prev, Eigen::MatrixX4d* q) {
 double MinAlignment(const Eigen::MatrixX4d& q) {
   const Eigen::MatrixXd gram = q * q.transpose();
   return gram.minCoeff();
-}
-
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 int FindRoot(std::vector<int>& parent, int x) {

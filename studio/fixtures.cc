@@ -17,6 +17,7 @@
 
 #include "calibration/board_image.h"
 #include "calibration/rig.h"
+#include "core/clock.h"
 #include "core/parallel_for.h"
 #include "deform/skinned_mesh.h"
 #include "render/planar_texture.h"
@@ -58,10 +59,6 @@ and `ctest -R studio/fixtures` checks the files against MANIFEST.sha256.
 The scan's ground-truth pose at frame t is the scan skinned (linear blend skinning,
 deform/skinned_mesh.h) with poses.json's frame t.
 )";
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 nlohmann::json PoseJson(const Rigid3d& t) {
   const Eigen::Quaterniond& q = t.rotation;

@@ -17,6 +17,7 @@
 
 #include "capture/take_reader.h"
 #include "core/atomic_file.h"
+#include "core/clock.h"
 #include "deform/mesh_io.h"
 #include "render/rasterizer.h"
 #include "tracking/multi_view_silhouettes.h"
@@ -39,10 +40,7 @@ FrameRead ReadNextFrame(TakeReader* reader, std::vector<cv::Mat>* images, std::s
 }
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
+using Clock = SteadyClock;
 
 std::string Frame6(int f) {
   char buf[16];
