@@ -7,6 +7,8 @@
 #include <optional>
 #include <stdexcept>
 
+#include "core/parallel_for.h"
+
 namespace mvcap {
 namespace {
 
@@ -110,13 +112,9 @@ void FloorShadowTest::Apply(std::vector<PixelClasses>* classes,
   }
   std::vector<cv::Mat> labels(n);
   std::vector<FloorShadowStats> local(n);
-  cv::parallel_for_(
-      cv::Range(0, n),
-      [&](const cv::Range& range) {
-        for (int c = range.start; c < range.end; ++c)
-          if (!(*classes)[c].labels.empty()) ApplyToCamera(c, *classes, &labels[c], &local[c]);
-      },
-      n);
+  ParallelForPooled(n, n, [&](int c) {
+    if (!(*classes)[c].labels.empty()) ApplyToCamera(c, *classes, &labels[c], &local[c]);
+  });
   for (int c = 0; c < n; ++c)
     if (!labels[c].empty()) (*classes)[c].labels = labels[c];
   if (stats) *stats = std::move(local);
