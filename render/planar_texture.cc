@@ -56,9 +56,10 @@ cv::Mat Float3Texture(const cv::Mat& texture) {
   return tex_f;
 }
 
-// Pixel box (inclusive) that holds the image of the width_m x height_m rectangle spanned from
-// `o` by `ex` and `ey` (camera frame): its densely sampled outline with a 3 px margin, or the
-// whole image when part of it is behind the camera.
+// Pixel box that holds the image of the width_m x height_m rectangle spanned from `o` by `ex`
+// and `ey` (camera frame): its densely sampled outline with a 3 px margin, clipped to the image,
+// or the whole image when part of it is behind the camera. Empty (zero width or height, at the
+// clipped corner) when the rectangle's image lies wholly outside the image.
 cv::Rect PlaneImageBox(const Camera& camera, const Eigen::Vector3d& o, const Eigen::Vector3d& ex,
                        const Eigen::Vector3d& ey, double width_m, double height_m) {
   const int W = camera.image_width, H = camera.image_height;
@@ -93,7 +94,10 @@ cv::Rect PlaneImageBox(const Camera& camera, const Eigen::Vector3d& o, const Eig
     y_begin = std::max(0, static_cast<int>(std::floor(min_y - kMarginPx)));
     y_end = std::min(H - 1, static_cast<int>(std::ceil(max_y + kMarginPx)));
   }
-  return cv::Rect(cv::Point(x_begin, y_begin), cv::Point(x_end + 1, y_end + 1));
+  // Not cv::Rect(Point, Point): it orders the two corners, which would turn an empty box (the
+  // rectangle wholly beyond one side of the image) into pixels outside the image.
+  return cv::Rect(x_begin, y_begin, std::max(0, x_end + 1 - x_begin),
+                  std::max(0, y_end + 1 - y_begin));
 }
 
 }  // namespace

@@ -188,5 +188,38 @@ TEST(RenderPlanarTexture, BackSideShowsPlainGreyAndRespectsDepth) {
   EXPECT_EQ(cv::countNonZero(hidden), 0);
 }
 
+// A plane whose image lies wholly beyond one side of the image (here 20-120 px beyond it) renders
+// nothing and touches no pixel: its box is empty, not a strip of pixels outside the image (which
+// the sanitizer build reports as a heap-buffer-overflow at the depth test).
+TEST(RenderPlanarTexture, PlaneBeyondAnImageSideTouchesNothing) {
+  Camera camera = DistortedCamera();
+  camera.dist.clear();  // a pinhole, so the plane's image is where the test puts it
+  const double fx = camera.K(0, 0), fy = camera.K(1, 1), cx = camera.K(0, 2), cy = camera.K(1, 2);
+  const int W = camera.image_width, H = camera.image_height;
+  struct PixelBox {
+    const char* side;
+    double u0, u1, v0, v1;
+  };
+  const PixelBox boxes[] = {{"left", -120, -20, 100, 300},
+                            {"right", W + 20.0, W + 120.0, 100, 300},
+                            {"above", 200, 400, -120, -20},
+                            {"below", 200, 400, H + 20.0, H + 120.0}};
+  const cv::Mat texture(10, 10, CV_8UC3, cv::Scalar(0, 0, 255));
+  for (const PixelBox& b : boxes) {
+    SCOPED_TRACE(b.side);
+    // Fronto-parallel at 1 m: pixel (u, v) sees the plane point ((u - cx) / fx, (v - cy) / fy).
+    const double x0 = (b.u0 - cx) / fx, x1 = (b.u1 - cx) / fx;
+    const double y0 = (b.v0 - cy) / fy, y1 = (b.v1 - cy) / fy;
+    const Rigid3d world_from_plane(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x0, y0, 1.0));
+    cv::Mat image(H, W, CV_8UC3, cv::Scalar(120, 120, 120));
+    cv::Mat depth(H, W, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+    const cv::Mat coverage = RenderPlanarTexture(camera, world_from_plane, texture, x1 - x0,
+                                                 y1 - y0, PlanarTextureOptions(), &image, &depth);
+    EXPECT_EQ(cv::countNonZero(coverage), 0);
+    EXPECT_EQ(cv::norm(image, cv::Mat(H, W, CV_8UC3, cv::Scalar(120, 120, 120)), cv::NORM_INF), 0);
+    EXPECT_EQ(cv::countNonZero(depth != std::numeric_limits<float>::infinity()), 0);
+  }
+}
+
 }  // namespace
 }  // namespace mvcap
