@@ -1,14 +1,32 @@
 #include "apps/library_chatter.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <OpenMesh/Core/System/omstream.hh>
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <opencv2/core/utils/logger.hpp>
 #include <regex>
 #include <thread>
+
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(undefined_behavior_sanitizer)
+#define MVCAP_UNDER_SANITIZER 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define MVCAP_UNDER_SANITIZER 1
+#endif
+#ifdef MVCAP_UNDER_SANITIZER
+#include <sanitizer/common_interface_defs.h>
+#endif
 
 namespace mvcap {
 namespace {
@@ -21,9 +39,11 @@ struct Capture {
   std::FILE* terminal = nullptr;
   std::thread reader;
   bool active = false;
+  std::atomic<bool> drained{false};  // the reader saw the pipe's end and stopped
+  std::atomic<bool> dying{false};    // a crash report is being written
 };
 
-constexpr size_t kKeep = 32;
+constexpr size_t kKeep = 256;  // a sanitizer report is 30-100 lines
 
 Capture& State() {
   static Capture* capture = new Capture();  // never destroyed: used until exit
@@ -57,6 +77,97 @@ void Drain(int fd) {
     }
   }
   ::close(fd);
+  c.drained = true;
+}
+
+// Writes `text` to `fd` with write(2) only (async-signal-safe).
+void WriteRaw(int fd, const char* text, size_t n) {
+  while (n > 0) {
+    const ssize_t k = ::write(fd, text, n);
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return;
+    text += k;
+    n -= static_cast<size_t>(k);
+  }
+}
+
+void WriteRaw(int fd, const char* text) { WriteRaw(fd, text, std::strlen(text)); }
+
+// On a crash: gives descriptor 2 back to the terminal, lets the reader drain what the dying code
+// wrote last (a sanitizer report, an assertion, glibc's or libstdc++'s abort message; at most
+// 0.5 s), and copies the kept lines to the terminal, so the cause is never swallowed. Uses only
+// async-signal-safe calls; the lines are read without the lock once the reader has stopped (or,
+// if it never does, at the risk of a torn line: the process is dying either way).
+void ReleaseToTerminalWhileDying(const char* why) {
+  Capture& c = State();
+  if (c.dying.exchange(true) || c.saved_fd < 0) return;
+  const bool was_active = c.active;
+  c.active = false;
+  ::dup2(c.saved_fd, STDERR_FILENO);
+  if (!was_active) return;
+  for (int i = 0; i < 50 && !c.drained; ++i) {
+    const timespec ten_ms{0, 10 * 1000 * 1000};
+    ::nanosleep(&ten_ms, nullptr);
+  }
+  WriteRaw(STDERR_FILENO, "mvcap: the libraries' last output before the crash:\n");
+  for (const std::string& line : c.lines) {
+    WriteRaw(STDERR_FILENO, line.data(), line.size());
+    WriteRaw(STDERR_FILENO, "\n");
+  }
+  if (!c.partial.empty()) {
+    WriteRaw(STDERR_FILENO, c.partial.data(), c.partial.size());
+    WriteRaw(STDERR_FILENO, "\n");
+  }
+  WriteRaw(STDERR_FILENO, "mvcap: error: internal error: ");
+  WriteRaw(STDERR_FILENO, why);
+  WriteRaw(STDERR_FILENO, " (please report it, with the lines above)\n");
+}
+
+#ifdef MVCAP_UNDER_SANITIZER
+// The sanitizers handle SIGSEGV, SIGBUS and SIGFPE themselves (their report is the better one)
+// and call the death callback before they exit; only SIGABRT is left to us.
+constexpr int kFatalSignals[] = {SIGABRT};
+#else
+constexpr int kFatalSignals[] = {SIGABRT, SIGSEGV, SIGBUS, SIGFPE, SIGILL};
+#endif
+
+void OnFatalSignal(int sig) {
+  ReleaseToTerminalWhileDying(sig == SIGABRT   ? "aborted (SIGABRT)"
+                              : sig == SIGSEGV ? "invalid memory access (SIGSEGV)"
+                              : sig == SIGBUS  ? "bus error (SIGBUS)"
+                              : sig == SIGFPE  ? "arithmetic exception (SIGFPE)"
+                                               : "illegal instruction (SIGILL)");
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+
+// An uncaught exception (in any thread) or a destroyed joinable std::thread: the exception's
+// text, if there is one, is the reason; then abort as the default handler does.
+[[noreturn]] void OnTerminate() {
+  std::string why = "terminate called";
+  if (const std::exception_ptr e = std::current_exception()) {
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::exception& x) {
+      why = std::string("uncaught exception: ") + x.what();
+    } catch (...) {
+      why = "uncaught exception of an unknown type";
+    }
+  }
+  ReleaseToTerminalWhileDying(why.c_str());
+  std::abort();
+}
+
+void InstallCrashHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnFatalSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND;
+  for (int sig : kFatalSignals) ::sigaction(sig, &sa, nullptr);
+  std::set_terminate(OnTerminate);
+#ifdef MVCAP_UNDER_SANITIZER
+  __sanitizer_set_death_callback([] { ReleaseToTerminalWhileDying("sanitizer report"); });
+#endif
 }
 
 }  // namespace
@@ -82,6 +193,7 @@ void BeginLibraryChatterCapture() {
   if (c.terminal) std::setvbuf(c.terminal, nullptr, _IONBF, 0);
   c.reader = std::thread(Drain, fds[0]);
   c.active = true;
+  InstallCrashHandlers();
 }
 
 void EndLibraryChatterCapture() {

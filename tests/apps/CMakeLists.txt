@@ -19,3 +19,10 @@ if(MVCAP_BUILD_TESTS)
   target_include_directories(apps_reader_errors PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support/
   add_dependencies(apps_reader_errors mvcap)
 endif()
+# The chatter capture of the mvcap command, compiled in: crashes still show their cause.
+mvcap_add_test(NAME apps/library_chatter
+  SRCS library_chatter_test.cc ${PROJECT_SOURCE_DIR}/apps/library_chatter.cc
+  LINK opencv_core OpenMeshCore Threads::Threads)
+if(MVCAP_BUILD_TESTS)
+  target_include_directories(apps_library_chatter PRIVATE ${PROJECT_SOURCE_DIR})
+endif()
