@@ -61,7 +61,7 @@ void MakeStablePlates(const std::string& out_dir, const std::string& shown_dir, 
     if (!StableBackgroundFromVideo(take->VideoPath(c), StableBackgroundOptions{}, &plate, &error))
       throw CommandError{error};
     const fs::path png = dir / (tc.name + ".png");
-    const fs::path tmp = dir / (tc.name + ".tmp-" + std::to_string(::getpid()) + ".png");
+    const fs::path tmp = TemporaryPathKeepingExtension(png.string());
     if (!cv::imwrite(tmp.string(), plate)) throw CommandError{tmp.string() + ": cannot write"};
     if (!RenameIntoPlace(tmp.string(), png.string(), &error)) throw CommandError{error};
     tc.background = fs::absolute(png).string();  // absolute: Take::BackgroundPath keeps it

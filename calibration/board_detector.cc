@@ -447,21 +447,7 @@ bool WriteDetections(const std::string& path, const Board& board, const TakeDete
     if (c < d.timestamps_ns.size()) cam["timestamps_ns"] = d.timestamps_ns[c];
     j["cameras"].push_back(cam);
   }
-  const std::string tmp = TemporaryPathFor(path);
-  {
-    std::ofstream os(tmp);
-    if (!os) {
-      *error = path + ": cannot write detections cache";
-      return false;
-    }
-    os << j.dump();
-    if (!os) {
-      *error = path + ": write failed";
-      std::filesystem::remove(tmp);
-      return false;
-    }
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteFileAtomic(path, j.dump(), error);
 }
 
 // Most frames a detections cache may list (as a take.json's limit).

@@ -163,17 +163,7 @@ bool WriteCalibrationReport(const std::string& path, const Rig& rig, const RigCa
   if (cross_validation) j["cross_validation"] = CrossValidationJson(*cross_validation);
   j["weakest_camera"] = s.weakest_camera >= 0 ? s.cameras[s.weakest_camera].name : "";
   j["brief_report"] = s.BriefReport();
-  const std::string tmp = TemporaryPathFor(path);
-  {
-    std::ofstream os(tmp);
-    os << j.dump(2) << "\n";
-    if (!os) {
-      *error = path + ": cannot write report";
-      std::filesystem::remove(tmp);
-      return false;
-    }
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteFileAtomic(path, j.dump(2) + "\n", error);
 }
 
 cv::Mat ResidualMapImage(const CameraCalibrationStats& st, int width, int height,
@@ -287,10 +277,7 @@ cv::Mat TopDownPlot(const Rig& rig, const RigCalibrationSummary& s, int size_px)
 }
 
 bool WriteImageAtomic(const std::string& path, const cv::Mat& image, std::string* error) {
-  const std::filesystem::path p(path);
-  const std::string tmp = (p.parent_path() / (p.stem().string() + ".tmp-" +
-                                              std::to_string(::getpid()) + p.extension().string()))
-                              .string();
+  const std::string tmp = TemporaryPathKeepingExtension(path);
   bool ok = false;
   try {
     ok = cv::imwrite(tmp, image);
@@ -298,7 +285,7 @@ bool WriteImageAtomic(const std::string& path, const cv::Mat& image, std::string
     ok = false;
   }
   if (!ok) {
-    std::filesystem::remove(tmp);
+    DiscardTemporary(tmp);
     *error = path + ": cannot write image";
     return false;
   }

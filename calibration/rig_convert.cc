@@ -205,8 +205,8 @@ bool WriteEasyMocap(const std::string& path, const Rig& rig, std::string* error)
       fe << "R_" + c.name << R << "Rot_" + c.name << Rot << "T_" + c.name << T;
     }
   } catch (const cv::Exception& e) {
-    fs::remove(ti);
-    fs::remove(te);
+    DiscardTemporary(ti);
+    DiscardTemporary(te);
     *error = path + ": cannot write EasyMocap files (" + e.msg + ")";
     return false;
   }
@@ -341,17 +341,7 @@ bool WriteToml(const std::string& path, const Rig& rig, std::string* error) {
     os << "fisheye = false\n\n";
   }
   os << "[metadata]\nadjusted = false\nerror = 0.0\n";
-  const std::string tmp = TemporaryPathFor(path);
-  {
-    std::ofstream f(tmp);
-    f << os.str();
-    if (!f) {
-      fs::remove(tmp);
-      *error = path + ": cannot write";
-      return false;
-    }
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteFileAtomic(path, os.str(), error);
 }
 
 // ---------------- Qualisys ----------------

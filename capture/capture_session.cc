@@ -17,6 +17,7 @@
 
 #include "capture/recorder.h"
 #include "capture/software_trigger.h"
+#include "core/atomic_file.h"
 #include "core/clock.h"
 
 namespace mvcap {
@@ -131,7 +132,7 @@ void WritePreview(const FrameSet& set, const std::vector<FrameSource*>& sources,
     cv::putText(tile, sources[c]->name() + (set.present[c] ? "" : " (missing)"), {6, 20},
                 cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 0), 1);
   }
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + ".png";
+  const std::string tmp = TemporaryPathKeepingExtension(path);
   if (cv::imwrite(tmp, mosaic)) std::rename(tmp.c_str(), path.c_str());
 }
 

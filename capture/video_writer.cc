@@ -14,6 +14,8 @@ extern "C" {
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
+
 namespace mvcap {
 namespace {
 
@@ -334,7 +336,7 @@ bool TruncateVideo(const std::string& path, int64_t frames, std::string* error) 
     return false;
   }
   avformat_find_stream_info(in, nullptr);
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + ".mkv";
+  const std::string tmp = TemporaryPathFor(path) + ".mkv";
   AVFormatContext* out = nullptr;
   bool ok = false;
   std::string what;

@@ -28,6 +28,15 @@ std::string TemporaryPathFor(const std::string& path) {
   return path + ".tmp-" + std::to_string(::getpid());
 }
 
+std::string TemporaryPathKeepingExtension(const std::string& path) {
+  return TemporaryPathFor(path) + std::filesystem::path(path).extension().string();
+}
+
+void DiscardTemporary(const std::string& tmp) {
+  std::error_code ignored;
+  std::filesystem::remove(tmp, ignored);
+}
+
 bool SyncFile(const std::string& path, std::string* error) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) {

@@ -11,6 +11,16 @@ namespace mvcap {
 /// "<path>.tmp-<pid>": a temporary name in the same folder (so rename is atomic).
 std::string TemporaryPathFor(const std::string& path);
 
+/// "<path>.tmp-<pid><ext>" (ext = the extension of `path`, with its dot; none when it has none):
+/// for writers that choose the format by the file name's extension (OpenCV, OpenMesh, FFmpeg,
+/// Blender's exporters).
+std::string TemporaryPathKeepingExtension(const std::string& path);
+
+/// Removes the temporary file `tmp` after a failed write, ignoring any error of its own: the
+/// write's error is the one the caller reports, and a cleanup that throws (the name taken by a
+/// folder that is not empty, a permission) must not replace it.
+void DiscardTemporary(const std::string& tmp);
+
 /// Flushes `path` to the disk (fsync). False with "<path>: cannot write: <reason>" in `error`
 /// when the file cannot be opened or the file system reports a write error (ENOSPC, EIO).
 bool SyncFile(const std::string& path, std::string* error);

@@ -232,7 +232,7 @@ bool WriteYamlFile(const std::string& path, const std::string& kind,
     write(fs);
     fs.release();
   } catch (const cv::Exception& e) {
-    std::filesystem::remove(tmp);
+    DiscardTemporary(tmp);
     *error = path + ": cannot write " + kind + " file (" + e.msg + ")";
     return false;
   }

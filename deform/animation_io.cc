@@ -65,16 +65,8 @@ bool WritePc2(const std::string& path, const std::vector<Eigen::MatrixX3d>& fram
   for (const auto& f : frames)
     for (Eigen::Index i = 0; i < f.rows(); ++i)
       for (int c = 0; c < 3; ++c) Append<float>(&buf, static_cast<float>(f(i, c)));
-  const std::string tmp = TemporaryPathFor(path);
-  std::ofstream out(tmp, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
-  out.close();
-  if (!out) {
-    std::filesystem::remove(tmp);
-    *error = path + ": cannot write PC2 file";
-    return false;
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteFileAtomic(
+      path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()), error);
 }
 
 bool ReadPc2(const std::string& path, std::vector<Eigen::MatrixX3d>* frames, double* start_frame,
@@ -236,17 +228,7 @@ bool WriteAnimationReport(const std::string& path, const AnimationReport& r, std
                     {"edge_distortion", r.edge_distortion},
                     {"volume_change", r.volume_change},
                     {"flipped_triangles", r.flipped_per_frame}};
-  const std::string tmp = TemporaryPathFor(path);
-  {
-    std::ofstream out(tmp);
-    out << j.dump(1) << "\n";
-    if (!out) {
-      std::filesystem::remove(tmp);
-      *error = path + ": cannot write report";
-      return false;
-    }
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteFileAtomic(path, j.dump(1) + "\n", error);
 }
 
 }  // namespace mvcap

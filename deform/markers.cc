@@ -76,21 +76,7 @@ bool WriteMarkers(const std::string& path, const std::vector<MarkerPair>& marker
   nlohmann::json arr = nlohmann::json::array();
   for (const MarkerPair& m : markers)
     arr.push_back({{"template", m.template_vertex}, {"scan", m.scan_vertex}, {"weight", m.weight}});
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp);
-    if (!out) {
-      *error = path + ": cannot write markers file";
-      return false;
-    }
-    out << nlohmann::json{{"markers", arr}}.dump(1) << "\n";
-    if (!out) {
-      std::filesystem::remove(tmp);
-      *error = path + ": cannot write markers file";
-      return false;
-    }
-  }
-  return RenameIntoPlace(tmp, path, error);
+  return WriteFileAtomic(path, nlohmann::json{{"markers", arr}}.dump(1) + "\n", error);
 }
 
 bool ValidateMarkers(const std::vector<MarkerPair>& markers, int num_template_points,

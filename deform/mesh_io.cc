@@ -158,11 +158,11 @@ bool WriteMesh(const std::string& path, const TriMesh& mesh, std::string* error)
     return false;
   }
   const std::string ext = Extension(path);
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid()) + ext;
+  const std::string tmp = TemporaryPathKeepingExtension(path);
   OpenMesh::IO::Options opt;
   if (ext == ".ply") opt += OpenMesh::IO::Options::Binary;
   if (!OpenMesh::IO::write_mesh(pm, tmp, opt, 10)) {
-    std::filesystem::remove(tmp);
+    DiscardTemporary(tmp);
     *error = path + ": cannot write mesh";
     return false;
   }

@@ -15,6 +15,7 @@
 
 #include "calibration/rig.h"
 #include "capture/take.h"
+#include "core/atomic_file.h"
 #include "core/clock.h"
 #include "core/staged_output.h"
 #include "deform/animation_io.h"
@@ -152,13 +153,8 @@ nlohmann::json CamerasJson(const Rig& rig, const Take* take) {
   return cams;
 }
 
-// "<dir>/<stem>.tmp-<pid><ext>": Blender's exporters keep the extension they expect.
-std::string StagedName(const std::string& path) {
-  const fs::path p(path);
-  return (p.parent_path() /
-          (p.stem().string() + ".tmp-" + std::to_string(::getpid()) + p.extension().string()))
-      .string();
-}
+// Blender's exporters keep the extension they expect.
+std::string StagedName(const std::string& path) { return TemporaryPathKeepingExtension(path); }
 
 // The script's own "mvcap: error: " line of `log` (without the prefix), else the last line that
 // looks like an error (Python traceback or Blender message), else the last line.

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/atomic_file.h"
+
 namespace fs = std::filesystem;
 
 namespace mvcap {
@@ -33,24 +35,7 @@ bool WriteManifest(const std::string& path, const StageManifest& m, std::string*
                             {"extra", m.extra}};
   std::error_code ec;
   fs::create_directories(fs::path(path).parent_path(), ec);
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp);
-    out << j.dump(1) << "\n";
-    out.flush();
-    if (!out) {
-      *error = tmp + ": cannot write the manifest";
-      fs::remove(tmp, ec);
-      return false;
-    }
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    *error = path + ": cannot rename " + tmp + " to it (" + ec.message() + ")";
-    fs::remove(tmp, ec);
-    return false;
-  }
-  return true;
+  return WriteFileAtomic(path, j.dump(1) + "\n", error);
 }
 
 bool ReadManifest(const std::string& path, StageManifest* m, std::string* error) {

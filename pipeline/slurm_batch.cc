@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/atomic_file.h"
 #include "pipeline/manifest.h"
 #include "pipeline/subprocess.h"
 
@@ -42,18 +43,7 @@ std::string Capture(const std::string& command, int* status) {
 bool WriteJsonAtomically(const fs::path& path, const nlohmann::json& j, std::string* error) {
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
-  const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp);
-    out << j.dump(1) << "\n";
-    if (!out) {
-      *error = tmp.string() + ": cannot write";
-      return false;
-    }
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) *error = path.string() + ": cannot rename " + tmp.string() + " to it";
-  return !ec;
+  return WriteFileAtomic(path.string(), j.dump(1) + "\n", error);
 }
 
 nlohmann::json ReadJsonOr(const fs::path& path, nlohmann::json fallback) {

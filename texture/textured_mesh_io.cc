@@ -171,17 +171,7 @@ bool WriteTexturedObj(const std::string& obj_path, const Eigen::MatrixX3d& V,
   const std::filesystem::path png = obj.parent_path() / (stem + ".png");
   if (!WriteImageAtomic(png.string(), atlas_image, error)) return false;
   auto write_text = [&](const std::filesystem::path& p, const std::string& text) {
-    const std::string tmp = TemporaryPathFor(p.string());
-    {
-      std::ofstream out(tmp);
-      out << text;
-      if (!out) {
-        std::filesystem::remove(tmp);
-        *error = p.string() + ": cannot write";
-        return false;
-      }
-    }
-    return RenameIntoPlace(tmp, p.string(), error);
+    return WriteFileAtomic(p.string(), text, error);
   };
   std::string m =
       "newmtl captured\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 0\nmap_Kd " + stem + ".png\n";

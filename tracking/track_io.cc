@@ -13,40 +13,14 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/atomic_file.h"
+
 namespace mvcap {
 namespace {
 
-std::string TempName(const std::string& path) {
-  return path + ".tmp-" + std::to_string(::getpid());
-}
-
-bool Commit(const std::string& tmp, const std::string& path, std::string* error) {
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    if (error) *error = path + ": cannot rename the temporary file into place";
-    return false;
-  }
-  return true;
-}
-
 bool WriteText(const std::string& path, const std::string& text, std::string* error) {
-  const std::string tmp = TempName(path);
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) {
-      if (error) *error = path + ": cannot open for writing";
-      return false;
-    }
-    f << text;
-    f.flush();
-    if (!f) {
-      f.close();
-      std::remove(tmp.c_str());
-      if (error) *error = path + ": write failed";
-      return false;
-    }
-  }
-  return Commit(tmp, path, error);
+  std::string ignored;
+  return WriteFileAtomic(path, text, error ? error : &ignored);
 }
 
 // world (z up) -> BVH (y up): (x, y, z) -> (x, z, -y).

@@ -19,6 +19,9 @@ if(MVCAP_BUILD_TESTS)
   target_include_directories(apps_reader_errors PRIVATE ${PROJECT_SOURCE_DIR})  # tests/support/
   add_dependencies(apps_reader_errors mvcap)
 endif()
+# Each writer keeps its own error when its temporary name is taken (library level, no mvcap run).
+mvcap_add_test(NAME apps/writer_errors SRCS writer_errors_test.cc
+  LINK mvcap::calibration mvcap::deform mvcap::tracking mvcap::pipeline opencv_core)
 # The chatter capture of the mvcap command, compiled in: crashes still show their cause.
 mvcap_add_test(NAME apps/library_chatter
   SRCS library_chatter_test.cc ${PROJECT_SOURCE_DIR}/apps/library_chatter.cc
