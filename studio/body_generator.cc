@@ -299,8 +299,12 @@ BodyModel BuildModel(const BodyParams& bp) {
     m.detail_amplitude = bp.surface_detail_m;
     const double a = 0.5 * bp.surface_detail_m / std::sqrt(0.5 * n);
     for (int i = 0; i < n; ++i) {
-      Vector3d dir(rng.Normal(), rng.Normal(), rng.Normal());
-      dir.normalize();
+      // One draw per statement, z first (the order in which gcc evaluates three draws passed as
+      // arguments, which the fixtures were generated with), so every compiler builds this body.
+      const double dir_z = rng.Normal();
+      const double dir_y = rng.Normal();
+      const double dir_x = rng.Normal();
+      const Vector3d dir = Vector3d(dir_x, dir_y, dir_z).normalized();
       const double wavelength = bp.detail_wavelength_m * (0.6 + 0.8 * rng.Uniform());
       Wave w;
       w.k = dir * (2.0 * kPi / wavelength);

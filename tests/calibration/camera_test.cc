@@ -39,7 +39,8 @@ TEST_P(CameraDistortion, MatchesOpenCvProjectPoints) {
   for (int i = 0; i < 500; ++i) {
     // Points in front of the camera spread over the field of view, 1-6 m away.
     const double z = 1.0 + 5.0 * (u(rng) + 1) / 2;
-    const Eigen::Vector3d x_in_cam(0.5 * u(rng) * z, 0.4 * u(rng) * z, z);
+    const double x_over_z = 0.5 * u(rng);
+    const Eigen::Vector3d x_in_cam(x_over_z * z, 0.4 * u(rng) * z, z);
     const Eigen::Vector3d x_in_world = world_from_cam * x_in_cam;
     pts_e.push_back(x_in_world);
     pts.emplace_back(x_in_world.x(), x_in_world.y(), x_in_world.z());

@@ -20,6 +20,7 @@
 #include "calibration/rig_calibrator.h"
 #include "calibration/rig_comparison.h"
 #include "capture/take.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace mvcap {
 namespace {
@@ -89,7 +90,7 @@ TakeDetections TrueCorners(const Fixture& fx, double sigma_px, uint32_t seed) {
       if (!d.ok()) continue;
       for (size_t k = 0; k < d.ids.size(); ++k) {
         d.corners_px[k] = TruePixel(fx, static_cast<int>(c), static_cast<int>(f), d.ids[k]);
-        if (sigma_px > 0) d.corners_px[k] += Eigen::Vector2d(noise(rng), noise(rng));
+        if (sigma_px > 0) d.corners_px[k] += DrawVector<2>([&] { return noise(rng); });
       }
     }
   return out;

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "tests/support/calibration_ring.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace mvcap {
 namespace {
@@ -495,7 +496,7 @@ TEST(RigCalibrator, StartsFromAGivenRigAndReachesTheSameMinimum) {
   std::normal_distribution<double> jitter(0, 1);
   for (const Camera& t : truth) {
     Camera c = t;
-    const Eigen::Vector3d axis(jitter(rng), jitter(rng), jitter(rng));
+    const Eigen::Vector3d axis = DrawVector<3>([&] { return jitter(rng); });
     const Rigid3d nudge(Eigen::Quaterniond(Eigen::AngleAxisd(3 * M_PI / 180, axis.normalized())),
                         Eigen::Vector3d(0.05, -0.05, 0.05));
     c.cam_from_world = nudge * t.cam_from_world * other_world;

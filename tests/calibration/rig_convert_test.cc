@@ -9,6 +9,8 @@
 #include <fstream>
 #include <random>
 
+#include "tests/support/sequenced_draws.h"
+
 namespace mvcap {
 namespace {
 
@@ -26,8 +28,8 @@ Rig RandomRig(int n, uint32_t seed) {
     c.image_height = 720;
     c.K << 900 + 50 * u(rng), 0, 640 + 5 * u(rng), 0, 905 + 50 * u(rng), 360 + 5 * u(rng), 0, 0, 1;
     c.dist = {0.1 * u(rng), 0.01 * u(rng), 0.001 * u(rng), 0.001 * u(rng), 0.001 * u(rng)};
-    c.cam_from_world =
-        Rigid3d(Eigen::Quaterniond::UnitRandom(), Eigen::Vector3d(u(rng), u(rng), 3 + u(rng)));
+    c.cam_from_world = Rigid3d(Eigen::Quaterniond::UnitRandom(),
+                               DrawVector<3>([&] { return u(rng); }) + Eigen::Vector3d(0, 0, 3));
     rig.cameras.push_back(c);
   }
   return rig;

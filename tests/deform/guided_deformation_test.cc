@@ -7,6 +7,7 @@
 
 #include "deform/laplacian.h"
 #include "tests/deform/test_meshes.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace mvcap {
 namespace {
@@ -150,9 +151,8 @@ TEST(GuidedDeformation, RigidMotionOfAllMarkersMovesScanRigidly) {
     std::string error;
     ASSERT_TRUE(gd.Precompute(V0, F, markers, {}, template_ref, options, nullptr, &error)) << error;
     for (int trial = 0; trial < 5; ++trial) {
-      const Eigen::Quaterniond q =
-          Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
-      const Eigen::Vector3d t(normal(rng), normal(rng), normal(rng));
+      const Eigen::Quaterniond q = DrawUnitQuaternion([&] { return normal(rng); });
+      const Eigen::Vector3d t = DrawVector<3>([&] { return normal(rng); });
       Eigen::MatrixX3d T =
           (template_ref * q.toRotationMatrix().transpose()).rowwise() + t.transpose();
       Eigen::MatrixX3d V;

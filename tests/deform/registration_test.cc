@@ -17,6 +17,7 @@
 #include "deform/scan_anatomy.h"
 #include "deform/scan_import.h"
 #include "deform/skeleton.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace mvcap {
 namespace {
@@ -64,12 +65,11 @@ TEST(ScanAnatomy, FindsUpFrontLeftAndUnitsUnderRandomRotations) {
   int trials = 0;
   for (int trial = 0; trial < 12; ++trial) {
     const Eigen::Quaterniond q =
-        trial == 0 ? Eigen::Quaterniond::Identity()
-                   : Eigen::Quaterniond(n01(rng), n01(rng), n01(rng), n01(rng)).normalized();
+        trial == 0 ? Eigen::Quaterniond::Identity() : DrawUnitQuaternion([&] { return n01(rng); });
     const auto& u = units[trial % 3];
     TriMesh scan = body;
     scan.V = (u.from_dm * body.V * q.toRotationMatrix().transpose()).rowwise() +
-             Eigen::RowVector3d(n01(rng), n01(rng), n01(rng)) * u.from_dm;
+             DrawVector<3>([&] { return n01(rng); }).transpose() * u.from_dm;
     ScanAnatomy anatomy;
     std::string error;
     ASSERT_TRUE(FindScanAnatomy(scan, {}, &anatomy, &error)) << "trial " << trial << ": " << error;
@@ -89,8 +89,7 @@ TEST(ScanAnatomy, RefusesContradictingAxesAndAcceptsTheRightOnes) {
   std::mt19937 rng(5);
   std::normal_distribution<double> n01;
   for (int trial = 0; trial < 3; ++trial) {
-    const Eigen::Quaterniond q =
-        Eigen::Quaterniond(n01(rng), n01(rng), n01(rng), n01(rng)).normalized();
+    const Eigen::Quaterniond q = DrawUnitQuaternion([&] { return n01(rng); });
     TriMesh scan = body;
     scan.V = body.V * q.toRotationMatrix().transpose();
     const Eigen::Vector3d up = q * Eigen::Vector3d::UnitY(), front = q * Eigen::Vector3d::UnitZ(),

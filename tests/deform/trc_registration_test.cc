@@ -13,6 +13,7 @@
 
 #include "deform/scan_import.h"
 #include "test_meshes.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace mvcap {
 namespace {
@@ -99,14 +100,14 @@ TrcData InTrcAxes(const Markers& m, unsigned seed, Eigen::Isometry3d* trc_from_w
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, kMarkerNoiseM);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const Eigen::Quaterniond q = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized();
-  *trc_from_world = Eigen::Translation3d(u(rng), u(rng), u(rng)) * q;
+  const Eigen::Quaterniond q = DrawUnitQuaternion([&] { return u(rng); });
+  *trc_from_world = Eigen::Translation3d(DrawVector<3>([&] { return u(rng); })) * q;
   TrcData data;
   data.marker_names = m.names;
   Eigen::MatrixX3d P(m.P.rows(), 3);
   for (Eigen::Index i = 0; i < P.rows(); ++i)
     P.row(i) = (*trc_from_world * Eigen::Vector3d(m.P.row(i).transpose())).transpose() +
-               Eigen::RowVector3d(noise(rng), noise(rng), noise(rng));
+               DrawVector<3>([&] { return noise(rng); }).transpose();
   data.positions = {P};
   return data;
 }

@@ -11,6 +11,7 @@
 
 #include "render/primitives.h"
 #include "tests/render/test_cameras.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace mvcap {
 namespace {
@@ -42,11 +43,13 @@ TEST(Rasterizer, BoxSilhouetteMatchesProjectedOutlineUnderDistortion) {
   const TriMesh box = MakeBoxMesh(size, 24);
   double worst_px = 0;
   for (int trial = 0; trial < 3; ++trial) {
-    const Eigen::Matrix3d R = (Eigen::AngleAxisd(angle(rng), Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(angle(rng) * 2, Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(angle(rng), Eigen::Vector3d::UnitZ()))
+    const Eigen::Vector3d a = DrawVector<3>([&] { return angle(rng); });
+    const Eigen::Matrix3d R = (Eigen::AngleAxisd(a.x(), Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(a.y() * 2, Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(a.z(), Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
-    const Eigen::Vector3d t(0.25 * angle(rng), 0.2 * angle(rng), 2.0 + angle(rng));
+    const Eigen::Vector3d d = DrawVector<3>([&] { return angle(rng); });
+    const Eigen::Vector3d t(0.25 * d.x(), 0.2 * d.y(), 2.0 + d.z());
     Eigen::MatrixX3d V = (box.V * R.transpose()).rowwise() + t.transpose();
     const Camera camera = DistortedCamera();
     cv::Mat mask;

@@ -18,6 +18,7 @@
 #include <random>
 
 #include "studio/body_generator.h"
+#include "tests/support/sequenced_draws.h"
 
 namespace fs = std::filesystem;
 
@@ -48,9 +49,10 @@ Pose RandomPose(int num_joints, uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
   Pose pose = Pose::Rest(num_joints);
-  pose.root_translation = Eigen::Vector3d(u(rng), u(rng), 0.1 * u(rng));
+  pose.root_translation =
+      DrawVector<3>([&] { return u(rng); }).cwiseProduct(Eigen::Vector3d(1, 1, 0.1));
   for (auto& q : pose.local_rotations) {
-    const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+    const Eigen::Vector3d axis = DrawVector<3>([&] { return u(rng); }).normalized();
     q = Eigen::Quaterniond(Eigen::AngleAxisd(35.0 * M_PI / 180.0 * u(rng), axis));
   }
   return pose;

@@ -5,6 +5,8 @@
 #include <random>
 #include <stdexcept>
 
+#include "tests/support/sequenced_draws.h"
+
 namespace mvcap {
 namespace {
 
@@ -28,11 +30,14 @@ TEST(NearestPointGrid, AgreesWithALinearScanTiesIncluded) {
   std::uniform_int_distribution<int> coord(0, 200), query(-60, 260);
   for (int trial = 0; trial < 20; ++trial) {
     std::vector<Eigen::Vector2d> points(50 + 40 * trial);
-    for (auto& p : points) p = Eigen::Vector2d(coord(rng), coord(rng) / 2);
+    for (auto& p : points) {
+      const double x = coord(rng);
+      p = Eigen::Vector2d(x, coord(rng) / 2);
+    }
     for (double cell : {1.0, 8.0, 33.0}) {
       const NearestPointGrid grid(points, cell);
       for (int k = 0; k < 200; ++k) {
-        const Eigen::Vector2d q(query(rng), query(rng));
+        const Eigen::Vector2d q = DrawVector<2>([&] { return query(rng); });
         for (double max_d2 : {25.0, 3600.0, 1e9})
           ASSERT_EQ(grid.Nearest(q, max_d2), LinearScan(points, q, max_d2))
               << "trial " << trial << " cell " << cell << " query " << q.transpose();

@@ -7,6 +7,8 @@
 
 #include <random>
 
+#include "tests/support/sequenced_draws.h"
+
 namespace mvcap {
 namespace {
 
@@ -57,7 +59,7 @@ TEST(FitRigToTake, ResampledVideoMovesProjectionsByTheScale) {
   std::uniform_real_distribution<double> u(-1, 1);
   int projected = 0;
   for (int i = 0; i < 200; ++i) {
-    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d x = DrawVector<3>([&] { return u(rng); });
     const auto a = before.cameras[0].Project(x), b = rig.cameras[0].Project(x);
     ASSERT_EQ(a.has_value(), b.has_value());
     if (!a) continue;
