@@ -64,8 +64,10 @@ cv::Vec3f Floor(double x, double y) {
   const double tile = 0.3, grout = 0.02;
   const double fx = x / tile - std::floor(x / tile), fy = y / tile - std::floor(y / tile);
   if (fx * tile < grout || fy * tile < grout) return {70, 75, 80};
-  const uint64_t h =
-      static_cast<uint64_t>(std::floor(x / tile) * 7349 + std::floor(y / tile) * 1913 + 100000);
+  // Through int64: a negative double converted straight to an unsigned type is undefined
+  // (UBSan); int64 -> uint64 wraps, as gcc's conversion did.
+  const uint64_t h = static_cast<uint64_t>(
+      static_cast<int64_t>(std::floor(x / tile) * 7349 + std::floor(y / tile) * 1913 + 100000));
   const float shade = static_cast<float>((h * 2654435761ull >> 7) % 41) - 20.0f;
   return {150 + shade, 170 + shade, 190 + shade};
 }
