@@ -356,7 +356,8 @@ void RunDemoInto(const DemoOptions& opt, const fs::path& out) {
           "texture --take " + Quote((fx / "performance").string()) + " --rig " +
               Quote((fx / "rig.yaml").string()) + " --mesh-seq " + Quote(seq.string()) +
               " --cameras " + seven + " --" + mode + " --atlas-size 1024 --render cam07" +
-              " --no-frame-images --out " + Quote(dir.string()) +
+              " --no-frame-images --silhouette-cache " + Quote((tex / "silhouettes").string()) +
+              " --out " + Quote(dir.string()) +
               (opt.track_frames > 0 ? " --max-frames " + std::to_string(opt.track_frames) : ""));
       texture[geometry][mode] = TextureFigures(ReadJson(dir / "report.json"));
       runs[geometry + "_" + mode] = dir;

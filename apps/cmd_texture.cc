@@ -55,7 +55,7 @@ using Clock = SteadyClock;
 
 struct TextureArgs {
   std::string take, rig, mesh_seq, mesh, cameras, out, render, method = "select";
-  std::string silhouettes = "auto";
+  std::string silhouettes = "auto", silhouette_cache;
   int frame = -1, atlas_size = 2048, threads = 2, render_every = 5, max_frames = 0;
   bool static_mode = false, dynamic = false, no_correction = false, no_frame_images = false;
   bool no_reference = false, no_seam_levelling = false, vertex_colours = false;
@@ -136,7 +136,14 @@ MeshInput LoadMeshes(const TextureArgs& a) {
 /// is take frame k, so the track must start at the take's first frame).
 class SilhouetteSource {
  public:
-  SilhouetteSource(const std::string& spec, const Take& take) : spec_(spec) {
+  /// `cache_dir` (with "auto"; may be empty): extracted silhouettes are also kept there as
+  /// camNN/NNNNNN.png and read back by later runs on the same take instead of extracting them
+  /// again (PNG is lossless, so the texture does not change); `take.txt` names the take the
+  /// folder belongs to, and a folder of another take is refused.
+  SilhouetteSource(const std::string& spec, const Take& take, const std::string& take_dir,
+                   const std::string& cache_dir)
+      : spec_(spec), cache_dir_(spec == "auto" ? cache_dir : "") {
+    if (!cache_dir_.empty()) OpenCache(take_dir);
     if (spec == "auto") {
       for (size_t c = 0; c < take.cameras.size(); ++c) {
         const cv::Mat plate = ReadBackground(take, c);
@@ -166,8 +173,11 @@ class SilhouetteSource {
         auto it = cache_.find({frame, c});
         if (it != cache_.end()) return it->second;
       }
-      cv::Mat mask;
-      extractors_[c]->Extract(image, &mask);
+      cv::Mat mask = ReadCached(frame, name, image.size());
+      if (mask.empty()) {
+        extractors_[c]->Extract(image, &mask);
+        WriteCached(frame, name, mask);
+      }
       std::lock_guard<std::mutex> lock(mutex_);
       cache_[{frame, c}] = mask;
       return mask;
@@ -183,6 +193,55 @@ class SilhouetteSource {
   }
 
  private:
+  /// Creates the cache folder with its take.txt, or checks that an existing one is this take's.
+  void OpenCache(const std::string& take_dir) {
+    const std::string take = fs::weakly_canonical(take_dir).string();
+    const fs::path stamp = fs::path(cache_dir_) / "take.txt";
+    std::string error;
+    if (fs::exists(stamp)) {
+      std::ifstream in(stamp);
+      std::string recorded;
+      std::getline(in, recorded);
+      if (recorded != take)
+        Fail("--silhouette-cache " + cache_dir_ + ": holds the silhouettes of " + recorded +
+             ", not of " + take);
+      return;
+    }
+    std::error_code ec;
+    fs::create_directories(cache_dir_, ec);
+    if (ec || !WriteFileAtomic(stamp.string(), take + "\n", &error))
+      Fail("--silhouette-cache " + cache_dir_ + ": cannot write take.txt" +
+           (error.empty() ? "" : ": " + error));
+  }
+
+  fs::path CachedPath(int frame, const std::string& name) const {
+    char file[32];
+    std::snprintf(file, sizeof(file), "%06d.png", frame);
+    return fs::path(cache_dir_) / name / file;
+  }
+
+  /// The cached silhouette of camera `name` at `frame`, or an empty Mat when there is none.
+  cv::Mat ReadCached(int frame, const std::string& name, const cv::Size& size) const {
+    if (cache_dir_.empty()) return cv::Mat();
+    const fs::path p = CachedPath(frame, name);
+    if (!fs::exists(p)) return cv::Mat();
+    cv::Mat m = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
+    if (m.empty() || m.size() != size)
+      Fail(p.string() + ": not a silhouette of the camera's image size");
+    return m;
+  }
+
+  void WriteCached(int frame, const std::string& name, const cv::Mat& mask) const {
+    if (cache_dir_.empty()) return;
+    const fs::path p = CachedPath(frame, name);
+    std::error_code ec;
+    fs::create_directories(p.parent_path(), ec);
+    std::string error;
+    if (ec || !WriteImageAtomic(p.string(), mask, &error))
+      Fail(p.string() + ": cannot write the cached silhouette" +
+           (error.empty() ? "" : ": " + error));
+  }
+
   /// Frame `frame` of a mask video, decoding forward from where the camera's video stands and
   /// keeping every decoded mask.
   cv::Mat FromVideo(int frame, int c, const fs::path& video, const cv::Size& size) {
@@ -212,7 +271,7 @@ class SilhouetteSource {
     cv::VideoCapture capture;
     int next = 0;
   };
-  std::string spec_;
+  std::string spec_, cache_dir_;
   std::vector<std::unique_ptr<SilhouetteExtractor>> extractors_;
   std::mutex mutex_;
   std::map<std::pair<int, int>, cv::Mat> cache_;
@@ -313,7 +372,8 @@ class TextureRun {
       if (f < 0 || f >= take_.frame_count)
         Fail("frame " + std::to_string(f) + ": not in the take (" +
              std::to_string(take_.frame_count) + " frames)");
-    silhouettes_ = std::make_unique<SilhouetteSource>(a_.silhouettes, take_);
+    silhouettes_ =
+        std::make_unique<SilhouetteSource>(a_.silhouettes, take_, a_.take, a_.silhouette_cache);
     input_.silhouette = [this](int frame, int k, const cv::Mat& image) {
       return silhouettes_->Get(frame, input_.take_camera[k], input_.cameras[k].name, image);
     };
@@ -680,13 +740,16 @@ void RunTexture(const TextureArgs& a) {
     UsageError("--fuse needs the chunks' --corrections (or --no-colour-correction)");
   if (!a.fuse.empty() && !a.render.empty())
     UsageError("--fuse does not evaluate (--render): texture in one run");
+  if (!a.silhouette_cache.empty() && a.silhouettes != "auto")
+    UsageError("--silhouette-cache keeps extracted silhouettes: it needs --silhouettes auto");
   RefuseOutputOverInputs(
       {"--out", a.out},
       {{"--take", a.take},
        {"--rig", a.rig},
        {"--mesh-seq", a.mesh_seq},
        {"--mesh", a.mesh},
-       {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes}});
+       {"--silhouettes", a.silhouettes == "auto" || a.silhouettes == "none" ? "" : a.silhouettes},
+       {"--silhouette-cache", a.silhouette_cache}});
   WriteOutputFolder(a.out, [&](const std::string& dir) { TextureRun(a, dir).Run(); });
   spdlog::info("texture: wrote {}", a.out);
 }
@@ -720,6 +783,9 @@ void RegisterTextureCommand(CLI::App& app) {
                   "auto (clean plates), none, or a folder camNN/NNNNNN.png or camNN.avi (mvcap "
                   "track --masks)")
       ->capture_default_str();
+  cmd->add_option("--silhouette-cache", a->silhouette_cache,
+                  "With --silhouettes auto: keep the extracted silhouettes in this folder "
+                  "(camNN/NNNNNN.png) and read them back in later runs on the same take");
   cmd->add_flag("--fit-rig-to-videos", a->fit_rig,
                 "Scale the intrinsics of a camera whose video was resampled after calibration (as "
                 "mvcap track)");

@@ -6,6 +6,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 
 #include "calibration/rig.h"
@@ -51,6 +53,14 @@ const Fixture& GetFixture() {
   return *fixture;
 }
 
+/// FNV-1a over bytes, continuing from `h`: a checksum of the outputs, printed so that a faster
+/// build can be compared with a slower one bit for bit.
+uint64_t Fnv1a(const void* data, size_t bytes, uint64_t h) {
+  const auto* p = static_cast<const uint8_t*>(data);
+  for (size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
+}
+
 void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   const Fixture& fx = GetFixture();
   const int size = state.range(0);
@@ -76,8 +86,10 @@ void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   o.dynamic = dynamic;
   o.colour.method = method;
   cv::Mat atlas_image;
+  uint64_t dynamic_checksum = 14695981039346656037ull;
   DynamicFrameSink sink = [&](int, const std::vector<cv::Vec3b>& bgr, std::string*) {
     PaintAtlas(map, padding, bgr, cv::Vec3b(128, 128, 128), &atlas_image);
+    dynamic_checksum = Fnv1a(bgr.data(), bgr.size() * sizeof(cv::Vec3b), dynamic_checksum);
     return true;
   };
   TakeTexturingResult result;
@@ -91,6 +103,13 @@ void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
   state.counters["frames_per_s"] =
       benchmark::Counter(result.frames * state.iterations(), benchmark::Counter::kIsRate);
   for (const auto& [name, s] : result.timings_s) state.counters["s_" + name] = s;
+  const uint64_t static_checksum =
+      Fnv1a(result.static_bgr.data(), result.static_bgr.size() * sizeof(Eigen::Vector3f),
+            Fnv1a(result.static_weight.data(), result.static_weight.size() * sizeof(float),
+                  14695981039346656037ull));
+  std::fprintf(stderr, "%s: static checksum %016llx, dynamic checksum %016llx\n",
+               state.name().c_str(), static_cast<unsigned long long>(static_checksum),
+               static_cast<unsigned long long>(dynamic_checksum));
 }
 
 void BM_StaticTexture60Frames8Cameras(benchmark::State& state) {

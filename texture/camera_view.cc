@@ -20,23 +20,6 @@ void ViewWeightOptions::Check() const {
     throw std::invalid_argument("ViewWeightOptions: reference_px_per_m <= 0");
 }
 
-Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y) {
-  x = std::min(std::max(x, 0.0f), static_cast<float>(image.cols - 1));
-  y = std::min(std::max(y, 0.0f), static_cast<float>(image.rows - 1));
-  const int x0 = std::min(static_cast<int>(x), image.cols - 2 < 0 ? 0 : image.cols - 2);
-  const int y0 = std::min(static_cast<int>(y), image.rows - 2 < 0 ? 0 : image.rows - 2);
-  const int x1 = std::min(x0 + 1, image.cols - 1), y1 = std::min(y0 + 1, image.rows - 1);
-  const float fx = x - x0, fy = y - y0;
-  const cv::Vec3b& a = image.at<cv::Vec3b>(y0, x0);
-  const cv::Vec3b& b = image.at<cv::Vec3b>(y0, x1);
-  const cv::Vec3b& c = image.at<cv::Vec3b>(y1, x0);
-  const cv::Vec3b& d = image.at<cv::Vec3b>(y1, x1);
-  Eigen::Vector3f out;
-  for (int k = 0; k < 3; ++k)
-    out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
-  return out;
-}
-
 namespace {
 
 /// Depth step (metres) between neighbouring pixels that marks an occlusion edge.
@@ -64,6 +47,47 @@ cv::Mat DepthEdges(const cv::Mat& depth, float step) {
   return edges;
 }
 
+/// The pixels the mesh covers, grown by one pixel on every side (within the image): every pixel
+/// outside it is uncovered, so is every pixel on its rim unless the rim is the image's edge.
+/// Empty when nothing is covered.
+cv::Rect CoveredBoxWithRim(const cv::Mat& triangle_id) {
+  int x0 = triangle_id.cols, x1 = -1, y0 = triangle_id.rows, y1 = -1;
+  for (int y = 0; y < triangle_id.rows; ++y) {
+    const int32_t* row = triangle_id.ptr<int32_t>(y);
+    int first = -1, last = -1;
+    for (int x = 0; x < triangle_id.cols; ++x)
+      if (row[x] >= 0) {
+        if (first < 0) first = x;
+        last = x;
+      }
+    if (first < 0) continue;
+    x0 = std::min(x0, first), x1 = std::max(x1, last);
+    y0 = std::min(y0, y), y1 = y;
+  }
+  if (x1 < 0) return cv::Rect();
+  x0 = std::max(0, x0 - 1), y0 = std::max(0, y0 - 1);
+  x1 = std::min(triangle_id.cols - 1, x1 + 1), y1 = std::min(triangle_id.rows - 1, y1 + 1);
+  return cv::Rect(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+}
+
+/// CameraView::boundary_px of a rasterized view: the distance transform of silhouette ∩ mesh
+/// coverage minus occlusion edges, computed in the covered box only. The 3x3 chamfer distance
+/// is a minimum over pixel paths of integer step costs, and every path from inside the box to a
+/// pixel outside crosses its uncovered rim (distance 0), so the box gives the whole image's
+/// distances bit for bit; pixels outside it are 0 as they would be.
+void BoundaryDistance(const RasterBuffers& raster, const cv::Mat& silhouette, cv::Mat* distance) {
+  distance->create(raster.depth.size(), CV_32F);
+  distance->setTo(0);
+  const cv::Rect box = CoveredBoxWithRim(raster.triangle_id);
+  if (box.empty()) return;
+  cv::Mat inside = raster.triangle_id(box) >= 0;
+  if (!silhouette.empty()) inside &= (silhouette(box) > 0);
+  inside &= ~DepthEdges(raster.depth(box), kDepthEdgeM);
+  cv::Mat in_box;
+  cv::distanceTransform(inside, in_box, cv::DIST_L2, cv::DIST_MASK_3);
+  in_box.copyTo((*distance)(box));
+}
+
 }  // namespace
 
 void PrepareView(const Camera& camera, const cv::Mat& image, const cv::Mat& silhouette,
@@ -79,10 +103,7 @@ void PrepareView(const Camera& camera, const cv::Mat& image, const cv::Mat& silh
   view->camera = &camera;
   view->image = image;
   Rasterize(camera, V, F, Eigen::VectorXi(), RasterOptions(), &view->raster);
-  cv::Mat inside = view->raster.triangle_id >= 0;
-  if (!silhouette.empty()) inside &= (silhouette > 0);
-  inside &= ~DepthEdges(view->raster.depth, kDepthEdgeM);
-  cv::distanceTransform(inside, view->boundary_px, cv::DIST_L2, cv::DIST_MASK_3);
+  BoundaryDistance(view->raster, silhouette, &view->boundary_px);
   const Eigen::MatrixX2d px = camera.ProjectMany(V);
   view->px = px.cast<float>();
   const Eigen::Vector3d centre = camera.CenterInWorld();
@@ -120,39 +141,6 @@ void GatherFace(const CameraView& view, const Eigen::MatrixX3i& F, int f, FaceIn
     face->cos[k] = view.cos[v];
     face->px_per_m[k] = view.px_per_m[v];
   }
-}
-
-Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,
-                 const ViewWeightOptions& o, float* weight, Eigen::Vector3f* bgr) {
-  *weight = 0;
-  const float b0 = 1 - b1 - b2;
-  auto at = [&](const float* corners) {
-    return b0 * corners[0] + b1 * corners[1] + b2 * corners[2];
-  };
-  const float c = at(face.cos);
-  if (!(c > o.min_cos)) return Sight::kHidden;
-  const float z = at(face.z), x = at(face.x), y = at(face.y);
-  if (!(z > 0) ||
-      !(x >= -0.5f && y >= -0.5f && x < view.image.cols - 0.5f && y < view.image.rows - 0.5f))
-    return Sight::kHidden;
-  const int col = std::min(static_cast<int>(x + 0.5f), view.image.cols - 1);
-  const int row = std::min(static_cast<int>(y + 0.5f), view.image.rows - 1);
-  if (z > view.raster.depth.at<float>(row, col) + o.depth_tolerance_m) return Sight::kHidden;
-  // The bilinear footprint reaches one pixel out: samples start counting 1.5 px inside.
-  const float boundary = view.boundary_px.at<float>(row, col) - 1.5f;
-  if (boundary <= 0) return Sight::kOutsideSilhouette;
-  const float ppm = at(face.px_per_m);
-  const float angle_w =
-      o.angle_exponent == 2.0 ? c * c : std::pow(c, static_cast<float>(o.angle_exponent));
-  const float ppm_ratio = ppm / static_cast<float>(o.reference_px_per_m);
-  const float res_w = o.resolution_exponent == 1.0 ? ppm_ratio
-                      : o.resolution_exponent > 0
-                          ? std::pow(ppm_ratio, static_cast<float>(o.resolution_exponent))
-                          : 1.0f;
-  *weight = angle_w * std::min(1.0f, boundary / static_cast<float>(o.boundary_falloff_px)) * res_w;
-  const Eigen::Vector3f raw = Bilinear(view.image, x, y);
-  *bgr = view.correction.gain.cwiseProduct(raw) + view.correction.offset;
-  return Sight::kSeen;
 }
 
 Sight SampleView(const CameraView& view, const Eigen::MatrixX3i& F, int f, float b1, float b2,

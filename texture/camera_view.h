@@ -4,6 +4,9 @@
 /// projected vertices and how frontally each vertex is seen.
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <opencv2/core/mat.hpp>
 
 #include "calibration/camera.h"
@@ -70,9 +73,16 @@ struct FaceInView {
 };
 void GatherFace(const CameraView& view, const Eigen::MatrixX3i& F, int f, FaceInView* face);
 
+/// The weight SampleFace gives the point at barycentrics (1 - b1 - b2, b1, b2) of a gathered
+/// face, and the pixel (x_px, y_px) it would read, without reading it: `weight` > 0 only when
+/// kSeen (then x_px, y_px are set).
+inline Sight FaceSight(const CameraView& view, const FaceInView& face, float b1, float b2,
+                       const ViewWeightOptions& options, float* weight, float* x_px,
+                       float* y_px);
+
 /// SampleView at barycentrics (1 - b1 - b2, b1, b2) of a gathered face.
-Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,
-                 const ViewWeightOptions& options, float* weight, Eigen::Vector3f* bgr);
+inline Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,
+                        const ViewWeightOptions& options, float* weight, Eigen::Vector3f* bgr);
 
 /// Samples the surface point of face `f` at barycentrics (1 - b1 - b2, b1, b2): its colour
 /// (bilinear, corrected, BGR) and weight (> 0 only when kSeen). Hidden: behind the camera,
@@ -87,6 +97,67 @@ bool FaceMayBeSeen(const CameraView& view, const Eigen::MatrixX3i& F, int f,
                    const ViewWeightOptions& options);
 
 /// Bilinear BGR lookup of a CV_8UC3 image at pixel coordinates (x, y) (clamped to the image).
-Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y);
+inline Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y);
+
+// Inline definitions: these run once per texel and camera, so they are inlined into the loops
+// over texels.
+
+inline Eigen::Vector3f Bilinear(const cv::Mat& image, float x, float y) {
+  x = std::min(std::max(x, 0.0f), static_cast<float>(image.cols - 1));
+  y = std::min(std::max(y, 0.0f), static_cast<float>(image.rows - 1));
+  const int x0 = std::min(static_cast<int>(x), image.cols - 2 < 0 ? 0 : image.cols - 2);
+  const int y0 = std::min(static_cast<int>(y), image.rows - 2 < 0 ? 0 : image.rows - 2);
+  const int x1 = std::min(x0 + 1, image.cols - 1), y1 = std::min(y0 + 1, image.rows - 1);
+  const float fx = x - x0, fy = y - y0;
+  const uint8_t* row0 = image.ptr<uint8_t>(y0);
+  const uint8_t* row1 = image.ptr<uint8_t>(y1);
+  const uint8_t *a = row0 + 3 * x0, *b = row0 + 3 * x1, *c = row1 + 3 * x0, *d = row1 + 3 * x1;
+  Eigen::Vector3f out;
+  for (int k = 0; k < 3; ++k)
+    out[k] = (1 - fy) * ((1 - fx) * a[k] + fx * b[k]) + fy * ((1 - fx) * c[k] + fx * d[k]);
+  return out;
+}
+
+inline Sight FaceSight(const CameraView& view, const FaceInView& face, float b1, float b2,
+                       const ViewWeightOptions& o, float* weight, float* x_px, float* y_px) {
+  *weight = 0;
+  const float b0 = 1 - b1 - b2;
+  auto at = [&](const float* corners) {
+    return b0 * corners[0] + b1 * corners[1] + b2 * corners[2];
+  };
+  const float c = at(face.cos);
+  if (!(c > o.min_cos)) return Sight::kHidden;
+  const float z = at(face.z), x = at(face.x), y = at(face.y);
+  const int cols = view.image.cols, rows = view.image.rows;
+  if (!(z > 0) || !(x >= -0.5f && y >= -0.5f && x < cols - 0.5f && y < rows - 0.5f))
+    return Sight::kHidden;
+  const int col = std::min(static_cast<int>(x + 0.5f), cols - 1);
+  const int row = std::min(static_cast<int>(y + 0.5f), rows - 1);
+  if (z > view.raster.depth.ptr<float>(row)[col] + o.depth_tolerance_m) return Sight::kHidden;
+  // The bilinear footprint reaches one pixel out: samples start counting 1.5 px inside.
+  const float boundary = view.boundary_px.ptr<float>(row)[col] - 1.5f;
+  if (boundary <= 0) return Sight::kOutsideSilhouette;
+  const float ppm = at(face.px_per_m);
+  const float angle_w =
+      o.angle_exponent == 2.0 ? c * c : std::pow(c, static_cast<float>(o.angle_exponent));
+  const float ppm_ratio = ppm / static_cast<float>(o.reference_px_per_m);
+  const float res_w = o.resolution_exponent == 1.0 ? ppm_ratio
+                      : o.resolution_exponent > 0
+                          ? std::pow(ppm_ratio, static_cast<float>(o.resolution_exponent))
+                          : 1.0f;
+  *weight = angle_w * std::min(1.0f, boundary / static_cast<float>(o.boundary_falloff_px)) * res_w;
+  *x_px = x, *y_px = y;
+  return Sight::kSeen;
+}
+
+inline Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,
+                        const ViewWeightOptions& o, float* weight, Eigen::Vector3f* bgr) {
+  float x, y;
+  const Sight sight = FaceSight(view, face, b1, b2, o, weight, &x, &y);
+  if (sight != Sight::kSeen) return sight;
+  const Eigen::Vector3f raw = Bilinear(view.image, x, y);
+  *bgr = view.correction.gain.cwiseProduct(raw) + view.correction.offset;
+  return Sight::kSeen;
+}
 
 }  // namespace mvcap

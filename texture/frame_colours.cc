@@ -32,9 +32,10 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
                  FrameColours* out) {
   options.Check();
   const int n = map.size();
-  out->bgr.assign(n, Eigen::Vector3f::Zero());
-  out->weight.assign(n, 0.0f);
-  out->seen.assign(n, 0);
+  // Every texel is written below, so a reused `out` is only resized.
+  out->bgr.resize(n);
+  out->weight.resize(n);
+  out->seen.resize(n);
   Eigen::VectorXi selected;
   if (options.method == ColourMethod::kViewSelection)
     selected = SelectViews(views, F, neighbours, options.weights, options.selection);
@@ -82,7 +83,7 @@ void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::Ma
       }
       out->seen[i] = seen;
       out->weight[i] = wsum;
-      if (wsum > 0) out->bgr[i] = sum / wsum;
+      out->bgr[i] = wsum > 0 ? Eigen::Vector3f(sum / wsum) : Eigen::Vector3f::Zero();
     }
   });
 }

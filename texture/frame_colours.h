@@ -43,7 +43,8 @@ struct FrameColours {
 };
 
 /// Colours the mapped texels from `views` (one per camera, prepared for this frame's mesh).
-/// `neighbours` is FaceAdjacency(F) (used by view selection).
+/// `neighbours` is FaceAdjacency(F) (used by view selection). Every texel of `out` is written;
+/// its vectors keep their memory when `out` is reused for another frame.
 void ColourFrame(const TexelMap& map, const Eigen::MatrixX3i& F, const Eigen::MatrixX3i& neighbours,
                  const std::vector<CameraView>& views, const FrameColourOptions& options,
                  FrameColours* out);

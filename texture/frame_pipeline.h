@@ -4,7 +4,9 @@
 /// only serial part, so on a few cores this scales where per-frame work spread over texels
 /// would wait on its serial steps (view selection, quantisation).
 
+#include <cstdint>
 #include <functional>
+#include <map>
 #include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
@@ -20,6 +22,26 @@ struct FramePipelineTimes {
   double wall_s = 0;  ///< seconds from start to the last worker's end
 };
 
+/// Decoded framesets (one image per take camera) kept by one pass over a take for a later pass
+/// over the same frames, so the later pass does not decode them again: only frames in `wanted`,
+/// while their images fit in `budget_bytes`. Not thread-safe (ForEachFrameInParallel uses it
+/// under its read lock).
+class DecodedFrameCache {
+ public:
+  DecodedFrameCache(const std::vector<int>& wanted, int64_t budget_bytes);
+  /// Keeps `images` (shared, not copied: their buffers must not be written afterwards) when
+  /// `frame` is wanted, not kept yet, and fits the budget.
+  void Offer(int frame, const std::vector<cv::Mat>& images);
+  /// Moves the kept images of `frame` into `images` and forgets them; false when not kept.
+  bool Take(int frame, std::vector<cv::Mat>* images);
+  int64_t bytes() const { return bytes_; }
+
+ private:
+  std::vector<int> wanted_;  // sorted
+  int64_t budget_bytes_, bytes_ = 0;
+  std::map<int, std::vector<cv::Mat>> kept_;
+};
+
 /// Reads take frames `frames` (increasing) with `reader` and calls `work(slot, images)` for every
 /// slot (index into `frames`) with that frame's images (one per take camera; valid during the
 /// call only: the worker's next read reuses them), on up to `threads`
@@ -28,10 +50,13 @@ struct FramePipelineTimes {
 /// ahead of the reader is reached by reading through (decoding the frames between), one behind it
 /// by a seek. Returns false with the first read error ("frame N: ..."; later slots are not
 /// started). An exception thrown by `work` stops the other workers taking frames and is rethrown
-/// on the caller's thread.
+/// on the caller's thread. `keep` (may be null): every frameset decoded on the way (the frames
+/// read and those read through) is offered to it, for a later pass; `reuse` (may be null): a
+/// frame kept there is taken from it instead of being read.
 bool ForEachFrameInParallel(
     TakeReader* reader, const std::vector<int>& frames, int threads,
     const std::function<void(int slot, const std::vector<cv::Mat>& images)>& work,
-    FramePipelineTimes* times, std::string* error);
+    FramePipelineTimes* times, std::string* error, DecodedFrameCache* keep = nullptr,
+    DecodedFrameCache* reuse = nullptr);
 
 }  // namespace mvcap

@@ -188,12 +188,18 @@ SeamLevellingSummary SeamLeveller::LevelColours(std::vector<Colour>* bgr,
   }
   const TexelMap& map = *map_;
   ParallelForBlocks(map.size(), threads, [&](int begin, int end) {
+    // Texels come face by face: the face's three corner corrections are read once per face.
+    int face = -1;
+    Eigen::Vector3d g0 = Eigen::Vector3d::Zero(), g1 = g0, g2 = g0;
     for (int i = begin; i < end; ++i) {
       const int f = map.face[i];
+      if (f != face) {
+        face = f;
+        g0 = g.row(corner_unknown_(f, 0)), g1 = g.row(corner_unknown_(f, 1)),
+        g2 = g.row(corner_unknown_(f, 2));
+      }
       const double b1 = map.b1[i], b2 = map.b2[i];
-      const Eigen::Vector3d c = (1 - b1 - b2) * g.row(corner_unknown_(f, 0)) +
-                                b1 * g.row(corner_unknown_(f, 1)) +
-                                b2 * g.row(corner_unknown_(f, 2));
+      const Eigen::Vector3d c = (1 - b1 - b2) * g0 + b1 * g1 + b2 * g2;
       AddCorrection(c, &(*bgr)[i]);
     }
   });

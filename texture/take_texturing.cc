@@ -45,22 +45,56 @@ ThreadSplit SplitThreads(int threads, int frames) {
   return s;
 }
 
+/// Per-frame buffers a worker reuses from frame to frame (camera views with their raster and
+/// distance images, the frame's texel colours), so no atlas- or image-sized buffer is allocated
+/// per frame: taken for a frame and given back after it, at most one per worker thread.
+struct FrameScratch {
+  std::vector<CameraView> views;
+  FrameColours colours;
+};
+class ScratchPool {
+ public:
+  std::unique_ptr<FrameScratch> Take() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (free_.empty()) return std::make_unique<FrameScratch>();
+    std::unique_ptr<FrameScratch> s = std::move(free_.back());
+    free_.pop_back();
+    return s;
+  }
+  void Give(std::unique_ptr<FrameScratch> s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    free_.push_back(std::move(s));
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<FrameScratch>> free_;
+};
+
+/// The input frame positions the colouring pass colours: all, or with `chunk_only` those whose
+/// take frame is in [colour_first, colour_end).
+std::vector<int> ColouredPositions(const TakeTexturingInput& in, const TakeTexturingOptions& o,
+                                   bool chunk_only) {
+  std::vector<int> positions;
+  for (int i = 0; i < static_cast<int>(in.frames.size()); ++i)
+    if (!chunk_only ||
+        !(in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end)))
+      positions.push_back(i);
+  return positions;
+}
+
 }  // namespace
 
 /// Colours the input frames (those in [colour_first, colour_end) when `chunk_only`) into
-/// `fusion`, in frame order, in parallel over frames; with the stage timings in `r`.
+/// `fusion`, in frame order, in parallel over frames, taking the frames `decoded` kept; with the
+/// stage timings in `r`.
 bool ColourAllFrames(const TakeTexturingInput& in, const TakeTexturingOptions& o,
                      const std::vector<ColourCorrection>& corrections, TakeReader* reader,
-                     bool chunk_only, StaticFusion* fusion, TakeTexturingResult* r,
-                     std::string* error) {
-  std::vector<int> positions, take_frames;
-  for (int i = 0; i < static_cast<int>(in.frames.size()); ++i) {
-    if (chunk_only &&
-        (in.frames[i] < o.colour_first || (o.colour_end >= 0 && in.frames[i] >= o.colour_end)))
-      continue;
-    positions.push_back(i);
-    take_frames.push_back(in.frames[i]);
-  }
+                     DecodedFrameCache* decoded, bool chunk_only, StaticFusion* fusion,
+                     TakeTexturingResult* r, std::string* error) {
+  const std::vector<int> positions = ColouredPositions(in, o, chunk_only);
+  std::vector<int> take_frames;
+  for (int i : positions) take_frames.push_back(in.frames[i]);
   const Eigen::MatrixX3i neighbours = FaceAdjacency(in.F);
   const ThreadSplit split = SplitThreads(o.threads, positions.size());
   FrameColourOptions colour = o.colour;
@@ -70,21 +104,24 @@ bool ColourAllFrames(const TakeTexturingInput& in, const TakeTexturingOptions& o
   std::vector<double> views_s(positions.size(), 0.0);
   std::mutex seen_mutex;
   FramePipelineTimes times;
+  ScratchPool scratch;
   const bool ok = ForEachFrameInParallel(
       reader, take_frames, split.over_frames,
       [&](int slot, const std::vector<cv::Mat>& images) {
         const int i = positions[slot];
         const auto t = SteadyClock::now();
-        std::vector<CameraView> views;
-        PrepareViews(in, in.frames[i], in.V[i], images, corrections, split.per_frame, &views);
+        std::unique_ptr<FrameScratch> s = scratch.Take();
+        PrepareViews(in, in.frames[i], in.V[i], images, corrections, split.per_frame, &s->views);
         views_s[slot] = Seconds(t);
-        FrameColours colours;
-        ColourFrame(*in.map, in.F, neighbours, views, colour, &colours);
-        StaticFusion::Quantise(colours, &quantised[slot]);
-        std::lock_guard<std::mutex> lock(seen_mutex);
-        for (size_t k = 0; k < seen.size(); ++k) seen[k] |= colours.seen[k];
+        ColourFrame(*in.map, in.F, neighbours, s->views, colour, &s->colours);
+        StaticFusion::Quantise(s->colours, &quantised[slot]);
+        {
+          std::lock_guard<std::mutex> lock(seen_mutex);
+          for (size_t k = 0; k < seen.size(); ++k) seen[k] |= s->colours.seen[k];
+        }
+        scratch.Give(std::move(s));
       },
-      &times, error);
+      &times, error, nullptr, decoded);
   if (!ok) return false;
   for (std::vector<cv::Vec4b>& q : quantised) fusion->AddQuantised(std::move(q));
   fusion->MarkSeen(seen);
@@ -108,6 +145,8 @@ void TakeTexturingOptions::Check() const {
   if (!(dynamic_static_prior > 0))
     throw std::invalid_argument("TakeTexturingOptions: dynamic_static_prior <= 0");
   if (threads < 1) throw std::invalid_argument("TakeTexturingOptions: threads < 1");
+  if (decoded_frame_cache_mib < 0)
+    throw std::invalid_argument("TakeTexturingOptions: decoded_frame_cache_mib < 0");
 }
 
 void PrepareViews(const TakeTexturingInput& in, int frame, const Eigen::MatrixX3d& V,
@@ -135,6 +174,11 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
   r.corrections.assign(nc, ColourCorrection());
   auto reader = TakeReader::Open(*in.take, error);
   if (!reader) return false;
+  const bool chunk_only = o.colour_first >= 0 || o.colour_end >= 0;
+  std::vector<int> coloured_frames;
+  if (!o.given_chunks && !o.correction_only)
+    for (int i : ColouredPositions(in, o, chunk_only)) coloured_frames.push_back(in.frames[i]);
+  DecodedFrameCache decoded(coloured_frames, int64_t(o.decoded_frame_cache_mib) << 20);
 
   if (o.given_corrections) {
     if (static_cast<int>(o.given_corrections->size()) != nc)
@@ -165,7 +209,7 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
               CollectCorrespondences(*in.map, in.F, views, o.colour.weights, stride,
                                      &per_frame[slot]);
             },
-            nullptr, error))
+            nullptr, error, &decoded))
       return false;
     std::vector<Correspondence> points;
     for (std::vector<Correspondence>& p : per_frame)
@@ -193,9 +237,8 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
       return false;
     }
   }
-  const bool chunk_only = o.colour_first >= 0 || o.colour_end >= 0;
-  if (!o.given_chunks &&
-      !ColourAllFrames(in, o, r.corrections, reader.get(), chunk_only, &fusion, &r, error))
+  if (!o.given_chunks && !ColourAllFrames(in, o, r.corrections, reader.get(), &decoded,
+                                          chunk_only, &fusion, &r, error))
     return false;
   if (chunk_only) {
     r.chunk.seen = fusion.seen();
@@ -226,20 +269,14 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
 
   if (o.dynamic && sink) {
     t = Clock::now();
-    std::vector<cv::Vec3b> frame_bgr;
-    double before = 0, after = 0;
-    for (int i = 0; i < nfr; ++i) {
-      fusion.Frame(i, r.static_bgr, o.dynamic_static_prior, &frame_bgr, o.threads);
-      if (leveller) {
-        r.dynamic_levelling = leveller->Level(&frame_bgr, o.threads);
-        before += r.dynamic_levelling.seam_jump_before,
-            after += r.dynamic_levelling.seam_jump_after;
-      }
-      if (!sink(in.frames[i], frame_bgr, error)) return false;
-    }
-    r.dynamic_levelling.seam_jump_before = before / nfr,
-    r.dynamic_levelling.seam_jump_after = after / nfr;
+    DynamicFramesSummary dynamic;
+    if (!MakeDynamicFrames(fusion, r.static_bgr, o.dynamic_static_prior, leveller.get(),
+                           in.frames, o.threads, sink, &dynamic, error))
+      return false;
+    r.dynamic_levelling = dynamic.levelling;
     r.timings_s["dynamic_frames"] = Seconds(t);
+    r.timings_s["dynamic_make"] = dynamic.make_s;
+    r.timings_s["dynamic_sink"] = dynamic.sink_s;
   }
   r.frames = nfr;
   r.timings_s["total"] = Seconds(t_all);

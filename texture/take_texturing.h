@@ -13,6 +13,7 @@
 #include "calibration/camera.h"
 #include "capture/take.h"
 #include "texture/colour_correction.h"
+#include "texture/dynamic_frames.h"
 #include "texture/frame_colours.h"
 #include "texture/fusion_chunk.h"
 #include "texture/seam_levelling.h"
@@ -40,6 +41,10 @@ struct TakeTexturingOptions {
   /// Worker threads: over frames when there are several (each frame on one thread), over
   /// cameras and texels for one frame. The result does not depend on the count.
   int threads = 2;
+  /// Frames the colour-correction pass decodes (it reads through the frames between the ones
+  /// it uses) are kept for the colouring pass up to this many MiB, so that pass does not decode
+  /// them again (8 cameras of 480x360: 4 MiB per frame); 0 keeps none.
+  int decoded_frame_cache_mib = 1024;
   /// Texturing in chunks (texture/fusion_chunk.h). given_corrections: one per input camera,
   /// used instead of estimating them (the take's correction task). correction_only: stop after
   /// the estimate. colour_first/colour_end (take frames; -1 = no limit): colour only the input
@@ -92,10 +97,6 @@ struct TakeTexturingResult {
   int frames = 0;
   FusionChunk chunk;  ///< options.colour_first/colour_end: the chunk's quantised colours
 };
-
-/// Called for each frame of a dynamic texturing with the frame's texel colours (TexelMap order).
-using DynamicFrameSink =
-    std::function<bool(int frame, const std::vector<cv::Vec3b>& bgr, std::string* error)>;
 
 /// Runs the texturing. Returns false with one line naming the camera and frame when a frame
 /// cannot be read (or the sink fails). Throws std::invalid_argument on inconsistent input.

@@ -26,11 +26,12 @@ Eigen::VectorXi SelectViews(const std::vector<CameraView>& views, const Eigen::M
     Eigen::VectorXf q = Eigen::VectorXf::Zero(nc);
     for (int c = 0; c < nc; ++c) {
       const CameraView& v = views[c];
+      FaceInView corners;
+      GatherFace(v, F, f, &corners);
       float wmin = 1e30f;
       for (const auto& s : samples) {
-        float w;
-        Eigen::Vector3f bgr;
-        if (SampleView(v, F, f, s[0], s[1], weights, &w, &bgr) != Sight::kSeen) w = 0;
+        float w, x, y;
+        if (FaceSight(v, corners, s[0], s[1], weights, &w, &x, &y) != Sight::kSeen) w = 0;
         wmin = std::min(wmin, w);
       }
       if (!(wmin > 0)) continue;

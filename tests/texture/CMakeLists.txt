@@ -21,3 +21,4 @@ mvcap_add_test(NAME texture/take_texturing SRCS take_texturing_test.cc
 mvcap_add_test(NAME texture/seam_levelling SRCS seam_levelling_test.cc LINK mvcap::texture opencv_core)
 mvcap_add_test(NAME texture/mesh_uvs SRCS mesh_uvs_test.cc LINK mvcap::texture opencv_core)
 mvcap_add_test(NAME texture/vertex_colours SRCS vertex_colours_test.cc LINK mvcap::texture mvcap::deform opencv_core)
+mvcap_add_test(NAME texture/dynamic_frames SRCS dynamic_frames_test.cc LINK mvcap::texture)

@@ -135,6 +135,51 @@ double Percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];
 }
 
+/// The whole image's CameraView::boundary_px, computed as PrepareView documents it: the
+/// distance transform (L2, 3x3) of mesh coverage ∩ silhouette minus occlusion edges (a depth
+/// step over 5 cm between 4-neighbours, both pixels).
+cv::Mat WholeImageBoundary(const RasterBuffers& raster, const cv::Mat& silhouette) {
+  const cv::Mat& depth = raster.depth;
+  cv::Mat inside = (raster.triangle_id >= 0) & (silhouette > 0);
+  auto edge = [&](int y0, int x0, int y1, int x1) {
+    const float a = depth.at<float>(y0, x0), b = depth.at<float>(y1, x1);
+    if (std::isfinite(a) && std::isfinite(b) && std::abs(a - b) > 0.05f)
+      inside.at<uint8_t>(y0, x0) = inside.at<uint8_t>(y1, x1) = 0;
+  };
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      if (x + 1 < depth.cols) edge(y, x, y, x + 1);
+      if (y + 1 < depth.rows) edge(y, x, y + 1, x);
+    }
+  cv::Mat distance;
+  cv::distanceTransform(inside, distance, cv::DIST_L2, cv::DIST_MASK_3);
+  return distance;
+}
+
+TEST(CameraView, BoundaryDistanceIsTheWholeImagesBitForBit) {
+  const Scene s = MakeScene();
+  cv::RNG rng(17);
+  for (int shift_px : {0, 200, -200}) {  // the body whole, and cut by the right / left edge
+    for (size_t c = 0; c < s.rig.cameras.size(); c += 3) {
+      Camera camera = s.rig.cameras[c];
+      camera.K(0, 2) += shift_px;
+      // A silhouette with holes: coverage-independent blobs, so it cuts the body inside too.
+      cv::Mat silhouette(camera.image_height, camera.image_width, CV_8U, cv::Scalar(255));
+      for (int k = 0; k < 20; ++k)
+        cv::circle(silhouette, cv::Point(rng.uniform(0, camera.image_width),
+                                         rng.uniform(0, camera.image_height)),
+                   rng.uniform(3, 15), cv::Scalar(0), cv::FILLED);
+      const cv::Mat image = RenderTruth(camera, s.body, 1.0, 0.0);
+      CameraView view;
+      PrepareView(camera, image, silhouette, s.body.V, s.body.F, s.N, &view);
+      const cv::Mat expected = WholeImageBoundary(view.raster, silhouette);
+      ASSERT_GT(cv::countNonZero(expected > 0), 100) << camera.name << " shift " << shift_px;
+      EXPECT_EQ(cv::countNonZero(view.boundary_px != expected), 0)
+          << camera.name << " shift " << shift_px;
+    }
+  }
+}
+
 TEST(Texturing, HeldOutCameraMatchesItsImage) {
   const Scene s = MakeScene();
   const std::vector<CameraView> views = Views(s, {0, 1, 2, 3, 4, 5, 6});
