@@ -107,8 +107,9 @@ void RunTexturing(benchmark::State& state, bool dynamic, ColourMethod method) {
       Fnv1a(result.static_bgr.data(), result.static_bgr.size() * sizeof(Eigen::Vector3f),
             Fnv1a(result.static_weight.data(), result.static_weight.size() * sizeof(float),
                   14695981039346656037ull));
-  std::fprintf(stderr, "%s: static checksum %016llx, dynamic checksum %016llx\n",
-               state.name().c_str(), static_cast<unsigned long long>(static_checksum),
+  std::fprintf(stderr, "%s %s %d: static checksum %016llx, dynamic checksum %016llx\n",
+               dynamic ? "dynamic" : "static", ColourMethodName(method), size,
+               static_cast<unsigned long long>(static_checksum),
                static_cast<unsigned long long>(dynamic_checksum));
 }
 

@@ -166,9 +166,10 @@ TEST(CameraView, BoundaryDistanceIsTheWholeImagesBitForBit) {
       // A silhouette with holes: coverage-independent blobs, so it cuts the body inside too.
       cv::Mat silhouette(camera.image_height, camera.image_width, CV_8U, cv::Scalar(255));
       for (int k = 0; k < 20; ++k)
-        cv::circle(silhouette, cv::Point(rng.uniform(0, camera.image_width),
-                                         rng.uniform(0, camera.image_height)),
-                   rng.uniform(3, 15), cv::Scalar(0), cv::FILLED);
+        cv::circle(
+            silhouette,
+            cv::Point(rng.uniform(0, camera.image_width), rng.uniform(0, camera.image_height)),
+            rng.uniform(3, 15), cv::Scalar(0), cv::FILLED);
       const cv::Mat image = RenderTruth(camera, s.body, 1.0, 0.0);
       CameraView view;
       PrepareView(camera, image, silhouette, s.body.V, s.body.F, s.N, &view);
