@@ -77,8 +77,7 @@ void GatherFace(const CameraView& view, const Eigen::MatrixX3i& F, int f, FaceIn
 /// face, and the pixel (x_px, y_px) it would read, without reading it: `weight` > 0 only when
 /// kSeen (then x_px, y_px are set).
 inline Sight FaceSight(const CameraView& view, const FaceInView& face, float b1, float b2,
-                       const ViewWeightOptions& options, float* weight, float* x_px,
-                       float* y_px);
+                       const ViewWeightOptions& options, float* weight, float* x_px, float* y_px);
 
 /// SampleView at barycentrics (1 - b1 - b2, b1, b2) of a gathered face.
 inline Sight SampleFace(const CameraView& view, const FaceInView& face, float b1, float b2,

@@ -237,8 +237,8 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
       return false;
     }
   }
-  if (!o.given_chunks && !ColourAllFrames(in, o, r.corrections, reader.get(), &decoded,
-                                          chunk_only, &fusion, &r, error))
+  if (!o.given_chunks && !ColourAllFrames(in, o, r.corrections, reader.get(), &decoded, chunk_only,
+                                          &fusion, &r, error))
     return false;
   if (chunk_only) {
     r.chunk.seen = fusion.seen();
@@ -270,8 +270,8 @@ bool TextureTake(const TakeTexturingInput& in, const TakeTexturingOptions& o,
   if (o.dynamic && sink) {
     t = Clock::now();
     DynamicFramesSummary dynamic;
-    if (!MakeDynamicFrames(fusion, r.static_bgr, o.dynamic_static_prior, leveller.get(),
-                           in.frames, o.threads, sink, &dynamic, error))
+    if (!MakeDynamicFrames(fusion, r.static_bgr, o.dynamic_static_prior, leveller.get(), in.frames,
+                           o.threads, sink, &dynamic, error))
       return false;
     r.dynamic_levelling = dynamic.levelling;
     r.timings_s["dynamic_frames"] = Seconds(t);
