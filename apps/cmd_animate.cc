@@ -58,6 +58,7 @@ struct AnimateArgs {
   bool no_rereference = false;
   bool tree_rotations = false;
   bool no_hand_markers = false;
+  bool mid_bone_markers = false;
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -262,6 +263,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     t.front = registered.front_world;
     t.registered = true;
   }
+  options.middle_ring = a.mid_bone_markers;
   BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &t.faces, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
   for (const auto& j : motion.joints) t.parents.push_back(j.parent);
@@ -324,6 +326,8 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
                                       const MovingTemplate& t) {
   std::string error;
   std::vector<MarkerPair> markers;
+  // A BVH's bones with --mid-bone-markers: rings at mid-bone, away from the joints' folds.
+  const bool mid_bone_rings = !a.bvh.empty() && a.mid_bone_markers;
   if (!a.markers.empty()) {
     if (!ReadMarkers(a.markers, &markers, &error)) Fail(error);
   } else {
@@ -332,6 +336,7 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
       DefaultMarkerOptions marker_options;
       marker_options.front = t.front;
       marker_options.max_markers = a.max_markers;
+      marker_options.mid_bone_rings = mid_bone_rings;
       tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
       if (a.no_hand_markers && !t.hand_joints.empty()) {
         std::vector<int> kept;
@@ -370,7 +375,28 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
         scan_labels[v] = t.labels[nearest];
       }
       for (int k : tv) marker_labels.push_back(t.labels[k]);
-      sv = ProposeScanPartnersBySegment(P, marker_labels, scan.V, scan_labels, t.parents);
+      if (mid_bone_rings) {
+        // Each marker looks outward from its bone's axis (the nearest of the bones starting
+        // at its label's joint).
+        Eigen::MatrixX3d origins(tv.size(), 3);
+        for (size_t k = 0; k < tv.size(); ++k) {
+          const Eigen::Vector3d x = P.row(k).transpose(), a = t.joints.row(marker_labels[k]);
+          double best = std::numeric_limits<double>::infinity();
+          origins.row(k) = a.transpose();
+          for (size_t c = 0; c < t.parents.size(); ++c) {
+            if (t.parents[c] != marker_labels[k]) continue;
+            const Eigen::Vector3d ab = t.joints.row(c).transpose() - a;
+            const double s =
+                std::clamp((x - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+            const Eigen::Vector3d o = a + s * ab;
+            if ((x - o).norm() < best) best = (x - o).norm(), origins.row(k) = o.transpose();
+          }
+        }
+        sv =
+            ProposeScanPartnersAlongRays(P, origins, marker_labels, scan.V, scan_labels, t.parents);
+      } else {
+        sv = ProposeScanPartnersBySegment(P, marker_labels, scan.V, scan_labels, t.parents);
+      }
     } else {
       sv = ProposeScanPartners(P, scan.V);
     }
@@ -628,6 +654,9 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_flag("--no-hand-markers", args->no_hand_markers,
                 "No default markers on a skeleton's joints below the wrists (the hands ride with "
                 "the forearms)");
+  cmd->add_flag("--mid-bone-markers", args->mid_bone_markers,
+                "With --bvh: default markers in rings at mid-bone (partners along rays from the "
+                "bone) instead of at the joints");
   cmd->add_flag(
       "--tree-rotations", args->tree_rotations,
       "Marker rotations from the markers' spanning tree even when the template has faces");

@@ -287,6 +287,7 @@ void BoneTemplate(const BvhMotion& motion, const std::vector<int>& frames, int r
   std::vector<Eigen::Vector3i> tris;
   int nv = 0;
   const int S = options.sides;
+  const int rings = options.middle_ring ? 3 : 2;
   for (size_t j = 0; j < motion.joints.size(); ++j) {
     const int p = motion.joints[j].parent;
     if (p < 0) continue;
@@ -297,22 +298,28 @@ void BoneTemplate(const BvhMotion& motion, const std::vector<int>& frames, int r
     const Eigen::Vector3d axis = (b - a) / length;
     const Eigen::Vector3d u = axis.unitOrthogonal(), w = axis.cross(u);
     Bone bone{p, static_cast<int>(j), {}};
-    for (int end = 0; end < 2; ++end)
+    // Rings at both ends (and half-way with middle_ring).
+    for (int k = 0; k < rings; ++k)
       for (int s = 0; s < S; ++s) {
         const double ang = 2 * M_PI * s / S;
-        const Eigen::Vector3d x = (end ? b : a) + r * (std::cos(ang) * u + std::sin(ang) * w);
+        const Eigen::Vector3d c = k == 0 ? a : k == rings - 1 ? b : Eigen::Vector3d(0.5 * (a + b));
+        const Eigen::Vector3d x = c + r * (std::cos(ang) * u + std::sin(ang) * w);
         bone.points_in_parent.push_back(ref[p].inverse() * x);
       }
     bone.points_in_parent.push_back(ref[p].inverse() * a);  // cap centres
     bone.points_in_parent.push_back(ref[p].inverse() * b);
+    const int first_cap = nv + rings * S, last_ring = nv + (rings - 1) * S;
     for (int s = 0; s < S; ++s) {
       const int s1 = (s + 1) % S;
-      tris.emplace_back(nv + s, nv + s1, nv + S + s1);
-      tris.emplace_back(nv + s, nv + S + s1, nv + S + s);
-      tris.emplace_back(nv + 2 * S, nv + s1, nv + s);
-      tris.emplace_back(nv + 2 * S + 1, nv + S + s, nv + S + s1);
+      for (int k = 0; k + 1 < rings; ++k) {
+        const int lo = nv + k * S, hi = nv + (k + 1) * S;
+        tris.emplace_back(lo + s, lo + s1, hi + s1);
+        tris.emplace_back(lo + s, hi + s1, hi + s);
+      }
+      tris.emplace_back(first_cap, nv + s1, nv + s);
+      tris.emplace_back(first_cap + 1, last_ring + s, last_ring + s1);
     }
-    nv += 2 * S + 2;
+    nv += rings * S + 2;
     bones.push_back(std::move(bone));
   }
   F->resize(static_cast<Eigen::Index>(tris.size()), 3);
@@ -327,7 +334,7 @@ void BoneTemplate(const BvhMotion& motion, const std::vector<int>& frames, int r
   };
   *V_rest = pose(ref);
   labels->clear();
-  for (const Bone& bone : bones) labels->insert(labels->end(), 2 * S + 2, bone.parent);
+  for (const Bone& bone : bones) labels->insert(labels->end(), rings * S + 2, bone.parent);
   frame_vertices->clear();
   for (int f : frames) frame_vertices->push_back(pose(motion.WorldFromJoint(f)));
 }

@@ -46,16 +46,20 @@ struct BoneTemplateOptions {
   Eigen::Matrix3d world_from_file = (Eigen::Matrix3d() << -1, 0, 0, 0, 0, 1, 0, 1, 0).finished();
   int sides = 6;           ///< prism sides per bone
   double radius_m = 0.02;  ///< bone solid radius (capped at 20% of the bone length)
+  /// A third ring of vertices half-way along each bone (for markers at mid-bone,
+  /// DefaultMarkerOptions::mid_bone_rings).
+  bool middle_ring = false;
   /// Throws std::invalid_argument if sides < 3, radius or scale not positive, or the matrix is
   /// not a rotation.
   void Check() const;
 };
 
 /// The bone skeleton as a moving mesh: one closed triangulated prism per bone (joint with a
-/// parent and a non-zero offset), riding rigidly with its parent joint. `reference_frame`'s
-/// pose is the rest pose of the returned mesh. Outputs: V_rest (#V x 3 world m), F (#F x 3),
-/// per-vertex segment label (the joint the bone rides with, i.e. its parent joint, index into
-/// motion.joints, as docs/conventions.md names segments), and frames[i]
+/// parent and a non-zero offset; rings of `sides` vertices at both ends, and half-way with
+/// middle_ring, and a centre on each cap), riding rigidly with its parent joint.
+/// `reference_frame`'s pose is the rest pose of the returned mesh. Outputs: V_rest (#V x 3 world
+/// m), F (#F x 3), per-vertex segment label (the joint the bone rides with, i.e. its parent joint,
+/// index into motion.joints, as docs/conventions.md names segments), and frames[i]
 /// (#V x 3) for each requested frame index. Throws std::invalid_argument on a frame out of
 /// range.
 void BoneTemplate(const BvhMotion& motion, const std::vector<int>& frames, int reference_frame,

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
+#include <utility>
 
 #include "core/atomic_file.h"
 
@@ -184,12 +185,74 @@ std::vector<int> ProposeScanPartnersBySegment(const Eigen::MatrixX3d& template_p
   return out;
 }
 
+std::vector<int> ProposeScanPartnersAlongRays(const Eigen::MatrixX3d& template_points,
+                                              const Eigen::MatrixX3d& origins,
+                                              const std::vector<int>& template_labels,
+                                              const Eigen::MatrixX3d& scan_V,
+                                              const std::vector<int>& scan_labels,
+                                              const std::vector<int>& parents, double cone_slope,
+                                              double cone_width_m) {
+  if (origins.rows() != template_points.rows())
+    throw std::invalid_argument("ProposeScanPartnersAlongRays: one origin per point");
+  // The closest compatible vertices first (also checks the other sizes), then the rays.
+  std::vector<int> out =
+      ProposeScanPartnersBySegment(template_points, template_labels, scan_V, scan_labels, parents);
+  auto parent = [&](int l) {
+    return l >= 0 && l < static_cast<int>(parents.size()) ? parents[l] : -1;
+  };
+  std::set<int> taken;
+  for (Eigen::Index k = 0; k < template_points.rows(); ++k) {
+    const int lk = template_labels[k];
+    const Eigen::Vector3d o = origins.row(k).transpose();
+    const Eigen::Vector3d ray = template_points.row(k).transpose() - o;
+    // The compatible untaken vertices in the cone; where the ray first meets them (the skin
+    // it leaves by), and there the vertex nearest the ray.
+    std::vector<std::pair<double, double>> t_perp;  // along the ray, from the ray
+    std::vector<int> in_cone;
+    double first_t = std::numeric_limits<double>::infinity();
+    if (ray.norm() > 0) {
+      const Eigen::Vector3d dir = ray.normalized();
+      for (Eigen::Index v = 0; v < scan_V.rows(); ++v) {
+        const int lv = scan_labels[v];
+        if (!(lv == lk || parent(lv) == lk || parent(lk) == lv) || taken.count(static_cast<int>(v)))
+          continue;
+        const Eigen::Vector3d x = scan_V.row(v).transpose() - o;
+        const double t = x.dot(dir), perp = (x - t * dir).norm();
+        if (t <= 0 || perp > cone_slope * t + cone_width_m) continue;
+        in_cone.push_back(static_cast<int>(v));
+        t_perp.emplace_back(t, perp);
+        first_t = std::min(first_t, t);
+      }
+    }
+    int best = -1;
+    double best_perp = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < in_cone.size(); ++i)
+      if (t_perp[i].first <= first_t + cone_width_m && t_perp[i].second < best_perp)
+        best_perp = t_perp[i].second, best = in_cone[i];
+    if (best >= 0) out[k] = best;
+    if (taken.count(out[k])) {  // the closest-point choice was taken by an earlier ray
+      best = -1;
+      double best_d = std::numeric_limits<double>::infinity();
+      for (Eigen::Index v = 0; v < scan_V.rows(); ++v) {
+        if (taken.count(static_cast<int>(v))) continue;
+        const double d = (scan_V.row(v) - template_points.row(k)).squaredNorm();
+        if (d < best_d) best_d = d, best = static_cast<int>(v);
+      }
+      out[k] = best;
+    }
+    taken.insert(out[k]);
+  }
+  return out;
+}
+
 void DefaultMarkerOptions::Check() const {
   if (!(front.norm() > 0)) throw std::invalid_argument("DefaultMarkerOptions: front is zero");
   if (!(ring_tolerance_m > 0))
     throw std::invalid_argument("DefaultMarkerOptions: ring_tolerance_m must be > 0");
   if (max_markers < 4)
     throw std::invalid_argument("DefaultMarkerOptions: max_markers must be >= 4");
+  if (!(min_ring_bone_m > 0))
+    throw std::invalid_argument("DefaultMarkerOptions: min_ring_bone_m must be > 0");
 }
 
 std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
@@ -242,7 +305,17 @@ std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::ve
     }
     return best;
   };
+  // Bones (named by their end joint) long enough for a ring at mid-bone, and the joints at
+  // either end of one.
+  std::vector<char> ring_bone(J, 0), on_ring_bone(J, 0);
+  if (options.mid_bone_rings)
+    for (int j = 0; j < J; ++j) {
+      const int p = parents[j];
+      if (p < 0 || (joints.row(j) - joints.row(p)).norm() < options.min_ring_bone_m) continue;
+      ring_bone[j] = on_ring_bone[j] = on_ring_bone[p] = 1;
+    }
   for (int j = 0; j < J; ++j) {
+    if (on_ring_bone[j]) continue;
     const Eigen::Vector3d c = joints.row(j).transpose();
     const std::vector<int> r = ring(c, j);
     add(extreme(r, front));
@@ -257,7 +330,21 @@ std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::ve
       add(extreme(r, -side));
     }
   }
-  if (options.mid_bone_markers) {
+  for (int j = 0; j < J; ++j) {
+    if (!ring_bone[j]) continue;
+    const Eigen::Vector3d a = joints.row(parents[j]).transpose(), b = joints.row(j).transpose();
+    const Eigen::Vector3d axis = (b - a).normalized();
+    // Front perpendicular to the bone (up for a bone along the front, such as a foot).
+    Eigen::Vector3d ahead = front - front.dot(axis) * axis;
+    if (ahead.norm() < 0.3) ahead = Eigen::Vector3d::UnitZ() - axis.z() * axis;
+    ahead.normalize();
+    const Eigen::Vector3d side = axis.cross(ahead);
+    const std::vector<int> r = ring(0.5 * (a + b), parents[j]);
+    for (const Eigen::Vector3d& dir :
+         {ahead, Eigen::Vector3d(-ahead), side, Eigen::Vector3d(-side)})
+      add(extreme(r, dir));
+  }
+  if (options.mid_bone_markers && !options.mid_bone_rings) {
     for (int j = 0; j < J; ++j) {
       const int p = parents[j];
       if (p < 0 || children[p] != 1 || parents[p] < 0) continue;

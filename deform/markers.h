@@ -51,20 +51,50 @@ std::vector<int> ProposeScanPartnersBySegment(const Eigen::MatrixX3d& template_p
                                               const std::vector<int>& scan_labels,
                                               const std::vector<int>& parents);
 
+/// Like ProposeScanPartnersBySegment, but each template point k looks along the ray from
+/// origins.row(k) (a point on its bone's axis, e.g. the point's projection onto it) through the
+/// point: among the compatible untaken scan vertices within a narrow cone about the ray
+/// (distance from the ray at most cone_slope times the distance along it plus cone_width_m),
+/// those within cone_width_m of the first along the ray (the skin where the ray leaves the
+/// limb), and of them the one nearest the ray. A closest-point
+/// rule lets a forearm's marker take the thigh's skin where an A-posed hand hangs beside it;
+/// the ray stays on the limb's own skin. A point whose cone holds no compatible vertex takes the
+/// closest compatible one. Throws std::invalid_argument on size mismatches.
+std::vector<int> ProposeScanPartnersAlongRays(const Eigen::MatrixX3d& template_points,
+                                              const Eigen::MatrixX3d& origins,
+                                              const std::vector<int>& template_labels,
+                                              const Eigen::MatrixX3d& scan_V,
+                                              const std::vector<int>& scan_labels,
+                                              const std::vector<int>& parents,
+                                              double cone_slope = 0.25, double cone_width_m = 0.01);
+
 struct DefaultMarkerOptions {
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  ///< the template's front direction
   /// Vertices whose distance to a joint is within this of the closest one form the joint's ring.
   double ring_tolerance_m = 0.03;
   bool mid_bone_markers = true;  ///< one extra marker half-way along each limb bone
+  /// Rings at mid-bone instead of at the joints: every bone at least min_ring_bone_m long gets
+  /// four markers half-way along it (front, back and both sides, perpendicular to the bone; a
+  /// bone template needs its middle ring, BoneTemplateOptions::middle_ring), and only joints
+  /// with no such bone (hands, feet, a head's end) keep their pair at the joint. Joint rings sit
+  /// where the skin folds (the groin, the armpit, the back of the knee): with markers taken from
+  /// Blender's own skinning of the MakeHuman body (CMU 94_01, 10 frames), joint rings lose
+  /// 8-23% of the volume, mid-bone rings 2-8% (Blender's skinning gains 3%). In `mvcap animate
+  /// --bvh --mid-bone-markers` (with partners from ProposeScanPartnersAlongRays) the worst
+  /// volume change on 94_01 / 01_01 / 14_19 is -10.0 / -10.6 / -14.9% against -17.4 / -11.3 /
+  /// -12.6% at the joints, but 01_01 folds 42 triangles in 5 of 10 frames; so off by default.
+  bool mid_bone_rings = false;
+  double min_ring_bone_m = 0.1;  ///< shorter bones (fingers, toes, a neck) get no ring
   /// At most this many markers (the paper's 35-65): a skeleton with many joints (a CMU BVH has
   /// 31) keeps the farthest-point subset of its markers, started from the root's first marker.
   int max_markers = 65;
-  /// Throws std::invalid_argument if front is zero, the tolerance is not positive or
-  /// max_markers < 4.
+  /// Throws std::invalid_argument if front is zero, the tolerance or min_ring_bone_m is not
+  /// positive or max_markers < 4.
   void Check() const;
 };
 
-/// The automatic default marker set (de Aguiar's "near anatomical joints and on the torso"):
+/// The automatic default marker set (de Aguiar's "near anatomical joints and on the torso"),
+/// or with options.mid_bone_rings rings at the middle of each long bone (see there):
 /// for every joint two template vertices at the joint, one on the front and one on the back of
 /// the ring of vertices closest to the joint (vertices of the joint's segment or its parent's
 /// when `labels` is given), plus the left- and right-most vertex of that ring for the torso

@@ -71,6 +71,88 @@ TEST(Bvh, ReadsCmuFilesAndBuildsRigidBoneTemplate) {
   }
 }
 
+// Mid-bone rings on the CMU skeleton's bone template: every marker sits on the middle ring of
+// a bone at least min_ring_bone_m long (at the prism's radius from the bone's mid-point), or at
+// a joint that ends no such bone (hands, feet); none at an elbow, knee, shoulder or hip; and the
+// farthest-point subset keeps at least two of the four markers of every long limb bone.
+TEST(DefaultTemplateMarkers, MidBoneRingsSitHalfWayAlongTheLongBones) {
+  const std::string path = SharedData("mocap/cmu_131_01_start_walk_stop_max.bvh");
+  if (!fs::exists(path)) GTEST_SKIP() << "shared data not found: " << path;
+  BvhMotion motion;
+  std::string error;
+  ASSERT_TRUE(ReadBvh(path, &motion, &error)) << error;
+  BoneTemplateOptions options;
+  options.middle_ring = true;
+  const Eigen::MatrixX3d joints = BvhJointPositions(motion, 0, options);
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  std::vector<int> labels, parents;
+  std::vector<Eigen::MatrixX3d> frames;
+  BoneTemplate(motion, {}, 0, options, &V, &F, &labels, &frames);
+  for (const BvhMotion::Joint& j : motion.joints) parents.push_back(j.parent);
+  DefaultMarkerOptions marker_options;
+  marker_options.mid_bone_rings = true;
+  const std::vector<int> markers =
+      DefaultTemplateMarkers(V, labels, joints, parents, marker_options);
+  EXPECT_GE(markers.size(), 35u);
+  EXPECT_LE(markers.size(), 65u);
+  const int J = static_cast<int>(joints.rows());
+  auto length = [&](int j) { return (joints.row(j) - joints.row(parents[j])).norm(); };
+  std::vector<char> on_long_bone(J, 0);
+  for (int j = 0; j < J; ++j)
+    if (parents[j] >= 0 && length(j) >= marker_options.min_ring_bone_m)
+      on_long_bone[j] = on_long_bone[parents[j]] = 1;
+  // Rounding of the bone template's vertices (metres).
+  constexpr double kOnRingM = 1e-9;
+  std::vector<int> per_bone(J, 0);
+  for (int v : markers) {
+    int ring_of = -1;
+    bool at_short_joint = false;
+    for (int j = 0; j < J; ++j) {
+      const double r = std::min(options.radius_m, 0.2 * (parents[j] >= 0 ? length(j) : 0.0));
+      if (parents[j] == labels[v] && on_long_bone[j] &&
+          length(j) >= marker_options.min_ring_bone_m &&
+          std::abs((V.row(v) - 0.5 * (joints.row(j) + joints.row(parents[j]))).norm() - r) <
+              kOnRingM)
+        ring_of = j;
+      if (!on_long_bone[j] &&
+          (V.row(v) - joints.row(j)).norm() <= options.radius_m + marker_options.ring_tolerance_m)
+        at_short_joint = true;
+    }
+    EXPECT_TRUE(ring_of >= 0 || at_short_joint) << "marker at template vertex " << v;
+    if (ring_of >= 0) ++per_bone[ring_of];
+  }
+  for (const char* name : {"LeftKnee", "LeftAnkle", "RightKnee", "RightAnkle", "LeftElbow",
+                           "LeftWrist", "RightElbow", "RightWrist"}) {
+    int j = -1;
+    for (int k = 0; k < J; ++k)
+      if (motion.joints[k].name == name) j = k;
+    ASSERT_GE(j, 0) << name;
+    EXPECT_GE(per_bone[j], 2) << "bone ending at " << name;
+  }
+}
+
+// A bone off the limb's centre (as a spine lies near the back): a marker 2 cm in front of the
+// bone is nearer the limb's back than its front, so the closest vertex is on the back; the ray
+// from the bone through the marker finds the front.
+TEST(ProposeScanPartnersAlongRays, FindsTheSkinTheMarkerFaces) {
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  constexpr double kRadius = 0.05;
+  testing::MakeCylinder(0.4, kRadius, 9, 24, &V, &F);  // along x, centre line y = z = 0
+  const std::vector<int> scan_labels(V.rows(), 0), parents = {-1};
+  const Eigen::RowVector3d origin(0.2, -0.025, 0.0);  // the bone, 2.5 cm behind the centre
+  Eigen::MatrixX3d point(1, 3), origins(1, 3);
+  point.row(0) = origin + Eigen::RowVector3d(0, 0.02, 0);  // 2 cm in front of the bone
+  origins.row(0) = origin;
+  const int closest = ProposeScanPartnersBySegment(point, {0}, V, scan_labels, parents)[0];
+  const int along = ProposeScanPartnersAlongRays(point, origins, {0}, V, scan_labels, parents)[0];
+  EXPECT_LT(V(closest, 1), 0.0);  // the back
+  // The front vertex of the middle ring, on the ray.
+  EXPECT_NEAR(V(along, 1), kRadius, 1e-9);
+  EXPECT_NEAR(V(along, 0), 0.2, 1e-9);
+}
+
 TEST(Bvh, ReportsSyntaxErrorsWithLine) {
   const fs::path dir = TempDir("bvh");
   const std::string path = (dir / "bad.bvh").string();
