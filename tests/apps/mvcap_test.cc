@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -82,6 +83,46 @@ TEST(Command, TextureNamesAMissingMeshFolder) {
   EXPECT_EQ(line.rfind("mvcap: error: ", 0), 0u) << line;
   EXPECT_NE(line.find("/nonexistent/meshes"), std::string::npos) << line;
   EXPECT_FALSE(fs::exists("/tmp/mvcap_texture_never/report.json"));
+}
+
+std::string ReadBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// --silhouette-cache: a run that fills the cache, one that reads it back and one without it give
+// the same atlas byte for byte (PNG is lossless); a cache of another take is refused by name.
+TEST(Texture, SilhouetteCacheGivesTheSameAtlasAndRefusesAnotherTake) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mvcap_silhouette_cache_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string testdata = MVCAP_TESTDATA_DIR;
+  const std::string base = "texture --take " + testdata + "/performance --rig " + testdata +
+                           "/rig.yaml --mesh " + testdata +
+                           "/bodies/template.ply --frame 0 --atlas-size 256 --static";
+  const fs::path cache = dir / "cache";
+  const std::string cached = base + " --silhouette-cache '" + cache.string() + "'";
+  Result r = Mvcap(base + " --out '" + (dir / "plain").string() + "'");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = Mvcap(cached + " --out '" + (dir / "filling").string() + "'");
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_TRUE(fs::exists(cache / "cam00" / "000000.png"));
+  ASSERT_TRUE(fs::exists(cache / "cam07" / "000000.png"));
+  r = Mvcap(cached + " --out '" + (dir / "reading").string() + "'");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string atlas = ReadBytes(dir / "plain" / "textured.png");
+  ASSERT_FALSE(atlas.empty());
+  EXPECT_EQ(ReadBytes(dir / "filling" / "textured.png"), atlas);
+  EXPECT_EQ(ReadBytes(dir / "reading" / "textured.png"), atlas);
+
+  { std::ofstream(cache / "take.txt") << "/some/other/take\n"; }
+  r = Mvcap(cached + " --out '" + (dir / "refused").string() + "'");
+  EXPECT_EQ(r.status, 1) << r.output;
+  const std::string line = LastLine(r.output);
+  EXPECT_EQ(line.rfind("mvcap: error: --silhouette-cache " + cache.string(), 0), 0u) << line;
+  EXPECT_NE(line.find("/some/other/take"), std::string::npos) << line;
+  EXPECT_FALSE(fs::exists(dir / "refused"));
+  fs::remove_all(dir);
 }
 
 TEST(Command, BadUsageExitsTwo) {
