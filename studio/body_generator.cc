@@ -408,11 +408,17 @@ Soup Polygonize(const BodyModel& m, double h) {
           if (count == 1) {
             p = {in[0], out[0], out[1], out[2]};
             even(p);  // normal of (e_ia, e_ib, e_ic) points away from the inside corner i
-            soup.F.emplace_back(E(p[0], p[1]), E(p[0], p[2]), E(p[0], p[3]));
+            // E adds a vertex the first time it meets an edge, so the three calls are made one
+            // per statement, last corner first (the order gcc evaluated them in as arguments,
+            // which C++ leaves open): the vertex order, and with it the fixtures, is the same
+            // whatever the compiler.
+            const int c = E(p[0], p[3]), b = E(p[0], p[2]), a = E(p[0], p[1]);
+            soup.F.emplace_back(a, b, c);
           } else if (count == 3) {
             p = {out[0], in[0], in[1], in[2]};
             even(p);  // the same triangle seen from the outside corner: reversed
-            soup.F.emplace_back(E(p[1], p[0]), E(p[3], p[0]), E(p[2], p[0]));
+            const int c = E(p[2], p[0]), b = E(p[3], p[0]), a = E(p[1], p[0]);  // as above
+            soup.F.emplace_back(a, b, c);
           } else {
             p = {in[0], in[1], out[0], out[1]};
             even(p);  // quad (e_ik, e_il, e_jl, e_jk) faces from {i, j} to {k, l}
