@@ -97,8 +97,11 @@ std::vector<Rigid3d> MakeBoardPath(const Rig& rig, const Board& board, const Boa
     for (const Camera& cam : rig.cameras) {
       const double half_w = 0.5 * o.close_up_view_fraction * cam.image_width;
       const double half_h = 0.5 * o.close_up_view_fraction * cam.image_height;
-      const Eigen::Vector2d px(cam.cx() + uniform(-half_w, half_w),
-                               cam.cy() + uniform(-half_h, half_h));
+      // One draw per statement, y first (the order gcc evaluated the two draws in as
+      // arguments, which C++ leaves open), so every compiler makes the same path.
+      const double dy = uniform(-half_h, half_h);
+      const double dx = uniform(-half_w, half_w);
+      const Eigen::Vector2d px(cam.cx() + dx, cam.cy() + dy);
       const Eigen::Vector3d ray = cam.RayInWorld(px);
       const Eigen::Vector3d centre =
           cam.CenterInWorld() + uniform(o.close_up_min_m, o.close_up_max_m) * ray;

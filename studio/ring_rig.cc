@@ -63,7 +63,11 @@ Rig MakeRingRig(const RingRigOptions& o) {
     // cam00 stands on +y; azimuth measured from +y towards -x (counter-clockwise from above).
     const Eigen::Vector3d center(-o.radius_m * std::sin(azimuth), o.radius_m * std::cos(azimuth),
                                  height);
-    const Eigen::Vector3d target(uniform(-0.1, 0.1), uniform(-0.1, 0.1), o.look_at_height_m);
+    // One draw per statement, y first (the order gcc evaluated them in as arguments, which C++
+    // leaves open), so every compiler makes the same rig.
+    const double target_y = uniform(-0.1, 0.1);
+    const double target_x = uniform(-0.1, 0.1);
+    const Eigen::Vector3d target(target_x, target_y, o.look_at_height_m);
     cam.cam_from_world = LookAt(center, target, uniform(-0.03, 0.03));
     cam.Check();
     rig.cameras.push_back(cam);
