@@ -21,7 +21,11 @@ std::vector<Camera> RingCameras(std::mt19937* rng) {
   for (int i = 0; i < 8; ++i) {
     const double a = 2 * M_PI * i / 8;
     const Eigen::Vector3d centre(3 * std::cos(a), 3 * std::sin(a), 1.6 + 0.2 * jitter(*rng));
-    const Eigen::Vector3d target(0.1 * jitter(*rng), 0.1 * jitter(*rng), 1.0);
+    // One draw per statement, y first: the order gcc evaluated them in as arguments (which C++
+    // leaves open), so every compiler builds the scene the tests' figures were measured on.
+    const double target_y = 0.1 * jitter(*rng);
+    const double target_x = 0.1 * jitter(*rng);
+    const Eigen::Vector3d target(target_x, target_y, 1.0);
     const Eigen::Vector3d z = (target - centre).normalized();
     const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
     const Eigen::Vector3d y = z.cross(x);
@@ -74,7 +78,9 @@ BoardDetection ObserveBoard(const Board& board, const Camera& cam, const Rigid3d
     const auto px = cam.Project(wfb * Eigen::Vector3d(corners.row(k).transpose()));
     if (!px || !cam.InImage(*px)) continue;
     d.ids.push_back(k);
-    d.corners_px.push_back(*px + Eigen::Vector2d(noise(*rng), noise(*rng)));
+    const double noise_y = noise(*rng);  // y first, as above
+    const double noise_x = noise(*rng);
+    d.corners_px.push_back(*px + Eigen::Vector2d(noise_x, noise_y));
   }
   if (d.ids.size() < 6) {
     d.ids.clear();

@@ -165,11 +165,14 @@ TEST(CameraView, BoundaryDistanceIsTheWholeImagesBitForBit) {
       camera.K(0, 2) += shift_px;
       // A silhouette with holes: coverage-independent blobs, so it cuts the body inside too.
       cv::Mat silhouette(camera.image_height, camera.image_width, CV_8U, cv::Scalar(255));
-      for (int k = 0; k < 20; ++k)
-        cv::circle(
-            silhouette,
-            cv::Point(rng.uniform(0, camera.image_width), rng.uniform(0, camera.image_height)),
-            rng.uniform(3, 15), cv::Scalar(0), cv::FILLED);
+      for (int k = 0; k < 20; ++k) {
+        // One draw per statement, in the order gcc evaluated them as arguments (radius, then y,
+        // then x), so every compiler cuts the same holes.
+        const int radius = rng.uniform(3, 15);
+        const int y = rng.uniform(0, camera.image_height);
+        const int x = rng.uniform(0, camera.image_width);
+        cv::circle(silhouette, cv::Point(x, y), radius, cv::Scalar(0), cv::FILLED);
+      }
       const cv::Mat image = RenderTruth(camera, s.body, 1.0, 0.0);
       CameraView view;
       PrepareView(camera, image, silhouette, s.body.V, s.body.F, s.N, &view);
