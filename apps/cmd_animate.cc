@@ -140,7 +140,8 @@ struct MovingTemplate {
   std::vector<int> labels;
   Eigen::MatrixX3d joints;
   std::vector<int> parents;
-  std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
+  std::vector<char> hand_joints;     // per joint: below a wrist (a skeleton's finger joints)
+  std::vector<char> off_hand_chain;  // per joint or empty: RegisteredBvh::off_hand_chain
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
   bool registered = false;     // the scan was moved onto the template (skip the PCA alignment)
   std::vector<char> off_body;  // per point of a TRC: not on the scan's surface (no partner)
@@ -261,6 +262,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     ref = registered.reference_frame;
     options = registered.template_options;
     t.front = registered.front_world;
+    t.off_hand_chain = registered.off_hand_chain;
     t.registered = true;
   }
   options.middle_ring = a.mid_bone_markers;
@@ -337,6 +339,9 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
       marker_options.front = t.front;
       marker_options.max_markers = a.max_markers;
       marker_options.mid_bone_rings = mid_bone_rings;
+      // Below the wrists only on the chain each hand follows: its markers then turn as one.
+      // Not for the joint layout, whose farthest-point subset then moves and loses volume.
+      if (mid_bone_rings) marker_options.unmarked_joints = t.off_hand_chain;
       tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
       if (a.no_hand_markers && !t.hand_joints.empty()) {
         std::vector<int> kept;

@@ -1048,13 +1048,14 @@ BvhMotion ScaledMotion(const BvhMotion& motion, int reference_frame, int root,
 // The fitted rest pose into the appended frame F of `r_motion`: the fitted joints' rotation
 // channels, with (options.hands_from_sections) the hands turned onto the scan's hand
 // directions and (options.minimal_swing) the least swing that gets there; the hands' joints
-// held at rest below the wrists (options.rigid_hands).
+// held at rest below the wrists (options.rigid_hands), and which joints are off the chains the
+// hands follow (RegisteredBvh::off_hand_chain).
 void SetFittedRestPose(const BvhMotion& motion, const std::vector<int>& match,
                        const RestPoseFit& fit, const Eigen::VectorXd& x,
                        const std::vector<LimbJoints>& placed_limbs,
                        const std::vector<Eigen::Vector3d>& tip_directions, const PlacedSkeleton& k,
                        const BvhRegistrationOptions& options, BvhRegistrationSummary* s,
-                       BvhMotion* r_motion) {
+                       BvhMotion* r_motion, std::vector<char>* off_hand_chain) {
   const int F = motion.num_frames();
   std::vector<Eigen::Vector3d> Q;
   std::vector<Eigen::Matrix3d> G;
@@ -1099,6 +1100,14 @@ void SetFittedRestPose(const BvhMotion& motion, const std::vector<int>& match,
           keep[j] = 1;
       }
     s->rigid_hand_joints = HoldBelowWrists(match, keep, r_motion);
+    if (options.hand_follows_longest_finger)
+      for (size_t j = 0; j < motion.joints.size(); ++j)
+        for (int a = static_cast<int>(j); a >= 0 && !keep[j]; a = motion.joints[a].parent)
+          if (a == match[J(SJ::kLeftWrist)] || a == match[J(SJ::kRightWrist)]) {
+            off_hand_chain->resize(motion.joints.size(), 0);
+            (*off_hand_chain)[j] = 1;
+            break;
+          }
   }
 }
 
@@ -1152,7 +1161,8 @@ bool RegisterBvhToScan(const BvhMotion& motion, int reference_frame, const TriMe
   for (int c = 0; c < 5; ++c) s.chain_scale[c] = x[RestPoseFit::kScale0 + c];
   RegisteredBvh r;
   r.motion = ScaledMotion(motion, reference_frame, root, fit, x, placed_limbs, k, start_row);
-  SetFittedRestPose(motion, match, fit, x, placed_limbs, tip_directions, k, options, &s, &r.motion);
+  SetFittedRestPose(motion, match, fit, x, placed_limbs, tip_directions, k, options, &s, &r.motion,
+                    &r.off_hand_chain);
   r.reference_frame = motion.num_frames();
   r.template_options = k.topt;
   r.world_from_scan = world_from_scan;

@@ -99,6 +99,11 @@ struct RegisteredBvh {
   BoneTemplateOptions template_options;  ///< the unit and the file-to-world rotation found
   Similarity3d world_from_scan;          ///< scan coordinates -> world metres
   Eigen::Vector3d front_world = Eigen::Vector3d::UnitY();  ///< the skeleton's front at rest
+  /// Per joint of motion (or empty: no hand follows a finger): 1 for each wrist and the joints
+  /// below it off the chain to its hand's tip (rigid_hands with hand_follows_longest_finger).
+  /// Their bones (a CMU thumb and the wrist's bone to it) keep the wrist's turn while the
+  /// chain's bones also turn by the BVH's finger channels (25-35 degrees on CMU 01_01).
+  std::vector<char> off_hand_chain;
 };
 
 /// Finds the BVH's unit and up axis (from its joint names: head above the feet; left/right

@@ -251,25 +251,37 @@ std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::ve
     throw std::invalid_argument("DefaultTemplateMarkers: parents must have #J entries");
   if (!labels.empty() && static_cast<Eigen::Index>(labels.size()) != V.rows())
     throw std::invalid_argument("DefaultTemplateMarkers: labels must have #V entries or none");
+  if (!options.unmarked_joints.empty() && static_cast<int>(options.unmarked_joints.size()) != J)
+    throw std::invalid_argument("DefaultTemplateMarkers: unmarked_joints must have #J entries");
   const Eigen::Vector3d front = options.front.normalized();
   std::vector<int> children(J, 0);
   for (int j = 0; j < J; ++j)
     if (parents[j] >= 0) ++children[parents[j]];
   std::vector<int> out;
   std::set<int> used;
+  auto unmarked = [&](int v) {
+    return !labels.empty() && !options.unmarked_joints.empty() &&
+           options.unmarked_joints[labels[v]];
+  };
   auto add = [&](int v) {
-    if (v >= 0 && used.insert(v).second) out.push_back(v);
+    if (v >= 0 && !unmarked(v) && used.insert(v).second) out.push_back(v);
   };
   // Ring of vertices closest to point c among those allowed (by segment label).
   auto ring = [&](const Eigen::Vector3d& c, int j) {
     std::vector<int> allowed;
+    bool left_out = false;  // a vertex of the segment is unmarked
     for (Eigen::Index v = 0; v < V.rows(); ++v) {
       if (!labels.empty()) {
         const int l = labels[v];
         if (l != j && (parents[j] < 0 || l != parents[j])) continue;
       }
+      if (unmarked(static_cast<int>(v))) {
+        left_out = true;
+        continue;
+      }
       allowed.push_back(static_cast<int>(v));
     }
+    if (allowed.empty() && left_out) return allowed;
     if (allowed.empty())
       for (Eigen::Index v = 0; v < V.rows(); ++v) allowed.push_back(static_cast<int>(v));
     double dmin = std::numeric_limits<double>::infinity();

@@ -85,6 +85,12 @@ struct DefaultMarkerOptions {
   /// -12.6% at the joints, but 01_01 folds 42 triangles in 5 of 10 frames; so off by default.
   bool mid_bone_rings = false;
   double min_ring_bone_m = 0.1;  ///< shorter bones (fingers, toes, a neck) get no ring
+  /// Per joint (#J entries, or empty for none): template vertices labelled with a marked joint
+  /// get no marker. For the joints a registered BVH holds at their rest rotation
+  /// (RegisteredBvh::held_joints, a thumb): they ride with the wrist while the hand's chain to
+  /// its longest finger turns by the BVH's finger channels (25-35 degrees on CMU 01_01), so
+  /// markers on both, 2-3 cm apart, shear the hand and fold its fingertips over.
+  std::vector<char> unmarked_joints;
   /// At most this many markers (the paper's 35-65): a skeleton with many joints (a CMU BVH has
   /// 31) keeps the farthest-point subset of its markers, started from the root's first marker.
   int max_markers = 65;
@@ -101,7 +107,8 @@ struct DefaultMarkerOptions {
 /// joints (pelvis, spine, chest), plus one lateral vertex half-way along each bone from a joint
 /// with exactly one child (limbs). For the 19 standard joints this gives 55 markers. V is the
 /// template at rest (#V x 3), labels #V joint indices or empty, joints #J x 3 rest positions,
-/// parents #J (-1 for the root). Returns distinct template vertex indices. Throws
+/// parents #J (-1 for the root). No marker is on a vertex labelled with one of
+/// options.unmarked_joints. Returns distinct template vertex indices. Throws
 /// std::invalid_argument on size mismatches.
 std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
                                         const Eigen::MatrixX3d& joints,

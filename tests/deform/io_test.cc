@@ -132,6 +132,54 @@ TEST(DefaultTemplateMarkers, MidBoneRingsSitHalfWayAlongTheLongBones) {
   }
 }
 
+// Unmarked joints (a registered BVH's thumbs and wrists, RegisteredBvh::off_hand_chain) get no
+// marker on their bones, with either layout; the hand's chain to its longest finger keeps its
+// markers, and a joint whose ring holds only unmarked vertices adds none from elsewhere.
+TEST(DefaultTemplateMarkers, UnmarkedJointsGetNoMarkers) {
+  const std::string path = SharedData("mocap/cmu_01_01_hop_fairmotion.bvh");
+  if (!fs::exists(path)) GTEST_SKIP() << "shared data not found: " << path;
+  BvhMotion motion;
+  std::string error;
+  ASSERT_TRUE(ReadBvh(path, &motion, &error)) << error;
+  BoneTemplateOptions options;
+  options.middle_ring = true;
+  const Eigen::MatrixX3d joints = BvhJointPositions(motion, 0, options);
+  Eigen::MatrixX3d V;
+  Eigen::MatrixX3i F;
+  std::vector<int> labels, parents;
+  std::vector<Eigen::MatrixX3d> frames;
+  BoneTemplate(motion, {}, 0, options, &V, &F, &labels, &frames);
+  for (const BvhMotion::Joint& j : motion.joints) parents.push_back(j.parent);
+  auto index = [&](const std::string& name) {
+    for (size_t k = 0; k < motion.joints.size(); ++k)
+      if (motion.joints[k].name == name) return static_cast<int>(k);
+    return -1;
+  };
+  const int J = static_cast<int>(joints.rows());
+  std::vector<char> unmarked(J, 0);
+  for (const char* name : {"LeftHand", "LThumb", "RightHand", "RThumb"}) {
+    ASSERT_GE(index(name), 0) << name;
+    unmarked[index(name)] = 1;
+  }
+  for (bool rings : {false, true}) {
+    DefaultMarkerOptions marker_options;
+    marker_options.mid_bone_rings = rings;
+    marker_options.unmarked_joints = unmarked;
+    const std::vector<int> markers =
+        DefaultTemplateMarkers(V, labels, joints, parents, marker_options);
+    EXPECT_GE(markers.size(), 35u);
+    int on_fingers = 0;
+    for (int v : markers) {
+      EXPECT_FALSE(unmarked[labels[v]]) << "marker on joint " << motion.joints[labels[v]].name;
+      on_fingers += labels[v] == index("LeftFingerBase") || labels[v] == index("LFingers");
+    }
+    EXPECT_GE(on_fingers, 1) << (rings ? "mid-bone rings" : "joint rings");
+  }
+  DefaultMarkerOptions wrong;
+  wrong.unmarked_joints.assign(J + 1, 0);
+  EXPECT_THROW(DefaultTemplateMarkers(V, labels, joints, parents, wrong), std::invalid_argument);
+}
+
 // A bone off the limb's centre (as a spine lies near the back): a marker 2 cm in front of the
 // bone is nearer the limb's back than its front, so the closest vertex is on the back; the ray
 // from the bone through the marker finds the front.

@@ -235,6 +235,17 @@ TEST(BvhRegistration, PosesCmuSkeletonsIntoTheMakeHumanBody) {
     // The motion's own frames are kept: frame 0 on the scaled skeleton differs from the fitted
     // reference only by the fit.
     EXPECT_EQ(reg.motion.num_frames(), motion.num_frames() + 1);
+    // Off the hands' chains: both wrists and, below them, exactly the joints held at rest.
+    ASSERT_EQ(reg.off_hand_chain.size(), motion.joints.size()) << file;
+    int held = 0;
+    for (StandardJoint w : {StandardJoint::kLeftWrist, StandardJoint::kRightWrist}) {
+      const int wrist = match[static_cast<int>(w)];
+      EXPECT_TRUE(reg.off_hand_chain[wrist]) << file;
+      for (size_t j = 0; j < motion.joints.size(); ++j)
+        if (static_cast<int>(j) != wrist && reg.off_hand_chain[j] && !motion.joints[j].end_site)
+          for (int a = parents[j]; a >= 0; a = parents[a]) held += a == wrist;
+    }
+    EXPECT_EQ(held, summary.rigid_hand_joints) << file;
   }
 }
 
