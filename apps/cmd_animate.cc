@@ -58,7 +58,8 @@ struct AnimateArgs {
   bool no_rereference = false;
   bool tree_rotations = false;
   bool no_hand_markers = false;
-  bool mid_bone_markers = false;
+  bool mid_bone_markers = false;  // the default with --bvh; accepted for scripts
+  bool joint_markers = false;
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -231,6 +232,10 @@ ScanAnatomy FindAnatomy(const AnimateArgs& a, const TriMesh& scan) {
   return anatomy;
 }
 
+// A BVH's default markers in rings at mid-bone, away from the joints' folds, unless
+// --joint-markers.
+bool MidBoneRings(const AnimateArgs& a) { return !a.bvh.empty() && !a.joint_markers; }
+
 // The BVH's bones as the moving template. Unless --no-align, the skeleton and the scan are
 // registered first: the scan moves into the skeleton's world (z up, metres) and the skeleton is
 // posed and scaled into the scan's rest pose (deform/bvh_registration.h).
@@ -265,7 +270,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     t.off_hand_chain = registered.off_hand_chain;
     t.registered = true;
   }
-  options.middle_ring = a.mid_bone_markers;
+  options.middle_ring = MidBoneRings(a);
   BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &t.faces, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
   for (const auto& j : motion.joints) t.parents.push_back(j.parent);
@@ -328,8 +333,7 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
                                       const MovingTemplate& t) {
   std::string error;
   std::vector<MarkerPair> markers;
-  // A BVH's bones with --mid-bone-markers: rings at mid-bone, away from the joints' folds.
-  const bool mid_bone_rings = !a.bvh.empty() && a.mid_bone_markers;
+  const bool mid_bone_rings = MidBoneRings(a);
   if (!a.markers.empty()) {
     if (!ReadMarkers(a.markers, &markers, &error)) Fail(error);
   } else {
@@ -661,7 +665,11 @@ void RegisterAnimateCommand(CLI::App& app) {
                 "the forearms)");
   cmd->add_flag("--mid-bone-markers", args->mid_bone_markers,
                 "With --bvh: default markers in rings at mid-bone (partners along rays from the "
-                "bone) instead of at the joints");
+                "bone); the default, see --joint-markers");
+  cmd->add_flag("--joint-markers", args->joint_markers,
+                "With --bvh: default markers at the joints (the earlier layout) instead of in "
+                "rings at mid-bone")
+      ->excludes("--mid-bone-markers");
   cmd->add_flag(
       "--tree-rotations", args->tree_rotations,
       "Marker rotations from the markers' spanning tree even when the template has faces");

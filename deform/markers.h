@@ -79,10 +79,11 @@ struct DefaultMarkerOptions {
   /// with no such bone (hands, feet, a head's end) keep their pair at the joint. Joint rings sit
   /// where the skin folds (the groin, the armpit, the back of the knee): with markers taken from
   /// Blender's own skinning of the MakeHuman body (CMU 94_01, 10 frames), joint rings lose
-  /// 8-23% of the volume, mid-bone rings 2-8% (Blender's skinning gains 3%). In `mvcap animate
-  /// --bvh --mid-bone-markers` (with partners from ProposeScanPartnersAlongRays) the worst
-  /// volume change on 94_01 / 01_01 / 14_19 is -10.0 / -10.6 / -14.9% against -17.4 / -11.3 /
-  /// -12.6% at the joints, but 01_01 folds 42 triangles in 5 of 10 frames; so off by default.
+  /// 8-23% of the volume, mid-bone rings 2-8% (Blender's skinning gains 3%). `mvcap animate
+  /// --bvh` uses them (partners from ProposeScanPartnersAlongRays, unmarked_joints from the
+  /// registration): the worst volume change on 94_01 / 01_01 / 14_19 is -9.9 / -10.8 / -11.0%
+  /// against -17.4 / -11.3 / -13.6% at the joints, no triangle flipped (4 at the joints on
+  /// 14_19). Off here, for templates without a middle ring.
   bool mid_bone_rings = false;
   double min_ring_bone_m = 0.1;  ///< shorter bones (fingers, toes, a neck) get no ring
   /// Per joint (#J entries, or empty for none): template vertices labelled with a marked joint

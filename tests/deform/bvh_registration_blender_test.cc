@@ -45,12 +45,18 @@ int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 // and the volume: marker quaternion signs chosen by w >= 0 split the markers of a performer
 // facing away from the reference pose (94_01) and lost 32-60% of the volume, the mean
 // rotation's hemisphere measures -1.2% to -17.6% (Blender's skinning itself -9.6% to +7.6%).
+// The default markers (rings at mid-bone, none off a hand's chain) are also held to no
+// fold-over after the repair and to a volume change within kDefaultVolumeChange in every frame:
+// measured worst -9.9 / -10.8 / -11.0% (94_01 / 01_01 / 14_19), no flipped triangle; markers at
+// the joints (--joint-markers) lose up to 17.4% and fold 4 triangles of 14_19. Not asserted
+// when MVCAP_ANIMATE_EXTRA changes the options.
 constexpr double kTargetMeanDistanceOverHeight = 0.03;
 constexpr double kTargetVolumeChange = 0.08;
 constexpr double kTargetVolumeChangePreserved = 0.01;
 constexpr double kTargetEdgeDistortion = 0.10;
 constexpr double kRegisteredMeanDistanceOverHeight = 0.07;
 constexpr double kRegisteredVolumeChange = 0.20;
+constexpr double kDefaultVolumeChange = 0.13;
 
 // dst ~ s R src + t (Umeyama); returns src mapped.
 Eigen::MatrixX3d AlignSimilarity(const Eigen::MatrixX3d& src, const Eigen::MatrixX3d& dst) {
@@ -351,6 +357,10 @@ class BvhRegistrationBlender : public ::testing::Test {
       worst_mean = std::max(worst_mean, ff.mean_over_height);
       EXPECT_LT(ff.mean_over_height, kRegisteredMeanDistanceOverHeight) << tag << " frame " << i;
       EXPECT_LT(std::abs(ff.volume_change), kRegisteredVolumeChange) << tag << " frame " << i;
+      if (!std::getenv("MVCAP_ANIMATE_EXTRA")) {
+        EXPECT_LT(std::abs(ff.volume_change), kDefaultVolumeChange) << tag << " frame " << i;
+        EXPECT_EQ(ff.flipped, 0) << tag << " frame " << i;
+      }
       met_distance += ff.mean_over_height < kTargetMeanDistanceOverHeight;
       met_volume += std::abs(ff.volume_change) <
                     (preserve_volume ? kTargetVolumeChangePreserved : kTargetVolumeChange);
