@@ -231,6 +231,28 @@ std::vector<int> ProposeScanPartnersAlongRays(const Eigen::MatrixX3d& template_p
   return out;
 }
 
+namespace {
+
+// The farthest-point subset of `vertices` (rows of V) of `count` entries, started from the
+// first, in the order picked.
+std::vector<int> FarthestPointSubset(const Eigen::MatrixX3d& V, const std::vector<int>& vertices,
+                                     int count) {
+  std::vector<int> kept = {vertices[0]};
+  std::vector<double> dist(vertices.size(), std::numeric_limits<double>::infinity());
+  while (static_cast<int>(kept.size()) < count) {
+    const Eigen::RowVector3d last = V.row(kept.back());
+    size_t best = 0;
+    for (size_t i = 0; i < vertices.size(); ++i) {
+      dist[i] = std::min(dist[i], (V.row(vertices[i]) - last).squaredNorm());
+      if (dist[i] > dist[best]) best = i;
+    }
+    kept.push_back(vertices[best]);
+  }
+  return kept;
+}
+
+}  // namespace
+
 void DefaultMarkerOptions::Check() const {
   if (!(front.norm() > 0)) throw std::invalid_argument("DefaultMarkerOptions: front is zero");
   if (!(ring_tolerance_m > 0))
@@ -357,21 +379,8 @@ std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::ve
       add(extreme(r, lateral.normalized()));
     }
   }
-  if (static_cast<int>(out.size()) > options.max_markers) {
-    // Farthest-point subset, in the order picked.
-    std::vector<int> kept = {out[0]};
-    std::vector<double> dist(out.size(), std::numeric_limits<double>::infinity());
-    while (static_cast<int>(kept.size()) < options.max_markers) {
-      const Eigen::RowVector3d last = V.row(kept.back());
-      size_t best = 0;
-      for (size_t i = 0; i < out.size(); ++i) {
-        dist[i] = std::min(dist[i], (V.row(out[i]) - last).squaredNorm());
-        if (dist[i] > dist[best]) best = i;
-      }
-      kept.push_back(out[best]);
-    }
-    out = std::move(kept);
-  }
+  if (static_cast<int>(out.size()) > options.max_markers)
+    out = FarthestPointSubset(V, out, options.max_markers);
   return out;
 }
 
