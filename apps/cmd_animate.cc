@@ -58,7 +58,8 @@ struct AnimateArgs {
   bool no_rereference = false;
   bool tree_rotations = false;
   bool no_hand_markers = false;
-  bool mid_bone_markers = false;
+  bool mid_bone_markers = false;  // the default with --bvh; accepted for scripts
+  bool joint_markers = false;
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -140,7 +141,8 @@ struct MovingTemplate {
   std::vector<int> labels;
   Eigen::MatrixX3d joints;
   std::vector<int> parents;
-  std::vector<char> hand_joints;  // per joint: below a wrist (a skeleton's finger joints)
+  std::vector<char> hand_joints;     // per joint: below a wrist (a skeleton's finger joints)
+  std::vector<char> off_hand_chain;  // per joint or empty: RegisteredBvh::off_hand_chain
   Eigen::Vector3d front = Eigen::Vector3d::UnitY();  // the template's front (default markers)
   bool registered = false;     // the scan was moved onto the template (skip the PCA alignment)
   std::vector<char> off_body;  // per point of a TRC: not on the scan's surface (no partner)
@@ -230,6 +232,10 @@ ScanAnatomy FindAnatomy(const AnimateArgs& a, const TriMesh& scan) {
   return anatomy;
 }
 
+// A BVH's default markers in rings at mid-bone, away from the joints' folds, unless
+// --joint-markers.
+bool MidBoneRings(const AnimateArgs& a) { return !a.bvh.empty() && !a.joint_markers; }
+
 // The BVH's bones as the moving template. Unless --no-align, the skeleton and the scan are
 // registered first: the scan moves into the skeleton's world (z up, metres) and the skeleton is
 // posed and scaled into the scan's rest pose (deform/bvh_registration.h).
@@ -261,9 +267,10 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     ref = registered.reference_frame;
     options = registered.template_options;
     t.front = registered.front_world;
+    t.off_hand_chain = registered.off_hand_chain;
     t.registered = true;
   }
-  options.middle_ring = a.mid_bone_markers;
+  options.middle_ring = MidBoneRings(a);
   BoneTemplate(motion, t.source_frames, ref, options, &t.rest, &t.faces, &t.labels, &t.frames);
   t.joints = BvhJointPositions(motion, ref, options);
   for (const auto& j : motion.joints) t.parents.push_back(j.parent);
@@ -326,8 +333,7 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
                                       const MovingTemplate& t) {
   std::string error;
   std::vector<MarkerPair> markers;
-  // A BVH's bones with --mid-bone-markers: rings at mid-bone, away from the joints' folds.
-  const bool mid_bone_rings = !a.bvh.empty() && a.mid_bone_markers;
+  const bool mid_bone_rings = MidBoneRings(a);
   if (!a.markers.empty()) {
     if (!ReadMarkers(a.markers, &markers, &error)) Fail(error);
   } else {
@@ -337,6 +343,9 @@ std::vector<MarkerPair> ChooseMarkers(const AnimateArgs& a, const TriMesh& scan,
       marker_options.front = t.front;
       marker_options.max_markers = a.max_markers;
       marker_options.mid_bone_rings = mid_bone_rings;
+      // Below the wrists only on the chain each hand follows: its markers then turn as one.
+      // Not for the joint layout, whose farthest-point subset then moves and loses volume.
+      if (mid_bone_rings) marker_options.unmarked_joints = t.off_hand_chain;
       tv = DefaultTemplateMarkers(t.rest, t.labels, t.joints, t.parents, marker_options);
       if (a.no_hand_markers && !t.hand_joints.empty()) {
         std::vector<int> kept;
@@ -656,7 +665,11 @@ void RegisterAnimateCommand(CLI::App& app) {
                 "the forearms)");
   cmd->add_flag("--mid-bone-markers", args->mid_bone_markers,
                 "With --bvh: default markers in rings at mid-bone (partners along rays from the "
-                "bone) instead of at the joints");
+                "bone); the default, see --joint-markers");
+  cmd->add_flag("--joint-markers", args->joint_markers,
+                "With --bvh: default markers at the joints (the earlier layout) instead of in "
+                "rings at mid-bone")
+      ->excludes("--mid-bone-markers");
   cmd->add_flag(
       "--tree-rotations", args->tree_rotations,
       "Marker rotations from the markers' spanning tree even when the template has faces");

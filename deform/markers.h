@@ -79,12 +79,19 @@ struct DefaultMarkerOptions {
   /// with no such bone (hands, feet, a head's end) keep their pair at the joint. Joint rings sit
   /// where the skin folds (the groin, the armpit, the back of the knee): with markers taken from
   /// Blender's own skinning of the MakeHuman body (CMU 94_01, 10 frames), joint rings lose
-  /// 8-23% of the volume, mid-bone rings 2-8% (Blender's skinning gains 3%). In `mvcap animate
-  /// --bvh --mid-bone-markers` (with partners from ProposeScanPartnersAlongRays) the worst
-  /// volume change on 94_01 / 01_01 / 14_19 is -10.0 / -10.6 / -14.9% against -17.4 / -11.3 /
-  /// -12.6% at the joints, but 01_01 folds 42 triangles in 5 of 10 frames; so off by default.
+  /// 8-23% of the volume, mid-bone rings 2-8% (Blender's skinning gains 3%). `mvcap animate
+  /// --bvh` uses them (partners from ProposeScanPartnersAlongRays, unmarked_joints from the
+  /// registration): the worst volume change on 94_01 / 01_01 / 14_19 is -9.9 / -10.8 / -11.0%
+  /// against -17.4 / -11.3 / -13.6% at the joints, no triangle flipped (4 at the joints on
+  /// 14_19). Off here, for templates without a middle ring.
   bool mid_bone_rings = false;
   double min_ring_bone_m = 0.1;  ///< shorter bones (fingers, toes, a neck) get no ring
+  /// Per joint (#J entries, or empty for none): template vertices labelled with a marked joint
+  /// get no marker. For the joints a registered BVH holds at their rest rotation
+  /// (RegisteredBvh::held_joints, a thumb): they ride with the wrist while the hand's chain to
+  /// its longest finger turns by the BVH's finger channels (25-35 degrees on CMU 01_01), so
+  /// markers on both, 2-3 cm apart, shear the hand and fold its fingertips over.
+  std::vector<char> unmarked_joints;
   /// At most this many markers (the paper's 35-65): a skeleton with many joints (a CMU BVH has
   /// 31) keeps the farthest-point subset of its markers, started from the root's first marker.
   int max_markers = 65;
@@ -101,7 +108,8 @@ struct DefaultMarkerOptions {
 /// joints (pelvis, spine, chest), plus one lateral vertex half-way along each bone from a joint
 /// with exactly one child (limbs). For the 19 standard joints this gives 55 markers. V is the
 /// template at rest (#V x 3), labels #V joint indices or empty, joints #J x 3 rest positions,
-/// parents #J (-1 for the root). Returns distinct template vertex indices. Throws
+/// parents #J (-1 for the root). No marker is on a vertex labelled with one of
+/// options.unmarked_joints. Returns distinct template vertex indices. Throws
 /// std::invalid_argument on size mismatches.
 std::vector<int> DefaultTemplateMarkers(const Eigen::MatrixX3d& V, const std::vector<int>& labels,
                                         const Eigen::MatrixX3d& joints,
