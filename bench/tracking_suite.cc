@@ -39,6 +39,7 @@
 #include "capture/take.h"
 #include "deform/mesh_io.h"
 #include "deform/skeleton.h"
+#include "deform/skinned_mesh.h"
 #include "render/rasterizer.h"
 #include "studio/body_generator.h"
 #include "tracking/take_tracker.h"
@@ -74,6 +75,9 @@ struct SuiteOptions {
   double hidden_arm_share = TrackerOptions().hidden_arm_share;
   TrackerOptions::Solver solver = TrackerOptions::Solver::kHandRolled;
   SilhouetteOptions silhouettes = VideoSilhouetteOptions();
+  ShapeAdaptOptions shape;
+  SurfaceRefineOptions surface;
+  int shape_frames = TakeTrackOptions().shape_frames;
 };
 
 /// Ground-truth standard joints per frame: gt/joints.csv (BVH names) through gt/joint_map.csv.
@@ -237,6 +241,103 @@ std::vector<double> TemplateMaskIoU(const fs::path& out, const fs::path& masks_d
   return iou;
 }
 
+/// Body regions the template's IoU loss is split into, by the standard joint whose segment a
+/// vertex belongs to (SkinnedMesh::labels): left and right together.
+const std::vector<std::string>& RegionNames() {
+  static const std::vector<std::string> names = {"head+neck", "torso",  "upper arms", "forearms",
+                                                 "hands",     "thighs", "shins",      "feet"};
+  return names;
+}
+
+int RegionOfJoint(int joint) {
+  switch (static_cast<StandardJoint>(joint)) {
+    case StandardJoint::kNeck:
+    case StandardJoint::kHead:
+      return 0;
+    case StandardJoint::kPelvis:
+    case StandardJoint::kSpine:
+    case StandardJoint::kChest:
+      return 1;
+    case StandardJoint::kLeftShoulder:
+    case StandardJoint::kRightShoulder:
+      return 2;
+    case StandardJoint::kLeftElbow:
+    case StandardJoint::kRightElbow:
+      return 3;
+    case StandardJoint::kLeftWrist:
+    case StandardJoint::kRightWrist:
+      return 4;
+    case StandardJoint::kLeftHip:
+    case StandardJoint::kRightHip:
+      return 5;
+    case StandardJoint::kLeftKnee:
+    case StandardJoint::kRightKnee:
+      return 6;
+    default:
+      return 7;
+  }
+}
+
+/// Where the template's silhouette differs from the exact masks, summed over frames: pixels
+/// the model covers outside the mask (extra) and mask pixels it misses, each given to a body
+/// region: an extra pixel to the region of the model's visible face there, a missed pixel to the
+/// region of the nearest model pixel (a distance transform over the label image).
+struct RegionLoss {
+  std::vector<double> extra = std::vector<double>(8, 0.0), missed = std::vector<double>(8, 0.0);
+  double union_px = 0;
+};
+
+/// Adds one camera's frames (template_mesh/NNNNNN.ply under `out`, vertex labels `labels` of the
+/// template the meshes share) to `loss`.
+void AddRegionLoss(const fs::path& out, const fs::path& masks_dir, const Camera& camera,
+                   const std::vector<int>& frames, const std::vector<int>& labels,
+                   RegionLoss* loss) {
+  RasterBuffers buffers;
+  for (int f : frames) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d", f);
+    TriMesh mesh;
+    std::string error;
+    const cv::Mat exact =
+        cv::imread((masks_dir / camera.name / (std::string(name) + ".png")).string(),
+                   cv::IMREAD_GRAYSCALE) > 127;
+    if (exact.empty() ||
+        !ReadMesh((out / "template_mesh" / (std::string(name) + ".ply")).string(), &mesh, &error) ||
+        static_cast<size_t>(mesh.V.rows()) != labels.size())
+      continue;
+    Eigen::VectorXi face_region(mesh.F.rows());
+    for (int t = 0; t < mesh.F.rows(); ++t) face_region(t) = RegionOfJoint(labels[mesh.F(t, 0)]);
+    Rasterize(camera, mesh.V, mesh.F, face_region, RasterOptions(), &buffers);
+    const cv::Mat model = buffers.triangle_id >= 0;
+    cv::Mat distance, nearest;  // nearest: 1-based index of the nearest model pixel
+    cv::distanceTransform(~model, distance, nearest, cv::DIST_L2, cv::DIST_MASK_5,
+                          cv::DIST_LABEL_PIXEL);
+    std::vector<int> region_of_index(1, 7);
+    for (int y = 0; y < model.rows; ++y)
+      for (int x = 0; x < model.cols; ++x)
+        if (model.at<uchar>(y, x)) region_of_index.push_back(buffers.label.at<int16_t>(y, x));
+    for (int y = 0; y < model.rows; ++y)
+      for (int x = 0; x < model.cols; ++x) {
+        const bool in_model = model.at<uchar>(y, x), in_mask = exact.at<uchar>(y, x);
+        loss->union_px += in_model || in_mask;
+        if (in_model && !in_mask) loss->extra[buffers.label.at<int16_t>(y, x)] += 1;
+        const int k = nearest.at<int>(y, x);
+        if (!in_model && in_mask && k < static_cast<int>(region_of_index.size()))
+          loss->missed[region_of_index[k]] += 1;
+      }
+  }
+}
+
+/// "IoU lost by region" lines: each region's extra and missed pixels as shares of the union.
+void PrintRegionLoss(const RegionLoss& loss) {
+  std::printf("  template IoU lost by region (extra + missed, %% of the union):");
+  for (size_t r = 0; r < RegionNames().size(); ++r)
+    std::printf(" %s %.1f+%.1f", RegionNames()[r].c_str(),
+                100 * loss.extra[r] / std::max(1.0, loss.union_px),
+                100 * loss.missed[r] / std::max(1.0, loss.union_px));
+  std::printf("\n");
+}
+
 /// The rig's camera called `name` (throws std::invalid_argument when there is none).
 const Camera& CameraNamed(const Rig& rig, const std::string& name) {
   const int c = rig.Find(name);
@@ -263,6 +364,23 @@ bool OpenTake(const fs::path& dir, Take* take, Rig* rig, std::string* error) {
     if (fs::exists(plate)) tc.background = plate.string();
   }
   return true;
+}
+
+/// The region split of the template's IoU loss over every camera of a run (labels of
+/// OUT/template_adapted.json when the shape was adapted, else of `body`).
+void PrintRegionLossOfRun(const fs::path& out, const fs::path& masks_dir, const Rig& rig,
+                          const TrackReport& report, const SkinnedMesh& body) {
+  std::vector<int> labels = body.labels;
+  SkinnedMesh adapted;
+  std::string error;
+  if (fs::exists(out / "template_adapted.json") &&
+      ReadSkinnedMesh((out / "template_adapted.ply").string(),
+                      (out / "template_adapted.json").string(), &adapted, &error))
+    labels = adapted.labels;
+  RegionLoss loss;
+  for (const std::string& cam : report.cameras)
+    AddRegionLoss(out, masks_dir, CameraNamed(rig, cam), report.frames, labels, &loss);
+  PrintRegionLoss(loss);
 }
 
 struct RunResult {
@@ -361,6 +479,9 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   options.silhouettes = suite.silhouettes;
   options.tracker.recovery_hypotheses = suite.recovery;
   options.refine_surface = suite.refine_surface;
+  options.shape = suite.shape;
+  options.surface = suite.surface;
+  options.shape_frames = suite.shape_frames;
   options.tracker.interpenetration_weight = suite.interpenetration;
   options.tracker.hidden_arm_share = suite.hidden_arm_share;
   options.tracker.solver = suite.solver;
@@ -396,6 +517,7 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
                 Mean(exact), exact_min, r.MeanIoU(static_cast<int>(c)), scored ? s.iou : NAN,
                 scored ? 100 * s.false_positive : NAN, scored ? 100 * s.missed : NAN);
   }
+  PrintRegionLossOfRun(suite.out / name / "all", dir / "masks", rig, r, body);
   for (const auto& [k, v] : r.timings_s) std::printf("  time %s: %.2f s\n", k.c_str(), v);
   if (suite.held_out.empty()) return 0;
   for (const TakeCamera& tc : take.cameras)
@@ -468,6 +590,16 @@ int main(int argc, char** argv) {
       suite.silhouettes.shadow_ncc_covered = std::stod(next());
     else if (a == "--no-floor-shadow")
       suite.silhouettes.floor_shadow.enabled = false;
+    else if (a == "--shape-min-scale")
+      suite.shape.min_scale = std::stod(next());
+    else if (a == "--shape-frames")
+      suite.shape_frames = std::stoi(next());
+    else if (a == "--surface-pose-rounds")
+      suite.surface.pose_rounds = std::stoi(next());
+    else if (a == "--surface-rounds")
+      suite.surface.rounds = std::stoi(next());
+    else if (a == "--surface-max-offset")
+      suite.surface.max_offset_m = std::stod(next());
     else if (a == "--ceres")
       suite.solver = TrackerOptions::Solver::kCeres;
     else {
@@ -475,7 +607,9 @@ int main(int argc, char** argv) {
                    "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
                    "[--frames N] [--held-out CAM | --no-held-out] [--[no-]adapt-shape] "
                    "[--no-recovery] [--no-refine-surface] [--silhouettes-only] [--no-floor-shadow] "
-                   "[--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S] [--ceres]\n");
+                   "[--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S] [--ceres] "
+                   "[--shape-min-scale S] [--shape-frames N] [--surface-rounds N] "
+                   "[--surface-max-offset M] [--surface-pose-rounds N]\n");
       return 2;
     }
   }

@@ -1307,4 +1307,17 @@ TrackFrameSummary PoseTracker::Track(const std::vector<cv::Mat>& masks) {
   return summary;
 }
 
+void RefitPoses(const SkinnedMesh& shaped, const std::vector<Camera>& cameras,
+                const std::vector<std::vector<cv::Mat>>& masks,
+                const TrackerOptions& tracker_options, std::vector<Eigen::VectorXd>* poses) {
+  TrackerOptions to = tracker_options;
+  to.measure_iou = false;
+  PoseTracker tracker(shaped, cameras, to);
+  for (size_t f = 0; f < masks.size(); ++f) {
+    tracker.SetPose((*poses)[f]);
+    const TrackFrameSummary s = tracker.Track(masks[f]);
+    if (s.IsSolutionUsable()) (*poses)[f] = tracker.params();
+  }
+}
+
 }  // namespace mvcap

@@ -195,4 +195,12 @@ class PoseTracker {
 double SilhouetteIoU(const Camera& camera, const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                      const cv::Mat& mask);
 
+/// Re-fits every frame's pose with `shaped` (PoseTracker with `tracker_options`, the exact IoU
+/// not measured), each from its previous pose in `poses` (PoseSpace::Standard parameters);
+/// frames without a usable solution keep theirs. masks: #frames lists of one CV_8U mask per
+/// camera, as for AdaptShape.
+void RefitPoses(const SkinnedMesh& shaped, const std::vector<Camera>& cameras,
+                const std::vector<std::vector<cv::Mat>>& masks,
+                const TrackerOptions& tracker_options, std::vector<Eigen::VectorXd>* poses);
+
 }  // namespace mvcap

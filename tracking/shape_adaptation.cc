@@ -292,21 +292,6 @@ ShapeParams OvershotShape(const ShapeParams& shape, const ShapeParams& round_sta
   return refit_shape;
 }
 
-// Re-fits every frame's pose with `shaped`, each from its previous pose; frames without a
-// usable solution keep theirs.
-void RefitPoses(const SkinnedMesh& shaped, const std::vector<Camera>& cameras,
-                const std::vector<std::vector<cv::Mat>>& masks,
-                const TrackerOptions& tracker_options, std::vector<Eigen::VectorXd>* poses) {
-  TrackerOptions to = tracker_options;
-  to.measure_iou = false;
-  PoseTracker tracker(shaped, cameras, to);
-  for (size_t f = 0; f < masks.size(); ++f) {
-    tracker.SetPose((*poses)[f]);
-    const TrackFrameSummary s = tracker.Track(masks[f]);
-    if (s.IsSolutionUsable()) (*poses)[f] = tracker.params();
-  }
-}
-
 // Coordinate search from `*shape` (IoU `*best`): each group up or down by the step, the first
 // improvement kept, the step halved from `first_step` to min_step when no group improves.
 // Returns true when the objective reached `evaluation_limit` evaluations first.

@@ -10,6 +10,7 @@
 #include "core/parallel_for.h"
 #include "render/mesh_normals.h"
 #include "render/rasterizer.h"
+#include "tracking/pose_space.h"
 #include "tracking/silhouette.h"
 
 namespace mvcap {
@@ -131,6 +132,7 @@ void SurfaceRefineOptions::Check() const {
   if (smoothing_iterations < 0) bad("smoothing_iterations must be >= 0");
   if (!(data_weight > 0)) bad("data_weight must be > 0");
   if (!(step > 0 && step <= 1)) bad("step must be in (0, 1]");
+  if (pose_rounds < 1) bad("pose_rounds must be >= 1");
   if (threads < 1) bad("threads must be >= 1");
 }
 
@@ -236,6 +238,26 @@ bool RefineSurface(const SkinnedMesh& body, const std::vector<Camera>& cameras,
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   *refined = current;
   if (summary) *summary = sum;
+  return true;
+}
+
+bool RefineSurfaceAndPoses(const SkinnedMesh& body, const std::vector<Camera>& cameras,
+                           const std::vector<std::vector<cv::Mat>>& masks,
+                           const TrackerOptions& tracker_options,
+                           std::vector<Eigen::VectorXd>* params,
+                           const SurfaceRefineOptions& options, SkinnedMesh* refined,
+                           SurfaceRefineSummary* summary, std::string* error) {
+  options.Check();
+  const PoseSpace space = PoseSpace::Standard(body.skeleton);
+  SkinnedMesh current = body;
+  for (int round = 0; round < options.pose_rounds; ++round) {
+    if (round > 0) RefitPoses(current, cameras, masks, tracker_options, params);
+    std::vector<Pose> poses;
+    for (const Eigen::VectorXd& p : *params) poses.push_back(space.ToPose(p));
+    if (!RefineSurface(body, cameras, masks, poses, options, &current, summary, error))
+      return false;
+  }
+  *refined = std::move(current);
   return true;
 }
 

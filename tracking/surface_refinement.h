@@ -24,12 +24,13 @@
 
 #include "calibration/camera.h"
 #include "deform/skinned_mesh.h"
+#include "tracking/pose_tracker.h"
 
 namespace mvcap {
 
 struct SurfaceRefineOptions {
-  int rounds = 3;                 ///< observe-and-move rounds
-  double max_offset_m = 0.03;     ///< bound on a vertex's total offset, either way
+  int rounds = 6;                 ///< observe-and-move rounds
+  double max_offset_m = 0.05;     ///< bound on a vertex's total offset, either way
   double outline_cos = 0.35;      ///< |normal . ray| below this: an outline candidate
   double outline_probe_px = 2.0;  ///< beyond the outline the model must be empty this far out
   int min_observations = 2;       ///< a vertex moves from its own data only with this many
@@ -37,6 +38,9 @@ struct SurfaceRefineOptions {
   double data_weight = 1.0;       ///< weight of an observed vertex's median against one neighbour
   double step = 0.8;              ///< share of the smoothed offset applied per round
   int threads = 2;                ///< worker threads over cameras
+  /// RefineSurfaceAndPoses only: fits of the surface, the poses re-fitted between them
+  /// (1 = one fit in the given poses).
+  int pose_rounds = 3;
 
   /// Throws std::invalid_argument on a value out of range.
   void Check() const;
@@ -51,7 +55,7 @@ struct SurfaceRefineSummary {
   double initial_iou = 0, final_iou = 0;
   double rms_offset_m = 0, max_abs_offset_m = 0;  ///< over all vertices, at the end
   double seconds = 0;
-  /// "surface refined: 3 rounds, IoU 0.81 -> 0.84, offsets rms 6.1 mm, max 30.0 mm, ..."
+  /// "surface refined: 6 rounds, IoU 0.81 -> 0.84, offsets rms 6.1 mm, max 30.0 mm, ..."
   std::string BriefReport() const;
 };
 
@@ -70,5 +74,20 @@ bool RefineSurface(const SkinnedMesh& body, const std::vector<Camera>& cameras,
                    const std::vector<std::vector<cv::Mat>>& masks, const std::vector<Pose>& poses,
                    const SurfaceRefineOptions& options, SkinnedMesh* refined,
                    SurfaceRefineSummary* summary, std::string* error);
+
+/// RefineSurface alternated with the poses, because on an outline a pose error and a surface
+/// error look alike: options.pose_rounds times, the surface of `body` (always from `body`'s own
+/// rest vertices, so max_offset_m bounds the total) is fitted in the current poses, and between
+/// the fits every frame's pose is re-fitted with the refined body (RefitPoses with
+/// `tracker_options`).
+/// @param[in,out] params #frames pose parameters of PoseSpace::Standard(body.skeleton); on
+///                       return the poses the last fit used
+/// Other parameters, the result and the errors as for RefineSurface; `summary` is the last fit's.
+bool RefineSurfaceAndPoses(const SkinnedMesh& body, const std::vector<Camera>& cameras,
+                           const std::vector<std::vector<cv::Mat>>& masks,
+                           const TrackerOptions& tracker_options,
+                           std::vector<Eigen::VectorXd>* params,
+                           const SurfaceRefineOptions& options, SkinnedMesh* refined,
+                           SurfaceRefineSummary* summary, std::string* error);
 
 }  // namespace mvcap

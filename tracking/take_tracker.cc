@@ -314,20 +314,21 @@ void FrameSilhouettes(TrackContext* ctx, int frame, const std::vector<cv::Mat>& 
     (*masks)[ctx->sel.fit_take[i]] = (*fit_masks)[i];
 }
 
-// The adapted body's surface fitted to the shape frames' silhouettes in their re-fitted poses.
+// The adapted body's surface fitted to the shape frames' silhouettes, the poses re-fitted
+// between the fits (options.surface.pose_rounds).
 bool RefineAdaptedSurface(TrackContext& ctx, const std::vector<std::vector<cv::Mat>>& masks,
-                          const std::vector<Eigen::VectorXd>& params, SkinnedMesh* body,
+                          std::vector<Eigen::VectorXd>* params, SkinnedMesh* body,
                           std::string* error) {
-  const PoseSpace space = PoseSpace::Standard(body->skeleton);
-  std::vector<Pose> poses;
-  for (const Eigen::VectorXd& p : params) poses.push_back(space.ToPose(p));
   SkinnedMesh refined;
   SurfaceRefineSummary summary;
-  if (!RefineSurface(*body, ctx.fit_cams, masks, poses, ctx.options.surface, &refined, &summary,
-                     error))
+  if (!RefineSurfaceAndPoses(*body, ctx.fit_cams, masks, ctx.options.tracker, params,
+                             ctx.options.surface, &refined, &summary, error))
     return false;
   *body = std::move(refined);
-  ctx.notes.push_back(summary.BriefReport());
+  const int fits = ctx.options.surface.pose_rounds;
+  ctx.notes.push_back(summary.BriefReport() + (fits > 1 ? " (the last of " + std::to_string(fits) +
+                                                              " fits, the poses re-fitted between)"
+                                                        : ""));
   return true;
 }
 
@@ -368,11 +369,11 @@ bool AdaptShapeOnFirstFrames(TrackContext* ctx, TakeReader* reader,
                   error))
     return false;
   *adapted = ApplyShape(template_body, summary.shape);
-  if (first_frame_used) *first_pose = shape_poses.front();
   ctx->notes.push_back(summary.BriefReport());
   if (options.refine_surface &&
-      !RefineAdaptedSurface(*ctx, shape_masks, shape_poses, adapted, error))
+      !RefineAdaptedSurface(*ctx, shape_masks, &shape_poses, adapted, error))
     return false;
+  if (first_frame_used) *first_pose = shape_poses.front();
   // The body tracked is the body written: template_adapted.ply holds float32 coordinates, and a
   // run continuing this track (the next chunk of a take) reads its body from there.
   adapted->mesh.V = adapted->mesh.V.cast<float>().cast<double>();

@@ -76,6 +76,60 @@ TEST(RefineSurface, GrowsTheTrunkWhereThePerformerIsThicker) {
   EXPECT_LT(std::abs(limbs), kTrunkOffsetM / 3);
 }
 
+TEST(RefineSurfaceAndPoses, RefittedPosesLetTheSurfaceFitCloser) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  constexpr double kTrunkOffsetM = 0.015;
+  const SkinnedMesh performer = ThickerTrunk(body, kTrunkOffsetM);
+  const PoseSpace space = PoseSpace::Standard(body.skeleton);
+  // The poses a fit with the unrefined template hands over: the root 2 cm off sideways (about
+  // 5 px at 3 m and f = 800 px) and the chest turned by 0.1 rad.
+  constexpr double kRootErrorM = 0.02;
+  std::vector<std::vector<cv::Mat>> masks;
+  std::vector<Eigen::VectorXd> truth, given;
+  for (int f = 0; f < 4; ++f) {
+    truth.push_back(MotionParams(space, 3 * f));
+    masks.push_back(RenderSilhouettes(rig, performer, space.ToPose(truth.back())));
+    given.push_back(truth.back());
+    given.back()[space.Find("root_tx")] += kRootErrorM;
+    given.back()[space.Find("chest_twist")] += 0.1;
+  }
+  const auto root_error = [&](const std::vector<Eigen::VectorXd>& params) {
+    double sum = 0;
+    for (size_t f = 0; f < params.size(); ++f) {
+      Eigen::Vector3d d;
+      for (int k = 0; k < 3; ++k) {
+        const int i = space.Find(std::string("root_t") + "xyz"[k]);
+        d[k] = params[f][i] - truth[f][i];
+      }
+      sum += d.norm() / params.size();
+    }
+    return sum;
+  };
+  const auto fit = [&](int pose_rounds, std::vector<Eigen::VectorXd>* params) {
+    SurfaceRefineOptions options;
+    options.pose_rounds = pose_rounds;
+    SkinnedMesh refined;
+    SurfaceRefineSummary summary;
+    std::string error;
+    EXPECT_TRUE(RefineSurfaceAndPoses(body, rig.cameras, masks, TrackerOptions(), params, options,
+                                      &refined, &summary, &error))
+        << error;
+    std::cerr << pose_rounds << " fit(s): " << summary.BriefReport() << ", root error "
+              << 1000 * root_error(*params) << " mm\n";
+    return summary.final_iou;
+  };
+  std::vector<Eigen::VectorXd> once = given, alternated = given;
+  const double iou_once = fit(1, &once), iou_alternated = fit(3, &alternated);
+  // One fit leaves the poses as given and bends the surface around their error (IoU 0.938 when
+  // measured); with the poses re-fitted between three fits the root moves towards the truth
+  // (16 mm left of 20: a few LM iterations per re-fit, which also share the error with the hips
+  // and the temporal prior towards the given pose) and the outlines fit more closely (0.971).
+  EXPECT_NEAR(root_error(once), kRootErrorM, 1e-12);
+  EXPECT_LT(root_error(alternated), 0.9 * kRootErrorM);
+  EXPECT_GT(iou_alternated, iou_once + 0.01);
+}
+
 TEST(RefineSurface, RejectsMismatchedInput) {
   const SkinnedMesh& body = TemplateBody();
   const Rig rig = TestRig();
