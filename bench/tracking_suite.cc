@@ -213,6 +213,19 @@ bool ScoreSilhouettes(const fs::path& masks_dir, const fs::path& out, const std:
   return true;
 }
 
+/// Frame `f`'s exact mask of `camera` (CV_8U, 255 inside) and the tracked template's mesh
+/// (template_mesh/NNNNNN.ply under `out`); false when either file is missing or unreadable.
+bool ReadScoredFrame(const fs::path& out, const fs::path& masks_dir, const Camera& camera, int f,
+                     cv::Mat* exact, TriMesh* mesh) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d", f);
+  std::string error;
+  *exact = cv::imread((masks_dir / camera.name / (std::string(name) + ".png")).string(),
+                      cv::IMREAD_GRAYSCALE) > 127;
+  return !exact->empty() &&
+         ReadMesh((out / "template_mesh" / (std::string(name) + ".ply")).string(), mesh, &error);
+}
+
 /// Per frame, the tracked template (template_mesh/NNNNNN.ply under `out`) rasterized into
 /// `camera` against the exact mask of that frame: IoU per frame (NaN where a file is missing).
 /// The tracker's own IoU is against the extracted silhouettes, whose shadows and misses bound it;
@@ -220,17 +233,10 @@ bool ScoreSilhouettes(const fs::path& masks_dir, const fs::path& out, const std:
 std::vector<double> TemplateMaskIoU(const fs::path& out, const fs::path& masks_dir,
                                     const Camera& camera, const std::vector<int>& frames) {
   std::vector<double> iou;
-  cv::Mat model;
+  cv::Mat exact, model;
+  TriMesh mesh;
   for (int f : frames) {
-    char name[32];
-    std::snprintf(name, sizeof(name), "%06d", f);
-    TriMesh mesh;
-    std::string error;
-    const cv::Mat exact =
-        cv::imread((masks_dir / camera.name / (std::string(name) + ".png")).string(),
-                   cv::IMREAD_GRAYSCALE) > 127;
-    if (exact.empty() ||
-        !ReadMesh((out / "template_mesh" / (std::string(name) + ".ply")).string(), &mesh, &error)) {
+    if (!ReadScoredFrame(out, masks_dir, camera, f, &exact, &mesh)) {
       iou.push_back(NAN);
       continue;
     }
@@ -249,33 +255,12 @@ const std::vector<std::string>& RegionNames() {
   return names;
 }
 
+/// The region (index into RegionNames) of a standard joint's segment.
 int RegionOfJoint(int joint) {
-  switch (static_cast<StandardJoint>(joint)) {
-    case StandardJoint::kNeck:
-    case StandardJoint::kHead:
-      return 0;
-    case StandardJoint::kPelvis:
-    case StandardJoint::kSpine:
-    case StandardJoint::kChest:
-      return 1;
-    case StandardJoint::kLeftShoulder:
-    case StandardJoint::kRightShoulder:
-      return 2;
-    case StandardJoint::kLeftElbow:
-    case StandardJoint::kRightElbow:
-      return 3;
-    case StandardJoint::kLeftWrist:
-    case StandardJoint::kRightWrist:
-      return 4;
-    case StandardJoint::kLeftHip:
-    case StandardJoint::kRightHip:
-      return 5;
-    case StandardJoint::kLeftKnee:
-    case StandardJoint::kRightKnee:
-      return 6;
-    default:
-      return 7;
-  }
+  // pelvis spine chest neck head, shoulder elbow wrist (left, right), hip knee ankle toe (l, r)
+  static constexpr int kRegion[kNumStandardJoints] = {1, 1, 1, 0, 0, 2, 3, 4, 2, 3,
+                                                      4, 5, 6, 7, 7, 5, 6, 7, 7};
+  return kRegion[joint];
 }
 
 /// Where the template's silhouette differs from the exact masks, summed over frames: pixels
@@ -293,16 +278,10 @@ void AddRegionLoss(const fs::path& out, const fs::path& masks_dir, const Camera&
                    const std::vector<int>& frames, const std::vector<int>& labels,
                    RegionLoss* loss) {
   RasterBuffers buffers;
+  cv::Mat exact;
+  TriMesh mesh;
   for (int f : frames) {
-    char name[32];
-    std::snprintf(name, sizeof(name), "%06d", f);
-    TriMesh mesh;
-    std::string error;
-    const cv::Mat exact =
-        cv::imread((masks_dir / camera.name / (std::string(name) + ".png")).string(),
-                   cv::IMREAD_GRAYSCALE) > 127;
-    if (exact.empty() ||
-        !ReadMesh((out / "template_mesh" / (std::string(name) + ".ply")).string(), &mesh, &error) ||
+    if (!ReadScoredFrame(out, masks_dir, camera, f, &exact, &mesh) ||
         static_cast<size_t>(mesh.V.rows()) != labels.size())
       continue;
     Eigen::VectorXi face_region(mesh.F.rows());

@@ -71,6 +71,27 @@ TEST(Bvh, ReadsCmuFilesAndBuildsRigidBoneTemplate) {
   }
 }
 
+/// A BVH's bone template at frame 0 with middle rings (BoneTemplateOptions::middle_ring).
+struct MidRingBones {
+  BvhMotion motion;
+  BoneTemplateOptions options;
+  Eigen::MatrixX3d V;        ///< template vertices, metres
+  std::vector<int> labels;   ///< joint per vertex
+  std::vector<int> parents;  ///< per joint
+  Eigen::MatrixX3d joints;   ///< joint positions at frame 0
+};
+
+bool LoadMidRingBones(const std::string& path, MidRingBones* b, std::string* error) {
+  if (!ReadBvh(path, &b->motion, error)) return false;
+  b->options.middle_ring = true;
+  b->joints = BvhJointPositions(b->motion, 0, b->options);
+  Eigen::MatrixX3i F;
+  std::vector<Eigen::MatrixX3d> frames;
+  BoneTemplate(b->motion, {}, 0, b->options, &b->V, &F, &b->labels, &frames);
+  for (const BvhMotion::Joint& j : b->motion.joints) b->parents.push_back(j.parent);
+  return true;
+}
+
 // Mid-bone rings on the CMU skeleton's bone template: every marker sits on the middle ring of
 // a bone at least min_ring_bone_m long (at the prism's radius from the bone's mid-point), or at
 // a joint that ends no such bone (hands, feet); none at an elbow, knee, shoulder or hip; and the
@@ -78,18 +99,10 @@ TEST(Bvh, ReadsCmuFilesAndBuildsRigidBoneTemplate) {
 TEST(DefaultTemplateMarkers, MidBoneRingsSitHalfWayAlongTheLongBones) {
   const std::string path = SharedData("mocap/cmu_131_01_start_walk_stop_max.bvh");
   if (!fs::exists(path)) GTEST_SKIP() << "shared data not found: " << path;
-  BvhMotion motion;
+  MidRingBones bones;
   std::string error;
-  ASSERT_TRUE(ReadBvh(path, &motion, &error)) << error;
-  BoneTemplateOptions options;
-  options.middle_ring = true;
-  const Eigen::MatrixX3d joints = BvhJointPositions(motion, 0, options);
-  Eigen::MatrixX3d V;
-  Eigen::MatrixX3i F;
-  std::vector<int> labels, parents;
-  std::vector<Eigen::MatrixX3d> frames;
-  BoneTemplate(motion, {}, 0, options, &V, &F, &labels, &frames);
-  for (const BvhMotion::Joint& j : motion.joints) parents.push_back(j.parent);
+  ASSERT_TRUE(LoadMidRingBones(path, &bones, &error)) << error;
+  const auto& [motion, options, V, labels, parents, joints] = bones;
   DefaultMarkerOptions marker_options;
   marker_options.mid_bone_rings = true;
   const std::vector<int> markers =
@@ -138,18 +151,10 @@ TEST(DefaultTemplateMarkers, MidBoneRingsSitHalfWayAlongTheLongBones) {
 TEST(DefaultTemplateMarkers, UnmarkedJointsGetNoMarkers) {
   const std::string path = SharedData("mocap/cmu_01_01_hop_fairmotion.bvh");
   if (!fs::exists(path)) GTEST_SKIP() << "shared data not found: " << path;
-  BvhMotion motion;
+  MidRingBones bones;
   std::string error;
-  ASSERT_TRUE(ReadBvh(path, &motion, &error)) << error;
-  BoneTemplateOptions options;
-  options.middle_ring = true;
-  const Eigen::MatrixX3d joints = BvhJointPositions(motion, 0, options);
-  Eigen::MatrixX3d V;
-  Eigen::MatrixX3i F;
-  std::vector<int> labels, parents;
-  std::vector<Eigen::MatrixX3d> frames;
-  BoneTemplate(motion, {}, 0, options, &V, &F, &labels, &frames);
-  for (const BvhMotion::Joint& j : motion.joints) parents.push_back(j.parent);
+  ASSERT_TRUE(LoadMidRingBones(path, &bones, &error)) << error;
+  const auto& [motion, options, V, labels, parents, joints] = bones;
   auto index = [&](const std::string& name) {
     for (size_t k = 0; k < motion.joints.size(); ++k)
       if (motion.joints[k].name == name) return static_cast<int>(k);
