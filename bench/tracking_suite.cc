@@ -77,6 +77,10 @@ struct SuiteOptions {
   SilhouetteOptions silhouettes = VideoSilhouetteOptions();
   ShapeAdaptOptions shape;
   SurfaceRefineOptions surface;
+  int tracker_refine_iterations = TrackerOptions().refine_iterations;
+  int tracker_full_iterations = TrackerOptions().full_iterations;
+  int tracker_contour_points = TrackerOptions().contour_points;
+  int tracker_model_points = TrackerOptions().model_points;
   int shape_frames = TakeTrackOptions().shape_frames;
 };
 
@@ -464,6 +468,10 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
   options.tracker.interpenetration_weight = suite.interpenetration;
   options.tracker.hidden_arm_share = suite.hidden_arm_share;
   options.tracker.solver = suite.solver;
+  options.tracker.refine_iterations = suite.tracker_refine_iterations;
+  options.tracker.full_iterations = suite.tracker_full_iterations;
+  options.tracker.contour_points = suite.tracker_contour_points;
+  options.tracker.model_points = suite.tracker_model_points;
   RunResult all;
   if (!Run(take, rig, body, options, suite.out / name / "all", &all, &error)) {
     std::fprintf(stderr, "error: %s: %s\n", name.c_str(), error.c_str());
@@ -579,6 +587,14 @@ int main(int argc, char** argv) {
       suite.surface.rounds = std::stoi(next());
     else if (a == "--surface-max-offset")
       suite.surface.max_offset_m = std::stod(next());
+    else if (a == "--refine-iterations")
+      suite.tracker_refine_iterations = std::stoi(next());
+    else if (a == "--full-iterations")
+      suite.tracker_full_iterations = std::stoi(next());
+    else if (a == "--contour-points")
+      suite.tracker_contour_points = std::stoi(next());
+    else if (a == "--model-points")
+      suite.tracker_model_points = std::stoi(next());
     else if (a == "--ceres")
       suite.solver = TrackerOptions::Solver::kCeres;
     else {
@@ -588,7 +604,8 @@ int main(int argc, char** argv) {
                    "[--no-recovery] [--no-refine-surface] [--silhouettes-only] [--no-floor-shadow] "
                    "[--shadow-ncc X] [--interpenetration W] [--hidden-arm-share S] [--ceres] "
                    "[--shape-min-scale S] [--shape-frames N] [--surface-rounds N] "
-                   "[--surface-max-offset M] [--surface-pose-rounds N]\n");
+                   "[--surface-max-offset M] [--surface-pose-rounds N] [--refine-iterations N] "
+                   "[--full-iterations N] [--contour-points N] [--model-points N]\n");
       return 2;
     }
   }
