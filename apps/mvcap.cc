@@ -9,6 +9,7 @@
 #include "apps/commands.h"
 #include "apps/library_chatter.h"
 #include "apps/log.h"
+#include "core/memory_reuse.h"
 
 namespace mvcap {
 void RegisterRunCommand(CLI::App& app);    // apps/cmd_run.cc
@@ -37,6 +38,7 @@ int ReportError(const std::string& message, int exit_code) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mvcap::KeepFreedMemoryForReuse();  // per-frame buffers are reused, not faulted in again
   CLI::App app{"mvcap: multi-view capture to an animated laser-scanned avatar"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "mvcap 0.1.0");

@@ -10,6 +10,7 @@
 #include <memory>
 #include <opencv2/core.hpp>
 
+#include "core/memory_reuse.h"
 #include "render/scene.h"
 #include "studio/body_generator.h"
 #include "studio/motion.h"
@@ -200,4 +201,12 @@ BENCHMARK(BM_FitCeres)->Unit(benchmark::kMillisecond)->Iterations(46);
 }  // namespace
 }  // namespace mvcap
 
-BENCHMARK_MAIN();
+// BENCHMARK_MAIN with the heap settings of mvcap's main.
+int main(int argc, char** argv) {
+  mvcap::KeepFreedMemoryForReuse();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

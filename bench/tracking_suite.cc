@@ -37,6 +37,7 @@
 
 #include "calibration/rig.h"
 #include "capture/take.h"
+#include "core/memory_reuse.h"
 #include "deform/mesh_io.h"
 #include "deform/skeleton.h"
 #include "deform/skinned_mesh.h"
@@ -535,6 +536,7 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepFreedMemoryForReuse();  // as mvcap's main does
   SuiteOptions suite;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
