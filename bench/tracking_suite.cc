@@ -68,21 +68,10 @@ struct SuiteOptions {
   std::vector<std::string> takes;
   int frames = -1;
   std::string held_out = "cam07";
-  bool adapt_shape = true;
-  bool recovery = true;
-  bool refine_surface = true;
   bool silhouettes_only = false;
-  double interpenetration = TrackerOptions().interpenetration_weight;
-  double hidden_arm_share = TrackerOptions().hidden_arm_share;
-  TrackerOptions::Solver solver = TrackerOptions::Solver::kHandRolled;
-  SilhouetteOptions silhouettes = VideoSilhouetteOptions();
-  ShapeAdaptOptions shape;
-  SurfaceRefineOptions surface;
-  int tracker_refine_iterations = TrackerOptions().refine_iterations;
-  int tracker_full_iterations = TrackerOptions().full_iterations;
-  int tracker_contour_points = TrackerOptions().contour_points;
-  int tracker_model_points = TrackerOptions().model_points;
-  int shape_frames = TakeTrackOptions().shape_frames;
+  /// The tracking options the flags set (silhouettes, shape, surface, tracker); each run adds
+  /// its outputs, frames and cameras.
+  TakeTrackOptions track;
 };
 
 /// Ground-truth standard joints per frame: gt/joints.csv (BVH names) through gt/joint_map.csv.
@@ -437,7 +426,8 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
     }
     std::printf("\n== fixture (testdata/performance): silhouettes only\n");
     return ScoreSilhouetteStage(take, rig, data / "performance_gt" / "silhouettes",
-                                suite.out / "fixture" / "silhouettes_only", suite.silhouettes);
+                                suite.out / "fixture" / "silhouettes_only",
+                                suite.track.silhouettes);
   }
   const fs::path dir = suite.data / name;
   std::string error;
@@ -452,27 +442,13 @@ int RunTake(const SuiteOptions& suite, const std::string& name) {
               static_cast<long long>(take.frame_count), take.cameras[0].fps);
   if (suite.silhouettes_only)
     return ScoreSilhouetteStage(take, rig, dir / "masks", suite.out / name / "silhouettes_only",
-                                suite.silhouettes);
+                                suite.track.silhouettes);
   const SkinnedMesh body = GenerateBody(BodyParams::Template());
-  TakeTrackOptions options;
+  TakeTrackOptions options = suite.track;
   options.write_meshes = true;  // scored against the exact masks
   options.write_overlays = std::getenv("MVCAP_OVERLAYS") != nullptr;
   options.write_masks = true;
   options.max_frames = suite.frames;
-  options.adapt_shape = suite.adapt_shape;
-  options.silhouettes = suite.silhouettes;
-  options.tracker.recovery_hypotheses = suite.recovery;
-  options.refine_surface = suite.refine_surface;
-  options.shape = suite.shape;
-  options.surface = suite.surface;
-  options.shape_frames = suite.shape_frames;
-  options.tracker.interpenetration_weight = suite.interpenetration;
-  options.tracker.hidden_arm_share = suite.hidden_arm_share;
-  options.tracker.solver = suite.solver;
-  options.tracker.refine_iterations = suite.tracker_refine_iterations;
-  options.tracker.full_iterations = suite.tracker_full_iterations;
-  options.tracker.contour_points = suite.tracker_contour_points;
-  options.tracker.model_points = suite.tracker_model_points;
   RunResult all;
   if (!Run(take, rig, body, options, suite.out / name / "all", &all, &error)) {
     std::fprintf(stderr, "error: %s: %s\n", name.c_str(), error.c_str());
@@ -560,45 +536,45 @@ int main(int argc, char** argv) {
     else if (a == "--no-held-out")
       suite.held_out.clear();
     else if (a == "--adapt-shape")
-      suite.adapt_shape = true;
+      suite.track.adapt_shape = true;
     else if (a == "--no-adapt-shape")
-      suite.adapt_shape = false;
+      suite.track.adapt_shape = false;
     else if (a == "--no-recovery")
-      suite.recovery = false;
+      suite.track.tracker.recovery_hypotheses = false;
     else if (a == "--no-refine-surface")
-      suite.refine_surface = false;
+      suite.track.refine_surface = false;
     else if (a == "--silhouettes-only")
       suite.silhouettes_only = true;
     else if (a == "--interpenetration")
-      suite.interpenetration = std::stod(next());
+      suite.track.tracker.interpenetration_weight = std::stod(next());
     else if (a == "--hidden-arm-share")
-      suite.hidden_arm_share = std::stod(next());
+      suite.track.tracker.hidden_arm_share = std::stod(next());
     else if (a == "--shadow-ncc")
-      suite.silhouettes.shadow_ncc_min = std::stod(next());
+      suite.track.silhouettes.shadow_ncc_min = std::stod(next());
     else if (a == "--shadow-ncc-covered")
-      suite.silhouettes.shadow_ncc_covered = std::stod(next());
+      suite.track.silhouettes.shadow_ncc_covered = std::stod(next());
     else if (a == "--no-floor-shadow")
-      suite.silhouettes.floor_shadow.enabled = false;
+      suite.track.silhouettes.floor_shadow.enabled = false;
     else if (a == "--shape-min-scale")
-      suite.shape.min_scale = std::stod(next());
+      suite.track.shape.min_scale = std::stod(next());
     else if (a == "--shape-frames")
-      suite.shape_frames = std::stoi(next());
+      suite.track.shape_frames = std::stoi(next());
     else if (a == "--surface-pose-rounds")
-      suite.surface.pose_rounds = std::stoi(next());
+      suite.track.surface.pose_rounds = std::stoi(next());
     else if (a == "--surface-rounds")
-      suite.surface.rounds = std::stoi(next());
+      suite.track.surface.rounds = std::stoi(next());
     else if (a == "--surface-max-offset")
-      suite.surface.max_offset_m = std::stod(next());
+      suite.track.surface.max_offset_m = std::stod(next());
     else if (a == "--refine-iterations")
-      suite.tracker_refine_iterations = std::stoi(next());
+      suite.track.tracker.refine_iterations = std::stoi(next());
     else if (a == "--full-iterations")
-      suite.tracker_full_iterations = std::stoi(next());
+      suite.track.tracker.full_iterations = std::stoi(next());
     else if (a == "--contour-points")
-      suite.tracker_contour_points = std::stoi(next());
+      suite.track.tracker.contour_points = std::stoi(next());
     else if (a == "--model-points")
-      suite.tracker_model_points = std::stoi(next());
+      suite.track.tracker.model_points = std::stoi(next());
     else if (a == "--ceres")
-      suite.solver = TrackerOptions::Solver::kCeres;
+      suite.track.tracker.solver = TrackerOptions::Solver::kCeres;
     else {
       std::fprintf(stderr,
                    "usage: tracking_suite [--data DIR] [--out DIR] [--take NAME]... "
