@@ -1,6 +1,7 @@
 # The base library every module depends on: checked and atomic outputs (atomic files, staged
 # output folders), the output-versus-input path check, the checked opening of YAML files, the
-# steady clock, the glb buffer builder and the heap settings for reused buffers. It uses no other mvcap module.
+# steady clock, the glb buffer builder and the heap settings for reused buffers. It uses no
+# other mvcap module.
 mvcap_add_library(NAME core
   SRCS atomic_file.cc staged_output.cc output_paths.cc clock.cc glb_buffer.cc yaml_file.cc
        memory_reuse.cc

@@ -3,10 +3,10 @@
 ///
 /// glibc's malloc gives memory back to the kernel as soon as enough of it is free at the top of
 /// a heap (the trim threshold) and serves large blocks by fresh mappings (the mmap threshold).
-/// Both adapt to the program only until either is set. A tracker's per-frame images (640x480
-/// floats are 1.2 MB, and a frame of 8 cameras makes hundreds of such temporaries) are then
-/// returned and faulted in again every frame: on the Blender-rendered walk take, 12.6% of the
-/// silhouette stage's time was the kernel's page-fault handler.
+/// With the defaults, a tracker's per-frame images (a 640x480 float image is 1.2 MB, and every
+/// camera's frame makes many such temporaries) were returned and faulted in again every frame:
+/// on the Blender-rendered walk take, 12.6% of the silhouette stage's time was the kernel's
+/// page-fault handler.
 
 namespace mvcap {
 
