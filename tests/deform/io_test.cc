@@ -102,7 +102,12 @@ TEST(DefaultTemplateMarkers, MidBoneRingsSitHalfWayAlongTheLongBones) {
   MidRingBones bones;
   std::string error;
   ASSERT_TRUE(LoadMidRingBones(path, &bones, &error)) << error;
-  const auto& [motion, options, V, labels, parents, joints] = bones;
+  const BvhMotion& motion = bones.motion;
+  const BoneTemplateOptions& options = bones.options;
+  const Eigen::MatrixX3d& V = bones.V;
+  const std::vector<int>& labels = bones.labels;
+  const std::vector<int>& parents = bones.parents;
+  const Eigen::MatrixX3d& joints = bones.joints;
   DefaultMarkerOptions marker_options;
   marker_options.mid_bone_rings = true;
   const std::vector<int> markers =
@@ -154,7 +159,11 @@ TEST(DefaultTemplateMarkers, UnmarkedJointsGetNoMarkers) {
   MidRingBones bones;
   std::string error;
   ASSERT_TRUE(LoadMidRingBones(path, &bones, &error)) << error;
-  const auto& [motion, options, V, labels, parents, joints] = bones;
+  const BvhMotion& motion = bones.motion;
+  const Eigen::MatrixX3d& V = bones.V;
+  const std::vector<int>& labels = bones.labels;
+  const std::vector<int>& parents = bones.parents;
+  const Eigen::MatrixX3d& joints = bones.joints;
   auto index = [&](const std::string& name) {
     for (size_t k = 0; k < motion.joints.size(); ++k)
       if (motion.joints[k].name == name) return static_cast<int>(k);
