@@ -107,8 +107,8 @@ mvcap_fuzz_library(mvcap_fuzz_calibration
        pugixml::pugixml)
 mvcap_fuzz_library(mvcap_fuzz_deform
   SRCS deform/bvh.cc deform/trc.cc deform/markers.cc deform/point_grid.cc
-       deform/mesh_io.cc deform/mesh_file_check.cc deform/scan_import.cc deform/skeleton.cc
-       deform/joint_names.cc deform/skinned_mesh.cc
+       deform/mesh_io.cc deform/mesh_file_check.cc deform/obj_file.cc deform/scan_import.cc
+       deform/skeleton.cc deform/joint_names.cc deform/skinned_mesh.cc
   LINK mvcap_fuzz_core Eigen3::Eigen OpenMeshCore nlohmann_json::nlohmann_json)
 mvcap_fuzz_library(mvcap_fuzz_texture SRCS texture/atlas.cc texture/face_adjacency.cc LINK mvcap_fuzz_deform)
 mvcap_fuzz_library(mvcap_fuzz_tracking SRCS tracking/gltf_template.cc
