@@ -241,8 +241,9 @@ void RegisterTrackCommand(CLI::App& app) {
                   "With --hull-cut: the hull_box.json of the run this one continues; its box, if a "
                   "frame before --first-frame found it, instead of finding one");
   cmd->add_option("--failure-iou", args->failure_iou,
-                  "Re-initialize when the IoU falls below this in several cameras (default 0.75; "
-                  "lower for noisy real silhouettes)")
+                  "Try the recovery starts when the IoU falls below this in several cameras "
+                  "(default 0.75; lower for noisy real silhouettes); once a camera has 10 "
+                  "frames, 0.1 below its own median instead")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--adapt-shape,!--no-adapt-shape", args->adapt_shape,
                 "Adapt the template's segment lengths and girths to the performer on the first 6 "

@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <string>
 
 #include "core/memory_reuse.h"
 #include "render/scene.h"
@@ -197,6 +199,50 @@ void BM_FitHandRolled(benchmark::State& state) {
 void BM_FitCeres(benchmark::State& state) { FitWithSolver(state, TrackerOptions::Solver::kCeres); }
 BENCHMARK(BM_FitHandRolled)->Unit(benchmark::kMillisecond)->Iterations(46);
 BENCHMARK(BM_FitCeres)->Unit(benchmark::kMillisecond)->Iterations(46);
+
+// One iteration = a frame whose start has the legs the wrong way round: the tracker state after
+// the frame before it (tracked, with its IoU histories), left and right hip and knee swapped.
+// The frame of the sequence with the widest stride after the failure test's history is full.
+// Times the whole frame (fit, IoU, failure test, recovery starts) and the recovery alone.
+void BM_RecoverSwappedLegs(benchmark::State& state) {
+  const Scene& s = GetScene();
+  const std::vector<std::vector<cv::Mat>> masks = AllSilhouettes(s);
+  TrackerOptions options;
+  PoseTracker tracker(s.body, s.rig.cameras, options);
+  const PoseSpace& space = tracker.space();
+  const auto stride = [&](int f) {
+    const Eigen::VectorXd p = space.FromPose(s.motion[f]);
+    return std::abs(p[space.Find("left_hip_flex")] - p[space.Find("right_hip_flex")]);
+  };
+  int widest = options.failure_window + 1;
+  for (int f = widest; f < kFrames; ++f)
+    if (stride(f) > stride(widest)) widest = f;
+  for (int f = 0; f < widest; ++f) tracker.Track(masks[f]);  // the history, not timed
+  TrackerState lost = tracker.State();
+  for (const char* dof : {"hip_flex", "knee_flex"})
+    std::swap(lost.params[space.Find(std::string("left_") + dof)],
+              lost.params[space.Find(std::string("right_") + dof)]);
+  double recovery = 0, err = 0;
+  int recovered = 0, n = 0;
+  for (auto _ : state) {
+    tracker.SetState(lost);
+    const TrackFrameSummary sum = tracker.Track(masks[widest]);
+    recovery += sum.recovery_seconds;
+    recovered += sum.termination == TrackTermination::kRecovered ||
+                 sum.termination == TrackTermination::kReinitialized;
+    err += (tracker.Joints() - JointPositions(s.body.skeleton, s.motion[widest]))
+               .rowwise()
+               .norm()
+               .mean();
+    ++n;
+  }
+  state.counters["frame"] = widest;
+  state.counters["stride_deg"] = stride(widest) * 180 / M_PI;
+  state.counters["recovery_ms"] = 1e3 * recovery / n;
+  state.counters["recovered"] = static_cast<double>(recovered) / n;
+  state.counters["joint_err_mm"] = 1e3 * err / n;
+}
+BENCHMARK(BM_RecoverSwappedLegs)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(10);
 
 }  // namespace
 }  // namespace mvcap

@@ -859,19 +859,21 @@ struct PoseTracker::Impl {
     return its;
   }
 
-  // Counts the cameras that fail with these IoUs (TrackerOptions::failure_iou).
+  // Counts the cameras that fail with these IoUs (TrackerOptions::failure_iou): below
+  // failure_iou, or with a full history below its median less failure_iou_drop instead.
   int Failures(const std::vector<double>& iou) const {
     int failures = 0;
     for (size_t c = 0; c < iou.size(); ++c) {
-      if (!std::isfinite(iou[c]) || iou[c] >= options.failure_iou) continue;
+      if (!std::isfinite(iou[c])) continue;
+      double level = options.failure_iou;
       if (c < iou_history.size() &&
           static_cast<int>(iou_history[c].size()) >= options.failure_window) {
         const std::deque<double>& h = iou_history[c];
         std::vector<double> sorted(h.begin(), h.end());
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-        if (iou[c] >= sorted[sorted.size() / 2] - options.failure_iou_drop) continue;
+        level = sorted[sorted.size() / 2] - options.failure_iou_drop;
       }
-      ++failures;
+      failures += iou[c] < level;
     }
     return failures;
   }

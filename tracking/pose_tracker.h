@@ -59,11 +59,12 @@ struct TrackerOptions {
   /// Per m^2 of an arm's overlap with the torso (tracking/interpenetration.h; 0 = off).
   double interpenetration_weight = 2e5;
   double prediction_damping = 0.7;  ///< fraction of the last velocity carried into the prediction
-  /// A camera fails in a frame when its IoU is below `failure_iou` and, once the camera has
-  /// `failure_window` frames of history, also more than `failure_iou_drop` below the median of
-  /// its last `failure_window` IoUs: footage whose silhouettes never reach failure_iou (a
-  /// different body, soft shadows) is judged against its own level, not re-initialized on
-  /// every frame.
+  /// A camera fails in a frame when its IoU is below `failure_iou` or, once the camera has
+  /// `failure_window` frames of history, instead when it is more than `failure_iou_drop` below
+  /// the median of its last `failure_window` IoUs: each camera is judged against its own
+  /// level, so footage whose silhouettes never reach failure_iou (a different body, soft
+  /// shadows) is not re-initialized on every frame, and a fit that settles at IoU 0.85 where
+  /// the camera had 0.96 (legs the wrong way round) is a failure.
   double failure_iou = 0.75;
   double failure_iou_drop = 0.1;
   int failure_window = 10;

@@ -170,6 +170,54 @@ TEST(PoseTracker, ReinitializesAfterALostTrack) {
   EXPECT_GT(s.MeanIoU(), 0.85) << s.BriefReport();
 }
 
+// A walker in mid-stride, tracked well for a few frames, whose pose then has the legs the wrong
+// way round (the left thigh back where the right one is). Fitted from there the legs cannot pass
+// through each other: the fit settles at IoU 0.80-0.93 (measured), above failure_iou (0.75) in
+// every camera, so a failure test against that level alone never fires (the joints stay
+// 310 mm off), but in several cameras more than failure_iou_drop below the level of the frames
+// before: judged against its own history the frame fails, the recovery starts run and the legs
+// swapped back win.
+TEST(PoseTracker, RecoversFromLegsSwappedWithoutAnIoUBelowTheFailureLevel) {
+  const SkinnedMesh& body = TemplateBody();
+  const Rig rig = TestRig();
+  TrackerOptions options;
+  for (const double heading_deg : {20.0, 110.0, 200.0, 290.0}) {
+    PoseTracker tracker(body, rig.cameras, options);
+    const PoseSpace& space = tracker.space();
+    Eigen::VectorXd truth = space.Zero();
+    const Eigen::VectorXd standing = MotionParams(space, 0);
+    for (const char* t : {"root_tx", "root_ty", "root_tz"})
+      truth[space.Find(t)] = standing[space.Find(t)];
+    truth[space.Find("root_rz")] = std::remainder(heading_deg * M_PI / 180, 2 * M_PI);
+    const std::pair<const char*, double> stride_deg[] = {{"left_hip_flex", 40},
+                                                         {"right_hip_flex", -30},
+                                                         {"left_knee_flex", 10},
+                                                         {"right_knee_flex", 50}};
+    for (const auto& [name, deg] : stride_deg) truth[space.Find(name)] = deg * M_PI / 180;
+    const Pose pose = space.ToPose(truth);
+    const std::vector<cv::Mat> masks = RenderSilhouettes(rig, body, pose);
+    tracker.SetPose(truth);
+    for (int f = 0; f < options.failure_window; ++f) tracker.Track(masks);
+    TrackerState lost = tracker.State();
+    for (const char* dof : {"hip_flex", "knee_flex"})
+      std::swap(lost.params[space.Find(std::string("left_") + dof)],
+                lost.params[space.Find(std::string("right_") + dof)]);
+    lost.has_previous = false;
+    tracker.SetState(lost);
+    const TrackFrameSummary s = tracker.Track(masks);
+    const double error = MeanJointError(tracker.Joints(), JointPositions(body.skeleton, pose));
+    std::printf("%g deg: %s (%s), %.3f s of recovery; joints %.1f mm from the truth\n", heading_deg,
+                TerminationName(s.termination), s.recovery.c_str(), s.recovery_seconds,
+                1e3 * error);
+    EXPECT_TRUE(s.termination == TrackTermination::kRecovered ||
+                s.termination == TrackTermination::kReinitialized)
+        << s.BriefReport();
+    // As well as the initialization from the visual hull (InitializesAStrideAtAnyHeading).
+    constexpr double kMaxJointError = 0.05;
+    EXPECT_LT(error, kMaxJointError) << heading_deg << " deg: " << s.BriefReport();
+  }
+}
+
 TEST(TrackerOptions, CheckRejectsBadValues) {
   TrackerOptions o;
   o.fit_downsample = 0;
