@@ -76,6 +76,7 @@ nlohmann::json CrossValidationJson(const CrossValidationSummary& cv) {
        cv.split == CrossValidationSplit::kHalvesInTime ? "halves in time" : "alternate frames"},
       {"split_frame", cv.split_frame},
       {"halves_in_time_message", cv.halves_in_time_message},
+      {"block_frames", cv.block_frames},
       {"cameras", nlohmann::json::array()}};
   for (const CameraCrossValidation& c : cv.cameras) {
     nlohmann::json z = nlohmann::json::object();

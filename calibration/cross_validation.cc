@@ -101,6 +101,13 @@ std::string Remedy(bool intrinsics_held) {
                          : "record an intrinsics take for it or give known intrinsics";
 }
 
+// Some camera has an accepted view in frame f.
+bool HasView(const TakeDetections& detections, int64_t f) {
+  for (const auto& cam : detections.per_camera)
+    if (f < static_cast<int64_t>(cam.size()) && cam[f].ok()) return true;
+  return false;
+}
+
 // One half of the take calibrated alone, from the full run's result, in the first camera's frame.
 bool CalibrateHalf(const Board& board, const TakeDetections& half,
                    const RigCalibrationOptions& options, const Rig& full_rig, const char* which,
@@ -148,14 +155,13 @@ TakeDetections DetectionsInFrames(const TakeDetections& detections, int64_t firs
   return out;
 }
 
-TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int parity) {
+TakeDetections DetectionsOfAlternateBlocks(const TakeDetections& detections, int block,
+                                           int parity) {
+  if (block < 1) throw std::invalid_argument("DetectionsOfAlternateBlocks: block must be >= 1");
   TakeDetections out = detections;
   int rank = 0;
   for (int64_t f = 0; f < detections.num_frames; ++f) {
-    bool seen = false;
-    for (const auto& cam : detections.per_camera)
-      seen |= f < static_cast<int64_t>(cam.size()) && cam[f].ok();
-    if (seen && rank++ % 2 == parity) continue;
+    if (HasView(detections, f) && (rank++ / block) % 2 == parity) continue;
     for (auto& cam : out.per_camera)
       if (f < static_cast<int64_t>(cam.size())) {
         cam[f] = BoardDetection();
@@ -165,13 +171,27 @@ TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int
   return out;
 }
 
+TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int parity) {
+  return DetectionsOfAlternateBlocks(detections, 1, parity);
+}
+
+std::vector<int> AlternateBlockSizes(const TakeDetections& detections) {
+  int frames_with_view = 0;
+  for (int64_t f = 0; f < detections.num_frames; ++f) frames_with_view += HasView(detections, f);
+  std::vector<int> sizes;
+  for (int block = frames_with_view / 4; block > 1; block /= 2) sizes.push_back(block);
+  sizes.push_back(1);
+  return sizes;
+}
+
 std::string CrossValidationSummary::BriefReport() const {
   if (!computed) return "Cross-validation not computed: " + message;
   std::ostringstream os;
   if (split == CrossValidationSplit::kHalvesInTime)
     os << "Cross-validation (halves split at frame " << split_frame << "):";
   else
-    os << "Cross-validation (alternate frames; " << halves_in_time_message << "):";
+    os << "Cross-validation (alternate runs of " << block_frames << " frame"
+       << (block_frames == 1 ? "" : "s") << "; " << halves_in_time_message << "):";
   for (const CameraCrossValidation& c : cameras) {
     if (c.z.empty()) continue;
     const size_t worst = std::max_element(c.z.begin(), c.z.end()) - c.z.begin();
@@ -200,10 +220,18 @@ bool CrossValidateRig(const Board& board, const TakeDetections& detections,
                      options, full_rig, "second", &b, &sb, &cv->message)) {
     cv->split = CrossValidationSplit::kAlternateFrames;
     cv->halves_in_time_message = cv->message;
-    if (!CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 0), options, full_rig,
-                       "odd-frame", &a, &sa, &cv->message) ||
-        !CalibrateHalf(board, DetectionsOfAlternateFrames(detections, 1), options, full_rig,
-                       "even-frame", &b, &sb, &cv->message)) {
+    // Runs as long as both halves allow: neighbouring frames share their errors (the board's
+    // motion blur, a camera's lag), so the longer the runs, the more independent the halves.
+    bool calibrated = false;
+    for (int block : AlternateBlockSizes(detections)) {
+      cv->block_frames = block;
+      calibrated = CalibrateHalf(board, DetectionsOfAlternateBlocks(detections, block, 0), options,
+                                 full_rig, "odd-run", &a, &sa, &cv->message) &&
+                   CalibrateHalf(board, DetectionsOfAlternateBlocks(detections, block, 1), options,
+                                 full_rig, "even-run", &b, &sb, &cv->message);
+      if (calibrated) break;
+    }
+    if (!calibrated) {
       cv->message = cv->halves_in_time_message + "; " + cv->message;
       return false;
     }

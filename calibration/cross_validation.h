@@ -46,9 +46,11 @@ struct CameraCrossValidation {
 
 /// How the take's frames are split into the two halves.
 enum class CrossValidationSplit {
-  kHalvesInTime,     ///< before and from MiddleSharedFrame: independent stretches of the take
-  kAlternateFrames,  ///< every other frame with a board view (when a half in time cannot be
-                     ///< calibrated alone: a camera saw the board only in one stretch)
+  kHalvesInTime,  ///< before and from MiddleSharedFrame: independent stretches of the take
+  /// Alternate runs of CrossValidationSummary::block_frames frames with a board view (1: every
+  /// other such frame), the longest runs that give two halves that can be calibrated alone
+  /// (when a half in time cannot be: a camera saw the board only in one stretch).
+  kAlternateFrames,
 };
 
 struct CrossValidationSummary {
@@ -56,8 +58,9 @@ struct CrossValidationSummary {
   std::string message = "not run";  ///< why not, when !computed
   CrossValidationSplit split = CrossValidationSplit::kHalvesInTime;
   int split_frame = 0;  ///< kHalvesInTime: the second half starts here
-  /// kAlternateFrames: why the halves in time could not be used.
+  /// kAlternateFrames: why the halves in time could not be used, and the length of the runs.
   std::string halves_in_time_message;
+  int block_frames = 0;
   std::vector<CameraCrossValidation> cameras;  ///< in the full rig's order
   /// One line per camera: its ratio, the worst quantity and whether its figures were scaled.
   std::string BriefReport() const;
@@ -70,12 +73,21 @@ int64_t MiddleSharedFrame(const TakeDetections& detections);
 /// `detections` with every frame outside [first, last) marked "not processed".
 TakeDetections DetectionsInFrames(const TakeDetections& detections, int64_t first, int64_t last);
 
-/// `detections` with only every other frame that holds an accepted view (parity 0: the first,
-/// third, ...; 1: the second, fourth, ...); the others marked "not processed".
+/// `detections` with its frames that hold an accepted view taken in runs of `block` of them:
+/// parity 0 keeps the first, third, ... run, parity 1 the second, fourth, ...; the other frames
+/// marked "not processed". Throws std::invalid_argument when block < 1.
+TakeDetections DetectionsOfAlternateBlocks(const TakeDetections& detections, int block, int parity);
+
+/// DetectionsOfAlternateBlocks with runs of one frame: every other frame with a view.
 TakeDetections DetectionsOfAlternateFrames(const TakeDetections& detections, int parity);
 
+/// The run lengths CrossValidateRig tries, longest first: a quarter of the frames with an
+/// accepted view, halved while above 1, then 1 (e.g. 14, 7, 3, 1 for 57 such frames).
+std::vector<int> AlternateBlockSizes(const TakeDetections& detections);
+
 /// Calibrates each half of `detections` (split at MiddleSharedFrame; when a half cannot be
-/// calibrated alone, alternate frames instead) with `options` (world frame: the
+/// calibrated alone, alternate runs of frames instead, the longest of AlternateBlockSizes that
+/// work) with `options` (world frame: the
 /// first camera; starting from `full_rig`'s intrinsics and poses, the full run's result) and
 /// compares the halves camera by camera. When a camera is inconsistent and options.inflate, the
 /// figures of `full`'s uncertainty for it (std, projection map, covariance) are scaled by its

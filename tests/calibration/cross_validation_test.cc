@@ -110,9 +110,9 @@ TEST(CrossValidation, CameraWhoseFocalLengthChangesIsNamedAndItsStdScaled) {
 }
 
 // A camera that sees the board only in the first half cannot be calibrated from the second: the
-// halves are every other frame instead. One that sees it in 5 frames cannot be split at all:
+// halves are alternate runs of frames instead. One that sees it in 5 frames cannot be split at all:
 // not computed, and the full run's figures stay as they were.
-TEST(CrossValidation, FallsBackToAlternateFramesThenGivesUpLeavingTheFigures) {
+TEST(CrossValidation, FallsBackToAlternateRunsThenGivesUpLeavingTheFigures) {
   std::mt19937 rng(23);
   const Board board = RingBoard();
   const std::vector<Camera> truth = ThreeCameras(&rng);
@@ -137,7 +137,12 @@ TEST(CrossValidation, FallsBackToAlternateFramesThenGivesUpLeavingTheFigures) {
   EXPECT_EQ(cv.split, CrossValidationSplit::kAlternateFrames);
   EXPECT_NE(cv.halves_in_time_message.find("second half alone"), std::string::npos)
       << cv.halves_in_time_message;
-  EXPECT_NE(cv.BriefReport().find("alternate frames"), std::string::npos) << cv.BriefReport();
+  // Runs of a quarter of the frames (15) leave camera 1 views in both halves.
+  EXPECT_EQ(cv.block_frames, AlternateBlockSizes(det).front());
+  EXPECT_GT(cv.block_frames, 1);
+  EXPECT_NE(cv.BriefReport().find("alternate runs of " + std::to_string(cv.block_frames)),
+            std::string::npos)
+      << cv.BriefReport();
 
   int seen = 0;
   for (int64_t f = 0; f < det.num_frames; ++f) {
@@ -152,6 +157,33 @@ TEST(CrossValidation, FallsBackToAlternateFramesThenGivesUpLeavingTheFigures) {
   EXPECT_FALSE(cv.computed);
   EXPECT_NE(cv.message.find("half alone"), std::string::npos) << cv.message;
   EXPECT_EQ(s.uncertainty.cameras[1].fx_std_px, fx_std);
+}
+
+// Runs of 3 frames with a view, alternating between the halves: frames without a view are in
+// neither and do not count towards a run; together the halves hold every frame with a view once.
+TEST(CrossValidation, AlternateRunsSplitTheFramesWithAView) {
+  std::mt19937 rng(24);
+  const std::vector<Camera> cams = ThreeCameras(&rng);
+  TakeDetections det = NoDetections(cams, 20);
+  const std::vector<int> viewed = {0, 1, 2, 5, 6, 7, 8, 9, 12, 13, 15, 19};
+  for (int f : viewed) {
+    det.per_camera[f % 3][f].rejected.clear();
+    det.per_camera[f % 3][f].corners_px = {Eigen::Vector2d(1, 1)};
+    det.per_camera[f % 3][f].ids = {0};
+    ASSERT_TRUE(det.per_camera[f % 3][f].ok()) << "frame " << f;
+  }
+  const TakeDetections a = DetectionsOfAlternateBlocks(det, 3, 0);
+  const TakeDetections b = DetectionsOfAlternateBlocks(det, 3, 1);
+  std::vector<int> in_a, in_b;
+  for (int f = 0; f < 20; ++f) {
+    const int c = f % 3;
+    if (a.per_camera[c][f].ok()) in_a.push_back(f);
+    if (b.per_camera[c][f].ok()) in_b.push_back(f);
+  }
+  EXPECT_EQ(in_a, (std::vector<int>{0, 1, 2, 8, 9, 12}));
+  EXPECT_EQ(in_b, (std::vector<int>{5, 6, 7, 13, 15, 19}));
+  EXPECT_EQ(AlternateBlockSizes(det), (std::vector<int>{3, 1}));
+  EXPECT_THROW(DetectionsOfAlternateBlocks(det, 0, 0), std::invalid_argument);
 }
 
 }  // namespace
