@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
@@ -181,13 +182,16 @@ TEST(FloorShadowTest, FindsLegsAsDarkAsTheShadowAndDropsTheShadow) {
     SCOPED_TRACE(s.cameras[i].name);
     // Alone, most of the legs (40% of the mask) go as shadow. With no false positives, losing a
     // share f of the legs leaves IoU 1 - 0.4 f, so IoU < 0.72 means more than 70% of them went.
-    // Measured 0.55-0.62 with gcc; 0.685 on cam03 with clang, whose build renders this scene a
-    // little differently (cause not found; valgrind finds no uninitialised read).
+    // Measured 0.55-0.62, the same to 6 digits with gcc 12 and clang 14 (ASan build). Clang once
+    // gave 0.685 on cam03: the ring rig drew its look-at offsets as one call's two arguments,
+    // whose order C++ leaves open, so each compiler placed the cameras differently.
     EXPECT_LT(MaskIoU(masks_alone[i], v.truth), 0.72);
     // Together the legs come back but for their lowest 10-15 cm: there the floor point behind
     // a leg is hidden from the other cameras by the leg itself, whose colour votes for the
     // shadow. Measured 0.83-0.92; noise-free edges otherwise.
     const double together_iou = MaskIoU(masks_together[i], v.truth);
+    std::printf("  %s: IoU alone %.6f, with the floor test %.6f\n", s.cameras[i].name.c_str(),
+                MaskIoU(masks_alone[i], v.truth), together_iou);
     EXPECT_GT(together_iou, 0.80);
     EXPECT_GT(together_iou - MaskIoU(masks_alone[i], v.truth), 0.2);
     // The cast shadow stays out (where the camera sees enough of it to tell; shadow pixels
