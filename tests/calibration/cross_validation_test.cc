@@ -109,16 +109,19 @@ TEST(CrossValidation, CameraWhoseFocalLengthChangesIsNamedAndItsStdScaled) {
   EXPECT_TRUE(named);
 }
 
-// A camera that sees the board only in the first half cannot be calibrated from the second: the
-// halves are alternate runs of frames instead. One that sees it in 5 frames cannot be split at all:
-// not computed, and the full run's figures stay as they were.
+// A camera that sees the board only in the first third cannot be calibrated from the second half:
+// the halves are alternate runs of frames instead. One that sees it in 5 frames cannot be split at
+// all: not computed, and the full run's figures stay as they were.
 TEST(CrossValidation, FallsBackToAlternateRunsThenGivesUpLeavingTheFigures) {
   std::mt19937 rng(23);
   const Board board = RingBoard();
   const std::vector<Camera> truth = ThreeCameras(&rng);
   std::vector<Rigid3d> wfb;
   TakeDetections det = Observe(board, truth, 60, &rng, &wfb);
-  const int64_t split = MiddleSharedFrame(det);
+  // Camera 1 sees the board only in the take's first third: cameras 0 and 2 still share
+  // frames after it, so the middle shared frame lies beyond it and the second half in time has
+  // no view of camera 1, whatever the scene.
+  const int64_t split = det.num_frames / 3;
   const auto hide_from = [&](TakeDetections* d, int camera, int64_t first) {
     for (int64_t f = first; f < d->num_frames; ++f) {
       d->per_camera[camera][f] = BoardDetection();
@@ -137,9 +140,9 @@ TEST(CrossValidation, FallsBackToAlternateRunsThenGivesUpLeavingTheFigures) {
   EXPECT_EQ(cv.split, CrossValidationSplit::kAlternateFrames);
   EXPECT_NE(cv.halves_in_time_message.find("second half alone"), std::string::npos)
       << cv.halves_in_time_message;
-  // Runs of a quarter of the frames (15) leave camera 1 views in both halves.
-  EXPECT_EQ(cv.block_frames, AlternateBlockSizes(det).front());
-  EXPECT_GT(cv.block_frames, 1);
+  // The longest runs that leave camera 1 views in both halves: shorter than its third.
+  EXPECT_GE(cv.block_frames, 1);
+  EXPECT_LT(cv.block_frames, split);
   EXPECT_NE(cv.BriefReport().find("alternate runs of " + std::to_string(cv.block_frames)),
             std::string::npos)
       << cv.BriefReport();

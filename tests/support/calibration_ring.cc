@@ -111,7 +111,12 @@ TakeDetections Observe(const Board& board, const std::vector<Camera>& cams, int 
     R.col(0) = bx;
     R.col(1) = by;
     R.col(2) = bz;
-    const Eigen::Vector3d pos(1.5 * u(*rng), 1.5 * u(*rng), 1.1 + 0.6 * u(*rng));
+    // One draw per statement, z first (the order gcc gave the constructor's three arguments,
+    // which C++ leaves open: clang drew x first and built other scenes).
+    const double z = 1.1 + 0.6 * u(*rng);
+    const double y = 1.5 * u(*rng);
+    const double x = 1.5 * u(*rng);
+    const Eigen::Vector3d pos(x, y, z);
     const Rigid3d wfb(R, pos - R * centre_in_board);
     world_from_board->push_back(wfb);
     for (size_t c = 0; c < cams.size(); ++c) {

@@ -35,7 +35,12 @@ FrameColours RandomFrame(int n, std::mt19937* rng) {
   f.weight.resize(n);
   f.seen.resize(n);
   for (int i = 0; i < n; ++i) {
-    f.bgr[i] = Eigen::Vector3f(colour(*rng), colour(*rng), colour(*rng));
+    // One draw per statement, the last channel first (the order gcc gave the constructor's
+    // arguments, which C++ leaves open).
+    const float r = colour(*rng);
+    const float g = colour(*rng);
+    const float b = colour(*rng);
+    f.bgr[i] = Eigen::Vector3f(b, g, r);
     f.seen[i] = (*rng)() % 4 != 0;
     f.weight[i] = f.seen[i] ? weight(*rng) : 0.0f;
   }
