@@ -107,28 +107,38 @@ int64_t StreamFor(AravisSource* a, int frames) {
   return last;
 }
 
+// Whether one of A's packets lands in B's ring in the window depends on the host's timing: at
+// load 6-9 it did in 6 of 8 runs (B's first frame 17-28 with A at frame 14), and in the others
+// B delivered its frame 0. So up to kAttempts pairs of fresh cameras: B must deliver in every
+// one, and in at least one B's first frame must come after A's frame at that moment.
 TEST(AravisPacketSocket, StreamSetUpWhileAnotherCameraStreamsDropsItsFramesUpToThatCamerasId) {
-  TwoCameras t = OpenTwoCameras();
-  if (!t.skip.empty()) GTEST_SKIP() << t.skip;
-  std::string error;
-  ASSERT_TRUE(t.a->Start(&error)) << error;
-  const int64_t a_before = StreamFor(t.a.get(), kHeadStartFrames);
-  ASSERT_GE(a_before, kHeadStartFrames - 1) << "camera A did not stream";
-  const int filters_before = g_filters_attached.load();
-  g_filter_delay_ms = kFilterDelayMs;
-  const bool prepared = t.b->Prepare(&error);  // A streams on while B's filter waits
-  g_filter_delay_ms = 0;
-  ASSERT_TRUE(prepared) << error;
-  if (g_filters_attached.load() == filters_before)
-    GTEST_SKIP() << "Aravis attached no socket filter: the packet socket is not in use (not root?)";
-  ASSERT_TRUE(t.b->Start(&error)) << error;
-  const int64_t b_first = FakeFrameIndex(GrabOne(t.b.get(), 20000));
-  std::cout << "camera A at frame " << a_before
-            << " when B's stream was set up; B's first frame: " << b_first << "\n";
-  ASSERT_GE(b_first, 0) << "B delivered nothing in 20 s";
-  // B's own frames 0..a_before and on were taken for late frames of the id A's stray packets
-  // set: none of them reaches the caller.
-  EXPECT_GT(b_first, a_before);
+  constexpr int kAttempts = 4;
+  bool dropped = false;
+  for (int attempt = 0; attempt < kAttempts && !dropped; ++attempt) {
+    TwoCameras t = OpenTwoCameras();
+    if (!t.skip.empty()) GTEST_SKIP() << t.skip;
+    std::string error;
+    ASSERT_TRUE(t.a->Start(&error)) << error;
+    const int64_t a_before = StreamFor(t.a.get(), kHeadStartFrames);
+    ASSERT_GE(a_before, kHeadStartFrames - 1) << "camera A did not stream";
+    const int filters_before = g_filters_attached.load();
+    g_filter_delay_ms = kFilterDelayMs;
+    const bool prepared = t.b->Prepare(&error);  // A streams on while B's filter waits
+    g_filter_delay_ms = 0;
+    ASSERT_TRUE(prepared) << error;
+    if (g_filters_attached.load() == filters_before)
+      GTEST_SKIP()
+          << "Aravis attached no socket filter: the packet socket is not in use (not root?)";
+    ASSERT_TRUE(t.b->Start(&error)) << error;
+    const int64_t b_first = FakeFrameIndex(GrabOne(t.b.get(), 20000));
+    std::cout << "attempt " << attempt << ": camera A at frame " << a_before
+              << " when B's stream was set up; B's first frame: " << b_first << "\n";
+    ASSERT_GE(b_first, 0) << "B delivered nothing in 20 s";
+    // B's own frames 0..a_before and on were taken for late frames of the id A's stray packets
+    // set: none of them reaches the caller.
+    dropped = b_first > a_before;
+  }
+  EXPECT_TRUE(dropped) << "no attempt of " << kAttempts << " dropped B's first frames";
 }
 
 // What RunCapture does (FrameSource::Prepare): every stream, with its filter, exists before any
