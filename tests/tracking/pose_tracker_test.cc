@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <initializer_list>
 #include <iostream>
 
 #include "studio/fixtures.h"
@@ -20,6 +21,19 @@ using testing::TestRig;
 // Mean distance of the standard joints, metres.
 double MeanJointError(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
   return (a - b).rowwise().norm().mean();
+}
+
+// Standing where the test motion's first frame stands, facing `heading_deg`, with the given
+// joint angles (degrees) and every other angle 0.
+Eigen::VectorXd StrideAt(const PoseSpace& space, double heading_deg,
+                         std::initializer_list<std::pair<const char*, double>> angles_deg) {
+  Eigen::VectorXd params = space.Zero();
+  const Eigen::VectorXd standing = MotionParams(space, 0);
+  for (const char* t : {"root_tx", "root_ty", "root_tz"})
+    params[space.Find(t)] = standing[space.Find(t)];
+  params[space.Find("root_rz")] = std::remainder(heading_deg * M_PI / 180, 2 * M_PI);
+  for (const auto& [name, deg] : angles_deg) params[space.Find(name)] = deg * M_PI / 180;
+  return params;
 }
 
 TEST(PoseTracker, InitializesFromTheVisualHull) {
@@ -48,16 +62,15 @@ TEST(PoseTracker, InitializesAStrideAtAnyHeading) {
   for (const double heading_deg : {20.0, 110.0, 200.0, 290.0}) {
     PoseTracker tracker(body, rig.cameras, TrackerOptions());
     const PoseSpace& space = tracker.space();
-    Eigen::VectorXd truth = space.Zero();
-    const Eigen::VectorXd standing = MotionParams(space, 0);
-    for (const char* t : {"root_tx", "root_ty", "root_tz"})
-      truth[space.Find(t)] = standing[space.Find(t)];
-    truth[space.Find("root_rz")] = std::remainder(heading_deg * M_PI / 180, 2 * M_PI);
-    const std::pair<const char*, double> stride_deg[] = {
-        {"left_hip_flex", 35},   {"right_hip_flex", -25},     {"left_knee_flex", 15},
-        {"right_knee_flex", 45}, {"left_shoulder_flex", -25}, {"right_shoulder_flex", 30},
-        {"left_elbow_flex", 20}, {"right_elbow_flex", 35}};
-    for (const auto& [name, deg] : stride_deg) truth[space.Find(name)] = deg * M_PI / 180;
+    const Eigen::VectorXd truth = StrideAt(space, heading_deg,
+                                           {{"left_hip_flex", 35},
+                                            {"right_hip_flex", -25},
+                                            {"left_knee_flex", 15},
+                                            {"right_knee_flex", 45},
+                                            {"left_shoulder_flex", -25},
+                                            {"right_shoulder_flex", 30},
+                                            {"left_elbow_flex", 20},
+                                            {"right_elbow_flex", 35}});
     const Pose pose = space.ToPose(truth);
     const TrackFrameSummary s = tracker.Track(RenderSilhouettes(rig, body, pose));
     ASSERT_EQ(s.termination, TrackTermination::kInitialized) << s.BriefReport();
@@ -184,16 +197,11 @@ TEST(PoseTracker, RecoversFromLegsSwappedWithoutAnIoUBelowTheFailureLevel) {
   for (const double heading_deg : {20.0, 110.0, 200.0, 290.0}) {
     PoseTracker tracker(body, rig.cameras, options);
     const PoseSpace& space = tracker.space();
-    Eigen::VectorXd truth = space.Zero();
-    const Eigen::VectorXd standing = MotionParams(space, 0);
-    for (const char* t : {"root_tx", "root_ty", "root_tz"})
-      truth[space.Find(t)] = standing[space.Find(t)];
-    truth[space.Find("root_rz")] = std::remainder(heading_deg * M_PI / 180, 2 * M_PI);
-    const std::pair<const char*, double> stride_deg[] = {{"left_hip_flex", 40},
-                                                         {"right_hip_flex", -30},
-                                                         {"left_knee_flex", 10},
-                                                         {"right_knee_flex", 50}};
-    for (const auto& [name, deg] : stride_deg) truth[space.Find(name)] = deg * M_PI / 180;
+    const Eigen::VectorXd truth = StrideAt(space, heading_deg,
+                                           {{"left_hip_flex", 40},
+                                            {"right_hip_flex", -30},
+                                            {"left_knee_flex", 10},
+                                            {"right_knee_flex", 50}});
     const Pose pose = space.ToPose(truth);
     const std::vector<cv::Mat> masks = RenderSilhouettes(rig, body, pose);
     tracker.SetPose(truth);
