@@ -177,6 +177,10 @@ class PlyChecker {
           if (!PlyType(type, &p.bytes, &p.is_float, &p.is_signed))
             return Fail("unknown PLY property type '" + type.substr(0, 40) + "'", error);
         }
+        // A name is required: OpenMesh 9's reader takes the next line's first word for it and,
+        // when that was end_header, never returns (found by fuzz/mesh_ply).
+        if (p.name.empty())
+          return Fail("PLY property without a name '" + line.substr(0, 80) + "'", error);
         elements_.back().properties.push_back(p);
       } else if (key != "comment" && key != "obj_info" && !key.empty()) {
         return Fail("unexpected PLY header line '" + line.substr(0, 80) + "'", error);

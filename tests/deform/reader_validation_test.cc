@@ -231,6 +231,19 @@ TEST(MeshValidation, MalformedFormatLineIsRefusedBeforeOpenMesh) {
       path + ":2: PLY format line 'format binary_big_endian LLLL1.0' is not 'format <type> 1.0'");
 }
 
+TEST(MeshValidation, PropertyWithoutANameIsRefusedBeforeOpenMesh) {
+  // Found by fuzz/mesh_ply: OpenMesh 9's PLY reader never returns on "property double " just
+  // before end_header.
+  const std::string path = Write("unnamed.ply",
+                                 "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
+                                 "property double x\nproperty double \nend_header\n" +
+                                     std::string(16, '\0'));
+  TriMesh mesh;
+  std::string error;
+  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  EXPECT_EQ(error, path + ": PLY property without a name 'property double '");
+}
+
 TEST(MeshValidation, ElementCountThatIsNotDigitsIsRefused) {
   // Found by fuzz/mesh_ply: "element vertex \0\0..." passed as 0 and OpenMesh ran out of memory.
   const std::string path = Write(
