@@ -33,6 +33,14 @@ bool Contains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
 }
 
+// ReadMesh's one-line error for a file it must refuse (a test failure when it reads the file).
+std::string MeshRefusal(const std::string& path) {
+  TriMesh mesh;
+  std::string error;
+  EXPECT_FALSE(ReadMesh(path, &mesh, &error)) << path;
+  return error;
+}
+
 const char kBvhHierarchy[] =
     "HIERARCHY\nROOT hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation "
     "Xrotation Yrotation\n JOINT knee\n {\n  OFFSET 0 -40 0\n  CHANNELS 3 Zrotation Xrotation "
@@ -132,9 +140,7 @@ TEST(MeshValidation, ValidAsciiPlyReads) {
 TEST(MeshValidation, PlyFaceIndexPastTheVerticesIsRefusedNotDropped) {
   const std::string path = Write(
       "index.ply", std::string(kPlyHeader) + "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 2 7\n");
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   // The header has 9 lines; face 1 is line 15.
   EXPECT_TRUE(Contains(error, path + ":15: face 1 refers to vertex 7 but the file has 4 vertices"))
       << error;
@@ -147,9 +153,7 @@ TEST(MeshValidation, PlyHeaderOfTwoBillionVerticesIsRefusedBeforeAllocating) {
             "property float y\nproperty float z\nelement face 1\n"
             "property list uchar int vertex_indices\nend_header\n" +
                 std::string(64, '\0'));
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   EXPECT_TRUE(Contains(error, "element vertex count '2000000000' is not in 0..100000000")) << error;
   // Within the limit but more than the file holds.
   const std::string path2 =
@@ -157,32 +161,29 @@ TEST(MeshValidation, PlyHeaderOfTwoBillionVerticesIsRefusedBeforeAllocating) {
             "ply\nformat binary_little_endian 1.0\nelement vertex 5000000\nproperty float x\n"
             "property float y\nproperty float z\nend_header\n" +
                 std::string(64, '\0'));
-  EXPECT_FALSE(ReadMesh(path2, &mesh, &error));
+  error = MeshRefusal(path2);
   EXPECT_TRUE(Contains(error, "5000000 vertex elements, more than the 64 bytes")) << error;
 }
 
 TEST(MeshValidation, HugeCoordinateIsNamedAsSuch) {
   const std::string path = Write(
       "far.ply", std::string(kPlyHeader) + "0 0 0\n1 0 0\n0 1e30 0\n0 0 1\n3 0 1 2\n3 0 2 3\n");
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   EXPECT_TRUE(Contains(error, path + ":12: vertex 2: coordinate y = 1e+30 is beyond")) << error;
   const std::string obj = Write("far.obj", "v 0 0 0\nv 1 0 0\nv 0 0 -1e30\nf 1 2 3\n");
-  EXPECT_FALSE(ReadMesh(obj, &mesh, &error));
+  error = MeshRefusal(obj);
   EXPECT_TRUE(Contains(error, obj + ":3: vertex 2: coordinate z = -1e+30 is beyond")) << error;
 }
 
 TEST(MeshValidation, ObjFaceIndexPastTheVerticesIsRefused) {
   const std::string obj = Write("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 9\n");
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(obj, &mesh, &error));
+  std::string error = MeshRefusal(obj);
   EXPECT_TRUE(Contains(error, obj + ":5: face 1 refers to vertex 9 but the file has 3 vertices"))
       << error;
   // The MakeHuman importer (helper groups) goes through the same check.
   const std::string helpers = Write(
       "helpers.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\ng body\nf 1 2 3\ng helper-x\nf 1 2 99999999999\n");
+  TriMesh mesh;
   std::string note;
   EXPECT_FALSE(ReadScanBody(helpers, &mesh, &note, &error));
   EXPECT_TRUE(Contains(error, helpers + ":7: face 1 refers to vertex 99999999999")) << error;
@@ -210,9 +211,7 @@ TEST(MeshValidation, TruncatedBinaryPlyIsRefused) {
             "property float y\nproperty float z\nelement face 1\n"
             "property list uchar int vertex_indices\nend_header\n" +
                 body);
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   EXPECT_TRUE(Contains(error, path + ": face 0: file ends")) << error;
 }
 
@@ -223,9 +222,7 @@ TEST(MeshValidation, MalformedFormatLineIsRefusedBeforeOpenMesh) {
                                  "ply\nformat binary_big_endian LLLL1.0\nelement vertex 1\n"
                                  "property double x\nend_header\n" +
                                      std::string(8, '\0'));
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   EXPECT_EQ(
       error,
       path + ":2: PLY format line 'format binary_big_endian LLLL1.0' is not 'format <type> 1.0'");
@@ -238,9 +235,7 @@ TEST(MeshValidation, PropertyWithoutANameIsRefusedBeforeOpenMesh) {
                                  "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
                                  "property double x\nproperty double \nend_header\n" +
                                      std::string(16, '\0'));
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   EXPECT_EQ(error, path + ": PLY property without a name 'property double '");
 }
 
@@ -248,9 +243,7 @@ TEST(MeshValidation, ElementCountThatIsNotDigitsIsRefused) {
   // Found by fuzz/mesh_ply: "element vertex \0\0..." passed as 0 and OpenMesh ran out of memory.
   const std::string path = Write(
       "nul.ply", std::string("ply\nformat ascii 1.0\nelement vertex \0\0\0\nend_header\n", 51));
-  TriMesh mesh;
-  std::string error;
-  EXPECT_FALSE(ReadMesh(path, &mesh, &error));
+  std::string error = MeshRefusal(path);
   EXPECT_NE(error.find(path + ":3: element vertex count"), std::string::npos) << error;
 }
 
