@@ -22,6 +22,7 @@
 #include "deform/alignment.h"
 #include "deform/animate_sequence.h"
 #include "deform/animation_io.h"
+#include "deform/bone_rotation_regions.h"
 #include "deform/bvh.h"
 #include "deform/bvh_registration.h"
 #include "deform/guided_deformation.h"
@@ -54,12 +55,16 @@ struct AnimateArgs {
   bool largest_component = false;
   std::string scan_up, scan_front, scan_units, bvh_units;
   bool no_rest_fit = false;
-  bool hands_from_scan = false;
+  bool hands_from_scan = false;  // the default; accepted for scripts
+  bool hands_from_bvh = false;
   bool no_rereference = false;
   bool tree_rotations = false;
   bool no_hand_markers = false;
   bool mid_bone_markers = false;  // the default with --bvh; accepted for scripts
   bool joint_markers = false;
+  bool no_bone_regions = false;
+  double bone_region_margin = 0.25;
+  int rigidity_rounds = -1;  // -1: 1 with --bvh, else 0
   int max_markers = 65;
   int reference = -1;
   double fps = 0.0;
@@ -255,7 +260,7 @@ MovingTemplate LoadBvh(const AnimateArgs& a, TriMesh* scan) {
     BvhRegistrationOptions ro;
     ro.bvh_units = a.bvh_units;
     ro.fit_rest_pose = !a.no_rest_fit;
-    ro.hands_from_sections = a.hands_from_scan;
+    ro.hands_from_sections = !a.hands_from_bvh;
     ro.start_from_rest_pose = a.reference < 0;
     RegisteredBvh registered;
     BvhRegistrationSummary summary;
@@ -508,8 +513,36 @@ GuidedDeformation::Options DeformationOptions(const AnimateArgs& a) {
   options.preserve_volume = a.preserve_volume;
   options.repair_flips = !a.no_repair;
   options.rereference = !a.no_rereference;
+  options.local_rigidity_rounds = a.rigidity_rounds >= 0 ? a.rigidity_rounds
+                                  : a.bvh.empty()        ? 0
+                                                         : 1;
   if (a.precompute_only || !a.load_precompute.empty()) options.solver.autotune_relaxation = false;
   return options;
+}
+
+// With --bvh (unless --no-bone-regions): the scan vertices around the middle of each marked
+// bone, which turn rigidly with that bone's markers (deform/bone_rotation_regions.h); else
+// empty.
+std::vector<int> RotationRegions(const AnimateArgs& a, const TriMesh& scan, const MovingTemplate& t,
+                                 const std::vector<MarkerPair>& markers) {
+  if (a.bvh.empty() || a.no_bone_regions || t.joints.rows() == 0) return {};
+  std::vector<int> marker_joints;
+  Eigen::MatrixX3d marker_positions(markers.size(), 3);
+  for (size_t k = 0; k < markers.size(); ++k) {
+    marker_joints.push_back(t.labels[markers[k].template_vertex]);
+    marker_positions.row(static_cast<Eigen::Index>(k)) = t.rest.row(markers[k].template_vertex);
+  }
+  BoneRotationRegionOptions options;
+  options.start_fraction = a.bone_region_margin;
+  options.end_fraction = 1.0 - a.bone_region_margin;
+  std::vector<int> regions =
+      BoneRotationRegions(scan.V, t.joints, t.parents, marker_joints, marker_positions, options);
+  const auto count = std::count_if(regions.begin(), regions.end(), [](int k) { return k >= 0; });
+  spdlog::info(
+      "rotation regions: {} of {} scan vertices turn rigidly with a bone's markers "
+      "(the middle {:.0f}% of each marked bone)",
+      count, regions.size(), 100 * (1 - 2 * a.bone_region_margin));
+  return regions;
 }
 
 // Marker rotations from the template's surface around each marker when it has faces (a
@@ -576,9 +609,11 @@ void RunAnimate(const AnimateArgs& a) {
     template_ref.row(k) = t.rest.row(markers[k].template_vertex);
   }
   GuidedDeformation::Options options = DeformationOptions(a);
+  const std::vector<int> regions = RotationRegions(a, scan, t, markers);
+  if (!regions.empty()) options.rotation_regions = &regions;
   TemplateMarkerRotations surface_rotations;
   const bool use_surface = PrecomputeSurfaceRotations(a, t, markers, &surface_rotations);
-  const std::string basis_key = HarmonicBasisKey(scan.V, scan.F, scan_markers);
+  const std::string basis_key = HarmonicBasisKey(scan.V, scan.F, scan_markers, regions);
   Eigen::MatrixXd stored_basis;
   if (!a.load_precompute.empty()) {
     if (!ReadStoredHarmonicBasis(a.load_precompute, basis_key, &stored_basis, &error)) Fail(error);
@@ -663,6 +698,17 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_flag("--no-hand-markers", args->no_hand_markers,
                 "No default markers on a skeleton's joints below the wrists (the hands ride with "
                 "the forearms)");
+  cmd->add_option("--rigidity-rounds", args->rigidity_rounds,
+                  "Local rigidity rounds after each frame's solve, each about the cost of the "
+                  "rest of the frame (default 1 with --bvh, else 0)")
+      ->check(CLI::Range(0, 20));
+  cmd->add_flag("--no-bone-regions", args->no_bone_regions,
+                "With --bvh: blend marker rotations over the whole scan (the paper's method) "
+                "instead of turning the middle of each marked bone rigidly with its markers");
+  cmd->add_option("--bone-region-margin", args->bone_region_margin,
+                  "With --bvh: the rigid middle of a bone leaves this fraction of its length "
+                  "free at each end (default 0.25)")
+      ->check(CLI::Range(0.0, 0.49));
   cmd->add_flag("--mid-bone-markers", args->mid_bone_markers,
                 "With --bvh: default markers in rings at mid-bone (partners along rays from the "
                 "bone); the default, see --joint-markers");
@@ -676,8 +722,12 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_flag("--no-rereference", args->no_rereference,
                 "Never re-reference from the previous frame (each frame from the rest pose)");
   cmd->add_flag("--hands-from-scan", args->hands_from_scan,
-                "Turn each BVH hand onto the scan's hand direction in the rest pose (else it keeps "
-                "the BVH's angle to the forearm)");
+                "Turn each BVH hand onto the scan's hand direction in the rest pose; the default, "
+                "see --hands-from-bvh");
+  cmd->add_flag("--hands-from-bvh", args->hands_from_bvh,
+                "Keep each BVH hand's rest angle to the forearm instead of turning it onto the "
+                "scan's hand")
+      ->excludes("--hands-from-scan");
   cmd->add_flag(
       "--no-rest-fit", args->no_rest_fit,
       "Register the skeleton rigidly with one scale (no posing into the scan's rest pose)");

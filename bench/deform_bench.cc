@@ -126,6 +126,7 @@ void RunSolve(benchmark::State& state, int frame_stride) {
   options.compute_metrics = false;
   options.float_basis = state.range(3) != 0;
   options.mixed_precision = state.range(4) != 0;
+  options.local_rigidity_rounds = static_cast<int>(state.range(5));
   if (const char* r = std::getenv("RELAX_COLS")) {
     options.solver.relax_columns = std::atoi(r);
     options.solver.autotune_relaxation = false;
@@ -187,7 +188,10 @@ void RunSolve(benchmark::State& state, int frame_stride) {
   state.counters["peak_rss_MB"] = usage.ru_maxrss / 1024.0;
   state.SetLabel(std::string(ps.ordering) + (state.range(1) ? " supernodal" : " simplicial") +
                  (options.float_basis ? " float-basis" : " double-basis") +
-                 (ps.mixed_precision ? " mixed" : " double"));
+                 (ps.mixed_precision ? " mixed" : " double") +
+                 (options.local_rigidity_rounds > 0
+                      ? " +" + std::to_string(options.local_rigidity_rounds) + " rigidity"
+                      : std::string()));
 }
 
 // Body frames 240 ms apart (every 6th of the 25 frames/s performance, 8 frames), cylinder
@@ -197,29 +201,34 @@ void BM_Solve(benchmark::State& state) { RunSolve(state, 6); }
 void BM_SolveBody25fps(benchmark::State& state) { RunSolve(state, 1); }
 
 // Args: vertices (0 = the studio scan body), supernodal (0/1), METIS (1) or AMD (0), float
-// basis (0/1), mixed-precision position solve (0/1; supernodal only: the float factor).
+// basis (0/1), mixed-precision position solve (0/1; supernodal only: the float factor), local
+// rigidity rounds (GuidedDeformation::Options::local_rigidity_rounds; mvcap animate --bvh runs 1;
+// included in pos_ms).
 // Compare the precisions in one process with --benchmark_enable_random_interleaving=true and
 // --benchmark_repetitions (the machine's load then affects both alike).
 BENCHMARK(BM_Solve)
-    ->Args({0, 0, 1, 1, 0})
-    ->Args({0, 1, 1, 1, 0})
-    ->Args({0, 1, 1, 1, 1})
-    ->Args({-100000, 1, 1, 1, 0})
-    ->Args({-100000, 1, 1, 1, 1})
-    ->Args({15000, 0, 1, 1, 0})
-    ->Args({15000, 0, 1, 0, 0})
-    ->Args({15000, 1, 1, 1, 0})
-    ->Args({15000, 1, 1, 1, 1})
-    ->Args({15000, 0, 0, 1, 0})
-    ->Args({100000, 0, 1, 1, 0})
-    ->Args({100000, 1, 1, 1, 0})
-    ->Args({100000, 1, 1, 1, 1})
+    ->Args({0, 0, 1, 1, 0, 0})
+    ->Args({0, 1, 1, 1, 0, 0})
+    ->Args({0, 1, 1, 1, 1, 0})
+    ->Args({-100000, 1, 1, 1, 0, 0})
+    ->Args({-100000, 1, 1, 1, 1, 0})
+    ->Args({15000, 0, 1, 1, 0, 0})
+    ->Args({15000, 0, 1, 0, 0, 0})
+    ->Args({15000, 1, 1, 1, 0, 0})
+    ->Args({15000, 1, 1, 1, 1, 0})
+    ->Args({15000, 0, 0, 1, 0, 0})
+    ->Args({100000, 0, 1, 1, 0, 0})
+    ->Args({100000, 1, 1, 1, 0, 0})
+    ->Args({100000, 1, 1, 1, 1, 0})
+    ->Args({0, 1, 1, 1, 0, 1})
+    ->Args({15000, 1, 1, 1, 0, 1})
+    ->Args({100000, 1, 1, 1, 0, 1})
     ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SolveBody25fps)
-    ->Args({0, 1, 1, 1, 0})
-    ->Args({0, 1, 1, 1, 1})
-    ->Args({-100000, 1, 1, 1, 0})
-    ->Args({-100000, 1, 1, 1, 1})
+    ->Args({0, 1, 1, 1, 0, 0})
+    ->Args({0, 1, 1, 1, 1, 0})
+    ->Args({-100000, 1, 1, 1, 0, 0})
+    ->Args({-100000, 1, 1, 1, 1, 0})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

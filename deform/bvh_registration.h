@@ -52,10 +52,12 @@ struct BvhRegistrationOptions {
   /// With minimal_swing and joints_from_sections, each wrist also turns by the least rotation
   /// from the BVH hand's direction (wrist to the longest finger's end) onto the scan's hand
   /// (wrist to the centroid of the hand's sections), as a retargeting by bone directions turns
-  /// every bone; else the hand keeps the BVH's angle to the forearm. Off by default: against
-  /// Blender's skinning it brings 94_01 from 3.90 to 3.34% and 14_19 from 4.65 to 4.41% of the
-  /// height (worst frame) but folds 94 triangles of 01_01's hands over (none without).
-  bool hands_from_sections = false;
+  /// every bone; else the hand keeps the BVH's angle to the forearm. Against Blender's skinning
+  /// of the MakeHuman body (10 frames each) the worst frame's mean distance goes from 3.65 to
+  /// 3.50% of the height on CMU 94_01, 3.47 to 3.33% on 01_01 and 4.63 to 4.39% on 14_19, with
+  /// no triangle folded (its 94 folded triangles on 01_01's hands came from markers on the
+  /// thumbs, which the default markers now leave out).
+  bool hands_from_sections = true;
   int section_samples = 30000;  ///< surface samples for the cross-sections
   int samples = 2000;           ///< surface samples of the scan for the fit
   unsigned seed = 11;

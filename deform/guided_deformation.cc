@@ -111,6 +111,31 @@ Eigen::Quaterniond FitRotation(const std::vector<Eigen::Vector3d>& a,
   return Eigen::Quaterniond(R).normalized();
 }
 
+// The rotation R maximising trace(Rᵀ C) (the rotation of the polar decomposition of C, e.g.
+// C = sum w b aᵀ for edges a mapped to b), from the start q: the iteration of Mueller et al.,
+// "A robust method to extract the rotational part of deformations" (2016), which turns R about
+// (sum_c r_c x c_c) / |sum_c r_c . c_c| over the columns until the turn is below 1e-6 rad (at
+// most 10 turns). A start within a few degrees needs 2-4 turns.
+Eigen::Quaterniond RotationOfEdges(const Eigen::Matrix3d& C, Eigen::Quaterniond q) {
+  for (int iteration = 0; iteration < 10; ++iteration) {
+    const Eigen::Matrix3d R = q.toRotationMatrix();
+    const Eigen::Vector3d omega =
+        (R.col(0).cross(C.col(0)) + R.col(1).cross(C.col(1)) + R.col(2).cross(C.col(2))) /
+        (std::abs(R.col(0).dot(C.col(0)) + R.col(1).dot(C.col(1)) + R.col(2).dot(C.col(2))) +
+         1e-300);
+    const double angle = omega.norm();
+    if (!(angle > 1e-6)) break;
+    // exp(omega) as a quaternion; its first order (1, omega / 2) normalized below 0.05 rad.
+    Eigen::Quaterniond turn;
+    if (angle < 0.05)
+      turn = Eigen::Quaterniond(1.0, 0.5 * omega.x(), 0.5 * omega.y(), 0.5 * omega.z());
+    else
+      turn = Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle));
+    q = (turn * q).normalized();
+  }
+  return q;
+}
+
 // The rigid transform (R, t) minimising sum_k w_k |R a_k + t - b_k|^2 (Kabsch about the
 // weighted centroids, no scale): b_from_a. a, b: K x 3.
 void FitRigid(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b, const Eigen::VectorXd& w,
@@ -258,6 +283,13 @@ void GuidedDeformation::Options::Check() const {
     throw std::invalid_argument("GuidedDeformation::Options: refine_above_m must be > 0");
   if (editable && mixed_precision)
     throw std::invalid_argument("GuidedDeformation::Options: editable excludes mixed_precision");
+  if (local_rigidity_rounds < 0)
+    throw std::invalid_argument("GuidedDeformation::Options: local_rigidity_rounds must be >= 0");
+  if (local_rigidity_rounds > 0 && mixed_precision)
+    throw std::invalid_argument(
+        "GuidedDeformation::Options: local_rigidity_rounds excludes mixed_precision");
+  if (editable && rotation_regions)
+    throw std::invalid_argument("GuidedDeformation::Options: editable excludes rotation_regions");
   if (max_edited_vertices < 1)
     throw std::invalid_argument("GuidedDeformation::Options: max_edited_vertices must be >= 1");
   solver.Check();
@@ -337,6 +369,17 @@ struct GuidedDeformation::Impl {
   StreamedArray<double> Ht;
   StreamedArray<float> Ht_float;
   Eigen::MatrixX2i tree;
+  // Local rigidity rounds: the per-vertex rotations from the rest scan of the last round (n x 4
+  // quaternions, and matrices), and those of the frame that became the reference (empty until
+  // a re-reference).
+  Eigen::MatrixXd rigid_q, reference_q;
+  std::vector<Eigen::Matrix3d> rigid_R;
+  struct RigidityEdge {
+    int i, j;
+    double w;
+    Eigen::Vector3d rest;
+  };
+  std::vector<RigidityEdge> rigid_edges;
   std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
   double rest_volume = 0.0;
   std::vector<char> folded_at_rest;  // #F: already a fold-over in the reference scan
@@ -555,7 +598,10 @@ struct GuidedDeformation::Impl {
       s->harmonic_s = Seconds(t);
       return true;
     }
+    // marker_index: the column whose Dirichlet value a vertex takes (its marker, or the marker
+    // of its rotation region), -1 for the free vertices.
     std::vector<int> free_index(n, -1), marker_index(n, -1);
+    if (options.rotation_regions) marker_index = RotationRegions();
     for (int k = 0; k < K; ++k) marker_index[markers[k]] = k;
     int nf = 0;
     for (int v = 0; v < n; ++v)
@@ -590,14 +636,27 @@ struct GuidedDeformation::Impl {
         if (free_index[v] >= 0) H.row(v) = Hf.row(free_index[v]);
       if (!options.editable) harmonic = SparseCholesky();
     }
-    for (int k = 0; k < K; ++k) {
-      H.row(markers[k]).setZero();
-      H(markers[k], k) = 1.0;
+    for (int v = 0; v < n; ++v) {
+      if (marker_index[v] < 0) continue;
+      H.row(v).setZero();
+      H(v, marker_index[v]) = 1.0;
     }
+    options.rotation_regions = nullptr;
     StoreBasisCopy();
     if (options.editable) harmonic_base = {markers, H, free_index, nf > 0 ? &harmonic : nullptr};
     s->harmonic_s = Seconds(t);
     return true;
+  }
+
+  // options.rotation_regions, checked: #V marker indices or -1.
+  std::vector<int> RotationRegions() const {
+    const std::vector<int>& regions = *options.rotation_regions;
+    if (static_cast<int>(regions.size()) != n)
+      throw std::invalid_argument("GuidedDeformation: rotation_regions is not #V long");
+    for (int k : regions)
+      if (k < -1 || k >= K)
+        throw std::invalid_argument("GuidedDeformation: a rotation region names no marker");
+    return regions;
   }
 
   // The per-frame copy of H, transposed (K x n), float or double.
@@ -722,6 +781,8 @@ struct GuidedDeformation::Impl {
     if (options.rereference && has_prev && MinAlignment(*q_out) < min_w) {
       template_ref = prev_template;
       d = L * prev_V;
+      // The rest-to-reference rotations for the local rigidity rounds: the previous frame's.
+      if (options.local_rigidity_rounds > 0) reference_q = rigid_q;
       for (int k = 0; k < K; ++k) offsets.row(k) = prev_V.row(markers[k]) - prev_template.row(k);
       has_prev_q = false;
       if (given) given_ref = prev_given;
@@ -805,6 +866,70 @@ struct GuidedDeformation::Impl {
         break;
     }
     X.swap(X_pred);
+  }
+
+  // The rest scan's edges for the local rigidity rounds (once): each edge i < j of L with its
+  // cotangent weight and rest vector v_i - v_j.
+  void BuildRigidityEdges() {
+    if (!rigid_edges.empty()) return;
+    for (int col = 0; col < L.outerSize(); ++col)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L, col); it; ++it) {
+        const int i = static_cast<int>(it.row());
+        if (i >= col) continue;
+        rigid_edges.push_back({i, col, -it.value(), (V_rest.row(i) - V_rest.row(col)).transpose()});
+      }
+  }
+
+  // The start of a frame's rotation fits from the rest scan: the interpolated rotation from the
+  // reference (Qn) after the rotation from the rest to the reference (reference_q: identity
+  // until a re-reference, then the fitted rotations of the frame that became the reference).
+  void StartRigidRotations() {
+    rigid_q.resize(n, 4);
+    for (int i = 0; i < n; ++i) {
+      Eigen::Quaterniond q(Qn(i, 0), Qn(i, 1), Qn(i, 2), Qn(i, 3));
+      if (reference_q.rows() == n)
+        q = q * Eigen::Quaterniond(reference_q(i, 0), reference_q(i, 1), reference_q(i, 2),
+                                   reference_q(i, 3));
+      q.normalize();
+      rigid_q.row(i) << q.w(), q.x(), q.y(), q.z();
+    }
+  }
+
+  // One local rigidity round on X: per vertex the rotation R_i that best maps its rest edges
+  // onto X's (cotangent-weighted; RotationOfEdges, started from the last round's or, in a
+  // frame's first round, from StartRigidRotations), then d'_i = sum_j w_ij (R_i +
+  // R_j) / 2 (r_i - r_j) over the rest edges r, and X solved again from (LᵀL + AᵀA) X = L d' +
+  // AᵀA p. The rest scan, not a re-referenced frame, is the shape held: its edges carry none of
+  // the earlier frames' errors.
+  void LocalRigidityRound(const Eigen::MatrixX3d& targets, bool first_round) {
+    BuildRigidityEdges();
+    if (first_round) StartRigidRotations();
+    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> Xr = X;
+    rigid_R.assign(static_cast<size_t>(n), Eigen::Matrix3d::Zero());
+    for (const RigidityEdge& e : rigid_edges) {
+      const Eigen::Matrix3d C = e.w * (Xr.row(e.i) - Xr.row(e.j)).transpose() * e.rest.transpose();
+      rigid_R[static_cast<size_t>(e.i)] += C;
+      rigid_R[static_cast<size_t>(e.j)] += C;
+    }
+    for (int i = 0; i < n; ++i) {
+      Eigen::Quaterniond q(rigid_q(i, 0), rigid_q(i, 1), rigid_q(i, 2), rigid_q(i, 3));
+      q = RotationOfEdges(rigid_R[static_cast<size_t>(i)], q);
+      rigid_q.row(i) << q.w(), q.x(), q.y(), q.z();
+      rigid_R[static_cast<size_t>(i)] = q.toRotationMatrix();
+    }
+    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> D =
+        Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>::Zero(n, 3);
+    for (const RigidityEdge& e : rigid_edges) {
+      const Eigen::Vector3d t =
+          (0.5 * e.w) *
+          ((rigid_R[static_cast<size_t>(e.i)] + rigid_R[static_cast<size_t>(e.j)]) * e.rest);
+      D.row(e.i) += t.transpose();
+      D.row(e.j) -= t.transpose();
+    }
+    Drot = D;
+    rhs.noalias() = L * Drot;
+    for (int k = 0; k < K; ++k) rhs.row(markers[k]) += w2[k] * targets.row(k);
+    positions.Solve(solver, rhs, &X);
   }
 
   // The volume gradient of V (#V x 3): 1/6 sum of b x c over each vertex's incident faces.
@@ -1127,6 +1252,7 @@ void GuidedDeformation::Reset() {
   m.template_ref = m.template_ref0;
   m.offsets = m.offsets0;
   m.d = m.d0;
+  m.reference_q.resize(0, 4);
   m.has_prev = false;
   m.has_prev_q = false;
   m.has_prev_X = false;
@@ -1192,6 +1318,8 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
     m.SolveMixed(predictor, from_prev, blend, &s);
   else
     m.positions.Solve(m.solver, m.rhs, &m.X);
+  for (int round = 0; round < m.options.local_rigidity_rounds && m.X.allFinite(); ++round)
+    m.LocalRigidityRound(targets, round == 0);
   if (!m.X.allFinite()) {
     *error = "the position solve returned non-finite values";
     s.termination = SolveTermination::kNonFinite;

@@ -54,6 +54,17 @@ class GuidedDeformation {
     bool preserve_volume = false;
     double volume_tolerance = 1e-3;
     int max_volume_iterations = 8;
+    /// Local rigidity rounds (beyond the paper): after the solve of step 3, each round takes
+    /// every vertex's rotation from its solved one-ring (the rotation that best maps its rest
+    /// edges onto the solved ones, cotangent-weighted), rotates each rest edge by the mean of
+    /// its two vertices' rotations, and solves step 3 again with those differential
+    /// coordinates (the as-rigid-as-possible local/global iteration on the same factor, towards
+    /// the rest scan's own shape). Rotated differential coordinates do not hold the surface's
+    /// area where the interpolated rotations vary: at frame 0 of CMU 94_01 (knees bent 80
+    /// degrees from the rest) the knees lose a quarter of their area. Each round costs a
+    /// rotation fit per vertex and one more solve (about as much as the rest of a frame). Not
+    /// with mixed_precision.
+    int local_rigidity_rounds = 0;
     /// Untangle fold-overs after the solve (beyond the paper): when a triangle's normal points
     /// away (more than 90 degrees) from the area-weighted normal of the triangles sharing a
     /// vertex with it (a deep crease at a bent knee or elbow; folds already in the reference scan
@@ -118,6 +129,16 @@ class GuidedDeformation {
     /// of factoring and solving the harmonic system. Read during Precompute only (not kept);
     /// not with editable. A size mismatch throws std::invalid_argument.
     const Eigen::MatrixXd* given_harmonic_basis = nullptr;
+    /// Rotation regions (beyond the paper; #V entries, or null for none): a vertex with entry
+    /// k >= 0 takes marker k's rotation exactly, as a further Dirichlet value of the harmonic
+    /// fields of step 2 (its row of H is the unit vector of k); -1 leaves it free. With a
+    /// skeleton's bones as the template (deform/bone_rotation_regions.h), the middle of each
+    /// limb turns rigidly with its bone and the blend of rotations stays near the joints, as in
+    /// linear-blend skinning, instead of spanning the whole way between rings half-way along
+    /// neighbouring bones. Marker vertices keep their own marker. Read during Precompute only;
+    /// not with editable. A size mismatch or an entry out of range throws
+    /// std::invalid_argument.
+    const std::vector<int>* rotation_regions = nullptr;
     static SparseCholesky::Options SupernodalMetis() {
       SparseCholesky::Options o;
       o.kind = SparseCholesky::Kind::kSupernodal;

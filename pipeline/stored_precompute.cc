@@ -39,7 +39,8 @@ T ReadAt(const std::string& bytes, size_t offset) {
 }  // namespace
 
 std::string HarmonicBasisKey(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
-                             const std::vector<int>& scan_markers) {
+                             const std::vector<int>& scan_markers,
+                             const std::vector<int>& rotation_regions) {
   std::string bytes = "mvcap harmonic basis inputs";
   Append(&bytes, static_cast<uint32_t>(kStoredPrecomputeVersion));
   Append(&bytes, static_cast<int64_t>(scan_V.rows()));
@@ -48,6 +49,10 @@ std::string HarmonicBasisKey(const Eigen::MatrixX3d& scan_V, const Eigen::Matrix
   AppendRaw(&bytes, scan_V.data(), sizeof(double) * static_cast<size_t>(scan_V.size()));
   AppendRaw(&bytes, scan_F.data(), sizeof(int) * static_cast<size_t>(scan_F.size()));
   AppendRaw(&bytes, scan_markers.data(), sizeof(int) * scan_markers.size());
+  if (!rotation_regions.empty()) {
+    bytes += "rotation regions";
+    AppendRaw(&bytes, rotation_regions.data(), sizeof(int) * rotation_regions.size());
+  }
   return Sha256Hex(bytes);
 }
 

@@ -30,9 +30,11 @@ constexpr unsigned kStoredPrecomputeVersion = 1;
 
 /// The inputs key of a harmonic basis: SHA-256 (lowercase hex) of the scan's vertices (#V x 3,
 /// metres, as doubles), its faces and the marker vertex indices (in marker order), with the
-/// format version. Two precomputes with the same key have the same basis.
+/// format version, and the rotation regions (GuidedDeformation::Options::rotation_regions,
+/// #V entries) when not empty. Two precomputes with the same key have the same basis.
 std::string HarmonicBasisKey(const Eigen::MatrixX3d& scan_V, const Eigen::MatrixX3i& scan_F,
-                             const std::vector<int>& scan_markers);
+                             const std::vector<int>& scan_markers,
+                             const std::vector<int>& rotation_regions = {});
 
 /// Writes `basis` with `key` to `path` (a temporary name beside it, then renamed). False with
 /// one line naming the file when it cannot be written.

@@ -45,18 +45,21 @@ int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 // and the volume: marker quaternion signs chosen by w >= 0 split the markers of a performer
 // facing away from the reference pose (94_01) and lost 32-60% of the volume, the mean
 // rotation's hemisphere measures -1.2% to -17.6% (Blender's skinning itself -9.6% to +7.6%).
-// The default markers (rings at mid-bone, none off a hand's chain) are also held to no
-// fold-over after the repair and to a volume change within kDefaultVolumeChange in every frame:
-// measured worst -9.9 / -10.8 / -11.0% (94_01 / 01_01 / 14_19), no flipped triangle; markers at
-// the joints (--joint-markers) lose up to 17.4% and fold 4 triangles of 14_19. Not asserted
-// when MVCAP_ANIMATE_EXTRA changes the options.
+// The defaults (rings at mid-bone, none off a hand's chain; hands turned onto the scan's; the
+// middle of each marked bone turning rigidly with it; one local rigidity round) are also held to
+// no fold-over after the repair and to a volume change within kDefaultVolumeChange in every
+// frame: measured worst -7.1 / -7.6 / -9.1% (94_01 / 01_01 / 14_19; Blender's skinning -9.6% on
+// that 14_19 frame), no flipped triangle. Before the rotation regions and the rigidity round
+// these frames lost up to 9.9 / 10.8 / 11.0%; markers at the joints (--joint-markers) lose up
+// to 17.4% and fold 4 triangles of 14_19. Not asserted when MVCAP_ANIMATE_EXTRA changes the
+// options.
 constexpr double kTargetMeanDistanceOverHeight = 0.03;
 constexpr double kTargetVolumeChange = 0.08;
 constexpr double kTargetVolumeChangePreserved = 0.01;
 constexpr double kTargetEdgeDistortion = 0.10;
 constexpr double kRegisteredMeanDistanceOverHeight = 0.07;
 constexpr double kRegisteredVolumeChange = 0.20;
-constexpr double kDefaultVolumeChange = 0.13;
+constexpr double kDefaultVolumeChange = 0.10;
 
 // dst ~ s R src + t (Umeyama); returns src mapped.
 Eigen::MatrixX3d AlignSimilarity(const Eigen::MatrixX3d& src, const Eigen::MatrixX3d& dst) {

@@ -239,6 +239,14 @@ TEST(GuidedDeformation, GivenRotationsOfARigidMotionMoveTheScanRigidly) {
   EXPECT_THROW(gd.Solve(T, q.topRows(3), &V, nullptr, &error), std::invalid_argument);
 }
 
+// Total triangle area of (V, F).
+double SurfaceArea(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
+  double area = 0.0;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    area += 0.5 * (V.row(F(f, 1)) - V.row(F(f, 0))).cross(V.row(F(f, 2)) - V.row(F(f, 0))).norm();
+  return area;
+}
+
 TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
   const Arm arm = MakeArm();
   for (bool preserve : {false, true}) {
@@ -267,6 +275,133 @@ TEST(GuidedDeformation, BentArmKeepsShapeAndVolumeOptionRestoresVolume) {
     std::printf("[ info ] bend 100 deg, preserve_volume=%d: %s\n", preserve,
                 fs.BriefReport().c_str());
   }
+}
+
+// Markers on two rings only (x = 0.1 and 0.5, either side of the elbow at 0.3), with the
+// vertices of x in 0.05..0.15 and 0.45..0.55 in the rotation regions of the first marker of each.
+struct RegionArm {
+  Arm arm;
+  std::vector<int> regions;
+};
+RegionArm MakeRegionArm() {
+  RegionArm r;
+  MakeCylinder(kLength, kRadius, kRings, kSegments, &r.arm.V, &r.arm.F);
+  r.arm.markers = testing::RingMarkers(kSegments, {0, 10, 50, 60}, 4);
+  r.arm.template_ref.resize(static_cast<Eigen::Index>(r.arm.markers.size()), 3);
+  for (size_t k = 0; k < r.arm.markers.size(); ++k)
+    r.arm.template_ref.row(static_cast<Eigen::Index>(k)) = r.arm.V.row(r.arm.markers[k]);
+  r.regions.assign(static_cast<size_t>(r.arm.V.rows()), -1);
+  for (Eigen::Index v = 0; v < r.arm.V.rows(); ++v) {
+    const double x = r.arm.V(v, 0);
+    if (x > 0.05 - 1e-9 && x < 0.15 + 1e-9) r.regions[static_cast<size_t>(v)] = 4;
+    if (x > 0.45 - 1e-9 && x < 0.55 + 1e-9) r.regions[static_cast<size_t>(v)] = 8;
+  }
+  return r;
+}
+
+TEST(GuidedDeformation, RotationRegionsTakeTheirMarkersRotationExactly) {
+  const RegionArm r = MakeRegionArm();
+  GuidedDeformation::Options options;
+  options.rotation_regions = &r.regions;
+  GuidedDeformation gd;
+  std::string error;
+  ASSERT_TRUE(gd.Precompute(r.arm.V, r.arm.F, r.arm.markers, {}, r.arm.template_ref, options,
+                            nullptr, &error))
+      << error;
+  const Eigen::MatrixXd& H = gd.harmonic_basis();
+  int in_regions = 0;
+  for (Eigen::Index v = 0; v < H.rows(); ++v) {
+    const int k = r.regions[static_cast<size_t>(v)];
+    if (k < 0 || std::find(r.arm.markers.begin(), r.arm.markers.end(), v) != r.arm.markers.end())
+      continue;
+    ++in_regions;
+    Eigen::RowVectorXd unit = Eigen::RowVectorXd::Zero(H.cols());
+    unit[k] = 1.0;
+    EXPECT_EQ(H.row(v), unit) << "vertex " << v;
+  }
+  EXPECT_GT(in_regions, 0);
+  // Outside the regions the basis still sums to one (the rotations blend, they do not shrink).
+  EXPECT_LT((H.rowwise().sum().array() - 1.0).abs().maxCoeff(), 1e-9);
+}
+
+TEST(GuidedDeformation, RotationRegionsRejectMismatchedSizesAndEdits) {
+  const RegionArm r = MakeRegionArm();
+  GuidedDeformation::Options options;
+  std::vector<int> short_regions(10, -1);
+  options.rotation_regions = &short_regions;
+  GuidedDeformation gd;
+  std::string error;
+  EXPECT_THROW(gd.Precompute(r.arm.V, r.arm.F, r.arm.markers, {}, r.arm.template_ref, options,
+                             nullptr, &error),
+               std::invalid_argument);
+  std::vector<int> bad = r.regions;
+  bad[100] = static_cast<int>(r.arm.markers.size());
+  options.rotation_regions = &bad;
+  EXPECT_THROW(gd.Precompute(r.arm.V, r.arm.F, r.arm.markers, {}, r.arm.template_ref, options,
+                             nullptr, &error),
+               std::invalid_argument);
+  options.rotation_regions = &r.regions;
+  options.editable = true;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+}
+
+// A rigid motion of every marker: the rigidity rounds fit that rotation at every vertex, so the
+// scan still moves rigidly, to the rounding of the position solve (measured 1.5e-9 m for this
+// motion of about 1 m; kRoundingM allows a factor 7).
+TEST(GuidedDeformation, LocalRigidityRoundsKeepRigidMotionsExact) {
+  const Arm arm = MakeArm();
+  GuidedDeformation::Options options;
+  options.local_rigidity_rounds = 2;
+  GuidedDeformation gd;
+  std::string error;
+  ASSERT_TRUE(
+      gd.Precompute(arm.V, arm.F, arm.markers, {}, arm.template_ref, options, nullptr, &error))
+      << error;
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(2.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::RowVector3d t(0.3, -0.2, 1.1);
+  Eigen::MatrixX3d V;
+  GuidedDeformation::FrameSummary fs;
+  ASSERT_TRUE(gd.Solve((arm.template_ref * R.transpose()).rowwise() + t, &V, &fs, &error)) << error;
+  const Eigen::MatrixX3d expected = (arm.V * R.transpose()).rowwise() + t;
+  constexpr double kRoundingM = 1e-8;
+  EXPECT_LT((V - expected).cwiseAbs().maxCoeff(), kRoundingM);
+}
+
+// Two rings of markers 0.4 m apart bent 100 degrees about the elbow between them: the rotations
+// blend over the whole 0.4 m, and the rotated differential coordinates lose area and volume
+// there (16% and 19%). Every further rigidity round takes the surface closer to its rest
+// metric: each loses less than the one before, and 10 rounds keep the area within a quarter of
+// the loss without them (measured 2.8% against 16.4%).
+TEST(GuidedDeformation, LocalRigidityRoundsHoldTheBentArmsAreaAndVolume) {
+  const RegionArm r = MakeRegionArm();
+  double loss[11] = {}, area_loss[11] = {};
+  for (int rounds : {0, 1, 3, 10}) {
+    GuidedDeformation::Options options;
+    options.local_rigidity_rounds = rounds;
+    GuidedDeformation gd;
+    std::string error;
+    ASSERT_TRUE(gd.Precompute(r.arm.V, r.arm.F, r.arm.markers, {}, r.arm.template_ref, options,
+                              nullptr, &error))
+        << error;
+    Eigen::MatrixX3d V;
+    GuidedDeformation::FrameSummary fs;
+    const double angle = 100 * M_PI / 180;
+    for (int step = 1; step <= 5; ++step)
+      ASSERT_TRUE(gd.Solve(Bent(r.arm.template_ref, angle * step / 5), &V, &fs, &error)) << error;
+    EXPECT_EQ(fs.flipped_triangles, 0) << rounds << " rounds";
+    loss[rounds] = std::abs(fs.volume_change);
+    area_loss[rounds] = std::abs(SurfaceArea(V, r.arm.F) / SurfaceArea(r.arm.V, r.arm.F) - 1.0);
+    std::printf("[ info ] two rings bent 100 deg, %d rigidity rounds: area %+.2f%%, %s\n", rounds,
+                100 * (SurfaceArea(V, r.arm.F) / SurfaceArea(r.arm.V, r.arm.F) - 1.0),
+                fs.BriefReport().c_str());
+  }
+  EXPECT_LT(loss[1], loss[0]);
+  EXPECT_LT(loss[3], loss[1]);
+  EXPECT_LT(loss[10], loss[3]);
+  EXPECT_LT(area_loss[1], area_loss[0]);
+  EXPECT_LT(area_loss[3], area_loss[1]);
+  EXPECT_LT(area_loss[10], 0.25 * area_loss[0]);
 }
 
 // Twisting the wrist end by 270 degrees about the arm axis in 10 degree steps, with no markers
