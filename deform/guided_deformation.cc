@@ -114,10 +114,12 @@ Eigen::Quaterniond FitRotation(const std::vector<Eigen::Vector3d>& a,
 // The rotation R maximising trace(Rᵀ C) (the rotation of the polar decomposition of C, e.g.
 // C = sum w b aᵀ for edges a mapped to b), from the start q: the iteration of Mueller et al.,
 // "A robust method to extract the rotational part of deformations" (2016), which turns R about
-// (sum_c r_c x c_c) / |sum_c r_c . c_c| over the columns until the turn is below 1e-6 rad (at
-// most 10 turns). A start within a few degrees needs 2-4 turns.
-Eigen::Quaterniond RotationOfEdges(const Eigen::Matrix3d& C, Eigen::Quaterniond q) {
-  for (int iteration = 0; iteration < 10; ++iteration) {
+// (sum_c r_c x c_c) / |sum_c r_c . c_c| over the columns until the turn is below 1e-6 rad or
+// after max_turns turns. Each turn increases trace(Rᵀ C); its convergence is linear, slow where
+// the one-ring is flat (C of rank 2): 8.3 turns per vertex on average to 1e-6 rad on a bent
+// cylinder.
+Eigen::Quaterniond RotationOfEdges(const Eigen::Matrix3d& C, Eigen::Quaterniond q, int max_turns) {
+  for (int iteration = 0; iteration < max_turns; ++iteration) {
     const Eigen::Matrix3d R = q.toRotationMatrix();
     const Eigen::Vector3d omega =
         (R.col(0).cross(C.col(0)) + R.col(1).cross(C.col(1)) + R.col(2).cross(C.col(2))) /
@@ -135,6 +137,11 @@ Eigen::Quaterniond RotationOfEdges(const Eigen::Matrix3d& C, Eigen::Quaterniond 
   }
   return q;
 }
+
+// Turns of RotationOfEdges per vertex and local rigidity round. The local step of the
+// as-rigid-as-possible iteration needs no exact rotation: any turn that increases trace(Rᵀ C)
+// lowers the energy, and the next round starts from this one's rotation.
+constexpr int kRigidityTurns = 3;
 
 // The rigid transform (R, t) minimising sum_k w_k |R a_k + t - b_k|^2 (Kabsch about the
 // weighted centroids, no scale): b_from_a. a, b: K x 3.
@@ -380,6 +387,8 @@ struct GuidedDeformation::Impl {
     Eigen::Vector3d rest;
   };
   std::vector<RigidityEdge> rigid_edges;
+  using RowMajorX3 = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+  RowMajorX3 rigid_X, rigid_D;  // per-round buffers (kept: no page faults per frame)
   std::vector<std::vector<int>> neighbourhood;  // per marker: markers whose edges define it
   double rest_volume = 0.0;
   std::vector<char> folded_at_rest;  // #F: already a fold-over in the reference scan
@@ -904,7 +913,8 @@ struct GuidedDeformation::Impl {
   void LocalRigidityRound(const Eigen::MatrixX3d& targets, bool first_round) {
     BuildRigidityEdges();
     if (first_round) StartRigidRotations();
-    const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> Xr = X;
+    RowMajorX3& Xr = rigid_X;
+    Xr = X;
     rigid_R.assign(static_cast<size_t>(n), Eigen::Matrix3d::Zero());
     for (const RigidityEdge& e : rigid_edges) {
       const Eigen::Matrix3d C = e.w * (Xr.row(e.i) - Xr.row(e.j)).transpose() * e.rest.transpose();
@@ -913,12 +923,12 @@ struct GuidedDeformation::Impl {
     }
     for (int i = 0; i < n; ++i) {
       Eigen::Quaterniond q(rigid_q(i, 0), rigid_q(i, 1), rigid_q(i, 2), rigid_q(i, 3));
-      q = RotationOfEdges(rigid_R[static_cast<size_t>(i)], q);
+      q = RotationOfEdges(rigid_R[static_cast<size_t>(i)], q, kRigidityTurns);
       rigid_q.row(i) << q.w(), q.x(), q.y(), q.z();
       rigid_R[static_cast<size_t>(i)] = q.toRotationMatrix();
     }
-    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> D =
-        Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>::Zero(n, 3);
+    RowMajorX3& D = rigid_D;
+    D.setZero(n, 3);
     for (const RigidityEdge& e : rigid_edges) {
       const Eigen::Vector3d t =
           (0.5 * e.w) *
