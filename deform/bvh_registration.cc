@@ -27,6 +27,8 @@ constexpr double kLostChainCostM = 0.3;
 // A limb's centreline bending less than this at its middle joint is taken as straight (its
 // middle joint from the narrowing of its sections, not from the bend).
 constexpr double kMinBendDeg = 10.0;
+// The same where the bend's best split is an end of the middle third (PlaceLimb).
+constexpr double kMinBendAtWindowEndDeg = 20.0;
 // Height of the ankle joint (the malleoli) above the sole over body height (anthropometric
 // tables give 0.039-0.045 of the stature).
 constexpr double kAnkleHeightOverHeight = 0.043;
@@ -533,6 +535,10 @@ struct PlacedLimb {
   double mid_shift_m = 0.0, end_shift_m = 0.0, bend_deg = 0.0;
 };
 
+// An arm whose upper arm's axis points down by less than this sine (20 degrees below the
+// horizontal) is raised: its shoulder is not placed from the armpit.
+constexpr double kMinHangingArmSine = 0.34;
+
 // The limb's root from the trunk's landmarks: a hip on the thigh's axis kHipAboveCrotchOverHeight
 // above the crotch; a shoulder straight above the armpit's apex (the glenohumeral joint sits
 // over the axilla: its distance from the sagittal plane is the apex's), at the first
@@ -552,7 +558,10 @@ Eigen::Vector3d LimbRoot(const LimbJoints& limb, const AxisLine& upper,
   }
   const int side = limb.chain == 1 ? 0 : 1;
   *from = "chain fit";
-  if (!trunk.has_armpit[side]) return first;
+  // The axilla lies under the shoulder joint only while the arm hangs: under a raised arm the
+  // gap between trunk and arm opens far out along it (on MakeHuman with the arms raised to
+  // 4 degrees below the horizontal the apex put the shoulders 0.1 m out, upper arms 0.10 m).
+  if (!trunk.has_armpit[side] || -upper.direction.z() < kMinHangingArmSine) return first;
   *from = "armpit";
   return first + (trunk.armpit[side].dot(left) - first.dot(left)) * left;
 }
@@ -617,11 +626,15 @@ bool PlaceLimb(const LimbJoints& limb, const std::vector<Eigen::Vector3d>& Q,
   const int first = profile.SliceAt(0.15 * s_end);
   // A person's upper and lower limb bones are within a ratio of 0.8-1.4 of each other: the
   // middle joint lies in the middle third between the limb's root and its end.
-  if (!FitBentAxis(profile, first, k_end, profile.SliceAt(0.35 * s_end),
-                   profile.SliceAt(0.65 * s_end), po.min_samples, &upper, &lower, &split,
-                   &placed->bend_deg))
+  const int split_lo = profile.SliceAt(0.35 * s_end), split_hi = profile.SliceAt(0.65 * s_end);
+  if (!FitBentAxis(profile, first, k_end, split_lo, split_hi, po.min_samples, &upper, &lower,
+                   &split, &placed->bend_deg))
     return false;
-  if (placed->bend_deg >= kMinBendDeg) {
+  // A small bend whose best split is an end of the window is the fit running out of room, not
+  // a joint: on a straight MakeHuman leg another draw of surface samples gave 13 degrees there
+  // (a bent arm's 36-41 degrees are a joint wherever the split falls).
+  const bool at_window_end = split <= split_lo || split >= split_hi;
+  if (placed->bend_deg >= (at_window_end ? kMinBendAtWindowEndDeg : kMinBendDeg)) {
     placed->mid = NearestPointOfLines(upper, lower);
   } else {
     // A straight limb: the upper bone's taper ends above the joint (where the condyles of the

@@ -13,12 +13,12 @@
 # OUT_PREFIX.bin (float64, (1 + #frames) x #V x 3: the rest mesh, then each frame, Blender's
 # vertex order) and OUT_PREFIX.txt ("V frames").
 import math
+import os
 import sys
-import json
 
 import bpy
 import numpy as np
-from mathutils import Matrix, Vector
+from mathutils import Matrix
 
 body_ply, base_obj, mhskel, bvh_path, frames_arg, out_prefix = sys.argv[sys.argv.index("--") + 1:]
 frames = [int(f) for f in frames_arg.split(",")]
@@ -121,43 +121,10 @@ def sided(table):
     return out
 
 
-# MakeHuman joints: head of these bones (tail where marked).
-MH = {"pelvis": ("root", "head"), "spine": ("spine04", "head"), "chest": ("spine02", "head"),
-      "neck": ("neck01", "head"), "head": ("head", "head"), "head_top": ("head", "tail"),
-      "l_collar": ("clavicle.L", "head"), "l_shoulder": ("upperarm01.L", "head"),
-      "l_elbow": ("lowerarm01.L", "head"), "l_wrist": ("wrist.L", "head"),
-      "l_hand_tip": ("finger3-3.L", "tail"), "l_hip": ("upperleg01.L", "head"),
-      "l_knee": ("lowerleg01.L", "head"), "l_ankle": ("foot.L", "head"),
-      "l_toe": ("toe3-3.L", "tail")}
-for k, v in list(MH.items()):
-    if k.startswith("l_"):
-        MH["r_" + k[2:]] = (v[0].replace(".L", ".R"), v[1])
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from makehuman_rig import BONES, bind_body, evaluated_coords, joint_positions  # noqa: E402
 
-# Blender bones: (name, head joint, tail joint, parent).
-BONES = [("pelvis", "pelvis", "spine", None), ("spine", "spine", "chest", "pelvis"),
-         ("chest", "chest", "neck", "spine"), ("neck", "neck", "head", "chest"),
-         ("head", "head", "head_top", "neck")]
-for s in ("l", "r"):
-    BONES += [(s + "_collar", s + "_collar", s + "_shoulder", "chest"),
-              (s + "_upperarm", s + "_shoulder", s + "_elbow", s + "_collar"),
-              (s + "_forearm", s + "_elbow", s + "_wrist", s + "_upperarm"),
-              (s + "_hand", s + "_wrist", s + "_hand_tip", s + "_forearm"),
-              (s + "_hipbone", "pelvis", s + "_hip", "pelvis"),
-              (s + "_thigh", s + "_hip", s + "_knee", s + "_hipbone"),
-              (s + "_shin", s + "_knee", s + "_ankle", s + "_thigh"),
-              (s + "_foot", s + "_ankle", s + "_toe", s + "_shin")]
-
-# MakeHuman joint positions.
-verts = []
-for line in open(base_obj):
-    if line.startswith("v "):
-        verts.append([float(x) for x in line.split()[1:4]])
-verts = np.array(verts)
-skel = json.load(open(mhskel))
-mh = {}
-for k, (bone, end) in MH.items():
-    mh[k] = verts[skel["joints"][skel["bones"][bone][end]]].mean(axis=0)
-
+mh = joint_positions(base_obj, mhskel)
 joints, values = parse_bvh(bvh_path)
 names = [j["name"] for j in joints]
 table = sided(FAIRMOTION if "LeftArm" in names else CMU if "Hips" in names else DAZ)
@@ -204,30 +171,8 @@ leg_mh = np.linalg.norm(mh["l_hip"] - mh["l_knee"]) + np.linalg.norm(mh["l_knee"
 root_scale = leg_mh / leg_bvh
 
 # Scene: the body and the armature (object = armature space = mesh coordinates).
-bpy.ops.wm.read_factory_settings(use_empty=True)
-bpy.ops.import_mesh.ply(filepath=body_ply)
-body = [o for o in bpy.context.scene.objects if o.type == "MESH"][0]
-arm_data = bpy.data.armatures.new("rig")
-rig = bpy.data.objects.new("rig", arm_data)
-bpy.context.scene.collection.objects.link(rig)
-bpy.context.view_layer.objects.active = rig
-bpy.ops.object.mode_set(mode="EDIT")
-for name, h, t, parent in BONES:
-    eb = arm_data.edit_bones.new(name)
-    eb.head = Vector(mh[h])
-    eb.tail = Vector(mh[t])
-    eb.roll = 0.0
-    if parent:
-        eb.parent = arm_data.edit_bones[parent]
-bpy.ops.object.mode_set(mode="OBJECT")
-bpy.ops.object.select_all(action="DESELECT")
-body.select_set(True)
-rig.select_set(True)
-bpy.context.view_layer.objects.active = rig
-bpy.ops.object.parent_set(type="ARMATURE_AUTO")
-groups = len(body.vertex_groups)
-empty = sum(1 for v in body.data.vertices if len(v.groups) == 0)
-print("bone heat: %d vertex groups, %d vertices without weight" % (groups, empty))
+body, rig = bind_body(body_ply, mh)
+arm_data = rig.data
 
 local = {b.name: np.array(b.matrix_local) for b in arm_data.bones}
 bone_by_name = {b[0]: b for b in BONES}
@@ -239,15 +184,6 @@ for name, h, t, p in BONES:
 # The head turns with the head joint (Daz's head has eye joints, not an end site, above it:
 # its top maps to the head joint itself, a bone without a direction of its own).
 driver["head"] = idx["head"]
-
-
-def evaluated_coords():
-    deps = bpy.context.evaluated_depsgraph_get()
-    ev = body.evaluated_get(deps)
-    m = ev.to_mesh()
-    coords = np.array([tuple(v.co) for v in m.vertices])
-    ev.to_mesh_clear()
-    return coords
 
 
 out = [np.array([tuple(v.co) for v in body.data.vertices])]
@@ -272,7 +208,7 @@ for f in frames:
         posed[name] = target
         rig.pose.bones[name].matrix_basis = Matrix((np.linalg.inv(natural) @ target).tolist())
     bpy.context.view_layer.update()
-    out.append(evaluated_coords())
+    out.append(evaluated_coords(body))
 
 arr = np.array(out, dtype=np.float64)
 arr.tofile(out_prefix + ".bin")

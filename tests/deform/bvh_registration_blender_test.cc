@@ -60,6 +60,8 @@ constexpr double kTargetEdgeDistortion = 0.10;
 constexpr double kRegisteredMeanDistanceOverHeight = 0.07;
 constexpr double kRegisteredVolumeChange = 0.20;
 constexpr double kDefaultVolumeChange = 0.10;
+// MakeHuman's arms: shoulder to wrist, below the horizontal (default.mhskel's joints).
+constexpr double kShippedArmsBelowHorizontalDeg = 46.7;
 
 // dst ~ s R src + t (Umeyama); returns src mapped.
 Eigen::MatrixX3d AlignSimilarity(const Eigen::MatrixX3d& src, const Eigen::MatrixX3d& dst) {
@@ -205,6 +207,12 @@ class BvhRegistrationBlender : public ::testing::Test {
     if (!cached) {
       EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
     }
+    return ReadBlenderFrames(prefix);
+  }
+
+  // The frames of a Blender script's OUT_PREFIX.bin/.txt (the rest mesh first, then each
+  // frame, Blender's vertex order), mapped to the body's vertex order by rest position.
+  std::vector<Eigen::MatrixX3d> ReadBlenderFrames(const fs::path& prefix) {
     std::ifstream head(prefix.string() + ".txt");
     int V = 0, count = 0;
     head >> V >> count;
@@ -230,6 +238,28 @@ class BvhRegistrationBlender : public ::testing::Test {
     return out;
   }
 
+  // The body with its arms raised by `degrees` (blender_raise_arms.py), written as a PLY in the
+  // body's vertex order; returns its path.
+  fs::path RaisedArmsBody(double degrees) {
+    const std::string script =
+        std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_raise_arms.py";
+    const fs::path prefix = dir_ / "raised_arms";
+    const std::string cmd =
+        "blender -b --factory-startup --python-exit-code 1 --python " + script + " -- " +
+        (dir_ / "body.ply").string() + " " + SharedData("body/makehuman/base.obj") + " " +
+        SharedData("body/makehuman/default.mhskel") + " " + std::to_string(degrees) + " " +
+        prefix.string() + " > " + prefix.string() + ".log 2>&1";
+    EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    const std::vector<Eigen::MatrixX3d> raised = ReadBlenderFrames(prefix);
+    EXPECT_EQ(raised.size(), 1u);
+    TriMesh mesh = body_;
+    if (!raised.empty()) mesh.V = raised[0];
+    std::string error;
+    const fs::path path = dir_ / "raised_arms.ply";
+    EXPECT_TRUE(WriteMesh(path.string(), mesh, &error)) << error;
+    return path;
+  }
+
   // Runs mvcap animate; returns its frames and fills the report.
   std::vector<Eigen::MatrixX3d> MvcapFrames(const std::string& bvh, const std::string& frames,
                                             const std::string& tag, const std::string& extra,
@@ -237,9 +267,11 @@ class BvhRegistrationBlender : public ::testing::Test {
     const fs::path out = dir_ / ("mvcap_" + tag);
     // MVCAP_ANIMATE_SCAN (environment): another copy of base.obj (same vertices and groups in
     // the same order, e.g. turned and scaled) to animate instead, for measurements.
-    const char* scan = std::getenv("MVCAP_ANIMATE_SCAN");
-    const std::string cmd = std::string("'") + MVCAP_BINARY + "' animate --scan " +
-                            (scan ? std::string(scan) : SharedData("body/makehuman/base.obj")) +
+    const char* env_scan = std::getenv("MVCAP_ANIMATE_SCAN");
+    const std::string scan = !scan_.empty() ? scan_.string()
+                             : env_scan     ? std::string(env_scan)
+                                            : SharedData("body/makehuman/base.obj");
+    const std::string cmd = std::string("'") + MVCAP_BINARY + "' animate --scan " + scan +
                             " --bvh " + bvh + " --frames " + frames + " --format ply " + extra +
                             " --out " + out.string() + " > " + out.string() + ".log 2>&1";
     EXPECT_EQ(Shell(cmd), 0) << "mvcap animate failed, see " << out << ".log";
@@ -262,7 +294,8 @@ class BvhRegistrationBlender : public ::testing::Test {
     // The reference (T-pose) frame 0 and 9 frames spread over the take.
     std::string frames = "0";
     for (int k = 1; k <= 9; ++k) frames += "," + std::to_string(k * (motion.last_frame - 1) / 9);
-    const std::string tag = std::string(motion.file) + (preserve_volume ? "_pv" : "");
+    const std::string tag = std::string(motion.file) + (preserve_volume ? "_pv" : "") +
+                            (scan_.empty() ? "" : "_raised_arms");
     nlohmann::json report;
     const std::string extra =
         std::string(preserve_volume ? "--preserve-volume " : "") +
@@ -360,7 +393,7 @@ class BvhRegistrationBlender : public ::testing::Test {
       worst_mean = std::max(worst_mean, ff.mean_over_height);
       EXPECT_LT(ff.mean_over_height, kRegisteredMeanDistanceOverHeight) << tag << " frame " << i;
       EXPECT_LT(std::abs(ff.volume_change), kRegisteredVolumeChange) << tag << " frame " << i;
-      if (!std::getenv("MVCAP_ANIMATE_EXTRA")) {
+      if (!std::getenv("MVCAP_ANIMATE_EXTRA") && scan_.empty()) {
         EXPECT_LT(std::abs(ff.volume_change), kDefaultVolumeChange) << tag << " frame " << i;
         EXPECT_EQ(ff.flipped, 0) << tag << " frame " << i;
       }
@@ -401,6 +434,7 @@ class BvhRegistrationBlender : public ::testing::Test {
 
   fs::path dir_;
   TriMesh body_;
+  fs::path scan_;  // the scan animated instead of the shipped body (RaisedArmsBody)
 };
 
 TEST_F(BvhRegistrationBlender, Cmu94_01IndianDance) {
@@ -413,6 +447,29 @@ TEST_F(BvhRegistrationBlender, Cmu01_01Hops) {
   CheckMotion({"cmu_01_01_hop_fairmotion.bvh", 2752}, false);
 }
 TEST_F(BvhRegistrationBlender, Cmu14_19DazSkeleton) { CheckMotion({"cmu_14_19.bvh", 2727}, false); }
+
+// The shipped body hangs its arms 46.7 degrees below the horizontal (an A-pose). The same body
+// with its arms raised to 4 degrees below the horizontal (a T-pose scan, its shoulders posed by
+// Blender's skinning) is registered, driven by the same motions and compared with Blender's
+// skinning of the shipped body: the pose must hold (kRegisteredMeanDistanceOverHeight,
+// kRegisteredVolumeChange); the default figures are held for the shipped body only. FairMotion's
+// 01_01 and Daz's 14_19 rest in a T-pose: measured worst frame 3.00 / 4.24% of the height, volume
+// -8.3 / -7.0%, 0 / 19 flipped triangles (14_19's in 4 frames with an edge distortion above
+// 0.10; the raised shoulders are Blender's crease). Before the shoulders of raised arms were kept
+// off the armpits (deform/bvh_registration.cc, LimbRoot), their upper arms came out 0.10 m long.
+TEST_F(BvhRegistrationBlender, ArmsRaisedToTheHorizontal) {
+  scan_ = RaisedArmsBody(kShippedArmsBelowHorizontalDeg - 4.0);
+  CheckMotion({"cmu_01_01_hop_fairmotion.bvh", 2752}, false);
+  CheckMotion({"cmu_14_19.bvh", 2727}, false);
+}
+// Not met (disabled until it is): CMU 94_01's skeleton rests with its arms hanging straight
+// down, so the raised scan needs its arms swung about 86 degrees, and the rest-pose fit settles
+// with the arms turned the wrong way (LeftShoulder -64/-105 degrees): 26% of the height from
+// Blender's pose, 618 flipped triangles.
+TEST_F(BvhRegistrationBlender, DISABLED_ArmsRaisedToTheHorizontalCmu94_01) {
+  scan_ = RaisedArmsBody(kShippedArmsBelowHorizontalDeg - 4.0);
+  CheckMotion({"cmu_94_01_indian_dance.bvh", 3602}, false);
+}
 
 }  // namespace
 }  // namespace mvcap
