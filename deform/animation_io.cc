@@ -13,6 +13,7 @@
 
 #include "core/atomic_file.h"
 #include "core/glb_buffer.h"
+#include "core/gltf_file.h"
 #include "deform/gltf_axes.h"
 
 namespace mvcap {
@@ -161,12 +162,7 @@ bool WriteGlbMorphAnimation(const std::string& path, const Eigen::MatrixX3d& V_r
 bool ReadGlbMorphFrames(const std::string& path, Eigen::MatrixX3d* V_rest, Eigen::MatrixX3i* F,
                         std::vector<Eigen::MatrixX3d>* frames, std::string* error) {
   tinygltf::Model model;
-  tinygltf::TinyGLTF loader;
-  std::string err, warn;
-  if (!loader.LoadBinaryFromFile(&model, &err, &warn, path)) {
-    *error = path + ": cannot read glb: " + err;
-    return false;
-  }
+  if (!LoadGltfFile(path, &model, error)) return false;
   if (model.meshes.size() != 1 || model.meshes[0].primitives.size() != 1) {
     *error = path + ": expected one mesh with one primitive";
     return false;

@@ -93,7 +93,7 @@ function(mvcap_fuzz_library name)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_LINK})
 endfunction()
-mvcap_fuzz_library(mvcap_fuzz_core SRCS core/atomic_file.cc core/yaml_file.cc core/glb_buffer.cc
+mvcap_fuzz_library(mvcap_fuzz_core SRCS core/atomic_file.cc core/yaml_file.cc core/glb_buffer.cc core/gltf_file.cc
   LINK)
 # Private: the readers that include core/yaml_file.h or core/glb_buffer.h link OpenCV and
 # tinygltf themselves, and the other fuzz libraries keep their compile flags.

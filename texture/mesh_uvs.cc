@@ -9,6 +9,7 @@
 #include <map>
 
 #include "core/glb_buffer.h"
+#include "core/gltf_file.h"
 #include "deform/gltf_axes.h"
 #include "deform/mesh_file_check.h"
 #include "deform/mesh_io.h"
@@ -47,23 +48,6 @@ bool ReadPlyWithUvs(const std::string& path, int width, int height, TriMesh* mes
   a.F_uv = mesh->F;
   SetChartsFromUvConnectivity(&a);
   *atlas = std::move(a);
-  return true;
-}
-
-bool LoadModel(const std::string& path, tinygltf::Model* model, std::string* error) {
-  tinygltf::TinyGLTF loader;
-  std::string err, warn;
-  bool ok = false;
-  try {  // tinygltf throws on some malformed files
-    ok = Lower(std::filesystem::path(path).extension().string()) == ".gltf"
-             ? loader.LoadASCIIFromFile(model, &err, &warn, path)
-             : loader.LoadBinaryFromFile(model, &err, &warn, path);
-  } catch (const std::exception& e) {
-    err = e.what();
-  }
-  if (!ok)
-    return Fail(error, path + ": not a readable glTF 2.0 file" +
-                           (err.empty() ? "" : ": " + err.substr(0, err.find('\n'))));
   return true;
 }
 
@@ -124,7 +108,7 @@ bool ReadGltfWithUvs(const std::string& path, int width, int height, TriMesh* me
                      std::string* error) {
   if (!std::filesystem::exists(path)) return Fail(error, path + ": no such mesh file");
   tinygltf::Model model;
-  if (!LoadModel(path, &model, error)) return false;
+  if (!LoadGltfFile(path, &model, error)) return false;
   if (model.meshes.empty()) return Fail(error, path + ": no mesh");
   std::map<std::array<double, 3>, int> weld;
   std::vector<Eigen::Vector3d> vertices;

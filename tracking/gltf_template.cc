@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "core/glb_buffer.h"
+#include "core/gltf_file.h"
 #include "deform/gltf_axes.h"
 
 namespace mvcap {
@@ -209,29 +210,6 @@ int StandardJointForBoneName(const std::string& bone_name, bool rigify, int* pri
 }
 
 namespace {
-
-/// Loads a .gltf (JSON) or .glb (binary, any other extension) file into `model`. False with
-/// "<path>: ..." in `error` when the file is missing or not readable glTF 2.0.
-bool LoadGltfModel(const std::string& path, tinygltf::Model* model, std::string* error) {
-  tinygltf::TinyGLTF loader;
-  std::string err, warn;
-  const std::string ext = Lower(std::filesystem::path(path).extension().string());
-  if (!std::filesystem::exists(path)) return Fail(error, path + ": no such file");
-  bool ok = false;
-  try {  // tinygltf throws on some malformed files (its JSON parser, allocations)
-    ok = ext == ".gltf" ? loader.LoadASCIIFromFile(model, &err, &warn, path)
-                        : loader.LoadBinaryFromFile(model, &err, &warn, path);
-  } catch (const std::exception& e) {
-    err = e.what();
-    ok = false;
-  }
-  if (!ok) {
-    std::string first = err.substr(0, err.find('\n'));
-    return Fail(error,
-                path + ": not a readable glTF 2.0 file" + (first.empty() ? "" : ": " + first));
-  }
-  return true;
-}
 
 /// Each node's parent from the children lists (-1 for a root). False when a node is listed as
 /// a child twice, as its own child or out of range (not a forest).
@@ -705,7 +683,7 @@ bool ReadGltfTemplate(const std::string& path, const GltfTemplateOptions& option
   options.Check();
   if (!skinned) throw std::invalid_argument("ReadGltfTemplate: skinned is null");
   tinygltf::Model model;
-  if (!LoadGltfModel(path, &model, error)) return false;
+  if (!LoadGltfFile(path, &model, error)) return false;
   std::vector<int> parent;
   if (!NodeParents(model, path, &parent, error)) return false;
   const int mesh_node = FindSkinnedMeshNode(model);
