@@ -13,6 +13,8 @@
 #include <regex>
 #include <sstream>
 
+#include "tests/support/source_scan.h"
+
 namespace mvcap {
 namespace {
 
@@ -73,22 +75,9 @@ TEST(GltfFile, MissingFilesAreNamed) {
 // Every source file that loads glTF goes through core/gltf_file (LoadGltfFile): tinygltf's
 // LoadASCIIFromFile or LoadBinaryFromFile anywhere else would read URIs unchecked.
 TEST(GltfFile, NoReaderLoadsGltfDirectly) {
-  const fs::path root = fs::path(MVCAP_TESTDATA_DIR).parent_path();
-  const std::regex direct_load(R"(Load(ASCII|Binary)From(File|Memory|String))");
-  std::vector<std::string> bypassing;
-  for (const char* module : {"apps", "calibration", "capture", "console", "core", "deform",
-                             "export", "pipeline", "render", "studio", "texture", "tracking"}) {
-    if (!fs::exists(root / module)) continue;
-    for (const auto& entry : fs::recursive_directory_iterator(root / module)) {
-      const std::string ext = entry.path().extension().string();
-      if (ext != ".cc" && ext != ".h") continue;
-      if (entry.path().filename() == "gltf_file.cc") continue;
-      std::ifstream in(entry.path());
-      std::stringstream text;
-      text << in.rdbuf();
-      if (std::regex_search(text.str(), direct_load)) bypassing.push_back(entry.path().string());
-    }
-  }
+  const std::vector<std::string> bypassing = testing::SourcesMatching(
+      MVCAP_TESTDATA_DIR, std::regex(R"(Load(ASCII|Binary)From(File|Memory|String))"),
+      "gltf_file.cc");
   EXPECT_TRUE(bypassing.empty()) << "loads glTF without core/gltf_file: "
                                  << ::testing::PrintToString(bypassing);
 }

@@ -12,6 +12,8 @@
 #include <regex>
 #include <sstream>
 
+#include "tests/support/source_scan.h"
+
 namespace mvcap {
 namespace {
 
@@ -141,22 +143,8 @@ TEST(YamlFile, OpenCvParseErrorsAreOneLineNamingTheFile) {
 // Every source file that reads with cv::FileStorage goes through core/yaml_file (OpenYamlFile or
 // OpenYamlText): a `FileStorage::READ` anywhere else would bypass the pre-check.
 TEST(YamlFile, NoReaderOpensFileStorageDirectly) {
-  const fs::path root = fs::path(MVCAP_TESTDATA_DIR).parent_path();
-  const std::regex direct_read(R"(FileStorage::READ)");
-  std::vector<std::string> bypassing;
-  for (const char* module : {"apps", "calibration", "capture", "console", "core", "deform",
-                             "export", "pipeline", "render", "studio", "texture", "tracking"}) {
-    if (!fs::exists(root / module)) continue;
-    for (const auto& entry : fs::recursive_directory_iterator(root / module)) {
-      const std::string ext = entry.path().extension().string();
-      if (ext != ".cc" && ext != ".h") continue;
-      if (entry.path().filename() == "yaml_file.cc") continue;
-      std::ifstream in(entry.path());
-      std::stringstream text;
-      text << in.rdbuf();
-      if (std::regex_search(text.str(), direct_read)) bypassing.push_back(entry.path().string());
-    }
-  }
+  const std::vector<std::string> bypassing = testing::SourcesMatching(
+      MVCAP_TESTDATA_DIR, std::regex(R"(FileStorage::READ)"), "yaml_file.cc");
   EXPECT_TRUE(bypassing.empty()) << "opens FileStorage for reading without core/yaml_file: "
                                  << ::testing::PrintToString(bypassing);
 }
