@@ -53,10 +53,13 @@ struct BvhRegistrationOptions {
   /// from the BVH hand's direction (wrist to the longest finger's end) onto the scan's hand
   /// (wrist to the centroid of the hand's sections), as a retargeting by bone directions turns
   /// every bone; else the hand keeps the BVH's angle to the forearm. Against Blender's skinning
-  /// of the MakeHuman body (10 frames each) the worst frame's mean distance goes from 3.65 to
-  /// 3.50% of the height on CMU 94_01, 3.47 to 3.33% on 01_01 and 4.63 to 4.39% on 14_19, with
-  /// no triangle folded (its 94 folded triangles on 01_01's hands came from markers on the
-  /// thumbs, which the default markers now leave out).
+  /// of the MakeHuman body (10 frames each, with mvcap animate's other defaults) the worst
+  /// frame's mean distance goes from 3.73 to 3.39% of the height on CMU 94_01, 3.51 to 3.37% on
+  /// 01_01 and 4.62 to 4.36% on 14_19, and the mean over the frames from 3.34 to 3.08, 2.83 to
+  /// 3.03 and 3.25 to 3.19%: 01_01's other frames move away (within 3% of the height: 9 frames
+  /// of 10 without, 5 with; 94_01 2 and 3, 14_19 6 and 6). No triangle folds (its 94 folded
+  /// triangles on 01_01's hands came from markers on the thumbs, which the default markers now
+  /// leave out).
   bool hands_from_sections = true;
   int section_samples = 30000;  ///< surface samples for the cross-sections
   int samples = 2000;           ///< surface samples of the scan for the fit
