@@ -698,9 +698,10 @@ void RegisterAnimateCommand(CLI::App& app) {
   cmd->add_flag("--no-hand-markers", args->no_hand_markers,
                 "No default markers on a skeleton's joints below the wrists (the hands ride with "
                 "the forearms)");
-  cmd->add_option("--rigidity-rounds", args->rigidity_rounds,
-                  "Local rigidity rounds after each frame's solve, each about the cost of the "
-                  "rest of the frame (default 1 with --bvh, else 0)")
+  cmd->add_option(
+         "--rigidity-rounds", args->rigidity_rounds,
+         "Local rigidity rounds after each frame's solve, each about 1.5 times the cost of the "
+         "rest of the frame (default 1 with --bvh, else 0)")
       ->check(CLI::Range(0, 20));
   cmd->add_flag("--no-bone-regions", args->no_bone_regions,
                 "With --bvh: blend marker rotations over the whole scan (the paper's method) "

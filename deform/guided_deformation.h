@@ -62,8 +62,8 @@ class GuidedDeformation {
     /// the rest scan's own shape). Rotated differential coordinates do not hold the surface's
     /// area where the interpolated rotations vary: at frame 0 of CMU 94_01 (knees bent 80
     /// degrees from the rest) the knees lose a quarter of their area. Each round costs a
-    /// rotation fit per vertex and one more solve (about as much as the rest of a frame). Not
-    /// with mixed_precision.
+    /// rotation fit per vertex and one more solve (deform bench: 1.4-1.5 times the rest of a
+    /// frame). Not with mixed_precision.
     int local_rigidity_rounds = 0;
     /// Untangle fold-overs after the solve (beyond the paper): when a triangle's normal points
     /// away (more than 90 degrees) from the area-weighted normal of the triangles sharing a
