@@ -31,25 +31,35 @@ std::vector<Bone> Bones(const Eigen::MatrixX3d& joints, const std::vector<int>& 
   return bones;
 }
 
-// The region of point x: the index of its closest bone when it qualifies, else -1.
+// Where point x lies from bone b: its distance and the fraction of the bone at its closest point.
+struct BonePoint {
+  double distance_m, fraction;
+};
+BonePoint Closest(const Bone& b, const Eigen::Vector3d& x) {
+  const double s = std::clamp((x - b.a).dot(b.ab) / b.ab.squaredNorm(), 0.0, 1.0);
+  return {(x - b.a - s * b.ab).norm(), s};
+}
+
+// The region of point x: the index of its closest bone when it qualifies, else -1. `near`
+// is a buffer for x's distances to every bone.
 int RegionBone(const std::vector<Bone>& bones, const Eigen::Vector3d& x,
-               const BoneRotationRegionOptions& options) {
+               const BoneRotationRegionOptions& options, std::vector<BonePoint>* near) {
+  near->clear();
   int best = -1;
-  double best_d = std::numeric_limits<double>::infinity(), best_s = 0.0;
   for (size_t i = 0; i < bones.size(); ++i) {
-    const Bone& b = bones[i];
-    const double s = std::clamp((x - b.a).dot(b.ab) / b.ab.squaredNorm(), 0.0, 1.0);
-    const double d = (x - b.a - s * b.ab).norm();
-    if (d < best_d) best_d = d, best = static_cast<int>(i), best_s = s;
+    near->push_back(Closest(bones[i], x));
+    if (best < 0 || near->back().distance_m < (*near)[static_cast<size_t>(best)].distance_m)
+      best = static_cast<int>(i);
   }
-  if (best < 0 || !bones[best].eligible || best_s < options.start_fraction ||
-      best_s > options.end_fraction)
+  if (best < 0) return -1;
+  const BonePoint& p = (*near)[static_cast<size_t>(best)];
+  if (!bones[best].eligible || p.fraction < options.start_fraction ||
+      p.fraction > options.end_fraction)
     return -1;
-  for (const Bone& b : bones) {
-    if (b.joint == bones[best].joint) continue;
-    const double s = std::clamp((x - b.a).dot(b.ab) / b.ab.squaredNorm(), 0.0, 1.0);
-    if ((x - b.a - s * b.ab).norm() < options.ambiguity_ratio * best_d) return -1;
-  }
+  for (size_t i = 0; i < bones.size(); ++i)
+    if (bones[i].joint != bones[best].joint &&
+        (*near)[i].distance_m < options.ambiguity_ratio * p.distance_m)
+      return -1;
   return best;
 }
 
@@ -84,9 +94,10 @@ std::vector<int> BoneRotationRegions(const Eigen::MatrixX3d& scan_V, const Eigen
     if (p < -1 || p >= J) throw std::invalid_argument("BoneRotationRegions: parent out of range");
   const std::vector<Bone> bones = Bones(joints, parents, marked, options.min_bone_m);
   std::vector<int> region(static_cast<size_t>(scan_V.rows()), -1);
+  std::vector<BonePoint> near;
   for (Eigen::Index v = 0; v < scan_V.rows(); ++v) {
     const Eigen::Vector3d x = scan_V.row(v).transpose();
-    const int b = RegionBone(bones, x, options);
+    const int b = RegionBone(bones, x, options, &near);
     if (b < 0) continue;
     // The nearest marker of the bone's joint (all of them turn with the joint).
     double nearest = std::numeric_limits<double>::infinity();

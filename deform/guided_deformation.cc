@@ -937,9 +937,14 @@ struct GuidedDeformation::Impl {
       D.row(e.j) -= t.transpose();
     }
     Drot = D;
+    PositionRhs(targets);
+    positions.Solve(solver, rhs, &X);
+  }
+
+  // The right-hand side of step 3 into rhs: Lᵀ Drot + AᵀA p (L is symmetric), p = targets.
+  void PositionRhs(const Eigen::MatrixX3d& targets) {
     rhs.noalias() = L * Drot;
     for (int k = 0; k < K; ++k) rhs.row(markers[k]) += w2[k] * targets.row(k);
-    positions.Solve(solver, rhs, &X);
   }
 
   // The volume gradient of V (#V x 3): 1/6 sum of b x c over each vertex's incident faces.
@@ -1321,8 +1326,7 @@ bool GuidedDeformation::SolveFrame(const Eigen::MatrixX3d& template_markers,
   s.interpolation_ms = 1e3 * std::chrono::duration<double>(t2 - t1).count();
 
   // Step 3: (LᵀL + AᵀA) v = Lᵀ (q d q̄) + AᵀA p.
-  m.rhs.noalias() = m.L * m.Drot;  // L is symmetric
-  for (int k = 0; k < m.K; ++k) m.rhs.row(m.markers[k]) += m.w2[k] * targets.row(k);
+  m.PositionRhs(targets);
   m.has_prev_X = false;  // until this Solve succeeds
   if (m.mixed)
     m.SolveMixed(predictor, from_prev, blend, &s);

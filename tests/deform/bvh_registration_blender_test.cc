@@ -189,24 +189,28 @@ class BvhRegistrationBlender : public ::testing::Test {
     if (!dir_.empty() && !::testing::Test::HasFailure()) fs::remove_all(dir_);
   }
 
+  // Runs tests/deform/<script> (a Blender script on the MakeHuman body: BODY_PLY BASE_OBJ
+  // MHSKEL, then `args`, then OUT_PREFIX) with `prefix` as OUT_PREFIX, its log beside it.
+  void RunMakeHumanScript(const std::string& script, const std::string& args,
+                          const fs::path& prefix) {
+    const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python " +
+                            std::string(MVCAP_SOURCE_DIR) + "/tests/deform/" + script + " -- " +
+                            (dir_ / "body.ply").string() + " " +
+                            SharedData("body/makehuman/base.obj") + " " +
+                            SharedData("body/makehuman/default.mhskel") + " " + args + " " +
+                            prefix.string() + " > " + prefix.string() + ".log 2>&1";
+    EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+  }
+
   // Blender's frames mapped to the body's vertex order, MakeHuman coordinates.
   std::vector<Eigen::MatrixX3d> BlenderFrames(const std::string& bvh, const std::string& frames,
                                               const std::string& tag) {
-    const std::string script =
-        std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_skin_reference.py";
     // MVCAP_BLENDER_CACHE (environment): a folder keeping Blender's frames across runs (for
     // measurements; the frames depend only on the body, the motion and the frame list).
     const char* cache = std::getenv("MVCAP_BLENDER_CACHE");
     const fs::path prefix = (cache ? fs::path(cache) : dir_) / ("blender_" + tag + "_" + frames);
     const bool cached = cache && fs::exists(prefix.string() + ".bin");
-    const std::string cmd = "blender -b --factory-startup --python-exit-code 1 --python " + script +
-                            " -- " + (dir_ / "body.ply").string() + " " +
-                            SharedData("body/makehuman/base.obj") + " " +
-                            SharedData("body/makehuman/default.mhskel") + " " + bvh + " " + frames +
-                            " " + prefix.string() + " > " + prefix.string() + ".log 2>&1";
-    if (!cached) {
-      EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
-    }
+    if (!cached) RunMakeHumanScript("blender_skin_reference.py", bvh + " " + frames, prefix);
     return ReadBlenderFrames(prefix);
   }
 
@@ -241,15 +245,8 @@ class BvhRegistrationBlender : public ::testing::Test {
   // The body with its arms raised by `degrees` (blender_raise_arms.py), written as a PLY in the
   // body's vertex order; returns its path.
   fs::path RaisedArmsBody(double degrees) {
-    const std::string script =
-        std::string(MVCAP_SOURCE_DIR) + "/tests/deform/blender_raise_arms.py";
     const fs::path prefix = dir_ / "raised_arms";
-    const std::string cmd =
-        "blender -b --factory-startup --python-exit-code 1 --python " + script + " -- " +
-        (dir_ / "body.ply").string() + " " + SharedData("body/makehuman/base.obj") + " " +
-        SharedData("body/makehuman/default.mhskel") + " " + std::to_string(degrees) + " " +
-        prefix.string() + " > " + prefix.string() + ".log 2>&1";
-    EXPECT_EQ(Shell(cmd), 0) << "blender failed, see " << prefix << ".log";
+    RunMakeHumanScript("blender_raise_arms.py", std::to_string(degrees), prefix);
     const std::vector<Eigen::MatrixX3d> raised = ReadBlenderFrames(prefix);
     EXPECT_EQ(raised.size(), 1u);
     TriMesh mesh = body_;
